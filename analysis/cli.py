@@ -80,6 +80,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "without time)")
     e.add_argument("--compensate-latency", action="store_true",
                    help="shift the device by the estimated latency before evaluating")
+    e.add_argument("--rezero", action="store_true",
+                   help="two logs with relative time: take both to start at their first "
+                   "samples (default: their times are one clock)")
+    e.add_argument("--max-gap", type=float, metavar="S",
+                   help="a time step longer than this is a hole, s (default: the larger of "
+                   "5 median steps and 0.25 s)")
+    e.add_argument("--on-gap", choices=["refuse", "split"], default="refuse",
+                   help="a hole in time: refuse the log (default) or evaluate the longest "
+                   "part between holes")
     e.add_argument("--method", choices=sorted(_METHODS), default="bt",
                    help="bt = Blackman–Tukey (lag window, default), welch = segment averaging")
     e.add_argument("--window", help="BT lag window: parzen (default), tukey-hanning, bartlett")
@@ -223,6 +232,9 @@ def _cmd_evaluate(args) -> str:
         unit=args.unit,
         fs=args.fs,
         compensate_latency=args.compensate_latency,
+        rezero=args.rezero,
+        max_gap_s=args.max_gap,
+        on_gap=args.on_gap,
     )
     ev = evaluate_pair(
         pair,

@@ -8,7 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["AnalysisError", "BenchLimitError", "LogFormatError", "RecordTooShortError"]
+__all__ = [
+    "AnalysisError",
+    "BenchLimitError",
+    "GapError",
+    "LogFormatError",
+    "RecordTooShortError",
+]
 
 
 class AnalysisError(ValueError):
@@ -55,6 +61,42 @@ class LogFormatError(AnalysisError):
     def __reduce__(self):
         # Celery and multiprocessing pickle exceptions; keep the four fields.
         return (type(self), (self.path, self.line, self.message, self.expected))
+
+
+class GapError(LogFormatError):
+    """A hole in a record's time: a step longer than the gap limit.
+
+    Parameters
+    ----------
+    path, line, message, expected
+        As :class:`LogFormatError`; `line` is the line of the first sample after the hole
+        (None when the reader did not keep line numbers: the message then names the sample).
+    gap_s : float, optional
+        The time step, s.
+    t_s : float, optional
+        Time of the last sample before the hole, s, on the pair's time base.
+    max_gap_s : float, optional
+        The limit the step exceeds, s.
+    """
+
+    def __init__(
+        self,
+        path,
+        line: int | None,
+        message: str,
+        expected: str | None = None,
+        *,
+        gap_s: float | None = None,
+        t_s: float | None = None,
+        max_gap_s: float | None = None,
+    ):
+        super().__init__(path, line, message, expected)
+        self.gap_s = gap_s
+        self.t_s = t_s
+        self.max_gap_s = max_gap_s
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.line, self.message, self.expected), self.__dict__)
 
 
 class RecordTooShortError(AnalysisError):

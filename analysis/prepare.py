@@ -25,14 +25,17 @@ References
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import re
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
+from scipy import interpolate, signal
 
-from analysis.errors import AnalysisError, LogFormatError, RecordTooShortError
+from analysis.errors import AnalysisError, GapError, LogFormatError, RecordTooShortError
 from analysis.readers import Channel, LogRecord, read_log, sniff_format
 
 __all__ = ["Pair", "align", "estimate_latency", "load_pair", "wrap_deg"]
@@ -48,13 +51,14 @@ class Pair:
     Attributes
     ----------
     t : ndarray
-        Time, s, on the reference clock (relative to the reference's ``t0`` when it has one).
+        Time, s, on the reference's time base (relative to its ``t0`` when it has one), at
+        the instants of the `clock` record.
     x : ndarray
         Reference (bench) samples, `unit`.
     y : ndarray
-        Device samples interpolated onto `t`, `unit`. For headings both `x` and `y` are
-        continuous (unwrapped) angles and `y` lies within ±180° of `x`, so ``y - x`` is
-        already the error wrapped into (−180°, 180°].
+        Device samples at `t`, `unit` (as recorded when ``clock == "device"``). For headings
+        both `x` and `y` are continuous (unwrapped) angles and `y` lies within ±180° of `x`,
+        so ``y - x`` is already the error wrapped into (−180°, 180°].
     fs : float
         Sample rate of `t`, Hz: ``(n - 1) / (t[-1] - t[0])``.
     unit : str
@@ -67,7 +71,7 @@ class Pair:
         Estimated constant delay of the device behind the reference, s (positive: the device
         is late, :math:`y(t) \\approx x(t - L)`); nan when it could not be estimated.
     latency_compensated : bool
-        Whether the device was shifted by ``-latency_s`` before interpolation.
+        Whether the device was compared with the reference delayed by ``latency_s``.
     sources : tuple of str
         ``(reference file, device file)``.
     notes : tuple of str
@@ -76,6 +80,15 @@ class Pair:
         UTC instant of ``t == 0`` when the reference has absolute time.
     quantity : str or None
         ``"heading"``, ``"roll"``, ``"pitch"``... when known.
+    findings : tuple of dict
+        What was corrected or should be known, each ``{"code", "text", ...values}`` (codes:
+        rezeroed, latency_start_share, gap_split, resampled_median_rate,
+        interpolated_across_missing, device_interpolated, low_device_rate,
+        heading_detected, heading_steps_on_clock); :func:`analysis.spectral.evaluate_pair`
+        adds them to the evaluation's findings.
+    clock : {"reference", "device", "grid"}
+        Whose instants `t` are: the sparser record's (the other one is interpolated there),
+        or a uniform grid asked for with ``fs``.
     """
 
     t: np.ndarray
@@ -91,6 +104,8 @@ class Pair:
     notes: tuple[str, ...]
     t0: datetime | None = None
     quantity: str | None = None
+    findings: tuple[dict, ...] = ()
+    clock: str = "reference"
 
     @property
     def error(self) -> np.ndarray:
@@ -113,6 +128,8 @@ class Pair:
             "sources": list(self.sources),
             "notes": list(self.notes),
             "t0": self.t0.isoformat() if self.t0 is not None else None,
+            "clock": self.clock,
+            "findings": [dict(f) for f in self.findings],
         }
         if arrays:
             out.update(t=self.t.tolist(), x=self.x.tolist(), y=self.y.tolist())
@@ -244,26 +261,28 @@ def align(
     max_lag_s: float | None = None,
     detrend: str | None = None,
     quantity: str | None = None,
+    rezero: bool = False,
+    max_gap_s: float | None = None,
+    on_gap: str = "refuse",
 ) -> Pair:
-    """Interpolate the device onto the reference clock over the records' overlap.
+    """Put a reference and a device record on one time base and at one set of instants.
 
     Parameters
     ----------
     reference : Channel
-        Bench or reference record x(t); its clock is the pair's clock.
+        Bench or reference record x(t); its time base (and `t0`) is the pair's time base.
     device : Channel
         Device record y(t).
     heading : bool
         Circular quantity: unwrap before interpolating, give ``y - x`` in (−180°, 180°].
+        Without it, an error that jumps by more than 180° (a heading across north) is refused.
     fs : float, optional
-        Resample both onto a uniform grid at this rate, Hz, starting at the overlap's start
-        (the reference is then interpolated too). By default the reference instants are kept;
-        they are resampled at their mean rate only when irregular (a step outside 0.5–1.5 of
-        the median step).
+        Resample both onto a uniform grid at this rate, Hz, by linear interpolation, starting
+        at the overlap's start. By default the instants of the sparser record are kept.
     min_overlap_s : float
-        Refuse an overlap shorter than this, s.
+        Refuse an overlap (or, with ``on_gap="split"``, a longest part) shorter than this, s.
     compensate_latency : bool
-        Shift the device by the estimated latency before interpolating.
+        Compare the device with the reference delayed by the estimated latency.
     max_lag_s : float, optional
         Lag window of :func:`estimate_latency`.
     detrend : {None, "constant", "linear"}
@@ -271,6 +290,16 @@ def align(
         so ε = y − x gets the same detrend; "constant" removes the systematic error.
     quantity : str, optional
         Recorded in the result.
+    rezero : bool
+        Take both relative clocks to start at their first samples (each log's clock was
+        started with its own recording). By default two relative clocks are one clock and a
+        log with absolute time is placed by instant.
+    max_gap_s : float, optional
+        A time step longer than this, s, in either record is a hole. Default: the larger of
+        5 median steps and 0.25 s (so scattered single missing samples are not holes).
+    on_gap : {"refuse", "split"}
+        A hole is refused (:class:`~analysis.errors.GapError`, naming the file, line and size)
+        or the overlap is split at the holes and its longest part is evaluated, with a finding.
 
     Returns
     -------
@@ -278,6 +307,11 @@ def align(
 
     Raises
     ------
+    GapError
+        A hole in either record (``on_gap="refuse"``).
+    LogFormatError
+        One log with absolute time and one without (unless `rezero`); an interpolated heading
+        that turns by more than 90° between samples; an error across ±180° without `heading`.
     RecordTooShortError
         When the overlap is shorter than `min_overlap_s` or holds fewer than 8 samples.
     AnalysisError
@@ -285,11 +319,25 @@ def align(
 
     Notes
     -----
-    When both channels carry an absolute ``t0`` the device time is moved onto the reference
-    time base by :math:`t_0^{dev} - t_0^{ref}`; otherwise both are taken to start at 0.
-    Headings are unwrapped (``numpy.unwrap``, period 360°, which assumes less than 180°
-    between successive samples), the device is interpolated linearly, and
-    :math:`y \\leftarrow x + \\mathrm{wrap}(y - x)` [1]_.
+    *Time base.* With an absolute ``t0`` on both, the device time is moved onto the reference
+    time base by :math:`t_0^{dev} - t_0^{ref}`; with relative time on both, the times as
+    written are one clock (a device log starting 2 s after the bench log started 2 s later).
+
+    *Instants.* The record with the longer median step (the device, when the rates are equal)
+    is the clock: its own samples are used as they are, and the other, denser record is
+    interpolated at its instants — the reference by a cubic spline (a smooth, dense bench
+    motion: error :math:`O(h^4)`), the device linearly (a finding states how much linear
+    interpolation may lower its uncorrelated noise). The error :math:`\\varepsilon_k = y(t_k)
+    - x(t_k)` is then the error at instants where the clock record was really sampled [1]_.
+    A clock with steps outside 0.5–1.5 median steps (missing samples, jitter) is put on a
+    uniform grid at its *median* step, each grid point taking the x, y of the nearest sample
+    (so ε is never interpolated), with a finding giving σ at the own instants and on the
+    grid.
+
+    *Headings.* The interpolated record is unwrapped (``numpy.unwrap``, period 360°, refused
+    when successive samples differ by more than 90°: the unwrap could alias); the clock
+    record is not interpolated and is placed within ±180° of the other:
+    :math:`c \\leftarrow d + \\mathrm{wrap}(c - d)` [1]_.
     """
     if reference.unit != device.unit:
         raise AnalysisError(
@@ -300,38 +348,112 @@ def align(
         raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
     if fs is not None and not fs > 0:
         raise AnalysisError(f"fs must be > 0 Hz, got {fs!r}")
+    if on_gap not in ("refuse", "split"):
+        raise AnalysisError(f"on_gap must be 'refuse' or 'split', got {on_gap!r}")
+    if max_gap_s is not None and not max_gap_s > 0:
+        raise AnalysisError(f"max_gap_s must be > 0 s, got {max_gap_s!r}")
     notes = [
         f"reference: {reference.name} from {reference.source} ({len(reference)} samples, "
         f"{reference.fs:.4g} Hz); device: {device.name} from {device.source} "
         f"({len(device)} samples, {device.fs:.4g} Hz)",
     ]
+    findings: list[dict] = []
     tr = np.asarray(reference.t, dtype=float)
     td = np.asarray(device.t, dtype=float)
-    if reference.t0 is not None and device.t0 is not None:
+    start_diff = float(td[0] - tr[0])  # on the times as written (relative clocks)
+    absolute = reference.t0 is not None and device.t0 is not None
+    if absolute:
         td = td + (device.t0 - reference.t0).total_seconds()
         t0 = reference.t0
         notes.append("aligned by the absolute time of both logs")
-    else:
+    elif rezero:
         tr, td, t0 = tr - tr[0], td - td[0], None
-        notes.append("one log has no absolute time: both taken to start at 0")
+        findings.append(
+            _finding(
+                "rezeroed",
+                f"Both logs were re-zeroed at their first samples as asked (each clock taken to "
+                f"start with its own log); as written, the device log started {start_diff:+.4g} s "
+                "after the reference log.",
+                start_diff_s=start_diff,
+            )
+        )
+    elif reference.t0 is not None or device.t0 is not None:
+        rel, other = (device, reference) if reference.t0 is not None else (reference, device)
+        raise LogFormatError(
+            rel.source,
+            None,
+            f"relative time only, while {other.source} has absolute time: the two logs cannot "
+            "be put on one clock",
+            expected="absolute time in both logs, relative time in both (one clock), or "
+            "rezero=True (--rezero) to take both as starting together",
+        )
+    else:
+        t0 = None
+        notes.append("both logs have relative time: taken as one clock, as written")
     xr = np.asarray(reference.values, dtype=float)
     yd = np.asarray(device.values, dtype=float)
+
+    lo, hi = max(tr[0], td[0]), min(tr[-1], td[-1])
+    _check_overlap(lo, hi, tr, min_overlap_s, absolute or rezero)
+    lo, hi = _gaps(
+        ((reference, tr), (device, td)), lo, hi, max_gap_s, on_gap, min_overlap_s, findings
+    )
+    h_ref, h_dev = float(np.median(np.diff(tr))), float(np.median(np.diff(td)))
+    clock = "device" if h_dev >= 0.99 * h_ref else "reference"
+    if fs is not None:
+        clock = "grid"
     if heading:
+        for ch, tt, vv, interpolated in (
+            (reference, tr, xr, clock != "reference"),
+            (device, td, yd, clock != "device"),
+        ):
+            _heading_steps(ch, tt, vv, lo, hi, interpolated, findings)
         xr, yd = np.unwrap(xr, period=360.0), np.unwrap(yd, period=360.0)
 
-    t, x, y, lo, hi = _on_reference_clock(tr, xr, td, yd, fs, min_overlap_s, notes, heading)
+    if clock == "device":
+        _missing_in_interpolated(reference, tr, lo, hi, findings)
+    elif clock == "reference":
+        _missing_in_interpolated(device, td, lo, hi, findings)
+
+    def sample(shift):
+        """x, y at the clock's instants; the device compared with x(t - shift)."""
+        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading)
+
+    t, x, y, c_idx, s_notes, s_findings = sample(0.0)
+    _check_samples(t, lo, hi, min_overlap_s)
+    if not heading:
+        _refuse_wrapped(reference if clock == "reference" else device, t, x, y, c_idx)
     pair_fs = (t.size - 1) / (t[-1] - t[0])
     try:
         latency = estimate_latency(x, y, pair_fs, max_lag_s=max_lag_s)
     except AnalysisError as exc:
         latency = float("nan")
         notes.append(f"latency not estimated: {exc}")
-    if compensate_latency and np.isfinite(latency):
-        t, x, y, lo, hi = _on_reference_clock(
-            tr, xr, td - latency, yd, fs, min_overlap_s, notes, heading
-        )
+    if not absolute and np.isfinite(latency):
+        step = 1.0 / pair_fs
+        if abs(start_diff) >= 2 * step and abs(latency) >= 0.5 * abs(start_diff):
+            findings.append(
+                _finding(
+                    "latency_start_share",
+                    f"The estimated latency {latency:+.3g} s is {_pct(abs(latency / start_diff))}"
+                    f" of the {start_diff:+.4g} s between the first samples of the two logs: "
+                    "their relative clocks may not be one clock (or not start together); "
+                    "check how the logs were started.",
+                    latency_s=latency,
+                    start_diff_s=start_diff,
+                    share_pct=100.0 * abs(latency / start_diff),
+                    rezeroed=bool(rezero),
+                )
+            )
+    compensated = bool(compensate_latency and np.isfinite(latency))
+    if compensated:
+        t, x, y, c_idx, s_notes, s_findings = sample(latency)
+        _check_samples(t, t[0], t[-1], min_overlap_s)
         pair_fs = (t.size - 1) / (t[-1] - t[0])
-        notes.append(f"device shifted by {-latency:+.4g} s to compensate its latency")
+        notes.append(f"device compared with the reference delayed by {latency:+.4g} s")
+    notes += s_notes
+    findings += s_findings
+    _rate_finding(reference, tr, xr, device, td, lo, hi, findings)
     if detrend is not None:
         x, y = signal.detrend(x, type=detrend), signal.detrend(y, type=detrend)
         notes.append(f"x and y detrended ({detrend})")
@@ -342,13 +464,15 @@ def align(
         fs=float(pair_fs),
         unit=reference.unit,
         heading=bool(heading),
-        overlap_s=(float(lo), float(hi)),
+        overlap_s=(float(t[0]), float(t[-1])),
         latency_s=latency,
-        latency_compensated=bool(compensate_latency and np.isfinite(latency)),
+        latency_compensated=compensated,
         sources=(reference.source, device.source),
         notes=tuple(notes),
         t0=t0,
         quantity=quantity,
+        findings=tuple(findings),
+        clock=clock,
     )
 
 
@@ -361,6 +485,8 @@ def load_pair(
     unit: str | None = None,
     fs: float | None = None,
     max_gap_s: float | None = None,
+    on_gap: str = "refuse",
+    rezero: bool = False,
     compensate_latency: bool = False,
     detrend: str | None = None,
     min_overlap_s: float = 10.0,
@@ -379,13 +505,16 @@ def load_pair(
         Channel to compare. By default: the CSV role columns (``reference``/``device``), or
         the single angle channel of the device log.
     heading : bool, optional
-        Circular quantity. None: inferred from the quantity (heading, course → True).
+        Circular quantity. None: inferred from the quantity (heading, course) or from the
+        names of the columns / sentences read (heading, hdg, yaw, course, cog; HDT, HDG, HDM,
+        THS), with a ``heading_detected`` finding.
     unit : str, optional
         CSV unit for columns without one (see :func:`analysis.readers.read_log`).
     fs : float, optional
         Uniform output rate, Hz (see :func:`align`); for a CSV without time, its sample rate.
-    max_gap_s : float, optional
-        Refuse logs with a longer time step, s.
+    max_gap_s, on_gap, rezero
+        Holes and time base, see :func:`align` (`max_gap_s` is applied there, so that
+        ``on_gap="split"`` can split a record the reader would refuse).
     compensate_latency, detrend, min_overlap_s, max_lag_s
         See :func:`align`.
     **read_options
@@ -398,12 +527,15 @@ def load_pair(
     Raises
     ------
     LogFormatError
-        A log cannot be read, or lacks the channel asked for.
+        A log cannot be read, or lacks the channel asked for; or :func:`align` refuses it
+        (then `path` is the full path of the log, `line` its line).
     RecordTooShortError
         The overlap is too short.
     """
-    read_kw = dict(read_options, unit=unit, max_gap_s=max_gap_s, quantity=quantity)
+    asked_quantity = quantity
+    read_kw = dict(read_options, unit=unit, quantity=quantity)
     device_rec = _as_record(log, read_kw, fs)
+    bench_rec = None
     if bench is None:
         missing = [r for r in ("reference", "device") if r not in device_rec.channels]
         if missing:
@@ -421,22 +553,388 @@ def load_pair(
         if quantity is None and dev_ch.name in (*_ANGLES, "heave", "rot"):
             quantity = dev_ch.name
         ref_ch = _pick(bench_rec, "reference", quantity)
+    detected = None
     if heading is None:
         heading = quantity in _CIRCULAR
-    return align(
-        ref_ch,
-        dev_ch,
-        heading=heading,
-        fs=fs,
-        min_overlap_s=min_overlap_s,
-        compensate_latency=compensate_latency,
-        max_lag_s=max_lag_s,
-        detrend=detrend,
-        quantity=quantity,
-    )
+        if heading and asked_quantity is None:
+            names = _heading_names((device_rec, dev_ch))
+            detected = f"the device channel is {quantity}" + (
+                f", read from {', '.join(n for n in names if n != quantity)}"
+                if any(n != quantity for n in names) else ""
+            )
+        else:
+            names = _heading_names(
+                (device_rec, dev_ch), (bench_rec if bench_rec is not None else device_rec, ref_ch)
+            )
+            if names:
+                heading, detected = True, "the channels are named " + ", ".join(names)
+    try:
+        pair = align(
+            ref_ch,
+            dev_ch,
+            heading=heading,
+            fs=fs,
+            min_overlap_s=min_overlap_s,
+            compensate_latency=compensate_latency,
+            max_lag_s=max_lag_s,
+            detrend=detrend,
+            quantity=quantity,
+            rezero=rezero,
+            max_gap_s=max_gap_s,
+            on_gap=on_gap,
+        )
+    except LogFormatError as err:
+        for rec in (device_rec, bench_rec):
+            if rec is not None and rec.path and err.path == rec.source:
+                err.path = rec.path
+                err.args = (str(err),)
+                break
+        raise
+    if detected:
+        found = _finding(
+            "heading_detected",
+            f"Evaluated as a heading ({detected}): the error was wrapped into (−180°, 180°].",
+            reason=detected,
+        )
+        pair = dataclasses.replace(pair, findings=(found, *pair.findings))
+    return pair
 
 
 # --- helpers -------------------------------------------------------------------------------
+
+_HEADING_NAME_RE = re.compile(
+    r"(?:^|[^a-z])(heading|hdg|hdt|hdm|ths|yaw|course|cog)(?:$|[^a-z])", re.I
+)
+_MAX_HEADING_STEP_DEG = 90.0
+_MIN_SAMPLES_PER_PERIOD = 6.0
+
+
+def _finding(code: str, text: str, **values) -> dict:
+    out = {"code": code, "text": text}
+    for k, v in values.items():
+        if isinstance(v, (float, np.floating)):
+            v = float(v) if np.isfinite(v) else None
+        elif isinstance(v, np.integer):
+            v = int(v)
+        out[k] = v
+    return out
+
+
+def _pct(v: float) -> str:
+    return f"{100.0 * v:.0f} %"
+
+
+def _where(channel: Channel, k: int) -> tuple[int | None, str]:
+    """The file line of sample `k` (None and a sample/time phrase when the reader kept none)."""
+    lines = getattr(channel, "lines", None)
+    if lines is not None and len(lines) == len(channel):
+        return int(lines[k]), ""
+    return None, f"sample {k} at t = {float(channel.t[k]):.6g} s: "
+
+
+def _heading_names(*recs_channels) -> list[str]:
+    names = []
+    for rec, ch in recs_channels:
+        for name in (ch.name, getattr(rec, "sources", {}).get(ch.name)):
+            if name and _HEADING_NAME_RE.search(str(name)) and str(name) not in names:
+                names.append(str(name))
+    return names
+
+
+def _check_overlap(lo, hi, tr, min_overlap_s, told_clock):
+    inside = int(np.count_nonzero((tr >= lo) & (tr <= hi)))
+    if not hi - lo >= min_overlap_s or inside < 8:
+        hint = "" if told_clock else (
+            "; the two logs' relative times were taken as one clock (rezero=True / --rezero "
+            "takes both as starting at their first samples)"
+        )
+        raise RecordTooShortError(
+            f"the records overlap for {max(hi - lo, 0.0):.3g} s ({inside} reference samples), "
+            f"need {min_overlap_s:g} s and 8 samples{hint}",
+            duration_s=float(max(hi - lo, 0.0)),
+            required_s=float(min_overlap_s),
+        )
+
+
+def _check_samples(t, lo, hi, min_overlap_s):
+    if t.size < 8 or not t[-1] - t[0] >= min(min_overlap_s, hi - lo) - 1e-9:
+        raise RecordTooShortError(
+            f"the records overlap for {max(hi - lo, 0.0):.3g} s with {t.size} common instants, "
+            f"need {min_overlap_s:g} s and 8 samples",
+            duration_s=float(max(hi - lo, 0.0)),
+            required_s=float(min_overlap_s),
+        )
+
+
+def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
+    """Refuse the holes of both records inside [lo, hi], or keep the longest part between them.
+
+    A hole is a time step longer than `max_gap_s` (default ``max(5 h, 0.25 s)`` with h the
+    record's median step). Returns the (possibly narrowed) ``(lo, hi)``.
+    """
+    holes = []
+    for ch, t in records:
+        step = np.diff(t)
+        h = float(np.median(step))
+        limit = float(max_gap_s) if max_gap_s is not None else max(5.0 * h, 0.25)
+        for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)):
+            holes.append((float(t[k]), float(t[k + 1]), ch, int(k), h, limit))
+    if not holes:
+        return lo, hi
+    holes.sort(key=lambda v: v[0])
+    if on_gap == "refuse":
+        a, b, ch, k, h, limit = holes[0]
+        line, prefix = _where(ch, k + 1)
+        step = b - a
+        raise GapError(
+            ch.source,
+            line,
+            f"{prefix}a hole in time: {step:.4g} s from t = {float(ch.t[k]):.6g} s to "
+            f"{float(ch.t[k + 1]):.6g} s (≈{max(round(step / h) - 1, 1)} samples missing at the "
+            f"median step {h:.3g} s)",
+            expected=f"time steps of at most {limit:.3g} s (max_gap_s), or on_gap='split' "
+            "(--on-gap split) to evaluate the longest part between holes",
+            gap_s=step,
+            t_s=a,
+            max_gap_s=limit,
+        )
+    segments, cur = [], lo
+    for a, b, *_ in holes:
+        if a > cur:
+            segments.append((cur, min(a, hi)))
+        cur = max(cur, b)
+    if cur < hi:
+        segments.append((cur, hi))
+    seg_lo, seg_hi = max(segments, key=lambda s: s[1] - s[0]) if segments else (lo, lo)
+    if not seg_hi - seg_lo >= min_overlap_s:
+        raise RecordTooShortError(
+            f"split at {len(holes)} holes, the longest part lasts {seg_hi - seg_lo:.3g} s, need "
+            f"{min_overlap_s:g} s",
+            duration_s=float(seg_hi - seg_lo),
+            required_s=float(min_overlap_s),
+        )
+    longest = max(holes, key=lambda v: v[1] - v[0])
+    findings.append(
+        _finding(
+            "gap_split",
+            f"{len(holes)} hole(s) in time (the longest {longest[1] - longest[0]:.4g} s, in "
+            f"{longest[2].source}) split the overlap into {len(segments)} part(s); the longest "
+            f"part, {seg_lo:.6g}–{seg_hi:.6g} s ({seg_hi - seg_lo:.4g} s of "
+            f"{hi - lo:.4g} s), was evaluated.",
+            n_holes=len(holes),
+            longest_hole_s=longest[1] - longest[0],
+            n_parts=len(segments),
+            kept_start_s=seg_lo,
+            kept_end_s=seg_hi,
+            kept_s=seg_hi - seg_lo,
+            overlap_s=hi - lo,
+        )
+    )
+    return seg_lo, seg_hi
+
+
+def _heading_steps(ch, t, v, lo, hi, interpolated, findings):
+    inside = (t[1:] > lo) & (t[:-1] < hi)
+    if not np.any(inside):
+        return
+    d = np.abs(wrap_deg(np.diff(v)))
+    d = np.where(inside, d, 0.0)
+    k = int(np.argmax(d))
+    if d[k] <= _MAX_HEADING_STEP_DEG:
+        return
+    if interpolated:
+        line, prefix = _where(ch, k + 1)
+        raise LogFormatError(
+            ch.source,
+            line,
+            f"{prefix}the heading changes by {d[k]:.4g}° between successive samples "
+            f"({v[k]:.6g}° → {v[k + 1]:.6g}°): interpolating it could alias a turn by 360°",
+            expected=f"successive headings within {_MAX_HEADING_STEP_DEG:g}°, or this log as "
+            "the low-rate clock (the other log sampled faster)",
+        )
+    findings.append(
+        _finding(
+            "heading_steps_on_clock",
+            f"The heading of {ch.source} changes by up to {d[k]:.4g}° between successive "
+            "samples; it was compared at its own instants (the other log interpolated there), "
+            "never interpolated itself.",
+            source=ch.source,
+            max_step_deg=float(d[k]),
+        )
+    )
+
+
+def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading):
+    """x, y at the clock's instants, the device compared with x(t − shift).
+
+    Returns ``(t, x, y, idx, notes, findings)``; `idx` maps each output sample to the clock
+    record's sample (for naming its line).
+    """
+    notes, findings = [], []
+    if clock == "grid":
+        a, b = max(lo, tr[0] + shift), min(hi, tr[-1] + shift)
+        t = a + np.arange(int(np.floor((b - a) * fs + 1e-9)) + 1) / fs
+        x, y = np.interp(t - shift, tr, xr), np.interp(t, td, yd)
+        idx = np.searchsorted(td, t).clip(0, td.size - 1)
+        notes.append(f"both resampled onto a uniform {fs:g} Hz grid (linear interpolation)")
+        if heading:
+            y = x + wrap_deg(y - x)
+        return t, x, y, idx, notes, findings
+    if clock == "device":
+        keep = (td >= lo) & (td <= hi) & (td - shift >= tr[0]) & (td - shift <= tr[-1])
+        idx = np.flatnonzero(keep)
+        t, y = td[idx], yd[idx]
+        x = interpolate.CubicSpline(tr, xr)(t - shift) if tr.size >= 4 else np.interp(
+            t - shift, tr, xr
+        )
+        notes.append(
+            f"reference interpolated (cubic spline) at the device's {t.size} instants over "
+            f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the device's samples are "
+            "used as recorded"
+        )
+        if heading:
+            y = x + wrap_deg(y - x)
+        own = device
+    else:
+        keep = (tr >= lo) & (tr <= hi) & (tr + shift >= td[0]) & (tr + shift <= td[-1])
+        idx = np.flatnonzero(keep)
+        t, x = tr[idx], xr[idx]
+        tq = t + shift
+        y = np.interp(tq, td, yd)
+        notes.append(
+            f"device interpolated (linearly) at the reference's {t.size} instants over "
+            f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the reference is the "
+            "sparser clock"
+        )
+        if heading:
+            x = y + wrap_deg(x - y)
+        pos = np.searchsorted(td, tq).clip(1, td.size - 1)
+        frac = ((tq - td[pos - 1]) / (td[pos] - td[pos - 1])).clip(0.0, 1.0)
+        change = math.sqrt(float(np.mean((1 - frac) ** 2 + frac**2))) - 1.0
+        if change < -0.005:
+            findings.append(
+                _finding(
+                    "device_interpolated",
+                    f"The device ({device.fs:.4g} Hz) was interpolated linearly at the "
+                    f"{reference.fs:.4g} Hz reference instants (the sparser clock): an "
+                    f"uncorrelated device noise would show {_pct(-change)} lower in σ (the "
+                    "motion and slow errors are kept).",
+                    device_fs_hz=float(device.fs),
+                    clock_fs_hz=float(reference.fs),
+                    white_noise_change_pct=100.0 * change,
+                )
+            )
+        own = reference
+    if t.size < 2:
+        return t, x, y, idx, notes, findings
+    own_t = np.asarray(own.t, dtype=float)
+    h = float(np.median(np.diff(own_t)))
+    step = np.diff(t)
+    if step.min() < 0.5 * h or step.max() > 1.5 * h:
+        n = round(float(t[-1] - t[0]) / h) + 1
+        grid = t[0] + np.arange(n) * h
+        j = np.searchsorted(t, grid).clip(1, t.size - 1)
+        j = np.where(np.abs(t[j - 1] - grid) <= np.abs(t[j] - grid), j - 1, j)
+        filled = int(np.count_nonzero(np.abs(t[j] - grid) > 0.5 * h))
+        dropped = int(t.size - np.unique(j).size)
+        e_own = wrap_deg(y - x) if heading else y - x
+        s_own, s_grid = float(np.std(e_own)), float(np.std(e_own[j]))
+        moved = s_grid / s_own - 1.0 if s_own > 0 else 0.0
+        role = clock
+        notes.append(f"{role} clock irregular: put on a uniform grid at its median step")
+        findings.append(
+            _finding(
+                "resampled_median_rate",
+                f"The {role} clock is irregular (steps {step.min():.3g}–{step.max():.3g} s, "
+                f"median {h:.3g} s): the error was taken at its own instants and put on a "
+                f"uniform {1 / h:.4g} Hz grid, each grid point taking the nearest sample "
+                f"({filled} points filled, {dropped} samples left out); σ at the own instants "
+                f"{s_own:.4g}°, on the grid {s_grid:.4g}° ({100 * moved:+.2f} %).",
+                clock=role,
+                min_step_s=float(step.min()),
+                max_step_s=float(step.max()),
+                median_step_s=h,
+                n_filled=filled,
+                n_dropped=dropped,
+                sigma_own_deg=s_own,
+                sigma_grid_deg=s_grid,
+                sigma_change_pct=100.0 * moved,
+            )
+        )
+        t, x, y, idx = grid, x[j], y[j], idx[j]
+    return t, x, y, idx, notes, findings
+
+
+def _refuse_wrapped(ch, t, x, y, idx):
+    if ch.unit != "deg" or t.size < 2:
+        return
+    e = y - x
+    jump = np.abs(np.diff(e)) > 180.0
+    bad = np.flatnonzero((np.abs(e) > 180.0) | np.r_[False, jump])
+    if bad.size == 0:
+        return
+    k = int(bad[0])
+    line, prefix = _where(ch, int(idx[k]))
+    what = (
+        f"jumps from {e[k - 1]:.5g}° to {e[k]:.5g}°" if k > 0 and jump[k - 1]
+        else f"reaches {e[k]:.5g}°"
+    )
+    raise LogFormatError(
+        ch.source,
+        line,
+        f"{prefix}the error y − x {what} (a heading across north?)",
+        expected="heading=True (--heading) for a heading or course, which wraps the error "
+        "into (−180°, 180°]",
+    )
+
+
+def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
+    """A finding when the device samples too few points per period of the motion."""
+    keep = (tr >= lo) & (tr <= hi)
+    v = xr[keep]
+    if v.size < 16 or device.t.size < 2:
+        return
+    fs_ref = (v.size - 1) / (tr[keep][-1] - tr[keep][0])
+    f, p = signal.periodogram(v, fs_ref, detrend="linear")
+    total = float(p[1:].sum())
+    if not total > 0:
+        return
+    f99 = float(f[1:][np.searchsorted(np.cumsum(p[1:]) / total, 0.99)])
+    fs_dev = 1.0 / float(np.median(np.diff(td)))
+    if fs_dev < _MIN_SAMPLES_PER_PERIOD * f99:
+        findings.append(
+            _finding(
+                "low_device_rate",
+                f"The device samples at {fs_dev:.4g} Hz, {fs_dev / f99:.3g} samples per period "
+                f"of the highest motion frequency {f99:.3g} Hz (99 % of the reference's "
+                f"variance lies below it): dynamic errors above {fs_dev / 2:.3g} Hz alias into "
+                f"the error and the latency resolves coarsely; at least "
+                f"{_MIN_SAMPLES_PER_PERIOD * f99:.3g} Hz is expected.",
+                device_fs_hz=fs_dev,
+                motion_hi_hz=f99,
+                samples_per_period=fs_dev / f99,
+            )
+        )
+
+
+def _missing_in_interpolated(ch, t, lo, hi, findings):
+    step = np.diff(t)
+    h = float(np.median(step))
+    inside = (t[1:] > lo) & (t[:-1] < hi) & (step > 1.5 * h)
+    n = int(np.count_nonzero(inside))
+    if n:
+        findings.append(
+            _finding(
+                "interpolated_across_missing",
+                f"{ch.source} has {n} step(s) longer than 1.5 median steps (up to "
+                f"{float(step[inside].max()):.3g} s, median {h:.3g} s) inside the overlap: it "
+                "was interpolated across them.",
+                source=ch.source,
+                n_steps=n,
+                max_step_s=float(step[inside].max()),
+                median_step_s=h,
+            )
+        )
 
 
 def _as_record(log, read_kw: dict, fs: float | None) -> LogRecord:
@@ -470,39 +968,3 @@ def _pick(record: LogRecord, role: str, quantity: str | None) -> Channel:
         expected=f"a {role} column or a {quantity or 'heading/roll/pitch'} channel "
         "(pass quantity=)",
     )
-
-
-def _on_reference_clock(tr, xr, td, yd, fs, min_overlap_s, notes, heading):
-    lo, hi = max(tr[0], td[0]), min(tr[-1], td[-1])
-    mask = (tr >= lo) & (tr <= hi)
-    if not hi - lo >= min_overlap_s or np.count_nonzero(mask) < 8:
-        raise RecordTooShortError(
-            f"the records overlap for {max(hi - lo, 0.0):.3g} s ({np.count_nonzero(mask)} "
-            f"reference samples), need {min_overlap_s:g} s and 8 samples",
-            duration_s=float(max(hi - lo, 0.0)),
-            required_s=float(min_overlap_s),
-        )
-    t, x = tr[mask], xr[mask]
-    step = np.diff(t)
-    med = float(np.median(step))
-    if fs is not None:
-        grid = lo + np.arange(int(np.floor((hi - lo) * fs + 1e-9)) + 1) / fs
-        x, t = np.interp(grid, tr, xr), grid
-        notes.append(f"both resampled onto a uniform {fs:g} Hz grid")
-    elif step.min() < 0.5 * med or step.max() > 1.5 * med:
-        rate = (t.size - 1) / (t[-1] - t[0])
-        grid = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1) / rate
-        x, t = np.interp(grid, tr, xr), grid
-        notes.append(
-            f"reference clock irregular (steps {step.min():.3g}–{step.max():.3g} s): both "
-            f"resampled at its mean rate {rate:.4g} Hz"
-        )
-    else:
-        notes.append(
-            f"device interpolated onto the reference clock: {t.size} samples over "
-            f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s)"
-        )
-    y = np.interp(t, td, yd)
-    if heading:
-        y = x + wrap_deg(y - x)
-    return t, x, y, float(t[0]), float(t[-1])

@@ -760,6 +760,8 @@ def evaluate_pair(pair, **kw) -> Evaluation:
         latency_compensated=bool(pair.latency_compensated),
         sources=tuple(pair.sources),
         notes=tuple(pair.notes) + ev.notes,
+        findings=ev.findings + tuple(f["text"] for f in getattr(pair, "findings", ())),
+        finding_details=ev.finding_details + tuple(getattr(pair, "findings", ())),
     )
 
 

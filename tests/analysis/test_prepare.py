@@ -131,13 +131,19 @@ def test_absolute_times_place_the_device_on_the_bench_clock():
     assert pair.t0 == t0 and pair.sources == ("bench.csv", "dev.csv")
 
 
-def test_without_absolute_time_both_start_at_zero():
+def test_rezero_takes_both_relative_clocks_to_start_at_zero():
+    # issue 8 item 2: re-zeroing used to be the default; it is now asked for, with a finding
     tr = np.arange(100.0, 160.0, 1.0)  # bench clock counts from 100 s
     td = np.arange(0.0, 60.0, 0.25)
-    pair = align(_channel("x", tr, _motion(tr - 100)), _channel("y", td, _motion(td)))
+    ref, dev = _channel("x", tr, _motion(tr - 100)), _channel("y", td, _motion(td))
+    pair = align(ref, dev, rezero=True)
     np.testing.assert_array_equal(pair.t, np.arange(0, 60.0, 1.0))
     np.testing.assert_allclose(pair.y, pair.x, atol=0.02)
-    assert any("both taken to start at 0" in n for n in pair.notes)
+    (found,) = [f for f in pair.findings if f["code"] == "rezeroed"]
+    assert found["start_diff_s"] == -100.0
+    # without rezero the two relative clocks are one clock: they do not overlap
+    with pytest.raises(RecordTooShortError, match="--rezero"):
+        align(ref, dev)
 
 
 def test_it_refuses_an_overlap_shorter_than_needed():
