@@ -827,8 +827,7 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
         own = reference
     if t.size < 2:
         return t, x, y, idx, notes, findings
-    own_t = np.asarray(own.t, dtype=float)
-    h = float(np.median(np.diff(own_t)))
+    h = _nominal_step(np.asarray(own.t, dtype=float))
     step = np.diff(t)
     if step.min() < 0.5 * h or step.max() > 1.5 * h:
         n = round(float(t[-1] - t[0]) / h) + 1
@@ -863,6 +862,27 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
         )
         t, x, y, idx = grid, x[j], y[j], idx[j]
     return t, x, y, idx, notes, findings
+
+
+def _nominal_step(t: np.ndarray) -> float:
+    """The record's nominal step, s: the median step of the steps below 1.5 median steps
+    (missing samples left out), refined by a least-squares line of the instants on their
+    sample numbers k = round((t - a) / step), a the fitted start, over spans doubling
+    from 128 steps so that k stays exact while the step is refined)."""
+    step = np.diff(t)
+    med = float(np.median(step))
+    h = float(np.median(step[step < 1.5 * med]))
+    a, span = float(t[0]), 128
+    while True:
+        sel = t - t[0] <= span * h
+        for _ in range(2):  # k from the fitted line, not from the (jittered) first instant
+            k = np.round((t[sel] - a) / h)
+            if np.count_nonzero(sel) < 3 or k[-1] <= k[0]:
+                break
+            h, a = (float(v) for v in np.polyfit(k, t[sel], 1))
+        if np.all(sel):
+            return h
+        span *= 2
 
 
 def _refuse_wrapped(ch, t, x, y, idx):

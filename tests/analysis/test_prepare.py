@@ -5,6 +5,7 @@ signals whose delay and offset are set analytically by the test.
 """
 
 import math
+from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
 import numpy as np
@@ -12,9 +13,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from analysis.errors import LogFormatError, RecordTooShortError
+from analysis.errors import GapError, LogFormatError, RecordTooShortError
 from analysis.prepare import align, estimate_latency, load_pair, wrap_deg
 from analysis.readers import Channel
+from analysis.spectral import evaluate_pair
 
 
 def _motion(t):
@@ -299,3 +301,248 @@ def test_an_nmea_device_against_a_csv_bench_in_radians(tmp_path):
     # device written to 3 decimals and interpolated at 10 Hz (bound h²/8 · Σ A ω²)
     curvature = sum(a * (2 * np.pi / p) ** 2 for a, p in ((2.0, 3.1), (3.0, 7.3), (1.5, 11.9)))
     np.testing.assert_allclose(pair.y - pair.x, -0.1, atol=0.1**2 / 8 * curvature + 5e-4)
+
+
+# --- one time base, holes, instants, headings (issue 8 items 2, 3, 4, 6) -----------------------
+
+
+@dataclass(frozen=True, eq=False)
+class _Lined(Channel):
+    """A Channel with the readers' optional 1-based line number of each sample."""
+
+    lines: np.ndarray | None = None
+
+
+def _codes(pair_or_dict):
+    found = pair_or_dict.findings if hasattr(pair_or_dict, "findings") else pair_or_dict
+    return [f["code"] for f in found]
+
+
+def _write(path, header, rows):
+    path.write_text(header + "\n" + "".join(",".join(f"{v:.6f}" for v in r) + "\n" for r in rows))
+    return path
+
+
+def test_relative_clocks_are_one_clock_and_a_late_device_keeps_its_constant_error(tmp_path):
+    # device log starting 2 s after the bench log on one relative clock, true error 0.3° +
+    # white noise 0.02°: truth σ = the std of that noise on the device's own samples
+    rng = np.random.default_rng(3)
+    tb = np.arange(0.0, 300.0, 0.1)
+    td = np.arange(2.0, 300.0, 0.1)
+    noise = 0.02 * rng.standard_normal(td.size)
+    bench = _write(tmp_path / "bench.csv", "t,x", zip(tb, _motion(tb), strict=True))
+    dev = _write(tmp_path / "dev.csv", "t,y", zip(td, _motion(td) + 0.3 + noise, strict=True))
+    pair = load_pair(dev, bench)
+    assert pair.t[0] == pytest.approx(2.0) and pair.clock == "device"
+    assert np.std(pair.error) == pytest.approx(np.std(noise), rel=0.01)
+    assert np.mean(pair.error) == pytest.approx(0.3, abs=0.002)
+    assert abs(pair.latency_s) < 0.01 and "latency_start_share" not in _codes(pair)
+    # re-zeroed on request, the 2 s start difference becomes a 2 s "latency": both findings
+    wrong = load_pair(dev, bench, rezero=True)
+    assert np.std(wrong.error) > 1.0  # the motion difference over 2 s
+    assert _codes(wrong)[:1] == ["rezeroed"] and "latency_start_share" in _codes(wrong)
+    share = next(f for f in wrong.findings if f["code"] == "latency_start_share")
+    assert share["latency_s"] == pytest.approx(-2.0, abs=0.05) and share["start_diff_s"] == 2.0
+
+
+def test_one_absolute_and_one_relative_clock_are_refused_unless_rezeroed():
+    t0 = datetime(2024, 1, 1, tzinfo=UTC)
+    t = np.arange(0, 60.0, 0.5)
+    ref = _channel("x", t, _motion(t), t0, "bench.log")
+    dev = _channel("y", t, _motion(t), None, "dev.csv")
+    with pytest.raises(LogFormatError, match=r"dev\.csv: relative time only") as info:
+        align(ref, dev)
+    assert "rezero=True" in info.value.expected
+    assert _codes(align(ref, dev, rezero=True))[0] == "rezeroed"
+
+
+def _holed(rng, hole=(200.0, 260.0), fs=10.0, duration=600.0):
+    t = np.arange(0.0, duration, 1 / fs)
+    return t[(t < hole[0]) | (t >= hole[1])]
+
+
+def test_a_60_s_hole_is_refused_with_file_line_and_size():
+    rng = np.random.default_rng(0)
+    tb = np.arange(0.0, 600.0, 0.1)
+    td = _holed(rng)
+    k = int(np.flatnonzero(np.diff(td) > 1)[0])
+    dev = _Lined("y", td, _motion(td), "deg", None, "dev.csv", lines=np.arange(td.size) + 2)
+    with pytest.raises(GapError) as info:
+        align(_channel("x", tb, _motion(tb), None, "bench.csv"), dev)
+    err = info.value
+    # the first sample after the hole is sample k + 1, written on line k + 3 (header line 1)
+    assert err.path == "dev.csv" and err.line == k + 3
+    assert err.gap_s == pytest.approx(60.1) and err.max_gap_s == pytest.approx(0.5)
+    assert "a hole in time: 60.1 s" in str(err) and "on_gap='split'" in str(err)
+    # a Channel without line numbers names the sample and its time instead
+    with pytest.raises(GapError, match=rf"sample {k + 1} at t = 260 s"):
+        align(_channel("x", tb, _motion(tb)), _channel("y", td, _motion(td)))
+
+
+def test_split_evaluates_the_longest_part_between_holes():
+    rng = np.random.default_rng(1)
+    tb = np.arange(0.0, 600.0, 0.1)
+    td = _holed(rng)
+    noise = 0.05 * rng.standard_normal(td.size)
+    ref, dev = _channel("x", tb, _motion(tb)), _channel("y", td, _motion(td) + noise)
+    pair = align(ref, dev, on_gap="split")
+    # the longest part is 260–599.9 s; truth: the noise on those device samples
+    assert pair.overlap_s == pytest.approx((260.0, 599.9))
+    part = td >= 260.0
+    assert np.std(pair.error) == pytest.approx(np.std(noise[part]), rel=1e-3)
+    (found,) = [f for f in pair.findings if f["code"] == "gap_split"]
+    assert found["n_parts"] == 2 and found["longest_hole_s"] == pytest.approx(60.1)
+    with pytest.raises(RecordTooShortError, match="longest part"):
+        align(ref, dev, on_gap="split", min_overlap_s=400.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_scattered_missing_samples_and_jitter_keep_sigma(seed):
+    # 5 % of a 10 Hz device's samples missing, its instants jittered by ±0.02 s (recorded
+    # as sampled); truth: σ of the error samples the device really has
+    rng = np.random.default_rng(seed)
+    tb = np.arange(0.0, 600.0, 0.1)
+    td = np.arange(0.0, 600.0, 0.1) + rng.uniform(-0.02, 0.02, tb.size)
+    td = td[rng.random(td.size) > 0.05]
+    e = 0.1 * rng.standard_normal(td.size) + 0.01 * _motion(td)
+    pair = align(_channel("x", tb, _motion(tb)), _channel("y", td, _motion(td) + e))
+    ev = evaluate_pair(pair)
+    truth = np.std(e[(td >= pair.t[0] - 0.05) & (td <= pair.t[-1] + 0.05)])
+    assert ev.sigma == pytest.approx(truth, rel=0.01)
+    # the nominal (median) step, not the mean step 0.105 that missing samples give
+    np.testing.assert_allclose(np.diff(pair.t), 0.1, atol=1e-5)
+    (found,) = [f for f in pair.findings if f["code"] == "resampled_median_rate"]
+    assert found["median_step_s"] == pytest.approx(0.1, abs=1e-5)
+    assert found["n_filled"] > 0.03 * td.size
+    # the finding's σ on the grid is the time-domain σ of the pair
+    assert found["sigma_grid_deg"] == pytest.approx(np.std(pair.error), rel=1e-9)
+    assert abs(found["sigma_change_pct"]) < 1.0
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sub_sample_latency_compensation_keeps_a_white_noise(seed):
+    # device late by 0.037 s (a third of a sample) + white noise 0.05°: truth = its std
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 600.0, 0.1)
+    e = 0.05 * rng.standard_normal(t.size)
+    pair = align(
+        _channel("x", t, _motion(t)), _channel("y", t, _motion(t - 0.037) + e),
+        compensate_latency=True,
+    )
+    assert pair.latency_s == pytest.approx(0.037, abs=0.002) and pair.clock == "device"
+    assert evaluate_pair(pair).sigma == pytest.approx(np.std(e), rel=0.02)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_2_hz_device_against_a_10_hz_bench_keeps_its_error(seed):
+    # truth: the error on the device's own instants against the analytic reference
+    rng = np.random.default_rng(seed)
+    tb = np.arange(0.0, 600.0, 0.1)
+    td = np.arange(0.03, 600.0, 0.5)
+    e = 0.05 * rng.standard_normal(td.size) + 0.02 * np.sin(2 * np.pi * td / 40)
+    pair = align(_channel("x", tb, _motion(tb)), _channel("y", td, _motion(td) + e))
+    assert pair.clock == "device" and pair.fs == pytest.approx(2.0)
+    np.testing.assert_array_equal(pair.y, _motion(td) + e)  # the device is not interpolated
+    assert evaluate_pair(pair).sigma == pytest.approx(np.std(e), rel=0.03)
+    assert "low_device_rate" not in _codes(pair)  # 2 Hz: 6.2 samples per 3.1 s period
+
+
+def test_a_device_slow_for_the_motion_band_is_named():
+    tb = np.arange(0.0, 300.0, 0.05)
+    td = np.arange(0.0, 300.0, 1.0)  # 1 Hz against motion up to 1/3.1 Hz
+    pair = align(_channel("x", tb, _motion(tb)), _channel("y", td, _motion(td)))
+    (found,) = [f for f in pair.findings if f["code"] == "low_device_rate"]
+    # 99 % of the motion variance lies at the 3.1 s line (0.323 Hz), within the leakage of
+    # the unwindowed periodogram (3 bins of 1/300 Hz)
+    assert found["motion_hi_hz"] == pytest.approx(1 / 3.1, abs=0.01)
+    assert found["samples_per_period"] == pytest.approx(3.1, abs=0.1)
+
+
+def test_a_denser_device_interpolated_onto_the_reference_says_what_its_noise_loses():
+    # device at 10 Hz sampled half-way between the 1 Hz reference instants: linear
+    # interpolation halves a white noise's variance, σ × √0.5 (−29 %)
+    tr = np.arange(0.0, 120.0, 1.0)
+    td = np.arange(0.05, 120.0, 0.1)
+    pair = align(_channel("x", tr, _motion(tr)), _channel("y", td, _motion(td)))
+    assert pair.clock == "reference"
+    (found,) = [f for f in pair.findings if f["code"] == "device_interpolated"]
+    assert found["white_noise_change_pct"] == pytest.approx(100 * (math.sqrt(0.5) - 1), abs=0.1)
+
+
+def _spin(t, rate=150.0):
+    return np.mod(10.0 + rate * t, 360.0)
+
+
+def test_large_heading_steps_are_compared_on_the_low_rate_log():
+    # a 1 Hz device turning 150° per sample against a 20 Hz reference (7.5° per sample);
+    # truth: error 0.2° + white noise 0.05° on the device's own samples
+    rng = np.random.default_rng(4)
+    tb = np.arange(0.0, 120.0, 0.05)
+    td = np.arange(0.0, 120.0, 1.0)
+    e = 0.2 + 0.05 * rng.standard_normal(td.size)
+    ref = _channel("heading", tb, _spin(tb), None, "bench.csv")
+    pair = align(ref, _channel("heading", td, np.mod(_spin(td) + e, 360.0)), heading=True)
+    np.testing.assert_allclose(pair.error, e, atol=1e-6)
+    assert "heading_steps_on_clock" in _codes(pair)
+
+
+def test_an_interpolated_heading_with_large_steps_is_refused_with_its_line():
+    # both at 1 Hz turning 150° per sample: the device is the clock, so the reference would
+    # be interpolated between samples 150° apart
+    tb = np.arange(0.0, 120.0, 1.0)
+    td = tb + 0.5
+    ref = _Lined("heading", tb, _spin(tb), "deg", None, "bench.csv", lines=np.arange(120) + 2)
+    with pytest.raises(LogFormatError, match="changes by 150°") as info:
+        align(ref, _channel("heading", td, _spin(td)), heading=True)
+    assert info.value.path == "bench.csv" and info.value.line == 3  # sample 1, line 3
+    assert "within 90°" in info.value.expected
+
+
+def _north(t):
+    return np.mod(350.0 + 0.5 * t, 360.0)  # crosses north at t = 20 s
+
+
+def test_a_heading_across_north_without_heading_is_refused():
+    tb = np.arange(0.0, 60.0, 0.5)
+    td = tb + 0.25
+    dev = _Lined("y", td, _north(td) + 0.1, "deg", None, "dev.csv", lines=np.arange(120) + 2)
+    with pytest.raises(LogFormatError, match="heading across north") as info:
+        align(_channel("x", tb, _north(tb), None, "bench.csv"), dev)
+    # the device is the clock (same rate); the error leaves ±180° first near north (t ≈ 20 s)
+    assert info.value.path == "dev.csv" and "--heading" in info.value.expected
+    assert abs(td[info.value.line - 2] - 20.0) <= 1.0
+    pair = align(_channel("x", tb, _north(tb)), dev, heading=True)
+    # truth 0.1°; the spline of the bench heading is exact up to its 4th derivative (0 here)
+    np.testing.assert_allclose(pair.error, 0.1, atol=1e-9)
+
+
+def test_heading_is_detected_from_column_names_with_a_finding(tmp_path):
+    tb = np.arange(0.0, 60.0, 0.5)
+    td = tb + 0.25
+    bench = _write(tmp_path / "bench.csv", "t,hdg", zip(tb, _north(tb), strict=True))
+    dev = _write(tmp_path / "dev.csv", "t,hdg", zip(td, np.mod(_north(td) + 0.1, 360), strict=True))
+    pair = load_pair(dev, bench)
+    assert pair.heading and _codes(pair)[0] == "heading_detected"
+    np.testing.assert_allclose(pair.error, 0.1, atol=2e-6)  # written to 6 decimals
+    with pytest.raises(LogFormatError, match="heading across north") as info:
+        load_pair(dev, bench, heading=False)
+    assert info.value.path == str(dev)  # the full path of the log, for the web form
+
+
+def test_pair_findings_reach_the_evaluation():
+    t = np.arange(0.0, 60.0, 0.5)
+    ref, dev = _channel("x", t + 5, _motion(t)), _channel("y", t, _motion(t) + 0.1)
+    pair = align(ref, dev, rezero=True)
+    ev = evaluate_pair(pair)
+    assert "rezeroed" in [f["code"] for f in ev.finding_details]
+    assert pair.findings[0]["text"] in ev.findings
+    assert pair.to_dict()["findings"][0]["code"] == "rezeroed"
+
+
+def test_a_gap_error_survives_pickling():
+    import pickle
+
+    err = GapError("dev.csv", 12, "a hole", "less", gap_s=60.0, t_s=1.0, max_gap_s=0.5)
+    back = pickle.loads(pickle.dumps(err))
+    assert (back.path, back.line, back.gap_s, back.max_gap_s) == ("dev.csv", 12, 60.0, 0.5)
+    assert str(back) == str(err)
