@@ -220,3 +220,86 @@ def test_profile_from_a_real_ship_roll_record(real_data, capsys):
     p = json.loads(out)["profile"]
     assert p["sigma_deg"] == pytest.approx(270, rel=0.01)
     assert p["peak_hz"] == pytest.approx(0.059, abs=1 / 256)  # one Welch bin
+
+
+# --- time base, holes, instants, headings (issue 8 items 2, 3, 4, 6) ---------------------------
+
+
+def _motion(t):
+    return 2.0 * np.sin(2 * np.pi * t / 3.1 + 0.3) + 3.0 * np.sin(2 * np.pi * t / 7.3 + 1.1)
+
+
+def _write_one(path, header, t, v):
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(header + "\n")
+        for a, b in zip(t, v, strict=True):
+            fh.write(f"{a:.4f},{b:.6f}\n")
+    return str(path)
+
+
+def _codes(d):
+    return [f["code"] for f in d["finding_details"]]
+
+
+def test_evaluate_keeps_one_relative_clock_and_rezero_is_a_finding(tmp_path, capsys):
+    # device log 2 s later than the bench on one clock; truth: σ of its 0.02° white noise
+    rng = np.random.default_rng(5)
+    tb, td = np.arange(0.0, 300.0, 0.1), np.arange(2.0, 300.0, 0.1)
+    noise = 0.02 * rng.standard_normal(td.size)
+    bench = _write_one(tmp_path / "bench.csv", "t,x", tb, _motion(tb))
+    dev = _write_one(tmp_path / "dev.csv", "t,y", td, _motion(td) + 0.3 + noise)
+    code, out, _ = _run(capsys, "evaluate", dev, "--bench", bench, "--json")
+    d = json.loads(out)
+    assert code == 0 and d["sigma_deg"] == pytest.approx(np.std(noise), rel=0.02)
+    assert d["mean_deg"] == pytest.approx(0.3, abs=0.002)
+    code, out, _ = _run(capsys, "evaluate", dev, "--bench", bench, "--rezero", "--json")
+    d = json.loads(out)
+    assert {"rezeroed", "latency_start_share"} <= set(_codes(d)) and d["sigma_deg"] > 1.0
+
+
+def test_evaluate_refuses_a_hole_and_splits_it_on_request(tmp_path, capsys):
+    rng = np.random.default_rng(6)
+    tb = np.arange(0.0, 600.0, 0.1)
+    td = tb[(tb < 200.0) | (tb >= 260.0)]
+    noise = 0.05 * rng.standard_normal(td.size)
+    bench = _write_one(tmp_path / "bench.csv", "t,x", tb, _motion(tb))
+    dev = _write_one(tmp_path / "dev.csv", "t,y", td, _motion(td) + noise)
+    code, out, err = _run(capsys, "evaluate", dev, "--bench", bench, "--json")
+    assert code == 2 and out == ""
+    assert err.startswith("error: dev.csv") and "a hole in time: 60.1 s" in err
+    code, out, _ = _run(capsys, "evaluate", dev, "--bench", bench, "--on-gap", "split", "--json")
+    d = json.loads(out)
+    # truth: the noise of the longest part, 260–599.9 s
+    assert "gap_split" in _codes(d)
+    assert d["sigma_deg"] == pytest.approx(np.std(noise[td >= 260.0]), rel=0.01)
+    assert any(s.startswith("1 hole(s) in time") for s in d["findings"])
+
+
+def test_evaluate_a_2_hz_device_against_a_10_hz_bench(tmp_path, capsys):
+    # truth: the error on the device's own instants against the analytic bench motion
+    rng = np.random.default_rng(7)
+    tb, td = np.arange(0.0, 600.0, 0.1), np.arange(0.03, 600.0, 0.5)
+    e = 0.05 * rng.standard_normal(td.size)
+    bench = _write_one(tmp_path / "bench.csv", "t,x", tb, _motion(tb))
+    dev = _write_one(tmp_path / "dev.csv", "t,y", td, _motion(td) + e)
+    code, out, _ = _run(capsys, "evaluate", dev, "--bench", bench, "--json")
+    d = json.loads(out)
+    assert code == 0 and d["fs_hz"] == pytest.approx(2.0)
+    assert d["sigma_deg"] == pytest.approx(np.std(e), rel=0.03)
+
+
+def test_evaluate_detects_a_heading_from_its_column_name(tmp_path, capsys):
+    # headings across north written in [0, 360); truth: a constant 0.1° + white 0.03° error
+    rng = np.random.default_rng(8)
+    tb, td = np.arange(0.0, 300.0, 0.5), np.arange(0.25, 300.0, 0.5)
+    e = 0.1 + 0.03 * rng.standard_normal(td.size)
+
+    def heading(t):
+        return 355.0 + 0.05 * t + _motion(t)
+
+    bench = _write_one(tmp_path / "bench.csv", "t,hdg", tb, np.mod(heading(tb), 360))
+    dev = _write_one(tmp_path / "dev.csv", "t,hdg", td, np.mod(heading(td) + e, 360))
+    code, out, _ = _run(capsys, "evaluate", dev, "--bench", bench, "--json")
+    d = json.loads(out)
+    assert code == 0 and d["heading"] and "heading_detected" in _codes(d)
+    assert d["sigma_deg"] == pytest.approx(np.std(e), rel=0.03)
