@@ -372,7 +372,7 @@ def align(
             _finding(
                 "rezeroed",
                 f"Both logs were re-zeroed at their first samples as asked (each clock taken to "
-                f"start with its own log); as written, the device log started {start_diff:+.4g} s "
+                f"start with its own log); as written, the device log started {start_diff:.4g} s "
                 "after the reference log.",
                 start_diff_s=start_diff,
             )
@@ -435,8 +435,8 @@ def align(
             findings.append(
                 _finding(
                     "latency_start_share",
-                    f"The estimated latency {latency:+.3g} s is {_pct(abs(latency / start_diff))}"
-                    f" of the {start_diff:+.4g} s between the first samples of the two logs: "
+                    f"The estimated latency {latency:.3g} s is {_pct(abs(latency / start_diff))}"
+                    f" of the {start_diff:.4g} s between the first samples of the two logs: "
                     "their relative clocks may not be one clock (or not start together); "
                     "check how the logs were started.",
                     latency_s=latency,
@@ -556,18 +556,13 @@ def load_pair(
     detected = None
     if heading is None:
         heading = quantity in _CIRCULAR
+        names = _heading_names(
+            (device_rec, dev_ch), (bench_rec if bench_rec is not None else device_rec, ref_ch)
+        )
         if heading and asked_quantity is None:
-            names = _heading_names((device_rec, dev_ch))
-            detected = f"the device channel is {quantity}" + (
-                f", read from {', '.join(n for n in names if n != quantity)}"
-                if any(n != quantity for n in names) else ""
-            )
-        else:
-            names = _heading_names(
-                (device_rec, dev_ch), (bench_rec if bench_rec is not None else device_rec, ref_ch)
-            )
-            if names:
-                heading, detected = True, "the channels are named " + ", ".join(names)
+            detected = (quantity, [n for n in names if n != quantity])
+        elif not heading and names:
+            heading, detected = True, (None, names)
     try:
         pair = align(
             ref_ch,
@@ -591,10 +586,17 @@ def load_pair(
                 break
         raise
     if detected:
+        what, names = detected
+        why = ", ".join(
+            ([f"the device channel is {what}"] if what else [])
+            + ([f"read from {', '.join(names)}" if what else f"channels named {', '.join(names)}"]
+               if names else [])
+        )
         found = _finding(
             "heading_detected",
-            f"Evaluated as a heading ({detected}): the error was wrapped into (−180°, 180°].",
-            reason=detected,
+            f"Evaluated as a heading ({why}): the error was wrapped into (−180°, 180°].",
+            quantity=what,
+            names=list(names),
         )
         pair = dataclasses.replace(pair, findings=(found, *pair.findings))
     return pair
@@ -723,6 +725,7 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
             f"{hi - lo:.4g} s), was evaluated.",
             n_holes=len(holes),
             longest_hole_s=longest[1] - longest[0],
+            source=longest[2].source,
             n_parts=len(segments),
             kept_start_s=seg_lo,
             kept_end_s=seg_hi,
@@ -848,7 +851,7 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
                 f"median {h:.3g} s): the error was taken at its own instants and put on a "
                 f"uniform {1 / h:.4g} Hz grid, each grid point taking the nearest sample "
                 f"({filled} points filled, {dropped} samples left out); σ at the own instants "
-                f"{s_own:.4g}°, on the grid {s_grid:.4g}° ({100 * moved:+.2f} %).",
+                f"{s_own:.4g}°, on the grid {s_grid:.4g}° ({100 * moved:.2g} %).",
                 clock=role,
                 min_step_s=float(step.min()),
                 max_step_s=float(step.max()),

@@ -99,6 +99,120 @@ _WORDING: dict[str, Callable[[dict], str]] = {
 }
 
 
+# ---- time base, holes, instants, headings (analysis.prepare: Pair.findings) -----------------
+
+
+def _role(code: str) -> str:
+    return {"device": _("device"), "reference": _("reference")}.get(code, code)
+
+
+def _rezeroed(d: dict) -> str:
+    return _(
+        "Both logs were re-zeroed at their first samples as asked (each clock taken to start "
+        "with its own log); as written, the device log started %(dt)s s after the reference "
+        "log."
+    ) % {"dt": _n(d.get("start_diff_s"), 4)}
+
+
+def _latency_start_share(d: dict) -> str:
+    return _(
+        "The estimated latency %(lat)s s is %(pct)s of the %(dt)s s between the first samples "
+        "of the two logs: their relative clocks may not be one clock (or not start together); "
+        "check how the logs were started."
+    ) % {"lat": _n(d.get("latency_s")), "pct": _p(d.get("share_pct")),
+         "dt": _n(d.get("start_diff_s"), 4)}
+
+
+def _gap_split(d: dict) -> str:
+    return _(
+        "%(n)s hole(s) in time (the longest %(hole)s s, in %(source)s) split the overlap "
+        "into %(parts)s part(s); the longest part, %(a)s–%(b)s s (%(kept)s s of %(total)s s), "
+        "was evaluated."
+    ) % {"n": d.get("n_holes"), "hole": _n(d.get("longest_hole_s"), 4),
+         "source": d.get("source", ""),
+         "parts": d.get("n_parts"), "a": _n(d.get("kept_start_s"), 6),
+         "b": _n(d.get("kept_end_s"), 6), "kept": _n(d.get("kept_s"), 4),
+         "total": _n(d.get("overlap_s"), 4)}
+
+
+def _resampled_median_rate(d: dict) -> str:
+    step = d.get("median_step_s")
+    return _(
+        "The %(clock)s clock is irregular (steps %(lo)s–%(hi)s s, median %(h)s s): the error "
+        "was taken at its own instants and put on a uniform %(fs)s Hz grid, each grid point "
+        "taking the nearest sample (%(filled)s points filled, %(dropped)s samples left out); "
+        "σ at the own instants %(s_own)s°, on the grid %(s_grid)s° (%(moved)s %%)."
+    ) % {"clock": _role(d.get("clock", "")), "lo": _n(d.get("min_step_s")),
+         "hi": _n(d.get("max_step_s")), "h": _n(step),
+         "fs": _n(1.0 / step if step else None, 4), "filled": d.get("n_filled"),
+         "dropped": d.get("n_dropped"), "s_own": _n(d.get("sigma_own_deg"), 4),
+         "s_grid": _n(d.get("sigma_grid_deg"), 4), "moved": _n(d.get("sigma_change_pct"), 2)}
+
+
+def _interpolated_across_missing(d: dict) -> str:
+    return _(
+        "%(source)s has %(n)s step(s) longer than 1.5 median steps (up to %(max)s s, median "
+        "%(h)s s) inside the overlap: it was interpolated across them."
+    ) % {"source": d.get("source", ""), "n": d.get("n_steps"), "max": _n(d.get("max_step_s")),
+         "h": _n(d.get("median_step_s"))}
+
+
+def _device_interpolated(d: dict) -> str:
+    change = d.get("white_noise_change_pct")
+    return _(
+        "The device (%(fd)s Hz) was interpolated linearly at the %(fc)s Hz reference instants "
+        "(the sparser clock): an uncorrelated device noise would show %(pct)s lower in σ (the "
+        "motion and slow errors are kept)."
+    ) % {"fd": _n(d.get("device_fs_hz"), 4), "fc": _n(d.get("clock_fs_hz"), 4),
+         "pct": _p(None if change is None else -float(change))}
+
+
+def _low_device_rate(d: dict) -> str:
+    fs = d.get("device_fs_hz")
+    hi = d.get("motion_hi_hz")
+    return _(
+        "The device samples at %(fs)s Hz, %(k)s samples per period of the highest motion "
+        "frequency %(hi)s Hz (99 %% of the reference's variance lies below it): dynamic "
+        "errors above %(nyq)s Hz alias into the error and the latency resolves coarsely; at "
+        "least %(need)s Hz is expected."
+    ) % {"fs": _n(fs, 4), "k": _n(d.get("samples_per_period")), "hi": _n(hi),
+         "nyq": _n(None if fs is None else fs / 2), "need": _n(None if hi is None else 6 * hi)}
+
+
+def _heading_detected(d: dict) -> str:
+    names = ", ".join(d.get("names") or [])
+    if d.get("quantity"):
+        why = _("the device channel is %(q)s") % {"q": d["quantity"]}
+        if names:
+            why += ", " + _("read from %(names)s") % {"names": names}
+    else:
+        why = _("channels named %(names)s") % {"names": names}
+    return _("Evaluated as a heading (%(why)s): the error was wrapped into (−180°, 180°].") % {
+        "why": why}
+
+
+def _heading_steps_on_clock(d: dict) -> str:
+    return _(
+        "The heading of %(source)s changes by up to %(step)s° between successive samples; it "
+        "was compared at its own instants (the other log interpolated there), never "
+        "interpolated itself."
+    ) % {"source": d.get("source", ""), "step": _n(d.get("max_step_deg"), 4)}
+
+
+_WORDING.update({
+    "rezeroed": _rezeroed,
+    "latency_start_share": _latency_start_share,
+    "gap_split": _gap_split,
+    "resampled_median_rate": _resampled_median_rate,
+    "interpolated_across_missing": _interpolated_across_missing,
+    "device_interpolated": _device_interpolated,
+    "low_device_rate": _low_device_rate,
+    "heading_detected": _heading_detected,
+    "heading_steps_on_clock": _heading_steps_on_clock,
+})
+
+
+
 def finding_texts(summary: dict) -> list[str]:
     """Each finding of ``summary`` worded in the active language (English text as fallback)."""
     details = summary.get("finding_details")
