@@ -631,7 +631,7 @@ def _where(channel: Channel, k: int) -> tuple[int | None, str]:
     lines = getattr(channel, "lines", None)
     if lines is not None and len(lines) == len(channel):
         return int(lines[k]), ""
-    return None, f"sample {k} at t = {float(channel.t[k]):.6g} s: "
+    return None, f"sample {k + 1} (1-based) at t = {float(channel.t[k]):.6g} s: "
 
 
 def _heading_names(*recs_channels) -> list[str]:

@@ -343,8 +343,9 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): str(err)}) from err
         if profile.band_hi_hz >= pair.fs / 2:
-            # The pair lives on the bench's clock when a bench log is given: name that file.
-            clock, field = (sp_bench, "bench_log") if sp_bench is not None else (sp_log, "log")
+            # The pair lives at the instants of the sparser log (Pair.clock): name that file.
+            on_bench = sp_bench is not None and getattr(pair, "clock", "reference") == "reference"
+            clock, field = (sp_bench, "bench_log") if on_bench else (sp_log, "log")
             raise ValidationError({field: _(
                 "%(name)s: sampled at %(fs).3g Hz, it cannot show the motion band up to "
                 "%(hi).3g Hz (expected a rate above %(need).3g Hz).")

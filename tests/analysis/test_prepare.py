@@ -375,7 +375,7 @@ def test_a_60_s_hole_is_refused_with_file_line_and_size():
     assert err.gap_s == pytest.approx(60.1) and err.max_gap_s == pytest.approx(0.5)
     assert "a hole in time: 60.1 s" in str(err) and "on_gap='split'" in str(err)
     # a Channel without line numbers names the sample and its time instead
-    with pytest.raises(GapError, match=rf"sample {k + 1} at t = 260 s"):
+    with pytest.raises(GapError, match=rf"sample {k + 2} \(1-based\) at t = 260 s"):
         align(_channel("x", tb, _motion(tb)), _channel("y", td, _motion(td)))
 
 
