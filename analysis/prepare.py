@@ -1,18 +1,28 @@
 """Put a bench (reference) record and a device record on one time base.
 
-:func:`load_pair` reads the logs and calls :func:`align`; :func:`align` interpolates the
-device onto the reference clock over the overlap of the two records, wraps heading errors
-(:func:`wrap_deg`), estimates the constant latency between them (:func:`estimate_latency`)
-and optionally compensates it and detrends. The result is a :class:`Pair` whose ``x`` and
-``y`` feed :func:`analysis.spectral.evaluate`, where :math:`\\varepsilon(t) = y(t) - x(t)`
-(Gryazin & Belova 2025, the error whose correlation function is formula 2).
+:func:`load_pair` reads the logs and calls :func:`align`; :func:`align` puts both records on
+the reference's time base, compares them at the instants of the sparser record over their
+overlap, wraps heading errors (:func:`wrap_deg`), estimates the constant latency between them
+(:func:`estimate_latency`) and optionally compensates it and detrends. The result is a
+:class:`Pair` whose ``x`` and ``y`` feed :func:`analysis.spectral.evaluate`, where
+:math:`\\varepsilon(t) = y(t) - x(t)` (Gryazin & Belova 2025, the error whose correlation
+function is formula 2), and whose ``findings`` say what was corrected.
 
-The bench clock rules: the reference is never interpolated unless a uniform rate `fs` is
-asked for or its own clock is irregular. When the reference is much slower than the device
-(a 1 Hz Seapath against a 10 Hz gyrocompass), interpolating the device onto the reference
-instants is still right: the error is defined where the reference is known, and linear
-interpolation of the faster, smoother device record adds less error than interpolating the
-slower one would.
+The rules, so that nothing bends σ silently:
+
+- *One time base.* Absolute times align by instant; two relative clocks are one clock unless
+  ``rezero=True`` (a finding); one absolute and one relative clock are refused.
+- *Holes.* A step longer than `max_gap_s` (default: 5 median steps or 0.25 s, the larger) in
+  either record is refused (:class:`~analysis.errors.GapError`: file, line, size) or, with
+  ``on_gap="split"``, the longest part between holes is evaluated (a finding).
+- *Instants.* The sparser record (the device at equal rates) is the clock and is never
+  interpolated; the denser one is interpolated at its instants (the reference by a cubic
+  spline, the device linearly, with a finding on what that does to its noise). An irregular
+  clock (missing samples, jitter) goes onto a uniform grid at its median step, each grid
+  point taking the nearest sample's x and y, with a finding giving σ before and after.
+- *Headings.* An interpolated heading that turns by more than 90° between samples is refused;
+  an error that leaves ±180° without ``heading=True`` is refused; :func:`load_pair` detects a
+  heading from the quantity or the channel/column/sentence names (a finding).
 
 References
 ----------
