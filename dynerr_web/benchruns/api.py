@@ -8,7 +8,6 @@ appears. A bad log answers 400 with the reader's message and stores nothing.
 
 from __future__ import annotations
 
-from django.http import FileResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema
 from rest_framework import mixins, status, viewsets
@@ -24,6 +23,8 @@ from dynerr_web.devices.services import device_resolve
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from . import selectors, services
+from .downloads import integrity_error_json, raw_file_response
+from .integrity import IntegrityFailure
 from .models import AnalysisResult, BenchRun, DeterministicSeries, RawFile
 from .serializers import (
     BenchRunCreateInput,
@@ -144,11 +145,10 @@ class RawFileViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     @action(detail=True, methods=["get"], url_path="download")
     def download(self, request, pk=None):
         raw = self.get_object()
-        fh = services.raw_file_open(raw_file=raw, user=request.user, via="api")
-        resp = FileResponse(fh, as_attachment=True, filename=raw.original_name,
-                            content_type="application/octet-stream")
-        resp["X-Content-SHA256"] = raw.sha256
-        return resp
+        try:
+            return raw_file_response(raw=raw, user=request.user, via="api")
+        except IntegrityFailure as exc:
+            return integrity_error_json(exc)
 
 
 class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,

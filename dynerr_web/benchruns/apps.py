@@ -1,6 +1,29 @@
 from django.apps import AppConfig
+from django.db.models.signals import post_migrate
 
 
 class BenchrunsConfig(AppConfig):
     name = "dynerr_web.benchruns"
     label = "benchruns"
+
+    def ready(self) -> None:
+        from dynerr_web.core import audit
+
+        from . import dbguard
+
+        audit.GUARDED_TABLES.update(dbguard.TABLES)
+        post_migrate.connect(_reinstall_guard, sender=self,
+                             dispatch_uid="dynerr-benchruns-guard-post-migrate")
+
+
+def _reinstall_guard(sender, using="default", **kwargs):
+    # SQLite's schema editor rebuilds tables (dropping their triggers) for many field
+    # changes; re-create them with the current columns after every migrate.
+    from django.db import connections
+
+    from . import dbguard
+    from .models import AnalysisResult, RawFile
+
+    conn = connections[using]
+    if conn.vendor == "sqlite" and set(dbguard.TABLES) <= set(conn.introspection.table_names()):
+        dbguard.install_guard(conn, raw_model=RawFile, result_model=AnalysisResult)

@@ -170,15 +170,28 @@ def delete_stored(names: list[str]) -> None:
 
 
 def raw_file_open(*, raw_file: RawFile, user, via: str = "web"):
-    """Open a stored raw file for download (binary) and record who took it in the audit trail.
+    """Open a stored raw file for download and record who took it in the audit trail.
 
-    The caller checks the role; the file is the stored original, byte for byte.
+    The stored bytes are hashed first and again while they are served
+    (:class:`~.integrity.VerifiedStream`, an iterable of byte chunks): a file that no longer
+    hashes to ``raw_file.sha256`` is refused and the failure audited. The caller checks the
+    role.
+
+    Raises
+    ------
+    IntegrityFailure
+        Code ``raw_file_hash_mismatch`` or ``raw_file_missing``.
     """
     from dynerr_web.core.audit import audit_event
 
+    from .integrity import IntegrityFailure, VerifiedStream, check_raw_file
+
+    check = check_raw_file(raw_file)
+    if not check.ok:
+        raise IntegrityFailure(check)
     fh = raw_file.file.open("rb")
     audit_event(raw_file, "download", actor=user, via=via, sha256=raw_file.sha256)
-    return fh
+    return VerifiedStream(raw_file, fh)
 
 
 @contextmanager

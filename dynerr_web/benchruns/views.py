@@ -14,14 +14,13 @@ import logging
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Q
-from django.http import FileResponse, Http404, JsonResponse
+from django.http import JsonResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
-from dynerr_web.core.audit import audit_event
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import EVERYONE, QA, RAW_READERS
 from dynerr_web.core.views import (
@@ -37,8 +36,10 @@ from dynerr_web.core.views import (
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram
 
-from . import services
+from . import integrity, services
+from .downloads import integrity_error_page, raw_file_response
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
+from .integrity import IntegrityFailure
 from .models import BenchRun, DeterministicSeries, RawFile, Status
 
 __all__ = [
@@ -220,6 +221,9 @@ class RunDetailView(RoleDetailView):
         ctx["status_labels_json"] = json.dumps(status_labels(), ensure_ascii=False)
         ctx["plot_labels"] = plot_labels()
         ctx["raw_files"] = sorted(run.raw_files.all(), key=lambda f: f.role)
+        # Every showing recomputes the result's and the files' hashes (failures are audited).
+        ctx["integrity_failures"] = [{"code": c.code, "message": c.message()}
+                                     for c in integrity.check_run(run)]
         if result is not None:
             summary = result.summary or {}
             bands = summary.get("bands") or {}
@@ -256,18 +260,15 @@ class RunDetailView(RoleDetailView):
 
 @role_required(read=RAW_READERS)
 def raw_file_download(request, pk: int):
-    """Stream a raw file from storage, byte for byte, and record the download in the audit."""
+    """Stream a raw file from storage, byte for byte, and record the download in the audit.
+
+    Its bytes are hashed before and while they are served; a changed file is refused (409).
+    """
     raw = get_object_or_404(RawFile, pk=pk)
     try:
-        fh = raw.file.open("rb")
-    except (FileNotFoundError, OSError) as exc:
-        log.error("raw file %s (%s) is missing from storage: %s", raw.pk, raw.file.name, exc)
-        raise Http404(_("The stored file is missing.")) from exc
-    audit_event(raw, "download", actor=request.user, sha256=raw.sha256)
-    resp = FileResponse(fh, as_attachment=True, filename=raw.original_name,
-                        content_type="application/octet-stream")
-    resp["X-Content-SHA256"] = raw.sha256
-    return resp
+        return raw_file_response(raw=raw, user=request.user, via="web")
+    except IntegrityFailure as exc:
+        return integrity_error_page(request, [exc.check])
 
 
 # ---- lists -----------------------------------------------------------------------------------

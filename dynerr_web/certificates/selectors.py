@@ -15,6 +15,7 @@ from django.db.models import Q, QuerySet
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from dynerr_web.benchruns import integrity
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core.models import AuditEntry
 
@@ -149,7 +150,7 @@ class Condition:
     code : str
         ``done``, ``calibration``, ``motion``, ``record_length``, ``uncertainty``,
         ``tolerance_model``, ``tolerance_profile``, ``tolerance_active``, ``rule_before_run``,
-        ``band``, ``single_certificate``.
+        ``band``, ``integrity``, ``single_certificate``.
     ok : bool
     message : str
         What holds, or what fails and what to do (in the current language).
@@ -224,7 +225,8 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
     the run's device model and profile, be active, have been fixed before the run was
     recorded (ILAC-G8: the decision rule is chosen beforehand), and a band limit needs the
     band in the result. The run must not hold another valid certificate or open draft
-    (``draft``: the draft being signed, which does not count).
+    (``draft``: the draft being signed, which does not count). The result's content hash and
+    the raw files' SHA-256 are recomputed and must match (:mod:`dynerr_web.benchruns.integrity`).
 
     Returns
     -------
@@ -315,6 +317,13 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
                 else _("The tolerance limits σ in the band %(lo)g Hz – %(hi)s, but the run was "
                        "not analysed in that band: re-analyse it with that band.")
                 % {"lo": tolerance.band_lo_hz, "hi": hi}))
+
+    # The result's content hash and the raw files' SHA-256, recomputed now (audited).
+    failures = integrity.check_run(run)
+    out.append(Condition(
+        "integrity", not failures,
+        _("The result and the raw files still match their SHA-256.") if not failures
+        else " ".join(c.message() for c in failures)))
 
     others = Certificate.objects.filter(run=run, state__in=[Certificate.State.ISSUED,
                                                             Certificate.State.DRAFT])

@@ -308,9 +308,32 @@ def _check(run: BenchRun, tolerance: Tolerance, draft: Certificate | None = None
         raise CertificationError(conditions)
 
 
-@transaction.atomic
+def _integrity_gate(run: BenchRun, tolerance: Tolerance | None) -> None:
+    """Refuse a run whose result or raw files fail their hash, *before* the transaction.
+
+    The failure's audit entry is written here, outside the service's transaction, so the
+    refusal (which rolls that transaction back) does not take the entry with it.
+    """
+    from dynerr_web.benchruns.integrity import check_run
+
+    run = (BenchRun.objects.select_related("result", "bench", "device")
+           .prefetch_related("raw_files").get(pk=run.pk))
+    if check_run(run):
+        raise CertificationError(certification_conditions(run=run, tolerance=tolerance))
+
+
 def certificate_prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str = "",
                         supersedes: Certificate | None = None) -> Certificate:
+    """Prepare a draft certificate (see :func:`_prepare`); a tampered run is refused first."""
+    _require(prepared_by, PREPARE_ROLES, _("prepare certificates"))
+    _integrity_gate(run, tolerance)
+    return _prepare(run=run, tolerance=tolerance, prepared_by=prepared_by, remarks=remarks,
+                    supersedes=supersedes)
+
+
+@transaction.atomic
+def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str = "",
+             supersedes: Certificate | None = None) -> Certificate:
     """Prepare a draft certificate: conditions checked, figures and decision frozen.
 
     Parameters
@@ -478,6 +501,7 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
     """
     _require(signer, SIGN_ROLES, _("sign certificates"))
     _check_password(signer, password, certificate=certificate, what="signature")
+    _integrity_gate(certificate.run, certificate.tolerance)
     return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now())
 
 

@@ -23,8 +23,9 @@ from django.views import View
 from rest_framework.settings import api_settings
 from rest_framework.throttling import SimpleRateThrottle
 
+from dynerr_web.benchruns.downloads import integrity_error_page, raw_file_response
+from dynerr_web.benchruns.integrity import IntegrityFailure
 from dynerr_web.benchruns.models import BenchRun, RawFile
-from dynerr_web.benchruns.services import raw_file_open
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_record, export_csv, export_json, verify_chain_report
 from dynerr_web.core.models import AuditEntry
@@ -226,11 +227,10 @@ class CertificateRawView(RoleRequiredMixin, View):
         if raw_id not in ids:
             raise Http404
         raw = get_object_or_404(RawFile, pk=raw_id)
-        fh = raw_file_open(raw_file=raw, user=request.user, via=f"certificate {cert}")
-        resp = FileResponse(fh, as_attachment=True, filename=raw.original_name,
-                            content_type="application/octet-stream")
-        resp["X-Content-SHA256"] = raw.sha256
-        return resp
+        try:
+            return raw_file_response(raw=raw, user=request.user, via=f"certificate {cert}")
+        except IntegrityFailure as exc:
+            return integrity_error_page(request, [exc.check])
 
 
 class CertificatePrepareView(RoleRequiredMixin, View):
