@@ -24,7 +24,7 @@ from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from . import selectors, services
 from .downloads import integrity_error_json, raw_file_response
-from .integrity import IntegrityFailure
+from .integrity import IntegrityFailure, check_result, check_run
 from .models import AnalysisResult, BenchRun, DeterministicSeries, RawFile
 from .serializers import (
     BenchRunCreateInput,
@@ -40,6 +40,12 @@ __all__ = ["RAW_FILE_READERS", "BenchRunViewSet", "DeterministicSeriesViewSet", 
 
 # Raw logs are evidence: QA and the auditors read them, and every download is in the trail.
 RAW_FILE_READERS = (QA_OPERATOR, QA_LEAD, AUDITOR, ADMIN)
+
+_INTEGRITY_409 = OpenApiResponse(
+    OpenApiTypes.OBJECT,
+    description="a stored result or raw file no longer matches its SHA-256: {code "
+                "(result_hash_mismatch | result_values_mismatch | raw_file_hash_mismatch), "
+                "detail, failures: [...]}; nothing is served and the failure is audited")
 
 _RUN_FILTERS = ("device", "device_model", "device_type", "batch", "bench", "program", "profile",
                 "operator", "serial", "q", "status", "method", "tested_from", "tested_to",
@@ -88,6 +94,14 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
+    @extend_schema(responses={200: BenchRunSerializer, 409: _INTEGRITY_409})
+    def retrieve(self, request, *args, **kwargs):
+        run = self.get_object()
+        failures = check_run(run)  # the result's and the files' hashes, recomputed (audited)
+        if failures:
+            return integrity_error_json(failures)
+        return Response(BenchRunSerializer(run).data)
+
     @extend_schema(request={"multipart/form-data": BenchRunCreateInput},
                    responses={201: BenchRunSerializer,
                               400: OpenApiResponse(description="bad file (the reader's message "
@@ -120,16 +134,20 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         return Response(BenchRunSerializer(run).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(responses={200: CurvesSerializer,
-                              404: OpenApiResponse(description="no result yet")},
+                              404: OpenApiResponse(description="no result yet"),
+                              409: _INTEGRITY_409},
                    summary="Display-sized curves of a finished run (for plots)")
     @action(detail=True, methods=["get"], url_path="curves")
     def curves(self, request, pk=None):
         run = self.get_object()
         try:
-            curves = AnalysisResult.objects.values_list("curves", flat=True).get(run_id=run.pk)
+            result = AnalysisResult.objects.get(run_id=run.pk)
         except AnalysisResult.DoesNotExist:
             raise NotFound(f"run {run.pk} has no result yet (status {run.status})") from None
-        return Response({"run": run.pk, "status": run.status, "curves": curves})
+        check = check_result(result, run=run)
+        if not check.ok:
+            return integrity_error_json([check])
+        return Response({"run": run.pk, "status": run.status, "curves": result.curves})
 
 
 class RawFileViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
@@ -140,7 +158,7 @@ class RawFileViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     queryset = RawFile.objects.all()
 
     @extend_schema(responses={(200, "application/octet-stream"): OpenApiResponse(
-        OpenApiTypes.BINARY, description="the file as uploaded")},
+        OpenApiTypes.BINARY, description="the file as uploaded"), 409: _INTEGRITY_409},
         summary="Download a raw file (audited)")
     @action(detail=True, methods=["get"], url_path="download")
     def download(self, request, pk=None):

@@ -46,10 +46,17 @@ def integrity_error_page(request, checks: list[IntegrityCheck]):
                   status=409)
 
 
-def integrity_error_json(exc: IntegrityFailure) -> JsonResponse:
-    """The API's answer to a failed check: 409 with a code a client can branch on."""
-    c = exc.check
-    status = 404 if c.code == RAW_FILE_MISSING else 409
-    return JsonResponse({"code": c.code, "detail": c.message(), "model": c.model,
-                         "id": c.object_pk, "expected_sha256": c.expected,
-                         "actual_sha256": c.actual}, status=status)
+def integrity_error_json(failed: IntegrityFailure | list[IntegrityCheck]) -> JsonResponse:
+    """The API's answer to a failed check: 409 with a ``code`` a client can branch on.
+
+    ``{"code": <first failure's code>, "detail": <sentence>, "failures": [{"code", "model",
+    "id", "expected_sha256", "actual", "detail"}, ...]}``; 404 when a raw file is missing.
+    """
+    checks = [failed.check] if isinstance(failed, IntegrityFailure) else list(failed)
+    first = checks[0]
+    status = 404 if all(c.code == RAW_FILE_MISSING for c in checks) else 409
+    return JsonResponse({
+        "code": first.code, "detail": " ".join(c.message() for c in checks),
+        "failures": [{"code": c.code, "model": c.model, "id": c.object_pk,
+                      "expected_sha256": c.expected, "actual": c.actual,
+                      "detail": c.message()} for c in checks]}, status=status)
