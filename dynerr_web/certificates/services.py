@@ -308,7 +308,8 @@ def _check(run: BenchRun, tolerance: Tolerance, draft: Certificate | None = None
         raise CertificationError(conditions)
 
 
-def _integrity_gate(run: BenchRun, tolerance: Tolerance | None) -> None:
+def _integrity_gate(run: BenchRun, tolerance: Tolerance | None,
+                    draft: Certificate | None = None) -> None:
     """Refuse a run whose result or raw files fail their hash, *before* the transaction.
 
     The failure's audit entry is written here, outside the service's transaction, so the
@@ -319,7 +320,8 @@ def _integrity_gate(run: BenchRun, tolerance: Tolerance | None) -> None:
     run = (BenchRun.objects.select_related("result", "bench", "device")
            .prefetch_related("raw_files").get(pk=run.pk))
     if check_run(run):
-        raise CertificationError(certification_conditions(run=run, tolerance=tolerance))
+        raise CertificationError(certification_conditions(run=run, tolerance=tolerance,
+                                                          draft=draft))
 
 
 def certificate_prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str = "",
@@ -501,7 +503,7 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
     """
     _require(signer, SIGN_ROLES, _("sign certificates"))
     _check_password(signer, password, certificate=certificate, what="signature")
-    _integrity_gate(certificate.run, certificate.tolerance)
+    _integrity_gate(certificate.run, certificate.tolerance, draft=certificate)
     return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now())
 
 
