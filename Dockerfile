@@ -23,6 +23,7 @@ COPY . .
 # Static files are collected at build time; the settings need a key of production length
 # for that one command only (it signs nothing).
 RUN SECRET_KEY=build-only-key-000000000000000000000000000000000000000000000 \
+    AUDIT_HMAC_KEY=build-only-audit-key-0000000000000000 \
     ALLOWED_HOSTS=localhost python manage.py collectstatic --noinput -v0
 
 RUN useradd --system --uid 10001 --home-dir /var/lib/dynerr --create-home dynerr \

@@ -48,6 +48,23 @@ if not SECRET_KEY:
 elif PROD and len(SECRET_KEY) < 50:
     raise ImproperlyConfigured("SECRET_KEY must be at least 50 characters long")
 
+# The audit chain's HMAC key (core.audit): it must not be readable by the database role, so
+# it comes from the environment or a secret file, never from the database. Production refuses
+# to start without one; rotating it needs the old key to verify older entries (docs).
+AUDIT_HMAC_KEY = _file_or_env("AUDIT_HMAC_KEY")
+if not AUDIT_HMAC_KEY:
+    if PROD:
+        raise ImproperlyConfigured("AUDIT_HMAC_KEY (or AUDIT_HMAC_KEY_FILE) must be set in "
+                                   "production: the audit chain's key, kept out of the database")
+    AUDIT_HMAC_KEY = "dynerr-insecure-" + DYNERR_ENV + "-audit-hmac-key-never-used-in-production"
+elif PROD and len(AUDIT_HMAC_KEY) < 32:
+    raise ImproperlyConfigured("AUDIT_HMAC_KEY must be at least 32 characters long")
+
+# Entries from this seq on must carry a MAC. 1 for a new installation; a trail begun before
+# core 0004 sets it to the first entry written after that migration (clearing every MAC
+# would otherwise pass for an old, unkeyed trail).
+AUDIT_MAC_REQUIRED_FROM = env.int("AUDIT_MAC_REQUIRED_FROM", default=1)
+
 ALLOWED_HOSTS = env.list(
     "ALLOWED_HOSTS", default=[] if PROD else ["localhost", "127.0.0.1", "[::1]", "testserver"]
 )
@@ -237,7 +254,14 @@ CELERY_TASK_SOFT_TIME_LIMIT = CELERY_TASK_TIME_LIMIT - 60
 DYNERR_STALE_RUN_SECONDS = env.int("DYNERR_STALE_RUN_SECONDS", default=CELERY_TASK_TIME_LIMIT + 120)
 CELERY_BEAT_SCHEDULE = {
     "requeue-stale-runs": {"task": "benchruns.requeue_stale_runs", "schedule": 300.0},
+    # The audit chain's head, signed, into AUDIT_HEAD_DIR once a day (core.audit).
+    "publish-audit-head": {"task": "core.publish_audit_head", "schedule": 86400.0},
+    # Changes the database triggers captured without an audit entry (bulk or raw SQL).
+    "reconcile-audit-capture": {"task": "core.reconcile_audit_capture", "schedule": 60.0},
 }
+# Where the signed daily audit heads are written: a folder outside the database (and
+# preferably outside this host: mount write-once or replicated storage here).
+AUDIT_HEAD_DIR = Path(env.str("AUDIT_HEAD_DIR", default=str(VAR_DIR / "audit-heads")))
 
 REST_FRAMEWORK = {
     "DEFAULT_AUTHENTICATION_CLASSES": [

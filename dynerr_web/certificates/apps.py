@@ -12,6 +12,8 @@ class CertificatesConfig(AppConfig):
         from . import dbguard
 
         audit.GUARDED_TABLES.add(dbguard.CERT_TABLE)
+        if _certificate_heads not in audit.HEAD_SOURCES:
+            audit.HEAD_SOURCES.append(_certificate_heads)
         post_migrate.connect(_reinstall_guard, sender=self,
                              dispatch_uid="dynerr-certificate-guard-post-migrate")
 
@@ -27,3 +29,16 @@ def _reinstall_guard(sender, using="default", **kwargs):
     conn = connections[using]
     if conn.vendor == "sqlite" and dbguard.CERT_TABLE in conn.introspection.table_names():
         dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
+
+
+def _certificate_heads():
+    """The audit heads printed on issued (and revoked) certificates."""
+    from dynerr_web.core.audit import HeadAnchor
+
+    from .models import Certificate
+
+    rows = (Certificate.objects.filter(state__in=[Certificate.State.ISSUED,
+                                                  Certificate.State.REVOKED])
+            .exclude(number=None).values_list("number", "figures__audit_head"))
+    return [HeadAnchor(seq=int(h["seq"]), hash=str(h["hash"]), source=f"certificate {n}")
+            for n, h in rows if isinstance(h, dict) and h.get("seq")]

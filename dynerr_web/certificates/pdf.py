@@ -487,6 +487,10 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
              widths=[42 * mm, 24 * mm, 16 * mm, 92 * mm])
     doc.p(escape(f"Analysis result content hash (SHA-256): {res.get('content_sha256', '')}"),
           doc.mono)
+    head = fg.get("audit_head")
+    if head:
+        doc.p(escape(f"Журнал аудита / Audit trail head at signing: #{head['seq']} "
+                     f"{head['hash']}"), doc.mono)
 
     doc.heading("Проверка подлинности", "Verification")
     qr = qr_drawing(verify_url)

@@ -33,7 +33,7 @@ from django.utils.translation import gettext as _
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.benchruns.selectors import deterministic_table_for
 from dynerr_web.core import roles
-from dynerr_web.core.audit import audit_context, audit_event
+from dynerr_web.core.audit import audit_context, audit_event, chain_head
 from dynerr_web.core.lockout import is_locked, lockout_message
 from dynerr_web.references.selectors import sea_trial_for
 
@@ -462,8 +462,10 @@ def _signature_hash(record_sha256: str, pdf_sha256: str) -> str:
 
 def _next_number(year: int) -> tuple[int, str]:
     """Advance the year's counter under a row lock (concurrent signers queue here)."""
-    CertificateCounter.objects.bulk_create([CertificateCounter(year=year, last=0)],
-                                           ignore_conflicts=True)
+    # get_or_create (its own savepoint; a concurrent first signer's row is waited for and
+    # then read) rather than a bulk INSERT … ON CONFLICT: a new year's counter is saved, so it
+    # is in the audit trail like every other row (core.capture finds bulk writes).
+    CertificateCounter.objects.get_or_create(year=year, defaults={"last": 0})
     counter = CertificateCounter.objects.select_for_update().get(year=year)
     counter.last += 1
     counter.save(update_fields=["last"])
@@ -527,6 +529,9 @@ def _sign(*, certificate_id: int, signer, now) -> Certificate:
     cert.signed_by, cert.signed_name = signer, _person(signer)
     cert.signed_at = cert.issued_at = now
     cert.signature_meaning = MEANING
+    # The audit chain's head, printed and signed: a later truncation of the trail is found by
+    # comparing with it (core.audit.published_heads).
+    cert.figures = {**cert.figures, "audit_head": chain_head()}
     cert.record_sha256 = record_hash(cert)
     sup = cert.supersedes
     data = pdf_mod.render_certificate_pdf(

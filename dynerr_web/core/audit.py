@@ -14,6 +14,7 @@ import csv
 import datetime as dt
 import decimal
 import hashlib
+import hmac
 import io
 import json
 import re
@@ -136,6 +137,7 @@ def audit_record(
             prev_hash=last or GENESIS,
         )
         entry.hash = entry.compute_hash()
+        entry.mac = entry.compute_mac()
         entry.save()
     return entry
 
@@ -172,7 +174,9 @@ def verify_chain() -> tuple[bool, int, str]:
 
 EXPORT_FORMAT = "dynerr-audit/1"
 EXPORT_COLUMNS = ("seq", "at", "actor", "action", "model", "object_pk", "object_repr",
-                  "changes", "reason", "prev_hash", "hash")
+                  "changes", "reason", "prev_hash", "hash", "mac")
+#: What an export must carry to be checked (``mac`` is absent from exports made before it).
+_REQUIRED_COLUMNS = EXPORT_COLUMNS[:-1]
 
 
 @dataclass
@@ -201,6 +205,8 @@ class ChainReport:
     head_hash: str = GENESIS
     problems: list[str] = field(default_factory=list)
     truncated: bool = False
+    keyed: int = 0
+    anchors: int = 0
 
     def add(self, message: str, limit: int) -> None:
         self.ok = False
@@ -211,18 +217,31 @@ class ChainReport:
 
     def summary(self) -> str:
         if self.ok:
-            return (f"{self.checked} entries, chain intact; head #{self.head_seq} "
+            return (f"{self.checked} entries, chain intact ({self.keyed} with a valid MAC, "
+                    f"{self.anchors} published head(s) found); head #{self.head_seq} "
                     f"{self.head_hash}")
         more = " (more not listed)" if self.truncated else ""
         return f"{len(self.problems)} problem(s) in {self.checked} entries{more}"
 
 
 def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str | None,
-                   limit: int) -> ChainReport:
-    """Check exported-shape rows (see :func:`export_row`) in ``seq`` order."""
+                   limit: int, key: str | bytes | None = None,
+                   anchors: Iterable[HeadAnchor] = ()) -> ChainReport:
+    """Check exported-shape rows (see :func:`export_row`) in ``seq`` order.
+
+    Besides every hash and link: each entry's MAC with ``key`` (default
+    ``settings.AUDIT_HMAC_KEY``) where the rows carry one, and the published ``anchors``
+    (:func:`published_heads`): the entry of each must exist with the published hash.
+    """
     rep = ChainReport()
     prev_hash = GENESIS
     prev_seq = None
+    keyed_seq = None
+    mac_from = settings.AUDIT_MAC_REQUIRED_FROM
+    want = {}
+    for a in anchors:
+        want.setdefault(a.seq, []).append(a)
+    rep.anchors = sum(len(v) for v in want.values())
     for row in rows:
         rep.checked += 1
         seq = row["seq"]
@@ -230,6 +249,22 @@ def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str |
                                     "object_repr", "changes", "reason")}
         if AuditEntry.hash_of(row["prev_hash"], body) != row["hash"]:
             rep.add(f"entry #{seq}: content does not match its hash (tampered)", limit)
+        if "mac" in row:
+            if row["mac"]:
+                if not hmac.compare_digest(AuditEntry.mac_of(row["hash"], key), row["mac"]):
+                    rep.add(f"entry #{seq}: its MAC does not match (the entry was written or "
+                            "re-hashed without the audit key)", limit)
+                else:
+                    rep.keyed += 1
+                keyed_seq = seq
+            elif keyed_seq is not None or seq >= mac_from:
+                rep.add(f"entry #{seq}: it has no MAC (written or re-written without the "
+                        "audit key; only entries before AUDIT_MAC_REQUIRED_FROM = "
+                        f"#{mac_from} may lack one)", limit)
+        for a in want.pop(seq, ()):
+            if a.hash != row["hash"]:
+                rep.add(f"entry #{seq}: its hash is not the {a.hash} published in {a.source} "
+                        "(the chain was rewritten after it was published)", limit)
         if contiguous or (prev_seq is not None and row["prev_hash"] == prev_hash):
             rep.linked += 1
             if row["prev_hash"] != prev_hash:
@@ -241,25 +276,55 @@ def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str |
     if expect_head and rep.head_hash != expect_head:
         rep.add(f"the last entry's hash {rep.head_hash} is not the expected head {expect_head} "
                 "(entries at the end were deleted or rewritten)", limit)
+    if contiguous:
+        last = rep.head_seq or 0
+        for seq in sorted(want):
+            for a in want[seq]:
+                if seq > last:
+                    rep.add(f"the head #{seq} published in {a.source} is beyond the last entry "
+                            f"#{rep.head_seq} (entries at the end were deleted: the chain was "
+                            "truncated)", limit)
+                else:
+                    rep.add(f"entry #{seq}, whose hash was published in {a.source}, is missing "
+                            "(deleted)", limit)
     return rep
 
 
-def verify_chain_report(*, expect_head: str | None = None, limit: int = 50) -> ChainReport:
-    """Check the whole trail in the database: every hash and every link, from genesis.
+def verify_chain_report(*, expect_head: str | None = None, limit: int = 50,
+                        key: str | bytes | None = None, published: bool = True,
+                        head_dir=None) -> ChainReport:
+    """Check the whole trail in the database: every hash, link and MAC, from genesis.
 
     Parameters
     ----------
     expect_head : str, optional
-        A head hash recorded earlier (:attr:`ChainReport.head_hash`). Without an anchor, a
-        deletion of the *last* entries leaves a valid shorter chain; with it, it is detected.
+        A head hash recorded earlier (:attr:`ChainReport.head_hash`): the last entry must
+        carry it.
     limit : int
         Problems listed at most (all are counted in ``ok``).
+    key : str or bytes, optional
+        The HMAC key (default ``settings.AUDIT_HMAC_KEY``).
+    published : bool
+        Also compare with every head published outside the trail (:func:`published_heads`:
+        signed head files, certificates): a deleted tail leaves a valid shorter chain, but
+        not one that reaches the last published head.
+    head_dir : path, optional
+        Folder of the signed head files (default ``settings.AUDIT_HEAD_DIR``).
     """
+    anchors: list[HeadAnchor] = []
+    bad_files: list[str] = []
+    if published:
+        anchors, bad_files = published_heads(head_dir=head_dir, key=key)
     rows = (export_row(e) for e in AuditEntry.objects.order_by("seq").iterator(chunk_size=2000))
-    return _check_entries(rows, contiguous=True, expect_head=expect_head, limit=limit)
+    rep = _check_entries(rows, contiguous=True, expect_head=expect_head, limit=limit, key=key,
+                         anchors=anchors)
+    for problem in bad_files:
+        rep.add(problem, limit)
+    return rep
 
 
-def verify_export(data: dict, *, expect_head: str | None = None, limit: int = 50) -> ChainReport:
+def verify_export(data: dict, *, expect_head: str | None = None, limit: int = 50,
+                  key: str | bytes | None = None) -> ChainReport:
     """Check a JSON export (:func:`export_json`) without the database.
 
     A complete export (no filters) is checked as a chain from genesis; a filtered one has each
@@ -269,11 +334,11 @@ def verify_export(data: dict, *, expect_head: str | None = None, limit: int = 50
         raise ValueError(f"not a dynerr audit export (expected format {EXPORT_FORMAT!r} with an "
                          "'entries' list)")
     for i, row in enumerate(data["entries"]):
-        missing = [c for c in EXPORT_COLUMNS if c not in row]
+        missing = [c for c in _REQUIRED_COLUMNS if c not in row]
         if missing:
             raise ValueError(f"entry {i} of the export lacks {', '.join(missing)}")
     return _check_entries(data["entries"], contiguous=not data.get("filters"),
-                          expect_head=expect_head, limit=limit)
+                          expect_head=expect_head, limit=limit, key=key)
 
 
 def export_row(e: AuditEntry) -> dict:
@@ -282,7 +347,7 @@ def export_row(e: AuditEntry) -> dict:
     return {"seq": e.seq, "at": p["at"], "actor": p["actor"], "action": p["action"],
             "model": p["model"], "object_pk": p["object_pk"], "object_repr": p["object_repr"],
             "changes": p["changes"], "reason": p["reason"], "prev_hash": e.prev_hash,
-            "hash": e.hash}
+            "hash": e.hash, "mac": e.mac}
 
 
 def export_json(entries: Iterable[AuditEntry], *, filters: dict | None = None) -> Iterator[str]:
@@ -316,6 +381,131 @@ def export_csv(entries: Iterable[AuditEntry]) -> Iterator[str]:
                                     separators=(",", ":"))
         w.writerow([row[c] for c in EXPORT_COLUMNS])
         yield buf.getvalue()
+
+
+# ---- the chain anchored outside the database ----------------------------------------------
+#
+# Each entry carries an HMAC of its hash with settings.AUDIT_HMAC_KEY, which the database role
+# cannot read: whoever rewrites an entry and re-hashes the chain with AuditEntry.hash_of but
+# without the key leaves MACs that do not match. A deleted tail leaves a valid shorter chain,
+# so the head is also published where the database cannot reach it: printed (and signed) in
+# every certificate, and in a signed head file written daily (beat task core.publish_audit_head,
+# manage.py publish_audit_head) into settings.AUDIT_HEAD_DIR. verify_chain_report() compares
+# the trail with every published head.
+
+HEAD_FORMAT = "dynerr-audit-head/1"
+
+
+@dataclass(frozen=True)
+class HeadAnchor:
+    """A head of the chain published outside the trail: the entry ``seq`` had ``hash``."""
+
+    seq: int
+    hash: str
+    source: str
+
+
+#: Callables returning iterables of :class:`HeadAnchor` (the certificates app adds the heads
+#: printed on certificates).
+HEAD_SOURCES: list = []
+
+
+def chain_head() -> dict | None:
+    """The last entry as ``{"seq", "hash", "mac", "at"}`` (None when the trail is empty)."""
+    e = AuditEntry.objects.order_by("-seq").only("seq", "hash", "mac", "at").first()
+    if e is None:
+        return None
+    return {"seq": e.seq, "hash": e.hash, "mac": e.mac, "at": e.at.isoformat()}
+
+
+def _head_signature(body: dict, key: str | bytes | None) -> str:
+    key = settings.AUDIT_HMAC_KEY if key is None else key
+    if isinstance(key, str):
+        key = key.encode()
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hmac.new(key, (HEAD_FORMAT + ":" + text).encode(), hashlib.sha256).hexdigest()
+
+
+def head_document(*, key: str | bytes | None = None) -> dict:
+    """The current head, signed: ``{format, lab, published_at, seq, hash, mac, at,
+    signature}`` where ``signature = HMAC-SHA256(key, "dynerr-audit-head/1:" + canonical JSON
+    of the other fields)``."""
+    head = chain_head() or {"seq": 0, "hash": GENESIS, "mac": "", "at": None}
+    body = {"format": HEAD_FORMAT, "lab": settings.LAB_NAME,
+            "published_at": timezone.now().isoformat(), **head}
+    return {**body, "signature": _head_signature(body, key)}
+
+
+def read_head_document(data: dict, *, source: str, key: str | bytes | None = None
+                       ) -> HeadAnchor:
+    """Check a head document's signature; raises ``ValueError`` naming ``source``."""
+    if not isinstance(data, dict) or data.get("format") != HEAD_FORMAT:
+        raise ValueError(f"{source}: not a dynerr audit head (expected format {HEAD_FORMAT!r})")
+    body = {k: v for k, v in data.items() if k != "signature"}
+    if not hmac.compare_digest(_head_signature(body, key), str(data.get("signature", ""))):
+        raise ValueError(f"{source}: its signature does not match (the head file was forged "
+                         "or damaged, or signed with another key)")
+    return HeadAnchor(seq=int(data["seq"]), hash=str(data["hash"]), source=source)
+
+
+def publish_head(*, directory=None, key: str | bytes | None = None):
+    """Write the signed head into ``directory`` (default ``settings.AUDIT_HEAD_DIR``).
+
+    The file ``audit-head-<seq>-<UTC time>.json`` is written to a temporary name and renamed,
+    so a reader never sees half of it; the publication is then recorded in the trail.
+    Returns the path.
+    """
+    import os
+    from pathlib import Path
+
+    folder = Path(directory or settings.AUDIT_HEAD_DIR)
+    folder.mkdir(parents=True, exist_ok=True)
+    doc = head_document(key=key)
+    stamp = timezone.now().strftime("%Y%m%dT%H%M%S%fZ")
+    path = folder / f"audit-head-{doc['seq']:012d}-{stamp}.json"
+    tmp = path.with_suffix(".json.tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1, sort_keys=True)
+        fh.write("\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    audit_record(action=AuditEntry.Action.EVENT, model="core.auditentry", object_pk="*",
+                 object_repr="audit chain head published",
+                 changes={"event": "head_published", "seq": doc["seq"], "hash": doc["hash"],
+                          "file": path.name})
+    return path
+
+
+def published_heads(*, head_dir=None, key: str | bytes | None = None
+                    ) -> tuple[list[HeadAnchor], list[str]]:
+    """Every head published outside the trail, and one problem per unreadable head file.
+
+    Head files of ``head_dir`` (default ``settings.AUDIT_HEAD_DIR``; their signatures are
+    checked) and the sources of :data:`HEAD_SOURCES` (certificates).
+    """
+    from pathlib import Path
+
+    anchors: list[HeadAnchor] = []
+    problems: list[str] = []
+    folder = Path(head_dir or settings.AUDIT_HEAD_DIR)
+    if folder.is_dir():
+        for path in sorted(folder.glob("audit-head-*.json")):
+            source = f"head file {path.name}"
+            try:
+                data = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                problems.append(f"{source}: cannot be read as JSON ({exc})")
+                continue
+            try:
+                anchors.append(read_head_document(data, source=source, key=key))
+            except ValueError as exc:
+                problems.append(str(exc))
+            except (KeyError, TypeError) as exc:
+                problems.append(f"{source}: lacks {exc}")
+    for source in HEAD_SOURCES:
+        anchors.extend(source())
+    return [a for a in anchors if a.seq > 0], problems
 
 
 # ---- database-level append-only protection -------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import hmac
 import json
 
 from django.conf import settings
@@ -44,6 +45,10 @@ class AuditEntry(models.Model):
     reason = models.TextField(blank=True)
     prev_hash = models.CharField(max_length=64)
     hash = models.CharField(max_length=64, unique=True)
+    # HMAC-SHA256 of ``hash`` with settings.AUDIT_HMAC_KEY (a key the database never holds):
+    # a chain rewritten and re-hashed without the key fails it. Empty on entries written
+    # before the key was introduced (core 0004); the hash does not cover it.
+    mac = models.CharField(max_length=64, blank=True, default="")
 
     objects = AuditEntryQuerySet.as_manager()
 
@@ -70,6 +75,19 @@ class AuditEntry(models.Model):
             "reason": self.reason,
         }
 
+    def compute_mac(self) -> str:
+        return self.mac_of(self.hash)
+
+    @staticmethod
+    def mac_of(entry_hash: str, key: str | bytes | None = None) -> str:
+        """``HMAC-SHA256(AUDIT_HMAC_KEY, "dynerr-audit-mac/1:" + hash)``, hex."""
+        if key is None:
+            key = settings.AUDIT_HMAC_KEY
+        if isinstance(key, str):
+            key = key.encode()
+        return hmac.new(key, b"dynerr-audit-mac/1:" + entry_hash.encode(),
+                        hashlib.sha256).hexdigest()
+
     def compute_hash(self) -> str:
         return self.hash_of(self.prev_hash, self.payload())
 
@@ -90,3 +108,39 @@ class AuditEntry(models.Model):
 
     def delete(self, *args, **kwargs):
         raise PermissionError("audit entries are append-only")
+
+
+class AuditCapture(models.Model):
+    """One row change of an audited table, written by a PostgreSQL trigger (core.capture).
+
+    ``entry_seq`` is the audit entry that records it (the application's, or one written by
+    the reconciliation for a bulk or raw-SQL change); 0 when there was nothing to record;
+    null until reconciled. A trigger refuses any other UPDATE and every DELETE.
+    """
+
+    id = models.BigAutoField(primary_key=True)
+    at = models.DateTimeField()
+    table_name = models.CharField(max_length=100)
+    op = models.CharField(max_length=1)  # I | U | D
+    row_pk = models.CharField(max_length=100)
+    model = models.CharField(max_length=100)  # app_label.modelname of the audit entry
+    object_pk = models.CharField(max_length=100)
+    action = models.CharField(max_length=10)
+    old_row = models.JSONField(null=True, blank=True)
+    new_row = models.JSONField(null=True, blank=True)
+    backend_pid = models.IntegerField()
+    txid = models.BigIntegerField()
+    db_user = models.CharField(max_length=100)
+    from_capture = models.BooleanField(default=False)
+    entry_seq = models.BigIntegerField(null=True, blank=True)
+
+    class Meta:
+        ordering = ["id"]
+        indexes = [models.Index(fields=["backend_pid", "id"]),
+                   models.Index(fields=["table_name", "row_pk", "backend_pid"]),
+                   models.Index(fields=["entry_seq"])]
+        verbose_name = _("captured database change")
+        verbose_name_plural = _("captured database changes")
+
+    def __str__(self) -> str:
+        return f"capture #{self.id} {self.op} {self.table_name} {self.row_pk}"

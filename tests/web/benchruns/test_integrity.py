@@ -11,7 +11,7 @@ import hashlib
 import json
 
 import pytest
-from django.db import DatabaseError, connection
+from django.db import DatabaseError, connection, transaction
 from django.urls import reverse
 
 from dynerr_web.benchruns import dbguard, integrity
@@ -67,7 +67,8 @@ def test_an_intact_result_and_file_pass_their_hash_checks(run):
 ])
 def test_the_database_refuses_sql_changes_of_results_and_raw_files(run, sql):
     sigma = run.result.sigma_deg
-    with pytest.raises(DatabaseError, match="append-only"), connection.cursor() as cur:
+    with (pytest.raises(DatabaseError, match="append-only"), transaction.atomic(),
+          connection.cursor() as cur):
         cur.execute(sql)
     assert AnalysisResult.objects.get(pk=run.result.pk).sigma_deg == sigma
 

@@ -92,9 +92,12 @@ def test_a_deleted_row_breaks_the_link_and_a_deleted_tail_needs_the_head_anchor(
     report = verify_chain_report()
     assert not report.ok and f"entry #{seqs[2]}: prev_hash" in report.problems[0]
     _sql("DELETE FROM core_auditentry WHERE seq >= %s", [seqs[1]])  # now only the tail is gone
-    assert verify_chain_report().ok  # a shorter chain is still a chain …
-    anchored = verify_chain_report(expect_head=head)
+    assert verify_chain_report(published=False).ok  # a shorter chain is still a chain …
+    anchored = verify_chain_report(expect_head=head, published=False)
     assert not anchored.ok and "expected head" in anchored.problems[0]  # … unless anchored
+    # … and the head printed on the certificate anchors it without --head.
+    published = verify_chain_report()
+    assert not published.ok and "truncated" in published.problems[-1]
 
 
 def test_deleting_a_user_keeps_their_entries_and_the_chain():
@@ -164,3 +167,17 @@ def test_export_json_streams_a_document_that_parses():
     text = "".join(export_json(AuditEntry.objects.order_by("seq")))
     data = json.loads(text)
     assert data["head"]["hash"] == AuditEntry.objects.order_by("-seq").first().hash
+
+
+def test_the_signed_certificate_prints_the_audit_head_it_was_signed_on():
+    cert = make_issued()
+    head = cert.figures["audit_head"]
+    # Truth: the entry of that seq in the trail, and the PDF's own text.
+    assert AuditEntry.objects.get(seq=head["seq"]).hash == head["hash"]
+    report = verify_chain_report()
+    assert report.ok and report.anchors >= 1
+    from pypdf import PdfReader
+
+    with cert.pdf.open("rb") as fh:
+        text = "".join(page.extract_text() for page in PdfReader(fh).pages)
+    assert head["hash"][:32] in text.replace("\n", "")

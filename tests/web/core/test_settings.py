@@ -21,6 +21,7 @@ PROD = {
     "DYNERR_ENV": "prod",
     "SECRET_KEY": "k" * 20 + "-production-secret-from-the-environment-0123456789",
     "ALLOWED_HOSTS": "dynerr.example.org",
+    "AUDIT_HMAC_KEY": "audit-hmac-key-from-a-secret-file-0123456789",
     "DYNERR_VAR_DIR": "/tmp/dynerr-settings-test",
 }
 
@@ -38,6 +39,23 @@ def test_production_without_allowed_hosts_refuses_to_start():
     env["ALLOWED_HOSTS"] = ""
     r = _check(env)
     assert r.returncode != 0 and "ALLOWED_HOSTS" in r.stderr
+
+
+def test_production_without_an_audit_hmac_key_refuses_to_start():
+    env = dict(PROD)
+    env["AUDIT_HMAC_KEY"] = ""
+    r = _check(env)
+    assert r.returncode != 0 and "AUDIT_HMAC_KEY" in r.stderr
+
+
+def test_the_audit_hmac_key_may_come_from_a_secret_file(tmp_path):
+    key = tmp_path / "audit_hmac_key"
+    key.write_text("k" * 40 + "\n")
+    env = dict(PROD)
+    env["AUDIT_HMAC_KEY"] = ""
+    env["AUDIT_HMAC_KEY_FILE"] = str(key)
+    r = _check(env)
+    assert r.returncode == 0, r.stderr
 
 
 def test_an_unknown_environment_name_is_refused():
