@@ -206,3 +206,15 @@ def test_a_rechained_trail_and_a_truncated_one_are_detected(pg, settings, tmp_pa
     _sql("DELETE FROM core_auditentry WHERE seq >= %s", [seq])
     rep = verify_chain_report()
     assert not rep.ok and "truncated" in rep.problems[-1]
+
+
+def test_the_reconcile_command_lists_then_records_a_raw_sql_change(pg):
+    device = F.make_device()
+    _sql("UPDATE devices_device SET firmware = 'patched' WHERE id = %s", [device.pk])
+    out = io.StringIO()
+    call_command("reconcile_audit_capture", "--dry-run", stdout=out)
+    assert "UPDATE of devices_device row" in out.getvalue() and "1 change(s)" in out.getvalue()
+    out = io.StringIO()
+    call_command("reconcile_audit_capture", stdout=out)
+    assert out.getvalue().startswith("1 captured change(s) recorded")
+    call_command("verify_audit_chain", stdout=io.StringIO())
