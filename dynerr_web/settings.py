@@ -48,6 +48,12 @@ if not SECRET_KEY:
 elif PROD and len(SECRET_KEY) < 50:
     raise ImproperlyConfigured("SECRET_KEY must be at least 50 characters long")
 
+ALLOWED_HOSTS = env.list(
+    "ALLOWED_HOSTS", default=[] if PROD else ["localhost", "127.0.0.1", "[::1]", "testserver"]
+)
+if PROD and not ALLOWED_HOSTS:
+    raise ImproperlyConfigured("ALLOWED_HOSTS must be set in production (comma-separated)")
+
 # The audit chain's HMAC key (core.audit): it must not be readable by the database role, so
 # it comes from the environment or a secret file, never from the database. Production refuses
 # to start without one; rotating it needs the old key to verify older entries (docs).
@@ -65,11 +71,6 @@ elif PROD and len(AUDIT_HMAC_KEY) < 32:
 # would otherwise pass for an old, unkeyed trail).
 AUDIT_MAC_REQUIRED_FROM = env.int("AUDIT_MAC_REQUIRED_FROM", default=1)
 
-ALLOWED_HOSTS = env.list(
-    "ALLOWED_HOSTS", default=[] if PROD else ["localhost", "127.0.0.1", "[::1]", "testserver"]
-)
-if PROD and not ALLOWED_HOSTS:
-    raise ImproperlyConfigured("ALLOWED_HOSTS must be set in production (comma-separated)")
 CSRF_TRUSTED_ORIGINS = env.list("CSRF_TRUSTED_ORIGINS", default=[])
 
 # Public address used in certificate verification links and QR codes.
