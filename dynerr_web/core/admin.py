@@ -16,7 +16,7 @@ from django.contrib.auth.models import Group, User
 from rest_framework.authtoken.admin import TokenAdmin
 from rest_framework.authtoken.models import TokenProxy
 
-from .models import AuditEntry
+from .models import AuditCapture, AuditEntry
 from .roles import ADMINS, has_role
 
 __all__ = ["ReadOnlyAdmin", "ReadOnlyTabularInline", "RoleAdmin", "RolePermissionsMixin"]
@@ -102,6 +102,15 @@ class AuditEntryAdmin(ReadOnlyAdmin):
     list_filter = ("action", "model")
     search_fields = ("object_repr", "actor_username", "object_pk", "reason")
     date_hierarchy = "at"
+
+
+@admin.register(AuditCapture)
+class AuditCaptureAdmin(ReadOnlyAdmin):
+    """Row changes captured by the PostgreSQL triggers (core.capture), read-only."""
+
+    list_display = ("id", "at", "op", "table_name", "row_pk", "db_user", "entry_seq")
+    list_filter = ("op", "table_name")
+    search_fields = ("table_name", "row_pk", "object_pk", "db_user")
 
 
 # Users, their roles (groups) and API tokens are the admin role's to manage too.

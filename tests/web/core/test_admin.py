@@ -12,7 +12,8 @@ from tests.web import factories as F
 pytestmark = pytest.mark.django_db
 
 DOMAIN = ("devices", "benches", "seastates", "benchruns", "references", "core")
-READ_ONLY = ("benchruns.rawfile", "benchruns.analysisresult", "core.auditentry")
+READ_ONLY = ("benchruns.rawfile", "benchruns.analysisresult", "core.auditentry",
+             "core.auditcapture")
 
 
 def test_every_domain_model_is_registered():
