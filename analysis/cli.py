@@ -96,6 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="linear: also remove a line from x and y")
     e.add_argument("--arrays", action="store_true", help="with --json: include the curves")
     e.add_argument("--json", action="store_true", help="print one JSON object")
+    _budget_args(e)
     e.set_defaults(func=_cmd_evaluate)
 
     d = sub.add_parser(
@@ -236,9 +237,73 @@ def _cmd_evaluate(args) -> str:
         detrend=args.detrend,
     )
     d = ev.to_dict(arrays=args.arrays)
+    budget = _budget(args, pair, ev)
+    if budget is not None:
+        d["budget"] = budget.to_dict()
     if args.json:
         return _dumps(d)
-    return _evaluation_table(d)
+    table = _evaluation_table(d)
+    return table if budget is None else table + "\n" + _budget_table(d["budget"])
+
+
+def _budget_args(p):
+    g = p.add_argument_group(
+        "uncertainty budget (GUM; the bench reference's calibration certificate)"
+    )
+    g.add_argument("--budget", action="store_true",
+                   help="print the uncertainty budget of σ (and add it to --json as 'budget'); "
+                   "implied by any option below")
+    g.add_argument("--ref-u", type=float, metavar="DEG",
+                   help="uncertainty of a reference reading, deg (expanded with --ref-k)")
+    g.add_argument("--ref-k", type=float, default=1.0, metavar="K",
+                   help="coverage factor of --ref-u (default 1: a standard uncertainty)")
+    g.add_argument("--ref-scale", type=float, metavar="REL",
+                   help="reference scale error limit, relative (0.002 = 0.2 %%), rectangular")
+    g.add_argument("--timing-u", type=float, metavar="S",
+                   help="synchronisation (time-stamping) error limit, s, rectangular")
+    g.add_argument("--device-resolution", type=float, metavar="DEG",
+                   help="device resolution (quantisation step), deg")
+    g.add_argument("--coverage", type=float, default=0.95, metavar="P",
+                   help="coverage probability of U (default 0.95)")
+
+
+def _budget(args, pair, ev):
+    from analysis.uncertainty import ReferenceData, motion_statistics, uncertainty_budget
+
+    given = (args.ref_u, args.ref_scale, args.timing_u, args.device_resolution)
+    if not args.budget and all(v is None for v in given):
+        return None
+    ref = ReferenceData(
+        ref_uncertainty_deg=args.ref_u or 0.0,
+        ref_k=args.ref_k,
+        scale_error=args.ref_scale or 0.0,
+        timing_s=args.timing_u or 0.0,
+        resolution_deg=args.device_resolution or 0.0,
+        source="command line",
+    )
+    motion = motion_statistics(pair.x, pair.y, pair.fs, heading=bool(pair.heading))
+    return uncertainty_budget(ev, reference=ref, motion=motion, coverage=args.coverage)
+
+
+def _budget_table(b: dict) -> str:
+    lines = [
+        "uncertainty budget of σ (GUM, JCGM 100; EA-4/02)",
+        "  contribution                                 type  distribution   u(x_i)       "
+        "c_i          u_i(σ), deg  ν_i",
+    ]
+    for r in b["rows"]:
+        lines.append(
+            f"  {r['name'][:44]:<44} {r['source']:<5} {r['distribution'][:14]:<14} "
+            f"{r['u_x']:<12.4g} {r['c']:<12.4g} {r['u_sigma_deg']:<12.4g} {_g(r['dof'])}"
+        )
+    lines += [
+        f"  u_c = {b['u_c_deg']:.4g}°, ν_eff = {_g(b['dof_eff'])}, k = {b['k']:.3g} "
+        f"({b['k_method']}), U = {b['U_deg']:.4g}° for p = {b['coverage']:.0%}",
+        f"  interval of σ {b['interval_deg'][0]:.4g}–{b['interval_deg'][1]:.4g}° "
+        f"(mean shift {b['shift_deg']:+.3g}°, σ not corrected)",
+    ]
+    lines += [f"  - {f['text']}" for f in b["findings"]]
+    return "\n".join(lines)
 
 
 def _evaluation_table(d: dict) -> str:

@@ -805,6 +805,8 @@ class MonteCarloResult:
         U of the budget evaluated on each run, deg.
     covered : float
         Share of the runs whose budget interval contains `process_sigma`.
+    budgets_k : ndarray
+        The budget's coverage factor on each run.
     """
 
     sigmas: np.ndarray
@@ -814,6 +816,7 @@ class MonteCarloResult:
     process_sigma: float
     budgets_U: np.ndarray
     covered: float = math.nan
+    budgets_k: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         """JSON-safe summary (no per-run arrays)."""
@@ -900,6 +903,7 @@ def monte_carlo_sigma(
 
     sigmas = np.empty(runs)
     Us = np.empty(runs)
+    ks = np.empty(runs)
     hits = 0
     for i in range(runs):
         c = math.sqrt(p_k) * (rng.standard_normal(k.size) + 1j * rng.standard_normal(k.size))
@@ -918,6 +922,7 @@ def monte_carlo_sigma(
         sigmas[i] = ev.sigma
         b = uncertainty_budget(ev, reference=reference, coverage=coverage)
         Us[i] = b.U
+        ks[i] = b.k
         hits += b.interval[0] <= math.sqrt(process_var) <= b.interval[1]
 
     lo, hi = np.quantile(sigmas, [(1.0 - coverage) / 2.0, (1.0 + coverage) / 2.0])
@@ -929,6 +934,7 @@ def monte_carlo_sigma(
         process_sigma=math.sqrt(process_var),
         budgets_U=Us,
         covered=hits / runs,
+        budgets_k=ks,
     )
 
 

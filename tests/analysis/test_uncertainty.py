@@ -163,45 +163,71 @@ def test_refuses_scale_without_motion_and_bad_figures():
         budget_from_values(sigma=0.0, dof_sigma=10, reference=ReferenceData())
 
 
-@pytest.mark.parametrize(
-    ("name", "kw"),
-    [
-        (
-            "sampling",
-            dict(
-                reference=ReferenceData(
-                    ref_uncertainty_deg=0.005,
-                    scale_error=0.001,
-                    timing_s=0.002,
-                    resolution_deg=0.01,
-                ),
-                lag_s=0.02,
-                noise_deg=0.05,
-            ),
-        ),  # noqa: E501
-        ("scale", dict(reference=ReferenceData(scale_error=0.01), gain_error=0.02, noise_deg=0.05)),
-        ("timing", dict(reference=ReferenceData(timing_s=0.02), lag_s=0.05, noise_deg=0.03)),
-        (
-            "mixed",
-            dict(
-                reference=ReferenceData(
-                    ref_uncertainty_deg=0.02,
-                    ref_k=2,
-                    scale_error=0.005,
-                    timing_s=0.01,
-                    resolution_deg=0.01,
-                ),
-                gain_error=0.01,
-                lag_s=0.02,
-                noise_deg=0.05,
-            ),
-        ),  # noqa: E501
-    ],
-)
-def test_expanded_uncertainty_matches_monte_carlo_within_10_percent(name, kw):
+#: Monte Carlo cases: the bench's figures and the simulated device (gain error, lag, noise).
+MC_CASES = {
+    "sampling": {
+        "reference": ReferenceData(
+            ref_uncertainty_deg=0.005, scale_error=0.001, timing_s=0.002, resolution_deg=0.01
+        ),
+        "lag_s": 0.02,
+        "noise_deg": 0.05,
+    },
+    "scale": {"reference": ReferenceData(scale_error=0.01), "gain_error": 0.02, "noise_deg": 0.05},
+    "timing": {"reference": ReferenceData(timing_s=0.02), "lag_s": 0.05, "noise_deg": 0.03},
+    "mixed": {
+        "reference": ReferenceData(
+            ref_uncertainty_deg=0.02, ref_k=2, scale_error=0.005, timing_s=0.01, resolution_deg=0.01
+        ),
+        "gain_error": 0.01,
+        "lag_s": 0.02,
+        "noise_deg": 0.05,
+    },
+}
+
+
+@pytest.mark.parametrize("name", sorted(MC_CASES))
+def test_expanded_uncertainty_matches_monte_carlo_within_10_percent(name):
     # Truth: JCGM 101 propagation: 200 simulated runs with the reference's errors drawn
     # from their distributions, each evaluated by analysis.spectral.evaluate.
-    mc = monte_carlo_sigma(fs=5.0, duration_s=300.0, motion_sigma_deg=5.0, runs=200, seed=1, **kw)
+    mc = monte_carlo_sigma(
+        fs=5.0, duration_s=300.0, motion_sigma_deg=5.0, runs=200, seed=1, **MC_CASES[name]
+    )
     U = float(np.median(mc.budgets_U))
     assert pytest.approx(mc.half_width, rel=0.10) == U, name
     assert mc.covered >= 0.90, name
+
+
+def test_cli_evaluate_budget_adds_the_budget_to_json_and_the_table(tmp_path, capsys):
+    # Truth: the library's budget on the same pair (load_pair + evaluate_pair + series moments).
+    from analysis.cli import main
+    from analysis.prepare import load_pair
+    from analysis.spectral import evaluate_pair
+
+    x, y, fs = _pair(n=3000)
+    log = tmp_path / "run.csv"
+    t = np.arange(x.size) / fs
+    np.savetxt(
+        log,
+        np.column_stack([t, x, y]),
+        delimiter=",",
+        fmt="%.6f",
+        header="time_s,reference_deg,device_deg",
+        comments="",
+    )
+    opts = ["--ref-u", "0.02", "--ref-k", "2", "--ref-scale", "0.002", "--timing-u", "0.005"]
+    assert main(["evaluate", str(log), "--json", *opts, "--device-resolution", "0.01"]) == 0
+    d = json.loads(capsys.readouterr().out)["budget"]
+    pair = load_pair(str(log))
+    ref = ReferenceData(
+        ref_uncertainty_deg=0.02, ref_k=2, scale_error=0.002, timing_s=0.005, resolution_deg=0.01
+    )
+    lib = uncertainty_budget(
+        evaluate_pair(pair), reference=ref, motion=motion_statistics(pair.x, pair.y, pair.fs)
+    )
+    assert d["U_deg"] == pytest.approx(lib.U, rel=1e-9)
+    assert d["reference"]["u_ref_deg"] == pytest.approx(0.01)
+    assert main(["evaluate", str(log), "--budget"]) == 0
+    out = capsys.readouterr().out
+    assert "uncertainty budget of σ" in out and "U = " in out
+    assert main(["evaluate", str(log), "--json"]) == 0
+    assert "budget" not in json.loads(capsys.readouterr().out)
