@@ -74,9 +74,8 @@ CASES = {
 
 
 def main(runs: int = 400) -> None:
-    print(
-        f"{'case':<46} {'σ':>7} {'MC hw':>8} {'U':>8} {'U/hw':>6} {'k':>5} {'cov':>5} {'time, s':>7}"
-    )
+    head = f"{'case':<46} {'σ':>7} {'MC hw':>8} {'U':>8} {'U/hw':>6} {'k':>5} {'cov':>5}"
+    print(head + f" {'time, s':>7}")
     for name, kw in CASES.items():
         t0 = time.perf_counter()
         mc = monte_carlo_sigma(
