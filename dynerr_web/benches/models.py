@@ -29,6 +29,27 @@ class Bench(models.Model):
     )
     calibrated_on = models.DateField(_("calibrated on"), null=True, blank=True)
     calibration_due = models.DateField(_("calibration due"))
+    # The reference's figures from its calibration certificate, for the uncertainty budget
+    # of σ (analysis.uncertainty.ReferenceData). None: not stated, no budget.
+    ref_uncertainty_deg = models.FloatField(
+        _("reference uncertainty, °"), null=True, blank=True,
+        help_text=_("Uncertainty of one reading of the reference sensor, as stated on its "
+                    "calibration certificate (expanded, with the coverage factor below)."),
+    )
+    ref_uncertainty_k = models.FloatField(
+        _("coverage factor of the reference uncertainty"), default=2.0,
+        help_text=_("k of the stated uncertainty; 1 if it is a standard uncertainty."),
+    )
+    ref_scale_error = models.FloatField(
+        _("reference scale error limit (relative)"), null=True, blank=True,
+        help_text=_("Half-width of the reference's scale error, e.g. 0.002 for ±0.2 % "
+                    "(rectangular distribution)."),
+    )
+    timing_uncertainty_s = models.FloatField(
+        _("synchronisation uncertainty limit, s"), null=True, blank=True,
+        help_text=_("Half-width of the time offset between the reference's and the device's "
+                    "time stamps after alignment (rectangular distribution)."),
+    )
 
     class Meta:
         ordering = ["code"]
@@ -43,6 +64,25 @@ class Bench(models.Model):
         if self.calibrated_on and on < self.calibrated_on:
             return False
         return on <= self.calibration_due
+
+    def reference_data(self, *, resolution_deg: float | None = None):
+        """The :class:`analysis.uncertainty.ReferenceData` of this bench, or None.
+
+        None when the certificate figures the budget needs (reference uncertainty, scale
+        error, synchronisation uncertainty) are not all stated.
+        """
+        if None in (self.ref_uncertainty_deg, self.ref_scale_error, self.timing_uncertainty_s):
+            return None
+        from analysis.uncertainty import ReferenceData
+
+        return ReferenceData(
+            ref_uncertainty_deg=float(self.ref_uncertainty_deg),
+            ref_k=float(self.ref_uncertainty_k),
+            scale_error=float(self.ref_scale_error),
+            timing_s=float(self.timing_uncertainty_s),
+            resolution_deg=float(resolution_deg or 0.0),
+            source=self.calibration_certificate or self.code,
+        )
 
     def limits_dict(self) -> dict:
         return {

@@ -19,7 +19,8 @@ class BenchSerializer(serializers.ModelSerializer):
         fields = ["id", "code", "name", "axis", "max_angle_deg", "max_rate_dps",
                   "max_accel_dps2", "f_min_hz", "f_max_hz", "reference_sensor",
                   "calibration_certificate", "calibrated_on", "calibration_due",
-                  "in_calibration"]
+                  "ref_uncertainty_deg", "ref_uncertainty_k", "ref_scale_error",
+                  "timing_uncertainty_s", "in_calibration"]
 
     @extend_schema_field(serializers.BooleanField())
     def get_in_calibration(self, obj: Bench) -> bool:
@@ -41,6 +42,13 @@ class BenchInput(serializers.Serializer):
                                                     allow_blank=True, default="")
     calibrated_on = serializers.DateField(required=False, allow_null=True, default=None)
     calibration_due = serializers.DateField()
+    ref_uncertainty_deg = serializers.FloatField(required=False, allow_null=True, default=None,
+                                                 min_value=0)
+    ref_uncertainty_k = serializers.FloatField(required=False, default=2.0, min_value=0.1)
+    ref_scale_error = serializers.FloatField(required=False, allow_null=True, default=None,
+                                             min_value=0)
+    timing_uncertainty_s = serializers.FloatField(required=False, allow_null=True,
+                                                  default=None, min_value=0)
 
 
 class BenchUpdateInput(serializers.Serializer):
@@ -55,4 +63,8 @@ class BenchUpdateInput(serializers.Serializer):
                                                     allow_blank=True)
     calibrated_on = serializers.DateField(required=False, allow_null=True)
     calibration_due = serializers.DateField(required=False)
+    ref_uncertainty_deg = serializers.FloatField(required=False, allow_null=True, min_value=0)
+    ref_uncertainty_k = serializers.FloatField(required=False, min_value=0.1)
+    ref_scale_error = serializers.FloatField(required=False, allow_null=True, min_value=0)
+    timing_uncertainty_s = serializers.FloatField(required=False, allow_null=True, min_value=0)
     reason = serializers.CharField(required=False, allow_blank=True, write_only=True)

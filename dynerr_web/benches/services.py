@@ -17,6 +17,7 @@ __all__ = ["bench_create", "bench_update"]
 _EDITABLE = (
     "name", "max_angle_deg", "max_rate_dps", "max_accel_dps2", "f_min_hz", "f_max_hz",
     "reference_sensor", "calibration_certificate", "calibrated_on", "calibration_due",
+    "ref_uncertainty_deg", "ref_uncertainty_k", "ref_scale_error", "timing_uncertainty_s",
 )
 
 
@@ -33,6 +34,11 @@ def _check(bench: Bench) -> None:
     if (bench.calibrated_on and bench.calibration_due
             and bench.calibration_due < bench.calibrated_on):
         errors["calibration_due"] = _("Calibration cannot fall due before it was done.")
+    for name in ("ref_uncertainty_deg", "ref_scale_error", "timing_uncertainty_s"):
+        if getattr(bench, name, None) is not None and getattr(bench, name) < 0:
+            errors[name] = ValidationError(_("Must not be negative."), code="negative")
+    if getattr(bench, "ref_uncertainty_k", None) is not None and bench.ref_uncertainty_k <= 0:
+        errors["ref_uncertainty_k"] = ValidationError(_("Must be positive."), code="not_positive")
     if errors:
         raise ValidationError(errors)
 
@@ -42,13 +48,17 @@ def bench_create(*, code: str, name: str, axis: str, max_angle_deg: float, max_r
                  max_accel_dps2: float, f_min_hz: float, f_max_hz: float,
                  reference_sensor: str, calibration_due: dt.date,
                  calibration_certificate: str = "", calibrated_on: dt.date | None = None,
-                 user=None) -> Bench:
+                 ref_uncertainty_deg: float | None = None, ref_uncertainty_k: float = 2.0,
+                 ref_scale_error: float | None = None,
+                 timing_uncertainty_s: float | None = None, user=None) -> Bench:
     """Register a bench with its limits and calibration interval (angles in °, rates in °/s)."""
     bench = Bench(code=code, name=name, axis=axis, max_angle_deg=max_angle_deg,
                   max_rate_dps=max_rate_dps, max_accel_dps2=max_accel_dps2, f_min_hz=f_min_hz,
                   f_max_hz=f_max_hz, reference_sensor=reference_sensor,
                   calibration_certificate=calibration_certificate, calibrated_on=calibrated_on,
-                  calibration_due=calibration_due)
+                  calibration_due=calibration_due, ref_uncertainty_deg=ref_uncertainty_deg,
+                  ref_uncertainty_k=ref_uncertainty_k, ref_scale_error=ref_scale_error,
+                  timing_uncertainty_s=timing_uncertainty_s)
     _check(bench)
     with audit_context(actor=user):
         bench.full_clean()

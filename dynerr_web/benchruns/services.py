@@ -40,6 +40,7 @@ from dynerr_web.core.audit import audit_context
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
+from .budget import run_budget
 from .models import (
     AnalysisResult,
     BenchRun,
@@ -515,6 +516,8 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
                               "compensated": bool(pair.latency_compensated)}
         motion_summary, motion_curve = _motion_check(run, pair)
         summary["prediction"] = _prediction(ev, profile)
+        summary["budget"], summary["budget_reason"] = run_budget(
+            bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev)
         from .curves import build_curves
 
         curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)

@@ -38,6 +38,7 @@ from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram
 
 from . import services
+from .budget import budget_context
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
 from .models import BenchRun, DeterministicSeries, RawFile, Status
 
@@ -232,6 +233,7 @@ class RunDetailView(RoleDetailView):
             ctx["motion_check"] = result.motion_check
             ctx["motion_invalid"] = run.motion_valid is False
             ctx["prediction"] = summary.get("prediction")
+            ctx.update(budget_context(summary))
             ctx["estimator"] = ESTIMATOR_NAMES.get(summary.get("method"), summary.get("method"))
             source = summary.get("motion_band_source") or ""
             ctx["motion_band_source"] = _("from the profile") if source == "given" else source

@@ -30,6 +30,17 @@ False-accept risk
     is 2.5 %. :func:`false_accept_risk_normal` is the large-ν normal approximation
     ``σ ~ N(σ̂, σ̂/√(2ν))`` used as a cross-check.
 
+With an uncertainty budget
+    When the run's result carries an uncertainty budget (:mod:`analysis.uncertainty`: the
+    sampling term plus the bench reference's uncertainty, scale and timing errors and the
+    device's resolution, GUM / EA-4/02), the interval ``[σ_lo, σ_hi]`` above is the budget's
+    coverage interval ``σ̂ + s ± U`` (``U = k·u_c``, k from Student's t with ``ν_eff``, or from
+    the convolved distributions), so ``U₊ = σ_hi − σ̂`` is the budget's ``U`` moved by the
+    budget's mean shift ``s``; and the false-accept risk is ``P(σ > σ_L)`` with
+    ``σ ~ σ̂ + s + u_c·t_{ν_eff}`` (:func:`false_accept_risk_budget`, JCGM 106 §9.5 with the
+    GUM's t-distribution for the measurand, JCGM 100 G.6.2). Without a budget the chi-square
+    interval of the sampling term alone is used, and the certificate says so.
+
 The mean has no uncertainty in the analysis output, so ``|mean| ≤ limit`` is always decided by
 simple acceptance, and the certificate says so.
 
@@ -60,6 +71,7 @@ __all__ = [
     "decide_limit",
     "decide_mean",
     "false_accept_risk",
+    "false_accept_risk_budget",
     "false_accept_risk_normal",
     "sigma_uncertainty",
 ]
@@ -104,6 +116,9 @@ class Criterion:
         ``P(true value ≤ limit | measurement)`` when the verdict rejects, else None.
     dof : float or None
         Degrees of freedom the risk was computed with.
+    uncertainty_basis : str
+        ``"chi-square"`` (the sampling interval of σ) or ``"budget"`` (the GUM budget's
+        interval and ``u_c``, ``ν_eff``).
     """
 
     name: str
@@ -121,6 +136,7 @@ class Criterion:
     risk_false_accept: float | None
     risk_false_reject: float | None
     dof: float | None
+    uncertainty_basis: str = "chi-square"
 
     @property
     def accepted(self) -> bool:
@@ -213,6 +229,36 @@ def false_accept_risk(sigma_hat: float, sigma_limit: float, dof: float) -> float
     return float(scipy.stats.chi2.cdf(dof * sigma_hat**2 / sigma_limit**2, dof))
 
 
+def false_accept_risk_budget(centre: float, sigma_limit: float, u_c: float,
+                             dof_eff: float | None) -> float:
+    """``P(σ > σ_L)`` for ``σ ~ centre + u_c·t_ν`` (the budget's state of knowledge of σ).
+
+    Parameters
+    ----------
+    centre : float
+        ``σ̂ + s``: the estimate moved by the budget's mean shift, deg.
+    sigma_limit : float
+        σ limit ``σ_L = L/k``, deg (> 0).
+    u_c : float
+        Combined standard uncertainty, deg (> 0).
+    dof_eff : float or None
+        Welch–Satterthwaite ν_eff; None or ∞ gives the normal distribution.
+
+    Returns
+    -------
+    float
+        ``1 − F_t((σ_L − centre)/u_c; ν_eff)`` (JCGM 106:2012 §9.5; JCGM 100 G.6.2: the
+        t-distribution of ``(σ − centre)/u_c``).
+    """
+    _finite(centre=centre, sigma_limit=sigma_limit, u_c=u_c)
+    if sigma_limit <= 0 or u_c <= 0:
+        raise ValueError(f"σ limit = {sigma_limit:g} ° and u_c = {u_c:g} ° must be positive")
+    z = (sigma_limit - centre) / u_c
+    if dof_eff is None or not math.isfinite(dof_eff):
+        return float(scipy.stats.norm.sf(z))
+    return float(scipy.stats.t.sf(z, dof_eff))
+
+
 def false_accept_risk_normal(sigma_hat: float, sigma_limit: float, dof: float) -> float:
     """Normal approximation of :func:`false_accept_risk`.
 
@@ -227,7 +273,8 @@ def false_accept_risk_normal(sigma_hat: float, sigma_limit: float, dof: float) -
 
 
 def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: float,
-                 dof: float | None, limit: float, k: float = 1.0) -> Criterion:
+                 dof: float | None, limit: float, k: float = 1.0,
+                 budget: dict | None = None) -> Criterion:
     """Decide ``k·σ ≤ L`` by one of the ILAC-G8 rules.
 
     Parameters
@@ -243,11 +290,20 @@ def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: 
         ``L``, deg (> 0).
     k : float
         The limit applies to ``k·σ`` (> 0).
+    budget : dict, optional
+        The uncertainty budget of σ (``analysis.uncertainty.UncertaintyBudget.to_dict``):
+        its ``interval_deg`` replaces ``[ci_low, ci_high]`` (widened to contain σ) and the
+        risks use ``u_c_deg``, ``dof_eff`` and ``shift_deg``.
 
     Returns
     -------
     Criterion
     """
+    basis = "chi-square"
+    if budget is not None:
+        lo, hi = budget["interval_deg"]
+        ci_low, ci_high = min(float(lo), sigma), max(float(hi), sigma)
+        basis = "budget"
     if rule not in RULES:
         raise ValueError(f"unknown decision rule {rule!r} (expected one of {', '.join(RULES)})")
     _finite(limit=limit, k=k)
@@ -275,8 +331,14 @@ def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: 
         else:
             verdict = "fail"
     risk_fa = risk_fr = None
-    if dof is not None and math.isfinite(dof) and dof > 0 and sigma > 0:
+    p_exceeds = None
+    if budget is not None:
+        dof = budget.get("dof_eff")
+        p_exceeds = false_accept_risk_budget(sigma + float(budget.get("shift_deg") or 0.0),
+                                             limit / k, float(budget["u_c_deg"]), dof)
+    elif dof is not None and math.isfinite(dof) and dof > 0 and sigma > 0:
         p_exceeds = false_accept_risk(sigma, limit / k, dof)
+    if p_exceeds is not None:
         if verdict in ("pass", "conditional_pass"):
             risk_fa = p_exceeds
         else:
@@ -286,7 +348,7 @@ def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: 
         limit=float(limit), u_plus=float(u_plus), u_minus=float(u_minus), guard_band=float(w),
         acceptance_limit=float(limit - w), rejection_limit=float(reject_at), verdict=verdict,
         risk_false_accept=risk_fa, risk_false_reject=risk_fr,
-        dof=None if dof is None else float(dof),
+        dof=None if dof is None else float(dof), uncertainty_basis=basis,
     )
 
 
@@ -321,7 +383,7 @@ def combine(rule: str, criteria) -> Decision:
 def decide(*, rule: str, k: float, sigma: float, ci_low: float, ci_high: float,
            dof: float | None, sigma_limit: float, mean: float | None = None,
            mean_limit: float | None = None, band: dict | None = None,
-           band_sigma_limit: float | None = None) -> Decision:
+           band_sigma_limit: float | None = None, budget: dict | None = None) -> Decision:
     """Statement of conformity for one result against one tolerance.
 
     Parameters
@@ -340,13 +402,17 @@ def decide(*, rule: str, k: float, sigma: float, ci_low: float, ci_high: float,
         The band result of the analysis: ``sigma_deg``, ``ci95_deg`` [lo, hi], ``dof``.
     band_sigma_limit : float, optional
         ``L`` on ``k·σ_band``, deg.
+    budget : dict, optional
+        The uncertainty budget of σ (:func:`decide_limit`); it applies to σ only, the band σ
+        keeps its chi-square interval.
 
     Returns
     -------
     Decision
     """
     criteria = [decide_limit(name="sigma", rule=rule, sigma=sigma, ci_low=ci_low,
-                             ci_high=ci_high, dof=dof, limit=sigma_limit, k=k)]
+                             ci_high=ci_high, dof=dof, limit=sigma_limit, k=k,
+                             budget=budget)]
     if band_sigma_limit is not None:
         if band is None:
             raise ValueError("a band σ limit needs the analysis's σ in that band")

@@ -457,6 +457,8 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
                       doc.small),
             _Psd(drawing)]))
 
+    _budget(doc, fg.get("uncertainty"))
+
     det = fg.get("deterministic")
     if det and det.get("rms_deg"):
         doc.heading("Детерминированные испытания", "Deterministic (harmonic) test")
@@ -476,7 +478,7 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
                    escape(t.get("reference_instrument") or ""), fmt(t.get("sigma_deg"))]
                   for t in trials], widths=[44 * mm, 36 * mm, 22 * mm, 50 * mm, 20 * mm])
 
-    _conformity(doc, tol, decision)
+    _conformity(doc, tol, decision, fg.get("uncertainty"))
     _signatures(doc, signature)
 
     doc.heading("Исходные данные", "Raw data (SHA-256)")
@@ -522,7 +524,74 @@ def _k_text(k: float) -> tuple[str, str]:
     return (f"k = {fmt(k)}", f"k = {fmt(k)}")
 
 
-def _conformity(doc: _Doc, tol: dict, decision: dict) -> None:
+_BUDGET_ROW_TEXT = {
+    "sampling": ("выборочная оценка σ (конечная запись)", "sampling of σ (finite record)"),
+    "reference": ("случайная погрешность эталона", "reference's random error"),
+    "scale": ("погрешность масштаба эталона", "reference's scale error"),
+    "timing": ("сдвиг времени эталон – прибор", "time offset reference – device"),
+    "resolution": ("разрешение прибора", "device resolution"),
+}
+_DISTRIBUTION_TEXT = {
+    "t": "Student t", "normal": "normal", "rectangular": "rectangular",
+    "triangular": "triangular", "one-sided rectangular": "one-sided rect.",
+}
+_UNIT_TEXT = {"deg": "°", "deg²": "deg²", "s": "s", "1": ""}
+
+
+def _dof_text(v) -> str:
+    return "∞" if v is None else fmt(v)
+
+
+def _budget(doc: _Doc, unc: dict | None) -> None:
+    """The uncertainty budget table (GUM / EA-4/02), or why there is none."""
+    doc.heading("Бюджет неопределённости σ", "Uncertainty budget of σ")
+    if not unc or unc.get("basis") != "budget":
+        reason = (unc or {}).get("reason") or "no uncertainty budget"
+        doc.p(escape("Бюджет неопределённости не рассчитан; U — только выборочная составляющая "
+                     f"(U = σ_hi − σ) / No uncertainty budget: {reason}"), doc.small)
+        return
+    b = unc["budget"]
+    doc.grid(
+        ["Составляющая / Contribution", "Тип / Type", "Распределение / Distribution",
+         "u(xᵢ)", "cᵢ", "uᵢ(σ), °", "νᵢ"],
+        [[escape(" / ".join(_BUDGET_ROW_TEXT.get(r["key"], (r["name"], r["name"])))),
+          r["source"], escape(_DISTRIBUTION_TEXT.get(r["distribution"], r["distribution"])),
+          escape(f"{fmt(r['u_x'])} {_UNIT_TEXT.get(r['unit'], r['unit'])}".strip()),
+          fmt(r["c"]), fmt(r["u_sigma_deg"]), _dof_text(r.get("dof"))]
+         for r in b.get("rows") or []],
+        widths=[50 * mm, 12 * mm, 28 * mm, 24 * mm, 20 * mm, 20 * mm, 18 * mm])
+    p = b.get("coverage") or 0.95
+    k_how = ("по свёртке распределений / from the convolved distributions"
+             if b.get("k_method") == "convolution"
+             else "по распределению Стьюдента / Student's t")
+    lo, hi = b.get("interval_deg") or [None, None]
+    doc.kv([
+        ("Суммарная стандартная неопределённость / Combined standard uncertainty",
+         f"u<sub>c</sub> = {_deg(b.get('u_c_deg'))}"),
+        ("Эффективное число степеней свободы / Effective degrees of freedom",
+         escape(f"ν_eff = {_dof_text(b.get('dof_eff'))} (Welch–Satterthwaite)")),
+        ("Коэффициент охвата / Coverage factor",
+         escape(f"k = {fmt(b.get('k'))}, {k_how}; P = {100 * p:.0f} %")),
+        ("Расширенная неопределённость / Expanded uncertainty",
+         f"<b>U = k·u<sub>c</sub> = {_deg(b.get('U_deg'))}</b> "
+         + escape(f"(P = {100 * p:.0f} %)")),
+        ("Интервал охвата σ / Coverage interval of σ",
+         escape(f"[{fmt(lo)}°, {fmt(hi)}°], P = {100 * p:.0f} %; σ не исправлено / σ not "
+                f"corrected (mean shift {fmt(b.get('shift_deg'))}°)")),
+        ("Данные эталона / Reference data",
+         escape(_reference_text(b.get("reference") or {}))),
+    ])
+    doc.p("JCGM 100:2008 (GUM), EA-4/02 M:2022; составляющие независимы / the inputs are "
+          "independent; ν = ∞ for a stated limit.", doc.small)
+
+
+def _reference_text(ref: dict) -> str:
+    return (f"{ref.get('source') or '—'}: U_ref = {fmt(ref.get('ref_uncertainty_deg'))}° "
+            f"(k = {fmt(ref.get('ref_k'))}), scale ±{fmt(ref.get('scale_error'))}, "
+            f"timing ±{fmt(ref.get('timing_s'))} s, resolution {fmt(ref.get('resolution_deg'))}°")
+
+
+def _conformity(doc: _Doc, tol: dict, decision: dict, unc: dict | None = None) -> None:
     doc.heading("Заключение о соответствии", "Statement of conformity")
     rule = decision["rule"]
     k_ru, k_en = _k_text(tol["k"])
@@ -544,17 +613,35 @@ def _conformity(doc: _Doc, tol: dict, decision: dict) -> None:
          escape(" / ".join(RULE_TEXT[rule]))
          + escape(f" — fixed {_when(tol.get('fixed_at'))}, before the test run was recorded")),
     ]
-    if rule != "simple":
+    budget = (unc or {}).get("budget") if (unc or {}).get("basis") == "budget" else None
+    if rule != "simple" and budget is not None:
+        p = budget.get("coverage") or 0.95
+        rows.append(("Неопределённость / Uncertainty",
+                     escape(f"из бюджета неопределённости: U = k·u_c = {fmt(budget['U_deg'])}°, "
+                            f"k = {fmt(budget['k'])}, P = {100 * p:.0f} %; U₊ = σ_hi − σ "
+                            f"по интервалу охвата / from the uncertainty budget: U = k·u_c = "
+                            f"{fmt(budget['U_deg'])}°, k = {fmt(budget['k'])}, coverage "
+                            f"probability {100 * p:.0f} %; U₊ = σ_hi − σ of the coverage "
+                            f"interval; guard band w = k·U₊")))
+    elif rule != "simple":
         rows.append(("Неопределённость / Uncertainty",
                      escape("U = σ_hi − σ: верхняя сторона 95 % интервала σ (он несимметричен; "
                             "для верхнего предела только заниженное σ ведёт к ложному "
                             "принятию) / U = σ_hi − σ: the upper side of the 95 % interval of σ "
                             "(the interval is asymmetric, and for an upper limit only an "
-                            "understated σ leads to a false acceptance); guard band w = k·U")))
-    rows.append(("Риск ложного принятия / False-accept risk",
-                 escape("P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
-                        "критериям / summed over the accepted criteria: "
-                        + _pct(decision.get("risk_false_accept")))))
+                            "understated σ leads to a false acceptance); guard band w = k·U"
+                            + (f". {(unc or {}).get('reason')}" if (unc or {}).get("reason")
+                               else ""))))
+    if budget is not None:
+        rows.append(("Риск ложного принятия / False-accept risk",
+                     escape("P(σ > L/k) при σ ~ σ̂ + s + u_c·t(ν_eff) / with σ ~ σ̂ + s + "
+                            "u_c·t(ν_eff); сумма по принятым критериям / summed over the "
+                            "accepted criteria: " + _pct(decision.get("risk_false_accept")))))
+    else:
+        rows.append(("Риск ложного принятия / False-accept risk",
+                     escape("P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
+                            "критериям / summed over the accepted criteria: "
+                            + _pct(decision.get("risk_false_accept")))))
     doc.kv(rows)
     doc.story.append(Spacer(1, 2 * mm))
     doc.grid(

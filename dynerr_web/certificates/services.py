@@ -261,6 +261,7 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult)
             "band": band, "findings": list(s.get("findings") or []),
             "content_sha256": result.content_sha256,
         },
+        "uncertainty": _freeze_budget(result),
         "motion_check": None if not mc else {
             "valid": mc.get("valid"), "status": mc.get("status"), "message": mc.get("message"),
             "total_level_db": mc.get("total_level_db")},
@@ -288,9 +289,35 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult)
     }
 
 
+def _freeze_budget(result: AnalysisResult) -> dict:
+    """The uncertainty of σ the certificate states and decides with (frozen with the figures).
+
+    ``{"basis": "budget", "budget": {…}}`` with the result's GUM budget
+    (:mod:`analysis.uncertainty`), or ``{"basis": "chi-square", "reason": …, "U_deg": σ_hi − σ}``
+    when the result has none (the bench states no reference data, or an older result).
+    """
+    s = result.summary or {}
+    budget = s.get("budget")
+    if budget:
+        keep = ("sigma_deg", "rows", "u_c_deg", "dof_eff", "coverage", "k", "k_t", "k_method",
+                "U_deg", "shift_deg", "interval_deg", "u_plus_deg", "u_minus_deg",
+                "u_type_a_deg", "reference", "findings")
+        return {"basis": "budget", "budget": {k: budget.get(k) for k in keep}}
+    reason = s.get("budget_reason")
+    if isinstance(reason, dict):
+        reason = reason.get("text")
+    return {
+        "basis": "chi-square",
+        "reason": reason or "The analysis result carries no uncertainty budget.",
+        "U_deg": result.sigma_ci_high_deg - result.sigma_deg,
+    }
+
+
 def _decide(tolerance: Tolerance, result: AnalysisResult, figures: dict) -> dict:
     s = result.summary or {}
+    unc = figures.get("uncertainty") or {}
     return rules.decide(
+        budget=unc.get("budget") if unc.get("basis") == "budget" else None,
         rule=tolerance.decision_rule, k=tolerance.sigma_factor, sigma=result.sigma_deg,
         ci_low=result.sigma_ci_low_deg, ci_high=result.sigma_ci_high_deg,
         dof=s.get("dof_sigma"), sigma_limit=tolerance.sigma_limit_deg, mean=result.mean_deg,

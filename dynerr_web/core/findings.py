@@ -89,6 +89,84 @@ def _user_band(d: dict) -> str:
     }
 
 
+def _budget_shift(d: dict) -> str:
+    shift = float(d.get("shift_deg") or 0.0)
+    if shift < 0:
+        return _(
+            "σ is reported as measured, but the reference's random error and the device's "
+            "resolution make it too large: the budget puts the true σ %(s)s° below it on "
+            "average, and its interval is moved by that much."
+        ) % {"s": _n(abs(shift))}
+    return _(
+        "σ is reported as measured, but the reference's scale or time error can hide part of "
+        "the device's error: the budget puts the true σ %(s)s° above it on average, and its "
+        "interval is moved by that much."
+    ) % {"s": _n(abs(shift))}
+
+
+def _budget_non_normal(d: dict) -> str:
+    return _(
+        "A contribution that is not normal dominates the budget: the coverage factor "
+        "k = %(k)s comes from the convolved distributions of the contributions, not from "
+        "Student's t (%(kt)s)."
+    ) % {"k": _n(d.get("k")), "kt": _n(d.get("k_t"))}
+
+
+def _resolution_coarse(d: dict) -> str:
+    return _(
+        "The device's resolution %(q)s° is not small against σ = %(s)s°: its quantisation "
+        "error is not a noise independent of the motion and the budget's resolution row is "
+        "only indicative."
+    ) % {"q": _n(d.get("resolution_deg")), "s": _n(d.get("sigma_deg"))}
+
+
+def _budget_type_b_dominates(d: dict) -> str:
+    return _(
+        "The bench reference's contributions outweigh the sampling of σ: u_c = %(uc)s° "
+        "against %(ua)s° from the record alone, so a longer record will not make "
+        "U = %(U)s° much smaller."
+    ) % {"uc": _n(d.get("u_c_deg")), "ua": _n(d.get("u_type_a_deg")), "U": _n(d.get("U_deg"))}
+
+
+def _budget_no_reference_data(d: dict) -> str:
+    return _(
+        "Bench %(bench)s does not state its reference's uncertainty, scale error and "
+        "synchronisation uncertainty: no uncertainty budget; the expanded uncertainty is the "
+        "sampling term alone."
+    ) % {"bench": d.get("bench", "")}
+
+
+def _budget_failed(d: dict) -> str:
+    return _("No uncertainty budget: %(m)s") % {"m": d.get("message", "")}
+
+
+def budget_row_label(key: str) -> str:
+    """The name of an uncertainty budget row (``analysis.uncertainty.BudgetRow.key``)."""
+    return {
+        "sampling": _("sampling of σ (finite record)"),
+        "reference": _("reference's random error"),
+        "scale": _("reference's scale error"),
+        "timing": _("time offset between reference and device"),
+        "resolution": _("device resolution"),
+    }.get(key, key)
+
+
+def distribution_label(name: str) -> str:
+    """The name of a budget row's distribution."""
+    return {
+        "t": _("Student's t"),
+        "normal": _("normal"),
+        "rectangular": _("rectangular"),
+        "triangular": _("triangular"),
+        "one-sided rectangular": _("one-sided rectangular"),
+    }.get(name, name)
+
+
+def budget_findings(budget: dict | None) -> list[str]:
+    """The findings of an uncertainty budget (``budget["findings"]``) in the active language."""
+    return finding_texts({"finding_details": list((budget or {}).get("findings") or [])})
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
     "band_split": _band_split,
     "band_dominant": _band_dominant,
@@ -96,6 +174,12 @@ _WORDING: dict[str, Callable[[dict], str]] = {
     "unresolved_drift": _unresolved_drift,
     "mean_dominates": _mean_dominates,
     "user_band": _user_band,
+    "budget_shift": _budget_shift,
+    "budget_non_normal": _budget_non_normal,
+    "resolution_coarse": _resolution_coarse,
+    "budget_type_b_dominates": _budget_type_b_dominates,
+    "budget_no_reference_data": _budget_no_reference_data,
+    "budget_failed": _budget_failed,
 }
 
 

@@ -14,7 +14,7 @@ class DeviceTypeAdmin(RoleAdmin):
 
 @admin.register(DeviceModel)
 class DeviceModelAdmin(RoleAdmin):
-    list_display = ("manufacturer", "name", "device_type")
+    list_display = ("manufacturer", "name", "device_type", "resolution_deg")
     list_filter = ("device_type",)
     search_fields = ("manufacturer", "name")
     list_select_related = ("device_type",)

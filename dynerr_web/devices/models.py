@@ -46,6 +46,11 @@ class DeviceModel(models.Model):
     manufacturer = models.CharField(_("manufacturer"), max_length=120)
     name = models.CharField(_("model"), max_length=120)
     description = models.TextField(_("description"), blank=True)
+    resolution_deg = models.FloatField(
+        _("resolution, °"), null=True, blank=True,
+        help_text=_("Quantisation step of the device's output (for the uncertainty budget); "
+                    "empty when finer than its log's digits."),
+    )
 
     class Meta:
         ordering = ["manufacturer", "name"]

@@ -40,7 +40,7 @@ class DeviceModelSerializer(serializers.ModelSerializer):
     class Meta:
         model = DeviceModel
         fields = ["id", "device_type", "device_type_code", "quantity", "manufacturer", "name",
-                  "description"]
+                  "description", "resolution_deg"]
 
 
 class DeviceModelInput(serializers.Serializer):
@@ -48,6 +48,8 @@ class DeviceModelInput(serializers.Serializer):
     manufacturer = serializers.CharField(max_length=120)
     name = serializers.CharField(max_length=120)
     description = serializers.CharField(required=False, allow_blank=True, default="")
+    resolution_deg = serializers.FloatField(required=False, allow_null=True, default=None,
+                                            min_value=0)
 
 
 class BatchSerializer(serializers.ModelSerializer):

@@ -39,11 +39,18 @@ def device_type_create(*, code: str, name: str, kind: str, quantity: str, unit: 
 
 @transaction.atomic
 def device_model_create(*, device_type: DeviceType, manufacturer: str, name: str,
-                        description: str = "", user=None) -> DeviceModel:
-    """Create a device model of a type; (manufacturer, name) is unique."""
+                        description: str = "", resolution_deg: float | None = None,
+                        user=None) -> DeviceModel:
+    """Create a device model of a type; (manufacturer, name) is unique.
+
+    ``resolution_deg`` is the quantisation step of its output (uncertainty budget), ≥ 0.
+    """
+    if resolution_deg is not None and resolution_deg < 0:
+        raise ValidationError({"resolution_deg": _("Must not be negative.")},
+                              code="negative_resolution")
     with audit_context(actor=user):
         obj = DeviceModel(device_type=device_type, manufacturer=manufacturer, name=name,
-                          description=description)
+                          description=description, resolution_deg=resolution_deg)
         obj.full_clean()
         obj.save()
     return obj

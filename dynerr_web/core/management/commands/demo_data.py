@@ -88,6 +88,8 @@ MODELS = (
     ("magnetic-compass", "Baltic Instruments", "KM-145", "Magnetic compass with heading sender"),
     ("gyrocompass", "NaviGyro", "GX-1", "Fibre-optic gyrocompass"),
 )
+# Output resolution (quantisation step) of each model, °, for the uncertainty budget.
+RESOLUTIONS = {"INC-200": 0.01, "KM-145": 0.1, "GX-1": 0.01}
 # (batch code, model name, number of devices, serial prefix, produced on)
 BATCHES = (
     ("INC-2025-01", "INC-200", 6, "INC25A", dt.date(2025, 1, 20)),
@@ -194,7 +196,8 @@ class Command(BaseCommand):
             models[type_code] = (
                 DeviceModel.objects.filter(manufacturer=maker, name=name).first()
                 or device_model_create(device_type=types[type_code], manufacturer=maker,
-                                       name=name, description=desc, user=self.lead))
+                                       name=name, description=desc,
+                                       resolution_deg=RESOLUTIONS.get(name), user=self.lead))
         by_name = {m.name: m for m in models.values()}
         for code, model_name, n, prefix, produced in BATCHES:
             model = by_name[model_name]
@@ -217,6 +220,9 @@ class Command(BaseCommand):
                 "max_rate_dps": 40.0, "max_accel_dps2": 120.0, "f_min_hz": 0.01,
                 "f_max_hz": 2.0, "reference_sensor": "Renishaw RESOLUTE encoder, 0.0005°",
                 "calibration_certificate": "CAL-2025-114",
+                # certificate: U = 0.002° (k = 2), scale ±0.05 %, time stamps ±2 ms
+                "ref_uncertainty_deg": 0.002, "ref_uncertainty_k": 2.0,
+                "ref_scale_error": 0.0005, "timing_uncertainty_s": 0.002,
                 "calibrated_on": today - dt.timedelta(days=120),
                 "calibration_due": today + dt.timedelta(days=245)},
             "yaw-1": {
@@ -224,6 +230,8 @@ class Command(BaseCommand):
                 "max_rate_dps": 30.0, "max_accel_dps2": 60.0, "f_min_hz": 0.005,
                 "f_max_hz": 1.0, "reference_sensor": "Heidenhain RCN 8380 encoder, 0.0001°",
                 "calibration_certificate": "CAL-2025-087",
+                "ref_uncertainty_deg": 0.001, "ref_uncertainty_k": 2.0,
+                "ref_scale_error": 0.0002, "timing_uncertainty_s": 0.005,
                 "calibrated_on": today - dt.timedelta(days=200),
                 "calibration_due": today + dt.timedelta(days=165)},
             "roll-2": {

@@ -1,0 +1,75 @@
+"""The uncertainty budget of a run's σ, from the bench's and the device model's reference data.
+
+Kept apart from :mod:`.services` so the worker's call site is one line. The budget is
+:func:`analysis.uncertainty.uncertainty_budget` on the run's evaluation, with the motion's
+moments from the aligned pair and the figures of :meth:`Bench.reference_data
+<dynerr_web.benches.models.Bench.reference_data>` and ``DeviceModel.resolution_deg``.
+"""
+
+from __future__ import annotations
+
+from analysis.errors import AnalysisError
+from analysis.uncertainty import motion_statistics, uncertainty_budget
+
+__all__ = ["run_budget"]
+
+
+def run_budget(*, bench, device_model, pair, evaluation) -> tuple[dict | None, dict | None]:
+    """``(budget.to_dict(), None)``, or ``(None, reason)`` when it cannot be computed.
+
+    Parameters
+    ----------
+    bench : Bench
+    device_model : DeviceModel
+    pair : analysis.prepare.Pair
+        The aligned logs the evaluation was made from.
+    evaluation : analysis.spectral.Evaluation
+
+    Returns
+    -------
+    tuple
+        The budget's JSON (``analysis.uncertainty.UncertaintyBudget.to_dict``) and None, or
+        None and why there is none, as a finding ``{"code", "text", ...}`` (codes
+        ``budget_no_reference_data``, ``budget_failed``; stored beside it as ``budget_reason``).
+    """
+    ref = bench.reference_data(resolution_deg=device_model.resolution_deg)
+    if ref is None:
+        return None, {
+            "code": "budget_no_reference_data",
+            "text": (
+                f"Bench {bench.code} does not state its reference's uncertainty, scale error "
+                f"and synchronisation uncertainty: no uncertainty budget; the expanded "
+                f"uncertainty is the sampling term alone."
+            ),
+            "bench": bench.code,
+        }
+    try:
+        motion = motion_statistics(pair.x, pair.y, pair.fs, heading=bool(pair.heading))
+        budget = uncertainty_budget(evaluation, reference=ref, motion=motion)
+    except AnalysisError as err:
+        return None, {"code": "budget_failed", "text": f"No uncertainty budget: {err}",
+                      "message": str(err)}
+    return budget.to_dict(), None
+
+
+def budget_context(summary: dict) -> dict:
+    """Template context of a result's budget: ``budget`` (rows with their labels in the page's
+    language), ``budget_findings`` and ``budget_reason``."""
+    from dynerr_web.core.findings import (
+        budget_findings,
+        budget_row_label,
+        distribution_label,
+        finding_texts,
+    )
+
+    budget = summary.get("budget")
+    if not budget:
+        reason = summary.get("budget_reason")
+        texts = finding_texts({"finding_details": [reason]}) if isinstance(reason, dict) else []
+        return {"budget": None, "budget_findings": [],
+                "budget_reason": texts[0] if texts else None}
+    rows = [{**r, "label": budget_row_label(r.get("key", "")),
+             "distribution_label": distribution_label(r.get("distribution", ""))}
+            for r in budget.get("rows") or []]
+    return {"budget": {**budget, "rows": rows}, "budget_findings": budget_findings(budget),
+            "budget_reason": None}
