@@ -46,8 +46,8 @@ def device_model_create(*, device_type: DeviceType, manufacturer: str, name: str
     ``resolution_deg`` is the quantisation step of its output (uncertainty budget), ≥ 0.
     """
     if resolution_deg is not None and resolution_deg < 0:
-        raise ValidationError({"resolution_deg": _("Must not be negative.")},
-                              code="negative_resolution")
+        raise ValidationError({"resolution_deg": ValidationError(
+            _("Must not be negative."), code="negative_resolution")})
     with audit_context(actor=user):
         obj = DeviceModel(device_type=device_type, manufacturer=manufacturer, name=name,
                           description=description, resolution_deg=resolution_deg)
