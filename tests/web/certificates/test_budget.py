@@ -6,11 +6,13 @@ import io
 
 import pytest
 import scipy.stats
+from django.urls import reverse
 from pypdf import PdfReader
 
 from analysis.uncertainty import MotionStatistics, ReferenceData, budget_from_values
 from dynerr_web.certificates.models import DecisionRule
 from dynerr_web.certificates.pdf import fmt
+from dynerr_web.core.templatetags.dynerr_ui import sig
 from tests.web import factories as F
 
 from .factories import analysed, make_done_run, make_issued, make_tolerance
@@ -92,3 +94,13 @@ def test_the_pdf_prints_the_budget_table_with_k_and_the_coverage_probability():
 def _reader(cert):
     with cert.pdf.open("rb") as fh:
         return PdfReader(io.BytesIO(fh.read()))
+
+
+def test_the_certificate_page_says_which_uncertainty_the_decision_used(client, lead):
+    _a, summary, budget = _budget(ReferenceData(ref_uncertainty_deg=0.01, scale_error=0.002,
+                                                timing_s=0.005))
+    cert = _certificate(summary, limit=1.0, rule=DecisionRule.GUARDED)
+    client.force_login(lead)
+    page = client.get(reverse("certificates:certificate_detail", args=[cert.pk])).content.decode()
+    assert 'data-uncertainty-basis="budget"' in page
+    assert f"U = {sig(budget.U)}°" in page
