@@ -288,17 +288,21 @@ def _budget(args, pair, ev):
 def _budget_table(b: dict) -> str:
     lines = [
         "uncertainty budget of σ (GUM, JCGM 100; EA-4/02)",
-        "  contribution                                 type  distribution   u(x_i)       "
-        "c_i          u_i(σ), deg  ν_i",
+        f"  {'contribution':<58} type {'distribution':<21} {'u(x_i)':<10} {'c_i':<10} "
+        f"{'u_i(σ), °':<10} ν_i",
     ]
     for r in b["rows"]:
+        dof = "∞" if r["dof"] is None else f"{r['dof']:.3g}"
+        unit = {"deg": "°", "deg²": "deg²", "s": "s", "1": ""}.get(r["unit"], r["unit"])
         lines.append(
-            f"  {r['name'][:44]:<44} {r['source']:<5} {r['distribution'][:14]:<14} "
-            f"{r['u_x']:<12.4g} {r['c']:<12.4g} {r['u_sigma_deg']:<12.4g} {_g(r['dof'])}"
+            f"  {r['name']:<58} {r['source']:<4} {r['distribution']:<21} "
+            f"{r['u_x']:<10.4g} {r['c']:<10.4g} {r['u_sigma_deg']:<10.4g} {dof}"
+            + (f"   (u(x) in {unit})" if unit not in ("", "°") else "")
         )
+    dof_eff = "∞" if b["dof_eff"] is None else f"{b['dof_eff']:.3g}"
     lines += [
-        f"  u_c = {b['u_c_deg']:.4g}°, ν_eff = {_g(b['dof_eff'])}, k = {b['k']:.3g} "
-        f"({b['k_method']}), U = {b['U_deg']:.4g}° for p = {b['coverage']:.0%}",
+        f"  u_c = {b['u_c_deg']:.4g}°, ν_eff = {dof_eff}, k = {b['k']:.3g} "
+        f"({b['k_method']}), U = {b['U_deg']:.4g}° for p = {100 * b['coverage']:g} %",
         f"  interval of σ {b['interval_deg'][0]:.4g}–{b['interval_deg'][1]:.4g}° "
         f"(mean shift {b['shift_deg']:+.3g}°, σ not corrected)",
     ]

@@ -634,7 +634,7 @@ def budget_from_values(
     rows = [
         BudgetRow(
             key="sampling",
-            name="sampling of σ̂ (finite record)",
+            name="sampling of σ (finite record)",
             source="A",
             distribution="t",
             unit="deg",
