@@ -238,9 +238,9 @@ class MotionStatistics:
     motion_rate_sigma_dps : float
         ``σ_θ̇``, standard deviation of the motion's rate, deg/s.
     cov_error_motion : float
-        ``C_εθ = cov(ε, θ)``, deg².
+        ``C' = cov(ε_m, x)``, deg²: the *measured* error against the reference's angle.
     cov_error_rate : float
-        ``C_εθ̇ = cov(ε, θ̇)``, deg²/s.
+        ``D' = cov(ε_m, ẋ)``, deg²/s: the measured error against the reference's rate.
     source : str
         ``"response"`` (from the evaluation's spectra), ``"series"`` or ``"given"``.
     """
@@ -431,7 +431,7 @@ class UncertaintyBudget:
 
 
 def motion_statistics(x, y, fs: float, *, heading: bool = False) -> MotionStatistics:
-    """σ_θ, σ_θ̇, cov(ε, θ) and cov(ε, θ̇) from the synchronous series (equation U1).
+    """``σ_x``, ``σ_ẋ``, ``C' = cov(ε_m, x)`` and ``D' = cov(ε_m, ẋ)`` from the series (U1).
 
     Parameters
     ----------
@@ -529,11 +529,15 @@ def uncertainty_budget(
     Notes
     -----
     The model and every coefficient are in the module docstring (equations U1–U5). Briefly:
-    ``u_A = σ̂/√(2ν)``; ``c_κ = −C_εθ/σ̂``, ``c_δ = −C_εθ̇/σ̂`` with second-order terms
-    ``c_κκ = σ_θ²/σ̂ − C_εθ²/σ̂³`` and ``c_δδ = σ_θ̇²/σ̂ − C_εθ̇²/σ̂³``; the reference's random
-    error and the quantisation are one-sided rectangular shifts of width ``u_ref²/(2σ̂)`` and
-    ``q²/(24σ̂)``; ``u_c = √Σu_i²``, ``ν_eff = u_c⁴/Σ(u_i⁴/ν_i)``, ``k = t_{(1+p)/2}(ν_eff)``,
-    ``U = k·u_c``.
+    ``u_A = σ̂/√(2ν)``; ``c_κ = C'/σ̂``, ``c_δ = D'/σ̂`` with second-order terms
+    ``c_κκ = S/σ̂ − C'²/σ̂³`` and ``c_δδ = R/σ̂ − D'²/σ̂³``; the reference's random error and the
+    quantisation are one-sided rectangular variances on ``[0, u_ref²]`` and ``[0, q²/12]``
+    (shifts of width ``≈ u_ref²/(2σ̂)`` and ``q²/(24σ̂)``); ``u_c = √Σu_i²``,
+    ``ν_eff = u_c⁴/Σ(u_i⁴/ν_i)``, ``k = t_{(1+p)/2}(ν_eff)`` (or from the convolved
+    distributions when a non-normal row dominates), ``U = k·u_c``. A row is marked negligible
+    when ``u_i < u_c/10`` (it changes ``u_c`` by under 0.5 %); the resolution row is
+    negligible in practice once ``q ≲ σ̂/3`` (its shift is then under ``σ̂/400``), and
+    ``resolution_coarse`` is reported when ``q²/12 > σ̂²/4``.
 
     Examples
     --------
