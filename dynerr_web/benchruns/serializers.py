@@ -46,13 +46,15 @@ class ResultSerializer(serializers.ModelSerializer):
     method = serializers.SerializerMethodField()
     latency = serializers.SerializerMethodField()
     prediction = serializers.SerializerMethodField()
+    budget = serializers.SerializerMethodField()
+    budget_reason = serializers.SerializerMethodField()
 
     class Meta:
         model = AnalysisResult
         fields = ["sigma_deg", "mean_deg", "rms_deg", "sigma_time_deg", "sigma_ci95_deg", "dof",
                   "dof_sigma", "n", "fs_hz", "duration_s", "method", "bands", "band",
-                  "findings", "latency", "prediction", "motion_check", "analysis_version",
-                  "params", "content_sha256", "created_at"]
+                  "findings", "latency", "prediction", "budget", "budget_reason",
+                  "motion_check", "analysis_version", "params", "content_sha256", "created_at"]
 
     @extend_schema_field(serializers.ListField(child=serializers.FloatField()))
     def get_sigma_ci95_deg(self, obj) -> list[float]:
@@ -85,6 +87,16 @@ class ResultSerializer(serializers.ModelSerializer):
     @extend_schema_field(serializers.DictField(allow_null=True))
     def get_prediction(self, obj):
         return obj.summary.get("prediction")
+
+    @extend_schema_field(serializers.DictField(allow_null=True))
+    def get_budget(self, obj):
+        """The GUM uncertainty budget of σ (``analysis.uncertainty``), or None."""
+        return obj.summary.get("budget")
+
+    @extend_schema_field(serializers.DictField(allow_null=True))
+    def get_budget_reason(self, obj):
+        """Why there is no budget (``{"code", "text", …}``), or None."""
+        return obj.summary.get("budget_reason")
 
 
 class BenchRunSerializer(serializers.ModelSerializer):

@@ -80,3 +80,16 @@ def test_a_bench_without_reference_data_says_why_there_is_no_budget(
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     page = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
     assert "data-budget-missing" in page and bench.code in page
+
+
+def test_the_api_gives_the_result_s_budget(django_capture_on_commit_callbacks):
+    from rest_framework.authtoken.models import Token
+    from rest_framework.test import APIClient
+
+    run = _done_run(F.make_bench(**REFERENCE), django_capture_on_commit_callbacks)
+    api = APIClient()
+    user = F.make_user(role=roles.QA_OPERATOR)
+    api.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
+    result = api.get(f"/api/v1/bench-runs/{run.pk}/").json()["result"]
+    assert result["budget"]["U_deg"] == run.result.summary["budget"]["U_deg"]
+    assert result["budget_reason"] is None
