@@ -182,6 +182,15 @@ MC_CASES = {
         "lag_s": 0.02,
         "noise_deg": 0.05,
     },
+    "mixed-welch": {
+        "reference": ReferenceData(
+            ref_uncertainty_deg=0.02, ref_k=2, scale_error=0.005, timing_s=0.01, resolution_deg=0.01
+        ),
+        "gain_error": 0.01,
+        "lag_s": 0.02,
+        "noise_deg": 0.05,
+        "method": "welch",
+    },
 }
 
 

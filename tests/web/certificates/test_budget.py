@@ -104,3 +104,37 @@ def test_the_certificate_page_says_which_uncertainty_the_decision_used(client, l
     page = client.get(reverse("certificates:certificate_detail", args=[cert.pk])).content.decode()
     assert 'data-uncertainty-basis="budget"' in page
     assert f"U = {sig(budget.U)}°" in page
+
+
+def test_with_a_student_budget_the_risk_at_the_acceptance_limit_is_2_5_percent():
+    # Truth: σ_hi = σ̂ + s + t_0.975(ν_eff)·u_c, so P(σ > σ_hi) = 2.5 % exactly.
+    from dynerr_web.certificates import decision as rules
+
+    b = budget_from_values(sigma=0.3, dof_sigma=60.0,
+                           reference=ReferenceData(ref_uncertainty_deg=0.02, ref_k=2))
+    assert b.k_method == "student-t"
+    hi = b.interval[1]
+    c = rules.decide_limit(name="sigma", rule="guarded", sigma=0.3, ci_low=0.25, ci_high=0.35,
+                           dof=60.0, limit=2 * hi, k=2.0, budget=b.to_dict())
+    assert c.verdict == "pass" and c.uncertainty_basis == "budget"
+    assert c.risk_false_accept == pytest.approx(0.025, rel=1e-6)
+
+
+def test_the_non_binary_rule_uses_the_budget_s_lower_end_for_a_conditional_fail():
+    # Truth: ILAC-G8 §4.2.3 by hand: k·σ > L ≥ k·σ_lo → conditional fail, with σ_lo the budget's.
+    from dynerr_web.certificates import decision as rules
+
+    motion = MotionStatistics(motion_sigma_deg=5.0, motion_rate_sigma_dps=3.0,
+                              cov_error_motion=0.4)
+    b = budget_from_values(sigma=0.3, dof_sigma=400.0, reference=ReferenceData(scale_error=0.02),
+                           motion=motion)
+    lo = b.interval[0]
+    chi_lo = 0.29  # a sampling interval narrower than the budget's
+    assert lo < chi_lo
+    limit = 0.5 * (lo + chi_lo)  # below both σ and the sampling interval, above the budget's lo
+    with_budget = rules.decide_limit(name="sigma", rule="non_binary", sigma=0.3, ci_low=chi_lo,
+                                     ci_high=0.31, dof=400.0, limit=limit, budget=b.to_dict())
+    without = rules.decide_limit(name="sigma", rule="non_binary", sigma=0.3, ci_low=chi_lo,
+                                 ci_high=0.31, dof=400.0, limit=limit)
+    assert with_budget.verdict == "conditional_fail" and without.verdict == "fail"
+    assert with_budget.rejection_limit == pytest.approx(limit + (0.3 - lo), rel=1e-9)
