@@ -233,10 +233,33 @@ CELERY_ACCEPT_CONTENT = ["json"]
 CELERY_TASK_IGNORE_RESULT = True
 CELERY_TASK_TIME_LIMIT = env.int("CELERY_TASK_TIME_LIMIT", default=1800)
 CELERY_TASK_SOFT_TIME_LIMIT = CELERY_TASK_TIME_LIMIT - 60
-# A run still "running" after this many seconds belongs to a dead worker and is re-queued.
-DYNERR_STALE_RUN_SECONDS = env.int("DYNERR_STALE_RUN_SECONDS", default=CELERY_TASK_TIME_LIMIT + 120)
+# Redis redelivers a message not acknowledged within visibility_timeout. With acks_late a
+# message is acknowledged when its task ends, so the timeout must exceed the task's hard limit
+# (else a long analysis is delivered twice while it runs); the quick recovery of work a dead
+# worker held is the sweep's (below), not this timeout's.
+if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
+    CELERY_BROKER_TRANSPORT_OPTIONS = {"visibility_timeout": CELERY_TASK_TIME_LIMIT + 300}
+# A broker that is down must not hold an upload's request for long: a failed send leaves the
+# run queued for the sweep (benchruns.services.send_task_on_commit).
+CELERY_TASK_PUBLISH_RETRY_POLICY = {"max_retries": 2, "interval_start": 0, "interval_step": 0.5,
+                                    "interval_max": 1}
+CELERY_BROKER_CONNECTION_TIMEOUT = env.float("CELERY_BROKER_CONNECTION_TIMEOUT", default=3.0)
+CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
+# The worker writes a heartbeat on the object it analyses every DYNERR_HEARTBEAT_SECONDS; work
+# "running" with no heartbeat for DYNERR_STALE_RUN_SECONDS has lost its worker and is re-queued.
+DYNERR_HEARTBEAT_SECONDS = env.float("DYNERR_HEARTBEAT_SECONDS", default=10.0)
+DYNERR_STALE_RUN_SECONDS = env.int("DYNERR_STALE_RUN_SECONDS", default=60)
+if DYNERR_HEARTBEAT_SECONDS > 0 and DYNERR_STALE_RUN_SECONDS < 3 * DYNERR_HEARTBEAT_SECONDS:
+    raise ImproperlyConfigured("DYNERR_STALE_RUN_SECONDS must be at least three heartbeats")
+# Work still "queued" this long (a message lost with a broker restart, or never sent) is sent
+# again; re-sending is harmless, the analysis is idempotent.
+DYNERR_QUEUED_RESEND_SECONDS = env.int("DYNERR_QUEUED_RESEND_SECONDS", default=120)
+# The sweep runs every DYNERR_SWEEP_SECONDS from beat and, without beat, inside every worker
+# (dynerr_web.celery.StaleWorkSweep), and once when a worker starts.
+DYNERR_SWEEP_SECONDS = env.float("DYNERR_SWEEP_SECONDS", default=60.0)
 CELERY_BEAT_SCHEDULE = {
-    "requeue-stale-runs": {"task": "benchruns.requeue_stale_runs", "schedule": 300.0},
+    "requeue-stale-runs": {"task": "benchruns.requeue_stale_runs",
+                           "schedule": DYNERR_SWEEP_SECONDS},
 }
 
 REST_FRAMEWORK = {

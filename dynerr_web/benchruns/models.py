@@ -140,6 +140,9 @@ class BenchRun(models.Model):
     attempts = models.PositiveIntegerField(default=0)
     queued_at = models.DateTimeField(null=True, blank=True)
     started_at = models.DateTimeField(null=True, blank=True)
+    # Written by the worker every DYNERR_HEARTBEAT_SECONDS while it analyses the run; a
+    # "running" run whose heartbeat is older than DYNERR_STALE_RUN_SECONDS has lost its worker.
+    heartbeat_at = models.DateTimeField(null=True, blank=True)
     finished_at = models.DateTimeField(null=True, blank=True)
     bench_in_calibration = models.BooleanField(_("bench in calibration"), null=True)
     motion_valid = models.BooleanField(_("bench motion within tolerance"), null=True)
@@ -161,6 +164,54 @@ class BenchRun(models.Model):
 
     def __str__(self) -> str:
         return f"run {self.pk} · {self.device}"
+
+    @property
+    def stalled(self) -> str:
+        """``""``, or why the run is stuck: ``"worker_lost"`` (running, no heartbeat for
+        ``DYNERR_STALE_RUN_SECONDS``) or ``"not_picked_up"`` (queued for longer than
+        ``DYNERR_QUEUED_RESEND_SECONDS``). The sweep re-queues / re-sends such work."""
+        return stalled_state(self, queued_field="queued_at")
+
+
+def stalled_state(obj, *, queued_field: str) -> str:
+    """The stalled state of a bench run, series or sea trial (see :attr:`BenchRun.stalled`)."""
+    from django.utils import timezone
+
+    now = timezone.now()
+    if obj.status == Status.RUNNING:
+        beat = obj.heartbeat_at or obj.started_at
+        if beat is not None and (now - beat).total_seconds() > settings.DYNERR_STALE_RUN_SECONDS:
+            return "worker_lost"
+    elif obj.status == Status.QUEUED:
+        since = getattr(obj, queued_field, None)
+        if since is not None and \
+                (now - since).total_seconds() > settings.DYNERR_QUEUED_RESEND_SECONDS:
+            return "not_picked_up"
+    return ""
+
+
+class SharedLogJustification(models.Model):
+    """A QA lead's reason why a run may be certified although its log is also another run's.
+
+    It covers the runs named in ``other_run_ids`` when it was recorded; a later run sharing
+    the log needs a new justification.
+    """
+
+    run = models.ForeignKey(BenchRun, on_delete=models.PROTECT,
+                            related_name="shared_log_justifications")
+    other_run_ids = models.JSONField(default=list)
+    reason = models.TextField(_("reason"))
+    recorded_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT,
+                                    related_name="+")
+    recorded_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["-recorded_at", "-pk"]
+        verbose_name = _("shared-log justification")
+        verbose_name_plural = _("shared-log justifications")
+
+    def __str__(self) -> str:
+        return f"run {self.run_id} shares its log with {self.other_run_ids}"
 
 
 class AnalysisResult(models.Model):
@@ -229,6 +280,7 @@ class DeterministicSeries(models.Model):
     error = models.TextField(blank=True)
     attempts = models.PositiveIntegerField(default=0)
     started_at = models.DateTimeField(null=True, blank=True)
+    heartbeat_at = models.DateTimeField(null=True, blank=True)
     finished_at = models.DateTimeField(null=True, blank=True)
     analysis_version = models.CharField(max_length=40, blank=True)
     # analysis.deterministic table: amplitudes, periods, cells, worst cell.

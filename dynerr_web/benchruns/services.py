@@ -23,6 +23,7 @@ from django.core.exceptions import ValidationError
 from django.core.files import File
 from django.core.files.storage import default_storage
 from django.db import OperationalError, transaction
+from django.db.models import Q
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -62,6 +63,7 @@ __all__ = [
     "deterministic_series_analyse",
     "deterministic_series_create",
     "harmonic_cell_from_name",
+    "heartbeat",
     "log_preview",
     "mark_failed",
     "mark_started",
@@ -69,8 +71,10 @@ __all__ = [
     "raw_file_open",
     "raw_file_store",
     "read_pair",
+    "send_task_now",
     "send_task_on_commit",
     "store_spooled",
+    "stored_files_guard",
 ]
 
 log = logging.getLogger(__name__)
@@ -131,13 +135,8 @@ def raw_file_store(*, uploaded, role: str, user) -> RawFile:
     _check_role(role)
     with Spool() as spool:
         sp = spool.add(uploaded)
-        created: list[str] = []
-        try:
-            with transaction.atomic(), audit_context(actor=user):
-                return store_spooled(sp, role=role, user=user, created=created)
-        except Exception:
-            delete_stored(created)
-            raise
+        with stored_files_guard() as created, audit_context(actor=user):
+            return store_spooled(sp, role=role, user=user, created=created)
 
 
 def _check_role(role: str) -> None:
@@ -159,6 +158,37 @@ def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
     raw.full_clean(exclude=[] if raw.uploaded_by_id else ["uploaded_by"])
     raw.save()
     return raw
+
+
+@contextmanager
+def stored_files_guard():
+    """One transaction that removes the files it stored if, and only if, it does not commit.
+
+    Yields the list the caller appends each newly stored storage name to (what
+    :func:`store_spooled` does). An exception *before* the COMMIT rolls the rows back and
+    deletes those files; once the COMMIT has happened the files belong to committed rows and
+    are never deleted, whatever happens next (a broker that cannot take the analysis message
+    after the commit is handled by :func:`send_task_on_commit`, which does not raise). Inside
+    an outer transaction (a test, ``ATOMIC_REQUESTS``) "committed" means that outer COMMIT.
+    """
+    created: list[str] = []
+    committed = False
+
+    def _committed() -> None:
+        nonlocal committed
+        committed = True
+
+    try:
+        with transaction.atomic():
+            # Registered first, so it runs before any other on-commit callback of the block.
+            transaction.on_commit(_committed)
+            yield created
+    except BaseException:
+        if not committed:
+            delete_stored(created)
+        else:  # pragma: no cover - on-commit callbacks here do not raise
+            log.error("an error after COMMIT; the stored files %s are kept", created)
+        raise
 
 
 def delete_stored(names: list[str]) -> None:
@@ -351,39 +381,27 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 % {"name": clock.name, "fs": pair.fs, "hi": profile.band_hi_hz,
                    "need": 2 * profile.band_hi_hz}})
 
-        created: list[str] = []
-        try:
-            with transaction.atomic(), audit_context(actor=operator):
-                files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
-                                        else RawFile.Role.DEVICE_LOG, user=operator,
-                                        summary=summaries.get(sp_log.name), created=created)]
-                if sp_bench is not None:
-                    files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
-                                                user=operator,
-                                                summary=summaries.get(sp_bench.name),
-                                                created=created))
-                run = BenchRun(
-                    device=device, bench=bench, program=program, profile=profile,
-                    method=method, heading=heading, operator=operator, tested_at=tested_at,
-                    params=params, status=Status.QUEUED, queued_at=timezone.now(),
-                    bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
-                )
-                # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
-                run.full_clean(exclude=["motion_valid"])
-                run.save()
-                run.raw_files.add(*files)
-                _send_on_commit("analyse_run", run.pk)
-        except Exception:
-            delete_stored(created)
-            raise
+        with stored_files_guard() as created, audit_context(actor=operator):
+            files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
+                                    else RawFile.Role.DEVICE_LOG, user=operator,
+                                    summary=summaries.get(sp_log.name), created=created)]
+            if sp_bench is not None:
+                files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
+                                            user=operator,
+                                            summary=summaries.get(sp_bench.name),
+                                            created=created))
+            run = BenchRun(
+                device=device, bench=bench, program=program, profile=profile,
+                method=method, heading=heading, operator=operator, tested_at=tested_at,
+                params=params, status=Status.QUEUED, queued_at=timezone.now(),
+                bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
+            )
+            # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
+            run.full_clean(exclude=["motion_valid"])
+            run.save()
+            run.raw_files.add(*files)
+            send_task_on_commit("benchruns", "analyse_run", run.pk)
     return run
-
-
-def _send_on_commit(task: str, obj_id: int) -> None:
-    from . import tasks
-
-    fn = getattr(tasks, task)
-    transaction.on_commit(lambda: fn.delay(obj_id))
 
 
 def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
@@ -408,17 +426,63 @@ def canonical_sha256(payload) -> str:
 
 
 def mark_started(model, obj_id: int):
-    """Lock, skip a finished object, else mark it running. Returns (obj, started)."""
+    """Lock, skip a finished object, else mark it running. Returns (obj, started).
+
+    The start is the first heartbeat (see :func:`heartbeat`).
+    """
     with transaction.atomic():
         obj = model.objects.select_for_update().get(pk=obj_id)
         if obj.status in (Status.DONE, Status.FAILED):
             return obj, False
         obj.status = Status.RUNNING
         obj.attempts += 1
-        obj.started_at = timezone.now()
+        obj.started_at = obj.heartbeat_at = timezone.now()
         obj.error = ""
-        obj.save(update_fields=["status", "attempts", "started_at", "error"])
+        obj.save(update_fields=["status", "attempts", "started_at", "heartbeat_at", "error"])
     return obj, True
+
+
+@contextmanager
+def heartbeat(model, obj_id: int, *, interval_s: float | None = None):
+    """Write ``heartbeat_at = now`` on a running object every `interval_s` seconds meanwhile.
+
+    A daemon thread of the worker process (its own database connection, closed at the end)
+    does it, so it stops with the process: a worker SIGKILLed mid-analysis leaves a heartbeat
+    that ages, and :func:`bench_run_requeue_stale` re-queues the work after
+    ``DYNERR_STALE_RUN_SECONDS``. Off for eager tasks (tests) and `interval_s` ≤ 0. The
+    heartbeat is a queryset ``UPDATE`` of one technical column, on purpose not an audited
+    change.
+    """
+    import threading
+
+    from django.db import connection as _connection
+
+    interval = settings.DYNERR_HEARTBEAT_SECONDS if interval_s is None else interval_s
+    if interval <= 0 or settings.CELERY_TASK_ALWAYS_EAGER:
+        yield
+        return
+    stop = threading.Event()
+
+    def _beat() -> None:
+        try:
+            while not stop.wait(interval):
+                try:
+                    model.objects.filter(pk=obj_id, status=Status.RUNNING).update(
+                        heartbeat_at=timezone.now())
+                except Exception:  # a missed beat is not fatal; the next one may pass
+                    log.warning("heartbeat of %s %s failed", model.__name__, obj_id,
+                                exc_info=True)
+        finally:
+            _connection.close()
+
+    thread = threading.Thread(target=_beat, name=f"heartbeat-{model.__name__}-{obj_id}",
+                              daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join(timeout=5)
 
 
 def mark_failed(model, obj_id: int, message: str):
@@ -567,28 +631,39 @@ def _maybe_path(raw: RawFile | None):
             yield p
 
 
-def bench_run_requeue_stale(*, older_than_s: float | None = None) -> int:
+def bench_run_requeue_stale(*, older_than_s: float | None = None,
+                            queued_older_than_s: float | None = None) -> int:
     """Send back to the queue the work a dead worker (or a lost message) left behind.
 
-    Runs, deterministic series and sea-trial analyses ``running`` since before
-    `older_than_s` seconds ago (default ``settings.DYNERR_STALE_RUN_SECONDS``) go back to
-    ``queued`` and are sent again when the transaction commits; ones still ``queued`` since
-    before then are sent again (the analysis is idempotent, so a duplicate message is
-    harmless). Returns how many were sent.
+    Runs, deterministic series and sea-trial analyses ``running`` whose worker has not written
+    a heartbeat (:func:`heartbeat`, or the start when there is none) for `older_than_s`
+    seconds (default ``settings.DYNERR_STALE_RUN_SECONDS``, a minute) go back to ``queued`` and
+    are sent again when the transaction commits; ones still ``queued`` for
+    `queued_older_than_s` seconds (default `older_than_s` when that is given, else
+    ``settings.DYNERR_QUEUED_RESEND_SECONDS``) are sent again, and their queue time is reset
+    so each is re-sent at most once per period. The analysis is idempotent (a re-delivered
+    message of finished work is a no-op; a result is written once, under ``SELECT … FOR
+    UPDATE``), so a duplicate message is harmless. Rows another sweep holds are skipped
+    (``skip_locked``). Returns how many were sent.
     """
     from dynerr_web.references.models import SeaTrialReference
 
     limit = settings.DYNERR_STALE_RUN_SECONDS if older_than_s is None else older_than_s
+    if queued_older_than_s is None:
+        queued_older_than_s = (settings.DYNERR_QUEUED_RESEND_SECONDS if older_than_s is None
+                               else older_than_s)
     now = timezone.now()
     cutoff = now - dt.timedelta(seconds=float(limit))
+    queued_cutoff = now - dt.timedelta(seconds=float(queued_older_than_s))
     count = 0
     targets = ((BenchRun, "queued_at", "benchruns", "analyse_run"),
                (DeterministicSeries, "created_at", "benchruns", "analyse_series"),
                (SeaTrialReference, "created_at", "references", "analyse_sea_trial"))
+    lost = Q(heartbeat_at__lt=cutoff) | Q(heartbeat_at__isnull=True, started_at__lt=cutoff)
     with transaction.atomic(), audit_context(reason="stale analysis re-queued"):
         for model, queued_field, app, task in targets:
-            running = model.objects.select_for_update().filter(status=Status.RUNNING,
-                                                               started_at__lt=cutoff)
+            running = (model.objects.select_for_update(skip_locked=True)
+                       .filter(lost, status=Status.RUNNING))
             for obj in running:
                 obj.status = Status.QUEUED
                 update = ["status"]
@@ -598,21 +673,45 @@ def bench_run_requeue_stale(*, older_than_s: float | None = None) -> int:
                 obj.save(update_fields=update)
                 send_task_on_commit(app, task, obj.pk)
                 count += 1
-            waiting = model.objects.filter(status=Status.QUEUED,
-                                           **{f"{queued_field}__lt": cutoff})
-            for pk in waiting.values_list("pk", flat=True):
-                send_task_on_commit(app, task, pk)
+            waiting = (model.objects.select_for_update(skip_locked=True)
+                       .filter(status=Status.QUEUED, **{f"{queued_field}__lt": queued_cutoff}))
+            for obj in waiting:
+                if queued_field == "queued_at":
+                    obj.queued_at = now
+                    obj.save(update_fields=["queued_at"])
+                send_task_on_commit(app, task, obj.pk)
                 count += 1
     if count:
-        log.warning("re-sent %d stale analyses (older than %s s)", count, limit)
+        log.warning("re-sent %d stale analyses (no heartbeat for %s s, or queued for %s s)",
+                    count, limit, queued_older_than_s)
     return count
 
 
 def send_task_on_commit(app: str, task: str, obj_id: int) -> None:
+    """Send ``dynerr_web.<app>.tasks.<task>(obj_id)`` to a worker once the transaction commits.
+
+    Best effort: the rows are committed by then, so a broker that cannot take the message
+    (down, restarting, full) is logged and the object stays ``queued``; the sweep
+    (:func:`bench_run_requeue_stale`) sends it again. The caller's request still succeeds.
+    """
+    transaction.on_commit(lambda: send_task_now(app, task, obj_id))
+
+
+def send_task_now(app: str, task: str, obj_id: int) -> bool:
+    """Publish the task now; False (logged, never raised) when the broker refuses it."""
     import importlib
 
     fn = getattr(importlib.import_module(f"dynerr_web.{app}.tasks"), task)
-    transaction.on_commit(lambda: fn.delay(obj_id))
+    try:
+        fn.delay(obj_id)
+    except Exception as exc:
+        if fn.app.conf.task_always_eager:  # no broker involved: the task itself raised
+            raise
+        log.warning("could not send %s.%s(%s) to the broker (%s: %s); it stays queued and the "
+                    "stale-work sweep sends it again", app, task, obj_id, type(exc).__name__,
+                    exc)
+        return False
+    return True
 
 
 # ---- deterministic series ---------------------------------------------------------------------
@@ -703,25 +802,20 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 raise ValidationError({"files": str(err)}) from err
             cells[cell] = sp
 
-        created: list[str] = []
-        try:
-            with transaction.atomic(), audit_context(actor=operator):
-                series = DeterministicSeries(device=device, bench=bench, operator=operator,
-                                             tested_at=tested_at, heading=heading,
-                                             status=Status.QUEUED)
-                series.full_clean()
-                series.save()
-                for (amp, per), sp in sorted(cells.items()):
-                    raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
-                                         created=created)
-                    cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
-                                       raw_file=raw)
-                    cell.full_clean()
-                    cell.save()
-                _send_on_commit("analyse_series", series.pk)
-        except Exception:
-            delete_stored(created)
-            raise
+        with stored_files_guard() as created, audit_context(actor=operator):
+            series = DeterministicSeries(device=device, bench=bench, operator=operator,
+                                         tested_at=tested_at, heading=heading,
+                                         status=Status.QUEUED)
+            series.full_clean()
+            series.save()
+            for (amp, per), sp in sorted(cells.items()):
+                raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
+                                     created=created)
+                cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
+                                   raw_file=raw)
+                cell.full_clean()
+                cell.save()
+            send_task_on_commit("benchruns", "analyse_series", series.pk)
     return series
 
 

@@ -90,3 +90,32 @@ class AuditEntry(models.Model):
 
     def delete(self, *args, **kwargs):
         raise PermissionError("audit entries are append-only")
+
+
+class IdempotencyKey(models.Model):
+    """A client's ``Idempotency-Key`` (API header, or the hidden token of an upload form)
+    bound to what its first request made, so a retried POST returns that object instead of a
+    duplicate.
+
+    ``scope`` names the kind of object (``benchruns.benchrun``, ``benchruns.deterministicseries``,
+    ``references.seatrialreference``); ``fingerprint`` is the SHA-256 of what was uploaded
+    (the files' hashes and the choices), so the same key with other content is refused.
+    """
+
+    user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE,
+                             related_name="+")
+    scope = models.CharField(max_length=60)
+    key = models.CharField(max_length=200)
+    fingerprint = models.CharField(max_length=64)
+    object_id = models.BigIntegerField()
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        constraints = [
+            models.UniqueConstraint(fields=["user", "scope", "key"], name="uniq_idempotency_key"),
+        ]
+        verbose_name = _("idempotency key")
+        verbose_name_plural = _("idempotency keys")
+
+    def __str__(self) -> str:
+        return f"{self.scope} {self.key} → {self.object_id}"

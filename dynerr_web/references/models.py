@@ -56,6 +56,7 @@ class SeaTrialReference(models.Model):
     error = models.TextField(blank=True)
     attempts = models.PositiveIntegerField(default=0)
     started_at = models.DateTimeField(null=True, blank=True)
+    heartbeat_at = models.DateTimeField(null=True, blank=True)
     finished_at = models.DateTimeField(null=True, blank=True)
     analysis_version = models.CharField(max_length=40, blank=True)
     sigma_deg = models.FloatField(null=True, blank=True)

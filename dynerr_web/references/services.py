@@ -21,13 +21,13 @@ from dynerr_web.benchruns.curves import build_curves
 from dynerr_web.benchruns.models import RawFile, Status
 from dynerr_web.benchruns.services import (
     ESTIMATORS,
-    delete_stored,
     mark_failed,
     mark_started,
     raw_file_local_path,
     read_pair,
     send_task_on_commit,
     store_spooled,
+    stored_files_guard,
 )
 from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core.audit import audit_context
@@ -97,30 +97,25 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
             field = "reference_log" if str(getattr(err, "path", "")) == str(sp_ref.path) \
                 else "device_log"
             raise ValidationError({field: str(err)}) from err
-        created: list[str] = []
-        try:
-            with transaction.atomic(), audit_context(actor=user):
-                ref = SeaTrialReference(
-                    name=name, device=device, device_model=device_model, vessel=vessel,
-                    displacement_t=displacement_t, axis=axis, heading=heading,
-                    reference_instrument=reference_instrument, trial_date=trial_date,
-                    profile=profile, params=params, status=Status.QUEUED,
-                    created_by=user if getattr(user, "pk", None) else None,
-                )
-                # created_by is null for system work (demo data, commands): not blank=True.
-                ref.full_clean(exclude=[] if ref.created_by_id else ["created_by"])
-                ref.save()
-                raws = [
-                    store_spooled(sp_ref, role=RawFile.Role.REFERENCE_LOG, user=user,
-                                  summary=summaries.get(sp_ref.name), created=created),
-                    store_spooled(sp_dev, role=RawFile.Role.DEVICE_LOG, user=user,
-                                  summary=summaries.get(sp_dev.name), created=created),
-                ]
-                ref.raw_files.add(*raws)
-                send_task_on_commit("references", "analyse_sea_trial", ref.pk)
-        except Exception:
-            delete_stored(created)
-            raise
+        with stored_files_guard() as created, audit_context(actor=user):
+            ref = SeaTrialReference(
+                name=name, device=device, device_model=device_model, vessel=vessel,
+                displacement_t=displacement_t, axis=axis, heading=heading,
+                reference_instrument=reference_instrument, trial_date=trial_date,
+                profile=profile, params=params, status=Status.QUEUED,
+                created_by=user if getattr(user, "pk", None) else None,
+            )
+            # created_by is null for system work (demo data, commands): not blank=True.
+            ref.full_clean(exclude=[] if ref.created_by_id else ["created_by"])
+            ref.save()
+            raws = [
+                store_spooled(sp_ref, role=RawFile.Role.REFERENCE_LOG, user=user,
+                              summary=summaries.get(sp_ref.name), created=created),
+                store_spooled(sp_dev, role=RawFile.Role.DEVICE_LOG, user=user,
+                              summary=summaries.get(sp_dev.name), created=created),
+            ]
+            ref.raw_files.add(*raws)
+            send_task_on_commit("references", "analyse_sea_trial", ref.pk)
     return ref
 
 

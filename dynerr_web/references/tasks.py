@@ -5,9 +5,11 @@ from __future__ import annotations
 from celery import shared_task
 from django.db import OperationalError
 
+from dynerr_web.benchruns.services import heartbeat
 from dynerr_web.core.audit import audit_context
 
 from . import services
+from .models import SeaTrialReference
 
 __all__ = ["analyse_sea_trial"]
 
@@ -17,5 +19,5 @@ __all__ = ["analyse_sea_trial"]
              retry_jitter=True, max_retries=8)
 def analyse_sea_trial(reference_id: int) -> str:
     """Analyse sea trial `reference_id`; returns its status."""
-    with audit_context(reason="analysis by worker"):
+    with audit_context(reason="analysis by worker"), heartbeat(SeaTrialReference, reference_id):
         return services.sea_trial_analyse(reference_id=reference_id).status
