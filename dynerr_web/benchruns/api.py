@@ -11,14 +11,20 @@ from __future__ import annotations
 from django.http import FileResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema
-from rest_framework import mixins, status, viewsets
+from rest_framework import mixins, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound
 from rest_framework.parsers import FormParser, MultiPartParser
 from rest_framework.response import Response
 
 from dynerr_web.benches.models import Bench
-from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.api import (
+    IDEMPOTENCY_KEY_PARAMETER,
+    call_service,
+    created_response,
+    idempotency_key,
+    lookup,
+)
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, QA, QA_LEAD, QA_OPERATOR
 from dynerr_web.devices.services import device_resolve
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -88,7 +94,12 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         return super().list(request, *args, **kwargs)
 
     @extend_schema(request={"multipart/form-data": BenchRunCreateInput},
+                   parameters=[IDEMPOTENCY_KEY_PARAMETER],
                    responses={201: BenchRunSerializer,
+                              200: OpenApiResponse(BenchRunSerializer,
+                                                   description="a retry with the same "
+                                                               "Idempotency-Key: the run the "
+                                                               "first request made"),
                               400: OpenApiResponse(description="bad file (the reader's message "
                                                                "with its line) or bad choice")},
                    summary="Upload a bench run; it is analysed by a worker")
@@ -113,10 +124,12 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
             services.bench_run_create, device=_device(d), bench=bench, operator=request.user,
             log=d["log"], bench_log=d.get("bench_log"), program=program, profile=profile,
             method=d["method"], heading=d.get("heading"), params=params,
-            tested_at=d.get("tested_at"))
+            tested_at=d.get("tested_at"), idempotency_key=idempotency_key(request))
+        replay = getattr(run, "replayed", False)
         run = BenchRun.objects.select_related("device__device_model", "bench", "program",
                                               "operator").get(pk=run.pk)
-        return Response(BenchRunSerializer(run).data, status=status.HTTP_201_CREATED)
+        run.replayed = replay
+        return created_response(run, BenchRunSerializer(run).data)
 
     @extend_schema(responses={200: CurvesSerializer,
                               404: OpenApiResponse(description="no result yet")},
@@ -173,7 +186,11 @@ class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixi
         return super().list(request, *args, **kwargs)
 
     @extend_schema(request={"multipart/form-data": DeterministicSeriesCreateInput},
-                   responses={201: DeterministicSeriesSerializer},
+                   parameters=[IDEMPOTENCY_KEY_PARAMETER],
+                   responses={201: DeterministicSeriesSerializer,
+                              200: OpenApiResponse(DeterministicSeriesSerializer,
+                                                   description="a retry with the same "
+                                                               "Idempotency-Key")},
                    summary="Upload a series of harmonic runs (several files or one zip)")
     def create(self, request):
         fields = {k: request.data.get(k) for k in request.data if k != "files"}
@@ -184,8 +201,8 @@ class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixi
         bench = lookup(Bench.objects.all(), "bench", d["bench"], "code")
         series = call_service(services.deterministic_series_create, device=_device(d),
                               bench=bench, operator=request.user, files=d["files"],
-                              heading=d.get("heading"), tested_at=d.get("tested_at"))
-        return Response(DeterministicSeriesSerializer(series).data,
-                        status=status.HTTP_201_CREATED)
+                              heading=d.get("heading"), tested_at=d.get("tested_at"),
+                              idempotency_key=idempotency_key(request))
+        return created_response(series, DeterministicSeriesSerializer(series).data)
 
 

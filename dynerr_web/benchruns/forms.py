@@ -6,6 +6,8 @@ consistency is made by :mod:`dynerr_web.benchruns.services`.
 
 from __future__ import annotations
 
+import uuid
+
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
@@ -18,6 +20,7 @@ from .models import RawFile, Status
 __all__ = [
     "ESTIMATOR_CHOICES",
     "HEADING_CHOICES",
+    "IdempotentUploadForm",
     "MultipleFileField",
     "PreviewForm",
     "RunFilterForm",
@@ -80,7 +83,26 @@ def _devices():
         "device_model__manufacturer", "device_model__name", "serial")
 
 
-class RunUploadForm(forms.Form):
+def new_upload_token() -> str:
+    return uuid.uuid4().hex
+
+
+class IdempotentUploadForm(forms.Form):
+    """An upload form with a hidden per-form token: submitting the same form twice (a double
+    click, a browser re-post after a timeout) makes one object, not two
+    (:mod:`dynerr_web.core.idempotency`)."""
+
+    idempotency_key = forms.CharField(widget=forms.HiddenInput, required=False,
+                                      max_length=200, initial=new_upload_token)
+
+    def renew_token(self) -> None:
+        """A fresh token for the form shown again (the sent one belongs to another upload)."""
+        if self.is_bound:
+            self.data = self.data.copy()
+            self.data[self.add_prefix("idempotency_key")] = new_upload_token()
+
+
+class RunUploadForm(IdempotentUploadForm):
     device = DeviceChoiceField(label=_("Device"), queryset=_devices())
     bench = BenchChoiceField(label=_("Bench"), queryset=Bench.objects.order_by("code"))
     program = ProgramChoiceField(
@@ -141,7 +163,7 @@ class RunUploadForm(forms.Form):
         return params
 
 
-class SeriesUploadForm(forms.Form):
+class SeriesUploadForm(IdempotentUploadForm):
     device = DeviceChoiceField(label=_("Device"), queryset=_devices())
     bench = BenchChoiceField(label=_("Bench"), queryset=Bench.objects.order_by("code"))
     heading = forms.ChoiceField(label=_("Heading"), choices=HEADING_CHOICES, initial="auto")

@@ -37,6 +37,7 @@ from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate
 from dynerr_web.benches.models import Bench
+from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -191,6 +192,17 @@ def stored_files_guard():
         raise
 
 
+def replayed(model, *, user, scope: str, key: str | None, fingerprint: str):
+    """The object an earlier request with idempotency `key` made (with ``replayed = True``),
+    or None. Raises ValidationError when the key was used for other content."""
+    obj_id = idempotency.replay(user=user, scope=scope, key=key, fingerprint=fingerprint)
+    if obj_id is None:
+        return None
+    obj = model.objects.get(pk=obj_id)
+    obj.replayed = True
+    return obj
+
+
 def delete_stored(names: list[str]) -> None:
     for name in names:
         try:
@@ -300,7 +312,8 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                      program: BenchProgram | None = None,
                      profile: SeaStateProfile | None = None, method: str = Method.SPECTRAL,
                      heading: bool | None = None, params: dict | None = None,
-                     tested_at: dt.datetime | None = None) -> BenchRun:
+                     tested_at: dt.datetime | None = None,
+                     idempotency_key: str | None = None) -> BenchRun:
     """Accept a bench run: check its logs, keep them, queue the analysis.
 
     Parameters
@@ -325,11 +338,17 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         ``compensate_latency``, ``max_gap_s``, ``window``.
     tested_at : datetime, optional
         When the test was made; default now. The bench's calibration is checked on that date.
+    idempotency_key : str, optional
+        The client's ``Idempotency-Key`` (or the upload form's token): a retry with the same
+        key and the same logs and choices returns the run the first request made (its
+        ``replayed`` attribute is True) instead of a second run; see
+        :mod:`dynerr_web.core.idempotency`.
 
     Returns
     -------
     BenchRun
-        Status ``queued``; the analysis is sent to a worker when the transaction commits.
+        Status ``queued``; the analysis is sent to a worker when the transaction commits (best
+        effort: a broker that refuses it leaves the run queued for the sweep).
 
     Raises
     ------
@@ -356,6 +375,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     if heading is None:
         heading = device.device_model.device_type.is_heading
     params = _clean_params(params)
+    key = idempotency.clean_key(idempotency_key)
     tested_at = tested_at or timezone.now()
     if timezone.is_naive(tested_at):
         tested_at = timezone.make_aware(tested_at)
@@ -363,6 +383,13 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     with Spool() as spool:
         sp_log = spool.add(log)
         sp_bench = spool.add(bench_log) if bench_log is not None else None
+        fp = idempotency.fingerprint("bench_run", device.pk, bench.pk, sp_log.sha256,
+                                     sp_bench.sha256 if sp_bench else None,
+                                     program.pk if program else None, profile.pk, params)
+        scope = {"user": operator, "scope": "benchruns.benchrun", "key": key, "fingerprint": fp}
+        earlier = replayed(BenchRun, **scope)
+        if earlier is not None:
+            return earlier
         paths = {"log": sp_log.path}
         if sp_bench is not None:
             paths["bench_log"] = sp_bench.path
@@ -381,26 +408,40 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 % {"name": clock.name, "fs": pair.fs, "hi": profile.band_hi_hz,
                    "need": 2 * profile.band_hi_hz}})
 
-        with stored_files_guard() as created, audit_context(actor=operator):
-            files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
-                                    else RawFile.Role.DEVICE_LOG, user=operator,
-                                    summary=summaries.get(sp_log.name), created=created)]
-            if sp_bench is not None:
-                files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
-                                            user=operator,
-                                            summary=summaries.get(sp_bench.name),
-                                            created=created))
-            run = BenchRun(
-                device=device, bench=bench, program=program, profile=profile,
-                method=method, heading=heading, operator=operator, tested_at=tested_at,
-                params=params, status=Status.QUEUED, queued_at=timezone.now(),
-                bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
-            )
-            # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
-            run.full_clean(exclude=["motion_valid"])
-            run.save()
-            run.raw_files.add(*files)
-            send_task_on_commit("benchruns", "analyse_run", run.pk)
+        try:
+            with stored_files_guard() as created, audit_context(actor=operator):
+                run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
+                                       bench=bench, program=program, profile=profile,
+                                       method=method, heading=heading, operator=operator,
+                                       tested_at=tested_at, params=params)
+                idempotency.claim(**scope, object_id=run.pk)
+        except idempotency.IdempotencyConflict:
+            return replayed(BenchRun, **scope)
+    return run
+
+
+def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
+                     method, heading, operator, tested_at, params) -> BenchRun:
+    """Store the spooled logs and the run (inside the caller's transaction)."""
+    files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
+                            else RawFile.Role.DEVICE_LOG, user=operator,
+                            summary=summaries.get(sp_log.name), created=created)]
+    if sp_bench is not None:
+        files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
+                                    user=operator,
+                                    summary=summaries.get(sp_bench.name),
+                                    created=created))
+    run = BenchRun(
+        device=device, bench=bench, program=program, profile=profile,
+        method=method, heading=heading, operator=operator, tested_at=tested_at,
+        params=params, status=Status.QUEUED, queued_at=timezone.now(),
+        bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
+    )
+    # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
+    run.full_clean(exclude=["motion_valid"])
+    run.save()
+    run.raw_files.add(*files)
+    send_task_on_commit("benchruns", "analyse_run", run.pk)
     return run
 
 
@@ -761,12 +802,14 @@ def _first_line(path: Path) -> str:
 
 def deterministic_series_create(*, device: Device, bench: Bench, operator, files,
                                 heading: bool | None = None,
-                                tested_at: dt.datetime | None = None) -> DeterministicSeries:
+                                tested_at: dt.datetime | None = None,
+                                idempotency_key: str | None = None) -> DeterministicSeries:
     """Accept a series of harmonic runs (several logs, or one zip of them).
 
     Each log holds time, bench reference and device columns of one harmonic run; its amplitude
     and period come from the file name or its first line (:func:`harmonic_cell_from_name`).
-    Every file is read before anything is stored.
+    Every file is read before anything is stored. A retry with the same `idempotency_key`
+    and the same files returns the first series (as :func:`bench_run_create` does).
 
     Raises
     ------
@@ -778,6 +821,7 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
         raise ValidationError({"files": _("Upload at least one harmonic log (or one zip).")})
     if heading is None:
         heading = device.device_model.device_type.is_heading
+    key = idempotency.clean_key(idempotency_key)
     tested_at = tested_at or timezone.now()
     with Spool() as spool:
         spooled: list[Spooled] = []
@@ -787,6 +831,13 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 spooled.extend(spool.add_zip(sp))
             else:
                 spooled.append(sp)
+        fp = idempotency.fingerprint("series", device.pk, bench.pk, heading,
+                                     sorted(sp.sha256 for sp in spooled))
+        scope = {"user": operator, "scope": "benchruns.deterministicseries", "key": key,
+                 "fingerprint": fp}
+        earlier = replayed(DeterministicSeries, **scope)
+        if earlier is not None:
+            return earlier
         cells: dict[tuple[float, float], Spooled] = {}
         for sp in spooled:
             cell = harmonic_cell_from_name(sp.name, _first_line(sp.path))
@@ -802,20 +853,31 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 raise ValidationError({"files": str(err)}) from err
             cells[cell] = sp
 
-        with stored_files_guard() as created, audit_context(actor=operator):
-            series = DeterministicSeries(device=device, bench=bench, operator=operator,
-                                         tested_at=tested_at, heading=heading,
-                                         status=Status.QUEUED)
-            series.full_clean()
-            series.save()
-            for (amp, per), sp in sorted(cells.items()):
-                raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
-                                     created=created)
-                cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
-                                   raw_file=raw)
-                cell.full_clean()
-                cell.save()
-            send_task_on_commit("benchruns", "analyse_series", series.pk)
+        try:
+            with stored_files_guard() as created, audit_context(actor=operator):
+                series = _series_store(cells, created, device=device, bench=bench,
+                                       operator=operator, tested_at=tested_at, heading=heading)
+                idempotency.claim(**scope, object_id=series.pk)
+        except idempotency.IdempotencyConflict:
+            return replayed(DeterministicSeries, **scope)
+    return series
+
+
+def _series_store(cells, created, *, device, bench, operator, tested_at, heading):
+    """Store the series, its files and cells (inside the caller's transaction)."""
+    series = DeterministicSeries(device=device, bench=bench, operator=operator,
+                                 tested_at=tested_at, heading=heading,
+                                 status=Status.QUEUED)
+    series.full_clean()
+    series.save()
+    for (amp, per), sp in sorted(cells.items()):
+        raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
+                             created=created)
+        cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
+                           raw_file=raw)
+        cell.full_clean()
+        cell.save()
+    send_task_on_commit("benchruns", "analyse_series", series.pk)
     return series
 
 

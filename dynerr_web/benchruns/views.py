@@ -110,11 +110,16 @@ class RunCreateView(UploadFormView):
                 log=d["log"], bench_log=d.get("bench_log"), program=d.get("program"),
                 profile=d.get("profile"), method="spectral",
                 heading=heading_value(d["heading"]), params=form.params(),
-                tested_at=d.get("tested_at"))
+                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, _("Run %(id)s is queued for analysis.") % {"id": run.pk})
+        if getattr(run, "replayed", False):
+            messages.info(self.request, _("This form was already sent: it made run %(id)s, "
+                                          "nothing more was added.") % {"id": run.pk})
+        else:
+            messages.success(self.request, _("Run %(id)s is queued for analysis.")
+                             % {"id": run.pk})
         return self.created(run, reverse("benchruns:run_detail", args=[run.pk]))
 
 
@@ -137,12 +142,16 @@ class SeriesCreateView(UploadFormView):
             series = services.deterministic_series_create(
                 device=d["device"], bench=d["bench"], operator=self.request.user,
                 files=d["files"], heading=heading_value(d["heading"]),
-                tested_at=d.get("tested_at"))
+                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, _("Series %(id)s is queued for analysis.")
-                         % {"id": series.pk})
+        if getattr(series, "replayed", False):
+            messages.info(self.request, _("This form was already sent: it made series %(id)s, "
+                                          "nothing more was added.") % {"id": series.pk})
+        else:
+            messages.success(self.request, _("Series %(id)s is queued for analysis.")
+                             % {"id": series.pk})
         return self.created(series, reverse("benchruns:series_detail", args=[series.pk]))
 
 

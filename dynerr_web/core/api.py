@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from django.core.exceptions import ObjectDoesNotExist
 from django.core.exceptions import ValidationError as DjangoValidationError
-from drf_spectacular.utils import extend_schema, extend_schema_view
+from drf_spectacular.types import OpenApiTypes
+from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, serializers, viewsets
 from rest_framework.exceptions import ValidationError
 from rest_framework.response import Response
@@ -21,13 +22,25 @@ from .roles import ADMIN, AUDITOR, EVERYONE, LABELS, user_roles
 
 __all__ = [
     "AUDIT_READERS",
+    "IDEMPOTENCY_KEY_PARAMETER",
     "AuditEntryViewSet",
     "MeView",
     "OptionalBooleanField",
     "call_service",
+    "created_response",
     "drf_error",
+    "idempotency_key",
     "lookup",
 ]
+
+#: The ``Idempotency-Key`` header of the upload POSTs, as the OpenAPI schema documents it.
+IDEMPOTENCY_KEY_PARAMETER = OpenApiParameter(
+    "Idempotency-Key", OpenApiTypes.STR, location=OpenApiParameter.HEADER, required=False,
+    description="A key of your own for this upload (1–200 printable ASCII characters, e.g. a "
+                "UUID). Send the same key when you retry a POST whose answer you did not get: "
+                "the retry answers 200 with the object the first request made (header "
+                "`Idempotent-Replayed: true`) instead of making a second one. The same key "
+                "with other files or choices is refused with 400. Keys are per user.")
 
 AUDIT_READERS = (AUDITOR, ADMIN)
 
@@ -38,6 +51,19 @@ def drf_error(exc: DjangoValidationError) -> ValidationError:
         return ValidationError({("non_field_errors" if k == "__all__" else k): v
                                 for k, v in exc.message_dict.items()})
     return ValidationError({"non_field_errors": exc.messages})
+
+
+def idempotency_key(request) -> str | None:
+    """The request's ``Idempotency-Key`` header, or None."""
+    return request.headers.get("Idempotency-Key") or None
+
+
+def created_response(obj, data) -> Response:
+    """201 for a new object; 200 with ``Idempotent-Replayed: true`` for the object an earlier
+    request with the same idempotency key made."""
+    if getattr(obj, "replayed", False):
+        return Response(data, status=200, headers={"Idempotent-Replayed": "true"})
+    return Response(data, status=201)
 
 
 def call_service(fn, /, **kwargs):

@@ -198,7 +198,10 @@ def apply_service_errors(form, err: ValidationError | AnalysisError) -> None:
     """Attach a service error to the form: to its field when it names one, else on top."""
     if isinstance(err, ValidationError) and hasattr(err, "error_dict"):
         for field, errors in err.error_dict.items():
-            target = field if field in form.fields else None
+            target = field if field in form.fields and not form.fields[field].widget.is_hidden \
+                else None
+            if field == "idempotency_key" and hasattr(form, "renew_token"):
+                form.renew_token()  # the form's token was spent on another upload
             for e in errors:
                 form.add_error(target, e.messages[0] if hasattr(e, "messages") else str(e))
     elif isinstance(err, ValidationError):

@@ -12,7 +12,13 @@ from rest_framework.response import Response
 
 from dynerr_web.benchruns.models import Status
 from dynerr_web.benchruns.serializers import CurvesSerializer
-from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.api import (
+    IDEMPOTENCY_KEY_PARAMETER,
+    call_service,
+    created_response,
+    idempotency_key,
+    lookup,
+)
 from dynerr_web.core.roles import EVERYONE, LEADS, QA
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
@@ -61,7 +67,11 @@ class SeaTrialViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
         return super().list(request, *args, **kwargs)
 
     @extend_schema(request={"multipart/form-data": SeaTrialCreateInput},
+                   parameters=[IDEMPOTENCY_KEY_PARAMETER],
                    responses={201: SeaTrialSerializer,
+                              200: OpenApiResponse(SeaTrialSerializer,
+                                                   description="a retry with the same "
+                                                               "Idempotency-Key"),
                               400: OpenApiResponse(description="a file the reader refuses")},
                    summary="Upload a sea trial (two logs on their own clocks)")
     def create(self, request):
@@ -79,8 +89,9 @@ class SeaTrialViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             reference_instrument=d["reference_instrument"], trial_date=d["trial_date"],
             reference_log=d["reference_log"], device_log=d["device_log"],
             heading=d.get("heading"), profile=profile, estimator=d["estimator"],
-            compensate_latency=bool(d.get("compensate_latency")), user=request.user)
-        return Response(SeaTrialSerializer(ref).data, status=status.HTTP_201_CREATED)
+            compensate_latency=bool(d.get("compensate_latency")), user=request.user,
+            idempotency_key=idempotency_key(request))
+        return created_response(ref, SeaTrialSerializer(ref).data)
 
     @extend_schema(responses={200: CurvesSerializer,
                               404: OpenApiResponse(description="not analysed yet")},

@@ -6,7 +6,12 @@ from django import forms
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Axis
-from dynerr_web.benchruns.forms import ESTIMATOR_CHOICES, HEADING_CHOICES, DeviceChoiceField
+from dynerr_web.benchruns.forms import (
+    ESTIMATOR_CHOICES,
+    HEADING_CHOICES,
+    DeviceChoiceField,
+    IdempotentUploadForm,
+)
 from dynerr_web.benchruns.models import RawFile
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.forms import SMOOTHING
@@ -15,7 +20,7 @@ from dynerr_web.seastates.models import SeaStateProfile
 __all__ = ["DeriveProfileForm", "SeaTrialForm", "TrialFilterForm"]
 
 
-class SeaTrialForm(forms.Form):
+class SeaTrialForm(IdempotentUploadForm):
     name = forms.CharField(label=_("Name"), max_length=160)
     device_model = forms.ModelChoiceField(label=_("Device model"),
                                           queryset=DeviceModel.objects.all())

@@ -25,11 +25,13 @@ from dynerr_web.benchruns.services import (
     mark_started,
     raw_file_local_path,
     read_pair,
+    replayed,
     send_task_on_commit,
     store_spooled,
     stored_files_guard,
 )
 from dynerr_web.benchruns.uploads import Spool
+from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
@@ -59,7 +61,7 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
                      device: Device | None = None, heading: bool | None = None,
                      profile: SeaStateProfile | None = None, displacement_t: float | None = None,
                      estimator: str = "blackman-tukey", compensate_latency: bool = False,
-                     user) -> SeaTrialReference:
+                     user, idempotency_key: str | None = None) -> SeaTrialReference:
     """Accept a sea trial: read both logs, keep them, queue the analysis.
 
     Parameters
@@ -72,6 +74,8 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
     profile : SeaStateProfile, optional
         The profile the trial stands for (bench σ under the same model and profile is shown
         beside it).
+    idempotency_key : str, optional
+        A retry with the same key and the same logs returns the first trial (``replayed``).
 
     Raises
     ------
@@ -87,9 +91,18 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
     if heading is None:
         heading = axis == Axis.YAW
     params = {"estimator": estimator, "compensate_latency": bool(compensate_latency)}
+    key = idempotency.clean_key(idempotency_key)
     with Spool() as spool:
         sp_ref = spool.add(reference_log)
         sp_dev = spool.add(device_log)
+        fp = idempotency.fingerprint("sea_trial", device_model.pk,
+                                     device.pk if device else None, axis, heading, params,
+                                     sp_ref.sha256, sp_dev.sha256)
+        scope = {"user": user, "scope": "references.seatrialreference", "key": key,
+                 "fingerprint": fp}
+        earlier = replayed(SeaTrialReference, **scope)
+        if earlier is not None:
+            return earlier
         try:
             _pair, summaries = read_pair(sp_dev.path, sp_ref.path, quantity=_quantity(axis),
                                          heading=heading, params=params)
@@ -97,25 +110,29 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
             field = "reference_log" if str(getattr(err, "path", "")) == str(sp_ref.path) \
                 else "device_log"
             raise ValidationError({field: str(err)}) from err
-        with stored_files_guard() as created, audit_context(actor=user):
-            ref = SeaTrialReference(
-                name=name, device=device, device_model=device_model, vessel=vessel,
-                displacement_t=displacement_t, axis=axis, heading=heading,
-                reference_instrument=reference_instrument, trial_date=trial_date,
-                profile=profile, params=params, status=Status.QUEUED,
-                created_by=user if getattr(user, "pk", None) else None,
-            )
-            # created_by is null for system work (demo data, commands): not blank=True.
-            ref.full_clean(exclude=[] if ref.created_by_id else ["created_by"])
-            ref.save()
-            raws = [
-                store_spooled(sp_ref, role=RawFile.Role.REFERENCE_LOG, user=user,
-                              summary=summaries.get(sp_ref.name), created=created),
-                store_spooled(sp_dev, role=RawFile.Role.DEVICE_LOG, user=user,
-                              summary=summaries.get(sp_dev.name), created=created),
-            ]
-            ref.raw_files.add(*raws)
-            send_task_on_commit("references", "analyse_sea_trial", ref.pk)
+        try:
+            with stored_files_guard() as created, audit_context(actor=user):
+                ref = SeaTrialReference(
+                    name=name, device=device, device_model=device_model, vessel=vessel,
+                    displacement_t=displacement_t, axis=axis, heading=heading,
+                    reference_instrument=reference_instrument, trial_date=trial_date,
+                    profile=profile, params=params, status=Status.QUEUED,
+                    created_by=user if getattr(user, "pk", None) else None,
+                )
+                # created_by is null for system work (demo data, commands): not blank=True.
+                ref.full_clean(exclude=[] if ref.created_by_id else ["created_by"])
+                ref.save()
+                raws = [
+                    store_spooled(sp_ref, role=RawFile.Role.REFERENCE_LOG, user=user,
+                                  summary=summaries.get(sp_ref.name), created=created),
+                    store_spooled(sp_dev, role=RawFile.Role.DEVICE_LOG, user=user,
+                                  summary=summaries.get(sp_dev.name), created=created),
+                ]
+                ref.raw_files.add(*raws)
+                send_task_on_commit("references", "analyse_sea_trial", ref.pk)
+                idempotency.claim(**scope, object_id=ref.pk)
+        except idempotency.IdempotencyConflict:
+            return replayed(SeaTrialReference, **scope)
     return ref
 
 

@@ -76,12 +76,16 @@ class TrialCreateView(UploadFormView):
                 profile=d.get("profile"), estimator=d["estimator"],
                 compensate_latency=d.get("compensate_latency", False),
                 reference_log=d["reference_log"], device_log=d["device_log"],
-                user=self.request.user)
+                user=self.request.user, idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, _("Sea trial %(n)s is queued for analysis.")
-                         % {"n": trial.name})
+        if getattr(trial, "replayed", False):
+            messages.info(self.request, _("This form was already sent: it made sea trial "
+                                          "%(n)s, nothing more was added.") % {"n": trial.name})
+        else:
+            messages.success(self.request, _("Sea trial %(n)s is queued for analysis.")
+                             % {"n": trial.name})
         return self.created(trial, reverse("references:trial_detail", args=[trial.pk]))
 
 

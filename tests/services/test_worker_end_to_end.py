@@ -79,7 +79,10 @@ def worker(services_ready, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
     env = dict(os.environ, DATABASE_URL=_test_database_url(), DYNERR_ENV="test",
                CELERY_TASK_ALWAYS_EAGER="0", MEDIA_ROOT=str(settings.MEDIA_ROOT),
-               PYTHONPATH=str(REPO))
+               PYTHONPATH=str(REPO),
+               # The worker's own sweep would send to the default queue, which this test's
+               # worker does not read; the tests here call the sweep themselves.
+               DYNERR_SWEEP_SECONDS="0")
     log = (tmp_path / "worker.log").open("w")
     proc = subprocess.Popen(
         [sys.executable, "-m", "celery", "-A", "dynerr_web", "worker", "--loglevel=INFO",

@@ -1,0 +1,114 @@
+"""Faults of the environment, on the real PostgreSQL, a Redis of the test's own and real
+workers: nothing uploaded is lost, and stuck work is finished within minutes.
+
+(a) the broker down during an upload: the file is kept, the client gets its 201, and the run
+    finishes once the broker is back (the worker's own sweep re-sends it);
+(b) a whole worker SIGKILLed mid-analysis: its heartbeat stops, another worker's sweep
+    re-queues the run after ``DYNERR_STALE_RUN_SECONDS``, and it ends ``done`` exactly once;
+(c) a Redis restart loses the queued messages: the sweep re-sends them and every run ends
+    ``done``.
+
+The analytic σ of the simulator is the truth each result is checked against.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+
+import pytest
+from rest_framework.test import APIClient
+
+from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Status
+from tests.web import factories as F
+
+from .conftest import broker_of_this_process
+
+pytestmark = pytest.mark.services
+
+
+def _wait(run_id: int, want, timeout: float, worker=None) -> BenchRun:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        run = BenchRun.objects.get(pk=run_id)
+        if run.status in want:
+            return run
+        time.sleep(0.1)
+    tail = worker.tail() if worker is not None else ""
+    raise AssertionError(f"run {run_id} still {BenchRun.objects.get(pk=run_id).status} after "
+                         f"{timeout} s\n{tail}")
+
+
+def test_an_upload_while_the_broker_is_down_keeps_its_file_and_finishes_later(
+        own_redis, workers):
+    program = F.make_program(duration_s=300)
+    device = F.make_device()
+    sim = F.simulated_run(program=program, seed=31)
+    api = APIClient()
+    api.force_authenticate(F.make_user())
+    own_redis.stop()  # the broker is down when the upload's transaction commits
+    with broker_of_this_process(own_redis.url):
+        t0 = time.monotonic()
+        resp = api.post("/api/v1/bench-runs/", {
+            "device": device.serial, "bench": program.bench.code, "program": program.code,
+            "method": "spectral", "log": F.simulated_csv(sim)}, format="multipart")
+        upload_s = time.monotonic() - t0
+    assert resp.status_code == 201, resp.content
+    assert upload_s < 30, f"the upload waited {upload_s:.1f} s for the broker"
+    run = BenchRun.objects.get(pk=resp.json()["id"])
+    assert run.status == Status.QUEUED
+    raw = run.raw_files.get()
+    with raw.file.open("rb") as fh:  # truth: the stored bytes hash to the committed SHA-256
+        assert hashlib.sha256(fh.read()).hexdigest() == raw.sha256
+
+    own_redis.start()  # the broker is back; the message was never sent
+    worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=5,
+                           DYNERR_SWEEP_SECONDS=3)
+    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=120, worker=worker)
+    assert run.status == Status.DONE, run.error
+    assert run.attempts == 1
+    # Reference: the simulator's analytic σ.
+    assert run.result.sigma_deg == pytest.approx(sim.sigma_analytic, rel=0.05)
+
+
+def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, workers):
+    program = F.make_program(duration_s=300)
+    # 300 s at 1 kHz: reading and analysing the 9 MB log takes long enough to kill the worker.
+    sim = F.simulated_run(program=program, fs=1000.0, seed=21)
+    first = workers.start(own_redis.url)  # the shipped defaults: heartbeat 10 s, stale 60 s
+    with broker_of_this_process(own_redis.url):
+        run, _ = F.make_run(program=program, sim=sim)
+    _wait(run.pk, {Status.RUNNING}, timeout=90, worker=first)
+    killed_at = time.monotonic()
+    first.kill_all()
+    assert BenchRun.objects.get(pk=run.pk).status == Status.RUNNING
+    # The message stays unacknowledged in Redis (redelivered only after the visibility
+    # timeout); a second worker's sweep finds the run whose heartbeat stopped.
+    second = workers.start(own_redis.url)
+    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=300, worker=second)
+    recovered_s = time.monotonic() - killed_at
+    assert run.status == Status.DONE, run.error
+    print(f"recovered {recovered_s:.0f} s after the SIGKILL")
+    assert recovered_s < 180
+    assert run.attempts == 2
+    assert AnalysisResult.objects.filter(run=run).count() == 1
+    # Reference: the simulator's analytic σ.
+    assert run.result.sigma_deg == pytest.approx(sim.sigma_analytic, rel=0.05)
+
+
+def test_queued_runs_lost_with_a_redis_restart_end_done(own_redis, workers):
+    program = F.make_program(duration_s=300)
+    sims = [F.simulated_run(program=program, seed=s) for s in (41, 42, 43)]
+    with broker_of_this_process(own_redis.url):
+        runs = [F.make_run(program=program, sim=sim)[0] for sim in sims]
+    # No worker yet: the three messages wait in Redis, which restarts and loses them.
+    own_redis.stop()
+    own_redis.start()
+    worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=10,
+                           DYNERR_SWEEP_SECONDS=3)
+    for run, sim in zip(runs, sims, strict=True):
+        run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=180, worker=worker)
+        assert run.status == Status.DONE, run.error
+        assert AnalysisResult.objects.filter(run=run).count() == 1
+        # Reference: the simulator's analytic σ.
+        assert run.result.sigma_deg == pytest.approx(sim.sigma_analytic, rel=0.05)
