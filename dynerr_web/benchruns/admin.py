@@ -2,7 +2,14 @@ from django.contrib import admin
 
 from dynerr_web.core.admin import ReadOnlyAdmin, ReadOnlyTabularInline, RoleAdmin
 
-from .models import AnalysisResult, BenchRun, DeterministicSeries, HarmonicRun, RawFile
+from .models import (
+    AnalysisResult,
+    BenchRun,
+    DeterministicSeries,
+    HarmonicRun,
+    RawFile,
+    SharedLogJustification,
+)
 
 
 @admin.register(RawFile)
@@ -61,3 +68,10 @@ class HarmonicRunAdmin(RoleAdmin):
     list_display = ("series", "amplitude_deg", "period_s", "rms_error_deg", "gain",
                     "phase_lag_deg")
     list_select_related = ("series", "series__device")
+
+
+@admin.register(SharedLogJustification)
+class SharedLogJustificationAdmin(ReadOnlyAdmin):
+    list_display = ("run", "other_run_ids", "recorded_by", "recorded_at")
+    search_fields = ("run__device__serial", "reason")
+    list_select_related = ("run", "run__device", "run__device__device_model", "recorded_by")

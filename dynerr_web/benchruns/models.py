@@ -295,6 +295,11 @@ class DeterministicSeries(models.Model):
     def __str__(self) -> str:
         return f"series {self.pk} · {self.device}"
 
+    @property
+    def stalled(self) -> str:
+        """As :attr:`BenchRun.stalled` (queued since ``created_at``)."""
+        return stalled_state(self, queued_field="created_at")
+
 
 class HarmonicRun(models.Model):
     series = models.ForeignKey(DeterministicSeries, on_delete=models.PROTECT, related_name="runs")

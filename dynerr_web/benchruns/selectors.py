@@ -6,12 +6,22 @@ List pages never load the curves (the largest JSON); detail pages load one resul
 from __future__ import annotations
 
 import datetime as dt
+from dataclasses import dataclass
 
-from django.db.models import Prefetch, Q, QuerySet
+from django.db.models import Count, Prefetch, Q, QuerySet
 
-from .models import AnalysisResult, BenchRun, DeterministicSeries, HarmonicRun, RawFile, Status
+from .models import (
+    AnalysisResult,
+    BenchRun,
+    DeterministicSeries,
+    HarmonicRun,
+    RawFile,
+    SharedLogJustification,
+    Status,
+)
 
 __all__ = [
+    "SharedLog",
     "bench_run_get",
     "bench_run_list",
     "bench_run_result",
@@ -20,6 +30,7 @@ __all__ = [
     "deterministic_table_for",
     "raw_file_get",
     "runs_for_device",
+    "shared_log",
 ]
 
 _RUN_RELATED = ("device", "device__device_model", "device__device_model__device_type",
@@ -125,3 +136,73 @@ def deterministic_table_for(*, device) -> DeterministicSeries | None:
     device_id = getattr(device, "pk", device)
     return (DeterministicSeries.objects.filter(device_id=device_id, status=Status.DONE)
             .order_by("-tested_at", "-pk").first())
+
+
+# ---- one log, several runs ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SharedLog:
+    """The other runs whose device data is the same stored file (same SHA-256) as a run's.
+
+    Attributes
+    ----------
+    raw_file : RawFile
+        The run's device (or combined) log.
+    same_device : tuple of BenchRun
+        Other runs of the same device with that log: a re-upload.
+    other_devices : tuple of BenchRun
+        Runs of *other* devices with that log: one record cannot be the error of two devices,
+        so these block the run's certification unless `justification` covers them all.
+    justification : SharedLogJustification or None
+        The latest QA lead's justification that names every run of `other_devices`.
+    """
+
+    raw_file: RawFile
+    same_device: tuple[BenchRun, ...]
+    other_devices: tuple[BenchRun, ...]
+    justification: SharedLogJustification | None
+
+    @property
+    def blocks_certification(self) -> bool:
+        return bool(self.other_devices) and self.justification is None
+
+    @property
+    def other_device_ids(self) -> list[int]:
+        return sorted(r.pk for r in self.other_devices)
+
+
+def device_log_of(run: BenchRun) -> RawFile | None:
+    """The run's file holding the device's readings: its only file, or the one of two that is
+    not the bench log (a bench log shared by runs is normal: several devices on one bench)."""
+    files = list(run.raw_files.all())
+    if len(files) == 1:
+        return files[0]
+    others = [f for f in files if f.role != RawFile.Role.BENCH_LOG]
+    return others[0] if len(others) == 1 else None
+
+
+def shared_log(*, run: BenchRun) -> SharedLog | None:
+    """Who else holds this run's device log; None when no other run does.
+
+    Two queries whatever the number of runs (the others with their file count, and the run's
+    justifications).
+    """
+    raw = device_log_of(run)
+    if raw is None:
+        return None
+    justifications = list(SharedLogJustification.objects.filter(run=run)
+                          .select_related("recorded_by").order_by("-recorded_at", "-pk"))
+    others = [r for r in (BenchRun.objects.filter(raw_files=raw).exclude(pk=run.pk)
+                          .select_related("device", "device__device_model")
+                          .annotate(n_files=Count("raw_files", distinct=True)).order_by("pk"))
+              # The same file as the *bench* log of another run is not its device data.
+              if r.n_files == 1 or raw.role != RawFile.Role.BENCH_LOG]
+    if not others:
+        return None
+    same = tuple(r for r in others if r.device_id == run.device_id)
+    different = tuple(r for r in others if r.device_id != run.device_id)
+    need = {r.pk for r in different}
+    justification = next((j for j in justifications if need and need <= set(j.other_run_ids)),
+                         None)
+    return SharedLog(raw_file=raw, same_device=same, other_devices=different,
+                     justification=justification)

@@ -49,6 +49,7 @@ from .models import (
     HarmonicRun,
     Method,
     RawFile,
+    SharedLogJustification,
     Status,
 )
 from .uploads import Spool, Spooled
@@ -58,6 +59,7 @@ __all__ = [
     "analysis_profile",
     "bench_run_analyse",
     "bench_run_create",
+    "bench_run_justify_shared_log",
     "bench_run_requeue_stale",
     "canonical_sha256",
     "delete_stored",
@@ -418,6 +420,45 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
     return run
+
+
+def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedLogJustification:
+    """A QA lead records why `run` may be certified although its log is another device's too.
+
+    A log attached to runs of several devices blocks certification
+    (:func:`dynerr_web.certificates.selectors.certification_conditions`, condition
+    ``shared_log``): the same record cannot be the error of two devices. A justification (e.g.
+    two devices recorded in one file, a column per device) covers the runs sharing the log
+    now; one added later needs a new justification. Audited with the reason.
+
+    Raises
+    ------
+    ValidationError
+        ``code="not_a_lead"`` when `lead` is not a QA lead or admin; ``"no_shared_log"`` when
+        no run of another device holds the log; ``"reason_required"`` for an empty reason.
+    """
+    from dynerr_web.core.roles import ADMIN, QA_LEAD, has_role
+
+    from .selectors import shared_log
+
+    if not has_role(lead, [QA_LEAD, ADMIN]):
+        raise ValidationError(_("Only a QA lead may justify certifying a shared log."),
+                              code="not_a_lead")
+    reason = (reason or "").strip()
+    if len(reason) < 10:
+        raise ValidationError({"reason": _("Say why in a sentence (at least 10 characters).")},
+                              code="reason_required")
+    with transaction.atomic(), audit_context(actor=lead, reason=reason):
+        run = BenchRun.objects.select_for_update().get(pk=run.pk)
+        shared = shared_log(run=run)
+        if shared is None or not shared.other_devices:
+            raise ValidationError(_("No run of another device holds this run's log: there is "
+                                    "nothing to justify."), code="no_shared_log")
+        justification = SharedLogJustification(run=run, other_run_ids=shared.other_device_ids,
+                                               reason=reason, recorded_by=lead)
+        justification.full_clean()
+        justification.save()
+    return justification
 
 
 def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,

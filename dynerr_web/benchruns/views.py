@@ -14,7 +14,7 @@ import logging
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Q
-from django.http import FileResponse, Http404, JsonResponse
+from django.http import FileResponse, Http404, HttpResponseRedirect, JsonResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
@@ -23,7 +23,7 @@ from django.utils.translation import gettext_lazy
 from analysis.errors import AnalysisError
 from dynerr_web.core.audit import audit_event
 from dynerr_web.core.permissions import role_required
-from dynerr_web.core.roles import EVERYONE, QA, RAW_READERS
+from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
 from dynerr_web.core.views import (
     FilteredListView,
     RoleDetailView,
@@ -37,7 +37,7 @@ from dynerr_web.core.views import (
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram
 
-from . import services
+from . import selectors, services
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
 from .models import BenchRun, DeterministicSeries, RawFile, Status
 
@@ -51,6 +51,7 @@ __all__ = [
     "band_labels",
     "deterministic_rows",
     "raw_file_download",
+    "run_justify_shared_log",
     "run_preview",
     "run_status",
     "series_status",
@@ -229,6 +230,7 @@ class RunDetailView(RoleDetailView):
         ctx["status_labels_json"] = json.dumps(status_labels(), ensure_ascii=False)
         ctx["plot_labels"] = plot_labels()
         ctx["raw_files"] = sorted(run.raw_files.all(), key=lambda f: f.role)
+        ctx["shared_log"] = selectors.shared_log(run=run)
         if result is not None:
             summary = result.summary or {}
             bands = summary.get("bands") or {}
@@ -259,6 +261,25 @@ class RunDetailView(RoleDetailView):
         ctx["series"] = series
         ctx["deterministic_rows"] = deterministic_rows(series.table if series else None)
         return ctx
+
+
+@role_required(read=(QA_LEAD, ADMIN), write=(QA_LEAD, ADMIN))
+def run_justify_shared_log(request, pk: int):
+    """``POST reason`` → a QA lead's justification for certifying a run whose log is another
+    device's too; back to the run page with what happened."""
+    run = get_object_or_404(BenchRun, pk=pk)
+    back = reverse("benchruns:run_detail", args=[run.pk]) + "#shared-log"
+    if request.method != "POST":
+        return HttpResponseRedirect(back)
+    try:
+        services.bench_run_justify_shared_log(run=run, lead=request.user,
+                                              reason=request.POST.get("reason", ""))
+    except ValidationError as err:
+        messages.error(request, " ".join(err.messages))
+    else:
+        messages.success(request, _("The justification is recorded; the run may be certified "
+                                    "if its other conditions hold."))
+    return HttpResponseRedirect(back)
 
 
 # ---- raw files -------------------------------------------------------------------------------

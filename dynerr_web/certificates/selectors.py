@@ -16,6 +16,7 @@ from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from dynerr_web.benchruns.models import BenchRun, Status
+from dynerr_web.benchruns.selectors import shared_log
 from dynerr_web.core.models import AuditEntry
 
 from .models import Certificate, Tolerance
@@ -149,7 +150,7 @@ class Condition:
     code : str
         ``done``, ``calibration``, ``motion``, ``record_length``, ``uncertainty``,
         ``tolerance_model``, ``tolerance_profile``, ``tolerance_active``, ``rule_before_run``,
-        ``band``, ``single_certificate``.
+        ``band``, ``single_certificate``, ``shared_log``.
     ok : bool
     message : str
         What holds, or what fails and what to do (in the current language).
@@ -212,6 +213,39 @@ def _record_length(run: BenchRun, result, tolerance: Tolerance | None) -> Condit
           "lower edge of the band assessed): record about %(need).0f s or more at the same "
           "maximum-lag fraction, or re-analyse with a longer maximum lag.")
         % {"t": duration, "b": b, "f": f_low, "need": math.ceil(duration * b / f_low)})
+
+
+def _runs_text(runs) -> str:
+    return ", ".join(f"#{r.pk} ({r.device.device_model} #{r.device.serial})" for r in runs)
+
+
+def _shared_log_condition(run: BenchRun) -> Condition:
+    """One log cannot be the error of two devices: a log attached to a run of another device
+    blocks certification unless a QA lead recorded why (``SharedLogJustification``)."""
+    shared = shared_log(run=run)
+    if shared is None:
+        return Condition("shared_log", True, _("The run's log is attached to no other run."))
+    name = {"f": shared.raw_file.original_name, "h": shared.raw_file.sha256[:12]}
+    if not shared.other_devices:
+        return Condition("shared_log", True,
+                         _("The same log (%(f)s, SHA-256 %(h)s…) is also run %(runs)s of this "
+                           "device: a re-upload.")
+                         % {**name, "runs": ", ".join(f"#{r.pk}" for r in shared.same_device)})
+    runs = _runs_text(shared.other_devices)
+    j = shared.justification
+    if j is not None:
+        return Condition("shared_log", True,
+                         _("The same log (%(f)s, SHA-256 %(h)s…) is also attached to run "
+                           "%(runs)s; %(who)s recorded why on %(when)s: “%(reason)s”")
+                         % {**name, "runs": runs,
+                            "who": j.recorded_by.get_full_name() or j.recorded_by.username,
+                            "when": f"{timezone.localtime(j.recorded_at):%Y-%m-%d %H:%M}",
+                            "reason": j.reason})
+    return Condition("shared_log", False,
+                     _("The same log (%(f)s, SHA-256 %(h)s…) is also attached to run %(runs)s "
+                       "of another device: one record cannot certify two devices. A QA lead "
+                       "must record why on the run page before this run can be certified.")
+                     % {**name, "runs": runs})
 
 
 def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = None,
@@ -315,6 +349,8 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
                 else _("The tolerance limits σ in the band %(lo)g Hz – %(hi)s, but the run was "
                        "not analysed in that band: re-analyse it with that band.")
                 % {"lo": tolerance.band_lo_hz, "hi": hi}))
+
+    out.append(_shared_log_condition(run))
 
     others = Certificate.objects.filter(run=run, state__in=[Certificate.State.ISSUED,
                                                             Certificate.State.DRAFT])

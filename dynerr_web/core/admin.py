@@ -16,7 +16,7 @@ from django.contrib.auth.models import Group, User
 from rest_framework.authtoken.admin import TokenAdmin
 from rest_framework.authtoken.models import TokenProxy
 
-from .models import AuditEntry
+from .models import AuditEntry, IdempotencyKey
 from .roles import ADMINS, has_role
 
 __all__ = ["ReadOnlyAdmin", "ReadOnlyTabularInline", "RoleAdmin", "RolePermissionsMixin"]
@@ -94,6 +94,13 @@ class ReadOnlyTabularInline(admin.TabularInline):
 
     def has_delete_permission(self, request, obj=None):
         return False
+
+
+@admin.register(IdempotencyKey)
+class IdempotencyKeyAdmin(ReadOnlyAdmin):
+    list_display = ("user", "scope", "key", "object_id", "created_at")
+    search_fields = ("key",)
+    list_select_related = ("user",)
 
 
 @admin.register(AuditEntry)

@@ -75,3 +75,10 @@ class SeaTrialReference(models.Model):
 
     def __str__(self) -> str:
         return f"{self.name} ({self.vessel}, {self.trial_date})"
+
+    @property
+    def stalled(self) -> str:
+        """As :attr:`BenchRun.stalled` (queued since ``created_at``)."""
+        from dynerr_web.benchruns.models import stalled_state
+
+        return stalled_state(self, queued_field="created_at")

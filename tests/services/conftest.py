@@ -81,6 +81,11 @@ class OwnRedis:
             time.sleep(0.05)
         raise AssertionError(f"redis-server did not start on port {self.port}")
 
+    def client(self):
+        import redis
+
+        return redis.Redis(host="127.0.0.1", port=self.port, db=0)
+
     def stop(self) -> None:
         """SIGKILL, as a crashed broker: what it held in memory is lost."""
         if self.proc is not None and self.proc.poll() is None:

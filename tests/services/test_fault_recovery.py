@@ -102,8 +102,10 @@ def test_queued_runs_lost_with_a_redis_restart_end_done(own_redis, workers):
     with broker_of_this_process(own_redis.url):
         runs = [F.make_run(program=program, sim=sim)[0] for sim in sims]
     # No worker yet: the three messages wait in Redis, which restarts and loses them.
+    assert own_redis.client().llen("celery") == 3
     own_redis.stop()
     own_redis.start()
+    assert own_redis.client().llen("celery") == 0
     worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=10,
                            DYNERR_SWEEP_SECONDS=3)
     for run, sim in zip(runs, sims, strict=True):

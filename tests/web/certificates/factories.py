@@ -39,6 +39,9 @@ _RESULT_FIELDS = ("analysis_version", "params", "sigma_deg", "mean_deg", "rms_de
                   "duration_s", "summary", "curves", "motion_check", "content_sha256")
 
 
+_COPIES = [0]
+
+
 class _Rollback(Exception):
     pass
 
@@ -104,7 +107,11 @@ def make_done_run(*, device=None, bench=None, profile=None, operator=None, teste
                                      else "inclinometer")
     operator = operator or F.make_user(role=roles.QA_OPERATOR)
     tested_at = tested_at or timezone.now() - dt.timedelta(hours=1)
-    raw = raw_file_store(uploaded=F.uploaded(a["raw_name"], a["raw_bytes"]),
+    # Each run gets a log of its own (a first comment line makes the bytes unique): one log
+    # attached to runs of two devices blocks certification (condition "shared_log").
+    _COPIES[0] += 1
+    data = f"# copy {_COPIES[0]} of the fixture log\n".encode() + a["raw_bytes"]
+    raw = raw_file_store(uploaded=F.uploaded(a["raw_name"], data),
                          role=RawFile.Role.LOG, user=operator)
     fields = dict(a["result"])
     fields.update(result or {})
