@@ -87,6 +87,18 @@ class ResultSerializer(serializers.ModelSerializer):
         return obj.summary.get("prediction")
 
 
+class SharedLogSerializer(serializers.Serializer):
+    """The other runs with the same device log (same SHA-256): ``same_device_runs`` are
+    re-uploads; ``other_device_runs`` block certification unless ``justified``."""
+
+    raw_file = serializers.IntegerField()
+    sha256 = serializers.CharField()
+    same_device_runs = serializers.ListField(child=serializers.IntegerField())
+    other_device_runs = serializers.ListField(child=serializers.IntegerField())
+    justified = serializers.BooleanField()
+    blocks_certification = serializers.BooleanField()
+
+
 class BenchRunSerializer(serializers.ModelSerializer):
     device_serial = serializers.CharField(source="device.serial", read_only=True)
     device_model = serializers.CharField(source="device.device_model.__str__", read_only=True)
@@ -96,14 +108,34 @@ class BenchRunSerializer(serializers.ModelSerializer):
     raw_files = RawFileSerializer(many=True, read_only=True)
     result = serializers.SerializerMethodField()
     curves_url = serializers.SerializerMethodField()
+    stalled = serializers.SerializerMethodField()
+    shared_log = serializers.SerializerMethodField()
 
     class Meta:
         model = BenchRun
         fields = ["id", "status", "error", "device", "device_serial", "device_model", "bench",
                   "bench_code", "program", "program_code", "profile", "method", "heading",
                   "operator", "tested_at", "params", "attempts", "queued_at", "started_at",
-                  "finished_at", "bench_in_calibration", "motion_valid", "sigma_deg",
-                  "mean_deg", "raw_files", "result", "curves_url"]
+                  "heartbeat_at", "finished_at", "stalled", "bench_in_calibration",
+                  "motion_valid", "sigma_deg", "mean_deg", "raw_files", "shared_log", "result",
+                  "curves_url"]
+
+    @extend_schema_field(serializers.ChoiceField(choices=["", "worker_lost", "not_picked_up"]))
+    def get_stalled(self, obj: BenchRun) -> str:
+        return obj.stalled
+
+    @extend_schema_field(SharedLogSerializer(allow_null=True))
+    def get_shared_log(self, obj: BenchRun):
+        from .selectors import shared_log
+
+        shared = shared_log(run=obj)
+        if shared is None:
+            return None
+        return {"raw_file": shared.raw_file.pk, "sha256": shared.raw_file.sha256,
+                "same_device_runs": [r.pk for r in shared.same_device],
+                "other_device_runs": shared.other_device_ids,
+                "justified": shared.justification is not None,
+                "blocks_certification": shared.blocks_certification}
 
     @extend_schema_field(ResultSerializer(allow_null=True))
     def get_result(self, obj: BenchRun):

@@ -446,8 +446,8 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
                               code="not_a_lead")
     reason = (reason or "").strip()
     if len(reason) < 10:
-        raise ValidationError({"reason": _("Say why in a sentence (at least 10 characters).")},
-                              code="reason_required")
+        raise ValidationError({"reason": ValidationError(
+            _("Say why in a sentence (at least 10 characters)."), code="reason_required")})
     with transaction.atomic(), audit_context(actor=lead, reason=reason):
         run = BenchRun.objects.select_for_update().get(pk=run.pk)
         shared = shared_log(run=run)

@@ -46,10 +46,9 @@ def clean_key(key: str | None) -> str | None:
     if key is None or key == "":
         return None
     if not _KEY.match(key):
-        raise ValidationError(
-            {"idempotency_key": _("An idempotency key is 1 to 200 printable ASCII characters "
-                                  "without spaces (e.g. a UUID).")},
-            code="idempotency_key_invalid")
+        raise ValidationError({"idempotency_key": ValidationError(
+            _("An idempotency key is 1 to 200 printable ASCII characters without spaces (e.g. "
+              "a UUID)."), code="idempotency_key_invalid")})
     return key
 
 
@@ -73,11 +72,10 @@ def replay(*, user, scope: str, key: str | None, fingerprint: str) -> int | None
     if row is None:
         return None
     if row.fingerprint != fingerprint:
-        raise ValidationError(
-            {"idempotency_key": _("This idempotency key was used for another upload (%(scope)s "
-                                  "%(id)s, other files or choices); send a new key.")
-             % {"scope": scope, "id": row.object_id}},
-            code="idempotency_key_reused")
+        raise ValidationError({"idempotency_key": ValidationError(
+            _("This idempotency key was used for another upload (%(scope)s %(id)s, other "
+              "files or choices); send a new key.") % {"scope": scope, "id": row.object_id},
+            code="idempotency_key_reused")})
     return row.object_id
 
 

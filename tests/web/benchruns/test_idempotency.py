@@ -7,6 +7,7 @@ import datetime as dt
 import re
 
 import pytest
+from django.core.exceptions import ValidationError
 from django.urls import reverse
 from rest_framework.test import APIClient
 
@@ -61,12 +62,17 @@ def test_without_a_key_a_retry_is_a_second_run(program):
 
 
 def test_the_same_key_with_another_log_is_refused(program, media_root):
-    api, device = _api(), F.make_device()
+    user = F.make_user(role=roles.QA_OPERATOR)
+    api, device = _api(user), F.make_device()
     assert _post(api, program, device, F.simulated_run(program=program, seed=1),
                  key="k-1").status_code == 201
     resp = _post(api, program, device, F.simulated_run(program=program, seed=2), key="k-1")
     assert resp.status_code == 400
     assert "another upload" in " ".join(resp.json()["idempotency_key"])
+    with pytest.raises(ValidationError) as e:
+        F.make_run(program=program, device=device, operator=user,
+                   sim=F.simulated_run(program=program, seed=3), idempotency_key="k-1")
+    assert e.value.error_dict["idempotency_key"][0].code == "idempotency_key_reused"
     assert BenchRun.objects.count() == 1 and len(media_files(media_root)) == 1
 
 

@@ -179,3 +179,15 @@ def test_an_operator_sees_the_block_but_no_form_and_cannot_post(client, pair):
     resp = client.post(reverse("benchruns:run_justify_shared_log", args=[second.pk]),
                        {"reason": "I would like to certify this one please."})
     assert resp.status_code == 403 and not SharedLogJustification.objects.exists()
+
+
+def test_the_api_shows_the_shared_log_of_a_run(pair):
+    from rest_framework.test import APIClient
+
+    first, second, _ = pair
+    api = APIClient()
+    api.force_authenticate(F.make_user(role=roles.AUDITOR))
+    body = api.get(f"/api/v1/bench-runs/{second.pk}/").json()
+    assert body["shared_log"]["other_device_runs"] == [first.pk]
+    assert body["shared_log"]["blocks_certification"] is True
+    assert body["stalled"] == ""

@@ -1,9 +1,11 @@
 """Serve the app on this machine with a real Celery worker and no Redis.
 
-``python manage.py runlocal`` starts two processes: a Celery worker (with the beat schedule
-embedded, so stale runs are re-queued) on the broker in ``CELERY_BROKER_URL`` — by default
-Celery's filesystem transport under ``var/broker`` — and Django's development server on
-127.0.0.1:8000. Ctrl-C stops both.
+``python manage.py runlocal`` first sweeps for work a previous session left behind (runs
+``running`` with no worker, or ``queued`` with no message: a killed ``make run``), then starts
+two processes: a Celery worker (with the beat schedule embedded; the worker also sweeps by
+itself every ``DYNERR_SWEEP_SECONDS``, so ``--no-beat`` still recovers stale work) on the
+broker in ``CELERY_BROKER_URL`` — by default Celery's filesystem transport under
+``var/broker`` — and Django's development server on 127.0.0.1:8000. Ctrl-C stops both.
 """
 
 from __future__ import annotations
@@ -47,6 +49,12 @@ class Command(BaseCommand):
             worker_cmd += ["--beat", f"--schedule={var / 'celerybeat-schedule'}"]
         server_cmd = [sys.executable, str(settings.BASE_DIR / "manage.py"), "runserver",
                       addrport, "--noreload"]
+        from dynerr_web.benchruns.services import bench_run_requeue_stale
+
+        # Nothing runs yet, so whatever is "running" lost its worker with the last session.
+        n = bench_run_requeue_stale(older_than_s=0)
+        if n:
+            self.stdout.write(f"{n} analyses left by the last session are queued again")
         self.stdout.write(f"worker: broker {settings.CELERY_BROKER_URL}")
         # Both run in var/: kombu's filesystem transport keeps its exchange table in a
         # "control" folder under the working directory, which must not land in the checkout.
