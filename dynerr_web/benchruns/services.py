@@ -189,7 +189,7 @@ def stored_files_guard():
     except BaseException:
         if not committed:
             delete_stored(created)
-        else:  # pragma: no cover - on-commit callbacks here do not raise
+        else:  # an on-commit callback raised: the rows are committed, so are their files
             log.error("an error after COMMIT; the stored files %s are kept", created)
         raise
 

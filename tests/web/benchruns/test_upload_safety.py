@@ -154,3 +154,23 @@ def test_files_are_kept_once_their_rows_are_committed(media_root):
     # The guard's block ended without error: it deletes nothing (the rows of an outer
     # transaction that rolls back leave an orphan file, never a row without its file).
     assert len(media_files(media_root)) == 1
+
+
+@pytest.mark.django_db(transaction=True)
+def test_an_error_raised_after_the_commit_keeps_the_committed_file(media_root):
+    # The failure of the issue: something raising in an on-commit callback, after COMMIT.
+    program = F.make_program()
+    sim = F.simulated_run(program=program)
+
+    def broker_explodes():
+        raise BrokerError("Connection refused")
+
+    with pytest.raises(BrokerError), services.stored_files_guard() as created:
+        run, _ = F.make_run(program=program, sim=sim)
+        created.extend(r.file.name for r in run.raw_files.all())
+        transaction.on_commit(broker_explodes)
+    raw = RawFile.objects.get()
+    # Truth: the committed row's SHA-256 matches the bytes still on disk.
+    with raw.file.open("rb") as fh:
+        assert hashlib.sha256(fh.read()).hexdigest() == raw.sha256
+    assert BenchRun.objects.get().raw_files.get() == raw

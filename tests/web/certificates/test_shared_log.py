@@ -191,3 +191,22 @@ def test_the_api_shows_the_shared_log_of_a_run(pair):
     assert body["shared_log"]["other_device_runs"] == [first.pk]
     assert body["shared_log"]["blocks_certification"] is True
     assert body["stalled"] == ""
+
+
+def test_a_draft_prepared_before_the_log_was_shared_cannot_be_signed(client, signing_key):
+    device = F.make_device()
+    profile = F.make_profile()
+    tol = make_tolerance(device_model=device.device_model, profile=profile)
+    first = make_done_run(device=device, profile=profile)
+    draft = services.certificate_prepare(run=first, tolerance=tol, prepared_by=F.make_user())
+    # Then the same file is uploaded under another serial.
+    _copy_of(first, device=F.make_device(device_model=device.device_model))
+    lead = F.make_user(role=roles.QA_LEAD)
+    client.force_login(lead)
+    page = client.get(reverse("certificates:certificate_detail", args=[draft.pk])).content
+    assert "one record cannot certify two devices" in page.decode()
+    with pytest.raises(services.CertificationError) as e:
+        services.certificate_sign(certificate=draft, signer=lead, password=F.PASSWORD)
+    assert [c.code for c in e.value.conditions] == ["shared_log"]
+    draft.refresh_from_db()
+    assert draft.state == Certificate.State.DRAFT and not draft.number
