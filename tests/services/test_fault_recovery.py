@@ -75,10 +75,18 @@ def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, wo
     program = F.make_program(duration_s=300)
     # 300 s at 1 kHz: reading and analysing the 9 MB log takes long enough to kill the worker.
     sim = F.simulated_run(program=program, fs=1000.0, seed=21)
-    first = workers.start(own_redis.url)  # the shipped defaults: heartbeat 10 s, stale 60 s
+    # The shipped stale time (60 s) and sweep period (60 s); the first worker beats every 2 s
+    # so the test sees its heartbeat thread at work before killing it.
+    first = workers.start(own_redis.url, DYNERR_HEARTBEAT_SECONDS=2)
     with broker_of_this_process(own_redis.url):
         run, _ = F.make_run(program=program, sim=sim)
-    _wait(run.pk, {Status.RUNNING}, timeout=90, worker=first)
+    running = _wait(run.pk, {Status.RUNNING}, timeout=90, worker=first)
+    deadline = time.monotonic() + 60
+    while running.heartbeat_at <= running.started_at and time.monotonic() < deadline:
+        time.sleep(0.1)
+        running.refresh_from_db()
+    assert running.status == Status.RUNNING, "the analysis ended before it could be killed"
+    assert running.heartbeat_at > running.started_at, "no heartbeat from the worker"
     killed_at = time.monotonic()
     first.kill_all()
     assert BenchRun.objects.get(pk=run.pk).status == Status.RUNNING
