@@ -162,7 +162,8 @@ class SeriesCreateView(UploadFormView):
 def run_status(request, pk: int):
     """Small JSON the run page polls every 2 s: status, error, timestamps."""
     run = get_object_or_404(BenchRun.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "finished_at", "sigma_deg"), pk=pk)
+        "pk", "status", "error", "attempts", "queued_at", "started_at", "heartbeat_at",
+        "finished_at", "sigma_deg"), pk=pk)
     return JsonResponse(status_json(run, "benchruns:run_detail"),
                         headers={"Cache-Control": "no-store"})
 
@@ -170,7 +171,8 @@ def run_status(request, pk: int):
 @role_required(read=EVERYONE)
 def series_status(request, pk: int):
     series = get_object_or_404(DeterministicSeries.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "finished_at"), pk=pk)
+        "pk", "status", "error", "attempts", "started_at", "heartbeat_at", "finished_at",
+        "created_at"), pk=pk)
     return JsonResponse(status_json(series, "benchruns:series_detail"),
                         headers={"Cache-Control": "no-store"})
 

@@ -279,6 +279,15 @@ def status_json(obj, url_name: str) -> dict:
     }
     if getattr(obj, "sigma_deg", None) is not None:
         out["sigma_deg"] = obj.sigma_deg
+    # Stuck work says so while the page is open, and what happens next.
+    stalled = getattr(obj, "stalled", "")
+    out["stalled"] = stalled
+    if stalled == "worker_lost":
+        out["message"] = _("The worker stopped answering; the run is re-queued automatically "
+                           "within a minute.")
+    elif stalled:
+        out["message"] = _("No worker has taken it yet; the message is sent again "
+                           "automatically.")
     return out
 
 

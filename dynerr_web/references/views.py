@@ -92,7 +92,8 @@ class TrialCreateView(UploadFormView):
 @role_required(read=EVERYONE)
 def trial_status(request, pk: int):
     trial = get_object_or_404(SeaTrialReference.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "finished_at", "sigma_deg"), pk=pk)
+        "pk", "status", "error", "attempts", "started_at", "heartbeat_at", "finished_at",
+        "created_at", "sigma_deg"), pk=pk)
     return JsonResponse(status_json(trial, "references:trial_detail"),
                         headers={"Cache-Control": "no-store"})
 

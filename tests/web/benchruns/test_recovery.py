@@ -67,6 +67,8 @@ def test_a_run_without_a_heartbeat_is_stalled_shown_and_requeued(
     assert 'data-stalled="worker_lost"' in page and "put back in the queue" in page
     listing = client.get(reverse("benchruns:run_list")).content.decode()
     assert 'data-stalled="worker_lost"' in listing
+    live = client.get(reverse("benchruns:run_status", args=[run.pk])).json()
+    assert live["stalled"] == "worker_lost" and "re-queued automatically" in live["message"]
     with django_capture_on_commit_callbacks(execute=True):
         assert services.bench_run_requeue_stale() == 1
     run.refresh_from_db()
