@@ -23,6 +23,7 @@ from django.core.exceptions import ValidationError
 from django.core.files import File
 from django.core.files.storage import default_storage
 from django.db import OperationalError, transaction
+from django.db.models import Q
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -36,6 +37,7 @@ from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate
 from dynerr_web.benches.models import Bench
+from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -48,6 +50,7 @@ from .models import (
     HarmonicRun,
     Method,
     RawFile,
+    SharedLogJustification,
     Status,
 )
 from .uploads import Spool, Spooled
@@ -57,12 +60,14 @@ __all__ = [
     "analysis_profile",
     "bench_run_analyse",
     "bench_run_create",
+    "bench_run_justify_shared_log",
     "bench_run_requeue_stale",
     "canonical_sha256",
     "delete_stored",
     "deterministic_series_analyse",
     "deterministic_series_create",
     "harmonic_cell_from_name",
+    "heartbeat",
     "log_preview",
     "mark_failed",
     "mark_started",
@@ -70,8 +75,10 @@ __all__ = [
     "raw_file_open",
     "raw_file_store",
     "read_pair",
+    "send_task_now",
     "send_task_on_commit",
     "store_spooled",
+    "stored_files_guard",
 ]
 
 log = logging.getLogger(__name__)
@@ -132,13 +139,8 @@ def raw_file_store(*, uploaded, role: str, user) -> RawFile:
     _check_role(role)
     with Spool() as spool:
         sp = spool.add(uploaded)
-        created: list[str] = []
-        try:
-            with transaction.atomic(), audit_context(actor=user):
-                return store_spooled(sp, role=role, user=user, created=created)
-        except Exception:
-            delete_stored(created)
-            raise
+        with stored_files_guard() as created, audit_context(actor=user):
+            return store_spooled(sp, role=role, user=user, created=created)
 
 
 def _check_role(role: str) -> None:
@@ -160,6 +162,48 @@ def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
     raw.full_clean(exclude=[] if raw.uploaded_by_id else ["uploaded_by"])
     raw.save()
     return raw
+
+
+@contextmanager
+def stored_files_guard():
+    """One transaction that removes the files it stored if, and only if, it does not commit.
+
+    Yields the list the caller appends each newly stored storage name to (what
+    :func:`store_spooled` does). An exception *before* the COMMIT rolls the rows back and
+    deletes those files; once the COMMIT has happened the files belong to committed rows and
+    are never deleted, whatever happens next (a broker that cannot take the analysis message
+    after the commit is handled by :func:`send_task_on_commit`, which does not raise). Inside
+    an outer transaction (a test, ``ATOMIC_REQUESTS``) "committed" means that outer COMMIT.
+    """
+    created: list[str] = []
+    committed = False
+
+    def _committed() -> None:
+        nonlocal committed
+        committed = True
+
+    try:
+        with transaction.atomic():
+            # Registered first, so it runs before any other on-commit callback of the block.
+            transaction.on_commit(_committed)
+            yield created
+    except BaseException:
+        if not committed:
+            delete_stored(created)
+        else:  # an on-commit callback raised: the rows are committed, so are their files
+            log.error("an error after COMMIT; the stored files %s are kept", created)
+        raise
+
+
+def replayed(model, *, user, scope: str, key: str | None, fingerprint: str):
+    """The object an earlier request with idempotency `key` made (with ``replayed = True``),
+    or None. Raises ValidationError when the key was used for other content."""
+    obj_id = idempotency.replay(user=user, scope=scope, key=key, fingerprint=fingerprint)
+    if obj_id is None:
+        return None
+    obj = model.objects.get(pk=obj_id)
+    obj.replayed = True
+    return obj
 
 
 def delete_stored(names: list[str]) -> None:
@@ -284,7 +328,8 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                      program: BenchProgram | None = None,
                      profile: SeaStateProfile | None = None, method: str = Method.SPECTRAL,
                      heading: bool | None = None, params: dict | None = None,
-                     tested_at: dt.datetime | None = None) -> BenchRun:
+                     tested_at: dt.datetime | None = None,
+                     idempotency_key: str | None = None) -> BenchRun:
     """Accept a bench run: check its logs, keep them, queue the analysis.
 
     Parameters
@@ -309,11 +354,17 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         ``compensate_latency``, ``max_gap_s``, ``window``.
     tested_at : datetime, optional
         When the test was made; default now. The bench's calibration is checked on that date.
+    idempotency_key : str, optional
+        The client's ``Idempotency-Key`` (or the upload form's token): a retry with the same
+        key and the same logs and choices returns the run the first request made (its
+        ``replayed`` attribute is True) instead of a second run; see
+        :mod:`dynerr_web.core.idempotency`.
 
     Returns
     -------
     BenchRun
-        Status ``queued``; the analysis is sent to a worker when the transaction commits.
+        Status ``queued``; the analysis is sent to a worker when the transaction commits (best
+        effort: a broker that refuses it leaves the run queued for the sweep).
 
     Raises
     ------
@@ -340,6 +391,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     if heading is None:
         heading = device.device_model.device_type.is_heading
     params = _clean_params(params)
+    key = idempotency.clean_key(idempotency_key)
     tested_at = tested_at or timezone.now()
     if timezone.is_naive(tested_at):
         tested_at = timezone.make_aware(tested_at)
@@ -347,6 +399,13 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     with Spool() as spool:
         sp_log = spool.add(log)
         sp_bench = spool.add(bench_log) if bench_log is not None else None
+        fp = idempotency.fingerprint("bench_run", device.pk, bench.pk, sp_log.sha256,
+                                     sp_bench.sha256 if sp_bench else None,
+                                     program.pk if program else None, profile.pk, params)
+        scope = {"user": operator, "scope": "benchruns.benchrun", "key": key, "fingerprint": fp}
+        earlier = replayed(BenchRun, **scope)
+        if earlier is not None:
+            return earlier
         paths = {"log": sp_log.path}
         if sp_bench is not None:
             paths["bench_log"] = sp_bench.path
@@ -366,39 +425,80 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 % {"name": clock.name, "fs": pair.fs, "hi": profile.band_hi_hz,
                    "need": 2 * profile.band_hi_hz}})
 
-        created: list[str] = []
         try:
-            with transaction.atomic(), audit_context(actor=operator):
-                files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
-                                        else RawFile.Role.DEVICE_LOG, user=operator,
-                                        summary=summaries.get(sp_log.name), created=created)]
-                if sp_bench is not None:
-                    files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
-                                                user=operator,
-                                                summary=summaries.get(sp_bench.name),
-                                                created=created))
-                run = BenchRun(
-                    device=device, bench=bench, program=program, profile=profile,
-                    method=method, heading=heading, operator=operator, tested_at=tested_at,
-                    params=params, status=Status.QUEUED, queued_at=timezone.now(),
-                    bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
-                )
-                # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
-                run.full_clean(exclude=["motion_valid"])
-                run.save()
-                run.raw_files.add(*files)
-                _send_on_commit("analyse_run", run.pk)
-        except Exception:
-            delete_stored(created)
-            raise
+            with stored_files_guard() as created, audit_context(actor=operator):
+                run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
+                                       bench=bench, program=program, profile=profile,
+                                       method=method, heading=heading, operator=operator,
+                                       tested_at=tested_at, params=params)
+                idempotency.claim(**scope, object_id=run.pk)
+        except idempotency.IdempotencyConflict:
+            return replayed(BenchRun, **scope)
     return run
 
 
-def _send_on_commit(task: str, obj_id: int) -> None:
-    from . import tasks
+def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedLogJustification:
+    """A QA lead records why `run` may be certified although its log is another device's too.
 
-    fn = getattr(tasks, task)
-    transaction.on_commit(lambda: fn.delay(obj_id))
+    A log attached to runs of several devices blocks certification
+    (:func:`dynerr_web.certificates.selectors.certification_conditions`, condition
+    ``shared_log``): the same record cannot be the error of two devices. A justification (e.g.
+    two devices recorded in one file, a column per device) covers the runs sharing the log
+    now; one added later needs a new justification. Audited with the reason.
+
+    Raises
+    ------
+    ValidationError
+        ``code="not_a_lead"`` when `lead` is not a QA lead or admin; ``"no_shared_log"`` when
+        no run of another device holds the log; ``"reason_required"`` for an empty reason.
+    """
+    from dynerr_web.core.roles import ADMIN, QA_LEAD, has_role
+
+    from .selectors import shared_log
+
+    if not has_role(lead, [QA_LEAD, ADMIN]):
+        raise ValidationError(_("Only a QA lead may justify certifying a shared log."),
+                              code="not_a_lead")
+    reason = (reason or "").strip()
+    if len(reason) < 10:
+        raise ValidationError({"reason": ValidationError(
+            _("Say why in a sentence (at least 10 characters)."), code="reason_required")})
+    with transaction.atomic(), audit_context(actor=lead, reason=reason):
+        run = BenchRun.objects.select_for_update().get(pk=run.pk)
+        shared = shared_log(run=run)
+        if shared is None or not shared.other_devices:
+            raise ValidationError(_("No run of another device holds this run's log: there is "
+                                    "nothing to justify."), code="no_shared_log")
+        justification = SharedLogJustification(run=run, other_run_ids=shared.other_device_ids,
+                                               reason=reason, recorded_by=lead)
+        justification.full_clean()
+        justification.save()
+    return justification
+
+
+def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
+                     method, heading, operator, tested_at, params) -> BenchRun:
+    """Store the spooled logs and the run (inside the caller's transaction)."""
+    files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
+                            else RawFile.Role.DEVICE_LOG, user=operator,
+                            summary=summaries.get(sp_log.name), created=created)]
+    if sp_bench is not None:
+        files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
+                                    user=operator,
+                                    summary=summaries.get(sp_bench.name),
+                                    created=created))
+    run = BenchRun(
+        device=device, bench=bench, program=program, profile=profile,
+        method=method, heading=heading, operator=operator, tested_at=tested_at,
+        params=params, status=Status.QUEUED, queued_at=timezone.now(),
+        bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
+    )
+    # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
+    run.full_clean(exclude=["motion_valid"])
+    run.save()
+    run.raw_files.add(*files)
+    send_task_on_commit("benchruns", "analyse_run", run.pk)
+    return run
 
 
 def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
@@ -423,17 +523,63 @@ def canonical_sha256(payload) -> str:
 
 
 def mark_started(model, obj_id: int):
-    """Lock, skip a finished object, else mark it running. Returns (obj, started)."""
+    """Lock, skip a finished object, else mark it running. Returns (obj, started).
+
+    The start is the first heartbeat (see :func:`heartbeat`).
+    """
     with transaction.atomic():
         obj = model.objects.select_for_update().get(pk=obj_id)
         if obj.status in (Status.DONE, Status.FAILED):
             return obj, False
         obj.status = Status.RUNNING
         obj.attempts += 1
-        obj.started_at = timezone.now()
+        obj.started_at = obj.heartbeat_at = timezone.now()
         obj.error = ""
-        obj.save(update_fields=["status", "attempts", "started_at", "error"])
+        obj.save(update_fields=["status", "attempts", "started_at", "heartbeat_at", "error"])
     return obj, True
+
+
+@contextmanager
+def heartbeat(model, obj_id: int, *, interval_s: float | None = None):
+    """Write ``heartbeat_at = now`` on a running object every `interval_s` seconds meanwhile.
+
+    A daemon thread of the worker process (its own database connection, closed at the end)
+    does it, so it stops with the process: a worker SIGKILLed mid-analysis leaves a heartbeat
+    that ages, and :func:`bench_run_requeue_stale` re-queues the work after
+    ``DYNERR_STALE_RUN_SECONDS``. Off for eager tasks (tests) and `interval_s` ≤ 0. The
+    heartbeat is a queryset ``UPDATE`` of one technical column, on purpose not an audited
+    change.
+    """
+    import threading
+
+    from django.db import connection as _connection
+
+    interval = settings.DYNERR_HEARTBEAT_SECONDS if interval_s is None else interval_s
+    if interval <= 0 or settings.CELERY_TASK_ALWAYS_EAGER:
+        yield
+        return
+    stop = threading.Event()
+
+    def _beat() -> None:
+        try:
+            while not stop.wait(interval):
+                try:
+                    model.objects.filter(pk=obj_id, status=Status.RUNNING).update(
+                        heartbeat_at=timezone.now())
+                except Exception:  # a missed beat is not fatal; the next one may pass
+                    log.warning("heartbeat of %s %s failed", model.__name__, obj_id,
+                                exc_info=True)
+        finally:
+            _connection.close()
+
+    thread = threading.Thread(target=_beat, name=f"heartbeat-{model.__name__}-{obj_id}",
+                              daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join(timeout=5)
 
 
 def mark_failed(model, obj_id: int, message: str):
@@ -584,28 +730,39 @@ def _maybe_path(raw: RawFile | None):
             yield p
 
 
-def bench_run_requeue_stale(*, older_than_s: float | None = None) -> int:
+def bench_run_requeue_stale(*, older_than_s: float | None = None,
+                            queued_older_than_s: float | None = None) -> int:
     """Send back to the queue the work a dead worker (or a lost message) left behind.
 
-    Runs, deterministic series and sea-trial analyses ``running`` since before
-    `older_than_s` seconds ago (default ``settings.DYNERR_STALE_RUN_SECONDS``) go back to
-    ``queued`` and are sent again when the transaction commits; ones still ``queued`` since
-    before then are sent again (the analysis is idempotent, so a duplicate message is
-    harmless). Returns how many were sent.
+    Runs, deterministic series and sea-trial analyses ``running`` whose worker has not written
+    a heartbeat (:func:`heartbeat`, or the start when there is none) for `older_than_s`
+    seconds (default ``settings.DYNERR_STALE_RUN_SECONDS``, a minute) go back to ``queued`` and
+    are sent again when the transaction commits; ones still ``queued`` for
+    `queued_older_than_s` seconds (default `older_than_s` when that is given, else
+    ``settings.DYNERR_QUEUED_RESEND_SECONDS``) are sent again, and their queue time is reset
+    so each is re-sent at most once per period. The analysis is idempotent (a re-delivered
+    message of finished work is a no-op; a result is written once, under ``SELECT … FOR
+    UPDATE``), so a duplicate message is harmless. Rows another sweep holds are skipped
+    (``skip_locked``). Returns how many were sent.
     """
     from dynerr_web.references.models import SeaTrialReference
 
     limit = settings.DYNERR_STALE_RUN_SECONDS if older_than_s is None else older_than_s
+    if queued_older_than_s is None:
+        queued_older_than_s = (settings.DYNERR_QUEUED_RESEND_SECONDS if older_than_s is None
+                               else older_than_s)
     now = timezone.now()
     cutoff = now - dt.timedelta(seconds=float(limit))
+    queued_cutoff = now - dt.timedelta(seconds=float(queued_older_than_s))
     count = 0
     targets = ((BenchRun, "queued_at", "benchruns", "analyse_run"),
                (DeterministicSeries, "created_at", "benchruns", "analyse_series"),
                (SeaTrialReference, "created_at", "references", "analyse_sea_trial"))
+    lost = Q(heartbeat_at__lt=cutoff) | Q(heartbeat_at__isnull=True, started_at__lt=cutoff)
     with transaction.atomic(), audit_context(reason="stale analysis re-queued"):
         for model, queued_field, app, task in targets:
-            running = model.objects.select_for_update().filter(status=Status.RUNNING,
-                                                               started_at__lt=cutoff)
+            running = (model.objects.select_for_update(skip_locked=True)
+                       .filter(lost, status=Status.RUNNING))
             for obj in running:
                 obj.status = Status.QUEUED
                 update = ["status"]
@@ -615,21 +772,45 @@ def bench_run_requeue_stale(*, older_than_s: float | None = None) -> int:
                 obj.save(update_fields=update)
                 send_task_on_commit(app, task, obj.pk)
                 count += 1
-            waiting = model.objects.filter(status=Status.QUEUED,
-                                           **{f"{queued_field}__lt": cutoff})
-            for pk in waiting.values_list("pk", flat=True):
-                send_task_on_commit(app, task, pk)
+            waiting = (model.objects.select_for_update(skip_locked=True)
+                       .filter(status=Status.QUEUED, **{f"{queued_field}__lt": queued_cutoff}))
+            for obj in waiting:
+                if queued_field == "queued_at":
+                    obj.queued_at = now
+                    obj.save(update_fields=["queued_at"])
+                send_task_on_commit(app, task, obj.pk)
                 count += 1
     if count:
-        log.warning("re-sent %d stale analyses (older than %s s)", count, limit)
+        log.warning("re-sent %d stale analyses (no heartbeat for %s s, or queued for %s s)",
+                    count, limit, queued_older_than_s)
     return count
 
 
 def send_task_on_commit(app: str, task: str, obj_id: int) -> None:
+    """Send ``dynerr_web.<app>.tasks.<task>(obj_id)`` to a worker once the transaction commits.
+
+    Best effort: the rows are committed by then, so a broker that cannot take the message
+    (down, restarting, full) is logged and the object stays ``queued``; the sweep
+    (:func:`bench_run_requeue_stale`) sends it again. The caller's request still succeeds.
+    """
+    transaction.on_commit(lambda: send_task_now(app, task, obj_id))
+
+
+def send_task_now(app: str, task: str, obj_id: int) -> bool:
+    """Publish the task now; False (logged, never raised) when the broker refuses it."""
     import importlib
 
     fn = getattr(importlib.import_module(f"dynerr_web.{app}.tasks"), task)
-    transaction.on_commit(lambda: fn.delay(obj_id))
+    try:
+        fn.delay(obj_id)
+    except Exception as exc:
+        if fn.app.conf.task_always_eager:  # no broker involved: the task itself raised
+            raise
+        log.warning("could not send %s.%s(%s) to the broker (%s: %s); it stays queued and the "
+                    "stale-work sweep sends it again", app, task, obj_id, type(exc).__name__,
+                    exc)
+        return False
+    return True
 
 
 # ---- deterministic series ---------------------------------------------------------------------
@@ -679,12 +860,14 @@ def _first_line(path: Path) -> str:
 
 def deterministic_series_create(*, device: Device, bench: Bench, operator, files,
                                 heading: bool | None = None,
-                                tested_at: dt.datetime | None = None) -> DeterministicSeries:
+                                tested_at: dt.datetime | None = None,
+                                idempotency_key: str | None = None) -> DeterministicSeries:
     """Accept a series of harmonic runs (several logs, or one zip of them).
 
     Each log holds time, bench reference and device columns of one harmonic run; its amplitude
     and period come from the file name or its first line (:func:`harmonic_cell_from_name`).
-    Every file is read before anything is stored.
+    Every file is read before anything is stored. A retry with the same `idempotency_key`
+    and the same files returns the first series (as :func:`bench_run_create` does).
 
     Raises
     ------
@@ -696,6 +879,7 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
         raise ValidationError({"files": _("Upload at least one harmonic log (or one zip).")})
     if heading is None:
         heading = device.device_model.device_type.is_heading
+    key = idempotency.clean_key(idempotency_key)
     tested_at = tested_at or timezone.now()
     with Spool() as spool:
         spooled: list[Spooled] = []
@@ -705,6 +889,13 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 spooled.extend(spool.add_zip(sp))
             else:
                 spooled.append(sp)
+        fp = idempotency.fingerprint("series", device.pk, bench.pk, heading,
+                                     sorted(sp.sha256 for sp in spooled))
+        scope = {"user": operator, "scope": "benchruns.deterministicseries", "key": key,
+                 "fingerprint": fp}
+        earlier = replayed(DeterministicSeries, **scope)
+        if earlier is not None:
+            return earlier
         cells: dict[tuple[float, float], Spooled] = {}
         for sp in spooled:
             cell = harmonic_cell_from_name(sp.name, _first_line(sp.path))
@@ -720,25 +911,31 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 raise ValidationError({"files": str(err)}) from err
             cells[cell] = sp
 
-        created: list[str] = []
         try:
-            with transaction.atomic(), audit_context(actor=operator):
-                series = DeterministicSeries(device=device, bench=bench, operator=operator,
-                                             tested_at=tested_at, heading=heading,
-                                             status=Status.QUEUED)
-                series.full_clean()
-                series.save()
-                for (amp, per), sp in sorted(cells.items()):
-                    raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
-                                         created=created)
-                    cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
-                                       raw_file=raw)
-                    cell.full_clean()
-                    cell.save()
-                _send_on_commit("analyse_series", series.pk)
-        except Exception:
-            delete_stored(created)
-            raise
+            with stored_files_guard() as created, audit_context(actor=operator):
+                series = _series_store(cells, created, device=device, bench=bench,
+                                       operator=operator, tested_at=tested_at, heading=heading)
+                idempotency.claim(**scope, object_id=series.pk)
+        except idempotency.IdempotencyConflict:
+            return replayed(DeterministicSeries, **scope)
+    return series
+
+
+def _series_store(cells, created, *, device, bench, operator, tested_at, heading):
+    """Store the series, its files and cells (inside the caller's transaction)."""
+    series = DeterministicSeries(device=device, bench=bench, operator=operator,
+                                 tested_at=tested_at, heading=heading,
+                                 status=Status.QUEUED)
+    series.full_clean()
+    series.save()
+    for (amp, per), sp in sorted(cells.items()):
+        raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
+                             created=created)
+        cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
+                           raw_file=raw)
+        cell.full_clean()
+        cell.save()
+    send_task_on_commit("benchruns", "analyse_series", series.pk)
     return series
 
 

@@ -14,7 +14,7 @@ import logging
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Q
-from django.http import JsonResponse
+from django.http import HttpResponseRedirect, JsonResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
@@ -22,7 +22,7 @@ from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
 from dynerr_web.core.permissions import role_required
-from dynerr_web.core.roles import EVERYONE, QA, RAW_READERS
+from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
 from dynerr_web.core.views import (
     FilteredListView,
     RoleDetailView,
@@ -36,7 +36,7 @@ from dynerr_web.core.views import (
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram
 
-from . import integrity, services
+from . import integrity, selectors, services
 from .budget import budget_context
 from .downloads import integrity_error_page, raw_file_response
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
@@ -53,6 +53,7 @@ __all__ = [
     "band_labels",
     "deterministic_rows",
     "raw_file_download",
+    "run_justify_shared_log",
     "run_preview",
     "run_status",
     "series_status",
@@ -112,11 +113,16 @@ class RunCreateView(UploadFormView):
                 log=d["log"], bench_log=d.get("bench_log"), program=d.get("program"),
                 profile=d.get("profile"), method="spectral",
                 heading=heading_value(d["heading"]), params=form.params(),
-                tested_at=d.get("tested_at"))
+                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, _("Run %(id)s is queued for analysis.") % {"id": run.pk})
+        if getattr(run, "replayed", False):
+            messages.info(self.request, _("This form was already sent: it made run %(id)s, "
+                                          "nothing more was added.") % {"id": run.pk})
+        else:
+            messages.success(self.request, _("Run %(id)s is queued for analysis.")
+                             % {"id": run.pk})
         return self.created(run, reverse("benchruns:run_detail", args=[run.pk]))
 
 
@@ -139,12 +145,16 @@ class SeriesCreateView(UploadFormView):
             series = services.deterministic_series_create(
                 device=d["device"], bench=d["bench"], operator=self.request.user,
                 files=d["files"], heading=heading_value(d["heading"]),
-                tested_at=d.get("tested_at"))
+                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, _("Series %(id)s is queued for analysis.")
-                         % {"id": series.pk})
+        if getattr(series, "replayed", False):
+            messages.info(self.request, _("This form was already sent: it made series %(id)s, "
+                                          "nothing more was added.") % {"id": series.pk})
+        else:
+            messages.success(self.request, _("Series %(id)s is queued for analysis.")
+                             % {"id": series.pk})
         return self.created(series, reverse("benchruns:series_detail", args=[series.pk]))
 
 
@@ -154,7 +164,8 @@ class SeriesCreateView(UploadFormView):
 def run_status(request, pk: int):
     """Small JSON the run page polls every 2 s: status, error, timestamps."""
     run = get_object_or_404(BenchRun.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "finished_at", "sigma_deg"), pk=pk)
+        "pk", "status", "error", "attempts", "queued_at", "started_at", "heartbeat_at",
+        "finished_at", "sigma_deg"), pk=pk)
     return JsonResponse(status_json(run, "benchruns:run_detail"),
                         headers={"Cache-Control": "no-store"})
 
@@ -162,7 +173,8 @@ def run_status(request, pk: int):
 @role_required(read=EVERYONE)
 def series_status(request, pk: int):
     series = get_object_or_404(DeterministicSeries.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "finished_at"), pk=pk)
+        "pk", "status", "error", "attempts", "started_at", "heartbeat_at", "finished_at",
+        "created_at"), pk=pk)
     return JsonResponse(status_json(series, "benchruns:series_detail"),
                         headers={"Cache-Control": "no-store"})
 
@@ -225,6 +237,7 @@ class RunDetailView(RoleDetailView):
         # Every showing recomputes the result's and the files' hashes (failures are audited).
         ctx["integrity_failures"] = [{"code": c.code, "message": c.message()}
                                      for c in integrity.check_run(run)]
+        ctx["shared_log"] = selectors.shared_log(run=run)
         if result is not None:
             summary = result.summary or {}
             bands = summary.get("bands") or {}
@@ -256,6 +269,25 @@ class RunDetailView(RoleDetailView):
         ctx["series"] = series
         ctx["deterministic_rows"] = deterministic_rows(series.table if series else None)
         return ctx
+
+
+@role_required(read=(QA_LEAD, ADMIN), write=(QA_LEAD, ADMIN))
+def run_justify_shared_log(request, pk: int):
+    """``POST reason`` → a QA lead's justification for certifying a run whose log is another
+    device's too; back to the run page with what happened."""
+    run = get_object_or_404(BenchRun, pk=pk)
+    back = reverse("benchruns:run_detail", args=[run.pk]) + "#shared-log"
+    if request.method != "POST":
+        return HttpResponseRedirect(back)
+    try:
+        services.bench_run_justify_shared_log(run=run, lead=request.user,
+                                              reason=request.POST.get("reason", ""))
+    except ValidationError as err:
+        messages.error(request, " ".join(err.messages))
+    else:
+        messages.success(request, _("The justification is recorded; the run may be certified "
+                                    "if its other conditions hold."))
+    return HttpResponseRedirect(back)
 
 
 # ---- raw files -------------------------------------------------------------------------------

@@ -38,8 +38,10 @@ __all__ = ["CAPTURE_TABLE", "PendingChange", "capture_sql", "captured_tables",
 
 CAPTURE_TABLE = "core_auditcapture"
 AUDIT_TABLE = "core_auditentry"
-#: Columns whose change alone the application does not audit (a login is not a change).
-IGNORED_COLUMNS = frozenset({"last_login"})
+#: Columns whose change alone the application does not audit (a login is not a change; a
+#: worker's ``heartbeat_at`` is written every few seconds while it analyses, see
+#: ``benchruns.services.heartbeat``): an UPDATE that changes only these is not captured.
+IGNORED_COLUMNS = frozenset({"last_login", "heartbeat_at"})
 #: Columns stored as a short digest in the capture (secrets, and the bulky result curves).
 DIGEST_COLUMNS = ("password", "key", "curves")
 #: Tables whose primary key is a secret (an API token's key): captured as ``sha256:<16 hex>``,
@@ -85,6 +87,7 @@ def capture_sql(tables=None) -> list[str]:
            j->>'{c}', 'UTF8')), 'hex'), 16)));
   END IF;""" for c in DIGEST_COLUMNS)
     secret = ", ".join(f"'{t}'" for t in sorted(SECRET_PK_TABLES))
+    ignored = "ARRAY[" + ", ".join(f"'{c}'" for c in sorted(IGNORED_COLUMNS)) + "]"
     sql = [
         f"""CREATE OR REPLACE FUNCTION dynerr_capture_mask(j jsonb) RETURNS jsonb
 LANGUAGE plpgsql IMMUTABLE AS $$
@@ -112,7 +115,7 @@ BEGIN
   END IF;
   o := dynerr_capture_mask(o);
   n := dynerr_capture_mask(n);
-  IF TG_OP = 'UPDATE' AND o = n THEN
+  IF TG_OP = 'UPDATE' AND (o - {ignored}) = (n - {ignored}) THEN
     RETURN NULL;
   END IF;
   INSERT INTO {CAPTURE_TABLE} (at, table_name, op, row_pk, model, object_pk, action,

@@ -198,7 +198,10 @@ def apply_service_errors(form, err: ValidationError | AnalysisError) -> None:
     """Attach a service error to the form: to its field when it names one, else on top."""
     if isinstance(err, ValidationError) and hasattr(err, "error_dict"):
         for field, errors in err.error_dict.items():
-            target = field if field in form.fields else None
+            target = field if field in form.fields and not form.fields[field].widget.is_hidden \
+                else None
+            if field == "idempotency_key" and hasattr(form, "renew_token"):
+                form.renew_token()  # the form's token was spent on another upload
             for e in errors:
                 form.add_error(target, e.messages[0] if hasattr(e, "messages") else str(e))
     elif isinstance(err, ValidationError):
@@ -276,6 +279,15 @@ def status_json(obj, url_name: str) -> dict:
     }
     if getattr(obj, "sigma_deg", None) is not None:
         out["sigma_deg"] = obj.sigma_deg
+    # Stuck work says so while the page is open, and what happens next.
+    stalled = getattr(obj, "stalled", "")
+    out["stalled"] = stalled
+    if stalled == "worker_lost":
+        out["message"] = _("The worker stopped answering; the run is re-queued automatically "
+                           "within a minute.")
+    elif stalled:
+        out["message"] = _("No worker has taken it yet; the message is sent again "
+                           "automatically.")
     return out
 
 

@@ -56,6 +56,7 @@ class SeaTrialReference(models.Model):
     error = models.TextField(blank=True)
     attempts = models.PositiveIntegerField(default=0)
     started_at = models.DateTimeField(null=True, blank=True)
+    heartbeat_at = models.DateTimeField(null=True, blank=True)
     finished_at = models.DateTimeField(null=True, blank=True)
     analysis_version = models.CharField(max_length=40, blank=True)
     sigma_deg = models.FloatField(null=True, blank=True)
@@ -74,3 +75,10 @@ class SeaTrialReference(models.Model):
 
     def __str__(self) -> str:
         return f"{self.name} ({self.vessel}, {self.trial_date})"
+
+    @property
+    def stalled(self) -> str:
+        """As :attr:`BenchRun.stalled` (queued since ``created_at``)."""
+        from dynerr_web.benchruns.models import stalled_state
+
+        return stalled_state(self, queued_field="created_at")
