@@ -34,6 +34,12 @@ References
    University Press, 1993, Sect. 6.17, eq. (292b) (degrees of freedom of Welch's estimate).
 .. [4] J. S. Bendat, A. G. Piersol, "Random Data: Analysis and Measurement Procedures", 4th ed.,
    Wiley, 2010, Sect. 8.2 (random error of a mean-square estimate; statistical bandwidth).
+.. [5] M. S. Bartlett, "On the theoretical specification and sampling properties of
+   autocorrelated time-series", J. R. Statist. Soc. Suppl. 8 (1946) 27–41 (variance of a
+   sample variance: ``Var s² ≈ (2/N) Σ_k R(k)²``).
+.. [6] A. D. Sokal, "Monte Carlo methods in statistical mechanics: foundations and new
+   algorithms", in Functional Integration, Plenum, 1997, Sect. 3 (automatic windowing of an
+   integrated autocorrelation time).
 """
 
 from __future__ import annotations
@@ -85,11 +91,26 @@ _MIN_SAMPLES = 32
 MOTION_BAND_LEVEL_DB = -30.0
 #: A band holding at least this share of the error variance is named in the findings.
 _FINDING_SHARE = 0.2
-#: Relative spectral-vs-time σ disagreement that is reported.
-_SIGMA_MISMATCH = 0.05
+#: Relative spectral-vs-time σ disagreement that is reported (Welch loses what varies slower
+#: than a segment; Blackman–Tukey's area equals the time-domain variance).
+_SIGMA_MISMATCH = 0.02
 #: Share of the error variance below the resolution bandwidth that is reported as unresolved
 #: drift (a random walk puts most of its variance there).
 _UNRESOLVED_SHARE = 0.5
+#: Sokal's automatic window for ν: the correlation sum stops at the first lag M ≥ c·τ̂(M)
+#: (the tail beyond holds about e^{−c} of Σρ² for an exponentially decaying ρ²).
+_DOF_WINDOW_C = 5.0
+#: The interval may not hold the true σ when this share of the error variance lies below
+#: ``_SLOW_CYCLES``/T (periods longer than half the record): the centring removes part of it.
+_SLOW_SHARE = 0.05
+_SLOW_CYCLES = 2.0
+#: Largest share of the variance the centring correction of the interval allows for.
+_MAX_CENTRING_LOSS = 0.5
+#: An estimated motion band starts at least this many resolution bandwidths above 0 Hz: the
+#: DC cell and the first ones hold the reference's own mean and drift, not its motion.
+_BAND_FLOOR_CELLS = 2.0
+#: A given motion band is widened by this many resolution bandwidths on each side.
+_BAND_WIDEN_CELLS = 2.5
 
 
 # --------------------------------------------------------------------------------------------
@@ -195,8 +216,15 @@ class Evaluation:
     dof : float
         Equivalent degrees of freedom of one PSD ordinate (window constant, [2], [3]).
     dof_sigma : float
-        Equivalent degrees of freedom of the variance (area) estimate, ``2·T·B_s`` with the
-        statistical bandwidth ``B_s = (∫G df)² / ∫G² df`` ([4]).
+        Equivalent degrees of freedom of the variance (area) estimate, from the error's own
+        correlation function by Bartlett's formula, ``ν = R(0)²/Σ_k A(k)·R(k)²`` with the
+        estimator's weights ``A`` (``A(k) = (1 − |k|/N)/N`` for Blackman–Tukey) summed to
+        Sokal's automatic window ([5], [6]); see ``dof_sigma_method``.
+    dof_sigma_method : str
+        ``"correlation"``; ``"correlation-unclosed"`` when the error stays correlated over
+        half the record (the ``interval_unreliable`` finding); ``"+time-domain"`` appended
+        when Welch's σ and the time-domain σ differ by more than 2 % and the interval spans
+        the time-domain σ's interval too.
     method, window : str
         ``"blackman-tukey"`` with lag window ``"parzen"`` / ``"tukey-hanning"`` / ``"bartlett"``,
         or ``"welch"`` with segment window ``"hann"``.
@@ -270,6 +298,7 @@ class Evaluation:
     latency_s: float | None = None
     latency_compensated: bool | None = None
     sources: tuple[str, ...] = ()
+    dof_sigma_method: str = "correlation"
 
     def to_dict(self, arrays: bool = False) -> dict:
         """JSON-safe plain Python: what the CLI prints and the web app stores.
@@ -299,6 +328,7 @@ class Evaluation:
             "sigma_ci95_deg": [_num(self.sigma_ci95[0]), _num(self.sigma_ci95[1])],
             "dof": _num(self.dof),
             "dof_sigma": _num(self.dof_sigma),
+            "dof_sigma_method": self.dof_sigma_method,
             "max_lag_s": None if self.max_lag_s is None else float(self.max_lag_s),
             "nperseg": None if self.nperseg is None else int(self.nperseg),
             "resolution_hz": float(self.resolution_hz),
@@ -489,7 +519,12 @@ def band_variance(f, G, f1: float, f2: float) -> float:
 
 
 def motion_band_from_psd(
-    f, G, *, level_db: float | None = MOTION_BAND_LEVEL_DB, fraction: float | None = None
+    f,
+    G,
+    *,
+    level_db: float | None = MOTION_BAND_LEVEL_DB,
+    fraction: float | None = None,
+    f_min: float = 0.0,
 ) -> tuple[float, float]:
     """Frequency band of a motion from its PSD.
 
@@ -504,6 +539,11 @@ def motion_band_from_psd(
         Variance rule, instead of the level rule: the band holds the central `fraction` of
         the variance, ``(1 − fraction)/2`` being left on each side (linear interpolation of
         the running trapezoid area).
+    f_min : float
+        Ordinates below this frequency (Hz) are left out of both rules, so the band never
+        starts below it: :func:`evaluate` passes two resolution bandwidths, which drops the
+        DC ordinate (the reference's mean and, for Welch, scipy's undoubled edge) and the
+        cells a drift of the reference fills.
 
     Returns
     -------
@@ -522,6 +562,14 @@ def motion_band_from_psd(
     """
     f = np.asarray(f, dtype=float)
     G = np.clip(np.asarray(G, dtype=float), 0.0, None)
+    if f_min > 0:
+        keep = f >= f_min
+        if keep.sum() < 2:
+            raise AnalysisError(
+                f"f_min = {f_min:g} Hz leaves fewer than two PSD ordinates "
+                f"(expected f_min below {f[-2]:g} Hz)"
+            )
+        f, G = f[keep], G[keep]
     c = _cumtrapz(G, f)
     total = c[-1]
     if not total > 0:
@@ -609,15 +657,26 @@ def evaluate(
     per-segment centring and window make it smaller when the record drifts. The mean error is
     reported separately and ``RMS = √(mean² + σ²)``.
 
-    The CI of σ is ``[σ·√(ν/χ²_{0.975,ν}), σ·√(ν/χ²_{0.025,ν})]`` with ``ν = 2·T·B_s``, the
-    degrees of freedom of a mean-square estimate of a Gaussian process of statistical
-    bandwidth ``B_s = (∫G)²/∫G²`` over a record of duration ``T`` ([4]); ``B_s`` is estimated
-    from ``G`` itself and is never much below the resolution, so ``ν`` is never much below
-    the PSD's ``dof``. An error made of a few sines of fixed amplitude varies less than a
-    Gaussian process and the interval is then conservative.
+    The CI of σ is ``[σ·√(ν/χ²_{0.975,ν}), σ·√(ν/χ²_{0.025,ν})]`` with ν from the error's
+    own correlation function (Bartlett's formula for the variance of a sample variance,
+    ``ν = R(0)²/Σ_k A(k)·R(k)²``, ``A`` the autocorrelation of the weights the estimator puts
+    on ``ε_t²``; [5]), summed to Sokal's automatic window ([6]). It does not use the smoothed
+    PSD: ``2·T·B_s`` with ``B_s = (∫G)²/∫G²`` ([4]) from a lag-windowed ``G`` counts a resonance
+    as wide as the window and overstates ν (57 for records that behave like 20). Each band's
+    ν is the same formula on the band-limited error. Over ≥ 400 Gaussian records of known
+    process σ (narrow-band ζ = 0.05, broad-band, with drift; 5 and 15 min; both estimators)
+    the interval covers 95 ± 2 % (``benchmarks/bench_coverage.py``). Two things it cannot
+    hold: a drift slower than the record (the centring removes part of it: the
+    ``interval_unreliable`` finding) and, for Welch, the variance its per-segment centring
+    loses (when Welch's σ and the time-domain σ differ by more than 2 % the interval is
+    extended to the time-domain σ's, with the ``sigma_mismatch`` finding). An error made of a
+    few sines of fixed amplitude varies less than a Gaussian process and the interval is
+    then conservative.
 
     The error variance is split into drift (``f < f1`` of the motion band), motion band and
-    noise (``f > f2``).
+    noise (``f > f2``). An estimated motion band starts at least two resolution bandwidths
+    above 0 Hz, so the drift band always holds the cells below the resolution; a given
+    motion band is widened by 2.5 resolution bandwidths each side (``motion_band_widened``).
 
     Examples
     --------
@@ -650,31 +709,61 @@ def evaluate(
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
     sigma = math.sqrt(max(variance, 0.0))
-    dof_sigma = _dof_mean_square(sp.f, sp.G_e, duration)
+    dofs = _DofEngine(ec, None if sp.nperseg is None else _estimator_weights(n, sp.nperseg))
+    dof_sigma, dof_lag, dof_closed = dofs.dof(fs)
     ci = _sigma_ci(sigma, dof_sigma)
+    dof_method = "correlation" if dof_closed else "correlation-unclosed"
+    loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
+    if loss > 0:
+        # E[σ̂²] = σ²(1 − loss): the interval of the process σ is the χ² one over √(1 − loss)
+        ci = (ci[0] / math.sqrt(1.0 - loss), ci[1] / math.sqrt(1.0 - loss))
+    interval = {
+        "dof_lag_s": dof_lag / fs, "closed": dof_closed, "widened_to_time": False,
+        "centring_loss": loss, "slow_share": dofs.slow_share(_SLOW_CYCLES),
+    }
+    if (
+        sp.method == "welch"
+        and sigma_time > 0
+        and abs(sigma - sigma_time) / sigma_time > _SIGMA_MISMATCH
+    ):
+        # Welch's per-segment centring loses what varies slower than a segment: a bias the
+        # χ² interval does not hold. The interval then spans the time-domain σ's as well.
+        ci_t = _sigma_ci(sigma_time, dofs.dof(fs, weights="uniform")[0])
+        ci = (min(ci[0], ci_t[0]), max(ci[1], ci_t[1]))
+        dof_method += "+time-domain"
+        interval["widened_to_time"] = True
 
+    f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
     if motion_band is None:
-        if np.any(sp.G_xx > 0):
-            mb = motion_band_from_psd(sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB)
+        if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
+            mb = motion_band_from_psd(
+                sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor
+            )
             mb_source = (
                 f"estimated: where the reference's {sp.method} PSD is within "
-                f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak"
+                f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
+                f"{_BAND_FLOOR_CELLS:g} resolution bandwidths ({f_floor:.3g} Hz)"
             )
         else:
             mb = (0.0, fs / 2.0)
             mb_source = "the reference has no variance: the whole band"
+        mb_given = None
     else:
-        mb = _check_band(motion_band, fs, "motion_band")
-        mb_source = "given"
+        mb_given = _check_band(motion_band, fs, "motion_band")
+        mb = _widen_band(mb_given, sp.resolution_hz, fs)
+        mb_source = "given" if mb == mb_given else (
+            f"given {mb_given[0]:.4g}–{mb_given[1]:.4g} Hz, widened by "
+            f"{_BAND_WIDEN_CELLS:g} resolution bandwidths for the estimate's leakage"
+        )
     bands = {
-        "drift": _band_share("drift", sp.f, sp.G_e, 0.0, mb[0], variance, duration),
-        "motion": _band_share("motion", sp.f, sp.G_e, mb[0], mb[1], variance, duration),
-        "noise": _band_share("noise", sp.f, sp.G_e, mb[1], fs / 2.0, variance, duration),
+        "drift": _band_share("drift", sp.f, sp.G_e, 0.0, mb[0], variance, dofs, fs),
+        "motion": _band_share("motion", sp.f, sp.G_e, mb[0], mb[1], variance, dofs, fs),
+        "noise": _band_share("noise", sp.f, sp.G_e, mb[1], fs / 2.0, variance, dofs, fs),
     }
     user_band = None
     if band is not None:
         b1, b2 = _check_band(band, fs, "band")
-        user_band = _band_share("band", sp.f, sp.G_e, b1, b2, variance, duration)
+        user_band = _band_share("band", sp.f, sp.G_e, b1, b2, variance, dofs, fs)
 
     from analysis.response import _response_from_spectra
 
@@ -690,6 +779,12 @@ def evaluate(
         variance=variance,
         resolution_hz=sp.resolution_hz,
         method=sp.method,
+        duration=duration,
+        dof_sigma=dof_sigma,
+        interval=interval,
+        motion_band_given=mb_given,
+        motion_band=mb,
+        ci=ci,
     )
     params = {
         "method": sp.method,
@@ -714,6 +809,7 @@ def evaluate(
         sigma_ci95=ci,
         dof=sp.dof,
         dof_sigma=dof_sigma,
+        dof_sigma_method=dof_method,
         method=sp.method,
         window=sp.window,
         max_lag_s=None if sp.max_lag is None else sp.max_lag / fs,
@@ -1141,14 +1237,108 @@ def _cumtrapz(G, f):
     return out
 
 
-def _dof_mean_square(f, G, duration):
-    """ν = 2·T·B_s, B_s = (∫G df)² / ∫G² df: dof of a mean-square estimate ([4], Sect. 8.2)."""
-    g = np.clip(G, 0.0, None)
-    a = np.trapezoid(g, f)
-    a2 = np.trapezoid(g * g, f)
-    if not (a > 0 and a2 > 0):
-        return float("nan")
-    return float(2.0 * duration * a * a / a2)
+class _DofEngine:
+    """ν of quadratic estimates ``Σ a_t ε_t²`` from the error's own correlation function.
+
+    Bartlett (1946): for a Gaussian ε, ``Var(Σ a_t ε_t²) = 2 Σ_k A(k)·R(k)²`` with
+    ``A(k) = Σ_t a_t a_{t+k}``, so with ``Σ a_t = 1``
+
+        ν = 2·E²/Var = R(0)² / Σ_k A(k)·R(k)² = 1 / (A(0)·τ),   τ = Σ_k (A(k)/A(0))·ρ(k)²
+
+    (``a_t = 1/N`` for the Blackman–Tukey area ``R̂_ε(0)``: ``ν = N/τ``; the Hann² weights of
+    the overlapping segments for Welch). ``τ`` is estimated from ``R̂_ε`` of the whole record
+    (for a band, of the band-limited error: ``|E_j|²`` zeroed outside the band), rescaled by
+    ``N/(N − k)`` (the biased estimator's ``E R̂(k) = (1 − k/N)·R(k)``), and summed over
+    ``|k| ≤ M`` with Sokal's automatic window: the first ``M ≥ c·τ̂(M)``, ``c = 5``. No lag
+    window widens the bandwidth: a resonance of damping ζ keeps its ``τ ≈ fs/(2ζω₀)``. The
+    noise of ``R̂(k)²`` (``Var R̂(k) ≈ Σ R²/N``, growing ``τ̂`` by about ``2M/N``) is left in:
+    it offsets the downward bias of ``ρ̂(k)`` on records only a few ``τ`` long, and
+    ``benchmarks/bench_coverage.py`` shows ν's median within some 20 % of the true ν and the
+    coverage at 95 ± 2 % with it. When no ``M ≤ N/2`` meets the rule the error is correlated
+    over a good part of the record (a drift the record does not resolve): ν is then that of
+    ``M = N/2`` and the result is marked unclosed. O(N log N): one forward FFT, one inverse FFT
+    per band.
+
+    References: M. S. Bartlett, J. R. Statist. Soc. Suppl. 8 (1946) 27–41; A. D. Sokal,
+    "Monte Carlo methods in statistical mechanics", in Functional Integration, Plenum, 1997,
+    Sect. 3 (automatic windowing).
+    """
+
+    def __init__(self, ec, a=None):
+        n = ec.size
+        self.n = n
+        self.m_max = max(2, n // 2)
+        self.nfft = scipy.fft.next_fast_len(n + self.m_max, real=True)
+        E = scipy.fft.rfft(ec, self.nfft)
+        self.power = E.real**2 + E.imag**2
+        self.freq = np.arange(self.power.size) / self.nfft  # cycles per sample
+        m = self.m_max
+        k = np.arange(m + 1)
+        self.unbias = (n / (n - k)) ** 2
+        # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
+        self.weights = {"uniform": (1.0 / n, 1.0 - k / n)}
+        if a is not None:
+            fa = scipy.fft.rfft(a, self.nfft)
+            big_a = scipy.fft.irfft(fa.real**2 + fa.imag**2, self.nfft)[: m + 1]
+            self.weights["estimator"] = (float(big_a[0]), big_a / big_a[0])
+        else:
+            self.weights["estimator"] = self.weights["uniform"]
+        self._r = {}
+
+    def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
+        """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
+        key = (f1, f2)
+        if key not in self._r:
+            p = self.power
+            if f1 is not None:
+                fc = self.freq * fs
+                p = np.where((fc >= f1) & (fc <= f2), p, 0.0)
+            self._r[key] = scipy.fft.irfft(p, self.nfft)[: self.m_max + 1]
+        r = self._r[key]
+        if not r[0] > 0:
+            return float("nan"), 0, False
+        a0, wacf = self.weights[weights]
+        terms = wacf[1:] * self.unbias[1:] * (r[1:] / r[0]) ** 2
+        tau = 1.0 + 2.0 * np.cumsum(terms)
+        lags = np.arange(1, self.m_max + 1)
+        ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
+        closed = ok.size > 0
+        i = int(ok[0]) if closed else tau.size - 1
+        t = max(float(tau[i]), 1.0)  # τ ≥ ρ(0)² = 1
+        return float(1.0 / (a0 * t)), int(lags[i]), closed
+
+
+    def slow_share(self, periods):
+        """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
+        total = float(np.sum(self.power[1:]))
+        if not total > 0:
+            return 0.0
+        sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
+        return float(np.sum(self.power[1:][sel]) / total)
+
+    def centring_loss(self, m):
+        """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
+
+        ``E[s²] = σ²·(1 − Σ_k (1 − |k|/N)·ρ(k)/N)``; the sum is estimated as
+        ``Σ_{|k|≤m} w_k R̂(k)/N`` with a Parzen lag window to ``m`` (non-negative: the Parzen
+        estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
+        so for a drift slower than the record this is a lower bound.
+        """
+        r = self._r[(None, None)]
+        m = int(min(max(m, 2), self.m_max))
+        w = lag_window("parzen", m)
+        return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
+
+
+def _estimator_weights(n, seg):
+    """Weights ``a_t`` (Σ = 1) Welch's area puts on ``ε_t²``: Hann² of each segment, summed."""
+    win = scipy.signal.get_window("hann", seg) ** 2
+    step = seg - seg // 2
+    nb = 1 + (n - seg) // step
+    a = np.zeros(n)
+    for s in range(nb):
+        a[s * step : s * step + seg] += win
+    return a / a.sum()
 
 
 def _sigma_ci(sigma, dof):
@@ -1193,10 +1383,24 @@ def _check_band(band, fs, name):
     return f1, min(f2, fs / 2.0)
 
 
-def _band_share(name, f, G, f1, f2, total, duration):
+def _widen_band(band, resolution_hz, fs):
+    """A given motion band widened by ``_BAND_WIDEN_CELLS`` resolution bandwidths each side.
+
+    The lag (or segment) window spreads each line over about ±2 b; a band given exactly at the
+    program's edges would file that leakage under drift and noise. The lower edge is not
+    moved below ``_BAND_FLOOR_CELLS·b`` (so the drift band keeps the cells the estimate
+    resolves) unless it was given lower.
+    """
+    f1, f2 = band
+    d = _BAND_WIDEN_CELLS * resolution_hz
+    lo = max(f1 - d, min(f1, _BAND_FLOOR_CELLS * resolution_hz))
+    hi = min(f2 + d, fs / 2.0)
+    return (float(lo), float(hi))
+
+
+def _band_share(name, f, G, f1, f2, total, dofs, fs):
     v = band_variance(f, G, f1, f2)
-    inside = (f >= f1) & (f <= f2)
-    dof = _dof_mean_square(f[inside], G[inside], duration) if inside.sum() >= 2 else float("nan")
+    dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
     s = math.sqrt(max(v, 0.0))
     return BandShare(
         name=name,
@@ -1217,7 +1421,25 @@ _BAND_WORDS = {
 }
 
 
-def _findings(*, sigma, sigma_time, mean, bands, user_band, f, G, variance, resolution_hz, method):
+def _findings(
+    *,
+    sigma,
+    sigma_time,
+    mean,
+    bands,
+    user_band,
+    f,
+    G,
+    variance,
+    resolution_hz,
+    method,
+    duration,
+    dof_sigma,
+    interval,
+    motion_band_given,
+    motion_band,
+    ci=None,
+):
     """Plain findings, each ``{"code", "text", ...values}``.
 
     ``text`` is the English sentence; the code and values let a user interface say the same
@@ -1258,6 +1480,38 @@ def _findings(*, sigma, sigma_time, mean, bands, user_band, f, G, variance, reso
                 pct=100.0 * mismatch, sigma_deg=float(sigma), sigma_time_deg=float(sigma_time),
                 method=method,
             )
+    if interval["widened_to_time"] and ci is not None:
+        say(
+            "interval_widened",
+            f"The 95 % interval of σ was extended to {ci[0]:.3g}–{ci[1]:.3g}° so that it holds "
+            f"the time-domain σ {sigma_time:.3g}° as well: Welch's per-segment centring loses "
+            "the error that varies slower than a segment.",
+            ci_lo_deg=float(ci[0]), ci_hi_deg=float(ci[1]), sigma_time_deg=float(sigma_time),
+        )
+    long_period = duration / _SLOW_CYCLES
+    slow_share = interval["slow_share"]
+    if slow_share >= _SLOW_SHARE:
+        say(
+            "interval_unreliable",
+            f"The 95 % interval of σ (ν = {dof_sigma:.3g}) may not hold the true σ: "
+            f"{_pct(slow_share)} of the error variance is at periods longer than "
+            f"{long_period:.4g} s (half the record), a drift the record hardly resolves; "
+            "centring the record removes part of it, so σ and its interval may be low. "
+            "Record longer, or find the drift's cause.",
+            pct=100.0 * slow_share, period_s=float(long_period), dof_sigma=float(dof_sigma),
+            centring_loss_pct=100.0 * float(interval["centring_loss"]),
+        )
+    if motion_band_given is not None and tuple(motion_band) != tuple(motion_band_given):
+        say(
+            "motion_band_widened",
+            f"The given motion band {motion_band_given[0]:.4g}–{motion_band_given[1]:.4g} Hz "
+            f"was widened to {motion_band[0]:.4g}–{motion_band[1]:.4g} Hz "
+            f"({_BAND_WIDEN_CELLS:g} × the {resolution_hz:.3g} Hz resolution each side) so "
+            "that the estimate's leakage from the motion is not counted as drift or noise.",
+            given_lo_hz=float(motion_band_given[0]), given_hi_hz=float(motion_band_given[1]),
+            lo_hz=float(motion_band[0]), hi_hz=float(motion_band[1]),
+            resolution_hz=float(resolution_hz),
+        )
     slow = band_variance(f, G, 0.0, resolution_hz)
     if variance > 0 and slow / variance >= _UNRESOLVED_SHARE:
         say(
