@@ -134,16 +134,26 @@ class PredictedSigma:
     variance : float
         ``explained_variance + residual_variance``, deg².
     explained_variance : float
-        ``∫|H − 1|²·G_p df`` over the profile's grid, deg².
+        ``∫|H − 1|²·G_p df`` over the profile's frequencies where H is reliable (coherence
+        ≥ `coherence_min`; all of them with ``unreliable="include"``), deg².
     residual_variance : float
         Part not explained by H, deg² (see :func:`predict_sigma`).
     unreliable_variance : float
-        The part of `explained_variance` from frequencies where the test's coherence is below
-        `coherence_min` (H measured poorly or not at all there), deg².
+        ``∫|H − 1|²·G_p df`` over the frequencies where the test's coherence is below
+        `coherence_min` (H measured poorly or not at all there), deg²: left out of
+        `variance` unless ``unreliable="include"``.
     profile_sigma : float
         σ of the profile motion itself, ``√∫G_p df``, deg.
     coverage : float
-        Share of the profile's variance at frequencies where coherence ≥ `coherence_min`.
+        Reliable share of the predicted error variance:
+        ``(reliable explained + residual) / (reliable explained + unreliable + residual)``,
+        i.e. how much of what H would predict comes from frequencies where it was measured.
+    profile_coverage : float
+        Share of the profile's motion variance at frequencies where coherence ≥ `coherence_min`.
+    sigma_with_unreliable : float
+        ``√(reliable explained + unreliable + residual)``: σ if H were trusted everywhere, deg.
+    unreliable : str
+        ``"exclude"`` or ``"include"``, as used.
     coherence_min : float
         The threshold used.
     residual_source : str
@@ -162,6 +172,9 @@ class PredictedSigma:
     coherence_min: float
     residual_source: str
     notes: tuple[str, ...]
+    profile_coverage: float = float("nan")
+    sigma_with_unreliable: float = float("nan")
+    unreliable: str = "exclude"
 
     def to_dict(self) -> dict:
         return {
@@ -175,6 +188,9 @@ class PredictedSigma:
             "coherence_min": float(self.coherence_min),
             "residual_source": self.residual_source,
             "notes": list(self.notes),
+            "profile_coverage": _num(self.profile_coverage),
+            "sigma_with_unreliable_deg": _num(self.sigma_with_unreliable),
+            "unreliable": self.unreliable,
         }
 
 
@@ -233,6 +249,7 @@ def predict_sigma(
     profile_G,
     residual="measured",
     coherence_min: float = COHERENCE_MIN,
+    unreliable: str = "exclude",
 ) -> PredictedSigma:
     """σ of the device on another motion profile, from its measured frequency response.
 
@@ -249,7 +266,14 @@ def predict_sigma(
         band of the test, i.e. the device's incoherent output (noise, drift, nonlinear
         products) carried over unchanged; ``"none"``: 0; a float: that variance, deg².
     coherence_min : float
-        Coherence under which H is counted as unreliable (coverage, notes).
+        Coherence under which H is unreliable: there ``|H − 1|²`` is the ratio of two
+        estimates dominated by noise and can add any amount (with γ² of 0.04–0.2 it added
+        +13 % to +807 % to σ on test records).
+    unreliable : {"exclude", "include"}
+        ``"exclude"`` (default): those frequencies are left out of `variance` and reported
+        as `unreliable_variance`; `coverage` then says how much of the full prediction was
+        left out. ``"include"``: trust H everywhere (the test's own motion as the profile then
+        returns the test's σ exactly).
 
     Returns
     -------
@@ -257,12 +281,13 @@ def predict_sigma(
 
     Notes
     -----
-    ``σ² ≈ ∫ |H(f) − 1|²·G_p(f) df + residual``, the integral by the trapezoid rule on the
-    profile's grid with ``H`` linearly interpolated (real and imaginary parts). With the
-    test's own motion as the profile (``G_p = G_xx``) and ``residual="measured"`` this returns
-    the test's error variance, because ``G_ε = |H − 1|²·G_xx + (1 − γ²)·G_yy`` holds exactly
-    for the estimates. The residual is assumed independent of the motion; a device whose
-    error grows with amplitude (e.g. rate saturation) is not captured by it.
+    ``σ² ≈ ∫_{γ² ≥ γ²_min} |H(f) − 1|²·G_p(f) df + residual``, the integral by the trapezoid
+    rule on the profile's grid with ``H`` linearly interpolated (real and imaginary parts).
+    With the test's own motion as the profile (``G_p = G_xx``), ``residual="measured"`` and
+    ``unreliable="include"`` this returns the test's error variance, because
+    ``G_ε = |H − 1|²·G_xx + (1 − γ²)·G_yy`` holds exactly for the estimates. The residual is
+    assumed independent of the motion; a device whose error grows with amplitude (e.g. rate
+    saturation) is not captured by it.
 
     The measured residual is biased upward by the estimate's smoothing: within the
     resolution ``b`` the phase of H turns (device delay) and ``|H|`` curves, which lowers
@@ -289,16 +314,22 @@ def predict_sigma(
     if np.any(~np.isfinite(pG)) or np.any(pG < 0):
         raise AnalysisError("profile_G must be finite and non-negative (deg²/Hz)")
 
+    if unreliable not in ("exclude", "include"):
+        raise AnalysisError(f"unreliable must be 'exclude' or 'include', got {unreliable!r}")
     H = response.at(pf)
     gamma2 = np.interp(pf, response.f, np.nan_to_num(response.coherence, nan=0.0))
     known = np.isfinite(H)
     h1 = np.where(known, np.abs(H - 1.0) ** 2, 0.0)
     reliable = known & (gamma2 >= coherence_min)
-    explained = float(np.trapezoid(h1 * pG, pf))
-    unreliable = float(np.trapezoid(np.where(reliable, 0.0, h1) * pG, pf))
+    kept = float(np.trapezoid(np.where(reliable, h1, 0.0) * pG, pf))
+    left_out = float(np.trapezoid(np.where(reliable, 0.0, h1) * pG, pf))
+    explained = kept + left_out if unreliable == "include" else kept
     profile_var = float(np.trapezoid(pG, pf))
-    coverage = float(np.trapezoid(np.where(reliable, pG, 0.0), pf) / profile_var)
-    coverage = coverage if profile_var > 0 else float("nan")
+    profile_coverage = (
+        float(np.trapezoid(np.where(reliable, pG, 0.0), pf) / profile_var)
+        if profile_var > 0
+        else float("nan")
+    )
 
     if isinstance(residual, str):
         if residual == "measured":
@@ -316,11 +347,20 @@ def predict_sigma(
             raise AnalysisError(f"residual variance must be finite and ≥ 0 deg², got {residual}")
         source = "given"
 
+    full = kept + left_out + res
+    coverage = (kept + res) / full if full > 0 else float("nan")
     notes = []
     if math.isfinite(coverage) and coverage < 0.9:
+        what = "is left out of" if unreliable == "exclude" else "is in"
         notes.append(
-            f"only {100 * coverage:.0f} % of the profile's variance lies where the test measured H "
-            f"reliably (coherence ≥ {coherence_min:g}): the prediction extrapolates"
+            f"only {100 * coverage:.0f} % of the predicted error variance comes from where the "
+            f"test measured H reliably (coherence ≥ {coherence_min:g}); the rest "
+            f"({left_out:.3g} deg²) {what} σ: the prediction extrapolates"
+        )
+    if math.isfinite(profile_coverage) and profile_coverage < 0.9:
+        notes.append(
+            f"only {100 * profile_coverage:.0f} % of the profile's motion variance lies where "
+            f"the test measured H reliably (coherence ≥ {coherence_min:g})"
         )
     if np.any(~known & (pG > 0)):
         notes.append("H is undefined at some profile frequencies (no test motion there)")
@@ -330,12 +370,15 @@ def predict_sigma(
         variance=variance,
         explained_variance=explained,
         residual_variance=res,
-        unreliable_variance=unreliable,
+        unreliable_variance=left_out,
         profile_sigma=math.sqrt(profile_var),
         coverage=coverage,
         coherence_min=float(coherence_min),
         residual_source=source,
         notes=tuple(notes),
+        profile_coverage=profile_coverage,
+        sigma_with_unreliable=math.sqrt(full),
+        unreliable=unreliable,
     )
 
 

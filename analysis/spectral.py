@@ -846,16 +846,22 @@ def evaluate_pair(pair, **kw) -> Evaluation:
     Returns
     -------
     Evaluation
-        With the pair's latency, sources and notes attached.
+        With the pair's latency, sources and notes attached, and the pair's own findings
+        (``pair.findings``: time base, gaps, interpolation, headings — each
+        ``{"code", "text", ...}``) ahead of the evaluation's in ``finding_details`` and, as
+        English text, in ``findings``.
     """
     kw.setdefault("heading", bool(pair.heading))
     ev = evaluate(pair.x, pair.y, pair.fs, **kw)
+    own = tuple(dict(d) for d in (getattr(pair, "findings", None) or ()))
     return _replace(
         ev,
         latency_s=float(pair.latency_s),
         latency_compensated=bool(pair.latency_compensated),
         sources=tuple(pair.sources),
         notes=tuple(pair.notes) + ev.notes,
+        finding_details=own + ev.finding_details,
+        findings=tuple(str(d.get("text", "")) for d in own) + ev.findings,
     )
 
 

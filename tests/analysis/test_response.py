@@ -123,16 +123,21 @@ def test_the_error_psd_splits_into_coherent_and_incoherent_parts():
 
 
 def test_predict_sigma_on_the_tests_own_motion_returns_the_tests_sigma():
-    # Identity: with G_p = G_xx and the measured residual, the prediction is the test's σ.
+    # Identity: with G_p = G_xx, the measured residual and H trusted everywhere, the
+    # prediction is the test's σ; by default the low-coherence cells are left out, and the
+    # left-out part is the difference.
     rng = np.random.default_rng(5)
     n = 12000
     x = _broadband_motion(n, rng)
     y = signal.lfilter(*_second_order(0.9, 0.6, FS), x) + 0.05 * rng.standard_normal(n)
     ev = evaluate(x, y, FS)
     r = ev.response
-    p = predict_sigma(r, profile_f=r.f, profile_G=r.G_xx)
+    p = predict_sigma(r, profile_f=r.f, profile_G=r.G_xx, unreliable="include")
     assert p.sigma == pytest.approx(ev.sigma, rel=1e-6)
     assert p.profile_sigma == pytest.approx(np.std(x), rel=1e-6)
+    kept = predict_sigma(r, profile_f=r.f, profile_G=r.G_xx)
+    assert kept.variance + kept.unreliable_variance == pytest.approx(ev.sigma**2, rel=1e-6)
+    assert kept.sigma_with_unreliable == pytest.approx(ev.sigma, rel=1e-6)
 
 
 def test_predict_sigma_on_a_second_profile_matches_the_analytic_value():
@@ -186,3 +191,30 @@ def test_predict_sigma_rejects_a_profile_beyond_the_tests_nyquist():
         predict_sigma(r, profile_f=np.array([0.1, 0.3, 0.2]), profile_G=np.ones(3))
     with pytest.raises(AnalysisError, match="residual"):
         predict_sigma(r, profile_f=np.linspace(0, 1, 10), profile_G=np.ones(10), residual="x")
+
+
+def test_predict_sigma_leaves_out_low_coherence_and_says_how_much_it_left_out():
+    # Truth: y = x + white noise of 0.3°, so H = 1 and the error on any profile is the noise,
+    # σ = 0.3°. The test moved only 0.05–0.3 Hz; the profile peaks at 0.35 Hz and reaches
+    # 0.7 Hz, where Welch's coherence is noise and |H − 1|² is anything (the issue's +807 %).
+    rng = np.random.default_rng(21)
+    n = 6000
+    t = np.arange(n) / FS
+    x = sum(2.0 * np.sin(2 * np.pi * f * t + rng.uniform(0, 6.3))
+            for f in np.linspace(0.05, 0.3, 6))
+    y = x + 0.3 * rng.standard_normal(n)
+    pf = np.linspace(0.0, 1.0, 1001)
+    pG = 4.0 * np.exp(-0.5 * ((pf - 0.35) / 0.12) ** 2)
+    for method in ("welch", "blackman-tukey"):
+        r = frequency_response(x, y, FS, method=method)
+        p = predict_sigma(r, profile_f=pf, profile_G=pG)
+        naive = predict_sigma(r, profile_f=pf, profile_G=pG, unreliable="include")
+        assert p.sigma == pytest.approx(0.3, rel=0.06), method
+        # coverage is the reliable share of the predicted error variance, not of the profile
+        assert p.coverage == pytest.approx(p.variance / naive.variance, rel=1e-9)
+        assert naive.sigma == pytest.approx(p.sigma_with_unreliable, rel=1e-12)
+    welch = predict_sigma(frequency_response(x, y, FS, method="welch"), profile_f=pf,
+                          profile_G=pG)
+    assert welch.sigma_with_unreliable > 10 * welch.sigma
+    assert welch.coverage < 0.01
+    assert any("left out" in s for s in welch.notes)
