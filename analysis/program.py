@@ -589,6 +589,13 @@ class MotionCheck:
     n_used : int
         Samples used (a program target's record is cut to whole periods).
     notes : tuple of str
+    sub_bands : tuple of tuple
+        The bands' own levels before the weak ones were merged (only bands narrower than
+        8 bins merged): ``(f_lo, f_hi, target_var, achieved_var, level_db, status, band,
+        fraction)``, ``band`` the index in `bands` it was merged into and ``fraction`` its
+        share of the target variance. A weak band (at least a tenth of `min_fraction`)
+        beyond the alarm or abort level makes an ``"ok"`` run ``"alarm"`` (never ``"abort"``:
+        its level is that of < `min_fraction` of the motion); weaker ones are only listed.
     """
 
     valid: bool
@@ -606,6 +613,7 @@ class MotionCheck:
     window: str = "hann"
     n_used: int = 0
     notes: tuple[str, ...] = ()
+    sub_bands: tuple = ()
 
     def to_dict(self, arrays: bool = False) -> dict:
         """JSON-safe dict; with ``arrays=True`` also the curves ``f``, ``psd``, ``target_psd``."""
@@ -631,6 +639,19 @@ class MotionCheck:
                     "status": b[5],
                 }
                 for b in self.bands
+            ],
+            "sub_bands": [
+                {
+                    "f_lo_hz": b[0],
+                    "f_hi_hz": b[1],
+                    "target_var_deg2": b[2],
+                    "achieved_var_deg2": b[3],
+                    "level_db": _finite_or_none(b[4]),
+                    "status": b[5],
+                    "band": b[6],
+                    "fraction": b[7],
+                }
+                for b in self.sub_bands
             ],
         }
         if arrays:
@@ -698,6 +719,10 @@ def check_motion(
     window's spread of a bin or two at the edges when the record is not whole periods). The
     target variance of a band of a program counts the components in the same half-open band,
     so a program's own motion over whole periods gives 0 dB in every band to rounding.
+
+    Merging must not hide a band: each band's own level is kept in ``sub_bands``, and one
+    that is off by the alarm level or more (e.g. −7 dB in a band holding < 1 % of the
+    variance) raises an alarm with its own level in the message.
     """
     x = np.asarray(x, dtype=float).ravel()
     if not fs > 0:
@@ -778,7 +803,9 @@ def check_motion(
     top = np.nextafter(hi, np.inf)  # the last band is closed: a component at f_hi counts
     edges = np.geomspace(lo, hi, n_bands + 1)
     edges[0], edges[-1] = lo, top
-    edges = _merge_bands(list(edges), target_var, min_fraction, min_width)
+    # bands wide enough to be judged on their own (8 bins), before the weak ones are merged
+    own_edges = _merge_bands(list(edges), target_var, 0.0, min_width)
+    edges = _merge_bands(list(own_edges), target_var, min_fraction, min_width)
     total_t = target_var(lo, top)
     if not total_t > 0:
         raise AnalysisError("the target has no power in its band")
@@ -788,12 +815,36 @@ def check_motion(
         tv, av = target_var(a, b), achieved_var(a, b)
         lvl = _level_db(av, tv)
         bands.append((float(a), float(min(b, hi)), tv, av, lvl, _status(lvl, alarm_db, abort_db)))
+    sub_bands = []
+    for a, b in itertools.pairwise(own_edges):
+        tv, av = target_var(a, b), achieved_var(a, b)
+        lvl = _level_db(av, tv)
+        k = int(np.searchsorted(edges, a, side="right")) - 1
+        sub_bands.append((
+            float(a), float(min(b, hi)), tv, av, lvl,
+            # a weak band alone never invalidates a run: beyond the abort level it alarms;
+            # one with next to no target power (< min_fraction/10) is listed, not judged
+            "alarm"
+            if tv >= 0.1 * min_fraction * total_t and _status(lvl, alarm_db, abort_db) != "ok"
+            else "ok",
+            k, tv / total_t,
+        ))
+    merged = [sb for sb in sub_bands if sum(1 for x in sub_bands if x[6] == sb[6]) > 1]
     tot_a = achieved_var(lo, top)
     tot_lvl = _level_db(tot_a, total_t)
     order = {"ok": 0, "alarm": 1, "abort": 2}
     worst = max(bands, key=lambda b: (order[b[5]], abs(b[4])))
     status = worst[5]
+    weak = max(merged, key=lambda b: (order[b[5]], abs(b[4])), default=None)
+    if weak is not None and weak[5] == "alarm" and status == "ok":
+        status, worst = "alarm", weak
     where = f"{worst[0]:.4g}-{worst[1]:.4g} Hz at {worst[4]:+.2f} dB"
+    if worst is weak:
+        where += (
+            f" (a weak band, {100 * weak[7]:.2g} % of the target variance, "
+            f"merged into {bands[weak[6]][0]:.4g}-{bands[weak[6]][1]:.4g} Hz "
+            f"at {bands[weak[6]][4]:+.2f} dB)"
+        )
     if status == "ok":
         message = (
             f"motion matches the target: worst band {where} (alarm {alarm_db:g} dB, "
@@ -825,6 +876,7 @@ def check_motion(
         window=window,
         n_used=int(x.size),
         notes=tuple(notes),
+        sub_bands=tuple(sub_bands),
     )
 
 

@@ -268,3 +268,22 @@ def test_a_profile_target_accepts_the_programs_motion(roll, program):
 def test_check_motion_needs_a_long_enough_record(program):
     with pytest.raises(RecordTooShortError):
         check_motion(np.zeros(20), FS, program)
+
+
+def test_a_deficit_in_a_weak_merged_band_is_seen_with_its_own_level(program):
+    # Truth: the components of one weak tail band (< 1 % of the target variance) lowered by
+    # 7 dB; over whole periods (boxcar) each band's area is exact (the component at the
+    # closed upper edge f_hi is not lowered by _boosted, hence 0.1 dB).
+    own = check_motion(program.sample(FS)[1], FS, program).sub_bands
+    weak = [b for b in own if b[7] < 0.01 and b[2] > 0]
+    assert weak, "the roll program has weak tail bands"
+    band = weak[-1]
+    check = check_motion(_boosted(program, band[:2], -7.0), FS, program)
+    levels = {b[:2]: b[4] for b in check.sub_bands}
+    assert levels[band[:2]] == pytest.approx(-7.0, abs=0.1)  # within its 8-bin band
+    merged_level = check.bands[band[6]][4]
+    assert abs(merged_level) < 3.0  # merging alone would have hidden it
+    assert check.status == "alarm" and check.valid
+    assert f"{levels[band[:2]]:+.2f} dB" in check.message and "weak band" in check.message
+    d = check.to_dict()
+    assert d["sub_bands"][own.index(band)]["level_db"] == levels[band[:2]]
