@@ -89,6 +89,35 @@ def _user_band(d: dict) -> str:
     }
 
 
+def _interval_unreliable(d: dict) -> str:
+    return _(
+        "The 95 %% interval of σ (ν = %(dof)s) may not hold the true σ: %(pct)s of the error "
+        "variance is at periods longer than %(period)s s (half the record), a drift the record "
+        "hardly resolves; centring the record removes part of it, so σ and its interval may be "
+        "low. Record longer, or find the drift's cause."
+    ) % {"dof": _n(d.get("dof_sigma")), "pct": _p(d.get("pct")),
+         "period": _n(d.get("period_s"), 4)}
+
+
+def _interval_widened(d: dict) -> str:
+    return _(
+        "The 95 %% interval of σ was extended to %(lo)s–%(hi)s° so that it holds the "
+        "time-domain σ %(st)s° as well: Welch's per-segment centring loses the error that "
+        "varies slower than a segment."
+    ) % {"lo": _n(d.get("ci_lo_deg")), "hi": _n(d.get("ci_hi_deg")),
+         "st": _n(d.get("sigma_time_deg"))}
+
+
+def _motion_band_widened(d: dict) -> str:
+    return _(
+        "The given motion band %(glo)s–%(ghi)s Hz was widened to %(lo)s–%(hi)s Hz (2.5 × the "
+        "%(res)s Hz resolution each side) so that the estimate's leakage from the motion is "
+        "not counted as drift or noise."
+    ) % {"glo": _n(d.get("given_lo_hz"), 4), "ghi": _n(d.get("given_hi_hz"), 4),
+         "lo": _n(d.get("lo_hz"), 4), "hi": _n(d.get("hi_hz"), 4),
+         "res": _n(d.get("resolution_hz"))}
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
     "band_split": _band_split,
     "band_dominant": _band_dominant,
@@ -96,6 +125,9 @@ _WORDING: dict[str, Callable[[dict], str]] = {
     "unresolved_drift": _unresolved_drift,
     "mean_dominates": _mean_dominates,
     "user_band": _user_band,
+    "interval_unreliable": _interval_unreliable,
+    "interval_widened": _interval_widened,
+    "motion_band_widened": _motion_band_widened,
 }
 
 

@@ -40,3 +40,35 @@ def test_russian_wording_has_no_english_sentence(summary):
 def test_a_result_stored_before_the_codes_keeps_its_sentences():
     assert finding_texts({"findings": ["Old sentence."]}) == ["Old sentence."]
 
+
+
+@pytest.fixture(scope="module")
+def interval_summaries():
+    # A 5-minute record with a slow random-walk-like drift (AR(1), 200 s) under Welch: the
+    # drift is unresolved and Welch loses part of it, so both interval findings appear; the
+    # given motion band is widened.
+    fs, n = 10.0, 3000
+    rng = np.random.default_rng(8)
+    t = np.arange(n) / fs
+    x = 5 * np.sin(2 * np.pi * 0.12 * t)
+    phi = np.exp(-1 / (fs * 200.0))
+    w = 0.05 * rng.standard_normal(n)
+    drift = np.zeros(n)
+    for i in range(1, n):
+        drift[i] = phi * drift[i - 1] + w[i]
+    y = x + drift + 0.05 * rng.standard_normal(n)
+    return [evaluate(x, y, fs, method=m, motion_band=(0.1, 0.15)).to_dict()
+            for m in ("welch", "blackman-tukey")]
+
+
+def test_interval_and_band_findings_are_worded_in_both_languages(interval_summaries):
+    codes = {d["code"] for s in interval_summaries for d in s["finding_details"]}
+    assert codes >= {"interval_unreliable", "interval_widened", "motion_band_widened"}
+    for s in interval_summaries:
+        with translation.override("en"):
+            assert finding_texts(s) == s["findings"]
+        with translation.override("ru"):
+            texts = finding_texts(s)
+        for text in texts:
+            assert re.search("[а-яА-Я]", text), text
+            assert "interval" not in text and "widened" not in text, text
