@@ -744,6 +744,14 @@ def evaluate(
                 f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
                 f"{_BAND_FLOOR_CELLS:g} resolution bandwidths ({f_floor:.3g} Hz)"
             )
+            if sp.method == "welch":
+                # Hann's main lobe falls to −30 dB within ±2 bins: the level rule's band
+                # is tight and the error's own leakage from the motion would count as drift
+                mb = _widen_band(mb, sp.resolution_hz, fs)
+                mb_source += (
+                    f", widened by {_BAND_WIDEN_CELLS:g} resolution bandwidths for the "
+                    "error's leakage"
+                )
         else:
             mb = (0.0, fs / 2.0)
             mb_source = "the reference has no variance: the whole band"

@@ -437,3 +437,142 @@ def test_log_bin_keeps_the_area_and_thins_the_curve():
     np.testing.assert_allclose(Gb, exact, rtol=1e-3)
     _, Gb2 = log_bin(f, G, 20)
     np.testing.assert_array_equal(Gb2, Gb)
+
+
+# ------------------------------------------------------------------------- issue 8: bands
+
+
+def _wrap(a):
+    return 180.0 - np.mod(180.0 - a, 360.0)
+
+
+def _drifting_compass(seed, tau_s, n=9000, sd=0.15, sn=0.05, delay_s=0.2):
+    """A compass across north: 0.2 s lag on the yaw motion, an AR(1) drift, white noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / FS
+
+    def heading(tt):
+        return 355.0 + 8 * np.sin(2 * np.pi * 0.08 * tt + 1) + 4 * np.sin(2 * np.pi * 0.15 * tt)
+
+    phi = math.exp(-1 / (FS * tau_s))
+    w = sd * math.sqrt(1 - phi**2) * rng.standard_normal(n)
+    w[0] = sd * rng.standard_normal()
+    drift = signal.lfilter([1.0], [1.0, -phi], w)
+    x = np.mod(heading(t), 360.0)
+    y = np.mod(heading(t - delay_s) + drift + sn * rng.standard_normal(n), 360.0)
+    return x, y
+
+
+@pytest.mark.parametrize(
+    ("method", "tau_s"),
+    [("blackman-tukey", 10.0), ("blackman-tukey", 40.0), ("welch", 10.0), ("welch", 20.0)],
+)
+def test_the_drift_band_of_a_drifting_compass_holds_its_drift(method, tau_s):
+    # Truth: the share of the error's own periodogram (the wrapped error computed directly,
+    # a second method) below the motion band's lower edge; drift 3–5 % of the variance.
+    # Before issue 8 the estimated band started at 0 Hz and the drift band was empty.
+    x, y = _drifting_compass(31, tau_s)
+    ev = evaluate(x, y, FS, heading=True, method=method)
+    f1 = ev.motion_band[0]
+    assert f1 >= 2 * ev.resolution_hz
+    e = _wrap(y - x)
+    e = e - e.mean()
+    p = np.abs(np.fft.rfft(e)) ** 2
+    f = np.fft.rfftfreq(e.size, 1 / FS)
+    truth = p[f < f1].sum() / p.sum()
+    assert 0.02 < truth < 0.06
+    assert 100 * ev.bands["drift"].fraction == pytest.approx(100 * truth, abs=2.0)
+    # the band table and the findings say the same
+    split = next(d for d in ev.finding_details if d["code"] == "band_split")
+    assert split["drift_pct"] == pytest.approx(100 * ev.bands["drift"].fraction)
+    assert split["drift_hz"] == pytest.approx(ev.bands["drift"].f2)
+    slow = [d for d in ev.finding_details if d["code"] == "unresolved_drift"]
+    assert all(d["pct"] <= split["drift_pct"] + 1e-9 for d in slow)
+
+
+def test_an_estimated_motion_band_never_starts_at_zero_even_when_the_reference_drifts():
+    # A heading reference with a slow turn: its PSD peaks at 0 Hz; the band starts at least
+    # two resolution bandwidths up for both estimators, so the drift band exists.
+    n = 6000
+    t = np.arange(n) / FS
+    x = 0.02 * t + _poly(t, [0.1, 0.2], [3.0, 1.5])
+    y = x + 0.05 * np.random.default_rng(32).standard_normal(n)
+    for method in ("blackman-tukey", "welch"):
+        ev = evaluate(x, y, FS, method=method)
+        assert ev.motion_band[0] >= 2 * ev.resolution_hz
+        assert ev.bands["drift"].f2 > 0
+
+
+def test_a_band_given_at_the_programs_edges_is_widened_so_leakage_is_not_noise():
+    # Truth: the dynamic error of a 0.3 s lag lies on the program's lines (0.05–0.25 Hz);
+    # above the band there is only the white noise, variance σ_n²·(fs/2 − f2)/(fs/2). At the
+    # given edge the lag window's leakage made the noise band 24× too large; 2.5 resolution
+    # bandwidths up, Parzen's slowly decaying sidelobes leave some 15 %, Hann's none.
+    n = 9000
+    t = np.arange(n) / FS
+    freqs = np.linspace(0.05, 0.25, 9)
+    amps = np.full(9, 2.0)
+    x = _poly(t, freqs, amps)
+    sn = 0.1
+    y = _poly(t - 0.3, freqs, amps) + sn * np.random.default_rng(33).standard_normal(n)
+    for method, rel in (("blackman-tukey", 0.2), ("welch", 0.05)):
+        ev = evaluate(x, y, FS, motion_band=(0.05, 0.25), method=method)
+        lo, hi = ev.motion_band
+        assert lo < 0.05 and hi == pytest.approx(0.25 + 2.5 * ev.resolution_hz)
+        noise_true = sn**2 * (FS / 2 - hi) / (FS / 2)
+        assert ev.bands["noise"].variance == pytest.approx(noise_true, rel=rel), method
+        widened = [d for d in ev.finding_details if d["code"] == "motion_band_widened"]
+        assert widened and widened[0]["given_hi_hz"] == 0.25 and widened[0]["hi_hz"] == hi
+        assert ev.motion_band_source.startswith("given 0.05–0.25 Hz, widened")
+
+
+def test_a_white_noise_bands_dof_is_its_share_of_the_bandwidth():
+    # Truth: white noise band-limited to a fraction q of [0, fs/2] has Σρ² = 1/q (ideal
+    # band-pass), so Bartlett's ν = N·q.
+    n = 12000
+    rng = np.random.default_rng(34)
+    x = _poly(np.arange(n) / FS, [0.1], [2.0])
+    ev = evaluate(x, x + rng.standard_normal(n), FS, band=(1.0, 2.0))
+    assert ev.band.dof == pytest.approx(n * 0.2, rel=0.1)
+    assert ev.band.ci95[0] < ev.band.sigma < ev.band.ci95[1]
+
+
+# ------------------------------------------------------------------------- issue 8: Welch, pair
+
+
+def test_welch_losing_more_than_2_percent_says_so_and_its_interval_holds_the_time_sigma():
+    # A drift slower than a Welch segment (AR(1), 60 s) on a 15-minute record: Welch's
+    # per-segment centring loses part of it; BT's area is the time-domain variance.
+    rng = np.random.default_rng(35)
+    n = 9000
+    x = _poly(np.arange(n) / FS, [0.1, 0.2], [4.0, 2.0])
+    phi = math.exp(-1 / (FS * 60.0))
+    y = x + _ar1(n, phi, 0.3 * math.sqrt(1 - phi**2), rng) + _ar1(n, 0.5, 0.1, rng)
+    we = evaluate(x, y, FS, method="welch")
+    loss = abs(we.sigma - we.sigma_time) / we.sigma_time
+    assert loss > 0.02
+    codes = [d["code"] for d in we.finding_details]
+    assert "sigma_mismatch" in codes and "interval_widened" in codes
+    assert we.sigma_ci95[0] < we.sigma_time < we.sigma_ci95[1]
+    assert we.dof_sigma_method.endswith("+time-domain")
+    bt = evaluate(x, y, FS)
+    assert "sigma_mismatch" not in [d["code"] for d in bt.finding_details]
+
+
+def test_evaluate_pair_carries_the_pairs_own_findings_first():
+    rng = np.random.default_rng(36)
+    n = 3000
+    x = _poly(np.arange(n) / FS, [0.1], [2.0])
+    pair = SimpleNamespace(
+        x=x, y=x + 0.1 * rng.standard_normal(n), fs=FS, heading=False, latency_s=0.0,
+        latency_compensated=False, sources=("a.csv", "b.csv"), notes=(),
+        findings=({"code": "gap_resampled", "text": "A gap was resampled.", "gap_s": 1.5},),
+    )
+    ev = evaluate_pair(pair)
+    assert ev.finding_details[0] == pair.findings[0]
+    assert ev.findings[0] == "A gap was resampled."
+    assert len(ev.findings) == len(ev.finding_details)
+    d = ev.to_dict()
+    assert d["finding_details"][0]["code"] == "gap_resampled"
+    del pair.findings  # a Pair from before the field
+    assert evaluate_pair(pair).finding_details[0]["code"] == "band_split"
