@@ -709,30 +709,6 @@ def evaluate(
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
     sigma = math.sqrt(max(variance, 0.0))
-    dofs = _DofEngine(ec, None if sp.nperseg is None else _estimator_weights(n, sp.nperseg))
-    dof_sigma, dof_lag, dof_closed = dofs.dof(fs)
-    ci = _sigma_ci(sigma, dof_sigma)
-    dof_method = "correlation" if dof_closed else "correlation-unclosed"
-    loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
-    if loss > 0:
-        # E[σ̂²] = σ²(1 − loss): the interval of the process σ is the χ² one over √(1 − loss)
-        ci = (ci[0] / math.sqrt(1.0 - loss), ci[1] / math.sqrt(1.0 - loss))
-    interval = {
-        "dof_lag_s": dof_lag / fs, "closed": dof_closed, "widened_to_time": False,
-        "centring_loss": loss, "slow_share": dofs.slow_share(_SLOW_CYCLES),
-    }
-    if (
-        sp.method == "welch"
-        and sigma_time > 0
-        and abs(sigma - sigma_time) / sigma_time > _SIGMA_MISMATCH
-    ):
-        # Welch's per-segment centring loses what varies slower than a segment: a bias the
-        # χ² interval does not hold. The interval then spans the time-domain σ's as well.
-        ci_t = _sigma_ci(sigma_time, dofs.dof(fs, weights="uniform")[0])
-        ci = (min(ci[0], ci_t[0]), max(ci[1], ci_t[1]))
-        dof_method += "+time-domain"
-        interval["widened_to_time"] = True
-
     f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
     if motion_band is None:
         if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
@@ -763,6 +739,31 @@ def evaluate(
             f"given {mb_given[0]:.4g}–{mb_given[1]:.4g} Hz, widened by "
             f"{_BAND_WIDEN_CELLS:g} resolution bandwidths for the estimate's leakage"
         )
+    weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
+    dofs = _DofEngine(ec, weights, split=mb[1], q=max(1, (sp.nperseg or 0) // 32))
+    dof_sigma, dof_lag, dof_closed = dofs.dof(fs)
+    ci = _sigma_ci(sigma, dof_sigma)
+    dof_method = "correlation" if dof_closed else "correlation-unclosed"
+    loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
+    if loss > 0:
+        # E[σ̂²] = σ²(1 − loss): the interval of the process σ is the χ² one over √(1 − loss)
+        ci = (ci[0] / math.sqrt(1.0 - loss), ci[1] / math.sqrt(1.0 - loss))
+    interval = {
+        "dof_lag_s": dof_lag / fs, "closed": dof_closed, "widened_to_time": False,
+        "centring_loss": loss, "slow_share": dofs.slow_share(_SLOW_CYCLES),
+    }
+    if (
+        sp.method == "welch"
+        and sigma_time > 0
+        and abs(sigma - sigma_time) / sigma_time > _SIGMA_MISMATCH
+    ):
+        # Welch's per-segment centring loses what varies slower than a segment: a bias the
+        # χ² interval does not hold. The interval then spans the time-domain σ's as well.
+        ci_t = _sigma_ci(sigma_time, dofs.dof(fs, weights="uniform")[0])
+        ci = (min(ci[0], ci_t[0]), max(ci[1], ci_t[1]))
+        dof_method += "+time-domain"
+        interval["widened_to_time"] = True
+
     bands = {
         "drift": _band_share("drift", sp.f, sp.G_e, 0.0, mb[0], variance, dofs, fs),
         "motion": _band_share("motion", sp.f, sp.G_e, mb[0], mb[1], variance, dofs, fs),
@@ -1278,9 +1279,10 @@ class _DofEngine:
     Sect. 3 (automatic windowing).
     """
 
-    def __init__(self, ec, a=None):
+    def __init__(self, ec, a=None, *, split=None, q=1):
         n = ec.size
         self.n = n
+        self.split = split
         self.m_max = max(2, n // 2)
         self.nfft = scipy.fft.next_fast_len(n + self.m_max, real=True)
         E = scipy.fft.rfft(ec, self.nfft)
@@ -1292,35 +1294,72 @@ class _DofEngine:
         # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
         self.weights = {"uniform": (1.0 / n, 1.0 - k / n)}
         if a is not None:
-            fa = scipy.fft.rfft(a, self.nfft)
-            big_a = scipy.fft.irfft(fa.real**2 + fa.imag**2, self.nfft)[: m + 1]
-            self.weights["estimator"] = (float(big_a[0]), big_a / big_a[0])
+            self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
         else:
             self.weights["estimator"] = self.weights["uniform"]
         self._r = {}
 
+    def _acf(self, fs, f1, f2):
+        """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
+
+        A band well below fs/2 is band-limited, and so is ``ρ²`` (to twice its top): its
+        inverse FFT is taken on a grid 16× its top frequency, i.e. at lags ``k·s`` with
+        ``s = nfft/n'`` — Poisson's summation formula then gives the lag sums exactly as
+        ``s·Σ_k' g(k's)`` at a fraction of the cost. The whole error's ``R̂`` is that of the
+        band above ``split`` (an inverse FFT) plus that of the band below it, interpolated
+        from its 16× oversampled grid (linear: relative error below 1 %).
+        """
+        key = (f1, f2)
+        if key in self._r:
+            return self._r[key]
+        if f1 is None:
+            if self.split is not None and 0 < self.split < fs / 2:
+                hi, _ = self._band_acf(fs, self.split, fs / 2.0)
+                self._r[(self.split, fs / 2.0)] = (hi, 1.0)  # the noise band's
+                lo, step = self._band_acf(fs, 0.0, self.split, upper_open=True)
+                if step != 1.0:
+                    lo = np.interp(np.arange(hi.size), np.arange(lo.size) * step, lo)
+                out = (hi + lo[: hi.size], 1.0)
+            else:
+                out = (scipy.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
+        else:
+            out = self._band_acf(fs, f1, f2)
+        self._r[key] = out
+        return out
+
+    def _band_acf(self, fs, f1, f2, *, upper_open=False):
+        fc = self.freq * fs
+        sel = (fc >= f1) & ((fc < f2) if upper_open else (fc <= f2))
+        top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
+        n_small = scipy.fft.next_fast_len(16 * (top + 1), real=True)
+        if n_small % 2 or 2 * n_small > self.nfft:
+            return scipy.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[
+                : self.m_max + 1
+            ], 1.0
+        p = np.zeros(n_small // 2 + 1)
+        p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
+        step = self.nfft / n_small
+        k_max = int(self.m_max / step) + 2
+        return scipy.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
+
     def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
-        key = (f1, f2)
-        if key not in self._r:
-            p = self.power
-            if f1 is not None:
-                fc = self.freq * fs
-                p = np.where((fc >= f1) & (fc <= f2), p, 0.0)
-            self._r[key] = scipy.fft.irfft(p, self.nfft)[: self.m_max + 1]
-        r = self._r[key]
+        r, step = self._acf(fs, f1, f2)
         if not r[0] > 0:
             return float("nan"), 0, False
         a0, wacf = self.weights[weights]
-        terms = wacf[1:] * self.unbias[1:] * (r[1:] / r[0]) ** 2
-        tau = 1.0 + 2.0 * np.cumsum(terms)
-        lags = np.arange(1, self.m_max + 1)
+        lags = np.arange(1, r.size) * step
+        if step == 1.0:
+            g = wacf[1 : r.size] * self.unbias[1 : r.size]
+        else:
+            grid = np.arange(wacf.size)
+            g = np.interp(lags, grid, wacf) * np.interp(lags, grid, self.unbias)
+        tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
         ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
         closed = ok.size > 0
         i = int(ok[0]) if closed else tau.size - 1
         t = max(float(tau[i]), 1.0)  # τ ≥ ρ(0)² = 1
-        return float(1.0 / (a0 * t)), int(lags[i]), closed
-
+        return float(1.0 / (a0 * t)), round(float(lags[i])), closed
 
     def slow_share(self, periods):
         """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
@@ -1330,6 +1369,7 @@ class _DofEngine:
         sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
         return float(np.sum(self.power[1:][sel]) / total)
 
+
     def centring_loss(self, m):
         """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
 
@@ -1338,10 +1378,24 @@ class _DofEngine:
         estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
         so for a drift slower than the record this is a lower bound.
         """
-        r = self._r[(None, None)]
+        r = self._acf(None, None, None)[0]
         m = int(min(max(m, 2), self.m_max))
         w = lag_window("parzen", m)
         return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
+
+
+def _weights_acf(a, m, q):
+    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample.
+
+    ``A(k) = Σ_t a_t a_{t+k}``; Welch's Hann² weights vary over a segment, so with
+    ``q ≤ nperseg/32`` the Riemann sums of the decimated weights give ``A`` to well under
+    1 % and the FFT is `q` times shorter.
+    """
+    ad = a[::q]
+    nfft = scipy.fft.next_fast_len(ad.size + m // q + 2, real=True)
+    fa = scipy.fft.rfft(ad, nfft)
+    ac = scipy.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
+    return np.interp(np.arange(m + 1), np.arange(ac.size) * q, ac / ac[0])
 
 
 def _estimator_weights(n, seg):
