@@ -134,7 +134,8 @@ class BandShare:
     fraction : float
         Share of the whole error variance (0–1).
     dof : float
-        Equivalent degrees of freedom of the band variance, ``2·T·B_s`` ([4]).
+        Equivalent degrees of freedom of the band variance: Bartlett's formula on the
+        band-limited error's correlation function ([5], [6]; see ``Evaluation.dof_sigma``).
     ci95 : tuple of float
         95 % chi-square confidence interval of the band σ, deg.
     """
