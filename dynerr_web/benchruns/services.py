@@ -34,7 +34,7 @@ from analysis import response as aresponse
 from analysis.errors import AnalysisError, LogFormatError
 from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
-from analysis.spectral import evaluate
+from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core.audit import audit_context
 from dynerr_web.devices.models import Device
@@ -506,9 +506,10 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
                                          "window") if params.get(k) is not None}
         if params.get("band"):
             ev_kw["band"] = tuple(params["band"])
-        ev = evaluate(pair.x, pair.y, pair.fs, heading=run.heading,
-                      method=params.get("estimator", "blackman-tukey"),
-                      motion_band=motion_band, **ev_kw)
+        # evaluate_pair: the pair's own findings (time base, gaps, …) reach the result
+        ev = evaluate_pair(pair, heading=run.heading,
+                           method=params.get("estimator", "blackman-tukey"),
+                           motion_band=motion_band, **ev_kw)
         summary = ev.to_dict(arrays=False)
         summary["pair"] = _pair_summary(pair)
         summary["latency"] = {"latency_s": float(pair.latency_s),
