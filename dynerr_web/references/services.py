@@ -15,7 +15,7 @@ from django.utils.translation import gettext as _
 
 import analysis
 from analysis.errors import AnalysisError
-from analysis.spectral import evaluate
+from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Axis
 from dynerr_web.benchruns.curves import build_curves
 from dynerr_web.benchruns.models import RawFile, Status
@@ -157,8 +157,9 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
         band = (ref.profile.band_lo_hz, ref.profile.band_hi_hz) if ref.profile else None
         if band is not None and band[1] >= pair.fs / 2:
             band = None  # the logs are too slow for the profile's band: estimate it instead
-        ev = evaluate(pair.x, pair.y, pair.fs, heading=ref.heading,
-                      method=params.get("estimator", "blackman-tukey"), motion_band=band)
+        # evaluate_pair: the pair's own findings (time base, gaps, latency) reach the result
+        ev = evaluate_pair(pair, heading=ref.heading,
+                           method=params.get("estimator", "blackman-tukey"), motion_band=band)
         summary = ev.to_dict(arrays=False)
         summary["pair"] = pair.to_dict(arrays=False)
         curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y)
