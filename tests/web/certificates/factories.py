@@ -17,6 +17,7 @@ from pathlib import Path
 from django.db import transaction
 from django.utils import timezone
 
+from dynerr_web.benchruns.integrity import result_content_sha256
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun, RawFile, Status
 from dynerr_web.benchruns.services import bench_run_analyse, raw_file_store
 from dynerr_web.certificates import services
@@ -122,6 +123,8 @@ def make_done_run(*, device=None, bench=None, profile=None, operator=None, teste
         motion_valid=mv, bench_in_calibration=bench.in_calibration(tested_at.date()),
         sigma_deg=fields["sigma_deg"], mean_deg=fields["mean_deg"], finished_at=timezone.now())
     run.raw_files.add(raw)
+    if result and "content_sha256" not in result:  # the hash the worker would record
+        fields["content_sha256"] = result_content_sha256(AnalysisResult(**fields))
     AnalysisResult.objects.create(run=run, **fields)
     return BenchRun.objects.select_related("result").get(pk=run.pk)
 
