@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from drf_spectacular.types import OpenApiTypes
-from drf_spectacular.utils import OpenApiParameter, extend_schema
+from drf_spectacular.utils import extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.response import Response
 
 from dynerr_web.core.api import call_service
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE, LEADS
 
 from . import selectors, services
 from .models import Bench
-from .serializers import BenchInput, BenchSerializer, BenchUpdateInput
+from .serializers import BenchInput, BenchListFilter, BenchSerializer, BenchUpdateInput
 
 __all__ = ["BenchViewSet"]
 
@@ -26,9 +26,11 @@ class BenchViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
     queryset = Bench.objects.all()
 
     def get_queryset(self):
-        return selectors.bench_list(filters={"axis": self.request.query_params.get("axis")})
+        filters = (list_filters(BenchListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.bench_list(filters=filters)
 
-    @extend_schema(parameters=[OpenApiParameter("axis", OpenApiTypes.STR)])
+    @extend_schema(parameters=[BenchListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 

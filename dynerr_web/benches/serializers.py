@@ -6,9 +6,11 @@ from django.utils import timezone
 from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
+from dynerr_web.core.filters import ListFilter, bool_filter, choice_filter
+
 from .models import Axis, Bench
 
-__all__ = ["BenchInput", "BenchSerializer", "BenchUpdateInput"]
+__all__ = ["BenchInput", "BenchListFilter", "BenchSerializer", "BenchUpdateInput"]
 
 
 class BenchSerializer(serializers.ModelSerializer):
@@ -56,3 +58,10 @@ class BenchUpdateInput(serializers.Serializer):
     calibrated_on = serializers.DateField(required=False, allow_null=True)
     calibration_due = serializers.DateField(required=False)
     reason = serializers.CharField(required=False, allow_blank=True, write_only=True)
+
+
+class BenchListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/benches/``."""
+
+    axis = choice_filter(Axis, "motion axis")
+    in_calibration = bool_filter("in calibration today (true) or not (false)")

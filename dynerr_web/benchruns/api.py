@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from django.http import FileResponse
 from drf_spectacular.types import OpenApiTypes
-from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema
+from drf_spectacular.utils import OpenApiResponse, extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound
@@ -19,6 +19,7 @@ from rest_framework.response import Response
 
 from dynerr_web.benches.models import Bench
 from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, QA, QA_LEAD, QA_OPERATOR
 from dynerr_web.devices.services import device_resolve
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -27,10 +28,12 @@ from . import selectors, services
 from .models import AnalysisResult, BenchRun, DeterministicSeries, RawFile
 from .serializers import (
     BenchRunCreateInput,
+    BenchRunListFilter,
     BenchRunListSerializer,
     BenchRunSerializer,
     CurvesSerializer,
     DeterministicSeriesCreateInput,
+    DeterministicSeriesListFilter,
     DeterministicSeriesSerializer,
     RawFileSerializer,
 )
@@ -39,11 +42,6 @@ __all__ = ["RAW_FILE_READERS", "BenchRunViewSet", "DeterministicSeriesViewSet", 
 
 # Raw logs are evidence: QA and the auditors read them, and every download is in the trail.
 RAW_FILE_READERS = (QA_OPERATOR, QA_LEAD, AUDITOR, ADMIN)
-
-_RUN_FILTERS = ("device", "device_model", "device_type", "batch", "bench", "program", "profile",
-                "operator", "serial", "q", "status", "method", "tested_from", "tested_to",
-                "motion_valid", "bench_in_calibration")
-
 
 def _device(data):
     return call_service(device_resolve, serial=data["device"],
@@ -74,16 +72,13 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
 
     def get_queryset(self):
         if self.action == "list":
-            p = self.request.query_params
-            filters = {k: p.get(k) for k in _RUN_FILTERS if p.get(k) not in (None, "")}
-            filters["mine"] = p.get("mine") in ("1", "true")
+            filters = list_filters(BenchRunListFilter, self.request.query_params)
             return selectors.bench_run_list(user=self.request.user, filters=filters)
         return (BenchRun.objects.select_related("device__device_model", "bench", "program",
                                                 "operator", "result")
                 .prefetch_related("raw_files"))
 
-    @extend_schema(parameters=[OpenApiParameter(k, OpenApiTypes.STR)
-                               for k in (*_RUN_FILTERS, "mine")])
+    @extend_schema(parameters=[BenchRunListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
@@ -162,13 +157,12 @@ class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixi
     parser_classes = [MultiPartParser, FormParser]
 
     def get_queryset(self):
-        p = self.request.query_params
-        qs = selectors.deterministic_series_list(
-            filters={k: p.get(k) for k in ("device", "bench", "device_model", "status")})
+        filters = (list_filters(DeterministicSeriesListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        qs = selectors.deterministic_series_list(filters=filters)
         return qs.prefetch_related("runs__raw_file")
 
-    @extend_schema(parameters=[OpenApiParameter(k, OpenApiTypes.STR)
-                               for k in ("device", "bench", "device_model", "status")])
+    @extend_schema(parameters=[DeterministicSeriesListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 

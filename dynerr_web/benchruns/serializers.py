@@ -7,15 +7,33 @@ from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
 from dynerr_web.core.api import OptionalBooleanField
+from dynerr_web.core.filters import (
+    ListFilter,
+    bool_filter,
+    choice_filter,
+    date_filter,
+    id_filter,
+    text_filter,
+)
 
-from .models import AnalysisResult, BenchRun, DeterministicSeries, HarmonicRun, Method, RawFile
+from .models import (
+    AnalysisResult,
+    BenchRun,
+    DeterministicSeries,
+    HarmonicRun,
+    Method,
+    RawFile,
+    Status,
+)
 from .services import ESTIMATORS
 
 __all__ = [
     "BenchRunCreateInput",
+    "BenchRunListFilter",
     "BenchRunSerializer",
     "CurvesSerializer",
     "DeterministicSeriesCreateInput",
+    "DeterministicSeriesListFilter",
     "DeterministicSeriesSerializer",
     "RawFileSerializer",
     "ResultSerializer",
@@ -196,3 +214,34 @@ class DeterministicSeriesCreateInput(serializers.Serializer):
                                   help_text="harmonic logs named like A5_T7.csv, or one zip")
     heading = OptionalBooleanField()
     tested_at = serializers.DateTimeField(required=False, allow_null=True, default=None)
+
+
+class BenchRunListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/bench-runs/`` (and of the runs page)."""
+
+    device = id_filter("device")
+    device_model = id_filter("device model")
+    device_type = id_filter("device type")
+    batch = id_filter("production batch")
+    bench = id_filter("bench")
+    program = id_filter("bench program")
+    profile = id_filter("sea-state profile")
+    operator = id_filter("operator (user)")
+    serial = text_filter("device serial number (exact)")
+    q = text_filter("serial number or model name contains")
+    status = choice_filter(Status, "analysis status")
+    method = choice_filter(Method, "test method")
+    tested_from = date_filter("tested on or after this day (YYYY-MM-DD)")
+    tested_to = date_filter("tested on or before this day (YYYY-MM-DD)")
+    motion_valid = bool_filter("the bench motion was within its limits")
+    bench_in_calibration = bool_filter("the bench was in calibration")
+    mine = bool_filter("only the runs I operated")
+
+
+class DeterministicSeriesListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/deterministic-series/``."""
+
+    device = id_filter("device")
+    bench = id_filter("bench")
+    device_model = id_filter("device model")
+    status = choice_filter(Status, "analysis status")

@@ -22,24 +22,23 @@ from rest_framework.response import Response
 
 from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE
 
 from . import selectors, services
 from .models import Certificate, Tolerance
 from .serializers import (
+    CertificateListFilter,
     CertificateListSerializer,
     CertificatePrepareInput,
     CertificateRevokeInput,
     CertificateSerializer,
     CertificateSignInput,
+    ToleranceListFilter,
     ToleranceSerializer,
 )
 
 __all__ = ["CertificatePdfNoSlash", "CertificateViewSet", "ToleranceViewSet"]
-
-_FILTERS = ("state", "verdict", "year", "q", "device", "device_model", "tolerance", "run",
-            "issued_from", "issued_to")
-
 
 def _service(fn, **kwargs):
     try:
@@ -63,9 +62,13 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         return CertificateListSerializer if self.action == "list" else CertificateSerializer
 
     def get_queryset(self):
-        p = self.request.query_params
-        return selectors.certificate_list(
-            filters={k: p.get(k) for k in _FILTERS if p.get(k) not in (None, "")})
+        filters = (list_filters(CertificateListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.certificate_list(filters=filters)
+
+    @extend_schema(parameters=[CertificateListFilter])
+    def list(self, request, *args, **kwargs):
+        return super().list(request, *args, **kwargs)
 
     def get_object(self):
         ref = str(self.kwargs["ref"])
@@ -149,6 +152,10 @@ class ToleranceViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
     queryset = Tolerance.objects.all()
 
     def get_queryset(self):
-        p = self.request.query_params
-        return selectors.tolerance_list(filters={k: p.get(k) for k in ("device_model", "profile",
-                                                                       "active", "preset")})
+        filters = (list_filters(ToleranceListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.tolerance_list(filters=filters)
+
+    @extend_schema(parameters=[ToleranceListFilter])
+    def list(self, request, *args, **kwargs):
+        return super().list(request, *args, **kwargs)

@@ -4,14 +4,25 @@ from __future__ import annotations
 
 from rest_framework import serializers
 
-from .models import Certificate, DecisionRule, Tolerance
+from dynerr_web.core.filters import (
+    ListFilter,
+    bool_filter,
+    choice_filter,
+    date_filter,
+    id_filter,
+    text_filter,
+)
+
+from .models import Certificate, DecisionRule, Tolerance, Verdict
 
 __all__ = [
+    "CertificateListFilter",
     "CertificateListSerializer",
     "CertificatePrepareInput",
     "CertificateRevokeInput",
     "CertificateSerializer",
     "CertificateSignInput",
+    "ToleranceListFilter",
     "ToleranceSerializer",
 ]
 
@@ -85,3 +96,28 @@ class CertificateRevokeInput(serializers.Serializer):
     reason = serializers.CharField(max_length=2000)
     password = serializers.CharField(trim_whitespace=False, write_only=True)
     prepare_replacement = serializers.BooleanField(required=False, default=False)
+
+
+class CertificateListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/certificates/``."""
+
+    state = choice_filter(Certificate.State, "certificate state")
+    verdict = choice_filter(Verdict, "verdict")
+    year = serializers.IntegerField(required=False, min_value=1900, max_value=9999,
+                                    help_text="year of the certificate number")
+    q = text_filter("number or serial contains")
+    device = id_filter("device")
+    device_model = id_filter("device model")
+    tolerance = id_filter("tolerance")
+    run = id_filter("bench run")
+    issued_from = date_filter("issued on or after this day (YYYY-MM-DD)")
+    issued_to = date_filter("issued on or before this day (YYYY-MM-DD)")
+
+
+class ToleranceListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/tolerances/`` and of the Tolerances page."""
+
+    device_model = id_filter("device model")
+    profile = id_filter("sea-state profile")
+    active = bool_filter("only active (true) or only retired (false) tolerances")
+    preset = text_filter("preset name", max_length=60)

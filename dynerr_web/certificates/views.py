@@ -27,6 +27,7 @@ from dynerr_web.benchruns.models import BenchRun, RawFile
 from dynerr_web.benchruns.services import raw_file_open
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_record, export_csv, export_json, verify_chain_report
+from dynerr_web.core.filters import page_filters
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.core.permissions import RoleRequiredMixin
 
@@ -44,6 +45,7 @@ from .forms import (
 )
 from .models import Certificate
 from .pdf import VERDICT_TEXT
+from .serializers import ToleranceListFilter
 
 __all__ = [
     "AUDIT_READERS",
@@ -291,8 +293,8 @@ class ToleranceListView(RoleRequiredMixin, View):
     read_roles = roles.EVERYONE
 
     def get(self, request):
-        page = _page(request, selectors.tolerance_list(filters={
-            k: request.GET.get(k) for k in ("device_model", "profile", "active", "preset")}))
+        filters = page_filters(request, ToleranceListFilter)
+        page = _page(request, selectors.tolerance_list(filters=filters))
         return render(request, "certificates/tolerance_list.html",
                       {"page_obj": page, "tolerances": page.object_list})
 

@@ -16,6 +16,7 @@ from rest_framework.exceptions import ValidationError
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
+from .filters import ListFilter, list_filters, text_filter
 from .models import AuditEntry
 from .roles import ADMIN, AUDITOR, EVERYONE, LABELS, user_roles
 
@@ -106,6 +107,13 @@ class AuditEntrySerializer(serializers.ModelSerializer):
                   "changes", "reason", "prev_hash", "hash"]
 
 
+class AuditEntryListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/audit-entries/``."""
+
+    model = text_filter("model label, e.g. certificates.certificate", max_length=100)
+    object_pk = text_filter("primary key of the object", max_length=64)
+
+
 @extend_schema_view(list=extend_schema(summary="The audit trail (append-only, hash-chained)"),
                     retrieve=extend_schema(summary="One audit entry"))
 class AuditEntryViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
@@ -118,10 +126,15 @@ class AuditEntryViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
 
     def get_queryset(self):
         qs = AuditEntry.objects.order_by("-seq")
-        model = self.request.query_params.get("model")
-        pk = self.request.query_params.get("object_pk")
-        if model:
-            qs = qs.filter(model=model)
-        if pk:
-            qs = qs.filter(object_pk=pk)
+        if self.action != "list":
+            return qs
+        f = list_filters(AuditEntryListFilter, self.request.query_params)
+        if f.get("model"):
+            qs = qs.filter(model=f["model"])
+        if f.get("object_pk"):
+            qs = qs.filter(object_pk=f["object_pk"])
         return qs
+
+    @extend_schema(parameters=[AuditEntryListFilter])
+    def list(self, request, *args, **kwargs):
+        return super().list(request, *args, **kwargs)

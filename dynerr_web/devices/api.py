@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
-from drf_spectacular.types import OpenApiTypes
-from drf_spectacular.utils import OpenApiParameter, extend_schema
+from drf_spectacular.utils import extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.response import Response
 
 from dynerr_web.core.api import call_service
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE, LEADS
 
 from . import selectors, services
 from .models import Device, DeviceModel, DeviceType, ProductionBatch
 from .serializers import (
     BatchInput,
+    BatchListFilter,
     BatchSerializer,
     DeviceInput,
+    DeviceListFilter,
     DeviceModelInput,
+    DeviceModelListFilter,
     DeviceModelSerializer,
     DeviceSerializer,
     DeviceTypeInput,
@@ -25,10 +28,6 @@ from .serializers import (
 )
 
 __all__ = ["BatchViewSet", "DeviceModelViewSet", "DeviceTypeViewSet", "DeviceViewSet"]
-
-
-def _id(value):
-    return int(value) if value and str(value).isdigit() else None
 
 
 class _ListCreate(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
@@ -69,13 +68,11 @@ class DeviceModelViewSet(_ListCreate):
     service = staticmethod(services.device_model_create)
 
     def get_queryset(self):
-        p = self.request.query_params
-        return selectors.device_model_list(filters={"device_type": _id(p.get("device_type")),
-                                                    "kind": p.get("kind"), "q": p.get("q")})
+        filters = (list_filters(DeviceModelListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.device_model_list(filters=filters)
 
-    @extend_schema(parameters=[OpenApiParameter("device_type", OpenApiTypes.INT),
-                               OpenApiParameter("kind", OpenApiTypes.STR),
-                               OpenApiParameter("q", OpenApiTypes.STR)])
+    @extend_schema(parameters=[DeviceModelListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
@@ -93,12 +90,11 @@ class BatchViewSet(_ListCreate):
     service = staticmethod(services.batch_create)
 
     def get_queryset(self):
-        p = self.request.query_params
-        return selectors.batch_list(filters={"device_model": _id(p.get("device_model")),
-                                             "q": p.get("q")})
+        filters = (list_filters(BatchListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.batch_list(filters=filters)
 
-    @extend_schema(parameters=[OpenApiParameter("device_model", OpenApiTypes.INT),
-                               OpenApiParameter("q", OpenApiTypes.STR)])
+    @extend_schema(parameters=[BatchListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
@@ -117,17 +113,11 @@ class DeviceViewSet(_ListCreate):
     service = staticmethod(services.device_create)
 
     def get_queryset(self):
-        p = self.request.query_params
-        return selectors.device_list(filters={
-            "device_model": _id(p.get("device_model")), "batch": _id(p.get("batch")),
-            "device_type": _id(p.get("device_type")), "serial": p.get("serial"),
-            "q": p.get("q")})
+        filters = (list_filters(DeviceListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.device_list(filters=filters)
 
-    @extend_schema(parameters=[OpenApiParameter("device_model", OpenApiTypes.INT),
-                               OpenApiParameter("batch", OpenApiTypes.INT),
-                               OpenApiParameter("device_type", OpenApiTypes.INT),
-                               OpenApiParameter("serial", OpenApiTypes.STR),
-                               OpenApiParameter("q", OpenApiTypes.STR)])
+    @extend_schema(parameters=[DeviceListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 from rest_framework import serializers
 
+from dynerr_web.core.filters import ListFilter, choice_filter, id_filter, text_filter
 from dynerr_web.devices.models import Device, DeviceModel, DeviceType, ProductionBatch, Quantity
 
 __all__ = [
     "BatchInput",
+    "BatchListFilter",
     "BatchSerializer",
     "DeviceInput",
+    "DeviceListFilter",
     "DeviceModelInput",
+    "DeviceModelListFilter",
     "DeviceModelSerializer",
     "DeviceSerializer",
     "DeviceTypeInput",
@@ -91,3 +95,28 @@ class DeviceUpdateInput(serializers.Serializer):
                                          required=False, allow_null=True)
     firmware = serializers.CharField(max_length=60, required=False, allow_blank=True)
     received_on = serializers.DateField(required=False, allow_null=True)
+
+
+class DeviceModelListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/device-models/``."""
+
+    device_type = id_filter("device type")
+    kind = choice_filter(DeviceType.Kind, "kind of device")
+    q = text_filter("name or manufacturer contains")
+
+
+class BatchListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/batches/``."""
+
+    device_model = id_filter("device model")
+    q = text_filter("batch code contains")
+
+
+class DeviceListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/devices/``."""
+
+    device_model = id_filter("device model")
+    batch = id_filter("production batch")
+    device_type = id_filter("device type")
+    serial = text_filter("serial number (exact)")
+    q = text_filter("serial number contains")

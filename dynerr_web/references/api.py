@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from drf_spectacular.types import OpenApiTypes
-from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema
+from drf_spectacular.utils import OpenApiResponse, extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound
@@ -13,6 +12,7 @@ from rest_framework.response import Response
 from dynerr_web.benchruns.models import Status
 from dynerr_web.benchruns.serializers import CurvesSerializer
 from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE, LEADS, QA
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
@@ -20,7 +20,12 @@ from dynerr_web.seastates.serializers import ProfileDetailSerializer
 
 from . import selectors, services
 from .models import SeaTrialReference
-from .serializers import DeriveProfileInput, SeaTrialCreateInput, SeaTrialSerializer
+from .serializers import (
+    DeriveProfileInput,
+    SeaTrialCreateInput,
+    SeaTrialListFilter,
+    SeaTrialSerializer,
+)
 
 __all__ = ["SeaTrialViewSet"]
 
@@ -48,15 +53,12 @@ class SeaTrialViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
 
     def get_queryset(self):
         if self.action == "list":
-            p = self.request.query_params
-            return selectors.sea_trial_list(filters={
-                k: p.get(k) for k in ("device_model", "device", "profile", "axis", "status", "q")
-            }).prefetch_related("raw_files")
+            filters = list_filters(SeaTrialListFilter, self.request.query_params)
+            return selectors.sea_trial_list(filters=filters).prefetch_related("raw_files")
         return SeaTrialReference.objects.select_related("device", "device_model").prefetch_related(
             "raw_files")
 
-    @extend_schema(parameters=[OpenApiParameter(k, OpenApiTypes.STR) for k in
-                               ("device_model", "device", "profile", "axis", "status", "q")])
+    @extend_schema(parameters=[SeaTrialListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 

@@ -5,13 +5,20 @@ from __future__ import annotations
 from rest_framework import serializers
 
 from dynerr_web.benches.models import Axis
+from dynerr_web.benchruns.models import Status
 from dynerr_web.benchruns.serializers import RawFileSerializer
 from dynerr_web.benchruns.services import ESTIMATORS
 from dynerr_web.core.api import OptionalBooleanField
+from dynerr_web.core.filters import (
+    ListFilter,
+    choice_filter,
+    id_filter,
+    text_filter,
+)
 
 from .models import SeaTrialReference
 
-__all__ = ["DeriveProfileInput", "SeaTrialCreateInput", "SeaTrialSerializer"]
+__all__ = ["DeriveProfileInput", "SeaTrialCreateInput", "SeaTrialListFilter", "SeaTrialSerializer"]
 
 
 class SeaTrialSerializer(serializers.ModelSerializer):
@@ -50,3 +57,14 @@ class DeriveProfileInput(serializers.Serializer):
     family = serializers.SlugField(max_length=80)
     band_lo_hz = serializers.FloatField(required=False, allow_null=True, default=None)
     band_hi_hz = serializers.FloatField(required=False, allow_null=True, default=None)
+
+
+class SeaTrialListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/sea-trials/``."""
+
+    device_model = id_filter("device model")
+    device = id_filter("device")
+    profile = id_filter("sea-state profile")
+    axis = choice_filter(Axis, "motion axis")
+    status = choice_filter(Status, "analysis status")
+    q = text_filter("name or vessel contains")

@@ -14,6 +14,7 @@ from rest_framework.response import Response
 from dynerr_web.benches.models import Bench
 from dynerr_web.core.api import call_service, lookup
 from dynerr_web.core.audit import audit_event
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE, LEADS
 
 from . import selectors, services
@@ -21,10 +22,12 @@ from .models import BenchProgram, SeaStateProfile
 from .serializers import (
     ProfileCreateInput,
     ProfileDetailSerializer,
+    ProfileListFilter,
     ProfileSerializer,
     ProfileVersionInput,
     ProgramDetailSerializer,
     ProgramInput,
+    ProgramListFilter,
     ProgramSerializer,
 )
 
@@ -47,13 +50,11 @@ class ProfileViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
     def get_queryset(self):
         if self.action != "list":
             return SeaStateProfile.objects.select_related("supersedes")
-        p = self.request.query_params
-        return selectors.profile_list(
-            filters={k: p.get(k) for k in ("axis", "source", "family", "q")},
-            latest_only=p.get("latest") in ("1", "true"))
+        filters = list_filters(ProfileListFilter, self.request.query_params)
+        latest = bool(filters.pop("latest", False))
+        return selectors.profile_list(filters=filters, latest_only=latest)
 
-    @extend_schema(parameters=[OpenApiParameter(k, OpenApiTypes.STR)
-                               for k in ("axis", "source", "family", "q", "latest")])
+    @extend_schema(parameters=[ProfileListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
@@ -112,12 +113,10 @@ class ProgramViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
     def get_queryset(self):
         if self.action != "list":
             return BenchProgram.objects.select_related("profile", "bench")
-        p = self.request.query_params
-        return selectors.program_list(filters={k: p.get(k) for k in ("profile", "bench", "axis")})
+        return selectors.program_list(
+            filters=list_filters(ProgramListFilter, self.request.query_params))
 
-    @extend_schema(parameters=[OpenApiParameter("profile", OpenApiTypes.INT),
-                               OpenApiParameter("bench", OpenApiTypes.INT),
-                               OpenApiParameter("axis", OpenApiTypes.STR)])
+    @extend_schema(parameters=[ProgramListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 

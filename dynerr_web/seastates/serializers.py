@@ -5,6 +5,13 @@ from __future__ import annotations
 from rest_framework import serializers
 
 from dynerr_web.benches.models import Axis
+from dynerr_web.core.filters import (
+    ListFilter,
+    bool_filter,
+    choice_filter,
+    id_filter,
+    text_filter,
+)
 
 from .models import BenchProgram, SeaStateProfile
 from .services import ON_EXCEED
@@ -12,10 +19,12 @@ from .services import ON_EXCEED
 __all__ = [
     "ProfileCreateInput",
     "ProfileDetailSerializer",
+    "ProfileListFilter",
     "ProfileSerializer",
     "ProfileVersionInput",
     "ProgramDetailSerializer",
     "ProgramInput",
+    "ProgramListFilter",
     "ProgramSerializer",
 ]
 
@@ -144,3 +153,21 @@ class ProgramInput(serializers.Serializer):
     abort_db = serializers.FloatField(default=6.0)
     code = serializers.SlugField(max_length=80, required=False, allow_null=True, default=None)
     notes = serializers.CharField(required=False, allow_blank=True, default="")
+
+
+class ProfileListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/profiles/``."""
+
+    axis = choice_filter(Axis, "motion axis")
+    source = choice_filter(SeaStateProfile.Source, "where the spectrum comes from")
+    family = serializers.SlugField(required=False, max_length=80, help_text="profile family")
+    q = text_filter("name or vessel contains")
+    latest = bool_filter("only the newest version of each family")
+
+
+class ProgramListFilter(ListFilter):
+    """Query parameters of ``GET /api/v1/programs/``."""
+
+    profile = id_filter("sea-state profile")
+    bench = id_filter("bench")
+    axis = choice_filter(Axis, "motion axis")
