@@ -28,6 +28,7 @@ from django.db.backends.signals import connection_created
 from django.db.models.signals import post_migrate
 from django.utils import timezone
 
+from .exports import spreadsheet_safe
 from .models import AuditEntry
 
 GENESIS = "0" * 64
@@ -314,7 +315,9 @@ def export_csv(entries: Iterable[AuditEntry]) -> Iterator[str]:
         row = export_row(e)
         row["changes"] = json.dumps(row["changes"], ensure_ascii=False, sort_keys=True,
                                     separators=(",", ":"))
-        w.writerow([row[c] for c in EXPORT_COLUMNS])
+        # Names, reasons and object texts are typed by users: never a live formula.
+        w.writerow([spreadsheet_safe(v) if isinstance(v, str) else v
+                    for v in (row[c] for c in EXPORT_COLUMNS)])
         yield buf.getvalue()
 
 

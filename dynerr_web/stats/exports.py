@@ -19,6 +19,8 @@ from openpyxl import Workbook
 from openpyxl.cell import WriteOnlyCell
 from openpyxl.styles import Font
 
+from dynerr_web.core.exports import spreadsheet_safe
+
 from .selectors import BatchDetail, Dashboard, DeviceHistory
 
 __all__ = ["Table", "batch_tables", "dashboard_tables", "device_tables", "to_csv", "to_xlsx"]
@@ -191,10 +193,7 @@ def _csv_cell(v) -> str:
     text = str(v)
     # A serial or name typed as "=HYPERLINK(…)" must not run as a formula in a spreadsheet
     # (OWASP CSV injection): such text is written with a leading apostrophe.
-    return "'" + text if text.startswith(_FORMULA_START) else text
-
-
-_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+    return spreadsheet_safe(text)
 
 
 def to_csv(tables: list[Table]) -> str:

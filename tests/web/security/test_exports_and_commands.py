@@ -51,3 +51,30 @@ def test_demo_data_refuses_to_run_in_production(settings):
     admin.refresh_from_db()
     assert admin.check_password(F.PASSWORD)  # not reset to the demo password
     assert not User.objects.filter(username__in=["operator", "lead", "manager"]).exists()
+
+
+@pytest.fixture
+def formula_reason(device):
+    """An audited event whose user-typed reason is a formula (it starts its CSV cell)."""
+    from dynerr_web.core.audit import audit_event
+
+    audit_event(device, "note", reason=FORMULA)
+    return device
+
+
+def test_the_audit_trail_csv_export_defuses_formula_cells(client, formula_reason):
+    client.force_login(F.make_user(role=roles.AUDITOR))
+    resp = client.get(reverse("certificates:audit_export", args=["csv"]))
+    assert resp.status_code == 200
+    body = b"".join(resp.streaming_content).decode("utf-8-sig")
+    cells = [c for row in csv.reader(io.StringIO(body)) for c in row]
+    assert "'" + FORMULA in cells
+    assert not [c for c in cells if c[:1] in ("=", "+", "-", "@")]
+
+
+def test_the_audit_command_csv_export_defuses_formula_cells(formula_reason):
+    out = io.StringIO()
+    call_command("export_audit", "--format", "csv", stdout=out)
+    cells = [c for row in csv.reader(io.StringIO(out.getvalue())) for c in row]
+    assert "'" + FORMULA in cells
+    assert FORMULA not in cells
