@@ -251,7 +251,13 @@ class SignatureCheck:
     signing_time : str
         Claimed signing time (ISO 8601), or "".
     message : str
-        One sentence: what is wrong, or that the signature holds.
+        One sentence: what is wrong, or that the signature holds (English, no internals).
+    code : str
+        What was found, for wording in the reader's language: ``not_pdf``, ``unsigned``,
+        ``unverifiable``, ``changed``, ``invalid``, ``untrusted``, ``appended``, ``holds``.
+    detail : str
+        The technical reason (an exception's type and text) for the log; never shown to the
+        public.
     """
 
     present: bool
@@ -263,6 +269,8 @@ class SignatureCheck:
     signer: str
     signing_time: str
     message: str
+    code: str = ""
+    detail: str = ""
 
 
 def verify_pdf(data: bytes) -> SignatureCheck:
@@ -276,18 +284,29 @@ def verify_pdf(data: bytes) -> SignatureCheck:
     from pyhanko.sign.validation import validate_pdf_signature
     from pyhanko_certvalidator import ValidationContext
 
-    def _no(msg: str) -> SignatureCheck:
+    def _no(msg: str, code: str, detail: str = "") -> SignatureCheck:
         return SignatureCheck(present=False, intact=False, valid=False, trusted=False,
                               covers_whole_file=False, ok=False, signer="", signing_time="",
-                              message=msg)
+                              message=msg, code=code, detail=detail)
+
+    def _damaged(exc: Exception) -> SignatureCheck:
+        log.info("signature cannot be validated: %s: %s", type(exc).__name__, exc)
+        return SignatureCheck(present=True, intact=False, valid=False, trusted=False,
+                              covers_whole_file=False, ok=False, signer="", signing_time="",
+                              message="the signature is damaged and cannot be validated",
+                              code="unverifiable", detail=f"{type(exc).__name__}: {exc}")
 
     try:
         reader = PdfFileReader(io.BytesIO(data), strict=False)
-        sigs = reader.embedded_signatures
+        reader.root  # noqa: B018 — reading the catalogue is what tells a PDF from anything else
     except Exception as exc:  # pyHanko raises many types for a damaged file
-        return _no(f"the file cannot be read as a PDF ({type(exc).__name__}: {exc})")
+        return _no("the file cannot be read as a PDF", "not_pdf", f"{type(exc).__name__}: {exc}")
+    try:
+        sigs = reader.embedded_signatures
+    except Exception as exc:  # a damaged signature dictionary (its CMS blob, its fields)
+        return _damaged(exc)
     if not sigs:
-        return _no("the PDF carries no signature")
+        return _no("the PDF carries no signature", "unsigned")
     root = ax509.Certificate.load(lab_certificate_der())
     vc = ValidationContext(trust_roots=[root], allow_fetching=False)
     try:
@@ -297,27 +316,25 @@ def verify_pdf(data: bytes) -> SignatureCheck:
                 return validate_pdf_signature(sigs[0], vc)
 
         st = _sync(_run)
-    except Exception as exc:
-        return SignatureCheck(present=True, intact=False, valid=False, trusted=False,
-                              covers_whole_file=False, ok=False, signer="", signing_time="",
-                              message=f"the signature cannot be validated "
-                                      f"({type(exc).__name__}: {exc})")
-    from pyhanko.sign.validation.status import SignatureCoverageLevel
+        from pyhanko.sign.validation.status import SignatureCoverageLevel
 
-    whole = st.coverage == SignatureCoverageLevel.ENTIRE_FILE
+        whole = st.coverage == SignatureCoverageLevel.ENTIRE_FILE
+        subject = st.signing_cert.subject.human_friendly if st.signing_cert is not None else ""
+        when = st.signer_reported_dt.isoformat() if st.signer_reported_dt else ""
+    except Exception as exc:  # a damaged signature raises anything (AttributeError…)
+        return _damaged(exc)
     ok = bool(st.intact and st.valid and st.trusted and whole)
     if not st.intact:
-        msg = "the signed content was changed after signing"
+        msg, code = "the signed content was changed after signing", "changed"
     elif not st.valid:
-        msg = "the signature is not cryptographically valid"
+        msg, code = "the signature is not cryptographically valid", "invalid"
     elif not st.trusted:
-        msg = "the PDF was not signed with the laboratory's key"
+        msg, code = "the PDF was not signed with the laboratory's key", "untrusted"
     elif not whole:
-        msg = "content was added to the PDF after it was signed"
+        msg, code = "content was added to the PDF after it was signed", "appended"
     else:
         msg = "the signature holds: signed with the laboratory's key, unchanged since"
-    subject = st.signing_cert.subject.human_friendly if st.signing_cert is not None else ""
-    when = st.signer_reported_dt.isoformat() if st.signer_reported_dt else ""
+        code = "holds"
     return SignatureCheck(present=True, intact=bool(st.intact), valid=bool(st.valid),
                           trusted=bool(st.trusted), covers_whole_file=whole, ok=ok,
-                          signer=subject, signing_time=when, message=msg)
+                          signer=subject, signing_time=when, message=msg, code=code)

@@ -434,6 +434,22 @@ class VerifyLookupView(View):
         return render(request, "certificates/verify_lookup.html", {"form": form})
 
 
+def signature_wording(code: str) -> str:
+    """The public page's sentence for a :class:`~.signing.SignatureCheck` ``code``: no exception
+    names or internals, in the reader's language."""
+    texts = {
+        "not_pdf": _("the file cannot be read as a PDF."),
+        "unsigned": _("the PDF carries no digital signature."),
+        "unverifiable": _("the signature is damaged and cannot be validated."),
+        "changed": _("the signed content was changed after signing."),
+        "invalid": _("the signature is not cryptographically valid."),
+        "untrusted": _("the PDF was not signed with the laboratory's key."),
+        "appended": _("content was added to the PDF after it was signed."),
+        "holds": _("the signature holds: signed with the laboratory's key, unchanged since."),
+    }
+    return texts.get(code, _("the signature cannot be validated."))
+
+
 @method_decorator(login_not_required, name="dispatch")
 class VerifyView(View):
     """Public: is certificate ``number`` valid or revoked; does an uploaded PDF match it?"""
@@ -445,7 +461,10 @@ class VerifyView(View):
             return None
 
     def _render(self, request, number, cert, form, check=None, status=200):
-        ctx = {"number": number, "cert": cert, "form": form, "check": check}
+        from django.conf import settings
+
+        ctx = {"number": number, "cert": cert, "form": form, "check": check,
+               "lab_name": settings.LAB_NAME}
         if cert is not None:
             ctx["superseded_by"] = (Certificate.objects.filter(supersedes=cert)
                                     .exclude(state=Certificate.State.DISCARDED)
@@ -481,5 +500,6 @@ class VerifyView(View):
                      .values_list("number", flat=True).first())
         check = {"sha256": digest, "matches": digest == cert.pdf_sha256, "other": other,
                  "signature": signing.verify_pdf(data)}
+        check["signature_text"] = signature_wording(check["signature"].code)
         return self._render(request, number, cert, form, check=check)
 

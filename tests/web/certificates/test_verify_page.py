@@ -1,6 +1,8 @@
 """The public page /verify/<number>/: valid or revoked, device and result, PDF hash; an
 uploaded PDF is checked against the one issued and its signature validated."""
 
+import re
+
 import pytest
 from django.core.files.uploadedfile import SimpleUploadedFile
 from django.urls import reverse
@@ -45,7 +47,9 @@ def test_a_revoked_certificate_says_so_and_names_its_replacement(client, lead):
     new = services.certificate_sign(certificate=draft, signer=F.make_user(role="qa_lead"),
                                     password=F.PASSWORD)
     page = client.get(_url(old)).content.decode()
-    assert 'data-verify="revoked"' in page and "wrong model" in page
+    assert 'data-verify="revoked"' in page
+    assert "wrong model" not in page  # the reason is internal free text, not for the public
+    assert 'data-revoked' in page and 'data-state="revoked"' in page
     assert f'data-superseded-by="{new.number}"' in page
 
 
@@ -96,3 +100,37 @@ def test_the_page_is_throttled_per_address(client, settings):
     assert int(client.get(_url(cert))["Retry-After"]) > 0
     # A forged X-Forwarded-For does not reset the count (no proxies are configured).
     assert client.get(_url(cert), HTTP_X_FORWARDED_FOR="203.0.113.9").status_code == 429
+
+
+def test_the_page_shows_number_state_dates_laboratory_and_item(client, settings):
+    settings.LAB_NAME = "Quay Metrology Lab"
+    cert = make_issued()
+    page = client.get(_url(cert)).content.decode()
+    assert f"<td data-number>{cert.number}</td>" in page
+    assert 'data-state="issued"' in page
+    assert f"<td data-issued>{cert.issued_at:%Y-%m-%d}</td>" in page
+    assert "<td data-lab>Quay Metrology Lab</td>" in page
+    assert cert.run.device.serial in page
+
+
+@pytest.mark.parametrize("damage", ["cms-head", "cms-middle"])
+def test_a_damaged_signature_is_worded_for_the_public(client, damage):
+    cert = make_issued()
+    data = _pdf_bytes(cert)
+    s = re.search(rb"/Contents\s*<([0-9a-fA-F]+)>", data).start(1)
+    # Overwrite part of the signature's CMS blob (same length: the PDF still parses).
+    at, n = (s, 40) if damage == "cms-head" else (s + 400, 200)
+    data = data[:at] + b"0" * n + data[at + n:]
+    resp = _upload(client, cert, data)
+    page = resp.content.decode()
+    assert resp.status_code == 200
+    assert 'data-signature-ok="false"' in page
+    assert "the signature is damaged and cannot be validated." in page
+    assert not re.search(r"\w+Error\b|Traceback|asn1crypto|bytes requested", page)
+
+
+def test_a_file_that_is_no_pdf_is_worded_for_the_public(client):
+    cert = make_issued()
+    page = _upload(client, cert, b"%PDF-1.7\n" + b"garbage " * 100).content.decode()
+    assert not re.search(r"\w+Error\b|Traceback", page)
+    assert 'data-signature-ok="false"' in page
