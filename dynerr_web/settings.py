@@ -83,6 +83,7 @@ INSTALLED_APPS = [
 
 MIDDLEWARE = [
     "django.middleware.security.SecurityMiddleware",
+    "dynerr_web.core.middleware.SecurityHeadersMiddleware",
     "whitenoise.middleware.WhiteNoiseMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
     "django.middleware.locale.LocaleMiddleware",
@@ -126,9 +127,15 @@ if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     DATABASES["default"].setdefault("OPTIONS", {})["timeout"] = 20
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 
-# Throttle counters (the public verification page) must be shared by every web process:
-# CACHE_URL=redis://redis:6379/1 in production; one process's memory by default.
+# Login-failure and signature lockout counters and the public verification page's throttle
+# must be shared by every web process: CACHE_URL=redis://redis:6379/1 in production (required
+# there: with one memory per gunicorn worker each worker would allow its own N failures).
 CACHES = {"default": env.cache("CACHE_URL", default="locmemcache://")}
+if PROD and (not env.str("CACHE_URL", default="") or CACHES["default"]["BACKEND"] in {
+        "django.core.cache.backends.locmem.LocMemCache",
+        "django.core.cache.backends.dummy.DummyCache"}):
+    raise ImproperlyConfigured("CACHE_URL must name a cache shared by every process in "
+                               "production (redis://…), not per-process memory")
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.UserAttributeSimilarityValidator"},
@@ -139,7 +146,11 @@ AUTH_PASSWORD_VALIDATORS = [
 LOGIN_URL = "login"
 DYNERR_LOGIN_MAX_FAILURES = env.int("DYNERR_LOGIN_MAX_FAILURES", default=5)
 DYNERR_LOGIN_LOCKOUT_SECONDS = env.int("DYNERR_LOGIN_LOCKOUT_SECONDS", default=900)
-if DYNERR_LOGIN_MAX_FAILURES < 1 or DYNERR_LOGIN_LOCKOUT_SECONDS < 1:
+# Wrong passwords from one client address, whatever the user names (password spraying).
+DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS = env.int("DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS",
+                                                default=4 * DYNERR_LOGIN_MAX_FAILURES)
+if min(DYNERR_LOGIN_MAX_FAILURES, DYNERR_LOGIN_LOCKOUT_SECONDS,
+       DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS) < 1:
     raise ImproperlyConfigured("login lockout settings must be positive")
 LOGIN_REDIRECT_URL = "home"
 LOGOUT_REDIRECT_URL = "login"
@@ -240,12 +251,17 @@ CELERY_BEAT_SCHEDULE = {
 }
 
 REST_FRAMEWORK = {
+    # Token first: an unauthenticated request gets 401 with "WWW-Authenticate: Token" (DRF
+    # takes the header from the first class; SessionAuthentication has none, hence 403).
     "DEFAULT_AUTHENTICATION_CLASSES": [
-        "rest_framework.authentication.SessionAuthentication",
         "rest_framework.authentication.TokenAuthentication",
+        "rest_framework.authentication.SessionAuthentication",
     ],
+    # Reverse proxies in front of the app whose X-Forwarded-For is trusted (1 behind the
+    # compose Caddy); the client address of the lockout and the /verify/ throttle.
+    "NUM_PROXIES": env.int("NUM_PROXIES", default=None),
     "DEFAULT_PERMISSION_CLASSES": ["dynerr_web.core.permissions.RolePermission"],
-    "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
+    "DEFAULT_SCHEMA_CLASS": "dynerr_web.core.schema.DynerrAutoSchema",
     "DEFAULT_PAGINATION_CLASS": "rest_framework.pagination.PageNumberPagination",
     "PAGE_SIZE": 50,
     "DEFAULT_THROTTLE_RATES": {"verify": "30/minute"},
@@ -272,6 +288,13 @@ CERT_SIGNING_P12_PASSWORD = _file_or_env(
 )
 
 SESSION_COOKIE_HTTPONLY = True
+# A session ends when the browser closes, and after DYNERR_SESSION_IDLE_SECONDS without a
+# request (each request renews it: an idle timeout, not a fixed lifetime).
+SESSION_EXPIRE_AT_BROWSER_CLOSE = True
+SESSION_COOKIE_AGE = env.int("DYNERR_SESSION_IDLE_SECONDS", default=3600)
+SESSION_SAVE_EVERY_REQUEST = True
+if SESSION_COOKIE_AGE < 60:
+    raise ImproperlyConfigured("DYNERR_SESSION_IDLE_SECONDS must be at least 60")
 X_FRAME_OPTIONS = "DENY"
 SECURE_CONTENT_TYPE_NOSNIFF = True
 SECURE_REFERRER_POLICY = "same-origin"

@@ -3,7 +3,7 @@
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
 from django.urls import include, path
-from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
+from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerSplitView
 
 from dynerr_web.core import views as core_views
 from dynerr_web.core.lockout import LockoutAuthenticationForm
@@ -19,6 +19,8 @@ DOMAIN_APPS = (
     "stats",
 )
 
+handler404 = "dynerr_web.core.views.page_not_found"
+
 api_patterns = [path("", include(f"dynerr_web.{app}.api_urls")) for app in DOMAIN_APPS]
 
 urlpatterns = [
@@ -26,7 +28,9 @@ urlpatterns = [
     path("healthz", core_views.healthz, name="healthz"),
     path("api/v1/", include(api_patterns)),
     path("api/schema/", SpectacularAPIView.as_view(), name="api-schema"),
-    path("api/docs/", SpectacularSwaggerView.as_view(url_name="api-schema"), name="api-docs"),
+    # The split view serves its start-up script as a file: no inline script under the CSP.
+    path("api/docs/", SpectacularSwaggerSplitView.as_view(url_name="api-schema"),
+         name="api-docs"),
     path("admin/", admin.site.urls),
     # Log in and out and change one's password; no e-mail password reset (accounts are
     # managed by the lab's administrator).

@@ -16,6 +16,7 @@ from django.contrib.auth.models import Group, User
 from rest_framework.authtoken.admin import TokenAdmin
 from rest_framework.authtoken.models import TokenProxy
 
+from .lockout import LockoutAdminAuthenticationForm
 from .models import AuditEntry
 from .roles import ADMINS, has_role
 
@@ -28,6 +29,7 @@ def _site_has_permission(self, request) -> bool:
 
 admin.site.has_permission = types.MethodType(_site_has_permission, admin.site)
 admin.site.site_header = "dynerr administration"
+admin.site.login_form = LockoutAdminAuthenticationForm  # the login page's lockout, too
 admin.site.site_title = "dynerr admin"
 
 

@@ -64,3 +64,50 @@ def _signed_in(request) -> bool:
     from rest_framework.authtoken.models import Token
 
     return Token.objects.filter(key=words[1], user__is_active=True).exists()
+
+
+class SecurityHeadersMiddleware:
+    """Content-Security-Policy and Permissions-Policy on every response.
+
+    The pages load their scripts from our own static files (plotly.js included, no CDN) and
+    carry no inline script or event handler, so ``script-src 'self'`` holds; JSON for the
+    plots travels in ``<script type="application/json">`` (``json_script``), which is data,
+    not code. Styles allow 'unsafe-inline' because plotly.js writes style attributes and a
+    <style> element at run time. ``request.csp_nonce`` is a fresh nonce per request, allowed
+    in ``script-src`` for a template that must inline a script (``nonce="{{ request.csp_nonce
+    }}"``). A response that already has a policy (a view's own) keeps it.
+    """
+
+    PERMISSIONS_POLICY = ", ".join(f"{feature}=()" for feature in (
+        "accelerometer", "autoplay", "camera", "display-capture", "encrypted-media",
+        "fullscreen", "geolocation", "gyroscope", "magnetometer", "microphone", "midi",
+        "payment", "picture-in-picture", "publickey-credentials-get", "screen-wake-lock",
+        "serial", "usb", "xr-spatial-tracking"))
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    @staticmethod
+    def policy(nonce: str) -> str:
+        return "; ".join((
+            "default-src 'self'",
+            f"script-src 'self' 'nonce-{nonce}'",
+            "style-src 'self' 'unsafe-inline'",
+            "img-src 'self' data: blob:",
+            "font-src 'self' data:",
+            "connect-src 'self'",
+            "worker-src 'self' blob:",
+            "object-src 'none'",
+            "base-uri 'self'",
+            "form-action 'self'",
+            "frame-ancestors 'none'",
+        ))
+
+    def __call__(self, request):
+        import secrets
+
+        request.csp_nonce = secrets.token_urlsafe(16)
+        response = self.get_response(request)
+        response.headers.setdefault("Content-Security-Policy", self.policy(request.csp_nonce))
+        response.headers.setdefault("Permissions-Policy", self.PERMISSIONS_POLICY)
+        return response

@@ -36,6 +36,7 @@ __all__ = [
     "form_errors_json",
     "healthz",
     "home",
+    "page_not_found",
     "plot_labels",
     "status_json",
     "status_labels",
@@ -45,6 +46,17 @@ __all__ = [
 
 # A bench whose calibration falls due within this many days is shown as "due soon".
 CALIBRATION_WARNING_DAYS = 30
+
+
+@login_not_required
+def page_not_found(request, exception=None):
+    """404: under /api/ the JSON body every API error has (``{"detail": ...}``), as the
+    schema documents; elsewhere Django's page."""
+    if request.path.startswith("/api/"):
+        return JsonResponse({"detail": "Not found."}, status=404)
+    from django.views.defaults import page_not_found as html_page_not_found
+
+    return html_page_not_found(request, exception)
 
 
 @login_not_required

@@ -23,7 +23,8 @@ __all__ = ["DeriveProfileInput", "SeaTrialCreateInput", "SeaTrialListFilter", "S
 
 class SeaTrialSerializer(serializers.ModelSerializer):
     device_model_name = serializers.CharField(source="device_model.__str__", read_only=True)
-    device_serial = serializers.CharField(source="device.serial", read_only=True, default=None)
+    device_serial = serializers.CharField(source="device.serial", read_only=True, default=None,
+                                          allow_null=True)
     raw_files = RawFileSerializer(many=True, read_only=True)
 
     class Meta:

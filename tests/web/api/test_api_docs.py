@@ -17,7 +17,11 @@ def test_the_swagger_ui_is_served_from_our_own_static_files(clients, settings):
     html = resp.content.decode()
     assets = re.findall(r'(?:src|href)="([^"]+)"', html)
     assert any(a.endswith("swagger-ui-bundle.js") for a in assets), assets
-    for url in assets:
+    start = [a for a in assets if a.startswith(reverse("api-docs") + "?script")]
+    # The start-up script is served by the docs view itself (no inline script under the CSP).
+    assert len(start) == 1
+    assert "SwaggerUIBundle" in clients["qa_operator"].get(start[0]).content.decode()
+    for url in set(assets) - set(start):
         # Every script, style and icon is ours: no host, under STATIC_URL, and on disk.
         assert "://" not in url, url
         assert url.startswith("/" + settings.STATIC_URL.lstrip("/")), url

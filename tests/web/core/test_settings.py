@@ -22,6 +22,7 @@ PROD = {
     "SECRET_KEY": "k" * 20 + "-production-secret-from-the-environment-0123456789",
     "ALLOWED_HOSTS": "dynerr.example.org",
     "DYNERR_VAR_DIR": "/tmp/dynerr-settings-test",
+    "CACHE_URL": "redis://127.0.0.1:6379/7",
 }
 
 
@@ -48,3 +49,18 @@ def test_an_unknown_environment_name_is_refused():
 def test_check_deploy_is_clean_under_production_settings():
     r = _check(PROD, "--deploy", "--fail-level", "WARNING")
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_production_refuses_a_per_process_cache():
+    # Lockout and throttle counters in one gunicorn worker's memory are no lockout at all.
+    for url in ("", "locmemcache://", "dummycache://"):
+        env = dict(PROD)
+        env["CACHE_URL"] = url
+        r = _check(env)
+        assert r.returncode != 0 and "CACHE_URL" in r.stderr, url
+
+
+def test_sessions_end_with_the_browser_and_after_an_idle_hour(settings):
+    assert settings.SESSION_EXPIRE_AT_BROWSER_CLOSE is True
+    assert settings.SESSION_SAVE_EVERY_REQUEST is True  # renewed per request: an idle timeout
+    assert settings.SESSION_COOKIE_AGE == 3600
