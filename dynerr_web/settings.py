@@ -82,8 +82,11 @@ INSTALLED_APPS = [
 ]
 
 MIDDLEWARE = [
-    "django.middleware.security.SecurityMiddleware",
+    # First: the container healthcheck's plain-HTTP 127.0.0.1 request is answered before the
+    # host check and the HTTPS redirect.
     "dynerr_web.core.middleware.SecurityHeadersMiddleware",
+    "dynerr_web.core.middleware.HealthzMiddleware",
+    "django.middleware.security.SecurityMiddleware",
     "whitenoise.middleware.WhiteNoiseMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
     "django.middleware.locale.LocaleMiddleware",
@@ -121,6 +124,9 @@ TEMPLATES = [
 DATABASES = {
     "default": env.db("DATABASE_URL", default=f"sqlite:///{VAR_DIR / 'dynerr.sqlite3'}"),
 }
+# The password may come from a file (compose secret) instead of the URL.
+if _db_password := _file_or_env("DATABASE_PASSWORD"):
+    DATABASES["default"]["PASSWORD"] = _db_password
 DATABASES["default"]["CONN_MAX_AGE"] = env.int("CONN_MAX_AGE", default=0 if not PROD else 60)
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     # Web server and local worker write concurrently; wait instead of failing with "locked".
@@ -300,6 +306,7 @@ SECURE_CONTENT_TYPE_NOSNIFF = True
 SECURE_REFERRER_POLICY = "same-origin"
 if PROD:
     SECURE_SSL_REDIRECT = env.bool("SECURE_SSL_REDIRECT", default=True)
+    SECURE_REDIRECT_EXEMPT = [r"^healthz$"]  # the container healthcheck speaks plain HTTP
     SECURE_PROXY_SSL_HEADER = ("HTTP_X_FORWARDED_PROTO", "https")
     SECURE_HSTS_SECONDS = env.int("SECURE_HSTS_SECONDS", default=31536000)
     SECURE_HSTS_INCLUDE_SUBDOMAINS = True

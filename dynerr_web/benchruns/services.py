@@ -37,6 +37,7 @@ from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate
 from dynerr_web.benches.models import Bench
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
@@ -515,6 +516,7 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
                               "compensated": bool(pair.latency_compensated)}
         motion_summary, motion_curve = _motion_check(run, pair)
         summary["prediction"] = _prediction(ev, profile)
+        summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
         from .curves import build_curves
 
         curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
@@ -762,7 +764,7 @@ def deterministic_series_analyse(*, series_id: int) -> DeterministicSeries:
             cell.gain = float(fit.gain)
             cell.phase_lag_deg = float(fit.phase_lag_deg)
             cell.save(update_fields=["rms_error_deg", "gain", "phase_lag_deg"])
-        series.table = table
+        series.table = {**table, "software": software_versions()}
         series.analysis_version = analysis.__version__
         series.status = Status.DONE
         series.finished_at = timezone.now()

@@ -111,3 +111,29 @@ class SecurityHeadersMiddleware:
         response.headers.setdefault("Content-Security-Policy", self.policy(request.csp_nonce))
         response.headers.setdefault("Permissions-Policy", self.PERMISSIONS_POLICY)
         return response
+
+
+class HealthzMiddleware:
+    """Answers ``GET /healthz`` first, before the host check and the HTTPS redirect.
+
+    The container healthcheck calls ``http://127.0.0.1:8000/healthz``: a Host that is not in
+    ALLOWED_HOSTS and plain HTTP, which production otherwise refuses (400) or redirects (301).
+    The answer says only whether the database answers, so it is safe to give to any host.
+    """
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        if request.path_info != "/healthz" or request.method not in ("GET", "HEAD"):
+            return self.get_response(request)
+        from django.db import connection
+        from django.http import JsonResponse
+
+        try:
+            with connection.cursor() as cur:
+                cur.execute("SELECT 1")
+        except Exception as exc:  # the database is down: unhealthy, said plainly
+            return JsonResponse({"status": "error", "database": type(exc).__name__},
+                                status=503)
+        return JsonResponse({"status": "ok"})

@@ -31,6 +31,7 @@ from dynerr_web.benchruns.services import (
 )
 from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
 from dynerr_web.seastates.services import profile_create_from_samples, record_angle
@@ -149,6 +150,7 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
                       method=params.get("estimator", "blackman-tukey"), motion_band=band)
         summary = ev.to_dict(arrays=False)
         summary["pair"] = pair.to_dict(arrays=False)
+        summary["software"] = software_versions()
         curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y)
     except OperationalError:
         raise

@@ -80,3 +80,12 @@ def test_the_api_answers_401_with_www_authenticate_to_a_stranger(client, url):
 def test_a_bad_token_is_a_401_too(client):
     resp = client.get("/api/v1/me/", HTTP_AUTHORIZATION="Token nope")
     assert resp.status_code == 401 and resp["WWW-Authenticate"] == "Token"
+
+
+def test_healthz_answers_any_host_over_plain_http(client, settings):
+    # Production: a strict host list and an HTTPS redirect; the healthcheck has neither.
+    settings.ALLOWED_HOSTS = ["dynerr.example.com"]
+    settings.SECURE_SSL_REDIRECT = True
+    resp = client.get("/healthz", HTTP_HOST="127.0.0.1:8000")
+    assert resp.status_code == 200 and resp.json() == {"status": "ok"}
+    assert client.get("/login/", HTTP_HOST="127.0.0.1:8000").status_code == 400
