@@ -1,6 +1,12 @@
-# dynerr: one image for the web server (gunicorn), the Celery workers and beat.
-# Build: docker build -t dynerr .   Run: see docker-compose.yml (settings from the environment).
-FROM python:3.11-slim
+# dynerr: one image for the web server (gunicorn), the Celery workers, beat and the one-shot
+# migrate step. Built once by docker compose (service "migrate"); see docker-compose.yml.
+#
+# The base is pinned by digest: set PYTHON_IMAGE=python:3.11-slim@sha256:<digest> (in .env for
+# compose, or --build-arg). Get the digest of the tag you reviewed with
+#   docker buildx imagetools inspect python:3.11-slim --format '{{json .Manifest.Digest}}'
+# There is deliberately no default: an unpinned base would make the image unreproducible.
+ARG PYTHON_IMAGE
+FROM ${PYTHON_IMAGE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -16,13 +22,16 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /app
-COPY requirements.txt ./
-RUN pip install -r requirements.txt
+# Every package at the version the tests ran on, each checked against its SHA-256; nothing
+# that is not in the lock is installed (--no-deps).
+COPY requirements.lock ./
+RUN pip install --no-deps --require-hashes -r requirements.lock
 
 COPY . .
 # Static files are collected at build time; the settings need a key of production length
-# for that one command only (it signs nothing).
+# and a shared cache URL for that one command only (it signs and caches nothing).
 RUN SECRET_KEY=build-only-key-000000000000000000000000000000000000000000000 \
+    CACHE_URL=redis://build-only:6379/0 \
     ALLOWED_HOSTS=localhost python manage.py collectstatic --noinput -v0
 
 RUN useradd --system --uid 10001 --home-dir /var/lib/dynerr --create-home dynerr \
@@ -32,6 +41,5 @@ USER dynerr
 VOLUME ["/var/lib/dynerr"]
 EXPOSE 8000
 
-# The web process; workers and beat override the command (docker-compose.yml).
-CMD ["gunicorn", "dynerr_web.wsgi:application", "--bind", "0.0.0.0:8000", \
-     "--workers", "3", "--timeout", "120", "--access-logfile", "-"]
+# The web process; migrate, workers and beat override the command (docker-compose.yml).
+CMD ["gunicorn", "-c", "deploy/gunicorn.conf.py", "dynerr_web.wsgi:application"]

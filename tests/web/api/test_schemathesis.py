@@ -22,7 +22,7 @@ from schemathesis.specs.openapi import checks as oa  # noqa: E402
 CHECKS = [not_a_server_error, oa.status_code_conformance, oa.content_type_conformance,
           oa.response_schema_conformance, oa.response_headers_conformance]
 # Per operation (bounded: the whole run stays within minutes on CI).
-MAX_EXAMPLES = int(os.environ.get("DYNERR_SCHEMATHESIS_EXAMPLES", "6"))
+MAX_EXAMPLES = int(os.environ.get("DYNERR_SCHEMATHESIS_EXAMPLES", "10"))
 
 
 @pytest.fixture

@@ -1,0 +1,163 @@
+"""Check docker-compose.yml, the Dockerfile and the lock file without a Docker engine.
+
+``docker compose config -q`` checks the syntax where a compose client exists; this checks
+what the production stack relies on (CI runs it: .ci/run). Exit 0, or 1 with each problem.
+
+    python deploy/check_compose.py [project folder]
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import yaml
+from packaging.requirements import Requirement
+
+APP_SERVICES = ("migrate", "web", "worker", "beat")
+SECRETS = {"SECRET_KEY_FILE": "secret_key", "DATABASE_PASSWORD_FILE": "db_app_password",
+           "CERT_SIGNING_P12": "signing_p12",
+           "CERT_SIGNING_P12_PASSWORD_FILE": "signing_p12_password"}
+PLAIN_SECRETS = ("SECRET_KEY", "POSTGRES_PASSWORD", "DATABASE_PASSWORD",
+                 "CERT_SIGNING_P12_PASSWORD", "AWS_SECRET_ACCESS_KEY")
+
+
+def _lock(text: str) -> dict[str, tuple[str, list[str]]]:
+    out, joined = {}, text.replace("\\\n", " ")
+    for line in joined.splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        m = re.match(r"^([A-Za-z0-9_.\-\[\],]+)==(\S+)\s*(.*)$", line)
+        if not m:
+            out[line] = ("", [])
+            continue
+        name = re.sub(r"\[.*\]", "", m.group(1)).lower().replace("_", "-")
+        out[name] = (m.group(2), re.findall(r"--hash=sha256:([0-9a-f]{64})", m.group(3)))
+    return out
+
+
+def problems(root: Path) -> list[str]:
+    bad: list[str] = []
+    compose = yaml.safe_load((root / "docker-compose.yml").read_text())
+    services = compose.get("services", {})
+    for name in (*APP_SERVICES, "proxy", "db", "redis"):
+        if name not in services:
+            bad.append(f"service {name} is missing")
+    if bad:
+        return bad
+    built = [n for n, s in services.items() if "build" in s]
+    if built != ["migrate"]:
+        bad.append(f"exactly one service builds the image (migrate), not {built}")
+    images = {services[n].get("image") for n in APP_SERVICES}
+    if len(images) != 1 or None in images:
+        bad.append(f"the app services must share one image, not {images}")
+    for n in ("web", "worker", "beat"):
+        s = services[n]
+        if s.get("pull_policy") != "never":
+            bad.append(f"{n}: pull_policy must be never (the image is built here, once)")
+        dep = (s.get("depends_on") or {}).get("migrate", {})
+        if dep.get("condition") != "service_completed_successfully":
+            bad.append(f"{n} must wait for migrate (service_completed_successfully)")
+        if "healthcheck" not in s:
+            bad.append(f"{n} has no healthcheck")
+    mig = services["migrate"]
+    cmd = mig.get("command", "")
+    if "migrate" not in cmd or "db_runtime_role" not in cmd:
+        bad.append("migrate must run manage.py migrate and db_runtime_role")
+    if str(mig.get("restart", "no")) != "no":
+        bad.append("migrate is one-shot: restart: 'no'")
+    if "PYTHON_IMAGE" not in str(mig.get("build", {}).get("args", {})):
+        bad.append("migrate's build must pass PYTHON_IMAGE (the pinned base)")
+    owner_url = mig["environment"]["DATABASE_URL"]
+    for n in ("web", "worker", "beat"):
+        env = services[n].get("environment", {})
+        url = env.get("DATABASE_URL", "")
+        if not url.startswith("postgres://dynerr_app@"):
+            bad.append(f"{n} must connect as the runtime role dynerr_app, not {url!r}")
+        if url == owner_url:
+            bad.append(f"{n} connects as the owner")
+        if env.get("CACHE_URL", "").split(":")[0] != "redis":
+            bad.append(f"{n}: CACHE_URL must be a shared Redis")
+        for var, secret in SECRETS.items():
+            if env.get(var) != f"/run/secrets/{secret}":
+                bad.append(f"{n}: {var} must be /run/secrets/{secret}")
+            if secret not in (services[n].get("secrets") or []):
+                bad.append(f"{n}: secret {secret} is not mounted")
+    for n, s in services.items():
+        env = s.get("environment") or {}
+        for var in PLAIN_SECRETS:
+            if var in env:
+                bad.append(f"{n}: {var} in the environment (use a *_FILE secret)")
+    for secret in ("secret_key", "db_password", "db_app_password", "signing_p12",
+                   "signing_p12_password"):
+        if "file" not in (compose.get("secrets") or {}).get(secret, {}):
+            bad.append(f"secret {secret} is not declared as a file")
+    if services["db"].get("environment", {}).get("POSTGRES_PASSWORD_FILE") != \
+            "/run/secrets/db_password":
+        bad.append("db: POSTGRES_PASSWORD_FILE must be /run/secrets/db_password")
+    hc = " ".join(map(str, services["web"]["healthcheck"]["test"]))
+    if "127.0.0.1:8000/healthz" not in hc:
+        bad.append("web's healthcheck must GET http://127.0.0.1:8000/healthz")
+    if "inspect ping" not in " ".join(map(str, services["worker"]["healthcheck"]["test"])):
+        bad.append("worker's healthcheck must be celery inspect ping")
+    if "beat_healthcheck.py" not in " ".join(map(str, services["beat"]["healthcheck"]["test"])):
+        bad.append("beat's healthcheck must check the schedule file's age")
+    if "gunicorn.conf.py" not in services["web"].get("command", ""):
+        bad.append("web must run gunicorn -c deploy/gunicorn.conf.py")
+    proxy = services["proxy"]
+    if not str(proxy.get("image", "")).startswith("caddy"):
+        bad.append("proxy must be Caddy")
+    if "443:443" not in [str(p) for p in proxy.get("ports", [])]:
+        bad.append("proxy must publish 443")
+    if any("ports" in services[n] for n in APP_SERVICES):
+        bad.append("only the proxy publishes ports")
+    caddy = (root / "deploy" / "Caddyfile").read_text()
+    if "reverse_proxy web:8000" not in caddy:
+        bad.append("Caddyfile must reverse_proxy web:8000")
+    gconf = (root / "deploy" / "gunicorn.conf.py").read_text()
+    if 'worker_class = "gthread"' not in gconf:
+        bad.append("gunicorn must use gthread workers (long uploads)")
+
+    docker = (root / "Dockerfile").read_text()
+    froms = re.findall(r"^FROM\s+(\S+)", docker, re.M)
+    if froms != ["${PYTHON_IMAGE}"] or not re.search(r"^ARG PYTHON_IMAGE\s*$", docker, re.M):
+        bad.append(f"the Dockerfile's base must be ARG PYTHON_IMAGE without default: {froms}")
+    example = (root / ".env.example").read_text()
+    if not re.search(r"^PYTHON_IMAGE=python:3\.11-slim@sha256:", example, re.M):
+        bad.append(".env.example must show PYTHON_IMAGE pinned by @sha256:")
+    for var in PLAIN_SECRETS:
+        if re.search(rf"^{var}=", example, re.M):
+            bad.append(f".env.example must not carry {var} (a secret)")
+    if "--require-hashes -r requirements.lock" not in docker:
+        bad.append("the Dockerfile must pip install --require-hashes -r requirements.lock")
+    lock = _lock((root / "requirements.lock").read_text())
+    for name, (version, hashes) in lock.items():
+        if not version or not hashes:
+            bad.append(f"requirements.lock: {name} lacks ==version or --hash")
+    for line in (root / "requirements.txt").read_text().splitlines():
+        line = line.split("#")[0].strip()
+        if not line:
+            continue
+        req = Requirement(line)
+        key = req.name.lower().replace("_", "-")
+        if key not in lock:
+            bad.append(f"requirements.lock lacks {req.name} (regenerate it)")
+        elif not req.specifier.contains(lock[key][0], prereleases=True):
+            bad.append(f"requirements.lock has {req.name}=={lock[key][0]}, outside {req.specifier}")
+    return bad
+
+
+def main(argv: list[str]) -> int:
+    root = Path(argv[1] if len(argv) > 1 else Path(__file__).resolve().parents[1])
+    bad = problems(root)
+    for p in bad:
+        print(f"docker-compose check: {p}", file=sys.stderr)
+    if not bad:
+        print("docker-compose.yml, Dockerfile and requirements.lock hold together")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
