@@ -15,7 +15,8 @@ HEADER = """\
 # Made from requirements.txt for CPython 3.11 on Linux x86_64 (the image's python:3.11-slim),
 # at the versions the test suite ran on:
 #   pip freeze > constraints.txt
-#   pip install --dry-run --ignore-installed --report report.json -r requirements.txt -c constraints.txt
+#   pip install --dry-run --ignore-installed --report report.json \\
+#       -r requirements.txt -c constraints.txt
 #   python deploy/lock_from_report.py report.json > requirements.lock
 # Regenerate it whenever requirements.txt changes (deploy/check_compose.py checks they agree).
 """
