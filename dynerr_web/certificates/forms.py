@@ -51,8 +51,10 @@ class CertificateFilterForm(forms.Form):
                                 widget=forms.DateInput(attrs={"type": "date"}))
 
     def filters(self) -> dict:
-        if not self.is_valid():
+        """The valid fields' values (a bad one is shown with its error, not applied)."""
+        if not self.is_bound:
             return {}
+        self.is_valid()
         d = dict(self.cleaned_data)
         if d.get("device_model"):
             d["device_model"] = d["device_model"].pk
@@ -187,6 +189,8 @@ class AuditFilterForm(forms.Form):
         self.fields["model"].choices = _blank([(m, m) for m in models])
 
     def filters(self) -> dict:
-        if not self.is_valid():
+        """The valid fields' values (a bad one is shown with its error, not applied)."""
+        if not self.is_bound:
             return {}
+        self.is_valid()
         return {k: v for k, v in self.cleaned_data.items() if v not in (None, "")}

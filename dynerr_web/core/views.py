@@ -103,7 +103,10 @@ class FilteredListView(RoleViewMixin, ListView):
     def get_queryset(self):
         qs = self.base_queryset()
         form = self.get_filter_form()
-        if form is not None and form.is_bound and form.is_valid():
+        if form is not None and form.is_bound:
+            # The fields that are valid still filter; a bad one is shown with its error
+            # (includes/filters.html), never silently dropped nor a 500.
+            form.is_valid()
             qs = self.filter(qs, form.cleaned_data)
         return qs
 
