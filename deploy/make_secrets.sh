@@ -1,5 +1,8 @@
 #!/usr/bin/env sh
-# Make ./secrets/* for docker compose (files, mode 600; never commit them: .gitignore).
+# Make ./secrets/* for docker compose (never commit them: .gitignore, .dockerignore).
+# Compose (without swarm) bind-mounts each secret file with its host owner and mode, and the
+# app runs as uid 10001: the files are world-readable (644) inside a folder only the owner
+# may enter (700), so no other host user reaches them and the containers can read them.
 # The signing key is the laboratory's own PKCS#12: copy it to secrets/signing.p12 and its
 # password to secrets/signing_p12_password (this script does not invent a signing identity).
 set -eu
@@ -14,4 +17,6 @@ done
 for f in signing.p12 signing_p12_password; do
   [ -s "secrets/$f" ] || echo "secrets/$f is missing: put the laboratory's signing key there" >&2
 done
+chmod 700 secrets
+chmod 644 secrets/* 2>/dev/null || true
 ls -l secrets
