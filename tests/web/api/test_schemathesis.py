@@ -41,7 +41,18 @@ def api(db, world, settings):
                                                                          public=True))
     loaded.app = get_wsgi_application()
     token = Token.objects.create(user=F.make_user(role=roles.ADMIN)).key
-    return loaded, {"Authorization": f"Token {token}"}
+    # As Django's test client does: the WSGI handler must not close the test's connection
+    # (inside the test's transaction) at the end of each request.
+    from django.core import signals
+    from django.db import close_old_connections
+
+    signals.request_started.disconnect(close_old_connections)
+    signals.request_finished.disconnect(close_old_connections)
+    try:
+        yield loaded, {"Authorization": f"Token {token}"}
+    finally:
+        signals.request_started.connect(close_old_connections)
+        signals.request_finished.connect(close_old_connections)
 
 
 def test_the_api_has_no_server_error_and_matches_its_schema(api):
