@@ -50,7 +50,6 @@ services:
       context: .
       args:
         PYTHON_IMAGE: ${PYTHON_IMAGE:?set PYTHON_IMAGE=python:3.11-slim@sha256:<digest> in .env}
-    pull_policy: build
     environment:
       <<: *app-env
       # The owner runs the migrations and (re)grants the runtime role.
