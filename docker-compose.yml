@@ -8,7 +8,7 @@
 #
 # Secrets are files under /run/secrets (never in .env, never in the image): the Django key,
 # the owner's and the runtime role's database passwords, the PAdES signing key and its
-# password. The application connects as the restricted role "dynerr_app" (SELECT, INSERT,
+# password, the audit chain's HMAC key. The application connects as the restricted role "dynerr_app" (SELECT, INSERT,
 # UPDATE, DELETE only: no TRUNCATE, no DDL); only "migrate" connects as the owner.
 
 x-app: &app
@@ -23,12 +23,14 @@ x-app: &app
     SECRET_KEY_FILE: /run/secrets/secret_key
     CERT_SIGNING_P12: /run/secrets/signing_p12
     CERT_SIGNING_P12_PASSWORD_FILE: /run/secrets/signing_p12_password
+    # The audit chain's HMAC key (read through AUDIT_HMAC_KEY_FILE): outside the database.
+    AUDIT_HMAC_KEY_FILE: /run/secrets/audit_hmac_key
     CELERY_BROKER_URL: redis://redis:6379/0
     CACHE_URL: redis://redis:6379/1
     MEDIA_ROOT: /var/lib/dynerr/media
     # Behind exactly one proxy (Caddy): its X-Forwarded-For names the client.
     NUM_PROXIES: "1"
-  secrets: [secret_key, db_app_password, signing_p12, signing_p12_password]
+  secrets: [secret_key, db_app_password, signing_p12, signing_p12_password, audit_hmac_key]
   volumes:
     # Raw logs and certificates. Workers on other hosts need the same files: mount shared
     # storage here, or set AWS_STORAGE_BUCKET_NAME (S3-compatible) in .env instead.
@@ -55,7 +57,8 @@ services:
       # The owner runs the migrations and (re)grants the runtime role.
       DATABASE_URL: postgres://${POSTGRES_USER:-dynerr}@db:5432/${POSTGRES_DB:-dynerr}
       DATABASE_PASSWORD_FILE: /run/secrets/db_password
-    secrets: [secret_key, db_password, db_app_password, signing_p12, signing_p12_password]
+    secrets: [secret_key, db_password, db_app_password, signing_p12, signing_p12_password,
+              audit_hmac_key]
     command: >-
       sh -c "python manage.py migrate --noinput &&
              python manage.py db_runtime_role --role dynerr_app
@@ -159,6 +162,8 @@ secrets:
     file: ./secrets/signing.p12
   signing_p12_password:
     file: ./secrets/signing_p12_password
+  audit_hmac_key:
+    file: ./secrets/audit_hmac_key
 
 volumes:
   media:

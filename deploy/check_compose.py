@@ -18,8 +18,9 @@ from packaging.requirements import Requirement
 APP_SERVICES = ("migrate", "web", "worker", "beat")
 SECRETS = {"SECRET_KEY_FILE": "secret_key", "DATABASE_PASSWORD_FILE": "db_app_password",
            "CERT_SIGNING_P12": "signing_p12",
-           "CERT_SIGNING_P12_PASSWORD_FILE": "signing_p12_password"}
-PLAIN_SECRETS = ("SECRET_KEY", "POSTGRES_PASSWORD", "DATABASE_PASSWORD",
+           "CERT_SIGNING_P12_PASSWORD_FILE": "signing_p12_password",
+           "AUDIT_HMAC_KEY_FILE": "audit_hmac_key"}
+PLAIN_SECRETS = ("SECRET_KEY", "POSTGRES_PASSWORD", "DATABASE_PASSWORD", "AUDIT_HMAC_KEY",
                  "CERT_SIGNING_P12_PASSWORD", "AWS_SECRET_ACCESS_KEY")
 
 
@@ -91,7 +92,7 @@ def problems(root: Path) -> list[str]:
             if var in env:
                 bad.append(f"{n}: {var} in the environment (use a *_FILE secret)")
     for secret in ("secret_key", "db_password", "db_app_password", "signing_p12",
-                   "signing_p12_password"):
+                   "signing_p12_password", "audit_hmac_key"):
         if "file" not in (compose.get("secrets") or {}).get(secret, {}):
             bad.append(f"secret {secret} is not declared as a file")
     if services["db"].get("environment", {}).get("POSTGRES_PASSWORD_FILE") != \
