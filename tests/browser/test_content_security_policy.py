@@ -13,9 +13,14 @@ pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset
 
 def _watch(page) -> list[str]:
     problems: list[str] = []
+    # A resource that failed is reported by URL below (Chromium's console line has none);
+    # the browser's own /favicon.ico probe on pages without an icon link is not ours.
     page.on("console", lambda m: problems.append(m.text)
-            if m.type == "error" or "Content Security Policy" in m.text else None)
+            if (m.type == "error" and not m.text.startswith("Failed to load resource"))
+            or "Content Security Policy" in m.text else None)
     page.on("pageerror", lambda e: problems.append(str(e)))
+    page.on("response", lambda r: problems.append(f"{r.status} {r.url}")
+            if r.status >= 400 and not r.url.endswith("/favicon.ico") else None)
     return problems
 
 
