@@ -9,7 +9,7 @@ appears. A bad log answers 400 with the reader's message and stores nothing.
 from __future__ import annotations
 
 from drf_spectacular.types import OpenApiTypes
-from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema
+from drf_spectacular.utils import OpenApiResponse, extend_schema
 from rest_framework import mixins, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound
@@ -24,6 +24,7 @@ from dynerr_web.core.api import (
     idempotency_key,
     lookup,
 )
+from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, QA, QA_LEAD, QA_OPERATOR
 from dynerr_web.devices.services import device_resolve
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -34,10 +35,12 @@ from .integrity import IntegrityFailure, check_result, check_run
 from .models import AnalysisResult, BenchRun, DeterministicSeries, RawFile
 from .serializers import (
     BenchRunCreateInput,
+    BenchRunListFilter,
     BenchRunListSerializer,
     BenchRunSerializer,
     CurvesSerializer,
     DeterministicSeriesCreateInput,
+    DeterministicSeriesListFilter,
     DeterministicSeriesSerializer,
     RawFileSerializer,
 )
@@ -52,10 +55,6 @@ _INTEGRITY_409 = OpenApiResponse(
     description="a stored result or raw file no longer matches its SHA-256: {code "
                 "(result_hash_mismatch | result_values_mismatch | raw_file_hash_mismatch), "
                 "detail, failures: [...]}; nothing is served and the failure is audited")
-
-_RUN_FILTERS = ("device", "device_model", "device_type", "batch", "bench", "program", "profile",
-                "operator", "serial", "q", "status", "method", "tested_from", "tested_to",
-                "motion_valid", "bench_in_calibration")
 
 
 def _device(data):
@@ -87,16 +86,13 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
 
     def get_queryset(self):
         if self.action == "list":
-            p = self.request.query_params
-            filters = {k: p.get(k) for k in _RUN_FILTERS if p.get(k) not in (None, "")}
-            filters["mine"] = p.get("mine") in ("1", "true")
+            filters = list_filters(BenchRunListFilter, self.request.query_params)
             return selectors.bench_run_list(user=self.request.user, filters=filters)
         return (BenchRun.objects.select_related("device__device_model", "bench", "program",
                                                 "operator", "result")
                 .prefetch_related("raw_files"))
 
-    @extend_schema(parameters=[OpenApiParameter(k, OpenApiTypes.STR)
-                               for k in (*_RUN_FILTERS, "mine")])
+    @extend_schema(parameters=[BenchRunListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
@@ -193,13 +189,12 @@ class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixi
     parser_classes = [MultiPartParser, FormParser]
 
     def get_queryset(self):
-        p = self.request.query_params
-        qs = selectors.deterministic_series_list(
-            filters={k: p.get(k) for k in ("device", "bench", "device_model", "status")})
+        filters = (list_filters(DeterministicSeriesListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        qs = selectors.deterministic_series_list(filters=filters)
         return qs.prefetch_related("runs__raw_file")
 
-    @extend_schema(parameters=[OpenApiParameter(k, OpenApiTypes.STR)
-                               for k in ("device", "bench", "device_model", "status")])
+    @extend_schema(parameters=[DeterministicSeriesListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 

@@ -39,6 +39,7 @@ from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
@@ -679,6 +680,7 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
         summary["prediction"] = _prediction(ev, profile)
         summary["budget"], summary["budget_reason"] = run_budget(
             bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev)
+        summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
         from .curves import build_curves
 
         curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
@@ -977,7 +979,7 @@ def deterministic_series_analyse(*, series_id: int) -> DeterministicSeries:
             cell.gain = float(fit.gain)
             cell.phase_lag_deg = float(fit.phase_lag_deg)
             cell.save(update_fields=["rms_error_deg", "gain", "phase_lag_deg"])
-        series.table = table
+        series.table = {**table, "software": software_versions()}
         series.analysis_version = analysis.__version__
         series.status = Status.DONE
         series.finished_at = timezone.now()

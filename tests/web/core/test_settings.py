@@ -23,6 +23,7 @@ PROD = {
     "ALLOWED_HOSTS": "dynerr.example.org",
     "AUDIT_HMAC_KEY": "audit-hmac-key-from-a-secret-file-0123456789",
     "DYNERR_VAR_DIR": "/tmp/dynerr-settings-test",
+    "CACHE_URL": "redis://127.0.0.1:6379/7",
 }
 
 
@@ -66,3 +67,18 @@ def test_an_unknown_environment_name_is_refused():
 def test_check_deploy_is_clean_under_production_settings():
     r = _check(PROD, "--deploy", "--fail-level", "WARNING")
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_production_refuses_a_per_process_cache():
+    # Lockout and throttle counters in one gunicorn worker's memory are no lockout at all.
+    for url in ("", "locmemcache://", "dummycache://"):
+        env = dict(PROD)
+        env["CACHE_URL"] = url
+        r = _check(env)
+        assert r.returncode != 0 and "CACHE_URL" in r.stderr, url
+
+
+def test_sessions_end_with_the_browser_and_after_an_idle_hour(settings):
+    assert settings.SESSION_EXPIRE_AT_BROWSER_CLOSE is True
+    assert settings.SESSION_SAVE_EVERY_REQUEST is True  # renewed per request: an idle timeout
+    assert settings.SESSION_COOKIE_AGE == 3600
