@@ -1,0 +1,783 @@
+"""NMEA 0183 logs: one sentence per line, after an optional data logger's timestamp.
+
+Stages: :func:`sniff` (a line of the first 200 is ``$<talker><type>,`` or ``!…,`` after an
+optional logger timestamp), tokenise + validate (:func:`_fast_pass`: the whole buffer at once
+with numpy — line bounds, ``$``/``*``/``,`` offsets, the checksum as an XOR ``reduceat``, the
+logger prefix parsed digit by digit from a fixed layout, numeric fields parsed from their
+digits; :func:`_slow_pass`: the sentence-by-sentence decoders of :mod:`analysis.nmea` for
+every line the fast pass does not vouch for) and :func:`_build` (choice of sentence kind per
+quantity, time base, channels), shared by both.
+
+The fast pass takes a line only when it is certain to decode it exactly as the slow pass
+would: a logger prefix of the log's style laid out like the first one of its length, a
+sentence of a common kind (HDT, HDG, HDM, THS, ROT, VTG, ``$PSXN,23``, the attitude variant
+of ``$PASHR``, or a kind without heading/attitude that is only counted), a valid checksum,
+plain decimal fields of at most 15 digits within range and valid status flags. Everything
+else — RMC/ZDA fixes, XDR, bad or missing checksums, empty or malformed fields, comments,
+AIS, JSON — goes through the slow pass with its reasons, so the record (channels, rejected
+lines and their reasons, counts, notes) does not depend on which pass read a line.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
+
+import numpy as np
+
+from analysis.errors import LogFormatError
+from analysis.nmea import (
+    _DECODERS,
+    _DOY_RE,
+    _ISO_RE,
+    _RANGES,
+    QUANTITY_UNITS,
+    SOURCE_PRIORITY,
+    decode_sentence,
+    nmea_checksum,
+    parse_logger_prefix,
+    split_sentence,
+)
+
+from ._records import Channel, LogRecord, RejectedLine
+from ._text import Source, check_time
+
+__all__ = ["preview_rows", "read", "sniff"]
+
+NAME = "nmea"
+
+_NMEA_LINE_RE = re.compile(r"[$!][A-Z0-9]{3,},")
+_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
+_US = timedelta(microseconds=1)
+
+# Fast decoders: kind → (quantity, field index, optional) ... and status fields that must be
+# one character other than V. Field indices count from 0 after the address.
+_FAST_FIELDS: dict[str, tuple[tuple[str, int, bool], ...]] = {
+    "HDT": (("heading", 0, False),),
+    "HDG": (("heading", 0, False),),
+    "HDM": (("heading", 0, False),),
+    "VTG": (("course", 0, False),),
+    "THS": (("heading", 0, False),),
+    "ROT": (("rot", 0, False),),
+    "PSXN,23": (("roll", 1, False), ("pitch", 2, False), ("heading", 3, False),
+                ("heave", 4, False)),
+    "PASHR": (("heading", 1, False), ("roll", 3, False), ("pitch", 4, False),
+              ("heave", 5, True)),
+}
+_FAST_STATUS: dict[str, int] = {"THS": 1, "ROT": 1}
+_MAX_DIGITS = 15  # m / 10**d is then the correctly rounded float of the decimal, as float()
+
+
+def sniff(src: Source) -> bool:
+    """True when a line of the first 200 (comments and blanks skipped) is an NMEA sentence."""
+    seen = 0
+    for line in src.head_lines(5000):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        _, rest, _ = parse_logger_prefix(s)
+        if _NMEA_LINE_RE.match(rest):
+            return True
+        seen += 1
+        if seen >= 200:
+            break
+    return False
+
+
+def preview_rows(src: Source, rows: int) -> dict:
+    """The first `rows` non-blank lines."""
+    out = []
+    for ln in src.head_lines(max(5000, rows)):
+        if ln.strip():
+            out.append(ln)
+            if len(out) >= rows:
+                break
+    return {"rows": out}
+
+
+def _wanted(path, quantity) -> tuple[str, ...]:
+    if quantity is None:
+        return tuple(QUANTITY_UNITS)
+    if quantity not in QUANTITY_UNITS:
+        raise LogFormatError(
+            path, None, f"quantity={quantity!r}", expected="one of " + ", ".join(QUANTITY_UNITS)
+        )
+    return (quantity,)
+
+
+@dataclass
+class _Acc:
+    """What the passes found, merged: counts, rejects, samples, problems, time fixes."""
+
+    wanted: tuple[str, ...]
+    style: str | None
+    rejects: dict[int, tuple[str, list[str], str]] = field(default_factory=dict)
+    counts: Counter = field(default_factory=Counter)
+    first_of_key: dict[str, int] = field(default_factory=dict)
+    n_sent: int = 0
+    n_bad: int = 0
+    n_missing: int = 0
+    first_bad: int | None = None
+    first_bad_reason: str = ""
+    # samples[q][kind] = list of chunks (lines, stamps in µs or None, values)
+    samples: dict = field(default_factory=dict)
+    first_of_kind: dict = field(default_factory=dict)
+    problems: dict = field(default_factory=dict)
+    fixes: list[tuple[datetime, int]] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.samples = {q: {} for q in self.wanted}
+        self.problems = {q: {} for q in self.wanted}
+        self.first_of_kind = {q: {} for q in self.wanted}
+
+    def reject(self, no, text, reason, kind):
+        if no in self.rejects:
+            self.rejects[no][1].append(reason)
+        else:
+            self.rejects[no] = (text[:200], [reason], kind)
+
+    def count(self, key: str, n: int, first_line: int):
+        self.counts[key] += n
+        if key not in self.first_of_key or first_line < self.first_of_key[key]:
+            self.first_of_key[key] = first_line
+
+    def add(self, q: str, kind: str, lines, stamps, values):
+        self.samples[q].setdefault(kind, []).append((lines, stamps, values))
+        first = int(lines[0])
+        if first < self.first_of_kind[q].get(kind, 1 << 62):
+            self.first_of_kind[q][kind] = first
+
+
+def read(
+    src: Source,
+    *,
+    quantity=None,
+    max_gap_s=None,
+    max_bad_checksum_rate=0.01,
+    max_reject_rate=0.5,
+    fs=None,
+    sentence=None,
+    fast: bool = True,
+) -> LogRecord:
+    """Read an NMEA 0183 log (see :func:`analysis.readers.read_log` for the options)."""
+    path = src.path
+    wanted = _wanted(path, quantity)
+    acc = _Acc(wanted, _log_style(src))
+    if fast and src.plain_breaks:
+        starts, ends = src.line_bounds()
+        slow = _fast_pass(src, acc, starts, ends)
+
+        def text_of(no: int) -> str:
+            return src.data[starts[no - 1] : ends[no - 1]].decode(src.codec, errors="replace")
+
+        _slow_pass(acc, ((int(i) + 1, text_of(int(i) + 1)) for i in slow))
+    else:
+
+        def text_of(no: int) -> str:
+            return src.lines[no - 1]
+
+        _slow_pass(acc, enumerate(src.lines, 1))
+    return _build(
+        src,
+        acc,
+        text_of,
+        quantity=quantity,
+        max_gap_s=max_gap_s,
+        max_bad_checksum_rate=max_bad_checksum_rate,
+        max_reject_rate=max_reject_rate,
+        fs=fs,
+        sentence=sentence,
+    )
+
+
+def _log_style(src: Source) -> str | None:
+    """The timing style the log's first sentence or prefixed line sets."""
+    for lines in (src.head_lines(5000), src.lines):
+        for raw in lines:
+            s = raw.strip()
+            if not s:
+                continue
+            _, rest, st = parse_logger_prefix(s)
+            if st is not None or rest[:1] in ("$", "!"):
+                return st or "none"
+        if len(lines) < 5000:
+            break
+    return None
+
+
+# --- the slow pass: one line at a time ------------------------------------------------------
+
+
+def _slow_pass(acc: _Acc, numbered_lines) -> None:
+    style, wanted = acc.style, acc.wanted
+    found: dict[tuple[str, str], tuple[list, list, list]] = {}
+    for no, raw in numbered_lines:
+        s = raw.strip()
+        if not s:
+            continue
+        stamp, rest, _ = parse_logger_prefix(s)
+        if rest.startswith("#"):
+            acc.reject(no, s, "comment line", "comment")
+            continue
+        if rest.startswith("{"):
+            acc.reject(no, s, "JSON line (gpsd dump), not an NMEA 0183 sentence", "json")
+            continue
+        if rest.startswith("!"):
+            acc.reject(
+                no, s, "AIS/encapsulated sentence (!), carries no heading or attitude", "ais"
+            )
+            continue
+        if not rest.startswith("$"):
+            acc.reject(no, s, "not an NMEA 0183 sentence (no '$')", "not-nmea")
+            continue
+        if style != "none" and stamp is None:
+            acc.reject(no, s, f"no logger timestamp ({style} stamps on the other lines)", "time")
+            continue
+        if style == "none" and stamp is not None:
+            acc.reject(no, s, "logger timestamp on a log whose first sentence had none", "time")
+            continue
+        try:
+            sen = split_sentence(rest)
+        except ValueError as exc:
+            acc.reject(no, s, f"not an NMEA 0183 sentence: {exc}", "not-nmea")
+            continue
+        acc.n_sent += 1
+        acc.count(sen.key, 1, no)
+        if sen.checksum_ok is False:
+            acc.n_bad += 1
+            body = sen.text[1 : sen.text.rfind("*")]
+            reason = f"bad checksum *{sen.checksum}, computed *{nmea_checksum(body)}"
+            if acc.first_bad is None or no < acc.first_bad:
+                acc.first_bad, acc.first_bad_reason = no, reason
+            acc.reject(no, s, reason, "checksum")
+            continue
+        if sen.checksum_ok is None:
+            acc.n_missing += 1
+        dec = decode_sentence(sen)
+        if dec is None:
+            continue
+        if style == "none":
+            if dec.fix is not None:
+                if not acc.fixes or dec.fix > acc.fixes[-1][0]:
+                    acc.fixes.append((dec.fix, no))
+            elif dec.fix_problem:
+                acc.reject(no, s, f"time fix unusable: {dec.fix_problem}", "time")
+        us = None if stamp is None else (stamp - _EPOCH) // _US
+        for q in wanted:
+            if q in dec.values:
+                rows = found.setdefault((q, dec.kind), ([], [], []))
+                rows[0].append(no)
+                rows[1].append(us)
+                rows[2].append(dec.values[q])
+            elif q in dec.problems:
+                acc.problems[q].setdefault(dec.kind, []).append(no)
+                acc.reject(no, s, f"{q}: {dec.problems[q]}", "field")
+    for (q, kind), (lines, stamps, values) in found.items():
+        acc.add(q, kind, lines, None if style == "none" else stamps, values)
+
+
+# --- the fast pass: the whole buffer at once -------------------------------------------------
+
+
+def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Decode every line it can vouch for into `acc`; return the 0-based lines left over."""
+    buf = src.buf
+    n = starts.size
+    starts, ends = starts.copy(), ends.copy()
+    for _ in range(4):  # strip spaces and tabs (a few), as str.strip would
+        lead = (starts < ends) & ((buf[np.minimum(starts, buf.size - 1)] == 32)
+                                  | (buf[np.minimum(starts, buf.size - 1)] == 9))
+        trail = (ends > starts) & ((buf[np.maximum(ends - 1, 0)] == 32)
+                                   | (buf[np.maximum(ends - 1, 0)] == 9))
+        if not (lead.any() or trail.any()):
+            break
+        starts += lead
+        ends -= trail
+    ok = ends - starts >= 10
+    dpos = np.flatnonzero(buf == 36)  # '$'
+    spos = np.flatnonzero(buf == 42)  # '*'
+    cpos = np.flatnonzero(buf == 44)  # ','
+    if dpos.size == 0 or spos.size == 0 or cpos.size == 0:
+        return np.arange(n)
+    di = np.searchsorted(dpos, starts)
+    dollar = dpos[np.minimum(di, dpos.size - 1)]
+    ok &= (di < dpos.size) & (dollar < ends)
+    si = np.searchsorted(spos, ends) - 1
+    star = spos[np.maximum(si, 0)]
+    ok &= (si >= 0) & (star > dollar + 4) & (star + 3 == ends)
+    ci = np.searchsorted(cpos, dollar)
+    comma1 = cpos[np.minimum(ci, cpos.size - 1)]
+    ok &= (ci < cpos.size) & (comma1 < star)
+    prefix_len = dollar - starts
+    if acc.style == "none":
+        ok &= prefix_len == 0
+    elif acc.style in ("iso8601", "doy"):
+        ok &= prefix_len > 0
+    else:
+        return np.arange(n)
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return np.arange(n)
+    # checksum: two hex digits equal to the XOR of the body
+    hexval = np.full(256, -1, dtype=np.int16)
+    for c in b"0123456789ABCDEF":
+        hexval[c] = int(chr(c), 16)
+    for c in b"abcdef":
+        hexval[c] = int(chr(c), 16)
+    h1, h2 = hexval[buf[star[idx] + 1]], hexval[buf[star[idx] + 2]]
+    pairs = np.empty(2 * idx.size, dtype=np.int64)
+    pairs[0::2] = dollar[idx] + 1
+    pairs[1::2] = star[idx]
+    xor = np.bitwise_xor.reduceat(buf, pairs)[0::2]
+    good = (h1 >= 0) & (h2 >= 0) & (h1 * 16 + h2 == xor)
+    idx = idx[good]
+    # logger prefix
+    stamps = None
+    if acc.style != "none":
+        stamps, good = _prefix_stamps(src, starts[idx], prefix_len[idx])
+        idx, stamps = idx[good], stamps[good]
+    nc = np.searchsorted(cpos, star[idx]) - ci[idx]  # fields after the address
+    addr_len = comma1[idx] - dollar[idx] - 1
+    taken = np.zeros(n, dtype=bool)
+    # five-character addresses (talker + type, or PASHR)
+    sel = np.flatnonzero(addr_len == 5)
+    if sel.size:
+        rows = idx[sel]
+        addr = buf[(dollar[rows] + 1)[:, None] + np.arange(5)]
+        valid = ((addr >= 48) & (addr <= 57) | (addr >= 65) & (addr <= 90)).all(axis=1)
+        keys = np.ascontiguousarray(addr).view("S5").ravel()
+        for key in np.unique(keys[valid]):
+            m = valid & (keys == key)
+            address = key.decode("ascii")
+            if address.startswith("P"):
+                if address != "PASHR":
+                    continue
+                kind = "PASHR"
+            else:
+                kind = address[2:]
+            g = sel[m]
+            done = _fast_kind(src, acc, kind, address, g, idx, stamps, cpos, ci, star, nc)
+            taken[idx[g[done]]] = True
+    # $PSXN,23
+    sel = np.flatnonzero(addr_len == 4)
+    if sel.size:
+        rows = idx[sel]
+        addr = buf[(dollar[rows] + 1)[:, None] + np.arange(8)]
+        m = (np.ascontiguousarray(addr).view("S8").ravel() == b"PSXN,23,") & (nc[sel] >= 2)
+        g = sel[m]
+        if g.size:
+            done = _fast_kind(src, acc, "PSXN,23", "PSXN,23", g, idx, stamps, cpos, ci, star, nc)
+            taken[idx[g[done]]] = True
+    return np.flatnonzero(~taken)
+
+
+def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc) -> np.ndarray:
+    """Decode the lines ``idx[g]`` of one sentence kind; a mask of those taken."""
+    buf = src.buf
+    rows = idx[g]
+    lines = rows + 1
+    if kind not in _DECODERS:
+        # a kind without heading, attitude or time: counted, nothing else
+        acc.n_sent += rows.size
+        acc.count(key, rows.size, int(lines[0]))
+        return np.ones(rows.size, dtype=bool)
+    spec = _FAST_FIELDS.get(kind)
+    if spec is None:
+        return np.zeros(rows.size, dtype=bool)
+    nf = nc[g]
+
+    def bounds(j):
+        """Byte span of field j (0-based after the address); start == end when absent."""
+        have = nf > j
+        k = np.minimum(ci[rows] + j, cpos.size - 1)
+        lo = cpos[k] + 1
+        k2 = ci[rows] + j + 1
+        hi = np.where(nf > j + 1, cpos[np.minimum(k2, cpos.size - 1)], star[rows])
+        return np.where(have, lo, 0), np.where(have, hi, 0), have
+
+    keep = np.ones(rows.size, dtype=bool)
+    if kind == "PASHR":
+        lo, hi, have = bounds(0)
+        first = buf[np.minimum(lo, buf.size - 1)]
+        keep &= have & (hi > lo) & (first >= 48) & (first <= 57)
+    status = _FAST_STATUS.get(kind)
+    if status is not None:
+        lo, hi, have = bounds(status)
+        flag = buf[np.minimum(lo, buf.size - 1)]
+        keep &= have & (hi - lo == 1) & (flag > 32) & (flag < 127) & (flag != 86) & (flag != 118)
+    values = {}
+    for q, j, optional in spec:
+        lo, hi, have = bounds(j)
+        present = have & (hi > lo)
+        v, parsed = _parse_decimals(buf, lo, hi)
+        if optional:
+            keep &= ~present | parsed
+        else:
+            keep &= present & parsed
+        if q in _RANGES:
+            a, b = _RANGES[q]
+            keep &= ~present | ((v >= a) & (v <= b))
+        values[q] = (v, present)
+    if not keep.any():
+        return keep
+    took = np.flatnonzero(keep)
+    lines_k = lines[took]
+    acc.n_sent += took.size
+    acc.count(key, took.size, int(lines_k[0]))
+    st = None if stamps is None else stamps[g][took]
+    for q, (v, present) in values.items():
+        if q not in acc.wanted:
+            continue
+        p = present[took]
+        if p.all():
+            acc.add(q, kind, lines_k, st, v[took])
+        elif p.any():
+            acc.add(q, kind, lines_k[p], None if st is None else st[p], v[took][p])
+    return keep
+
+
+def _parse_decimals(buf, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """Plain decimals ``[+-]ddd.ddd`` in the byte spans ``buf[lo:hi]``: values and validity.
+
+    A span is valid when it is an optional sign, digits with at most one point, at least one
+    digit and at most 15 digits; then ``value = ± m / 10**d`` with the integer ``m`` of all
+    its digits and ``d`` digits after the point, which is the correctly rounded binary value
+    of the decimal (``m < 2**53`` and ``10**d`` are exact), as ``float()`` gives.
+    """
+    n = lo.size
+    width = hi - lo
+    w = int(min(width.max(initial=0), 20))
+    valid = (width >= 1) & (width <= 20)
+    if n == 0 or w == 0:
+        return np.zeros(n), valid & False
+    cols = np.arange(w)
+    inside = cols < width[:, None]
+    mat = buf[np.minimum(lo[:, None] + cols, buf.size - 1)]
+    digit = inside & (mat >= 48) & (mat <= 57)
+    point = inside & (mat == 46)
+    sign = inside & ((mat == 43) | (mat == 45))
+    valid &= ~(inside & ~digit & ~point & ~sign).any(axis=1)
+    valid &= ~sign[:, 1:].any(axis=1)
+    valid &= point.sum(axis=1) <= 1
+    nd = digit.sum(axis=1)
+    valid &= (nd >= 1) & (nd <= _MAX_DIGITS)
+    m = np.zeros(n, dtype=np.int64)
+    frac = np.zeros(n, dtype=np.int64)
+    after = np.zeros(n, dtype=bool)
+    for c in range(w):
+        d = digit[:, c]
+        m = np.where(d, m * 10 + (mat[:, c].astype(np.int64) - 48), m)
+        frac += d & after
+        after |= point[:, c]
+    value = m / 10.0 ** frac
+    value = np.where(sign[:, 0] & (mat[:, 0] == 45), -value, value)
+    return value, valid
+
+
+def _digits(mat, a, b):
+    """The integer written by the digit columns ``a:b`` of a byte matrix, per row."""
+    v = np.zeros(mat.shape[0], dtype=np.int64)
+    for c in range(a, b):
+        v = v * 10 + (mat[:, c].astype(np.int64) - 48)
+    return v
+
+
+def _days_from_civil(y, m, d):
+    """Days since 1970-01-01 of the proleptic Gregorian date (H. Hinnant's algorithm)."""
+    y = y - (m <= 2)
+    era = np.floor_divide(y, 400)
+    yoe = y - era * 400
+    mp = (m + 9) % 12
+    doy = (153 * mp + 2) // 5 + d - 1
+    doe = yoe * 365 + yoe // 4 - yoe // 100 + doy
+    return era * 146097 + doe - 719468
+
+
+def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
+    """Logger prefixes → µs since 1970 (UTC) and validity, one fixed layout per length.
+
+    The layout is that of the first line of each prefix length, parsed by
+    :func:`analysis.nmea.parse_logger_prefix`'s expressions; a line is valid when its
+    non-digit bytes are the same and its digits are digits. The instant is then computed
+    as the slow path does: ISO fields (fraction rounded to the microsecond half to even,
+    offset subtracted) or OpenRVDAS ``YY+DDD:hh:mm:ss`` counted from 1 January 20YY.
+    """
+    buf = src.buf
+    n = starts.size
+    out = np.zeros(n, dtype=np.int64)
+    valid = np.zeros(n, dtype=bool)
+    for length in np.unique(plen):
+        sel = np.flatnonzero(plen == length)
+        length = int(length)
+        i0 = sel[0]
+        head = bytes(buf[starts[i0] : starts[i0] + length + 1])
+        text = head.decode("ascii", errors="replace")
+        m_iso, m_doy = _ISO_RE.fullmatch(text), _DOY_RE.fullmatch(text)
+        m = m_iso or m_doy
+        if m is None or m.start(m.lastindex) != length:
+            continue
+        pattern = np.frombuffer(head[:length], dtype=np.uint8)
+        isdig = (pattern >= 48) & (pattern <= 57)
+        mat = buf[starts[sel][:, None] + np.arange(length)]
+        good = ((mat[:, isdig] >= 48) & (mat[:, isdig] <= 57)).all(axis=1)
+        good &= (mat[:, ~isdig] == pattern[~isdig]).all(axis=1)
+
+        def num(group, _m=m, _mat=mat):
+            return _digits(_mat, *_m.span(group)), None
+
+        def frac_us(group, _m=m, _mat=mat):
+            """µs of a fraction: its first 7 digits / 10, rounded half to even."""
+            if _m.group(group) is None:
+                return 0
+            a, b = _m.span(group)
+            k = min(b - a, 7)
+            f7 = _digits(_mat, a, a + k) * 10 ** (7 - k)
+            q, r = np.divmod(f7, 10)
+            return q + (r > 5) + ((r == 5) & (q % 2 == 1))
+
+        if m is m_iso:
+            year, _ = num(1)
+            mon, _ = num(2)
+            day, _ = num(3)
+            hh, _ = num(4)
+            mm, _ = num(5)
+            ss, _ = num(6)
+            leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
+            mdays = np.array([31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31])
+            dim = mdays[np.clip(mon - 1, 0, 11)] + ((mon == 2) & leap)
+            good &= (mon >= 1) & (mon <= 12) & (day >= 1) & (day <= dim) & (year >= 1)
+            good &= (hh < 24) & (mm < 60) & (ss < 60)
+            days = _days_from_civil(year, np.clip(mon, 1, 12), day)
+            us = ((days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000) + frac_us(7)
+            tz = m.group(8)
+            if tz and tz != "Z":
+                a = m.start(8)
+                sgn = np.where(mat[:, a] == 43, 1, -1)
+                pos = [c for c in range(a + 1, m.end(8)) if pattern[c] != 58]
+                th = _digits(mat, pos[0], pos[0] + 2)
+                tm = _digits(mat, pos[2], pos[2] + 2)
+                us = us - sgn * (th.astype(np.int64) * 3600 + tm.astype(np.int64) * 60) * 10**6
+        else:
+            yy, _ = num(1)
+            doy, _ = num(2)
+            hh, _ = num(3)
+            mm, _ = num(4)
+            ss, _ = num(5)
+            days = _days_from_civil(2000 + yy, np.ones_like(yy), np.ones_like(yy)) + doy - 1
+            us = (days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000 + frac_us(6)
+        out[sel] = us
+        valid[sel] = good
+    return out, valid
+
+
+# --- stage 4: channels ------------------------------------------------------------------------
+
+
+def _merged(chunks):
+    """Chunks (lines, stamps, values) of one kind → arrays sorted by line."""
+    lines = np.concatenate([np.asarray(c[0], dtype=np.int64) for c in chunks])
+    values = np.concatenate([np.asarray(c[2], dtype=np.float64) for c in chunks])
+    if chunks[0][1] is None:
+        stamps = None
+    else:
+        stamps = np.concatenate([np.asarray(c[1], dtype=np.int64) for c in chunks])
+    if len(chunks) > 1:
+        order = np.argsort(lines, kind="stable")
+        lines, values = lines[order], values[order]
+        stamps = None if stamps is None else stamps[order]
+    return lines, stamps, values
+
+
+def _build(
+    src, acc: _Acc, text_of, *, quantity, max_gap_s, max_bad_checksum_rate, max_reject_rate,
+    fs, sentence,
+) -> LogRecord:
+    path = src.path
+    style, wanted = acc.style, acc.wanted
+    n_sent, n_bad = acc.n_sent, acc.n_bad
+    if n_sent and n_bad / n_sent > max_bad_checksum_rate:
+        raise LogFormatError(
+            path,
+            acc.first_bad,
+            f"{n_bad} of {n_sent} sentences ({n_bad / n_sent:.1%}) have a bad checksum, "
+            f"the first here ({acc.first_bad_reason})",
+            expected=f"at most {max_bad_checksum_rate:.1%} (max_bad_checksum_rate)",
+        )
+    fixes = acc.fixes
+    fix_lines = np.array([no for _, no in fixes], dtype=np.int64)
+    notes: list[str] = []
+    channels: dict[str, Channel] = {}
+    sources: dict[str, str] = {}
+    used = []
+    timebase = {"iso8601": "iso8601", "doy": "doy"}.get(style or "", "rmc-zda")
+    if style == "none" and not fixes:
+        timebase = "fs"
+    for q in wanted:
+        order = sorted(acc.samples[q], key=lambda k, _q=q: acc.first_of_kind[_q][k])
+        found = {k: _merged(acc.samples[q][k]) for k in order}
+        kind = _choose_kind(q, found, sentence)
+        if kind is None:
+            continue
+        lines, stamps, values = found[kind]
+        n_rows = lines.size
+        probs = sorted(acc.problems[q].get(kind, ()))
+        n_prob = len(probs)
+        rate = n_prob / (n_prob + n_rows)
+        if rate > max_reject_rate:
+            first = probs[0]
+            if quantity is not None:
+                raise LogFormatError(
+                    path,
+                    first,
+                    f"{n_prob} of {n_prob + n_rows} {kind} sentences ({rate:.0%}) have an "
+                    f"unusable {q} field, the first here ({acc.rejects[first][1][0]})",
+                    expected=f"at most {max_reject_rate:.0%} (max_reject_rate)",
+                )
+            notes.append(
+                f"{q} dropped: {n_prob} of {n_prob + n_rows} {kind} sentences have an "
+                f"unusable field (above max_reject_rate {max_reject_rate:.0%})"
+            )
+            continue
+        when = stamps if style != "none" else np.searchsorted(fix_lines, lines, "right") - 1
+        t, t0, line_of, values, dropped = _nmea_time(path, lines, when, values, style, fixes, fs)
+        for no in dropped:
+            acc.reject(no, text_of(no).strip(), f"{q}: before the first RMC/ZDA time fix", "time")
+        if t.size == 0:
+            continue
+        check_time(path, t, line_of, max_gap_s, f"{q} ({kind})")
+        channels[q] = Channel(q, t, values, QUANTITY_UNITS[q], t0, path.name, line_of)
+        sources[q] = kind
+        used.append(line_of)
+        others = [f"{k} ({v[0].size})" for k, v in found.items() if k != kind]
+        notes.append(
+            f"{q} from {kind} ({t.size} samples)"
+            + (f"; also in {', '.join(others)}" if others else "")
+        )
+    rejected = tuple(
+        RejectedLine(no, text, "; ".join(reasons), kind)
+        for no, (text, reasons, kind) in sorted(acc.rejects.items())
+    )
+    if not channels:
+        # point at the first line that failed as data, not at a comment
+        first_reject = next(
+            (r.line for r in rejected if r.kind in ("field", "checksum", "time")),
+            rejected[0].line if rejected else None,
+        )
+        kinds = Counter(r.kind for r in rejected)
+        what = quantity or "heading or attitude"
+        detail = ", ".join(f"{v} {k}" for k, v in kinds.items()) or "no rejected lines"
+        detail += "".join(f"; {n}" for n in notes if " dropped: " in n)
+        raise LogFormatError(
+            path,
+            first_reject,
+            f"no usable {what} data in {n_sent} sentences ({detail})",
+            expected="sentences "
+            + ", ".join(
+                SOURCE_PRIORITY[quantity]
+                if quantity
+                else ("HDT", "HDG", "HDM", "THS", "PSXN,23", "PASHR", "XDR")
+            )
+            + " with valid fields",
+        )
+    if style == "none":
+        if fixes:
+            notes.append(
+                f"no logger timestamps: timed by {len(fixes)} RMC/ZDA fixes, samples between "
+                + ("fixes spaced 1/fs" if fs else "fixes spread evenly")
+            )
+        else:
+            notes.append(f"no time in the log: t = k / fs with fs = {fs:g} Hz")
+    elif fs is not None:
+        notes.append(f"fs={fs:g} Hz ignored: the lines carry logger timestamps")
+    counts = {k: acc.counts[k] for k in sorted(acc.counts, key=acc.first_of_key.__getitem__)}
+    n_used = int(np.unique(np.concatenate(used)).size) if used else 0
+    return LogRecord(
+        source=path.name,
+        fmt="nmea",
+        channels=channels,
+        n_lines=src.n_lines,
+        n_used=n_used,
+        rejected=rejected,
+        columns=tuple(counts),
+        path=str(path),
+        timebase=timebase,
+        sentence_counts=counts,
+        n_bad_checksum=n_bad,
+        n_missing_checksum=acc.n_missing,
+        sources=sources,
+        encoding=src.encoding,
+        notes=tuple(notes),
+    )
+
+
+def _choose_kind(q: str, found: dict, sentence: str | None) -> str | None:
+    """The sentence kind a channel is read from: `sentence` if given, else by priority."""
+    if sentence is not None:
+        s = sentence.upper().lstrip("$")
+        for kind in found:
+            if s == kind or (len(s) == 5 and s[2:] == kind) or s.replace(" ", "") == kind:
+                return kind
+        return None
+    for kind in SOURCE_PRIORITY[q]:
+        if kind in found and found[kind][0].size:
+            return kind
+    return None
+
+
+def _nmea_time(path, line_of, when, values, style, fixes, fs):
+    """Samples → t, t0, lines, values, lines dropped (before a fix).
+
+    `when` is the logger stamp in µs since 1970 (prefix styles) or the index of the last
+    RMC/ZDA fix at or before the sample's line (no prefixes).
+    """
+    if style in ("iso8601", "doy"):
+        us0 = int(when[0])
+        t0 = _EPOCH + timedelta(microseconds=us0)
+        t = (when - us0) / 1e6
+        return t, t0, line_of, values, []
+    if not fixes:
+        if fs is None:
+            raise LogFormatError(
+                path,
+                None,
+                "no time source: no logger timestamps and no RMC/ZDA sentences",
+                expected="a logger timestamp on each line, RMC/ZDA sentences, or the fs= option",
+            )
+        if not fs > 0:
+            raise LogFormatError(path, None, f"fs={fs!r}", expected="a sample rate > 0 Hz")
+        return np.arange(values.size) / float(fs), None, line_of, values, []
+    k = np.asarray(when, dtype=np.int64)
+    dropped = [int(x) for x in line_of[k < 0]]
+    keep = k >= 0
+    line_of, values, k = line_of[keep], values[keep], k[keep]
+    if values.size == 0:
+        return np.array([]), None, line_of, values, dropped
+    t0 = fixes[0][0]
+    fix_t = np.array([(f - t0).total_seconds() for f, _ in fixes])
+    spans = np.diff(fix_t)
+    last_span = float(np.median(spans)) if spans.size else None
+    t = np.empty(values.size)
+    bounds = np.flatnonzero(np.diff(k)) + 1  # k is non-decreasing: samples follow the lines
+    for lo, hi in zip(np.r_[0, bounds], np.r_[bounds, k.size], strict=True):
+        fix_index = int(k[lo])
+        size = hi - lo
+        if fs is not None:
+            step = 1.0 / float(fs)
+        else:
+            span = spans[fix_index] if fix_index < spans.size else last_span
+            if span is None:
+                if size > 1:
+                    raise LogFormatError(
+                        path,
+                        fixes[fix_index][1],
+                        f"only one RMC/ZDA time fix: cannot time the {size} samples after it",
+                        expected="two or more fixes, logger timestamps, or the fs= option",
+                    )
+                span = 0.0
+            step = span / size
+        t[lo:hi] = fix_t[fix_index] + step * np.arange(size)
+    shift = t[0]
+    t0 = t0 + timedelta(seconds=float(shift))
+    return t - shift, t0, line_of, values, dropped
