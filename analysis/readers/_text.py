@@ -81,13 +81,18 @@ class Source:
     path: Path
     data: bytes
     encoding: str
-    text: str
     _lines: list[str] | None = field(default=None, repr=False)
+    _bounds: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     @property
     def codec(self) -> str:
         """The codec of `data` (``"utf-8"`` or ``"cp1251"``)."""
         return "cp1251" if self.encoding == "cp1251" else "utf-8"
+
+    @cached_property
+    def text(self) -> str:
+        """`data` decoded (on first use: the fast paths read the bytes)."""
+        return self.data.decode(self.codec, errors="replace")
 
     @property
     def lines(self) -> list[str]:
@@ -104,10 +109,13 @@ class Source:
         vectorised paths need it, and fall back to the line-by-line path otherwise.
         """
         d = self.data
+        if not d:
+            return True
         if any(c in d for c in (b"\x0b", b"\x0c", b"\x1c", b"\x1d", b"\x1e")):
             return False
-        if self.encoding != "cp1251" and any(
-            c in d for c in (b"\xc2\x85", b"\xe2\x80\xa8", b"\xe2\x80\xa9")
+        if self.encoding != "cp1251" and (
+            (b"\xc2" in d and b"\xc2\x85" in d)
+            or (b"\xe2" in d and (b"\xe2\x80\xa8" in d or b"\xe2\x80\xa9" in d))
         ):
             return False
         n_cr = d.count(b"\r")
@@ -134,8 +142,13 @@ class Source:
     def line_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Start and end byte offsets of each physical line (end excludes ``\\r\\n``/``\\n``).
 
-        Only valid when :attr:`plain_breaks`.
+        Only valid when :attr:`plain_breaks`. The arrays are shared: do not modify them.
         """
+        if self._bounds is None:
+            self._bounds = self._line_bounds()
+        return self._bounds
+
+    def _line_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         nl = self.newlines
         n = self.n_lines
         starts = np.empty(n, dtype=np.int64)
@@ -154,18 +167,18 @@ class Source:
         """The first `k` physical lines, without splitting the whole text when it is long."""
         if self._lines is not None or not self.plain_breaks:
             return self.lines[:k]
-        out: list[str] = []
+        out: list[bytes] = []
         pos = 0
-        text = self.text
-        while len(out) < k and pos <= len(text):
-            nl = text.find("\n", pos)
+        data = self.data
+        while len(out) < k and pos <= len(data):
+            nl = data.find(b"\n", pos)
             if nl < 0:
-                if pos < len(text):
-                    out.append(text[pos:].rstrip("\r"))
+                if pos < len(data):
+                    out.append(data[pos:])
                 break
-            out.append(text[pos:nl].rstrip("\r"))
+            out.append(data[pos:nl])
             pos = nl + 1
-        return out
+        return [b.decode(self.codec, errors="replace").rstrip("\r") for b in out]
 
 
 def load(path) -> Source:
@@ -188,12 +201,15 @@ def load(path) -> Source:
     _refuse_binary(path, data)
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
-    try:
-        text, encoding = data.decode("utf-8"), encoding or "utf-8"
-    except UnicodeDecodeError:
-        # Russian Excel exports are Windows-1251.
-        text, encoding = data.decode("cp1251", errors="replace"), "cp1251"
-    src = Source(path, data, encoding, text)
+    if data.isascii():
+        encoding = encoding or "utf-8"
+    else:
+        try:
+            data.decode("utf-8")
+            encoding = encoding or "utf-8"
+        except UnicodeDecodeError:
+            encoding = "cp1251"  # Russian Excel exports are Windows-1251.
+    src = Source(path, data, encoding)
     _refuse_long_lines(src)
     return src
 
@@ -267,6 +283,10 @@ def _refuse_long_lines(src: Source) -> None:
     if len(src.data) <= MAX_LINE_CHARS:
         return
     if src.plain_breaks:
+        nl = src.newlines
+        gaps = np.diff(nl, prepend=-1, append=len(src.data))
+        if int(gaps.max()) - 1 <= MAX_LINE_CHARS:
+            return
         starts, ends = src.line_bounds()
         lengths = ends - starts
         long = np.flatnonzero(lengths > MAX_LINE_CHARS)

@@ -68,6 +68,7 @@ _FAST_FIELDS: dict[str, tuple[tuple[str, int, bool], ...]] = {
 }
 _FAST_STATUS: dict[str, int] = {"THS": 1, "ROT": 1}
 _MAX_DIGITS = 15  # m / 10**d is then the correctly rounded float of the decimal, as float()
+_POW10 = np.array([float(10**k) for k in range(_MAX_DIGITS + 1)])  # exact
 
 
 def sniff(src: Source) -> bool:
@@ -194,7 +195,8 @@ def read(
 
 def _log_style(src: Source) -> str | None:
     """The timing style the log's first sentence or prefixed line sets."""
-    for lines in (src.head_lines(5000), src.lines):
+    for lines in (src.head_lines(5000), None):
+        lines = src.lines if lines is None else lines
         for raw in lines:
             s = raw.strip()
             if not s:
@@ -345,12 +347,17 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
     sel = np.flatnonzero(addr_len == 5)
     if sel.size:
         rows = idx[sel]
-        addr = buf[(dollar[rows] + 1)[:, None] + np.arange(5)]
-        valid = ((addr >= 48) & (addr <= 57) | (addr >= 65) & (addr <= 90)).all(axis=1)
-        keys = np.ascontiguousarray(addr).view("S5").ravel()
-        for key in np.unique(keys[valid]):
-            m = valid & (keys == key)
-            address = key.decode("ascii")
+        codes = np.zeros(rows.size, dtype=np.int64)
+        valid = np.ones(rows.size, dtype=bool)
+        for c in range(5):
+            b = buf[dollar[rows] + 1 + c]
+            valid &= (b >= 48) & (b <= 57) | (b >= 65) & (b <= 90)
+            codes = codes * 256 + b
+        first = codes[0]
+        uniq = [first] if (codes == first).all() else np.unique(codes[valid]).tolist()
+        for code in uniq:
+            m = valid & (codes == code)
+            address = int(code).to_bytes(5, "big").decode("ascii", errors="replace")
             if address.startswith("P"):
                 if address != "PASHR":
                     continue
@@ -364,8 +371,9 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
     sel = np.flatnonzero(addr_len == 4)
     if sel.size:
         rows = idx[sel]
-        addr = buf[(dollar[rows] + 1)[:, None] + np.arange(8)]
-        m = (np.ascontiguousarray(addr).view("S8").ravel() == b"PSXN,23,") & (nc[sel] >= 2)
+        m = nc[sel] >= 2
+        for c, b in enumerate(b"PSXN,23,"):
+            m &= buf[np.minimum(dollar[rows] + 1 + c, buf.size - 1)] == b
         g = sel[m]
         if g.size:
             done = _fast_kind(src, acc, "PSXN,23", "PSXN,23", g, idx, stamps, cpos, ci, star, nc)
@@ -452,28 +460,50 @@ def _parse_decimals(buf, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     valid = (width >= 1) & (width <= 20)
     if n == 0 or w == 0:
         return np.zeros(n), valid & False
-    cols = np.arange(w)
-    inside = cols < width[:, None]
-    mat = buf[np.minimum(lo[:, None] + cols, buf.size - 1)]
-    digit = inside & (mat >= 48) & (mat <= 57)
-    point = inside & (mat == 46)
-    sign = inside & ((mat == 43) | (mat == 45))
-    valid &= ~(inside & ~digit & ~point & ~sign).any(axis=1)
-    valid &= ~sign[:, 1:].any(axis=1)
-    valid &= point.sum(axis=1) <= 1
-    nd = digit.sum(axis=1)
-    valid &= (nd >= 1) & (nd <= _MAX_DIGITS)
     m = np.zeros(n, dtype=np.int64)
     frac = np.zeros(n, dtype=np.int64)
-    after = np.zeros(n, dtype=bool)
+    nd = np.zeros(n, dtype=np.int64)
+    points = np.zeros(n, dtype=np.int64)
+    negative = np.zeros(n, dtype=bool)
+    top = buf.size - 1
     for c in range(w):
-        d = digit[:, c]
-        m = np.where(d, m * 10 + (mat[:, c].astype(np.int64) - 48), m)
-        frac += d & after
-        after |= point[:, c]
-    value = m / 10.0 ** frac
-    value = np.where(sign[:, 0] & (mat[:, 0] == 45), -value, value)
+        inside = width > c
+        ch = buf[np.minimum(lo + c, top)]
+        d = inside & (ch >= 48) & (ch <= 57)
+        p = inside & (ch == 46)
+        sg = inside & ((ch == 43) | (ch == 45))
+        valid &= ~(inside & ~d & ~p & ~sg)
+        if c == 0:
+            negative = ch == 45
+        else:
+            valid &= ~sg
+        m = np.where(d, m * 10 + (ch.astype(np.int64) - 48), m)
+        frac += d & (points > 0)
+        nd += d
+        points += p
+    valid &= (points <= 1) & (nd >= 1) & (nd <= _MAX_DIGITS)
+    value = m / _POW10[frac]
+    value = np.where(negative, -value, value)
     return value, valid
+
+
+class _Columns:
+    """Columns ``buf[starts + c]`` of the byte matrix of fixed-layout lines, gathered lazily.
+
+    ``cols[:, c]`` is one gather of ``len(starts)`` bytes; no ``n × width`` index matrix is
+    built, which keeps memory at one byte per line and column used.
+    """
+
+    def __init__(self, buf, starts):
+        self.buf, self.starts, self.cache = buf, starts, {}
+        self.shape = (starts.size, None)
+
+    def __getitem__(self, key):
+        _, c = key
+        col = self.cache.get(c)
+        if col is None:
+            col = self.cache[c] = self.buf[self.starts + c]
+        return col
 
 
 def _digits(mat, a, b):
@@ -495,6 +525,17 @@ def _days_from_civil(y, m, d):
     return era * 146097 + doe - 719468
 
 
+def _days_by_runs(y, m, d):
+    """:func:`_days_from_civil` computed once per run of equal dates (logs are in order)."""
+    code = (y * 100 + m) * 100 + d
+    cut = np.flatnonzero(code[1:] != code[:-1]) + 1
+    if cut.size > code.size // 8:
+        return _days_from_civil(y, m, d)
+    first = np.r_[0, cut]
+    days = _days_from_civil(y[first], m[first], d[first])
+    return np.repeat(days, np.diff(np.r_[first, code.size]))
+
+
 def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
     """Logger prefixes → µs since 1970 (UTC) and validity, one fixed layout per length.
 
@@ -508,7 +549,8 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
     n = starts.size
     out = np.zeros(n, dtype=np.int64)
     valid = np.zeros(n, dtype=bool)
-    for length in np.unique(plen):
+    lengths = [plen[0]] if (plen == plen[0]).all() else np.unique(plen).tolist()
+    for length in lengths:
         sel = np.flatnonzero(plen == length)
         length = int(length)
         i0 = sel[0]
@@ -519,10 +561,14 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
         if m is None or m.start(m.lastindex) != length:
             continue
         pattern = np.frombuffer(head[:length], dtype=np.uint8)
-        isdig = (pattern >= 48) & (pattern <= 57)
-        mat = buf[starts[sel][:, None] + np.arange(length)]
-        good = ((mat[:, isdig] >= 48) & (mat[:, isdig] <= 57)).all(axis=1)
-        good &= (mat[:, ~isdig] == pattern[~isdig]).all(axis=1)
+        mat = _Columns(buf, starts[sel])
+        good = np.ones(sel.size, dtype=bool)
+        for c in range(length):
+            col = mat[:, c]
+            if 48 <= pattern[c] <= 57:
+                good &= (col >= 48) & (col <= 57)
+            else:
+                good &= col == pattern[c]
 
         def num(group, _m=m, _mat=mat):
             return _digits(_mat, *_m.span(group)), None
@@ -549,7 +595,7 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
             dim = mdays[np.clip(mon - 1, 0, 11)] + ((mon == 2) & leap)
             good &= (mon >= 1) & (mon <= 12) & (day >= 1) & (day <= dim) & (year >= 1)
             good &= (hh < 24) & (mm < 60) & (ss < 60)
-            days = _days_from_civil(year, np.clip(mon, 1, 12), day)
+            days = _days_by_runs(year, np.clip(mon, 1, 12), day)
             us = ((days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000) + frac_us(7)
             tz = m.group(8)
             if tz and tz != "Z":
@@ -565,7 +611,8 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
             hh, _ = num(3)
             mm, _ = num(4)
             ss, _ = num(5)
-            days = _days_from_civil(2000 + yy, np.ones_like(yy), np.ones_like(yy)) + doy - 1
+            one = np.ones_like(yy)
+            days = _days_by_runs(2000 + yy, one, one) + doy - 1
             us = (days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000 + frac_us(6)
         out[sel] = us
         valid[sel] = good
@@ -692,7 +739,10 @@ def _build(
     elif fs is not None:
         notes.append(f"fs={fs:g} Hz ignored: the lines carry logger timestamps")
     counts = {k: acc.counts[k] for k in sorted(acc.counts, key=acc.first_of_key.__getitem__)}
-    n_used = int(np.unique(np.concatenate(used)).size) if used else 0
+    mask = np.zeros(src.n_lines + 1, dtype=bool)
+    for line_of in used:
+        mask[line_of] = True
+    n_used = int(mask.sum())
     return LogRecord(
         source=path.name,
         fmt="nmea",
