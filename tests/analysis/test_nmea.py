@@ -357,3 +357,114 @@ def test_an_unknown_quantity_and_a_unit_option_are_refused(tmp_path):
         read_log(path, quantity="yaw")
     with pytest.raises(LogFormatError, match="NMEA 0183 sends degrees"):
         read_log(path, unit="rad")
+
+
+# --- the vectorised fast pass equals the sentence-by-sentence pass ----------------------------
+
+
+def _by_pass(path, fast, **opts):
+    """The record (or error text) of one NMEA pass; the sentence-by-sentence pass is the truth."""
+    from analysis.readers import _read
+    from analysis.readers._text import load
+
+    try:
+        return _read(load(path), "nmea", opts, fast=fast)
+    except LogFormatError as exc:
+        return str(exc)
+
+
+def _same(a, b):
+    from tests.analysis.test_readers import assert_same_record
+
+    assert_same_record(a, b)
+
+
+def _mixed_log(stamp):
+    """Every kind the fast pass decodes, and every irregularity it must hand on."""
+    out = []
+    for k in range(40):
+        s = stamp(k * 0.25)
+        out += [
+            _s(f"HEHDT,{(350 + k) % 360:.2f},T", s),
+            _s(f"PSXN,23,0,{-1.5 + k / 10:.2f},{0.25 * k:.3f},{k * 9 % 360:.1f},{k / 100:.2f}", s),
+            _s("GPGGA,120000.00,5000.0,N,00100.0,E,1,8,0.9,10.0,M,,,,", s),
+            _s(f"INTHS,{k * 3 % 360}.5,{'A' if k % 5 else 'V'}", s),
+            _s(f"TIROT,{k - 20:+.1f},A", s),
+            _s(f"PASHR,12000{k % 10}.00,{k * 2}.0,T,{k / 10:.2f},-{k / 20:.2f},,", s),
+            _s(f"GPVTG,{k}.0,T,,M,0.1,N,0.2,K,A", s),
+        ]
+    out[5] = out[5].replace("*", "*0") if "*" in out[5] else out[5]  # bad checksum layout
+    out[9] = out[9].rsplit("*", 1)[0]  # no checksum
+    out[12] = _s("HEHDT,,T", stamp(99))  # empty field, out of order stamp
+    out[20] = _s("HEHDT,400.0,T", stamp(100))  # out of range
+    out[27] = _s("HEHDT,1.-3,T", stamp(101))  # not a number
+    out[30] = "# operator note"
+    out[33] = "   " + out[33] + "  "  # padded
+    out[40] = out[40].lower().replace("$hehdt", "$HEHDT")  # lower-case hex (maybe bad)
+    out[44] = ""
+    out[50] = _s("HEHDT,12.5,T")  # no prefix on a prefixed log
+    out[60] = '{"class":"TPV"}'
+    out[70] = _s("HEHDT,1e2,T", stamp(102))  # exponent: slow pass
+    return out
+
+
+STAMPS = {
+    "iso-6": lambda t: _iso(t),
+    "iso-4": lambda t: _iso(t)[:-3] + "Z",
+    "iso-offset": lambda t: _iso(t)[:-1] + "+02:00",
+    "iso-space-no-zone": lambda t: _iso(t)[:-1].replace("T", " "),
+    "doy": lambda t: f"19+085:10:{int(t) // 60:02d}:{t % 60:06.3f}",
+}
+
+
+@pytest.mark.parametrize("style", sorted(STAMPS))
+@pytest.mark.parametrize("quantity", [None, "heading", "roll"])
+def test_fast_pass_gives_the_record_of_the_sentence_pass(tmp_path, style, quantity):
+    path = _write(tmp_path, _mixed_log(STAMPS[style]), name=f"{style}.log")
+    fast, slow = _by_pass(path, True, quantity=quantity), _by_pass(path, False, quantity=quantity)
+    _same(fast, slow)
+
+
+def test_fast_pass_with_rmc_fixes_and_no_prefix(tmp_path):
+    lines = []
+    for k in range(30):
+        hh = f"1200{k:02d}.00"
+        lines.append(_s(f"GPRMC,{hh},A,5000.0,N,00100.0,E,0.1,{k}.5,010324,,,A"))
+        lines += [_s(f"HEHDT,{k + j / 10:.2f},T") for j in range(5)]
+    lines.insert(0, _s("HEHDT,1.00,T"))  # before the first fix
+    path = _write(tmp_path, lines, name="rmc.log")
+    _same(_by_pass(path, True), _by_pass(path, False))
+    rec = read_log(path)
+    assert rec.timebase == "rmc-zda"
+    # samples after fix k are at 12:00:k + j/5 s (evenly spread over the fix interval)
+    np.testing.assert_allclose(np.diff(rec.channels["heading"].t)[:4], 0.2, atol=1e-12)
+    assert rec.rejected[0].line == 1 and "before the first RMC/ZDA" in rec.rejected[0].reason
+
+
+def test_nmea_channels_carry_the_file_line_of_each_sample(tmp_path):
+    lines = [_s("HEHDT,10.0,T", _iso(0)), "# c", _s("HEHDT,11.0,T", _iso(1)), "",
+             _s("HEHDT,,T", _iso(2)), _s("HEHDT,12.0,T", _iso(3))]
+    rec = read_log(_write(tmp_path, lines))
+    # counted by hand: samples on lines 1, 3, 6 (line 5 has an empty field)
+    np.testing.assert_array_equal(rec.channels["heading"].lines, [1, 3, 6])
+    np.testing.assert_array_equal(rec.channels["heading"].values, [10.0, 11.0, 12.0])
+
+
+def test_fast_pass_values_are_the_decimals_written(tmp_path):
+    # truth: float() of each field as written (the correctly rounded binary value)
+    rng = np.random.default_rng(3)
+    texts = [f"{v:.{d}f}" for v, d in zip(rng.uniform(0, 360, 500), rng.integers(0, 9, 500),
+                                           strict=True)]
+    texts += ["+0.5", "-0.0", "007.250", ".5", "5.", "359.999999999"]
+    texts = [t for t in texts if 0 <= float(t) <= 360]
+    lines = [_s(f"HEHDT,{t},T", _iso(k)) for k, t in enumerate(texts)]
+    rec = read_log(_write(tmp_path, lines))
+    got = rec.channels["heading"].values
+    np.testing.assert_array_equal(got, [float(t) for t in texts])
+    assert np.signbit(got[texts.index("-0.0")])
+
+
+def test_real_logs_read_the_same_on_both_passes(real_data):
+    for path in sorted(real_data.glob("*/*.log")):
+        for quantity in (None, "heading"):
+            _same(_by_pass(path, True, quantity=quantity), _by_pass(path, False, quantity=quantity))

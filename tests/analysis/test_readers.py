@@ -327,3 +327,245 @@ def test_preview_counts_nmea_sentences(tmp_path):
     assert info["n_rejected"] == 1 and info["rejected_first"][0]["line"] == 2
     assert info["channels"]["heading"]["n"] == 3 and info["channels"]["heading"]["source"] == "HDT"
     assert info["fs_hz"] == pytest.approx(2 / 3.0)  # 3 HDT over 3 s of logger time
+
+
+# --- the fast (pandas C tokeniser) path equals the line-by-line path ---------------------------
+
+
+def _by_path(path, fast, **opts):
+    """The record (or the error text) of one reader path; the line-by-line path is the truth."""
+    from analysis.readers import _read, _sniff
+    from analysis.readers._text import load
+
+    src = load(path)
+    fmt = opts.pop("fmt", None) or _sniff(src)
+    try:
+        return _read(src, fmt, opts, fast=fast)
+    except LogFormatError as exc:
+        return str(exc)
+
+
+def assert_same_record(a, b):
+    """Two LogRecords equal field by field, channel arrays bit for bit (or equal errors)."""
+    from dataclasses import fields
+
+    if isinstance(a, str) or isinstance(b, str):
+        assert a == b
+        return
+    for f in fields(a):
+        va, vb = getattr(a, f.name), getattr(b, f.name)
+        if f.name != "channels":
+            assert va == vb, f.name
+            continue
+        assert list(va) == list(vb)
+        for name, ca in va.items():
+            cb = vb[name]
+            assert (ca.name, ca.unit, ca.t0, ca.source) == (cb.name, cb.unit, cb.t0, cb.source)
+            for attr in ("t", "values", "lines"):
+                np.testing.assert_array_equal(getattr(ca, attr), getattr(cb, attr))
+
+
+CSV_VARIANTS = {
+    "comma": "t,x,y\n0,1.5,1.25\n0.001,-2,3e-3\n0.002,4,5\n",
+    "comments-and-blank-lines": "# bench 2\n\nt,x,y\n0,1,2\n# pause\n\n   \n0.5,3,4\n"
+    "  # indented comment\n1.0,5,6\n",
+    "crlf-and-bom": "\ufefft;x;y\r\n0;1,5;2\r\n1;3,5;4\r\n",
+    "excel-trailing-delimiters": "t;x;y;\n0;1,5;2;\n1;3,5;4;\n2;5;6;\n",
+    "trailing-delimiters-rows-only": "t,x,y\n0,1,2,\n1,3,4,,\n",
+    "tab-units": "t_ms\tref_rad\tdut [mrad]\n0\t0.5\t100\n250\t-1\t-50\n",
+    "whitespace": "time  x   y\n 0.0  1.0  2.0\n0.1\t3.0 4.0\n",
+    "iso-time": "timestamp,x,y\n2024-05-01T10:00:00.000Z,1,2\n2024-05-01T10:00:00.125Z,3,4\n",
+    "text-column": "t,x,y,note\n0,1,2,ok\n1,3,4,\n2,5,6,late\n",
+    "empty-other-column": "t,x,y,temp\n0,1,2,20.5\n1,3,4,\n",
+    "quoted-header": '"t","x","y"\n0,1,2\n1,3,4\n',
+    "quoted-fields": 't,x,y\n0,"1",2\n1,3,"4"\n',
+    "reference-only": "t,x\n0,1\n1,2\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(CSV_VARIANTS))
+def test_fast_csv_path_gives_the_record_of_the_line_by_line_path(tmp_path, name):
+    # truth: the line-by-line csv-module reader of the same bytes (a second method)
+    path = _write(tmp_path, f"{name}.csv", CSV_VARIANTS[name])
+    fast, slow = _by_path(path, True), _by_path(path, False)
+    assert not isinstance(slow, str), slow
+    assert_same_record(fast, slow)
+
+
+def test_decimal_comma_is_sniffed_past_the_fast_paths_head(tmp_path):
+    # 1 500 comment lines before the data: the head holds no data row, so the fast path
+    # defers; the decimal comma (truth: written here) is still found in the first 200 rows.
+    body = "".join(f"{k / 10:.1f};{k},5;{k},25\n".replace(".", ",") for k in range(300))
+    path = _write(tmp_path, "late.csv", "# c\n" * 1500 + "t;x;y\n" + body)
+    rec = read_log(path)
+    assert rec.decimal == "," and rec.header_line == 1501
+    np.testing.assert_array_equal(rec.channels["reference"].values[:2], [0.5, 1.5])
+    assert rec.channels["reference"].lines[0] == 1502
+
+
+BAD_CSV = {
+    # name: (text, line, message part) — the line is counted by hand in the text
+    "letters-after-comments": ("# a\nt,x,y\n\n0,1,2\n# b\n1,abc,4\n", 6, "'abc' is not a number"),
+    "empty-value": ("t,x,y\n0,1,2\n1,,4\n", 3, "empty value is not a number"),
+    "too-few-fields": ("t,x,y\n0,1,2\n\n1,4\n", 4, "2 fields"),
+    "too-many-fields": ("t,x,y\n0,1,2\n1,4,5,6\n", 3, "4 fields"),
+    "time-back": ("t,x,y\n0,1,2\n# c\n2,1,2\n1,1,2\n", 5, "goes back from 2 s (line 4)"),
+    "duplicated-time": ("t,x,y\n0,1,2\n0,1,2\n", 3, "duplicated time 0 s (same as line 2)"),
+    "nan": ("t,x,y\n0,1,2\n1,nan,2\n", 3, "'nan' is not a number"),
+    "infinity": ("t,x,y\n0,1,2\n1,2,inf\n", 3, "'inf' is not a number"),
+    "bad-time": ("t,x,y\n0,1,2\nx,1,2\n", 3, "time column 't': 'x' is not a number"),
+    "unquoted-quote": ('t,x,y\n0,1,2\n1,"2,3\n2,4,5\n', 3, "fields"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_CSV))
+def test_bad_csv_names_the_same_line_on_both_paths(tmp_path, name):
+    text, line, part = BAD_CSV[name]
+    path = _write(tmp_path, f"{name}.csv", text)
+    err = _raises_at(path, line, part)
+    assert _by_path(path, False) == str(err)
+
+
+def test_a_bad_value_deep_in_a_long_file_names_its_line(tmp_path):
+    rows = [f"{k / 1000:.3f},{k % 7},{k % 5}" for k in range(20_000)]
+    rows[12_344] = "12.344,1.2.3,4"  # data row 12 345 → line 12 346 after the header
+    path = _write(tmp_path, "long.csv", "t,x,y\n" + "\n".join(rows) + "\n")
+    _raises_at(path, 12_346, "'1.2.3' is not a number")
+
+
+def test_channels_carry_the_file_line_of_each_sample(tmp_path):
+    path = _write(tmp_path, "l.csv", "# head\nt,x,y\n0,1,2\n\n# c\n1,3,4\n2,5,6\n")
+    rec = read_log(path, max_gap_s=5)
+    # lines counted by hand: data on 3, 6, 7
+    for ch in rec.channels.values():
+        np.testing.assert_array_equal(ch.lines, [3, 6, 7])
+        assert ch.lines.dtype == np.int64
+
+
+def test_gap_refusal_is_kept_and_names_the_line(tmp_path):
+    path = _write(tmp_path, "g.csv", "t,x,y\n0,1,2\n1,1,2\n\n5,1,2\n")
+    _raises_at(path, 5, "gap of 4 s after line 3", max_gap_s=2.0)
+
+
+# --- files that are not text logs ---------------------------------------------------------
+
+
+def test_a_million_character_line_is_a_log_format_error_with_its_line(tmp_path):
+    path = _write(tmp_path, "wide.csv", "t,x,y\n0,1,2\n1," + "9" * 1_000_000 + ",2\n")
+    _raises_at(path, 3, "a line of 1000004 characters")
+    out = preview(path)
+    assert out["error"]["line"] == 3
+
+
+def test_a_field_longer_than_the_csv_module_limit_is_a_log_format_error(tmp_path):
+    # 200 000 characters inside quotes: csv.Error (field larger than the csv module's
+    # limit of 131 072) escaped as a 500 before; now the line is refused by its length
+    path = _write(tmp_path, "q.csv", 't,x,y\n0,1,2\n1,"' + "9" * 200_000 + '",2\n')
+    _raises_at(path, 3, "a line of 200006 characters")
+
+
+def test_csv_module_errors_are_log_format_errors_with_the_line():
+    from analysis.readers.csvlog import _split_row
+
+    with pytest.raises(LogFormatError) as info:
+        _split_row("f.csv", 7, '1,"' + "9" * 200_000 + '",2', ",")
+    assert info.value.line == 7 and "cannot be split into fields" in info.value.message
+
+
+@pytest.mark.parametrize("codec", ["utf-16", "utf-16-le", "utf-16-be"])
+def test_utf16_logs_are_read_with_and_without_bom(tmp_path, codec):
+    text = "t;x;y\n0;1,5;2\n1;-3,25;4\n"
+    path = _write(tmp_path, f"{codec}.csv", text, encoding=codec)
+    rec = read_log(path)
+    assert rec.encoding in ("utf-16-le", "utf-16-be")
+    np.testing.assert_array_equal(rec.channels["reference"].values, [1.5, -3.25])
+    np.testing.assert_array_equal(rec.channels["device"].lines, [2, 3])
+
+
+MAGIC = {
+    "gz": (b"\x1f\x8b\x08\x00" + bytes(20), "a gzip-compressed file: decompress it"),
+    "zip": (b"PK\x03\x04" + bytes(26), "a zip archive: extract the log"),
+    "bz2": (b"BZh91AY&SY" + bytes(20), "a bzip2-compressed file: decompress it"),
+    "xz": (b"\xfd7zXZ\x00" + bytes(20), "an xz-compressed file"),
+    "jpg": (b"\xff\xd8\xff\xe0\x00\x10JFIF\x00" + bytes(40),
+            "not a text log (looks like JPEG image)"),
+    "png": (b"\x89PNG\r\n\x1a\n" + bytes(30), "not a text log (looks like PNG image)"),
+    "pdf": (b"%PDF-1.7\n%\xe2\xe3\xcf\xd3\n1 0 obj\n", "not a text log (looks like PDF document)"),
+    "nul": (b"t,x,y\n0,1,2\n1,\x00\x00,2\n", "not a text log (NUL byte at byte 14"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(MAGIC))
+def test_compressed_and_binary_files_are_refused_by_name(tmp_path, kind):
+    data, part = MAGIC[kind]
+    path = tmp_path / f"upload.{kind}"
+    path.write_bytes(data)
+    with pytest.raises(LogFormatError) as info:
+        read_log(path)
+    assert part in str(info.value)
+    assert info.value.line is not None
+    assert preview(path)["error"]["message"] == info.value.message
+    from analysis.readers import sniff_format
+
+    with pytest.raises(LogFormatError):
+        sniff_format(path)
+
+
+def test_the_nul_byte_error_names_its_line(tmp_path):
+    path = tmp_path / "n.csv"
+    path.write_bytes(b"t,x,y\n0,1,2\n1,\x00\x00,2\n")
+    _raises_at(path, 3, "NUL byte")
+
+
+def test_control_bytes_of_a_binary_without_magic_are_refused(tmp_path):
+    rng = np.random.default_rng(1)
+    data = bytes(rng.integers(1, 32, 4000, dtype=np.uint8))
+    path = tmp_path / "blob.bin"
+    path.write_bytes(b"x" + data)
+    with pytest.raises(LogFormatError, match="not a text log"):
+        read_log(path)
+
+
+# --- saving parsed channels -------------------------------------------------------------------
+
+
+def test_npz_round_trip_gives_back_the_record(tmp_path):
+    from analysis.readers import read_npz
+
+    path = _write(tmp_path, "r.csv", "timestamp,x,y\n2024-05-01T10:00:00Z,1,2\n"
+                  "2024-05-01T10:00:00.5Z,3,4\n")
+    rec = read_log(path)
+    back = read_npz(rec.to_npz(tmp_path / "r.npz"))
+    # truth: the record itself, field by field and bit for bit
+    assert_same_record(back, rec)
+    assert back.summary() == rec.summary()
+
+
+def test_npz_of_something_else_is_a_log_format_error(tmp_path):
+    from analysis.readers import read_npz
+
+    path = tmp_path / "x.npz"
+    np.savez(path, a=np.arange(3))
+    with pytest.raises(LogFormatError, match="not a saved log record"):
+        read_npz(path)
+
+
+FAST_VARIANTS = ["comma", "comments-and-blank-lines", "crlf-and-bom", "excel-trailing-delimiters",
+                 "trailing-delimiters-rows-only", "tab-units", "whitespace", "iso-time",
+                 "text-column", "quoted-header", "reference-only"]
+
+
+@pytest.mark.parametrize("name", FAST_VARIANTS)
+def test_common_csv_layouts_take_the_fast_path(tmp_path, monkeypatch, name):
+    from analysis.readers import csvlog
+
+    calls = []
+    real = csvlog._csv_layout
+
+    def spy(*args, **kw):
+        calls.append(kw.get("head", False))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(csvlog, "_csv_layout", spy)
+    read_log(_write(tmp_path, f"{name}.csv", CSV_VARIANTS[name]))
+    assert calls == [True]  # only the head was split in Python
