@@ -21,7 +21,6 @@ Wave-buoy spectra (elevation, m²/Hz) are read by :func:`read_wave_spectrum`, an
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from .errors import AnalysisError, LogFormatError, RecordTooShortError
+from .errors import AnalysisError, RecordTooShortError
 
 __all__ = [
     "AXES",
@@ -737,62 +736,17 @@ def read_profile_csv(
     Lines starting with ``#`` and blank lines are skipped; a first line whose first field is
     not a number is a header. The delimiter (comma, semicolon, tab or whitespace) is detected
     from the first data line unless given. A line that is not two numbers, a negative G or a
-    non-increasing frequency raises :class:`LogFormatError` naming the file and line.
+    non-increasing frequency raises :class:`LogFormatError` naming the file and line. The
+    file is read by :func:`analysis.readers.tables.read_profile_table`.
     """
+    from analysis.readers.tables import read_profile_table
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise LogFormatError(path, None, f"cannot read the file: {exc.strerror}") from None
-    fs_, gs = [], []
-    header_seen = False
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        sep = delimiter or _guess_delimiter(line)
-        parts = line.split() if sep == " " else [p.strip() for p in line.split(sep)]
-        parts = [p for p in parts if p != ""]
-        try:
-            vals = [float(p) for p in parts]
-        except ValueError:
-            if not fs_ and not header_seen:
-                header_seen = True
-                continue
-            raise LogFormatError(
-                path, lineno, f"not a number in {line!r}", "two numbers: f_hz, G_deg2_per_hz"
-            ) from None
-        if len(vals) != 2:
-            raise LogFormatError(
-                path, lineno, f"{len(vals)} fields in {line!r}", "two numbers: f_hz, G_deg2_per_hz"
-            )
-        f_v, g_v = vals
-        if not (math.isfinite(f_v) and math.isfinite(g_v)) or g_v < 0 or f_v < 0:
-            raise LogFormatError(
-                path, lineno, f"invalid value in {line!r}", "finite f >= 0 Hz and G >= 0"
-            )
-        if fs_ and f_v <= fs_[-1]:
-            raise LogFormatError(
-                path,
-                lineno,
-                f"frequency {f_v:g} Hz after {fs_[-1]:g} Hz",
-                "strictly increasing frequencies",
-            )
-        fs_.append(f_v)
-        gs.append(g_v)
-    if len(fs_) < 2:
-        raise LogFormatError(path, None, f"{len(fs_)} data rows", "at least two rows f_hz, G")
+    fs_, gs, _ = read_profile_table(path, delimiter=delimiter)
     meta = {"file": path.name}
     return profile_from_table(
         fs_, gs, axis=axis, band=band, name=name or path.stem, source="table", meta=meta
     )
-
-
-def _guess_delimiter(line: str) -> str:
-    for sep in (",", ";", "\t"):
-        if sep in line:
-            return sep
-    return " "
 
 
 # --------------------------------------------------------------------------------------------
@@ -882,146 +836,11 @@ def read_wave_spectrum(path, *, fmt: str | None = None) -> list[WaveSpectrum]:
         One per record (Spotter files hold many, the others one). ``meta`` carries the
         buoy's own statistics: Spotter ``hs_m``, ``tp_s``, ``tm_s`` (its Mean Period),
         ``epoch_s``; Datawell ``hm0_m`` (header, converted from cm), ``tz_s``, ``smax``;
-        TRIAXYS ``date``.
+        TRIAXYS ``date``. The file is read by :func:`analysis.readers.tables.read_buoy_spectra`.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise LogFormatError(path, None, f"cannot read the file: {exc.strerror}") from None
-    lines = text.splitlines()
-    if fmt is None:
-        head = lines[0] if lines else ""
-        if "Significant Wave Height" in head:
-            fmt = "spotter"
-        elif "TRIAXYS" in head:
-            fmt = "triaxys"
-        elif path.suffix.lower() == ".spt":
-            fmt = "datawell"
-        else:
-            raise LogFormatError(
-                path,
-                1,
-                "unknown wave-spectrum format",
-                "Spotter CSV, Datawell .spt or TRIAXYS NONDIRSPEC",
-            )
-    if fmt == "spotter":
-        return _read_spotter(path, lines)
-    if fmt == "datawell":
-        return _read_datawell(path, lines)
-    if fmt == "triaxys":
-        return _read_triaxys(path, lines)
-    raise AnalysisError(f"wave-spectrum format {fmt!r} is not one of spotter, datawell, triaxys")
+    from analysis.readers.tables import read_buoy_spectra
 
-
-def _num(path, lineno, text, what):
-    try:
-        v = float(text)
-    except ValueError:
-        raise LogFormatError(
-            path, lineno, f"{what} {text.strip()!r} is not a number", "a number"
-        ) from None
-    return v
-
-
-def _read_spotter(path, lines):
-    rows = list(csv.reader(lines))
-    header = [c.strip() for c in rows[0]]
-    try:
-        i_hs = header.index("Significant Wave Height (m)")
-        i_tp = header.index("Peak Period (s)")
-        i_tm = header.index("Mean Period (s)")
-        i_ep = header.index("Epoch Time")
-    except ValueError as exc:
-        raise LogFormatError(
-            path, 1, f"header lacks a column: {exc}", "Spotter CSV header"
-        ) from None
-    i_f = [i for i, h in enumerate(header) if h.startswith("f_")]
-    i_df = [i for i, h in enumerate(header) if h.startswith("df_")]
-    i_s = [i for i, h in enumerate(header) if h.startswith("varianceDensity_")]
-    if not (len(i_f) == len(i_df) == len(i_s) > 0):
-        raise LogFormatError(
-            path,
-            1,
-            "f_i, df_i and varianceDensity_i columns do not match",
-            "as many f_, df_ and varianceDensity_ columns",
-        )
-    out = []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or not "".join(row).strip():
-            continue
-        if len(row) < len(header):
-            raise LogFormatError(path, lineno, f"{len(row)} fields", f"{len(header)} fields")
-        f = np.array([_num(path, lineno, row[i], "frequency") for i in i_f])
-        df = np.array([_num(path, lineno, row[i], "bin width") for i in i_df])
-        S = np.array([_num(path, lineno, row[i], "variance density") for i in i_s])
-        meta = {
-            "format": "spotter",
-            "line": lineno,
-            "hs_m": _num(path, lineno, row[i_hs], "Hs"),
-            "tp_s": _num(path, lineno, row[i_tp], "Tp"),
-            "tm_s": _num(path, lineno, row[i_tm], "Mean Period"),
-            "epoch_s": _num(path, lineno, row[i_ep], "Epoch Time"),
-        }
-        out.append(WaveSpectrum(f, S, df, meta))
-    return out
-
-
-def _read_datawell(path, lines):
-    # SPT: 12 header values, one per line, then rows "f, S/Smax, dir, spread, skew, kurt".
-    if len(lines) < 14:
-        raise LogFormatError(path, None, f"{len(lines)} lines", "12 header lines and spectrum rows")
-    head = [_num(path, i + 1, lines[i], "header value") for i in range(12)]
-    smax = head[3]
-    f, ratio = [], []
-    for lineno, raw in enumerate(lines[12:], start=13):
-        if not raw.strip():
-            continue
-        parts = raw.split(",")
-        if len(parts) < 2:
-            raise LogFormatError(path, lineno, f"{raw!r}", "f, S/Smax, dir, spread, skew, kurt")
-        f.append(_num(path, lineno, parts[0], "frequency"))
-        ratio.append(_num(path, lineno, parts[1], "S/Smax"))
-    f = np.array(f)
-    S = np.array(ratio) * smax
-    meta = {"format": "datawell", "hm0_m": head[1] / 100.0, "tz_s": head[2], "smax": smax}
-    return [WaveSpectrum(f, S, _bin_widths(f), meta)]
-
-
-def _read_triaxys(path, lines):
-    meta = {"format": "triaxys"}
-    f, S = [], []
-    for lineno, raw in enumerate(lines, start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        if "=" in line:
-            key, _, value = line.partition("=")
-            if key.strip() == "DATE":
-                meta["date"] = value.strip()
-            continue
-        parts = line.split()
-        if len(parts) == 2:
-            try:
-                fv, sv = float(parts[0]), float(parts[1])
-            except ValueError:
-                continue  # the title line
-            f.append(fv)
-            S.append(sv)
-        elif f:
-            raise LogFormatError(path, lineno, f"{line!r}", "frequency and spectral density")
-    if len(f) < 2:
-        raise LogFormatError(path, None, "no spectrum rows", "frequency and spectral density")
-    f = np.array(f)
-    return [WaveSpectrum(f, np.array(S), _bin_widths(f), meta)]
-
-
-def _bin_widths(f):
-    """Widths of bins centred on f: half-way to each neighbour, mirrored at the ends."""
-    edges = np.concatenate(
-        ([f[0] - (f[1] - f[0]) / 2], (f[1:] + f[:-1]) / 2, [f[-1] + (f[-1] - f[-2]) / 2])
-    )
-    return np.diff(edges)
+    return [WaveSpectrum(f, S, df, meta) for f, S, df, meta in read_buoy_spectra(path, fmt=fmt)]
 
 
 # --------------------------------------------------------------------------------------------

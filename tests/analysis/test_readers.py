@@ -569,3 +569,34 @@ def test_common_csv_layouts_take_the_fast_path(tmp_path, monkeypatch, name):
     monkeypatch.setattr(csvlog, "_csv_layout", spy)
     read_log(_write(tmp_path, f"{name}.csv", CSV_VARIANTS[name]))
     assert calls == [True]  # only the head was split in Python
+
+
+# --- profile tables and buoy spectra (analysis.readers.tables) --------------------------------
+
+
+def test_profile_table_rows_and_their_lines(tmp_path):
+    from analysis.readers.tables import read_profile_table
+
+    path = _write(tmp_path, "p.csv", "# profile\nf_hz;G\n0,1;2\n\n0,2;3.5\n".replace("0,", "0."))
+    f, G, lines = read_profile_table(path)
+    # truth: the numbers and line numbers written above
+    np.testing.assert_array_equal(f, [0.1, 0.2])
+    np.testing.assert_array_equal(G, [2.0, 3.5])
+    np.testing.assert_array_equal(lines, [3, 5])
+
+
+def test_a_compressed_profile_table_is_refused_by_name(tmp_path):
+    import gzip
+
+    from analysis.profiles import read_profile_csv
+
+    path = tmp_path / "p.csv.gz"
+    path.write_bytes(gzip.compress(b"f,G\n0.1,2\n0.2,3\n"))
+    with pytest.raises(LogFormatError, match="a gzip-compressed file: decompress it"):
+        read_profile_csv(path, axis="roll")
+
+
+def test_buoy_formats_are_one_table():
+    from analysis.readers.tables import BUOY_FORMATS
+
+    assert [b.name for b in BUOY_FORMATS] == ["spotter", "triaxys", "datawell"]
