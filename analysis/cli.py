@@ -13,8 +13,6 @@ import re
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from analysis import __version__
 from analysis.errors import AnalysisError
 
@@ -583,6 +581,8 @@ def _dumps(d) -> str:
 
 
 def _json_default(o):
+    import numpy as np  # not at the top: ``--help`` and parsing errors do not need numpy
+
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):

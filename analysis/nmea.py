@@ -26,8 +26,10 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from functools import reduce
 from operator import xor
+from typing import TYPE_CHECKING
 
-import pynmea2
+if TYPE_CHECKING:
+    import pynmea2
 
 __all__ = [
     "QUANTITY_UNITS",
@@ -349,6 +351,8 @@ def _field(fields: tuple[str, ...], i: int) -> str:
 
 def _pynmea_fields(sentence: Sentence) -> pynmea2.NMEASentence | None:
     """Let pynmea2 split the sentence (without checksum: it was verified by the caller)."""
+    import pynmea2  # on first use: a log of common sentences is decoded without it
+
     body = f"${sentence.address}," + ",".join(sentence.fields)
     try:
         return pynmea2.parse(body, check=False)

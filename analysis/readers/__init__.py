@@ -24,15 +24,14 @@ left, raise.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from importlib import import_module
 from pathlib import Path
 from types import ModuleType
 
 from analysis.errors import LogFormatError
 
-from . import csvlog, nmealog
 from ._records import Channel, LogRecord, RejectedLine, _json_float, read_npz
 from ._text import MAX_LINE_CHARS, error_dict, load
-from .csvlog import ANGLE_UNITS
 
 __all__ = [
     "ANGLE_UNITS",
@@ -64,14 +63,20 @@ class LogFormat:
     """
 
     name: str
-    module: ModuleType
+    module_name: str
     description: str
+
+    @property
+    def module(self) -> ModuleType:
+        """The format's module, imported on first use (pandas only for CSV, pynmea2 only
+        for rare NMEA sentences)."""
+        return import_module(f"{__name__}.{self.module_name}")
 
 
 #: The log formats, in the order they are sniffed (the last one is the fallback).
 FORMATS: tuple[LogFormat, ...] = (
-    LogFormat("nmea", nmealog, "NMEA 0183 sentences, optionally after a logger timestamp"),
-    LogFormat("csv", csvlog, "CSV/TSV table with a header naming the columns"),
+    LogFormat("nmea", "nmealog", "NMEA 0183 sentences, optionally after a logger timestamp"),
+    LogFormat("csv", "csvlog", "CSV/TSV table with a header naming the columns"),
 )
 _BY_NAME = {f.name: f for f in FORMATS}
 _CSV_OPTIONS = ("unit", "max_gap_s", "fs", "delimiter", "decimal", "time_col",
@@ -182,6 +187,7 @@ def read_log(
 
 def _read(src, fmt: str, opts: dict, *, fast: bool = True) -> LogRecord:
     if fmt == "csv":
+        csvlog = _BY_NAME["csv"].module
         return csvlog.read(src, fast=fast, **{k: opts.get(k) for k in _CSV_OPTIONS})
     if fmt == "nmea":
         unit = opts.get("unit")
@@ -193,7 +199,7 @@ def _read(src, fmt: str, opts: dict, *, fast: bool = True) -> LogRecord:
                 expected="no unit option: NMEA 0183 sends degrees",
             )
         kw = {k: opts[k] for k in _NMEA_OPTIONS if k in opts}
-        return nmealog.read(src, fast=fast, **kw)
+        return _BY_NAME["nmea"].module.read(src, fast=fast, **kw)
     raise LogFormatError(src.path, None, f"unknown format {fmt!r}", expected='"csv" or "nmea"')
 
 
@@ -255,12 +261,13 @@ def preview(path, *, rows: int = 10, **kw) -> dict:
     out.update(format=fmt, encoding=src.encoding, n_lines=src.n_lines)
     if fmt == "csv":
         try:
+            csvlog = _BY_NAME["csv"].module
             out.update(csvlog.preview_rows(src, rows, kw.get("delimiter"), kw.get("decimal")))
         except LogFormatError as exc:
             out["error"] = error_dict(exc)
             return out
     else:
-        out.update(nmealog.preview_rows(src, rows))
+        out.update(_BY_NAME["nmea"].module.preview_rows(src, rows))
     try:
         record = _read(src, fmt, kw)
     except LogFormatError as exc:
@@ -312,3 +319,11 @@ def sniff_format(path) -> str:
         When the file is not a text log (see :func:`read_log`).
     """
     return _sniff(load(Path(path)))
+
+
+def __getattr__(name: str):
+    if name == "ANGLE_UNITS":
+        return _BY_NAME["csv"].module.ANGLE_UNITS
+    if name in ("csvlog", "nmealog", "tables"):
+        return import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

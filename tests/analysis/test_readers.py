@@ -600,3 +600,44 @@ def test_buoy_formats_are_one_table():
     from analysis.readers.tables import BUOY_FORMATS
 
     assert [b.name for b in BUOY_FORMATS] == ["spotter", "triaxys", "datawell"]
+
+
+# --- lazy imports ----------------------------------------------------------------------------
+
+
+def _modules_after(code: str) -> set[str]:
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run(
+        [sys.executable, "-c", code + "\nimport sys, json; print(json.dumps(sorted(sys.modules)))"],
+        capture_output=True, text=True, check=True, cwd=root,
+    )
+    return set(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def test_cli_help_imports_neither_numpy_nor_the_readers():
+    mods = _modules_after(
+        "import contextlib, io\nfrom analysis.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    try:\n        main(['--help'])\n    except SystemExit:\n        pass"
+    )
+    assert "numpy" not in mods and "analysis.readers" not in mods and "pandas" not in mods
+
+
+def test_reading_an_nmea_log_of_common_sentences_imports_neither_pandas_nor_pynmea2(tmp_path):
+    path = tmp_path / "h.log"
+    path.write_text("".join(f"2024-03-01T10:00:{k:02d}.000Z $HEHDT,{k}.5,T*{_hdt(k)}\n"
+                            for k in range(20)))
+    mods = _modules_after(f"from analysis.readers import read_log; read_log({str(path)!r})")
+    assert "pandas" not in mods and "pynmea2" not in mods
+
+
+def _hdt(k):
+    c = 0
+    for ch in f"HEHDT,{k}.5,T":
+        c ^= ord(ch)
+    return f"{c:02X}"
