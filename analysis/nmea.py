@@ -257,12 +257,23 @@ def parse_logger_prefix(line: str) -> tuple[datetime | None, str, str | None]:
         ``"iso8601"`` for ``2014-08-01T00:00:00.183000Z`` (any number of decimals, ``Z``, an
         offset or none — a naive stamp is taken as UTC); ``"doy"`` for the OpenRVDAS
         two-digit-year day-of-year form ``19+085:10:05:54.447`` (year 2000 + YY).
+
+    Raises
+    ------
+    ValueError
+        For an ISO-8601 prefix that is not a valid date and time (month 13, 30 February,
+        hour 24…), naming the stamp.
     """
     if line[:1].isdigit():
         m = _ISO_RE.fullmatch(line)
         if m:
             year, mon, day, hh, mm, ss, frac, tz, rest = m.groups()
-            stamp = datetime(int(year), int(mon), int(day), int(hh), int(mm), int(ss), tzinfo=UTC)
+            try:
+                stamp = datetime(
+                    int(year), int(mon), int(day), int(hh), int(mm), int(ss), tzinfo=UTC
+                )
+            except ValueError as exc:
+                raise ValueError(f"logger timestamp {line.split()[0]!r}: {exc}") from None
             if frac:
                 stamp += timedelta(microseconds=round(int(frac[:7].ljust(7, "0")) / 10))
             if tz and tz != "Z":

@@ -78,7 +78,10 @@ def sniff(src: Source) -> bool:
         s = line.strip()
         if not s or s.startswith("#"):
             continue
-        _, rest, _ = parse_logger_prefix(s)
+        try:
+            _, rest, _ = parse_logger_prefix(s)
+        except ValueError:  # an invalid ISO date before a sentence is still a logger prefix
+            rest = s.split(None, 1)[-1]
         if _NMEA_LINE_RE.match(rest):
             return True
         seen += 1
@@ -201,7 +204,10 @@ def _log_style(src: Source) -> str | None:
             s = raw.strip()
             if not s:
                 continue
-            _, rest, st = parse_logger_prefix(s)
+            try:
+                _, rest, st = parse_logger_prefix(s)
+            except ValueError:
+                return "iso8601"  # only ISO prefixes can hold an invalid date
             if st is not None or rest[:1] in ("$", "!"):
                 return st or "none"
         if len(lines) < 5000:
@@ -219,7 +225,11 @@ def _slow_pass(acc: _Acc, numbered_lines) -> None:
         s = raw.strip()
         if not s:
             continue
-        stamp, rest, _ = parse_logger_prefix(s)
+        try:
+            stamp, rest, _ = parse_logger_prefix(s)
+        except ValueError as exc:
+            acc.reject(no, s, str(exc), "time")
+            continue
         if rest.startswith("#"):
             acc.reject(no, s, "comment line", "comment")
             continue
@@ -335,11 +345,15 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
     xor = np.bitwise_xor.reduceat(buf, pairs)[0::2]
     good = (h1 >= 0) & (h2 >= 0) & (h1 * 16 + h2 == xor)
     idx = idx[good]
+    if idx.size == 0:
+        return np.arange(n)
     # logger prefix
     stamps = None
     if acc.style != "none":
         stamps, good = _prefix_stamps(src, starts[idx], prefix_len[idx])
         idx, stamps = idx[good], stamps[good]
+        if idx.size == 0:
+            return np.arange(n)
     nc = np.searchsorted(cpos, star[idx]) - ci[idx]  # fields after the address
     addr_len = comma1[idx] - dollar[idx] - 1
     taken = np.zeros(n, dtype=bool)
@@ -549,6 +563,8 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
     n = starts.size
     out = np.zeros(n, dtype=np.int64)
     valid = np.zeros(n, dtype=bool)
+    if n == 0:
+        return out, valid
     lengths = [plen[0]] if (plen == plen[0]).all() else np.unique(plen).tolist()
     for length in lengths:
         sel = np.flatnonzero(plen == length)

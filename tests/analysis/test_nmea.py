@@ -468,3 +468,33 @@ def test_real_logs_read_the_same_on_both_passes(real_data):
     for path in sorted(real_data.glob("*/*.log")):
         for quantity in (None, "heading"):
             _same(_by_pass(path, True, quantity=quantity), _by_pass(path, False, quantity=quantity))
+
+
+EDGE_LOGS = {
+    "all-bad-checksums": [_s(f"HEHDT,{k}.0,T", _iso(k))[:-2] + "00" for k in range(50)],
+    "one-line": [_s("HEHDT,1.0,T", _iso(0))],
+    "only-gga": [_s("GPGGA,120000.00,5000.0,N,00100.0,E,1,8,0.9,10.0,M,,,,", _iso(k))
+                 for k in range(5)],
+    "only-comments": ["# a", "# b"],
+    "no-prefix-fs": [_s(f"HEHDT,{k}.0,T") for k in range(10)],
+    "all-empty-fields": [_s("HEHDT,,T", _iso(k)) for k in range(5)],
+    "bad-prefix-dates": [_s("HEHDT,1.0,T", "2024-13-01T00:00:00.0Z"),
+                         _s("HEHDT,2.0,T", "2024-02-30T00:00:00.0Z")],
+}
+
+
+@pytest.mark.parametrize("name", sorted(EDGE_LOGS))
+def test_edge_logs_read_or_fail_alike_on_both_passes(tmp_path, name):
+    path = _write(tmp_path, EDGE_LOGS[name], name=f"{name}.log")
+    opts = {"fs": 2.0} if name == "no-prefix-fs" else {}
+    _same(_by_pass(path, True, **opts), _by_pass(path, False, **opts))
+
+
+def test_an_invalid_logger_date_rejects_the_line_with_its_reason(tmp_path):
+    lines = [_s("HEHDT,1.0,T", _iso(0)), _s("HEHDT,2.0,T", "2024-02-30T10:00:01.0Z"),
+             _s("HEHDT,3.0,T", _iso(2))]
+    rec = read_log(_write(tmp_path, lines))
+    np.testing.assert_array_equal(rec.channels["heading"].values, [1.0, 3.0])
+    (bad,) = rec.rejected
+    assert (bad.line, bad.kind) == (2, "time")
+    assert "'2024-02-30T10:00:01.0Z'" in bad.reason and "day is out of range" in bad.reason
