@@ -641,3 +641,20 @@ def _hdt(k):
     for ch in f"HEHDT,{k}.5,T":
         c ^= ord(ch)
     return f"{c:02X}"
+
+
+CSV_OPTION_CASES = [
+    ("x,y\n1,2\n3,4\n", {"fs": 10.0}),
+    ("stamp;a;b;c\n0;1,5;2;9\n1;3;4;9\n", {"time_col": "stamp", "reference_col": "a",
+                                             "device_col": "c"}),
+    ("t,x,y\n0,1,2\n1,3,4\n", {"unit": "rad"}),
+    ("t,x,y\n0,1,2\n1,3,4\n", {"delimiter": ";"}),
+    ("t x y\n0 1,5 2\n1 3 4\n", {"delimiter": " ", "decimal": ","}),
+]
+
+
+@pytest.mark.parametrize(("text", "opts"), CSV_OPTION_CASES)
+def test_fast_csv_path_with_options_gives_the_line_by_line_record(tmp_path, text, opts):
+    # truth: the line-by-line reader with the same options
+    path = _write(tmp_path, "o.csv", text)
+    assert_same_record(_by_path(path, True, **opts), _by_path(path, False, **opts))
