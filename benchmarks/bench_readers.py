@@ -11,8 +11,9 @@ For three files written here at 90 000, 900 000 and 3 600 000 lines —
 it prints the best wall time of ``read_log`` (of 3 runs; 2 above a million lines), its ratio
 to ``pandas.read_csv`` of the same file (CSV: with the file's own ``sep`` and ``decimal``;
 NMEA: ``read_csv(header=None, sep=",")``, a C tokeniser of the same bytes), and the peak
-resident memory each adds (``resource.getrusage`` max RSS, each measurement in a fresh
-process, minus that process's RSS after imports) as a multiple of the file size.
+resident memory a read adds (``VmHWM`` of ``/proc/self/status`` reset through
+``/proc/self/clear_refs``, each measurement in a fresh process warmed up on the file's first
+50 lines, minus that process's RSS before the read) as a multiple of the file size.
 
 ``--evaluate`` also times ``python -m analysis evaluate`` of the 900 000-row CSV against
 ``pandas.read_csv`` plus the plain four-correlation Blackman–Tukey estimator written below
@@ -99,6 +100,17 @@ def rss_kb(field):
         if line.startswith(field):
             return int(line.split()[1])
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+# warm up on the first 50 lines: lazy imports and first-call caches are not the read's memory
+import os, tempfile
+with open(path, "rb") as fh:
+    head = b"".join(fh.readline() for _ in range(50))
+fd, warm = tempfile.mkstemp(suffix=os.path.splitext(path)[1])
+os.write(fd, head)
+os.close(fd)
+_p, path = path, warm
+run()
+path = _p
+os.unlink(warm)
 gc.collect()
 try:  # reset the peak (VmHWM) to the current RSS, so import-time peaks do not hide ours
     with open("/proc/self/clear_refs", "w") as fh:

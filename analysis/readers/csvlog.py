@@ -101,6 +101,8 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
     body = [
         (i, ln) for i, ln in enumerate(lines, 1) if ln.strip() and not ln.lstrip().startswith("#")
     ]
+    if not body and head and len(lines) >= _HEAD_LINES:
+        raise _SlowPath("no header in the head")
     if not body:
         raise LogFormatError(path, None, "no header line", expected="a header naming the columns")
     header_line, header_text = body[0]
@@ -139,6 +141,8 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
                 f"({_DELIMITER_NAMES[delimiter]}-separated)",
             )
         rows.append((no, fields))
+    if not rows and head and len(lines) >= _HEAD_LINES:
+        raise _SlowPath("no data row in the head")
     if not rows:
         raise LogFormatError(
             path, header_line + 1, "no data rows after the header", expected="at least one data row"

@@ -658,3 +658,12 @@ def test_fast_csv_path_with_options_gives_the_line_by_line_record(tmp_path, text
     # truth: the line-by-line reader with the same options
     path = _write(tmp_path, "o.csv", text)
     assert_same_record(_by_path(path, True, **opts), _by_path(path, False, **opts))
+
+
+def test_a_header_after_a_thousand_comment_lines_is_found(tmp_path):
+    path = _write(tmp_path, "c.csv", "# c\n" * 1200 + "t,x,y\n" + "# d\n" * 1200 + "0,1,2\n1,3,4\n")
+    rec = read_log(path)
+    assert rec.header_line == 1201
+    np.testing.assert_array_equal(rec.channels["device"].lines, [2402, 2403])
+    out = preview(path)
+    assert out["error"] is None and out["rows"] == [["0", "1", "2"], ["1", "3", "4"]]
