@@ -204,7 +204,7 @@ def _read(src, fmt: str, opts: dict, *, fast: bool = True) -> LogRecord:
 
 
 def _sniff(src) -> str:
-    for f in FORMATS:
+    for f in FORMATS[:-1]:  # the last one is the fallback: its module is not imported here
         if f.module.sniff(src):
             return f.name
     return FORMATS[-1].name

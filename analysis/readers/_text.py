@@ -195,7 +195,7 @@ def load(path) -> Source:
         data = path.read_bytes()
     except OSError as exc:
         raise LogFormatError(path, None, f"cannot read the file: {exc.strerror}") from exc
-    if not data.strip():
+    if not data or data.isspace():
         raise LogFormatError(path, None, "empty file", expected="a header and data rows or NMEA")
     data, encoding = _utf16(path, data)
     _refuse_binary(path, data)
