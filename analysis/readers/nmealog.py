@@ -59,6 +59,7 @@ _FAST_FIELDS: dict[str, tuple[tuple[str, int, bool], ...]] = {
     "HDG": (("heading", 0, False),),
     "HDM": (("heading", 0, False),),
     "VTG": (("course", 0, False),),
+    "RMC": (("course", 7, False),),  # logs with logger stamps only: the fix is not used
     "THS": (("heading", 0, False),),
     "ROT": (("rot", 0, False),),
     "PSXN,23": (("roll", 1, False), ("pitch", 2, False), ("heading", 3, False),
@@ -66,7 +67,7 @@ _FAST_FIELDS: dict[str, tuple[tuple[str, int, bool], ...]] = {
     "PASHR": (("heading", 1, False), ("roll", 3, False), ("pitch", 4, False),
               ("heave", 5, True)),
 }
-_FAST_STATUS: dict[str, int] = {"THS": 1, "ROT": 1}
+_FAST_STATUS: dict[str, int] = {"THS": 1, "ROT": 1, "RMC": 1}
 _MAX_DIGITS = 15  # m / 10**d is then the correctly rounded float of the decimal, as float()
 _POW10 = np.array([float(10**k) for k in range(_MAX_DIGITS + 1)])  # exact
 
@@ -311,14 +312,20 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
     dpos = np.flatnonzero(buf == 36)  # '$'
     spos = np.flatnonzero(buf == 42)  # '*'
     cpos = np.flatnonzero(buf == 44)  # ','
-    if dpos.size == 0 or spos.size == 0 or cpos.size == 0:
+    if dpos.size == 0 or cpos.size == 0:
         return np.arange(n)
     di = np.searchsorted(dpos, starts)
     dollar = dpos[np.minimum(di, dpos.size - 1)]
     ok &= (di < dpos.size) & (dollar < ends)
-    si = np.searchsorted(spos, ends) - 1
-    star = spos[np.maximum(si, 0)]
-    ok &= (si >= 0) & (star > dollar + 4) & (star + 3 == ends)
+    if spos.size:
+        si = np.searchsorted(spos, ends) - 1
+        found = spos[np.maximum(si, 0)]
+        has_star = (si >= 0) & (found > dollar)
+    else:
+        found, has_star = ends, np.zeros(n, dtype=bool)
+    # without '*' the sentence has no checksum (accepted, counted) and ends with the line
+    star = np.where(has_star, found, ends)
+    ok &= np.where(has_star, (star > dollar + 4) & (star + 3 == ends), ends > dollar + 4)
     ci = np.searchsorted(cpos, dollar)
     comma1 = cpos[np.minimum(ci, cpos.size - 1)]
     ok &= (ci < cpos.size) & (comma1 < star)
@@ -338,12 +345,14 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
         hexval[c] = int(chr(c), 16)
     for c in b"abcdef":
         hexval[c] = int(chr(c), 16)
-    h1, h2 = hexval[buf[star[idx] + 1]], hexval[buf[star[idx] + 2]]
+    top = buf.size - 1
+    h1 = hexval[buf[np.minimum(star[idx] + 1, top)]]
+    h2 = hexval[buf[np.minimum(star[idx] + 2, top)]]
     pairs = np.empty(2 * idx.size, dtype=np.int64)
     pairs[0::2] = dollar[idx] + 1
-    pairs[1::2] = star[idx]
+    pairs[1::2] = np.minimum(star[idx], top)
     xor = np.bitwise_xor.reduceat(buf, pairs)[0::2]
-    good = (h1 >= 0) & (h2 >= 0) & (h1 * 16 + h2 == xor)
+    good = ~has_star[idx] | ((h1 >= 0) & (h2 >= 0) & (h1 * 16 + h2 == xor))
     idx = idx[good]
     if idx.size == 0:
         return np.arange(n)
@@ -354,55 +363,82 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
         idx, stamps = idx[good], stamps[good]
         if idx.size == 0:
             return np.arange(n)
+    missing = ~has_star[idx]
     nc = np.searchsorted(cpos, star[idx]) - ci[idx]  # fields after the address
     addr_len = comma1[idx] - dollar[idx] - 1
     taken = np.zeros(n, dtype=bool)
-    # five-character addresses (talker + type, or PASHR)
-    sel = np.flatnonzero(addr_len == 5)
-    if sel.size:
-        rows = idx[sel]
-        codes = np.zeros(rows.size, dtype=np.int64)
-        valid = np.ones(rows.size, dtype=bool)
-        for c in range(5):
-            b = buf[dollar[rows] + 1 + c]
-            valid &= (b >= 48) & (b <= 57) | (b >= 65) & (b <= 90)
-            codes = codes * 256 + b
-        first = codes[0]
-        uniq = [first] if (codes == first).all() else np.unique(codes[valid]).tolist()
-        for code in uniq:
-            m = valid & (codes == code)
-            address = int(code).to_bytes(5, "big").decode("ascii", errors="replace")
-            if address.startswith("P"):
-                if address != "PASHR":
-                    continue
-                kind = "PASHR"
-            else:
-                kind = address[2:]
-            g = sel[m]
-            done = _fast_kind(src, acc, kind, address, g, idx, stamps, cpos, ci, star, nc)
-            taken[idx[g[done]]] = True
-    # $PSXN,23
-    sel = np.flatnonzero(addr_len == 4)
-    if sel.size:
-        rows = idx[sel]
-        m = nc[sel] >= 2
-        for c, b in enumerate(b"PSXN,23,"):
-            m &= buf[np.minimum(dollar[rows] + 1 + c, buf.size - 1)] == b
-        g = sel[m]
-        if g.size:
-            done = _fast_kind(src, acc, "PSXN,23", "PSXN,23", g, idx, stamps, cpos, ci, star, nc)
+    for length in range(3, 8):  # addresses of 3 to 7 letters/digits, as split_sentence reads
+        sel = np.flatnonzero(addr_len == length)
+        if not sel.size:
+            continue
+        start = dollar[idx[sel]] + 1
+        codes, valid = _codes(buf, start, np.full(sel.size, length))
+        for code in _distinct(codes, valid):
+            address = _decode_code(code)
+            g = sel[valid & (codes == code)]
+            if address in ("PSXN", "PSTI"):
+                # the message number is part of the kind: "PSXN,23", "PSTI,036"
+                lo = comma1[idx[g]] + 1
+                hi = np.where(nc[g] > 1, cpos[np.minimum(ci[idx[g]] + 1, cpos.size - 1)],
+                              star[idx[g]])
+                sub, ok = _codes(buf, lo, hi - lo)
+                ok &= (hi - lo >= 1) & (hi - lo <= 3)
+                for sc in _distinct(sub, ok):
+                    h = g[ok & (sub == sc)]
+                    kind = f"{address},{_decode_code(sc)}"
+                    args = (h, idx, stamps, cpos, ci, star, nc, missing)
+                    done = _fast_kind(src, acc, kind, kind, *args)
+                    taken[idx[h[done]]] = True
+                continue
+            kind, key = (address, address) if address.startswith("P") else (address[-3:], address)
+            done = _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
             taken[idx[g[done]]] = True
     return np.flatnonzero(~taken)
 
 
-def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc) -> np.ndarray:
+def _codes(buf, start, width):
+    """Each span ``buf[start:start + width]`` (1–7 bytes) as one integer (its bytes, big-endian,
+    behind a leading 1 so that lengths differ) and whether it is all upper-case letters/digits."""
+    n = start.size
+    codes = np.ones(n, dtype=np.int64)
+    valid = (width >= 1) & (width <= 7)
+    for c in range(int(min(width.max(initial=0), 7))):
+        inside = width > c
+        b = buf[np.minimum(start + c, buf.size - 1)].astype(np.int64)
+        valid &= ~inside | (b >= 48) & (b <= 57) | (b >= 65) & (b <= 90)
+        codes = np.where(inside, codes * 256 + b, codes)
+    return codes, valid
+
+
+def _decode_code(code) -> str:
+    """The text of a code from :func:`_codes`."""
+    code = int(code)
+    raw = code.to_bytes((code.bit_length() + 7) // 8, "big")
+    return raw[1:].decode("ascii")
+
+
+def _distinct(codes, valid) -> list:
+    """The distinct valid codes (fast when they are all one)."""
+    if not valid.any():
+        return []
+    first = codes[np.argmax(valid)]
+    if (codes[valid] == first).all():
+        return [first]
+    return np.unique(codes[valid]).tolist()
+
+
+def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing) -> np.ndarray:
     """Decode the lines ``idx[g]`` of one sentence kind; a mask of those taken."""
     buf = src.buf
     rows = idx[g]
     lines = rows + 1
-    if kind not in _DECODERS:
-        # a kind without heading, attitude or time: counted, nothing else
+    if kind in ("RMC", "ZDA") and acc.style not in ("iso8601", "doy"):
+        return np.zeros(rows.size, dtype=bool)  # time fixes: the sentence pass keeps their order
+    if kind not in _DECODERS or kind == "ZDA":
+        # a kind without heading or attitude (ZDA: its fix is unused beside logger stamps):
+        # counted, nothing else
         acc.n_sent += rows.size
+        acc.n_missing += int(missing[g].sum())
         acc.count(key, rows.size, int(lines[0]))
         return np.ones(rows.size, dtype=bool)
     spec = _FAST_FIELDS.get(kind)
@@ -447,6 +483,7 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc) -> np.nd
     took = np.flatnonzero(keep)
     lines_k = lines[took]
     acc.n_sent += took.size
+    acc.n_missing += int(missing[g][took].sum())
     acc.count(key, took.size, int(lines_k[0]))
     st = None if stamps is None else stamps[g][took]
     for q, (v, present) in values.items():

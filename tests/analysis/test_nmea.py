@@ -498,3 +498,23 @@ def test_an_invalid_logger_date_rejects_the_line_with_its_reason(tmp_path):
     (bad,) = rec.rejected
     assert (bad.line, bad.kind) == (2, "time")
     assert "'2024-02-30T10:00:01.0Z'" in bad.reason and "day is out of range" in bad.reason
+
+
+def test_logs_of_uncommon_and_proprietary_kinds_read_alike_on_both_passes(tmp_path):
+    lines = []
+    for k in range(30):
+        s = _iso(k)
+        lines += [
+            _s(f"PSXN,20,1,0,0,{k % 2}", s),
+            _s(f"PSXN,22,{k / 10:.2f},0.1", s),
+            _s(f"PPLAN,{k},1,2", s),
+            _s(f"GPZDA,{120000 + k:06d}.00,01,03,2024,00,00", s),
+            _s(f"GPRMC,{120000 + k:06d}.00,A,5000.0,N,00100.0,E,0.1,{k * 7 % 360}.5,010324,,,A", s),
+            _s(f"PSTI,036,{120000 + k}.00,010324,{k}.0,1.5,-0.5,A", s),
+            f"{s} $HEHDT,{k}.25,T",  # no checksum: accepted and counted as missing
+        ]
+    path = _write(tmp_path, lines, name="mixed2.log")
+    fast, slow = _by_pass(path, True), _by_pass(path, False)
+    _same(fast, slow)
+    assert fast.n_missing_checksum == 30
+    assert fast.sentence_counts["PSXN,20"] == 30 and fast.sentence_counts["PPLAN"] == 30
