@@ -17,6 +17,8 @@ ANALYSIS_VERSION = __version__
 _EXPORTS = {
     "read_log": "readers",
     "preview": "readers",
+    "sniff_format": "readers",
+    "read_npz": "readers",
     "load_pair": "prepare",
     "align": "prepare",
     "wrap_deg": "prepare",

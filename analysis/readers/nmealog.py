@@ -130,7 +130,9 @@ class _Acc:
     samples: dict = field(default_factory=dict)
     first_of_kind: dict = field(default_factory=dict)
     problems: dict = field(default_factory=dict)
-    fixes: list[tuple[datetime, int]] = field(default_factory=list)
+    # RMC/ZDA time fixes (logs without logger stamps), from both passes: (lines, µs) chunks;
+    # the fixes used are those later than every fix before them (see _kept_fixes)
+    fix_chunks: list = field(default_factory=list)
 
     def __post_init__(self):
         self.samples = {q: {} for q in self.wanted}
@@ -222,6 +224,8 @@ def _log_style(src: Source) -> str | None:
 def _slow_pass(acc: _Acc, numbered_lines) -> None:
     style, wanted = acc.style, acc.wanted
     found: dict[tuple[str, str], tuple[list, list, list]] = {}
+    fix_lines: list[int] = []
+    fix_us: list[int] = []
     for no, raw in numbered_lines:
         s = raw.strip()
         if not s:
@@ -273,8 +277,8 @@ def _slow_pass(acc: _Acc, numbered_lines) -> None:
             continue
         if style == "none":
             if dec.fix is not None:
-                if not acc.fixes or dec.fix > acc.fixes[-1][0]:
-                    acc.fixes.append((dec.fix, no))
+                fix_lines.append(no)
+                fix_us.append((dec.fix - _EPOCH) // _US)
             elif dec.fix_problem:
                 acc.reject(no, s, f"time fix unusable: {dec.fix_problem}", "time")
         us = None if stamp is None else (stamp - _EPOCH) // _US
@@ -289,6 +293,8 @@ def _slow_pass(acc: _Acc, numbered_lines) -> None:
                 acc.reject(no, s, f"{q}: {dec.problems[q]}", "field")
     for (q, kind), (lines, stamps, values) in found.items():
         acc.add(q, kind, lines, None if style == "none" else stamps, values)
+    if fix_lines:
+        acc.fix_chunks.append((np.array(fix_lines, dtype=np.int64), np.array(fix_us, np.int64)))
 
 
 # --- the fast pass: the whole buffer at once -------------------------------------------------
@@ -432,8 +438,19 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
     buf = src.buf
     rows = idx[g]
     lines = rows + 1
-    if kind in ("RMC", "ZDA") and acc.style not in ("iso8601", "doy"):
-        return np.zeros(rows.size, dtype=bool)  # time fixes: the sentence pass keeps their order
+    fix = None
+    if kind in ("RMC", "ZDA") and acc.style == "none":
+        fix, fix_ok = _fast_fix(buf, kind, rows, nc[g], cpos, ci, star)
+        if kind == "ZDA":
+            take = fix_ok
+            if take.any():
+                acc.n_sent += int(take.sum())
+                acc.n_missing += int(missing[g][take].sum())
+                acc.count(key, int(take.sum()), int(lines[take][0]))
+                acc.fix_chunks.append((lines[take], fix[take]))
+            return take
+    elif kind in ("RMC", "ZDA") and acc.style not in ("iso8601", "doy"):
+        return np.zeros(rows.size, dtype=bool)
     if kind not in _DECODERS or kind == "ZDA":
         # a kind without heading or attitude (ZDA: its fix is unused beside logger stamps):
         # counted, nothing else
@@ -455,7 +472,7 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
         hi = np.where(nf > j + 1, cpos[np.minimum(k2, cpos.size - 1)], star[rows])
         return np.where(have, lo, 0), np.where(have, hi, 0), have
 
-    keep = np.ones(rows.size, dtype=bool)
+    keep = np.ones(rows.size, dtype=bool) if fix is None else fix_ok.copy()
     if kind == "PASHR":
         lo, hi, have = bounds(0)
         first = buf[np.minimum(lo, buf.size - 1)]
@@ -482,6 +499,8 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
         return keep
     took = np.flatnonzero(keep)
     lines_k = lines[took]
+    if fix is not None:
+        acc.fix_chunks.append((lines_k, fix[took]))
     acc.n_sent += took.size
     acc.n_missing += int(missing[g][took].sum())
     acc.count(key, took.size, int(lines_k[0]))
@@ -495,6 +514,101 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
         elif p.any():
             acc.add(q, kind, lines_k[p], None if st is None else st[p], v[took][p])
     return keep
+
+
+def _field_bounds(cpos, ci, star, nf, rows, j):
+    """Byte span of field j (0-based after the address) of each row; start == end if absent."""
+    have = nf > j
+    lo = cpos[np.minimum(ci[rows] + j, cpos.size - 1)] + 1
+    hi = np.where(nf > j + 1, cpos[np.minimum(ci[rows] + j + 1, cpos.size - 1)], star[rows])
+    return np.where(have, lo, 0), np.where(have, hi, 0), have
+
+
+def _fast_fix(buf, kind, rows, nf, cpos, ci, star):
+    """RMC/ZDA time fixes in µs since 1970 and whether each was read exactly as the sentence
+    pass would (``hhmmss`` or ``hhmmss.f…``, RMC date ``ddmmyy``, ZDA day, month, year as
+    plain digits; a valid calendar date). Any other form is left to the sentence pass."""
+    n = rows.size
+    top = buf.size - 1
+
+    def digits(lo, width):
+        v = np.zeros(n, dtype=np.int64)
+        ok = np.ones(n, dtype=bool)
+        for c in range(int(width.max(initial=0))):
+            inside = width > c
+            b = buf[np.minimum(lo + c, top)].astype(np.int64)
+            ok &= ~inside | ((b >= 48) & (b <= 57))
+            v = np.where(inside, v * 10 + b - 48, v)
+        return v, ok
+
+    lo, hi, have = _field_bounds(cpos, ci, star, nf, rows, 0)
+    width = hi - lo
+    point = buf[np.minimum(lo + 6, top)] == 46
+    ok = have & ((width == 6) | ((width >= 8) & point))
+    two = np.full(n, 2)
+    hh, o1 = digits(lo, two)
+    mm, o2 = digits(lo + 2, two)
+    ss, o3 = digits(lo + 4, two)
+    fw = np.clip(width - 7, 0, 7)  # fraction digits used (the first 7)
+    frac, o4 = digits(lo + 7, np.where(width >= 8, fw, 0))
+    ok &= o1 & o2 & o3 & o4
+    ok &= (width <= 7) | (width - 7 <= 7) | _all_digits(buf, lo + 14, hi - (lo + 14))
+    f7 = frac * 10 ** (7 - fw)
+    q, r = np.divmod(f7, 10)
+    micro = np.where(width >= 8, q + (r > 5) + ((r == 5) & (q % 2 == 1)), 0)
+    if kind == "RMC":
+        dlo, dhi, dhave = _field_bounds(cpos, ci, star, nf, rows, 8)
+        ok &= dhave & (dhi - dlo == 6)
+        day, d1 = digits(dlo, two)
+        mon, d2 = digits(dlo + 2, two)
+        year, d3 = digits(dlo + 4, two)
+        ok &= d1 & d2 & d3
+    else:
+        vals = []
+        for j in (1, 2, 3):
+            flo, fhi, fhave = _field_bounds(cpos, ci, star, nf, rows, j)
+            w = fhi - flo
+            v, o = digits(flo, np.clip(w, 0, 4))
+            ok &= fhave & (w >= 1) & (w <= 4) & o
+            vals.append(v)
+        day, mon, year = vals
+    year = np.where(year < 100, year + 2000, year)
+    leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
+    mdays = np.array([31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31])
+    dim = mdays[np.clip(mon - 1, 0, 11)] + ((mon == 2) & leap)
+    ok &= (mon >= 1) & (mon <= 12) & (day >= 1) & (day <= dim) & (year >= 1) & (year <= 9999)
+    days = _days_from_civil(year, np.clip(mon, 1, 12), np.clip(day, 1, 31))
+    us = (days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000 + micro
+    return us, ok
+
+
+def _all_digits(buf, lo, width):
+    """Whether every byte of each span is a digit (spans of width <= 0 are)."""
+    ok = np.ones(lo.size, dtype=bool)
+    top = buf.size - 1
+    for c in range(int(width.max(initial=0))):
+        inside = width > c
+        b = buf[np.minimum(lo + c, top)]
+        ok &= ~inside | ((b >= 48) & (b <= 57))
+    return ok
+
+
+def _kept_fixes(acc: _Acc) -> tuple[np.ndarray, np.ndarray]:
+    """The fixes used, in line order: each later than every fix before it (µs, lines).
+
+    Sequentially a fix is kept when it is later than the last kept one; the last kept fix is
+    the largest of all fixes before, so the rule is ``fix[i] > max(fix[:i])``.
+    """
+    if not acc.fix_chunks:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    lines = np.concatenate([c[0] for c in acc.fix_chunks])
+    us = np.concatenate([c[1] for c in acc.fix_chunks])
+    order = np.argsort(lines, kind="stable")
+    lines, us = lines[order], us[order]
+    before = np.maximum.accumulate(us)
+    keep = np.ones(us.size, dtype=bool)
+    keep[1:] = us[1:] > before[:-1]
+    return us[keep], lines[keep]
 
 
 def _parse_decimals(buf, lo, hi) -> tuple[np.ndarray, np.ndarray]:
@@ -705,8 +819,8 @@ def _build(
             f"the first here ({acc.first_bad_reason})",
             expected=f"at most {max_bad_checksum_rate:.1%} (max_bad_checksum_rate)",
         )
-    fixes = acc.fixes
-    fix_lines = np.array([no for _, no in fixes], dtype=np.int64)
+    fix_us, fix_lines = _kept_fixes(acc)
+    fixes = (fix_us, fix_lines) if fix_us.size else None
     notes: list[str] = []
     channels: dict[str, Channel] = {}
     sources: dict[str, str] = {}
@@ -784,7 +898,7 @@ def _build(
     if style == "none":
         if fixes:
             notes.append(
-                f"no logger timestamps: timed by {len(fixes)} RMC/ZDA fixes, samples between "
+                f"no logger timestamps: timed by {fix_us.size} RMC/ZDA fixes, samples between "
                 + ("fixes spaced 1/fs" if fs else "fixes spread evenly")
             )
         else:
@@ -833,7 +947,8 @@ def _nmea_time(path, line_of, when, values, style, fixes, fs):
     """Samples → t, t0, lines, values, lines dropped (before a fix).
 
     `when` is the logger stamp in µs since 1970 (prefix styles) or the index of the last
-    RMC/ZDA fix at or before the sample's line (no prefixes).
+    RMC/ZDA fix at or before the sample's line (no prefixes); `fixes` is None or the kept
+    fixes ``(µs since 1970, lines)``.
     """
     if style in ("iso8601", "doy"):
         us0 = int(when[0])
@@ -857,8 +972,9 @@ def _nmea_time(path, line_of, when, values, style, fixes, fs):
     line_of, values, k = line_of[keep], values[keep], k[keep]
     if values.size == 0:
         return np.array([]), None, line_of, values, dropped
-    t0 = fixes[0][0]
-    fix_t = np.array([(f - t0).total_seconds() for f, _ in fixes])
+    fix_us, fix_lines = fixes
+    t0 = _EPOCH + timedelta(microseconds=int(fix_us[0]))
+    fix_t = (fix_us - fix_us[0]) / 1e6
     spans = np.diff(fix_t)
     last_span = float(np.median(spans)) if spans.size else None
     t = np.empty(values.size)
@@ -874,7 +990,7 @@ def _nmea_time(path, line_of, when, values, style, fixes, fs):
                 if size > 1:
                     raise LogFormatError(
                         path,
-                        fixes[fix_index][1],
+                        int(fix_lines[fix_index]),
                         f"only one RMC/ZDA time fix: cannot time the {size} samples after it",
                         expected="two or more fixes, logger timestamps, or the fs= option",
                     )

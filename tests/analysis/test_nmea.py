@@ -518,3 +518,24 @@ def test_logs_of_uncommon_and_proprietary_kinds_read_alike_on_both_passes(tmp_pa
     _same(fast, slow)
     assert fast.n_missing_checksum == 30
     assert fast.sentence_counts["PSXN,20"] == 30 and fast.sentence_counts["PPLAN"] == 30
+
+
+def test_rmc_and_zda_fixes_without_prefixes_read_alike_on_both_passes(tmp_path):
+    lines = []
+    for k in range(40):
+        hms = f"1200{k:02d}.{k * 37 % 1000:03d}"
+        if k % 3:
+            lines.append(_s(f"GPRMC,{hms},A,5000.0,N,00100.0,E,0.1,{k}.5,010324,,,A"))
+        else:
+            lines.append(_s(f"GPZDA,{hms},01,03,2024,00,00"))
+        lines += [_s(f"HEHDT,{k + j / 10:.2f},T") for j in range(4)]
+    lines[10] = _s("GPRMC,115959.00,A,5000.0,N,00100.0,E,0.1,3.5,010324,,,A")  # goes back
+    lines[15] = _s("GPRMC,120003.00,V,5000.0,N,00100.0,E,0.1,3.5,010324,,,A")  # status V
+    lines[20] = _s("GPZDA,120004.00,31,02,2024,00,00")  # 31 February
+    lines[25] = _s("GPRMC,120005.1234567891,A,5000.0,N,00100.0,E,0.1,,010324,,,A")  # 10 decimals
+    path = _write(tmp_path, lines, name="fixes.log")
+    for quantity in (None, "heading", "course"):
+        _same(_by_pass(path, True, quantity=quantity), _by_pass(path, False, quantity=quantity))
+    rec = read_log(path)
+    assert rec.timebase == "rmc-zda"
+    assert any("time fix unusable" in r.reason for r in rec.rejected if r.line == 21)
