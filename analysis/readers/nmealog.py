@@ -11,11 +11,14 @@ quantity, time base, channels), shared by both.
 The fast pass takes a line only when it is certain to decode it exactly as the slow pass
 would: a logger prefix of the log's style laid out like the first one of its length, a
 sentence of a common kind (HDT, HDG, HDM, THS, ROT, VTG, ``$PSXN,23``, the attitude variant
-of ``$PASHR``, or a kind without heading/attitude that is only counted), a valid checksum,
-plain decimal fields of at most 15 digits within range and valid status flags. Everything
-else — RMC/ZDA fixes, XDR, bad or missing checksums, empty or malformed fields, comments,
-AIS, JSON — goes through the slow pass with its reasons, so the record (channels, rejected
-lines and their reasons, counts, notes) does not depend on which pass read a line.
+of ``$PASHR``, RMC and ZDA with their time fix, or a kind without heading/attitude that is
+only counted, ``$PSXN,20``, GGA…), a valid checksum or none, plain decimal fields of at most
+15 digits within range, valid status flags and dates. Everything else — XDR, PTNTHTM,
+``$PSTI,036``, the ``$PASHR,ATT`` variant, bad checksums, empty or malformed fields, invalid
+dates, comments, AIS, JSON — goes through the slow pass with its reasons, so the record
+(channels, rejected lines and their reasons, counts, notes) does not depend on which pass read
+a line. RMC/ZDA fixes from both passes are merged in line order; a fix is used when it is later
+than every fix before it (the sentence pass's rule, as a running maximum).
 """
 
 from __future__ import annotations
