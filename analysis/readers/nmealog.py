@@ -411,9 +411,11 @@ def _codes(buf, start, width):
     n = start.size
     codes = np.ones(n, dtype=np.int64)
     valid = (width >= 1) & (width <= 7)
-    for c in range(int(min(width.max(initial=0), 7))):
+    w = int(min(width.max(initial=0), 7))
+    mat = _byte_matrix(buf, start, w)
+    for c in range(w):
         inside = width > c
-        b = buf[np.minimum(start + c, buf.size - 1)].astype(np.int64)
+        b = mat[:, c].astype(np.int64)
         valid &= ~inside | (b >= 48) & (b <= 57) | (b >= 65) & (b <= 90)
         codes = np.where(inside, codes * 256 + b, codes)
     return codes, valid
@@ -633,10 +635,10 @@ def _parse_decimals(buf, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     nd = np.zeros(n, dtype=np.int64)
     points = np.zeros(n, dtype=np.int64)
     negative = np.zeros(n, dtype=bool)
-    top = buf.size - 1
+    mat = _byte_matrix(buf, lo, w)
     for c in range(w):
         inside = width > c
-        ch = buf[np.minimum(lo + c, top)]
+        ch = mat[:, c]
         d = inside & (ch >= 48) & (ch <= 57)
         p = inside & (ch == 46)
         sg = inside & ((ch == 43) | (ch == 45))
@@ -655,23 +657,41 @@ def _parse_decimals(buf, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     return value, valid
 
 
-class _Columns:
-    """Columns ``buf[starts + c]`` of the byte matrix of fixed-layout lines, gathered lazily.
+def _byte_matrix(buf: np.ndarray, lo: np.ndarray, width: int) -> np.ndarray:
+    """``out[i, c] = buf[lo[i] + c]`` (0 past the end of `buf`), an ``n × width`` uint8 array.
 
-    ``cols[:, c]`` is one gather of ``len(starts)`` bytes; no ``n × width`` index matrix is
-    built, which keeps memory at one byte per line and column used.
+    Gathered as rows of a sliding-window view of `buf` (one fancy index of `n` rows of
+    `width` bytes, no index matrix), which is several times faster than `width` gathers.
     """
+    n, size = lo.size, buf.size
+    width = max(int(width), 1)
+    if size < width:
+        out = np.zeros((n, width), dtype=np.uint8)
+        for c in range(width):
+            pos = lo + c
+            out[:, c] = np.where(pos < size, buf[np.minimum(pos, size - 1)], 0)
+        return out
+    win = np.lib.stride_tricks.sliding_window_view(buf, width)
+    top = size - width
+    out = win[np.minimum(lo, top)]
+    tail = np.flatnonzero(lo > top)
+    for i in tail:  # the last few rows run past the end: shift them by hand
+        row = np.zeros(width, dtype=np.uint8)
+        rest = buf[lo[i] : lo[i] + width]
+        row[: rest.size] = rest
+        out[i] = row
+    return out
 
-    def __init__(self, buf, starts):
-        self.buf, self.starts, self.cache = buf, starts, {}
-        self.shape = (starts.size, None)
+
+class _Columns:
+    """The byte matrix of fixed-layout lines starting at `starts`, read as ``m[:, c]``."""
+
+    def __init__(self, buf, starts, width):
+        self.mat = _byte_matrix(buf, starts, width)
+        self.shape = self.mat.shape
 
     def __getitem__(self, key):
-        _, c = key
-        col = self.cache.get(c)
-        if col is None:
-            col = self.cache[c] = self.buf[self.starts + c]
-        return col
+        return self.mat[key]
 
 
 def _digits(mat, a, b):
@@ -731,7 +751,7 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
         if m is None or m.start(m.lastindex) != length:
             continue
         pattern = np.frombuffer(head[:length], dtype=np.uint8)
-        mat = _Columns(buf, starts[sel])
+        mat = _Columns(buf, starts[sel], length)
         good = np.ones(sel.size, dtype=bool)
         for c in range(length):
             col = mat[:, c]
