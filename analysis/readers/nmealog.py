@@ -752,13 +752,9 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
             continue
         pattern = np.frombuffer(head[:length], dtype=np.uint8)
         mat = _Columns(buf, starts[sel], length)
-        good = np.ones(sel.size, dtype=bool)
-        for c in range(length):
-            col = mat[:, c]
-            if 48 <= pattern[c] <= 57:
-                good &= (col >= 48) & (col <= 57)
-            else:
-                good &= col == pattern[c]
+        isdig = (pattern >= 48) & (pattern <= 57)
+        good = ((mat[:, isdig] - np.uint8(48)) < 10).all(axis=1)
+        good &= (mat[:, ~isdig] == pattern[~isdig]).all(axis=1)
 
         def num(group, _m=m, _mat=mat):
             return _digits(_mat, *_m.span(group)), None
