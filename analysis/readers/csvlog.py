@@ -525,7 +525,44 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
     data_idx = np.flatnonzero(~skip)
     if data_idx.size == 0:
         raise _SlowPath("no data rows")
+    first_row = layout.rows[0][1]
+    roles = _header_roles(path, header)
+    time_k = roles.index("time") if "time" in roles else None
+    time_numeric = time_k is not None and not np.isnan(
+        _to_float([first_row[time_k]], layout.decimal)[0]
+    )
+    skiprows = set(np.flatnonzero(skip).tolist())
     k = len(header)
+
+    def parse(names: int, dtype: dict):
+        return pd.read_csv(
+            io.BytesIO(data),
+            sep=sep if sep is not None else r"\s+",
+            decimal=layout.decimal,
+            header=None,
+            names=list(range(names)),
+            dtype=dtype,
+            skiprows=skiprows,
+            skip_blank_lines=True,
+            na_filter=False,
+            index_col=False,
+            encoding=src.codec,
+            engine="c",
+            quoting=csv.QUOTE_NONE,
+        )
+
+    if time_k is None or time_numeric:
+        # All numbers: pandas itself refuses a row with more fields than the header's (a
+        # tokenising error) or fewer (an empty field is not a float), so no counting.
+        try:
+            df = parse(k, dict.fromkeys(range(k), np.float64))
+        except (ValueError, pd.errors.ParserError, UnicodeDecodeError, OverflowError):
+            df = None
+        if df is not None and len(df) == data_idx.size:
+            columns = [df[j].to_numpy() for j in range(k)]
+            del df
+            if all(np.isfinite(c).all() for c in columns):
+                return _Table(layout, data_idx + 1, columns)
     # Field counts per data line, vectorised.
     if sep is None:
         ws = np.isin(buf, np.frombuffer(b" \t\r\n\x0b\x0c", dtype=np.uint8))
@@ -538,13 +575,6 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
     cmin, cmax = int(counts.min()), int(counts.max())
     if cmin < k or cmax > k + _MAX_EXTRA_FIELDS:
         raise _SlowPath("field counts differ from the header's")
-    first_row = layout.rows[0][1]
-    roles = _header_roles(path, header)
-    time_k = roles.index("time") if "time" in roles else None
-    time_numeric = time_k is not None and not np.isnan(
-        _to_float([first_row[time_k]], layout.decimal)[0]
-    )
-    skiprows = set(np.flatnonzero(skip).tolist())
     for others_as_text in (False, True):
         dtype = {}
         for j in range(cmax):
@@ -552,21 +582,7 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
             text = text or (roles[j] == "other" and others_as_text)
             dtype[j] = object if text else np.float64
         try:
-            df = pd.read_csv(
-                io.BytesIO(data),
-                sep=sep if sep is not None else r"\s+",
-                decimal=layout.decimal,
-                header=None,
-                names=list(range(cmax)),
-                dtype=dtype,
-                skiprows=skiprows,
-                skip_blank_lines=True,
-                na_filter=False,
-                index_col=False,
-                encoding=src.codec,
-                engine="c",
-                quoting=csv.QUOTE_NONE,
-            )
+            df = parse(cmax, dtype)
         except (ValueError, pd.errors.ParserError, UnicodeDecodeError, OverflowError):
             continue
         break
