@@ -26,8 +26,10 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 from functools import reduce
 from operator import xor
+from typing import TYPE_CHECKING
 
-import pynmea2
+if TYPE_CHECKING:
+    import pynmea2
 
 __all__ = [
     "QUANTITY_UNITS",
@@ -255,12 +257,23 @@ def parse_logger_prefix(line: str) -> tuple[datetime | None, str, str | None]:
         ``"iso8601"`` for ``2014-08-01T00:00:00.183000Z`` (any number of decimals, ``Z``, an
         offset or none — a naive stamp is taken as UTC); ``"doy"`` for the OpenRVDAS
         two-digit-year day-of-year form ``19+085:10:05:54.447`` (year 2000 + YY).
+
+    Raises
+    ------
+    ValueError
+        For an ISO-8601 prefix that is not a valid date and time (month 13, 30 February,
+        hour 24…), naming the stamp.
     """
     if line[:1].isdigit():
         m = _ISO_RE.fullmatch(line)
         if m:
             year, mon, day, hh, mm, ss, frac, tz, rest = m.groups()
-            stamp = datetime(int(year), int(mon), int(day), int(hh), int(mm), int(ss), tzinfo=UTC)
+            try:
+                stamp = datetime(
+                    int(year), int(mon), int(day), int(hh), int(mm), int(ss), tzinfo=UTC
+                )
+            except ValueError as exc:
+                raise ValueError(f"logger timestamp {line.split()[0]!r}: {exc}") from None
             if frac:
                 stamp += timedelta(microseconds=round(int(frac[:7].ljust(7, "0")) / 10))
             if tz and tz != "Z":
@@ -349,6 +362,8 @@ def _field(fields: tuple[str, ...], i: int) -> str:
 
 def _pynmea_fields(sentence: Sentence) -> pynmea2.NMEASentence | None:
     """Let pynmea2 split the sentence (without checksum: it was verified by the caller)."""
+    import pynmea2  # on first use: a log of common sentences is decoded without it
+
     body = f"${sentence.address}," + ",".join(sentence.fields)
     try:
         return pynmea2.parse(body, check=False)
