@@ -369,6 +369,11 @@ LOGGING = {
     "root": {"handlers": ["console"], "level": env.str("LOG_LEVEL", default="INFO")},
 }
 
+# Fault injection for the services tests only: a worker holds each bench-run analysis this
+# many seconds after marking it running, so a test can kill it mid-analysis however fast the
+# analysis itself is. Always 0 outside DYNERR_ENV=test.
+DYNERR_TEST_ANALYSIS_DELAY_S = 0.0
 if DYNERR_ENV == "test":
+    DYNERR_TEST_ANALYSIS_DELAY_S = env.float("DYNERR_TEST_ANALYSIS_DELAY_S", default=0.0)
     PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
     MEDIA_ROOT = Path(env.str("MEDIA_ROOT", default=str(VAR_DIR / "test-media")))

@@ -15,6 +15,7 @@ import logging
 import re
 import shutil
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -653,6 +654,8 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
     run, started = mark_started(BenchRun, run_id)
     if not started:
         return run
+    if settings.DYNERR_TEST_ANALYSIS_DELAY_S:  # fault-injection tests only (settings.py)
+        time.sleep(settings.DYNERR_TEST_ANALYSIS_DELAY_S)
     run = (BenchRun.objects.select_related("device__device_model__device_type", "program",
                                            "program__profile", "profile", "bench")
            .prefetch_related("raw_files").get(pk=run_id))

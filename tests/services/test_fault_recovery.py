@@ -77,7 +77,10 @@ def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, wo
     sim = F.simulated_run(program=program, fs=1000.0, seed=21)
     # The shipped stale time (60 s) and sweep period (60 s); the first worker beats every 2 s
     # so the test sees its heartbeat thread at work before killing it.
-    first = workers.start(own_redis.url, DYNERR_HEARTBEAT_SECONDS=2)
+    # It also holds the analysis 30 s (DYNERR_TEST_ANALYSIS_DELAY_S, test settings only): the
+    # readers are fast enough now that the analysis could end before the kill.
+    first = workers.start(own_redis.url, DYNERR_HEARTBEAT_SECONDS=2,
+                          DYNERR_TEST_ANALYSIS_DELAY_S=30)
     with broker_of_this_process(own_redis.url):
         run, _ = F.make_run(program=program, sim=sim)
     running = _wait(run.pk, {Status.RUNNING}, timeout=90, worker=first)

@@ -89,6 +89,7 @@ def stack(tmp_path_factory):
     secret_dir = tmp / "run-secrets"
     secret_dir.mkdir()
     (secret_dir / "secret_key").write_text(secrets.token_urlsafe(64))
+    (secret_dir / "audit_hmac_key").write_text(secrets.token_urlsafe(48))
     app_password = secrets.token_urlsafe(24)
     (secret_dir / "db_app_password").write_text(app_password)
     owner = urlsplit(server)
@@ -96,6 +97,7 @@ def stack(tmp_path_factory):
             if k not in {"PYTEST_VERSION", "DATABASE_URL", "DYNERR_ENV", "CELERY_BROKER_URL",
                          "CACHE_URL", "MEDIA_ROOT", "STATIC_ROOT", "DJANGO_SETTINGS_MODULE"}}
     common = dict(base, DYNERR_ENV="prod", SECRET_KEY_FILE=str(secret_dir / "secret_key"),
+                  AUDIT_HMAC_KEY_FILE=str(secret_dir / "audit_hmac_key"),
                   ALLOWED_HOSTS=HOST, CSRF_TRUSTED_ORIGINS=f"https://{HOST}",
                   SITE_URL=f"https://{HOST}", CACHE_URL=redis_url,
                   CELERY_BROKER_URL=redis_url, DYNERR_VAR_DIR=str(tmp / "var"),
