@@ -2,18 +2,27 @@
 
 Run (PostgreSQL, a database of its own)::
 
-    createdb -h 127.0.0.1 -U postgres dynerr_bench     # once
-    DATABASE_URL=postgres://postgres@127.0.0.1:5432/dynerr_bench \\
-        .venv/bin/python benchmarks/bench_stats.py [--requests 30] [--reuse]
+    createdb -h 127.0.0.1 -U postgres dynerr_stats_bench     # once per seeding
+    DATABASE_URL=postgres://postgres@127.0.0.1:5432/dynerr_stats_bench \\
+        .venv/bin/python benchmarks/bench_stats.py [--requests 30] [--scale 1] [--reuse]
+    # 100 000 devices, 1 000 000 runs:
+    ... bench_stats.py --devices 100000 --runs 1000000 --requests 10
+    # smoke run (CI): a tenth of the data, 3 requests, nothing timed is asserted
+    ... bench_stats.py --quick
 
 It migrates the configured database, seeds 10 000 devices in 200 batches with 50 000 bench runs
-(bulk_create, no audit entries; every row is named ``bench-stats…``/``BS-…``), a third of the
-devices with an issued certificate, and times requests made in-process with Django's test
-Client (``force_login`` as a manager):
-the dashboard unfiltered, the dashboard for one device model and profile, and a batch page.
-It reports the median and 95th percentile of the server time and the SQL query count
-(``CaptureQueriesContext``) — first on a tenth of the data, then on all of it, so a count that
-grows with the data shows. Target: dashboard p95 < 300 ms, the same query count at both sizes.
+(times ``--scale``; every row is named ``bench-stats…``/``BS-…``), a third of the devices
+with an issued certificate, and times requests made in-process with Django's test Client
+(``force_login`` as a manager): the dashboard unfiltered, the dashboard for one device model
+and profile, and a batch page. It reports the median and 95th percentile of the server time
+and the SQL query count (``CaptureQueriesContext``) — first on a tenth of the data, then on
+all of it, so a count that grows with the data shows (exit status 1). Target: dashboard
+p95 ≤ 300 ms at 10 000 / 50 000 and ≤ 1 s at 100 000 / 1 000 000, the same query count at
+every size.
+
+Seeding writes with plain INSERTs only (:class:`_Inserter`: ``COPY`` on PostgreSQL): analysis
+results and certificates are append-only, their querysets refuse ``bulk_create()``, and no
+audit entry is written for these rows (benchmark data, in a database of its own).
 
 The rows stay: issued certificates can never be deleted (the certificates app's database
 guard), which is why the benchmark wants a database of its own. ``--reuse`` measures the rows
@@ -28,6 +37,7 @@ import os
 import statistics
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -62,15 +72,101 @@ from dynerr_web.seastates.models import SeaStateProfile  # noqa: E402
 
 TAG = "bench-stats"
 SERIAL = "BS-"
+#: The full size: 10 000 devices in 200 batches, 50 000 runs (``--scale`` multiplies them).
 N_DEVICES, N_BATCHES, N_RUNS = 10_000, 200, 50_000
 N_MODELS, N_PROFILES, N_BENCHES, N_OPERATORS = 5, 3, 6, 8
 #: Typical device σ per model, ° (inclinometers ~0.3°, compasses ~1.2°: METHOD.md's values).
 MODEL_SIGMA = (0.30, 0.45, 1.20, 0.80, 0.36)
 T_START = timezone.make_aware(dt.datetime(2024, 1, 8, 8, 0))
+#: Runs built and inserted at a time.
+CHUNK = 50_000
+
+
+@dataclass(frozen=True)
+class Size:
+    """How much the benchmark seeds: devices in batches of equal size, and runs."""
+
+    devices: int
+    batches: int
+    runs: int
+
+    @classmethod
+    def scaled(cls, scale: float, devices: int | None = None, runs: int | None = None) -> Size:
+        devices = round(N_DEVICES * scale) if devices is None else devices
+        runs = round(N_RUNS * scale) if runs is None else runs
+        # Batches of 50 devices, at least ten (a tenth is one batch or more), a multiple of ten.
+        batches = max(10, round(devices / (N_DEVICES / N_BATCHES) / 10) * 10)
+        if devices < batches or runs < devices:
+            raise SystemExit(f"{devices} devices and {runs} runs: want at least {batches} "
+                             "devices and a run per device")
+        return cls(devices=devices - devices % batches, batches=batches, runs=runs)
+
+
+# --------------------------------------------------------------------------------------------
+# inserting: INSERT only, never bulk_create() of the immutable results
+
+
+class _Inserter:
+    """Rows of one model written with plain INSERTs (``COPY … FROM STDIN`` on PostgreSQL,
+    multi-row ``INSERT`` elsewhere), their ids given here.
+
+    The benchmark's only write path for results and certificates: ``AnalysisResult``'s
+    immutable queryset refuses ``bulk_create()`` (each real result is saved one by one and
+    audited), and the append-only guards let an INSERT through. Values pass through each
+    field's ``pre_save``/``get_db_prep_save``, so defaults, ``auto_now_add`` and JSON columns
+    come out as the ORM would write them, and a field added later is written too.
+    Benchmark-only: no audit entry, no signal.
+    """
+
+    def __init__(self, model):
+        self.model = model
+        self.fields = list(model._meta.concrete_fields)
+        self.table = connection.ops.quote_name(model._meta.db_table)
+        self.columns = ", ".join(connection.ops.quote_name(f.column) for f in self.fields)
+        with connection.cursor() as cur:
+            cur.execute(f"SELECT MAX(id) FROM {self.table}")
+            self.next_id = (cur.fetchone()[0] or 0) + 1
+
+    def insert(self, objs) -> list:
+        """Give `objs` (unsaved instances) ids and INSERT them; returns them."""
+        rows = []
+        for obj in objs:  # preparing rows to write, not computing statistics
+            obj.pk = self.next_id
+            self.next_id += 1
+            rows.append(tuple(f.get_db_prep_save(f.pre_save(obj, True), connection)
+                              for f in self.fields))
+            obj._state.adding = False
+        if not rows:
+            return objs
+        with connection.cursor() as cur:
+            if connection.vendor == "postgresql":
+                with cur.cursor.copy(f"COPY {self.table} ({self.columns}) FROM STDIN") as cp:
+                    for r in rows:
+                        cp.write_row(r)
+            else:
+                marks = ", ".join(["%s"] * len(self.fields))
+                step = max(1, connection.ops.bulk_batch_size(self.fields, rows))
+                for i in range(0, len(rows), step):
+                    chunk = rows[i:i + step]
+                    cur.execute(f"INSERT INTO {self.table} ({self.columns}) VALUES "
+                                + ", ".join([f"({marks})"] * len(chunk)),
+                                [v for r in chunk for v in r])
+        return objs
+
+    def close(self) -> None:
+        """Move the id sequence past the ids given here (PostgreSQL; SQLite follows alone)."""
+        if connection.vendor == "postgresql":
+            with connection.cursor() as cur:
+                cur.execute("SELECT setval(pg_get_serial_sequence(%s, 'id'), %s)",
+                            [self.model._meta.db_table, self.next_id - 1])
 
 
 # --------------------------------------------------------------------------------------------
 # seeding
+
+
+#: The tables seeded with :class:`_Inserter` (the small ones use ``bulk_create``).
+_INSERTED = (ProductionBatch, Device, BenchRun, AnalysisResult, Certificate)
 
 
 def _fixed_rows():
@@ -120,26 +216,32 @@ def _fixed_rows():
                                                for t in tolerances}}
 
 
-def _seed_part(fixed, rng, *, batch_from: int, batch_to: int, runs: int, cert_seq: int) -> int:
-    """Batches ``batch_from … batch_to − 1``, their devices and ``runs`` runs among them."""
-    per_batch = N_DEVICES // N_BATCHES
+def _seed_part(fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: int,
+               cert_seq: int) -> int:
+    """Batches ``batch_from … batch_to − 1``, their devices and ``runs`` runs among them,
+    inserted in chunks of :data:`CHUNK` runs (memory stays flat at a million runs)."""
+    per_batch = size.devices // size.batches
     models, profiles, benches, ops = (fixed["models"], fixed["profiles"], fixed["benches"],
                                       fixed["ops"])
-    batches = ProductionBatch.objects.bulk_create([
-        ProductionBatch(device_model=models[b % N_MODELS], code=f"{TAG}-{b + 1:04d}",
+    ins = fixed["inserters"]
+    batches = ins[ProductionBatch].insert([
+        ProductionBatch(device_model_id=models[b % N_MODELS].pk, code=f"{TAG}-{b + 1:05d}",
                         produced_on=(T_START + dt.timedelta(days=3 * b)).date())
         for b in range(batch_from, batch_to)])
-    devices = Device.objects.bulk_create([
-        Device(device_model_id=batch.device_model_id, batch=batch,
-               serial=f"{SERIAL}{b * per_batch + k + 1:06d}")
+    devices = ins[Device].insert([
+        Device(device_model_id=batch.device_model_id, batch_id=batch.pk,
+               serial=f"{SERIAL}{b * per_batch + k + 1:07d}")
         for b, batch in zip(range(batch_from, batch_to), batches, strict=True)
-        for k in range(per_batch)], batch_size=2000)
-    n_dev = len(devices)
+        for k in range(per_batch)])
+    device_ids = np.array([d.pk for d in devices])
+    del devices
+    n_dev = device_ids.size
     # 5 % of the devices are never tested (pending); every other one gets a first run, the rest
     # of the runs are retests spread at random.
     tested = np.flatnonzero(rng.random(n_dev) >= 0.05)
-    which = np.concatenate([tested, rng.choice(tested, size=runs - tested.size)])
+    which = np.concatenate([tested, rng.choice(tested, size=max(runs - tested.size, 0))])
     which.sort(kind="stable")
+    runs = which.size
     batch_idx = which // per_batch + batch_from
     model_idx = batch_idx % N_MODELS
     profile_idx = np.where(rng.random(runs) < 0.85, batch_idx % N_PROFILES,
@@ -153,58 +255,73 @@ def _seed_part(fixed, rng, *, batch_from: int, batch_to: int, runs: int, cert_se
     status = np.select([u < 0.02, u < 0.035, u < 0.045], ["failed", "queued", "running"], "done")
     deterministic = rng.random(runs) < 0.03
     motion_valid = rng.random(runs) >= 0.02
-    # Test time: the batch's production day plus up to three weeks, in device order.
-    at = [T_START + dt.timedelta(days=3 * int(b) + float(d), minutes=int(k))
-          for b, d, k in zip(batch_idx, rng.uniform(0, 21, runs), range(runs), strict=True)]
-    run_objs = []
-    for i in range(runs):  # building the rows to insert, not computing statistics
-        done = status[i] == "done" and not deterministic[i]
-        run_objs.append(BenchRun(
-            device=devices[which[i]], bench=benches[bench_idx[i]],
-            profile=profiles[profile_idx[i]],
+    day = rng.uniform(0, 21, runs)
+    fr = rng.dirichlet((1.0, 6.0, 1.0), runs)
+    latest = {}  # device index → (run id, run index) of its last done spectral run
+    for lo in range(0, runs, CHUNK):  # chunks of rows to insert, not statistics
+        idx = range(lo, min(lo + CHUNK, runs))
+        done = [bool(status[i] == "done" and not deterministic[i]) for i in idx]
+        run_objs = ins[BenchRun].insert([BenchRun(
+            device_id=int(device_ids[which[i]]), bench_id=benches[bench_idx[i]].pk,
+            profile_id=profiles[profile_idx[i]].pk,
             method="deterministic" if deterministic[i] else "spectral",
-            operator=ops[i % N_OPERATORS], tested_at=at[i], status=status[i],
+            operator_id=ops[i % N_OPERATORS].pk,
+            # Test time: the batch's production day plus up to three weeks, in device order.
+            tested_at=T_START + dt.timedelta(days=3 * int(batch_idx[i]) + float(day[i]),
+                                             minutes=i % 100_000),
+            status=str(status[i]),
             motion_valid=bool(motion_valid[i]) if status[i] == "done" else None,
             bench_in_calibration=True,
-            sigma_deg=float(sigma[i]) if done else None,
-            mean_deg=float(mean[i]) if done else None))
-    run_objs = BenchRun.objects.bulk_create(run_objs, batch_size=2000)
-    results = []
-    fr = rng.dirichlet((1.0, 6.0, 1.0), runs)
-    for i, r in enumerate(run_objs):
-        if r.sigma_deg is None:
-            continue
-        d, m, z = (float(v) for v in fr[i])
-        results.append(AnalysisResult(
-            run=r, analysis_version=TAG, params={}, sigma_deg=r.sigma_deg, mean_deg=r.mean_deg,
-            rms_deg=float(np.hypot(r.sigma_deg, r.mean_deg)), sigma_time_deg=r.sigma_deg,
-            sigma_ci_low_deg=r.sigma_deg * 0.85, sigma_ci_high_deg=r.sigma_deg * 1.2, dof=38,
-            n=90_000, fs_hz=100, duration_s=900, content_sha256="0" * 64,
-            summary={"sigma_deg": r.sigma_deg, "mean_deg": r.mean_deg,
-                     "bands": {"drift": {"fraction": d}, "motion": {"fraction": m},
-                               "noise": {"fraction": z}},
-                     "findings": [f"Error variance split: {d:.0%} low-frequency drift, "
-                                  f"{m:.0%} motion band, {z:.0%} high-frequency noise."]}))
-    AnalysisResult.objects.bulk_create(results, batch_size=2000)
+            sigma_deg=float(sigma[i]) if ok else None,
+            mean_deg=float(mean[i]) if ok else None) for i, ok in zip(idx, done, strict=True)])
+        results = []
+        for i, r, ok in zip(idx, run_objs, done, strict=True):
+            if not ok:
+                continue
+            latest[int(which[i])] = (r.pk, i)
+            d, m, z = (float(v) for v in fr[i])
+            results.append(AnalysisResult(
+                run_id=r.pk, analysis_version=TAG, params={}, sigma_deg=r.sigma_deg,
+                mean_deg=r.mean_deg, rms_deg=float(np.hypot(r.sigma_deg, r.mean_deg)),
+                sigma_time_deg=r.sigma_deg, sigma_ci_low_deg=r.sigma_deg * 0.85,
+                sigma_ci_high_deg=r.sigma_deg * 1.2, dof=38, n=90_000, fs_hz=100,
+                duration_s=900, content_sha256="0" * 64,
+                summary={"sigma_deg": r.sigma_deg, "mean_deg": r.mean_deg,
+                         "bands": {"drift": {"fraction": d}, "motion": {"fraction": m},
+                                   "noise": {"fraction": z}},
+                         "findings": [f"Error variance split: {d:.0%} low-frequency drift, "
+                                      f"{m:.0%} motion band, {z:.0%} high-frequency noise."]}))
+        ins[AnalysisResult].insert(results)
     # A certificate on the latest done run of a third of the tested devices.
-    latest = {}
-    for r in run_objs:
-        if r.sigma_deg is not None:
-            latest[r.device_id] = r
     certs = []
     now = timezone.now()
-    for dev_id, r in latest.items():
-        if dev_id % 3:
+    for dev, (run_id, i) in latest.items():
+        if int(device_ids[dev]) % 3:
             continue
         cert_seq += 1
-        t = fixed["tolerances"][(r.device.device_model_id, r.profile_id)]
-        ok = r.sigma_deg * t.sigma_factor <= t.sigma_limit_deg
+        t = fixed["tolerances"][(models[model_idx[i]].pk, profiles[profile_idx[i]].pk)]
+        ok = float(sigma[i]) * t.sigma_factor <= t.sigma_limit_deg
         certs.append(Certificate(
-            run=r, tolerance=t, state="issued", number=f"BS-{cert_seq:06d}", year=1999,
-            seq=cert_seq, verdict="pass" if ok else "fail", prepared_by=fixed["ops"][0],
-            signed_at=now, issued_at=now, pdf_sha256="a" * 64, signature_hash="b" * 64))
-    Certificate.objects.bulk_create(certs, batch_size=2000)
+            run_id=run_id, tolerance_id=t.pk, state="issued", number=f"BS-{cert_seq:07d}",
+            year=1999, seq=cert_seq, verdict="pass" if ok else "fail",
+            prepared_by_id=fixed["ops"][0].pk, signed_at=now, issued_at=now,
+            pdf_sha256="a" * 64, signature_hash="b" * 64))
+    for lo in range(0, len(certs), CHUNK):
+        ins[Certificate].insert(certs[lo:lo + CHUNK])
     return cert_seq
+
+
+def _seed(fixed, rng, size: Size, *, part: slice, cert_seq: int) -> int:
+    """One slice of the batches (and the same share of the runs) in one transaction."""
+    b0, b1 = part.start, part.stop
+    runs = round(size.runs * (b1 - b0) / size.batches)
+    with transaction.atomic():
+        fixed["inserters"] = {m: _Inserter(m) for m in _INSERTED}
+        seq = _seed_part(fixed, rng, size, batch_from=b0, batch_to=b1, runs=runs,
+                         cert_seq=cert_seq)
+        for i in fixed["inserters"].values():
+            i.close()
+    return seq
 
 
 # --------------------------------------------------------------------------------------------
@@ -252,21 +369,32 @@ def _report(label: str, client, n: int, fixed) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--requests", type=int, default=30, help="requests per page (≥ 30)")
+    ap.add_argument("--requests", type=int, default=None,
+                    help="requests per page (default 30; 3 with --quick)")
+    ap.add_argument("--scale", type=float, default=None,
+                    help="multiply the 10 000 devices / 50 000 runs (default 1; 0.1 with --quick)")
+    ap.add_argument("--devices", type=int, default=None, help="devices (overrides --scale)")
+    ap.add_argument("--runs", type=int, default=None, help="runs (overrides --scale)")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke run: a tenth of the data, 3 requests; checks the pages answer "
+                         "and the query count, times nothing")
     ap.add_argument("--reuse", action="store_true",
                     help="measure the rows an earlier run seeded (no seeding, one size)")
     ap.add_argument("--seed", type=int, default=20250303)
     args = ap.parse_args(argv)
+    scale = args.scale if args.scale is not None else (0.1 if args.quick else 1.0)
+    n_requests = args.requests if args.requests is not None else (3 if args.quick else 30)
+    size = Size.scaled(scale, args.devices, args.runs)
 
     call_command("migrate", interactive=False, verbosity=0)
     present = Device.objects.filter(serial__startswith=SERIAL).count()
     client = Client()
     if args.reuse:
-        if present != N_DEVICES:
-            raise SystemExit(f"--reuse: {present} seeded devices found, {N_DEVICES} expected")
+        if present != size.devices:
+            raise SystemExit(f"--reuse: {present} seeded devices found, {size.devices} expected")
         fixed = _load_fixed()
         client.force_login(fixed["manager"])
-        _report("seeded data reused", client, args.requests, fixed)
+        _report("seeded data reused", client, n_requests, fixed)
         return 0
     if present:
         db = connection.settings_dict["NAME"]
@@ -275,22 +403,22 @@ def main(argv=None) -> int:
             "deleted (certificates' database guard): measure them with --reuse, or start from "
             f"an empty database (dropdb {db}; createdb {db}).")
     rng = np.random.default_rng(args.seed)
+    print(f"seeding {size.devices} devices in {size.batches} batches, {size.runs} runs: "
+          "a tenth, then the rest")
     t0 = time.perf_counter()
     with transaction.atomic():
         fixed = _fixed_rows()
-        tenth = N_BATCHES // 10
-        seq = _seed_part(fixed, rng, batch_from=0, batch_to=tenth, runs=N_RUNS // 10, cert_seq=0)
+    tenth = size.batches // 10
+    seq = _seed(fixed, rng, size, part=slice(0, tenth), cert_seq=0)
     print(f"seeded a tenth in {time.perf_counter() - t0:.1f} s")
     _analyze()
     client.force_login(fixed["manager"])
-    small = _report("a tenth of the data", client, args.requests, fixed)
+    small = _report("a tenth of the data", client, n_requests, fixed)
     t0 = time.perf_counter()
-    with transaction.atomic():
-        _seed_part(fixed, rng, batch_from=tenth, batch_to=N_BATCHES,
-                   runs=N_RUNS - N_RUNS // 10, cert_seq=seq)
+    _seed(fixed, rng, size, part=slice(tenth, size.batches), cert_seq=seq)
     print(f"seeded the rest in {time.perf_counter() - t0:.1f} s")
     _analyze()
-    full = _report("all the data", client, args.requests, fixed)
+    full = _report("all the data", client, n_requests, fixed)
     same = all(small[k] == full[k] for k in small)
     print(f"\nquery counts {'identical' if same else 'DIFFER'} at both sizes: "
           + ", ".join(f"{k} {small[k]}→{full[k]}" for k in small))
