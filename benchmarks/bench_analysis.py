@@ -1,6 +1,7 @@
 """Time and memory of :func:`analysis.spectral.evaluate` on long records.
 
-Run: ``.venv/bin/python benchmarks/bench_analysis.py [N ...]``
+Run: ``.venv/bin/python benchmarks/bench_analysis.py [N ...] [--quick]`` (``--quick``: a
+tenth of each size, one repetition — the smoke run CI makes; it times nothing it asserts).
 
 For records of 90 000, 900 000 and 3 600 000 samples (1.5 min, 15 min and 1 h at 1 kHz) it
 prints the wall time of ``evaluate`` (Blackman–Tukey, the default, and Welch), its ratio to
@@ -14,6 +15,7 @@ time per sample about constant across sizes (no O(N²) step).
 
 from __future__ import annotations
 
+import argparse
 import gc
 import sys
 import time
@@ -72,11 +74,11 @@ def _scipy_same_quantities(x, y, nperseg):
     return sigma, e.mean(), np.std(e), bands, h, coh
 
 
-def _bench_size(n):
+def _bench_size(n, quick=False):
     x, y = _record(n)
     nfft = scipy.fft.next_fast_len(2 * n, real=True)
-    t_fft = _best(lambda: np.fft.rfft(x, nfft), 5)
-    repeat = 3 if n <= 1_000_000 else 2
+    t_fft = _best(lambda: np.fft.rfft(x, nfft), 1 if quick else 5)
+    repeat = 1 if quick else 3 if n <= 1_000_000 else 2
     rows = []
     for method in ("blackman-tukey", "welch"):
         ev = evaluate(x, y, FS, method=method)
@@ -96,7 +98,7 @@ def _bench_size(n):
     return rows
 
 
-def main(sizes=SIZES):
+def main(sizes=SIZES, quick=False):
     print(f"numpy {np.__version__}, scipy {scipy.__version__}, fs = {FS:g} Hz")
     head = (
         f"{'N':>9} {'method':<14} {'evaluate s':>10} {'rfft(2N) s':>10} {'× rfft':>7} "
@@ -105,10 +107,22 @@ def main(sizes=SIZES):
     print(head)
     print("-" * len(head))
     for n in sizes:
-        for row in _bench_size(n):
+        for row in _bench_size(n, quick):
             print(row, flush=True)
     print("input arrays (x, y: 16 bytes/sample) are not in 'peak MiB'")
 
 
+def _cli(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("sizes", nargs="*", type=int, help=f"samples (default {SIZES})")
+    ap.add_argument("--quick", action="store_true",
+                    help="a tenth of each size, one repetition (smoke run)")
+    args = ap.parse_args(argv)
+    sizes = tuple(args.sizes) or SIZES
+    if args.quick:
+        sizes = tuple(max(n // 10, 1000) for n in sizes)
+    main(sizes, quick=args.quick)
+
+
 if __name__ == "__main__":
-    main(tuple(int(a) for a in sys.argv[1:]) or SIZES)
+    _cli()
