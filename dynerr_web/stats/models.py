@@ -1,1 +1,55 @@
-# The statistics app reads the other apps' tables; it has no models of its own.
+"""The statistics app's one table: the counting runs, flattened, kept by ``maintenance``.
+
+The dashboards read every counting run of a filter; joining runs, devices, certificates and
+ranking them at each request made the page grow with the data (519 ms at 10 000 devices /
+50 000 runs). :class:`CountingRun` holds one row per counting run (see
+:mod:`dynerr_web.stats.selectors` for which runs count) with the columns the figures group
+and filter on, whether an issued certificate rests on it and the device's *deciding* run over
+all its counting runs. It is derived data: :mod:`dynerr_web.stats.maintenance` rewrites a
+device's rows whenever one of its runs, its certificates or the device itself is saved or
+deleted (signals registered in :class:`~dynerr_web.stats.apps.StatsConfig`), in the same
+transaction, so the table always equals a from-scratch computation (``rebuild()``).
+"""
+
+from django.conf import settings
+from django.db import models
+
+from dynerr_web.benches.models import Bench
+from dynerr_web.benchruns.models import BenchRun
+from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
+from dynerr_web.seastates.models import SeaStateProfile
+
+
+class CountingRun(models.Model):
+    """One counting run with its device's model and batch (derived; never edit by hand)."""
+
+    run = models.OneToOneField(BenchRun, primary_key=True, on_delete=models.CASCADE,
+                               related_name="+")
+    device = models.ForeignKey(Device, on_delete=models.CASCADE, related_name="+")
+    device_model = models.ForeignKey(DeviceModel, on_delete=models.CASCADE, related_name="+")
+    batch = models.ForeignKey(ProductionBatch, null=True, on_delete=models.CASCADE,
+                              related_name="+")
+    profile = models.ForeignKey(SeaStateProfile, null=True, on_delete=models.CASCADE,
+                                related_name="+")
+    bench = models.ForeignKey(Bench, on_delete=models.CASCADE, related_name="+")
+    operator = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE,
+                                 related_name="+")
+    tested_at = models.DateTimeField()
+    sigma_deg = models.FloatField()
+    mean_deg = models.FloatField(null=True)
+    #: An issued certificate rests on the run (a run has at most one).
+    certified = models.BooleanField(default=False)
+    #: That certificate's verdict ("" when none).
+    certificate_verdict = models.CharField(max_length=20, blank=True)
+    #: The device's deciding run over all its counting runs (certified first, then latest).
+    deciding = models.BooleanField(default=False)
+
+    class Meta:
+        indexes = [
+            models.Index(fields=["device_model", "profile"], name="stats_cr_model_profile"),
+            models.Index(fields=["tested_at"], name="stats_cr_tested_at"),
+            models.Index(fields=["device", "deciding"], name="stats_cr_device_deciding"),
+        ]
+
+    def __str__(self) -> str:
+        return f"counting run {self.run_id}"

@@ -85,6 +85,7 @@ from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import SeaStateProfile
 
 from .filters import StatsFilter
+from .models import CountingRun
 
 __all__ = [
     "D4",
@@ -596,25 +597,57 @@ def _certified() -> ExpressionWrapper:
     return ExpressionWrapper(Q(pk__in=_issued_run_ids()), output_field=BooleanField())
 
 
-#: Columns of :func:`_counting_rows`.
-_ROW = ("id", "device_id", "model", "batch", "profile_id", "bench_id", "tested_at", "sigma",
-        "sigma_limit", "mean_limit", "abs_mean", "verdict", "rank")
+#: Columns of :func:`_counting_rows` (CountingRun field or annotation) and their names in
+#: the statements below.
+_COUNTING_COLUMNS = (
+    ("run_id", "id"), ("device_id", "device_id"), ("device_model_id", "model"),
+    ("batch_id", "batch"), ("profile_id", "profile_id"), ("bench_id", "bench_id"),
+    ("tested_at", "tested_at"), ("sigma_deg", "sigma"), ("sigma_limit", "sigma_limit"),
+    ("mean_limit", "mean_limit"), ("abs_mean", "abs_mean"), ("verdict", "verdict"),
+    ("rank", "rank"))
 
 
 def _counting_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
-    """The counting runs of the filter as plain columns :data:`_ROW`, each with its verdict
-    and its ``rank`` among its device's counting runs (1 = the deciding run).
+    """The counting runs of the filter as plain columns :data:`_COUNTING_COLUMNS`, each with
+    its verdict and its ``rank`` among its device's counting runs (1 = the deciding run).
 
-    Built by the ORM, run inside a ``WITH`` by the statements below: grouping the rank-1 rows
-    must happen after the ranking, which an ORM ``filter()``/``values()`` cannot express.
+    Read from the maintained :class:`~dynerr_web.stats.models.CountingRun` rows (one table,
+    no join but the tolerance): without run restrictions the deciding run is the maintained
+    one (``rank`` 1 or 2); with them it is ranked among the runs inside the filter. Built by
+    the ORM, run inside a ``WITH`` by the statements below: grouping the rank-1 rows must
+    happen after the ranking, which an ORM ``filter()``/``values()`` cannot express.
     """
-    return (
-        _with_verdict(BenchRun.objects.filter(_counting_q() & f.runs_q()).order_by(), tol)
-        .annotate(model=F("device__device_model_id"), batch=F("device__batch_id"),
-                  sigma=F("sigma_deg"), certified=_certified())
-        .annotate(rank=_rank())
-        .values(*_ROW)
-    )
+    qs = CountingRun.objects.filter(f.device_q() & f.run_q()).order_by()
+    if tol.ids:
+        qs = qs.annotate(_tol=FilteredRelation(
+            "profile__tolerances",
+            condition=Q(profile__tolerances__id__in=tol.ids)
+            & Q(profile__tolerances__device_model=F("device_model"))))
+        qs = qs.annotate(
+            sigma_limit=ExpressionWrapper(F("_tol__sigma_limit_deg") / F("_tol__sigma_factor"),
+                                          output_field=FloatField()),
+            mean_limit=F("_tol__mean_limit_deg"))
+    else:
+        none = Cast(Value(None), FloatField())
+        qs = qs.annotate(sigma_limit=none, mean_limit=none)
+    qs = qs.annotate(abs_mean=Abs("mean_deg"))
+    within = Q(sigma_deg__lte=F("sigma_limit")) & (
+        Q(mean_limit__isnull=True) | Q(abs_mean__lte=F("mean_limit")))
+    qs = qs.annotate(
+        verdict=Case(
+            When(certified=True, certificate_verdict__in=_FAILING, then=Value(FAIL)),
+            When(certified=True, certificate_verdict__in=_PASSING, then=Value(PASS)),
+            When(sigma_limit__isnull=True, then=Value(NO_TOLERANCE)),
+            When(within, then=Value(PASS)),
+            default=Value(FAIL),
+        ))
+    if f.has_run_filters:
+        rank = Window(RowNumber(), partition_by=[F("device_id")],
+                      order_by=[F("certified").desc(), F("tested_at").desc(),
+                                F("run_id").desc()])
+    else:
+        rank = Case(When(deciding=True, then=Value(1)), default=Value(2))
+    return qs.annotate(rank=rank).values(*(src for src, _name in _COUNTING_COLUMNS))
 
 
 def deciding_runs(f: StatsFilter, tol: ToleranceMap | None = None, *,
@@ -754,7 +787,9 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
     drift, motion, noise = (_band_fraction(b) for b in ("drift", "motion", "noise"))
     code = {k: i for i, k in enumerate(_CAUSES)}
     sums, sum_params = _verdict_sums()
-    st = _Statement().add("WITH c AS (").add_query(_counting_rows(f, tol)).add("),")
+    names = ", ".join(f"{src} AS {name}" for src, name in _COUNTING_COLUMNS)
+    st = _Statement().add(f"WITH c AS (SELECT {names} FROM (")  # noqa: S608
+    st.add_query(_counting_rows(f, tol)).add(") c0),")
     st.add("d AS (SELECT * FROM c WHERE rank = 1),")
     # Failed deciding runs and their cause.
     st.add("fl AS (SELECT d.id, d.sigma, CASE"
