@@ -69,6 +69,7 @@ from dynerr_web.devices.models import (  # noqa: E402
 )
 from dynerr_web.references.models import SeaTrialReference  # noqa: E402
 from dynerr_web.seastates.models import SeaStateProfile  # noqa: E402
+from dynerr_web.stats.maintenance import refresh_devices  # noqa: E402
 
 TAG = "bench-stats"
 SERIAL = "BS-"
@@ -234,6 +235,7 @@ def _seed_part(fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: 
         for b, batch in zip(range(batch_from, batch_to), batches, strict=True)
         for k in range(per_batch)])
     device_ids = np.array([d.pk for d in devices])
+    fixed["new_devices"] = device_ids.tolist()
     del devices
     n_dev = device_ids.size
     # 5 % of the devices are never tested (pending); every other one gets a first run, the rest
@@ -321,6 +323,11 @@ def _seed(fixed, rng, size: Size, *, part: slice, cert_seq: int) -> int:
                          cert_seq=cert_seq)
         for i in fixed["inserters"].values():
             i.close()
+        # The INSERTs bypass the signals that keep the statistics' CountingRun rows: recompute
+        # them for the devices just seeded, as the signals would have.
+        ids = fixed["new_devices"]
+        for lo in range(0, len(ids), 5000):
+            refresh_devices(ids[lo:lo + 5000])
     return seq
 
 
