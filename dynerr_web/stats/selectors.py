@@ -51,6 +51,7 @@ import datetime as dt
 import math
 from dataclasses import dataclass
 from statistics import NormalDist
+from typing import NamedTuple
 
 import numpy as np
 from django.db import connection
@@ -603,20 +604,13 @@ _COUNTING_COLUMNS = (
     ("run_id", "id"), ("device_id", "device_id"), ("device_model_id", "model"),
     ("batch_id", "batch"), ("profile_id", "profile_id"), ("bench_id", "bench_id"),
     ("tested_at", "tested_at"), ("sigma_deg", "sigma"), ("sigma_limit", "sigma_limit"),
-    ("mean_limit", "mean_limit"), ("abs_mean", "abs_mean"), ("verdict", "verdict"),
-    ("rank", "rank"))
+    ("mean_limit", "mean_limit"), ("abs_mean", "abs_mean"), ("verdict", "verdict"))
 
 
-def _counting_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
-    """The counting runs of the filter as plain columns :data:`_COUNTING_COLUMNS`, each with
-    its verdict and its ``rank`` among its device's counting runs (1 = the deciding run).
-
-    Read from the maintained :class:`~dynerr_web.stats.models.CountingRun` rows (one table,
-    no join but the tolerance): without run restrictions the deciding run is the maintained
-    one (``rank`` 1 or 2); with them it is ranked among the runs inside the filter. Built by
-    the ORM, run inside a ``WITH`` by the statements below: grouping the rank-1 rows must
-    happen after the ranking, which an ORM ``filter()``/``values()`` cannot express.
-    """
+def _verdict_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
+    """The counting runs of the filter, read from the maintained
+    :class:`~dynerr_web.stats.models.CountingRun` rows (one table, no join but the
+    tolerance), each with its limits and verdict."""
     qs = CountingRun.objects.filter(f.device_q() & f.run_q()).order_by()
     if tol.ids:
         qs = qs.annotate(_tol=FilteredRelation(
@@ -641,13 +635,30 @@ def _counting_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
             When(within, then=Value(PASS)),
             default=Value(FAIL),
         ))
-    if f.has_run_filters:
-        rank = Window(RowNumber(), partition_by=[F("device_id")],
-                      order_by=[F("certified").desc(), F("tested_at").desc(),
-                                F("run_id").desc()])
-    else:
-        rank = Case(When(deciding=True, then=Value(1)), default=Value(2))
-    return qs.annotate(rank=rank).values(*(src for src, _name in _COUNTING_COLUMNS))
+    return qs
+
+
+def _counting_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
+    """Every counting run of the filter as plain columns :data:`_COUNTING_COLUMNS`."""
+    return _verdict_rows(f, tol).values(*(src for src, _name in _COUNTING_COLUMNS))
+
+
+def _deciding_rows(f: StatsFilter, tol: ToleranceMap) -> tuple[QuerySet, bool]:
+    """The deciding runs of the filter as plain columns :data:`_COUNTING_COLUMNS`, and
+    whether the caller must keep ``rank = 1``.
+
+    Without run restrictions the deciding run is the maintained one (``deciding``, read
+    through its index); with them it is ranked among the device's runs inside the filter
+    (``rank``, 1 = deciding): keeping the rank-1 rows must happen after the ranking, which an
+    ORM ``filter()``/``values()`` cannot express, so the statement does it.
+    """
+    qs = _verdict_rows(f, tol)
+    cols = [src for src, _name in _COUNTING_COLUMNS]
+    if not f.has_run_filters:
+        return qs.filter(deciding=True).values(*cols), False
+    rank = Window(RowNumber(), partition_by=[F("device_id")],
+                  order_by=[F("certified").desc(), F("tested_at").desc(), F("run_id").desc()])
+    return qs.annotate(rank=rank).values(*cols, "rank"), True
 
 
 def deciding_runs(f: StatsFilter, tol: ToleranceMap | None = None, *,
@@ -739,36 +750,143 @@ def _int(v) -> int:
 _CAUSES = ("mean", "drift", "noise", "motion", "unclassified")
 #: Bin widths the histogram may take: 1, 2, 2.5 and 5 × 10^k degrees, 1e-6 … 5000°.
 _WIDTHS = tuple(sorted(m * 10.0**k for k in range(-6, 4) for m in (1.0, 2.0, 2.5, 5.0)))
-_DECIDING, _BENCH, _FAILURE, _POINT, _BIN, _BOX = range(6)
+
+
+# The kinds of aggregated row the statement returns, one per query part (column names are the
+# SELECT's, in its order; numbers come back as the database gives them: int, float, Decimal).
+
+
+class _GroupSums(NamedTuple):
+    """Deciding runs (part ``deciding``, ``key`` = batch) or every counting run (part
+    ``bench``, ``key`` = bench) of one model, profile and key: count, verdicts, Σσ, Σσ²,
+    min σ, max σ."""
+
+    model: int
+    profile_id: int | None
+    key: int | None
+    n: int
+    passed: int
+    failed: int
+    no_tolerance: int
+    s1: float
+    s2: float
+    lo: float
+    hi: float
+
+
+class _FailureRow(NamedTuple):
+    """Failed deciding runs of one cause: their number, Σσ and the worst run."""
+
+    cause: int
+    run_id: int
+    n: int
+    s1: float
+    sigma: float
+
+
+class _PointRow(NamedTuple):
+    """One of the last points of the focus group's I-MR chart, with the chart's centre lines
+    and counts beyond the limits (over every point)."""
+
+    seq: int
+    run_id: int
+    n: int
+    beyond_x: int
+    beyond_mr: int
+    x: float
+    mr: float | None
+    xbar: float
+    mr_bar: float | None
+
+
+class _BinRow(NamedTuple):
+    """One histogram bin of the focus group: index, devices, passed, failed, bin width."""
+
+    bin: int
+    n: int
+    passed: int
+    failed: int
+    width: float
+
+
+class _BoxRow(NamedTuple):
+    """One device σ of one of the focus group's recent batches."""
+
+    batch: int
+    sigma: float
+
+
+@dataclass(frozen=True)
+class _Part:
+    """One named branch of the statement: a SELECT over its CTEs giving `row`'s columns."""
+
+    name: str
+    row: type
+    sql: str
+    params: tuple = ()
+
+
+def _sums_part(name: str, source: str, key: str) -> _Part:
+    sums, params = _verdict_sums()
+    return _Part(name, _GroupSums,
+                 f"SELECT model, profile_id, {key}, COUNT(*), {sums} FROM {source}"  # noqa: S608
+                 f" GROUP BY model, profile_id, {key}", params)
+
+
+def _failure_part() -> _Part:
+    return _Part("failure", _FailureRow,
+                 "SELECT cause, id, n, s1, sigma FROM ("
+                 " SELECT cause, id, sigma, COUNT(*) OVER (PARTITION BY cause) AS n,"
+                 " SUM(sigma) OVER (PARTITION BY cause) AS s1,"
+                 " ROW_NUMBER() OVER (PARTITION BY cause ORDER BY sigma DESC, id) AS w"
+                 " FROM fl) x WHERE w = 1")
+
+
+def _point_part(points: int) -> _Part:
+    return _Part("point", _PointRow,
+                 "SELECT seq, id, n, bx, bmr, x, mr, xbar, mrbar FROM s3 WHERE seq > n - %s",
+                 (max(int(points), 1),))
+
+
+def _bin_part() -> _Part:
+    return _Part("bin", _BinRow,
+                 "SELECT FLOOR(sigma / w + %s), COUNT(*),"
+                 " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
+                 " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END), MAX(w)"
+                 " FROM fd CROSS JOIN wv GROUP BY 1", (_EDGE_NUDGE, PASS, FAIL))
+
+
+def _box_part(batches: int) -> _Part:
+    return _Part("box", _BoxRow,
+                 "SELECT batch, sigma FROM fd WHERE batch IN (SELECT batch FROM fd"
+                 " WHERE batch IS NOT NULL GROUP BY batch"
+                 " ORDER BY MAX(tested_at) DESC, batch DESC LIMIT %s)", (batches,))
+
+
+def _parts(*, batches: int, points: int) -> tuple[_Part, ...]:
+    """The statement's parts; a new statistic is one more here (and its ``_…_from``)."""
+    return (_sums_part("deciding", "d", "batch"), _sums_part("bench", "c", "bench_id"),
+            _failure_part(), _point_part(points), _bin_part(), _box_part(batches))
 
 
 @dataclass(frozen=True)
 class _Pass:
-    """The aggregated rows of :func:`_pass`, by kind.
+    """The aggregated rows of :func:`_pass`, by part name (``p["bench"]``), each a named
+    tuple of its part's row type."""
 
-    Each row is ``(a, b, c, n, passed, failed, no_tolerance, s1, s2, lo, hi)``:
+    rows: dict[str, tuple]
 
-    - deciding: (model, profile, batch, n, passed, failed, no tolerance, Σσ, Σσ², min, max)
-      over the deciding runs;
-    - bench: (model, profile, bench, … the same) over every counting run;
-    - failure: (cause, worst run, —, n, 0, 0, 0, Σσ, 0, worst σ, worst σ) per cause;
-    - point: (seq, run, —, n, beyond X, beyond MR, 0, σ, MR, X̄, MR̄) for the last points;
-    - bin: (bin, —, —, devices, passed, failed, 0, width, 0, 0, 0) of the focus histogram;
-    - box: (batch, —, —, 0, 0, 0, 0, σ, 0, 0, 0) for the focus group's recent batches.
-    """
-
-    rows: dict[int, tuple[tuple, ...]]
-
-    def __getitem__(self, kind: int) -> tuple[tuple, ...]:
-        return self.rows.get(kind, ())
+    def __getitem__(self, part: str) -> tuple:
+        return self.rows.get(part, ())
 
 
 def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = BOX_BATCHES,
           points: int = CONTROL_POINTS) -> _Pass:
     """One SQL statement over the counting runs of the filter (see :class:`_Pass`).
 
-    ``c`` is the ORM's query of the counting runs with their verdicts and ranks
-    (:func:`_counting_rows`); ``d`` its deciding runs. The rest is plain aggregation:
+    ``c`` is the ORM's query of the counting runs with their verdicts
+    (:func:`_counting_rows`); ``d`` its deciding runs (:func:`_deciding_rows`). The rest is
+    plain aggregation:
 
     - the *focus* group (``fg``) is the largest (model, profile) group of ``d`` — with the
       filter naming a model and a profile, that one — ties to the lower model and profile id;
@@ -786,11 +904,14 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
     ar = connection.ops.quote_name(AnalysisResult._meta.db_table)
     drift, motion, noise = (_band_fraction(b) for b in ("drift", "motion", "noise"))
     code = {k: i for i, k in enumerate(_CAUSES)}
-    sums, sum_params = _verdict_sums()
     names = ", ".join(f"{src} AS {name}" for src, name in _COUNTING_COLUMNS)
+    deciding, ranked = _deciding_rows(f, tol)
+    # c (every counting run) is read by one part only, so the database streams it into that
+    # aggregate; d (one row per device) is the one materialised.
     st = _Statement().add(f"WITH c AS (SELECT {names} FROM (")  # noqa: S608
     st.add_query(_counting_rows(f, tol)).add(") c0),")
-    st.add("d AS (SELECT * FROM c WHERE rank = 1),")
+    st.add(f"d AS (SELECT {names} FROM (").add_query(deciding)  # noqa: S608
+    st.add(f") c1{' WHERE rank = 1' if ranked else ''}),")
     # Failed deciding runs and their cause.
     st.add("fl AS (SELECT d.id, d.sigma, CASE"
            " WHEN d.sigma_limit IS NOT NULL AND d.sigma <= d.sigma_limit"
@@ -822,28 +943,19 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
            " THEN 1 ELSE 0 END) OVER () AS bx,"
            " SUM(CASE WHEN mr > %s * mrbar THEN 1 ELSE 0 END) OVER () AS bmr FROM s2)",
            E2, E2, D4)
-    # The branches; the first one's typed columns set the types of the UNION.
-    st.add(f"SELECT %s, model, profile_id, batch, COUNT(*), {sums} FROM d"  # noqa: S608
-           " GROUP BY model, profile_id, batch", _DECIDING, *sum_params)
-    st.add(f"UNION ALL SELECT %s, model, profile_id, bench_id, COUNT(*), {sums} FROM c"  # noqa: S608
-           " GROUP BY model, profile_id, bench_id", _BENCH, *sum_params)
-    st.add("UNION ALL SELECT %s, cause, id, NULL, n, 0, 0, 0, s1, 0, sigma, sigma FROM ("
-           " SELECT cause, id, sigma, COUNT(*) OVER (PARTITION BY cause) AS n,"
-           " SUM(sigma) OVER (PARTITION BY cause) AS s1,"
-           " ROW_NUMBER() OVER (PARTITION BY cause ORDER BY sigma DESC, id) AS w FROM fl) x"
-           " WHERE w = 1", _FAILURE)
-    st.add("UNION ALL SELECT %s, seq, id, NULL, n, bx, bmr, 0, x, mr, xbar, mrbar FROM s3"
-           " WHERE seq > n - %s", _POINT, max(int(points), 1))
-    st.add("UNION ALL SELECT %s, FLOOR(sigma / w + %s), NULL, NULL, COUNT(*),"
-           " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
-           " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END), 0, MAX(w), 0, 0, 0"
-           " FROM fd CROSS JOIN wv GROUP BY 2", _BIN, _EDGE_NUDGE, PASS, FAIL)
-    st.add("UNION ALL SELECT %s, batch, NULL, NULL, 0, 0, 0, 0, sigma, 0, 0, 0 FROM fd"
-           " WHERE batch IN (SELECT batch FROM fd WHERE batch IS NOT NULL GROUP BY batch"
-           " ORDER BY MAX(tested_at) DESC, batch DESC LIMIT %s)", _BOX, batches)
-    rows: dict[int, list] = {}
+    # The parts, one UNION ALL branch each, tagged by their index and padded with NULLs to
+    # the widest; the first (widest) part's typed columns set the types of the UNION.
+    parts = _parts(batches=batches, points=points)
+    width = max(len(q.row._fields) for q in parts)
+    assert len(parts[0].row._fields) == width
+    for i, q in enumerate(parts):
+        pad = ", NULL" * (width - len(q.row._fields))
+        st.add(f"{'UNION ALL ' if i else ''}SELECT %s, x.*{pad} FROM ({q.sql}) x",  # noqa: S608
+               i, *q.params)
+    rows: dict[str, list] = {}
     for r in st.fetch():  # aggregated rows: groups × batches, benches, causes, bins, points
-        rows.setdefault(int(r[0]), []).append(tuple(r[1:]))
+        q = parts[int(r[0])]
+        rows.setdefault(q.name, []).append(q.row(*r[1:1 + len(q.row._fields)]))
     return _Pass({k: tuple(v) for k, v in rows.items()})
 
 
@@ -884,13 +996,15 @@ def _labels(f: StatsFilter) -> _Labels:
     )
 
 
-def _sum_rows(rows, key) -> dict:
-    """Add up aggregated rows (a, b, c, n, passed, failed, nt, Σσ, Σσ², min, max) by key."""
+def _sum_rows(rows: tuple[_GroupSums, ...], key) -> dict:
+    """Add up aggregated :class:`_GroupSums` rows by key: [n, passed, failed, no tolerance,
+    Σσ, Σσ², min, max]."""
     acc: dict = {}
     for r in rows:  # aggregated rows, not devices
         k = key(r)
-        n, ok, bad, nt, s1, s2, lo, hi = (_int(r[3]), _int(r[4]), _int(r[5]), _int(r[6]),
-                                          r[7] or 0.0, r[8] or 0.0, r[9], r[10])
+        n, ok, bad, nt, s1, s2, lo, hi = (_int(r.n), _int(r.passed), _int(r.failed),
+                                          _int(r.no_tolerance), r.s1 or 0.0, r.s2 or 0.0,
+                                          r.lo, r.hi)
         a = acc.get(k)
         if a is None:
             acc[k] = [n, ok, bad, nt, s1, s2, lo, hi]
@@ -914,7 +1028,7 @@ def _groups_from(p: _Pass, tol: ToleranceMap, labels: _Labels) -> tuple[GroupSta
             mean_sigma=s1 / n, sd_sigma=_sd(n, s1, s2), min_sigma=lo, max_sigma=hi,
             sigma_limit=tol.sigma(m, pr), mean_limit=tol.mean(m, pr))
         for (m, pr), (n, ok, bad, nt, s1, s2, lo, hi)
-        in _sum_rows(p[_DECIDING], lambda r: (r[0], r[1])).items()
+        in _sum_rows(p["deciding"], lambda r: (r.model, r.profile_id)).items()
     ]
     out.sort(key=lambda g: (g.device_model, g.profile, g.device_model_id, g.profile_id or 0))
     return tuple(out)
@@ -929,7 +1043,7 @@ def _device_counts(f: StatsFilter) -> dict:
 
 
 def _batches_from(p: _Pass, device_counts: dict) -> tuple[BatchRow, ...]:
-    acc = _sum_rows(p[_DECIDING], lambda r: r[2])
+    acc = _sum_rows(p["deciding"], lambda r: r.key)
     out = []
     for batch_id, d in device_counts.items():  # one row per batch
         if batch_id is None:
@@ -956,7 +1070,7 @@ def _bench_codes(f: StatsFilter) -> dict[int, str]:
 
 def _benches_from(p: _Pass, labels: _Labels, sea: dict,
                   bench_codes: dict[int, str]) -> tuple[BenchRow, ...]:
-    acc = _sum_rows(p[_BENCH], lambda r: (r[0], r[1], r[2]))
+    acc = _sum_rows(p["bench"], lambda r: (r.model, r.profile_id, r.key))
     weighted: dict = {}
     for (m, pr, _b), (n, _ok, _bad, _nt, s1, *_rest) in acc.items():
         s, k = weighted.get((m, pr), (0.0, 0))
@@ -978,15 +1092,15 @@ def _benches_from(p: _Pass, labels: _Labels, sea: dict,
 
 
 def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
-    rows = p[_FAILURE]
-    worst = [int(r[1]) for r in rows]
+    rows = p["failure"]
+    worst = [int(r.run_id) for r in rows]
     examples = {
         e["id"]: e for e in BenchRun.objects.filter(pk__in=worst or [0]).order_by()
         .values("id", "device__serial", "result__summary__findings")
     }
-    total = sum(_int(r[3]) for r in rows)
+    total = sum(_int(r.n) for r in rows)
     out = []
-    for cause, run_id, _none, n, _p, _f, _nt, s1, _s2, sigma, _hi in rows:  # one per cause
+    for cause, run_id, n, s1, sigma in rows:  # one per cause
         key, n, e = _CAUSES[int(cause)], _int(n), examples.get(int(run_id), {})
         findings = e.get("result__summary__findings")
         out.append(FailureCategory(
@@ -1006,11 +1120,11 @@ def _focus_from(groups) -> GroupStats | None:
 
 
 def _histogram_from(group: GroupStats | None, p: _Pass) -> Histogram:
-    rows = p[_BIN]
+    rows = p["bin"]
     if group is None or not rows:
         return Histogram(group=group, width=None, edges=(), counts=(), passed=(), failed=())
-    w = float(rows[0][7])
-    by_bin = {int(b): (int(n), int(ok), int(bad)) for b, _x, _y, n, ok, bad, *_ in rows}
+    w = float(rows[0].width)
+    by_bin = {int(r.bin): (int(r.n), int(r.passed), int(r.failed)) for r in rows}
     hi = max(group.max_sigma, group.sigma_limit or group.max_sigma)
     first = min(by_bin)
     last = max(max(by_bin), math.floor(hi / w + _EDGE_NUDGE))
@@ -1025,7 +1139,7 @@ def _histogram_from(group: GroupStats | None, p: _Pass) -> Histogram:
 
 
 def _boxes_from(p: _Pass, codes: dict[int, str]) -> tuple[BatchBox, ...]:
-    values = np.array([(r[0], r[7]) for r in p[_BOX]], dtype=float).reshape(-1, 2)
+    values = np.array([(r.batch, r.sigma) for r in p["box"]], dtype=float).reshape(-1, 2)
     out = []
     for b in np.unique(values[:, 0]):  # one pass per batch (at most BOX_BATCHES), vectorised
         v = np.sort(values[values[:, 0] == b, 1])
@@ -1041,21 +1155,22 @@ def _boxes_from(p: _Pass, codes: dict[int, str]) -> tuple[BatchBox, ...]:
 
 
 def _control_from(group: GroupStats | None, p: _Pass) -> ControlChart:
-    rows = sorted(p[_POINT])  # by seq: at most `points` rows
+    rows = sorted(p["point"], key=lambda r: r.seq)  # at most `points` rows
     if group is None or not rows:
         return ControlChart(group=group, n=0, xbar=None, mr_bar=None, ucl_x=None, lcl_x=None,
                             ucl_mr=None, beyond_x=0, beyond_mr=0, points=())
-    _seq, _id, _none, n, beyond_x, beyond_mr, _z, _x, _mr, xbar, mr_bar = rows[0]
+    n, beyond_x, beyond_mr, xbar, mr_bar = (rows[0].n, rows[0].beyond_x, rows[0].beyond_mr,
+                                            rows[0].xbar, rows[0].mr_bar)
     ucl_x = lcl_x = ucl_mr = None
     if mr_bar is not None:
         ucl_x, lcl_x, ucl_mr = xbar + E2 * mr_bar, xbar - E2 * mr_bar, D4 * mr_bar
     details = {
-        r["id"]: r for r in BenchRun.objects.filter(pk__in=[int(r[1]) for r in rows])
+        r["id"]: r for r in BenchRun.objects.filter(pk__in=[int(r.run_id) for r in rows])
         .order_by().values("id", "device_id", "device__serial", "device__batch__code",
                            "tested_at")
     }
     pts = []
-    for seq, run_id, _none, _n, _bx, _bmr, _z, x, mr, *_lim in rows:
+    for seq, run_id, _n, _bx, _bmr, x, mr, _xbar, _mr_bar in rows:
         d = details[int(run_id)]
         pts.append(ControlPoint(
             seq=int(seq), run_id=int(run_id), device_id=d["device_id"],
