@@ -24,12 +24,6 @@ EXIT_OK = 0
 EXIT_ERROR = 2
 
 _METHODS = {"bt": "blackman-tukey", "blackman-tukey": "blackman-tukey", "welch": "welch"}
-_PERIOD_RE = re.compile(
-    r"(?:^|[_\-\s.])(?:t|period|p)[_=\-]?(\d+(?:[.,p]\d+)?)\s*(?:s|sec)?(?=$|[_\-\s.])", re.I
-)
-_AMPLITUDE_RE = re.compile(
-    r"(?:^|[_\-\s.])(?:a|amp|amplitude)[_=\-]?(\d+(?:[.,p]\d+)?)\s*(?:deg)?(?=$|[_\-\s.])", re.I
-)
 _HEADER_RE = re.compile(
     r"^\s*#\s*(period_s|period|amplitude_deg|amplitude)\s*[:=]\s*([0-9.]+)", re.I
 )
@@ -292,7 +286,11 @@ def _evaluation_table(d: dict) -> str:
 
 
 def _cmd_deterministic(args) -> str:
-    from analysis.deterministic import deterministic_table, harmonic_run
+    from analysis.deterministic import (
+        deterministic_table,
+        harmonic_cell_from_name,
+        harmonic_run,
+    )
     from analysis.prepare import load_pair
 
     periods = _per_file(args.period, args.logs, "--period")
@@ -300,16 +298,17 @@ def _cmd_deterministic(args) -> str:
     runs = []
     for path, period, amp in zip(args.logs, periods, amps, strict=True):
         head = _header_values(path)
-        stem = Path(path).stem
+        # The name with its extension: Path.stem would cut "amp2.5_per10s" at its decimals.
+        named_amp, named_period = harmonic_cell_from_name(Path(path).name)
         if period is None:
-            period = head.get("period") or _from_name(_PERIOD_RE, stem)
+            period = head.get("period") or named_period
         if period is None:
             raise AnalysisError(
                 f"{Path(path).name}: no bench period (expected --period, a file name like "
                 "…_T5s… or a header line '# period_s: 5')"
             )
         if amp is None:
-            amp = head.get("amplitude") or _from_name(_AMPLITUDE_RE, stem)
+            amp = head.get("amplitude") or named_amp
         # harmonic_run asks for one whole period itself; a 3 s run may be short
         pair = load_pair(path, heading=True if args.heading else None, min_overlap_s=0.0)
         runs.append(
@@ -348,11 +347,6 @@ def _per_file(values, logs, flag):
             f"{flag} has {len(values)} values for {len(logs)} logs (expected one, or one per log)"
         )
     return values
-
-
-def _from_name(regex, stem):
-    m = regex.search(stem)
-    return None if m is None else float(m.group(1).replace(",", ".").replace("p", "."))
 
 
 def _header_values(path) -> dict:

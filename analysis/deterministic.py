@@ -16,6 +16,7 @@ References
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -29,8 +30,64 @@ __all__ = [
     "SineFit",
     "deterministic_table",
     "fit_sine",
+    "harmonic_cell_from_name",
     "harmonic_run",
 ]
+
+
+# The harmonic file-name grammar: a keyword, an optional ``-``/``_``/``=``, a number (``.``,
+# ``,`` or ``p`` as decimal mark), an optional unit; terms separated by anything but a letter
+# or digit, or written back to back (``A5T7``); a keyword is not the tail of a word.
+_NUM = r"\d+(?:[.,p]\d+)?"
+_AMP_KW = r"amplitude|ampl|amp|a"
+_PER_KW = r"period|per|t|p"
+_CELL_TERM = re.compile(
+    rf"(?<![a-z])(?:(?:{_AMP_KW})[-_=]?(?P<amp>{_NUM})(?:deg)?"
+    rf"|(?:{_PER_KW})[-_=]?(?P<per>{_NUM})(?:sec|s)?)"
+    rf"(?=$|[^a-z0-9]|(?:{_AMP_KW}|{_PER_KW})\d)",
+    re.IGNORECASE,
+)
+
+
+def harmonic_cell_from_name(name: str) -> tuple[float | None, float | None]:
+    """Amplitude (deg) and period (s) of a harmonic run named in its file name.
+
+    The one grammar of the CLI (``dynerr deterministic``) and the web upload of a series.
+    The stem (``name`` without its extension) is read left to right as terms:
+
+    - amplitude: ``a``, ``amp``, ``ampl`` or ``amplitude``, then the number, optionally ``deg``;
+    - period: ``t``, ``p``, ``per`` or ``period``, then the number, optionally ``s``/``sec``;
+
+    a keyword may be followed by ``-``, ``_`` or ``=``; the decimal mark is ``.``, ``,`` or
+    ``p`` (``A2p5`` is 2.5°); a term starts at the beginning or after a character that is not
+    a letter (so ``data5`` names nothing) and ends at the end, before a character that is
+    neither a letter nor a digit, or where the next term begins (``A5T7``). The first term of
+    each kind counts; the order does not matter (``run_T7_A5`` is 5°, 7 s).
+
+    Parameters
+    ----------
+    name : str
+        File name or stem, e.g. ``amp2.5_per10s.csv``, ``ampl5_T7``, ``run_T7_A5.nmea``.
+
+    Returns
+    -------
+    (amplitude_deg, period_s) : tuple of float or None
+        None for a quantity the name does not give.
+    """
+    stem = str(name).replace("\\", "/").rsplit("/", 1)[-1]
+    # The extension starts with a letter (``.csv``; ``.5_per10s`` is a number's decimals).
+    stem = re.sub(r"\.[a-z][a-z0-9]{0,7}$", "", stem, flags=re.IGNORECASE)
+    amp = per = None
+    for m in _CELL_TERM.finditer(stem):  # the terms of one file name
+        if m.group("amp") is not None and amp is None:
+            amp = _name_number(m.group("amp"))
+        elif m.group("per") is not None and per is None:
+            per = _name_number(m.group("per"))
+    return amp, per
+
+
+def _name_number(text: str) -> float:
+    return float(text.replace(",", ".").replace("p", ".").replace("P", "."))
 
 
 @dataclass(frozen=True)

@@ -619,11 +619,6 @@ def send_task_on_commit(app: str, task: str, obj_id: int) -> None:
 # ---- deterministic series ---------------------------------------------------------------------
 
 _NUM = r"(\d+(?:[.,p]\d+)?)"
-_NAME_PATTERNS = (
-    re.compile(r"(?:^|[^a-z])(?:a|amp|ampl|amplitude)[-_=]?" + _NUM
-               + r"(?:deg)?[-_ ]*(?:t|per|period)[-_=]?" + _NUM + r"(?:s|sec)?(?=[^a-z0-9]|$)",
-               re.IGNORECASE),
-)
 _HEADER_AMP = re.compile(r"amp(?:litude)?(?:_deg)?\s*[=:]\s*" + _NUM, re.IGNORECASE)
 _HEADER_PER = re.compile(r"period(?:_s)?\s*[=:]\s*" + _NUM, re.IGNORECASE)
 
@@ -643,11 +638,10 @@ def harmonic_cell_from_name(name: str, first_line: str = "") -> tuple[float, flo
     ValidationError
         When neither names the cell.
     """
-    stem = Path(name).stem
-    for pat in _NAME_PATTERNS:
-        m = pat.search(stem)
-        if m:
-            return _num(m.group(1)), _num(m.group(2))
+    # The file-name grammar is the CLI's (analysis.deterministic.harmonic_cell_from_name).
+    amp, per = adet.harmonic_cell_from_name(Path(name).name)
+    if amp is not None and per is not None:
+        return amp, per
     ma, mp = _HEADER_AMP.search(first_line or ""), _HEADER_PER.search(first_line or "")
     if ma and mp:
         return _num(ma.group(1)), _num(mp.group(1))

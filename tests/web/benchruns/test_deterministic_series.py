@@ -11,6 +11,7 @@ import pytest
 from django.core.exceptions import ValidationError
 
 from analysis import simulate
+from analysis.deterministic import harmonic_cell_from_name
 from dynerr_web.benchruns import services
 from dynerr_web.benchruns.models import DeterministicSeries, HarmonicRun, RawFile, Status
 from dynerr_web.benchruns.selectors import deterministic_table_for
@@ -39,6 +40,12 @@ def _harmonic(amp: float, per: float, name: str):
 ])
 def test_it_reads_the_cell_from_the_file_name(name, cell):
     assert services.harmonic_cell_from_name(name) == cell
+
+
+@pytest.mark.parametrize("name", ["amp2.5_per10s.csv", "ampl5_T7.csv", "run_T7_A5.csv"])
+def test_it_reads_a_harmonic_name_as_the_cli_does(name):
+    # Truth: the CLI's grammar, analysis.deterministic.harmonic_cell_from_name.
+    assert services.harmonic_cell_from_name(name) == harmonic_cell_from_name(name)
 
 
 def test_it_reads_the_cell_from_the_first_line_or_says_how_to_name_it():
