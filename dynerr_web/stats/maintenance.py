@@ -80,20 +80,22 @@ def rebuild(chunk: int = 5000) -> int:
     return n
 
 
+# Fixtures (``raw`` saves) are followed too: each refresh recomputes from the rows already
+# there, so the order in which a fixture loads runs and certificates does not matter.
+
+
 def _on_run(sender, instance, **kwargs):
-    if not kwargs.get("raw"):
-        refresh_devices([instance.device_id])
+    refresh_devices([instance.device_id])
 
 
 def _on_certificate(sender, instance, **kwargs):
-    if not kwargs.get("raw"):
-        refresh_devices(BenchRun.objects.filter(pk=instance.run_id)
-                        .values_list("device_id", flat=True))
+    refresh_devices(BenchRun.objects.filter(pk=instance.run_id)
+                    .values_list("device_id", flat=True))
 
 
 def _on_device(sender, instance, created=False, **kwargs):
     # A new device has no runs; a changed one may have a new model or batch.
-    if not kwargs.get("raw") and not created:
+    if not created:
         refresh_devices([instance.pk])
 
 
