@@ -3,7 +3,10 @@
 Every figure is an SQL aggregate over the runs a :class:`~dynerr_web.stats.filters.StatsFilter`
 selects; Python only turns a handful of aggregated rows into results. The number of queries of
 each selector is fixed, whatever the number of devices and runs, and the runs are read once per
-page: one statement (:func:`_pass`) ranks them and feeds every figure.
+page: one statement (:func:`_pass`) over the maintained
+:class:`~dynerr_web.stats.models.CountingRun` rows feeds every figure, its branches named
+query parts (:func:`_parts`) each with its own row type. A new statistic is one part, one
+``_…_from`` building its result dataclass, one serializer field and one template block.
 
 Which runs count
 ----------------
