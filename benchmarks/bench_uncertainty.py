@@ -1,6 +1,6 @@
 """The uncertainty budget's U against a Monte Carlo propagation (JCGM 101).
 
-Run: ``.venv/bin/python benchmarks/bench_uncertainty.py [RUNS]``
+Run: ``.venv/bin/python benchmarks/bench_uncertainty.py [RUNS | --quick]``
 
 For each case the reference's errors (scale κ, time offset δ, random error of variance
 rectangular on [0, u_ref²]) are drawn from their stated distributions, RUNS bench runs of a
@@ -90,4 +90,6 @@ def main(runs: int = 400) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 400)
+    # `--quick` (the CI smoke run): 40 runs a case, no figure to trust, only that it runs.
+    args = sys.argv[1:]
+    main(40 if "--quick" in args else int(args[0]) if args else 400)
