@@ -6,16 +6,22 @@ from __future__ import annotations
 import datetime as dt
 
 from django.db.models import Count
+from django.shortcuts import get_object_or_404
+from django.urls import reverse
 from django.utils import timezone
+from django.utils.translation import gettext as _
 
 from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.roles import EVERYONE
 from dynerr_web.core.views import CALIBRATION_WARNING_DAYS, FilteredListView, RoleDetailView
 
-from .forms import BenchFilterForm
+from dynerr_web.devices.views import RegistryFormView
+
+from . import services
+from .forms import BenchFilterForm, BenchForm
 from .models import Bench
 
-__all__ = ["BenchDetailView", "BenchListView"]
+__all__ = ["BenchCreateView", "BenchDetailView", "BenchEditView", "BenchListView"]
 
 READ = EVERYONE
 
@@ -70,3 +76,57 @@ class BenchDetailView(RoleDetailView):
             .select_related("device__device_model", "bench", "program", "profile", "operator")
             .order_by("-tested_at")[:20])
         return ctx
+
+
+_BENCH_FIELDS = tuple(f for f in BenchForm.base_fields if f != "reason")
+
+
+class BenchCreateView(RegistryFormView):
+    """Register a bench (QA leads); audited through the service."""
+
+    form_class = BenchForm
+
+    def get_heading(self):
+        return _("Register a bench")
+
+    def cancel_url(self):
+        return reverse("benches:bench_list")
+
+    def breadcrumbs(self):
+        return [(reverse("benches:bench_list"), _("Benches"))]
+
+    def save(self, data, *, reason):
+        return services.bench_create(user=self.request.user, **data)
+
+    def done_url(self, obj):
+        return reverse("benches:bench_detail", args=[obj.pk])
+
+
+class BenchEditView(RegistryFormView):
+    """A bench's limits, reference sensor and calibration (the code and axis are fixed)."""
+
+    form_class = BenchForm
+    editing = True
+
+    def get_object(self):
+        return get_object_or_404(Bench, pk=self.kwargs["pk"])
+
+    def initial_from(self, obj):
+        return {f: getattr(obj, f) for f in _BENCH_FIELDS if f not in ("code", "axis")}
+
+    def get_heading(self):
+        return _("Edit bench %(bench)s") % {"bench": self.object.code}
+
+    def cancel_url(self):
+        return reverse("benches:bench_detail", args=[self.object.pk])
+
+    def breadcrumbs(self):
+        return [(reverse("benches:bench_list"), _("Benches")),
+                (self.cancel_url(), self.object.code)]
+
+    def save(self, data, *, reason):
+        return services.bench_update(bench=self.object, user=self.request.user, reason=reason,
+                                     **data)
+
+    def done_url(self, obj):
+        return reverse("benches:bench_detail", args=[obj.pk])

@@ -7,7 +7,15 @@ from django.utils.translation import gettext_lazy as _
 
 from .models import DeviceModel, DeviceType, ProductionBatch
 
-__all__ = ["BatchFilterForm", "DeviceFilterForm"]
+__all__ = [
+    "BatchFilterForm",
+    "BatchForm",
+    "DeviceFilterForm",
+    "DeviceForm",
+    "DeviceModelForm",
+    "SerialImportConfirmForm",
+    "SerialImportForm",
+]
 
 
 class DeviceFilterForm(forms.Form):
@@ -27,3 +35,82 @@ class BatchFilterForm(forms.Form):
                         widget=forms.TextInput(attrs={"type": "search", "size": 14}))
     device_model = forms.ModelChoiceField(label=_("Device model"), required=False,
                                           queryset=DeviceModel.objects.all())
+
+
+# ---- registry forms (QA leads): the services do the checks, the forms only type the input ----
+
+_DATE = forms.DateInput(attrs={"type": "date"})
+
+
+class DeviceModelForm(forms.Form):
+    device_type = forms.ModelChoiceField(label=_("Device type"), queryset=DeviceType.objects.all())
+    manufacturer = forms.CharField(label=_("Manufacturer"), max_length=120)
+    name = forms.CharField(label=_("Model"), max_length=120)
+    description = forms.CharField(label=_("Description"), required=False,
+                                  widget=forms.Textarea(attrs={"rows": 3}))
+    resolution_deg = forms.FloatField(
+        label=_("Resolution, °"), required=False,
+        help_text=_("Quantisation step of the device's output (for the uncertainty budget); "
+                    "empty when finer than its log's digits."))
+    reason = forms.CharField(label=_("Reason for the change"), required=False, max_length=200)
+
+    def __init__(self, *args, editing: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        if editing:
+            del self.fields["device_type"]  # what it measures is fixed
+        else:
+            del self.fields["reason"]
+
+
+class BatchForm(forms.Form):
+    device_model = forms.ModelChoiceField(label=_("Device model"),
+                                          queryset=DeviceModel.objects.all())
+    code = forms.CharField(label=_("Batch"), max_length=60)
+    produced_on = forms.DateField(label=_("Produced on"), required=False, widget=_DATE)
+    notes = forms.CharField(label=_("Notes"), required=False,
+                            widget=forms.Textarea(attrs={"rows": 3}))
+    reason = forms.CharField(label=_("Reason for the change"), required=False, max_length=200)
+
+    def __init__(self, *args, editing: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        if editing:
+            del self.fields["device_model"]  # its devices are of that model
+        else:
+            del self.fields["reason"]
+
+
+class DeviceForm(forms.Form):
+    device_model = forms.ModelChoiceField(label=_("Device model"),
+                                          queryset=DeviceModel.objects.all())
+    serial = forms.CharField(label=_("Serial number"), max_length=60)
+    batch = forms.ModelChoiceField(label=_("Batch"), required=False,
+                                   queryset=ProductionBatch.objects.select_related("device_model"))
+    firmware = forms.CharField(label=_("Firmware"), required=False, max_length=60)
+    received_on = forms.DateField(label=_("Received on"), required=False, widget=_DATE)
+    reason = forms.CharField(
+        label=_("Reason for the change"), required=False, max_length=200,
+        help_text=_("Recorded in the audit trail, e.g. “firmware was wrong on certificate "
+                    "DYN-2026-0012”."))
+
+    def __init__(self, *args, editing: bool = False, device=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        if device is not None:
+            # The serial and the model identify the device: only its data changes.
+            del self.fields["device_model"]
+            del self.fields["serial"]
+            self.fields["batch"].queryset = ProductionBatch.objects.filter(
+                device_model_id=device.device_model_id)
+        else:
+            del self.fields["reason"]
+
+
+class SerialImportForm(forms.Form):
+    file = forms.FileField(
+        label=_("Spreadsheet of serial numbers (CSV or XLSX)"),
+        help_text=_("A header row with “serial” and optionally “firmware” and “received_on” "
+                    "(YYYY-MM-DD), or one column of serials."),
+        widget=forms.ClearableFileInput(attrs={"accept": ".csv,.txt,.xlsx"}))
+
+
+class SerialImportConfirmForm(forms.Form):
+    payload = forms.CharField(widget=forms.HiddenInput)

@@ -18,8 +18,11 @@ from .models import Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
     "batch_create",
+    "batch_import_serials",
+    "batch_update",
     "device_create",
     "device_model_create",
+    "device_model_update",
     "device_resolve",
     "device_type_create",
     "device_update",
@@ -81,9 +84,10 @@ def device_create(*, device_model: DeviceModel, serial: str,
     """
     serial = (serial or "").strip()
     if batch is not None and batch.device_model_id != device_model.pk:
-        raise ValidationError({"batch": _("Batch %(batch)s holds %(model)s devices, not %(this)s.")
-                               % {"batch": batch.code, "model": batch.device_model,
-                                  "this": device_model}})
+        raise ValidationError({"batch": ValidationError(
+            _("Batch %(batch)s holds %(model)s devices, not %(this)s.")
+            % {"batch": batch.code, "model": batch.device_model, "this": device_model},
+            code="batch_of_other_model")})
     with audit_context(actor=user):
         obj = Device(device_model=device_model, serial=serial, batch=batch, firmware=firmware,
                      received_on=received_on)
@@ -93,23 +97,105 @@ def device_create(*, device_model: DeviceModel, serial: str,
 
 
 @transaction.atomic
-def device_update(*, device: Device, user=None, **changes) -> Device:
-    """Change a device's batch, firmware or reception date (the serial and model are fixed)."""
+def device_update(*, device: Device, user=None, reason: str = "", **changes) -> Device:
+    """Change a device's batch, firmware or reception date (the serial and model are fixed).
+
+    This is how wrong device data on a revoked certificate (e.g. its firmware) is corrected
+    before a replacement is prepared; ``reason`` goes into the audit trail.
+    """
     allowed = {"batch", "firmware", "received_on"}
     unknown = set(changes) - allowed
     if unknown:
         raise ValidationError(_("These device fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))})
+                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
     batch = changes.get("batch", device.batch)
     if batch is not None and batch.device_model_id != device.device_model_id:
-        raise ValidationError({"batch": _("Batch %(batch)s holds devices of another model.")
-                               % {"batch": batch.code}})
-    with audit_context(actor=user):
+        raise ValidationError({"batch": ValidationError(
+            _("Batch %(batch)s holds devices of another model.") % {"batch": batch.code},
+            code="batch_of_other_model")})
+    device = Device.objects.select_for_update().get(pk=device.pk)
+    with audit_context(actor=user, reason=reason):
         for key, value in changes.items():
             setattr(device, key, value)
         device.full_clean()
         device.save()
     return device
+
+
+_MODEL_FIELDS = ("manufacturer", "name", "description", "resolution_deg")
+_BATCH_FIELDS = ("code", "produced_on", "notes")
+
+
+@transaction.atomic
+def device_model_update(*, device_model: DeviceModel, user=None, reason: str = "",
+                        **changes) -> DeviceModel:
+    """Change a model's manufacturer, name, description or resolution (its type is fixed:
+    runs and tolerances rely on what it measures)."""
+    unknown = set(changes) - set(_MODEL_FIELDS)
+    if unknown:
+        raise ValidationError(_("These device model fields cannot be changed: %(f)s.")
+                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+    res = changes.get("resolution_deg")
+    if res is not None and res < 0:
+        raise ValidationError({"resolution_deg": ValidationError(
+            _("Must not be negative."), code="negative_resolution")})
+    obj = DeviceModel.objects.select_for_update().get(pk=device_model.pk)
+    with audit_context(actor=user, reason=reason):
+        for key, value in changes.items():
+            setattr(obj, key, value)
+        obj.full_clean()
+        obj.save()
+    return obj
+
+
+@transaction.atomic
+def batch_update(*, batch: ProductionBatch, user=None, reason: str = "",
+                 **changes) -> ProductionBatch:
+    """Change a batch's code, production date or notes (its model is fixed: its devices are
+    of that model)."""
+    unknown = set(changes) - set(_BATCH_FIELDS)
+    if unknown:
+        raise ValidationError(_("These batch fields cannot be changed: %(f)s.")
+                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+    obj = ProductionBatch.objects.select_for_update().get(pk=batch.pk)
+    with audit_context(actor=user, reason=reason):
+        for key, value in changes.items():
+            setattr(obj, key, value)
+        obj.full_clean()
+        obj.save()
+    return obj
+
+
+@transaction.atomic
+def batch_import_serials(*, batch: ProductionBatch, rows, user=None) -> list[Device]:
+    """Register the devices of an imported serial list in ``batch`` (all or none).
+
+    Parameters
+    ----------
+    batch : ProductionBatch
+        Every device is of the batch's model and belongs to it.
+    rows : iterable of :class:`dynerr_web.devices.imports.ImportRow`
+        Rows already checked by :func:`~dynerr_web.devices.imports.check_rows`; each is
+        created with :func:`device_create` (one audited insert each, never in bulk), so a
+        serial taken since the preview refuses the whole import.
+
+    Raises
+    ------
+    ValidationError
+        ``code="import_row"`` naming the row (1-based line of the file) that was refused.
+    """
+    created = []
+    for row in rows:
+        try:
+            created.append(device_create(device_model=batch.device_model, serial=row.serial,
+                                         batch=batch, firmware=row.firmware,
+                                         received_on=row.received_on, user=user))
+        except ValidationError as err:
+            raise ValidationError(
+                _("Line %(line)d (%(serial)s): %(errors)s")
+                % {"line": row.line, "serial": row.serial, "errors": " ".join(err.messages)},
+                code="import_row") from err
+    return created
 
 
 def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None = None) -> Device:

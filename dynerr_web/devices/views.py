@@ -1,20 +1,55 @@
 """Device and production-batch pages: lists with filters, a device's test history, a batch's
-devices with their latest σ. Read-only for every role (devices are registered in the admin or
-through the API)."""
+devices with their latest σ (every role reads them); the registry forms — create and edit a
+device model, a batch, a device — a batch's serial import (CSV/XLSX, previewed with per-row
+errors) for the QA leads, and a batch's QR sticker sheet for QA staff."""
 
 from __future__ import annotations
 
+from django.contrib import messages
+from django.core import signing
+from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
 from django.db.models import Count, OuterRef, Q, Subquery
+from django.http import HttpResponse, HttpResponseRedirect
+from django.shortcuts import get_object_or_404, render
+from django.urls import reverse
+from django.utils.translation import gettext as _
+from django.views.generic import FormView
 
 from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.core.roles import EVERYONE
-from dynerr_web.core.views import FilteredListView, RoleDetailView
+from dynerr_web.core.permissions import role_required
+from dynerr_web.core.roles import EVERYONE, LEADS, QA
+from dynerr_web.core.views import FilteredListView, RoleDetailView, RoleViewMixin, \
+    apply_service_errors
 
-from .forms import BatchFilterForm, DeviceFilterForm
-from .models import Device, ProductionBatch
+from . import imports, services
+from .forms import (
+    BatchFilterForm,
+    BatchForm,
+    DeviceFilterForm,
+    DeviceForm,
+    DeviceModelForm,
+    SerialImportConfirmForm,
+    SerialImportForm,
+)
+from .labels import render_labels_pdf
+from .models import Device, DeviceModel, ProductionBatch
 
-__all__ = ["BatchDetailView", "BatchListView", "DeviceDetailView", "DeviceListView"]
+__all__ = [
+    "BatchCreateView",
+    "BatchDetailView",
+    "BatchEditView",
+    "BatchImportView",
+    "BatchListView",
+    "DeviceCreateView",
+    "DeviceDetailView",
+    "DeviceEditView",
+    "DeviceListView",
+    "DeviceModelCreateView",
+    "DeviceModelEditView",
+    "DeviceModelListView",
+    "batch_labels_pdf",
+]
 
 RUNS_PER_PAGE = 25
 
@@ -128,3 +163,323 @@ class BatchDetailView(RoleDetailView):
             n=Count("pk", distinct=True),
             n_tested=Count("pk", distinct=True, filter=Q(bench_runs__status=Status.DONE)))
         return ctx
+
+
+# ---- registry: create and edit (QA leads) ----------------------------------------------------
+
+class RegistryFormView(RoleViewMixin, FormView):
+    """A create or edit form of a registry object; the service validates and audits.
+
+    Subclasses give ``heading``, ``save(form)`` returning the object, and ``done_url(obj)``;
+    an edit view also ``get_object()`` and ``initial_from(obj)``.
+    """
+
+    read_roles = LEADS
+    write_roles = LEADS
+    template_name = "devices/registry_form.html"
+    editing = False
+    object = None
+
+    def dispatch(self, request, *args, **kwargs):
+        if self.editing:
+            self.object = self.get_object()
+        return super().dispatch(request, *args, **kwargs)
+
+    def get_form_kwargs(self):
+        kw = super().get_form_kwargs()
+        kw["editing"] = self.editing
+        return kw
+
+    def get_initial(self):
+        if self.editing:
+            return self.initial_from(self.object)
+        return {k: v for k, v in self.request.GET.items() if k in self.prefill}
+
+    prefill: tuple[str, ...] = ()
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx.update(heading=self.get_heading(), object=self.object,
+                   cancel_url=self.cancel_url(), submit=self.submit_label(),
+                   breadcrumbs=self.breadcrumbs())
+        return ctx
+
+    def submit_label(self) -> str:
+        return _("Save the changes") if self.editing else _("Create")
+
+    def breadcrumbs(self) -> list[tuple[str, str]]:
+        return []
+
+    def form_valid(self, form):
+        data = dict(form.cleaned_data)
+        reason = data.pop("reason", "") or ""
+        if self.editing:
+            changes = {k: v for k, v in data.items() if getattr(self.object, k) != v}
+            if not changes:
+                form.add_error(None, _("Nothing was changed."))
+                return self.form_invalid(form)
+            data = changes
+        try:
+            obj = self.save(data, reason=reason)
+        except ValidationError as err:
+            apply_service_errors(form, err)
+            return self.form_invalid(form)
+        messages.success(self.request, (_("%(obj)s saved.") if self.editing
+                                        else _("%(obj)s created.")) % {"obj": obj})
+        return HttpResponseRedirect(self.done_url(obj))
+
+
+class DeviceCreateView(RegistryFormView):
+    form_class = DeviceForm
+    prefill = ("device_model", "batch")
+
+    def get_heading(self):
+        return _("Register a device")
+
+    def cancel_url(self):
+        return reverse("devices:device_list")
+
+    def breadcrumbs(self):
+        return [(reverse("devices:device_list"), _("Devices"))]
+
+    def save(self, data, *, reason):
+        return services.device_create(user=self.request.user, **data)
+
+    def done_url(self, obj):
+        return reverse("devices:device_detail", args=[obj.pk])
+
+
+class DeviceEditView(RegistryFormView):
+    """``/devices/<pk>/edit/``: a device's batch, firmware and reception date — also how the
+    wrong device data of a revoked certificate is corrected before its replacement."""
+
+    form_class = DeviceForm
+    editing = True
+
+    def get_object(self):
+        return get_object_or_404(Device.objects.select_related("device_model", "batch"),
+                                 pk=self.kwargs["pk"])
+
+    def get_form_kwargs(self):
+        kw = super().get_form_kwargs()
+        kw["device"] = self.object
+        return kw
+
+    def initial_from(self, obj):
+        return {"batch": obj.batch_id, "firmware": obj.firmware, "received_on": obj.received_on}
+
+    def get_heading(self):
+        return _("Edit device %(device)s") % {"device": self.object}
+
+    def cancel_url(self):
+        return reverse("devices:device_detail", args=[self.object.pk])
+
+    def breadcrumbs(self):
+        return [(reverse("devices:device_list"), _("Devices")),
+                (self.cancel_url(), str(self.object))]
+
+    def save(self, data, *, reason):
+        return services.device_update(device=self.object, user=self.request.user,
+                                      reason=reason, **data)
+
+    def done_url(self, obj):
+        return reverse("devices:device_detail", args=[obj.pk])
+
+
+class BatchCreateView(RegistryFormView):
+    form_class = BatchForm
+    prefill = ("device_model",)
+
+    def get_heading(self):
+        return _("New production batch")
+
+    def cancel_url(self):
+        return reverse("devices:batch_list")
+
+    def breadcrumbs(self):
+        return [(reverse("devices:batch_list"), _("Production batches"))]
+
+    def save(self, data, *, reason):
+        return services.batch_create(user=self.request.user, **data)
+
+    def done_url(self, obj):
+        return reverse("devices:batch_detail", args=[obj.pk])
+
+
+class BatchEditView(RegistryFormView):
+    form_class = BatchForm
+    editing = True
+
+    def get_object(self):
+        return get_object_or_404(ProductionBatch.objects.select_related("device_model"),
+                                 pk=self.kwargs["pk"])
+
+    def initial_from(self, obj):
+        return {"code": obj.code, "produced_on": obj.produced_on, "notes": obj.notes}
+
+    def get_heading(self):
+        return _("Edit batch %(batch)s") % {"batch": self.object.code}
+
+    def cancel_url(self):
+        return reverse("devices:batch_detail", args=[self.object.pk])
+
+    def breadcrumbs(self):
+        return [(reverse("devices:batch_list"), _("Production batches")),
+                (self.cancel_url(), self.object.code)]
+
+    def save(self, data, *, reason):
+        return services.batch_update(batch=self.object, user=self.request.user, reason=reason,
+                                     **data)
+
+    def done_url(self, obj):
+        return reverse("devices:batch_detail", args=[obj.pk])
+
+
+class DeviceModelListView(FilteredListView):
+    read_roles = EVERYONE
+    template_name = "devices/model_list.html"
+    context_object_name = "device_models"
+
+    def base_queryset(self):
+        return (DeviceModel.objects.select_related("device_type")
+                .annotate(n_devices=Count("devices", distinct=True),
+                          n_batches=Count("batches", distinct=True))
+                .order_by("manufacturer", "name"))
+
+
+class DeviceModelCreateView(RegistryFormView):
+    form_class = DeviceModelForm
+
+    def get_heading(self):
+        return _("New device model")
+
+    def cancel_url(self):
+        return reverse("devices:model_list")
+
+    def breadcrumbs(self):
+        return [(reverse("devices:model_list"), _("Device models"))]
+
+    def save(self, data, *, reason):
+        return services.device_model_create(user=self.request.user, **data)
+
+    def done_url(self, obj):
+        return reverse("devices:model_list")
+
+
+class DeviceModelEditView(RegistryFormView):
+    form_class = DeviceModelForm
+    editing = True
+
+    def get_object(self):
+        return get_object_or_404(DeviceModel.objects.select_related("device_type"),
+                                 pk=self.kwargs["pk"])
+
+    def initial_from(self, obj):
+        return {"manufacturer": obj.manufacturer, "name": obj.name,
+                "description": obj.description, "resolution_deg": obj.resolution_deg}
+
+    def get_heading(self):
+        return _("Edit device model %(model)s") % {"model": self.object}
+
+    def cancel_url(self):
+        return reverse("devices:model_list")
+
+    def breadcrumbs(self):
+        return [(reverse("devices:model_list"), _("Device models"))]
+
+    def save(self, data, *, reason):
+        return services.device_model_update(device_model=self.object, user=self.request.user,
+                                            reason=reason, **data)
+
+    def done_url(self, obj):
+        return reverse("devices:model_list")
+
+
+# ---- a batch's serial import and labels ------------------------------------------------------
+
+_IMPORT_SALT = "dynerr.devices.serial-import"
+
+
+class BatchImportView(RoleViewMixin, FormView):
+    """Upload a spreadsheet → a preview of every row with its errors → confirm (all rows valid)
+    → the devices are registered in the batch, each insert audited."""
+
+    read_roles = LEADS
+    write_roles = LEADS
+    template_name = "devices/batch_import.html"
+    form_class = SerialImportForm
+
+    def dispatch(self, request, *args, **kwargs):
+        self.batch = get_object_or_404(ProductionBatch.objects.select_related("device_model"),
+                                       pk=kwargs["pk"])
+        return super().dispatch(request, *args, **kwargs)
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["batch"] = self.batch
+        return ctx
+
+    def post(self, request, *args, **kwargs):
+        if "payload" in request.POST:
+            return self.confirm(SerialImportConfirmForm(request.POST))
+        return super().post(request, *args, **kwargs)
+
+    def form_valid(self, form):
+        upload = form.cleaned_data["file"]
+        try:
+            rows = imports.read_rows(upload.read(), name=upload.name)
+        except ValidationError as err:
+            apply_service_errors(form, err)
+            return self.form_invalid(form)
+        imports.check_rows(rows, device_model=self.batch.device_model)
+        n_bad = sum(1 for r in rows if r.errors)
+        payload = signing.dumps({"batch": self.batch.pk, "rows": [r.to_dict() for r in rows]},
+                                salt=_IMPORT_SALT, compress=True)
+        ctx = self.get_context_data(form=form, rows=rows, n_bad=n_bad, file_name=upload.name,
+                                    confirm_form=SerialImportConfirmForm(
+                                        initial={"payload": payload}) if not n_bad else None)
+        return render(self.request, self.template_name, ctx)
+
+    def confirm(self, confirm_form):
+        form = self.get_form_class()()
+        try:
+            if not confirm_form.is_valid():
+                raise signing.BadSignature
+            data = signing.loads(confirm_form.cleaned_data["payload"], salt=_IMPORT_SALT,
+                                 max_age=3600)
+            if data.get("batch") != self.batch.pk:
+                raise signing.BadSignature
+        except signing.BadSignature:
+            form.add_error(None, _("The preview has expired or was altered; upload the file "
+                                   "again."))
+            return self.render_to_response(self.get_context_data(form=form))
+        rows = [imports.ImportRow.from_dict(d) for d in data["rows"]]
+        try:
+            created = services.batch_import_serials(batch=self.batch, rows=rows,
+                                                    user=self.request.user)
+        except ValidationError as err:
+            apply_service_errors(form, err)
+            return self.render_to_response(self.get_context_data(form=form))
+        messages.success(self.request, _("%(n)d devices registered in batch %(batch)s.")
+                         % {"n": len(created), "batch": self.batch.code})
+        return HttpResponseRedirect(reverse("devices:batch_detail", args=[self.batch.pk]))
+
+
+def _labels_response(request, batch):
+    devices = (Device.objects.filter(batch=batch).select_related("device_model")
+               .order_by("serial"))
+    labels = [{"url": request.build_absolute_uri(reverse("devices:device_detail", args=[d.pk])),
+               "serial": d.serial, "model": str(d.device_model), "batch": batch.code}
+              for d in devices]
+    pdf = render_labels_pdf(labels=labels, title=_("Labels of batch %(batch)s")
+                            % {"batch": batch.code})
+    resp = HttpResponse(pdf, content_type="application/pdf")
+    resp["Content-Disposition"] = f'inline; filename="labels-{batch.pk}.pdf"'
+    return resp
+
+
+@role_required(read=QA)
+def batch_labels_pdf(request, pk: int):
+    """A batch's QR sticker sheet (A4, 3 × 8): each code opens the device's page."""
+    batch = get_object_or_404(ProductionBatch, pk=pk)
+    return _labels_response(request, batch)

@@ -11,9 +11,11 @@ from __future__ import annotations
 import pytest
 from django.urls import reverse
 
+from dynerr_web.benches.models import Bench
 from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, RawFile
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
+from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
@@ -63,6 +65,18 @@ def _pages(w) -> list[tuple[str, set[str]]]:
         (reverse("seastates:profile_new_version", args=[w.profile.pk]), LEADS),
         (reverse("seastates:profile_edit", args=[w.profile.pk]), LEADS),
         (reverse("seastates:program_new", args=[w.profile.pk]), LEADS),
+        # The registry: QA leads create and edit; QA staff print a batch's labels.
+        (reverse("devices:model_list"), ALL),
+        (reverse("devices:device_new"), LEADS),
+        (reverse("devices:device_edit", args=[w.device.pk]), LEADS),
+        (reverse("devices:model_new"), LEADS),
+        (reverse("devices:model_edit", args=[w.device.device_model_id]), LEADS),
+        (reverse("devices:batch_new"), LEADS),
+        (reverse("devices:batch_edit", args=[w.batch.pk]), LEADS),
+        (reverse("devices:batch_import", args=[w.batch.pk]), LEADS),
+        (reverse("devices:batch_labels", args=[w.batch.pk]), QA),
+        (reverse("benches:bench_new"), LEADS),
+        (reverse("benches:bench_edit", args=[w.bench.pk]), LEADS),
     ]
 
 
@@ -83,6 +97,14 @@ def _writes(w) -> list[str]:
         reverse("benchruns:run_detail", args=[w.run.pk]),
         reverse("devices:device_list"),
         reverse("seastates:program_csv", args=[w.program.pk]),
+        reverse("devices:device_new"),
+        reverse("devices:device_edit", args=[w.device.pk]),
+        reverse("devices:model_new"),
+        reverse("devices:batch_new"),
+        reverse("devices:batch_edit", args=[w.batch.pk]),
+        reverse("devices:batch_import", args=[w.batch.pk]),
+        reverse("benches:bench_new"),
+        reverse("benches:bench_edit", args=[w.bench.pk]),
     ]
 
 
@@ -115,7 +137,7 @@ def test_a_user_without_a_role_is_refused_everywhere(world, client, user_factory
 def test_readers_posts_are_refused_and_change_nothing(world, client, user_factory, role):
     client.force_login(user_factory(role=role))
     models = (BenchRun, DeterministicSeries, RawFile, SeaTrialReference, SeaStateProfile,
-              BenchProgram)
+              BenchProgram, Device, DeviceModel, ProductionBatch, Bench)
     before = {m: m.objects.count() for m in models}
     audit_before = AuditEntry.objects.count()
     for url in _writes(world):

@@ -33,6 +33,23 @@ def _pages(w) -> list[str]:
         reverse("references:trial_list"),
         reverse("references:trial_detail", args=[w.trial.pk]),
         reverse("benchruns:run_detail", args=[w.run.pk]),
+        reverse("devices:model_list"),
+    ]
+
+
+def _lead_pages(w) -> list[str]:
+    """The registry forms (QA leads only) and a batch's label sheet."""
+    return [
+        reverse("devices:device_new"),
+        reverse("devices:device_edit", args=[w.device.pk]),
+        reverse("devices:model_new"),
+        reverse("devices:model_edit", args=[w.device.device_model_id]),
+        reverse("devices:batch_new"),
+        reverse("devices:batch_edit", args=[w.batch.pk]),
+        reverse("devices:batch_import", args=[w.batch.pk]),
+        reverse("devices:batch_labels", args=[w.batch.pk]),
+        reverse("benches:bench_new"),
+        reverse("benches:bench_edit", args=[w.bench.pk]),
     ]
 
 
@@ -63,6 +80,17 @@ def test_page_query_counts_do_not_grow_with_rows(world, client, user_factory, ro
                                                  django_assert_max_num_queries):
     client.force_login(user_factory(role=role))
     pages = _pages(world)
+    before = {url: _queries(client, url) for url in pages}
+    _grow(world)
+    for url in pages:
+        with django_assert_max_num_queries(before[url], info=url):
+            assert client.get(url).status_code == 200
+
+
+def test_registry_forms_query_counts_do_not_grow_with_rows(world, client, user_factory,
+                                                           django_assert_max_num_queries):
+    client.force_login(user_factory(role=roles.QA_LEAD))
+    pages = _lead_pages(world)
     before = {url: _queries(client, url) for url in pages}
     _grow(world)
     for url in pages:
