@@ -441,7 +441,9 @@ class BatchImportView(RoleViewMixin, FormView):
         return render(self.request, self.template_name, ctx)
 
     def confirm(self, confirm_form):
-        form = self.get_form_class()()
+        def refused(messages_):
+            return self.render_to_response(self.get_context_data(import_errors=messages_))
+
         try:
             if not confirm_form.is_valid():
                 raise signing.BadSignature
@@ -450,16 +452,14 @@ class BatchImportView(RoleViewMixin, FormView):
             if data.get("batch") != self.batch.pk:
                 raise signing.BadSignature
         except signing.BadSignature:
-            form.add_error(None, _("The preview has expired or was altered; upload the file "
-                                   "again."))
-            return self.render_to_response(self.get_context_data(form=form))
+            return refused([_("The preview has expired or was altered; upload the file "
+                              "again.")])
         rows = [imports.ImportRow.from_dict(d) for d in data["rows"]]
         try:
             created = services.batch_import_serials(batch=self.batch, rows=rows,
                                                     user=self.request.user)
         except ValidationError as err:
-            apply_service_errors(form, err)
-            return self.render_to_response(self.get_context_data(form=form))
+            return refused([*err.messages, _("Nothing was imported.")])
         messages.success(self.request, _("%(n)d devices registered in batch %(batch)s.")
                          % {"n": len(created), "batch": self.batch.code})
         return HttpResponseRedirect(reverse("devices:batch_detail", args=[self.batch.pk]))
