@@ -182,9 +182,12 @@ class AuditFilterForm(forms.Form):
                             widget=forms.DateInput(attrs={"type": "date"}))
     q = forms.CharField(label=_("Text"), required=False, max_length=200)
 
-    def __init__(self, *args, models: list[str], **kwargs):
+    def __init__(self, *args, models: list[str], labels: dict[str, str] | None = None,
+                 **kwargs):
         super().__init__(*args, **kwargs)
-        self.fields["model"].choices = _blank([(m, m) for m in models])
+        labels = labels or {}
+        self.fields["model"].choices = _blank(
+            sorted(((m, labels.get(m, m)) for m in models), key=lambda c: str(c[1])))
 
     def filters(self) -> dict:
         if not self.is_valid():

@@ -11,7 +11,8 @@ import datetime as dt
 import math
 from dataclasses import dataclass
 
-from django.db.models import Q, QuerySet
+from django.db.models import CharField, Q, QuerySet, Subquery
+from django.db.models.functions import Cast
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -400,5 +401,11 @@ def audit_entry_list(*, filters: dict | None = None) -> QuerySet[AuditEntry]:
     if _date(f.get("until")):
         qs = qs.filter(at__date__lte=_date(f["until"]))
     if f.get("q"):
-        qs = qs.filter(Q(object_repr__icontains=f["q"]) | Q(reason__icontains=f["q"]))
-    return qs.order_by("seq" if f.get("order") == "asc" else "-seq")
+        # A certificate number also finds the entries of its draft (written before the
+        # number existed, named "draft <pk>"): match the certificates by number, then their
+        # entries by primary key.
+        numbered = (Certificate.objects.filter(number__icontains=f["q"])
+                    .annotate(pk_text=Cast("pk", CharField())).values("pk_text"))
+        qs = qs.filter(Q(object_repr__icontains=f["q"]) | Q(reason__icontains=f["q"])
+                       | Q(model="certificates.certificate", object_pk__in=Subquery(numbered)))
+    return qs.select_related("actor").order_by("seq" if f.get("order") == "asc" else "-seq")

@@ -340,17 +340,36 @@ class ToleranceCreateView(RoleRequiredMixin, View):
 
 # ---- audit trail ---------------------------------------------------------------------------
 
+AUDIT_PAGE_SIZE = 25
+
+
 def _audit_models() -> list[str]:
     return list(AuditEntry.objects.order_by("model").values_list("model", flat=True).distinct())
+
+
+def audit_model_label(label: str) -> str:
+    """``benchruns.rawfile`` → the model's verbose name in the user's language ("Raw file");
+    the label itself for a model that no longer exists."""
+    from django.apps import apps
+
+    try:
+        model = apps.get_model(label)
+    except (LookupError, ValueError):
+        return label
+    return str(model._meta.verbose_name).capitalize()
 
 
 class AuditListView(RoleRequiredMixin, View):
     read_roles = AUDIT_READERS
 
     def get(self, request):
-        form = AuditFilterForm(request.GET or None, models=_audit_models())
+        models = _audit_models()
+        labels = {m: audit_model_label(m) for m in models}
+        form = AuditFilterForm(request.GET or None, models=models, labels=labels)
         filters = form.filters()
-        page = _page(request, selectors.audit_entry_list(filters=filters), size=100)
+        page = _page(request, selectors.audit_entry_list(filters=filters), size=AUDIT_PAGE_SIZE)
+        for entry in page.object_list:
+            entry.model_label = labels.get(entry.model) or audit_model_label(entry.model)
         report = verify_chain_report(expect_head=request.GET.get("head") or None) \
             if request.GET.get("verify") else None
         return render(request, "certificates/audit.html", {
