@@ -14,7 +14,6 @@ from django.utils.translation import gettext as _
 from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.roles import EVERYONE
 from dynerr_web.core.views import CALIBRATION_WARNING_DAYS, FilteredListView, RoleDetailView
-
 from dynerr_web.devices.views import RegistryFormView
 
 from . import services

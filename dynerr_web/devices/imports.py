@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
 
-__all__ = ["ImportRow", "MAX_ROWS", "check_rows", "read_rows"]
+__all__ = ["MAX_ROWS", "ImportRow", "check_rows", "read_rows"]
 
 MAX_ROWS = 5000
 SERIAL_MAX = 60
@@ -69,7 +69,7 @@ def _cells_csv(data: bytes) -> list[list[str]]:
         dialect = csv.Sniffer().sniff(sample, delimiters=",;\t")
     except csv.Error:
         dialect = csv.excel
-    return [row for row in csv.reader(io.StringIO(text), dialect)]
+    return list(csv.reader(io.StringIO(text), dialect))
 
 
 def _cells_xlsx(data: bytes) -> list[list[str]]:

@@ -19,8 +19,12 @@ from django.views.generic import FormView
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import EVERYONE, LEADS, QA
-from dynerr_web.core.views import FilteredListView, RoleDetailView, RoleViewMixin, \
-    apply_service_errors
+from dynerr_web.core.views import (
+    FilteredListView,
+    RoleDetailView,
+    RoleViewMixin,
+    apply_service_errors,
+)
 
 from . import imports, services
 from .forms import (
