@@ -50,6 +50,12 @@ def _decimals(value: float, digits: int) -> int:
     return max(0, digits - 1 - math.floor(math.log10(abs(value))))
 
 
+def _unsigned_zero(v: float) -> float:
+    """-0.0 → 0.0: a value that rounds to zero is printed without a sign ("0.0000", never
+    "-0.0000", which reads as a measured negative)."""
+    return v + 0.0 if v == 0 else v
+
+
 @register.filter
 def sig(value, digits: int = 3) -> str:
     """A measured value to ``digits`` significant figures, in the page's number format.
@@ -67,7 +73,7 @@ def sig(value, digits: int = 3) -> str:
     places = _decimals(v, int(digits))
     # Rounding can carry into the next decade (0.9996 → 1.00): recompute on the rounded value.
     places = _decimals(round(v, places), int(digits)) if round(v, places) != 0 else places
-    return number_format(round(v, places), decimal_pos=places)
+    return number_format(_unsigned_zero(round(v, places)), decimal_pos=places)
 
 
 @register.filter
@@ -86,7 +92,7 @@ def fixed_like(value, reference) -> str:
     if not (math.isfinite(v) and math.isfinite(ref)) or ref == 0:
         return sig(value)
     places = _decimals(ref, 3) + 1
-    return number_format(round(v, places), decimal_pos=places)
+    return number_format(_unsigned_zero(round(v, places)), decimal_pos=places)
 
 
 @register.filter

@@ -15,3 +15,13 @@ def test_stored_parameters_show_six_significant_figures():
 
     assert param(1.0000048077154218) == "1.00000"
     assert param("hann") == "hann" and param(None) == "—" and param(7) == 7
+
+
+def test_a_mean_that_rounds_to_zero_prints_without_a_minus_sign():
+    from dynerr_web.core.templatetags.dynerr_ui import fixed_like, sig
+
+    # -0.00004 at the 4 decimals a σ of 0.260 supports is zero, not a negative reading.
+    assert fixed_like(-0.00004, 0.260) == "0.0000"
+    assert fixed_like(-0.00006, 0.260) == "-0.0001"  # a real negative keeps its sign
+    assert sig(-0.0) == "0.00"
+    assert sig(-0.000123) == "-0.000123"

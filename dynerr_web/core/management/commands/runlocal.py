@@ -2,7 +2,8 @@
 
 ``python manage.py runlocal`` first sweeps for work a previous session left behind (runs
 ``running`` with no worker, or ``queued`` with no message: a killed ``make run``), then starts
-two processes: a Celery worker (with the beat schedule embedded; the worker also sweeps by
+two processes (DEBUG off unless ``--debug`` or ``DEBUG=true``):
+a Celery worker (with the beat schedule embedded; the worker also sweeps by
 itself every ``DYNERR_SWEEP_SECONDS``, so ``--no-beat`` still recovers stale work) on the
 broker in ``CELERY_BROKER_URL`` — by default Celery's filesystem transport under
 ``var/broker`` — and Django's development server on 127.0.0.1:8000. Ctrl-C stops both.
@@ -29,8 +30,11 @@ class Command(BaseCommand):
                             help="worker processes (default 1)")
         parser.add_argument("--no-beat", action="store_true",
                             help="do not embed the beat scheduler in the worker")
+        parser.add_argument("--debug", action="store_true",
+                            help="Django's DEBUG pages (off by default: a demo shows the "
+                                 "lab's own 403/404 pages, never a debug traceback)")
 
-    def handle(self, *args, addrport, concurrency, no_beat, **opts):
+    def handle(self, *args, addrport, concurrency, no_beat, debug=False, **opts):
         if settings.CELERY_TASK_ALWAYS_EAGER:
             raise CommandError("CELERY_TASK_ALWAYS_EAGER is on: there would be nothing for the "
                                "worker to do. Unset it (DYNERR_ENV=dev).")
@@ -42,6 +46,9 @@ class Command(BaseCommand):
                                                          "dynerr_web.settings"),
                    PYTHONPATH=os.pathsep.join(p for p in (base, os.environ.get("PYTHONPATH"))
                                               if p))
+        # DEBUG only when asked (--debug, or DEBUG=true in the environment); static files
+        # are then served by WhiteNoise from STATIC_ROOT (make run collects them first).
+        env["DEBUG"] = "true" if debug else os.environ.get("DEBUG", "false")
         worker_cmd = [sys.executable, "-m", "celery", "-A", "dynerr_web", "worker",
                       "--loglevel=INFO", f"--concurrency={concurrency}", "--without-gossip",
                       "--without-mingle", "--without-heartbeat", "-n", "local@%h"]
