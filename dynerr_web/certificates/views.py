@@ -246,10 +246,15 @@ class CertificatePrepareView(RoleRequiredMixin, View):
                                                           Certificate.State.REVOKED])
                        .order_by("-issued_at"))
         form = form or PrepareForm(tolerances=tolerances, replaceable=replaceable)
-        per_tolerance = [(t, selectors.certification_conditions(run=run, tolerance=t))
+        run_conditions = selectors.certification_conditions(run=run)
+        # Each tolerance lists only what it adds: the run's own conditions are shown once,
+        # above (they were printed again under every tolerance).
+        shown = {(c.code, c.ok, str(c.message)) for c in run_conditions}
+        per_tolerance = [(t, [c for c in selectors.certification_conditions(run=run, tolerance=t)
+                              if (c.code, c.ok, str(c.message)) not in shown])
                          for t in tolerances]
         return {"run": run, "form": form, "tolerances": tolerances,
-                "run_conditions": selectors.certification_conditions(run=run),
+                "run_conditions": run_conditions,
                 "per_tolerance": per_tolerance, "replaceable": replaceable}
 
     def get(self, request, run_id: int):

@@ -130,11 +130,13 @@
     series: function (data, L) {
       var s = data.series || data;
       return {
+        // The device is drawn first so the reference lies above it (a device that tracks
+        // well would otherwise hide the reference entirely); the legend keeps reference first.
         traces: [
-          { x: s.t, y: s.x, type: "scatter", mode: "lines", name: L.reference || "reference",
-            line: { color: COLORS.reference, width: 1 } },
           { x: s.t, y: s.y, type: "scatter", mode: "lines", name: L.device || "device",
-            line: { color: COLORS.device, width: 1 } },
+            line: { color: COLORS.device, width: 1 }, legendrank: 2 },
+          { x: s.t, y: s.x, type: "scatter", mode: "lines", name: L.reference || "reference",
+            line: { color: COLORS.reference, width: 1 }, legendrank: 1 },
           { x: s.t, y: s.e, type: "scatter", mode: "lines", name: L.error || "error",
             line: { color: COLORS.error, width: 1 }, xaxis: "x", yaxis: "y2" },
         ],

@@ -140,3 +140,12 @@ def test_a_run_with_a_valid_certificate_cannot_get_a_second(operator):
     with pytest.raises(services.CertificationError, match=cert.number):
         services.certificate_prepare(run=cert.run, tolerance=cert.tolerance,
                                      prepared_by=operator)
+
+
+def test_the_prepare_page_lists_each_run_condition_once(client, operator):
+    _tol, run = _tol_then_run(bench=F.make_bench(in_calibration=False))
+    client.force_login(operator)
+    page = client.get(reverse("certificates:prepare", args=[run.pk])).content.decode()
+    # Once under the run's conditions, not again under the tolerance.
+    assert page.count('data-condition="calibration"') == 1
+    assert page.count('data-condition="done"') == 1
