@@ -30,6 +30,8 @@ class BenchListView(FilteredListView):
     template_name = "benches/bench_list.html"
     context_object_name = "benches"
     filter_form_class = BenchFilterForm
+    sort_fields = {"bench": "code", "axis": "axis", "calibration": "calibration_due",
+                   "runs": "n_runs"}
 
     def base_queryset(self):
         return Bench.objects.annotate(n_runs=Count("bench_runs")).order_by("code")

@@ -198,3 +198,22 @@ class RunFilterForm(forms.Form):
     sigma_max = forms.FloatField(label=_("σ to, °"), required=False,
                                  widget=forms.NumberInput(attrs={"step": "any", "size": 6}))
     flagged = forms.BooleanField(label=_("flagged only"), required=False)
+    tested_from = forms.DateField(label=_("Tested from"), required=False,
+                                  widget=forms.DateInput(attrs={"type": "date"}))
+    tested_to = forms.DateField(label=_("to"), required=False,
+                                widget=forms.DateInput(attrs={"type": "date"}))
+    q = forms.CharField(label=_("Text"), required=False, max_length=100,
+                        help_text=_("Serial, model, bench, program, profile or operator"),
+                        widget=forms.TextInput(attrs={"type": "search", "size": 14}))
+
+    def clean(self):
+        data = super().clean()
+        lo, hi = data.get("tested_from"), data.get("tested_to")
+        if lo and hi and hi < lo:
+            self.add_error("tested_to", forms.ValidationError(
+                _("The date range ends before it starts."), code="empty_date_range"))
+        lo, hi = data.get("sigma_min"), data.get("sigma_max")
+        if lo is not None and hi is not None and hi < lo:
+            self.add_error("sigma_max", forms.ValidationError(
+                _("The σ range ends below where it starts."), code="empty_sigma_range"))
+        return data

@@ -312,6 +312,9 @@ class RunListView(FilteredListView):
     template_name = "benchruns/run_list.html"
     context_object_name = "runs"
     filter_form_class = RunFilterForm
+    sort_fields = {"run": "pk", "tested": "tested_at", "device": "device__serial",
+                   "bench": "bench__code", "status": "status", "sigma": "sigma_deg",
+                   "mean": "mean_deg"}
 
     def base_queryset(self):
         return (BenchRun.objects
@@ -337,6 +340,19 @@ class RunListView(FilteredListView):
             qs = qs.filter(sigma_deg__lte=data["sigma_max"])
         if data.get("flagged"):
             qs = qs.filter(Q(bench_in_calibration=False) | Q(motion_valid=False))
+        if data.get("tested_from"):
+            qs = qs.filter(tested_at__date__gte=data["tested_from"])
+        if data.get("tested_to"):
+            qs = qs.filter(tested_at__date__lte=data["tested_to"])
+        if data.get("q"):
+            text = data["q"].strip()
+            qs = qs.filter(Q(device__serial__icontains=text)
+                           | Q(device__device_model__name__icontains=text)
+                           | Q(device__device_model__manufacturer__icontains=text)
+                           | Q(bench__code__icontains=text) | Q(program__code__icontains=text)
+                           | Q(profile__name__icontains=text)
+                           | Q(operator__username__icontains=text)
+                           | Q(operator__last_name__icontains=text))
         return qs
 
 

@@ -13,7 +13,7 @@ import json
 from django.contrib.auth.decorators import login_not_required
 from django.core.exceptions import ImproperlyConfigured, ValidationError
 from django.db import connection
-from django.db.models import Count
+from django.db.models import Count, F
 from django.http import HttpResponseRedirect, JsonResponse
 from django.shortcuts import render
 from django.urls import reverse
@@ -65,15 +65,19 @@ class RoleViewMixin(RoleRequiredMixin):
 
 
 class FilteredListView(RoleViewMixin, ListView):
-    """A paginated list with a GET filter form (``filter_form_class``).
+    """A paginated list with a GET filter form (``filter_form_class``) and sortable columns.
 
     Subclasses give ``base_queryset()`` (with the ``select_related``/annotations the table
-    needs, so the page costs the same number of queries whatever the number of rows) and
-    ``filter(qs, data)`` applying the form's cleaned data.
+    needs, so the page costs the same number of queries whatever the number of rows),
+    ``filter(qs, data)`` applying the form's cleaned data, and ``sort_fields`` (``?sort=key``
+    or ``?sort=-key`` → the field to order by). A filter value or sort key that cannot be
+    used is never ignored silently: ``filter_errors`` names it on the page and the other
+    filters still apply.
     """
 
     paginate_by = 25
     filter_form_class = None
+    sort_fields: dict[str, str] = {}
 
     def base_queryset(self):
         raise ImproperlyConfigured(f"{type(self).__name__} must define base_queryset()")
@@ -88,16 +92,48 @@ class FilteredListView(RoleViewMixin, ListView):
             self._filter_form = self.filter_form_class(self.request.GET or None)
         return self._filter_form
 
+    def filter_errors(self) -> list[str]:
+        """"<label>: <why>" for each filter value that was not applied, and a bad sort key."""
+        out = []
+        form = self.get_filter_form()
+        if form is not None and form.is_bound and not form.is_valid():
+            for name, errors in form.errors.items():
+                label = form.fields[name].label if name in form.fields else ""
+                for e in errors:
+                    out.append(_("%(label)s: %(error)s This filter was not applied.")
+                               % {"label": label, "error": e} if label else str(e))
+        key = self.request.GET.get("sort", "")
+        if key and key.lstrip("-") not in self.sort_fields:
+            out.append(_("The list cannot be sorted by “%(key)s”; it is shown in its usual "
+                         "order.") % {"key": key})
+        return out
+
+    def sort_key(self) -> str:
+        key = self.request.GET.get("sort", "")
+        return key if key.lstrip("-") in self.sort_fields else ""
+
     def get_queryset(self):
         qs = self.base_queryset()
         form = self.get_filter_form()
-        if form is not None and form.is_bound and form.is_valid():
-            qs = self.filter(qs, form.cleaned_data)
+        if form is not None and form.is_bound:
+            form.is_valid()
+            # The valid fields still apply; the invalid ones are named by filter_errors().
+            qs = self.filter(qs, {k: v for k, v in form.cleaned_data.items()
+                                  if k not in form.errors})
+        key = self.sort_key()
+        if key:
+            field = self.sort_fields[key.lstrip("-")]
+            desc = key.startswith("-")
+            qs = qs.order_by(F(field).desc(nulls_last=True) if desc
+                             else F(field).asc(nulls_last=True), ("-pk" if desc else "pk"))
         return qs
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         ctx["filter_form"] = self.get_filter_form()
+        ctx["filter_errors"] = self.filter_errors()
+        ctx["sort"] = self.sort_key()
+        ctx["sort_keys"] = tuple(self.sort_fields)
         return ctx
 
 

@@ -83,6 +83,9 @@ class DeviceListView(FilteredListView):
     template_name = "devices/device_list.html"
     context_object_name = "devices"
     filter_form_class = DeviceFilterForm
+    sort_fields = {"serial": "serial", "model": "device_model__name", "batch": "batch__code",
+                   "firmware": "firmware", "runs": "n_runs", "sigma": "latest_sigma",
+                   "tested": "latest_tested_at"}
 
     def base_queryset(self):
         return _devices_with_latest().order_by("device_model__manufacturer",
@@ -131,6 +134,8 @@ class BatchListView(FilteredListView):
     template_name = "devices/batch_list.html"
     context_object_name = "batches"
     filter_form_class = BatchFilterForm
+    sort_fields = {"batch": "code", "model": "device_model__name", "produced": "produced_on",
+                   "devices": "n_devices", "tested": "n_tested"}
 
     def base_queryset(self):
         return (
@@ -343,6 +348,8 @@ class DeviceModelListView(FilteredListView):
     read_roles = EVERYONE
     template_name = "devices/model_list.html"
     context_object_name = "device_models"
+    sort_fields = {"model": "name", "manufacturer": "manufacturer",
+                   "type": "device_type__name", "batches": "n_batches", "devices": "n_devices"}
 
     def base_queryset(self):
         return (DeviceModel.objects.select_related("device_type")

@@ -16,7 +16,7 @@ from dynerr_web.core import roles as _roles
 
 __all__ = [
     "bool_badge", "can", "change_lines", "findings", "fixed_like", "nav_class", "param", "pct",
-    "query", "sig", "status_badge",
+    "query", "sig", "sort_th", "status_badge",
 ]
 
 register = template.Library()
@@ -154,6 +154,32 @@ def query(context, **changes) -> str:
         else:
             params[key] = value
     return params.urlencode()
+
+
+@register.simple_tag(takes_context=True)
+def sort_th(context, key: str, label, css: str = "") -> str:
+    """A sortable column header: ``{% sort_th "sigma" _("σ, °") "num" %}``.
+
+    The link sorts by ``key`` ascending, or descending when the list is already sorted by it
+    ascending; ``aria-sort`` tells assistive technology the current order. The filters stay,
+    the page number goes.
+    """
+    from django.utils.html import format_html
+
+    cls = format_html(' class="{}"', css) if css else ""
+    if key not in (context.get("sort_keys") or ()):
+        return format_html("<th{}>{}</th>", cls, label)  # this table is not sortable here
+    current = context.get("sort") or ""
+    if current == key:
+        target, state, mark = f"-{key}", "ascending", " ▲"
+    elif current == f"-{key}":
+        target, state, mark = key, "descending", " ▼"
+    else:
+        target, state, mark = key, None, ""
+    href = "?" + query(context, sort=target, page=None)
+    aria = format_html(' aria-sort="{}"', state) if state else ""
+    return format_html('<th{}{}><a class="sort" href="{}">{}{}</a></th>', cls, aria, href,
+                       label, mark)
 
 
 @register.simple_tag(takes_context=True)
