@@ -46,6 +46,15 @@ def heading_value(choice: str) -> bool | None:
 
 
 class DeviceChoiceField(forms.ModelChoiceField):
+    """The device picker: a ``<select>`` that static/js/picker.js makes searchable (a filter
+    box above it narrows hundreds of serials as one types; without script it is a plain
+    select)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("widget", forms.Select(attrs={
+            "data-searchable": "", "data-search-label": _("Find a serial number or model")}))
+        super().__init__(*args, **kwargs)
+
     def label_from_instance(self, obj: Device) -> str:
         return f"{obj.device_model} #{obj.serial}"
 

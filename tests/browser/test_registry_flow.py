@@ -83,3 +83,32 @@ def test_a_lead_imports_a_batch_of_serials_and_sees_the_devices(live_server, bro
     page.wait_for_url(re.compile(r"/devices/\d+/$"))
     assert Device.objects.get(serial="N005").firmware == "1.3"
     assert errors == []
+
+
+def test_the_device_picker_finds_one_serial_among_hundreds(live_server, browser, media_root):
+    qa = F.make_user(role=roles.QA_OPERATOR, username="qa-picker")
+    model = F.make_device_model(name="INC-7", manufacturer="Navtek")
+    batch = F.make_batch(device_model=model, code="2026-02")
+    devices = [F.make_device(device_model=model, batch=batch, serial=f"P{i:04d}")
+               for i in range(300)]
+    page = browser.new_page(viewport={"width": 1360, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{live_server.url}/login/")
+    page.fill("#id_username", qa.username)
+    page.fill("#id_password", F.PASSWORD)
+    page.click("button[type=submit]")
+    page.wait_for_url(f"{live_server.url}/")
+    page.goto(f"{live_server.url}/runs/new/")
+    search = page.get_by_role("searchbox", name="Find a serial number or model")
+    search.fill("p0123")
+    # The one matching device is chosen; the others are hidden from the list.
+    assert page.input_value("#id_device") == str(devices[123].pk)
+    visible = page.eval_on_selector(
+        "#id_device", "s => Array.from(s.options).filter(o => o.value && !o.hidden).length")
+    assert visible == 1
+    search.fill("navtek p01")
+    assert page.eval_on_selector(
+        "#id_device", "s => Array.from(s.options).filter(o => o.value && !o.hidden).length"
+    ) == 100  # P0100 … P0199
+    assert errors == []
