@@ -190,6 +190,17 @@ class AuditFilterForm(forms.Form):
             sorted(((m, labels.get(m, m)) for m in models), key=lambda c: str(c[1])))
 
     def filters(self) -> dict:
-        if not self.is_valid():
+        """The valid filters; the invalid ones are named by :meth:`filter_errors`."""
+        if not self.is_bound:
             return {}
-        return {k: v for k, v in self.cleaned_data.items() if v not in (None, "")}
+        self.is_valid()
+        return {k: v for k, v in self.cleaned_data.items()
+                if v not in (None, "") and k not in self.errors}
+
+    def filter_errors(self) -> list[str]:
+        """"<label>: <why> This filter was not applied." for each value that was refused."""
+        if not self.is_bound or self.is_valid():
+            return []
+        return [_("%(label)s: %(error)s This filter was not applied.")
+                % {"label": self.fields[name].label, "error": e}
+                for name, errors in self.errors.items() if name in self.fields for e in errors]

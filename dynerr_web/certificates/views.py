@@ -378,7 +378,8 @@ class AuditListView(RoleRequiredMixin, View):
         report = verify_chain_report(expect_head=request.GET.get("head") or None) \
             if request.GET.get("verify") else None
         return render(request, "certificates/audit.html", {
-            "filter_form": form, "page_obj": page, "entries": page.object_list,
+            "filter_form": form, "filter_errors": form.filter_errors(),
+            "page_obj": page, "entries": page.object_list,
             "report": report, "query": request.GET.urlencode()})
 
 

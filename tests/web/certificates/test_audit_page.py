@@ -85,3 +85,12 @@ def test_the_trail_page_costs_the_same_queries_however_many_people_wrote(auditor
     with CaptureQueriesContext(connection) as after:
         auditor_client.get(url)
     assert len(after.captured_queries) == len(before.captured_queries)
+
+
+def test_a_bad_date_filter_is_named_and_the_other_filters_still_apply(auditor_client):
+    F.make_device()
+    resp = auditor_client.get(reverse("certificates:audit"),
+                              {"since": "yesterday", "model": "devices.device"})
+    html = resp.content.decode()
+    assert "From: Enter a valid date. This filter was not applied." in html
+    assert {e.model for e in resp.context["entries"]} == {"devices.device"}
