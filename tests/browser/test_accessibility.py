@@ -105,3 +105,27 @@ def test_main_pages_of_each_role_have_no_wcag_aa_violation(live_server, browser,
                 found[f"{role} {url}"] = v
     ctx.close()
     assert found == {}, json.dumps(found, indent=1, ensure_ascii=False)
+
+
+def test_a_phone_sees_sigma_and_the_reference_is_drawn_above_the_device(
+        live_server, browser, lab_key, settings, tmp_path):
+    draft = make_draft()
+    run = draft.run
+    auditor = F.make_user(role=roles.AUDITOR, username="aud-phone")
+    ctx = browser.new_context(viewport={"width": 390, "height": 844})
+    page = ctx.new_page()
+    _login(page, live_server.url, auditor)
+    page.goto(f"{live_server.url}/runs/")
+    sigma = page.locator("[data-table=runs] thead a.sort", has_text="σ, °")
+    box = sigma.bounding_box()
+    # The σ header lies inside the phone's 390 px without scrolling the table.
+    page.screenshot(path=str(tmp_path / "phone-runs.png"), full_page=True)
+    assert box is not None and box["x"] + box["width"] <= 390
+    page.goto(f"{live_server.url}/runs/{run.pk}/")
+    page.wait_for_function("() => { const g = document.getElementById('plot-series');"
+                           " return g && g.data && g.data.length >= 3; }", timeout=20_000)
+    names = page.evaluate("() => document.getElementById('plot-series').data"
+                          ".filter(t => t.yaxis !== 'y2').map(t => t.name)")
+    # Plotly draws traces in order: the last one is on top.
+    assert names[-1].startswith("reference") and names[0] == "device"
+    ctx.close()
