@@ -243,3 +243,24 @@ def test_the_label_sheet_has_one_label_per_device_with_its_page_address(client, 
     for d in devices:
         assert d.serial in text
         assert f"/devices/{d.pk}/" in text
+
+
+@pytest.mark.parametrize("role", [roles.MANAGER, roles.AUDITOR, roles.QA_OPERATOR])
+def test_non_leads_see_no_registry_write_links(client, role):
+    batch = F.make_batch()
+    device = F.make_device(batch=batch)
+    client.force_login(F.make_user(role=role))
+    links = [reverse("devices:device_new"), reverse("devices:device_edit", args=[device.pk]),
+             reverse("devices:batch_new"), reverse("devices:batch_edit", args=[batch.pk]),
+             reverse("devices:batch_import", args=[batch.pk]), reverse("devices:model_new"),
+             reverse("benches:bench_new")]
+    for page in (reverse("devices:device_list"), reverse("devices:device_detail",
+                                                        args=[device.pk]),
+                 reverse("devices:batch_list"), reverse("devices:batch_detail", args=[batch.pk]),
+                 reverse("devices:model_list"), reverse("benches:bench_list")):
+        html = client.get(page).content.decode()
+        for link in links:
+            assert f'href="{link}' not in html, (role, page, link)
+    labels = f'href="{reverse("devices:batch_labels", args=[batch.pk])}"'
+    html = client.get(reverse("devices:batch_detail", args=[batch.pk])).content.decode()
+    assert (labels in html) == (role == roles.QA_OPERATOR)  # QA staff print the stickers
