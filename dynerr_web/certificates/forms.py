@@ -184,13 +184,25 @@ class AuditFilterForm(forms.Form):
                             widget=forms.DateInput(attrs={"type": "date"}))
     q = forms.CharField(label=_("Text"), required=False, max_length=200)
 
-    def __init__(self, *args, models: list[str], **kwargs):
+    def __init__(self, *args, models: list[str], labels: dict[str, str] | None = None,
+                 **kwargs):
         super().__init__(*args, **kwargs)
-        self.fields["model"].choices = _blank([(m, m) for m in models])
+        labels = labels or {}
+        self.fields["model"].choices = _blank(
+            sorted(((m, labels.get(m, m)) for m in models), key=lambda c: str(c[1])))
 
     def filters(self) -> dict:
-        """The valid fields' values (a bad one is shown with its error, not applied)."""
+        """The valid filters; the invalid ones are named by :meth:`filter_errors`."""
         if not self.is_bound:
             return {}
         self.is_valid()
-        return {k: v for k, v in self.cleaned_data.items() if v not in (None, "")}
+        return {k: v for k, v in self.cleaned_data.items()
+                if v not in (None, "") and k not in self.errors}
+
+    def filter_errors(self) -> list[str]:
+        """``(field name, "<label>: <why> This filter was not applied.")`` per refused value."""
+        if not self.is_bound or self.is_valid():
+            return []
+        return [(name, _("%(label)s: %(error)s This filter was not applied.")
+                 % {"label": self.fields[name].label, "error": e})
+                for name, errors in self.errors.items() if name in self.fields for e in errors]

@@ -248,10 +248,15 @@ class CertificatePrepareView(RoleRequiredMixin, View):
                                                           Certificate.State.REVOKED])
                        .order_by("-issued_at"))
         form = form or PrepareForm(tolerances=tolerances, replaceable=replaceable)
-        per_tolerance = [(t, selectors.certification_conditions(run=run, tolerance=t))
+        run_conditions = selectors.certification_conditions(run=run)
+        # Each tolerance lists only what it adds: the run's own conditions are shown once,
+        # above (they were printed again under every tolerance).
+        shown = {(c.code, c.ok, str(c.message)) for c in run_conditions}
+        per_tolerance = [(t, [c for c in selectors.certification_conditions(run=run, tolerance=t)
+                              if (c.code, c.ok, str(c.message)) not in shown])
                          for t in tolerances]
         return {"run": run, "form": form, "tolerances": tolerances,
-                "run_conditions": selectors.certification_conditions(run=run),
+                "run_conditions": run_conditions,
                 "per_tolerance": per_tolerance, "replaceable": replaceable}
 
     def get(self, request, run_id: int):
@@ -342,21 +347,41 @@ class ToleranceCreateView(RoleRequiredMixin, View):
 
 # ---- audit trail ---------------------------------------------------------------------------
 
+AUDIT_PAGE_SIZE = 25
+
+
 def _audit_models() -> list[str]:
     return list(AuditEntry.objects.order_by("model").values_list("model", flat=True).distinct())
+
+
+def audit_model_label(label: str) -> str:
+    """``benchruns.rawfile`` → the model's verbose name in the user's language ("Raw file");
+    the label itself for a model that no longer exists."""
+    from django.apps import apps
+
+    try:
+        model = apps.get_model(label)
+    except (LookupError, ValueError):
+        return label
+    return str(model._meta.verbose_name).capitalize()
 
 
 class AuditListView(RoleRequiredMixin, View):
     read_roles = AUDIT_READERS
 
     def get(self, request):
-        form = AuditFilterForm(request.GET or None, models=_audit_models())
+        models = _audit_models()
+        labels = {m: audit_model_label(m) for m in models}
+        form = AuditFilterForm(request.GET or None, models=models, labels=labels)
         filters = form.filters()
-        page = _page(request, selectors.audit_entry_list(filters=filters), size=100)
+        page = _page(request, selectors.audit_entry_list(filters=filters), size=AUDIT_PAGE_SIZE)
+        for entry in page.object_list:
+            entry.model_label = labels.get(entry.model) or audit_model_label(entry.model)
         report = verify_chain_report(expect_head=request.GET.get("head") or None) \
             if request.GET.get("verify") else None
         return render(request, "certificates/audit.html", {
-            "filter_form": form, "page_obj": page, "entries": page.object_list,
+            "filter_form": form, "filter_errors": form.filter_errors(),
+            "page_obj": page, "entries": page.object_list,
             "report": report, "query": request.GET.urlencode()})
 
 

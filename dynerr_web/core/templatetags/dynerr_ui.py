@@ -16,7 +16,7 @@ from dynerr_web.core import roles as _roles
 
 __all__ = [
     "bool_badge", "can", "change_lines", "findings", "fixed_like", "nav_class", "param", "pct",
-    "query", "sig", "status_badge",
+    "query", "sig", "sort_th", "status_badge",
 ]
 
 register = template.Library()
@@ -50,6 +50,12 @@ def _decimals(value: float, digits: int) -> int:
     return max(0, digits - 1 - math.floor(math.log10(abs(value))))
 
 
+def _unsigned_zero(v: float) -> float:
+    """-0.0 → 0.0: a value that rounds to zero is printed without a sign ("0.0000", never
+    "-0.0000", which reads as a measured negative)."""
+    return v + 0.0 if v == 0 else v
+
+
 @register.filter
 def sig(value, digits: int = 3) -> str:
     """A measured value to ``digits`` significant figures, in the page's number format.
@@ -67,7 +73,7 @@ def sig(value, digits: int = 3) -> str:
     places = _decimals(v, int(digits))
     # Rounding can carry into the next decade (0.9996 → 1.00): recompute on the rounded value.
     places = _decimals(round(v, places), int(digits)) if round(v, places) != 0 else places
-    return number_format(round(v, places), decimal_pos=places)
+    return number_format(_unsigned_zero(round(v, places)), decimal_pos=places)
 
 
 @register.filter
@@ -86,7 +92,7 @@ def fixed_like(value, reference) -> str:
     if not (math.isfinite(v) and math.isfinite(ref)) or ref == 0:
         return sig(value)
     places = _decimals(ref, 3) + 1
-    return number_format(round(v, places), decimal_pos=places)
+    return number_format(_unsigned_zero(round(v, places)), decimal_pos=places)
 
 
 @register.filter
@@ -148,6 +154,32 @@ def query(context, **changes) -> str:
         else:
             params[key] = value
     return params.urlencode()
+
+
+@register.simple_tag(takes_context=True)
+def sort_th(context, key: str, label, css: str = "") -> str:
+    """A sortable column header: ``{% sort_th "sigma" _("σ, °") "num" %}``.
+
+    The link sorts by ``key`` ascending, or descending when the list is already sorted by it
+    ascending; ``aria-sort`` tells assistive technology the current order. The filters stay,
+    the page number goes.
+    """
+    from django.utils.html import format_html
+
+    cls = format_html(' class="{}"', css) if css else ""
+    if key not in (context.get("sort_keys") or ()):
+        return format_html("<th{}>{}</th>", cls, label)  # this table is not sortable here
+    current = context.get("sort") or ""
+    if current == key:
+        target, state, mark = f"-{key}", "ascending", " ▲"
+    elif current == f"-{key}":
+        target, state, mark = key, "descending", " ▼"
+    else:
+        target, state, mark = key, None, ""
+    href = "?" + query(context, sort=target, page=None)
+    aria = format_html(' aria-sort="{}"', state) if state else ""
+    return format_html('<th{}{}><a class="sort" href="{}">{}{}</a></th>', cls, aria, href,
+                       label, mark)
 
 
 @register.simple_tag(takes_context=True)
