@@ -117,8 +117,8 @@ class FilteredListView(RoleViewMixin, ListView):
                                 % {"label": label, "error": e} if label else str(e)))
         key = self.request.GET.get("sort", "")
         if key and key.lstrip("-") not in self.sort_fields:
-            out.append(("sort", _("The list cannot be sorted by “%(key)s”; it is shown in its usual "
-                         "order.") % {"key": key}))
+            out.append(("sort", _("The list cannot be sorted by “%(key)s”; it is shown in its "
+                                  "usual order.") % {"key": key}))
         return out
 
     def sort_key(self) -> str:
