@@ -2,7 +2,9 @@
 
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
+from django.contrib.auth.decorators import login_not_required
 from django.urls import include, path
+from django.views.i18n import set_language
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 
 from dynerr_web.core import views as core_views
@@ -22,7 +24,8 @@ DOMAIN_APPS = (
 api_patterns = [path("", include(f"dynerr_web.{app}.api_urls")) for app in DOMAIN_APPS]
 
 urlpatterns = [
-    path("i18n/", include("django.conf.urls.i18n")),
+    # The language is chosen before logging in too (login and public verification pages).
+    path("i18n/setlang/", login_not_required(set_language), name="set_language"),
     path("healthz", core_views.healthz, name="healthz"),
     path("api/v1/", include(api_patterns)),
     path("api/schema/", SpectacularAPIView.as_view(), name="api-schema"),

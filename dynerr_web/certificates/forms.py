@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 from django import forms
 from django.utils.text import format_lazy
 from django.utils.translation import gettext_lazy as _
@@ -23,6 +25,7 @@ __all__ = [
     "ToleranceForm",
     "VerifyLookupForm",
     "VerifyUploadForm",
+    "normalise_certificate_number",
 ]
 
 MAX_VERIFY_UPLOAD_MB = 20
@@ -100,11 +103,29 @@ class DiscardForm(forms.Form):
     reason = forms.CharField(label=_("Why is the draft set aside?"), max_length=2000)
 
 
+def normalise_certificate_number(text: str) -> str:
+    """``DE-YYYY-NNNNNN`` from what a person types: case, spaces and missing dashes forgiven.
+
+    ``" de 2026 000123 "``, ``"de-2026-000123"`` and ``"DE2026000123"`` all give
+    ``"DE-2026-000123"``; anything else is returned upper-cased without spaces (and then
+    simply not found).
+    """
+    compact = re.sub(r"[\s\-‐-―]+", "", text or "").upper()
+    m = re.fullmatch(r"DE(\d{4})(\d{6})", compact)
+    if m:
+        return f"DE-{m.group(1)}-{m.group(2)}"
+    return re.sub(r"\s+", "", text or "").upper()
+
+
 class VerifyLookupForm(forms.Form):
-    number = forms.RegexField(label=_("Certificate number"), regex=r"^DE-\d{4}-\d{6}$",
-                              max_length=20, strip=True,
-                              widget=forms.TextInput(attrs={"placeholder": "DE-2026-000123"}),
-                              error_messages={"invalid": _("A number reads DE-YYYY-NNNNNN.")})
+    number = forms.CharField(label=_("Certificate number"), max_length=40, strip=True,
+                             widget=forms.TextInput(attrs={"placeholder": "DE-2026-000123"}))
+
+    def clean_number(self):
+        number = normalise_certificate_number(self.cleaned_data["number"])
+        if not re.fullmatch(r"DE-\d{4}-\d{6}", number):
+            raise forms.ValidationError(_("A number reads DE-YYYY-NNNNNN."), code="invalid")
+        return number
 
 
 class VerifyUploadForm(forms.Form):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 
+from django.conf import settings
 from django.contrib import messages
 from django.contrib.auth.decorators import login_not_required
 from django.core.exceptions import ValidationError
@@ -42,6 +43,7 @@ from .forms import (
     ToleranceForm,
     VerifyLookupForm,
     VerifyUploadForm,
+    normalise_certificate_number,
 )
 from .models import Certificate
 from .pdf import VERDICT_TEXT
@@ -443,7 +445,9 @@ class VerifyView(View):
             return None
 
     def _render(self, request, number, cert, form, check=None, status=200):
-        ctx = {"number": number, "cert": cert, "form": form, "check": check}
+        lab = ((cert.figures or {}).get("lab") or {}).get("name") if cert is not None else None
+        ctx = {"number": number, "cert": cert, "form": form, "check": check,
+               "lab_name": lab or settings.LAB_NAME}
         if cert is not None:
             ctx["superseded_by"] = (Certificate.objects.filter(supersedes=cert)
                                     .exclude(state=Certificate.State.DISCARDED)
@@ -457,6 +461,10 @@ class VerifyView(View):
     def get(self, request, number: str):
         if (resp := _throttled(request)) is not None:
             return resp
+        canonical = normalise_certificate_number(number)
+        if canonical != number:
+            # "de-2026-000123" or "DE 2026 000123" typed into the address bar.
+            return redirect("certificates:verify", number=canonical)
         cert = self._cert(number)
         if cert is not None and not cert.is_final:
             cert = None
@@ -465,6 +473,7 @@ class VerifyView(View):
     def post(self, request, number: str):
         if (resp := _throttled(request)) is not None:
             return resp
+        number = normalise_certificate_number(number)
         cert = self._cert(number)
         if cert is None or not cert.is_final:
             return self._render(request, number, None, VerifyUploadForm())
@@ -475,8 +484,10 @@ class VerifyView(View):
         digest = hashlib.sha256(data).hexdigest()
         other = None
         if digest != cert.pdf_sha256:
+            # The PDF of another certificate: say which, and whether that one still holds.
             other = (Certificate.objects.filter(pdf_sha256=digest)
-                     .values_list("number", flat=True).first())
+                     .exclude(number__isnull=True)
+                     .values("number", "state", "revoked_at", "revoke_reason").first())
         check = {"sha256": digest, "matches": digest == cert.pdf_sha256, "other": other,
                  "signature": signing.verify_pdf(data)}
         return self._render(request, number, cert, form, check=check)
