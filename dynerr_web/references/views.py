@@ -115,8 +115,18 @@ class TrialDetailView(RoleDetailView):
         summary = trial.summary or {}
         names = band_labels()
         ctx["summary"] = summary
+        # A band of zero width (e.g. no drift band when the motion band starts at 0 Hz) is
+        # not a band: it is left out rather than shown as "0.00 – 0.00".
         ctx["bands"] = [{"key": k, "label": names.get(k, k), **v}
-                        for k, v in (summary.get("bands") or {}).items()]
+                        for k, v in (summary.get("bands") or {}).items()
+                        if (v.get("f2_hz") or 0) > (v.get("f1_hz") or 0)]
+        latency = summary.get("latency") or {}
+        if latency.get("latency_s") is None and (summary.get("pair") or {}).get("latency_s") \
+                is not None:
+            pair = summary["pair"]
+            latency = {"latency_s": pair["latency_s"],
+                       "compensated": bool(pair.get("latency_compensated"))}
+        ctx["latency"] = latency if latency.get("latency_s") is not None else None
         ctx["curves"] = trial.curves or {}
         ctx["raw_files"] = sorted(trial.raw_files.all(), key=lambda f: f.role)
         ctx["plot_labels"] = plot_labels()
