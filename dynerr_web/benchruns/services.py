@@ -32,7 +32,7 @@ from analysis import deterministic as adet
 from analysis import program as aprogram
 from analysis import readers
 from analysis import response as aresponse
-from analysis.errors import AnalysisError, LogFormatError
+from analysis.errors import AnalysisError, LogFormatError, RecordTooShortError
 from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate_pair
@@ -59,6 +59,7 @@ __all__ = [
     "ESTIMATORS",
     "analysis_profile",
     "bench_run_analyse",
+    "bench_run_check",
     "bench_run_create",
     "bench_run_justify_shared_log",
     "bench_run_requeue_stale",
@@ -116,6 +117,7 @@ def log_preview(*, uploaded, role: str) -> dict:
     _check_role(role)
     with Spool() as spool:
         sp = spool.add(uploaded)
+        _refuse_binary(sp)
         out = dict(readers.preview(sp.path, rows=10))
     err = out.get("error")
     if err:
@@ -123,6 +125,41 @@ def log_preview(*, uploaded, role: str) -> dict:
                              err.get("expected"))
     out.update({"name": sp.name, "size": sp.size, "sha256": sp.sha256, "role": role})
     return out
+
+
+# Leading bytes of files people drop by mistake instead of a log (a zip is an archive of logs
+# and is read member by member elsewhere, so it is not listed).
+_BINARY_MAGIC = (
+    (b"\xff\xd8\xff", "JPEG image"),
+    (b"\x89PNG\r\n\x1a\n", "PNG image"),
+    (b"GIF8", "GIF image"),
+    (b"%PDF-", "PDF document"),
+    (b"\xd0\xcf\x11\xe0", "Microsoft Office document"),
+    (b"\x1f\x8b", "gzip archive"),
+    (b"7z\xbc\xaf", "7-Zip archive"),
+    (b"Rar!", "RAR archive"),
+)
+
+
+def _refuse_binary(sp: Spooled) -> None:
+    """Refuse a binary file by what it is, not by "no data rows after the header".
+
+    Raises
+    ------
+    LogFormatError
+        Line 1, naming the kind (JPEG image, PDF document…) or "binary data" for a file whose
+        first 8 KiB hold NUL bytes; expected a text log.
+    """
+    with sp.path.open("rb") as fh:
+        head = fh.read(8192)
+    if head.startswith(b"PK\x03\x04"):
+        return
+    kind = next((k for magic, k in _BINARY_MAGIC if head.startswith(magic)), None)
+    if kind is None and b"\x00" in head and not head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        kind = "binary data"
+    if kind is not None:
+        raise LogFormatError(sp.name, 1, f"the file is a {kind}, not a text log",
+                             "a CSV/TSV or NMEA 0183 text log")
 
 
 def raw_file_store(*, uploaded, role: str, user) -> RawFile:
@@ -415,15 +452,10 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                                          params=params)
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): str(err)}) from err
-        if profile.band_hi_hz >= pair.fs / 2:
-            # The pair lives at the instants of the sparser log (Pair.clock): name that file.
-            on_bench = sp_bench is not None and getattr(pair, "clock", "reference") == "reference"
-            clock, field = (sp_bench, "bench_log") if on_bench else (sp_log, "log")
-            raise ValidationError({field: _(
-                "%(name)s: sampled at %(fs).3g Hz, it cannot show the motion band up to "
-                "%(hi).3g Hz (expected a rate above %(need).3g Hz).")
-                % {"name": clock.name, "fs": pair.fs, "hi": profile.band_hi_hz,
-                   "need": 2 * profile.band_hi_hz}})
+        refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
+        if refusal is not None:
+            raise ValidationError({refusal["field"]: ValidationError(refusal["text"],
+                                                                     code=refusal["code"])})
 
         try:
             with stored_files_guard() as created, audit_context(actor=operator):
@@ -435,6 +467,107 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
     return run
+
+
+def _rate_refusal(pair, profile: SeaStateProfile, sp_log: Spooled,
+                  sp_bench: Spooled | None) -> dict | None:
+    """``{"code": "rate_below_band", "field", "text", ...}`` when the pair's rate cannot show
+    the profile's motion band (Nyquist: fs/2 must exceed the band's upper edge), else None."""
+    if profile.band_hi_hz < pair.fs / 2:
+        return None
+    # The pair lives at the instants of the sparser log (Pair.clock): name that file.
+    on_bench = sp_bench is not None and getattr(pair, "clock", "reference") == "reference"
+    clock, field = (sp_bench, "bench_log") if on_bench else (sp_log, "log")
+    return {"code": "rate_below_band", "field": field,
+            "text": _("%(name)s: sampled at %(fs).3g Hz, it cannot show the motion band up to "
+                      "%(hi).3g Hz (expected a rate above %(need).3g Hz).")
+            % {"name": clock.name, "fs": pair.fs, "hi": profile.band_hi_hz,
+               "need": 2 * profile.band_hi_hz},
+            "fs_hz": float(pair.fs), "band_hi_hz": float(profile.band_hi_hz),
+            "two_clocks": sp_bench is not None}
+
+
+# A record this much shorter than its program is warned about before it is stored.
+PROGRAM_DURATION_SLACK = 0.95
+
+
+def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
+                    program: BenchProgram | None = None,
+                    profile: SeaStateProfile | None = None, heading: bool | None = None,
+                    params: dict | None = None) -> dict:
+    """What Confirm would answer, before anything is stored (the upload form's last preview).
+
+    Reads and aligns the log(s) exactly as :func:`bench_run_create` does and checks the pair
+    against the chosen program or profile. Nothing is stored or audited.
+
+    Returns
+    -------
+    dict
+        ``ok`` (False when Confirm would be refused), ``refusals`` (dicts with ``code``,
+        ``field``, ``text`` and the numbers: ``rate_below_band``, ``record_too_short``,
+        ``unreadable``, ``program_mismatch``), ``findings`` (``shorter_than_program``:
+        duration and program length, s), ``fs_hz``, ``duration_s`` and ``n`` of the pair.
+    """
+    out: dict = {"ok": True, "refusals": [], "findings": []}
+    if program is not None:
+        if profile is not None and program.profile_id != profile.pk:
+            out["refusals"].append({"code": "program_mismatch", "field": "profile", "text": _(
+                "Program %(p)s was made from profile %(prof)s, not %(other)s.")
+                % {"p": program.code, "prof": program.profile, "other": profile}})
+        profile = program.profile
+    if heading is None:
+        heading = device.device_model.device_type.is_heading
+    params = _clean_params(params)
+    with Spool() as spool:
+        sp_log = spool.add(log)
+        sp_bench = spool.add(bench_log) if bench_log is not None else None
+        try:
+            for sp in (sp_log, sp_bench):
+                if sp is not None:
+                    _refuse_binary(sp)
+            pair, _summaries = read_pair(sp_log.path, sp_bench.path if sp_bench else None,
+                                         quantity=_quantity(device), heading=heading,
+                                         params=params)
+        except RecordTooShortError as err:
+            paths = {"log": sp_log.path, **({"bench_log": sp_bench.path} if sp_bench else {})}
+            if sp_bench is None and err.duration_s is not None:
+                # One file: there is no "overlap" of two records, only its length.
+                text = _("%(name)s: the record is %(t).3g s long; the analysis needs at "
+                         "least %(need).3g s.") % {"name": sp_log.name, "t": err.duration_s,
+                                                   "need": err.required_s or 0}
+            else:
+                text = str(err)
+            out["refusals"].append({"code": "record_too_short", "field": _field_of(err, paths),
+                                    "text": text, "duration_s": err.duration_s,
+                                    "required_s": err.required_s})
+            out["ok"] = False
+            return out
+        except AnalysisError as err:
+            paths = {"log": sp_log.path, **({"bench_log": sp_bench.path} if sp_bench else {})}
+            out["refusals"].append({"code": "unreadable", "field": _field_of(err, paths),
+                                    "text": str(err)})
+            out["ok"] = False
+            return out
+        out.update({"fs_hz": float(pair.fs), "n": int(len(pair.t)),
+                    "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0})
+        if profile is not None:
+            refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
+            if refusal is not None:
+                out["refusals"].append(refusal)
+    if program is not None and program.duration_s:
+        duration = out["duration_s"]
+        if duration < PROGRAM_DURATION_SLACK * program.duration_s:
+            out["findings"].append({
+                "code": "shorter_than_program",
+                "text": "The record is %.4g s long but program %s runs %.4g s: only %.0f %% of "
+                        "the program was recorded. Check that the whole log was chosen; a "
+                        "short record may fail the certificate's record-length condition."
+                        % (duration, program.code, program.duration_s,
+                           100.0 * duration / program.duration_s),
+                "duration_s": duration, "program_s": float(program.duration_s),
+                "program": program.code})
+    out["ok"] = not out["refusals"]
+    return out
 
 
 def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedLogJustification:

@@ -7,6 +7,7 @@ urlpatterns = [
     path("runs/", views.RunListView.as_view(), name="run_list"),
     path("runs/new/", views.RunCreateView.as_view(), name="run_new"),
     path("runs/preview/", views.run_preview, name="run_preview"),
+    path("runs/check/", views.run_check, name="run_check"),
     path("runs/<int:pk>/", views.RunDetailView.as_view(), name="run_detail"),
     path("runs/<int:pk>/status.json", views.run_status, name="run_status"),
     path("runs/<int:pk>/shared-log/", views.run_justify_shared_log, name="run_justify_shared_log"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+from urllib.parse import urlencode
 
 from django.contrib import messages
 from django.core.exceptions import ValidationError
@@ -21,6 +22,7 @@ from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
+from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
 from dynerr_web.core.views import (
@@ -54,6 +56,7 @@ __all__ = [
     "deterministic_rows",
     "raw_file_download",
     "run_justify_shared_log",
+    "run_check",
     "run_preview",
     "run_status",
     "series_status",
@@ -85,6 +88,41 @@ def run_preview(request):
     except ValidationError as err:
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     return JsonResponse({"ok": True, "preview": preview})
+
+
+@role_required(read=QA, write=QA)
+def run_check(request):
+    """``POST`` the whole upload form → what Confirm would answer (nothing is stored).
+
+    200 ``{"ok": bool, "refusals": [{code, field, text, …}], "findings": [text…], "fs_hz",
+    "duration_s"}``; a refusal ``rate_below_band`` of two logs carries ``sea_trial_url``, the
+    sea-trial upload form where the same pair is analysed at its own rate. 400
+    ``{"errors": {field: [messages]}}`` while the form itself is incomplete.
+    """
+    if request.method != "POST":
+        return JsonResponse({"ok": False, "error": _("POST the upload form.")}, status=405)
+    form = RunUploadForm(request.POST, request.FILES)
+    if not form.is_valid():
+        return JsonResponse({"ok": False, "errors": form_errors_json(form)}, status=400)
+    d = form.cleaned_data
+    try:
+        out = services.bench_run_check(
+            device=d["device"], bench=d["bench"], log=d["log"], bench_log=d.get("bench_log"),
+            program=d.get("program"), profile=d.get("profile"),
+            heading=heading_value(d["heading"]), params=form.params())
+    except ValidationError as err:
+        return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
+    for r in out["refusals"]:
+        if r["code"] == "rate_below_band" and r.get("two_clocks"):
+            device = d["device"]
+            r["sea_trial_url"] = reverse("references:trial_new") + "?" + urlencode({
+                "device_model": device.device_model_id, "device": device.pk, "from": "bench"})
+            r["sea_trial_text"] = _(
+                "Two logs on their own clocks at this rate are a sea trial, not a bench run: "
+                "the sea-trial form analyses the pair at its own rate and estimates the motion "
+                "band from the reference.")
+    out["findings"] = [{"code": f["code"], "text": finding_text(f)} for f in out["findings"]]
+    return JsonResponse(out)
 
 
 class RunCreateView(UploadFormView):

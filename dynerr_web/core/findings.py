@@ -313,7 +313,19 @@ def _heading_steps_on_clock(d: dict) -> str:
     ) % {"source": d.get("source", ""), "step": _n(d.get("max_step_deg"), 4)}
 
 
+def _shorter_than_program(d: dict) -> str:
+    duration, program_s = d.get("duration_s"), d.get("program_s")
+    share = 100.0 * float(duration) / float(program_s) if duration and program_s else None
+    return _(
+        "The record is %(t)s s long but program %(p)s runs %(pt)s s: only %(pct)s of the "
+        "program was recorded. Check that the whole log was chosen; a short record may fail "
+        "the certificate's record-length condition."
+    ) % {"t": _n(duration, 4), "p": d.get("program", ""), "pt": _n(program_s, 4),
+         "pct": _p(share)}
+
+
 _WORDING.update({
+    "shorter_than_program": _shorter_than_program,
     "rezeroed": _rezeroed,
     "latency_start_share": _latency_start_share,
     "gap_split": _gap_split,
@@ -325,6 +337,15 @@ _WORDING.update({
     "heading_steps_on_clock": _heading_steps_on_clock,
 })
 
+
+
+def finding_text(d: dict) -> str:
+    """One finding dict worded in the active language (its English ``text`` as fallback)."""
+    word = _WORDING.get(d.get("code"))
+    try:
+        return word(d) if word else str(d.get("text", ""))
+    except (TypeError, ValueError, KeyError):
+        return str(d.get("text", ""))
 
 
 def finding_texts(summary: dict) -> list[str]:

@@ -244,6 +244,11 @@ def upload_labels() -> dict:
         "reason": _("reason"),
         "text": _("text"),
         "zip": _("a zip archive; its files are read when you confirm."),
+        "check_title": _("Checked against the program and profile"),
+        "check_refused": _("Confirm would refuse this upload:"),
+        "check_ok": _("The logs fit the chosen program and profile: %(fs)s Hz, %(t)s s."),
+        "sea_trial_link": _("Upload the pair as a sea trial"),
+        "checking_pair": _("Checking the logs against the program…"),
     }
 
 

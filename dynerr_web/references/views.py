@@ -65,6 +65,19 @@ class TrialCreateView(UploadFormView):
     template_name = "references/trial_form.html"
     form_class = SeaTrialForm
 
+    def get_initial(self):
+        # The bench-run upload sends a two-clock pair it cannot analyse here with its device.
+        initial = super().get_initial()
+        for key in ("device_model", "device"):
+            if self.request.GET.get(key, "").isdigit():
+                initial[key] = int(self.request.GET[key])
+        return initial
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["from_bench"] = self.request.GET.get("from") == "bench"
+        return ctx
+
     def form_valid(self, form):
         d = form.cleaned_data
         try:

@@ -55,6 +55,9 @@
   function Uploader(form) {
     this.form = form;
     this.previewUrl = form.dataset.previewUrl;
+    // The bench-run form also asks the server what Confirm would answer for the whole pair
+    // against the chosen program/profile (run_check): rate, length, a two-clock pair.
+    this.checkUrl = form.dataset.checkUrl;
     this.L = {};
     try { this.L = JSON.parse(form.dataset.labels || "{}"); } catch (e) { this.L = {}; }
     this.bar = form.querySelector("[data-upload-progress]");
@@ -134,6 +137,11 @@
       });
     });
     this.form.addEventListener("submit", function (ev) { self.submit(ev); });
+    // Another program, profile or device changes what the logs are checked against.
+    ["device", "bench", "program", "profile", "heading"].forEach(function (name) {
+      var sel = self.form.querySelector("select[name=" + name + "]");
+      if (sel) sel.addEventListener("change", function () { self.pairCheck(); });
+    });
     // A program belongs to one bench: choosing it chooses the bench.
     var map = document.getElementById("program-benches");
     var program = this.form.querySelector("select[name=program]");
@@ -183,7 +191,65 @@
       self.busy -= 1;
       self.idle();
       self.updateConfirm();
+      self.pairCheck();
     });
+  };
+
+  // What Confirm would answer for the chosen logs and program/profile; nothing is stored.
+  Uploader.prototype.pairCheck = function () {
+    var self = this;
+    var box = this.form.querySelector("[data-pair-check]");
+    if (!this.checkUrl || !box) return;
+    var log = this.form.querySelector("input[type=file][name=log]");
+    var fileBad = Object.keys(this.bad).some(function (k) { return k !== "__pair" && this.bad[k]; }, this);
+    box.innerHTML = "";
+    delete this.bad.__pair;
+    if (!log || !log.files.length || fileBad || this.busy > 0) { this.updateConfirm(); return; }
+    this.busy += 1;
+    this.updateConfirm();
+    if (this.label) this.label.textContent = this.t("checking_pair", "Checking the logs against the program…");
+    var data = new FormData(this.form);
+    send(this.checkUrl, data, this.form, null).then(function (res) {
+      self.renderCheck(box, res);
+    }, function () {
+      box.appendChild(el("div", { class: "alert bad" }, self.t("network", "The server could not be reached.")));
+    }).then(function () {
+      self.busy -= 1;
+      self.idle();
+      self.updateConfirm();
+    });
+  };
+
+  Uploader.prototype.renderCheck = function (box, res) {
+    var json = res.json || {};
+    if (res.status !== 200) return;  // the form is incomplete: Confirm will say what is missing
+    var wrap = el("div", { class: "card", "data-check-result": json.ok ? "ok" : "refused" });
+    wrap.appendChild(el("h3", {}, this.t("check_title", "Checked against the program and profile")));
+    if (!json.ok) {
+      this.bad.__pair = true;
+      var alert = el("div", { class: "alert bad", role: "alert" });
+      alert.appendChild(el("strong", {}, this.t("check_refused", "Confirm would refuse this upload:")));
+      (json.refusals || []).forEach(function (r) {
+        var div = el("div", { "data-refusal": r.code });
+        div.appendChild(el("p", {}, r.text));
+        if (r.sea_trial_url) {
+          if (r.sea_trial_text) div.appendChild(el("p", {}, r.sea_trial_text));
+          div.appendChild(el("a", { class: "button primary", href: r.sea_trial_url, "data-action": "sea-trial" },
+                             this.t("sea_trial_link", "Upload the pair as a sea trial")));
+        }
+        alert.appendChild(div);
+      }, this);
+      wrap.appendChild(alert);
+    } else {
+      var ok = this.t("check_ok", "The logs fit the chosen program and profile: %(fs)s Hz, %(t)s s.")
+        .replace("%(fs)s", Number(json.fs_hz).toPrecision(3))
+        .replace("%(t)s", Number(json.duration_s).toFixed(0));
+      wrap.appendChild(el("div", { class: "alert ok small" }, ok));
+    }
+    (json.findings || []).forEach(function (f) {
+      wrap.appendChild(el("div", { class: "alert warn", "data-finding": f.code }, f.text));
+    });
+    box.appendChild(wrap);
   };
 
   function table(headers, rows, cls) {
