@@ -22,6 +22,7 @@ from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
+from dynerr_web.certificates.selectors import certification_outlook
 from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
@@ -273,8 +274,9 @@ class RunDetailView(RoleDetailView):
         ctx["plot_labels"] = plot_labels()
         ctx["raw_files"] = sorted(run.raw_files.all(), key=lambda f: f.role)
         # Every showing recomputes the result's and the files' hashes (failures are audited).
+        failures = integrity.check_run(run)
         ctx["integrity_failures"] = [{"code": c.code, "message": c.message()}
-                                     for c in integrity.check_run(run)]
+                                     for c in failures]
         ctx["shared_log"] = selectors.shared_log(run=run)
         if result is not None:
             summary = result.summary or {}
@@ -292,6 +294,19 @@ class RunDetailView(RoleDetailView):
             ctx["estimator"] = ESTIMATOR_NAMES.get(summary.get("method"), summary.get("method"))
             source = summary.get("motion_band_source") or ""
             ctx["motion_band_source"] = _("from the profile") if source == "given" else source
+            # How σ stands against the device's tolerance, and whether a certificate can pass.
+            outlook = certification_outlook(run=run, integrity_failures=failures)
+            ctx["outlook"] = outlook
+            ctx["can_certify"] = any(o.can_pass for o in outlook)
+            blocked = [o for o in outlook if o.blocking]
+            if not outlook:
+                ctx["certify_blocker"] = _("no active tolerance exists for this device model "
+                                           "and profile.")
+            elif blocked and len(blocked) == len(outlook):
+                ctx["certify_blocker"] = blocked[0].blocking[0].message
+            elif not ctx["can_certify"]:
+                ctx["certify_blocker"] = _("against every tolerance the verdict would be a "
+                                           "fail.")
         # Beside the result: the sea trials of this device model under the same profile…
         trials = SeaTrialReference.objects.none()
         if profile is not None:

@@ -29,7 +29,11 @@ __all__ = [
     "certificate_by_number",
     "certificate_get",
     "certificate_list",
+    "Outlook",
+    "PASSING_VERDICTS",
     "certification_conditions",
+    "certification_outlook",
+    "predicted_decision",
     "result_band_for",
     "run_for_certification",
     "runs_awaiting_certificate",
@@ -250,7 +254,8 @@ def _shared_log_condition(run: BenchRun) -> Condition:
 
 
 def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = None,
-                             draft: Certificate | None = None) -> list[Condition]:
+                             draft: Certificate | None = None,
+                             integrity_failures: list | None = None) -> list[Condition]:
     """Which conditions for certifying ``run`` (against ``tolerance``) hold.
 
     The run must be done, its bench in calibration on the test date, the motion the bench
@@ -353,7 +358,7 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
                 % {"lo": tolerance.band_lo_hz, "hi": hi}))
 
     # The result's content hash and the raw files' SHA-256, recomputed now (audited).
-    failures = integrity.check_run(run)
+    failures = integrity.check_run(run) if integrity_failures is None else integrity_failures
     out.append(Condition(
         "integrity", not failures,
         _("The result and the raw files still match their SHA-256.") if not failures
@@ -376,6 +381,101 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
         out.append(Condition("single_certificate", False,
                              _("The run already has an open draft (#%(pk)s): sign or discard "
                                "it first.") % {"pk": clash.pk}))
+    return out
+
+
+# ---- what a certificate would say, before preparing it --------------------------------------
+
+# Verdicts a certificate can be issued with as a conformity statement the device passes.
+PASSING_VERDICTS = ("pass", "conditional_pass")
+
+
+@dataclass(frozen=True)
+class Outlook:
+    """How a finished run stands against one tolerance, before a draft is prepared.
+
+    Attributes
+    ----------
+    tolerance : Tolerance
+    conditions : list of Condition
+        :func:`certification_conditions` against the tolerance (all of them).
+    blocking : list of Condition
+        The failing ones: while any fails, "Prepare the draft" is refused.
+    decision : dict or None
+        The verdict and criteria the draft would freeze (:func:`decision.decide`, same inputs
+        as :func:`services.certificate_prepare`); None when the result has no finite σ
+        interval.
+    k_sigma_deg, limit_deg, k_sigma_hi_deg : float or None
+        k·σ, the limit L, and k·σ at the upper end of σ's 95 % interval (deg).
+    """
+
+    tolerance: Tolerance
+    conditions: list
+    blocking: list
+    decision: dict | None
+    k_sigma_deg: float | None
+    limit_deg: float
+    k_sigma_hi_deg: float | None
+
+    @property
+    def verdict(self) -> str | None:
+        return (self.decision or {}).get("verdict")
+
+    @property
+    def can_pass(self) -> bool:
+        """No condition fails and the predicted verdict is a pass (plain or conditional)."""
+        return not self.blocking and self.verdict in PASSING_VERDICTS
+
+    @property
+    def can_prepare(self) -> bool:
+        return not self.blocking and self.decision is not None
+
+
+def predicted_decision(*, run: BenchRun, tolerance: Tolerance) -> dict | None:
+    """The decision a draft of ``run`` against ``tolerance`` would freeze, computed now.
+
+    Same inputs as :func:`dynerr_web.certificates.services.certificate_prepare`: σ, its 95 %
+    interval, ν, the uncertainty budget when the result has one, the mean and the band σ.
+    """
+    from .services import _decide, _freeze_budget
+
+    result = getattr(run, "result", None) if run.status == Status.DONE else None
+    if result is None or result.sigma_deg is None:
+        return None
+    lo, hi = result.sigma_ci_low_deg, result.sigma_ci_high_deg
+    if not all(v is not None and math.isfinite(v) for v in (lo, hi)):
+        return None
+    band = result_band_for(result, tolerance) if tolerance.band_sigma_limit_deg else None
+    if tolerance.band_sigma_limit_deg and band is None:
+        return None
+    figures = {"uncertainty": _freeze_budget(result), "result": {"band": band}}
+    try:
+        return _decide(tolerance, result, figures)
+    except (ValueError, TypeError):
+        return None
+
+
+def certification_outlook(*, run: BenchRun, integrity_failures: list | None = None,
+                          limit: int = 3) -> list[Outlook]:
+    """For each active tolerance of the run's model and profile (at most ``limit``), the
+    conditions, the blocking ones and the predicted verdict."""
+    if run.status != Status.DONE:
+        return []
+    if integrity_failures is None:
+        integrity_failures = integrity.check_run(run)
+    result = getattr(run, "result", None)
+    out = []
+    for tol in list(tolerances_for_run(run=run)[:limit]):
+        conds = certification_conditions(run=run, tolerance=tol,
+                                         integrity_failures=integrity_failures)
+        k = float(tol.sigma_factor or 1.0)
+        sigma = getattr(result, "sigma_deg", None)
+        hi = getattr(result, "sigma_ci_high_deg", None)
+        out.append(Outlook(
+            tolerance=tol, conditions=conds, blocking=[c for c in conds if not c.ok],
+            decision=predicted_decision(run=run, tolerance=tol),
+            k_sigma_deg=None if sigma is None else k * sigma, limit_deg=tol.sigma_limit_deg,
+            k_sigma_hi_deg=None if hi is None or not math.isfinite(hi) else k * hi))
     return out
 
 

@@ -247,12 +247,22 @@ class CertificatePrepareView(RoleRequiredMixin, View):
                                                           Certificate.State.ISSUED,
                                                           Certificate.State.REVOKED])
                        .order_by("-issued_at"))
-        form = form or PrepareForm(tolerances=tolerances, replaceable=replaceable)
-        per_tolerance = [(t, selectors.certification_conditions(run=run, tolerance=t))
-                         for t in tolerances]
-        return {"run": run, "form": form, "tolerances": tolerances,
-                "run_conditions": selectors.certification_conditions(run=run),
-                "per_tolerance": per_tolerance, "replaceable": replaceable}
+        from dynerr_web.benchruns.integrity import check_run
+
+        failures = check_run(run)
+        outlook = selectors.certification_outlook(run=run, integrity_failures=failures,
+                                                  limit=50)
+        # Only a tolerance every condition holds against can be chosen: "Prepare the draft"
+        # is disabled, with the reasons above it, while none does.
+        preparable = tolerances.filter(pk__in=[o.tolerance.pk for o in outlook
+                                               if o.can_prepare])
+        form = form or PrepareForm(tolerances=preparable, replaceable=replaceable)
+        per_tolerance = [(o.tolerance, o.conditions, o) for o in outlook]
+        return {"run": run, "form": form, "tolerances": preparable,
+                "run_conditions": selectors.certification_conditions(
+                    run=run, integrity_failures=failures),
+                "per_tolerance": per_tolerance, "replaceable": replaceable,
+                "can_prepare": any(o.can_prepare for o in outlook)}
 
     def get(self, request, run_id: int):
         run = self._run(run_id)

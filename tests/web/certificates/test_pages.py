@@ -14,11 +14,23 @@ from .factories import make_done_run, make_draft, make_issued, make_tolerance
 pytestmark = pytest.mark.django_db
 
 
-def test_the_run_page_offers_a_certificate_and_lists_the_issued_one(client, operator):
+def test_the_run_page_lists_the_issued_one_and_offers_no_second(client, operator):
+    # Issue 11 item 5: "Prepare a certificate" only for a run that can pass, else the reason.
     cert = make_issued()
     client.force_login(operator)
     page = client.get(reverse("benchruns:run_detail", args=[cert.run_id])).content.decode()
-    assert 'data-action="prepare-certificate"' in page and cert.number in page
+    assert cert.number in page
+    assert 'data-action="prepare-certificate"' not in page and "data-prepare-blocked" in page
+    assert f"The run already holds certificate {cert.number}" in page
+
+
+def test_the_run_page_offers_a_certificate_for_a_run_that_can_pass(client, operator):
+    device, profile = F.make_device(), F.make_profile()
+    make_tolerance(device_model=device.device_model, profile=profile)
+    run = make_done_run(device=device, profile=profile)
+    client.force_login(operator)
+    page = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
+    assert 'data-action="prepare-certificate"' in page
 
 
 def test_an_operator_prepares_from_the_page_and_a_lead_signs_from_the_page(client, operator,
