@@ -548,7 +548,7 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
                                     "text": str(err)})
             out["ok"] = False
             return out
-        out.update({"fs_hz": float(pair.fs), "n": int(len(pair.t)),
+        out.update({"fs_hz": float(pair.fs), "n": len(pair.t),
                     "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0})
         if profile is not None:
             refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
@@ -559,11 +559,11 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
         if duration < PROGRAM_DURATION_SLACK * program.duration_s:
             out["findings"].append({
                 "code": "shorter_than_program",
-                "text": "The record is %.4g s long but program %s runs %.4g s: only %.0f %% of "
-                        "the program was recorded. Check that the whole log was chosen; a "
-                        "short record may fail the certificate's record-length condition."
-                        % (duration, program.code, program.duration_s,
-                           100.0 * duration / program.duration_s),
+                "text": f"The record is {duration:.4g} s long but program {program.code} runs "
+                        f"{program.duration_s:.4g} s: only "
+                        f"{100.0 * duration / program.duration_s:.0f} % of the program was "
+                        "recorded. Check that the whole log was chosen; a short record may "
+                        "fail the certificate's record-length condition.",
                 "duration_s": duration, "program_s": float(program.duration_s),
                 "program": program.code})
     out["ok"] = not out["refusals"]

@@ -92,8 +92,11 @@ class RevokeForm(forms.Form):
     reason = forms.CharField(label=_("Reason"), widget=forms.Textarea(attrs={"rows": 3}),
                              max_length=2000)
     prepare_replacement = forms.BooleanField(
-        label=_("Prepare a replacement draft that names this certificate"), required=False,
-        initial=True)
+        label=_("Prepare the replacement draft myself now"), required=False, initial=False,
+        help_text=_("Unticked, a QA operator prepares the replacement from this certificate's "
+                    "page, after correcting the device's data if that was wrong, and you can "
+                    "sign it. Ticked, you prepare it now with the device's current data, and "
+                    "another QA lead must sign it (the preparer never signs)."))
     password = forms.CharField(
         label=_("Your password"), strip=False,
         widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}))

@@ -11,7 +11,7 @@ import datetime as dt
 import math
 from dataclasses import dataclass
 
-from django.db.models import Q, QuerySet
+from django.db.models import Case, IntegerField, Q, QuerySet, Value, When
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -24,21 +24,24 @@ from .models import Certificate, Tolerance
 
 __all__ = [
     "BAND_EDGE_RTOL",
+    "PASSING_VERDICTS",
     "Condition",
+    "Outlook",
     "audit_entry_list",
     "certificate_by_number",
     "certificate_get",
     "certificate_list",
-    "Outlook",
-    "PASSING_VERDICTS",
+    "certificates_of_device",
     "certification_conditions",
     "certification_outlook",
+    "drafts_awaiting_signature",
     "predicted_decision",
     "result_band_for",
     "run_for_certification",
     "runs_awaiting_certificate",
     "tolerance_list",
     "tolerances_for_run",
+    "valid_certificates_of_device",
 ]
 
 #: Relative tolerance when matching the analysed band with a tolerance's band edges.
@@ -117,7 +120,42 @@ def certificate_list(*, filters: dict | None = None) -> QuerySet[Certificate]:
         qs = qs.filter(issued_at__date__gte=_date(f["issued_from"]))
     if _date(f.get("issued_to")):
         qs = qs.filter(issued_at__date__lte=_date(f["issued_to"]))
+    if f.get("drafts_first"):
+        # The QA lead's queue: drafts awaiting signature before every issued certificate.
+        qs = qs.annotate(_is_draft=Case(When(state=Certificate.State.DRAFT, then=Value(0)),
+                                        default=Value(1), output_field=IntegerField()))
+        return qs.order_by("_is_draft", "-issued_at", "-prepared_at", "-pk")
     return qs.order_by("-issued_at", "-prepared_at", "-pk")
+
+
+def drafts_awaiting_signature(*, limit: int = 20) -> list[Certificate]:
+    """Open drafts, oldest first (the queue a QA lead works through), with their people."""
+    return list(Certificate.objects.filter(state=Certificate.State.DRAFT)
+                .select_related(*_CERT_RELATED)
+                .defer("figures", "decision", "run__params", "supersedes__figures",
+                       "supersedes__decision")
+                .order_by("prepared_at", "pk")[:limit])
+
+
+def valid_certificates_of_device(*, device_id: int, exclude_pk: int | None = None
+                                 ) -> list[Certificate]:
+    """Issued (not revoked) certificates of the device, newest first."""
+    qs = (Certificate.objects.filter(state=Certificate.State.ISSUED, run__device_id=device_id)
+          .only("pk", "number", "issued_at", "run_id", "state", "verdict")
+          .order_by("-issued_at"))
+    if exclude_pk is not None:
+        qs = qs.exclude(pk=exclude_pk)
+    return list(qs)
+
+
+def certificates_of_device(*, device_id: int) -> list[Certificate]:
+    """Every certificate of the device but discarded drafts, newest first."""
+    return list(Certificate.objects.filter(run__device_id=device_id)
+                .exclude(state=Certificate.State.DISCARDED)
+                .select_related("tolerance", "supersedes", "run")
+                .defer("figures", "decision", "run__params", "supersedes__figures",
+                       "supersedes__decision")
+                .order_by("-issued_at", "-prepared_at", "-pk"))
 
 
 def certificate_get(*, pk: int) -> Certificate:

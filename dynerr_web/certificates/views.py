@@ -17,9 +17,11 @@ from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
 from django.http import FileResponse, Http404, HttpResponse, StreamingHttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
+from django.urls import NoReverseMatch, reverse
 from django.utils import timezone
 from django.utils.decorators import method_decorator
 from django.utils.translation import gettext as _
+from django.utils.translation import gettext_lazy
 from django.views import View
 from rest_framework.settings import api_settings
 from rest_framework.throttling import SimpleRateThrottle
@@ -89,7 +91,8 @@ class CertificateListView(RoleRequiredMixin, View):
 
     def get(self, request):
         form = CertificateFilterForm(request.GET or None)
-        page = _page(request, selectors.certificate_list(filters=form.filters()))
+        page = _page(request, selectors.certificate_list(
+            filters={**form.filters(), "drafts_first": True}))
         awaiting = (selectors.runs_awaiting_certificate(limit=20)
                     if roles.has_role(request.user, services.PREPARE_ROLES) else [])
         return render(request, "certificates/list.html", {
@@ -117,10 +120,53 @@ def _detail_context(request, cert: Certificate) -> dict:
         ctx["sign_form"] = SignForm()
         ctx["discard_form"] = DiscardForm()
         ctx["is_preparer"] = cert.prepared_by_id == user.pk
+        ctx["other_valid"] = [c for c in selectors.valid_certificates_of_device(
+            device_id=cert.run.device_id) if c.pk != cert.supersedes_id]
     if cert.is_final:
         ctx["integrity"] = services.certificate_integrity(cert)
         ctx["revoke_form"] = RevokeForm()
+    device = cert.run.device
+    ctx["device_edit_url"] = device_edit_url(device)
+    if cert.state == Certificate.State.REVOKED and ctx["superseded_by"] is None:
+        # The way out of a revocation: whoever may prepare drafts prepares the replacement.
+        ctx["can_prepare_replacement"] = roles.has_role(user, services.PREPARE_ROLES)
+    if cert.state == Certificate.State.DRAFT:
+        ctx["lone_preparer"] = ctx["is_preparer"] and roles.has_role(user, services.SIGN_ROLES)
+        ctx["device_changes"] = device_changes(cert.figures, device)
     return ctx
+
+
+def device_edit_url(device) -> str:
+    """Where the device's registry data is corrected: its edit page when the registry pages
+    provide one (``devices:device_edit``), else the device page."""
+    for args in ([device.serial], [device.pk]):
+        try:
+            return reverse("devices:device_edit", args=args)
+        except NoReverseMatch:
+            continue
+    return reverse("devices:device_detail", args=[device.pk])
+
+
+_DEVICE_FIELDS = (("serial", "serial", gettext_lazy("serial number")),
+                  ("firmware", "firmware", gettext_lazy("firmware")),
+                  ("received_on", "received_on", gettext_lazy("received")))
+
+
+def device_changes(figures: dict, device) -> list[dict]:
+    """Device data that changed since the draft froze it: ``[{label, frozen, now}]``."""
+    frozen = (figures or {}).get("device") or {}
+    out = []
+    for key, attr, label in _DEVICE_FIELDS:
+        now = getattr(device, attr, None)
+        now = now.isoformat() if hasattr(now, "isoformat") else (now or "")
+        was = frozen.get(key) or ""
+        if key in frozen and str(was) != str(now):
+            out.append({"label": label, "frozen": was or "—", "now": now or "—"})
+    batch_now = device.batch.code if device.batch_id else ""
+    if "batch" in frozen and (frozen.get("batch") or "") != batch_now:
+        out.append({"label": _("batch"), "frozen": frozen.get("batch") or "—",
+                    "now": batch_now or "—"})
+    return out
 
 
 class CertificateDetailView(RoleRequiredMixin, View):
@@ -177,9 +223,14 @@ class CertificateRevokeView(RoleRequiredMixin, View):
             return redirect("certificates:certificate_detail", pk=pk)
         messages.success(request, _("Certificate %(n)s is revoked.") % {"n": revoked.number})
         if replacement is not None:
-            messages.info(request, _("A replacement draft was prepared; another QA lead "
-                                     "reviews and signs it."))
+            messages.info(request, _(
+                "You prepared the replacement draft, so another QA lead reviews and signs it. "
+                "If no other QA lead can, hand it over to a QA operator from the draft's page: "
+                "they prepare it again and you sign theirs."))
             return redirect("certificates:certificate_detail", pk=replacement.pk)
+        messages.info(request, _("A QA operator now prepares the replacement from this page "
+                                 "(after correcting the device's data if needed); you sign "
+                                 "it."))
         return redirect("certificates:certificate_detail", pk=pk)
 
 
@@ -188,15 +239,29 @@ class CertificateDiscardView(RoleRequiredMixin, View):
 
     def post(self, request, pk: int):
         cert = get_object_or_404(Certificate, pk=pk)
-        form = DiscardForm(request.POST)
+        handover = request.POST.get("handover") == "1"
+        data = request.POST.copy()
+        if handover and not data.get("reason"):
+            data["reason"] = _("Handed over: a QA operator prepares it again, so that the QA "
+                               "lead who prepared it can sign.")
+        form = DiscardForm(data)
         if form.is_valid():
             try:
                 services.certificate_discard(certificate=cert, actor=request.user,
                                              reason=form.cleaned_data["reason"])
-                messages.success(request, _("The draft was set aside."))
             except ValidationError as exc:
                 for m in _errors(exc):
                     messages.error(request, m)
+            else:
+                if handover:
+                    messages.success(request, _(
+                        "The draft was handed over: a QA operator prepares the replacement "
+                        "from this page, and you can sign it."))
+                    if cert.supersedes_id:
+                        return redirect("certificates:certificate_detail",
+                                        pk=cert.supersedes_id)
+                    return redirect("benchruns:run_detail", pk=cert.run_id)
+                messages.success(request, _("The draft was set aside."))
         else:
             messages.error(request, _("Say why the draft is set aside."))
         return redirect("certificates:certificate_detail", pk=pk)
@@ -259,14 +324,22 @@ class CertificatePrepareView(RoleRequiredMixin, View):
         form = form or PrepareForm(tolerances=preparable, replaceable=replaceable)
         per_tolerance = [(o.tolerance, o.conditions, o) for o in outlook]
         return {"run": run, "form": form, "tolerances": preparable,
+                "device_edit_url": device_edit_url(run.device),
                 "run_conditions": selectors.certification_conditions(
                     run=run, integrity_failures=failures),
                 "per_tolerance": per_tolerance, "replaceable": replaceable,
+                "other_valid": selectors.valid_certificates_of_device(device_id=run.device_id),
                 "can_prepare": any(o.can_prepare for o in outlook)}
 
     def get(self, request, run_id: int):
         run = self._run(run_id)
-        return render(request, "certificates/prepare.html", self._context(request, run))
+        ctx = self._context(request, run)
+        wanted = request.GET.get("supersedes", "")
+        if wanted.isdigit() and any(c.pk == int(wanted) for c in ctx["replaceable"]):
+            ctx["form"] = PrepareForm(tolerances=ctx["tolerances"],
+                                      replaceable=ctx["replaceable"],
+                                      initial={"supersedes": int(wanted)})
+        return render(request, "certificates/prepare.html", ctx)
 
     def post(self, request, run_id: int):
         run = self._run(run_id)

@@ -24,7 +24,7 @@ from django.views.generic import DetailView, FormView, ListView
 from analysis.errors import AnalysisError
 
 from .permissions import RoleRequiredMixin, role_required
-from .roles import EVERYONE, MANAGER, QA, QA_OPERATOR, has_role, user_roles
+from .roles import ADMIN, EVERYONE, MANAGER, QA, QA_LEAD, QA_OPERATOR, has_role, user_roles
 
 __all__ = [
     "CALIBRATION_WARNING_DAYS",
@@ -170,6 +170,11 @@ def home(request):
             .order_by("calibration_due")[:10]
         )
         ctx["failed_runs"] = list(runs.filter(status=Status.FAILED).order_by("-created_at")[:5])
+        if roles & {QA_LEAD, ADMIN}:
+            # The QA lead's queue: drafts awaiting signature, oldest first.
+            from dynerr_web.certificates.selectors import drafts_awaiting_signature
+
+            ctx["drafts_awaiting"] = drafts_awaiting_signature(limit=20)
     if ctx["is_manager"] or ctx["is_auditor"] or not ctx["is_qa"]:
         ctx["counts"] = {
             "devices": Device.objects.count(),

@@ -81,6 +81,9 @@ class DeviceDetailView(RoleDetailView):
                              .order_by("-tested_at")[:20])
         ctx["sea_trials"] = list(device.sea_trials.select_related("profile")
                                  .order_by("-trial_date")[:20])
+        from dynerr_web.certificates.selectors import certificates_of_device
+
+        ctx["device_certificates"] = certificates_of_device(device_id=device.pk)
         ctx["stats"] = runs.aggregate(
             n=Count("pk"), n_done=Count("pk", filter=Q(status=Status.DONE)),
             n_failed=Count("pk", filter=Q(status=Status.FAILED)))

@@ -49,7 +49,7 @@ def test_the_run_page_says_how_sigma_stands_against_the_tolerance(client, operat
 
 
 def test_a_run_that_would_fail_is_not_offered_a_certificate_and_says_why(client, operator):
-    run, tol = _run_with_tolerance(0.5)
+    run, _tol = _run_with_tolerance(0.5)
     client.force_login(operator)
     page = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
     # truth: k·σ = σ is twice the limit L = σ/2, a fail under simple acceptance
@@ -78,7 +78,7 @@ def test_prepare_is_disabled_while_a_condition_fails(client, operator):
 
 
 def test_prepare_shows_the_predicted_verdict_and_is_enabled_when_all_hold(client, operator):
-    run, tol = _run_with_tolerance(3.0)
+    run, _tol = _run_with_tolerance(3.0)
     client.force_login(operator)
     page = client.get(reverse("certificates:prepare", args=[run.pk])).content.decode()
     assert 'data-predicted-verdict="pass"' in page and "data-prepare-blocked" not in page
@@ -86,7 +86,7 @@ def test_prepare_shows_the_predicted_verdict_and_is_enabled_when_all_hold(client
 
 
 def test_the_prepare_page_costs_the_same_queries_with_more_certificates(client, operator):
-    run, tol = _run_with_tolerance(3.0)
+    run, _tol = _run_with_tolerance(3.0)
     client.force_login(operator)
     url = reverse("certificates:prepare", args=[run.pk])
 

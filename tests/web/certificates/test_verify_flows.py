@@ -50,7 +50,8 @@ def test_a_revoked_certificate_does_not_offer_its_pdf_as_the_main_button(client,
     page = client.get(reverse("certificates:certificate_detail", args=[cert.pk])) \
         .content.decode()
     assert "data-revoked-pdf" in page and "Download the revoked PDF" in page
-    assert 'class="button primary" href="/certificates/' not in page
+    pdf = reverse("certificates:pdf", args=[cert.pk])
+    assert f'class="button primary" href="{pdf}"' not in page and f'href="{pdf}"' in page
     assert "REVOKED" in page
 
 
