@@ -70,6 +70,7 @@ def _writes(w) -> list[str]:
     return [
         reverse("benchruns:run_new"),
         reverse("benchruns:run_preview"),
+        reverse("benchruns:run_check"),
         reverse("benchruns:series_new"),
         reverse("references:trial_new"),
         reverse("references:trial_derive", args=[w.trial.pk]),
