@@ -91,6 +91,18 @@ def run_preview(request):
     return JsonResponse({"ok": True, "preview": preview})
 
 
+def _is_rate_refusal(err) -> bool:
+    return isinstance(err, ValidationError) and hasattr(err, "error_dict") and any(
+        getattr(e, "code", None) == "rate_below_band"
+        for errors in err.error_dict.values() for e in errors)
+
+
+def _sea_trial_url(device) -> str:
+    """The sea-trial upload form with the device chosen (a two-clock pair goes there)."""
+    return reverse("references:trial_new") + "?" + urlencode({
+        "device_model": device.device_model_id, "device": device.pk, "from": "bench"})
+
+
 @role_required(read=QA, write=QA)
 def run_check(request):
     """``POST`` the whole upload form → what Confirm would answer (nothing is stored).
@@ -115,9 +127,7 @@ def run_check(request):
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     for r in out["refusals"]:
         if r["code"] == "rate_below_band" and r.get("two_clocks"):
-            device = d["device"]
-            r["sea_trial_url"] = reverse("references:trial_new") + "?" + urlencode({
-                "device_model": device.device_model_id, "device": device.pk, "from": "bench"})
+            r["sea_trial_url"] = _sea_trial_url(d["device"])
             r["sea_trial_text"] = _(
                 "Two logs on their own clocks at this rate are a sea trial, not a bench run: "
                 "the sea-trial form analyses the pair at its own rate and estimates the motion "
@@ -154,7 +164,14 @@ class RunCreateView(UploadFormView):
                 heading=heading_value(d["heading"]), params=form.params(),
                 tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
+            two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
             apply_service_errors(form, err)
+            if two_logs and _is_rate_refusal(err):
+                # Without the page's script the check before Confirm did not run: say here
+                # where the same pair is analysed.
+                form.add_error(None, _("Two logs on their own clocks at this rate are a sea "
+                                       "trial: upload them at %(url)s")
+                               % {"url": _sea_trial_url(d["device"])})
             return self.form_invalid(form)
         if getattr(run, "replayed", False):
             messages.info(self.request, _("This form was already sent: it made run %(id)s, "
@@ -186,7 +203,14 @@ class SeriesCreateView(UploadFormView):
                 files=d["files"], heading=heading_value(d["heading"]),
                 tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
+            two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
             apply_service_errors(form, err)
+            if two_logs and _is_rate_refusal(err):
+                # Without the page's script the check before Confirm did not run: say here
+                # where the same pair is analysed.
+                form.add_error(None, _("Two logs on their own clocks at this rate are a sea "
+                                       "trial: upload them at %(url)s")
+                               % {"url": _sea_trial_url(d["device"])})
             return self.form_invalid(form)
         if getattr(series, "replayed", False):
             messages.info(self.request, _("This form was already sent: it made series %(id)s, "

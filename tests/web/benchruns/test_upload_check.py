@@ -130,3 +130,19 @@ def test_the_check_needs_post_and_a_qa_role(client):
     assert client.post(reverse("benchruns:run_check"), {}).status_code == 403
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     assert client.get(reverse("benchruns:run_check")).status_code == 405
+
+
+def test_without_the_script_confirm_still_names_the_sea_trial_form(qa_client, real_data,
+                                                                   media_root):
+    gyro = F.make_device(device_model=F.make_device_model(kind="gyrocompass", name="G2"))
+    bench = F.make_bench(axis="yaw")
+    profile = F.make_profile(axis="yaw", band=(0.05, 0.6))
+    resp = qa_client.post(reverse("benchruns:run_new"), {
+        "device": gyro.pk, "bench": bench.pk, "profile": profile.pk,
+        "estimator": "blackman-tukey", "heading": "auto",
+        "log": F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()),
+        "bench_log": F.uploaded("s330.log", (real_data / SEAPATH).read_bytes())})
+    page = resp.content.decode()
+    assert resp.status_code == 200 and "cannot show the motion band up to 0.6 Hz" in page
+    assert reverse("references:trial_new") + "?device_model=" in page.replace("&amp;", "&")
+    assert BenchRun.objects.count() == 0
