@@ -191,3 +191,33 @@ def test_the_palmer_pair_is_sent_to_the_sea_trial_form(live_server, browser, rea
     assert page.locator("#id_device").input_value() == str(gyro.pk)
     page.screenshot(path=str(shots / "palmer-sea-trial-form.png"), full_page=True)
     assert errors == []
+
+
+def test_the_sea_trial_page_shows_latency_and_method(live_server, browser, real_data, shots,
+                                                    media_root):
+    import datetime as dt
+
+    from dynerr_web.references import services as trial_services
+
+    auditor = F.make_user(role=roles.AUDITOR, username="anna")
+    model = F.make_device_model(kind="gyrocompass", name="G1")
+    trial = trial_services.sea_trial_create(
+        name="NBP1406 gyro vs Seapath", device_model=model, vessel="RVIB N.B. Palmer",
+        axis="yaw", reference_instrument="Kongsberg Seapath 330",
+        trial_date=dt.date(2014, 8, 1),
+        reference_log=F.uploaded("s330.log", (real_data / SEAPATH).read_bytes()),
+        device_log=F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()), user=auditor)
+    trial_services.sea_trial_analyse(reference_id=trial.pk)
+    base = live_server.url
+    page, errors = _page(browser)
+    _login(page, base, auditor)
+    page.goto(f"{base}/sea-trials/{trial.pk}/")
+    latency = page.locator("[data-latency]")
+    # truth: the CLI reports a latency of 1.06 s for this pair (issue 11)
+    assert latency.inner_text().startswith("latency of the device\n1.06")
+    card = page.locator("[data-method-card]").inner_text()
+    assert "blackman-tukey" in card and "Hz" in card and "ν =" in card
+    assert page.locator("[data-profile-heading]").count() == 0
+    assert "0.00 – 0.00" not in page.locator("main").inner_text()
+    page.screenshot(path=str(shots / "sea-trial.png"), full_page=True)
+    assert errors == []
