@@ -100,3 +100,12 @@ def test_the_prepare_page_costs_the_same_queries_with_more_certificates(client, 
         other, other_tol = _run_with_tolerance(3.0)
         services.certificate_prepare(run=other, tolerance=other_tol, prepared_by=operator)
     assert count() == before
+
+
+def test_the_list_of_runs_awaiting_a_certificate_does_not_offer_an_invalid_motion(client,
+                                                                                 operator):
+    bad = make_done_run(device=F.make_device(), profile=F.make_profile(), motion_valid=False)
+    client.force_login(operator)
+    page = client.get(reverse("certificates:list")).content.decode()
+    assert reverse("certificates:prepare", args=[bad.pk]) not in page
+    assert "cannot be certified: the bench motion is invalid" in page
