@@ -514,7 +514,8 @@ class VerifyLookupView(View):
         form = VerifyLookupForm(request.GET or None)
         if form.is_valid():
             return redirect("certificates:verify", number=form.cleaned_data["number"])
-        return render(request, "certificates/verify_lookup.html", {"form": form})
+        return render(request, "certificates/verify_lookup.html",
+                      {"form": form, "lab_name": settings.LAB_NAME})
 
 
 @method_decorator(login_not_required, name="dispatch")

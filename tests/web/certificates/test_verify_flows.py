@@ -37,6 +37,8 @@ def test_the_page_names_the_laboratory(client, settings):
     cert = make_issued()
     page = client.get(reverse("certificates:verify", args=[cert.number])).content.decode()
     assert "Issued by Baltic Navigation Test Laboratory" in page
+    lookup = client.get(reverse("certificates:verify_lookup")).content.decode()
+    assert "Certificates issued by Baltic Navigation Test Laboratory" in lookup
     unknown = client.get(reverse("certificates:verify", args=["DE-2026-999999"]))
     assert ("No certificate DE-2026-999999 was issued by Baltic Navigation Test Laboratory"
             in unknown.content.decode())
