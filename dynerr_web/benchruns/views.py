@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+from urllib.parse import urlencode
 
 from django.contrib import messages
 from django.core.exceptions import ValidationError
@@ -21,6 +22,8 @@ from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
+from dynerr_web.certificates.selectors import certification_outlook
+from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
 from dynerr_web.core.views import (
@@ -53,6 +56,7 @@ __all__ = [
     "band_labels",
     "deterministic_rows",
     "raw_file_download",
+    "run_check",
     "run_justify_shared_log",
     "run_preview",
     "run_status",
@@ -87,6 +91,51 @@ def run_preview(request):
     return JsonResponse({"ok": True, "preview": preview})
 
 
+def _is_rate_refusal(err) -> bool:
+    return isinstance(err, ValidationError) and hasattr(err, "error_dict") and any(
+        getattr(e, "code", None) == "rate_below_band"
+        for errors in err.error_dict.values() for e in errors)
+
+
+def _sea_trial_url(device) -> str:
+    """The sea-trial upload form with the device chosen (a two-clock pair goes there)."""
+    return reverse("references:trial_new") + "?" + urlencode({
+        "device_model": device.device_model_id, "device": device.pk, "from": "bench"})
+
+
+@role_required(read=QA, write=QA)
+def run_check(request):
+    """``POST`` the whole upload form → what Confirm would answer (nothing is stored).
+
+    200 ``{"ok": bool, "refusals": [{code, field, text, …}], "findings": [text…], "fs_hz",
+    "duration_s"}``; a refusal ``rate_below_band`` of two logs carries ``sea_trial_url``, the
+    sea-trial upload form where the same pair is analysed at its own rate. 400
+    ``{"errors": {field: [messages]}}`` while the form itself is incomplete.
+    """
+    if request.method != "POST":
+        return JsonResponse({"ok": False, "error": _("POST the upload form.")}, status=405)
+    form = RunUploadForm(request.POST, request.FILES)
+    if not form.is_valid():
+        return JsonResponse({"ok": False, "errors": form_errors_json(form)}, status=400)
+    d = form.cleaned_data
+    try:
+        out = services.bench_run_check(
+            device=d["device"], bench=d["bench"], log=d["log"], bench_log=d.get("bench_log"),
+            program=d.get("program"), profile=d.get("profile"),
+            heading=heading_value(d["heading"]), params=form.params())
+    except ValidationError as err:
+        return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
+    for r in out["refusals"]:
+        if r["code"] == "rate_below_band" and r.get("two_clocks"):
+            r["sea_trial_url"] = _sea_trial_url(d["device"])
+            r["sea_trial_text"] = _(
+                "Two logs on their own clocks at this rate are a sea trial, not a bench run: "
+                "the sea-trial form analyses the pair at its own rate and estimates the motion "
+                "band from the reference.")
+    out["findings"] = [{"code": f["code"], "text": finding_text(f)} for f in out["findings"]]
+    return JsonResponse(out)
+
+
 class RunCreateView(UploadFormView):
     """QA upload of a bench run (``/runs/new/``): choose, drop the logs, preview, confirm."""
 
@@ -115,7 +164,14 @@ class RunCreateView(UploadFormView):
                 heading=heading_value(d["heading"]), params=form.params(),
                 tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
+            two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
             apply_service_errors(form, err)
+            if two_logs and _is_rate_refusal(err):
+                # Without the page's script the check before Confirm did not run: say here
+                # where the same pair is analysed.
+                form.add_error(None, _("Two logs on their own clocks at this rate are a sea "
+                                       "trial: upload them at %(url)s")
+                               % {"url": _sea_trial_url(d["device"])})
             return self.form_invalid(form)
         if getattr(run, "replayed", False):
             messages.info(self.request, _("This form was already sent: it made run %(id)s, "
@@ -147,7 +203,14 @@ class SeriesCreateView(UploadFormView):
                 files=d["files"], heading=heading_value(d["heading"]),
                 tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
         except (ValidationError, AnalysisError) as err:
+            two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
             apply_service_errors(form, err)
+            if two_logs and _is_rate_refusal(err):
+                # Without the page's script the check before Confirm did not run: say here
+                # where the same pair is analysed.
+                form.add_error(None, _("Two logs on their own clocks at this rate are a sea "
+                                       "trial: upload them at %(url)s")
+                               % {"url": _sea_trial_url(d["device"])})
             return self.form_invalid(form)
         if getattr(series, "replayed", False):
             messages.info(self.request, _("This form was already sent: it made series %(id)s, "
@@ -235,8 +298,9 @@ class RunDetailView(RoleDetailView):
         ctx["plot_labels"] = plot_labels()
         ctx["raw_files"] = sorted(run.raw_files.all(), key=lambda f: f.role)
         # Every showing recomputes the result's and the files' hashes (failures are audited).
+        failures = integrity.check_run(run)
         ctx["integrity_failures"] = [{"code": c.code, "message": c.message()}
-                                     for c in integrity.check_run(run)]
+                                     for c in failures]
         ctx["shared_log"] = selectors.shared_log(run=run)
         if result is not None:
             summary = result.summary or {}
@@ -254,6 +318,19 @@ class RunDetailView(RoleDetailView):
             ctx["estimator"] = ESTIMATOR_NAMES.get(summary.get("method"), summary.get("method"))
             source = summary.get("motion_band_source") or ""
             ctx["motion_band_source"] = _("from the profile") if source == "given" else source
+            # How σ stands against the device's tolerance, and whether a certificate can pass.
+            outlook = certification_outlook(run=run, integrity_failures=failures)
+            ctx["outlook"] = outlook
+            ctx["can_certify"] = any(o.can_pass for o in outlook)
+            blocked = [o for o in outlook if o.blocking]
+            if not outlook:
+                ctx["certify_blocker"] = _("no active tolerance exists for this device model "
+                                           "and profile.")
+            elif blocked and len(blocked) == len(outlook):
+                ctx["certify_blocker"] = blocked[0].blocking[0].message
+            elif not ctx["can_certify"]:
+                ctx["certify_blocker"] = _("against every tolerance the verdict would be a "
+                                           "fail.")
         # Beside the result: the sea trials of this device model under the same profile…
         trials = SeaTrialReference.objects.none()
         if profile is not None:

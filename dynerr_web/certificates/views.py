@@ -10,15 +10,18 @@ from __future__ import annotations
 import hashlib
 import math
 
+from django.conf import settings
 from django.contrib import messages
 from django.contrib.auth.decorators import login_not_required
 from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
 from django.http import FileResponse, Http404, HttpResponse, StreamingHttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
+from django.urls import NoReverseMatch, reverse
 from django.utils import timezone
 from django.utils.decorators import method_decorator
 from django.utils.translation import gettext as _
+from django.utils.translation import gettext_lazy
 from django.views import View
 from rest_framework.settings import api_settings
 from rest_framework.throttling import SimpleRateThrottle
@@ -43,6 +46,7 @@ from .forms import (
     ToleranceForm,
     VerifyLookupForm,
     VerifyUploadForm,
+    normalise_certificate_number,
 )
 from .models import Certificate
 from .pdf import VERDICT_TEXT
@@ -89,7 +93,8 @@ class CertificateListView(RoleRequiredMixin, View):
 
     def get(self, request):
         form = CertificateFilterForm(request.GET or None)
-        page = _page(request, selectors.certificate_list(filters=form.filters()))
+        page = _page(request, selectors.certificate_list(
+            filters={**form.filters(), "drafts_first": True}))
         awaiting = (selectors.runs_awaiting_certificate(limit=20)
                     if roles.has_role(request.user, services.PREPARE_ROLES) else [])
         return render(request, "certificates/list.html", {
@@ -117,10 +122,53 @@ def _detail_context(request, cert: Certificate) -> dict:
         ctx["sign_form"] = SignForm()
         ctx["discard_form"] = DiscardForm()
         ctx["is_preparer"] = cert.prepared_by_id == user.pk
+        ctx["other_valid"] = [c for c in selectors.valid_certificates_of_device(
+            device_id=cert.run.device_id) if c.pk != cert.supersedes_id]
     if cert.is_final:
         ctx["integrity"] = services.certificate_integrity(cert)
         ctx["revoke_form"] = RevokeForm()
+    device = cert.run.device
+    ctx["device_edit_url"] = device_edit_url(device)
+    if cert.state == Certificate.State.REVOKED and ctx["superseded_by"] is None:
+        # The way out of a revocation: whoever may prepare drafts prepares the replacement.
+        ctx["can_prepare_replacement"] = roles.has_role(user, services.PREPARE_ROLES)
+    if cert.state == Certificate.State.DRAFT:
+        ctx["lone_preparer"] = ctx["is_preparer"] and roles.has_role(user, services.SIGN_ROLES)
+        ctx["device_changes"] = device_changes(cert.figures, device)
     return ctx
+
+
+def device_edit_url(device) -> str:
+    """Where the device's registry data is corrected: its edit page when the registry pages
+    provide one (``devices:device_edit``), else the device page."""
+    for args in ([device.serial], [device.pk]):
+        try:
+            return reverse("devices:device_edit", args=args)
+        except NoReverseMatch:
+            continue
+    return reverse("devices:device_detail", args=[device.pk])
+
+
+_DEVICE_FIELDS = (("serial", "serial", gettext_lazy("serial number")),
+                  ("firmware", "firmware", gettext_lazy("firmware")),
+                  ("received_on", "received_on", gettext_lazy("received")))
+
+
+def device_changes(figures: dict, device) -> list[dict]:
+    """Device data that changed since the draft froze it: ``[{label, frozen, now}]``."""
+    frozen = (figures or {}).get("device") or {}
+    out = []
+    for key, attr, label in _DEVICE_FIELDS:
+        now = getattr(device, attr, None)
+        now = now.isoformat() if hasattr(now, "isoformat") else (now or "")
+        was = frozen.get(key) or ""
+        if key in frozen and str(was) != str(now):
+            out.append({"label": label, "frozen": was or "—", "now": now or "—"})
+    batch_now = device.batch.code if device.batch_id else ""
+    if "batch" in frozen and (frozen.get("batch") or "") != batch_now:
+        out.append({"label": _("batch"), "frozen": frozen.get("batch") or "—",
+                    "now": batch_now or "—"})
+    return out
 
 
 class CertificateDetailView(RoleRequiredMixin, View):
@@ -177,9 +225,14 @@ class CertificateRevokeView(RoleRequiredMixin, View):
             return redirect("certificates:certificate_detail", pk=pk)
         messages.success(request, _("Certificate %(n)s is revoked.") % {"n": revoked.number})
         if replacement is not None:
-            messages.info(request, _("A replacement draft was prepared; another QA lead "
-                                     "reviews and signs it."))
+            messages.info(request, _(
+                "You prepared the replacement draft, so another QA lead reviews and signs it. "
+                "If no other QA lead can, hand it over to a QA operator from the draft's page: "
+                "they prepare it again and you sign theirs."))
             return redirect("certificates:certificate_detail", pk=replacement.pk)
+        messages.info(request, _("A QA operator now prepares the replacement from this page "
+                                 "(after correcting the device's data if needed); you sign "
+                                 "it."))
         return redirect("certificates:certificate_detail", pk=pk)
 
 
@@ -188,15 +241,29 @@ class CertificateDiscardView(RoleRequiredMixin, View):
 
     def post(self, request, pk: int):
         cert = get_object_or_404(Certificate, pk=pk)
-        form = DiscardForm(request.POST)
+        handover = request.POST.get("handover") == "1"
+        data = request.POST.copy()
+        if handover and not data.get("reason"):
+            data["reason"] = _("Handed over: a QA operator prepares it again, so that the QA "
+                               "lead who prepared it can sign.")
+        form = DiscardForm(data)
         if form.is_valid():
             try:
                 services.certificate_discard(certificate=cert, actor=request.user,
                                              reason=form.cleaned_data["reason"])
-                messages.success(request, _("The draft was set aside."))
             except ValidationError as exc:
                 for m in _errors(exc):
                     messages.error(request, m)
+            else:
+                if handover:
+                    messages.success(request, _(
+                        "The draft was handed over: a QA operator prepares the replacement "
+                        "from this page, and you can sign it."))
+                    if cert.supersedes_id:
+                        return redirect("certificates:certificate_detail",
+                                        pk=cert.supersedes_id)
+                    return redirect("benchruns:run_detail", pk=cert.run_id)
+                messages.success(request, _("The draft was set aside."))
         else:
             messages.error(request, _("Say why the draft is set aside."))
         return redirect("certificates:certificate_detail", pk=pk)
@@ -247,21 +314,40 @@ class CertificatePrepareView(RoleRequiredMixin, View):
                                                           Certificate.State.ISSUED,
                                                           Certificate.State.REVOKED])
                        .order_by("-issued_at"))
-        form = form or PrepareForm(tolerances=tolerances, replaceable=replaceable)
-        run_conditions = selectors.certification_conditions(run=run)
+        from dynerr_web.benchruns.integrity import check_run
+
+        failures = check_run(run)
+        outlook = selectors.certification_outlook(run=run, integrity_failures=failures,
+                                                  limit=50)
+        # Only a tolerance every condition holds against can be chosen: "Prepare the draft"
+        # is disabled, with the reasons above it, while none does.
+        preparable = tolerances.filter(pk__in=[o.tolerance.pk for o in outlook
+                                               if o.can_prepare])
+        form = form or PrepareForm(tolerances=preparable, replaceable=replaceable)
+        run_conditions = selectors.certification_conditions(run=run,
+                                                            integrity_failures=failures)
         # Each tolerance lists only what it adds: the run's own conditions are shown once,
         # above (they were printed again under every tolerance).
         shown = {(c.code, c.ok, str(c.message)) for c in run_conditions}
-        per_tolerance = [(t, [c for c in selectors.certification_conditions(run=run, tolerance=t)
-                              if (c.code, c.ok, str(c.message)) not in shown])
-                         for t in tolerances]
-        return {"run": run, "form": form, "tolerances": tolerances,
+        per_tolerance = [(o.tolerance, [c for c in o.conditions
+                                        if (c.code, c.ok, str(c.message)) not in shown], o)
+                         for o in outlook]
+        return {"run": run, "form": form, "tolerances": preparable,
+                "device_edit_url": device_edit_url(run.device),
                 "run_conditions": run_conditions,
-                "per_tolerance": per_tolerance, "replaceable": replaceable}
+                "per_tolerance": per_tolerance, "replaceable": replaceable,
+                "other_valid": selectors.valid_certificates_of_device(device_id=run.device_id),
+                "can_prepare": any(o.can_prepare for o in outlook)}
 
     def get(self, request, run_id: int):
         run = self._run(run_id)
-        return render(request, "certificates/prepare.html", self._context(request, run))
+        ctx = self._context(request, run)
+        wanted = request.GET.get("supersedes", "")
+        if wanted.isdigit() and any(c.pk == int(wanted) for c in ctx["replaceable"]):
+            ctx["form"] = PrepareForm(tolerances=ctx["tolerances"],
+                                      replaceable=ctx["replaceable"],
+                                      initial={"supersedes": int(wanted)})
+        return render(request, "certificates/prepare.html", ctx)
 
     def post(self, request, run_id: int):
         run = self._run(run_id)
@@ -456,7 +542,8 @@ class VerifyLookupView(View):
         form = VerifyLookupForm(request.GET or None)
         if form.is_valid():
             return redirect("certificates:verify", number=form.cleaned_data["number"])
-        return render(request, "certificates/verify_lookup.html", {"form": form})
+        return render(request, "certificates/verify_lookup.html",
+                      {"form": form, "lab_name": settings.LAB_NAME})
 
 
 def signature_wording(code: str) -> str:
@@ -486,10 +573,9 @@ class VerifyView(View):
             return None
 
     def _render(self, request, number, cert, form, check=None, status=200):
-        from django.conf import settings
-
+        lab = ((cert.figures or {}).get("lab") or {}).get("name") if cert is not None else None
         ctx = {"number": number, "cert": cert, "form": form, "check": check,
-               "lab_name": settings.LAB_NAME}
+               "lab_name": lab or settings.LAB_NAME}
         if cert is not None:
             ctx["superseded_by"] = (Certificate.objects.filter(supersedes=cert)
                                     .exclude(state=Certificate.State.DISCARDED)
@@ -503,6 +589,10 @@ class VerifyView(View):
     def get(self, request, number: str):
         if (resp := _throttled(request)) is not None:
             return resp
+        canonical = normalise_certificate_number(number)
+        if canonical != number:
+            # "de-2026-000123" or "DE 2026 000123" typed into the address bar.
+            return redirect("certificates:verify", number=canonical)
         cert = self._cert(number)
         if cert is not None and not cert.is_final:
             cert = None
@@ -511,6 +601,7 @@ class VerifyView(View):
     def post(self, request, number: str):
         if (resp := _throttled(request)) is not None:
             return resp
+        number = normalise_certificate_number(number)
         cert = self._cert(number)
         if cert is None or not cert.is_final:
             return self._render(request, number, None, VerifyUploadForm())
@@ -521,8 +612,10 @@ class VerifyView(View):
         digest = hashlib.sha256(data).hexdigest()
         other = None
         if digest != cert.pdf_sha256:
+            # The PDF of another certificate: say which, and whether that one still holds.
             other = (Certificate.objects.filter(pdf_sha256=digest)
-                     .values_list("number", flat=True).first())
+                     .exclude(number__isnull=True)
+                     .values("number", "state", "revoked_at", "revoke_reason").first())
         check = {"sha256": digest, "matches": digest == cert.pdf_sha256, "other": other,
                  "signature": signing.verify_pdf(data)}
         check["signature_text"] = signature_wording(check["signature"].code)

@@ -65,6 +65,19 @@ class TrialCreateView(UploadFormView):
     template_name = "references/trial_form.html"
     form_class = SeaTrialForm
 
+    def get_initial(self):
+        # The bench-run upload sends a two-clock pair it cannot analyse here with its device.
+        initial = super().get_initial()
+        for key in ("device_model", "device"):
+            if self.request.GET.get(key, "").isdigit():
+                initial[key] = int(self.request.GET[key])
+        return initial
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["from_bench"] = self.request.GET.get("from") == "bench"
+        return ctx
+
     def form_valid(self, form):
         d = form.cleaned_data
         try:
@@ -115,8 +128,18 @@ class TrialDetailView(RoleDetailView):
         summary = trial.summary or {}
         names = band_labels()
         ctx["summary"] = summary
+        # A band of zero width (e.g. no drift band when the motion band starts at 0 Hz) is
+        # not a band: it is left out rather than shown as "0.00 – 0.00".
         ctx["bands"] = [{"key": k, "label": names.get(k, k), **v}
-                        for k, v in (summary.get("bands") or {}).items()]
+                        for k, v in (summary.get("bands") or {}).items()
+                        if (v.get("f2_hz") or 0) > (v.get("f1_hz") or 0)]
+        latency = summary.get("latency") or {}
+        if latency.get("latency_s") is None and (summary.get("pair") or {}).get("latency_s") \
+                is not None:
+            pair = summary["pair"]
+            latency = {"latency_s": pair["latency_s"],
+                       "compensated": bool(pair.get("latency_compensated"))}
+        ctx["latency"] = latency if latency.get("latency_s") is not None else None
         ctx["curves"] = trial.curves or {}
         ctx["raw_files"] = sorted(trial.raw_files.all(), key=lambda f: f.role)
         ctx["plot_labels"] = plot_labels()
