@@ -85,7 +85,9 @@ def test_main_pages_of_each_role_have_no_wcag_aa_violation(live_server, browser,
     }
     base = live_server.url
     found: dict[str, list] = {}
-    ctx = browser.new_context(viewport={"width": 1280, "height": 900})
+    # bypass_csp: the checker is injected as an inline script, which the app's own
+    # Content-Security-Policy (nonce-only script-src) rightly refuses.
+    ctx = browser.new_context(viewport={"width": 1280, "height": 900}, bypass_csp=True)
     page = ctx.new_page()
     # The checker itself finds a known violation (the truth: an image without alt text and
     # grey #999 text on white, 2.8:1).

@@ -179,7 +179,10 @@ def test_the_palmer_pair_is_sent_to_the_sea_trial_form(live_server, browser, rea
     page.set_input_files("#id_log", str(real_data / GYRO))
     page.locator('[data-preview-file="NBP1406_gyr1-2014-08-01.log"]').wait_for(timeout=30_000)
     page.set_input_files("#id_bench_log", str(real_data / SEAPATH))
-    refused = page.locator("[data-check-result=refused]")
+    # The check runs again when the bench log is chosen: wait for the pair's refusal, not for
+    # the one the device log alone may have had a moment before.
+    refused = page.locator("[data-check-result=refused]",
+                           has_text="cannot show the motion band")
     refused.wait_for(timeout=60_000)
     text = refused.inner_text()
     assert "cannot show the motion band up to 0.6 Hz" in text
