@@ -278,11 +278,11 @@ def _budget_args(p):
 
 
 def _budget(args, pair, ev):
-    from analysis.uncertainty import ReferenceData, motion_statistics, uncertainty_budget
-
     given = (args.ref_u, args.ref_scale, args.timing_u, args.device_resolution)
     if not args.budget and all(v is None for v in given):
         return None
+    from analysis.uncertainty import ReferenceData, motion_statistics, uncertainty_budget
+
     ref = ReferenceData(
         ref_uncertainty_deg=args.ref_u or 0.0,
         ref_k=args.ref_k,

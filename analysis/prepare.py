@@ -43,10 +43,10 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
-from scipy import interpolate, signal
 
+from analysis._numeric import next_fast_len
 from analysis.errors import AnalysisError, GapError, LogFormatError, RecordTooShortError
-from analysis.readers import Channel, LogRecord, read_log, sniff_format
+from analysis.readers import Channel, LogRecord, read_log
 
 __all__ = ["Pair", "align", "estimate_latency", "load_pair", "wrap_deg"]
 
@@ -239,7 +239,7 @@ def estimate_latency(
         u, v = np.diff(x), np.diff(y)
         u, v = u - u.mean(), v - v.mean()
     elif method == "detrended":
-        u, v = signal.detrend(x), signal.detrend(y)
+        u, v = _detrend_linear(x), _detrend_linear(y)
     else:
         raise AnalysisError(f"method must be 'derivative' or 'detrended', got {method!r}")
     if not (np.ptp(u) > 0 and np.ptp(v) > 0):
@@ -247,10 +247,7 @@ def estimate_latency(
     n = u.size
     kmax = int(np.floor((max_lag_s if max_lag_s is not None else min(30.0, n / fs / 4)) * fs))
     kmax = max(1, min(kmax, n - 2))
-    r = signal.correlate(v, u, mode="full", method="fft")  # r[k + n - 1] = Σ u_m v_{m+k}
-    lags = np.arange(-(n - 1), n)
-    window = np.abs(lags) <= kmax
-    r, lags = r[window], lags[window]
+    r, lags = _cross_correlation(u, v, kmax)
     i = int(np.argmax(r))
     delta = 0.0
     if 0 < i < r.size - 1:
@@ -465,6 +462,8 @@ def align(
     findings += s_findings
     _rate_finding(reference, tr, xr, device, td, lo, hi, findings)
     if detrend is not None:
+        from scipy import signal  # rare option: the CLI does not pay for scipy.signal
+
         x, y = signal.detrend(x, type=detrend), signal.detrend(y, type=detrend)
         notes.append(f"x and y detrended ({detrend})")
     return Pair(
@@ -797,9 +796,14 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
         keep = (td >= lo) & (td <= hi) & (td - shift >= tr[0]) & (td - shift <= tr[-1])
         idx = np.flatnonzero(keep)
         t, y = td[idx], yd[idx]
-        x = interpolate.CubicSpline(tr, xr)(t - shift) if tr.size >= 4 else np.interp(
-            t - shift, tr, xr
-        )
+        if shift == 0.0 and tr.size == td.size and np.array_equal(tr, td):
+            x = xr[idx]  # one clock (a single CSV): the spline through xr is xr at its knots
+        elif tr.size >= 4:
+            from scipy.interpolate import CubicSpline
+
+            x = CubicSpline(tr, xr)(t - shift)
+        else:
+            x = np.interp(t - shift, tr, xr)
         notes.append(
             f"reference interpolated (cubic spline) at the device's {t.size} instants over "
             f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the device's samples are "
@@ -885,17 +889,43 @@ def _nominal_step(t: np.ndarray) -> float:
     step = np.diff(t)
     med = float(np.median(step))
     h = float(np.median(step[step < 1.5 * med]))
-    a, span = float(t[0]), 128
+    a, span, d = float(t[0]), 128, t - t[0]
     while True:
-        sel = t - t[0] <= span * h
+        m = int(np.searchsorted(d, span * h, side="right"))  # t increasing: a prefix
+        tt = t[:m]
         for _ in range(2):  # k from the fitted line, not from the (jittered) first instant
-            k = np.round((t[sel] - a) / h)
-            if np.count_nonzero(sel) < 3 or k[-1] <= k[0]:
+            k = np.round((tt - a) / h)
+            if m < 3 or k[-1] <= k[0]:
                 break
-            h, a = (float(v) for v in np.polyfit(k, t[sel], 1))
-        if np.all(sel):
+            h, a = _line_fit(k, tt)
+        if m == t.size:
             return h
         span *= 2
+
+
+def _line_fit(k: np.ndarray, t: np.ndarray) -> tuple[float, float]:
+    """Least-squares line ``t ≈ h k + a``: slope and intercept from centred sums (what
+    ``np.polyfit(k, t, 1)`` returns, without building its Vandermonde matrix)."""
+    k_mean, t_mean = float(k.mean()), float(t.mean())
+    dk = k - k_mean
+    h = float(np.sum(dk * (t - t_mean)) / np.sum(dk * dk))  # not np.dot: no BLAS threads
+    return h, t_mean - h * k_mean
+
+
+def _detrend_linear(v: np.ndarray) -> np.ndarray:
+    """`v` minus its least-squares line on the sample number (``scipy.signal.detrend``)."""
+    k = np.arange(v.size, dtype=float)
+    h, a = _line_fit(k, v)
+    return v - (h * k + a)
+
+
+def _cross_correlation(u: np.ndarray, v: np.ndarray, kmax: int):
+    """``r(k) = Σ_m u_m v_{m+k}`` for ``|k| ≤ kmax`` by one zero-padded FFT (no circular
+    wrap: ``nfft ≥ n + kmax``); returns ``(r, lags)`` with lags ``-kmax … kmax``."""
+    n = u.size
+    nfft = next_fast_len(n + kmax)
+    c = np.fft.irfft(np.conj(np.fft.rfft(u, nfft)) * np.fft.rfft(v, nfft), nfft)
+    return np.concatenate([c[nfft - kmax:], c[: kmax + 1]]), np.arange(-kmax, kmax + 1)
 
 
 def _refuse_wrapped(ch, t, x, y, idx):
@@ -928,7 +958,7 @@ def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
     if v.size < 16 or device.t.size < 2:
         return
     fs_ref = (v.size - 1) / (tr[keep][-1] - tr[keep][0])
-    f, p = signal.periodogram(v, fs_ref, detrend="linear")
+    f, p = _periodogram(v, fs_ref)
     total = float(p[1:].sum())
     if not total > 0:
         return
@@ -948,6 +978,17 @@ def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
                 samples_per_period=fs_dev / f99,
             )
         )
+
+
+def _periodogram(v: np.ndarray, fs: float):
+    """One-sided periodogram of the linearly detrended `v` (what
+    ``scipy.signal.periodogram(v, fs, detrend="linear")`` returns): frequencies, Hz, and the
+    density ``G_k = 2 |V_k|² / (fs n)`` (DC and, for even n, Nyquist not doubled)."""
+    n = v.size
+    spec = np.fft.rfft(_detrend_linear(v))
+    p = (spec.real**2 + spec.imag**2) / (fs * n)
+    p[1 : None if n % 2 else -1] *= 2.0
+    return np.arange(p.size) * (fs / n), p
 
 
 def _missing_in_interpolated(ch, t, lo, hi, findings):
@@ -974,12 +1015,9 @@ def _as_record(log, read_kw: dict, fs: float | None) -> LogRecord:
     if isinstance(log, LogRecord):
         return log
     path = Path(log)
-    kw = dict(read_kw, fs=fs)
-    if kw.get("fmt") is None:
-        kw["fmt"] = sniff_format(path)
-    if kw["fmt"] == "nmea":
-        kw["unit"] = None  # the unit option is for the CSV side of a CSV/NMEA pair
-    return read_log(path, **kw)
+    # one load: the format is sniffed from the bytes read_log loads; the unit option is for
+    # the CSV side of a CSV/NMEA pair
+    return read_log(path, **dict(read_kw, fs=fs), unit_csv_only=True)
 
 
 def _pick(record: LogRecord, role: str, quantity: str | None) -> Channel:

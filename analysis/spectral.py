@@ -50,10 +50,8 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
-import scipy.fft
-import scipy.signal
-import scipy.stats
 
+from analysis._numeric import chi2_ppf, next_fast_len
 from analysis.errors import AnalysisError, RecordTooShortError
 
 __all__ = [
@@ -1039,7 +1037,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
     if window not in (None, "hann"):
         raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
     seg = _welch_segment(n, fs, nperseg, resolution_hz)
-    nfft = scipy.fft.next_fast_len(seg, real=True)
+    nfft = next_fast_len(seg)
     kw = {
         "fs": fs,
         "window": "hann",
@@ -1049,6 +1047,8 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
         "detrend": "constant",
         "scaling": "density",
     }
+    import scipy.signal  # Welch only: the Blackman–Tukey path does not import scipy.signal
+
     f, G_xx = scipy.signal.welch(xc, **kw)
     _, G_yy = scipy.signal.welch(yc, **kw)
     _, G_xy = scipy.signal.csd(xc, yc, **kw)  # conj(X)·Y: R_xy(τ) = E[x(t) y(t+τ)]
@@ -1058,6 +1058,8 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
     for arr in (G_xx, G_yy, G_xy):
         arr[edge] *= 2.0
     G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
+    import scipy.signal
+
     win = scipy.signal.get_window("hann", seg)
     r_e = _autocorrelate(yc - xc, seg)
     return _Spectra(
@@ -1121,6 +1123,8 @@ def _prepare(x, y, fs, *, heading, detrend):
         xc = x - x.mean()
         yc = y - y.mean()
     elif detrend == "linear":
+        import scipy.signal
+
         xc = scipy.signal.detrend(x, type="linear")
         yc = scipy.signal.detrend(y, type="linear")
         notes.append("a least-squares line was removed from x and y (and so from the error)")
@@ -1206,15 +1210,15 @@ def _welch_segment(n, fs, nperseg, resolution_hz) -> int:
 def _correlate(xc, yc, m):
     """Biased R_x, R_y, R_xy, R_yx at lags 0…m by FFT zero-padded to L ≥ N + m (no wrap)."""
     n = xc.size
-    nfft = scipy.fft.next_fast_len(n + m, real=True)
-    X = scipy.fft.rfft(xc, nfft)
-    Y = scipy.fft.rfft(yc, nfft)
-    r_x = scipy.fft.irfft(X.real**2 + X.imag**2, nfft)[: m + 1] / n
-    r_y = scipy.fft.irfft(Y.real**2 + Y.imag**2, nfft)[: m + 1] / n
+    nfft = next_fast_len(n + m)
+    X = np.fft.rfft(xc, nfft)
+    Y = np.fft.rfft(yc, nfft)
+    r_x = np.fft.irfft(X.real**2 + X.imag**2, nfft)[: m + 1] / n
+    r_y = np.fft.irfft(Y.real**2 + Y.imag**2, nfft)[: m + 1] / n
     X = np.conj(X, out=X)
     X *= Y  # conj(X)·Y
     del Y
-    c = scipy.fft.irfft(X, nfft)
+    c = np.fft.irfft(X, nfft)
     r_xy = c[: m + 1] / n
     r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
     return r_x, r_y, r_xy, r_yx
@@ -1222,9 +1226,9 @@ def _correlate(xc, yc, m):
 
 def _autocorrelate(ec, m):
     n = ec.size
-    nfft = scipy.fft.next_fast_len(n + m, real=True)
-    E = scipy.fft.rfft(ec, nfft)
-    return scipy.fft.irfft(E.real**2 + E.imag**2, nfft)[: m + 1] / n
+    nfft = next_fast_len(n + m)
+    E = np.fft.rfft(ec, nfft)
+    return np.fft.irfft(E.real**2 + E.imag**2, nfft)[: m + 1] / n
 
 
 def _grid(m, fs):
@@ -1236,7 +1240,7 @@ def _bt_sym(c, m):
     seq = np.empty(2 * m)
     seq[: m + 1] = c
     seq[m + 1 :] = c[1:m][::-1]
-    return scipy.fft.rfft(seq).real
+    return np.fft.rfft(seq).real
 
 
 def _bt_cross(c_pos, c_neg, m):
@@ -1244,7 +1248,7 @@ def _bt_cross(c_pos, c_neg, m):
     seq = np.empty(2 * m)
     seq[: m + 1] = c_pos
     seq[m + 1 :] = c_neg[1:m][::-1]
-    return scipy.fft.rfft(seq)
+    return np.fft.rfft(seq)
 
 
 def _cumtrapz(G, f):
@@ -1285,8 +1289,8 @@ class _DofEngine:
         self.n = n
         self.split = split
         self.m_max = max(2, n // 2)
-        self.nfft = scipy.fft.next_fast_len(n + self.m_max, real=True)
-        E = scipy.fft.rfft(ec, self.nfft)
+        self.nfft = next_fast_len(n + self.m_max)
+        E = np.fft.rfft(ec, self.nfft)
         self.power = E.real**2 + E.imag**2
         self.freq = np.arange(self.power.size) / self.nfft  # cycles per sample
         m = self.m_max
@@ -1322,7 +1326,7 @@ class _DofEngine:
                     lo = np.interp(np.arange(hi.size), np.arange(lo.size) * step, lo)
                 out = (hi + lo[: hi.size], 1.0)
             else:
-                out = (scipy.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
+                out = (np.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
         else:
             out = self._band_acf(fs, f1, f2)
         self._r[key] = out
@@ -1332,16 +1336,16 @@ class _DofEngine:
         fc = self.freq * fs
         sel = (fc >= f1) & ((fc < f2) if upper_open else (fc <= f2))
         top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
-        n_small = scipy.fft.next_fast_len(16 * (top + 1), real=True)
+        n_small = next_fast_len(16 * (top + 1))
         if n_small % 2 or 2 * n_small > self.nfft:
-            return scipy.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[
+            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[
                 : self.m_max + 1
             ], 1.0
         p = np.zeros(n_small // 2 + 1)
         p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
         step = self.nfft / n_small
         k_max = int(self.m_max / step) + 2
-        return scipy.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
+        return np.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
 
     def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
@@ -1393,14 +1397,16 @@ def _weights_acf(a, m, q):
     1 % and the FFT is `q` times shorter.
     """
     ad = a[::q]
-    nfft = scipy.fft.next_fast_len(ad.size + m // q + 2, real=True)
-    fa = scipy.fft.rfft(ad, nfft)
-    ac = scipy.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
+    nfft = next_fast_len(ad.size + m // q + 2)
+    fa = np.fft.rfft(ad, nfft)
+    ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
     return np.interp(np.arange(m + 1), np.arange(ac.size) * q, ac / ac[0])
 
 
 def _estimator_weights(n, seg):
     """Weights ``a_t`` (Σ = 1) Welch's area puts on ``ε_t²``: Hann² of each segment, summed."""
+    import scipy.signal
+
     win = scipy.signal.get_window("hann", seg) ** 2
     step = seg - seg // 2
     nb = 1 + (n - seg) // step
@@ -1413,8 +1419,9 @@ def _estimator_weights(n, seg):
 def _sigma_ci(sigma, dof):
     if not (math.isfinite(dof) and dof > 0 and sigma > 0):
         return (float("nan"), float("nan"))
-    lo = sigma * math.sqrt(dof / scipy.stats.chi2.ppf(0.975, dof))
-    hi = sigma * math.sqrt(dof / scipy.stats.chi2.ppf(0.025, dof))
+    # χ²_ν quantiles without importing scipy.stats (half a second of the CLI)
+    lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
+    hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
     return (float(lo), float(hi))
 
 

@@ -21,7 +21,7 @@ resident memory a read adds (``VmHWM`` of ``/proc/self/status`` reset through
 the error's spectral density — formula (2) then (1) of Gryazin & Belova 2025).
 
 Targets on the lab machine (benchmarks, not timed tests): read_log ≤ 3× the C tokeniser
-for CSV and NMEA; peak memory ≤ 8× the file size.
+for CSV and NMEA; peak memory ≤ 8× the file size; the CLI evaluate ≤ 1× its baseline.
 """
 
 from __future__ import annotations
@@ -169,27 +169,27 @@ def _plain_bt(x: np.ndarray, y: np.ndarray, fs: float, max_lag: int) -> float:
     return float(np.sqrt(max(np.sum(g) * df - g[0] * df / 2, 0.0)))
 
 
-def bench_evaluate(path: Path) -> dict:
-    import pandas as pd
-
-    t0 = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "analysis", "evaluate", str(path), "--json"],
-        check=True,
-        capture_output=True,
-        cwd=ROOT,
-    )
-    t_cli = time.perf_counter() - t0
+def bench_evaluate(path: Path, repeat: int = 3) -> dict:
+    """Best wall time of `repeat` alternating runs of the CLI and of the baseline, each a
+    fresh process (imports included): on a shared machine a single pair is mostly noise."""
     code = (
         "import sys, time; t0 = time.perf_counter(); import numpy as np, pandas as pd; "
         f"sys.path.insert(0, {str(ROOT / 'benchmarks')!r}); from bench_readers import _plain_bt; "
         f"d = pd.read_csv({str(path)!r}); x = d['x'].to_numpy(); y = d['y'].to_numpy(); "
         "s = _plain_bt(x, y, 1000.0, x.size // 10); print(s, time.perf_counter() - t0)"
     )
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
-    t_base = time.perf_counter() - t0
-    del pd
+    cli = [sys.executable, "-m", "analysis", "evaluate", str(path), "--json"]
+    base = [sys.executable, "-c", code]
+    t_cli = t_base = float("inf")
+    for _ in range(repeat):
+        for cmd, which in ((cli, "cli"), (base, "base")):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+            dt = time.perf_counter() - t0
+            if which == "cli":
+                t_cli = min(t_cli, dt)
+            else:
+                t_base = min(t_base, dt)
     return {"cli_s": t_cli, "baseline_s": t_base, "ratio": t_cli / t_base}
 
 
@@ -221,7 +221,7 @@ def main(argv=None) -> int:
         if args.evaluate:
             path = write_file("csv-comma", 900_000, folder)
             r = bench_evaluate(path)
-            print(f"evaluate 900k CSV: CLI {r['cli_s']:.2f} s, read_csv + plain BT "
+            print(f"evaluate 900k CSV (best of 3): CLI {r['cli_s']:.2f} s, read_csv + plain BT "
                   f"{r['baseline_s']:.2f} s, ratio {r['ratio']:.2f}")
     return 0
 

@@ -101,6 +101,7 @@ def read_log(
     reference_col: str | None = None,
     device_col: str | None = None,
     sentence: str | None = None,
+    unit_csv_only: bool = False,
 ) -> LogRecord:
     """Read a bench or device log.
 
@@ -146,6 +147,9 @@ def read_log(
     sentence : str, optional
         NMEA: read the channels from this sentence kind only (``"HDT"``, ``"PSXN,23"``,
         ``"XDR"``...) instead of the best one found (:data:`analysis.nmea.SOURCE_PRIORITY`).
+    unit_csv_only : bool
+        `unit` is meant for a CSV only (one option for both files of a CSV/NMEA pair): an
+        NMEA log ignores it instead of refusing it. The file is still loaded once.
 
     Returns
     -------
@@ -176,6 +180,8 @@ def read_log(
     path = Path(path)
     src = load(path)
     fmt = fmt or _sniff(src)
+    if unit_csv_only and fmt != "csv":
+        unit = None
     opts = {
         "unit": unit, "quantity": quantity, "max_gap_s": max_gap_s,
         "max_bad_checksum_rate": max_bad_checksum_rate, "max_reject_rate": max_reject_rate,

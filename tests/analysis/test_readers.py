@@ -667,3 +667,18 @@ def test_a_header_after_a_thousand_comment_lines_is_found(tmp_path):
     np.testing.assert_array_equal(rec.channels["device"].lines, [2402, 2403])
     out = preview(path)
     assert out["error"] is None and out["rows"] == [["0", "1", "2"], ["1", "3", "4"]]
+
+
+def test_cli_evaluate_of_a_csv_imports_no_scipy(tmp_path):
+    # the Blackman–Tukey path runs on numpy.fft (bitwise pocketfft) and analysis._numeric
+    t = np.arange(4000) / 100.0
+    x = 3.0 * np.sin(2 * np.pi * 0.2 * t)
+    path = tmp_path / "pair.csv"
+    path.write_text("t,x,y\n" + "".join(f"{a:.2f},{b:.6f},{b + 0.01 * np.sin(a):.6f}\n"
+                                        for a, b in zip(t, x, strict=True)))
+    mods = _modules_after(
+        "import contextlib, io\nfrom analysis.cli import main\n"
+        f"with contextlib.redirect_stdout(io.StringIO()):\n    main(['evaluate', {str(path)!r}])"
+    )
+    assert "analysis.spectral" in mods
+    assert not {m for m in mods if m == "scipy" or m.startswith("scipy.")}
