@@ -43,6 +43,7 @@ from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
+from . import parsecache
 from .budget import run_budget
 from .models import (
     AnalysisResult,
@@ -72,10 +73,12 @@ __all__ = [
     "log_preview",
     "mark_failed",
     "mark_started",
+    "parsed_record",
     "raw_file_local_path",
     "raw_file_open",
     "raw_file_store",
     "read_pair",
+    "read_pair_records",
     "send_task_now",
     "send_task_on_commit",
     "store_spooled",
@@ -150,13 +153,24 @@ def _check_role(role: str) -> None:
 
 
 def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
-                   created: list[str]) -> RawFile:
+                   created: list[str], record=None, read_options: dict | None = None) -> RawFile:
+    """Store a spooled file as a new :class:`RawFile` (or return the one with its content).
+
+    `record`, the :class:`analysis.readers.LogRecord` the request parsed from it with
+    `read_options`, is kept next to it for the worker (:mod:`.parsecache`, entry
+    ``summary["parsed"]``); a file stored before keeps its own summary, and the worker parses
+    it again.
+    """
     existing = RawFile.objects.filter(sha256=sp.sha256, size=sp.size).order_by("pk").first()
     if existing is not None:
         return existing
+    summary = dict(summary or {})
+    if record is not None:
+        summary["parsed"] = parsecache.save_record(
+            record, raw_sha256=sp.sha256, options=dict(read_options or {}), created=created)
     raw = RawFile(original_name=sp.name, size=sp.size, sha256=sp.sha256, role=role,
                   uploaded_by=user if getattr(user, "pk", None) else None,
-                  summary=summary or {})
+                  summary=summary)
     with sp.path.open("rb") as fh:
         raw.file.save(sp.name, File(fh, name=sp.name), save=False)
     created.append(raw.file.name)
@@ -293,14 +307,23 @@ def _clean_params(params: dict | None) -> dict:
     return params
 
 
-def read_pair(log_path: Path, bench_path: Path | None, *, quantity: str, heading: bool,
-               params: dict):
-    """Read the log(s) and align them. Returns (pair, {file name: reader summary})."""
-    read_kw = {}
-    if params.get("max_gap_s") is not None:
-        read_kw["max_gap_s"] = float(params["max_gap_s"])
-    log_rec = readers.read_log(log_path, **read_kw)
-    bench_rec = readers.read_log(bench_path, **read_kw) if bench_path is not None else None
+def read_pair(log_path, bench_path, *, quantity: str, heading: bool, params: dict):
+    """Read the log(s) and align them. Returns (pair, {file name: reader summary}).
+
+    `log_path` and `bench_path` are paths, or :class:`analysis.readers.LogRecord` already
+    read (the parsed cache, :mod:`.parsecache`)."""
+    pair, summaries, _records = read_pair_records(log_path, bench_path, quantity=quantity,
+                                                  heading=heading, params=params)
+    return pair, summaries
+
+
+def read_pair_records(log, bench, *, quantity: str, heading: bool, params: dict):
+    """:func:`read_pair` that also returns the records read, ``(log_rec, bench_rec)``."""
+    read_kw = {k: v for k, v in parsecache.read_options(params).items() if v is not None}
+    log_rec = log if isinstance(log, readers.LogRecord) else readers.read_log(log, **read_kw)
+    bench_rec = bench
+    if bench is not None and not isinstance(bench, readers.LogRecord):
+        bench_rec = readers.read_log(bench, **read_kw)
     kw = {"quantity": quantity, "heading": heading}
     if params.get("compensate_latency"):
         kw["compensate_latency"] = True
@@ -310,7 +333,28 @@ def read_pair(log_path: Path, bench_path: Path | None, *, quantity: str, heading
     summaries = {log_rec.source: log_rec.summary()}
     if bench_rec is not None:
         summaries[bench_rec.source] = bench_rec.summary()
-    return pair, summaries
+    return pair, summaries, (log_rec, bench_rec)
+
+
+@contextmanager
+def parsed_record(raw: RawFile | None, *, params: dict):
+    """The worker's record of `raw`: the request's parsed cache when it can be trusted
+    (:func:`.parsecache.load_record`), else `raw`'s bytes parsed again. None for no file."""
+    if raw is None:
+        yield None
+        return
+    options = parsecache.read_options(params)
+    try:
+        shown = raw.file.path
+    except (NotImplementedError, AttributeError, ValueError):
+        shown = raw.original_name
+    record = parsecache.load_record(raw, options=options, path=shown)
+    if record is not None:
+        yield record
+        return
+    read_kw = {k: v for k, v in options.items() if v is not None}
+    with raw_file_local_path(raw) as path:
+        yield readers.read_log(path, **read_kw)
 
 
 def _field_of(err: AnalysisError, paths: dict[str, Path]) -> str:
@@ -411,9 +455,9 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         if sp_bench is not None:
             paths["bench_log"] = sp_bench.path
         try:
-            pair, summaries = read_pair(sp_log.path, sp_bench.path if sp_bench else None,
-                                         quantity=_quantity(device), heading=heading,
-                                         params=params)
+            pair, summaries, records = read_pair_records(
+                sp_log.path, sp_bench.path if sp_bench else None, quantity=_quantity(device),
+                heading=heading, params=params)
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): str(err)}) from err
         if profile.band_hi_hz >= pair.fs / 2:
@@ -431,7 +475,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
                                        bench=bench, program=program, profile=profile,
                                        method=method, heading=heading, operator=operator,
-                                       tested_at=tested_at, params=params)
+                                       tested_at=tested_at, params=params, records=records)
                 idempotency.claim(**scope, object_id=run.pk)
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
@@ -478,16 +522,21 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
 
 
 def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
-                     method, heading, operator, tested_at, params) -> BenchRun:
-    """Store the spooled logs and the run (inside the caller's transaction)."""
+                     method, heading, operator, tested_at, params,
+                     records=(None, None)) -> BenchRun:
+    """Store the spooled logs (with their parsed records, :mod:`.parsecache`) and the run
+    (inside the caller's transaction)."""
+    options = parsecache.read_options(params)
     files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
                             else RawFile.Role.DEVICE_LOG, user=operator,
-                            summary=summaries.get(sp_log.name), created=created)]
+                            summary=summaries.get(sp_log.name), created=created,
+                            record=records[0], read_options=options)]
     if sp_bench is not None:
         files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
                                     user=operator,
                                     summary=summaries.get(sp_bench.name),
-                                    created=created))
+                                    created=created, record=records[1],
+                                    read_options=options))
     run = BenchRun(
         device=device, bench=bench, program=program, profile=profile,
         method=method, heading=heading, operator=operator, tested_at=tested_at,
@@ -659,8 +708,10 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
     params = dict(run.params or {})
     try:
         log_raw, bench_raw = _run_files(run)
-        with raw_file_local_path(log_raw) as log_path, _maybe_path(bench_raw) as bench_path:
-            pair, _ = read_pair(log_path, bench_path, quantity=_quantity(run.device),
+        # the records the request parsed (or, without a trusted cache, the raw bytes again)
+        with parsed_record(log_raw, params=params) as log_rec, \
+                parsed_record(bench_raw, params=params) as bench_rec:
+            pair, _ = read_pair(log_rec, bench_rec, quantity=_quantity(run.device),
                                  heading=run.heading, params=params)
         profile = run.profile or (run.program.profile if run.program else None)
         motion_band = (profile.band_lo_hz, profile.band_hi_hz) if profile else None
@@ -722,15 +773,6 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
         run.save(update_fields=["status", "sigma_deg", "mean_deg", "motion_valid",
                                 "finished_at", "error"])
     return run
-
-
-@contextmanager
-def _maybe_path(raw: RawFile | None):
-    if raw is None:
-        yield None
-    else:
-        with raw_file_local_path(raw) as p:
-            yield p
 
 
 def bench_run_requeue_stale(*, older_than_s: float | None = None,

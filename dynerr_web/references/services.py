@@ -17,14 +17,16 @@ import analysis
 from analysis.errors import AnalysisError
 from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Axis
+from dynerr_web.benchruns import parsecache
 from dynerr_web.benchruns.curves import build_curves
 from dynerr_web.benchruns.models import RawFile, Status
 from dynerr_web.benchruns.services import (
     ESTIMATORS,
     mark_failed,
     mark_started,
+    parsed_record,
     raw_file_local_path,
-    read_pair,
+    read_pair_records,
     replayed,
     send_task_on_commit,
     store_spooled,
@@ -105,8 +107,9 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
         if earlier is not None:
             return earlier
         try:
-            _pair, summaries = read_pair(sp_dev.path, sp_ref.path, quantity=_quantity(axis),
-                                         heading=heading, params=params)
+            _pair, summaries, (dev_rec, ref_rec) = read_pair_records(
+                sp_dev.path, sp_ref.path, quantity=_quantity(axis), heading=heading,
+                params=params)
         except AnalysisError as err:
             field = "reference_log" if str(getattr(err, "path", "")) == str(sp_ref.path) \
                 else "device_log"
@@ -123,11 +126,15 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
                 # created_by is null for system work (demo data, commands): not blank=True.
                 ref.full_clean(exclude=[] if ref.created_by_id else ["created_by"])
                 ref.save()
+                # each kept with the record parsed here: the worker does not parse it again
+                options = parsecache.read_options(params)
                 raws = [
                     store_spooled(sp_ref, role=RawFile.Role.REFERENCE_LOG, user=user,
-                                  summary=summaries.get(sp_ref.name), created=created),
+                                  summary=summaries.get(sp_ref.name), created=created,
+                                  record=ref_rec, read_options=options),
                     store_spooled(sp_dev, role=RawFile.Role.DEVICE_LOG, user=user,
-                                  summary=summaries.get(sp_dev.name), created=created),
+                                  summary=summaries.get(sp_dev.name), created=created,
+                                  record=dev_rec, read_options=options),
                 ]
                 ref.raw_files.add(*raws)
                 send_task_on_commit("references", "analyse_sea_trial", ref.pk)
@@ -152,9 +159,11 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
     params = dict(ref.params or {})
     try:
         dev_raw, ref_raw = _files(ref)
-        with raw_file_local_path(dev_raw) as dev_path, raw_file_local_path(ref_raw) as ref_path:
-            pair, _ = read_pair(dev_path, ref_path, quantity=_quantity(ref.axis),
-                                heading=ref.heading, params=params)
+        with parsed_record(dev_raw, params=params) as dev_rec, \
+                parsed_record(ref_raw, params=params) as ref_rec:
+            pair, _summaries, _records = read_pair_records(
+                dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading,
+                params=params)
         band = (ref.profile.band_lo_hz, ref.profile.band_hi_hz) if ref.profile else None
         if band is not None and band[1] >= pair.fs / 2:
             band = None  # the logs are too slow for the profile's band: estimate it instead

@@ -27,7 +27,20 @@ def _private_media(settings, tmp_path):
 
 
 def media_files(root: Path) -> list[Path]:
-    return [p for p in Path(root).rglob("*") if p.is_file()]
+    """Stored files; a raw file's parsed cache (``parsed-*.npz`` beside it) is part of it and
+    not counted, an orphan cache (its raw file gone) is."""
+    files = [p for p in Path(root).rglob("*") if p.is_file()]
+    raw_dirs = {p.parent for p in files if not _is_parsed_cache(p)}
+    return [p for p in files if not (_is_parsed_cache(p) and p.parent in raw_dirs)]
+
+
+def parsed_caches(root: Path) -> list[Path]:
+    """The parsed-record caches (:mod:`dynerr_web.benchruns.parsecache`) under `root`."""
+    return [p for p in Path(root).rglob("parsed-*.npz") if p.is_file()]
+
+
+def _is_parsed_cache(p: Path) -> bool:
+    return p.name.startswith("parsed-") and p.suffix == ".npz"
 
 
 @pytest.fixture

@@ -137,7 +137,9 @@ def test_an_error_before_commit_still_removes_what_it_stored(media_root):
             services.stored_files_guard() as created:
         sp_run, _ = F.make_run(program=program, sim=sim, operator=operator)
         assert media_files(media_root)
-        created.extend(r.file.name for r in sp_run.raw_files.all())
+        for r in sp_run.raw_files.all():  # each raw file and its parsed cache (parsecache)
+            created.extend([r.file.name, *([r.summary["parsed"]["name"]]
+                                           if "parsed" in r.summary else [])])
         raise RuntimeError("a failure after the rows, before the COMMIT")
     # Truth: the rows were rolled back, so nothing may be left on disk.
     assert RawFile.objects.count() == 0 and media_files(media_root) == []

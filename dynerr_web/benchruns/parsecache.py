@@ -1,0 +1,126 @@
+"""The parsed-log cache: one read per upload.
+
+The request reads each uploaded log once to check it (:func:`~.services.read_pair`); what it
+parsed is kept next to the raw file as the :class:`analysis.readers.LogRecord` in ``.npz``
+(:meth:`~analysis.readers.LogRecord.to_npz`), named by the raw file's SHA-256 and by a digest
+of what produced it (the reader options and the analysis version), and described in the raw
+file's ``summary["parsed"]``::
+
+    {"name": "raw/ab/ab12…/parsed-<key>.npz", "sha256": "<of the .npz>", "key": "<key>",
+     "raw_sha256": "ab12…", "options": {"max_gap_s": null}, "analysis_version": "0.1.0"}
+
+The worker loads that record instead of parsing the log again (:func:`load_record`). A cache
+that is missing, was made with other options or another analysis version, or no longer hashes
+to its recorded SHA-256 is not used: the worker then parses the raw bytes, which are the only
+source of truth (the result, and its ``content_sha256``, is the same either way).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import tempfile
+from pathlib import Path
+
+from django.core.files import File
+from django.core.files.storage import default_storage
+
+import analysis
+from analysis import readers
+from analysis.errors import LogFormatError
+
+__all__ = ["cache_key", "load_record", "read_options", "save_record"]
+
+log = logging.getLogger(__name__)
+
+_CHUNK = 1024 * 1024
+
+
+def read_options(params: dict | None) -> dict:
+    """The options of :func:`analysis.readers.read_log` a run's parameters imply."""
+    params = params or {}
+    gap = params.get("max_gap_s")
+    return {"max_gap_s": None if gap is None else float(gap)}
+
+
+def cache_key(raw_sha256: str, options: dict) -> str:
+    """Digest of what a cached record depends on: the raw bytes (by their SHA-256), the reader
+    options and the analysis version (a new reader may parse the same bytes differently)."""
+    body = json.dumps({"raw_sha256": raw_sha256, "options": options,
+                       "analysis_version": analysis.__version__},
+                      sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(body.encode()).hexdigest()[:32]
+
+
+def _storage_name(raw_sha256: str, key: str) -> str:
+    # next to the raw file (see models.raw_file_path)
+    return f"raw/{raw_sha256[:2]}/{raw_sha256}/parsed-{key}.npz"
+
+
+def save_record(record, *, raw_sha256: str, options: dict, created: list[str]) -> dict:
+    """Store `record` as the parsed cache of the raw file `raw_sha256`; return the entry for
+    the raw file's ``summary["parsed"]``. The stored name is appended to `created` (so
+    :func:`~.services.stored_files_guard` removes it with the rows when they do not commit)."""
+    key = cache_key(raw_sha256, options)
+    with tempfile.TemporaryDirectory(prefix="dynerr-parsed-") as tmp:
+        path = record.to_npz(Path(tmp) / "record.npz")
+        digest = _sha256_of(path.open("rb"))
+        with path.open("rb") as fh:
+            name = default_storage.save(_storage_name(raw_sha256, key), File(fh, name=path.name))
+    created.append(name)
+    return {"name": name, "sha256": digest, "key": key, "raw_sha256": raw_sha256,
+            "options": options, "analysis_version": analysis.__version__}
+
+
+def load_record(raw, *, options: dict, path: str):
+    """The record the request parsed from `raw`, or None when it cannot be trusted.
+
+    Parameters
+    ----------
+    raw : RawFile
+    options : dict
+        The reader options the caller would parse with (:func:`read_options`).
+    path : str
+        The path messages should name (the raw file's local path or its name): the cached
+        record's own path is the request's temporary one.
+
+    Returns
+    -------
+    LogRecord or None
+        None (with the reason logged) when there is no cache, it was made for other options
+        or another analysis version, or its bytes do not hash to the recorded SHA-256.
+    """
+    entry = (raw.summary or {}).get("parsed")
+    if not isinstance(entry, dict) or not entry.get("name"):
+        return None
+    key = cache_key(raw.sha256, options)
+    if entry.get("key") != key or entry.get("raw_sha256") != raw.sha256:
+        log.info("parsed cache of raw file %s is stale (options or version): re-parsing", raw.pk)
+        return None
+    try:
+        with default_storage.open(entry["name"], "rb") as fh, \
+                tempfile.TemporaryDirectory(prefix="dynerr-parsed-") as tmp:
+            local = Path(tmp) / "record.npz"
+            h = hashlib.sha256()
+            with local.open("wb") as out:
+                for chunk in iter(lambda: fh.read(_CHUNK), b""):
+                    h.update(chunk)
+                    out.write(chunk)
+            if h.hexdigest() != entry.get("sha256"):
+                log.warning("parsed cache of raw file %s fails its hash: re-parsing", raw.pk)
+                return None
+            record = readers.read_npz(local)
+    except (OSError, LogFormatError) as exc:
+        log.info("parsed cache of raw file %s unusable (%s): re-parsing", raw.pk, exc)
+        return None
+    return dataclasses.replace(record, path=str(path))
+
+
+def _sha256_of(fh) -> str:
+    h = hashlib.sha256()
+    with fh:
+        for chunk in iter(lambda: fh.read(_CHUNK), b""):
+            h.update(chunk)
+    return h.hexdigest()
