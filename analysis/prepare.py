@@ -892,12 +892,13 @@ def _nominal_step(t: np.ndarray) -> float:
     a, span, d = float(t[0]), 128, t - t[0]
     while True:
         m = int(np.searchsorted(d, span * h, side="right"))  # t increasing: a prefix
-        tt = t[:m]
+        tt, k_fit = t[:m], None
         for _ in range(2):  # k from the fitted line, not from the (jittered) first instant
             k = np.round((tt - a) / h)
-            if m < 3 or k[-1] <= k[0]:
-                break
+            if m < 3 or k[-1] <= k[0] or (k_fit is not None and np.array_equal(k, k_fit)):
+                break  # (the same k would give the same line again)
             h, a = _line_fit(k, tt)
+            k_fit = k
         if m == t.size:
             return h
         span *= 2
