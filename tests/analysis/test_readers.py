@@ -682,3 +682,18 @@ def test_cli_evaluate_of_a_csv_imports_no_scipy(tmp_path):
     )
     assert "analysis.spectral" in mods
     assert not {m for m in mods if m == "scipy" or m.startswith("scipy.")}
+
+
+def test_unit_csv_only_converts_a_csv_and_leaves_an_nmea_log_in_degrees(tmp_path):
+    # truth: rad → deg is ×180/π; an NMEA log sends degrees and would refuse unit="rad"
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text("t,x,y\n0,0.5,0.25\n1,1.0,0.75\n")
+    rec = read_log(csv_path, unit="rad", unit_csv_only=True)
+    np.testing.assert_allclose(rec.channels["reference"].values, np.degrees([0.5, 1.0]))
+    nmea_path = tmp_path / "h.log"
+    nmea_path.write_text("".join(f"2024-03-01T10:00:{k:02d}.000Z $HEHDT,{k}.5,T*{_hdt(k)}\n"
+                                 for k in range(20)))
+    with pytest.raises(LogFormatError, match="NMEA 0183 sends degrees"):
+        read_log(nmea_path, unit="rad")
+    rec = read_log(nmea_path, unit="rad", unit_csv_only=True)
+    np.testing.assert_allclose(rec.channels["heading"].values, np.arange(20) + 0.5)
