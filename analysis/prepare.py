@@ -402,10 +402,12 @@ def align(
 
     lo, hi = max(tr[0], td[0]), min(tr[-1], td[-1])
     _check_overlap(lo, hi, tr, min_overlap_s, absolute or rezero)
+    steps = _Steps()
     lo, hi = _gaps(
-        ((reference, tr), (device, td)), lo, hi, max_gap_s, on_gap, min_overlap_s, findings
+        ((reference, tr), (device, td)), lo, hi, max_gap_s, on_gap, min_overlap_s, findings,
+        steps,
     )
-    h_ref, h_dev = float(np.median(np.diff(tr))), float(np.median(np.diff(td)))
+    h_ref, h_dev = steps.median(tr), steps.median(td)
     clock = "device" if h_dev >= 0.99 * h_ref else "reference"
     if fs is not None:
         clock = "grid"
@@ -418,13 +420,14 @@ def align(
         xr, yd = np.unwrap(xr, period=360.0), np.unwrap(yd, period=360.0)
 
     if clock == "device":
-        _missing_in_interpolated(reference, tr, lo, hi, findings)
+        _missing_in_interpolated(reference, tr, lo, hi, findings, steps)
     elif clock == "reference":
-        _missing_in_interpolated(device, td, lo, hi, findings)
+        _missing_in_interpolated(device, td, lo, hi, findings, steps)
 
     def sample(shift):
         """x, y at the clock's instants; the device compared with x(t - shift)."""
-        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading)
+        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading,
+                       steps)
 
     t, x, y, c_idx, s_notes, s_findings = sample(0.0)
     _check_samples(t, lo, hi, min_overlap_s)
@@ -460,7 +463,7 @@ def align(
         notes.append(f"device compared with the reference delayed by {latency:+.4g} s")
     notes += s_notes
     findings += s_findings
-    _rate_finding(reference, tr, xr, device, td, lo, hi, findings)
+    _rate_finding(reference, tr, xr, device, td, lo, hi, findings, steps)
     if detrend is not None:
         from scipy import signal  # rare option: the CLI does not pay for scipy.signal
 
@@ -677,7 +680,7 @@ def _check_samples(t, lo, hi, min_overlap_s):
         )
 
 
-def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
+def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings, steps):
     """Refuse the holes of both records inside [lo, hi], or keep the longest part between them.
 
     A hole is a time step longer than `max_gap_s` (default ``max(5 h, 0.25 s)`` with h the
@@ -685,8 +688,7 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
     """
     holes = []
     for ch, t in records:
-        step = np.diff(t)
-        h = float(np.median(step))
+        step, h = steps.diff(t), steps.median(t)
         limit = float(max_gap_s) if max_gap_s is not None else max(5.0 * h, 0.25)
         for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)):
             holes.append((float(t[k]), float(t[k + 1]), ch, int(k), h, limit))
@@ -776,7 +778,7 @@ def _heading_steps(ch, t, v, lo, hi, interpolated, findings):
     )
 
 
-def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading):
+def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading, steps):
     """x, y at the clock's instants, the device compared with x(t − shift).
 
     Returns ``(t, x, y, idx, notes, findings)``; `idx` maps each output sample to the clock
@@ -844,7 +846,7 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
         own = reference
     if t.size < 2:
         return t, x, y, idx, notes, findings
-    h = _nominal_step(np.asarray(own.t, dtype=float))
+    h = _nominal_step(np.asarray(own.t, dtype=float), steps)
     step = np.diff(t)
     if step.min() < 0.5 * h or step.max() > 1.5 * h:
         n = round(float(t[-1] - t[0]) / h) + 1
@@ -881,13 +883,13 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
     return t, x, y, idx, notes, findings
 
 
-def _nominal_step(t: np.ndarray) -> float:
+def _nominal_step(t: np.ndarray, steps: _Steps | None = None) -> float:
     """The record's nominal step, s: the median step of the steps below 1.5 median steps
     (missing samples left out), refined by a least-squares line of the instants on their
     sample numbers k = round((t - a) / step), a the fitted start, over spans doubling
     from 128 steps so that k stays exact while the step is refined)."""
-    step = np.diff(t)
-    med = float(np.median(step))
+    steps = steps or _Steps()
+    step, med = steps.diff(t), steps.median(t)
     h = float(np.median(step[step < 1.5 * med]))
     a, span, d = float(t[0]), 128, t - t[0]
     while True:
@@ -902,6 +904,30 @@ def _nominal_step(t: np.ndarray) -> float:
         if m == t.size:
             return h
         span *= 2
+
+
+class _Steps:
+    """``np.diff(t)`` and its median for the time arrays of one :func:`align` call, each
+    computed once (the same instants are asked for up to eight times; a median of 900 000
+    steps costs tens of ms). Keyed by identity; it holds the arrays, so an id is not reused."""
+
+    def __init__(self) -> None:
+        self._memo: dict[int, list] = {}
+
+    def _entry(self, t: np.ndarray) -> list:
+        e = self._memo.get(id(t))
+        if e is None or e[0] is not t:
+            e = self._memo[id(t)] = [t, np.diff(t), None]
+        return e
+
+    def diff(self, t: np.ndarray) -> np.ndarray:
+        return self._entry(t)[1]
+
+    def median(self, t: np.ndarray) -> float:
+        e = self._entry(t)
+        if e[2] is None:
+            e[2] = float(np.median(e[1]))
+        return e[2]
 
 
 def _line_fit(k: np.ndarray, t: np.ndarray) -> tuple[float, float]:
@@ -952,7 +978,7 @@ def _refuse_wrapped(ch, t, x, y, idx):
     )
 
 
-def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
+def _rate_finding(reference, tr, xr, device, td, lo, hi, findings, steps):
     """A finding when the device samples too few points per period of the motion."""
     keep = (tr >= lo) & (tr <= hi)
     v = xr[keep]
@@ -964,7 +990,7 @@ def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
     if not total > 0:
         return
     f99 = float(f[1:][np.searchsorted(np.cumsum(p[1:]) / total, 0.99)])
-    fs_dev = 1.0 / float(np.median(np.diff(td)))
+    fs_dev = 1.0 / steps.median(td)
     if fs_dev < _MIN_SAMPLES_PER_PERIOD * f99:
         findings.append(
             _finding(
@@ -992,9 +1018,8 @@ def _periodogram(v: np.ndarray, fs: float):
     return np.arange(p.size) * (fs / n), p
 
 
-def _missing_in_interpolated(ch, t, lo, hi, findings):
-    step = np.diff(t)
-    h = float(np.median(step))
+def _missing_in_interpolated(ch, t, lo, hi, findings, steps):
+    step, h = steps.diff(t), steps.median(t)
     inside = (t[1:] > lo) & (t[:-1] < hi) & (step > 1.5 * h)
     n = int(np.count_nonzero(inside))
     if n:
