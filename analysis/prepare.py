@@ -43,10 +43,10 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
-from scipy import interpolate, signal
 
+from analysis._numeric import next_fast_len
 from analysis.errors import AnalysisError, GapError, LogFormatError, RecordTooShortError
-from analysis.readers import Channel, LogRecord, read_log, sniff_format
+from analysis.readers import Channel, LogRecord, read_log
 
 __all__ = ["Pair", "align", "estimate_latency", "load_pair", "wrap_deg"]
 
@@ -239,7 +239,7 @@ def estimate_latency(
         u, v = np.diff(x), np.diff(y)
         u, v = u - u.mean(), v - v.mean()
     elif method == "detrended":
-        u, v = signal.detrend(x), signal.detrend(y)
+        u, v = _detrend_linear(x), _detrend_linear(y)
     else:
         raise AnalysisError(f"method must be 'derivative' or 'detrended', got {method!r}")
     if not (np.ptp(u) > 0 and np.ptp(v) > 0):
@@ -247,10 +247,7 @@ def estimate_latency(
     n = u.size
     kmax = int(np.floor((max_lag_s if max_lag_s is not None else min(30.0, n / fs / 4)) * fs))
     kmax = max(1, min(kmax, n - 2))
-    r = signal.correlate(v, u, mode="full", method="fft")  # r[k + n - 1] = Σ u_m v_{m+k}
-    lags = np.arange(-(n - 1), n)
-    window = np.abs(lags) <= kmax
-    r, lags = r[window], lags[window]
+    r, lags = _cross_correlation(u, v, kmax)
     i = int(np.argmax(r))
     delta = 0.0
     if 0 < i < r.size - 1:
@@ -405,10 +402,12 @@ def align(
 
     lo, hi = max(tr[0], td[0]), min(tr[-1], td[-1])
     _check_overlap(lo, hi, tr, min_overlap_s, absolute or rezero)
+    steps = _Steps()
     lo, hi = _gaps(
-        ((reference, tr), (device, td)), lo, hi, max_gap_s, on_gap, min_overlap_s, findings
+        ((reference, tr), (device, td)), lo, hi, max_gap_s, on_gap, min_overlap_s, findings,
+        steps,
     )
-    h_ref, h_dev = float(np.median(np.diff(tr))), float(np.median(np.diff(td)))
+    h_ref, h_dev = steps.median(tr), steps.median(td)
     clock = "device" if h_dev >= 0.99 * h_ref else "reference"
     if fs is not None:
         clock = "grid"
@@ -421,13 +420,14 @@ def align(
         xr, yd = np.unwrap(xr, period=360.0), np.unwrap(yd, period=360.0)
 
     if clock == "device":
-        _missing_in_interpolated(reference, tr, lo, hi, findings)
+        _missing_in_interpolated(reference, tr, lo, hi, findings, steps)
     elif clock == "reference":
-        _missing_in_interpolated(device, td, lo, hi, findings)
+        _missing_in_interpolated(device, td, lo, hi, findings, steps)
 
     def sample(shift):
         """x, y at the clock's instants; the device compared with x(t - shift)."""
-        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading)
+        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading,
+                       steps)
 
     t, x, y, c_idx, s_notes, s_findings = sample(0.0)
     _check_samples(t, lo, hi, min_overlap_s)
@@ -463,8 +463,10 @@ def align(
         notes.append(f"device compared with the reference delayed by {latency:+.4g} s")
     notes += s_notes
     findings += s_findings
-    _rate_finding(reference, tr, xr, device, td, lo, hi, findings)
+    _rate_finding(reference, tr, xr, device, td, lo, hi, findings, steps)
     if detrend is not None:
+        from scipy import signal  # rare option: the CLI does not pay for scipy.signal
+
         x, y = signal.detrend(x, type=detrend), signal.detrend(y, type=detrend)
         notes.append(f"x and y detrended ({detrend})")
     return Pair(
@@ -678,7 +680,7 @@ def _check_samples(t, lo, hi, min_overlap_s):
         )
 
 
-def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
+def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings, steps):
     """Refuse the holes of both records inside [lo, hi], or keep the longest part between them.
 
     A hole is a time step longer than `max_gap_s` (default ``max(5 h, 0.25 s)`` with h the
@@ -686,8 +688,7 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
     """
     holes = []
     for ch, t in records:
-        step = np.diff(t)
-        h = float(np.median(step))
+        step, h = steps.diff(t), steps.median(t)
         limit = float(max_gap_s) if max_gap_s is not None else max(5.0 * h, 0.25)
         for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)):
             holes.append((float(t[k]), float(t[k + 1]), ch, int(k), h, limit))
@@ -777,7 +778,7 @@ def _heading_steps(ch, t, v, lo, hi, interpolated, findings):
     )
 
 
-def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading):
+def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading, steps):
     """x, y at the clock's instants, the device compared with x(t − shift).
 
     Returns ``(t, x, y, idx, notes, findings)``; `idx` maps each output sample to the clock
@@ -797,9 +798,14 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
         keep = (td >= lo) & (td <= hi) & (td - shift >= tr[0]) & (td - shift <= tr[-1])
         idx = np.flatnonzero(keep)
         t, y = td[idx], yd[idx]
-        x = interpolate.CubicSpline(tr, xr)(t - shift) if tr.size >= 4 else np.interp(
-            t - shift, tr, xr
-        )
+        if shift == 0.0 and tr.size == td.size and np.array_equal(tr, td):
+            x = xr[idx]  # one clock (a single CSV): the spline through xr is xr at its knots
+        elif tr.size >= 4:
+            from scipy.interpolate import CubicSpline
+
+            x = CubicSpline(tr, xr)(t - shift)
+        else:
+            x = np.interp(t - shift, tr, xr)
         notes.append(
             f"reference interpolated (cubic spline) at the device's {t.size} instants over "
             f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the device's samples are "
@@ -840,7 +846,7 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
         own = reference
     if t.size < 2:
         return t, x, y, idx, notes, findings
-    h = _nominal_step(np.asarray(own.t, dtype=float))
+    h = _nominal_step(np.asarray(own.t, dtype=float), steps)
     step = np.diff(t)
     if step.min() < 0.5 * h or step.max() > 1.5 * h:
         n = round(float(t[-1] - t[0]) / h) + 1
@@ -877,25 +883,76 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
     return t, x, y, idx, notes, findings
 
 
-def _nominal_step(t: np.ndarray) -> float:
+def _nominal_step(t: np.ndarray, steps: _Steps | None = None) -> float:
     """The record's nominal step, s: the median step of the steps below 1.5 median steps
     (missing samples left out), refined by a least-squares line of the instants on their
     sample numbers k = round((t - a) / step), a the fitted start, over spans doubling
     from 128 steps so that k stays exact while the step is refined)."""
-    step = np.diff(t)
-    med = float(np.median(step))
+    steps = steps or _Steps()
+    step, med = steps.diff(t), steps.median(t)
     h = float(np.median(step[step < 1.5 * med]))
-    a, span = float(t[0]), 128
+    a, span, d = float(t[0]), 128, t - t[0]
     while True:
-        sel = t - t[0] <= span * h
+        m = int(np.searchsorted(d, span * h, side="right"))  # t increasing: a prefix
+        tt, k_fit = t[:m], None
         for _ in range(2):  # k from the fitted line, not from the (jittered) first instant
-            k = np.round((t[sel] - a) / h)
-            if np.count_nonzero(sel) < 3 or k[-1] <= k[0]:
-                break
-            h, a = (float(v) for v in np.polyfit(k, t[sel], 1))
-        if np.all(sel):
+            k = np.round((tt - a) / h)
+            if m < 3 or k[-1] <= k[0] or (k_fit is not None and np.array_equal(k, k_fit)):
+                break  # (the same k would give the same line again)
+            h, a = _line_fit(k, tt)
+            k_fit = k
+        if m == t.size:
             return h
         span *= 2
+
+
+class _Steps:
+    """``np.diff(t)`` and its median for the time arrays of one :func:`align` call, each
+    computed once (the same instants are asked for up to eight times; a median of 900 000
+    steps costs tens of ms). Keyed by identity; it holds the arrays, so an id is not reused."""
+
+    def __init__(self) -> None:
+        self._memo: dict[int, list] = {}
+
+    def _entry(self, t: np.ndarray) -> list:
+        e = self._memo.get(id(t))
+        if e is None or e[0] is not t:
+            e = self._memo[id(t)] = [t, np.diff(t), None]
+        return e
+
+    def diff(self, t: np.ndarray) -> np.ndarray:
+        return self._entry(t)[1]
+
+    def median(self, t: np.ndarray) -> float:
+        e = self._entry(t)
+        if e[2] is None:
+            e[2] = float(np.median(e[1]))
+        return e[2]
+
+
+def _line_fit(k: np.ndarray, t: np.ndarray) -> tuple[float, float]:
+    """Least-squares line ``t ≈ h k + a``: slope and intercept from centred sums (what
+    ``np.polyfit(k, t, 1)`` returns, without building its Vandermonde matrix)."""
+    k_mean, t_mean = float(k.mean()), float(t.mean())
+    dk = k - k_mean
+    h = float(np.sum(dk * (t - t_mean)) / np.sum(dk * dk))  # not np.dot: no BLAS threads
+    return h, t_mean - h * k_mean
+
+
+def _detrend_linear(v: np.ndarray) -> np.ndarray:
+    """`v` minus its least-squares line on the sample number (``scipy.signal.detrend``)."""
+    k = np.arange(v.size, dtype=float)
+    h, a = _line_fit(k, v)
+    return v - (h * k + a)
+
+
+def _cross_correlation(u: np.ndarray, v: np.ndarray, kmax: int):
+    """``r(k) = Σ_m u_m v_{m+k}`` for ``|k| ≤ kmax`` by one zero-padded FFT (no circular
+    wrap: ``nfft ≥ n + kmax``); returns ``(r, lags)`` with lags ``-kmax … kmax``."""
+    n = u.size
+    nfft = next_fast_len(n + kmax)
+    c = np.fft.irfft(np.conj(np.fft.rfft(u, nfft)) * np.fft.rfft(v, nfft), nfft)
+    return np.concatenate([c[nfft - kmax:], c[: kmax + 1]]), np.arange(-kmax, kmax + 1)
 
 
 def _refuse_wrapped(ch, t, x, y, idx):
@@ -921,19 +978,19 @@ def _refuse_wrapped(ch, t, x, y, idx):
     )
 
 
-def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
+def _rate_finding(reference, tr, xr, device, td, lo, hi, findings, steps):
     """A finding when the device samples too few points per period of the motion."""
     keep = (tr >= lo) & (tr <= hi)
     v = xr[keep]
     if v.size < 16 or device.t.size < 2:
         return
     fs_ref = (v.size - 1) / (tr[keep][-1] - tr[keep][0])
-    f, p = signal.periodogram(v, fs_ref, detrend="linear")
+    f, p = _periodogram(v, fs_ref)
     total = float(p[1:].sum())
     if not total > 0:
         return
     f99 = float(f[1:][np.searchsorted(np.cumsum(p[1:]) / total, 0.99)])
-    fs_dev = 1.0 / float(np.median(np.diff(td)))
+    fs_dev = 1.0 / steps.median(td)
     if fs_dev < _MIN_SAMPLES_PER_PERIOD * f99:
         findings.append(
             _finding(
@@ -950,9 +1007,19 @@ def _rate_finding(reference, tr, xr, device, td, lo, hi, findings):
         )
 
 
-def _missing_in_interpolated(ch, t, lo, hi, findings):
-    step = np.diff(t)
-    h = float(np.median(step))
+def _periodogram(v: np.ndarray, fs: float):
+    """One-sided periodogram of the linearly detrended `v` (what
+    ``scipy.signal.periodogram(v, fs, detrend="linear")`` returns): frequencies, Hz, and the
+    density ``G_k = 2 |V_k|² / (fs n)`` (DC and, for even n, Nyquist not doubled)."""
+    n = v.size
+    spec = np.fft.rfft(_detrend_linear(v))
+    p = (spec.real**2 + spec.imag**2) / (fs * n)
+    p[1 : None if n % 2 else -1] *= 2.0
+    return np.arange(p.size) * (fs / n), p
+
+
+def _missing_in_interpolated(ch, t, lo, hi, findings, steps):
+    step, h = steps.diff(t), steps.median(t)
     inside = (t[1:] > lo) & (t[:-1] < hi) & (step > 1.5 * h)
     n = int(np.count_nonzero(inside))
     if n:
@@ -974,12 +1041,9 @@ def _as_record(log, read_kw: dict, fs: float | None) -> LogRecord:
     if isinstance(log, LogRecord):
         return log
     path = Path(log)
-    kw = dict(read_kw, fs=fs)
-    if kw.get("fmt") is None:
-        kw["fmt"] = sniff_format(path)
-    if kw["fmt"] == "nmea":
-        kw["unit"] = None  # the unit option is for the CSV side of a CSV/NMEA pair
-    return read_log(path, **kw)
+    # one load: the format is sniffed from the bytes read_log loads; the unit option is for
+    # the CSV side of a CSV/NMEA pair
+    return read_log(path, **dict(read_kw, fs=fs), unit_csv_only=True)
 
 
 def _pick(record: LogRecord, role: str, quantity: str | None) -> Channel:
