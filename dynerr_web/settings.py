@@ -96,6 +96,7 @@ INSTALLED_APPS = [
     "dynerr_web.benchruns",
     "dynerr_web.references",
     "dynerr_web.certificates",
+    "dynerr_web.standards",
     "dynerr_web.stats",
 ]
 

@@ -16,6 +16,7 @@ DOMAIN_APPS = (
     "benchruns",
     "references",
     "certificates",
+    "standards",
     "stats",
 )
 

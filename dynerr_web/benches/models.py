@@ -65,23 +65,34 @@ class Bench(models.Model):
             return False
         return on <= self.calibration_due
 
-    def reference_data(self, *, resolution_deg: float | None = None):
+    def reference_data(self, *, resolution_deg: float | None = None, on: dt.date | None = None):
         """The :class:`analysis.uncertainty.ReferenceData` of this bench, or None.
 
-        None when the certificate figures the budget needs (reference uncertainty, scale
+        With ``on`` (the test date), the reference's expanded uncertainty and its k come from
+        the calibration certificate of the bench's reference standard valid on that day
+        (``dynerr_web.standards``), when one states an uncertainty; otherwise from the bench's
+        own fields. None when the figures the budget needs (reference uncertainty, scale
         error, synchronisation uncertainty) are not all stated.
         """
-        if None in (self.ref_uncertainty_deg, self.ref_scale_error, self.timing_uncertainty_s):
+        u, k, source = self.ref_uncertainty_deg, self.ref_uncertainty_k, None
+        if on is not None:
+            from dynerr_web.standards.selectors import reference_calibration_for_bench
+
+            cal = reference_calibration_for_bench(self, on)
+            if cal is not None:
+                u, k = cal.uncertainty_deg, cal.uncertainty_k
+                source = f"{cal.standard.code}: {cal.certificate_number or cal.pk}"
+        if None in (u, self.ref_scale_error, self.timing_uncertainty_s):
             return None
         from analysis.uncertainty import ReferenceData
 
         return ReferenceData(
-            ref_uncertainty_deg=float(self.ref_uncertainty_deg),
-            ref_k=float(self.ref_uncertainty_k),
+            ref_uncertainty_deg=float(u),
+            ref_k=float(k),
             scale_error=float(self.ref_scale_error),
             timing_s=float(self.timing_uncertainty_s),
             resolution_deg=float(resolution_deg or 0.0),
-            source=self.calibration_certificate or self.code,
+            source=source or self.calibration_certificate or self.code,
         )
 
     def limits_dict(self) -> dict:

@@ -14,7 +14,8 @@ from analysis.uncertainty import motion_statistics, uncertainty_budget
 __all__ = ["run_budget"]
 
 
-def run_budget(*, bench, device_model, pair, evaluation) -> tuple[dict | None, dict | None]:
+def run_budget(*, bench, device_model, pair, evaluation,
+               on=None) -> tuple[dict | None, dict | None]:
     """``(budget.to_dict(), None)``, or ``(None, reason)`` when it cannot be computed.
 
     Parameters
@@ -24,6 +25,9 @@ def run_budget(*, bench, device_model, pair, evaluation) -> tuple[dict | None, d
     pair : analysis.prepare.Pair
         The aligned logs the evaluation was made from.
     evaluation : analysis.spectral.Evaluation
+    on : datetime.date, optional
+        The test date: the reference's uncertainty then comes from its calibration
+        certificate valid on that day, when one states it (``Bench.reference_data``).
 
     Returns
     -------
@@ -32,7 +36,7 @@ def run_budget(*, bench, device_model, pair, evaluation) -> tuple[dict | None, d
         None and why there is none, as a finding ``{"code", "text", ...}`` (codes
         ``budget_no_reference_data``, ``budget_failed``; stored beside it as ``budget_reason``).
     """
-    ref = bench.reference_data(resolution_deg=device_model.resolution_deg)
+    ref = bench.reference_data(resolution_deg=device_model.resolution_deg, on=on)
     if ref is None:
         return None, {
             "code": "budget_no_reference_data",

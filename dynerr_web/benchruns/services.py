@@ -492,14 +492,29 @@ def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, pro
         device=device, bench=bench, program=program, profile=profile,
         method=method, heading=heading, operator=operator, tested_at=tested_at,
         params=params, status=Status.QUEUED, queued_at=timezone.now(),
-        bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
+        bench_in_calibration=_in_calibration(bench, timezone.localdate(tested_at)),
     )
     # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
     run.full_clean(exclude=["motion_valid"])
     run.save()
+    _freeze_references(run)
     run.raw_files.add(*files)
     send_task_on_commit("benchruns", "analyse_run", run.pk)
     return run
+
+
+def _in_calibration(bench: Bench, on) -> bool:
+    """The bench's own interval and every reference standard in use on it (issue 12)."""
+    from dynerr_web.standards.services import references_in_calibration
+
+    return bench.in_calibration(on) and references_in_calibration(bench=bench, on=on)
+
+
+def _freeze_references(run: BenchRun) -> None:
+    """The run → reference unit and calibration certificate link, frozen at test time."""
+    from dynerr_web.standards.services import run_references_freeze
+
+    run_references_freeze(run=run)
 
 
 def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
@@ -679,7 +694,8 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
         motion_summary, motion_curve = _motion_check(run, pair)
         summary["prediction"] = _prediction(ev, profile)
         summary["budget"], summary["budget_reason"] = run_budget(
-            bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev)
+            bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev,
+            on=timezone.localdate(run.tested_at))
         summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
         from .curves import build_curves
 

@@ -1,0 +1,11 @@
+from django.urls import path
+
+from . import views
+
+app_name = "standards"
+urlpatterns = [
+    path("standards/", views.StandardListView.as_view(), name="standard_list"),
+    path("standards/new/", views.StandardCreateView.as_view(), name="standard_create"),
+    path("standards/<int:pk>/", views.StandardDetailView.as_view(), name="standard_detail"),
+    path("standards/<int:pk>/impact/", views.ImpactView.as_view(), name="impact"),
+]
