@@ -95,7 +95,7 @@ def impact_of(standard: ReferenceStandard) -> Impact:
     ).select_related("reviewer") if standard.out_of_tolerance_since else ImpactReview.objects.none()
     certs = list(Certificate.objects.filter(
         run_id__in=run_ids, state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED])
-        .select_related("run__device")
+        .select_related("run__device__device_model")
         .prefetch_related(Prefetch("impact_reviews", queryset=reviews, to_attr="reviews"))
         .order_by("issued_at", "pk"))
     for c in certs:

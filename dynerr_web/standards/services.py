@@ -171,6 +171,7 @@ def impact_review_record(*, standard: ReferenceStandard, certificate, decision: 
         ``reason_required``, ``bad_decision``, ``wrong_password``, ``locked``.
     """
     _require(reviewer, REVIEW_ROLES, _("record impact reviews"))
+    standard = ReferenceStandard.objects.get(pk=standard.pk)  # the marking as stored
     if decision not in ImpactReview.Decision.values:
         raise ValidationError({"decision": ValidationError(_("Choose a decision."),
                                                            code="bad_decision")})
