@@ -373,3 +373,44 @@ LOGGING = {
 if DYNERR_ENV == "test":
     PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
     MEDIA_ROOT = Path(env.str("MEDIA_ROOT", default=str(VAR_DIR / "test-media")))
+
+# ---- E-mail and calibration reminders (issue 12) -------------------------------------------
+# EMAIL_URL (smtp://user:password@host:25, smtp+tls://…:587, consolemail://) or the EMAIL_HOST,
+# EMAIL_PORT, EMAIL_HOST_USER, EMAIL_HOST_PASSWORD(_FILE), EMAIL_USE_TLS/SSL settings; without
+# either, dev prints mail on the console and production sends through SMTP on localhost.
+if _email_url := _file_or_env("EMAIL_URL"):
+    try:
+        globals().update(env.email_url_config(_email_url))
+    except Exception as exc:
+        raise ImproperlyConfigured(f"EMAIL_URL cannot be understood: {exc}") from exc
+else:
+    EMAIL_BACKEND = env.str("EMAIL_BACKEND", default=(
+        "django.core.mail.backends.smtp.EmailBackend" if PROD
+        else "django.core.mail.backends.console.EmailBackend"))
+    EMAIL_HOST = env.str("EMAIL_HOST", default="localhost")
+    EMAIL_PORT = env.int("EMAIL_PORT", default=25)
+    EMAIL_HOST_USER = env.str("EMAIL_HOST_USER", default="")
+    EMAIL_HOST_PASSWORD = _file_or_env("EMAIL_HOST_PASSWORD")
+    EMAIL_USE_TLS = env.bool("EMAIL_USE_TLS", default=False)
+    EMAIL_USE_SSL = env.bool("EMAIL_USE_SSL", default=False)
+DEFAULT_FROM_EMAIL = env.str("DEFAULT_FROM_EMAIL", default="dynerr <dynerr@localhost>")
+EMAIL_TIMEOUT = env.int("EMAIL_TIMEOUT", default=30)
+
+
+def _reminder_days(text: str) -> tuple[int, ...]:
+    try:
+        days = tuple(sorted({int(p) for p in text.split(",") if p.strip()}, reverse=True))
+    except ValueError as exc:
+        raise ImproperlyConfigured(
+            f"DYNERR_REMINDER_DAYS must be whole days separated by commas, e.g. 30,7,1; "
+            f"not {text!r}") from exc
+    if not days or min(days) < 0:
+        raise ImproperlyConfigured(f"DYNERR_REMINDER_DAYS needs days ≥ 0, not {text!r}")
+    return days
+
+
+# Calibration reminders go to the QA leads this many days before each due date (benches and
+# reference standards), once per stage, from the daily beat task.
+DYNERR_REMINDER_DAYS = _reminder_days(env.str("DYNERR_REMINDER_DAYS", default="30,7,1"))
+CELERY_BEAT_SCHEDULE["calibration-reminders"] = {
+    "task": "standards.send_calibration_reminders", "schedule": 86400.0}

@@ -143,3 +143,36 @@ class ImpactReview(models.Model):
 
     def __str__(self) -> str:
         return f"{self.standard_id} · {self.certificate_id} · {self.decision}"
+
+
+class ReminderSent(models.Model):
+    """One calibration reminder e-mail: which item, which due date, which stage (the lead
+    days it was sent for), to whom. Unique per item, due date and stage, and per item and day,
+    so the daily task never sends the same reminder twice."""
+
+    class Kind(models.TextChoices):
+        BENCH = "bench", _("bench")
+        STANDARD = "standard", _("reference standard")
+
+    kind = models.CharField(max_length=10, choices=Kind.choices)
+    object_pk = models.PositiveIntegerField()
+    label = models.CharField(max_length=200)
+    due_on = models.DateField()
+    lead_days = models.PositiveIntegerField()
+    sent_on = models.DateField()
+    sent_at = models.DateTimeField(auto_now_add=True)
+    recipients = models.TextField()
+
+    class Meta:
+        ordering = ["-sent_at"]
+        constraints = [
+            models.UniqueConstraint(fields=["kind", "object_pk", "due_on", "lead_days"],
+                                    name="uniq_reminder_stage"),
+            models.UniqueConstraint(fields=["kind", "object_pk", "sent_on"],
+                                    name="uniq_reminder_day"),
+        ]
+        verbose_name = _("reminder sent")
+        verbose_name_plural = _("reminders sent")
+
+    def __str__(self) -> str:
+        return f"{self.kind} {self.label} due {self.due_on} ({self.lead_days} d)"

@@ -22,7 +22,7 @@ from . import selectors, services
 from .forms import CalibrationForm, ImpactReviewForm, OutOfToleranceForm, StandardForm
 from .models import ReferenceStandard, RunReference
 
-__all__ = ["ImpactView", "StandardCreateView", "StandardDetailView", "StandardListView"]
+__all__ = ["DueView", "ImpactView", "StandardCreateView", "StandardDetailView", "StandardListView"]
 
 #: Reverse traceability: QA leads review, managers and auditors read.
 IMPACT_READERS = (roles.QA_LEAD, roles.MANAGER, roles.AUDITOR, roles.ADMIN)
@@ -158,3 +158,22 @@ class ImpactView(RoleRequiredMixin, View):
                                  % {"n": cert.number})
                 return redirect("standards:impact", pk=pk)
         return self._render(request, standard, form=form, status=400)
+
+
+class DueView(RoleViewMixin, View):
+    """What falls due for calibration (benches and reference standards), with the stage and
+    the last reminder sent."""
+
+    read_roles = roles.EVERYONE
+
+    def get(self, request):
+        from django.conf import settings
+
+        from .reminders import due_items
+
+        items = due_items()
+        horizon = max(settings.DYNERR_REMINDER_DAYS)
+        return render(request, "standards/due.html", {
+            "items": [i for i in items if i.days_left <= horizon],
+            "later": sum(1 for i in items if i.days_left > horizon),
+            "lead_days": settings.DYNERR_REMINDER_DAYS, "horizon": horizon})

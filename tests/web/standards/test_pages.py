@@ -39,6 +39,7 @@ def test_each_role_reaches_exactly_its_standard_pages(client, standard, role):
     client.force_login(F.make_user(role=role))
     expected = {
         reverse("standards:standard_list"): True,
+        reverse("standards:due"): True,
         reverse("standards:standard_detail", args=[standard.pk]): True,
         reverse("standards:standard_create"): role in WRITERS,
         reverse("standards:impact", args=[standard.pk]): role != roles.QA_OPERATOR,
@@ -88,13 +89,17 @@ def test_a_lead_registers_a_standard_and_uploads_its_certificate(client, lead):
     assert bad.status_code == 400 and StandardCalibration.objects.count() == 1
 
 
-def test_the_list_costs_the_same_queries_with_more_standards(client, standard, lead):
+@pytest.mark.parametrize("name", ["standards:standard_list", "standards:due"])
+def test_the_lists_cost_the_same_queries_with_more_standards(client, standard, lead, name):
     client.force_login(lead)
-    url = reverse("standards:standard_list")
+    url = reverse(name)
     with CaptureQueriesContext(connection) as one:
         assert client.get(url).status_code == 200
     for i in range(3):
-        services.standard_create(code=f"more-{i}", name="x", kind="instrument", user=lead)
+        more = services.standard_create(code=f"more-{i}", name="x", kind="instrument",
+                                        user=lead)
+        services.standard_calibration_record(standard=more, user=lead,
+                                             due_on=TODAY + dt.timedelta(days=3))
     with CaptureQueriesContext(connection) as four:
         html = client.get(url).content.decode()
     assert "more-2" in html
