@@ -97,6 +97,7 @@ INSTALLED_APPS = [
     "dynerr_web.references",
     "dynerr_web.certificates",
     "dynerr_web.standards",
+    "dynerr_web.notifications",
     "dynerr_web.stats",
 ]
 
@@ -414,3 +415,8 @@ def _reminder_days(text: str) -> tuple[int, ...]:
 DYNERR_REMINDER_DAYS = _reminder_days(env.str("DYNERR_REMINDER_DAYS", default="30,7,1"))
 CELERY_BEAT_SCHEDULE["calibration-reminders"] = {
     "task": "standards.send_calibration_reminders", "schedule": 86400.0}
+
+# ---- Notifications (issue 12): webhooks ------------------------------------------------------
+DYNERR_WEBHOOK_TIMEOUT_S = env.float("DYNERR_WEBHOOK_TIMEOUT_S", default=10.0)
+# Attempts of one delivery before it is marked failed (backoff 30 s, 60 s, 120 s, … ≤ 1 h).
+DYNERR_WEBHOOK_MAX_ATTEMPTS = env.int("DYNERR_WEBHOOK_MAX_ATTEMPTS", default=6)

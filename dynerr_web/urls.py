@@ -17,6 +17,7 @@ DOMAIN_APPS = (
     "references",
     "certificates",
     "standards",
+    "notifications",
     "stats",
 )
 

@@ -41,6 +41,7 @@ from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
+from dynerr_web.notifications.events import notify
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from .budget import run_budget
@@ -703,10 +704,10 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
     except OperationalError:
         raise
     except AnalysisError as err:
-        return mark_failed(BenchRun, run_id, str(err))
+        return _run_failed(run_id, str(err))
     except Exception as err:  # a bug must not leave the run "running" for ever
         log.exception("analysis of run %s failed", run_id)
-        return mark_failed(BenchRun, run_id, f"internal error: {type(err).__name__}: {err}")
+        return _run_failed(run_id, f"internal error: {type(err).__name__}: {err}")
 
     version = analysis.__version__
     result_params = {**params, "method": ev.method, "window": ev.window,
@@ -737,6 +738,15 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
         run.error = ""
         run.save(update_fields=["status", "sigma_deg", "mean_deg", "motion_valid",
                                 "finished_at", "error"])
+        notify("run.done", run)
+    return run
+
+
+def _run_failed(run_id: int, message: str) -> BenchRun:
+    with transaction.atomic():
+        run = mark_failed(BenchRun, run_id, message)
+        if run.status == Status.FAILED:
+            notify("run.failed", run)
     return run
 
 

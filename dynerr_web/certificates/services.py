@@ -35,6 +35,7 @@ from dynerr_web.benchruns.selectors import deterministic_table_for
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context, audit_event, chain_head
 from dynerr_web.core.lockout import is_locked, lockout_message
+from dynerr_web.notifications.events import notify
 from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
@@ -419,6 +420,7 @@ def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str =
     cert.full_clean()
     with audit_context(actor=prepared_by, reason=_("certificate prepared")):
         cert.save()
+    notify("certificate.draft", cert)
     return cert
 
 
@@ -586,6 +588,7 @@ def _sign(*, certificate_id: int, signer, now) -> Certificate:
             cert.save()
             audit_event(cert, "signed", actor=signer, meaning=MEANING, number=number,
                         pdf_sha256=cert.pdf_sha256, signature_hash=cert.signature_hash)
+            notify("certificate.issued", cert)
     except Exception:
         default_storage.delete(stored)
         raise
@@ -632,6 +635,7 @@ def _revoke(*, certificate_id, actor, reason, prepare_replacement, replacement_t
     with audit_context(actor=actor, reason=reason):
         cert.save(update_fields=["state", "revoked_at", "revoked_by", "revoke_reason"])
         audit_event(cert, "revoked", actor=actor, number=cert.number)
+        notify("certificate.revoked", cert)
     replacement = None
     if prepare_replacement:
         replacement = certificate_prepare(

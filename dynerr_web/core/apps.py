@@ -4,7 +4,8 @@ from django.db.models.signals import m2m_changed, post_delete, post_save, pre_sa
 # Apps whose every model is audited, plus the auth models for users and roles.
 AUDITED_APPS = ("devices", "benches", "seastates", "benchruns", "references", "certificates",
                 "standards")
-AUDITED_EXTRA = ("auth.User", "auth.Group", "authtoken.Token")
+AUDITED_EXTRA = ("auth.User", "auth.Group", "authtoken.Token",
+                 "notifications.WebhookSubscriber", "notifications.NotificationPreference")
 
 
 class CoreConfig(AppConfig):

@@ -727,6 +727,6 @@ def _identity(instance: models.Model) -> tuple[str, str]:
 
 
 def _hide_secrets(changes: dict) -> None:
-    for key in ("password", "key"):
+    for key in ("password", "key", "secret"):
         if key in changes:
             changes[key] = ["<hidden>", "<changed>"]

@@ -43,7 +43,7 @@ AUDIT_TABLE = "core_auditentry"
 #: ``benchruns.services.heartbeat``): an UPDATE that changes only these is not captured.
 IGNORED_COLUMNS = frozenset({"last_login", "heartbeat_at"})
 #: Columns stored as a short digest in the capture (secrets, and the bulky result curves).
-DIGEST_COLUMNS = ("password", "key", "curves")
+DIGEST_COLUMNS = ("password", "key", "secret", "curves")
 #: Tables whose primary key is a secret (an API token's key): captured as ``sha256:<16 hex>``,
 #: as :func:`.audit._identity` names it.
 SECRET_PK_TABLES = frozenset({"authtoken_token"})
