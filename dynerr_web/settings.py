@@ -420,3 +420,10 @@ CELERY_BEAT_SCHEDULE["calibration-reminders"] = {
 DYNERR_WEBHOOK_TIMEOUT_S = env.float("DYNERR_WEBHOOK_TIMEOUT_S", default=10.0)
 # Attempts of one delivery before it is marked failed (backoff 30 s, 60 s, 120 s, … ≤ 1 h).
 DYNERR_WEBHOOK_MAX_ATTEMPTS = env.int("DYNERR_WEBHOOK_MAX_ATTEMPTS", default=6)
+SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"] = {
+    **SPECTACULAR_SETTINGS.get("ENUM_NAME_OVERRIDES", {}),
+    "WebhookEventEnum": "dynerr_web.notifications.models.Event",
+    "WebhookDeliveryStateEnum": "dynerr_web.notifications.models.WebhookDelivery.State",
+    # The certificate's states keep their name beside the delivery's (Certificate.State).
+    "StateEnum": "dynerr_web.certificates.models.Certificate.State",
+}
