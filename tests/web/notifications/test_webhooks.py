@@ -162,3 +162,19 @@ def test_the_openapi_schema_documents_the_delivery_log(client, lead):
     schema = client.get(reverse("api-schema"), HTTP_ACCEPT="application/json").content.decode()
     assert "/api/v1/webhook-deliveries/" in schema and "/api/v1/webhooks/" in schema
     assert "status_code" in schema
+
+
+@pytest.mark.parametrize("role", [roles.AUDITOR, roles.MANAGER, roles.QA_OPERATOR])
+def test_every_user_sets_only_their_own_email_preference(role):
+    user = F.make_user(role=role, email="me@lab.example")
+    api = APIClient()
+    api.force_authenticate(user)
+    assert api.get("/api/v1/notification-preferences/").json() == {"email_events": []}
+    resp = api.put("/api/v1/notification-preferences/", {"email_events": ["run.failed"]},
+                   format="json")
+    assert resp.status_code == 200 and resp.json() == {"email_events": ["run.failed"]}
+    assert api.put("/api/v1/notification-preferences/", {"email_events": ["nope"]},
+                   format="json").status_code == 400
+    other = F.make_user(role=role)
+    api.force_authenticate(other)
+    assert api.get("/api/v1/notification-preferences/").json() == {"email_events": []}

@@ -22,9 +22,11 @@ from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db
 
-# Reached by anyone (their own checks) or the admin site (tested below).
+# Reached by anyone (their own checks) or the admin site (tested below). A user's own
+# e-mail notification preference is personal, like their password (issue 12): readers set
+# theirs too (tests/web/notifications).
 _SKIP = ("admin/", "i18n/", "login/", "logout/", "password_", "reset/", "verify/", "healthz",
-         "api/schema/", "api/docs/")
+         "api/schema/", "api/docs/", "api/v1/notification-preferences/")
 _METHODS = ("post", "put", "patch", "delete")
 
 
