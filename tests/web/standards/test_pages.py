@@ -104,3 +104,21 @@ def test_the_lists_cost_the_same_queries_with_more_standards(client, standard, l
         html = client.get(url).content.decode()
     assert "more-2" in html
     assert len(four) == len(one)
+
+
+def test_the_run_and_bench_pages_show_the_frozen_reference(
+        client, lead, django_capture_on_commit_callbacks):
+    bench = F.make_bench()
+    standard = services.standard_create(code="enc-7", name="encoder", serial="E-7",
+                                        bench=bench, user=lead)
+    services.standard_calibration_record(standard=standard, user=lead,
+                                         calibrated_on=TODAY - dt.timedelta(days=10),
+                                         due_on=TODAY + dt.timedelta(days=355),
+                                         certificate_number="VN-7")
+    with django_capture_on_commit_callbacks(execute=True):
+        run, _ = F.make_run(program=F.make_program(bench=bench))
+    client.force_login(F.make_user(role=roles.AUDITOR))
+    run_page = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
+    assert "data-run-references" in run_page and "VN-7" in run_page and "E-7" in run_page
+    bench_page = client.get(reverse("benches:bench_detail", args=[bench.pk])).content.decode()
+    assert "data-bench-standards" in bench_page and "enc-7" in bench_page
