@@ -81,6 +81,13 @@ def test_a_lead_marks_a_reference_and_signs_an_impact_review(live_server, browse
         page.screenshot(path=os.path.join(os.environ["DYNERR_SCREENSHOTS"], "impact-done.png"),
                         full_page=True)
     assert page.inner_text("[data-to-review]") == "0"
+    for name, path in (("standard", f"/standards/{standard.pk}/"), ("due", "/standards/due/"),
+                       ("run", f"/runs/{run.pk}/")):
+        page.goto(base + path)
+        if os.environ.get("DYNERR_SCREENSHOTS"):
+            page.screenshot(path=os.path.join(os.environ["DYNERR_SCREENSHOTS"], f"{name}.png"),
+                            full_page=True)
+    assert "VN-1" in page.inner_text("[data-run-references]")
     assert not [e for e in errors if "Content Security Policy" in e], errors
     review = ImpactReview.objects.get()
     assert (review.certificate_id, review.reviewer_id, review.decision) == (cert.pk, lead.pk,
