@@ -151,7 +151,8 @@ class Condition:
     code : str
         ``done``, ``calibration``, ``motion``, ``record_length``, ``uncertainty``,
         ``tolerance_model``, ``tolerance_profile``, ``tolerance_active``, ``rule_before_run``,
-        ``band``, ``integrity``, ``single_certificate``, ``shared_log``.
+        ``band``, ``integrity``, ``single_certificate``, ``shared_log``,
+        ``reference_standard``.
     ok : bool
     message : str
         What holds, or what fails and what to do (in the current language).
@@ -291,6 +292,10 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
               "%(on)s, due %(due)s).")
             % {"b": bench.code, "d": test_date, "on": _fmt_date(bench.calibrated_on),
                "due": _fmt_date(bench.calibration_due)}))
+
+    from dynerr_web.standards.selectors import reference_conditions  # issue 12
+
+    out.extend(reference_conditions(run))
 
     if run.motion_valid is True:
         out.append(Condition("motion", True, _("The bench motion matched its program within "

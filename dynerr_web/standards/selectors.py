@@ -113,3 +113,40 @@ def current_calibrations(standards, on: dt.date) -> list[StandardCalibration]:
                 .order_by("standard_id", "-due_on", "-pk")):
         latest.setdefault(cal.standard_id, cal)
     return list(latest.values())
+
+
+def reference_conditions(run) -> list:
+    """The certification conditions of the run's frozen reference standards (code
+    ``reference_standard``): each was in calibration on the test date, and none has since
+    been found out of tolerance over a period that includes the run (reverse traceability:
+    such a run is reviewed on the standard's impact page, not certified). No frozen
+    reference (a bench without registered standards): no condition."""
+    from django.utils import timezone
+    from django.utils.translation import gettext as _
+
+    from dynerr_web.certificates.selectors import Condition
+
+    test_date = timezone.localdate(run.tested_at)
+    out = []
+    for link in (RunReference.objects.filter(run=run)
+                 .select_related("standard", "calibration").order_by("standard__code")):
+        s = link.standard
+        if not link.in_calibration:
+            out.append(Condition("reference_standard", False, _(
+                "Reference standard %(s)s had no valid calibration certificate on the test "
+                "date %(d)s.") % {"s": s.code, "d": test_date}))
+            continue
+        if s.out_of_tolerance_since is not None:
+            good = last_good_calibration(s)
+            start = good.calibrated_on if good is not None else None
+            if start is None or test_date >= start:
+                out.append(Condition("reference_standard", False, _(
+                    "Reference standard %(s)s was found out of tolerance since %(since)s; "
+                    "this run lies in the affected period (review it on the standard's "
+                    "impact page).") % {"s": s.code, "since": s.out_of_tolerance_since}))
+                continue
+        out.append(Condition("reference_standard", True, _(
+            "Reference standard %(s)s was in calibration on %(d)s (certificate %(c)s).")
+            % {"s": s.code, "d": test_date,
+               "c": link.calibration.certificate_number or link.calibration.pk}))
+    return out

@@ -77,15 +77,13 @@ def test_the_impact_page_lists_what_the_reference_supported_since_its_last_good_
     assert f'data-certificate="{a.number}"' in html and f'data-certificate="{b.number}"' in html
     assert f'data-certificate="{before.number}"' not in html
     assert 'data-to-review="2"' in html
-    # The page costs the same number of queries with one more certified run.
-    extra = make_done_run(bench=standard.bench, device=F.make_device(device_model=a.run.device
-                                                                      .device_model),
-                          profile=a.run.profile, tested_at=_at(5))
-    services.run_references_freeze(run=extra)
-    make_issued(draft=make_draft(run=extra, tolerance=a.tolerance))
+    # Found out of tolerance earlier, inside the old certificate's interval: the period starts
+    # at C-old and the run of 120 days ago is affected too; the page costs the same queries.
+    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=110),
+                                            reason="the old drift log", user=lead)
     with CaptureQueriesContext(connection) as more:
         html = client.get(resp["Location"]).content.decode()
-    assert 'data-to-review="3"' in html
+    assert f'data-certificate="{before.number}"' in html and 'data-to-review="3"' in html
     assert len(more) == len(few) <= 15
 
 
@@ -158,3 +156,16 @@ def test_operators_do_not_reach_the_impact_page(client, traced, operator):
     standard, _ = traced
     client.force_login(operator)
     assert client.get(reverse("standards:impact", args=[standard.pk])).status_code == 403
+
+
+def test_a_run_in_the_affected_period_cannot_be_certified_again(traced, lead):
+    from dynerr_web.certificates.selectors import certification_conditions
+
+    standard, (_before, a, _b) = traced
+    ok = {c.code: c.ok for c in certification_conditions(run=a.run, tolerance=a.tolerance)}
+    assert ok["reference_standard"] is True
+    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=20),
+                                            reason="drift", user=lead)
+    bad = [c for c in certification_conditions(run=a.run, tolerance=a.tolerance)
+           if c.code == "reference_standard"]
+    assert [c.ok for c in bad] == [False] and "enc-1" in bad[0].message
