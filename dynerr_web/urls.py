@@ -18,6 +18,8 @@ DOMAIN_APPS = (
     "benchruns",
     "references",
     "certificates",
+    "standards",
+    "notifications",
     "stats",
 )
 
