@@ -341,6 +341,20 @@ CERT_SIGNING_P12_PASSWORD = _file_or_env(
     "CERT_SIGNING_P12_PASSWORD", default="" if PROD else "demo"
 )
 
+# RFC 3161 time-stamping authority: when set, signatures are PAdES B-T (B-LT when the
+# revocation information of the chain can be collected); empty keeps them B-B.
+CERT_TSA_URL = env.str("CERT_TSA_URL", default="")
+CERT_TSA_USERNAME = env.str("CERT_TSA_USERNAME", default="")
+CERT_TSA_PASSWORD = _file_or_env("CERT_TSA_PASSWORD", default="")
+# PEM file of the roots the TSA's certificate chains to (empty: the system's trust store).
+CERT_TSA_TRUST_ROOTS = env.str("CERT_TSA_TRUST_ROOTS", default="")
+# Accreditation printed on certificates (empty: none printed); the mark is an image file.
+LAB_ACCREDITATION_BODY = env.str("LAB_ACCREDITATION_BODY", default="")
+LAB_ACCREDITATION_NUMBER = env.str("LAB_ACCREDITATION_NUMBER", default="")
+LAB_ACCREDITATION_MARK = env.str("LAB_ACCREDITATION_MARK", default="")
+# The default SITE_URL, which production refuses to print on an issued certificate's QR code.
+SITE_URL_DEFAULT = "http://localhost:8000"
+
 SESSION_COOKIE_HTTPONLY = True
 # A session ends when the browser closes, and after DYNERR_SESSION_IDLE_SECONDS without a
 # request (each request renews it: an idle timeout, not a fixed lifetime).

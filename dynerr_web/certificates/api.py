@@ -118,7 +118,8 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         inp = CertificateSignInput(data=request.data)
         inp.is_valid(raise_exception=True)
         cert = _service(services.certificate_sign, certificate=self.get_object(),
-                        signer=request.user, password=inp.validated_data["password"])
+                        signer=request.user, password=inp.validated_data["password"],
+                        function=inp.validated_data["function"])
         return Response(CertificateSerializer(selectors.certificate_get(pk=cert.pk)).data)
 
     @extend_schema(request=CertificateRevokeInput, responses={200: CertificateSerializer},

@@ -83,6 +83,9 @@ class SignForm(forms.Form):
         widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}),
         help_text=_("Re-entering your password signs the certificate with the meaning "
                     "“approved”."))
+    function = forms.CharField(
+        label=_("Your function"), max_length=120, required=False,
+        help_text=_("Printed under your signature; empty: “Quality assurance lead”."))
     confirm = forms.BooleanField(label=_("I have reviewed the figures and approve this "
                                          "certificate."))
 

@@ -29,6 +29,7 @@ from reportlab.pdfbase import pdfmetrics
 from reportlab.pdfbase.ttfonts import TTFont
 from reportlab.pdfgen import canvas as rl_canvas
 from reportlab.platypus import (
+    Image,
     KeepTogether,
     Paragraph,
     SimpleDocTemplate,
@@ -353,6 +354,7 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
               "c", parent=doc.body, alignment=TA_CENTER, fontSize=10, leading=13))
     doc.p(f"{escape(fg['lab']['name'])}, {escape(fg['lab']['address'])}",
           ParagraphStyle("c2", parent=doc.small, alignment=TA_CENTER))
+    _accreditation(doc, fg.get("accreditation"))
     doc.story.append(Spacer(1, 3 * mm))
     if supersedes:
         doc.p(f"<b>Заменяет сертификат / Supersedes certificate {escape(supersedes['number'])}"
@@ -480,6 +482,7 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
 
     _conformity(doc, tol, decision, fg.get("uncertainty"))
     _signatures(doc, signature)
+    _time_stamp(doc, fg.get("signature"))
 
     doc.heading("Исходные данные", "Raw data (SHA-256)")
     doc.grid(["Файл / File", "Роль / Role", "Байт / Bytes", "SHA-256"],
@@ -504,6 +507,9 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
         "uploaded PDF.", doc.body)]], colWidths=[34 * mm, 140 * mm], hAlign="LEFT")
     t.setStyle(TableStyle([("VALIGN", (0, 0), (-1, -1), "MIDDLE")]))
     doc.story.append(t)
+    doc.story.append(Spacer(1, 4 * mm))
+    doc.p("<b>Конец сертификата / End of certificate</b>",
+          ParagraphStyle("end", parent=doc.body, alignment=TA_CENTER))
 
     buf = io.BytesIO()
     pdf = SimpleDocTemplate(
@@ -703,6 +709,7 @@ def _signatures(doc: _Doc, s: dict) -> None:
         ("Утвердил (электронная подпись) / Approved by (electronic signature)",
          f"<b>{escape(s.get('signed_name') or '')}</b>, {escape(_when(s.get('signed_at')))}; "
          f"значение подписи / meaning: «утверждено» / “{escape(s.get('meaning') or '')}”"),
+        ("Должность / Function", escape(s.get("function") or "—")),
         ("Хеш записи / Record hash (SHA-256)",
          f"<font name='{FONT_MONO}' size='7'>{escape(s.get('record_sha256') or '')}</font>"),
     ])
@@ -711,3 +718,37 @@ def _signatures(doc: _Doc, s: dict) -> None:
           "лаборатории (PAdES, SHA-256). / Signed by the approver re-entering their password; "
           "the record hash binds the number, run, results, decision, signer and time. The PDF "
           "carries the laboratory's digital signature (PAdES, SHA-256).", doc.small)
+
+
+def _accreditation(doc: _Doc, acc: dict | None) -> None:
+    """The accreditation body, number and mark (settings ``LAB_ACCREDITATION_*``), if any."""
+    if not acc or not (acc.get("body") or acc.get("number")):
+        return
+    text = Paragraph(
+        "Аккредитация / Accreditation: "
+        f"<b>{escape(acc.get('body') or '—')}</b>, № / No. <b>{escape(acc.get('number') or '—')}"
+        "</b>", ParagraphStyle("acc", parent=doc.small, alignment=TA_CENTER))
+    mark = acc.get("mark")
+    if mark and Path(mark).is_file():
+        img = Image(mark)
+        scale = min(16 * mm / img.imageHeight, 40 * mm / img.imageWidth)
+        img.drawHeight, img.drawWidth = img.imageHeight * scale, img.imageWidth * scale
+        t = Table([[img, text]], colWidths=[44 * mm, 130 * mm], hAlign="CENTER")
+        t.setStyle(TableStyle([("VALIGN", (0, 0), (-1, -1), "MIDDLE")]))
+        doc.story.append(t)
+    else:
+        doc.story.append(text)
+
+
+def _time_stamp(doc: _Doc, sig: dict | None) -> None:
+    """Whether the signing time is a trusted RFC 3161 time-stamp or the signer's claim."""
+    sig = sig or {}
+    if sig.get("level") in {"B-T", "B-LT"}:
+        doc.p("Время подписи удостоверено меткой времени RFC 3161 службы / The signing time is "
+              "certified by an RFC 3161 time-stamp of the time-stamping authority "
+              f"<font name='{FONT_MONO}'>{escape(sig.get('tsa_url') or '')}</font> "
+              "(PAdES B-T); проверка: / check it at the verification address below.", doc.small)
+    else:
+        doc.p("Подпись PAdES B-B без доверенной метки времени: время подписи заявлено "
+              "подписантом. / PAdES B-B signature without a trusted time-stamp: the signing "
+              "time is the signer's claim.", doc.small)

@@ -90,6 +90,10 @@ class CertificatePrepareInput(serializers.Serializer):
 class CertificateSignInput(serializers.Serializer):
     password = serializers.CharField(trim_whitespace=False, write_only=True,
                                      help_text="The signer's own password, re-entered.")
+    function = serializers.CharField(
+        max_length=120, required=False, default="", allow_blank=True,
+        help_text="The signatory's function printed under the signature (ISO/IEC 17025 "
+                  "§7.8.2.1 o); default \"Quality assurance lead\".")
 
 
 class CertificateRevokeInput(serializers.Serializer):

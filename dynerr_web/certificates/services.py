@@ -39,7 +39,7 @@ from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
 from . import pdf as pdf_mod
-from . import signing
+from . import records, signing
 from .models import (
     Certificate,
     CertificateCounter,
@@ -500,7 +500,7 @@ def _next_number(year: int) -> tuple[int, str]:
 
 
 def certificate_sign(*, certificate: Certificate, signer, password: str,
-                     now=None) -> Certificate:
+                     now=None, function: str = "") -> Certificate:
     """Review and sign a draft: it becomes an issued certificate with a number and a PDF.
 
     Parameters
@@ -514,6 +514,9 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
         ``django.contrib.auth.authenticate``).
     now : datetime, optional
         Signing time (tests); default now.
+    function : str
+        The signatory's function printed under the signature (ISO/IEC 17025 §7.8.2.1 o);
+        default the signer's role ("QA lead").
 
     Returns
     -------
@@ -532,12 +535,16 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
     """
     _require(signer, SIGN_ROLES, _("sign certificates"))
     _check_password(signer, password, certificate=certificate, what="signature")
+    issue_refusal = records.issue_refusal()
+    if issue_refusal is not None:
+        raise ValidationError(issue_refusal, code="site_url_default")
     _integrity_gate(certificate.run, certificate.tolerance, draft=certificate)
-    return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now())
+    return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now(),
+                 function=records.signatory_function(signer, function))
 
 
 @transaction.atomic
-def _sign(*, certificate_id: int, signer, now) -> Certificate:
+def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificate:
     cert = Certificate.objects.select_for_update().get(pk=certificate_id)
     if cert.state != Certificate.State.DRAFT:
         raise ImmutableCertificateError(_("Certificate %(n)s is %(s)s, not a draft.")
@@ -558,7 +565,8 @@ def _sign(*, certificate_id: int, signer, now) -> Certificate:
     cert.signature_meaning = MEANING
     # The audit chain's head, printed and signed: a later truncation of the trail is found by
     # comparing with it (core.audit.published_heads).
-    cert.figures = {**cert.figures, "audit_head": chain_head()}
+    cert.figures = {**cert.figures, "audit_head": chain_head(),
+                    **records.signing_figures(function=function)}
     cert.record_sha256 = record_hash(cert)
     sup = cert.supersedes
     data = pdf_mod.render_certificate_pdf(
@@ -566,7 +574,8 @@ def _sign(*, certificate_id: int, signer, now) -> Certificate:
         signature={"prepared_by": _person(cert.prepared_by), "prepared_at": _iso(cert.prepared_at),
                    "signed_name": cert.signed_name, "signed_at": _iso(now),
                    "meaning": MEANING, "record_sha256": cert.record_sha256,
-                   "issued_on": timezone.localdate(now).isoformat()},
+                   "issued_on": timezone.localdate(now).isoformat(),
+                   "function": function},
         verify_url=cert.verify_url(),
         supersedes=None if sup is None else {"number": sup.number,
                                              "revoked_at": _iso(sup.revoked_at),

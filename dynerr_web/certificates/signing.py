@@ -6,8 +6,12 @@ make_signing_key``) makes a self-signed RSA-2048 key and certificate; a lab repl
 issued by its CA. Verification trusts the certificate inside that PKCS#12 file: the PDF must be
 signed by the lab's own key, not just by anyone.
 
-Signatures are PAdES baseline B-B (``/ETSI.CAdES.detached``, SHA-256) without a time-stamp
-(no TSA is reachable offline); the signing time is the signer's claim.
+Signatures are PAdES (``/ETSI.CAdES.detached``, SHA-256). Without a time-stamping authority
+they are baseline B-B: the signing time is the signer's claim. With ``settings.CERT_TSA_URL``
+(and optional ``CERT_TSA_USERNAME``/``CERT_TSA_PASSWORD`` for HTTP basic authentication) the
+signature carries an RFC 3161 time-stamp token of that authority (B-T, ETSI EN 319 142-1
+§6.3), and the chain's certificates and revocation information are embedded in the document
+security store where they can be collected (B-LT); when they cannot, the signature stays B-T.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ __all__ = [
     "lab_certificate_der",
     "lab_certificate_sha256",
     "sign_pdf",
+    "signature_level_planned",
     "verify_pdf",
 ]
 
@@ -190,8 +195,63 @@ def _signer():
     )
 
 
+def signature_level_planned() -> str:
+    """``"B-T"`` when a time-stamping authority is configured (``CERT_TSA_URL``), else ``"B-B"``.
+
+    What the certificate text says before signing; :func:`verify_pdf` reports what the
+    signed file actually carries (``B-B``, ``B-T`` or ``B-LT``).
+    """
+    return "B-T" if settings.CERT_TSA_URL else "B-B"
+
+
+def _timestamper():
+    """pyHanko's RFC 3161 client for ``settings.CERT_TSA_URL``, or None."""
+    from pyhanko.sign.timestamps import HTTPTimeStamper
+
+    url = settings.CERT_TSA_URL
+    if not url:
+        return None
+    user = settings.CERT_TSA_USERNAME
+    auth = (user, settings.CERT_TSA_PASSWORD or "") if user else None
+    return HTTPTimeStamper(url, timeout=20, auth=auth)
+
+
+def _tsa_roots() -> list:
+    """asn1crypto certificates of ``settings.CERT_TSA_TRUST_ROOTS`` (a PEM file), or []."""
+    from asn1crypto import pem
+    from asn1crypto import x509 as ax509
+
+    path = settings.CERT_TSA_TRUST_ROOTS
+    if not path:
+        return []
+    try:
+        blob = Path(path).read_bytes()
+    except OSError as exc:
+        raise ImproperlyConfigured(f"CERT_TSA_TRUST_ROOTS={path!r} cannot be read ({exc})") \
+            from exc
+    if not pem.detect(blob):
+        return [ax509.Certificate.load(blob)]
+    return [ax509.Certificate.load(der) for _t, _h, der in pem.unarmor(blob, multiple=True)]
+
+
+def _ts_validation_context():
+    """Trust for time-stamp tokens: CERT_TSA_TRUST_ROOTS, else the system's trust store."""
+    from pyhanko_certvalidator import ValidationContext
+
+    roots = _tsa_roots()
+    if roots:
+        return ValidationContext(trust_roots=roots, allow_fetching=False)
+    return ValidationContext(allow_fetching=False)
+
+
 def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") -> bytes:
-    """Sign a PDF with the lab's key (PAdES B-B, SHA-256), as an incremental update.
+    """Sign a PDF with the lab's key (PAdES, SHA-256), as an incremental update.
+
+    B-B without ``settings.CERT_TSA_URL``; with it, B-T (the authority's RFC 3161 token over
+    the signature value), and B-LT when the validation information of the signer's chain can
+    be collected (certificates and, where the chain publishes them, CRLs/OCSP responses).
+    A TSA that does not answer makes signing fail: a certificate is never issued with a
+    weaker signature than the laboratory configured.
 
     Parameters
     ----------
@@ -210,22 +270,48 @@ def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") ->
     from pyhanko.pdf_utils.incremental_writer import IncrementalPdfFileWriter
     from pyhanko.sign import signers
     from pyhanko.sign.fields import SigSeedSubFilter
+    from pyhanko_certvalidator import ValidationContext
 
-    meta = signers.PdfSignatureMetadata(
-        field_name=_FIELD, md_algorithm="sha256", subfilter=SigSeedSubFilter.PADES,
-        reason=reason, location=location or None, name=name or None,
-    )
-    writer = IncrementalPdfFileWriter(io.BytesIO(data))
-    out = io.BytesIO()
+    timestamper = _timestamper()
     signer = _signer()
 
-    def _run():
+    def _meta(ltv: bool):
+        extra = {}
+        if ltv:
+            vc = ValidationContext(trust_roots=[signer.signing_cert, *_tsa_roots()],
+                                   allow_fetching=True, revocation_mode="soft-fail")
+            extra = {"embed_validation_info": True, "validation_context": vc}
+        return signers.PdfSignatureMetadata(
+            field_name=_FIELD, md_algorithm="sha256", subfilter=SigSeedSubFilter.PADES,
+            reason=reason, location=location or None, name=name or None, **extra)
+
+    def _run(ltv: bool) -> bytes:
+        out = io.BytesIO()
+        writer = IncrementalPdfFileWriter(io.BytesIO(data))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            signers.sign_pdf(writer, meta, signer=signer, output=out)
+            signers.sign_pdf(writer, _meta(ltv), signer=signer, timestamper=timestamper,
+                             output=out)
+        return out.getvalue()
 
-    _sync(_run)
-    return out.getvalue()
+    if timestamper is None:
+        return _sync(_run, False)
+    try:
+        return _sync(_run, True)
+    except Exception as exc:  # the chain's validation information cannot be collected
+        from pyhanko.sign.timestamps import TimestampRequestError
+
+        if isinstance(exc, TimestampRequestError):
+            raise ImproperlyConfigured(
+                f"the time-stamping authority {settings.CERT_TSA_URL} did not answer ({exc})"
+            ) from exc
+        log.info("B-LT not possible (%s: %s); signing B-T", type(exc).__name__, exc)
+    try:
+        return _sync(_run, False)
+    except Exception as exc:
+        raise ImproperlyConfigured(
+            f"the time-stamping authority {settings.CERT_TSA_URL} did not answer "
+            f"({type(exc).__name__}: {exc})") from exc
 
 
 @dataclass(frozen=True)
@@ -252,6 +338,18 @@ class SignatureCheck:
         Claimed signing time (ISO 8601), or "".
     message : str
         One sentence: what is wrong, or that the signature holds (English, no internals).
+    level : str
+        PAdES baseline level the file carries: ``B-B`` (no time-stamp), ``B-T`` (an RFC 3161
+        signature time-stamp), ``B-LT`` (B-T plus revocation information in the document
+        security store).
+    timestamp : str
+        Time of the RFC 3161 token (ISO 8601), or "" without one.
+    timestamp_authority : str
+        Subject of the time-stamping authority's certificate, or "".
+    timestamp_ok : bool
+        The token is intact and its signature valid (it matches this signature).
+    timestamp_trusted : bool
+        The authority's certificate chains to ``CERT_TSA_TRUST_ROOTS`` (or the system store).
     code : str
         What was found, for wording in the reader's language: ``not_pdf``, ``unsigned``,
         ``unverifiable``, ``changed``, ``invalid``, ``untrusted``, ``appended``, ``holds``.
@@ -271,6 +369,11 @@ class SignatureCheck:
     message: str
     code: str = ""
     detail: str = ""
+    level: str = "B-B"
+    timestamp: str = ""
+    timestamp_authority: str = ""
+    timestamp_ok: bool = False
+    timestamp_trusted: bool = False
 
 
 def verify_pdf(data: bytes) -> SignatureCheck:
@@ -313,14 +416,21 @@ def verify_pdf(data: bytes) -> SignatureCheck:
         def _run():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                return validate_pdf_signature(sigs[0], vc)
+                return validate_pdf_signature(sigs[0], vc,
+                                              ts_validation_context=_ts_validation_context())
 
         st = _sync(_run)
+        from pyhanko.sign.diff_analysis import ModificationLevel
         from pyhanko.sign.validation.status import SignatureCoverageLevel
 
-        whole = st.coverage == SignatureCoverageLevel.ENTIRE_FILE
+        # B-LT adds the document security store (certificates, CRLs, OCSP) in a revision
+        # after the signature; pyHanko's difference analysis tells that from other edits.
+        whole = (st.coverage == SignatureCoverageLevel.ENTIRE_FILE
+                 or (st.coverage == SignatureCoverageLevel.ENTIRE_REVISION
+                     and st.modification_level == ModificationLevel.LTA_UPDATES))
         subject = st.signing_cert.subject.human_friendly if st.signing_cert is not None else ""
         when = st.signer_reported_dt.isoformat() if st.signer_reported_dt else ""
+        stamp = _timestamp_fields(st.timestamp_validity, reader)
     except Exception as exc:  # a damaged signature raises anything (AttributeError…)
         return _damaged(exc)
     ok = bool(st.intact and st.valid and st.trusted and whole)
@@ -337,4 +447,22 @@ def verify_pdf(data: bytes) -> SignatureCheck:
         code = "holds"
     return SignatureCheck(present=True, intact=bool(st.intact), valid=bool(st.valid),
                           trusted=bool(st.trusted), covers_whole_file=whole, ok=ok,
-                          signer=subject, signing_time=when, message=msg, code=code)
+                          signer=subject, signing_time=when, message=msg, code=code, **stamp)
+
+
+def _timestamp_fields(ts, reader) -> dict:
+    """The ``level`` and ``timestamp*`` fields of :class:`SignatureCheck`."""
+    if ts is None:
+        return {"level": "B-B"}
+    from pyhanko.sign.validation.dss import DocumentSecurityStore, NoDSSFoundError
+
+    try:
+        dss = DocumentSecurityStore.read_dss(reader)
+        revocation = bool(dss.ocsps or dss.crls)
+    except NoDSSFoundError:
+        revocation = False
+    tsa = ts.signing_cert.subject.human_friendly if ts.signing_cert is not None else ""
+    return {"level": "B-LT" if revocation else "B-T",
+            "timestamp": ts.timestamp.isoformat() if ts.timestamp else "",
+            "timestamp_authority": tsa, "timestamp_ok": bool(ts.intact and ts.valid),
+            "timestamp_trusted": bool(ts.trusted)}

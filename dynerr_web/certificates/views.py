@@ -146,7 +146,8 @@ class CertificateSignView(RoleRequiredMixin, View):
             return render(request, "certificates/detail.html", ctx, status=400)
         try:
             cert = services.certificate_sign(certificate=cert, signer=request.user,
-                                             password=form.cleaned_data["password"])
+                                             password=form.cleaned_data["password"],
+                                             function=form.cleaned_data["function"])
         except ValidationError as exc:
             for m in _errors(exc):
                 messages.error(request, m)
