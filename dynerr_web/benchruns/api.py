@@ -135,7 +135,10 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
             services.bench_run_create, device=_device(d), bench=bench, operator=request.user,
             log=d["log"], bench_log=d.get("bench_log"), program=program, profile=profile,
             method=d["method"], heading=d.get("heading"), params=params,
-            tested_at=d.get("tested_at"), idempotency_key=idempotency_key(request))
+            tested_at=d.get("tested_at"), idempotency_key=idempotency_key(request),
+            environment={"temperature": d.get("ambient_temperature_c"),
+                         "humidity": d.get("relative_humidity_pct"),
+                         "supply_voltage": d.get("supply_voltage_v")})
         replay = getattr(run, "replayed", False)
         run = BenchRun.objects.select_related("device__device_model", "bench", "program",
                                               "operator").get(pk=run.pk)

@@ -137,6 +137,20 @@ class RunUploadForm(IdempotentUploadForm):
         label=_("Tested at"), required=False,
         widget=forms.DateTimeInput(attrs={"type": "datetime-local"}),
         help_text=_("Default: now. The bench's calibration is checked on this date."))
+    ambient_temperature_c = forms.FloatField(
+        label=_("Ambient temperature, °C"), required=False, min_value=-80, max_value=100,
+        help_text=_("During the run; required when the device model limits it."))
+    relative_humidity_pct = forms.FloatField(label=_("Relative humidity, %"), required=False,
+                                             min_value=0, max_value=100)
+    supply_voltage_v = forms.FloatField(label=_("Supply voltage, V"), required=False,
+                                        min_value=0, max_value=1000)
+
+    def environment(self) -> dict:
+        """Conditions for ``bench_run_create(environment=...)``."""
+        d = self.cleaned_data
+        return {"temperature": d.get("ambient_temperature_c"),
+                "humidity": d.get("relative_humidity_pct"),
+                "supply_voltage": d.get("supply_voltage_v")}
 
     def clean(self):
         data = super().clean()

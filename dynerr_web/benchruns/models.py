@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from django.conf import settings
 from django.core.exceptions import ValidationError
+from django.core.validators import MaxValueValidator, MinValueValidator
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
@@ -146,6 +147,17 @@ class BenchRun(models.Model):
     finished_at = models.DateTimeField(null=True, blank=True)
     bench_in_calibration = models.BooleanField(_("bench in calibration"), null=True)
     motion_valid = models.BooleanField(_("bench motion within tolerance"), null=True)
+    # Environmental conditions during the run (entered with the upload or recorded by an
+    # operator); checked against the device model's limits (benchruns.environment).
+    ambient_temperature_c = models.FloatField(
+        _("ambient temperature, °C"), null=True, blank=True,
+        validators=[MinValueValidator(-80.0), MaxValueValidator(100.0)])
+    relative_humidity_pct = models.FloatField(
+        _("relative humidity, %"), null=True, blank=True,
+        validators=[MinValueValidator(0.0), MaxValueValidator(100.0)])
+    supply_voltage_v = models.FloatField(
+        _("supply voltage, V"), null=True, blank=True,
+        validators=[MinValueValidator(0.0), MaxValueValidator(1000.0)])
     # Denormalised from the result for fast SQL aggregation on the dashboards.
     sigma_deg = models.FloatField(null=True, blank=True, db_index=True)
     mean_deg = models.FloatField(null=True, blank=True)

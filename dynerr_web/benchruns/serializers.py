@@ -140,6 +140,7 @@ class BenchRunSerializer(serializers.ModelSerializer):
     curves_url = serializers.SerializerMethodField()
     stalled = serializers.SerializerMethodField()
     shared_log = serializers.SerializerMethodField()
+    environment = serializers.SerializerMethodField()
 
     class Meta:
         model = BenchRun
@@ -148,7 +149,17 @@ class BenchRunSerializer(serializers.ModelSerializer):
                   "operator", "tested_at", "params", "attempts", "queued_at", "started_at",
                   "heartbeat_at", "finished_at", "stalled", "bench_in_calibration",
                   "motion_valid", "sigma_deg", "mean_deg", "raw_files", "shared_log", "result",
-                  "curves_url"]
+                  "curves_url", "ambient_temperature_c", "relative_humidity_pct",
+                  "supply_voltage_v", "environment"]
+
+    @extend_schema_field(serializers.DictField(
+        help_text="{ok, limited, items: [{name, label, unit, value, low, high, status}]}: the "
+                  "conditions against the device model's limits; status ok | out | missing | "
+                  "recorded | not_recorded"))
+    def get_environment(self, obj: BenchRun) -> dict:
+        from .environment import environment_check
+
+        return environment_check(obj).to_dict()
 
     @extend_schema_field(serializers.ChoiceField(choices=["", "worker_lost", "not_picked_up"]))
     def get_stalled(self, obj: BenchRun) -> str:
@@ -219,6 +230,15 @@ class BenchRunCreateInput(serializers.Serializer):
     band_hi_hz = serializers.FloatField(required=False, allow_null=True, default=None)
     max_lag_s = serializers.FloatField(required=False, allow_null=True, default=None)
     compensate_latency = OptionalBooleanField()
+    ambient_temperature_c = serializers.FloatField(required=False, allow_null=True,
+                                                   default=None, min_value=-80, max_value=100,
+                                                   help_text="during the run, °C")
+    relative_humidity_pct = serializers.FloatField(required=False, allow_null=True,
+                                                   default=None, min_value=0, max_value=100,
+                                                   help_text="during the run, %")
+    supply_voltage_v = serializers.FloatField(required=False, allow_null=True, default=None,
+                                              min_value=0, max_value=1000,
+                                              help_text="of the device during the run, V")
 
     def validate(self, data):
         if not data.get("program") and not data.get("profile"):

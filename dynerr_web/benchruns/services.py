@@ -12,6 +12,7 @@ import datetime as dt
 import hashlib
 import json
 import logging
+import math
 import re
 import shutil
 import tempfile
@@ -19,7 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from django.conf import settings
-from django.core.exceptions import ValidationError
+from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files import File
 from django.core.files.storage import default_storage
 from django.db import OperationalError, transaction
@@ -37,13 +38,14 @@ from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
-from dynerr_web.core import idempotency
+from dynerr_web.core import idempotency, roles
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from .budget import run_budget
+from .environment import QUANTITIES as ENV_QUANTITIES
 from .models import (
     AnalysisResult,
     BenchRun,
@@ -330,7 +332,8 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                      profile: SeaStateProfile | None = None, method: str = Method.SPECTRAL,
                      heading: bool | None = None, params: dict | None = None,
                      tested_at: dt.datetime | None = None,
-                     idempotency_key: str | None = None) -> BenchRun:
+                     idempotency_key: str | None = None,
+                     environment: dict | None = None) -> BenchRun:
     """Accept a bench run: check its logs, keep them, queue the analysis.
 
     Parameters
@@ -360,6 +363,10 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         key and the same logs and choices returns the run the first request made (its
         ``replayed`` attribute is True) instead of a second run; see
         :mod:`dynerr_web.core.idempotency`.
+    environment : dict, optional
+        Conditions during the run: ``temperature`` (ambient, °C), ``humidity`` (relative, %),
+        ``supply_voltage`` (V); each may be None. Checked against the device model's limits
+        when the run is certified (:mod:`dynerr_web.benchruns.environment`).
 
     Returns
     -------
@@ -392,6 +399,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     if heading is None:
         heading = device.device_model.device_type.is_heading
     params = _clean_params(params)
+    env = _clean_environment(environment)
     key = idempotency.clean_key(idempotency_key)
     tested_at = tested_at or timezone.now()
     if timezone.is_naive(tested_at):
@@ -402,7 +410,9 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         sp_bench = spool.add(bench_log) if bench_log is not None else None
         fp = idempotency.fingerprint("bench_run", device.pk, bench.pk, sp_log.sha256,
                                      sp_bench.sha256 if sp_bench else None,
-                                     program.pk if program else None, profile.pk, params)
+                                     program.pk if program else None, profile.pk, params,
+                                     *([env] if any(v is not None for v in env.values())
+                                       else []))
         scope = {"user": operator, "scope": "benchruns.benchrun", "key": key, "fingerprint": fp}
         earlier = replayed(BenchRun, **scope)
         if earlier is not None:
@@ -431,7 +441,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
                                        bench=bench, program=program, profile=profile,
                                        method=method, heading=heading, operator=operator,
-                                       tested_at=tested_at, params=params)
+                                       tested_at=tested_at, params=params, environment=env)
                 idempotency.claim(**scope, object_id=run.pk)
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
@@ -478,7 +488,8 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
 
 
 def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
-                     method, heading, operator, tested_at, params) -> BenchRun:
+                     method, heading, operator, tested_at, params,
+                     environment: dict | None = None) -> BenchRun:
     """Store the spooled logs and the run (inside the caller's transaction)."""
     files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
                             else RawFile.Role.DEVICE_LOG, user=operator,
@@ -493,12 +504,92 @@ def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, pro
         method=method, heading=heading, operator=operator, tested_at=tested_at,
         params=params, status=Status.QUEUED, queued_at=timezone.now(),
         bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
+        **_environment_fields(environment or {}),
     )
     # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
     run.full_clean(exclude=["motion_valid"])
     run.save()
     run.raw_files.add(*files)
     send_task_on_commit("benchruns", "analyse_run", run.pk)
+    return run
+
+
+_ENV_FIELDS = {name: field for name, field, *_rest in ENV_QUANTITIES}
+
+
+def _clean_environment(environment: dict | None) -> dict[str, float | None]:
+    """``{"temperature", "humidity", "supply_voltage"}`` as floats or None; unknown keys and
+    values that are not finite numbers are refused (code ``environment``)."""
+    env = dict(environment or {})
+    unknown = set(env) - set(_ENV_FIELDS)
+    if unknown:
+        raise ValidationError({"environment": _("Unknown environmental quantities: %(q)s")
+                               % {"q": ", ".join(sorted(unknown))}}, code="environment")
+    out: dict[str, float | None] = {}
+    for name in _ENV_FIELDS:
+        v = env.get(name)
+        if v is None or v == "":
+            out[name] = None
+            continue
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            f = math.nan
+        if not math.isfinite(f):
+            raise ValidationError({name: _("%(v)r is not a number.") % {"v": v}},
+                                  code="environment")
+        out[name] = f
+    return out
+
+
+def _environment_fields(env: dict) -> dict:
+    return {_ENV_FIELDS[k]: v for k, v in env.items() if k in _ENV_FIELDS}
+
+
+@transaction.atomic
+def bench_run_record_environment(*, run: BenchRun, operator, temperature: float | None = None,
+                                 humidity: float | None = None,
+                                 supply_voltage: float | None = None,
+                                 reason: str = "") -> BenchRun:
+    """Record (or correct) the environmental conditions of a run (QA, audited).
+
+    Parameters
+    ----------
+    run : BenchRun
+    operator : User
+        A QA operator or lead.
+    temperature, humidity, supply_voltage : float or None
+        Ambient temperature (°C), relative humidity (%), supply voltage (V).
+    reason : str
+        Why: required when a value recorded before is changed.
+
+    Raises
+    ------
+    PermissionDenied
+        Not QA.
+    ValidationError
+        A value is not a number or outside its physical range (code ``environment``), or a
+        correction has no reason (code ``reason_required``).
+    """
+    if not roles.has_role(operator, roles.QA):
+        raise PermissionDenied(_("Your role does not allow you to record conditions."))
+    env = _clean_environment({"temperature": temperature, "humidity": humidity,
+                              "supply_voltage": supply_voltage})
+    run = BenchRun.objects.select_for_update().get(pk=run.pk)
+    fields = _environment_fields(env)
+    changed = [f for f, v in fields.items() if getattr(run, f) is not None
+               and getattr(run, f) != v]
+    if changed and not reason.strip():
+        raise ValidationError(_("Say why recorded conditions are changed."),
+                              code="reason_required")
+    for f, v in fields.items():
+        setattr(run, f, v)
+    try:
+        run.full_clean(exclude=["motion_valid", "bench_in_calibration"])
+    except ValidationError as exc:
+        raise ValidationError(exc.message_dict, code="environment") from exc
+    with audit_context(actor=operator, reason=reason.strip() or _("conditions recorded")):
+        run.save(update_fields=list(fields))
     return run
 
 

@@ -10,6 +10,8 @@ urlpatterns = [
     path("runs/<int:pk>/", views.RunDetailView.as_view(), name="run_detail"),
     path("runs/<int:pk>/status.json", views.run_status, name="run_status"),
     path("runs/<int:pk>/shared-log/", views.run_justify_shared_log, name="run_justify_shared_log"),
+    path("runs/<int:pk>/environment/", views.run_record_environment,
+         name="run_record_environment"),
     path("series/", views.SeriesListView.as_view(), name="series_list"),
     path("series/new/", views.SeriesCreateView.as_view(), name="series_new"),
     path("series/<int:pk>/", views.SeriesDetailView.as_view(), name="series_detail"),

@@ -39,6 +39,7 @@ from dynerr_web.seastates.models import BenchProgram
 from . import integrity, selectors, services
 from .budget import budget_context
 from .downloads import integrity_error_page, raw_file_response
+from .environment import environment_check
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
 from .integrity import IntegrityFailure
 from .models import BenchRun, DeterministicSeries, RawFile, Status
@@ -55,6 +56,7 @@ __all__ = [
     "raw_file_download",
     "run_justify_shared_log",
     "run_preview",
+    "run_record_environment",
     "run_status",
     "series_status",
 ]
@@ -113,7 +115,8 @@ class RunCreateView(UploadFormView):
                 log=d["log"], bench_log=d.get("bench_log"), program=d.get("program"),
                 profile=d.get("profile"), method="spectral",
                 heading=heading_value(d["heading"]), params=form.params(),
-                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
+                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"),
+                environment=form.environment())
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
@@ -238,6 +241,7 @@ class RunDetailView(RoleDetailView):
         ctx["integrity_failures"] = [{"code": c.code, "message": c.message()}
                                      for c in integrity.check_run(run)]
         ctx["shared_log"] = selectors.shared_log(run=run)
+        ctx["environment"] = environment_check(run)
         if result is not None:
             summary = result.summary or {}
             bands = summary.get("bands") or {}
@@ -287,6 +291,39 @@ def run_justify_shared_log(request, pk: int):
     else:
         messages.success(request, _("The justification is recorded; the run may be certified "
                                     "if its other conditions hold."))
+    return HttpResponseRedirect(back)
+
+
+def _float_or_none(text: str | None):
+    text = (text or "").strip().replace(",", ".")
+    if not text:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ValidationError(_("“%(v)s” is not a number.") % {"v": text},
+                              code="environment") from None
+
+
+@role_required(read=QA, write=QA)
+def run_record_environment(request, pk: int):
+    """``POST temperature, humidity, supply_voltage[, reason]`` → the run's conditions
+    recorded by QA (audited); back to the run page."""
+    run = get_object_or_404(BenchRun, pk=pk)
+    back = reverse("benchruns:run_detail", args=[run.pk]) + "#environment"
+    if request.method != "POST":
+        return HttpResponseRedirect(back)
+    try:
+        services.bench_run_record_environment(
+            run=run, operator=request.user,
+            temperature=_float_or_none(request.POST.get("temperature")),
+            humidity=_float_or_none(request.POST.get("humidity")),
+            supply_voltage=_float_or_none(request.POST.get("supply_voltage")),
+            reason=request.POST.get("reason", ""))
+    except ValidationError as err:
+        messages.error(request, " ".join(err.messages))
+    else:
+        messages.success(request, _("The environmental conditions are recorded."))
     return HttpResponseRedirect(back)
 
 

@@ -424,6 +424,7 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
                 f"N = {res['n']}")),
         ("Воспроизведение движения / Bench motion check",
          escape(f"{mc.get('status')}: {mc.get('message') or ''}") if mc else "—"),
+        *_environment_rows(fg.get("environment")),
     ]
     doc.kv(rows)
 
@@ -752,3 +753,31 @@ def _time_stamp(doc: _Doc, sig: dict | None) -> None:
         doc.p("Подпись PAdES B-B без доверенной метки времени: время подписи заявлено "
               "подписантом. / PAdES B-B signature without a trusted time-stamp: the signing "
               "time is the signer's claim.", doc.small)
+
+
+_ENV_TEXT = {
+    "temperature": "Температура окружающей среды / Ambient temperature",
+    "humidity": "Относительная влажность / Relative humidity",
+    "supply_voltage": "Напряжение питания / Supply voltage",
+}
+
+
+def _environment_rows(env: dict | None) -> list[tuple[str, str]]:
+    """The environmental conditions of the run (ISO/IEC 17025 §7.8.3.1 a) and their limits."""
+    if not env:
+        return []
+    rows = []
+    for i in env.get("items") or []:
+        if i.get("value") is None and i.get("status") == "not_recorded":
+            continue
+        value = "не записано / not recorded" if i.get("value") is None else \
+            f"{i['value']:g} {i['unit']}"
+        lo, hi = i.get("low"), i.get("high")
+        if lo is not None or hi is not None:
+            value += (f" (допуск / limits {'—' if lo is None else f'{lo:g}'} … "
+                      f"{'—' if hi is None else f'{hi:g}'} {i['unit']})")
+        rows.append((_ENV_TEXT.get(i["name"], i["name"]), escape(value)))
+    if not rows:
+        rows.append(("Условия окружающей среды / Environmental conditions",
+                     "не записаны / not recorded"))
+    return rows

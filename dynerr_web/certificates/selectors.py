@@ -16,6 +16,7 @@ from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from dynerr_web.benchruns import integrity
+from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.benchruns.selectors import shared_log
 from dynerr_web.core.models import AuditEntry
@@ -249,6 +250,36 @@ def _shared_log_condition(run: BenchRun) -> Condition:
                      % {**name, "runs": runs})
 
 
+def _env_label(name: str) -> str:
+    return {"temperature": _("ambient temperature"), "humidity": _("relative humidity"),
+            "supply_voltage": _("supply voltage")}[name]
+
+
+def _environment_condition(run: BenchRun) -> Condition:
+    """The run was made within its device model's environmental limits (§6.3.3)."""
+    check = environment_check(run)
+    if check.ok:
+        if not check.limited:
+            return Condition("environment", True,
+                             _("The device model sets no environmental limits."))
+        return Condition("environment", True,
+                         _("The environmental conditions were within the device model's "
+                           "limits."))
+    parts = []
+    for i in check.problems:
+        lim = {"lo": "—" if i.low is None else f"{i.low:g}",
+               "hi": "—" if i.high is None else f"{i.high:g}", "u": i.unit,
+               "q": _env_label(i.name)}
+        if i.status == "missing":
+            parts.append(_("the %(q)s was not recorded (limits %(lo)s … %(hi)s %(u)s)") % lim)
+        else:
+            parts.append(_("the %(q)s was %(v)g %(u)s, outside %(lo)s … %(hi)s %(u)s")
+                         % {**lim, "v": i.value})
+    return Condition("environment", False,
+                     _("The run was outside the device model's environmental conditions: "
+                       "%(p)s.") % {"p": "; ".join(parts)})
+
+
 def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = None,
                              draft: Certificate | None = None) -> list[Condition]:
     """Which conditions for certifying ``run`` (against ``tolerance``) hold.
@@ -303,6 +334,8 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
     else:
         out.append(Condition("motion", False, _("The bench motion was not checked against a "
                                                 "program or profile.")))
+
+    out.append(_environment_condition(run))
 
     if result is not None:
         out.append(_record_length(run, result, tolerance))

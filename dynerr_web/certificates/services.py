@@ -30,6 +30,7 @@ from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.benchruns.selectors import deterministic_table_for
 from dynerr_web.core import roles
@@ -232,6 +233,7 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult)
             "calibration_due": _iso(run.bench.calibration_due),
             "in_calibration": run.bench.in_calibration(timezone.localdate(run.tested_at)),
         },
+        "environment": environment_check(run, dm).to_dict(),
         "profile": {"id": profile.pk, "name": profile.name, "family": profile.family,
                     "version": profile.version, "axis": profile.axis, "source": profile.source,
                     "vessel": profile.vessel, "band_hz": [profile.band_lo_hz, profile.band_hi_hz],

@@ -51,6 +51,17 @@ class DeviceModel(models.Model):
         help_text=_("Quantisation step of the device's output (for the uncertainty budget); "
                     "empty when finer than its log's digits."),
     )
+    # Environmental conditions a run of this model must be made in (ISO/IEC 17025 §6.3.3,
+    # §7.8.3.1 a); empty: no limit. A run outside them, or without a limited value, is flagged
+    # and cannot be certified (benchruns.environment).
+    env_temperature_min_c = models.FloatField(_("lowest ambient temperature, °C"), null=True,
+                                              blank=True)
+    env_temperature_max_c = models.FloatField(_("highest ambient temperature, °C"), null=True,
+                                              blank=True)
+    env_humidity_max_pct = models.FloatField(_("highest relative humidity, %"), null=True,
+                                             blank=True)
+    env_supply_min_v = models.FloatField(_("lowest supply voltage, V"), null=True, blank=True)
+    env_supply_max_v = models.FloatField(_("highest supply voltage, V"), null=True, blank=True)
 
     class Meta:
         ordering = ["manufacturer", "name"]
