@@ -361,6 +361,8 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
               f"</b>, отозванный / revoked {escape(_when(supersedes.get('revoked_at')))}: "
               f"{escape(supersedes.get('reason') or '')}")
 
+    _customer(doc, fg.get("customer"))
+
     doc.heading("Объект испытаний", "Item tested")
     doc.kv([
         ("Тип / Device type", escape(dev["type"])),
@@ -781,3 +783,17 @@ def _environment_rows(env: dict | None) -> list[tuple[str, str]]:
         rows.append(("Условия окружающей среды / Environmental conditions",
                      "не записаны / not recorded"))
     return rows
+
+
+def _customer(doc: _Doc, c: dict | None) -> None:
+    """The customer and the order (ISO/IEC 17025 §7.8.2.1 e)."""
+    if not c:
+        return
+    doc.heading("Заказчик", "Customer")
+    rows = [("Наименование / Name", f"<b>{escape(c.get('name') or '—')}</b>")]
+    if c.get("address"):
+        rows.append(("Адрес / Address", escape(c["address"]).replace("\n", "<br/>")))
+    if c.get("contact"):
+        rows.append(("Контакт / Contact", escape(c["contact"])))
+    rows.append(("Заказ / Order reference", escape(c.get("order_reference") or "—")))
+    doc.kv(rows)

@@ -36,6 +36,7 @@ from dynerr_web.benchruns.selectors import deterministic_table_for
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context, audit_event, chain_head
 from dynerr_web.core.lockout import is_locked, lockout_message
+from dynerr_web.devices.models import customer_of
 from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
@@ -200,6 +201,18 @@ def _latency_text(summary: dict) -> str:
             + ("compensated" if lat.get("compensated") else "not compensated"))
 
 
+def _customer_figures(device) -> dict | None:
+    """The customer who ordered the test and the order number (§7.8.2.1 e), or None."""
+    customer, order = customer_of(device)
+    if customer is None:
+        return {"name": "", "address": "", "contact": "", "order_reference": order} \
+            if order else None
+    contact = ", ".join(x for x in (customer.contact_name, customer.contact_email,
+                                    customer.contact_phone) if x)
+    return {"id": customer.pk, "name": customer.name, "address": customer.address,
+            "contact": contact, "order_reference": order}
+
+
 def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult) -> dict:
     """Every value the certificate prints, as plain JSON (frozen into the draft)."""
     device = run.device
@@ -234,6 +247,7 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult)
             "in_calibration": run.bench.in_calibration(timezone.localdate(run.tested_at)),
         },
         "environment": environment_check(run, dm).to_dict(),
+        "customer": _customer_figures(device),
         "profile": {"id": profile.pk, "name": profile.name, "family": profile.family,
                     "version": profile.version, "axis": profile.axis, "source": profile.source,
                     "vessel": profile.vessel, "band_hz": [profile.band_lo_hz, profile.band_hi_hz],

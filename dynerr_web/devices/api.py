@@ -2,20 +2,28 @@
 
 from __future__ import annotations
 
+from django.utils import timezone
 from drf_spectacular.utils import extend_schema
 from rest_framework import mixins, status, viewsets
+from rest_framework.decorators import action
 from rest_framework.response import Response
 
 from dynerr_web.core.api import call_service
 from dynerr_web.core.filters import list_filters
-from dynerr_web.core.roles import EVERYONE, LEADS
+from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, LEADS, MANAGER, QA_LEAD
 
 from . import selectors, services
-from .models import Device, DeviceModel, DeviceType, ProductionBatch
+from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
 from .serializers import (
     BatchInput,
     BatchListFilter,
     BatchSerializer,
+    CustomerAssignInput,
+    CustomerDeviceSerializer,
+    CustomerInput,
+    CustomerListFilter,
+    CustomerSerializer,
+    CustomerUpdateInput,
     DeviceInput,
     DeviceListFilter,
     DeviceModelInput,
@@ -27,7 +35,8 @@ from .serializers import (
     DeviceUpdateInput,
 )
 
-__all__ = ["BatchViewSet", "DeviceModelViewSet", "DeviceTypeViewSet", "DeviceViewSet"]
+__all__ = ["BatchViewSet", "CustomerViewSet", "DeviceModelViewSet", "DeviceTypeViewSet",
+           "DeviceViewSet"]
 
 
 class _ListCreate(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
@@ -132,3 +141,59 @@ class DeviceViewSet(_ListCreate):
         device = call_service(services.device_update, device=self.get_object(),
                               user=request.user, **inp.validated_data)
         return Response(DeviceSerializer(device).data)
+
+
+class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
+                      viewsets.GenericViewSet):
+    """Customers (who ordered the tests; printed on certificates). QA leads create, edit and
+    assign batches/devices; managers and auditors read. ``GET …/{id}/devices/``: the
+    customer's devices with their certificates and next-test due dates."""
+
+    read_roles = (QA_LEAD, MANAGER, AUDITOR, ADMIN)
+    write_roles = LEADS
+    serializer_class = CustomerSerializer
+    queryset = Customer.objects.all()
+
+    def get_queryset(self):
+        filters = (list_filters(CustomerListFilter, self.request.query_params)
+                   if self.action == "list" else {})
+        return selectors.customer_list(filters=filters)
+
+    @extend_schema(parameters=[CustomerListFilter])
+    def list(self, request, *args, **kwargs):
+        return super().list(request, *args, **kwargs)
+
+    @extend_schema(request=CustomerInput, responses={201: CustomerSerializer})
+    def create(self, request):
+        inp = CustomerInput(data=request.data)
+        inp.is_valid(raise_exception=True)
+        obj = call_service(services.customer_create, user=request.user, **inp.validated_data)
+        return Response(CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data,
+                        status=status.HTTP_201_CREATED)
+
+    @extend_schema(request=CustomerUpdateInput, responses=CustomerSerializer)
+    def partial_update(self, request, pk=None):
+        inp = CustomerUpdateInput(data=request.data, partial=True)
+        inp.is_valid(raise_exception=True)
+        obj = call_service(services.customer_update, customer=self.get_object(),
+                           user=request.user, **inp.validated_data)
+        return Response(CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data)
+
+    @extend_schema(request=CustomerAssignInput, responses=CustomerSerializer,
+                   summary="Make the customer the one of these devices and batches")
+    @action(detail=True, methods=["post"], url_path="assign")
+    def assign(self, request, pk=None):
+        inp = CustomerAssignInput(data=request.data)
+        inp.is_valid(raise_exception=True)
+        customer = self.get_object()
+        call_service(services.customer_assign, customer=customer, user=request.user,
+                     **inp.validated_data)
+        return Response(CustomerSerializer(selectors.customer_list().get(pk=customer.pk)).data)
+
+    @extend_schema(responses=CustomerDeviceSerializer(many=True),
+                   summary="The customer's devices, certificates and next-test due dates")
+    @action(detail=True, methods=["get"], url_path="devices")
+    def devices(self, request, pk=None):
+        rows = selectors.customer_devices(customer=self.get_object(),
+                                          today=timezone.localdate())
+        return Response(CustomerDeviceSerializer(rows, many=True).data)

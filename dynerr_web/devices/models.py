@@ -62,6 +62,10 @@ class DeviceModel(models.Model):
                                              blank=True)
     env_supply_min_v = models.FloatField(_("lowest supply voltage, V"), null=True, blank=True)
     env_supply_max_v = models.FloatField(_("highest supply voltage, V"), null=True, blank=True)
+    # A device of this model is due for its next test this many months after its latest
+    # certificate (shown on the customer's page); empty: no periodic test.
+    retest_interval_months = models.PositiveSmallIntegerField(
+        _("retest interval, months"), null=True, blank=True)
 
     class Meta:
         ordering = ["manufacturer", "name"]
@@ -75,6 +79,27 @@ class DeviceModel(models.Model):
         return f"{self.manufacturer} {self.name}"
 
 
+class Customer(models.Model):
+    """The manufacturer or owner who ordered the test (ISO/IEC 17025 §7.8.2.1 e)."""
+
+    name = models.CharField(_("name"), max_length=200, unique=True)
+    address = models.TextField(_("address"), blank=True)
+    contact_name = models.CharField(_("contact person"), max_length=120, blank=True)
+    contact_email = models.EmailField(_("contact e-mail"), blank=True)
+    contact_phone = models.CharField(_("contact telephone"), max_length=40, blank=True)
+    notes = models.TextField(_("notes"), blank=True)
+    active = models.BooleanField(_("active"), default=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["name"]
+        verbose_name = _("customer")
+        verbose_name_plural = _("customers")
+
+    def __str__(self) -> str:
+        return self.name
+
+
 class ProductionBatch(models.Model):
     device_model = models.ForeignKey(
         DeviceModel,
@@ -85,6 +110,10 @@ class ProductionBatch(models.Model):
     code = models.CharField(_("batch"), max_length=60, unique=True)
     produced_on = models.DateField(_("produced on"), null=True, blank=True)
     notes = models.TextField(_("notes"), blank=True)
+    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, null=True, blank=True,
+                                 related_name="batches", verbose_name=_("customer"))
+    order_reference = models.CharField(_("order / reference number"), max_length=80,
+                                       blank=True)
 
     class Meta:
         ordering = ["-produced_on", "code"]
@@ -113,6 +142,11 @@ class Device(models.Model):
     )
     firmware = models.CharField(_("firmware"), max_length=60, blank=True)
     received_on = models.DateField(_("received on"), null=True, blank=True)
+    # The device's own customer and order; empty: those of its batch (customer_of).
+    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, null=True, blank=True,
+                                 related_name="devices", verbose_name=_("customer"))
+    order_reference = models.CharField(_("order / reference number"), max_length=80,
+                                       blank=True)
 
     class Meta:
         ordering = ["device_model", "serial"]
@@ -127,3 +161,14 @@ class Device(models.Model):
 
     def __str__(self) -> str:
         return f"{self.device_model.name} #{self.serial}"
+
+
+def customer_of(device: Device) -> tuple[Customer | None, str]:
+    """(customer, order reference) of ``device``: its own, else its batch's."""
+    if device.customer_id is not None:
+        return device.customer, device.order_reference or (
+            device.batch.order_reference if device.batch_id and
+            device.batch.customer_id == device.customer_id else "")
+    if device.batch_id is not None and device.batch.customer_id is not None:
+        return device.batch.customer, device.order_reference or device.batch.order_reference
+    return None, device.order_reference

@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import calendar
+import datetime as dt
+from dataclasses import dataclass
+
 from django.db.models import Count, Prefetch, Q, QuerySet
 
-from .models import Device, DeviceModel, DeviceType, ProductionBatch
+from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
+    "CustomerDevice",
+    "add_months",
     "batch_get",
     "batch_list",
+    "customer_devices",
+    "customer_get",
+    "customer_list",
     "device_get",
     "device_list",
     "device_model_get",
@@ -77,3 +86,71 @@ def device_list(*, filters: dict | None = None) -> QuerySet[Device]:
 def device_get(*, device_id: int) -> Device:
     return (Device.objects.select_related("device_model", "device_model__device_type", "batch")
             .get(pk=device_id))
+
+
+# ---- customers -----------------------------------------------------------------------------
+
+def customer_list(*, filters: dict | None = None) -> QuerySet[Customer]:
+    """Customers with their device and batch counts. Filters: ``q`` (name or contact),
+    ``active`` (bool)."""
+    f = filters or {}
+    qs = Customer.objects.annotate(n_devices=Count("devices", distinct=True),
+                                   n_batches=Count("batches", distinct=True))
+    if f.get("q"):
+        qs = qs.filter(Q(name__icontains=f["q"]) | Q(contact_name__icontains=f["q"]))
+    if f.get("active") is not None:
+        qs = qs.filter(active=f["active"])
+    return qs.order_by("name")
+
+
+def customer_get(*, pk: int) -> Customer:
+    return Customer.objects.get(pk=pk)
+
+
+def add_months(day: dt.date, months: int) -> dt.date:
+    """``day`` plus ``months`` calendar months (clamped to the month's last day)."""
+    m = day.month - 1 + months
+    year, month = day.year + m // 12, m % 12 + 1
+    return dt.date(year, month, min(day.day, calendar.monthrange(year, month)[1]))
+
+
+@dataclass(frozen=True)
+class CustomerDevice:
+    """A device of a customer with its certificates and the due date of its next test."""
+
+    device: Device
+    order_reference: str
+    certificates: tuple
+    latest: object | None  # the latest issued certificate
+    due: dt.date | None
+    overdue: bool
+
+
+def customer_devices(*, customer: Customer, today: dt.date) -> list[CustomerDevice]:
+    """The devices ordered by ``customer`` (their own or through their batch), each with its
+    certificates (newest first) and its next test due date: the latest issued certificate's
+    date plus the model's ``retest_interval_months``. Three queries whatever the count."""
+    from dynerr_web.certificates.models import Certificate
+
+    devices = list(
+        Device.objects.select_related("device_model__device_type", "batch", "customer")
+        .filter(Q(customer=customer) | Q(customer__isnull=True, batch__customer=customer))
+        .order_by("device_model__manufacturer", "device_model__name", "serial"))
+    certs: dict[int, list] = {}
+    for c in (Certificate.objects.filter(run__device__in=[d.pk for d in devices])
+              .filter(state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED])
+              .select_related("run")
+              .order_by("-issued_at", "-pk")):
+        certs.setdefault(c.run.device_id, []).append(c)
+    out = []
+    for d in devices:
+        own = certs.get(d.pk, [])
+        latest = next((c for c in own if c.state == Certificate.State.ISSUED), None)
+        months = d.device_model.retest_interval_months
+        due = (add_months(latest.issued_at.date(), months)
+               if latest is not None and latest.issued_at and months else None)
+        order = d.order_reference or (d.batch.order_reference if d.batch_id else "")
+        out.append(CustomerDevice(device=d, order_reference=order, certificates=tuple(own),
+                                  latest=latest, due=due,
+                                  overdue=due is not None and due < today))
+    return out

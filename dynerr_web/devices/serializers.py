@@ -4,13 +4,32 @@ from __future__ import annotations
 
 from rest_framework import serializers
 
-from dynerr_web.core.filters import ListFilter, choice_filter, id_filter, text_filter
-from dynerr_web.devices.models import Device, DeviceModel, DeviceType, ProductionBatch, Quantity
+from dynerr_web.core.filters import (
+    ListFilter,
+    bool_filter,
+    choice_filter,
+    id_filter,
+    text_filter,
+)
+from dynerr_web.devices.models import (
+    Customer,
+    Device,
+    DeviceModel,
+    DeviceType,
+    ProductionBatch,
+    Quantity,
+)
 
 __all__ = [
     "BatchInput",
     "BatchListFilter",
     "BatchSerializer",
+    "CustomerAssignInput",
+    "CustomerDeviceSerializer",
+    "CustomerInput",
+    "CustomerListFilter",
+    "CustomerSerializer",
+    "CustomerUpdateInput",
     "DeviceInput",
     "DeviceListFilter",
     "DeviceModelInput",
@@ -61,7 +80,8 @@ class BatchSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = ProductionBatch
-        fields = ["id", "code", "device_model", "device_model_name", "produced_on", "notes"]
+        fields = ["id", "code", "device_model", "device_model_name", "produced_on", "notes",
+                  "customer", "order_reference"]
 
 
 class BatchInput(serializers.Serializer):
@@ -80,7 +100,8 @@ class DeviceSerializer(serializers.ModelSerializer):
     class Meta:
         model = Device
         fields = ["id", "serial", "device_model", "device_model_name", "kind", "quantity",
-                  "batch", "batch_code", "firmware", "received_on"]
+                  "batch", "batch_code", "firmware", "received_on", "customer",
+                  "order_reference"]
 
 
 class DeviceInput(serializers.Serializer):
@@ -122,3 +143,60 @@ class DeviceListFilter(ListFilter):
     device_type = id_filter("device type")
     serial = text_filter("serial number (exact)")
     q = text_filter("serial number contains")
+
+
+class CustomerSerializer(serializers.ModelSerializer):
+    n_devices = serializers.IntegerField(read_only=True, required=False)
+    n_batches = serializers.IntegerField(read_only=True, required=False)
+
+    class Meta:
+        model = Customer
+        fields = ["id", "name", "address", "contact_name", "contact_email", "contact_phone",
+                  "notes", "active", "created_at", "n_devices", "n_batches"]
+
+
+class CustomerInput(serializers.Serializer):
+    name = serializers.CharField(max_length=200)
+    address = serializers.CharField(required=False, allow_blank=True, default="")
+    contact_name = serializers.CharField(max_length=120, required=False, allow_blank=True,
+                                         default="")
+    contact_email = serializers.EmailField(required=False, allow_blank=True, default="")
+    contact_phone = serializers.CharField(max_length=40, required=False, allow_blank=True,
+                                          default="")
+    notes = serializers.CharField(required=False, allow_blank=True, default="")
+    active = serializers.BooleanField(required=False, default=True)
+
+
+class CustomerUpdateInput(CustomerInput):
+    reason = serializers.CharField(max_length=500, required=False, allow_blank=True,
+                                   default="")
+
+
+class CustomerListFilter(ListFilter):
+    q = text_filter("in the name or the contact person")
+    active = bool_filter("active customers only (true) or inactive only (false)")
+
+
+class CustomerAssignInput(serializers.Serializer):
+    devices = serializers.PrimaryKeyRelatedField(many=True, queryset=Device.objects.all(),
+                                                 required=False, default=list,
+                                                 help_text="device ids")
+    batches = serializers.SlugRelatedField(many=True, slug_field="code",
+                                           queryset=ProductionBatch.objects.all(),
+                                           required=False, default=list,
+                                           help_text="batch codes")
+    order_reference = serializers.CharField(max_length=80, required=False, allow_blank=True,
+                                            default="")
+
+
+class CustomerDeviceSerializer(serializers.Serializer):
+    device = DeviceSerializer(read_only=True)
+    order_reference = serializers.CharField()
+    certificates = serializers.SerializerMethodField()
+    due = serializers.DateField(allow_null=True)
+    overdue = serializers.BooleanField()
+
+    def get_certificates(self, obj) -> list[dict]:
+        return [{"number": c.number, "state": c.state,
+                 "issued_at": c.issued_at.isoformat() if c.issued_at else None}
+                for c in obj.certificates]

@@ -8,16 +8,20 @@ from __future__ import annotations
 
 import datetime as dt
 
-from django.core.exceptions import ValidationError
+from django.core.exceptions import PermissionDenied, ValidationError
 from django.db import transaction
 from django.utils.translation import gettext as _
 
+from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
 
-from .models import Device, DeviceModel, DeviceType, ProductionBatch
+from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
     "batch_create",
+    "customer_assign",
+    "customer_create",
+    "customer_update",
     "device_create",
     "device_model_create",
     "device_resolve",
@@ -151,3 +155,89 @@ def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None 
                                            "name the device model.")
                                % {"serial": serial, "models": models}})
     return found[0]
+
+
+# ---- customers -----------------------------------------------------------------------------
+
+CUSTOMER_FIELDS = ("name", "address", "contact_name", "contact_email", "contact_phone", "notes",
+                   "active")
+
+
+def _require_lead(user) -> None:
+    if not roles.has_role(user, roles.LEADS):
+        raise PermissionDenied(_("Your role does not allow you to manage customers."))
+
+
+def _customer_clean(obj: Customer) -> None:
+    obj.name = " ".join((obj.name or "").split())
+    if obj.name and Customer.objects.filter(name__iexact=obj.name).exclude(pk=obj.pk).exists():
+        raise ValidationError({"name": ValidationError(
+            _("A customer named %(n)s exists already.") % {"n": obj.name},
+            code="customer_exists")})
+    obj.full_clean()
+
+
+@transaction.atomic
+def customer_create(*, user, name: str, address: str = "", contact_name: str = "",
+                    contact_email: str = "", contact_phone: str = "", notes: str = "",
+                    active: bool = True) -> Customer:
+    """Register a customer (the manufacturer or owner who orders tests); QA leads only.
+
+    Raises
+    ------
+    PermissionDenied
+        The user is not a QA lead or administrator.
+    ValidationError
+        A field is invalid, or the name is taken (code ``customer_exists``).
+    """
+    _require_lead(user)
+    obj = Customer(name=name, address=address, contact_name=contact_name,
+                   contact_email=contact_email, contact_phone=contact_phone, notes=notes,
+                   active=active)
+    _customer_clean(obj)
+    with audit_context(actor=user, reason=_("customer registered")):
+        obj.save()
+    return obj
+
+
+@transaction.atomic
+def customer_update(*, customer: Customer, user, reason: str = "", **changes) -> Customer:
+    """Change a customer's fields (QA leads; audited with ``reason``)."""
+    _require_lead(user)
+    unknown = set(changes) - set(CUSTOMER_FIELDS)
+    if unknown:
+        raise ValidationError(_("These customer fields cannot be changed: %(f)s.")
+                              % {"f": ", ".join(sorted(unknown))}, code="unknown_field")
+    obj = Customer.objects.select_for_update().get(pk=customer.pk)
+    for key, value in changes.items():
+        setattr(obj, key, value)
+    _customer_clean(obj)
+    with audit_context(actor=user, reason=reason or _("customer changed")):
+        obj.save()
+    return obj
+
+
+@transaction.atomic
+def customer_assign(*, customer: Customer | None, user, devices=(), batches=(),
+                    order_reference: str = "") -> int:
+    """Make ``customer`` (None: nobody) the customer of ``devices`` and ``batches``, with
+    the order / reference number of the order; QA leads, audited per object.
+
+    Returns
+    -------
+    int
+        How many devices and batches were changed.
+    """
+    _require_lead(user)
+    order_reference = (order_reference or "").strip()
+    if len(order_reference) > 80:
+        raise ValidationError({"order_reference": ValidationError(
+            _("At most 80 characters."), code="max_length")})
+    n = 0
+    with audit_context(actor=user, reason=_("customer assigned")):
+        for obj in [*devices, *batches]:
+            obj.customer = customer
+            obj.order_reference = order_reference
+            obj.save(update_fields=["customer", "order_reference"])
+            n += 1
+    return n
