@@ -2,7 +2,7 @@ from django.contrib import admin
 
 from dynerr_web.core.admin import RoleAdmin
 
-from .models import Device, DeviceModel, DeviceType, ProductionBatch
+from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 
 @admin.register(DeviceType)
@@ -34,3 +34,10 @@ class DeviceAdmin(RoleAdmin):
     list_filter = ("device_model", "batch")
     search_fields = ("serial",)
     list_select_related = ("device_model", "batch")
+
+
+@admin.register(Customer)
+class CustomerAdmin(RoleAdmin):
+    list_display = ("name", "contact_name", "contact_email", "active")
+    list_filter = ("active",)
+    search_fields = ("name", "contact_name")

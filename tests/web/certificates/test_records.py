@@ -133,3 +133,17 @@ def test_the_api_takes_the_signatory_function(lead):
     assert resp.status_code == 200, resp.content
     cert = Certificate.objects.get(pk=draft.pk)
     assert cert.figures["signatory"]["function"] == "Technical manager"
+
+
+def test_the_sign_form_takes_the_signatory_function(client, lead):
+    from django.urls import reverse
+
+    draft = make_draft()
+    client.force_login(lead)
+    resp = client.post(reverse("certificates:sign", args=[draft.pk]),
+                       {"password": F.PASSWORD, "confirm": "on",
+                        "function": "Deputy head, navigation laboratory"})
+    assert resp.status_code == 302
+    cert = Certificate.objects.get(pk=draft.pk)
+    assert cert.state == Certificate.State.ISSUED
+    assert "Deputy head, navigation laboratory" in _text(cert)
