@@ -42,6 +42,10 @@ class EnvironmentItem:
     low: float | None
     high: float | None
     status: str
+    # Read from a log column: its name and the extremes the limits were checked on.
+    column: str = ""
+    min: float | None = None
+    max: float | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -91,12 +95,15 @@ def _limits_text(i: EnvironmentItem) -> str:
     return ""
 
 
-def _status(value, low, high) -> str:
+def _status(value, low, high, vmin=None, vmax=None) -> str:
+    """``vmin``/``vmax``: the extremes of a logged series (default: the value itself)."""
     if value is None:
         return "missing" if (low is not None or high is not None) else "not_recorded"
     if low is None and high is None:
         return "recorded"
-    if (low is not None and value < low) or (high is not None and value > high):
+    vmin = value if vmin is None else vmin
+    vmax = value if vmax is None else vmax
+    if (low is not None and vmin < low) or (high is not None and vmax > high):
         return "out"
     return "ok"
 
@@ -108,6 +115,9 @@ def environment_values(run) -> dict[str, float | None]:
 
 def environment_check(run, device_model=None) -> EnvironmentCheck:
     """Check the conditions recorded with ``run`` against its device model's limits.
+
+    A condition read from a log column (``run.environment_log``) is within its limits only
+    when its minimum and maximum over the run are.
 
     Parameters
     ----------
@@ -122,11 +132,15 @@ def environment_check(run, device_model=None) -> EnvironmentCheck:
         A limit is inclusive: a value equal to it is within.
     """
     model = device_model if device_model is not None else run.device.device_model
+    logged = getattr(run, "environment_log", None) or {}
     items = []
     for name, field, low_f, high_f, unit, label in QUANTITIES:
         value = getattr(run, field)
         low = getattr(model, low_f) if low_f else None
         high = getattr(model, high_f) if high_f else None
+        series = logged.get(name) or {}
+        vmin, vmax = series.get("min"), series.get("max")
         items.append(EnvironmentItem(name=name, label=label, unit=unit, value=value, low=low,
-                                     high=high, status=_status(value, low, high)))
+                                     high=high, status=_status(value, low, high, vmin, vmax),
+                                     column=series.get("column", ""), min=vmin, max=vmax))
     return EnvironmentCheck(items=tuple(items))

@@ -158,6 +158,10 @@ class BenchRun(models.Model):
     supply_voltage_v = models.FloatField(
         _("supply voltage, V"), null=True, blank=True,
         validators=[MinValueValidator(0.0), MaxValueValidator(1000.0)])
+    # Conditions read from the log's own columns (analysis.environment), per quantity:
+    # {column, n, n_missing, mean, min, max}; the field above then holds the mean, and the
+    # limits are checked on min and max.
+    environment_log = models.JSONField(default=dict, blank=True)
     # Denormalised from the result for fast SQL aggregation on the dashboards.
     sigma_deg = models.FloatField(null=True, blank=True, db_index=True)
     mean_deg = models.FloatField(null=True, blank=True)

@@ -33,6 +33,7 @@ from analysis import deterministic as adet
 from analysis import program as aprogram
 from analysis import readers
 from analysis import response as aresponse
+from analysis.environment import environment_from_channels
 from analysis.errors import AnalysisError, LogFormatError
 from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
@@ -296,8 +297,12 @@ def _clean_params(params: dict | None) -> dict:
 
 
 def read_pair(log_path: Path, bench_path: Path | None, *, quantity: str, heading: bool,
-               params: dict):
-    """Read the log(s) and align them. Returns (pair, {file name: reader summary})."""
+               params: dict, environment: dict | None = None):
+    """Read the log(s) and align them. Returns (pair, {file name: reader summary}).
+
+    ``environment``, a dict, receives the environmental columns found in the logs
+    (:func:`analysis.environment.environment_from_channels`; the bench log's first).
+    """
     read_kw = {}
     if params.get("max_gap_s") is not None:
         read_kw["max_gap_s"] = float(params["max_gap_s"])
@@ -309,6 +314,11 @@ def read_pair(log_path: Path, bench_path: Path | None, *, quantity: str, heading
     if params.get("detrend"):
         kw["detrend"] = params["detrend"]
     pair = load_pair(log_rec, bench_rec, **kw)
+    if environment is not None:  # the bench's own record of its conditions comes first
+        for rec in (bench_rec, log_rec):
+            if rec is not None:
+                for name, series in environment_from_channels(rec.channels).items():
+                    environment.setdefault(name, series)
     summaries = {log_rec.source: log_rec.summary()}
     if bench_rec is not None:
         summaries[bench_rec.source] = bench_rec.summary()
@@ -420,10 +430,11 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         paths = {"log": sp_log.path}
         if sp_bench is not None:
             paths["bench_log"] = sp_bench.path
+        from_log: dict = {}
         try:
             pair, summaries = read_pair(sp_log.path, sp_bench.path if sp_bench else None,
                                          quantity=_quantity(device), heading=heading,
-                                         params=params)
+                                         params=params, environment=from_log)
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): str(err)}) from err
         if profile.band_hi_hz >= pair.fs / 2:
@@ -441,7 +452,8 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
                                        bench=bench, program=program, profile=profile,
                                        method=method, heading=heading, operator=operator,
-                                       tested_at=tested_at, params=params, environment=env)
+                                       tested_at=tested_at, params=params, environment=env,
+                                       environment_log=from_log)
                 idempotency.claim(**scope, object_id=run.pk)
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
@@ -489,8 +501,19 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
 
 def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
                      method, heading, operator, tested_at, params,
-                     environment: dict | None = None) -> BenchRun:
-    """Store the spooled logs and the run (inside the caller's transaction)."""
+                     environment: dict | None = None,
+                     environment_log: dict | None = None) -> BenchRun:
+    """Store the spooled logs and the run (inside the caller's transaction).
+
+    A condition not entered but found in a log column is recorded as that column's mean,
+    with its summary in ``environment_log`` (the limits are checked on its extremes).
+    """
+    environment = dict(environment or {})
+    log_env = {}
+    for name, series in (environment_log or {}).items():
+        if environment.get(name) is None:
+            environment[name] = series.mean
+            log_env[name] = series.to_dict()
     files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
                             else RawFile.Role.DEVICE_LOG, user=operator,
                             summary=summaries.get(sp_log.name), created=created)]
@@ -504,7 +527,7 @@ def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, pro
         method=method, heading=heading, operator=operator, tested_at=tested_at,
         params=params, status=Status.QUEUED, queued_at=timezone.now(),
         bench_in_calibration=bench.in_calibration(timezone.localdate(tested_at)),
-        **_environment_fields(environment or {}),
+        **_environment_fields(environment), environment_log=log_env,
     )
     # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
     run.full_clean(exclude=["motion_valid"])
@@ -582,14 +605,19 @@ def bench_run_record_environment(*, run: BenchRun, operator, temperature: float 
     if changed and not reason.strip():
         raise ValidationError(_("Say why recorded conditions are changed."),
                               code="reason_required")
+    log = dict(run.environment_log or {})
+    for name, f in _ENV_FIELDS.items():  # an entered value replaces the log column's
+        if getattr(run, f) != fields[f]:
+            log.pop(name, None)
     for f, v in fields.items():
         setattr(run, f, v)
+    run.environment_log = log
     try:
         run.full_clean(exclude=["motion_valid", "bench_in_calibration"])
     except ValidationError as exc:
         raise ValidationError(exc.message_dict, code="environment") from exc
     with audit_context(actor=operator, reason=reason.strip() or _("conditions recorded")):
-        run.save(update_fields=list(fields))
+        run.save(update_fields=[*fields, "environment_log"])
     return run
 
 

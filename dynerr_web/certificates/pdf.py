@@ -774,6 +774,9 @@ def _environment_rows(env: dict | None) -> list[tuple[str, str]]:
             continue
         value = "не записано / not recorded" if i.get("value") is None else \
             f"{i['value']:g} {i['unit']}"
+        if i.get("column") and i.get("min") is not None:
+            value += (f" (столбец журнала / log column {i['column']}: {i['min']:g} … "
+                      f"{i['max']:g} {i['unit']})")
         lo, hi = i.get("low"), i.get("high")
         if lo is not None or hi is not None:
             value += (f" (допуск / limits {'—' if lo is None else f'{lo:g}'} … "

@@ -167,3 +167,52 @@ def test_the_run_page_form_records_for_an_operator(client, operator_user):
     run.refresh_from_db()
     assert (run.ambient_temperature_c, run.relative_humidity_pct, run.supply_voltage_v) == \
         (19.5, 60.0, None)
+
+
+def _csv_with_temperature(program, temps):
+    """The simulated CSV with a temperature_c column appended (one value per data row)."""
+    raw = F.simulated_csv(F.simulated_run(program=program)).read().decode()
+    lines = raw.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln and not ln.startswith("#"))
+    data = lines[head + 1:]
+    col = [temps(k, len(data)) for k in range(len(data))]
+    out = lines[:head] + [lines[head] + ",temperature_c"] + [
+        f"{ln},{t:.3f}" for ln, t in zip(data, col, strict=True)]
+    return F.uploaded("run_t.csv", ("\n".join(out) + "\n").encode()), col
+
+
+def test_a_temperature_column_of_the_log_is_recorded_and_its_extremes_checked(operator_user):
+    program = F.make_program(duration_s=300)
+    model = _limited_model(env_humidity_max_pct=None)
+    device = F.make_device(device_model=model)
+    # 20 °C rising to 26 °C: the mean (23 °C) is within 15 … 25 °C, the maximum is not
+    log, col = _csv_with_temperature(program, lambda k, n: 20.0 + 6.0 * k / (n - 1))
+    run = services.bench_run_create(device=device, bench=program.bench, operator=operator_user,
+                                    log=log, program=program)
+    # truth: numpy over the values written into the column
+    import numpy as np
+    assert abs(run.ambient_temperature_c - float(np.mean(col))) < 1e-9
+    assert run.environment_log["temperature"]["column"] == "temperature_c"
+    assert run.environment_log["temperature"]["max"] == pytest.approx(26.0, abs=1e-3)
+    check = environment_check(run)
+    item = next(i for i in check.items if i.name == "temperature")
+    assert item.status == "out" and not check.ok
+
+
+def test_an_entered_value_wins_over_the_log_column(operator_user):
+    program = F.make_program(duration_s=300)
+    log, _col = _csv_with_temperature(program, lambda k, n: 30.0)
+    run = services.bench_run_create(device=F.make_device(), bench=program.bench,
+                                    operator=operator_user, log=log, program=program,
+                                    environment={"temperature": 21.0})
+    assert run.ambient_temperature_c == 21.0 and "temperature" not in run.environment_log
+
+
+def test_the_run_page_names_the_log_column_and_its_range(client, operator_user):
+    run = _run(_limited_model(), t=20.25, h=45.0)
+    BenchRun.objects.filter(pk=run.pk).update(environment_log={"temperature": {
+        "column": "temperature_c", "n": 10, "n_missing": 0, "mean": 20.25, "min": 19.5,
+        "max": 21.0}})
+    client.force_login(operator_user)
+    html = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
+    assert 'data-env-column="temperature_c"' in html and "19.5 … 21.0 °C" in html

@@ -33,3 +33,24 @@ def test_the_certificate_prints_the_conditions_and_their_limits(operator):
     assert "Supply voltage 24.1 V (допуск / limits 22 … 26 V)" in text
     env = cert.figures["environment"]
     assert env["ok"] and [i["value"] for i in env["items"]] == [20.5, 45.0, 24.1]
+
+
+def test_a_condition_from_a_log_column_prints_its_column_and_range(operator):
+    from dynerr_web.benchruns.models import BenchRun
+
+    model = _limited_model()
+    profile = F.make_profile()
+    tol = make_tolerance(device_model=model, profile=profile)
+    run = _run(model, t=20.25, h=45.0, profile=profile)
+    BenchRun.objects.filter(pk=run.pk).update(environment_log={"temperature": {
+        "column": "temperature_c", "n": 9000, "n_missing": 0, "mean": 20.25, "min": 19.5,
+        "max": 21.0}})
+    run = BenchRun.objects.get(pk=run.pk)
+    draft = cert_services.certificate_prepare(run=run, tolerance=tol, prepared_by=operator)
+    cert = cert_services.certificate_sign(certificate=draft, signer=F.make_user(
+        role=roles.QA_LEAD), password=F.PASSWORD)
+    with cert.pdf.open("rb") as fh:
+        text = " ".join(" ".join(p.extract_text() or "" for p in
+                                 PdfReader(io.BytesIO(fh.read())).pages).split())
+    # truth: the summary stored with the run
+    assert "20.25 °C (столбец журнала / log column temperature_c: 19.5 … 21 °C)" in text
