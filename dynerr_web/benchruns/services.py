@@ -12,6 +12,7 @@ import datetime as dt
 import hashlib
 import json
 import logging
+import math
 import re
 import shutil
 import tempfile
@@ -20,7 +21,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from django.conf import settings
-from django.core.exceptions import ValidationError
+from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files import File
 from django.core.files.storage import default_storage
 from django.db import OperationalError, transaction
@@ -33,12 +34,13 @@ from analysis import deterministic as adet
 from analysis import program as aprogram
 from analysis import readers
 from analysis import response as aresponse
+from analysis.environment import environment_from_channels
 from analysis.errors import AnalysisError, LogFormatError, RecordTooShortError
 from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
-from dynerr_web.core import idempotency
+from dynerr_web.core import idempotency, roles
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
@@ -47,6 +49,7 @@ from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from . import parsecache
 from .budget import run_budget
+from .environment import QUANTITIES as ENV_QUANTITIES
 from .models import (
     AnalysisResult,
     BenchRun,
@@ -346,17 +349,23 @@ def _clean_params(params: dict | None) -> dict:
     return params
 
 
-def read_pair(log_path, bench_path, *, quantity: str, heading: bool, params: dict):
+def read_pair(log_path, bench_path, *, quantity: str, heading: bool, params: dict,
+              environment: dict | None = None):
     """Read the log(s) and align them. Returns (pair, {file name: reader summary}).
 
     `log_path` and `bench_path` are paths, or :class:`analysis.readers.LogRecord` already
-    read (the parsed cache, :mod:`.parsecache`)."""
+    read (the parsed cache, :mod:`.parsecache`). ``environment``, a dict, receives the
+    environmental columns found in the logs
+    (:func:`analysis.environment.environment_from_channels`; the bench log's first).
+    """
     pair, summaries, _records = read_pair_records(log_path, bench_path, quantity=quantity,
-                                                  heading=heading, params=params)
+                                                  heading=heading, params=params,
+                                                  environment=environment)
     return pair, summaries
 
 
-def read_pair_records(log, bench, *, quantity: str, heading: bool, params: dict):
+def read_pair_records(log, bench, *, quantity: str, heading: bool, params: dict,
+                      environment: dict | None = None):
     """:func:`read_pair` that also returns the records read, ``(log_rec, bench_rec)``."""
     read_kw = {k: v for k, v in parsecache.read_options(params).items() if v is not None}
     log_rec = log if isinstance(log, readers.LogRecord) else readers.read_log(log, **read_kw)
@@ -369,6 +378,11 @@ def read_pair_records(log, bench, *, quantity: str, heading: bool, params: dict)
     if params.get("detrend"):
         kw["detrend"] = params["detrend"]
     pair = load_pair(log_rec, bench_rec, **kw)
+    if environment is not None:  # the bench's own record of its conditions comes first
+        for rec in (bench_rec, log_rec):
+            if rec is not None:
+                for name, series in environment_from_channels(rec.channels).items():
+                    environment.setdefault(name, series)
     summaries = {log_rec.source: log_rec.summary()}
     if bench_rec is not None:
         summaries[bench_rec.source] = bench_rec.summary()
@@ -413,7 +427,8 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                      profile: SeaStateProfile | None = None, method: str = Method.SPECTRAL,
                      heading: bool | None = None, params: dict | None = None,
                      tested_at: dt.datetime | None = None,
-                     idempotency_key: str | None = None) -> BenchRun:
+                     idempotency_key: str | None = None,
+                     environment: dict | None = None) -> BenchRun:
     """Accept a bench run: check its logs, keep them, queue the analysis.
 
     Parameters
@@ -443,6 +458,10 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         key and the same logs and choices returns the run the first request made (its
         ``replayed`` attribute is True) instead of a second run; see
         :mod:`dynerr_web.core.idempotency`.
+    environment : dict, optional
+        Conditions during the run: ``temperature`` (ambient, °C), ``humidity`` (relative, %),
+        ``supply_voltage`` (V); each may be None. Checked against the device model's limits
+        when the run is certified (:mod:`dynerr_web.benchruns.environment`).
 
     Returns
     -------
@@ -475,6 +494,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     if heading is None:
         heading = device.device_model.device_type.is_heading
     params = _clean_params(params)
+    env = _clean_environment(environment)
     key = idempotency.clean_key(idempotency_key)
     tested_at = tested_at or timezone.now()
     if timezone.is_naive(tested_at):
@@ -485,7 +505,9 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         sp_bench = spool.add(bench_log) if bench_log is not None else None
         fp = idempotency.fingerprint("bench_run", device.pk, bench.pk, sp_log.sha256,
                                      sp_bench.sha256 if sp_bench else None,
-                                     program.pk if program else None, profile.pk, params)
+                                     program.pk if program else None, profile.pk, params,
+                                     *([env] if any(v is not None for v in env.values())
+                                       else []))
         scope = {"user": operator, "scope": "benchruns.benchrun", "key": key, "fingerprint": fp}
         earlier = replayed(BenchRun, **scope)
         if earlier is not None:
@@ -493,10 +515,11 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         paths = {"log": sp_log.path}
         if sp_bench is not None:
             paths["bench_log"] = sp_bench.path
+        from_log: dict = {}
         try:
             pair, summaries, records = read_pair_records(
                 sp_log.path, sp_bench.path if sp_bench else None, quantity=_quantity(device),
-                heading=heading, params=params)
+                heading=heading, params=params, environment=from_log)
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): str(err)}) from err
         refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
@@ -509,7 +532,8 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                 run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
                                        bench=bench, program=program, profile=profile,
                                        method=method, heading=heading, operator=operator,
-                                       tested_at=tested_at, params=params, records=records)
+                                       tested_at=tested_at, params=params, records=records,
+                                       environment=env, environment_log=from_log)
                 idempotency.claim(**scope, object_id=run.pk)
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
@@ -658,10 +682,21 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
 
 def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
                      method, heading, operator, tested_at, params,
-                     records=(None, None)) -> BenchRun:
+                     records=(None, None), environment: dict | None = None,
+                     environment_log: dict | None = None) -> BenchRun:
     """Store the spooled logs (with their parsed records, :mod:`.parsecache`) and the run
-    (inside the caller's transaction)."""
+    (inside the caller's transaction).
+
+    A condition not entered but found in a log column is recorded as that column's mean,
+    with its summary in ``environment_log`` (the limits are checked on its extremes).
+    """
     options = parsecache.read_options(params)
+    environment = dict(environment or {})
+    log_env = {}
+    for name, series in (environment_log or {}).items():
+        if environment.get(name) is None:
+            environment[name] = series.mean
+            log_env[name] = series.to_dict()
     files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
                             else RawFile.Role.DEVICE_LOG, user=operator,
                             summary=summaries.get(sp_log.name), created=created,
@@ -677,6 +712,7 @@ def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, pro
         method=method, heading=heading, operator=operator, tested_at=tested_at,
         params=params, status=Status.QUEUED, queued_at=timezone.now(),
         bench_in_calibration=_in_calibration(bench, timezone.localdate(tested_at)),
+        **_environment_fields(environment), environment_log=log_env,
     )
     # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
     run.full_clean(exclude=["motion_valid"])
@@ -699,6 +735,90 @@ def _freeze_references(run: BenchRun) -> None:
     from dynerr_web.standards.services import run_references_freeze
 
     run_references_freeze(run=run)
+
+
+_ENV_FIELDS = {name: field for name, field, *_rest in ENV_QUANTITIES}
+
+
+def _clean_environment(environment: dict | None) -> dict[str, float | None]:
+    """``{"temperature", "humidity", "supply_voltage"}`` as floats or None; unknown keys and
+    values that are not finite numbers are refused (code ``environment``)."""
+    env = dict(environment or {})
+    unknown = set(env) - set(_ENV_FIELDS)
+    if unknown:
+        raise ValidationError({"environment": _("Unknown environmental quantities: %(q)s")
+                               % {"q": ", ".join(sorted(unknown))}}, code="environment")
+    out: dict[str, float | None] = {}
+    for name in _ENV_FIELDS:
+        v = env.get(name)
+        if v is None or v == "":
+            out[name] = None
+            continue
+        try:
+            f = float(v)
+        except (TypeError, ValueError):
+            f = math.nan
+        if not math.isfinite(f):
+            raise ValidationError({name: _("%(v)r is not a number.") % {"v": v}},
+                                  code="environment")
+        out[name] = f
+    return out
+
+
+def _environment_fields(env: dict) -> dict:
+    return {_ENV_FIELDS[k]: v for k, v in env.items() if k in _ENV_FIELDS}
+
+
+@transaction.atomic
+def bench_run_record_environment(*, run: BenchRun, operator, temperature: float | None = None,
+                                 humidity: float | None = None,
+                                 supply_voltage: float | None = None,
+                                 reason: str = "") -> BenchRun:
+    """Record (or correct) the environmental conditions of a run (QA, audited).
+
+    Parameters
+    ----------
+    run : BenchRun
+    operator : User
+        A QA operator or lead.
+    temperature, humidity, supply_voltage : float or None
+        Ambient temperature (°C), relative humidity (%), supply voltage (V).
+    reason : str
+        Why: required when a value recorded before is changed.
+
+    Raises
+    ------
+    PermissionDenied
+        Not QA.
+    ValidationError
+        A value is not a number or outside its physical range (code ``environment``), or a
+        correction has no reason (code ``reason_required``).
+    """
+    if not roles.has_role(operator, roles.QA):
+        raise PermissionDenied(_("Your role does not allow you to record conditions."))
+    env = _clean_environment({"temperature": temperature, "humidity": humidity,
+                              "supply_voltage": supply_voltage})
+    run = BenchRun.objects.select_for_update().get(pk=run.pk)
+    fields = _environment_fields(env)
+    changed = [f for f, v in fields.items() if getattr(run, f) is not None
+               and getattr(run, f) != v]
+    if changed and not reason.strip():
+        raise ValidationError(_("Say why recorded conditions are changed."),
+                              code="reason_required")
+    log = dict(run.environment_log or {})
+    for name, f in _ENV_FIELDS.items():  # an entered value replaces the log column's
+        if getattr(run, f) != fields[f]:
+            log.pop(name, None)
+    for f, v in fields.items():
+        setattr(run, f, v)
+    run.environment_log = log
+    try:
+        run.full_clean(exclude=["motion_valid", "bench_in_calibration"])
+    except ValidationError as exc:
+        raise ValidationError(exc.message_dict, code="environment") from exc
+    with audit_context(actor=operator, reason=reason.strip() or _("conditions recorded")):
+        run.save(update_fields=[*fields, "environment_log"])
+    return run
 
 
 def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:

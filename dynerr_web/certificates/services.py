@@ -30,17 +30,19 @@ from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.benchruns.selectors import deterministic_table_for
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context, audit_event, chain_head
 from dynerr_web.core.lockout import is_locked, lockout_message
+from dynerr_web.devices.models import customer_of
 from dynerr_web.notifications.events import notify
 from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
 from . import pdf as pdf_mod
-from . import signing
+from . import records, signing
 from .models import (
     Certificate,
     CertificateCounter,
@@ -200,6 +202,18 @@ def _latency_text(summary: dict) -> str:
             + ("compensated" if lat.get("compensated") else "not compensated"))
 
 
+def _customer_figures(device) -> dict | None:
+    """The customer who ordered the test and the order number (§7.8.2.1 e), or None."""
+    customer, order = customer_of(device)
+    if customer is None:
+        return {"name": "", "address": "", "contact": "", "order_reference": order} \
+            if order else None
+    contact = ", ".join(x for x in (customer.contact_name, customer.contact_email,
+                                    customer.contact_phone) if x)
+    return {"id": customer.pk, "name": customer.name, "address": customer.address,
+            "contact": contact, "order_reference": order}
+
+
 def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult) -> dict:
     """Every value the certificate prints, as plain JSON (frozen into the draft)."""
     device = run.device
@@ -233,6 +247,8 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult)
             "calibration_due": _iso(run.bench.calibration_due),
             "in_calibration": run.bench.in_calibration(timezone.localdate(run.tested_at)),
         },
+        "environment": environment_check(run, dm).to_dict(),
+        "customer": _customer_figures(device),
         "profile": {"id": profile.pk, "name": profile.name, "family": profile.family,
                     "version": profile.version, "axis": profile.axis, "source": profile.source,
                     "vessel": profile.vessel, "band_hz": [profile.band_lo_hz, profile.band_hi_hz],
@@ -502,7 +518,7 @@ def _next_number(year: int) -> tuple[int, str]:
 
 
 def certificate_sign(*, certificate: Certificate, signer, password: str,
-                     now=None) -> Certificate:
+                     now=None, function: str = "") -> Certificate:
     """Review and sign a draft: it becomes an issued certificate with a number and a PDF.
 
     Parameters
@@ -516,6 +532,9 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
         ``django.contrib.auth.authenticate``).
     now : datetime, optional
         Signing time (tests); default now.
+    function : str
+        The signatory's function printed under the signature (ISO/IEC 17025 §7.8.2.1 o);
+        default the signer's role ("QA lead").
 
     Returns
     -------
@@ -534,12 +553,16 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
     """
     _require(signer, SIGN_ROLES, _("sign certificates"))
     _check_password(signer, password, certificate=certificate, what="signature")
+    issue_refusal = records.issue_refusal()
+    if issue_refusal is not None:
+        raise ValidationError(issue_refusal, code="site_url_default")
     _integrity_gate(certificate.run, certificate.tolerance, draft=certificate)
-    return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now())
+    return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now(),
+                 function=records.signatory_function(signer, function))
 
 
 @transaction.atomic
-def _sign(*, certificate_id: int, signer, now) -> Certificate:
+def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificate:
     cert = Certificate.objects.select_for_update().get(pk=certificate_id)
     if cert.state != Certificate.State.DRAFT:
         raise ImmutableCertificateError(_("Certificate %(n)s is %(s)s, not a draft.")
@@ -560,7 +583,8 @@ def _sign(*, certificate_id: int, signer, now) -> Certificate:
     cert.signature_meaning = MEANING
     # The audit chain's head, printed and signed: a later truncation of the trail is found by
     # comparing with it (core.audit.published_heads).
-    cert.figures = {**cert.figures, "audit_head": chain_head()}
+    cert.figures = {**cert.figures, "audit_head": chain_head(),
+                    **records.signing_figures(function=function)}
     cert.record_sha256 = record_hash(cert)
     sup = cert.supersedes
     data = pdf_mod.render_certificate_pdf(
@@ -568,7 +592,8 @@ def _sign(*, certificate_id: int, signer, now) -> Certificate:
         signature={"prepared_by": _person(cert.prepared_by), "prepared_at": _iso(cert.prepared_at),
                    "signed_name": cert.signed_name, "signed_at": _iso(now),
                    "meaning": MEANING, "record_sha256": cert.record_sha256,
-                   "issued_on": timezone.localdate(now).isoformat()},
+                   "issued_on": timezone.localdate(now).isoformat(),
+                   "function": function},
         verify_url=cert.verify_url(),
         supersedes=None if sup is None else {"number": sup.number,
                                              "revoked_at": _iso(sup.revoked_at),

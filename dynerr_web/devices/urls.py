@@ -17,4 +17,10 @@ urlpatterns = [
     path("batches/<int:pk>/edit/", views.BatchEditView.as_view(), name="batch_edit"),
     path("batches/<int:pk>/import/", views.BatchImportView.as_view(), name="batch_import"),
     path("batches/<int:pk>/labels.pdf", views.batch_labels_pdf, name="batch_labels"),
+    path("customers/", views.CustomerListView.as_view(), name="customer_list"),
+    path("customers/new/", views.CustomerEditView.as_view(), name="customer_new"),
+    path("customers/<int:pk>/", views.CustomerDetailView.as_view(), name="customer_detail"),
+    path("customers/<int:pk>/edit/", views.CustomerEditView.as_view(), name="customer_edit"),
+    path("customers/<int:pk>/assign/", views.CustomerAssignView.as_view(),
+         name="customer_assign"),
 ]

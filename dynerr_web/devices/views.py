@@ -10,15 +10,17 @@ from django.core import signing
 from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
 from django.db.models import Count, OuterRef, Q, Subquery
-from django.http import HttpResponse, HttpResponseRedirect
-from django.shortcuts import get_object_or_404, render
+from django.http import Http404, HttpResponse, HttpResponseRedirect
+from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
+from django.utils import timezone
 from django.utils.translation import gettext as _
+from django.views import View
 from django.views.generic import FormView
 
 from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.core.permissions import role_required
-from dynerr_web.core.roles import EVERYONE, LEADS, QA
+from dynerr_web.core.permissions import RoleRequiredMixin, role_required
+from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, LEADS, MANAGER, QA, QA_LEAD
 from dynerr_web.core.views import (
     FilteredListView,
     RoleDetailView,
@@ -26,10 +28,13 @@ from dynerr_web.core.views import (
     apply_service_errors,
 )
 
-from . import imports, services
+from . import imports, selectors, services
 from .forms import (
     BatchFilterForm,
     BatchForm,
+    CustomerAssignForm,
+    CustomerFilterForm,
+    CustomerForm,
     DeviceFilterForm,
     DeviceForm,
     DeviceModelForm,
@@ -37,7 +42,7 @@ from .forms import (
     SerialImportForm,
 )
 from .labels import render_labels_pdf
-from .models import Device, DeviceModel, ProductionBatch
+from .models import Customer, Device, DeviceModel, ProductionBatch
 
 __all__ = [
     "BatchCreateView",
@@ -45,6 +50,10 @@ __all__ = [
     "BatchEditView",
     "BatchImportView",
     "BatchListView",
+    "CustomerAssignView",
+    "CustomerDetailView",
+    "CustomerEditView",
+    "CustomerListView",
     "DeviceCreateView",
     "DeviceDetailView",
     "DeviceEditView",
@@ -54,6 +63,9 @@ __all__ = [
     "DeviceModelListView",
     "batch_labels_pdf",
 ]
+
+# Customers' names and contacts: the leads manage them, managers and auditors read.
+CUSTOMER_READERS = (QA_LEAD, MANAGER, AUDITOR, ADMIN)
 
 RUNS_PER_PAGE = 25
 
@@ -497,3 +509,114 @@ def batch_labels_pdf(request, pk: int):
     """A batch's QR sticker sheet (A4, 3 × 8): each code opens the device's page."""
     batch = get_object_or_404(ProductionBatch, pk=pk)
     return _labels_response(request, batch)
+
+
+# ---- customers -----------------------------------------------------------------------------
+
+class CustomerListView(FilteredListView):
+    read_roles = CUSTOMER_READERS
+    write_roles = LEADS
+    template_name = "devices/customer_list.html"
+    context_object_name = "customers"
+    filter_form_class = CustomerFilterForm
+
+    def base_queryset(self):
+        return selectors.customer_list()
+
+    def filter(self, qs, data: dict):
+        if data.get("q"):
+            qs = qs.filter(Q(name__icontains=data["q"]) | Q(contact_name__icontains=data["q"]))
+        return qs
+
+
+class CustomerDetailView(RoleDetailView):
+    """A customer: contact, its devices with their certificates and next-test due dates."""
+
+    read_roles = CUSTOMER_READERS
+    write_roles = LEADS
+    template_name = "devices/customer_detail.html"
+    context_object_name = "customer"
+    queryset = Customer.objects.all()
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        today = timezone.localdate()
+        ctx["rows"] = selectors.customer_devices(customer=self.object, today=today)
+        ctx["batches"] = list(self.object.batches.select_related("device_model")
+                              .order_by("code"))
+        ctx["today"] = today
+        if ctx["can_write"]:
+            ctx["assign_form"] = kwargs.get("assign_form") or CustomerAssignForm()
+        return ctx
+
+
+class CustomerEditView(RoleRequiredMixin, View):
+    """New customer (no pk) or edit one; QA leads."""
+
+    read_roles = LEADS
+    write_roles = LEADS
+
+    def _customer(self, pk):
+        if pk is None:
+            return None
+        try:
+            return selectors.customer_get(pk=pk)
+        except Customer.DoesNotExist:
+            raise Http404 from None
+
+    def get(self, request, pk: int | None = None):
+        customer = self._customer(pk)
+        return render(request, "devices/customer_form.html",
+                      {"form": CustomerForm(instance=customer), "customer": customer})
+
+    def post(self, request, pk: int | None = None):
+        customer = self._customer(pk)
+        form = CustomerForm(request.POST, instance=customer)
+        if form.is_valid():
+            d = {k: form.cleaned_data[k] for k in services.CUSTOMER_FIELDS}
+            try:
+                if customer is None:
+                    customer = services.customer_create(user=request.user, **d)
+                else:
+                    customer = services.customer_update(customer=customer, user=request.user,
+                                                        reason=form.cleaned_data["reason"],
+                                                        **d)
+            except ValidationError as exc:
+                apply_service_errors(form, exc)
+            else:
+                messages.success(request, _("Customer “%(n)s” saved.") % {"n": customer.name})
+                return redirect("devices:customer_detail", pk=customer.pk)
+        return render(request, "devices/customer_form.html",
+                      {"form": form, "customer": self._customer(pk)}, status=400)
+
+
+class CustomerAssignView(RoleRequiredMixin, View):
+    """``POST batch|device, order_reference`` → that batch or device is this customer's."""
+
+    read_roles = LEADS
+    write_roles = LEADS
+
+    def post(self, request, pk: int):
+        try:
+            customer = selectors.customer_get(pk=pk)
+        except Customer.DoesNotExist:
+            raise Http404 from None
+        form = CustomerAssignForm(request.POST)
+        if form.is_valid():
+            d = form.cleaned_data
+            try:
+                services.customer_assign(
+                    customer=customer, user=request.user,
+                    batches=[d["batch"]] if d.get("batch") else [],
+                    devices=[d["device"]] if d.get("device") else [],
+                    order_reference=d["order_reference"])
+            except ValidationError as exc:
+                apply_service_errors(form, exc)
+            else:
+                messages.success(request, _("Assigned to %(n)s.") % {"n": customer.name})
+                return redirect("devices:customer_detail", pk=pk)
+        view = CustomerDetailView()
+        view.setup(request, pk=pk)
+        view.object = customer
+        ctx = view.get_context_data(object=customer, assign_form=form)
+        return render(request, "devices/customer_detail.html", ctx, status=400)
