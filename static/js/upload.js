@@ -204,7 +204,11 @@
     var fileBad = Object.keys(this.bad).some(function (k) { return k !== "__pair" && this.bad[k]; }, this);
     box.innerHTML = "";
     delete this.bad.__pair;
-    if (!log || !log.files.length || fileBad || this.busy > 0) { this.updateConfirm(); return; }
+    if (!log || !log.files.length || fileBad) { this.updateConfirm(); return; }
+    // A preview or an earlier check still running: check again when it ends, so the answer
+    // shown is for the files chosen last (a bench log added while the device log's check ran).
+    if (this.busy > 0) { this.checkPending = true; this.updateConfirm(); return; }
+    this.checkPending = false;
     this.busy += 1;
     this.updateConfirm();
     if (this.label) this.label.textContent = this.t("checking_pair", "Checking the logs against the program…");
@@ -217,6 +221,7 @@
       self.busy -= 1;
       self.idle();
       self.updateConfirm();
+      if (self.checkPending) self.pairCheck();
     });
   };
 
