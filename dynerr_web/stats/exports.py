@@ -16,14 +16,16 @@ from dataclasses import dataclass
 from django.utils.translation import gettext as _
 from django.utils.translation import pgettext
 from openpyxl import Workbook
-from openpyxl.cell import WriteOnlyCell
+from openpyxl.cell import Cell, WriteOnlyCell
 from openpyxl.styles import Font
+from openpyxl.utils import get_column_letter
 
 from dynerr_web.core.exports import spreadsheet_safe
 
 from .selectors import BatchDetail, Dashboard, DeviceHistory
 
-__all__ = ["Table", "batch_tables", "dashboard_tables", "device_tables", "to_csv", "to_xlsx"]
+__all__ = ["Table", "batch_tables", "dashboard_tables", "device_table", "device_tables", "to_csv",
+           "to_xlsx"]
 
 
 def _failed() -> str:
@@ -65,8 +67,21 @@ def _summary_pairs(s) -> list[tuple]:
     ]
 
 
-def dashboard_tables(d: Dashboard, *, labels: dict[str, str] | None = None) -> list[Table]:
-    """Every table of the dashboard, in page order."""
+def device_table(rows: list[dict]) -> Table:
+    """One row per tested device of the filter, with its deciding run (the per-device sheet)."""
+    return Table("devices", _("Devices and their deciding runs"), (
+        _("serial"), _("batch"), _("device model"), _("profile"), _("deciding run"),
+        _("tested at (UTC)"), _("bench"), _("σ, °"), _("mean, °"), _("σ limit, °"),
+        _("verdict")),
+        tuple((r["serial"], r["batch"], r["device_model"], r["profile"], r["run_id"],
+               r["tested_at"], r["bench"], r["sigma"], r["mean"], r["sigma_limit"],
+               r["verdict"] or _("pending")) for r in rows))
+
+
+def dashboard_tables(d: Dashboard, *, labels: dict[str, str] | None = None,
+                     devices: list[dict] | None = None) -> list[Table]:
+    """Every table of the dashboard, in page order, then the devices (`devices`: the rows of
+    :func:`~dynerr_web.stats.selectors.device_rows`) when given."""
     focus = d.focus.label if d.focus else "—"
     caps = {(c.device_model_id, c.profile_id): c for c in d.capability}
     h, c = d.histogram, d.control
@@ -129,6 +144,8 @@ def dashboard_tables(d: Dashboard, *, labels: dict[str, str] | None = None) -> l
                    b.failed, b.no_tolerance, b.pending, b.pass_rate, b.mean_sigma, b.sd_sigma,
                    b.max_sigma) for b in d.batches)),
     ]
+    if devices is not None:
+        tables.append(device_table(devices))
     return tables
 
 
@@ -230,16 +247,72 @@ def _bold(ws, value, font) -> WriteOnlyCell:
     return cell
 
 
+#: Number formats of the XLSX cells: degrees to a thousandth, shares as percentages.
+DEGREES_FORMAT = "0.000"
+SHARE_FORMAT = "0.0%"
+DATETIME_FORMAT = "yyyy-mm-dd hh:mm"
+DATE_FORMAT = "yyyy-mm-dd"
+
+
+def _column_format(title: str) -> str | None:
+    """The number format of a column from its heading: "…, °" degrees, a rate or share."""
+    if title.endswith("°"):
+        return DEGREES_FORMAT
+    if title in (_("pass rate"), _("share of failures")):
+        return SHARE_FORMAT
+    return None
+
+
+def _format_cell(ws, value, fmt: str | None):
+    v = _xlsx_cell(value, ws)
+    if isinstance(v, Cell):
+        return v
+    if isinstance(v, dt.datetime):
+        fmt = DATETIME_FORMAT
+    elif isinstance(v, dt.date):
+        fmt = DATE_FORMAT
+    elif isinstance(v, bool) or not isinstance(v, (int, float)):
+        fmt = None
+    if fmt is None:
+        return v
+    cell = WriteOnlyCell(ws, value=v)
+    cell.number_format = fmt
+    return cell
+
+
+def _width(v) -> int:
+    if v is None:
+        return 0
+    if isinstance(v, dt.datetime):
+        return 16
+    if isinstance(v, dt.date):
+        return 10
+    if isinstance(v, float):
+        return 9
+    return len(str(v))
+
+
 def to_xlsx(tables: list[Table]) -> bytes:
-    """One sheet per table (named by its key): title in row 1, header in row 2, then rows."""
+    """One sheet per table (named by its key): title in row 1, header in row 2, then rows.
+
+    The two heading rows are frozen; columns are as wide as their longest text (within 8…50
+    characters); degrees show as 0.000, shares as 0.0 %, times as dates (UTC).
+    """
     wb = Workbook(write_only=True)
     bold = Font(bold=True)
     for t in tables:
         ws = wb.create_sheet(title=t.key[:31])
+        # A write-only sheet takes its panes and widths before the first row.
+        ws.freeze_panes = "A3"
+        for i, title in enumerate(t.columns):
+            longest = max([len(str(title))] + [_width(r[i]) for r in t.rows if i < len(r)])
+            ws.column_dimensions[get_column_letter(i + 1)].width = min(50, max(8, longest + 2))
+        formats = [_column_format(str(c)) for c in t.columns]
         ws.append([_bold(ws, t.title, bold)])
         ws.append([_bold(ws, c, bold) for c in t.columns])
         for row in t.rows:
-            ws.append([_xlsx_cell(v, ws) for v in row])
+            ws.append([_format_cell(ws, v, formats[i] if i < len(formats) else None)
+                       for i, v in enumerate(row)])
     buf = io.BytesIO()
     wb.save(buf)
     return buf.getvalue()

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from statistics import NormalDist
 from typing import NamedTuple
 
@@ -126,6 +126,7 @@ __all__ = [
     "dashboard",
     "deciding_runs",
     "device_history",
+    "device_rows",
     "failure_categories",
     "histogram",
     "nice_bin_width",
@@ -185,6 +186,9 @@ class GroupStats:
     max_sigma: float | None
     sigma_limit: float | None
     mean_limit: float | None
+    #: The tolerance's limit L on k·σ, deg, and its factor k (σ limit = L/k); None without one.
+    limit_deg: float | None = None
+    sigma_factor: float | None = None
 
     @property
     def key(self) -> tuple[int, int | None]:
@@ -497,6 +501,11 @@ class ToleranceMap:
     """
 
     limits: dict[tuple[int, int], tuple[int, float, float | None]]
+    #: ``(L, k)`` of each pair's tolerance: the limit on k·σ, deg, and the factor k.
+    factors: dict[tuple[int, int], tuple[float, float]] = field(default_factory=dict)
+
+    def factor(self, model_id: int, profile_id: int | None) -> tuple[float | None, float | None]:
+        return self.factors.get((model_id, profile_id), (None, None))
 
     @property
     def ids(self) -> list[int]:
@@ -522,9 +531,11 @@ def tolerance_map(f: StatsFilter | None = None) -> ToleranceMap:
         "id", "device_model_id", "profile_id", "sigma_limit_deg", "sigma_factor",
         "mean_limit_deg")
     limits: dict[tuple[int, int], tuple[int, float, float | None]] = {}
+    factors: dict[tuple[int, int], tuple[float, float]] = {}
     for tol_id, model_id, profile_id, s_lim, k, m_lim in rows:  # one row per tolerance
         limits.setdefault((model_id, profile_id), (tol_id, s_lim / k, m_lim))
-    return ToleranceMap(limits)
+        factors.setdefault((model_id, profile_id), (s_lim, k))
+    return ToleranceMap(limits, factors)
 
 
 def _issued_run_ids(verdicts=None):
@@ -677,6 +688,29 @@ def deciding_runs(f: StatsFilter, tol: ToleranceMap | None = None, *,
               .annotate(certified=_certified()).annotate(rank=_rank()).filter(rank=1)
               .values("pk"))
     return _with_verdict(BenchRun.objects.filter(pk__in=ranked).order_by(), tol)
+
+
+def device_rows(f: StatsFilter) -> list[dict]:
+    """Every tested device of the filter with its deciding run, for the export's device sheet.
+
+    One statement; each row has ``serial``, ``batch``, ``device_model``, ``profile``,
+    ``run_id``, ``tested_at``, ``bench``, ``sigma``, ``mean``, ``sigma_limit`` and ``verdict``.
+    """
+    rows = (deciding_runs(f)
+            .values("id", "device__serial", "device__batch__code", "device__device_model__name",
+                    "device__device_model__manufacturer", "profile__name", "profile__version",
+                    "tested_at", "bench__code", "sigma_deg", "mean_deg", "sigma_limit",
+                    "verdict")
+            .order_by("device__serial", "id"))
+    return [{
+        "serial": r["device__serial"], "batch": r["device__batch__code"] or "",
+        "device_model": _model_label(r["device__device_model__manufacturer"],
+                                     r["device__device_model__name"]),
+        "profile": _profile_label(r["profile__name"], r["profile__version"]),
+        "run_id": r["id"], "tested_at": r["tested_at"], "bench": r["bench__code"] or "",
+        "sigma": r["sigma_deg"], "mean": r["mean_deg"], "sigma_limit": r["sigma_limit"],
+        "verdict": r["verdict"],
+    } for r in rows]
 
 
 def _devices(f: StatsFilter) -> QuerySet[Device]:
@@ -1029,7 +1063,8 @@ def _groups_from(p: _Pass, tol: ToleranceMap, labels: _Labels) -> tuple[GroupSta
             device_model_id=m, device_model=labels.model(m), profile_id=pr,
             profile=labels.profile(pr), n=n, passed=ok, failed=bad, no_tolerance=nt,
             mean_sigma=s1 / n, sd_sigma=_sd(n, s1, s2), min_sigma=lo, max_sigma=hi,
-            sigma_limit=tol.sigma(m, pr), mean_limit=tol.mean(m, pr))
+            sigma_limit=tol.sigma(m, pr), mean_limit=tol.mean(m, pr),
+            limit_deg=tol.factor(m, pr)[0], sigma_factor=tol.factor(m, pr)[1])
         for (m, pr), (n, ok, bad, nt, s1, s2, lo, hi)
         in _sum_rows(p["deciding"], lambda r: (r.model, r.profile_id)).items()
     ]

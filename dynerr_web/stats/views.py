@@ -140,7 +140,8 @@ def dashboard_export(request, fmt: str):
         return HttpResponseBadRequest(
             "; ".join(f"{k}: {' '.join(v)}" for k, v in form.errors.items()),
             content_type="text/plain; charset=utf-8")
-    tables = exports.dashboard_tables(selectors.dashboard(f), labels=_filter_labels(form))
+    tables = exports.dashboard_tables(selectors.dashboard(f), labels=_filter_labels(form),
+                                      devices=selectors.device_rows(f))
     return _download(tables, fmt, "dynerr-stats")
 
 

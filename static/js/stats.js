@@ -10,10 +10,12 @@
   var C = { pass: "#1f7a46", fail: "#b42318", main: "#1f5f8b", limit: "#b42318",
             centre: "#123a5c", ctl: "#c58a00", sea: "#d9822b", muted: "#9aa8b6" };
   var FONT = { family: "system-ui, -apple-system, Segoe UI, Roboto, sans-serif", size: 12, color: "#1c2430" };
+  // Decimal mark and thousands mark of the page's language, set from the data in draw().
+  var SEPARATORS = ".,";
   var CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
 
   function layout(extra) {
-    return Object.assign({
+    return Object.assign({ separators: SEPARATORS,
       font: FONT, margin: { l: 70, r: 25, t: 20, b: 55 }, paper_bgcolor: "#fff",
       plot_bgcolor: "#fff", hovermode: "closest",
       legend: { orientation: "h", x: 0, y: 1.14, bgcolor: "rgba(255,255,255,0)" },
@@ -21,8 +23,10 @@
   }
 
   function axis(title, extra) {
+    // automargin: long tick labels and titles widen the margin instead of overlapping.
     return Object.assign({ title: { text: title }, gridcolor: "#e6eaef", zerolinecolor: "#c9d1da",
-      linecolor: "#9aa8b6", mirror: true, ticks: "outside" }, extra || {});
+      linecolor: "#9aa8b6", mirror: true, ticks: "outside", automargin: true, nticks: 8 },
+      extra || {});
   }
 
   // A horizontal or vertical reference line as a shape with a hover-free label.
@@ -37,6 +41,22 @@
   function note(text, x, xref, y, yref, color) {
     return { text: text, x: x, xref: xref, y: y, yref: yref, showarrow: false,
              font: { color: color, size: 11 }, xanchor: "left", yanchor: "bottom" };
+  }
+
+  // A time axis that never ticks in milliseconds: with one run (or runs within a day) plotly
+  // zooms to a sub-second range, so the range is widened to ± 3 days around the runs and the
+  // ticks are whole days.
+  var DAY = 86400000;
+  function dateAxis(times) {
+    var ms = times.map(function (t) { return Date.parse(t); }).filter(function (v) { return !isNaN(v); });
+    var extra = { type: "date", tickformat: "%Y-%m-%d", hoverformat: "%Y-%m-%d %H:%M", tickangle: -30 };
+    if (!ms.length) return extra;
+    var lo = Math.min.apply(null, ms), hi = Math.max.apply(null, ms);
+    if (hi - lo < 2 * DAY) {
+      extra.range = [new Date(lo - 3 * DAY).toISOString(), new Date(hi + 3 * DAY).toISOString()];
+      extra.dtick = DAY;
+    }
+    return extra;
   }
 
   var BUILDERS = {
@@ -55,7 +75,7 @@
       var shapes = [], ann = [];
       if (d.limit != null) {
         shapes.push(vline(d.limit, C.limit));
-        ann.push(note(L.limit + " " + d.limit.toPrecision(3) + "°", d.limit, "x", 1, "paper", C.limit));
+        ann.push(note(d.limit_short, d.limit, "x", 1, "paper", C.limit));
       }
       return { traces: traces, layout: layout({ barmode: "stack", bargap: 0.02, shapes: shapes,
         annotations: ann, xaxis: axis(L.sigma), yaxis: axis(L.devices) }) };
@@ -88,17 +108,18 @@
           hovertemplate: "#%{x}<br>MR %{y:.4g}°<extra></extra>" },
       ];
       var shapes = [], ann = [];
+      var T = c.texts || {};
       function line(y, color, dash, yref, label) {
         if (y == null) return;
         shapes.push(hline(y, color, dash, yref));
-        ann.push(note(label + " " + y.toPrecision(3), 1.0, "paper", y, yref, color));
+        ann.push(note(label, 1.0, "paper", y, yref, color));
       }
-      line(c.xbar, C.centre, "solid", "y", "X̄");
-      line(c.ucl_x, C.ctl, "dash", "y", L.ucl);
-      line(c.lcl_x, C.ctl, "dash", "y", L.lcl);
-      line(d.limit, C.limit, "dot", "y", L.limit);
-      line(c.mr_bar, C.centre, "solid", "y2", "MR̄");
-      line(c.ucl_mr, C.ctl, "dash", "y2", L.ucl);
+      line(c.xbar, C.centre, "solid", "y", "X̄ " + T.xbar);
+      line(c.ucl_x, C.ctl, "dash", "y", L.ucl + " " + T.ucl_x);
+      line(c.lcl_x, C.ctl, "dash", "y", L.lcl + " " + T.lcl_x);
+      line(d.limit, C.limit, "dot", "y", d.limit_short);
+      line(c.mr_bar, C.centre, "solid", "y2", "MR̄ " + T.mr_bar);
+      line(c.ucl_mr, C.ctl, "dash", "y2", L.ucl + " " + T.ucl_mr);
       ann.forEach(function (a) { a.xanchor = "right"; });
       return { traces: traces, layout: layout({ shapes: shapes, annotations: ann, showlegend: false,
         xaxis: axis(L.order, { anchor: "y2" }), yaxis: axis(L.sigma, { domain: [0.4, 1] }),
@@ -115,14 +136,14 @@
       var shapes = [], ann = [];
       if (d.limit != null) {
         shapes.push(hline(d.limit, C.limit, "dot"));
-        ann.push(note(L.limit + " " + d.limit.toPrecision(3) + "°", 0, "paper", d.limit, "y", C.limit));
+        ann.push(note(d.limit_short, 0, "paper", d.limit, "y", C.limit));
       }
       if (d.bench_sea != null) {
         shapes.push(hline(d.bench_sea, C.sea, "dash"));
-        ann.push(note(L.sea_sigma + " " + d.bench_sea.toPrecision(3) + "°", 0.5, "paper", d.bench_sea, "y", C.sea));
+        ann.push(note(d.bench_sea_text, 0.5, "paper", d.bench_sea, "y", C.sea));
       }
       return { traces: traces, layout: layout({ shapes: shapes, annotations: ann, showlegend: false,
-        xaxis: axis(L.bench, { type: "category" }), yaxis: axis(L.mean_sigma, { rangemode: "tozero" }) }) };
+        xaxis: axis(L.bench, { type: "category", tickangle: -30 }), yaxis: axis(L.mean_sigma, { rangemode: "tozero" }) }) };
     },
 
     // Bench against sea trial for each model and profile.
@@ -131,7 +152,8 @@
       return { traces: [
         { type: "bar", name: L.bench_sigma, x: g, y: rows.map(function (r) { return r.bench; }), marker: { color: C.main } },
         { type: "bar", name: L.sea_sigma, x: g, y: rows.map(function (r) { return r.sea; }), marker: { color: C.sea } },
-      ], layout: layout({ barmode: "group", yaxis: axis(L.sigma) }) };
+      ], layout: layout({ barmode: "group", xaxis: axis("", { type: "category", tickangle: -30 }),
+        yaxis: axis(L.sigma) }) };
     },
 
     // Batch page: σ of every tested device against its limit.
@@ -142,7 +164,7 @@
         { type: "bar", x: r.serial, y: r.sigma, marker: { color: col }, name: L.sigma },
         { type: "scatter", mode: "lines", x: r.serial, y: r.limit, name: L.limit,
           line: { color: C.limit, dash: "dash", shape: "hvh" } },
-      ], layout: layout({ xaxis: axis("", { type: "category" }), yaxis: axis(L.sigma) }) };
+      ], layout: layout({ xaxis: axis("", { type: "category", tickangle: -45 }), yaxis: axis(L.sigma) }) };
     },
 
     // Device page: σ of each counting run over time against its limit.
@@ -155,7 +177,8 @@
           hovertemplate: "%{x}<br>%{text}: σ %{y:.4g}°<extra></extra>" },
         { type: "scatter", mode: "lines", x: r.tested_at, y: r.limit, name: L.limit,
           line: { color: C.limit, dash: "dash", shape: "hv" } },
-      ], layout: layout({ xaxis: axis(L.tested_at, { type: "date" }), yaxis: axis(L.sigma, { rangemode: "tozero" }) }) };
+      ], layout: layout({ xaxis: axis(L.tested_at, dateAxis(r.tested_at)),
+        yaxis: axis(L.sigma, { rangemode: "tozero" }) }) };
     },
   };
 
@@ -163,6 +186,7 @@
     var src = document.getElementById("stats-data");
     if (!src || !window.Plotly) return;
     var data = JSON.parse(src.textContent);
+    if (data.separators) SEPARATORS = data.separators;
     document.querySelectorAll("[data-stats-plot]").forEach(function (el) {
       var build = BUILDERS[el.dataset.statsPlot];
       if (!build) return;

@@ -11,7 +11,7 @@ from django.utils.html import format_html
 from django.utils.translation import gettext as _
 from django.utils.translation import pgettext
 
-__all__ = ["num", "optional_url", "percent", "verdict_badge"]
+__all__ = ["group_limit", "num", "optional_url", "percent", "verdict_badge"]
 
 register = template.Library()
 
@@ -35,6 +35,20 @@ def optional_url(name: str, *args) -> str:
         return reverse(name, args=args)
     except NoReverseMatch:
         return ""
+
+
+@register.simple_tag
+def group_limit(g):
+    """A group's tolerance as the certificate writes it, over the σ limit it implies:
+    "k·σ ≤ 1.00° (k = 2.00)" then "σ limit = L/k = 0.500°" ("—" without a tolerance)."""
+    from dynerr_web.stats.plots import limit_texts  # plots imports the selectors
+
+    tolerance, sigma_text = limit_texts(g.limit_deg, g.sigma_factor, g.sigma_limit)
+    if not sigma_text:
+        return "—"
+    if not tolerance:
+        return sigma_text
+    return format_html('{}<br><span class="small muted">{}</span>', tolerance, sigma_text)
 
 
 @register.simple_tag
