@@ -18,7 +18,19 @@ __all__ = [
 
 
 class AnalysisError(ValueError):
-    """Base class of every error raised by :mod:`analysis`."""
+    """Base class of every error raised by :mod:`analysis`.
+
+    Attributes
+    ----------
+    code : str or None
+        A stable name of the refusal (e.g. ``"not_a_number"``) for a caller that words it in
+        another language; None when the refusal has no code yet.
+    params : dict
+        The refusal's values (numbers, names) that such a wording needs.
+    """
+
+    code: str | None = None
+    params: dict = {}
 
 
 class LogFormatError(AnalysisError):
@@ -35,6 +47,10 @@ class LogFormatError(AnalysisError):
         What is wrong, with the offending value.
     expected : str, optional
         What the reader expected instead.
+    code : str, optional
+        A stable name of the refusal (see :class:`AnalysisError`); ``str(err)`` ignores it.
+    params : dict, optional
+        The refusal's values for a wording by `code`.
 
     Notes
     -----
@@ -42,11 +58,14 @@ class LogFormatError(AnalysisError):
     left out when `line` is None and the parenthesis when `expected` is None.
     """
 
-    def __init__(self, path, line: int | None, message: str, expected: str | None = None):
+    def __init__(self, path, line: int | None, message: str, expected: str | None = None, *,
+                 code: str | None = None, params: dict | None = None):
         self.path = str(path)
         self.line = None if line is None else int(line)
         self.message = str(message)
         self.expected = None if expected is None else str(expected)
+        self.code = code
+        self.params = dict(params or {})
         super().__init__(self.__str__())
 
     def __str__(self) -> str:
@@ -59,8 +78,9 @@ class LogFormatError(AnalysisError):
         return text
 
     def __reduce__(self):
-        # Celery and multiprocessing pickle exceptions; keep the four fields.
-        return (type(self), (self.path, self.line, self.message, self.expected))
+        # Celery and multiprocessing pickle exceptions; keep the four fields, code and params.
+        return (type(self), (self.path, self.line, self.message, self.expected),
+                {"code": self.code, "params": self.params})
 
 
 class GapError(LogFormatError):
@@ -89,8 +109,10 @@ class GapError(LogFormatError):
         gap_s: float | None = None,
         t_s: float | None = None,
         max_gap_s: float | None = None,
+        code: str | None = None,
+        params: dict | None = None,
     ):
-        super().__init__(path, line, message, expected)
+        super().__init__(path, line, message, expected, code=code, params=params)
         self.gap_s = gap_s
         self.t_s = t_s
         self.max_gap_s = max_gap_s
@@ -110,14 +132,19 @@ class RecordTooShortError(AnalysisError):
         The duration available, s.
     required_s : float, optional
         The duration needed, s (e.g. the inverse of the requested frequency resolution).
+    code, params : optional
+        As :class:`LogFormatError`.
     """
 
     def __init__(
-        self, message: str, *, duration_s: float | None = None, required_s: float | None = None
+        self, message: str, *, duration_s: float | None = None, required_s: float | None = None,
+        code: str | None = None, params: dict | None = None,
     ):
         self.message = str(message)
         self.duration_s = duration_s
         self.required_s = required_s
+        self.code = code
+        self.params = dict(params or {})
         super().__init__(self.message)
 
     def __reduce__(self):

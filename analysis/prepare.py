@@ -555,6 +555,7 @@ def load_pair(
                 "missing column: no " + " and no ".join(missing) + " column",
                 expected="columns named x/ref/reference/bench and y/device/dut/output, "
                 "or reference_col=/device_col=, or a separate bench log",
+                code="missing_channels", params={"missing": list(missing)},
             )
         ref_ch, dev_ch = device_rec.channels["reference"], device_rec.channels["device"]
     else:
@@ -665,6 +666,9 @@ def _check_overlap(lo, hi, tr, min_overlap_s, told_clock):
             f"need {min_overlap_s:g} s and 8 samples{hint}",
             duration_s=float(max(hi - lo, 0.0)),
             required_s=float(min_overlap_s),
+            code="no_overlap" if not hi > lo else "overlap_too_short",
+            params={"duration_s": float(max(hi - lo, 0.0)), "required_s": float(min_overlap_s),
+                    "samples": inside, "one_clock": not told_clock},
         )
 
 
@@ -675,6 +679,9 @@ def _check_samples(t, lo, hi, min_overlap_s):
             f"need {min_overlap_s:g} s and 8 samples",
             duration_s=float(max(hi - lo, 0.0)),
             required_s=float(min_overlap_s),
+            code="overlap_too_short",
+            params={"duration_s": float(max(hi - lo, 0.0)), "required_s": float(min_overlap_s),
+                    "samples": int(t.size), "one_clock": False},
         )
 
 
@@ -709,6 +716,9 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
             gap_s=step,
             t_s=a,
             max_gap_s=limit,
+            code="hole",
+            params={"gap_s": step, "from_s": float(ch.t[k]), "to_s": float(ch.t[k + 1]),
+                    "missing": max(round(step / h) - 1, 1), "step_s": h, "max_gap_s": limit},
         )
     segments, cur = [], lo
     for a, b, *_ in holes:
@@ -724,6 +734,9 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings):
             f"{min_overlap_s:g} s",
             duration_s=float(seg_hi - seg_lo),
             required_s=float(min_overlap_s),
+            code="split_too_short",
+            params={"holes": len(holes), "duration_s": float(seg_hi - seg_lo),
+                    "required_s": float(min_overlap_s)},
         )
     longest = max(holes, key=lambda v: v[1] - v[0])
     findings.append(
@@ -762,6 +775,10 @@ def _heading_steps(ch, t, v, lo, hi, interpolated, findings):
             line,
             f"{prefix}the heading changes by {d[k]:.4g}° between successive samples "
             f"({v[k]:.6g}° → {v[k + 1]:.6g}°): interpolating it could alias a turn by 360°",
+            code="heading_step", params={"step_deg": float(d[k]), "from_deg": float(v[k]),
+                                         "to_deg": float(v[k + 1]),
+                                         "limit_deg": _MAX_HEADING_STEP_DEG,
+                                         "sample": prefix.rstrip(": ")},
             expected=f"successive headings within {_MAX_HEADING_STEP_DEG:g}°, or this log as "
             "the low-rate clock (the other log sampled faster)",
         )
@@ -916,6 +933,9 @@ def _refuse_wrapped(ch, t, x, y, idx):
         ch.source,
         line,
         f"{prefix}the error y − x {what} (a heading across north?)",
+        code="heading_error_jump",
+        params={"from_deg": float(e[k - 1]) if k > 0 and jump[k - 1] else None,
+                "to_deg": float(e[k]), "sample": prefix.rstrip(": ")},
         expected="heading=True (--heading) for a heading or course, which wraps the error "
         "into (−180°, 180°]",
     )

@@ -1106,6 +1106,7 @@ def _prepare(x, y, fs, *, heading, detrend):
             f"(expected at least {_MIN_SAMPLES})",
             duration_s=n / fs,
             required_s=_MIN_SAMPLES / fs,
+            code="too_few_samples", params={"samples": int(n), "required": _MIN_SAMPLES},
         )
     notes = []
     if heading:
@@ -1171,6 +1172,7 @@ def _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz) -> int:
             f"{need:.4g} s (maximum lag {m / fs:.4g} s at most a fifth of the record)",
             duration_s=duration,
             required_s=need,
+            code="record_too_short", params={"duration_s": duration, "required_s": need},
         )
     return m
 
@@ -1199,6 +1201,7 @@ def _welch_segment(n, fs, nperseg, resolution_hz) -> int:
             f"{need:.4g} s (three segment lengths)",
             duration_s=duration,
             required_s=need,
+            code="record_too_short", params={"duration_s": duration, "required_s": need},
         )
     return seg
 

@@ -126,6 +126,7 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
             header_line,
             f"the first line holds numbers ({header_text.strip()[:40]!r}), not column names",
             expected="a header line naming the columns, e.g. t,x,y",
+            code="header_is_numbers",
         )
     rows = []
     for no, text in body[1:]:
@@ -139,13 +140,16 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
                 f"{len(fields)} fields",
                 expected=f"{len(header)} fields as in the header on line {header_line} "
                 f"({_DELIMITER_NAMES[delimiter]}-separated)",
+                code="field_count", params={"fields": len(fields), "expected": len(header),
+                                            "header_line": header_line},
             )
         rows.append((no, fields))
     if not rows and head and len(lines) >= _HEAD_LINES:
         raise _SlowPath("no data row in the head")
     if not rows:
         raise LogFormatError(
-            path, header_line + 1, "no data rows after the header", expected="at least one data row"
+            path, header_line + 1, "no data rows after the header",
+            expected="at least one data row", code="no_data_rows",
         )
     if decimal is None:
         if head and len(rows) < _SNIFF_ROWS and len(lines) >= _HEAD_LINES:
@@ -295,6 +299,7 @@ def _build(
             "missing column: no time column among " + ", ".join(repr(h) for h in layout.header),
             expected="a column named t, time, time_s, t_s or timestamp, time_col=, "
             "or the fs= option for a file without time",
+            code="no_time_column", params={"columns": list(layout.header)},
         )
     check_time(
         path,
@@ -323,6 +328,8 @@ def _build(
                     int(line_of[i]),
                     f"column {name!r}: {'empty value' if raw == '' else repr(raw)} is not a number",
                     expected=f"a finite number with decimal {layout.decimal!r}",
+                    code="not_a_number", params={"column": name, "value": raw,
+                                                 "decimal": layout.decimal},
                 )
             notes.append(
                 f"column {name!r} skipped: line {int(line_of[i])} holds {raw!r}, not a number"
@@ -355,7 +362,8 @@ def _build(
         sources[ch_name] = name
     if not channels:
         raise LogFormatError(
-            path, hl, "no numeric value column", expected="a reference and/or device column"
+            path, hl, "no numeric value column", expected="a reference and/or device column",
+            code="no_value_column",
         )
     return LogRecord(
         source=path.name,
@@ -389,6 +397,7 @@ def _find_column(path, hl, header, bases, wanted: str) -> int:
         hl,
         f"missing column: no column named {wanted!r}",
         expected="one of " + ", ".join(repr(h) for h in header),
+        code="unknown_column", params={"column": wanted, "columns": list(header)},
     )
 
 
@@ -409,6 +418,7 @@ def _csv_time(path, layout, k, unit, line_of, strings):
                 int(line_of[i]),
                 f"time column {name!r}: {strings[i]!r} is not a number",
                 expected="time in seconds, as on the first data row",
+                code="time_not_a_number", params={"column": name, "value": strings[i]},
             )
         if unit is not None and unit not in _TIME_UNITS:
             raise LogFormatError(
@@ -429,6 +439,7 @@ def _csv_time(path, layout, k, unit, line_of, strings):
             int(line_of[i]),
             f"time column {name!r}: {strings[i]!r} is neither seconds nor an ISO-8601 timestamp",
             expected="seconds (e.g. 0.125) or ISO-8601 (e.g. 2024-05-01T10:00:00.125Z)",
+            code="time_not_a_number", params={"column": name, "value": str(strings[i])},
         )
     ns = stamps.to_numpy(dtype="datetime64[ns]").astype("int64")
     t = (ns - ns[0]) / 1e9

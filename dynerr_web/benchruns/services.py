@@ -40,6 +40,7 @@ from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.refusals import refusal_error, refusal_text
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -124,7 +125,8 @@ def log_preview(*, uploaded, role: str) -> dict:
     err = out.get("error")
     if err:
         raise LogFormatError(sp.name, err.get("line"), err.get("message", ""),
-                             err.get("expected"))
+                             err.get("expected"), code=err.get("code"),
+                             params=err.get("params"))
     out.update({"name": sp.name, "size": sp.size, "sha256": sp.sha256, "role": role})
     return out
 
@@ -161,7 +163,8 @@ def _refuse_binary(sp: Spooled) -> None:
         kind = "binary data"
     if kind is not None:
         raise LogFormatError(sp.name, 1, f"the file is a {kind}, not a text log",
-                             "a CSV/TSV or NMEA 0183 text log")
+                             "a CSV/TSV or NMEA 0183 text log",
+                             code="binary_file", params={"what": kind})
 
 
 def raw_file_store(*, uploaded, role: str, user) -> RawFile:
@@ -453,7 +456,7 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
                                          quantity=_quantity(device), heading=heading,
                                          params=params)
         except AnalysisError as err:
-            raise ValidationError({_field_of(err, paths): str(err)}) from err
+            raise ValidationError({_field_of(err, paths): refusal_error(err)}) from err
         refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
         if refusal is not None:
             raise ValidationError({refusal["field"]: ValidationError(refusal["text"],
@@ -538,7 +541,7 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
                          "least %(need).3g s.") % {"name": sp_log.name, "t": err.duration_s,
                                                    "need": err.required_s or 0}
             else:
-                text = str(err)
+                text = refusal_text(err)
             out["refusals"].append({"code": "record_too_short", "field": _field_of(err, paths),
                                     "text": text, "duration_s": err.duration_s,
                                     "required_s": err.required_s})
@@ -546,8 +549,9 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
             return out
         except AnalysisError as err:
             paths = {"log": sp_log.path, **({"bench_log": sp_bench.path} if sp_bench else {})}
+            # "code" stays "unreadable" for the form's script; "refusal" names the reader's.
             out["refusals"].append({"code": "unreadable", "field": _field_of(err, paths),
-                                    "text": str(err)})
+                                    "text": refusal_text(err), "refusal": err.code})
             out["ok"] = False
             return out
         out.update({"fs_hz": float(pair.fs), "n": len(pair.t),
@@ -1041,7 +1045,7 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 read_pair(sp.path, None, quantity=_quantity(device), heading=heading,
                            params={})
             except AnalysisError as err:
-                raise ValidationError({"files": str(err)}) from err
+                raise ValidationError({"files": refusal_error(err)}) from err
             cells[cell] = sp
 
         try:

@@ -25,6 +25,7 @@ from analysis.errors import AnalysisError
 from dynerr_web.certificates.selectors import certification_outlook
 from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
+from dynerr_web.core.refusals import refusal_text
 from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
 from dynerr_web.core.views import (
     FilteredListView,
@@ -85,7 +86,9 @@ def run_preview(request):
         preview = services.log_preview(uploaded=form.cleaned_data["file"],
                                        role=form.cleaned_data["role"])
     except AnalysisError as err:
-        return JsonResponse({"ok": False, "error": str(err)}, status=400)
+        # "error" is worded in the page's language (the English str(err) in English).
+        return JsonResponse({"ok": False, "error": refusal_text(err), "code": err.code},
+                            status=400)
     except ValidationError as err:
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     return JsonResponse({"ok": True, "preview": preview})

@@ -24,6 +24,7 @@ from django.views.generic import DetailView, FormView, ListView
 from analysis.errors import AnalysisError
 
 from .permissions import RoleRequiredMixin, role_required
+from .refusals import refusal_text
 from .roles import ADMIN, EVERYONE, MANAGER, QA, QA_LEAD, QA_OPERATOR, has_role, user_roles
 
 __all__ = [
@@ -262,7 +263,7 @@ def apply_service_errors(form, err: ValidationError | AnalysisError) -> None:
         for msg in err.messages:
             form.add_error(None, msg)
     else:
-        form.add_error(None, str(err))
+        form.add_error(None, refusal_text(err))
 
 
 def form_errors_json(form) -> dict:

@@ -33,6 +33,7 @@ from dynerr_web.benchruns.services import (
 from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.refusals import refusal_error
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
@@ -110,7 +111,7 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
         except AnalysisError as err:
             field = "reference_log" if str(getattr(err, "path", "")) == str(sp_ref.path) \
                 else "device_log"
-            raise ValidationError({field: str(err)}) from err
+            raise ValidationError({field: refusal_error(err)}) from err
         try:
             with stored_files_guard() as created, audit_context(actor=user):
                 ref = SeaTrialReference(
@@ -209,7 +210,7 @@ def sea_trial_derive_profile(*, reference: SeaTrialReference, name: str, family:
         with raw_file_local_path(ref_raw) as path:
             x, fs, channel = record_angle(path, axis=reference.axis)
     except AnalysisError as err:
-        raise ValidationError(str(err)) from err
+        raise refusal_error(err) from err
     with transaction.atomic(), audit_context(actor=user):
         profile = profile_create_from_samples(
             name=name, family=family, axis=reference.axis, x=x, fs=fs, band=band,

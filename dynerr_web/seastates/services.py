@@ -22,6 +22,7 @@ from analysis.errors import AnalysisError
 from dynerr_web.benches.models import Bench
 from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.refusals import refusal_error
 
 from .models import BenchProgram, SeaStateProfile
 
@@ -51,7 +52,7 @@ _SOURCE = {"record": SeaStateProfile.Source.SEA_TRIAL, "parametric":
 
 
 def _analysis_error(err: AnalysisError, field: str | None = None) -> ValidationError:
-    return ValidationError({field: str(err)} if field else str(err))
+    return ValidationError({field: refusal_error(err)}) if field else refusal_error(err)
 
 
 def _band(band) -> tuple[float, float] | None:
@@ -106,7 +107,7 @@ def _parametric(*, axis: str, params: dict, band, name: str):
     except AnalysisError as err:
         raise _analysis_error(err) from err
     except TypeError as err:  # a missing parameter
-        raise ValidationError(str(err)) from err
+        raise refusal_error(err) from err
 
 
 @transaction.atomic
