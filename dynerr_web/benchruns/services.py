@@ -27,6 +27,7 @@ from django.db import OperationalError, transaction
 from django.db.models import Q
 from django.utils import timezone
 from django.utils.translation import gettext as _
+from django.utils.translation import pgettext
 
 import analysis
 from analysis import deterministic as adet
@@ -128,7 +129,18 @@ def log_preview(*, uploaded, role: str) -> dict:
                              err.get("expected"), code=err.get("code"),
                              params=err.get("params"))
     out.update({"name": sp.name, "size": sp.size, "sha256": sp.sha256, "role": role})
+    for col in out.get("columns") or []:
+        # The reader's role names stay as data; ``role_label`` is the page's wording.
+        col["role_label"] = _column_role(col.get("role"))
     return out
+
+
+def _column_role(role: str | None) -> str:
+    """A CSV column's role as the reader names it, in the active language."""
+    labels = {"time": pgettext("column role", "time"), "reference": _("reference"),
+              "device": _("device"), "other": _("other"),
+              "skipped": pgettext("column role", "skipped")}
+    return str(labels.get(role, role or ""))
 
 
 # Leading bytes of files people drop by mistake instead of a log (a zip is an archive of logs

@@ -315,7 +315,7 @@
       wrap.appendChild(el("h3", {}, L.columns_found || "Detected columns and units"));
       wrap.appendChild(table(
         [L.name || "column", L.role || "role", L.unit || "unit"],
-        cols.map(function (c) { return [c.name, c.role || "", c.unit || ""]; })));
+        cols.map(function (c) { return [c.name, c.role_label || c.role || "", c.unit || ""]; })));
     }
     var chans = p.channels || {};
     var names = Object.keys(chans);

@@ -153,3 +153,17 @@ def test_the_english_preview_keeps_the_readers_text(client, media_root):
     assert body["code"] == "not_a_number"
     assert body["error"] == ("nan.csv, line 22: column 'x': 'abc' is not a number "
                              "(expected a finite number with decimal '.')")
+
+
+@pytest.mark.django_db
+def test_the_russian_preview_words_the_column_roles(ru_qa_client, media_root):
+    content = "time_s,reference_deg,device_deg\n" + "".join(
+        f"{k}.0,1.0,1.1\n" for k in range(40))
+    resp = ru_qa_client.post(reverse("benchruns:run_preview"),
+                             {"file": F.uploaded("ok.csv", content.encode()), "role": "log"},
+                             **XHR)
+    assert resp.status_code == 200
+    cols = resp.json()["preview"]["columns"]
+    # The reader's names stay as data; the labels are the Russian wording.
+    assert [c["role"] for c in cols] == ["time", "reference", "device"]
+    assert [c["role_label"] for c in cols] == ["время", "эталон", "прибор"]
