@@ -46,12 +46,36 @@ IDEMPOTENCY_KEY_PARAMETER = OpenApiParameter(
 AUDIT_READERS = (AUDITOR, ADMIN)
 
 
+def _refusal_codes(exc: DjangoValidationError) -> dict[str, list[str]]:
+    """``{field: [code]}`` of the reader refusals inside `exc` (see core/refusals.py)."""
+    from .refusals import REFUSAL_CODES  # words with gettext: imported when needed
+
+    known = REFUSAL_CODES | {"log_refused"}
+    items = exc.error_dict.items() if hasattr(exc, "error_dict") else [("__all__",
+                                                                         exc.error_list)]
+    out = {}
+    for field, errors in items:
+        codes = [e.code for e in errors if getattr(e, "code", None) in known]
+        if codes:
+            out["non_field_errors" if field == "__all__" else field] = codes
+    return out
+
+
 def drf_error(exc: DjangoValidationError) -> ValidationError:
-    """The DRF 400 carrying a Django ``ValidationError``'s messages (per field when it has them)."""
+    """The DRF 400 carrying a Django ``ValidationError``'s messages (per field when it has them).
+
+    A refused log adds ``"codes": {field: [code]}``: the reader's stable refusal code (e.g.
+    ``"not_a_number"``) beside its message, for a client that words it itself.
+    """
     if hasattr(exc, "error_dict"):
-        return ValidationError({("non_field_errors" if k == "__all__" else k): v
-                                for k, v in exc.message_dict.items()})
-    return ValidationError({"non_field_errors": exc.messages})
+        body = {("non_field_errors" if k == "__all__" else k): v
+                for k, v in exc.message_dict.items()}
+    else:
+        body = {"non_field_errors": exc.messages}
+    codes = _refusal_codes(exc)
+    if codes:
+        body["codes"] = codes
+    return ValidationError(body)
 
 
 def idempotency_key(request) -> str | None:

@@ -57,6 +57,7 @@ def test_a_bad_file_gets_400_with_the_readers_message_and_nothing_is_stored(
     assert resp.status_code == 400
     message = " ".join(resp.json()["log"])
     assert "backwards.csv" in message and "line 4" in message
+    assert resp.json()["codes"] == {"log": ["time_backwards"]}  # the reader's refusal code
     assert BenchRun.objects.count() == before_runs and RawFile.objects.count() == before_files
     assert len(media_files(media_root)) == before_disk
 
