@@ -163,6 +163,10 @@
     self.bad[input.id] = false;
     var files = Array.prototype.slice.call(input.files);
     if (!files.length) { self.updateConfirm(); return; }
+    // A check of the files as they were is stale now: hide it and check again afterwards.
+    var pair = this.form.querySelector("[data-pair-check]");
+    if (pair) pair.innerHTML = "";
+    if (self.checking) self.recheck = true;
     self.busy += 1;
     self.updateConfirm();
     var chain = Promise.resolve();
@@ -202,21 +206,26 @@
     if (!this.checkUrl || !box) return;
     var log = this.form.querySelector("input[type=file][name=log]");
     var fileBad = Object.keys(this.bad).some(function (k) { return k !== "__pair" && this.bad[k]; }, this);
+    if (this.checking) { this.recheck = true; return; }  // ask again when the answer is in
     box.innerHTML = "";
     delete this.bad.__pair;
     if (!log || !log.files.length || fileBad || this.busy > 0) { this.updateConfirm(); return; }
+    this.checking = true;
     this.busy += 1;
     this.updateConfirm();
     if (this.label) this.label.textContent = this.t("checking_pair", "Checking the logs against the program…");
     var data = new FormData(this.form);
     send(this.checkUrl, data, this.form, null).then(function (res) {
-      self.renderCheck(box, res);
+      if (!self.recheck) self.renderCheck(box, res);  // a stale answer is not shown
     }, function () {
       box.appendChild(el("div", { class: "alert bad" }, self.t("network", "The server could not be reached.")));
     }).then(function () {
       self.busy -= 1;
+      self.checking = false;
       self.idle();
       self.updateConfirm();
+      // A file or choice changed while the check ran: its answer is stale, check again.
+      if (self.recheck) { self.recheck = false; self.pairCheck(); }
     });
   };
 
