@@ -5,7 +5,7 @@ from __future__ import annotations
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
-from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
+from .models import ControlRules, Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
     "BatchFilterForm",
@@ -55,6 +55,11 @@ class DeviceModelForm(forms.Form):
         label=_("Resolution, °"), required=False,
         help_text=_("Quantisation step of the device's output (for the uncertainty budget); "
                     "empty when finer than its log's digits."))
+    control_rules = forms.ChoiceField(
+        label=_("Control-chart run rules"), choices=ControlRules.choices, required=False,
+        initial=ControlRules.WESTERN_ELECTRIC,
+        help_text=_("Patterns of the statistics page's control chart that signal a batch "
+                    "out of control."))
     reason = forms.CharField(label=_("Reason for the change"), required=False, max_length=200)
 
     def __init__(self, *args, editing: bool = False, **kwargs):
@@ -63,6 +68,11 @@ class DeviceModelForm(forms.Form):
             del self.fields["device_type"]  # what it measures is fixed
         else:
             del self.fields["reason"]
+
+    def clean_control_rules(self) -> str:
+        """Not posted: the model's current rules (editing) or Western Electric (new)."""
+        return (self.cleaned_data.get("control_rules") or self.initial.get("control_rules")
+                or ControlRules.WESTERN_ELECTRIC)
 
 
 class BatchForm(forms.Form):

@@ -39,6 +39,14 @@ class DeviceType(models.Model):
         return self.quantity == Quantity.HEADING
 
 
+class ControlRules(models.TextChoices):
+    """Run-rule sets of :func:`analysis.control.run_rules`."""
+
+    WESTERN_ELECTRIC = "western_electric", _("Western Electric rules 1–4")
+    NELSON = "nelson", _("Nelson rules 1–8")
+    NONE = "none", _("limits only, no run rules")
+
+
 class DeviceModel(models.Model):
     device_type = models.ForeignKey(
         DeviceType, on_delete=models.PROTECT, related_name="models", verbose_name=_("device type")
@@ -66,6 +74,10 @@ class DeviceModel(models.Model):
     # certificate (shown on the customer's page); empty: no periodic test.
     retest_interval_months = models.PositiveSmallIntegerField(
         _("retest interval, months"), null=True, blank=True)
+    # Run rules the control chart of this model is checked against (analysis.control).
+    control_rules = models.CharField(
+        _("control-chart run rules"), max_length=20, choices=ControlRules.choices,
+        default=ControlRules.WESTERN_ELECTRIC)
 
     class Meta:
         ordering = ["manufacturer", "name"]

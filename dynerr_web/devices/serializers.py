@@ -12,6 +12,7 @@ from dynerr_web.core.filters import (
     text_filter,
 )
 from dynerr_web.devices.models import (
+    ControlRules,
     Customer,
     Device,
     DeviceModel,
@@ -63,7 +64,7 @@ class DeviceModelSerializer(serializers.ModelSerializer):
     class Meta:
         model = DeviceModel
         fields = ["id", "device_type", "device_type_code", "quantity", "manufacturer", "name",
-                  "description", "resolution_deg"]
+                  "description", "resolution_deg", "control_rules"]
 
 
 class DeviceModelInput(serializers.Serializer):
@@ -73,6 +74,8 @@ class DeviceModelInput(serializers.Serializer):
     description = serializers.CharField(required=False, allow_blank=True, default="")
     resolution_deg = serializers.FloatField(required=False, allow_null=True, default=None,
                                             min_value=0)
+    control_rules = serializers.ChoiceField(choices=ControlRules.choices, required=False,
+                                            default=ControlRules.WESTERN_ELECTRIC)
 
 
 class BatchSerializer(serializers.ModelSerializer):

@@ -15,7 +15,7 @@ from django.utils.translation import gettext as _
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
 
-from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
+from .models import ControlRules, Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
     "batch_create",
@@ -47,17 +47,20 @@ def device_type_create(*, code: str, name: str, kind: str, quantity: str, unit: 
 @transaction.atomic
 def device_model_create(*, device_type: DeviceType, manufacturer: str, name: str,
                         description: str = "", resolution_deg: float | None = None,
+                        control_rules: str = ControlRules.WESTERN_ELECTRIC,
                         user=None) -> DeviceModel:
     """Create a device model of a type; (manufacturer, name) is unique.
 
-    ``resolution_deg`` is the quantisation step of its output (uncertainty budget), ≥ 0.
+    ``resolution_deg`` is the quantisation step of its output (uncertainty budget), ≥ 0;
+    ``control_rules`` the run rules its control chart is checked against.
     """
     if resolution_deg is not None and resolution_deg < 0:
         raise ValidationError({"resolution_deg": ValidationError(
             _("Must not be negative."), code="negative_resolution")})
     with audit_context(actor=user):
         obj = DeviceModel(device_type=device_type, manufacturer=manufacturer, name=name,
-                          description=description, resolution_deg=resolution_deg)
+                          description=description, resolution_deg=resolution_deg,
+                          control_rules=control_rules)
         obj.full_clean()
         obj.save()
     return obj
@@ -126,14 +129,15 @@ def device_update(*, device: Device, user=None, reason: str = "", **changes) -> 
     return device
 
 
-_MODEL_FIELDS = ("manufacturer", "name", "description", "resolution_deg")
+_MODEL_FIELDS = ("manufacturer", "name", "description", "resolution_deg", "control_rules")
 _BATCH_FIELDS = ("code", "produced_on", "notes")
 
 
 @transaction.atomic
 def device_model_update(*, device_model: DeviceModel, user=None, reason: str = "",
                         **changes) -> DeviceModel:
-    """Change a model's manufacturer, name, description or resolution (its type is fixed:
+    """Change a model's manufacturer, name, description, resolution or control-chart run
+    rules (its type is fixed:
     runs and tolerances rely on what it measures)."""
     unknown = set(changes) - set(_MODEL_FIELDS)
     if unknown:

@@ -402,7 +402,8 @@ class DeviceModelEditView(RegistryFormView):
 
     def initial_from(self, obj):
         return {"manufacturer": obj.manufacturer, "name": obj.name,
-                "description": obj.description, "resolution_deg": obj.resolution_deg}
+                "description": obj.description, "resolution_deg": obj.resolution_deg,
+                "control_rules": obj.control_rules}
 
     def get_heading(self):
         return _("Edit device model %(model)s") % {"model": self.object}

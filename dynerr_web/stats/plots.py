@@ -42,6 +42,13 @@ def _labels() -> dict[str, str]:
     }
 
 
+def _signal_data(c) -> dict:
+    """Warning lines and the run-rule marks of the I chart (drawn as their own traces)."""
+    return {"ucl_warn": c.ucl_warning, "lcl_warn": c.lcl_warning, "rule_set": c.rule_set,
+            "warn_label": _("warning limit (2σ)"), "signal_label": _("run-rule signal"),
+            "signal": [",".join(p.rules) for p in c.points]}
+
+
 def dashboard_plot_data(d: Dashboard) -> dict:
     """Histogram, boxes, I-MR chart, bench and sea-trial bars of the dashboard."""
     h, c = d.histogram, d.control
@@ -62,7 +69,7 @@ def dashboard_plot_data(d: Dashboard) -> dict:
             "beyond_mr": [p.beyond_mr for p in c.points],
             "text": [f"{p.serial} · {p.batch} · {p.tested_at:%Y-%m-%d}" for p in c.points],
             "xbar": c.xbar, "ucl_x": c.ucl_x, "lcl_x": c.lcl_x, "mr_bar": c.mr_bar,
-            "ucl_mr": c.ucl_mr, "n": c.n,
+            "ucl_mr": c.ucl_mr, "n": c.n, **_signal_data(c),
         },
         # Benches of the focus group only: one model and profile, so one scale and one limit.
         "benches": [{"bench": b.bench, "mean": b.mean_sigma, "sd": b.sd_sigma, "runs": b.runs,

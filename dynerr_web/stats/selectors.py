@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from statistics import NormalDist
 from typing import NamedTuple
 
@@ -81,6 +81,7 @@ from django.db.models.functions import Abs, Cast, RowNumber
 from django.shortcuts import get_object_or_404
 from django.utils.translation import gettext_lazy as _
 
+from analysis.control import D2, RULE_TEXT, run_rules
 from dynerr_web.benches.models import Bench
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Method, Status
 from dynerr_web.certificates.models import Certificate, Tolerance, Verdict
@@ -104,6 +105,7 @@ __all__ = [
     "Capability",
     "ControlChart",
     "ControlPoint",
+    "ControlSignal",
     "Dashboard",
     "DeviceCertificate",
     "DeviceHistory",
@@ -278,11 +280,33 @@ class ControlPoint:
     moving_range: float | None
     beyond_x: bool
     beyond_mr: bool
+    #: Codes of the run rules this point is part of a signal of (``"WE2"``, ``"N3"``…).
+    rules: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class ControlSignal:
+    """One run-rule signal on the drawn points (:func:`analysis.control.run_rules`)."""
+
+    rule: str
+    first_seq: int
+    last_seq: int
+    seqs: tuple[int, ...]
+    run_ids: tuple[int, ...]
+
+    @property
+    def text(self) -> str:
+        return RULE_TEXT[self.rule]
 
 
 @dataclass(frozen=True)
 class ControlChart:
-    """Individuals and moving-range chart of device σ in test order ([1] §6.4)."""
+    """Individuals and moving-range chart of device σ in test order ([1] §6.4).
+
+    ``rule_set`` is the focus model's ``control_rules``; the warning limits are
+    ``X̄ ± 2σ̂`` with ``σ̂ = MR̄ / d2`` (d2 = 1.128), and ``signals`` the run rules that fire
+    on the drawn points (the last ``points``; the limits use every point).
+    """
 
     group: GroupStats | None
     n: int
@@ -294,6 +318,11 @@ class ControlChart:
     beyond_x: int
     beyond_mr: int
     points: tuple[ControlPoint, ...]
+    rule_set: str = "none"
+    sigma: float | None = None
+    ucl_warning: float | None = None
+    lcl_warning: float | None = None
+    signals: tuple[ControlSignal, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -1170,7 +1199,7 @@ def _control_from(group: GroupStats | None, p: _Pass) -> ControlChart:
     details = {
         r["id"]: r for r in BenchRun.objects.filter(pk__in=[int(r.run_id) for r in rows])
         .order_by().values("id", "device_id", "device__serial", "device__batch__code",
-                           "tested_at")
+                           "tested_at", "device__device_model__control_rules")
     }
     pts = []
     for seq, run_id, _n, _bx, _bmr, x, mr, _xbar, _mr_bar in rows:
@@ -1182,10 +1211,28 @@ def _control_from(group: GroupStats | None, p: _Pass) -> ControlChart:
             moving_range=None if mr is None else float(mr),
             beyond_x=ucl_x is not None and not lcl_x <= x <= ucl_x,
             beyond_mr=mr is not None and ucl_mr is not None and mr > ucl_mr))
+    rule_set = details[int(rows[0].run_id)]["device__device_model__control_rules"] or "none"
+    sigma = warn_hi = warn_lo = None
+    signals: tuple[ControlSignal, ...] = ()
+    if mr_bar is not None and mr_bar > 0:
+        rules = run_rules([p.sigma for p in pts], centre=float(xbar),
+                          sigma=float(mr_bar) / D2, rule_set=rule_set)
+        sigma, warn_hi, warn_lo = rules.sigma, rules.upper_warning, rules.lower_warning
+        signals = tuple(ControlSignal(
+            rule=r.rule, first_seq=pts[r.start].seq, last_seq=pts[r.stop].seq,
+            seqs=tuple(pts[i].seq for i in r.points),
+            run_ids=tuple(pts[i].run_id for i in r.points)) for r in rules.signals)
+        marks: dict[int, list[str]] = {}
+        for r in rules.signals:
+            for i in r.points:
+                marks.setdefault(i, []).append(r.rule)
+        pts = [replace(p, rules=tuple(dict.fromkeys(marks[i]))) if i in marks else p
+               for i, p in enumerate(pts)]
     return ControlChart(group=group, n=int(n), xbar=float(xbar),
                         mr_bar=None if mr_bar is None else float(mr_bar), ucl_x=ucl_x,
                         lcl_x=lcl_x, ucl_mr=ucl_mr, beyond_x=_int(beyond_x),
-                        beyond_mr=_int(beyond_mr), points=tuple(pts))
+                        beyond_mr=_int(beyond_mr), points=tuple(pts), rule_set=rule_set,
+                        sigma=sigma, ucl_warning=warn_hi, lcl_warning=warn_lo, signals=signals)
 
 
 def _run_counts(f: StatsFilter) -> RunCounts:

@@ -152,6 +152,18 @@ class _ControlPointSerializer(serializers.Serializer):
     moving_range = serializers.FloatField(allow_null=True)
     beyond_x = serializers.BooleanField()
     beyond_mr = serializers.BooleanField()
+    rules = serializers.ListField(child=serializers.CharField(),
+                                  help_text="Run rules whose signal this point is part of.")
+
+
+class _ControlSignalSerializer(serializers.Serializer):
+    rule = serializers.CharField(help_text="WE1–WE4 (Western Electric) or N1–N8 (Nelson).")
+    text = serializers.CharField(help_text="The rule in English.")
+    first_seq = serializers.IntegerField()
+    last_seq = serializers.IntegerField()
+    seqs = serializers.ListField(child=serializers.IntegerField(),
+                                 help_text="Points making the pattern (test order).")
+    run_ids = serializers.ListField(child=serializers.IntegerField())
 
 
 class ControlChartSerializer(serializers.Serializer):
@@ -165,6 +177,12 @@ class ControlChartSerializer(serializers.Serializer):
     beyond_x = serializers.IntegerField(help_text="Points beyond the X limits (all points).")
     beyond_mr = serializers.IntegerField(help_text="Moving ranges beyond UCL (all points).")
     points = _ControlPointSerializer(many=True)
+    rule_set = serializers.CharField(help_text="western_electric, nelson or none (per model).")
+    sigma = serializers.FloatField(allow_null=True, help_text="σ̂ = MR̄ / 1.128.")
+    ucl_warning = serializers.FloatField(allow_null=True, help_text="X̄ + 2σ̂.")
+    lcl_warning = serializers.FloatField(allow_null=True, help_text="X̄ − 2σ̂.")
+    signals = _ControlSignalSerializer(many=True,
+                                       help_text="Run-rule signals on the returned points.")
 
 
 class BatchBoxSerializer(serializers.Serializer):

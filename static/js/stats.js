@@ -87,6 +87,13 @@
           line: { color: "#9fb6cc", width: 1 }, marker: { color: colours(c.beyond_mr), size: 4 },
           hovertemplate: "#%{x}<br>MR %{y:.4g}°<extra></extra>" },
       ];
+      // Points in a run-rule signal: an open ring over the marker, the rules in the hover.
+      var sig = c.seq.map(function (_s, i) { return i; }).filter(function (i) { return c.signal[i]; });
+      if (sig.length) traces.push({ x: sig.map(function (i) { return c.seq[i]; }),
+        y: sig.map(function (i) { return c.sigma[i]; }), text: sig.map(function (i) { return c.signal[i]; }),
+        type: "scattergl", mode: "markers", name: c.signal_label,
+        marker: { color: "rgba(0,0,0,0)", size: 11, line: { color: C.fail, width: 2 }, symbol: "circle-open" },
+        hovertemplate: "#%{x} " + c.signal_label + ": %{text}<extra></extra>" });
       var shapes = [], ann = [];
       function line(y, color, dash, yref, label) {
         if (y == null) return;
@@ -96,6 +103,8 @@
       line(c.xbar, C.centre, "solid", "y", "X̄");
       line(c.ucl_x, C.ctl, "dash", "y", L.ucl);
       line(c.lcl_x, C.ctl, "dash", "y", L.lcl);
+      line(c.ucl_warn, C.ctl, "dot", "y", c.warn_label);
+      line(c.lcl_warn, C.ctl, "dot", "y", c.warn_label);
       line(d.limit, C.limit, "dot", "y", L.limit);
       line(c.mr_bar, C.centre, "solid", "y2", "MR̄");
       line(c.ucl_mr, C.ctl, "dash", "y2", L.ucl);

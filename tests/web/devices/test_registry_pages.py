@@ -264,3 +264,17 @@ def test_non_leads_see_no_registry_write_links(client, role):
     labels = f'href="{reverse("devices:batch_labels", args=[batch.pk])}"'
     html = client.get(reverse("devices:batch_detail", args=[batch.pk])).content.decode()
     assert (labels in html) == (role == roles.QA_OPERATOR)  # QA staff print the stickers
+
+
+def test_a_lead_chooses_the_models_run_rules_and_an_edit_without_them_keeps_them(client, lead):
+    model = F.make_device_model()
+    assert model.control_rules == "western_electric"  # the default
+    url = reverse("devices:model_edit", args=[model.pk])
+    resp = client.post(url, {"manufacturer": model.manufacturer, "name": model.name,
+                             "control_rules": "nelson", "reason": "customer asks for Nelson"})
+    assert resp.status_code == 302
+    model.refresh_from_db()
+    assert model.control_rules == "nelson"
+    client.post(url, {"manufacturer": model.manufacturer, "name": model.name, "reason": "x"})
+    model.refresh_from_db()
+    assert model.control_rules == "nelson"
