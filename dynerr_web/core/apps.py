@@ -5,7 +5,8 @@ from django.db.models.signals import m2m_changed, post_delete, post_save, pre_sa
 AUDITED_APPS = ("devices", "benches", "seastates", "benchruns", "references", "certificates",
                 "standards")
 AUDITED_EXTRA = ("auth.User", "auth.Group", "authtoken.Token",
-                 "notifications.WebhookSubscriber", "notifications.NotificationPreference")
+                 "notifications.WebhookSubscriber", "notifications.NotificationPreference",
+                 "stats.NonConformance")
 
 
 class CoreConfig(AppConfig):

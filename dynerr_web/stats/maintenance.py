@@ -15,7 +15,7 @@ from django.db import transaction
 from django.db.models import OuterRef, Subquery
 from django.db.models.signals import post_delete, post_save
 
-from dynerr_web.benchruns.models import BenchRun
+from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.certificates.models import Certificate
 from dynerr_web.devices.models import Device
 
@@ -86,6 +86,12 @@ def rebuild(chunk: int = 5000) -> int:
 
 def _on_run(sender, instance, **kwargs):
     refresh_devices([instance.device_id])
+    if kwargs.get("signal") is post_save and instance.status == Status.DONE:
+        # After the commit, the run rules of the run's control chart (stats.tasks).
+        from .tasks import control_rules_check
+
+        run_id = instance.pk
+        transaction.on_commit(lambda: control_rules_check.delay(run_id))
 
 
 def _on_certificate(sender, instance, **kwargs):

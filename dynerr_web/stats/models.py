@@ -13,6 +13,7 @@ transaction, so the table always equals a from-scratch computation (``rebuild()`
 
 from django.conf import settings
 from django.db import models
+from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Bench
 from dynerr_web.benchruns.models import BenchRun
@@ -60,3 +61,50 @@ class CountingRun(models.Model):
 
     def __str__(self) -> str:
         return f"counting run {self.run_id}"
+
+
+class Disposition(models.TextChoices):
+    OPEN = "open", _("open")
+    USE_AS_IS = "use_as_is", _("use as is")
+    REWORK = "rework", _("rework")
+    SCRAP = "scrap", _("scrap")
+    RETEST = "retest", _("retest")
+
+
+class NonConformance(models.Model):
+    """A batch out of statistical control: a run rule fired on its devices' σ (audited).
+
+    One per batch, rule and first signalling run (``stats.services.nonconformance_open`` is
+    idempotent); QA leads record the disposition with who, when and why.
+    """
+
+    batch = models.ForeignKey(ProductionBatch, on_delete=models.PROTECT,
+                              related_name="nonconformances", verbose_name=_("batch"))
+    rule = models.CharField(_("rule"), max_length=8)
+    first_run = models.ForeignKey(BenchRun, on_delete=models.PROTECT, related_name="+",
+                                  verbose_name=_("first signalling run"))
+    #: The signalling runs of the batch: [{"run_id", "seq", "serial", "sigma_deg"}, ...].
+    points = models.JSONField(_("points"), default=list)
+    description = models.TextField(_("description"))
+    opened_at = models.DateTimeField(_("opened at"), auto_now_add=True)
+    #: Empty: opened by the system when the control chart was checked.
+    opened_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
+                                  on_delete=models.PROTECT, related_name="+",
+                                  verbose_name=_("opened by"))
+    disposition = models.CharField(_("disposition"), max_length=12, choices=Disposition.choices,
+                                   default=Disposition.OPEN)
+    disposition_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
+                                       on_delete=models.PROTECT, related_name="+",
+                                       verbose_name=_("disposition by"))
+    disposition_at = models.DateTimeField(_("disposition at"), null=True, blank=True)
+    disposition_reason = models.TextField(_("reason for the disposition"), blank=True)
+
+    class Meta:
+        ordering = ["-opened_at", "-id"]
+        constraints = [models.UniqueConstraint(fields=["batch", "rule", "first_run"],
+                                               name="uniq_nonconformance_signal")]
+        verbose_name = _("non-conformance")
+        verbose_name_plural = _("non-conformances")
+
+    def __str__(self) -> str:
+        return f"NC {self.batch_id}/{self.rule}/{self.first_run_id}"
