@@ -131,6 +131,8 @@ __all__ = [
     "failure_categories",
     "histogram",
     "nice_bin_width",
+    "nonconformance",
+    "nonconformances",
     "sea_trial_comparison",
     "summary",
     "tolerance_map",
@@ -1532,3 +1534,24 @@ def _profile_label(name: str | None, version: int | None) -> str:
     if name is None:
         return str(_("no profile"))
     return f"{name} v{version}"
+
+
+def nonconformances(*, batch_id: int | None = None, open_only: bool = False, limit: int = 200):
+    """Non-conformance records, newest first, with batch, model and people: one query."""
+    from .models import Disposition, NonConformance
+
+    qs = NonConformance.objects.select_related("batch__device_model", "opened_by",
+                                               "disposition_by")
+    if batch_id is not None:
+        qs = qs.filter(batch_id=batch_id)
+    if open_only:
+        qs = qs.filter(disposition=Disposition.OPEN)
+    return list(qs.order_by("-opened_at", "-id")[:limit])
+
+
+def nonconformance(pk: int):
+    """One non-conformance record (404 when none)."""
+    from .models import NonConformance
+
+    return get_object_or_404(NonConformance.objects.select_related(
+        "batch__device_model", "first_run", "opened_by", "disposition_by"), pk=pk)

@@ -8,22 +8,30 @@ numbers.
 from __future__ import annotations
 
 from django import forms
+from django.core.exceptions import ValidationError
 from django.http import Http404, HttpResponse, HttpResponseBadRequest
+from django.shortcuts import redirect
 from django.urls import reverse
 from django.utils import timezone
 from django.utils.translation import gettext as _
 from django.views.generic import TemplateView
 
 from dynerr_web.core.permissions import RoleRequiredMixin, role_required
-from dynerr_web.core.roles import MANAGEMENT
+from dynerr_web.core.roles import LEADS, MANAGEMENT, has_role
 
-from . import exports, plots, selectors
+from . import exports, plots, selectors, services
 from .filters import StatsFilter, StatsFilterForm
+from .models import Disposition
+
+#: Non-conformances: QA leads set the disposition; managers and auditors read.
+NC_READERS = tuple(dict.fromkeys(LEADS + MANAGEMENT))
 
 __all__ = [
     "BatchStatsView",
     "DashboardView",
     "DeviceStatsView",
+    "NonConformanceDetailView",
+    "NonConformanceListView",
     "batch_export",
     "dashboard_export",
     "device_export",
@@ -90,7 +98,8 @@ class DashboardView(RoleRequiredMixin, TemplateView):
         form, f = _filter_from(self.request)
         dash = selectors.dashboard(f) if f is not None else None
         ctx.update(filter_form=form, filter_bar=_filter_bar(form), dash=dash,
-                   query=self.request.GET.urlencode())
+                   query=self.request.GET.urlencode(),
+                   nonconformances=selectors.nonconformances(open_only=True, limit=20))
         if dash is not None:
             tables = {t.key: t for t in exports.dashboard_tables(dash)}
             ctx.update(
@@ -114,7 +123,8 @@ class BatchStatsView(RoleRequiredMixin, TemplateView):
         ctx = super().get_context_data(**kwargs)
         detail = selectors.batch_detail(kwargs["pk"])
         ctx.update(detail=detail, batch=detail.batch,
-                   plot_data=plots.batch_plot_data(detail))
+                   plot_data=plots.batch_plot_data(detail),
+                   nonconformances=selectors.nonconformances(batch_id=detail.batch.pk))
         return ctx
 
 
@@ -130,6 +140,58 @@ class DeviceStatsView(RoleRequiredMixin, TemplateView):
         ctx.update(history=history, device=history.device,
                    plot_data=plots.device_plot_data(history))
         return ctx
+
+
+class DispositionForm(forms.Form):
+    disposition = forms.ChoiceField(
+        label=_("Disposition"),
+        choices=[c for c in Disposition.choices if c[0] != Disposition.OPEN])
+    reason = forms.CharField(label=_("Reason"), max_length=2000,
+                             widget=forms.Textarea(attrs={"rows": 3}))
+
+
+class NonConformanceListView(RoleRequiredMixin, TemplateView):
+    """``/stats/nonconformances/``: batches a control-chart run rule signalled."""
+
+    template_name = "stats/nonconformance_list.html"
+    read_roles = NC_READERS
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["nonconformances"] = selectors.nonconformances(
+            open_only=self.request.GET.get("open") == "1")
+        return ctx
+
+
+class NonConformanceDetailView(RoleRequiredMixin, TemplateView):
+    """``/stats/nonconformances/<id>/``: the record; QA leads post its disposition."""
+
+    template_name = "stats/nonconformance_detail.html"
+    read_roles = NC_READERS
+    write_roles = LEADS
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        nc = selectors.nonconformance(kwargs["pk"])
+        ctx.update(nc=nc, form=kwargs.get("form") or DispositionForm(),
+                   can_dispose=has_role(self.request.user, LEADS))
+        return ctx
+
+    def post(self, request, *args, **kwargs):
+        form = DispositionForm(request.POST)
+        if form.is_valid():
+            try:
+                services.nonconformance_dispose(
+                    nonconformance=selectors.nonconformance(kwargs["pk"]),
+                    disposition=form.cleaned_data["disposition"],
+                    reason=form.cleaned_data["reason"], user=request.user)
+            except ValidationError as e:
+                for field, errors in e.message_dict.items():
+                    form.add_error("reason" if field == "disposition_reason" else
+                                   field if field in form.fields else None, errors)
+            else:
+                return redirect("stats:nonconformance", pk=kwargs["pk"])
+        return self.render_to_response(self.get_context_data(form=form, **kwargs))
 
 
 @role_required(read=MANAGEMENT)

@@ -1,0 +1,60 @@
+"""Non-conformance pages: who reads, who sets the disposition, where they are listed."""
+
+import numpy as np
+import pytest
+from django.urls import reverse
+
+from dynerr_web.core import roles
+from dynerr_web.stats.filters import StatsFilter
+from dynerr_web.stats.models import NonConformance
+from dynerr_web.stats.selectors import control_chart
+from dynerr_web.stats.services import nonconformances_from_chart
+
+from .world import make_user, seed_group
+
+CYCLE = np.array([0.3, -0.4, 1.2, 0.8, -1.1, -0.2])
+READERS = {roles.QA_LEAD, roles.MANAGER, roles.AUDITOR, roles.ADMIN}  # the brief's roles
+
+
+@pytest.fixture
+def nc(world):
+    x = 0.35 + 0.01 * np.resize(CYCLE, 30)
+    x[12] += 0.2  # truth: one point beyond 3σ (test_control_rules.py) → one WE1 record
+    seed_group(world, x, batch=world.batch("NC-1"))
+    (nc,) = nonconformances_from_chart(chart=control_chart(StatsFilter()))
+    return nc
+
+
+@pytest.mark.parametrize("role", roles.ALL_ROLES)
+def test_leads_managers_and_auditors_read_the_pages_operators_do_not(client, nc, role):
+    client.force_login(make_user("u-" + role, role))
+    for url in (reverse("stats:nonconformance_list"),
+                reverse("stats:nonconformance", args=[nc.pk])):
+        assert client.get(url).status_code == (200 if role in READERS else 403)
+
+
+@pytest.mark.parametrize("role", roles.ALL_ROLES)
+def test_only_qa_leads_post_a_disposition(client, nc, role):
+    client.force_login(make_user("u-" + role, role))
+    resp = client.post(reverse("stats:nonconformance", args=[nc.pk]),
+                       {"disposition": "rework", "reason": "re-fit the sensor"})
+    nc.refresh_from_db()
+    if role in (roles.QA_LEAD, roles.ADMIN):
+        assert resp.status_code == 302 and nc.disposition == "rework"
+    else:
+        assert resp.status_code == 403 and nc.disposition == "open"
+
+
+def test_a_disposition_without_reason_is_refused_on_the_page(client, nc):
+    client.force_login(make_user("lead", roles.QA_LEAD))
+    resp = client.post(reverse("stats:nonconformance", args=[nc.pk]),
+                       {"disposition": "scrap", "reason": ""})
+    assert resp.status_code == 200
+    assert NonConformance.objects.get().disposition == "open"
+
+
+def test_the_record_is_listed_on_the_batch_page_and_the_dashboard(manager_client, nc):
+    url = reverse("stats:nonconformance", args=[nc.pk])
+    for page in (reverse("stats:batch", args=[nc.batch_id]), reverse("stats:dashboard")):
+        html = manager_client.get(page).content.decode()
+        assert url in html and "WE1" in html
