@@ -89,3 +89,24 @@ def test_only_leads_dispose_and_a_reason_is_required(world, runs):
     with pytest.raises(ValidationError) as e:
         nonconformance_dispose(nonconformance=nc, disposition="open", reason="y", user=lead)
     assert e.value.error_dict["disposition"][0].code == "invalid_disposition"
+
+
+def test_a_run_finishing_opens_the_record_after_the_commit(
+        world, django_capture_on_commit_callbacks):
+    x = 0.35 + 0.01 * np.resize(CYCLE, 30)
+    x[29] += 0.2  # truth: the last device, beyond 3σ, is the only signal (WE1)
+    with django_capture_on_commit_callbacks(execute=True) as callbacks:
+        runs = seed_group(world, x[:29], batch=world.batch("B3"))
+    assert len(callbacks) == 29 and NonConformance.objects.count() == 0
+    with django_capture_on_commit_callbacks(execute=True):  # Celery is eager in tests
+        last = world.run(world.device(world.batch("B4")), float(x[29]),
+                         at=T0 + dt.timedelta(hours=29))
+    (nc,) = NonConformance.objects.all()
+    assert (nc.batch.code, nc.rule, nc.first_run_id) == ("B4", "WE1", last.pk)
+    assert runs[0].pk != last.pk
+
+
+def test_a_queued_run_does_not_check_the_chart(world, django_capture_on_commit_callbacks):
+    with django_capture_on_commit_callbacks(execute=False) as callbacks:
+        world.run(world.device(), None, status="queued")
+    assert callbacks == []

@@ -2,13 +2,15 @@
 
 import numpy as np
 import pytest
+from django.db import connection
+from django.test.utils import CaptureQueriesContext
 from django.urls import reverse
 
 from dynerr_web.core import roles
 from dynerr_web.stats.filters import StatsFilter
 from dynerr_web.stats.models import NonConformance
 from dynerr_web.stats.selectors import control_chart
-from dynerr_web.stats.services import nonconformances_from_chart
+from dynerr_web.stats.services import nonconformance_open, nonconformances_from_chart
 
 from .world import make_user, seed_group
 
@@ -58,3 +60,24 @@ def test_the_record_is_listed_on_the_batch_page_and_the_dashboard(manager_client
     for page in (reverse("stats:batch", args=[nc.batch_id]), reverse("stats:dashboard")):
         html = manager_client.get(page).content.decode()
         assert url in html and "WE1" in html
+
+
+def test_the_list_costs_the_same_queries_with_five_times_the_records(world, manager_client):
+    def make(n, prefix):
+        for i in range(n):
+            b = world.batch(f"{prefix}-{i}")
+            run = world.run(world.device(b), 0.4)
+            nonconformance_open(batch=b, rule="WE1", first_run=run, description="d",
+                                points=[{"run_id": run.pk, "seq": 1, "serial": "s",
+                                         "sigma_deg": 0.4}], user=world.operator)
+
+    def queries():
+        with CaptureQueriesContext(connection) as q:
+            assert manager_client.get(reverse("stats:nonconformance_list")).status_code == 200
+        return len(q.captured_queries)
+
+    make(2, "A")
+    queries()  # warm the session
+    small = queries()
+    make(8, "B")
+    assert queries() == small  # truth: one query for the records whatever their number
