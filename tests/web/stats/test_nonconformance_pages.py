@@ -81,3 +81,10 @@ def test_the_list_costs_the_same_queries_with_five_times_the_records(world, mana
     small = queries()
     make(8, "B")
     assert queries() == small  # truth: one query for the records whatever their number
+
+
+@pytest.mark.parametrize("role", roles.ALL_ROLES)
+def test_the_navigation_links_the_list_for_its_readers(client, db, role):
+    client.force_login(make_user("n-" + role, role))
+    nav = client.get(reverse("home")).content.decode()
+    assert (f'href="{reverse("stats:nonconformance_list")}"' in nav) == (role in READERS)
