@@ -87,11 +87,11 @@ def rebuild(chunk: int = 5000) -> int:
 def _on_run(sender, instance, **kwargs):
     refresh_devices([instance.device_id])
     if kwargs.get("signal") is post_save and instance.status == Status.DONE:
-        # After the commit, the run rules of the run's control chart (stats.tasks).
-        from .tasks import control_rules_check
+        # After the commit, the run rules of the run's control chart (stats.tasks); best
+        # effort like the analysis tasks: a broker that refuses it is logged.
+        from dynerr_web.benchruns.services import send_task_on_commit
 
-        run_id = instance.pk
-        transaction.on_commit(lambda: control_rules_check.delay(run_id))
+        send_task_on_commit("stats", "control_rules_check", instance.pk)
 
 
 def _on_certificate(sender, instance, **kwargs):
