@@ -576,17 +576,19 @@ def _issued_run_ids(verdicts=None):
     return qs.values("run_id")
 
 
-def _with_verdict(qs: QuerySet, tol: ToleranceMap) -> QuerySet:
-    """Annotate runs with ``sigma_limit``, ``mean_limit``, ``verdict`` and ``verdict_source``.
+def _with_limits(qs: QuerySet, tol: ToleranceMap, *, model: str) -> tuple[QuerySet, Q]:
+    """Annotate rows with their tolerance's ``sigma_limit`` (σ limit = L/k, the certificate's
+    ``k·σ ≤ L``), ``mean_limit`` and ``abs_mean``; return them with the "within" condition.
 
     The applicable tolerance is joined (one LEFT JOIN restricted to the ids of `tol`, one per
-    model and profile), so each limit is a column read once per row.
+    model and profile); `model` is the path of the row's device model (``device__device_model``
+    on bench runs, ``device_model`` on :class:`~dynerr_web.stats.models.CountingRun`).
     """
     if tol.ids:
         qs = qs.annotate(_tol=FilteredRelation(
             "profile__tolerances",
             condition=Q(profile__tolerances__id__in=tol.ids)
-            & Q(profile__tolerances__device_model=F("device__device_model"))))
+            & Q(profile__tolerances__device_model=F(model))))
         qs = qs.annotate(
             sigma_limit=ExpressionWrapper(F("_tol__sigma_limit_deg") / F("_tol__sigma_factor"),
                                           output_field=FloatField()),
@@ -596,11 +598,21 @@ def _with_verdict(qs: QuerySet, tol: ToleranceMap) -> QuerySet:
         none = Cast(Value(None), FloatField())
         qs = qs.annotate(sigma_limit=none, mean_limit=none)
     qs = qs.annotate(abs_mean=Abs("mean_deg"))
+    within = Q(sigma_deg__lte=F("sigma_limit")) & (
+        Q(mean_limit__isnull=True) | Q(abs_mean__lte=F("mean_limit")))
+    return qs, within
+
+
+def _with_verdict(qs: QuerySet, tol: ToleranceMap) -> QuerySet:
+    """Annotate runs with ``sigma_limit``, ``mean_limit``, ``verdict`` and ``verdict_source``.
+
+    The applicable tolerance is joined (one LEFT JOIN restricted to the ids of `tol`, one per
+    model and profile), so each limit is a column read once per row.
+    """
+    qs, within = _with_limits(qs, tol, model="device__device_model")
     # Uncorrelated IN lists: the database hashes the issued certificates once per query.
     cert_fail = Q(pk__in=_issued_run_ids(_FAILING))
     cert_pass = Q(pk__in=_issued_run_ids(_PASSING))
-    within = Q(sigma_deg__lte=F("sigma_limit")) & (
-        Q(mean_limit__isnull=True) | Q(abs_mean__lte=F("mean_limit")))
     return qs.annotate(
         verdict=Case(
             When(cert_fail, then=Value(FAIL)),
@@ -657,21 +669,7 @@ def _verdict_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
     :class:`~dynerr_web.stats.models.CountingRun` rows (one table, no join but the
     tolerance), each with its limits and verdict."""
     qs = CountingRun.objects.filter(f.device_q() & f.run_q()).order_by()
-    if tol.ids:
-        qs = qs.annotate(_tol=FilteredRelation(
-            "profile__tolerances",
-            condition=Q(profile__tolerances__id__in=tol.ids)
-            & Q(profile__tolerances__device_model=F("device_model"))))
-        qs = qs.annotate(
-            sigma_limit=ExpressionWrapper(F("_tol__sigma_limit_deg") / F("_tol__sigma_factor"),
-                                          output_field=FloatField()),
-            mean_limit=F("_tol__mean_limit_deg"))
-    else:
-        none = Cast(Value(None), FloatField())
-        qs = qs.annotate(sigma_limit=none, mean_limit=none)
-    qs = qs.annotate(abs_mean=Abs("mean_deg"))
-    within = Q(sigma_deg__lte=F("sigma_limit")) & (
-        Q(mean_limit__isnull=True) | Q(abs_mean__lte=F("mean_limit")))
+    qs, within = _with_limits(qs, tol, model="device_model")
     qs = qs.annotate(
         verdict=Case(
             When(certified=True, certificate_verdict__in=_FAILING, then=Value(FAIL)),
