@@ -12,15 +12,9 @@ from django.db import models
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Bench
+from dynerr_web.core.jobs import Status, stalled_state  # re-exported: old imports keep working
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
-
-
-class Status(models.TextChoices):
-    QUEUED = "queued", _("queued")
-    RUNNING = "running", _("running")
-    DONE = "done", _("done")
-    FAILED = "failed", _("failed")
 
 
 class Method(models.TextChoices):
@@ -187,23 +181,6 @@ class BenchRun(models.Model):
         ``DYNERR_STALE_RUN_SECONDS``) or ``"not_picked_up"`` (queued for longer than
         ``DYNERR_QUEUED_RESEND_SECONDS``). The sweep re-queues / re-sends such work."""
         return stalled_state(self, queued_field="queued_at")
-
-
-def stalled_state(obj, *, queued_field: str) -> str:
-    """The stalled state of a bench run, series or sea trial (see :attr:`BenchRun.stalled`)."""
-    from django.utils import timezone
-
-    now = timezone.now()
-    if obj.status == Status.RUNNING:
-        beat = obj.heartbeat_at or obj.started_at
-        if beat is not None and (now - beat).total_seconds() > settings.DYNERR_STALE_RUN_SECONDS:
-            return "worker_lost"
-    elif obj.status == Status.QUEUED:
-        since = getattr(obj, queued_field, None)
-        if since is not None and \
-                (now - since).total_seconds() > settings.DYNERR_QUEUED_RESEND_SECONDS:
-            return "not_picked_up"
-    return ""
 
 
 class SharedLogJustification(models.Model):
