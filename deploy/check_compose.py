@@ -40,14 +40,28 @@ def _lock(text: str) -> dict[str, tuple[str, list[str]]]:
 
 
 def problems(root: Path) -> list[str]:
-    bad: list[str] = []
     compose = yaml.safe_load((root / "docker-compose.yml").read_text())
     services = compose.get("services", {})
-    for name in (*APP_SERVICES, "proxy", "db", "redis"):
-        if name not in services:
-            bad.append(f"service {name} is missing")
+    bad = [
+        f"service {name} is missing"
+        for name in (*APP_SERVICES, "proxy", "db", "redis")
+        if name not in services
+    ]
     if bad:
         return bad
+    for check in (_image_problems, _migrate_problems, _runtime_problems):
+        bad += check(services)
+    bad += _secret_problems(compose)
+    bad += _healthcheck_problems(services)
+    bad += _proxy_problems(root, services)
+    bad += _dockerfile_problems(root)
+    bad += _lock_problems(root)
+    return bad
+
+
+def _image_problems(services: dict) -> list[str]:
+    """One image, built once by migrate; the long-running services wait for it."""
+    bad: list[str] = []
     built = [n for n, s in services.items() if "build" in s]
     if built != ["migrate"]:
         bad.append(f"exactly one service builds the image (migrate), not {built}")
@@ -63,6 +77,12 @@ def problems(root: Path) -> list[str]:
             bad.append(f"{n} must wait for migrate (service_completed_successfully)")
         if "healthcheck" not in s:
             bad.append(f"{n} has no healthcheck")
+    return bad
+
+
+def _migrate_problems(services: dict) -> list[str]:
+    """The one-shot migrate service."""
+    bad: list[str] = []
     mig = services["migrate"]
     cmd = mig.get("command", "")
     if "migrate" not in cmd or "db_runtime_role" not in cmd:
@@ -71,7 +91,13 @@ def problems(root: Path) -> list[str]:
         bad.append("migrate is one-shot: restart: 'no'")
     if "PYTHON_IMAGE" not in str(mig.get("build", {}).get("args", {})):
         bad.append("migrate's build must pass PYTHON_IMAGE (the pinned base)")
-    owner_url = mig["environment"]["DATABASE_URL"]
+    return bad
+
+
+def _runtime_problems(services: dict) -> list[str]:
+    """web, worker and beat: the runtime role, a shared cache, secrets as files."""
+    bad: list[str] = []
+    owner_url = services["migrate"]["environment"]["DATABASE_URL"]
     for n in ("web", "worker", "beat"):
         env = services[n].get("environment", {})
         url = env.get("DATABASE_URL", "")
@@ -88,16 +114,30 @@ def problems(root: Path) -> list[str]:
                 bad.append(f"{n}: secret {secret} is not mounted")
     for n, s in services.items():
         env = s.get("environment") or {}
-        for var in PLAIN_SECRETS:
-            if var in env:
-                bad.append(f"{n}: {var} in the environment (use a *_FILE secret)")
-    for secret in ("secret_key", "db_password", "db_app_password", "signing_p12",
-                   "signing_p12_password", "audit_hmac_key"):
-        if "file" not in (compose.get("secrets") or {}).get(secret, {}):
-            bad.append(f"secret {secret} is not declared as a file")
-    if services["db"].get("environment", {}).get("POSTGRES_PASSWORD_FILE") != \
-            "/run/secrets/db_password":
+        bad += [
+            f"{n}: {var} in the environment (use a *_FILE secret)"
+            for var in PLAIN_SECRETS
+            if var in env
+        ]
+    return bad
+
+
+def _secret_problems(compose: dict) -> list[str]:
+    """Every secret declared as a file; the database's password read from one."""
+    bad = [
+        f"secret {secret} is not declared as a file"
+        for secret in ("secret_key", "db_password", "db_app_password", "signing_p12",
+                       "signing_p12_password", "audit_hmac_key")
+        if "file" not in (compose.get("secrets") or {}).get(secret, {})
+    ]
+    db_env = compose["services"]["db"].get("environment", {})
+    if db_env.get("POSTGRES_PASSWORD_FILE") != "/run/secrets/db_password":
         bad.append("db: POSTGRES_PASSWORD_FILE must be /run/secrets/db_password")
+    return bad
+
+
+def _healthcheck_problems(services: dict) -> list[str]:
+    bad: list[str] = []
     hc = " ".join(map(str, services["web"]["healthcheck"]["test"]))
     if "127.0.0.1:8000/healthz" not in hc:
         bad.append("web's healthcheck must GET http://127.0.0.1:8000/healthz")
@@ -107,6 +147,12 @@ def problems(root: Path) -> list[str]:
         bad.append("beat's healthcheck must check the schedule file's age")
     if "gunicorn.conf.py" not in services["web"].get("command", ""):
         bad.append("web must run gunicorn -c deploy/gunicorn.conf.py")
+    return bad
+
+
+def _proxy_problems(root: Path, services: dict) -> list[str]:
+    """Caddy in front, the only published port; gunicorn's threaded workers behind it."""
+    bad: list[str] = []
     proxy = services["proxy"]
     if not str(proxy.get("image", "")).startswith("caddy"):
         bad.append("proxy must be Caddy")
@@ -120,7 +166,12 @@ def problems(root: Path) -> list[str]:
     gconf = (root / "deploy" / "gunicorn.conf.py").read_text()
     if 'worker_class = "gthread"' not in gconf:
         bad.append("gunicorn must use gthread workers (long uploads)")
+    return bad
 
+
+def _dockerfile_problems(root: Path) -> list[str]:
+    """A pinned base image, no secret in the example environment, hashed installs."""
+    bad: list[str] = []
     docker = (root / "Dockerfile").read_text()
     froms = re.findall(r"^FROM\s+(\S+)", docker, re.M)
     if froms != ["${PYTHON_IMAGE}"] or not re.search(r"^ARG PYTHON_IMAGE\s*$", docker, re.M):
@@ -128,15 +179,24 @@ def problems(root: Path) -> list[str]:
     example = (root / ".env.example").read_text()
     if not re.search(r"^PYTHON_IMAGE=python:3\.11-slim@sha256:", example, re.M):
         bad.append(".env.example must show PYTHON_IMAGE pinned by @sha256:")
-    for var in PLAIN_SECRETS:
-        if re.search(rf"^{var}=", example, re.M):
-            bad.append(f".env.example must not carry {var} (a secret)")
+    bad += [
+        f".env.example must not carry {var} (a secret)"
+        for var in PLAIN_SECRETS
+        if re.search(rf"^{var}=", example, re.M)
+    ]
     if "--require-hashes -r requirements.lock" not in docker:
         bad.append("the Dockerfile must pip install --require-hashes -r requirements.lock")
+    return bad
+
+
+def _lock_problems(root: Path) -> list[str]:
+    """Every locked package pinned and hashed; every requirement locked within its range."""
     lock = _lock((root / "requirements.lock").read_text())
-    for name, (version, hashes) in lock.items():
-        if not version or not hashes:
-            bad.append(f"requirements.lock: {name} lacks ==version or --hash")
+    bad = [
+        f"requirements.lock: {name} lacks ==version or --hash"
+        for name, (version, hashes) in lock.items()
+        if not version or not hashes
+    ]
     for line in (root / "requirements.txt").read_text().splitlines():
         line = line.split("#")[0].strip()
         if not line:
