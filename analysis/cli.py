@@ -53,7 +53,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"dynerr analysis {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_evaluate(sub)
+    _add_deterministic(sub)
+    _add_profile(sub)
+    _add_program(sub)
+    _add_simulate(sub)
+    return p
 
+
+def _add_evaluate(sub) -> None:
     e = sub.add_parser(
         "evaluate",
         help="σ of a device's error by the spectral method",
@@ -100,6 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     _budget_args(e)
     e.set_defaults(func=_cmd_evaluate)
 
+
+def _add_deterministic(sub) -> None:
     d = sub.add_parser(
         "deterministic",
         help="RMS error table of harmonic runs (one sine per log)",
@@ -117,6 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--json", action="store_true", help="print one JSON object")
     d.set_defaults(func=_cmd_deterministic)
 
+
+def _add_profile(sub) -> None:
     pr = sub.add_parser(
         "profile",
         help="a sea-state profile (motion PSD) from a record, a sea state or a table",
@@ -128,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--json", action="store_true", help="print one JSON object")
     pr.set_defaults(func=_cmd_profile)
 
+
+def _add_program(sub) -> None:
     pg = sub.add_parser(
         "program",
         help="a polyharmonic bench program from a profile",
@@ -142,6 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     pg.add_argument("--json", action="store_true", help="print one JSON object")
     pg.set_defaults(func=_cmd_program)
 
+
+def _add_simulate(sub) -> None:
     sm = sub.add_parser(
         "simulate",
         help="simulate a device on the bench and write its logs",
@@ -167,7 +183,6 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--bench-out", metavar="CSV", help="bench log for --format nmea")
     sm.add_argument("--json", action="store_true", help="print one JSON object")
     sm.set_defaults(func=_cmd_simulate)
-    return p
 
 
 def _profile_args(p, *, required=True):

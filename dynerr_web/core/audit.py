@@ -251,17 +251,8 @@ def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str |
         if AuditEntry.hash_of(row["prev_hash"], body) != row["hash"]:
             rep.add(f"entry #{seq}: content does not match its hash (tampered)", limit)
         if "mac" in row:
-            if row["mac"]:
-                if not hmac.compare_digest(AuditEntry.mac_of(row["hash"], key), row["mac"]):
-                    rep.add(f"entry #{seq}: its MAC does not match (the entry was written or "
-                            "re-hashed without the audit key)", limit)
-                else:
-                    rep.keyed += 1
-                keyed_seq = seq
-            elif keyed_seq is not None or seq >= mac_from:
-                rep.add(f"entry #{seq}: it has no MAC (written or re-written without the "
-                        "audit key; only entries before AUDIT_MAC_REQUIRED_FROM = "
-                        f"#{mac_from} may lack one)", limit)
+            keyed_seq = _check_mac(rep, row, key=key, keyed_seq=keyed_seq, mac_from=mac_from,
+                                   limit=limit)
         for a in want.pop(seq, ()):
             if a.hash != row["hash"]:
                 rep.add(f"entry #{seq}: its hash is not the {a.hash} published in {a.source} "
@@ -278,17 +269,41 @@ def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str |
         rep.add(f"the last entry's hash {rep.head_hash} is not the expected head {expect_head} "
                 "(entries at the end were deleted or rewritten)", limit)
     if contiguous:
-        last = rep.head_seq or 0
-        for seq in sorted(want):
-            for a in want[seq]:
-                if seq > last:
-                    rep.add(f"the head #{seq} published in {a.source} is beyond the last entry "
-                            f"#{rep.head_seq} (entries at the end were deleted: the chain was "
-                            "truncated)", limit)
-                else:
-                    rep.add(f"entry #{seq}, whose hash was published in {a.source}, is missing "
-                            "(deleted)", limit)
+        _check_unseen_anchors(rep, want, limit=limit)
     return rep
+
+
+def _check_mac(rep: ChainReport, row: dict, *, key: str | bytes | None,
+               keyed_seq: int | None, mac_from: int, limit: int) -> int | None:
+    """Check the MAC of a row that has the column; return the new last keyed ``seq``."""
+    seq = row["seq"]
+    if row["mac"]:
+        if not hmac.compare_digest(AuditEntry.mac_of(row["hash"], key), row["mac"]):
+            rep.add(f"entry #{seq}: its MAC does not match (the entry was written or "
+                    "re-hashed without the audit key)", limit)
+        else:
+            rep.keyed += 1
+        return seq
+    if keyed_seq is not None or seq >= mac_from:
+        rep.add(f"entry #{seq}: it has no MAC (written or re-written without the "
+                "audit key; only entries before AUDIT_MAC_REQUIRED_FROM = "
+                f"#{mac_from} may lack one)", limit)
+    return keyed_seq
+
+
+def _check_unseen_anchors(rep: ChainReport, want: dict[int, list[HeadAnchor]], *,
+                          limit: int) -> None:
+    """Published heads of a whole chain that no entry matched: deleted or truncated."""
+    last = rep.head_seq or 0
+    for seq in sorted(want):
+        for a in want[seq]:
+            if seq > last:
+                rep.add(f"the head #{seq} published in {a.source} is beyond the last entry "
+                        f"#{rep.head_seq} (entries at the end were deleted: the chain was "
+                        "truncated)", limit)
+            else:
+                rep.add(f"entry #{seq}, whose hash was published in {a.source}, is missing "
+                        "(deleted)", limit)
 
 
 def verify_chain_report(*, expect_head: str | None = None, limit: int = 50,
