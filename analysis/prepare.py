@@ -346,57 +346,15 @@ def align(
     record is not interpolated and is placed within ±180° of the other:
     :math:`c \\leftarrow d + \\mathrm{wrap}(c - d)` [1]_.
     """
-    if reference.unit != device.unit:
-        raise AnalysisError(
-            f"reference {reference.name!r} is in {reference.unit}, device {device.name!r} in "
-            f"{device.unit}"
-        )
-    if detrend not in (None, "constant", "linear"):
-        raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
-    if fs is not None and not fs > 0:
-        raise AnalysisError(f"fs must be > 0 Hz, got {fs!r}")
-    if on_gap not in ("refuse", "split"):
-        raise AnalysisError(f"on_gap must be 'refuse' or 'split', got {on_gap!r}")
-    if max_gap_s is not None and not max_gap_s > 0:
-        raise AnalysisError(f"max_gap_s must be > 0 s, got {max_gap_s!r}")
+    _check_align_options(reference, device, detrend, fs, on_gap, max_gap_s)
     notes = [
         f"reference: {reference.name} from {reference.source} ({len(reference)} samples, "
         f"{reference.fs:.4g} Hz); device: {device.name} from {device.source} "
         f"({len(device)} samples, {device.fs:.4g} Hz)",
     ]
     findings: list[dict] = []
-    tr = np.asarray(reference.t, dtype=float)
-    td = np.asarray(device.t, dtype=float)
-    start_diff = float(td[0] - tr[0])  # on the times as written (relative clocks)
+    tr, td, t0, start_diff = _time_base(reference, device, rezero, notes, findings)
     absolute = reference.t0 is not None and device.t0 is not None
-    if absolute:
-        td = td + (device.t0 - reference.t0).total_seconds()
-        t0 = reference.t0
-        notes.append("aligned by the absolute time of both logs")
-    elif rezero:
-        tr, td, t0 = tr - tr[0], td - td[0], None
-        findings.append(
-            _finding(
-                "rezeroed",
-                f"Both logs were re-zeroed at their first samples as asked (each clock taken to "
-                f"start with its own log); as written, the device log started {start_diff:.4g} s "
-                "after the reference log.",
-                start_diff_s=start_diff,
-            )
-        )
-    elif reference.t0 is not None or device.t0 is not None:
-        rel, other = (device, reference) if reference.t0 is not None else (reference, device)
-        raise LogFormatError(
-            rel.source,
-            None,
-            f"relative time only, while {other.source} has absolute time: the two logs cannot "
-            "be put on one clock",
-            expected="absolute time in both logs, relative time in both (one clock), or "
-            "rezero=True (--rezero) to take both as starting together",
-        )
-    else:
-        t0 = None
-        notes.append("both logs have relative time: taken as one clock, as written")
     xr = np.asarray(reference.values, dtype=float)
     yd = np.asarray(device.values, dtype=float)
 
@@ -440,21 +398,7 @@ def align(
         latency = float("nan")
         notes.append(f"latency not estimated: {exc}")
     if not absolute and np.isfinite(latency):
-        step = 1.0 / pair_fs
-        if abs(start_diff) >= 2 * step and abs(latency) >= 0.5 * abs(start_diff):
-            findings.append(
-                _finding(
-                    "latency_start_share",
-                    f"The estimated latency {latency:.3g} s is {_pct(abs(latency / start_diff))}"
-                    f" of the {start_diff:.4g} s between the first samples of the two logs: "
-                    "their relative clocks may not be one clock (or not start together); "
-                    "check how the logs were started.",
-                    latency_s=latency,
-                    start_diff_s=start_diff,
-                    share_pct=100.0 * abs(latency / start_diff),
-                    rezeroed=bool(rezero),
-                )
-            )
+        _latency_start_finding(latency, start_diff, pair_fs, rezero, findings)
     compensated = bool(compensate_latency and np.isfinite(latency))
     if compensated:
         t, x, y, c_idx, s_notes, s_findings = sample(latency)
@@ -795,6 +739,79 @@ def _heading_steps(ch, t, v, lo, hi, interpolated, findings):
     )
 
 
+def _check_align_options(reference, device, detrend, fs, on_gap, max_gap_s) -> None:
+    """Refuse channels in different units and bad options of :func:`align`."""
+    if reference.unit != device.unit:
+        raise AnalysisError(
+            f"reference {reference.name!r} is in {reference.unit}, device {device.name!r} in "
+            f"{device.unit}"
+        )
+    if detrend not in (None, "constant", "linear"):
+        raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
+    if fs is not None and not fs > 0:
+        raise AnalysisError(f"fs must be > 0 Hz, got {fs!r}")
+    if on_gap not in ("refuse", "split"):
+        raise AnalysisError(f"on_gap must be 'refuse' or 'split', got {on_gap!r}")
+    if max_gap_s is not None and not max_gap_s > 0:
+        raise AnalysisError(f"max_gap_s must be > 0 s, got {max_gap_s!r}")
+
+
+def _time_base(reference, device, rezero, notes, findings):
+    """Both records' times on the reference's time base: ``(tr, td, t0, start_diff)``.
+
+    `start_diff` is the device's first time minus the reference's, as written.
+    """
+    tr = np.asarray(reference.t, dtype=float)
+    td = np.asarray(device.t, dtype=float)
+    start_diff = float(td[0] - tr[0])  # on the times as written (relative clocks)
+    if reference.t0 is not None and device.t0 is not None:
+        td = td + (device.t0 - reference.t0).total_seconds()
+        notes.append("aligned by the absolute time of both logs")
+        return tr, td, reference.t0, start_diff
+    if rezero:
+        findings.append(
+            _finding(
+                "rezeroed",
+                f"Both logs were re-zeroed at their first samples as asked (each clock taken to "
+                f"start with its own log); as written, the device log started {start_diff:.4g} s "
+                "after the reference log.",
+                start_diff_s=start_diff,
+            )
+        )
+        return tr - tr[0], td - td[0], None, start_diff
+    if reference.t0 is not None or device.t0 is not None:
+        rel, other = (device, reference) if reference.t0 is not None else (reference, device)
+        raise LogFormatError(
+            rel.source,
+            None,
+            f"relative time only, while {other.source} has absolute time: the two logs cannot "
+            "be put on one clock",
+            expected="absolute time in both logs, relative time in both (one clock), or "
+            "rezero=True (--rezero) to take both as starting together",
+        )
+    notes.append("both logs have relative time: taken as one clock, as written")
+    return tr, td, None, start_diff
+
+
+def _latency_start_finding(latency, start_diff, pair_fs, rezero, findings) -> None:
+    """A finding when the latency of two relative clocks is much of their start difference."""
+    step = 1.0 / pair_fs
+    if abs(start_diff) >= 2 * step and abs(latency) >= 0.5 * abs(start_diff):
+        findings.append(
+            _finding(
+                "latency_start_share",
+                f"The estimated latency {latency:.3g} s is {_pct(abs(latency / start_diff))}"
+                f" of the {start_diff:.4g} s between the first samples of the two logs: "
+                "their relative clocks may not be one clock (or not start together); "
+                "check how the logs were started.",
+                latency_s=latency,
+                start_diff_s=start_diff,
+                share_pct=100.0 * abs(latency / start_diff),
+                rezeroed=bool(rezero),
+            )
+        )
+
+
 def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading, steps):
     """x, y at the clock's instants, the device compared with x(t − shift).
 
@@ -812,92 +829,112 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
             y = x + wrap_deg(y - x)
         return t, x, y, idx, notes, findings
     if clock == "device":
-        keep = (td >= lo) & (td <= hi) & (td - shift >= tr[0]) & (td - shift <= tr[-1])
-        idx = np.flatnonzero(keep)
-        t, y = td[idx], yd[idx]
-        if shift == 0.0 and tr.size == td.size and np.array_equal(tr, td):
-            x = xr[idx]  # one clock (a single CSV): the spline through xr is xr at its knots
-        elif tr.size >= 4:
-            from scipy.interpolate import CubicSpline
-
-            x = CubicSpline(tr, xr)(t - shift)
-        else:
-            x = np.interp(t - shift, tr, xr)
-        notes.append(
-            f"reference interpolated (cubic spline) at the device's {t.size} instants over "
-            f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the device's samples are "
-            "used as recorded"
-        )
-        if heading:
-            y = x + wrap_deg(y - x)
+        t, x, y, idx = _sample_at_device(tr, xr, td, yd, lo, hi, shift, heading, notes)
         own = device
     else:
-        keep = (tr >= lo) & (tr <= hi) & (tr + shift >= td[0]) & (tr + shift <= td[-1])
-        idx = np.flatnonzero(keep)
-        t, x = tr[idx], xr[idx]
-        tq = t + shift
-        y = np.interp(tq, td, yd)
-        notes.append(
-            f"device interpolated (linearly) at the reference's {t.size} instants over "
-            f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the reference is the "
-            "sparser clock"
+        t, x, y, idx = _sample_at_reference(
+            tr, xr, td, yd, lo, hi, shift, reference, device, heading, notes, findings
         )
-        if heading:
-            x = y + wrap_deg(x - y)
-        pos = np.searchsorted(td, tq).clip(1, td.size - 1)
-        frac = ((tq - td[pos - 1]) / (td[pos] - td[pos - 1])).clip(0.0, 1.0)
-        change = math.sqrt(float(np.mean((1 - frac) ** 2 + frac**2))) - 1.0
-        if change < -0.005:
-            findings.append(
-                _finding(
-                    "device_interpolated",
-                    f"The device ({device.fs:.4g} Hz) was interpolated linearly at the "
-                    f"{reference.fs:.4g} Hz reference instants (the sparser clock): an "
-                    f"uncorrelated device noise would show {_pct(-change)} lower in σ (the "
-                    "motion and slow errors are kept).",
-                    device_fs_hz=float(device.fs),
-                    clock_fs_hz=float(reference.fs),
-                    white_noise_change_pct=100.0 * change,
-                )
-            )
         own = reference
     if t.size < 2:
         return t, x, y, idx, notes, findings
     h = _nominal_step(np.asarray(own.t, dtype=float), steps)
     step = np.diff(t)
     if step.min() < 0.5 * h or step.max() > 1.5 * h:
-        n = round(float(t[-1] - t[0]) / h) + 1
-        grid = t[0] + np.arange(n) * h
-        j = np.searchsorted(t, grid).clip(1, t.size - 1)
-        j = np.where(np.abs(t[j - 1] - grid) <= np.abs(t[j] - grid), j - 1, j)
-        filled = int(np.count_nonzero(np.abs(t[j] - grid) > 0.5 * h))
-        dropped = int(t.size - np.unique(j).size)
-        e_own = wrap_deg(y - x) if heading else y - x
-        s_own, s_grid = float(np.std(e_own)), float(np.std(e_own[j]))
-        moved = s_grid / s_own - 1.0 if s_own > 0 else 0.0
-        role = clock
-        notes.append(f"{role} clock irregular: put on a uniform grid at its median step")
+        t, x, y, idx = _on_median_grid(clock, t, x, y, idx, h, step, heading, notes, findings)
+    return t, x, y, idx, notes, findings
+
+
+def _sample_at_device(tr, xr, td, yd, lo, hi, shift, heading, notes):
+    """The device clock: its samples as recorded, the reference interpolated there."""
+    keep = (td >= lo) & (td <= hi) & (td - shift >= tr[0]) & (td - shift <= tr[-1])
+    idx = np.flatnonzero(keep)
+    t, y = td[idx], yd[idx]
+    if shift == 0.0 and tr.size == td.size and np.array_equal(tr, td):
+        x = xr[idx]  # one clock (a single CSV): the spline through xr is xr at its knots
+    elif tr.size >= 4:
+        from scipy.interpolate import CubicSpline
+
+        x = CubicSpline(tr, xr)(t - shift)
+    else:
+        x = np.interp(t - shift, tr, xr)
+    notes.append(
+        f"reference interpolated (cubic spline) at the device's {t.size} instants over "
+        f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the device's samples are "
+        "used as recorded"
+    )
+    if heading:
+        y = x + wrap_deg(y - x)
+    return t, x, y, idx
+
+
+def _sample_at_reference(tr, xr, td, yd, lo, hi, shift, reference, device, heading, notes,
+                         findings):
+    """The reference clock: its samples as recorded, the device interpolated linearly there."""
+    keep = (tr >= lo) & (tr <= hi) & (tr + shift >= td[0]) & (tr + shift <= td[-1])
+    idx = np.flatnonzero(keep)
+    t, x = tr[idx], xr[idx]
+    tq = t + shift
+    y = np.interp(tq, td, yd)
+    notes.append(
+        f"device interpolated (linearly) at the reference's {t.size} instants over "
+        f"{t[-1] - t[0]:.4g} s (overlap {lo:.4g}–{hi:.4g} s): the reference is the "
+        "sparser clock"
+    )
+    if heading:
+        x = y + wrap_deg(x - y)
+    pos = np.searchsorted(td, tq).clip(1, td.size - 1)
+    frac = ((tq - td[pos - 1]) / (td[pos] - td[pos - 1])).clip(0.0, 1.0)
+    change = math.sqrt(float(np.mean((1 - frac) ** 2 + frac**2))) - 1.0
+    if change < -0.005:
         findings.append(
             _finding(
-                "resampled_median_rate",
-                f"The {role} clock is irregular (steps {step.min():.3g}–{step.max():.3g} s, "
-                f"median {h:.3g} s): the error was taken at its own instants and put on a "
-                f"uniform {1 / h:.4g} Hz grid, each grid point taking the nearest sample "
-                f"({filled} points filled, {dropped} samples left out); σ at the own instants "
-                f"{s_own:.4g}°, on the grid {s_grid:.4g}° ({100 * moved:.2g} %).",
-                clock=role,
-                min_step_s=float(step.min()),
-                max_step_s=float(step.max()),
-                median_step_s=h,
-                n_filled=filled,
-                n_dropped=dropped,
-                sigma_own_deg=s_own,
-                sigma_grid_deg=s_grid,
-                sigma_change_pct=100.0 * moved,
+                "device_interpolated",
+                f"The device ({device.fs:.4g} Hz) was interpolated linearly at the "
+                f"{reference.fs:.4g} Hz reference instants (the sparser clock): an "
+                f"uncorrelated device noise would show {_pct(-change)} lower in σ (the "
+                "motion and slow errors are kept).",
+                device_fs_hz=float(device.fs),
+                clock_fs_hz=float(reference.fs),
+                white_noise_change_pct=100.0 * change,
             )
         )
-        t, x, y, idx = grid, x[j], y[j], idx[j]
-    return t, x, y, idx, notes, findings
+    return t, x, y, idx
+
+
+def _on_median_grid(clock, t, x, y, idx, h, step, heading, notes, findings):
+    """An irregular clock on a uniform grid at its median step `h`, nearest samples taken."""
+    n = round(float(t[-1] - t[0]) / h) + 1
+    grid = t[0] + np.arange(n) * h
+    j = np.searchsorted(t, grid).clip(1, t.size - 1)
+    j = np.where(np.abs(t[j - 1] - grid) <= np.abs(t[j] - grid), j - 1, j)
+    filled = int(np.count_nonzero(np.abs(t[j] - grid) > 0.5 * h))
+    dropped = int(t.size - np.unique(j).size)
+    e_own = wrap_deg(y - x) if heading else y - x
+    s_own, s_grid = float(np.std(e_own)), float(np.std(e_own[j]))
+    moved = s_grid / s_own - 1.0 if s_own > 0 else 0.0
+    role = clock
+    notes.append(f"{role} clock irregular: put on a uniform grid at its median step")
+    findings.append(
+        _finding(
+            "resampled_median_rate",
+            f"The {role} clock is irregular (steps {step.min():.3g}–{step.max():.3g} s, "
+            f"median {h:.3g} s): the error was taken at its own instants and put on a "
+            f"uniform {1 / h:.4g} Hz grid, each grid point taking the nearest sample "
+            f"({filled} points filled, {dropped} samples left out); σ at the own instants "
+            f"{s_own:.4g}°, on the grid {s_grid:.4g}° ({100 * moved:.2g} %).",
+            clock=role,
+            min_step_s=float(step.min()),
+            max_step_s=float(step.max()),
+            median_step_s=h,
+            n_filled=filled,
+            n_dropped=dropped,
+            sigma_own_deg=s_own,
+            sigma_grid_deg=s_grid,
+            sigma_change_pct=100.0 * moved,
+        )
+    )
+    return grid, x[j], y[j], idx[j]
 
 
 def _nominal_step(t: np.ndarray, steps: _Steps | None = None) -> float:
