@@ -731,25 +731,8 @@ def check_motion(
         raise AnalysisError("the recorded motion must hold at least 16 finite samples")
     if not 0 < alarm_db < abort_db:
         raise AnalysisError(f"need 0 < alarm_db < abort_db, got {alarm_db!r}, {abort_db!r}")
-    if isinstance(target, BenchProgram):
-        profile, program = target.profile, target
-    elif isinstance(target, SeaStateProfile):
-        profile, program = target, None
-    else:
-        raise AnalysisError("target must be a SeaStateProfile or a BenchProgram")
-    lo, hi = profile.band
-    if lo <= 0:
-        lo = (program.f_hz[0] / 2) if program is not None else profile.f[profile.f > 0][0]
-    if hi >= fs / 2:
-        raise AnalysisError(
-            f"record at {fs:g} Hz (Nyquist {fs / 2:g} Hz) cannot show the target band up to "
-            f"{hi:g} Hz"
-        )
-    if n_bands is None:
-        n_bands = max(1, math.ceil(3 * math.log2(hi / lo) - 1e-9))
-    n_bands = int(n_bands)
-    if n_bands < 1:
-        raise AnalysisError(f"n_bands must be >= 1, got {n_bands!r}")
+    profile, program = _motion_target(target)
+    lo, hi, n_bands = _motion_band(profile, program, fs, n_bands)
     duration = x.size / fs
     df = 1.0 / duration
     min_width = 8 * df
@@ -762,39 +745,14 @@ def check_motion(
         )
     notes = []
     if window is None:
-        window = "hann"
-        if program is not None:
-            periods = math.floor(duration / program.duration_s + 1e-9)
-            n_whole = periods * program.duration_s * fs
-            if periods >= 1 and abs(n_whole - round(n_whole)) < 1e-6:
-                window = "boxcar"
-                if round(n_whole) < x.size:
-                    notes.append(
-                        f"used the first {periods} whole period(s) of the program "
-                        f"({round(n_whole)} of {x.size} samples)"
-                    )
-                x = x[: round(n_whole)]
-            else:
-                notes.append(
-                    "the record is not a whole number of program periods: Hann window, "
-                    "band levels carry some leakage"
-                )
+        x, window = _motion_window(x, fs, program, duration, notes)
     if window not in ("boxcar", "hann"):
         raise AnalysisError(f"window must be 'boxcar' or 'hann', got {window!r}")
     duration = x.size / fs
     df = 1.0 / duration
     min_width = 8 * df
     f, psd = signal.periodogram(x, fs=fs, window=window, detrend="constant", scaling="density")
-
-    if program is None:
-
-        def target_var(a, b):
-            return profile.band_variance(a, b)
-    else:
-
-        def target_var(a, b):
-            sel = (program.f_hz >= a) & (program.f_hz < b)
-            return float(np.sum(program.amplitude_deg[sel] ** 2) / 2)
+    target_var = _target_variance(profile, program)
 
     def achieved_var(a, b):
         sel = (f >= a) & (f < b)
@@ -815,6 +773,101 @@ def check_motion(
         tv, av = target_var(a, b), achieved_var(a, b)
         lvl = _level_db(av, tv)
         bands.append((float(a), float(min(b, hi)), tv, av, lvl, _status(lvl, alarm_db, abort_db)))
+    sub_bands = _sub_bands(
+        own_edges, edges, hi, target_var, achieved_var, total_t, min_fraction, alarm_db, abort_db
+    )
+    tot_a = achieved_var(lo, top)
+    tot_lvl = _level_db(tot_a, total_t)
+    status, message = _motion_verdict(bands, sub_bands, tot_lvl, alarm_db, abort_db)
+    scale2 = 1.0 if program is None else program.scale**2
+    return MotionCheck(
+        valid=status != "abort",
+        status=status,
+        bands=tuple(bands),
+        f=f,
+        psd=psd,
+        target_psd=profile.density(f) * scale2,
+        message=message,
+        total_target_var=total_t,
+        total_achieved_var=tot_a,
+        total_level_db=tot_lvl,
+        alarm_db=float(alarm_db),
+        abort_db=float(abort_db),
+        window=window,
+        n_used=int(x.size),
+        notes=tuple(notes),
+        sub_bands=tuple(sub_bands),
+    )
+
+
+def _motion_target(target):
+    """``(profile, program)`` of a check's target; `program` is None for a profile."""
+    if isinstance(target, BenchProgram):
+        return target.profile, target
+    if isinstance(target, SeaStateProfile):
+        return target, None
+    raise AnalysisError("target must be a SeaStateProfile or a BenchProgram")
+
+
+def _motion_band(profile, program, fs, n_bands):
+    """The band checked ``(lo, hi)`` and its number of bands before merging."""
+    lo, hi = profile.band
+    if lo <= 0:
+        lo = (program.f_hz[0] / 2) if program is not None else profile.f[profile.f > 0][0]
+    if hi >= fs / 2:
+        raise AnalysisError(
+            f"record at {fs:g} Hz (Nyquist {fs / 2:g} Hz) cannot show the target band up to "
+            f"{hi:g} Hz"
+        )
+    if n_bands is None:
+        n_bands = max(1, math.ceil(3 * math.log2(hi / lo) - 1e-9))
+    n_bands = int(n_bands)
+    if n_bands < 1:
+        raise AnalysisError(f"n_bands must be >= 1, got {n_bands!r}")
+    return lo, hi, n_bands
+
+
+def _motion_window(x, fs, program, duration, notes):
+    """The default periodogram window: boxcar over whole program periods, else Hann.
+
+    Returns the record (cut to its whole periods for boxcar) and the window.
+    """
+    if program is None:
+        return x, "hann"
+    periods = math.floor(duration / program.duration_s + 1e-9)
+    n_whole = periods * program.duration_s * fs
+    if periods >= 1 and abs(n_whole - round(n_whole)) < 1e-6:
+        if round(n_whole) < x.size:
+            notes.append(
+                f"used the first {periods} whole period(s) of the program "
+                f"({round(n_whole)} of {x.size} samples)"
+            )
+        return x[: round(n_whole)], "boxcar"
+    notes.append(
+        "the record is not a whole number of program periods: Hann window, "
+        "band levels carry some leakage"
+    )
+    return x, "hann"
+
+
+def _target_variance(profile, program):
+    """The target variance of a band ``[a, b)``: the profile's area or the program's power."""
+    if program is None:
+
+        def target_var(a, b):
+            return profile.band_variance(a, b)
+    else:
+
+        def target_var(a, b):
+            sel = (program.f_hz >= a) & (program.f_hz < b)
+            return float(np.sum(program.amplitude_deg[sel] ** 2) / 2)
+
+    return target_var
+
+
+def _sub_bands(own_edges, edges, hi, target_var, achieved_var, total_t, min_fraction,
+               alarm_db, abort_db):
+    """Each band's own level before merging, with the merged band it went into."""
     sub_bands = []
     for a, b in itertools.pairwise(own_edges):
         tv, av = target_var(a, b), achieved_var(a, b)
@@ -829,9 +882,12 @@ def check_motion(
             else "ok",
             k, tv / total_t,
         ))
+    return sub_bands
+
+
+def _motion_verdict(bands, sub_bands, tot_lvl, alarm_db, abort_db):
+    """The check's status (the worst band, or an alarming merged weak band) and message."""
     merged = [sb for sb in sub_bands if sum(1 for x in sub_bands if x[6] == sb[6]) > 1]
-    tot_a = achieved_var(lo, top)
-    tot_lvl = _level_db(tot_a, total_t)
     order = {"ok": 0, "alarm": 1, "abort": 2}
     worst = max(bands, key=lambda b: (order[b[5]], abs(b[4])))
     status = worst[5]
@@ -859,25 +915,7 @@ def check_motion(
         message = (
             f"ABORT: band {where} is beyond the abort level {abort_db:g} dB; the run is invalid"
         )
-    scale2 = 1.0 if program is None else program.scale**2
-    return MotionCheck(
-        valid=status != "abort",
-        status=status,
-        bands=tuple(bands),
-        f=f,
-        psd=psd,
-        target_psd=profile.density(f) * scale2,
-        message=message,
-        total_target_var=total_t,
-        total_achieved_var=tot_a,
-        total_level_db=tot_lvl,
-        alarm_db=float(alarm_db),
-        abort_db=float(abort_db),
-        window=window,
-        n_used=int(x.size),
-        notes=tuple(notes),
-        sub_bands=tuple(sub_bands),
-    )
+    return status, message
 
 
 def _merge_bands(edges, target_var, min_fraction, min_width):
