@@ -106,17 +106,7 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
     if not body:
         raise LogFormatError(path, None, "no header line", expected="a header naming the columns")
     header_line, header_text = body[0]
-    if delimiter in (" ", "whitespace"):
-        delimiter = None
-    elif delimiter is None:
-        for cand in ("\t", ";", ","):
-            if cand in header_text:
-                delimiter = cand
-                break
-    elif delimiter not in ("\t", ";", ","):
-        raise LogFormatError(
-            path, None, f"delimiter={delimiter!r} option", expected="',', ';', tab or ' '"
-        )
+    delimiter = _layout_delimiter(path, delimiter, header_text)
     split = _split_row(path, header_line, header_text, delimiter)
     header = [h.strip().strip('"').strip() for h in split]
     header = [h or f"column {k + 1}" for k, h in enumerate(header)]
@@ -128,8 +118,43 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
             expected="a header line naming the columns, e.g. t,x,y",
             code="header_is_numbers",
         )
+    rows = _layout_rows(path, body[1:], header, header_line, delimiter)
+    if not rows and head and len(lines) >= _HEAD_LINES:
+        raise _SlowPath("no data row in the head")
+    if not rows:
+        raise LogFormatError(
+            path, header_line + 1, "no data rows after the header",
+            expected="at least one data row", code="no_data_rows",
+        )
+    if decimal is None:
+        if head and len(rows) < _SNIFF_ROWS and len(lines) >= _HEAD_LINES:
+            raise _SlowPath("too few data rows in the head to sniff the decimal separator")
+        decimal = _sniff_decimal(delimiter, rows)
+    elif decimal not in (".", ","):
+        raise LogFormatError(path, None, f"decimal={decimal!r} option", expected="'.' or ','")
+    return _CsvLayout(header_line, delimiter, decimal, header, rows)
+
+
+def _layout_delimiter(path, delimiter, header_text: str) -> str | None:
+    """The delimiter option resolved (None: whitespace), sniffed from the header if not given."""
+    if delimiter in (" ", "whitespace"):
+        return None
+    if delimiter is None:
+        for cand in ("\t", ";", ","):
+            if cand in header_text:
+                return cand
+        return None
+    if delimiter not in ("\t", ";", ","):
+        raise LogFormatError(
+            path, None, f"delimiter={delimiter!r} option", expected="',', ';', tab or ' '"
+        )
+    return delimiter
+
+
+def _layout_rows(path, body, header, header_line: int, delimiter) -> list:
+    """The data lines ``(no, text)`` split into as many fields as the header has."""
     rows = []
-    for no, text in body[1:]:
+    for no, text in body:
         fields = [f.strip() for f in _split_row(path, no, text, delimiter)]
         while len(fields) > len(header) and fields[-1] == "":
             fields.pop()  # Excel writes trailing delimiters
@@ -144,25 +169,16 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
                                             "header_line": header_line},
             )
         rows.append((no, fields))
-    if not rows and head and len(lines) >= _HEAD_LINES:
-        raise _SlowPath("no data row in the head")
-    if not rows:
-        raise LogFormatError(
-            path, header_line + 1, "no data rows after the header",
-            expected="at least one data row", code="no_data_rows",
-        )
-    if decimal is None:
-        if head and len(rows) < _SNIFF_ROWS and len(lines) >= _HEAD_LINES:
-            raise _SlowPath("too few data rows in the head to sniff the decimal separator")
-        decimal = "."
-        if delimiter != ",":
-            for _, fields in rows[:_SNIFF_ROWS]:
-                if any(_DECIMAL_COMMA_RE.fullmatch(f) for f in fields):
-                    decimal = ","
-                    break
-    elif decimal not in (".", ","):
-        raise LogFormatError(path, None, f"decimal={decimal!r} option", expected="'.' or ','")
-    return _CsvLayout(header_line, delimiter, decimal, header, rows)
+    return rows
+
+
+def _sniff_decimal(delimiter, rows) -> str:
+    """``","`` when a field of the first rows is a decimal-comma number (not in a CSV)."""
+    if delimiter != ",":
+        for _, fields in rows[:_SNIFF_ROWS]:
+            if any(_DECIMAL_COMMA_RE.fullmatch(f) for f in fields):
+                return ","
+    return "."
 
 
 def _looks_numeric(text: str) -> bool:
@@ -248,59 +264,12 @@ def _build(
         base, u = _split_unit(path, hl, name)
         bases.append(base)
         col_units.append(u)
-
-    roles = ["other"] * len(layout.header)
     explicit = {"time": time_col, "reference": reference_col, "device": device_col}
-    for role, wanted in explicit.items():
-        if wanted is None:
-            continue
-        k = _find_column(path, hl, layout.header, bases, wanted)
-        roles[k] = role
-    names = {"time": _TIME_NAMES, "reference": _REF_NAMES, "device": _DEV_NAMES}
-    for role, accepted in names.items():
-        if explicit[role] is not None:
-            continue
-        hits = [
-            k
-            for k, b in enumerate(bases)
-            if roles[k] == "other"
-            and (b.lower() in accepted or layout.header[k].lower() in accepted)
-        ]
-        if len(hits) > 1:
-            raise LogFormatError(
-                path,
-                hl,
-                f"{len(hits)} {role} columns: " + ", ".join(repr(layout.header[k]) for k in hits),
-                expected=f"one {role} column, or name it with {role}_col=",
-            )
-        if hits:
-            roles[hits[0]] = role
-
+    roles = _column_roles(path, layout, bases, explicit)
     line_of = table.lines
     columns = table.columns
     n = int(line_of.size)
-
-    # time base
-    t0 = None
-    if "time" in roles:
-        k = roles.index("time")
-        t, t0, timebase = _csv_time(path, layout, k, col_units[k], line_of, columns[k])
-        if fs is not None:
-            notes.append(f"fs={fs:g} Hz ignored: the file has a time column {layout.header[k]!r}")
-    elif fs is not None:
-        if not fs > 0:
-            raise LogFormatError(path, None, f"fs={fs!r}", expected="a sample rate > 0 Hz")
-        t, timebase = np.arange(n) / float(fs), "fs"
-        notes.append(f"no time column: t = k / fs with fs = {fs:g} Hz")
-    else:
-        raise LogFormatError(
-            path,
-            hl,
-            "missing column: no time column among " + ", ".join(repr(h) for h in layout.header),
-            expected="a column named t, time, time_s, t_s or timestamp, time_col=, "
-            "or the fs= option for a file without time",
-            code="no_time_column", params={"columns": list(layout.header)},
-        )
+    t, t0, timebase = _build_time(path, layout, roles, col_units, line_of, columns, fs, notes)
     check_time(
         path,
         t,
@@ -308,58 +277,9 @@ def _build(
         max_gap_s,
         f"column {layout.header[roles.index('time')]!r}" if "time" in roles else "time",
     )
-
-    channels: dict[str, Channel] = {}
-    sources: dict[str, str] = {}
-    units_read: dict[str, str] = {}
-    for k, name in enumerate(layout.header):
-        role = roles[k]
-        if role == "time":
-            units_read[name] = col_units[k] or ("iso8601" if timebase == "iso8601" else "s")
-            continue
-        values = _to_float(columns[k], layout.decimal)
-        bad = np.flatnonzero(np.isnan(values))
-        if bad.size:
-            i = int(bad[0])
-            raw = columns[k][i]
-            if role in ("reference", "device"):
-                raise LogFormatError(
-                    path,
-                    int(line_of[i]),
-                    f"column {name!r}: {'empty value' if raw == '' else repr(raw)} is not a number",
-                    expected=f"a finite number with decimal {layout.decimal!r}",
-                    code="not_a_number", params={"column": name, "value": raw,
-                                                 "decimal": layout.decimal},
-                )
-            notes.append(
-                f"column {name!r} skipped: line {int(line_of[i])} holds {raw!r}, not a number"
-            )
-            roles[k] = "skipped"
-            continue
-        u = col_units[k]
-        if u is None:
-            u = unit.lower() if unit is not None else "deg"
-            if unit is None:
-                notes.append(f"column {name!r} has no unit: degrees assumed")
-        elif unit is not None and u != unit.lower():
-            notes.append(f"column {name!r}: header unit {u!r} used, not unit={unit!r}")
-        if u in _TIME_UNITS:
-            raise LogFormatError(
-                path,
-                hl,
-                f"column {name!r} has the time unit {u!r} but is not the time column",
-                expected="an angle unit (deg, rad...) or time_col=",
-            )
-        units_read[name] = u
-        if u in ANGLE_UNITS:
-            values, out_unit = values * ANGLE_UNITS[u], "deg"
-        else:
-            out_unit = _OTHER_UNITS[u]
-        ch_name = role if role in ("reference", "device") else bases[k]
-        if ch_name in channels:
-            ch_name = name
-        channels[ch_name] = Channel(ch_name, t, values, out_unit, t0, path.name, line_of)
-        sources[ch_name] = name
+    channels, sources, units_read = _build_channels(
+        path, layout, roles, bases, col_units, columns, line_of, (t, t0, timebase), unit, notes
+    )
     if not channels:
         raise LogFormatError(
             path, hl, "no numeric value column", expected="a reference and/or device column",
@@ -384,6 +304,130 @@ def _build(
         encoding=src.encoding,
         notes=tuple(notes),
     )
+
+
+def _column_roles(path, layout: _CsvLayout, bases, explicit: dict) -> list[str]:
+    """Each column's role: named by the ``*_col=`` options, else recognised by its name."""
+    hl = layout.header_line
+    roles = ["other"] * len(layout.header)
+    for role, wanted in explicit.items():
+        if wanted is None:
+            continue
+        k = _find_column(path, hl, layout.header, bases, wanted)
+        roles[k] = role
+    names = {"time": _TIME_NAMES, "reference": _REF_NAMES, "device": _DEV_NAMES}
+    for role, accepted in names.items():
+        if explicit[role] is not None:
+            continue
+        hits = [
+            k
+            for k, b in enumerate(bases)
+            if roles[k] == "other"
+            and (b.lower() in accepted or layout.header[k].lower() in accepted)
+        ]
+        if len(hits) > 1:
+            raise LogFormatError(
+                path,
+                hl,
+                f"{len(hits)} {role} columns: " + ", ".join(repr(layout.header[k]) for k in hits),
+                expected=f"one {role} column, or name it with {role}_col=",
+            )
+        if hits:
+            roles[hits[0]] = role
+    return roles
+
+
+def _build_time(path, layout: _CsvLayout, roles, col_units, line_of, columns, fs, notes):
+    """The time base ``(t, t0, timebase)``: the time column, or ``k / fs``."""
+    if "time" in roles:
+        k = roles.index("time")
+        t, t0, timebase = _csv_time(path, layout, k, col_units[k], line_of, columns[k])
+        if fs is not None:
+            notes.append(f"fs={fs:g} Hz ignored: the file has a time column {layout.header[k]!r}")
+        return t, t0, timebase
+    if fs is not None:
+        if not fs > 0:
+            raise LogFormatError(path, None, f"fs={fs!r}", expected="a sample rate > 0 Hz")
+        notes.append(f"no time column: t = k / fs with fs = {fs:g} Hz")
+        return np.arange(int(line_of.size)) / float(fs), None, "fs"
+    raise LogFormatError(
+        path,
+        layout.header_line,
+        "missing column: no time column among " + ", ".join(repr(h) for h in layout.header),
+        expected="a column named t, time, time_s, t_s or timestamp, time_col=, "
+        "or the fs= option for a file without time",
+        code="no_time_column", params={"columns": list(layout.header)},
+    )
+
+
+def _build_channels(path, layout: _CsvLayout, roles, bases, col_units, columns, line_of, time,
+                    unit, notes):
+    """The value columns as channels; a non-numeric other column is skipped (`roles` says so).
+
+    Returns ``(channels, sources, units_read)``.
+    """
+    t, t0, timebase = time
+    channels: dict[str, Channel] = {}
+    sources: dict[str, str] = {}
+    units_read: dict[str, str] = {}
+    for k, name in enumerate(layout.header):
+        role = roles[k]
+        if role == "time":
+            units_read[name] = col_units[k] or ("iso8601" if timebase == "iso8601" else "s")
+            continue
+        values = _to_float(columns[k], layout.decimal)
+        bad = np.flatnonzero(np.isnan(values))
+        if bad.size:
+            _not_a_number(path, layout, name, role, columns[k], line_of, int(bad[0]), notes)
+            roles[k] = "skipped"
+            continue
+        u = _column_unit(path, layout.header_line, name, col_units[k], unit, notes)
+        units_read[name] = u
+        if u in ANGLE_UNITS:
+            values, out_unit = values * ANGLE_UNITS[u], "deg"
+        else:
+            out_unit = _OTHER_UNITS[u]
+        ch_name = role if role in ("reference", "device") else bases[k]
+        if ch_name in channels:
+            ch_name = name
+        channels[ch_name] = Channel(ch_name, t, values, out_unit, t0, path.name, line_of)
+        sources[ch_name] = name
+    return channels, sources, units_read
+
+
+def _not_a_number(path, layout: _CsvLayout, name, role, column, line_of, i: int, notes) -> None:
+    """Row `i` of a column is not a number: refuse a reference/device, note a skipped other."""
+    raw = column[i]
+    if role in ("reference", "device"):
+        raise LogFormatError(
+            path,
+            int(line_of[i]),
+            f"column {name!r}: {'empty value' if raw == '' else repr(raw)} is not a number",
+            expected=f"a finite number with decimal {layout.decimal!r}",
+            code="not_a_number", params={"column": name, "value": raw,
+                                         "decimal": layout.decimal},
+        )
+    notes.append(
+        f"column {name!r} skipped: line {int(line_of[i])} holds {raw!r}, not a number"
+    )
+
+
+def _column_unit(path, hl: int, name, u, unit, notes) -> str:
+    """A value column's unit: its header's, else the unit= option, else degrees."""
+    if u is None:
+        u = unit.lower() if unit is not None else "deg"
+        if unit is None:
+            notes.append(f"column {name!r} has no unit: degrees assumed")
+    elif unit is not None and u != unit.lower():
+        notes.append(f"column {name!r}: header unit {u!r} used, not unit={unit!r}")
+    if u in _TIME_UNITS:
+        raise LogFormatError(
+            path,
+            hl,
+            f"column {name!r} has the time unit {u!r} but is not the time column",
+            expected="an angle unit (deg, rad...) or time_col=",
+        )
+    return u
 
 
 def _find_column(path, hl, header, bases, wanted: str) -> int:
@@ -525,14 +569,7 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
         raise _SlowPath("quoted fields")
     if sep is None and (b"\xa0" in data or b"\x1f" in data):
         raise _SlowPath("Unicode whitespace in a whitespace-separated file")
-    # Which lines are data: after the header, not blank, not a comment.
-    empty = ends <= starts
-    first = buf[np.minimum(starts, buf.size - 1)]
-    skip = empty | (first == 35)  # '#'
-    for i in np.flatnonzero(~empty & ((first == 32) | (first == 9) | (first >= 128))):
-        text = data[starts[i] : ends[i]].decode(src.codec, errors="replace")
-        skip[i] = not text.strip() or text.lstrip().startswith("#")
-    skip[:hl] = True
+    skip = _skipped_lines(src, starts, ends, hl)
     data_idx = np.flatnonzero(~skip)
     if data_idx.size == 0:
         raise _SlowPath("no data rows")
@@ -565,42 +602,80 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
     if time_k is None or time_numeric:
         # All numbers: pandas itself refuses a row with more fields than the header's (a
         # tokenising error) or fewer (an empty field is not a float), so no counting.
-        try:
-            df = parse(k, dict.fromkeys(range(k), np.float64))
-        except (ValueError, pd.errors.ParserError, UnicodeDecodeError, OverflowError):
-            df = None
-        if df is not None and len(df) == data_idx.size:
-            columns = [df[j].to_numpy() for j in range(k)]
-            del df
-            if all(np.isfinite(c).all() for c in columns):
-                return _Table(layout, data_idx + 1, columns)
-    # Field counts per data line, vectorised.
+        columns = _all_float_columns(parse, k, data_idx.size)
+        if columns is not None:
+            return _Table(layout, data_idx + 1, columns)
+    counts = _field_counts(buf, sep, starts[data_idx], ends[data_idx])
+    cmin, cmax = int(counts.min()), int(counts.max())
+    if cmin < k or cmax > k + _MAX_EXTRA_FIELDS:
+        raise _SlowPath("field counts differ from the header's")
+    df = _parse_typed(parse, cmax, k, roles, None if time_numeric else time_k)
+    if len(df) != data_idx.size:
+        raise _SlowPath("rows do not match the data lines")
+    return _Table(layout, data_idx + 1, _typed_columns(df, cmax, k))
+
+
+def _skipped_lines(src: Source, starts, ends, hl: int) -> np.ndarray:
+    """Which lines are not data: the header and those before it, blank lines, comments."""
+    buf, data = src.buf, src.data
+    empty = ends <= starts
+    first = buf[np.minimum(starts, buf.size - 1)]
+    skip = empty | (first == 35)  # '#'
+    for i in np.flatnonzero(~empty & ((first == 32) | (first == 9) | (first >= 128))):
+        text = data[starts[i] : ends[i]].decode(src.codec, errors="replace")
+        skip[i] = not text.strip() or text.lstrip().startswith("#")
+    skip[:hl] = True
+    return skip
+
+
+def _all_float_columns(parse, k: int, n_rows: int) -> list | None:
+    """All `k` columns read as floats, or None unless every row parsed to finite numbers."""
+    try:
+        df = parse(k, dict.fromkeys(range(k), np.float64))
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError, OverflowError):
+        return None
+    if len(df) != n_rows:
+        return None
+    columns = [df[j].to_numpy() for j in range(k)]
+    del df
+    if all(np.isfinite(c).all() for c in columns):
+        return columns
+    return None
+
+
+def _field_counts(buf, sep, starts, ends) -> np.ndarray:
+    """Fields per line ``[starts, ends)``, vectorised (`sep` None: whitespace-separated)."""
     if sep is None:
         ws = np.isin(buf, np.frombuffer(b" \t\r\n\x0b\x0c", dtype=np.uint8))
         tok = np.flatnonzero(~ws & np.concatenate(([True], ws[:-1])))
     else:
         tok = np.flatnonzero(buf == ord(sep))
-    counts = np.searchsorted(tok, ends[data_idx]) - np.searchsorted(tok, starts[data_idx])
+    counts = np.searchsorted(tok, ends) - np.searchsorted(tok, starts)
     if sep is not None:
         counts += 1
-    cmin, cmax = int(counts.min()), int(counts.max())
-    if cmin < k or cmax > k + _MAX_EXTRA_FIELDS:
-        raise _SlowPath("field counts differ from the header's")
+    return counts
+
+
+def _parse_typed(parse, cmax: int, k: int, roles, text_time_k):
+    """Parse with value columns as floats (then also other columns as text); else slow path.
+
+    `text_time_k` is the time column when it holds text (ISO times), else None.
+    """
     for others_as_text in (False, True):
         dtype = {}
         for j in range(cmax):
-            text = j >= k or (j == time_k and not time_numeric)
+            text = j >= k or j == text_time_k
             text = text or (roles[j] == "other" and others_as_text)
             dtype[j] = object if text else np.float64
         try:
-            df = parse(cmax, dtype)
+            return parse(cmax, dtype)
         except (ValueError, pd.errors.ParserError, UnicodeDecodeError, OverflowError):
             continue
-        break
-    else:
-        raise _SlowPath("a field that is not a number")
-    if len(df) != data_idx.size:
-        raise _SlowPath("rows do not match the data lines")
+    raise _SlowPath("a field that is not a number")
+
+
+def _typed_columns(df, cmax: int, k: int) -> list:
+    """The header's `k` columns of a typed parse; extra fields must be empty."""
     columns: list = []
     for j in range(cmax):
         col = df[j].to_numpy()
@@ -614,8 +689,7 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
         else:
             col = pd.Series(col, dtype=object).str.strip().to_numpy(dtype=object)
         columns.append(col)
-    del df
-    return _Table(layout, data_idx + 1, columns)
+    return columns
 
 
 def _header_roles(path, header) -> list[str]:
