@@ -238,25 +238,9 @@ def _slow_pass(acc: _Acc, numbered_lines) -> None:
         except ValueError as exc:
             acc.reject(no, s, str(exc), "time")
             continue
-        if rest.startswith("#"):
-            acc.reject(no, s, "comment line", "comment")
-            continue
-        if rest.startswith("{"):
-            acc.reject(no, s, "JSON line (gpsd dump), not an NMEA 0183 sentence", "json")
-            continue
-        if rest.startswith("!"):
-            acc.reject(
-                no, s, "AIS/encapsulated sentence (!), carries no heading or attitude", "ais"
-            )
-            continue
-        if not rest.startswith("$"):
-            acc.reject(no, s, "not an NMEA 0183 sentence (no '$')", "not-nmea")
-            continue
-        if style != "none" and stamp is None:
-            acc.reject(no, s, f"no logger timestamp ({style} stamps on the other lines)", "time")
-            continue
-        if style == "none" and stamp is not None:
-            acc.reject(no, s, "logger timestamp on a log whose first sentence had none", "time")
+        refused = _not_a_sentence(rest, stamp, style)
+        if refused is not None:
+            acc.reject(no, s, *refused)
             continue
         try:
             sen = split_sentence(rest)
@@ -266,12 +250,7 @@ def _slow_pass(acc: _Acc, numbered_lines) -> None:
         acc.n_sent += 1
         acc.count(sen.key, 1, no)
         if sen.checksum_ok is False:
-            acc.n_bad += 1
-            body = sen.text[1 : sen.text.rfind("*")]
-            reason = f"bad checksum *{sen.checksum}, computed *{nmea_checksum(body)}"
-            if acc.first_bad is None or no < acc.first_bad:
-                acc.first_bad, acc.first_bad_reason = no, reason
-            acc.reject(no, s, reason, "checksum")
+            _bad_checksum(acc, no, s, sen)
             continue
         if sen.checksum_ok is None:
             acc.n_missing += 1
@@ -285,19 +264,51 @@ def _slow_pass(acc: _Acc, numbered_lines) -> None:
             elif dec.fix_problem:
                 acc.reject(no, s, f"time fix unusable: {dec.fix_problem}", "time")
         us = None if stamp is None else (stamp - _EPOCH) // _US
-        for q in wanted:
-            if q in dec.values:
-                rows = found.setdefault((q, dec.kind), ([], [], []))
-                rows[0].append(no)
-                rows[1].append(us)
-                rows[2].append(dec.values[q])
-            elif q in dec.problems:
-                acc.problems[q].setdefault(dec.kind, []).append(no)
-                acc.reject(no, s, f"{q}: {dec.problems[q]}", "field")
+        _slow_values(acc, found, wanted, dec, no, s, us)
     for (q, kind), (lines, stamps, values) in found.items():
         acc.add(q, kind, lines, None if style == "none" else stamps, values)
     if fix_lines:
         acc.fix_chunks.append((np.array(fix_lines, dtype=np.int64), np.array(fix_us, np.int64)))
+
+
+def _not_a_sentence(rest: str, stamp, style) -> tuple[str, str] | None:
+    """``(reason, kind)`` refusing a line (after its prefix) before it is split, or None."""
+    if rest.startswith("#"):
+        return "comment line", "comment"
+    if rest.startswith("{"):
+        return "JSON line (gpsd dump), not an NMEA 0183 sentence", "json"
+    if rest.startswith("!"):
+        return "AIS/encapsulated sentence (!), carries no heading or attitude", "ais"
+    if not rest.startswith("$"):
+        return "not an NMEA 0183 sentence (no '$')", "not-nmea"
+    if style != "none" and stamp is None:
+        return f"no logger timestamp ({style} stamps on the other lines)", "time"
+    if style == "none" and stamp is not None:
+        return "logger timestamp on a log whose first sentence had none", "time"
+    return None
+
+
+def _bad_checksum(acc: _Acc, no: int, s: str, sen) -> None:
+    """Count and reject a sentence whose checksum does not match; keep the first one."""
+    acc.n_bad += 1
+    body = sen.text[1 : sen.text.rfind("*")]
+    reason = f"bad checksum *{sen.checksum}, computed *{nmea_checksum(body)}"
+    if acc.first_bad is None or no < acc.first_bad:
+        acc.first_bad, acc.first_bad_reason = no, reason
+    acc.reject(no, s, reason, "checksum")
+
+
+def _slow_values(acc: _Acc, found: dict, wanted, dec, no: int, s: str, us) -> None:
+    """File a decoded sentence's wanted values (or their problems) under (quantity, kind)."""
+    for q in wanted:
+        if q in dec.values:
+            rows = found.setdefault((q, dec.kind), ([], [], []))
+            rows[0].append(no)
+            rows[1].append(us)
+            rows[2].append(dec.values[q])
+        elif q in dec.problems:
+            acc.problems[q].setdefault(dec.kind, []).append(no)
+            acc.reject(no, s, f"{q}: {dec.problems[q]}", "field")
 
 
 # --- the fast pass: the whole buffer at once -------------------------------------------------
@@ -307,16 +318,7 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
     """Decode every line it can vouch for into `acc`; return the 0-based lines left over."""
     buf = src.buf
     n = starts.size
-    starts, ends = starts.copy(), ends.copy()
-    for _ in range(4):  # strip spaces and tabs (a few), as str.strip would
-        lead = (starts < ends) & ((buf[np.minimum(starts, buf.size - 1)] == 32)
-                                  | (buf[np.minimum(starts, buf.size - 1)] == 9))
-        trail = (ends > starts) & ((buf[np.maximum(ends - 1, 0)] == 32)
-                                   | (buf[np.maximum(ends - 1, 0)] == 9))
-        if not (lead.any() or trail.any()):
-            break
-        starts += lead
-        ends -= trail
+    starts, ends = _stripped(buf, starts, ends)
     ok = ends - starts >= 10
     dpos = np.flatnonzero(buf == 36)  # '$'
     spos = np.flatnonzero(buf == 42)  # '*'
@@ -348,21 +350,7 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
     idx = np.flatnonzero(ok)
     if idx.size == 0:
         return np.arange(n)
-    # checksum: two hex digits equal to the XOR of the body
-    hexval = np.full(256, -1, dtype=np.int16)
-    for c in b"0123456789ABCDEF":
-        hexval[c] = int(chr(c), 16)
-    for c in b"abcdef":
-        hexval[c] = int(chr(c), 16)
-    top = buf.size - 1
-    h1 = hexval[buf[np.minimum(star[idx] + 1, top)]]
-    h2 = hexval[buf[np.minimum(star[idx] + 2, top)]]
-    pairs = np.empty(2 * idx.size, dtype=np.int64)
-    pairs[0::2] = dollar[idx] + 1
-    pairs[1::2] = np.minimum(star[idx], top)
-    xor = np.bitwise_xor.reduceat(buf, pairs)[0::2]
-    good = ~has_star[idx] | ((h1 >= 0) & (h2 >= 0) & (h1 * 16 + h2 == xor))
-    idx = idx[good]
+    idx = idx[_checksums_ok(buf, dollar[idx], star[idx], has_star[idx])]
     if idx.size == 0:
         return np.arange(n)
     # logger prefix
@@ -374,8 +362,51 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
             return np.arange(n)
     missing = ~has_star[idx]
     nc = np.searchsorted(cpos, star[idx]) - ci[idx]  # fields after the address
-    addr_len = comma1[idx] - dollar[idx] - 1
     taken = np.zeros(n, dtype=bool)
+    lines = (idx, stamps, cpos, ci, star, nc, missing)
+    _fast_by_address(src, acc, lines, comma1[idx] - dollar[idx] - 1, dollar, comma1, taken)
+    return np.flatnonzero(~taken)
+
+
+def _stripped(buf, starts, ends):
+    """Line bounds without leading and trailing spaces and tabs (a few), as str.strip."""
+    starts, ends = starts.copy(), ends.copy()
+    for _ in range(4):
+        lead = (starts < ends) & ((buf[np.minimum(starts, buf.size - 1)] == 32)
+                                  | (buf[np.minimum(starts, buf.size - 1)] == 9))
+        trail = (ends > starts) & ((buf[np.maximum(ends - 1, 0)] == 32)
+                                   | (buf[np.maximum(ends - 1, 0)] == 9))
+        if not (lead.any() or trail.any()):
+            break
+        starts += lead
+        ends -= trail
+    return starts, ends
+
+
+def _checksums_ok(buf, dollar, star, has_star) -> np.ndarray:
+    """Per sentence: no checksum, or two hex digits equal to the XOR of the body."""
+    hexval = np.full(256, -1, dtype=np.int16)
+    for c in b"0123456789ABCDEF":
+        hexval[c] = int(chr(c), 16)
+    for c in b"abcdef":
+        hexval[c] = int(chr(c), 16)
+    top = buf.size - 1
+    h1 = hexval[buf[np.minimum(star + 1, top)]]
+    h2 = hexval[buf[np.minimum(star + 2, top)]]
+    pairs = np.empty(2 * dollar.size, dtype=np.int64)
+    pairs[0::2] = dollar + 1
+    pairs[1::2] = np.minimum(star, top)
+    xor = np.bitwise_xor.reduceat(buf, pairs)[0::2]
+    return ~has_star | ((h1 >= 0) & (h2 >= 0) & (h1 * 16 + h2 == xor))
+
+
+def _fast_by_address(src, acc, lines, addr_len, dollar, comma1, taken) -> None:
+    """Decode the checked lines one address (3 to 7 letters/digits) at a time; mark `taken`.
+
+    `lines` is ``(idx, stamps, cpos, ci, star, nc, missing)`` of :func:`_fast_kind`.
+    """
+    buf = src.buf
+    idx, stamps, cpos, ci, star, nc, missing = lines
     for length in range(3, 8):  # addresses of 3 to 7 letters/digits, as split_sentence reads
         sel = np.flatnonzero(addr_len == length)
         if not sel.size:
@@ -402,7 +433,6 @@ def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> 
             kind, key = (address, address) if address.startswith("P") else (address[-3:], address)
             done = _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
             taken[idx[g[done]]] = True
-    return np.flatnonzero(~taken)
 
 
 def _codes(buf, start, width):
@@ -466,40 +496,11 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
     spec = _FAST_FIELDS.get(kind)
     if spec is None:
         return np.zeros(rows.size, dtype=bool)
-    nf = nc[g]
-
-    def bounds(j):
-        """Byte span of field j (0-based after the address); start == end when absent."""
-        have = nf > j
-        k = np.minimum(ci[rows] + j, cpos.size - 1)
-        lo = cpos[k] + 1
-        k2 = ci[rows] + j + 1
-        hi = np.where(nf > j + 1, cpos[np.minimum(k2, cpos.size - 1)], star[rows])
-        return np.where(have, lo, 0), np.where(have, hi, 0), have
-
+    field = (cpos, ci, star, nc[g], rows)
     keep = np.ones(rows.size, dtype=bool) if fix is None else fix_ok.copy()
-    if kind == "PASHR":
-        lo, hi, have = bounds(0)
-        first = buf[np.minimum(lo, buf.size - 1)]
-        keep &= have & (hi > lo) & (first >= 48) & (first <= 57)
-    status = _FAST_STATUS.get(kind)
-    if status is not None:
-        lo, hi, have = bounds(status)
-        flag = buf[np.minimum(lo, buf.size - 1)]
-        keep &= have & (hi - lo == 1) & (flag > 32) & (flag < 127) & (flag != 86) & (flag != 118)
-    values = {}
-    for q, j, optional in spec:
-        lo, hi, have = bounds(j)
-        present = have & (hi > lo)
-        v, parsed = _parse_decimals(buf, lo, hi)
-        if optional:
-            keep &= ~present | parsed
-        else:
-            keep &= present & parsed
-        if q in _RANGES:
-            a, b = _RANGES[q]
-            keep &= ~present | ((v >= a) & (v <= b))
-        values[q] = (v, present)
+    keep &= _fast_flags_ok(buf, kind, field)
+    values, ok = _fast_values(buf, spec, field)
+    keep &= ok
     if not keep.any():
         return keep
     took = np.flatnonzero(keep)
@@ -510,6 +511,47 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
     acc.n_missing += int(missing[g][took].sum())
     acc.count(key, took.size, int(lines_k[0]))
     st = None if stamps is None else stamps[g][took]
+    _fast_add(acc, kind, values, took, lines_k, st)
+    return keep
+
+
+def _fast_flags_ok(buf, kind, field) -> np.ndarray:
+    """PASHR's time field starts with a digit; a status field is one byte, not V (void)."""
+    ok = np.ones(field[4].size, dtype=bool)
+    if kind == "PASHR":
+        lo, hi, have = _field_bounds(*field, 0)
+        first = buf[np.minimum(lo, buf.size - 1)]
+        ok &= have & (hi > lo) & (first >= 48) & (first <= 57)
+    status = _FAST_STATUS.get(kind)
+    if status is not None:
+        lo, hi, have = _field_bounds(*field, status)
+        flag = buf[np.minimum(lo, buf.size - 1)]
+        ok &= have & (hi - lo == 1) & (flag > 32) & (flag < 127) & (flag != 86) & (flag != 118)
+    return ok
+
+
+def _fast_values(buf, spec, field):
+    """The value fields of `spec` ``(quantity, field, optional)``: ``{q: (v, present)}`` and
+    whether each row's fields parse (a required one present) and lie in range."""
+    ok = np.ones(field[4].size, dtype=bool)
+    values = {}
+    for q, j, optional in spec:
+        lo, hi, have = _field_bounds(*field, j)
+        present = have & (hi > lo)
+        v, parsed = _parse_decimals(buf, lo, hi)
+        if optional:
+            ok &= ~present | parsed
+        else:
+            ok &= present & parsed
+        if q in _RANGES:
+            a, b = _RANGES[q]
+            ok &= ~present | ((v >= a) & (v <= b))
+        values[q] = (v, present)
+    return values, ok
+
+
+def _fast_add(acc, kind, values, took, lines_k, st) -> None:
+    """Add the wanted values of the rows `took` (those present) as a chunk of each channel."""
     for q, (v, present) in values.items():
         if q not in acc.wanted:
             continue
@@ -518,7 +560,6 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
             acc.add(q, kind, lines_k, st, v[took])
         elif p.any():
             acc.add(q, kind, lines_k[p], None if st is None else st[p], v[took][p])
-    return keep
 
 
 def _field_bounds(cpos, ci, star, nf, rows, j):
@@ -755,54 +796,54 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
         isdig = (pattern >= 48) & (pattern <= 57)
         good = ((mat[:, isdig] - np.uint8(48)) < 10).all(axis=1)
         good &= (mat[:, ~isdig] == pattern[~isdig]).all(axis=1)
-
-        def num(group, _m=m, _mat=mat):
-            return _digits(_mat, *_m.span(group)), None
-
-        def frac_us(group, _m=m, _mat=mat):
-            """µs of a fraction: its first 7 digits / 10, rounded half to even."""
-            if _m.group(group) is None:
-                return 0
-            a, b = _m.span(group)
-            k = min(b - a, 7)
-            f7 = _digits(_mat, a, a + k) * 10 ** (7 - k)
-            q, r = np.divmod(f7, 10)
-            return q + (r > 5) + ((r == 5) & (q % 2 == 1))
-
         if m is m_iso:
-            year, _ = num(1)
-            mon, _ = num(2)
-            day, _ = num(3)
-            hh, _ = num(4)
-            mm, _ = num(5)
-            ss, _ = num(6)
-            leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
-            mdays = np.array([31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31])
-            dim = mdays[np.clip(mon - 1, 0, 11)] + ((mon == 2) & leap)
-            good &= (mon >= 1) & (mon <= 12) & (day >= 1) & (day <= dim) & (year >= 1)
-            good &= (hh < 24) & (mm < 60) & (ss < 60)
-            days = _days_by_runs(year, np.clip(mon, 1, 12), day)
-            us = ((days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000) + frac_us(7)
-            tz = m.group(8)
-            if tz and tz != "Z":
-                a = m.start(8)
-                sgn = np.where(mat[:, a] == 43, 1, -1)
-                pos = [c for c in range(a + 1, m.end(8)) if pattern[c] != 58]
-                th = _digits(mat, pos[0], pos[0] + 2)
-                tm = _digits(mat, pos[2], pos[2] + 2)
-                us = us - sgn * (th.astype(np.int64) * 3600 + tm.astype(np.int64) * 60) * 10**6
+            us, ok = _iso_prefix_us(mat, m, pattern)
+            good &= ok
         else:
-            yy, _ = num(1)
-            doy, _ = num(2)
-            hh, _ = num(3)
-            mm, _ = num(4)
-            ss, _ = num(5)
-            one = np.ones_like(yy)
-            days = _days_by_runs(2000 + yy, one, one) + doy - 1
-            us = (days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000 + frac_us(6)
+            us = _doy_prefix_us(mat, m)
         out[sel] = us
         valid[sel] = good
     return out, valid
+
+
+def _prefix_frac_us(mat, m, group):
+    """µs of a prefix's fraction group: its first 7 digits / 10, rounded half to even."""
+    if m.group(group) is None:
+        return 0
+    a, b = m.span(group)
+    k = min(b - a, 7)
+    f7 = _digits(mat, a, a + k) * 10 ** (7 - k)
+    q, r = np.divmod(f7, 10)
+    return q + (r > 5) + ((r == 5) & (q % 2 == 1))
+
+
+def _iso_prefix_us(mat, m, pattern):
+    """ISO-8601 prefixes of one layout (match `m` of the first): µs and a valid date/time."""
+    year, mon, day, hh, mm, ss = (_digits(mat, *m.span(g)) for g in range(1, 7))
+    leap = (year % 4 == 0) & ((year % 100 != 0) | (year % 400 == 0))
+    mdays = np.array([31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31])
+    dim = mdays[np.clip(mon - 1, 0, 11)] + ((mon == 2) & leap)
+    good = (mon >= 1) & (mon <= 12) & (day >= 1) & (day <= dim) & (year >= 1)
+    good &= (hh < 24) & (mm < 60) & (ss < 60)
+    days = _days_by_runs(year, np.clip(mon, 1, 12), day)
+    us = ((days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000) + _prefix_frac_us(mat, m, 7)
+    tz = m.group(8)
+    if tz and tz != "Z":
+        a = m.start(8)
+        sgn = np.where(mat[:, a] == 43, 1, -1)
+        pos = [c for c in range(a + 1, m.end(8)) if pattern[c] != 58]
+        th = _digits(mat, pos[0], pos[0] + 2)
+        tm = _digits(mat, pos[2], pos[2] + 2)
+        us = us - sgn * (th.astype(np.int64) * 3600 + tm.astype(np.int64) * 60) * 10**6
+    return us, good
+
+
+def _doy_prefix_us(mat, m):
+    """OpenRVDAS ``YY+DDD:hh:mm:ss`` prefixes of one layout: µs since 1970."""
+    yy, doy, hh, mm, ss = (_digits(mat, *m.span(g)) for g in range(1, 6))
+    one = np.ones_like(yy)
+    days = _days_by_runs(2000 + yy, one, one) + doy - 1
+    return (days * 86400 + hh * 3600 + mm * 60 + ss) * 1_000_000 + _prefix_frac_us(mat, m, 6)
 
 
 # --- stage 4: channels ------------------------------------------------------------------------
@@ -854,24 +895,7 @@ def _build(
         if kind is None:
             continue
         lines, stamps, values = found[kind]
-        n_rows = lines.size
-        probs = sorted(acc.problems[q].get(kind, ()))
-        n_prob = len(probs)
-        rate = n_prob / (n_prob + n_rows)
-        if rate > max_reject_rate:
-            first = probs[0]
-            if quantity is not None:
-                raise LogFormatError(
-                    path,
-                    first,
-                    f"{n_prob} of {n_prob + n_rows} {kind} sentences ({rate:.0%}) have an "
-                    f"unusable {q} field, the first here ({acc.rejects[first][1][0]})",
-                    expected=f"at most {max_reject_rate:.0%} (max_reject_rate)",
-                )
-            notes.append(
-                f"{q} dropped: {n_prob} of {n_prob + n_rows} {kind} sentences have an "
-                f"unusable field (above max_reject_rate {max_reject_rate:.0%})"
-            )
+        if _too_many_rejects(path, acc, q, kind, lines.size, quantity, max_reject_rate, notes):
             continue
         when = stamps if style != "none" else np.searchsorted(fix_lines, lines, "right") - 1
         t, t0, line_of, values, dropped = _nmea_time(path, lines, when, values, style, fixes, fs)
@@ -893,37 +917,10 @@ def _build(
         for no, (text, reasons, kind) in sorted(acc.rejects.items())
     )
     if not channels:
-        # point at the first line that failed as data, not at a comment
-        first_reject = next(
-            (r.line for r in rejected if r.kind in ("field", "checksum", "time")),
-            rejected[0].line if rejected else None,
-        )
-        kinds = Counter(r.kind for r in rejected)
-        what = quantity or "heading or attitude"
-        detail = ", ".join(f"{v} {k}" for k, v in kinds.items()) or "no rejected lines"
-        detail += "".join(f"; {n}" for n in notes if " dropped: " in n)
-        raise LogFormatError(
-            path,
-            first_reject,
-            f"no usable {what} data in {n_sent} sentences ({detail})",
-            expected="sentences "
-            + ", ".join(
-                SOURCE_PRIORITY[quantity]
-                if quantity
-                else ("HDT", "HDG", "HDM", "THS", "PSXN,23", "PASHR", "XDR")
-            )
-            + " with valid fields",
-        )
-    if style == "none":
-        if fixes:
-            notes.append(
-                f"no logger timestamps: timed by {fix_us.size} RMC/ZDA fixes, samples between "
-                + ("fixes spaced 1/fs" if fs else "fixes spread evenly")
-            )
-        else:
-            notes.append(f"no time in the log: t = k / fs with fs = {fs:g} Hz")
-    elif fs is not None:
-        notes.append(f"fs={fs:g} Hz ignored: the lines carry logger timestamps")
+        raise _no_usable_data(path, rejected, notes, quantity, n_sent)
+    timing = _timing_note(style, fixes, fix_us, fs)
+    if timing is not None:
+        notes.append(timing)
     counts = {k: acc.counts[k] for k in sorted(acc.counts, key=acc.first_of_key.__getitem__)}
     mask = np.zeros(src.n_lines + 1, dtype=bool)
     for line_of in used:
@@ -946,6 +943,69 @@ def _build(
         encoding=src.encoding,
         notes=tuple(notes),
     )
+
+
+def _too_many_rejects(path, acc, q, kind, n_rows, quantity, max_reject_rate, notes) -> bool:
+    """Whether too many `kind` sentences had an unusable `q` field: refused when the quantity
+    was asked for, else the channel is dropped with a note."""
+    probs = sorted(acc.problems[q].get(kind, ()))
+    n_prob = len(probs)
+    rate = n_prob / (n_prob + n_rows)
+    if not rate > max_reject_rate:
+        return False
+    first = probs[0]
+    if quantity is not None:
+        raise LogFormatError(
+            path,
+            first,
+            f"{n_prob} of {n_prob + n_rows} {kind} sentences ({rate:.0%}) have an "
+            f"unusable {q} field, the first here ({acc.rejects[first][1][0]})",
+            expected=f"at most {max_reject_rate:.0%} (max_reject_rate)",
+        )
+    notes.append(
+        f"{q} dropped: {n_prob} of {n_prob + n_rows} {kind} sentences have an "
+        f"unusable field (above max_reject_rate {max_reject_rate:.0%})"
+    )
+    return True
+
+
+def _no_usable_data(path, rejected, notes, quantity, n_sent) -> LogFormatError:
+    """The error of a log without any usable channel, at its first line rejected as data."""
+    # point at the first line that failed as data, not at a comment
+    first_reject = next(
+        (r.line for r in rejected if r.kind in ("field", "checksum", "time")),
+        rejected[0].line if rejected else None,
+    )
+    kinds = Counter(r.kind for r in rejected)
+    what = quantity or "heading or attitude"
+    detail = ", ".join(f"{v} {k}" for k, v in kinds.items()) or "no rejected lines"
+    detail += "".join(f"; {n}" for n in notes if " dropped: " in n)
+    return LogFormatError(
+        path,
+        first_reject,
+        f"no usable {what} data in {n_sent} sentences ({detail})",
+        expected="sentences "
+        + ", ".join(
+            SOURCE_PRIORITY[quantity]
+            if quantity
+            else ("HDT", "HDG", "HDM", "THS", "PSXN,23", "PASHR", "XDR")
+        )
+        + " with valid fields",
+    )
+
+
+def _timing_note(style, fixes, fix_us, fs) -> str | None:
+    """How the samples were timed, when not by logger timestamps alone."""
+    if style == "none":
+        if fixes:
+            return (
+                f"no logger timestamps: timed by {fix_us.size} RMC/ZDA fixes, samples between "
+                + ("fixes spaced 1/fs" if fs else "fixes spread evenly")
+            )
+        return f"no time in the log: t = k / fs with fs = {fs:g} Hz"
+    if fs is not None:
+        return f"fs={fs:g} Hz ignored: the lines carry logger timestamps"
+    return None
 
 
 def _choose_kind(q: str, found: dict, sentence: str | None) -> str | None:
