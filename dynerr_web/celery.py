@@ -21,15 +21,15 @@ app.autodiscover_tasks()
 
 
 def sweep_stale_work() -> int:
-    """Run :func:`~dynerr_web.benchruns.services.bench_run_requeue_stale` once, never raising
+    """Run :func:`~dynerr_web.core.jobs.requeue_stale_jobs` once, never raising
     (a sweep that fails, e.g. with the database away, is logged and tried again later)."""
     from django.db import close_old_connections
 
-    from dynerr_web.benchruns.services import bench_run_requeue_stale
+    from dynerr_web.core import jobs
 
     close_old_connections()
     try:
-        return bench_run_requeue_stale()
+        return jobs.requeue_stale_jobs()
     except Exception:
         log.exception("the stale-work sweep failed; it runs again in a minute")
         return 0

@@ -277,7 +277,7 @@ CELERY_TASK_SOFT_TIME_LIMIT = CELERY_TASK_TIME_LIMIT - 60
 if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
     CELERY_BROKER_TRANSPORT_OPTIONS = {"visibility_timeout": CELERY_TASK_TIME_LIMIT + 300}
 # A broker that is down must not hold an upload's request for long: a failed send leaves the
-# run queued for the sweep (benchruns.services.send_task_on_commit).
+# run queued for the sweep (core.jobs.send_task_on_commit).
 CELERY_TASK_PUBLISH_RETRY_POLICY = {"max_retries": 2, "interval_start": 0, "interval_step": 0.5,
                                     "interval_max": 1}
 CELERY_BROKER_CONNECTION_TIMEOUT = env.float("CELERY_BROKER_CONNECTION_TIMEOUT", default=3.0)
@@ -299,7 +299,7 @@ CELERY_BEAT_SCHEDULE = {
     "publish-audit-head": {"task": "core.publish_audit_head", "schedule": 86400.0},
     # Changes the database triggers captured without an audit entry (bulk or raw SQL).
     "reconcile-audit-capture": {"task": "core.reconcile_audit_capture", "schedule": 60.0},
-    "requeue-stale-runs": {"task": "benchruns.requeue_stale_runs",
+    "requeue-stale-runs": {"task": "core.requeue_stale_runs",
                            "schedule": DYNERR_SWEEP_SECONDS},
 }
 # Where the signed daily audit heads are written: a folder outside the database (and

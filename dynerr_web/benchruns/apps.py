@@ -8,10 +8,16 @@ class BenchrunsConfig(AppConfig):
 
     def ready(self) -> None:
         from dynerr_web.core import audit
+        from dynerr_web.core.jobs import register_job
 
         from . import dbguard
+        from .models import BenchRun, DeterministicSeries
 
         audit.GUARDED_TABLES.update(dbguard.TABLES)
+        # The jobs the stale-job sweep (core.jobs) re-queues / re-sends.
+        register_job(BenchRun, task="benchruns.analyse_run", queued_field="queued_at")
+        register_job(DeterministicSeries, task="benchruns.analyse_series",
+                     queued_field="created_at")
         post_migrate.connect(_reinstall_guard, sender=self,
                              dispatch_uid="dynerr-benchruns-guard-post-migrate")
 

@@ -12,7 +12,7 @@ from django.db import models
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Bench
-from dynerr_web.core.jobs import Status, stalled_state  # re-exported: old imports keep working
+from dynerr_web.core.jobs import AnalysisJob, Status, stalled_state  # noqa: F401  (re-exported)
 from dynerr_web.devices.models import Device
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
@@ -91,7 +91,9 @@ class RawFile(models.Model):
         raise ValidationError(_("Raw files are kept unchanged."))
 
 
-class BenchRun(models.Model):
+class BenchRun(AnalysisJob):
+    queued_field = "queued_at"
+
     device = models.ForeignKey(
         Device, on_delete=models.PROTECT, related_name="bench_runs", verbose_name=_("device")
     )
@@ -128,17 +130,12 @@ class BenchRun(models.Model):
     raw_files = models.ManyToManyField(RawFile, related_name="bench_runs", blank=True)
     # What the analysis was asked to do (method, max lag, band, latency compensation…).
     params = models.JSONField(_("analysis parameters"), default=dict, blank=True)
+    # The job fields (error, attempts, started_at, heartbeat_at, finished_at) come from
+    # AnalysisJob; a run's status is also indexed on its own (the run lists filter by it).
     status = models.CharField(
         _("status"), max_length=10, choices=Status.choices, default=Status.QUEUED, db_index=True
     )
-    error = models.TextField(_("error"), blank=True)
-    attempts = models.PositiveIntegerField(default=0)
     queued_at = models.DateTimeField(null=True, blank=True)
-    started_at = models.DateTimeField(null=True, blank=True)
-    # Written by the worker every DYNERR_HEARTBEAT_SECONDS while it analyses the run; a
-    # "running" run whose heartbeat is older than DYNERR_STALE_RUN_SECONDS has lost its worker.
-    heartbeat_at = models.DateTimeField(null=True, blank=True)
-    finished_at = models.DateTimeField(null=True, blank=True)
     bench_in_calibration = models.BooleanField(_("bench in calibration"), null=True)
     motion_valid = models.BooleanField(_("bench motion within tolerance"), null=True)
     # Environmental conditions during the run (entered with the upload or recorded by an
@@ -174,13 +171,6 @@ class BenchRun(models.Model):
 
     def __str__(self) -> str:
         return f"run {self.pk} · {self.device}"
-
-    @property
-    def stalled(self) -> str:
-        """``""``, or why the run is stuck: ``"worker_lost"`` (running, no heartbeat for
-        ``DYNERR_STALE_RUN_SECONDS``) or ``"not_picked_up"`` (queued for longer than
-        ``DYNERR_QUEUED_RESEND_SECONDS``). The sweep re-queues / re-sends such work."""
-        return stalled_state(self, queued_field="queued_at")
 
 
 class SharedLogJustification(models.Model):
@@ -249,7 +239,7 @@ class AnalysisResult(models.Model):
         raise ValidationError(_("Analysis results are immutable."))
 
 
-class DeterministicSeries(models.Model):
+class DeterministicSeries(AnalysisJob):
     """The classic test: one harmonic run per amplitude × period cell."""
 
     device = models.ForeignKey(
@@ -269,12 +259,7 @@ class DeterministicSeries(models.Model):
     )
     tested_at = models.DateTimeField(_("tested at"))
     heading = models.BooleanField(default=False)
-    status = models.CharField(max_length=10, choices=Status.choices, default=Status.QUEUED)
-    error = models.TextField(blank=True)
-    attempts = models.PositiveIntegerField(default=0)
-    started_at = models.DateTimeField(null=True, blank=True)
-    heartbeat_at = models.DateTimeField(null=True, blank=True)
-    finished_at = models.DateTimeField(null=True, blank=True)
+    # The job fields (status, error, attempts, started/heartbeat/finished) from AnalysisJob.
     analysis_version = models.CharField(max_length=40, blank=True)
     # analysis.deterministic table: amplitudes, periods, cells, worst cell.
     table = models.JSONField(null=True, blank=True)
@@ -287,11 +272,6 @@ class DeterministicSeries(models.Model):
 
     def __str__(self) -> str:
         return f"series {self.pk} · {self.device}"
-
-    @property
-    def stalled(self) -> str:
-        """As :attr:`BenchRun.stalled` (queued since ``created_at``)."""
-        return stalled_state(self, queued_field="created_at")
 
 
 class HarmonicRun(models.Model):

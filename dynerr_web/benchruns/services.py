@@ -16,16 +16,13 @@ import math
 import re
 import shutil
 import tempfile
-import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from django.conf import settings
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files import File
 from django.core.files.storage import default_storage
-from django.db import OperationalError, transaction
-from django.db.models import Q
+from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 from django.utils.translation import pgettext
@@ -43,6 +40,13 @@ from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core import idempotency, roles
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.jobs import (  # heartbeat, send_task_*: re-exported (tests patch them here)
+    heartbeat,
+    requeue_stale_jobs,
+    run_job,
+    send_task_now,
+    send_task_on_commit,
+)
 from dynerr_web.core.refusals import refusal_error, refusal_text
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
@@ -79,8 +83,6 @@ __all__ = [
     "harmonic_cell_from_name",
     "heartbeat",
     "log_preview",
-    "mark_failed",
-    "mark_started",
     "parsed_record",
     "raw_file_local_path",
     "raw_file_open",
@@ -858,78 +860,6 @@ def canonical_sha256(payload) -> str:
     return hashlib.sha256(body.encode()).hexdigest()
 
 
-def mark_started(model, obj_id: int):
-    """Lock, skip a finished object, else mark it running. Returns (obj, started).
-
-    The start is the first heartbeat (see :func:`heartbeat`).
-    """
-    with transaction.atomic():
-        obj = model.objects.select_for_update().get(pk=obj_id)
-        if obj.status in (Status.DONE, Status.FAILED):
-            return obj, False
-        obj.status = Status.RUNNING
-        obj.attempts += 1
-        obj.started_at = obj.heartbeat_at = timezone.now()
-        obj.error = ""
-        obj.save(update_fields=["status", "attempts", "started_at", "heartbeat_at", "error"])
-    return obj, True
-
-
-@contextmanager
-def heartbeat(model, obj_id: int, *, interval_s: float | None = None):
-    """Write ``heartbeat_at = now`` on a running object every `interval_s` seconds meanwhile.
-
-    A daemon thread of the worker process (its own database connection, closed at the end)
-    does it, so it stops with the process: a worker SIGKILLed mid-analysis leaves a heartbeat
-    that ages, and :func:`bench_run_requeue_stale` re-queues the work after
-    ``DYNERR_STALE_RUN_SECONDS``. Off for eager tasks (tests) and `interval_s` ≤ 0. The
-    heartbeat is a queryset ``UPDATE`` of one technical column, on purpose not an audited
-    change.
-    """
-    import threading
-
-    from django.db import connection as _connection
-
-    interval = settings.DYNERR_HEARTBEAT_SECONDS if interval_s is None else interval_s
-    if interval <= 0 or settings.CELERY_TASK_ALWAYS_EAGER:
-        yield
-        return
-    stop = threading.Event()
-
-    def _beat() -> None:
-        try:
-            while not stop.wait(interval):
-                try:
-                    model.objects.filter(pk=obj_id, status=Status.RUNNING).update(
-                        heartbeat_at=timezone.now())
-                except Exception:  # a missed beat is not fatal; the next one may pass
-                    log.warning("heartbeat of %s %s failed", model.__name__, obj_id,
-                                exc_info=True)
-        finally:
-            _connection.close()
-
-    thread = threading.Thread(target=_beat, name=f"heartbeat-{model.__name__}-{obj_id}",
-                              daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        thread.join(timeout=5)
-
-
-def mark_failed(model, obj_id: int, message: str):
-    with transaction.atomic():
-        obj = model.objects.select_for_update().get(pk=obj_id)
-        if obj.status == Status.DONE:
-            return obj
-        obj.status = Status.FAILED
-        obj.error = message[:4000]
-        obj.finished_at = timezone.now()
-        obj.save(update_fields=["status", "error", "finished_at"])
-    return obj
-
-
 def analysis_profile(profile: SeaStateProfile) -> AnalysisProfile:
     """The :class:`analysis.profiles.SeaStateProfile` a stored profile holds."""
     d = dict(profile.spectrum)
@@ -985,52 +915,49 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
     status are written in one transaction. An analysis error marks the run ``failed`` with the
     message. Database errors propagate so the task retries.
     """
-    run, started = mark_started(BenchRun, run_id)
-    if not started:
-        return run
-    if settings.DYNERR_TEST_ANALYSIS_DELAY_S:  # fault-injection tests only (settings.py)
-        time.sleep(settings.DYNERR_TEST_ANALYSIS_DELAY_S)
-    run = (BenchRun.objects.select_related("device__device_model__device_type", "program",
-                                           "program__profile", "profile", "bench")
-           .prefetch_related("raw_files").get(pk=run_id))
-    params = dict(run.params or {})
-    try:
-        log_raw, bench_raw = _run_files(run)
-        # the records the request parsed (or, without a trusted cache, the raw bytes again)
-        with parsed_record(log_raw, params=params) as log_rec, \
-                parsed_record(bench_raw, params=params) as bench_rec:
-            pair, _ = read_pair(log_rec, bench_rec, quantity=_quantity(run.device),
-                                 heading=run.heading, params=params)
-        profile = run.profile or (run.program.profile if run.program else None)
-        motion_band = (profile.band_lo_hz, profile.band_hi_hz) if profile else None
-        ev_kw = {k: params[k] for k in ("max_lag_s", "resolution_hz", "nperseg", "detrend",
-                                         "window") if params.get(k) is not None}
-        if params.get("band"):
-            ev_kw["band"] = tuple(params["band"])
-        # evaluate_pair: the pair's own findings (time base, gaps, …) reach the result
-        ev = evaluate_pair(pair, heading=run.heading,
-                           method=params.get("estimator", "blackman-tukey"),
-                           motion_band=motion_band, **ev_kw)
-        summary = ev.to_dict(arrays=False)
-        summary["pair"] = _pair_summary(pair)
-        summary["latency"] = {"latency_s": float(pair.latency_s),
-                              "compensated": bool(pair.latency_compensated)}
-        motion_summary, motion_curve = _motion_check(run, pair)
-        summary["prediction"] = _prediction(ev, profile)
-        summary["budget"], summary["budget_reason"] = run_budget(
-            bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev,
-            on=timezone.localdate(run.tested_at))
-        summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
-        from .curves import build_curves
+    return run_job(
+        BenchRun, run_id, compute=_bench_run_compute, write=_bench_run_write,
+        queryset=(BenchRun.objects.select_related("device__device_model__device_type",
+                                                  "program", "program__profile", "profile",
+                                                  "bench")
+                  .prefetch_related("raw_files")),
+        on_done=lambda run: notify("run.done", run),
+        on_failed=lambda run: notify("run.failed", run))
 
-        curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
-    except OperationalError:
-        raise
-    except AnalysisError as err:
-        return _run_failed(run_id, str(err))
-    except Exception as err:  # a bug must not leave the run "running" for ever
-        log.exception("analysis of run %s failed", run_id)
-        return _run_failed(run_id, f"internal error: {type(err).__name__}: {err}")
+
+def _bench_run_compute(run: BenchRun) -> dict:
+    """Read the run's logs again from storage, evaluate them and check the bench motion
+    (outside any transaction); the fields of its result."""
+    params = dict(run.params or {})
+    log_raw, bench_raw = _run_files(run)
+    # the records the request parsed (or, without a trusted cache, the raw bytes again)
+    with parsed_record(log_raw, params=params) as log_rec, \
+            parsed_record(bench_raw, params=params) as bench_rec:
+        pair, _ = read_pair(log_rec, bench_rec, quantity=_quantity(run.device),
+                             heading=run.heading, params=params)
+    profile = run.profile or (run.program.profile if run.program else None)
+    motion_band = (profile.band_lo_hz, profile.band_hi_hz) if profile else None
+    ev_kw = {k: params[k] for k in ("max_lag_s", "resolution_hz", "nperseg", "detrend",
+                                     "window") if params.get(k) is not None}
+    if params.get("band"):
+        ev_kw["band"] = tuple(params["band"])
+    # evaluate_pair: the pair's own findings (time base, gaps, …) reach the result
+    ev = evaluate_pair(pair, heading=run.heading,
+                       method=params.get("estimator", "blackman-tukey"),
+                       motion_band=motion_band, **ev_kw)
+    summary = ev.to_dict(arrays=False)
+    summary["pair"] = _pair_summary(pair)
+    summary["latency"] = {"latency_s": float(pair.latency_s),
+                          "compensated": bool(pair.latency_compensated)}
+    motion_summary, motion_curve = _motion_check(run, pair)
+    summary["prediction"] = _prediction(ev, profile)
+    summary["budget"], summary["budget_reason"] = run_budget(
+        bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev,
+        on=timezone.localdate(run.tested_at))
+    summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
+    from .curves import build_curves
+
+    curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
 
     version = analysis.__version__
     result_params = {**params, "method": ev.method, "window": ev.window,
@@ -1040,120 +967,33 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
     digest = canonical_sha256({"analysis_version": version, "params": result_params,
                                "summary": summary, "curves": curves,
                                "motion_check": motion_summary})
-    with transaction.atomic():
-        run = BenchRun.objects.select_for_update().get(pk=run_id)
-        if run.status == Status.DONE or AnalysisResult.objects.filter(run_id=run_id).exists():
-            return run
-        result = AnalysisResult(
-            run=run, analysis_version=version, params=result_params,
-            sigma_deg=ev.sigma, mean_deg=ev.mean, rms_deg=ev.rms, sigma_time_deg=ev.sigma_time,
-            sigma_ci_low_deg=ev.sigma_ci95[0], sigma_ci_high_deg=ev.sigma_ci95[1],
-            dof=ev.dof, n=ev.n, fs_hz=ev.fs_hz, duration_s=ev.duration_s, summary=summary,
-            curves=curves, motion_check=motion_summary, content_sha256=digest,
-        )
-        result.full_clean()
-        result.save()
-        run.status = Status.DONE
-        run.sigma_deg = ev.sigma
-        run.mean_deg = ev.mean
-        run.motion_valid = None if motion_summary is None else bool(motion_summary["valid"])
-        run.finished_at = timezone.now()
-        run.error = ""
-        run.save(update_fields=["status", "sigma_deg", "mean_deg", "motion_valid",
-                                "finished_at", "error"])
-        notify("run.done", run)
-    return run
+    return {
+        "analysis_version": version, "params": result_params,
+        "sigma_deg": ev.sigma, "mean_deg": ev.mean, "rms_deg": ev.rms,
+        "sigma_time_deg": ev.sigma_time,
+        "sigma_ci_low_deg": ev.sigma_ci95[0], "sigma_ci_high_deg": ev.sigma_ci95[1],
+        "dof": ev.dof, "n": ev.n, "fs_hz": ev.fs_hz, "duration_s": ev.duration_s,
+        "summary": summary, "curves": curves, "motion_check": motion_summary,
+        "content_sha256": digest,
+    }
 
 
-def _run_failed(run_id: int, message: str) -> BenchRun:
-    with transaction.atomic():
-        run = mark_failed(BenchRun, run_id, message)
-        if run.status == Status.FAILED:
-            notify("run.failed", run)
-    return run
+def _bench_run_write(run: BenchRun, fields: dict) -> list[str] | None:
+    """Write the run's :class:`AnalysisResult` and its denormalised σ (the run is locked)."""
+    if AnalysisResult.objects.filter(run_id=run.pk).exists():
+        return None
+    result = AnalysisResult(run=run, **fields)
+    result.full_clean()
+    result.save()
+    motion = fields["motion_check"]
+    run.sigma_deg = fields["sigma_deg"]
+    run.mean_deg = fields["mean_deg"]
+    run.motion_valid = None if motion is None else bool(motion["valid"])
+    return ["sigma_deg", "mean_deg", "motion_valid"]
 
 
-def bench_run_requeue_stale(*, older_than_s: float | None = None,
-                            queued_older_than_s: float | None = None) -> int:
-    """Send back to the queue the work a dead worker (or a lost message) left behind.
-
-    Runs, deterministic series and sea-trial analyses ``running`` whose worker has not written
-    a heartbeat (:func:`heartbeat`, or the start when there is none) for `older_than_s`
-    seconds (default ``settings.DYNERR_STALE_RUN_SECONDS``, a minute) go back to ``queued`` and
-    are sent again when the transaction commits; ones still ``queued`` for
-    `queued_older_than_s` seconds (default `older_than_s` when that is given, else
-    ``settings.DYNERR_QUEUED_RESEND_SECONDS``) are sent again, and their queue time is reset
-    so each is re-sent at most once per period. The analysis is idempotent (a re-delivered
-    message of finished work is a no-op; a result is written once, under ``SELECT … FOR
-    UPDATE``), so a duplicate message is harmless. Rows another sweep holds are skipped
-    (``skip_locked``). Returns how many were sent.
-    """
-    from dynerr_web.references.models import SeaTrialReference
-
-    limit = settings.DYNERR_STALE_RUN_SECONDS if older_than_s is None else older_than_s
-    if queued_older_than_s is None:
-        queued_older_than_s = (settings.DYNERR_QUEUED_RESEND_SECONDS if older_than_s is None
-                               else older_than_s)
-    now = timezone.now()
-    cutoff = now - dt.timedelta(seconds=float(limit))
-    queued_cutoff = now - dt.timedelta(seconds=float(queued_older_than_s))
-    count = 0
-    targets = ((BenchRun, "queued_at", "benchruns", "analyse_run"),
-               (DeterministicSeries, "created_at", "benchruns", "analyse_series"),
-               (SeaTrialReference, "created_at", "references", "analyse_sea_trial"))
-    lost = Q(heartbeat_at__lt=cutoff) | Q(heartbeat_at__isnull=True, started_at__lt=cutoff)
-    with transaction.atomic(), audit_context(reason="stale analysis re-queued"):
-        for model, queued_field, app, task in targets:
-            running = (model.objects.select_for_update(skip_locked=True)
-                       .filter(lost, status=Status.RUNNING))
-            for obj in running:
-                obj.status = Status.QUEUED
-                update = ["status"]
-                if queued_field == "queued_at":
-                    obj.queued_at = now
-                    update.append("queued_at")
-                obj.save(update_fields=update)
-                send_task_on_commit(app, task, obj.pk)
-                count += 1
-            waiting = (model.objects.select_for_update(skip_locked=True)
-                       .filter(status=Status.QUEUED, **{f"{queued_field}__lt": queued_cutoff}))
-            for obj in waiting:
-                if queued_field == "queued_at":
-                    obj.queued_at = now
-                    obj.save(update_fields=["queued_at"])
-                send_task_on_commit(app, task, obj.pk)
-                count += 1
-    if count:
-        log.warning("re-sent %d stale analyses (no heartbeat for %s s, or queued for %s s)",
-                    count, limit, queued_older_than_s)
-    return count
-
-
-def send_task_on_commit(app: str, task: str, obj_id: int) -> None:
-    """Send ``dynerr_web.<app>.tasks.<task>(obj_id)`` to a worker once the transaction commits.
-
-    Best effort: the rows are committed by then, so a broker that cannot take the message
-    (down, restarting, full) is logged and the object stays ``queued``; the sweep
-    (:func:`bench_run_requeue_stale`) sends it again. The caller's request still succeeds.
-    """
-    transaction.on_commit(lambda: send_task_now(app, task, obj_id))
-
-
-def send_task_now(app: str, task: str, obj_id: int) -> bool:
-    """Publish the task now; False (logged, never raised) when the broker refuses it."""
-    import importlib
-
-    fn = getattr(importlib.import_module(f"dynerr_web.{app}.tasks"), task)
-    try:
-        fn.delay(obj_id)
-    except Exception as exc:
-        if fn.app.conf.task_always_eager:  # no broker involved: the task itself raised
-            raise
-        log.warning("could not send %s.%s(%s) to the broker (%s: %s); it stays queued and the "
-                    "stale-work sweep sends it again", app, task, obj_id, type(exc).__name__,
-                    exc)
-        return False
-    return True
+# The sweep lives in core.jobs (it walks the registered job models); the old name stays.
+bench_run_requeue_stale = requeue_stale_jobs
 
 
 # ---- deterministic series ---------------------------------------------------------------------
@@ -1278,46 +1118,33 @@ def _series_store(cells, created, *, device, bench, operator, tested_at, heading
 
 def deterministic_series_analyse(*, series_id: int) -> DeterministicSeries:
     """Fit the sine to each harmonic run and build the amplitude × period table. Idempotent."""
-    series, started = mark_started(DeterministicSeries, series_id)
-    if not started:
-        return series
-    series = (DeterministicSeries.objects.select_related("device__device_model__device_type")
-              .get(pk=series_id))
+    return run_job(
+        DeterministicSeries, series_id, compute=_series_compute, write=_series_write,
+        queryset=DeterministicSeries.objects.select_related("device__device_model__device_type"))
+
+
+def _series_compute(series: DeterministicSeries):
+    """The sine fit of each harmonic run and the table (outside any transaction)."""
     cells = list(series.runs.select_related("raw_file").order_by("amplitude_deg", "period_s"))
     fits = []
-    try:
-        for cell in cells:
-            with raw_file_local_path(cell.raw_file) as path:
-                pair, _ = read_pair(path, None, quantity=_quantity(series.device),
-                                     heading=series.heading, params={})
-            fits.append(adet.harmonic_run(pair.t, pair.x, pair.y, period_s=cell.period_s,
-                                          amplitude_deg=cell.amplitude_deg,
-                                          heading=series.heading,
-                                          source=cell.raw_file.original_name))
-        table = adet.deterministic_table(fits).to_dict()
-    except OperationalError:
-        raise
-    except AnalysisError as err:
-        return mark_failed(DeterministicSeries, series_id, str(err))
-    except Exception as err:
-        log.exception("analysis of deterministic series %s failed", series_id)
-        return mark_failed(DeterministicSeries, series_id,
-                            f"internal error: {type(err).__name__}: {err}")
+    for cell in cells:
+        with raw_file_local_path(cell.raw_file) as path:
+            pair, _ = read_pair(path, None, quantity=_quantity(series.device),
+                                 heading=series.heading, params={})
+        fits.append(adet.harmonic_run(pair.t, pair.x, pair.y, period_s=cell.period_s,
+                                      amplitude_deg=cell.amplitude_deg,
+                                      heading=series.heading,
+                                      source=cell.raw_file.original_name))
+    return cells, fits, adet.deterministic_table(fits).to_dict()
 
-    with transaction.atomic():
-        series = DeterministicSeries.objects.select_for_update().get(pk=series_id)
-        if series.status == Status.DONE:
-            return series
-        for cell, fit in zip(cells, fits, strict=True):
-            cell.rms_error_deg = float(fit.rms_error_deg)
-            cell.gain = float(fit.gain)
-            cell.phase_lag_deg = float(fit.phase_lag_deg)
-            cell.save(update_fields=["rms_error_deg", "gain", "phase_lag_deg"])
-        series.table = {**table, "software": software_versions()}
-        series.analysis_version = analysis.__version__
-        series.status = Status.DONE
-        series.finished_at = timezone.now()
-        series.error = ""
-        series.save(update_fields=["table", "analysis_version", "status", "finished_at",
-                                   "error"])
-    return series
+
+def _series_write(series: DeterministicSeries, value) -> list[str]:
+    cells, fits, table = value
+    for cell, fit in zip(cells, fits, strict=True):
+        cell.rms_error_deg = float(fit.rms_error_deg)
+        cell.gain = float(fit.gain)
+        cell.phase_lag_deg = float(fit.phase_lag_deg)
+        cell.save(update_fields=["rms_error_deg", "gain", "phase_lag_deg"])
+    series.table = {**table, "software": software_versions()}
+    series.analysis_version = analysis.__version__
+    return ["table", "analysis_version"]

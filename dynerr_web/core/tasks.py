@@ -1,9 +1,11 @@
-"""Celery tasks of the audit trail: the daily signed head and the capture reconciliation."""
+"""Celery tasks of core: the audit trail's daily signed head and capture reconciliation, and
+the stale-job sweep over every registered job model (:func:`.jobs.requeue_stale_jobs`)."""
 
 from celery import shared_task
 
 from .audit import audit_context, publish_head
 from .capture import reconcile_capture
+from .jobs import job_task, requeue_stale_jobs
 
 
 @shared_task(name="core.publish_audit_head")
@@ -17,3 +19,9 @@ def publish_audit_head() -> str:
 def reconcile_audit_capture() -> int:
     """Record, as audit entries, captured database changes that have none (idempotent)."""
     return reconcile_capture(min_age_s=30.0)
+
+
+@job_task("core.requeue_stale_runs")
+def requeue_stale_runs() -> int:
+    """Re-queue analyses whose worker is gone, re-send lost messages; returns how many."""
+    return requeue_stale_jobs()

@@ -7,12 +7,13 @@ from django.db import models
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Axis
-from dynerr_web.benchruns.models import RawFile, Status
+from dynerr_web.benchruns.models import RawFile
+from dynerr_web.core.jobs import AnalysisJob
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
 
 
-class SeaTrialReference(models.Model):
+class SeaTrialReference(AnalysisJob):
     name = models.CharField(_("name"), max_length=160)
     device = models.ForeignKey(
         Device,
@@ -52,12 +53,7 @@ class SeaTrialReference(models.Model):
     )
     raw_files = models.ManyToManyField(RawFile, related_name="sea_trials", blank=True)
     params = models.JSONField(default=dict, blank=True)
-    status = models.CharField(max_length=10, choices=Status.choices, default=Status.QUEUED)
-    error = models.TextField(blank=True)
-    attempts = models.PositiveIntegerField(default=0)
-    started_at = models.DateTimeField(null=True, blank=True)
-    heartbeat_at = models.DateTimeField(null=True, blank=True)
-    finished_at = models.DateTimeField(null=True, blank=True)
+    # The job fields (status, error, attempts, started/heartbeat/finished) from AnalysisJob.
     analysis_version = models.CharField(max_length=40, blank=True)
     sigma_deg = models.FloatField(null=True, blank=True)
     mean_deg = models.FloatField(null=True, blank=True)
@@ -75,10 +71,3 @@ class SeaTrialReference(models.Model):
 
     def __str__(self) -> str:
         return f"{self.name} ({self.vessel}, {self.trial_date})"
-
-    @property
-    def stalled(self) -> str:
-        """As :attr:`BenchRun.stalled` (queued since ``created_at``)."""
-        from dynerr_web.benchruns.models import stalled_state
-
-        return stalled_state(self, queued_field="created_at")

@@ -9,8 +9,7 @@ import datetime as dt
 import logging
 
 from django.core.exceptions import ValidationError
-from django.db import OperationalError, transaction
-from django.utils import timezone
+from django.db import transaction
 from django.utils.translation import gettext as _
 
 import analysis
@@ -22,19 +21,17 @@ from dynerr_web.benchruns.curves import build_curves
 from dynerr_web.benchruns.models import RawFile, Status
 from dynerr_web.benchruns.services import (
     ESTIMATORS,
-    mark_failed,
-    mark_started,
     parsed_record,
     raw_file_local_path,
     read_pair_records,
     replayed,
-    send_task_on_commit,
     store_spooled,
     stored_files_guard,
 )
 from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.jobs import run_job, send_task_on_commit
 from dynerr_web.core.refusals import refusal_error
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device, DeviceModel
@@ -152,52 +149,42 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
     motion band is the profile's when one is named, else estimated from the reference.
     Idempotent: a done trial is left alone; an analysis error marks it failed.
     """
-    ref, started = mark_started(SeaTrialReference, reference_id)
-    if not started:
-        return ref
-    ref = (SeaTrialReference.objects.select_related("profile")
-           .prefetch_related("raw_files").get(pk=reference_id))
+    return run_job(SeaTrialReference, reference_id, compute=_sea_trial_compute,
+                   write=_sea_trial_write,
+                   queryset=(SeaTrialReference.objects.select_related("profile")
+                             .prefetch_related("raw_files")))
+
+
+def _sea_trial_compute(ref: SeaTrialReference):
+    """The evaluation of the trial's two logs (outside any transaction)."""
     params = dict(ref.params or {})
-    try:
-        dev_raw, ref_raw = _files(ref)
-        with parsed_record(dev_raw, params=params) as dev_rec, \
-                parsed_record(ref_raw, params=params) as ref_rec:
-            pair, _summaries, _records = read_pair_records(
-                dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading,
-                params=params)
-        band = (ref.profile.band_lo_hz, ref.profile.band_hi_hz) if ref.profile else None
-        if band is not None and band[1] >= pair.fs / 2:
-            band = None  # the logs are too slow for the profile's band: estimate it instead
-        # evaluate_pair: the pair's own findings (time base, gaps, latency) reach the result
-        ev = evaluate_pair(pair, heading=ref.heading,
-                           method=params.get("estimator", "blackman-tukey"), motion_band=band)
-        summary = ev.to_dict(arrays=False)
-        summary["pair"] = pair.to_dict(arrays=False)
-        summary["software"] = software_versions()
-        curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y)
-    except OperationalError:
-        raise
-    except AnalysisError as err:
-        return mark_failed(SeaTrialReference, reference_id, str(err))
-    except Exception as err:  # never leave it "running"
-        log.exception("analysis of sea trial %s failed", reference_id)
-        return mark_failed(SeaTrialReference, reference_id,
-                           f"internal error: {type(err).__name__}: {err}")
-    with transaction.atomic():
-        ref = SeaTrialReference.objects.select_for_update().get(pk=reference_id)
-        if ref.status == Status.DONE:
-            return ref
-        ref.sigma_deg = ev.sigma
-        ref.mean_deg = ev.mean
-        ref.summary = summary
-        ref.curves = curves
-        ref.analysis_version = analysis.__version__
-        ref.status = Status.DONE
-        ref.finished_at = timezone.now()
-        ref.error = ""
-        ref.save(update_fields=["sigma_deg", "mean_deg", "summary", "curves",
-                                "analysis_version", "status", "finished_at", "error"])
-    return ref
+    dev_raw, ref_raw = _files(ref)
+    with parsed_record(dev_raw, params=params) as dev_rec, \
+            parsed_record(ref_raw, params=params) as ref_rec:
+        pair, _summaries, _records = read_pair_records(
+            dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading,
+            params=params)
+    band = (ref.profile.band_lo_hz, ref.profile.band_hi_hz) if ref.profile else None
+    if band is not None and band[1] >= pair.fs / 2:
+        band = None  # the logs are too slow for the profile's band: estimate it instead
+    # evaluate_pair: the pair's own findings (time base, gaps, latency) reach the result
+    ev = evaluate_pair(pair, heading=ref.heading,
+                       method=params.get("estimator", "blackman-tukey"), motion_band=band)
+    summary = ev.to_dict(arrays=False)
+    summary["pair"] = pair.to_dict(arrays=False)
+    summary["software"] = software_versions()
+    curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y)
+    return ev, summary, curves
+
+
+def _sea_trial_write(ref: SeaTrialReference, value) -> list[str]:
+    ev, summary, curves = value
+    ref.sigma_deg = ev.sigma
+    ref.mean_deg = ev.mean
+    ref.summary = summary
+    ref.curves = curves
+    ref.analysis_version = analysis.__version__
+    return ["sigma_deg", "mean_deg", "summary", "curves", "analysis_version"]
 
 
 def sea_trial_derive_profile(*, reference: SeaTrialReference, name: str, family: str, user,

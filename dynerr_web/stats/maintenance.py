@@ -17,6 +17,7 @@ from django.db.models.signals import post_delete, post_save
 
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.certificates.models import Certificate
+from dynerr_web.core.jobs import send_task_on_commit
 from dynerr_web.devices.models import Device
 
 from .models import CountingRun
@@ -89,8 +90,6 @@ def _on_run(sender, instance, **kwargs):
     if kwargs.get("signal") is post_save and instance.status == Status.DONE:
         # After the commit, the run rules of the run's control chart (stats.tasks); best
         # effort like the analysis tasks: a broker that refuses it is logged.
-        from dynerr_web.benchruns.services import send_task_on_commit
-
         send_task_on_commit("stats", "control_rules_check", instance.pk)
 
 

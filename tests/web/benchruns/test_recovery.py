@@ -16,7 +16,7 @@ from django.utils import timezone
 from dynerr_web import celery
 from dynerr_web.benchruns import services
 from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.core import roles
+from dynerr_web.core import jobs, roles
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db
@@ -90,7 +90,7 @@ def test_a_run_with_a_fresh_heartbeat_is_left_to_its_worker(program):
 def test_a_queued_run_is_resent_once_per_period(program, monkeypatch):
     run, _ = F.make_run(program=program)
     sent = []
-    monkeypatch.setattr(services, "send_task_on_commit", lambda *a: sent.append(a))
+    monkeypatch.setattr(jobs, "send_task_on_commit", lambda *a: sent.append(a))
     assert services.bench_run_requeue_stale() == 0  # just queued: its message is on its way
     BenchRun.objects.filter(pk=run.pk).update(queued_at=_ago(300))
     run.refresh_from_db()
@@ -117,5 +117,5 @@ def test_the_workers_own_sweep_is_a_worker_step_and_never_raises(monkeypatch):
     def boom(**kw):
         raise RuntimeError("database away")
 
-    monkeypatch.setattr(services, "bench_run_requeue_stale", boom)
+    monkeypatch.setattr(jobs, "requeue_stale_jobs", boom)
     assert celery.sweep_stale_work() == 0

@@ -5,11 +5,11 @@ from __future__ import annotations
 from django.conf import settings
 from django.core.management.base import BaseCommand
 
-from dynerr_web.benchruns.services import bench_run_requeue_stale
+from dynerr_web.core.jobs import requeue_stale_jobs
 
 
 class Command(BaseCommand):
-    help = "Re-queue bench runs, deterministic series and sea trials stuck in 'running'."
+    help = "Re-queue the analyses (every registered job model) stuck in 'running'."
 
     def add_arguments(self, parser):
         parser.add_argument(
@@ -18,5 +18,5 @@ class Command(BaseCommand):
                  f"{settings.DYNERR_STALE_RUN_SECONDS})")
 
     def handle(self, *args, older_than=None, **opts):
-        n = bench_run_requeue_stale(older_than_s=older_than)
+        n = requeue_stale_jobs(older_than_s=older_than)
         self.stdout.write(f"{n} analyses re-queued")

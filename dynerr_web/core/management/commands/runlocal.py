@@ -20,6 +20,8 @@ import time
 from django.conf import settings
 from django.core.management.base import BaseCommand, CommandError
 
+from dynerr_web.core.jobs import requeue_stale_jobs
+
 
 class Command(BaseCommand):
     help = "Run the development server and a local Celery worker (no Redis needed)."
@@ -56,10 +58,8 @@ class Command(BaseCommand):
             worker_cmd += ["--beat", f"--schedule={var / 'celerybeat-schedule'}"]
         server_cmd = [sys.executable, str(settings.BASE_DIR / "manage.py"), "runserver",
                       addrport, "--noreload"]
-        from dynerr_web.benchruns.services import bench_run_requeue_stale
-
         # Nothing runs yet, so whatever is "running" lost its worker with the last session.
-        n = bench_run_requeue_stale(older_than_s=0)
+        n = requeue_stale_jobs(older_than_s=0)
         if n:
             self.stdout.write(f"{n} analyses left by the last session are queued again")
         self.stdout.write(f"worker: broker {settings.CELERY_BROKER_URL}")
