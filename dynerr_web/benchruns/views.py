@@ -34,7 +34,6 @@ from dynerr_web.core.views import (
     apply_service_errors,
     form_errors_json,
     plot_labels,
-    status_json,
     status_labels,
 )
 from dynerr_web.references.models import SeaTrialReference
@@ -62,8 +61,6 @@ __all__ = [
     "run_justify_shared_log",
     "run_preview",
     "run_record_environment",
-    "run_status",
-    "series_status",
 ]
 
 log = logging.getLogger(__name__)
@@ -228,25 +225,6 @@ class SeriesCreateView(UploadFormView):
 
 
 # ---- run page --------------------------------------------------------------------------------
-
-@role_required(read=EVERYONE)
-def run_status(request, pk: int):
-    """Small JSON the run page polls every 2 s: status, error, timestamps."""
-    run = get_object_or_404(BenchRun.objects.only(
-        "pk", "status", "error", "attempts", "queued_at", "started_at", "heartbeat_at",
-        "finished_at", "sigma_deg"), pk=pk)
-    return JsonResponse(status_json(run, "benchruns:run_detail"),
-                        headers={"Cache-Control": "no-store"})
-
-
-@role_required(read=EVERYONE)
-def series_status(request, pk: int):
-    series = get_object_or_404(DeterministicSeries.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "heartbeat_at", "finished_at",
-        "created_at"), pk=pk)
-    return JsonResponse(status_json(series, "benchruns:series_detail"),
-                        headers={"Cache-Control": "no-store"})
-
 
 def deterministic_rows(table: dict | None) -> list[dict]:
     """Rows of the amplitude × period table for the template, the worst cell marked."""

@@ -15,7 +15,7 @@ from django.core.exceptions import ImproperlyConfigured, ValidationError
 from django.db import connection
 from django.db.models import Count, F
 from django.http import HttpResponseRedirect, JsonResponse
-from django.shortcuts import render
+from django.shortcuts import get_object_or_404, render
 from django.urls import reverse
 from django.utils import timezone
 from django.utils.translation import gettext as _
@@ -23,6 +23,7 @@ from django.views.generic import DetailView, FormView, ListView
 
 from analysis.errors import AnalysisError
 
+from .jobs import JOB_STATUS_FIELDS, Status
 from .permissions import RoleRequiredMixin, role_required
 from .refusals import refusal_text
 from .roles import ADMIN, EVERYONE, MANAGER, QA, QA_LEAD, QA_OPERATOR, has_role, user_roles
@@ -37,6 +38,7 @@ __all__ = [
     "form_errors_json",
     "healthz",
     "home",
+    "job_status",
     "page_not_found",
     "plot_labels",
     "status_json",
@@ -319,11 +321,9 @@ def status_labels() -> dict:
 def status_json(obj, url_name: str) -> dict:
     """The small JSON a page polls while an analysis is queued or running.
 
-    ``obj`` is a bench run, a deterministic series or a sea trial (all share ``status``,
-    ``error``, ``attempts``, ``started_at``, ``finished_at``).
+    ``obj`` is a job (:class:`~dynerr_web.core.jobs.AnalysisJob`: a bench run, a
+    deterministic series or a sea trial).
     """
-    from dynerr_web.benchruns.models import Status
-
     labels = status_labels()
     out = {
         "id": obj.pk,
@@ -349,6 +349,18 @@ def status_json(obj, url_name: str) -> dict:
         out["message"] = _("No worker has taken it yet; the message is sent again "
                            "automatically.")
     return out
+
+
+@role_required(read=EVERYONE)
+def job_status(request, pk: int, *, model, detail_url: str):
+    """The small JSON (:func:`status_json`) a job's page polls every 2 s; one view for every
+    job model, parametrised in the URL conf: ``path(..., job_status, {"model": BenchRun,
+    "detail_url": "benchruns:run_detail"}, name=...)``. Reads only the job's fields."""
+    fields = [*JOB_STATUS_FIELDS, model.queued_field]
+    if any(f.name == "sigma_deg" for f in model._meta.concrete_fields):
+        fields.append("sigma_deg")
+    obj = get_object_or_404(model.objects.only(*fields), pk=pk)
+    return JsonResponse(status_json(obj, detail_url), headers={"Cache-Control": "no-store"})
 
 
 class UploadFormView(RoleViewMixin, FormView):

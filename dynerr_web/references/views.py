@@ -9,7 +9,7 @@ import json
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Q
-from django.http import HttpResponseRedirect, JsonResponse
+from django.http import HttpResponseRedirect
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
@@ -19,7 +19,6 @@ from analysis.errors import AnalysisError
 from dynerr_web.benchruns.forms import heading_value
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.benchruns.views import band_labels
-from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import EVERYONE, LEADS
 from dynerr_web.core.views import (
     FilteredListView,
@@ -28,7 +27,6 @@ from dynerr_web.core.views import (
     UploadFormView,
     apply_service_errors,
     plot_labels,
-    status_json,
     status_labels,
 )
 
@@ -36,8 +34,7 @@ from . import services
 from .forms import DeriveProfileForm, SeaTrialForm, TrialFilterForm
 from .models import SeaTrialReference
 
-__all__ = ["TrialCreateView", "TrialDeriveProfileView", "TrialDetailView", "TrialListView",
-           "trial_status"]
+__all__ = ["TrialCreateView", "TrialDeriveProfileView", "TrialDetailView", "TrialListView"]
 
 
 class TrialListView(FilteredListView):
@@ -100,15 +97,6 @@ class TrialCreateView(UploadFormView):
             messages.success(self.request, _("Sea trial %(n)s is queued for analysis.")
                              % {"n": trial.name})
         return self.created(trial, reverse("references:trial_detail", args=[trial.pk]))
-
-
-@role_required(read=EVERYONE)
-def trial_status(request, pk: int):
-    trial = get_object_or_404(SeaTrialReference.objects.only(
-        "pk", "status", "error", "attempts", "started_at", "heartbeat_at", "finished_at",
-        "created_at", "sigma_deg"), pk=pk)
-    return JsonResponse(status_json(trial, "references:trial_detail"),
-                        headers={"Cache-Control": "no-store"})
 
 
 class TrialDetailView(RoleDetailView):
