@@ -145,12 +145,17 @@ def register_job(model: type[models.Model], *, task: str,
     """Register `model` as a job the sweep watches; called from the app's ``AppConfig.ready()``.
 
     `task` is the Celery task name ``"<app>.<function>"`` of ``dynerr_web.<app>.tasks``
-    (it takes the job's id); `queued_field` defaults to the model's ``queued_field``.
-    Registering the same model again replaces its entry.
+    (it takes the job's id); `queued_field` defaults to the model's ``queued_field`` and must
+    agree with it (the sweep and ``stalled`` read the same field). Registering the same model
+    again replaces its entry.
     """
     if task.count(".") != 1:
         raise ValueError(f"task {task!r} is not '<app>.<function>'")
-    field = queued_field or getattr(model, "queued_field", "created_at")
+    own = getattr(model, "queued_field", None)
+    if queued_field and own and queued_field != own:
+        raise ValueError(f"{model.__name__} waits in the queue since {own!r}, not "
+                         f"{queued_field!r}")
+    field = queued_field or own or "created_at"
     entry = JobType(model=model, task=task, queued_field=field)
     _REGISTRY[model._meta.label_lower] = entry
     return entry

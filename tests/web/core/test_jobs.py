@@ -251,6 +251,12 @@ def test_register_job_refuses_a_task_name_that_names_no_module():
         jobs.register_job(SeaTrialReference, task="analyse_sea_trial")
 
 
+def test_register_job_refuses_a_queue_field_the_model_does_not_wait_on():
+    # the sweep and the model's `stalled` must read the same field
+    with pytest.raises(ValueError, match="queued_at"):
+        jobs.register_job(BenchRun, task="benchruns.analyse_run", queued_field="created_at")
+
+
 @pytest.fixture
 def only_registered(monkeypatch):
     """The registry holding only what the test registers."""
