@@ -25,3 +25,10 @@ def reconcile_audit_capture() -> int:
 def requeue_stale_runs() -> int:
     """Re-queue analyses whose worker is gone, re-send lost messages; returns how many."""
     return requeue_stale_jobs()
+
+
+@job_task("benchruns.requeue_stale_runs")
+def requeue_stale_runs_old_name() -> int:
+    """The sweep under its name before the job machinery moved to core: a beat or a queued
+    message of the previous release, during a rolling deploy, still finds a task."""
+    return requeue_stale_jobs()
