@@ -99,6 +99,7 @@ INSTALLED_APPS = [
     "dynerr_web.standards",
     "dynerr_web.notifications",
     "dynerr_web.stats",
+    "dynerr_web.home",
 ]
 
 MIDDLEWARE = [

@@ -21,6 +21,7 @@ DOMAIN_APPS = (
     "standards",
     "notifications",
     "stats",
+    "home",
 )
 
 handler404 = "dynerr_web.core.views.page_not_found"

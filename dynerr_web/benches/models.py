@@ -7,6 +7,9 @@ import datetime as dt
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
+# A bench whose calibration falls due within this many days is shown as "due soon".
+CALIBRATION_WARNING_DAYS = 30
+
 
 class Axis(models.TextChoices):
     ROLL = "roll", _("roll")

@@ -13,12 +13,11 @@ from django.utils.translation import gettext as _
 
 from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.roles import EVERYONE
-from dynerr_web.core.views import CALIBRATION_WARNING_DAYS, FilteredListView, RoleDetailView
-from dynerr_web.devices.views import RegistryFormView
+from dynerr_web.core.views import FilteredListView, RegistryFormView, RoleDetailView
 
 from . import services
 from .forms import BenchFilterForm, BenchForm
-from .models import Bench
+from .models import CALIBRATION_WARNING_DAYS, Bench
 
 __all__ = ["BenchCreateView", "BenchDetailView", "BenchEditView", "BenchListView"]
 

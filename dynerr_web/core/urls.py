@@ -1,7 +1,3 @@
-from django.urls import path
+"""core has no HTML page of its own (the start page is ``dynerr_web.home``)."""
 
-from . import views
-
-urlpatterns = [
-    path("", views.home, name="home"),
-]
+urlpatterns: list = []

@@ -1,4 +1,4 @@
-"""Core pages (health check, the role-aware start page) and the base classes of every HTML view.
+"""Core pages (health check, 404) and the base classes of every HTML view.
 
 Every HTML view declares ``read_roles`` (GET/HEAD) and ``write_roles`` (POST…); a view that
 declares no write roles refuses every POST with 403, so read-only roles cannot change anything
@@ -7,36 +7,34 @@ even by crafting a request.
 
 from __future__ import annotations
 
-import datetime as dt
 import json
 
+from django.contrib import messages
 from django.contrib.auth.decorators import login_not_required
 from django.core.exceptions import ImproperlyConfigured, ValidationError
 from django.db import connection
-from django.db.models import Count, F
+from django.db.models import F
 from django.http import HttpResponseRedirect, JsonResponse
-from django.shortcuts import render
 from django.urls import reverse
-from django.utils import timezone
 from django.utils.translation import gettext as _
 from django.views.generic import DetailView, FormView, ListView
 
 from analysis.errors import AnalysisError
 
-from .permissions import RoleRequiredMixin, role_required
+from .jobs import Status
+from .permissions import RoleRequiredMixin
 from .refusals import refusal_text
-from .roles import ADMIN, EVERYONE, MANAGER, QA, QA_LEAD, QA_OPERATOR, has_role, user_roles
+from .roles import LEADS, QA, has_role
 
 __all__ = [
-    "CALIBRATION_WARNING_DAYS",
     "FilteredListView",
+    "RegistryFormView",
     "RoleDetailView",
     "RoleViewMixin",
     "UploadFormView",
     "apply_service_errors",
     "form_errors_json",
     "healthz",
-    "home",
     "page_not_found",
     "plot_labels",
     "status_json",
@@ -44,10 +42,6 @@ __all__ = [
     "upload_labels",
     "wants_json",
 ]
-
-# A bench whose calibration falls due within this many days is shown as "due soon".
-CALIBRATION_WARNING_DAYS = 30
-
 
 @login_not_required
 def page_not_found(request, exception=None):
@@ -155,6 +149,68 @@ class RoleDetailView(RoleViewMixin, DetailView):
     """A detail page behind the role check."""
 
 
+class RegistryFormView(RoleViewMixin, FormView):
+    """A create or edit form of a registry object; the service validates and audits.
+
+    Subclasses give ``heading``, ``save(form)`` returning the object, and ``done_url(obj)``;
+    an edit view also ``get_object()`` and ``initial_from(obj)``.
+    """
+
+    read_roles = LEADS
+    write_roles = LEADS
+    template_name = "core/registry_form.html"
+    editing = False
+    object = None
+
+    def dispatch(self, request, *args, **kwargs):
+        if self.editing:
+            self.object = self.get_object()
+        return super().dispatch(request, *args, **kwargs)
+
+    def get_form_kwargs(self):
+        kw = super().get_form_kwargs()
+        kw["editing"] = self.editing
+        return kw
+
+    def get_initial(self):
+        if self.editing:
+            return self.initial_from(self.object)
+        return {k: v for k, v in self.request.GET.items() if k in self.prefill}
+
+    prefill: tuple[str, ...] = ()
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx.update(heading=self.get_heading(), object=self.object,
+                   cancel_url=self.cancel_url(), submit=self.submit_label(),
+                   breadcrumbs=self.breadcrumbs())
+        return ctx
+
+    def submit_label(self) -> str:
+        return _("Save the changes") if self.editing else _("Create")
+
+    def breadcrumbs(self) -> list[tuple[str, str]]:
+        return []
+
+    def form_valid(self, form):
+        data = dict(form.cleaned_data)
+        reason = data.pop("reason", "") or ""
+        if self.editing:
+            changes = {k: v for k, v in data.items() if getattr(self.object, k) != v}
+            if not changes:
+                form.add_error(None, _("Nothing was changed."))
+                return self.form_invalid(form)
+            data = changes
+        try:
+            obj = self.save(data, reason=reason)
+        except ValidationError as err:
+            apply_service_errors(form, err)
+            return self.form_invalid(form)
+        messages.success(self.request, (_("%(obj)s saved.") if self.editing
+                                        else _("%(obj)s created.")) % {"obj": obj})
+        return HttpResponseRedirect(self.done_url(obj))
+
+
 def plot_labels() -> dict:
     """Translated axis and legend labels for static/js/plots.js (embedded with json_script)."""
     return {
@@ -190,55 +246,6 @@ def plot_labels() -> dict:
         "reference_channel": str(_("reference instrument")),
         "no_data": str(_("No data for this figure.")),
     }
-
-
-@role_required(read=EVERYONE)
-def home(request):
-    """The start page: what the user's roles do first, and what needs attention."""
-    from dynerr_web.benches.models import Bench
-    from dynerr_web.benchruns.models import BenchRun, Status
-    from dynerr_web.devices.models import Device, ProductionBatch
-
-    roles = user_roles(request.user)
-    today = timezone.localdate()
-    ctx: dict = {"is_qa": bool(roles & set(QA)), "is_manager": MANAGER in roles,
-                 "is_auditor": "auditor" in roles, "today": today}
-    runs = BenchRun.objects.select_related(
-        "device__device_model", "bench", "operator", "program", "profile")
-
-    if ctx["is_qa"]:
-        active = runs.filter(status__in=[Status.QUEUED, Status.RUNNING]).order_by("-created_at")
-        mine = runs
-        if roles == {QA_OPERATOR}:
-            mine = mine.filter(operator=request.user)
-        ctx["active_runs"] = list(active[:10])
-        ctx["recent_runs"] = list(mine.order_by("-created_at")[:10])
-        ctx["recent_runs_mine"] = roles == {QA_OPERATOR}
-        ctx["benches_attention"] = list(
-            Bench.objects.filter(
-                calibration_due__lte=today + dt.timedelta(days=CALIBRATION_WARNING_DAYS))
-            .order_by("calibration_due")[:10]
-        )
-        ctx["failed_runs"] = list(runs.filter(status=Status.FAILED).order_by("-created_at")[:5])
-        if roles & {QA_LEAD, ADMIN}:
-            # The QA lead's queue: drafts awaiting signature, oldest first.
-            from dynerr_web.certificates.selectors import drafts_awaiting_signature
-
-            ctx["drafts_awaiting"] = drafts_awaiting_signature(limit=20)
-    if ctx["is_manager"] or ctx["is_auditor"] or not ctx["is_qa"]:
-        ctx["counts"] = {
-            "devices": Device.objects.count(),
-            "batches": ProductionBatch.objects.count(),
-            "runs_done": BenchRun.objects.filter(status=Status.DONE).count(),
-        }
-        ctx["recent_batches"] = list(
-            ProductionBatch.objects.select_related("device_model")
-            .annotate(n_devices=Count("devices")).order_by("-produced_on", "code")[:8]
-        )
-        if not ctx["is_qa"]:
-            ctx["recent_runs"] = list(
-                runs.filter(status=Status.DONE).order_by("-tested_at")[:10])
-    return render(request, "core/home.html", ctx)
 
 
 # ---- shared by the upload and analysis pages of every app -------------------------------
@@ -322,8 +329,6 @@ def status_json(obj, url_name: str) -> dict:
     ``obj`` is a bench run, a deterministic series or a sea trial (all share ``status``,
     ``error``, ``attempts``, ``started_at``, ``finished_at``).
     """
-    from dynerr_web.benchruns.models import Status
-
     labels = status_labels()
     out = {
         "id": obj.pk,

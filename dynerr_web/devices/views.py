@@ -23,6 +23,7 @@ from dynerr_web.core.permissions import RoleRequiredMixin, role_required
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, LEADS, MANAGER, QA, QA_LEAD
 from dynerr_web.core.views import (
     FilteredListView,
+    RegistryFormView,
     RoleDetailView,
     RoleViewMixin,
     apply_service_errors,
@@ -190,68 +191,6 @@ class BatchDetailView(RoleDetailView):
 
 
 # ---- registry: create and edit (QA leads) ----------------------------------------------------
-
-class RegistryFormView(RoleViewMixin, FormView):
-    """A create or edit form of a registry object; the service validates and audits.
-
-    Subclasses give ``heading``, ``save(form)`` returning the object, and ``done_url(obj)``;
-    an edit view also ``get_object()`` and ``initial_from(obj)``.
-    """
-
-    read_roles = LEADS
-    write_roles = LEADS
-    template_name = "devices/registry_form.html"
-    editing = False
-    object = None
-
-    def dispatch(self, request, *args, **kwargs):
-        if self.editing:
-            self.object = self.get_object()
-        return super().dispatch(request, *args, **kwargs)
-
-    def get_form_kwargs(self):
-        kw = super().get_form_kwargs()
-        kw["editing"] = self.editing
-        return kw
-
-    def get_initial(self):
-        if self.editing:
-            return self.initial_from(self.object)
-        return {k: v for k, v in self.request.GET.items() if k in self.prefill}
-
-    prefill: tuple[str, ...] = ()
-
-    def get_context_data(self, **kwargs):
-        ctx = super().get_context_data(**kwargs)
-        ctx.update(heading=self.get_heading(), object=self.object,
-                   cancel_url=self.cancel_url(), submit=self.submit_label(),
-                   breadcrumbs=self.breadcrumbs())
-        return ctx
-
-    def submit_label(self) -> str:
-        return _("Save the changes") if self.editing else _("Create")
-
-    def breadcrumbs(self) -> list[tuple[str, str]]:
-        return []
-
-    def form_valid(self, form):
-        data = dict(form.cleaned_data)
-        reason = data.pop("reason", "") or ""
-        if self.editing:
-            changes = {k: v for k, v in data.items() if getattr(self.object, k) != v}
-            if not changes:
-                form.add_error(None, _("Nothing was changed."))
-                return self.form_invalid(form)
-            data = changes
-        try:
-            obj = self.save(data, reason=reason)
-        except ValidationError as err:
-            apply_service_errors(form, err)
-            return self.form_invalid(form)
-        messages.success(self.request, (_("%(obj)s saved.") if self.editing
-                                        else _("%(obj)s created.")) % {"obj": obj})
-        return HttpResponseRedirect(self.done_url(obj))
-
 
 class DeviceCreateView(RegistryFormView):
     form_class = DeviceForm

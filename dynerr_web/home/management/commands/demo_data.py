@@ -44,6 +44,11 @@ from dynerr_web.benchruns.services import (
     deterministic_series_analyse,
     deterministic_series_create,
 )
+from dynerr_web.certificates import selectors as csel
+from dynerr_web.certificates import services as csvc
+from dynerr_web.certificates.models import Certificate, DecisionRule, Tolerance
+from dynerr_web.certificates.services import tolerance_create_from_preset
+from dynerr_web.certificates.signing import ensure_signing_key
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
 from dynerr_web.devices.models import Device, DeviceModel, DeviceType, ProductionBatch
@@ -270,11 +275,6 @@ class Command(BaseCommand):
         compass: A.382(X) / MSC.116(73) ±1.5° (k = 2), the non-binary rule; gyrocompass:
         ISO 22090-1 ±1.5°·sec φ at the lab's latitude (59.9° N), simple acceptance.
         """
-        try:
-            from dynerr_web.certificates.models import DecisionRule, Tolerance
-            from dynerr_web.certificates.services import tolerance_create_from_preset
-        except ImportError:  # the certificates app is optional for the demo
-            return
         plan = {"inclinometer": ("imo-msc363-inclinometer", DecisionRule.GUARDED, None),
                 "magnetic-compass": ("imo-a382-magnetic", DecisionRule.NON_BINARY, None),
                 "gyrocompass": ("iso-22090-1-gyro", DecisionRule.SIMPLE, LAB_LATITUDE_DEG)}
@@ -410,13 +410,6 @@ class Command(BaseCommand):
     def _certificates(self, programs) -> None:
         """Issued certificates for some runs (operator prepares, lead signs with the demo
         password), one revoked and replaced; the run on the overdue bench stays uncertified."""
-        try:
-            from dynerr_web.certificates import selectors as csel
-            from dynerr_web.certificates import services as csvc
-            from dynerr_web.certificates.models import Certificate
-            from dynerr_web.certificates.signing import ensure_signing_key
-        except ImportError:
-            return
         if Certificate.objects.exists():
             return
         ensure_signing_key()  # settings.CERT_SIGNING_P12; a self-signed demo key

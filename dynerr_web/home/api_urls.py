@@ -1,0 +1,3 @@
+"""home has no API of its own."""
+
+urlpatterns: list = []
