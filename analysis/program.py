@@ -29,12 +29,22 @@ from .errors import AnalysisError, BenchLimitError, RecordTooShortError
 from .profiles import SeaStateProfile
 
 __all__ = [
+    "MOTION_ABORT_DB",
+    "MOTION_ALARM_DB",
     "BenchLimits",
     "BenchProgram",
     "MotionCheck",
+    "bench_limit_problems",
     "check_motion",
     "synthesize_program",
 ]
+
+# The usual tolerances of the achieved motion spectrum against its target, ±dB per band
+# (:func:`check_motion`): a band reaching the alarm level raises an alarm, one reaching the
+# abort level makes the run invalid. The one definition: the web side's program defaults,
+# forms and serializers use these.
+MOTION_ALARM_DB = 3.0
+MOTION_ABORT_DB = 6.0
 
 _GRID_PER_PERIOD = 128  # samples per period of the highest component for the peak search
 
@@ -42,6 +52,36 @@ _GRID_PER_PERIOD = 128  # samples per period of the highest component for the pe
 # --------------------------------------------------------------------------------------------
 # Limits
 # --------------------------------------------------------------------------------------------
+def bench_limit_problems(
+    *,
+    max_angle_deg: float | None = None,
+    max_rate_dps: float | None = None,
+    max_accel_dps2: float | None = None,
+    f_min_hz: float | None = None,
+    f_max_hz: float | None = None,
+) -> dict[str, str]:
+    """What is wrong with a bench's limits: ``{limit name: problem}``, empty when they hold.
+
+    The one definition of valid bench limits (:class:`BenchLimits` refuses what this names;
+    the web side's bench forms and services word each problem for the user). Problems:
+    ``"not_positive"`` (an angle, rate, acceleration or highest frequency that is not a finite
+    number > 0), ``"negative"`` (a lowest frequency that is not a finite number ≥ 0),
+    ``"empty_range"`` (on ``f_max_hz``: the frequency range does not end above its start;
+    it takes the place of ``"not_positive"`` there). None means "not limited" and is never a
+    problem.
+    """
+    out: dict[str, str] = {}
+    for name, v in (("max_angle_deg", max_angle_deg), ("max_rate_dps", max_rate_dps),
+                    ("max_accel_dps2", max_accel_dps2), ("f_max_hz", f_max_hz)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            out[name] = "not_positive"
+    if f_min_hz is not None and not (math.isfinite(f_min_hz) and f_min_hz >= 0):
+        out["f_min_hz"] = "negative"
+    if f_min_hz is not None and f_max_hz is not None and f_min_hz >= f_max_hz:
+        out["f_max_hz"] = "empty_range"
+    return out
+
+
 @dataclass(frozen=True)
 class BenchLimits:
     """What a motion bench can do about one axis.
@@ -67,17 +107,13 @@ class BenchLimits:
     f_max_hz: float | None = None
 
     def __post_init__(self):
-        for name in ("max_angle_deg", "max_rate_dps", "max_accel_dps2", "f_max_hz"):
+        problems = bench_limit_problems(**self.to_dict())
+        for name, problem in problems.items():
             v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v > 0):
+            if problem == "not_positive":
                 raise AnalysisError(f"bench limit {name} must be a finite number > 0, got {v!r}")
-        if self.f_min_hz is not None and not (math.isfinite(self.f_min_hz) and self.f_min_hz >= 0):
-            raise AnalysisError(f"bench limit f_min_hz must be >= 0, got {self.f_min_hz!r}")
-        if (
-            self.f_min_hz is not None
-            and self.f_max_hz is not None
-            and self.f_min_hz >= self.f_max_hz
-        ):
+            if problem == "negative":
+                raise AnalysisError(f"bench limit f_min_hz must be >= 0, got {v!r}")
             raise AnalysisError(
                 f"bench f_min_hz={self.f_min_hz:g} must be below f_max_hz={self.f_max_hz:g}"
             )
@@ -666,8 +702,8 @@ def check_motion(
     fs: float,
     target: SeaStateProfile | BenchProgram,
     *,
-    alarm_db: float = 3.0,
-    abort_db: float = 6.0,
+    alarm_db: float = MOTION_ALARM_DB,
+    abort_db: float = MOTION_ABORT_DB,
     n_bands: int | None = None,
     min_fraction: float = 0.01,
     window: str | None = None,

@@ -7,6 +7,8 @@ import datetime as dt
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
+from analysis.program import BenchLimits
+
 # A bench whose calibration falls due within this many days is shown as "due soon".
 CALIBRATION_WARNING_DAYS = 30
 
@@ -98,7 +100,15 @@ class Bench(models.Model):
             source=source or self.calibration_certificate or self.code,
         )
 
+    def limits(self) -> BenchLimits:
+        """The bench's limits as :class:`analysis.program.BenchLimits` (what program synthesis
+        keeps inside). Raises :class:`~analysis.errors.AnalysisError` for limits that
+        :func:`analysis.program.bench_limit_problems` refuses (the services never store
+        such)."""
+        return BenchLimits(**self.limits_dict())
+
     def limits_dict(self) -> dict:
+        """The five limits as stored with a program (``BenchProgram.limits``)."""
         return {
             "max_angle_deg": self.max_angle_deg,
             "max_rate_dps": self.max_rate_dps,

@@ -8,6 +8,7 @@ from django.core.exceptions import ValidationError
 from django.db import transaction
 from django.utils.translation import gettext as _
 
+from analysis.program import bench_limit_problems
 from dynerr_web.core.audit import audit_context
 
 from .models import Bench
@@ -21,16 +22,21 @@ _EDITABLE = (
 )
 
 
+def _limit_messages() -> dict[str, str]:
+    """The user's wording of each :func:`analysis.program.bench_limit_problems` problem."""
+    return {
+        "not_positive": _("Must be positive."),
+        "negative": _("Must not be negative."),
+        "empty_range": _("The frequency range must end above where it starts."),
+    }
+
+
 def _check(bench: Bench) -> None:
-    errors = {}
-    for name in ("max_angle_deg", "max_rate_dps", "max_accel_dps2", "f_max_hz"):
-        if getattr(bench, name) is not None and getattr(bench, name) <= 0:
-            errors[name] = _("Must be positive.")
-    if bench.f_min_hz is not None and bench.f_min_hz < 0:
-        errors["f_min_hz"] = _("Must not be negative.")
-    if (bench.f_min_hz is not None and bench.f_max_hz is not None
-            and bench.f_max_hz <= bench.f_min_hz):
-        errors["f_max_hz"] = _("The frequency range must end above where it starts.")
+    # The limits' rule is analysis.program.bench_limit_problems (also what BenchLimits and so
+    # program synthesis refuse); this only words it.
+    words = _limit_messages()
+    errors: dict = {name: ValidationError(words[problem], code=problem)
+                    for name, problem in bench_limit_problems(**bench.limits_dict()).items()}
     if (bench.calibrated_on and bench.calibration_due
             and bench.calibration_due < bench.calibrated_on):
         errors["calibration_due"] = _("Calibration cannot fall due before it was done.")

@@ -11,7 +11,6 @@ from django.urls import reverse
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.roles import EVERYONE
 from dynerr_web.core.views import FilteredListView, RegistryFormView, RoleDetailView
 
@@ -72,7 +71,7 @@ class BenchDetailView(RoleDetailView):
         ctx["programs"] = list(self.object.programs.select_related("profile")
                                .order_by("-created_at")[:20])
         ctx["runs"] = list(
-            BenchRun.objects.filter(bench=self.object)
+            self.object.bench_runs
             .select_related("device__device_model", "bench", "program", "profile", "operator")
             .order_by("-tested_at")[:20])
         return ctx

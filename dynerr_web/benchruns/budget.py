@@ -10,6 +10,12 @@ from __future__ import annotations
 
 from analysis.errors import AnalysisError
 from analysis.uncertainty import motion_statistics, uncertainty_budget
+from dynerr_web.core.findings import (
+    budget_findings,
+    budget_row_label,
+    distribution_label,
+    finding_texts,
+)
 
 __all__ = ["run_budget"]
 
@@ -59,13 +65,6 @@ def run_budget(*, bench, device_model, pair, evaluation,
 def budget_context(summary: dict) -> dict:
     """Template context of a result's budget: ``budget`` (rows with their labels in the page's
     language), ``budget_findings`` and ``budget_reason``."""
-    from dynerr_web.core.findings import (
-        budget_findings,
-        budget_row_label,
-        distribution_label,
-        finding_texts,
-    )
-
     budget = summary.get("budget")
     if not budget:
         reason = summary.get("budget_reason")

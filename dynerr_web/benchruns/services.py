@@ -38,7 +38,6 @@ from analysis import response as aresponse
 from analysis.environment import environment_from_channels
 from analysis.errors import AnalysisError, LogFormatError, RecordTooShortError
 from analysis.prepare import load_pair
-from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core import idempotency, roles
@@ -66,7 +65,6 @@ from .uploads import Spool, Spooled
 
 __all__ = [
     "ESTIMATORS",
-    "analysis_profile",
     "bench_run_analyse",
     "bench_run_check",
     "bench_run_create",
@@ -672,11 +670,9 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
         ``code="not_a_lead"`` when `lead` is not a QA lead or admin; ``"no_shared_log"`` when
         no run of another device holds the log; ``"reason_required"`` for an empty reason.
     """
-    from dynerr_web.core.roles import ADMIN, QA_LEAD, has_role
-
     from .selectors import shared_log
 
-    if not has_role(lead, [QA_LEAD, ADMIN]):
+    if not roles.has_role(lead, [roles.QA_LEAD, roles.ADMIN]):
         raise ValidationError(_("Only a QA lead may justify certifying a shared log."),
                               code="not_a_lead")
     reason = (reason or "").strip()
@@ -930,29 +926,18 @@ def mark_failed(model, obj_id: int, message: str):
     return obj
 
 
-def analysis_profile(profile: SeaStateProfile) -> AnalysisProfile:
-    """The :class:`analysis.profiles.SeaStateProfile` a stored profile holds."""
-    d = dict(profile.spectrum)
-    d.setdefault("name", profile.name)
-    d.setdefault("axis", profile.axis)
-    d.setdefault("band", [profile.band_lo_hz, profile.band_hi_hz])
-    return AnalysisProfile.from_dict(d)
-
-
 def _motion_check(run: BenchRun, pair):
     """The bench motion against what it should have been: the program's components when the
     run names a program, else the profile. Returns (summary dict, curve dict) or (None, None).
     """
-    from dynerr_web.seastates.services import analysis_program
-
     from .curves import motion_curve
 
     if run.program is not None:
-        target = analysis_program(run.program)
+        target = run.program.to_analysis()
         alarm_db, abort_db = run.program.alarm_db, run.program.abort_db
     elif run.profile is not None:
-        target = analysis_profile(run.profile)
-        alarm_db, abort_db = 3.0, 6.0
+        target = run.profile.to_analysis()
+        alarm_db, abort_db = aprogram.MOTION_ALARM_DB, aprogram.MOTION_ABORT_DB
     else:
         return None, None
     check = aprogram.check_motion(pair.x, pair.fs, target, alarm_db=alarm_db, abort_db=abort_db)
@@ -966,7 +951,7 @@ def _prediction(ev, profile: SeaStateProfile | None) -> dict | None:
     """
     if ev.response is None or profile is None:
         return None
-    prof = analysis_profile(profile)
+    prof = profile.to_analysis()
     try:
         pred = aresponse.predict_sigma(ev.response, profile_f=prof.f,
                                        profile_G=prof.density(prof.f))

@@ -15,6 +15,7 @@ from dynerr_web.benches.models import Bench
 from dynerr_web.core.api import call_service, lookup
 from dynerr_web.core.audit import audit_event
 from dynerr_web.core.filters import list_filters
+from dynerr_web.core.relations import reverse_model
 from dynerr_web.core.roles import EVERYONE, LEADS
 
 from . import selectors, services
@@ -81,9 +82,8 @@ class ProfileViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
         else:
             trial = None
             if d.get("sea_trial"):
-                from dynerr_web.references.models import SeaTrialReference
-
-                trial = lookup(SeaTrialReference.objects.all(), "sea_trial", d["sea_trial"])
+                trials = reverse_model(SeaStateProfile, "sea_trials")
+                trial = lookup(trials.objects.all(), "sea_trial", d["sea_trial"])
             profile = call_service(services.profile_create_from_record,
                                    uploaded=d.get("record_file"), sea_trial=trial, **common)
         return Response(ProfileDetailSerializer(profile).data, status=status.HTTP_201_CREATED)

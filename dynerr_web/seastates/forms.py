@@ -5,9 +5,10 @@ from __future__ import annotations
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
+from analysis.program import MOTION_ABORT_DB, MOTION_ALARM_DB
 from dynerr_web.benches.models import Axis, Bench
-from dynerr_web.benchruns.models import Status
-from dynerr_web.references.models import SeaTrialReference
+from dynerr_web.core.jobs import Status
+from dynerr_web.core.relations import reverse_model
 
 from .models import SeaStateProfile
 from .services import ON_EXCEED
@@ -94,7 +95,9 @@ class TableProfileForm(_ProfileBase):
 
 
 def _finished_trials():
-    return (SeaTrialReference.objects.filter(status=Status.DONE)
+    # The references app's trials through their reverse relation (references is above).
+    trials = reverse_model(SeaStateProfile, "sea_trials")
+    return (trials.objects.filter(status=Status.DONE)
             .select_related("device_model").order_by("-trial_date"))
 
 
@@ -189,8 +192,10 @@ class ProgramForm(forms.Form):
         choices=[(v, lbl) for v, lbl in (("error", _("refuse (error)")),
                                          ("scale", _("scale the amplitudes down")))
                  if v in ON_EXCEED], initial="error")
-    alarm_db = forms.FloatField(label=_("Alarm band, ±dB"), initial=3.0, min_value=0.1)
-    abort_db = forms.FloatField(label=_("Abort band, ±dB"), initial=6.0, min_value=0.2)
+    alarm_db = forms.FloatField(label=_("Alarm band, ±dB"), initial=MOTION_ALARM_DB,
+                                min_value=0.1)
+    abort_db = forms.FloatField(label=_("Abort band, ±dB"), initial=MOTION_ABORT_DB,
+                                min_value=0.2)
     notes = forms.CharField(label=_("Notes"), required=False, widget=forms.Textarea(
         attrs={"rows": 2}))
 

@@ -10,6 +10,8 @@ from django.core.exceptions import ValidationError
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
+from analysis import profiles as aprofiles
+from analysis import program as aprogram
 from dynerr_web.benches.models import Axis, Bench
 
 # Fields that define what a profile *is*; they never change once the profile is used.
@@ -58,6 +60,15 @@ class SeaStateProfile(models.Model):
     def __str__(self) -> str:
         return f"{self.name} v{self.version}"
 
+    def to_analysis(self) -> aprofiles.SeaStateProfile:
+        """The :class:`analysis.profiles.SeaStateProfile` this stored profile holds (the one
+        ORM → analysis adapter of a profile: runs, programs and sea trials use it)."""
+        d = dict(self.spectrum)
+        d.setdefault("name", self.name)
+        d.setdefault("axis", self.axis)
+        d.setdefault("band", [self.band_lo_hz, self.band_hi_hz])
+        return aprofiles.SeaStateProfile.from_dict(d)
+
     def is_in_use(self) -> bool:
         return self.programs.exists() or self.bench_runs.exists() or self.tolerances.exists()
 
@@ -96,8 +107,8 @@ class BenchProgram(models.Model):
     # analysis.program.BenchProgram.to_dict(): frequencies, amplitudes, phases, limits used…
     program = models.JSONField(_("program"))
     limits = models.JSONField(_("bench limits"))
-    alarm_db = models.FloatField(_("alarm band, ±dB"), default=3.0)
-    abort_db = models.FloatField(_("abort band, ±dB"), default=6.0)
+    alarm_db = models.FloatField(_("alarm band, ±dB"), default=aprogram.MOTION_ALARM_DB)
+    abort_db = models.FloatField(_("abort band, ±dB"), default=aprogram.MOTION_ABORT_DB)
     sigma_deg = models.FloatField(_("σ of the motion, °"))
     notes = models.TextField(_("notes"), blank=True)
     created_by = models.ForeignKey(
@@ -112,6 +123,10 @@ class BenchProgram(models.Model):
 
     def __str__(self) -> str:
         return self.code
+
+    def to_analysis(self) -> aprogram.BenchProgram:
+        """The :class:`analysis.program.BenchProgram` this stored program holds."""
+        return aprogram.BenchProgram.from_dict(self.program)
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding and self.bench_runs.exists():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rest_framework import serializers
 
+from analysis.program import MOTION_ABORT_DB, MOTION_ALARM_DB
 from dynerr_web.benches.models import Axis
 from dynerr_web.core.filters import (
     ListFilter,
@@ -149,8 +150,8 @@ class ProgramInput(serializers.Serializer):
     n_components = serializers.IntegerField(required=False, allow_null=True, default=None,
                                             min_value=1)
     on_exceed = serializers.ChoiceField(choices=ON_EXCEED, default="error")
-    alarm_db = serializers.FloatField(default=3.0)
-    abort_db = serializers.FloatField(default=6.0)
+    alarm_db = serializers.FloatField(default=MOTION_ALARM_DB)
+    abort_db = serializers.FloatField(default=MOTION_ABORT_DB)
     code = serializers.SlugField(max_length=80, required=False, allow_null=True, default=None)
     notes = serializers.CharField(required=False, allow_blank=True, default="")
 

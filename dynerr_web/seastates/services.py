@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from django.core.exceptions import ValidationError
+from django.core.exceptions import ImproperlyConfigured, ValidationError
 from django.db import transaction
 from django.db.models import Max
 from django.utils.text import slugify
@@ -40,6 +40,7 @@ __all__ = [
     "program_create",
     "program_csv",
     "record_angle",
+    "register_trial_profile_deriver",
 ]
 
 ON_EXCEED = ("error", "scale")
@@ -212,6 +213,17 @@ def profile_create_from_samples(*, name: str, family: str, axis: str, x, fs: flo
                      displacement_t=displacement_t, params=params, user=user)
 
 
+# The profile from a sea trial's reference log is derived by the references app, which sits
+# above seastates: it registers its service here in its AppConfig.ready().
+_trial_profile_deriver: dict = {"derive": None}
+
+
+def register_trial_profile_deriver(derive) -> None:
+    """Make ``derive(*, reference, name, family, user, band, smoothing)`` the way
+    :func:`profile_create_from_record` turns a chosen sea trial into a profile."""
+    _trial_profile_deriver["derive"] = derive
+
+
 def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=None,
                                sea_trial=None, band=None, smoothing: str = "log",
                                vessel: str = "", displacement_t: float | None = None,
@@ -224,7 +236,8 @@ def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=No
         A log (CSV or NMEA) holding the angle (roll, pitch, or heading for yaw).
     sea_trial : SeaTrialReference, optional
         Use the reference-instrument log of this trial instead; see
-        :func:`dynerr_web.references.services.sea_trial_derive_profile`.
+        :func:`dynerr_web.references.services.sea_trial_derive_profile` (registered by the
+        references app: :func:`register_trial_profile_deriver`).
 
     Raises
     ------
@@ -232,10 +245,12 @@ def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=No
         The reader's message for a bad file.
     """
     if sea_trial is not None:
-        from dynerr_web.references.services import sea_trial_derive_profile
-
-        return sea_trial_derive_profile(reference=sea_trial, name=name, family=family,
-                                        user=user, band=band, smoothing=smoothing)
+        derive = _trial_profile_deriver["derive"]
+        if derive is None:
+            raise ImproperlyConfigured("no sea-trial profile deriver is registered "
+                                       "(the references app is not installed)")
+        return derive(reference=sea_trial, name=name, family=family, user=user, band=band,
+                      smoothing=smoothing)
     if uploaded is None:
         raise ValidationError(_("Upload a record or choose a sea trial."))
     with Spool() as spool:
@@ -332,9 +347,10 @@ def profile_update(*, profile: SeaStateProfile, user, **changes) -> SeaStateProf
 
 # ---- bench programs ---------------------------------------------------------------------------
 
-def analysis_program(program: BenchProgram):
-    """The :class:`analysis.program.BenchProgram` a stored program holds."""
-    return aprogram.BenchProgram.from_dict(program.program)
+def analysis_program(program: BenchProgram) -> aprogram.BenchProgram:
+    """The :class:`analysis.program.BenchProgram` a stored program holds
+    (:meth:`BenchProgram.to_analysis`)."""
+    return program.to_analysis()
 
 
 def _program_code(profile: SeaStateProfile, bench: Bench, seed: int) -> str:
@@ -349,7 +365,8 @@ def _program_code(profile: SeaStateProfile, bench: Bench, seed: int) -> str:
 @transaction.atomic
 def program_create(*, profile: SeaStateProfile, bench: Bench, seed: int,
                    duration_s: float = 900.0, n_components: int | None = None,
-                   on_exceed: str = "error", alarm_db: float = 3.0, abort_db: float = 6.0,
+                   on_exceed: str = "error", alarm_db: float = aprogram.MOTION_ALARM_DB,
+                   abort_db: float = aprogram.MOTION_ABORT_DB,
                    user, code: str | None = None, notes: str = "") -> BenchProgram:
     """Synthesize a reproducible polyharmonic bench program for `profile` within `bench`'s limits.
 
@@ -378,15 +395,11 @@ def program_create(*, profile: SeaStateProfile, bench: Bench, seed: int,
         raise ValidationError({"bench": _("Bench %(b)s turns about %(ba)s; the profile is for "
                                           "%(pa)s.") % {"b": bench.code, "ba": bench.axis,
                                                         "pa": profile.axis}})
-    from dynerr_web.benchruns.services import analysis_profile
-
-    limits = aprogram.BenchLimits(**bench.limits_dict())
-    kw = {"limits": limits, "seed": int(seed), "duration_s": float(duration_s),
-          "on_exceed": on_exceed}
+    kw = {"seed": int(seed), "duration_s": float(duration_s), "on_exceed": on_exceed}
     if n_components is not None:
         kw["n_components"] = int(n_components)
     try:
-        prog = aprogram.synthesize_program(analysis_profile(profile), **kw)
+        prog = aprogram.synthesize_program(profile.to_analysis(), limits=bench.limits(), **kw)
     except AnalysisError as err:
         raise _analysis_error(err) from err
     data = prog.to_dict()

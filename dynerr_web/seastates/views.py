@@ -20,9 +20,9 @@ from django.utils.translation import gettext_lazy
 from django.views.generic import FormView, TemplateView
 
 from analysis.errors import AnalysisError
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.audit import audit_event
 from dynerr_web.core.permissions import role_required
+from dynerr_web.core.relations import reverse_model
 from dynerr_web.core.roles import EVERYONE, LEADS
 from dynerr_web.core.views import (
     FilteredListView,
@@ -71,7 +71,8 @@ class ProfileListView(FilteredListView):
                                                version__gt=OuterRef("version"))
         return (SeaStateProfile.objects
                 .annotate(n_programs=Count("programs", distinct=True),
-                          used_by_runs=Exists(BenchRun.objects.filter(profile=OuterRef("pk"))),
+                          used_by_runs=Exists(reverse_model(SeaStateProfile, "bench_runs")
+                                              .objects.filter(profile=OuterRef("pk"))),
                           superseded=Exists(newer))
                 .order_by("family", "-version"))
 

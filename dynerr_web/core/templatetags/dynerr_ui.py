@@ -13,6 +13,7 @@ from django.utils.html import format_html
 from django.utils.translation import gettext as _
 
 from dynerr_web.core import roles as _roles
+from dynerr_web.core.findings import finding_texts
 
 __all__ = [
     "bool_badge", "can", "change_lines", "findings", "fixed_like", "nav_class", "param", "pct",
@@ -201,8 +202,6 @@ def findings(summary) -> list[str]:
     (``finding_details``); those are worded here through the translation catalogue. A result
     stored before the codes existed keeps its English sentences.
     """
-    from dynerr_web.core.findings import finding_texts
-
     return finding_texts(summary or {})
 
 
