@@ -22,7 +22,7 @@ from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
-from dynerr_web.certificates.selectors import certification_outlook
+from dynerr_web.core import pages
 from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.refusals import refusal_text
@@ -37,7 +37,6 @@ from dynerr_web.core.views import (
     status_json,
     status_labels,
 )
-from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram
 
 from . import integrity, selectors, services
@@ -325,24 +324,15 @@ class RunDetailView(RoleDetailView):
             ctx["estimator"] = ESTIMATOR_NAMES.get(summary.get("method"), summary.get("method"))
             source = summary.get("motion_band_source") or ""
             ctx["motion_band_source"] = _("from the profile") if source == "given" else source
-            # How σ stands against the device's tolerance, and whether a certificate can pass.
-            outlook = certification_outlook(run=run, integrity_failures=failures)
-            ctx["outlook"] = outlook
-            ctx["can_certify"] = any(o.can_pass for o in outlook)
-            blocked = [o for o in outlook if o.blocking]
-            if not outlook:
-                ctx["certify_blocker"] = _("no active tolerance exists for this device model "
-                                           "and profile.")
-            elif blocked and len(blocked) == len(outlook):
-                ctx["certify_blocker"] = blocked[0].blocking[0].message
-            elif not ctx["can_certify"]:
-                ctx["certify_blocker"] = _("against every tolerance the verdict would be a "
-                                           "fail.")
+            # How σ stands against the device's tolerance, and whether a certificate can pass
+            # (the certificates app provides it: core.pages).
+            ctx.update(pages.page_context("benchruns.run_detail.result", run=run,
+                                          integrity_failures=failures))
         # Beside the result: the sea trials of this device model under the same profile…
-        trials = SeaTrialReference.objects.none()
+        # (the references app's reverse relation: no import of SeaTrialReference).
+        trials = run.device.device_model.sea_trials.none()
         if profile is not None:
-            trials = (SeaTrialReference.objects
-                      .filter(device_model=run.device.device_model_id, status=Status.DONE)
+            trials = (run.device.device_model.sea_trials.filter(status=Status.DONE)
                       .filter(Q(profile=profile) | Q(derived_profile=profile))
                       .select_related("profile", "device").order_by("-trial_date"))
         ctx["sea_trials"] = list(trials[:10])

@@ -9,8 +9,9 @@ class CertificatesConfig(AppConfig):
     def ready(self) -> None:
         from dynerr_web.core import audit
 
-        from . import dbguard
+        from . import dbguard, pages
 
+        pages.register()
         audit.GUARDED_TABLES.add(dbguard.CERT_TABLE)
         if _certificate_heads not in audit.HEAD_SOURCES:
             audit.HEAD_SOURCES.append(_certificate_heads)

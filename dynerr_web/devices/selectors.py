@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 from django.db.models import Count, Prefetch, Q, QuerySet
 
+from dynerr_web.core.relations import reverse_model
+
 from .models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
@@ -130,8 +132,9 @@ def customer_devices(*, customer: Customer, today: dt.date) -> list[CustomerDevi
     """The devices ordered by ``customer`` (their own or through their batch), each with its
     certificates (newest first) and its next test due date: the latest issued certificate's
     date plus the model's ``retest_interval_months``. Three queries whatever the count."""
-    from dynerr_web.certificates.models import Certificate
-
+    # The certificates app is above devices: its model through the reverse relations
+    # (device → bench_runs → certificates), not an import.
+    Certificate = reverse_model(reverse_model(Device, "bench_runs"), "certificates")
     devices = list(
         Device.objects.select_related("device_model__device_type", "batch", "customer")
         .filter(Q(customer=customer) | Q(customer__isnull=True, batch__customer=customer))

@@ -18,8 +18,10 @@ from django.utils.translation import gettext as _
 from django.views import View
 from django.views.generic import FormView
 
-from dynerr_web.benchruns.models import BenchRun, Status
+from dynerr_web.core import pages
+from dynerr_web.core.jobs import Status
 from dynerr_web.core.permissions import RoleRequiredMixin, role_required
+from dynerr_web.core.relations import reverse_model
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, LEADS, MANAGER, QA, QA_LEAD
 from dynerr_web.core.views import (
     FilteredListView,
@@ -73,7 +75,9 @@ RUNS_PER_PAGE = 25
 
 def _latest_done(field: str):
     """Subquery: ``field`` of the device's most recent finished run."""
-    runs = BenchRun.objects.filter(device=OuterRef("pk"), status=Status.DONE)
+    # Through the reverse relation: benchruns is above devices, so no import of BenchRun.
+    runs = reverse_model(Device, "bench_runs").objects.filter(device=OuterRef("pk"),
+                                                              status=Status.DONE)
     return Subquery(runs.order_by("-tested_at", "-pk").values(field)[:1])
 
 
@@ -125,7 +129,7 @@ class DeviceDetailView(RoleDetailView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         device = self.object
-        runs = (BenchRun.objects.filter(device=device)
+        runs = (device.bench_runs
                 .select_related("device__device_model", "bench", "program", "profile",
                                 "operator")
                 .order_by("-tested_at", "-pk"))
@@ -136,9 +140,8 @@ class DeviceDetailView(RoleDetailView):
                              .order_by("-tested_at")[:20])
         ctx["sea_trials"] = list(device.sea_trials.select_related("profile")
                                  .order_by("-trial_date")[:20])
-        from dynerr_web.certificates.selectors import certificates_of_device
-
-        ctx["device_certificates"] = certificates_of_device(device_id=device.pk)
+        # The certificates app lists the device's certificates (core.pages).
+        ctx.update(pages.page_context("devices.device_detail", device=device))
         ctx["stats"] = runs.aggregate(
             n=Count("pk"), n_done=Count("pk", filter=Q(status=Status.DONE)),
             n_failed=Count("pk", filter=Q(status=Status.FAILED)))

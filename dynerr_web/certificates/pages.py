@@ -1,0 +1,41 @@
+"""What the certificates app adds to lower apps' pages (registered in ``CertificatesConfig.ready``
+through :mod:`dynerr_web.core.pages`): the device page's certificate list and the run page's
+standing of σ against the device's tolerances."""
+
+from __future__ import annotations
+
+from django.utils.translation import gettext as _
+
+from dynerr_web.core import pages
+
+from .selectors import certificates_of_device, certification_outlook
+
+__all__ = ["device_certificates_context", "register", "run_standing_context"]
+
+
+def device_certificates_context(*, device) -> dict:
+    """``device_certificates`` for templates/certificates/_device_certificates.html."""
+    return {"device_certificates": certificates_of_device(device_id=device.pk)}
+
+
+def run_standing_context(*, run, integrity_failures) -> dict:
+    """How σ stands against the device's tolerance(s) and whether a certificate can pass:
+    ``outlook`` (templates/certificates/_standing.html), ``can_certify`` and, when it cannot,
+    ``certify_blocker`` (the first reason)."""
+    outlook = certification_outlook(run=run, integrity_failures=integrity_failures)
+    ctx: dict = {"outlook": outlook, "can_certify": any(o.can_pass for o in outlook)}
+    blocked = [o for o in outlook if o.blocking]
+    if not outlook:
+        ctx["certify_blocker"] = _("no active tolerance exists for this device model "
+                                   "and profile.")
+    elif blocked and len(blocked) == len(outlook):
+        ctx["certify_blocker"] = blocked[0].blocking[0].message
+    elif not ctx["can_certify"]:
+        ctx["certify_blocker"] = _("against every tolerance the verdict would be a "
+                                   "fail.")
+    return ctx
+
+
+def register() -> None:
+    pages.register_page_context("devices.device_detail", device_certificates_context)
+    pages.register_page_context("benchruns.run_detail.result", run_standing_context)
