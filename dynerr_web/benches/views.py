@@ -11,14 +11,12 @@ from django.urls import reverse
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.roles import EVERYONE
-from dynerr_web.core.views import CALIBRATION_WARNING_DAYS, FilteredListView, RoleDetailView
-from dynerr_web.devices.views import RegistryFormView
+from dynerr_web.core.views import FilteredListView, RegistryFormView, RoleDetailView
 
 from . import services
 from .forms import BenchFilterForm, BenchForm
-from .models import Bench
+from .models import CALIBRATION_WARNING_DAYS, Bench
 
 __all__ = ["BenchCreateView", "BenchDetailView", "BenchEditView", "BenchListView"]
 
@@ -73,7 +71,7 @@ class BenchDetailView(RoleDetailView):
         ctx["programs"] = list(self.object.programs.select_related("profile")
                                .order_by("-created_at")[:20])
         ctx["runs"] = list(
-            BenchRun.objects.filter(bench=self.object)
+            self.object.bench_runs
             .select_related("device__device_model", "bench", "program", "profile", "operator")
             .order_by("-tested_at")[:20])
         return ctx
