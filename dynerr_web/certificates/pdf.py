@@ -3,8 +3,8 @@
 Everything printed comes from the certificate's frozen ``figures`` and ``decision`` (see
 :func:`dynerr_web.certificates.services.certificate_prepare`) and the signature block, so
 the PDF can be rebuilt from the record. Headings are Russian and English; the text uses
-DejaVu Sans (Cyrillic, Greek, superscripts), registered from Debian's ``fonts-dejavu-core``
-(``/usr/share/fonts/truetype/dejavu``) or from ``settings.CERT_FONT_DIR``. Every page carries
+DejaVu Sans (Cyrillic, Greek, superscripts), registered by :mod:`dynerr_web.core.pdf_fonts`
+(shared with the devices' QR label sheets). Every page carries
 the number and "page N of M"; the error PSD is a vector line plot on log–log axes.
 """
 
@@ -16,7 +16,6 @@ from pathlib import Path
 from xml.sax.saxutils import escape
 
 from django.conf import settings
-from django.core.exceptions import ImproperlyConfigured
 from reportlab.graphics.barcode.qr import QrCodeWidget
 from reportlab.graphics.charts.lineplots import LinePlot
 from reportlab.graphics.shapes import Drawing, Line, String
@@ -25,8 +24,6 @@ from reportlab.lib.enums import TA_CENTER
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
 from reportlab.lib.units import mm
-from reportlab.pdfbase import pdfmetrics
-from reportlab.pdfbase.ttfonts import TTFont
 from reportlab.pdfgen import canvas as rl_canvas
 from reportlab.platypus import (
     Image,
@@ -39,15 +36,9 @@ from reportlab.platypus import (
 )
 from reportlab.platypus.flowables import Flowable
 
-__all__ = ["FONT", "METHOD_REFERENCE", "VERDICT_TEXT", "fmt", "render_certificate_pdf"]
+from dynerr_web.core.pdf_fonts import FONT, FONT_BOLD, FONT_MONO, register_fonts
 
-FONT = "DejaVuSans"
-FONT_BOLD = "DejaVuSans-Bold"
-FONT_MONO = "DejaVuSansMono"
-_FONT_FILES = {FONT: "DejaVuSans.ttf", FONT_BOLD: "DejaVuSans-Bold.ttf",
-               FONT_MONO: "DejaVuSansMono.ttf"}
-_FONT_DIRS = ("/usr/share/fonts/truetype/dejavu", "/usr/share/fonts/dejavu",
-              "/usr/local/share/fonts/dejavu")
+__all__ = ["FONT", "METHOD_REFERENCE", "VERDICT_TEXT", "fmt", "render_certificate_pdf"]
 
 METHOD_REFERENCE = (
     "Gryazin D. G., Belova O. O. Method of estimating the error of navigation devices using "
@@ -74,23 +65,6 @@ _CRITERION_TEXT = {"sigma": ("k·σ", "k·σ"), "band_sigma": ("k·σ в пол�
                    "mean": ("|среднее|", "|mean|")}
 _BAND_TEXT = {"drift": ("дрейф", "drift"), "motion": ("полоса качки", "motion band"),
               "noise": ("шум", "noise"), "band": ("заданная полоса", "given band")}
-
-
-def _register_fonts() -> None:
-    if FONT in pdfmetrics.getRegisteredFontNames():
-        return
-    dirs = [getattr(settings, "CERT_FONT_DIR", "") or "", *_FONT_DIRS]
-    for d in dirs:
-        if d and all((Path(d) / f).is_file() for f in _FONT_FILES.values()):
-            for name, f in _FONT_FILES.items():
-                pdfmetrics.registerFont(TTFont(name, str(Path(d) / f)))
-            pdfmetrics.registerFontFamily(FONT, normal=FONT, bold=FONT_BOLD, italic=FONT,
-                                          boldItalic=FONT_BOLD)
-            return
-    raise ImproperlyConfigured(
-        "DejaVu Sans fonts (with Cyrillic) are needed for certificates: install Debian's "
-        "fonts-dejavu-core or set CERT_FONT_DIR to a folder holding "
-        + ", ".join(_FONT_FILES.values()))
 
 
 def fmt(value, digits: int = 3) -> str:
@@ -340,7 +314,7 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
     -------
     bytes
     """
-    _register_fonts()
+    register_fonts()
     doc = _Doc()
     fg = figures
     dev, run, bench = fg["device"], fg["run"], fg["bench"]

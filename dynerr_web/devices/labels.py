@@ -10,7 +10,7 @@ from reportlab.lib.pagesizes import A4
 from reportlab.lib.units import mm
 from reportlab.pdfgen import canvas
 
-from dynerr_web.certificates.pdf import FONT, FONT_BOLD, _register_fonts
+from dynerr_web.core.pdf_fonts import FONT, FONT_BOLD, register_fonts
 
 __all__ = ["COLS", "ROWS", "render_labels_pdf"]
 
@@ -48,7 +48,7 @@ def render_labels_pdf(*, labels: list[dict], title: str) -> bytes:
     title : str
         The PDF's title (metadata).
     """
-    _register_fonts()
+    register_fonts()
     font, bold = FONT, FONT_BOLD
     buf = io.BytesIO()
     c = canvas.Canvas(buf, pagesize=A4)
