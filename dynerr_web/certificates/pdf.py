@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -38,7 +39,16 @@ from reportlab.platypus.flowables import Flowable
 
 from dynerr_web.core.pdf_fonts import FONT, FONT_BOLD, FONT_MONO, register_fonts
 
-__all__ = ["FONT", "METHOD_REFERENCE", "VERDICT_TEXT", "fmt", "render_certificate_pdf"]
+from .figures import (
+    Accreditation,
+    CertificateFigures,
+    Environment,
+    EnvironmentRow,
+    ToleranceFigures,
+    Uncertainty,
+)
+
+__all__ = ["FONT", "METHOD_REFERENCE", "SECTIONS", "VERDICT_TEXT", "fmt", "render_certificate_pdf"]
 
 METHOD_REFERENCE = (
     "Gryazin D. G., Belova O. O. Method of estimating the error of navigation devices using "
@@ -290,21 +300,35 @@ def _deg(v, digits=3) -> str:
     return "—" if v is None else f"{fmt(v, digits)}°"
 
 
-def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signature: dict,
-                           verify_url: str, supersedes: dict | None = None) -> bytes:
-    """Render the (unsigned) certificate PDF.
+@dataclass(frozen=True)
+class _Certificate:
+    """What one rendering prints: the frozen figures and decision, and the signature block."""
+
+    number: str
+    figures: CertificateFigures
+    decision: dict
+    signature: dict
+    verify_url: str
+    supersedes: dict | None
+
+
+def render_certificate_pdf(*, number: str, figures: CertificateFigures | dict, decision: dict,
+                           signature: dict, verify_url: str,
+                           supersedes: dict | None = None) -> bytes:
+    """Render the (unsigned) certificate PDF, one function per section (:data:`SECTIONS`).
 
     Parameters
     ----------
     number : str
         ``DE-YYYY-NNNNNN``.
-    figures : dict
-        The certificate's frozen figures (services.certificate_prepare).
+    figures : CertificateFigures or dict
+        The certificate's frozen figures (services.certificate_prepare); a stored dict is
+        read with :meth:`CertificateFigures.from_dict`.
     decision : dict
         :meth:`dynerr_web.certificates.decision.Decision.to_dict` of the certificate.
     signature : dict
         ``prepared_by``, ``prepared_at``, ``signed_name``, ``signed_at`` (ISO), ``meaning``,
-        ``record_sha256``, ``issued_on`` (ISO date).
+        ``record_sha256``, ``issued_on`` (ISO date), ``function``.
     verify_url : str
         The public verification page of this certificate.
     supersedes : dict, optional
@@ -314,201 +338,229 @@ def render_certificate_pdf(*, number: str, figures: dict, decision: dict, signat
     -------
     bytes
     """
+    if not isinstance(figures, CertificateFigures):
+        figures = CertificateFigures.from_dict(figures)
     register_fonts()
+    cert = _Certificate(number=number, figures=figures, decision=decision,
+                        signature=signature, verify_url=verify_url, supersedes=supersedes)
     doc = _Doc()
-    fg = figures
-    dev, run, bench = fg["device"], fg["run"], fg["bench"]
-    prof, prog, meth, res = fg["profile"], fg.get("program"), fg["method"], fg["result"]
-    tol = fg["tolerance"]
-
-    doc.p("СЕРТИФИКАТ ИСПЫТАНИЙ ПОГРЕШНОСТИ В ДИНАМИЧЕСКОМ РЕЖИМЕ", doc.h1)
-    doc.p("Dynamic-mode error test certificate", doc.h1en)
-    doc.p(f"<b>№ / No. {escape(number)}</b> &nbsp;·&nbsp; дата выдачи / issued "
-          f"{escape(signature.get('issued_on') or '—')}", ParagraphStyle(
-              "c", parent=doc.body, alignment=TA_CENTER, fontSize=10, leading=13))
-    doc.p(f"{escape(fg['lab']['name'])}, {escape(fg['lab']['address'])}",
-          ParagraphStyle("c2", parent=doc.small, alignment=TA_CENTER))
-    _accreditation(doc, fg.get("accreditation"))
-    doc.story.append(Spacer(1, 3 * mm))
-    if supersedes:
-        doc.p(f"<b>Заменяет сертификат / Supersedes certificate {escape(supersedes['number'])}"
-              f"</b>, отозванный / revoked {escape(_when(supersedes.get('revoked_at')))}: "
-              f"{escape(supersedes.get('reason') or '')}")
-
-    _customer(doc, fg.get("customer"))
-
-    doc.heading("Объект испытаний", "Item tested")
-    doc.kv([
-        ("Тип / Device type", escape(dev["type"])),
-        ("Изготовитель, модель / Manufacturer, model",
-         f"{escape(dev['manufacturer'])} {escape(dev['model'])}"),
-        ("Заводской номер / Serial number", f"<b>{escape(dev['serial'])}</b>"),
-        ("Встроенное ПО / Firmware", escape(dev.get("firmware") or "—")),
-        ("Партия / Production batch", escape(dev.get("batch") or "—")),
-        ("Измеряемая величина / Quantity", escape(dev.get("quantity") or "—")),
-    ])
-
-    doc.heading("Даты", "Dates")
-    doc.kv([
-        ("Получение / Receipt of the item", escape(dev.get("received_on") or "—")),
-        ("Испытание / Test", escape(_when(run["tested_at"]))),
-        ("Выдача / Issue", escape(_when(signature.get("signed_at")))),
-    ])
-
-    doc.heading("Метод", "Method")
-    lag = meth.get("max_lag_s")
-    doc.kv([
-        ("Методика / Method", escape(METHOD_REFERENCE)),
-        ("Версия анализа / Analysis version", escape(str(meth.get("analysis_version")))),
-        ("Оценка спектра / Spectral estimator",
-         escape(f"{meth.get('estimator')}, window {meth.get('window')}"
-                + (f", max lag {fmt(lag)} s" if lag else "")
-                + (f", segment {meth.get('nperseg')} samples" if meth.get("nperseg") else ""))),
-        ("Разрешение, число степеней свободы / Resolution, degrees of freedom",
-         escape(f"{fmt(meth.get('resolution_hz'))} Hz; ν(PSD) = {fmt(meth.get('dof'))}, "
-                f"ν(σ²) = {fmt(meth.get('dof_sigma'))}")),
-        ("Полоса качки / Motion band",
-         escape(f"{fmt(meth['motion_band_hz'][0])} – {fmt(meth['motion_band_hz'][1])} Hz")
-         if meth.get("motion_band_hz") else "—"),
-        ("Задержка / Latency", escape(meth.get("latency_text") or "—")),
-    ])
-
-    doc.heading("Условия испытаний", "Test conditions")
-    cal = (f"{bench.get('calibration_certificate') or '—'}, "
-           f"{bench.get('calibrated_on') or '—'} … {bench.get('calibration_due') or '—'}")
-    rows = [
-        ("Стенд / Motion bench", escape(f"{bench['code']} — {bench['name']}, axis "
-                                        f"{bench['axis']}")),
-        ("Эталонный датчик / Reference sensor", escape(bench.get("reference_sensor") or "—")),
-        ("Поверка стенда / Bench calibration",
-         escape(cal) + (" — действительна на дату испытания / valid on the test date"
-                        if bench.get("in_calibration") else "")),
-        ("Профиль волнения / Sea-state profile",
-         escape(f"{prof['name']} v{prof['version']} ({prof.get('source')}), band "
-                f"{fmt(prof['band_hz'][0])} – {fmt(prof['band_hz'][1])} Hz, σ of motion "
-                f"{fmt(prof.get('sigma_deg'))}°")),
-    ]
-    if prog:
-        rows.append(("Программа стенда / Bench program",
-                     escape(f"{prog['code']}, seed {prog['seed']}, {prog['n_components']} "
-                            f"components, {fmt(prog['duration_s'])} s, scale "
-                            f"{fmt(prog.get('scale'))}")))
-    mc = fg.get("motion_check")
-    rows += [
-        ("Длительность, частота / Duration, sample rate",
-         escape(f"{fmt(res['duration_s'], 4)} s, {fmt(res['fs_hz'], 4)} Hz, "
-                f"N = {res['n']}")),
-        ("Воспроизведение движения / Bench motion check",
-         escape(f"{mc.get('status')}: {mc.get('message') or ''}") if mc else "—"),
-        *_environment_rows(fg.get("environment")),
-    ]
-    doc.kv(rows)
-
-    doc.heading("Результаты", "Results")
-    ci = res.get("sigma_ci95_deg") or [None, None]
-    doc.kv([
-        ("СКО погрешности (спектральное) / Error σ (spectral, formula 1)",
-         f"<b>σ = {_deg(res['sigma_deg'])}</b>"),
-        ("95 % интервал σ / 95 % interval of σ", f"[{_deg(ci[0])}, {_deg(ci[1])}]"),
-        ("СКО по времени / σ from the time series", _deg(res.get("sigma_time_deg"))),
-        ("Среднее (систематическая) / Mean (systematic error)", _deg(res.get("mean_deg"))),
-        ("СКП / RMS = √(mean² + σ²)", _deg(res.get("rms_deg"))),
-    ])
-    bands = res.get("bands") or []
-    if res.get("band"):
-        bands = [*bands, res["band"]]
-    if bands:
-        doc.story.append(Spacer(1, 2 * mm))
-        doc.grid(
-            ["Полоса / Band", "f₁ – f₂, Hz", "σ, °", "95 % σ, °", "доля / share"],
-            [[escape(" / ".join(_BAND_TEXT.get(b["name"], (b["name"], b["name"])))),
-              f"{fmt(b.get('f1_hz'))} – {fmt(b.get('f2_hz'))}", fmt(b.get("sigma_deg")),
-              (f"{fmt((b.get('ci95_deg') or [None])[0])} – "
-               f"{fmt((b.get('ci95_deg') or [None, None])[1])}"),
-              f"{100 * b.get('fraction', 0):.1f} %"] for b in bands],
-            widths=[46 * mm, 34 * mm, 24 * mm, 36 * mm, 24 * mm])
-    drawing = psd_drawing((fg.get("psd") or {}).get("f_hz"), (fg.get("psd") or {}).get("G"),
-                          motion_band=meth.get("motion_band_hz"))
-    if drawing is not None:
-        doc.story.append(KeepTogether([
-            Paragraph("Спектральная плотность погрешности (формула 1) / Error power spectral "
-                      "density (formula 1); штрихи — границы полосы качки / dashed: motion band",
-                      doc.small),
-            _Psd(drawing)]))
-
-    _budget(doc, fg.get("uncertainty"))
-
-    det = fg.get("deterministic")
-    if det and det.get("rms_deg"):
-        doc.heading("Детерминированные испытания", "Deterministic (harmonic) test")
-        periods = det.get("periods_s") or []
-        doc.grid(["A, ° \\ T, s"] + [fmt(p) for p in periods],
-                 [[f"±{fmt(a)}"] + [fmt(v) for v in row]
-                  for a, row in zip(det.get("amplitudes_deg") or [], det["rms_deg"],
-                                    strict=False)])
-        doc.p("СКП погрешности при гармоническом движении, ° / RMS error under sinusoidal "
-              "motion, deg", doc.small)
-    trials = fg.get("sea_trials") or []
-    if trials:
-        doc.heading("Морские испытания", "Sea trials")
-        doc.grid(["Испытание / Trial", "Судно / Vessel", "Дата / Date",
-                  "Эталон / Reference", "σ, °"],
-                 [[escape(t["name"]), escape(t.get("vessel") or ""), escape(t.get("date") or ""),
-                   escape(t.get("reference_instrument") or ""), fmt(t.get("sigma_deg"))]
-                  for t in trials], widths=[44 * mm, 36 * mm, 22 * mm, 50 * mm, 20 * mm])
-
-    _conformity(doc, tol, decision, fg.get("uncertainty"))
-    _signatures(doc, signature)
-    _time_stamp(doc, fg.get("signature"))
-
-    doc.heading("Исходные данные", "Raw data (SHA-256)")
-    doc.grid(["Файл / File", "Роль / Role", "Байт / Bytes", "SHA-256"],
-             [[escape(r["name"]), escape(r.get("role") or ""), str(r.get("size", "")),
-               f"<font name='{FONT_MONO}'>{r['sha256']}</font>"]
-              for r in fg.get("raw_files") or []],
-             widths=[42 * mm, 24 * mm, 16 * mm, 92 * mm])
-    doc.p(escape(f"Analysis result content hash (SHA-256): {res.get('content_sha256', '')}"),
-          doc.mono)
-    head = fg.get("audit_head")
-    if head:
-        doc.p(escape(f"Журнал аудита / Audit trail head at signing: #{head['seq']} "
-                     f"{head['hash']}"), doc.mono)
-
-    doc.heading("Проверка подлинности", "Verification")
-    qr = qr_drawing(verify_url)
-    t = Table([[_Psd(qr), Paragraph(
-        f"Проверить сертификат и его электронную подпись / Verify this certificate and its "
-        f"signature:<br/><font name='{FONT_MONO}'>{escape(verify_url)}</font><br/>"
-        "Страница показывает, действителен ли сертификат или отозван, и проверяет "
-        "загруженный PDF / The page shows whether it is valid or revoked and checks an "
-        "uploaded PDF.", doc.body)]], colWidths=[34 * mm, 140 * mm], hAlign="LEFT")
-    t.setStyle(TableStyle([("VALIGN", (0, 0), (-1, -1), "MIDDLE")]))
-    doc.story.append(t)
-    doc.story.append(Spacer(1, 4 * mm))
-    doc.p("<b>Конец сертификата / End of certificate</b>",
-          ParagraphStyle("end", parent=doc.body, alignment=TA_CENTER))
-
+    for section in SECTIONS:
+        section(doc, cert)
+    dev = figures.device
     buf = io.BytesIO()
     pdf = SimpleDocTemplate(
         buf, pagesize=A4, leftMargin=18 * mm, rightMargin=18 * mm, topMargin=19 * mm,
         bottomMargin=21 * mm, title=f"Certificate {number}", author=settings.LAB_NAME,
-        subject=f"Dynamic-mode error of {dev['model']} #{dev['serial']}",
+        subject=f"Dynamic-mode error of {dev.model} #{dev.serial}",
         creator="dynerr", keywords=number,
     )
     pdf.build(doc.story, canvasmaker=_canvas_maker(number))
     return buf.getvalue()
 
 
-def _k_text(k: float) -> tuple[str, str]:
-    if math.isclose(k, 2.0):
-        return ("k = 2: граница 95 % гауссовой погрешности", "k = 2: 95 % bound of a Gaussian "
-                                                            "error")
-    if math.isclose(k, math.sqrt(2.0)):
-        return ("k = √2: амплитуда синусоидальной погрешности",
-                "k = √2: amplitude of a sinusoidal error")
-    if math.isclose(k, 1.0):
-        return ("k = 1: предел для σ", "k = 1: the limit is on σ")
-    return (f"k = {fmt(k)}", f"k = {fmt(k)}")
+# ---- the sections, in the order they are printed -------------------------------------------
+
+def _title(doc: _Doc, c: _Certificate) -> None:
+    """Title, number and issue date, the laboratory, its accreditation, what it replaces."""
+    fg = c.figures
+    doc.p("СЕРТИФИКАТ ИСПЫТАНИЙ ПОГРЕШНОСТИ В ДИНАМИЧЕСКОМ РЕЖИМЕ", doc.h1)
+    doc.p("Dynamic-mode error test certificate", doc.h1en)
+    doc.p(f"<b>№ / No. {escape(c.number)}</b> &nbsp;·&nbsp; дата выдачи / issued "
+          f"{escape(c.signature.get('issued_on') or '—')}", ParagraphStyle(
+              "c", parent=doc.body, alignment=TA_CENTER, fontSize=10, leading=13))
+    doc.p(f"{escape(fg.lab.name)}, {escape(fg.lab.address)}",
+          ParagraphStyle("c2", parent=doc.small, alignment=TA_CENTER))
+    _accreditation(doc, fg.accreditation)
+    doc.story.append(Spacer(1, 3 * mm))
+    sup = c.supersedes
+    if sup:
+        doc.p(f"<b>Заменяет сертификат / Supersedes certificate {escape(sup['number'])}"
+              f"</b>, отозванный / revoked {escape(_when(sup.get('revoked_at')))}: "
+              f"{escape(sup.get('reason') or '')}")
+
+
+def _accreditation(doc: _Doc, acc: Accreditation | None) -> None:
+    """The accreditation body, number and mark (settings ``LAB_ACCREDITATION_*``), if any."""
+    if not acc or not (acc.body or acc.number):
+        return
+    text = Paragraph(
+        "Аккредитация / Accreditation: "
+        f"<b>{escape(acc.body or '—')}</b>, № / No. <b>{escape(acc.number or '—')}"
+        "</b>", ParagraphStyle("acc", parent=doc.small, alignment=TA_CENTER))
+    if acc.mark and Path(acc.mark).is_file():
+        img = Image(acc.mark)
+        scale = min(16 * mm / img.imageHeight, 40 * mm / img.imageWidth)
+        img.drawHeight, img.drawWidth = img.imageHeight * scale, img.imageWidth * scale
+        t = Table([[img, text]], colWidths=[44 * mm, 130 * mm], hAlign="CENTER")
+        t.setStyle(TableStyle([("VALIGN", (0, 0), (-1, -1), "MIDDLE")]))
+        doc.story.append(t)
+    else:
+        doc.story.append(text)
+
+
+def _customer(doc: _Doc, c: _Certificate) -> None:
+    """The customer and the order (ISO/IEC 17025 §7.8.2.1 e)."""
+    cu = c.figures.customer
+    if not cu:
+        return
+    doc.heading("Заказчик", "Customer")
+    rows = [("Наименование / Name", f"<b>{escape(cu.name or '—')}</b>")]
+    if cu.address:
+        rows.append(("Адрес / Address", escape(cu.address).replace("\n", "<br/>")))
+    if cu.contact:
+        rows.append(("Контакт / Contact", escape(cu.contact)))
+    rows.append(("Заказ / Order reference", escape(cu.order_reference or "—")))
+    doc.kv(rows)
+
+
+def _item(doc: _Doc, c: _Certificate) -> None:
+    """The item tested (§7.8.2.1 f)."""
+    dev = c.figures.device
+    doc.heading("Объект испытаний", "Item tested")
+    doc.kv([
+        ("Тип / Device type", escape(dev.type)),
+        ("Изготовитель, модель / Manufacturer, model",
+         f"{escape(dev.manufacturer)} {escape(dev.model)}"),
+        ("Заводской номер / Serial number", f"<b>{escape(dev.serial)}</b>"),
+        ("Встроенное ПО / Firmware", escape(dev.firmware or "—")),
+        ("Партия / Production batch", escape(dev.batch or "—")),
+        ("Измеряемая величина / Quantity", escape(dev.quantity or "—")),
+    ])
+
+
+def _dates(doc: _Doc, c: _Certificate) -> None:
+    """Receipt, test and issue (§7.8.2.1 h, i)."""
+    doc.heading("Даты", "Dates")
+    doc.kv([
+        ("Получение / Receipt of the item", escape(c.figures.device.received_on or "—")),
+        ("Испытание / Test", escape(_when(c.figures.run.tested_at))),
+        ("Выдача / Issue", escape(_when(c.signature.get("signed_at")))),
+    ])
+
+
+def _method(doc: _Doc, c: _Certificate) -> None:
+    """The method, the analysis version and the spectral estimator's parameters."""
+    m = c.figures.method
+    lag = m.max_lag_s
+    doc.heading("Метод", "Method")
+    doc.kv([
+        ("Методика / Method", escape(METHOD_REFERENCE)),
+        ("Версия анализа / Analysis version", escape(str(m.analysis_version))),
+        ("Оценка спектра / Spectral estimator",
+         escape(f"{m.estimator}, window {m.window}"
+                + (f", max lag {fmt(lag)} s" if lag else "")
+                + (f", segment {m.nperseg} samples" if m.nperseg else ""))),
+        ("Разрешение, число степеней свободы / Resolution, degrees of freedom",
+         escape(f"{fmt(m.resolution_hz)} Hz; ν(PSD) = {fmt(m.dof)}, "
+                f"ν(σ²) = {fmt(m.dof_sigma)}")),
+        ("Полоса качки / Motion band",
+         escape(f"{fmt(m.motion_band_hz[0])} – {fmt(m.motion_band_hz[1])} Hz")
+         if m.motion_band_hz else "—"),
+        ("Задержка / Latency", escape(m.latency_text or "—")),
+    ])
+
+
+def _test_conditions(doc: _Doc, c: _Certificate) -> None:
+    """Bench, its calibration, the profile and program, the record, the environment."""
+    fg = c.figures
+    b, prof, prog, res, mc = fg.bench, fg.profile, fg.program, fg.result, fg.motion_check
+    doc.heading("Условия испытаний", "Test conditions")
+    cal = (f"{b.calibration_certificate or '—'}, "
+           f"{b.calibrated_on or '—'} … {b.calibration_due or '—'}")
+    rows = [
+        ("Стенд / Motion bench", escape(f"{b.code} — {b.name}, axis {b.axis}")),
+        ("Эталонный датчик / Reference sensor", escape(b.reference_sensor or "—")),
+        ("Поверка стенда / Bench calibration",
+         escape(cal) + (" — действительна на дату испытания / valid on the test date"
+                        if b.in_calibration else "")),
+        ("Профиль волнения / Sea-state profile",
+         escape(f"{prof.name} v{prof.version} ({prof.source}), band "
+                f"{fmt(prof.band_hz[0])} – {fmt(prof.band_hz[1])} Hz, σ of motion "
+                f"{fmt(prof.sigma_deg)}°")),
+    ]
+    if prog:
+        rows.append(("Программа стенда / Bench program",
+                     escape(f"{prog.code}, seed {prog.seed}, {prog.n_components} "
+                            f"components, {fmt(prog.duration_s)} s, scale {fmt(prog.scale)}")))
+    rows += [
+        ("Длительность, частота / Duration, sample rate",
+         escape(f"{fmt(res.duration_s, 4)} s, {fmt(res.fs_hz, 4)} Hz, N = {res.n}")),
+        ("Воспроизведение движения / Bench motion check",
+         escape(f"{mc.status}: {mc.message or ''}") if mc else "—"),
+        *_environment_rows(fg.environment),
+    ]
+    doc.kv(rows)
+
+
+_ENV_TEXT = {
+    "temperature": "Температура окружающей среды / Ambient temperature",
+    "humidity": "Относительная влажность / Relative humidity",
+    "supply_voltage": "Напряжение питания / Supply voltage",
+}
+
+
+def _environment_rows(env: Environment | None) -> list[tuple[str, str]]:
+    """The environmental conditions of the run (ISO/IEC 17025 §7.8.3.1 a) and their limits."""
+    if not env:
+        return []
+    rows = [(_ENV_TEXT.get(i.name, i.name), escape(_environment_value(i)))
+            for i in env.items if not (i.value is None and i.status == "not_recorded")]
+    if not rows:
+        rows.append(("Условия окружающей среды / Environmental conditions",
+                     "не записаны / not recorded"))
+    return rows
+
+
+def _environment_value(i: EnvironmentRow) -> str:
+    value = "не записано / not recorded" if i.value is None else f"{i.value:g} {i.unit}"
+    if i.column and i.min is not None:
+        value += (f" (столбец журнала / log column {i.column}: {i.min:g} … "
+                  f"{i.max:g} {i.unit})")
+    if i.low is not None or i.high is not None:
+        value += (f" (допуск / limits {'—' if i.low is None else f'{i.low:g}'} … "
+                  f"{'—' if i.high is None else f'{i.high:g}'} {i.unit})")
+    return value
+
+
+def _results(doc: _Doc, c: _Certificate) -> None:
+    """σ, its 95 % interval, σ from the time series, the mean and RMS; σ per band."""
+    res = c.figures.result
+    ci = res.sigma_ci95_deg or (None, None)
+    doc.heading("Результаты", "Results")
+    doc.kv([
+        ("СКО погрешности (спектральное) / Error σ (spectral, formula 1)",
+         f"<b>σ = {_deg(res.sigma_deg)}</b>"),
+        ("95 % интервал σ / 95 % interval of σ", f"[{_deg(ci[0])}, {_deg(ci[1])}]"),
+        ("СКО по времени / σ from the time series", _deg(res.sigma_time_deg)),
+        ("Среднее (систематическая) / Mean (systematic error)", _deg(res.mean_deg)),
+        ("СКП / RMS = √(mean² + σ²)", _deg(res.rms_deg)),
+    ])
+    bands = [*res.bands, res.band] if res.band else list(res.bands)
+    if not bands:
+        return
+    doc.story.append(Spacer(1, 2 * mm))
+    doc.grid(
+        ["Полоса / Band", "f₁ – f₂, Hz", "σ, °", "95 % σ, °", "доля / share"],
+        [[escape(" / ".join(_BAND_TEXT.get(b["name"], (b["name"], b["name"])))),
+          f"{fmt(b.get('f1_hz'))} – {fmt(b.get('f2_hz'))}", fmt(b.get("sigma_deg")),
+          (f"{fmt((b.get('ci95_deg') or [None])[0])} – "
+           f"{fmt((b.get('ci95_deg') or [None, None])[1])}"),
+          f"{100 * b.get('fraction', 0):.1f} %"] for b in bands],
+        widths=[46 * mm, 34 * mm, 24 * mm, 36 * mm, 24 * mm])
+
+
+def _psd_figure(doc: _Doc, c: _Certificate) -> None:
+    """The error PSD (formula 1) on log–log axes, the motion band dashed."""
+    psd = c.figures.psd
+    drawing = psd_drawing(psd.f_hz if psd else None, psd.G if psd else None,
+                          motion_band=c.figures.method.motion_band_hz)
+    if drawing is None:
+        return
+    doc.story.append(KeepTogether([
+        Paragraph("Спектральная плотность погрешности (формула 1) / Error power spectral "
+                  "density (formula 1); штрихи — границы полосы качки / dashed: motion band",
+                  doc.small),
+        _Psd(drawing)]))
 
 
 _BUDGET_ROW_TEXT = {
@@ -529,15 +581,21 @@ def _dof_text(v) -> str:
     return "∞" if v is None else fmt(v)
 
 
-def _budget(doc: _Doc, unc: dict | None) -> None:
+def _budget_of(unc: Uncertainty | None) -> dict | None:
+    """The GUM budget the certificate decided with, or None (χ² interval only)."""
+    return unc.budget if unc is not None and unc.basis == "budget" else None
+
+
+def _budget(doc: _Doc, c: _Certificate) -> None:
     """The uncertainty budget table (GUM / EA-4/02), or why there is none."""
+    unc = c.figures.uncertainty
     doc.heading("Бюджет неопределённости σ", "Uncertainty budget of σ")
-    if not unc or unc.get("basis") != "budget":
-        reason = (unc or {}).get("reason") or "no uncertainty budget"
+    if _budget_of(unc) is None:
+        reason = (unc.reason if unc else None) or "no uncertainty budget"
         doc.p(escape("Бюджет неопределённости не рассчитан; U — только выборочная составляющая "
                      f"(U = σ_hi − σ) / No uncertainty budget: {reason}"), doc.small)
         return
-    b = unc["budget"]
+    b = unc.budget
     doc.grid(
         ["Составляющая / Contribution", "Тип / Type", "Распределение / Distribution",
          "u(xᵢ)", "cᵢ", "uᵢ(σ), °", "νᵢ"],
@@ -547,12 +605,18 @@ def _budget(doc: _Doc, unc: dict | None) -> None:
           fmt(r["c"]), fmt(r["u_sigma_deg"]), _dof_text(r.get("dof"))]
          for r in b.get("rows") or []],
         widths=[50 * mm, 12 * mm, 28 * mm, 24 * mm, 20 * mm, 20 * mm, 18 * mm])
+    doc.kv(_budget_rows(b))
+    doc.p("JCGM 100:2008 (GUM), EA-4/02 M:2022; составляющие независимы / the inputs are "
+          "independent; ν = ∞ for a stated limit.", doc.small)
+
+
+def _budget_rows(b: dict) -> list[tuple[str, str]]:
     p = b.get("coverage") or 0.95
     k_how = ("по свёртке распределений / from the convolved distributions"
              if b.get("k_method") == "convolution"
              else "по распределению Стьюдента / Student's t")
     lo, hi = b.get("interval_deg") or [None, None]
-    doc.kv([
+    return [
         ("Суммарная стандартная неопределённость / Combined standard uncertainty",
          f"u<sub>c</sub> = {_deg(b.get('u_c_deg'))}"),
         ("Эффективное число степеней свободы / Effective degrees of freedom",
@@ -567,9 +631,7 @@ def _budget(doc: _Doc, unc: dict | None) -> None:
                 f"corrected (mean shift {fmt(b.get('shift_deg'))}°)")),
         ("Данные эталона / Reference data",
          escape(_reference_text(b.get("reference") or {}))),
-    ])
-    doc.p("JCGM 100:2008 (GUM), EA-4/02 M:2022; составляющие независимы / the inputs are "
-          "independent; ν = ∞ for a stated limit.", doc.small)
+    ]
 
 
 def _reference_text(ref: dict) -> str:
@@ -578,90 +640,137 @@ def _reference_text(ref: dict) -> str:
             f"timing ±{fmt(ref.get('timing_s'))} s, resolution {fmt(ref.get('resolution_deg'))}°")
 
 
-def _conformity(doc: _Doc, tol: dict, decision: dict, unc: dict | None = None) -> None:
+def _deterministic(doc: _Doc, c: _Certificate) -> None:
+    """The RMS error table of the device's deterministic (harmonic) series, if any."""
+    det = c.figures.deterministic
+    if not det or not det.rms_deg:
+        return
+    doc.heading("Детерминированные испытания", "Deterministic (harmonic) test")
+    periods = det.periods_s or []
+    doc.grid(["A, ° \\ T, s"] + [fmt(p) for p in periods],
+             [[f"±{fmt(a)}"] + [fmt(v) for v in row]
+              for a, row in zip(det.amplitudes_deg or [], det.rms_deg, strict=False)])
+    doc.p("СКП погрешности при гармоническом движении, ° / RMS error under sinusoidal "
+          "motion, deg", doc.small)
+
+
+def _sea_trials(doc: _Doc, c: _Certificate) -> None:
+    """The sea trials of the device model under the profile, if any."""
+    trials = c.figures.sea_trials
+    if not trials:
+        return
+    doc.heading("Морские испытания", "Sea trials")
+    doc.grid(["Испытание / Trial", "Судно / Vessel", "Дата / Date",
+              "Эталон / Reference", "σ, °"],
+             [[escape(t.name), escape(t.vessel or ""), escape(t.date or ""),
+               escape(t.reference_instrument or ""), fmt(t.sigma_deg)]
+              for t in trials], widths=[44 * mm, 36 * mm, 22 * mm, 50 * mm, 20 * mm])
+
+
+def _k_text(k: float) -> tuple[str, str]:
+    if math.isclose(k, 2.0):
+        return ("k = 2: граница 95 % гауссовой погрешности", "k = 2: 95 % bound of a Gaussian "
+                                                            "error")
+    if math.isclose(k, math.sqrt(2.0)):
+        return ("k = √2: амплитуда синусоидальной погрешности",
+                "k = √2: amplitude of a sinusoidal error")
+    if math.isclose(k, 1.0):
+        return ("k = 1: предел для σ", "k = 1: the limit is on σ")
+    return (f"k = {fmt(k)}", f"k = {fmt(k)}")
+
+
+def _conformity(doc: _Doc, c: _Certificate) -> None:
+    """Statement of conformity: the tolerance and rule, the criteria, the verdict (ILAC-G8)."""
     doc.heading("Заключение о соответствии", "Statement of conformity")
+    doc.kv(_conformity_rows(c.figures.tolerance, c.decision, c.figures.uncertainty))
+    doc.story.append(Spacer(1, 2 * mm))
+    _criteria(doc, c.decision)
+    _verdict(doc, c.figures.tolerance, c.decision)
+
+
+def _limits_text(tol: ToleranceFigures) -> str:
+    band = tol.band_hz
+    return (f"k·σ ≤ {fmt(tol.limit_deg)}°"
+            + (f"; k·σ in {fmt(band[0])} – "
+               f"{fmt(band[1]) if band[1] is not None else 'fs/2'} Hz ≤ "
+               f"{fmt(tol.band_limit_deg)}°" if band and tol.band_limit_deg else "")
+            + (f"; |mean| ≤ {fmt(tol.mean_limit_deg)}°" if tol.mean_limit_deg else ""))
+
+
+def _conformity_rows(tol: ToleranceFigures, decision: dict,
+                     unc: Uncertainty | None) -> list[tuple[str, str]]:
     rule = decision["rule"]
-    k_ru, k_en = _k_text(tol["k"])
-    band = tol.get("band_hz")
+    k_ru, k_en = _k_text(tol.k)
     rows = [
-        ("Допуск / Tolerance", escape(tol["name"])),
-        ("Источник / Source clause", escape(tol.get("source_clause") or "—")),
+        ("Допуск / Tolerance", escape(tol.name)),
+        ("Источник / Source clause", escape(tol.source_clause or "—")),
         ("Сравнение σ с пределом / How σ is compared",
-         escape(f"{k_ru}; {k_en}. {tol.get('comparison_note') or ''}")),
-        ("Пределы / Limits",
-         escape(f"k·σ ≤ {fmt(tol['limit_deg'])}°"
-                + (f"; k·σ in {fmt(band[0])} – "
-                   f"{fmt(band[1]) if band[1] is not None else 'fs/2'} Hz ≤ "
-                   f"{fmt(tol['band_limit_deg'])}°" if band and tol.get("band_limit_deg")
-                   else "")
-                + (f"; |mean| ≤ {fmt(tol['mean_limit_deg'])}°" if tol.get("mean_limit_deg")
-                   else ""))),
+         escape(f"{k_ru}; {k_en}. {tol.comparison_note or ''}")),
+        ("Пределы / Limits", escape(_limits_text(tol))),
         ("Правило принятия решения / Decision rule",
          escape(" / ".join(RULE_TEXT[rule]))
-         + escape(f" — fixed {_when(tol.get('fixed_at'))}, before the test run was recorded")),
+         + escape(f" — fixed {_when(tol.fixed_at)}, before the test run was recorded")),
     ]
-    budget = (unc or {}).get("budget") if (unc or {}).get("basis") == "budget" else None
-    if rule != "simple" and budget is not None:
-        p = budget.get("coverage") or 0.95
-        rows.append(("Неопределённость / Uncertainty",
-                     escape(f"из бюджета неопределённости: U = k·u_c = {fmt(budget['U_deg'])}°, "
-                            f"k = {fmt(budget['k'])}, P = {100 * p:.0f} %; U₊ = σ_hi − σ "
-                            f"по интервалу охвата / from the uncertainty budget: U = k·u_c = "
-                            f"{fmt(budget['U_deg'])}°, k = {fmt(budget['k'])}, coverage "
-                            f"probability {100 * p:.0f} %; U₊ = σ_hi − σ of the coverage "
-                            f"interval; guard band w = k·U₊")))
-    elif rule != "simple":
-        rows.append(("Неопределённость / Uncertainty",
-                     escape("U = σ_hi − σ: верхняя сторона 95 % интервала σ (он несимметричен; "
-                            "для верхнего предела только заниженное σ ведёт к ложному "
-                            "принятию) / U = σ_hi − σ: the upper side of the 95 % interval of σ "
-                            "(the interval is asymmetric, and for an upper limit only an "
-                            "understated σ leads to a false acceptance); guard band w = k·U"
-                            + (f". {(unc or {}).get('reason')}" if (unc or {}).get("reason")
-                               else ""))))
+    budget = _budget_of(unc)
+    if rule != "simple":
+        rows.append(("Неопределённость / Uncertainty", _uncertainty_text(budget, unc)))
+    rows.append(("Риск ложного принятия / False-accept risk",
+                 _risk_text(budget, decision.get("risk_false_accept"))))
+    return rows
+
+
+def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
     if budget is not None:
-        rows.append(("Риск ложного принятия / False-accept risk",
-                     escape("P(σ > L/k) при σ ~ σ̂ + s + u_c·t(ν_eff) / with σ ~ σ̂ + s + "
-                            "u_c·t(ν_eff); сумма по принятым критериям / summed over the "
-                            "accepted criteria: " + _pct(decision.get("risk_false_accept")))))
-    else:
-        rows.append(("Риск ложного принятия / False-accept risk",
-                     escape("P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
-                            "критериям / summed over the accepted criteria: "
-                            + _pct(decision.get("risk_false_accept")))))
-    doc.kv(rows)
-    doc.story.append(Spacer(1, 2 * mm))
+        p = budget.get("coverage") or 0.95
+        return escape(f"из бюджета неопределённости: U = k·u_c = {fmt(budget['U_deg'])}°, "
+                      f"k = {fmt(budget['k'])}, P = {100 * p:.0f} %; U₊ = σ_hi − σ "
+                      f"по интервалу охвата / from the uncertainty budget: U = k·u_c = "
+                      f"{fmt(budget['U_deg'])}°, k = {fmt(budget['k'])}, coverage "
+                      f"probability {100 * p:.0f} %; U₊ = σ_hi − σ of the coverage "
+                      f"interval; guard band w = k·U₊")
+    reason = unc.reason if unc is not None else None
+    return escape("U = σ_hi − σ: верхняя сторона 95 % интервала σ (он несимметричен; "
+                  "для верхнего предела только заниженное σ ведёт к ложному "
+                  "принятию) / U = σ_hi − σ: the upper side of the 95 % interval of σ "
+                  "(the interval is asymmetric, and for an upper limit only an "
+                  "understated σ leads to a false acceptance); guard band w = k·U"
+                  + (f". {reason}" if reason else ""))
+
+
+def _risk_text(budget: dict | None, risk) -> str:
+    if budget is not None:
+        return escape("P(σ > L/k) при σ ~ σ̂ + s + u_c·t(ν_eff) / with σ ~ σ̂ + s + "
+                      "u_c·t(ν_eff); сумма по принятым критериям / summed over the "
+                      "accepted criteria: " + _pct(risk))
+    return escape("P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
+                  "критериям / summed over the accepted criteria: " + _pct(risk))
+
+
+def _criterion_row(c: dict, rule: str) -> list[str]:
+    return [
+        escape(" / ".join(_CRITERION_TEXT.get(c["name"], (c["name"], c["name"])))
+               + ("" if c["rule"] == rule else " (simple)")),
+        f"{fmt(c['quantity'])}°", f"{fmt(c['limit'])}°",
+        ("—" if c["u_plus"] is None else f"{fmt(c['k'] * c['u_plus'])} / "
+                                         f"{fmt(c['k'] * c['u_minus'])}°"),
+        f"{fmt(c['guard_band'])}°", f"{fmt(c['acceptance_limit'])}°",
+        escape(" / ".join(VERDICT_TEXT[c["verdict"]])),
+        ("PFA " + _pct(c["risk_false_accept"])) if c["risk_false_accept"] is not None
+        else ("PFR " + _pct(c["risk_false_reject"])) if c["risk_false_reject"] is not None
+        else "—"]
+
+
+def _criteria(doc: _Doc, decision: dict) -> None:
+    """One row per criterion: measured, L, U, guard band, acceptance limit, verdict, risk."""
     doc.grid(
         ["Критерий / Criterion", "Измерено / Measured", "L", "U₊ / U₋", "w",
          "Предел принятия / Acceptance limit", "Решение / Verdict", "Риск / Risk"],
-        [[escape(" / ".join(_CRITERION_TEXT.get(c["name"], (c["name"], c["name"])))
-                 + ("" if c["rule"] == rule else " (simple)")),
-          f"{fmt(c['quantity'])}°", f"{fmt(c['limit'])}°",
-          ("—" if c["u_plus"] is None else f"{fmt(c['k'] * c['u_plus'])} / "
-                                           f"{fmt(c['k'] * c['u_minus'])}°"),
-          f"{fmt(c['guard_band'])}°", f"{fmt(c['acceptance_limit'])}°",
-          escape(" / ".join(VERDICT_TEXT[c["verdict"]])),
-          ("PFA " + _pct(c["risk_false_accept"])) if c["risk_false_accept"] is not None
-          else ("PFR " + _pct(c["risk_false_reject"])) if c["risk_false_reject"] is not None
-          else "—"]
-         for c in decision["criteria"]],
+        [_criterion_row(c, decision["rule"]) for c in decision["criteria"]],
         widths=[28 * mm, 20 * mm, 15 * mm, 22 * mm, 15 * mm, 24 * mm, 30 * mm, 20 * mm])
     if any(c["name"] == "mean" for c in decision["criteria"]):
         doc.p("|mean| сравнивается по правилу простого принятия: анализ не даёт его "
               "неопределённости / |mean| is decided by simple acceptance: the analysis gives no "
               "uncertainty for it.", doc.small)
-    ru, en = VERDICT_TEXT[decision["verdict"]]
-    sig = next(c for c in decision["criteria"] if c["name"] == "sigma")
-    doc.story.append(Spacer(1, 2 * mm))
-    doc.p(f"Решение / Verdict: {escape(ru)} / {escape(en)}", doc.verdict)
-    doc.p(escape(
-        f"Прибор {_STATEMENT[decision['verdict']][0]} допуску «{tol['name']}» по правилу "
-        f"«{RULE_TEXT[rule][0]}»: k·σ = {fmt(sig['quantity'])}° при пределе "
-        f"{fmt(sig['limit'])}° (предел принятия {fmt(sig['acceptance_limit'])}°).")
-        + "<br/>" + escape(
-        f"The device {_STATEMENT[decision['verdict']][1]} the tolerance “{tol['name']}” under "
-        f"{RULE_TEXT[rule][1]}: k·σ = {fmt(sig['quantity'])}° against the limit "
-        f"{fmt(sig['limit'])}° (acceptance limit {fmt(sig['acceptance_limit'])}°)."))
 
 
 _STATEMENT = {
@@ -678,7 +787,26 @@ _STATEMENT = {
 }
 
 
-def _signatures(doc: _Doc, s: dict) -> None:
+def _verdict(doc: _Doc, tol: ToleranceFigures, decision: dict) -> None:
+    """The verdict, and one sentence in each language stating it against the σ limit."""
+    rule, verdict = decision["rule"], decision["verdict"]
+    ru, en = VERDICT_TEXT[verdict]
+    sig = next(c for c in decision["criteria"] if c["name"] == "sigma")
+    doc.story.append(Spacer(1, 2 * mm))
+    doc.p(f"Решение / Verdict: {escape(ru)} / {escape(en)}", doc.verdict)
+    doc.p(escape(
+        f"Прибор {_STATEMENT[verdict][0]} допуску «{tol.name}» по правилу "
+        f"«{RULE_TEXT[rule][0]}»: k·σ = {fmt(sig['quantity'])}° при пределе "
+        f"{fmt(sig['limit'])}° (предел принятия {fmt(sig['acceptance_limit'])}°).")
+        + "<br/>" + escape(
+        f"The device {_STATEMENT[verdict][1]} the tolerance “{tol.name}” under "
+        f"{RULE_TEXT[rule][1]}: k·σ = {fmt(sig['quantity'])}° against the limit "
+        f"{fmt(sig['limit'])}° (acceptance limit {fmt(sig['acceptance_limit'])}°)."))
+
+
+def _signatures(doc: _Doc, c: _Certificate) -> None:
+    """Prepared by, approved by (electronic signature), function, record hash."""
+    s = c.signature
     doc.heading("Подписи", "Signatures")
     doc.kv([
         ("Подготовил / Prepared by", escape(f"{s.get('prepared_by')}, "
@@ -697,33 +825,13 @@ def _signatures(doc: _Doc, s: dict) -> None:
           "carries the laboratory's digital signature (PAdES, SHA-256).", doc.small)
 
 
-def _accreditation(doc: _Doc, acc: dict | None) -> None:
-    """The accreditation body, number and mark (settings ``LAB_ACCREDITATION_*``), if any."""
-    if not acc or not (acc.get("body") or acc.get("number")):
-        return
-    text = Paragraph(
-        "Аккредитация / Accreditation: "
-        f"<b>{escape(acc.get('body') or '—')}</b>, № / No. <b>{escape(acc.get('number') or '—')}"
-        "</b>", ParagraphStyle("acc", parent=doc.small, alignment=TA_CENTER))
-    mark = acc.get("mark")
-    if mark and Path(mark).is_file():
-        img = Image(mark)
-        scale = min(16 * mm / img.imageHeight, 40 * mm / img.imageWidth)
-        img.drawHeight, img.drawWidth = img.imageHeight * scale, img.imageWidth * scale
-        t = Table([[img, text]], colWidths=[44 * mm, 130 * mm], hAlign="CENTER")
-        t.setStyle(TableStyle([("VALIGN", (0, 0), (-1, -1), "MIDDLE")]))
-        doc.story.append(t)
-    else:
-        doc.story.append(text)
-
-
-def _time_stamp(doc: _Doc, sig: dict | None) -> None:
+def _time_stamp(doc: _Doc, c: _Certificate) -> None:
     """Whether the signing time is a trusted RFC 3161 time-stamp or the signer's claim."""
-    sig = sig or {}
-    if sig.get("level") in {"B-T", "B-LT"}:
+    sig = c.figures.signature
+    if sig is not None and sig.level in {"B-T", "B-LT"}:
         doc.p("Время подписи удостоверено меткой времени RFC 3161 службы / The signing time is "
               "certified by an RFC 3161 time-stamp of the time-stamping authority "
-              f"<font name='{FONT_MONO}'>{escape(sig.get('tsa_url') or '')}</font> "
+              f"<font name='{FONT_MONO}'>{escape(sig.tsa_url or '')}</font> "
               "(PAdES B-T); проверка: / check it at the verification address below.", doc.small)
     else:
         doc.p("Подпись PAdES B-B без доверенной метки времени: время подписи заявлено "
@@ -731,46 +839,41 @@ def _time_stamp(doc: _Doc, sig: dict | None) -> None:
               "time is the signer's claim.", doc.small)
 
 
-_ENV_TEXT = {
-    "temperature": "Температура окружающей среды / Ambient temperature",
-    "humidity": "Относительная влажность / Relative humidity",
-    "supply_voltage": "Напряжение питания / Supply voltage",
-}
+def _raw_data(doc: _Doc, c: _Certificate) -> None:
+    """The raw files' SHA-256, the result's content hash, the audit trail's head."""
+    fg = c.figures
+    doc.heading("Исходные данные", "Raw data (SHA-256)")
+    doc.grid(["Файл / File", "Роль / Role", "Байт / Bytes", "SHA-256"],
+             [[escape(r.name), escape(r.role or ""), str(r.size),
+               f"<font name='{FONT_MONO}'>{r.sha256}</font>"]
+              for r in fg.raw_files],
+             widths=[42 * mm, 24 * mm, 16 * mm, 92 * mm])
+    doc.p(escape(f"Analysis result content hash (SHA-256): {fg.result.content_sha256}"),
+          doc.mono)
+    head = fg.audit_head
+    if head:
+        doc.p(escape(f"Журнал аудита / Audit trail head at signing: #{head['seq']} "
+                     f"{head['hash']}"), doc.mono)
 
 
-def _environment_rows(env: dict | None) -> list[tuple[str, str]]:
-    """The environmental conditions of the run (ISO/IEC 17025 §7.8.3.1 a) and their limits."""
-    if not env:
-        return []
-    rows = []
-    for i in env.get("items") or []:
-        if i.get("value") is None and i.get("status") == "not_recorded":
-            continue
-        value = "не записано / not recorded" if i.get("value") is None else \
-            f"{i['value']:g} {i['unit']}"
-        if i.get("column") and i.get("min") is not None:
-            value += (f" (столбец журнала / log column {i['column']}: {i['min']:g} … "
-                      f"{i['max']:g} {i['unit']})")
-        lo, hi = i.get("low"), i.get("high")
-        if lo is not None or hi is not None:
-            value += (f" (допуск / limits {'—' if lo is None else f'{lo:g}'} … "
-                      f"{'—' if hi is None else f'{hi:g}'} {i['unit']})")
-        rows.append((_ENV_TEXT.get(i["name"], i["name"]), escape(value)))
-    if not rows:
-        rows.append(("Условия окружающей среды / Environmental conditions",
-                     "не записаны / not recorded"))
-    return rows
+def _verification(doc: _Doc, c: _Certificate) -> None:
+    """The QR code and address of the public verification page; the end of the certificate."""
+    doc.heading("Проверка подлинности", "Verification")
+    qr = qr_drawing(c.verify_url)
+    t = Table([[_Psd(qr), Paragraph(
+        f"Проверить сертификат и его электронную подпись / Verify this certificate and its "
+        f"signature:<br/><font name='{FONT_MONO}'>{escape(c.verify_url)}</font><br/>"
+        "Страница показывает, действителен ли сертификат или отозван, и проверяет "
+        "загруженный PDF / The page shows whether it is valid or revoked and checks an "
+        "uploaded PDF.", doc.body)]], colWidths=[34 * mm, 140 * mm], hAlign="LEFT")
+    t.setStyle(TableStyle([("VALIGN", (0, 0), (-1, -1), "MIDDLE")]))
+    doc.story.append(t)
+    doc.story.append(Spacer(1, 4 * mm))
+    doc.p("<b>Конец сертификата / End of certificate</b>",
+          ParagraphStyle("end", parent=doc.body, alignment=TA_CENTER))
 
 
-def _customer(doc: _Doc, c: dict | None) -> None:
-    """The customer and the order (ISO/IEC 17025 §7.8.2.1 e)."""
-    if not c:
-        return
-    doc.heading("Заказчик", "Customer")
-    rows = [("Наименование / Name", f"<b>{escape(c.get('name') or '—')}</b>")]
-    if c.get("address"):
-        rows.append(("Адрес / Address", escape(c["address"]).replace("\n", "<br/>")))
-    if c.get("contact"):
-        rows.append(("Контакт / Contact", escape(c["contact"])))
-    rows.append(("Заказ / Order reference", escape(c.get("order_reference") or "—")))
-    doc.kv(rows)
+#: The sections in the order they are printed; each adds its flowables to the document.
+SECTIONS = (_title, _customer, _item, _dates, _method, _test_conditions, _results, _psd_figure,
+            _budget, _deterministic, _sea_trials, _conformity, _signatures, _time_stamp,
+            _raw_data, _verification)

@@ -41,6 +41,7 @@ from dynerr_web.notifications.events import notify
 from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
+from . import figures as fig
 from . import pdf as pdf_mod
 from . import records, signing
 from .models import (
@@ -202,108 +203,154 @@ def _latency_text(summary: dict) -> str:
             + ("compensated" if lat.get("compensated") else "not compensated"))
 
 
-def _customer_figures(device) -> dict | None:
+def _customer_figures(device) -> fig.Customer | None:
     """The customer who ordered the test and the order number (§7.8.2.1 e), or None."""
     customer, order = customer_of(device)
     if customer is None:
-        return {"name": "", "address": "", "contact": "", "order_reference": order} \
+        return fig.Customer(name="", address="", contact="", order_reference=order) \
             if order else None
     contact = ", ".join(x for x in (customer.contact_name, customer.contact_email,
                                     customer.contact_phone) if x)
-    return {"id": customer.pk, "name": customer.name, "address": customer.address,
-            "contact": contact, "order_reference": order}
+    return fig.Customer(id=customer.pk, name=customer.name, address=customer.address,
+                        contact=contact, order_reference=order)
 
 
-def _freeze_figures(run: BenchRun, tolerance: Tolerance, result: AnalysisResult) -> dict:
-    """Every value the certificate prints, as plain JSON (frozen into the draft)."""
-    device = run.device
+def _device_figures(device) -> fig.DeviceFigures:
     dm = device.device_model
     dtype = dm.device_type
-    profile = run.profile or run.program.profile
+    return fig.DeviceFigures(
+        id=device.pk, type=dtype.name, kind=dtype.kind, quantity=dtype.quantity,
+        manufacturer=dm.manufacturer, model=dm.name, serial=device.serial,
+        firmware=device.firmware, batch=device.batch.code if device.batch else "",
+        received_on=_iso(device.received_on))
+
+
+def _bench_figures(run: BenchRun) -> fig.BenchFigures:
+    b = run.bench
+    return fig.BenchFigures(
+        code=b.code, name=b.name, axis=b.axis, reference_sensor=b.reference_sensor,
+        calibration_certificate=b.calibration_certificate,
+        calibrated_on=_iso(b.calibrated_on), calibration_due=_iso(b.calibration_due),
+        in_calibration=b.in_calibration(timezone.localdate(run.tested_at)))
+
+
+def _profile_figures(profile) -> fig.ProfileFigures:
+    return fig.ProfileFigures(
+        id=profile.pk, name=profile.name, family=profile.family, version=profile.version,
+        axis=profile.axis, source=profile.source, vessel=profile.vessel,
+        band_hz=(profile.band_lo_hz, profile.band_hi_hz), sigma_deg=profile.sigma_deg)
+
+
+def _program_figures(program) -> fig.ProgramFigures | None:
+    if program is None:
+        return None
+    return fig.ProgramFigures(
+        code=program.code, seed=program.seed, duration_s=program.duration_s,
+        n_components=program.n_components, scale=program.scale, alarm_db=program.alarm_db,
+        abort_db=program.abort_db)
+
+
+def _method_figures(result: AnalysisResult) -> fig.MethodFigures:
     s = result.summary or {}
     params = result.params or {}
-    program = run.program
-    det = deterministic_table_for(device=device)
-    trial = sea_trial_for(device_model=dm, profile=profile)
-    psd = (result.curves or {}).get("psd") or {}
-    mc = result.motion_check
+    band = s.get("motion_band_hz") or params.get("motion_band_hz")
+    return fig.MethodFigures(
+        reference=pdf_mod.METHOD_REFERENCE, analysis_version=result.analysis_version,
+        estimator=s.get("method", params.get("method")),
+        window=s.get("window", params.get("window")),
+        max_lag_s=s.get("max_lag_s", params.get("max_lag_s")),
+        nperseg=s.get("nperseg", params.get("nperseg")),
+        resolution_hz=s.get("resolution_hz", params.get("resolution_hz")),
+        dof=s.get("dof", result.dof), dof_sigma=s.get("dof_sigma"),
+        motion_band_hz=None if band is None else tuple(band),
+        detrend=params.get("detrend"), latency_text=_latency_text(s))
+
+
+def _result_figures(result: AnalysisResult, tolerance: Tolerance) -> fig.ResultFigures:
+    s = result.summary or {}
     band = result_band_for(result, tolerance) if tolerance.band_sigma_limit_deg else s.get("band")
-    return {
-        "schema": 1,
-        "lab": {"name": settings.LAB_NAME, "address": settings.LAB_ADDRESS},
-        "device": {
-            "id": device.pk, "type": dtype.name, "kind": dtype.kind, "quantity": dtype.quantity,
-            "manufacturer": dm.manufacturer, "model": dm.name, "serial": device.serial,
-            "firmware": device.firmware, "batch": device.batch.code if device.batch else "",
-            "received_on": _iso(device.received_on),
-        },
-        "run": {"id": run.pk, "tested_at": _iso(run.tested_at), "created_at": _iso(run.created_at),
-                "operator": _person(run.operator), "heading": run.heading, "method": run.method},
-        "bench": {
-            "code": run.bench.code, "name": run.bench.name, "axis": run.bench.axis,
-            "reference_sensor": run.bench.reference_sensor,
-            "calibration_certificate": run.bench.calibration_certificate,
-            "calibrated_on": _iso(run.bench.calibrated_on),
-            "calibration_due": _iso(run.bench.calibration_due),
-            "in_calibration": run.bench.in_calibration(timezone.localdate(run.tested_at)),
-        },
-        "environment": environment_check(run, dm).to_dict(),
-        "customer": _customer_figures(device),
-        "profile": {"id": profile.pk, "name": profile.name, "family": profile.family,
-                    "version": profile.version, "axis": profile.axis, "source": profile.source,
-                    "vessel": profile.vessel, "band_hz": [profile.band_lo_hz, profile.band_hi_hz],
-                    "sigma_deg": profile.sigma_deg},
-        "program": None if program is None else {
-            "code": program.code, "seed": program.seed, "duration_s": program.duration_s,
-            "n_components": program.n_components, "scale": program.scale,
-            "alarm_db": program.alarm_db, "abort_db": program.abort_db},
-        "method": {
-            "reference": pdf_mod.METHOD_REFERENCE, "analysis_version": result.analysis_version,
-            "estimator": s.get("method", params.get("method")),
-            "window": s.get("window", params.get("window")),
-            "max_lag_s": s.get("max_lag_s", params.get("max_lag_s")),
-            "nperseg": s.get("nperseg", params.get("nperseg")),
-            "resolution_hz": s.get("resolution_hz", params.get("resolution_hz")),
-            "dof": s.get("dof", result.dof), "dof_sigma": s.get("dof_sigma"),
-            "motion_band_hz": s.get("motion_band_hz") or params.get("motion_band_hz"),
-            "detrend": params.get("detrend"), "latency_text": _latency_text(s),
-        },
-        "result": {
-            "sigma_deg": result.sigma_deg, "sigma_time_deg": result.sigma_time_deg,
-            "mean_deg": result.mean_deg, "rms_deg": result.rms_deg,
-            "sigma_ci95_deg": [result.sigma_ci_low_deg, result.sigma_ci_high_deg],
-            "n": result.n, "fs_hz": result.fs_hz, "duration_s": result.duration_s,
-            "bands": [s["bands"][k] for k in ("drift", "motion", "noise")
-                      if k in (s.get("bands") or {})],
-            "band": band, "findings": list(s.get("findings") or []),
-            "content_sha256": result.content_sha256,
-        },
-        "uncertainty": _freeze_budget(result),
-        "motion_check": None if not mc else {
-            "valid": mc.get("valid"), "status": mc.get("status"), "message": mc.get("message"),
-            "total_level_db": mc.get("total_level_db")},
-        "psd": {"f_hz": list(psd.get("f") or []), "G": list(psd.get("G") or [])},
-        "deterministic": None if det is None or not det.table else {
-            "series_id": det.pk, "tested_at": _iso(det.tested_at),
-            "amplitudes_deg": det.table.get("amplitudes_deg"),
-            "periods_s": det.table.get("periods_s"), "rms_deg": det.table.get("rms_deg"),
-            "worst": det.table.get("worst")},
-        "sea_trials": [] if trial is None or trial.sigma_deg is None else [{
-            "id": trial.pk, "name": trial.name, "vessel": trial.vessel,
-            "date": _iso(trial.trial_date), "reference_instrument": trial.reference_instrument,
-            "sigma_deg": trial.sigma_deg, "mean_deg": trial.mean_deg}],
-        "raw_files": [{"id": r.pk, "name": r.original_name, "role": r.role, "size": r.size,
-                       "sha256": r.sha256} for r in run.raw_files.all().order_by("pk")],
-        "tolerance": {
-            "id": tolerance.pk, "name": tolerance.name, "preset": tolerance.preset,
-            "source_clause": tolerance.source_clause, "limit_deg": tolerance.sigma_limit_deg,
-            "k": tolerance.sigma_factor, "comparison_note": tolerance.comparison_note,
-            "mean_limit_deg": tolerance.mean_limit_deg,
-            "band_hz": None if tolerance.band_lo_hz is None
-            else [tolerance.band_lo_hz, tolerance.band_hi_hz],
-            "band_limit_deg": tolerance.band_sigma_limit_deg,
-            "rule": tolerance.decision_rule, "fixed_at": _iso(tolerance.fixed_at)},
-    }
+    return fig.ResultFigures(
+        sigma_deg=result.sigma_deg, sigma_time_deg=result.sigma_time_deg,
+        mean_deg=result.mean_deg, rms_deg=result.rms_deg,
+        sigma_ci95_deg=(result.sigma_ci_low_deg, result.sigma_ci_high_deg),
+        n=result.n, fs_hz=result.fs_hz, duration_s=result.duration_s,
+        bands=fig.freeze([s["bands"][k] for k in ("drift", "motion", "noise")
+                           if k in (s.get("bands") or {})]),
+        band=fig.freeze(band), findings=fig.freeze(list(s.get("findings") or [])),
+        content_sha256=result.content_sha256)
+
+
+def _motion_check_figures(mc: dict | None) -> fig.MotionCheck | None:
+    if not mc:
+        return None
+    return fig.MotionCheck(valid=mc.get("valid"), status=mc.get("status"),
+                           message=mc.get("message"), total_level_db=mc.get("total_level_db"))
+
+
+def _deterministic_figures(device) -> fig.Deterministic | None:
+    det = deterministic_table_for(device=device)
+    if det is None or not det.table:
+        return None
+    t = fig.freeze(det.table)
+    return fig.Deterministic(
+        series_id=det.pk, tested_at=_iso(det.tested_at), amplitudes_deg=t.get("amplitudes_deg"),
+        periods_s=t.get("periods_s"), rms_deg=t.get("rms_deg"), worst=t.get("worst"))
+
+
+def _sea_trial_figures(device_model, profile) -> tuple[fig.SeaTrial, ...]:
+    trial = sea_trial_for(device_model=device_model, profile=profile)
+    if trial is None or trial.sigma_deg is None:
+        return ()
+    return (fig.SeaTrial(id=trial.pk, name=trial.name, vessel=trial.vessel,
+                         date=_iso(trial.trial_date),
+                         reference_instrument=trial.reference_instrument,
+                         sigma_deg=trial.sigma_deg, mean_deg=trial.mean_deg),)
+
+
+def _tolerance_figures(tolerance: Tolerance) -> fig.ToleranceFigures:
+    return fig.ToleranceFigures(
+        id=tolerance.pk, name=tolerance.name, preset=tolerance.preset,
+        source_clause=tolerance.source_clause, limit_deg=tolerance.sigma_limit_deg,
+        k=tolerance.sigma_factor, comparison_note=tolerance.comparison_note,
+        mean_limit_deg=tolerance.mean_limit_deg,
+        band_hz=None if tolerance.band_lo_hz is None
+        else (tolerance.band_lo_hz, tolerance.band_hi_hz),
+        band_limit_deg=tolerance.band_sigma_limit_deg, rule=tolerance.decision_rule,
+        fixed_at=_iso(tolerance.fixed_at))
+
+
+def _freeze_figures(run: BenchRun, tolerance: Tolerance,
+                    result: AnalysisResult) -> fig.CertificateFigures:
+    """Every value the certificate prints (frozen into the draft as ``to_dict()``)."""
+    device = run.device
+    profile = run.profile or run.program.profile
+    psd = (result.curves or {}).get("psd") or {}
+    return fig.CertificateFigures(
+        schema_version=fig.SCHEMA_VERSION,
+        lab=fig.Lab(name=settings.LAB_NAME, address=settings.LAB_ADDRESS),
+        device=_device_figures(device),
+        run=fig.RunFigures(id=run.pk, tested_at=_iso(run.tested_at),
+                           created_at=_iso(run.created_at), operator=_person(run.operator),
+                           heading=run.heading, method=run.method),
+        bench=_bench_figures(run),
+        environment=fig.Environment.from_dict(environment_check(run, device.device_model)
+                                              .to_dict()),
+        customer=_customer_figures(device),
+        profile=_profile_figures(profile),
+        program=_program_figures(run.program),
+        method=_method_figures(result),
+        result=_result_figures(result, tolerance),
+        uncertainty=fig.Uncertainty.from_dict(_freeze_budget(result)),
+        motion_check=_motion_check_figures(result.motion_check),
+        psd=fig.Psd(f_hz=tuple(psd.get("f") or ()), G=tuple(psd.get("G") or ())),
+        deterministic=_deterministic_figures(device),
+        sea_trials=_sea_trial_figures(device.device_model, profile),
+        raw_files=tuple(fig.RawFileFigures(id=r.pk, name=r.original_name, role=r.role,
+                                           size=r.size, sha256=r.sha256)
+                        for r in run.raw_files.all().order_by("pk")),
+        tolerance=_tolerance_figures(tolerance),
+        absent=fig.SIGNING_KEYS,  # added when the draft is signed
+    )
 
 
 def _freeze_budget(result: AnalysisResult) -> dict:
@@ -428,7 +475,7 @@ def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str =
                 old.save(update_fields=["supersedes"])
     _check(run, tolerance)
     result = run.result
-    figures = _freeze_figures(run, tolerance, result)
+    figures = _freeze_figures(run, tolerance, result).to_dict()
     decision = _decide(tolerance, result, figures)
     cert = Certificate(run=run, tolerance=tolerance, state=Certificate.State.DRAFT,
                        verdict=decision["verdict"], decision=decision, figures=figures,
@@ -583,12 +630,17 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
     cert.signature_meaning = MEANING
     # The audit chain's head, printed and signed: a later truncation of the trail is found by
     # comparing with it (core.audit.published_heads).
-    cert.figures = {**cert.figures, "audit_head": chain_head(),
-                    **records.signing_figures(function=function)}
+    signing_items = records.signing_figures(function=function)
+    figures = fig.CertificateFigures.from_dict(cert.figures).signed(
+        audit_head=chain_head(),
+        signatory=fig.Signatory.from_dict(signing_items["signatory"]),
+        accreditation=fig.Accreditation.from_dict(signing_items["accreditation"]),
+        signature=fig.SignatureLevel.from_dict(signing_items["signature"]))
+    cert.figures = figures.to_dict()
     cert.record_sha256 = record_hash(cert)
     sup = cert.supersedes
     data = pdf_mod.render_certificate_pdf(
-        number=number, figures=cert.figures, decision=cert.decision,
+        number=number, figures=figures, decision=cert.decision,
         signature={"prepared_by": _person(cert.prepared_by), "prepared_at": _iso(cert.prepared_at),
                    "signed_name": cert.signed_name, "signed_at": _iso(now),
                    "meaning": MEANING, "record_sha256": cert.record_sha256,

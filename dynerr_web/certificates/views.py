@@ -36,6 +36,7 @@ from dynerr_web.core.models import AuditEntry
 from dynerr_web.core.permissions import RoleRequiredMixin
 
 from . import selectors, services, signing
+from .figures import CertificateFigures
 from .forms import (
     AuditFilterForm,
     CertificateFilterForm,
@@ -104,7 +105,7 @@ class CertificateListView(RoleRequiredMixin, View):
 
 def _detail_context(request, cert: Certificate) -> dict:
     user = request.user
-    ctx = {"cert": cert, "figures": cert.figures, "decision": cert.decision,
+    ctx = {"cert": cert, "figures": figures_of(cert), "decision": cert.decision,
            "verdict_text": VERDICT_TEXT.get(cert.verdict),
            "superseded_by": Certificate.objects.filter(supersedes=cert)
            .exclude(state=Certificate.State.DISCARDED).first(),
@@ -134,7 +135,7 @@ def _detail_context(request, cert: Certificate) -> dict:
         ctx["can_prepare_replacement"] = roles.has_role(user, services.PREPARE_ROLES)
     if cert.state == Certificate.State.DRAFT:
         ctx["lone_preparer"] = ctx["is_preparer"] and roles.has_role(user, services.SIGN_ROLES)
-        ctx["device_changes"] = device_changes(cert.figures, device)
+        ctx["device_changes"] = device_changes(ctx["figures"], device)
     return ctx
 
 
@@ -154,19 +155,26 @@ _DEVICE_FIELDS = (("serial", "serial", gettext_lazy("serial number")),
                   ("received_on", "received_on", gettext_lazy("received")))
 
 
-def device_changes(figures: dict, device) -> list[dict]:
+def figures_of(cert: Certificate) -> CertificateFigures | None:
+    """The certificate's frozen figures, typed (None for a row without any)."""
+    return CertificateFigures.from_dict(cert.figures) if cert.figures else None
+
+
+def device_changes(figures: CertificateFigures | None, device) -> list[dict]:
     """Device data that changed since the draft froze it: ``[{label, frozen, now}]``."""
-    frozen = (figures or {}).get("device") or {}
+    if figures is None:
+        return []
+    frozen = figures.device
     out = []
     for key, attr, label in _DEVICE_FIELDS:
         now = getattr(device, attr, None)
         now = now.isoformat() if hasattr(now, "isoformat") else (now or "")
-        was = frozen.get(key) or ""
-        if key in frozen and str(was) != str(now):
+        was = getattr(frozen, key) or ""
+        if str(was) != str(now):
             out.append({"label": label, "frozen": was or "—", "now": now or "—"})
     batch_now = device.batch.code if device.batch_id else ""
-    if "batch" in frozen and (frozen.get("batch") or "") != batch_now:
-        out.append({"label": _("batch"), "frozen": frozen.get("batch") or "—",
+    if (frozen.batch or "") != batch_now:
+        out.append({"label": _("batch"), "frozen": frozen.batch or "—",
                     "now": batch_now or "—"})
     return out
 
@@ -293,7 +301,8 @@ class CertificateRawView(RoleRequiredMixin, View):
 
     def get(self, request, pk: int, raw_id: int):
         cert = get_object_or_404(Certificate, pk=pk)
-        ids = {r.get("id") for r in (cert.figures or {}).get("raw_files", [])}
+        figures = figures_of(cert)
+        ids = {r.id for r in figures.raw_files} if figures is not None else set()
         if raw_id not in ids:
             raise Http404
         raw = get_object_or_404(RawFile, pk=raw_id)
@@ -574,7 +583,8 @@ class VerifyView(View):
             return None
 
     def _render(self, request, number, cert, form, check=None, status=200):
-        lab = ((cert.figures or {}).get("lab") or {}).get("name") if cert is not None else None
+        figures = figures_of(cert) if cert is not None else None
+        lab = figures.lab.name if figures is not None else None
         ctx = {"number": number, "cert": cert, "form": form, "check": check,
                "lab_name": lab or settings.LAB_NAME}
         if cert is not None:
@@ -583,7 +593,7 @@ class VerifyView(View):
                                     .filter(state__in=[Certificate.State.ISSUED,
                                                        Certificate.State.REVOKED]).first())
             ctx["verdict_text"] = VERDICT_TEXT.get(cert.verdict)
-            ctx["figures"] = cert.figures
+            ctx["figures"] = figures
         return render(request, "certificates/verify.html", ctx,
                       status=404 if cert is None else status)
 
