@@ -7,6 +7,8 @@ import datetime as dt
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
+from .hooks import reference_calibration
+
 
 class Axis(models.TextChoices):
     ROLL = "roll", _("roll")
@@ -70,18 +72,15 @@ class Bench(models.Model):
 
         With ``on`` (the test date), the reference's expanded uncertainty and its k come from
         the calibration certificate of the bench's reference standard valid on that day
-        (``dynerr_web.standards``), when one states an uncertainty; otherwise from the bench's
-        own fields. None when the figures the budget needs (reference uncertainty, scale
-        error, synchronisation uncertainty) are not all stated.
+        (``dynerr_web.standards``, through :mod:`.hooks`), when one states an uncertainty;
+        otherwise from the bench's own fields. None when the figures the budget needs
+        (reference uncertainty, scale error, synchronisation uncertainty) are not all stated.
         """
         u, k, source = self.ref_uncertainty_deg, self.ref_uncertainty_k, None
         if on is not None:
-            from dynerr_web.standards.selectors import reference_calibration_for_bench
-
-            cal = reference_calibration_for_bench(self, on)
+            cal = reference_calibration(self, on)  # benches.hooks: answered by standards
             if cal is not None:
-                u, k = cal.uncertainty_deg, cal.uncertainty_k
-                source = f"{cal.standard.code}: {cal.certificate_number or cal.pk}"
+                u, k, source = cal.uncertainty_deg, cal.uncertainty_k, cal.source
         if None in (u, self.ref_scale_error, self.timing_uncertainty_s):
             return None
         from analysis.uncertainty import ReferenceData

@@ -49,7 +49,7 @@ from dynerr_web.devices.models import Device
 from dynerr_web.notifications.events import notify
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
-from . import parsecache
+from . import hooks, parsecache
 from .budget import run_budget
 from .environment import QUANTITIES as ENV_QUANTITIES
 from .models import (
@@ -740,17 +740,15 @@ def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, pro
 
 
 def _in_calibration(bench: Bench, on) -> bool:
-    """The bench's own interval and every reference standard in use on it (issue 12)."""
-    from dynerr_web.standards.services import references_in_calibration
-
-    return bench.in_calibration(on) and references_in_calibration(bench=bench, on=on)
+    """The bench's own interval and every reference standard in use on it (issue 12:
+    ``dynerr_web.standards`` answers through :mod:`.hooks`)."""
+    return bench.in_calibration(on) and hooks.standards_in_calibration(bench=bench, on=on)
 
 
 def _freeze_references(run: BenchRun) -> None:
-    """The run → reference unit and calibration certificate link, frozen at test time."""
-    from dynerr_web.standards.services import run_references_freeze
-
-    run_references_freeze(run=run)
+    """The run → reference unit and calibration certificate link, frozen at test time
+    (``dynerr_web.standards`` through :func:`.hooks.run_created`)."""
+    hooks.run_created(run=run)
 
 
 _ENV_FIELDS = {name: field for name, field, *_rest in ENV_QUANTITIES}

@@ -1,8 +1,8 @@
 """Reads for tolerances, certificates, the certification conditions and the audit trail.
 
 List pages load each row's relations in one query (``select_related``) and never the large
-JSON fields; :func:`certification_conditions` says, for a run, which of the conditions of a
-certificate hold.
+JSON fields; :func:`certification_conditions` (the named checks of :mod:`.conditions`, named
+here too) says, for a run, which of the conditions of a certificate hold.
 """
 
 from __future__ import annotations
@@ -13,15 +13,18 @@ from dataclasses import dataclass
 
 from django.db.models import Case, CharField, IntegerField, Q, QuerySet, Subquery, Value, When
 from django.db.models.functions import Cast
-from django.utils import timezone
-from django.utils.translation import gettext as _
 
 from dynerr_web.benchruns import integrity
-from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.benchruns.selectors import shared_log
 from dynerr_web.core.models import AuditEntry
 
+from .conditions import (
+    BAND_EDGE_RTOL,
+    Condition,
+    certification_conditions,
+    result_band_for,
+    run_profile_id,
+)
 from .models import Certificate, Tolerance
 
 __all__ = [
@@ -45,9 +48,6 @@ __all__ = [
     "tolerances_for_run",
     "valid_certificates_of_device",
 ]
-
-#: Relative tolerance when matching the analysed band with a tolerance's band edges.
-BAND_EDGE_RTOL = 0.01
 
 _CERT_RELATED = ("run", "run__device", "run__device__device_model",
                  "run__device__device_model__device_type", "run__device__batch", "run__bench",
@@ -83,16 +83,10 @@ def tolerance_list(*, filters: dict | None = None) -> QuerySet[Tolerance]:
                        "name", "pk")
 
 
-def _run_profile_id(run: BenchRun):
-    if run.profile_id:
-        return run.profile_id
-    return run.program.profile_id if run.program_id else None
-
-
 def tolerances_for_run(*, run: BenchRun) -> QuerySet[Tolerance]:
     """Active tolerances of the run's device model under the run's profile."""
     return (tolerance_list(filters={"active": True})
-            .filter(device_model_id=run.device.device_model_id, profile_id=_run_profile_id(run)))
+            .filter(device_model_id=run.device.device_model_id, profile_id=run_profile_id(run)))
 
 
 # ---- certificates --------------------------------------------------------------------------
@@ -184,282 +178,7 @@ def runs_awaiting_certificate(*, limit: int = 50) -> QuerySet[BenchRun]:
             .order_by("-tested_at", "-pk")[:limit])
 
 
-# ---- the conditions of certification -------------------------------------------------------
-
-@dataclass(frozen=True)
-class Condition:
-    """One condition a run must meet to be certified.
-
-    Attributes
-    ----------
-    code : str
-        ``done``, ``calibration``, ``motion``, ``record_length``, ``uncertainty``,
-        ``tolerance_model``, ``tolerance_profile``, ``tolerance_active``, ``rule_before_run``,
-        ``band``, ``integrity``, ``single_certificate``, ``shared_log``,
-        ``reference_standard``.
-    ok : bool
-    message : str
-        What holds, or what fails and what to do (in the current language).
-    """
-
-    code: str
-    ok: bool
-    message: str
-
-
-def _fmt_date(d) -> str:
-    return d.isoformat() if d else "—"
-
-
-def result_band_for(result, tolerance: Tolerance) -> dict | None:
-    """The analysed band of ``result`` that matches the tolerance's band, or None.
-
-    The band must have been asked for when the run was analysed (``params['band']``);
-    edges match within :data:`BAND_EDGE_RTOL`, an open upper edge matches the Nyquist
-    frequency.
-    """
-    band = (result.summary or {}).get("band")
-    if not band or tolerance.band_lo_hz is None:
-        return None
-    f1, f2 = band.get("f1_hz"), band.get("f2_hz")
-    if f1 is None or f2 is None:
-        return None
-    hi = tolerance.band_hi_hz if tolerance.band_hi_hz is not None else result.fs_hz / 2.0
-    if not (math.isclose(f1, tolerance.band_lo_hz, rel_tol=BAND_EDGE_RTOL, abs_tol=1e-9)
-            and math.isclose(f2, hi, rel_tol=BAND_EDGE_RTOL)):
-        return None
-    return band
-
-
-def _record_length(run: BenchRun, result, tolerance: Tolerance | None) -> Condition:
-    s = result.summary or {}
-    b = s.get("resolution_hz", (result.params or {}).get("resolution_hz"))
-    mb = s.get("motion_band_hz") or (result.params or {}).get("motion_band_hz")
-    if b is None or not mb:
-        return Condition("record_length", False,
-                         _("The result does not state its resolution and motion band."))
-    # The lowest frequency that must be resolved: the motion band's lower edge, and the
-    # tolerance band's lower edge when a band limit applies.
-    edges = [float(mb[0])]
-    if tolerance is not None and tolerance.band_sigma_limit_deg and tolerance.band_lo_hz:
-        edges.append(float(tolerance.band_lo_hz))
-    edges = [e for e in edges if e > 0]
-    duration = float(result.duration_s)
-    if not edges:
-        return Condition("record_length", True,
-                         _("The band starts at 0 Hz; no resolution limit applies."))
-    f_low = min(edges)
-    if b <= f_low:
-        return Condition("record_length", True,
-                         _("Record of %(t).0f s: resolution %(b).3g Hz resolves the band from "
-                           "%(f).3g Hz.") % {"t": duration, "b": b, "f": f_low})
-    return Condition(
-        "record_length", False,
-        _("Record of %(t).0f s gives a resolution of %(b).3g Hz, coarser than %(f).3g Hz (the "
-          "lower edge of the band assessed): record about %(need).0f s or more at the same "
-          "maximum-lag fraction, or re-analyse with a longer maximum lag.")
-        % {"t": duration, "b": b, "f": f_low, "need": math.ceil(duration * b / f_low)})
-
-
-def _runs_text(runs) -> str:
-    return ", ".join(f"#{r.pk} ({r.device.device_model} #{r.device.serial})" for r in runs)
-
-
-def _shared_log_condition(run: BenchRun) -> Condition:
-    """One log cannot be the error of two devices: a log attached to a run of another device
-    blocks certification unless a QA lead recorded why (``SharedLogJustification``)."""
-    shared = shared_log(run=run)
-    if shared is None:
-        return Condition("shared_log", True, _("The run's log is attached to no other run."))
-    name = {"f": shared.raw_file.original_name, "h": shared.raw_file.sha256[:12]}
-    if not shared.other_devices:
-        return Condition("shared_log", True,
-                         _("The same log (%(f)s, SHA-256 %(h)s…) is also run %(runs)s of this "
-                           "device: a re-upload.")
-                         % {**name, "runs": ", ".join(f"#{r.pk}" for r in shared.same_device)})
-    runs = _runs_text(shared.other_devices)
-    j = shared.justification
-    if j is not None:
-        return Condition("shared_log", True,
-                         _("The same log (%(f)s, SHA-256 %(h)s…) is also attached to run "
-                           "%(runs)s; %(who)s recorded why on %(when)s: “%(reason)s”")
-                         % {**name, "runs": runs,
-                            "who": j.recorded_by.get_full_name() or j.recorded_by.username,
-                            "when": f"{timezone.localtime(j.recorded_at):%Y-%m-%d %H:%M}",
-                            "reason": j.reason})
-    return Condition("shared_log", False,
-                     _("The same log (%(f)s, SHA-256 %(h)s…) is also attached to run %(runs)s "
-                       "of another device: one record cannot certify two devices. A QA lead "
-                       "must record why on the run page before this run can be certified.")
-                     % {**name, "runs": runs})
-
-
-def _env_label(name: str) -> str:
-    return {"temperature": _("ambient temperature"), "humidity": _("relative humidity"),
-            "supply_voltage": _("supply voltage")}[name]
-
-
-def _environment_condition(run: BenchRun) -> Condition:
-    """The run was made within its device model's environmental limits (§6.3.3)."""
-    check = environment_check(run)
-    if check.ok:
-        if not check.limited:
-            return Condition("environment", True,
-                             _("The device model sets no environmental limits."))
-        return Condition("environment", True,
-                         _("The environmental conditions were within the device model's "
-                           "limits."))
-    parts = []
-    for i in check.problems:
-        lim = {"lo": "—" if i.low is None else f"{i.low:g}",
-               "hi": "—" if i.high is None else f"{i.high:g}", "u": i.unit,
-               "q": _env_label(i.name)}
-        if i.status == "missing":
-            parts.append(_("the %(q)s was not recorded (limits %(lo)s … %(hi)s %(u)s)") % lim)
-        else:
-            parts.append(_("the %(q)s was %(v)g %(u)s, outside %(lo)s … %(hi)s %(u)s")
-                         % {**lim, "v": i.value})
-    return Condition("environment", False,
-                     _("The run was outside the device model's environmental conditions: "
-                       "%(p)s.") % {"p": "; ".join(parts)})
-
-
-def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = None,
-                             draft: Certificate | None = None,
-                             integrity_failures: list | None = None) -> list[Condition]:
-    """Which conditions for certifying ``run`` (against ``tolerance``) hold.
-
-    The run must be done, its bench in calibration on the test date, the motion the bench
-    achieved within the program's tolerance bands, the record long enough for the
-    resolution the band needs, and σ's interval known. Against a tolerance, it must belong to
-    the run's device model and profile, be active, have been fixed before the run was
-    recorded (ILAC-G8: the decision rule is chosen beforehand), and a band limit needs the
-    band in the result. The run must not hold another valid certificate or open draft
-    (``draft``: the draft being signed, which does not count). The result's content hash and
-    the raw files' SHA-256 are recomputed and must match (:mod:`dynerr_web.benchruns.integrity`).
-
-    Returns
-    -------
-    list of Condition
-        All of them, failing ones included, in a fixed order.
-    """
-    out: list[Condition] = []
-    result = getattr(run, "result", None) if run.status == Status.DONE else None
-    if run.status != Status.DONE:
-        out.append(Condition("done", False, _("The run is %(s)s, not done.")
-                             % {"s": run.get_status_display()}))
-    elif result is None:
-        out.append(Condition("done", False, _("The run has no analysis result.")))
-    else:
-        out.append(Condition("done", True, _("The analysis is done.")))
-
-    bench = run.bench
-    test_date = timezone.localdate(run.tested_at)
-    if bench.in_calibration(test_date):
-        out.append(Condition("calibration", True,
-                             _("Bench %(b)s was in calibration on %(d)s (due %(due)s).")
-                             % {"b": bench.code, "d": test_date,
-                                "due": _fmt_date(bench.calibration_due)}))
-    else:
-        out.append(Condition(
-            "calibration", False,
-            _("Bench %(b)s was not in calibration on the test date %(d)s (calibrated "
-              "%(on)s, due %(due)s).")
-            % {"b": bench.code, "d": test_date, "on": _fmt_date(bench.calibrated_on),
-               "due": _fmt_date(bench.calibration_due)}))
-
-    from dynerr_web.standards.selectors import reference_conditions  # issue 12
-
-    out.extend(reference_conditions(run))
-
-    if run.motion_valid is True:
-        out.append(Condition("motion", True, _("The bench motion matched its program within "
-                                               "the program's tolerance bands.")))
-    elif run.motion_valid is False:
-        detail = ((result.motion_check or {}).get("message", "") if result else "")
-        out.append(Condition("motion", False,
-                             _("The motion the bench achieved did not match its program within "
-                               "the program's tolerance bands. %(m)s") % {"m": detail}))
-    else:
-        out.append(Condition("motion", False, _("The bench motion was not checked against a "
-                                                "program or profile.")))
-
-    out.append(_environment_condition(run))
-
-    if result is not None:
-        out.append(_record_length(run, result, tolerance))
-        lo, hi = result.sigma_ci_low_deg, result.sigma_ci_high_deg
-        dof = (result.summary or {}).get("dof_sigma")
-        finite = all(v is not None and math.isfinite(v) for v in (lo, hi)) and dof
-        out.append(Condition("uncertainty", bool(finite),
-                             _("σ has a 95 %% interval [%(lo).3g, %(hi).3g]° (ν = %(n).0f).")
-                             % {"lo": lo, "hi": hi, "n": dof} if finite
-                             # xgettext:no-python-format
-                             else _("The result gives no finite 95 % interval of σ.")))
-
-    if tolerance is not None:
-        device_model_id = run.device.device_model_id
-        out.append(Condition(
-            "tolerance_model", tolerance.device_model_id == device_model_id,
-            _("Tolerance “%(t)s” is for this device model.") % {"t": tolerance.name}
-            if tolerance.device_model_id == device_model_id
-            else _("Tolerance “%(t)s” is for another device model.") % {"t": tolerance.name}))
-        same_profile = tolerance.profile_id == _run_profile_id(run)
-        out.append(Condition(
-            "tolerance_profile", same_profile,
-            _("The tolerance is for the profile the bench ran.") if same_profile
-            else _("The tolerance is for another sea-state profile than the run's.")))
-        out.append(Condition("tolerance_active", tolerance.active,
-                             _("The tolerance is active.") if tolerance.active
-                             else _("The tolerance is retired.")))
-        fixed = tolerance.fixed_at <= run.created_at
-        when = {"t": f"{timezone.localtime(tolerance.fixed_at):%Y-%m-%d %H:%M:%S}",
-                "r": f"{timezone.localtime(run.created_at):%Y-%m-%d %H:%M:%S}"}
-        out.append(Condition(
-            "rule_before_run", fixed,
-            _("The tolerance and its decision rule were fixed on %(t)s, before the run was "
-              "recorded (%(r)s).") % when if fixed else
-            _("The tolerance was created or changed on %(t)s, after the run was recorded "
-              "(%(r)s): the decision rule must be chosen before the run.") % when))
-        if tolerance.band_sigma_limit_deg is not None and result is not None:
-            band = result_band_for(result, tolerance)
-            hi = (f"{tolerance.band_hi_hz:g}" if tolerance.band_hi_hz is not None
-                  else _("the Nyquist frequency"))
-            ok = band is not None and band.get("ci95_deg") and None not in band["ci95_deg"]
-            out.append(Condition(
-                "band", bool(ok),
-                _("σ in the band %(lo)g Hz – %(hi)s is in the result.")
-                % {"lo": tolerance.band_lo_hz, "hi": hi} if ok
-                else _("The tolerance limits σ in the band %(lo)g Hz – %(hi)s, but the run was "
-                       "not analysed in that band: re-analyse it with that band.")
-                % {"lo": tolerance.band_lo_hz, "hi": hi}))
-
-    # The result's content hash and the raw files' SHA-256, recomputed now (audited).
-    failures = integrity.check_run(run) if integrity_failures is None else integrity_failures
-    out.append(Condition(
-        "integrity", not failures,
-        _("The result and the raw files still match their SHA-256.") if not failures
-        else " ".join(c.message() for c in failures)))
-    out.append(_shared_log_condition(run))
-
-    others = Certificate.objects.filter(run=run, state__in=[Certificate.State.ISSUED,
-                                                            Certificate.State.DRAFT])
-    if draft is not None:
-        others = others.exclude(pk=draft.pk)
-    clash = others.order_by("pk").first()
-    if clash is None:
-        out.append(Condition("single_certificate", True,
-                             _("The run holds no other valid certificate or open draft.")))
-    elif clash.state == Certificate.State.ISSUED:
-        out.append(Condition("single_certificate", False,
-                             _("The run already holds certificate %(n)s: revoke it to issue a "
-                               "replacement.") % {"n": clash.number}))
-    else:
-        out.append(Condition("single_certificate", False,
-                             _("The run already has an open draft (#%(pk)s): sign or discard "
-                               "it first.") % {"pk": clash.pk}))
-    return out
-
+# ---- the conditions of certification: see .conditions -----------------------------------
 
 # ---- what a certificate would say, before preparing it --------------------------------------
 

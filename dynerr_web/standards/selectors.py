@@ -7,13 +7,18 @@ import datetime as dt
 from dataclasses import dataclass
 
 from django.db.models import Prefetch, Q
+from django.utils import timezone
+from django.utils.translation import gettext as _
 
+from dynerr_web.benches.hooks import ReferenceCalibration
+from dynerr_web.certificates.conditions import Condition, Subject
 from dynerr_web.certificates.models import Certificate
 
 from .models import ImpactReview, ReferenceStandard, RunReference, StandardCalibration
 
-__all__ = ["bench_standards", "calibration_on", "impact_of", "last_good_calibration",
-           "reference_calibration_for_bench", "standard_in_calibration"]
+__all__ = ["bench_reference_calibration", "bench_standards", "calibration_on", "impact_of",
+           "last_good_calibration", "reference_calibration_for_bench", "reference_conditions",
+           "reference_standard_check", "standard_in_calibration"]
 
 
 def calibration_on(standard: ReferenceStandard, on: dt.date) -> StandardCalibration | None:
@@ -51,6 +56,17 @@ def reference_calibration_for_bench(bench, on: dt.date) -> StandardCalibration |
         if cal is not None and cal.uncertainty_deg is not None:
             return cal
     return None
+
+
+def bench_reference_calibration(bench, on: dt.date) -> ReferenceCalibration | None:
+    """:func:`reference_calibration_for_bench` as the bench asks for it
+    (:mod:`dynerr_web.benches.hooks`, connected in ``StandardsConfig.ready``)."""
+    cal = reference_calibration_for_bench(bench, on)
+    if cal is None:
+        return None
+    return ReferenceCalibration(uncertainty_deg=cal.uncertainty_deg,
+                                uncertainty_k=cal.uncertainty_k,
+                                source=f"{cal.standard.code}: {cal.certificate_number or cal.pk}")
 
 
 def last_good_calibration(standard: ReferenceStandard) -> StandardCalibration | None:
@@ -121,11 +137,6 @@ def reference_conditions(run) -> list:
     been found out of tolerance over a period that includes the run (reverse traceability:
     such a run is reviewed on the standard's impact page, not certified). No frozen
     reference (a bench without registered standards): no condition."""
-    from django.utils import timezone
-    from django.utils.translation import gettext as _
-
-    from dynerr_web.certificates.selectors import Condition
-
     test_date = timezone.localdate(run.tested_at)
     out = []
     for link in (RunReference.objects.filter(run=run)
@@ -150,3 +161,9 @@ def reference_conditions(run) -> list:
             % {"s": s.code, "d": test_date,
                "c": link.calibration.certificate_number or link.calibration.pk}))
     return out
+
+
+def reference_standard_check(subject: Subject) -> list:
+    """The certification check ``reference_standard`` (registered after ``calibration`` by
+    :class:`~dynerr_web.standards.apps.StandardsConfig`): :func:`reference_conditions`."""
+    return reference_conditions(subject.run)
