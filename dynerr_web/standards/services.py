@@ -13,6 +13,7 @@ from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from dynerr_web.certificates.services import certificate_revoke
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context, audit_event
 from dynerr_web.core.lockout import is_locked, lockout_message
@@ -186,8 +187,6 @@ def impact_review_record(*, standard: ReferenceStandard, certificate, decision: 
                                 "affected period."), code="not_affected")
     _check_password(reviewer, password, standard=standard)
     if decision == ImpactReview.Decision.REVOKE and certificate.state == certificate.State.ISSUED:
-        from dynerr_web.certificates.services import certificate_revoke
-
         reason_text = _("Reference %(code)s out of tolerance since %(d)s: %(r)s") % {
             "code": standard.code, "d": standard.out_of_tolerance_since.isoformat(),
             "r": reason.strip()}

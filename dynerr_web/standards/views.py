@@ -4,6 +4,7 @@ runs it supported, and the reverse-traceability page of a standard found out of 
 
 from __future__ import annotations
 
+from django.conf import settings
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Count
@@ -21,6 +22,7 @@ from dynerr_web.core.views import RoleViewMixin, apply_service_errors
 from . import selectors, services
 from .forms import CalibrationForm, ImpactReviewForm, OutOfToleranceForm, StandardForm
 from .models import ReferenceStandard, RunReference
+from .reminders import due_items
 
 __all__ = ["DueView", "ImpactView", "StandardCreateView", "StandardDetailView", "StandardListView"]
 
@@ -167,10 +169,6 @@ class DueView(RoleViewMixin, View):
     read_roles = roles.EVERYONE
 
     def get(self, request):
-        from django.conf import settings
-
-        from .reminders import due_items
-
         items = due_items()
         horizon = max(settings.DYNERR_REMINDER_DAYS)
         return render(request, "standards/due.html", {
