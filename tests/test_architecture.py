@@ -18,12 +18,6 @@ PACKAGE = ROOT / "dynerr_web"
 
 # Two-way app pairs still allowed, as sorted (a, b).
 ALLOWED_TWO_WAY_PAIRS: set[tuple[str, str]] = {
-    # certs helper: the standards app's edges go through the certification registry/hooks;
-    # devices/labels.py takes the PDF fonts from below.
-    ("benches", "standards"),
-    ("benchruns", "standards"),
-    ("certificates", "standards"),
-    ("certificates", "devices"),
     # rawfiles helper: Spool moves to the rawfiles app (seastates.services → benchruns.uploads).
     ("benchruns", "seastates"),
 }
@@ -38,25 +32,14 @@ ALLOWED_FUNCTION_IMPORTS: set[tuple[str, str, str]] = {
     ("dynerr_web/benchruns/integrity.py", "_audit_failure", "dynerr_web.core.audit"),
     ("dynerr_web/benchruns/integrity.py", "_audit_failure", "dynerr_web.core.models"),
     # certs helper: standards ↔ certificates/benches/benchruns, the integrity gate.
-    ("dynerr_web/benches/models.py", "Bench.reference_data",
-     "dynerr_web.standards.selectors"),
-    ("dynerr_web/benchruns/services.py", "_in_calibration", "dynerr_web.standards.services"),
-    ("dynerr_web/benchruns/services.py", "_freeze_references",
-     "dynerr_web.standards.services"),
     ("dynerr_web/certificates/apps.py", "_certificate_heads", "dynerr_web.core.audit"),
-    ("dynerr_web/certificates/selectors.py", "certification_conditions",
-     "dynerr_web.standards.selectors"),
     ("dynerr_web/certificates/services.py", "_integrity_gate", "dynerr_web.benchruns.integrity"),
     ("dynerr_web/certificates/views.py", "CertificatePrepareView._context",
      "dynerr_web.benchruns.integrity"),
-    ("dynerr_web/standards/selectors.py", "reference_conditions",
-     "dynerr_web.certificates.selectors"),
     ("dynerr_web/standards/services.py", "standard_calibration_record",
      "dynerr_web.benchruns.services"),
     ("dynerr_web/standards/services.py", "standard_calibration_record",
      "dynerr_web.benchruns.uploads"),
-    ("dynerr_web/standards/services.py", "impact_review_record",
-     "dynerr_web.certificates.services"),
     # dashboard helper: the stats app.
     ("dynerr_web/stats/templatetags/stats_ui.py", "group_limit", "dynerr_web.stats.plots"),
 }
