@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import logging
 import tempfile
 from pathlib import Path
@@ -30,6 +29,7 @@ from django.core.files.storage import default_storage
 import analysis
 from analysis import readers
 from analysis.errors import LogFormatError
+from dynerr_web.core.canonical import sha256_of
 
 __all__ = ["cache_key", "load_record", "read_options", "save_record"]
 
@@ -48,10 +48,8 @@ def read_options(params: dict | None) -> dict:
 def cache_key(raw_sha256: str, options: dict) -> str:
     """Digest of what a cached record depends on: the raw bytes (by their SHA-256), the reader
     options and the analysis version (a new reader may parse the same bytes differently)."""
-    body = json.dumps({"raw_sha256": raw_sha256, "options": options,
-                       "analysis_version": analysis.__version__},
-                      sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(body.encode()).hexdigest()[:32]
+    return sha256_of({"raw_sha256": raw_sha256, "options": options,
+                      "analysis_version": analysis.__version__})[:32]
 
 
 def _storage_name(raw_sha256: str, key: str) -> str:

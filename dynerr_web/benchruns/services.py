@@ -9,8 +9,6 @@ what was expected) and leaves no row and no file behind. The worker path
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
-import json
 import logging
 import math
 import re
@@ -41,8 +39,9 @@ from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
 from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Bench
-from dynerr_web.core import idempotency, roles
+from dynerr_web.core import canonical, idempotency, roles
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.canonical import sha256_of
 from dynerr_web.core.refusals import refusal_error, refusal_text
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
@@ -853,9 +852,7 @@ def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
 
 def canonical_sha256(payload) -> str:
     """SHA-256 of the canonical JSON (sorted keys, no spaces) of `payload`."""
-    body = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False,
-                      default=str)
-    return hashlib.sha256(body.encode()).hexdigest()
+    return sha256_of(payload, **canonical.RESULT)
 
 
 def mark_started(model, obj_id: int):

@@ -17,7 +17,6 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 from dataclasses import dataclass
 
@@ -33,8 +32,9 @@ from django.utils.translation import gettext as _
 from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.benchruns.selectors import deterministic_table_for
-from dynerr_web.core import roles
+from dynerr_web.core import canonical, roles
 from dynerr_web.core.audit import audit_context, audit_event, chain_head
+from dynerr_web.core.canonical import canonical_json
 from dynerr_web.core.lockout import is_locked, lockout_message
 from dynerr_web.devices.models import customer_of
 from dynerr_web.notifications.events import notify
@@ -98,8 +98,7 @@ def number_format(year: int, seq: int) -> str:
 
 
 def _canonical(payload) -> str:
-    return json.dumps(payload, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
-                      default=str)
+    return canonical_json(payload, **canonical.RECORD).decode()
 
 
 def _sha256_text(text: str) -> str:

@@ -29,6 +29,7 @@ from django.db.backends.signals import connection_created
 from django.db.models.signals import post_migrate
 from django.utils import timezone
 
+from .canonical import canonical_json
 from .exports import spreadsheet_safe
 from .models import AuditEntry
 
@@ -378,8 +379,7 @@ def export_csv(entries: Iterable[AuditEntry]) -> Iterator[str]:
         buf.seek(0)
         buf.truncate()
         row = export_row(e)
-        row["changes"] = json.dumps(row["changes"], ensure_ascii=False, sort_keys=True,
-                                    separators=(",", ":"))
+        row["changes"] = canonical_json(row["changes"], ensure_ascii=False).decode()
         # Names, reasons and object texts are typed by users: never a live formula.
         w.writerow([spreadsheet_safe(v) if isinstance(v, str) else v
                     for v in (row[c] for c in EXPORT_COLUMNS)])
@@ -425,8 +425,8 @@ def _head_signature(body: dict, key: str | bytes | None) -> str:
     key = settings.AUDIT_HMAC_KEY if key is None else key
     if isinstance(key, str):
         key = key.encode()
-    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
-    return hmac.new(key, (HEAD_FORMAT + ":" + text).encode(), hashlib.sha256).hexdigest()
+    text = canonical_json(body)
+    return hmac.new(key, (HEAD_FORMAT + ":").encode() + text, hashlib.sha256).hexdigest()
 
 
 def head_document(*, key: str | bytes | None = None) -> dict:

@@ -13,14 +13,14 @@ another user's key never matches.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import re
 
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 from django.utils.translation import gettext as _
 
+from . import canonical
+from .canonical import sha256_of
 from .models import IdempotencyKey
 
 __all__ = ["HEADER", "IdempotencyConflict", "claim", "clean_key", "fingerprint", "replay"]
@@ -54,8 +54,7 @@ def clean_key(key: str | None) -> str | None:
 
 def fingerprint(*parts) -> str:
     """SHA-256 of the canonical JSON of what a request asked for (files' SHA-256, choices)."""
-    body = json.dumps(parts, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(body.encode()).hexdigest()
+    return sha256_of(parts, **canonical.AUDIT)
 
 
 def replay(*, user, scope: str, key: str | None, fingerprint: str) -> int | None:

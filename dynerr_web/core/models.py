@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-import json
 
 from django.conf import settings
 from django.db import models
 from django.utils.translation import gettext_lazy as _
+
+from . import canonical
+from .canonical import canonical_json
 
 
 class AuditEntryQuerySet(models.QuerySet):
@@ -95,11 +97,12 @@ class AuditEntry(models.Model):
     def hash_of(prev_hash: str, payload: dict) -> str:
         """``sha256(prev_hash + canonical JSON of payload)``, hex: the chain's link.
 
-        The canonical JSON has sorted keys and no spaces (``json.dumps(...,
-        sort_keys=True, separators=(",", ":"))``), so an export can be re-hashed anywhere.
+        The canonical JSON has sorted keys and no spaces (:func:`.canonical.canonical_json`
+        with :data:`.canonical.AUDIT`: ``json.dumps(..., sort_keys=True,
+        separators=(",", ":"), default=str)``), so an export can be re-hashed anywhere.
         """
-        body = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=str)
-        return hashlib.sha256((prev_hash + body).encode()).hexdigest()
+        body = canonical_json(payload, **canonical.AUDIT)
+        return hashlib.sha256(prev_hash.encode() + body).hexdigest()
 
     def save(self, *args, **kwargs):
         if self.pk is not None and not self._state.adding:

@@ -6,13 +6,15 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-import json
 import time
 
 import requests
 from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
+
+from dynerr_web.core import canonical
+from dynerr_web.core.canonical import canonical_json
 
 from .models import WebhookAttempt, WebhookDelivery
 
@@ -23,8 +25,7 @@ SIGNATURE_HEADER = "X-Dynerr-Signature"
 
 def body_of(payload: dict) -> bytes:
     """Canonical JSON (sorted keys, no spaces, UTF-8): the bytes that are signed and sent."""
-    return json.dumps(payload, sort_keys=True, separators=(",", ":"),
-                      ensure_ascii=False).encode()
+    return canonical_json(payload, **canonical.WEBHOOK)
 
 
 def sign(secret: str, body: bytes) -> str:
