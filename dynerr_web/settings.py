@@ -90,6 +90,7 @@ INSTALLED_APPS = [
     "drf_spectacular",
     "drf_spectacular_sidecar",
     "dynerr_web.core",
+    "dynerr_web.rawfiles",
     "dynerr_web.devices",
     "dynerr_web.benches",
     "dynerr_web.seastates",

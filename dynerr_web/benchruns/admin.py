@@ -7,17 +7,8 @@ from .models import (
     BenchRun,
     DeterministicSeries,
     HarmonicRun,
-    RawFile,
     SharedLogJustification,
 )
-
-
-@admin.register(RawFile)
-class RawFileAdmin(ReadOnlyAdmin):
-    list_display = ("original_name", "role", "size", "sha256", "uploaded_by", "uploaded_at")
-    list_filter = ("role",)
-    search_fields = ("original_name", "sha256")
-    list_select_related = ("uploaded_by",)
 
 
 @admin.register(AnalysisResult)

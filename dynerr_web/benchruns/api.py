@@ -27,12 +27,15 @@ from dynerr_web.core.api import (
 from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, QA, QA_LEAD, QA_OPERATOR
 from dynerr_web.devices.services import device_resolve
+from dynerr_web.rawfiles.downloads import raw_file_response
+from dynerr_web.rawfiles.integrity import IntegrityFailure
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from . import selectors, services
-from .downloads import integrity_error_json, raw_file_response
-from .integrity import IntegrityFailure, check_result, check_run
-from .models import AnalysisResult, BenchRun, DeterministicSeries, RawFile
+from .downloads import integrity_error_json
+from .integrity import check_result, check_run
+from .models import AnalysisResult, BenchRun, DeterministicSeries
 from .serializers import (
     BenchRunCreateInput,
     BenchRunListFilter,

@@ -21,8 +21,10 @@ def _reinstall_guard(sender, using="default", **kwargs):
     # changes; re-create them with the current columns after every migrate.
     from django.db import connections
 
+    from dynerr_web.rawfiles.models import RawFile
+
     from . import dbguard
-    from .models import AnalysisResult, RawFile
+    from .models import AnalysisResult
 
     conn = connections[using]
     if conn.vendor == "sqlite" and set(dbguard.TABLES) <= set(conn.introspection.table_names()):

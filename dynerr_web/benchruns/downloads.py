@@ -1,39 +1,20 @@
-"""HTTP responses serving a stored raw file after checking, and while hashing, its bytes.
+"""The answers to a failed integrity check of a raw file or result (pages and API).
 
-Shared by the run pages (``/files/<id>/download/``), the certificate pages and the API. A
-file whose stored bytes no longer hash to the recorded SHA-256 is never served: the page
-answers 409 with the reason, the API 409 with ``{"code": "raw_file_hash_mismatch", …}``, and
-the failure is in the audit trail (:mod:`.integrity`).
+The download itself is :func:`dynerr_web.rawfiles.downloads.raw_file_response`. A file whose
+stored bytes no longer hash to the recorded SHA-256 is never served: the page answers 409 with
+the reason, the API 409 with ``{"code": "raw_file_hash_mismatch", …}``, and the failure is in
+the audit trail (:mod:`dynerr_web.rawfiles.integrity`).
 """
 
 from __future__ import annotations
 
-from django.http import Http404, JsonResponse, StreamingHttpResponse
+from django.http import Http404, JsonResponse
 from django.shortcuts import render
-from django.utils.http import content_disposition_header
 from django.utils.translation import gettext as _
 
-from . import services
-from .integrity import RAW_FILE_MISSING, IntegrityCheck, IntegrityFailure
-from .models import RawFile
+from dynerr_web.rawfiles.integrity import RAW_FILE_MISSING, IntegrityCheck, IntegrityFailure
 
-__all__ = ["integrity_error_json", "integrity_error_page", "raw_file_response"]
-
-
-def raw_file_response(*, raw: RawFile, user, via: str) -> StreamingHttpResponse:
-    """The attachment response of ``raw`` (its bytes hashed again while streamed).
-
-    Raises
-    ------
-    IntegrityFailure
-        The stored bytes do not hash to ``raw.sha256`` (or the file is missing).
-    """
-    stream = services.raw_file_open(raw_file=raw, user=user, via=via)
-    resp = StreamingHttpResponse(stream, content_type="application/octet-stream")
-    resp["Content-Length"] = str(raw.size)
-    resp["Content-Disposition"] = content_disposition_header(True, raw.original_name)
-    resp["X-Content-SHA256"] = raw.sha256
-    return resp
+__all__ = ["integrity_error_json", "integrity_error_page"]
 
 
 def integrity_error_page(request, checks: list[IntegrityCheck]):

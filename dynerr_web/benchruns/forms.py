@@ -13,9 +13,10 @@ from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Bench
 from dynerr_web.devices.models import Device, DeviceModel
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
-from .models import RawFile, Status
+from .models import Status
 
 __all__ = [
     "ESTIMATOR_CHOICES",

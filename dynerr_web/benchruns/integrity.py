@@ -1,5 +1,9 @@
 """Checking that what certificates rest on is still what was written: results and raw files.
 
+The raw files' half (their hash over the stored bytes, :class:`VerifiedStream`, the check
+type) is :mod:`dynerr_web.rawfiles.integrity`; this module checks the analysis results and a
+run as a whole.
+
 The database triggers (``dbguard.py``) refuse UPDATE and DELETE of raw-file and result rows,
 but whoever can drop a trigger, or write the storage, can still change them. So every time a
 result is shown or certified, and every time a raw file is shown, downloaded or certified,
@@ -7,12 +11,12 @@ its hash is recomputed:
 
 * an :class:`~.models.AnalysisResult`'s ``content_sha256`` is the SHA-256 of the canonical
   JSON of ``{analysis_version, params, summary, curves, motion_check}``
-  (:func:`~.services.canonical_sha256`); its scalar columns (σ, mean, interval…) and the run's
-  denormalised σ and mean must equal the values in ``summary``;
-* a :class:`~.models.RawFile`'s ``sha256`` is recomputed over the stored bytes (a download
-  hashes the stream it serves, :class:`VerifiedStream`).
+  (:data:`dynerr_web.core.canonical.RESULT`); its scalar columns (σ, mean, interval…) and the
+  run's denormalised σ and mean must equal the values in ``summary``;
+* a raw file's ``sha256`` is recomputed over the stored bytes (a download hashes the stream
+  it serves, :class:`~dynerr_web.rawfiles.integrity.VerifiedStream`).
 
-A mismatch is never corrected: it is reported (:class:`IntegrityCheck`, with a ``code``), the
+A mismatch is never corrected: it is reported (an ``IntegrityCheck``, with a ``code``), the
 page and the API show it as an error, certifying is refused, and an ``integrity_failure``
 event goes into the audit trail (once per object and wrong hash, so reloading a page does not
 flood the trail).
@@ -20,40 +24,31 @@ flood the trail).
 
 from __future__ import annotations
 
-import hashlib
-import logging
 import math
-from collections.abc import Iterator
-from dataclasses import asdict, dataclass
 
-from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
 
-from .models import AnalysisResult, BenchRun, RawFile
+from dynerr_web.core import canonical
+from dynerr_web.core.canonical import sha256_of
+from dynerr_web.rawfiles.integrity import (
+    MESSAGES,
+    IntegrityCheck,
+    audit_failure,
+    check_raw_file,
+)
+
+from .models import AnalysisResult, BenchRun
 
 __all__ = [
-    "CHUNK",
-    "RAW_FILE_HASH_MISMATCH",
-    "RAW_FILE_MISSING",
     "RESULT_HASH_MISMATCH",
     "RESULT_VALUES_MISMATCH",
-    "IntegrityCheck",
-    "IntegrityFailure",
-    "VerifiedStream",
-    "check_raw_file",
     "check_result",
     "check_run",
-    "file_sha256",
     "result_content_sha256",
 ]
 
-log = logging.getLogger(__name__)
-
-CHUNK = 1024 * 1024
 RESULT_HASH_MISMATCH = "result_hash_mismatch"
 RESULT_VALUES_MISMATCH = "result_values_mismatch"
-RAW_FILE_HASH_MISMATCH = "raw_file_hash_mismatch"
-RAW_FILE_MISSING = "raw_file_missing"
 
 # Result column -> key of ``summary`` it was copied from (Evaluation.to_dict()).
 _RESULT_COLUMNS = {"sigma_deg": "sigma_deg", "mean_deg": "mean_deg", "rms_deg": "rms_deg",
@@ -62,73 +57,30 @@ _RESULT_COLUMNS = {"sigma_deg": "sigma_deg", "mean_deg": "mean_deg", "rms_deg": 
 _REL = 1e-12  # float64 round trip through JSON and the database is exact; this is slack
 
 
-@dataclass(frozen=True)
-class IntegrityCheck:
-    """The outcome of recomputing one hash.
-
-    Attributes
-    ----------
-    ok : bool
-    code : str
-        ``ok``, ``result_hash_mismatch``, ``result_values_mismatch``,
-        ``raw_file_hash_mismatch`` or ``raw_file_missing``.
-    model, object_pk : str
-        ``benchruns.analysisresult`` or ``benchruns.rawfile`` and the row's key.
-    expected, actual : str
-        The hash recorded when the row was written and the one recomputed now (for
-        ``result_values_mismatch``: the columns that differ from ``summary``).
-    text : str
-        An English sentence naming the object, for logs and the audit trail.
-    """
-
-    ok: bool
-    code: str
-    model: str
-    object_pk: str
-    expected: str = ""
-    actual: str = ""
-    text: str = ""
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def message(self) -> str:
-        """The same sentence in the current language (pages, API, refused certification)."""
-        if self.ok:
-            return _("The stored content matches its SHA-256.")
-        if self.code == RESULT_HASH_MISMATCH:
-            return (_("Analysis result %(pk)s was changed after it was written: its content "
-                      "hashes to %(actual)s, not to the recorded %(expected)s. Do not use "
-                      "or certify it; tell the quality manager.")
-                    % {"pk": self.object_pk, "actual": self.actual, "expected": self.expected})
-        if self.code == RESULT_VALUES_MISMATCH:
-            return (_("Analysis result %(pk)s was changed after it was written: %(what)s no "
-                      "longer equal the values its hash covers. Do not use or certify it; "
-                      "tell the quality manager.")
-                    % {"pk": self.object_pk, "what": self.actual})
-        if self.code == RAW_FILE_MISSING:
-            return (_("Raw file %(pk)s is missing from storage (expected SHA-256 "
-                      "%(expected)s).") % {"pk": self.object_pk, "expected": self.expected})
-        return (_("Raw file %(pk)s was changed in storage: its bytes hash to %(actual)s, not to "
-                  "the recorded %(expected)s. It is not served; tell the quality manager.")
-                % {"pk": self.object_pk, "actual": self.actual, "expected": self.expected})
+def _result_changed(check: IntegrityCheck) -> str:
+    return (_("Analysis result %(pk)s was changed after it was written: its content "
+              "hashes to %(actual)s, not to the recorded %(expected)s. Do not use "
+              "or certify it; tell the quality manager.")
+            % {"pk": check.object_pk, "actual": check.actual, "expected": check.expected})
 
 
-class IntegrityFailure(ValidationError):
-    """A stored result or raw file fails its hash (``code`` is the check's code)."""
+def _result_values_changed(check: IntegrityCheck) -> str:
+    return (_("Analysis result %(pk)s was changed after it was written: %(what)s no "
+              "longer equal the values its hash covers. Do not use or certify it; "
+              "tell the quality manager.")
+            % {"pk": check.object_pk, "what": check.actual})
 
-    def __init__(self, check: IntegrityCheck):
-        self.check = check
-        super().__init__(check.message(), code=check.code)
+
+MESSAGES[RESULT_HASH_MISMATCH] = _result_changed
+MESSAGES[RESULT_VALUES_MISMATCH] = _result_values_changed
 
 
 def result_content_sha256(result: AnalysisResult) -> str:
     """The SHA-256 :func:`~.services.bench_run_analyse` records, recomputed from the row."""
-    from .services import canonical_sha256
-
-    return canonical_sha256({"analysis_version": result.analysis_version,
-                             "params": result.params, "summary": result.summary,
-                             "curves": result.curves, "motion_check": result.motion_check})
+    return sha256_of({"analysis_version": result.analysis_version,
+                      "params": result.params, "summary": result.summary,
+                      "curves": result.curves, "motion_check": result.motion_check},
+                     **canonical.RESULT)
 
 
 def _differs(a, b) -> bool:
@@ -192,43 +144,7 @@ def check_result(result: AnalysisResult, *, run: BenchRun | None = None,
             text=f"analysis result {pk} (run {result.run_id}): {', '.join(bad)} differ from "
                  "the summary its hash covers")
     if audit:
-        _audit_failure(result, check)
-    return check
-
-
-def file_sha256(fh, chunk: int = CHUNK) -> tuple[str, int]:
-    """SHA-256 (hex) and size of an open binary file, read to its end."""
-    h = hashlib.sha256()
-    n = 0
-    while True:
-        block = fh.read(chunk)
-        if not block:
-            return h.hexdigest(), n
-        h.update(block)
-        n += len(block)
-
-
-def check_raw_file(raw: RawFile, *, audit: bool = True) -> IntegrityCheck:
-    """Recompute a stored raw file's SHA-256 over its bytes in storage."""
-    pk = str(raw.pk)
-    try:
-        with raw.file.open("rb") as fh:
-            actual, size = file_sha256(fh)
-    except (FileNotFoundError, OSError, ValueError) as exc:
-        check = IntegrityCheck(False, RAW_FILE_MISSING, "benchruns.rawfile", pk,
-                               expected=raw.sha256, actual="",
-                               text=f"raw file {pk} ({raw.file.name}) cannot be read: {exc}")
-    else:
-        if actual == raw.sha256 and size == raw.size:
-            return IntegrityCheck(True, "ok", "benchruns.rawfile", pk, expected=raw.sha256,
-                                  actual=actual)
-        check = IntegrityCheck(False, RAW_FILE_HASH_MISMATCH, "benchruns.rawfile", pk,
-                               expected=raw.sha256, actual=actual,
-                               text=f"raw file {pk} ({raw.file.name}) hashes to {actual} "
-                                    f"({size} bytes), not to the recorded {raw.sha256} "
-                                    f"({raw.size} bytes)")
-    if audit:
-        _audit_failure(raw, check)
+        audit_failure(result, check)
     return check
 
 
@@ -243,58 +159,3 @@ def check_run(run: BenchRun, *, audit: bool = True) -> list[IntegrityCheck]:
         out.append(check_result(result, run=run, audit=audit))
     out.extend(check_raw_file(raw, audit=audit) for raw in run.raw_files.all())
     return [c for c in out if not c.ok]
-
-
-class VerifiedStream:
-    """Iterate over a stored raw file in chunks, hashing what is served.
-
-    The caller has checked the whole file first (:func:`check_raw_file`), so a changed file
-    is refused before any byte is sent; this catches a change *while* it is served. When the
-    served bytes do not hash to the recorded SHA-256, the failure is logged and audited and
-    the iteration raises, so the server aborts the response instead of finishing it: the
-    client never receives a complete file under the wrong ``X-Content-SHA256``.
-    """
-
-    def __init__(self, raw: RawFile, fh, chunk: int = CHUNK):
-        self.raw, self.fh, self.chunk = raw, fh, chunk
-        self.sha = hashlib.sha256()
-        self.size = 0
-
-    def __iter__(self) -> Iterator[bytes]:
-        try:
-            while True:
-                block = self.fh.read(self.chunk)
-                if not block:
-                    break
-                self.sha.update(block)
-                self.size += len(block)
-                yield block
-        finally:
-            self.fh.close()
-        actual = self.sha.hexdigest()
-        if actual != self.raw.sha256 or self.size != self.raw.size:
-            check = IntegrityCheck(False, RAW_FILE_HASH_MISMATCH, "benchruns.rawfile",
-                                   str(self.raw.pk), expected=self.raw.sha256, actual=actual,
-                                   text=f"raw file {self.raw.pk} changed while it was served: "
-                                        f"{actual} ({self.size} bytes) sent, {self.raw.sha256} "
-                                        "recorded")
-            log.error("%s", check.text)
-            _audit_failure(self.raw, check)
-            raise IntegrityFailure(check)
-
-    def close(self) -> None:
-        self.fh.close()
-
-
-def _audit_failure(obj, check: IntegrityCheck) -> None:
-    from dynerr_web.core.audit import audit_event
-    from dynerr_web.core.models import AuditEntry
-
-    log.error("integrity failure: %s", check.text)
-    seen = AuditEntry.objects.filter(
-        model=check.model, object_pk=check.object_pk, action=AuditEntry.Action.EVENT,
-        changes__event="integrity_failure", changes__code=check.code,
-        changes__actual=check.actual).exists()
-    if not seen:
-        audit_event(obj, "integrity_failure", code=check.code, expected=check.expected,
-                    actual=check.actual, text=check.text)

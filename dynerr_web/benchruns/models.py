@@ -1,6 +1,7 @@
-"""Bench runs, the raw files behind them, their analysis results and deterministic series.
+"""Bench runs, their analysis results and deterministic series (the raw files behind them are
+:mod:`dynerr_web.rawfiles`).
 
-Raw files and results are immutable once written: they are what certificates rest on.
+Results, like raw files, are immutable once written: they are what certificates rest on.
 """
 
 from __future__ import annotations
@@ -12,83 +13,16 @@ from django.db import models
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Bench
+from dynerr_web.core.immutable import ImmutableQuerySet
 from dynerr_web.core.jobs import Status, stalled_state  # re-exported: old imports keep working
 from dynerr_web.devices.models import Device
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 
 class Method(models.TextChoices):
     SPECTRAL = "spectral", _("spectral (polyharmonic)")
     DETERMINISTIC = "deterministic", _("deterministic (harmonic)")
-
-
-class ImmutableQuerySet(models.QuerySet):
-    """Refuses ``update()``, ``bulk_update()``, ``delete()`` and ``bulk_create()``: they write
-    rows without ``save()`` / ``delete()`` (which refuse changes) and without the audit
-    signals."""
-
-    def update(self, **kwargs):
-        raise ValidationError(_("%(model)s rows are kept unchanged; update() is refused.")
-                              % {"model": self.model._meta.verbose_name})
-
-    def bulk_update(self, objs, fields, batch_size=None):
-        # Refused here, before bulk_update opens its transaction around update().
-        return self.update()
-
-    def delete(self):
-        raise ValidationError(_("%(model)s rows are kept unchanged; delete() is refused.")
-                              % {"model": self.model._meta.verbose_name})
-
-    def bulk_create(self, objs, *args, **kwargs):
-        raise ValidationError(_("%(model)s rows are made one by one with save(), so each "
-                                "leaves an audit entry; bulk_create() is refused.")
-                              % {"model": self.model._meta.verbose_name})
-
-
-def raw_file_path(instance: RawFile, filename: str) -> str:
-    # Content-addressed: the path names the hash, so two uploads never overwrite each other.
-    return f"raw/{instance.sha256[:2]}/{instance.sha256}/{filename}"
-
-
-class RawFile(models.Model):
-    """An uploaded log kept byte for byte, with its SHA-256."""
-
-    class Role(models.TextChoices):
-        LOG = "log", _("log (reference and device)")
-        DEVICE_LOG = "device_log", _("device log")
-        BENCH_LOG = "bench_log", _("bench log")
-        REFERENCE_LOG = "reference_log", _("reference instrument log")
-        HARMONIC_LOG = "harmonic_log", _("harmonic run log")
-
-    file = models.FileField(upload_to=raw_file_path, max_length=300)
-    original_name = models.CharField(max_length=255)
-    size = models.BigIntegerField()
-    sha256 = models.CharField(max_length=64, db_index=True)
-    role = models.CharField(max_length=20, choices=Role.choices)
-    uploaded_by = models.ForeignKey(
-        settings.AUTH_USER_MODEL, null=True, on_delete=models.PROTECT, related_name="+"
-    )
-    uploaded_at = models.DateTimeField(auto_now_add=True)
-    # What the reader detected (format, columns, units, rate, rejected lines…).
-    summary = models.JSONField(default=dict, blank=True)
-
-    objects = ImmutableQuerySet.as_manager()
-
-    class Meta:
-        ordering = ["uploaded_at"]
-        verbose_name = _("raw file")
-        verbose_name_plural = _("raw files")
-
-    def __str__(self) -> str:
-        return f"{self.original_name} ({self.sha256[:12]})"
-
-    def save(self, *args, **kwargs):
-        if self.pk and not self._state.adding:
-            raise ValidationError(_("Raw files are kept unchanged."))
-        super().save(*args, **kwargs)
-
-    def delete(self, *args, **kwargs):
-        raise ValidationError(_("Raw files are kept unchanged."))
 
 
 class BenchRun(models.Model):

@@ -10,12 +10,13 @@ from dataclasses import dataclass
 
 from django.db.models import Count, Prefetch, Q, QuerySet
 
+from dynerr_web.rawfiles.models import RawFile
+
 from .models import (
     AnalysisResult,
     BenchRun,
     DeterministicSeries,
     HarmonicRun,
-    RawFile,
     SharedLogJustification,
     Status,
 )

@@ -15,16 +15,9 @@ from dynerr_web.core.filters import (
     id_filter,
     text_filter,
 )
+from dynerr_web.rawfiles.models import RawFile
 
-from .models import (
-    AnalysisResult,
-    BenchRun,
-    DeterministicSeries,
-    HarmonicRun,
-    Method,
-    RawFile,
-    Status,
-)
+from .models import AnalysisResult, BenchRun, DeterministicSeries, HarmonicRun, Method, Status
 from .services import ESTIMATORS
 
 __all__ = [

@@ -12,16 +12,12 @@ import datetime as dt
 import logging
 import math
 import re
-import shutil
-import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
 
 from django.conf import settings
 from django.core.exceptions import PermissionDenied, ValidationError
-from django.core.files import File
-from django.core.files.storage import default_storage
 from django.db import OperationalError, transaction
 from django.db.models import Q
 from django.utils import timezone
@@ -46,9 +42,14 @@ from dynerr_web.core.refusals import refusal_error, refusal_text
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device
 from dynerr_web.notifications.events import notify
+from dynerr_web.rawfiles import parsecache
+from dynerr_web.rawfiles.local import raw_file_local_path
+from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.rawfiles.parsecache import parsed_record
+from dynerr_web.rawfiles.services import store_spooled, stored_files_guard, validate_role
+from dynerr_web.rawfiles.uploads import Spool, Spooled
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
-from . import parsecache
 from .budget import run_budget
 from .environment import QUANTITIES as ENV_QUANTITIES
 from .models import (
@@ -57,11 +58,9 @@ from .models import (
     DeterministicSeries,
     HarmonicRun,
     Method,
-    RawFile,
     SharedLogJustification,
     Status,
 )
-from .uploads import Spool, Spooled
 
 __all__ = [
     "ESTIMATORS",
@@ -72,7 +71,6 @@ __all__ = [
     "bench_run_justify_shared_log",
     "bench_run_requeue_stale",
     "canonical_sha256",
-    "delete_stored",
     "deterministic_series_analyse",
     "deterministic_series_create",
     "harmonic_cell_from_name",
@@ -80,16 +78,10 @@ __all__ = [
     "log_preview",
     "mark_failed",
     "mark_started",
-    "parsed_record",
-    "raw_file_local_path",
-    "raw_file_open",
-    "raw_file_store",
     "read_pair",
     "read_pair_records",
     "send_task_now",
     "send_task_on_commit",
-    "store_spooled",
-    "stored_files_guard",
 ]
 
 log = logging.getLogger(__name__)
@@ -124,7 +116,7 @@ def log_preview(*, uploaded, role: str) -> dict:
     ValidationError
         When the file is empty or above ``DYNERR_MAX_UPLOAD_MB``.
     """
-    _check_role(role)
+    validate_role(role)
     with Spool() as spool:
         sp = spool.add(uploaded)
         _refuse_binary(sp)
@@ -185,87 +177,6 @@ def _refuse_binary(sp: Spooled) -> None:
                              code="binary_file", params={"what": kind})
 
 
-def raw_file_store(*, uploaded, role: str, user) -> RawFile:
-    """Keep an uploaded file byte for byte under a content-addressed name.
-
-    The SHA-256 is computed while the upload streams to a temporary file; a file whose content
-    is already stored is not stored twice (the existing :class:`RawFile` is returned).
-
-    Raises
-    ------
-    ValidationError
-        When the file is empty or larger than ``settings.DYNERR_MAX_UPLOAD_MB``.
-    """
-    _check_role(role)
-    with Spool() as spool:
-        sp = spool.add(uploaded)
-        with stored_files_guard() as created, audit_context(actor=user):
-            return store_spooled(sp, role=role, user=user, created=created)
-
-
-def _check_role(role: str) -> None:
-    if role not in RawFile.Role.values:
-        raise ValidationError(_("Unknown file role %(role)s.") % {"role": role})
-
-
-def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
-                   created: list[str], record=None, read_options: dict | None = None) -> RawFile:
-    """Store a spooled file as a new :class:`RawFile` (or return the one with its content).
-
-    `record`, the :class:`analysis.readers.LogRecord` the request parsed from it with
-    `read_options`, is kept next to it for the worker (:mod:`.parsecache`, entry
-    ``summary["parsed"]``); a file stored before keeps its own summary, and the worker parses
-    it again.
-    """
-    existing = RawFile.objects.filter(sha256=sp.sha256, size=sp.size).order_by("pk").first()
-    if existing is not None:
-        return existing
-    summary = dict(summary or {})
-    if record is not None:
-        summary["parsed"] = parsecache.save_record(
-            record, raw_sha256=sp.sha256, options=dict(read_options or {}), created=created)
-    raw = RawFile(original_name=sp.name, size=sp.size, sha256=sp.sha256, role=role,
-                  uploaded_by=user if getattr(user, "pk", None) else None,
-                  summary=summary)
-    with sp.path.open("rb") as fh:
-        raw.file.save(sp.name, File(fh, name=sp.name), save=False)
-    created.append(raw.file.name)
-    raw.full_clean(exclude=[] if raw.uploaded_by_id else ["uploaded_by"])
-    raw.save()
-    return raw
-
-
-@contextmanager
-def stored_files_guard():
-    """One transaction that removes the files it stored if, and only if, it does not commit.
-
-    Yields the list the caller appends each newly stored storage name to (what
-    :func:`store_spooled` does). An exception *before* the COMMIT rolls the rows back and
-    deletes those files; once the COMMIT has happened the files belong to committed rows and
-    are never deleted, whatever happens next (a broker that cannot take the analysis message
-    after the commit is handled by :func:`send_task_on_commit`, which does not raise). Inside
-    an outer transaction (a test, ``ATOMIC_REQUESTS``) "committed" means that outer COMMIT.
-    """
-    created: list[str] = []
-    committed = False
-
-    def _committed() -> None:
-        nonlocal committed
-        committed = True
-
-    try:
-        with transaction.atomic():
-            # Registered first, so it runs before any other on-commit callback of the block.
-            transaction.on_commit(_committed)
-            yield created
-    except BaseException:
-        if not committed:
-            delete_stored(created)
-        else:  # an on-commit callback raised: the rows are committed, so are their files
-            log.error("an error after COMMIT; the stored files %s are kept", created)
-        raise
-
-
 def replayed(model, *, user, scope: str, key: str | None, fingerprint: str):
     """The object an earlier request with idempotency `key` made (with ``replayed = True``),
     or None. Raises ValidationError when the key was used for other content."""
@@ -275,63 +186,6 @@ def replayed(model, *, user, scope: str, key: str | None, fingerprint: str):
     obj = model.objects.get(pk=obj_id)
     obj.replayed = True
     return obj
-
-
-def delete_stored(names: list[str]) -> None:
-    for name in names:
-        try:
-            default_storage.delete(name)
-        except OSError:  # the original error matters more than a leftover file
-            log.warning("could not remove %s after a failed upload", name)
-
-
-def raw_file_open(*, raw_file: RawFile, user, via: str = "web"):
-    """Open a stored raw file for download and record who took it in the audit trail.
-
-    The stored bytes are hashed first and again while they are served
-    (:class:`~.integrity.VerifiedStream`, an iterable of byte chunks): a file that no longer
-    hashes to ``raw_file.sha256`` is refused and the failure audited. The caller checks the
-    role.
-
-    Raises
-    ------
-    IntegrityFailure
-        Code ``raw_file_hash_mismatch`` or ``raw_file_missing``.
-    """
-    from dynerr_web.core.audit import audit_event
-
-    from .integrity import IntegrityFailure, VerifiedStream, check_raw_file
-
-    check = check_raw_file(raw_file)
-    if not check.ok:
-        raise IntegrityFailure(check)
-    fh = raw_file.file.open("rb")
-    audit_event(raw_file, "download", actor=user, via=via, sha256=raw_file.sha256)
-    return VerifiedStream(raw_file, fh)
-
-
-@contextmanager
-def raw_file_local_path(raw: RawFile):
-    """A local path to a stored raw file (the storage's own path, or a temporary copy).
-
-    Workers on other hosts read the same files through Django storage (S3 in production);
-    the copy keeps the original file name so reader messages name it.
-    """
-    try:
-        path = Path(raw.file.path)
-    except (NotImplementedError, AttributeError, ValueError):
-        path = None
-    if path is not None and path.exists():
-        yield path
-        return
-    tmp = Path(tempfile.mkdtemp(prefix="dynerr-raw-"))
-    try:
-        target = tmp / raw.original_name
-        with raw.file.open("rb") as src, target.open("wb") as dst:
-            shutil.copyfileobj(src, dst, 1024 * 1024)
-        yield target
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 # ---- bench runs ------------------------------------------------------------------------------
@@ -401,27 +255,6 @@ def read_pair_records(log, bench, *, quantity: str, heading: bool, params: dict,
     if bench_rec is not None:
         summaries[bench_rec.source] = bench_rec.summary()
     return pair, summaries, (log_rec, bench_rec)
-
-
-@contextmanager
-def parsed_record(raw: RawFile | None, *, params: dict):
-    """The worker's record of `raw`: the request's parsed cache when it can be trusted
-    (:func:`.parsecache.load_record`), else `raw`'s bytes parsed again. None for no file."""
-    if raw is None:
-        yield None
-        return
-    options = parsecache.read_options(params)
-    try:
-        shown = raw.file.path
-    except (NotImplementedError, AttributeError, ValueError):
-        shown = raw.original_name
-    record = parsecache.load_record(raw, options=options, path=shown)
-    if record is not None:
-        yield record
-        return
-    read_kw = {k: v for k, v in options.items() if v is not None}
-    with raw_file_local_path(raw) as path:
-        yield readers.read_log(path, **read_kw)
 
 
 def _field_of(err: AnalysisError, paths: dict[str, Path]) -> str:

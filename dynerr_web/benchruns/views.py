@@ -37,16 +37,18 @@ from dynerr_web.core.views import (
     status_json,
     status_labels,
 )
+from dynerr_web.rawfiles.downloads import raw_file_response
+from dynerr_web.rawfiles.integrity import IntegrityFailure
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram
 
 from . import integrity, selectors, services
 from .budget import budget_context
-from .downloads import integrity_error_page, raw_file_response
+from .downloads import integrity_error_page
 from .environment import environment_check
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
-from .integrity import IntegrityFailure
-from .models import BenchRun, DeterministicSeries, RawFile, Status
+from .models import BenchRun, DeterministicSeries, Status
 
 __all__ = [
     "RunCreateView",

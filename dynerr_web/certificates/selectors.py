@@ -336,7 +336,8 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
     recorded (ILAC-G8: the decision rule is chosen beforehand), and a band limit needs the
     band in the result. The run must not hold another valid certificate or open draft
     (``draft``: the draft being signed, which does not count). The result's content hash and
-    the raw files' SHA-256 are recomputed and must match (:mod:`dynerr_web.benchruns.integrity`).
+    the raw files' SHA-256 are recomputed and must match (:mod:`dynerr_web.benchruns.integrity`,
+    :mod:`dynerr_web.rawfiles.integrity`).
 
     Returns
     -------

@@ -24,7 +24,6 @@ from django.conf import settings
 from django.contrib.auth import authenticate
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files.base import ContentFile
-from django.core.files.storage import default_storage
 from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
@@ -38,6 +37,7 @@ from dynerr_web.core.canonical import canonical_json
 from dynerr_web.core.lockout import is_locked, lockout_message
 from dynerr_web.devices.models import customer_of
 from dynerr_web.notifications.events import notify
+from dynerr_web.rawfiles.services import stored_files_guard
 from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
@@ -604,18 +604,16 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
     cert.signature_hash = _signature_hash(cert.record_sha256, cert.pdf_sha256)
     cert.signing_cert_sha256 = signing.lab_certificate_sha256()
     cert.state = Certificate.State.ISSUED
-    cert.pdf.save(f"{number}.pdf", ContentFile(signed), save=False)
-    stored = cert.pdf.name
-    try:  # a failure after the file was written must not leave it behind
+    # A failure after the file was written must not leave it behind.
+    with stored_files_guard() as created:
+        cert.pdf.save(f"{number}.pdf", ContentFile(signed), save=False)
+        created.append(cert.pdf.name)
         cert.full_clean()
         with audit_context(actor=signer, reason=_("certificate signed: %(m)s") % {"m": MEANING}):
             cert.save()
             audit_event(cert, "signed", actor=signer, meaning=MEANING, number=number,
                         pdf_sha256=cert.pdf_sha256, signature_hash=cert.signature_hash)
             notify("certificate.issued", cert)
-    except Exception:
-        default_storage.delete(stored)
-        raise
     return cert
 
 

@@ -26,14 +26,22 @@ from django.views import View
 from rest_framework.settings import api_settings
 from rest_framework.throttling import SimpleRateThrottle
 
-from dynerr_web.benchruns.downloads import integrity_error_page, raw_file_response
-from dynerr_web.benchruns.integrity import IntegrityFailure
-from dynerr_web.benchruns.models import BenchRun, RawFile
+from dynerr_web.benchruns.downloads import integrity_error_page
+from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core import roles
-from dynerr_web.core.audit import audit_record, export_csv, export_json, verify_chain_report
+from dynerr_web.core.audit import (
+    audit_record,
+    export_csv,
+    export_json,
+    model_of_audit_label,
+    verify_chain_report,
+)
 from dynerr_web.core.filters import page_filters
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.core.permissions import RoleRequiredMixin
+from dynerr_web.rawfiles.downloads import raw_file_response
+from dynerr_web.rawfiles.integrity import IntegrityFailure
+from dynerr_web.rawfiles.models import RawFile
 
 from . import selectors, services, signing
 from .forms import (
@@ -444,11 +452,9 @@ def _audit_models() -> list[str]:
 def audit_model_label(label: str) -> str:
     """``benchruns.rawfile`` → the model's verbose name in the user's language ("Raw file");
     the label itself for a model that no longer exists."""
-    from django.apps import apps
-
     try:
-        model = apps.get_model(label)
-    except (LookupError, ValueError):
+        model = model_of_audit_label(label)
+    except LookupError:
         return label
     return str(model._meta.verbose_name).capitalize()
 

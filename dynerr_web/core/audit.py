@@ -144,12 +144,29 @@ def audit_record(
     return entry
 
 
+def audit_label(model) -> str:
+    """The name audit entries give ``model`` (a class or an instance): ``app.modelname``, or
+    the ``audit_label`` the model declares to keep the name it had before it moved to another
+    app (``rawfiles.RawFile`` is still ``benchruns.rawfile``: its history stays one)."""
+    return getattr(model, "audit_label", None) or model._meta.label_lower
+
+
+def model_of_audit_label(label: str):
+    """The model audit entries name ``label`` (:func:`audit_label`); LookupError if none."""
+    from django.apps import apps
+
+    for model in apps.get_models():
+        if audit_label(model) == label:
+            return model
+    raise LookupError(label)
+
+
 def audit_event(instance: models.Model, event: str, *, reason: str = "", actor=None, **data):
     """A domain event that is not a field change (a download, a signature, a verification)."""
     pk, rep = _identity(instance)
     return audit_record(
         action=AuditEntry.Action.EVENT,
-        model=instance._meta.label_lower,
+        model=audit_label(instance),
         object_pk=pk,
         object_repr=rep,
         changes={"event": event, **data},
@@ -669,7 +686,7 @@ def _post_save(sender, instance, created, raw=False, **kwargs):
     pk, rep = _identity(instance)
     audit_record(
         action=action,
-        model=sender._meta.label_lower,
+        model=audit_label(sender),
         object_pk=pk,
         object_repr=rep,
         changes=changes,
@@ -683,7 +700,7 @@ def _post_delete(sender, instance, **kwargs):
     pk, rep = _identity(instance)
     audit_record(
         action=AuditEntry.Action.DELETE,
-        model=sender._meta.label_lower,
+        model=audit_label(sender),
         object_pk=pk,
         object_repr=rep,
         changes=changes,
@@ -703,7 +720,7 @@ def _m2m_changed(sender, instance, action, model, pk_set, **kwargs):
     pk, rep = _identity(instance)
     audit_record(
         action=AuditEntry.Action.UPDATE,
-        model=instance._meta.label_lower,
+        model=audit_label(instance),
         object_pk=pk,
         object_repr=rep,
         changes={field: {action.removeprefix("post_"): names}},

@@ -31,6 +31,7 @@ from django.apps import apps
 from django.db import connection, connections, transaction
 from django.db.models.signals import post_migrate
 
+from .audit import audit_label
 from .models import AuditCapture, AuditEntry
 
 __all__ = ["CAPTURE_TABLE", "PendingChange", "capture_sql", "captured_tables",
@@ -68,12 +69,13 @@ def captured_tables() -> list[tuple[str, str, str, str, str]]:
         meta = model._meta
         if not meta.managed or meta.proxy:
             continue
-        out.append((meta.db_table, meta.label_lower, meta.pk.column, "", meta.pk.column))
+        label = audit_label(model)
+        out.append((meta.db_table, label, meta.pk.column, "", meta.pk.column))
         for f in meta.local_many_to_many:
             through = f.remote_field.through
             if through._meta.auto_created:
                 owner_col = through._meta.get_field(f.m2m_field_name()).column
-                out.append((through._meta.db_table, meta.label_lower, owner_col,
+                out.append((through._meta.db_table, label, owner_col,
                             str(AuditEntry.Action.UPDATE), through._meta.pk.column))
     return sorted(set(out))
 

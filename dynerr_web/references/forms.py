@@ -12,8 +12,8 @@ from dynerr_web.benchruns.forms import (
     DeviceChoiceField,
     IdempotentUploadForm,
 )
-from dynerr_web.benchruns.models import RawFile
 from dynerr_web.devices.models import Device, DeviceModel
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.forms import SMOOTHING
 from dynerr_web.seastates.models import SeaStateProfile
 

@@ -7,8 +7,9 @@ from django.db import models
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Axis
-from dynerr_web.benchruns.models import RawFile, Status
+from dynerr_web.benchruns.models import Status
 from dynerr_web.devices.models import Device, DeviceModel
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import SeaStateProfile
 
 

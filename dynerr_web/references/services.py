@@ -17,27 +17,27 @@ import analysis
 from analysis.errors import AnalysisError
 from analysis.spectral import evaluate_pair
 from dynerr_web.benches.models import Axis
-from dynerr_web.benchruns import parsecache
 from dynerr_web.benchruns.curves import build_curves
-from dynerr_web.benchruns.models import RawFile, Status
+from dynerr_web.benchruns.models import Status
 from dynerr_web.benchruns.services import (
     ESTIMATORS,
     mark_failed,
     mark_started,
-    parsed_record,
-    raw_file_local_path,
     read_pair_records,
     replayed,
     send_task_on_commit,
-    store_spooled,
-    stored_files_guard,
 )
-from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.refusals import refusal_error
 from dynerr_web.core.versions import software_versions
 from dynerr_web.devices.models import Device, DeviceModel
+from dynerr_web.rawfiles import parsecache
+from dynerr_web.rawfiles.local import raw_file_local_path
+from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.rawfiles.parsecache import parsed_record
+from dynerr_web.rawfiles.services import store_spooled, stored_files_guard
+from dynerr_web.rawfiles.uploads import Spool
 from dynerr_web.seastates.models import SeaStateProfile
 from dynerr_web.seastates.services import profile_create_from_samples, record_angle
 

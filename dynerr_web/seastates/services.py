@@ -20,9 +20,9 @@ from analysis import profiles as aprofiles
 from analysis import program as aprogram
 from analysis.errors import AnalysisError
 from dynerr_web.benches.models import Bench
-from dynerr_web.benchruns.uploads import Spool
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.refusals import refusal_error
+from dynerr_web.rawfiles.uploads import Spool
 
 from .models import BenchProgram, SeaStateProfile
 

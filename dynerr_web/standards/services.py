@@ -16,6 +16,8 @@ from django.utils.translation import gettext as _
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context, audit_event
 from dynerr_web.core.lockout import is_locked, lockout_message
+from dynerr_web.rawfiles.services import stored_files_guard
+from dynerr_web.rawfiles.uploads import Spool
 
 from .models import ImpactReview, ReferenceStandard, RunReference, StandardCalibration
 from .selectors import bench_standards, calibration_on, impact_of, standard_in_calibration
@@ -60,9 +62,6 @@ def standard_calibration_record(*, standard: ReferenceStandard, due_on: dt.date,
         Codes ``due_before_calibration``, ``negative``, ``not_positive``, or the upload's own
         refusals (empty, too large).
     """
-    from dynerr_web.benchruns.services import stored_files_guard
-    from dynerr_web.benchruns.uploads import Spool
-
     _require(user, MANAGE_ROLES, _("record calibration certificates"))
     errors = {}
     if calibrated_on and due_on < calibrated_on:

@@ -12,8 +12,9 @@ import pytest
 from django.db import connection
 
 from dynerr_web.benchruns import services
-from dynerr_web.benchruns.models import BenchRun, RawFile
+from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.models import IdempotencyKey
+from dynerr_web.rawfiles.models import RawFile
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

@@ -35,7 +35,7 @@ def media_files(root: Path) -> list[Path]:
 
 
 def parsed_caches(root: Path) -> list[Path]:
-    """The parsed-record caches (:mod:`dynerr_web.benchruns.parsecache`) under `root`."""
+    """The parsed-record caches (:mod:`dynerr_web.rawfiles.parsecache`) under `root`."""
     return [p for p in Path(root).rglob("parsed-*.npz") if p.is_file()]
 
 

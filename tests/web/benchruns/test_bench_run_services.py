@@ -11,8 +11,10 @@ from django.utils import timezone
 
 from analysis.errors import AnalysisError, LogFormatError
 from dynerr_web.benchruns import services
-from dynerr_web.benchruns.models import AnalysisResult, BenchRun, RawFile, Status
+from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Status
 from dynerr_web.core.models import AuditEntry
+from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.rawfiles.services import raw_file_store
 from tests.web import factories as F
 from tests.web.conftest import media_files
 
@@ -81,11 +83,11 @@ def test_a_file_above_the_upload_limit_is_refused_before_reading(program, settin
 
 def test_raw_file_store_keeps_a_file_once_and_refuses_an_empty_one(media_root):
     user = F.make_user()
-    a = services.raw_file_store(uploaded=F.uploaded("a.csv", "t,x\n1,2\n"), role="log", user=user)
-    b = services.raw_file_store(uploaded=F.uploaded("b.csv", "t,x\n1,2\n"), role="log", user=user)
+    a = raw_file_store(uploaded=F.uploaded("a.csv", "t,x\n1,2\n"), role="log", user=user)
+    b = raw_file_store(uploaded=F.uploaded("b.csv", "t,x\n1,2\n"), role="log", user=user)
     assert a.pk == b.pk and a.sha256 == hashlib.sha256(b"t,x\n1,2\n").hexdigest()
     with pytest.raises(ValidationError, match="empty"):
-        services.raw_file_store(uploaded=F.uploaded("e.csv", b""), role="log", user=user)
+        raw_file_store(uploaded=F.uploaded("e.csv", b""), role="log", user=user)
 
 
 def test_a_run_is_analysed_to_the_simulators_analytic_sigma(program, sim,

@@ -13,8 +13,9 @@ from django.core.exceptions import ValidationError
 from analysis import simulate
 from analysis.deterministic import harmonic_cell_from_name
 from dynerr_web.benchruns import services
-from dynerr_web.benchruns.models import DeterministicSeries, HarmonicRun, RawFile, Status
+from dynerr_web.benchruns.models import DeterministicSeries, HarmonicRun, Status
 from dynerr_web.benchruns.selectors import deterministic_table_for
+from dynerr_web.rawfiles.models import RawFile
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

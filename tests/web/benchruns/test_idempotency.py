@@ -12,9 +12,10 @@ from django.urls import reverse
 from rest_framework.test import APIClient
 
 from dynerr_web.benchruns import services
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, RawFile
+from dynerr_web.benchruns.models import BenchRun, DeterministicSeries
 from dynerr_web.core import roles
 from dynerr_web.core.models import IdempotencyKey
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.references import services as ref_services
 from dynerr_web.references.models import SeaTrialReference
 from tests.web import factories as F

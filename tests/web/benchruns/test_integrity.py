@@ -19,6 +19,7 @@ from dynerr_web.benchruns.models import AnalysisResult
 from dynerr_web.certificates import services as cert_services
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
+from dynerr_web.rawfiles import integrity as raw_integrity
 from tests.web import factories as F
 from tests.web.certificates.factories import make_done_run, make_tolerance
 
@@ -55,7 +56,7 @@ def test_an_intact_result_and_file_pass_their_hash_checks(run):
     result = run.result
     assert integrity.result_content_sha256(result) == result.content_sha256
     raw = run.raw_files.get()
-    assert integrity.check_raw_file(raw).ok
+    assert raw_integrity.check_raw_file(raw).ok
     assert integrity.check_run(run) == []
 
 
@@ -186,8 +187,8 @@ def test_a_file_changed_while_it_is_served_aborts_the_stream_and_is_audited(run,
     raw = run.raw_files.get()
     src = tmp_path / "changed.csv"
     src.write_bytes(b"not the stored bytes\n")
-    stream = integrity.VerifiedStream(raw, src.open("rb"), chunk=4)
-    with pytest.raises(integrity.IntegrityFailure) as err:
+    stream = raw_integrity.VerifiedStream(raw, src.open("rb"), chunk=4)
+    with pytest.raises(raw_integrity.IntegrityFailure) as err:
         b"".join(stream)
     assert err.value.code == "raw_file_hash_mismatch"
     assert err.value.check.actual == hashlib.sha256(b"not the stored bytes\n").hexdigest()

@@ -1,5 +1,5 @@
 """One read per upload: the request keeps the parsed record, the worker loads it, and the
-result still reproduces from the raw bytes alone (dynerr_web.benchruns.parsecache)."""
+result still reproduces from the raw bytes alone (dynerr_web.rawfiles.parsecache)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ from django.core.exceptions import ValidationError
 from django.core.files.storage import default_storage
 
 from analysis import readers
-from dynerr_web.benchruns import parsecache, services
+from dynerr_web.benchruns import services
 from dynerr_web.benchruns.models import Status
+from dynerr_web.rawfiles import parsecache
 from tests.web import factories as F
 from tests.web.conftest import media_files, parsed_caches
 

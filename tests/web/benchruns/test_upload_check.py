@@ -9,8 +9,9 @@ import math
 import pytest
 from django.urls import reverse
 
-from dynerr_web.benchruns.models import BenchRun, RawFile
+from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core import roles
+from dynerr_web.rawfiles.models import RawFile
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

@@ -14,7 +14,9 @@ from rest_framework.test import APIClient
 
 from dynerr_web import celery_app
 from dynerr_web.benchruns import services, tasks
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, RawFile, Status
+from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, Status
+from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.rawfiles.services import stored_files_guard
 from dynerr_web.references import services as ref_services
 from dynerr_web.references import tasks as ref_tasks
 from dynerr_web.references.models import SeaTrialReference
@@ -134,7 +136,7 @@ def test_an_error_before_commit_still_removes_what_it_stored(media_root):
     operator = F.make_user()
 
     with pytest.raises(RuntimeError, match="after the rows"), \
-            services.stored_files_guard() as created:
+            stored_files_guard() as created:
         sp_run, _ = F.make_run(program=program, sim=sim, operator=operator)
         assert media_files(media_root)
         for r in sp_run.raw_files.all():  # each raw file and its parsed cache (parsecache)
@@ -149,7 +151,7 @@ def test_files_are_kept_once_their_rows_are_committed(media_root):
     program = F.make_program()
     sim = F.simulated_run(program=program)
     with pytest.raises(RuntimeError), transaction.atomic():
-        with services.stored_files_guard() as created:
+        with stored_files_guard() as created:
             run, _ = F.make_run(program=program, sim=sim)
             created.extend(r.file.name for r in run.raw_files.all())
         raise RuntimeError("the outer transaction fails after the guard's block")
@@ -167,7 +169,7 @@ def test_an_error_raised_after_the_commit_keeps_the_committed_file(media_root):
     def broker_explodes():
         raise BrokerError("Connection refused")
 
-    with pytest.raises(BrokerError), services.stored_files_guard() as created:
+    with pytest.raises(BrokerError), stored_files_guard() as created:
         run, _ = F.make_run(program=program, sim=sim)
         created.extend(r.file.name for r in run.raw_files.all())
         transaction.on_commit(broker_explodes)

@@ -18,11 +18,13 @@ from django.db import transaction
 from django.utils import timezone
 
 from dynerr_web.benchruns.integrity import result_content_sha256
-from dynerr_web.benchruns.models import AnalysisResult, BenchRun, RawFile, Status
-from dynerr_web.benchruns.services import bench_run_analyse, raw_file_store
+from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Status
+from dynerr_web.benchruns.services import bench_run_analyse
 from dynerr_web.certificates import services
 from dynerr_web.certificates.models import Certificate, DecisionRule, Tolerance
 from dynerr_web.core import roles
+from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.rawfiles.services import raw_file_store
 from tests.web import factories as F
 
 __all__ = [

@@ -15,6 +15,7 @@ from dynerr_web.certificates import selectors, services
 from dynerr_web.certificates.models import Certificate
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
+from dynerr_web.rawfiles.services import raw_file_store
 from tests.web import factories as F
 
 from .factories import make_done_run, make_issued, make_tolerance
@@ -147,8 +148,8 @@ def test_a_shared_bench_log_is_not_a_shared_device_log():
     b = BenchRun.objects.create(device=F.make_device(), bench=a.bench, program=program,
                                 profile=program.profile, operator=a.operator,
                                 tested_at=a.tested_at)
-    own = run_services.raw_file_store(uploaded=device_log, role="device_log", user=a.operator)
-    bench_log = run_services.raw_file_store(uploaded=F.uploaded("bench.csv", b"t,x\n0,1\n"),
+    own = raw_file_store(uploaded=device_log, role="device_log", user=a.operator)
+    bench_log = raw_file_store(uploaded=F.uploaded("bench.csv", b"t,x\n0,1\n"),
                                             role="bench_log", user=a.operator)
     b.raw_files.set([own, bench_log])
     a.raw_files.add(bench_log)

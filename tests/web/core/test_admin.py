@@ -11,8 +11,8 @@ from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db
 
-DOMAIN = ("devices", "benches", "seastates", "benchruns", "references", "core")
-READ_ONLY = ("benchruns.rawfile", "benchruns.analysisresult", "core.auditentry",
+DOMAIN = ("rawfiles", "devices", "benches", "seastates", "benchruns", "references", "core")
+READ_ONLY = ("rawfiles.rawfile", "benchruns.analysisresult", "core.auditentry",
              "core.auditcapture")
 
 
@@ -42,6 +42,6 @@ def test_immutable_records_are_read_only_in_the_admin(client, rf):
         assert not model_admin.has_change_permission(request)
         assert not model_admin.has_delete_permission(request)
     client.force_login(user)
-    assert client.get("/admin/benchruns/rawfile/").status_code == 200
+    assert client.get("/admin/rawfiles/rawfile/").status_code == 200
     assert client.get("/admin/benchruns/benchrun/").status_code == 200
     assert client.get("/admin/auth/user/").status_code == 200

@@ -11,7 +11,8 @@ import pytest
 from django.core.exceptions import ValidationError
 from scipy import signal
 
-from dynerr_web.benchruns.models import RawFile, Status
+from dynerr_web.benchruns.models import Status
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.references import services
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.references.selectors import sea_trial_for

@@ -12,10 +12,11 @@ import pytest
 from django.urls import reverse
 
 from dynerr_web.benches.models import Bench
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, RawFile
+from dynerr_web.benchruns.models import BenchRun, DeterministicSeries
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
+from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 

@@ -1,6 +1,6 @@
 """The parsed-log cache: one read per upload.
 
-The request reads each uploaded log once to check it (:func:`~.services.read_pair`); what it
+The request reads each uploaded log once to check it (``benchruns.services.read_pair``); what it
 parsed is kept next to the raw file as the :class:`analysis.readers.LogRecord` in ``.npz``
 (:meth:`~analysis.readers.LogRecord.to_npz`), named by the raw file's SHA-256 and by a digest
 of what produced it (the reader options and the analysis version), and described in the raw
@@ -9,7 +9,8 @@ file's ``summary["parsed"]``::
     {"name": "raw/ab/ab12…/parsed-<key>.npz", "sha256": "<of the .npz>", "key": "<key>",
      "raw_sha256": "ab12…", "options": {"max_gap_s": null}, "analysis_version": "0.1.0"}
 
-The worker loads that record instead of parsing the log again (:func:`load_record`). A cache
+The worker loads that record instead of parsing the log again (:func:`parsed_record`,
+:func:`load_record`). A cache
 that is missing, was made with other options or another analysis version, or no longer hashes
 to its recorded SHA-256 is not used: the worker then parses the raw bytes, which are the only
 source of truth (the result, and its ``content_sha256``, is the same either way).
@@ -21,6 +22,7 @@ import dataclasses
 import hashlib
 import logging
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from django.core.files import File
@@ -31,7 +33,9 @@ from analysis import readers
 from analysis.errors import LogFormatError
 from dynerr_web.core.canonical import sha256_of
 
-__all__ = ["cache_key", "load_record", "read_options", "save_record"]
+from .local import raw_file_local_path, raw_file_shown_path
+
+__all__ = ["cache_key", "load_record", "parsed_record", "read_options", "save_record"]
 
 log = logging.getLogger(__name__)
 
@@ -114,6 +118,24 @@ def load_record(raw, *, options: dict, path: str):
         log.info("parsed cache of raw file %s unusable (%s): re-parsing", raw.pk, exc)
         return None
     return dataclasses.replace(record, path=str(path))
+
+
+@contextmanager
+def parsed_record(raw, *, params: dict):
+    """The worker's record of `raw` (a :class:`~.models.RawFile`, or None): the request's
+    parsed cache when it can be trusted (:func:`load_record`), else `raw`'s bytes parsed
+    again. None for no file."""
+    if raw is None:
+        yield None
+        return
+    options = read_options(params)
+    record = load_record(raw, options=options, path=raw_file_shown_path(raw))
+    if record is not None:
+        yield record
+        return
+    read_kw = {k: v for k, v in options.items() if v is not None}
+    with raw_file_local_path(raw) as path:
+        yield readers.read_log(path, **read_kw)
 
 
 def _sha256_of(fh) -> str:

@@ -1,0 +1,6 @@
+from django.apps import AppConfig
+
+
+class RawfilesConfig(AppConfig):
+    name = "dynerr_web.rawfiles"
+    label = "rawfiles"

@@ -1,0 +1,155 @@
+"""Storing raw files: a spooled upload becomes a :class:`~.models.RawFile`, and the files a
+failed transaction stored are removed again (:func:`stored_files_guard`)."""
+
+from __future__ import annotations
+
+import logging
+from contextlib import contextmanager
+
+from django.core.exceptions import ValidationError
+from django.core.files import File
+from django.core.files.storage import default_storage
+from django.db import transaction
+from django.utils.translation import gettext as _
+
+from dynerr_web.core.audit import audit_context, audit_event
+
+from . import parsecache
+from .integrity import IntegrityFailure, VerifiedStream, check_raw_file
+from .models import RawFile
+from .uploads import Spool, Spooled
+
+__all__ = ["delete_stored", "raw_file_open", "raw_file_store", "store_spooled",
+           "stored_files_guard", "validate_role"]
+
+log = logging.getLogger(__name__)
+
+
+def raw_file_store(*, uploaded, role: str, user) -> RawFile:
+    """Keep an uploaded file byte for byte under a content-addressed name.
+
+    The SHA-256 is computed while the upload streams to a temporary file; a file whose content
+    is already stored is not stored twice (the existing :class:`RawFile` is returned).
+
+    Raises
+    ------
+    ValidationError
+        When the file is empty or larger than ``settings.DYNERR_MAX_UPLOAD_MB``.
+    """
+    validate_role(role)
+    with Spool() as spool:
+        sp = spool.add(uploaded)
+        with stored_files_guard() as created, audit_context(actor=user):
+            return store_spooled(sp, role=role, user=user, created=created)
+
+
+def validate_role(role: str) -> None:
+    """Refuse a file role :class:`RawFile.Role` does not name (ValidationError)."""
+    if role not in RawFile.Role.values:
+        raise ValidationError(_("Unknown file role %(role)s.") % {"role": role})
+
+
+def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
+                  created: list[str], record=None, read_options: dict | None = None) -> RawFile:
+    """Store a spooled file as a new :class:`RawFile` (or return the one with its content).
+
+    `record`, the :class:`analysis.readers.LogRecord` the request parsed from it with
+    `read_options`, is kept next to it for the worker (:mod:`.parsecache`, entry
+    ``summary["parsed"]``); a file stored before keeps its own summary, and the worker parses
+    it again. Each storage name written is appended to `created` (the list
+    :func:`stored_files_guard` yields).
+    """
+    existing = RawFile.objects.filter(sha256=sp.sha256, size=sp.size).order_by("pk").first()
+    if existing is not None:
+        return existing
+    summary = dict(summary or {})
+    if record is not None:
+        summary["parsed"] = parsecache.save_record(
+            record, raw_sha256=sp.sha256, options=dict(read_options or {}), created=created)
+    raw = RawFile(original_name=sp.name, size=sp.size, sha256=sp.sha256, role=role,
+                  uploaded_by=user if getattr(user, "pk", None) else None,
+                  summary=summary)
+    with sp.path.open("rb") as fh:
+        raw.file.save(sp.name, File(fh, name=sp.name), save=False)
+    created.append(raw.file.name)
+    raw.full_clean(exclude=[] if raw.uploaded_by_id else ["uploaded_by"])
+    raw.save()
+    return raw
+
+
+@contextmanager
+def stored_files_guard(using: str | None = None):
+    """One transaction that removes the files it stored if, and only if, it does not commit.
+
+    Yields the list the caller appends each newly stored storage name to (what
+    :func:`store_spooled` does; any other file written to storage in the block, a PDF, a
+    calibration certificate, is appended the same way). The files are deleted when the block
+    raises, when its transaction is rolled back without an exception
+    (``transaction.set_rollback(True)``), or when the COMMIT itself fails. Once the COMMIT has
+    happened the files belong to committed rows and are never deleted, whatever happens next
+    (a broker that cannot take the analysis message after the commit is handled by
+    ``send_task_on_commit``, which does not raise). Inside an outer transaction (a test,
+    ``ATOMIC_REQUESTS``) the block is a savepoint and "committed" means that outer COMMIT.
+
+    Examples
+    --------
+    >>> with stored_files_guard() as created:            # doctest: +SKIP
+    ...     raw = store_spooled(sp, role="log", user=u, created=created)
+    ...     other_rows_that_may_refuse(raw)
+    """
+    created: list[str] = []
+    committed = False
+    rolled_back = False
+    conn = transaction.get_connection(using)
+
+    def _committed() -> None:
+        nonlocal committed
+        committed = True
+
+    try:
+        with transaction.atomic(using=using):
+            # Registered first, so it runs before any other on-commit callback of the block.
+            transaction.on_commit(_committed, using=using)
+            try:
+                yield created
+            finally:
+                # set_rollback(True) in the block: atomic rolls back on a normal exit.
+                rolled_back = conn.needs_rollback
+    except BaseException:
+        if not committed:
+            delete_stored(created)
+        else:  # an on-commit callback raised: the rows are committed, so are their files
+            log.error("an error after COMMIT; the stored files %s are kept", created)
+        raise
+    if rolled_back and not committed:
+        delete_stored(created)
+
+
+def delete_stored(names: list[str]) -> None:
+    """Remove stored files (what a transaction that did not commit had written)."""
+    for name in names:
+        try:
+            default_storage.delete(name)
+        except OSError:  # the original error matters more than a leftover file
+            log.warning("could not remove %s after a failed upload", name)
+
+
+def raw_file_open(*, raw_file: RawFile, user, via: str = "web"):
+    """Open a stored raw file for download and record who took it in the audit trail.
+
+    The stored bytes are hashed first and again while they are served
+    (:class:`~.integrity.VerifiedStream`, an iterable of byte chunks): a file that no longer
+    hashes to ``raw_file.sha256`` is refused and the failure audited. The caller checks the
+    role.
+
+    Raises
+    ------
+    IntegrityFailure
+        Code ``raw_file_hash_mismatch`` or ``raw_file_missing``.
+    """
+    check = check_raw_file(raw_file)
+    if not check.ok:
+        raise IntegrityFailure(check)
+    fh = raw_file.file.open("rb")
+    audit_event(raw_file, "download", actor=user, via=via, sha256=raw_file.sha256)
+    return VerifiedStream(raw_file, fh)
