@@ -16,7 +16,6 @@ from dynerr_web.benches.models import Bench
 from dynerr_web.core.immutable import ImmutableQuerySet
 from dynerr_web.core.jobs import Status, stalled_state  # re-exported: old imports keep working
 from dynerr_web.devices.models import Device
-from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 
@@ -59,7 +58,7 @@ class BenchRun(models.Model):
         verbose_name=_("operator"),
     )
     tested_at = models.DateTimeField(_("tested at"), db_index=True)
-    raw_files = models.ManyToManyField(RawFile, related_name="bench_runs", blank=True)
+    raw_files = models.ManyToManyField("rawfiles.RawFile", related_name="bench_runs", blank=True)
     # What the analysis was asked to do (method, max lag, band, latency compensation…).
     params = models.JSONField(_("analysis parameters"), default=dict, blank=True)
     status = models.CharField(
@@ -232,7 +231,8 @@ class HarmonicRun(models.Model):
     series = models.ForeignKey(DeterministicSeries, on_delete=models.PROTECT, related_name="runs")
     amplitude_deg = models.FloatField(_("amplitude, °"))
     period_s = models.FloatField(_("period, s"))
-    raw_file = models.ForeignKey(RawFile, on_delete=models.PROTECT, related_name="harmonic_runs")
+    raw_file = models.ForeignKey("rawfiles.RawFile", on_delete=models.PROTECT,
+                                 related_name="harmonic_runs")
     rms_error_deg = models.FloatField(null=True, blank=True)
     gain = models.FloatField(null=True, blank=True)
     phase_lag_deg = models.FloatField(null=True, blank=True)
