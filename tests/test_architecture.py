@@ -2,9 +2,9 @@
 ``dynerr_web`` module inside a function except ``AppConfig.ready()`` (where a registry is
 filled). Read from the source by AST, so the check needs no Django and sees every file.
 
-The allow-lists name the edges other helpers of issue 10 remove on their branches (each
-commented with its owner); after merging they are empty, and a new entry means a new cycle or
-a lazy import that hides one. ``lint-imports`` (pyproject.toml) checks the layer order itself.
+No two apps import each other (the allow-list is empty); the function-level imports allowed
+are the three that cannot be at the top, each with its reason. A new entry means a new cycle
+or a lazy import that hides one. ``lint-imports`` (pyproject.toml) checks the layer order itself.
 """
 
 from __future__ import annotations
@@ -17,31 +17,17 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "dynerr_web"
 
 # Two-way app pairs still allowed, as sorted (a, b).
-ALLOWED_TWO_WAY_PAIRS: set[tuple[str, str]] = {
-    # rawfiles helper: Spool moves to the rawfiles app (seastates.services → benchruns.uploads).
-    ("benchruns", "seastates"),
-}
+ALLOWED_TWO_WAY_PAIRS: set[tuple[str, str]] = set()
 
 # Function-level imports of dynerr_web modules still allowed: (file, function, module).
 ALLOWED_FUNCTION_IMPORTS: set[tuple[str, str, str]] = {
-    # Permanent: the Celery app module is imported before Django's apps are ready (the
-    # worker's startup), so the sweep it runs at worker start imports core.jobs lazily.
+    # The Celery app module is imported before Django's apps are ready (the worker's
+    # startup), so the sweep it runs at worker start imports core.jobs lazily.
     ("dynerr_web/celery.py", "sweep_stale_work", "dynerr_web.core"),
-    # rawfiles helper: raw-file opening and hashing.
-    ("dynerr_web/benchruns/services.py", "raw_file_open", "dynerr_web.core.audit"),
-    ("dynerr_web/benchruns/integrity.py", "_audit_failure", "dynerr_web.core.audit"),
-    ("dynerr_web/benchruns/integrity.py", "_audit_failure", "dynerr_web.core.models"),
-    # certs helper: standards ↔ certificates/benches/benchruns, the integrity gate.
+    # Handlers that AppConfig.ready() connects (post_migrate, the certificate's audit heads):
+    # apps.py is imported before the models are, so what they need is imported when called.
+    ("dynerr_web/benchruns/apps.py", "_reinstall_guard", "dynerr_web.rawfiles.models"),
     ("dynerr_web/certificates/apps.py", "_certificate_heads", "dynerr_web.core.audit"),
-    ("dynerr_web/certificates/services.py", "_integrity_gate", "dynerr_web.benchruns.integrity"),
-    ("dynerr_web/certificates/views.py", "CertificatePrepareView._context",
-     "dynerr_web.benchruns.integrity"),
-    ("dynerr_web/standards/services.py", "standard_calibration_record",
-     "dynerr_web.benchruns.services"),
-    ("dynerr_web/standards/services.py", "standard_calibration_record",
-     "dynerr_web.benchruns.uploads"),
-    # dashboard helper: the stats app.
-    ("dynerr_web/stats/templatetags/stats_ui.py", "group_limit", "dynerr_web.stats.plots"),
 }
 
 

@@ -17,7 +17,6 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 from dataclasses import dataclass
 
@@ -25,19 +24,21 @@ from django.conf import settings
 from django.contrib.auth import authenticate
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files.base import ContentFile
-from django.core.files.storage import default_storage
 from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from dynerr_web.benchruns import integrity
 from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.benchruns.selectors import deterministic_table_for
-from dynerr_web.core import roles
+from dynerr_web.core import canonical, roles
 from dynerr_web.core.audit import audit_context, audit_event, chain_head
+from dynerr_web.core.canonical import canonical_json
 from dynerr_web.core.lockout import is_locked, lockout_message
 from dynerr_web.devices.models import customer_of
 from dynerr_web.notifications.events import notify
+from dynerr_web.rawfiles.services import stored_files_guard
 from dynerr_web.references.selectors import sea_trial_for
 
 from . import decision as rules
@@ -99,8 +100,7 @@ def number_format(year: int, seq: int) -> str:
 
 
 def _canonical(payload) -> str:
-    return json.dumps(payload, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
-                      default=str)
+    return canonical_json(payload, **canonical.RECORD).decode()
 
 
 def _sha256_text(text: str) -> str:
@@ -406,11 +406,9 @@ def _integrity_gate(run: BenchRun, tolerance: Tolerance | None,
     The failure's audit entry is written here, outside the service's transaction, so the
     refusal (which rolls that transaction back) does not take the entry with it.
     """
-    from dynerr_web.benchruns.integrity import check_run
-
     run = (BenchRun.objects.select_related("result", "bench", "device")
            .prefetch_related("raw_files").get(pk=run.pk))
-    if check_run(run):
+    if integrity.check_run(run):
         raise CertificationError(certification_conditions(run=run, tolerance=tolerance,
                                                           draft=draft))
 
@@ -657,18 +655,16 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
     cert.signature_hash = _signature_hash(cert.record_sha256, cert.pdf_sha256)
     cert.signing_cert_sha256 = signing.lab_certificate_sha256()
     cert.state = Certificate.State.ISSUED
-    cert.pdf.save(f"{number}.pdf", ContentFile(signed), save=False)
-    stored = cert.pdf.name
-    try:  # a failure after the file was written must not leave it behind
+    # A failure after the file was written must not leave it behind.
+    with stored_files_guard() as created:
+        cert.pdf.save(f"{number}.pdf", ContentFile(signed), save=False)
+        created.append(cert.pdf.name)
         cert.full_clean()
         with audit_context(actor=signer, reason=_("certificate signed: %(m)s") % {"m": MEANING}):
             cert.save()
             audit_event(cert, "signed", actor=signer, meaning=MEANING, number=number,
                         pdf_sha256=cert.pdf_sha256, signature_hash=cert.signature_hash)
             notify("certificate.issued", cert)
-    except Exception:
-        default_storage.delete(stored)
-        raise
     return cert
 
 

@@ -29,6 +29,7 @@ from django.db.backends.signals import connection_created
 from django.db.models.signals import post_migrate
 from django.utils import timezone
 
+from .canonical import canonical_json
 from .exports import spreadsheet_safe
 from .models import AuditEntry
 
@@ -143,12 +144,29 @@ def audit_record(
     return entry
 
 
+def audit_label(model) -> str:
+    """The name audit entries give ``model`` (a class or an instance): ``app.modelname``, or
+    the ``audit_label`` the model declares to keep the name it had before it moved to another
+    app (``rawfiles.RawFile`` is still ``benchruns.rawfile``: its history stays one)."""
+    return getattr(model, "audit_label", None) or model._meta.label_lower
+
+
+def model_of_audit_label(label: str):
+    """The model audit entries name ``label`` (:func:`audit_label`); LookupError if none."""
+    from django.apps import apps
+
+    for model in apps.get_models():
+        if audit_label(model) == label:
+            return model
+    raise LookupError(label)
+
+
 def audit_event(instance: models.Model, event: str, *, reason: str = "", actor=None, **data):
     """A domain event that is not a field change (a download, a signature, a verification)."""
     pk, rep = _identity(instance)
     return audit_record(
         action=AuditEntry.Action.EVENT,
-        model=instance._meta.label_lower,
+        model=audit_label(instance),
         object_pk=pk,
         object_repr=rep,
         changes={"event": event, **data},
@@ -393,8 +411,7 @@ def export_csv(entries: Iterable[AuditEntry]) -> Iterator[str]:
         buf.seek(0)
         buf.truncate()
         row = export_row(e)
-        row["changes"] = json.dumps(row["changes"], ensure_ascii=False, sort_keys=True,
-                                    separators=(",", ":"))
+        row["changes"] = canonical_json(row["changes"], ensure_ascii=False).decode()
         # Names, reasons and object texts are typed by users: never a live formula.
         w.writerow([spreadsheet_safe(v) if isinstance(v, str) else v
                     for v in (row[c] for c in EXPORT_COLUMNS)])
@@ -440,8 +457,8 @@ def _head_signature(body: dict, key: str | bytes | None) -> str:
     key = settings.AUDIT_HMAC_KEY if key is None else key
     if isinstance(key, str):
         key = key.encode()
-    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
-    return hmac.new(key, (HEAD_FORMAT + ":" + text).encode(), hashlib.sha256).hexdigest()
+    text = canonical_json(body)
+    return hmac.new(key, (HEAD_FORMAT + ":").encode() + text, hashlib.sha256).hexdigest()
 
 
 def head_document(*, key: str | bytes | None = None) -> dict:
@@ -684,7 +701,7 @@ def _post_save(sender, instance, created, raw=False, **kwargs):
     pk, rep = _identity(instance)
     audit_record(
         action=action,
-        model=sender._meta.label_lower,
+        model=audit_label(sender),
         object_pk=pk,
         object_repr=rep,
         changes=changes,
@@ -698,7 +715,7 @@ def _post_delete(sender, instance, **kwargs):
     pk, rep = _identity(instance)
     audit_record(
         action=AuditEntry.Action.DELETE,
-        model=sender._meta.label_lower,
+        model=audit_label(sender),
         object_pk=pk,
         object_repr=rep,
         changes=changes,
@@ -718,7 +735,7 @@ def _m2m_changed(sender, instance, action, model, pk_set, **kwargs):
     pk, rep = _identity(instance)
     audit_record(
         action=AuditEntry.Action.UPDATE,
-        model=instance._meta.label_lower,
+        model=audit_label(instance),
         object_pk=pk,
         object_repr=rep,
         changes={field: {action.removeprefix("post_"): names}},

@@ -11,6 +11,8 @@ from django.utils.html import format_html
 from django.utils.translation import gettext as _
 from django.utils.translation import pgettext
 
+from dynerr_web.stats.plots import limit_texts
+
 __all__ = ["group_limit", "num", "optional_url", "percent", "verdict_badge"]
 
 register = template.Library()
@@ -41,8 +43,6 @@ def optional_url(name: str, *args) -> str:
 def group_limit(g):
     """A group's tolerance as the certificate writes it, over the σ limit it implies:
     "k·σ ≤ 1.00° (k = 2.00)" then "σ limit = L/k = 0.500°" ("—" without a tolerance)."""
-    from dynerr_web.stats.plots import limit_texts  # plots imports the selectors
-
     tolerance, sigma_text = limit_texts(g.limit_deg, g.sigma_factor, g.sigma_limit)
     if not sigma_text:
         return "—"
