@@ -318,6 +318,8 @@ REST_FRAMEWORK = {
     "NUM_PROXIES": env.int("NUM_PROXIES", default=None),
     "DEFAULT_PERMISSION_CLASSES": ["dynerr_web.core.permissions.RolePermission"],
     "DEFAULT_SCHEMA_CLASS": "dynerr_web.core.schema.DynerrAutoSchema",
+    # Error bodies name each message's stable code beside it (core/api.py).
+    "EXCEPTION_HANDLER": "dynerr_web.core.api.exception_handler",
     "DEFAULT_PAGINATION_CLASS": "rest_framework.pagination.PageNumberPagination",
     "PAGE_SIZE": 50,
     "DEFAULT_THROTTLE_RATES": {"verify": "30/minute"},

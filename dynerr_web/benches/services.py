@@ -78,7 +78,7 @@ def bench_update(*, bench: Bench, user=None, reason: str = "", **changes) -> Ben
     unknown = set(changes) - set(_EDITABLE)
     if unknown:
         raise ValidationError(_("These bench fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))})
+                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
     bench = Bench.objects.select_for_update().get(pk=bench.pk)
     for key, value in changes.items():
         setattr(bench, key, value)

@@ -29,7 +29,7 @@ class ImmutableQuerySet(models.QuerySet):
 
     def update(self, **kwargs):
         raise ValidationError(_("%(model)s rows are kept unchanged; update() is refused.")
-                              % {"model": self.model._meta.verbose_name})
+                              % {"model": self.model._meta.verbose_name}, code="immutable")
 
     def bulk_update(self, objs, fields, batch_size=None):
         # Refused here, before bulk_update opens its transaction around update().
@@ -37,12 +37,13 @@ class ImmutableQuerySet(models.QuerySet):
 
     def delete(self):
         raise ValidationError(_("%(model)s rows are kept unchanged; delete() is refused.")
-                              % {"model": self.model._meta.verbose_name})
+                              % {"model": self.model._meta.verbose_name}, code="immutable")
 
     def bulk_create(self, objs, *args, **kwargs):
         raise ValidationError(_("%(model)s rows are made one by one with save(), so each "
                                 "leaves an audit entry; bulk_create() is refused.")
-                              % {"model": self.model._meta.verbose_name})
+                              % {"model": self.model._meta.verbose_name},
+                              code="bulk_create_refused")
 
 
 def raw_file_path(instance: RawFile, filename: str) -> str:
@@ -84,11 +85,11 @@ class RawFile(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
-            raise ValidationError(_("Raw files are kept unchanged."))
+            raise ValidationError(_("Raw files are kept unchanged."), code="immutable")
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):
-        raise ValidationError(_("Raw files are kept unchanged."))
+        raise ValidationError(_("Raw files are kept unchanged."), code="immutable")
 
 
 class BenchRun(models.Model):
@@ -242,11 +243,11 @@ class AnalysisResult(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
-            raise ValidationError(_("Analysis results are immutable."))
+            raise ValidationError(_("Analysis results are immutable."), code="immutable")
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):
-        raise ValidationError(_("Analysis results are immutable."))
+        raise ValidationError(_("Analysis results are immutable."), code="immutable")
 
 
 class DeterministicSeries(models.Model):

@@ -110,7 +110,8 @@ class Spool:
             archive = zipfile.ZipFile(spooled.path)
         except zipfile.BadZipFile as exc:
             raise ValidationError(_("%(name)s: not a readable zip archive (%(err)s).")
-                                  % {"name": spooled.name, "err": exc}) from None
+                                  % {"name": spooled.name, "err": exc},
+                                  code="archive_unreadable") from None
         out: list[Spooled] = []
         total = 0
         with archive:
@@ -119,30 +120,34 @@ class Spool:
                 raise ValidationError(_("%(name)s: the archive holds %(n)d files; at most "
                                         "%(max)d are accepted.")
                                       % {"name": spooled.name, "n": len(members),
-                                         "max": max_zip_members()})
+                                         "max": max_zip_members()}, code="archive_too_many_files")
             for info in members:
                 member = PurePosixPath(info.filename)
                 if member.suffix.lower() == ".zip":
                     raise ValidationError(_("%(name)s: %(member)s is an archive inside the "
                                             "archive; put the logs in one zip.")
-                                          % {"name": spooled.name, "member": member.name})
+                                          % {"name": spooled.name, "member": member.name},
+                                          code="archive_nested")
                 if info.compress_type not in _ZIP_METHODS or info.flag_bits & 0x1:
                     raise ValidationError(_("%(name)s: %(member)s is encrypted or compressed "
                                             "with a method other than deflate; re-create the "
                                             "archive with ordinary zip compression.")
-                                          % {"name": spooled.name, "member": member.name})
+                                          % {"name": spooled.name, "member": member.name},
+                                          code="archive_member_unsupported")
                 # Declared sizes bound what zipfile will return (it stops at file_size).
                 total += info.file_size
                 if total > max_upload_bytes():
                     raise ValidationError(_("%(name)s: the archive unpacks to more than "
                                             "%(mb)s MB.") % {"name": spooled.name,
-                                                             "mb": settings.DYNERR_MAX_UPLOAD_MB})
+                                                             "mb": settings.DYNERR_MAX_UPLOAD_MB},
+                                          code="archive_too_large")
                 self._unpacked += info.file_size
                 if self._unpacked > max_request_bytes():
                     raise ValidationError(_("%(name)s: the archives of this upload unpack to "
                                             "more than %(mb)s MB in all.")
                                           % {"name": spooled.name,
-                                             "mb": settings.DYNERR_MAX_REQUEST_MB})
+                                             "mb": settings.DYNERR_MAX_REQUEST_MB},
+                                          code="archives_too_large")
                 try:
                     with archive.open(info) as fh:
                         # The name becomes RawFile.original_name: no folders, no odd characters.
@@ -151,10 +156,11 @@ class Spool:
                         NotImplementedError) as exc:
                     raise ValidationError(_("%(name)s: %(member)s cannot be unpacked (%(err)s).")
                                           % {"name": spooled.name, "member": member.name,
-                                             "err": exc}) from None
+                                             "err": exc},
+                                          code="archive_member_unreadable") from None
         if not out:
             raise ValidationError(_("%(name)s: the archive holds no files.")
-                                  % {"name": spooled.name})
+                                  % {"name": spooled.name}, code="archive_empty")
         return out
 
     def _write(self, name: str, chunks) -> Spooled:
@@ -169,11 +175,12 @@ class Spool:
                     raise ValidationError(
                         _("%(name)s: larger than the %(mb)s MB upload limit.")
                         % {"name": name, "mb": settings.DYNERR_MAX_UPLOAD_MB}
-                    )
+                    , code="file_too_large")
                 digest.update(chunk)
                 out.write(chunk)
         if size == 0:
-            raise ValidationError(_("%(name)s: the file is empty.") % {"name": name})
+            raise ValidationError(_("%(name)s: the file is empty.") % {"name": name},
+                                  code="upload_empty")
         return Spooled(path=target, name=name, size=size, sha256=digest.hexdigest())
 
 

@@ -382,7 +382,7 @@ def _float_or_none(text: str | None):
         return float(text)
     except ValueError:
         raise ValidationError(_("“%(v)s” is not a number.") % {"v": text},
-                              code="environment") from None
+                              code="environment_not_a_number") from None
 
 
 @role_required(read=QA, write=QA)

@@ -146,7 +146,7 @@ class VerifyUploadForm(forms.Form):
         f = self.cleaned_data["pdf"]
         if f.size > MAX_VERIFY_UPLOAD_MB * 1024 * 1024:
             raise forms.ValidationError(_("The file is larger than %(mb)s MB.")
-                                        % {"mb": MAX_VERIFY_UPLOAD_MB})
+                                        % {"mb": MAX_VERIFY_UPLOAD_MB}, code="file_too_large")
         return f
 
 

@@ -152,14 +152,14 @@ def tolerance_create_from_preset(*, actor, preset: str, device_model, profile,
         values = preset_values(preset, error_model=error_model, latitude_deg=latitude_deg,
                                motion_sigma_deg=profile.sigma_deg)
     except ValueError as exc:
-        raise ValidationError(str(exc)) from exc
+        raise ValidationError(str(exc), code="preset_invalid") from exc
     kind = device_model.device_type.kind
     if kind not in TOLERANCE_PRESETS[preset].device_kinds:
         raise ValidationError(
             _("Preset “%(p)s” is for %(kinds)s, not for a %(kind)s.")
             % {"p": TOLERANCE_PRESETS[preset].name,
                "kinds": ", ".join(TOLERANCE_PRESETS[preset].device_kinds),
-               "kind": device_model.device_type.get_kind_display()})
+               "kind": device_model.device_type.get_kind_display()}, code="preset_wrong_kind")
     title = name or f"{TOLERANCE_PRESETS[preset].name} — {profile.name} v{profile.version}"
     return tolerance_create(actor=actor, device_model=device_model, profile=profile,
                             name=title[:160], decision_rule=decision_rule,
@@ -172,7 +172,8 @@ def tolerance_update(*, tolerance: Tolerance, actor, reason: str = "", **changes
     _require(actor, roles.LEADS, _("change tolerances"))
     unknown = set(changes) - set(_TOLERANCE_FIELDS)
     if unknown:
-        raise ValidationError(_("Unknown tolerance fields: %(f)s") % {"f": ", ".join(unknown)})
+        raise ValidationError(_("Unknown tolerance fields: %(f)s") % {"f": ", ".join(unknown)},
+                              code="not_editable")
     tolerance = Tolerance.objects.select_for_update().get(pk=tolerance.pk)
     for k, v in changes.items():
         setattr(tolerance, k, v)
@@ -412,14 +413,14 @@ def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str =
         supersedes = Certificate.objects.select_for_update().get(pk=supersedes.pk)
         if supersedes.state != Certificate.State.REVOKED:
             raise ValidationError(_("Only a revoked certificate can be replaced; revoke %(n)s "
-                                    "first.") % {"n": supersedes.number})
+                                    "first.") % {"n": supersedes.number}, code="not_revoked")
         if Certificate.objects.filter(supersedes=supersedes).exclude(
                 state=Certificate.State.DISCARDED).exists():
             raise ValidationError(_("Certificate %(n)s already has a replacement.")
-                                  % {"n": supersedes.number})
+                                  % {"n": supersedes.number}, code="already_replaced")
         if supersedes.run.device_id != run.device_id:
             raise ValidationError(_("A replacement must be for the same device as %(n)s.")
-                                  % {"n": supersedes.number})
+                                  % {"n": supersedes.number}, code="replacement_other_device")
         # A discarded replacement draft keeps the one-to-one link: free it for the new one.
         for old in Certificate.objects.filter(supersedes=supersedes,
                                               state=Certificate.State.DISCARDED):
@@ -466,7 +467,7 @@ def certificate_discard(*, certificate: Certificate, actor, reason: str) -> Cert
                                         % {"n": cert.number or cert.pk,
                                            "s": cert.get_state_display()})
     if not reason.strip():
-        raise ValidationError(_("Say why the draft is discarded."))
+        raise ValidationError(_("Say why the draft is discarded."), code="reason_required")
     cert.state = Certificate.State.DISCARDED
     with audit_context(actor=actor, reason=reason):
         cert.save(update_fields=["state"])
@@ -637,7 +638,7 @@ def certificate_revoke(*, certificate: Certificate, actor, password: str, reason
     """
     _require(actor, REVOKE_ROLES, _("revoke certificates"))
     if not (reason or "").strip():
-        raise ValidationError(_("A revocation needs its reason."))
+        raise ValidationError(_("A revocation needs its reason."), code="reason_required")
     _check_password(actor, password, certificate=certificate, what="revocation")
     return _revoke(certificate_id=certificate.pk, actor=actor, reason=reason.strip(),
                    prepare_replacement=prepare_replacement,
@@ -675,7 +676,7 @@ def _revoke(*, certificate_id, actor, reason, prepare_replacement, replacement_t
 def certificate_pdf_open(*, certificate: Certificate, user, via: str = "web"):
     """Open the issued PDF (binary) and record the download in the audit trail."""
     if not certificate.is_final or not certificate.pdf:
-        raise ValidationError(_("A draft has no PDF yet."))
+        raise ValidationError(_("A draft has no PDF yet."), code="no_pdf")
     fh = certificate.pdf.open("rb")
     audit_event(certificate, "download", actor=user, via=via, sha256=certificate.pdf_sha256)
     return fh

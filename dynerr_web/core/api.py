@@ -4,6 +4,10 @@ Every view declares ``read_roles`` / ``write_roles`` (and ``action_roles`` where
 differs); :class:`~dynerr_web.core.permissions.RolePermission` denies anything undeclared.
 Views validate with an input serializer, call a service, and render with an output serializer;
 a service's Django ``ValidationError`` becomes a 400 with the same messages.
+
+Every error body also names the stable code of each message (:func:`exception_handler`):
+``{"detail": text, "code": code}``, and a 400 adds ``"errors": {field: [{"message": text,
+"code": code}]}`` beside the ``{field: [text]}`` it always had.
 """
 
 from __future__ import annotations
@@ -13,9 +17,10 @@ from django.core.exceptions import ValidationError as DjangoValidationError
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, serializers, viewsets
-from rest_framework.exceptions import ValidationError
+from rest_framework.exceptions import APIException, ErrorDetail, ValidationError
 from rest_framework.response import Response
 from rest_framework.views import APIView
+from rest_framework.views import exception_handler as drf_exception_handler
 
 from .filters import ListFilter, list_filters, text_filter
 from .models import AuditEntry
@@ -30,6 +35,7 @@ __all__ = [
     "call_service",
     "created_response",
     "drf_error",
+    "exception_handler",
     "idempotency_key",
     "lookup",
 ]
@@ -68,14 +74,51 @@ def drf_error(exc: DjangoValidationError) -> ValidationError:
     ``"not_a_number"``) beside its message, for a client that words it itself.
     """
     if hasattr(exc, "error_dict"):
-        body = {("non_field_errors" if k == "__all__" else k): v
-                for k, v in exc.message_dict.items()}
+        body = {("non_field_errors" if k == "__all__" else k): _details(v)
+                for k, v in exc.error_dict.items()}
     else:
-        body = {"non_field_errors": exc.messages}
+        body = {"non_field_errors": _details(exc.error_list)}
     codes = _refusal_codes(exc)
     if codes:
         body["codes"] = codes
-    return ValidationError(body)
+    return ValidationError(body, code="invalid")
+
+
+def _details(errors: list[DjangoValidationError]) -> list[ErrorDetail]:
+    """Each error's message (its params applied) as DRF's ``ErrorDetail`` keeping its code."""
+    return [ErrorDetail(message, code=error.code or "invalid")
+            for error in errors for message in error]
+
+
+def _coded(detail):
+    """DRF's error detail with each text as ``{"message": text, "code": code}``."""
+    if isinstance(detail, dict):
+        return {k: _coded(v) for k, v in detail.items()}
+    if isinstance(detail, list):
+        return [_coded(v) for v in detail]
+    return {"message": str(detail), "code": getattr(detail, "code", None) or "invalid"}
+
+
+#: Keys of a 400 body that are not a field's messages.
+_NOT_FIELDS = frozenset({"codes", "errors"})
+
+
+def exception_handler(exc, context):
+    """DRF's error response plus the stable code of each message (settings' EXCEPTION_HANDLER).
+
+    ``{"detail": text}`` gains ``"code"`` (e.g. ``"not_found"``, ``"permission_denied"``);
+    a 400 ``{field: [text, ...]}`` keeps its keys and gains ``"errors": {field: [{"message":
+    text, "code": code}, ...]}`` (e.g. ``"required"``, ``"band_order"``).
+    """
+    response = drf_exception_handler(exc, context)  # Http404 → NotFound, PermissionDenied…
+    data = getattr(response, "data", None)
+    if not isinstance(data, dict):
+        return response  # no response, or a bare list of messages
+    if isinstance(exc, ValidationError):
+        data["errors"] = {k: _coded(v) for k, v in data.items() if k not in _NOT_FIELDS}
+    elif "detail" in data and "code" not in data:
+        data["code"] = getattr(data["detail"], "code", None) or APIException.default_code
+    return response
 
 
 def idempotency_key(request) -> str | None:
@@ -112,8 +155,9 @@ def lookup(queryset, field: str, value, *attrs: str):
         except (ObjectDoesNotExist, ValueError):
             continue
         except queryset.model.MultipleObjectsReturned:
-            raise ValidationError({field: [f"{text!r} is ambiguous."]}) from None
-    raise ValidationError({field: [f"No {queryset.model._meta.verbose_name} {text!r}."]})
+            raise ValidationError({field: [f"{text!r} is ambiguous."]}, code="ambiguous") from None
+    raise ValidationError({field: [f"No {queryset.model._meta.verbose_name} {text!r}."]},
+                          code="does_not_exist")
 
 
 class OptionalBooleanField(serializers.BooleanField):

@@ -2,8 +2,9 @@
 
 drf-spectacular documents only the success of an operation; a client (or schemathesis) then
 meets undocumented 400/401/403/404s. :class:`DynerrAutoSchema` adds them where they can
-happen, with the body DRF gives them (``{"detail": "..."}``, or per field
-``{"field": ["message", ...]}``):
+happen, with the body DRF gives them (``{"detail": "...", "code": "..."}``, or per field
+``{"field": ["message", ...], "errors": {"field": [{"message": "...", "code": "..."}]}}``; the
+codes are stable, see core/api.py ``exception_handler``):
 
 - 401 (no or bad token, with ``WWW-Authenticate: Token``) and 403 (a role that may not) on
   every operation;
@@ -16,16 +17,32 @@ from __future__ import annotations
 
 from drf_spectacular.openapi import AutoSchema
 
-__all__ = ["ERROR_SCHEMA", "DynerrAutoSchema"]
+__all__ = ["CODED_MESSAGE_SCHEMA", "ERROR_SCHEMA", "DynerrAutoSchema"]
+
+#: One message of a field with its stable code.
+CODED_MESSAGE_SCHEMA = {
+    "type": "object",
+    "properties": {"message": {"type": "string"},
+                   "code": {"type": "string", "description": "stable code of the refusal, "
+                                                           "e.g. required, band_order"}},
+    "required": ["message", "code"],
+}
 
 ERROR_SCHEMA = {
     "type": "object",
-    "description": "DRF's error body: {\"detail\": text} or {field: [messages]}",
+    "description": "DRF's error body: {\"detail\": text, \"code\": code} or {field: "
+                   "[messages], \"errors\": {field: [{\"message\": text, \"code\": code}]}}",
+    "properties": {
+        "code": {"type": "string", "description": "stable code of a {\"detail\": text} error, "
+                                                  "e.g. not_found, permission_denied"},
+        "errors": {"type": "object", "description": "each field's messages with their codes",
+                   "additionalProperties": {"type": "array", "items": CODED_MESSAGE_SCHEMA}},
+    },
     "additionalProperties": True,
 }
 
 _TEXT = {
-    "400": "the input or a query parameter is not valid (each field's messages)",
+    "400": "the input or a query parameter is not valid (each field's messages and codes)",
     "401": "not authenticated: send 'Authorization: Token <key>' (see WWW-Authenticate)",
     "403": "authenticated, but the role may not do this",
     "404": "no such object (or a page past the end of the list)",

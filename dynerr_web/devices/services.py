@@ -237,13 +237,14 @@ def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None 
             qs = qs.filter(device_model_id__in=matches)
     found = list(qs[:2])
     if not found:
-        raise ValidationError({"device": _("No device with serial %(serial)s.")
-                               % {"serial": serial}})
+        raise ValidationError({"device": ValidationError(_("No device with serial %(serial)s.")
+                               % {"serial": serial}, code="does_not_exist")})
     if len(found) > 1:
         models = ", ".join(str(d.device_model) for d in qs)
-        raise ValidationError({"device": _("Serial %(serial)s is ambiguous (models: %(models)s); "
+        raise ValidationError({"device": ValidationError(
+            _("Serial %(serial)s is ambiguous (models: %(models)s); "
                                            "name the device model.")
-                               % {"serial": serial, "models": models}})
+                               % {"serial": serial, "models": models}, code="ambiguous")})
     return found[0]
 
 
@@ -297,7 +298,7 @@ def customer_update(*, customer: Customer, user, reason: str = "", **changes) ->
     unknown = set(changes) - set(CUSTOMER_FIELDS)
     if unknown:
         raise ValidationError(_("These customer fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="unknown_field")
+                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
     obj = Customer.objects.select_for_update().get(pk=customer.pk)
     for key, value in changes.items():
         setattr(obj, key, value)

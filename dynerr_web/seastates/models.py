@@ -63,7 +63,9 @@ class SeaStateProfile(models.Model):
 
     def clean(self) -> None:
         if self.band_hi_hz <= self.band_lo_hz:
-            raise ValidationError({"band_hi_hz": _("The band must end above where it starts.")})
+            raise ValidationError({"band_hi_hz": ValidationError(
+                _("The band must end above where it starts."),
+                                                                 code="band_order")})
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
@@ -72,7 +74,7 @@ class SeaStateProfile(models.Model):
             if changed and self.is_in_use():
                 raise ValidationError(
                     _("This profile is in use and cannot be edited; make a new version.")
-                )
+                , code="profile_in_use")
         super().save(*args, **kwargs)
 
 
@@ -115,5 +117,6 @@ class BenchProgram(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding and self.bench_runs.exists():
-            raise ValidationError(_("A program that has been run cannot be edited."))
+            raise ValidationError(_("A program that has been run cannot be edited."),
+                                  code="program_in_use")
         super().save(*args, **kwargs)

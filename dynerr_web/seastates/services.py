@@ -61,16 +61,20 @@ def _band(band) -> tuple[float, float] | None:
     try:
         lo, hi = (float(v) for v in band)
     except (TypeError, ValueError):
-        raise ValidationError({"band": _("A band is two frequencies in Hz.")}) from None
+        raise ValidationError({"band": ValidationError(_("A band is two frequencies in Hz."),
+                                                       code="band_malformed")}) from None
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
-        raise ValidationError({"band": _("The band must satisfy 0 ≤ f1 < f2.")})
+        raise ValidationError({"band": ValidationError(_("The band must satisfy 0 ≤ f1 < f2."),
+                                                       code="band_order")})
     return lo, hi
 
 
 def _family(family: str, name: str) -> str:
     slug = slugify(family or name)[:80]
     if not slug:
-        raise ValidationError({"family": _("Give the profile a family (a short slug).")})
+        raise ValidationError({"family": ValidationError(
+            _("Give the profile a family (a short slug)."),
+                                                         code="family_required")})
     return slug
 
 
@@ -79,8 +83,10 @@ def _save(*, aprof, name: str, family: str, vessel: str, displacement_t: float |
     """Store an analysis profile as a new row (version 1 of a new family, or the next one)."""
     if supersedes is None:
         if SeaStateProfile.objects.filter(family=family).exists():
-            raise ValidationError({"family": _("Profile family %(f)s exists; make a new version "
-                                               "of it instead.") % {"f": family}})
+            raise ValidationError({"family": ValidationError(
+                _("Profile family %(f)s exists; make a new version "
+                                               "of it instead.") % {"f": family},
+                                                             code="family_exists")})
         version = 1
     else:
         top = SeaStateProfile.objects.filter(family=family).aggregate(v=Max("version"))["v"]
@@ -156,7 +162,8 @@ def profile_create_from_table(*, name: str, family: str, axis: str, uploaded=Non
                                                  np.asarray(G, dtype=float), axis=axis,
                                                  band=band, name=name)
         else:
-            raise ValidationError(_("Upload a table file or give the f and G arrays."))
+            raise ValidationError(_("Upload a table file or give the f and G arrays."),
+                                  code="table_or_arrays_required")
     except AnalysisError as err:
         raise _analysis_error(err, "uploaded" if uploaded is not None else None) from err
     return _save(aprof=aprof, name=name, family=_family(family, name), vessel=vessel,
@@ -237,7 +244,8 @@ def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=No
         return sea_trial_derive_profile(reference=sea_trial, name=name, family=family,
                                         user=user, band=band, smoothing=smoothing)
     if uploaded is None:
-        raise ValidationError(_("Upload a record or choose a sea trial."))
+        raise ValidationError(_("Upload a record or choose a sea trial."),
+                              code="record_or_trial_required")
     with Spool() as spool:
         sp = spool.add(uploaded)
         try:
@@ -277,7 +285,7 @@ def _check_changes(changes: dict) -> None:
     unknown = set(changes) - _CHANGEABLE
     if unknown:
         raise ValidationError(_("These profile fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))})
+                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
 
 
 @transaction.atomic
@@ -290,7 +298,8 @@ def profile_new_version(*, profile: SeaStateProfile, user, **changes) -> SeaStat
     _check_changes(changes)
     profile = SeaStateProfile.objects.select_for_update().get(pk=profile.pk)
     if profile.source != SeaStateProfile.Source.PARAMETRIC and set(changes) & set(PARAMETRIC_KEYS):
-        raise ValidationError(_("Only a parametric profile has model parameters."))
+        raise ValidationError(_("Only a parametric profile has model parameters."),
+                              code="not_parametric")
     aprof, params = _rebuild(profile, changes)
     return _save(aprof=aprof, name=changes.get("name", profile.name), family=profile.family,
                  vessel=changes.get("vessel", profile.vessel),
@@ -315,7 +324,7 @@ def profile_update(*, profile: SeaStateProfile, user, **changes) -> SeaStateProf
     if defining:
         if profile.is_in_use():
             raise ValidationError(_("This profile is in use and cannot be edited; make a new "
-                                    "version."))
+                                    "version."), code="profile_in_use")
         aprof, params = _rebuild(profile, changes)
         profile.spectrum = aprof.to_dict()
         profile.params = params
@@ -368,16 +377,22 @@ def program_create(*, profile: SeaStateProfile, bench: Bench, seed: int,
         value asked for), or inconsistent arguments.
     """
     if on_exceed not in ON_EXCEED:
-        raise ValidationError({"on_exceed": _("Choose error or scale.")})
+        raise ValidationError({"on_exceed": ValidationError(_("Choose error or scale."),
+                                                            code="invalid_choice")})
     if not 0 < alarm_db < abort_db:
-        raise ValidationError({"abort_db": _("The abort band must be wider than the alarm "
-                                             "band (0 < alarm < abort).")})
+        raise ValidationError({"abort_db": ValidationError(
+            _("The abort band must be wider than the alarm "
+                                             "band (0 < alarm < abort)."),
+                                                           code="abort_band_too_narrow")})
     if duration_s <= 0:
-        raise ValidationError({"duration_s": _("The duration must be positive.")})
+        raise ValidationError({"duration_s": ValidationError(_("The duration must be positive."),
+                                                             code="not_positive")})
     if bench.axis != profile.axis and not {bench.axis, profile.axis} <= {"roll", "pitch"}:
-        raise ValidationError({"bench": _("Bench %(b)s turns about %(ba)s; the profile is for "
+        raise ValidationError({"bench": ValidationError(
+            _("Bench %(b)s turns about %(ba)s; the profile is for "
                                           "%(pa)s.") % {"b": bench.code, "ba": bench.axis,
-                                                        "pa": profile.axis}})
+                                                        "pa": profile.axis},
+                                                        code="bench_axis_mismatch")})
     from dynerr_web.benchruns.services import analysis_profile
 
     limits = aprogram.BenchLimits(**bench.limits_dict())
@@ -411,6 +426,7 @@ def program_csv(*, program: BenchProgram, fs_hz: float = PROGRAM_CSV_FS_HZ) -> s
     one period), regenerated from the stored components: the same program gives the same file.
     """
     if not fs_hz > 2 * (program.bench.f_max_hz or 0):
-        raise ValidationError({"fs_hz": _("The table rate must exceed twice the bench's highest "
-                                          "frequency.")})
+        raise ValidationError({"fs_hz": ValidationError(
+            _("The table rate must exceed twice the bench's highest "
+                                          "frequency."), code="table_rate_too_low")})
     return analysis_program(program).to_csv(float(fs_hz))
