@@ -40,10 +40,14 @@ class ImmutableQuerySet(models.QuerySet):
                               % {"model": self.model._meta.verbose_name}, code="immutable")
 
     def bulk_create(self, objs, *args, **kwargs):
-        raise ValidationError(_("%(model)s rows are made one by one with save(), so each "
-                                "leaves an audit entry; bulk_create() is refused.")
-                              % {"model": self.model._meta.verbose_name},
-                              code="bulk_create_refused")
+        raise ValidationError(
+            _(
+                "%(model)s rows are made one by one with save(), so each "
+                "leaves an audit entry; bulk_create() is refused."
+            )
+            % {"model": self.model._meta.verbose_name},
+            code="bulk_create_refused",
+        )
 
 
 def raw_file_path(instance: RawFile, filename: str) -> str:

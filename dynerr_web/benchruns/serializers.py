@@ -242,12 +242,15 @@ class BenchRunCreateInput(serializers.Serializer):
 
     def validate(self, data):
         if not data.get("program") and not data.get("profile"):
-            raise serializers.ValidationError({"program": ["Give the program or the profile."]},
-                                              code="program_or_profile_required")
+            raise serializers.ValidationError(
+                {"program": ["Give the program or the profile."]},
+                code="program_or_profile_required",
+            )
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
-            raise serializers.ValidationError({"band_hi_hz": ["Give both band edges or none."]},
-                                              code="band_incomplete")
+            raise serializers.ValidationError(
+                {"band_hi_hz": ["Give both band edges or none."]}, code="band_incomplete"
+            )
         return data
 
 

@@ -206,8 +206,9 @@ def raw_file_store(*, uploaded, role: str, user) -> RawFile:
 
 def _check_role(role: str) -> None:
     if role not in RawFile.Role.values:
-        raise ValidationError(_("Unknown file role %(role)s.") % {"role": role},
-                              code="unknown_file_role")
+        raise ValidationError(
+            _("Unknown file role %(role)s.") % {"role": role}, code="unknown_file_role"
+        )
 
 
 def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
@@ -346,26 +347,45 @@ def _clean_params(params: dict | None) -> dict:
     params = dict(params or {})
     unknown = set(params) - _PARAM_KEYS
     if unknown:
-        raise ValidationError({"params": ValidationError(_("Unknown analysis parameters: %(p)s.")
-                               % {"p": ", ".join(sorted(unknown))}, code="unknown_parameter")})
+        raise ValidationError(
+            {
+                "params": ValidationError(
+                    _("Unknown analysis parameters: %(p)s.") % {"p": ", ".join(sorted(unknown))},
+                    code="unknown_parameter",
+                )
+            }
+        )
     est = params.setdefault("estimator", "blackman-tukey")
     if est not in ESTIMATORS:
-        raise ValidationError({"params": ValidationError(
-            _("Estimator must be one of %(e)s, not %(v)s.")
-                               % {"e": ", ".join(ESTIMATORS), "v": est}, code="unknown_estimator")})
+        raise ValidationError(
+            {
+                "params": ValidationError(
+                    _("Estimator must be one of %(e)s, not %(v)s.")
+                    % {"e": ", ".join(ESTIMATORS), "v": est},
+                    code="unknown_estimator",
+                )
+            }
+        )
     band = params.get("band")
     if band is not None:
         try:
             lo, hi = (float(v) for v in band)
         except (TypeError, ValueError):
-            raise ValidationError({"params": ValidationError(
-                _("A band is two frequencies [f1, f2] in Hz."),
-                                                             code="band_malformed")}) \
-                from None
+            raise ValidationError(
+                {
+                    "params": ValidationError(
+                        _("A band is two frequencies [f1, f2] in Hz."), code="band_malformed"
+                    )
+                }
+            ) from None
         if not 0 <= lo < hi:
-            raise ValidationError({"params": ValidationError(
-                _("The band must satisfy 0 ≤ f1 < f2."),
-                                                             code="band_order")})
+            raise ValidationError(
+                {
+                    "params": ValidationError(
+                        _("The band must satisfy 0 ≤ f1 < f2."), code="band_order"
+                    )
+                }
+            )
         params["band"] = [lo, hi]
     return params
 
@@ -497,27 +517,48 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         inconsistent choices. Nothing is stored then.
     """
     if method != Method.SPECTRAL:
-        raise ValidationError({"method": ValidationError(
-            _("A bench run uses the spectral method; harmonic runs "
-                                           "are uploaded as a deterministic series."),
-                                                         code="wrong_method")})
+        raise ValidationError(
+            {
+                "method": ValidationError(
+                    _(
+                        "A bench run uses the spectral method; harmonic runs "
+                        "are uploaded as a deterministic series."
+                    ),
+                    code="wrong_method",
+                )
+            }
+        )
     if program is not None:
         if profile is not None and profile.pk != program.profile_id:
-            raise ValidationError({"profile": ValidationError(
-                _("Program %(p)s was made from profile "
-                                                "%(prof)s, not %(other)s.")
-                                   % {"p": program.code, "prof": program.profile,
-                                      "other": profile}, code="program_profile_mismatch")})
+            raise ValidationError(
+                {
+                    "profile": ValidationError(
+                        _("Program %(p)s was made from profile %(prof)s, not %(other)s.")
+                        % {"p": program.code, "prof": program.profile, "other": profile},
+                        code="program_profile_mismatch",
+                    )
+                }
+            )
         if program.bench_id != bench.pk:
-            raise ValidationError({"program": ValidationError(
-                _("Program %(p)s was made for bench %(b)s.")
-                                   % {"p": program.code, "b": program.bench.code},
-                                                              code="program_bench_mismatch")})
+            raise ValidationError(
+                {
+                    "program": ValidationError(
+                        _("Program %(p)s was made for bench %(b)s.")
+                        % {"p": program.code, "b": program.bench.code},
+                        code="program_bench_mismatch",
+                    )
+                }
+            )
         profile = program.profile
     if profile is None:
-        raise ValidationError({"profile": ValidationError(
-            _("Name the program or the sea-state profile the "
-                                            "bench ran."), code="program_or_profile_required")})
+        raise ValidationError(
+            {
+                "profile": ValidationError(
+                    _("Name the program or the sea-state profile the bench ran."),
+                    code="program_or_profile_required",
+                )
+            }
+        )
     if heading is None:
         heading = device.device_model.device_type.is_heading
     params = _clean_params(params)
@@ -775,9 +816,15 @@ def _clean_environment(environment: dict | None) -> dict[str, float | None]:
     unknown = set(env) - set(_ENV_FIELDS)
     if unknown:
         raise ValidationError(
-            {"environment": ValidationError(_("Unknown environmental quantities: %(q)s")
-                               % {"q": ", ".join(sorted(unknown))}, code="unknown_quantity")},
-                              code="environment")
+            {
+                "environment": ValidationError(
+                    _("Unknown environmental quantities: %(q)s")
+                    % {"q": ", ".join(sorted(unknown))},
+                    code="unknown_quantity",
+                )
+            },
+            code="environment",
+        )
     out: dict[str, float | None] = {}
     for name in _ENV_FIELDS:
         v = env.get(name)
@@ -790,9 +837,13 @@ def _clean_environment(environment: dict | None) -> dict[str, float | None]:
             f = math.nan
         if not math.isfinite(f):
             raise ValidationError(
-                {name: ValidationError(_("%(v)r is not a number.") % {"v": v},
-                                       code="environment_not_a_number")},
-                                  code="environment")
+                {
+                    name: ValidationError(
+                        _("%(v)r is not a number.") % {"v": v}, code="environment_not_a_number"
+                    )
+                },
+                code="environment",
+            )
         out[name] = f
     return out
 
@@ -1201,10 +1252,15 @@ def harmonic_cell_from_name(name: str, first_line: str = "") -> tuple[float, flo
     ma, mp = _HEADER_AMP.search(first_line or ""), _HEADER_PER.search(first_line or "")
     if ma and mp:
         return _num(ma.group(1)), _num(mp.group(1))
-    raise ValidationError(_("%(name)s: cannot tell the amplitude and period of this harmonic run "
-                            "(name the file like A5_T7.csv for ±5° and 7 s, or start it with "
-                            "'# amplitude_deg=5 period_s=7').") % {"name": name},
-                          code="harmonic_name_unreadable")
+    raise ValidationError(
+        _(
+            "%(name)s: cannot tell the amplitude and period of this harmonic run "
+            "(name the file like A5_T7.csv for ±5° and 7 s, or start it with "
+            "'# amplitude_deg=5 period_s=7')."
+        )
+        % {"name": name},
+        code="harmonic_name_unreadable",
+    )
 
 
 def _first_line(path: Path) -> str:
@@ -1230,9 +1286,13 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
     """
     files = list(files or [])
     if not files:
-        raise ValidationError({"files": ValidationError(
-            _("Upload at least one harmonic log (or one zip)."),
-                                                        code="no_harmonic_log")})
+        raise ValidationError(
+            {
+                "files": ValidationError(
+                    _("Upload at least one harmonic log (or one zip)."), code="no_harmonic_log"
+                )
+            }
+        )
     if heading is None:
         heading = device.device_model.device_type.is_heading
     key = idempotency.clean_key(idempotency_key)
@@ -1256,11 +1316,15 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
         for sp in spooled:
             cell = harmonic_cell_from_name(sp.name, _first_line(sp.path))
             if cell in cells:
-                raise ValidationError({"files": ValidationError(
-                    _("%(a)s and %(b)s are both the run ±%(amp)g° "
-                                                  "T=%(per)g s.")
-                                       % {"a": cells[cell].name, "b": sp.name, "amp": cell[0],
-                                          "per": cell[1]}, code="harmonic_duplicate")})
+                raise ValidationError(
+                    {
+                        "files": ValidationError(
+                            _("%(a)s and %(b)s are both the run ±%(amp)g° T=%(per)g s.")
+                            % {"a": cells[cell].name, "b": sp.name, "amp": cell[0], "per": cell[1]},
+                            code="harmonic_duplicate",
+                        )
+                    }
+                )
             try:
                 read_pair(sp.path, None, quantity=_quantity(device), heading=heading,
                            params={})

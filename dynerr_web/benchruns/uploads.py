@@ -109,9 +109,11 @@ class Spool:
         try:
             archive = zipfile.ZipFile(spooled.path)
         except zipfile.BadZipFile as exc:
-            raise ValidationError(_("%(name)s: not a readable zip archive (%(err)s).")
-                                  % {"name": spooled.name, "err": exc},
-                                  code="archive_unreadable") from None
+            raise ValidationError(
+                _("%(name)s: not a readable zip archive (%(err)s).")
+                % {"name": spooled.name, "err": exc},
+                code="archive_unreadable",
+            ) from None
         out: list[Spooled] = []
         total = 0
         with archive:
@@ -124,40 +126,53 @@ class Spool:
             for info in members:
                 member = PurePosixPath(info.filename)
                 if member.suffix.lower() == ".zip":
-                    raise ValidationError(_("%(name)s: %(member)s is an archive inside the "
-                                            "archive; put the logs in one zip.")
-                                          % {"name": spooled.name, "member": member.name},
-                                          code="archive_nested")
+                    raise ValidationError(
+                        _(
+                            "%(name)s: %(member)s is an archive inside the "
+                            "archive; put the logs in one zip."
+                        )
+                        % {"name": spooled.name, "member": member.name},
+                        code="archive_nested",
+                    )
                 if info.compress_type not in _ZIP_METHODS or info.flag_bits & 0x1:
-                    raise ValidationError(_("%(name)s: %(member)s is encrypted or compressed "
-                                            "with a method other than deflate; re-create the "
-                                            "archive with ordinary zip compression.")
-                                          % {"name": spooled.name, "member": member.name},
-                                          code="archive_member_unsupported")
+                    raise ValidationError(
+                        _(
+                            "%(name)s: %(member)s is encrypted or compressed "
+                            "with a method other than deflate; re-create the "
+                            "archive with ordinary zip compression."
+                        )
+                        % {"name": spooled.name, "member": member.name},
+                        code="archive_member_unsupported",
+                    )
                 # Declared sizes bound what zipfile will return (it stops at file_size).
                 total += info.file_size
                 if total > max_upload_bytes():
-                    raise ValidationError(_("%(name)s: the archive unpacks to more than "
-                                            "%(mb)s MB.") % {"name": spooled.name,
-                                                             "mb": settings.DYNERR_MAX_UPLOAD_MB},
-                                          code="archive_too_large")
+                    raise ValidationError(
+                        _("%(name)s: the archive unpacks to more than %(mb)s MB.")
+                        % {"name": spooled.name, "mb": settings.DYNERR_MAX_UPLOAD_MB},
+                        code="archive_too_large",
+                    )
                 self._unpacked += info.file_size
                 if self._unpacked > max_request_bytes():
-                    raise ValidationError(_("%(name)s: the archives of this upload unpack to "
-                                            "more than %(mb)s MB in all.")
-                                          % {"name": spooled.name,
-                                             "mb": settings.DYNERR_MAX_REQUEST_MB},
-                                          code="archives_too_large")
+                    raise ValidationError(
+                        _(
+                            "%(name)s: the archives of this upload unpack to "
+                            "more than %(mb)s MB in all."
+                        )
+                        % {"name": spooled.name, "mb": settings.DYNERR_MAX_REQUEST_MB},
+                        code="archives_too_large",
+                    )
                 try:
                     with archive.open(info) as fh:
                         # The name becomes RawFile.original_name: no folders, no odd characters.
                         out.append(self._write(safe_name(member.name), _read_chunks(fh)))
                 except (zipfile.BadZipFile, zlib.error, EOFError, RuntimeError,
                         NotImplementedError) as exc:
-                    raise ValidationError(_("%(name)s: %(member)s cannot be unpacked (%(err)s).")
-                                          % {"name": spooled.name, "member": member.name,
-                                             "err": exc},
-                                          code="archive_member_unreadable") from None
+                    raise ValidationError(
+                        _("%(name)s: %(member)s cannot be unpacked (%(err)s).")
+                        % {"name": spooled.name, "member": member.name, "err": exc},
+                        code="archive_member_unreadable",
+                    ) from None
         if not out:
             raise ValidationError(_("%(name)s: the archive holds no files.")
                                   % {"name": spooled.name}, code="archive_empty")
@@ -179,8 +194,9 @@ class Spool:
                 digest.update(chunk)
                 out.write(chunk)
         if size == 0:
-            raise ValidationError(_("%(name)s: the file is empty.") % {"name": name},
-                                  code="upload_empty")
+            raise ValidationError(
+                _("%(name)s: the file is empty.") % {"name": name}, code="upload_empty"
+            )
         return Spooled(path=target, name=name, size=size, sha256=digest.hexdigest())
 
 

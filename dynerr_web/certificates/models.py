@@ -106,9 +106,13 @@ class Tolerance(models.Model):
             old = type(self).objects.filter(pk=self.pk).values(*TOLERANCE_FROZEN_FIELDS).first()
             changed = {f for f in TOLERANCE_FROZEN_FIELDS if old and old[f] != getattr(self, f)}
             if changed and self.is_in_use():
-                raise ValidationError(_("This tolerance is named on a certificate and "
-                                        "cannot be changed; make a new one."),
-                                      code="tolerance_in_use")
+                raise ValidationError(
+                    _(
+                        "This tolerance is named on a certificate and "
+                        "cannot be changed; make a new one."
+                    ),
+                    code="tolerance_in_use",
+                )
             if changed - {"name"}:
                 self.fixed_at = timezone.now()
                 if kwargs.get("update_fields") is not None:

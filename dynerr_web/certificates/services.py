@@ -172,8 +172,9 @@ def tolerance_update(*, tolerance: Tolerance, actor, reason: str = "", **changes
     _require(actor, roles.LEADS, _("change tolerances"))
     unknown = set(changes) - set(_TOLERANCE_FIELDS)
     if unknown:
-        raise ValidationError(_("Unknown tolerance fields: %(f)s") % {"f": ", ".join(unknown)},
-                              code="not_editable")
+        raise ValidationError(
+            _("Unknown tolerance fields: %(f)s") % {"f": ", ".join(unknown)}, code="not_editable"
+        )
     tolerance = Tolerance.objects.select_for_update().get(pk=tolerance.pk)
     for k, v in changes.items():
         setattr(tolerance, k, v)

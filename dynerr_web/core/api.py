@@ -74,8 +74,10 @@ def drf_error(exc: DjangoValidationError) -> ValidationError:
     ``"not_a_number"``) beside its message, for a client that words it itself.
     """
     if hasattr(exc, "error_dict"):
-        body = {("non_field_errors" if k == "__all__" else k): _details(v)
-                for k, v in exc.error_dict.items()}
+        body = {
+            ("non_field_errors" if k == "__all__" else k): _details(v)
+            for k, v in exc.error_dict.items()
+        }
     else:
         body = {"non_field_errors": _details(exc.error_list)}
     codes = _refusal_codes(exc)
@@ -86,8 +88,9 @@ def drf_error(exc: DjangoValidationError) -> ValidationError:
 
 def _details(errors: list[DjangoValidationError]) -> list[ErrorDetail]:
     """Each error's message (its params applied) as DRF's ``ErrorDetail`` keeping its code."""
-    return [ErrorDetail(message, code=error.code or "invalid")
-            for error in errors for message in error]
+    return [
+        ErrorDetail(message, code=error.code or "invalid") for error in errors for message in error
+    ]
 
 
 def _coded(detail):
@@ -156,8 +159,9 @@ def lookup(queryset, field: str, value, *attrs: str):
             continue
         except queryset.model.MultipleObjectsReturned:
             raise ValidationError({field: [f"{text!r} is ambiguous."]}, code="ambiguous") from None
-    raise ValidationError({field: [f"No {queryset.model._meta.verbose_name} {text!r}."]},
-                          code="does_not_exist")
+    raise ValidationError(
+        {field: [f"No {queryset.model._meta.verbose_name} {text!r}."]}, code="does_not_exist"
+    )
 
 
 class OptionalBooleanField(serializers.BooleanField):

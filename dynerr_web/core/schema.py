@@ -22,21 +22,31 @@ __all__ = ["CODED_MESSAGE_SCHEMA", "ERROR_SCHEMA", "DynerrAutoSchema"]
 #: One message of a field with its stable code.
 CODED_MESSAGE_SCHEMA = {
     "type": "object",
-    "properties": {"message": {"type": "string"},
-                   "code": {"type": "string", "description": "stable code of the refusal, "
-                                                           "e.g. required, band_order"}},
+    "properties": {
+        "message": {"type": "string"},
+        "code": {
+            "type": "string",
+            "description": "stable code of the refusal, e.g. required, band_order",
+        },
+    },
     "required": ["message", "code"],
 }
 
 ERROR_SCHEMA = {
     "type": "object",
-    "description": "DRF's error body: {\"detail\": text, \"code\": code} or {field: "
-                   "[messages], \"errors\": {field: [{\"message\": text, \"code\": code}]}}",
+    "description": 'DRF\'s error body: {"detail": text, "code": code} or {field: '
+    '[messages], "errors": {field: [{"message": text, "code": code}]}}',
     "properties": {
-        "code": {"type": "string", "description": "stable code of a {\"detail\": text} error, "
-                                                  "e.g. not_found, permission_denied"},
-        "errors": {"type": "object", "description": "each field's messages with their codes",
-                   "additionalProperties": {"type": "array", "items": CODED_MESSAGE_SCHEMA}},
+        "code": {
+            "type": "string",
+            "description": 'stable code of a {"detail": text} error, '
+            "e.g. not_found, permission_denied",
+        },
+        "errors": {
+            "type": "object",
+            "description": "each field's messages with their codes",
+            "additionalProperties": {"type": "array", "items": CODED_MESSAGE_SCHEMA},
+        },
     },
     "additionalProperties": True,
 }

@@ -237,14 +237,25 @@ def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None 
             qs = qs.filter(device_model_id__in=matches)
     found = list(qs[:2])
     if not found:
-        raise ValidationError({"device": ValidationError(_("No device with serial %(serial)s.")
-                               % {"serial": serial}, code="does_not_exist")})
+        raise ValidationError(
+            {
+                "device": ValidationError(
+                    _("No device with serial %(serial)s.") % {"serial": serial},
+                    code="does_not_exist",
+                )
+            }
+        )
     if len(found) > 1:
         models = ", ".join(str(d.device_model) for d in qs)
-        raise ValidationError({"device": ValidationError(
-            _("Serial %(serial)s is ambiguous (models: %(models)s); "
-                                           "name the device model.")
-                               % {"serial": serial, "models": models}, code="ambiguous")})
+        raise ValidationError(
+            {
+                "device": ValidationError(
+                    _("Serial %(serial)s is ambiguous (models: %(models)s); name the device model.")
+                    % {"serial": serial, "models": models},
+                    code="ambiguous",
+                )
+            }
+        )
     return found[0]
 
 

@@ -87,11 +87,23 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
         The reader's message for a bad file, the pairing error (no overlap…); nothing stored.
     """
     if device is not None and device.device_model_id != device_model.pk:
-        raise ValidationError({"device": ValidationError(_("Device %(d)s is not a %(m)s.")
-                               % {"d": device, "m": device_model}, code="device_wrong_model")})
+        raise ValidationError(
+            {
+                "device": ValidationError(
+                    _("Device %(d)s is not a %(m)s.") % {"d": device, "m": device_model},
+                    code="device_wrong_model",
+                )
+            }
+        )
     if estimator not in ESTIMATORS:
-        raise ValidationError({"estimator": ValidationError(_("Choose one of %(e)s.")
-                               % {"e": ", ".join(ESTIMATORS)}, code="unknown_estimator")})
+        raise ValidationError(
+            {
+                "estimator": ValidationError(
+                    _("Choose one of %(e)s.") % {"e": ", ".join(ESTIMATORS)},
+                    code="unknown_estimator",
+                )
+            }
+        )
     if heading is None:
         heading = axis == Axis.YAW
     params = {"estimator": estimator, "compensate_latency": bool(compensate_latency)}

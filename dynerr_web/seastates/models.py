@@ -63,9 +63,13 @@ class SeaStateProfile(models.Model):
 
     def clean(self) -> None:
         if self.band_hi_hz <= self.band_lo_hz:
-            raise ValidationError({"band_hi_hz": ValidationError(
-                _("The band must end above where it starts."),
-                                                                 code="band_order")})
+            raise ValidationError(
+                {
+                    "band_hi_hz": ValidationError(
+                        _("The band must end above where it starts."), code="band_order"
+                    )
+                }
+            )
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
@@ -117,6 +121,7 @@ class BenchProgram(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding and self.bench_runs.exists():
-            raise ValidationError(_("A program that has been run cannot be edited."),
-                                  code="program_in_use")
+            raise ValidationError(
+                _("A program that has been run cannot be edited."), code="program_in_use"
+            )
         super().save(*args, **kwargs)

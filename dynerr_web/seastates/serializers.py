@@ -87,15 +87,18 @@ class ProfileCreateInput(serializers.Serializer):
             raise serializers.ValidationError({k: ["Required for a parametric profile."]
                                                for k in missing}, code="required")
         if src == "table" and not (data.get("table_file") or (data.get("f") and data.get("G"))):
-            raise serializers.ValidationError({"table_file": ["Give table_file, or f and G."]},
-                                              code="table_or_arrays_required")
+            raise serializers.ValidationError(
+                {"table_file": ["Give table_file, or f and G."]}, code="table_or_arrays_required"
+            )
         if src == "sea_trial" and not (data.get("record_file") or data.get("sea_trial")):
-            raise serializers.ValidationError({"record_file": ["Give record_file or sea_trial."]},
-                                              code="record_or_trial_required")
+            raise serializers.ValidationError(
+                {"record_file": ["Give record_file or sea_trial."]}, code="record_or_trial_required"
+            )
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
-            raise serializers.ValidationError({"band_hi_hz": ["Give both band edges or none."]},
-                                              code="band_incomplete")
+            raise serializers.ValidationError(
+                {"band_hi_hz": ["Give both band edges or none."]}, code="band_incomplete"
+            )
         return data
 
 
@@ -116,13 +119,15 @@ class ProfileVersionInput(serializers.Serializer):
     def validate(self, data):
         lo, hi = data.pop("band_lo_hz", None), data.pop("band_hi_hz", None)
         if (lo is None) != (hi is None):
-            raise serializers.ValidationError({"band_hi_hz": ["Give both band edges or none."]},
-                                              code="band_incomplete")
+            raise serializers.ValidationError(
+                {"band_hi_hz": ["Give both band edges or none."]}, code="band_incomplete"
+            )
         if lo is not None:
             data["band"] = (lo, hi)
         if not data:
-            raise serializers.ValidationError({"non_field_errors": ["Nothing to change."]},
-                                              code="nothing_to_change")
+            raise serializers.ValidationError(
+                {"non_field_errors": ["Nothing to change."]}, code="nothing_to_change"
+            )
         return data
 
 

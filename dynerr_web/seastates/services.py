@@ -61,20 +61,26 @@ def _band(band) -> tuple[float, float] | None:
     try:
         lo, hi = (float(v) for v in band)
     except (TypeError, ValueError):
-        raise ValidationError({"band": ValidationError(_("A band is two frequencies in Hz."),
-                                                       code="band_malformed")}) from None
+        raise ValidationError(
+            {"band": ValidationError(_("A band is two frequencies in Hz."), code="band_malformed")}
+        ) from None
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
-        raise ValidationError({"band": ValidationError(_("The band must satisfy 0 ≤ f1 < f2."),
-                                                       code="band_order")})
+        raise ValidationError(
+            {"band": ValidationError(_("The band must satisfy 0 ≤ f1 < f2."), code="band_order")}
+        )
     return lo, hi
 
 
 def _family(family: str, name: str) -> str:
     slug = slugify(family or name)[:80]
     if not slug:
-        raise ValidationError({"family": ValidationError(
-            _("Give the profile a family (a short slug)."),
-                                                         code="family_required")})
+        raise ValidationError(
+            {
+                "family": ValidationError(
+                    _("Give the profile a family (a short slug)."), code="family_required"
+                )
+            }
+        )
     return slug
 
 
@@ -83,10 +89,15 @@ def _save(*, aprof, name: str, family: str, vessel: str, displacement_t: float |
     """Store an analysis profile as a new row (version 1 of a new family, or the next one)."""
     if supersedes is None:
         if SeaStateProfile.objects.filter(family=family).exists():
-            raise ValidationError({"family": ValidationError(
-                _("Profile family %(f)s exists; make a new version "
-                                               "of it instead.") % {"f": family},
-                                                             code="family_exists")})
+            raise ValidationError(
+                {
+                    "family": ValidationError(
+                        _("Profile family %(f)s exists; make a new version of it instead.")
+                        % {"f": family},
+                        code="family_exists",
+                    )
+                }
+            )
         version = 1
     else:
         top = SeaStateProfile.objects.filter(family=family).aggregate(v=Max("version"))["v"]
@@ -162,8 +173,10 @@ def profile_create_from_table(*, name: str, family: str, axis: str, uploaded=Non
                                                  np.asarray(G, dtype=float), axis=axis,
                                                  band=band, name=name)
         else:
-            raise ValidationError(_("Upload a table file or give the f and G arrays."),
-                                  code="table_or_arrays_required")
+            raise ValidationError(
+                _("Upload a table file or give the f and G arrays."),
+                code="table_or_arrays_required",
+            )
     except AnalysisError as err:
         raise _analysis_error(err, "uploaded" if uploaded is not None else None) from err
     return _save(aprof=aprof, name=name, family=_family(family, name), vessel=vessel,
@@ -244,8 +257,9 @@ def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=No
         return sea_trial_derive_profile(reference=sea_trial, name=name, family=family,
                                         user=user, band=band, smoothing=smoothing)
     if uploaded is None:
-        raise ValidationError(_("Upload a record or choose a sea trial."),
-                              code="record_or_trial_required")
+        raise ValidationError(
+            _("Upload a record or choose a sea trial."), code="record_or_trial_required"
+        )
     with Spool() as spool:
         sp = spool.add(uploaded)
         try:
@@ -298,8 +312,9 @@ def profile_new_version(*, profile: SeaStateProfile, user, **changes) -> SeaStat
     _check_changes(changes)
     profile = SeaStateProfile.objects.select_for_update().get(pk=profile.pk)
     if profile.source != SeaStateProfile.Source.PARAMETRIC and set(changes) & set(PARAMETRIC_KEYS):
-        raise ValidationError(_("Only a parametric profile has model parameters."),
-                              code="not_parametric")
+        raise ValidationError(
+            _("Only a parametric profile has model parameters."), code="not_parametric"
+        )
     aprof, params = _rebuild(profile, changes)
     return _save(aprof=aprof, name=changes.get("name", profile.name), family=profile.family,
                  vessel=changes.get("vessel", profile.vessel),
@@ -377,22 +392,36 @@ def program_create(*, profile: SeaStateProfile, bench: Bench, seed: int,
         value asked for), or inconsistent arguments.
     """
     if on_exceed not in ON_EXCEED:
-        raise ValidationError({"on_exceed": ValidationError(_("Choose error or scale."),
-                                                            code="invalid_choice")})
+        raise ValidationError(
+            {"on_exceed": ValidationError(_("Choose error or scale."), code="invalid_choice")}
+        )
     if not 0 < alarm_db < abort_db:
-        raise ValidationError({"abort_db": ValidationError(
-            _("The abort band must be wider than the alarm "
-                                             "band (0 < alarm < abort)."),
-                                                           code="abort_band_too_narrow")})
+        raise ValidationError(
+            {
+                "abort_db": ValidationError(
+                    _("The abort band must be wider than the alarm band (0 < alarm < abort)."),
+                    code="abort_band_too_narrow",
+                )
+            }
+        )
     if duration_s <= 0:
-        raise ValidationError({"duration_s": ValidationError(_("The duration must be positive."),
-                                                             code="not_positive")})
+        raise ValidationError(
+            {
+                "duration_s": ValidationError(
+                    _("The duration must be positive."), code="not_positive"
+                )
+            }
+        )
     if bench.axis != profile.axis and not {bench.axis, profile.axis} <= {"roll", "pitch"}:
-        raise ValidationError({"bench": ValidationError(
-            _("Bench %(b)s turns about %(ba)s; the profile is for "
-                                          "%(pa)s.") % {"b": bench.code, "ba": bench.axis,
-                                                        "pa": profile.axis},
-                                                        code="bench_axis_mismatch")})
+        raise ValidationError(
+            {
+                "bench": ValidationError(
+                    _("Bench %(b)s turns about %(ba)s; the profile is for %(pa)s.")
+                    % {"b": bench.code, "ba": bench.axis, "pa": profile.axis},
+                    code="bench_axis_mismatch",
+                )
+            }
+        )
     from dynerr_web.benchruns.services import analysis_profile
 
     limits = aprogram.BenchLimits(**bench.limits_dict())
@@ -426,7 +455,12 @@ def program_csv(*, program: BenchProgram, fs_hz: float = PROGRAM_CSV_FS_HZ) -> s
     one period), regenerated from the stored components: the same program gives the same file.
     """
     if not fs_hz > 2 * (program.bench.f_max_hz or 0):
-        raise ValidationError({"fs_hz": ValidationError(
-            _("The table rate must exceed twice the bench's highest "
-                                          "frequency."), code="table_rate_too_low")})
+        raise ValidationError(
+            {
+                "fs_hz": ValidationError(
+                    _("The table rate must exceed twice the bench's highest frequency."),
+                    code="table_rate_too_low",
+                )
+            }
+        )
     return analysis_program(program).to_csv(float(fs_hz))

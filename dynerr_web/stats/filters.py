@@ -123,8 +123,9 @@ class StatsFilterForm(forms.Form):
         data = super().clean()
         lo, hi = data.get("date_from"), data.get("date_to")
         if lo and hi and hi < lo:
-            raise forms.ValidationError(_("The end date is before the start date."),
-                                        code="empty_date_range")
+            raise forms.ValidationError(
+                _("The end date is before the start date."), code="empty_date_range"
+            )
         return data
 
     def to_filter(self) -> StatsFilter:

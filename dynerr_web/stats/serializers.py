@@ -52,8 +52,9 @@ class StatsFilterSerializer(serializers.Serializer):
     def validate(self, attrs):
         lo, hi = attrs.get("date_from"), attrs.get("date_to")
         if lo and hi and hi < lo:
-            raise serializers.ValidationError({"date_to": "The end date is before the start date."},
-                                              code="empty_date_range")
+            raise serializers.ValidationError(
+                {"date_to": "The end date is before the start date."}, code="empty_date_range"
+            )
         return attrs
 
     def to_filter(self) -> StatsFilter:
