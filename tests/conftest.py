@@ -31,3 +31,97 @@ def _default_language():
 
     translation.deactivate()
     cache.clear()  # throttle and login-failure counters belong to one test
+
+
+# ---- Tests marked with their app: `pytest -m app_benchruns` runs one area ---------------------
+_ROOT = Path(__file__).resolve().parents[1]
+#: The apps (every dynerr_web package with an AppConfig) and the numerics library.
+APPS = (*sorted(p.parent.name for p in (_ROOT / "dynerr_web").glob("*/apps.py")), "analysis")
+_WEB_APPS = tuple(a for a in APPS if a != "analysis")
+
+#: Apps of the test files that are not under tests/web/<app>/ (api, ui, security, browser,
+#: services), by file name; "*" is every web app (role matrices, the schema, every page).
+#: A file not named here is marked by the keywords of its name (_KEYWORDS), else app_core;
+#: ``pytestmark = pytest.mark.app("benchruns", ...)`` in a file adds apps of its own.
+APPS_OF_FILE: dict[str, tuple[str, ...]] = {
+    # tests/web/api
+    "test_api_docs": ("core",),
+    "test_bench_runs_api": ("benchruns",),
+    "test_error_codes_api": ("core", "benchruns"),
+    "test_list_filters": ("benchruns", "seastates", "devices", "certificates", "references"),
+    "test_roles_matrix": ("*",),
+    "test_schemathesis": ("*",),
+    "test_sea_trials_and_series_api": ("references", "benchruns"),
+    # tests/web/ui
+    "test_lists": ("benchruns", "benches", "devices", "seastates", "references"),
+    "test_page_access_by_role": ("*",),
+    "test_polish": ("core",),
+    "test_profile_pages": ("seastates",),
+    "test_query_counts": ("*",),
+    "test_run_page": ("benchruns",),
+    "test_run_page_motion_check": ("benchruns",),
+    "test_run_upload": ("benchruns",),
+    "test_russian_notes": ("core",),
+    "test_russian_translation": ("core",),
+    # tests/web/security
+    "test_audit_secrets": ("core",),
+    "test_exports_and_commands": ("core", "stats"),
+    "test_integrity": ("benchruns", "certificates"),
+    "test_raw_files": ("benchruns", "rawfiles"),
+    "test_readers_cannot_write": ("*",),
+    "test_upload_limits": ("benchruns",),
+    # tests/browser
+    "test_accessibility": ("*",),
+    "test_certificate_flow": ("certificates",),
+    "test_content_security_policy": ("core",),
+    "test_dead_ends": ("*",),
+    "test_impact_review_flow": ("standards",),
+    "test_page_layout": ("core",),
+    "test_registry_flow": ("devices",),
+    "test_upload_flow": ("benchruns",),
+    # tests/services
+    "test_fault_recovery": ("benchruns",),
+    "test_idempotency_race": ("benchruns",),
+    "test_production_stack": ("core",),
+    "test_tamper_evidence": ("core", "benchruns", "certificates"),
+    "test_worker_end_to_end": ("benchruns",),
+}
+#: Words in a test file's name that name its app (for files APPS_OF_FILE does not list).
+_KEYWORDS = (("bench_run", "benchruns"), ("run_", "benchruns"), ("upload", "benchruns"),
+             ("series", "benchruns"), ("raw_file", "rawfiles"), ("certificate", "certificates"),
+             ("tolerance", "certificates"), ("sea_trial", "references"),
+             ("profile", "seastates"), ("program", "seastates"), ("device", "devices"),
+             ("registry", "devices"), ("customer", "devices"), ("bench", "benches"),
+             ("standard", "standards"), ("impact", "standards"), ("stat", "stats"),
+             ("dashboard", "stats"), ("webhook", "notifications"),
+             ("notification", "notifications"), ("home", "home"))
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "app(*names): the apps a test exercises beyond its folder")
+    for app in APPS:
+        config.addinivalue_line("markers", f"app_{app}: tests of {app} (pytest -m app_{app})")
+
+
+def apps_of(path: Path, explicit: tuple[str, ...] = ()) -> set[str]:
+    """The apps a test file exercises: its folder, else its file name; plus `explicit`."""
+    parts = path.resolve().relative_to(_ROOT).parts
+    found = set(explicit)
+    if parts[:2] == ("tests", "analysis"):
+        found.add("analysis")
+    elif parts[:2] == ("tests", "web") and len(parts) > 3 and parts[2] in _WEB_APPS:
+        found.add(parts[2])
+    else:
+        stem = path.stem
+        named = APPS_OF_FILE.get(stem) or tuple(a for word, a in _KEYWORDS if word in stem)
+        found.update(named or ("core",))
+    if "*" in found:
+        found.update(_WEB_APPS)
+    return found & set(APPS)  # an app named before it exists (rawfiles, home) is left out
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        explicit = tuple(name for mark in item.iter_markers("app") for name in mark.args)
+        for app in sorted(apps_of(Path(str(item.fspath)), explicit)):
+            item.add_marker(f"app_{app}")
