@@ -165,12 +165,27 @@ class RunUploadForm(IdempotentUploadForm):
         data = super().clean()
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
-            self.add_error("band_hi_hz", _("Give both ends of the band, or neither."))
+            self.add_error(
+                "band_hi_hz",
+                forms.ValidationError(
+                    _("Give both ends of the band, or neither."), code="band_incomplete"
+                ),
+            )
         elif lo is not None and hi <= lo:
-            self.add_error("band_hi_hz", _("The band must end above where it starts."))
+            self.add_error(
+                "band_hi_hz",
+                forms.ValidationError(
+                    _("The band must end above where it starts."), code="band_order"
+                ),
+            )
         if not data.get("program") and not data.get("profile"):
-            self.add_error("program", _("Name the program or the sea-state profile the "
-                                        "bench ran."))
+            self.add_error(
+                "program",
+                forms.ValidationError(
+                    _("Name the program or the sea-state profile the bench ran."),
+                    code="program_or_profile_required",
+                ),
+            )
         return data
 
     def params(self) -> dict:

@@ -193,9 +193,16 @@ class ToleranceForm(forms.Form):
         d = super().clean()
         if not d.get("preset"):
             if not d.get("sigma_limit_deg"):
-                self.add_error("sigma_limit_deg", _("Give the limit, or choose a preset."))
+                self.add_error(
+                    "sigma_limit_deg",
+                    forms.ValidationError(
+                        _("Give the limit, or choose a preset."), code="limit_or_preset_required"
+                    ),
+                )
             if not d.get("name"):
-                self.add_error("name", _("Name the tolerance."))
+                self.add_error(
+                    "name", forms.ValidationError(_("Name the tolerance."), code="name_required")
+                )
         return d
 
 

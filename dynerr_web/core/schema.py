@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from drf_spectacular.openapi import AutoSchema
 
-__all__ = ["CODED_MESSAGE_SCHEMA", "ERROR_SCHEMA", "DynerrAutoSchema"]
+__all__ = ["CODED_MESSAGE_SCHEMA", "DETAIL_ERROR_SCHEMA", "ERROR_SCHEMA", "DynerrAutoSchema"]
 
 #: One message of a field with its stable code.
 CODED_MESSAGE_SCHEMA = {
@@ -37,11 +37,7 @@ ERROR_SCHEMA = {
     "description": 'DRF\'s error body: {"detail": text, "code": code} or {field: '
     '[messages], "errors": {field: [{"message": text, "code": code}]}}',
     "properties": {
-        "code": {
-            "type": "string",
-            "description": 'stable code of a {"detail": text} error, '
-            "e.g. not_found, permission_denied",
-        },
+        # not "code": a 400 names its fields, and a field may be called "code"
         "errors": {
             "type": "object",
             "description": "each field's messages with their codes",
@@ -49,6 +45,18 @@ ERROR_SCHEMA = {
         },
     },
     "additionalProperties": True,
+}
+
+#: The body of an error that is not a 400: {"detail": text, "code": code}.
+DETAIL_ERROR_SCHEMA = {
+    **ERROR_SCHEMA,
+    "properties": {
+        "code": {
+            "type": "string",
+            "description": 'stable code of a {"detail": text} error, '
+            "e.g. not_found, permission_denied",
+        },
+    },
 }
 
 _TEXT = {
@@ -81,8 +89,9 @@ class DynerrAutoSchema(AutoSchema):
             return responses
         for code in self._error_codes():
             if code not in responses:
+                schema = ERROR_SCHEMA if code == "400" else DETAIL_ERROR_SCHEMA
                 entry = {"description": _TEXT[code],
-                         "content": {"application/json": {"schema": dict(ERROR_SCHEMA)}}}
+                         "content": {"application/json": {"schema": dict(schema)}}}
                 if code == "401":
                     entry["headers"] = {"WWW-Authenticate": {
                         "schema": {"type": "string"}, "description": "Token"}}

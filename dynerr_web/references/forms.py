@@ -58,7 +58,12 @@ class SeaTrialForm(IdempotentUploadForm):
         data = super().clean()
         dev, model = data.get("device"), data.get("device_model")
         if dev is not None and model is not None and dev.device_model_id != model.pk:
-            self.add_error("device", _("This device is not of the chosen model."))
+            self.add_error(
+                "device",
+                forms.ValidationError(
+                    _("This device is not of the chosen model."), code="device_wrong_model"
+                ),
+            )
         return data
 
 
@@ -74,9 +79,19 @@ class DeriveProfileForm(forms.Form):
         data = super().clean()
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
-            self.add_error("band_hi_hz", _("Give both ends of the band, or neither."))
+            self.add_error(
+                "band_hi_hz",
+                forms.ValidationError(
+                    _("Give both ends of the band, or neither."), code="band_incomplete"
+                ),
+            )
         elif lo is not None and hi <= lo:
-            self.add_error("band_hi_hz", _("The band must end above where it starts."))
+            self.add_error(
+                "band_hi_hz",
+                forms.ValidationError(
+                    _("The band must end above where it starts."), code="band_order"
+                ),
+            )
         return data
 
     def band(self):

@@ -35,9 +35,19 @@ class _BandMixin:
         data = super().clean()
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
-            self.add_error("band_hi_hz", _("Give both ends of the band, or neither."))
+            self.add_error(
+                "band_hi_hz",
+                forms.ValidationError(
+                    _("Give both ends of the band, or neither."), code="band_incomplete"
+                ),
+            )
         elif lo is not None and hi <= lo:
-            self.add_error("band_hi_hz", _("The band must end above where it starts."))
+            self.add_error(
+                "band_hi_hz",
+                forms.ValidationError(
+                    _("The band must end above where it starts."), code="band_order"
+                ),
+            )
         return data
 
     def band(self):
@@ -111,7 +121,12 @@ class RecordProfileForm(_ProfileBase):
     def clean(self):
         data = super().clean()
         if not data.get("uploaded") and not data.get("sea_trial"):
-            self.add_error("uploaded", _("Upload a record or choose a sea trial."))
+            self.add_error(
+                "uploaded",
+                forms.ValidationError(
+                    _("Upload a record or choose a sea trial."), code="record_or_trial_required"
+                ),
+            )
         return data
 
 

@@ -11,7 +11,9 @@ call that would reach a client without a code:
   ``ValidationError(...)`` (checked where it stands) or ``refusal_error(...)`` (which always
   codes; see core/refusals.py);
 - DRF's ``serializers.ValidationError`` applies its ``code=`` to every message of a dict, so
-  it needs the keyword only.
+  it needs the keyword only;
+- in a ``forms.py``, ``self.add_error(field, message)`` takes a coded
+  ``forms.ValidationError(message, code=...)``, not a bare message (which has no code).
 """
 
 from __future__ import annotations
@@ -81,6 +83,13 @@ def _problem(call: ast.Call, drf: set[str]) -> str | None:
     return "no code="
 
 
+def _is_bare_add_error(call: ast.Call) -> bool:
+    if not (isinstance(call.func, ast.Attribute) and call.func.attr == "add_error"):
+        return False
+    error = call.args[1] if len(call.args) > 1 else None
+    return error is not None and not _coded_entry(error)
+
+
 def uncoded_validation_errors(package: Path = PACKAGE) -> list[str]:
     """``file:line: reason`` for each ValidationError(...) call of `package` without a code."""
     found = []
@@ -90,8 +99,14 @@ def uncoded_validation_errors(package: Path = PACKAGE) -> list[str]:
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
         drf = _drf_names(tree) | {"serializers", "exceptions"}
         for node in ast.walk(tree):
-            if isinstance(node, ast.Call) and _is_validation_error(node.func) \
-                    and (problem := _problem(node, drf)) is not None:
+            if not isinstance(node, ast.Call):
+                continue
+            problem = None
+            if _is_validation_error(node.func):
+                problem = _problem(node, drf)
+            elif path.name == "forms.py" and _is_bare_add_error(node):
+                problem = "add_error with a bare message, not a coded ValidationError"
+            if problem is not None:
                 found.append(f"{path.relative_to(package.parent)}:{node.lineno}: {problem}")
     return found
 
@@ -124,4 +139,16 @@ def test_the_guard_tells_coded_from_uncoded(tmp_path, source, ok):
     package = tmp_path / "dynerr_web"
     package.mkdir()
     (package / "mod.py").write_text(source + "\n", encoding="utf-8")
+    assert (uncoded_validation_errors(package) == []) is ok
+
+
+@pytest.mark.parametrize(("source", "ok"), [
+    ('self.add_error("f", _("x"))', False),
+    ('self.add_error("f", forms.ValidationError(_("x"), code="c"))', True),
+    ('self.add_error("f", forms.ValidationError(_("x")))', False),
+])
+def test_a_form_adds_coded_errors(tmp_path, source, ok):
+    package = tmp_path / "dynerr_web"
+    (package / "app").mkdir(parents=True)
+    (package / "app" / "forms.py").write_text(source + "\n", encoding="utf-8")
     assert (uncoded_validation_errors(package) == []) is ok
