@@ -464,6 +464,7 @@ def test_fast_pass_values_are_the_decimals_written(tmp_path):
     assert np.signbit(got[texts.index("-0.0")])
 
 
+@pytest.mark.slow  # > 10 s (--durations)
 def test_real_logs_read_the_same_on_both_passes(real_data):
     for path in sorted(real_data.glob("*/*.log")):
         for quantity in (None, "heading"):

@@ -194,6 +194,7 @@ MC_CASES = {
 }
 
 
+@pytest.mark.slow  # > 10 s (--durations)
 @pytest.mark.parametrize("name", sorted(MC_CASES))
 def test_expanded_uncertainty_matches_monte_carlo_within_10_percent(name):
     # Truth: JCGM 101 propagation: 200 simulated runs with the reference's errors drawn

@@ -55,6 +55,7 @@ def api(db, world, settings):
         signals.request_finished.connect(close_old_connections)
 
 
+@pytest.mark.slow  # > 10 s (--durations)
 def test_the_api_has_no_server_error_and_matches_its_schema(api):
     loaded, headers = api
     failures, seen = [], []

@@ -18,6 +18,7 @@ from dynerr_web.references.models import SeaTrialReference
 pytestmark = pytest.mark.django_db
 
 
+@pytest.mark.slow  # > 10 s (--durations)
 def test_demo_data_loads_finished_runs_once(monkeypatch):
     monkeypatch.setenv("DYNERR_DEMO_PASSWORD", "pw-for-the-test-1")
     out = io.StringIO()

@@ -69,6 +69,7 @@ def _counts() -> dict:
         "audit": AuditEntry.objects.count()}
 
 
+@pytest.mark.slow  # > 10 s (--durations)
 @pytest.mark.parametrize("role", [roles.AUDITOR, roles.MANAGER])
 @pytest.mark.parametrize("auth", ["session", "token"])
 def test_a_reader_cannot_write_through_any_route(everything, role, auth):
