@@ -165,11 +165,11 @@ class AnalysisResult(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
-            raise ValidationError(_("Analysis results are immutable."))
+            raise ValidationError(_("Analysis results are immutable."), code="immutable")
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):
-        raise ValidationError(_("Analysis results are immutable."))
+        raise ValidationError(_("Analysis results are immutable."), code="immutable")
 
 
 class DeterministicSeries(AnalysisJob):

@@ -62,8 +62,8 @@ class RawFile(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
-            raise ValidationError(_("Raw files are kept unchanged."))
+            raise ValidationError(_("Raw files are kept unchanged."), code="immutable")
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):
-        raise ValidationError(_("Raw files are kept unchanged."))
+        raise ValidationError(_("Raw files are kept unchanged."), code="immutable")

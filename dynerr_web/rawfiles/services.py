@@ -46,7 +46,8 @@ def raw_file_store(*, uploaded, role: str, user) -> RawFile:
 def validate_role(role: str) -> None:
     """Refuse a file role :class:`RawFile.Role` does not name (ValidationError)."""
     if role not in RawFile.Role.values:
-        raise ValidationError(_("Unknown file role %(role)s.") % {"role": role})
+        raise ValidationError(_("Unknown file role %(role)s.") % {"role": role},
+                              code="unknown_file_role")
 
 
 def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,

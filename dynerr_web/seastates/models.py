@@ -74,7 +74,13 @@ class SeaStateProfile(models.Model):
 
     def clean(self) -> None:
         if self.band_hi_hz <= self.band_lo_hz:
-            raise ValidationError({"band_hi_hz": _("The band must end above where it starts.")})
+            raise ValidationError(
+                {
+                    "band_hi_hz": ValidationError(
+                        _("The band must end above where it starts."), code="band_order"
+                    )
+                }
+            )
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
@@ -83,7 +89,7 @@ class SeaStateProfile(models.Model):
             if changed and self.is_in_use():
                 raise ValidationError(
                     _("This profile is in use and cannot be edited; make a new version.")
-                )
+                , code="profile_in_use")
         super().save(*args, **kwargs)
 
 
@@ -130,5 +136,7 @@ class BenchProgram(models.Model):
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding and self.bench_runs.exists():
-            raise ValidationError(_("A program that has been run cannot be edited."))
+            raise ValidationError(
+                _("A program that has been run cannot be edited."), code="program_in_use"
+            )
         super().save(*args, **kwargs)
