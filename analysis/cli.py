@@ -15,13 +15,15 @@ from pathlib import Path
 
 from analysis import __version__
 from analysis.errors import AnalysisError
+from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
 
 __all__ = ["build_parser", "main"]
 
 EXIT_OK = 0
 EXIT_ERROR = 2
 
-_METHODS = {"bt": "blackman-tukey", "blackman-tukey": "blackman-tukey", "welch": "welch"}
+#: ``--method`` accepts the canonical estimator names and their aliases (``bt``).
+_METHODS = sorted((*ESTIMATORS, *ESTIMATOR_ALIASES))
 _HEADER_RE = re.compile(
     r"^\s*#\s*(period_s|period|amplitude_deg|amplitude)\s*[:=]\s*([0-9.]+)", re.I
 )
@@ -81,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--on-gap", choices=["refuse", "split"], default="refuse",
                    help="a hole in time: refuse the log (default) or evaluate the longest "
                    "part between holes")
-    e.add_argument("--method", choices=sorted(_METHODS), default="bt",
+    e.add_argument("--method", choices=_METHODS, default="bt",
                    help="bt = Blackman–Tukey (lag window, default), welch = segment averaging")
     e.add_argument("--window", help="BT lag window: parzen (default), tukey-hanning, bartlett")
     e.add_argument("--max-lag", type=float, metavar="S", help="BT maximum lag, s "
@@ -231,7 +233,7 @@ def _cmd_evaluate(args) -> str:
     )
     ev = evaluate_pair(
         pair,
-        method=_METHODS[args.method],
+        method=method_name(args.method),
         window=args.window,
         max_lag_s=args.max_lag,
         resolution_hz=args.resolution,

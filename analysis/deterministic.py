@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, RecordTooShortError
 
 __all__ = [
@@ -268,7 +269,7 @@ def fit_sine(t, v, *, period_s: float) -> SineFit:
     return SineFit(
         period_s=float(period_s),
         amplitude=float(math.hypot(a, b)),
-        phase_deg=float(_wrap180(math.degrees(phase0))),
+        phase_deg=float(wrap_deg(math.degrees(phase0))),
         offset=float(c),
         residual_rms=float(np.sqrt(np.mean(resid**2))),
         n=int(t.size),
@@ -334,7 +335,7 @@ def harmonic_run(
     use = t < t[0] + k * period_s - 0.5 * dt
     t, x, y = t[use], x[use], y[use]
     if heading:
-        e = _wrap180(y - x)
+        e = wrap_deg(y - x)
         x = np.unwrap(x, period=360.0)
         y = x + e
     else:
@@ -344,7 +345,7 @@ def harmonic_run(
     fe = fit_sine(t, e, period_s=period_s)
     if not fx.amplitude > 0:
         raise AnalysisError("the bench signal has no component at the bench period")
-    lag = float(_wrap180(fx.phase_deg - fy.phase_deg))
+    lag = float(wrap_deg(fx.phase_deg - fy.phase_deg))
     return HarmonicRun(
         period_s=float(period_s),
         amplitude_deg=float(fx.amplitude if amplitude_deg is None else amplitude_deg),
@@ -457,6 +458,3 @@ def _series(t, v, name):
         )
     return t, v
 
-
-def _wrap180(a):
-    return 180.0 - np.mod(180.0 - a, 360.0)

@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis._numeric import next_fast_len
+from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, GapError, LogFormatError, RecordTooShortError
 from analysis.readers import Channel, LogRecord, read_log
 
@@ -144,39 +145,6 @@ class Pair:
         if arrays:
             out.update(t=self.t.tolist(), x=self.x.tolist(), y=self.y.tolist())
         return out
-
-
-def wrap_deg(angle):
-    """Wrap angles into (−180°, 180°].
-
-    Parameters
-    ----------
-    angle : float or array_like
-        Angles, deg.
-
-    Returns
-    -------
-    float or ndarray
-        :math:`w = 180 - ((180 - a) \\bmod 360)`, congruent to `a` modulo 360 and in
-        (−180, 180]; the method's heading error :math:`\\varepsilon = y - x` is taken this
-        way [1]_.
-
-    Examples
-    --------
-    A device at 1° against a reference at 359° (across north) is 2° off, not −358°:
-
-    >>> wrap_deg(1.0 - 359.0)
-    2.0
-    >>> wrap_deg(-180.0)
-    180.0
-    >>> wrap_deg([190.0, -190.0]).tolist()
-    [-170.0, 170.0]
-    """
-    a = np.asarray(angle, dtype=float)
-    w = 180.0 - np.mod(180.0 - a, 360.0)
-    # np.mod of a tiny negative number rounds to 360.0, which would give -180.
-    w = np.where(w <= -180.0, w + 360.0, w)
-    return float(w) if w.ndim == 0 else w
 
 
 def estimate_latency(

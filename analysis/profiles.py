@@ -29,6 +29,7 @@ import numpy as np
 from scipy import signal
 
 from .errors import AnalysisError, RecordTooShortError
+from .estimators import WELCH
 
 __all__ = [
     "AXES",
@@ -387,7 +388,7 @@ def profile_from_record(
     else:
         rec = xs - xs.mean()
     meta = {
-        "method": "welch",
+        "method": WELCH,
         "window": "hann",
         "nperseg": nperseg,
         "noverlap": nperseg // 2,

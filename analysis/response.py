@@ -27,8 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from analysis._engine import _jsonable, _num, _prepare, _Spectra, _spectra
 from analysis.errors import AnalysisError
-from analysis.spectral import _jsonable, _method_name, _num, _prepare, _spectra
+from analysis.estimators import DEFAULT_ESTIMATOR, method_name
 
 __all__ = ["FrequencyResponse", "PredictedSigma", "frequency_response", "predict_sigma"]
 
@@ -72,6 +73,43 @@ class FrequencyResponse:
     window: str
     resolution_hz: float
     dof: float
+
+    @classmethod
+    def from_spectra(cls, sp: _Spectra) -> FrequencyResponse:
+        """H, γ² and the incoherent output from the engine's spectra of one estimator.
+
+        Parameters
+        ----------
+        sp : analysis._engine._Spectra
+            The auto- and cross-spectra :func:`analysis.spectral.evaluate` computed; the
+            response shares them, so its H and the evaluation's error PSD agree exactly
+            (``G_ε = |H − 1|²·G_xx + (1 − γ²)·G_yy``).
+
+        Returns
+        -------
+        FrequencyResponse
+        """
+        gxx, gyy, gxy = sp.G_xx, sp.G_yy, sp.G_xy
+        pos = gxx > 0
+        both = pos & (gyy > 0)
+        cross2 = gxy.real**2 + gxy.imag**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            H = np.where(pos, gxy / np.where(pos, gxx, 1.0), np.nan + 0j)
+            coh = np.where(both, cross2 / np.where(both, gxx * gyy, 1.0), np.nan)
+            resid = np.where(pos, gyy - cross2 / np.where(pos, gxx, 1.0), gyy)
+        return cls(
+            f=sp.f,
+            H=H,
+            coherence=coh,
+            G_xx=gxx,
+            G_yy=gyy,
+            G_xy=gxy,
+            G_residual=resid,
+            method=sp.method,
+            window=sp.window,
+            resolution_hz=sp.resolution_hz,
+            dof=sp.dof,
+        )
 
     @property
     def gain(self) -> np.ndarray:
@@ -200,7 +238,7 @@ def frequency_response(
     fs: float,
     *,
     heading: bool = False,
-    method: str = "blackman-tukey",
+    method: str = DEFAULT_ESTIMATOR,
     max_lag_s: float | None = None,
     resolution_hz: float | None = None,
     nperseg: int | None = None,
@@ -233,13 +271,13 @@ def frequency_response(
         xc,
         yc,
         float(fs),
-        method=_method_name(method),
+        method=method_name(method),
         max_lag_s=max_lag_s,
         resolution_hz=resolution_hz,
         nperseg=nperseg,
         window=window,
     )
-    return _response_from_spectra(sp)
+    return FrequencyResponse.from_spectra(sp)
 
 
 def predict_sigma(
@@ -381,27 +419,3 @@ def predict_sigma(
         unreliable=unreliable,
     )
 
-
-def _response_from_spectra(sp) -> FrequencyResponse:
-    """H, γ² and the incoherent output from a :class:`analysis.spectral._Spectra`."""
-    gxx, gyy, gxy = sp.G_xx, sp.G_yy, sp.G_xy
-    pos = gxx > 0
-    both = pos & (gyy > 0)
-    cross2 = gxy.real**2 + gxy.imag**2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H = np.where(pos, gxy / np.where(pos, gxx, 1.0), np.nan + 0j)
-        coh = np.where(both, cross2 / np.where(both, gxx * gyy, 1.0), np.nan)
-        resid = np.where(pos, gyy - cross2 / np.where(pos, gxx, 1.0), gyy)
-    return FrequencyResponse(
-        f=sp.f,
-        H=H,
-        coherence=coh,
-        G_xx=gxx,
-        G_yy=gyy,
-        G_xy=gxy,
-        G_residual=resid,
-        method=sp.method,
-        window=sp.window,
-        resolution_hz=sp.resolution_hz,
-        dof=sp.dof,
-    )

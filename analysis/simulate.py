@@ -24,6 +24,7 @@ from typing import ClassVar
 import numpy as np
 from scipy.signal import lfilter
 
+from .angles import wrap_deg
 from .errors import AnalysisError
 from .program import BenchProgram, _uniform_sum
 
@@ -269,7 +270,7 @@ class SimulatedRun:
         """``ε = y − x``, deg, wrapped into (−180, 180] for headings."""
         e = self.y - self.x
         if self.heading:
-            e = 180.0 - np.mod(180.0 - e, 360.0)
+            e = wrap_deg(e)
         return e
 
     def to_dict(self, arrays: bool = False) -> dict:

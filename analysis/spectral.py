@@ -47,14 +47,39 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
 
 import numpy as np
 
-from analysis._numeric import chi2_ppf, next_fast_len
-from analysis.errors import AnalysisError, RecordTooShortError
+from analysis._engine import (
+    _BAND_WIDEN_CELLS,
+    _SIGMA_MISMATCH,
+    _SLOW_CYCLES,
+    LAG_WINDOWS,
+    _bt_sym,
+    _correlate,
+    _cumtrapz,
+    _default_lag,
+    _DofEngine,
+    _estimator_weights,
+    _grid,
+    _jsonable,
+    _num,
+    _prepare,
+    _sigma_ci,
+    _spectra,
+    band_variance,
+    lag_window,
+)
+from analysis.display import decimate_minmax, log_bin
+from analysis.errors import AnalysisError
+from analysis.estimators import DEFAULT_ESTIMATOR, ESTIMATOR_ALIASES, ESTIMATORS, method_name
+from analysis.findings import spectral_findings
+from analysis.response import FrequencyResponse
 
 __all__ = [
+    "DEFAULT_ESTIMATOR",
+    "ESTIMATORS",
+    "ESTIMATOR_ALIASES",
     "LAG_WINDOWS",
     "MOTION_BAND_LEVEL_DB",
     "BandShare",
@@ -67,48 +92,18 @@ __all__ = [
     "evaluate_pair",
     "lag_window",
     "log_bin",
+    "method_name",
     "motion_band_from_psd",
     "psd_from_correlation",
 ]
 
-#: Lag windows and ``∫₋₁¹ w(u)² du`` (Jenkins & Watts 1968, Table 6.5). The standardised
-#: bandwidth is ``b = fs / (M·∫w²)`` and the degrees of freedom ``ν = 2N / (M·∫w²)``:
-#: Parzen b = 1.85·fs/M, ν = 3.71·N/M; Tukey–Hanning 1.33, 2.67; Bartlett 1.5, 3.
-LAG_WINDOWS = {"parzen": 151.0 / 280.0, "tukey-hanning": 0.75, "bartlett": 2.0 / 3.0}
-
-#: A Blackman–Tukey estimate needs the maximum lag to be at most this fraction of the record
-#: (ν ≥ 18 for Parzen); Welch needs at least this many segment lengths in the record.
-_BT_MAX_LAG_FRACTION = 0.2
-_WELCH_MIN_SEGMENTS = 3.0
-#: Default maximum lag, as a fraction of the record (Parzen: ν ≈ 37).
-_BT_DEFAULT_LAG_FRACTION = 0.1
-#: Default Welch segment, as a fraction of the record (Hann, 50 % overlap: ν ≈ 28).
-_WELCH_DEFAULT_SEGMENT_FRACTION = 0.125
-_MIN_SAMPLES = 32
 #: The estimated motion band is where the reference's PSD is within this many dB of its peak.
 MOTION_BAND_LEVEL_DB = -30.0
-#: A band holding at least this share of the error variance is named in the findings.
-_FINDING_SHARE = 0.2
-#: Relative spectral-vs-time σ disagreement that is reported (Welch loses what varies slower
-#: than a segment; Blackman–Tukey's area equals the time-domain variance).
-_SIGMA_MISMATCH = 0.02
-#: Share of the error variance below the resolution bandwidth that is reported as unresolved
-#: drift (a random walk puts most of its variance there).
-_UNRESOLVED_SHARE = 0.5
-#: Sokal's automatic window for ν: the correlation sum stops at the first lag M ≥ c·τ̂(M)
-#: (the tail beyond holds about e^{−c} of Σρ² for an exponentially decaying ρ²).
-_DOF_WINDOW_C = 5.0
-#: The interval may not hold the true σ when this share of the error variance lies below
-#: ``_SLOW_CYCLES``/T (periods longer than half the record): the centring removes part of it.
-_SLOW_SHARE = 0.05
-_SLOW_CYCLES = 2.0
 #: Largest share of the variance the centring correction of the interval allows for.
 _MAX_CENTRING_LOSS = 0.5
 #: An estimated motion band starts at least this many resolution bandwidths above 0 Hz: the
 #: DC cell and the first ones hold the reference's own mean and drift, not its motion.
 _BAND_FLOOR_CELLS = 2.0
-#: A given motion band is widened by this many resolution bandwidths on each side.
-_BAND_WIDEN_CELLS = 2.5
 
 
 # --------------------------------------------------------------------------------------------
@@ -290,7 +285,7 @@ class Evaluation:
     motion_band_source: str
     band: BandShare | None
     findings: tuple[str, ...]
-    response: Any = None
+    response: FrequencyResponse | None = None
     finding_details: tuple[dict, ...] = ()
     params: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
@@ -364,41 +359,6 @@ class Evaluation:
 # --------------------------------------------------------------------------------------------
 # lag windows and correlation functions
 
-
-def lag_window(name: str, m: int) -> np.ndarray:
-    """Lag window ``w_k``, k = 0…M (one side; the window is even in k).
-
-    Parameters
-    ----------
-    name : {"parzen", "tukey-hanning", "bartlett"}
-        Parzen: ``1 − 6u² + 6|u|³`` for ``|u| ≤ 1/2``, ``2(1 − |u|)³`` for ``1/2 < |u| ≤ 1``;
-        Tukey–Hanning: ``(1 + cos πu)/2``; Bartlett: ``1 − |u|``; ``u = k/M`` ([2], Ch. 6).
-    m : int
-        Maximum lag M, samples (≥ 2).
-
-    Returns
-    -------
-    w : ndarray, shape (M + 1,)
-        ``w_0 = 1`` and ``w_M = 0`` for all three windows.
-
-    Notes
-    -----
-    Parzen and Bartlett have non-negative spectral windows, so their PSD estimates are
-    non-negative and their coherence never exceeds 1; Tukey–Hanning has negative sidelobes
-    and can give slightly negative ordinates next to strong peaks.
-    """
-    if m < 2:
-        raise AnalysisError(f"maximum lag must be at least 2 samples, got {m}")
-    u = np.arange(m + 1) / m
-    if name == "parzen":
-        return np.where(u <= 0.5, 1.0 - 6.0 * u**2 + 6.0 * u**3, 2.0 * (1.0 - u) ** 3)
-    if name == "tukey-hanning":
-        return 0.5 * (1.0 + np.cos(np.pi * u))
-    if name == "bartlett":
-        return 1.0 - u
-    raise AnalysisError(
-        f"unknown lag window {name!r} (expected one of {', '.join(sorted(LAG_WINDOWS))})"
-    )
 
 
 def correlation_functions(
@@ -488,34 +448,6 @@ def psd_from_correlation(r, fs: float, *, window: str = "parzen") -> tuple[np.nd
     return _grid(m, fs), _bt_sym(w * r, m) * (2.0 / fs)
 
 
-def band_variance(f, G, f1: float, f2: float) -> float:
-    """Area of a one-sided PSD over ``[f1, f2]``.
-
-    Parameters
-    ----------
-    f : array_like
-        Increasing frequencies, Hz.
-    G : array_like
-        PSD at `f`, unit²/Hz.
-    f1, f2 : float
-        Band edges, Hz, clipped to ``[f[0], f[-1]]``.
-
-    Returns
-    -------
-    float
-        ``∫_{f1}^{f2} G df`` by the trapezoid rule with G linear between grid points (exact
-        for that interpolant, so adjacent bands add up to the whole area), unit².
-    """
-    f = np.asarray(f, dtype=float)
-    G = np.asarray(G, dtype=float)
-    lo, hi = max(float(f1), f[0]), min(float(f2), f[-1])
-    if hi <= lo:
-        return 0.0
-    inside = (f > lo) & (f < hi)
-    ff = np.concatenate(([lo], f[inside], [hi]))
-    gg = np.concatenate(([np.interp(lo, f, G)], G[inside], [np.interp(hi, f, G)]))
-    return float(np.trapezoid(gg, ff))
-
 
 def motion_band_from_psd(
     f,
@@ -595,7 +527,7 @@ def evaluate(
     fs: float,
     *,
     heading: bool = False,
-    method: str = "blackman-tukey",
+    method: str = DEFAULT_ESTIMATOR,
     max_lag_s: float | None = None,
     resolution_hz: float | None = None,
     nperseg: int | None = None,
@@ -688,7 +620,7 @@ def evaluate(
     >>> round(evaluate(x, y, fs).sigma, 2)
     0.1
     """
-    method = _method_name(method)
+    method = method_name(method)
     xc, yc, e_mean, notes = _prepare(x, y, fs, heading=heading, detrend=detrend)
     n = xc.size
     fs = float(fs)
@@ -773,10 +705,8 @@ def evaluate(
         b1, b2 = _check_band(band, fs, "band")
         user_band = _band_share("band", sp.f, sp.G_e, b1, b2, variance, dofs, fs)
 
-    from analysis.response import _response_from_spectra
-
-    response = _response_from_spectra(sp)
-    findings = _findings(
+    response = FrequencyResponse.from_spectra(sp)
+    findings = spectral_findings(
         sigma=sigma,
         sigma_time=sigma_time,
         mean=e_mean,
@@ -873,580 +803,6 @@ def evaluate_pair(pair, **kw) -> Evaluation:
     )
 
 
-# --------------------------------------------------------------------------------------------
-# display helpers (the web layer thins curves with these; analysis itself keeps full arrays)
-
-
-def decimate_minmax(t, v, n_buckets: int) -> tuple[np.ndarray, np.ndarray]:
-    """Thin a time series for display, keeping its peaks.
-
-    Parameters
-    ----------
-    t, v : array_like
-        Time (any unit) and values, same length.
-    n_buckets : int
-        Number of equal-count buckets.
-
-    Returns
-    -------
-    t_out, v_out : ndarray
-        For each bucket its minimum and its maximum sample, in time order (``2·n_buckets``
-        points at most); the input unchanged (copied) when it is already that short. The
-        global extremes are always kept.
-    """
-    t = np.asarray(t)
-    v = np.asarray(v)
-    if t.shape != v.shape or t.ndim != 1:
-        raise AnalysisError(f"t and v must be 1-D of one length, got {t.shape} and {v.shape}")
-    if n_buckets < 1:
-        raise AnalysisError(f"n_buckets must be at least 1, got {n_buckets}")
-    n = v.size
-    if n <= 2 * n_buckets:
-        return t.copy(), v.copy()
-    k = -(-n // n_buckets)
-    nb = -(-n // k)
-    padded = np.concatenate((v, np.full(nb * k - n, v[-1])))
-    blocks = padded.reshape(nb, k)
-    base = np.arange(nb) * k
-    i_min = np.minimum(base + np.argmin(blocks, axis=1), n - 1)
-    i_max = np.minimum(base + np.argmax(blocks, axis=1), n - 1)
-    idx = np.unique(np.concatenate((i_min, i_max)))
-    return t[idx], v[idx]
-
-
-def log_bin(f, G, n_per_decade: int = 20, *, return_edges: bool = False) -> tuple:
-    """Average a PSD in logarithmic frequency bins, keeping its area.
-
-    Parameters
-    ----------
-    f : array_like
-        Increasing frequencies, Hz (``f[0]`` may be 0).
-    G : array_like
-        PSD, unit²/Hz.
-    n_per_decade : int
-        Bins per decade of frequency.
-    return_edges : bool
-        Also return the bin edges (Hz), ``len(fc) + 1`` values.
-
-    Returns
-    -------
-    fc : ndarray
-        Bin centres, Hz: the geometric mean of the edges (half the upper edge for the first bin
-        when it starts at 0 Hz).
-    Gb : ndarray
-        Mean PSD over each bin, ``(C(f_b) − C(f_a))/(f_b − f_a)`` with ``C`` the running
-        trapezoid area; unit²/Hz.
-    edges : ndarray
-        Only with `return_edges`.
-
-    Notes
-    -----
-    Bin edges are grid frequencies (where the grid is coarser than a log bin, a bin is one grid
-    cell), the first bin starts at ``f[0]``, so ``Σ Gb·(f_b − f_a)`` equals the trapezoid area
-    of ``G`` over ``[f[0], f[-1]]`` exactly.
-    """
-    f = np.asarray(f, dtype=float)
-    G = np.asarray(G, dtype=float)
-    if f.shape != G.shape or f.ndim != 1 or f.size < 2:
-        raise AnalysisError("f and G must be 1-D of one length (at least 2 points)")
-    if n_per_decade < 1:
-        raise AnalysisError(f"n_per_decade must be at least 1, got {n_per_decade}")
-    positive = f[f > 0]
-    if positive.size < 2:
-        fc = np.array([f.mean()])
-        Gb = np.array([band_variance(f, G, f[0], f[-1]) / np.ptp(f)])
-        return (fc, Gb, f[[0, -1]]) if return_edges else (fc, Gb)
-    lo, hi = positive[0], positive[-1]
-    n_edges = max(2, math.ceil(math.log10(hi / lo) * n_per_decade) + 1)
-    targets = np.geomspace(lo, hi, n_edges)
-    idx = np.unique(np.concatenate(([0], np.searchsorted(f, targets), [f.size - 1])))
-    idx = idx[idx < f.size]
-    c = _cumtrapz(G, f)
-    a, b = idx[:-1], idx[1:]
-    Gb = (c[b] - c[a]) / (f[b] - f[a])
-    fc = np.where(f[a] > 0, np.sqrt(np.abs(f[a] * f[b])), 0.5 * f[b])
-    return (fc, Gb, f[idx]) if return_edges else (fc, Gb)
-
-
-# --------------------------------------------------------------------------------------------
-# private engine
-
-
-class _Spectra(NamedTuple):
-    """Auto/cross spectra of one estimator, shared by :func:`evaluate` and the response."""
-
-    f: np.ndarray
-    G_xx: np.ndarray
-    G_yy: np.ndarray
-    G_xy: np.ndarray  # complex
-    G_e: np.ndarray
-    r_e: np.ndarray
-    method: str
-    window: str
-    max_lag: int | None
-    nperseg: int | None
-    resolution_hz: float
-    dof: float
-    notes: tuple[str, ...]
-
-
-def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -> _Spectra:
-    n = xc.size
-    duration = n / fs
-    if method == "blackman-tukey":
-        if nperseg is not None:
-            raise AnalysisError("nperseg applies to method='welch'; use max_lag_s")
-        window = window or "parzen"
-        if window not in LAG_WINDOWS:
-            raise AnalysisError(
-                f"unknown lag window {window!r} "
-                f"(expected one of {', '.join(sorted(LAG_WINDOWS))})"
-            )
-        c_w = LAG_WINDOWS[window]
-        m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
-        r_x, r_y, r_xy, r_yx = _correlate(xc, yc, m)
-        r_e = r_x + r_y - r_xy - r_yx  # formula 2
-        w = lag_window(window, m)
-        scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
-        G_xx = _bt_sym(w * r_x, m) * scale
-        G_yy = _bt_sym(w * r_y, m) * scale
-        G_xy = _bt_cross(w * r_xy, w * r_yx, m) * scale
-        G_e = _bt_sym(w * r_e, m) * scale
-        sum_w2 = 2.0 * np.sum(w**2) - 1.0  # Σ_{k=−M}^{M} w_k²
-        return _Spectra(
-            f=_grid(m, fs),
-            G_xx=G_xx,
-            G_yy=G_yy,
-            G_xy=G_xy,
-            G_e=G_e,
-            r_e=r_e,
-            method="blackman-tukey",
-            window=window,
-            max_lag=m,
-            nperseg=None,
-            resolution_hz=fs / sum_w2,
-            dof=2.0 * n / sum_w2,
-            notes=(
-                f"Blackman–Tukey: formula 2 on biased (1/N) FFT correlation functions, "
-                f"{window} lag window, maximum lag {m / fs:.4g} s",
-            ),
-        )
-
-    if max_lag_s is not None:
-        raise AnalysisError("max_lag_s applies to method='blackman-tukey'; use nperseg")
-    if window not in (None, "hann"):
-        raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
-    seg = _welch_segment(n, fs, nperseg, resolution_hz)
-    nfft = next_fast_len(seg)
-    kw = {
-        "fs": fs,
-        "window": "hann",
-        "nperseg": seg,
-        "noverlap": seg // 2,
-        "nfft": nfft,
-        "detrend": "constant",
-        "scaling": "density",
-    }
-    import scipy.signal  # Welch only: the Blackman–Tukey path does not import scipy.signal
-
-    f, G_xx = scipy.signal.welch(xc, **kw)
-    _, G_yy = scipy.signal.welch(yc, **kw)
-    _, G_xy = scipy.signal.csd(xc, yc, **kw)  # conj(X)·Y: R_xy(τ) = E[x(t) y(t+τ)]
-    # scipy halves nothing at 0 and Nyquist, doubles the rest; make all ordinates densities
-    # so the trapezoid rule gives scipy's area.
-    edge = [0, -1] if nfft % 2 == 0 else [0]
-    for arr in (G_xx, G_yy, G_xy):
-        arr[edge] *= 2.0
-    G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
-    import scipy.signal
-
-    win = scipy.signal.get_window("hann", seg)
-    r_e = _autocorrelate(yc - xc, seg)
-    return _Spectra(
-        f=f,
-        G_xx=G_xx,
-        G_yy=G_yy,
-        G_xy=G_xy,
-        G_e=G_e,
-        r_e=r_e,
-        method="welch",
-        window="hann",
-        max_lag=None,
-        nperseg=seg,
-        resolution_hz=fs * np.sum(win**2) / np.sum(win) ** 2,
-        dof=_welch_dof(win, seg // 2, n),
-        notes=(
-            f"Welch: Hann segments of {seg / fs:.4g} s, 50 % overlap, "
-            f"{1 + (n - seg) // (seg - seg // 2)} segments, record {duration:.4g} s",
-        ),
-    )
-
-
-def _prepare(x, y, fs, *, heading, detrend):
-    """Validate, wrap (headings), centre and detrend; return x_c, y_c, mean error, notes."""
-    if not (isinstance(fs, int | float | np.floating | np.integer) and math.isfinite(fs)):
-        raise AnalysisError(f"fs must be a finite number of hertz, got {fs!r}")
-    if fs <= 0:
-        raise AnalysisError(f"fs must be positive, got {fs} Hz")
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if x.ndim != 1 or y.ndim != 1 or x.size != y.size:
-        raise AnalysisError(
-            f"x and y must be 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
-        )
-    for name, arr in (("x", x), ("y", y)):
-        bad = np.flatnonzero(~np.isfinite(arr))
-        if bad.size:
-            raise AnalysisError(
-                f"{name} has {bad.size} non-finite values (first at index {bad[0]}); "
-                "expected finite angles in degrees"
-            )
-    n = x.size
-    if n < _MIN_SAMPLES:
-        raise RecordTooShortError(
-            f"record of {n} samples is too short for a spectral estimate "
-            f"(expected at least {_MIN_SAMPLES})",
-            duration_s=n / fs,
-            required_s=_MIN_SAMPLES / fs,
-            code="too_few_samples", params={"samples": int(n), "required": _MIN_SAMPLES},
-        )
-    notes = []
-    if heading:
-        e = _wrap180(y - x)
-        x = np.unwrap(x, period=360.0)
-        y = x + e
-        notes.append(
-            "heading: error wrapped into (−180°, 180°]; R_x, R_y, R_xy, R_yx computed on the "
-            "unwrapped reference x_u and the device on the same turn, y_u = x_u + wrap(y − x)"
-        )
-    e_mean = float(np.mean(y - x))
-    if detrend in (None, "constant"):
-        xc = x - x.mean()
-        yc = y - y.mean()
-    elif detrend == "linear":
-        import scipy.signal
-
-        xc = scipy.signal.detrend(x, type="linear")
-        yc = scipy.signal.detrend(y, type="linear")
-        notes.append("a least-squares line was removed from x and y (and so from the error)")
-    else:
-        raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
-    return xc, yc, e_mean, notes
-
-
-def _wrap180(a):
-    """Wrap degrees into (−180, 180]."""
-    return 180.0 - np.mod(180.0 - a, 360.0)
-
-
-def _method_name(method: str) -> str:
-    key = str(method).lower().replace("_", "-")
-    if key in ("blackman-tukey", "bt"):
-        return "blackman-tukey"
-    if key == "welch":
-        return "welch"
-    raise AnalysisError(f"unknown method {method!r} (expected 'blackman-tukey', 'bt' or 'welch')")
-
-
-def _default_lag(n: int) -> int:
-    return max(2, int(n * _BT_DEFAULT_LAG_FRACTION))
-
-
-def _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz) -> int:
-    duration = n / fs
-    if max_lag_s is not None and resolution_hz is not None:
-        raise AnalysisError("give max_lag_s or resolution_hz, not both")
-    if resolution_hz is not None:
-        if not resolution_hz > 0:
-            raise AnalysisError(f"resolution_hz must be positive, got {resolution_hz}")
-        m = math.ceil(fs / (resolution_hz * c_w))
-        asked = f"a resolution of {resolution_hz:g} Hz with the {window} lag window"
-    elif max_lag_s is not None:
-        if not max_lag_s > 0:
-            raise AnalysisError(f"max_lag_s must be positive, got {max_lag_s}")
-        m = round(max_lag_s * fs)
-        asked = f"a maximum lag of {max_lag_s:g} s"
-    else:
-        return _default_lag(n)
-    m = max(m, 2)
-    if m > _BT_MAX_LAG_FRACTION * n:
-        need = m / (_BT_MAX_LAG_FRACTION * fs)
-        raise RecordTooShortError(
-            f"record of {duration:.4g} s is too short for {asked}: it needs at least "
-            f"{need:.4g} s (maximum lag {m / fs:.4g} s at most a fifth of the record)",
-            duration_s=duration,
-            required_s=need,
-            code="record_too_short", params={"duration_s": duration, "required_s": need},
-        )
-    return m
-
-
-def _welch_segment(n, fs, nperseg, resolution_hz) -> int:
-    duration = n / fs
-    if nperseg is not None and resolution_hz is not None:
-        raise AnalysisError("give nperseg or resolution_hz, not both")
-    if resolution_hz is not None:
-        if not resolution_hz > 0:
-            raise AnalysisError(f"resolution_hz must be positive, got {resolution_hz}")
-        seg = math.ceil(1.5 * fs / resolution_hz)  # Hann ENBW = 1.5·fs/nperseg
-        asked = f"a resolution of {resolution_hz:g} Hz (Hann segments of {seg / fs:.4g} s)"
-    elif nperseg is not None:
-        seg = int(nperseg)
-        if seg < 8:
-            raise AnalysisError(f"nperseg must be at least 8 samples, got {nperseg}")
-        asked = f"segments of {seg} samples ({seg / fs:.4g} s)"
-    else:
-        return max(8, int(n * _WELCH_DEFAULT_SEGMENT_FRACTION))
-    seg = max(seg, 8)
-    if seg * _WELCH_MIN_SEGMENTS > n:
-        need = seg * _WELCH_MIN_SEGMENTS / fs
-        raise RecordTooShortError(
-            f"record of {duration:.4g} s is too short for {asked}: it needs at least "
-            f"{need:.4g} s (three segment lengths)",
-            duration_s=duration,
-            required_s=need,
-            code="record_too_short", params={"duration_s": duration, "required_s": need},
-        )
-    return seg
-
-
-def _correlate(xc, yc, m):
-    """Biased R_x, R_y, R_xy, R_yx at lags 0…m by FFT zero-padded to L ≥ N + m (no wrap)."""
-    n = xc.size
-    nfft = next_fast_len(n + m)
-    X = np.fft.rfft(xc, nfft)
-    Y = np.fft.rfft(yc, nfft)
-    r_x = np.fft.irfft(X.real**2 + X.imag**2, nfft)[: m + 1] / n
-    r_y = np.fft.irfft(Y.real**2 + Y.imag**2, nfft)[: m + 1] / n
-    X = np.conj(X, out=X)
-    X *= Y  # conj(X)·Y
-    del Y
-    c = np.fft.irfft(X, nfft)
-    r_xy = c[: m + 1] / n
-    r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
-    return r_x, r_y, r_xy, r_yx
-
-
-def _autocorrelate(ec, m):
-    n = ec.size
-    nfft = next_fast_len(n + m)
-    E = np.fft.rfft(ec, nfft)
-    return np.fft.irfft(E.real**2 + E.imag**2, nfft)[: m + 1] / n
-
-
-def _grid(m, fs):
-    return np.arange(m + 1) * (fs / (2.0 * m))
-
-
-def _bt_sym(c, m):
-    """Σ_{k=−M}^{M} c_|k| e^{−jπjk/M} at j = 0…M for an even sequence (length-2M DFT)."""
-    seq = np.empty(2 * m)
-    seq[: m + 1] = c
-    seq[m + 1 :] = c[1:m][::-1]
-    return np.fft.rfft(seq).real
-
-
-def _bt_cross(c_pos, c_neg, m):
-    """Σ_k c_k e^{−jπjk/M} at j = 0…M with c_k = c_pos[k] (k ≥ 0), c_neg[−k] (k < 0)."""
-    seq = np.empty(2 * m)
-    seq[: m + 1] = c_pos
-    seq[m + 1 :] = c_neg[1:m][::-1]
-    return np.fft.rfft(seq)
-
-
-def _cumtrapz(G, f):
-    out = np.zeros(f.size)
-    np.cumsum(0.5 * (G[1:] + G[:-1]) * np.diff(f), out=out[1:])
-    return out
-
-
-class _DofEngine:
-    """ν of quadratic estimates ``Σ a_t ε_t²`` from the error's own correlation function.
-
-    Bartlett (1946): for a Gaussian ε, ``Var(Σ a_t ε_t²) = 2 Σ_k A(k)·R(k)²`` with
-    ``A(k) = Σ_t a_t a_{t+k}``, so with ``Σ a_t = 1``
-
-        ν = 2·E²/Var = R(0)² / Σ_k A(k)·R(k)² = 1 / (A(0)·τ),   τ = Σ_k (A(k)/A(0))·ρ(k)²
-
-    (``a_t = 1/N`` for the Blackman–Tukey area ``R̂_ε(0)``: ``ν = N/τ``; the Hann² weights of
-    the overlapping segments for Welch). ``τ`` is estimated from ``R̂_ε`` of the whole record
-    (for a band, of the band-limited error: ``|E_j|²`` zeroed outside the band), rescaled by
-    ``N/(N − k)`` (the biased estimator's ``E R̂(k) = (1 − k/N)·R(k)``), and summed over
-    ``|k| ≤ M`` with Sokal's automatic window: the first ``M ≥ c·τ̂(M)``, ``c = 5``. No lag
-    window widens the bandwidth: a resonance of damping ζ keeps its ``τ ≈ fs/(2ζω₀)``. The
-    noise of ``R̂(k)²`` (``Var R̂(k) ≈ Σ R²/N``, growing ``τ̂`` by about ``2M/N``) is left in:
-    it offsets the downward bias of ``ρ̂(k)`` on records only a few ``τ`` long, and
-    ``benchmarks/bench_coverage.py`` shows ν's median within some 20 % of the true ν and the
-    coverage at 95 ± 2 % with it. When no ``M ≤ N/2`` meets the rule the error is correlated
-    over a good part of the record (a drift the record does not resolve): ν is then that of
-    ``M = N/2`` and the result is marked unclosed. O(N log N): one forward FFT, one inverse FFT
-    per band.
-
-    References: M. S. Bartlett, J. R. Statist. Soc. Suppl. 8 (1946) 27–41; A. D. Sokal,
-    "Monte Carlo methods in statistical mechanics", in Functional Integration, Plenum, 1997,
-    Sect. 3 (automatic windowing).
-    """
-
-    def __init__(self, ec, a=None, *, split=None, q=1):
-        n = ec.size
-        self.n = n
-        self.split = split
-        self.m_max = max(2, n // 2)
-        self.nfft = next_fast_len(n + self.m_max)
-        E = np.fft.rfft(ec, self.nfft)
-        self.power = E.real**2 + E.imag**2
-        self.freq = np.arange(self.power.size) / self.nfft  # cycles per sample
-        m = self.m_max
-        k = np.arange(m + 1)
-        self.unbias = (n / (n - k)) ** 2
-        # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
-        self.weights = {"uniform": (1.0 / n, 1.0 - k / n)}
-        if a is not None:
-            self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
-        else:
-            self.weights["estimator"] = self.weights["uniform"]
-        self._r = {}
-
-    def _acf(self, fs, f1, f2):
-        """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
-
-        A band well below fs/2 is band-limited, and so is ``ρ²`` (to twice its top): its
-        inverse FFT is taken on a grid 16× its top frequency, i.e. at lags ``k·s`` with
-        ``s = nfft/n'`` — Poisson's summation formula then gives the lag sums exactly as
-        ``s·Σ_k' g(k's)`` at a fraction of the cost. The whole error's ``R̂`` is that of the
-        band above ``split`` (an inverse FFT) plus that of the band below it, interpolated
-        from its 16× oversampled grid (linear: relative error below 1 %).
-        """
-        key = (f1, f2)
-        if key in self._r:
-            return self._r[key]
-        if f1 is None:
-            if self.split is not None and 0 < self.split < fs / 2:
-                hi, _ = self._band_acf(fs, self.split, fs / 2.0)
-                self._r[(self.split, fs / 2.0)] = (hi, 1.0)  # the noise band's
-                lo, step = self._band_acf(fs, 0.0, self.split, upper_open=True)
-                if step != 1.0:
-                    lo = np.interp(np.arange(hi.size), np.arange(lo.size) * step, lo)
-                out = (hi + lo[: hi.size], 1.0)
-            else:
-                out = (np.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
-        else:
-            out = self._band_acf(fs, f1, f2)
-        self._r[key] = out
-        return out
-
-    def _band_acf(self, fs, f1, f2, *, upper_open=False):
-        fc = self.freq * fs
-        sel = (fc >= f1) & ((fc < f2) if upper_open else (fc <= f2))
-        top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
-        n_small = next_fast_len(16 * (top + 1))
-        if n_small % 2 or 2 * n_small > self.nfft:
-            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[
-                : self.m_max + 1
-            ], 1.0
-        p = np.zeros(n_small // 2 + 1)
-        p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
-        step = self.nfft / n_small
-        k_max = int(self.m_max / step) + 2
-        return np.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
-
-    def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
-        """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
-        r, step = self._acf(fs, f1, f2)
-        if not r[0] > 0:
-            return float("nan"), 0, False
-        a0, wacf = self.weights[weights]
-        lags = np.arange(1, r.size) * step
-        if step == 1.0:
-            g = wacf[1 : r.size] * self.unbias[1 : r.size]
-        else:
-            grid = np.arange(wacf.size)
-            g = np.interp(lags, grid, wacf) * np.interp(lags, grid, self.unbias)
-        tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
-        ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
-        closed = ok.size > 0
-        i = int(ok[0]) if closed else tau.size - 1
-        t = max(float(tau[i]), 1.0)  # τ ≥ ρ(0)² = 1
-        return float(1.0 / (a0 * t)), round(float(lags[i])), closed
-
-    def slow_share(self, periods):
-        """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
-        total = float(np.sum(self.power[1:]))
-        if not total > 0:
-            return 0.0
-        sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
-        return float(np.sum(self.power[1:][sel]) / total)
-
-
-    def centring_loss(self, m):
-        """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
-
-        ``E[s²] = σ²·(1 − Σ_k (1 − |k|/N)·ρ(k)/N)``; the sum is estimated as
-        ``Σ_{|k|≤m} w_k R̂(k)/N`` with a Parzen lag window to ``m`` (non-negative: the Parzen
-        estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
-        so for a drift slower than the record this is a lower bound.
-        """
-        r = self._acf(None, None, None)[0]
-        m = int(min(max(m, 2), self.m_max))
-        w = lag_window("parzen", m)
-        return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
-
-
-def _weights_acf(a, m, q):
-    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample.
-
-    ``A(k) = Σ_t a_t a_{t+k}``; Welch's Hann² weights vary over a segment, so with
-    ``q ≤ nperseg/32`` the Riemann sums of the decimated weights give ``A`` to well under
-    1 % and the FFT is `q` times shorter.
-    """
-    ad = a[::q]
-    nfft = next_fast_len(ad.size + m // q + 2)
-    fa = np.fft.rfft(ad, nfft)
-    ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
-    return np.interp(np.arange(m + 1), np.arange(ac.size) * q, ac / ac[0])
-
-
-def _estimator_weights(n, seg):
-    """Weights ``a_t`` (Σ = 1) Welch's area puts on ``ε_t²``: Hann² of each segment, summed."""
-    import scipy.signal
-
-    win = scipy.signal.get_window("hann", seg) ** 2
-    step = seg - seg // 2
-    nb = 1 + (n - seg) // step
-    a = np.zeros(n)
-    for s in range(nb):
-        a[s * step : s * step + seg] += win
-    return a / a.sum()
-
-
-def _sigma_ci(sigma, dof):
-    if not (math.isfinite(dof) and dof > 0 and sigma > 0):
-        return (float("nan"), float("nan"))
-    # χ²_ν quantiles without importing scipy.stats (half a second of the CLI)
-    lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
-    hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
-    return (float(lo), float(hi))
-
-
-def _welch_dof(win, noverlap, n):
-    """Welch dof, Percival & Walden (1993) eq. (292b).
-
-    ``ν = 2N_B / (1 + 2 Σ_{m=1}^{N_B−1} (1 − m/N_B)·|Σ_t h_t h_{t+m·s}|²)`` with ``Σ h² = 1``,
-    N_B segments and step s.
-    """
-    seg = win.size
-    step = seg - noverlap
-    nb = 1 + (n - seg) // step
-    h = win / math.sqrt(np.sum(win**2))
-    acc = 0.0
-    for mm in range(1, nb):
-        lag = mm * step
-        if lag >= seg:
-            break
-        acc += (1.0 - mm / nb) * float(np.dot(h[: seg - lag], h[lag:])) ** 2
-    return 2.0 * nb / (1.0 + 2.0 * acc)
-
-
 def _check_band(band, fs, name):
     try:
         f1, f2 = (float(v) for v in band)
@@ -1493,148 +849,5 @@ def _band_share(name, f, G, f1, f2, total, dofs, fs):
     )
 
 
-_BAND_WORDS = {
-    "drift": "low-frequency drift",
-    "motion": "the motion band",
-    "noise": "high-frequency noise",
-}
-
-
-def _findings(
-    *,
-    sigma,
-    sigma_time,
-    mean,
-    bands,
-    user_band,
-    f,
-    G,
-    variance,
-    resolution_hz,
-    method,
-    duration,
-    dof_sigma,
-    interval,
-    motion_band_given,
-    motion_band,
-    ci=None,
-):
-    """Plain findings, each ``{"code", "text", ...values}``.
-
-    ``text`` is the English sentence; the code and values let a user interface say the same
-    in another language without parsing it.
-    """
-    out = []
-
-    def say(code, text, **values):
-        out.append({"code": code, "text": text, **{k: _num(v) if isinstance(v, float) else v
-                                                    for k, v in values.items()}})
-
-    d, m, z = bands["drift"], bands["motion"], bands["noise"]
-    say(
-        "band_split",
-        f"Error variance split: {_pct(d.fraction)} low-frequency drift (below {d.f2:.3g} Hz), "
-        f"{_pct(m.fraction)} motion band ({m.f1:.3g}–{m.f2:.3g} Hz), "
-        f"{_pct(z.fraction)} high-frequency noise (above {z.f1:.3g} Hz).",
-        drift_pct=100.0 * d.fraction, drift_hz=float(d.f2), motion_pct=100.0 * m.fraction,
-        motion_lo_hz=float(m.f1), motion_hi_hz=float(m.f2), noise_pct=100.0 * z.fraction,
-        noise_hz=float(z.f1),
-    )
-    for share in (d, z):
-        if share.fraction >= _FINDING_SHARE:
-            say(
-                "band_dominant",
-                f"{_BAND_WORDS[share.name].capitalize()} holds {_pct(share.fraction)} of the "
-                f"error variance (σ = {share.sigma:.3g}° of {sigma:.3g}°).",
-                band=share.name, pct=100.0 * share.fraction, band_sigma_deg=float(share.sigma),
-                sigma_deg=float(sigma),
-            )
-    if sigma_time > 0:
-        mismatch = abs(sigma - sigma_time) / sigma_time
-        if mismatch > _SIGMA_MISMATCH:
-            say(
-                "sigma_mismatch",
-                f"Spectral and time-domain σ disagree by {_pct(mismatch)} ({sigma:.3g}° vs "
-                f"{sigma_time:.3g}°, {method}): the record may not be stationary.",
-                pct=100.0 * mismatch, sigma_deg=float(sigma), sigma_time_deg=float(sigma_time),
-                method=method,
-            )
-    if interval["widened_to_time"] and ci is not None:
-        say(
-            "interval_widened",
-            f"The 95 % interval of σ was extended to {ci[0]:.3g}–{ci[1]:.3g}° so that it holds "
-            f"the time-domain σ {sigma_time:.3g}° as well: Welch's per-segment centring loses "
-            "the error that varies slower than a segment.",
-            ci_lo_deg=float(ci[0]), ci_hi_deg=float(ci[1]), sigma_time_deg=float(sigma_time),
-        )
-    long_period = duration / _SLOW_CYCLES
-    slow_share = interval["slow_share"]
-    if slow_share >= _SLOW_SHARE:
-        say(
-            "interval_unreliable",
-            f"The 95 % interval of σ (ν = {dof_sigma:.3g}) may not hold the true σ: "
-            f"{_pct(slow_share)} of the error variance is at periods longer than "
-            f"{long_period:.4g} s (half the record), a drift the record hardly resolves; "
-            "centring the record removes part of it, so σ and its interval may be low. "
-            "Record longer, or find the drift's cause.",
-            pct=100.0 * slow_share, period_s=float(long_period), dof_sigma=float(dof_sigma),
-            centring_loss_pct=100.0 * float(interval["centring_loss"]),
-        )
-    if motion_band_given is not None and tuple(motion_band) != tuple(motion_band_given):
-        say(
-            "motion_band_widened",
-            f"The given motion band {motion_band_given[0]:.4g}–{motion_band_given[1]:.4g} Hz "
-            f"was widened to {motion_band[0]:.4g}–{motion_band[1]:.4g} Hz "
-            f"({_BAND_WIDEN_CELLS:g} × the {resolution_hz:.3g} Hz resolution each side) so "
-            "that the estimate's leakage from the motion is not counted as drift or noise.",
-            given_lo_hz=float(motion_band_given[0]), given_hi_hz=float(motion_band_given[1]),
-            lo_hz=float(motion_band[0]), hi_hz=float(motion_band[1]),
-            resolution_hz=float(resolution_hz),
-        )
-    slow = band_variance(f, G, 0.0, resolution_hz)
-    if variance > 0 and slow / variance >= _UNRESOLVED_SHARE:
-        say(
-            "unresolved_drift",
-            f"{_pct(slow / variance)} of the error variance lies below {resolution_hz:.3g} Hz, "
-            f"the estimate's resolution (periods longer than {1 / resolution_hz:.4g} s): a drift "
-            "slower than the analysis resolves, so σ depends on the record length and the "
-            "record may not be stationary.",
-            pct=100.0 * slow / variance, resolution_hz=float(resolution_hz),
-            period_s=float(1 / resolution_hz),
-        )
-    if sigma > 0 and abs(mean) > sigma:
-        say(
-            "mean_dominates",
-            f"The mean (systematic) error {mean:.3g}° exceeds σ {sigma:.3g}°: "
-            f"RMS = {math.hypot(mean, sigma):.3g}° is dominated by it; check the zero alignment.",
-            mean_deg=float(mean), sigma_deg=float(sigma), rms_deg=float(math.hypot(mean, sigma)),
-        )
-    if user_band is not None:
-        say(
-            "user_band",
-            f"σ in {user_band.f1:.3g}–{user_band.f2:.3g} Hz is {user_band.sigma:.3g}° "
-            f"({_pct(user_band.fraction)} of the error variance).",
-            f1_hz=float(user_band.f1), f2_hz=float(user_band.f2),
-            band_sigma_deg=float(user_band.sigma), pct=100.0 * user_band.fraction,
-        )
-    return out
-
-
 def _replace(ev, **changes):
     return dataclasses.replace(ev, **changes)
-
-
-def _pct(v):
-    return f"{100.0 * v:.0f} %"
-
-
-def _num(v):
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def _jsonable(a):
-    a = np.asarray(a, dtype=float)
-    if np.all(np.isfinite(a)):
-        return a.tolist()
-    return [float(v) if math.isfinite(v) else None for v in a.tolist()]

@@ -104,7 +104,9 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
+from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError
+from analysis.estimators import DEFAULT_ESTIMATOR
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -455,7 +457,7 @@ def motion_statistics(x, y, fs: float, *, heading: bool = False) -> MotionStatis
         raise AnalysisError(f"fs must be a positive number of Hz, got {fs!r}")
     e = y - x
     if heading:
-        e = (e + 180.0) % 360.0 - 180.0
+        e = wrap_deg(e)
     xd = np.gradient(x, 1.0 / fs)
     xc, ec, xdc = x - x.mean(), e - e.mean(), xd - xd.mean()
     return MotionStatistics(
@@ -848,7 +850,7 @@ def monte_carlo_sigma(
     runs: int = 300,
     seed: int = 0,
     coverage: float = 0.95,
-    method: str = "blackman-tukey",
+    method: str = DEFAULT_ESTIMATOR,
 ) -> MonteCarloResult:
     """Propagate the reference's errors through simulated bench runs (JCGM 101).
 

@@ -1,0 +1,588 @@
+"""The private engine shared by :mod:`analysis.spectral` and :mod:`analysis.response`.
+
+One path computes the auto- and cross-spectra of the reference and the device (Blackman–Tukey
+from the correlation functions of formula 2, or Welch), the degrees of freedom of a variance
+estimate and the χ² interval of σ; the public modules only choose parameters and shape the
+results (the layering of scipy's ``_spectral_helper`` under ``welch``/``csd``). Nothing here
+is public API: ``spectral`` and ``response`` both import it and neither imports the other's
+private names; an import-linter contract in ``pyproject.toml`` keeps this module below them.
+
+References are those of :mod:`analysis.spectral`: Jenkins & Watts (1968) Ch. 6 for lag
+windows, Percival & Walden (1993) eq. (292b) for Welch's degrees of freedom, Bartlett (1946)
+and Sokal (1997) for the degrees of freedom of a variance.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from analysis._numeric import chi2_ppf, next_fast_len
+from analysis.angles import wrap_deg
+from analysis.errors import AnalysisError, RecordTooShortError
+
+__all__ = ["LAG_WINDOWS", "band_variance", "lag_window"]
+
+#: Lag windows and ``∫₋₁¹ w(u)² du`` (Jenkins & Watts 1968, Table 6.5). The standardised
+#: bandwidth is ``b = fs / (M·∫w²)`` and the degrees of freedom ``ν = 2N / (M·∫w²)``:
+#: Parzen b = 1.85·fs/M, ν = 3.71·N/M; Tukey–Hanning 1.33, 2.67; Bartlett 1.5, 3.
+LAG_WINDOWS = {"parzen": 151.0 / 280.0, "tukey-hanning": 0.75, "bartlett": 2.0 / 3.0}
+
+#: A Blackman–Tukey estimate needs the maximum lag to be at most this fraction of the record
+#: (ν ≥ 18 for Parzen); Welch needs at least this many segment lengths in the record.
+_BT_MAX_LAG_FRACTION = 0.2
+_WELCH_MIN_SEGMENTS = 3.0
+#: Default maximum lag, as a fraction of the record (Parzen: ν ≈ 37).
+_BT_DEFAULT_LAG_FRACTION = 0.1
+#: Default Welch segment, as a fraction of the record (Hann, 50 % overlap: ν ≈ 28).
+_WELCH_DEFAULT_SEGMENT_FRACTION = 0.125
+_MIN_SAMPLES = 32
+#: Relative spectral-vs-time σ disagreement that is reported (Welch loses what varies slower
+#: than a segment; Blackman–Tukey's area equals the time-domain variance).
+_SIGMA_MISMATCH = 0.02
+#: Sokal's automatic window for ν: the correlation sum stops at the first lag M ≥ c·τ̂(M)
+#: (the tail beyond holds about e^{−c} of Σρ² for an exponentially decaying ρ²).
+_DOF_WINDOW_C = 5.0
+#: Periods longer than ``T/_SLOW_CYCLES`` (half the record) are a drift the record hardly
+#: resolves (the ``interval_unreliable`` finding and the interval's slow share).
+_SLOW_CYCLES = 2.0
+#: A given motion band is widened by this many resolution bandwidths on each side.
+_BAND_WIDEN_CELLS = 2.5
+
+
+def lag_window(name: str, m: int) -> np.ndarray:
+    """Lag window ``w_k``, k = 0…M (one side; the window is even in k).
+
+    Parameters
+    ----------
+    name : {"parzen", "tukey-hanning", "bartlett"}
+        Parzen: ``1 − 6u² + 6|u|³`` for ``|u| ≤ 1/2``, ``2(1 − |u|)³`` for ``1/2 < |u| ≤ 1``;
+        Tukey–Hanning: ``(1 + cos πu)/2``; Bartlett: ``1 − |u|``; ``u = k/M`` ([2], Ch. 6).
+    m : int
+        Maximum lag M, samples (≥ 2).
+
+    Returns
+    -------
+    w : ndarray, shape (M + 1,)
+        ``w_0 = 1`` and ``w_M = 0`` for all three windows.
+
+    Notes
+    -----
+    Parzen and Bartlett have non-negative spectral windows, so their PSD estimates are
+    non-negative and their coherence never exceeds 1; Tukey–Hanning has negative sidelobes
+    and can give slightly negative ordinates next to strong peaks.
+    """
+    if m < 2:
+        raise AnalysisError(f"maximum lag must be at least 2 samples, got {m}")
+    u = np.arange(m + 1) / m
+    if name == "parzen":
+        return np.where(u <= 0.5, 1.0 - 6.0 * u**2 + 6.0 * u**3, 2.0 * (1.0 - u) ** 3)
+    if name == "tukey-hanning":
+        return 0.5 * (1.0 + np.cos(np.pi * u))
+    if name == "bartlett":
+        return 1.0 - u
+    raise AnalysisError(
+        f"unknown lag window {name!r} (expected one of {', '.join(sorted(LAG_WINDOWS))})"
+    )
+
+def band_variance(f, G, f1: float, f2: float) -> float:
+    """Area of a one-sided PSD over ``[f1, f2]``.
+
+    Parameters
+    ----------
+    f : array_like
+        Increasing frequencies, Hz.
+    G : array_like
+        PSD at `f`, unit²/Hz.
+    f1, f2 : float
+        Band edges, Hz, clipped to ``[f[0], f[-1]]``.
+
+    Returns
+    -------
+    float
+        ``∫_{f1}^{f2} G df`` by the trapezoid rule with G linear between grid points (exact
+        for that interpolant, so adjacent bands add up to the whole area), unit².
+    """
+    f = np.asarray(f, dtype=float)
+    G = np.asarray(G, dtype=float)
+    lo, hi = max(float(f1), f[0]), min(float(f2), f[-1])
+    if hi <= lo:
+        return 0.0
+    inside = (f > lo) & (f < hi)
+    ff = np.concatenate(([lo], f[inside], [hi]))
+    gg = np.concatenate(([np.interp(lo, f, G)], G[inside], [np.interp(hi, f, G)]))
+    return float(np.trapezoid(gg, ff))
+
+class _Spectra(NamedTuple):
+    """Auto/cross spectra of one estimator, shared by :func:`evaluate` and the response."""
+
+    f: np.ndarray
+    G_xx: np.ndarray
+    G_yy: np.ndarray
+    G_xy: np.ndarray  # complex
+    G_e: np.ndarray
+    r_e: np.ndarray
+    method: str
+    window: str
+    max_lag: int | None
+    nperseg: int | None
+    resolution_hz: float
+    dof: float
+    notes: tuple[str, ...]
+
+
+def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -> _Spectra:
+    n = xc.size
+    duration = n / fs
+    if method == "blackman-tukey":
+        if nperseg is not None:
+            raise AnalysisError("nperseg applies to method='welch'; use max_lag_s")
+        window = window or "parzen"
+        if window not in LAG_WINDOWS:
+            raise AnalysisError(
+                f"unknown lag window {window!r} "
+                f"(expected one of {', '.join(sorted(LAG_WINDOWS))})"
+            )
+        c_w = LAG_WINDOWS[window]
+        m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
+        r_x, r_y, r_xy, r_yx = _correlate(xc, yc, m)
+        r_e = r_x + r_y - r_xy - r_yx  # formula 2
+        w = lag_window(window, m)
+        scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
+        G_xx = _bt_sym(w * r_x, m) * scale
+        G_yy = _bt_sym(w * r_y, m) * scale
+        G_xy = _bt_cross(w * r_xy, w * r_yx, m) * scale
+        G_e = _bt_sym(w * r_e, m) * scale
+        sum_w2 = 2.0 * np.sum(w**2) - 1.0  # Σ_{k=−M}^{M} w_k²
+        return _Spectra(
+            f=_grid(m, fs),
+            G_xx=G_xx,
+            G_yy=G_yy,
+            G_xy=G_xy,
+            G_e=G_e,
+            r_e=r_e,
+            method="blackman-tukey",
+            window=window,
+            max_lag=m,
+            nperseg=None,
+            resolution_hz=fs / sum_w2,
+            dof=2.0 * n / sum_w2,
+            notes=(
+                f"Blackman–Tukey: formula 2 on biased (1/N) FFT correlation functions, "
+                f"{window} lag window, maximum lag {m / fs:.4g} s",
+            ),
+        )
+
+    if max_lag_s is not None:
+        raise AnalysisError("max_lag_s applies to method='blackman-tukey'; use nperseg")
+    if window not in (None, "hann"):
+        raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
+    seg = _welch_segment(n, fs, nperseg, resolution_hz)
+    nfft = next_fast_len(seg)
+    kw = {
+        "fs": fs,
+        "window": "hann",
+        "nperseg": seg,
+        "noverlap": seg // 2,
+        "nfft": nfft,
+        "detrend": "constant",
+        "scaling": "density",
+    }
+    import scipy.signal  # Welch only: the Blackman–Tukey path does not import scipy.signal
+
+    f, G_xx = scipy.signal.welch(xc, **kw)
+    _, G_yy = scipy.signal.welch(yc, **kw)
+    _, G_xy = scipy.signal.csd(xc, yc, **kw)  # conj(X)·Y: R_xy(τ) = E[x(t) y(t+τ)]
+    # scipy halves nothing at 0 and Nyquist, doubles the rest; make all ordinates densities
+    # so the trapezoid rule gives scipy's area.
+    edge = [0, -1] if nfft % 2 == 0 else [0]
+    for arr in (G_xx, G_yy, G_xy):
+        arr[edge] *= 2.0
+    G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
+    import scipy.signal
+
+    win = scipy.signal.get_window("hann", seg)
+    r_e = _autocorrelate(yc - xc, seg)
+    return _Spectra(
+        f=f,
+        G_xx=G_xx,
+        G_yy=G_yy,
+        G_xy=G_xy,
+        G_e=G_e,
+        r_e=r_e,
+        method="welch",
+        window="hann",
+        max_lag=None,
+        nperseg=seg,
+        resolution_hz=fs * np.sum(win**2) / np.sum(win) ** 2,
+        dof=_welch_dof(win, seg // 2, n),
+        notes=(
+            f"Welch: Hann segments of {seg / fs:.4g} s, 50 % overlap, "
+            f"{1 + (n - seg) // (seg - seg // 2)} segments, record {duration:.4g} s",
+        ),
+    )
+
+
+def _prepare(x, y, fs, *, heading, detrend):
+    """Validate, wrap (headings), centre and detrend; return x_c, y_c, mean error, notes."""
+    if not (isinstance(fs, int | float | np.floating | np.integer) and math.isfinite(fs)):
+        raise AnalysisError(f"fs must be a finite number of hertz, got {fs!r}")
+    if fs <= 0:
+        raise AnalysisError(f"fs must be positive, got {fs} Hz")
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.ndim != 1 or y.ndim != 1 or x.size != y.size:
+        raise AnalysisError(
+            f"x and y must be 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
+        )
+    for name, arr in (("x", x), ("y", y)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise AnalysisError(
+                f"{name} has {bad.size} non-finite values (first at index {bad[0]}); "
+                "expected finite angles in degrees"
+            )
+    n = x.size
+    if n < _MIN_SAMPLES:
+        raise RecordTooShortError(
+            f"record of {n} samples is too short for a spectral estimate "
+            f"(expected at least {_MIN_SAMPLES})",
+            duration_s=n / fs,
+            required_s=_MIN_SAMPLES / fs,
+            code="too_few_samples", params={"samples": int(n), "required": _MIN_SAMPLES},
+        )
+    notes = []
+    if heading:
+        e = wrap_deg(y - x)
+        x = np.unwrap(x, period=360.0)
+        y = x + e
+        notes.append(
+            "heading: error wrapped into (−180°, 180°]; R_x, R_y, R_xy, R_yx computed on the "
+            "unwrapped reference x_u and the device on the same turn, y_u = x_u + wrap(y − x)"
+        )
+    e_mean = float(np.mean(y - x))
+    if detrend in (None, "constant"):
+        xc = x - x.mean()
+        yc = y - y.mean()
+    elif detrend == "linear":
+        import scipy.signal
+
+        xc = scipy.signal.detrend(x, type="linear")
+        yc = scipy.signal.detrend(y, type="linear")
+        notes.append("a least-squares line was removed from x and y (and so from the error)")
+    else:
+        raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
+    return xc, yc, e_mean, notes
+
+
+def _default_lag(n: int) -> int:
+    return max(2, int(n * _BT_DEFAULT_LAG_FRACTION))
+
+
+def _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz) -> int:
+    duration = n / fs
+    if max_lag_s is not None and resolution_hz is not None:
+        raise AnalysisError("give max_lag_s or resolution_hz, not both")
+    if resolution_hz is not None:
+        if not resolution_hz > 0:
+            raise AnalysisError(f"resolution_hz must be positive, got {resolution_hz}")
+        m = math.ceil(fs / (resolution_hz * c_w))
+        asked = f"a resolution of {resolution_hz:g} Hz with the {window} lag window"
+    elif max_lag_s is not None:
+        if not max_lag_s > 0:
+            raise AnalysisError(f"max_lag_s must be positive, got {max_lag_s}")
+        m = round(max_lag_s * fs)
+        asked = f"a maximum lag of {max_lag_s:g} s"
+    else:
+        return _default_lag(n)
+    m = max(m, 2)
+    if m > _BT_MAX_LAG_FRACTION * n:
+        need = m / (_BT_MAX_LAG_FRACTION * fs)
+        raise RecordTooShortError(
+            f"record of {duration:.4g} s is too short for {asked}: it needs at least "
+            f"{need:.4g} s (maximum lag {m / fs:.4g} s at most a fifth of the record)",
+            duration_s=duration,
+            required_s=need,
+            code="record_too_short", params={"duration_s": duration, "required_s": need},
+        )
+    return m
+
+
+def _welch_segment(n, fs, nperseg, resolution_hz) -> int:
+    duration = n / fs
+    if nperseg is not None and resolution_hz is not None:
+        raise AnalysisError("give nperseg or resolution_hz, not both")
+    if resolution_hz is not None:
+        if not resolution_hz > 0:
+            raise AnalysisError(f"resolution_hz must be positive, got {resolution_hz}")
+        seg = math.ceil(1.5 * fs / resolution_hz)  # Hann ENBW = 1.5·fs/nperseg
+        asked = f"a resolution of {resolution_hz:g} Hz (Hann segments of {seg / fs:.4g} s)"
+    elif nperseg is not None:
+        seg = int(nperseg)
+        if seg < 8:
+            raise AnalysisError(f"nperseg must be at least 8 samples, got {nperseg}")
+        asked = f"segments of {seg} samples ({seg / fs:.4g} s)"
+    else:
+        return max(8, int(n * _WELCH_DEFAULT_SEGMENT_FRACTION))
+    seg = max(seg, 8)
+    if seg * _WELCH_MIN_SEGMENTS > n:
+        need = seg * _WELCH_MIN_SEGMENTS / fs
+        raise RecordTooShortError(
+            f"record of {duration:.4g} s is too short for {asked}: it needs at least "
+            f"{need:.4g} s (three segment lengths)",
+            duration_s=duration,
+            required_s=need,
+            code="record_too_short", params={"duration_s": duration, "required_s": need},
+        )
+    return seg
+
+
+def _correlate(xc, yc, m):
+    """Biased R_x, R_y, R_xy, R_yx at lags 0…m by FFT zero-padded to L ≥ N + m (no wrap)."""
+    n = xc.size
+    nfft = next_fast_len(n + m)
+    X = np.fft.rfft(xc, nfft)
+    Y = np.fft.rfft(yc, nfft)
+    r_x = np.fft.irfft(X.real**2 + X.imag**2, nfft)[: m + 1] / n
+    r_y = np.fft.irfft(Y.real**2 + Y.imag**2, nfft)[: m + 1] / n
+    X = np.conj(X, out=X)
+    X *= Y  # conj(X)·Y
+    del Y
+    c = np.fft.irfft(X, nfft)
+    r_xy = c[: m + 1] / n
+    r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
+    return r_x, r_y, r_xy, r_yx
+
+
+def _autocorrelate(ec, m):
+    n = ec.size
+    nfft = next_fast_len(n + m)
+    E = np.fft.rfft(ec, nfft)
+    return np.fft.irfft(E.real**2 + E.imag**2, nfft)[: m + 1] / n
+
+
+def _grid(m, fs):
+    return np.arange(m + 1) * (fs / (2.0 * m))
+
+
+def _bt_sym(c, m):
+    """Σ_{k=−M}^{M} c_|k| e^{−jπjk/M} at j = 0…M for an even sequence (length-2M DFT)."""
+    seq = np.empty(2 * m)
+    seq[: m + 1] = c
+    seq[m + 1 :] = c[1:m][::-1]
+    return np.fft.rfft(seq).real
+
+
+def _bt_cross(c_pos, c_neg, m):
+    """Σ_k c_k e^{−jπjk/M} at j = 0…M with c_k = c_pos[k] (k ≥ 0), c_neg[−k] (k < 0)."""
+    seq = np.empty(2 * m)
+    seq[: m + 1] = c_pos
+    seq[m + 1 :] = c_neg[1:m][::-1]
+    return np.fft.rfft(seq)
+
+
+def _cumtrapz(G, f):
+    out = np.zeros(f.size)
+    np.cumsum(0.5 * (G[1:] + G[:-1]) * np.diff(f), out=out[1:])
+    return out
+
+
+class _DofEngine:
+    """ν of quadratic estimates ``Σ a_t ε_t²`` from the error's own correlation function.
+
+    Bartlett (1946): for a Gaussian ε, ``Var(Σ a_t ε_t²) = 2 Σ_k A(k)·R(k)²`` with
+    ``A(k) = Σ_t a_t a_{t+k}``, so with ``Σ a_t = 1``
+
+        ν = 2·E²/Var = R(0)² / Σ_k A(k)·R(k)² = 1 / (A(0)·τ),   τ = Σ_k (A(k)/A(0))·ρ(k)²
+
+    (``a_t = 1/N`` for the Blackman–Tukey area ``R̂_ε(0)``: ``ν = N/τ``; the Hann² weights of
+    the overlapping segments for Welch). ``τ`` is estimated from ``R̂_ε`` of the whole record
+    (for a band, of the band-limited error: ``|E_j|²`` zeroed outside the band), rescaled by
+    ``N/(N − k)`` (the biased estimator's ``E R̂(k) = (1 − k/N)·R(k)``), and summed over
+    ``|k| ≤ M`` with Sokal's automatic window: the first ``M ≥ c·τ̂(M)``, ``c = 5``. No lag
+    window widens the bandwidth: a resonance of damping ζ keeps its ``τ ≈ fs/(2ζω₀)``. The
+    noise of ``R̂(k)²`` (``Var R̂(k) ≈ Σ R²/N``, growing ``τ̂`` by about ``2M/N``) is left in:
+    it offsets the downward bias of ``ρ̂(k)`` on records only a few ``τ`` long, and
+    ``benchmarks/bench_coverage.py`` shows ν's median within some 20 % of the true ν and the
+    coverage at 95 ± 2 % with it. When no ``M ≤ N/2`` meets the rule the error is correlated
+    over a good part of the record (a drift the record does not resolve): ν is then that of
+    ``M = N/2`` and the result is marked unclosed. O(N log N): one forward FFT, one inverse FFT
+    per band.
+
+    References: M. S. Bartlett, J. R. Statist. Soc. Suppl. 8 (1946) 27–41; A. D. Sokal,
+    "Monte Carlo methods in statistical mechanics", in Functional Integration, Plenum, 1997,
+    Sect. 3 (automatic windowing).
+    """
+
+    def __init__(self, ec, a=None, *, split=None, q=1):
+        n = ec.size
+        self.n = n
+        self.split = split
+        self.m_max = max(2, n // 2)
+        self.nfft = next_fast_len(n + self.m_max)
+        E = np.fft.rfft(ec, self.nfft)
+        self.power = E.real**2 + E.imag**2
+        self.freq = np.arange(self.power.size) / self.nfft  # cycles per sample
+        m = self.m_max
+        k = np.arange(m + 1)
+        self.unbias = (n / (n - k)) ** 2
+        # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
+        self.weights = {"uniform": (1.0 / n, 1.0 - k / n)}
+        if a is not None:
+            self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
+        else:
+            self.weights["estimator"] = self.weights["uniform"]
+        self._r = {}
+
+    def _acf(self, fs, f1, f2):
+        """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
+
+        A band well below fs/2 is band-limited, and so is ``ρ²`` (to twice its top): its
+        inverse FFT is taken on a grid 16× its top frequency, i.e. at lags ``k·s`` with
+        ``s = nfft/n'`` — Poisson's summation formula then gives the lag sums exactly as
+        ``s·Σ_k' g(k's)`` at a fraction of the cost. The whole error's ``R̂`` is that of the
+        band above ``split`` (an inverse FFT) plus that of the band below it, interpolated
+        from its 16× oversampled grid (linear: relative error below 1 %).
+        """
+        key = (f1, f2)
+        if key in self._r:
+            return self._r[key]
+        if f1 is None:
+            if self.split is not None and 0 < self.split < fs / 2:
+                hi, _ = self._band_acf(fs, self.split, fs / 2.0)
+                self._r[(self.split, fs / 2.0)] = (hi, 1.0)  # the noise band's
+                lo, step = self._band_acf(fs, 0.0, self.split, upper_open=True)
+                if step != 1.0:
+                    lo = np.interp(np.arange(hi.size), np.arange(lo.size) * step, lo)
+                out = (hi + lo[: hi.size], 1.0)
+            else:
+                out = (np.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
+        else:
+            out = self._band_acf(fs, f1, f2)
+        self._r[key] = out
+        return out
+
+    def _band_acf(self, fs, f1, f2, *, upper_open=False):
+        fc = self.freq * fs
+        sel = (fc >= f1) & ((fc < f2) if upper_open else (fc <= f2))
+        top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
+        n_small = next_fast_len(16 * (top + 1))
+        if n_small % 2 or 2 * n_small > self.nfft:
+            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[
+                : self.m_max + 1
+            ], 1.0
+        p = np.zeros(n_small // 2 + 1)
+        p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
+        step = self.nfft / n_small
+        k_max = int(self.m_max / step) + 2
+        return np.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
+
+    def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
+        """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
+        r, step = self._acf(fs, f1, f2)
+        if not r[0] > 0:
+            return float("nan"), 0, False
+        a0, wacf = self.weights[weights]
+        lags = np.arange(1, r.size) * step
+        if step == 1.0:
+            g = wacf[1 : r.size] * self.unbias[1 : r.size]
+        else:
+            grid = np.arange(wacf.size)
+            g = np.interp(lags, grid, wacf) * np.interp(lags, grid, self.unbias)
+        tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
+        ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
+        closed = ok.size > 0
+        i = int(ok[0]) if closed else tau.size - 1
+        t = max(float(tau[i]), 1.0)  # τ ≥ ρ(0)² = 1
+        return float(1.0 / (a0 * t)), round(float(lags[i])), closed
+
+    def slow_share(self, periods):
+        """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
+        total = float(np.sum(self.power[1:]))
+        if not total > 0:
+            return 0.0
+        sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
+        return float(np.sum(self.power[1:][sel]) / total)
+
+
+    def centring_loss(self, m):
+        """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
+
+        ``E[s²] = σ²·(1 − Σ_k (1 − |k|/N)·ρ(k)/N)``; the sum is estimated as
+        ``Σ_{|k|≤m} w_k R̂(k)/N`` with a Parzen lag window to ``m`` (non-negative: the Parzen
+        estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
+        so for a drift slower than the record this is a lower bound.
+        """
+        r = self._acf(None, None, None)[0]
+        m = int(min(max(m, 2), self.m_max))
+        w = lag_window("parzen", m)
+        return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
+
+
+def _weights_acf(a, m, q):
+    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample.
+
+    ``A(k) = Σ_t a_t a_{t+k}``; Welch's Hann² weights vary over a segment, so with
+    ``q ≤ nperseg/32`` the Riemann sums of the decimated weights give ``A`` to well under
+    1 % and the FFT is `q` times shorter.
+    """
+    ad = a[::q]
+    nfft = next_fast_len(ad.size + m // q + 2)
+    fa = np.fft.rfft(ad, nfft)
+    ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
+    return np.interp(np.arange(m + 1), np.arange(ac.size) * q, ac / ac[0])
+
+
+def _estimator_weights(n, seg):
+    """Weights ``a_t`` (Σ = 1) Welch's area puts on ``ε_t²``: Hann² of each segment, summed."""
+    import scipy.signal
+
+    win = scipy.signal.get_window("hann", seg) ** 2
+    step = seg - seg // 2
+    nb = 1 + (n - seg) // step
+    a = np.zeros(n)
+    for s in range(nb):
+        a[s * step : s * step + seg] += win
+    return a / a.sum()
+
+
+def _sigma_ci(sigma, dof):
+    if not (math.isfinite(dof) and dof > 0 and sigma > 0):
+        return (float("nan"), float("nan"))
+    # χ²_ν quantiles without importing scipy.stats (half a second of the CLI)
+    lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
+    hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
+    return (float(lo), float(hi))
+
+
+def _welch_dof(win, noverlap, n):
+    """Welch dof, Percival & Walden (1993) eq. (292b).
+
+    ``ν = 2N_B / (1 + 2 Σ_{m=1}^{N_B−1} (1 − m/N_B)·|Σ_t h_t h_{t+m·s}|²)`` with ``Σ h² = 1``,
+    N_B segments and step s.
+    """
+    seg = win.size
+    step = seg - noverlap
+    nb = 1 + (n - seg) // step
+    h = win / math.sqrt(np.sum(win**2))
+    acc = 0.0
+    for mm in range(1, nb):
+        lag = mm * step
+        if lag >= seg:
+            break
+        acc += (1.0 - mm / nb) * float(np.dot(h[: seg - lag], h[lag:])) ** 2
+    return 2.0 * nb / (1.0 + 2.0 * acc)
+
+
+def _num(v):
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _jsonable(a):
+    a = np.asarray(a, dtype=float)
+    if np.all(np.isfinite(a)):
+        return a.tolist()
+    return [float(v) if math.isfinite(v) else None for v in a.tolist()]

@@ -1,0 +1,162 @@
+"""The plain findings of a spectral evaluation: codes, values and English sentences.
+
+:func:`spectral_findings` turns the numbers of :func:`analysis.spectral.evaluate` into a list
+of ``{"code", "text", ...values}``; ``text`` is the English sentence and the code and values
+let a user interface word the same in another language without parsing it
+(``dynerr_web.core.findings``). Codes: ``band_split``, ``band_dominant``, ``sigma_mismatch``,
+``interval_widened``, ``interval_unreliable``, ``motion_band_widened``, ``unresolved_drift``,
+``mean_dominates``, ``user_band``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from analysis._engine import (
+    _BAND_WIDEN_CELLS,
+    _SIGMA_MISMATCH,
+    _SLOW_CYCLES,
+    _num,
+    band_variance,
+)
+
+__all__ = ["spectral_findings"]
+
+#: A band holding at least this share of the error variance is named in the findings.
+_FINDING_SHARE = 0.2
+#: Share of the error variance below the resolution bandwidth that is reported as unresolved
+#: drift (a random walk puts most of its variance there).
+_UNRESOLVED_SHARE = 0.5
+#: The interval may not hold the true σ when this share of the error variance lies below
+#: ``_SLOW_CYCLES``/T (periods longer than half the record): the centring removes part of it.
+_SLOW_SHARE = 0.05
+
+_BAND_WORDS = {
+    "drift": "low-frequency drift",
+    "motion": "the motion band",
+    "noise": "high-frequency noise",
+}
+
+
+def spectral_findings(
+    *,
+    sigma,
+    sigma_time,
+    mean,
+    bands,
+    user_band,
+    f,
+    G,
+    variance,
+    resolution_hz,
+    method,
+    duration,
+    dof_sigma,
+    interval,
+    motion_band_given,
+    motion_band,
+    ci=None,
+):
+    """Plain findings, each ``{"code", "text", ...values}``.
+
+    ``text`` is the English sentence; the code and values let a user interface say the same
+    in another language without parsing it.
+    """
+    out = []
+
+    def say(code, text, **values):
+        out.append({"code": code, "text": text, **{k: _num(v) if isinstance(v, float) else v
+                                                    for k, v in values.items()}})
+
+    d, m, z = bands["drift"], bands["motion"], bands["noise"]
+    say(
+        "band_split",
+        f"Error variance split: {_pct(d.fraction)} low-frequency drift (below {d.f2:.3g} Hz), "
+        f"{_pct(m.fraction)} motion band ({m.f1:.3g}–{m.f2:.3g} Hz), "
+        f"{_pct(z.fraction)} high-frequency noise (above {z.f1:.3g} Hz).",
+        drift_pct=100.0 * d.fraction, drift_hz=float(d.f2), motion_pct=100.0 * m.fraction,
+        motion_lo_hz=float(m.f1), motion_hi_hz=float(m.f2), noise_pct=100.0 * z.fraction,
+        noise_hz=float(z.f1),
+    )
+    for share in (d, z):
+        if share.fraction >= _FINDING_SHARE:
+            say(
+                "band_dominant",
+                f"{_BAND_WORDS[share.name].capitalize()} holds {_pct(share.fraction)} of the "
+                f"error variance (σ = {share.sigma:.3g}° of {sigma:.3g}°).",
+                band=share.name, pct=100.0 * share.fraction, band_sigma_deg=float(share.sigma),
+                sigma_deg=float(sigma),
+            )
+    if sigma_time > 0:
+        mismatch = abs(sigma - sigma_time) / sigma_time
+        if mismatch > _SIGMA_MISMATCH:
+            say(
+                "sigma_mismatch",
+                f"Spectral and time-domain σ disagree by {_pct(mismatch)} ({sigma:.3g}° vs "
+                f"{sigma_time:.3g}°, {method}): the record may not be stationary.",
+                pct=100.0 * mismatch, sigma_deg=float(sigma), sigma_time_deg=float(sigma_time),
+                method=method,
+            )
+    if interval["widened_to_time"] and ci is not None:
+        say(
+            "interval_widened",
+            f"The 95 % interval of σ was extended to {ci[0]:.3g}–{ci[1]:.3g}° so that it holds "
+            f"the time-domain σ {sigma_time:.3g}° as well: Welch's per-segment centring loses "
+            "the error that varies slower than a segment.",
+            ci_lo_deg=float(ci[0]), ci_hi_deg=float(ci[1]), sigma_time_deg=float(sigma_time),
+        )
+    long_period = duration / _SLOW_CYCLES
+    slow_share = interval["slow_share"]
+    if slow_share >= _SLOW_SHARE:
+        say(
+            "interval_unreliable",
+            f"The 95 % interval of σ (ν = {dof_sigma:.3g}) may not hold the true σ: "
+            f"{_pct(slow_share)} of the error variance is at periods longer than "
+            f"{long_period:.4g} s (half the record), a drift the record hardly resolves; "
+            "centring the record removes part of it, so σ and its interval may be low. "
+            "Record longer, or find the drift's cause.",
+            pct=100.0 * slow_share, period_s=float(long_period), dof_sigma=float(dof_sigma),
+            centring_loss_pct=100.0 * float(interval["centring_loss"]),
+        )
+    if motion_band_given is not None and tuple(motion_band) != tuple(motion_band_given):
+        say(
+            "motion_band_widened",
+            f"The given motion band {motion_band_given[0]:.4g}–{motion_band_given[1]:.4g} Hz "
+            f"was widened to {motion_band[0]:.4g}–{motion_band[1]:.4g} Hz "
+            f"({_BAND_WIDEN_CELLS:g} × the {resolution_hz:.3g} Hz resolution each side) so "
+            "that the estimate's leakage from the motion is not counted as drift or noise.",
+            given_lo_hz=float(motion_band_given[0]), given_hi_hz=float(motion_band_given[1]),
+            lo_hz=float(motion_band[0]), hi_hz=float(motion_band[1]),
+            resolution_hz=float(resolution_hz),
+        )
+    slow = band_variance(f, G, 0.0, resolution_hz)
+    if variance > 0 and slow / variance >= _UNRESOLVED_SHARE:
+        say(
+            "unresolved_drift",
+            f"{_pct(slow / variance)} of the error variance lies below {resolution_hz:.3g} Hz, "
+            f"the estimate's resolution (periods longer than {1 / resolution_hz:.4g} s): a drift "
+            "slower than the analysis resolves, so σ depends on the record length and the "
+            "record may not be stationary.",
+            pct=100.0 * slow / variance, resolution_hz=float(resolution_hz),
+            period_s=float(1 / resolution_hz),
+        )
+    if sigma > 0 and abs(mean) > sigma:
+        say(
+            "mean_dominates",
+            f"The mean (systematic) error {mean:.3g}° exceeds σ {sigma:.3g}°: "
+            f"RMS = {math.hypot(mean, sigma):.3g}° is dominated by it; check the zero alignment.",
+            mean_deg=float(mean), sigma_deg=float(sigma), rms_deg=float(math.hypot(mean, sigma)),
+        )
+    if user_band is not None:
+        say(
+            "user_band",
+            f"σ in {user_band.f1:.3g}–{user_band.f2:.3g} Hz is {user_band.sigma:.3g}° "
+            f"({_pct(user_band.fraction)} of the error variance).",
+            f1_hz=float(user_band.f1), f2_hz=float(user_band.f2),
+            band_sigma_deg=float(user_band.sigma), pct=100.0 * user_band.fraction,
+        )
+    return out
+
+
+def _pct(v):
+    return f"{100.0 * v:.0f} %"
