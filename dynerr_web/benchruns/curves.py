@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from analysis.spectral import decimate_minmax, log_bin
+from analysis.display import decimate_minmax, log_bin
+from analysis.prepare import wrap_deg
 
 __all__ = ["MAX_CORR_POINTS", "MAX_SERIES_POINTS", "build_curves", "motion_curve", "series_curve"]
 
@@ -130,8 +131,7 @@ def build_curves(*, ev, t, x, y, motion: dict | None = None) -> dict:
     y = np.asarray(y, dtype=float)
     e = y - x
     if ev.heading:
-        e = (e + 180.0) % 360.0 - 180.0
-        e[e == -180.0] = 180.0
+        e = wrap_deg(e)
     return {
         "psd": _psd_curve(ev),
         "motion_band": [float(ev.motion_band[0]), float(ev.motion_band[1])],

@@ -11,6 +11,7 @@ import uuid
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
+from analysis.estimators import BLACKMAN_TUKEY, ESTIMATORS, WELCH
 from dynerr_web.benches.models import Bench
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -29,10 +30,12 @@ __all__ = [
     "heading_value",
 ]
 
-ESTIMATOR_CHOICES = [
-    ("blackman-tukey", _("Blackman–Tukey (correlation functions, formula 2)")),
-    ("welch", _("Welch (averaged segments)")),
-]
+# The names are analysis.estimators'; the words for them are ours (translated).
+_ESTIMATOR_LABELS = {
+    BLACKMAN_TUKEY: _("Blackman–Tukey (correlation functions, formula 2)"),
+    WELCH: _("Welch (averaged segments)"),
+}
+ESTIMATOR_CHOICES = [(name, _ESTIMATOR_LABELS[name]) for name in ESTIMATORS]
 HEADING_CHOICES = [
     ("auto", _("from the device type")),
     ("yes", _("yes: heading, the error wraps at ±180°")),

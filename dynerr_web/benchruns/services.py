@@ -39,7 +39,7 @@ from analysis.environment import environment_from_channels
 from analysis.errors import AnalysisError, LogFormatError, RecordTooShortError
 from analysis.prepare import load_pair
 from analysis.profiles import SeaStateProfile as AnalysisProfile
-from analysis.spectral import evaluate_pair
+from analysis.spectral import ESTIMATORS, evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core import idempotency, roles
 from dynerr_web.core.audit import audit_context
@@ -95,8 +95,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-# Estimators of the error PSD the analysis offers (params["estimator"]).
-ESTIMATORS = ("blackman-tukey", "welch")
+# ESTIMATORS (params["estimator"]): the estimators of the error PSD, analysis.estimators'.
 _PARAM_KEYS = {"estimator", "max_lag_s", "resolution_hz", "nperseg", "band", "detrend",
                "compensate_latency", "max_gap_s", "window"}
 

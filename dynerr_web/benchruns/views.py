@@ -22,6 +22,7 @@ from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
 from analysis.errors import AnalysisError
+from analysis.estimators import BLACKMAN_TUKEY, WELCH
 from dynerr_web.certificates.selectors import certification_outlook
 from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
@@ -267,7 +268,7 @@ def deterministic_rows(table: dict | None) -> list[dict]:
 
 _BAND_ORDER = {"drift": 0, "motion": 1, "noise": 2}
 # Proper names of the estimators, as the literature writes them.
-ESTIMATOR_NAMES = {"blackman-tukey": gettext_lazy("Blackman–Tukey"), "welch": gettext_lazy("Welch")}
+ESTIMATOR_NAMES = {BLACKMAN_TUKEY: gettext_lazy("Blackman–Tukey"), WELCH: gettext_lazy("Welch")}
 
 
 def band_labels() -> dict:
