@@ -43,6 +43,7 @@ test: venv-dev
 
 lint: venv-dev
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 	$(VENV)/bin/lint-imports
 
 check: venv-dev
@@ -51,4 +52,4 @@ check: venv-dev
 
 clean:
 	rm -rf var/dynerr.sqlite3 var/media var/broker var/staticfiles var/test-media \
-	       var/celerybeat-schedule* .pytest_cache .ruff_cache
+	       var/celerybeat-schedule* .pytest_cache .ruff_cache .mypy_cache

@@ -250,7 +250,7 @@ def _prepare(x, y, fs, *, heading, detrend):
             f"record of {n} samples is too short for a spectral estimate "
             f"(expected at least {_MIN_SAMPLES})",
             duration_s=n / fs,
-            required_s=_MIN_SAMPLES / fs,
+            required_s=_MIN_SAMPLES / float(fs),
             code="too_few_samples", params={"samples": int(n), "required": _MIN_SAMPLES},
         )
     notes = []

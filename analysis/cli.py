@@ -12,6 +12,7 @@ import math
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 from analysis import __version__
 from analysis.errors import AnalysisError
@@ -388,8 +389,10 @@ def _cmd_deterministic(args) -> str:
     d = {"analysis_version": __version__, "method": "deterministic", **table.to_dict()}
     if args.json:
         return _dumps(d)
-    head = "amplitude  " + "".join(f"{'T = ' + format(p, 'g') + ' s':>12}" for p in d["periods_s"])
-    lines = ["RMS error, deg (deterministic method: one sine per run)", head]
+    header = "amplitude  " + "".join(
+        f"{'T = ' + format(p, 'g') + ' s':>12}" for p in d["periods_s"]
+    )
+    lines = ["RMS error, deg (deterministic method: one sine per run)", header]
     for a, row in zip(d["amplitudes_deg"], d["rms_deg"], strict=True):
         cells = "".join(f"{'—' if v is None else format(v, '.3g'):>12}" for v in row)
         lines.append(f"±{a:<9g}" + cells)
@@ -609,7 +612,7 @@ def _cmd_simulate(args) -> str:
             raise AnalysisError("--format nmea writes the device log; give --bench-out CSV too")
         simulate.write_pair(run, args.bench_out, args.out)
         written.insert(0, str(args.bench_out))
-    s = {
+    s: dict[str, Any] = {
         "device": run.device,
         "source": run.source,
         "n": int(run.t.size),

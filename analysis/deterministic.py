@@ -188,7 +188,9 @@ class HarmonicRun:
     source: str = ""
 
     def to_dict(self) -> dict:
-        out = {k: float(v) for k, v in self.__dict__.items() if isinstance(v, float)}
+        out: dict[str, float | int | str] = {
+            k: float(v) for k, v in self.__dict__.items() if isinstance(v, float)
+        }
         out.update(n_periods=int(self.n_periods), n=int(self.n), source=self.source)
         return out
 

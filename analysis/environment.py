@@ -12,10 +12,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 import numpy as np
 
 __all__ = ["ENVIRONMENT_COLUMNS", "EnvironmentSeries", "environment_from_channels"]
+
+
+class _Series(Protocol):
+    """What is read of a channel: its samples (``analysis.readers.Channel.values``)."""
+
+    values: np.ndarray
 
 # quantity -> accepted column names (lower case), unit in the name: °C, %, V.
 ENVIRONMENT_COLUMNS: dict[str, tuple[str, ...]] = {
@@ -54,7 +61,7 @@ class EnvironmentSeries:
         return asdict(self)
 
 
-def environment_from_channels(channels: Mapping[str, object]) -> dict[str, EnvironmentSeries]:
+def environment_from_channels(channels: Mapping[str, _Series]) -> dict[str, EnvironmentSeries]:
     """Summaries of the environmental columns among ``channels``.
 
     Parameters

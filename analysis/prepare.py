@@ -41,6 +41,7 @@ import re
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -337,7 +338,7 @@ def align(
     td = np.asarray(device.t, dtype=float)
     start_diff = float(td[0] - tr[0])  # on the times as written (relative clocks)
     absolute = reference.t0 is not None and device.t0 is not None
-    if absolute:
+    if reference.t0 is not None and device.t0 is not None:  # absolute
         td = td + (device.t0 - reference.t0).total_seconds()
         t0 = reference.t0
         notes.append("aligned by the absolute time of both logs")
@@ -665,7 +666,7 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings, steps):
     for ch, t in records:
         step, h = steps.diff(t), steps.median(t)
         limit = float(max_gap_s) if max_gap_s is not None else max(5.0 * h, 0.25)
-        for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)):
+        for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)).tolist():
             holes.append((float(t[k]), float(t[k + 1]), ch, int(k), h, limit))
     if not holes:
         return lo, hi
@@ -769,7 +770,8 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
     Returns ``(t, x, y, idx, notes, findings)``; `idx` maps each output sample to the clock
     record's sample (for naming its line).
     """
-    notes, findings = [], []
+    notes: list[str] = []
+    findings: list[dict] = []
     if clock == "grid":
         a, b = max(lo, tr[0] + shift), min(hi, tr[-1] + shift)
         t = a + np.arange(int(np.floor((b - a) * fs + 1e-9)) + 1) / fs
@@ -1025,13 +1027,14 @@ def _missing_in_interpolated(ch, t, lo, hi, findings, steps):
         )
 
 
-def _as_record(log, read_kw: dict, fs: float | None) -> LogRecord:
+def _as_record(log, read_kw: dict[str, Any], fs: float | None) -> LogRecord:
     if isinstance(log, LogRecord):
         return log
     path = Path(log)
     # one load: the format is sniffed from the bytes read_log loads; the unit option is for
     # the CSV side of a CSV/NMEA pair
-    return read_log(path, **dict(read_kw, fs=fs), unit_csv_only=True)
+    kw: dict[str, Any] = {**read_kw, "fs": fs}
+    return read_log(path, **kw, unit_csv_only=True)
 
 
 def _pick(record: LogRecord, role: str, quantity: str | None) -> Channel:

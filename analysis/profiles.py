@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 from scipy import signal
@@ -661,8 +662,21 @@ def profile_parametric(
 # Demo vessel like the paper's (a 100-tonne vessel, 15-minute trial). The hull numbers are
 # typical of a 25-30 m patrol/survey boat, chosen so that the motion is a few degrees RMS; the
 # paper does not publish its vessel's parameters.
-_PAPER_SEA = {"model": "jonswap", "hs_m": 1.25, "tp_s": 5.5, "gamma": 3.3}
-_PAPER_VESSEL = {
+class _SeaParams(TypedDict):
+    model: str
+    hs_m: float
+    tp_s: float
+    gamma: float
+
+
+class _HullParams(TypedDict):
+    roll_period_s: float
+    damping: float
+    slope_coefficient: float
+
+
+_PAPER_SEA: _SeaParams = {"model": "jonswap", "hs_m": 1.25, "tp_s": 5.5, "gamma": 3.3}
+_PAPER_VESSEL: dict[str, _HullParams] = {
     "roll": {"roll_period_s": 5.0, "damping": 0.12, "slope_coefficient": 0.5},
     "pitch": {"roll_period_s": 3.5, "damping": 0.3, "slope_coefficient": 0.4},
     "yaw": {"roll_period_s": 8.0, "damping": 0.5, "slope_coefficient": 1.0},

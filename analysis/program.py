@@ -833,13 +833,13 @@ def check_motion(
     tot_a = achieved_var(lo, top)
     tot_lvl = _level_db(tot_a, total_t)
     order = {"ok": 0, "alarm": 1, "abort": 2}
-    worst = max(bands, key=lambda b: (order[b[5]], abs(b[4])))
+    worst: tuple = max(bands, key=lambda b: (order[b[5]], abs(b[4])))
     status = worst[5]
     weak = max(merged, key=lambda b: (order[b[5]], abs(b[4])), default=None)
     if weak is not None and weak[5] == "alarm" and status == "ok":
         status, worst = "alarm", weak
     where = f"{worst[0]:.4g}-{worst[1]:.4g} Hz at {worst[4]:+.2f} dB"
-    if worst is weak:
+    if weak is not None and worst is weak:
         where += (
             f" (a weak band, {100 * weak[7]:.2g} % of the target variance, "
             f"merged into {bands[weak[6]][0]:.4g}-{bands[weak[6]][1]:.4g} Hz "

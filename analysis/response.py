@@ -129,6 +129,11 @@ class FrequencyResponse:
     def to_dict(self, arrays: bool = False) -> dict:
         """JSON-safe summary (at the reference's PSD peak); `arrays` adds the curves."""
         ok = np.isfinite(self.H)
+        fp: float | None
+        gain: float | None
+        phase: float | None
+        coh: float | None
+        delay: float | None
         if np.any(ok & (self.G_xx > 0)):
             i = int(np.argmax(np.where(ok, self.G_xx, -np.inf)))
             fp = float(self.f[i])

@@ -676,6 +676,7 @@ def budget_from_values(
             np.sqrt(np.clip(s * s - v, 0.0, None)) - s,
         )
     if reference.scale_error > 0:  # U2
+        assert motion is not None  # refused above without it
         S, C = motion.motion_sigma_deg**2, motion.cov_error_motion
         kappa = _input_grid(p, reference.scale_distribution, reference.u_scale)
         add(
@@ -693,6 +694,7 @@ def budget_from_values(
             np.sqrt(np.clip(s * s + 2.0 * kappa * C + kappa * kappa * S, 0.0, None)) - s,
         )
     if reference.timing_s > 0:  # U2 for δ
+        assert motion is not None  # refused above without it
         R, D = motion.motion_rate_sigma_dps**2, motion.cov_error_rate
         delta_t = _input_grid(p, reference.timing_distribution, reference.u_timing_s)
         add(

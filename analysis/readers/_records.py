@@ -207,7 +207,7 @@ class LogRecord:
             meta[f.name] = value
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
         with path.open("wb") as fh:
-            np.savez(fh, **arrays)
+            np.savez(fh, allow_pickle=True, **arrays)
         return path
 
     def summary(self) -> dict:

@@ -589,9 +589,9 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
     for others_as_text in (False, True):
         dtype = {}
         for j in range(cmax):
-            text = j >= k or (j == time_k and not time_numeric)
-            text = text or (roles[j] == "other" and others_as_text)
-            dtype[j] = object if text else np.float64
+            as_text = j >= k or (j == time_k and not time_numeric)
+            as_text = as_text or (roles[j] == "other" and others_as_text)
+            dtype[j] = object if as_text else np.float64
         try:
             df = parse(cmax, dtype)
         except (ValueError, pd.errors.ParserError, UnicodeDecodeError, OverflowError):
@@ -601,7 +601,7 @@ def _tokenise_fast(src: Source, delimiter, decimal) -> _Table:
         raise _SlowPath("a field that is not a number")
     if len(df) != data_idx.size:
         raise _SlowPath("rows do not match the data lines")
-    columns: list = []
+    columns = []
     for j in range(cmax):
         col = df[j].to_numpy()
         if j >= k:

@@ -748,7 +748,7 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
         text = head.decode("ascii", errors="replace")
         m_iso, m_doy = _ISO_RE.fullmatch(text), _DOY_RE.fullmatch(text)
         m = m_iso or m_doy
-        if m is None or m.start(m.lastindex) != length:
+        if m is None or m.lastindex is None or m.start(m.lastindex) != length:
             continue
         pattern = np.frombuffer(head[:length], dtype=np.uint8)
         mat = _Columns(buf, starts[sel], length)
@@ -848,7 +848,7 @@ def _build(
     if style == "none" and not fixes:
         timebase = "fs"
     for q in wanted:
-        order = sorted(acc.samples[q], key=lambda k, _q=q: acc.first_of_kind[_q][k])
+        order = sorted(acc.samples[q], key=acc.first_of_kind[q].__getitem__)
         found = {k: _merged(acc.samples[q][k]) for k in order}
         kind = _choose_kind(q, found, sentence)
         if kind is None:

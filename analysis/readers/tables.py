@@ -49,7 +49,9 @@ def read_profile_table(path, *, delimiter: str | None = None):
     """
     src = load(path)
     path = src.path
-    fs_, gs, rows = [], [], []
+    fs_: list[float] = []
+    gs: list = []
+    rows: list = []
     header_seen = False
     for lineno, raw in enumerate(src.lines, start=1):
         line = raw.strip()
@@ -204,10 +206,10 @@ def _read_datawell(path, lines):
             raise LogFormatError(path, lineno, f"{raw!r}", "f, S/Smax, dir, spread, skew, kurt")
         f.append(_num(path, lineno, parts[0], "frequency"))
         ratio.append(_num(path, lineno, parts[1], "S/Smax"))
-    f = np.array(f)
+    f_hz = np.array(f)
     S = np.array(ratio) * smax
     meta = {"format": "datawell", "hm0_m": head[1] / 100.0, "tz_s": head[2], "smax": smax}
-    return [(f, S, _bin_widths(f), meta)]
+    return [(f_hz, S, _bin_widths(f_hz), meta)]
 
 
 def _read_triaxys(path, lines):
@@ -234,8 +236,8 @@ def _read_triaxys(path, lines):
             raise LogFormatError(path, lineno, f"{line!r}", "frequency and spectral density")
     if len(f) < 2:
         raise LogFormatError(path, None, "no spectrum rows", "frequency and spectral density")
-    f = np.array(f)
-    return [(f, np.array(S), _bin_widths(f), meta)]
+    f_hz = np.array(f)
+    return [(f_hz, np.array(S), _bin_widths(f_hz), meta)]
 
 
 def _bin_widths(f):
