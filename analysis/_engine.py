@@ -87,6 +87,7 @@ def lag_window(name: str, m: int) -> np.ndarray:
         f"unknown lag window {name!r} (expected one of {', '.join(sorted(LAG_WINDOWS))})"
     )
 
+
 def band_variance(f, G, f1: float, f2: float) -> float:
     """Area of a one-sided PSD over ``[f1, f2]``.
 
@@ -114,6 +115,7 @@ def band_variance(f, G, f1: float, f2: float) -> float:
     ff = np.concatenate(([lo], f[inside], [hi]))
     gg = np.concatenate(([np.interp(lo, f, G)], G[inside], [np.interp(hi, f, G)]))
     return float(np.trapezoid(gg, ff))
+
 
 class _Spectra(NamedTuple):
     """Auto/cross spectra of one estimator, shared by :func:`evaluate` and the response."""
@@ -505,7 +507,6 @@ class _DofEngine:
             return 0.0
         sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
         return float(np.sum(self.power[1:][sel]) / total)
-
 
     def centring_loss(self, m):
         """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.

@@ -8,12 +8,21 @@ and deterministic methods, the simulator and the motion statistics use this defi
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["wrap_deg"]
 
 
-def wrap_deg(angle):
+@overload
+def wrap_deg(angle: float) -> float: ...
+@overload
+def wrap_deg(angle: ArrayLike) -> np.ndarray: ...
+
+
+def wrap_deg(angle: ArrayLike) -> float | np.ndarray:
     """Wrap angles into (−180°, 180°].
 
     Parameters

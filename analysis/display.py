@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from analysis._engine import _cumtrapz, band_variance
 from analysis.errors import AnalysisError
@@ -16,7 +17,7 @@ from analysis.errors import AnalysisError
 __all__ = ["decimate_minmax", "log_bin"]
 
 
-def decimate_minmax(t, v, n_buckets: int) -> tuple[np.ndarray, np.ndarray]:
+def decimate_minmax(t: ArrayLike, v: ArrayLike, n_buckets: int) -> tuple[np.ndarray, np.ndarray]:
     """Thin a time series for display, keeping its peaks.
 
     Parameters
@@ -53,7 +54,9 @@ def decimate_minmax(t, v, n_buckets: int) -> tuple[np.ndarray, np.ndarray]:
     return t[idx], v[idx]
 
 
-def log_bin(f, G, n_per_decade: int = 20, *, return_edges: bool = False) -> tuple:
+def log_bin(
+    f: ArrayLike, G: ArrayLike, n_per_decade: int = 20, *, return_edges: bool = False
+) -> tuple:
     """Average a PSD in logarithmic frequency bins, keeping its area.
 
     Parameters

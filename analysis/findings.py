@@ -11,6 +11,10 @@ let a user interface word the same in another language without parsing it
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any, Protocol
+
+import numpy as np
 
 from analysis._engine import (
     _BAND_WIDEN_CELLS,
@@ -38,33 +42,67 @@ _BAND_WORDS = {
 }
 
 
+class _Band(Protocol):
+    """A band's share of the error variance (:class:`analysis.spectral.BandShare`)."""
+
+    name: str
+    f1: float
+    f2: float
+    sigma: float
+    fraction: float
+
+
 def spectral_findings(
     *,
-    sigma,
-    sigma_time,
-    mean,
-    bands,
-    user_band,
-    f,
-    G,
-    variance,
-    resolution_hz,
-    method,
-    duration,
-    dof_sigma,
-    interval,
-    motion_band_given,
-    motion_band,
-    ci=None,
-):
+    sigma: float,
+    sigma_time: float,
+    mean: float,
+    bands: Mapping[str, _Band],
+    user_band: _Band | None,
+    f: np.ndarray,
+    G: np.ndarray,
+    variance: float,
+    resolution_hz: float,
+    method: str,
+    duration: float,
+    dof_sigma: float,
+    interval: Mapping[str, Any],
+    motion_band_given: tuple[float, float] | None,
+    motion_band: tuple[float, float],
+    ci: tuple[float, float] | None = None,
+) -> list[dict[str, Any]]:
     """Plain findings, each ``{"code", "text", ...values}``.
 
-    ``text`` is the English sentence; the code and values let a user interface say the same
-    in another language without parsing it.
-    """
-    out = []
+    Parameters
+    ----------
+    sigma, sigma_time, mean : float
+        Spectral σ, time-domain σ and mean of the error, deg.
+    bands : mapping of str to BandShare
+        ``drift``, ``motion`` and ``noise``.
+    user_band : BandShare or None
+        The user's band, when asked.
+    f, G : ndarray
+        Frequencies (Hz) and the error PSD (deg²/Hz).
+    variance : float
+        Area under ``G``, deg².
+    resolution_hz, method, duration, dof_sigma
+        Of the estimate: bandwidth (Hz), estimator name, record length (s), ν of σ.
+    interval : mapping
+        ``widened_to_time``, ``slow_share``, ``centring_loss`` of the interval of σ.
+    motion_band_given, motion_band : (float, float)
+        The motion band as given (None when estimated) and as used, Hz.
+    ci : (float, float), optional
+        The 95 % interval of σ, deg.
 
-    def say(code, text, **values):
+    Returns
+    -------
+    list of dict
+        ``text`` is the English sentence; the code and values let a user interface say the
+        same in another language without parsing it.
+    """
+    out: list[dict[str, Any]] = []
+
+    def say(code: str, text: str, **values: Any) -> None:
         out.append({"code": code, "text": text, **{k: _num(v) if isinstance(v, float) else v
                                                     for k, v in values.items()}})
 
@@ -158,5 +196,5 @@ def spectral_findings(
     return out
 
 
-def _pct(v):
+def _pct(v: float) -> str:
     return f"{100.0 * v:.0f} %"
