@@ -62,3 +62,16 @@ def test_the_binned_psd_keeps_the_error_variance(long_run):
     # Reference: the last cumulative value is the area under G over [0, fs/2], i.e. σ².
     assert psd["cumulative"][-1] == pytest.approx(ev.sigma**2, rel=1e-3)
     assert len(psd["f"]) < 400
+
+
+def test_the_heading_error_curve_wraps_like_the_analysis():
+    # ±180° is +180° (analysis.prepare.wrap_deg), also a hair above +180°
+    n = 64
+    t = np.arange(n) / 10.0
+    x = np.full(n, 10.0)
+    e_true = np.resize([180.0, -180.0, 190.0, -170.0, 0.5, np.nextafter(180.0, 181.0)], n)
+    y = x + e_true
+    ev = evaluate(x, y, 10.0, heading=True)
+    e = build_curves(ev=ev, t=t, x=x, y=y)["series"]["e"]
+    assert e[:6] == [180.0, 180.0, -170.0, -170.0, 0.5, 180.0]
+    assert all(-180.0 < v <= 180.0 for v in e)
