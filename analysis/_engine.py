@@ -22,6 +22,7 @@ import numpy as np
 from analysis._numeric import chi2_ppf, next_fast_len
 from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, RecordTooShortError
+from analysis.estimators import BLACKMAN_TUKEY, WELCH
 
 __all__ = ["LAG_WINDOWS", "band_variance", "lag_window"]
 
@@ -138,7 +139,7 @@ class _Spectra(NamedTuple):
 def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -> _Spectra:
     n = xc.size
     duration = n / fs
-    if method == "blackman-tukey":
+    if method == BLACKMAN_TUKEY:
         if nperseg is not None:
             raise AnalysisError("nperseg applies to method='welch'; use max_lag_s")
         window = window or "parzen"
@@ -165,7 +166,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
             G_xy=G_xy,
             G_e=G_e,
             r_e=r_e,
-            method="blackman-tukey",
+            method=BLACKMAN_TUKEY,
             window=window,
             max_lag=m,
             nperseg=None,
@@ -214,7 +215,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
         G_xy=G_xy,
         G_e=G_e,
         r_e=r_e,
-        method="welch",
+        method=WELCH,
         window="hann",
         max_lag=None,
         nperseg=seg,

@@ -72,7 +72,13 @@ from analysis._engine import (
 )
 from analysis.display import decimate_minmax, log_bin
 from analysis.errors import AnalysisError
-from analysis.estimators import DEFAULT_ESTIMATOR, ESTIMATOR_ALIASES, ESTIMATORS, method_name
+from analysis.estimators import (
+    DEFAULT_ESTIMATOR,
+    ESTIMATOR_ALIASES,
+    ESTIMATORS,
+    WELCH,
+    method_name,
+)
 from analysis.findings import spectral_findings
 from analysis.response import FrequencyResponse
 
@@ -651,7 +657,7 @@ def evaluate(
                 f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
                 f"{_BAND_FLOOR_CELLS:g} resolution bandwidths ({f_floor:.3g} Hz)"
             )
-            if sp.method == "welch":
+            if sp.method == WELCH:
                 # Hann's main lobe falls to −30 dB within ±2 bins: the level rule's band
                 # is tight and the error's own leakage from the motion would count as drift
                 mb = _widen_band(mb, sp.resolution_hz, fs)
@@ -684,7 +690,7 @@ def evaluate(
         "centring_loss": loss, "slow_share": dofs.slow_share(_SLOW_CYCLES),
     }
     if (
-        sp.method == "welch"
+        sp.method == WELCH
         and sigma_time > 0
         and abs(sigma - sigma_time) / sigma_time > _SIGMA_MISMATCH
     ):
