@@ -12,16 +12,19 @@ import math
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 from analysis import __version__
 from analysis.errors import AnalysisError
+from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
 
 __all__ = ["build_parser", "main"]
 
 EXIT_OK = 0
 EXIT_ERROR = 2
 
-_METHODS = {"bt": "blackman-tukey", "blackman-tukey": "blackman-tukey", "welch": "welch"}
+#: ``--method`` accepts the canonical estimator names and their aliases (``bt``).
+_METHODS = sorted((*ESTIMATORS, *ESTIMATOR_ALIASES))
 _HEADER_RE = re.compile(
     r"^\s*#\s*(period_s|period|amplitude_deg|amplitude)\s*[:=]\s*([0-9.]+)", re.I
 )
@@ -89,7 +92,7 @@ def _add_evaluate(sub) -> None:
     e.add_argument("--on-gap", choices=["refuse", "split"], default="refuse",
                    help="a hole in time: refuse the log (default) or evaluate the longest "
                    "part between holes")
-    e.add_argument("--method", choices=sorted(_METHODS), default="bt",
+    e.add_argument("--method", choices=_METHODS, default="bt",
                    help="bt = Blackman–Tukey (lag window, default), welch = segment averaging")
     e.add_argument("--window", help="BT lag window: parzen (default), tukey-hanning, bartlett")
     e.add_argument("--max-lag", type=float, metavar="S", help="BT maximum lag, s "
@@ -246,7 +249,7 @@ def _cmd_evaluate(args) -> str:
     )
     ev = evaluate_pair(
         pair,
-        method=_METHODS[args.method],
+        method=method_name(args.method),
         window=args.window,
         max_lag_s=args.max_lag,
         resolution_hz=args.resolution,
@@ -401,8 +404,10 @@ def _cmd_deterministic(args) -> str:
     d = {"analysis_version": __version__, "method": "deterministic", **table.to_dict()}
     if args.json:
         return _dumps(d)
-    head = "amplitude  " + "".join(f"{'T = ' + format(p, 'g') + ' s':>12}" for p in d["periods_s"])
-    lines = ["RMS error, deg (deterministic method: one sine per run)", head]
+    header = "amplitude  " + "".join(
+        f"{'T = ' + format(p, 'g') + ' s':>12}" for p in d["periods_s"]
+    )
+    lines = ["RMS error, deg (deterministic method: one sine per run)", header]
     for a, row in zip(d["amplitudes_deg"], d["rms_deg"], strict=True):
         cells = "".join(f"{'—' if v is None else format(v, '.3g'):>12}" for v in row)
         lines.append(f"±{a:<9g}" + cells)
@@ -622,7 +627,7 @@ def _cmd_simulate(args) -> str:
             raise AnalysisError("--format nmea writes the device log; give --bench-out CSV too")
         simulate.write_pair(run, args.bench_out, args.out)
         written.insert(0, str(args.bench_out))
-    s = {
+    s: dict[str, Any] = {
         "device": run.device,
         "source": run.source,
         "n": int(run.t.size),

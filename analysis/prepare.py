@@ -41,10 +41,12 @@ import re
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from analysis._numeric import next_fast_len
+from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, GapError, LogFormatError, RecordTooShortError
 from analysis.readers import Channel, LogRecord, read_log
 
@@ -144,39 +146,6 @@ class Pair:
         if arrays:
             out.update(t=self.t.tolist(), x=self.x.tolist(), y=self.y.tolist())
         return out
-
-
-def wrap_deg(angle):
-    """Wrap angles into (−180°, 180°].
-
-    Parameters
-    ----------
-    angle : float or array_like
-        Angles, deg.
-
-    Returns
-    -------
-    float or ndarray
-        :math:`w = 180 - ((180 - a) \\bmod 360)`, congruent to `a` modulo 360 and in
-        (−180, 180]; the method's heading error :math:`\\varepsilon = y - x` is taken this
-        way [1]_.
-
-    Examples
-    --------
-    A device at 1° against a reference at 359° (across north) is 2° off, not −358°:
-
-    >>> wrap_deg(1.0 - 359.0)
-    2.0
-    >>> wrap_deg(-180.0)
-    180.0
-    >>> wrap_deg([190.0, -190.0]).tolist()
-    [-170.0, 170.0]
-    """
-    a = np.asarray(angle, dtype=float)
-    w = 180.0 - np.mod(180.0 - a, 360.0)
-    # np.mod of a tiny negative number rounds to 360.0, which would give -180.
-    w = np.where(w <= -180.0, w + 360.0, w)
-    return float(w) if w.ndim == 0 else w
 
 
 def estimate_latency(
@@ -641,7 +610,7 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings, steps):
     for ch, t in records:
         step, h = steps.diff(t), steps.median(t)
         limit = float(max_gap_s) if max_gap_s is not None else max(5.0 * h, 0.25)
-        for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)):
+        for k in np.flatnonzero((step > limit) & (t[1:] > lo) & (t[:-1] < hi)).tolist():
             holes.append((float(t[k]), float(t[k + 1]), ch, int(k), h, limit))
     if not holes:
         return lo, hi
@@ -818,7 +787,8 @@ def _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading
     Returns ``(t, x, y, idx, notes, findings)``; `idx` maps each output sample to the clock
     record's sample (for naming its line).
     """
-    notes, findings = [], []
+    notes: list[str] = []
+    findings: list[dict] = []
     if clock == "grid":
         a, b = max(lo, tr[0] + shift), min(hi, tr[-1] + shift)
         t = a + np.arange(int(np.floor((b - a) * fs + 1e-9)) + 1) / fs
@@ -1094,13 +1064,14 @@ def _missing_in_interpolated(ch, t, lo, hi, findings, steps):
         )
 
 
-def _as_record(log, read_kw: dict, fs: float | None) -> LogRecord:
+def _as_record(log, read_kw: dict[str, Any], fs: float | None) -> LogRecord:
     if isinstance(log, LogRecord):
         return log
     path = Path(log)
     # one load: the format is sniffed from the bytes read_log loads; the unit option is for
     # the CSV side of a CSV/NMEA pair
-    return read_log(path, **dict(read_kw, fs=fs), unit_csv_only=True)
+    kw: dict[str, Any] = {**read_kw, "fs": fs}
+    return read_log(path, **kw, unit_csv_only=True)
 
 
 def _pick(record: LogRecord, role: str, quantity: str | None) -> Channel:

@@ -779,7 +779,7 @@ def check_motion(
             duration_s=duration,
             required_s=8 / (hi - lo),
         )
-    notes = []
+    notes: list[str] = []
     if window is None:
         x, window = _motion_window(x, fs, program, duration, notes)
     if window not in ("boxcar", "hann"):
@@ -925,13 +925,13 @@ def _motion_verdict(bands, sub_bands, tot_lvl, alarm_db, abort_db):
     """The check's status (the worst band, or an alarming merged weak band) and message."""
     merged = [sb for sb in sub_bands if sum(1 for x in sub_bands if x[6] == sb[6]) > 1]
     order = {"ok": 0, "alarm": 1, "abort": 2}
-    worst = max(bands, key=lambda b: (order[b[5]], abs(b[4])))
+    worst: tuple = max(bands, key=lambda b: (order[b[5]], abs(b[4])))
     status = worst[5]
     weak = max(merged, key=lambda b: (order[b[5]], abs(b[4])), default=None)
     if weak is not None and weak[5] == "alarm" and status == "ok":
         status, worst = "alarm", weak
     where = f"{worst[0]:.4g}-{worst[1]:.4g} Hz at {worst[4]:+.2f} dB"
-    if worst is weak:
+    if weak is not None and worst is weak:
         where += (
             f" (a weak band, {100 * weak[7]:.2g} % of the target variance, "
             f"merged into {bands[weak[6]][0]:.4g}-{bands[weak[6]][1]:.4g} Hz "

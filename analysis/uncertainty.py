@@ -104,7 +104,9 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
+from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError
+from analysis.estimators import DEFAULT_ESTIMATOR
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -455,7 +457,7 @@ def motion_statistics(x, y, fs: float, *, heading: bool = False) -> MotionStatis
         raise AnalysisError(f"fs must be a positive number of Hz, got {fs!r}")
     e = y - x
     if heading:
-        e = (e + 180.0) % 360.0 - 180.0
+        e = wrap_deg(e)
     xd = np.gradient(x, 1.0 / fs)
     xc, ec, xdc = x - x.mean(), e - e.mean(), xd - xd.mean()
     return MotionStatistics(
@@ -584,6 +586,21 @@ def uncertainty_budget(
     )
 
 
+def _check_budget_inputs(sigma, dof_sigma, coverage, reference, motion) -> None:
+    """Refuse σ ≤ 0, ν ≤ 0, a coverage outside (0, 1), or scale/timing without the motion."""
+    if not (math.isfinite(sigma) and sigma > 0):
+        raise AnalysisError(f"the budget needs σ > 0, got {sigma!r}")
+    if not (dof_sigma > 0):
+        raise AnalysisError(f"the budget needs the degrees of freedom of σ > 0, got {dof_sigma!r}")
+    if not (0.0 < coverage < 1.0):
+        raise AnalysisError(f"coverage must be a probability in (0, 1), got {coverage!r}")
+    if (reference.scale_error > 0 or reference.timing_s > 0) and motion is None:
+        raise AnalysisError(
+            "the scale and timing contributions need the motion's σ and rate σ "
+            "(an evaluation with a response, or motion_sigma_deg and motion_rate_sigma_dps)"
+        )
+
+
 def budget_from_values(
     *,
     sigma: float,
@@ -620,17 +637,7 @@ def budget_from_values(
         σ ≤ 0, ν ≤ 0, a coverage outside (0, 1), or a scale/timing uncertainty without the
         motion's moments.
     """
-    if not (math.isfinite(sigma) and sigma > 0):
-        raise AnalysisError(f"the budget needs σ > 0, got {sigma!r}")
-    if not (dof_sigma > 0):
-        raise AnalysisError(f"the budget needs the degrees of freedom of σ > 0, got {dof_sigma!r}")
-    if not (0.0 < coverage < 1.0):
-        raise AnalysisError(f"coverage must be a probability in (0, 1), got {coverage!r}")
-    if (reference.scale_error > 0 or reference.timing_s > 0) and motion is None:
-        raise AnalysisError(
-            "the scale and timing contributions need the motion's σ and rate σ "
-            "(an evaluation with a response, or motion_sigma_deg and motion_rate_sigma_dps)"
-        )
+    _check_budget_inputs(sigma, dof_sigma, coverage, reference, motion)
     s = float(sigma)
     u_a = s / math.sqrt(2.0 * dof_sigma)
     p = (np.arange(_GRID) + 0.5) / _GRID  # equal-probability grid of every input
@@ -674,6 +681,7 @@ def budget_from_values(
             np.sqrt(np.clip(s * s - v, 0.0, None)) - s,
         )
     if reference.scale_error > 0:  # U2
+        assert motion is not None  # refused above without it
         S, C = motion.motion_sigma_deg**2, motion.cov_error_motion
         kappa = _input_grid(p, reference.scale_distribution, reference.u_scale)
         add(
@@ -691,6 +699,7 @@ def budget_from_values(
             np.sqrt(np.clip(s * s + 2.0 * kappa * C + kappa * kappa * S, 0.0, None)) - s,
         )
     if reference.timing_s > 0:  # U2 for δ
+        assert motion is not None  # refused above without it
         R, D = motion.motion_rate_sigma_dps**2, motion.cov_error_rate
         delta_t = _input_grid(p, reference.timing_distribution, reference.u_timing_s)
         add(
@@ -848,7 +857,7 @@ def monte_carlo_sigma(
     runs: int = 300,
     seed: int = 0,
     coverage: float = 0.95,
-    method: str = "blackman-tukey",
+    method: str = DEFAULT_ESTIMATOR,
 ) -> MonteCarloResult:
     """Propagate the reference's errors through simulated bench runs (JCGM 101).
 

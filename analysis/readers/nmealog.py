@@ -515,28 +515,30 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
     return keep
 
 
-def _fast_flags_ok(buf, kind, field) -> np.ndarray:
+def _fast_flags_ok(buf, kind, field: tuple) -> np.ndarray:
     """PASHR's time field starts with a digit; a status field is one byte, not V (void)."""
-    ok = np.ones(field[4].size, dtype=bool)
+    cpos, ci, star, nf, rows = field
+    ok = np.ones(rows.size, dtype=bool)
     if kind == "PASHR":
-        lo, hi, have = _field_bounds(*field, 0)
+        lo, hi, have = _field_bounds(cpos, ci, star, nf, rows, 0)
         first = buf[np.minimum(lo, buf.size - 1)]
         ok &= have & (hi > lo) & (first >= 48) & (first <= 57)
     status = _FAST_STATUS.get(kind)
     if status is not None:
-        lo, hi, have = _field_bounds(*field, status)
+        lo, hi, have = _field_bounds(cpos, ci, star, nf, rows, status)
         flag = buf[np.minimum(lo, buf.size - 1)]
         ok &= have & (hi - lo == 1) & (flag > 32) & (flag < 127) & (flag != 86) & (flag != 118)
     return ok
 
 
-def _fast_values(buf, spec, field):
+def _fast_values(buf, spec, field: tuple):
     """The value fields of `spec` ``(quantity, field, optional)``: ``{q: (v, present)}`` and
     whether each row's fields parse (a required one present) and lie in range."""
-    ok = np.ones(field[4].size, dtype=bool)
+    cpos, ci, star, nf, rows = field
+    ok = np.ones(rows.size, dtype=bool)
     values = {}
     for q, j, optional in spec:
-        lo, hi, have = _field_bounds(*field, j)
+        lo, hi, have = _field_bounds(cpos, ci, star, nf, rows, j)
         present = have & (hi > lo)
         v, parsed = _parse_decimals(buf, lo, hi)
         if optional:
@@ -789,7 +791,7 @@ def _prefix_stamps(src: Source, starts: np.ndarray, plen: np.ndarray):
         text = head.decode("ascii", errors="replace")
         m_iso, m_doy = _ISO_RE.fullmatch(text), _DOY_RE.fullmatch(text)
         m = m_iso or m_doy
-        if m is None or m.start(m.lastindex) != length:
+        if m is None or m.lastindex is None or m.start(m.lastindex) != length:
             continue
         pattern = np.frombuffer(head[:length], dtype=np.uint8)
         mat = _Columns(buf, starts[sel], length)
@@ -889,7 +891,7 @@ def _build(
     if style == "none" and not fixes:
         timebase = "fs"
     for q in wanted:
-        order = sorted(acc.samples[q], key=lambda k, _q=q: acc.first_of_kind[_q][k])
+        order = sorted(acc.samples[q], key=acc.first_of_kind[q].__getitem__)
         found = {k: _merged(acc.samples[q][k]) for k in order}
         kind = _choose_kind(q, found, sentence)
         if kind is None:
