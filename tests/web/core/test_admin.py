@@ -45,3 +45,9 @@ def test_immutable_records_are_read_only_in_the_admin(client, rf):
     assert client.get("/admin/rawfiles/rawfile/").status_code == 200
     assert client.get("/admin/benchruns/benchrun/").status_code == 200
     assert client.get("/admin/auth/user/").status_code == 200
+
+
+def test_the_old_raw_file_admin_address_redirects_to_the_rawfiles_app(admin_client):
+    response = admin_client.get("/admin/benchruns/rawfile/12/change/?x=1")
+    assert response.status_code == 301
+    assert response["Location"] == "/admin/rawfiles/rawfile/12/change/?x=1"
