@@ -1,27 +1,39 @@
-"""Keeping :class:`~dynerr_web.stats.models.CountingRun` exact.
+"""Keeping :class:`~dynerr_web.stats.models.CountingRun` and
+:class:`~dynerr_web.stats.models.RunTally` exact.
 
 :func:`refresh_devices` recomputes the rows of some devices from their runs and certificates
-(the same rules as :func:`~dynerr_web.stats.selectors.counting_runs`); the signal handlers of
-:func:`connect` call it whenever a run, a certificate or a device is saved or deleted, inside
-the writer's transaction. :func:`rebuild` recomputes every row (after a bulk load, in the
-migration that made the table, or to check the maintained rows: :func:`computed_rows`).
+(the same rules as :func:`~dynerr_web.stats.selectors.counting_runs`), then the tallies of
+their batches; the signal handlers of :func:`connect` call it whenever a run, a certificate
+or a device is saved or deleted, inside the writer's transaction, and a tolerance's save or
+delete recomputes its device model's tallies (a run's verdict rests on it).
+:func:`rebuild` recomputes every row (after a bulk load, in the migrations that made the
+tables, or to check the maintained rows: :func:`computed_rows`, :func:`computed_tallies`).
+
+A tally row is keyed by (device model, batch, profile, bench); it is always rewritten whole
+with every other row of its batch (or, for devices without a batch, of its device model's
+unbatched devices), so a :class:`Scope` — batches, unbatched models, whole models — names
+the rows to rewrite and the runs they are computed from alike.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 from django.db import transaction
-from django.db.models import OuterRef, Subquery
-from django.db.models.signals import post_delete, post_save
+from django.db.models import Count, F, Max, Min, OuterRef, Q, Subquery, Sum
+from django.db.models.signals import post_delete, post_save, pre_save
 
 from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.certificates.models import Certificate
+from dynerr_web.certificates.models import Certificate, Tolerance
 from dynerr_web.devices.models import Device
 
-from .models import CountingRun
+from .filters import StatsFilter
+from .models import CountingRun, RunTally
 
-__all__ = ["computed_rows", "connect", "rebuild", "refresh_devices"]
+__all__ = ["TALLY_COLUMNS", "Scope", "computed_rows", "computed_tallies", "connect",
+           "rebuild", "rebuild_counting_runs", "rebuild_tallies", "refresh_devices",
+           "refresh_tallies"]
 
 #: Columns compared by :func:`computed_rows` and written by :func:`refresh_devices`.
 COLUMNS = ("run_id", "device_id", "device_model_id", "batch_id", "profile_id", "bench_id",
@@ -58,18 +70,31 @@ def _write(rows: list[tuple]) -> None:
 
 
 @transaction.atomic
-def refresh_devices(device_ids: Iterable[int]) -> None:
-    """Rewrite the :class:`CountingRun` rows of these devices from their runs."""
+def refresh_devices(device_ids: Iterable[int], *, also: Scope | None = None) -> None:
+    """Rewrite the :class:`CountingRun` rows of these devices from their runs, then the
+    :class:`RunTally` rows of their batches (and of `also`: where a device was before)."""
     ids = sorted({int(d) for d in device_ids if d is not None})
     if not ids:
         return
     CountingRun.objects.filter(device_id__in=ids).delete()
     _write(computed_rows(ids))
+    scope = Scope.of_devices(ids)
+    refresh_tallies(scope if also is None else scope | also)
 
 
 @transaction.atomic
 def rebuild(chunk: int = 5000) -> int:
-    """Recompute every row, `chunk` devices at a time; returns the rows written."""
+    """Recompute every row, `chunk` devices at a time, then every tally; returns the
+    counting rows written."""
+    n = rebuild_counting_runs(chunk)
+    rebuild_tallies(chunk=max(1, chunk // 50))
+    return n
+
+
+@transaction.atomic
+def rebuild_counting_runs(chunk: int = 5000) -> int:
+    """Recompute every :class:`CountingRun` row, `chunk` devices at a time; returns the rows
+    written (the migration that made the table: the tallies came later)."""
     CountingRun.objects.all().delete()
     ids = list(Device.objects.order_by("pk").values_list("pk", flat=True))
     n = 0
@@ -77,6 +102,128 @@ def rebuild(chunk: int = 5000) -> int:
         rows = computed_rows(ids[lo:lo + chunk])
         _write(rows)
         n += len(rows)
+    return n
+
+
+# --------------------------------------------------------------------------------------------
+# tallies
+
+
+#: Columns compared by :func:`computed_tallies` and written by :func:`refresh_tallies`.
+TALLY_COLUMNS = ("device_model_id", "batch_id", "profile_id", "bench_id", "runs", "counting",
+                 "excluded", "in_progress", "failed_analysis", "passed", "failed",
+                 "no_tolerance", "sigma_sum", "sigma_sq_sum", "sigma_min", "sigma_max")
+
+
+@dataclass(frozen=True)
+class Scope:
+    """Tally rows named by their key: whole batches, the unbatched devices of some models,
+    whole device models. ``q()`` selects them on RunTally or CountingRun (``device_model``,
+    ``batch`` fields), ``q("device__")`` their runs on BenchRun."""
+
+    batches: frozenset[int] = frozenset()
+    unbatched_models: frozenset[int] = frozenset()
+    models: frozenset[int] = frozenset()
+
+    @classmethod
+    def of_devices(cls, device_ids: Iterable[int]) -> Scope:
+        pairs = Device.objects.filter(pk__in=list(device_ids)).order_by().values_list(
+            "device_model_id", "batch_id").distinct()
+        return cls.of_pairs(pairs)
+
+    @classmethod
+    def of_pairs(cls, pairs: Iterable[tuple[int, int | None]]) -> Scope:
+        """The batches of (device model, batch) pairs; the model's unbatched devices for a
+        pair without a batch."""
+        pairs = list(pairs)
+        return cls(batches=frozenset(b for _m, b in pairs if b is not None),
+                   unbatched_models=frozenset(m for m, b in pairs if b is None))
+
+    def __or__(self, other: Scope) -> Scope:
+        return Scope(self.batches | other.batches,
+                     self.unbatched_models | other.unbatched_models, self.models | other.models)
+
+    def __bool__(self) -> bool:
+        return bool(self.batches or self.unbatched_models or self.models)
+
+    def q(self, prefix: str = "") -> Q:
+        q = Q(pk__in=[])
+        if self.batches:
+            q |= Q(**{f"{prefix}batch_id__in": sorted(self.batches)})
+        if self.unbatched_models:
+            q |= Q(**{f"{prefix}batch__isnull": True,
+                      f"{prefix}device_model_id__in": sorted(self.unbatched_models)})
+        if self.models:
+            q |= Q(**{f"{prefix}device_model_id__in": sorted(self.models)})
+        return q
+
+
+def computed_tallies(scope: Scope | None = None) -> list[tuple]:
+    """The rows :class:`RunTally` must hold for `scope` (every row when None), computed from
+    scratch from the runs (states) and the counting runs with their verdicts, ordered by key.
+
+    The verdicts are those of the dashboard's own rows (``selectors._verdict_rows``: the
+    certificate's, else the run against the applicable tolerance), so a tallied figure is the
+    figure a scan of the runs gives.
+    """
+    from . import selectors  # the one definition of "counts" and of a run's verdict
+
+    runs = BenchRun.objects.order_by()
+    counting = selectors._verdict_rows(StatsFilter(), selectors.tolerance_map())
+    if scope is not None:
+        runs, counting = runs.filter(scope.q("device__")), counting.filter(scope.q())
+    key = ("device__device_model_id", "device__batch_id", "profile_id", "bench_id")
+    states = {r[:4]: r[4:] for r in runs.values_list(*key).annotate(
+        t_runs=Count("id"), t_counting=Count("id", filter=selectors._counting_q()),
+        t_excluded=Count("id", filter=selectors._done_q() & ~selectors._counting_q()),
+        t_in_progress=Count("id", filter=Q(status__in=[Status.QUEUED, Status.RUNNING])),
+        t_failed_analysis=Count("id", filter=Q(status=Status.FAILED)))}
+    verdicts = {r[:4]: r[4:] for r in counting.values_list(
+        "device_model_id", "batch_id", "profile_id", "bench_id").annotate(
+        t_passed=Count("run_id", filter=Q(verdict=selectors.PASS)),
+        t_failed=Count("run_id", filter=Q(verdict=selectors.FAIL)),
+        t_no_tolerance=Count("run_id", filter=Q(verdict=selectors.NO_TOLERANCE)),
+        t_s1=Sum("sigma_deg"), t_s2=Sum(F("sigma_deg") * F("sigma_deg")),
+        t_lo=Min("sigma_deg"), t_hi=Max("sigma_deg"))}
+    none = (0, 0, 0, None, None, None, None)
+    return sorted(((*k, *v, *verdicts.get(k, none)) for k, v in states.items()), key=_tally_key)
+
+
+def _tally_key(r: tuple) -> tuple:
+    return tuple(-1 if v is None else v for v in r[:4])
+
+
+@transaction.atomic
+def refresh_tallies(scope: Scope) -> None:
+    """Rewrite the :class:`RunTally` rows of `scope` from the runs."""
+    if not scope:
+        return
+    RunTally.objects.filter(scope.q()).delete()
+    _write_tallies(computed_tallies(scope))
+
+
+def _write_tallies(rows: list[tuple]) -> None:
+    RunTally.objects.bulk_create(
+        [RunTally(**dict(zip(TALLY_COLUMNS, r, strict=True))) for r in rows], batch_size=2000)
+
+
+@transaction.atomic
+def rebuild_tallies(chunk: int = 100) -> int:
+    """Recompute every tally, `chunk` batches at a time; returns the rows written."""
+    from dynerr_web.devices.models import ProductionBatch
+
+    RunTally.objects.all().delete()
+    ids = list(ProductionBatch.objects.order_by("pk").values_list("pk", flat=True))
+    scopes = [Scope(batches=frozenset(ids[lo:lo + chunk])) for lo in range(0, len(ids), chunk)]
+    models = Device.objects.filter(batch__isnull=True).order_by().values_list(
+        "device_model_id", flat=True).distinct()
+    scopes.append(Scope(unbatched_models=frozenset(models)))
+    n = 0
+    for scope in scopes:  # chunks of batches, not statistics
+        if scope:
+            rows = computed_tallies(scope)
+            _write_tallies(rows)
+            n += len(rows)
     return n
 
 
@@ -99,10 +246,28 @@ def _on_certificate(sender, instance, **kwargs):
                     .values_list("device_id", flat=True))
 
 
+def _before_device(sender, instance, raw=False, **kwargs):
+    # Where a changed device was: its old batch's tallies lose its runs.
+    if instance.pk is not None:
+        instance._stats_was = Scope.of_devices([instance.pk])
+
+
 def _on_device(sender, instance, created=False, **kwargs):
     # A new device has no runs; a changed one may have a new model or batch.
     if not created:
-        refresh_devices([instance.pk])
+        refresh_devices([instance.pk], also=getattr(instance, "_stats_was", None))
+
+
+def _before_tolerance(sender, instance, **kwargs):
+    if instance.pk is not None:
+        instance._stats_was = list(Tolerance.objects.filter(pk=instance.pk)
+                                   .values_list("device_model_id", flat=True))
+
+
+def _on_tolerance(sender, instance, **kwargs):
+    # The verdict of every run of the model against its tolerance may change.
+    models = {instance.device_model_id, *getattr(instance, "_stats_was", ())}
+    refresh_tallies(Scope(models=frozenset(m for m in models if m is not None)))
 
 
 def connect() -> None:
@@ -112,4 +277,8 @@ def connect() -> None:
     post_delete.connect(_on_run, sender=BenchRun, dispatch_uid=f"{uid}.run.delete")
     post_save.connect(_on_certificate, sender=Certificate, dispatch_uid=f"{uid}.cert.save")
     post_delete.connect(_on_certificate, sender=Certificate, dispatch_uid=f"{uid}.cert.delete")
+    pre_save.connect(_before_device, sender=Device, dispatch_uid=f"{uid}.device.before")
     post_save.connect(_on_device, sender=Device, dispatch_uid=f"{uid}.device.save")
+    pre_save.connect(_before_tolerance, sender=Tolerance, dispatch_uid=f"{uid}.tol.before")
+    post_save.connect(_on_tolerance, sender=Tolerance, dispatch_uid=f"{uid}.tol.save")
+    post_delete.connect(_on_tolerance, sender=Tolerance, dispatch_uid=f"{uid}.tol.delete")

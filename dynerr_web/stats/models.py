@@ -63,6 +63,49 @@ class CountingRun(models.Model):
         return f"counting run {self.run_id}"
 
 
+class RunTally(models.Model):
+    """The runs of one device model, batch, profile and bench, counted (derived; never edit).
+
+    Two kinds of figure, each exactly what a scan of the runs gives: the runs by state (all
+    methods: the dashboard's run counts) and the counting runs with their verdicts and σ sums
+    (the bench-by-bench comparison). :mod:`dynerr_web.stats.maintenance` rewrites the rows of
+    a batch whenever :class:`CountingRun` is rewritten for one of its devices, and the rows of
+    a device model when one of its tolerances changes, so the table always equals
+    ``computed_tallies()``. The dashboards read it when the filter restricts only what the
+    key holds (model, batch, profile, bench); an operator or a date range reads the runs.
+    """
+
+    device_model = models.ForeignKey(DeviceModel, on_delete=models.CASCADE, related_name="+")
+    batch = models.ForeignKey(ProductionBatch, null=True, on_delete=models.CASCADE,
+                              related_name="+")
+    profile = models.ForeignKey(SeaStateProfile, null=True, on_delete=models.CASCADE,
+                                related_name="+")
+    bench = models.ForeignKey(Bench, on_delete=models.CASCADE, related_name="+")
+    #: Runs by state (``selectors.RunCounts``).
+    runs = models.IntegerField(default=0)
+    counting = models.IntegerField(default=0)
+    excluded = models.IntegerField(default=0)
+    in_progress = models.IntegerField(default=0)
+    failed_analysis = models.IntegerField(default=0)
+    #: The counting runs by verdict, and Σσ, Σσ², min σ, max σ over them (None without one).
+    passed = models.IntegerField(default=0)
+    failed = models.IntegerField(default=0)
+    no_tolerance = models.IntegerField(default=0)
+    sigma_sum = models.FloatField(null=True)
+    sigma_sq_sum = models.FloatField(null=True)
+    sigma_min = models.FloatField(null=True)
+    sigma_max = models.FloatField(null=True)
+
+    class Meta:
+        indexes = [
+            models.Index(fields=["device_model", "profile", "bench"],
+                         name="stats_rt_model_profile_bench"),
+        ]
+
+    def __str__(self) -> str:
+        return f"runs of {self.device_model_id}/{self.batch_id}/{self.profile_id}/{self.bench_id}"
+
+
 class Disposition(models.TextChoices):
     OPEN = "open", _("open")
     USE_AS_IS = "use_as_is", _("use as is")

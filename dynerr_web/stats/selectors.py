@@ -68,16 +68,19 @@ from django.db.models import (
     F,
     FilteredRelation,
     FloatField,
+    Max,
+    Min,
     OuterRef,
     Q,
     QuerySet,
     Subquery,
+    Sum,
     Value,
     When,
     Window,
 )
 from django.db.models.fields.json import KeyTextTransform, KeyTransform
-from django.db.models.functions import Abs, Cast, RowNumber
+from django.db.models.functions import Abs, Cast, Coalesce, RowNumber
 from django.shortcuts import get_object_or_404
 from django.utils.translation import gettext_lazy as _
 
@@ -90,7 +93,7 @@ from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import SeaStateProfile
 
 from .filters import StatsFilter
-from .models import CountingRun
+from .models import CountingRun, RunTally
 
 __all__ = [
     "D4",
@@ -929,9 +932,32 @@ def _box_part(batches: int) -> _Part:
                  " ORDER BY MAX(tested_at) DESC, batch DESC LIMIT %s)", (batches,))
 
 
-def _parts(*, batches: int, points: int) -> tuple[_Part, ...]:
+def _tallied(f: StatsFilter) -> bool:
+    """Whether the maintained :class:`~dynerr_web.stats.models.RunTally` rows hold the
+    figures of `f`: it restricts nothing but their key (model, batch, profile, bench)."""
+    return f.operator is None and f.date_from is None and f.date_to is None
+
+
+def _tallies(f: StatsFilter) -> QuerySet:
+    return RunTally.objects.filter(f.device_q() & f.run_q()).order_by()
+
+
+def _tally_bench_part(f: StatsFilter) -> _Part:
+    """Part ``bench`` from the maintained tallies: the sums of their rows per model, profile
+    and bench (the same rows as :func:`_sums_part` over ``c``, without reading the runs)."""
+    qs = (_tallies(f).values("device_model_id", "profile_id", "bench_id")
+          .annotate(n=Sum("counting"), ok=Sum("passed"), bad=Sum("failed"),
+                    nt=Sum("no_tolerance"), s1=Sum("sigma_sum"), s2=Sum("sigma_sq_sum"),
+                    lo=Min("sigma_min"), hi=Max("sigma_max"))
+          .filter(n__gt=0))
+    sql, params = qs.query.sql_with_params()
+    return _Part("bench", _GroupSums, sql, tuple(params))
+
+
+def _parts(f: StatsFilter, *, batches: int, points: int) -> tuple[_Part, ...]:
     """The statement's parts; a new statistic is one more here (and its ``_…_from``)."""
-    return (_sums_part("deciding", "d", "batch"), _sums_part("bench", "c", "bench_id"),
+    bench = _tally_bench_part(f) if _tallied(f) else _sums_part("bench", "c", "bench_id")
+    return (_sums_part("deciding", "d", "batch"), bench,
             _failure_part(), _point_part(points), _bin_part(), _box_part(batches))
 
 
@@ -973,9 +999,12 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
     names = ", ".join(f"{src} AS {name}" for src, name in _COUNTING_COLUMNS)
     deciding, ranked = _deciding_rows(f, tol)
     # c (every counting run) is read by one part only, so the database streams it into that
-    # aggregate; d (one row per device) is the one materialised.
-    st = _Statement().add(f"WITH c AS (SELECT {names} FROM (")  # noqa: S608
-    st.add_query(_counting_rows(f, tol)).add(") c0),")
+    # aggregate; d (one row per device) is the one materialised. With the tallies holding
+    # that part (:func:`_tallied`) the runs are not read at all.
+    st = _Statement().add("WITH")
+    if not _tallied(f):
+        st.add(f"c AS (SELECT {names} FROM (").add_query(_counting_rows(f, tol))  # noqa: S608
+        st.add(") c0),")
     st.add(f"d AS (SELECT {names} FROM (").add_query(deciding)  # noqa: S608
     st.add(f") c1{' WHERE rank = 1' if ranked else ''}),")
     # Failed deciding runs and their cause.
@@ -1011,7 +1040,7 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
            E2, E2, D4)
     # The parts, one UNION ALL branch each, tagged by their index and padded with NULLs to
     # the widest; the first (widest) part's typed columns set the types of the UNION.
-    parts = _parts(batches=batches, points=points)
+    parts = _parts(f, batches=batches, points=points)
     width = max(len(q.row._fields) for q in parts)
     assert len(parts[0].row._fields) == width
     for i, q in enumerate(parts):
@@ -1271,7 +1300,14 @@ def _control_from(group: GroupStats | None, p: _Pass) -> ControlChart:
 
 
 def _run_counts(f: StatsFilter) -> RunCounts:
-    """Runs of the filter by state: one aggregate, no grouping."""
+    """Runs of the filter by state: one aggregate, no grouping (over the maintained tallies
+    when they hold the filter's runs, :func:`_tallied`)."""
+    if _tallied(f):
+        a = _tallies(f).aggregate(**{
+            name: Coalesce(Sum(col), 0) for name, col in (
+                ("total", "runs"), ("counting", "counting"), ("excluded", "excluded"),
+                ("in_progress", "in_progress"), ("failed_analysis", "failed_analysis"))})
+        return RunCounts(**a)
     a = BenchRun.objects.filter(f.runs_q()).order_by().aggregate(
         total=Count("id"),
         counting=Count("id", filter=_counting_q()),

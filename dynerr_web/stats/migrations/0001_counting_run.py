@@ -7,9 +7,9 @@ from django.db import migrations, models
 
 def fill(apps, schema_editor):
     # The rows of the runs already there; from then on the signals keep them exact.
-    from dynerr_web.stats.maintenance import rebuild
+    from dynerr_web.stats.maintenance import rebuild_counting_runs
 
-    rebuild()
+    rebuild_counting_runs()
 
 
 class Migration(migrations.Migration):
