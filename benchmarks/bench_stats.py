@@ -69,6 +69,8 @@ from dynerr_web.devices.models import (  # noqa: E402
 )
 from dynerr_web.references.models import SeaTrialReference  # noqa: E402
 from dynerr_web.seastates.models import SeaStateProfile  # noqa: E402
+from dynerr_web.stats import selectors  # noqa: E402
+from dynerr_web.stats.filters import StatsFilter  # noqa: E402
 from dynerr_web.stats.maintenance import refresh_devices  # noqa: E402
 
 TAG = "bench-stats"
@@ -323,8 +325,9 @@ def _seed(fixed, rng, size: Size, *, part: slice, cert_seq: int) -> int:
                          cert_seq=cert_seq)
         for i in fixed["inserters"].values():
             i.close()
-        # The INSERTs bypass the signals that keep the statistics' CountingRun rows: recompute
-        # them for the devices just seeded, as the signals would have.
+        # The INSERTs bypass the signals that keep the statistics' CountingRun and RunTally
+        # rows: recompute them for the devices just seeded (and their batches), as the signals
+        # would have.
         ids = fixed["new_devices"]
         for lo in range(0, len(ids), 5000):
             refresh_devices(ids[lo:lo + 5000])
@@ -335,24 +338,15 @@ def _seed(fixed, rng, size: Size, *, part: slice, cert_seq: int) -> int:
 # measuring
 
 
-def _measure(client, url: str, n: int) -> tuple[float, float, int]:
-    for _ in range(2):  # warm caches, templates, connection
-        client.get(url)
-    times = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        resp = client.get(url)
-        times.append(time.perf_counter() - t0)
-        if resp.status_code != 200:
-            raise SystemExit(f"{url}: HTTP {resp.status_code}")
-    with CaptureQueriesContext(connection) as q:
-        client.get(url)
-    times.sort()
-    p95 = times[min(len(times) - 1, int(np.ceil(0.95 * len(times))) - 1)]
-    return statistics.median(times) * 1e3, p95 * 1e3, len(q.captured_queries)
+def _p95(times: list[float]) -> float:
+    times = sorted(times)
+    return times[min(len(times) - 1, int(np.ceil(0.95 * len(times))) - 1)]
 
 
 def _report(label: str, client, n: int, fixed) -> dict:
+    """Median and p95 of each page (and of ``selectors.dashboard()`` alone), the pages timed
+    in interleaved rounds — one request of each per round — so a burst of load on a shared
+    machine spreads over all of them; then each page's query count."""
     model, profile = fixed["models"][0], fixed["profiles"][0]
     batch = (ProductionBatch.objects.filter(code__startswith=TAG).order_by("-produced_on")
              .first())
@@ -361,23 +355,49 @@ def _report(label: str, client, n: int, fixed) -> dict:
         "dashboard (model+profile)": f"/stats/?device_model={model.pk}&profile={profile.pk}",
         "batch page": f"/stats/batches/{batch.pk}/",
     }
+    selector_filters = {
+        "selectors.dashboard()": StatsFilter(),
+        "selectors.dashboard(m+p)": StatsFilter(device_model=model.pk, profile=profile.pk),
+    }
     runs = BenchRun.objects.count()
     devices = Device.objects.count()
     print(f"\n{label}: {devices} devices, {runs} runs in the database "
-          f"({connection.vendor}, {n} requests per page)")
-    print(f"  {'page':<28}{'median ms':>10}{'p95 ms':>10}{'queries':>9}")
+          f"({connection.vendor}, {n} interleaved rounds)")
+    for url in pages.values():  # warm caches, templates, connection
+        client.get(url)
+    times: dict[str, list[float]] = {k: [] for k in (*pages, *selector_filters)}
+    for _ in range(n):
+        for name, url in pages.items():
+            t0 = time.perf_counter()
+            resp = client.get(url)
+            times[name].append(time.perf_counter() - t0)
+            if resp.status_code != 200:
+                raise SystemExit(f"{url}: HTTP {resp.status_code}")
+        for name, f in selector_filters.items():
+            t0 = time.perf_counter()
+            selectors.dashboard(f)
+            times[name].append(time.perf_counter() - t0)
     out = {}
     for name, url in pages.items():
-        med, p95, nq = _measure(client, url, n)
-        out[name] = nq
-        print(f"  {name:<28}{med:>10.1f}{p95:>10.1f}{nq:>9}")
+        with CaptureQueriesContext(connection) as q:
+            client.get(url)
+        out[name] = len(q.captured_queries)
+    for name, f in selector_filters.items():
+        with CaptureQueriesContext(connection) as q:
+            selectors.dashboard(f)
+        out[name] = len(q.captured_queries)
+    print(f"  {'page':<28}{'median ms':>10}{'p95 ms':>10}{'queries':>9}")
+    for name, t in times.items():
+        print(f"  {name:<28}{statistics.median(t) * 1e3:>10.1f}{_p95(t) * 1e3:>10.1f}"
+              f"{out[name]:>9}")
     return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--requests", type=int, default=None,
-                    help="requests per page (default 30; 3 with --quick)")
+                    help="interleaved rounds, one request per page each (default 30; 3 with "
+                         "--quick)")
     ap.add_argument("--scale", type=float, default=None,
                     help="multiply the 10 000 devices / 50 000 runs (default 1; 0.1 with --quick)")
     ap.add_argument("--devices", type=int, default=None, help="devices (overrides --scale)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from django import forms
 from django.core.exceptions import ValidationError
+from django.core.paginator import Paginator
 from django.http import Http404, HttpResponse, HttpResponseBadRequest
 from django.shortcuts import redirect
 from django.urls import reverse
@@ -22,6 +23,9 @@ from dynerr_web.core.roles import LEADS, MANAGEMENT, has_role
 from . import exports, plots, selectors, services
 from .filters import StatsFilter, StatsFilterForm
 from .models import Disposition
+
+#: Batches per page of the dashboard's batch table (the exports hold every batch).
+BATCHES_PER_PAGE = 50
 
 #: Non-conformances: QA leads set the disposition; managers and auditors read.
 NC_READERS = tuple(dict.fromkeys(LEADS + MANAGEMENT))
@@ -97,8 +101,11 @@ class DashboardView(RoleRequiredMixin, TemplateView):
         ctx = super().get_context_data(**kwargs)
         form, f = _filter_from(self.request)
         dash = selectors.dashboard(f) if f is not None else None
+        # The filters without the batch table's page: what the exports and links carry.
+        params = self.request.GET.copy()
+        params.pop("page", None)
         ctx.update(filter_form=form, filter_bar=_filter_bar(form), dash=dash,
-                   query=self.request.GET.urlencode(),
+                   query=params.urlencode(),
                    nonconformances=selectors.nonconformances(open_only=True, limit=20))
         if dash is not None:
             tables = {t.key: t for t in exports.dashboard_tables(dash)}
@@ -107,6 +114,9 @@ class DashboardView(RoleRequiredMixin, TemplateView):
                 # Capability is computed per group in the same order as the groups.
                 group_rows=list(zip(dash.summary.groups, dash.capability, strict=True)),
                 histogram_rows=tables["histogram"].rows,
+                # The batch table a page at a time (``?page=``, the filters kept in the links).
+                batch_page=Paginator(dash.batches, BATCHES_PER_PAGE).get_page(
+                    self.request.GET.get("page")),
                 # /stats/batches/<id>/ for each of a few hundred rows, without a reverse() each.
                 stats_root=reverse("stats:dashboard"),
             )

@@ -1,11 +1,13 @@
 """The dashboard, batch and device pages show the figures and link to each other."""
 
+import datetime as dt
 import re
 
 import pytest
 from django.urls import reverse
 
 from dynerr_web.certificates.models import Certificate
+from dynerr_web.stats import views
 
 from .world import seed_group
 
@@ -87,3 +89,30 @@ def test_an_empty_database_gives_an_empty_dashboard(manager_client, db):
     assert resp.status_code == 200
     csv_resp = manager_client.get(reverse("stats:dashboard_export", args=["xlsx"]))
     assert csv_resp.status_code == 200
+
+
+def test_the_batch_table_is_paged_and_keeps_the_filter(manager_client, world, monkeypatch):
+    monkeypatch.setattr(views, "BATCHES_PER_PAGE", 2)
+    for i in range(5):  # newest first: B5 B4 | B3 B2 | B1
+        seed_group(world, [0.3], batch=world.batch(f"B{i + 1}",
+                                                   produced_on=dt.date(2025, 1, 1 + i)))
+    url = reverse("stats:dashboard")
+
+    def shown(html):
+        table = html[html.index('id="batches"'):]
+        return re.findall(r'/stats/batches/\d+/">(B\d)<', table)
+
+    first = manager_client.get(url, {"device_model": world.model.pk}).content.decode()
+    assert shown(first) == ["B5", "B4"]
+    assert "page 1 of 3" in first
+    # The next page's link keeps the filter; the export links carry the filter, not the page.
+    assert f"?device_model={world.model.pk}&amp;page=2" in first
+    last = manager_client.get(url, {"device_model": world.model.pk, "page": 3}).content.decode()
+    assert shown(last) == ["B1"]
+    csv_url = reverse("stats:dashboard_export", args=["csv"])
+    assert f'{csv_url}?device_model={world.model.pk}"' in last
+    assert _figure(last, "devices") == "5"        # the figures cover every batch
+    beyond = manager_client.get(url, {"page": "99"}).content.decode()
+    assert shown(beyond) == ["B1"]                 # past the end: the last page
+    csv = manager_client.get(csv_url, {"device_model": world.model.pk}).content.decode()
+    assert all(f"B{i}" in csv for i in range(1, 6))  # the export holds every batch
