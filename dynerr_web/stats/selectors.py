@@ -8,6 +8,12 @@ page: one statement (:func:`_pass`) over the maintained
 query parts (:func:`_parts`) each with its own row type. A new statistic is one part, one
 ``_…_from`` building its result dataclass, one serializer field and one template block.
 
+Figures over *every* run rather than one per device — the runs by state and the bench-by-bench
+comparison — come from the maintained :class:`~dynerr_web.stats.models.RunTally` rows (one per
+device model, batch, profile and bench) whenever the filter restricts nothing else
+(:func:`_tallied`); an operator or a date range reads the runs themselves. Both give the same
+counts (``tests/web/stats/test_tallies.py`` compares them after every kind of write).
+
 Which runs count
 ----------------
 A run *counts* when it is a spectral run whose analysis is done (``status = done``,
