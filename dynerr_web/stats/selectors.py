@@ -1136,12 +1136,33 @@ def _groups_from(p: _Pass, tol: ToleranceMap, labels: _Labels) -> tuple[GroupSta
     return tuple(out)
 
 
+#: The keys of a :func:`_device_counts` row.
+_DEVICE_COUNT_KEYS = ("batch_id", "batch__code", "batch__produced_on",
+                      "batch__device_model__manufacturer", "batch__device_model__name", "n")
+
+
 def _device_counts(f: StatsFilter) -> dict:
-    """Devices in the population per batch (None for devices without a batch), with labels."""
-    rows = (_devices(f).values("batch_id", "batch__code", "batch__produced_on",
-                               "batch__device_model__manufacturer", "batch__device_model__name")
-            .annotate(n=Count("id")).order_by())
-    return {r["batch_id"]: r for r in rows}
+    """Devices in the population per batch (None for devices without a batch), with labels.
+
+    The devices are counted per batch id first (one integer column) and the few batch rows
+    joined to the counts, not every device to its batch and model (100 000 devices: the
+    grouping on labels cost several times the count).
+    """
+    qn = connection.ops.quote_name
+    batch, model = (qn(m._meta.db_table) for m in (ProductionBatch, DeviceModel))
+    st = _Statement().add("SELECT c.batch_id, b.code, b.produced_on, m.manufacturer, m.name,"
+                          " c.n FROM (")
+    st.add_query(_devices(f).values("batch_id").annotate(n=Count("id")).order_by())
+    st.add(f") c LEFT JOIN {batch} b ON b.id = c.batch_id"
+           f" LEFT JOIN {model} m ON m.id = b.device_model_id")
+    produced_on = ProductionBatch._meta.get_field("produced_on")
+    out = {}
+    for r in st.fetch():  # one row per batch
+        row = dict(zip(_DEVICE_COUNT_KEYS, r, strict=True))
+        # A date as the ORM gives it (SQLite returns the text).
+        row["batch__produced_on"] = produced_on.to_python(row["batch__produced_on"])
+        out[row["batch_id"]] = row
+    return out
 
 
 def _batches_from(p: _Pass, device_counts: dict) -> tuple[BatchRow, ...]:
