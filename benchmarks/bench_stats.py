@@ -14,9 +14,13 @@ It migrates the configured database, seeds 10 000 devices in 200 batches with 50
 (times ``--scale``; every row is named ``bench-stats…``/``BS-…``), a third of the devices
 with an issued certificate, and times requests made in-process with Django's test Client
 (``force_login`` as a manager): the dashboard unfiltered, the dashboard for one device model
-and profile, and a batch page. It reports the median and 95th percentile of the server time
-and the SQL query count (``CaptureQueriesContext``) — first on a tenth of the data, then on
-all of it, so a count that grows with the data shows (exit status 1). Target: dashboard
+and profile, and a batch page, plus ``selectors.dashboard()`` alone for both filters. The
+pages are timed in interleaved rounds (one request of each per round, ``--requests`` rounds),
+so a burst of load on a shared machine spreads over all of them. It reports the median and
+95th percentile of the server time and the SQL query count (``CaptureQueriesContext``) —
+first on a tenth of the data, then on all of it, so a count that grows with the data shows
+(exit status 1). The seeding recomputes the statistics' maintained rows (``CountingRun``,
+``RunTally``) as the signals would have. Target: dashboard
 p95 ≤ 300 ms at 10 000 / 50 000 and ≤ 1 s at 100 000 / 1 000 000, the same query count at
 every size.
 
