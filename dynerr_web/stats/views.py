@@ -14,6 +14,7 @@ from django.http import Http404, HttpResponse, HttpResponseBadRequest
 from django.shortcuts import redirect
 from django.urls import reverse
 from django.utils import timezone
+from django.utils.html import format_html_join
 from django.utils.translation import gettext as _
 from django.views.generic import TemplateView
 
@@ -59,7 +60,7 @@ def _filter_from(request) -> tuple[StatsFilterForm, StatsFilter | None]:
 def _filter_bar(form: StatsFilterForm) -> list[dict]:
     """The filter form's fields with their options, for the page's own filter bar.
 
-    Rendered from plain lists: Django's select widgets render one sub-template per option,
+    Rendered from plain strings: Django's select widgets render one sub-template per option,
     which costs more than every figure on the page with a few hundred batches.
     """
     data = form.data if form.is_bound else {}
@@ -68,9 +69,15 @@ def _filter_bar(form: StatsFilterForm) -> list[dict]:
         current = str(data.get(name) or "")
         item = {"name": name, "label": field.label, "value": current, "id": f"id_{name}"}
         if isinstance(field, forms.ModelChoiceField):
-            item["options"] = [("", str(field.empty_label), current == "")] + [
+            options = [("", str(field.empty_label), current == "")] + [
                 (str(obj.pk), field.label_from_instance(obj), str(obj.pk) == current)
                 for obj in field.queryset]
+            # The <option> elements joined here, escaped as the template would: one template
+            # loop per option cost more than the figures with a thousand batches.
+            item["options"] = format_html_join(
+                "", '<option value="{}"{}>{}</option>',
+                ((value, " selected" if selected else "", label)
+                 for value, label, selected in options))
         out.append(item)
     return out
 
