@@ -145,8 +145,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
         window = window or "parzen"
         if window not in LAG_WINDOWS:
             raise AnalysisError(
-                f"unknown lag window {window!r} "
-                f"(expected one of {', '.join(sorted(LAG_WINDOWS))})"
+                f"unknown lag window {window!r} (expected one of {', '.join(sorted(LAG_WINDOWS))})"
             )
         c_w = LAG_WINDOWS[window]
         m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
@@ -254,7 +253,8 @@ def _prepare(x, y, fs, *, heading, detrend):
             f"(expected at least {_MIN_SAMPLES})",
             duration_s=n / fs,
             required_s=_MIN_SAMPLES / float(fs),
-            code="too_few_samples", params={"samples": int(n), "required": _MIN_SAMPLES},
+            code="too_few_samples",
+            params={"samples": int(n), "required": _MIN_SAMPLES},
         )
     notes = []
     if heading:
@@ -308,7 +308,8 @@ def _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz) -> int:
             f"{need:.4g} s (maximum lag {m / fs:.4g} s at most a fifth of the record)",
             duration_s=duration,
             required_s=need,
-            code="record_too_short", params={"duration_s": duration, "required_s": need},
+            code="record_too_short",
+            params={"duration_s": duration, "required_s": need},
         )
     return m
 
@@ -337,7 +338,8 @@ def _welch_segment(n, fs, nperseg, resolution_hz) -> int:
             f"{need:.4g} s (three segment lengths)",
             duration_s=duration,
             required_s=need,
-            code="record_too_short", params={"duration_s": duration, "required_s": need},
+            code="record_too_short",
+            params={"duration_s": duration, "required_s": need},
         )
     return seg
 
@@ -473,9 +475,7 @@ class _DofEngine:
         top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
         n_small = next_fast_len(16 * (top + 1))
         if n_small % 2 or 2 * n_small > self.nfft:
-            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[
-                : self.m_max + 1
-            ], 1.0
+            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[: self.m_max + 1], 1.0
         p = np.zeros(n_small // 2 + 1)
         p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
         step = self.nfft / n_small

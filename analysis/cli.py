@@ -72,40 +72,75 @@ def _add_evaluate(sub) -> None:
         "correlation function (formula 2), PSD (formula 1, deg²/Hz), σ, mean, RMS, CI and "
         "the drift / motion / noise split.",
     )
-    e.add_argument("log", help="device log (CSV or NMEA); alone: a CSV with time, reference "
-                   "and device columns")
+    e.add_argument(
+        "log", help="device log (CSV or NMEA); alone: a CSV with time, reference and device columns"
+    )
     e.add_argument("--bench", metavar="FILE", help="bench/reference log on its own clock")
-    e.add_argument("--heading", action="store_true",
-                   help="headings: wrap the error into (−180°, 180°]")
+    e.add_argument(
+        "--heading", action="store_true", help="headings: wrap the error into (−180°, 180°]"
+    )
     e.add_argument("--quantity", help="channel to compare: heading, roll, pitch, course")
     e.add_argument("--unit", help="unit of CSV columns without one (deg, rad, …)")
-    e.add_argument("--fs", type=float, help="resample to this rate, Hz (or the rate of a CSV "
-                   "without time)")
-    e.add_argument("--compensate-latency", action="store_true",
-                   help="shift the device by the estimated latency before evaluating")
-    e.add_argument("--rezero", action="store_true",
-                   help="two logs with relative time: take both to start at their first "
-                   "samples (default: their times are one clock)")
-    e.add_argument("--max-gap", type=float, metavar="S",
-                   help="a time step longer than this is a hole, s (default: the larger of "
-                   "5 median steps and 0.25 s)")
-    e.add_argument("--on-gap", choices=["refuse", "split"], default="refuse",
-                   help="a hole in time: refuse the log (default) or evaluate the longest "
-                   "part between holes")
-    e.add_argument("--method", choices=_METHODS, default="bt",
-                   help="bt = Blackman–Tukey (lag window, default), welch = segment averaging")
+    e.add_argument(
+        "--fs", type=float, help="resample to this rate, Hz (or the rate of a CSV without time)"
+    )
+    e.add_argument(
+        "--compensate-latency",
+        action="store_true",
+        help="shift the device by the estimated latency before evaluating",
+    )
+    e.add_argument(
+        "--rezero",
+        action="store_true",
+        help="two logs with relative time: take both to start at their first "
+        "samples (default: their times are one clock)",
+    )
+    e.add_argument(
+        "--max-gap",
+        type=float,
+        metavar="S",
+        help="a time step longer than this is a hole, s (default: the larger of "
+        "5 median steps and 0.25 s)",
+    )
+    e.add_argument(
+        "--on-gap",
+        choices=["refuse", "split"],
+        default="refuse",
+        help="a hole in time: refuse the log (default) or evaluate the longest part between holes",
+    )
+    e.add_argument(
+        "--method",
+        choices=_METHODS,
+        default="bt",
+        help="bt = Blackman–Tukey (lag window, default), welch = segment averaging",
+    )
     e.add_argument("--window", help="BT lag window: parzen (default), tukey-hanning, bartlett")
-    e.add_argument("--max-lag", type=float, metavar="S", help="BT maximum lag, s "
-                   "(default a tenth of the record)")
-    e.add_argument("--resolution", type=float, metavar="HZ",
-                   help="requested resolution, Hz (instead of --max-lag / --nperseg)")
+    e.add_argument(
+        "--max-lag",
+        type=float,
+        metavar="S",
+        help="BT maximum lag, s (default a tenth of the record)",
+    )
+    e.add_argument(
+        "--resolution",
+        type=float,
+        metavar="HZ",
+        help="requested resolution, Hz (instead of --max-lag / --nperseg)",
+    )
     e.add_argument("--nperseg", type=int, help="Welch segment length, samples")
-    e.add_argument("--band", type=float, nargs=2, metavar=("F1", "F2"),
-                   help="also report σ in this band, Hz")
-    e.add_argument("--motion-band", type=float, nargs=2, metavar=("F1", "F2"),
-                   help="motion band, Hz (default: estimated from the reference's PSD)")
-    e.add_argument("--detrend", choices=["constant", "linear"],
-                   help="linear: also remove a line from x and y")
+    e.add_argument(
+        "--band", type=float, nargs=2, metavar=("F1", "F2"), help="also report σ in this band, Hz"
+    )
+    e.add_argument(
+        "--motion-band",
+        type=float,
+        nargs=2,
+        metavar=("F1", "F2"),
+        help="motion band, Hz (default: estimated from the reference's PSD)",
+    )
+    e.add_argument(
+        "--detrend", choices=["constant", "linear"], help="linear: also remove a line from x and y"
+    )
     e.add_argument("--arrays", action="store_true", help="with --json: include the curves")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     _budget_args(e)
@@ -122,10 +157,20 @@ def _add_deterministic(sub) -> None:
         "'# amplitude_deg: 10') or from the fitted bench sine.",
     )
     d.add_argument("logs", nargs="+", metavar="LOG")
-    d.add_argument("--period", type=float, nargs="+", metavar="S",
-                   help="bench period, s: one for all logs or one per log")
-    d.add_argument("--amplitude", type=float, nargs="+", metavar="DEG",
-                   help="nominal amplitude, deg: one for all logs or one per log")
+    d.add_argument(
+        "--period",
+        type=float,
+        nargs="+",
+        metavar="S",
+        help="bench period, s: one for all logs or one per log",
+    )
+    d.add_argument(
+        "--amplitude",
+        type=float,
+        nargs="+",
+        metavar="DEG",
+        help="nominal amplitude, deg: one for all logs or one per log",
+    )
     d.add_argument("--heading", action="store_true", help="headings: wrap the error")
     d.add_argument("--json", action="store_true", help="print one JSON object")
     d.set_defaults(func=_cmd_deterministic)
@@ -169,19 +214,34 @@ def _add_simulate(sub) -> None:
         "σ of its error.",
     )
     sm.add_argument("--device", choices=["inclinometer", "compass"], required=True)
-    sm.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                    help="device parameter, e.g. noise_deg=0.05 (repeat)")
-    sm.add_argument("--harmonic", type=float, nargs=2, metavar=("A", "T"),
-                    help="one sine of amplitude A deg and period T s instead of a program")
+    sm.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="device parameter, e.g. noise_deg=0.05 (repeat)",
+    )
+    sm.add_argument(
+        "--harmonic",
+        type=float,
+        nargs=2,
+        metavar=("A", "T"),
+        help="one sine of amplitude A deg and period T s instead of a program",
+    )
     _profile_args(sm, required=False)
     _program_args(sm, seed_required=False)
     sm.add_argument("--fs", type=float, default=10.0, help="log rate, Hz (default 10)")
     sm.add_argument("--device-seed", type=int, default=1, help="seed of noise and drift")
-    sm.add_argument("--base-heading", type=float, help="compass: heading the motion is "
-                    "added to (default 359°)")
-    sm.add_argument("--format", choices=["csv", "nmea"], default="csv",
-                    help="csv: one file with time, reference, device; nmea: device NMEA log "
-                    "plus a bench CSV (--bench-out)")
+    sm.add_argument(
+        "--base-heading", type=float, help="compass: heading the motion is added to (default 359°)"
+    )
+    sm.add_argument(
+        "--format",
+        choices=["csv", "nmea"],
+        default="csv",
+        help="csv: one file with time, reference, device; nmea: device NMEA log "
+        "plus a bench CSV (--bench-out)",
+    )
     sm.add_argument("--out", metavar="FILE", required=True, help="log to write")
     sm.add_argument("--bench-out", metavar="CSV", help="bench log for --format nmea")
     sm.add_argument("--json", action="store_true", help="print one JSON object")
@@ -194,8 +254,9 @@ def _profile_args(p, *, required=True):
     src.add_argument("--record", metavar="LOG", help="sea-trial record of the angle")
     src.add_argument("--model", choices=["jonswap", "pm"], help="parametric sea state")
     src.add_argument("--table", metavar="CSV", help="table f_hz,G_deg2_per_hz")
-    src.add_argument("--paper", action="store_true",
-                     help="the demo 100-tonne vessel of the paper's trials")
+    src.add_argument(
+        "--paper", action="store_true", help="the demo 100-tonne vessel of the paper's trials"
+    )
     g.add_argument("--axis", choices=["roll", "pitch", "yaw"], default="roll")
     g.add_argument("--band", type=float, nargs=2, metavar=("F1", "F2"), help="band, Hz")
     g.add_argument("--name", help="profile name")
@@ -204,27 +265,42 @@ def _profile_args(p, *, required=True):
     g.add_argument("--hs", type=float, metavar="M", help="--model: significant wave height, m")
     g.add_argument("--tp", type=float, metavar="S", help="--model: peak period, s")
     g.add_argument("--gamma", type=float, default=3.3, help="--model jonswap: peak factor")
-    g.add_argument("--roll-period", type=float, metavar="S",
-                   help="--model: natural period of the hull's response, s")
+    g.add_argument(
+        "--roll-period",
+        type=float,
+        metavar="S",
+        help="--model: natural period of the hull's response, s",
+    )
     g.add_argument("--damping", type=float, help="--model: damping ratio of that response")
-    g.add_argument("--slope-coefficient", type=float, default=1.0,
-                   help="--model: effective wave-slope coefficient")
+    g.add_argument(
+        "--slope-coefficient",
+        type=float,
+        default=1.0,
+        help="--model: effective wave-slope coefficient",
+    )
 
 
 def _program_args(p, *, seed_required=True):
     g = p.add_argument_group("bench program")
     g.add_argument("--seed", type=int, required=seed_required, help="seed of the phases")
     g.add_argument("--components", type=int, help="about how many components")
-    g.add_argument("--duration", type=float, metavar="S",
-                   help="program period, s (default 900; simulate --harmonic: 10 periods, "
-                   "at least 60 s)")
+    g.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="program period, s (default 900; simulate --harmonic: 10 periods, at least 60 s)",
+    )
     g.add_argument("--max-angle", type=float, metavar="DEG")
     g.add_argument("--max-rate", type=float, metavar="DEG/S")
     g.add_argument("--max-accel", type=float, metavar="DEG/S2")
     g.add_argument("--f-min", type=float, metavar="HZ")
     g.add_argument("--f-max", type=float, metavar="HZ")
-    g.add_argument("--on-exceed", choices=["error", "scale"], default="error",
-                   help="beyond a limit: fail (default) or scale the amplitudes down")
+    g.add_argument(
+        "--on-exceed",
+        choices=["error", "scale"],
+        default="error",
+        help="beyond a limit: fail (default) or scale the amplitudes down",
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -272,21 +348,50 @@ def _budget_args(p):
     g = p.add_argument_group(
         "uncertainty budget (GUM; the bench reference's calibration certificate)"
     )
-    g.add_argument("--budget", action="store_true",
-                   help="print the uncertainty budget of σ (and add it to --json as 'budget'); "
-                   "implied by any option below")
-    g.add_argument("--ref-u", type=float, metavar="DEG",
-                   help="uncertainty of a reference reading, deg (expanded with --ref-k)")
-    g.add_argument("--ref-k", type=float, default=1.0, metavar="K",
-                   help="coverage factor of --ref-u (default 1: a standard uncertainty)")
-    g.add_argument("--ref-scale", type=float, metavar="REL",
-                   help="reference scale error limit, relative (0.002 = 0.2 %%), rectangular")
-    g.add_argument("--timing-u", type=float, metavar="S",
-                   help="synchronisation (time-stamping) error limit, s, rectangular")
-    g.add_argument("--device-resolution", type=float, metavar="DEG",
-                   help="device resolution (quantisation step), deg")
-    g.add_argument("--coverage", type=float, default=0.95, metavar="P",
-                   help="coverage probability of U (default 0.95)")
+    g.add_argument(
+        "--budget",
+        action="store_true",
+        help="print the uncertainty budget of σ (and add it to --json as 'budget'); "
+        "implied by any option below",
+    )
+    g.add_argument(
+        "--ref-u",
+        type=float,
+        metavar="DEG",
+        help="uncertainty of a reference reading, deg (expanded with --ref-k)",
+    )
+    g.add_argument(
+        "--ref-k",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="coverage factor of --ref-u (default 1: a standard uncertainty)",
+    )
+    g.add_argument(
+        "--ref-scale",
+        type=float,
+        metavar="REL",
+        help="reference scale error limit, relative (0.002 = 0.2 %%), rectangular",
+    )
+    g.add_argument(
+        "--timing-u",
+        type=float,
+        metavar="S",
+        help="synchronisation (time-stamping) error limit, s, rectangular",
+    )
+    g.add_argument(
+        "--device-resolution",
+        type=float,
+        metavar="DEG",
+        help="device resolution (quantisation step), deg",
+    )
+    g.add_argument(
+        "--coverage",
+        type=float,
+        default=0.95,
+        metavar="P",
+        help="coverage probability of U (default 0.95)",
+    )
 
 
 def _budget(args, pair, ev):
@@ -397,8 +502,15 @@ def _cmd_deterministic(args) -> str:
         # harmonic_run asks for one whole period itself; a 3 s run may be short
         pair = load_pair(path, heading=True if args.heading else None, min_overlap_s=0.0)
         runs.append(
-            harmonic_run(pair.t, pair.x, pair.y, period_s=period, amplitude_deg=amp,
-                         heading=pair.heading, source=Path(path).name)
+            harmonic_run(
+                pair.t,
+                pair.x,
+                pair.y,
+                period_s=period,
+                amplitude_deg=amp,
+                heading=pair.heading,
+                source=Path(path).name,
+            )
         )
     table = deterministic_table(runs)
     d = {"analysis_version": __version__, "method": "deterministic", **table.to_dict()}
@@ -412,8 +524,7 @@ def _cmd_deterministic(args) -> str:
         cells = "".join(f"{'—' if v is None else format(v, '.3g'):>12}" for v in row)
         lines.append(f"±{a:<9g}" + cells)
     w = d["worst"]
-    lines.append(f"worst: ±{w['amplitude_deg']:g}°, T = {w['period_s']:g} s: "
-                 f"{w['rms_deg']:.3g}°")
+    lines.append(f"worst: ±{w['amplitude_deg']:g}°, T = {w['period_s']:g} s: {w['rms_deg']:.3g}°")
     lines.append("runs")
     for r in d["runs"]:
         lines.append(
@@ -458,15 +569,29 @@ def _profile(args):
     if args.paper:
         prof = profiles.paper_vessel_profile(args.axis)
     elif args.model:
-        missing = [f for f, v in (("--hs", args.hs), ("--tp", args.tp),
-                                  ("--roll-period", args.roll_period),
-                                  ("--damping", args.damping)) if v is None]
+        missing = [
+            f
+            for f, v in (
+                ("--hs", args.hs),
+                ("--tp", args.tp),
+                ("--roll-period", args.roll_period),
+                ("--damping", args.damping),
+            )
+            if v is None
+        ]
         if missing:
             raise AnalysisError(f"--model {args.model} needs {', '.join(missing)}")
         prof = profiles.profile_parametric(
-            model=args.model, hs_m=args.hs, tp_s=args.tp, gamma=args.gamma,
-            roll_period_s=args.roll_period, damping=args.damping, axis=args.axis, band=band,
-            slope_coefficient=args.slope_coefficient, name=args.name,
+            model=args.model,
+            hs_m=args.hs,
+            tp_s=args.tp,
+            gamma=args.gamma,
+            roll_period_s=args.roll_period,
+            damping=args.damping,
+            axis=args.axis,
+            band=band,
+            slope_coefficient=args.slope_coefficient,
+            name=args.name,
         )
     elif args.table:
         prof = profiles.read_profile_csv(args.table, axis=args.axis, band=band, name=args.name)
@@ -476,7 +601,10 @@ def _profile(args):
         rec = read_log(args.record, fs=args.record_fs)
         ch = _record_channel(rec, args.channel)
         prof = profiles.profile_from_record(
-            ch.values, ch.fs, axis=args.axis, band=band,
+            ch.values,
+            ch.fs,
+            axis=args.axis,
+            band=band,
             name=args.name or f"{Path(args.record).name} {ch.name}",
         )
     return prof
@@ -547,12 +675,19 @@ def _program(args, prof):
     from analysis.program import BenchLimits, synthesize_program
 
     limits = BenchLimits(
-        max_angle_deg=args.max_angle, max_rate_dps=args.max_rate,
-        max_accel_dps2=args.max_accel, f_min_hz=args.f_min, f_max_hz=args.f_max,
+        max_angle_deg=args.max_angle,
+        max_rate_dps=args.max_rate,
+        max_accel_dps2=args.max_accel,
+        f_min_hz=args.f_min,
+        f_max_hz=args.f_max,
     )
     return synthesize_program(
-        prof, limits=limits, seed=args.seed, n_components=args.components,
-        duration_s=args.duration or 900.0, on_exceed=args.on_exceed,
+        prof,
+        limits=limits,
+        seed=args.seed,
+        n_components=args.components,
+        duration_s=args.duration or 900.0,
+        on_exceed=args.on_exceed,
     )
 
 
@@ -606,13 +741,20 @@ def _cmd_simulate(args) -> str:
         amp, period = args.harmonic
         duration = args.duration or max(10 * period, 60.0)
         run = simulate.simulate_harmonic(
-            device, amplitude_deg=amp, period_s=period, fs=args.fs, duration_s=duration,
-            seed=args.device_seed, base_heading_deg=args.base_heading,
+            device,
+            amplitude_deg=amp,
+            period_s=period,
+            fs=args.fs,
+            duration_s=duration,
+            seed=args.device_seed,
+            base_heading_deg=args.base_heading,
         )
     else:
         if not (args.record or args.model or args.table or args.paper):
-            raise AnalysisError("simulate needs --harmonic A T or a profile source "
-                                "(--paper, --model, --table or --record)")
+            raise AnalysisError(
+                "simulate needs --harmonic A T or a profile source "
+                "(--paper, --model, --table or --record)"
+            )
         if args.seed is None:
             raise AnalysisError("simulate on a program needs --seed")
         prog = _program(args, _profile(args))
@@ -643,15 +785,17 @@ def _cmd_simulate(args) -> str:
     if args.json:
         return _dumps({"analysis_version": __version__, "simulation": s})
     parts = ", ".join(f"{k} {v:.3g}" for k, v in s["parts_deg2"].items())
-    return "\n".join([
-        f"simulated {args.device} on {s['source']}: n = {s['n']}, fs = {s['fs_hz']:g} Hz, "
-        f"{s['duration_s']:.1f} s",
-        f"σ analytic    {s['sigma_analytic_deg']:.4g}°",
-        f"mean analytic {s['mean_analytic_deg']:.4g}°",
-        f"RMS analytic  {s['rms_analytic_deg']:.4g}°",
-        f"parts, deg²   {parts}",
-        f"written       {', '.join(written)}",
-    ])
+    return "\n".join(
+        [
+            f"simulated {args.device} on {s['source']}: n = {s['n']}, fs = {s['fs_hz']:g} Hz, "
+            f"{s['duration_s']:.1f} s",
+            f"σ analytic    {s['sigma_analytic_deg']:.4g}°",
+            f"mean analytic {s['mean_analytic_deg']:.4g}°",
+            f"RMS analytic  {s['rms_analytic_deg']:.4g}°",
+            f"parts, deg²   {parts}",
+            f"written       {', '.join(written)}",
+        ]
+    )
 
 
 def _param(text):

@@ -108,8 +108,13 @@ class RuleSignal:
         return RULE_TEXT[self.rule]
 
     def to_dict(self) -> dict:
-        return {"rule": self.rule, "text": self.text, "start": self.start, "stop": self.stop,
-                "points": list(self.points)}
+        return {
+            "rule": self.rule,
+            "text": self.text,
+            "start": self.start,
+            "stop": self.stop,
+            "points": list(self.points),
+        }
 
 
 @dataclass(frozen=True)
@@ -144,10 +149,16 @@ class ControlRules:
         return tuple(sorted({i for s in self.signals for i in s.points}))
 
     def to_dict(self) -> dict:
-        return {"rule_set": self.rule_set, "centre": self.centre, "sigma": self.sigma,
-                "upper_warning": self.upper_warning, "lower_warning": self.lower_warning,
-                "upper_control": self.upper_control, "lower_control": self.lower_control,
-                "signals": [s.to_dict() for s in self.signals]}
+        return {
+            "rule_set": self.rule_set,
+            "centre": self.centre,
+            "sigma": self.sigma,
+            "upper_warning": self.upper_warning,
+            "lower_warning": self.lower_warning,
+            "upper_control": self.upper_control,
+            "lower_control": self.lower_control,
+            "signals": [s.to_dict() for s in self.signals],
+        }
 
 
 def sigma_from_moving_range(x) -> float:
@@ -169,8 +180,9 @@ def sigma_from_moving_range(x) -> float:
     return float(np.mean(np.abs(np.diff(x))) / D2)
 
 
-def run_rules(x, *, centre: float, sigma: float,
-              rule_set: RuleSet = "western_electric") -> ControlRules:
+def run_rules(
+    x, *, centre: float, sigma: float, rule_set: RuleSet = "western_electric"
+) -> ControlRules:
     """Check a sequence of individuals against the Western Electric or Nelson run rules.
 
     Parameters
@@ -205,9 +217,16 @@ def run_rules(x, *, centre: float, sigma: float,
     for rule in RULE_SETS[rule_set]:
         signals.extend(_CHECKS[rule](z, rule))
     c, s = float(centre), float(sigma)
-    return ControlRules(rule_set=rule_set, centre=c, sigma=s, upper_warning=c + 2 * s,
-                        lower_warning=c - 2 * s, upper_control=c + 3 * s,
-                        lower_control=c - 3 * s, signals=tuple(signals))
+    return ControlRules(
+        rule_set=rule_set,
+        centre=c,
+        sigma=s,
+        upper_warning=c + 2 * s,
+        lower_warning=c - 2 * s,
+        upper_control=c + 3 * s,
+        lower_control=c - 3 * s,
+        signals=tuple(signals),
+    )
 
 
 def _individuals(x) -> np.ndarray:
@@ -265,8 +284,7 @@ def _runs(mask: np.ndarray, rule: str, length: int) -> list[RuleSignal]:
 
 
 def _one_side(z: np.ndarray, rule: str, length: int) -> list[RuleSignal]:
-    return sorted(_runs(z > 0, rule, length) + _runs(z < 0, rule, length),
-                  key=lambda s: s.start)
+    return sorted(_runs(z > 0, rule, length) + _runs(z < 0, rule, length), key=lambda s: s.start)
 
 
 def _diff_runs(z: np.ndarray, rule: str, points: int, ok) -> list[RuleSignal]:
@@ -310,7 +328,9 @@ _CHECKS = {
     "N5": lambda z, r: _k_of_m(z, r, 2, 3, 2.0),
     "N6": lambda z, r: _k_of_m(z, r, 4, 5, 1.0),
     "N7": lambda z, r: _runs(np.abs(z) < 1, r, 15),
-    "N8": lambda z, r: [s for s in _runs(np.abs(z) > 1, r, 8)
-                        if np.any(z[s.start:s.stop + 1] > 0)
-                        and np.any(z[s.start:s.stop + 1] < 0)],
+    "N8": lambda z, r: [
+        s
+        for s in _runs(np.abs(z) > 1, r, 8)
+        if np.any(z[s.start : s.stop + 1] > 0) and np.any(z[s.start : s.stop + 1] < 0)
+    ],
 }

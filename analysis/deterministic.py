@@ -417,8 +417,7 @@ def deterministic_table(
     rows = tuple(amp_grid) if amp_grid is not None else tuple(sorted({k[0] for k in cells}))
     cols = tuple(per_grid) if per_grid is not None else tuple(sorted({k[1] for k in cells}))
     table = tuple(
-        tuple(cells[(a, p)].rms_error_deg if (a, p) in cells else None for p in cols)
-        for a in rows
+        tuple(cells[(a, p)].rms_error_deg if (a, p) in cells else None for p in cols) for a in rows
     )
     (wa, wp), wrun = max(cells.items(), key=lambda kv: kv[1].rms_error_deg)
     return DeterministicTable(
@@ -459,4 +458,3 @@ def _series(t, v, name):
             f"time must increase: t[{i}] = {t[i]:g} s follows t[{i - 1}] = {t[i - 1]:g} s"
         )
     return t, v
-

@@ -24,10 +24,16 @@ class _Series(Protocol):
 
     values: np.ndarray
 
+
 # quantity -> accepted column names (lower case), unit in the name: °C, %, V.
 ENVIRONMENT_COLUMNS: dict[str, tuple[str, ...]] = {
-    "temperature": ("temperature_c", "ambient_temperature_c", "temp_c", "t_amb_c",
-                    "air_temperature_c"),
+    "temperature": (
+        "temperature_c",
+        "ambient_temperature_c",
+        "temp_c",
+        "t_amb_c",
+        "air_temperature_c",
+    ),
     "humidity": ("humidity_pct", "relative_humidity_pct", "rh_pct", "humidity_percent"),
     "supply_voltage": ("supply_voltage_v", "supply_v", "voltage_v", "u_supply_v"),
 }
@@ -88,6 +94,12 @@ def environment_from_channels(channels: Mapping[str, _Series]) -> dict[str, Envi
             continue
         f = v[ok]
         out[quantity] = EnvironmentSeries(
-            name=quantity, column=str(key), n=int(f.size), n_missing=int(v.size - f.size),
-            mean=float(np.mean(f)), min=float(np.min(f)), max=float(np.max(f)))
+            name=quantity,
+            column=str(key),
+            n=int(f.size),
+            n_missing=int(v.size - f.size),
+            mean=float(np.mean(f)),
+            min=float(np.min(f)),
+            max=float(np.max(f)),
+        )
     return out

@@ -58,8 +58,16 @@ class LogFormatError(AnalysisError):
     left out when `line` is None and the parenthesis when `expected` is None.
     """
 
-    def __init__(self, path, line: int | None, message: str, expected: str | None = None, *,
-                 code: str | None = None, params: dict | None = None):
+    def __init__(
+        self,
+        path,
+        line: int | None,
+        message: str,
+        expected: str | None = None,
+        *,
+        code: str | None = None,
+        params: dict | None = None,
+    ):
         self.path = str(path)
         self.line = None if line is None else int(line)
         self.message = str(message)
@@ -79,8 +87,11 @@ class LogFormatError(AnalysisError):
 
     def __reduce__(self):
         # Celery and multiprocessing pickle exceptions; keep the four fields, code and params.
-        return (type(self), (self.path, self.line, self.message, self.expected),
-                {"code": self.code, "params": self.params})
+        return (
+            type(self),
+            (self.path, self.line, self.message, self.expected),
+            {"code": self.code, "params": self.params},
+        )
 
 
 class GapError(LogFormatError):
@@ -137,8 +148,13 @@ class RecordTooShortError(AnalysisError):
     """
 
     def __init__(
-        self, message: str, *, duration_s: float | None = None, required_s: float | None = None,
-        code: str | None = None, params: dict | None = None,
+        self,
+        message: str,
+        *,
+        duration_s: float | None = None,
+        required_s: float | None = None,
+        code: str | None = None,
+        params: dict | None = None,
     ):
         self.message = str(message)
         self.duration_s = duration_s

@@ -103,8 +103,13 @@ def spectral_findings(
     out: list[dict[str, Any]] = []
 
     def say(code: str, text: str, **values: Any) -> None:
-        out.append({"code": code, "text": text, **{k: _num(v) if isinstance(v, float) else v
-                                                    for k, v in values.items()}})
+        out.append(
+            {
+                "code": code,
+                "text": text,
+                **{k: _num(v) if isinstance(v, float) else v for k, v in values.items()},
+            }
+        )
 
     d, m, z = bands["drift"], bands["motion"], bands["noise"]
     say(
@@ -112,8 +117,12 @@ def spectral_findings(
         f"Error variance split: {_pct(d.fraction)} low-frequency drift (below {d.f2:.3g} Hz), "
         f"{_pct(m.fraction)} motion band ({m.f1:.3g}–{m.f2:.3g} Hz), "
         f"{_pct(z.fraction)} high-frequency noise (above {z.f1:.3g} Hz).",
-        drift_pct=100.0 * d.fraction, drift_hz=float(d.f2), motion_pct=100.0 * m.fraction,
-        motion_lo_hz=float(m.f1), motion_hi_hz=float(m.f2), noise_pct=100.0 * z.fraction,
+        drift_pct=100.0 * d.fraction,
+        drift_hz=float(d.f2),
+        motion_pct=100.0 * m.fraction,
+        motion_lo_hz=float(m.f1),
+        motion_hi_hz=float(m.f2),
+        noise_pct=100.0 * z.fraction,
         noise_hz=float(z.f1),
     )
     for share in (d, z):
@@ -122,7 +131,9 @@ def spectral_findings(
                 "band_dominant",
                 f"{_BAND_WORDS[share.name].capitalize()} holds {_pct(share.fraction)} of the "
                 f"error variance (σ = {share.sigma:.3g}° of {sigma:.3g}°).",
-                band=share.name, pct=100.0 * share.fraction, band_sigma_deg=float(share.sigma),
+                band=share.name,
+                pct=100.0 * share.fraction,
+                band_sigma_deg=float(share.sigma),
                 sigma_deg=float(sigma),
             )
     if sigma_time > 0:
@@ -132,7 +143,9 @@ def spectral_findings(
                 "sigma_mismatch",
                 f"Spectral and time-domain σ disagree by {_pct(mismatch)} ({sigma:.3g}° vs "
                 f"{sigma_time:.3g}°, {method}): the record may not be stationary.",
-                pct=100.0 * mismatch, sigma_deg=float(sigma), sigma_time_deg=float(sigma_time),
+                pct=100.0 * mismatch,
+                sigma_deg=float(sigma),
+                sigma_time_deg=float(sigma_time),
                 method=method,
             )
     if interval["widened_to_time"] and ci is not None:
@@ -141,7 +154,9 @@ def spectral_findings(
             f"The 95 % interval of σ was extended to {ci[0]:.3g}–{ci[1]:.3g}° so that it holds "
             f"the time-domain σ {sigma_time:.3g}° as well: Welch's per-segment centring loses "
             "the error that varies slower than a segment.",
-            ci_lo_deg=float(ci[0]), ci_hi_deg=float(ci[1]), sigma_time_deg=float(sigma_time),
+            ci_lo_deg=float(ci[0]),
+            ci_hi_deg=float(ci[1]),
+            sigma_time_deg=float(sigma_time),
         )
     long_period = duration / _SLOW_CYCLES
     slow_share = interval["slow_share"]
@@ -153,7 +168,9 @@ def spectral_findings(
             f"{long_period:.4g} s (half the record), a drift the record hardly resolves; "
             "centring the record removes part of it, so σ and its interval may be low. "
             "Record longer, or find the drift's cause.",
-            pct=100.0 * slow_share, period_s=float(long_period), dof_sigma=float(dof_sigma),
+            pct=100.0 * slow_share,
+            period_s=float(long_period),
+            dof_sigma=float(dof_sigma),
             centring_loss_pct=100.0 * float(interval["centring_loss"]),
         )
     if motion_band_given is not None and tuple(motion_band) != tuple(motion_band_given):
@@ -163,8 +180,10 @@ def spectral_findings(
             f"was widened to {motion_band[0]:.4g}–{motion_band[1]:.4g} Hz "
             f"({_BAND_WIDEN_CELLS:g} × the {resolution_hz:.3g} Hz resolution each side) so "
             "that the estimate's leakage from the motion is not counted as drift or noise.",
-            given_lo_hz=float(motion_band_given[0]), given_hi_hz=float(motion_band_given[1]),
-            lo_hz=float(motion_band[0]), hi_hz=float(motion_band[1]),
+            given_lo_hz=float(motion_band_given[0]),
+            given_hi_hz=float(motion_band_given[1]),
+            lo_hz=float(motion_band[0]),
+            hi_hz=float(motion_band[1]),
             resolution_hz=float(resolution_hz),
         )
     slow = band_variance(f, G, 0.0, resolution_hz)
@@ -175,7 +194,8 @@ def spectral_findings(
             f"the estimate's resolution (periods longer than {1 / resolution_hz:.4g} s): a drift "
             "slower than the analysis resolves, so σ depends on the record length and the "
             "record may not be stationary.",
-            pct=100.0 * slow / variance, resolution_hz=float(resolution_hz),
+            pct=100.0 * slow / variance,
+            resolution_hz=float(resolution_hz),
             period_s=float(1 / resolution_hz),
         )
     if sigma > 0 and abs(mean) > sigma:
@@ -183,15 +203,19 @@ def spectral_findings(
             "mean_dominates",
             f"The mean (systematic) error {mean:.3g}° exceeds σ {sigma:.3g}°: "
             f"RMS = {math.hypot(mean, sigma):.3g}° is dominated by it; check the zero alignment.",
-            mean_deg=float(mean), sigma_deg=float(sigma), rms_deg=float(math.hypot(mean, sigma)),
+            mean_deg=float(mean),
+            sigma_deg=float(sigma),
+            rms_deg=float(math.hypot(mean, sigma)),
         )
     if user_band is not None:
         say(
             "user_band",
             f"σ in {user_band.f1:.3g}–{user_band.f2:.3g} Hz is {user_band.sigma:.3g}° "
             f"({_pct(user_band.fraction)} of the error variance).",
-            f1_hz=float(user_band.f1), f2_hz=float(user_band.f2),
-            band_sigma_deg=float(user_band.sigma), pct=100.0 * user_band.fraction,
+            f1_hz=float(user_band.f1),
+            f2_hz=float(user_band.f2),
+            band_sigma_deg=float(user_band.sigma),
+            pct=100.0 * user_band.fraction,
         )
     return out
 

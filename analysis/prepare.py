@@ -331,7 +331,13 @@ def align(
     _check_overlap(lo, hi, tr, min_overlap_s, absolute or rezero)
     steps = _Steps()
     lo, hi = _gaps(
-        ((reference, tr), (device, td)), lo, hi, max_gap_s, on_gap, min_overlap_s, findings,
+        ((reference, tr), (device, td)),
+        lo,
+        hi,
+        max_gap_s,
+        on_gap,
+        min_overlap_s,
+        findings,
         steps,
     )
     h_ref, h_dev = steps.median(tr), steps.median(td)
@@ -353,8 +359,7 @@ def align(
 
     def sample(shift):
         """x, y at the clock's instants; the device compared with x(t - shift)."""
-        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading,
-                       steps)
+        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading, steps)
 
     t, x, y, c_idx, s_notes, s_findings = sample(0.0)
     _check_samples(t, lo, hi, min_overlap_s)
@@ -470,7 +475,8 @@ def load_pair(
                 "missing column: no " + " and no ".join(missing) + " column",
                 expected="columns named x/ref/reference/bench and y/device/dut/output, "
                 "or reference_col=/device_col=, or a separate bench log",
-                code="missing_channels", params={"missing": list(missing)},
+                code="missing_channels",
+                params={"missing": list(missing)},
             )
         ref_ch, dev_ch = device_rec.channels["reference"], device_rec.channels["device"]
     else:
@@ -515,8 +521,11 @@ def load_pair(
         what, names = detected
         why = ", ".join(
             ([f"the device channel is {what}"] if what else [])
-            + ([f"read from {', '.join(names)}" if what else f"channels named {', '.join(names)}"]
-               if names else [])
+            + (
+                [f"read from {', '.join(names)}" if what else f"channels named {', '.join(names)}"]
+                if names
+                else []
+            )
         )
         found = _finding(
             "heading_detected",
@@ -572,9 +581,13 @@ def _heading_names(*recs_channels) -> list[str]:
 def _check_overlap(lo, hi, tr, min_overlap_s, told_clock):
     inside = int(np.count_nonzero((tr >= lo) & (tr <= hi)))
     if not hi - lo >= min_overlap_s or inside < 8:
-        hint = "" if told_clock else (
-            "; the two logs' relative times were taken as one clock (rezero=True / --rezero "
-            "takes both as starting at their first samples)"
+        hint = (
+            ""
+            if told_clock
+            else (
+                "; the two logs' relative times were taken as one clock (rezero=True / --rezero "
+                "takes both as starting at their first samples)"
+            )
         )
         raise RecordTooShortError(
             f"the records overlap for {max(hi - lo, 0.0):.3g} s ({inside} reference samples), "
@@ -582,8 +595,12 @@ def _check_overlap(lo, hi, tr, min_overlap_s, told_clock):
             duration_s=float(max(hi - lo, 0.0)),
             required_s=float(min_overlap_s),
             code="no_overlap" if not hi > lo else "overlap_too_short",
-            params={"duration_s": float(max(hi - lo, 0.0)), "required_s": float(min_overlap_s),
-                    "samples": inside, "one_clock": not told_clock},
+            params={
+                "duration_s": float(max(hi - lo, 0.0)),
+                "required_s": float(min_overlap_s),
+                "samples": inside,
+                "one_clock": not told_clock,
+            },
         )
 
 
@@ -595,8 +612,12 @@ def _check_samples(t, lo, hi, min_overlap_s):
             duration_s=float(max(hi - lo, 0.0)),
             required_s=float(min_overlap_s),
             code="overlap_too_short",
-            params={"duration_s": float(max(hi - lo, 0.0)), "required_s": float(min_overlap_s),
-                    "samples": int(t.size), "one_clock": False},
+            params={
+                "duration_s": float(max(hi - lo, 0.0)),
+                "required_s": float(min_overlap_s),
+                "samples": int(t.size),
+                "one_clock": False,
+            },
         )
 
 
@@ -631,8 +652,14 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings, steps):
             t_s=a,
             max_gap_s=limit,
             code="hole",
-            params={"gap_s": step, "from_s": float(ch.t[k]), "to_s": float(ch.t[k + 1]),
-                    "missing": max(round(step / h) - 1, 1), "step_s": h, "max_gap_s": limit},
+            params={
+                "gap_s": step,
+                "from_s": float(ch.t[k]),
+                "to_s": float(ch.t[k + 1]),
+                "missing": max(round(step / h) - 1, 1),
+                "step_s": h,
+                "max_gap_s": limit,
+            },
         )
     segments, cur = [], lo
     for a, b, *_ in holes:
@@ -649,8 +676,11 @@ def _gaps(records, lo, hi, max_gap_s, on_gap, min_overlap_s, findings, steps):
             duration_s=float(seg_hi - seg_lo),
             required_s=float(min_overlap_s),
             code="split_too_short",
-            params={"holes": len(holes), "duration_s": float(seg_hi - seg_lo),
-                    "required_s": float(min_overlap_s)},
+            params={
+                "holes": len(holes),
+                "duration_s": float(seg_hi - seg_lo),
+                "required_s": float(min_overlap_s),
+            },
         )
     longest = max(holes, key=lambda v: v[1] - v[0])
     findings.append(
@@ -689,10 +719,14 @@ def _heading_steps(ch, t, v, lo, hi, interpolated, findings):
             line,
             f"{prefix}the heading changes by {d[k]:.4g}° between successive samples "
             f"({v[k]:.6g}° → {v[k + 1]:.6g}°): interpolating it could alias a turn by 360°",
-            code="heading_step", params={"step_deg": float(d[k]), "from_deg": float(v[k]),
-                                         "to_deg": float(v[k + 1]),
-                                         "limit_deg": _MAX_HEADING_STEP_DEG,
-                                         "sample": prefix.rstrip(": ")},
+            code="heading_step",
+            params={
+                "step_deg": float(d[k]),
+                "from_deg": float(v[k]),
+                "to_deg": float(v[k + 1]),
+                "limit_deg": _MAX_HEADING_STEP_DEG,
+                "sample": prefix.rstrip(": "),
+            },
             expected=f"successive headings within {_MAX_HEADING_STEP_DEG:g}°, or this log as "
             "the low-rate clock (the other log sampled faster)",
         )
@@ -838,8 +872,9 @@ def _sample_at_device(tr, xr, td, yd, lo, hi, shift, heading, notes):
     return t, x, y, idx
 
 
-def _sample_at_reference(tr, xr, td, yd, lo, hi, shift, reference, device, heading, notes,
-                         findings):
+def _sample_at_reference(
+    tr, xr, td, yd, lo, hi, shift, reference, device, heading, notes, findings
+):
     """The reference clock: its samples as recorded, the device interpolated linearly there."""
     keep = (tr >= lo) & (tr <= hi) & (tr + shift >= td[0]) & (tr + shift <= td[-1])
     idx = np.flatnonzero(keep)
@@ -976,7 +1011,7 @@ def _cross_correlation(u: np.ndarray, v: np.ndarray, kmax: int):
     n = u.size
     nfft = next_fast_len(n + kmax)
     c = np.fft.irfft(np.conj(np.fft.rfft(u, nfft)) * np.fft.rfft(v, nfft), nfft)
-    return np.concatenate([c[nfft - kmax:], c[: kmax + 1]]), np.arange(-kmax, kmax + 1)
+    return np.concatenate([c[nfft - kmax :], c[: kmax + 1]]), np.arange(-kmax, kmax + 1)
 
 
 def _refuse_wrapped(ch, t, x, y, idx):
@@ -990,7 +1025,8 @@ def _refuse_wrapped(ch, t, x, y, idx):
     k = int(bad[0])
     line, prefix = _where(ch, int(idx[k]))
     what = (
-        f"jumps from {e[k - 1]:.5g}° to {e[k]:.5g}°" if k > 0 and jump[k - 1]
+        f"jumps from {e[k - 1]:.5g}° to {e[k]:.5g}°"
+        if k > 0 and jump[k - 1]
         else f"reaches {e[k]:.5g}°"
     )
     raise LogFormatError(
@@ -998,8 +1034,11 @@ def _refuse_wrapped(ch, t, x, y, idx):
         line,
         f"{prefix}the error y − x {what} (a heading across north?)",
         code="heading_error_jump",
-        params={"from_deg": float(e[k - 1]) if k > 0 and jump[k - 1] else None,
-                "to_deg": float(e[k]), "sample": prefix.rstrip(": ")},
+        params={
+            "from_deg": float(e[k - 1]) if k > 0 and jump[k - 1] else None,
+            "to_deg": float(e[k]),
+            "sample": prefix.rstrip(": "),
+        },
         expected="heading=True (--heading) for a heading or course, which wraps the error "
         "into (−180°, 180°]",
     )

@@ -71,8 +71,12 @@ def bench_limit_problems(
     problem.
     """
     out: dict[str, str] = {}
-    for name, v in (("max_angle_deg", max_angle_deg), ("max_rate_dps", max_rate_dps),
-                    ("max_accel_dps2", max_accel_dps2), ("f_max_hz", f_max_hz)):
+    for name, v in (
+        ("max_angle_deg", max_angle_deg),
+        ("max_rate_dps", max_rate_dps),
+        ("max_accel_dps2", max_accel_dps2),
+        ("f_max_hz", f_max_hz),
+    ):
         if v is not None and not (math.isfinite(v) and v > 0):
             out[name] = "not_positive"
     if f_min_hz is not None and not (math.isfinite(f_min_hz) and f_min_hz >= 0):
@@ -901,23 +905,31 @@ def _target_variance(profile, program):
     return target_var
 
 
-def _sub_bands(own_edges, edges, hi, target_var, achieved_var, total_t, min_fraction,
-               alarm_db, abort_db):
+def _sub_bands(
+    own_edges, edges, hi, target_var, achieved_var, total_t, min_fraction, alarm_db, abort_db
+):
     """Each band's own level before merging, with the merged band it went into."""
     sub_bands = []
     for a, b in itertools.pairwise(own_edges):
         tv, av = target_var(a, b), achieved_var(a, b)
         lvl = _level_db(av, tv)
         k = int(np.searchsorted(edges, a, side="right")) - 1
-        sub_bands.append((
-            float(a), float(min(b, hi)), tv, av, lvl,
-            # a weak band alone never invalidates a run: beyond the abort level it alarms;
-            # one with next to no target power (< min_fraction/10) is listed, not judged
-            "alarm"
-            if tv >= 0.1 * min_fraction * total_t and _status(lvl, alarm_db, abort_db) != "ok"
-            else "ok",
-            k, tv / total_t,
-        ))
+        sub_bands.append(
+            (
+                float(a),
+                float(min(b, hi)),
+                tv,
+                av,
+                lvl,
+                # a weak band alone never invalidates a run: beyond the abort level it alarms;
+                # one with next to no target power (< min_fraction/10) is listed, not judged
+                "alarm"
+                if tv >= 0.1 * min_fraction * total_t and _status(lvl, alarm_db, abort_db) != "ok"
+                else "ok",
+                k,
+                tv / total_t,
+            )
+        )
     return sub_bands
 
 

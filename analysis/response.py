@@ -423,4 +423,3 @@ def predict_sigma(
         sigma_with_unreliable=math.sqrt(full),
         unreliable=unreliable,
     )
-

@@ -366,7 +366,6 @@ class Evaluation:
 # lag windows and correlation functions
 
 
-
 def correlation_functions(
     x, y, fs: float, *, max_lag_s: float | None = None, heading: bool = False, detrend=None
 ) -> Correlations:
@@ -452,7 +451,6 @@ def psd_from_correlation(r, fs: float, *, window: str = "parzen") -> tuple[np.nd
     m = r.size - 1
     w = lag_window(window, m)
     return _grid(m, fs), _bt_sym(w * r, m) * (2.0 / fs)
-
 
 
 def motion_band_from_psd(
@@ -649,9 +647,7 @@ def evaluate(
     f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
     if motion_band is None:
         if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
-            mb = motion_band_from_psd(
-                sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor
-            )
+            mb = motion_band_from_psd(sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor)
             mb_source = (
                 f"estimated: where the reference's {sp.method} PSD is within "
                 f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
@@ -672,9 +668,13 @@ def evaluate(
     else:
         mb_given = _check_band(motion_band, fs, "motion_band")
         mb = _widen_band(mb_given, sp.resolution_hz, fs)
-        mb_source = "given" if mb == mb_given else (
-            f"given {mb_given[0]:.4g}–{mb_given[1]:.4g} Hz, widened by "
-            f"{_BAND_WIDEN_CELLS:g} resolution bandwidths for the estimate's leakage"
+        mb_source = (
+            "given"
+            if mb == mb_given
+            else (
+                f"given {mb_given[0]:.4g}–{mb_given[1]:.4g} Hz, widened by "
+                f"{_BAND_WIDEN_CELLS:g} resolution bandwidths for the estimate's leakage"
+            )
         )
     weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
     dofs = _DofEngine(ec, weights, split=mb[1], q=max(1, (sp.nperseg or 0) // 32))
@@ -686,8 +686,11 @@ def evaluate(
         # E[σ̂²] = σ²(1 − loss): the interval of the process σ is the χ² one over √(1 − loss)
         ci = (ci[0] / math.sqrt(1.0 - loss), ci[1] / math.sqrt(1.0 - loss))
     interval = {
-        "dof_lag_s": dof_lag / fs, "closed": dof_closed, "widened_to_time": False,
-        "centring_loss": loss, "slow_share": dofs.slow_share(_SLOW_CYCLES),
+        "dof_lag_s": dof_lag / fs,
+        "closed": dof_closed,
+        "widened_to_time": False,
+        "centring_loss": loss,
+        "slow_share": dofs.slow_share(_SLOW_CYCLES),
     }
     if (
         sp.method == WELCH

@@ -39,8 +39,12 @@ def _record(n, seed=0):
     rng = np.random.default_rng(seed)
     t = np.arange(n) / FS
     x = np.zeros(n)
-    for f, a, p in zip(np.linspace(0.05, 0.5, 12), rng.uniform(1, 4, 12),
-                       rng.uniform(0, 2 * np.pi, 12), strict=True):
+    for f, a, p in zip(
+        np.linspace(0.05, 0.5, 12),
+        rng.uniform(1, 4, 12),
+        rng.uniform(0, 2 * np.pi, 12),
+        strict=True,
+    ):
         x += a * np.sin(2 * np.pi * f * t + p)
     wn = 2 * np.pi * 5.0
     b, a = signal.bilinear([wn**2], [1, 2 * 0.7 * wn, wn**2], FS)
@@ -115,8 +119,9 @@ def main(sizes=SIZES, quick=False):
 def _cli(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("sizes", nargs="*", type=int, help=f"samples (default {SIZES})")
-    ap.add_argument("--quick", action="store_true",
-                    help="a tenth of each size, one repetition (smoke run)")
+    ap.add_argument(
+        "--quick", action="store_true", help="a tenth of each size, one repetition (smoke run)"
+    )
     args = ap.parse_args(argv)
     sizes = tuple(args.sizes) or SIZES
     if args.quick:

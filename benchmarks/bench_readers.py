@@ -198,16 +198,21 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="90 000 lines only (CI smoke run)")
     p.add_argument("--sizes", type=int, nargs="+", help="line counts (default 90k 900k 3.6M)")
     p.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
-    p.add_argument("--evaluate", action="store_true",
-                   help="also time `python -m analysis evaluate` of the 900 000-row CSV")
+    p.add_argument(
+        "--evaluate",
+        action="store_true",
+        help="also time `python -m analysis evaluate` of the 900 000-row CSV",
+    )
     p.add_argument("--dir", help="folder for the generated files (default: a temporary one)")
     args = p.parse_args(argv)
     sizes = (90_000,) if args.quick else tuple(args.sizes or SIZES)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.dir or tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        print(f"{'file':<14} {'lines':>9} {'MB':>7} {'read_log s':>10} {'C tok s':>8} "
-              f"{'ratio':>6} {'peak MB':>8} {'×size':>6}")
+        print(
+            f"{'file':<14} {'lines':>9} {'MB':>7} {'read_log s':>10} {'C tok s':>8} "
+            f"{'ratio':>6} {'peak MB':>8} {'×size':>6}"
+        )
         for kind in args.kinds:
             for n in sizes:
                 path = write_file(kind, n, folder)
@@ -215,14 +220,19 @@ def main(argv=None) -> int:
                 repeat = 3 if n <= 1_000_000 else 2
                 ours = measure("read_log", path, kind, repeat)
                 ref = measure("pandas", path, kind, repeat)
-                print(f"{kind:<14} {n:>9} {mb:>7.1f} {ours['s']:>10.3f} {ref['s']:>8.3f} "
-                      f"{ours['s'] / ref['s']:>6.2f} {ours['rss_mb']:>8.0f} "
-                      f"{ours['rss_mb'] / mb:>6.1f}", flush=True)
+                print(
+                    f"{kind:<14} {n:>9} {mb:>7.1f} {ours['s']:>10.3f} {ref['s']:>8.3f} "
+                    f"{ours['s'] / ref['s']:>6.2f} {ours['rss_mb']:>8.0f} "
+                    f"{ours['rss_mb'] / mb:>6.1f}",
+                    flush=True,
+                )
         if args.evaluate:
             path = write_file("csv-comma", 900_000, folder)
             r = bench_evaluate(path)
-            print(f"evaluate 900k CSV (best of 3): CLI {r['cli_s']:.2f} s, read_csv + plain BT "
-                  f"{r['baseline_s']:.2f} s, ratio {r['ratio']:.2f}")
+            print(
+                f"evaluate 900k CSV (best of 3): CLI {r['cli_s']:.2f} s, read_csv + plain BT "
+                f"{r['baseline_s']:.2f} s, ratio {r['ratio']:.2f}"
+            )
     return 0
 
 

@@ -104,8 +104,10 @@ class Size:
         # Batches of 50 devices, at least ten (a tenth is one batch or more), a multiple of ten.
         batches = max(10, round(devices / (N_DEVICES / N_BATCHES) / 10) * 10)
         if devices < batches or runs < devices:
-            raise SystemExit(f"{devices} devices and {runs} runs: want at least {batches} "
-                             "devices and a run per device")
+            raise SystemExit(
+                f"{devices} devices and {runs} runs: want at least {batches} "
+                "devices and a run per device"
+            )
         return cls(devices=devices - devices % batches, batches=batches, runs=runs)
 
 
@@ -140,8 +142,9 @@ class _Inserter:
         for obj in objs:  # preparing rows to write, not computing statistics
             obj.pk = self.next_id
             self.next_id += 1
-            rows.append(tuple(f.get_db_prep_save(f.pre_save(obj, True), connection)
-                              for f in self.fields))
+            rows.append(
+                tuple(f.get_db_prep_save(f.pre_save(obj, True), connection) for f in self.fields)
+            )
             obj._state.adding = False
         if not rows:
             return objs
@@ -154,18 +157,22 @@ class _Inserter:
                 marks = ", ".join(["%s"] * len(self.fields))
                 step = max(1, connection.ops.bulk_batch_size(self.fields, rows))
                 for i in range(0, len(rows), step):
-                    chunk = rows[i:i + step]
-                    cur.execute(f"INSERT INTO {self.table} ({self.columns}) VALUES "
-                                + ", ".join([f"({marks})"] * len(chunk)),
-                                [v for r in chunk for v in r])
+                    chunk = rows[i : i + step]
+                    cur.execute(
+                        f"INSERT INTO {self.table} ({self.columns}) VALUES "
+                        + ", ".join([f"({marks})"] * len(chunk)),
+                        [v for r in chunk for v in r],
+                    )
         return objs
 
     def close(self) -> None:
         """Move the id sequence past the ids given here (PostgreSQL; SQLite follows alone)."""
         if connection.vendor == "postgresql":
             with connection.cursor() as cur:
-                cur.execute("SELECT setval(pg_get_serial_sequence(%s, 'id'), %s)",
-                            [self.model._meta.db_table, self.next_id - 1])
+                cur.execute(
+                    "SELECT setval(pg_get_serial_sequence(%s, 'id'), %s)",
+                    [self.model._meta.db_table, self.next_id - 1],
+                )
 
 
 # --------------------------------------------------------------------------------------------
@@ -188,58 +195,139 @@ def _fixed_rows():
     qa = Group.objects.get(name="qa_operator")
     for u in ops:
         u.groups.add(qa)
-    types = DeviceType.objects.bulk_create([
-        DeviceType(code=f"{TAG}-incl", name="Bench-stats inclinometer", kind="inclinometer",
-                   quantity="roll"),
-        DeviceType(code=f"{TAG}-comp", name="Bench-stats compass", kind="magnetic_compass",
-                   quantity="heading"),
-    ])
-    models = DeviceModel.objects.bulk_create([
-        DeviceModel(device_type=types[0 if MODEL_SIGMA[i] < 0.6 else 1],
-                    manufacturer=TAG, name=f"M{i + 1}") for i in range(N_MODELS)])
-    profiles = SeaStateProfile.objects.bulk_create([
-        SeaStateProfile(family=f"{TAG}-p{i + 1}", name=f"{TAG} sea state {i + 3}", axis="roll",
-                        source="parametric", spectrum={"f": [0.05, 0.1, 0.2], "G": [1, 4, 1]},
-                        band_lo_hz=0.04, band_hi_hz=0.4, sigma_deg=2.0 + i)
-        for i in range(N_PROFILES)])
-    benches = Bench.objects.bulk_create([
-        Bench(code=f"{TAG}-b{i + 1}", name=f"{TAG} bench {i + 1}", axis="roll",
-              max_angle_deg=30, max_rate_dps=20, max_accel_dps2=50, f_min_hz=0.02, f_max_hz=1,
-              reference_sensor="encoder", calibration_due=dt.date(2099, 1, 1))
-        for i in range(N_BENCHES)])
-    tolerances = Tolerance.objects.bulk_create([
-        Tolerance(device_model=m, profile=p, name=f"{TAG} {m.name} {p.family}",
-                  sigma_limit_deg=round(MODEL_SIGMA[i] * (1.35 + 0.1 * j), 3),
-                  mean_limit_deg=0.5 if MODEL_SIGMA[i] > 0.6 else None)
-        for i, m in enumerate(models) for j, p in enumerate(profiles)])
-    SeaTrialReference.objects.bulk_create([
-        SeaTrialReference(name=f"{TAG} trial {i}", device_model=m, vessel=f"{TAG} vessel",
-                          axis="roll", reference_instrument="FOG INS",
-                          trial_date=dt.date(2023, 9, 1), profile=p, status="done",
-                          sigma_deg=MODEL_SIGMA[i] * 0.8, mean_deg=0.0)
-        for i, m in enumerate(models) for p in profiles[:2]])
-    return {"ops": ops, "manager": manager, "models": models, "profiles": profiles,
-            "benches": benches, "tolerances": {(t.device_model_id, t.profile_id): t
-                                               for t in tolerances}}
+    types = DeviceType.objects.bulk_create(
+        [
+            DeviceType(
+                code=f"{TAG}-incl",
+                name="Bench-stats inclinometer",
+                kind="inclinometer",
+                quantity="roll",
+            ),
+            DeviceType(
+                code=f"{TAG}-comp",
+                name="Bench-stats compass",
+                kind="magnetic_compass",
+                quantity="heading",
+            ),
+        ]
+    )
+    models = DeviceModel.objects.bulk_create(
+        [
+            DeviceModel(
+                device_type=types[0 if MODEL_SIGMA[i] < 0.6 else 1],
+                manufacturer=TAG,
+                name=f"M{i + 1}",
+            )
+            for i in range(N_MODELS)
+        ]
+    )
+    profiles = SeaStateProfile.objects.bulk_create(
+        [
+            SeaStateProfile(
+                family=f"{TAG}-p{i + 1}",
+                name=f"{TAG} sea state {i + 3}",
+                axis="roll",
+                source="parametric",
+                spectrum={"f": [0.05, 0.1, 0.2], "G": [1, 4, 1]},
+                band_lo_hz=0.04,
+                band_hi_hz=0.4,
+                sigma_deg=2.0 + i,
+            )
+            for i in range(N_PROFILES)
+        ]
+    )
+    benches = Bench.objects.bulk_create(
+        [
+            Bench(
+                code=f"{TAG}-b{i + 1}",
+                name=f"{TAG} bench {i + 1}",
+                axis="roll",
+                max_angle_deg=30,
+                max_rate_dps=20,
+                max_accel_dps2=50,
+                f_min_hz=0.02,
+                f_max_hz=1,
+                reference_sensor="encoder",
+                calibration_due=dt.date(2099, 1, 1),
+            )
+            for i in range(N_BENCHES)
+        ]
+    )
+    tolerances = Tolerance.objects.bulk_create(
+        [
+            Tolerance(
+                device_model=m,
+                profile=p,
+                name=f"{TAG} {m.name} {p.family}",
+                sigma_limit_deg=round(MODEL_SIGMA[i] * (1.35 + 0.1 * j), 3),
+                mean_limit_deg=0.5 if MODEL_SIGMA[i] > 0.6 else None,
+            )
+            for i, m in enumerate(models)
+            for j, p in enumerate(profiles)
+        ]
+    )
+    SeaTrialReference.objects.bulk_create(
+        [
+            SeaTrialReference(
+                name=f"{TAG} trial {i}",
+                device_model=m,
+                vessel=f"{TAG} vessel",
+                axis="roll",
+                reference_instrument="FOG INS",
+                trial_date=dt.date(2023, 9, 1),
+                profile=p,
+                status="done",
+                sigma_deg=MODEL_SIGMA[i] * 0.8,
+                mean_deg=0.0,
+            )
+            for i, m in enumerate(models)
+            for p in profiles[:2]
+        ]
+    )
+    return {
+        "ops": ops,
+        "manager": manager,
+        "models": models,
+        "profiles": profiles,
+        "benches": benches,
+        "tolerances": {(t.device_model_id, t.profile_id): t for t in tolerances},
+    }
 
 
-def _seed_part(fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: int,
-               cert_seq: int) -> int:
+def _seed_part(
+    fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: int, cert_seq: int
+) -> int:
     """Batches ``batch_from … batch_to − 1``, their devices and ``runs`` runs among them,
     inserted in chunks of :data:`CHUNK` runs (memory stays flat at a million runs)."""
     per_batch = size.devices // size.batches
-    models, profiles, benches, ops = (fixed["models"], fixed["profiles"], fixed["benches"],
-                                      fixed["ops"])
+    models, profiles, benches, ops = (
+        fixed["models"],
+        fixed["profiles"],
+        fixed["benches"],
+        fixed["ops"],
+    )
     ins = fixed["inserters"]
-    batches = ins[ProductionBatch].insert([
-        ProductionBatch(device_model_id=models[b % N_MODELS].pk, code=f"{TAG}-{b + 1:05d}",
-                        produced_on=(T_START + dt.timedelta(days=3 * b)).date())
-        for b in range(batch_from, batch_to)])
-    devices = ins[Device].insert([
-        Device(device_model_id=batch.device_model_id, batch_id=batch.pk,
-               serial=f"{SERIAL}{b * per_batch + k + 1:07d}")
-        for b, batch in zip(range(batch_from, batch_to), batches, strict=True)
-        for k in range(per_batch)])
+    batches = ins[ProductionBatch].insert(
+        [
+            ProductionBatch(
+                device_model_id=models[b % N_MODELS].pk,
+                code=f"{TAG}-{b + 1:05d}",
+                produced_on=(T_START + dt.timedelta(days=3 * b)).date(),
+            )
+            for b in range(batch_from, batch_to)
+        ]
+    )
+    devices = ins[Device].insert(
+        [
+            Device(
+                device_model_id=batch.device_model_id,
+                batch_id=batch.pk,
+                serial=f"{SERIAL}{b * per_batch + k + 1:07d}",
+            )
+            for b, batch in zip(range(batch_from, batch_to), batches, strict=True)
+            for k in range(per_batch)
+        ]
+    )
     device_ids = np.array([d.pk for d in devices])
     fixed["new_devices"] = device_ids.tolist()
     del devices
@@ -252,8 +340,9 @@ def _seed_part(fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: 
     runs = which.size
     batch_idx = which // per_batch + batch_from
     model_idx = batch_idx % N_MODELS
-    profile_idx = np.where(rng.random(runs) < 0.85, batch_idx % N_PROFILES,
-                           rng.integers(0, N_PROFILES, runs))
+    profile_idx = np.where(
+        rng.random(runs) < 0.85, batch_idx % N_PROFILES, rng.integers(0, N_PROFILES, runs)
+    )
     bench_idx = rng.integers(0, N_BENCHES, runs)
     bias = np.where(bench_idx == N_BENCHES - 1, 1.12, 1.0)  # one bench reads 12 % high
     drift = 1.0 + 0.08 * np.sin(batch_idx / 9.0)  # the line drifts slowly batch to batch
@@ -269,36 +358,63 @@ def _seed_part(fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: 
     for lo in range(0, runs, CHUNK):  # chunks of rows to insert, not statistics
         idx = range(lo, min(lo + CHUNK, runs))
         done = [bool(status[i] == "done" and not deterministic[i]) for i in idx]
-        run_objs = ins[BenchRun].insert([BenchRun(
-            device_id=int(device_ids[which[i]]), bench_id=benches[bench_idx[i]].pk,
-            profile_id=profiles[profile_idx[i]].pk,
-            method="deterministic" if deterministic[i] else "spectral",
-            operator_id=ops[i % N_OPERATORS].pk,
-            # Test time: the batch's production day plus up to three weeks, in device order.
-            tested_at=T_START + dt.timedelta(days=3 * int(batch_idx[i]) + float(day[i]),
-                                             minutes=i % 100_000),
-            status=str(status[i]),
-            motion_valid=bool(motion_valid[i]) if status[i] == "done" else None,
-            bench_in_calibration=True,
-            sigma_deg=float(sigma[i]) if ok else None,
-            mean_deg=float(mean[i]) if ok else None) for i, ok in zip(idx, done, strict=True)])
+        run_objs = ins[BenchRun].insert(
+            [
+                BenchRun(
+                    device_id=int(device_ids[which[i]]),
+                    bench_id=benches[bench_idx[i]].pk,
+                    profile_id=profiles[profile_idx[i]].pk,
+                    method="deterministic" if deterministic[i] else "spectral",
+                    operator_id=ops[i % N_OPERATORS].pk,
+                    # Test time: the batch's production day plus up to three weeks, in device order.
+                    tested_at=T_START
+                    + dt.timedelta(days=3 * int(batch_idx[i]) + float(day[i]), minutes=i % 100_000),
+                    status=str(status[i]),
+                    motion_valid=bool(motion_valid[i]) if status[i] == "done" else None,
+                    bench_in_calibration=True,
+                    sigma_deg=float(sigma[i]) if ok else None,
+                    mean_deg=float(mean[i]) if ok else None,
+                )
+                for i, ok in zip(idx, done, strict=True)
+            ]
+        )
         results = []
         for i, r, ok in zip(idx, run_objs, done, strict=True):
             if not ok:
                 continue
             latest[int(which[i])] = (r.pk, i)
             d, m, z = (float(v) for v in fr[i])
-            results.append(AnalysisResult(
-                run_id=r.pk, analysis_version=TAG, params={}, sigma_deg=r.sigma_deg,
-                mean_deg=r.mean_deg, rms_deg=float(np.hypot(r.sigma_deg, r.mean_deg)),
-                sigma_time_deg=r.sigma_deg, sigma_ci_low_deg=r.sigma_deg * 0.85,
-                sigma_ci_high_deg=r.sigma_deg * 1.2, dof=38, n=90_000, fs_hz=100,
-                duration_s=900, content_sha256="0" * 64,
-                summary={"sigma_deg": r.sigma_deg, "mean_deg": r.mean_deg,
-                         "bands": {"drift": {"fraction": d}, "motion": {"fraction": m},
-                                   "noise": {"fraction": z}},
-                         "findings": [f"Error variance split: {d:.0%} low-frequency drift, "
-                                      f"{m:.0%} motion band, {z:.0%} high-frequency noise."]}))
+            results.append(
+                AnalysisResult(
+                    run_id=r.pk,
+                    analysis_version=TAG,
+                    params={},
+                    sigma_deg=r.sigma_deg,
+                    mean_deg=r.mean_deg,
+                    rms_deg=float(np.hypot(r.sigma_deg, r.mean_deg)),
+                    sigma_time_deg=r.sigma_deg,
+                    sigma_ci_low_deg=r.sigma_deg * 0.85,
+                    sigma_ci_high_deg=r.sigma_deg * 1.2,
+                    dof=38,
+                    n=90_000,
+                    fs_hz=100,
+                    duration_s=900,
+                    content_sha256="0" * 64,
+                    summary={
+                        "sigma_deg": r.sigma_deg,
+                        "mean_deg": r.mean_deg,
+                        "bands": {
+                            "drift": {"fraction": d},
+                            "motion": {"fraction": m},
+                            "noise": {"fraction": z},
+                        },
+                        "findings": [
+                            f"Error variance split: {d:.0%} low-frequency drift, "
+                            f"{m:.0%} motion band, {z:.0%} high-frequency noise."
+                        ],
+                    },
+                )
+            )
         ins[AnalysisResult].insert(results)
     # A certificate on the latest done run of a third of the tested devices.
     certs = []
@@ -309,13 +425,24 @@ def _seed_part(fixed, rng, size: Size, *, batch_from: int, batch_to: int, runs: 
         cert_seq += 1
         t = fixed["tolerances"][(models[model_idx[i]].pk, profiles[profile_idx[i]].pk)]
         ok = float(sigma[i]) * t.sigma_factor <= t.sigma_limit_deg
-        certs.append(Certificate(
-            run_id=run_id, tolerance_id=t.pk, state="issued", number=f"BS-{cert_seq:07d}",
-            year=1999, seq=cert_seq, verdict="pass" if ok else "fail",
-            prepared_by_id=fixed["ops"][0].pk, signed_at=now, issued_at=now,
-            pdf_sha256="a" * 64, signature_hash="b" * 64))
+        certs.append(
+            Certificate(
+                run_id=run_id,
+                tolerance_id=t.pk,
+                state="issued",
+                number=f"BS-{cert_seq:07d}",
+                year=1999,
+                seq=cert_seq,
+                verdict="pass" if ok else "fail",
+                prepared_by_id=fixed["ops"][0].pk,
+                signed_at=now,
+                issued_at=now,
+                pdf_sha256="a" * 64,
+                signature_hash="b" * 64,
+            )
+        )
     for lo in range(0, len(certs), CHUNK):
-        ins[Certificate].insert(certs[lo:lo + CHUNK])
+        ins[Certificate].insert(certs[lo : lo + CHUNK])
     return cert_seq
 
 
@@ -325,8 +452,7 @@ def _seed(fixed, rng, size: Size, *, part: slice, cert_seq: int) -> int:
     runs = round(size.runs * (b1 - b0) / size.batches)
     with transaction.atomic():
         fixed["inserters"] = {m: _Inserter(m) for m in _INSERTED}
-        seq = _seed_part(fixed, rng, size, batch_from=b0, batch_to=b1, runs=runs,
-                         cert_seq=cert_seq)
+        seq = _seed_part(fixed, rng, size, batch_from=b0, batch_to=b1, runs=runs, cert_seq=cert_seq)
         for i in fixed["inserters"].values():
             i.close()
         # The INSERTs bypass the signals that keep the statistics' CountingRun and RunTally
@@ -334,7 +460,7 @@ def _seed(fixed, rng, size: Size, *, part: slice, cert_seq: int) -> int:
         # would have.
         ids = fixed["new_devices"]
         for lo in range(0, len(ids), 5000):
-            refresh_devices(ids[lo:lo + 5000])
+            refresh_devices(ids[lo : lo + 5000])
     return seq
 
 
@@ -352,8 +478,7 @@ def _report(label: str, client, n: int, fixed) -> dict:
     in interleaved rounds — one request of each per round — so a burst of load on a shared
     machine spreads over all of them; then each page's query count."""
     model, profile = fixed["models"][0], fixed["profiles"][0]
-    batch = (ProductionBatch.objects.filter(code__startswith=TAG).order_by("-produced_on")
-             .first())
+    batch = ProductionBatch.objects.filter(code__startswith=TAG).order_by("-produced_on").first()
     pages = {
         "dashboard": "/stats/",
         "dashboard (model+profile)": f"/stats/?device_model={model.pk}&profile={profile.pk}",
@@ -365,8 +490,10 @@ def _report(label: str, client, n: int, fixed) -> dict:
     }
     runs = BenchRun.objects.count()
     devices = Device.objects.count()
-    print(f"\n{label}: {devices} devices, {runs} runs in the database "
-          f"({connection.vendor}, {n} interleaved rounds)")
+    print(
+        f"\n{label}: {devices} devices, {runs} runs in the database "
+        f"({connection.vendor}, {n} interleaved rounds)"
+    )
     for url in pages.values():  # warm caches, templates, connection
         client.get(url)
     times: dict[str, list[float]] = {k: [] for k in (*pages, *selector_filters)}
@@ -392,25 +519,39 @@ def _report(label: str, client, n: int, fixed) -> dict:
         out[name] = len(q.captured_queries)
     print(f"  {'page':<28}{'median ms':>10}{'p95 ms':>10}{'queries':>9}")
     for name, t in times.items():
-        print(f"  {name:<28}{statistics.median(t) * 1e3:>10.1f}{_p95(t) * 1e3:>10.1f}"
-              f"{out[name]:>9}")
+        print(
+            f"  {name:<28}{statistics.median(t) * 1e3:>10.1f}{_p95(t) * 1e3:>10.1f}{out[name]:>9}"
+        )
     return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--requests", type=int, default=None,
-                    help="interleaved rounds, one request per page each (default 30; 3 with "
-                         "--quick)")
-    ap.add_argument("--scale", type=float, default=None,
-                    help="multiply the 10 000 devices / 50 000 runs (default 1; 0.1 with --quick)")
+    ap.add_argument(
+        "--requests",
+        type=int,
+        default=None,
+        help="interleaved rounds, one request per page each (default 30; 3 with --quick)",
+    )
+    ap.add_argument(
+        "--scale",
+        type=float,
+        default=None,
+        help="multiply the 10 000 devices / 50 000 runs (default 1; 0.1 with --quick)",
+    )
     ap.add_argument("--devices", type=int, default=None, help="devices (overrides --scale)")
     ap.add_argument("--runs", type=int, default=None, help="runs (overrides --scale)")
-    ap.add_argument("--quick", action="store_true",
-                    help="smoke run: a tenth of the data, 3 requests; checks the pages answer "
-                         "and the query count, times nothing")
-    ap.add_argument("--reuse", action="store_true",
-                    help="measure the rows an earlier run seeded (no seeding, one size)")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke run: a tenth of the data, 3 requests; checks the pages answer "
+        "and the query count, times nothing",
+    )
+    ap.add_argument(
+        "--reuse",
+        action="store_true",
+        help="measure the rows an earlier run seeded (no seeding, one size)",
+    )
     ap.add_argument("--seed", type=int, default=20250303)
     args = ap.parse_args(argv)
     scale = args.scale if args.scale is not None else (0.1 if args.quick else 1.0)
@@ -432,10 +573,13 @@ def main(argv=None) -> int:
         raise SystemExit(
             f"{db} already holds the benchmark's rows, and issued certificates can never be "
             "deleted (certificates' database guard): measure them with --reuse, or start from "
-            f"an empty database (dropdb {db}; createdb {db}).")
+            f"an empty database (dropdb {db}; createdb {db})."
+        )
     rng = np.random.default_rng(args.seed)
-    print(f"seeding {size.devices} devices in {size.batches} batches, {size.runs} runs: "
-          "a tenth, then the rest")
+    print(
+        f"seeding {size.devices} devices in {size.batches} batches, {size.runs} runs: "
+        "a tenth, then the rest"
+    )
     t0 = time.perf_counter()
     with transaction.atomic():
         fixed = _fixed_rows()
@@ -451,8 +595,10 @@ def main(argv=None) -> int:
     _analyze()
     full = _report("all the data", client, n_requests, fixed)
     same = all(small[k] == full[k] for k in small)
-    print(f"\nquery counts {'identical' if same else 'DIFFER'} at both sizes: "
-          + ", ".join(f"{k} {small[k]}→{full[k]}" for k in small))
+    print(
+        f"\nquery counts {'identical' if same else 'DIFFER'} at both sizes: "
+        + ", ".join(f"{k} {small[k]}→{full[k]}" for k in small)
+    )
     return 0 if same else 1
 
 
@@ -468,8 +614,7 @@ def _load_fixed():
     return {
         "manager": User.objects.get(username=f"{TAG}-manager"),
         "models": list(DeviceModel.objects.filter(manufacturer=TAG).order_by("name")),
-        "profiles": list(SeaStateProfile.objects.filter(family__startswith=TAG)
-                         .order_by("family")),
+        "profiles": list(SeaStateProfile.objects.filter(family__startswith=TAG).order_by("family")),
     }
 
 

@@ -133,9 +133,16 @@ def bench_api(rows: int, folder: Path) -> dict:
     client.get("/api/v1/bench-runs/")
     with path.open("rb") as fh:
         t0 = time.perf_counter()
-        resp = client.post("/api/v1/bench-runs/", {
-            "device": device.serial, "bench": program.bench.code, "program": program.code,
-            "method": "spectral", "log": fh})
+        resp = client.post(
+            "/api/v1/bench-runs/",
+            {
+                "device": device.serial,
+                "bench": program.bench.code,
+                "program": program.code,
+                "method": "spectral",
+                "log": fh,
+            },
+        )
         t_accept = time.perf_counter() - t0
     if resp.status_code != 201:
         raise SystemExit(f"upload refused: {resp.status_code} {resp.content[:500]!r}")
@@ -148,10 +155,17 @@ def bench_api(rows: int, folder: Path) -> dict:
     if detail["status"] != "done":
         raise SystemExit(f"run {run_id} is {detail['status']}: {run.error}")
     raw = run.raw_files.get()
-    return {"rows": rows, "mb": path.stat().st_size / 1e6, "read_csv_s": best_csv,
-            "accept_s": t_accept, "worker_s": t_worker, "total_s": t_accept + t_worker,
-            "ratio": (t_accept + t_worker) / best_csv, "sigma_deg": detail["result"]["sigma_deg"],
-            "parsed_cache": "parsed" in raw.summary}
+    return {
+        "rows": rows,
+        "mb": path.stat().st_size / 1e6,
+        "read_csv_s": best_csv,
+        "accept_s": t_accept,
+        "worker_s": t_worker,
+        "total_s": t_accept + t_worker,
+        "ratio": (t_accept + t_worker) / best_csv,
+        "sigma_deg": detail["result"]["sigma_deg"],
+        "parsed_cache": "parsed" in raw.summary,
+    }
 
 
 # --- 2. 100 MB NMEA through gunicorn ---------------------------------------------------------
@@ -168,11 +182,15 @@ def _multipart(fields: dict, files: dict) -> tuple[str, list, int]:
     boundary = uuid.uuid4().hex
     parts: list = []
     for name, value in fields.items():
-        parts.append(f"--{boundary}\r\nContent-Disposition: form-data; name=\"{name}\"\r\n\r\n"
-                     f"{value}\r\n".encode())
+        parts.append(
+            f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"\r\n\r\n'
+            f"{value}\r\n".encode()
+        )
     for name, path in files.items():
-        parts.append(f"--{boundary}\r\nContent-Disposition: form-data; name=\"{name}\"; "
-                     f"filename=\"{path.name}\"\r\nContent-Type: text/plain\r\n\r\n".encode())
+        parts.append(
+            f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"; '
+            f'filename="{path.name}"\r\nContent-Type: text/plain\r\n\r\n'.encode()
+        )
         parts.append(path)
         parts.append(b"\r\n")
     parts.append(f"--{boundary}--\r\n".encode())
@@ -180,8 +198,9 @@ def _multipart(fields: dict, files: dict) -> tuple[str, list, int]:
     return boundary, parts, size
 
 
-def _post_streaming(port: int, url: str, token: str, fields: dict, files: dict,
-                    timeout: float) -> tuple[int, bytes]:
+def _post_streaming(
+    port: int, url: str, token: str, fields: dict, files: dict, timeout: float
+) -> tuple[int, bytes]:
     import http.client
 
     boundary, parts, size = _multipart(fields, files)
@@ -234,12 +253,27 @@ def bench_gunicorn(megabytes: float, folder: Path) -> dict:
     port = _free_port()
     conf = ROOT / "deploy" / "gunicorn.conf.py"
     timeout_s = 300
-    env = dict(os.environ, **ENV, GUNICORN_BIND=f"127.0.0.1:{port}", GUNICORN_WORKERS="1",
-               GUNICORN_THREADS="2", GUNICORN_TIMEOUT=str(timeout_s))
+    env = dict(
+        os.environ,
+        **ENV,
+        GUNICORN_BIND=f"127.0.0.1:{port}",
+        GUNICORN_WORKERS="1",
+        GUNICORN_THREADS="2",
+        GUNICORN_TIMEOUT=str(timeout_s),
+    )
     log = (folder / "gunicorn.log").open("wb")
-    proc = subprocess.Popen([str(Path(sys.executable).with_name("gunicorn")), "-c", str(conf),
-                             "dynerr_web.wsgi:application"], cwd=ROOT, env=env,
-                            stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [
+            str(Path(sys.executable).with_name("gunicorn")),
+            "-c",
+            str(conf),
+            "dynerr_web.wsgi:application",
+        ],
+        cwd=ROOT,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -248,15 +282,25 @@ def bench_gunicorn(megabytes: float, folder: Path) -> dict:
                 break
             except OSError:
                 if proc.poll() is not None or time.monotonic() > deadline:
-                    raise SystemExit("gunicorn did not start; see its log:\n"
-                                     + (folder / "gunicorn.log").read_text()[-2000:]) from None
+                    raise SystemExit(
+                        "gunicorn did not start; see its log:\n"
+                        + (folder / "gunicorn.log").read_text()[-2000:]
+                    ) from None
                 time.sleep(0.3)
         t0 = time.perf_counter()
         status, body = _post_streaming(
-            port, "/api/v1/bench-runs/", token,
-            {"device": device.serial, "bench": bench.code, "profile": profile.pk,
-             "method": "spectral"},
-            {"log": device_log, "bench_log": bench_log}, timeout=timeout_s + 30)
+            port,
+            "/api/v1/bench-runs/",
+            token,
+            {
+                "device": device.serial,
+                "bench": bench.code,
+                "profile": profile.pk,
+                "method": "spectral",
+            },
+            {"log": device_log, "bench_log": bench_log},
+            timeout=timeout_s + 30,
+        )
         elapsed = time.perf_counter() - t0
         peak_mb = _children_peak_mb(proc.pid)
     finally:
@@ -267,8 +311,13 @@ def bench_gunicorn(megabytes: float, folder: Path) -> dict:
             proc.kill()
             proc.wait()
         log.close()
-    out = {"mb": bench_log.stat().st_size / 1e6, "status": status, "accept_s": elapsed,
-           "timeout_s": timeout_s, "worker_peak_mb": peak_mb}
+    out = {
+        "mb": bench_log.stat().st_size / 1e6,
+        "status": status,
+        "accept_s": elapsed,
+        "timeout_s": timeout_s,
+        "worker_peak_mb": peak_mb,
+    }
     if status != 201:
         out["body"] = body[:500].decode(errors="replace")
     return out
@@ -276,8 +325,9 @@ def bench_gunicorn(megabytes: float, folder: Path) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true",
-                   help="90 000 CSV rows and a 10 MB NMEA file (CI smoke run)")
+    p.add_argument(
+        "--quick", action="store_true", help="90 000 CSV rows and a 10 MB NMEA file (CI smoke run)"
+    )
     p.add_argument("--rows", type=int, help="CSV rows (default 900 000)")
     p.add_argument("--nmea-mb", type=float, help="size of the NMEA bench log, MB (default 100)")
     p.add_argument("--skip-gunicorn", action="store_true", help="only the API to result part")
@@ -290,18 +340,24 @@ def main(argv=None) -> int:
         folder = SCRATCH / "files"
         folder.mkdir()
         api = bench_api(rows, folder)
-        print(f"API {api['rows']} rows ({api['mb']:.1f} MB): accepted in {api['accept_s']:.2f} s,"
-              f" worker {api['worker_s']:.2f} s, total {api['total_s']:.2f} s; read_csv "
-              f"{api['read_csv_s']:.3f} s; ratio {api['ratio']:.1f}× (target ≤ 15×); "
-              f"σ {api['sigma_deg']:.5g}°; parsed cache kept: {api['parsed_cache']}", flush=True)
+        print(
+            f"API {api['rows']} rows ({api['mb']:.1f} MB): accepted in {api['accept_s']:.2f} s,"
+            f" worker {api['worker_s']:.2f} s, total {api['total_s']:.2f} s; read_csv "
+            f"{api['read_csv_s']:.3f} s; ratio {api['ratio']:.1f}× (target ≤ 15×); "
+            f"σ {api['sigma_deg']:.5g}°; parsed cache kept: {api['parsed_cache']}",
+            flush=True,
+        )
         out = {"api": api}
         if not args.skip_gunicorn:
             g = bench_gunicorn(mb, folder)
             peak = g["worker_peak_mb"]
-            print(f"gunicorn {g['mb']:.0f} MB NMEA bench log: HTTP {g['status']} in "
-                  f"{g['accept_s']:.1f} s (timeout {g['timeout_s']} s), worker peak RSS "
-                  + (f"{peak:.0f} MB" if peak is not None else "unknown")
-                  + (f": {g['body']}" if "body" in g else ""), flush=True)
+            print(
+                f"gunicorn {g['mb']:.0f} MB NMEA bench log: HTTP {g['status']} in "
+                f"{g['accept_s']:.1f} s (timeout {g['timeout_s']} s), worker peak RSS "
+                + (f"{peak:.0f} MB" if peak is not None else "unknown")
+                + (f": {g['body']}" if "body" in g else ""),
+                flush=True,
+            )
             out["gunicorn"] = g
             if g["status"] != 201:
                 return 1

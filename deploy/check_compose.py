@@ -16,12 +16,21 @@ import yaml
 from packaging.requirements import Requirement
 
 APP_SERVICES = ("migrate", "web", "worker", "beat")
-SECRETS = {"SECRET_KEY_FILE": "secret_key", "DATABASE_PASSWORD_FILE": "db_app_password",
-           "CERT_SIGNING_P12": "signing_p12",
-           "CERT_SIGNING_P12_PASSWORD_FILE": "signing_p12_password",
-           "AUDIT_HMAC_KEY_FILE": "audit_hmac_key"}
-PLAIN_SECRETS = ("SECRET_KEY", "POSTGRES_PASSWORD", "DATABASE_PASSWORD", "AUDIT_HMAC_KEY",
-                 "CERT_SIGNING_P12_PASSWORD", "AWS_SECRET_ACCESS_KEY")
+SECRETS = {
+    "SECRET_KEY_FILE": "secret_key",
+    "DATABASE_PASSWORD_FILE": "db_app_password",
+    "CERT_SIGNING_P12": "signing_p12",
+    "CERT_SIGNING_P12_PASSWORD_FILE": "signing_p12_password",
+    "AUDIT_HMAC_KEY_FILE": "audit_hmac_key",
+}
+PLAIN_SECRETS = (
+    "SECRET_KEY",
+    "POSTGRES_PASSWORD",
+    "DATABASE_PASSWORD",
+    "AUDIT_HMAC_KEY",
+    "CERT_SIGNING_P12_PASSWORD",
+    "AWS_SECRET_ACCESS_KEY",
+)
 
 
 def _lock(text: str) -> dict[str, tuple[str, list[str]]]:
@@ -126,8 +135,14 @@ def _secret_problems(compose: dict) -> list[str]:
     """Every secret declared as a file; the database's password read from one."""
     bad = [
         f"secret {secret} is not declared as a file"
-        for secret in ("secret_key", "db_password", "db_app_password", "signing_p12",
-                       "signing_p12_password", "audit_hmac_key")
+        for secret in (
+            "secret_key",
+            "db_password",
+            "db_app_password",
+            "signing_p12",
+            "signing_p12_password",
+            "audit_hmac_key",
+        )
         if "file" not in (compose.get("secrets") or {}).get(secret, {})
     ]
     db_env = compose["services"]["db"].get("environment", {})

@@ -60,8 +60,10 @@ if PROD and not ALLOWED_HOSTS:
 AUDIT_HMAC_KEY = _file_or_env("AUDIT_HMAC_KEY")
 if not AUDIT_HMAC_KEY:
     if PROD:
-        raise ImproperlyConfigured("AUDIT_HMAC_KEY (or AUDIT_HMAC_KEY_FILE) must be set in "
-                                   "production: the audit chain's key, kept out of the database")
+        raise ImproperlyConfigured(
+            "AUDIT_HMAC_KEY (or AUDIT_HMAC_KEY_FILE) must be set in "
+            "production: the audit chain's key, kept out of the database"
+        )
     AUDIT_HMAC_KEY = "dynerr-insecure-" + DYNERR_ENV + "-audit-hmac-key-never-used-in-production"
 elif PROD and len(AUDIT_HMAC_KEY) < 32:
     raise ImproperlyConfigured("AUDIT_HMAC_KEY must be at least 32 characters long")
@@ -159,11 +161,18 @@ DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 # must be shared by every web process: CACHE_URL=redis://redis:6379/1 in production (required
 # there: with one memory per gunicorn worker each worker would allow its own N failures).
 CACHES = {"default": env.cache("CACHE_URL", default="locmemcache://")}
-if PROD and (not env.str("CACHE_URL", default="") or CACHES["default"]["BACKEND"] in {
+if PROD and (
+    not env.str("CACHE_URL", default="")
+    or CACHES["default"]["BACKEND"]
+    in {
         "django.core.cache.backends.locmem.LocMemCache",
-        "django.core.cache.backends.dummy.DummyCache"}):
-    raise ImproperlyConfigured("CACHE_URL must name a cache shared by every process in "
-                               "production (redis://…), not per-process memory")
+        "django.core.cache.backends.dummy.DummyCache",
+    }
+):
+    raise ImproperlyConfigured(
+        "CACHE_URL must name a cache shared by every process in "
+        "production (redis://…), not per-process memory"
+    )
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.UserAttributeSimilarityValidator"},
@@ -175,10 +184,17 @@ LOGIN_URL = "login"
 DYNERR_LOGIN_MAX_FAILURES = env.int("DYNERR_LOGIN_MAX_FAILURES", default=5)
 DYNERR_LOGIN_LOCKOUT_SECONDS = env.int("DYNERR_LOGIN_LOCKOUT_SECONDS", default=900)
 # Wrong passwords from one client address, whatever the user names (password spraying).
-DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS = env.int("DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS",
-                                                default=4 * DYNERR_LOGIN_MAX_FAILURES)
-if min(DYNERR_LOGIN_MAX_FAILURES, DYNERR_LOGIN_LOCKOUT_SECONDS,
-       DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS) < 1:
+DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS = env.int(
+    "DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS", default=4 * DYNERR_LOGIN_MAX_FAILURES
+)
+if (
+    min(
+        DYNERR_LOGIN_MAX_FAILURES,
+        DYNERR_LOGIN_LOCKOUT_SECONDS,
+        DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS,
+    )
+    < 1
+):
     raise ImproperlyConfigured("login lockout settings must be positive")
 LOGIN_REDIRECT_URL = "home"
 LOGOUT_REDIRECT_URL = "login"
@@ -280,8 +296,12 @@ if CELERY_BROKER_URL.startswith(("redis://", "rediss://")):
     CELERY_BROKER_TRANSPORT_OPTIONS = {"visibility_timeout": CELERY_TASK_TIME_LIMIT + 300}
 # A broker that is down must not hold an upload's request for long: a failed send leaves the
 # run queued for the sweep (core.jobs.send_task_on_commit).
-CELERY_TASK_PUBLISH_RETRY_POLICY = {"max_retries": 2, "interval_start": 0, "interval_step": 0.5,
-                                    "interval_max": 1}
+CELERY_TASK_PUBLISH_RETRY_POLICY = {
+    "max_retries": 2,
+    "interval_start": 0,
+    "interval_step": 0.5,
+    "interval_max": 1,
+}
 CELERY_BROKER_CONNECTION_TIMEOUT = env.float("CELERY_BROKER_CONNECTION_TIMEOUT", default=3.0)
 CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 # The worker writes a heartbeat on the object it analyses every DYNERR_HEARTBEAT_SECONDS; work
@@ -301,8 +321,7 @@ CELERY_BEAT_SCHEDULE = {
     "publish-audit-head": {"task": "core.publish_audit_head", "schedule": 86400.0},
     # Changes the database triggers captured without an audit entry (bulk or raw SQL).
     "reconcile-audit-capture": {"task": "core.reconcile_audit_capture", "schedule": 60.0},
-    "requeue-stale-runs": {"task": "core.requeue_stale_runs",
-                           "schedule": DYNERR_SWEEP_SECONDS},
+    "requeue-stale-runs": {"task": "core.requeue_stale_runs", "schedule": DYNERR_SWEEP_SECONDS},
 }
 # Where the signed daily audit heads are written: a folder outside the database (and
 # preferably outside this host: mount write-once or replicated storage here).
@@ -408,9 +427,14 @@ if _email_url := _file_or_env("EMAIL_URL"):
     except Exception as exc:
         raise ImproperlyConfigured(f"EMAIL_URL cannot be understood: {exc}") from exc
 else:
-    EMAIL_BACKEND = env.str("EMAIL_BACKEND", default=(
-        "django.core.mail.backends.smtp.EmailBackend" if PROD
-        else "django.core.mail.backends.console.EmailBackend"))
+    EMAIL_BACKEND = env.str(
+        "EMAIL_BACKEND",
+        default=(
+            "django.core.mail.backends.smtp.EmailBackend"
+            if PROD
+            else "django.core.mail.backends.console.EmailBackend"
+        ),
+    )
     EMAIL_HOST = env.str("EMAIL_HOST", default="localhost")
     EMAIL_PORT = env.int("EMAIL_PORT", default=25)
     EMAIL_HOST_USER = env.str("EMAIL_HOST_USER", default="")
@@ -427,7 +451,8 @@ def _reminder_days(text: str) -> tuple[int, ...]:
     except ValueError as exc:
         raise ImproperlyConfigured(
             f"DYNERR_REMINDER_DAYS must be whole days separated by commas, e.g. 30,7,1; "
-            f"not {text!r}") from exc
+            f"not {text!r}"
+        ) from exc
     if not days or min(days) < 0:
         raise ImproperlyConfigured(f"DYNERR_REMINDER_DAYS needs days ≥ 0, not {text!r}")
     return days
@@ -437,7 +462,9 @@ def _reminder_days(text: str) -> tuple[int, ...]:
 # reference standards), once per stage, from the daily beat task.
 DYNERR_REMINDER_DAYS = _reminder_days(env.str("DYNERR_REMINDER_DAYS", default="30,7,1"))
 CELERY_BEAT_SCHEDULE["calibration-reminders"] = {
-    "task": "standards.send_calibration_reminders", "schedule": 86400.0}
+    "task": "standards.send_calibration_reminders",
+    "schedule": 86400.0,
+}
 
 # ---- Notifications (issue 12): webhooks ------------------------------------------------------
 DYNERR_WEBHOOK_TIMEOUT_S = env.float("DYNERR_WEBHOOK_TIMEOUT_S", default=10.0)

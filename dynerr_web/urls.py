@@ -36,22 +36,29 @@ urlpatterns = [
     path("api/v1/", include(api_patterns)),
     path("api/schema/", SpectacularAPIView.as_view(), name="api-schema"),
     # The split view serves its start-up script as a file: no inline script under the CSP.
-    path("api/docs/", SpectacularSwaggerSplitView.as_view(url_name="api-schema"),
-         name="api-docs"),
+    path("api/docs/", SpectacularSwaggerSplitView.as_view(url_name="api-schema"), name="api-docs"),
     # Raw files moved from the benchruns app to their own (issue 10): old admin links still land.
-    re_path(r"^admin/benchruns/rawfile/(?P<rest>.*)$",
-            RedirectView.as_view(url="/admin/rawfiles/rawfile/%(rest)s", permanent=True,
-                                 query_string=True)),
+    re_path(
+        r"^admin/benchruns/rawfile/(?P<rest>.*)$",
+        RedirectView.as_view(
+            url="/admin/rawfiles/rawfile/%(rest)s", permanent=True, query_string=True
+        ),
+    ),
     path("admin/", admin.site.urls),
     # Log in and out and change one's password; no e-mail password reset (accounts are
     # managed by the lab's administrator).
-    path("login/", auth_views.LoginView.as_view(authentication_form=LockoutAuthenticationForm),
-         name="login"),
+    path(
+        "login/",
+        auth_views.LoginView.as_view(authentication_form=LockoutAuthenticationForm),
+        name="login",
+    ),
     path("logout/", auth_views.LogoutView.as_view(), name="logout"),
-    path("password_change/", auth_views.PasswordChangeView.as_view(),
-         name="password_change"),
-    path("password_change/done/", auth_views.PasswordChangeDoneView.as_view(),
-         name="password_change_done"),
+    path("password_change/", auth_views.PasswordChangeView.as_view(), name="password_change"),
+    path(
+        "password_change/done/",
+        auth_views.PasswordChangeDoneView.as_view(),
+        name="password_change_done",
+    ),
 ]
 urlpatterns += [path("", include(f"dynerr_web.{app}.urls")) for app in DOMAIN_APPS]
 # MEDIA is never served directly: raw files and PDFs go through role-checked views.

@@ -87,14 +87,29 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_worker_end_to_end": ("benchruns",),
 }
 #: Words in a test file's name that name its app (for files APPS_OF_FILE does not list).
-_KEYWORDS = (("bench_run", "benchruns"), ("run_", "benchruns"), ("upload", "benchruns"),
-             ("series", "benchruns"), ("raw_file", "rawfiles"), ("certificate", "certificates"),
-             ("tolerance", "certificates"), ("sea_trial", "references"),
-             ("profile", "seastates"), ("program", "seastates"), ("device", "devices"),
-             ("registry", "devices"), ("customer", "devices"), ("bench", "benches"),
-             ("standard", "standards"), ("impact", "standards"), ("stat", "stats"),
-             ("dashboard", "stats"), ("webhook", "notifications"),
-             ("notification", "notifications"), ("home", "home"))
+_KEYWORDS = (
+    ("bench_run", "benchruns"),
+    ("run_", "benchruns"),
+    ("upload", "benchruns"),
+    ("series", "benchruns"),
+    ("raw_file", "rawfiles"),
+    ("certificate", "certificates"),
+    ("tolerance", "certificates"),
+    ("sea_trial", "references"),
+    ("profile", "seastates"),
+    ("program", "seastates"),
+    ("device", "devices"),
+    ("registry", "devices"),
+    ("customer", "devices"),
+    ("bench", "benches"),
+    ("standard", "standards"),
+    ("impact", "standards"),
+    ("stat", "stats"),
+    ("dashboard", "stats"),
+    ("webhook", "notifications"),
+    ("notification", "notifications"),
+    ("home", "home"),
+)
 
 
 def pytest_configure(config):

@@ -9,8 +9,13 @@ import pytest
 from tests.conftest import APPS, APPS_OF_FILE, apps_of
 
 ROOT = Path(__file__).resolve().parents[1]
-CROSS_CUTTING = ("tests/web/api", "tests/web/ui", "tests/web/security", "tests/browser",
-                 "tests/services")
+CROSS_CUTTING = (
+    "tests/web/api",
+    "tests/web/ui",
+    "tests/web/security",
+    "tests/browser",
+    "tests/services",
+)
 
 
 def test_a_test_under_an_app_folder_is_marked_with_that_app():

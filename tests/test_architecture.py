@@ -61,16 +61,24 @@ def app_edges() -> dict[str, set[str]]:
             if isinstance(node, ast.Import | ast.ImportFrom):
                 for module in _imported_modules(node):
                     bits = module.split(".")
-                    if (bits[0] == "dynerr_web" and len(bits) > 1 and bits[1] in apps
-                            and bits[1] != parts[0]):
+                    if (
+                        bits[0] == "dynerr_web"
+                        and len(bits) > 1
+                        and bits[1] in apps
+                        and bits[1] != parts[0]
+                    ):
                         edges[parts[0]].add(bits[1])
     return edges
 
 
 def two_way_pairs() -> set[tuple[str, str]]:
     edges = app_edges()
-    return {tuple(sorted((a, b))) for a, targets in edges.items() for b in targets
-            if a in edges.get(b, set())}
+    return {
+        tuple(sorted((a, b)))
+        for a, targets in edges.items()
+        for b in targets
+        if a in edges.get(b, set())
+    }
 
 
 class _FunctionImports(ast.NodeVisitor):
@@ -98,8 +106,12 @@ class _FunctionImports(ast.NodeVisitor):
     visit_AsyncFunctionDef = visit_FunctionDef
 
     def _in_ready(self) -> bool:
-        return (len(self.scope) >= 2 and self.scope[-1] == ("def", "ready")
-                and self.scope[-2][0] == "class" and self.scope[-2][1] in self.app_configs)
+        return (
+            len(self.scope) >= 2
+            and self.scope[-1] == ("def", "ready")
+            and self.scope[-2][0] == "class"
+            and self.scope[-2][1] in self.app_configs
+        )
 
     def _visit_import(self, node: ast.Import | ast.ImportFrom) -> None:
         if not any(kind == "def" for kind, _ in self.scope) or self._in_ready():
@@ -144,9 +156,11 @@ def test_the_allowed_two_way_pairs_still_exist():
 
 def test_function_level_imports_only_in_app_config_ready():
     new = function_level_imports() - ALLOWED_FUNCTION_IMPORTS
-    assert not new, ("imports of dynerr_web inside functions (import at the top; a cycle "
-                     f"means an upward edge to break, or a registry filled in ready()): "
-                     f"{sorted(new)}")
+    assert not new, (
+        "imports of dynerr_web inside functions (import at the top; a cycle "
+        f"means an upward edge to break, or a registry filled in ready()): "
+        f"{sorted(new)}"
+    )
 
 
 def test_the_allowed_function_level_imports_still_exist():

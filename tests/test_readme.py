@@ -14,17 +14,39 @@ ROOT = Path(__file__).resolve().parents[1]
 def _manage_py_lines() -> list[str]:
     text = (ROOT / "README.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```sh\n(.*?)```", text, re.S)
-    return [line for b in blocks for line in b.splitlines()
-            if "manage.py" in line and not line.lstrip().startswith("#")]
+    return [
+        line
+        for b in blocks
+        for line in b.splitlines()
+        if "manage.py" in line and not line.lstrip().startswith("#")
+    ]
 
 
 def _manage_py_check(**extra) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items()
-           if k not in {"DYNERR_ENV", "SECRET_KEY", "SECRET_KEY_FILE", "PYTEST_VERSION",
-                        "PYTEST_CURRENT_TEST", "ALLOWED_HOSTS", "DATABASE_URL"}}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k
+        not in {
+            "DYNERR_ENV",
+            "SECRET_KEY",
+            "SECRET_KEY_FILE",
+            "PYTEST_VERSION",
+            "PYTEST_CURRENT_TEST",
+            "ALLOWED_HOSTS",
+            "DATABASE_URL",
+        }
+    }
     env.update(extra)
-    return subprocess.run([sys.executable, "manage.py", "check"], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=120, check=False)
+    return subprocess.run(
+        [sys.executable, "manage.py", "check"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
 
 
 def test_manage_py_on_a_developer_machine_uses_the_dev_defaults():

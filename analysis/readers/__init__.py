@@ -79,10 +79,24 @@ FORMATS: tuple[LogFormat, ...] = (
     LogFormat("csv", "csvlog", "CSV/TSV table with a header naming the columns"),
 )
 _BY_NAME = {f.name: f for f in FORMATS}
-_CSV_OPTIONS = ("unit", "max_gap_s", "fs", "delimiter", "decimal", "time_col",
-                "reference_col", "device_col")
-_NMEA_OPTIONS = ("quantity", "max_gap_s", "max_bad_checksum_rate", "max_reject_rate", "fs",
-                 "sentence")
+_CSV_OPTIONS = (
+    "unit",
+    "max_gap_s",
+    "fs",
+    "delimiter",
+    "decimal",
+    "time_col",
+    "reference_col",
+    "device_col",
+)
+_NMEA_OPTIONS = (
+    "quantity",
+    "max_gap_s",
+    "max_bad_checksum_rate",
+    "max_reject_rate",
+    "fs",
+    "sentence",
+)
 
 
 def read_log(
@@ -183,10 +197,18 @@ def read_log(
     if unit_csv_only and fmt != "csv":
         unit = None
     opts = {
-        "unit": unit, "quantity": quantity, "max_gap_s": max_gap_s,
-        "max_bad_checksum_rate": max_bad_checksum_rate, "max_reject_rate": max_reject_rate,
-        "fs": fs, "delimiter": delimiter, "decimal": decimal, "time_col": time_col,
-        "reference_col": reference_col, "device_col": device_col, "sentence": sentence,
+        "unit": unit,
+        "quantity": quantity,
+        "max_gap_s": max_gap_s,
+        "max_bad_checksum_rate": max_bad_checksum_rate,
+        "max_reject_rate": max_reject_rate,
+        "fs": fs,
+        "delimiter": delimiter,
+        "decimal": decimal,
+        "time_col": time_col,
+        "reference_col": reference_col,
+        "device_col": device_col,
+        "sentence": sentence,
     }
     return _read(src, fmt, opts)
 

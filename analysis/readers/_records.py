@@ -291,7 +291,12 @@ def read_npz(path) -> LogRecord:
     for k, c in enumerate(meta.pop("channels")):
         t0 = datetime.fromisoformat(c["t0"]) if c["t0"] is not None else None
         channels[c["key"]] = Channel(
-            c["name"], arrays[f"t{k}"], arrays[f"v{k}"], c["unit"], t0, c["source"],
+            c["name"],
+            arrays[f"t{k}"],
+            arrays[f"v{k}"],
+            c["unit"],
+            t0,
+            c["source"],
             arrays.get(f"l{k}"),
         )
     meta.pop("version")

@@ -196,8 +196,9 @@ def load(path) -> Source:
     except OSError as exc:
         raise LogFormatError(path, None, f"cannot read the file: {exc.strerror}") from exc
     if not data or data.isspace():
-        raise LogFormatError(path, None, "empty file", expected="a header and data rows or NMEA",
-                             code="empty_file")
+        raise LogFormatError(
+            path, None, "empty file", expected="a header and data rows or NMEA", code="empty_file"
+        )
     data, encoding = _utf16(path, data)
     _refuse_binary(path, data)
     if data.startswith(b"\xef\xbb\xbf"):
@@ -254,12 +255,21 @@ def _refuse_binary(path: Path, data: bytes) -> None:
             continue
         what = what or ("BMP image" if magic == b"BM" else "Windows executable")
         if todo:
-            raise LogFormatError(path, 1, f"{what}: {todo}", expected=_TEXT_EXPECTED,
-                                 code="compressed", params={"what": what,
-                                                            "archive": "archive" in what})
+            raise LogFormatError(
+                path,
+                1,
+                f"{what}: {todo}",
+                expected=_TEXT_EXPECTED,
+                code="compressed",
+                params={"what": what, "archive": "archive" in what},
+            )
         raise LogFormatError(
-            path, 1, f"not a text log (looks like {what})", expected=_TEXT_EXPECTED,
-            code="binary_file", params={"what": what},
+            path,
+            1,
+            f"not a text log (looks like {what})",
+            expected=_TEXT_EXPECTED,
+            code="binary_file",
+            params={"what": what},
         )
     head = np.frombuffer(data[:65536], dtype=np.uint8)
     nul = np.flatnonzero(head == 0)
@@ -269,7 +279,9 @@ def _refuse_binary(path: Path, data: bytes) -> None:
             path,
             data[:at].count(b"\n") + 1,
             f"not a text log (NUL byte at byte {at}: a binary file)",
-            expected=_TEXT_EXPECTED, code="binary_nul", params={"byte": at},
+            expected=_TEXT_EXPECTED,
+            code="binary_nul",
+            params={"byte": at},
         )
     ctrl = np.flatnonzero(_CONTROL[head])
     if ctrl.size > max(8, head.size // 100):
@@ -279,7 +291,9 @@ def _refuse_binary(path: Path, data: bytes) -> None:
             data[:at].count(b"\n") + 1,
             f"not a text log ({ctrl.size} control bytes in the first {head.size} bytes, "
             f"the first 0x{int(head[at]):02x} at byte {at}: a binary file)",
-            expected=_TEXT_EXPECTED, code="binary_control", params={"byte": at},
+            expected=_TEXT_EXPECTED,
+            code="binary_control",
+            params={"byte": at},
         )
 
 
@@ -327,10 +341,19 @@ def check_time(path, t: np.ndarray, line_of: np.ndarray, max_gap_s: float | None
             msg = f"{what}: duplicated time {t[i + 1]:.6g} s (same as line {prev_line})"
         else:
             msg = f"{what}: time {t[i + 1]:.6g} s goes back from {t[i]:.6g} s (line {prev_line})"
-        raise LogFormatError(path, this_line, msg, expected="strictly increasing time",
-                             code="time_duplicated" if dt[i] == 0 else "time_backwards",
-                             params={"what": what, "t_s": float(t[i + 1]),
-                                     "prev_t_s": float(t[i]), "prev_line": prev_line})
+        raise LogFormatError(
+            path,
+            this_line,
+            msg,
+            expected="strictly increasing time",
+            code="time_duplicated" if dt[i] == 0 else "time_backwards",
+            params={
+                "what": what,
+                "t_s": float(t[i + 1]),
+                "prev_t_s": float(t[i]),
+                "prev_line": prev_line,
+            },
+        )
     if max_gap_s is not None:
         gaps = np.flatnonzero(dt > max_gap_s)
         if gaps.size:
@@ -340,12 +363,23 @@ def check_time(path, t: np.ndarray, line_of: np.ndarray, max_gap_s: float | None
                 int(line_of[i + 1]),
                 f"{what}: gap of {dt[i]:.6g} s after line {int(line_of[i])}",
                 expected=f"time steps of at most max_gap_s = {max_gap_s:g} s",
-                code="time_gap", params={"what": what, "gap_s": float(dt[i]),
-                                         "prev_line": int(line_of[i]), "max_gap_s": max_gap_s},
+                code="time_gap",
+                params={
+                    "what": what,
+                    "gap_s": float(dt[i]),
+                    "prev_line": int(line_of[i]),
+                    "max_gap_s": max_gap_s,
+                },
             )
 
 
 def error_dict(exc: LogFormatError) -> dict:
     """The fields of a :class:`LogFormatError` for JSON."""
-    return {"message": exc.message, "line": exc.line, "expected": exc.expected, "text": str(exc),
-            "code": exc.code, "params": dict(exc.params)}
+    return {
+        "message": exc.message,
+        "line": exc.line,
+        "expected": exc.expected,
+        "text": str(exc),
+        "code": exc.code,
+        "params": dict(exc.params),
+    }

@@ -68,7 +68,6 @@ _DECIMAL_COMMA_RE = re.compile(r"[+-]?\d*,\d+(?:[eE][+-]?\d+)?")
 _DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
 
 
-
 @dataclass
 class _CsvLayout:
     header_line: int
@@ -123,8 +122,11 @@ def _csv_layout(path, lines, delimiter, decimal, *, head: bool = False) -> _CsvL
         raise _SlowPath("no data row in the head")
     if not rows:
         raise LogFormatError(
-            path, header_line + 1, "no data rows after the header",
-            expected="at least one data row", code="no_data_rows",
+            path,
+            header_line + 1,
+            "no data rows after the header",
+            expected="at least one data row",
+            code="no_data_rows",
         )
     if decimal is None:
         if head and len(rows) < _SNIFF_ROWS and len(lines) >= _HEAD_LINES:
@@ -165,8 +167,8 @@ def _layout_rows(path, body, header, header_line: int, delimiter) -> list:
                 f"{len(fields)} fields",
                 expected=f"{len(header)} fields as in the header on line {header_line} "
                 f"({_DELIMITER_NAMES[delimiter]}-separated)",
-                code="field_count", params={"fields": len(fields), "expected": len(header),
-                                            "header_line": header_line},
+                code="field_count",
+                params={"fields": len(fields), "expected": len(header), "header_line": header_line},
             )
         rows.append((no, fields))
     return rows
@@ -282,7 +284,10 @@ def _build(
     )
     if not channels:
         raise LogFormatError(
-            path, hl, "no numeric value column", expected="a reference and/or device column",
+            path,
+            hl,
+            "no numeric value column",
+            expected="a reference and/or device column",
             code="no_value_column",
         )
     return LogRecord(
@@ -356,12 +361,14 @@ def _build_time(path, layout: _CsvLayout, roles, col_units, line_of, columns, fs
         "missing column: no time column among " + ", ".join(repr(h) for h in layout.header),
         expected="a column named t, time, time_s, t_s or timestamp, time_col=, "
         "or the fs= option for a file without time",
-        code="no_time_column", params={"columns": list(layout.header)},
+        code="no_time_column",
+        params={"columns": list(layout.header)},
     )
 
 
-def _build_channels(path, layout: _CsvLayout, roles, bases, col_units, columns, line_of, time,
-                    unit, notes):
+def _build_channels(
+    path, layout: _CsvLayout, roles, bases, col_units, columns, line_of, time, unit, notes
+):
     """The value columns as channels; a non-numeric other column is skipped (`roles` says so).
 
     Returns ``(channels, sources, units_read)``.
@@ -404,12 +411,10 @@ def _not_a_number(path, layout: _CsvLayout, name, role, column, line_of, i: int,
             int(line_of[i]),
             f"column {name!r}: {'empty value' if raw == '' else repr(raw)} is not a number",
             expected=f"a finite number with decimal {layout.decimal!r}",
-            code="not_a_number", params={"column": name, "value": raw,
-                                         "decimal": layout.decimal},
+            code="not_a_number",
+            params={"column": name, "value": raw, "decimal": layout.decimal},
         )
-    notes.append(
-        f"column {name!r} skipped: line {int(line_of[i])} holds {raw!r}, not a number"
-    )
+    notes.append(f"column {name!r} skipped: line {int(line_of[i])} holds {raw!r}, not a number")
 
 
 def _column_unit(path, hl: int, name, u, unit, notes) -> str:
@@ -441,7 +446,8 @@ def _find_column(path, hl, header, bases, wanted: str) -> int:
         hl,
         f"missing column: no column named {wanted!r}",
         expected="one of " + ", ".join(repr(h) for h in header),
-        code="unknown_column", params={"column": wanted, "columns": list(header)},
+        code="unknown_column",
+        params={"column": wanted, "columns": list(header)},
     )
 
 
@@ -462,7 +468,8 @@ def _csv_time(path, layout, k, unit, line_of, strings):
                 int(line_of[i]),
                 f"time column {name!r}: {strings[i]!r} is not a number",
                 expected="time in seconds, as on the first data row",
-                code="time_not_a_number", params={"column": name, "value": strings[i]},
+                code="time_not_a_number",
+                params={"column": name, "value": strings[i]},
             )
         if unit is not None and unit not in _TIME_UNITS:
             raise LogFormatError(
@@ -483,7 +490,8 @@ def _csv_time(path, layout, k, unit, line_of, strings):
             int(line_of[i]),
             f"time column {name!r}: {strings[i]!r} is neither seconds nor an ISO-8601 timestamp",
             expected="seconds (e.g. 0.125) or ISO-8601 (e.g. 2024-05-01T10:00:00.125Z)",
-            code="time_not_a_number", params={"column": name, "value": str(strings[i])},
+            code="time_not_a_number",
+            params={"column": name, "value": str(strings[i])},
         )
     ns = stamps.to_numpy(dtype="datetime64[ns]").astype("int64")
     t = (ns - ns[0]) / 1e9

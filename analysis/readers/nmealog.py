@@ -65,10 +65,13 @@ _FAST_FIELDS: dict[str, tuple[tuple[str, int, bool], ...]] = {
     "RMC": (("course", 7, False),),  # logs with logger stamps only: the fix is not used
     "THS": (("heading", 0, False),),
     "ROT": (("rot", 0, False),),
-    "PSXN,23": (("roll", 1, False), ("pitch", 2, False), ("heading", 3, False),
-                ("heave", 4, False)),
-    "PASHR": (("heading", 1, False), ("roll", 3, False), ("pitch", 4, False),
-              ("heave", 5, True)),
+    "PSXN,23": (
+        ("roll", 1, False),
+        ("pitch", 2, False),
+        ("heading", 3, False),
+        ("heave", 4, False),
+    ),
+    "PASHR": (("heading", 1, False), ("roll", 3, False), ("pitch", 4, False), ("heave", 5, True)),
 }
 _FAST_STATUS: dict[str, int] = {"THS": 1, "ROT": 1, "RMC": 1}
 _MAX_DIGITS = 15  # m / 10**d is then the correctly rounded float of the decimal, as float()
@@ -372,10 +375,13 @@ def _stripped(buf, starts, ends):
     """Line bounds without leading and trailing spaces and tabs (a few), as str.strip."""
     starts, ends = starts.copy(), ends.copy()
     for _ in range(4):
-        lead = (starts < ends) & ((buf[np.minimum(starts, buf.size - 1)] == 32)
-                                  | (buf[np.minimum(starts, buf.size - 1)] == 9))
-        trail = (ends > starts) & ((buf[np.maximum(ends - 1, 0)] == 32)
-                                   | (buf[np.maximum(ends - 1, 0)] == 9))
+        lead = (starts < ends) & (
+            (buf[np.minimum(starts, buf.size - 1)] == 32)
+            | (buf[np.minimum(starts, buf.size - 1)] == 9)
+        )
+        trail = (ends > starts) & (
+            (buf[np.maximum(ends - 1, 0)] == 32) | (buf[np.maximum(ends - 1, 0)] == 9)
+        )
         if not (lead.any() or trail.any()):
             break
         starts += lead
@@ -419,8 +425,9 @@ def _fast_by_address(src, acc, lines, addr_len, dollar, comma1, taken) -> None:
             if address in ("PSXN", "PSTI"):
                 # the message number is part of the kind: "PSXN,23", "PSTI,036"
                 lo = comma1[idx[g]] + 1
-                hi = np.where(nc[g] > 1, cpos[np.minimum(ci[idx[g]] + 1, cpos.size - 1)],
-                              star[idx[g]])
+                hi = np.where(
+                    nc[g] > 1, cpos[np.minimum(ci[idx[g]] + 1, cpos.size - 1)], star[idx[g]]
+                )
                 sub, ok = _codes(buf, lo, hi - lo)
                 ok &= (hi - lo >= 1) & (hi - lo <= 3)
                 for sc in _distinct(sub, ok):
@@ -867,8 +874,16 @@ def _merged(chunks):
 
 
 def _build(
-    src, acc: _Acc, text_of, *, quantity, max_gap_s, max_bad_checksum_rate, max_reject_rate,
-    fs, sentence,
+    src,
+    acc: _Acc,
+    text_of,
+    *,
+    quantity,
+    max_gap_s,
+    max_bad_checksum_rate,
+    max_reject_rate,
+    fs,
+    sentence,
 ) -> LogRecord:
     path = src.path
     style, wanted = acc.style, acc.wanted

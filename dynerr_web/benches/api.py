@@ -26,8 +26,11 @@ class BenchViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
     queryset = Bench.objects.all()
 
     def get_queryset(self):
-        filters = (list_filters(BenchListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(BenchListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.bench_list(filters=filters)
 
     @extend_schema(parameters=[BenchListFilter])
@@ -47,6 +50,7 @@ class BenchViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
         inp.is_valid(raise_exception=True)
         data = dict(inp.validated_data)
         reason = data.pop("reason", "")
-        bench = call_service(services.bench_update, bench=self.get_object(), user=request.user,
-                             reason=reason, **data)
+        bench = call_service(
+            services.bench_update, bench=self.get_object(), user=request.user, reason=reason, **data
+        )
         return Response(BenchSerializer(bench).data)

@@ -17,10 +17,12 @@ class BenchFilterForm(forms.Form):
         ("soon", _("due within 30 days")),
         ("ok", _("in calibration")),
     ]
-    axis = forms.ChoiceField(label=_("Axis"), required=False,
-                             choices=[("", _("any")), *list(Axis.choices)])
-    calibration = forms.ChoiceField(label=_("Calibration"), required=False,
-                                    choices=CALIBRATION_CHOICES)
+    axis = forms.ChoiceField(
+        label=_("Axis"), required=False, choices=[("", _("any")), *list(Axis.choices)]
+    )
+    calibration = forms.ChoiceField(
+        label=_("Calibration"), required=False, choices=CALIBRATION_CHOICES
+    )
 
 
 class BenchForm(forms.Form):
@@ -35,19 +37,25 @@ class BenchForm(forms.Form):
     f_min_hz = forms.FloatField(label=_("Lowest frequency, Hz"))
     f_max_hz = forms.FloatField(label=_("Highest frequency, Hz"))
     reference_sensor = forms.CharField(label=_("Reference sensor"), max_length=200)
-    calibration_certificate = forms.CharField(label=_("Calibration certificate"),
-                                              required=False, max_length=100)
-    calibrated_on = forms.DateField(label=_("Calibrated on"), required=False,
-                                    widget=forms.DateInput(attrs={"type": "date"}))
-    calibration_due = forms.DateField(label=_("Calibration due"),
-                                      widget=forms.DateInput(attrs={"type": "date"}))
+    calibration_certificate = forms.CharField(
+        label=_("Calibration certificate"), required=False, max_length=100
+    )
+    calibrated_on = forms.DateField(
+        label=_("Calibrated on"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
+    calibration_due = forms.DateField(
+        label=_("Calibration due"), widget=forms.DateInput(attrs={"type": "date"})
+    )
     ref_uncertainty_deg = forms.FloatField(label=_("Reference uncertainty, °"), required=False)
-    ref_uncertainty_k = forms.FloatField(label=_("Coverage factor of the reference uncertainty"),
-                                         initial=2.0)
-    ref_scale_error = forms.FloatField(label=_("Reference scale error limit (relative)"),
-                                       required=False)
-    timing_uncertainty_s = forms.FloatField(label=_("Synchronisation uncertainty limit, s"),
-                                            required=False)
+    ref_uncertainty_k = forms.FloatField(
+        label=_("Coverage factor of the reference uncertainty"), initial=2.0
+    )
+    ref_scale_error = forms.FloatField(
+        label=_("Reference scale error limit (relative)"), required=False
+    )
+    timing_uncertainty_s = forms.FloatField(
+        label=_("Synchronisation uncertainty limit, s"), required=False
+    )
     reason = forms.CharField(label=_("Reason for the change"), required=False, max_length=200)
 
     def __init__(self, *args, editing: bool = False, **kwargs):

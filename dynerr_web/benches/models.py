@@ -39,23 +39,36 @@ class Bench(models.Model):
     # The reference's figures from its calibration certificate, for the uncertainty budget
     # of σ (analysis.uncertainty.ReferenceData). None: not stated, no budget.
     ref_uncertainty_deg = models.FloatField(
-        _("reference uncertainty, °"), null=True, blank=True,
-        help_text=_("Uncertainty of one reading of the reference sensor, as stated on its "
-                    "calibration certificate (expanded, with the coverage factor below)."),
+        _("reference uncertainty, °"),
+        null=True,
+        blank=True,
+        help_text=_(
+            "Uncertainty of one reading of the reference sensor, as stated on its "
+            "calibration certificate (expanded, with the coverage factor below)."
+        ),
     )
     ref_uncertainty_k = models.FloatField(
-        _("coverage factor of the reference uncertainty"), default=2.0,
+        _("coverage factor of the reference uncertainty"),
+        default=2.0,
         help_text=_("k of the stated uncertainty; 1 if it is a standard uncertainty."),
     )
     ref_scale_error = models.FloatField(
-        _("reference scale error limit (relative)"), null=True, blank=True,
-        help_text=_("Half-width of the reference's scale error, e.g. 0.002 for ±0.2 % "
-                    "(rectangular distribution)."),
+        _("reference scale error limit (relative)"),
+        null=True,
+        blank=True,
+        help_text=_(
+            "Half-width of the reference's scale error, e.g. 0.002 for ±0.2 % "
+            "(rectangular distribution)."
+        ),
     )
     timing_uncertainty_s = models.FloatField(
-        _("synchronisation uncertainty limit, s"), null=True, blank=True,
-        help_text=_("Half-width of the time offset between the reference's and the device's "
-                    "time stamps after alignment (rectangular distribution)."),
+        _("synchronisation uncertainty limit, s"),
+        null=True,
+        blank=True,
+        help_text=_(
+            "Half-width of the time offset between the reference's and the device's "
+            "time stamps after alignment (rectangular distribution)."
+        ),
     )
 
     class Meta:

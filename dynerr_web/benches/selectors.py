@@ -20,8 +20,9 @@ def bench_list(*, filters: dict | None = None) -> QuerySet[Bench]:
         qs = qs.filter(axis=f["axis"])
     if f.get("in_calibration") is not None:
         today = timezone.localdate()
-        ok = Q(calibration_due__gte=today) & (Q(calibrated_on__isnull=True)
-                                              | Q(calibrated_on__lte=today))
+        ok = Q(calibration_due__gte=today) & (
+            Q(calibrated_on__isnull=True) | Q(calibrated_on__lte=today)
+        )
         qs = qs.filter(ok) if f["in_calibration"] else qs.exclude(ok)
     return qs.order_by("code")
 
@@ -33,5 +34,6 @@ def bench_get(*, bench_id: int) -> Bench:
 def benches_in_calibration(*, on: dt.date | None = None) -> QuerySet[Bench]:
     """Benches whose calibration interval contains `on` (default today)."""
     on = on or timezone.localdate()
-    return Bench.objects.filter(Q(calibration_due__gte=on)
-                                & (Q(calibrated_on__isnull=True) | Q(calibrated_on__lte=on)))
+    return Bench.objects.filter(
+        Q(calibration_due__gte=on) & (Q(calibrated_on__isnull=True) | Q(calibrated_on__lte=on))
+    )

@@ -18,11 +18,26 @@ class BenchSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Bench
-        fields = ["id", "code", "name", "axis", "max_angle_deg", "max_rate_dps",
-                  "max_accel_dps2", "f_min_hz", "f_max_hz", "reference_sensor",
-                  "calibration_certificate", "calibrated_on", "calibration_due",
-                  "ref_uncertainty_deg", "ref_uncertainty_k", "ref_scale_error",
-                  "timing_uncertainty_s", "in_calibration"]
+        fields = [
+            "id",
+            "code",
+            "name",
+            "axis",
+            "max_angle_deg",
+            "max_rate_dps",
+            "max_accel_dps2",
+            "f_min_hz",
+            "f_max_hz",
+            "reference_sensor",
+            "calibration_certificate",
+            "calibrated_on",
+            "calibration_due",
+            "ref_uncertainty_deg",
+            "ref_uncertainty_k",
+            "ref_scale_error",
+            "timing_uncertainty_s",
+            "in_calibration",
+        ]
 
     @extend_schema_field(serializers.BooleanField())
     def get_in_calibration(self, obj: Bench) -> bool:
@@ -40,17 +55,21 @@ class BenchInput(serializers.Serializer):
     f_min_hz = serializers.FloatField()
     f_max_hz = serializers.FloatField()
     reference_sensor = serializers.CharField(max_length=200)
-    calibration_certificate = serializers.CharField(max_length=100, required=False,
-                                                    allow_blank=True, default="")
+    calibration_certificate = serializers.CharField(
+        max_length=100, required=False, allow_blank=True, default=""
+    )
     calibrated_on = serializers.DateField(required=False, allow_null=True, default=None)
     calibration_due = serializers.DateField()
-    ref_uncertainty_deg = serializers.FloatField(required=False, allow_null=True, default=None,
-                                                 min_value=0)
+    ref_uncertainty_deg = serializers.FloatField(
+        required=False, allow_null=True, default=None, min_value=0
+    )
     ref_uncertainty_k = serializers.FloatField(required=False, default=2.0, min_value=0.1)
-    ref_scale_error = serializers.FloatField(required=False, allow_null=True, default=None,
-                                             min_value=0)
-    timing_uncertainty_s = serializers.FloatField(required=False, allow_null=True,
-                                                  default=None, min_value=0)
+    ref_scale_error = serializers.FloatField(
+        required=False, allow_null=True, default=None, min_value=0
+    )
+    timing_uncertainty_s = serializers.FloatField(
+        required=False, allow_null=True, default=None, min_value=0
+    )
 
 
 class BenchUpdateInput(serializers.Serializer):
@@ -61,8 +80,9 @@ class BenchUpdateInput(serializers.Serializer):
     f_min_hz = serializers.FloatField(required=False)
     f_max_hz = serializers.FloatField(required=False)
     reference_sensor = serializers.CharField(max_length=200, required=False)
-    calibration_certificate = serializers.CharField(max_length=100, required=False,
-                                                    allow_blank=True)
+    calibration_certificate = serializers.CharField(
+        max_length=100, required=False, allow_blank=True
+    )
     calibrated_on = serializers.DateField(required=False, allow_null=True)
     calibration_due = serializers.DateField(required=False)
     ref_uncertainty_deg = serializers.FloatField(required=False, allow_null=True, min_value=0)

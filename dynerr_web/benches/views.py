@@ -28,8 +28,12 @@ class BenchListView(FilteredListView):
     template_name = "benches/bench_list.html"
     context_object_name = "benches"
     filter_form_class = BenchFilterForm
-    sort_fields = {"bench": "code", "axis": "axis", "calibration": "calibration_due",
-                   "runs": "n_runs"}
+    sort_fields = {
+        "bench": "code",
+        "axis": "axis",
+        "calibration": "calibration_due",
+        "runs": "n_runs",
+    }
 
     def base_queryset(self):
         return Bench.objects.annotate(n_runs=Count("bench_runs")).order_by("code")
@@ -66,14 +70,17 @@ class BenchDetailView(RoleDetailView):
         today = timezone.localdate()
         ctx["today"] = today
         ctx["in_calibration"] = self.object.in_calibration(today)
-        ctx["due_soon"] = (ctx["in_calibration"] and self.object.calibration_due
-                           <= today + dt.timedelta(days=CALIBRATION_WARNING_DAYS))
-        ctx["programs"] = list(self.object.programs.select_related("profile")
-                               .order_by("-created_at")[:20])
+        ctx["due_soon"] = ctx[
+            "in_calibration"
+        ] and self.object.calibration_due <= today + dt.timedelta(days=CALIBRATION_WARNING_DAYS)
+        ctx["programs"] = list(
+            self.object.programs.select_related("profile").order_by("-created_at")[:20]
+        )
         ctx["runs"] = list(
-            self.object.bench_runs
-            .select_related("device__device_model", "bench", "program", "profile", "operator")
-            .order_by("-tested_at")[:20])
+            self.object.bench_runs.select_related(
+                "device__device_model", "bench", "program", "profile", "operator"
+            ).order_by("-tested_at")[:20]
+        )
         return ctx
 
 
@@ -120,12 +127,15 @@ class BenchEditView(RegistryFormView):
         return reverse("benches:bench_detail", args=[self.object.pk])
 
     def breadcrumbs(self):
-        return [(reverse("benches:bench_list"), _("Benches")),
-                (self.cancel_url(), self.object.code)]
+        return [
+            (reverse("benches:bench_list"), _("Benches")),
+            (self.cancel_url(), self.object.code),
+        ]
 
     def save(self, data, *, reason):
-        return services.bench_update(bench=self.object, user=self.request.user, reason=reason,
-                                     **data)
+        return services.bench_update(
+            bench=self.object, user=self.request.user, reason=reason, **data
+        )
 
     def done_url(self, obj):
         return reverse("benches:bench_detail", args=[obj.pk])

@@ -13,8 +13,15 @@ from .models import (
 
 @admin.register(AnalysisResult)
 class AnalysisResultAdmin(ReadOnlyAdmin):
-    list_display = ("run", "sigma_deg", "mean_deg", "rms_deg", "dof", "analysis_version",
-                    "created_at")
+    list_display = (
+        "run",
+        "sigma_deg",
+        "mean_deg",
+        "rms_deg",
+        "dof",
+        "analysis_version",
+        "created_at",
+    )
     search_fields = ("run__device__serial", "content_sha256")
     list_select_related = ("run", "run__device", "run__device__device_model")
     exclude = ("curves",)  # display-sized but still thousands of numbers
@@ -22,22 +29,46 @@ class AnalysisResultAdmin(ReadOnlyAdmin):
 
 class AnalysisResultInline(ReadOnlyTabularInline):
     model = AnalysisResult
-    fields = ("sigma_deg", "mean_deg", "rms_deg", "sigma_time_deg", "dof", "analysis_version",
-              "content_sha256")
+    fields = (
+        "sigma_deg",
+        "mean_deg",
+        "rms_deg",
+        "sigma_time_deg",
+        "dof",
+        "analysis_version",
+        "content_sha256",
+    )
 
 
 @admin.register(BenchRun)
 class BenchRunAdmin(RoleAdmin):
-    list_display = ("id", "device", "bench", "program", "status", "sigma_deg", "tested_at",
-                    "operator", "bench_in_calibration", "motion_valid")
+    list_display = (
+        "id",
+        "device",
+        "bench",
+        "program",
+        "status",
+        "sigma_deg",
+        "tested_at",
+        "operator",
+        "bench_in_calibration",
+        "motion_valid",
+    )
     list_filter = ("status", "method", "bench", "bench_in_calibration", "motion_valid")
     search_fields = ("device__serial",)
     list_select_related = ("device", "device__device_model", "bench", "program", "operator")
     raw_id_fields = ("device", "program", "profile")
     filter_horizontal = ("raw_files",)
     inlines = [AnalysisResultInline]
-    readonly_fields = ("sigma_deg", "mean_deg", "motion_valid", "attempts", "queued_at",
-                       "started_at", "finished_at")
+    readonly_fields = (
+        "sigma_deg",
+        "mean_deg",
+        "motion_valid",
+        "attempts",
+        "queued_at",
+        "started_at",
+        "finished_at",
+    )
 
 
 class HarmonicRunInline(ReadOnlyTabularInline):
@@ -56,8 +87,7 @@ class DeterministicSeriesAdmin(RoleAdmin):
 
 @admin.register(HarmonicRun)
 class HarmonicRunAdmin(RoleAdmin):
-    list_display = ("series", "amplitude_deg", "period_s", "rms_error_deg", "gain",
-                    "phase_lag_deg")
+    list_display = ("series", "amplitude_deg", "period_s", "rms_error_deg", "gain", "phase_lag_deg")
     list_select_related = ("series", "series__device")
 
 

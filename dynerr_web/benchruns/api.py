@@ -56,13 +56,15 @@ RAW_FILE_READERS = (QA_OPERATOR, QA_LEAD, AUDITOR, ADMIN)
 _INTEGRITY_409 = OpenApiResponse(
     OpenApiTypes.OBJECT,
     description="a stored result or raw file no longer matches its SHA-256: {code "
-                "(result_hash_mismatch | result_values_mismatch | raw_file_hash_mismatch), "
-                "detail, failures: [...]}; nothing is served and the failure is audited")
+    "(result_hash_mismatch | result_values_mismatch | raw_file_hash_mismatch), "
+    "detail, failures: [...]}; nothing is served and the failure is audited",
+)
 
 
 def _device(data):
-    return call_service(device_resolve, serial=data["device"],
-                        device_model=data.get("device_model") or None)
+    return call_service(
+        device_resolve, serial=data["device"], device_model=data.get("device_model") or None
+    )
 
 
 def _profile(value):
@@ -75,8 +77,7 @@ def _profile(value):
     return profile
 
 
-class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                      viewsets.GenericViewSet):
+class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     """Bench runs. QA operators, QA leads and admins upload; everyone reads."""
 
     read_roles = EVERYONE
@@ -91,9 +92,9 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         if self.action == "list":
             filters = list_filters(BenchRunListFilter, self.request.query_params)
             return selectors.bench_run_list(user=self.request.user, filters=filters)
-        return (BenchRun.objects.select_related("device__device_model", "bench", "program",
-                                                "operator", "result")
-                .prefetch_related("raw_files"))
+        return BenchRun.objects.select_related(
+            "device__device_model", "bench", "program", "operator", "result"
+        ).prefetch_related("raw_files")
 
     @extend_schema(parameters=[BenchRunListFilter])
     def list(self, request, *args, **kwargs):
@@ -107,23 +108,36 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
             return integrity_error_json(failures)
         return Response(BenchRunSerializer(run).data)
 
-    @extend_schema(request={"multipart/form-data": BenchRunCreateInput},
-                   parameters=[IDEMPOTENCY_KEY_PARAMETER],
-                   responses={201: BenchRunSerializer,
-                              200: OpenApiResponse(BenchRunSerializer,
-                                                   description="a retry with the same "
-                                                               "Idempotency-Key: the run the "
-                                                               "first request made"),
-                              400: OpenApiResponse(description="bad file (the reader's message "
-                                                               "with its line) or bad choice")},
-                   summary="Upload a bench run; it is analysed by a worker")
+    @extend_schema(
+        request={"multipart/form-data": BenchRunCreateInput},
+        parameters=[IDEMPOTENCY_KEY_PARAMETER],
+        responses={
+            201: BenchRunSerializer,
+            200: OpenApiResponse(
+                BenchRunSerializer,
+                description="a retry with the same Idempotency-Key: the run the first request made",
+            ),
+            400: OpenApiResponse(
+                description="bad file (the reader's message with its line) or bad choice"
+            ),
+        },
+        summary="Upload a bench run; it is analysed by a worker",
+    )
     def create(self, request):
         inp = BenchRunCreateInput(data=request.data)
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
         bench = lookup(Bench.objects.all(), "bench", d["bench"], "code")
-        program = (lookup(BenchProgram.objects.select_related("profile", "bench"), "program",
-                          d["program"], "code") if d.get("program") else None)
+        program = (
+            lookup(
+                BenchProgram.objects.select_related("profile", "bench"),
+                "program",
+                d["program"],
+                "code",
+            )
+            if d.get("program")
+            else None
+        )
         profile = _profile(d["profile"]) if d.get("profile") else None
         params = {}
         if d.get("estimator"):
@@ -135,23 +149,40 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         if d.get("compensate_latency"):
             params["compensate_latency"] = True
         run = call_service(
-            services.bench_run_create, device=_device(d), bench=bench, operator=request.user,
-            log=d["log"], bench_log=d.get("bench_log"), program=program, profile=profile,
-            method=d["method"], heading=d.get("heading"), params=params,
-            tested_at=d.get("tested_at"), idempotency_key=idempotency_key(request),
-            environment={"temperature": d.get("ambient_temperature_c"),
-                         "humidity": d.get("relative_humidity_pct"),
-                         "supply_voltage": d.get("supply_voltage_v")})
+            services.bench_run_create,
+            device=_device(d),
+            bench=bench,
+            operator=request.user,
+            log=d["log"],
+            bench_log=d.get("bench_log"),
+            program=program,
+            profile=profile,
+            method=d["method"],
+            heading=d.get("heading"),
+            params=params,
+            tested_at=d.get("tested_at"),
+            idempotency_key=idempotency_key(request),
+            environment={
+                "temperature": d.get("ambient_temperature_c"),
+                "humidity": d.get("relative_humidity_pct"),
+                "supply_voltage": d.get("supply_voltage_v"),
+            },
+        )
         replay = getattr(run, "replayed", False)
-        run = BenchRun.objects.select_related("device__device_model", "bench", "program",
-                                              "operator").get(pk=run.pk)
+        run = BenchRun.objects.select_related(
+            "device__device_model", "bench", "program", "operator"
+        ).get(pk=run.pk)
         run.replayed = replay
         return created_response(run, BenchRunSerializer(run).data)
 
-    @extend_schema(responses={200: CurvesSerializer,
-                              404: OpenApiResponse(description="no result yet"),
-                              409: _INTEGRITY_409},
-                   summary="Display-sized curves of a finished run (for plots)")
+    @extend_schema(
+        responses={
+            200: CurvesSerializer,
+            404: OpenApiResponse(description="no result yet"),
+            409: _INTEGRITY_409,
+        },
+        summary="Display-sized curves of a finished run (for plots)",
+    )
     @action(detail=True, methods=["get"], url_path="curves")
     def curves(self, request, pk=None):
         run = self.get_object()
@@ -172,9 +203,15 @@ class RawFileViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     serializer_class = RawFileSerializer
     queryset = RawFile.objects.all()
 
-    @extend_schema(responses={(200, "application/octet-stream"): OpenApiResponse(
-        OpenApiTypes.BINARY, description="the file as uploaded"), 409: _INTEGRITY_409},
-        summary="Download a raw file (audited)")
+    @extend_schema(
+        responses={
+            (200, "application/octet-stream"): OpenApiResponse(
+                OpenApiTypes.BINARY, description="the file as uploaded"
+            ),
+            409: _INTEGRITY_409,
+        },
+        summary="Download a raw file (audited)",
+    )
     @action(detail=True, methods=["get"], url_path="download")
     def download(self, request, pk=None):
         raw = self.get_object()
@@ -184,8 +221,9 @@ class RawFileViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
             return integrity_error_json(exc)
 
 
-class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                                 viewsets.GenericViewSet):
+class DeterministicSeriesViewSet(
+    mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet
+):
     """Deterministic (harmonic) series: the amplitude × period table. QA uploads."""
 
     read_roles = EVERYONE
@@ -195,8 +233,11 @@ class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixi
     parser_classes = [MultiPartParser, FormParser]
 
     def get_queryset(self):
-        filters = (list_filters(DeterministicSeriesListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(DeterministicSeriesListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         qs = selectors.deterministic_series_list(filters=filters)
         return qs.prefetch_related("runs__raw_file")
 
@@ -204,24 +245,33 @@ class DeterministicSeriesViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixi
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
-    @extend_schema(request={"multipart/form-data": DeterministicSeriesCreateInput},
-                   parameters=[IDEMPOTENCY_KEY_PARAMETER],
-                   responses={201: DeterministicSeriesSerializer,
-                              200: OpenApiResponse(DeterministicSeriesSerializer,
-                                                   description="a retry with the same "
-                                                               "Idempotency-Key")},
-                   summary="Upload a series of harmonic runs (several files or one zip)")
+    @extend_schema(
+        request={"multipart/form-data": DeterministicSeriesCreateInput},
+        parameters=[IDEMPOTENCY_KEY_PARAMETER],
+        responses={
+            201: DeterministicSeriesSerializer,
+            200: OpenApiResponse(
+                DeterministicSeriesSerializer, description="a retry with the same Idempotency-Key"
+            ),
+        },
+        summary="Upload a series of harmonic runs (several files or one zip)",
+    )
     def create(self, request):
         fields = {k: request.data.get(k) for k in request.data if k != "files"}
         inp = DeterministicSeriesCreateInput(
-            data={**fields, "files": request.FILES.getlist("files")})
+            data={**fields, "files": request.FILES.getlist("files")}
+        )
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
         bench = lookup(Bench.objects.all(), "bench", d["bench"], "code")
-        series = call_service(services.deterministic_series_create, device=_device(d),
-                              bench=bench, operator=request.user, files=d["files"],
-                              heading=d.get("heading"), tested_at=d.get("tested_at"),
-                              idempotency_key=idempotency_key(request))
+        series = call_service(
+            services.deterministic_series_create,
+            device=_device(d),
+            bench=bench,
+            operator=request.user,
+            files=d["files"],
+            heading=d.get("heading"),
+            tested_at=d.get("tested_at"),
+            idempotency_key=idempotency_key(request),
+        )
         return created_response(series, DeterministicSeriesSerializer(series).data)
-
-

@@ -16,10 +16,12 @@ class BenchrunsConfig(AppConfig):
         audit.GUARDED_TABLES.update(dbguard.TABLES)
         # The jobs the stale-job sweep (core.jobs) re-queues / re-sends.
         register_job(BenchRun, task="benchruns.analyse_run", queued_field="queued_at")
-        register_job(DeterministicSeries, task="benchruns.analyse_series",
-                     queued_field="created_at")
-        post_migrate.connect(_reinstall_guard, sender=self,
-                             dispatch_uid="dynerr-benchruns-guard-post-migrate")
+        register_job(
+            DeterministicSeries, task="benchruns.analyse_series", queued_field="created_at"
+        )
+        post_migrate.connect(
+            _reinstall_guard, sender=self, dispatch_uid="dynerr-benchruns-guard-post-migrate"
+        )
 
 
 def _reinstall_guard(sender, using="default", **kwargs):

@@ -20,8 +20,9 @@ from dynerr_web.core.findings import (
 __all__ = ["run_budget"]
 
 
-def run_budget(*, bench, device_model, pair, evaluation,
-               on=None) -> tuple[dict | None, dict | None]:
+def run_budget(
+    *, bench, device_model, pair, evaluation, on=None
+) -> tuple[dict | None, dict | None]:
     """``(budget.to_dict(), None)``, or ``(None, reason)`` when it cannot be computed.
 
     Parameters
@@ -57,8 +58,11 @@ def run_budget(*, bench, device_model, pair, evaluation,
         motion = motion_statistics(pair.x, pair.y, pair.fs, heading=bool(pair.heading))
         budget = uncertainty_budget(evaluation, reference=ref, motion=motion)
     except AnalysisError as err:
-        return None, {"code": "budget_failed", "text": f"No uncertainty budget: {err}",
-                      "message": str(err)}
+        return None, {
+            "code": "budget_failed",
+            "text": f"No uncertainty budget: {err}",
+            "message": str(err),
+        }
     return budget.to_dict(), None
 
 
@@ -69,10 +73,17 @@ def budget_context(summary: dict) -> dict:
     if not budget:
         reason = summary.get("budget_reason")
         texts = finding_texts({"finding_details": [reason]}) if isinstance(reason, dict) else []
-        return {"budget": None, "budget_findings": [],
-                "budget_reason": texts[0] if texts else None}
-    rows = [{**r, "label": budget_row_label(r.get("key", "")),
-             "distribution_label": distribution_label(r.get("distribution", ""))}
-            for r in budget.get("rows") or []]
-    return {"budget": {**budget, "rows": rows}, "budget_findings": budget_findings(budget),
-            "budget_reason": None}
+        return {"budget": None, "budget_findings": [], "budget_reason": texts[0] if texts else None}
+    rows = [
+        {
+            **r,
+            "label": budget_row_label(r.get("key", "")),
+            "distribution_label": distribution_label(r.get("distribution", "")),
+        }
+        for r in budget.get("rows") or []
+    ]
+    return {
+        "budget": {**budget, "rows": rows},
+        "budget_findings": budget_findings(budget),
+        "budget_reason": None,
+    }

@@ -103,15 +103,26 @@ def _response_curve(resp) -> dict | None:
         idx = np.unique(np.clip(np.searchsorted(f, targets), 0, f.size - 1))
     else:
         idx = np.arange(f.size)
-    return {"f": _r(f[idx]), "gain": _r(gain[idx]), "phase_deg": _r(phase[idx]),
-            "coherence": _r(coh[idx])}
+    return {
+        "f": _r(f[idx]),
+        "gain": _r(gain[idx]),
+        "phase_deg": _r(phase[idx]),
+        "coherence": _r(coh[idx]),
+    }
 
 
 def _bands(ev) -> list[dict]:
     out = []
     for name, share in ev.bands.items():
-        out.append({"name": name, "f1": float(share.f1), "f2": float(share.f2),
-                    "sigma_deg": float(share.sigma), "fraction": float(share.fraction)})
+        out.append(
+            {
+                "name": name,
+                "f1": float(share.f1),
+                "f2": float(share.f2),
+                "sigma_deg": float(share.sigma),
+                "fraction": float(share.fraction),
+            }
+        )
     return out
 
 
@@ -168,9 +179,15 @@ def motion_curve(check) -> dict:
         "target": _r(tb),
         "alarm_db": float(check.alarm_db),
         "abort_db": float(check.abort_db),
-        "bands": [{"f_lo": float(b[0]), "f_hi": float(b[1]),
-                   "level_db": None if not math.isfinite(b[4]) else float(b[4]),
-                   "status": b[5]} for b in check.bands],
+        "bands": [
+            {
+                "f_lo": float(b[0]),
+                "f_hi": float(b[1]),
+                "level_db": None if not math.isfinite(b[4]) else float(b[4]),
+                "status": b[5],
+            }
+            for b in check.bands
+        ],
         "status": check.status,
         "valid": bool(check.valid),
         "message": check.message,

@@ -71,18 +71,24 @@ def unguard_sql(vendor: str) -> list[str]:
     out: list[str] = []
     for table in TABLES:
         if vendor == "postgresql":
-            out += [f"DROP TRIGGER IF EXISTS {table}_append_only ON {table}",
-                    f"DROP FUNCTION IF EXISTS {table}_append_only()"]
+            out += [
+                f"DROP TRIGGER IF EXISTS {table}_append_only ON {table}",
+                f"DROP FUNCTION IF EXISTS {table}_append_only()",
+            ]
         elif vendor == "sqlite":
-            out += [f"DROP TRIGGER IF EXISTS {table}_no_update",
-                    f"DROP TRIGGER IF EXISTS {table}_no_delete"]
+            out += [
+                f"DROP TRIGGER IF EXISTS {table}_no_update",
+                f"DROP TRIGGER IF EXISTS {table}_no_delete",
+            ]
     return out
 
 
 def install_guard(conn, *, raw_model, result_model) -> None:
     """(Re-)create the triggers on ``conn`` for the given (live or historical) models."""
-    columns = {RAW_TABLE: [f.column for f in raw_model._meta.concrete_fields],
-               RESULT_TABLE: [f.column for f in result_model._meta.concrete_fields]}
+    columns = {
+        RAW_TABLE: [f.column for f in raw_model._meta.concrete_fields],
+        RESULT_TABLE: [f.column for f in result_model._meta.concrete_fields],
+    }
     with conn.cursor() as cur:
         for sql in guard_sql(conn.vendor, columns):
             cur.execute(sql)

@@ -22,9 +22,12 @@ def integrity_error_page(request, checks: list[IntegrityCheck]):
     missing = all(c.code == RAW_FILE_MISSING for c in checks)
     if missing and checks:
         raise Http404(_("The stored file is missing."))
-    return render(request, "benchruns/integrity_error.html",
-                  {"checks": [{"code": c.code, "message": c.message()} for c in checks]},
-                  status=409)
+    return render(
+        request,
+        "benchruns/integrity_error.html",
+        {"checks": [{"code": c.code, "message": c.message()} for c in checks]},
+        status=409,
+    )
 
 
 def integrity_error_json(failed: IntegrityFailure | list[IntegrityCheck]) -> JsonResponse:
@@ -36,8 +39,21 @@ def integrity_error_json(failed: IntegrityFailure | list[IntegrityCheck]) -> Jso
     checks = [failed.check] if isinstance(failed, IntegrityFailure) else list(failed)
     first = checks[0]
     status = 404 if all(c.code == RAW_FILE_MISSING for c in checks) else 409
-    return JsonResponse({
-        "code": first.code, "detail": " ".join(c.message() for c in checks),
-        "failures": [{"code": c.code, "model": c.model, "id": c.object_pk,
-                      "expected_sha256": c.expected, "actual": c.actual,
-                      "detail": c.message()} for c in checks]}, status=status)
+    return JsonResponse(
+        {
+            "code": first.code,
+            "detail": " ".join(c.message() for c in checks),
+            "failures": [
+                {
+                    "code": c.code,
+                    "model": c.model,
+                    "id": c.object_pk,
+                    "expected_sha256": c.expected,
+                    "actual": c.actual,
+                    "detail": c.message(),
+                }
+                for c in checks
+            ],
+        },
+        status=status,
+    )

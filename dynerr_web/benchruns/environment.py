@@ -13,17 +13,33 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-__all__ = ["QUANTITIES", "EnvironmentCheck", "EnvironmentItem", "environment_check",
-           "environment_values"]
+__all__ = [
+    "QUANTITIES",
+    "EnvironmentCheck",
+    "EnvironmentItem",
+    "environment_check",
+    "environment_values",
+]
 
 # (name, run field, model's lower-limit field, model's upper-limit field, unit, English label)
 QUANTITIES: tuple[tuple[str, str, str | None, str | None, str, str], ...] = (
-    ("temperature", "ambient_temperature_c", "env_temperature_min_c", "env_temperature_max_c",
-     "°C", "ambient temperature"),
-    ("humidity", "relative_humidity_pct", None, "env_humidity_max_pct", "%",
-     "relative humidity"),
-    ("supply_voltage", "supply_voltage_v", "env_supply_min_v", "env_supply_max_v", "V",
-     "supply voltage"),
+    (
+        "temperature",
+        "ambient_temperature_c",
+        "env_temperature_min_c",
+        "env_temperature_max_c",
+        "°C",
+        "ambient temperature",
+    ),
+    ("humidity", "relative_humidity_pct", None, "env_humidity_max_pct", "%", "relative humidity"),
+    (
+        "supply_voltage",
+        "supply_voltage_v",
+        "env_supply_min_v",
+        "env_supply_max_v",
+        "V",
+        "supply voltage",
+    ),
 )
 
 
@@ -81,8 +97,7 @@ class EnvironmentCheck:
         return "; ".join(parts) or "no conditions recorded"
 
     def to_dict(self) -> dict:
-        return {"ok": self.ok, "limited": self.limited,
-                "items": [i.to_dict() for i in self.items]}
+        return {"ok": self.ok, "limited": self.limited, "items": [i.to_dict() for i in self.items]}
 
 
 def _limits_text(i: EnvironmentItem) -> str:
@@ -140,7 +155,18 @@ def environment_check(run, device_model=None) -> EnvironmentCheck:
         high = getattr(model, high_f) if high_f else None
         series = logged.get(name) or {}
         vmin, vmax = series.get("min"), series.get("max")
-        items.append(EnvironmentItem(name=name, label=label, unit=unit, value=value, low=low,
-                                     high=high, status=_status(value, low, high, vmin, vmax),
-                                     column=series.get("column", ""), min=vmin, max=vmax))
+        items.append(
+            EnvironmentItem(
+                name=name,
+                label=label,
+                unit=unit,
+                value=value,
+                low=low,
+                high=high,
+                status=_status(value, low, high, vmin, vmax),
+                column=series.get("column", ""),
+                min=vmin,
+                max=vmax,
+            )
+        )
     return EnvironmentCheck(items=tuple(items))

@@ -55,8 +55,15 @@ class DeviceChoiceField(forms.ModelChoiceField):
     select)."""
 
     def __init__(self, *args, **kwargs):
-        kwargs.setdefault("widget", forms.Select(attrs={
-            "data-searchable": "", "data-search-label": _("Find a serial number or model")}))
+        kwargs.setdefault(
+            "widget",
+            forms.Select(
+                attrs={
+                    "data-searchable": "",
+                    "data-search-label": _("Find a serial number or model"),
+                }
+            ),
+        )
         super().__init__(*args, **kwargs)
 
     def label_from_instance(self, obj: Device) -> str:
@@ -93,7 +100,8 @@ class MultipleFileField(forms.FileField):
 
 def _devices():
     return Device.objects.select_related("device_model").order_by(
-        "device_model__manufacturer", "device_model__name", "serial")
+        "device_model__manufacturer", "device_model__name", "serial"
+    )
 
 
 def new_upload_token() -> str:
@@ -105,8 +113,9 @@ class IdempotentUploadForm(forms.Form):
     click, a browser re-post after a timeout) makes one object, not two
     (:mod:`dynerr_web.core.idempotency`)."""
 
-    idempotency_key = forms.CharField(widget=forms.HiddenInput, required=False,
-                                      max_length=200, initial=new_upload_token)
+    idempotency_key = forms.CharField(
+        widget=forms.HiddenInput, required=False, max_length=200, initial=new_upload_token
+    )
 
     def renew_token(self) -> None:
         """A fresh token for the form shown again (the sent one belongs to another upload)."""
@@ -119,51 +128,76 @@ class RunUploadForm(IdempotentUploadForm):
     device = DeviceChoiceField(label=_("Device"), queryset=_devices())
     bench = BenchChoiceField(label=_("Bench"), queryset=Bench.objects.order_by("code"))
     program = ProgramChoiceField(
-        label=_("Bench program"), required=False,
+        label=_("Bench program"),
+        required=False,
         queryset=BenchProgram.objects.select_related("bench", "profile").order_by("code"),
-        help_text=_("What the bench ran. A program implies its profile."))
+        help_text=_("What the bench ran. A program implies its profile."),
+    )
     profile = forms.ModelChoiceField(
-        label=_("or sea-state profile"), required=False,
+        label=_("or sea-state profile"),
+        required=False,
         queryset=SeaStateProfile.objects.order_by("family", "-version"),
-        help_text=_("When the motion was not one of the stored programs."))
-    estimator = forms.ChoiceField(label=_("Method"), choices=ESTIMATOR_CHOICES,
-                                  initial="blackman-tukey")
+        help_text=_("When the motion was not one of the stored programs."),
+    )
+    estimator = forms.ChoiceField(
+        label=_("Method"), choices=ESTIMATOR_CHOICES, initial="blackman-tukey"
+    )
     heading = forms.ChoiceField(label=_("Heading"), choices=HEADING_CHOICES, initial="auto")
     log = forms.FileField(
         label=_("Log file"),
         widget=forms.ClearableFileInput(attrs={"data-preview-role": RawFile.Role.LOG}),
-        help_text=_("CSV with time, bench reference and device columns; or the device log "
-                    "(CSV or NMEA 0183) when the bench log comes separately."))
+        help_text=_(
+            "CSV with time, bench reference and device columns; or the device log "
+            "(CSV or NMEA 0183) when the bench log comes separately."
+        ),
+    )
     bench_log = forms.FileField(
-        label=_("Bench log (optional)"), required=False,
+        label=_("Bench log (optional)"),
+        required=False,
         widget=forms.ClearableFileInput(attrs={"data-preview-role": RawFile.Role.BENCH_LOG}),
-        help_text=_("The bench reference on its own clock; the two logs are aligned."))
-    max_lag_s = forms.FloatField(label=_("Maximum lag, s"), required=False, min_value=0.01,
-                                 help_text=_("Blackman–Tukey only; default from the record."))
-    band_lo_hz = forms.FloatField(label=_("Band of interest from, Hz"), required=False,
-                                  min_value=0)
+        help_text=_("The bench reference on its own clock; the two logs are aligned."),
+    )
+    max_lag_s = forms.FloatField(
+        label=_("Maximum lag, s"),
+        required=False,
+        min_value=0.01,
+        help_text=_("Blackman–Tukey only; default from the record."),
+    )
+    band_lo_hz = forms.FloatField(label=_("Band of interest from, Hz"), required=False, min_value=0)
     band_hi_hz = forms.FloatField(label=_("to, Hz"), required=False, min_value=0)
     compensate_latency = forms.BooleanField(
-        label=_("Compensate the device's latency"), required=False,
-        help_text=_("Shift the device by its estimated delay before computing the error."))
+        label=_("Compensate the device's latency"),
+        required=False,
+        help_text=_("Shift the device by its estimated delay before computing the error."),
+    )
     tested_at = forms.DateTimeField(
-        label=_("Tested at"), required=False,
+        label=_("Tested at"),
+        required=False,
         widget=forms.DateTimeInput(attrs={"type": "datetime-local"}),
-        help_text=_("Default: now. The bench's calibration is checked on this date."))
+        help_text=_("Default: now. The bench's calibration is checked on this date."),
+    )
     ambient_temperature_c = forms.FloatField(
-        label=_("Ambient temperature, °C"), required=False, min_value=-80, max_value=100,
-        help_text=_("During the run; required when the device model limits it."))
-    relative_humidity_pct = forms.FloatField(label=_("Relative humidity, %"), required=False,
-                                             min_value=0, max_value=100)
-    supply_voltage_v = forms.FloatField(label=_("Supply voltage, V"), required=False,
-                                        min_value=0, max_value=1000)
+        label=_("Ambient temperature, °C"),
+        required=False,
+        min_value=-80,
+        max_value=100,
+        help_text=_("During the run; required when the device model limits it."),
+    )
+    relative_humidity_pct = forms.FloatField(
+        label=_("Relative humidity, %"), required=False, min_value=0, max_value=100
+    )
+    supply_voltage_v = forms.FloatField(
+        label=_("Supply voltage, V"), required=False, min_value=0, max_value=1000
+    )
 
     def environment(self) -> dict:
         """Conditions for ``bench_run_create(environment=...)``."""
         d = self.cleaned_data
-        return {"temperature": d.get("ambient_temperature_c"),
-                "humidity": d.get("relative_humidity_pct"),
-                "supply_voltage": d.get("supply_voltage_v")}
+        return {
+            "temperature": d.get("ambient_temperature_c"),
+            "humidity": d.get("relative_humidity_pct"),
+            "supply_voltage": d.get("supply_voltage_v"),
+        }
 
     def clean(self):
         data = super().clean()
@@ -212,11 +246,15 @@ class SeriesUploadForm(IdempotentUploadForm):
     files = MultipleFileField(
         label=_("Harmonic run logs"),
         widget=MultipleFileInput(attrs={"data-preview-role": RawFile.Role.HARMONIC_LOG}),
-        help_text=_("One log per amplitude × period, named like A5_T7.csv (±5°, 7 s), or one "
-                    "zip of them."))
+        help_text=_(
+            "One log per amplitude × period, named like A5_T7.csv (±5°, 7 s), or one zip of them."
+        ),
+    )
     tested_at = forms.DateTimeField(
-        label=_("Tested at"), required=False,
-        widget=forms.DateTimeInput(attrs={"type": "datetime-local"}))
+        label=_("Tested at"),
+        required=False,
+        widget=forms.DateTimeInput(attrs={"type": "datetime-local"}),
+    )
 
 
 class PreviewForm(forms.Form):
@@ -225,37 +263,64 @@ class PreviewForm(forms.Form):
 
 
 class RunFilterForm(forms.Form):
-    status = forms.ChoiceField(label=_("Status"), required=False,
-                               choices=[("", _("any")), *list(Status.choices)])
-    device_model = forms.ModelChoiceField(label=_("Device model"), required=False,
-                                          queryset=DeviceModel.objects.all())
-    serial = forms.CharField(label=_("Serial number"), required=False,
-                             widget=forms.TextInput(attrs={"type": "search", "size": 12}))
-    bench = forms.ModelChoiceField(label=_("Bench"), required=False,
-                                   queryset=Bench.objects.order_by("code"))
-    profile = forms.ModelChoiceField(label=_("Profile"), required=False,
-                                     queryset=SeaStateProfile.objects.all())
-    sigma_min = forms.FloatField(label=_("σ from, °"), required=False,
-                                 widget=forms.NumberInput(attrs={"step": "any", "size": 6}))
-    sigma_max = forms.FloatField(label=_("σ to, °"), required=False,
-                                 widget=forms.NumberInput(attrs={"step": "any", "size": 6}))
+    status = forms.ChoiceField(
+        label=_("Status"), required=False, choices=[("", _("any")), *list(Status.choices)]
+    )
+    device_model = forms.ModelChoiceField(
+        label=_("Device model"), required=False, queryset=DeviceModel.objects.all()
+    )
+    serial = forms.CharField(
+        label=_("Serial number"),
+        required=False,
+        widget=forms.TextInput(attrs={"type": "search", "size": 12}),
+    )
+    bench = forms.ModelChoiceField(
+        label=_("Bench"), required=False, queryset=Bench.objects.order_by("code")
+    )
+    profile = forms.ModelChoiceField(
+        label=_("Profile"), required=False, queryset=SeaStateProfile.objects.all()
+    )
+    sigma_min = forms.FloatField(
+        label=_("σ from, °"),
+        required=False,
+        widget=forms.NumberInput(attrs={"step": "any", "size": 6}),
+    )
+    sigma_max = forms.FloatField(
+        label=_("σ to, °"),
+        required=False,
+        widget=forms.NumberInput(attrs={"step": "any", "size": 6}),
+    )
     flagged = forms.BooleanField(label=_("flagged only"), required=False)
-    tested_from = forms.DateField(label=_("Tested from"), required=False,
-                                  widget=forms.DateInput(attrs={"type": "date"}))
-    tested_to = forms.DateField(label=_("to"), required=False,
-                                widget=forms.DateInput(attrs={"type": "date"}))
-    q = forms.CharField(label=_("Text"), required=False, max_length=100,
-                        help_text=_("Serial, model, bench, program, profile or operator"),
-                        widget=forms.TextInput(attrs={"type": "search", "size": 14}))
+    tested_from = forms.DateField(
+        label=_("Tested from"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
+    tested_to = forms.DateField(
+        label=_("to"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
+    q = forms.CharField(
+        label=_("Text"),
+        required=False,
+        max_length=100,
+        help_text=_("Serial, model, bench, program, profile or operator"),
+        widget=forms.TextInput(attrs={"type": "search", "size": 14}),
+    )
 
     def clean(self):
         data = super().clean()
         lo, hi = data.get("tested_from"), data.get("tested_to")
         if lo and hi and hi < lo:
-            self.add_error("tested_to", forms.ValidationError(
-                _("The date range ends before it starts."), code="empty_date_range"))
+            self.add_error(
+                "tested_to",
+                forms.ValidationError(
+                    _("The date range ends before it starts."), code="empty_date_range"
+                ),
+            )
         lo, hi = data.get("sigma_min"), data.get("sigma_max")
         if lo is not None and hi is not None and hi < lo:
-            self.add_error("sigma_max", forms.ValidationError(
-                _("The σ range ends below where it starts."), code="empty_sigma_range"))
+            self.add_error(
+                "sigma_max",
+                forms.ValidationError(
+                    _("The σ range ends below where it starts."), code="empty_sigma_range"
+                ),
+            )
         return data

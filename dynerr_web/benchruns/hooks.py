@@ -14,8 +14,12 @@ import datetime as dt
 
 from dynerr_web.core.hooks import Hook
 
-__all__ = ["bench_in_calibration_hook", "run_created", "run_created_hook",
-           "standards_in_calibration"]
+__all__ = [
+    "bench_in_calibration_hook",
+    "run_created",
+    "run_created_hook",
+    "standards_in_calibration",
+]
 
 bench_in_calibration_hook = Hook("benchruns.bench_in_calibration")
 run_created_hook = Hook("benchruns.run_created")

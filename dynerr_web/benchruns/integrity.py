@@ -51,24 +51,33 @@ RESULT_HASH_MISMATCH = "result_hash_mismatch"
 RESULT_VALUES_MISMATCH = "result_values_mismatch"
 
 # Result column -> key of ``summary`` it was copied from (Evaluation.to_dict()).
-_RESULT_COLUMNS = {"sigma_deg": "sigma_deg", "mean_deg": "mean_deg", "rms_deg": "rms_deg",
-                   "sigma_time_deg": "sigma_time_deg", "dof": "dof", "n": "n",
-                   "fs_hz": "fs_hz", "duration_s": "duration_s"}
+_RESULT_COLUMNS = {
+    "sigma_deg": "sigma_deg",
+    "mean_deg": "mean_deg",
+    "rms_deg": "rms_deg",
+    "sigma_time_deg": "sigma_time_deg",
+    "dof": "dof",
+    "n": "n",
+    "fs_hz": "fs_hz",
+    "duration_s": "duration_s",
+}
 _REL = 1e-12  # float64 round trip through JSON and the database is exact; this is slack
 
 
 def _result_changed(check: IntegrityCheck) -> str:
-    return (_("Analysis result %(pk)s was changed after it was written: its content "
-              "hashes to %(actual)s, not to the recorded %(expected)s. Do not use "
-              "or certify it; tell the quality manager.")
-            % {"pk": check.object_pk, "actual": check.actual, "expected": check.expected})
+    return _(
+        "Analysis result %(pk)s was changed after it was written: its content "
+        "hashes to %(actual)s, not to the recorded %(expected)s. Do not use "
+        "or certify it; tell the quality manager."
+    ) % {"pk": check.object_pk, "actual": check.actual, "expected": check.expected}
 
 
 def _result_values_changed(check: IntegrityCheck) -> str:
-    return (_("Analysis result %(pk)s was changed after it was written: %(what)s no "
-              "longer equal the values its hash covers. Do not use or certify it; "
-              "tell the quality manager.")
-            % {"pk": check.object_pk, "what": check.actual})
+    return _(
+        "Analysis result %(pk)s was changed after it was written: %(what)s no "
+        "longer equal the values its hash covers. Do not use or certify it; "
+        "tell the quality manager."
+    ) % {"pk": check.object_pk, "what": check.actual}
 
 
 MESSAGES[RESULT_HASH_MISMATCH] = _result_changed
@@ -77,10 +86,16 @@ MESSAGES[RESULT_VALUES_MISMATCH] = _result_values_changed
 
 def result_content_sha256(result: AnalysisResult) -> str:
     """The SHA-256 :func:`~.services.bench_run_analyse` records, recomputed from the row."""
-    return sha256_of({"analysis_version": result.analysis_version,
-                      "params": result.params, "summary": result.summary,
-                      "curves": result.curves, "motion_check": result.motion_check},
-                     **canonical.RESULT)
+    return sha256_of(
+        {
+            "analysis_version": result.analysis_version,
+            "params": result.params,
+            "summary": result.summary,
+            "curves": result.curves,
+            "motion_check": result.motion_check,
+        },
+        **canonical.RESULT,
+    )
 
 
 def _differs(a, b) -> bool:
@@ -97,8 +112,11 @@ def _differs(a, b) -> bool:
 
 def _result_values_differ(result: AnalysisResult, run: BenchRun | None) -> list[str]:
     summary = result.summary if isinstance(result.summary, dict) else {}
-    bad = [col for col, key in _RESULT_COLUMNS.items()
-           if key in summary and _differs(getattr(result, col), summary[key])]
+    bad = [
+        col
+        for col, key in _RESULT_COLUMNS.items()
+        if key in summary and _differs(getattr(result, col), summary[key])
+    ]
     ci = summary.get("sigma_ci95_deg")
     if isinstance(ci, (list, tuple)) and len(ci) == 2:
         if _differs(result.sigma_ci_low_deg, ci[0]):
@@ -113,8 +131,9 @@ def _result_values_differ(result: AnalysisResult, run: BenchRun | None) -> list[
     return bad
 
 
-def check_result(result: AnalysisResult, *, run: BenchRun | None = None,
-                 audit: bool = True) -> IntegrityCheck:
+def check_result(
+    result: AnalysisResult, *, run: BenchRun | None = None, audit: bool = True
+) -> IntegrityCheck:
     """Recompute a result's content hash and compare its columns with what the hash covers.
 
     Parameters
@@ -129,20 +148,31 @@ def check_result(result: AnalysisResult, *, run: BenchRun | None = None,
     actual = result_content_sha256(result)
     if actual != result.content_sha256:
         check = IntegrityCheck(
-            False, RESULT_HASH_MISMATCH, "benchruns.analysisresult", pk,
-            expected=result.content_sha256, actual=actual,
+            False,
+            RESULT_HASH_MISMATCH,
+            "benchruns.analysisresult",
+            pk,
+            expected=result.content_sha256,
+            actual=actual,
             text=f"analysis result {pk} (run {result.run_id}) hashes to {actual}, not to the "
-                 f"recorded {result.content_sha256}")
+            f"recorded {result.content_sha256}",
+        )
     else:
         bad = _result_values_differ(result, run)
         if not bad:
-            return IntegrityCheck(True, "ok", "benchruns.analysisresult", pk,
-                                  expected=actual, actual=actual)
+            return IntegrityCheck(
+                True, "ok", "benchruns.analysisresult", pk, expected=actual, actual=actual
+            )
         check = IntegrityCheck(
-            False, RESULT_VALUES_MISMATCH, "benchruns.analysisresult", pk,
-            expected=result.content_sha256, actual=", ".join(bad),
+            False,
+            RESULT_VALUES_MISMATCH,
+            "benchruns.analysisresult",
+            pk,
+            expected=result.content_sha256,
+            actual=", ".join(bad),
             text=f"analysis result {pk} (run {result.run_id}): {', '.join(bad)} differ from "
-                 "the summary its hash covers")
+            "the summary its hash covers",
+        )
     if audit:
         audit_failure(result, check)
     return check

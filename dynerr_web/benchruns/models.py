@@ -74,14 +74,23 @@ class BenchRun(AnalysisJob):
     # Environmental conditions during the run (entered with the upload or recorded by an
     # operator); checked against the device model's limits (benchruns.environment).
     ambient_temperature_c = models.FloatField(
-        _("ambient temperature, °C"), null=True, blank=True,
-        validators=[MinValueValidator(-80.0), MaxValueValidator(100.0)])
+        _("ambient temperature, °C"),
+        null=True,
+        blank=True,
+        validators=[MinValueValidator(-80.0), MaxValueValidator(100.0)],
+    )
     relative_humidity_pct = models.FloatField(
-        _("relative humidity, %"), null=True, blank=True,
-        validators=[MinValueValidator(0.0), MaxValueValidator(100.0)])
+        _("relative humidity, %"),
+        null=True,
+        blank=True,
+        validators=[MinValueValidator(0.0), MaxValueValidator(100.0)],
+    )
     supply_voltage_v = models.FloatField(
-        _("supply voltage, V"), null=True, blank=True,
-        validators=[MinValueValidator(0.0), MaxValueValidator(1000.0)])
+        _("supply voltage, V"),
+        null=True,
+        blank=True,
+        validators=[MinValueValidator(0.0), MaxValueValidator(1000.0)],
+    )
     # Conditions read from the log's own columns (analysis.environment), per quantity:
     # {column, n, n_missing, mean, min, max}; the field above then holds the mean, and the
     # limits are checked on min and max.
@@ -113,12 +122,14 @@ class SharedLogJustification(models.Model):
     the log needs a new justification.
     """
 
-    run = models.ForeignKey(BenchRun, on_delete=models.PROTECT,
-                            related_name="shared_log_justifications")
+    run = models.ForeignKey(
+        BenchRun, on_delete=models.PROTECT, related_name="shared_log_justifications"
+    )
     other_run_ids = models.JSONField(default=list)
     reason = models.TextField(_("reason"))
-    recorded_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT,
-                                    related_name="+")
+    recorded_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+"
+    )
     recorded_at = models.DateTimeField(auto_now_add=True)
 
     class Meta:
@@ -211,8 +222,9 @@ class HarmonicRun(models.Model):
     series = models.ForeignKey(DeterministicSeries, on_delete=models.PROTECT, related_name="runs")
     amplitude_deg = models.FloatField(_("amplitude, °"))
     period_s = models.FloatField(_("period, s"))
-    raw_file = models.ForeignKey("rawfiles.RawFile", on_delete=models.PROTECT,
-                                 related_name="harmonic_runs")
+    raw_file = models.ForeignKey(
+        "rawfiles.RawFile", on_delete=models.PROTECT, related_name="harmonic_runs"
+    )
     rms_error_deg = models.FloatField(null=True, blank=True)
     gain = models.FloatField(null=True, blank=True)
     phase_lag_deg = models.FloatField(null=True, blank=True)

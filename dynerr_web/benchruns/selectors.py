@@ -34,8 +34,16 @@ __all__ = [
     "shared_log",
 ]
 
-_RUN_RELATED = ("device", "device__device_model", "device__device_model__device_type",
-                "device__batch", "bench", "program", "profile", "operator")
+_RUN_RELATED = (
+    "device",
+    "device__device_model",
+    "device__device_model__device_type",
+    "device__batch",
+    "bench",
+    "program",
+    "profile",
+    "operator",
+)
 
 
 def _date(value) -> dt.date | None:
@@ -58,9 +66,14 @@ def bench_run_list(*, user=None, filters: dict | None = None) -> QuerySet[BenchR
     operator is `user`).
     """
     f = filters or {}
-    qs = (BenchRun.objects.select_related(*_RUN_RELATED, "result")
-          .defer("result__curves", "result__summary", "result__params",
-                 "result__motion_check", "profile__spectrum", "program__program"))
+    qs = BenchRun.objects.select_related(*_RUN_RELATED, "result").defer(
+        "result__curves",
+        "result__summary",
+        "result__params",
+        "result__motion_check",
+        "profile__spectrum",
+        "program__program",
+    )
     for key in ("device", "bench", "program", "profile", "operator"):
         if f.get(key):
             qs = qs.filter(**{f"{key}_id": f[key]})
@@ -73,8 +86,9 @@ def bench_run_list(*, user=None, filters: dict | None = None) -> QuerySet[BenchR
     if f.get("serial"):
         qs = qs.filter(device__serial=f["serial"])
     if f.get("q"):
-        qs = qs.filter(Q(device__serial__icontains=f["q"])
-                       | Q(device__device_model__name__icontains=f["q"]))
+        qs = qs.filter(
+            Q(device__serial__icontains=f["q"]) | Q(device__device_model__name__icontains=f["q"])
+        )
     if f.get("status"):
         qs = qs.filter(status=f["status"])
     if f.get("method"):
@@ -93,8 +107,11 @@ def bench_run_list(*, user=None, filters: dict | None = None) -> QuerySet[BenchR
 
 def bench_run_get(*, run_id: int) -> BenchRun:
     """One run with its relations, raw files and result (curves included)."""
-    return (BenchRun.objects.select_related(*_RUN_RELATED, "result")
-            .prefetch_related("raw_files").get(pk=run_id))
+    return (
+        BenchRun.objects.select_related(*_RUN_RELATED, "result")
+        .prefetch_related("raw_files")
+        .get(pk=run_id)
+    )
 
 
 def bench_run_result(*, run_id: int) -> AnalysisResult | None:
@@ -113,7 +130,8 @@ def deterministic_series_list(*, filters: dict | None = None) -> QuerySet[Determ
     """Series, newest first. Filters: ``device``, ``bench``, ``device_model`` (ids), ``status``."""
     f = filters or {}
     qs = DeterministicSeries.objects.select_related(
-        "device", "device__device_model", "bench", "operator")
+        "device", "device__device_model", "bench", "operator"
+    )
     for key in ("device", "bench"):
         if f.get(key):
             qs = qs.filter(**{f"{key}_id": f[key]})
@@ -126,20 +144,28 @@ def deterministic_series_list(*, filters: dict | None = None) -> QuerySet[Determ
 
 def deterministic_series_get(*, series_id: int) -> DeterministicSeries:
     cells = HarmonicRun.objects.select_related("raw_file").order_by("amplitude_deg", "period_s")
-    return (DeterministicSeries.objects
-            .select_related("device", "device__device_model", "bench", "operator")
-            .prefetch_related(Prefetch("runs", queryset=cells)).get(pk=series_id))
+    return (
+        DeterministicSeries.objects.select_related(
+            "device", "device__device_model", "bench", "operator"
+        )
+        .prefetch_related(Prefetch("runs", queryset=cells))
+        .get(pk=series_id)
+    )
 
 
 def deterministic_table_for(*, device) -> DeterministicSeries | None:
     """The latest finished deterministic series of `device` (its ``table`` is the paper's
     amplitude × period table), or None."""
     device_id = getattr(device, "pk", device)
-    return (DeterministicSeries.objects.filter(device_id=device_id, status=Status.DONE)
-            .order_by("-tested_at", "-pk").first())
+    return (
+        DeterministicSeries.objects.filter(device_id=device_id, status=Status.DONE)
+        .order_by("-tested_at", "-pk")
+        .first()
+    )
 
 
 # ---- one log, several runs ---------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class SharedLog:
@@ -191,19 +217,29 @@ def shared_log(*, run: BenchRun) -> SharedLog | None:
     raw = device_log_of(run)
     if raw is None:
         return None
-    justifications = list(SharedLogJustification.objects.filter(run=run)
-                          .select_related("recorded_by").order_by("-recorded_at", "-pk"))
-    others = [r for r in (BenchRun.objects.filter(raw_files=raw).exclude(pk=run.pk)
-                          .select_related("device", "device__device_model")
-                          .annotate(n_files=Count("raw_files", distinct=True)).order_by("pk"))
-              # The same file as the *bench* log of another run is not its device data.
-              if r.n_files == 1 or raw.role != RawFile.Role.BENCH_LOG]
+    justifications = list(
+        SharedLogJustification.objects.filter(run=run)
+        .select_related("recorded_by")
+        .order_by("-recorded_at", "-pk")
+    )
+    others = [
+        r
+        for r in (
+            BenchRun.objects.filter(raw_files=raw)
+            .exclude(pk=run.pk)
+            .select_related("device", "device__device_model")
+            .annotate(n_files=Count("raw_files", distinct=True))
+            .order_by("pk")
+        )
+        # The same file as the *bench* log of another run is not its device data.
+        if r.n_files == 1 or raw.role != RawFile.Role.BENCH_LOG
+    ]
     if not others:
         return None
     same = tuple(r for r in others if r.device_id == run.device_id)
     different = tuple(r for r in others if r.device_id != run.device_id)
     need = {r.pk for r in different}
-    justification = next((j for j in justifications if need and need <= set(j.other_run_ids)),
-                         None)
-    return SharedLog(raw_file=raw, same_device=same, other_devices=different,
-                     justification=justification)
+    justification = next((j for j in justifications if need and need <= set(j.other_run_ids)), None)
+    return SharedLog(
+        raw_file=raw, same_device=same, other_devices=different, justification=justification
+    )

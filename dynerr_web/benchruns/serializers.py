@@ -38,8 +38,16 @@ class RawFileSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = RawFile
-        fields = ["id", "role", "original_name", "size", "sha256", "uploaded_at", "summary",
-                  "download_url"]
+        fields = [
+            "id",
+            "role",
+            "original_name",
+            "size",
+            "sha256",
+            "uploaded_at",
+            "summary",
+            "download_url",
+        ]
 
     @extend_schema_field(serializers.CharField())
     def get_download_url(self, obj: RawFile) -> str:
@@ -62,10 +70,31 @@ class ResultSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = AnalysisResult
-        fields = ["sigma_deg", "mean_deg", "rms_deg", "sigma_time_deg", "sigma_ci95_deg", "dof",
-                  "dof_sigma", "n", "fs_hz", "duration_s", "method", "bands", "band",
-                  "findings", "latency", "prediction", "budget", "budget_reason",
-                  "motion_check", "analysis_version", "params", "content_sha256", "created_at"]
+        fields = [
+            "sigma_deg",
+            "mean_deg",
+            "rms_deg",
+            "sigma_time_deg",
+            "sigma_ci95_deg",
+            "dof",
+            "dof_sigma",
+            "n",
+            "fs_hz",
+            "duration_s",
+            "method",
+            "bands",
+            "band",
+            "findings",
+            "latency",
+            "prediction",
+            "budget",
+            "budget_reason",
+            "motion_check",
+            "analysis_version",
+            "params",
+            "content_sha256",
+            "created_at",
+        ]
 
     @extend_schema_field(serializers.ListField(child=serializers.FloatField()))
     def get_sigma_ci95_deg(self, obj) -> list[float]:
@@ -137,18 +166,50 @@ class BenchRunSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = BenchRun
-        fields = ["id", "status", "error", "device", "device_serial", "device_model", "bench",
-                  "bench_code", "program", "program_code", "profile", "method", "heading",
-                  "operator", "tested_at", "params", "attempts", "queued_at", "started_at",
-                  "heartbeat_at", "finished_at", "stalled", "bench_in_calibration",
-                  "motion_valid", "sigma_deg", "mean_deg", "raw_files", "shared_log", "result",
-                  "curves_url", "ambient_temperature_c", "relative_humidity_pct",
-                  "supply_voltage_v", "environment"]
+        fields = [
+            "id",
+            "status",
+            "error",
+            "device",
+            "device_serial",
+            "device_model",
+            "bench",
+            "bench_code",
+            "program",
+            "program_code",
+            "profile",
+            "method",
+            "heading",
+            "operator",
+            "tested_at",
+            "params",
+            "attempts",
+            "queued_at",
+            "started_at",
+            "heartbeat_at",
+            "finished_at",
+            "stalled",
+            "bench_in_calibration",
+            "motion_valid",
+            "sigma_deg",
+            "mean_deg",
+            "raw_files",
+            "shared_log",
+            "result",
+            "curves_url",
+            "ambient_temperature_c",
+            "relative_humidity_pct",
+            "supply_voltage_v",
+            "environment",
+        ]
 
-    @extend_schema_field(serializers.DictField(
-        help_text="{ok, limited, items: [{name, label, unit, value, low, high, status}]}: the "
-                  "conditions against the device model's limits; status ok | out | missing | "
-                  "recorded | not_recorded"))
+    @extend_schema_field(
+        serializers.DictField(
+            help_text="{ok, limited, items: [{name, label, unit, value, low, high, status}]}: the "
+            "conditions against the device model's limits; status ok | out | missing | "
+            "recorded | not_recorded"
+        )
+    )
     def get_environment(self, obj: BenchRun) -> dict:
         from .environment import environment_check
 
@@ -165,11 +226,14 @@ class BenchRunSerializer(serializers.ModelSerializer):
         shared = shared_log(run=obj)
         if shared is None:
             return None
-        return {"raw_file": shared.raw_file.pk, "sha256": shared.raw_file.sha256,
-                "same_device_runs": [r.pk for r in shared.same_device],
-                "other_device_runs": shared.other_device_ids,
-                "justified": shared.justification is not None,
-                "blocks_certification": shared.blocks_certification}
+        return {
+            "raw_file": shared.raw_file.pk,
+            "sha256": shared.raw_file.sha256,
+            "same_device_runs": [r.pk for r in shared.same_device],
+            "other_device_runs": shared.other_device_ids,
+            "justified": shared.justification is not None,
+            "blocks_certification": shared.blocks_certification,
+        }
 
     @extend_schema_field(ResultSerializer(allow_null=True))
     def get_result(self, obj: BenchRun):
@@ -190,9 +254,23 @@ class BenchRunListSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = BenchRun
-        fields = ["id", "status", "device", "device_serial", "bench", "bench_code", "program",
-                  "profile", "method", "tested_at", "bench_in_calibration", "motion_valid",
-                  "sigma_deg", "mean_deg", "finished_at"]
+        fields = [
+            "id",
+            "status",
+            "device",
+            "device_serial",
+            "bench",
+            "bench_code",
+            "program",
+            "profile",
+            "method",
+            "tested_at",
+            "bench_in_calibration",
+            "motion_valid",
+            "sigma_deg",
+            "mean_deg",
+            "finished_at",
+        ]
 
 
 class CurvesSerializer(serializers.Serializer):
@@ -200,38 +278,59 @@ class CurvesSerializer(serializers.Serializer):
     status = serializers.CharField()
     curves = serializers.DictField(
         help_text="psd {f, G, cumulative}, motion_band, bands, series {t, x, y, e}, "
-                  "corr {lag_s, r_e}, response {f, gain, phase_deg, coherence}, motion {…}")
+        "corr {lag_s, r_e}, response {f, gain, phase_deg, coherence}, motion {…}"
+    )
 
 
 class BenchRunCreateInput(serializers.Serializer):
     device = serializers.CharField(help_text="serial number")
-    device_model = serializers.CharField(required=False, allow_blank=True,
-                                         help_text="model id or name, when serials clash")
+    device_model = serializers.CharField(
+        required=False, allow_blank=True, help_text="model id or name, when serials clash"
+    )
     bench = serializers.CharField(help_text="bench code or id")
     program = serializers.CharField(required=False, allow_blank=True, help_text="code or id")
-    profile = serializers.CharField(required=False, allow_blank=True,
-                                    help_text="id, or family (its latest version)")
+    profile = serializers.CharField(
+        required=False, allow_blank=True, help_text="id, or family (its latest version)"
+    )
     method = serializers.ChoiceField(choices=Method.choices, default=Method.SPECTRAL)
     estimator = serializers.ChoiceField(choices=ESTIMATORS, required=False)
-    log = serializers.FileField(help_text="one CSV with time, reference and device; or the "
-                                          "device log when bench_log is given")
+    log = serializers.FileField(
+        help_text="one CSV with time, reference and device; or the "
+        "device log when bench_log is given"
+    )
     bench_log = serializers.FileField(required=False, allow_null=True)
-    heading = OptionalBooleanField(help_text="wrap the error at ±180° (default from the device "
-                                             "type)")
+    heading = OptionalBooleanField(
+        help_text="wrap the error at ±180° (default from the device type)"
+    )
     tested_at = serializers.DateTimeField(required=False, allow_null=True, default=None)
     band_lo_hz = serializers.FloatField(required=False, allow_null=True, default=None)
     band_hi_hz = serializers.FloatField(required=False, allow_null=True, default=None)
     max_lag_s = serializers.FloatField(required=False, allow_null=True, default=None)
     compensate_latency = OptionalBooleanField()
-    ambient_temperature_c = serializers.FloatField(required=False, allow_null=True,
-                                                   default=None, min_value=-80, max_value=100,
-                                                   help_text="during the run, °C")
-    relative_humidity_pct = serializers.FloatField(required=False, allow_null=True,
-                                                   default=None, min_value=0, max_value=100,
-                                                   help_text="during the run, %")
-    supply_voltage_v = serializers.FloatField(required=False, allow_null=True, default=None,
-                                              min_value=0, max_value=1000,
-                                              help_text="of the device during the run, V")
+    ambient_temperature_c = serializers.FloatField(
+        required=False,
+        allow_null=True,
+        default=None,
+        min_value=-80,
+        max_value=100,
+        help_text="during the run, °C",
+    )
+    relative_humidity_pct = serializers.FloatField(
+        required=False,
+        allow_null=True,
+        default=None,
+        min_value=0,
+        max_value=100,
+        help_text="during the run, %",
+    )
+    supply_voltage_v = serializers.FloatField(
+        required=False,
+        allow_null=True,
+        default=None,
+        min_value=0,
+        max_value=1000,
+        help_text="of the device during the run, V",
+    )
 
     def validate(self, data):
         if not data.get("program") and not data.get("profile"):
@@ -252,8 +351,15 @@ class HarmonicRunSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = HarmonicRun
-        fields = ["amplitude_deg", "period_s", "rms_error_deg", "gain", "phase_lag_deg", "file",
-                  "raw_file"]
+        fields = [
+            "amplitude_deg",
+            "period_s",
+            "rms_error_deg",
+            "gain",
+            "phase_lag_deg",
+            "file",
+            "raw_file",
+        ]
 
 
 class DeterministicSeriesSerializer(serializers.ModelSerializer):
@@ -263,17 +369,34 @@ class DeterministicSeriesSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = DeterministicSeries
-        fields = ["id", "status", "error", "device", "device_serial", "bench", "bench_code",
-                  "tested_at", "heading", "attempts", "started_at", "finished_at",
-                  "analysis_version", "table", "runs"]
+        fields = [
+            "id",
+            "status",
+            "error",
+            "device",
+            "device_serial",
+            "bench",
+            "bench_code",
+            "tested_at",
+            "heading",
+            "attempts",
+            "started_at",
+            "finished_at",
+            "analysis_version",
+            "table",
+            "runs",
+        ]
 
 
 class DeterministicSeriesCreateInput(serializers.Serializer):
     device = serializers.CharField(help_text="serial number")
     device_model = serializers.CharField(required=False, allow_blank=True)
     bench = serializers.CharField(help_text="bench code or id")
-    files = serializers.ListField(child=serializers.FileField(), allow_empty=False,
-                                  help_text="harmonic logs named like A5_T7.csv, or one zip")
+    files = serializers.ListField(
+        child=serializers.FileField(),
+        allow_empty=False,
+        help_text="harmonic logs named like A5_T7.csv, or one zip",
+    )
     heading = OptionalBooleanField()
     tested_at = serializers.DateTimeField(required=False, allow_null=True, default=None)
 

@@ -87,11 +87,21 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 # ESTIMATORS (params["estimator"]): the estimators of the error PSD, analysis.estimators'.
-_PARAM_KEYS = {"estimator", "max_lag_s", "resolution_hz", "nperseg", "band", "detrend",
-               "compensate_latency", "max_gap_s", "window"}
+_PARAM_KEYS = {
+    "estimator",
+    "max_lag_s",
+    "resolution_hz",
+    "nperseg",
+    "band",
+    "detrend",
+    "compensate_latency",
+    "max_gap_s",
+    "window",
+}
 
 
 # ---- raw files -------------------------------------------------------------------------------
+
 
 def log_preview(*, uploaded, role: str) -> dict:
     """First rows of an uploaded log with the detected format, columns, units and rate.
@@ -122,9 +132,14 @@ def log_preview(*, uploaded, role: str) -> dict:
         out = dict(readers.preview(sp.path, rows=10))
     err = out.get("error")
     if err:
-        raise LogFormatError(sp.name, err.get("line"), err.get("message", ""),
-                             err.get("expected"), code=err.get("code"),
-                             params=err.get("params"))
+        raise LogFormatError(
+            sp.name,
+            err.get("line"),
+            err.get("message", ""),
+            err.get("expected"),
+            code=err.get("code"),
+            params=err.get("params"),
+        )
     out.update({"name": sp.name, "size": sp.size, "sha256": sp.sha256, "role": role})
     for col in out.get("columns") or []:
         # The reader's role names stay as data; ``role_label`` is the page's wording.
@@ -134,9 +149,13 @@ def log_preview(*, uploaded, role: str) -> dict:
 
 def _column_role(role: str | None) -> str:
     """A CSV column's role as the reader names it, in the active language."""
-    labels = {"time": pgettext("column role", "time"), "reference": _("reference"),
-              "device": _("device"), "other": _("other"),
-              "skipped": pgettext("column role", "skipped")}
+    labels = {
+        "time": pgettext("column role", "time"),
+        "reference": _("reference"),
+        "device": _("device"),
+        "other": _("other"),
+        "skipped": pgettext("column role", "skipped"),
+    }
     return str(labels.get(role, role or ""))
 
 
@@ -171,9 +190,14 @@ def _refuse_binary(sp: Spooled) -> None:
     if kind is None and b"\x00" in head and not head.startswith((b"\xff\xfe", b"\xfe\xff")):
         kind = "binary data"
     if kind is not None:
-        raise LogFormatError(sp.name, 1, f"the file is a {kind}, not a text log",
-                             "a CSV/TSV or NMEA 0183 text log",
-                             code="binary_file", params={"what": kind})
+        raise LogFormatError(
+            sp.name,
+            1,
+            f"the file is a {kind}, not a text log",
+            "a CSV/TSV or NMEA 0183 text log",
+            code="binary_file",
+            params={"what": kind},
+        )
 
 
 def replayed(model, *, user, scope: str, key: str | None, fingerprint: str):
@@ -188,6 +212,7 @@ def replayed(model, *, user, scope: str, key: str | None, fingerprint: str):
 
 
 # ---- bench runs ------------------------------------------------------------------------------
+
 
 def _quantity(device: Device) -> str:
     return device.device_model.device_type.quantity
@@ -240,8 +265,15 @@ def _clean_params(params: dict | None) -> dict:
     return params
 
 
-def read_pair(log_path, bench_path, *, quantity: str, heading: bool, params: dict,
-              environment: dict | None = None):
+def read_pair(
+    log_path,
+    bench_path,
+    *,
+    quantity: str,
+    heading: bool,
+    params: dict,
+    environment: dict | None = None,
+):
     """Read the log(s) and align them. Returns (pair, {file name: reader summary}).
 
     `log_path` and `bench_path` are paths, or :class:`analysis.readers.LogRecord` already
@@ -249,14 +281,20 @@ def read_pair(log_path, bench_path, *, quantity: str, heading: bool, params: dic
     environmental columns found in the logs
     (:func:`analysis.environment.environment_from_channels`; the bench log's first).
     """
-    pair, summaries, _records = read_pair_records(log_path, bench_path, quantity=quantity,
-                                                  heading=heading, params=params,
-                                                  environment=environment)
+    pair, summaries, _records = read_pair_records(
+        log_path,
+        bench_path,
+        quantity=quantity,
+        heading=heading,
+        params=params,
+        environment=environment,
+    )
     return pair, summaries
 
 
-def read_pair_records(log, bench, *, quantity: str, heading: bool, params: dict,
-                      environment: dict | None = None):
+def read_pair_records(
+    log, bench, *, quantity: str, heading: bool, params: dict, environment: dict | None = None
+):
     """:func:`read_pair` that also returns the records read, ``(log_rec, bench_rec)``."""
     read_kw = {k: v for k, v in parsecache.read_options(params).items() if v is not None}
     log_rec = log if isinstance(log, readers.LogRecord) else readers.read_log(log, **read_kw)
@@ -292,13 +330,22 @@ def _pair_summary(pair) -> dict:
     return pair.to_dict(arrays=False)
 
 
-def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=None,
-                     program: BenchProgram | None = None,
-                     profile: SeaStateProfile | None = None, method: str = Method.SPECTRAL,
-                     heading: bool | None = None, params: dict | None = None,
-                     tested_at: dt.datetime | None = None,
-                     idempotency_key: str | None = None,
-                     environment: dict | None = None) -> BenchRun:
+def bench_run_create(
+    *,
+    device: Device,
+    bench: Bench,
+    operator,
+    log,
+    bench_log=None,
+    program: BenchProgram | None = None,
+    profile: SeaStateProfile | None = None,
+    method: str = Method.SPECTRAL,
+    heading: bool | None = None,
+    params: dict | None = None,
+    tested_at: dt.datetime | None = None,
+    idempotency_key: str | None = None,
+    environment: dict | None = None,
+) -> BenchRun:
     """Accept a bench run: check its logs, keep them, queue the analysis.
 
     Parameters
@@ -400,11 +447,17 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
     with Spool() as spool:
         sp_log = spool.add(log)
         sp_bench = spool.add(bench_log) if bench_log is not None else None
-        fp = idempotency.fingerprint("bench_run", device.pk, bench.pk, sp_log.sha256,
-                                     sp_bench.sha256 if sp_bench else None,
-                                     program.pk if program else None, profile.pk, params,
-                                     *([env] if any(v is not None for v in env.values())
-                                       else []))
+        fp = idempotency.fingerprint(
+            "bench_run",
+            device.pk,
+            bench.pk,
+            sp_log.sha256,
+            sp_bench.sha256 if sp_bench else None,
+            program.pk if program else None,
+            profile.pk,
+            params,
+            *([env] if any(v is not None for v in env.values()) else []),
+        )
         scope = {"user": operator, "scope": "benchruns.benchrun", "key": key, "fingerprint": fp}
         earlier = replayed(BenchRun, **scope)
         if earlier is not None:
@@ -415,30 +468,50 @@ def bench_run_create(*, device: Device, bench: Bench, operator, log, bench_log=N
         from_log: dict = {}
         try:
             pair, summaries, records = read_pair_records(
-                sp_log.path, sp_bench.path if sp_bench else None, quantity=_quantity(device),
-                heading=heading, params=params, environment=from_log)
+                sp_log.path,
+                sp_bench.path if sp_bench else None,
+                quantity=_quantity(device),
+                heading=heading,
+                params=params,
+                environment=from_log,
+            )
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): refusal_error(err)}) from err
         refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
         if refusal is not None:
-            raise ValidationError({refusal["field"]: ValidationError(refusal["text"],
-                                                                     code=refusal["code"])})
+            raise ValidationError(
+                {refusal["field"]: ValidationError(refusal["text"], code=refusal["code"])}
+            )
 
         try:
             with stored_files_guard() as created, audit_context(actor=operator):
-                run = _bench_run_store(sp_log, sp_bench, summaries, created, device=device,
-                                       bench=bench, program=program, profile=profile,
-                                       method=method, heading=heading, operator=operator,
-                                       tested_at=tested_at, params=params, records=records,
-                                       environment=env, environment_log=from_log)
+                run = _bench_run_store(
+                    sp_log,
+                    sp_bench,
+                    summaries,
+                    created,
+                    device=device,
+                    bench=bench,
+                    program=program,
+                    profile=profile,
+                    method=method,
+                    heading=heading,
+                    operator=operator,
+                    tested_at=tested_at,
+                    params=params,
+                    records=records,
+                    environment=env,
+                    environment_log=from_log,
+                )
                 idempotency.claim(**scope, object_id=run.pk)
         except idempotency.IdempotencyConflict:
             return replayed(BenchRun, **scope)
     return run
 
 
-def _rate_refusal(pair, profile: SeaStateProfile, sp_log: Spooled,
-                  sp_bench: Spooled | None) -> dict | None:
+def _rate_refusal(
+    pair, profile: SeaStateProfile, sp_log: Spooled, sp_bench: Spooled | None
+) -> dict | None:
     """``{"code": "rate_below_band", "field", "text", ...}`` when the pair's rate cannot show
     the profile's motion band (Nyquist: fs/2 must exceed the band's upper edge), else None."""
     if profile.band_hi_hz < pair.fs / 2:
@@ -446,23 +519,40 @@ def _rate_refusal(pair, profile: SeaStateProfile, sp_log: Spooled,
     # The pair lives at the instants of the sparser log (Pair.clock): name that file.
     on_bench = sp_bench is not None and getattr(pair, "clock", "reference") == "reference"
     clock, field = (sp_bench, "bench_log") if on_bench else (sp_log, "log")
-    return {"code": "rate_below_band", "field": field,
-            "text": _("%(name)s: sampled at %(fs).3g Hz, it cannot show the motion band up to "
-                      "%(hi).3g Hz (expected a rate above %(need).3g Hz).")
-            % {"name": clock.name, "fs": pair.fs, "hi": profile.band_hi_hz,
-               "need": 2 * profile.band_hi_hz},
-            "fs_hz": float(pair.fs), "band_hi_hz": float(profile.band_hi_hz),
-            "two_clocks": sp_bench is not None}
+    return {
+        "code": "rate_below_band",
+        "field": field,
+        "text": _(
+            "%(name)s: sampled at %(fs).3g Hz, it cannot show the motion band up to "
+            "%(hi).3g Hz (expected a rate above %(need).3g Hz)."
+        )
+        % {
+            "name": clock.name,
+            "fs": pair.fs,
+            "hi": profile.band_hi_hz,
+            "need": 2 * profile.band_hi_hz,
+        },
+        "fs_hz": float(pair.fs),
+        "band_hi_hz": float(profile.band_hi_hz),
+        "two_clocks": sp_bench is not None,
+    }
 
 
 # A record this much shorter than its program is warned about before it is stored.
 PROGRAM_DURATION_SLACK = 0.95
 
 
-def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
-                    program: BenchProgram | None = None,
-                    profile: SeaStateProfile | None = None, heading: bool | None = None,
-                    params: dict | None = None) -> dict:
+def bench_run_check(
+    *,
+    device: Device,
+    bench: Bench,
+    log,
+    bench_log=None,
+    program: BenchProgram | None = None,
+    profile: SeaStateProfile | None = None,
+    heading: bool | None = None,
+    params: dict | None = None,
+) -> dict:
     """What Confirm would answer, before anything is stored (the upload form's last preview).
 
     Reads and aligns the log(s) exactly as :func:`bench_run_create` does and checks the pair
@@ -479,9 +569,14 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
     out: dict = {"ok": True, "refusals": [], "findings": []}
     if program is not None:
         if profile is not None and program.profile_id != profile.pk:
-            out["refusals"].append({"code": "program_mismatch", "field": "profile", "text": _(
-                "Program %(p)s was made from profile %(prof)s, not %(other)s.")
-                % {"p": program.code, "prof": program.profile, "other": profile}})
+            out["refusals"].append(
+                {
+                    "code": "program_mismatch",
+                    "field": "profile",
+                    "text": _("Program %(p)s was made from profile %(prof)s, not %(other)s.")
+                    % {"p": program.code, "prof": program.profile, "other": profile},
+                }
+            )
         profile = program.profile
     if heading is None:
         heading = device.device_model.device_type.is_heading
@@ -493,32 +588,54 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
             for sp in (sp_log, sp_bench):
                 if sp is not None:
                     _refuse_binary(sp)
-            pair, _summaries = read_pair(sp_log.path, sp_bench.path if sp_bench else None,
-                                         quantity=_quantity(device), heading=heading,
-                                         params=params)
+            pair, _summaries = read_pair(
+                sp_log.path,
+                sp_bench.path if sp_bench else None,
+                quantity=_quantity(device),
+                heading=heading,
+                params=params,
+            )
         except RecordTooShortError as err:
             paths = {"log": sp_log.path, **({"bench_log": sp_bench.path} if sp_bench else {})}
             if sp_bench is None and err.duration_s is not None:
                 # One file: there is no "overlap" of two records, only its length.
-                text = _("%(name)s: the record is %(t).3g s long; the analysis needs at "
-                         "least %(need).3g s.") % {"name": sp_log.name, "t": err.duration_s,
-                                                   "need": err.required_s or 0}
+                text = _(
+                    "%(name)s: the record is %(t).3g s long; the analysis needs at "
+                    "least %(need).3g s."
+                ) % {"name": sp_log.name, "t": err.duration_s, "need": err.required_s or 0}
             else:
                 text = refusal_text(err)
-            out["refusals"].append({"code": "record_too_short", "field": _field_of(err, paths),
-                                    "text": text, "duration_s": err.duration_s,
-                                    "required_s": err.required_s})
+            out["refusals"].append(
+                {
+                    "code": "record_too_short",
+                    "field": _field_of(err, paths),
+                    "text": text,
+                    "duration_s": err.duration_s,
+                    "required_s": err.required_s,
+                }
+            )
             out["ok"] = False
             return out
         except AnalysisError as err:
             paths = {"log": sp_log.path, **({"bench_log": sp_bench.path} if sp_bench else {})}
             # "code" stays "unreadable" for the form's script; "refusal" names the reader's.
-            out["refusals"].append({"code": "unreadable", "field": _field_of(err, paths),
-                                    "text": refusal_text(err), "refusal": err.code})
+            out["refusals"].append(
+                {
+                    "code": "unreadable",
+                    "field": _field_of(err, paths),
+                    "text": refusal_text(err),
+                    "refusal": err.code,
+                }
+            )
             out["ok"] = False
             return out
-        out.update({"fs_hz": float(pair.fs), "n": len(pair.t),
-                    "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0})
+        out.update(
+            {
+                "fs_hz": float(pair.fs),
+                "n": len(pair.t),
+                "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0,
+            }
+        )
         if profile is not None:
             refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
             if refusal is not None:
@@ -526,15 +643,19 @@ def bench_run_check(*, device: Device, bench: Bench, log, bench_log=None,
     if program is not None and program.duration_s:
         duration = out["duration_s"]
         if duration < PROGRAM_DURATION_SLACK * program.duration_s:
-            out["findings"].append({
-                "code": "shorter_than_program",
-                "text": f"The record is {duration:.4g} s long but program {program.code} runs "
-                        f"{program.duration_s:.4g} s: only "
-                        f"{100.0 * duration / program.duration_s:.0f} % of the program was "
-                        "recorded. Check that the whole log was chosen; a short record may "
-                        "fail the certificate's record-length condition.",
-                "duration_s": duration, "program_s": float(program.duration_s),
-                "program": program.code})
+            out["findings"].append(
+                {
+                    "code": "shorter_than_program",
+                    "text": f"The record is {duration:.4g} s long but program {program.code} runs "
+                    f"{program.duration_s:.4g} s: only "
+                    f"{100.0 * duration / program.duration_s:.0f} % of the program was "
+                    "recorded. Check that the whole log was chosen; a short record may "
+                    "fail the certificate's record-length condition.",
+                    "duration_s": duration,
+                    "program_s": float(program.duration_s),
+                    "program": program.code,
+                }
+            )
     out["ok"] = not out["refusals"]
     return out
 
@@ -557,29 +678,53 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
     from .selectors import shared_log
 
     if not roles.has_role(lead, [roles.QA_LEAD, roles.ADMIN]):
-        raise ValidationError(_("Only a QA lead may justify certifying a shared log."),
-                              code="not_a_lead")
+        raise ValidationError(
+            _("Only a QA lead may justify certifying a shared log."), code="not_a_lead"
+        )
     reason = (reason or "").strip()
     if len(reason) < 10:
-        raise ValidationError({"reason": ValidationError(
-            _("Say why in a sentence (at least 10 characters)."), code="reason_required")})
+        raise ValidationError(
+            {
+                "reason": ValidationError(
+                    _("Say why in a sentence (at least 10 characters)."), code="reason_required"
+                )
+            }
+        )
     with transaction.atomic(), audit_context(actor=lead, reason=reason):
         run = BenchRun.objects.select_for_update().get(pk=run.pk)
         shared = shared_log(run=run)
         if shared is None or not shared.other_devices:
-            raise ValidationError(_("No run of another device holds this run's log: there is "
-                                    "nothing to justify."), code="no_shared_log")
-        justification = SharedLogJustification(run=run, other_run_ids=shared.other_device_ids,
-                                               reason=reason, recorded_by=lead)
+            raise ValidationError(
+                _("No run of another device holds this run's log: there is nothing to justify."),
+                code="no_shared_log",
+            )
+        justification = SharedLogJustification(
+            run=run, other_run_ids=shared.other_device_ids, reason=reason, recorded_by=lead
+        )
         justification.full_clean()
         justification.save()
     return justification
 
 
-def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, program, profile,
-                     method, heading, operator, tested_at, params,
-                     records=(None, None), environment: dict | None = None,
-                     environment_log: dict | None = None) -> BenchRun:
+def _bench_run_store(
+    sp_log,
+    sp_bench,
+    summaries,
+    created,
+    *,
+    device,
+    bench,
+    program,
+    profile,
+    method,
+    heading,
+    operator,
+    tested_at,
+    params,
+    records=(None, None),
+    environment: dict | None = None,
+    environment_log: dict | None = None,
+) -> BenchRun:
     """Store the spooled logs (with their parsed records, :mod:`.parsecache`) and the run
     (inside the caller's transaction).
 
@@ -593,22 +738,44 @@ def _bench_run_store(sp_log, sp_bench, summaries, created, *, device, bench, pro
         if environment.get(name) is None:
             environment[name] = series.mean
             log_env[name] = series.to_dict()
-    files = [store_spooled(sp_log, role=RawFile.Role.LOG if sp_bench is None
-                            else RawFile.Role.DEVICE_LOG, user=operator,
-                            summary=summaries.get(sp_log.name), created=created,
-                            record=records[0], read_options=options)]
+    files = [
+        store_spooled(
+            sp_log,
+            role=RawFile.Role.LOG if sp_bench is None else RawFile.Role.DEVICE_LOG,
+            user=operator,
+            summary=summaries.get(sp_log.name),
+            created=created,
+            record=records[0],
+            read_options=options,
+        )
+    ]
     if sp_bench is not None:
-        files.append(store_spooled(sp_bench, role=RawFile.Role.BENCH_LOG,
-                                    user=operator,
-                                    summary=summaries.get(sp_bench.name),
-                                    created=created, record=records[1],
-                                    read_options=options))
+        files.append(
+            store_spooled(
+                sp_bench,
+                role=RawFile.Role.BENCH_LOG,
+                user=operator,
+                summary=summaries.get(sp_bench.name),
+                created=created,
+                record=records[1],
+                read_options=options,
+            )
+        )
     run = BenchRun(
-        device=device, bench=bench, program=program, profile=profile,
-        method=method, heading=heading, operator=operator, tested_at=tested_at,
-        params=params, status=Status.QUEUED, queued_at=timezone.now(),
+        device=device,
+        bench=bench,
+        program=program,
+        profile=profile,
+        method=method,
+        heading=heading,
+        operator=operator,
+        tested_at=tested_at,
+        params=params,
+        status=Status.QUEUED,
+        queued_at=timezone.now(),
         bench_in_calibration=_in_calibration(bench, timezone.localdate(tested_at)),
-        **_environment_fields(environment), environment_log=log_env,
+        **_environment_fields(environment),
+        environment_log=log_env,
     )
     # motion_valid stays None (unknown) until the analysis; the field is not blank=True.
     run.full_clean(exclude=["motion_valid"])
@@ -678,10 +845,15 @@ def _environment_fields(env: dict) -> dict:
 
 
 @transaction.atomic
-def bench_run_record_environment(*, run: BenchRun, operator, temperature: float | None = None,
-                                 humidity: float | None = None,
-                                 supply_voltage: float | None = None,
-                                 reason: str = "") -> BenchRun:
+def bench_run_record_environment(
+    *,
+    run: BenchRun,
+    operator,
+    temperature: float | None = None,
+    humidity: float | None = None,
+    supply_voltage: float | None = None,
+    reason: str = "",
+) -> BenchRun:
     """Record (or correct) the environmental conditions of a run (QA, audited).
 
     Parameters
@@ -704,15 +876,14 @@ def bench_run_record_environment(*, run: BenchRun, operator, temperature: float 
     """
     if not roles.has_role(operator, roles.QA):
         raise PermissionDenied(_("Your role does not allow you to record conditions."))
-    env = _clean_environment({"temperature": temperature, "humidity": humidity,
-                              "supply_voltage": supply_voltage})
+    env = _clean_environment(
+        {"temperature": temperature, "humidity": humidity, "supply_voltage": supply_voltage}
+    )
     run = BenchRun.objects.select_for_update().get(pk=run.pk)
     fields = _environment_fields(env)
-    changed = [f for f, v in fields.items() if getattr(run, f) is not None
-               and getattr(run, f) != v]
+    changed = [f for f, v in fields.items() if getattr(run, f) is not None and getattr(run, f) != v]
     if changed and not reason.strip():
-        raise ValidationError(_("Say why recorded conditions are changed."),
-                              code="reason_required")
+        raise ValidationError(_("Say why recorded conditions are changed."), code="reason_required")
     log = dict(run.environment_log or {})
     for name, f in _ENV_FIELDS.items():  # an entered value replaces the log column's
         if getattr(run, f) != fields[f]:
@@ -739,15 +910,14 @@ def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
     if len(files) == 2 and len(bench) == 1:
         other = next(f for f in files if f.pk != bench[0].pk)
         return other, bench[0]
-    raise AnalysisError(f"run {run.pk} has {len(files)} raw files; expected a log, or a device "
-                        "log and a bench log")
+    raise AnalysisError(
+        f"run {run.pk} has {len(files)} raw files; expected a log, or a device log and a bench log"
+    )
 
 
 def canonical_sha256(payload) -> str:
     """SHA-256 of the canonical JSON (sorted keys, no spaces) of `payload`."""
     return sha256_of(payload, **canonical.RESULT)
-
-
 
 
 def _motion_check(run: BenchRun, pair):
@@ -777,8 +947,9 @@ def _prediction(ev, profile: SeaStateProfile | None) -> dict | None:
         return None
     prof = profile.to_analysis()
     try:
-        pred = aresponse.predict_sigma(ev.response, profile_f=prof.f,
-                                       profile_G=prof.density(prof.f))
+        pred = aresponse.predict_sigma(
+            ev.response, profile_f=prof.f, profile_G=prof.density(prof.f)
+        )
     except AnalysisError as err:
         return {"sigma_deg": None, "notes": [str(err)]}
     return {"profile_id": profile.pk, "profile": str(profile), **pred.to_dict()}
@@ -795,13 +966,22 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
     message. Database errors propagate so the task retries.
     """
     return run_job(
-        BenchRun, run_id, compute=_bench_run_compute, write=_bench_run_write,
-        queryset=(BenchRun.objects.select_related("device__device_model__device_type",
-                                                  "program", "program__profile", "profile",
-                                                  "bench")
-                  .prefetch_related("raw_files")),
+        BenchRun,
+        run_id,
+        compute=_bench_run_compute,
+        write=_bench_run_write,
+        queryset=(
+            BenchRun.objects.select_related(
+                "device__device_model__device_type",
+                "program",
+                "program__profile",
+                "profile",
+                "bench",
+            ).prefetch_related("raw_files")
+        ),
         on_done=lambda run: notify("run.done", run),
-        on_failed=lambda run: notify("run.failed", run))
+        on_failed=lambda run: notify("run.failed", run),
+    )
 
 
 def _bench_run_compute(run: BenchRun) -> dict:
@@ -810,49 +990,85 @@ def _bench_run_compute(run: BenchRun) -> dict:
     params = dict(run.params or {})
     log_raw, bench_raw = _run_files(run)
     # the records the request parsed (or, without a trusted cache, the raw bytes again)
-    with parsed_record(log_raw, params=params) as log_rec, \
-            parsed_record(bench_raw, params=params) as bench_rec:
-        pair, _ = read_pair(log_rec, bench_rec, quantity=_quantity(run.device),
-                             heading=run.heading, params=params)
+    with (
+        parsed_record(log_raw, params=params) as log_rec,
+        parsed_record(bench_raw, params=params) as bench_rec,
+    ):
+        pair, _ = read_pair(
+            log_rec, bench_rec, quantity=_quantity(run.device), heading=run.heading, params=params
+        )
     profile = run.profile or (run.program.profile if run.program else None)
     motion_band = (profile.band_lo_hz, profile.band_hi_hz) if profile else None
-    ev_kw = {k: params[k] for k in ("max_lag_s", "resolution_hz", "nperseg", "detrend",
-                                     "window") if params.get(k) is not None}
+    ev_kw = {
+        k: params[k]
+        for k in ("max_lag_s", "resolution_hz", "nperseg", "detrend", "window")
+        if params.get(k) is not None
+    }
     if params.get("band"):
         ev_kw["band"] = tuple(params["band"])
     # evaluate_pair: the pair's own findings (time base, gaps, …) reach the result
-    ev = evaluate_pair(pair, heading=run.heading,
-                       method=params.get("estimator", "blackman-tukey"),
-                       motion_band=motion_band, **ev_kw)
+    ev = evaluate_pair(
+        pair,
+        heading=run.heading,
+        method=params.get("estimator", "blackman-tukey"),
+        motion_band=motion_band,
+        **ev_kw,
+    )
     summary = ev.to_dict(arrays=False)
     summary["pair"] = _pair_summary(pair)
-    summary["latency"] = {"latency_s": float(pair.latency_s),
-                          "compensated": bool(pair.latency_compensated)}
+    summary["latency"] = {
+        "latency_s": float(pair.latency_s),
+        "compensated": bool(pair.latency_compensated),
+    }
     motion_summary, motion_curve = _motion_check(run, pair)
     summary["prediction"] = _prediction(ev, profile)
     summary["budget"], summary["budget_reason"] = run_budget(
-        bench=run.bench, device_model=run.device.device_model, pair=pair, evaluation=ev,
-        on=timezone.localdate(run.tested_at))
+        bench=run.bench,
+        device_model=run.device.device_model,
+        pair=pair,
+        evaluation=ev,
+        on=timezone.localdate(run.tested_at),
+    )
     summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
     from .curves import build_curves
 
     curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
 
     version = analysis.__version__
-    result_params = {**params, "method": ev.method, "window": ev.window,
-                     "max_lag_s": ev.max_lag_s, "nperseg": ev.nperseg,
-                     "resolution_hz": ev.resolution_hz,
-                     "motion_band_hz": [float(ev.motion_band[0]), float(ev.motion_band[1])]}
-    digest = canonical_sha256({"analysis_version": version, "params": result_params,
-                               "summary": summary, "curves": curves,
-                               "motion_check": motion_summary})
+    result_params = {
+        **params,
+        "method": ev.method,
+        "window": ev.window,
+        "max_lag_s": ev.max_lag_s,
+        "nperseg": ev.nperseg,
+        "resolution_hz": ev.resolution_hz,
+        "motion_band_hz": [float(ev.motion_band[0]), float(ev.motion_band[1])],
+    }
+    digest = canonical_sha256(
+        {
+            "analysis_version": version,
+            "params": result_params,
+            "summary": summary,
+            "curves": curves,
+            "motion_check": motion_summary,
+        }
+    )
     return {
-        "analysis_version": version, "params": result_params,
-        "sigma_deg": ev.sigma, "mean_deg": ev.mean, "rms_deg": ev.rms,
+        "analysis_version": version,
+        "params": result_params,
+        "sigma_deg": ev.sigma,
+        "mean_deg": ev.mean,
+        "rms_deg": ev.rms,
         "sigma_time_deg": ev.sigma_time,
-        "sigma_ci_low_deg": ev.sigma_ci95[0], "sigma_ci_high_deg": ev.sigma_ci95[1],
-        "dof": ev.dof, "n": ev.n, "fs_hz": ev.fs_hz, "duration_s": ev.duration_s,
-        "summary": summary, "curves": curves, "motion_check": motion_summary,
+        "sigma_ci_low_deg": ev.sigma_ci95[0],
+        "sigma_ci_high_deg": ev.sigma_ci95[1],
+        "dof": ev.dof,
+        "n": ev.n,
+        "fs_hz": ev.fs_hz,
+        "duration_s": ev.duration_s,
+        "summary": summary,
+        "curves": curves,
+        "motion_check": motion_summary,
         "content_sha256": digest,
     }
 
@@ -920,10 +1136,16 @@ def _first_line(path: Path) -> str:
         return fh.readline(500).decode("utf-8", "replace")
 
 
-def deterministic_series_create(*, device: Device, bench: Bench, operator, files,
-                                heading: bool | None = None,
-                                tested_at: dt.datetime | None = None,
-                                idempotency_key: str | None = None) -> DeterministicSeries:
+def deterministic_series_create(
+    *,
+    device: Device,
+    bench: Bench,
+    operator,
+    files,
+    heading: bool | None = None,
+    tested_at: dt.datetime | None = None,
+    idempotency_key: str | None = None,
+) -> DeterministicSeries:
     """Accept a series of harmonic runs (several logs, or one zip of them).
 
     Each log holds time, bench reference and device columns of one harmonic run; its amplitude
@@ -957,10 +1179,15 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                 spooled.extend(spool.add_zip(sp))
             else:
                 spooled.append(sp)
-        fp = idempotency.fingerprint("series", device.pk, bench.pk, heading,
-                                     sorted(sp.sha256 for sp in spooled))
-        scope = {"user": operator, "scope": "benchruns.deterministicseries", "key": key,
-                 "fingerprint": fp}
+        fp = idempotency.fingerprint(
+            "series", device.pk, bench.pk, heading, sorted(sp.sha256 for sp in spooled)
+        )
+        scope = {
+            "user": operator,
+            "scope": "benchruns.deterministicseries",
+            "key": key,
+            "fingerprint": fp,
+        }
         earlier = replayed(DeterministicSeries, **scope)
         if earlier is not None:
             return earlier
@@ -978,16 +1205,22 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
                     }
                 )
             try:
-                read_pair(sp.path, None, quantity=_quantity(device), heading=heading,
-                           params={})
+                read_pair(sp.path, None, quantity=_quantity(device), heading=heading, params={})
             except AnalysisError as err:
                 raise ValidationError({"files": refusal_error(err)}) from err
             cells[cell] = sp
 
         try:
             with stored_files_guard() as created, audit_context(actor=operator):
-                series = _series_store(cells, created, device=device, bench=bench,
-                                       operator=operator, tested_at=tested_at, heading=heading)
+                series = _series_store(
+                    cells,
+                    created,
+                    device=device,
+                    bench=bench,
+                    operator=operator,
+                    tested_at=tested_at,
+                    heading=heading,
+                )
                 idempotency.claim(**scope, object_id=series.pk)
         except idempotency.IdempotencyConflict:
             return replayed(DeterministicSeries, **scope)
@@ -996,16 +1229,19 @@ def deterministic_series_create(*, device: Device, bench: Bench, operator, files
 
 def _series_store(cells, created, *, device, bench, operator, tested_at, heading):
     """Store the series, its files and cells (inside the caller's transaction)."""
-    series = DeterministicSeries(device=device, bench=bench, operator=operator,
-                                 tested_at=tested_at, heading=heading,
-                                 status=Status.QUEUED)
+    series = DeterministicSeries(
+        device=device,
+        bench=bench,
+        operator=operator,
+        tested_at=tested_at,
+        heading=heading,
+        status=Status.QUEUED,
+    )
     series.full_clean()
     series.save()
     for (amp, per), sp in sorted(cells.items()):
-        raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator,
-                             created=created)
-        cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per,
-                           raw_file=raw)
+        raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator, created=created)
+        cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per, raw_file=raw)
         cell.full_clean()
         cell.save()
     send_task_on_commit("benchruns", "analyse_series", series.pk)
@@ -1015,8 +1251,12 @@ def _series_store(cells, created, *, device, bench, operator, tested_at, heading
 def deterministic_series_analyse(*, series_id: int) -> DeterministicSeries:
     """Fit the sine to each harmonic run and build the amplitude × period table. Idempotent."""
     return run_job(
-        DeterministicSeries, series_id, compute=_series_compute, write=_series_write,
-        queryset=DeterministicSeries.objects.select_related("device__device_model__device_type"))
+        DeterministicSeries,
+        series_id,
+        compute=_series_compute,
+        write=_series_write,
+        queryset=DeterministicSeries.objects.select_related("device__device_model__device_type"),
+    )
 
 
 def _series_compute(series: DeterministicSeries):
@@ -1025,12 +1265,20 @@ def _series_compute(series: DeterministicSeries):
     fits = []
     for cell in cells:
         with raw_file_local_path(cell.raw_file) as path:
-            pair, _ = read_pair(path, None, quantity=_quantity(series.device),
-                                 heading=series.heading, params={})
-        fits.append(adet.harmonic_run(pair.t, pair.x, pair.y, period_s=cell.period_s,
-                                      amplitude_deg=cell.amplitude_deg,
-                                      heading=series.heading,
-                                      source=cell.raw_file.original_name))
+            pair, _ = read_pair(
+                path, None, quantity=_quantity(series.device), heading=series.heading, params={}
+            )
+        fits.append(
+            adet.harmonic_run(
+                pair.t,
+                pair.x,
+                pair.y,
+                period_s=cell.period_s,
+                amplitude_deg=cell.amplitude_deg,
+                heading=series.heading,
+                source=cell.raw_file.original_name,
+            )
+        )
     return cells, fits, adet.deterministic_table(fits).to_dict()
 
 

@@ -70,6 +70,7 @@ log = logging.getLogger(__name__)
 
 # ---- upload ----------------------------------------------------------------------------------
 
+
 @role_required(read=QA, write=QA)
 def run_preview(request):
     """``POST file, role`` → the reader's view of the file (nothing is stored).
@@ -81,30 +82,46 @@ def run_preview(request):
         return JsonResponse({"ok": False, "error": _("POST a file.")}, status=405)
     form = PreviewForm(request.POST, request.FILES)
     if not form.is_valid():
-        return JsonResponse({"ok": False, "error": "; ".join(
-            f"{k}: {' '.join(v)}" for k, v in form_errors_json(form).items())}, status=400)
+        return JsonResponse(
+            {
+                "ok": False,
+                "error": "; ".join(
+                    f"{k}: {' '.join(v)}" for k, v in form_errors_json(form).items()
+                ),
+            },
+            status=400,
+        )
     try:
-        preview = services.log_preview(uploaded=form.cleaned_data["file"],
-                                       role=form.cleaned_data["role"])
+        preview = services.log_preview(
+            uploaded=form.cleaned_data["file"], role=form.cleaned_data["role"]
+        )
     except AnalysisError as err:
         # "error" is worded in the page's language (the English str(err) in English).
-        return JsonResponse({"ok": False, "error": refusal_text(err), "code": err.code},
-                            status=400)
+        return JsonResponse({"ok": False, "error": refusal_text(err), "code": err.code}, status=400)
     except ValidationError as err:
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     return JsonResponse({"ok": True, "preview": preview})
 
 
 def _is_rate_refusal(err) -> bool:
-    return isinstance(err, ValidationError) and hasattr(err, "error_dict") and any(
-        getattr(e, "code", None) == "rate_below_band"
-        for errors in err.error_dict.values() for e in errors)
+    return (
+        isinstance(err, ValidationError)
+        and hasattr(err, "error_dict")
+        and any(
+            getattr(e, "code", None) == "rate_below_band"
+            for errors in err.error_dict.values()
+            for e in errors
+        )
+    )
 
 
 def _sea_trial_url(device) -> str:
     """The sea-trial upload form with the device chosen (a two-clock pair goes there)."""
-    return reverse("references:trial_new") + "?" + urlencode({
-        "device_model": device.device_model_id, "device": device.pk, "from": "bench"})
+    return (
+        reverse("references:trial_new")
+        + "?"
+        + urlencode({"device_model": device.device_model_id, "device": device.pk, "from": "bench"})
+    )
 
 
 @role_required(read=QA, write=QA)
@@ -124,9 +141,15 @@ def run_check(request):
     d = form.cleaned_data
     try:
         out = services.bench_run_check(
-            device=d["device"], bench=d["bench"], log=d["log"], bench_log=d.get("bench_log"),
-            program=d.get("program"), profile=d.get("profile"),
-            heading=heading_value(d["heading"]), params=form.params())
+            device=d["device"],
+            bench=d["bench"],
+            log=d["log"],
+            bench_log=d.get("bench_log"),
+            program=d.get("program"),
+            profile=d.get("profile"),
+            heading=heading_value(d["heading"]),
+            params=form.params(),
+        )
     except ValidationError as err:
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     for r in out["refusals"]:
@@ -135,7 +158,8 @@ def run_check(request):
             r["sea_trial_text"] = _(
                 "Two logs on their own clocks at this rate are a sea trial, not a bench run: "
                 "the sea-trial form analyses the pair at its own rate and estimates the motion "
-                "band from the reference.")
+                "band from the reference."
+            )
     out["findings"] = [{"code": f["code"], "text": finding_text(f)} for f in out["findings"]]
     return JsonResponse(out)
 
@@ -162,28 +186,43 @@ class RunCreateView(UploadFormView):
         d = form.cleaned_data
         try:
             run = services.bench_run_create(
-                device=d["device"], bench=d["bench"], operator=self.request.user,
-                log=d["log"], bench_log=d.get("bench_log"), program=d.get("program"),
-                profile=d.get("profile"), method="spectral",
-                heading=heading_value(d["heading"]), params=form.params(),
-                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"),
-                environment=form.environment())
+                device=d["device"],
+                bench=d["bench"],
+                operator=self.request.user,
+                log=d["log"],
+                bench_log=d.get("bench_log"),
+                program=d.get("program"),
+                profile=d.get("profile"),
+                method="spectral",
+                heading=heading_value(d["heading"]),
+                params=form.params(),
+                tested_at=d.get("tested_at"),
+                idempotency_key=d.get("idempotency_key"),
+                environment=form.environment(),
+            )
         except (ValidationError, AnalysisError) as err:
             two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
             apply_service_errors(form, err)
             if two_logs and _is_rate_refusal(err):
                 # Without the page's script the check before Confirm did not run: say here
                 # where the same pair is analysed.
-                form.add_error(None, _("Two logs on their own clocks at this rate are a sea "
-                                       "trial: upload them at %(url)s")
-                               % {"url": _sea_trial_url(d["device"])})
+                form.add_error(
+                    None,
+                    _(
+                        "Two logs on their own clocks at this rate are a sea "
+                        "trial: upload them at %(url)s"
+                    )
+                    % {"url": _sea_trial_url(d["device"])},
+                )
             return self.form_invalid(form)
         if getattr(run, "replayed", False):
-            messages.info(self.request, _("This form was already sent: it made run %(id)s, "
-                                          "nothing more was added.") % {"id": run.pk})
+            messages.info(
+                self.request,
+                _("This form was already sent: it made run %(id)s, nothing more was added.")
+                % {"id": run.pk},
+            )
         else:
-            messages.success(self.request, _("Run %(id)s is queued for analysis.")
-                             % {"id": run.pk})
+            messages.success(self.request, _("Run %(id)s is queued for analysis.") % {"id": run.pk})
         return self.created(run, reverse("benchruns:run_detail", args=[run.pk]))
 
 
@@ -204,29 +243,44 @@ class SeriesCreateView(UploadFormView):
         d = form.cleaned_data
         try:
             series = services.deterministic_series_create(
-                device=d["device"], bench=d["bench"], operator=self.request.user,
-                files=d["files"], heading=heading_value(d["heading"]),
-                tested_at=d.get("tested_at"), idempotency_key=d.get("idempotency_key"))
+                device=d["device"],
+                bench=d["bench"],
+                operator=self.request.user,
+                files=d["files"],
+                heading=heading_value(d["heading"]),
+                tested_at=d.get("tested_at"),
+                idempotency_key=d.get("idempotency_key"),
+            )
         except (ValidationError, AnalysisError) as err:
             two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
             apply_service_errors(form, err)
             if two_logs and _is_rate_refusal(err):
                 # Without the page's script the check before Confirm did not run: say here
                 # where the same pair is analysed.
-                form.add_error(None, _("Two logs on their own clocks at this rate are a sea "
-                                       "trial: upload them at %(url)s")
-                               % {"url": _sea_trial_url(d["device"])})
+                form.add_error(
+                    None,
+                    _(
+                        "Two logs on their own clocks at this rate are a sea "
+                        "trial: upload them at %(url)s"
+                    )
+                    % {"url": _sea_trial_url(d["device"])},
+                )
             return self.form_invalid(form)
         if getattr(series, "replayed", False):
-            messages.info(self.request, _("This form was already sent: it made series %(id)s, "
-                                          "nothing more was added.") % {"id": series.pk})
+            messages.info(
+                self.request,
+                _("This form was already sent: it made series %(id)s, nothing more was added.")
+                % {"id": series.pk},
+            )
         else:
-            messages.success(self.request, _("Series %(id)s is queued for analysis.")
-                             % {"id": series.pk})
+            messages.success(
+                self.request, _("Series %(id)s is queued for analysis.") % {"id": series.pk}
+            )
         return self.created(series, reverse("benchruns:series_detail", args=[series.pk]))
 
 
 # ---- run page --------------------------------------------------------------------------------
+
 
 def deterministic_rows(table: dict | None) -> list[dict]:
     """Rows of the amplitude × period table for the template, the worst cell marked."""
@@ -234,13 +288,20 @@ def deterministic_rows(table: dict | None) -> list[dict]:
         return []
     worst = table.get("worst") or {}
     rows = []
-    for amp, values in zip(table.get("amplitudes_deg", []), table.get("rms_deg", []),
-                           strict=False):
+    for amp, values in zip(table.get("amplitudes_deg", []), table.get("rms_deg", []), strict=False):
         cells = []
         for per, v in zip(table.get("periods_s", []), values, strict=False):
-            cells.append({"period_s": per, "rms_deg": v,
-                          "worst": (v is not None and amp == worst.get("amplitude_deg")
-                                    and per == worst.get("period_s"))})
+            cells.append(
+                {
+                    "period_s": per,
+                    "rms_deg": v,
+                    "worst": (
+                        v is not None
+                        and amp == worst.get("amplitude_deg")
+                        and per == worst.get("period_s")
+                    ),
+                }
+            )
         rows.append({"amplitude_deg": amp, "cells": cells})
     return rows
 
@@ -267,11 +328,16 @@ class RunDetailView(RoleDetailView):
     context_object_name = "run"
 
     def get_queryset(self):
-        return (BenchRun.objects
-                .select_related("device__device_model__device_type", "device__batch",
-                                "bench", "program__profile", "program__bench", "profile",
-                                "operator", "result")
-                .prefetch_related("raw_files"))
+        return BenchRun.objects.select_related(
+            "device__device_model__device_type",
+            "device__batch",
+            "bench",
+            "program__profile",
+            "program__bench",
+            "profile",
+            "operator",
+            "result",
+        ).prefetch_related("raw_files")
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -285,8 +351,7 @@ class RunDetailView(RoleDetailView):
         ctx["raw_files"] = sorted(run.raw_files.all(), key=lambda f: f.role)
         # Every showing recomputes the result's and the files' hashes (failures are audited).
         failures = integrity.check_run(run)
-        ctx["integrity_failures"] = [{"code": c.code, "message": c.message()}
-                                     for c in failures]
+        ctx["integrity_failures"] = [{"code": c.code, "message": c.message()} for c in failures]
         ctx["shared_log"] = selectors.shared_log(run=run)
         ctx["environment"] = environment_check(run)
         if result is not None:
@@ -295,7 +360,8 @@ class RunDetailView(RoleDetailView):
             names = band_labels()
             ctx["bands"] = sorted(
                 ({"key": k, "label": names.get(k, k), **v} for k, v in bands.items()),
-                key=lambda b: _BAND_ORDER.get(b["key"], 9))
+                key=lambda b: _BAND_ORDER.get(b["key"], 9),
+            )
             ctx["summary"] = summary
             ctx["curves"] = result.curves or {}
             ctx["motion_check"] = result.motion_check
@@ -307,20 +373,29 @@ class RunDetailView(RoleDetailView):
             ctx["motion_band_source"] = _("from the profile") if source == "given" else source
             # How σ stands against the device's tolerance, and whether a certificate can pass
             # (the certificates app provides it: core.pages).
-            ctx.update(pages.page_context("benchruns.run_detail.result", run=run,
-                                          integrity_failures=failures))
+            ctx.update(
+                pages.page_context(
+                    "benchruns.run_detail.result", run=run, integrity_failures=failures
+                )
+            )
         # Beside the result: the sea trials of this device model under the same profile…
         # (the references app's reverse relation: no import of SeaTrialReference).
         trials = run.device.device_model.sea_trials.none()
         if profile is not None:
-            trials = (run.device.device_model.sea_trials.filter(status=Status.DONE)
-                      .filter(Q(profile=profile) | Q(derived_profile=profile))
-                      .select_related("profile", "device").order_by("-trial_date"))
+            trials = (
+                run.device.device_model.sea_trials.filter(status=Status.DONE)
+                .filter(Q(profile=profile) | Q(derived_profile=profile))
+                .select_related("profile", "device")
+                .order_by("-trial_date")
+            )
         ctx["sea_trials"] = list(trials[:10])
         # …and the device's latest deterministic table.
-        series = (DeterministicSeries.objects
-                  .filter(device=run.device_id, status=Status.DONE)
-                  .select_related("bench").order_by("-tested_at").first())
+        series = (
+            DeterministicSeries.objects.filter(device=run.device_id, status=Status.DONE)
+            .select_related("bench")
+            .order_by("-tested_at")
+            .first()
+        )
         ctx["series"] = series
         ctx["deterministic_rows"] = deterministic_rows(series.table if series else None)
         return ctx
@@ -335,13 +410,19 @@ def run_justify_shared_log(request, pk: int):
     if request.method != "POST":
         return HttpResponseRedirect(back)
     try:
-        services.bench_run_justify_shared_log(run=run, lead=request.user,
-                                              reason=request.POST.get("reason", ""))
+        services.bench_run_justify_shared_log(
+            run=run, lead=request.user, reason=request.POST.get("reason", "")
+        )
     except ValidationError as err:
         messages.error(request, " ".join(err.messages))
     else:
-        messages.success(request, _("The justification is recorded; the run may be certified "
-                                    "if its other conditions hold."))
+        messages.success(
+            request,
+            _(
+                "The justification is recorded; the run may be certified "
+                "if its other conditions hold."
+            ),
+        )
     return HttpResponseRedirect(back)
 
 
@@ -352,8 +433,9 @@ def _float_or_none(text: str | None):
     try:
         return float(text)
     except ValueError:
-        raise ValidationError(_("“%(v)s” is not a number.") % {"v": text},
-                              code="environment_not_a_number") from None
+        raise ValidationError(
+            _("“%(v)s” is not a number.") % {"v": text}, code="environment_not_a_number"
+        ) from None
 
 
 @role_required(read=QA, write=QA)
@@ -366,11 +448,13 @@ def run_record_environment(request, pk: int):
         return HttpResponseRedirect(back)
     try:
         services.bench_run_record_environment(
-            run=run, operator=request.user,
+            run=run,
+            operator=request.user,
             temperature=_float_or_none(request.POST.get("temperature")),
             humidity=_float_or_none(request.POST.get("humidity")),
             supply_voltage=_float_or_none(request.POST.get("supply_voltage")),
-            reason=request.POST.get("reason", ""))
+            reason=request.POST.get("reason", ""),
+        )
     except ValidationError as err:
         messages.error(request, " ".join(err.messages))
     else:
@@ -379,6 +463,7 @@ def run_record_environment(request, pk: int):
 
 
 # ---- raw files -------------------------------------------------------------------------------
+
 
 @role_required(read=RAW_READERS)
 def raw_file_download(request, pk: int):
@@ -395,20 +480,26 @@ def raw_file_download(request, pk: int):
 
 # ---- lists -----------------------------------------------------------------------------------
 
+
 class RunListView(FilteredListView):
     read_roles = EVERYONE
     template_name = "benchruns/run_list.html"
     context_object_name = "runs"
     filter_form_class = RunFilterForm
-    sort_fields = {"run": "pk", "tested": "tested_at", "device": "device__serial",
-                   "bench": "bench__code", "status": "status", "sigma": "sigma_deg",
-                   "mean": "mean_deg"}
+    sort_fields = {
+        "run": "pk",
+        "tested": "tested_at",
+        "device": "device__serial",
+        "bench": "bench__code",
+        "status": "status",
+        "sigma": "sigma_deg",
+        "mean": "mean_deg",
+    }
 
     def base_queryset(self):
-        return (BenchRun.objects
-                .select_related("device__device_model", "bench", "program", "profile",
-                                "operator")
-                .order_by("-tested_at", "-pk"))
+        return BenchRun.objects.select_related(
+            "device__device_model", "bench", "program", "profile", "operator"
+        ).order_by("-tested_at", "-pk")
 
     def filter(self, qs, data):
         if data.get("status"):
@@ -434,13 +525,16 @@ class RunListView(FilteredListView):
             qs = qs.filter(tested_at__date__lte=data["tested_to"])
         if data.get("q"):
             text = data["q"].strip()
-            qs = qs.filter(Q(device__serial__icontains=text)
-                           | Q(device__device_model__name__icontains=text)
-                           | Q(device__device_model__manufacturer__icontains=text)
-                           | Q(bench__code__icontains=text) | Q(program__code__icontains=text)
-                           | Q(profile__name__icontains=text)
-                           | Q(operator__username__icontains=text)
-                           | Q(operator__last_name__icontains=text))
+            qs = qs.filter(
+                Q(device__serial__icontains=text)
+                | Q(device__device_model__name__icontains=text)
+                | Q(device__device_model__manufacturer__icontains=text)
+                | Q(bench__code__icontains=text)
+                | Q(program__code__icontains=text)
+                | Q(profile__name__icontains=text)
+                | Q(operator__username__icontains=text)
+                | Q(operator__last_name__icontains=text)
+            )
         return qs
 
 
@@ -450,9 +544,9 @@ class SeriesListView(FilteredListView):
     context_object_name = "series_list"
 
     def base_queryset(self):
-        return (DeterministicSeries.objects
-                .select_related("device__device_model", "bench", "operator")
-                .order_by("-tested_at", "-pk"))
+        return DeterministicSeries.objects.select_related(
+            "device__device_model", "bench", "operator"
+        ).order_by("-tested_at", "-pk")
 
 
 class SeriesDetailView(RoleDetailView):
@@ -462,7 +556,8 @@ class SeriesDetailView(RoleDetailView):
 
     def get_queryset(self):
         return DeterministicSeries.objects.select_related(
-            "device__device_model__device_type", "bench", "operator")
+            "device__device_model__device_type", "bench", "operator"
+        )
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)

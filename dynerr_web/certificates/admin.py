@@ -10,9 +10,19 @@ from .models import Certificate, CertificateCounter, Tolerance
 
 @admin.register(Tolerance)
 class ToleranceAdmin(RoleAdmin):
-    list_display = ("name", "device_model", "profile", "sigma_limit_deg", "sigma_factor",
-                    "band_sigma_limit_deg", "mean_limit_deg", "decision_rule", "preset",
-                    "active", "fixed_at")
+    list_display = (
+        "name",
+        "device_model",
+        "profile",
+        "sigma_limit_deg",
+        "sigma_factor",
+        "band_sigma_limit_deg",
+        "mean_limit_deg",
+        "decision_rule",
+        "preset",
+        "active",
+        "fixed_at",
+    )
     list_filter = ("decision_rule", "preset", "active")
     search_fields = ("name", "device_model__name", "profile__name", "source_clause")
     list_select_related = ("device_model", "profile")
@@ -26,8 +36,16 @@ class ToleranceAdmin(RoleAdmin):
 
 @admin.register(Certificate)
 class CertificateAdmin(ReadOnlyAdmin):
-    list_display = ("number", "state", "verdict", "run", "tolerance", "issued_at",
-                    "signed_name", "revoked_at")
+    list_display = (
+        "number",
+        "state",
+        "verdict",
+        "run",
+        "tolerance",
+        "issued_at",
+        "signed_name",
+        "revoked_at",
+    )
     list_filter = ("state", "verdict", "year")
     search_fields = ("number", "run__device__serial", "pdf_sha256")
     list_select_related = ("run", "run__device", "run__device__device_model", "tolerance")

@@ -40,6 +40,7 @@ from .serializers import (
 
 __all__ = ["CertificatePdfNoSlash", "CertificateViewSet", "ToleranceViewSet"]
 
+
 def _service(fn, **kwargs):
     try:
         return call_service(fn, **kwargs)
@@ -47,13 +48,15 @@ def _service(fn, **kwargs):
         raise PermissionDenied(str(exc)) from exc
 
 
-class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                         viewsets.GenericViewSet):
+class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     """Certificates. Everyone reads; QA prepares; a QA lead signs and revokes."""
 
     read_roles = EVERYONE
-    action_roles = {"issue": services.PREPARE_ROLES, "sign": services.SIGN_ROLES,
-                    "revoke": services.REVOKE_ROLES}
+    action_roles = {
+        "issue": services.PREPARE_ROLES,
+        "sign": services.SIGN_ROLES,
+        "revoke": services.REVOKE_ROLES,
+    }
     lookup_field = "ref"
     lookup_value_regex = r"DE-\d{4}-\d{6}|\d+"
     queryset = Certificate.objects.all()
@@ -62,8 +65,11 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         return CertificateListSerializer if self.action == "list" else CertificateSerializer
 
     def get_queryset(self):
-        filters = (list_filters(CertificateListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(CertificateListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.certificate_list(filters=filters)
 
     @extend_schema(parameters=[CertificateListFilter])
@@ -79,8 +85,10 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         except ObjectDoesNotExist:
             raise NotFound(f"No certificate {ref}.") from None
 
-    @extend_schema(responses={(200, "application/pdf"): OpenApiTypes.BINARY},
-                   summary="The signed PDF of an issued or revoked certificate")
+    @extend_schema(
+        responses={(200, "application/pdf"): OpenApiTypes.BINARY},
+        summary="The signed PDF of an issued or revoked certificate",
+    )
     @action(detail=True, methods=["get"], url_path="pdf")
     def pdf(self, request, ref=None):
         cert = self.get_object()
@@ -88,16 +96,24 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
             raise NotFound("A draft has no PDF.")
         fh = services.certificate_pdf_open(certificate=cert, user=request.user, via="api")
         suffix = "-REVOKED" if cert.state == Certificate.State.REVOKED else ""
-        resp = FileResponse(fh, as_attachment=True, filename=f"{cert.number}{suffix}.pdf",
-                            content_type="application/pdf")
+        resp = FileResponse(
+            fh,
+            as_attachment=True,
+            filename=f"{cert.number}{suffix}.pdf",
+            content_type="application/pdf",
+        )
         resp["X-Content-SHA256"] = cert.pdf_sha256
         resp["X-Certificate-State"] = cert.state
         return resp
 
-    @extend_schema(request=CertificatePrepareInput,
-                   responses={201: CertificateSerializer, 400: OpenApiResponse(
-                       description="A condition fails; the messages say which.")},
-                   summary="Prepare a draft certificate for a finished run")
+    @extend_schema(
+        request=CertificatePrepareInput,
+        responses={
+            201: CertificateSerializer,
+            400: OpenApiResponse(description="A condition fails; the messages say which."),
+        },
+        summary="Prepare a draft certificate for a finished run",
+    )
     @action(detail=False, methods=["post"], url_path="issue")
     def issue(self, request):
         inp = CertificatePrepareInput(data=request.data)
@@ -105,34 +121,57 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         d = inp.validated_data
         run = lookup(BenchRun.objects.all(), "run", d["run"])
         tolerance = lookup(Tolerance.objects.all(), "tolerance", d["tolerance"])
-        supersedes = (lookup(Certificate.objects.all(), "supersedes", d["supersedes"], "number")
-                      if d["supersedes"] else None)
-        cert = _service(services.certificate_prepare, run=run, tolerance=tolerance,
-                        prepared_by=request.user, remarks=d["remarks"], supersedes=supersedes)
+        supersedes = (
+            lookup(Certificate.objects.all(), "supersedes", d["supersedes"], "number")
+            if d["supersedes"]
+            else None
+        )
+        cert = _service(
+            services.certificate_prepare,
+            run=run,
+            tolerance=tolerance,
+            prepared_by=request.user,
+            remarks=d["remarks"],
+            supersedes=supersedes,
+        )
         return Response(CertificateSerializer(cert).data, status=status.HTTP_201_CREATED)
 
-    @extend_schema(request=CertificateSignInput, responses={200: CertificateSerializer},
-                   summary="Review and sign a draft (QA lead, password re-entered)")
+    @extend_schema(
+        request=CertificateSignInput,
+        responses={200: CertificateSerializer},
+        summary="Review and sign a draft (QA lead, password re-entered)",
+    )
     @action(detail=True, methods=["post"], url_path="sign")
     def sign(self, request, ref=None):
         inp = CertificateSignInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        cert = _service(services.certificate_sign, certificate=self.get_object(),
-                        signer=request.user, password=inp.validated_data["password"],
-                        function=inp.validated_data["function"])
+        cert = _service(
+            services.certificate_sign,
+            certificate=self.get_object(),
+            signer=request.user,
+            password=inp.validated_data["password"],
+            function=inp.validated_data["function"],
+        )
         return Response(CertificateSerializer(selectors.certificate_get(pk=cert.pk)).data)
 
-    @extend_schema(request=CertificateRevokeInput, responses={200: CertificateSerializer},
-                   summary="Revoke an issued certificate (QA lead, password, reason)")
+    @extend_schema(
+        request=CertificateRevokeInput,
+        responses={200: CertificateSerializer},
+        summary="Revoke an issued certificate (QA lead, password, reason)",
+    )
     @action(detail=True, methods=["post"], url_path="revoke")
     def revoke(self, request, ref=None):
         inp = CertificateRevokeInput(data=request.data)
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
-        cert, replacement = _service(services.certificate_revoke, certificate=self.get_object(),
-                                     actor=request.user, password=d["password"],
-                                     reason=d["reason"],
-                                     prepare_replacement=d["prepare_replacement"])
+        cert, replacement = _service(
+            services.certificate_revoke,
+            certificate=self.get_object(),
+            actor=request.user,
+            password=d["password"],
+            reason=d["reason"],
+            prepare_replacement=d["prepare_replacement"],
+        )
         data = CertificateSerializer(selectors.certificate_get(pk=cert.pk)).data
         if replacement is not None:
             data["replacement_id"] = replacement.pk
@@ -144,8 +183,7 @@ class CertificatePdfNoSlash(CertificateViewSet):
     """``…/{number}/pdf`` without the trailing slash: the same PDF (kept out of the schema)."""
 
 
-class ToleranceViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                       viewsets.GenericViewSet):
+class ToleranceViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     """Tolerances (read-only here; leads define them on the Tolerances page)."""
 
     read_roles = EVERYONE
@@ -153,8 +191,11 @@ class ToleranceViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
     queryset = Tolerance.objects.all()
 
     def get_queryset(self):
-        filters = (list_filters(ToleranceListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(ToleranceListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.tolerance_list(filters=filters)
 
     @extend_schema(parameters=[ToleranceListFilter])

@@ -8,7 +8,10 @@ router.register("certificates", api.CertificateViewSet, basename="api-certificat
 router.register("tolerances", api.ToleranceViewSet, basename="api-tolerance")
 urlpatterns = [
     # The PDF without the trailing slash too, as documented: /api/v1/certificates/{number}/pdf
-    path("certificates/<str:ref>/pdf", api.CertificatePdfNoSlash.as_view({"get": "pdf"}),
-         name="api-certificate-pdf-noslash"),
+    path(
+        "certificates/<str:ref>/pdf",
+        api.CertificatePdfNoSlash.as_view({"get": "pdf"}),
+        name="api-certificate-pdf-noslash",
+    ),
     *router.urls,
 ]

@@ -15,8 +15,9 @@ class CertificatesConfig(AppConfig):
         audit.GUARDED_TABLES.add(dbguard.CERT_TABLE)
         if _certificate_heads not in audit.HEAD_SOURCES:
             audit.HEAD_SOURCES.append(_certificate_heads)
-        post_migrate.connect(_reinstall_guard, sender=self,
-                             dispatch_uid="dynerr-certificate-guard-post-migrate")
+        post_migrate.connect(
+            _reinstall_guard, sender=self, dispatch_uid="dynerr-certificate-guard-post-migrate"
+        )
 
 
 def _reinstall_guard(sender, using="default", **kwargs):
@@ -38,8 +39,13 @@ def _certificate_heads():
 
     from .models import Certificate
 
-    rows = (Certificate.objects.filter(state__in=[Certificate.State.ISSUED,
-                                                  Certificate.State.REVOKED])
-            .exclude(number=None).values_list("number", "figures__audit_head"))
-    return [HeadAnchor(seq=int(h["seq"]), hash=str(h["hash"]), source=f"certificate {n}")
-            for n, h in rows if isinstance(h, dict) and h.get("seq")]
+    rows = (
+        Certificate.objects.filter(state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED])
+        .exclude(number=None)
+        .values_list("number", "figures__audit_head")
+    )
+    return [
+        HeadAnchor(seq=int(h["seq"]), hash=str(h["hash"]), source=f"certificate {n}")
+        for n, h in rows
+        if isinstance(h, dict) and h.get("seq")
+    ]

@@ -135,19 +135,25 @@ def result_band_for(result, tolerance: Tolerance) -> dict | None:
     if f1 is None or f2 is None:
         return None
     hi = tolerance.band_hi_hz if tolerance.band_hi_hz is not None else result.fs_hz / 2.0
-    if not (math.isclose(f1, tolerance.band_lo_hz, rel_tol=BAND_EDGE_RTOL, abs_tol=1e-9)
-            and math.isclose(f2, hi, rel_tol=BAND_EDGE_RTOL)):
+    if not (
+        math.isclose(f1, tolerance.band_lo_hz, rel_tol=BAND_EDGE_RTOL, abs_tol=1e-9)
+        and math.isclose(f2, hi, rel_tol=BAND_EDGE_RTOL)
+    ):
         return None
     return band
 
 
 # ---- the run -------------------------------------------------------------------------------
 
+
 def _done(s: Subject) -> list[Condition]:
     """The run is done and has its analysis result."""
     if s.run.status != Status.DONE:
-        return [Condition("done", False, _("The run is %(s)s, not done.")
-                          % {"s": s.run.get_status_display()})]
+        return [
+            Condition(
+                "done", False, _("The run is %(s)s, not done.") % {"s": s.run.get_status_display()}
+            )
+        ]
     if s.result is None:
         return [Condition("done", False, _("The run has no analysis result."))]
     return [Condition("done", True, _("The analysis is done."))]
@@ -158,41 +164,77 @@ def _calibration(s: Subject) -> list[Condition]:
     bench = s.run.bench
     test_date = timezone.localdate(s.run.tested_at)
     if bench.in_calibration(test_date):
-        return [Condition("calibration", True,
-                          _("Bench %(b)s was in calibration on %(d)s (due %(due)s).")
-                          % {"b": bench.code, "d": test_date,
-                             "due": _fmt_date(bench.calibration_due)})]
-    return [Condition(
-        "calibration", False,
-        _("Bench %(b)s was not in calibration on the test date %(d)s (calibrated "
-          "%(on)s, due %(due)s).")
-        % {"b": bench.code, "d": test_date, "on": _fmt_date(bench.calibrated_on),
-           "due": _fmt_date(bench.calibration_due)})]
+        return [
+            Condition(
+                "calibration",
+                True,
+                _("Bench %(b)s was in calibration on %(d)s (due %(due)s).")
+                % {"b": bench.code, "d": test_date, "due": _fmt_date(bench.calibration_due)},
+            )
+        ]
+    return [
+        Condition(
+            "calibration",
+            False,
+            _(
+                "Bench %(b)s was not in calibration on the test date %(d)s (calibrated "
+                "%(on)s, due %(due)s)."
+            )
+            % {
+                "b": bench.code,
+                "d": test_date,
+                "on": _fmt_date(bench.calibrated_on),
+                "due": _fmt_date(bench.calibration_due),
+            },
+        )
+    ]
 
 
 def _motion(s: Subject) -> list[Condition]:
     """The motion the bench achieved matched its program within the tolerance bands."""
     if s.run.motion_valid is True:
-        return [Condition("motion", True, _("The bench motion matched its program within "
-                                            "the program's tolerance bands."))]
+        return [
+            Condition(
+                "motion",
+                True,
+                _("The bench motion matched its program within the program's tolerance bands."),
+            )
+        ]
     if s.run.motion_valid is False:
         detail = (s.result.motion_check or {}).get("message", "") if s.result else ""
-        return [Condition("motion", False,
-                          _("The motion the bench achieved did not match its program within "
-                            "the program's tolerance bands. %(m)s") % {"m": detail})]
-    return [Condition("motion", False, _("The bench motion was not checked against a "
-                                         "program or profile."))]
+        return [
+            Condition(
+                "motion",
+                False,
+                _(
+                    "The motion the bench achieved did not match its program within "
+                    "the program's tolerance bands. %(m)s"
+                )
+                % {"m": detail},
+            )
+        ]
+    return [
+        Condition(
+            "motion", False, _("The bench motion was not checked against a program or profile.")
+        )
+    ]
 
 
 def _env_label(name: str) -> str:
-    return {"temperature": _("ambient temperature"), "humidity": _("relative humidity"),
-            "supply_voltage": _("supply voltage")}[name]
+    return {
+        "temperature": _("ambient temperature"),
+        "humidity": _("relative humidity"),
+        "supply_voltage": _("supply voltage"),
+    }[name]
 
 
 def _env_problem(i) -> str:
-    lim = {"lo": "—" if i.low is None else f"{i.low:g}",
-           "hi": "—" if i.high is None else f"{i.high:g}", "u": i.unit,
-           "q": _env_label(i.name)}
+    lim = {
+        "lo": "—" if i.low is None else f"{i.low:g}",
+        "hi": "—" if i.high is None else f"{i.high:g}",
+        "u": i.unit,
+        "q": _env_label(i.name),
+    }
     if i.status == "missing":
         return _("the %(q)s was not recorded (limits %(lo)s … %(hi)s %(u)s)") % lim
     return _("the %(q)s was %(v)g %(u)s, outside %(lo)s … %(hi)s %(u)s") % {**lim, "v": i.value}
@@ -202,25 +244,33 @@ def _environment(s: Subject) -> list[Condition]:
     """The run was made within its device model's environmental limits (§6.3.3)."""
     check = environment_check(s.run)
     if check.ok and not check.limited:
-        return [Condition("environment", True,
-                          _("The device model sets no environmental limits."))]
+        return [Condition("environment", True, _("The device model sets no environmental limits."))]
     if check.ok:
-        return [Condition("environment", True,
-                          _("The environmental conditions were within the device model's "
-                            "limits."))]
+        return [
+            Condition(
+                "environment",
+                True,
+                _("The environmental conditions were within the device model's limits."),
+            )
+        ]
     parts = [_env_problem(i) for i in check.problems]
-    return [Condition("environment", False,
-                      _("The run was outside the device model's environmental conditions: "
-                        "%(p)s.") % {"p": "; ".join(parts)})]
+    return [
+        Condition(
+            "environment",
+            False,
+            _("The run was outside the device model's environmental conditions: %(p)s.")
+            % {"p": "; ".join(parts)},
+        )
+    ]
 
 
 # ---- the result ----------------------------------------------------------------------------
 
+
 def _lowest_edge(result, tolerance: Tolerance | None) -> float | None:
     """The lowest frequency that must be resolved: the motion band's lower edge, and the
     tolerance band's lower edge when a band limit applies (None: the band starts at 0 Hz)."""
-    mb = (result.summary or {}).get("motion_band_hz") or (result.params or {}).get(
-        "motion_band_hz")
+    mb = (result.summary or {}).get("motion_band_hz") or (result.params or {}).get("motion_band_hz")
     edges = [float(mb[0])]
     if tolerance is not None and tolerance.band_sigma_limit_deg and tolerance.band_lo_hz:
         edges.append(float(tolerance.band_lo_hz))
@@ -236,23 +286,42 @@ def _record_length(s: Subject) -> list[Condition]:
     summary, params = result.summary or {}, result.params or {}
     b = summary.get("resolution_hz", params.get("resolution_hz"))
     if b is None or not (summary.get("motion_band_hz") or params.get("motion_band_hz")):
-        return [Condition("record_length", False,
-                          _("The result does not state its resolution and motion band."))]
+        return [
+            Condition(
+                "record_length",
+                False,
+                _("The result does not state its resolution and motion band."),
+            )
+        ]
     f_low = _lowest_edge(result, s.tolerance)
     duration = float(result.duration_s)
     if f_low is None:
-        return [Condition("record_length", True,
-                          _("The band starts at 0 Hz; no resolution limit applies."))]
+        return [
+            Condition(
+                "record_length", True, _("The band starts at 0 Hz; no resolution limit applies.")
+            )
+        ]
     if b <= f_low:
-        return [Condition("record_length", True,
-                          _("Record of %(t).0f s: resolution %(b).3g Hz resolves the band "
-                            "from %(f).3g Hz.") % {"t": duration, "b": b, "f": f_low})]
-    return [Condition(
-        "record_length", False,
-        _("Record of %(t).0f s gives a resolution of %(b).3g Hz, coarser than %(f).3g Hz (the "
-          "lower edge of the band assessed): record about %(need).0f s or more at the same "
-          "maximum-lag fraction, or re-analyse with a longer maximum lag.")
-        % {"t": duration, "b": b, "f": f_low, "need": math.ceil(duration * b / f_low)})]
+        return [
+            Condition(
+                "record_length",
+                True,
+                _("Record of %(t).0f s: resolution %(b).3g Hz resolves the band from %(f).3g Hz.")
+                % {"t": duration, "b": b, "f": f_low},
+            )
+        ]
+    return [
+        Condition(
+            "record_length",
+            False,
+            _(
+                "Record of %(t).0f s gives a resolution of %(b).3g Hz, coarser than %(f).3g Hz "
+                "(the lower edge of the band assessed): record about %(need).0f s or more at the "
+                "same maximum-lag fraction, or re-analyse with a longer maximum lag."
+            )
+            % {"t": duration, "b": b, "f": f_low, "need": math.ceil(duration * b / f_low)},
+        )
+    ]
 
 
 def _uncertainty(s: Subject) -> list[Condition]:
@@ -263,14 +332,21 @@ def _uncertainty(s: Subject) -> list[Condition]:
     lo, hi = result.sigma_ci_low_deg, result.sigma_ci_high_deg
     dof = (result.summary or {}).get("dof_sigma")
     finite = all(v is not None and math.isfinite(v) for v in (lo, hi)) and dof
-    return [Condition("uncertainty", bool(finite),
-                      _("σ has a 95 %% interval [%(lo).3g, %(hi).3g]° (ν = %(n).0f).")
-                      % {"lo": lo, "hi": hi, "n": dof} if finite
-                      # xgettext:no-python-format
-                      else _("The result gives no finite 95 % interval of σ."))]
+    return [
+        Condition(
+            "uncertainty",
+            bool(finite),
+            _("σ has a 95 %% interval [%(lo).3g, %(hi).3g]° (ν = %(n).0f).")
+            % {"lo": lo, "hi": hi, "n": dof}
+            if finite
+            # xgettext:no-python-format
+            else _("The result gives no finite 95 % interval of σ."),
+        )
+    ]
 
 
 # ---- the tolerance -------------------------------------------------------------------------
+
 
 def _tolerance_model(s: Subject) -> list[Condition]:
     """The tolerance is for the run's device model."""
@@ -278,10 +354,15 @@ def _tolerance_model(s: Subject) -> list[Condition]:
     if tol is None:
         return []
     same = tol.device_model_id == s.run.device.device_model_id
-    return [Condition("tolerance_model", same,
-                      _("Tolerance “%(t)s” is for this device model.") % {"t": tol.name} if same
-                      else _("Tolerance “%(t)s” is for another device model.")
-                      % {"t": tol.name})]
+    return [
+        Condition(
+            "tolerance_model",
+            same,
+            _("Tolerance “%(t)s” is for this device model.") % {"t": tol.name}
+            if same
+            else _("Tolerance “%(t)s” is for another device model.") % {"t": tol.name},
+        )
+    ]
 
 
 def _tolerance_profile(s: Subject) -> list[Condition]:
@@ -289,9 +370,15 @@ def _tolerance_profile(s: Subject) -> list[Condition]:
     if s.tolerance is None:
         return []
     same = s.tolerance.profile_id == run_profile_id(s.run)
-    return [Condition("tolerance_profile", same,
-                      _("The tolerance is for the profile the bench ran.") if same
-                      else _("The tolerance is for another sea-state profile than the run's."))]
+    return [
+        Condition(
+            "tolerance_profile",
+            same,
+            _("The tolerance is for the profile the bench ran.")
+            if same
+            else _("The tolerance is for another sea-state profile than the run's."),
+        )
+    ]
 
 
 def _tolerance_active(s: Subject) -> list[Condition]:
@@ -299,9 +386,13 @@ def _tolerance_active(s: Subject) -> list[Condition]:
     if s.tolerance is None:
         return []
     active = s.tolerance.active
-    return [Condition("tolerance_active", active,
-                      _("The tolerance is active.") if active
-                      else _("The tolerance is retired."))]
+    return [
+        Condition(
+            "tolerance_active",
+            active,
+            _("The tolerance is active.") if active else _("The tolerance is retired."),
+        )
+    ]
 
 
 def _rule_before_run(s: Subject) -> list[Condition]:
@@ -310,14 +401,27 @@ def _rule_before_run(s: Subject) -> list[Condition]:
     if tol is None:
         return []
     fixed = tol.fixed_at <= s.run.created_at
-    when = {"t": f"{timezone.localtime(tol.fixed_at):%Y-%m-%d %H:%M:%S}",
-            "r": f"{timezone.localtime(s.run.created_at):%Y-%m-%d %H:%M:%S}"}
-    return [Condition(
-        "rule_before_run", fixed,
-        _("The tolerance and its decision rule were fixed on %(t)s, before the run was "
-          "recorded (%(r)s).") % when if fixed else
-        _("The tolerance was created or changed on %(t)s, after the run was recorded "
-          "(%(r)s): the decision rule must be chosen before the run.") % when)]
+    when = {
+        "t": f"{timezone.localtime(tol.fixed_at):%Y-%m-%d %H:%M:%S}",
+        "r": f"{timezone.localtime(s.run.created_at):%Y-%m-%d %H:%M:%S}",
+    }
+    return [
+        Condition(
+            "rule_before_run",
+            fixed,
+            _(
+                "The tolerance and its decision rule were fixed on %(t)s, before the run was "
+                "recorded (%(r)s)."
+            )
+            % when
+            if fixed
+            else _(
+                "The tolerance was created or changed on %(t)s, after the run was recorded "
+                "(%(r)s): the decision rule must be chosen before the run."
+            )
+            % when,
+        )
+    ]
 
 
 def _band(s: Subject) -> list[Condition]:
@@ -329,23 +433,36 @@ def _band(s: Subject) -> list[Condition]:
     hi = f"{tol.band_hi_hz:g}" if tol.band_hi_hz is not None else _("the Nyquist frequency")
     ok = band is not None and band.get("ci95_deg") and None not in band["ci95_deg"]
     edges = {"lo": tol.band_lo_hz, "hi": hi}
-    return [Condition(
-        "band", bool(ok),
-        _("σ in the band %(lo)g Hz – %(hi)s is in the result.") % edges if ok
-        else _("The tolerance limits σ in the band %(lo)g Hz – %(hi)s, but the run was "
-               "not analysed in that band: re-analyse it with that band.") % edges)]
+    return [
+        Condition(
+            "band",
+            bool(ok),
+            _("σ in the band %(lo)g Hz – %(hi)s is in the result.") % edges
+            if ok
+            else _(
+                "The tolerance limits σ in the band %(lo)g Hz – %(hi)s, but the run was "
+                "not analysed in that band: re-analyse it with that band."
+            )
+            % edges,
+        )
+    ]
 
 
 # ---- the evidence --------------------------------------------------------------------------
 
+
 def _integrity(s: Subject) -> list[Condition]:
     """The result's content hash and the raw files' SHA-256, recomputed now (audited)."""
-    failures = (integrity.check_run(s.run) if s.integrity_failures is None
-                else s.integrity_failures)
-    return [Condition(
-        "integrity", not failures,
-        _("The result and the raw files still match their SHA-256.") if not failures
-        else " ".join(c.message() for c in failures))]
+    failures = integrity.check_run(s.run) if s.integrity_failures is None else s.integrity_failures
+    return [
+        Condition(
+            "integrity",
+            not failures,
+            _("The result and the raw files still match their SHA-256.")
+            if not failures
+            else " ".join(c.message() for c in failures),
+        )
+    ]
 
 
 def _runs_text(runs) -> str:
@@ -360,44 +477,85 @@ def _shared_log(s: Subject) -> list[Condition]:
         return [Condition("shared_log", True, _("The run's log is attached to no other run."))]
     name = {"f": shared.raw_file.original_name, "h": shared.raw_file.sha256[:12]}
     if not shared.other_devices:
-        return [Condition("shared_log", True,
-                          _("The same log (%(f)s, SHA-256 %(h)s…) is also run %(runs)s of "
-                            "this device: a re-upload.")
-                          % {**name, "runs": ", ".join(f"#{r.pk}" for r in shared.same_device)})]
+        return [
+            Condition(
+                "shared_log",
+                True,
+                _(
+                    "The same log (%(f)s, SHA-256 %(h)s…) is also run %(runs)s of "
+                    "this device: a re-upload."
+                )
+                % {**name, "runs": ", ".join(f"#{r.pk}" for r in shared.same_device)},
+            )
+        ]
     runs = _runs_text(shared.other_devices)
     j = shared.justification
     if j is None:
-        return [Condition("shared_log", False,
-                          _("The same log (%(f)s, SHA-256 %(h)s…) is also attached to run "
-                            "%(runs)s of another device: one record cannot certify two "
-                            "devices. A QA lead must record why on the run page before this "
-                            "run can be certified.") % {**name, "runs": runs})]
-    return [Condition("shared_log", True,
-                      _("The same log (%(f)s, SHA-256 %(h)s…) is also attached to run "
-                        "%(runs)s; %(who)s recorded why on %(when)s: “%(reason)s”")
-                      % {**name, "runs": runs,
-                         "who": j.recorded_by.get_full_name() or j.recorded_by.username,
-                         "when": f"{timezone.localtime(j.recorded_at):%Y-%m-%d %H:%M}",
-                         "reason": j.reason})]
+        return [
+            Condition(
+                "shared_log",
+                False,
+                _(
+                    "The same log (%(f)s, SHA-256 %(h)s…) is also attached to run "
+                    "%(runs)s of another device: one record cannot certify two "
+                    "devices. A QA lead must record why on the run page before this "
+                    "run can be certified."
+                )
+                % {**name, "runs": runs},
+            )
+        ]
+    return [
+        Condition(
+            "shared_log",
+            True,
+            _(
+                "The same log (%(f)s, SHA-256 %(h)s…) is also attached to run "
+                "%(runs)s; %(who)s recorded why on %(when)s: “%(reason)s”"
+            )
+            % {
+                **name,
+                "runs": runs,
+                "who": j.recorded_by.get_full_name() or j.recorded_by.username,
+                "when": f"{timezone.localtime(j.recorded_at):%Y-%m-%d %H:%M}",
+                "reason": j.reason,
+            },
+        )
+    ]
 
 
 def _single_certificate(s: Subject) -> list[Condition]:
     """The run holds no other issued certificate or open draft (the draft signed aside)."""
-    others = Certificate.objects.filter(run=s.run, state__in=[Certificate.State.ISSUED,
-                                                              Certificate.State.DRAFT])
+    others = Certificate.objects.filter(
+        run=s.run, state__in=[Certificate.State.ISSUED, Certificate.State.DRAFT]
+    )
     if s.draft is not None:
         others = others.exclude(pk=s.draft.pk)
     clash = others.order_by("pk").first()
     if clash is None:
-        return [Condition("single_certificate", True,
-                          _("The run holds no other valid certificate or open draft."))]
+        return [
+            Condition(
+                "single_certificate",
+                True,
+                _("The run holds no other valid certificate or open draft."),
+            )
+        ]
     if clash.state == Certificate.State.ISSUED:
-        return [Condition("single_certificate", False,
-                          _("The run already holds certificate %(n)s: revoke it to issue a "
-                            "replacement.") % {"n": clash.number})]
-    return [Condition("single_certificate", False,
-                      _("The run already has an open draft (#%(pk)s): sign or discard "
-                        "it first.") % {"pk": clash.pk})]
+        return [
+            Condition(
+                "single_certificate",
+                False,
+                _("The run already holds certificate %(n)s: revoke it to issue a replacement.")
+                % {"n": clash.number},
+            )
+        ]
+    return [
+        Condition(
+            "single_certificate",
+            False,
+            _("The run already has an open draft (#%(pk)s): sign or discard it first.")
+            % {"pk": clash.pk},
+        )
+    ]
 
 
 #: The checks of this app, in the order they are evaluated and listed.
@@ -462,9 +620,13 @@ def registered_checks() -> tuple[Check, ...]:
     return tuple(out)
 
 
-def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = None,
-                             draft: Certificate | None = None,
-                             integrity_failures: list | None = None) -> list[Condition]:
+def certification_conditions(
+    *,
+    run: BenchRun,
+    tolerance: Tolerance | None = None,
+    draft: Certificate | None = None,
+    integrity_failures: list | None = None,
+) -> list[Condition]:
     """Which conditions for certifying ``run`` (against ``tolerance``) hold.
 
     Parameters
@@ -482,6 +644,7 @@ def certification_conditions(*, run: BenchRun, tolerance: Tolerance | None = Non
     list of Condition
         All of them, failing ones included, in the order of :func:`registered_checks`.
     """
-    subject = Subject(run=run, tolerance=tolerance, draft=draft,
-                      integrity_failures=integrity_failures)
+    subject = Subject(
+        run=run, tolerance=tolerance, draft=draft, integrity_failures=integrity_failures
+    )
     return [cond for check in registered_checks() for cond in check(subject)]

@@ -99,14 +99,18 @@ BEGIN SELECT RAISE(ABORT, 'certificate numbers only move up by one'); END""",
 
 def unguard_sql(vendor: str) -> list[str]:
     if vendor == "postgresql":
-        return [f"DROP TRIGGER IF EXISTS {CERT_TABLE}_immutable ON {CERT_TABLE}",
-                f"DROP FUNCTION IF EXISTS {CERT_TABLE}_immutable()",
-                f"DROP TRIGGER IF EXISTS {COUNTER_TABLE}_monotonic ON {COUNTER_TABLE}",
-                f"DROP FUNCTION IF EXISTS {COUNTER_TABLE}_monotonic()"]
+        return [
+            f"DROP TRIGGER IF EXISTS {CERT_TABLE}_immutable ON {CERT_TABLE}",
+            f"DROP FUNCTION IF EXISTS {CERT_TABLE}_immutable()",
+            f"DROP TRIGGER IF EXISTS {COUNTER_TABLE}_monotonic ON {COUNTER_TABLE}",
+            f"DROP FUNCTION IF EXISTS {COUNTER_TABLE}_monotonic()",
+        ]
     if vendor == "sqlite":
-        return [f"DROP TRIGGER IF EXISTS {CERT_TABLE}_no_update",
-                f"DROP TRIGGER IF EXISTS {CERT_TABLE}_no_delete",
-                f"DROP TRIGGER IF EXISTS {COUNTER_TABLE}_monotonic"]
+        return [
+            f"DROP TRIGGER IF EXISTS {CERT_TABLE}_no_update",
+            f"DROP TRIGGER IF EXISTS {CERT_TABLE}_no_delete",
+            f"DROP TRIGGER IF EXISTS {COUNTER_TABLE}_monotonic",
+        ]
     return []
 
 

@@ -229,8 +229,9 @@ def false_accept_risk(sigma_hat: float, sigma_limit: float, dof: float) -> float
     return float(scipy.stats.chi2.cdf(dof * sigma_hat**2 / sigma_limit**2, dof))
 
 
-def false_accept_risk_budget(centre: float, sigma_limit: float, u_c: float,
-                             dof_eff: float | None) -> float:
+def false_accept_risk_budget(
+    centre: float, sigma_limit: float, u_c: float, dof_eff: float | None
+) -> float:
     """``P(σ > σ_L)`` for ``σ ~ centre + u_c·t_ν`` (the budget's state of knowledge of σ).
 
     Parameters
@@ -272,9 +273,18 @@ def false_accept_risk_normal(sigma_hat: float, sigma_limit: float, dof: float) -
     return float(scipy.stats.norm.cdf(z))
 
 
-def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: float,
-                 dof: float | None, limit: float, k: float = 1.0,
-                 budget: dict | None = None) -> Criterion:
+def decide_limit(
+    *,
+    name: str,
+    rule: str,
+    sigma: float,
+    ci_low: float,
+    ci_high: float,
+    dof: float | None,
+    limit: float,
+    k: float = 1.0,
+    budget: dict | None = None,
+) -> Criterion:
     """Decide ``k·σ ≤ L`` by one of the ILAC-G8 rules.
 
     Parameters
@@ -334,8 +344,9 @@ def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: 
     p_exceeds = None
     if budget is not None:
         dof = budget.get("dof_eff")
-        p_exceeds = false_accept_risk_budget(sigma + float(budget.get("shift_deg") or 0.0),
-                                             limit / k, float(budget["u_c_deg"]), dof)
+        p_exceeds = false_accept_risk_budget(
+            sigma + float(budget.get("shift_deg") or 0.0), limit / k, float(budget["u_c_deg"]), dof
+        )
     elif dof is not None and math.isfinite(dof) and dof > 0 and sigma > 0:
         p_exceeds = false_accept_risk(sigma, limit / k, dof)
     if p_exceeds is not None:
@@ -344,11 +355,22 @@ def decide_limit(*, name: str, rule: str, sigma: float, ci_low: float, ci_high: 
         else:
             risk_fr = 1.0 - p_exceeds
     return Criterion(
-        name=name, rule=rule, k=float(k), value=float(sigma), quantity=float(q),
-        limit=float(limit), u_plus=float(u_plus), u_minus=float(u_minus), guard_band=float(w),
-        acceptance_limit=float(limit - w), rejection_limit=float(reject_at), verdict=verdict,
-        risk_false_accept=risk_fa, risk_false_reject=risk_fr,
-        dof=None if dof is None else float(dof), uncertainty_basis=basis,
+        name=name,
+        rule=rule,
+        k=float(k),
+        value=float(sigma),
+        quantity=float(q),
+        limit=float(limit),
+        u_plus=float(u_plus),
+        u_minus=float(u_minus),
+        guard_band=float(w),
+        acceptance_limit=float(limit - w),
+        rejection_limit=float(reject_at),
+        verdict=verdict,
+        risk_false_accept=risk_fa,
+        risk_false_reject=risk_fr,
+        dof=None if dof is None else float(dof),
+        uncertainty_basis=basis,
     )
 
 
@@ -359,11 +381,21 @@ def decide_mean(*, mean: float, limit: float) -> Criterion:
         raise ValueError(f"|mean| limit = {limit:g} ° must be positive")
     value = abs(mean)
     return Criterion(
-        name="mean", rule="simple", k=1.0, value=float(value), quantity=float(value),
-        limit=float(limit), u_plus=None, u_minus=None, guard_band=0.0,
-        acceptance_limit=float(limit), rejection_limit=float(limit),
+        name="mean",
+        rule="simple",
+        k=1.0,
+        value=float(value),
+        quantity=float(value),
+        limit=float(limit),
+        u_plus=None,
+        u_minus=None,
+        guard_band=0.0,
+        acceptance_limit=float(limit),
+        rejection_limit=float(limit),
         verdict="pass" if value <= limit else "fail",
-        risk_false_accept=None, risk_false_reject=None, dof=None,
+        risk_false_accept=None,
+        risk_false_reject=None,
+        dof=None,
     )
 
 
@@ -380,10 +412,21 @@ def combine(rule: str, criteria) -> Decision:
     return Decision(rule=rule, verdict=verdict, criteria=criteria, risk_false_accept=risk)
 
 
-def decide(*, rule: str, k: float, sigma: float, ci_low: float, ci_high: float,
-           dof: float | None, sigma_limit: float, mean: float | None = None,
-           mean_limit: float | None = None, band: dict | None = None,
-           band_sigma_limit: float | None = None, budget: dict | None = None) -> Decision:
+def decide(
+    *,
+    rule: str,
+    k: float,
+    sigma: float,
+    ci_low: float,
+    ci_high: float,
+    dof: float | None,
+    sigma_limit: float,
+    mean: float | None = None,
+    mean_limit: float | None = None,
+    band: dict | None = None,
+    band_sigma_limit: float | None = None,
+    budget: dict | None = None,
+) -> Decision:
     """Statement of conformity for one result against one tolerance.
 
     Parameters
@@ -410,16 +453,35 @@ def decide(*, rule: str, k: float, sigma: float, ci_low: float, ci_high: float,
     -------
     Decision
     """
-    criteria = [decide_limit(name="sigma", rule=rule, sigma=sigma, ci_low=ci_low,
-                             ci_high=ci_high, dof=dof, limit=sigma_limit, k=k,
-                             budget=budget)]
+    criteria = [
+        decide_limit(
+            name="sigma",
+            rule=rule,
+            sigma=sigma,
+            ci_low=ci_low,
+            ci_high=ci_high,
+            dof=dof,
+            limit=sigma_limit,
+            k=k,
+            budget=budget,
+        )
+    ]
     if band_sigma_limit is not None:
         if band is None:
             raise ValueError("a band σ limit needs the analysis's σ in that band")
         lo, hi = band["ci95_deg"]
-        criteria.append(decide_limit(name="band_sigma", rule=rule, sigma=band["sigma_deg"],
-                                     ci_low=lo, ci_high=hi, dof=band.get("dof"),
-                                     limit=band_sigma_limit, k=k))
+        criteria.append(
+            decide_limit(
+                name="band_sigma",
+                rule=rule,
+                sigma=band["sigma_deg"],
+                ci_low=lo,
+                ci_high=hi,
+                dof=band.get("dof"),
+                limit=band_sigma_limit,
+                k=k,
+            )
+        )
     if mean_limit is not None:
         if mean is None:
             raise ValueError("a |mean| limit needs the mean error")

@@ -140,13 +140,13 @@ class DeviceFigures(_Section):
     serial: str
     firmware: str = ""
     batch: str = ""
-    received_on: str | None = None        # ISO date
+    received_on: str | None = None  # ISO date
 
 
 @dataclass(frozen=True)
 class RunFigures(_Section):
     id: int
-    tested_at: str                        # ISO date-time
+    tested_at: str  # ISO date-time
     created_at: str
     operator: str = ""
     heading: bool = False
@@ -340,7 +340,7 @@ class Signatory(_Section):
 class Accreditation(_Section):
     body: str = ""
     number: str = ""
-    mark: str = ""                        # path of the mark's image, "" for none
+    mark: str = ""  # path of the mark's image, "" for none
 
 
 @dataclass(frozen=True)
@@ -355,8 +355,15 @@ class SignatureLevel(_Section):
 SIGNING_KEYS = frozenset({"audit_head", "signatory", "accreditation", "signature"})
 
 #: Keys of schema 1 an older certificate may not have stored.
-OPTIONAL_KEYS = ("uncertainty", "audit_head", "customer", "environment", "signatory",
-                 "accreditation", "signature")
+OPTIONAL_KEYS = (
+    "uncertainty",
+    "audit_head",
+    "customer",
+    "environment",
+    "signatory",
+    "accreditation",
+    "signature",
+)
 
 
 @dataclass(frozen=True)
@@ -382,7 +389,7 @@ class CertificateFigures:
     environment: Environment | None = None
     customer: Customer | None = None
     # Added at signing.
-    audit_head: dict | None = None        # core.audit.chain_head(): seq, hash, mac, at
+    audit_head: dict | None = None  # core.audit.chain_head(): seq, hash, mac, at
     signatory: Signatory | None = None
     accreditation: Accreditation | None = None
     signature: SignatureLevel | None = None
@@ -390,15 +397,25 @@ class CertificateFigures:
     absent: frozenset[str] = frozenset()
 
     _SECTIONS: ClassVar[dict[str, tuple[type, bool]]] = {
-        "lab": (Lab, False), "device": (DeviceFigures, False), "run": (RunFigures, False),
-        "bench": (BenchFigures, False), "profile": (ProfileFigures, False),
-        "program": (ProgramFigures, False), "method": (MethodFigures, False),
-        "result": (ResultFigures, False), "motion_check": (MotionCheck, False),
-        "psd": (Psd, False), "deterministic": (Deterministic, False),
-        "sea_trials": (SeaTrial, True), "raw_files": (RawFileFigures, True),
-        "tolerance": (ToleranceFigures, False), "uncertainty": (Uncertainty, False),
-        "environment": (Environment, False), "customer": (Customer, False),
-        "signatory": (Signatory, False), "accreditation": (Accreditation, False),
+        "lab": (Lab, False),
+        "device": (DeviceFigures, False),
+        "run": (RunFigures, False),
+        "bench": (BenchFigures, False),
+        "profile": (ProfileFigures, False),
+        "program": (ProgramFigures, False),
+        "method": (MethodFigures, False),
+        "result": (ResultFigures, False),
+        "motion_check": (MotionCheck, False),
+        "psd": (Psd, False),
+        "deterministic": (Deterministic, False),
+        "sea_trials": (SeaTrial, True),
+        "raw_files": (RawFileFigures, True),
+        "tolerance": (ToleranceFigures, False),
+        "uncertainty": (Uncertainty, False),
+        "environment": (Environment, False),
+        "customer": (Customer, False),
+        "signatory": (Signatory, False),
+        "accreditation": (Accreditation, False),
         "signature": (SignatureLevel, False),
     }
 
@@ -434,9 +451,20 @@ class CertificateFigures:
             out[f.name] = _thaw(getattr(self, f.name))
         return out
 
-    def signed(self, *, audit_head: dict | None, signatory: Signatory,
-               accreditation: Accreditation, signature: SignatureLevel) -> CertificateFigures:
+    def signed(
+        self,
+        *,
+        audit_head: dict | None,
+        signatory: Signatory,
+        accreditation: Accreditation,
+        signature: SignatureLevel,
+    ) -> CertificateFigures:
         """The figures with the items frozen at signing."""
-        return replace(self, audit_head=freeze(audit_head), signatory=signatory,
-                       accreditation=accreditation, signature=signature,
-                       absent=self.absent - SIGNING_KEYS)
+        return replace(
+            self,
+            audit_head=freeze(audit_head),
+            signatory=signatory,
+            accreditation=accreditation,
+            signature=signature,
+            absent=self.absent - SIGNING_KEYS,
+        )

@@ -40,18 +40,22 @@ def _blank(choices):
 
 class CertificateFilterForm(forms.Form):
     q = forms.CharField(label=_("Number or serial"), required=False)
-    state = forms.ChoiceField(label=_("State"), required=False,
-                              choices=_blank(Certificate.State.choices))
-    verdict = forms.ChoiceField(label=_("Verdict"), required=False,
-                                choices=_blank(Verdict.choices))
+    state = forms.ChoiceField(
+        label=_("State"), required=False, choices=_blank(Certificate.State.choices)
+    )
+    verdict = forms.ChoiceField(label=_("Verdict"), required=False, choices=_blank(Verdict.choices))
     year = forms.IntegerField(label=_("Year"), required=False, min_value=2000, max_value=2999)
-    device_model = forms.ModelChoiceField(label=_("Device model"), required=False,
-                                          queryset=DeviceModel.objects.order_by("manufacturer",
-                                                                                "name"))
-    issued_from = forms.DateField(label=_("Issued from"), required=False,
-                                  widget=forms.DateInput(attrs={"type": "date"}))
-    issued_to = forms.DateField(label=_("to"), required=False,
-                                widget=forms.DateInput(attrs={"type": "date"}))
+    device_model = forms.ModelChoiceField(
+        label=_("Device model"),
+        required=False,
+        queryset=DeviceModel.objects.order_by("manufacturer", "name"),
+    )
+    issued_from = forms.DateField(
+        label=_("Issued from"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
+    issued_to = forms.DateField(
+        label=_("to"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
 
     def filters(self) -> dict:
         """The valid fields' values (a bad one is shown with its error, not applied)."""
@@ -65,14 +69,20 @@ class CertificateFilterForm(forms.Form):
 
 
 class PrepareForm(forms.Form):
-    tolerance = forms.ModelChoiceField(label=_("Tolerance"), queryset=None,
-                                       empty_label=None)
+    tolerance = forms.ModelChoiceField(label=_("Tolerance"), queryset=None, empty_label=None)
     supersedes = forms.ModelChoiceField(
-        label=_("Replaces (revoked certificate)"), queryset=None, required=False,
-        help_text=_("A revoked certificate of this device that this one corrects "
-                    "(ISO/IEC 17025 §7.8.8)."))
-    remarks = forms.CharField(label=_("Remarks for the reviewer"), required=False,
-                              widget=forms.Textarea(attrs={"rows": 3}))
+        label=_("Replaces (revoked certificate)"),
+        queryset=None,
+        required=False,
+        help_text=_(
+            "A revoked certificate of this device that this one corrects (ISO/IEC 17025 §7.8.8)."
+        ),
+    )
+    remarks = forms.CharField(
+        label=_("Remarks for the reviewer"),
+        required=False,
+        widget=forms.Textarea(attrs={"rows": 3}),
+    )
 
     def __init__(self, *args, tolerances, replaceable, **kwargs):
         super().__init__(*args, **kwargs)
@@ -82,29 +92,42 @@ class PrepareForm(forms.Form):
 
 class SignForm(forms.Form):
     password = forms.CharField(
-        label=_("Your password"), strip=False,
+        label=_("Your password"),
+        strip=False,
         widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}),
-        help_text=_("Re-entering your password signs the certificate with the meaning "
-                    "“approved”."))
+        help_text=_("Re-entering your password signs the certificate with the meaning “approved”."),
+    )
     function = forms.CharField(
-        label=_("Your function"), max_length=120, required=False,
-        help_text=_("Printed under your signature; empty: “Quality assurance lead”."))
-    confirm = forms.BooleanField(label=_("I have reviewed the figures and approve this "
-                                         "certificate."))
+        label=_("Your function"),
+        max_length=120,
+        required=False,
+        help_text=_("Printed under your signature; empty: “Quality assurance lead”."),
+    )
+    confirm = forms.BooleanField(
+        label=_("I have reviewed the figures and approve this certificate.")
+    )
 
 
 class RevokeForm(forms.Form):
-    reason = forms.CharField(label=_("Reason"), widget=forms.Textarea(attrs={"rows": 3}),
-                             max_length=2000)
+    reason = forms.CharField(
+        label=_("Reason"), widget=forms.Textarea(attrs={"rows": 3}), max_length=2000
+    )
     prepare_replacement = forms.BooleanField(
-        label=_("Prepare the replacement draft myself now"), required=False, initial=False,
-        help_text=_("Unticked, a QA operator prepares the replacement from this certificate's "
-                    "page, after correcting the device's data if that was wrong, and you can "
-                    "sign it. Ticked, you prepare it now with the device's current data, and "
-                    "another QA lead must sign it (the preparer never signs)."))
+        label=_("Prepare the replacement draft myself now"),
+        required=False,
+        initial=False,
+        help_text=_(
+            "Unticked, a QA operator prepares the replacement from this certificate's "
+            "page, after correcting the device's data if that was wrong, and you can "
+            "sign it. Ticked, you prepare it now with the device's current data, and "
+            "another QA lead must sign it (the preparer never signs)."
+        ),
+    )
     password = forms.CharField(
-        label=_("Your password"), strip=False,
-        widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}))
+        label=_("Your password"),
+        strip=False,
+        widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}),
+    )
 
 
 class DiscardForm(forms.Form):
@@ -126,8 +149,12 @@ def normalise_certificate_number(text: str) -> str:
 
 
 class VerifyLookupForm(forms.Form):
-    number = forms.CharField(label=_("Certificate number"), max_length=40, strip=True,
-                             widget=forms.TextInput(attrs={"placeholder": "DE-2026-000123"}))
+    number = forms.CharField(
+        label=_("Certificate number"),
+        max_length=40,
+        strip=True,
+        widget=forms.TextInput(attrs={"placeholder": "DE-2026-000123"}),
+    )
 
     def clean_number(self):
         number = normalise_certificate_number(self.cleaned_data["number"])
@@ -137,56 +164,79 @@ class VerifyLookupForm(forms.Form):
 
 
 class VerifyUploadForm(forms.Form):
-    pdf = forms.FileField(label=_("The PDF you hold"),
-                          help_text=format_lazy(_("It is compared with the one issued (SHA-256) "
-                                                  "and its digital signature is validated. Up "
-                                                  "to {mb} MB."), mb=MAX_VERIFY_UPLOAD_MB))
+    pdf = forms.FileField(
+        label=_("The PDF you hold"),
+        help_text=format_lazy(
+            _(
+                "It is compared with the one issued (SHA-256) "
+                "and its digital signature is validated. Up "
+                "to {mb} MB."
+            ),
+            mb=MAX_VERIFY_UPLOAD_MB,
+        ),
+    )
 
     def clean_pdf(self):
         f = self.cleaned_data["pdf"]
         if f.size > MAX_VERIFY_UPLOAD_MB * 1024 * 1024:
-            raise forms.ValidationError(_("The file is larger than %(mb)s MB.")
-                                        % {"mb": MAX_VERIFY_UPLOAD_MB}, code="file_too_large")
+            raise forms.ValidationError(
+                _("The file is larger than %(mb)s MB.") % {"mb": MAX_VERIFY_UPLOAD_MB},
+                code="file_too_large",
+            )
         return f
 
 
 class ToleranceForm(forms.Form):
     """A tolerance from a preset (limits from the standard) or with limits typed in."""
 
-    device_model = forms.ModelChoiceField(label=_("Device model"),
-                                          queryset=DeviceModel.objects.select_related(
-                                              "device_type").order_by("manufacturer", "name"))
-    profile = forms.ModelChoiceField(label=_("Sea-state profile"),
-                                     queryset=SeaStateProfile.objects.defer("spectrum")
-                                     .order_by("family", "-version"))
+    device_model = forms.ModelChoiceField(
+        label=_("Device model"),
+        queryset=DeviceModel.objects.select_related("device_type").order_by("manufacturer", "name"),
+    )
+    profile = forms.ModelChoiceField(
+        label=_("Sea-state profile"),
+        queryset=SeaStateProfile.objects.defer("spectrum").order_by("family", "-version"),
+    )
     preset = forms.ChoiceField(
-        label=_("Standard (preset)"), required=False,
-        choices=[("", _("none: type the limits")),
-                 *[(k, p.name) for k, p in TOLERANCE_PRESETS.items()]])
+        label=_("Standard (preset)"),
+        required=False,
+        choices=[
+            ("", _("none: type the limits")),
+            *[(k, p.name) for k, p in TOLERANCE_PRESETS.items()],
+        ],
+    )
     error_model = forms.ChoiceField(
-        label=_("How an amplitude limit is compared with σ"), required=False,
-        choices=[("gaussian", _("Gaussian error, 95 % bound: k = 2")),
-                 ("sinusoidal", _("sinusoidal error, amplitude: k = √2"))],
-        initial="gaussian")
-    latitude_deg = forms.FloatField(label=_("Latitude of the test, °"), required=False,
-                                    min_value=-70, max_value=70,
-                                    help_text=_("For limits stated as … · sec φ."))
-    decision_rule = forms.ChoiceField(label=_("Decision rule"), choices=DecisionRule.choices,
-                                      initial=DecisionRule.GUARDED)
+        label=_("How an amplitude limit is compared with σ"),
+        required=False,
+        choices=[
+            ("gaussian", _("Gaussian error, 95 % bound: k = 2")),
+            ("sinusoidal", _("sinusoidal error, amplitude: k = √2")),
+        ],
+        initial="gaussian",
+    )
+    latitude_deg = forms.FloatField(
+        label=_("Latitude of the test, °"),
+        required=False,
+        min_value=-70,
+        max_value=70,
+        help_text=_("For limits stated as … · sec φ."),
+    )
+    decision_rule = forms.ChoiceField(
+        label=_("Decision rule"), choices=DecisionRule.choices, initial=DecisionRule.GUARDED
+    )
     name = forms.CharField(label=_("Name"), required=False, max_length=160)
-    sigma_limit_deg = forms.FloatField(label=_("Limit L on k·σ, °"), required=False,
-                                       min_value=0)
+    sigma_limit_deg = forms.FloatField(label=_("Limit L on k·σ, °"), required=False, min_value=0)
     sigma_factor = forms.FloatField(label=_("k"), required=False, initial=1.0, min_value=0)
     source_clause = forms.CharField(label=_("Source clause"), required=False, max_length=300)
-    comparison_note = forms.CharField(label=_("How σ is compared"), required=False,
-                                      max_length=500)
+    comparison_note = forms.CharField(label=_("How σ is compared"), required=False, max_length=500)
     band_lo_hz = forms.FloatField(label=_("Band from, Hz"), required=False, min_value=0)
-    band_hi_hz = forms.FloatField(label=_("Band to, Hz (empty: Nyquist)"), required=False,
-                                  min_value=0)
-    band_sigma_limit_deg = forms.FloatField(label=_("Limit on k·σ in the band, °"),
-                                            required=False, min_value=0)
-    mean_limit_deg = forms.FloatField(label=_("Limit on |mean|, °"), required=False,
-                                      min_value=0)
+    band_hi_hz = forms.FloatField(
+        label=_("Band to, Hz (empty: Nyquist)"), required=False, min_value=0
+    )
+    band_sigma_limit_deg = forms.FloatField(
+        label=_("Limit on k·σ in the band, °"), required=False, min_value=0
+    )
+    mean_limit_deg = forms.FloatField(label=_("Limit on |mean|, °"), required=False, min_value=0)
     reason = forms.CharField(label=_("Reason (audit trail)"), required=False, max_length=500)
 
     def clean(self):
@@ -208,35 +258,48 @@ class ToleranceForm(forms.Form):
 
 class AuditFilterForm(forms.Form):
     model = forms.ChoiceField(label=_("Record type"), required=False)
-    action = forms.ChoiceField(label=_("Action"), required=False,
-                               choices=_blank(AuditEntry.Action.choices))
+    action = forms.ChoiceField(
+        label=_("Action"), required=False, choices=_blank(AuditEntry.Action.choices)
+    )
     actor = forms.CharField(label=_("User"), required=False, max_length=150)
     object_pk = forms.CharField(label=_("Record id"), required=False, max_length=64)
-    since = forms.DateField(label=_("From"), required=False,
-                            widget=forms.DateInput(attrs={"type": "date"}))
-    until = forms.DateField(label=_("to"), required=False,
-                            widget=forms.DateInput(attrs={"type": "date"}))
+    since = forms.DateField(
+        label=_("From"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
+    until = forms.DateField(
+        label=_("to"), required=False, widget=forms.DateInput(attrs={"type": "date"})
+    )
     q = forms.CharField(label=_("Text"), required=False, max_length=200)
 
-    def __init__(self, *args, models: list[str], labels: dict[str, str] | None = None,
-                 **kwargs):
+    def __init__(self, *args, models: list[str], labels: dict[str, str] | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         labels = labels or {}
         self.fields["model"].choices = _blank(
-            sorted(((m, labels.get(m, m)) for m in models), key=lambda c: str(c[1])))
+            sorted(((m, labels.get(m, m)) for m in models), key=lambda c: str(c[1]))
+        )
 
     def filters(self) -> dict:
         """The valid filters; the invalid ones are named by :meth:`filter_errors`."""
         if not self.is_bound:
             return {}
         self.is_valid()
-        return {k: v for k, v in self.cleaned_data.items()
-                if v not in (None, "") and k not in self.errors}
+        return {
+            k: v
+            for k, v in self.cleaned_data.items()
+            if v not in (None, "") and k not in self.errors
+        }
 
     def filter_errors(self) -> list[str]:
         """``(field name, "<label>: <why> This filter was not applied.")`` per refused value."""
         if not self.is_bound or self.is_valid():
             return []
-        return [(name, _("%(label)s: %(error)s This filter was not applied.")
-                 % {"label": self.fields[name].label, "error": e})
-                for name, errors in self.errors.items() if name in self.fields for e in errors]
+        return [
+            (
+                name,
+                _("%(label)s: %(error)s This filter was not applied.")
+                % {"label": self.fields[name].label, "error": e},
+            )
+            for name, errors in self.errors.items()
+            if name in self.fields
+            for e in errors
+        ]

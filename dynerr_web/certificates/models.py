@@ -48,7 +48,8 @@ class Tolerance(models.Model):
     preset = models.CharField(_("preset"), max_length=60, blank=True)
     source_clause = models.CharField(_("source clause"), max_length=300, blank=True)
     sigma_limit_deg = models.FloatField(
-        _("σ limit, °"), help_text=_("The limit L that k·σ is compared with (k below)."))
+        _("σ limit, °"), help_text=_("The limit L that k·σ is compared with (k below).")
+    )
     mean_limit_deg = models.FloatField(_("|mean| limit, °"), null=True, blank=True)
     band_lo_hz = models.FloatField(_("band from, Hz"), null=True, blank=True)
     band_hi_hz = models.FloatField(_("band to, Hz"), null=True, blank=True)
@@ -64,8 +65,9 @@ class Tolerance(models.Model):
     # When the limits and the decision rule were last set: they must be fixed before the run
     # is recorded (ILAC-G8), so certification compares this with the run's creation. Retiring
     # or renaming does not move it.
-    fixed_at = models.DateTimeField(_("limits and rule fixed at"), default=timezone.now,
-                                    editable=False)
+    fixed_at = models.DateTimeField(
+        _("limits and rule fixed at"), default=timezone.now, editable=False
+    )
 
     class Meta:
         ordering = ["device_model", "profile", "name"]
@@ -92,8 +94,11 @@ class Tolerance(models.Model):
                 errors["band_lo_hz"] = _("A band limit needs the band's lower edge (≥ 0 Hz).")
         elif self.band_lo_hz is not None or self.band_hi_hz is not None:
             errors["band_sigma_limit_deg"] = _("A band needs its σ limit.")
-        if (self.band_lo_hz is not None and self.band_hi_hz is not None
-                and self.band_hi_hz <= self.band_lo_hz):
+        if (
+            self.band_lo_hz is not None
+            and self.band_hi_hz is not None
+            and self.band_hi_hz <= self.band_lo_hz
+        ):
             errors["band_hi_hz"] = _("The band must end above where it starts.")
         if errors:
             raise ValidationError(errors)
@@ -122,9 +127,19 @@ class Tolerance(models.Model):
 
 # What a tolerance *is*; frozen once a certificate names it.
 TOLERANCE_FROZEN_FIELDS = (
-    "device_model_id", "profile_id", "name", "preset", "source_clause", "sigma_limit_deg",
-    "mean_limit_deg", "band_lo_hz", "band_hi_hz", "band_sigma_limit_deg", "sigma_factor",
-    "comparison_note", "decision_rule",
+    "device_model_id",
+    "profile_id",
+    "name",
+    "preset",
+    "source_clause",
+    "sigma_limit_deg",
+    "mean_limit_deg",
+    "band_lo_hz",
+    "band_hi_hz",
+    "band_sigma_limit_deg",
+    "sigma_factor",
+    "comparison_note",
+    "decision_rule",
 )
 
 
@@ -159,20 +174,23 @@ class Certificate(models.Model):
 
     run = models.ForeignKey(BenchRun, on_delete=models.PROTECT, related_name="certificates")
     tolerance = models.ForeignKey(Tolerance, on_delete=models.PROTECT, related_name="certificates")
-    state = models.CharField(max_length=10, choices=State.choices, default=State.DRAFT,
-                             db_index=True)
+    state = models.CharField(
+        max_length=10, choices=State.choices, default=State.DRAFT, db_index=True
+    )
     number = models.CharField(max_length=20, unique=True, null=True, blank=True)
     year = models.PositiveIntegerField(null=True, blank=True)
     seq = models.PositiveIntegerField(null=True, blank=True)
     verdict = models.CharField(max_length=20, choices=Verdict.choices, blank=True, db_index=True)
     decision = models.JSONField(default=dict, blank=True)  # rule, limit, U, guard band, risk
-    figures = models.JSONField(default=dict, blank=True)   # every number printed, frozen
+    figures = models.JSONField(default=dict, blank=True)  # every number printed, frozen
     remarks = models.TextField(blank=True)
-    prepared_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT,
-                                    related_name="+")
+    prepared_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+"
+    )
     prepared_at = models.DateTimeField(auto_now_add=True)
-    signed_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
-                                  on_delete=models.PROTECT, related_name="+")
+    signed_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
     signed_name = models.CharField(max_length=200, blank=True)
     signed_at = models.DateTimeField(null=True, blank=True)
     signature_meaning = models.CharField(max_length=40, blank=True)
@@ -186,11 +204,13 @@ class Certificate(models.Model):
     issued_at = models.DateTimeField(null=True, blank=True)
     pdf = models.FileField(upload_to="certificates/%Y/", max_length=300, blank=True)
     pdf_sha256 = models.CharField(max_length=64, blank=True, db_index=True)
-    supersedes = models.OneToOneField("self", null=True, blank=True, on_delete=models.PROTECT,
-                                      related_name="superseded_by")
+    supersedes = models.OneToOneField(
+        "self", null=True, blank=True, on_delete=models.PROTECT, related_name="superseded_by"
+    )
     revoked_at = models.DateTimeField(null=True, blank=True)
-    revoked_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
-                                   on_delete=models.PROTECT, related_name="+")
+    revoked_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
     revoke_reason = models.TextField(blank=True)
 
     class Meta:
@@ -198,12 +218,18 @@ class Certificate(models.Model):
         constraints = [
             models.UniqueConstraint(fields=["year", "seq"], name="uniq_cert_year_seq"),
             # One valid certificate per run; a correction revokes it first.
-            models.UniqueConstraint(fields=["run"], condition=Q(state="issued"),
-                                    name="uniq_issued_cert_per_run"),
+            models.UniqueConstraint(
+                fields=["run"], condition=Q(state="issued"), name="uniq_issued_cert_per_run"
+            ),
             models.CheckConstraint(
                 condition=Q(state__in=["draft", "discarded"])
-                | (Q(number__isnull=False) & Q(seq__isnull=False) & Q(signed_at__isnull=False)
-                   & ~Q(pdf_sha256="") & ~Q(signature_hash="")),
+                | (
+                    Q(number__isnull=False)
+                    & Q(seq__isnull=False)
+                    & Q(signed_at__isnull=False)
+                    & ~Q(pdf_sha256="")
+                    & ~Q(signature_hash="")
+                ),
                 name="cert_issued_is_complete",
             ),
             models.CheckConstraint(
@@ -235,21 +261,34 @@ class Certificate(models.Model):
         if self.pk and not self._state.adding:
             old = type(self).objects.filter(pk=self.pk).first()
             if old is not None and old.is_final:
-                changed = {f.attname for f in self._meta.concrete_fields
-                           if getattr(old, f.attname) != getattr(self, f.attname)}
-                revoking = (old.state == self.State.ISSUED and self.state == self.State.REVOKED
-                            and changed <= set(REVOKE_COLUMNS))
+                changed = {
+                    f.attname
+                    for f in self._meta.concrete_fields
+                    if getattr(old, f.attname) != getattr(self, f.attname)
+                }
+                revoking = (
+                    old.state == self.State.ISSUED
+                    and self.state == self.State.REVOKED
+                    and changed <= set(REVOKE_COLUMNS)
+                )
                 if changed and not revoking:
                     raise ImmutableCertificateError(
-                        _("Certificate %(n)s is %(s)s and cannot be changed (%(f)s); correct it "
-                          "by revoking it and issuing a replacement.")
-                        % {"n": old.number, "s": old.get_state_display(),
-                           "f": ", ".join(sorted(changed))})
+                        _(
+                            "Certificate %(n)s is %(s)s and cannot be changed (%(f)s); correct it "
+                            "by revoking it and issuing a replacement."
+                        )
+                        % {
+                            "n": old.number,
+                            "s": old.get_state_display(),
+                            "f": ", ".join(sorted(changed)),
+                        }
+                    )
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):
         if self.is_final:
             raise ImmutableCertificateError(
                 _("Certificate %(n)s is kept for ever; it can only be revoked.")
-                % {"n": self.number})
+                % {"n": self.number}
+            )
         return super().delete(*args, **kwargs)

@@ -26,13 +26,11 @@ def run_standing_context(*, run, integrity_failures) -> dict:
     ctx: dict = {"outlook": outlook, "can_certify": any(o.can_pass for o in outlook)}
     blocked = [o for o in outlook if o.blocking]
     if not outlook:
-        ctx["certify_blocker"] = _("no active tolerance exists for this device model "
-                                   "and profile.")
+        ctx["certify_blocker"] = _("no active tolerance exists for this device model and profile.")
     elif blocked and len(blocked) == len(outlook):
         ctx["certify_blocker"] = blocked[0].blocking[0].message
     elif not ctx["can_certify"]:
-        ctx["certify_blocker"] = _("against every tolerance the verdict would be a "
-                                   "fail.")
+        ctx["certify_blocker"] = _("against every tolerance the verdict would be a fail.")
     return ctx
 
 

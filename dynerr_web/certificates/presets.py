@@ -146,8 +146,13 @@ TOLERANCE_PRESETS: dict[str, Preset] = {
 }
 
 
-def preset_values(key: str, *, error_model: str = "gaussian", latitude_deg: float | None = None,
-                  motion_sigma_deg: float | None = None) -> dict:
+def preset_values(
+    key: str,
+    *,
+    error_model: str = "gaussian",
+    latitude_deg: float | None = None,
+    motion_sigma_deg: float | None = None,
+) -> dict:
     """Field values of a :class:`~dynerr_web.certificates.models.Tolerance` from a preset.
 
     Parameters
@@ -174,8 +179,9 @@ def preset_values(key: str, *, error_model: str = "gaussian", latitude_deg: floa
         Unknown preset or error model, or a missing / out-of-range parameter.
     """
     if key not in TOLERANCE_PRESETS:
-        raise ValueError(f"unknown tolerance preset {key!r} "
-                         f"(expected one of {', '.join(TOLERANCE_PRESETS)})")
+        raise ValueError(
+            f"unknown tolerance preset {key!r} (expected one of {', '.join(TOLERANCE_PRESETS)})"
+        )
     if error_model not in ("gaussian", "sinusoidal"):
         raise ValueError(f"error model must be 'gaussian' or 'sinusoidal', not {error_model!r}")
     p = TOLERANCE_PRESETS[key]
@@ -184,19 +190,23 @@ def preset_values(key: str, *, error_model: str = "gaussian", latitude_deg: floa
     extra = ""
     if p.latitude_secant:
         if latitude_deg is None or not math.isfinite(latitude_deg) or abs(latitude_deg) > 70:
-            raise ValueError(f"preset {key} needs the test latitude φ, |φ| ≤ 70°, "
-                             f"got {latitude_deg!r}")
+            raise ValueError(
+                f"preset {key} needs the test latitude φ, |φ| ≤ 70°, got {latitude_deg!r}"
+            )
         limit = p.amplitude_deg / math.cos(math.radians(latitude_deg))
         extra = f" At φ = {latitude_deg:g}°: L = {p.amplitude_deg:g}°·sec φ = {limit:.3f}°."
     if p.relative_to_reading is not None:
         if motion_sigma_deg is None or not (motion_sigma_deg > 0):
-            raise ValueError(f"preset {key} needs the σ of the profile's motion, got "
-                             f"{motion_sigma_deg!r}")
+            raise ValueError(
+                f"preset {key} needs the σ of the profile's motion, got {motion_sigma_deg!r}"
+            )
         reading = k * motion_sigma_deg
         limit = max(p.amplitude_deg, p.relative_to_reading * reading)
-        extra = (f" Reading = k·σ of the profile's motion = {reading:.3g}°: "
-                 f"L = max({p.amplitude_deg:g}°, {100 * p.relative_to_reading:g} % · "
-                 f"{reading:.3g}°) = {limit:.3g}°.")
+        extra = (
+            f" Reading = k·σ of the profile's motion = {reading:.3g}°: "
+            f"L = max({p.amplitude_deg:g}°, {100 * p.relative_to_reading:g} % · "
+            f"{reading:.3g}°) = {limit:.3g}°."
+        )
     return {
         "preset": p.key,
         "source_clause": p.source_clause,
@@ -205,6 +215,7 @@ def preset_values(key: str, *, error_model: str = "gaussian", latitude_deg: floa
         "comparison_note": (note + extra)[:300],
         "band_lo_hz": None if p.band_hz is None else float(p.band_hz[0]),
         "band_hi_hz": None if p.band_hz is None or p.band_hz[1] is None else float(p.band_hz[1]),
-        "band_sigma_limit_deg": None if p.band_amplitude_deg is None
+        "band_sigma_limit_deg": None
+        if p.band_amplitude_deg is None
         else float(p.band_amplitude_deg),
     }

@@ -43,12 +43,14 @@ def signing_figures(*, function: str) -> dict:
     return {
         "signatory": {"function": function},
         "accreditation": {
-            "body": settings.LAB_ACCREDITATION_BODY, "number": settings.LAB_ACCREDITATION_NUMBER,
+            "body": settings.LAB_ACCREDITATION_BODY,
+            "number": settings.LAB_ACCREDITATION_NUMBER,
             "mark": mark if mark and Path(mark).is_file() else "",
         },
-        "signature": {"level": signing.signature_level_planned(),
-                      "tsa_url": _public_url(settings.CERT_TSA_URL) if settings.CERT_TSA_URL
-                      else ""},
+        "signature": {
+            "level": signing.signature_level_planned(),
+            "tsa_url": _public_url(settings.CERT_TSA_URL) if settings.CERT_TSA_URL else "",
+        },
     }
 
 
@@ -60,8 +62,9 @@ def issue_refusal() -> str | None:
     told to set ``SITE_URL``. Development and tests keep working with the default.
     """
     if settings.PROD and settings.SITE_URL.rstrip("/") == settings.SITE_URL_DEFAULT:
-        return _("Certificates cannot be issued while SITE_URL is the default "
-                 "(%(url)s): the QR code would point at this computer. Ask the administrator "
-                 "to set SITE_URL to the laboratory's public address.") % {
-                     "url": settings.SITE_URL_DEFAULT}
+        return _(
+            "Certificates cannot be issued while SITE_URL is the default "
+            "(%(url)s): the QR code would point at this computer. Ask the administrator "
+            "to set SITE_URL to the laboratory's public address."
+        ) % {"url": settings.SITE_URL_DEFAULT}
     return None

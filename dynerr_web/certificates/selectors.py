@@ -49,9 +49,19 @@ __all__ = [
     "valid_certificates_of_device",
 ]
 
-_CERT_RELATED = ("run", "run__device", "run__device__device_model",
-                 "run__device__device_model__device_type", "run__device__batch", "run__bench",
-                 "tolerance", "prepared_by", "signed_by", "revoked_by", "supersedes")
+_CERT_RELATED = (
+    "run",
+    "run__device",
+    "run__device__device_model",
+    "run__device__device_model__device_type",
+    "run__device__batch",
+    "run__bench",
+    "tolerance",
+    "prepared_by",
+    "signed_by",
+    "revoked_by",
+    "supersedes",
+)
 
 
 def _date(value) -> dt.date | None:
@@ -66,12 +76,14 @@ def _date(value) -> dt.date | None:
 
 # ---- tolerances ----------------------------------------------------------------------------
 
+
 def tolerance_list(*, filters: dict | None = None) -> QuerySet[Tolerance]:
     """Tolerances with model and profile. Filters: ``device_model``, ``profile`` (ids),
     ``active`` (bool), ``preset``."""
     f = filters or {}
-    qs = Tolerance.objects.select_related("device_model", "device_model__device_type",
-                                          "profile").defer("profile__spectrum")
+    qs = Tolerance.objects.select_related(
+        "device_model", "device_model__device_type", "profile"
+    ).defer("profile__spectrum")
     for key in ("device_model", "profile"):
         if f.get(key):
             qs = qs.filter(**{f"{key}_id": f[key]})
@@ -79,17 +91,20 @@ def tolerance_list(*, filters: dict | None = None) -> QuerySet[Tolerance]:
         qs = qs.filter(preset=f["preset"])
     if f.get("active") not in (None, ""):
         qs = qs.filter(active=f["active"] in (True, "true", "1", 1))
-    return qs.order_by("device_model__manufacturer", "device_model__name", "profile__name",
-                       "name", "pk")
+    return qs.order_by(
+        "device_model__manufacturer", "device_model__name", "profile__name", "name", "pk"
+    )
 
 
 def tolerances_for_run(*, run: BenchRun) -> QuerySet[Tolerance]:
     """Active tolerances of the run's device model under the run's profile."""
-    return (tolerance_list(filters={"active": True})
-            .filter(device_model_id=run.device.device_model_id, profile_id=run_profile_id(run)))
+    return tolerance_list(filters={"active": True}).filter(
+        device_model_id=run.device.device_model_id, profile_id=run_profile_id(run)
+    )
 
 
 # ---- certificates --------------------------------------------------------------------------
+
 
 def certificate_list(*, filters: dict | None = None) -> QuerySet[Certificate]:
     """Certificates, newest first, with run, device, tolerance and people in one query.
@@ -100,7 +115,8 @@ def certificate_list(*, filters: dict | None = None) -> QuerySet[Certificate]:
     """
     f = filters or {}
     qs = Certificate.objects.select_related(*_CERT_RELATED).defer(
-        "figures", "decision", "run__params", "supersedes__figures", "supersedes__decision")
+        "figures", "decision", "run__params", "supersedes__figures", "supersedes__decision"
+    )
     for key in ("state", "verdict", "year"):
         if f.get(key):
             qs = qs.filter(**{key: f[key]})
@@ -118,27 +134,36 @@ def certificate_list(*, filters: dict | None = None) -> QuerySet[Certificate]:
         qs = qs.filter(issued_at__date__lte=_date(f["issued_to"]))
     if f.get("drafts_first"):
         # The QA lead's queue: drafts awaiting signature before every issued certificate.
-        qs = qs.annotate(_is_draft=Case(When(state=Certificate.State.DRAFT, then=Value(0)),
-                                        default=Value(1), output_field=IntegerField()))
+        qs = qs.annotate(
+            _is_draft=Case(
+                When(state=Certificate.State.DRAFT, then=Value(0)),
+                default=Value(1),
+                output_field=IntegerField(),
+            )
+        )
         return qs.order_by("_is_draft", "-issued_at", "-prepared_at", "-pk")
     return qs.order_by("-issued_at", "-prepared_at", "-pk")
 
 
 def drafts_awaiting_signature(*, limit: int = 20) -> list[Certificate]:
     """Open drafts, oldest first (the queue a QA lead works through), with their people."""
-    return list(Certificate.objects.filter(state=Certificate.State.DRAFT)
-                .select_related(*_CERT_RELATED)
-                .defer("figures", "decision", "run__params", "supersedes__figures",
-                       "supersedes__decision")
-                .order_by("prepared_at", "pk")[:limit])
+    return list(
+        Certificate.objects.filter(state=Certificate.State.DRAFT)
+        .select_related(*_CERT_RELATED)
+        .defer("figures", "decision", "run__params", "supersedes__figures", "supersedes__decision")
+        .order_by("prepared_at", "pk")[:limit]
+    )
 
 
-def valid_certificates_of_device(*, device_id: int, exclude_pk: int | None = None
-                                 ) -> list[Certificate]:
+def valid_certificates_of_device(
+    *, device_id: int, exclude_pk: int | None = None
+) -> list[Certificate]:
     """Issued (not revoked) certificates of the device, newest first."""
-    qs = (Certificate.objects.filter(state=Certificate.State.ISSUED, run__device_id=device_id)
-          .only("pk", "number", "issued_at", "run_id", "state", "verdict")
-          .order_by("-issued_at"))
+    qs = (
+        Certificate.objects.filter(state=Certificate.State.ISSUED, run__device_id=device_id)
+        .only("pk", "number", "issued_at", "run_id", "state", "verdict")
+        .order_by("-issued_at")
+    )
     if exclude_pk is not None:
         qs = qs.exclude(pk=exclude_pk)
     return list(qs)
@@ -146,12 +171,13 @@ def valid_certificates_of_device(*, device_id: int, exclude_pk: int | None = Non
 
 def certificates_of_device(*, device_id: int) -> list[Certificate]:
     """Every certificate of the device but discarded drafts, newest first."""
-    return list(Certificate.objects.filter(run__device_id=device_id)
-                .exclude(state=Certificate.State.DISCARDED)
-                .select_related("tolerance", "supersedes", "run")
-                .defer("figures", "decision", "run__params", "supersedes__figures",
-                       "supersedes__decision")
-                .order_by("-issued_at", "-prepared_at", "-pk"))
+    return list(
+        Certificate.objects.filter(run__device_id=device_id)
+        .exclude(state=Certificate.State.DISCARDED)
+        .select_related("tolerance", "supersedes", "run")
+        .defer("figures", "decision", "run__params", "supersedes__figures", "supersedes__decision")
+        .order_by("-issued_at", "-prepared_at", "-pk")
+    )
 
 
 def certificate_get(*, pk: int) -> Certificate:
@@ -163,19 +189,33 @@ def certificate_by_number(*, number: str) -> Certificate:
 
 
 def run_for_certification(*, run_id: int) -> BenchRun:
-    return (BenchRun.objects.select_related("device__device_model__device_type", "device__batch",
-                                            "bench", "program", "profile", "operator", "result")
-            .prefetch_related("raw_files").get(pk=run_id))
+    return (
+        BenchRun.objects.select_related(
+            "device__device_model__device_type",
+            "device__batch",
+            "bench",
+            "program",
+            "profile",
+            "operator",
+            "result",
+        )
+        .prefetch_related("raw_files")
+        .get(pk=run_id)
+    )
 
 
 def runs_awaiting_certificate(*, limit: int = 50) -> QuerySet[BenchRun]:
     """Finished runs with neither an issued certificate nor an open draft, newest first."""
-    taken = Certificate.objects.filter(state__in=[Certificate.State.ISSUED,
-                                                  Certificate.State.DRAFT]).values("run_id")
-    return (BenchRun.objects.filter(status=Status.DONE).exclude(pk__in=taken)
-            .select_related("device__device_model", "bench", "profile", "program")
-            .defer("params", "profile__spectrum", "program__program")
-            .order_by("-tested_at", "-pk")[:limit])
+    taken = Certificate.objects.filter(
+        state__in=[Certificate.State.ISSUED, Certificate.State.DRAFT]
+    ).values("run_id")
+    return (
+        BenchRun.objects.filter(status=Status.DONE)
+        .exclude(pk__in=taken)
+        .select_related("device__device_model", "bench", "profile", "program")
+        .defer("params", "profile__spectrum", "program__program")
+        .order_by("-tested_at", "-pk")[:limit]
+    )
 
 
 # ---- the conditions of certification: see .conditions -----------------------------------
@@ -251,8 +291,9 @@ def predicted_decision(*, run: BenchRun, tolerance: Tolerance) -> dict | None:
         return None
 
 
-def certification_outlook(*, run: BenchRun, integrity_failures: list | None = None,
-                          limit: int = 3) -> list[Outlook]:
+def certification_outlook(
+    *, run: BenchRun, integrity_failures: list | None = None, limit: int = 3
+) -> list[Outlook]:
     """For each active tolerance of the run's model and profile (at most ``limit``), the
     conditions, the blocking ones and the predicted verdict."""
     if run.status != Status.DONE:
@@ -262,20 +303,28 @@ def certification_outlook(*, run: BenchRun, integrity_failures: list | None = No
     result = getattr(run, "result", None)
     out = []
     for tol in list(tolerances_for_run(run=run)[:limit]):
-        conds = certification_conditions(run=run, tolerance=tol,
-                                         integrity_failures=integrity_failures)
+        conds = certification_conditions(
+            run=run, tolerance=tol, integrity_failures=integrity_failures
+        )
         k = float(tol.sigma_factor or 1.0)
         sigma = getattr(result, "sigma_deg", None)
         hi = getattr(result, "sigma_ci_high_deg", None)
-        out.append(Outlook(
-            tolerance=tol, conditions=conds, blocking=[c for c in conds if not c.ok],
-            decision=predicted_decision(run=run, tolerance=tol),
-            k_sigma_deg=None if sigma is None else k * sigma, limit_deg=tol.sigma_limit_deg,
-            k_sigma_hi_deg=None if hi is None or not math.isfinite(hi) else k * hi))
+        out.append(
+            Outlook(
+                tolerance=tol,
+                conditions=conds,
+                blocking=[c for c in conds if not c.ok],
+                decision=predicted_decision(run=run, tolerance=tol),
+                k_sigma_deg=None if sigma is None else k * sigma,
+                limit_deg=tol.sigma_limit_deg,
+                k_sigma_hi_deg=None if hi is None or not math.isfinite(hi) else k * hi,
+            )
+        )
     return out
 
 
 # ---- audit trail ---------------------------------------------------------------------------
+
 
 def audit_entry_list(*, filters: dict | None = None) -> QuerySet[AuditEntry]:
     """Audit entries, newest first. Filters: ``model`` (app_label.modelname), ``action``,
@@ -299,8 +348,14 @@ def audit_entry_list(*, filters: dict | None = None) -> QuerySet[AuditEntry]:
         # A certificate number also finds the entries of its draft (written before the
         # number existed, named "draft <pk>"): match the certificates by number, then their
         # entries by primary key.
-        numbered = (Certificate.objects.filter(number__icontains=f["q"])
-                    .annotate(pk_text=Cast("pk", CharField())).values("pk_text"))
-        qs = qs.filter(Q(object_repr__icontains=f["q"]) | Q(reason__icontains=f["q"])
-                       | Q(model="certificates.certificate", object_pk__in=Subquery(numbered)))
+        numbered = (
+            Certificate.objects.filter(number__icontains=f["q"])
+            .annotate(pk_text=Cast("pk", CharField()))
+            .values("pk_text")
+        )
+        qs = qs.filter(
+            Q(object_repr__icontains=f["q"])
+            | Q(reason__icontains=f["q"])
+            | Q(model="certificates.certificate", object_pk__in=Subquery(numbered))
+        )
     return qs.select_related("actor").order_by("seq" if f.get("order") == "asc" else "-seq")

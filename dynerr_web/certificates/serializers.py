@@ -36,10 +36,27 @@ class ToleranceSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Tolerance
-        fields = ["id", "name", "device_model", "device_model_id", "profile", "profile_id",
-                  "preset", "source_clause", "sigma_limit_deg", "sigma_factor",
-                  "comparison_note", "mean_limit_deg", "band_lo_hz", "band_hi_hz",
-                  "band_sigma_limit_deg", "decision_rule", "active", "created_at", "fixed_at"]
+        fields = [
+            "id",
+            "name",
+            "device_model",
+            "device_model_id",
+            "profile",
+            "profile_id",
+            "preset",
+            "source_clause",
+            "sigma_limit_deg",
+            "sigma_factor",
+            "comparison_note",
+            "mean_limit_deg",
+            "band_lo_hz",
+            "band_hi_hz",
+            "band_sigma_limit_deg",
+            "decision_rule",
+            "active",
+            "created_at",
+            "fixed_at",
+        ]
 
 
 class CertificateListSerializer(serializers.ModelSerializer):
@@ -47,15 +64,28 @@ class CertificateListSerializer(serializers.ModelSerializer):
     device_model = serializers.CharField(source="run.device.device_model.__str__")
     sigma_deg = serializers.FloatField(source="run.sigma_deg", allow_null=True)
     tolerance = serializers.CharField(source="tolerance.name")
-    supersedes = serializers.CharField(source="supersedes.number", allow_null=True,
-                                       default=None)
+    supersedes = serializers.CharField(source="supersedes.number", allow_null=True, default=None)
     verify_url = serializers.SerializerMethodField()
 
     class Meta:
         model = Certificate
-        fields = ["id", "number", "state", "verdict", "run", "serial", "device_model",
-                  "sigma_deg", "tolerance", "issued_at", "signed_name", "pdf_sha256",
-                  "revoked_at", "supersedes", "verify_url"]
+        fields = [
+            "id",
+            "number",
+            "state",
+            "verdict",
+            "run",
+            "serial",
+            "device_model",
+            "sigma_deg",
+            "tolerance",
+            "issued_at",
+            "signed_name",
+            "pdf_sha256",
+            "revoked_at",
+            "supersedes",
+            "verify_url",
+        ]
 
     def get_verify_url(self, obj) -> str:
         return obj.verify_url()
@@ -64,18 +94,33 @@ class CertificateListSerializer(serializers.ModelSerializer):
 class CertificateSerializer(CertificateListSerializer):
     superseded_by = serializers.SerializerMethodField()
     prepared_by = serializers.CharField(source="prepared_by.get_username")
-    signed_by = serializers.CharField(source="signed_by.get_username", allow_null=True,
-                                      default=None)
+    signed_by = serializers.CharField(
+        source="signed_by.get_username", allow_null=True, default=None
+    )
 
     class Meta(CertificateListSerializer.Meta):
-        fields = [*CertificateListSerializer.Meta.fields, "prepared_by", "prepared_at",
-                  "signed_by", "signed_at", "signature_meaning", "record_sha256",
-                  "signature_hash", "signing_cert_sha256", "revoke_reason", "superseded_by",
-                  "decision", "figures"]
+        fields = [
+            *CertificateListSerializer.Meta.fields,
+            "prepared_by",
+            "prepared_at",
+            "signed_by",
+            "signed_at",
+            "signature_meaning",
+            "record_sha256",
+            "signature_hash",
+            "signing_cert_sha256",
+            "revoke_reason",
+            "superseded_by",
+            "decision",
+            "figures",
+        ]
 
     def get_superseded_by(self, obj) -> str | None:
-        nxt = (Certificate.objects.filter(supersedes=obj)
-               .exclude(state=Certificate.State.DISCARDED).first())
+        nxt = (
+            Certificate.objects.filter(supersedes=obj)
+            .exclude(state=Certificate.State.DISCARDED)
+            .first()
+        )
         return None if nxt is None else (nxt.number or f"draft {nxt.pk}")
 
 
@@ -83,17 +128,26 @@ class CertificatePrepareInput(serializers.Serializer):
     run = serializers.IntegerField(help_text="Bench run id (finished).")
     tolerance = serializers.IntegerField(help_text="Tolerance id (the run's model and profile).")
     remarks = serializers.CharField(required=False, allow_blank=True, default="")
-    supersedes = serializers.CharField(required=False, allow_blank=True, default="",
-                                       help_text="Number of a revoked certificate it replaces.")
+    supersedes = serializers.CharField(
+        required=False,
+        allow_blank=True,
+        default="",
+        help_text="Number of a revoked certificate it replaces.",
+    )
 
 
 class CertificateSignInput(serializers.Serializer):
-    password = serializers.CharField(trim_whitespace=False, write_only=True,
-                                     help_text="The signer's own password, re-entered.")
+    password = serializers.CharField(
+        trim_whitespace=False, write_only=True, help_text="The signer's own password, re-entered."
+    )
     function = serializers.CharField(
-        max_length=120, required=False, default="", allow_blank=True,
+        max_length=120,
+        required=False,
+        default="",
+        allow_blank=True,
         help_text="The signatory's function printed under the signature (ISO/IEC 17025 "
-                  "§7.8.2.1 o); default \"Quality assurance lead\".")
+        '§7.8.2.1 o); default "Quality assurance lead".',
+    )
 
 
 class CertificateRevokeInput(serializers.Serializer):
@@ -107,8 +161,9 @@ class CertificateListFilter(ListFilter):
 
     state = choice_filter(Certificate.State, "certificate state")
     verdict = choice_filter(Verdict, "verdict")
-    year = serializers.IntegerField(required=False, min_value=1900, max_value=9999,
-                                    help_text="year of the certificate number")
+    year = serializers.IntegerField(
+        required=False, min_value=1900, max_value=9999, help_text="year of the certificate number"
+    )
     q = text_filter("number or serial contains")
     device = id_filter("device")
     device_model = id_filter("device model")

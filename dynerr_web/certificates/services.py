@@ -114,57 +114,112 @@ def _require(user, allowed, what: str) -> None:
 
 # ---- tolerances ----------------------------------------------------------------------------
 
-_TOLERANCE_FIELDS = ("name", "preset", "source_clause", "sigma_limit_deg", "mean_limit_deg",
-                     "band_lo_hz", "band_hi_hz", "band_sigma_limit_deg", "sigma_factor",
-                     "comparison_note", "decision_rule", "active")
+_TOLERANCE_FIELDS = (
+    "name",
+    "preset",
+    "source_clause",
+    "sigma_limit_deg",
+    "mean_limit_deg",
+    "band_lo_hz",
+    "band_hi_hz",
+    "band_sigma_limit_deg",
+    "sigma_factor",
+    "comparison_note",
+    "decision_rule",
+    "active",
+)
 
 
 @transaction.atomic
-def tolerance_create(*, actor, device_model, profile, name: str, sigma_limit_deg: float,
-                     decision_rule: str, sigma_factor: float = 1.0,
-                     mean_limit_deg: float | None = None, band_lo_hz: float | None = None,
-                     band_hi_hz: float | None = None, band_sigma_limit_deg: float | None = None,
-                     preset: str = "", source_clause: str = "", comparison_note: str = "",
-                     reason: str = "") -> Tolerance:
+def tolerance_create(
+    *,
+    actor,
+    device_model,
+    profile,
+    name: str,
+    sigma_limit_deg: float,
+    decision_rule: str,
+    sigma_factor: float = 1.0,
+    mean_limit_deg: float | None = None,
+    band_lo_hz: float | None = None,
+    band_hi_hz: float | None = None,
+    band_sigma_limit_deg: float | None = None,
+    preset: str = "",
+    source_clause: str = "",
+    comparison_note: str = "",
+    reason: str = "",
+) -> Tolerance:
     """A tolerance of ``device_model`` under ``profile`` (QA lead or admin)."""
     _require(actor, roles.LEADS, _("define tolerances"))
-    tol = Tolerance(device_model=device_model, profile=profile, name=name,
-                    sigma_limit_deg=sigma_limit_deg, decision_rule=decision_rule,
-                    sigma_factor=sigma_factor, mean_limit_deg=mean_limit_deg,
-                    band_lo_hz=band_lo_hz, band_hi_hz=band_hi_hz,
-                    band_sigma_limit_deg=band_sigma_limit_deg, preset=preset,
-                    source_clause=source_clause, comparison_note=comparison_note)
+    tol = Tolerance(
+        device_model=device_model,
+        profile=profile,
+        name=name,
+        sigma_limit_deg=sigma_limit_deg,
+        decision_rule=decision_rule,
+        sigma_factor=sigma_factor,
+        mean_limit_deg=mean_limit_deg,
+        band_lo_hz=band_lo_hz,
+        band_hi_hz=band_hi_hz,
+        band_sigma_limit_deg=band_sigma_limit_deg,
+        preset=preset,
+        source_clause=source_clause,
+        comparison_note=comparison_note,
+    )
     tol.full_clean()
     with audit_context(actor=actor, reason=reason):
         tol.save()
     return tol
 
 
-def tolerance_create_from_preset(*, actor, preset: str, device_model, profile,
-                                 decision_rule: str, error_model: str = "gaussian",
-                                 latitude_deg: float | None = None,
-                                 mean_limit_deg: float | None = None, name: str = "",
-                                 reason: str = "") -> Tolerance:
+def tolerance_create_from_preset(
+    *,
+    actor,
+    preset: str,
+    device_model,
+    profile,
+    decision_rule: str,
+    error_model: str = "gaussian",
+    latitude_deg: float | None = None,
+    mean_limit_deg: float | None = None,
+    name: str = "",
+    reason: str = "",
+) -> Tolerance:
     """A tolerance with a standard's limit (:data:`~.presets.TOLERANCE_PRESETS`).
 
     The profile's motion σ is the "reading" of limits relative to it (inclinometers).
     """
     try:
-        values = preset_values(preset, error_model=error_model, latitude_deg=latitude_deg,
-                               motion_sigma_deg=profile.sigma_deg)
+        values = preset_values(
+            preset,
+            error_model=error_model,
+            latitude_deg=latitude_deg,
+            motion_sigma_deg=profile.sigma_deg,
+        )
     except ValueError as exc:
         raise ValidationError(str(exc), code="preset_invalid") from exc
     kind = device_model.device_type.kind
     if kind not in TOLERANCE_PRESETS[preset].device_kinds:
         raise ValidationError(
             _("Preset “%(p)s” is for %(kinds)s, not for a %(kind)s.")
-            % {"p": TOLERANCE_PRESETS[preset].name,
-               "kinds": ", ".join(TOLERANCE_PRESETS[preset].device_kinds),
-               "kind": device_model.device_type.get_kind_display()}, code="preset_wrong_kind")
+            % {
+                "p": TOLERANCE_PRESETS[preset].name,
+                "kinds": ", ".join(TOLERANCE_PRESETS[preset].device_kinds),
+                "kind": device_model.device_type.get_kind_display(),
+            },
+            code="preset_wrong_kind",
+        )
     title = name or f"{TOLERANCE_PRESETS[preset].name} — {profile.name} v{profile.version}"
-    return tolerance_create(actor=actor, device_model=device_model, profile=profile,
-                            name=title[:160], decision_rule=decision_rule,
-                            mean_limit_deg=mean_limit_deg, reason=reason, **values)
+    return tolerance_create(
+        actor=actor,
+        device_model=device_model,
+        profile=profile,
+        name=title[:160],
+        decision_rule=decision_rule,
+        mean_limit_deg=mean_limit_deg,
+        reason=reason,
+        **values,
+    )
 
 
 @transaction.atomic
@@ -187,6 +242,7 @@ def tolerance_update(*, tolerance: Tolerance, actor, reason: str = "", **changes
 
 # ---- freezing the figures ------------------------------------------------------------------
 
+
 def _iso(v):
     return v.isoformat() if v else None
 
@@ -201,55 +257,87 @@ def _latency_text(summary: dict) -> str:
     lat = summary.get("latency") or {}
     if lat.get("latency_s") is None:
         return ""
-    return (f"{lat['latency_s']:.4g} s, "
-            + ("compensated" if lat.get("compensated") else "not compensated"))
+    return f"{lat['latency_s']:.4g} s, " + (
+        "compensated" if lat.get("compensated") else "not compensated"
+    )
 
 
 def _customer_figures(device) -> fig.Customer | None:
     """The customer who ordered the test and the order number (§7.8.2.1 e), or None."""
     customer, order = customer_of(device)
     if customer is None:
-        return fig.Customer(name="", address="", contact="", order_reference=order) \
-            if order else None
-    contact = ", ".join(x for x in (customer.contact_name, customer.contact_email,
-                                    customer.contact_phone) if x)
-    return fig.Customer(id=customer.pk, name=customer.name, address=customer.address,
-                        contact=contact, order_reference=order)
+        return (
+            fig.Customer(name="", address="", contact="", order_reference=order) if order else None
+        )
+    contact = ", ".join(
+        x for x in (customer.contact_name, customer.contact_email, customer.contact_phone) if x
+    )
+    return fig.Customer(
+        id=customer.pk,
+        name=customer.name,
+        address=customer.address,
+        contact=contact,
+        order_reference=order,
+    )
 
 
 def _device_figures(device) -> fig.DeviceFigures:
     dm = device.device_model
     dtype = dm.device_type
     return fig.DeviceFigures(
-        id=device.pk, type=dtype.name, kind=dtype.kind, quantity=dtype.quantity,
-        manufacturer=dm.manufacturer, model=dm.name, serial=device.serial,
-        firmware=device.firmware, batch=device.batch.code if device.batch else "",
-        received_on=_iso(device.received_on))
+        id=device.pk,
+        type=dtype.name,
+        kind=dtype.kind,
+        quantity=dtype.quantity,
+        manufacturer=dm.manufacturer,
+        model=dm.name,
+        serial=device.serial,
+        firmware=device.firmware,
+        batch=device.batch.code if device.batch else "",
+        received_on=_iso(device.received_on),
+    )
 
 
 def _bench_figures(run: BenchRun) -> fig.BenchFigures:
     b = run.bench
     return fig.BenchFigures(
-        code=b.code, name=b.name, axis=b.axis, reference_sensor=b.reference_sensor,
+        code=b.code,
+        name=b.name,
+        axis=b.axis,
+        reference_sensor=b.reference_sensor,
         calibration_certificate=b.calibration_certificate,
-        calibrated_on=_iso(b.calibrated_on), calibration_due=_iso(b.calibration_due),
-        in_calibration=b.in_calibration(timezone.localdate(run.tested_at)))
+        calibrated_on=_iso(b.calibrated_on),
+        calibration_due=_iso(b.calibration_due),
+        in_calibration=b.in_calibration(timezone.localdate(run.tested_at)),
+    )
 
 
 def _profile_figures(profile) -> fig.ProfileFigures:
     return fig.ProfileFigures(
-        id=profile.pk, name=profile.name, family=profile.family, version=profile.version,
-        axis=profile.axis, source=profile.source, vessel=profile.vessel,
-        band_hz=(profile.band_lo_hz, profile.band_hi_hz), sigma_deg=profile.sigma_deg)
+        id=profile.pk,
+        name=profile.name,
+        family=profile.family,
+        version=profile.version,
+        axis=profile.axis,
+        source=profile.source,
+        vessel=profile.vessel,
+        band_hz=(profile.band_lo_hz, profile.band_hi_hz),
+        sigma_deg=profile.sigma_deg,
+    )
 
 
 def _program_figures(program) -> fig.ProgramFigures | None:
     if program is None:
         return None
     return fig.ProgramFigures(
-        code=program.code, seed=program.seed, duration_s=program.duration_s,
-        n_components=program.n_components, scale=program.scale, alarm_db=program.alarm_db,
-        abort_db=program.abort_db)
+        code=program.code,
+        seed=program.seed,
+        duration_s=program.duration_s,
+        n_components=program.n_components,
+        scale=program.scale,
+        alarm_db=program.alarm_db,
+        abort_db=program.abort_db,
+    )
 
 
 def _method_figures(result: AnalysisResult) -> fig.MethodFigures:
@@ -257,36 +345,51 @@ def _method_figures(result: AnalysisResult) -> fig.MethodFigures:
     params = result.params or {}
     band = s.get("motion_band_hz") or params.get("motion_band_hz")
     return fig.MethodFigures(
-        reference=pdf_mod.METHOD_REFERENCE, analysis_version=result.analysis_version,
+        reference=pdf_mod.METHOD_REFERENCE,
+        analysis_version=result.analysis_version,
         estimator=s.get("method", params.get("method")),
         window=s.get("window", params.get("window")),
         max_lag_s=s.get("max_lag_s", params.get("max_lag_s")),
         nperseg=s.get("nperseg", params.get("nperseg")),
         resolution_hz=s.get("resolution_hz", params.get("resolution_hz")),
-        dof=s.get("dof", result.dof), dof_sigma=s.get("dof_sigma"),
+        dof=s.get("dof", result.dof),
+        dof_sigma=s.get("dof_sigma"),
         motion_band_hz=None if band is None else tuple(band),
-        detrend=params.get("detrend"), latency_text=_latency_text(s))
+        detrend=params.get("detrend"),
+        latency_text=_latency_text(s),
+    )
 
 
 def _result_figures(result: AnalysisResult, tolerance: Tolerance) -> fig.ResultFigures:
     s = result.summary or {}
     band = result_band_for(result, tolerance) if tolerance.band_sigma_limit_deg else s.get("band")
     return fig.ResultFigures(
-        sigma_deg=result.sigma_deg, sigma_time_deg=result.sigma_time_deg,
-        mean_deg=result.mean_deg, rms_deg=result.rms_deg,
+        sigma_deg=result.sigma_deg,
+        sigma_time_deg=result.sigma_time_deg,
+        mean_deg=result.mean_deg,
+        rms_deg=result.rms_deg,
         sigma_ci95_deg=(result.sigma_ci_low_deg, result.sigma_ci_high_deg),
-        n=result.n, fs_hz=result.fs_hz, duration_s=result.duration_s,
-        bands=fig.freeze([s["bands"][k] for k in ("drift", "motion", "noise")
-                           if k in (s.get("bands") or {})]),
-        band=fig.freeze(band), findings=fig.freeze(list(s.get("findings") or [])),
-        content_sha256=result.content_sha256)
+        n=result.n,
+        fs_hz=result.fs_hz,
+        duration_s=result.duration_s,
+        bands=fig.freeze(
+            [s["bands"][k] for k in ("drift", "motion", "noise") if k in (s.get("bands") or {})]
+        ),
+        band=fig.freeze(band),
+        findings=fig.freeze(list(s.get("findings") or [])),
+        content_sha256=result.content_sha256,
+    )
 
 
 def _motion_check_figures(mc: dict | None) -> fig.MotionCheck | None:
     if not mc:
         return None
-    return fig.MotionCheck(valid=mc.get("valid"), status=mc.get("status"),
-                           message=mc.get("message"), total_level_db=mc.get("total_level_db"))
+    return fig.MotionCheck(
+        valid=mc.get("valid"),
+        status=mc.get("status"),
+        message=mc.get("message"),
+        total_level_db=mc.get("total_level_db"),
+    )
 
 
 def _deterministic_figures(device) -> fig.Deterministic | None:
@@ -295,34 +398,54 @@ def _deterministic_figures(device) -> fig.Deterministic | None:
         return None
     t = fig.freeze(det.table)
     return fig.Deterministic(
-        series_id=det.pk, tested_at=_iso(det.tested_at), amplitudes_deg=t.get("amplitudes_deg"),
-        periods_s=t.get("periods_s"), rms_deg=t.get("rms_deg"), worst=t.get("worst"))
+        series_id=det.pk,
+        tested_at=_iso(det.tested_at),
+        amplitudes_deg=t.get("amplitudes_deg"),
+        periods_s=t.get("periods_s"),
+        rms_deg=t.get("rms_deg"),
+        worst=t.get("worst"),
+    )
 
 
 def _sea_trial_figures(device_model, profile) -> tuple[fig.SeaTrial, ...]:
     trial = sea_trial_for(device_model=device_model, profile=profile)
     if trial is None or trial.sigma_deg is None:
         return ()
-    return (fig.SeaTrial(id=trial.pk, name=trial.name, vessel=trial.vessel,
-                         date=_iso(trial.trial_date),
-                         reference_instrument=trial.reference_instrument,
-                         sigma_deg=trial.sigma_deg, mean_deg=trial.mean_deg),)
+    return (
+        fig.SeaTrial(
+            id=trial.pk,
+            name=trial.name,
+            vessel=trial.vessel,
+            date=_iso(trial.trial_date),
+            reference_instrument=trial.reference_instrument,
+            sigma_deg=trial.sigma_deg,
+            mean_deg=trial.mean_deg,
+        ),
+    )
 
 
 def _tolerance_figures(tolerance: Tolerance) -> fig.ToleranceFigures:
     return fig.ToleranceFigures(
-        id=tolerance.pk, name=tolerance.name, preset=tolerance.preset,
-        source_clause=tolerance.source_clause, limit_deg=tolerance.sigma_limit_deg,
-        k=tolerance.sigma_factor, comparison_note=tolerance.comparison_note,
+        id=tolerance.pk,
+        name=tolerance.name,
+        preset=tolerance.preset,
+        source_clause=tolerance.source_clause,
+        limit_deg=tolerance.sigma_limit_deg,
+        k=tolerance.sigma_factor,
+        comparison_note=tolerance.comparison_note,
         mean_limit_deg=tolerance.mean_limit_deg,
-        band_hz=None if tolerance.band_lo_hz is None
+        band_hz=None
+        if tolerance.band_lo_hz is None
         else (tolerance.band_lo_hz, tolerance.band_hi_hz),
-        band_limit_deg=tolerance.band_sigma_limit_deg, rule=tolerance.decision_rule,
-        fixed_at=_iso(tolerance.fixed_at))
+        band_limit_deg=tolerance.band_sigma_limit_deg,
+        rule=tolerance.decision_rule,
+        fixed_at=_iso(tolerance.fixed_at),
+    )
 
 
-def _freeze_figures(run: BenchRun, tolerance: Tolerance,
-                    result: AnalysisResult) -> fig.CertificateFigures:
+def _freeze_figures(
+    run: BenchRun, tolerance: Tolerance, result: AnalysisResult
+) -> fig.CertificateFigures:
     """Every value the certificate prints (frozen into the draft as ``to_dict()``)."""
     device = run.device
     profile = run.profile or run.program.profile
@@ -331,12 +454,18 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance,
         schema_version=fig.SCHEMA_VERSION,
         lab=fig.Lab(name=settings.LAB_NAME, address=settings.LAB_ADDRESS),
         device=_device_figures(device),
-        run=fig.RunFigures(id=run.pk, tested_at=_iso(run.tested_at),
-                           created_at=_iso(run.created_at), operator=_person(run.operator),
-                           heading=run.heading, method=run.method),
+        run=fig.RunFigures(
+            id=run.pk,
+            tested_at=_iso(run.tested_at),
+            created_at=_iso(run.created_at),
+            operator=_person(run.operator),
+            heading=run.heading,
+            method=run.method,
+        ),
         bench=_bench_figures(run),
-        environment=fig.Environment.from_dict(environment_check(run, device.device_model)
-                                              .to_dict()),
+        environment=fig.Environment.from_dict(
+            environment_check(run, device.device_model).to_dict()
+        ),
         customer=_customer_figures(device),
         profile=_profile_figures(profile),
         program=_program_figures(run.program),
@@ -347,9 +476,12 @@ def _freeze_figures(run: BenchRun, tolerance: Tolerance,
         psd=fig.Psd(f_hz=tuple(psd.get("f") or ()), G=tuple(psd.get("G") or ())),
         deterministic=_deterministic_figures(device),
         sea_trials=_sea_trial_figures(device.device_model, profile),
-        raw_files=tuple(fig.RawFileFigures(id=r.pk, name=r.original_name, role=r.role,
-                                           size=r.size, sha256=r.sha256)
-                        for r in run.raw_files.all().order_by("pk")),
+        raw_files=tuple(
+            fig.RawFileFigures(
+                id=r.pk, name=r.original_name, role=r.role, size=r.size, sha256=r.sha256
+            )
+            for r in run.raw_files.all().order_by("pk")
+        ),
         tolerance=_tolerance_figures(tolerance),
         absent=fig.SIGNING_KEYS,  # added when the draft is signed
     )
@@ -365,9 +497,24 @@ def _freeze_budget(result: AnalysisResult) -> dict:
     s = result.summary or {}
     budget = s.get("budget")
     if budget:
-        keep = ("sigma_deg", "rows", "u_c_deg", "dof_eff", "coverage", "k", "k_t", "k_method",
-                "U_deg", "shift_deg", "interval_deg", "u_plus_deg", "u_minus_deg",
-                "u_type_a_deg", "reference", "findings")
+        keep = (
+            "sigma_deg",
+            "rows",
+            "u_c_deg",
+            "dof_eff",
+            "coverage",
+            "k",
+            "k_t",
+            "k_method",
+            "U_deg",
+            "shift_deg",
+            "interval_deg",
+            "u_plus_deg",
+            "u_minus_deg",
+            "u_type_a_deg",
+            "reference",
+            "findings",
+        )
         return {"basis": "budget", "budget": {k: budget.get(k) for k in keep}}
     reason = s.get("budget_reason")
     if isinstance(reason, dict):
@@ -384,9 +531,14 @@ def _decide(tolerance: Tolerance, result: AnalysisResult, figures: dict) -> dict
     unc = figures.get("uncertainty") or {}
     return rules.decide(
         budget=unc.get("budget") if unc.get("basis") == "budget" else None,
-        rule=tolerance.decision_rule, k=tolerance.sigma_factor, sigma=result.sigma_deg,
-        ci_low=result.sigma_ci_low_deg, ci_high=result.sigma_ci_high_deg,
-        dof=s.get("dof_sigma"), sigma_limit=tolerance.sigma_limit_deg, mean=result.mean_deg,
+        rule=tolerance.decision_rule,
+        k=tolerance.sigma_factor,
+        sigma=result.sigma_deg,
+        ci_low=result.sigma_ci_low_deg,
+        ci_high=result.sigma_ci_high_deg,
+        dof=s.get("dof_sigma"),
+        sigma_limit=tolerance.sigma_limit_deg,
+        mean=result.mean_deg,
         mean_limit=tolerance.mean_limit_deg,
         band=figures["result"]["band"] if tolerance.band_sigma_limit_deg is not None else None,
         band_sigma_limit=tolerance.band_sigma_limit_deg,
@@ -395,38 +547,61 @@ def _decide(tolerance: Tolerance, result: AnalysisResult, figures: dict) -> dict
 
 # ---- prepare -------------------------------------------------------------------------------
 
+
 def _check(run: BenchRun, tolerance: Tolerance, draft: Certificate | None = None) -> None:
     conditions = certification_conditions(run=run, tolerance=tolerance, draft=draft)
     if not all(c.ok for c in conditions):
         raise CertificationError(conditions)
 
 
-def _integrity_gate(run: BenchRun, tolerance: Tolerance | None,
-                    draft: Certificate | None = None) -> None:
+def _integrity_gate(
+    run: BenchRun, tolerance: Tolerance | None, draft: Certificate | None = None
+) -> None:
     """Refuse a run whose result or raw files fail their hash, *before* the transaction.
 
     The failure's audit entry is written here, outside the service's transaction, so the
     refusal (which rolls that transaction back) does not take the entry with it.
     """
-    run = (BenchRun.objects.select_related("result", "bench", "device")
-           .prefetch_related("raw_files").get(pk=run.pk))
+    run = (
+        BenchRun.objects.select_related("result", "bench", "device")
+        .prefetch_related("raw_files")
+        .get(pk=run.pk)
+    )
     if integrity.check_run(run):
-        raise CertificationError(certification_conditions(run=run, tolerance=tolerance,
-                                                          draft=draft))
+        raise CertificationError(
+            certification_conditions(run=run, tolerance=tolerance, draft=draft)
+        )
 
 
-def certificate_prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str = "",
-                        supersedes: Certificate | None = None) -> Certificate:
+def certificate_prepare(
+    *,
+    run: BenchRun,
+    tolerance: Tolerance,
+    prepared_by,
+    remarks: str = "",
+    supersedes: Certificate | None = None,
+) -> Certificate:
     """Prepare a draft certificate (see :func:`_prepare`); a tampered run is refused first."""
     _require(prepared_by, PREPARE_ROLES, _("prepare certificates"))
     _integrity_gate(run, tolerance)
-    return _prepare(run=run, tolerance=tolerance, prepared_by=prepared_by, remarks=remarks,
-                    supersedes=supersedes)
+    return _prepare(
+        run=run,
+        tolerance=tolerance,
+        prepared_by=prepared_by,
+        remarks=remarks,
+        supersedes=supersedes,
+    )
 
 
 @transaction.atomic
-def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str = "",
-             supersedes: Certificate | None = None) -> Certificate:
+def _prepare(
+    *,
+    run: BenchRun,
+    tolerance: Tolerance,
+    prepared_by,
+    remarks: str = "",
+    supersedes: Certificate | None = None,
+) -> Certificate:
     """Prepare a draft certificate: conditions checked, figures and decision frozen.
 
     Parameters
@@ -451,25 +626,45 @@ def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str =
     """
     _require(prepared_by, PREPARE_ROLES, _("prepare certificates"))
     run = BenchRun.objects.select_for_update().get(pk=run.pk)  # one draft per run at a time
-    run = (BenchRun.objects.select_related("device__device_model__device_type", "device__batch",
-                                           "bench", "program__profile", "profile", "operator",
-                                           "result")
-           .prefetch_related("raw_files").get(pk=run.pk))
+    run = (
+        BenchRun.objects.select_related(
+            "device__device_model__device_type",
+            "device__batch",
+            "bench",
+            "program__profile",
+            "profile",
+            "operator",
+            "result",
+        )
+        .prefetch_related("raw_files")
+        .get(pk=run.pk)
+    )
     if supersedes is not None:
         supersedes = Certificate.objects.select_for_update().get(pk=supersedes.pk)
         if supersedes.state != Certificate.State.REVOKED:
-            raise ValidationError(_("Only a revoked certificate can be replaced; revoke %(n)s "
-                                    "first.") % {"n": supersedes.number}, code="not_revoked")
-        if Certificate.objects.filter(supersedes=supersedes).exclude(
-                state=Certificate.State.DISCARDED).exists():
-            raise ValidationError(_("Certificate %(n)s already has a replacement.")
-                                  % {"n": supersedes.number}, code="already_replaced")
+            raise ValidationError(
+                _("Only a revoked certificate can be replaced; revoke %(n)s first.")
+                % {"n": supersedes.number},
+                code="not_revoked",
+            )
+        if (
+            Certificate.objects.filter(supersedes=supersedes)
+            .exclude(state=Certificate.State.DISCARDED)
+            .exists()
+        ):
+            raise ValidationError(
+                _("Certificate %(n)s already has a replacement.") % {"n": supersedes.number},
+                code="already_replaced",
+            )
         if supersedes.run.device_id != run.device_id:
-            raise ValidationError(_("A replacement must be for the same device as %(n)s.")
-                                  % {"n": supersedes.number}, code="replacement_other_device")
+            raise ValidationError(
+                _("A replacement must be for the same device as %(n)s.") % {"n": supersedes.number},
+                code="replacement_other_device",
+            )
         # A discarded replacement draft keeps the one-to-one link: free it for the new one.
-        for old in Certificate.objects.filter(supersedes=supersedes,
-                                              state=Certificate.State.DISCARDED):
+        for old in Certificate.objects.filter(
+            supersedes=supersedes, state=Certificate.State.DISCARDED
+        ):
             old.supersedes = None
             with audit_context(actor=prepared_by, reason=_("replacement prepared anew")):
                 old.save(update_fields=["supersedes"])
@@ -477,9 +672,17 @@ def _prepare(*, run: BenchRun, tolerance: Tolerance, prepared_by, remarks: str =
     result = run.result
     figures = _freeze_figures(run, tolerance, result).to_dict()
     decision = _decide(tolerance, result, figures)
-    cert = Certificate(run=run, tolerance=tolerance, state=Certificate.State.DRAFT,
-                       verdict=decision["verdict"], decision=decision, figures=figures,
-                       remarks=remarks, prepared_by=prepared_by, supersedes=supersedes)
+    cert = Certificate(
+        run=run,
+        tolerance=tolerance,
+        state=Certificate.State.DRAFT,
+        verdict=decision["verdict"],
+        decision=decision,
+        figures=figures,
+        remarks=remarks,
+        prepared_by=prepared_by,
+        supersedes=supersedes,
+    )
     cert.full_clean()
     with audit_context(actor=prepared_by, reason=_("certificate prepared")):
         cert.save()
@@ -493,8 +696,12 @@ def certificate_update(*, certificate: Certificate, actor, remarks: str) -> Cert
     cert = Certificate.objects.select_for_update().get(pk=certificate.pk)
     if cert.state != Certificate.State.DRAFT:
         raise ImmutableCertificateError(
-            _("Certificate %(n)s is %(s)s and cannot be changed; revoke it and issue a "
-              "replacement.") % {"n": cert.number or cert.pk, "s": cert.get_state_display()})
+            _(
+                "Certificate %(n)s is %(s)s and cannot be changed; revoke it and issue a "
+                "replacement."
+            )
+            % {"n": cert.number or cert.pk, "s": cert.get_state_display()}
+        )
     _require(actor, PREPARE_ROLES, _("edit certificates"))
     cert.remarks = remarks
     cert.full_clean()
@@ -509,9 +716,10 @@ def certificate_discard(*, certificate: Certificate, actor, reason: str) -> Cert
     _require(actor, PREPARE_ROLES, _("discard drafts"))
     cert = Certificate.objects.select_for_update().get(pk=certificate.pk)
     if cert.state != Certificate.State.DRAFT:
-        raise ImmutableCertificateError(_("Only a draft can be discarded; %(n)s is %(s)s.")
-                                        % {"n": cert.number or cert.pk,
-                                           "s": cert.get_state_display()})
+        raise ImmutableCertificateError(
+            _("Only a draft can be discarded; %(n)s is %(s)s.")
+            % {"n": cert.number or cert.pk, "s": cert.get_state_display()}
+        )
     if not reason.strip():
         raise ValidationError(_("Say why the draft is discarded."), code="reason_required")
     cert.state = Certificate.State.DISCARDED
@@ -522,10 +730,12 @@ def certificate_discard(*, certificate: Certificate, actor, reason: str) -> Cert
 
 # ---- sign ----------------------------------------------------------------------------------
 
+
 def _check_password(user, password: str, *, certificate: Certificate, what: str) -> None:
     if is_locked(user.get_username()):
-        audit_event(certificate, f"{what} refused", actor=user,
-                    reason=_("too many wrong passwords"))
+        audit_event(
+            certificate, f"{what} refused", actor=user, reason=_("too many wrong passwords")
+        )
         raise SignatureRefused(lockout_message())
     who = authenticate(username=user.get_username(), password=password or "")
     if who is None or who.pk != user.pk:
@@ -537,15 +747,24 @@ def _check_password(user, password: str, *, certificate: Certificate, what: str)
 def record_hash(cert: Certificate) -> str:
     """SHA-256 over what the signature approves: number, run, result, figures, decision,
     tolerance, signer, time, meaning and the superseded number (canonical JSON)."""
-    return _sha256_text(_canonical({
-        "number": cert.number, "certificate": cert.pk, "run": cert.run_id,
-        "result_sha256": cert.figures.get("result", {}).get("content_sha256"),
-        "figures_sha256": _sha256_text(_canonical(cert.figures)),
-        "decision": cert.decision, "verdict": cert.verdict, "tolerance": cert.tolerance_id,
-        "signer": {"id": cert.signed_by_id, "name": cert.signed_name},
-        "signed_at": _iso(cert.signed_at), "meaning": cert.signature_meaning,
-        "supersedes": cert.supersedes.number if cert.supersedes_id else None,
-    }))
+    return _sha256_text(
+        _canonical(
+            {
+                "number": cert.number,
+                "certificate": cert.pk,
+                "run": cert.run_id,
+                "result_sha256": cert.figures.get("result", {}).get("content_sha256"),
+                "figures_sha256": _sha256_text(_canonical(cert.figures)),
+                "decision": cert.decision,
+                "verdict": cert.verdict,
+                "tolerance": cert.tolerance_id,
+                "signer": {"id": cert.signed_by_id, "name": cert.signed_name},
+                "signed_at": _iso(cert.signed_at),
+                "meaning": cert.signature_meaning,
+                "supersedes": cert.supersedes.number if cert.supersedes_id else None,
+            }
+        )
+    )
 
 
 def _signature_hash(record_sha256: str, pdf_sha256: str) -> str:
@@ -564,8 +783,9 @@ def _next_number(year: int) -> tuple[int, str]:
     return counter.last, number_format(year, counter.last)
 
 
-def certificate_sign(*, certificate: Certificate, signer, password: str,
-                     now=None, function: str = "") -> Certificate:
+def certificate_sign(
+    *, certificate: Certificate, signer, password: str, now=None, function: str = ""
+) -> Certificate:
     """Review and sign a draft: it becomes an issued certificate with a number and a PDF.
 
     Parameters
@@ -604,23 +824,36 @@ def certificate_sign(*, certificate: Certificate, signer, password: str,
     if issue_refusal is not None:
         raise ValidationError(issue_refusal, code="site_url_default")
     _integrity_gate(certificate.run, certificate.tolerance, draft=certificate)
-    return _sign(certificate_id=certificate.pk, signer=signer, now=now or timezone.now(),
-                 function=records.signatory_function(signer, function))
+    return _sign(
+        certificate_id=certificate.pk,
+        signer=signer,
+        now=now or timezone.now(),
+        function=records.signatory_function(signer, function),
+    )
 
 
 @transaction.atomic
 def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificate:
     cert = Certificate.objects.select_for_update().get(pk=certificate_id)
     if cert.state != Certificate.State.DRAFT:
-        raise ImmutableCertificateError(_("Certificate %(n)s is %(s)s, not a draft.")
-                                        % {"n": cert.number or cert.pk,
-                                           "s": cert.get_state_display()})
+        raise ImmutableCertificateError(
+            _("Certificate %(n)s is %(s)s, not a draft.")
+            % {"n": cert.number or cert.pk, "s": cert.get_state_display()}
+        )
     if cert.prepared_by_id == signer.pk:
-        raise SignatureRefused(_("The reviewer who signs must not be the one who prepared the "
-                                 "certificate."))
-    cert = (Certificate.objects.select_related(
-        "run__device__device_model", "run__bench", "run__program", "run__profile",
-        "run__result", "tolerance", "prepared_by", "supersedes").get(pk=certificate_id))
+        raise SignatureRefused(
+            _("The reviewer who signs must not be the one who prepared the certificate.")
+        )
+    cert = Certificate.objects.select_related(
+        "run__device__device_model",
+        "run__bench",
+        "run__program",
+        "run__profile",
+        "run__result",
+        "tolerance",
+        "prepared_by",
+        "supersedes",
+    ).get(pk=certificate_id)
     _check(cert.run, cert.tolerance, draft=cert)
     year = timezone.localtime(now).year
     seq, number = _next_number(year)
@@ -635,24 +868,40 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
         audit_head=chain_head(),
         signatory=fig.Signatory.from_dict(signing_items["signatory"]),
         accreditation=fig.Accreditation.from_dict(signing_items["accreditation"]),
-        signature=fig.SignatureLevel.from_dict(signing_items["signature"]))
+        signature=fig.SignatureLevel.from_dict(signing_items["signature"]),
+    )
     cert.figures = figures.to_dict()
     cert.record_sha256 = record_hash(cert)
     sup = cert.supersedes
     data = pdf_mod.render_certificate_pdf(
-        number=number, figures=figures, decision=cert.decision,
-        signature={"prepared_by": _person(cert.prepared_by), "prepared_at": _iso(cert.prepared_at),
-                   "signed_name": cert.signed_name, "signed_at": _iso(now),
-                   "meaning": MEANING, "record_sha256": cert.record_sha256,
-                   "issued_on": timezone.localdate(now).isoformat(),
-                   "function": function},
+        number=number,
+        figures=figures,
+        decision=cert.decision,
+        signature={
+            "prepared_by": _person(cert.prepared_by),
+            "prepared_at": _iso(cert.prepared_at),
+            "signed_name": cert.signed_name,
+            "signed_at": _iso(now),
+            "meaning": MEANING,
+            "record_sha256": cert.record_sha256,
+            "issued_on": timezone.localdate(now).isoformat(),
+            "function": function,
+        },
         verify_url=cert.verify_url(),
-        supersedes=None if sup is None else {"number": sup.number,
-                                             "revoked_at": _iso(sup.revoked_at),
-                                             "reason": sup.revoke_reason},
+        supersedes=None
+        if sup is None
+        else {
+            "number": sup.number,
+            "revoked_at": _iso(sup.revoked_at),
+            "reason": sup.revoke_reason,
+        },
     )
-    signed = signing.sign_pdf(data, reason=f"{number}: {MEANING} by {cert.signed_name}",
-                              location=settings.LAB_ADDRESS, name=cert.signed_name)
+    signed = signing.sign_pdf(
+        data,
+        reason=f"{number}: {MEANING} by {cert.signed_name}",
+        location=settings.LAB_ADDRESS,
+        name=cert.signed_name,
+    )
     cert.pdf_sha256 = hashlib.sha256(signed).hexdigest()
     cert.signature_hash = _signature_hash(cert.record_sha256, cert.pdf_sha256)
     cert.signing_cert_sha256 = signing.lab_certificate_sha256()
@@ -664,17 +913,32 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
         cert.full_clean()
         with audit_context(actor=signer, reason=_("certificate signed: %(m)s") % {"m": MEANING}):
             cert.save()
-            audit_event(cert, "signed", actor=signer, meaning=MEANING, number=number,
-                        pdf_sha256=cert.pdf_sha256, signature_hash=cert.signature_hash)
+            audit_event(
+                cert,
+                "signed",
+                actor=signer,
+                meaning=MEANING,
+                number=number,
+                pdf_sha256=cert.pdf_sha256,
+                signature_hash=cert.signature_hash,
+            )
             notify("certificate.issued", cert)
     return cert
 
 
 # ---- revoke --------------------------------------------------------------------------------
 
-def certificate_revoke(*, certificate: Certificate, actor, password: str, reason: str,
-                       prepare_replacement: bool = False, replacement_tolerance=None,
-                       replacement_run=None) -> tuple[Certificate, Certificate | None]:
+
+def certificate_revoke(
+    *,
+    certificate: Certificate,
+    actor,
+    password: str,
+    reason: str,
+    prepare_replacement: bool = False,
+    replacement_tolerance=None,
+    replacement_run=None,
+) -> tuple[Certificate, Certificate | None]:
     """Revoke an issued certificate (QA lead, password re-entered, reason required).
 
     With ``prepare_replacement`` a draft naming it is prepared in the same transaction, for
@@ -689,20 +953,26 @@ def certificate_revoke(*, certificate: Certificate, actor, password: str, reason
     if not (reason or "").strip():
         raise ValidationError(_("A revocation needs its reason."), code="reason_required")
     _check_password(actor, password, certificate=certificate, what="revocation")
-    return _revoke(certificate_id=certificate.pk, actor=actor, reason=reason.strip(),
-                   prepare_replacement=prepare_replacement,
-                   replacement_tolerance=replacement_tolerance,
-                   replacement_run=replacement_run)
+    return _revoke(
+        certificate_id=certificate.pk,
+        actor=actor,
+        reason=reason.strip(),
+        prepare_replacement=prepare_replacement,
+        replacement_tolerance=replacement_tolerance,
+        replacement_run=replacement_run,
+    )
 
 
 @transaction.atomic
-def _revoke(*, certificate_id, actor, reason, prepare_replacement, replacement_tolerance,
-            replacement_run):
+def _revoke(
+    *, certificate_id, actor, reason, prepare_replacement, replacement_tolerance, replacement_run
+):
     cert = Certificate.objects.select_for_update().get(pk=certificate_id)
     if cert.state != Certificate.State.ISSUED:
-        raise ImmutableCertificateError(_("Only an issued certificate can be revoked; %(n)s is "
-                                          "%(s)s.") % {"n": cert.number or cert.pk,
-                                                       "s": cert.get_state_display()})
+        raise ImmutableCertificateError(
+            _("Only an issued certificate can be revoked; %(n)s is %(s)s.")
+            % {"n": cert.number or cert.pk, "s": cert.get_state_display()}
+        )
     cert.state = Certificate.State.REVOKED
     cert.revoked_at = timezone.now()
     cert.revoked_by = actor
@@ -714,13 +984,17 @@ def _revoke(*, certificate_id, actor, reason, prepare_replacement, replacement_t
     replacement = None
     if prepare_replacement:
         replacement = certificate_prepare(
-            run=replacement_run or cert.run, tolerance=replacement_tolerance or cert.tolerance,
-            prepared_by=actor, supersedes=cert,
-            remarks=_("Replaces %(n)s: %(r)s") % {"n": cert.number, "r": reason})
+            run=replacement_run or cert.run,
+            tolerance=replacement_tolerance or cert.tolerance,
+            prepared_by=actor,
+            supersedes=cert,
+            remarks=_("Replaces %(n)s: %(r)s") % {"n": cert.number, "r": reason},
+        )
     return cert, replacement
 
 
 # ---- reading the stored PDF ----------------------------------------------------------------
+
 
 def certificate_pdf_open(*, certificate: Certificate, user, via: str = "web"):
     """Open the issued PDF (binary) and record the download in the audit trail."""

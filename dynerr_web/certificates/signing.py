@@ -73,9 +73,14 @@ def _password() -> bytes:
     return (settings.CERT_SIGNING_P12_PASSWORD or "").encode()
 
 
-def ensure_signing_key(*, path: str | os.PathLike | None = None, password: str | None = None,
-                       common_name: str | None = None, force: bool = False,
-                       valid_days: int = 3650) -> bool:
+def ensure_signing_key(
+    *,
+    path: str | os.PathLike | None = None,
+    password: str | None = None,
+    common_name: str | None = None,
+    force: bool = False,
+    valid_days: int = 3650,
+) -> bool:
     """Make a self-signed signing key and certificate in PKCS#12 form if there is none.
 
     Parameters
@@ -103,16 +108,18 @@ def ensure_signing_key(*, path: str | os.PathLike | None = None, password: str |
     from cryptography.x509.oid import NameOID
 
     target = Path(path) if path is not None else _p12_path()
-    pw = (password if password is not None else settings.CERT_SIGNING_P12_PASSWORD or "")
+    pw = password if password is not None else settings.CERT_SIGNING_P12_PASSWORD or ""
     if not pw:
         raise ImproperlyConfigured("CERT_SIGNING_P12_PASSWORD must be set to protect the key")
     if target.exists() and not force:
         return False
     key = rsa.generate_private_key(public_exponent=65537, key_size=2048)
-    subject = x509.Name([
-        x509.NameAttribute(NameOID.COMMON_NAME, (common_name or settings.LAB_NAME)[:64]),
-        x509.NameAttribute(NameOID.ORGANIZATION_NAME, settings.LAB_NAME[:64]),
-    ])
+    subject = x509.Name(
+        [
+            x509.NameAttribute(NameOID.COMMON_NAME, (common_name or settings.LAB_NAME)[:64]),
+            x509.NameAttribute(NameOID.ORGANIZATION_NAME, settings.LAB_NAME[:64]),
+        ]
+    )
     now = dt.datetime.now(dt.UTC)
     cert = (
         x509.CertificateBuilder()
@@ -123,23 +130,32 @@ def ensure_signing_key(*, path: str | os.PathLike | None = None, password: str |
         .not_valid_before(now - dt.timedelta(minutes=5))
         .not_valid_after(now + dt.timedelta(days=valid_days))
         .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
-        .add_extension(x509.KeyUsage(digital_signature=True, content_commitment=True,
-                                     key_encipherment=False, data_encipherment=False,
-                                     key_agreement=False, key_cert_sign=False, crl_sign=False,
-                                     encipher_only=False, decipher_only=False), critical=True)
-        .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()),
-                       critical=False)
+        .add_extension(
+            x509.KeyUsage(
+                digital_signature=True,
+                content_commitment=True,
+                key_encipherment=False,
+                data_encipherment=False,
+                key_agreement=False,
+                key_cert_sign=False,
+                crl_sign=False,
+                encipher_only=False,
+                decipher_only=False,
+            ),
+            critical=True,
+        )
+        .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
         .sign(key, hashes.SHA256())
     )
     blob = pkcs12.serialize_key_and_certificates(
-        b"dynerr-lab", key, cert, None, serialization.BestAvailableEncryption(pw.encode()))
+        b"dynerr-lab", key, cert, None, serialization.BestAvailableEncryption(pw.encode())
+    )
     target.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
     tmp = target.with_suffix(target.suffix + ".tmp")
     tmp.unlink(missing_ok=True)
     # Created 0600 before any byte is written (a chmod afterwards leaves a moment when the
     # umask's 0644 shows the key to everyone); O_EXCL never writes through a planted link.
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
-                 0o600)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600)
     with os.fdopen(fd, "wb") as fh:
         fh.write(blob)
     os.replace(tmp, target)
@@ -157,12 +173,14 @@ def _load():
     except OSError as exc:
         raise ImproperlyConfigured(
             f"the signing key {path} cannot be read ({exc}); run `manage.py make_signing_key` "
-            "or set CERT_SIGNING_P12") from exc
+            "or set CERT_SIGNING_P12"
+        ) from exc
     try:
         key, cert, _extra = pkcs12.load_key_and_certificates(blob, _password())
     except ValueError as exc:
         raise ImproperlyConfigured(
-            f"{path}: not a PKCS#12 file or wrong CERT_SIGNING_P12_PASSWORD ({exc})") from exc
+            f"{path}: not a PKCS#12 file or wrong CERT_SIGNING_P12_PASSWORD ({exc})"
+        ) from exc
     if key is None or cert is None:
         raise ImproperlyConfigured(f"{path}: the PKCS#12 file holds no key and certificate")
     return key, cert
@@ -186,8 +204,9 @@ def _signer():
     from pyhanko.sign import signers
 
     key, cert = _load()
-    der_key = key.private_bytes(serialization.Encoding.DER, serialization.PrivateFormat.PKCS8,
-                                serialization.NoEncryption())
+    der_key = key.private_bytes(
+        serialization.Encoding.DER, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
+    )
     return signers.SimpleSigner(
         signing_cert=ax509.Certificate.load(cert.public_bytes(serialization.Encoding.DER)),
         signing_key=akeys.PrivateKeyInfo.load(der_key),
@@ -227,8 +246,7 @@ def _tsa_roots() -> list:
     try:
         blob = Path(path).read_bytes()
     except OSError as exc:
-        raise ImproperlyConfigured(f"CERT_TSA_TRUST_ROOTS={path!r} cannot be read ({exc})") \
-            from exc
+        raise ImproperlyConfigured(f"CERT_TSA_TRUST_ROOTS={path!r} cannot be read ({exc})") from exc
     if not pem.detect(blob):
         return [ax509.Certificate.load(blob)]
     return [ax509.Certificate.load(der) for _t, _h, der in pem.unarmor(blob, multiple=True)]
@@ -278,20 +296,28 @@ def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") ->
     def _meta(ltv: bool):
         extra = {}
         if ltv:
-            vc = ValidationContext(trust_roots=[signer.signing_cert, *_tsa_roots()],
-                                   allow_fetching=True, revocation_mode="soft-fail")
+            vc = ValidationContext(
+                trust_roots=[signer.signing_cert, *_tsa_roots()],
+                allow_fetching=True,
+                revocation_mode="soft-fail",
+            )
             extra = {"embed_validation_info": True, "validation_context": vc}
         return signers.PdfSignatureMetadata(
-            field_name=_FIELD, md_algorithm="sha256", subfilter=SigSeedSubFilter.PADES,
-            reason=reason, location=location or None, name=name or None, **extra)
+            field_name=_FIELD,
+            md_algorithm="sha256",
+            subfilter=SigSeedSubFilter.PADES,
+            reason=reason,
+            location=location or None,
+            name=name or None,
+            **extra,
+        )
 
     def _run(ltv: bool) -> bytes:
         out = io.BytesIO()
         writer = IncrementalPdfFileWriter(io.BytesIO(data))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            signers.sign_pdf(writer, _meta(ltv), signer=signer, timestamper=timestamper,
-                             output=out)
+            signers.sign_pdf(writer, _meta(ltv), signer=signer, timestamper=timestamper, output=out)
         return out.getvalue()
 
     if timestamper is None:
@@ -311,7 +337,8 @@ def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") ->
     except Exception as exc:
         raise ImproperlyConfigured(
             f"the time-stamping authority {settings.CERT_TSA_URL} did not answer "
-            f"({type(exc).__name__}: {exc})") from exc
+            f"({type(exc).__name__}: {exc})"
+        ) from exc
 
 
 @dataclass(frozen=True)
@@ -388,16 +415,35 @@ def verify_pdf(data: bytes) -> SignatureCheck:
     from pyhanko_certvalidator import ValidationContext
 
     def _no(msg: str, code: str, detail: str = "") -> SignatureCheck:
-        return SignatureCheck(present=False, intact=False, valid=False, trusted=False,
-                              covers_whole_file=False, ok=False, signer="", signing_time="",
-                              message=msg, code=code, detail=detail)
+        return SignatureCheck(
+            present=False,
+            intact=False,
+            valid=False,
+            trusted=False,
+            covers_whole_file=False,
+            ok=False,
+            signer="",
+            signing_time="",
+            message=msg,
+            code=code,
+            detail=detail,
+        )
 
     def _damaged(exc: Exception) -> SignatureCheck:
         log.info("signature cannot be validated: %s: %s", type(exc).__name__, exc)
-        return SignatureCheck(present=True, intact=False, valid=False, trusted=False,
-                              covers_whole_file=False, ok=False, signer="", signing_time="",
-                              message="the signature is damaged and cannot be validated",
-                              code="unverifiable", detail=f"{type(exc).__name__}: {exc}")
+        return SignatureCheck(
+            present=True,
+            intact=False,
+            valid=False,
+            trusted=False,
+            covers_whole_file=False,
+            ok=False,
+            signer="",
+            signing_time="",
+            message="the signature is damaged and cannot be validated",
+            code="unverifiable",
+            detail=f"{type(exc).__name__}: {exc}",
+        )
 
     try:
         reader = PdfFileReader(io.BytesIO(data), strict=False)
@@ -413,11 +459,13 @@ def verify_pdf(data: bytes) -> SignatureCheck:
     root = ax509.Certificate.load(lab_certificate_der())
     vc = ValidationContext(trust_roots=[root], allow_fetching=False)
     try:
+
         def _run():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                return validate_pdf_signature(sigs[0], vc,
-                                              ts_validation_context=_ts_validation_context())
+                return validate_pdf_signature(
+                    sigs[0], vc, ts_validation_context=_ts_validation_context()
+                )
 
         st = _sync(_run)
         from pyhanko.sign.diff_analysis import ModificationLevel
@@ -425,9 +473,10 @@ def verify_pdf(data: bytes) -> SignatureCheck:
 
         # B-LT adds the document security store (certificates, CRLs, OCSP) in a revision
         # after the signature; pyHanko's difference analysis tells that from other edits.
-        whole = (st.coverage == SignatureCoverageLevel.ENTIRE_FILE
-                 or (st.coverage == SignatureCoverageLevel.ENTIRE_REVISION
-                     and st.modification_level == ModificationLevel.LTA_UPDATES))
+        whole = st.coverage == SignatureCoverageLevel.ENTIRE_FILE or (
+            st.coverage == SignatureCoverageLevel.ENTIRE_REVISION
+            and st.modification_level == ModificationLevel.LTA_UPDATES
+        )
         subject = st.signing_cert.subject.human_friendly if st.signing_cert is not None else ""
         when = st.signer_reported_dt.isoformat() if st.signer_reported_dt else ""
         stamp = _timestamp_fields(st.timestamp_validity, reader)
@@ -445,9 +494,19 @@ def verify_pdf(data: bytes) -> SignatureCheck:
     else:
         msg = "the signature holds: signed with the laboratory's key, unchanged since"
         code = "holds"
-    return SignatureCheck(present=True, intact=bool(st.intact), valid=bool(st.valid),
-                          trusted=bool(st.trusted), covers_whole_file=whole, ok=ok,
-                          signer=subject, signing_time=when, message=msg, code=code, **stamp)
+    return SignatureCheck(
+        present=True,
+        intact=bool(st.intact),
+        valid=bool(st.valid),
+        trusted=bool(st.trusted),
+        covers_whole_file=whole,
+        ok=ok,
+        signer=subject,
+        signing_time=when,
+        message=msg,
+        code=code,
+        **stamp,
+    )
 
 
 def _timestamp_fields(ts, reader) -> dict:
@@ -462,7 +521,10 @@ def _timestamp_fields(ts, reader) -> dict:
     except NoDSSFoundError:
         revocation = False
     tsa = ts.signing_cert.subject.human_friendly if ts.signing_cert is not None else ""
-    return {"level": "B-LT" if revocation else "B-T",
-            "timestamp": ts.timestamp.isoformat() if ts.timestamp else "",
-            "timestamp_authority": tsa, "timestamp_ok": bool(ts.intact and ts.valid),
-            "timestamp_trusted": bool(ts.trusted)}
+    return {
+        "level": "B-LT" if revocation else "B-T",
+        "timestamp": ts.timestamp.isoformat() if ts.timestamp else "",
+        "timestamp_authority": tsa,
+        "timestamp_ok": bool(ts.intact and ts.valid),
+        "timestamp_trusted": bool(ts.trusted),
+    }

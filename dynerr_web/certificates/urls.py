@@ -7,17 +7,17 @@ from . import views
 app_name = "certificates"
 urlpatterns = [
     path("certificates/", views.CertificateListView.as_view(), name="list"),
-    path("certificates/<int:pk>/", views.CertificateDetailView.as_view(),
-         name="certificate_detail"),
+    path(
+        "certificates/<int:pk>/", views.CertificateDetailView.as_view(), name="certificate_detail"
+    ),
     path("certificates/<int:pk>/pdf", views.CertificatePdfView.as_view(), name="pdf"),
-    path("certificates/<int:pk>/raw/<int:raw_id>", views.CertificateRawView.as_view(),
-         name="raw"),
+    path("certificates/<int:pk>/raw/<int:raw_id>", views.CertificateRawView.as_view(), name="raw"),
     path("certificates/<int:pk>/sign/", views.CertificateSignView.as_view(), name="sign"),
     path("certificates/<int:pk>/revoke/", views.CertificateRevokeView.as_view(), name="revoke"),
-    path("certificates/<int:pk>/discard/", views.CertificateDiscardView.as_view(),
-         name="discard"),
-    path("certificates/prepare/<int:run_id>/", views.CertificatePrepareView.as_view(),
-         name="prepare"),
+    path("certificates/<int:pk>/discard/", views.CertificateDiscardView.as_view(), name="discard"),
+    path(
+        "certificates/prepare/<int:run_id>/", views.CertificatePrepareView.as_view(), name="prepare"
+    ),
     path("tolerances/", views.ToleranceListView.as_view(), name="tolerance_list"),
     path("tolerances/new/", views.ToleranceCreateView.as_view(), name="tolerance_new"),
     path("audit/", views.AuditListView.as_view(), name="audit"),

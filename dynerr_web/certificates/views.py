@@ -98,42 +98,63 @@ def _errors(exc: ValidationError) -> list[str]:
 
 # ---- certificates --------------------------------------------------------------------------
 
+
 class CertificateListView(RoleRequiredMixin, View):
     read_roles = CERTIFICATE_READERS
 
     def get(self, request):
         form = CertificateFilterForm(request.GET or None)
-        page = _page(request, selectors.certificate_list(
-            filters={**form.filters(), "drafts_first": True}))
-        awaiting = (selectors.runs_awaiting_certificate(limit=20)
-                    if roles.has_role(request.user, services.PREPARE_ROLES) else [])
-        return render(request, "certificates/list.html", {
-            "filter_form": form, "page_obj": page, "certificates": page.object_list,
-            "awaiting": awaiting})
+        page = _page(
+            request, selectors.certificate_list(filters={**form.filters(), "drafts_first": True})
+        )
+        awaiting = (
+            selectors.runs_awaiting_certificate(limit=20)
+            if roles.has_role(request.user, services.PREPARE_ROLES)
+            else []
+        )
+        return render(
+            request,
+            "certificates/list.html",
+            {
+                "filter_form": form,
+                "page_obj": page,
+                "certificates": page.object_list,
+                "awaiting": awaiting,
+            },
+        )
 
 
 def _detail_context(request, cert: Certificate) -> dict:
     user = request.user
-    ctx = {"cert": cert, "figures": figures_of(cert), "decision": cert.decision,
-           "verdict_text": VERDICT_TEXT.get(cert.verdict),
-           "superseded_by": Certificate.objects.filter(supersedes=cert)
-           .exclude(state=Certificate.State.DISCARDED).first(),
-           "can_sign": cert.state == Certificate.State.DRAFT
-           and roles.has_role(user, services.SIGN_ROLES) and cert.prepared_by_id != user.pk,
-           "can_revoke": cert.state == Certificate.State.ISSUED
-           and roles.has_role(user, services.REVOKE_ROLES),
-           "can_discard": cert.state == Certificate.State.DRAFT
-           and roles.has_role(user, services.PREPARE_ROLES),
-           "can_raw": roles.has_role(user, RAW_READERS)}
+    ctx = {
+        "cert": cert,
+        "figures": figures_of(cert),
+        "decision": cert.decision,
+        "verdict_text": VERDICT_TEXT.get(cert.verdict),
+        "superseded_by": Certificate.objects.filter(supersedes=cert)
+        .exclude(state=Certificate.State.DISCARDED)
+        .first(),
+        "can_sign": cert.state == Certificate.State.DRAFT
+        and roles.has_role(user, services.SIGN_ROLES)
+        and cert.prepared_by_id != user.pk,
+        "can_revoke": cert.state == Certificate.State.ISSUED
+        and roles.has_role(user, services.REVOKE_ROLES),
+        "can_discard": cert.state == Certificate.State.DRAFT
+        and roles.has_role(user, services.PREPARE_ROLES),
+        "can_raw": roles.has_role(user, RAW_READERS),
+    }
     if cert.state == Certificate.State.DRAFT:
-        ctx["conditions"] = selectors.certification_conditions(run=cert.run,
-                                                               tolerance=cert.tolerance,
-                                                               draft=cert)
+        ctx["conditions"] = selectors.certification_conditions(
+            run=cert.run, tolerance=cert.tolerance, draft=cert
+        )
         ctx["sign_form"] = SignForm()
         ctx["discard_form"] = DiscardForm()
         ctx["is_preparer"] = cert.prepared_by_id == user.pk
-        ctx["other_valid"] = [c for c in selectors.valid_certificates_of_device(
-            device_id=cert.run.device_id) if c.pk != cert.supersedes_id]
+        ctx["other_valid"] = [
+            c
+            for c in selectors.valid_certificates_of_device(device_id=cert.run.device_id)
+            if c.pk != cert.supersedes_id
+        ]
     if cert.is_final:
         ctx["integrity"] = services.certificate_integrity(cert)
         ctx["revoke_form"] = RevokeForm()
@@ -159,9 +180,11 @@ def device_edit_url(device) -> str:
     return reverse("devices:device_detail", args=[device.pk])
 
 
-_DEVICE_FIELDS = (("serial", "serial", gettext_lazy("serial number")),
-                  ("firmware", "firmware", gettext_lazy("firmware")),
-                  ("received_on", "received_on", gettext_lazy("received")))
+_DEVICE_FIELDS = (
+    ("serial", "serial", gettext_lazy("serial number")),
+    ("firmware", "firmware", gettext_lazy("firmware")),
+    ("received_on", "received_on", gettext_lazy("received")),
+)
 
 
 def figures_of(cert: Certificate) -> CertificateFigures | None:
@@ -183,8 +206,7 @@ def device_changes(figures: CertificateFigures | None, device) -> list[dict]:
             out.append({"label": label, "frozen": was or "—", "now": now or "—"})
     batch_now = device.batch.code if device.batch_id else ""
     if (frozen.batch or "") != batch_now:
-        out.append({"label": _("batch"), "frozen": frozen.batch or "—",
-                    "now": batch_now or "—"})
+        out.append({"label": _("batch"), "frozen": frozen.batch or "—", "now": batch_now or "—"})
     return out
 
 
@@ -210,15 +232,17 @@ class CertificateSignView(RoleRequiredMixin, View):
             ctx["sign_form"] = form
             return render(request, "certificates/detail.html", ctx, status=400)
         try:
-            cert = services.certificate_sign(certificate=cert, signer=request.user,
-                                             password=form.cleaned_data["password"],
-                                             function=form.cleaned_data["function"])
+            cert = services.certificate_sign(
+                certificate=cert,
+                signer=request.user,
+                password=form.cleaned_data["password"],
+                function=form.cleaned_data["function"],
+            )
         except ValidationError as exc:
             for m in _errors(exc):
                 messages.error(request, m)
             return redirect("certificates:certificate_detail", pk=pk)
-        messages.success(request, _("Certificate %(n)s is issued and signed.")
-                         % {"n": cert.number})
+        messages.success(request, _("Certificate %(n)s is issued and signed.") % {"n": cert.number})
         return redirect("certificates:certificate_detail", pk=cert.pk)
 
 
@@ -234,23 +258,35 @@ class CertificateRevokeView(RoleRequiredMixin, View):
             return render(request, "certificates/detail.html", ctx, status=400)
         try:
             revoked, replacement = services.certificate_revoke(
-                certificate=cert, actor=request.user, password=form.cleaned_data["password"],
+                certificate=cert,
+                actor=request.user,
+                password=form.cleaned_data["password"],
                 reason=form.cleaned_data["reason"],
-                prepare_replacement=form.cleaned_data["prepare_replacement"])
+                prepare_replacement=form.cleaned_data["prepare_replacement"],
+            )
         except ValidationError as exc:
             for m in _errors(exc):
                 messages.error(request, m)
             return redirect("certificates:certificate_detail", pk=pk)
         messages.success(request, _("Certificate %(n)s is revoked.") % {"n": revoked.number})
         if replacement is not None:
-            messages.info(request, _(
-                "You prepared the replacement draft, so another QA lead reviews and signs it. "
-                "If no other QA lead can, hand it over to a QA operator from the draft's page: "
-                "they prepare it again and you sign theirs."))
+            messages.info(
+                request,
+                _(
+                    "You prepared the replacement draft, so another QA lead reviews and signs it. "
+                    "If no other QA lead can, hand it over to a QA operator from the draft's page: "
+                    "they prepare it again and you sign theirs."
+                ),
+            )
             return redirect("certificates:certificate_detail", pk=replacement.pk)
-        messages.info(request, _("A QA operator now prepares the replacement from this page "
-                                 "(after correcting the device's data if needed); you sign "
-                                 "it."))
+        messages.info(
+            request,
+            _(
+                "A QA operator now prepares the replacement from this page "
+                "(after correcting the device's data if needed); you sign "
+                "it."
+            ),
+        )
         return redirect("certificates:certificate_detail", pk=pk)
 
 
@@ -262,24 +298,30 @@ class CertificateDiscardView(RoleRequiredMixin, View):
         handover = request.POST.get("handover") == "1"
         data = request.POST.copy()
         if handover and not data.get("reason"):
-            data["reason"] = _("Handed over: a QA operator prepares it again, so that the QA "
-                               "lead who prepared it can sign.")
+            data["reason"] = _(
+                "Handed over: a QA operator prepares it again, so that the QA "
+                "lead who prepared it can sign."
+            )
         form = DiscardForm(data)
         if form.is_valid():
             try:
-                services.certificate_discard(certificate=cert, actor=request.user,
-                                             reason=form.cleaned_data["reason"])
+                services.certificate_discard(
+                    certificate=cert, actor=request.user, reason=form.cleaned_data["reason"]
+                )
             except ValidationError as exc:
                 for m in _errors(exc):
                     messages.error(request, m)
             else:
                 if handover:
-                    messages.success(request, _(
-                        "The draft was handed over: a QA operator prepares the replacement "
-                        "from this page, and you can sign it."))
+                    messages.success(
+                        request,
+                        _(
+                            "The draft was handed over: a QA operator prepares the replacement "
+                            "from this page, and you can sign it."
+                        ),
+                    )
                     if cert.supersedes_id:
-                        return redirect("certificates:certificate_detail",
-                                        pk=cert.supersedes_id)
+                        return redirect("certificates:certificate_detail", pk=cert.supersedes_id)
                     return redirect("benchruns:run_detail", pk=cert.run_id)
                 messages.success(request, _("The draft was set aside."))
         else:
@@ -296,8 +338,12 @@ class CertificatePdfView(RoleRequiredMixin, View):
             raise Http404(_("A draft has no PDF."))
         fh = services.certificate_pdf_open(certificate=cert, user=request.user)
         suffix = "-REVOKED" if cert.state == Certificate.State.REVOKED else ""
-        resp = FileResponse(fh, as_attachment=True, filename=f"{cert.number}{suffix}.pdf",
-                            content_type="application/pdf")
+        resp = FileResponse(
+            fh,
+            as_attachment=True,
+            filename=f"{cert.number}{suffix}.pdf",
+            content_type="application/pdf",
+        )
         resp["X-Certificate-State"] = cert.state
         resp["X-Content-SHA256"] = cert.pdf_sha256
         return resp
@@ -327,58 +373,78 @@ class CertificatePrepareView(RoleRequiredMixin, View):
 
     def _context(self, request, run, form=None):
         tolerances = selectors.tolerances_for_run(run=run)
-        replaceable = (Certificate.objects.filter(state=Certificate.State.REVOKED,
-                                                  run__device_id=run.device_id)
-                       .exclude(superseded_by__state__in=[Certificate.State.DRAFT,
-                                                          Certificate.State.ISSUED,
-                                                          Certificate.State.REVOKED])
-                       .order_by("-issued_at"))
+        replaceable = (
+            Certificate.objects.filter(
+                state=Certificate.State.REVOKED, run__device_id=run.device_id
+            )
+            .exclude(
+                superseded_by__state__in=[
+                    Certificate.State.DRAFT,
+                    Certificate.State.ISSUED,
+                    Certificate.State.REVOKED,
+                ]
+            )
+            .order_by("-issued_at")
+        )
         failures = run_integrity.check_run(run)
-        outlook = selectors.certification_outlook(run=run, integrity_failures=failures,
-                                                  limit=50)
+        outlook = selectors.certification_outlook(run=run, integrity_failures=failures, limit=50)
         # Only a tolerance every condition holds against can be chosen: "Prepare the draft"
         # is disabled, with the reasons above it, while none does.
-        preparable = tolerances.filter(pk__in=[o.tolerance.pk for o in outlook
-                                               if o.can_prepare])
+        preparable = tolerances.filter(pk__in=[o.tolerance.pk for o in outlook if o.can_prepare])
         form = form or PrepareForm(tolerances=preparable, replaceable=replaceable)
-        run_conditions = selectors.certification_conditions(run=run,
-                                                            integrity_failures=failures)
+        run_conditions = selectors.certification_conditions(run=run, integrity_failures=failures)
         # Each tolerance lists only what it adds: the run's own conditions are shown once,
         # above (they were printed again under every tolerance).
         shown = {(c.code, c.ok, str(c.message)) for c in run_conditions}
-        per_tolerance = [(o.tolerance, [c for c in o.conditions
-                                        if (c.code, c.ok, str(c.message)) not in shown], o)
-                         for o in outlook]
-        return {"run": run, "form": form, "tolerances": preparable,
-                "device_edit_url": device_edit_url(run.device),
-                "run_conditions": run_conditions,
-                "per_tolerance": per_tolerance, "replaceable": replaceable,
-                "other_valid": selectors.valid_certificates_of_device(device_id=run.device_id),
-                "can_prepare": any(o.can_prepare for o in outlook)}
+        per_tolerance = [
+            (
+                o.tolerance,
+                [c for c in o.conditions if (c.code, c.ok, str(c.message)) not in shown],
+                o,
+            )
+            for o in outlook
+        ]
+        return {
+            "run": run,
+            "form": form,
+            "tolerances": preparable,
+            "device_edit_url": device_edit_url(run.device),
+            "run_conditions": run_conditions,
+            "per_tolerance": per_tolerance,
+            "replaceable": replaceable,
+            "other_valid": selectors.valid_certificates_of_device(device_id=run.device_id),
+            "can_prepare": any(o.can_prepare for o in outlook),
+        }
 
     def get(self, request, run_id: int):
         run = self._run(run_id)
         ctx = self._context(request, run)
         wanted = request.GET.get("supersedes", "")
         if wanted.isdigit() and any(c.pk == int(wanted) for c in ctx["replaceable"]):
-            ctx["form"] = PrepareForm(tolerances=ctx["tolerances"],
-                                      replaceable=ctx["replaceable"],
-                                      initial={"supersedes": int(wanted)})
+            ctx["form"] = PrepareForm(
+                tolerances=ctx["tolerances"],
+                replaceable=ctx["replaceable"],
+                initial={"supersedes": int(wanted)},
+            )
         return render(request, "certificates/prepare.html", ctx)
 
     def post(self, request, run_id: int):
         run = self._run(run_id)
         ctx = self._context(request, run)
-        form = PrepareForm(request.POST, tolerances=ctx["tolerances"],
-                           replaceable=ctx["replaceable"])
+        form = PrepareForm(
+            request.POST, tolerances=ctx["tolerances"], replaceable=ctx["replaceable"]
+        )
         if not form.is_valid():
             ctx["form"] = form
             return render(request, "certificates/prepare.html", ctx, status=400)
         try:
             cert = services.certificate_prepare(
-                run=run, tolerance=form.cleaned_data["tolerance"], prepared_by=request.user,
+                run=run,
+                tolerance=form.cleaned_data["tolerance"],
+                prepared_by=request.user,
                 remarks=form.cleaned_data["remarks"],
-                supersedes=form.cleaned_data["supersedes"])
+                supersedes=form.cleaned_data["supersedes"],
+            )
         except ValidationError as exc:
             for m in _errors(exc):
                 form.add_error(None, m)
@@ -397,14 +463,18 @@ class CertificatePrepareView(RoleRequiredMixin, View):
 
 # ---- tolerances ----------------------------------------------------------------------------
 
+
 class ToleranceListView(RoleRequiredMixin, View):
     read_roles = roles.EVERYONE
 
     def get(self, request):
         filters = page_filters(request, ToleranceListFilter)
         page = _page(request, selectors.tolerance_list(filters=filters))
-        return render(request, "certificates/tolerance_list.html",
-                      {"page_obj": page, "tolerances": page.object_list})
+        return render(
+            request,
+            "certificates/tolerance_list.html",
+            {"page_obj": page, "tolerances": page.object_list},
+        )
 
 
 class ToleranceCreateView(RoleRequiredMixin, View):
@@ -413,8 +483,9 @@ class ToleranceCreateView(RoleRequiredMixin, View):
 
     def get(self, request):
         initial = {k: request.GET[k] for k in ("device_model", "profile") if request.GET.get(k)}
-        return render(request, "certificates/tolerance_form.html",
-                      {"form": ToleranceForm(initial=initial)})
+        return render(
+            request, "certificates/tolerance_form.html", {"form": ToleranceForm(initial=initial)}
+        )
 
     def post(self, request):
         form = ToleranceForm(request.POST)
@@ -423,22 +494,34 @@ class ToleranceCreateView(RoleRequiredMixin, View):
             try:
                 if d["preset"]:
                     tol = services.tolerance_create_from_preset(
-                        actor=request.user, preset=d["preset"], device_model=d["device_model"],
-                        profile=d["profile"], decision_rule=d["decision_rule"],
+                        actor=request.user,
+                        preset=d["preset"],
+                        device_model=d["device_model"],
+                        profile=d["profile"],
+                        decision_rule=d["decision_rule"],
                         error_model=d["error_model"] or "gaussian",
-                        latitude_deg=d["latitude_deg"], mean_limit_deg=d["mean_limit_deg"],
-                        name=d["name"], reason=d["reason"])
+                        latitude_deg=d["latitude_deg"],
+                        mean_limit_deg=d["mean_limit_deg"],
+                        name=d["name"],
+                        reason=d["reason"],
+                    )
                 else:
                     tol = services.tolerance_create(
-                        actor=request.user, device_model=d["device_model"],
-                        profile=d["profile"], name=d["name"],
+                        actor=request.user,
+                        device_model=d["device_model"],
+                        profile=d["profile"],
+                        name=d["name"],
                         sigma_limit_deg=d["sigma_limit_deg"],
                         sigma_factor=d["sigma_factor"] or 1.0,
-                        decision_rule=d["decision_rule"], mean_limit_deg=d["mean_limit_deg"],
-                        band_lo_hz=d["band_lo_hz"], band_hi_hz=d["band_hi_hz"],
+                        decision_rule=d["decision_rule"],
+                        mean_limit_deg=d["mean_limit_deg"],
+                        band_lo_hz=d["band_lo_hz"],
+                        band_hi_hz=d["band_hi_hz"],
                         band_sigma_limit_deg=d["band_sigma_limit_deg"],
                         source_clause=d["source_clause"],
-                        comparison_note=d["comparison_note"], reason=d["reason"])
+                        comparison_note=d["comparison_note"],
+                        reason=d["reason"],
+                    )
             except ValidationError as exc:
                 for m in _errors(exc):
                     form.add_error(None, m)
@@ -478,12 +561,23 @@ class AuditListView(RoleRequiredMixin, View):
         page = _page(request, selectors.audit_entry_list(filters=filters), size=AUDIT_PAGE_SIZE)
         for entry in page.object_list:
             entry.model_label = labels.get(entry.model) or audit_model_label(entry.model)
-        report = verify_chain_report(expect_head=request.GET.get("head") or None) \
-            if request.GET.get("verify") else None
-        return render(request, "certificates/audit.html", {
-            "filter_form": form, "filter_errors": form.filter_errors(),
-            "page_obj": page, "entries": page.object_list,
-            "report": report, "query": request.GET.urlencode()})
+        report = (
+            verify_chain_report(expect_head=request.GET.get("head") or None)
+            if request.GET.get("verify")
+            else None
+        )
+        return render(
+            request,
+            "certificates/audit.html",
+            {
+                "filter_form": form,
+                "filter_errors": form.filter_errors(),
+                "page_obj": page,
+                "entries": page.object_list,
+                "report": report,
+                "query": request.GET.urlencode(),
+            },
+        )
 
 
 class AuditExportView(RoleRequiredMixin, View):
@@ -497,24 +591,35 @@ class AuditExportView(RoleRequiredMixin, View):
         form = AuditFilterForm(request.GET or None, models=_audit_models())
         filters = form.filters()
         qs = selectors.audit_entry_list(filters={**filters, "order": "asc"})
-        audit_record(action=AuditEntry.Action.EVENT, model="core.auditentry", object_pk="*",
-                     object_repr="audit trail export", actor=request.user,
-                     changes={"event": "export", "format": fmt,
-                              "filters": {k: str(v) for k, v in filters.items()}})
+        audit_record(
+            action=AuditEntry.Action.EVENT,
+            model="core.auditentry",
+            object_pk="*",
+            object_repr="audit trail export",
+            actor=request.user,
+            changes={
+                "event": "export",
+                "format": fmt,
+                "filters": {k: str(v) for k, v in filters.items()},
+            },
+        )
         stamp = timezone.now().strftime("%Y%m%dT%H%M%SZ")
         entries = qs.iterator(chunk_size=2000)
         if fmt == "json":
             resp = StreamingHttpResponse(
                 export_json(entries, filters={k: str(v) for k, v in filters.items()}),
-                content_type="application/json; charset=utf-8")
+                content_type="application/json; charset=utf-8",
+            )
         else:
-            resp = StreamingHttpResponse(export_csv(entries), content_type="text/csv; "
-                                                                           "charset=utf-8")
+            resp = StreamingHttpResponse(
+                export_csv(entries), content_type="text/csv; charset=utf-8"
+            )
         resp["Content-Disposition"] = f'attachment; filename="dynerr-audit-{stamp}.{fmt}"'
         return resp
 
 
 # ---- public verification -------------------------------------------------------------------
+
 
 class VerifyThrottle(SimpleRateThrottle):
     """Requests per client address on the public verification pages (``verify`` rate)."""
@@ -540,8 +645,12 @@ def _throttled(request) -> HttpResponse | None:
     if t.allow_request(request, None):
         return None
     wait = t.wait()
-    resp = render(request, "certificates/verify_throttled.html",
-                  {"wait": math.ceil(wait) if wait else None}, status=429)
+    resp = render(
+        request,
+        "certificates/verify_throttled.html",
+        {"wait": math.ceil(wait) if wait else None},
+        status=429,
+    )
     if wait:
         resp["Retry-After"] = str(math.ceil(wait))
     return resp
@@ -557,8 +666,11 @@ class VerifyLookupView(View):
         form = VerifyLookupForm(request.GET or None)
         if form.is_valid():
             return redirect("certificates:verify", number=form.cleaned_data["number"])
-        return render(request, "certificates/verify_lookup.html",
-                      {"form": form, "lab_name": settings.LAB_NAME})
+        return render(
+            request,
+            "certificates/verify_lookup.html",
+            {"form": form, "lab_name": settings.LAB_NAME},
+        )
 
 
 def signature_wording(code: str) -> str:
@@ -590,17 +702,25 @@ class VerifyView(View):
     def _render(self, request, number, cert, form, check=None, status=200):
         figures = figures_of(cert) if cert is not None else None
         lab = figures.lab.name if figures is not None else None
-        ctx = {"number": number, "cert": cert, "form": form, "check": check,
-               "lab_name": lab or settings.LAB_NAME}
+        ctx = {
+            "number": number,
+            "cert": cert,
+            "form": form,
+            "check": check,
+            "lab_name": lab or settings.LAB_NAME,
+        }
         if cert is not None:
-            ctx["superseded_by"] = (Certificate.objects.filter(supersedes=cert)
-                                    .exclude(state=Certificate.State.DISCARDED)
-                                    .filter(state__in=[Certificate.State.ISSUED,
-                                                       Certificate.State.REVOKED]).first())
+            ctx["superseded_by"] = (
+                Certificate.objects.filter(supersedes=cert)
+                .exclude(state=Certificate.State.DISCARDED)
+                .filter(state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED])
+                .first()
+            )
             ctx["verdict_text"] = VERDICT_TEXT.get(cert.verdict)
             ctx["figures"] = figures
-        return render(request, "certificates/verify.html", ctx,
-                      status=404 if cert is None else status)
+        return render(
+            request, "certificates/verify.html", ctx, status=404 if cert is None else status
+        )
 
     def get(self, request, number: str):
         if (resp := _throttled(request)) is not None:
@@ -629,11 +749,17 @@ class VerifyView(View):
         other = None
         if digest != cert.pdf_sha256:
             # The PDF of another certificate: say which, and whether that one still holds.
-            other = (Certificate.objects.filter(pdf_sha256=digest)
-                     .exclude(number__isnull=True)
-                     .values("number", "state", "revoked_at", "revoke_reason").first())
-        check = {"sha256": digest, "matches": digest == cert.pdf_sha256, "other": other,
-                 "signature": signing.verify_pdf(data)}
+            other = (
+                Certificate.objects.filter(pdf_sha256=digest)
+                .exclude(number__isnull=True)
+                .values("number", "state", "revoked_at", "revoke_reason")
+                .first()
+            )
+        check = {
+            "sha256": digest,
+            "matches": digest == cert.pdf_sha256,
+            "other": other,
+            "signature": signing.verify_pdf(data),
+        }
         check["signature_text"] = signature_wording(check["signature"].code)
         return self._render(request, number, cert, form, check=check)
-

@@ -42,12 +42,16 @@ __all__ = [
 
 #: The ``Idempotency-Key`` header of the upload POSTs, as the OpenAPI schema documents it.
 IDEMPOTENCY_KEY_PARAMETER = OpenApiParameter(
-    "Idempotency-Key", OpenApiTypes.STR, location=OpenApiParameter.HEADER, required=False,
+    "Idempotency-Key",
+    OpenApiTypes.STR,
+    location=OpenApiParameter.HEADER,
+    required=False,
     description="A key of your own for this upload (1–200 printable ASCII characters, e.g. a "
-                "UUID). Send the same key when you retry a POST whose answer you did not get: "
-                "the retry answers 200 with the object the first request made (header "
-                "`Idempotent-Replayed: true`) instead of making a second one. The same key "
-                "with other files or choices is refused with 400. Keys are per user.")
+    "UUID). Send the same key when you retry a POST whose answer you did not get: "
+    "the retry answers 200 with the object the first request made (header "
+    "`Idempotent-Replayed: true`) instead of making a second one. The same key "
+    "with other files or choices is refused with 400. Keys are per user.",
+)
 
 AUDIT_READERS = (AUDITOR, ADMIN)
 
@@ -57,8 +61,7 @@ def _refusal_codes(exc: DjangoValidationError) -> dict[str, list[str]]:
     from .refusals import REFUSAL_CODES  # words with gettext: imported when needed
 
     known = REFUSAL_CODES | {"log_refused"}
-    items = exc.error_dict.items() if hasattr(exc, "error_dict") else [("__all__",
-                                                                         exc.error_list)]
+    items = exc.error_dict.items() if hasattr(exc, "error_dict") else [("__all__", exc.error_list)]
     out = {}
     for field, errors in items:
         codes = [e.code for e in errors if getattr(e, "code", None) in known]
@@ -192,17 +195,32 @@ class MeView(APIView):
     @extend_schema(responses=MeSerializer, summary="The current user and roles")
     def get(self, request):
         roles = sorted(user_roles(request.user))
-        data = {"id": request.user.pk, "username": request.user.get_username(),
-                "full_name": request.user.get_full_name(), "roles": roles,
-                "role_labels": [str(LABELS[r]) for r in roles]}
+        data = {
+            "id": request.user.pk,
+            "username": request.user.get_username(),
+            "full_name": request.user.get_full_name(),
+            "roles": roles,
+            "role_labels": [str(LABELS[r]) for r in roles],
+        }
         return Response(MeSerializer(data).data)
 
 
 class AuditEntrySerializer(serializers.ModelSerializer):
     class Meta:
         model = AuditEntry
-        fields = ["seq", "at", "actor_username", "action", "model", "object_pk", "object_repr",
-                  "changes", "reason", "prev_hash", "hash"]
+        fields = [
+            "seq",
+            "at",
+            "actor_username",
+            "action",
+            "model",
+            "object_pk",
+            "object_repr",
+            "changes",
+            "reason",
+            "prev_hash",
+            "hash",
+        ]
 
 
 class AuditEntryListFilter(ListFilter):
@@ -212,10 +230,11 @@ class AuditEntryListFilter(ListFilter):
     object_pk = text_filter("primary key of the object", max_length=64)
 
 
-@extend_schema_view(list=extend_schema(summary="The audit trail (append-only, hash-chained)"),
-                    retrieve=extend_schema(summary="One audit entry"))
-class AuditEntryViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                        viewsets.GenericViewSet):
+@extend_schema_view(
+    list=extend_schema(summary="The audit trail (append-only, hash-chained)"),
+    retrieve=extend_schema(summary="One audit entry"),
+)
+class AuditEntryViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     """Audit entries, newest first; filter by ``model`` and ``object_pk``. Auditors and admins."""
 
     read_roles = AUDIT_READERS

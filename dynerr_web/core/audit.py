@@ -192,8 +192,20 @@ def verify_chain() -> tuple[bool, int, str]:
 # ---- verification report and export --------------------------------------------------------
 
 EXPORT_FORMAT = "dynerr-audit/1"
-EXPORT_COLUMNS = ("seq", "at", "actor", "action", "model", "object_pk", "object_repr",
-                  "changes", "reason", "prev_hash", "hash", "mac")
+EXPORT_COLUMNS = (
+    "seq",
+    "at",
+    "actor",
+    "action",
+    "model",
+    "object_pk",
+    "object_repr",
+    "changes",
+    "reason",
+    "prev_hash",
+    "hash",
+    "mac",
+)
 #: What an export must carry to be checked (``mac`` is absent from exports made before it).
 _REQUIRED_COLUMNS = EXPORT_COLUMNS[:-1]
 
@@ -236,16 +248,24 @@ class ChainReport:
 
     def summary(self) -> str:
         if self.ok:
-            return (f"{self.checked} entries, chain intact ({self.keyed} with a valid MAC, "
-                    f"{self.anchors} published head(s) found); head #{self.head_seq} "
-                    f"{self.head_hash}")
+            return (
+                f"{self.checked} entries, chain intact ({self.keyed} with a valid MAC, "
+                f"{self.anchors} published head(s) found); head #{self.head_seq} "
+                f"{self.head_hash}"
+            )
         more = " (more not listed)" if self.truncated else ""
         return f"{len(self.problems)} problem(s) in {self.checked} entries{more}"
 
 
-def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str | None,
-                   limit: int, key: str | bytes | None = None,
-                   anchors: Iterable[HeadAnchor] = ()) -> ChainReport:
+def _check_entries(
+    rows: Iterable[dict],
+    *,
+    contiguous: bool,
+    expect_head: str | None,
+    limit: int,
+    key: str | bytes | None = None,
+    anchors: Iterable[HeadAnchor] = (),
+) -> ChainReport:
     """Check exported-shape rows (see :func:`export_row`) in ``seq`` order.
 
     Besides every hash and link: each entry's MAC with ``key`` (default
@@ -264,69 +284,114 @@ def _check_entries(rows: Iterable[dict], *, contiguous: bool, expect_head: str |
     for row in rows:
         rep.checked += 1
         seq = row["seq"]
-        body = {k: row[k] for k in ("at", "actor", "action", "model", "object_pk",
-                                    "object_repr", "changes", "reason")}
+        body = {
+            k: row[k]
+            for k in (
+                "at",
+                "actor",
+                "action",
+                "model",
+                "object_pk",
+                "object_repr",
+                "changes",
+                "reason",
+            )
+        }
         if AuditEntry.hash_of(row["prev_hash"], body) != row["hash"]:
             rep.add(f"entry #{seq}: content does not match its hash (tampered)", limit)
         if "mac" in row:
-            keyed_seq = _check_mac(rep, row, key=key, keyed_seq=keyed_seq, mac_from=mac_from,
-                                   limit=limit)
+            keyed_seq = _check_mac(
+                rep, row, key=key, keyed_seq=keyed_seq, mac_from=mac_from, limit=limit
+            )
         for a in want.pop(seq, ()):
             if a.hash != row["hash"]:
-                rep.add(f"entry #{seq}: its hash is not the {a.hash} published in {a.source} "
-                        "(the chain was rewritten after it was published)", limit)
+                rep.add(
+                    f"entry #{seq}: its hash is not the {a.hash} published in {a.source} "
+                    "(the chain was rewritten after it was published)",
+                    limit,
+                )
         if contiguous or (prev_seq is not None and row["prev_hash"] == prev_hash):
             rep.linked += 1
             if row["prev_hash"] != prev_hash:
                 what = "the genesis value" if prev_seq is None else f"the hash of entry #{prev_seq}"
-                rep.add(f"entry #{seq}: prev_hash is not {what} (an entry before it was "
-                        "deleted, inserted or rewritten)", limit)
+                rep.add(
+                    f"entry #{seq}: prev_hash is not {what} (an entry before it was "
+                    "deleted, inserted or rewritten)",
+                    limit,
+                )
         prev_hash, prev_seq = row["hash"], seq
         rep.head_seq, rep.head_hash = seq, row["hash"]
     if expect_head and rep.head_hash != expect_head:
-        rep.add(f"the last entry's hash {rep.head_hash} is not the expected head {expect_head} "
-                "(entries at the end were deleted or rewritten)", limit)
+        rep.add(
+            f"the last entry's hash {rep.head_hash} is not the expected head {expect_head} "
+            "(entries at the end were deleted or rewritten)",
+            limit,
+        )
     if contiguous:
         _check_unseen_anchors(rep, want, limit=limit)
     return rep
 
 
-def _check_mac(rep: ChainReport, row: dict, *, key: str | bytes | None,
-               keyed_seq: int | None, mac_from: int, limit: int) -> int | None:
+def _check_mac(
+    rep: ChainReport,
+    row: dict,
+    *,
+    key: str | bytes | None,
+    keyed_seq: int | None,
+    mac_from: int,
+    limit: int,
+) -> int | None:
     """Check the MAC of a row that has the column; return the new last keyed ``seq``."""
     seq = row["seq"]
     if row["mac"]:
         if not hmac.compare_digest(AuditEntry.mac_of(row["hash"], key), row["mac"]):
-            rep.add(f"entry #{seq}: its MAC does not match (the entry was written or "
-                    "re-hashed without the audit key)", limit)
+            rep.add(
+                f"entry #{seq}: its MAC does not match (the entry was written or "
+                "re-hashed without the audit key)",
+                limit,
+            )
         else:
             rep.keyed += 1
         return seq
     if keyed_seq is not None or seq >= mac_from:
-        rep.add(f"entry #{seq}: it has no MAC (written or re-written without the "
-                "audit key; only entries before AUDIT_MAC_REQUIRED_FROM = "
-                f"#{mac_from} may lack one)", limit)
+        rep.add(
+            f"entry #{seq}: it has no MAC (written or re-written without the "
+            "audit key; only entries before AUDIT_MAC_REQUIRED_FROM = "
+            f"#{mac_from} may lack one)",
+            limit,
+        )
     return keyed_seq
 
 
-def _check_unseen_anchors(rep: ChainReport, want: dict[int, list[HeadAnchor]], *,
-                          limit: int) -> None:
+def _check_unseen_anchors(
+    rep: ChainReport, want: dict[int, list[HeadAnchor]], *, limit: int
+) -> None:
     """Published heads of a whole chain that no entry matched: deleted or truncated."""
     last = rep.head_seq or 0
     for seq in sorted(want):
         for a in want[seq]:
             if seq > last:
-                rep.add(f"the head #{seq} published in {a.source} is beyond the last entry "
-                        f"#{rep.head_seq} (entries at the end were deleted: the chain was "
-                        "truncated)", limit)
+                rep.add(
+                    f"the head #{seq} published in {a.source} is beyond the last entry "
+                    f"#{rep.head_seq} (entries at the end were deleted: the chain was "
+                    "truncated)",
+                    limit,
+                )
             else:
-                rep.add(f"entry #{seq}, whose hash was published in {a.source}, is missing "
-                        "(deleted)", limit)
+                rep.add(
+                    f"entry #{seq}, whose hash was published in {a.source}, is missing (deleted)",
+                    limit,
+                )
 
 
-def verify_chain_report(*, expect_head: str | None = None, limit: int = 50,
-                        key: str | bytes | None = None, published: bool = True,
-                        head_dir=None) -> ChainReport:
+def verify_chain_report(
+    *,
+    expect_head: str | None = None,
+    limit: int = 50,
+    key: str | bytes | None = None,
+    published: bool = True,
+    head_dir=None,
+) -> ChainReport:
     """Check the whole trail in the database: every hash, link and MAC, from genesis.
 
     Parameters
@@ -350,38 +415,56 @@ def verify_chain_report(*, expect_head: str | None = None, limit: int = 50,
     if published:
         anchors, bad_files = published_heads(head_dir=head_dir, key=key)
     rows = (export_row(e) for e in AuditEntry.objects.order_by("seq").iterator(chunk_size=2000))
-    rep = _check_entries(rows, contiguous=True, expect_head=expect_head, limit=limit, key=key,
-                         anchors=anchors)
+    rep = _check_entries(
+        rows, contiguous=True, expect_head=expect_head, limit=limit, key=key, anchors=anchors
+    )
     for problem in bad_files:
         rep.add(problem, limit)
     return rep
 
 
-def verify_export(data: dict, *, expect_head: str | None = None, limit: int = 50,
-                  key: str | bytes | None = None) -> ChainReport:
+def verify_export(
+    data: dict, *, expect_head: str | None = None, limit: int = 50, key: str | bytes | None = None
+) -> ChainReport:
     """Check a JSON export (:func:`export_json`) without the database.
 
     A complete export (no filters) is checked as a chain from genesis; a filtered one has each
     entry's hash recomputed and the links checked where consecutive entries are adjacent.
     """
     if data.get("format") != EXPORT_FORMAT or not isinstance(data.get("entries"), list):
-        raise ValueError(f"not a dynerr audit export (expected format {EXPORT_FORMAT!r} with an "
-                         "'entries' list)")
+        raise ValueError(
+            f"not a dynerr audit export (expected format {EXPORT_FORMAT!r} with an 'entries' list)"
+        )
     for i, row in enumerate(data["entries"]):
         missing = [c for c in _REQUIRED_COLUMNS if c not in row]
         if missing:
             raise ValueError(f"entry {i} of the export lacks {', '.join(missing)}")
-    return _check_entries(data["entries"], contiguous=not data.get("filters"),
-                          expect_head=expect_head, limit=limit, key=key)
+    return _check_entries(
+        data["entries"],
+        contiguous=not data.get("filters"),
+        expect_head=expect_head,
+        limit=limit,
+        key=key,
+    )
 
 
 def export_row(e: AuditEntry) -> dict:
     """One entry as exported: the hashed fields exactly as hashed, plus seq and both hashes."""
     p = e.payload()
-    return {"seq": e.seq, "at": p["at"], "actor": p["actor"], "action": p["action"],
-            "model": p["model"], "object_pk": p["object_pk"], "object_repr": p["object_repr"],
-            "changes": p["changes"], "reason": p["reason"], "prev_hash": e.prev_hash,
-            "hash": e.hash, "mac": e.mac}
+    return {
+        "seq": e.seq,
+        "at": p["at"],
+        "actor": p["actor"],
+        "action": p["action"],
+        "model": p["model"],
+        "object_pk": p["object_pk"],
+        "object_repr": p["object_repr"],
+        "changes": p["changes"],
+        "reason": p["reason"],
+        "prev_hash": e.prev_hash,
+        "hash": e.hash,
+        "mac": e.mac,
+    }
 
 
 def export_json(entries: Iterable[AuditEntry], *, filters: dict | None = None) -> Iterator[str]:
@@ -390,8 +473,11 @@ def export_json(entries: Iterable[AuditEntry], *, filters: dict | None = None) -
     ``changes`` is kept as JSON and ``at`` as the ISO string that was hashed, so
     :func:`verify_export` (or any SHA-256 tool, see ``docs``) can recompute every hash.
     """
-    head = {"format": EXPORT_FORMAT, "exported_at": timezone.now().isoformat(),
-            "filters": filters or {}}
+    head = {
+        "format": EXPORT_FORMAT,
+        "exported_at": timezone.now().isoformat(),
+        "filters": filters or {},
+    }
     yield json.dumps(head, ensure_ascii=False)[:-1] + ', "entries": [\n'
     last = None
     for i, e in enumerate(entries):
@@ -413,8 +499,12 @@ def export_csv(entries: Iterable[AuditEntry]) -> Iterator[str]:
         row = export_row(e)
         row["changes"] = canonical_json(row["changes"], ensure_ascii=False).decode()
         # Names, reasons and object texts are typed by users: never a live formula.
-        w.writerow([spreadsheet_safe(v) if isinstance(v, str) else v
-                    for v in (row[c] for c in EXPORT_COLUMNS)])
+        w.writerow(
+            [
+                spreadsheet_safe(v) if isinstance(v, str) else v
+                for v in (row[c] for c in EXPORT_COLUMNS)
+            ]
+        )
         yield buf.getvalue()
 
 
@@ -466,20 +556,25 @@ def head_document(*, key: str | bytes | None = None) -> dict:
     signature}`` where ``signature = HMAC-SHA256(key, "dynerr-audit-head/1:" + canonical JSON
     of the other fields)``."""
     head = chain_head() or {"seq": 0, "hash": GENESIS, "mac": "", "at": None}
-    body = {"format": HEAD_FORMAT, "lab": settings.LAB_NAME,
-            "published_at": timezone.now().isoformat(), **head}
+    body = {
+        "format": HEAD_FORMAT,
+        "lab": settings.LAB_NAME,
+        "published_at": timezone.now().isoformat(),
+        **head,
+    }
     return {**body, "signature": _head_signature(body, key)}
 
 
-def read_head_document(data: dict, *, source: str, key: str | bytes | None = None
-                       ) -> HeadAnchor:
+def read_head_document(data: dict, *, source: str, key: str | bytes | None = None) -> HeadAnchor:
     """Check a head document's signature; raises ``ValueError`` naming ``source``."""
     if not isinstance(data, dict) or data.get("format") != HEAD_FORMAT:
         raise ValueError(f"{source}: not a dynerr audit head (expected format {HEAD_FORMAT!r})")
     body = {k: v for k, v in data.items() if k != "signature"}
     if not hmac.compare_digest(_head_signature(body, key), str(data.get("signature", ""))):
-        raise ValueError(f"{source}: its signature does not match (the head file was forged "
-                         "or damaged, or signed with another key)")
+        raise ValueError(
+            f"{source}: its signature does not match (the head file was forged "
+            "or damaged, or signed with another key)"
+        )
     return HeadAnchor(seq=int(data["seq"]), hash=str(data["hash"]), source=source)
 
 
@@ -505,15 +600,24 @@ def publish_head(*, directory=None, key: str | bytes | None = None):
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
-    audit_record(action=AuditEntry.Action.EVENT, model="core.auditentry", object_pk="*",
-                 object_repr="audit chain head published",
-                 changes={"event": "head_published", "seq": doc["seq"], "hash": doc["hash"],
-                          "file": path.name})
+    audit_record(
+        action=AuditEntry.Action.EVENT,
+        model="core.auditentry",
+        object_pk="*",
+        object_repr="audit chain head published",
+        changes={
+            "event": "head_published",
+            "seq": doc["seq"],
+            "hash": doc["hash"],
+            "file": path.name,
+        },
+    )
     return path
 
 
-def published_heads(*, head_dir=None, key: str | bytes | None = None
-                    ) -> tuple[list[HeadAnchor], list[str]]:
+def published_heads(
+    *, head_dir=None, key: str | bytes | None = None
+) -> tuple[list[HeadAnchor], list[str]]:
     """Every head published outside the trail, and one problem per unreadable head file.
 
     Head files of ``head_dir`` (default ``settings.AUDIT_HEAD_DIR``; their signatures are
@@ -635,11 +739,15 @@ BEGIN SELECT RAISE(ABORT, 'audit entries are append-only: DELETE refused'); END"
 
 def audit_unguard_sql(vendor: str) -> list[str]:
     if vendor == "postgresql":
-        return [f"DROP TRIGGER IF EXISTS {AUDIT_TABLE}_append_only ON {AUDIT_TABLE}",
-                f"DROP FUNCTION IF EXISTS {AUDIT_TABLE}_append_only()"]
+        return [
+            f"DROP TRIGGER IF EXISTS {AUDIT_TABLE}_append_only ON {AUDIT_TABLE}",
+            f"DROP FUNCTION IF EXISTS {AUDIT_TABLE}_append_only()",
+        ]
     if vendor == "sqlite":
-        return [f"DROP TRIGGER IF EXISTS {AUDIT_TABLE}_no_update",
-                f"DROP TRIGGER IF EXISTS {AUDIT_TABLE}_no_delete"]
+        return [
+            f"DROP TRIGGER IF EXISTS {AUDIT_TABLE}_no_update",
+            f"DROP TRIGGER IF EXISTS {AUDIT_TABLE}_no_delete",
+        ]
     return []
 
 

@@ -58,8 +58,14 @@ def canonical_json(
         Called for objects JSON cannot represent (``str`` turns datetimes into text);
         None raises ``TypeError`` for them.
     """
-    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=ensure_ascii,
-                      allow_nan=allow_nan, default=default)
+    text = json.dumps(
+        obj,
+        sort_keys=True,
+        separators=(",", ":"),
+        ensure_ascii=ensure_ascii,
+        allow_nan=allow_nan,
+        default=default,
+    )
     return text.encode()
 
 

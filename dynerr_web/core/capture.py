@@ -34,8 +34,15 @@ from django.db.models.signals import post_migrate
 from .audit import audit_label
 from .models import AuditCapture, AuditEntry
 
-__all__ = ["CAPTURE_TABLE", "PendingChange", "capture_sql", "captured_tables",
-           "install_capture", "reconcile_capture", "unreconciled_changes"]
+__all__ = [
+    "CAPTURE_TABLE",
+    "PendingChange",
+    "capture_sql",
+    "captured_tables",
+    "install_capture",
+    "reconcile_capture",
+    "unreconciled_changes",
+]
 
 CAPTURE_TABLE = "core_auditcapture"
 AUDIT_TABLE = "core_auditentry"
@@ -48,8 +55,11 @@ DIGEST_COLUMNS = ("password", "key", "secret", "curves")
 #: Tables whose primary key is a secret (an API token's key): captured as ``sha256:<16 hex>``,
 #: as :func:`.audit._identity` names it.
 SECRET_PK_TABLES = frozenset({"authtoken_token"})
-_ACTION = {"I": AuditEntry.Action.CREATE, "U": AuditEntry.Action.UPDATE,
-           "D": AuditEntry.Action.DELETE}
+_ACTION = {
+    "I": AuditEntry.Action.CREATE,
+    "U": AuditEntry.Action.UPDATE,
+    "D": AuditEntry.Action.DELETE,
+}
 
 
 def captured_tables() -> list[tuple[str, str, str, str, str]]:
@@ -75,8 +85,15 @@ def captured_tables() -> list[tuple[str, str, str, str, str]]:
             through = f.remote_field.through
             if through._meta.auto_created:
                 owner_col = through._meta.get_field(f.m2m_field_name()).column
-                out.append((through._meta.db_table, label, owner_col,
-                            str(AuditEntry.Action.UPDATE), through._meta.pk.column))
+                out.append(
+                    (
+                        through._meta.db_table,
+                        label,
+                        owner_col,
+                        str(AuditEntry.Action.UPDATE),
+                        through._meta.pk.column,
+                    )
+                )
     return sorted(set(out))
 
 
@@ -87,7 +104,9 @@ def capture_sql(tables=None) -> list[str]:
         f"""IF j ? '{c}' THEN
     j := jsonb_set(j, '{{{c}}}', to_jsonb('sha256:' || left(encode(sha256(convert_to(
            j->>'{c}', 'UTF8')), 'hex'), 16)));
-  END IF;""" for c in DIGEST_COLUMNS)
+  END IF;"""
+        for c in DIGEST_COLUMNS
+    )
     secret = ", ".join(f"'{t}'" for t in sorted(SECRET_PK_TABLES))
     ignored = "ARRAY[" + ", ".join(f"'{c}'" for c in sorted(IGNORED_COLUMNS)) + "]"
     sql = [
@@ -170,12 +189,15 @@ FOR EACH ROW EXECUTE FUNCTION dynerr_capture('{label}', '{owner_col}', '{action}
 def uncapture_sql(tables=None) -> list[str]:
     tables = captured_tables() if tables is None else tables
     sql = [f'DROP TRIGGER IF EXISTS dynerr_capture ON "{t[0]}"' for t in tables]
-    return [*sql, f"DROP TRIGGER IF EXISTS dynerr_capture ON {AUDIT_TABLE}",
-            f"DROP TRIGGER IF EXISTS {CAPTURE_TABLE}_guard ON {CAPTURE_TABLE}",
-            f"DROP FUNCTION IF EXISTS {CAPTURE_TABLE}_guard()",
-            "DROP FUNCTION IF EXISTS dynerr_capture()",
-            "DROP FUNCTION IF EXISTS dynerr_capture_audit()",
-            "DROP FUNCTION IF EXISTS dynerr_capture_mask(jsonb)"]
+    return [
+        *sql,
+        f"DROP TRIGGER IF EXISTS dynerr_capture ON {AUDIT_TABLE}",
+        f"DROP TRIGGER IF EXISTS {CAPTURE_TABLE}_guard ON {CAPTURE_TABLE}",
+        f"DROP FUNCTION IF EXISTS {CAPTURE_TABLE}_guard()",
+        "DROP FUNCTION IF EXISTS dynerr_capture()",
+        "DROP FUNCTION IF EXISTS dynerr_capture_audit()",
+        "DROP FUNCTION IF EXISTS dynerr_capture_mask(jsonb)",
+    ]
 
 
 def install_capture(conn=None) -> None:
@@ -235,8 +257,10 @@ class PendingChange:
     def describe(self) -> str:
         cols = ", ".join(sorted(k for k in self.changes)) or "no column"
         verb = {"I": "INSERT into", "U": "UPDATE of", "D": "DELETE from"}[self.op]
-        return (f"capture #{self.capture_id}: {verb} {self.table} row {self.object_pk} "
-                f"({cols}) by database user {self.db_user}")
+        return (
+            f"capture #{self.capture_id}: {verb} {self.table} row {self.object_pk} "
+            f"({cols}) by database user {self.db_user}"
+        )
 
 
 def _diff(cap: AuditCapture) -> dict:
@@ -245,8 +269,11 @@ def _diff(cap: AuditCapture) -> dict:
         return {k: [None, v] for k, v in new.items()}
     if cap.op == "D":
         return {k: [v, None] for k, v in old.items()}
-    return {k: [old.get(k), new.get(k)] for k in sorted(set(old) | set(new))
-            if old.get(k) != new.get(k) and k not in IGNORED_COLUMNS}
+    return {
+        k: [old.get(k), new.get(k)]
+        for k in sorted(set(old) | set(new))
+        if old.get(k) != new.get(k) and k not in IGNORED_COLUMNS
+    }
 
 
 def _match(min_age_s: float, *, write: bool) -> list[int]:
@@ -256,8 +283,10 @@ def _match(min_age_s: float, *, write: bool) -> list[int]:
         rows = cur.fetchall()
         matched = [(seq, cid) for cid, seq in rows if seq is not None]
         if write and matched:
-            cur.executemany(f"UPDATE {CAPTURE_TABLE} SET entry_seq = %s WHERE id = %s",  # noqa: S608
-                            matched)
+            cur.executemany(
+                f"UPDATE {CAPTURE_TABLE} SET entry_seq = %s WHERE id = %s",  # noqa: S608
+                matched,
+            )
     return sorted(cid for cid, seq in rows if seq is None)
 
 
@@ -270,8 +299,11 @@ def unreconciled_changes(*, min_age_s: float = 0.0) -> list[PendingChange]:
     for cap in AuditCapture.objects.filter(id__in=ids).order_by("id"):
         diff = _diff(cap)
         if diff:
-            out.append(PendingChange(cap.id, cap.table_name, cap.op, cap.model,
-                                     cap.object_pk, cap.db_user, diff))
+            out.append(
+                PendingChange(
+                    cap.id, cap.table_name, cap.op, cap.model, cap.object_pk, cap.db_user, diff
+                )
+            )
     return out
 
 
@@ -301,18 +333,28 @@ def reconcile_capture(*, min_age_s: float = 0.0) -> int:
                 cap.save(update_fields=["entry_seq"])
                 continue
             verb = {"I": "INSERT", "U": "UPDATE", "D": "DELETE"}[cap.op]
-            captured = {"id": cap.id, "table": cap.table_name, "op": verb,
-                        "row_pk": cap.row_pk, "db_user": cap.db_user,
-                        "at": cap.at.isoformat()}
-            with audit_context(reason=f"captured by a database trigger: a {verb} of "
-                                      f"{cap.table_name} made outside the application's audit "
-                                      f"(bulk write or raw SQL) by database user "
-                                      f"{cap.db_user}"):
+            captured = {
+                "id": cap.id,
+                "table": cap.table_name,
+                "op": verb,
+                "row_pk": cap.row_pk,
+                "db_user": cap.db_user,
+                "at": cap.at.isoformat(),
+            }
+            with audit_context(
+                reason=f"captured by a database trigger: a {verb} of "
+                f"{cap.table_name} made outside the application's audit "
+                f"(bulk write or raw SQL) by database user "
+                f"{cap.db_user}"
+            ):
                 entry = audit_record(
-                    action=cap.action, model=cap.model, object_pk=cap.object_pk,
+                    action=cap.action,
+                    model=cap.model,
+                    object_pk=cap.object_pk,
                     object_repr=f"{cap.model} {cap.object_pk} ({cap.table_name} row "
-                                f"{cap.row_pk}, captured)",
-                    changes={**diff, "captured": captured})
+                    f"{cap.row_pk}, captured)",
+                    changes={**diff, "captured": captured},
+                )
             cap.entry_seq = entry.seq
             cap.save(update_fields=["entry_seq"])
             n += 1

@@ -11,8 +11,15 @@ from __future__ import annotations
 
 from rest_framework import serializers
 
-__all__ = ["ListFilter", "bool_filter", "choice_filter", "date_filter", "id_filter", "list_filters",
-           "text_filter"]
+__all__ = [
+    "ListFilter",
+    "bool_filter",
+    "choice_filter",
+    "date_filter",
+    "id_filter",
+    "list_filters",
+    "text_filter",
+]
 
 # Primary keys are BigAutoField: a larger number can match nothing and overflows the database.
 _MAX_ID = 2**63 - 1
@@ -20,8 +27,9 @@ _MAX_ID = 2**63 - 1
 
 def id_filter(what: str) -> serializers.IntegerField:
     """An optional primary key (a positive integer) of `what`."""
-    return serializers.IntegerField(required=False, min_value=1, max_value=_MAX_ID,
-                                    help_text=f"id of the {what}")
+    return serializers.IntegerField(
+        required=False, min_value=1, max_value=_MAX_ID, help_text=f"id of the {what}"
+    )
 
 
 def date_filter(what: str) -> serializers.DateField:
@@ -42,8 +50,7 @@ def text_filter(what: str, *, max_length: int = 200) -> serializers.CharField:
 
 def bool_filter(what: str) -> serializers.BooleanField:
     """An optional boolean (``true``/``false``/``1``/``0``)."""
-    return serializers.BooleanField(required=False, allow_null=True, default=None,
-                                    help_text=what)
+    return serializers.BooleanField(required=False, allow_null=True, default=None, help_text=what)
 
 
 class ListFilter(serializers.Serializer):
@@ -56,8 +63,11 @@ def list_filters(filter_class: type[ListFilter], query_params) -> dict:
     An empty value (``?device=``, as an HTML form sends it) means "no filter". Raises DRF's
     ``ValidationError`` (a 400 in the API) naming each bad parameter.
     """
-    data = {k: v for k, v in query_params.items() if k in filter_class._declared_fields
-            and v not in ("", None)}
+    data = {
+        k: v
+        for k, v in query_params.items()
+        if k in filter_class._declared_fields and v not in ("", None)
+    }
     inp = filter_class(data=data)
     inp.is_valid(raise_exception=True)
     return {k: v for k, v in inp.validated_data.items() if v not in (None, "")}
@@ -75,9 +85,15 @@ def page_filters(request, filter_class: type[ListFilter]) -> dict:
     except ValidationError as exc:
         bad = exc.detail if isinstance(exc.detail, dict) else {}
     for name, errors in bad.items():
-        messages.error(request, _("The filter “%(name)s=%(value)s” was not applied: %(reason)s")
-                       % {"name": name, "value": request.GET.get(name, "")[:60],
-                          "reason": " ".join(str(e) for e in errors)})
+        messages.error(
+            request,
+            _("The filter “%(name)s=%(value)s” was not applied: %(reason)s")
+            % {
+                "name": name,
+                "value": request.GET.get(name, "")[:60],
+                "reason": " ".join(str(e) for e in errors),
+            },
+        )
     kept = request.GET.copy()
     for name in bad:
         kept.pop(name, None)

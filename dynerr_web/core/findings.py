@@ -44,17 +44,22 @@ def _band_split(d: dict) -> str:
         "%(motion)s motion band (%(lo)s–%(hi)s Hz), %(noise)s high-frequency noise "
         "(above %(noise_hz)s Hz)."
     ) % {
-        "drift": _p(d.get("drift_pct")), "drift_hz": _n(d.get("drift_hz")),
-        "motion": _p(d.get("motion_pct")), "lo": _n(d.get("motion_lo_hz")),
-        "hi": _n(d.get("motion_hi_hz")), "noise": _p(d.get("noise_pct")),
+        "drift": _p(d.get("drift_pct")),
+        "drift_hz": _n(d.get("drift_hz")),
+        "motion": _p(d.get("motion_pct")),
+        "lo": _n(d.get("motion_lo_hz")),
+        "hi": _n(d.get("motion_hi_hz")),
+        "noise": _p(d.get("noise_pct")),
         "noise_hz": _n(d.get("noise_hz")),
     }
 
 
 def _band_dominant(d: dict) -> str:
     return _("%(band)s holds %(pct)s of the error variance (σ = %(bs)s° of %(s)s°).") % {
-        "band": _band_name(d.get("band", "")), "pct": _p(d.get("pct")),
-        "bs": _n(d.get("band_sigma_deg")), "s": _n(d.get("sigma_deg")),
+        "band": _band_name(d.get("band", "")),
+        "pct": _p(d.get("pct")),
+        "bs": _n(d.get("band_sigma_deg")),
+        "s": _n(d.get("sigma_deg")),
     }
 
 
@@ -62,8 +67,12 @@ def _sigma_mismatch(d: dict) -> str:
     return _(
         "Spectral and time-domain σ disagree by %(pct)s (%(s)s° vs %(st)s°, %(method)s): "
         "the record may not be stationary."
-    ) % {"pct": _p(d.get("pct")), "s": _n(d.get("sigma_deg")),
-         "st": _n(d.get("sigma_time_deg")), "method": d.get("method", "")}
+    ) % {
+        "pct": _p(d.get("pct")),
+        "s": _n(d.get("sigma_deg")),
+        "st": _n(d.get("sigma_time_deg")),
+        "method": d.get("method", ""),
+    }
 
 
 def _unresolved_drift(d: dict) -> str:
@@ -71,8 +80,11 @@ def _unresolved_drift(d: dict) -> str:
         "%(pct)s of the error variance lies below %(res)s Hz, the estimate's resolution "
         "(periods longer than %(period)s s): a drift slower than the analysis resolves, so σ "
         "depends on the record length and the record may not be stationary."
-    ) % {"pct": _p(d.get("pct")), "res": _n(d.get("resolution_hz")),
-         "period": _n(d.get("period_s"), 4)}
+    ) % {
+        "pct": _p(d.get("pct")),
+        "res": _n(d.get("resolution_hz")),
+        "period": _n(d.get("period_s"), 4),
+    }
 
 
 def _mean_dominates(d: dict) -> str:
@@ -84,7 +96,9 @@ def _mean_dominates(d: dict) -> str:
 
 def _user_band(d: dict) -> str:
     return _("σ in %(f1)s–%(f2)s Hz is %(bs)s° (%(pct)s of the error variance).") % {
-        "f1": _n(d.get("f1_hz")), "f2": _n(d.get("f2_hz")), "bs": _n(d.get("band_sigma_deg")),
+        "f1": _n(d.get("f1_hz")),
+        "f2": _n(d.get("f2_hz")),
+        "bs": _n(d.get("band_sigma_deg")),
         "pct": _p(d.get("pct")),
     }
 
@@ -165,14 +179,15 @@ def distribution_label(name: str) -> str:
 def budget_findings(budget: dict | None) -> list[str]:
     """The findings of an uncertainty budget (``budget["findings"]``) in the active language."""
     return finding_texts({"finding_details": list((budget or {}).get("findings") or [])})
+
+
 def _interval_unreliable(d: dict) -> str:
     return _(
         "The 95 %% interval of σ (ν = %(dof)s) may not hold the true σ: %(pct)s of the error "
         "variance is at periods longer than %(period)s s (half the record), a drift the record "
         "hardly resolves; centring the record removes part of it, so σ and its interval may be "
         "low. Record longer, or find the drift's cause."
-    ) % {"dof": _n(d.get("dof_sigma")), "pct": _p(d.get("pct")),
-         "period": _n(d.get("period_s"), 4)}
+    ) % {"dof": _n(d.get("dof_sigma")), "pct": _p(d.get("pct")), "period": _n(d.get("period_s"), 4)}
 
 
 def _interval_widened(d: dict) -> str:
@@ -180,8 +195,11 @@ def _interval_widened(d: dict) -> str:
         "The 95 %% interval of σ was extended to %(lo)s–%(hi)s° so that it holds the "
         "time-domain σ %(st)s° as well: Welch's per-segment centring loses the error that "
         "varies slower than a segment."
-    ) % {"lo": _n(d.get("ci_lo_deg")), "hi": _n(d.get("ci_hi_deg")),
-         "st": _n(d.get("sigma_time_deg"))}
+    ) % {
+        "lo": _n(d.get("ci_lo_deg")),
+        "hi": _n(d.get("ci_hi_deg")),
+        "st": _n(d.get("sigma_time_deg")),
+    }
 
 
 def _motion_band_widened(d: dict) -> str:
@@ -189,9 +207,13 @@ def _motion_band_widened(d: dict) -> str:
         "The given motion band %(glo)s–%(ghi)s Hz was widened to %(lo)s–%(hi)s Hz (2.5 × the "
         "%(res)s Hz resolution each side) so that the estimate's leakage from the motion is "
         "not counted as drift or noise."
-    ) % {"glo": _n(d.get("given_lo_hz"), 4), "ghi": _n(d.get("given_hi_hz"), 4),
-         "lo": _n(d.get("lo_hz"), 4), "hi": _n(d.get("hi_hz"), 4),
-         "res": _n(d.get("resolution_hz"))}
+    ) % {
+        "glo": _n(d.get("given_lo_hz"), 4),
+        "ghi": _n(d.get("given_hi_hz"), 4),
+        "lo": _n(d.get("lo_hz"), 4),
+        "hi": _n(d.get("hi_hz"), 4),
+        "res": _n(d.get("resolution_hz")),
+    }
 
 
 _WORDING: dict[str, Callable[[dict], str]] = {
@@ -233,8 +255,11 @@ def _latency_start_share(d: dict) -> str:
         "The estimated latency %(lat)s s is %(pct)s of the %(dt)s s between the first samples "
         "of the two logs: their relative clocks may not be one clock (or not start together); "
         "check how the logs were started."
-    ) % {"lat": _n(d.get("latency_s")), "pct": _p(d.get("share_pct")),
-         "dt": _n(d.get("start_diff_s"), 4)}
+    ) % {
+        "lat": _n(d.get("latency_s")),
+        "pct": _p(d.get("share_pct")),
+        "dt": _n(d.get("start_diff_s"), 4),
+    }
 
 
 def _gap_split(d: dict) -> str:
@@ -242,11 +267,16 @@ def _gap_split(d: dict) -> str:
         "%(n)s hole(s) in time (the longest %(hole)s s, in %(source)s) split the overlap "
         "into %(parts)s part(s); the longest part, %(a)s–%(b)s s (%(kept)s s of %(total)s s), "
         "was evaluated."
-    ) % {"n": d.get("n_holes"), "hole": _n(d.get("longest_hole_s"), 4),
-         "source": d.get("source", ""),
-         "parts": d.get("n_parts"), "a": _n(d.get("kept_start_s"), 6),
-         "b": _n(d.get("kept_end_s"), 6), "kept": _n(d.get("kept_s"), 4),
-         "total": _n(d.get("overlap_s"), 4)}
+    ) % {
+        "n": d.get("n_holes"),
+        "hole": _n(d.get("longest_hole_s"), 4),
+        "source": d.get("source", ""),
+        "parts": d.get("n_parts"),
+        "a": _n(d.get("kept_start_s"), 6),
+        "b": _n(d.get("kept_end_s"), 6),
+        "kept": _n(d.get("kept_s"), 4),
+        "total": _n(d.get("overlap_s"), 4),
+    }
 
 
 def _resampled_median_rate(d: dict) -> str:
@@ -256,19 +286,30 @@ def _resampled_median_rate(d: dict) -> str:
         "was taken at its own instants and put on a uniform %(fs)s Hz grid, each grid point "
         "taking the nearest sample (%(filled)s points filled, %(dropped)s samples left out); "
         "σ at the own instants %(s_own)s°, on the grid %(s_grid)s° (%(moved)s %%)."
-    ) % {"clock": _role(d.get("clock", "")), "lo": _n(d.get("min_step_s")),
-         "hi": _n(d.get("max_step_s")), "h": _n(step),
-         "fs": _n(1.0 / step if step else None, 4), "filled": d.get("n_filled"),
-         "dropped": d.get("n_dropped"), "s_own": _n(d.get("sigma_own_deg"), 4),
-         "s_grid": _n(d.get("sigma_grid_deg"), 4), "moved": _n(d.get("sigma_change_pct"), 2)}
+    ) % {
+        "clock": _role(d.get("clock", "")),
+        "lo": _n(d.get("min_step_s")),
+        "hi": _n(d.get("max_step_s")),
+        "h": _n(step),
+        "fs": _n(1.0 / step if step else None, 4),
+        "filled": d.get("n_filled"),
+        "dropped": d.get("n_dropped"),
+        "s_own": _n(d.get("sigma_own_deg"), 4),
+        "s_grid": _n(d.get("sigma_grid_deg"), 4),
+        "moved": _n(d.get("sigma_change_pct"), 2),
+    }
 
 
 def _interpolated_across_missing(d: dict) -> str:
     return _(
         "%(source)s has %(n)s step(s) longer than 1.5 median steps (up to %(max)s s, median "
         "%(h)s s) inside the overlap: it was interpolated across them."
-    ) % {"source": d.get("source", ""), "n": d.get("n_steps"), "max": _n(d.get("max_step_s")),
-         "h": _n(d.get("median_step_s"))}
+    ) % {
+        "source": d.get("source", ""),
+        "n": d.get("n_steps"),
+        "max": _n(d.get("max_step_s")),
+        "h": _n(d.get("median_step_s")),
+    }
 
 
 def _device_interpolated(d: dict) -> str:
@@ -277,8 +318,11 @@ def _device_interpolated(d: dict) -> str:
         "The device (%(fd)s Hz) was interpolated linearly at the %(fc)s Hz reference instants "
         "(the sparser clock): an uncorrelated device noise would show %(pct)s lower in σ (the "
         "motion and slow errors are kept)."
-    ) % {"fd": _n(d.get("device_fs_hz"), 4), "fc": _n(d.get("clock_fs_hz"), 4),
-         "pct": _p(None if change is None else -float(change))}
+    ) % {
+        "fd": _n(d.get("device_fs_hz"), 4),
+        "fc": _n(d.get("clock_fs_hz"), 4),
+        "pct": _p(None if change is None else -float(change)),
+    }
 
 
 def _low_device_rate(d: dict) -> str:
@@ -289,8 +333,13 @@ def _low_device_rate(d: dict) -> str:
         "frequency %(hi)s Hz (99 %% of the reference's variance lies below it): dynamic "
         "errors above %(nyq)s Hz alias into the error and the latency resolves coarsely; at "
         "least %(need)s Hz is expected."
-    ) % {"fs": _n(fs, 4), "k": _n(d.get("samples_per_period")), "hi": _n(hi),
-         "nyq": _n(None if fs is None else fs / 2), "need": _n(None if hi is None else 6 * hi)}
+    ) % {
+        "fs": _n(fs, 4),
+        "k": _n(d.get("samples_per_period")),
+        "hi": _n(hi),
+        "nyq": _n(None if fs is None else fs / 2),
+        "need": _n(None if hi is None else 6 * hi),
+    }
 
 
 def _heading_detected(d: dict) -> str:
@@ -302,7 +351,8 @@ def _heading_detected(d: dict) -> str:
     else:
         why = _("channels named %(names)s") % {"names": names}
     return _("Evaluated as a heading (%(why)s): the error was wrapped into (−180°, 180°].") % {
-        "why": why}
+        "why": why
+    }
 
 
 def _heading_steps_on_clock(d: dict) -> str:
@@ -320,23 +370,23 @@ def _shorter_than_program(d: dict) -> str:
         "The record is %(t)s s long but program %(p)s runs %(pt)s s: only %(pct)s of the "
         "program was recorded. Check that the whole log was chosen; a short record may fail "
         "the certificate's record-length condition."
-    ) % {"t": _n(duration, 4), "p": d.get("program", ""), "pt": _n(program_s, 4),
-         "pct": _p(share)}
+    ) % {"t": _n(duration, 4), "p": d.get("program", ""), "pt": _n(program_s, 4), "pct": _p(share)}
 
 
-_WORDING.update({
-    "shorter_than_program": _shorter_than_program,
-    "rezeroed": _rezeroed,
-    "latency_start_share": _latency_start_share,
-    "gap_split": _gap_split,
-    "resampled_median_rate": _resampled_median_rate,
-    "interpolated_across_missing": _interpolated_across_missing,
-    "device_interpolated": _device_interpolated,
-    "low_device_rate": _low_device_rate,
-    "heading_detected": _heading_detected,
-    "heading_steps_on_clock": _heading_steps_on_clock,
-})
-
+_WORDING.update(
+    {
+        "shorter_than_program": _shorter_than_program,
+        "rezeroed": _rezeroed,
+        "latency_start_share": _latency_start_share,
+        "gap_split": _gap_split,
+        "resampled_median_rate": _resampled_median_rate,
+        "interpolated_across_missing": _interpolated_across_missing,
+        "device_interpolated": _device_interpolated,
+        "low_device_rate": _low_device_rate,
+        "heading_detected": _heading_detected,
+        "heading_steps_on_clock": _heading_steps_on_clock,
+    }
+)
 
 
 def finding_text(d: dict) -> str:

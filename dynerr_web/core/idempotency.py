@@ -46,9 +46,17 @@ def clean_key(key: str | None) -> str | None:
     if key is None or key == "":
         return None
     if not _KEY.match(key):
-        raise ValidationError({"idempotency_key": ValidationError(
-            _("An idempotency key is 1 to 200 printable ASCII characters without spaces (e.g. "
-              "a UUID)."), code="idempotency_key_invalid")})
+        raise ValidationError(
+            {
+                "idempotency_key": ValidationError(
+                    _(
+                        "An idempotency key is 1 to 200 printable ASCII characters without "
+                        "spaces (e.g. a UUID)."
+                    ),
+                    code="idempotency_key_invalid",
+                )
+            }
+        )
     return key
 
 
@@ -71,10 +79,18 @@ def replay(*, user, scope: str, key: str | None, fingerprint: str) -> int | None
     if row is None:
         return None
     if row.fingerprint != fingerprint:
-        raise ValidationError({"idempotency_key": ValidationError(
-            _("This idempotency key was used for another upload (%(scope)s %(id)s, other "
-              "files or choices); send a new key.") % {"scope": scope, "id": row.object_id},
-            code="idempotency_key_reused")})
+        raise ValidationError(
+            {
+                "idempotency_key": ValidationError(
+                    _(
+                        "This idempotency key was used for another upload (%(scope)s %(id)s, other "
+                        "files or choices); send a new key."
+                    )
+                    % {"scope": scope, "id": row.object_id},
+                    code="idempotency_key_reused",
+                )
+            }
+        )
     return row.object_id
 
 
@@ -91,7 +107,8 @@ def claim(*, user, scope: str, key: str | None, fingerprint: str, object_id: int
         return
     try:
         with transaction.atomic():
-            IdempotencyKey.objects.create(user=user, scope=scope, key=key,
-                                          fingerprint=fingerprint, object_id=object_id)
+            IdempotencyKey.objects.create(
+                user=user, scope=scope, key=key, fingerprint=fingerprint, object_id=object_id
+            )
     except IntegrityError as exc:
         raise IdempotencyConflict(key) from exc

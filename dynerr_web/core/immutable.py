@@ -19,19 +19,29 @@ class ImmutableQuerySet(models.QuerySet):
     signals."""
 
     def update(self, **kwargs):
-        raise ValidationError(_("%(model)s rows are kept unchanged; update() is refused.")
-                              % {"model": self.model._meta.verbose_name}, code="immutable")
+        raise ValidationError(
+            _("%(model)s rows are kept unchanged; update() is refused.")
+            % {"model": self.model._meta.verbose_name},
+            code="immutable",
+        )
 
     def bulk_update(self, objs, fields, batch_size=None):
         # Refused here, before bulk_update opens its transaction around update().
         return self.update()
 
     def delete(self):
-        raise ValidationError(_("%(model)s rows are kept unchanged; delete() is refused.")
-                              % {"model": self.model._meta.verbose_name}, code="immutable")
+        raise ValidationError(
+            _("%(model)s rows are kept unchanged; delete() is refused.")
+            % {"model": self.model._meta.verbose_name},
+            code="immutable",
+        )
 
     def bulk_create(self, objs, *args, **kwargs):
-        raise ValidationError(_("%(model)s rows are made one by one with save(), so each "
-                                "leaves an audit entry; bulk_create() is refused.")
-                              % {"model": self.model._meta.verbose_name},
-                              code="bulk_create_refused")
+        raise ValidationError(
+            _(
+                "%(model)s rows are made one by one with save(), so each "
+                "leaves an audit entry; bulk_create() is refused."
+            )
+            % {"model": self.model._meta.verbose_name},
+            code="bulk_create_refused",
+        )

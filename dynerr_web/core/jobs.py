@@ -112,8 +112,15 @@ class AnalysisJob(models.Model):
 
 
 #: The fields the job status JSON reads (plus the model's ``queued_field``).
-JOB_STATUS_FIELDS = ("pk", "status", "error", "attempts", "started_at", "heartbeat_at",
-                     "finished_at")
+JOB_STATUS_FIELDS = (
+    "pk",
+    "status",
+    "error",
+    "attempts",
+    "started_at",
+    "heartbeat_at",
+    "finished_at",
+)
 
 
 # ---- the registry ---------------------------------------------------------------------------
@@ -140,8 +147,9 @@ class JobType:
 _REGISTRY: dict[str, JobType] = {}
 
 
-def register_job(model: type[models.Model], *, task: str,
-                 queued_field: str | None = None) -> JobType:
+def register_job(
+    model: type[models.Model], *, task: str, queued_field: str | None = None
+) -> JobType:
     """Register `model` as a job the sweep watches; called from the app's ``AppConfig.ready()``.
 
     `task` is the Celery task name ``"<app>.<function>"`` of ``dynerr_web.<app>.tasks``
@@ -153,8 +161,7 @@ def register_job(model: type[models.Model], *, task: str,
         raise ValueError(f"task {task!r} is not '<app>.<function>'")
     own = getattr(model, "queued_field", None)
     if queued_field and own and queued_field != own:
-        raise ValueError(f"{model.__name__} waits in the queue since {own!r}, not "
-                         f"{queued_field!r}")
+        raise ValueError(f"{model.__name__} waits in the queue since {own!r}, not {queued_field!r}")
     field = queued_field or own or "created_at"
     entry = JobType(model=model, task=task, queued_field=field)
     _REGISTRY[model._meta.label_lower] = entry
@@ -187,9 +194,15 @@ def send_task_now(app: str, task: str, obj_id: int) -> bool:
     except Exception as exc:
         if fn.app.conf.task_always_eager:  # no broker involved: the task itself raised
             raise
-        log.warning("could not send %s.%s(%s) to the broker (%s: %s); it stays queued and the "
-                    "stale-work sweep sends it again", app, task, obj_id, type(exc).__name__,
-                    exc)
+        log.warning(
+            "could not send %s.%s(%s) to the broker (%s: %s); it stays queued and the "
+            "stale-work sweep sends it again",
+            app,
+            task,
+            obj_id,
+            type(exc).__name__,
+            exc,
+        )
         return False
     return True
 
@@ -241,15 +254,16 @@ def heartbeat(model, obj_id: int, *, interval_s: float | None = None):
             while not stop.wait(interval):
                 try:
                     model.objects.filter(pk=obj_id, status=Status.RUNNING).update(
-                        heartbeat_at=timezone.now())
+                        heartbeat_at=timezone.now()
+                    )
                 except Exception:  # a missed beat is not fatal; the next one may pass
-                    log.warning("heartbeat of %s %s failed", model.__name__, obj_id,
-                                exc_info=True)
+                    log.warning("heartbeat of %s %s failed", model.__name__, obj_id, exc_info=True)
         finally:
             connection.close()
 
-    thread = threading.Thread(target=_beat, name=f"heartbeat-{model.__name__}-{obj_id}",
-                              daemon=True)
+    thread = threading.Thread(
+        target=_beat, name=f"heartbeat-{model.__name__}-{obj_id}", daemon=True
+    )
     thread.start()
     try:
         yield
@@ -339,21 +353,24 @@ def run_job(
         try:
             value = compute(obj)
         except OperationalError as err:
-            log.warning("job retry %s error=%s duration_s=%.3f", who, type(err).__name__,
-                        time.monotonic() - t0)
+            log.warning(
+                "job retry %s error=%s duration_s=%.3f",
+                who,
+                type(err).__name__,
+                time.monotonic() - t0,
+            )
             raise
         except AnalysisError as err:
             code = err.code or "analysis_error"
             obj = _job_fail(model, pk, str(err), on_failed)
-            log.warning("job failed %s code=%s duration_s=%.3f", who, code,
-                        time.monotonic() - t0)
+            log.warning("job failed %s code=%s duration_s=%.3f", who, code, time.monotonic() - t0)
             return obj
         except Exception as err:  # a bug must not leave the job "running" for ever
             log.exception("analysis of %s %s failed", model._meta.verbose_name, pk)
-            obj = _job_fail(model, pk, f"internal error: {type(err).__name__}: {err}",
-                            on_failed)
-            log.error("job failed %s code=internal_error duration_s=%.3f", who,
-                      time.monotonic() - t0)
+            obj = _job_fail(model, pk, f"internal error: {type(err).__name__}: {err}", on_failed)
+            log.error(
+                "job failed %s code=internal_error duration_s=%.3f", who, time.monotonic() - t0
+            )
             return obj
     with transaction.atomic():
         obj = model.objects.select_for_update().get(pk=pk)
@@ -375,8 +392,9 @@ def run_job(
 # ---- the stale-job sweep ----------------------------------------------------------------------
 
 
-def requeue_stale_jobs(*, older_than_s: float | None = None,
-                       queued_older_than_s: float | None = None) -> int:
+def requeue_stale_jobs(
+    *, older_than_s: float | None = None, queued_older_than_s: float | None = None
+) -> int:
     """Send back to the queue the work a dead worker (or a lost message) left behind.
 
     For every registered job model (:func:`register_job`): jobs ``running`` whose worker has
@@ -392,8 +410,9 @@ def requeue_stale_jobs(*, older_than_s: float | None = None,
     """
     limit = settings.DYNERR_STALE_RUN_SECONDS if older_than_s is None else older_than_s
     if queued_older_than_s is None:
-        queued_older_than_s = (settings.DYNERR_QUEUED_RESEND_SECONDS if older_than_s is None
-                               else older_than_s)
+        queued_older_than_s = (
+            settings.DYNERR_QUEUED_RESEND_SECONDS if older_than_s is None else older_than_s
+        )
     now = timezone.now()
     cutoff = now - dt.timedelta(seconds=float(limit))
     queued_cutoff = now - dt.timedelta(seconds=float(queued_older_than_s))
@@ -403,8 +422,9 @@ def requeue_stale_jobs(*, older_than_s: float | None = None,
         for job in job_types():
             model, queued_field = job.model, job.queued_field
             resets_queue_time = queued_field == "queued_at"
-            running = (model.objects.select_for_update(skip_locked=True)
-                       .filter(lost, status=Status.RUNNING))
+            running = model.objects.select_for_update(skip_locked=True).filter(
+                lost, status=Status.RUNNING
+            )
             for obj in running:
                 obj.status = Status.QUEUED
                 update = ["status"]
@@ -413,20 +433,33 @@ def requeue_stale_jobs(*, older_than_s: float | None = None,
                     update.append("queued_at")
                 obj.save(update_fields=update)
                 send_task_on_commit(job.app, job.function, obj.pk)
-                log.info("job requeued model=%s pk=%s attempt=%s reason=worker_lost",
-                         model.__name__, obj.pk, obj.attempts)
+                log.info(
+                    "job requeued model=%s pk=%s attempt=%s reason=worker_lost",
+                    model.__name__,
+                    obj.pk,
+                    obj.attempts,
+                )
                 count += 1
-            waiting = (model.objects.select_for_update(skip_locked=True)
-                       .filter(status=Status.QUEUED, **{f"{queued_field}__lt": queued_cutoff}))
+            waiting = model.objects.select_for_update(skip_locked=True).filter(
+                status=Status.QUEUED, **{f"{queued_field}__lt": queued_cutoff}
+            )
             for obj in waiting:
                 if resets_queue_time:
                     obj.queued_at = now
                     obj.save(update_fields=["queued_at"])
                 send_task_on_commit(job.app, job.function, obj.pk)
-                log.info("job resent model=%s pk=%s attempt=%s reason=not_picked_up",
-                         model.__name__, obj.pk, obj.attempts)
+                log.info(
+                    "job resent model=%s pk=%s attempt=%s reason=not_picked_up",
+                    model.__name__,
+                    obj.pk,
+                    obj.attempts,
+                )
                 count += 1
     if count:
-        log.warning("re-sent %d stale analyses (no heartbeat for %s s, or queued for %s s)",
-                    count, limit, queued_older_than_s)
+        log.warning(
+            "re-sent %d stale analyses (no heartbeat for %s s, or queued for %s s)",
+            count,
+            limit,
+            queued_older_than_s,
+        )
     return count

@@ -28,8 +28,15 @@ from django.core.cache import cache
 from django.dispatch import receiver
 from django.utils.translation import gettext as _
 
-__all__ = ["LockoutAdminAuthenticationForm", "LockoutAuthenticationForm", "address_failures",
-           "client_address", "failures", "is_locked", "lockout_message"]
+__all__ = [
+    "LockoutAdminAuthenticationForm",
+    "LockoutAuthenticationForm",
+    "address_failures",
+    "client_address",
+    "failures",
+    "is_locked",
+    "lockout_message",
+]
 
 
 def client_address(request) -> str:
@@ -58,8 +65,10 @@ def _name(username: str) -> str:
 def _keys(username: str, address: str | None) -> list[str]:
     if address is None:  # a signature's password, from a signed-in session
         return [f"dynerr:sign-failures:{_digest(_name(username))}"]
-    return [f"dynerr:login-failures:{_digest(_name(username), address)}",
-            f"dynerr:login-failures-address:{_digest(address)}"]
+    return [
+        f"dynerr:login-failures:{_digest(_name(username), address)}",
+        f"dynerr:login-failures-address:{_digest(address)}",
+    ]
 
 
 def failures(username: str, address: str | None = None) -> int:
@@ -76,14 +85,15 @@ def is_locked(username: str, address: str | None = None) -> bool:
     """True when `username` may not log in from `address` (or, address None, may not sign)."""
     if failures(username, address) >= settings.DYNERR_LOGIN_MAX_FAILURES:
         return True
-    return (address is not None
-            and address_failures(address) >= settings.DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS)
+    return (
+        address is not None
+        and address_failures(address) >= settings.DYNERR_LOGIN_MAX_FAILURES_PER_ADDRESS
+    )
 
 
 def lockout_message() -> str:
     minutes = max(1, round(settings.DYNERR_LOGIN_LOCKOUT_SECONDS / 60))
-    return _("Too many wrong passwords for this user: try again in %(m)d minutes.") % {
-        "m": minutes}
+    return _("Too many wrong passwords for this user: try again in %(m)d minutes.") % {"m": minutes}
 
 
 def _incr(key: str) -> None:
@@ -99,11 +109,19 @@ def _audit_login(event: str, username: str, address: str) -> None:
     from .audit import audit_record
     from .models import AuditEntry
 
-    user = get_user_model().objects.filter(**{
-        f"{get_user_model().USERNAME_FIELD}__iexact": username}).first()
-    audit_record(action=AuditEntry.Action.EVENT, model="auth.user",
-                 object_pk=user.pk if user else "", object_repr=username[:150],
-                 changes={"event": event, "address": address}, actor=None)
+    user = (
+        get_user_model()
+        .objects.filter(**{f"{get_user_model().USERNAME_FIELD}__iexact": username})
+        .first()
+    )
+    audit_record(
+        action=AuditEntry.Action.EVENT,
+        model="auth.user",
+        object_pk=user.pk if user else "",
+        object_repr=username[:150],
+        changes={"event": event, "address": address},
+        actor=None,
+    )
 
 
 @receiver(user_login_failed, dispatch_uid="dynerr-count-login-failures")

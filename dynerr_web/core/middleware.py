@@ -30,8 +30,9 @@ class RequestSizeLimitMiddleware:
 
         self.get_response = get_response
         self.limit = int(settings.DYNERR_MAX_REQUEST_MB) * 1024 * 1024
-        self.public_limit = min(self.limit,
-                                int(settings.DYNERR_MAX_PUBLIC_REQUEST_MB) * 1024 * 1024)
+        self.public_limit = min(
+            self.limit, int(settings.DYNERR_MAX_PUBLIC_REQUEST_MB) * 1024 * 1024
+        )
 
     def __call__(self, request):
         try:
@@ -48,7 +49,8 @@ class RequestSizeLimitMiddleware:
             return HttpResponse(
                 _("The request is larger than %(mb)d MB; split the upload.")
                 % {"mb": limit // (1024 * 1024)},
-                status=413, content_type="text/plain; charset=utf-8",
+                status=413,
+                content_type="text/plain; charset=utf-8",
             )
         return self.get_response(request)
 
@@ -78,30 +80,50 @@ class SecurityHeadersMiddleware:
     }}"``). A response that already has a policy (a view's own) keeps it.
     """
 
-    PERMISSIONS_POLICY = ", ".join(f"{feature}=()" for feature in (
-        "accelerometer", "autoplay", "camera", "display-capture", "encrypted-media",
-        "fullscreen", "geolocation", "gyroscope", "magnetometer", "microphone", "midi",
-        "payment", "picture-in-picture", "publickey-credentials-get", "screen-wake-lock",
-        "serial", "usb", "xr-spatial-tracking"))
+    PERMISSIONS_POLICY = ", ".join(
+        f"{feature}=()"
+        for feature in (
+            "accelerometer",
+            "autoplay",
+            "camera",
+            "display-capture",
+            "encrypted-media",
+            "fullscreen",
+            "geolocation",
+            "gyroscope",
+            "magnetometer",
+            "microphone",
+            "midi",
+            "payment",
+            "picture-in-picture",
+            "publickey-credentials-get",
+            "screen-wake-lock",
+            "serial",
+            "usb",
+            "xr-spatial-tracking",
+        )
+    )
 
     def __init__(self, get_response):
         self.get_response = get_response
 
     @staticmethod
     def policy(nonce: str) -> str:
-        return "; ".join((
-            "default-src 'self'",
-            f"script-src 'self' 'nonce-{nonce}'",
-            "style-src 'self' 'unsafe-inline'",
-            "img-src 'self' data: blob:",
-            "font-src 'self' data:",
-            "connect-src 'self'",
-            "worker-src 'self' blob:",
-            "object-src 'none'",
-            "base-uri 'self'",
-            "form-action 'self'",
-            "frame-ancestors 'none'",
-        ))
+        return "; ".join(
+            (
+                "default-src 'self'",
+                f"script-src 'self' 'nonce-{nonce}'",
+                "style-src 'self' 'unsafe-inline'",
+                "img-src 'self' data: blob:",
+                "font-src 'self' data:",
+                "connect-src 'self'",
+                "worker-src 'self' blob:",
+                "object-src 'none'",
+                "base-uri 'self'",
+                "form-action 'self'",
+                "frame-ancestors 'none'",
+            )
+        )
 
     def __call__(self, request):
         import secrets
@@ -134,6 +156,5 @@ class HealthzMiddleware:
             with connection.cursor() as cur:
                 cur.execute("SELECT 1")
         except Exception as exc:  # the database is down: unhealthy, said plainly
-            return JsonResponse({"status": "error", "database": type(exc).__name__},
-                                status=503)
+            return JsonResponse({"status": "error", "database": type(exc).__name__}, status=503)
         return JsonResponse({"status": "ok"})

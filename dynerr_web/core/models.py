@@ -87,8 +87,9 @@ class AuditEntry(models.Model):
             key = settings.AUDIT_HMAC_KEY
         if isinstance(key, str):
             key = key.encode()
-        return hmac.new(key, b"dynerr-audit-mac/1:" + entry_hash.encode(),
-                        hashlib.sha256).hexdigest()
+        return hmac.new(
+            key, b"dynerr-audit-mac/1:" + entry_hash.encode(), hashlib.sha256
+        ).hexdigest()
 
     def compute_hash(self) -> str:
         return self.hash_of(self.prev_hash, self.payload())
@@ -139,14 +140,18 @@ class AuditCapture(models.Model):
 
     class Meta:
         ordering = ["id"]
-        indexes = [models.Index(fields=["backend_pid", "id"]),
-                   models.Index(fields=["table_name", "row_pk", "backend_pid"]),
-                   models.Index(fields=["entry_seq"])]
+        indexes = [
+            models.Index(fields=["backend_pid", "id"]),
+            models.Index(fields=["table_name", "row_pk", "backend_pid"]),
+            models.Index(fields=["entry_seq"]),
+        ]
         verbose_name = _("captured database change")
         verbose_name_plural = _("captured database changes")
 
     def __str__(self) -> str:
         return f"capture #{self.id} {self.op} {self.table_name} {self.row_pk}"
+
+
 class IdempotencyKey(models.Model):
     """A client's ``Idempotency-Key`` (API header, or the hidden token of an upload form)
     bound to what its first request made, so a retried POST returns that object instead of a
@@ -157,8 +162,7 @@ class IdempotencyKey(models.Model):
     (the files' hashes and the choices), so the same key with other content is refused.
     """
 
-    user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE,
-                             related_name="+")
+    user = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="+")
     scope = models.CharField(max_length=60)
     key = models.CharField(max_length=200)
     fingerprint = models.CharField(max_length=64)

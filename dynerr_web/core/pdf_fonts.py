@@ -19,10 +19,16 @@ __all__ = ["FONT", "FONT_BOLD", "FONT_MONO", "register_fonts"]
 FONT = "DejaVuSans"
 FONT_BOLD = "DejaVuSans-Bold"
 FONT_MONO = "DejaVuSansMono"
-_FONT_FILES = {FONT: "DejaVuSans.ttf", FONT_BOLD: "DejaVuSans-Bold.ttf",
-               FONT_MONO: "DejaVuSansMono.ttf"}
-_FONT_DIRS = ("/usr/share/fonts/truetype/dejavu", "/usr/share/fonts/dejavu",
-              "/usr/local/share/fonts/dejavu")
+_FONT_FILES = {
+    FONT: "DejaVuSans.ttf",
+    FONT_BOLD: "DejaVuSans-Bold.ttf",
+    FONT_MONO: "DejaVuSansMono.ttf",
+}
+_FONT_DIRS = (
+    "/usr/share/fonts/truetype/dejavu",
+    "/usr/share/fonts/dejavu",
+    "/usr/local/share/fonts/dejavu",
+)
 
 
 def register_fonts() -> None:
@@ -40,10 +46,12 @@ def register_fonts() -> None:
         if d and all((Path(d) / f).is_file() for f in _FONT_FILES.values()):
             for name, f in _FONT_FILES.items():
                 pdfmetrics.registerFont(TTFont(name, str(Path(d) / f)))
-            pdfmetrics.registerFontFamily(FONT, normal=FONT, bold=FONT_BOLD, italic=FONT,
-                                          boldItalic=FONT_BOLD)
+            pdfmetrics.registerFontFamily(
+                FONT, normal=FONT, bold=FONT_BOLD, italic=FONT, boldItalic=FONT_BOLD
+            )
             return
     raise ImproperlyConfigured(
         "DejaVu Sans fonts (with Cyrillic) are needed for certificates: install Debian's "
         "fonts-dejavu-core or set CERT_FONT_DIR to a folder holding "
-        + ", ".join(_FONT_FILES.values()))
+        + ", ".join(_FONT_FILES.values())
+    )

@@ -35,41 +35,56 @@ def _cols(names) -> str:
 def _not_a_number(p: dict) -> str:
     value = p.get("value")
     if value in (None, ""):
-        return _("column «%(col)s»: an empty value (expected a finite number with the decimal "
-                 "separator «%(dec)s»)") % {"col": p.get("column", ""), "dec": p.get("decimal")}
-    return _("column «%(col)s»: «%(v)s» is not a number (expected a finite number with the "
-             "decimal separator «%(dec)s»)") % {"col": p.get("column", ""), "v": value,
-                                                "dec": p.get("decimal")}
+        return _(
+            "column «%(col)s»: an empty value (expected a finite number with the decimal "
+            "separator «%(dec)s»)"
+        ) % {"col": p.get("column", ""), "dec": p.get("decimal")}
+    return _(
+        "column «%(col)s»: «%(v)s» is not a number (expected a finite number with the "
+        "decimal separator «%(dec)s»)"
+    ) % {"col": p.get("column", ""), "v": value, "dec": p.get("decimal")}
 
 
 def _time_not_a_number(p: dict) -> str:
-    return _("time column «%(col)s»: «%(v)s» is not a time (expected seconds, e.g. 0.125, or "
-             "an ISO 8601 timestamp)") % {"col": p.get("column", ""), "v": p.get("value", "")}
+    return _(
+        "time column «%(col)s»: «%(v)s» is not a time (expected seconds, e.g. 0.125, or "
+        "an ISO 8601 timestamp)"
+    ) % {"col": p.get("column", ""), "v": p.get("value", "")}
 
 
 def _time_backwards(p: dict) -> str:
-    return _("the time %(t)s s goes back from %(prev)s s on line %(line)s (expected strictly "
-             "increasing time)") % {"t": _n(p.get("t_s"), 6), "prev": _n(p.get("prev_t_s"), 6),
-                                    "line": p.get("prev_line")}
+    return _(
+        "the time %(t)s s goes back from %(prev)s s on line %(line)s (expected strictly "
+        "increasing time)"
+    ) % {"t": _n(p.get("t_s"), 6), "prev": _n(p.get("prev_t_s"), 6), "line": p.get("prev_line")}
 
 
 def _time_duplicated(p: dict) -> str:
     return _("the time %(t)s s repeats line %(line)s (expected strictly increasing time)") % {
-        "t": _n(p.get("t_s"), 6), "line": p.get("prev_line")}
+        "t": _n(p.get("t_s"), 6),
+        "line": p.get("prev_line"),
+    }
 
 
 def _time_gap(p: dict) -> str:
-    return _("a gap of %(gap)s s in time after line %(line)s (expected time steps of at most "
-             "%(max)s s)") % {"gap": _n(p.get("gap_s"), 4), "line": p.get("prev_line"),
-                              "max": _n(p.get("max_gap_s"), 4)}
+    return _(
+        "a gap of %(gap)s s in time after line %(line)s (expected time steps of at most %(max)s s)"
+    ) % {"gap": _n(p.get("gap_s"), 4), "line": p.get("prev_line"), "max": _n(p.get("max_gap_s"), 4)}
 
 
 def _hole(p: dict) -> str:
-    return _("a hole in time: %(gap)s s from t = %(a)s s to %(b)s s (about %(k)s samples "
-             "missing at the median step %(h)s s). Expected time steps of at most %(max)s s, "
-             "or the option to evaluate the longest part between holes.") % {
-        "gap": _n(p.get("gap_s"), 4), "a": _n(p.get("from_s"), 6), "b": _n(p.get("to_s"), 6),
-        "k": p.get("missing"), "h": _n(p.get("step_s")), "max": _n(p.get("max_gap_s"))}
+    return _(
+        "a hole in time: %(gap)s s from t = %(a)s s to %(b)s s (about %(k)s samples "
+        "missing at the median step %(h)s s). Expected time steps of at most %(max)s s, "
+        "or the option to evaluate the longest part between holes."
+    ) % {
+        "gap": _n(p.get("gap_s"), 4),
+        "a": _n(p.get("from_s"), 6),
+        "b": _n(p.get("to_s"), 6),
+        "k": p.get("missing"),
+        "h": _n(p.get("step_s")),
+        "max": _n(p.get("max_gap_s")),
+    }
 
 
 def _empty_file(p: dict) -> str:
@@ -82,22 +97,29 @@ _TEXT_LOG = lambda: _("a CSV/TSV or NMEA 0183 text log")  # noqa: E731
 def _kind(what: str) -> str:
     """The kind of a refused file (the readers name it in English) in the active language."""
     w = str(what or "")
-    for word, fmt in ((" image", _("%(f)s image")), (" document", _("%(f)s document")),
-                      (" executable", _("%(f)s executable")), (" database", _("%(f)s database")),
-                      ("-compressed file", _("%(f)s-compressed file")),
-                      (" archive", _("%(f)s archive"))):
+    for word, fmt in (
+        (" image", _("%(f)s image")),
+        (" document", _("%(f)s document")),
+        (" executable", _("%(f)s executable")),
+        (" database", _("%(f)s database")),
+        ("-compressed file", _("%(f)s-compressed file")),
+        (" archive", _("%(f)s archive")),
+    ):
         if word in w:
             name = w.split(word)[0]
             for article in ("an old ", "an empty ", "a ", "an "):
                 name = name.removeprefix(article)
             return fmt % {"f": name}
-    known = {"binary data": _("binary data"), "numpy .npy array": _("numpy .npy array"),
-             "HDF5 file": _("HDF5 file")}
+    known = {
+        "binary data": _("binary data"),
+        "numpy .npy array": _("numpy .npy array"),
+        "HDF5 file": _("HDF5 file"),
+    }
     return str(known.get(w, w))
 
 
 def _format_name(what: str) -> str:
-    """"a gzip-compressed file" → "gzip", "a 7-Zip archive" → "7-Zip"."""
+    """ "a gzip-compressed file" → "gzip", "a 7-Zip archive" → "7-Zip"."""
     name = str(what or "")
     for article in ("an empty ", "a ", "an "):
         name = name.removeprefix(article)
@@ -107,20 +129,27 @@ def _format_name(what: str) -> str:
 def _compressed(p: dict) -> str:
     what = _format_name(p.get("what", ""))
     if p.get("archive"):
-        return _("the file is an archive (%(what)s): extract the log and upload it (expected "
-                 "%(log)s)") % {"what": what, "log": _TEXT_LOG()}
-    return _("the file is compressed (%(what)s): decompress it and upload the log itself "
-             "(expected %(log)s)") % {"what": what, "log": _TEXT_LOG()}
+        return _(
+            "the file is an archive (%(what)s): extract the log and upload it (expected %(log)s)"
+        ) % {"what": what, "log": _TEXT_LOG()}
+    return _(
+        "the file is compressed (%(what)s): decompress it and upload the log itself "
+        "(expected %(log)s)"
+    ) % {"what": what, "log": _TEXT_LOG()}
 
 
 def _binary_file(p: dict) -> str:
-    return _("not a text log: the file looks like a binary file (%(what)s) (expected "
-             "%(log)s)") % {"what": _kind(p.get("what", "")), "log": _TEXT_LOG()}
+    return _("not a text log: the file looks like a binary file (%(what)s) (expected %(log)s)") % {
+        "what": _kind(p.get("what", "")),
+        "log": _TEXT_LOG(),
+    }
 
 
 def _binary_at(p: dict) -> str:
     return _("not a text log: binary bytes from byte %(at)s on (expected %(log)s)") % {
-        "at": p.get("byte"), "log": _TEXT_LOG()}
+        "at": p.get("byte"),
+        "log": _TEXT_LOG(),
+    }
 
 
 def _no_data_rows(p: dict) -> str:
@@ -128,24 +157,32 @@ def _no_data_rows(p: dict) -> str:
 
 
 def _header_is_numbers(p: dict) -> str:
-    return _("the first line holds numbers, not column names (expected a header line naming "
-             "the columns, e.g. t,x,y)")
+    return _(
+        "the first line holds numbers, not column names (expected a header line naming "
+        "the columns, e.g. t,x,y)"
+    )
 
 
 def _field_count(p: dict) -> str:
     return _("%(n)s fields (expected %(k)s fields as in the header on line %(line)s)") % {
-        "n": p.get("fields"), "k": p.get("expected"), "line": p.get("header_line")}
+        "n": p.get("fields"),
+        "k": p.get("expected"),
+        "line": p.get("header_line"),
+    }
 
 
 def _no_time_column(p: dict) -> str:
-    return _("no time column among %(cols)s (expected a column named t, time, time_s, t_s or "
-             "timestamp, or a sample rate for a file without time)") % {
-        "cols": _cols(p.get("columns"))}
+    return _(
+        "no time column among %(cols)s (expected a column named t, time, time_s, t_s or "
+        "timestamp, or a sample rate for a file without time)"
+    ) % {"cols": _cols(p.get("columns"))}
 
 
 def _unknown_column(p: dict) -> str:
     return _("no column named «%(col)s» (expected one of %(cols)s)") % {
-        "col": p.get("column", ""), "cols": _cols(p.get("columns"))}
+        "col": p.get("column", ""),
+        "cols": _cols(p.get("columns")),
+    }
 
 
 def _no_value_column(p: dict) -> str:
@@ -154,56 +191,79 @@ def _no_value_column(p: dict) -> str:
 
 def _missing_channels(p: dict) -> str:
     names = {"reference": _("reference"), "device": _("device")}
-    return _("missing column: %(what)s (expected columns named x/ref/reference/bench and "
-             "y/device/dut/output, or a separate bench log)") % {
-        "what": ", ".join(str(names.get(m, m)) for m in p.get("missing") or [])}
+    return _(
+        "missing column: %(what)s (expected columns named x/ref/reference/bench and "
+        "y/device/dut/output, or a separate bench log)"
+    ) % {"what": ", ".join(str(names.get(m, m)) for m in p.get("missing") or [])}
 
 
 def _overlap(p: dict, code: str) -> str:
     if code == "no_overlap":
         text = _("the two records do not overlap in time (they need %(need)s s in common)") % {
-            "need": _n(p.get("required_s"), 4)}
+            "need": _n(p.get("required_s"), 4)
+        }
     else:
-        text = _("the records overlap for %(t)s s (%(k)s samples), they need %(need)s s and 8 "
-                 "samples") % {"t": _n(p.get("duration_s"), 3), "k": p.get("samples"),
-                               "need": _n(p.get("required_s"), 4)}
+        text = _(
+            "the records overlap for %(t)s s (%(k)s samples), they need %(need)s s and 8 samples"
+        ) % {
+            "t": _n(p.get("duration_s"), 3),
+            "k": p.get("samples"),
+            "need": _n(p.get("required_s"), 4),
+        }
     if p.get("one_clock"):
-        text += "; " + _("the two logs' relative times were taken as one clock (the option "
-                         "“logs start together” takes both as starting at their first samples)")
+        text += "; " + _(
+            "the two logs' relative times were taken as one clock (the option "
+            "“logs start together” takes both as starting at their first samples)"
+        )
     return text
 
 
 def _split_too_short(p: dict) -> str:
     return _("split at %(k)s holes, the longest part lasts %(t)s s; %(need)s s are needed") % {
-        "k": p.get("holes"), "t": _n(p.get("duration_s"), 3), "need": _n(p.get("required_s"), 4)}
+        "k": p.get("holes"),
+        "t": _n(p.get("duration_s"), 3),
+        "need": _n(p.get("required_s"), 4),
+    }
 
 
 def _too_few_samples(p: dict) -> str:
-    return _("the record of %(n)s samples is too short for a spectral estimate (expected at "
-             "least %(k)s)") % {"n": p.get("samples"), "k": p.get("required")}
+    return _(
+        "the record of %(n)s samples is too short for a spectral estimate (expected at least %(k)s)"
+    ) % {"n": p.get("samples"), "k": p.get("required")}
 
 
 def _record_too_short(p: dict) -> str:
-    return _("the record of %(t)s s is too short for the requested analysis: it needs at least "
-             "%(need)s s") % {"t": _n(p.get("duration_s"), 4), "need": _n(p.get("required_s"), 4)}
+    return _(
+        "the record of %(t)s s is too short for the requested analysis: it needs at least "
+        "%(need)s s"
+    ) % {"t": _n(p.get("duration_s"), 4), "need": _n(p.get("required_s"), 4)}
 
 
 def _heading_step(p: dict) -> str:
-    return _("the heading changes by %(d)s° between successive samples (%(a)s° → %(b)s°): "
-             "interpolating it could alias a turn by 360° (expected successive headings within "
-             "%(lim)s°, or this log as the low-rate clock)") % {
-        "d": _n(p.get("step_deg"), 4), "a": _n(p.get("from_deg"), 6),
-        "b": _n(p.get("to_deg"), 6), "lim": _n(p.get("limit_deg"))}
+    return _(
+        "the heading changes by %(d)s° between successive samples (%(a)s° → %(b)s°): "
+        "interpolating it could alias a turn by 360° (expected successive headings within "
+        "%(lim)s°, or this log as the low-rate clock)"
+    ) % {
+        "d": _n(p.get("step_deg"), 4),
+        "a": _n(p.get("from_deg"), 6),
+        "b": _n(p.get("to_deg"), 6),
+        "lim": _n(p.get("limit_deg")),
+    }
 
 
 def _heading_error_jump(p: dict) -> str:
     if p.get("from_deg") is not None:
-        what = _("jumps from %(a)s° to %(b)s°") % {"a": _n(p.get("from_deg"), 5),
-                                                  "b": _n(p.get("to_deg"), 5)}
+        what = _("jumps from %(a)s° to %(b)s°") % {
+            "a": _n(p.get("from_deg"), 5),
+            "b": _n(p.get("to_deg"), 5),
+        }
     else:
         what = _("reaches %(b)s°") % {"b": _n(p.get("to_deg"), 5)}
-    return _("the error y − x %(what)s (a heading across north?); expected the heading "
-             "option, which wraps the error into (−180°, 180°]") % {"what": what}
+    return _(
+        "the error y − x %(what)s (a heading across north?); expected the heading "
+        "option, which wraps the error into (−180°, 180°]"
+    ) % {"what": what}
 
 
 _WORDING: dict[str, Callable[[dict], str]] = {
@@ -265,5 +325,6 @@ def refusal_text(err) -> str:
 def refusal_error(err) -> ValidationError:
     """A ``ValidationError`` carrying :func:`refusal_text` and the refusal's code
     (``"log_refused"`` when the error has none)."""
-    return ValidationError(refusal_text(err), code=getattr(err, "code", None) or "log_refused",
-                           params=None)
+    return ValidationError(
+        refusal_text(err), code=getattr(err, "code", None) or "log_refused", params=None
+    )

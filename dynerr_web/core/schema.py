@@ -74,8 +74,11 @@ class DynerrAutoSchema(AutoSchema):
     def _error_codes(self) -> list[str]:
         codes = ["401", "403"]
         method = self.method.upper()
-        if method in {"POST", "PUT", "PATCH"} or self._is_list_view() \
-                or any(p.get("in") == "query" for p in self._get_parameters()):
+        if (
+            method in {"POST", "PUT", "PATCH"}
+            or self._is_list_view()
+            or any(p.get("in") == "query" for p in self._get_parameters())
+        ):
             codes.append("400")
         if "{" in self.path or self._is_list_view():
             codes.append("404")
@@ -90,10 +93,13 @@ class DynerrAutoSchema(AutoSchema):
         for code in self._error_codes():
             if code not in responses:
                 schema = ERROR_SCHEMA if code == "400" else DETAIL_ERROR_SCHEMA
-                entry = {"description": _TEXT[code],
-                         "content": {"application/json": {"schema": dict(schema)}}}
+                entry = {
+                    "description": _TEXT[code],
+                    "content": {"application/json": {"schema": dict(schema)}},
+                }
                 if code == "401":
-                    entry["headers"] = {"WWW-Authenticate": {
-                        "schema": {"type": "string"}, "description": "Token"}}
+                    entry["headers"] = {
+                        "WWW-Authenticate": {"schema": {"type": "string"}, "description": "Token"}
+                    }
                 responses[code] = entry
         return responses

@@ -20,5 +20,9 @@ def software_versions() -> dict[str, str]:
 
     import analysis
 
-    return {"analysis": analysis.__version__, "numpy": numpy.__version__,
-            "scipy": scipy.__version__, "python": platform.python_version()}
+    return {
+        "analysis": analysis.__version__,
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+        "python": platform.python_version(),
+    }

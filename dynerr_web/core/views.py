@@ -45,6 +45,7 @@ __all__ = [
     "wants_json",
 ]
 
+
 @login_not_required
 def page_not_found(request, exception=None):
     """404: under /api/ the JSON body every API error has (``{"detail": ...}``), as the
@@ -110,12 +111,24 @@ class FilteredListView(RoleViewMixin, ListView):
             for name, errors in form.errors.items():
                 label = form.fields[name].label if name in form.fields else ""
                 for e in errors:
-                    out.append((name, _("%(label)s: %(error)s This filter was not applied.")
-                                % {"label": label, "error": e} if label else str(e)))
+                    out.append(
+                        (
+                            name,
+                            _("%(label)s: %(error)s This filter was not applied.")
+                            % {"label": label, "error": e}
+                            if label
+                            else str(e),
+                        )
+                    )
         key = self.request.GET.get("sort", "")
         if key and key.lstrip("-") not in self.sort_fields:
-            out.append(("sort", _("The list cannot be sorted by “%(key)s”; it is shown in its "
-                                  "usual order.") % {"key": key}))
+            out.append(
+                (
+                    "sort",
+                    _("The list cannot be sorted by “%(key)s”; it is shown in its usual order.")
+                    % {"key": key},
+                )
+            )
         return out
 
     def sort_key(self) -> str:
@@ -128,14 +141,17 @@ class FilteredListView(RoleViewMixin, ListView):
         if form is not None and form.is_bound:
             form.is_valid()
             # The valid fields still apply; the invalid ones are named by filter_errors().
-            qs = self.filter(qs, {k: v for k, v in form.cleaned_data.items()
-                                  if k not in form.errors})
+            qs = self.filter(
+                qs, {k: v for k, v in form.cleaned_data.items() if k not in form.errors}
+            )
         key = self.sort_key()
         if key:
             field = self.sort_fields[key.lstrip("-")]
             desc = key.startswith("-")
-            qs = qs.order_by(F(field).desc(nulls_last=True) if desc
-                             else F(field).asc(nulls_last=True), ("-pk" if desc else "pk"))
+            qs = qs.order_by(
+                F(field).desc(nulls_last=True) if desc else F(field).asc(nulls_last=True),
+                ("-pk" if desc else "pk"),
+            )
         return qs
 
     def get_context_data(self, **kwargs):
@@ -183,9 +199,13 @@ class RegistryFormView(RoleViewMixin, FormView):
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
-        ctx.update(heading=self.get_heading(), object=self.object,
-                   cancel_url=self.cancel_url(), submit=self.submit_label(),
-                   breadcrumbs=self.breadcrumbs())
+        ctx.update(
+            heading=self.get_heading(),
+            object=self.object,
+            cancel_url=self.cancel_url(),
+            submit=self.submit_label(),
+            breadcrumbs=self.breadcrumbs(),
+        )
         return ctx
 
     def submit_label(self) -> str:
@@ -208,8 +228,10 @@ class RegistryFormView(RoleViewMixin, FormView):
         except ValidationError as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, (_("%(obj)s saved.") if self.editing
-                                        else _("%(obj)s created.")) % {"obj": obj})
+        messages.success(
+            self.request,
+            (_("%(obj)s saved.") if self.editing else _("%(obj)s created.")) % {"obj": obj},
+        )
         return HttpResponseRedirect(self.done_url(obj))
 
 
@@ -252,18 +274,21 @@ def plot_labels() -> dict:
 
 # ---- shared by the upload and analysis pages of every app -------------------------------
 
+
 def wants_json(request) -> bool:
     """True for the upload script's requests (XMLHttpRequest, or JSON accepted)."""
-    return (request.headers.get("x-requested-with") == "XMLHttpRequest"
-            or "application/json" in request.headers.get("accept", ""))
+    return request.headers.get(
+        "x-requested-with"
+    ) == "XMLHttpRequest" or "application/json" in request.headers.get("accept", "")
 
 
 def apply_service_errors(form, err: ValidationError | AnalysisError) -> None:
     """Attach a service error to the form: to its field when it names one, else on top."""
     if isinstance(err, ValidationError) and hasattr(err, "error_dict"):
         for field, errors in err.error_dict.items():
-            target = field if field in form.fields and not form.fields[field].widget.is_hidden \
-                else None
+            target = (
+                field if field in form.fields and not form.fields[field].widget.is_hidden else None
+            )
             if field == "idempotency_key" and hasattr(form, "renew_token"):
                 form.renew_token()  # the form's token was spent on another upload
             for e in errors:
@@ -350,11 +375,11 @@ def status_json(obj, url_name: str) -> dict:
     stalled = getattr(obj, "stalled", "")
     out["stalled"] = stalled
     if stalled == "worker_lost":
-        out["message"] = _("The worker stopped answering; the run is re-queued automatically "
-                           "within a minute.")
+        out["message"] = _(
+            "The worker stopped answering; the run is re-queued automatically within a minute."
+        )
     elif stalled:
-        out["message"] = _("No worker has taken it yet; the message is sent again "
-                           "automatically.")
+        out["message"] = _("No worker has taken it yet; the message is sent again automatically.")
     return out
 
 
@@ -389,6 +414,5 @@ class UploadFormView(RoleViewMixin, FormView):
 
     def created(self, obj, url: str):
         if wants_json(self.request):
-            return JsonResponse({"id": obj.pk, "status": obj.status, "redirect": url},
-                                status=201)
+            return JsonResponse({"id": obj.pk, "status": obj.status, "redirect": url}, status=201)
         return HttpResponseRedirect(url)

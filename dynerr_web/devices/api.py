@@ -35,8 +35,13 @@ from .serializers import (
     DeviceUpdateInput,
 )
 
-__all__ = ["BatchViewSet", "CustomerViewSet", "DeviceModelViewSet", "DeviceTypeViewSet",
-           "DeviceViewSet"]
+__all__ = [
+    "BatchViewSet",
+    "CustomerViewSet",
+    "DeviceModelViewSet",
+    "DeviceTypeViewSet",
+    "DeviceViewSet",
+]
 
 
 class _ListCreate(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
@@ -77,8 +82,11 @@ class DeviceModelViewSet(_ListCreate):
     service = staticmethod(services.device_model_create)
 
     def get_queryset(self):
-        filters = (list_filters(DeviceModelListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(DeviceModelListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.device_model_list(filters=filters)
 
     @extend_schema(parameters=[DeviceModelListFilter])
@@ -99,8 +107,11 @@ class BatchViewSet(_ListCreate):
     service = staticmethod(services.batch_create)
 
     def get_queryset(self):
-        filters = (list_filters(BatchListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(BatchListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.batch_list(filters=filters)
 
     @extend_schema(parameters=[BatchListFilter])
@@ -122,8 +133,11 @@ class DeviceViewSet(_ListCreate):
     service = staticmethod(services.device_create)
 
     def get_queryset(self):
-        filters = (list_filters(DeviceListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(DeviceListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.device_list(filters=filters)
 
     @extend_schema(parameters=[DeviceListFilter])
@@ -138,13 +152,16 @@ class DeviceViewSet(_ListCreate):
     def partial_update(self, request, pk=None):
         inp = DeviceUpdateInput(data=request.data, partial=True)
         inp.is_valid(raise_exception=True)
-        device = call_service(services.device_update, device=self.get_object(),
-                              user=request.user, **inp.validated_data)
+        device = call_service(
+            services.device_update,
+            device=self.get_object(),
+            user=request.user,
+            **inp.validated_data,
+        )
         return Response(DeviceSerializer(device).data)
 
 
-class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                      viewsets.GenericViewSet):
+class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     """Customers (who ordered the tests; printed on certificates). QA leads create, edit and
     assign batches/devices; managers and auditors read. ``GET …/{id}/devices/``: the
     customer's devices with their certificates and next-test due dates."""
@@ -155,8 +172,11 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
     queryset = Customer.objects.all()
 
     def get_queryset(self):
-        filters = (list_filters(CustomerListFilter, self.request.query_params)
-                   if self.action == "list" else {})
+        filters = (
+            list_filters(CustomerListFilter, self.request.query_params)
+            if self.action == "list"
+            else {}
+        )
         return selectors.customer_list(filters=filters)
 
     @extend_schema(parameters=[CustomerListFilter])
@@ -168,32 +188,43 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
         inp = CustomerInput(data=request.data)
         inp.is_valid(raise_exception=True)
         obj = call_service(services.customer_create, user=request.user, **inp.validated_data)
-        return Response(CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data,
-                        status=status.HTTP_201_CREATED)
+        return Response(
+            CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data,
+            status=status.HTTP_201_CREATED,
+        )
 
     @extend_schema(request=CustomerUpdateInput, responses=CustomerSerializer)
     def partial_update(self, request, pk=None):
         inp = CustomerUpdateInput(data=request.data, partial=True)
         inp.is_valid(raise_exception=True)
-        obj = call_service(services.customer_update, customer=self.get_object(),
-                           user=request.user, **inp.validated_data)
+        obj = call_service(
+            services.customer_update,
+            customer=self.get_object(),
+            user=request.user,
+            **inp.validated_data,
+        )
         return Response(CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data)
 
-    @extend_schema(request=CustomerAssignInput, responses=CustomerSerializer,
-                   summary="Make the customer the one of these devices and batches")
+    @extend_schema(
+        request=CustomerAssignInput,
+        responses=CustomerSerializer,
+        summary="Make the customer the one of these devices and batches",
+    )
     @action(detail=True, methods=["post"], url_path="assign")
     def assign(self, request, pk=None):
         inp = CustomerAssignInput(data=request.data)
         inp.is_valid(raise_exception=True)
         customer = self.get_object()
-        call_service(services.customer_assign, customer=customer, user=request.user,
-                     **inp.validated_data)
+        call_service(
+            services.customer_assign, customer=customer, user=request.user, **inp.validated_data
+        )
         return Response(CustomerSerializer(selectors.customer_list().get(pk=customer.pk)).data)
 
-    @extend_schema(responses=CustomerDeviceSerializer(many=True),
-                   summary="The customer's devices, certificates and next-test due dates")
+    @extend_schema(
+        responses=CustomerDeviceSerializer(many=True),
+        summary="The customer's devices, certificates and next-test due dates",
+    )
     @action(detail=True, methods=["get"], url_path="devices")
     def devices(self, request, pk=None):
-        rows = selectors.customer_devices(customer=self.get_object(),
-                                          today=timezone.localdate())
+        rows = selectors.customer_devices(customer=self.get_object(), today=timezone.localdate())
         return Response(CustomerDeviceSerializer(rows, many=True).data)

@@ -22,22 +22,33 @@ __all__ = [
 
 
 class DeviceFilterForm(forms.Form):
-    q = forms.CharField(label=_("Serial number"), required=False,
-                        widget=forms.TextInput(attrs={"type": "search", "size": 14}))
+    q = forms.CharField(
+        label=_("Serial number"),
+        required=False,
+        widget=forms.TextInput(attrs={"type": "search", "size": 14}),
+    )
     device_model = forms.ModelChoiceField(
-        label=_("Device model"), required=False,
-        queryset=DeviceModel.objects.select_related("device_type"))
-    batch = forms.ModelChoiceField(label=_("Batch"), required=False,
-                                   queryset=ProductionBatch.objects.all())
-    device_type = forms.ModelChoiceField(label=_("Device type"), required=False,
-                                         queryset=DeviceType.objects.all())
+        label=_("Device model"),
+        required=False,
+        queryset=DeviceModel.objects.select_related("device_type"),
+    )
+    batch = forms.ModelChoiceField(
+        label=_("Batch"), required=False, queryset=ProductionBatch.objects.all()
+    )
+    device_type = forms.ModelChoiceField(
+        label=_("Device type"), required=False, queryset=DeviceType.objects.all()
+    )
 
 
 class BatchFilterForm(forms.Form):
-    q = forms.CharField(label=_("Batch"), required=False,
-                        widget=forms.TextInput(attrs={"type": "search", "size": 14}))
-    device_model = forms.ModelChoiceField(label=_("Device model"), required=False,
-                                          queryset=DeviceModel.objects.all())
+    q = forms.CharField(
+        label=_("Batch"),
+        required=False,
+        widget=forms.TextInput(attrs={"type": "search", "size": 14}),
+    )
+    device_model = forms.ModelChoiceField(
+        label=_("Device model"), required=False, queryset=DeviceModel.objects.all()
+    )
 
 
 # ---- registry forms (QA leads): the services do the checks, the forms only type the input ----
@@ -49,17 +60,26 @@ class DeviceModelForm(forms.Form):
     device_type = forms.ModelChoiceField(label=_("Device type"), queryset=DeviceType.objects.all())
     manufacturer = forms.CharField(label=_("Manufacturer"), max_length=120)
     name = forms.CharField(label=_("Model"), max_length=120)
-    description = forms.CharField(label=_("Description"), required=False,
-                                  widget=forms.Textarea(attrs={"rows": 3}))
+    description = forms.CharField(
+        label=_("Description"), required=False, widget=forms.Textarea(attrs={"rows": 3})
+    )
     resolution_deg = forms.FloatField(
-        label=_("Resolution, °"), required=False,
-        help_text=_("Quantisation step of the device's output (for the uncertainty budget); "
-                    "empty when finer than its log's digits."))
+        label=_("Resolution, °"),
+        required=False,
+        help_text=_(
+            "Quantisation step of the device's output (for the uncertainty budget); "
+            "empty when finer than its log's digits."
+        ),
+    )
     control_rules = forms.ChoiceField(
-        label=_("Control-chart run rules"), choices=ControlRules.choices, required=False,
+        label=_("Control-chart run rules"),
+        choices=ControlRules.choices,
+        required=False,
         initial=ControlRules.WESTERN_ELECTRIC,
-        help_text=_("Patterns of the statistics page's control chart that signal a batch "
-                    "out of control."))
+        help_text=_(
+            "Patterns of the statistics page's control chart that signal a batch out of control."
+        ),
+    )
     reason = forms.CharField(label=_("Reason for the change"), required=False, max_length=200)
 
     def __init__(self, *args, editing: bool = False, **kwargs):
@@ -71,17 +91,22 @@ class DeviceModelForm(forms.Form):
 
     def clean_control_rules(self) -> str:
         """Not posted: the model's current rules (editing) or Western Electric (new)."""
-        return (self.cleaned_data.get("control_rules") or self.initial.get("control_rules")
-                or ControlRules.WESTERN_ELECTRIC)
+        return (
+            self.cleaned_data.get("control_rules")
+            or self.initial.get("control_rules")
+            or ControlRules.WESTERN_ELECTRIC
+        )
 
 
 class BatchForm(forms.Form):
-    device_model = forms.ModelChoiceField(label=_("Device model"),
-                                          queryset=DeviceModel.objects.all())
+    device_model = forms.ModelChoiceField(
+        label=_("Device model"), queryset=DeviceModel.objects.all()
+    )
     code = forms.CharField(label=_("Batch"), max_length=60)
     produced_on = forms.DateField(label=_("Produced on"), required=False, widget=_DATE)
-    notes = forms.CharField(label=_("Notes"), required=False,
-                            widget=forms.Textarea(attrs={"rows": 3}))
+    notes = forms.CharField(
+        label=_("Notes"), required=False, widget=forms.Textarea(attrs={"rows": 3})
+    )
     reason = forms.CharField(label=_("Reason for the change"), required=False, max_length=200)
 
     def __init__(self, *args, editing: bool = False, **kwargs):
@@ -93,17 +118,25 @@ class BatchForm(forms.Form):
 
 
 class DeviceForm(forms.Form):
-    device_model = forms.ModelChoiceField(label=_("Device model"),
-                                          queryset=DeviceModel.objects.all())
+    device_model = forms.ModelChoiceField(
+        label=_("Device model"), queryset=DeviceModel.objects.all()
+    )
     serial = forms.CharField(label=_("Serial number"), max_length=60)
-    batch = forms.ModelChoiceField(label=_("Batch"), required=False,
-                                   queryset=ProductionBatch.objects.select_related("device_model"))
+    batch = forms.ModelChoiceField(
+        label=_("Batch"),
+        required=False,
+        queryset=ProductionBatch.objects.select_related("device_model"),
+    )
     firmware = forms.CharField(label=_("Firmware"), required=False, max_length=60)
     received_on = forms.DateField(label=_("Received on"), required=False, widget=_DATE)
     reason = forms.CharField(
-        label=_("Reason for the change"), required=False, max_length=200,
-        help_text=_("Recorded in the audit trail, e.g. “firmware was wrong on certificate "
-                    "DYN-2026-0012”."))
+        label=_("Reason for the change"),
+        required=False,
+        max_length=200,
+        help_text=_(
+            "Recorded in the audit trail, e.g. “firmware was wrong on certificate DYN-2026-0012”."
+        ),
+    )
 
     def __init__(self, *args, editing: bool = False, device=None, **kwargs):
         super().__init__(*args, **kwargs)
@@ -112,7 +145,8 @@ class DeviceForm(forms.Form):
             del self.fields["device_model"]
             del self.fields["serial"]
             self.fields["batch"].queryset = ProductionBatch.objects.filter(
-                device_model_id=device.device_model_id)
+                device_model_id=device.device_model_id
+            )
         else:
             del self.fields["reason"]
 
@@ -120,16 +154,24 @@ class DeviceForm(forms.Form):
 class SerialImportForm(forms.Form):
     file = forms.FileField(
         label=_("Spreadsheet of serial numbers (CSV or XLSX)"),
-        help_text=_("A header row with “serial” and optionally “firmware” and “received_on” "
-                    "(YYYY-MM-DD), or one column of serials."),
-        widget=forms.ClearableFileInput(attrs={"accept": ".csv,.txt,.xlsx"}))
+        help_text=_(
+            "A header row with “serial” and optionally “firmware” and “received_on” "
+            "(YYYY-MM-DD), or one column of serials."
+        ),
+        widget=forms.ClearableFileInput(attrs={"accept": ".csv,.txt,.xlsx"}),
+    )
 
 
 class SerialImportConfirmForm(forms.Form):
     payload = forms.CharField(widget=forms.HiddenInput)
+
+
 class CustomerFilterForm(forms.Form):
-    q = forms.CharField(label=_("Name or contact"), required=False,
-                        widget=forms.TextInput(attrs={"type": "search", "size": 18}))
+    q = forms.CharField(
+        label=_("Name or contact"),
+        required=False,
+        widget=forms.TextInput(attrs={"type": "search", "size": 18}),
+    )
 
 
 class CustomerForm(forms.ModelForm):
@@ -137,23 +179,38 @@ class CustomerForm(forms.ModelForm):
 
     class Meta:
         model = Customer
-        fields = ["name", "address", "contact_name", "contact_email", "contact_phone", "notes",
-                  "active"]
-        widgets = {"address": forms.Textarea(attrs={"rows": 3}),
-                   "notes": forms.Textarea(attrs={"rows": 2})}
+        fields = [
+            "name",
+            "address",
+            "contact_name",
+            "contact_email",
+            "contact_phone",
+            "notes",
+            "active",
+        ]
+        widgets = {
+            "address": forms.Textarea(attrs={"rows": 3}),
+            "notes": forms.Textarea(attrs={"rows": 2}),
+        }
 
     def validate_unique(self):
         """The service refuses a taken name with its own message and code."""
 
 
 class CustomerAssignForm(forms.Form):
-    batch = forms.ModelChoiceField(label=_("Batch"), required=False,
-                                   queryset=ProductionBatch.objects.order_by("code"))
-    device = forms.ModelChoiceField(label=_("or device"), required=False,
-                                    queryset=Device.objects.select_related("device_model")
-                                    .order_by("device_model__name", "serial"))
-    order_reference = forms.CharField(label=_("Order / reference number"), required=False,
-                                      max_length=80)
+    batch = forms.ModelChoiceField(
+        label=_("Batch"), required=False, queryset=ProductionBatch.objects.order_by("code")
+    )
+    device = forms.ModelChoiceField(
+        label=_("or device"),
+        required=False,
+        queryset=Device.objects.select_related("device_model").order_by(
+            "device_model__name", "serial"
+        ),
+    )
+    order_reference = forms.CharField(
+        label=_("Order / reference number"), required=False, max_length=80
+    )
 
     def clean(self):
         data = super().clean()

@@ -23,11 +23,26 @@ MAX_ROWS = 5000
 SERIAL_MAX = 60
 
 _HEADERS = {
-    "serial": {"serial", "serial number", "serial_number", "s/n", "sn", "serial no",
-               "серийный номер", "заводской номер", "номер"},
+    "serial": {
+        "serial",
+        "serial number",
+        "serial_number",
+        "s/n",
+        "sn",
+        "serial no",
+        "серийный номер",
+        "заводской номер",
+        "номер",
+    },
     "firmware": {"firmware", "fw", "firmware version", "прошивка", "версия по"},
-    "received_on": {"received_on", "received on", "received", "date received",
-                    "дата поступления", "поступил"},
+    "received_on": {
+        "received_on",
+        "received on",
+        "received",
+        "date received",
+        "дата поступления",
+        "поступил",
+    },
 }
 
 
@@ -43,15 +58,22 @@ class ImportRow:
     errors: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        return {"line": self.line, "serial": self.serial, "firmware": self.firmware,
-                "received_on": self.received_on.isoformat() if self.received_on else None}
+        return {
+            "line": self.line,
+            "serial": self.serial,
+            "firmware": self.firmware,
+            "received_on": self.received_on.isoformat() if self.received_on else None,
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> ImportRow:
         day = d.get("received_on")
-        return cls(line=int(d["line"]), serial=str(d["serial"]),
-                   firmware=str(d.get("firmware") or ""),
-                   received_on=dt.date.fromisoformat(day) if day else None)
+        return cls(
+            line=int(d["line"]),
+            serial=str(d["serial"]),
+            firmware=str(d.get("firmware") or ""),
+            received_on=dt.date.fromisoformat(day) if day else None,
+        )
 
 
 def _cells_csv(data: bytes) -> list[list[str]]:
@@ -62,8 +84,9 @@ def _cells_csv(data: bytes) -> list[list[str]]:
         except UnicodeDecodeError:
             continue
     else:  # pragma: no cover - cp1251 decodes every byte
-        raise ValidationError(_("The file is neither UTF-8 nor Windows-1251 text."),
-                              code="import_encoding")
+        raise ValidationError(
+            _("The file is neither UTF-8 nor Windows-1251 text."), code="import_encoding"
+        )
     sample = text[:4096]
     try:
         dialect = csv.Sniffer().sniff(sample, delimiters=",;\t")
@@ -78,8 +101,10 @@ def _cells_xlsx(data: bytes) -> list[list[str]]:
     try:
         book = openpyxl.load_workbook(io.BytesIO(data), read_only=True, data_only=True)
     except Exception as err:  # openpyxl raises zipfile/KeyError/InvalidFileException
-        raise ValidationError(_("The file is not a readable XLSX workbook (%(err)s).")
-                              % {"err": type(err).__name__}, code="import_not_xlsx") from err
+        raise ValidationError(
+            _("The file is not a readable XLSX workbook (%(err)s).") % {"err": type(err).__name__},
+            code="import_not_xlsx",
+        ) from err
     sheet = book.worksheets[0]
     rows = []
     for values in sheet.iter_rows(values_only=True):
@@ -111,8 +136,11 @@ def read_rows(data: bytes, *, name: str) -> list[ImportRow]:
     """
     is_xlsx = name.lower().endswith((".xlsx", ".xlsm")) or data[:2] == b"PK"
     cells = _cells_xlsx(data) if is_xlsx else _cells_csv(data)
-    numbered = [(i, [c.strip() for c in row]) for i, row in enumerate(cells, start=1)
-                if any(c.strip() for c in row)]
+    numbered = [
+        (i, [c.strip() for c in row])
+        for i, row in enumerate(cells, start=1)
+        if any(c.strip() for c in row)
+    ]
     if not numbered:
         raise ValidationError(_("The file has no rows."), code="import_empty")
     first_line, header = numbered[0]
@@ -124,23 +152,32 @@ def read_rows(data: bytes, *, name: str) -> list[ImportRow]:
     if columns:
         if "serial" not in columns:
             raise ValidationError(
-                _("Line %(line)d: no serial number column (expected a column named "
-                  "“serial”; found %(found)s).")
+                _(
+                    "Line %(line)d: no serial number column (expected a column named "
+                    "“serial”; found %(found)s)."
+                )
                 % {"line": first_line, "found": ", ".join(h for h in header if h) or "—"},
-                code="import_no_serial_column")
+                code="import_no_serial_column",
+            )
         body = numbered[1:]
     elif max(len(r) for _i, r in numbered) == 1:
         columns = {"serial": 0}  # one column of serials, no header
         body = numbered
     else:
         raise ValidationError(
-            _("Line %(line)d: no header naming the columns (expected “serial”, and "
-              "optionally “firmware” and “received_on”; found %(found)s).")
+            _(
+                "Line %(line)d: no header naming the columns (expected “serial”, and "
+                "optionally “firmware” and “received_on”; found %(found)s)."
+            )
             % {"line": first_line, "found": ", ".join(h for h in header if h) or "—"},
-            code="import_no_serial_column")
+            code="import_no_serial_column",
+        )
     if len(body) > MAX_ROWS:
-        raise ValidationError(_("The file has %(n)d rows; at most %(max)d are imported at once.")
-                              % {"n": len(body), "max": MAX_ROWS}, code="import_too_many")
+        raise ValidationError(
+            _("The file has %(n)d rows; at most %(max)d are imported at once.")
+            % {"n": len(body), "max": MAX_ROWS},
+            code="import_too_many",
+        )
 
     def cell(row, key):
         i = columns.get(key)
@@ -148,14 +185,20 @@ def read_rows(data: bytes, *, name: str) -> list[ImportRow]:
 
     out = []
     for line, row in body:
-        item = ImportRow(line=line, serial=cell(row, "serial"), firmware=cell(row, "firmware"),
-                         received_text=cell(row, "received_on"))
+        item = ImportRow(
+            line=line,
+            serial=cell(row, "serial"),
+            firmware=cell(row, "firmware"),
+            received_text=cell(row, "received_on"),
+        )
         if item.received_text:
             try:
                 item.received_on = dt.date.fromisoformat(item.received_text[:10])
             except ValueError:
-                item.errors.append(_("“%(text)s” is not a date (expected YYYY-MM-DD).")
-                                   % {"text": item.received_text})
+                item.errors.append(
+                    _("“%(text)s” is not a date (expected YYYY-MM-DD).")
+                    % {"text": item.received_text}
+                )
         out.append(item)
     return out
 
@@ -164,22 +207,29 @@ def check_rows(rows: list[ImportRow], *, device_model) -> list[ImportRow]:
     """Add each row's errors against the file itself and the registered devices (one query)."""
     from .models import Device
 
-    taken = set(Device.objects.filter(device_model=device_model,
-                                      serial__in=[r.serial for r in rows if r.serial])
-                .values_list("serial", flat=True))
+    taken = set(
+        Device.objects.filter(
+            device_model=device_model, serial__in=[r.serial for r in rows if r.serial]
+        ).values_list("serial", flat=True)
+    )
     seen: dict[str, int] = {}
     for row in rows:
         if not row.serial:
             row.errors.append(_("The serial number is empty."))
         elif len(row.serial) > SERIAL_MAX:
-            row.errors.append(_("The serial number is longer than %(n)d characters.")
-                              % {"n": SERIAL_MAX})
+            row.errors.append(
+                _("The serial number is longer than %(n)d characters.") % {"n": SERIAL_MAX}
+            )
         elif row.serial in seen:
-            row.errors.append(_("Serial %(serial)s is repeated (first on line %(line)d).")
-                              % {"serial": row.serial, "line": seen[row.serial]})
+            row.errors.append(
+                _("Serial %(serial)s is repeated (first on line %(line)d).")
+                % {"serial": row.serial, "line": seen[row.serial]}
+            )
         elif row.serial in taken:
-            row.errors.append(_("Serial %(serial)s is already registered for %(model)s.")
-                              % {"serial": row.serial, "model": device_model})
+            row.errors.append(
+                _("Serial %(serial)s is already registered for %(model)s.")
+                % {"serial": row.serial, "model": device_model}
+            )
         if len(row.firmware) > 60:
             row.errors.append(_("The firmware is longer than 60 characters."))
         if row.serial and row.serial not in seen:

@@ -55,29 +55,40 @@ class DeviceModel(models.Model):
     name = models.CharField(_("model"), max_length=120)
     description = models.TextField(_("description"), blank=True)
     resolution_deg = models.FloatField(
-        _("resolution, °"), null=True, blank=True,
-        help_text=_("Quantisation step of the device's output (for the uncertainty budget); "
-                    "empty when finer than its log's digits."),
+        _("resolution, °"),
+        null=True,
+        blank=True,
+        help_text=_(
+            "Quantisation step of the device's output (for the uncertainty budget); "
+            "empty when finer than its log's digits."
+        ),
     )
     # Environmental conditions a run of this model must be made in (ISO/IEC 17025 §6.3.3,
     # §7.8.3.1 a); empty: no limit. A run outside them, or without a limited value, is flagged
     # and cannot be certified (benchruns.environment).
-    env_temperature_min_c = models.FloatField(_("lowest ambient temperature, °C"), null=True,
-                                              blank=True)
-    env_temperature_max_c = models.FloatField(_("highest ambient temperature, °C"), null=True,
-                                              blank=True)
-    env_humidity_max_pct = models.FloatField(_("highest relative humidity, %"), null=True,
-                                             blank=True)
+    env_temperature_min_c = models.FloatField(
+        _("lowest ambient temperature, °C"), null=True, blank=True
+    )
+    env_temperature_max_c = models.FloatField(
+        _("highest ambient temperature, °C"), null=True, blank=True
+    )
+    env_humidity_max_pct = models.FloatField(
+        _("highest relative humidity, %"), null=True, blank=True
+    )
     env_supply_min_v = models.FloatField(_("lowest supply voltage, V"), null=True, blank=True)
     env_supply_max_v = models.FloatField(_("highest supply voltage, V"), null=True, blank=True)
     # A device of this model is due for its next test this many months after its latest
     # certificate (shown on the customer's page); empty: no periodic test.
     retest_interval_months = models.PositiveSmallIntegerField(
-        _("retest interval, months"), null=True, blank=True)
+        _("retest interval, months"), null=True, blank=True
+    )
     # Run rules the control chart of this model is checked against (analysis.control).
     control_rules = models.CharField(
-        _("control-chart run rules"), max_length=20, choices=ControlRules.choices,
-        default=ControlRules.WESTERN_ELECTRIC)
+        _("control-chart run rules"),
+        max_length=20,
+        choices=ControlRules.choices,
+        default=ControlRules.WESTERN_ELECTRIC,
+    )
 
     class Meta:
         ordering = ["manufacturer", "name"]
@@ -122,10 +133,15 @@ class ProductionBatch(models.Model):
     code = models.CharField(_("batch"), max_length=60, unique=True)
     produced_on = models.DateField(_("produced on"), null=True, blank=True)
     notes = models.TextField(_("notes"), blank=True)
-    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, null=True, blank=True,
-                                 related_name="batches", verbose_name=_("customer"))
-    order_reference = models.CharField(_("order / reference number"), max_length=80,
-                                       blank=True)
+    customer = models.ForeignKey(
+        Customer,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="batches",
+        verbose_name=_("customer"),
+    )
+    order_reference = models.CharField(_("order / reference number"), max_length=80, blank=True)
 
     class Meta:
         ordering = ["-produced_on", "code"]
@@ -155,10 +171,15 @@ class Device(models.Model):
     firmware = models.CharField(_("firmware"), max_length=60, blank=True)
     received_on = models.DateField(_("received on"), null=True, blank=True)
     # The device's own customer and order; empty: those of its batch (customer_of).
-    customer = models.ForeignKey(Customer, on_delete=models.PROTECT, null=True, blank=True,
-                                 related_name="devices", verbose_name=_("customer"))
-    order_reference = models.CharField(_("order / reference number"), max_length=80,
-                                       blank=True)
+    customer = models.ForeignKey(
+        Customer,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="devices",
+        verbose_name=_("customer"),
+    )
+    order_reference = models.CharField(_("order / reference number"), max_length=80, blank=True)
 
     class Meta:
         ordering = ["device_model", "serial"]
@@ -179,8 +200,10 @@ def customer_of(device: Device) -> tuple[Customer | None, str]:
     """(customer, order reference) of ``device``: its own, else its batch's."""
     if device.customer_id is not None:
         return device.customer, device.order_reference or (
-            device.batch.order_reference if device.batch_id and
-            device.batch.customer_id == device.customer_id else "")
+            device.batch.order_reference
+            if device.batch_id and device.batch.customer_id == device.customer_id
+            else ""
+        )
     if device.batch_id is not None and device.batch.customer_id is not None:
         return device.batch.customer, device.order_reference or device.batch.order_reference
     return None, device.order_reference

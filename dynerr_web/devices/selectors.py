@@ -52,8 +52,9 @@ def device_model_get(*, model_id: int) -> DeviceModel:
 def batch_list(*, filters: dict | None = None) -> QuerySet[ProductionBatch]:
     """Batches with their model and device count. Filters: ``device_model`` (id), ``q``."""
     f = filters or {}
-    qs = (ProductionBatch.objects.select_related("device_model", "device_model__device_type")
-          .annotate(n_devices=Count("devices")))
+    qs = ProductionBatch.objects.select_related(
+        "device_model", "device_model__device_type"
+    ).annotate(n_devices=Count("devices"))
     if f.get("device_model"):
         qs = qs.filter(device_model_id=f["device_model"])
     if f.get("q"):
@@ -64,8 +65,11 @@ def batch_list(*, filters: dict | None = None) -> QuerySet[ProductionBatch]:
 def batch_get(*, batch_id: int) -> ProductionBatch:
     """A batch with its devices (each with its model) prefetched."""
     devices = Device.objects.select_related("device_model").order_by("serial")
-    return (ProductionBatch.objects.select_related("device_model", "device_model__device_type")
-            .prefetch_related(Prefetch("devices", queryset=devices)).get(pk=batch_id))
+    return (
+        ProductionBatch.objects.select_related("device_model", "device_model__device_type")
+        .prefetch_related(Prefetch("devices", queryset=devices))
+        .get(pk=batch_id)
+    )
 
 
 def device_list(*, filters: dict | None = None) -> QuerySet[Device]:
@@ -86,18 +90,21 @@ def device_list(*, filters: dict | None = None) -> QuerySet[Device]:
 
 
 def device_get(*, device_id: int) -> Device:
-    return (Device.objects.select_related("device_model", "device_model__device_type", "batch")
-            .get(pk=device_id))
+    return Device.objects.select_related("device_model", "device_model__device_type", "batch").get(
+        pk=device_id
+    )
 
 
 # ---- customers -----------------------------------------------------------------------------
+
 
 def customer_list(*, filters: dict | None = None) -> QuerySet[Customer]:
     """Customers with their device and batch counts. Filters: ``q`` (name or contact),
     ``active`` (bool)."""
     f = filters or {}
-    qs = Customer.objects.annotate(n_devices=Count("devices", distinct=True),
-                                   n_batches=Count("batches", distinct=True))
+    qs = Customer.objects.annotate(
+        n_devices=Count("devices", distinct=True), n_batches=Count("batches", distinct=True)
+    )
     if f.get("q"):
         qs = qs.filter(Q(name__icontains=f["q"]) | Q(contact_name__icontains=f["q"]))
     if f.get("active") is not None:
@@ -138,22 +145,35 @@ def customer_devices(*, customer: Customer, today: dt.date) -> list[CustomerDevi
     devices = list(
         Device.objects.select_related("device_model__device_type", "batch", "customer")
         .filter(Q(customer=customer) | Q(customer__isnull=True, batch__customer=customer))
-        .order_by("device_model__manufacturer", "device_model__name", "serial"))
+        .order_by("device_model__manufacturer", "device_model__name", "serial")
+    )
     certs: dict[int, list] = {}
-    for c in (Certificate.objects.filter(run__device__in=[d.pk for d in devices])
-              .filter(state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED])
-              .select_related("run")
-              .order_by("-issued_at", "-pk")):
+    for c in (
+        Certificate.objects.filter(run__device__in=[d.pk for d in devices])
+        .filter(state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED])
+        .select_related("run")
+        .order_by("-issued_at", "-pk")
+    ):
         certs.setdefault(c.run.device_id, []).append(c)
     out = []
     for d in devices:
         own = certs.get(d.pk, [])
         latest = next((c for c in own if c.state == Certificate.State.ISSUED), None)
         months = d.device_model.retest_interval_months
-        due = (add_months(latest.issued_at.date(), months)
-               if latest is not None and latest.issued_at and months else None)
+        due = (
+            add_months(latest.issued_at.date(), months)
+            if latest is not None and latest.issued_at and months
+            else None
+        )
         order = d.order_reference or (d.batch.order_reference if d.batch_id else "")
-        out.append(CustomerDevice(device=d, order_reference=order, certificates=tuple(own),
-                                  latest=latest, due=due,
-                                  overdue=due is not None and due < today))
+        out.append(
+            CustomerDevice(
+                device=d,
+                order_reference=order,
+                certificates=tuple(own),
+                latest=latest,
+                due=due,
+                overdue=due is not None and due < today,
+            )
+        )
     return out

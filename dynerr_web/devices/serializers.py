@@ -63,8 +63,17 @@ class DeviceModelSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = DeviceModel
-        fields = ["id", "device_type", "device_type_code", "quantity", "manufacturer", "name",
-                  "description", "resolution_deg", "control_rules"]
+        fields = [
+            "id",
+            "device_type",
+            "device_type_code",
+            "quantity",
+            "manufacturer",
+            "name",
+            "description",
+            "resolution_deg",
+            "control_rules",
+        ]
 
 
 class DeviceModelInput(serializers.Serializer):
@@ -72,10 +81,12 @@ class DeviceModelInput(serializers.Serializer):
     manufacturer = serializers.CharField(max_length=120)
     name = serializers.CharField(max_length=120)
     description = serializers.CharField(required=False, allow_blank=True, default="")
-    resolution_deg = serializers.FloatField(required=False, allow_null=True, default=None,
-                                            min_value=0)
-    control_rules = serializers.ChoiceField(choices=ControlRules.choices, required=False,
-                                            default=ControlRules.WESTERN_ELECTRIC)
+    resolution_deg = serializers.FloatField(
+        required=False, allow_null=True, default=None, min_value=0
+    )
+    control_rules = serializers.ChoiceField(
+        choices=ControlRules.choices, required=False, default=ControlRules.WESTERN_ELECTRIC
+    )
 
 
 class BatchSerializer(serializers.ModelSerializer):
@@ -83,8 +94,16 @@ class BatchSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = ProductionBatch
-        fields = ["id", "code", "device_model", "device_model_name", "produced_on", "notes",
-                  "customer", "order_reference"]
+        fields = [
+            "id",
+            "code",
+            "device_model",
+            "device_model_name",
+            "produced_on",
+            "notes",
+            "customer",
+            "order_reference",
+        ]
 
 
 class BatchInput(serializers.Serializer):
@@ -102,23 +121,40 @@ class DeviceSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Device
-        fields = ["id", "serial", "device_model", "device_model_name", "kind", "quantity",
-                  "batch", "batch_code", "firmware", "received_on", "customer",
-                  "order_reference"]
+        fields = [
+            "id",
+            "serial",
+            "device_model",
+            "device_model_name",
+            "kind",
+            "quantity",
+            "batch",
+            "batch_code",
+            "firmware",
+            "received_on",
+            "customer",
+            "order_reference",
+        ]
 
 
 class DeviceInput(serializers.Serializer):
     device_model = serializers.PrimaryKeyRelatedField(queryset=DeviceModel.objects.all())
     serial = serializers.CharField(max_length=60)
-    batch = serializers.SlugRelatedField(slug_field="code", queryset=ProductionBatch.objects.all(),
-                                         required=False, allow_null=True, default=None)
+    batch = serializers.SlugRelatedField(
+        slug_field="code",
+        queryset=ProductionBatch.objects.all(),
+        required=False,
+        allow_null=True,
+        default=None,
+    )
     firmware = serializers.CharField(max_length=60, required=False, allow_blank=True, default="")
     received_on = serializers.DateField(required=False, allow_null=True, default=None)
 
 
 class DeviceUpdateInput(serializers.Serializer):
-    batch = serializers.SlugRelatedField(slug_field="code", queryset=ProductionBatch.objects.all(),
-                                         required=False, allow_null=True)
+    batch = serializers.SlugRelatedField(
+        slug_field="code", queryset=ProductionBatch.objects.all(), required=False, allow_null=True
+    )
     firmware = serializers.CharField(max_length=60, required=False, allow_blank=True)
     received_on = serializers.DateField(required=False, allow_null=True)
 
@@ -154,25 +190,37 @@ class CustomerSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Customer
-        fields = ["id", "name", "address", "contact_name", "contact_email", "contact_phone",
-                  "notes", "active", "created_at", "n_devices", "n_batches"]
+        fields = [
+            "id",
+            "name",
+            "address",
+            "contact_name",
+            "contact_email",
+            "contact_phone",
+            "notes",
+            "active",
+            "created_at",
+            "n_devices",
+            "n_batches",
+        ]
 
 
 class CustomerInput(serializers.Serializer):
     name = serializers.CharField(max_length=200)
     address = serializers.CharField(required=False, allow_blank=True, default="")
-    contact_name = serializers.CharField(max_length=120, required=False, allow_blank=True,
-                                         default="")
+    contact_name = serializers.CharField(
+        max_length=120, required=False, allow_blank=True, default=""
+    )
     contact_email = serializers.EmailField(required=False, allow_blank=True, default="")
-    contact_phone = serializers.CharField(max_length=40, required=False, allow_blank=True,
-                                          default="")
+    contact_phone = serializers.CharField(
+        max_length=40, required=False, allow_blank=True, default=""
+    )
     notes = serializers.CharField(required=False, allow_blank=True, default="")
     active = serializers.BooleanField(required=False, default=True)
 
 
 class CustomerUpdateInput(CustomerInput):
-    reason = serializers.CharField(max_length=500, required=False, allow_blank=True,
-                                   default="")
+    reason = serializers.CharField(max_length=500, required=False, allow_blank=True, default="")
 
 
 class CustomerListFilter(ListFilter):
@@ -181,15 +229,24 @@ class CustomerListFilter(ListFilter):
 
 
 class CustomerAssignInput(serializers.Serializer):
-    devices = serializers.PrimaryKeyRelatedField(many=True, queryset=Device.objects.all(),
-                                                 required=False, default=list,
-                                                 help_text="device ids")
-    batches = serializers.SlugRelatedField(many=True, slug_field="code",
-                                           queryset=ProductionBatch.objects.all(),
-                                           required=False, default=list,
-                                           help_text="batch codes")
-    order_reference = serializers.CharField(max_length=80, required=False, allow_blank=True,
-                                            default="")
+    devices = serializers.PrimaryKeyRelatedField(
+        many=True,
+        queryset=Device.objects.all(),
+        required=False,
+        default=list,
+        help_text="device ids",
+    )
+    batches = serializers.SlugRelatedField(
+        many=True,
+        slug_field="code",
+        queryset=ProductionBatch.objects.all(),
+        required=False,
+        default=list,
+        help_text="batch codes",
+    )
+    order_reference = serializers.CharField(
+        max_length=80, required=False, allow_blank=True, default=""
+    )
 
 
 class CustomerDeviceSerializer(serializers.Serializer):
@@ -200,6 +257,11 @@ class CustomerDeviceSerializer(serializers.Serializer):
     overdue = serializers.BooleanField()
 
     def get_certificates(self, obj) -> list[dict]:
-        return [{"number": c.number, "state": c.state,
-                 "issued_at": c.issued_at.isoformat() if c.issued_at else None}
-                for c in obj.certificates]
+        return [
+            {
+                "number": c.number,
+                "state": c.state,
+                "issued_at": c.issued_at.isoformat() if c.issued_at else None,
+            }
+            for c in obj.certificates
+        ]

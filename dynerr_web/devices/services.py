@@ -34,8 +34,9 @@ __all__ = [
 
 
 @transaction.atomic
-def device_type_create(*, code: str, name: str, kind: str, quantity: str, unit: str = "deg",
-                       user=None) -> DeviceType:
+def device_type_create(
+    *, code: str, name: str, kind: str, quantity: str, unit: str = "deg", user=None
+) -> DeviceType:
     """Create a device type (what is measured, in which unit)."""
     with audit_context(actor=user):
         obj = DeviceType(code=code, name=name, kind=kind, quantity=quantity, unit=unit)
@@ -45,43 +46,72 @@ def device_type_create(*, code: str, name: str, kind: str, quantity: str, unit: 
 
 
 @transaction.atomic
-def device_model_create(*, device_type: DeviceType, manufacturer: str, name: str,
-                        description: str = "", resolution_deg: float | None = None,
-                        control_rules: str = ControlRules.WESTERN_ELECTRIC,
-                        user=None) -> DeviceModel:
+def device_model_create(
+    *,
+    device_type: DeviceType,
+    manufacturer: str,
+    name: str,
+    description: str = "",
+    resolution_deg: float | None = None,
+    control_rules: str = ControlRules.WESTERN_ELECTRIC,
+    user=None,
+) -> DeviceModel:
     """Create a device model of a type; (manufacturer, name) is unique.
 
     ``resolution_deg`` is the quantisation step of its output (uncertainty budget), ≥ 0;
     ``control_rules`` the run rules its control chart is checked against.
     """
     if resolution_deg is not None and resolution_deg < 0:
-        raise ValidationError({"resolution_deg": ValidationError(
-            _("Must not be negative."), code="negative_resolution")})
+        raise ValidationError(
+            {
+                "resolution_deg": ValidationError(
+                    _("Must not be negative."), code="negative_resolution"
+                )
+            }
+        )
     with audit_context(actor=user):
-        obj = DeviceModel(device_type=device_type, manufacturer=manufacturer, name=name,
-                          description=description, resolution_deg=resolution_deg,
-                          control_rules=control_rules)
+        obj = DeviceModel(
+            device_type=device_type,
+            manufacturer=manufacturer,
+            name=name,
+            description=description,
+            resolution_deg=resolution_deg,
+            control_rules=control_rules,
+        )
         obj.full_clean()
         obj.save()
     return obj
 
 
 @transaction.atomic
-def batch_create(*, device_model: DeviceModel, code: str, produced_on: dt.date | None = None,
-                 notes: str = "", user=None) -> ProductionBatch:
+def batch_create(
+    *,
+    device_model: DeviceModel,
+    code: str,
+    produced_on: dt.date | None = None,
+    notes: str = "",
+    user=None,
+) -> ProductionBatch:
     """Create a production batch of one model."""
     with audit_context(actor=user):
-        obj = ProductionBatch(device_model=device_model, code=code, produced_on=produced_on,
-                              notes=notes)
+        obj = ProductionBatch(
+            device_model=device_model, code=code, produced_on=produced_on, notes=notes
+        )
         obj.full_clean()
         obj.save()
     return obj
 
 
 @transaction.atomic
-def device_create(*, device_model: DeviceModel, serial: str,
-                  batch: ProductionBatch | None = None, firmware: str = "",
-                  received_on: dt.date | None = None, user=None) -> Device:
+def device_create(
+    *,
+    device_model: DeviceModel,
+    serial: str,
+    batch: ProductionBatch | None = None,
+    firmware: str = "",
+    received_on: dt.date | None = None,
+    user=None,
+) -> Device:
     """Register a device; its serial is unique within its model.
 
     Raises
@@ -91,13 +121,23 @@ def device_create(*, device_model: DeviceModel, serial: str,
     """
     serial = (serial or "").strip()
     if batch is not None and batch.device_model_id != device_model.pk:
-        raise ValidationError({"batch": ValidationError(
-            _("Batch %(batch)s holds %(model)s devices, not %(this)s.")
-            % {"batch": batch.code, "model": batch.device_model, "this": device_model},
-            code="batch_of_other_model")})
+        raise ValidationError(
+            {
+                "batch": ValidationError(
+                    _("Batch %(batch)s holds %(model)s devices, not %(this)s.")
+                    % {"batch": batch.code, "model": batch.device_model, "this": device_model},
+                    code="batch_of_other_model",
+                )
+            }
+        )
     with audit_context(actor=user):
-        obj = Device(device_model=device_model, serial=serial, batch=batch, firmware=firmware,
-                     received_on=received_on)
+        obj = Device(
+            device_model=device_model,
+            serial=serial,
+            batch=batch,
+            firmware=firmware,
+            received_on=received_on,
+        )
         obj.full_clean()
         obj.save()
     return obj
@@ -113,13 +153,20 @@ def device_update(*, device: Device, user=None, reason: str = "", **changes) -> 
     allowed = {"batch", "firmware", "received_on"}
     unknown = set(changes) - allowed
     if unknown:
-        raise ValidationError(_("These device fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+        raise ValidationError(
+            _("These device fields cannot be changed: %(f)s.") % {"f": ", ".join(sorted(unknown))},
+            code="not_editable",
+        )
     batch = changes.get("batch", device.batch)
     if batch is not None and batch.device_model_id != device.device_model_id:
-        raise ValidationError({"batch": ValidationError(
-            _("Batch %(batch)s holds devices of another model.") % {"batch": batch.code},
-            code="batch_of_other_model")})
+        raise ValidationError(
+            {
+                "batch": ValidationError(
+                    _("Batch %(batch)s holds devices of another model.") % {"batch": batch.code},
+                    code="batch_of_other_model",
+                )
+            }
+        )
     device = Device.objects.select_for_update().get(pk=device.pk)
     with audit_context(actor=user, reason=reason):
         for key, value in changes.items():
@@ -134,19 +181,28 @@ _BATCH_FIELDS = ("code", "produced_on", "notes")
 
 
 @transaction.atomic
-def device_model_update(*, device_model: DeviceModel, user=None, reason: str = "",
-                        **changes) -> DeviceModel:
+def device_model_update(
+    *, device_model: DeviceModel, user=None, reason: str = "", **changes
+) -> DeviceModel:
     """Change a model's manufacturer, name, description, resolution or control-chart run
     rules (its type is fixed:
     runs and tolerances rely on what it measures)."""
     unknown = set(changes) - set(_MODEL_FIELDS)
     if unknown:
-        raise ValidationError(_("These device model fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+        raise ValidationError(
+            _("These device model fields cannot be changed: %(f)s.")
+            % {"f": ", ".join(sorted(unknown))},
+            code="not_editable",
+        )
     res = changes.get("resolution_deg")
     if res is not None and res < 0:
-        raise ValidationError({"resolution_deg": ValidationError(
-            _("Must not be negative."), code="negative_resolution")})
+        raise ValidationError(
+            {
+                "resolution_deg": ValidationError(
+                    _("Must not be negative."), code="negative_resolution"
+                )
+            }
+        )
     obj = DeviceModel.objects.select_for_update().get(pk=device_model.pk)
     with audit_context(actor=user, reason=reason):
         for key, value in changes.items():
@@ -157,14 +213,17 @@ def device_model_update(*, device_model: DeviceModel, user=None, reason: str = "
 
 
 @transaction.atomic
-def batch_update(*, batch: ProductionBatch, user=None, reason: str = "",
-                 **changes) -> ProductionBatch:
+def batch_update(
+    *, batch: ProductionBatch, user=None, reason: str = "", **changes
+) -> ProductionBatch:
     """Change a batch's code, production date or notes (its model is fixed: its devices are
     of that model)."""
     unknown = set(changes) - set(_BATCH_FIELDS)
     if unknown:
-        raise ValidationError(_("These batch fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+        raise ValidationError(
+            _("These batch fields cannot be changed: %(f)s.") % {"f": ", ".join(sorted(unknown))},
+            code="not_editable",
+        )
     obj = ProductionBatch.objects.select_for_update().get(pk=batch.pk)
     with audit_context(actor=user, reason=reason):
         for key, value in changes.items():
@@ -195,14 +254,22 @@ def batch_import_serials(*, batch: ProductionBatch, rows, user=None) -> list[Dev
     created = []
     for row in rows:
         try:
-            created.append(device_create(device_model=batch.device_model, serial=row.serial,
-                                         batch=batch, firmware=row.firmware,
-                                         received_on=row.received_on, user=user))
+            created.append(
+                device_create(
+                    device_model=batch.device_model,
+                    serial=row.serial,
+                    batch=batch,
+                    firmware=row.firmware,
+                    received_on=row.received_on,
+                    user=user,
+                )
+            )
         except ValidationError as err:
             raise ValidationError(
                 _("Line %(line)d (%(serial)s): %(errors)s")
                 % {"line": row.line, "serial": row.serial, "errors": " ".join(err.messages)},
-                code="import_row") from err
+                code="import_row",
+            ) from err
     return created
 
 
@@ -232,8 +299,11 @@ def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None 
             qs = qs.filter(device_model_id=int(device_model))
         else:
             text = str(device_model).strip()
-            matches = [m.pk for m in DeviceModel.objects.all()
-                       if text in (m.name, f"{m.manufacturer} {m.name}")]
+            matches = [
+                m.pk
+                for m in DeviceModel.objects.all()
+                if text in (m.name, f"{m.manufacturer} {m.name}")
+            ]
             qs = qs.filter(device_model_id__in=matches)
     found = list(qs[:2])
     if not found:
@@ -261,8 +331,15 @@ def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None 
 
 # ---- customers -----------------------------------------------------------------------------
 
-CUSTOMER_FIELDS = ("name", "address", "contact_name", "contact_email", "contact_phone", "notes",
-                   "active")
+CUSTOMER_FIELDS = (
+    "name",
+    "address",
+    "contact_name",
+    "contact_email",
+    "contact_phone",
+    "notes",
+    "active",
+)
 
 
 def _require_lead(user) -> None:
@@ -273,16 +350,29 @@ def _require_lead(user) -> None:
 def _customer_clean(obj: Customer) -> None:
     obj.name = " ".join((obj.name or "").split())
     if obj.name and Customer.objects.filter(name__iexact=obj.name).exclude(pk=obj.pk).exists():
-        raise ValidationError({"name": ValidationError(
-            _("A customer named %(n)s exists already.") % {"n": obj.name},
-            code="customer_exists")})
+        raise ValidationError(
+            {
+                "name": ValidationError(
+                    _("A customer named %(n)s exists already.") % {"n": obj.name},
+                    code="customer_exists",
+                )
+            }
+        )
     obj.full_clean()
 
 
 @transaction.atomic
-def customer_create(*, user, name: str, address: str = "", contact_name: str = "",
-                    contact_email: str = "", contact_phone: str = "", notes: str = "",
-                    active: bool = True) -> Customer:
+def customer_create(
+    *,
+    user,
+    name: str,
+    address: str = "",
+    contact_name: str = "",
+    contact_email: str = "",
+    contact_phone: str = "",
+    notes: str = "",
+    active: bool = True,
+) -> Customer:
     """Register a customer (the manufacturer or owner who orders tests); QA leads only.
 
     Raises
@@ -293,9 +383,15 @@ def customer_create(*, user, name: str, address: str = "", contact_name: str = "
         A field is invalid, or the name is taken (code ``customer_exists``).
     """
     _require_lead(user)
-    obj = Customer(name=name, address=address, contact_name=contact_name,
-                   contact_email=contact_email, contact_phone=contact_phone, notes=notes,
-                   active=active)
+    obj = Customer(
+        name=name,
+        address=address,
+        contact_name=contact_name,
+        contact_email=contact_email,
+        contact_phone=contact_phone,
+        notes=notes,
+        active=active,
+    )
     _customer_clean(obj)
     with audit_context(actor=user, reason=_("customer registered")):
         obj.save()
@@ -308,8 +404,11 @@ def customer_update(*, customer: Customer, user, reason: str = "", **changes) ->
     _require_lead(user)
     unknown = set(changes) - set(CUSTOMER_FIELDS)
     if unknown:
-        raise ValidationError(_("These customer fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+        raise ValidationError(
+            _("These customer fields cannot be changed: %(f)s.")
+            % {"f": ", ".join(sorted(unknown))},
+            code="not_editable",
+        )
     obj = Customer.objects.select_for_update().get(pk=customer.pk)
     for key, value in changes.items():
         setattr(obj, key, value)
@@ -320,8 +419,9 @@ def customer_update(*, customer: Customer, user, reason: str = "", **changes) ->
 
 
 @transaction.atomic
-def customer_assign(*, customer: Customer | None, user, devices=(), batches=(),
-                    order_reference: str = "") -> int:
+def customer_assign(
+    *, customer: Customer | None, user, devices=(), batches=(), order_reference: str = ""
+) -> int:
     """Make ``customer`` (None: nobody) the customer of ``devices`` and ``batches``, with
     the order / reference number of the order; QA leads, audited per object.
 
@@ -333,8 +433,9 @@ def customer_assign(*, customer: Customer | None, user, devices=(), batches=(),
     _require_lead(user)
     order_reference = (order_reference or "").strip()
     if len(order_reference) > 80:
-        raise ValidationError({"order_reference": ValidationError(
-            _("At most 80 characters."), code="max_length")})
+        raise ValidationError(
+            {"order_reference": ValidationError(_("At most 80 characters."), code="max_length")}
+        )
     n = 0
     with audit_context(actor=user, reason=_("customer assigned")):
         for obj in [*devices, *batches]:

@@ -21,6 +21,5 @@ urlpatterns = [
     path("customers/new/", views.CustomerEditView.as_view(), name="customer_new"),
     path("customers/<int:pk>/", views.CustomerDetailView.as_view(), name="customer_detail"),
     path("customers/<int:pk>/edit/", views.CustomerEditView.as_view(), name="customer_edit"),
-    path("customers/<int:pk>/assign/", views.CustomerAssignView.as_view(),
-         name="customer_assign"),
+    path("customers/<int:pk>/assign/", views.CustomerAssignView.as_view(), name="customer_assign"),
 ]

@@ -76,22 +76,20 @@ RUNS_PER_PAGE = 25
 def _latest_done(field: str):
     """Subquery: ``field`` of the device's most recent finished run."""
     # Through the reverse relation: benchruns is above devices, so no import of BenchRun.
-    runs = reverse_model(Device, "bench_runs").objects.filter(device=OuterRef("pk"),
-                                                              status=Status.DONE)
+    runs = reverse_model(Device, "bench_runs").objects.filter(
+        device=OuterRef("pk"), status=Status.DONE
+    )
     return Subquery(runs.order_by("-tested_at", "-pk").values(field)[:1])
 
 
 def _devices_with_latest():
-    return (
-        Device.objects.select_related("device_model__device_type", "batch")
-        .annotate(
-            n_runs=Count("bench_runs", distinct=True),
-            latest_sigma=_latest_done("sigma_deg"),
-            latest_mean=_latest_done("mean_deg"),
-            latest_run_id=_latest_done("pk"),
-            latest_tested_at=_latest_done("tested_at"),
-            latest_motion_valid=_latest_done("motion_valid"),
-        )
+    return Device.objects.select_related("device_model__device_type", "batch").annotate(
+        n_runs=Count("bench_runs", distinct=True),
+        latest_sigma=_latest_done("sigma_deg"),
+        latest_mean=_latest_done("mean_deg"),
+        latest_run_id=_latest_done("pk"),
+        latest_tested_at=_latest_done("tested_at"),
+        latest_motion_valid=_latest_done("motion_valid"),
     )
 
 
@@ -100,13 +98,20 @@ class DeviceListView(FilteredListView):
     template_name = "devices/device_list.html"
     context_object_name = "devices"
     filter_form_class = DeviceFilterForm
-    sort_fields = {"serial": "serial", "model": "device_model__name", "batch": "batch__code",
-                   "firmware": "firmware", "runs": "n_runs", "sigma": "latest_sigma",
-                   "tested": "latest_tested_at"}
+    sort_fields = {
+        "serial": "serial",
+        "model": "device_model__name",
+        "batch": "batch__code",
+        "firmware": "firmware",
+        "runs": "n_runs",
+        "sigma": "latest_sigma",
+        "tested": "latest_tested_at",
+    }
 
     def base_queryset(self):
-        return _devices_with_latest().order_by("device_model__manufacturer",
-                                               "device_model__name", "serial")
+        return _devices_with_latest().order_by(
+            "device_model__manufacturer", "device_model__name", "serial"
+        )
 
     def filter(self, qs, data):
         if data.get("q"):
@@ -129,22 +134,25 @@ class DeviceDetailView(RoleDetailView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         device = self.object
-        runs = (device.bench_runs
-                .select_related("device__device_model", "bench", "program", "profile",
-                                "operator")
-                .order_by("-tested_at", "-pk"))
+        runs = device.bench_runs.select_related(
+            "device__device_model", "bench", "program", "profile", "operator"
+        ).order_by("-tested_at", "-pk")
         page = Paginator(runs, RUNS_PER_PAGE).get_page(self.request.GET.get("page"))
         ctx["page_obj"] = page
         ctx["runs"] = page.object_list
-        ctx["series"] = list(device.deterministic_series.select_related("bench")
-                             .order_by("-tested_at")[:20])
-        ctx["sea_trials"] = list(device.sea_trials.select_related("profile")
-                                 .order_by("-trial_date")[:20])
+        ctx["series"] = list(
+            device.deterministic_series.select_related("bench").order_by("-tested_at")[:20]
+        )
+        ctx["sea_trials"] = list(
+            device.sea_trials.select_related("profile").order_by("-trial_date")[:20]
+        )
         # The certificates app lists the device's certificates (core.pages).
         ctx.update(pages.page_context("devices.device_detail", device=device))
         ctx["stats"] = runs.aggregate(
-            n=Count("pk"), n_done=Count("pk", filter=Q(status=Status.DONE)),
-            n_failed=Count("pk", filter=Q(status=Status.FAILED)))
+            n=Count("pk"),
+            n_done=Count("pk", filter=Q(status=Status.DONE)),
+            n_failed=Count("pk", filter=Q(status=Status.FAILED)),
+        )
         return ctx
 
 
@@ -153,16 +161,22 @@ class BatchListView(FilteredListView):
     template_name = "devices/batch_list.html"
     context_object_name = "batches"
     filter_form_class = BatchFilterForm
-    sort_fields = {"batch": "code", "model": "device_model__name", "produced": "produced_on",
-                   "devices": "n_devices", "tested": "n_tested"}
+    sort_fields = {
+        "batch": "code",
+        "model": "device_model__name",
+        "produced": "produced_on",
+        "devices": "n_devices",
+        "tested": "n_tested",
+    }
 
     def base_queryset(self):
         return (
             ProductionBatch.objects.select_related("device_model__device_type")
             .annotate(
                 n_devices=Count("devices", distinct=True),
-                n_tested=Count("devices", distinct=True,
-                               filter=Q(devices__bench_runs__status=Status.DONE)),
+                n_tested=Count(
+                    "devices", distinct=True, filter=Q(devices__bench_runs__status=Status.DONE)
+                ),
             )
             .order_by("-produced_on", "code")
         )
@@ -189,11 +203,13 @@ class BatchDetailView(RoleDetailView):
         ctx["devices"] = page.object_list
         ctx["summary"] = Device.objects.filter(batch=self.object).aggregate(
             n=Count("pk", distinct=True),
-            n_tested=Count("pk", distinct=True, filter=Q(bench_runs__status=Status.DONE)))
+            n_tested=Count("pk", distinct=True, filter=Q(bench_runs__status=Status.DONE)),
+        )
         return ctx
 
 
 # ---- registry: create and edit (QA leads) ----------------------------------------------------
+
 
 class DeviceCreateView(RegistryFormView):
     form_class = DeviceForm
@@ -223,8 +239,9 @@ class DeviceEditView(RegistryFormView):
     editing = True
 
     def get_object(self):
-        return get_object_or_404(Device.objects.select_related("device_model", "batch"),
-                                 pk=self.kwargs["pk"])
+        return get_object_or_404(
+            Device.objects.select_related("device_model", "batch"), pk=self.kwargs["pk"]
+        )
 
     def get_form_kwargs(self):
         kw = super().get_form_kwargs()
@@ -241,12 +258,15 @@ class DeviceEditView(RegistryFormView):
         return reverse("devices:device_detail", args=[self.object.pk])
 
     def breadcrumbs(self):
-        return [(reverse("devices:device_list"), _("Devices")),
-                (self.cancel_url(), str(self.object))]
+        return [
+            (reverse("devices:device_list"), _("Devices")),
+            (self.cancel_url(), str(self.object)),
+        ]
 
     def save(self, data, *, reason):
-        return services.device_update(device=self.object, user=self.request.user,
-                                      reason=reason, **data)
+        return services.device_update(
+            device=self.object, user=self.request.user, reason=reason, **data
+        )
 
     def done_url(self, obj):
         return reverse("devices:device_detail", args=[obj.pk])
@@ -277,8 +297,9 @@ class BatchEditView(RegistryFormView):
     editing = True
 
     def get_object(self):
-        return get_object_or_404(ProductionBatch.objects.select_related("device_model"),
-                                 pk=self.kwargs["pk"])
+        return get_object_or_404(
+            ProductionBatch.objects.select_related("device_model"), pk=self.kwargs["pk"]
+        )
 
     def initial_from(self, obj):
         return {"code": obj.code, "produced_on": obj.produced_on, "notes": obj.notes}
@@ -290,12 +311,15 @@ class BatchEditView(RegistryFormView):
         return reverse("devices:batch_detail", args=[self.object.pk])
 
     def breadcrumbs(self):
-        return [(reverse("devices:batch_list"), _("Production batches")),
-                (self.cancel_url(), self.object.code)]
+        return [
+            (reverse("devices:batch_list"), _("Production batches")),
+            (self.cancel_url(), self.object.code),
+        ]
 
     def save(self, data, *, reason):
-        return services.batch_update(batch=self.object, user=self.request.user, reason=reason,
-                                     **data)
+        return services.batch_update(
+            batch=self.object, user=self.request.user, reason=reason, **data
+        )
 
     def done_url(self, obj):
         return reverse("devices:batch_detail", args=[obj.pk])
@@ -305,14 +329,22 @@ class DeviceModelListView(FilteredListView):
     read_roles = EVERYONE
     template_name = "devices/model_list.html"
     context_object_name = "device_models"
-    sort_fields = {"model": "name", "manufacturer": "manufacturer",
-                   "type": "device_type__name", "batches": "n_batches", "devices": "n_devices"}
+    sort_fields = {
+        "model": "name",
+        "manufacturer": "manufacturer",
+        "type": "device_type__name",
+        "batches": "n_batches",
+        "devices": "n_devices",
+    }
 
     def base_queryset(self):
-        return (DeviceModel.objects.select_related("device_type")
-                .annotate(n_devices=Count("devices", distinct=True),
-                          n_batches=Count("batches", distinct=True))
-                .order_by("manufacturer", "name"))
+        return (
+            DeviceModel.objects.select_related("device_type")
+            .annotate(
+                n_devices=Count("devices", distinct=True), n_batches=Count("batches", distinct=True)
+            )
+            .order_by("manufacturer", "name")
+        )
 
 
 class DeviceModelCreateView(RegistryFormView):
@@ -339,13 +371,18 @@ class DeviceModelEditView(RegistryFormView):
     editing = True
 
     def get_object(self):
-        return get_object_or_404(DeviceModel.objects.select_related("device_type"),
-                                 pk=self.kwargs["pk"])
+        return get_object_or_404(
+            DeviceModel.objects.select_related("device_type"), pk=self.kwargs["pk"]
+        )
 
     def initial_from(self, obj):
-        return {"manufacturer": obj.manufacturer, "name": obj.name,
-                "description": obj.description, "resolution_deg": obj.resolution_deg,
-                "control_rules": obj.control_rules}
+        return {
+            "manufacturer": obj.manufacturer,
+            "name": obj.name,
+            "description": obj.description,
+            "resolution_deg": obj.resolution_deg,
+            "control_rules": obj.control_rules,
+        }
 
     def get_heading(self):
         return _("Edit device model %(model)s") % {"model": self.object}
@@ -357,8 +394,9 @@ class DeviceModelEditView(RegistryFormView):
         return [(reverse("devices:model_list"), _("Device models"))]
 
     def save(self, data, *, reason):
-        return services.device_model_update(device_model=self.object, user=self.request.user,
-                                            reason=reason, **data)
+        return services.device_model_update(
+            device_model=self.object, user=self.request.user, reason=reason, **data
+        )
 
     def done_url(self, obj):
         return reverse("devices:model_list")
@@ -379,8 +417,9 @@ class BatchImportView(RoleViewMixin, FormView):
     form_class = SerialImportForm
 
     def dispatch(self, request, *args, **kwargs):
-        self.batch = get_object_or_404(ProductionBatch.objects.select_related("device_model"),
-                                       pk=kwargs["pk"])
+        self.batch = get_object_or_404(
+            ProductionBatch.objects.select_related("device_model"), pk=kwargs["pk"]
+        )
         return super().dispatch(request, *args, **kwargs)
 
     def get_context_data(self, **kwargs):
@@ -402,11 +441,20 @@ class BatchImportView(RoleViewMixin, FormView):
             return self.form_invalid(form)
         imports.check_rows(rows, device_model=self.batch.device_model)
         n_bad = sum(1 for r in rows if r.errors)
-        payload = signing.dumps({"batch": self.batch.pk, "rows": [r.to_dict() for r in rows]},
-                                salt=_IMPORT_SALT, compress=True)
-        ctx = self.get_context_data(form=form, rows=rows, n_bad=n_bad, file_name=upload.name,
-                                    confirm_form=SerialImportConfirmForm(
-                                        initial={"payload": payload}) if not n_bad else None)
+        payload = signing.dumps(
+            {"batch": self.batch.pk, "rows": [r.to_dict() for r in rows]},
+            salt=_IMPORT_SALT,
+            compress=True,
+        )
+        ctx = self.get_context_data(
+            form=form,
+            rows=rows,
+            n_bad=n_bad,
+            file_name=upload.name,
+            confirm_form=SerialImportConfirmForm(initial={"payload": payload})
+            if not n_bad
+            else None,
+        )
         return render(self.request, self.template_name, ctx)
 
     def confirm(self, confirm_form):
@@ -416,32 +464,42 @@ class BatchImportView(RoleViewMixin, FormView):
         try:
             if not confirm_form.is_valid():
                 raise signing.BadSignature
-            data = signing.loads(confirm_form.cleaned_data["payload"], salt=_IMPORT_SALT,
-                                 max_age=3600)
+            data = signing.loads(
+                confirm_form.cleaned_data["payload"], salt=_IMPORT_SALT, max_age=3600
+            )
             if data.get("batch") != self.batch.pk:
                 raise signing.BadSignature
         except signing.BadSignature:
-            return refused([_("The preview has expired or was altered; upload the file "
-                              "again.")])
+            return refused([_("The preview has expired or was altered; upload the file again.")])
         rows = [imports.ImportRow.from_dict(d) for d in data["rows"]]
         try:
-            created = services.batch_import_serials(batch=self.batch, rows=rows,
-                                                    user=self.request.user)
+            created = services.batch_import_serials(
+                batch=self.batch, rows=rows, user=self.request.user
+            )
         except ValidationError as err:
             return refused([*err.messages, _("Nothing was imported.")])
-        messages.success(self.request, _("%(n)d devices registered in batch %(batch)s.")
-                         % {"n": len(created), "batch": self.batch.code})
+        messages.success(
+            self.request,
+            _("%(n)d devices registered in batch %(batch)s.")
+            % {"n": len(created), "batch": self.batch.code},
+        )
         return HttpResponseRedirect(reverse("devices:batch_detail", args=[self.batch.pk]))
 
 
 def _labels_response(request, batch):
-    devices = (Device.objects.filter(batch=batch).select_related("device_model")
-               .order_by("serial"))
-    labels = [{"url": request.build_absolute_uri(reverse("devices:device_detail", args=[d.pk])),
-               "serial": d.serial, "model": str(d.device_model), "batch": batch.code}
-              for d in devices]
-    pdf = render_labels_pdf(labels=labels, title=_("Labels of batch %(batch)s")
-                            % {"batch": batch.code})
+    devices = Device.objects.filter(batch=batch).select_related("device_model").order_by("serial")
+    labels = [
+        {
+            "url": request.build_absolute_uri(reverse("devices:device_detail", args=[d.pk])),
+            "serial": d.serial,
+            "model": str(d.device_model),
+            "batch": batch.code,
+        }
+        for d in devices
+    ]
+    pdf = render_labels_pdf(
+        labels=labels, title=_("Labels of batch %(batch)s") % {"batch": batch.code}
+    )
     resp = HttpResponse(pdf, content_type="application/pdf")
     resp["Content-Disposition"] = f'inline; filename="labels-{batch.pk}.pdf"'
     return resp
@@ -455,6 +513,7 @@ def batch_labels_pdf(request, pk: int):
 
 
 # ---- customers -----------------------------------------------------------------------------
+
 
 class CustomerListView(FilteredListView):
     read_roles = CUSTOMER_READERS
@@ -485,8 +544,7 @@ class CustomerDetailView(RoleDetailView):
         ctx = super().get_context_data(**kwargs)
         today = timezone.localdate()
         ctx["rows"] = selectors.customer_devices(customer=self.object, today=today)
-        ctx["batches"] = list(self.object.batches.select_related("device_model")
-                              .order_by("code"))
+        ctx["batches"] = list(self.object.batches.select_related("device_model").order_by("code"))
         ctx["today"] = today
         if ctx["can_write"]:
             ctx["assign_form"] = kwargs.get("assign_form") or CustomerAssignForm()
@@ -509,8 +567,11 @@ class CustomerEditView(RoleRequiredMixin, View):
 
     def get(self, request, pk: int | None = None):
         customer = self._customer(pk)
-        return render(request, "devices/customer_form.html",
-                      {"form": CustomerForm(instance=customer), "customer": customer})
+        return render(
+            request,
+            "devices/customer_form.html",
+            {"form": CustomerForm(instance=customer), "customer": customer},
+        )
 
     def post(self, request, pk: int | None = None):
         customer = self._customer(pk)
@@ -521,16 +582,23 @@ class CustomerEditView(RoleRequiredMixin, View):
                 if customer is None:
                     customer = services.customer_create(user=request.user, **d)
                 else:
-                    customer = services.customer_update(customer=customer, user=request.user,
-                                                        reason=form.cleaned_data["reason"],
-                                                        **d)
+                    customer = services.customer_update(
+                        customer=customer,
+                        user=request.user,
+                        reason=form.cleaned_data["reason"],
+                        **d,
+                    )
             except ValidationError as exc:
                 apply_service_errors(form, exc)
             else:
                 messages.success(request, _("Customer “%(n)s” saved.") % {"n": customer.name})
                 return redirect("devices:customer_detail", pk=customer.pk)
-        return render(request, "devices/customer_form.html",
-                      {"form": form, "customer": self._customer(pk)}, status=400)
+        return render(
+            request,
+            "devices/customer_form.html",
+            {"form": form, "customer": self._customer(pk)},
+            status=400,
+        )
 
 
 class CustomerAssignView(RoleRequiredMixin, View):
@@ -549,10 +617,12 @@ class CustomerAssignView(RoleRequiredMixin, View):
             d = form.cleaned_data
             try:
                 services.customer_assign(
-                    customer=customer, user=request.user,
+                    customer=customer,
+                    user=request.user,
                     batches=[d["batch"]] if d.get("batch") else [],
                     devices=[d["device"]] if d.get("device") else [],
-                    order_reference=d["order_reference"])
+                    order_reference=d["order_reference"],
+                )
             except ValidationError as exc:
                 apply_service_errors(form, exc)
             else:

@@ -28,10 +28,15 @@ def home(request):
     """The start page: what the user's roles do first, and what needs attention."""
     roles = user_roles(request.user)
     today = timezone.localdate()
-    ctx: dict = {"is_qa": bool(roles & set(QA)), "is_manager": MANAGER in roles,
-                 "is_auditor": "auditor" in roles, "today": today}
+    ctx: dict = {
+        "is_qa": bool(roles & set(QA)),
+        "is_manager": MANAGER in roles,
+        "is_auditor": "auditor" in roles,
+        "today": today,
+    }
     runs = BenchRun.objects.select_related(
-        "device__device_model", "bench", "operator", "program", "profile")
+        "device__device_model", "bench", "operator", "program", "profile"
+    )
 
     if ctx["is_qa"]:
         active = runs.filter(status__in=[Status.QUEUED, Status.RUNNING]).order_by("-created_at")
@@ -43,8 +48,8 @@ def home(request):
         ctx["recent_runs_mine"] = roles == {QA_OPERATOR}
         ctx["benches_attention"] = list(
             Bench.objects.filter(
-                calibration_due__lte=today + dt.timedelta(days=CALIBRATION_WARNING_DAYS))
-            .order_by("calibration_due")[:10]
+                calibration_due__lte=today + dt.timedelta(days=CALIBRATION_WARNING_DAYS)
+            ).order_by("calibration_due")[:10]
         )
         ctx["failed_runs"] = list(runs.filter(status=Status.FAILED).order_by("-created_at")[:5])
         if roles & {QA_LEAD, ADMIN}:
@@ -58,9 +63,9 @@ def home(request):
         }
         ctx["recent_batches"] = list(
             ProductionBatch.objects.select_related("device_model")
-            .annotate(n_devices=Count("devices")).order_by("-produced_on", "code")[:8]
+            .annotate(n_devices=Count("devices"))
+            .order_by("-produced_on", "code")[:8]
         )
         if not ctx["is_qa"]:
-            ctx["recent_runs"] = list(
-                runs.filter(status=Status.DONE).order_by("-tested_at")[:10])
+            ctx["recent_runs"] = list(runs.filter(status=Status.DONE).order_by("-tested_at")[:10])
     return render(request, "home/home.html", ctx)

@@ -26,8 +26,9 @@ from .serializers import (
 __all__ = ["NotificationPreferenceView", "WebhookDeliveryViewSet", "WebhookSubscriberViewSet"]
 
 
-class WebhookSubscriberViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                               viewsets.GenericViewSet):
+class WebhookSubscriberViewSet(
+    mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet
+):
     """Webhook subscribers: a URL, the events it wants and a secret for the HMAC-SHA256
     signature in ``X-Dynerr-Signature`` (see README, "Notifications")."""
 
@@ -40,29 +41,35 @@ class WebhookSubscriberViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
     def create(self, request):
         inp = WebhookSubscriberInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        sub = call_service(services.webhook_subscriber_create, user=request.user,
-                           **inp.validated_data)
+        sub = call_service(
+            services.webhook_subscriber_create, user=request.user, **inp.validated_data
+        )
         return Response(WebhookSubscriberCreated(sub).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(request=WebhookSubscriberUpdateInput, responses=WebhookSubscriberSerializer)
     def partial_update(self, request, pk=None):
         inp = WebhookSubscriberUpdateInput(data=request.data, partial=True)
         inp.is_valid(raise_exception=True)
-        sub = call_service(services.webhook_subscriber_update, subscriber=self.get_object(),
-                           user=request.user, **inp.validated_data)
+        sub = call_service(
+            services.webhook_subscriber_update,
+            subscriber=self.get_object(),
+            user=request.user,
+            **inp.validated_data,
+        )
         return Response(WebhookSubscriberSerializer(sub).data)
 
 
-class WebhookDeliveryViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin,
-                             viewsets.GenericViewSet):
+class WebhookDeliveryViewSet(
+    mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet
+):
     """The delivery log, newest first: each event sent to a subscriber, its body, state and
     every attempt with the HTTP status code the receiver answered."""
 
     read_roles = LEADS
     serializer_class = WebhookDeliverySerializer
-    queryset = (WebhookDelivery.objects.order_by("-created_at", "-pk")
-                .prefetch_related(Prefetch("attempt_log",
-                                           queryset=WebhookAttempt.objects.order_by("at", "pk"))))
+    queryset = WebhookDelivery.objects.order_by("-created_at", "-pk").prefetch_related(
+        Prefetch("attempt_log", queryset=WebhookAttempt.objects.order_by("at", "pk"))
+    )
 
 
 class NotificationPreferenceView(APIView):
@@ -76,11 +83,15 @@ class NotificationPreferenceView(APIView):
         pref = NotificationPreference.objects.filter(user=request.user).first()
         return Response({"email_events": pref.email_events if pref else []})
 
-    @extend_schema(request=NotificationPreferenceSerializer,
-                   responses=NotificationPreferenceSerializer)
+    @extend_schema(
+        request=NotificationPreferenceSerializer, responses=NotificationPreferenceSerializer
+    )
     def put(self, request):
         inp = NotificationPreferenceSerializer(data=request.data)
         inp.is_valid(raise_exception=True)
-        pref = call_service(services.notification_preference_set, user=request.user,
-                            email_events=inp.validated_data["email_events"])
+        pref = call_service(
+            services.notification_preference_set,
+            user=request.user,
+            email_events=inp.validated_data["email_events"],
+        )
         return Response(NotificationPreferenceSerializer(pref).data)

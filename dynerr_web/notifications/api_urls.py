@@ -8,6 +8,9 @@ router.register("webhooks", api.WebhookSubscriberViewSet, basename="api-webhook"
 router.register("webhook-deliveries", api.WebhookDeliveryViewSet, basename="api-webhook-delivery")
 urlpatterns = [
     *router.urls,
-    path("notification-preferences/", api.NotificationPreferenceView.as_view(),
-         name="api-notification-preferences"),
+    path(
+        "notification-preferences/",
+        api.NotificationPreferenceView.as_view(),
+        name="api-notification-preferences",
+    ),
 ]

@@ -51,14 +51,23 @@ def webhook_attempt(*, delivery_id: int) -> WebhookDelivery:
     if delivery.state != WebhookDelivery.State.PENDING:
         return delivery
     body = body_of(delivery.payload)
-    headers = {"Content-Type": "application/json", "User-Agent": "dynerr-webhooks/1",
-               SIGNATURE_HEADER: sign(delivery.subscriber.secret, body),
-               "X-Dynerr-Event": delivery.event, "X-Dynerr-Delivery": str(delivery.pk)}
+    headers = {
+        "Content-Type": "application/json",
+        "User-Agent": "dynerr-webhooks/1",
+        SIGNATURE_HEADER: sign(delivery.subscriber.secret, body),
+        "X-Dynerr-Event": delivery.event,
+        "X-Dynerr-Delivery": str(delivery.pk),
+    }
     t0 = time.monotonic()
     code, error = None, ""
     try:
-        resp = requests.post(delivery.subscriber.url, data=body, headers=headers,
-                             timeout=settings.DYNERR_WEBHOOK_TIMEOUT_S, allow_redirects=False)
+        resp = requests.post(
+            delivery.subscriber.url,
+            data=body,
+            headers=headers,
+            timeout=settings.DYNERR_WEBHOOK_TIMEOUT_S,
+            allow_redirects=False,
+        )
         code = resp.status_code
         if not 200 <= code < 300:
             error = f"HTTP {code}"
@@ -67,8 +76,9 @@ def webhook_attempt(*, delivery_id: int) -> WebhookDelivery:
     ms = int((time.monotonic() - t0) * 1000)
     with transaction.atomic():
         delivery = WebhookDelivery.objects.select_for_update().get(pk=delivery_id)
-        WebhookAttempt.objects.create(delivery=delivery, status_code=code, error=error,
-                                      duration_ms=ms)
+        WebhookAttempt.objects.create(
+            delivery=delivery, status_code=code, error=error, duration_ms=ms
+        )
         delivery.attempts += 1
         delivery.last_status_code = code
         if not error:

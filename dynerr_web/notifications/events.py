@@ -26,24 +26,39 @@ def _object_of(obj) -> tuple[str, dict]:
     site = settings.SITE_URL.rstrip("/")
     if label == "benchruns.benchrun":
         return "bench_run", {
-            "id": obj.pk, "status": obj.status, "device": str(obj.device),
-            "device_serial": obj.device.serial, "bench": obj.bench.code,
+            "id": obj.pk,
+            "status": obj.status,
+            "device": str(obj.device),
+            "device_serial": obj.device.serial,
+            "bench": obj.bench.code,
             "tested_at": obj.tested_at.isoformat(),
-            "sigma_deg": obj.sigma_deg, "error": obj.error or None,
-            "url": site + reverse("benchruns:run_detail", args=[obj.pk])}
+            "sigma_deg": obj.sigma_deg,
+            "error": obj.error or None,
+            "url": site + reverse("benchruns:run_detail", args=[obj.pk]),
+        }
     if label == "certificates.certificate":
         return "certificate", {
-            "id": obj.pk, "number": obj.number, "state": obj.state, "run": obj.run_id,
-            "verdict": obj.verdict or None, "device": str(obj.run.device),
-            "url": site + reverse("certificates:certificate_detail", args=[obj.pk])}
+            "id": obj.pk,
+            "number": obj.number,
+            "state": obj.state,
+            "run": obj.run_id,
+            "verdict": obj.verdict or None,
+            "device": str(obj.run.device),
+            "url": site + reverse("certificates:certificate_detail", args=[obj.pk]),
+        }
     raise ValueError(f"no notification payload for {label}")
 
 
 def build_payload(event: str, obj, *, delivery: str | None = None) -> dict:
     """The JSON body of an event (see README, "Notifications")."""
     kind, data = _object_of(obj)
-    return {"event": event, "delivery": delivery or str(uuid.uuid4()),
-            "occurred_at": timezone.now().isoformat(), "object_type": kind, "object": data}
+    return {
+        "event": event,
+        "delivery": delivery or str(uuid.uuid4()),
+        "occurred_at": timezone.now().isoformat(),
+        "object_type": kind,
+        "object": data,
+    }
 
 
 def notify(event: str, obj) -> None:
@@ -57,17 +72,24 @@ def notify(event: str, obj) -> None:
 
 def _dispatch(event: str, model, pk: int) -> None:
     try:
-        subscribers = [s for s in WebhookSubscriber.objects.filter(active=True)
-                       if event in (s.events or [])]
-        wanted = [p.user_id for p in NotificationPreference.objects.filter(
-                  user__is_active=True).exclude(user__email="") if event in (p.email_events or [])]
+        subscribers = [
+            s for s in WebhookSubscriber.objects.filter(active=True) if event in (s.events or [])
+        ]
+        wanted = [
+            p.user_id
+            for p in NotificationPreference.objects.filter(user__is_active=True).exclude(
+                user__email=""
+            )
+            if event in (p.email_events or [])
+        ]
         if not subscribers and not wanted:
             return
         obj = model.objects.get(pk=pk)
         kind, _ = _object_of(obj)
         for sub in subscribers:
-            delivery = WebhookDelivery(subscriber=sub, event=event, object_type=kind,
-                                       object_pk=pk, payload={})
+            delivery = WebhookDelivery(
+                subscriber=sub, event=event, object_type=kind, object_pk=pk, payload={}
+            )
             delivery.save()
             delivery.payload = build_payload(event, obj, delivery=str(delivery.pk))
             delivery.save(update_fields=["payload"])
@@ -87,5 +109,6 @@ def _send(task: str, *args) -> None:
     except Exception as exc:
         if fn.app.conf.task_always_eager:
             raise
-        log.warning("could not send notifications.%s to the broker (%s: %s)", task,
-                    type(exc).__name__, exc)
+        log.warning(
+            "could not send notifications.%s to the broker (%s: %s)", task, type(exc).__name__, exc
+        )

@@ -25,7 +25,8 @@ def event_message(event: str, payload: dict, user) -> tuple[str, str]:
     obj = payload.get("object", {})
     with translation.override(lang):
         subject = _subject(event, obj)
-        body = _("%(subject)s.\n\nOpen it: %(url)s\n\nYou receive this because you asked for "
-                 "these notifications in dynerr.") % {"subject": subject,
-                                                      "url": obj.get("url", "")}
+        body = _(
+            "%(subject)s.\n\nOpen it: %(url)s\n\nYou receive this because you asked for "
+            "these notifications in dynerr."
+        ) % {"subject": subject, "url": obj.get("url", "")}
     return subject, body

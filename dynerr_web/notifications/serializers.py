@@ -29,8 +29,9 @@ class WebhookSubscriberCreated(WebhookSubscriberSerializer):
 class WebhookSubscriberInput(serializers.Serializer):
     name = serializers.CharField(max_length=120)
     url = serializers.URLField(max_length=500)
-    events = serializers.ListField(child=serializers.ChoiceField(choices=Event.choices),
-                                   allow_empty=False)
+    events = serializers.ListField(
+        child=serializers.ChoiceField(choices=Event.choices), allow_empty=False
+    )
     secret = serializers.CharField(min_length=16, max_length=128, required=False)
 
 
@@ -52,8 +53,20 @@ class WebhookDeliverySerializer(serializers.ModelSerializer):
 
     class Meta:
         model = WebhookDelivery
-        fields = ["id", "subscriber", "event", "object_type", "object_pk", "payload", "state",
-                  "attempts", "last_status_code", "created_at", "delivered_at", "attempt_log"]
+        fields = [
+            "id",
+            "subscriber",
+            "event",
+            "object_type",
+            "object_pk",
+            "payload",
+            "state",
+            "attempts",
+            "last_status_code",
+            "created_at",
+            "delivered_at",
+            "attempt_log",
+        ]
 
 
 class NotificationPreferenceSerializer(serializers.ModelSerializer):

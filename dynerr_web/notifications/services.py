@@ -14,8 +14,12 @@ from dynerr_web.core.audit import audit_context
 
 from .models import Event, NotificationPreference, WebhookSubscriber
 
-__all__ = ["MANAGE_ROLES", "notification_preference_set", "webhook_subscriber_create",
-           "webhook_subscriber_update"]
+__all__ = [
+    "MANAGE_ROLES",
+    "notification_preference_set",
+    "webhook_subscriber_create",
+    "webhook_subscriber_update",
+]
 
 MANAGE_ROLES = roles.LEADS
 
@@ -24,9 +28,14 @@ def _check_events(events) -> list[str]:
     events = list(dict.fromkeys(events or []))
     unknown = [e for e in events if e not in Event.values]
     if unknown:
-        raise ValidationError({"events": ValidationError(
-            _("Unknown events: %(e)s.") % {"e": ", ".join(map(str, unknown))},
-            code="unknown_event")})
+        raise ValidationError(
+            {
+                "events": ValidationError(
+                    _("Unknown events: %(e)s.") % {"e": ", ".join(map(str, unknown))},
+                    code="unknown_event",
+                )
+            }
+        )
     return events
 
 
@@ -36,17 +45,24 @@ def _require(user) -> None:
 
 
 @transaction.atomic
-def webhook_subscriber_create(*, name: str, url: str, events: list[str], user,
-                              secret: str | None = None) -> WebhookSubscriber:
+def webhook_subscriber_create(
+    *, name: str, url: str, events: list[str], user, secret: str | None = None
+) -> WebhookSubscriber:
     """A webhook subscriber; ``secret`` (≥ 16 characters) defaults to a random 43-character
     token, returned once on the created object."""
     _require(user)
     secret = secret or secrets.token_urlsafe(32)
     if len(secret) < 16:
-        raise ValidationError({"secret": ValidationError(
-            _("The secret needs at least 16 characters."), code="secret_too_short")})
-    sub = WebhookSubscriber(name=name, url=url, events=_check_events(events), secret=secret,
-                            created_by=user)
+        raise ValidationError(
+            {
+                "secret": ValidationError(
+                    _("The secret needs at least 16 characters."), code="secret_too_short"
+                )
+            }
+        )
+    sub = WebhookSubscriber(
+        name=name, url=url, events=_check_events(events), secret=secret, created_by=user
+    )
     with audit_context(actor=user):
         sub.full_clean()
         sub.save()
@@ -54,20 +70,28 @@ def webhook_subscriber_create(*, name: str, url: str, events: list[str], user,
 
 
 @transaction.atomic
-def webhook_subscriber_update(*, subscriber: WebhookSubscriber, user, **changes
-                              ) -> WebhookSubscriber:
+def webhook_subscriber_update(
+    *, subscriber: WebhookSubscriber, user, **changes
+) -> WebhookSubscriber:
     """Change ``name``, ``url``, ``events``, ``active`` or ``secret``."""
     _require(user)
     unknown = set(changes) - {"name", "url", "events", "active", "secret"}
     if unknown:
-        raise ValidationError(_("These fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+        raise ValidationError(
+            _("These fields cannot be changed: %(f)s.") % {"f": ", ".join(sorted(unknown))},
+            code="not_editable",
+        )
     sub = WebhookSubscriber.objects.select_for_update().get(pk=subscriber.pk)
     if "events" in changes:
         changes["events"] = _check_events(changes["events"])
     if "secret" in changes and len(changes["secret"] or "") < 16:
-        raise ValidationError({"secret": ValidationError(
-            _("The secret needs at least 16 characters."), code="secret_too_short")})
+        raise ValidationError(
+            {
+                "secret": ValidationError(
+                    _("The secret needs at least 16 characters."), code="secret_too_short"
+                )
+            }
+        )
     for key, value in changes.items():
         setattr(sub, key, value)
     with audit_context(actor=user):

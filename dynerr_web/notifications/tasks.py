@@ -23,8 +23,9 @@ def deliver_webhook(self, delivery_id: int) -> str:
     return delivery.state
 
 
-@shared_task(name="notifications.send_event_mail", autoretry_for=(OSError,), retry_backoff=60,
-             max_retries=5)
+@shared_task(
+    name="notifications.send_event_mail", autoretry_for=(OSError,), retry_backoff=60, max_retries=5
+)
 def send_event_mail(event: str, payload: dict, user_ids: list[int]) -> int:
     """One e-mail per user who asked for ``event`` (their own address only)."""
     from .mail import event_message

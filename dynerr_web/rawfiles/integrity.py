@@ -86,14 +86,17 @@ class IntegrityCheck:
 
 
 def _raw_file_missing(check: IntegrityCheck) -> str:
-    return (_("Raw file %(pk)s is missing from storage (expected SHA-256 "
-              "%(expected)s).") % {"pk": check.object_pk, "expected": check.expected})
+    return _("Raw file %(pk)s is missing from storage (expected SHA-256 %(expected)s).") % {
+        "pk": check.object_pk,
+        "expected": check.expected,
+    }
 
 
 def _raw_file_changed(check: IntegrityCheck) -> str:
-    return (_("Raw file %(pk)s was changed in storage: its bytes hash to %(actual)s, not to "
-              "the recorded %(expected)s. It is not served; tell the quality manager.")
-            % {"pk": check.object_pk, "actual": check.actual, "expected": check.expected})
+    return _(
+        "Raw file %(pk)s was changed in storage: its bytes hash to %(actual)s, not to "
+        "the recorded %(expected)s. It is not served; tell the quality manager."
+    ) % {"pk": check.object_pk, "actual": check.actual, "expected": check.expected}
 
 
 #: A failed check's code -> the sentence naming it in the current language. The apps whose
@@ -131,18 +134,29 @@ def check_raw_file(raw: RawFile, *, audit: bool = True) -> IntegrityCheck:
         with raw.file.open("rb") as fh:
             actual, size = file_sha256(fh)
     except (FileNotFoundError, OSError, ValueError) as exc:
-        check = IntegrityCheck(False, RAW_FILE_MISSING, _MODEL, pk,
-                               expected=raw.sha256, actual="",
-                               text=f"raw file {pk} ({raw.file.name}) cannot be read: {exc}")
+        check = IntegrityCheck(
+            False,
+            RAW_FILE_MISSING,
+            _MODEL,
+            pk,
+            expected=raw.sha256,
+            actual="",
+            text=f"raw file {pk} ({raw.file.name}) cannot be read: {exc}",
+        )
     else:
         if actual == raw.sha256 and size == raw.size:
-            return IntegrityCheck(True, "ok", _MODEL, pk, expected=raw.sha256,
-                                  actual=actual)
-        check = IntegrityCheck(False, RAW_FILE_HASH_MISMATCH, _MODEL, pk,
-                               expected=raw.sha256, actual=actual,
-                               text=f"raw file {pk} ({raw.file.name}) hashes to {actual} "
-                                    f"({size} bytes), not to the recorded {raw.sha256} "
-                                    f"({raw.size} bytes)")
+            return IntegrityCheck(True, "ok", _MODEL, pk, expected=raw.sha256, actual=actual)
+        check = IntegrityCheck(
+            False,
+            RAW_FILE_HASH_MISMATCH,
+            _MODEL,
+            pk,
+            expected=raw.sha256,
+            actual=actual,
+            text=f"raw file {pk} ({raw.file.name}) hashes to {actual} "
+            f"({size} bytes), not to the recorded {raw.sha256} "
+            f"({raw.size} bytes)",
+        )
     if audit:
         audit_failure(raw, check)
     return check
@@ -176,11 +190,17 @@ class VerifiedStream:
             self.fh.close()
         actual = self.sha.hexdigest()
         if actual != self.raw.sha256 or self.size != self.raw.size:
-            check = IntegrityCheck(False, RAW_FILE_HASH_MISMATCH, _MODEL,
-                                   str(self.raw.pk), expected=self.raw.sha256, actual=actual,
-                                   text=f"raw file {self.raw.pk} changed while it was served: "
-                                        f"{actual} ({self.size} bytes) sent, {self.raw.sha256} "
-                                        "recorded")
+            check = IntegrityCheck(
+                False,
+                RAW_FILE_HASH_MISMATCH,
+                _MODEL,
+                str(self.raw.pk),
+                expected=self.raw.sha256,
+                actual=actual,
+                text=f"raw file {self.raw.pk} changed while it was served: "
+                f"{actual} ({self.size} bytes) sent, {self.raw.sha256} "
+                "recorded",
+            )
             log.error("%s", check.text)
             audit_failure(self.raw, check)
             raise IntegrityFailure(check)
@@ -193,9 +213,19 @@ def audit_failure(obj, check: IntegrityCheck) -> None:
     """Log a failed check and record it in the audit trail, once per object, code and hash."""
     log.error("integrity failure: %s", check.text)
     seen = AuditEntry.objects.filter(
-        model=check.model, object_pk=check.object_pk, action=AuditEntry.Action.EVENT,
-        changes__event="integrity_failure", changes__code=check.code,
-        changes__actual=check.actual).exists()
+        model=check.model,
+        object_pk=check.object_pk,
+        action=AuditEntry.Action.EVENT,
+        changes__event="integrity_failure",
+        changes__code=check.code,
+        changes__actual=check.actual,
+    ).exists()
     if not seen:
-        audit_event(obj, "integrity_failure", code=check.code, expected=check.expected,
-                    actual=check.actual, text=check.text)
+        audit_event(
+            obj,
+            "integrity_failure",
+            code=check.code,
+            expected=check.expected,
+            actual=check.actual,
+            text=check.text,
+        )

@@ -52,8 +52,9 @@ def read_options(params: dict | None) -> dict:
 def cache_key(raw_sha256: str, options: dict) -> str:
     """Digest of what a cached record depends on: the raw bytes (by their SHA-256), the reader
     options and the analysis version (a new reader may parse the same bytes differently)."""
-    return sha256_of({"raw_sha256": raw_sha256, "options": options,
-                      "analysis_version": analysis.__version__})[:32]
+    return sha256_of(
+        {"raw_sha256": raw_sha256, "options": options, "analysis_version": analysis.__version__}
+    )[:32]
 
 
 def _storage_name(raw_sha256: str, key: str) -> str:
@@ -72,8 +73,14 @@ def save_record(record, *, raw_sha256: str, options: dict, created: list[str]) -
         with path.open("rb") as fh:
             name = default_storage.save(_storage_name(raw_sha256, key), File(fh, name=path.name))
     created.append(name)
-    return {"name": name, "sha256": digest, "key": key, "raw_sha256": raw_sha256,
-            "options": options, "analysis_version": analysis.__version__}
+    return {
+        "name": name,
+        "sha256": digest,
+        "key": key,
+        "raw_sha256": raw_sha256,
+        "options": options,
+        "analysis_version": analysis.__version__,
+    }
 
 
 def load_record(raw, *, options: dict, path: str):
@@ -102,8 +109,10 @@ def load_record(raw, *, options: dict, path: str):
         log.info("parsed cache of raw file %s is stale (options or version): re-parsing", raw.pk)
         return None
     try:
-        with default_storage.open(entry["name"], "rb") as fh, \
-                tempfile.TemporaryDirectory(prefix="dynerr-parsed-") as tmp:
+        with (
+            default_storage.open(entry["name"], "rb") as fh,
+            tempfile.TemporaryDirectory(prefix="dynerr-parsed-") as tmp,
+        ):
             local = Path(tmp) / "record.npz"
             h = hashlib.sha256()
             with local.open("wb") as out:

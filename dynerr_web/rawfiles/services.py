@@ -19,8 +19,14 @@ from .integrity import IntegrityFailure, VerifiedStream, check_raw_file
 from .models import RawFile
 from .uploads import Spool, Spooled
 
-__all__ = ["delete_stored", "raw_file_open", "raw_file_store", "store_spooled",
-           "stored_files_guard", "validate_role"]
+__all__ = [
+    "delete_stored",
+    "raw_file_open",
+    "raw_file_store",
+    "store_spooled",
+    "stored_files_guard",
+    "validate_role",
+]
 
 log = logging.getLogger(__name__)
 
@@ -46,12 +52,21 @@ def raw_file_store(*, uploaded, role: str, user) -> RawFile:
 def validate_role(role: str) -> None:
     """Refuse a file role :class:`RawFile.Role` does not name (ValidationError)."""
     if role not in RawFile.Role.values:
-        raise ValidationError(_("Unknown file role %(role)s.") % {"role": role},
-                              code="unknown_file_role")
+        raise ValidationError(
+            _("Unknown file role %(role)s.") % {"role": role}, code="unknown_file_role"
+        )
 
 
-def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
-                  created: list[str], record=None, read_options: dict | None = None) -> RawFile:
+def store_spooled(
+    sp: Spooled,
+    *,
+    role: str,
+    user,
+    summary: dict | None = None,
+    created: list[str],
+    record=None,
+    read_options: dict | None = None,
+) -> RawFile:
     """Store a spooled file as a new :class:`RawFile` (or return the one with its content).
 
     `record`, the :class:`analysis.readers.LogRecord` the request parsed from it with
@@ -66,10 +81,16 @@ def store_spooled(sp: Spooled, *, role: str, user, summary: dict | None = None,
     summary = dict(summary or {})
     if record is not None:
         summary["parsed"] = parsecache.save_record(
-            record, raw_sha256=sp.sha256, options=dict(read_options or {}), created=created)
-    raw = RawFile(original_name=sp.name, size=sp.size, sha256=sp.sha256, role=role,
-                  uploaded_by=user if getattr(user, "pk", None) else None,
-                  summary=summary)
+            record, raw_sha256=sp.sha256, options=dict(read_options or {}), created=created
+        )
+    raw = RawFile(
+        original_name=sp.name,
+        size=sp.size,
+        sha256=sp.sha256,
+        role=role,
+        uploaded_by=user if getattr(user, "pk", None) else None,
+        summary=summary,
+    )
     with sp.path.open("rb") as fh:
         raw.file.save(sp.name, File(fh, name=sp.name), save=False)
     created.append(raw.file.name)

@@ -119,10 +119,11 @@ class Spool:
         with archive:
             members = [i for i in archive.infolist() if not _skipped(i)]
             if len(members) > max_zip_members():
-                raise ValidationError(_("%(name)s: the archive holds %(n)d files; at most "
-                                        "%(max)d are accepted.")
-                                      % {"name": spooled.name, "n": len(members),
-                                         "max": max_zip_members()}, code="archive_too_many_files")
+                raise ValidationError(
+                    _("%(name)s: the archive holds %(n)d files; at most %(max)d are accepted.")
+                    % {"name": spooled.name, "n": len(members), "max": max_zip_members()},
+                    code="archive_too_many_files",
+                )
             for info in members:
                 member = PurePosixPath(info.filename)
                 if member.suffix.lower() == ".zip":
@@ -166,16 +167,23 @@ class Spool:
                     with archive.open(info) as fh:
                         # The name becomes RawFile.original_name: no folders, no odd characters.
                         out.append(self._write(safe_name(member.name), _read_chunks(fh)))
-                except (zipfile.BadZipFile, zlib.error, EOFError, RuntimeError,
-                        NotImplementedError) as exc:
+                except (
+                    zipfile.BadZipFile,
+                    zlib.error,
+                    EOFError,
+                    RuntimeError,
+                    NotImplementedError,
+                ) as exc:
                     raise ValidationError(
                         _("%(name)s: %(member)s cannot be unpacked (%(err)s).")
                         % {"name": spooled.name, "member": member.name, "err": exc},
                         code="archive_member_unreadable",
                     ) from None
         if not out:
-            raise ValidationError(_("%(name)s: the archive holds no files.")
-                                  % {"name": spooled.name}, code="archive_empty")
+            raise ValidationError(
+                _("%(name)s: the archive holds no files.") % {"name": spooled.name},
+                code="archive_empty",
+            )
         return out
 
     def _write(self, name: str, chunks) -> Spooled:
@@ -189,8 +197,9 @@ class Spool:
                 if size > limit:
                     raise ValidationError(
                         _("%(name)s: larger than the %(mb)s MB upload limit.")
-                        % {"name": name, "mb": settings.DYNERR_MAX_UPLOAD_MB}
-                    , code="file_too_large")
+                        % {"name": name, "mb": settings.DYNERR_MAX_UPLOAD_MB},
+                        code="file_too_large",
+                    )
                 digest.update(chunk)
                 out.write(chunk)
         if size == 0:

@@ -23,17 +23,41 @@ __all__ = ["DeriveProfileInput", "SeaTrialCreateInput", "SeaTrialListFilter", "S
 
 class SeaTrialSerializer(serializers.ModelSerializer):
     device_model_name = serializers.CharField(source="device_model.__str__", read_only=True)
-    device_serial = serializers.CharField(source="device.serial", read_only=True, default=None,
-                                          allow_null=True)
+    device_serial = serializers.CharField(
+        source="device.serial", read_only=True, default=None, allow_null=True
+    )
     raw_files = RawFileSerializer(many=True, read_only=True)
 
     class Meta:
         model = SeaTrialReference
-        fields = ["id", "name", "device", "device_serial", "device_model", "device_model_name",
-                  "vessel", "displacement_t", "axis", "heading", "reference_instrument",
-                  "trial_date", "profile", "derived_profile", "status", "error", "attempts",
-                  "started_at", "finished_at", "analysis_version", "sigma_deg", "mean_deg",
-                  "summary", "params", "raw_files", "created_at"]
+        fields = [
+            "id",
+            "name",
+            "device",
+            "device_serial",
+            "device_model",
+            "device_model_name",
+            "vessel",
+            "displacement_t",
+            "axis",
+            "heading",
+            "reference_instrument",
+            "trial_date",
+            "profile",
+            "derived_profile",
+            "status",
+            "error",
+            "attempts",
+            "started_at",
+            "finished_at",
+            "analysis_version",
+            "sigma_deg",
+            "mean_deg",
+            "summary",
+            "params",
+            "raw_files",
+            "created_at",
+        ]
 
 
 class SeaTrialCreateInput(serializers.Serializer):

@@ -57,12 +57,25 @@ def _files(ref: SeaTrialReference) -> tuple[RawFile, RawFile]:
         raise AnalysisError(f"sea trial {ref.pk} lacks its {exc.args[0]} file") from None
 
 
-def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis: str,
-                     reference_instrument: str, trial_date: dt.date, reference_log, device_log,
-                     device: Device | None = None, heading: bool | None = None,
-                     profile: SeaStateProfile | None = None, displacement_t: float | None = None,
-                     estimator: str = "blackman-tukey", compensate_latency: bool = False,
-                     user, idempotency_key: str | None = None) -> SeaTrialReference:
+def sea_trial_create(
+    *,
+    name: str,
+    device_model: DeviceModel,
+    vessel: str,
+    axis: str,
+    reference_instrument: str,
+    trial_date: dt.date,
+    reference_log,
+    device_log,
+    device: Device | None = None,
+    heading: bool | None = None,
+    profile: SeaStateProfile | None = None,
+    displacement_t: float | None = None,
+    estimator: str = "blackman-tukey",
+    compensate_latency: bool = False,
+    user,
+    idempotency_key: str | None = None,
+) -> SeaTrialReference:
     """Accept a sea trial: read both logs, keep them, queue the analysis.
 
     Parameters
@@ -108,29 +121,51 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
     with Spool() as spool:
         sp_ref = spool.add(reference_log)
         sp_dev = spool.add(device_log)
-        fp = idempotency.fingerprint("sea_trial", device_model.pk,
-                                     device.pk if device else None, axis, heading, params,
-                                     sp_ref.sha256, sp_dev.sha256)
-        scope = {"user": user, "scope": "references.seatrialreference", "key": key,
-                 "fingerprint": fp}
+        fp = idempotency.fingerprint(
+            "sea_trial",
+            device_model.pk,
+            device.pk if device else None,
+            axis,
+            heading,
+            params,
+            sp_ref.sha256,
+            sp_dev.sha256,
+        )
+        scope = {
+            "user": user,
+            "scope": "references.seatrialreference",
+            "key": key,
+            "fingerprint": fp,
+        }
         earlier = replayed(SeaTrialReference, **scope)
         if earlier is not None:
             return earlier
         try:
             _pair, summaries, (dev_rec, ref_rec) = read_pair_records(
-                sp_dev.path, sp_ref.path, quantity=_quantity(axis), heading=heading,
-                params=params)
+                sp_dev.path, sp_ref.path, quantity=_quantity(axis), heading=heading, params=params
+            )
         except AnalysisError as err:
-            field = "reference_log" if str(getattr(err, "path", "")) == str(sp_ref.path) \
+            field = (
+                "reference_log"
+                if str(getattr(err, "path", "")) == str(sp_ref.path)
                 else "device_log"
+            )
             raise ValidationError({field: refusal_error(err)}) from err
         try:
             with stored_files_guard() as created, audit_context(actor=user):
                 ref = SeaTrialReference(
-                    name=name, device=device, device_model=device_model, vessel=vessel,
-                    displacement_t=displacement_t, axis=axis, heading=heading,
-                    reference_instrument=reference_instrument, trial_date=trial_date,
-                    profile=profile, params=params, status=Status.QUEUED,
+                    name=name,
+                    device=device,
+                    device_model=device_model,
+                    vessel=vessel,
+                    displacement_t=displacement_t,
+                    axis=axis,
+                    heading=heading,
+                    reference_instrument=reference_instrument,
+                    trial_date=trial_date,
+                    profile=profile,
+                    params=params,
+                    status=Status.QUEUED,
                     created_by=user if getattr(user, "pk", None) else None,
                 )
                 # created_by is null for system work (demo data, commands): not blank=True.
@@ -139,12 +174,24 @@ def sea_trial_create(*, name: str, device_model: DeviceModel, vessel: str, axis:
                 # each kept with the record parsed here: the worker does not parse it again
                 options = parsecache.read_options(params)
                 raws = [
-                    store_spooled(sp_ref, role=RawFile.Role.REFERENCE_LOG, user=user,
-                                  summary=summaries.get(sp_ref.name), created=created,
-                                  record=ref_rec, read_options=options),
-                    store_spooled(sp_dev, role=RawFile.Role.DEVICE_LOG, user=user,
-                                  summary=summaries.get(sp_dev.name), created=created,
-                                  record=dev_rec, read_options=options),
+                    store_spooled(
+                        sp_ref,
+                        role=RawFile.Role.REFERENCE_LOG,
+                        user=user,
+                        summary=summaries.get(sp_ref.name),
+                        created=created,
+                        record=ref_rec,
+                        read_options=options,
+                    ),
+                    store_spooled(
+                        sp_dev,
+                        role=RawFile.Role.DEVICE_LOG,
+                        user=user,
+                        summary=summaries.get(sp_dev.name),
+                        created=created,
+                        record=dev_rec,
+                        read_options=options,
+                    ),
                 ]
                 ref.raw_files.add(*raws)
                 send_task_on_commit("references", "analyse_sea_trial", ref.pk)
@@ -161,27 +208,38 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
     motion band is the profile's when one is named, else estimated from the reference.
     Idempotent: a done trial is left alone; an analysis error marks it failed.
     """
-    return run_job(SeaTrialReference, reference_id, compute=_sea_trial_compute,
-                   write=_sea_trial_write,
-                   queryset=(SeaTrialReference.objects.select_related("profile")
-                             .prefetch_related("raw_files")))
+    return run_job(
+        SeaTrialReference,
+        reference_id,
+        compute=_sea_trial_compute,
+        write=_sea_trial_write,
+        queryset=(
+            SeaTrialReference.objects.select_related("profile").prefetch_related("raw_files")
+        ),
+    )
 
 
 def _sea_trial_compute(ref: SeaTrialReference):
     """The evaluation of the trial's two logs (outside any transaction)."""
     params = dict(ref.params or {})
     dev_raw, ref_raw = _files(ref)
-    with parsed_record(dev_raw, params=params) as dev_rec, \
-            parsed_record(ref_raw, params=params) as ref_rec:
+    with (
+        parsed_record(dev_raw, params=params) as dev_rec,
+        parsed_record(ref_raw, params=params) as ref_rec,
+    ):
         pair, _summaries, _records = read_pair_records(
-            dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading,
-            params=params)
+            dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading, params=params
+        )
     band = (ref.profile.band_lo_hz, ref.profile.band_hi_hz) if ref.profile else None
     if band is not None and band[1] >= pair.fs / 2:
         band = None  # the logs are too slow for the profile's band: estimate it instead
     # evaluate_pair: the pair's own findings (time base, gaps, latency) reach the result
-    ev = evaluate_pair(pair, heading=ref.heading,
-                       method=params.get("estimator", "blackman-tukey"), motion_band=band)
+    ev = evaluate_pair(
+        pair,
+        heading=ref.heading,
+        method=params.get("estimator", "blackman-tukey"),
+        motion_band=band,
+    )
     summary = ev.to_dict(arrays=False)
     summary["pair"] = pair.to_dict(arrays=False)
     summary["software"] = software_versions()
@@ -199,8 +257,9 @@ def _sea_trial_write(ref: SeaTrialReference, value) -> list[str]:
     return ["sigma_deg", "mean_deg", "summary", "curves", "analysis_version"]
 
 
-def sea_trial_derive_profile(*, reference: SeaTrialReference, name: str, family: str, user,
-                             band=None, smoothing: str = "log") -> SeaStateProfile:
+def sea_trial_derive_profile(
+    *, reference: SeaTrialReference, name: str, family: str, user, band=None, smoothing: str = "log"
+) -> SeaStateProfile:
     """A sea-state profile from the trial's reference channel (the ship's real motion).
 
     Welch's PSD of the reference angle, smoothed keeping its variance
@@ -221,12 +280,23 @@ def sea_trial_derive_profile(*, reference: SeaTrialReference, name: str, family:
         raise refusal_error(err) from err
     with transaction.atomic(), audit_context(actor=user):
         profile = profile_create_from_samples(
-            name=name, family=family, axis=reference.axis, x=x, fs=fs, band=band,
-            smoothing=smoothing, vessel=reference.vessel,
+            name=name,
+            family=family,
+            axis=reference.axis,
+            x=x,
+            fs=fs,
+            band=band,
+            smoothing=smoothing,
+            vessel=reference.vessel,
             displacement_t=reference.displacement_t,
-            params={"sea_trial_id": reference.pk, "file": ref_raw.original_name,
-                    "sha256": ref_raw.sha256, "channel": channel},
-            user=user)
+            params={
+                "sea_trial_id": reference.pk,
+                "file": ref_raw.original_name,
+                "sha256": ref_raw.sha256,
+                "channel": channel,
+            },
+            user=user,
+        )
         reference = SeaTrialReference.objects.select_for_update().get(pk=reference.pk)
         reference.derived_profile = profile
         reference.save(update_fields=["derived_profile"])

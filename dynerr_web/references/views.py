@@ -44,9 +44,9 @@ class TrialListView(FilteredListView):
     filter_form_class = TrialFilterForm
 
     def base_queryset(self):
-        return (SeaTrialReference.objects
-                .select_related("device_model", "device", "profile", "derived_profile")
-                .order_by("-trial_date", "-pk"))
+        return SeaTrialReference.objects.select_related(
+            "device_model", "device", "profile", "derived_profile"
+        ).order_by("-trial_date", "-pk")
 
     def filter(self, qs, data):
         if data.get("device_model"):
@@ -79,23 +79,36 @@ class TrialCreateView(UploadFormView):
         d = form.cleaned_data
         try:
             trial = services.sea_trial_create(
-                name=d["name"], device_model=d["device_model"], device=d.get("device"),
-                vessel=d["vessel"], displacement_t=d.get("displacement_t"), axis=d["axis"],
+                name=d["name"],
+                device_model=d["device_model"],
+                device=d.get("device"),
+                vessel=d["vessel"],
+                displacement_t=d.get("displacement_t"),
+                axis=d["axis"],
                 heading=heading_value(d["heading"]),
-                reference_instrument=d["reference_instrument"], trial_date=d["trial_date"],
-                profile=d.get("profile"), estimator=d["estimator"],
+                reference_instrument=d["reference_instrument"],
+                trial_date=d["trial_date"],
+                profile=d.get("profile"),
+                estimator=d["estimator"],
                 compensate_latency=d.get("compensate_latency", False),
-                reference_log=d["reference_log"], device_log=d["device_log"],
-                user=self.request.user, idempotency_key=d.get("idempotency_key"))
+                reference_log=d["reference_log"],
+                device_log=d["device_log"],
+                user=self.request.user,
+                idempotency_key=d.get("idempotency_key"),
+            )
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
         if getattr(trial, "replayed", False):
-            messages.info(self.request, _("This form was already sent: it made sea trial "
-                                          "%(n)s, nothing more was added.") % {"n": trial.name})
+            messages.info(
+                self.request,
+                _("This form was already sent: it made sea trial %(n)s, nothing more was added.")
+                % {"n": trial.name},
+            )
         else:
-            messages.success(self.request, _("Sea trial %(n)s is queued for analysis.")
-                             % {"n": trial.name})
+            messages.success(
+                self.request, _("Sea trial %(n)s is queued for analysis.") % {"n": trial.name}
+            )
         return self.created(trial, reverse("references:trial_detail", args=[trial.pk]))
 
 
@@ -105,10 +118,9 @@ class TrialDetailView(RoleDetailView):
     context_object_name = "trial"
 
     def get_queryset(self):
-        return (SeaTrialReference.objects
-                .select_related("device_model__device_type", "device", "profile",
-                                "derived_profile", "created_by")
-                .prefetch_related("raw_files"))
+        return SeaTrialReference.objects.select_related(
+            "device_model__device_type", "device", "profile", "derived_profile", "created_by"
+        ).prefetch_related("raw_files")
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -118,15 +130,21 @@ class TrialDetailView(RoleDetailView):
         ctx["summary"] = summary
         # A band of zero width (e.g. no drift band when the motion band starts at 0 Hz) is
         # not a band: it is left out rather than shown as "0.00 – 0.00".
-        ctx["bands"] = [{"key": k, "label": names.get(k, k), **v}
-                        for k, v in (summary.get("bands") or {}).items()
-                        if (v.get("f2_hz") or 0) > (v.get("f1_hz") or 0)]
+        ctx["bands"] = [
+            {"key": k, "label": names.get(k, k), **v}
+            for k, v in (summary.get("bands") or {}).items()
+            if (v.get("f2_hz") or 0) > (v.get("f1_hz") or 0)
+        ]
         latency = summary.get("latency") or {}
-        if latency.get("latency_s") is None and (summary.get("pair") or {}).get("latency_s") \
-                is not None:
+        if (
+            latency.get("latency_s") is None
+            and (summary.get("pair") or {}).get("latency_s") is not None
+        ):
             pair = summary["pair"]
-            latency = {"latency_s": pair["latency_s"],
-                       "compensated": bool(pair.get("latency_compensated"))}
+            latency = {
+                "latency_s": pair["latency_s"],
+                "compensated": bool(pair.get("latency_compensated")),
+            }
         ctx["latency"] = latency if latency.get("latency_s") is not None else None
         ctx["curves"] = trial.curves or {}
         ctx["raw_files"] = sorted(trial.raw_files.all(), key=lambda f: f.role)
@@ -135,20 +153,29 @@ class TrialDetailView(RoleDetailView):
         profiles = [p for p in (trial.profile, trial.derived_profile) if p is not None]
         runs = BenchRun.objects.none()
         if profiles:
-            runs = (BenchRun.objects
-                    .filter(device__device_model=trial.device_model_id, status=Status.DONE)
-                    .filter(Q(profile__in=profiles) | Q(program__profile__in=profiles))
-                    .select_related("device__device_model", "bench", "program", "profile",
-                                    "operator", "result")
-                    .order_by("-tested_at"))
+            runs = (
+                BenchRun.objects.filter(
+                    device__device_model=trial.device_model_id, status=Status.DONE
+                )
+                .filter(Q(profile__in=profiles) | Q(program__profile__in=profiles))
+                .select_related(
+                    "device__device_model", "bench", "program", "profile", "operator", "result"
+                )
+                .order_by("-tested_at")
+            )
         ctx["bench_runs"] = list(runs[:25])
         sigmas = [r.sigma_deg for r in ctx["bench_runs"] if r.sigma_deg is not None]
         ctx["bench_sigma_range"] = (min(sigmas), max(sigmas)) if sigmas else None
-        ctx["derive_form"] = DeriveProfileForm(initial={
-            "name": _("%(vessel)s %(axis)s, sea trial %(date)s") % {
-                "vessel": trial.vessel, "axis": trial.get_axis_display(),
-                "date": trial.trial_date.isoformat()},
-        })
+        ctx["derive_form"] = DeriveProfileForm(
+            initial={
+                "name": _("%(vessel)s %(axis)s, sea trial %(date)s")
+                % {
+                    "vessel": trial.vessel,
+                    "axis": trial.get_axis_display(),
+                    "date": trial.trial_date.isoformat(),
+                },
+            }
+        )
         return ctx
 
 
@@ -173,11 +200,17 @@ class TrialDeriveProfileView(RoleViewMixin, FormView):
         d = form.cleaned_data
         try:
             profile = services.sea_trial_derive_profile(
-                reference=self.trial, name=d["name"], family=d.get("family") or "",
-                user=self.request.user, band=form.band(), smoothing=d["smoothing"])
+                reference=self.trial,
+                name=d["name"],
+                family=d.get("family") or "",
+                user=self.request.user,
+                band=form.band(),
+                smoothing=d["smoothing"],
+            )
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        messages.success(self.request, _("Profile %(p)s derived from the reference channel.")
-                         % {"p": profile})
+        messages.success(
+            self.request, _("Profile %(p)s derived from the reference channel.") % {"p": profile}
+        )
         return HttpResponseRedirect(reverse("seastates:profile_detail", args=[profile.pk]))

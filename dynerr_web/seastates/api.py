@@ -59,43 +59,72 @@ class ProfileViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
 
-    @extend_schema(request={"application/json": ProfileCreateInput,
-                            "multipart/form-data": ProfileCreateInput},
-                   responses={201: ProfileDetailSerializer})
+    @extend_schema(
+        request={"application/json": ProfileCreateInput, "multipart/form-data": ProfileCreateInput},
+        responses={201: ProfileDetailSerializer},
+    )
     def create(self, request):
         inp = ProfileCreateInput(data=request.data)
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
         band = (d["band_lo_hz"], d["band_hi_hz"]) if d.get("band_lo_hz") is not None else None
-        common = {"name": d["name"], "family": d["family"], "axis": d["axis"],
-                  "vessel": d["vessel"], "displacement_t": d["displacement_t"], "band": band,
-                  "user": request.user}
+        common = {
+            "name": d["name"],
+            "family": d["family"],
+            "axis": d["axis"],
+            "vessel": d["vessel"],
+            "displacement_t": d["displacement_t"],
+            "band": band,
+            "user": request.user,
+        }
         if d["source"] == SeaStateProfile.Source.PARAMETRIC:
             profile = call_service(
-                services.profile_create_parametric, model=d["model"], hs_m=d["hs_m"],
-                tp_s=d["tp_s"], gamma=d["gamma"], roll_period_s=d["roll_period_s"],
-                damping=d["damping"], slope_coefficient=d["slope_coefficient"], **common)
+                services.profile_create_parametric,
+                model=d["model"],
+                hs_m=d["hs_m"],
+                tp_s=d["tp_s"],
+                gamma=d["gamma"],
+                roll_period_s=d["roll_period_s"],
+                damping=d["damping"],
+                slope_coefficient=d["slope_coefficient"],
+                **common,
+            )
         elif d["source"] == SeaStateProfile.Source.TABLE:
-            profile = call_service(services.profile_create_from_table,
-                                   uploaded=d.get("table_file"), f=d.get("f"), G=d.get("G"),
-                                   **common)
+            profile = call_service(
+                services.profile_create_from_table,
+                uploaded=d.get("table_file"),
+                f=d.get("f"),
+                G=d.get("G"),
+                **common,
+            )
         else:
             trial = None
             if d.get("sea_trial"):
                 trials = reverse_model(SeaStateProfile, "sea_trials")
                 trial = lookup(trials.objects.all(), "sea_trial", d["sea_trial"])
-            profile = call_service(services.profile_create_from_record,
-                                   uploaded=d.get("record_file"), sea_trial=trial, **common)
+            profile = call_service(
+                services.profile_create_from_record,
+                uploaded=d.get("record_file"),
+                sea_trial=trial,
+                **common,
+            )
         return Response(ProfileDetailSerializer(profile).data, status=status.HTTP_201_CREATED)
 
-    @extend_schema(request=ProfileVersionInput, responses={201: ProfileDetailSerializer},
-                   summary="Make the next version of a profile with changes")
+    @extend_schema(
+        request=ProfileVersionInput,
+        responses={201: ProfileDetailSerializer},
+        summary="Make the next version of a profile with changes",
+    )
     @action(detail=True, methods=["post"], url_path="versions")
     def versions(self, request, pk=None):
         inp = ProfileVersionInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        profile = call_service(services.profile_new_version, profile=self.get_object(),
-                               user=request.user, **inp.validated_data)
+        profile = call_service(
+            services.profile_new_version,
+            profile=self.get_object(),
+            user=request.user,
+            **inp.validated_data,
+        )
         return Response(ProfileDetailSerializer(profile).data, status=status.HTTP_201_CREATED)
 
 
@@ -114,7 +143,8 @@ class ProgramViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
         if self.action != "list":
             return BenchProgram.objects.select_related("profile", "bench")
         return selectors.program_list(
-            filters=list_filters(ProgramListFilter, self.request.query_params))
+            filters=list_filters(ProgramListFilter, self.request.query_params)
+        )
 
     @extend_schema(parameters=[ProgramListFilter])
     def list(self, request, *args, **kwargs):
@@ -130,11 +160,18 @@ class ProgramViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
         return Response(ProgramDetailSerializer(program).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(
-        parameters=[OpenApiParameter("fs_hz", OpenApiTypes.FLOAT,
-                                     description="rate of the table, Hz (default 50)")],
-        responses={(200, "text/csv"): OpenApiResponse(OpenApiTypes.STR,
-                                                      description="t_s,angle_deg,rate_dps")},
-        summary="Download the program's time table (CSV)")
+        parameters=[
+            OpenApiParameter(
+                "fs_hz", OpenApiTypes.FLOAT, description="rate of the table, Hz (default 50)"
+            )
+        ],
+        responses={
+            (200, "text/csv"): OpenApiResponse(
+                OpenApiTypes.STR, description="t_s,angle_deg,rate_dps"
+            )
+        },
+        summary="Download the program's time table (CSV)",
+    )
     @action(detail=True, methods=["get"], url_path="file")
     def file(self, request, pk=None):
         program = self.get_object()

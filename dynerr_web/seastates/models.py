@@ -88,8 +88,9 @@ class SeaStateProfile(models.Model):
             changed = old and any(old[f] != getattr(self, f) for f in PROFILE_FROZEN_FIELDS)
             if changed and self.is_in_use():
                 raise ValidationError(
-                    _("This profile is in use and cannot be edited; make a new version.")
-                , code="profile_in_use")
+                    _("This profile is in use and cannot be edited; make a new version."),
+                    code="profile_in_use",
+                )
         super().save(*args, **kwargs)
 
 

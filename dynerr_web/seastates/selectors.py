@@ -16,8 +16,9 @@ __all__ = [
 ]
 
 
-def profile_list(*, filters: dict | None = None, latest_only: bool = False,
-                 with_spectrum: bool = False) -> QuerySet[SeaStateProfile]:
+def profile_list(
+    *, filters: dict | None = None, latest_only: bool = False, with_spectrum: bool = False
+) -> QuerySet[SeaStateProfile]:
     """Profiles, newest version first within a family.
 
     Filters: ``axis``, ``source``, ``family``, ``q`` (name or vessel). `latest_only` keeps the
@@ -25,7 +26,8 @@ def profile_list(*, filters: dict | None = None, latest_only: bool = False,
     """
     f = filters or {}
     qs = SeaStateProfile.objects.select_related("created_by", "supersedes").annotate(
-        n_programs=Count("programs", distinct=True))
+        n_programs=Count("programs", distinct=True)
+    )
     if not with_spectrum:
         qs = qs.defer("spectrum")
     for key in ("axis", "source", "family"):
@@ -34,15 +36,18 @@ def profile_list(*, filters: dict | None = None, latest_only: bool = False,
     if f.get("q"):
         qs = qs.filter(Q(name__icontains=f["q"]) | Q(vessel__icontains=f["q"]))
     if latest_only:
-        top = (SeaStateProfile.objects.filter(family=OuterRef("family"))
-               .values("family").annotate(v=Max("version")).values("v"))
+        top = (
+            SeaStateProfile.objects.filter(family=OuterRef("family"))
+            .values("family")
+            .annotate(v=Max("version"))
+            .values("v")
+        )
         qs = qs.filter(version=Subquery(top))
     return qs.order_by("family", "-version")
 
 
 def profile_get(*, profile_id: int) -> SeaStateProfile:
-    return (SeaStateProfile.objects.select_related("created_by", "supersedes")
-            .get(pk=profile_id))
+    return SeaStateProfile.objects.select_related("created_by", "supersedes").get(pk=profile_id)
 
 
 def profile_versions(*, family: str) -> QuerySet[SeaStateProfile]:
@@ -59,8 +64,9 @@ def program_list(*, filters: dict | None = None) -> QuerySet[BenchProgram]:
     Filters: ``profile``, ``bench`` (ids), ``axis``.
     """
     f = filters or {}
-    qs = (BenchProgram.objects.select_related("profile", "bench", "created_by")
-          .defer("program", "profile__spectrum"))
+    qs = BenchProgram.objects.select_related("profile", "bench", "created_by").defer(
+        "program", "profile__spectrum"
+    )
     for key in ("profile", "bench"):
         if f.get(key):
             qs = qs.filter(**{f"{key}_id": f[key]})

@@ -29,9 +29,22 @@ __all__ = [
     "ProgramSerializer",
 ]
 
-_PROFILE_FIELDS = ["id", "family", "version", "name", "axis", "vessel", "displacement_t",
-                   "source", "band_lo_hz", "band_hi_hz", "sigma_deg", "peak_hz", "supersedes",
-                   "created_at"]
+_PROFILE_FIELDS = [
+    "id",
+    "family",
+    "version",
+    "name",
+    "axis",
+    "vessel",
+    "displacement_t",
+    "source",
+    "band_lo_hz",
+    "band_hi_hz",
+    "sigma_deg",
+    "peak_hz",
+    "supersedes",
+    "created_at",
+]
 
 
 class ProfileSerializer(serializers.ModelSerializer):
@@ -71,10 +84,12 @@ class ProfileCreateInput(serializers.Serializer):
     damping = serializers.FloatField(required=False, help_text="damping ratio ζ")
     slope_coefficient = serializers.FloatField(required=False, default=1.0)
     # table
-    f = serializers.ListField(child=serializers.FloatField(), required=False,
-                              help_text="frequencies, Hz")
-    G = serializers.ListField(child=serializers.FloatField(), required=False,
-                              help_text="one-sided PSD, deg²/Hz")
+    f = serializers.ListField(
+        child=serializers.FloatField(), required=False, help_text="frequencies, Hz"
+    )
+    G = serializers.ListField(
+        child=serializers.FloatField(), required=False, help_text="one-sided PSD, deg²/Hz"
+    )
     table_file = serializers.FileField(required=False)
     # sea trial
     record_file = serializers.FileField(required=False)
@@ -85,8 +100,9 @@ class ProfileCreateInput(serializers.Serializer):
         need = {"parametric": ("model", "hs_m", "tp_s", "roll_period_s", "damping")}.get(src, ())
         missing = [k for k in need if data.get(k) is None]
         if missing:
-            raise serializers.ValidationError({k: ["Required for a parametric profile."]
-                                               for k in missing}, code="required")
+            raise serializers.ValidationError(
+                {k: ["Required for a parametric profile."] for k in missing}, code="required"
+            )
         if src == "table" and not (data.get("table_file") or (data.get("f") and data.get("G"))):
             raise serializers.ValidationError(
                 {"table_file": ["Give table_file, or f and G."]}, code="table_or_arrays_required"
@@ -132,8 +148,21 @@ class ProfileVersionInput(serializers.Serializer):
         return data
 
 
-_PROGRAM_FIELDS = ["id", "code", "profile", "bench", "seed", "duration_s", "n_components",
-                   "scale", "alarm_db", "abort_db", "sigma_deg", "notes", "created_at"]
+_PROGRAM_FIELDS = [
+    "id",
+    "code",
+    "profile",
+    "bench",
+    "seed",
+    "duration_s",
+    "n_components",
+    "scale",
+    "alarm_db",
+    "abort_db",
+    "sigma_deg",
+    "notes",
+    "created_at",
+]
 
 
 class ProgramSerializer(serializers.ModelSerializer):
@@ -157,8 +186,9 @@ class ProgramInput(serializers.Serializer):
     bench = serializers.CharField(help_text="bench code or id")
     seed = serializers.IntegerField(min_value=0)
     duration_s = serializers.FloatField(default=900.0, min_value=1.0)
-    n_components = serializers.IntegerField(required=False, allow_null=True, default=None,
-                                            min_value=1)
+    n_components = serializers.IntegerField(
+        required=False, allow_null=True, default=None, min_value=1
+    )
     on_exceed = serializers.ChoiceField(choices=ON_EXCEED, default="error")
     alarm_db = serializers.FloatField(default=MOTION_ALARM_DB)
     abort_db = serializers.FloatField(default=MOTION_ABORT_DB)

@@ -45,11 +45,21 @@ __all__ = [
 
 ON_EXCEED = ("error", "scale")
 # What a parametric profile is made from (analysis.profiles.profile_parametric).
-PARAMETRIC_KEYS = ("model", "hs_m", "tp_s", "gamma", "roll_period_s", "damping",
-                   "slope_coefficient")
+PARAMETRIC_KEYS = (
+    "model",
+    "hs_m",
+    "tp_s",
+    "gamma",
+    "roll_period_s",
+    "damping",
+    "slope_coefficient",
+)
 _META_FIELDS = ("name", "vessel", "displacement_t")
-_SOURCE = {"record": SeaStateProfile.Source.SEA_TRIAL, "parametric":
-           SeaStateProfile.Source.PARAMETRIC, "table": SeaStateProfile.Source.TABLE}
+_SOURCE = {
+    "record": SeaStateProfile.Source.SEA_TRIAL,
+    "parametric": SeaStateProfile.Source.PARAMETRIC,
+    "table": SeaStateProfile.Source.TABLE,
+}
 
 
 def _analysis_error(err: AnalysisError, field: str | None = None) -> ValidationError:
@@ -85,8 +95,17 @@ def _family(family: str, name: str) -> str:
     return slug
 
 
-def _save(*, aprof, name: str, family: str, vessel: str, displacement_t: float | None,
-          params: dict, user, supersedes: SeaStateProfile | None = None) -> SeaStateProfile:
+def _save(
+    *,
+    aprof,
+    name: str,
+    family: str,
+    vessel: str,
+    displacement_t: float | None,
+    params: dict,
+    user,
+    supersedes: SeaStateProfile | None = None,
+) -> SeaStateProfile:
     """Store an analysis profile as a new row (version 1 of a new family, or the next one)."""
     if supersedes is None:
         if SeaStateProfile.objects.filter(family=family).exists():
@@ -105,11 +124,20 @@ def _save(*, aprof, name: str, family: str, vessel: str, displacement_t: float |
         version = (top or 0) + 1
     spectrum = aprof.to_dict()
     obj = SeaStateProfile(
-        family=family, version=version, name=name or aprof.name, axis=aprof.axis,
-        vessel=vessel or "", displacement_t=displacement_t,
-        source=_SOURCE.get(aprof.source, SeaStateProfile.Source.TABLE), params=params,
-        spectrum=spectrum, band_lo_hz=aprof.band[0], band_hi_hz=aprof.band[1],
-        sigma_deg=aprof.sigma, peak_hz=aprof.peak_hz, supersedes=supersedes,
+        family=family,
+        version=version,
+        name=name or aprof.name,
+        axis=aprof.axis,
+        vessel=vessel or "",
+        displacement_t=displacement_t,
+        source=_SOURCE.get(aprof.source, SeaStateProfile.Source.TABLE),
+        params=params,
+        spectrum=spectrum,
+        band_lo_hz=aprof.band[0],
+        band_hi_hz=aprof.band[1],
+        sigma_deg=aprof.sigma,
+        peak_hz=aprof.peak_hz,
+        supersedes=supersedes,
         created_by=user if getattr(user, "pk", None) else None,
     )
     with audit_context(actor=user):
@@ -129,30 +157,65 @@ def _parametric(*, axis: str, params: dict, band, name: str):
 
 
 @transaction.atomic
-def profile_create_parametric(*, name: str, family: str, axis: str, model: str, hs_m: float,
-                              tp_s: float, roll_period_s: float, damping: float,
-                              gamma: float = 3.3, slope_coefficient: float = 1.0,
-                              vessel: str = "", displacement_t: float | None = None,
-                              band=None, user) -> SeaStateProfile:
+def profile_create_parametric(
+    *,
+    name: str,
+    family: str,
+    axis: str,
+    model: str,
+    hs_m: float,
+    tp_s: float,
+    roll_period_s: float,
+    damping: float,
+    gamma: float = 3.3,
+    slope_coefficient: float = 1.0,
+    vessel: str = "",
+    displacement_t: float | None = None,
+    band=None,
+    user,
+) -> SeaStateProfile:
     """Profile from a wave spectrum (JONSWAP or Pierson–Moskowitz, `hs_m` m, `tp_s` s) times a
     one-degree-of-freedom hull response (natural period `roll_period_s` s, damping ratio).
 
     See :func:`analysis.profiles.profile_parametric` for the formula.
     """
     band = _band(band)
-    params = {"model": model, "hs_m": float(hs_m), "tp_s": float(tp_s), "gamma": float(gamma),
-              "roll_period_s": float(roll_period_s), "damping": float(damping),
-              "slope_coefficient": float(slope_coefficient),
-              "band": list(band) if band else None}
+    params = {
+        "model": model,
+        "hs_m": float(hs_m),
+        "tp_s": float(tp_s),
+        "gamma": float(gamma),
+        "roll_period_s": float(roll_period_s),
+        "damping": float(damping),
+        "slope_coefficient": float(slope_coefficient),
+        "band": list(band) if band else None,
+    }
     aprof = _parametric(axis=axis, params=params, band=band, name=name)
-    return _save(aprof=aprof, name=name, family=_family(family, name), vessel=vessel,
-                 displacement_t=displacement_t, params=params, user=user)
+    return _save(
+        aprof=aprof,
+        name=name,
+        family=_family(family, name),
+        vessel=vessel,
+        displacement_t=displacement_t,
+        params=params,
+        user=user,
+    )
 
 
 @transaction.atomic
-def profile_create_from_table(*, name: str, family: str, axis: str, uploaded=None, f=None,
-                              G=None, band=None, vessel: str = "",
-                              displacement_t: float | None = None, user) -> SeaStateProfile:
+def profile_create_from_table(
+    *,
+    name: str,
+    family: str,
+    axis: str,
+    uploaded=None,
+    f=None,
+    G=None,
+    band=None,
+    vessel: str = "",
+    displacement_t: float | None = None,
+    user,
+) -> SeaStateProfile:
     """Profile from a table of frequency (Hz) and PSD (deg²/Hz): an uploaded two-column CSV
     (:func:`analysis.profiles.read_profile_csv`) or the arrays `f`, `G`.
 
@@ -170,9 +233,13 @@ def profile_create_from_table(*, name: str, family: str, axis: str, uploaded=Non
                 aprof = aprofiles.read_profile_csv(sp.path, axis=axis, band=band, name=name)
             params.update(file=sp.name, sha256=sp.sha256)
         elif f is not None and G is not None:
-            aprof = aprofiles.profile_from_table(np.asarray(f, dtype=float),
-                                                 np.asarray(G, dtype=float), axis=axis,
-                                                 band=band, name=name)
+            aprof = aprofiles.profile_from_table(
+                np.asarray(f, dtype=float),
+                np.asarray(G, dtype=float),
+                axis=axis,
+                band=band,
+                name=name,
+            )
         else:
             raise ValidationError(
                 _("Upload a table file or give the f and G arrays."),
@@ -180,8 +247,15 @@ def profile_create_from_table(*, name: str, family: str, axis: str, uploaded=Non
             )
     except AnalysisError as err:
         raise _analysis_error(err, "uploaded" if uploaded is not None else None) from err
-    return _save(aprof=aprof, name=name, family=_family(family, name), vessel=vessel,
-                 displacement_t=displacement_t, params=params, user=user)
+    return _save(
+        aprof=aprof,
+        name=name,
+        family=_family(family, name),
+        vessel=vessel,
+        displacement_t=displacement_t,
+        params=params,
+        user=user,
+    )
 
 
 def record_angle(path, *, axis: str):
@@ -197,24 +271,36 @@ def record_angle(path, *, axis: str):
     rec = readers.read_log(path)
     ch = rec.channels.get(quantity) or rec.channels.get("reference")
     if ch is None:
-        raise AnalysisError(f"{rec.source}: no {quantity} channel (found "
-                            f"{', '.join(rec.channels) or 'none'})")
+        raise AnalysisError(
+            f"{rec.source}: no {quantity} channel (found {', '.join(rec.channels) or 'none'})"
+        )
     t = np.asarray(ch.t, dtype=float)
     v = np.asarray(ch.values, dtype=float)
     if quantity == "heading":
         v = np.unwrap(v, period=360.0)
     if t.size < 8:
-        raise AnalysisError(f"{rec.source}: {t.size} samples of {quantity}; a profile needs "
-                            "many more")
+        raise AnalysisError(
+            f"{rec.source}: {t.size} samples of {quantity}; a profile needs many more"
+        )
     fs = (t.size - 1) / (t[-1] - t[0])
     grid = t[0] + np.arange(t.size) / fs
     return np.interp(grid, t, v), float(fs), ch.name
 
 
-def profile_create_from_samples(*, name: str, family: str, axis: str, x, fs: float, band=None,
-                                smoothing: str = "log", vessel: str = "",
-                                displacement_t: float | None = None, params: dict | None = None,
-                                user) -> SeaStateProfile:
+def profile_create_from_samples(
+    *,
+    name: str,
+    family: str,
+    axis: str,
+    x,
+    fs: float,
+    band=None,
+    smoothing: str = "log",
+    vessel: str = "",
+    displacement_t: float | None = None,
+    params: dict | None = None,
+    user,
+) -> SeaStateProfile:
     """Profile from uniformly sampled angle `x` (deg) at `fs` (Hz): Welch, smoothed keeping the
     variance (:func:`analysis.profiles.profile_from_record`). Yaw (heading) records are
     detrended linearly so the ship's course change does not count as motion.
@@ -222,15 +308,32 @@ def profile_create_from_samples(*, name: str, family: str, axis: str, x, fs: flo
     band = _band(band)
     try:
         aprof = aprofiles.profile_from_record(
-            x, fs, axis=axis, band=band, smoothing=smoothing, name=name,
-            detrend="linear" if axis == "yaw" else "constant")
+            x,
+            fs,
+            axis=axis,
+            band=band,
+            smoothing=smoothing,
+            name=name,
+            detrend="linear" if axis == "yaw" else "constant",
+        )
     except AnalysisError as err:
         raise _analysis_error(err) from err
-    params = {**(params or {}), "fs_hz": float(fs), "smoothing": smoothing,
-              "band": list(band) if band else None}
+    params = {
+        **(params or {}),
+        "fs_hz": float(fs),
+        "smoothing": smoothing,
+        "band": list(band) if band else None,
+    }
     with transaction.atomic():
-        return _save(aprof=aprof, name=name, family=_family(family, name), vessel=vessel,
-                     displacement_t=displacement_t, params=params, user=user)
+        return _save(
+            aprof=aprof,
+            name=name,
+            family=_family(family, name),
+            vessel=vessel,
+            displacement_t=displacement_t,
+            params=params,
+            user=user,
+        )
 
 
 # The profile from a sea trial's reference log is derived by the references app, which sits
@@ -244,10 +347,19 @@ def register_trial_profile_deriver(derive) -> None:
     _trial_profile_deriver["derive"] = derive
 
 
-def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=None,
-                               sea_trial=None, band=None, smoothing: str = "log",
-                               vessel: str = "", displacement_t: float | None = None,
-                               user) -> SeaStateProfile:
+def profile_create_from_record(
+    *,
+    name: str,
+    family: str,
+    axis: str,
+    uploaded=None,
+    sea_trial=None,
+    band=None,
+    smoothing: str = "log",
+    vessel: str = "",
+    displacement_t: float | None = None,
+    user,
+) -> SeaStateProfile:
     """Profile from a sea-trial record of the motion angle (Welch, smoothed keeping the area).
 
     Parameters
@@ -267,10 +379,12 @@ def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=No
     if sea_trial is not None:
         derive = _trial_profile_deriver["derive"]
         if derive is None:
-            raise ImproperlyConfigured("no sea-trial profile deriver is registered "
-                                       "(the references app is not installed)")
-        return derive(reference=sea_trial, name=name, family=family, user=user, band=band,
-                      smoothing=smoothing)
+            raise ImproperlyConfigured(
+                "no sea-trial profile deriver is registered (the references app is not installed)"
+            )
+        return derive(
+            reference=sea_trial, name=name, family=family, user=user, band=band, smoothing=smoothing
+        )
     if uploaded is None:
         raise ValidationError(
             _("Upload a record or choose a sea trial."), code="record_or_trial_required"
@@ -282,9 +396,18 @@ def profile_create_from_record(*, name: str, family: str, axis: str, uploaded=No
         except AnalysisError as err:
             raise _analysis_error(err, "uploaded") from err
     return profile_create_from_samples(
-        name=name, family=family, axis=axis, x=x, fs=fs, band=band, smoothing=smoothing,
-        vessel=vessel, displacement_t=displacement_t,
-        params={"file": sp.name, "sha256": sp.sha256, "channel": channel}, user=user)
+        name=name,
+        family=family,
+        axis=axis,
+        x=x,
+        fs=fs,
+        band=band,
+        smoothing=smoothing,
+        vessel=vessel,
+        displacement_t=displacement_t,
+        params={"file": sp.name, "sha256": sp.sha256, "channel": channel},
+        user=user,
+    )
 
 
 def _rebuild(profile: SeaStateProfile, changes: dict):
@@ -295,8 +418,9 @@ def _rebuild(profile: SeaStateProfile, changes: dict):
         if band is None and params.get("band"):
             band = tuple(params["band"])
         params["band"] = list(band) if band else None
-        return _parametric(axis=profile.axis, params=params, band=band,
-                           name=changes.get("name", profile.name)), params
+        return _parametric(
+            axis=profile.axis, params=params, band=band, name=changes.get("name", profile.name)
+        ), params
     spectrum = dict(profile.spectrum)
     if band is not None:
         spectrum["band"] = list(band)
@@ -313,8 +437,10 @@ _CHANGEABLE = set(_META_FIELDS) | set(PARAMETRIC_KEYS) | {"band"}
 def _check_changes(changes: dict) -> None:
     unknown = set(changes) - _CHANGEABLE
     if unknown:
-        raise ValidationError(_("These profile fields cannot be changed: %(f)s.")
-                              % {"f": ", ".join(sorted(unknown))}, code="not_editable")
+        raise ValidationError(
+            _("These profile fields cannot be changed: %(f)s.") % {"f": ", ".join(sorted(unknown))},
+            code="not_editable",
+        )
 
 
 @transaction.atomic
@@ -331,10 +457,16 @@ def profile_new_version(*, profile: SeaStateProfile, user, **changes) -> SeaStat
             _("Only a parametric profile has model parameters."), code="not_parametric"
         )
     aprof, params = _rebuild(profile, changes)
-    return _save(aprof=aprof, name=changes.get("name", profile.name), family=profile.family,
-                 vessel=changes.get("vessel", profile.vessel),
-                 displacement_t=changes.get("displacement_t", profile.displacement_t),
-                 params=params, user=user, supersedes=profile)
+    return _save(
+        aprof=aprof,
+        name=changes.get("name", profile.name),
+        family=profile.family,
+        vessel=changes.get("vessel", profile.vessel),
+        displacement_t=changes.get("displacement_t", profile.displacement_t),
+        params=params,
+        user=user,
+        supersedes=profile,
+    )
 
 
 @transaction.atomic
@@ -353,8 +485,10 @@ def profile_update(*, profile: SeaStateProfile, user, **changes) -> SeaStateProf
     defining = set(changes) - set(_META_FIELDS)
     if defining:
         if profile.is_in_use():
-            raise ValidationError(_("This profile is in use and cannot be edited; make a new "
-                                    "version."), code="profile_in_use")
+            raise ValidationError(
+                _("This profile is in use and cannot be edited; make a new version."),
+                code="profile_in_use",
+            )
         aprof, params = _rebuild(profile, changes)
         profile.spectrum = aprof.to_dict()
         profile.params = params
@@ -370,6 +504,7 @@ def profile_update(*, profile: SeaStateProfile, user, **changes) -> SeaStateProf
 
 
 # ---- bench programs ---------------------------------------------------------------------------
+
 
 def analysis_program(program: BenchProgram) -> aprogram.BenchProgram:
     """The :class:`analysis.program.BenchProgram` a stored program holds
@@ -387,11 +522,20 @@ def _program_code(profile: SeaStateProfile, bench: Bench, seed: int) -> str:
 
 
 @transaction.atomic
-def program_create(*, profile: SeaStateProfile, bench: Bench, seed: int,
-                   duration_s: float = 900.0, n_components: int | None = None,
-                   on_exceed: str = "error", alarm_db: float = aprogram.MOTION_ALARM_DB,
-                   abort_db: float = aprogram.MOTION_ABORT_DB,
-                   user, code: str | None = None, notes: str = "") -> BenchProgram:
+def program_create(
+    *,
+    profile: SeaStateProfile,
+    bench: Bench,
+    seed: int,
+    duration_s: float = 900.0,
+    n_components: int | None = None,
+    on_exceed: str = "error",
+    alarm_db: float = aprogram.MOTION_ALARM_DB,
+    abort_db: float = aprogram.MOTION_ABORT_DB,
+    user,
+    code: str | None = None,
+    notes: str = "",
+) -> BenchProgram:
     """Synthesize a reproducible polyharmonic bench program for `profile` within `bench`'s limits.
 
     Components ``A_i = √(2·G(f_i)·Δf_i)`` with phases from `seed`
@@ -448,11 +592,20 @@ def program_create(*, profile: SeaStateProfile, bench: Bench, seed: int,
         raise _analysis_error(err) from err
     data = prog.to_dict()
     obj = BenchProgram(
-        code=code or _program_code(profile, bench, int(seed)), profile=profile, bench=bench,
-        seed=int(seed), duration_s=float(duration_s), n_components=prog.n_components,
-        scale=float(prog.scale), program=data, limits=bench.limits_dict(),
-        alarm_db=float(alarm_db), abort_db=float(abort_db), sigma_deg=float(prog.sigma),
-        notes=notes, created_by=user if getattr(user, "pk", None) else None,
+        code=code or _program_code(profile, bench, int(seed)),
+        profile=profile,
+        bench=bench,
+        seed=int(seed),
+        duration_s=float(duration_s),
+        n_components=prog.n_components,
+        scale=float(prog.scale),
+        program=data,
+        limits=bench.limits_dict(),
+        alarm_db=float(alarm_db),
+        abort_db=float(abort_db),
+        sigma_deg=float(prog.sigma),
+        notes=notes,
+        created_by=user if getattr(user, "pk", None) else None,
     )
     with audit_context(actor=user):
         obj.full_clean()

@@ -60,6 +60,7 @@ __all__ = [
 
 # ---- profiles --------------------------------------------------------------------------------
 
+
 class ProfileListView(FilteredListView):
     read_roles = EVERYONE
     template_name = "seastates/profile_list.html"
@@ -67,20 +68,21 @@ class ProfileListView(FilteredListView):
     filter_form_class = ProfileFilterForm
 
     def base_queryset(self):
-        newer = SeaStateProfile.objects.filter(family=OuterRef("family"),
-                                               version__gt=OuterRef("version"))
-        return (SeaStateProfile.objects
-                .annotate(n_programs=Count("programs", distinct=True),
-                          used_by_runs=Exists(reverse_model(SeaStateProfile, "bench_runs")
-                                              .objects.filter(profile=OuterRef("pk"))),
-                          superseded=Exists(newer))
-                .order_by("family", "-version"))
+        newer = SeaStateProfile.objects.filter(
+            family=OuterRef("family"), version__gt=OuterRef("version")
+        )
+        return SeaStateProfile.objects.annotate(
+            n_programs=Count("programs", distinct=True),
+            used_by_runs=Exists(
+                reverse_model(SeaStateProfile, "bench_runs").objects.filter(profile=OuterRef("pk"))
+            ),
+            superseded=Exists(newer),
+        ).order_by("family", "-version")
 
     def filter(self, qs, data):
         if data.get("q"):
             q = data["q"].strip()
-            qs = qs.filter(Q(name__icontains=q) | Q(family__icontains=q)
-                           | Q(vessel__icontains=q))
+            qs = qs.filter(Q(name__icontains=q) | Q(family__icontains=q) | Q(vessel__icontains=q))
         if data.get("axis"):
             qs = qs.filter(axis=data["axis"])
         if data.get("source"):
@@ -131,16 +133,20 @@ class ProfileCreateView(RoleViewMixin, FormView):
         user = self.request.user
         try:
             if self.kind == "parametric":
-                profile = services.profile_create_parametric(**common, **form.params(),
-                                                             user=user)
+                profile = services.profile_create_parametric(**common, **form.params(), user=user)
             elif self.kind == "table":
                 profile = services.profile_create_from_table(
-                    **common, uploaded=form.cleaned_data["uploaded"], user=user)
+                    **common, uploaded=form.cleaned_data["uploaded"], user=user
+                )
             else:
                 d = form.cleaned_data
                 profile = services.profile_create_from_record(
-                    **common, uploaded=d.get("uploaded"), sea_trial=d.get("sea_trial"),
-                    smoothing=d["smoothing"], user=user)
+                    **common,
+                    uploaded=d.get("uploaded"),
+                    sea_trial=d.get("sea_trial"),
+                    smoothing=d["smoothing"],
+                    user=user,
+                )
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
@@ -160,9 +166,11 @@ class ProfileDetailView(RoleDetailView):
         ctx = super().get_context_data(**kwargs)
         p = self.object
         ctx["in_use"] = p.is_in_use()
-        ctx["versions"] = list(SeaStateProfile.objects.filter(family=p.family)
-                               .order_by("-version").only("pk", "version", "name", "sigma_deg",
-                                                         "created_at", "family"))
+        ctx["versions"] = list(
+            SeaStateProfile.objects.filter(family=p.family)
+            .order_by("-version")
+            .only("pk", "version", "name", "sigma_deg", "created_at", "family")
+        )
         ctx["latest"] = ctx["versions"][0] if ctx["versions"] else p
         ctx["programs"] = list(p.programs.select_related("bench").order_by("-created_at")[:20])
         ctx["sea_trials"] = list(p.derived_from_trials.all()[:5])
@@ -205,23 +213,28 @@ class ProfileChangeView(RoleViewMixin, FormView):
             return self.form_invalid(form)
         try:
             if self.edit:
-                profile = services.profile_update(profile=self.profile,
-                                                  user=self.request.user, **changes)
+                profile = services.profile_update(
+                    profile=self.profile, user=self.request.user, **changes
+                )
             else:
-                profile = services.profile_new_version(profile=self.profile,
-                                                       user=self.request.user, **changes)
+                profile = services.profile_new_version(
+                    profile=self.profile, user=self.request.user, **changes
+                )
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
         if self.edit:
             messages.success(self.request, _("Profile %(p)s saved.") % {"p": profile})
         else:
-            messages.success(self.request, _("Version %(v)s of %(p)s created.")
-                             % {"v": profile.version, "p": profile.name})
+            messages.success(
+                self.request,
+                _("Version %(v)s of %(p)s created.") % {"v": profile.version, "p": profile.name},
+            )
         return HttpResponseRedirect(reverse("seastates:profile_detail", args=[profile.pk]))
 
 
 # ---- programs --------------------------------------------------------------------------------
+
 
 class ProgramCreateView(RoleViewMixin, FormView):
     """Generate a bench program for a profile within the chosen bench's limits."""
@@ -250,10 +263,17 @@ class ProgramCreateView(RoleViewMixin, FormView):
         d = form.cleaned_data
         try:
             program = services.program_create(
-                profile=self.profile, bench=d["bench"], seed=d["seed"],
-                duration_s=d["duration_s"], n_components=d.get("n_components"),
-                on_exceed=d["on_exceed"], alarm_db=d["alarm_db"], abort_db=d["abort_db"],
-                notes=d.get("notes") or "", user=self.request.user)
+                profile=self.profile,
+                bench=d["bench"],
+                seed=d["seed"],
+                duration_s=d["duration_s"],
+                n_components=d.get("n_components"),
+                on_exceed=d["on_exceed"],
+                alarm_db=d["alarm_db"],
+                abort_db=d["abort_db"],
+                notes=d.get("notes") or "",
+                user=self.request.user,
+            )
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
@@ -268,8 +288,11 @@ class ProgramListView(FilteredListView):
     filter_form_class = ProgramFilterForm
 
     def base_queryset(self):
-        return (BenchProgram.objects.select_related("profile", "bench")
-                .annotate(n_runs=Count("bench_runs")).order_by("-created_at"))
+        return (
+            BenchProgram.objects.select_related("profile", "bench")
+            .annotate(n_runs=Count("bench_runs"))
+            .order_by("-created_at")
+        )
 
     def filter(self, qs, data):
         if data.get("profile"):
@@ -294,15 +317,31 @@ def limits_check(program: BenchProgram) -> list[dict]:
         ("accel_dps2", "max_accel_dps2", _("acceleration"), "°/s²"),
     ):
         peak, limit = peaks.get(peak_key), limits.get(limit_key)
-        rows.append({"label": label, "unit": unit, "peak": peak, "limit": limit,
-                     "use": (peak / limit) if peak is not None and limit else None,
-                     "ok": None if peak is None or limit is None else peak <= limit * (1 + 1e-9)})
+        rows.append(
+            {
+                "label": label,
+                "unit": unit,
+                "peak": peak,
+                "limit": limit,
+                "use": (peak / limit) if peak is not None and limit else None,
+                "ok": None if peak is None or limit is None else peak <= limit * (1 + 1e-9),
+            }
+        )
     f = (program.program or {}).get("f_hz") or []
     lo, hi = limits.get("f_min_hz"), limits.get("f_max_hz")
     if f:
         ok = (lo is None or min(f) >= lo - 1e-12) and (hi is None or max(f) <= hi + 1e-12)
-        rows.append({"label": _("frequencies"), "unit": "Hz", "peak": [min(f), max(f)],
-                     "limit": [lo, hi], "use": None, "ok": ok, "range": True})
+        rows.append(
+            {
+                "label": _("frequencies"),
+                "unit": "Hz",
+                "peak": [min(f), max(f)],
+                "limit": [lo, hi],
+                "use": None,
+                "ok": ok,
+                "range": True,
+            }
+        )
     return rows
 
 
@@ -320,8 +359,10 @@ class ProgramDetailView(RoleDetailView):
         data = prog.program or {}
         ctx["data"] = data
         ctx["limits_check"] = limits_check(prog)
-        ctx["components"] = {"frequencies_hz": data.get("f_hz", []),
-                             "amplitudes_deg": data.get("amplitude_deg", [])}
+        ctx["components"] = {
+            "frequencies_hz": data.get("f_hz", []),
+            "amplitudes_deg": data.get("amplitude_deg", []),
+        }
         ctx["spectrum"] = prog.profile.spectrum
         ctx["n_runs"] = prog.bench_runs.count()
         ctx["plot_labels"] = plot_labels()
@@ -341,4 +382,3 @@ def program_csv(request, pk: int):
     resp = HttpResponse(text, content_type="text/csv; charset=utf-8")
     resp["Content-Disposition"] = f'attachment; filename="{slugify(program.code)}.csv"'
     return resp
-

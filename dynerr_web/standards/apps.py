@@ -24,5 +24,4 @@ class StandardsConfig(AppConfig):
         bench_in_calibration_hook.connect(references_in_calibration)
         run_created_hook.connect(run_references_freeze)
         # The standards frozen with the run, checked right after the bench's calibration.
-        register_check(Check("reference_standard", reference_standard_check),
-                       after="calibration")
+        register_check(Check("reference_standard", reference_standard_check), after="calibration")

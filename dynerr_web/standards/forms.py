@@ -21,13 +21,15 @@ class StandardForm(forms.Form):
     model_name = forms.CharField(label=_("Model"), max_length=120, required=False)
     serial = forms.CharField(label=_("Serial number"), max_length=100, required=False)
     kind = forms.ChoiceField(label=_("Kind"), choices=ReferenceStandard.Kind.choices)
-    bench = forms.ModelChoiceField(label=_("Bench"), queryset=Bench.objects.order_by("code"),
-                                   required=False)
+    bench = forms.ModelChoiceField(
+        label=_("Bench"), queryset=Bench.objects.order_by("code"), required=False
+    )
 
 
 class CalibrationForm(forms.Form):
-    certificate_number = forms.CharField(label=_("Certificate number"), max_length=100,
-                                         required=False)
+    certificate_number = forms.CharField(
+        label=_("Certificate number"), max_length=100, required=False
+    )
     issuer = forms.CharField(label=_("Issued by"), max_length=200, required=False)
     calibrated_on = forms.DateField(label=_("Calibrated on"), widget=_DATE)
     due_on = forms.DateField(label=_("Calibration due"), widget=_DATE)
@@ -38,16 +40,20 @@ class CalibrationForm(forms.Form):
 
 class OutOfToleranceForm(forms.Form):
     since = forms.DateField(label=_("Out of tolerance since"), widget=_DATE)
-    reason = forms.CharField(label=_("How was it found?"), max_length=2000,
-                             widget=forms.Textarea(attrs={"rows": 3}))
+    reason = forms.CharField(
+        label=_("How was it found?"), max_length=2000, widget=forms.Textarea(attrs={"rows": 3})
+    )
 
 
 class ImpactReviewForm(forms.Form):
     """The review of one certificate (its id comes in the ``certificate`` POST field)."""
 
     decision = forms.ChoiceField(label=_("Decision"), choices=ImpactReview.Decision.choices)
-    reason = forms.CharField(label=_("Reason"), max_length=2000,
-                             widget=forms.Textarea(attrs={"rows": 2}))
+    reason = forms.CharField(
+        label=_("Reason"), max_length=2000, widget=forms.Textarea(attrs={"rows": 2})
+    )
     password = forms.CharField(
-        label=_("Your password"), strip=False,
-        widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}))
+        label=_("Your password"),
+        strip=False,
+        widget=forms.PasswordInput(attrs={"autocomplete": "current-password"}),
+    )

@@ -28,17 +28,24 @@ class ReferenceStandard(models.Model):
     manufacturer = models.CharField(_("manufacturer"), max_length=120, blank=True)
     model_name = models.CharField(_("model"), max_length=120, blank=True)
     serial = models.CharField(_("serial number"), max_length=100, blank=True)
-    kind = models.CharField(_("kind"), max_length=20, choices=Kind.choices,
-                            default=Kind.BENCH_REFERENCE)
-    bench = models.ForeignKey(Bench, null=True, blank=True, on_delete=models.PROTECT,
-                              related_name="standards", verbose_name=_("bench"))
+    kind = models.CharField(
+        _("kind"), max_length=20, choices=Kind.choices, default=Kind.BENCH_REFERENCE
+    )
+    bench = models.ForeignKey(
+        Bench,
+        null=True,
+        blank=True,
+        on_delete=models.PROTECT,
+        related_name="standards",
+        verbose_name=_("bench"),
+    )
     active = models.BooleanField(_("in use"), default=True)
     # Reverse traceability: the day since which the reference was out of tolerance.
     out_of_tolerance_since = models.DateField(_("out of tolerance since"), null=True, blank=True)
     out_of_tolerance_reason = models.TextField(_("why out of tolerance"), blank=True)
     out_of_tolerance_marked_by = models.ForeignKey(
-        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT,
-        related_name="+")
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
     out_of_tolerance_marked_at = models.DateTimeField(null=True, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
 
@@ -59,8 +66,12 @@ def calibration_file_path(instance: StandardCalibration, filename: str) -> str:
 class StandardCalibration(models.Model):
     """One calibration certificate of a reference standard (kept unchanged once recorded)."""
 
-    standard = models.ForeignKey(ReferenceStandard, on_delete=models.PROTECT,
-                                 related_name="calibrations", verbose_name=_("standard"))
+    standard = models.ForeignKey(
+        ReferenceStandard,
+        on_delete=models.PROTECT,
+        related_name="calibrations",
+        verbose_name=_("standard"),
+    )
     certificate_number = models.CharField(_("certificate number"), max_length=100, blank=True)
     issuer = models.CharField(_("issued by"), max_length=200, blank=True)
     # None only for calibrations migrated from a bench that did not state the date.
@@ -72,8 +83,9 @@ class StandardCalibration(models.Model):
     file_name = models.CharField(max_length=255, blank=True)
     file_size = models.BigIntegerField(null=True, blank=True)
     file_sha256 = models.CharField(max_length=64, blank=True, db_index=True)
-    recorded_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
-                                    on_delete=models.PROTECT, related_name="+")
+    recorded_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
     recorded_at = models.DateTimeField(auto_now_add=True)
 
     class Meta:
@@ -96,17 +108,24 @@ class RunReference(models.Model):
     run is created (later certificates do not change it)."""
 
     run = models.ForeignKey(BenchRun, on_delete=models.PROTECT, related_name="reference_links")
-    standard = models.ForeignKey(ReferenceStandard, on_delete=models.PROTECT,
-                                 related_name="run_links")
-    calibration = models.ForeignKey(StandardCalibration, null=True, blank=True,
-                                    on_delete=models.PROTECT, related_name="run_links")
+    standard = models.ForeignKey(
+        ReferenceStandard, on_delete=models.PROTECT, related_name="run_links"
+    )
+    calibration = models.ForeignKey(
+        StandardCalibration,
+        null=True,
+        blank=True,
+        on_delete=models.PROTECT,
+        related_name="run_links",
+    )
     in_calibration = models.BooleanField()
     frozen_at = models.DateTimeField(auto_now_add=True)
 
     class Meta:
         ordering = ["run", "standard"]
-        constraints = [models.UniqueConstraint(fields=["run", "standard"],
-                                               name="uniq_run_reference")]
+        constraints = [
+            models.UniqueConstraint(fields=["run", "standard"], name="uniq_run_reference")
+        ]
         indexes = [models.Index(fields=["standard", "run"])]
 
     def __str__(self) -> str:
@@ -121,23 +140,29 @@ class ImpactReview(models.Model):
         RETEST = "retest", _("re-test the device")
         REVOKE = "revoke", _("revoke the certificate")
 
-    standard = models.ForeignKey(ReferenceStandard, on_delete=models.PROTECT,
-                                 related_name="impact_reviews")
-    certificate = models.ForeignKey(Certificate, on_delete=models.PROTECT,
-                                    related_name="impact_reviews")
+    standard = models.ForeignKey(
+        ReferenceStandard, on_delete=models.PROTECT, related_name="impact_reviews"
+    )
+    certificate = models.ForeignKey(
+        Certificate, on_delete=models.PROTECT, related_name="impact_reviews"
+    )
     out_of_tolerance_since = models.DateField()
     decision = models.CharField(_("decision"), max_length=12, choices=Decision.choices)
     reason = models.TextField(_("reason"))
-    reviewer = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT,
-                                 related_name="+")
+    reviewer = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.PROTECT, related_name="+"
+    )
     signed_name = models.CharField(max_length=200)
     signed_at = models.DateTimeField()
 
     class Meta:
         ordering = ["-signed_at"]
-        constraints = [models.UniqueConstraint(
-            fields=["standard", "certificate", "out_of_tolerance_since"],
-            name="uniq_impact_review")]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["standard", "certificate", "out_of_tolerance_since"],
+                name="uniq_impact_review",
+            )
+        ]
         verbose_name = _("impact review")
         verbose_name_plural = _("impact reviews")
 
@@ -166,10 +191,12 @@ class ReminderSent(models.Model):
     class Meta:
         ordering = ["-sent_at"]
         constraints = [
-            models.UniqueConstraint(fields=["kind", "object_pk", "due_on", "lead_days"],
-                                    name="uniq_reminder_stage"),
-            models.UniqueConstraint(fields=["kind", "object_pk", "sent_on"],
-                                    name="uniq_reminder_day"),
+            models.UniqueConstraint(
+                fields=["kind", "object_pk", "due_on", "lead_days"], name="uniq_reminder_stage"
+            ),
+            models.UniqueConstraint(
+                fields=["kind", "object_pk", "sent_on"], name="uniq_reminder_day"
+            ),
         ]
         verbose_name = _("reminder sent")
         verbose_name_plural = _("reminders sent")

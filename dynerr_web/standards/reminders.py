@@ -34,12 +34,12 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class DueItem:
-    kind: str           # ReminderSent.Kind
+    kind: str  # ReminderSent.Kind
     pk: int
     label: str
     due_on: dt.date
-    days_left: int      # negative: overdue
-    stage: int | None   # lead days the reminder is for; None: not yet within any
+    days_left: int  # negative: overdue
+    stage: int | None  # lead days the reminder is for; None: not yet within any
     last_sent: ReminderSent | None = None
 
 
@@ -54,30 +54,50 @@ def due_items(*, today: dt.date | None = None, lead_days=None) -> list[DueItem]:
     and last reminder (queries do not grow with the number of items)."""
     today = today or timezone.localdate()
     lead_days = tuple(lead_days or settings.DYNERR_REMINDER_DAYS)
-    rows = [(ReminderSent.Kind.BENCH, b.pk, f"{b.code} — {b.name}", b.calibration_due)
-            for b in Bench.objects.order_by("code")]
+    rows = [
+        (ReminderSent.Kind.BENCH, b.pk, f"{b.code} — {b.name}", b.calibration_due)
+        for b in Bench.objects.order_by("code")
+    ]
     standards = list(ReferenceStandard.objects.filter(active=True).order_by("code"))
     by_pk = {s.pk: s for s in standards}
     for cal in current_calibrations(standards, today):
         s = by_pk[cal.standard_id]
-        rows.append((ReminderSent.Kind.STANDARD, s.pk,
-                     f"{s.code} — {s.name}" + (f" ({s.serial})" if s.serial else ""),
-                     cal.due_on))
+        rows.append(
+            (
+                ReminderSent.Kind.STANDARD,
+                s.pk,
+                f"{s.code} — {s.name}" + (f" ({s.serial})" if s.serial else ""),
+                cal.due_on,
+            )
+        )
     last: dict[tuple[str, int], ReminderSent] = {}
     for r in ReminderSent.objects.order_by("sent_at"):
         last[(r.kind, r.object_pk)] = r
     items = []
     for kind, pk, label, due in rows:
         left = (due - today).days
-        items.append(DueItem(kind=kind, pk=pk, label=label, due_on=due, days_left=left,
-                             stage=stage_for(left, lead_days), last_sent=last.get((kind, pk))))
+        items.append(
+            DueItem(
+                kind=kind,
+                pk=pk,
+                label=label,
+                due_on=due,
+                days_left=left,
+                stage=stage_for(left, lead_days),
+                last_sent=last.get((kind, pk)),
+            )
+        )
     return sorted(items, key=lambda i: (i.due_on, i.kind, i.label))
 
 
 def lead_recipients() -> list[str]:
     """E-mail addresses of the active QA leads."""
-    users = get_user_model().objects.filter(is_active=True, groups__name=roles.QA_LEAD) \
-        .exclude(email="").order_by("email")
+    users = (
+        get_user_model()
+        .objects.filter(is_active=True, groups__name=roles.QA_LEAD)
+        .exclude(email="")
+        .order_by("email")
+    )
     return sorted({u.email for u in users})
 
 
@@ -87,11 +107,16 @@ def _message(item: DueItem) -> tuple[str, str]:
     else:
         subject = _("Calibration due in %(n)s days: %(item)s (due %(due)s)")
     subject = subject % {"item": item.label, "due": item.due_on.isoformat(), "n": item.days_left}
-    body = _("%(item)s falls due for calibration on %(due)s (%(n)s days from today). Runs "
-             "made after that day are flagged and cannot be certified. What is due: "
-             "%(url)s") % {"item": item.label, "due": item.due_on.isoformat(),
-                           "n": item.days_left,
-                           "url": settings.SITE_URL.rstrip("/") + "/standards/due/"}
+    body = _(
+        "%(item)s falls due for calibration on %(due)s (%(n)s days from today). Runs "
+        "made after that day are flagged and cannot be certified. What is due: "
+        "%(url)s"
+    ) % {
+        "item": item.label,
+        "due": item.due_on.isoformat(),
+        "n": item.days_left,
+        "url": settings.SITE_URL.rstrip("/") + "/standards/due/",
+    }
     return subject, body
 
 
@@ -109,13 +134,20 @@ def reminders_send(*, today: dt.date | None = None) -> list[ReminderSent]:
     for item in due_items(today=today):
         if item.stage is None:
             continue
-        if ReminderSent.objects.filter(kind=item.kind, object_pk=item.pk,
-                                       due_on=item.due_on, lead_days=item.stage).exists():
+        if ReminderSent.objects.filter(
+            kind=item.kind, object_pk=item.pk, due_on=item.due_on, lead_days=item.stage
+        ).exists():
             continue
         subject, body = _message(item)
-        rec = ReminderSent(kind=item.kind, object_pk=item.pk, label=item.label[:200],
-                           due_on=item.due_on, lead_days=item.stage, sent_on=today,
-                           recipients=", ".join(to))
+        rec = ReminderSent(
+            kind=item.kind,
+            object_pk=item.pk,
+            label=item.label[:200],
+            due_on=item.due_on,
+            lead_days=item.stage,
+            sent_on=today,
+            recipients=", ".join(to),
+        )
         try:
             with transaction.atomic(), audit_context(reason="calibration reminder"):
                 rec.save()

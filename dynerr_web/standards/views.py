@@ -34,15 +34,24 @@ class StandardListView(RoleViewMixin, View):
     read_roles = roles.EVERYONE
 
     def get(self, request):
-        standards = list(ReferenceStandard.objects.select_related("bench")
-                         .annotate(n_runs=Count("run_links")).order_by("code"))
+        standards = list(
+            ReferenceStandard.objects.select_related("bench")
+            .annotate(n_runs=Count("run_links"))
+            .order_by("code")
+        )
         today = timezone.localdate()
         due = {c.standard_id: c for c in selectors.current_calibrations(standards, today)}
         for s in standards:
             s.current = due.get(s.pk)
-        return render(request, "standards/standard_list.html", {
-            "standards": standards, "today": today,
-            "can_write": has_role(request.user, services.MANAGE_ROLES)})
+        return render(
+            request,
+            "standards/standard_list.html",
+            {
+                "standards": standards,
+                "today": today,
+                "can_write": has_role(request.user, services.MANAGE_ROLES),
+            },
+        )
 
 
 class StandardCreateView(RoleRequiredMixin, View):
@@ -65,20 +74,28 @@ class StandardCreateView(RoleRequiredMixin, View):
 
 
 def _detail(request, standard, *, calibration_form=None, oot_form=None, status=200):
-    runs = list(RunReference.objects.filter(standard=standard)
-                .select_related("run__device__device_model", "calibration")
-                .order_by("-run__tested_at")[:50])
+    runs = list(
+        RunReference.objects.filter(standard=standard)
+        .select_related("run__device__device_model", "calibration")
+        .order_by("-run__tested_at")[:50]
+    )
     today = timezone.localdate()
-    return render(request, "standards/standard_detail.html", {
-        "standard": standard, "today": today,
-        "calibrations": list(standard.calibrations.select_related("recorded_by")),
-        "current": selectors.calibration_on(standard, today),
-        "links": runs,
-        "can_write": has_role(request.user, services.MANAGE_ROLES),
-        "can_read_impact": has_role(request.user, IMPACT_READERS),
-        "calibration_form": calibration_form or CalibrationForm(),
-        "oot_form": oot_form or OutOfToleranceForm(),
-    }, status=status)
+    return render(
+        request,
+        "standards/standard_detail.html",
+        {
+            "standard": standard,
+            "today": today,
+            "calibrations": list(standard.calibrations.select_related("recorded_by")),
+            "current": selectors.calibration_on(standard, today),
+            "links": runs,
+            "can_write": has_role(request.user, services.MANAGE_ROLES),
+            "can_read_impact": has_role(request.user, IMPACT_READERS),
+            "calibration_form": calibration_form or CalibrationForm(),
+            "oot_form": oot_form or OutOfToleranceForm(),
+        },
+        status=status,
+    )
 
 
 class StandardDetailView(RoleRequiredMixin, View):
@@ -99,19 +116,26 @@ class StandardDetailView(RoleRequiredMixin, View):
             if form.is_valid():
                 try:
                     services.standard_mark_out_of_tolerance(
-                        standard=standard, user=request.user, **form.cleaned_data)
+                        standard=standard, user=request.user, **form.cleaned_data
+                    )
                 except ValidationError as err:
                     apply_service_errors(form, err)
                 else:
-                    messages.warning(request, _("The reference is marked out of tolerance; "
-                                                "review each certificate it supported."))
+                    messages.warning(
+                        request,
+                        _(
+                            "The reference is marked out of tolerance; "
+                            "review each certificate it supported."
+                        ),
+                    )
                     return redirect("standards:impact", pk=pk)
             return _detail(request, standard, oot_form=form, status=400)
         form = CalibrationForm(request.POST, request.FILES)
         if form.is_valid():
             try:
-                services.standard_calibration_record(standard=standard, user=request.user,
-                                                     **form.cleaned_data)
+                services.standard_calibration_record(
+                    standard=standard, user=request.user, **form.cleaned_data
+                )
             except ValidationError as err:
                 apply_service_errors(form, err)
             else:
@@ -129,12 +153,19 @@ class ImpactView(RoleRequiredMixin, View):
 
     def _render(self, request, standard, form=None, status=200):
         impact = selectors.impact_of(standard)
-        return render(request, "standards/impact.html", {
-            "standard": standard, "impact": impact, "form": form,
-            "form_certificate": request.POST.get("certificate") if form is not None else None,
-            "can_review": has_role(request.user, services.REVIEW_ROLES),
-            "review_form": ImpactReviewForm(),
-        }, status=status)
+        return render(
+            request,
+            "standards/impact.html",
+            {
+                "standard": standard,
+                "impact": impact,
+                "form": form,
+                "form_certificate": request.POST.get("certificate") if form is not None else None,
+                "can_review": has_role(request.user, services.REVIEW_ROLES),
+                "review_form": ImpactReviewForm(),
+            },
+            status=status,
+        )
 
     def get(self, request, pk: int):
         standard = get_object_or_404(ReferenceStandard.objects.select_related("bench"), pk=pk)
@@ -150,14 +181,19 @@ class ImpactView(RoleRequiredMixin, View):
         elif form.is_valid():
             try:
                 services.impact_review_record(
-                    standard=standard, certificate=cert, reviewer=request.user,
-                    decision=form.cleaned_data["decision"], reason=form.cleaned_data["reason"],
-                    password=form.cleaned_data["password"])
+                    standard=standard,
+                    certificate=cert,
+                    reviewer=request.user,
+                    decision=form.cleaned_data["decision"],
+                    reason=form.cleaned_data["reason"],
+                    password=form.cleaned_data["password"],
+                )
             except ValidationError as err:
                 apply_service_errors(form, err)
             else:
-                messages.success(request, _("The impact review of %(n)s is signed.")
-                                 % {"n": cert.number})
+                messages.success(
+                    request, _("The impact review of %(n)s is signed.") % {"n": cert.number}
+                )
                 return redirect("standards:impact", pk=pk)
         return self._render(request, standard, form=form, status=400)
 
@@ -171,7 +207,13 @@ class DueView(RoleViewMixin, View):
     def get(self, request):
         items = due_items()
         horizon = max(settings.DYNERR_REMINDER_DAYS)
-        return render(request, "standards/due.html", {
-            "items": [i for i in items if i.days_left <= horizon],
-            "later": sum(1 for i in items if i.days_left > horizon),
-            "lead_days": settings.DYNERR_REMINDER_DAYS, "horizon": horizon})
+        return render(
+            request,
+            "standards/due.html",
+            {
+                "items": [i for i in items if i.days_left <= horizon],
+                "later": sum(1 for i in items if i.days_left > horizon),
+                "lead_days": settings.DYNERR_REMINDER_DAYS,
+                "horizon": horizon,
+            },
+        )

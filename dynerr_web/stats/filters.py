@@ -84,8 +84,11 @@ class StatsFilter:
 
     def as_query(self) -> dict[str, str]:
         """The filter as query-string parameters (what the form and the API read)."""
-        return {k: v.isoformat() if isinstance(v, dt.date) else str(v)
-                for k, v in asdict(self).items() if v is not None}
+        return {
+            k: v.isoformat() if isinstance(v, dt.date) else str(v)
+            for k, v in asdict(self).items()
+            if v is not None
+        }
 
     def with_(self, **changes) -> StatsFilter:
         return StatsFilter(**{**asdict(self), **changes})
@@ -99,25 +102,43 @@ class StatsFilterForm(forms.Form):
     """The dashboard's filter bar (GET). ``to_filter()`` gives the :class:`StatsFilter`."""
 
     device_model = forms.ModelChoiceField(
-        DeviceModel.objects.order_by("manufacturer", "name"), required=False,
-        label=_("Device model"), empty_label=_("all models"))
+        DeviceModel.objects.order_by("manufacturer", "name"),
+        required=False,
+        label=_("Device model"),
+        empty_label=_("all models"),
+    )
     profile = forms.ModelChoiceField(
-        SeaStateProfile.objects.order_by("name", "-version"), required=False,
-        label=_("Profile"), empty_label=_("all profiles"))
+        SeaStateProfile.objects.order_by("name", "-version"),
+        required=False,
+        label=_("Profile"),
+        empty_label=_("all profiles"),
+    )
     batch = forms.ModelChoiceField(
-        ProductionBatch.objects.order_by("code"), required=False,
-        label=_("Batch"), empty_label=_("all batches"))
+        ProductionBatch.objects.order_by("code"),
+        required=False,
+        label=_("Batch"),
+        empty_label=_("all batches"),
+    )
     bench = forms.ModelChoiceField(
-        Bench.objects.order_by("code"), required=False,
-        label=_("Bench"), empty_label=_("all benches"))
+        Bench.objects.order_by("code"),
+        required=False,
+        label=_("Bench"),
+        empty_label=_("all benches"),
+    )
     operator = forms.ModelChoiceField(
-        get_user_model().objects.filter(
-            Exists(BenchRun.objects.filter(operator=OuterRef("pk")))).order_by("username"),
-        required=False, label=_("Operator"), empty_label=_("all operators"))
-    date_from = forms.DateField(required=False, label=_("Tested from"),
-                                widget=forms.DateInput(attrs={"type": "date"}))
-    date_to = forms.DateField(required=False, label=_("Tested to"),
-                              widget=forms.DateInput(attrs={"type": "date"}))
+        get_user_model()
+        .objects.filter(Exists(BenchRun.objects.filter(operator=OuterRef("pk"))))
+        .order_by("username"),
+        required=False,
+        label=_("Operator"),
+        empty_label=_("all operators"),
+    )
+    date_from = forms.DateField(
+        required=False, label=_("Tested from"), widget=forms.DateInput(attrs={"type": "date"})
+    )
+    date_to = forms.DateField(
+        required=False, label=_("Tested to"), widget=forms.DateInput(attrs={"type": "date"})
+    )
 
     def clean(self):
         data = super().clean()

@@ -32,14 +32,35 @@ from dynerr_web.devices.models import Device
 from .filters import StatsFilter
 from .models import CountingRun, RunTally
 
-__all__ = ["TALLY_COLUMNS", "Scope", "computed_rows", "computed_tallies", "connect",
-           "rebuild", "rebuild_counting_runs", "rebuild_tallies", "refresh_devices",
-           "refresh_tallies"]
+__all__ = [
+    "TALLY_COLUMNS",
+    "Scope",
+    "computed_rows",
+    "computed_tallies",
+    "connect",
+    "rebuild",
+    "rebuild_counting_runs",
+    "rebuild_tallies",
+    "refresh_devices",
+    "refresh_tallies",
+]
 
 #: Columns compared by :func:`computed_rows` and written by :func:`refresh_devices`.
-COLUMNS = ("run_id", "device_id", "device_model_id", "batch_id", "profile_id", "bench_id",
-           "operator_id", "tested_at", "sigma_deg", "mean_deg", "certified",
-           "certificate_verdict", "deciding")
+COLUMNS = (
+    "run_id",
+    "device_id",
+    "device_model_id",
+    "batch_id",
+    "profile_id",
+    "bench_id",
+    "operator_id",
+    "tested_at",
+    "sigma_deg",
+    "mean_deg",
+    "certified",
+    "certificate_verdict",
+    "deciding",
+)
 
 
 def computed_rows(device_ids: Iterable[int] | None = None) -> list[tuple]:
@@ -52,8 +73,18 @@ def computed_rows(device_ids: Iterable[int] | None = None) -> list[tuple]:
     if device_ids is not None:
         qs = qs.filter(device_id__in=list(device_ids))
     rows = qs.annotate(cert_verdict=Subquery(issued.values("verdict")[:1])).values_list(
-        "id", "device_id", "device__device_model_id", "device__batch_id", "profile_id",
-        "bench_id", "operator_id", "tested_at", "sigma_deg", "mean_deg", "cert_verdict")
+        "id",
+        "device_id",
+        "device__device_model_id",
+        "device__batch_id",
+        "profile_id",
+        "bench_id",
+        "operator_id",
+        "tested_at",
+        "sigma_deg",
+        "mean_deg",
+        "cert_verdict",
+    )
     out = [(*r[:10], r[10] is not None, r[10] or "") for r in rows]
     # The deciding run of each device: certified first, then the latest (tested_at, id).
     best: dict[int, tuple] = {}
@@ -67,7 +98,8 @@ def computed_rows(device_ids: Iterable[int] | None = None) -> list[tuple]:
 
 def _write(rows: list[tuple]) -> None:
     CountingRun.objects.bulk_create(
-        [CountingRun(**dict(zip(COLUMNS, r, strict=True))) for r in rows], batch_size=2000)
+        [CountingRun(**dict(zip(COLUMNS, r, strict=True))) for r in rows], batch_size=2000
+    )
 
 
 @transaction.atomic
@@ -100,7 +132,7 @@ def rebuild_counting_runs(chunk: int = 5000) -> int:
     ids = list(Device.objects.order_by("pk").values_list("pk", flat=True))
     n = 0
     for lo in range(0, len(ids), chunk):  # chunks of devices, not statistics
-        rows = computed_rows(ids[lo:lo + chunk])
+        rows = computed_rows(ids[lo : lo + chunk])
         _write(rows)
         n += len(rows)
     return n
@@ -111,9 +143,24 @@ def rebuild_counting_runs(chunk: int = 5000) -> int:
 
 
 #: Columns compared by :func:`computed_tallies` and written by :func:`refresh_tallies`.
-TALLY_COLUMNS = ("device_model_id", "batch_id", "profile_id", "bench_id", "runs", "counting",
-                 "excluded", "in_progress", "failed_analysis", "passed", "failed",
-                 "no_tolerance", "sigma_sum", "sigma_sq_sum", "sigma_min", "sigma_max")
+TALLY_COLUMNS = (
+    "device_model_id",
+    "batch_id",
+    "profile_id",
+    "bench_id",
+    "runs",
+    "counting",
+    "excluded",
+    "in_progress",
+    "failed_analysis",
+    "passed",
+    "failed",
+    "no_tolerance",
+    "sigma_sum",
+    "sigma_sq_sum",
+    "sigma_min",
+    "sigma_max",
+)
 
 
 @dataclass(frozen=True)
@@ -128,8 +175,12 @@ class Scope:
 
     @classmethod
     def of_devices(cls, device_ids: Iterable[int]) -> Scope:
-        pairs = Device.objects.filter(pk__in=list(device_ids)).order_by().values_list(
-            "device_model_id", "batch_id").distinct()
+        pairs = (
+            Device.objects.filter(pk__in=list(device_ids))
+            .order_by()
+            .values_list("device_model_id", "batch_id")
+            .distinct()
+        )
         return cls.of_pairs(pairs)
 
     @classmethod
@@ -137,12 +188,17 @@ class Scope:
         """The batches of (device model, batch) pairs; the model's unbatched devices for a
         pair without a batch."""
         pairs = list(pairs)
-        return cls(batches=frozenset(b for _m, b in pairs if b is not None),
-                   unbatched_models=frozenset(m for m, b in pairs if b is None))
+        return cls(
+            batches=frozenset(b for _m, b in pairs if b is not None),
+            unbatched_models=frozenset(m for m, b in pairs if b is None),
+        )
 
     def __or__(self, other: Scope) -> Scope:
-        return Scope(self.batches | other.batches,
-                     self.unbatched_models | other.unbatched_models, self.models | other.models)
+        return Scope(
+            self.batches | other.batches,
+            self.unbatched_models | other.unbatched_models,
+            self.models | other.models,
+        )
 
     def __bool__(self) -> bool:
         return bool(self.batches or self.unbatched_models or self.models)
@@ -152,8 +208,12 @@ class Scope:
         if self.batches:
             q |= Q(**{f"{prefix}batch_id__in": sorted(self.batches)})
         if self.unbatched_models:
-            q |= Q(**{f"{prefix}batch__isnull": True,
-                      f"{prefix}device_model_id__in": sorted(self.unbatched_models)})
+            q |= Q(
+                **{
+                    f"{prefix}batch__isnull": True,
+                    f"{prefix}device_model_id__in": sorted(self.unbatched_models),
+                }
+            )
         if self.models:
             q |= Q(**{f"{prefix}device_model_id__in": sorted(self.models)})
         return q
@@ -174,18 +234,30 @@ def computed_tallies(scope: Scope | None = None) -> list[tuple]:
     if scope is not None:
         runs, counting = runs.filter(scope.q("device__")), counting.filter(scope.q())
     key = ("device__device_model_id", "device__batch_id", "profile_id", "bench_id")
-    states = {r[:4]: r[4:] for r in runs.values_list(*key).annotate(
-        t_runs=Count("id"), t_counting=Count("id", filter=selectors._counting_q()),
-        t_excluded=Count("id", filter=selectors._done_q() & ~selectors._counting_q()),
-        t_in_progress=Count("id", filter=Q(status__in=[Status.QUEUED, Status.RUNNING])),
-        t_failed_analysis=Count("id", filter=Q(status=Status.FAILED)))}
-    verdicts = {r[:4]: r[4:] for r in counting.values_list(
-        "device_model_id", "batch_id", "profile_id", "bench_id").annotate(
-        t_passed=Count("run_id", filter=Q(verdict=selectors.PASS)),
-        t_failed=Count("run_id", filter=Q(verdict=selectors.FAIL)),
-        t_no_tolerance=Count("run_id", filter=Q(verdict=selectors.NO_TOLERANCE)),
-        t_s1=Sum("sigma_deg"), t_s2=Sum(F("sigma_deg") * F("sigma_deg")),
-        t_lo=Min("sigma_deg"), t_hi=Max("sigma_deg"))}
+    states = {
+        r[:4]: r[4:]
+        for r in runs.values_list(*key).annotate(
+            t_runs=Count("id"),
+            t_counting=Count("id", filter=selectors._counting_q()),
+            t_excluded=Count("id", filter=selectors._done_q() & ~selectors._counting_q()),
+            t_in_progress=Count("id", filter=Q(status__in=[Status.QUEUED, Status.RUNNING])),
+            t_failed_analysis=Count("id", filter=Q(status=Status.FAILED)),
+        )
+    }
+    verdicts = {
+        r[:4]: r[4:]
+        for r in counting.values_list(
+            "device_model_id", "batch_id", "profile_id", "bench_id"
+        ).annotate(
+            t_passed=Count("run_id", filter=Q(verdict=selectors.PASS)),
+            t_failed=Count("run_id", filter=Q(verdict=selectors.FAIL)),
+            t_no_tolerance=Count("run_id", filter=Q(verdict=selectors.NO_TOLERANCE)),
+            t_s1=Sum("sigma_deg"),
+            t_s2=Sum(F("sigma_deg") * F("sigma_deg")),
+            t_lo=Min("sigma_deg"),
+            t_hi=Max("sigma_deg"),
+        )
+    }
     none = (0, 0, 0, None, None, None, None)
     return sorted(((*k, *v, *verdicts.get(k, none)) for k, v in states.items()), key=_tally_key)
 
@@ -205,7 +277,8 @@ def refresh_tallies(scope: Scope) -> None:
 
 def _write_tallies(rows: list[tuple]) -> None:
     RunTally.objects.bulk_create(
-        [RunTally(**dict(zip(TALLY_COLUMNS, r, strict=True))) for r in rows], batch_size=2000)
+        [RunTally(**dict(zip(TALLY_COLUMNS, r, strict=True))) for r in rows], batch_size=2000
+    )
 
 
 @transaction.atomic
@@ -215,9 +288,13 @@ def rebuild_tallies(chunk: int = 100) -> int:
 
     RunTally.objects.all().delete()
     ids = list(ProductionBatch.objects.order_by("pk").values_list("pk", flat=True))
-    scopes = [Scope(batches=frozenset(ids[lo:lo + chunk])) for lo in range(0, len(ids), chunk)]
-    models = Device.objects.filter(batch__isnull=True).order_by().values_list(
-        "device_model_id", flat=True).distinct()
+    scopes = [Scope(batches=frozenset(ids[lo : lo + chunk])) for lo in range(0, len(ids), chunk)]
+    models = (
+        Device.objects.filter(batch__isnull=True)
+        .order_by()
+        .values_list("device_model_id", flat=True)
+        .distinct()
+    )
     scopes.append(Scope(unbatched_models=frozenset(models)))
     n = 0
     for scope in scopes:  # chunks of batches, not statistics
@@ -241,8 +318,7 @@ def _on_run(sender, instance, **kwargs):
 
 
 def _on_certificate(sender, instance, **kwargs):
-    refresh_devices(BenchRun.objects.filter(pk=instance.run_id)
-                    .values_list("device_id", flat=True))
+    refresh_devices(BenchRun.objects.filter(pk=instance.run_id).values_list("device_id", flat=True))
 
 
 def _before_device(sender, instance, raw=False, **kwargs):
@@ -259,8 +335,9 @@ def _on_device(sender, instance, created=False, **kwargs):
 
 def _before_tolerance(sender, instance, **kwargs):
     if instance.pk is not None:
-        instance._stats_was = list(Tolerance.objects.filter(pk=instance.pk)
-                                   .values_list("device_model_id", flat=True))
+        instance._stats_was = list(
+            Tolerance.objects.filter(pk=instance.pk).values_list("device_model_id", flat=True)
+        )
 
 
 def _on_tolerance(sender, instance, **kwargs):

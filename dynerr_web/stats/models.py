@@ -24,17 +24,21 @@ from dynerr_web.seastates.models import SeaStateProfile
 class CountingRun(models.Model):
     """One counting run with its device's model and batch (derived; never edit by hand)."""
 
-    run = models.OneToOneField(BenchRun, primary_key=True, on_delete=models.CASCADE,
-                               related_name="+")
+    run = models.OneToOneField(
+        BenchRun, primary_key=True, on_delete=models.CASCADE, related_name="+"
+    )
     device = models.ForeignKey(Device, on_delete=models.CASCADE, related_name="+")
     device_model = models.ForeignKey(DeviceModel, on_delete=models.CASCADE, related_name="+")
-    batch = models.ForeignKey(ProductionBatch, null=True, on_delete=models.CASCADE,
-                              related_name="+")
-    profile = models.ForeignKey(SeaStateProfile, null=True, on_delete=models.CASCADE,
-                                related_name="+")
+    batch = models.ForeignKey(
+        ProductionBatch, null=True, on_delete=models.CASCADE, related_name="+"
+    )
+    profile = models.ForeignKey(
+        SeaStateProfile, null=True, on_delete=models.CASCADE, related_name="+"
+    )
     bench = models.ForeignKey(Bench, on_delete=models.CASCADE, related_name="+")
-    operator = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.CASCADE,
-                                 related_name="+")
+    operator = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="+"
+    )
     tested_at = models.DateTimeField()
     sigma_deg = models.FloatField()
     mean_deg = models.FloatField(null=True)
@@ -53,10 +57,23 @@ class CountingRun(models.Model):
             # The deciding rows with every column the dashboards read: an index-only scan of
             # one row per device instead of a scan of every counting run (1 M runs: 590 →
             # 12 ms).
-            models.Index(fields=["device_model", "profile", "batch", "device", "run", "bench",
-                                 "tested_at", "sigma_deg", "mean_deg", "certified",
-                                 "certificate_verdict"],
-                         condition=models.Q(deciding=True), name="stats_cr_deciding_rows"),
+            models.Index(
+                fields=[
+                    "device_model",
+                    "profile",
+                    "batch",
+                    "device",
+                    "run",
+                    "bench",
+                    "tested_at",
+                    "sigma_deg",
+                    "mean_deg",
+                    "certified",
+                    "certificate_verdict",
+                ],
+                condition=models.Q(deciding=True),
+                name="stats_cr_deciding_rows",
+            ),
         ]
 
     def __str__(self) -> str:
@@ -76,10 +93,12 @@ class RunTally(models.Model):
     """
 
     device_model = models.ForeignKey(DeviceModel, on_delete=models.CASCADE, related_name="+")
-    batch = models.ForeignKey(ProductionBatch, null=True, on_delete=models.CASCADE,
-                              related_name="+")
-    profile = models.ForeignKey(SeaStateProfile, null=True, on_delete=models.CASCADE,
-                                related_name="+")
+    batch = models.ForeignKey(
+        ProductionBatch, null=True, on_delete=models.CASCADE, related_name="+"
+    )
+    profile = models.ForeignKey(
+        SeaStateProfile, null=True, on_delete=models.CASCADE, related_name="+"
+    )
     bench = models.ForeignKey(Bench, on_delete=models.CASCADE, related_name="+")
     #: Runs by state (``selectors.RunCounts``).
     runs = models.IntegerField(default=0)
@@ -98,8 +117,9 @@ class RunTally(models.Model):
 
     class Meta:
         indexes = [
-            models.Index(fields=["device_model", "profile", "bench"],
-                         name="stats_rt_model_profile_bench"),
+            models.Index(
+                fields=["device_model", "profile", "bench"], name="stats_rt_model_profile_bench"
+            ),
         ]
 
     def __str__(self) -> str:
@@ -121,31 +141,50 @@ class NonConformance(models.Model):
     idempotent); QA leads record the disposition with who, when and why.
     """
 
-    batch = models.ForeignKey(ProductionBatch, on_delete=models.PROTECT,
-                              related_name="nonconformances", verbose_name=_("batch"))
+    batch = models.ForeignKey(
+        ProductionBatch,
+        on_delete=models.PROTECT,
+        related_name="nonconformances",
+        verbose_name=_("batch"),
+    )
     rule = models.CharField(_("rule"), max_length=8)
-    first_run = models.ForeignKey(BenchRun, on_delete=models.PROTECT, related_name="+",
-                                  verbose_name=_("first signalling run"))
+    first_run = models.ForeignKey(
+        BenchRun, on_delete=models.PROTECT, related_name="+", verbose_name=_("first signalling run")
+    )
     #: The signalling runs of the batch: [{"run_id", "seq", "serial", "sigma_deg"}, ...].
     points = models.JSONField(_("points"), default=list)
     description = models.TextField(_("description"))
     opened_at = models.DateTimeField(_("opened at"), auto_now_add=True)
     #: Empty: opened by the system when the control chart was checked.
-    opened_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
-                                  on_delete=models.PROTECT, related_name="+",
-                                  verbose_name=_("opened by"))
-    disposition = models.CharField(_("disposition"), max_length=12, choices=Disposition.choices,
-                                   default=Disposition.OPEN)
-    disposition_by = models.ForeignKey(settings.AUTH_USER_MODEL, null=True, blank=True,
-                                       on_delete=models.PROTECT, related_name="+",
-                                       verbose_name=_("disposition by"))
+    opened_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        null=True,
+        blank=True,
+        on_delete=models.PROTECT,
+        related_name="+",
+        verbose_name=_("opened by"),
+    )
+    disposition = models.CharField(
+        _("disposition"), max_length=12, choices=Disposition.choices, default=Disposition.OPEN
+    )
+    disposition_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        null=True,
+        blank=True,
+        on_delete=models.PROTECT,
+        related_name="+",
+        verbose_name=_("disposition by"),
+    )
     disposition_at = models.DateTimeField(_("disposition at"), null=True, blank=True)
     disposition_reason = models.TextField(_("reason for the disposition"), blank=True)
 
     class Meta:
         ordering = ["-opened_at", "-id"]
-        constraints = [models.UniqueConstraint(fields=["batch", "rule", "first_run"],
-                                               name="uniq_nonconformance_signal")]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["batch", "rule", "first_run"], name="uniq_nonconformance_signal"
+            )
+        ]
         verbose_name = _("non-conformance")
         verbose_name_plural = _("non-conformances")
 

@@ -13,8 +13,13 @@ from dynerr_web.core.templatetags.dynerr_ui import sig
 
 from .selectors import BatchDetail, Dashboard, DeviceHistory, GroupStats
 
-__all__ = ["batch_plot_data", "dashboard_plot_data", "device_plot_data", "limit_texts",
-           "separators"]
+__all__ = [
+    "batch_plot_data",
+    "dashboard_plot_data",
+    "device_plot_data",
+    "limit_texts",
+    "separators",
+]
 
 
 def separators() -> str:
@@ -23,8 +28,9 @@ def separators() -> str:
     return ", " if (get_language() or "").split("-")[0] == "ru" else ".,"
 
 
-def limit_texts(limit_deg: float | None, factor: float | None,
-                sigma_limit: float | None) -> tuple[str, str]:
+def limit_texts(
+    limit_deg: float | None, factor: float | None, sigma_limit: float | None
+) -> tuple[str, str]:
     """The tolerance the way the certificate writes it, and the σ limit it implies.
 
     A tolerance bounds k·σ by L; the limit on σ itself is L/k. Returns e.g.
@@ -76,9 +82,14 @@ def _labels() -> dict[str, str]:
 
 def _signal_data(c) -> dict:
     """Warning lines and the run-rule marks of the I chart (drawn as their own traces)."""
-    return {"ucl_warn": c.ucl_warning, "lcl_warn": c.lcl_warning, "rule_set": c.rule_set,
-            "warn_label": _("warning limit (2σ)"), "signal_label": _("run-rule signal"),
-            "signal": [",".join(p.rules) for p in c.points]}
+    return {
+        "ucl_warn": c.ucl_warning,
+        "lcl_warn": c.lcl_warning,
+        "rule_set": c.rule_set,
+        "warn_label": _("warning limit (2σ)"),
+        "signal_label": _("run-rule signal"),
+        "signal": [",".join(p.rules) for p in c.points],
+    }
 
 
 def dashboard_plot_data(d: Dashboard) -> dict:
@@ -91,13 +102,29 @@ def dashboard_plot_data(d: Dashboard) -> dict:
         "limit": d.focus.sigma_limit if d.focus else None,
         # Written in Python in the page's number format (the decimal comma in Russian).
         "limit_text": _group_limit(d.focus),
-        "limit_short": limit_texts(d.focus.limit_deg, d.focus.sigma_factor,
-                                   d.focus.sigma_limit)[1] if d.focus else "",
-        "histogram": {"edges": list(h.edges), "counts": list(h.counts),
-                      "passed": list(h.passed), "failed": list(h.failed), "width": h.width},
-        "boxes": [{"batch": b.batch, "n": b.n, "q1": b.q1, "median": b.median, "q3": b.q3,
-                   "lower": b.lower_whisker, "upper": b.upper_whisker, "mean": b.mean}
-                  for b in d.boxes],
+        "limit_short": limit_texts(d.focus.limit_deg, d.focus.sigma_factor, d.focus.sigma_limit)[1]
+        if d.focus
+        else "",
+        "histogram": {
+            "edges": list(h.edges),
+            "counts": list(h.counts),
+            "passed": list(h.passed),
+            "failed": list(h.failed),
+            "width": h.width,
+        },
+        "boxes": [
+            {
+                "batch": b.batch,
+                "n": b.n,
+                "q1": b.q1,
+                "median": b.median,
+                "q3": b.q3,
+                "lower": b.lower_whisker,
+                "upper": b.upper_whisker,
+                "mean": b.mean,
+            }
+            for b in d.boxes
+        ],
         "control": {
             "seq": [p.seq for p in c.points],
             "sigma": [p.sigma for p in c.points],
@@ -105,23 +132,54 @@ def dashboard_plot_data(d: Dashboard) -> dict:
             "beyond_x": [p.beyond_x for p in c.points],
             "beyond_mr": [p.beyond_mr for p in c.points],
             "text": [f"{p.serial} · {p.batch} · {p.tested_at:%Y-%m-%d}" for p in c.points],
-            "xbar": c.xbar, "ucl_x": c.ucl_x, "lcl_x": c.lcl_x, "mr_bar": c.mr_bar,
-            "ucl_mr": c.ucl_mr, "n": c.n, **_signal_data(c),
+            "xbar": c.xbar,
+            "ucl_x": c.ucl_x,
+            "lcl_x": c.lcl_x,
+            "mr_bar": c.mr_bar,
+            "ucl_mr": c.ucl_mr,
+            "n": c.n,
+            **_signal_data(c),
             # The lines' values as the page writes numbers (decimal comma in Russian).
-            "texts": {k: ("" if v is None else sig(v)) for k, v in (
-                ("xbar", c.xbar), ("ucl_x", c.ucl_x), ("lcl_x", c.lcl_x), ("mr_bar", c.mr_bar),
-                ("ucl_mr", c.ucl_mr), ("limit", d.focus.sigma_limit if d.focus else None))},
+            "texts": {
+                k: ("" if v is None else sig(v))
+                for k, v in (
+                    ("xbar", c.xbar),
+                    ("ucl_x", c.ucl_x),
+                    ("lcl_x", c.lcl_x),
+                    ("mr_bar", c.mr_bar),
+                    ("ucl_mr", c.ucl_mr),
+                    ("limit", d.focus.sigma_limit if d.focus else None),
+                )
+            },
         },
         # Benches of the focus group only: one model and profile, so one scale and one limit.
-        "benches": [{"bench": b.bench, "mean": b.mean_sigma, "sd": b.sd_sigma, "runs": b.runs,
-                     "pass_rate": b.pass_rate}
-                    for b in d.benches if d.focus and (b.device_model_id, b.profile_id)
-                    == (d.focus.device_model_id, d.focus.profile_id)],
-        "bench_sea": next((b.sea_sigma for b in d.benches if d.focus and (
-            b.device_model_id, b.profile_id) == (d.focus.device_model_id, d.focus.profile_id)),
-            None),
-        "sea": [{"group": f"{s.device_model} · {s.profile}", "bench": s.bench_sigma,
-                 "sea": s.sea_sigma} for s in d.sea_trials if s.sea_sigma is not None],
+        "benches": [
+            {
+                "bench": b.bench,
+                "mean": b.mean_sigma,
+                "sd": b.sd_sigma,
+                "runs": b.runs,
+                "pass_rate": b.pass_rate,
+            }
+            for b in d.benches
+            if d.focus
+            and (b.device_model_id, b.profile_id) == (d.focus.device_model_id, d.focus.profile_id)
+        ],
+        "bench_sea": next(
+            (
+                b.sea_sigma
+                for b in d.benches
+                if d.focus
+                and (b.device_model_id, b.profile_id)
+                == (d.focus.device_model_id, d.focus.profile_id)
+            ),
+            None,
+        ),
+        "sea": [
+            {"group": f"{s.device_model} · {s.profile}", "bench": s.bench_sigma, "sea": s.sea_sigma}
+            for s in d.sea_trials
+            if s.sea_sigma is not None
+        ],
     }
     sea = out["bench_sea"]
     out["bench_sea_text"] = "" if sea is None else f"{out['labels']['sea_sigma']} {sig(sea)}°"
@@ -134,9 +192,12 @@ def batch_plot_data(b: BatchDetail) -> dict:
     return {
         "labels": _labels(),
         "separators": separators(),
-        "devices": {"serial": [x.serial for x in tested], "sigma": [x.sigma for x in tested],
-                    "limit": [x.sigma_limit for x in tested],
-                    "verdict": [x.verdict for x in tested]},
+        "devices": {
+            "serial": [x.serial for x in tested],
+            "sigma": [x.sigma for x in tested],
+            "limit": [x.sigma_limit for x in tested],
+            "verdict": [x.verdict for x in tested],
+        },
     }
 
 
@@ -146,7 +207,11 @@ def device_plot_data(h: DeviceHistory) -> dict:
     return {
         "labels": _labels(),
         "separators": separators(),
-        "runs": {"tested_at": [_iso(r.tested_at) for r in runs], "sigma": [r.sigma for r in runs],
-                 "limit": [r.sigma_limit for r in runs], "verdict": [r.verdict for r in runs],
-                 "bench": [r.bench for r in runs]},
+        "runs": {
+            "tested_at": [_iso(r.tested_at) for r in runs],
+            "sigma": [r.sigma for r in runs],
+            "limit": [r.sigma_limit for r in runs],
+            "verdict": [r.verdict for r in runs],
+            "bench": [r.bench for r in runs],
+        },
     }

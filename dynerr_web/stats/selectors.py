@@ -568,8 +568,8 @@ def tolerance_map(f: StatsFilter | None = None) -> ToleranceMap:
     if f is not None and f.profile is not None:
         qs = qs.filter(profile_id=f.profile)
     rows = qs.order_by("device_model_id", "profile_id", "-created_at", "-id").values_list(
-        "id", "device_model_id", "profile_id", "sigma_limit_deg", "sigma_factor",
-        "mean_limit_deg")
+        "id", "device_model_id", "profile_id", "sigma_limit_deg", "sigma_factor", "mean_limit_deg"
+    )
     limits: dict[tuple[int, int], tuple[int, float, float | None]] = {}
     factors: dict[tuple[int, int], tuple[float, float]] = {}
     for tol_id, model_id, profile_id, s_lim, k, m_lim in rows:  # one row per tolerance
@@ -594,21 +594,27 @@ def _with_limits(qs: QuerySet, tol: ToleranceMap, *, model: str) -> tuple[QueryS
     on bench runs, ``device_model`` on :class:`~dynerr_web.stats.models.CountingRun`).
     """
     if tol.ids:
-        qs = qs.annotate(_tol=FilteredRelation(
-            "profile__tolerances",
-            condition=Q(profile__tolerances__id__in=tol.ids)
-            & Q(profile__tolerances__device_model=F(model))))
         qs = qs.annotate(
-            sigma_limit=ExpressionWrapper(F("_tol__sigma_limit_deg") / F("_tol__sigma_factor"),
-                                          output_field=FloatField()),
-            mean_limit=F("_tol__mean_limit_deg"))
+            _tol=FilteredRelation(
+                "profile__tolerances",
+                condition=Q(profile__tolerances__id__in=tol.ids)
+                & Q(profile__tolerances__device_model=F(model)),
+            )
+        )
+        qs = qs.annotate(
+            sigma_limit=ExpressionWrapper(
+                F("_tol__sigma_limit_deg") / F("_tol__sigma_factor"), output_field=FloatField()
+            ),
+            mean_limit=F("_tol__mean_limit_deg"),
+        )
     else:
         # Typed: an untyped NULL column of a WITH query is text to PostgreSQL.
         none = Cast(Value(None), FloatField())
         qs = qs.annotate(sigma_limit=none, mean_limit=none)
     qs = qs.annotate(abs_mean=Abs("mean_deg"))
     within = Q(sigma_deg__lte=F("sigma_limit")) & (
-        Q(mean_limit__isnull=True) | Q(abs_mean__lte=F("mean_limit")))
+        Q(mean_limit__isnull=True) | Q(abs_mean__lte=F("mean_limit"))
+    )
     return qs, within
 
 
@@ -656,8 +662,11 @@ def counting_runs(f: StatsFilter, tol: ToleranceMap | None = None) -> QuerySet[B
 def _rank() -> Window:
     """Rank 1 = a device's deciding run: certified first (annotation ``certified``), then the
     latest."""
-    return Window(RowNumber(), partition_by=[F("device_id")],
-                  order_by=[F("certified").desc(), F("tested_at").desc(), F("id").desc()])
+    return Window(
+        RowNumber(),
+        partition_by=[F("device_id")],
+        order_by=[F("certified").desc(), F("tested_at").desc(), F("id").desc()],
+    )
 
 
 def _certified() -> ExpressionWrapper:
@@ -667,10 +676,19 @@ def _certified() -> ExpressionWrapper:
 #: Columns of :func:`_counting_rows` (CountingRun field or annotation) and their names in
 #: the statements below.
 _COUNTING_COLUMNS = (
-    ("run_id", "id"), ("device_id", "device_id"), ("device_model_id", "model"),
-    ("batch_id", "batch"), ("profile_id", "profile_id"), ("bench_id", "bench_id"),
-    ("tested_at", "tested_at"), ("sigma_deg", "sigma"), ("sigma_limit", "sigma_limit"),
-    ("mean_limit", "mean_limit"), ("abs_mean", "abs_mean"), ("verdict", "verdict"))
+    ("run_id", "id"),
+    ("device_id", "device_id"),
+    ("device_model_id", "model"),
+    ("batch_id", "batch"),
+    ("profile_id", "profile_id"),
+    ("bench_id", "bench_id"),
+    ("tested_at", "tested_at"),
+    ("sigma_deg", "sigma"),
+    ("sigma_limit", "sigma_limit"),
+    ("mean_limit", "mean_limit"),
+    ("abs_mean", "abs_mean"),
+    ("verdict", "verdict"),
+)
 
 
 def _verdict_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
@@ -686,7 +704,8 @@ def _verdict_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
             When(sigma_limit__isnull=True, then=Value(NO_TOLERANCE)),
             When(within, then=Value(PASS)),
             default=Value(FAIL),
-        ))
+        )
+    )
     return qs
 
 
@@ -708,13 +727,17 @@ def _deciding_rows(f: StatsFilter, tol: ToleranceMap) -> tuple[QuerySet, bool]:
     cols = [src for src, _name in _COUNTING_COLUMNS]
     if not f.has_run_filters:
         return qs.filter(deciding=True).values(*cols), False
-    rank = Window(RowNumber(), partition_by=[F("device_id")],
-                  order_by=[F("certified").desc(), F("tested_at").desc(), F("run_id").desc()])
+    rank = Window(
+        RowNumber(),
+        partition_by=[F("device_id")],
+        order_by=[F("certified").desc(), F("tested_at").desc(), F("run_id").desc()],
+    )
     return qs.annotate(rank=rank).values(*cols, "rank"), True
 
 
-def deciding_runs(f: StatsFilter, tol: ToleranceMap | None = None, *,
-                  devices: Q | None = None) -> QuerySet[BenchRun]:
+def deciding_runs(
+    f: StatsFilter, tol: ToleranceMap | None = None, *, devices: Q | None = None
+) -> QuerySet[BenchRun]:
     """One run per device: the one its verdict rests on (see the module notes), annotated
     with ``sigma_limit``, ``mean_limit``, ``verdict`` and ``verdict_source``.
 
@@ -722,9 +745,14 @@ def deciding_runs(f: StatsFilter, tol: ToleranceMap | None = None, *,
     ``Q(device=d)``) before the ranking. The dashboards aggregate :func:`_counting_rows`.
     """
     tol = tolerance_map(f) if tol is None else tol
-    ranked = (BenchRun.objects.filter(_counting_q() & f.runs_q() & (devices or Q())).order_by()
-              .annotate(certified=_certified()).annotate(rank=_rank()).filter(rank=1)
-              .values("pk"))
+    ranked = (
+        BenchRun.objects.filter(_counting_q() & f.runs_q() & (devices or Q()))
+        .order_by()
+        .annotate(certified=_certified())
+        .annotate(rank=_rank())
+        .filter(rank=1)
+        .values("pk")
+    )
     return _with_verdict(BenchRun.objects.filter(pk__in=ranked).order_by(), tol)
 
 
@@ -734,21 +762,43 @@ def device_rows(f: StatsFilter) -> list[dict]:
     One statement; each row has ``serial``, ``batch``, ``device_model``, ``profile``,
     ``run_id``, ``tested_at``, ``bench``, ``sigma``, ``mean``, ``sigma_limit`` and ``verdict``.
     """
-    rows = (deciding_runs(f)
-            .values("id", "device__serial", "device__batch__code", "device__device_model__name",
-                    "device__device_model__manufacturer", "profile__name", "profile__version",
-                    "tested_at", "bench__code", "sigma_deg", "mean_deg", "sigma_limit",
-                    "verdict")
-            .order_by("device__serial", "id"))
-    return [{
-        "serial": r["device__serial"], "batch": r["device__batch__code"] or "",
-        "device_model": _model_label(r["device__device_model__manufacturer"],
-                                     r["device__device_model__name"]),
-        "profile": _profile_label(r["profile__name"], r["profile__version"]),
-        "run_id": r["id"], "tested_at": r["tested_at"], "bench": r["bench__code"] or "",
-        "sigma": r["sigma_deg"], "mean": r["mean_deg"], "sigma_limit": r["sigma_limit"],
-        "verdict": r["verdict"],
-    } for r in rows]
+    rows = (
+        deciding_runs(f)
+        .values(
+            "id",
+            "device__serial",
+            "device__batch__code",
+            "device__device_model__name",
+            "device__device_model__manufacturer",
+            "profile__name",
+            "profile__version",
+            "tested_at",
+            "bench__code",
+            "sigma_deg",
+            "mean_deg",
+            "sigma_limit",
+            "verdict",
+        )
+        .order_by("device__serial", "id")
+    )
+    return [
+        {
+            "serial": r["device__serial"],
+            "batch": r["device__batch__code"] or "",
+            "device_model": _model_label(
+                r["device__device_model__manufacturer"], r["device__device_model__name"]
+            ),
+            "profile": _profile_label(r["profile__name"], r["profile__version"]),
+            "run_id": r["id"],
+            "tested_at": r["tested_at"],
+            "bench": r["bench__code"] or "",
+            "sigma": r["sigma_deg"],
+            "mean": r["mean_deg"],
+            "sigma_limit": r["sigma_limit"],
+            "verdict": r["verdict"],
+        }
+        for r in rows
+    ]
 
 
 def _devices(f: StatsFilter) -> QuerySet[Device]:
@@ -793,24 +843,30 @@ class _Statement:
 def _compiled(model, expr) -> tuple[str, tuple]:
     """SQL of an ORM expression over `model`'s own table (columns named by the table)."""
     query = model.objects.all().query
-    sql, params = query.get_compiler(connection=connection).compile(
-        expr.resolve_expression(query))
+    sql, params = query.get_compiler(connection=connection).compile(expr.resolve_expression(query))
     return sql, tuple(params)
 
 
 def _band_fraction(band: str) -> tuple[str, tuple]:
     # analysis.spectral Evaluation.to_dict(): summary["bands"][band]["fraction"].
-    return _compiled(AnalysisResult, Cast(
-        KeyTextTransform("fraction", KeyTransform(band, KeyTransform("bands", "summary"))),
-        FloatField()))
+    return _compiled(
+        AnalysisResult,
+        Cast(
+            KeyTextTransform("fraction", KeyTransform(band, KeyTransform("bands", "summary"))),
+            FloatField(),
+        ),
+    )
 
 
 def _verdict_sums() -> tuple[str, tuple]:
     """passed, failed, no tolerance, Σσ, Σσ², min σ, max σ of a group of counting rows."""
-    return ("SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
-            " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
-            " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
-            " SUM(sigma), SUM(sigma * sigma), MIN(sigma), MAX(sigma)", (PASS, FAIL, NO_TOLERANCE))
+    return (
+        "SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
+        " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
+        " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
+        " SUM(sigma), SUM(sigma * sigma), MIN(sigma), MAX(sigma)",
+        (PASS, FAIL, NO_TOLERANCE),
+    )
 
 
 def _int(v) -> int:
@@ -903,39 +959,57 @@ class _Part:
 
 def _sums_part(name: str, source: str, key: str) -> _Part:
     sums, params = _verdict_sums()
-    return _Part(name, _GroupSums,
-                 f"SELECT model, profile_id, {key}, COUNT(*), {sums} FROM {source}"  # noqa: S608
-                 f" GROUP BY model, profile_id, {key}", params)
+    return _Part(
+        name,
+        _GroupSums,
+        f"SELECT model, profile_id, {key}, COUNT(*), {sums} FROM {source}"  # noqa: S608
+        f" GROUP BY model, profile_id, {key}",
+        params,
+    )
 
 
 def _failure_part() -> _Part:
-    return _Part("failure", _FailureRow,
-                 "SELECT cause, id, n, s1, sigma FROM ("
-                 " SELECT cause, id, sigma, COUNT(*) OVER (PARTITION BY cause) AS n,"
-                 " SUM(sigma) OVER (PARTITION BY cause) AS s1,"
-                 " ROW_NUMBER() OVER (PARTITION BY cause ORDER BY sigma DESC, id) AS w"
-                 " FROM fl) x WHERE w = 1")
+    return _Part(
+        "failure",
+        _FailureRow,
+        "SELECT cause, id, n, s1, sigma FROM ("
+        " SELECT cause, id, sigma, COUNT(*) OVER (PARTITION BY cause) AS n,"
+        " SUM(sigma) OVER (PARTITION BY cause) AS s1,"
+        " ROW_NUMBER() OVER (PARTITION BY cause ORDER BY sigma DESC, id) AS w"
+        " FROM fl) x WHERE w = 1",
+    )
 
 
 def _point_part(points: int) -> _Part:
-    return _Part("point", _PointRow,
-                 "SELECT seq, id, n, bx, bmr, x, mr, xbar, mrbar FROM s3 WHERE seq > n - %s",
-                 (max(int(points), 1),))
+    return _Part(
+        "point",
+        _PointRow,
+        "SELECT seq, id, n, bx, bmr, x, mr, xbar, mrbar FROM s3 WHERE seq > n - %s",
+        (max(int(points), 1),),
+    )
 
 
 def _bin_part() -> _Part:
-    return _Part("bin", _BinRow,
-                 "SELECT FLOOR(sigma / w + %s), COUNT(*),"
-                 " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
-                 " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END), MAX(w)"
-                 " FROM fd CROSS JOIN wv GROUP BY 1", (_EDGE_NUDGE, PASS, FAIL))
+    return _Part(
+        "bin",
+        _BinRow,
+        "SELECT FLOOR(sigma / w + %s), COUNT(*),"
+        " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END),"
+        " SUM(CASE WHEN verdict = %s THEN 1 ELSE 0 END), MAX(w)"
+        " FROM fd CROSS JOIN wv GROUP BY 1",
+        (_EDGE_NUDGE, PASS, FAIL),
+    )
 
 
 def _box_part(batches: int) -> _Part:
-    return _Part("box", _BoxRow,
-                 "SELECT batch, sigma FROM fd WHERE batch IN (SELECT batch FROM fd"
-                 " WHERE batch IS NOT NULL GROUP BY batch"
-                 " ORDER BY MAX(tested_at) DESC, batch DESC LIMIT %s)", (batches,))
+    return _Part(
+        "box",
+        _BoxRow,
+        "SELECT batch, sigma FROM fd WHERE batch IN (SELECT batch FROM fd"
+        " WHERE batch IS NOT NULL GROUP BY batch"
+        " ORDER BY MAX(tested_at) DESC, batch DESC LIMIT %s)",
+        (batches,),
+    )
 
 
 def _tallied(f: StatsFilter) -> bool:
@@ -951,11 +1025,21 @@ def _tallies(f: StatsFilter) -> QuerySet:
 def _tally_bench_part(f: StatsFilter) -> _Part:
     """Part ``bench`` from the maintained tallies: the sums of their rows per model, profile
     and bench (the same rows as :func:`_sums_part` over ``c``, without reading the runs)."""
-    qs = (_tallies(f).values("device_model_id", "profile_id", "bench_id")
-          .annotate(n=Sum("counting"), ok=Sum("passed"), bad=Sum("failed"),
-                    nt=Sum("no_tolerance"), s1=Sum("sigma_sum"), s2=Sum("sigma_sq_sum"),
-                    lo=Min("sigma_min"), hi=Max("sigma_max"))
-          .filter(n__gt=0))
+    qs = (
+        _tallies(f)
+        .values("device_model_id", "profile_id", "bench_id")
+        .annotate(
+            n=Sum("counting"),
+            ok=Sum("passed"),
+            bad=Sum("failed"),
+            nt=Sum("no_tolerance"),
+            s1=Sum("sigma_sum"),
+            s2=Sum("sigma_sq_sum"),
+            lo=Min("sigma_min"),
+            hi=Max("sigma_max"),
+        )
+        .filter(n__gt=0)
+    )
     sql, params = qs.query.sql_with_params()
     return _Part("bench", _GroupSums, sql, tuple(params))
 
@@ -963,8 +1047,14 @@ def _tally_bench_part(f: StatsFilter) -> _Part:
 def _parts(f: StatsFilter, *, batches: int, points: int) -> tuple[_Part, ...]:
     """The statement's parts; a new statistic is one more here (and its ``_…_from``)."""
     bench = _tally_bench_part(f) if _tallied(f) else _sums_part("bench", "c", "bench_id")
-    return (_sums_part("deciding", "d", "batch"), bench,
-            _failure_part(), _point_part(points), _bin_part(), _box_part(batches))
+    return (
+        _sums_part("deciding", "d", "batch"),
+        bench,
+        _failure_part(),
+        _point_part(points),
+        _bin_part(),
+        _box_part(batches),
+    )
 
 
 @dataclass(frozen=True)
@@ -978,8 +1068,14 @@ class _Pass:
         return self.rows.get(part, ())
 
 
-def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = BOX_BATCHES,
-          points: int = CONTROL_POINTS) -> _Pass:
+def _pass(
+    f: StatsFilter,
+    tol: ToleranceMap,
+    *,
+    bins: int = 30,
+    batches: int = BOX_BATCHES,
+    points: int = CONTROL_POINTS,
+) -> _Pass:
     """One SQL statement over the counting runs of the filter (see :class:`_Pass`).
 
     ``c`` is the ORM's query of the counting runs with their verdicts
@@ -1014,36 +1110,57 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
     st.add(f"d AS (SELECT {names} FROM (").add_query(deciding)  # noqa: S608
     st.add(f") c1{' WHERE rank = 1' if ranked else ''}),")
     # Failed deciding runs and their cause.
-    st.add("fl AS (SELECT d.id, d.sigma, CASE"
-           " WHEN d.sigma_limit IS NOT NULL AND d.sigma <= d.sigma_limit"
-           " AND d.mean_limit IS NOT NULL AND d.abs_mean > d.mean_limit THEN %s", code["mean"])
-    st.add(f"WHEN {drift[0]} >= %s AND {drift[0]} >= {noise[0]} THEN %s",
-           *drift[1], FINDING_SHARE, *drift[1], *noise[1], code["drift"])
+    st.add(
+        "fl AS (SELECT d.id, d.sigma, CASE"
+        " WHEN d.sigma_limit IS NOT NULL AND d.sigma <= d.sigma_limit"
+        " AND d.mean_limit IS NOT NULL AND d.abs_mean > d.mean_limit THEN %s",
+        code["mean"],
+    )
+    st.add(
+        f"WHEN {drift[0]} >= %s AND {drift[0]} >= {noise[0]} THEN %s",
+        *drift[1],
+        FINDING_SHARE,
+        *drift[1],
+        *noise[1],
+        code["drift"],
+    )
     st.add(f"WHEN {noise[0]} >= %s THEN %s", *noise[1], FINDING_SHARE, code["noise"])
     st.add(f"WHEN {drift[0]} >= %s THEN %s", *drift[1], FINDING_SHARE, code["drift"])
     st.add(f"WHEN {motion[0]} IS NOT NULL THEN %s", *motion[1], code["motion"])
-    st.add(f"ELSE %s END AS cause FROM d LEFT JOIN {ar} ON {ar}.run_id = d.id"
-           " WHERE d.verdict = %s),", code["unclassified"], FAIL)
+    st.add(
+        f"ELSE %s END AS cause FROM d LEFT JOIN {ar} ON {ar}.run_id = d.id WHERE d.verdict = %s),",
+        code["unclassified"],
+        FAIL,
+    )
     # The focus group, its runs in test order and its histogram width.
-    st.add("fg AS (SELECT model, profile_id, MIN(sigma) AS lo,"
-           " CASE WHEN MAX(sigma_limit) > MAX(sigma) THEN MAX(sigma_limit) ELSE MAX(sigma) END"
-           " AS hi FROM d GROUP BY model, profile_id"
-           " ORDER BY COUNT(*) DESC, model, COALESCE(profile_id, 0) LIMIT 1),"
-           " fd AS (SELECT d.* FROM d JOIN fg ON d.model = fg.model"
-           " AND COALESCE(d.profile_id, 0) = COALESCE(fg.profile_id, 0)),")
+    st.add(
+        "fg AS (SELECT model, profile_id, MIN(sigma) AS lo,"
+        " CASE WHEN MAX(sigma_limit) > MAX(sigma) THEN MAX(sigma_limit) ELSE MAX(sigma) END"
+        " AS hi FROM d GROUP BY model, profile_id"
+        " ORDER BY COUNT(*) DESC, model, COALESCE(profile_id, 0) LIMIT 1),"
+        " fd AS (SELECT d.* FROM d JOIN fg ON d.model = fg.model"
+        " AND COALESCE(d.profile_id, 0) = COALESCE(fg.profile_id, 0)),"
+    )
     ladder = " ".join("WHEN raw <= %s THEN %s" for _ in _WIDTHS)
-    st.add(f"wv AS (SELECT CASE {ladder} ELSE raw END AS w FROM (SELECT"  # noqa: S608
-           " CASE WHEN hi > lo THEN hi - lo WHEN hi <> 0 THEN ABS(hi) ELSE 1 END"
-           " / %s * (1 - 1e-9) AS raw FROM fg) r),",
-           *(v for w in _WIDTHS for v in (w, w)), float(bins))
-    st.add("s1 AS (SELECT id, sigma AS x, ROW_NUMBER() OVER (ORDER BY tested_at, id) AS seq,"
-           " ABS(sigma - LAG(sigma) OVER (ORDER BY tested_at, id)) AS mr FROM fd),"
-           " s2 AS (SELECT s1.*, COUNT(*) OVER () AS n, AVG(x) OVER () AS xbar,"
-           " AVG(mr) OVER () AS mrbar FROM s1),"
-           " s3 AS (SELECT s2.*, SUM(CASE WHEN x > xbar + %s * mrbar OR x < xbar - %s * mrbar"
-           " THEN 1 ELSE 0 END) OVER () AS bx,"
-           " SUM(CASE WHEN mr > %s * mrbar THEN 1 ELSE 0 END) OVER () AS bmr FROM s2)",
-           E2, E2, D4)
+    st.add(
+        f"wv AS (SELECT CASE {ladder} ELSE raw END AS w FROM (SELECT"  # noqa: S608
+        " CASE WHEN hi > lo THEN hi - lo WHEN hi <> 0 THEN ABS(hi) ELSE 1 END"
+        " / %s * (1 - 1e-9) AS raw FROM fg) r),",
+        *(v for w in _WIDTHS for v in (w, w)),
+        float(bins),
+    )
+    st.add(
+        "s1 AS (SELECT id, sigma AS x, ROW_NUMBER() OVER (ORDER BY tested_at, id) AS seq,"
+        " ABS(sigma - LAG(sigma) OVER (ORDER BY tested_at, id)) AS mr FROM fd),"
+        " s2 AS (SELECT s1.*, COUNT(*) OVER () AS n, AVG(x) OVER () AS xbar,"
+        " AVG(mr) OVER () AS mrbar FROM s1),"
+        " s3 AS (SELECT s2.*, SUM(CASE WHEN x > xbar + %s * mrbar OR x < xbar - %s * mrbar"
+        " THEN 1 ELSE 0 END) OVER () AS bx,"
+        " SUM(CASE WHEN mr > %s * mrbar THEN 1 ELSE 0 END) OVER () AS bmr FROM s2)",
+        E2,
+        E2,
+        D4,
+    )
     # The parts, one UNION ALL branch each, tagged by their index and padded with NULLs to
     # the widest; the first (widest) part's typed columns set the types of the UNION.
     parts = _parts(f, batches=batches, points=points)
@@ -1051,12 +1168,15 @@ def _pass(f: StatsFilter, tol: ToleranceMap, *, bins: int = 30, batches: int = B
     assert len(parts[0].row._fields) == width
     for i, q in enumerate(parts):
         pad = ", NULL" * (width - len(q.row._fields))
-        st.add(f"{'UNION ALL ' if i else ''}SELECT %s, x.*{pad} FROM ({q.sql}) x",  # noqa: S608
-               i, *q.params)
+        st.add(
+            f"{'UNION ALL ' if i else ''}SELECT %s, x.*{pad} FROM ({q.sql}) x",  # noqa: S608
+            i,
+            *q.params,
+        )
     rows: dict[str, list] = {}
     for r in st.fetch():  # aggregated rows: groups × batches, benches, causes, bins, points
         q = parts[int(r[0])]
-        rows.setdefault(q.name, []).append(q.row(*r[1:1 + len(q.row._fields)]))
+        rows.setdefault(q.name, []).append(q.row(*r[1 : 1 + len(q.row._fields)]))
     return _Pass({k: tuple(v) for k, v in rows.items()})
 
 
@@ -1090,10 +1210,12 @@ def _labels(f: StatsFilter) -> _Labels:
     if f.profile is not None:
         profiles = profiles.filter(pk=f.profile)
     return _Labels(
-        models={m: _model_label(mf, n) for m, mf, n
-                in models.values_list("id", "manufacturer", "name")},
-        profiles={p: _profile_label(n, v) for p, n, v
-                  in profiles.values_list("id", "name", "version")},
+        models={
+            m: _model_label(mf, n) for m, mf, n in models.values_list("id", "manufacturer", "name")
+        },
+        profiles={
+            p: _profile_label(n, v) for p, n, v in profiles.values_list("id", "name", "version")
+        },
     )
 
 
@@ -1103,9 +1225,16 @@ def _sum_rows(rows: tuple[_GroupSums, ...], key) -> dict:
     acc: dict = {}
     for r in rows:  # aggregated rows, not devices
         k = key(r)
-        n, ok, bad, nt, s1, s2, lo, hi = (_int(r.n), _int(r.passed), _int(r.failed),
-                                          _int(r.no_tolerance), r.s1 or 0.0, r.s2 or 0.0,
-                                          r.lo, r.hi)
+        n, ok, bad, nt, s1, s2, lo, hi = (
+            _int(r.n),
+            _int(r.passed),
+            _int(r.failed),
+            _int(r.no_tolerance),
+            r.s1 or 0.0,
+            r.s2 or 0.0,
+            r.lo,
+            r.hi,
+        )
         a = acc.get(k)
         if a is None:
             acc[k] = [n, ok, bad, nt, s1, s2, lo, hi]
@@ -1124,21 +1253,40 @@ def _sum_rows(rows: tuple[_GroupSums, ...], key) -> dict:
 def _groups_from(p: _Pass, tol: ToleranceMap, labels: _Labels) -> tuple[GroupStats, ...]:
     out = [
         GroupStats(
-            device_model_id=m, device_model=labels.model(m), profile_id=pr,
-            profile=labels.profile(pr), n=n, passed=ok, failed=bad, no_tolerance=nt,
-            mean_sigma=s1 / n, sd_sigma=_sd(n, s1, s2), min_sigma=lo, max_sigma=hi,
-            sigma_limit=tol.sigma(m, pr), mean_limit=tol.mean(m, pr),
-            limit_deg=tol.factor(m, pr)[0], sigma_factor=tol.factor(m, pr)[1])
-        for (m, pr), (n, ok, bad, nt, s1, s2, lo, hi)
-        in _sum_rows(p["deciding"], lambda r: (r.model, r.profile_id)).items()
+            device_model_id=m,
+            device_model=labels.model(m),
+            profile_id=pr,
+            profile=labels.profile(pr),
+            n=n,
+            passed=ok,
+            failed=bad,
+            no_tolerance=nt,
+            mean_sigma=s1 / n,
+            sd_sigma=_sd(n, s1, s2),
+            min_sigma=lo,
+            max_sigma=hi,
+            sigma_limit=tol.sigma(m, pr),
+            mean_limit=tol.mean(m, pr),
+            limit_deg=tol.factor(m, pr)[0],
+            sigma_factor=tol.factor(m, pr)[1],
+        )
+        for (m, pr), (n, ok, bad, nt, s1, s2, lo, hi) in _sum_rows(
+            p["deciding"], lambda r: (r.model, r.profile_id)
+        ).items()
     ]
     out.sort(key=lambda g: (g.device_model, g.profile, g.device_model_id, g.profile_id or 0))
     return tuple(out)
 
 
 #: The keys of a :func:`_device_counts` row.
-_DEVICE_COUNT_KEYS = ("batch_id", "batch__code", "batch__produced_on",
-                      "batch__device_model__manufacturer", "batch__device_model__name", "n")
+_DEVICE_COUNT_KEYS = (
+    "batch_id",
+    "batch__code",
+    "batch__produced_on",
+    "batch__device_model__manufacturer",
+    "batch__device_model__name",
+    "n",
+)
 
 
 def _device_counts(f: StatsFilter) -> dict:
@@ -1150,11 +1298,14 @@ def _device_counts(f: StatsFilter) -> dict:
     """
     qn = connection.ops.quote_name
     batch, model = (qn(m._meta.db_table) for m in (ProductionBatch, DeviceModel))
-    st = _Statement().add("SELECT c.batch_id, b.code, b.produced_on, m.manufacturer, m.name,"
-                          " c.n FROM (")
+    st = _Statement().add(
+        "SELECT c.batch_id, b.code, b.produced_on, m.manufacturer, m.name, c.n FROM ("
+    )
     st.add_query(_devices(f).values("batch_id").annotate(n=Count("id")).order_by())
-    st.add(f") c LEFT JOIN {batch} b ON b.id = c.batch_id"
-           f" LEFT JOIN {model} m ON m.id = b.device_model_id")
+    st.add(
+        f") c LEFT JOIN {batch} b ON b.id = c.batch_id"
+        f" LEFT JOIN {model} m ON m.id = b.device_model_id"
+    )
     produced_on = ProductionBatch._meta.get_field("produced_on")
     out = {}
     for r in st.fetch():  # one row per batch
@@ -1172,14 +1323,24 @@ def _batches_from(p: _Pass, device_counts: dict) -> tuple[BatchRow, ...]:
         if batch_id is None:
             continue
         n, ok, bad, nt, s1, s2, _lo, hi = acc.get(batch_id, (0, 0, 0, 0, 0.0, 0.0, None, None))
-        out.append(BatchRow(
-            batch_id=batch_id, batch=d["batch__code"],
-            device_model=_model_label(d["batch__device_model__manufacturer"],
-                                      d["batch__device_model__name"]),
-            produced_on=d["batch__produced_on"], devices=d["n"], tested=n, passed=ok,
-            failed=bad, no_tolerance=nt, mean_sigma=s1 / n if n else None,
-            sd_sigma=_sd(n, s1, s2), max_sigma=hi,
-        ))
+        out.append(
+            BatchRow(
+                batch_id=batch_id,
+                batch=d["batch__code"],
+                device_model=_model_label(
+                    d["batch__device_model__manufacturer"], d["batch__device_model__name"]
+                ),
+                produced_on=d["batch__produced_on"],
+                devices=d["n"],
+                tested=n,
+                passed=ok,
+                failed=bad,
+                no_tolerance=nt,
+                mean_sigma=s1 / n if n else None,
+                sd_sigma=_sd(n, s1, s2),
+                max_sigma=hi,
+            )
+        )
     out.sort(key=lambda r: (r.produced_on or dt.date.min, r.batch), reverse=True)
     return tuple(out)
 
@@ -1191,8 +1352,9 @@ def _bench_codes(f: StatsFilter) -> dict[int, str]:
     return dict(qs.values_list("id", "code"))
 
 
-def _benches_from(p: _Pass, labels: _Labels, sea: dict,
-                  bench_codes: dict[int, str]) -> tuple[BenchRow, ...]:
+def _benches_from(
+    p: _Pass, labels: _Labels, sea: dict, bench_codes: dict[int, str]
+) -> tuple[BenchRow, ...]:
     acc = _sum_rows(p["bench"], lambda r: (r.model, r.profile_id, r.key))
     weighted: dict = {}
     for (m, pr, _b), (n, _ok, _bad, _nt, s1, *_rest) in acc.items():
@@ -1202,14 +1364,23 @@ def _benches_from(p: _Pass, labels: _Labels, sea: dict,
     for (m, pr, bench_id), (n, ok, bad, _nt, s1, s2, _lo, _hi) in acc.items():
         s, k = weighted[(m, pr)]
         overall, mean = s / k, s1 / n
-        out.append(BenchRow(
-            device_model_id=m, device_model=labels.model(m), profile_id=pr,
-            profile=labels.profile(pr), bench_id=bench_id,
-            bench=bench_codes.get(bench_id, str(bench_id)), runs=n, mean_sigma=mean,
-            sd_sigma=_sd(n, s1, s2), passed=ok, failed=bad,
-            delta_pct=100.0 * (mean / overall - 1.0) if overall else None,
-            sea_sigma=sea.get((m, pr), (0, None))[1],
-        ))
+        out.append(
+            BenchRow(
+                device_model_id=m,
+                device_model=labels.model(m),
+                profile_id=pr,
+                profile=labels.profile(pr),
+                bench_id=bench_id,
+                bench=bench_codes.get(bench_id, str(bench_id)),
+                runs=n,
+                mean_sigma=mean,
+                sd_sigma=_sd(n, s1, s2),
+                passed=ok,
+                failed=bad,
+                delta_pct=100.0 * (mean / overall - 1.0) if overall else None,
+                sea_sigma=sea.get((m, pr), (0, None))[1],
+            )
+        )
     out.sort(key=lambda b: (b.device_model, b.profile, b.bench))
     return tuple(out)
 
@@ -1218,7 +1389,9 @@ def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
     rows = p["failure"]
     worst = [int(r.run_id) for r in rows]
     examples = {
-        e["id"]: e for e in BenchRun.objects.filter(pk__in=worst or [0]).order_by()
+        e["id"]: e
+        for e in BenchRun.objects.filter(pk__in=worst or [0])
+        .order_by()
         .values("id", "device__serial", "result__summary__findings")
     }
     total = sum(_int(r.n) for r in rows)
@@ -1226,11 +1399,19 @@ def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
     for cause, run_id, n, s1, sigma in rows:  # one per cause
         key, n, e = _CAUSES[int(cause)], _int(n), examples.get(int(run_id), {})
         findings = e.get("result__summary__findings")
-        out.append(FailureCategory(
-            key=key, label=str(FAILURE_CATEGORIES[key]), n=n, share=n / total,
-            mean_sigma=s1 / n, example_run_id=int(run_id),
-            example_serial=e.get("device__serial", ""), example_sigma=float(sigma),
-            example_findings=tuple(findings) if isinstance(findings, list) else ()))
+        out.append(
+            FailureCategory(
+                key=key,
+                label=str(FAILURE_CATEGORIES[key]),
+                n=n,
+                share=n / total,
+                mean_sigma=s1 / n,
+                example_run_id=int(run_id),
+                example_serial=e.get("device__serial", ""),
+                example_sigma=float(sigma),
+                example_findings=tuple(findings) if isinstance(findings, list) else (),
+            )
+        )
     out.sort(key=lambda c: (-c.n, c.key))
     return tuple(out)
 
@@ -1253,7 +1434,8 @@ def _histogram_from(group: GroupStats | None, p: _Pass) -> Histogram:
     last = max(max(by_bin), math.floor(hi / w + _EDGE_NUDGE))
     idx = range(first, last + 1)
     return Histogram(
-        group=group, width=w,
+        group=group,
+        width=w,
         edges=tuple(round(i * w, 12) for i in range(first, last + 2)),
         counts=tuple(by_bin.get(i, (0, 0, 0))[0] for i in idx),
         passed=tuple(by_bin.get(i, (0, 0, 0))[1] for i in idx),
@@ -1268,11 +1450,21 @@ def _boxes_from(p: _Pass, codes: dict[int, str]) -> tuple[BatchBox, ...]:
         v = np.sort(values[values[:, 0] == b, 1])
         q1, med, q3 = np.percentile(v, [25, 50, 75])
         iqr = q3 - q1
-        out.append(BatchBox(
-            batch_id=int(b), batch=codes.get(int(b), str(int(b))), n=int(v.size),
-            minimum=float(v[0]), q1=float(q1), median=float(med), q3=float(q3),
-            maximum=float(v[-1]), lower_whisker=float(v[v >= q1 - 1.5 * iqr][0]),
-            upper_whisker=float(v[v <= q3 + 1.5 * iqr][-1]), mean=float(v.mean())))
+        out.append(
+            BatchBox(
+                batch_id=int(b),
+                batch=codes.get(int(b), str(int(b))),
+                n=int(v.size),
+                minimum=float(v[0]),
+                q1=float(q1),
+                median=float(med),
+                q3=float(q3),
+                maximum=float(v[-1]),
+                lower_whisker=float(v[v >= q1 - 1.5 * iqr][0]),
+                upper_whisker=float(v[v <= q3 + 1.5 * iqr][-1]),
+                mean=float(v.mean()),
+            )
+        )
     out.sort(key=lambda x: x.batch)
     return tuple(out)
 
@@ -1280,67 +1472,130 @@ def _boxes_from(p: _Pass, codes: dict[int, str]) -> tuple[BatchBox, ...]:
 def _control_from(group: GroupStats | None, p: _Pass) -> ControlChart:
     rows = sorted(p["point"], key=lambda r: r.seq)  # at most `points` rows
     if group is None or not rows:
-        return ControlChart(group=group, n=0, xbar=None, mr_bar=None, ucl_x=None, lcl_x=None,
-                            ucl_mr=None, beyond_x=0, beyond_mr=0, points=())
-    n, beyond_x, beyond_mr, xbar, mr_bar = (rows[0].n, rows[0].beyond_x, rows[0].beyond_mr,
-                                            rows[0].xbar, rows[0].mr_bar)
+        return ControlChart(
+            group=group,
+            n=0,
+            xbar=None,
+            mr_bar=None,
+            ucl_x=None,
+            lcl_x=None,
+            ucl_mr=None,
+            beyond_x=0,
+            beyond_mr=0,
+            points=(),
+        )
+    n, beyond_x, beyond_mr, xbar, mr_bar = (
+        rows[0].n,
+        rows[0].beyond_x,
+        rows[0].beyond_mr,
+        rows[0].xbar,
+        rows[0].mr_bar,
+    )
     ucl_x = lcl_x = ucl_mr = None
     if mr_bar is not None:
         ucl_x, lcl_x, ucl_mr = xbar + E2 * mr_bar, xbar - E2 * mr_bar, D4 * mr_bar
     details = {
-        r["id"]: r for r in BenchRun.objects.filter(pk__in=[int(r.run_id) for r in rows])
-        .order_by().values("id", "device_id", "device__serial", "device__batch__code",
-                           "tested_at", "device__device_model__control_rules")
+        r["id"]: r
+        for r in BenchRun.objects.filter(pk__in=[int(r.run_id) for r in rows])
+        .order_by()
+        .values(
+            "id",
+            "device_id",
+            "device__serial",
+            "device__batch__code",
+            "tested_at",
+            "device__device_model__control_rules",
+        )
     }
     pts = []
     for seq, run_id, _n, _bx, _bmr, x, mr, _xbar, _mr_bar in rows:
         d = details[int(run_id)]
-        pts.append(ControlPoint(
-            seq=int(seq), run_id=int(run_id), device_id=d["device_id"],
-            serial=d["device__serial"], batch=d["device__batch__code"] or "",
-            tested_at=d["tested_at"], sigma=float(x),
-            moving_range=None if mr is None else float(mr),
-            beyond_x=ucl_x is not None and not lcl_x <= x <= ucl_x,
-            beyond_mr=mr is not None and ucl_mr is not None and mr > ucl_mr))
+        pts.append(
+            ControlPoint(
+                seq=int(seq),
+                run_id=int(run_id),
+                device_id=d["device_id"],
+                serial=d["device__serial"],
+                batch=d["device__batch__code"] or "",
+                tested_at=d["tested_at"],
+                sigma=float(x),
+                moving_range=None if mr is None else float(mr),
+                beyond_x=ucl_x is not None and not lcl_x <= x <= ucl_x,
+                beyond_mr=mr is not None and ucl_mr is not None and mr > ucl_mr,
+            )
+        )
     rule_set = details[int(rows[0].run_id)]["device__device_model__control_rules"] or "none"
     sigma = warn_hi = warn_lo = None
     signals: tuple[ControlSignal, ...] = ()
     if mr_bar is not None and mr_bar > 0:
-        rules = run_rules([p.sigma for p in pts], centre=float(xbar),
-                          sigma=float(mr_bar) / D2, rule_set=rule_set)
+        rules = run_rules(
+            [p.sigma for p in pts], centre=float(xbar), sigma=float(mr_bar) / D2, rule_set=rule_set
+        )
         sigma, warn_hi, warn_lo = rules.sigma, rules.upper_warning, rules.lower_warning
-        signals = tuple(ControlSignal(
-            rule=r.rule, first_seq=pts[r.start].seq, last_seq=pts[r.stop].seq,
-            seqs=tuple(pts[i].seq for i in r.points),
-            run_ids=tuple(pts[i].run_id for i in r.points)) for r in rules.signals)
+        signals = tuple(
+            ControlSignal(
+                rule=r.rule,
+                first_seq=pts[r.start].seq,
+                last_seq=pts[r.stop].seq,
+                seqs=tuple(pts[i].seq for i in r.points),
+                run_ids=tuple(pts[i].run_id for i in r.points),
+            )
+            for r in rules.signals
+        )
         marks: dict[int, list[str]] = {}
         for r in rules.signals:
             for i in r.points:
                 marks.setdefault(i, []).append(r.rule)
-        pts = [replace(p, rules=tuple(dict.fromkeys(marks[i]))) if i in marks else p
-               for i, p in enumerate(pts)]
-    return ControlChart(group=group, n=int(n), xbar=float(xbar),
-                        mr_bar=None if mr_bar is None else float(mr_bar), ucl_x=ucl_x,
-                        lcl_x=lcl_x, ucl_mr=ucl_mr, beyond_x=_int(beyond_x),
-                        beyond_mr=_int(beyond_mr), points=tuple(pts), rule_set=rule_set,
-                        sigma=sigma, ucl_warning=warn_hi, lcl_warning=warn_lo, signals=signals)
+        pts = [
+            replace(p, rules=tuple(dict.fromkeys(marks[i]))) if i in marks else p
+            for i, p in enumerate(pts)
+        ]
+    return ControlChart(
+        group=group,
+        n=int(n),
+        xbar=float(xbar),
+        mr_bar=None if mr_bar is None else float(mr_bar),
+        ucl_x=ucl_x,
+        lcl_x=lcl_x,
+        ucl_mr=ucl_mr,
+        beyond_x=_int(beyond_x),
+        beyond_mr=_int(beyond_mr),
+        points=tuple(pts),
+        rule_set=rule_set,
+        sigma=sigma,
+        ucl_warning=warn_hi,
+        lcl_warning=warn_lo,
+        signals=signals,
+    )
 
 
 def _run_counts(f: StatsFilter) -> RunCounts:
     """Runs of the filter by state: one aggregate, no grouping (over the maintained tallies
     when they hold the filter's runs, :func:`_tallied`)."""
     if _tallied(f):
-        a = _tallies(f).aggregate(**{
-            name: Coalesce(Sum(col), 0) for name, col in (
-                ("total", "runs"), ("counting", "counting"), ("excluded", "excluded"),
-                ("in_progress", "in_progress"), ("failed_analysis", "failed_analysis"))})
+        a = _tallies(f).aggregate(
+            **{
+                name: Coalesce(Sum(col), 0)
+                for name, col in (
+                    ("total", "runs"),
+                    ("counting", "counting"),
+                    ("excluded", "excluded"),
+                    ("in_progress", "in_progress"),
+                    ("failed_analysis", "failed_analysis"),
+                )
+            }
+        )
         return RunCounts(**a)
-    a = BenchRun.objects.filter(f.runs_q()).order_by().aggregate(
-        total=Count("id"),
-        counting=Count("id", filter=_counting_q()),
-        excluded=Count("id", filter=_done_q() & ~_counting_q()),
-        in_progress=Count("id", filter=Q(status__in=[Status.QUEUED, Status.RUNNING])),
-        failed_analysis=Count("id", filter=Q(status=Status.FAILED)),
+    a = (
+        BenchRun.objects.filter(f.runs_q())
+        .order_by()
+        .aggregate(
+            total=Count("id"),
+            counting=Count("id", filter=_counting_q()),
+            excluded=Count("id", filter=_done_q() & ~_counting_q()),
+            in_progress=Count("id", filter=Q(status__in=[Status.QUEUED, Status.RUNNING])),
+            failed_analysis=Count("id", filter=Q(status=Status.FAILED)),
+        )
     )
     return RunCounts(**a)
 
@@ -1366,23 +1621,33 @@ def _sea_trials(f: StatsFilter) -> dict[tuple[int, int | None], tuple[int, float
         qs = qs.filter(device_model_id=f.device_model)
     if f.profile is not None:
         qs = qs.filter(profile_id=f.profile)
-    rows = (qs.values("device_model_id", "profile_id")
-            .annotate(n=Count("id"), sigma=Avg("sigma_deg")).order_by())
+    rows = (
+        qs.values("device_model_id", "profile_id")
+        .annotate(n=Count("id"), sigma=Avg("sigma_deg"))
+        .order_by()
+    )
     return {(r["device_model_id"], r["profile_id"]): (r["n"], r["sigma"]) for r in rows}
 
 
 def _sea_from(groups, sea) -> tuple[SeaTrialRow, ...]:
     return tuple(
-        SeaTrialRow(device_model_id=g.device_model_id, device_model=g.device_model,
-                    profile_id=g.profile_id, profile=g.profile, bench_n=g.n,
-                    bench_sigma=g.mean_sigma, sea_n=sea.get(g.key, (0, None))[0],
-                    sea_sigma=sea.get(g.key, (0, None))[1])
+        SeaTrialRow(
+            device_model_id=g.device_model_id,
+            device_model=g.device_model,
+            profile_id=g.profile_id,
+            profile=g.profile,
+            bench_n=g.n,
+            bench_sigma=g.mean_sigma,
+            sea_n=sea.get(g.key, (0, None))[0],
+            sea_sigma=sea.get(g.key, (0, None))[1],
+        )
         for g in groups
     )
 
 
-def bissell_interval(cpk: float, n: int, confidence: float = CONFIDENCE
-                     ) -> tuple[float | None, float | None]:
+def bissell_interval(
+    cpk: float, n: int, confidence: float = CONFIDENCE
+) -> tuple[float | None, float | None]:
     """Bissell's approximate two-sided confidence interval of Cpk ([2]).
 
     ``Ĉpk·(1 ± z·√(1/(9·n·Ĉpk²) + 1/(2·(n − 1))))``, ``z`` the standard normal quantile of
@@ -1403,9 +1668,19 @@ def _capability(g: GroupStats, confidence: float) -> Capability:
         cpk = (g.sigma_limit - g.mean_sigma) / (3.0 * g.sd_sigma)
         lo, hi = bissell_interval(cpk, g.n, confidence)
     return Capability(
-        device_model_id=g.device_model_id, device_model=g.device_model, profile_id=g.profile_id,
-        profile=g.profile, n=g.n, mean_sigma=g.mean_sigma, sd_sigma=g.sd_sigma,
-        sigma_limit=g.sigma_limit, cpk=cpk, cpk_low=lo, cpk_high=hi, confidence=confidence)
+        device_model_id=g.device_model_id,
+        device_model=g.device_model,
+        profile_id=g.profile_id,
+        profile=g.profile,
+        n=g.n,
+        mean_sigma=g.mean_sigma,
+        sd_sigma=g.sd_sigma,
+        sigma_limit=g.sigma_limit,
+        cpk=cpk,
+        cpk_low=lo,
+        cpk_high=hi,
+        confidence=confidence,
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -1422,8 +1697,7 @@ def summary(f: StatsFilter) -> Summary:
 def capability(f: StatsFilter, *, confidence: float = CONFIDENCE) -> tuple[Capability, ...]:
     """One-sided Cpk against the σ limit per (model, profile) group, with its interval."""
     tol = tolerance_map(f)
-    return tuple(_capability(g, confidence)
-                 for g in _groups_from(_pass(f, tol), tol, _labels(f)))
+    return tuple(_capability(g, confidence) for g in _groups_from(_pass(f, tol), tol, _labels(f)))
 
 
 def batch_rows(f: StatsFilter) -> tuple[BatchRow, ...]:
@@ -1438,8 +1712,7 @@ def bench_comparison(f: StatsFilter) -> tuple[BenchRow, ...]:
     ``delta_pct`` is the bench's mean σ against the run-weighted mean of all benches for the
     same model and profile, in percent: a bench drifting away shows here first.
     """
-    return _benches_from(_pass(f, tolerance_map(f)), _labels(f), _sea_trials(f),
-                         _bench_codes(f))
+    return _benches_from(_pass(f, tolerance_map(f)), _labels(f), _sea_trials(f), _bench_codes(f))
 
 
 def sea_trial_comparison(f: StatsFilter) -> tuple[SeaTrialRow, ...]:
@@ -1489,8 +1762,9 @@ def control_chart(f: StatsFilter, *, points: int = CONTROL_POINTS) -> ControlCha
     return _control_from(group, p)
 
 
-def dashboard(f: StatsFilter, *, bins: int = 30, points: int = CONTROL_POINTS,
-              confidence: float = CONFIDENCE) -> Dashboard:
+def dashboard(
+    f: StatsFilter, *, bins: int = 30, points: int = CONTROL_POINTS, confidence: float = CONFIDENCE
+) -> Dashboard:
     """Everything the managers' dashboard shows, in a fixed number of queries (ten): one
     statement passes over the runs (:func:`_pass`); the others read small tables, the
     population of devices, the run counts and the few rows drawn."""
@@ -1518,80 +1792,149 @@ def dashboard(f: StatsFilter, *, bins: int = 30, points: int = CONTROL_POINTS,
 
 def batch_detail(batch_id: int) -> BatchDetail:
     """A batch: every device with its deciding run, verdict and certificate."""
-    batch = get_object_or_404(
-        ProductionBatch.objects.select_related("device_model"), pk=batch_id)
+    batch = get_object_or_404(ProductionBatch.objects.select_related("device_model"), pk=batch_id)
     f = StatsFilter(batch=batch.pk)
     tol = tolerance_map(f)
     counts = _device_counts(f)
     groups = _groups_from(_pass(f, tol, points=1), tol, _labels(f))
     latest_cert = Certificate.objects.filter(
-        run=OuterRef("pk"), state=Certificate.State.ISSUED).order_by("-issued_at", "-id")
+        run=OuterRef("pk"), state=Certificate.State.ISSUED
+    ).order_by("-issued_at", "-id")
     runs = {
         r["device_id"]: r
-        for r in deciding_runs(f, tol).annotate(
+        for r in deciding_runs(f, tol)
+        .annotate(
             cert_id=Subquery(latest_cert.values("id")[:1]),
             cert_number=Subquery(latest_cert.values("number")[:1]),
             cert_verdict=Subquery(latest_cert.values("verdict")[:1]),
-        ).values("id", "device_id", "tested_at", "bench__code", "operator__username",
-                 "profile__name", "profile__version", "sigma_deg", "mean_deg", "sigma_limit",
-                 "verdict", "verdict_source", "cert_id", "cert_number", "cert_verdict")
+        )
+        .values(
+            "id",
+            "device_id",
+            "tested_at",
+            "bench__code",
+            "operator__username",
+            "profile__name",
+            "profile__version",
+            "sigma_deg",
+            "mean_deg",
+            "sigma_limit",
+            "verdict",
+            "verdict_source",
+            "cert_id",
+            "cert_number",
+            "cert_verdict",
+        )
     }
-    devices = (Device.objects.filter(batch=batch).annotate(n_runs=Count("bench_runs"))
-               .order_by("serial").values("id", "serial", "n_runs"))
+    devices = (
+        Device.objects.filter(batch=batch)
+        .annotate(n_runs=Count("bench_runs"))
+        .order_by("serial")
+        .values("id", "serial", "n_runs")
+    )
     rows = []
     for d in devices:  # display rows: the figures above come from SQL aggregates
         r = runs.get(d["id"], {})
-        rows.append(BatchDevice(
-            device_id=d["id"], serial=d["serial"], runs=d["n_runs"], run_id=r.get("id"),
-            tested_at=r.get("tested_at"), bench=r.get("bench__code") or "",
-            operator=r.get("operator__username") or "",
-            profile=_profile_label(r["profile__name"], r["profile__version"]) if r else "",
-            sigma=r.get("sigma_deg"), mean=r.get("mean_deg"), sigma_limit=r.get("sigma_limit"),
-            verdict=r.get("verdict"), verdict_source=r.get("verdict_source"),
-            certificate_id=r.get("cert_id"), certificate_number=r.get("cert_number") or "",
-            certificate_verdict=r.get("cert_verdict") or "",
-        ))
-    return BatchDetail(batch=batch, summary=_summary_from(groups, counts, _run_counts(f)),
-                       devices=tuple(rows))
+        rows.append(
+            BatchDevice(
+                device_id=d["id"],
+                serial=d["serial"],
+                runs=d["n_runs"],
+                run_id=r.get("id"),
+                tested_at=r.get("tested_at"),
+                bench=r.get("bench__code") or "",
+                operator=r.get("operator__username") or "",
+                profile=_profile_label(r["profile__name"], r["profile__version"]) if r else "",
+                sigma=r.get("sigma_deg"),
+                mean=r.get("mean_deg"),
+                sigma_limit=r.get("sigma_limit"),
+                verdict=r.get("verdict"),
+                verdict_source=r.get("verdict_source"),
+                certificate_id=r.get("cert_id"),
+                certificate_number=r.get("cert_number") or "",
+                certificate_verdict=r.get("cert_verdict") or "",
+            )
+        )
+    return BatchDetail(
+        batch=batch, summary=_summary_from(groups, counts, _run_counts(f)), devices=tuple(rows)
+    )
 
 
 def device_history(device_id: int) -> DeviceHistory:
     """A device: every run (any state) with its verdict, and every certificate."""
-    device = get_object_or_404(
-        Device.objects.select_related("device_model", "batch"), pk=device_id)
+    device = get_object_or_404(Device.objects.select_related("device_model", "batch"), pk=device_id)
     f = StatsFilter(device_model=device.device_model_id)
     tol = tolerance_map(f)
     deciding = deciding_runs(f, tol, devices=Q(device=device)).values("pk")
     runs = (
         _with_verdict(BenchRun.objects.filter(device=device), tol)
-        .annotate(counts=ExpressionWrapper(_counting_q(), output_field=BooleanField()),
-                  deciding=ExpressionWrapper(Q(pk__in=deciding), output_field=BooleanField()))
+        .annotate(
+            counts=ExpressionWrapper(_counting_q(), output_field=BooleanField()),
+            deciding=ExpressionWrapper(Q(pk__in=deciding), output_field=BooleanField()),
+        )
         .order_by("-tested_at", "-id")
-        .values("id", "tested_at", "bench__code", "operator__username", "profile__name",
-                "profile__version", "method", "status", "sigma_deg", "mean_deg", "motion_valid",
-                "bench_in_calibration", "counts", "deciding", "sigma_limit", "verdict")
+        .values(
+            "id",
+            "tested_at",
+            "bench__code",
+            "operator__username",
+            "profile__name",
+            "profile__version",
+            "method",
+            "status",
+            "sigma_deg",
+            "mean_deg",
+            "motion_valid",
+            "bench_in_calibration",
+            "counts",
+            "deciding",
+            "sigma_limit",
+            "verdict",
+        )
     )
     run_rows = tuple(
         DeviceRun(
-            run_id=r["id"], tested_at=r["tested_at"], bench=r["bench__code"],
+            run_id=r["id"],
+            tested_at=r["tested_at"],
+            bench=r["bench__code"],
             operator=r["operator__username"],
             profile=_profile_label(r["profile__name"], r["profile__version"]),
-            method=r["method"], status=r["status"], sigma=r["sigma_deg"], mean=r["mean_deg"],
-            motion_valid=r["motion_valid"], bench_in_calibration=r["bench_in_calibration"],
-            counts=bool(r["counts"]), deciding=bool(r["deciding"]),
-            sigma_limit=r["sigma_limit"], verdict=r["verdict"] if r["counts"] else None,
+            method=r["method"],
+            status=r["status"],
+            sigma=r["sigma_deg"],
+            mean=r["mean_deg"],
+            motion_valid=r["motion_valid"],
+            bench_in_calibration=r["bench_in_calibration"],
+            counts=bool(r["counts"]),
+            deciding=bool(r["deciding"]),
+            sigma_limit=r["sigma_limit"],
+            verdict=r["verdict"] if r["counts"] else None,
         )
         for r in runs
     )
     certs = tuple(
         DeviceCertificate(
-            certificate_id=c["id"], number=c["number"] or "", state=c["state"],
-            verdict=c["verdict"], run_id=c["run_id"], tolerance=c["tolerance__name"],
-            issued_at=c["issued_at"], revoked_at=c["revoked_at"])
+            certificate_id=c["id"],
+            number=c["number"] or "",
+            state=c["state"],
+            verdict=c["verdict"],
+            run_id=c["run_id"],
+            tolerance=c["tolerance__name"],
+            issued_at=c["issued_at"],
+            revoked_at=c["revoked_at"],
+        )
         for c in Certificate.objects.filter(run__device=device)
         .order_by("-issued_at", "-prepared_at", "-id")
-        .values("id", "number", "state", "verdict", "run_id", "tolerance__name", "issued_at",
-                "revoked_at")
+        .values(
+            "id",
+            "number",
+            "state",
+            "verdict",
+            "run_id",
+            "tolerance__name",
+            "issued_at",
+            "revoked_at",
+        )
     )
     verdict = next((r.verdict for r in run_rows if r.deciding), None)
     return DeviceHistory(device=device, runs=run_rows, certificates=certs, verdict=verdict)
@@ -1636,8 +1979,7 @@ def nonconformances(*, batch_id: int | None = None, open_only: bool = False, lim
     """Non-conformance records, newest first, with batch, model and people: one query."""
     from .models import Disposition, NonConformance
 
-    qs = NonConformance.objects.select_related("batch__device_model", "opened_by",
-                                               "disposition_by")
+    qs = NonConformance.objects.select_related("batch__device_model", "opened_by", "disposition_by")
     if batch_id is not None:
         qs = qs.filter(batch_id=batch_id)
     if open_only:
@@ -1649,5 +1991,9 @@ def nonconformance(pk: int):
     """One non-conformance record (404 when none)."""
     from .models import NonConformance
 
-    return get_object_or_404(NonConformance.objects.select_related(
-        "batch__device_model", "first_run", "opened_by", "disposition_by"), pk=pk)
+    return get_object_or_404(
+        NonConformance.objects.select_related(
+            "batch__device_model", "first_run", "opened_by", "disposition_by"
+        ),
+        pk=pk,
+    )

@@ -35,19 +35,26 @@ class StatsFilterSerializer(serializers.Serializer):
     """Query parameters every statistics endpoint takes (all optional)."""
 
     device_model = serializers.PrimaryKeyRelatedField(
-        queryset=DeviceModel.objects.all(), required=False, help_text="Device model id.")
+        queryset=DeviceModel.objects.all(), required=False, help_text="Device model id."
+    )
     batch = serializers.PrimaryKeyRelatedField(
-        queryset=ProductionBatch.objects.all(), required=False, help_text="Production batch id.")
+        queryset=ProductionBatch.objects.all(), required=False, help_text="Production batch id."
+    )
     profile = serializers.PrimaryKeyRelatedField(
-        queryset=SeaStateProfile.objects.all(), required=False, help_text="Sea-state profile id.")
+        queryset=SeaStateProfile.objects.all(), required=False, help_text="Sea-state profile id."
+    )
     bench = serializers.PrimaryKeyRelatedField(
-        queryset=Bench.objects.all(), required=False, help_text="Bench id.")
+        queryset=Bench.objects.all(), required=False, help_text="Bench id."
+    )
     operator = serializers.PrimaryKeyRelatedField(
-        queryset=get_user_model().objects.all(), required=False, help_text="Operator (user) id.")
-    date_from = serializers.DateField(required=False,
-                                      help_text="First test day (inclusive), YYYY-MM-DD.")
-    date_to = serializers.DateField(required=False,
-                                    help_text="Last test day (inclusive), YYYY-MM-DD.")
+        queryset=get_user_model().objects.all(), required=False, help_text="Operator (user) id."
+    )
+    date_from = serializers.DateField(
+        required=False, help_text="First test day (inclusive), YYYY-MM-DD."
+    )
+    date_to = serializers.DateField(
+        required=False, help_text="Last test day (inclusive), YYYY-MM-DD."
+    )
 
     def validate(self, attrs):
         lo, hi = attrs.get("date_from"), attrs.get("date_to")
@@ -60,24 +67,40 @@ class StatsFilterSerializer(serializers.Serializer):
     def to_filter(self) -> StatsFilter:
         d = self.validated_data
         return StatsFilter(
-            **{k: d[k].pk for k in ("device_model", "batch", "profile", "bench", "operator")
-               if d.get(k) is not None},
-            date_from=d.get("date_from"), date_to=d.get("date_to"))
+            **{
+                k: d[k].pk
+                for k in ("device_model", "batch", "profile", "bench", "operator")
+                if d.get(k) is not None
+            },
+            date_from=d.get("date_from"),
+            date_to=d.get("date_to"),
+        )
 
 
 class HistogramParamsSerializer(StatsFilterSerializer):
-    bins = serializers.IntegerField(required=False, default=30, min_value=5, max_value=200,
-                                    help_text="About how many bins.")
+    bins = serializers.IntegerField(
+        required=False, default=30, min_value=5, max_value=200, help_text="About how many bins."
+    )
 
 
 class ControlChartParamsSerializer(StatsFilterSerializer):
-    points = serializers.IntegerField(required=False, default=500, min_value=1, max_value=5000,
-                                      help_text="How many of the last points to return.")
+    points = serializers.IntegerField(
+        required=False,
+        default=500,
+        min_value=1,
+        max_value=5000,
+        help_text="How many of the last points to return.",
+    )
 
 
 class CapabilityParamsSerializer(StatsFilterSerializer):
-    confidence = serializers.FloatField(required=False, default=0.95, min_value=0.5,
-                                        max_value=0.999, help_text="Confidence of the interval.")
+    confidence = serializers.FloatField(
+        required=False,
+        default=0.95,
+        min_value=0.5,
+        max_value=0.999,
+        help_text="Confidence of the interval.",
+    )
 
 
 class _Group(serializers.Serializer):
@@ -105,7 +128,8 @@ class _RunCountsSerializer(serializers.Serializer):
     total = serializers.IntegerField()
     counting = serializers.IntegerField()
     excluded = serializers.IntegerField(
-        help_text="Done spectral runs not counted: bench out of calibration or motion invalid.")
+        help_text="Done spectral runs not counted: bench out of calibration or motion invalid."
+    )
     in_progress = serializers.IntegerField()
     failed_analysis = serializers.IntegerField()
 
@@ -154,8 +178,9 @@ class _ControlPointSerializer(serializers.Serializer):
     moving_range = serializers.FloatField(allow_null=True)
     beyond_x = serializers.BooleanField()
     beyond_mr = serializers.BooleanField()
-    rules = serializers.ListField(child=serializers.CharField(),
-                                  help_text="Run rules whose signal this point is part of.")
+    rules = serializers.ListField(
+        child=serializers.CharField(), help_text="Run rules whose signal this point is part of."
+    )
 
 
 class _ControlSignalSerializer(serializers.Serializer):
@@ -163,8 +188,9 @@ class _ControlSignalSerializer(serializers.Serializer):
     text = serializers.CharField(help_text="The rule in English.")
     first_seq = serializers.IntegerField()
     last_seq = serializers.IntegerField()
-    seqs = serializers.ListField(child=serializers.IntegerField(),
-                                 help_text="Points making the pattern (test order).")
+    seqs = serializers.ListField(
+        child=serializers.IntegerField(), help_text="Points making the pattern (test order)."
+    )
     run_ids = serializers.ListField(child=serializers.IntegerField())
 
 
@@ -183,8 +209,9 @@ class ControlChartSerializer(serializers.Serializer):
     sigma = serializers.FloatField(allow_null=True, help_text="σ̂ = MR̄ / 1.128.")
     ucl_warning = serializers.FloatField(allow_null=True, help_text="X̄ + 2σ̂.")
     lcl_warning = serializers.FloatField(allow_null=True, help_text="X̄ − 2σ̂.")
-    signals = _ControlSignalSerializer(many=True,
-                                       help_text="Run-rule signals on the returned points.")
+    signals = _ControlSignalSerializer(
+        many=True, help_text="Run-rule signals on the returned points."
+    )
 
 
 class BatchBoxSerializer(serializers.Serializer):
@@ -227,8 +254,9 @@ class BenchRowSerializer(_Group):
     passed = serializers.IntegerField()
     failed = serializers.IntegerField()
     pass_rate = serializers.FloatField(allow_null=True)
-    delta_pct = serializers.FloatField(allow_null=True,
-                                       help_text="Mean σ against all benches' mean, %.")
+    delta_pct = serializers.FloatField(
+        allow_null=True, help_text="Mean σ against all benches' mean, %."
+    )
     sea_sigma = serializers.FloatField(allow_null=True)
 
 
@@ -271,8 +299,9 @@ class _BatchDeviceSerializer(serializers.Serializer):
     sigma = serializers.FloatField(allow_null=True)
     mean = serializers.FloatField(allow_null=True)
     sigma_limit = serializers.FloatField(allow_null=True)
-    verdict = serializers.CharField(allow_null=True,
-                                    help_text="pass, fail, no_tolerance or null (pending).")
+    verdict = serializers.CharField(
+        allow_null=True, help_text="pass, fail, no_tolerance or null (pending)."
+    )
     verdict_source = serializers.CharField(allow_null=True, help_text="certificate or tolerance.")
     certificate_id = serializers.IntegerField(allow_null=True)
     certificate_number = serializers.CharField()

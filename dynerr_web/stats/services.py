@@ -32,9 +32,15 @@ __all__ = [
 
 
 @transaction.atomic
-def nonconformance_open(*, batch: ProductionBatch, rule: str, first_run: BenchRun,
-                        points: list[dict], description: str,
-                        user=None) -> tuple[NonConformance, bool]:
+def nonconformance_open(
+    *,
+    batch: ProductionBatch,
+    rule: str,
+    first_run: BenchRun,
+    points: list[dict],
+    description: str,
+    user=None,
+) -> tuple[NonConformance, bool]:
     """Open the non-conformance of ``batch`` for ``rule`` starting at ``first_run``, or return
     the one already open for them (idempotent). ``user`` None: opened by the system.
 
@@ -44,25 +50,42 @@ def nonconformance_open(*, batch: ProductionBatch, rule: str, first_run: BenchRu
     if existing is not None:
         return existing, False
     with audit_context(actor=user, reason=_("control-chart run rule %(rule)s") % {"rule": rule}):
-        nc = NonConformance(batch=batch, rule=rule, first_run=first_run, points=points,
-                            description=description, opened_by=user)
+        nc = NonConformance(
+            batch=batch,
+            rule=rule,
+            first_run=first_run,
+            points=points,
+            description=description,
+            opened_by=user,
+        )
         nc.full_clean(validate_constraints=False)
         nc.save()
     return nc, True
 
 
 @transaction.atomic
-def nonconformance_dispose(*, nonconformance: NonConformance, disposition: str, reason: str,
-                           user) -> NonConformance:
+def nonconformance_dispose(
+    *, nonconformance: NonConformance, disposition: str, reason: str, user
+) -> NonConformance:
     """Record a QA lead's disposition of a non-conformance, with the reason (required)."""
     if not has_role(user, LEADS):
         raise PermissionDenied(_("Only QA leads set the disposition of a non-conformance."))
     if disposition not in Disposition.values or disposition == Disposition.OPEN:
-        raise ValidationError({"disposition": ValidationError(
-            _("Choose use as is, rework, scrap or retest."), code="invalid_disposition")})
+        raise ValidationError(
+            {
+                "disposition": ValidationError(
+                    _("Choose use as is, rework, scrap or retest."), code="invalid_disposition"
+                )
+            }
+        )
     if not reason.strip():
-        raise ValidationError({"disposition_reason": ValidationError(
-            _("Give the reason for the disposition."), code="reason_required")})
+        raise ValidationError(
+            {
+                "disposition_reason": ValidationError(
+                    _("Give the reason for the disposition."), code="reason_required"
+                )
+            }
+        )
     nc = NonConformance.objects.select_for_update().get(pk=nonconformance.pk)
     with audit_context(actor=user, reason=reason):
         nc.disposition, nc.disposition_reason = disposition, reason.strip()
@@ -79,8 +102,10 @@ def nonconformances_from_chart(*, chart: ControlChart, user=None) -> list[NonCon
     if not chart.signals:
         return []
     by_run = {p.run_id: p for p in chart.points}
-    runs = {r.pk: r for r in BenchRun.objects.filter(pk__in=list(by_run))
-            .select_related("device__batch")}
+    runs = {
+        r.pk: r
+        for r in BenchRun.objects.filter(pk__in=list(by_run)).select_related("device__batch")
+    }
     created = []
     for sig in chart.signals:
         batches: dict[int, list] = {}
@@ -90,22 +115,40 @@ def nonconformances_from_chart(*, chart: ControlChart, user=None) -> list[NonCon
                 batches.setdefault(run.device.batch_id, []).append(run)
         for batch_runs in batches.values():
             first = batch_runs[0]
-            pts = [{"run_id": r.pk, "seq": by_run[r.pk].seq, "serial": by_run[r.pk].serial,
-                    "sigma_deg": by_run[r.pk].sigma} for r in batch_runs]
-            text = _("%(rule)s: %(text)s Points %(first)s–%(last)s of the control chart of "
-                     "%(group)s.") % {
-                "rule": sig.rule, "text": sig.text, "first": sig.first_seq,
-                "last": sig.last_seq, "group": chart.group.label if chart.group else ""}
-            nc, new = nonconformance_open(batch=first.device.batch, rule=sig.rule,
-                                          first_run=first, points=pts, description=text,
-                                          user=user)
+            pts = [
+                {
+                    "run_id": r.pk,
+                    "seq": by_run[r.pk].seq,
+                    "serial": by_run[r.pk].serial,
+                    "sigma_deg": by_run[r.pk].sigma,
+                }
+                for r in batch_runs
+            ]
+            text = _(
+                "%(rule)s: %(text)s Points %(first)s–%(last)s of the control chart of %(group)s."
+            ) % {
+                "rule": sig.rule,
+                "text": sig.text,
+                "first": sig.first_seq,
+                "last": sig.last_seq,
+                "group": chart.group.label if chart.group else "",
+            }
+            nc, new = nonconformance_open(
+                batch=first.device.batch,
+                rule=sig.rule,
+                first_run=first,
+                points=pts,
+                description=text,
+                user=user,
+            )
             if new:
                 created.append(nc)
     return created
 
 
-def nonconformances_check(*, device_model_id: int, profile_id: int | None,
-                          user=None) -> list[NonConformance]:
+def nonconformances_check(
+    *, device_model_id: int, profile_id: int | None, user=None
+) -> list[NonConformance]:
     """Check the control chart of one model and profile (every point) and open what fires."""
     f = StatsFilter(device_model=device_model_id, profile=profile_id)
     chart = control_chart(f, points=100_000)

@@ -16,10 +16,12 @@ __all__ = ["control_rules_check"]
 def control_rules_check(run_id: int) -> int:
     """Check the control chart of run `run_id`'s model and profile and open the
     non-conformances its run rules signal (idempotent); returns how many were opened."""
-    row = (BenchRun.objects.filter(pk=run_id)
-           .values("device__device_model_id", "profile_id").first())
+    row = BenchRun.objects.filter(pk=run_id).values("device__device_model_id", "profile_id").first()
     if row is None:
         return 0
     with audit_context(reason="control-chart run rules"):
-        return len(services.nonconformances_check(
-            device_model_id=row["device__device_model_id"], profile_id=row["profile_id"]))
+        return len(
+            services.nonconformances_check(
+                device_model_id=row["device__device_model_id"], profile_id=row["profile_id"]
+            )
+        )

@@ -10,8 +10,12 @@ urlpatterns = [
     path("stats/batches/<int:pk>/export.<str:fmt>", views.batch_export, name="batch_export"),
     path("stats/devices/<int:pk>/", views.DeviceStatsView.as_view(), name="device"),
     path("stats/devices/<int:pk>/export.<str:fmt>", views.device_export, name="device_export"),
-    path("stats/nonconformances/", views.NonConformanceListView.as_view(),
-         name="nonconformance_list"),
-    path("stats/nonconformances/<int:pk>/", views.NonConformanceDetailView.as_view(),
-         name="nonconformance"),
+    path(
+        "stats/nonconformances/", views.NonConformanceListView.as_view(), name="nonconformance_list"
+    ),
+    path(
+        "stats/nonconformances/<int:pk>/",
+        views.NonConformanceDetailView.as_view(),
+        name="nonconformance",
+    ),
 ]

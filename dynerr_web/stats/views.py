@@ -44,8 +44,7 @@ __all__ = [
 
 _FORMATS = {
     "csv": ("text/csv; charset=utf-8", exports.to_csv),
-    "xlsx": ("application/vnd.openxmlformats-officedocument.spreadsheetml.sheet",
-             exports.to_xlsx),
+    "xlsx": ("application/vnd.openxmlformats-officedocument.spreadsheetml.sheet", exports.to_xlsx),
 }
 
 
@@ -71,13 +70,18 @@ def _filter_bar(form: StatsFilterForm) -> list[dict]:
         if isinstance(field, forms.ModelChoiceField):
             options = [("", str(field.empty_label), current == "")] + [
                 (str(obj.pk), field.label_from_instance(obj), str(obj.pk) == current)
-                for obj in field.queryset]
+                for obj in field.queryset
+            ]
             # The <option> elements joined here, escaped as the template would: one template
             # loop per option cost more than the figures with a thousand batches.
             item["options"] = format_html_join(
-                "", '<option value="{}"{}>{}</option>',
-                ((value, " selected" if selected else "", label)
-                 for value, label, selected in options))
+                "",
+                '<option value="{}"{}>{}</option>',
+                (
+                    (value, " selected" if selected else "", label)
+                    for value, label, selected in options
+                ),
+            )
         out.append(item)
     return out
 
@@ -111,9 +115,13 @@ class DashboardView(RoleRequiredMixin, TemplateView):
         # The filters without the batch table's page: what the exports and links carry.
         params = self.request.GET.copy()
         params.pop("page", None)
-        ctx.update(filter_form=form, filter_bar=_filter_bar(form), dash=dash,
-                   query=params.urlencode(),
-                   nonconformances=selectors.nonconformances(open_only=True, limit=20))
+        ctx.update(
+            filter_form=form,
+            filter_bar=_filter_bar(form),
+            dash=dash,
+            query=params.urlencode(),
+            nonconformances=selectors.nonconformances(open_only=True, limit=20),
+        )
         if dash is not None:
             tables = {t.key: t for t in exports.dashboard_tables(dash)}
             ctx.update(
@@ -123,7 +131,8 @@ class DashboardView(RoleRequiredMixin, TemplateView):
                 histogram_rows=tables["histogram"].rows,
                 # The batch table a page at a time (``?page=``, the filters kept in the links).
                 batch_page=Paginator(dash.batches, BATCHES_PER_PAGE).get_page(
-                    self.request.GET.get("page")),
+                    self.request.GET.get("page")
+                ),
                 # /stats/batches/<id>/ for each of a few hundred rows, without a reverse() each.
                 stats_root=reverse("stats:dashboard"),
             )
@@ -139,9 +148,12 @@ class BatchStatsView(RoleRequiredMixin, TemplateView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         detail = selectors.batch_detail(kwargs["pk"])
-        ctx.update(detail=detail, batch=detail.batch,
-                   plot_data=plots.batch_plot_data(detail),
-                   nonconformances=selectors.nonconformances(batch_id=detail.batch.pk))
+        ctx.update(
+            detail=detail,
+            batch=detail.batch,
+            plot_data=plots.batch_plot_data(detail),
+            nonconformances=selectors.nonconformances(batch_id=detail.batch.pk),
+        )
         return ctx
 
 
@@ -154,17 +166,19 @@ class DeviceStatsView(RoleRequiredMixin, TemplateView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         history = selectors.device_history(kwargs["pk"])
-        ctx.update(history=history, device=history.device,
-                   plot_data=plots.device_plot_data(history))
+        ctx.update(
+            history=history, device=history.device, plot_data=plots.device_plot_data(history)
+        )
         return ctx
 
 
 class DispositionForm(forms.Form):
     disposition = forms.ChoiceField(
-        label=_("Disposition"),
-        choices=[c for c in Disposition.choices if c[0] != Disposition.OPEN])
-    reason = forms.CharField(label=_("Reason"), max_length=2000,
-                             widget=forms.Textarea(attrs={"rows": 3}))
+        label=_("Disposition"), choices=[c for c in Disposition.choices if c[0] != Disposition.OPEN]
+    )
+    reason = forms.CharField(
+        label=_("Reason"), max_length=2000, widget=forms.Textarea(attrs={"rows": 3})
+    )
 
 
 class NonConformanceListView(RoleRequiredMixin, TemplateView):
@@ -176,7 +190,8 @@ class NonConformanceListView(RoleRequiredMixin, TemplateView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         ctx["nonconformances"] = selectors.nonconformances(
-            open_only=self.request.GET.get("open") == "1")
+            open_only=self.request.GET.get("open") == "1"
+        )
         return ctx
 
 
@@ -190,8 +205,11 @@ class NonConformanceDetailView(RoleRequiredMixin, TemplateView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         nc = selectors.nonconformance(kwargs["pk"])
-        ctx.update(nc=nc, form=kwargs.get("form") or DispositionForm(),
-                   can_dispose=has_role(self.request.user, LEADS))
+        ctx.update(
+            nc=nc,
+            form=kwargs.get("form") or DispositionForm(),
+            can_dispose=has_role(self.request.user, LEADS),
+        )
         return ctx
 
     def post(self, request, *args, **kwargs):
@@ -201,11 +219,19 @@ class NonConformanceDetailView(RoleRequiredMixin, TemplateView):
                 services.nonconformance_dispose(
                     nonconformance=selectors.nonconformance(kwargs["pk"]),
                     disposition=form.cleaned_data["disposition"],
-                    reason=form.cleaned_data["reason"], user=request.user)
+                    reason=form.cleaned_data["reason"],
+                    user=request.user,
+                )
             except ValidationError as e:
                 for field, errors in e.message_dict.items():
-                    form.add_error("reason" if field == "disposition_reason" else
-                                   field if field in form.fields else None, errors)
+                    form.add_error(
+                        "reason"
+                        if field == "disposition_reason"
+                        else field
+                        if field in form.fields
+                        else None,
+                        errors,
+                    )
             else:
                 return redirect("stats:nonconformance", pk=kwargs["pk"])
         return self.render_to_response(self.get_context_data(form=form, **kwargs))
@@ -218,9 +244,11 @@ def dashboard_export(request, fmt: str):
     if f is None:
         return HttpResponseBadRequest(
             "; ".join(f"{k}: {' '.join(v)}" for k, v in form.errors.items()),
-            content_type="text/plain; charset=utf-8")
-    tables = exports.dashboard_tables(selectors.dashboard(f), labels=_filter_labels(form),
-                                      devices=selectors.device_rows(f))
+            content_type="text/plain; charset=utf-8",
+        )
+    tables = exports.dashboard_tables(
+        selectors.dashboard(f), labels=_filter_labels(form), devices=selectors.device_rows(f)
+    )
     return _download(tables, fmt, "dynerr-stats")
 
 
@@ -233,5 +261,4 @@ def batch_export(request, pk: int, fmt: str):
 @role_required(read=MANAGEMENT)
 def device_export(request, pk: int, fmt: str):
     history = selectors.device_history(pk)
-    return _download(exports.device_tables(history), fmt,
-                     f"dynerr-device-{history.device.serial}")
+    return _download(exports.device_tables(history), fmt, f"dynerr-device-{history.device.serial}")

@@ -34,8 +34,12 @@ def _write_pair_csv(path, t, x, y):
 
 def test_python_m_analysis_runs_and_prints_help():
     proc = subprocess.run(
-        [sys.executable, "-m", "analysis", "--help"], cwd=REPO, capture_output=True,
-        text=True, timeout=60, check=False,
+        [sys.executable, "-m", "analysis", "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert proc.returncode == 0
     for name in SUBCOMMANDS:
@@ -63,9 +67,23 @@ def test_evaluate_json_on_a_csv_gives_the_known_sigma(tmp_path, capsys):
     code, out, err = _run(capsys, "evaluate", str(log), "--json", "--band", "0.4", "0.6")
     assert code == 0, err
     d = json.loads(out)
-    for key in ("sigma_deg", "mean_deg", "rms_deg", "sigma_time_deg", "sigma_ci95_deg", "dof",
-                "n", "fs_hz", "duration_s", "bands", "findings", "latency", "method",
-                "resolution_hz", "analysis_version"):
+    for key in (
+        "sigma_deg",
+        "mean_deg",
+        "rms_deg",
+        "sigma_time_deg",
+        "sigma_ci95_deg",
+        "dof",
+        "n",
+        "fs_hz",
+        "duration_s",
+        "bands",
+        "findings",
+        "latency",
+        "method",
+        "resolution_hz",
+        "analysis_version",
+    ):
         assert key in d
     sigma = 0.3 / math.sqrt(2)
     assert d["sigma_deg"] == pytest.approx(sigma, rel=0.01)
@@ -149,8 +167,9 @@ def test_profile_writes_a_table_that_reads_back(tmp_path, capsys):
     code, out, err = _run(capsys, "profile", "--paper", "--out", str(out_csv), "--json")
     assert code == 0, err
     first = json.loads(out)["profile"]
-    code, out, _ = _run(capsys, "profile", "--table", str(out_csv), "--band", "0.05", "0.6",
-                        "--json")
+    code, out, _ = _run(
+        capsys, "profile", "--table", str(out_csv), "--band", "0.05", "0.6", "--json"
+    )
     again = json.loads(out)["profile"]
     assert again["sigma_deg"] == pytest.approx(first["sigma_deg"], rel=1e-6)
 
@@ -158,8 +177,20 @@ def test_profile_writes_a_table_that_reads_back(tmp_path, capsys):
 def test_program_writes_a_time_table_with_the_programs_variance(tmp_path, capsys):
     # Truth: the written angle column's variance equals Σ A_i²/2 (whole period, exact).
     table = tmp_path / "prog.csv"
-    code, out, err = _run(capsys, "program", "--paper", "--seed", "7", "--duration", "300",
-                          "--fs", "10", "--out", str(table), "--json")
+    code, out, err = _run(
+        capsys,
+        "program",
+        "--paper",
+        "--seed",
+        "7",
+        "--duration",
+        "300",
+        "--fs",
+        "10",
+        "--out",
+        str(table),
+        "--json",
+    )
     assert code == 0, err
     prog = json.loads(out)["program"]
     data = np.loadtxt(table, delimiter=",", comments=("#", "t_s"), usecols=(1,))
@@ -170,9 +201,22 @@ def test_program_writes_a_time_table_with_the_programs_variance(tmp_path, capsys
 def test_simulate_then_evaluate_recovers_the_analytic_sigma(tmp_path, capsys):
     # Truth: the simulator's analytic σ of its device on the program (simulate.py).
     log = tmp_path / "incl.csv"
-    code, out, err = _run(capsys, "simulate", "--device", "inclinometer", "--paper",
-                          "--seed", "3", "--fs", "10", "--duration", "600",
-                          "--out", str(log), "--json")
+    code, out, err = _run(
+        capsys,
+        "simulate",
+        "--device",
+        "inclinometer",
+        "--paper",
+        "--seed",
+        "3",
+        "--fs",
+        "10",
+        "--duration",
+        "600",
+        "--out",
+        str(log),
+        "--json",
+    )
     assert code == 0, err
     sim = json.loads(out)["simulation"]
     code, out, err = _run(capsys, "evaluate", str(log), "--json")
@@ -183,9 +227,26 @@ def test_simulate_then_evaluate_recovers_the_analytic_sigma(tmp_path, capsys):
 
 def test_simulate_a_compass_as_nmea_and_evaluate_the_heading(tmp_path, capsys):
     dev, bench = tmp_path / "compass.nmea", tmp_path / "bench.csv"
-    code, out, err = _run(capsys, "simulate", "--device", "compass", "--paper", "--axis", "yaw",
-                          "--seed", "5", "--duration", "600", "--format", "nmea",
-                          "--out", str(dev), "--bench-out", str(bench), "--json")
+    code, out, err = _run(
+        capsys,
+        "simulate",
+        "--device",
+        "compass",
+        "--paper",
+        "--axis",
+        "yaw",
+        "--seed",
+        "5",
+        "--duration",
+        "600",
+        "--format",
+        "nmea",
+        "--out",
+        str(dev),
+        "--bench-out",
+        str(bench),
+        "--json",
+    )
     assert code == 0, err
     sim = json.loads(out)["simulation"]
     code, out, err = _run(capsys, "evaluate", str(dev), "--bench", str(bench), "--json")
@@ -200,9 +261,16 @@ def test_evaluate_a_real_gyrocompass_against_a_seapath(real_data, capsys):
     # Truth: SOURCE.md of openrvdas-nbp1406: gyro minus s330 heading, mean +0.006°, std 0.30°
     # over 624 s (checked there independently of this code).
     folder = real_data / "openrvdas-nbp1406"
-    code, out, err = _run(capsys, "evaluate", str(folder / "NBP1406_gyr1-2014-08-01.log"),
-                          "--bench", str(folder / "NBP1406_s330-2014-08-01.log"),
-                          "--quantity", "heading", "--json")
+    code, out, err = _run(
+        capsys,
+        "evaluate",
+        str(folder / "NBP1406_gyr1-2014-08-01.log"),
+        "--bench",
+        str(folder / "NBP1406_s330-2014-08-01.log"),
+        "--quantity",
+        "heading",
+        "--json",
+    )
     assert code == 0, err
     d = json.loads(out)
     assert d["heading"] is True
@@ -214,8 +282,17 @@ def test_evaluate_a_real_gyrocompass_against_a_seapath(real_data, capsys):
 def test_profile_from_a_real_ship_roll_record(real_data, capsys):
     # Truth: SOURCE.md of tsss-hakusan: roll std 270 (counts), Welch peak at 0.059 Hz.
     rec = real_data / "tsss-hakusan" / "HAKUSAN.txt"
-    code, out, err = _run(capsys, "profile", "--record", str(rec), "--record-fs", "1",
-                          "--channel", "Rolling", "--json")
+    code, out, err = _run(
+        capsys,
+        "profile",
+        "--record",
+        str(rec),
+        "--record-fs",
+        "1",
+        "--channel",
+        "Rolling",
+        "--json",
+    )
     assert code == 0, err
     p = json.loads(out)["profile"]
     assert p["sigma_deg"] == pytest.approx(270, rel=0.01)

@@ -18,9 +18,11 @@ def quiet(n=36, seed=0):
 
 
 def signals(x, rule_set, rule):
-    return [(s.start, s.stop, s.points)
-            for s in run_rules(x, centre=0.0, sigma=1.0, rule_set=rule_set).signals
-            if s.rule == rule]
+    return [
+        (s.start, s.stop, s.points)
+        for s in run_rules(x, centre=0.0, sigma=1.0, rule_set=rule_set).signals
+        if s.rule == rule
+    ]
 
 
 @pytest.mark.parametrize("rule_set", ["western_electric", "nelson"])
@@ -122,8 +124,9 @@ def test_a_long_run_is_one_signal_from_first_to_last_point():
 def test_warning_and_control_limits_are_two_and_three_sigma():
     r = run_rules(quiet(), centre=10.0, sigma=0.5, rule_set="none")
     # truth: c ± 2σ and c ± 3σ
-    assert (r.lower_control, r.lower_warning, r.upper_warning, r.upper_control) == \
-        pytest.approx((8.5, 9.0, 11.0, 11.5), abs=1e-12)
+    assert (r.lower_control, r.lower_warning, r.upper_warning, r.upper_control) == pytest.approx(
+        (8.5, 9.0, 11.0, 11.5), abs=1e-12
+    )
     assert r.signals == () and RULE_SETS["none"] == ()
 
 
@@ -133,8 +136,13 @@ def test_zones_scale_with_centre_and_sigma():
     # truth: the same pattern in another unit signals identically
     r = run_rules(5.0 + 0.2 * x, centre=5.0, sigma=0.2, rule_set="nelson")
     assert [(s.rule, s.points) for s in r.signals] == [("N1", (10,))]
-    assert r.to_dict()["signals"][0] == {"rule": "N1", "text": "One point beyond 3 sigma.",
-                                         "start": 10, "stop": 10, "points": [10]}
+    assert r.to_dict()["signals"][0] == {
+        "rule": "N1",
+        "text": "One point beyond 3 sigma.",
+        "start": 10,
+        "stop": 10,
+        "points": [10],
+    }
 
 
 def test_sigma_from_moving_range_matches_monte_carlo():
@@ -143,9 +151,14 @@ def test_sigma_from_moving_range_matches_monte_carlo():
     assert sigma_from_moving_range(x) == pytest.approx(2.0, rel=0.015)
 
 
-@pytest.mark.parametrize("kwargs", [{"centre": 0.0, "sigma": 0.0},
-                                    {"centre": np.nan, "sigma": 1.0},
-                                    {"centre": 0.0, "sigma": 1.0, "rule_set": "iso"}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"centre": 0.0, "sigma": 0.0},
+        {"centre": np.nan, "sigma": 1.0},
+        {"centre": 0.0, "sigma": 1.0, "rule_set": "iso"},
+    ],
+)
 def test_bad_zones_or_rule_set_are_refused(kwargs):
     with pytest.raises(AnalysisError):
         run_rules(quiet(), **kwargs)

@@ -175,22 +175,25 @@ def test_it_rejects_unsorted_time():
 
 # --- the harmonic file-name grammar (one definition for the CLI and the web upload) ---------
 
-@pytest.mark.parametrize(("name", "cell"), [
-    ("amp2.5_per10s", (2.5, 10.0)),          # no extension: ".5_per10s" is not one
-    ("amp2.5_per10s.csv", (2.5, 10.0)),
-    ("ampl5_T7", (5.0, 7.0)),
-    ("run_T7_A5.nmea", (5.0, 7.0)),          # period first
-    ("A5_T7.csv", (5.0, 7.0)),
-    ("A5T7.csv", (5.0, 7.0)),                # back to back
-    ("run_a2.5_t10s.nmea", (2.5, 10.0)),
-    ("ampl10-period3.txt", (10.0, 3.0)),
-    ("A2p5_T10.log", (2.5, 10.0)),           # p as the decimal mark
-    ("A2,5_T10.log", (2.5, 10.0)),
-    ("incl_A10deg_T3.5s.csv", (10.0, 3.5)),
-    ("logs/data_T5.csv", (None, 5.0)),       # "data" is a word, not the amplitude keyword
-    ("bench_run.csv", (None, None)),
-])
+
+@pytest.mark.parametrize(
+    ("name", "cell"),
+    [
+        ("amp2.5_per10s", (2.5, 10.0)),  # no extension: ".5_per10s" is not one
+        ("amp2.5_per10s.csv", (2.5, 10.0)),
+        ("ampl5_T7", (5.0, 7.0)),
+        ("run_T7_A5.nmea", (5.0, 7.0)),  # period first
+        ("A5_T7.csv", (5.0, 7.0)),
+        ("A5T7.csv", (5.0, 7.0)),  # back to back
+        ("run_a2.5_t10s.nmea", (2.5, 10.0)),
+        ("ampl10-period3.txt", (10.0, 3.0)),
+        ("A2p5_T10.log", (2.5, 10.0)),  # p as the decimal mark
+        ("A2,5_T10.log", (2.5, 10.0)),
+        ("incl_A10deg_T3.5s.csv", (10.0, 3.5)),
+        ("logs/data_T5.csv", (None, 5.0)),  # "data" is a word, not the amplitude keyword
+        ("bench_run.csv", (None, None)),
+    ],
+)
 def test_harmonic_cell_from_name_reads_both_orders_and_every_keyword(name, cell):
     # Truth: the amplitude and period written in the name by hand.
     assert harmonic_cell_from_name(name) == cell
-

@@ -12,9 +12,14 @@ def _ch(values):
 
 
 def test_columns_are_found_by_name_and_summarised():
-    got = environment_from_channels({
-        "reference": _ch([0, 1]), "Temperature_C": _ch([20.0, 21.0, np.nan, 23.0]),
-        "rh_pct": _ch([40.0, 50.0]), "other": _ch([1.0])})
+    got = environment_from_channels(
+        {
+            "reference": _ch([0, 1]),
+            "Temperature_C": _ch([20.0, 21.0, np.nan, 23.0]),
+            "rh_pct": _ch([40.0, 50.0]),
+            "other": _ch([1.0]),
+        }
+    )
     t = got["temperature"]
     # truth: mean/min/max of the finite samples by hand: (20 + 21 + 23) / 3
     assert t.column == "Temperature_C" and (t.n, t.n_missing) == (3, 1)

@@ -442,8 +442,14 @@ def test_fast_pass_with_rmc_fixes_and_no_prefix(tmp_path):
 
 
 def test_nmea_channels_carry_the_file_line_of_each_sample(tmp_path):
-    lines = [_s("HEHDT,10.0,T", _iso(0)), "# c", _s("HEHDT,11.0,T", _iso(1)), "",
-             _s("HEHDT,,T", _iso(2)), _s("HEHDT,12.0,T", _iso(3))]
+    lines = [
+        _s("HEHDT,10.0,T", _iso(0)),
+        "# c",
+        _s("HEHDT,11.0,T", _iso(1)),
+        "",
+        _s("HEHDT,,T", _iso(2)),
+        _s("HEHDT,12.0,T", _iso(3)),
+    ]
     rec = read_log(_write(tmp_path, lines))
     # counted by hand: samples on lines 1, 3, 6 (line 5 has an empty field)
     np.testing.assert_array_equal(rec.channels["heading"].lines, [1, 3, 6])
@@ -453,8 +459,9 @@ def test_nmea_channels_carry_the_file_line_of_each_sample(tmp_path):
 def test_fast_pass_values_are_the_decimals_written(tmp_path):
     # truth: float() of each field as written (the correctly rounded binary value)
     rng = np.random.default_rng(3)
-    texts = [f"{v:.{d}f}" for v, d in zip(rng.uniform(0, 360, 500), rng.integers(0, 9, 500),
-                                           strict=True)]
+    texts = [
+        f"{v:.{d}f}" for v, d in zip(rng.uniform(0, 360, 500), rng.integers(0, 9, 500), strict=True)
+    ]
     texts += ["+0.5", "-0.0", "007.250", ".5", "5.", "359.999999999"]
     texts = [t for t in texts if 0 <= float(t) <= 360]
     lines = [_s(f"HEHDT,{t},T", _iso(k)) for k, t in enumerate(texts)]
@@ -474,13 +481,16 @@ def test_real_logs_read_the_same_on_both_passes(real_data):
 EDGE_LOGS = {
     "all-bad-checksums": [_s(f"HEHDT,{k}.0,T", _iso(k))[:-2] + "00" for k in range(50)],
     "one-line": [_s("HEHDT,1.0,T", _iso(0))],
-    "only-gga": [_s("GPGGA,120000.00,5000.0,N,00100.0,E,1,8,0.9,10.0,M,,,,", _iso(k))
-                 for k in range(5)],
+    "only-gga": [
+        _s("GPGGA,120000.00,5000.0,N,00100.0,E,1,8,0.9,10.0,M,,,,", _iso(k)) for k in range(5)
+    ],
     "only-comments": ["# a", "# b"],
     "no-prefix-fs": [_s(f"HEHDT,{k}.0,T") for k in range(10)],
     "all-empty-fields": [_s("HEHDT,,T", _iso(k)) for k in range(5)],
-    "bad-prefix-dates": [_s("HEHDT,1.0,T", "2024-13-01T00:00:00.0Z"),
-                         _s("HEHDT,2.0,T", "2024-02-30T00:00:00.0Z")],
+    "bad-prefix-dates": [
+        _s("HEHDT,1.0,T", "2024-13-01T00:00:00.0Z"),
+        _s("HEHDT,2.0,T", "2024-02-30T00:00:00.0Z"),
+    ],
 }
 
 
@@ -492,8 +502,11 @@ def test_edge_logs_read_or_fail_alike_on_both_passes(tmp_path, name):
 
 
 def test_an_invalid_logger_date_rejects_the_line_with_its_reason(tmp_path):
-    lines = [_s("HEHDT,1.0,T", _iso(0)), _s("HEHDT,2.0,T", "2024-02-30T10:00:01.0Z"),
-             _s("HEHDT,3.0,T", _iso(2))]
+    lines = [
+        _s("HEHDT,1.0,T", _iso(0)),
+        _s("HEHDT,2.0,T", "2024-02-30T10:00:01.0Z"),
+        _s("HEHDT,3.0,T", _iso(2)),
+    ]
     rec = read_log(_write(tmp_path, lines))
     np.testing.assert_array_equal(rec.channels["heading"].values, [1.0, 3.0])
     (bad,) = rec.rejected

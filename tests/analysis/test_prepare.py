@@ -426,7 +426,8 @@ def test_sub_sample_latency_compensation_keeps_a_white_noise(seed):
     t = np.arange(0.0, 600.0, 0.1)
     e = 0.05 * rng.standard_normal(t.size)
     pair = align(
-        _channel("x", t, _motion(t)), _channel("y", t, _motion(t - 0.037) + e),
+        _channel("x", t, _motion(t)),
+        _channel("y", t, _motion(t - 0.037) + e),
         compensate_latency=True,
     )
     assert pair.latency_s == pytest.approx(0.037, abs=0.002) and pair.clock == "device"

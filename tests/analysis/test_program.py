@@ -289,16 +289,21 @@ def test_a_deficit_in_a_weak_merged_band_is_seen_with_its_own_level(program):
     assert d["sub_bands"][own.index(band)]["level_db"] == levels[band[:2]]
 
 
-@pytest.mark.parametrize(("limits", "problems"), [
-    ({}, {}),
-    ({"max_angle_deg": 20.0, "f_min_hz": 0.0, "f_max_hz": 2.0}, {}),
-    ({"max_rate_dps": 0.0}, {"max_rate_dps": "not_positive"}),
-    ({"max_accel_dps2": float("inf")}, {"max_accel_dps2": "not_positive"}),
-    ({"f_min_hz": -0.1}, {"f_min_hz": "negative"}),
-    ({"f_min_hz": 1.0, "f_max_hz": 1.0}, {"f_max_hz": "empty_range"}),
-    ({"max_angle_deg": -1.0, "f_min_hz": 2.0, "f_max_hz": 1.0},
-     {"max_angle_deg": "not_positive", "f_max_hz": "empty_range"}),
-])
+@pytest.mark.parametrize(
+    ("limits", "problems"),
+    [
+        ({}, {}),
+        ({"max_angle_deg": 20.0, "f_min_hz": 0.0, "f_max_hz": 2.0}, {}),
+        ({"max_rate_dps": 0.0}, {"max_rate_dps": "not_positive"}),
+        ({"max_accel_dps2": float("inf")}, {"max_accel_dps2": "not_positive"}),
+        ({"f_min_hz": -0.1}, {"f_min_hz": "negative"}),
+        ({"f_min_hz": 1.0, "f_max_hz": 1.0}, {"f_max_hz": "empty_range"}),
+        (
+            {"max_angle_deg": -1.0, "f_min_hz": 2.0, "f_max_hz": 1.0},
+            {"max_angle_deg": "not_positive", "f_max_hz": "empty_range"},
+        ),
+    ],
+)
 def test_bench_limit_problems_is_what_bench_limits_refuses(limits, problems):
     from analysis.program import bench_limit_problems
 

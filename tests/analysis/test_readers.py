@@ -487,8 +487,10 @@ MAGIC = {
     "zip": (b"PK\x03\x04" + bytes(26), "a zip archive: extract the log"),
     "bz2": (b"BZh91AY&SY" + bytes(20), "a bzip2-compressed file: decompress it"),
     "xz": (b"\xfd7zXZ\x00" + bytes(20), "an xz-compressed file"),
-    "jpg": (b"\xff\xd8\xff\xe0\x00\x10JFIF\x00" + bytes(40),
-            "not a text log (looks like JPEG image)"),
+    "jpg": (
+        b"\xff\xd8\xff\xe0\x00\x10JFIF\x00" + bytes(40),
+        "not a text log (looks like JPEG image)",
+    ),
     "png": (b"\x89PNG\r\n\x1a\n" + bytes(30), "not a text log (looks like PNG image)"),
     "pdf": (b"%PDF-1.7\n%\xe2\xe3\xcf\xd3\n1 0 obj\n", "not a text log (looks like PDF document)"),
     "nul": (b"t,x,y\n0,1,2\n1,\x00\x00,2\n", "not a text log (NUL byte at byte 14"),
@@ -532,8 +534,9 @@ def test_control_bytes_of_a_binary_without_magic_are_refused(tmp_path):
 def test_npz_round_trip_gives_back_the_record(tmp_path):
     from analysis.readers import read_npz
 
-    path = _write(tmp_path, "r.csv", "timestamp,x,y\n2024-05-01T10:00:00Z,1,2\n"
-                  "2024-05-01T10:00:00.5Z,3,4\n")
+    path = _write(
+        tmp_path, "r.csv", "timestamp,x,y\n2024-05-01T10:00:00Z,1,2\n2024-05-01T10:00:00.5Z,3,4\n"
+    )
     rec = read_log(path)
     back = read_npz(rec.to_npz(tmp_path / "r.npz"))
     # truth: the record itself, field by field and bit for bit
@@ -550,9 +553,19 @@ def test_npz_of_something_else_is_a_log_format_error(tmp_path):
         read_npz(path)
 
 
-FAST_VARIANTS = ["comma", "comments-and-blank-lines", "crlf-and-bom", "excel-trailing-delimiters",
-                 "trailing-delimiters-rows-only", "tab-units", "whitespace", "iso-time",
-                 "text-column", "quoted-header", "reference-only"]
+FAST_VARIANTS = [
+    "comma",
+    "comments-and-blank-lines",
+    "crlf-and-bom",
+    "excel-trailing-delimiters",
+    "trailing-delimiters-rows-only",
+    "tab-units",
+    "whitespace",
+    "iso-time",
+    "text-column",
+    "quoted-header",
+    "reference-only",
+]
 
 
 @pytest.mark.parametrize("name", FAST_VARIANTS)
@@ -614,7 +627,10 @@ def _modules_after(code: str) -> set[str]:
     root = Path(__file__).resolve().parents[2]
     out = subprocess.run(
         [sys.executable, "-c", code + "\nimport sys, json; print(json.dumps(sorted(sys.modules)))"],
-        capture_output=True, text=True, check=True, cwd=root,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=root,
     )
     return set(json.loads(out.stdout.strip().splitlines()[-1]))
 
@@ -630,8 +646,9 @@ def test_cli_help_imports_neither_numpy_nor_the_readers():
 
 def test_reading_an_nmea_log_of_common_sentences_imports_neither_pandas_nor_pynmea2(tmp_path):
     path = tmp_path / "h.log"
-    path.write_text("".join(f"2024-03-01T10:00:{k:02d}.000Z $HEHDT,{k}.5,T*{_hdt(k)}\n"
-                            for k in range(20)))
+    path.write_text(
+        "".join(f"2024-03-01T10:00:{k:02d}.000Z $HEHDT,{k}.5,T*{_hdt(k)}\n" for k in range(20))
+    )
     mods = _modules_after(f"from analysis.readers import read_log; read_log({str(path)!r})")
     assert "pandas" not in mods and "pynmea2" not in mods
 
@@ -645,8 +662,10 @@ def _hdt(k):
 
 CSV_OPTION_CASES = [
     ("x,y\n1,2\n3,4\n", {"fs": 10.0}),
-    ("stamp;a;b;c\n0;1,5;2;9\n1;3;4;9\n", {"time_col": "stamp", "reference_col": "a",
-                                             "device_col": "c"}),
+    (
+        "stamp;a;b;c\n0;1,5;2;9\n1;3;4;9\n",
+        {"time_col": "stamp", "reference_col": "a", "device_col": "c"},
+    ),
     ("t,x,y\n0,1,2\n1,3,4\n", {"unit": "rad"}),
     ("t,x,y\n0,1,2\n1,3,4\n", {"delimiter": ";"}),
     ("t x y\n0 1,5 2\n1 3 4\n", {"delimiter": " ", "decimal": ","}),
@@ -674,8 +693,12 @@ def test_cli_evaluate_of_a_csv_imports_no_scipy(tmp_path):
     t = np.arange(4000) / 100.0
     x = 3.0 * np.sin(2 * np.pi * 0.2 * t)
     path = tmp_path / "pair.csv"
-    path.write_text("t,x,y\n" + "".join(f"{a:.2f},{b:.6f},{b + 0.01 * np.sin(a):.6f}\n"
-                                        for a, b in zip(t, x, strict=True)))
+    path.write_text(
+        "t,x,y\n"
+        + "".join(
+            f"{a:.2f},{b:.6f},{b + 0.01 * np.sin(a):.6f}\n" for a, b in zip(t, x, strict=True)
+        )
+    )
     mods = _modules_after(
         "import contextlib, io\nfrom analysis.cli import main\n"
         f"with contextlib.redirect_stdout(io.StringIO()):\n    main(['evaluate', {str(path)!r}])"
@@ -691,8 +714,9 @@ def test_unit_csv_only_converts_a_csv_and_leaves_an_nmea_log_in_degrees(tmp_path
     rec = read_log(csv_path, unit="rad", unit_csv_only=True)
     np.testing.assert_allclose(rec.channels["reference"].values, np.degrees([0.5, 1.0]))
     nmea_path = tmp_path / "h.log"
-    nmea_path.write_text("".join(f"2024-03-01T10:00:{k:02d}.000Z $HEHDT,{k}.5,T*{_hdt(k)}\n"
-                                 for k in range(20)))
+    nmea_path.write_text(
+        "".join(f"2024-03-01T10:00:{k:02d}.000Z $HEHDT,{k}.5,T*{_hdt(k)}\n" for k in range(20))
+    )
     with pytest.raises(LogFormatError, match="NMEA 0183 sends degrees"):
         read_log(nmea_path, unit="rad")
     rec = read_log(nmea_path, unit="rad", unit_csv_only=True)

@@ -41,8 +41,10 @@ def test_it_recovers_a_known_transfer_function_at_the_program_frequencies(method
     t = np.arange(warm + n) / FS
     freqs = np.array([0.05, 0.1, 0.15, 0.2, 0.3, 0.4])  # > 3·b apart
     rng = np.random.default_rng(1)
-    x = sum(3.0 * np.sin(2 * np.pi * f * t + p) for f, p in
-            zip(freqs, rng.uniform(0, 2 * np.pi, freqs.size), strict=True))
+    x = sum(
+        3.0 * np.sin(2 * np.pi * f * t + p)
+        for f, p in zip(freqs, rng.uniform(0, 2 * np.pi, freqs.size), strict=True)
+    )
     b, a = _second_order(0.5, 0.3, FS)
     y = signal.lfilter(b, a, x) + 0.01 * rng.standard_normal(t.size)
     x, y = x[warm:], y[warm:]
@@ -200,8 +202,9 @@ def test_predict_sigma_leaves_out_low_coherence_and_says_how_much_it_left_out():
     rng = np.random.default_rng(21)
     n = 6000
     t = np.arange(n) / FS
-    x = sum(2.0 * np.sin(2 * np.pi * f * t + rng.uniform(0, 6.3))
-            for f in np.linspace(0.05, 0.3, 6))
+    x = sum(
+        2.0 * np.sin(2 * np.pi * f * t + rng.uniform(0, 6.3)) for f in np.linspace(0.05, 0.3, 6)
+    )
     y = x + 0.3 * rng.standard_normal(n)
     pf = np.linspace(0.0, 1.0, 1001)
     pG = 4.0 * np.exp(-0.5 * ((pf - 0.35) / 0.12) ** 2)
@@ -213,8 +216,7 @@ def test_predict_sigma_leaves_out_low_coherence_and_says_how_much_it_left_out():
         # coverage is the reliable share of the predicted error variance, not of the profile
         assert p.coverage == pytest.approx(p.variance / naive.variance, rel=1e-9)
         assert naive.sigma == pytest.approx(p.sigma_with_unreliable, rel=1e-12)
-    welch = predict_sigma(frequency_response(x, y, FS, method="welch"), profile_f=pf,
-                          profile_G=pG)
+    welch = predict_sigma(frequency_response(x, y, FS, method="welch"), profile_f=pf, profile_G=pG)
     assert welch.sigma_with_unreliable > 10 * welch.sigma
     assert welch.coverage < 0.01
     assert any("left out" in s for s in welch.notes)

@@ -378,9 +378,22 @@ def test_to_dict_is_json_safe_and_has_the_cli_keys():
     x = _poly(np.arange(3000) / FS, [0.1, 0.2], [4.0, 2.0])
     ev = evaluate(x, x + 0.1 * rng.standard_normal(3000), FS, band=(0.05, 0.5))
     d = json.loads(json.dumps(ev.to_dict(), allow_nan=False))
-    for key in ("sigma_deg", "mean_deg", "rms_deg", "sigma_time_deg", "sigma_ci95_deg", "dof",
-                "n", "fs_hz", "duration_s", "bands", "findings", "method", "resolution_hz",
-                "analysis_version"):
+    for key in (
+        "sigma_deg",
+        "mean_deg",
+        "rms_deg",
+        "sigma_time_deg",
+        "sigma_ci95_deg",
+        "dof",
+        "n",
+        "fs_hz",
+        "duration_s",
+        "bands",
+        "findings",
+        "method",
+        "resolution_hz",
+        "analysis_version",
+    ):
         assert key in d
     assert d["sigma_deg"] == pytest.approx(ev.sigma)
     assert set(d["bands"]) == {"drift", "motion", "noise"}
@@ -393,9 +406,16 @@ def test_to_dict_is_json_safe_and_has_the_cli_keys():
 def test_evaluate_pair_carries_latency_and_sources():
     t = np.arange(3000) / FS
     x = _poly(t, [0.1, 0.2], [4.0, 2.0])
-    pair = SimpleNamespace(x=x, y=x + 0.05 * np.sin(2 * np.pi * t), fs=FS, heading=False,
-                           latency_s=0.12, latency_compensated=True,
-                           sources=("bench.csv", "dut.csv"), notes=("aligned",))
+    pair = SimpleNamespace(
+        x=x,
+        y=x + 0.05 * np.sin(2 * np.pi * t),
+        fs=FS,
+        heading=False,
+        latency_s=0.12,
+        latency_compensated=True,
+        sources=("bench.csv", "dut.csv"),
+        notes=("aligned",),
+    )
     ev = evaluate_pair(pair)
     assert ev.sigma == pytest.approx(0.05 / math.sqrt(2), rel=0.01)
     d = ev.to_dict()
@@ -564,8 +584,14 @@ def test_evaluate_pair_carries_the_pairs_own_findings_first():
     n = 3000
     x = _poly(np.arange(n) / FS, [0.1], [2.0])
     pair = SimpleNamespace(
-        x=x, y=x + 0.1 * rng.standard_normal(n), fs=FS, heading=False, latency_s=0.0,
-        latency_compensated=False, sources=("a.csv", "b.csv"), notes=(),
+        x=x,
+        y=x + 0.1 * rng.standard_normal(n),
+        fs=FS,
+        heading=False,
+        latency_s=0.0,
+        latency_compensated=False,
+        sources=("a.csv", "b.csv"),
+        notes=(),
         findings=({"code": "gap_resampled", "text": "A gap was resampled.", "gap_s": 1.5},),
     )
     ev = evaluate_pair(pair)

@@ -29,8 +29,12 @@ def axe_source() -> str:
         npm = shutil.which("npm")
         if npm is None:
             pytest.skip("npm is absent: cannot install axe-core")
-        subprocess.run([npm, "install", "--prefix", str(HERE), "--no-audit", "--no-fund"],
-                       check=True, capture_output=True, timeout=300)
+        subprocess.run(
+            [npm, "install", "--prefix", str(HERE), "--no-audit", "--no-fund"],
+            check=True,
+            capture_output=True,
+            timeout=300,
+        )
     return AXE.read_text(encoding="utf-8")
 
 
@@ -57,15 +61,19 @@ def _violations(page, axe_source: str) -> list[dict]:
         "tags => axe.run(document, {runOnly: {type: 'tag', values: tags}})"
         ".then(r => r.violations.map(v => ({id: v.id, impact: v.impact, help: v.help,"
         " nodes: v.nodes.slice(0, 3).map(n => n.target.join(' ') + ' :: '"
-        " + (n.failureSummary || '').slice(0, 160))})))", TAGS)
+        " + (n.failureSummary || '').slice(0, 160))})))",
+        TAGS,
+    )
     return result
 
 
-def test_main_pages_of_each_role_have_no_wcag_aa_violation(live_server, browser, axe_source,
-                                                          lab_key, settings):
+def test_main_pages_of_each_role_have_no_wcag_aa_violation(
+    live_server, browser, axe_source, lab_key, settings
+):
     settings.SITE_URL = live_server.url
-    draft = make_draft(operator=F.make_user(role=roles.QA_OPERATOR, first_name="Olga",
-                                            last_name="Petrova"))
+    draft = make_draft(
+        operator=F.make_user(role=roles.QA_OPERATOR, first_name="Olga", last_name="Petrova")
+    )
     run, device = draft.run, draft.run.device
     users = {
         roles.QA_OPERATOR: F.make_user(role=roles.QA_OPERATOR, username="op"),
@@ -73,13 +81,26 @@ def test_main_pages_of_each_role_have_no_wcag_aa_violation(live_server, browser,
         roles.MANAGER: F.make_user(role=roles.MANAGER, username="mgr"),
         roles.AUDITOR: F.make_user(role=roles.AUDITOR, username="aud"),
     }
-    common = ["/", "/runs/", f"/runs/{run.pk}/", "/devices/", f"/devices/{device.pk}/",
-              "/batches/", f"/batches/{device.batch_id}/", "/device-models/",
-              f"/certificates/{draft.pk}/", "/no-such-page/"]
+    common = [
+        "/",
+        "/runs/",
+        f"/runs/{run.pk}/",
+        "/devices/",
+        f"/devices/{device.pk}/",
+        "/batches/",
+        f"/batches/{device.batch_id}/",
+        "/device-models/",
+        f"/certificates/{draft.pk}/",
+        "/no-such-page/",
+    ]
     pages = {
         roles.QA_OPERATOR: [*common, "/runs/new/", "/benches/"],
-        roles.QA_LEAD: [*common, f"/devices/{device.pk}/edit/",
-                        f"/batches/{device.batch_id}/import/", "/benches/new/"],
+        roles.QA_LEAD: [
+            *common,
+            f"/devices/{device.pk}/edit/",
+            f"/batches/{device.batch_id}/import/",
+            "/benches/new/",
+        ],
         roles.MANAGER: [*common, "/runs/new/"],  # a 403 page too
         roles.AUDITOR: [*common, "/audit/", "/benches/"],
     }
@@ -91,8 +112,10 @@ def test_main_pages_of_each_role_have_no_wcag_aa_violation(live_server, browser,
     page = ctx.new_page()
     # The checker itself finds a known violation (the truth: an image without alt text and
     # grey #999 text on white, 2.8:1).
-    page.set_content('<html lang="en"><head><title>t</title></head><body><main>'
-                     '<img src="x.png"><p style="color:#999">faint</p></main></body></html>')
+    page.set_content(
+        '<html lang="en"><head><title>t</title></head><body><main>'
+        '<img src="x.png"><p style="color:#999">faint</p></main></body></html>'
+    )
     assert {"image-alt", "color-contrast"} <= {v["id"] for v in _violations(page, axe_source)}
     page.goto(f"{base}/login/")
     if v := _violations(page, axe_source):
@@ -110,7 +133,8 @@ def test_main_pages_of_each_role_have_no_wcag_aa_violation(live_server, browser,
 
 
 def test_a_phone_sees_sigma_and_the_reference_is_drawn_above_the_device(
-        live_server, browser, lab_key, settings, tmp_path):
+    live_server, browser, lab_key, settings, tmp_path
+):
     draft = make_draft()
     run = draft.run
     auditor = F.make_user(role=roles.AUDITOR, username="aud-phone")
@@ -124,10 +148,15 @@ def test_a_phone_sees_sigma_and_the_reference_is_drawn_above_the_device(
     page.screenshot(path=str(tmp_path / "phone-runs.png"), full_page=True)
     assert box is not None and box["x"] + box["width"] <= 390
     page.goto(f"{live_server.url}/runs/{run.pk}/")
-    page.wait_for_function("() => { const g = document.getElementById('plot-series');"
-                           " return g && g.data && g.data.length >= 3; }", timeout=20_000)
-    names = page.evaluate("() => document.getElementById('plot-series').data"
-                          ".filter(t => t.yaxis !== 'y2').map(t => t.name)")
+    page.wait_for_function(
+        "() => { const g = document.getElementById('plot-series');"
+        " return g && g.data && g.data.length >= 3; }",
+        timeout=20_000,
+    )
+    names = page.evaluate(
+        "() => document.getElementById('plot-series').data"
+        ".filter(t => t.yaxis !== 'y2').map(t => t.name)"
+    )
     # Plotly draws traces in order: the last one is on top.
     assert names[-1].startswith("reference") and names[0] == "device"
     ctx.close()

@@ -22,8 +22,6 @@ from tests.web.certificates.factories import make_draft, make_key
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 
 
-
-
 @pytest.fixture
 def lab_key(settings, tmp_path, media_root):
     settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
@@ -42,13 +40,14 @@ def _login(page, base, user):
     page.wait_for_url(f"{base}/")
 
 
-def test_the_lead_signs_and_the_auditor_downloads_and_verifies(live_server, browser, lab_key,
-                                                              tmp_path, settings):
+def test_the_lead_signs_and_the_auditor_downloads_and_verifies(
+    live_server, browser, lab_key, tmp_path, settings
+):
     settings.SITE_URL = live_server.url
-    operator = F.make_user(role=roles.QA_OPERATOR, username="olga", first_name="Olga",
-                           last_name="Petrova")
-    lead = F.make_user(role=roles.QA_LEAD, username="lev", first_name="Lev",
-                       last_name="Smirnov")
+    operator = F.make_user(
+        role=roles.QA_OPERATOR, username="olga", first_name="Olga", last_name="Petrova"
+    )
+    lead = F.make_user(role=roles.QA_LEAD, username="lev", first_name="Lev", last_name="Smirnov")
     auditor = F.make_user(role=roles.AUDITOR, username="anna")
     draft = make_draft(operator=operator)
     base = live_server.url

@@ -15,17 +15,30 @@ def _watch(page) -> list[str]:
     problems: list[str] = []
     # A resource that failed is reported by URL below (Chromium's console line has none);
     # the browser's own /favicon.ico probe on pages without an icon link is not ours.
-    page.on("console", lambda m: problems.append(m.text)
+    page.on(
+        "console",
+        lambda m: (
+            problems.append(m.text)
             if (m.type == "error" and not m.text.startswith("Failed to load resource"))
-            or "Content Security Policy" in m.text else None)
+            or "Content Security Policy" in m.text
+            else None
+        ),
+    )
     page.on("pageerror", lambda e: problems.append(str(e)))
-    page.on("response", lambda r: problems.append(f"{r.status} {r.url}")
-            if r.status >= 400 and not r.url.endswith("/favicon.ico") else None)
+    page.on(
+        "response",
+        lambda r: (
+            problems.append(f"{r.status} {r.url}")
+            if r.status >= 400 and not r.url.endswith("/favicon.ico")
+            else None
+        ),
+    )
     return problems
 
 
-def test_pages_work_under_the_policy(live_server, browser, media_root,
-                                     django_capture_on_commit_callbacks):
+def test_pages_work_under_the_policy(
+    live_server, browser, media_root, django_capture_on_commit_callbacks
+):
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run(program=F.make_program(duration_s=300))
     admin = F.make_user(role=roles.ADMIN, username="csp-admin")

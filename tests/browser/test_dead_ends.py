@@ -98,13 +98,14 @@ def test_a_visitor_switches_to_russian_on_the_login_page(live_server, browser, s
     assert errors == []
 
 
-def test_one_lead_and_one_operator_revoke_and_replace(live_server, browser, lab_key, shots,
-                                                     settings):
+def test_one_lead_and_one_operator_revoke_and_replace(
+    live_server, browser, lab_key, shots, settings
+):
     settings.SITE_URL = live_server.url
-    lead = F.make_user(role=roles.QA_LEAD, username="lev", first_name="Lev",
-                       last_name="Smirnov")
-    operator = F.make_user(role=roles.QA_OPERATOR, username="olga", first_name="Olga",
-                           last_name="Petrova")
+    lead = F.make_user(role=roles.QA_LEAD, username="lev", first_name="Lev", last_name="Smirnov")
+    operator = F.make_user(
+        role=roles.QA_OPERATOR, username="olga", first_name="Olga", last_name="Petrova"
+    )
     cert = make_issued(lead=lead, operator=operator)
     device_id = cert.run.device_id
     Device.objects.filter(pk=device_id).update(firmware="1.0")
@@ -162,11 +163,13 @@ def test_one_lead_and_one_operator_revoke_and_replace(live_server, browser, lab_
     assert errors == []
 
 
-def test_the_palmer_pair_is_sent_to_the_sea_trial_form(live_server, browser, real_data, shots,
-                                                      media_root):
+def test_the_palmer_pair_is_sent_to_the_sea_trial_form(
+    live_server, browser, real_data, shots, media_root
+):
     operator = F.make_user(role=roles.QA_OPERATOR, username="olga")
-    gyro = F.make_device(device_model=F.make_device_model(kind="gyrocompass", name="G1"),
-                         serial="GYR1")
+    gyro = F.make_device(
+        device_model=F.make_device_model(kind="gyrocompass", name="G1"), serial="GYR1"
+    )
     bench = F.make_bench(axis="yaw", code="YAW-1")
     profile = F.make_profile(axis="yaw", band=(0.05, 0.6))
     base = live_server.url
@@ -181,8 +184,7 @@ def test_the_palmer_pair_is_sent_to_the_sea_trial_form(live_server, browser, rea
     page.set_input_files("#id_bench_log", str(real_data / SEAPATH))
     # The check runs again when the bench log is chosen: wait for the pair's refusal, not for
     # the one the device log alone may have had a moment before.
-    refused = page.locator("[data-check-result=refused]",
-                           has_text="cannot show the motion band")
+    refused = page.locator("[data-check-result=refused]", has_text="cannot show the motion band")
     refused.wait_for(timeout=60_000)
     text = refused.inner_text()
     assert "cannot show the motion band up to 0.6 Hz" in text
@@ -196,8 +198,9 @@ def test_the_palmer_pair_is_sent_to_the_sea_trial_form(live_server, browser, rea
     assert errors == []
 
 
-def test_the_sea_trial_page_shows_latency_and_method(live_server, browser, real_data, shots,
-                                                    media_root):
+def test_the_sea_trial_page_shows_latency_and_method(
+    live_server, browser, real_data, shots, media_root
+):
     import datetime as dt
 
     from dynerr_web.references import services as trial_services
@@ -205,11 +208,16 @@ def test_the_sea_trial_page_shows_latency_and_method(live_server, browser, real_
     auditor = F.make_user(role=roles.AUDITOR, username="anna")
     model = F.make_device_model(kind="gyrocompass", name="G1")
     trial = trial_services.sea_trial_create(
-        name="NBP1406 gyro vs Seapath", device_model=model, vessel="RVIB N.B. Palmer",
-        axis="yaw", reference_instrument="Kongsberg Seapath 330",
+        name="NBP1406 gyro vs Seapath",
+        device_model=model,
+        vessel="RVIB N.B. Palmer",
+        axis="yaw",
+        reference_instrument="Kongsberg Seapath 330",
         trial_date=dt.date(2014, 8, 1),
         reference_log=F.uploaded("s330.log", (real_data / SEAPATH).read_bytes()),
-        device_log=F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()), user=auditor)
+        device_log=F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()),
+        user=auditor,
+    )
     trial_services.sea_trial_analyse(reference_id=trial.pk)
     base = live_server.url
     page, errors = _page(browser)

@@ -10,8 +10,9 @@ from tests.web import factories as F
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]
 
 
-def test_the_preview_of_a_log_with_long_lines_does_not_widen_the_page(live_server, browser,
-                                                                      real_data, media_root):
+def test_the_preview_of_a_log_with_long_lines_does_not_widen_the_page(
+    live_server, browser, real_data, media_root
+):
     # The Seapath 330 log's GGA/RMC lines are ~90 characters; shown as "first rows" beside the
     # device log's preview they used to push the page 150 px past a 1400 px window.
     s330 = real_data / "openrvdas-nbp1406" / "NBP1406_s330-2014-08-01.log"

@@ -29,10 +29,12 @@ def _xlsx(path, rows) -> None:
     path.write_bytes(buf.getvalue())
 
 
-def test_a_lead_imports_a_batch_of_serials_and_sees_the_devices(live_server, browser, tmp_path,
-                                                                 media_root):
-    lead = F.make_user(role=roles.QA_LEAD, username="lead-browser", first_name="Irina",
-                       last_name="Belova")
+def test_a_lead_imports_a_batch_of_serials_and_sees_the_devices(
+    live_server, browser, tmp_path, media_root
+):
+    lead = F.make_user(
+        role=roles.QA_LEAD, username="lead-browser", first_name="Irina", last_name="Belova"
+    )
     model = F.make_device_model(name="INC-7", manufacturer="Navtek")
     batch = F.make_batch(device_model=model, code="2026-01")
     F.make_device(device_model=model, batch=batch, serial="N001")
@@ -89,8 +91,9 @@ def test_the_device_picker_finds_one_serial_among_hundreds(live_server, browser,
     qa = F.make_user(role=roles.QA_OPERATOR, username="qa-picker")
     model = F.make_device_model(name="INC-7", manufacturer="Navtek")
     batch = F.make_batch(device_model=model, code="2026-02")
-    devices = [F.make_device(device_model=model, batch=batch, serial=f"P{i:04d}")
-               for i in range(300)]
+    devices = [
+        F.make_device(device_model=model, batch=batch, serial=f"P{i:04d}") for i in range(300)
+    ]
     page = browser.new_page(viewport={"width": 1360, "height": 900})
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -105,10 +108,14 @@ def test_the_device_picker_finds_one_serial_among_hundreds(live_server, browser,
     # The one matching device is chosen; the others are hidden from the list.
     assert page.input_value("#id_device") == str(devices[123].pk)
     visible = page.eval_on_selector(
-        "#id_device", "s => Array.from(s.options).filter(o => o.value && !o.hidden).length")
+        "#id_device", "s => Array.from(s.options).filter(o => o.value && !o.hidden).length"
+    )
     assert visible == 1
     search.fill("navtek p01")
-    assert page.eval_on_selector(
-        "#id_device", "s => Array.from(s.options).filter(o => o.value && !o.hidden).length"
-    ) == 100  # P0100 … P0199
+    assert (
+        page.eval_on_selector(
+            "#id_device", "s => Array.from(s.options).filter(o => o.value && !o.hidden).length"
+        )
+        == 100
+    )  # P0100 … P0199
     assert errors == []

@@ -31,7 +31,6 @@ pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset
 SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "screenshot.png"
 
 
-
 @pytest.fixture
 def deferred_worker(monkeypatch):
     """Queued analyses are recorded, to be run by the test with the task's eager apply()."""
@@ -40,15 +39,19 @@ def deferred_worker(monkeypatch):
     return queued
 
 
-def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(live_server, browser, deferred_worker,
-                                                     tmp_path, media_root):
-    qa = F.make_user(role=roles.QA_OPERATOR, username="qa-browser", first_name="Olga",
-                     last_name="Petrova")
-    kind = device_type_create(code="mems-inclinometer", name="MEMS inclinometer",
-                              kind="inclinometer", quantity="roll")
+def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
+    live_server, browser, deferred_worker, tmp_path, media_root
+):
+    qa = F.make_user(
+        role=roles.QA_OPERATOR, username="qa-browser", first_name="Olga", last_name="Petrova"
+    )
+    kind = device_type_create(
+        code="mems-inclinometer", name="MEMS inclinometer", kind="inclinometer", quantity="roll"
+    )
     model = F.make_device_model(device_type=kind, name="INC-7", manufacturer="Navtek")
-    device = F.make_device(device_model=model, serial="N100",
-                           batch=F.make_batch(device_model=model, code="2025-03"))
+    device = F.make_device(
+        device_model=model, serial="N100", batch=F.make_batch(device_model=model, code="2025-03")
+    )
     bench = F.make_bench(code="RB-1")
     profile = F.make_profile(family="paper-roll")
     program = F.make_program(profile=profile, bench=bench, duration_s=600.0)
@@ -73,22 +76,27 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(live_server, browser, defer
     # Slow the upload down so the progress bar is seen moving (Chrome DevTools throttling).
     cdp = page.context.new_cdp_session(page)
     cdp.send("Network.enable")
-    cdp.send("Network.emulateNetworkConditions", {
-        "offline": False, "latency": 0, "downloadThroughput": -1,
-        "uploadThroughput": 256 * 1024})
+    cdp.send(
+        "Network.emulateNetworkConditions",
+        {"offline": False, "latency": 0, "downloadThroughput": -1, "uploadThroughput": 256 * 1024},
+    )
 
     # Choosing the file asks the server for a preview of it (nothing stored yet).
     page.set_input_files("#id_log", str(log))
     page.wait_for_function(
         "() => { const b = document.querySelector('[data-upload-progress] .bar');"
-        " return b && parseFloat(b.style.width) > 0; }", timeout=15_000)
+        " return b && parseFloat(b.style.width) > 0; }",
+        timeout=15_000,
+    )
     preview = page.locator('[data-preview-file="N100_paper-roll.csv"]')
     preview.wait_for(timeout=20_000)
     assert "reference_deg" in preview.inner_text() and "device_deg" in preview.inner_text()
     assert BenchRun.objects.count() == 0
 
-    cdp.send("Network.emulateNetworkConditions", {
-        "offline": False, "latency": 0, "downloadThroughput": -1, "uploadThroughput": -1})
+    cdp.send(
+        "Network.emulateNetworkConditions",
+        {"offline": False, "latency": 0, "downloadThroughput": -1, "uploadThroughput": -1},
+    )
     page.click("[data-confirm]")
     page.wait_for_url(re.compile(r"/runs/\d+/$"), timeout=30_000)
     run = BenchRun.objects.get()
@@ -133,7 +141,8 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(live_server, browser, defer
     SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
     bottom = page.evaluate(
         "() => { const r = document.getElementById('plot-psd').closest('.card')"
-        ".getBoundingClientRect(); return r.bottom + window.scrollY + 16; }")
+        ".getBoundingClientRect(); return r.bottom + window.scrollY + 16; }"
+    )
     page.set_viewport_size({"width": 1360, "height": int(bottom)})
     page.wait_for_timeout(600)  # plotly re-lays out on resize
     shot = page.screenshot(full_page=False)

@@ -45,8 +45,6 @@ def worker_database_url() -> str:
     return f"postgres://{auth}{host}{port}/{db['NAME']}"
 
 
-
-
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -70,13 +68,28 @@ class OwnRedis:
         if binary is None:
             unavailable("redis-server is not installed (the fault tests start their own)")
         self.proc = subprocess.Popen(
-            [binary, "--port", str(self.port), "--bind", "127.0.0.1", "--save", "",
-             "--appendonly", "no", "--dir", str(self.folder)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            [
+                binary,
+                "--port",
+                str(self.port),
+                "--bind",
+                "127.0.0.1",
+                "--save",
+                "",
+                "--appendonly",
+                "no",
+                "--dir",
+                str(self.folder),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline:
-            with contextlib.suppress(OSError), \
-                    socket.create_connection(("127.0.0.1", self.port), timeout=0.2):
+            with (
+                contextlib.suppress(OSError),
+                socket.create_connection(("127.0.0.1", self.port), timeout=0.2),
+            ):
                 return
             time.sleep(0.05)
         raise AssertionError(f"redis-server did not start on port {self.port}")
@@ -148,15 +161,38 @@ class Worker:
     def __init__(self, *, broker_url: str, media_root: Path, log_path: Path, env: dict):
         self.log_path = log_path
         self._log = log_path.open("a")
-        full_env = dict(os.environ, DATABASE_URL=worker_database_url(), DYNERR_ENV="test",
-                        CELERY_TASK_ALWAYS_EAGER="0", CELERY_BROKER_URL=broker_url,
-                        MEDIA_ROOT=str(media_root), PYTHONPATH=str(REPO), **env)
+        full_env = dict(
+            os.environ,
+            DATABASE_URL=worker_database_url(),
+            DYNERR_ENV="test",
+            CELERY_TASK_ALWAYS_EAGER="0",
+            CELERY_BROKER_URL=broker_url,
+            MEDIA_ROOT=str(media_root),
+            PYTHONPATH=str(REPO),
+            **env,
+        )
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "celery", "-A", "dynerr_web", "worker", "--loglevel=INFO",
-             "--concurrency=1", "--pool=prefork", "--without-gossip", "--without-mingle",
-             "-n", f"fault-{os.getpid()}-{time.monotonic_ns()}@%h"],
-            cwd=REPO, env=full_env, stdout=self._log, stderr=subprocess.STDOUT,
-            start_new_session=True)
+            [
+                sys.executable,
+                "-m",
+                "celery",
+                "-A",
+                "dynerr_web",
+                "worker",
+                "--loglevel=INFO",
+                "--concurrency=1",
+                "--pool=prefork",
+                "--without-gossip",
+                "--without-mingle",
+                "-n",
+                f"fault-{os.getpid()}-{time.monotonic_ns()}@%h",
+            ],
+            cwd=REPO,
+            env=full_env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     def kill_all(self) -> None:
         """SIGKILL the worker's main process and its pool at once (a host or container dying)."""
@@ -190,9 +226,12 @@ def workers(postgres, settings, tmp_path):
 
         @staticmethod
         def start(broker_url: str, **env) -> Worker:
-            w = Worker(broker_url=broker_url, media_root=settings.MEDIA_ROOT,
-                       log_path=tmp_path / f"worker-{len(started)}.log",
-                       env={k: str(v) for k, v in env.items()})
+            w = Worker(
+                broker_url=broker_url,
+                media_root=settings.MEDIA_ROOT,
+                log_path=tmp_path / f"worker-{len(started)}.log",
+                env={k: str(v) for k, v in env.items()},
+            )
             started.append(w)
             return w
 

@@ -35,12 +35,12 @@ def _wait(run_id: int, want, timeout: float, worker=None) -> BenchRun:
             return run
         time.sleep(0.1)
     tail = worker.tail() if worker is not None else ""
-    raise AssertionError(f"run {run_id} still {BenchRun.objects.get(pk=run_id).status} after "
-                         f"{timeout} s\n{tail}")
+    raise AssertionError(
+        f"run {run_id} still {BenchRun.objects.get(pk=run_id).status} after {timeout} s\n{tail}"
+    )
 
 
-def test_an_upload_while_the_broker_is_down_keeps_its_file_and_finishes_later(
-        own_redis, workers):
+def test_an_upload_while_the_broker_is_down_keeps_its_file_and_finishes_later(own_redis, workers):
     program = F.make_program(duration_s=300)
     device = F.make_device()
     sim = F.simulated_run(program=program, seed=31)
@@ -49,9 +49,17 @@ def test_an_upload_while_the_broker_is_down_keeps_its_file_and_finishes_later(
     own_redis.stop()  # the broker is down when the upload's transaction commits
     with broker_of_this_process(own_redis.url):
         t0 = time.monotonic()
-        resp = api.post("/api/v1/bench-runs/", {
-            "device": device.serial, "bench": program.bench.code, "program": program.code,
-            "method": "spectral", "log": F.simulated_csv(sim)}, format="multipart")
+        resp = api.post(
+            "/api/v1/bench-runs/",
+            {
+                "device": device.serial,
+                "bench": program.bench.code,
+                "program": program.code,
+                "method": "spectral",
+                "log": F.simulated_csv(sim),
+            },
+            format="multipart",
+        )
         upload_s = time.monotonic() - t0
     assert resp.status_code == 201, resp.content
     assert upload_s < 30, f"the upload waited {upload_s:.1f} s for the broker"
@@ -62,8 +70,7 @@ def test_an_upload_while_the_broker_is_down_keeps_its_file_and_finishes_later(
         assert hashlib.sha256(fh.read()).hexdigest() == raw.sha256
 
     own_redis.start()  # the broker is back; the message was never sent
-    worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=5,
-                           DYNERR_SWEEP_SECONDS=3)
+    worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=5, DYNERR_SWEEP_SECONDS=3)
     run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=120, worker=worker)
     assert run.status == Status.DONE, run.error
     assert run.attempts == 1
@@ -79,8 +86,9 @@ def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, wo
     # so the test sees its heartbeat thread at work before killing it.
     # It also holds the analysis 30 s (DYNERR_TEST_ANALYSIS_DELAY_S, test settings only): the
     # readers are fast enough now that the analysis could end before the kill.
-    first = workers.start(own_redis.url, DYNERR_HEARTBEAT_SECONDS=2,
-                          DYNERR_TEST_ANALYSIS_DELAY_S=30)
+    first = workers.start(
+        own_redis.url, DYNERR_HEARTBEAT_SECONDS=2, DYNERR_TEST_ANALYSIS_DELAY_S=30
+    )
     with broker_of_this_process(own_redis.url):
         run, _ = F.make_run(program=program, sim=sim)
     running = _wait(run.pk, {Status.RUNNING}, timeout=90, worker=first)
@@ -117,8 +125,7 @@ def test_queued_runs_lost_with_a_redis_restart_end_done(own_redis, workers):
     own_redis.stop()
     own_redis.start()
     assert own_redis.client().llen("celery") == 0
-    worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=10,
-                           DYNERR_SWEEP_SECONDS=3)
+    worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=10, DYNERR_SWEEP_SECONDS=3)
     for run, sim in zip(runs, sims, strict=True):
         run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=180, worker=worker)
         assert run.status == Status.DONE, run.error

@@ -21,8 +21,7 @@ from tests.web.conftest import media_files
 pytestmark = pytest.mark.services
 
 
-def test_two_concurrent_posts_with_one_key_make_one_run(postgres, monkeypatch, settings,
-                                                        tmp_path):
+def test_two_concurrent_posts_with_one_key_make_one_run(postgres, monkeypatch, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
     monkeypatch.setattr(services, "send_task_on_commit", lambda *a: None)  # no worker here
     program = F.make_program()
@@ -47,9 +46,14 @@ def test_two_concurrent_posts_with_one_key_make_one_run(postgres, monkeypatch, s
     def post(upload):
         try:
             barrier.wait(timeout=30)
-            run = services.bench_run_create(device=device, bench=program.bench, operator=user,
-                                            log=upload, program=program,
-                                            idempotency_key="one-key")
+            run = services.bench_run_create(
+                device=device,
+                bench=program.bench,
+                operator=user,
+                log=upload,
+                program=program,
+                idempotency_key="one-key",
+            )
             got.append(run.pk)
         except BaseException as exc:  # reported below, in the test's thread
             errors.append(exc)

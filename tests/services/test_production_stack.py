@@ -59,8 +59,15 @@ def _free_port() -> int:
 
 
 def _manage(env: dict, *args: str, timeout: int = 300) -> subprocess.CompletedProcess:
-    r = subprocess.run([sys.executable, "manage.py", *args], cwd=REPO, env=env,
-                       capture_output=True, text=True, timeout=timeout, check=False)
+    r = subprocess.run(
+        [sys.executable, "manage.py", *args],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
     assert r.returncode == 0, f"manage.py {' '.join(args)}:\n{r.stdout}\n{r.stderr}"
     return r
 
@@ -93,36 +100,75 @@ def stack(tmp_path_factory):
     app_password = secrets.token_urlsafe(24)
     (secret_dir / "db_app_password").write_text(app_password)
     owner = urlsplit(server)
-    base = {k: v for k, v in os.environ.items()
-            if k not in {"PYTEST_VERSION", "DATABASE_URL", "DYNERR_ENV", "CELERY_BROKER_URL",
-                         "CACHE_URL", "MEDIA_ROOT", "STATIC_ROOT", "DJANGO_SETTINGS_MODULE"}}
-    common = dict(base, DYNERR_ENV="prod", SECRET_KEY_FILE=str(secret_dir / "secret_key"),
-                  AUDIT_HMAC_KEY_FILE=str(secret_dir / "audit_hmac_key"),
-                  ALLOWED_HOSTS=HOST, CSRF_TRUSTED_ORIGINS=f"https://{HOST}",
-                  SITE_URL=f"https://{HOST}", CACHE_URL=redis_url,
-                  CELERY_BROKER_URL=redis_url, DYNERR_VAR_DIR=str(tmp / "var"),
-                  MEDIA_ROOT=str(tmp / "var" / "media"), STATIC_ROOT=str(tmp / "static"),
-                  NUM_PROXIES="1")
+    base = {
+        k: v
+        for k, v in os.environ.items()
+        if k
+        not in {
+            "PYTEST_VERSION",
+            "DATABASE_URL",
+            "DYNERR_ENV",
+            "CELERY_BROKER_URL",
+            "CACHE_URL",
+            "MEDIA_ROOT",
+            "STATIC_ROOT",
+            "DJANGO_SETTINGS_MODULE",
+        }
+    }
+    common = dict(
+        base,
+        DYNERR_ENV="prod",
+        SECRET_KEY_FILE=str(secret_dir / "secret_key"),
+        AUDIT_HMAC_KEY_FILE=str(secret_dir / "audit_hmac_key"),
+        ALLOWED_HOSTS=HOST,
+        CSRF_TRUSTED_ORIGINS=f"https://{HOST}",
+        SITE_URL=f"https://{HOST}",
+        CACHE_URL=redis_url,
+        CELERY_BROKER_URL=redis_url,
+        DYNERR_VAR_DIR=str(tmp / "var"),
+        MEDIA_ROOT=str(tmp / "var" / "media"),
+        STATIC_ROOT=str(tmp / "static"),
+        NUM_PROXIES="1",
+    )
     owner_env = dict(common, DATABASE_URL=f"{server}/{db}")
-    app_env = dict(common, DATABASE_URL=f"postgres://{role}@{owner.hostname}:"
-                                        f"{owner.port or 5432}/{db}",
-                   DATABASE_PASSWORD_FILE=str(secret_dir / "db_app_password"))
+    app_env = dict(
+        common,
+        DATABASE_URL=f"postgres://{role}@{owner.hostname}:{owner.port or 5432}/{db}",
+        DATABASE_PASSWORD_FILE=str(secret_dir / "db_app_password"),
+    )
     proc = None
     try:
         # The compose "migrate" service, as the owner.
         _manage(owner_env, "migrate", "--noinput", "-v0")
-        out = _manage(owner_env, "db_runtime_role", "--role", role, "--password-file",
-                      str(secret_dir / "db_app_password")).stdout
+        out = _manage(
+            owner_env,
+            "db_runtime_role",
+            "--role",
+            role,
+            "--password-file",
+            str(secret_dir / "db_app_password"),
+        ).stdout
         # The Dockerfile's build step.
         _manage(owner_env, "collectstatic", "--noinput", "-v0")
         # The compose "web" service, as the runtime role.
         port = _free_port()
-        env = dict(app_env, GUNICORN_BIND=f"127.0.0.1:{port}", GUNICORN_WORKERS="2",
-                   GUNICORN_THREADS="2")
-        proc = subprocess.Popen([sys.executable, "-m", "gunicorn", "-c",
-                                 "deploy/gunicorn.conf.py", "dynerr_web.wsgi:application"],
-                                cwd=REPO, env=env, stdout=subprocess.DEVNULL,
-                                stderr=open(tmp / "gunicorn.log", "w"))  # noqa: SIM115
+        env = dict(
+            app_env, GUNICORN_BIND=f"127.0.0.1:{port}", GUNICORN_WORKERS="2", GUNICORN_THREADS="2"
+        )
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "gunicorn",
+                "-c",
+                "deploy/gunicorn.conf.py",
+                "dynerr_web.wsgi:application",
+            ],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=open(tmp / "gunicorn.log", "w"),  # noqa: SIM115
+        )
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
             try:
@@ -131,8 +177,16 @@ def stack(tmp_path_factory):
             except OSError:
                 assert proc.poll() is None, (tmp / "gunicorn.log").read_text()
                 time.sleep(0.3)
-        yield {"port": port, "db": db, "role": role, "server": server, "owner_env": owner_env,
-               "app_password": app_password, "grant_output": out, "log": tmp / "gunicorn.log"}
+        yield {
+            "port": port,
+            "db": db,
+            "role": role,
+            "server": server,
+            "owner_env": owner_env,
+            "app_password": app_password,
+            "grant_output": out,
+            "log": tmp / "gunicorn.log",
+        }
     finally:
         if proc is not None:
             proc.terminate()
@@ -158,9 +212,12 @@ def test_the_web_healthcheck_of_the_compose_file_passes(stack):
     compose = yaml.safe_load((REPO / "docker-compose.yml").read_text())
     test = compose["services"]["web"]["healthcheck"]["test"]
     assert test[0] == "CMD"
-    argv = [sys.executable if a == "python" else a.replace("127.0.0.1:8000",
-                                                           f"127.0.0.1:{stack['port']}")
-            for a in test[1:]]
+    argv = [
+        sys.executable
+        if a == "python"
+        else a.replace("127.0.0.1:8000", f"127.0.0.1:{stack['port']}")
+        for a in test[1:]
+    ]
     r = subprocess.run(argv, capture_output=True, text=True, timeout=30, check=False)
     assert r.returncode == 0, r.stderr + stack["log"].read_text()[-3000:]
 
@@ -187,9 +244,19 @@ def _login(port: int, username: str, password: str, client: str) -> int:
     token = re.search(rb'name="csrfmiddlewaretoken" value="([^"]+)"', data).group(1).decode()
     cookie = re.search(r"csrftoken=([^;]+)", resp.getheader("Set-Cookie")).group(1)
     body = f"csrfmiddlewaretoken={token}&username={username}&password={password}"
-    resp, _ = _get(port, "/login/", HOST, {
-        **headers, "Cookie": f"csrftoken={cookie}", "Referer": f"https://{HOST}/login/",
-        "Content-Type": "application/x-www-form-urlencoded"}, method="POST", body=body)
+    resp, _ = _get(
+        port,
+        "/login/",
+        HOST,
+        {
+            **headers,
+            "Cookie": f"csrftoken={cookie}",
+            "Referer": f"https://{HOST}/login/",
+            "Content-Type": "application/x-www-form-urlencoded",
+        },
+        method="POST",
+        body=body,
+    )
     return resp.status
 
 
@@ -198,9 +265,13 @@ def test_the_lockout_holds_across_gunicorn_workers(stack):
     # workers takes a request, the right password after 12 wrong ones is refused (200, the
     # form again); from another client address the same name still logs in (302).
     user = f"lead{secrets.token_hex(3)}"
-    _manage(stack["owner_env"], "shell", "-c",
-            "from django.contrib.auth.models import User; "
-            f"User.objects.create_user({user!r}, password='right-Passw0rd-1')")
+    _manage(
+        stack["owner_env"],
+        "shell",
+        "-c",
+        "from django.contrib.auth.models import User; "
+        f"User.objects.create_user({user!r}, password='right-Passw0rd-1')",
+    )
     codes = [_login(stack["port"], user, "wrong", "203.0.113.66") for _ in range(12)]
     assert codes == [200] * 12
     assert _login(stack["port"], user, "right-Passw0rd-1", "203.0.113.66") == 200
@@ -212,24 +283,28 @@ def test_the_runtime_role_can_use_rows_but_not_truncate_or_change_the_schema(sta
     from psycopg import errors
 
     owner = urlsplit(stack["server"])
-    dsn = (f"postgresql://{stack['role']}:{stack['app_password']}@{owner.hostname}:"
-           f"{owner.port or 5432}/{stack['db']}")
+    dsn = (
+        f"postgresql://{stack['role']}:{stack['app_password']}@{owner.hostname}:"
+        f"{owner.port or 5432}/{stack['db']}"
+    )
     with psycopg.connect(dsn, autocommit=True) as conn:
         assert conn.execute("SELECT count(*) FROM core_auditentry").fetchone()[0] >= 1
-        for sql, err in (("TRUNCATE core_auditentry", errors.InsufficientPrivilege),
-                         ("TRUNCATE certificates_certificate CASCADE",
-                          errors.InsufficientPrivilege),
-                         ("CREATE TABLE x (i int)", errors.InsufficientPrivilege),
-                         ("DROP TABLE core_auditentry", errors.InsufficientPrivilege),
-                         ("ALTER TABLE core_auditentry DISABLE TRIGGER ALL",
-                          errors.InsufficientPrivilege)):
+        for sql, err in (
+            ("TRUNCATE core_auditentry", errors.InsufficientPrivilege),
+            ("TRUNCATE certificates_certificate CASCADE", errors.InsufficientPrivilege),
+            ("CREATE TABLE x (i int)", errors.InsufficientPrivilege),
+            ("DROP TABLE core_auditentry", errors.InsufficientPrivilege),
+            ("ALTER TABLE core_auditentry DISABLE TRIGGER ALL", errors.InsufficientPrivilege),
+        ):
             with pytest.raises(err):
                 conn.execute(sql)
         # The append-only trigger still refuses rewriting the trail.
         with pytest.raises(errors.Error):
             conn.execute("UPDATE core_auditentry SET reason = 'x'")
-        row = conn.execute("SELECT rolsuper, rolcreatedb, rolcreaterole FROM pg_roles "
-                           "WHERE rolname = %s", [stack["role"]]).fetchone()
+        row = conn.execute(
+            "SELECT rolsuper, rolcreatedb, rolcreaterole FROM pg_roles WHERE rolname = %s",
+            [stack["role"]],
+        ).fetchone()
         assert row == (False, False, False)
     assert "no TRUNCATE" in stack["grant_output"]
 
@@ -239,8 +314,12 @@ def test_the_beat_healthcheck_follows_the_schedule_files_age(tmp_path):
     schedule = tmp_path / "celerybeat-schedule"
 
     def run():
-        return subprocess.run([sys.executable, str(script), str(schedule), "900"],
-                              capture_output=True, text=True, check=False).returncode
+        return subprocess.run(
+            [sys.executable, str(script), str(schedule), "900"],
+            capture_output=True,
+            text=True,
+            check=False,
+        ).returncode
 
     assert run() == 1  # no file: beat never ran
     (tmp_path / "celerybeat-schedule.dat").write_bytes(b"x")  # dbm.dumb's file set
@@ -251,6 +330,11 @@ def test_the_beat_healthcheck_follows_the_schedule_files_age(tmp_path):
 
 
 def test_the_compose_file_passes_its_structural_check():
-    r = subprocess.run([sys.executable, "deploy/check_compose.py"], cwd=REPO,
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, "deploy/check_compose.py"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr

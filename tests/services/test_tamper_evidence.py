@@ -62,6 +62,7 @@ def _entries(model: str, pk) -> list[AuditEntry]:
 
 # ---- capture of bulk and raw-SQL writes ----------------------------------------------------
 
+
 def test_orm_writes_are_matched_to_their_entries_and_leave_nothing_to_reconcile(pg):
     run = make_done_run()  # creates, m2m adds, updates through services and save()
     with audit_context(reason="renamed"):
@@ -84,7 +85,8 @@ def test_a_raw_sql_update_is_captured_and_recorded_in_the_chain(pg):
     _sql("UPDATE devices_device SET serial = %s WHERE id = %s", ["FORGED-1", device.pk])
     pending = unreconciled_changes()
     assert [(p.table, p.op, p.object_pk) for p in pending] == [
-        ("devices_device", "U", str(device.pk))]
+        ("devices_device", "U", str(device.pk))
+    ]
     with pytest.raises(CommandError, match="audit chain broken"):
         call_command("verify_audit_chain", stdout=io.StringIO(), stderr=io.StringIO())
     assert reconcile_capture() == 1
@@ -104,14 +106,20 @@ def test_a_raw_sql_update_is_captured_and_recorded_in_the_chain(pg):
 def test_queryset_update_bulk_create_and_queryset_delete_are_captured(pg):
     a, b = F.make_device(), F.make_device()
     Device.objects.filter(pk__in=[a.pk, b.pk]).update(firmware="bulk")  # no signals
-    DeviceType.objects.bulk_create([DeviceType(code="bulk-x", name="Bulk", kind="other",
-                                               quantity="roll")])
+    DeviceType.objects.bulk_create(
+        [DeviceType(code="bulk-x", name="Bulk", kind="other", quantity="roll")]
+    )
     new = DeviceType.objects.get(code="bulk-x")
     _sql("DELETE FROM devices_devicetype WHERE id = %s", [new.pk])
     got = sorted((p.table, p.op, p.object_pk) for p in unreconciled_changes())
-    assert got == sorted([("devices_device", "U", str(a.pk)), ("devices_device", "U", str(b.pk)),
-                          ("devices_devicetype", "I", str(new.pk)),
-                          ("devices_devicetype", "D", str(new.pk))])
+    assert got == sorted(
+        [
+            ("devices_device", "U", str(a.pk)),
+            ("devices_device", "U", str(b.pk)),
+            ("devices_devicetype", "I", str(new.pk)),
+            ("devices_devicetype", "D", str(new.pk)),
+        ]
+    )
     assert reconcile_capture() == 4
     assert unreconciled_changes() == []
     assert [e.action for e in _entries("devices.devicetype", new.pk)] == ["create", "delete"]
@@ -120,8 +128,10 @@ def test_queryset_update_bulk_create_and_queryset_delete_are_captured(pg):
 
 def test_a_raw_sql_password_change_is_captured_without_the_hash(pg):
     user = F.make_user(role=roles.QA_LEAD)
-    _sql("UPDATE auth_user SET password = 'md5$x$forged', is_superuser = true WHERE id = %s",
-         [user.pk])
+    _sql(
+        "UPDATE auth_user SET password = 'md5$x$forged', is_superuser = true WHERE id = %s",
+        [user.pk],
+    )
     assert reconcile_capture() == 1
     e = _entries("auth.user", user.pk)[-1]
     assert e.changes["is_superuser"] == [False, True]
@@ -132,29 +142,33 @@ def test_a_raw_sql_password_change_is_captured_without_the_hash(pg):
 def test_captured_changes_cannot_be_edited_or_deleted(pg):
     F.make_device()
     cid = AuditCapture.objects.order_by("id").values_list("id", flat=True).first()
-    for sql in ("UPDATE core_auditcapture SET db_user = 'nobody' WHERE id = %s",
-                "DELETE FROM core_auditcapture WHERE id = %s"):
+    for sql in (
+        "UPDATE core_auditcapture SET db_user = 'nobody' WHERE id = %s",
+        "DELETE FROM core_auditcapture WHERE id = %s",
+    ):
         with pytest.raises(DatabaseError, match="append-only"), transaction.atomic():
             _sql(sql, [cid])
 
 
 # ---- tampered result, raw file, re-chained and truncated trail -----------------------------
 
+
 @pytest.fixture
 def certifiable(pg):
     device, profile = F.make_device(), F.make_profile()
     tolerance = make_tolerance(device_model=device.device_model, profile=profile)
-    run = make_done_run(device=F.make_device(device_model=tolerance.device_model),
-                        profile=tolerance.profile)
+    run = make_done_run(
+        device=F.make_device(device_model=tolerance.device_model), profile=tolerance.profile
+    )
     return run, tolerance
 
 
 def test_a_result_changed_by_sql_with_its_trigger_dropped_is_shown_refused_and_audited(
-        certifiable, client):
+    certifiable, client
+):
     run, tolerance = certifiable
     with pytest.raises(DatabaseError, match="append-only"), transaction.atomic():
-        _sql("UPDATE benchruns_analysisresult SET sigma_deg = 0.01 WHERE id = %s",
-             [run.result.pk])
+        _sql("UPDATE benchruns_analysisresult SET sigma_deg = 0.01 WHERE id = %s", [run.result.pk])
     for sql in dbguard.unguard_sql("postgresql"):
         _sql(sql)
     _sql("UPDATE benchruns_analysisresult SET sigma_deg = 0.01 WHERE id = %s", [run.result.pk])
@@ -164,17 +178,20 @@ def test_a_result_changed_by_sql_with_its_trigger_dropped_is_shown_refused_and_a
     api = client.get(f"/api/v1/bench-runs/{run.pk}/")
     assert api.status_code == 409 and api.json()["code"] == "result_values_mismatch"
     with pytest.raises(cert_services.CertificationError) as err:
-        cert_services.certificate_prepare(run=run, tolerance=tolerance,
-                                          prepared_by=F.make_user(role=roles.QA_OPERATOR))
+        cert_services.certificate_prepare(
+            run=run, tolerance=tolerance, prepared_by=F.make_user(role=roles.QA_OPERATOR)
+        )
     assert [c.code for c in err.value.conditions] == ["integrity"]
-    assert AuditEntry.objects.filter(model="benchruns.analysisresult",
-                                     object_pk=str(run.result.pk),
-                                     changes__event="integrity_failure").exists()
+    assert AuditEntry.objects.filter(
+        model="benchruns.analysisresult",
+        object_pk=str(run.result.pk),
+        changes__event="integrity_failure",
+    ).exists()
     # The SQL change itself is captured and lands in the chain too.
     assert reconcile_capture() >= 1
-    captured = AuditEntry.objects.filter(model="benchruns.analysisresult",
-                                         object_pk=str(run.result.pk),
-                                         changes__has_key="captured").get()
+    captured = AuditEntry.objects.filter(
+        model="benchruns.analysisresult", object_pk=str(run.result.pk), changes__has_key="captured"
+    ).get()
     assert captured.changes["sigma_deg"][1] == 0.01
     assert AnalysisResult.objects.get(pk=run.result.pk).sigma_deg == 0.01
 

@@ -77,18 +77,41 @@ def worker(services_ready, settings, tmp_path):
     with celery_app.connection_for_write() as conn:
         conn.SimpleQueue(queue).clear()
     settings.MEDIA_ROOT = tmp_path / "media"
-    env = dict(os.environ, DATABASE_URL=_test_database_url(), DYNERR_ENV="test",
-               CELERY_TASK_ALWAYS_EAGER="0", MEDIA_ROOT=str(settings.MEDIA_ROOT),
-               PYTHONPATH=str(REPO),
-               # The worker's own sweep would send to the default queue, which this test's
-               # worker does not read; the tests here call the sweep themselves.
-               DYNERR_SWEEP_SECONDS="0")
+    env = dict(
+        os.environ,
+        DATABASE_URL=_test_database_url(),
+        DYNERR_ENV="test",
+        CELERY_TASK_ALWAYS_EAGER="0",
+        MEDIA_ROOT=str(settings.MEDIA_ROOT),
+        PYTHONPATH=str(REPO),
+        # The worker's own sweep would send to the default queue, which this test's
+        # worker does not read; the tests here call the sweep themselves.
+        DYNERR_SWEEP_SECONDS="0",
+    )
     log = (tmp_path / "worker.log").open("w")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "celery", "-A", "dynerr_web", "worker", "--loglevel=INFO",
-         "--concurrency=1", "--pool=prefork", "-Q", queue, "--without-gossip",
-         "--without-mingle", "-n", f"{queue}@%h"],
-        cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT)
+        [
+            sys.executable,
+            "-m",
+            "celery",
+            "-A",
+            "dynerr_web",
+            "worker",
+            "--loglevel=INFO",
+            "--concurrency=1",
+            "--pool=prefork",
+            "-Q",
+            queue,
+            "--without-gossip",
+            "--without-mingle",
+            "-n",
+            f"{queue}@%h",
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     conf = celery_app.conf
     saved = (conf.task_always_eager, conf.task_default_queue)
     conf.task_always_eager, conf.task_default_queue = False, queue
@@ -114,8 +137,9 @@ def _wait(run_id: int, want, timeout: float = 90.0) -> BenchRun:
         if run.status in want:
             return run
         time.sleep(0.05)
-    raise AssertionError(f"run {run_id} still {BenchRun.objects.get(pk=run_id).status} "
-                         f"after {timeout} s")
+    raise AssertionError(
+        f"run {run_id} still {BenchRun.objects.get(pk=run_id).status} after {timeout} s"
+    )
 
 
 def _children(pid: int) -> list[int]:
@@ -160,9 +184,17 @@ def test_a_run_left_running_by_a_lost_worker_is_requeued(worker):
     _wait(done.pk, {Status.DONE})
     # As if a worker had died where Celery could not redeliver: "running" for hours, no result.
     stuck = BenchRun.objects.create(
-        device=done.device, bench=done.bench, program=program, profile=program.profile,
-        operator=done.operator, tested_at=timezone.now(), status=Status.RUNNING, attempts=1,
-        started_at=timezone.now() - dt.timedelta(hours=3), queued_at=timezone.now())
+        device=done.device,
+        bench=done.bench,
+        program=program,
+        profile=program.profile,
+        operator=done.operator,
+        tested_at=timezone.now(),
+        status=Status.RUNNING,
+        attempts=1,
+        started_at=timezone.now() - dt.timedelta(hours=3),
+        queued_at=timezone.now(),
+    )
     stuck.raw_files.set(done.raw_files.all())
     assert bench_run_requeue_stale(older_than_s=3600) == 1
     stuck = _wait(stuck.pk, {Status.DONE, Status.FAILED})

@@ -46,76 +46,138 @@ def _n() -> int:
     return next(_seq)
 
 
-def make_user(*, role: str | None = roles.QA_OPERATOR, username: str | None = None,
-              **extra) -> User:
+def make_user(
+    *, role: str | None = roles.QA_OPERATOR, username: str | None = None, **extra
+) -> User:
     """A user holding `role` (a group name from :mod:`dynerr_web.core.roles`, or None)."""
-    user = User.objects.create_user(username=username or f"{role or 'norole'}-{_n()}",
-                                    password=PASSWORD, **extra)
+    user = User.objects.create_user(
+        username=username or f"{role or 'norole'}-{_n()}", password=PASSWORD, **extra
+    )
     if role:
         # get_or_create: transactional tests flush the groups the data migration made.
         user.groups.add(Group.objects.get_or_create(name=role)[0])
     return user
 
 
-def make_device_type(*, kind: str = DeviceType.Kind.INCLINOMETER, quantity: str | None = None,
-                     code: str | None = None) -> DeviceType:
+def make_device_type(
+    *,
+    kind: str = DeviceType.Kind.INCLINOMETER,
+    quantity: str | None = None,
+    code: str | None = None,
+) -> DeviceType:
     if quantity is None:
         quantity = "roll" if kind in ("inclinometer", "attitude_sensor") else "heading"
-    return device_type_create(code=code or f"{kind}-{_n()}", name=f"{kind} {_n()}", kind=kind,
-                              quantity=quantity)
+    return device_type_create(
+        code=code or f"{kind}-{_n()}", name=f"{kind} {_n()}", kind=kind, quantity=quantity
+    )
 
 
-def make_device_model(*, device_type: DeviceType | None = None, name: str | None = None,
-                      manufacturer: str = "Acme Marine", **kw) -> DeviceModel:
-    return device_model_create(device_type=device_type or make_device_type(**kw),
-                               manufacturer=manufacturer, name=name or f"M-{_n()}")
+def make_device_model(
+    *,
+    device_type: DeviceType | None = None,
+    name: str | None = None,
+    manufacturer: str = "Acme Marine",
+    **kw,
+) -> DeviceModel:
+    return device_model_create(
+        device_type=device_type or make_device_type(**kw),
+        manufacturer=manufacturer,
+        name=name or f"M-{_n()}",
+    )
 
 
-def make_batch(*, device_model: DeviceModel | None = None, code: str | None = None
-               ) -> ProductionBatch:
+def make_batch(
+    *, device_model: DeviceModel | None = None, code: str | None = None
+) -> ProductionBatch:
     model = device_model or make_device_model()
-    return batch_create(device_model=model, code=code or f"B-{_n()}",
-                        produced_on=dt.date(2025, 3, 1))
+    return batch_create(
+        device_model=model, code=code or f"B-{_n()}", produced_on=dt.date(2025, 3, 1)
+    )
 
 
-def make_device(*, device_model: DeviceModel | None = None, serial: str | None = None,
-                batch: ProductionBatch | None = None, **kw) -> Device:
+def make_device(
+    *,
+    device_model: DeviceModel | None = None,
+    serial: str | None = None,
+    batch: ProductionBatch | None = None,
+    **kw,
+) -> Device:
     model = device_model or (batch.device_model if batch else make_device_model(**kw))
     return device_create(device_model=model, serial=serial or f"SN{_n():05d}", batch=batch)
 
 
-def make_bench(*, axis: str = "roll", code: str | None = None, in_calibration: bool = True,
-               **limits) -> Bench:
+def make_bench(
+    *, axis: str = "roll", code: str | None = None, in_calibration: bool = True, **limits
+) -> Bench:
     today = timezone.localdate()
     due = today + dt.timedelta(days=200) if in_calibration else today - dt.timedelta(days=10)
-    kw = {"max_angle_deg": 30.0, "max_rate_dps": 60.0, "max_accel_dps2": 200.0, "f_min_hz": 0.005,
-              "f_max_hz": 2.0}
+    kw = {
+        "max_angle_deg": 30.0,
+        "max_rate_dps": 60.0,
+        "max_accel_dps2": 200.0,
+        "f_min_hz": 0.005,
+        "f_max_hz": 2.0,
+    }
     kw.update(limits)
-    return bench_create(code=code or f"{axis}-{_n()}", name=f"{axis} bench", axis=axis,
-                        reference_sensor="optical encoder 0.001°",
-                        calibrated_on=today - dt.timedelta(days=300), calibration_due=due, **kw)
+    return bench_create(
+        code=code or f"{axis}-{_n()}",
+        name=f"{axis} bench",
+        axis=axis,
+        reference_sensor="optical encoder 0.001°",
+        calibrated_on=today - dt.timedelta(days=300),
+        calibration_due=due,
+        **kw,
+    )
 
 
-def make_profile(*, axis: str = "roll", family: str | None = None, user=None,
-                 **kw) -> SeaStateProfile:
+def make_profile(
+    *, axis: str = "roll", family: str | None = None, user=None, **kw
+) -> SeaStateProfile:
     """The paper's 100-tonne vessel (:func:`analysis.profiles.paper_vessel_profile` inputs)."""
     ref = paper_vessel_profile(axis)
     m = ref.meta
-    p = {"model": m["model"], "hs_m": m["hs_m"], "tp_s": m["tp_s"], "gamma": m["gamma"],
-             "roll_period_s": m["natural_period_s"], "damping": m["damping"],
-             "slope_coefficient": m["slope_coefficient"], "band": ref.band}
+    p = {
+        "model": m["model"],
+        "hs_m": m["hs_m"],
+        "tp_s": m["tp_s"],
+        "gamma": m["gamma"],
+        "roll_period_s": m["natural_period_s"],
+        "damping": m["damping"],
+        "slope_coefficient": m["slope_coefficient"],
+        "band": ref.band,
+    }
     p.update(kw)
-    return profile_create_parametric(name=f"paper vessel {axis}", family=family or f"pv-{_n()}",
-                                     axis=axis, vessel="100 t vessel", displacement_t=100.0,
-                                     user=user, **p)
+    return profile_create_parametric(
+        name=f"paper vessel {axis}",
+        family=family or f"pv-{_n()}",
+        axis=axis,
+        vessel="100 t vessel",
+        displacement_t=100.0,
+        user=user,
+        **p,
+    )
 
 
-def make_program(*, profile: SeaStateProfile | None = None, bench: Bench | None = None,
-                 seed: int = 7, duration_s: float = 300.0, user=None, **kw) -> BenchProgram:
+def make_program(
+    *,
+    profile: SeaStateProfile | None = None,
+    bench: Bench | None = None,
+    seed: int = 7,
+    duration_s: float = 300.0,
+    user=None,
+    **kw,
+) -> BenchProgram:
     profile = profile or make_profile(user=user)
     bench = bench or make_bench(axis="yaw" if profile.axis == "yaw" else "roll")
-    return program_create(profile=profile, bench=bench, seed=seed, duration_s=duration_s,
-                          on_exceed="scale", user=user, **kw)
+    return program_create(
+        profile=profile,
+        bench=bench,
+        seed=seed,
+        duration_s=duration_s,
+        on_exceed="scale",
+        user=user,
+        **kw,
+    )
 
 
 def uploaded(name: str, content: bytes | str) -> SimpleUploadedFile:
@@ -124,8 +186,14 @@ def uploaded(name: str, content: bytes | str) -> SimpleUploadedFile:
     return SimpleUploadedFile(name, content, content_type="text/csv")
 
 
-def simulated_run(*, program: BenchProgram, kind: str = "inclinometer", fs: float = 20.0,
-                  seed: int = 11, **device_params):
+def simulated_run(
+    *,
+    program: BenchProgram,
+    kind: str = "inclinometer",
+    fs: float = 20.0,
+    seed: int = 11,
+    **device_params,
+):
     """A :class:`analysis.simulate.SimulatedRun` of a device on `program` (one period)."""
     device = simulate.make_device(kind, **device_params)
     return simulate.simulate_run(analysis_program(program), device, fs=fs, seed=seed)
@@ -138,15 +206,27 @@ def simulated_csv(run, name: str = "run.csv") -> SimpleUploadedFile:
         return uploaded(name, path.read_bytes())
 
 
-def make_run(*, program: BenchProgram | None = None, device: Device | None = None,
-             operator: User | None = None, sim=None, **kw):
+def make_run(
+    *,
+    program: BenchProgram | None = None,
+    device: Device | None = None,
+    operator: User | None = None,
+    sim=None,
+    **kw,
+):
     """A queued bench run made through :func:`bench_run_create` (returns (run, simulated))."""
     program = program or make_program()
     device = device or make_device()
     operator = operator or make_user(role=roles.QA_OPERATOR)
     sim = sim or simulated_run(program=program)
-    run = bench_run_create(device=device, bench=program.bench, operator=operator,
-                           log=simulated_csv(sim), program=program, **kw)
+    run = bench_run_create(
+        device=device,
+        bench=program.bench,
+        operator=operator,
+        log=simulated_csv(sim),
+        program=program,
+        **kw,
+    )
     return run, sim
 
 

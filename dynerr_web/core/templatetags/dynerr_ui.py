@@ -16,8 +16,18 @@ from dynerr_web.core import roles as _roles
 from dynerr_web.core.findings import finding_texts
 
 __all__ = [
-    "bool_badge", "can", "change_lines", "findings", "fixed_like", "nav_class", "param", "pct",
-    "query", "sig", "sort_th", "status_badge",
+    "bool_badge",
+    "can",
+    "change_lines",
+    "findings",
+    "fixed_like",
+    "nav_class",
+    "param",
+    "pct",
+    "query",
+    "sig",
+    "sort_th",
+    "status_badge",
 ]
 
 register = template.Library()
@@ -122,8 +132,13 @@ def status_badge(status: str, label: str | None = None, element_id: str | None =
     """A coloured badge for a queued/running/done/failed state."""
     text = label or (_STATUS_LABELS[status]() if status in _STATUS_LABELS else status)
     if element_id:
-        return format_html('<span class="badge {}" id="{}" data-status="{}">{}</span>',
-                           status, element_id, status, text)
+        return format_html(
+            '<span class="badge {}" id="{}" data-status="{}">{}</span>',
+            status,
+            element_id,
+            status,
+            text,
+        )
     return format_html('<span class="badge {}" data-status="{}">{}</span>', status, status, text)
 
 
@@ -179,8 +194,9 @@ def sort_th(context, key: str, label, css: str = "") -> str:
         target, state, mark = key, None, ""
     href = "?" + query(context, sort=target, page=None)
     aria = format_html(' aria-sort="{}"', state) if state else ""
-    return format_html('<th{}{}><a class="sort" href="{}">{}{}</a></th>', cls, aria, href,
-                       label, mark)
+    return format_html(
+        '<th{}{}><a class="sort" href="{}">{}{}</a></th>', cls, aria, href, label, mark
+    )
 
 
 @register.simple_tag(takes_context=True)

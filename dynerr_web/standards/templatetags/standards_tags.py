@@ -15,8 +15,11 @@ register = template.Library()
 @register.inclusion_tag("standards/includes/run_references.html")
 def run_references(run):
     """The reference unit(s) and calibration certificate(s) the run was made with."""
-    links = list(RunReference.objects.filter(run=run)
-                 .select_related("standard", "calibration").order_by("standard__code"))
+    links = list(
+        RunReference.objects.filter(run=run)
+        .select_related("standard", "calibration")
+        .order_by("standard__code")
+    )
     return {"links": links}
 
 

@@ -20,12 +20,26 @@ def world(db, django_capture_on_commit_callbacks):
     with django_capture_on_commit_callbacks(execute=True):
         run, sim = F.make_run(program=program, device=device)
     trial = SeaTrialReference.objects.create(
-        name="trial", device_model=device.device_model, vessel="v", axis="roll",
-        reference_instrument="FOG INS", trial_date=dt.date(2025, 5, 1))
-    return {"program": program, "profile": program.profile, "bench": program.bench,
-            "device": device, "model": device.device_model, "batch": device.batch,
-            "type": device.device_model.device_type, "run": run, "sim": sim,
-            "raw": run.raw_files.get(), "trial": trial}
+        name="trial",
+        device_model=device.device_model,
+        vessel="v",
+        axis="roll",
+        reference_instrument="FOG INS",
+        trial_date=dt.date(2025, 5, 1),
+    )
+    return {
+        "program": program,
+        "profile": program.profile,
+        "bench": program.bench,
+        "device": device,
+        "model": device.device_model,
+        "batch": device.batch,
+        "type": device.device_model.device_type,
+        "run": run,
+        "sim": sim,
+        "raw": run.raw_files.get(),
+        "trial": trial,
+    }
 
 
 @pytest.fixture

@@ -25,5 +25,5 @@ def test_the_swagger_ui_is_served_from_our_own_static_files(clients, settings):
         # Every script, style and icon is ours: no host, under STATIC_URL, and on disk.
         assert "://" not in url, url
         assert url.startswith("/" + settings.STATIC_URL.lstrip("/")), url
-        path = url.split("?")[0][len("/" + settings.STATIC_URL.lstrip("/")):]
+        path = url.split("?")[0][len("/" + settings.STATIC_URL.lstrip("/")) :]
         assert finders.find(path), f"{path} is not a static file"

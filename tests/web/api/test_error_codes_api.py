@@ -14,9 +14,14 @@ pytestmark = pytest.mark.django_db
 
 
 def _post_run(client, world, **extra):
-    data = {"device": world["device"].serial, "bench": world["bench"].code,
-            "program": world["program"].code, "method": "spectral",
-            "log": F.simulated_csv(world["sim"]), **extra}
+    data = {
+        "device": world["device"].serial,
+        "bench": world["bench"].code,
+        "program": world["program"].code,
+        "method": "spectral",
+        "log": F.simulated_csv(world["sim"]),
+        **extra,
+    }
     return client.post("/api/v1/bench-runs/", data, format="multipart")
 
 
@@ -25,8 +30,9 @@ def test_a_service_refusal_keeps_its_message_and_adds_its_code(world, clients):
     assert resp.status_code == 400, resp.content
     body = resp.json()
     assert body["params"] == ["The band must satisfy 0 ≤ f1 < f2."]  # as before
-    assert body["errors"] == {"params": [{"message": "The band must satisfy 0 ≤ f1 < f2.",
-                                          "code": "band_order"}]}
+    assert body["errors"] == {
+        "params": [{"message": "The band must satisfy 0 ≤ f1 < f2.", "code": "band_order"}]
+    }
 
 
 def test_a_reader_refusal_keeps_its_codes_key_and_is_coded_per_field(world, clients):
@@ -41,13 +47,13 @@ def test_a_reader_refusal_keeps_its_codes_key_and_is_coded_per_field(world, clie
 
 
 def test_a_serializer_error_carries_drf_codes(world, clients):
-    resp = clients["qa_operator"].post("/api/v1/bench-runs/", {"method": "spectral"},
-                                       format="multipart")
+    resp = clients["qa_operator"].post(
+        "/api/v1/bench-runs/", {"method": "spectral"}, format="multipart"
+    )
     assert resp.status_code == 400
     body = resp.json()
     assert body["device"] == ["This field is required."]
-    assert body["errors"]["device"] == [{"message": "This field is required.",
-                                         "code": "required"}]
+    assert body["errors"]["device"] == [{"message": "This field is required.", "code": "required"}]
 
 
 def test_a_detail_body_adds_its_code(world, clients):

@@ -62,17 +62,20 @@ def test_an_empty_filter_value_means_no_filter(clients, world):
     assert r.json()["count"] == 1
 
 
-@pytest.mark.parametrize(("url", "param", "key"), [
-    ("/api/v1/bench-runs/", "device", "device"),
-    ("/api/v1/bench-runs/", "bench", "bench"),
-    ("/api/v1/bench-runs/", "program", "program"),
-    ("/api/v1/bench-runs/", "device_model", "model"),
-    ("/api/v1/programs/", "profile", "profile"),
-    ("/api/v1/programs/", "bench", "bench"),
-    ("/api/v1/devices/", "device_model", "model"),
-    ("/api/v1/devices/", "batch", "batch"),
-    ("/api/v1/sea-trials/", "device_model", "model"),
-])
+@pytest.mark.parametrize(
+    ("url", "param", "key"),
+    [
+        ("/api/v1/bench-runs/", "device", "device"),
+        ("/api/v1/bench-runs/", "bench", "bench"),
+        ("/api/v1/bench-runs/", "program", "program"),
+        ("/api/v1/bench-runs/", "device_model", "model"),
+        ("/api/v1/programs/", "profile", "profile"),
+        ("/api/v1/programs/", "bench", "bench"),
+        ("/api/v1/devices/", "device_model", "model"),
+        ("/api/v1/devices/", "batch", "batch"),
+        ("/api/v1/sea-trials/", "device_model", "model"),
+    ],
+)
 def test_a_valid_id_filter_keeps_its_rows_and_another_id_none(clients, world, url, param, key):
     client = clients[roles.ADMIN]
     mine = client.get(url, {param: world[key].pk})
@@ -85,18 +88,21 @@ def test_a_valid_id_filter_keeps_its_rows_and_another_id_none(clients, world, ur
 def test_date_filters_bracket_the_run(clients, world):
     client = clients[roles.ADMIN]
     day = world["run"].tested_at.date()
-    inside = client.get("/api/v1/bench-runs/", {"tested_from": day.isoformat(),
-                                                "tested_to": day.isoformat()})
-    after = client.get("/api/v1/bench-runs/", {"tested_from": day.replace(year=day.year + 1)
-                                               .isoformat()})
+    inside = client.get(
+        "/api/v1/bench-runs/", {"tested_from": day.isoformat(), "tested_to": day.isoformat()}
+    )
+    after = client.get(
+        "/api/v1/bench-runs/", {"tested_from": day.replace(year=day.year + 1).isoformat()}
+    )
     assert inside.json()["count"] == 1
     assert after.json()["count"] == 0
 
 
 def test_the_filters_are_documented_as_typed_query_parameters(clients):
     schema = clients[roles.ADMIN].get("/api/schema/", {"format": "json"}).json()
-    params = {p["name"]: p["schema"] for p in
-              schema["paths"]["/api/v1/bench-runs/"]["get"]["parameters"]}
+    params = {
+        p["name"]: p["schema"] for p in schema["paths"]["/api/v1/bench-runs/"]["get"]["parameters"]
+    }
     assert params["device"]["type"] == "integer"
     assert params["tested_from"] == {"type": "string", "format": "date"}
     assert set(params["status"]["enum"]) == {"queued", "running", "done", "failed"}

@@ -56,14 +56,18 @@ MATRIX = [
 ]
 
 
-@pytest.mark.parametrize(("method", "url", "allowed"), MATRIX,
-                         ids=[f"{m} {u}" for m, u, _ in MATRIX])
+@pytest.mark.parametrize(
+    ("method", "url", "allowed"), MATRIX, ids=[f"{m} {u}" for m, u, _ in MATRIX]
+)
 def test_each_role_on_each_endpoint(world, clients, method, url, allowed):
     url = url.format(**{k: getattr(v, "pk", v) for k, v in world.items()})
     expected_ok = {"get": {200}, "patch": {200, 400}}.get(method, {400})
     for who, client in clients.items():
-        resp = getattr(client, method)(url, {}, format="multipart") if method != "get" \
+        resp = (
+            getattr(client, method)(url, {}, format="multipart")
+            if method != "get"
             else client.get(url)
+        )
         if who in allowed:
             assert resp.status_code in expected_ok, (who, resp.status_code, resp.content[:300])
         elif who == "anon":

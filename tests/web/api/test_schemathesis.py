@@ -19,8 +19,13 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from schemathesis.checks import not_a_server_error  # noqa: E402
 from schemathesis.specs.openapi import checks as oa  # noqa: E402
 
-CHECKS = [not_a_server_error, oa.status_code_conformance, oa.content_type_conformance,
-          oa.response_schema_conformance, oa.response_headers_conformance]
+CHECKS = [
+    not_a_server_error,
+    oa.status_code_conformance,
+    oa.content_type_conformance,
+    oa.response_schema_conformance,
+    oa.response_headers_conformance,
+]
 # Per operation (bounded: the whole run stays within minutes on CI).
 MAX_EXAMPLES = int(os.environ.get("DYNERR_SCHEMATHESIS_EXAMPLES", "10"))
 
@@ -35,10 +40,11 @@ def api(db, world, settings):
     from tests.web import factories as F
 
     settings.ALLOWED_HOSTS = ["*"]
-    settings.REST_FRAMEWORK = {**settings.REST_FRAMEWORK, "DEFAULT_THROTTLE_RATES": {
-        "verify": "100000/minute"}}
-    loaded = schemathesis.openapi.from_dict(SchemaGenerator().get_schema(request=None,
-                                                                         public=True))
+    settings.REST_FRAMEWORK = {
+        **settings.REST_FRAMEWORK,
+        "DEFAULT_THROTTLE_RATES": {"verify": "100000/minute"},
+    }
+    loaded = schemathesis.openapi.from_dict(SchemaGenerator().get_schema(request=None, public=True))
     loaded.app = get_wsgi_application()
     token = Token.objects.create(user=F.make_user(role=roles.ADMIN)).key
     # As Django's test client does: the WSGI handler must not close the test's connection
@@ -64,8 +70,12 @@ def test_the_api_has_no_server_error_and_matches_its_schema(api):
         seen.append(op.label)
 
         @given(case=op.as_strategy())
-        @settings(max_examples=MAX_EXAMPLES, deadline=None, database=None,
-                  suppress_health_check=list(HealthCheck))
+        @settings(
+            max_examples=MAX_EXAMPLES,
+            deadline=None,
+            database=None,
+            suppress_health_check=list(HealthCheck),
+        )
         def run(case):
             case.call_and_validate(headers=headers, checks=CHECKS)
 

@@ -17,8 +17,12 @@ pytestmark = pytest.mark.django_db
 
 
 def test_the_bench_gives_the_budget_its_reference_data_with_u_from_U_and_k():
-    bench = F.make_bench(ref_uncertainty_deg=0.004, ref_uncertainty_k=2.0,
-                         ref_scale_error=0.001, timing_uncertainty_s=0.003)
+    bench = F.make_bench(
+        ref_uncertainty_deg=0.004,
+        ref_uncertainty_k=2.0,
+        ref_scale_error=0.001,
+        timing_uncertainty_s=0.003,
+    )
     ref = bench.reference_data(resolution_deg=0.01)
     # Truth: u = U/k (EA-4/02), a rectangular limit a has u = a/√3.
     assert ref.u_ref_deg == pytest.approx(0.002)
@@ -42,9 +46,14 @@ def test_negative_figures_are_refused_with_a_code():
 def test_a_new_calibration_certificate_s_figures_are_audited():
     bench = F.make_bench()
     lead = F.make_user(role=roles.QA_LEAD)
-    services.bench_update(bench=bench, user=lead, reason="certificate CAL-9",
-                          ref_uncertainty_deg=0.002, ref_scale_error=0.0005,
-                          timing_uncertainty_s=0.002)
+    services.bench_update(
+        bench=bench,
+        user=lead,
+        reason="certificate CAL-9",
+        ref_uncertainty_deg=0.002,
+        ref_scale_error=0.0005,
+        timing_uncertainty_s=0.002,
+    )
     entry = AuditEntry.objects.filter(model="benches.bench", action="update").last()
     assert entry.changes["ref_uncertainty_deg"][1] == 0.002
     bench.refresh_from_db()
@@ -55,12 +64,26 @@ def test_the_api_takes_and_returns_the_reference_data():
     lead = F.make_user(role=roles.QA_LEAD)
     c = APIClient()
     c.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=lead).key}")
-    resp = c.post("/api/v1/benches/", {
-        "code": "roll-9", "name": "Roll 9", "axis": "roll", "max_angle_deg": 30,
-        "max_rate_dps": 40, "max_accel_dps2": 100, "f_min_hz": 0.01, "f_max_hz": 2,
-        "reference_sensor": "encoder", "calibration_due": "2030-01-01",
-        "ref_uncertainty_deg": 0.002, "ref_uncertainty_k": 2, "ref_scale_error": 0.0005,
-        "timing_uncertainty_s": 0.002}, format="json")
+    resp = c.post(
+        "/api/v1/benches/",
+        {
+            "code": "roll-9",
+            "name": "Roll 9",
+            "axis": "roll",
+            "max_angle_deg": 30,
+            "max_rate_dps": 40,
+            "max_accel_dps2": 100,
+            "f_min_hz": 0.01,
+            "f_max_hz": 2,
+            "reference_sensor": "encoder",
+            "calibration_due": "2030-01-01",
+            "ref_uncertainty_deg": 0.002,
+            "ref_uncertainty_k": 2,
+            "ref_scale_error": 0.0005,
+            "timing_uncertainty_s": 0.002,
+        },
+        format="json",
+    )
     assert resp.status_code == 201, resp.content
     body = resp.json()
     assert body["ref_uncertainty_deg"] == 0.002 and body["timing_uncertainty_s"] == 0.002
@@ -69,8 +92,12 @@ def test_the_api_takes_and_returns_the_reference_data():
 
 
 def test_the_bench_page_shows_the_reference_data(client):
-    bench = F.make_bench(ref_uncertainty_deg=0.004, ref_uncertainty_k=2.0,
-                         ref_scale_error=0.001, timing_uncertainty_s=0.003)
+    bench = F.make_bench(
+        ref_uncertainty_deg=0.004,
+        ref_uncertainty_k=2.0,
+        ref_scale_error=0.001,
+        timing_uncertainty_s=0.003,
+    )
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     page = client.get(reverse("benches:bench_detail", args=[bench.pk])).content.decode()
     assert "data-ref-uncertainty" in page and "k = 2" in page

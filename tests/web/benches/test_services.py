@@ -25,8 +25,13 @@ def test_a_calibration_update_is_audited_with_its_reason():
     bench = F.make_bench(in_calibration=False)
     lead = F.make_user(role="qa_lead")
     due = dt.date.today() + dt.timedelta(days=365)
-    services.bench_update(bench=bench, user=lead, reason="recalibrated, cert 77",
-                          calibration_due=due, calibration_certificate="77")
+    services.bench_update(
+        bench=bench,
+        user=lead,
+        reason="recalibrated, cert 77",
+        calibration_due=due,
+        calibration_certificate="77",
+    )
     entry = AuditEntry.objects.filter(model="benches.bench", action="update").last()
     assert entry.actor_username == lead.username and entry.reason == "recalibrated, cert 77"
     assert entry.changes["calibration_due"][1] == due.isoformat()

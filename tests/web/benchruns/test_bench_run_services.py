@@ -61,8 +61,13 @@ def test_a_bad_log_leaves_no_row_and_no_file(program, media_root):
     bad = F.csv_bytes([[0.0, 1.0, 1.1], [0.05, 1.2, 1.3]]) + b"0.10,abc,1.4\n"
     audit_before = AuditEntry.objects.count()
     with pytest.raises(ValidationError) as exc:
-        services.bench_run_create(device=device, bench=program.bench, operator=operator,
-                                  log=F.uploaded("broken.csv", bad), program=program)
+        services.bench_run_create(
+            device=device,
+            bench=program.bench,
+            operator=operator,
+            log=F.uploaded("broken.csv", bad),
+            program=program,
+        )
     message = str(exc.value)
     # The reader names the file and the line (header is line 1, the bad row is line 4).
     assert "broken.csv" in message and "line 4" in message
@@ -76,8 +81,13 @@ def test_a_file_above_the_upload_limit_is_refused_before_reading(program, settin
     settings.DYNERR_MAX_UPLOAD_MB = 1
     big = F.uploaded("big.csv", b"time_s,reference_deg,device_deg\n" + b"0,0,0\n" * 200_000)
     with pytest.raises(ValidationError, match="1 MB upload limit"):
-        services.bench_run_create(device=F.make_device(), bench=program.bench,
-                                  operator=F.make_user(), log=big, program=program)
+        services.bench_run_create(
+            device=F.make_device(),
+            bench=program.bench,
+            operator=F.make_user(),
+            log=big,
+            program=program,
+        )
     assert RawFile.objects.count() == 0 and media_files(media_root) == []
 
 
@@ -90,8 +100,9 @@ def test_raw_file_store_keeps_a_file_once_and_refuses_an_empty_one(media_root):
         raw_file_store(uploaded=F.uploaded("e.csv", b""), role="log", user=user)
 
 
-def test_a_run_is_analysed_to_the_simulators_analytic_sigma(program, sim,
-                                                            django_capture_on_commit_callbacks):
+def test_a_run_is_analysed_to_the_simulators_analytic_sigma(
+    program, sim, django_capture_on_commit_callbacks
+):
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run(program=program, sim=sim)
     run.refresh_from_db()
@@ -109,14 +120,19 @@ def test_a_run_is_analysed_to_the_simulators_analytic_sigma(program, sim,
     assert run.attempts == 1 and run.finished_at >= run.started_at
 
 
-def test_the_content_hash_covers_what_was_stored(program, sim,
-                                                 django_capture_on_commit_callbacks):
+def test_the_content_hash_covers_what_was_stored(program, sim, django_capture_on_commit_callbacks):
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run(program=program, sim=sim)
     r = AnalysisResult.objects.get(run=run)
-    expected = services.canonical_sha256({
-        "analysis_version": r.analysis_version, "params": r.params, "summary": r.summary,
-        "curves": r.curves, "motion_check": r.motion_check})
+    expected = services.canonical_sha256(
+        {
+            "analysis_version": r.analysis_version,
+            "params": r.params,
+            "summary": r.summary,
+            "curves": r.curves,
+            "motion_check": r.motion_check,
+        }
+    )
     assert r.content_sha256 == expected
 
 
@@ -134,8 +150,7 @@ def test_the_result_is_immutable(program, sim, django_capture_on_commit_callback
         raw.delete()
 
 
-def test_analysing_twice_leaves_the_first_result(program, sim,
-                                                 django_capture_on_commit_callbacks):
+def test_analysing_twice_leaves_the_first_result(program, sim, django_capture_on_commit_callbacks):
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run(program=program, sim=sim)
     first = AnalysisResult.objects.get(run=run)
@@ -170,30 +185,39 @@ def test_a_run_on_a_bench_out_of_calibration_is_flagged(media_root):
 def test_a_program_made_for_another_bench_is_refused(program, sim):
     other = F.make_bench()
     with pytest.raises(ValidationError, match="made for bench"):
-        services.bench_run_create(device=F.make_device(), bench=other, operator=F.make_user(),
-                                  log=F.simulated_csv(sim), program=program)
+        services.bench_run_create(
+            device=F.make_device(),
+            bench=other,
+            operator=F.make_user(),
+            log=F.simulated_csv(sim),
+            program=program,
+        )
 
 
 def test_a_log_too_slow_for_the_motion_band_is_refused(program):
     # 1 Hz cannot show the paper vessel's band up to 0.6 Hz (Nyquist 0.5 Hz).
     slow = F.simulated_run(program=program, fs=1.0)
     with pytest.raises(ValidationError, match="cannot show the motion band"):
-        services.bench_run_create(device=F.make_device(), bench=program.bench,
-                                  operator=F.make_user(), log=F.simulated_csv(slow),
-                                  program=program)
+        services.bench_run_create(
+            device=F.make_device(),
+            bench=program.bench,
+            operator=F.make_user(),
+            log=F.simulated_csv(slow),
+            program=program,
+        )
     assert BenchRun.objects.count() == 0
 
 
-def test_a_stale_running_run_is_requeued_and_finished(program, sim,
-                                                      django_capture_on_commit_callbacks):
+def test_a_stale_running_run_is_requeued_and_finished(
+    program, sim, django_capture_on_commit_callbacks
+):
     run, _ = F.make_run(program=program, sim=sim)
     # A worker took the run and died: it stays "running" with an old start time.
     BenchRun.objects.filter(pk=run.pk).update(
-        status=Status.RUNNING, attempts=1,
-        started_at=timezone.now() - dt.timedelta(hours=2))
+        status=Status.RUNNING, attempts=1, started_at=timezone.now() - dt.timedelta(hours=2)
+    )
     fresh, _ = F.make_run(program=program, sim=F.simulated_run(program=program, seed=3))
-    BenchRun.objects.filter(pk=fresh.pk).update(status=Status.RUNNING,
-                                                started_at=timezone.now())
+    BenchRun.objects.filter(pk=fresh.pk).update(status=Status.RUNNING, started_at=timezone.now())
     with django_capture_on_commit_callbacks(execute=True):
         n = services.bench_run_requeue_stale(older_than_s=3600)
     assert n == 1
@@ -203,8 +227,9 @@ def test_a_stale_running_run_is_requeued_and_finished(program, sim,
     assert fresh.status == Status.RUNNING
 
 
-def test_a_run_whose_message_was_lost_is_sent_again(program, sim,
-                                                    django_capture_on_commit_callbacks):
+def test_a_run_whose_message_was_lost_is_sent_again(
+    program, sim, django_capture_on_commit_callbacks
+):
     run, _ = F.make_run(program=program, sim=sim)  # queued; its on_commit never ran here
     BenchRun.objects.filter(pk=run.pk).update(queued_at=timezone.now() - dt.timedelta(hours=1))
     with django_capture_on_commit_callbacks(execute=True):
@@ -225,8 +250,7 @@ def test_log_preview_shows_columns_and_raises_the_readers_message(program, sim):
     assert exc.value.line is not None and "bad.csv" in str(exc.value)
 
 
-def test_a_too_slow_bench_log_is_named_as_the_clock_that_cannot_show_the_band(program,
-                                                                              media_root):
+def test_a_too_slow_bench_log_is_named_as_the_clock_that_cannot_show_the_band(program, media_root):
     # The pair is put on the bench log's clock, so its rate (1 Hz here, below the 2 × 0.6 Hz
     # the paper vessel's motion band needs) is the bench log's; the 20 Hz device log is fine.
     t_dev = [i / 20.0 for i in range(20 * 120)]
@@ -234,10 +258,14 @@ def test_a_too_slow_bench_log_is_named_as_the_clock_that_cannot_show_the_band(pr
     device_log = F.csv_bytes([[t, 0.0] for t in t_dev], header="time_s,device_deg")
     bench_log = F.csv_bytes([[t, 0.0] for t in t_bench], header="time_s,reference_deg")
     with pytest.raises(ValidationError) as exc:
-        services.bench_run_create(device=F.make_device(), bench=program.bench,
-                                  operator=F.make_user(), program=program,
-                                  log=F.uploaded("device.csv", device_log),
-                                  bench_log=F.uploaded("bench-1hz.csv", bench_log))
+        services.bench_run_create(
+            device=F.make_device(),
+            bench=program.bench,
+            operator=F.make_user(),
+            program=program,
+            log=F.uploaded("device.csv", device_log),
+            bench_log=F.uploaded("bench-1hz.csv", bench_log),
+        )
     errors = exc.value.message_dict
     assert list(errors) == ["bench_log"]
     assert errors["bench_log"][0].startswith("bench-1hz.csv: sampled at 1 Hz")

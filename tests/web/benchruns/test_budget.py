@@ -14,8 +14,12 @@ from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db
 
-REFERENCE = {"ref_uncertainty_deg": 0.004, "ref_uncertainty_k": 2.0, "ref_scale_error": 0.002,
-             "timing_uncertainty_s": 0.005}
+REFERENCE = {
+    "ref_uncertainty_deg": 0.004,
+    "ref_uncertainty_k": 2.0,
+    "ref_scale_error": 0.002,
+    "timing_uncertainty_s": 0.005,
+}
 
 
 def _done_run(bench, django_capture_on_commit_callbacks, *, resolution_deg=None):
@@ -32,10 +36,10 @@ def _done_run(bench, django_capture_on_commit_callbacks, *, resolution_deg=None)
     return run
 
 
-def test_a_run_on_a_bench_with_reference_data_stores_its_budget(
-        django_capture_on_commit_callbacks):
-    run = _done_run(F.make_bench(**REFERENCE), django_capture_on_commit_callbacks,
-                    resolution_deg=0.01)
+def test_a_run_on_a_bench_with_reference_data_stores_its_budget(django_capture_on_commit_callbacks):
+    run = _done_run(
+        F.make_bench(**REFERENCE), django_capture_on_commit_callbacks, resolution_deg=0.01
+    )
     s = run.result.summary
     b = s["budget"]
     assert s["budget_reason"] is None
@@ -43,14 +47,21 @@ def test_a_run_on_a_bench_with_reference_data_stores_its_budget(
     sampling = b["rows"][0]
     assert sampling["key"] == "sampling"
     assert sampling["u_sigma_deg"] == pytest.approx(
-        run.result.sigma_deg / math.sqrt(2 * s["dof_sigma"]), rel=1e-9)
+        run.result.sigma_deg / math.sqrt(2 * s["dof_sigma"]), rel=1e-9
+    )
     assert b["u_c_deg"] == pytest.approx(
-        math.sqrt(sum(r["u_sigma_deg"] ** 2 for r in b["rows"])), rel=1e-9)
+        math.sqrt(sum(r["u_sigma_deg"] ** 2 for r in b["rows"])), rel=1e-9
+    )
     assert b["U_deg"] == pytest.approx(b["k"] * b["u_c_deg"], rel=1e-9)
     if b["k_method"] == "student-t":
         assert b["k"] == pytest.approx(scipy.stats.t.ppf(0.975, b["dof_eff"]), rel=1e-9)
-    assert [r["key"] for r in b["rows"]] == ["sampling", "reference", "scale", "timing",
-                                             "resolution"]
+    assert [r["key"] for r in b["rows"]] == [
+        "sampling",
+        "reference",
+        "scale",
+        "timing",
+        "resolution",
+    ]
     ref = b["reference"]
     assert ref["u_ref_deg"] == pytest.approx(0.002)
     assert ref["scale_error"] == 0.002 and ref["timing_s"] == 0.005
@@ -71,7 +82,8 @@ def test_the_run_page_shows_the_budget_table(client, django_capture_on_commit_ca
 
 
 def test_a_bench_without_reference_data_says_why_there_is_no_budget(
-        client, django_capture_on_commit_callbacks):
+    client, django_capture_on_commit_callbacks
+):
     bench = F.make_bench()
     run = _done_run(bench, django_capture_on_commit_callbacks)
     s = run.result.summary

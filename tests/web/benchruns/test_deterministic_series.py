@@ -26,19 +26,28 @@ CELLS = [(2.0, 5.0), (5.0, 3.0), (10.0, 7.0)]
 
 def _harmonic(amp: float, per: float, name: str):
     device = simulate.make_device("inclinometer")
-    sim = simulate.simulate_harmonic(device, amplitude_deg=amp, period_s=per, fs=20.0,
-                                     duration_s=per * 8, seed=int(amp * 10 + per))
+    sim = simulate.simulate_harmonic(
+        device,
+        amplitude_deg=amp,
+        period_s=per,
+        fs=20.0,
+        duration_s=per * 8,
+        seed=int(amp * 10 + per),
+    )
     with tempfile.TemporaryDirectory() as tmp:
         data = simulate.write_csv(sim, Path(tmp) / name).read_bytes()
     return sim, data
 
 
-@pytest.mark.parametrize(("name", "cell"), [
-    ("A5_T7.csv", (5.0, 7.0)),
-    ("amp5_per7.csv", (5.0, 7.0)),
-    ("run_a2.5_t10s.nmea", (2.5, 10.0)),
-    ("ampl10-period3.txt", (10.0, 3.0)),
-])
+@pytest.mark.parametrize(
+    ("name", "cell"),
+    [
+        ("A5_T7.csv", (5.0, 7.0)),
+        ("amp5_per7.csv", (5.0, 7.0)),
+        ("run_a2.5_t10s.nmea", (2.5, 10.0)),
+        ("ampl10-period3.txt", (10.0, 3.0)),
+    ],
+)
 def test_it_reads_the_cell_from_the_file_name(name, cell):
     assert services.harmonic_cell_from_name(name) == cell
 
@@ -64,8 +73,9 @@ def test_a_series_is_tabulated_with_the_simulators_rms_error(django_capture_on_c
         uploads.append(F.uploaded(name, data))
     device = F.make_device()
     with django_capture_on_commit_callbacks(execute=True):
-        series = services.deterministic_series_create(device=device, bench=F.make_bench(),
-                                                      operator=F.make_user(), files=uploads)
+        series = services.deterministic_series_create(
+            device=device, bench=F.make_bench(), operator=F.make_user(), files=uploads
+        )
     series.refresh_from_db()
     assert series.status == Status.DONE, series.error
     for cell in HarmonicRun.objects.filter(series=series):
@@ -85,8 +95,11 @@ def test_a_zip_of_harmonic_logs_is_one_series(django_capture_on_commit_callbacks
             zf.writestr(f"series/{name}", _harmonic(amp, per, name)[1])
     with django_capture_on_commit_callbacks(execute=True):
         series = services.deterministic_series_create(
-            device=F.make_device(), bench=F.make_bench(), operator=F.make_user(),
-            files=[F.uploaded("grid.zip", buf.getvalue())])
+            device=F.make_device(),
+            bench=F.make_bench(),
+            operator=F.make_user(),
+            files=[F.uploaded("grid.zip", buf.getvalue())],
+        )
     assert series.runs.count() == 2
     series.refresh_from_db()
     assert series.status == Status.DONE
@@ -96,8 +109,9 @@ def test_a_bad_file_in_a_series_stores_nothing(media_root):
     good = F.uploaded("A2_T5.csv", _harmonic(2.0, 5.0, "A2_T5.csv")[1])
     bad = F.uploaded("A5_T5.csv", F.csv_bytes([[0, 0, 0]]) + b"0.05;x\n")
     with pytest.raises(ValidationError, match=r"A5_T5\.csv"):
-        services.deterministic_series_create(device=F.make_device(), bench=F.make_bench(),
-                                              operator=F.make_user(), files=[good, bad])
+        services.deterministic_series_create(
+            device=F.make_device(), bench=F.make_bench(), operator=F.make_user(), files=[good, bad]
+        )
     assert DeterministicSeries.objects.count() == 0 and RawFile.objects.count() == 0
     assert media_files(media_root) == []
 
@@ -106,5 +120,8 @@ def test_two_files_for_one_cell_are_refused():
     data = _harmonic(2.0, 5.0, "A2_T5.csv")[1]
     with pytest.raises(ValidationError, match="both the run"):
         services.deterministic_series_create(
-            device=F.make_device(), bench=F.make_bench(), operator=F.make_user(),
-            files=[F.uploaded("A2_T5.csv", data), F.uploaded("amp2_per5.csv", data)])
+            device=F.make_device(),
+            bench=F.make_bench(),
+            operator=F.make_user(),
+            files=[F.uploaded("A2_T5.csv", data), F.uploaded("amp2_per5.csv", data)],
+        )

@@ -24,8 +24,12 @@ pytestmark = pytest.mark.django_db
 
 def _limited_model(**limits):
     model = F.make_device_model()
-    for k, v in {"env_temperature_min_c": 15.0, "env_temperature_max_c": 25.0,
-                 "env_humidity_max_pct": 80.0, **limits}.items():
+    for k, v in {
+        "env_temperature_min_c": 15.0,
+        "env_temperature_max_c": 25.0,
+        "env_humidity_max_pct": 80.0,
+        **limits,
+    }.items():
         setattr(model, k, v)
     model.save()
     return model
@@ -34,18 +38,22 @@ def _limited_model(**limits):
 def _run(model=None, *, t=None, h=None, v=None, **kw):
     device = F.make_device(device_model=model) if model is not None else None
     run = make_done_run(device=device, **kw)
-    BenchRun.objects.filter(pk=run.pk).update(ambient_temperature_c=t, relative_humidity_pct=h,
-                                              supply_voltage_v=v)
+    BenchRun.objects.filter(pk=run.pk).update(
+        ambient_temperature_c=t, relative_humidity_pct=h, supply_voltage_v=v
+    )
     return BenchRun.objects.select_related("device__device_model", "result").get(pk=run.pk)
 
 
-@pytest.mark.parametrize(("t", "h", "expected"), [
-    (15.0, 80.0, {"temperature": "ok", "humidity": "ok"}),      # both on their limits
-    (14.9, 50.0, {"temperature": "out", "humidity": "ok"}),
-    (25.1, 50.0, {"temperature": "out", "humidity": "ok"}),
-    (20.0, 80.5, {"temperature": "ok", "humidity": "out"}),
-    (None, 50.0, {"temperature": "missing", "humidity": "ok"}),
-])
+@pytest.mark.parametrize(
+    ("t", "h", "expected"),
+    [
+        (15.0, 80.0, {"temperature": "ok", "humidity": "ok"}),  # both on their limits
+        (14.9, 50.0, {"temperature": "out", "humidity": "ok"}),
+        (25.1, 50.0, {"temperature": "out", "humidity": "ok"}),
+        (20.0, 80.5, {"temperature": "ok", "humidity": "out"}),
+        (None, 50.0, {"temperature": "missing", "humidity": "ok"}),
+    ],
+)
 def test_each_value_is_judged_against_inclusive_limits(t, h, expected):
     run = _run(_limited_model(), t=t, h=h)
     check = environment_check(run)
@@ -80,8 +88,9 @@ def test_a_run_outside_its_conditions_cannot_be_certified(operator_user):
 def test_an_unrecorded_limited_condition_blocks_certification_too():
     model = _limited_model()
     run = _run(model, t=None, h=40.0)
-    cond = next(c for c in cert_selectors.certification_conditions(run=run)
-                if c.code == "environment")
+    cond = next(
+        c for c in cert_selectors.certification_conditions(run=run) if c.code == "environment"
+    )
     assert not cond.ok and "not recorded" in cond.message
 
 
@@ -95,15 +104,27 @@ def test_the_api_upload_records_the_conditions(operator_user):
     device = F.make_device()
     api = APIClient()
     api.force_authenticate(operator_user)
-    resp = api.post("/api/v1/bench-runs/", {
-        "device": device.serial, "bench": program.bench.code, "program": program.code,
-        "method": "spectral", "log": F.simulated_csv(F.simulated_run(program=program)),
-        "ambient_temperature_c": "21.5", "relative_humidity_pct": "40",
-        "supply_voltage_v": "24"}, format="multipart")
+    resp = api.post(
+        "/api/v1/bench-runs/",
+        {
+            "device": device.serial,
+            "bench": program.bench.code,
+            "program": program.code,
+            "method": "spectral",
+            "log": F.simulated_csv(F.simulated_run(program=program)),
+            "ambient_temperature_c": "21.5",
+            "relative_humidity_pct": "40",
+            "supply_voltage_v": "24",
+        },
+        format="multipart",
+    )
     assert resp.status_code == 201, resp.content
     run = BenchRun.objects.get(pk=resp.json()["id"])
-    assert (run.ambient_temperature_c, run.relative_humidity_pct, run.supply_voltage_v) == \
-        (21.5, 40.0, 24.0)
+    assert (run.ambient_temperature_c, run.relative_humidity_pct, run.supply_voltage_v) == (
+        21.5,
+        40.0,
+        24.0,
+    )
     body = api.get(f"/api/v1/bench-runs/{run.pk}/").json()
     assert body["ambient_temperature_c"] == 21.5
     assert [i["status"] for i in body["environment"]["items"]] == ["recorded"] * 3
@@ -113,11 +134,18 @@ def test_the_api_refuses_a_humidity_above_100_percent(operator_user):
     program = F.make_program(duration_s=300)
     api = APIClient()
     api.force_authenticate(operator_user)
-    resp = api.post("/api/v1/bench-runs/", {
-        "device": F.make_device().serial, "bench": program.bench.code,
-        "program": program.code, "method": "spectral",
-        "log": F.simulated_csv(F.simulated_run(program=program)),
-        "relative_humidity_pct": "101"}, format="multipart")
+    resp = api.post(
+        "/api/v1/bench-runs/",
+        {
+            "device": F.make_device().serial,
+            "bench": program.bench.code,
+            "program": program.code,
+            "method": "spectral",
+            "log": F.simulated_csv(F.simulated_run(program=program)),
+            "relative_humidity_pct": "101",
+        },
+        format="multipart",
+    )
     assert resp.status_code == 400 and "relative_humidity_pct" in resp.json()
     assert not BenchRun.objects.exists()
 
@@ -125,17 +153,25 @@ def test_the_api_refuses_a_humidity_above_100_percent(operator_user):
 def test_an_operator_records_conditions_later_and_a_change_needs_a_reason(operator_user):
     run = _run(_limited_model())
     assert not environment_check(run).ok
-    run = services.bench_run_record_environment(run=run, operator=operator_user,
-                                                temperature=20.0, humidity=50.0)
+    run = services.bench_run_record_environment(
+        run=run, operator=operator_user, temperature=20.0, humidity=50.0
+    )
     assert environment_check(run).ok
     with pytest.raises(ValidationError) as exc:
-        services.bench_run_record_environment(run=run, operator=operator_user,
-                                              temperature=21.0, humidity=50.0)
+        services.bench_run_record_environment(
+            run=run, operator=operator_user, temperature=21.0, humidity=50.0
+        )
     assert exc.value.code == "reason_required"
-    services.bench_run_record_environment(run=run, operator=operator_user, temperature=21.0,
-                                          humidity=50.0, reason="thermometer read again")
-    entry = AuditEntry.objects.filter(model="benchruns.benchrun", object_pk=str(run.pk),
-                                      reason="thermometer read again").get()
+    services.bench_run_record_environment(
+        run=run,
+        operator=operator_user,
+        temperature=21.0,
+        humidity=50.0,
+        reason="thermometer read again",
+    )
+    entry = AuditEntry.objects.filter(
+        model="benchruns.benchrun", object_pk=str(run.pk), reason="thermometer read again"
+    ).get()
     assert entry.changes["ambient_temperature_c"] == [20.0, 21.0]
 
 
@@ -149,8 +185,10 @@ def test_managers_and_auditors_read_but_do_not_record(client, role):
     page = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
     assert 'data-environment="out"' in page and "data-environment-flag" in page
     assert "data-environment-form" not in page
-    resp = client.post(reverse("benchruns:run_record_environment", args=[run.pk]),
-                       {"temperature": "20", "humidity": "50"})
+    resp = client.post(
+        reverse("benchruns:run_record_environment", args=[run.pk]),
+        {"temperature": "20", "humidity": "50"},
+    )
     assert resp.status_code == 403
     run.refresh_from_db()
     assert run.ambient_temperature_c == 30.0
@@ -161,12 +199,17 @@ def test_the_run_page_form_records_for_an_operator(client, operator_user):
     client.force_login(operator_user)
     page = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
     assert "data-environment-form" in page
-    resp = client.post(reverse("benchruns:run_record_environment", args=[run.pk]),
-                       {"temperature": "19,5", "humidity": "60", "supply_voltage": ""})
+    resp = client.post(
+        reverse("benchruns:run_record_environment", args=[run.pk]),
+        {"temperature": "19,5", "humidity": "60", "supply_voltage": ""},
+    )
     assert resp.status_code == 302
     run.refresh_from_db()
-    assert (run.ambient_temperature_c, run.relative_humidity_pct, run.supply_voltage_v) == \
-        (19.5, 60.0, None)
+    assert (run.ambient_temperature_c, run.relative_humidity_pct, run.supply_voltage_v) == (
+        19.5,
+        60.0,
+        None,
+    )
 
 
 def _csv_with_temperature(program, temps):
@@ -174,10 +217,13 @@ def _csv_with_temperature(program, temps):
     raw = F.simulated_csv(F.simulated_run(program=program)).read().decode()
     lines = raw.splitlines()
     head = next(i for i, ln in enumerate(lines) if ln and not ln.startswith("#"))
-    data = lines[head + 1:]
+    data = lines[head + 1 :]
     col = [temps(k, len(data)) for k in range(len(data))]
-    out = lines[:head] + [lines[head] + ",temperature_c"] + [
-        f"{ln},{t:.3f}" for ln, t in zip(data, col, strict=True)]
+    out = (
+        lines[:head]
+        + [lines[head] + ",temperature_c"]
+        + [f"{ln},{t:.3f}" for ln, t in zip(data, col, strict=True)]
+    )
     return F.uploaded("run_t.csv", ("\n".join(out) + "\n").encode()), col
 
 
@@ -187,10 +233,12 @@ def test_a_temperature_column_of_the_log_is_recorded_and_its_extremes_checked(op
     device = F.make_device(device_model=model)
     # 20 °C rising to 26 °C: the mean (23 °C) is within 15 … 25 °C, the maximum is not
     log, col = _csv_with_temperature(program, lambda k, n: 20.0 + 6.0 * k / (n - 1))
-    run = services.bench_run_create(device=device, bench=program.bench, operator=operator_user,
-                                    log=log, program=program)
+    run = services.bench_run_create(
+        device=device, bench=program.bench, operator=operator_user, log=log, program=program
+    )
     # truth: numpy over the values written into the column
     import numpy as np
+
     assert abs(run.ambient_temperature_c - float(np.mean(col))) < 1e-9
     assert run.environment_log["temperature"]["column"] == "temperature_c"
     assert run.environment_log["temperature"]["max"] == pytest.approx(26.0, abs=1e-3)
@@ -202,17 +250,31 @@ def test_a_temperature_column_of_the_log_is_recorded_and_its_extremes_checked(op
 def test_an_entered_value_wins_over_the_log_column(operator_user):
     program = F.make_program(duration_s=300)
     log, _col = _csv_with_temperature(program, lambda k, n: 30.0)
-    run = services.bench_run_create(device=F.make_device(), bench=program.bench,
-                                    operator=operator_user, log=log, program=program,
-                                    environment={"temperature": 21.0})
+    run = services.bench_run_create(
+        device=F.make_device(),
+        bench=program.bench,
+        operator=operator_user,
+        log=log,
+        program=program,
+        environment={"temperature": 21.0},
+    )
     assert run.ambient_temperature_c == 21.0 and "temperature" not in run.environment_log
 
 
 def test_the_run_page_names_the_log_column_and_its_range(client, operator_user):
     run = _run(_limited_model(), t=20.25, h=45.0)
-    BenchRun.objects.filter(pk=run.pk).update(environment_log={"temperature": {
-        "column": "temperature_c", "n": 10, "n_missing": 0, "mean": 20.25, "min": 19.5,
-        "max": 21.0}})
+    BenchRun.objects.filter(pk=run.pk).update(
+        environment_log={
+            "temperature": {
+                "column": "temperature_c",
+                "n": 10,
+                "n_missing": 0,
+                "mean": 20.25,
+                "min": 19.5,
+                "max": 21.0,
+            }
+        }
+    )
     client.force_login(operator_user)
     html = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
     assert 'data-env-column="temperature_c"' in html and "19.5 … 21.0 °C" in html

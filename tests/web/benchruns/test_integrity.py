@@ -35,8 +35,9 @@ def tolerance():
 @pytest.fixture
 def run(tolerance):
     # After the tolerance, so only the integrity condition can fail.
-    return make_done_run(device=F.make_device(device_model=tolerance.device_model),
-                         profile=tolerance.profile)
+    return make_done_run(
+        device=F.make_device(device_model=tolerance.device_model), profile=tolerance.profile
+    )
 
 
 def _drop_triggers():
@@ -47,8 +48,12 @@ def _drop_triggers():
 
 
 def _failures(model: str, pk) -> list[dict]:
-    return [e.changes for e in AuditEntry.objects.filter(
-        model=model, object_pk=str(pk), changes__event="integrity_failure")]
+    return [
+        e.changes
+        for e in AuditEntry.objects.filter(
+            model=model, object_pk=str(pk), changes__event="integrity_failure"
+        )
+    ]
 
 
 def test_an_intact_result_and_file_pass_their_hash_checks(run):
@@ -60,16 +65,22 @@ def test_an_intact_result_and_file_pass_their_hash_checks(run):
     assert integrity.check_run(run) == []
 
 
-@pytest.mark.parametrize("sql", [
-    "UPDATE benchruns_analysisresult SET sigma_deg = sigma_deg / 2",
-    "DELETE FROM benchruns_analysisresult WHERE id > 0",
-    "UPDATE benchruns_rawfile SET sha256 = 'ab'",
-    "DELETE FROM benchruns_rawfile WHERE id > 0",
-])
+@pytest.mark.parametrize(
+    "sql",
+    [
+        "UPDATE benchruns_analysisresult SET sigma_deg = sigma_deg / 2",
+        "DELETE FROM benchruns_analysisresult WHERE id > 0",
+        "UPDATE benchruns_rawfile SET sha256 = 'ab'",
+        "DELETE FROM benchruns_rawfile WHERE id > 0",
+    ],
+)
 def test_the_database_refuses_sql_changes_of_results_and_raw_files(run, sql):
     sigma = run.result.sigma_deg
-    with (pytest.raises(DatabaseError, match="append-only"), transaction.atomic(),
-          connection.cursor() as cur):
+    with (
+        pytest.raises(DatabaseError, match="append-only"),
+        transaction.atomic(),
+        connection.cursor() as cur,
+    ):
         cur.execute(sql)
     assert AnalysisResult.objects.get(pk=run.result.pk).sigma_deg == sigma
 
@@ -83,8 +94,10 @@ def test_a_no_op_update_of_a_result_passes_the_trigger(run):
 def test_a_sigma_changed_by_sql_is_shown_as_tampered_refused_by_the_api_and_audited(run, client):
     _drop_triggers()
     with connection.cursor() as cur:
-        cur.execute("UPDATE benchruns_analysisresult SET sigma_deg = sigma_deg / 2 WHERE id = %s",
-                    [run.result.pk])
+        cur.execute(
+            "UPDATE benchruns_analysisresult SET sigma_deg = sigma_deg / 2 WHERE id = %s",
+            [run.result.pk],
+        )
     client.force_login(F.make_user(role=roles.QA_LEAD))
     page = client.get(reverse("benchruns:run_detail", args=[run.pk]))
     assert page.status_code == 200
@@ -106,10 +119,14 @@ def test_a_summary_changed_by_sql_fails_the_content_hash(run, client):
     result = run.result
     summary = dict(result.summary, sigma_deg=result.summary["sigma_deg"] / 2)
     with connection.cursor() as cur:
-        cur.execute("UPDATE benchruns_analysisresult SET summary = %s, sigma_deg = %s "
-                    "WHERE id = %s", [json.dumps(summary), summary["sigma_deg"], result.pk])
-        cur.execute("UPDATE benchruns_benchrun SET sigma_deg = %s WHERE id = %s",
-                    [summary["sigma_deg"], run.pk])
+        cur.execute(
+            "UPDATE benchruns_analysisresult SET summary = %s, sigma_deg = %s WHERE id = %s",
+            [json.dumps(summary), summary["sigma_deg"], result.pk],
+        )
+        cur.execute(
+            "UPDATE benchruns_benchrun SET sigma_deg = %s WHERE id = %s",
+            [summary["sigma_deg"], run.pk],
+        )
     check = integrity.check_result(AnalysisResult.objects.get(pk=result.pk))
     assert not check.ok and check.code == "result_hash_mismatch"
     assert check.expected == result.content_sha256 and check.actual != check.expected
@@ -119,14 +136,17 @@ def test_a_summary_changed_by_sql_fails_the_content_hash(run, client):
 
 
 def test_certifying_a_run_whose_result_was_changed_is_refused_and_the_refusal_audited(
-        run, tolerance):
+    run, tolerance
+):
     _drop_triggers()
     with connection.cursor() as cur:
-        cur.execute("UPDATE benchruns_analysisresult SET sigma_deg = 0.001 WHERE id = %s",
-                    [run.result.pk])
+        cur.execute(
+            "UPDATE benchruns_analysisresult SET sigma_deg = 0.001 WHERE id = %s", [run.result.pk]
+        )
     with pytest.raises(cert_services.CertificationError) as err:
-        cert_services.certificate_prepare(run=run, tolerance=tolerance,
-                                          prepared_by=F.make_user(role=roles.QA_OPERATOR))
+        cert_services.certificate_prepare(
+            run=run, tolerance=tolerance, prepared_by=F.make_user(role=roles.QA_OPERATOR)
+        )
     assert [c.code for c in err.value.conditions] == ["integrity"]
     assert _failures("benchruns.analysisresult", run.result.pk)
 
@@ -154,10 +174,10 @@ def test_a_raw_file_changed_on_disk_is_not_served_by_page_or_api_and_is_audited(
     # Truth: sha256 of the bytes now on disk, computed here independently.
     assert body["failures"][0]["actual"] == hashlib.sha256(forged).hexdigest()
     assert body["failures"][0]["expected_sha256"] == raw.sha256
-    assert not AuditEntry.objects.filter(model="benchruns.rawfile", object_pk=str(raw.pk),
-                                         changes__event="download").exists()
-    assert [f["code"] for f in _failures("benchruns.rawfile", raw.pk)] == [
-        "raw_file_hash_mismatch"]
+    assert not AuditEntry.objects.filter(
+        model="benchruns.rawfile", object_pk=str(raw.pk), changes__event="download"
+    ).exists()
+    assert [f["code"] for f in _failures("benchruns.rawfile", raw.pk)] == ["raw_file_hash_mismatch"]
     shown = client.get(reverse("benchruns:run_detail", args=[run.pk]))
     assert b'data-integrity="raw_file_hash_mismatch"' in shown.content
 
@@ -166,8 +186,9 @@ def test_a_raw_file_changed_on_disk_blocks_certification(run, tolerance):
     raw = run.raw_files.get()
     _rewrite(raw, b"time_s,reference_deg,device_deg\n0,0,0\n")
     with pytest.raises(cert_services.CertificationError) as err:
-        cert_services.certificate_prepare(run=run, tolerance=tolerance,
-                                          prepared_by=F.make_user(role=roles.QA_OPERATOR))
+        cert_services.certificate_prepare(
+            run=run, tolerance=tolerance, prepared_by=F.make_user(role=roles.QA_OPERATOR)
+        )
     assert [c.code for c in err.value.conditions] == ["integrity"]
 
 
@@ -196,15 +217,19 @@ def test_a_file_changed_while_it_is_served_aborts_the_stream_and_is_audited(run,
 
 
 def test_signing_a_draft_whose_result_changed_after_it_was_prepared_is_refused(run, tolerance):
-    draft = cert_services.certificate_prepare(run=run, tolerance=tolerance,
-                                              prepared_by=F.make_user(role=roles.QA_OPERATOR))
+    draft = cert_services.certificate_prepare(
+        run=run, tolerance=tolerance, prepared_by=F.make_user(role=roles.QA_OPERATOR)
+    )
     _drop_triggers()
     with connection.cursor() as cur:
-        cur.execute("UPDATE benchruns_analysisresult SET sigma_ci_high_deg = 0.001 "
-                    "WHERE id = %s", [run.result.pk])
+        cur.execute(
+            "UPDATE benchruns_analysisresult SET sigma_ci_high_deg = 0.001 WHERE id = %s",
+            [run.result.pk],
+        )
     with pytest.raises(cert_services.CertificationError) as err:
-        cert_services.certificate_sign(certificate=draft, signer=F.make_user(role=roles.QA_LEAD),
-                                       password=F.PASSWORD)
+        cert_services.certificate_sign(
+            certificate=draft, signer=F.make_user(role=roles.QA_LEAD), password=F.PASSWORD
+        )
     assert [c.code for c in err.value.conditions] == ["integrity"]
     draft.refresh_from_db()
     assert draft.state == draft.State.DRAFT and not draft.number

@@ -31,10 +31,14 @@ def program():
 
 
 def _create(program, device_log, bench_log, device=None):
-    return services.bench_run_create(device=device or F.make_device(), bench=program.bench,
-                                     operator=F.make_user(), program=program,
-                                     log=F.uploaded("device.csv", device_log),
-                                     bench_log=F.uploaded("bench.csv", bench_log))
+    return services.bench_run_create(
+        device=device or F.make_device(),
+        bench=program.bench,
+        operator=F.make_user(),
+        program=program,
+        log=F.uploaded("device.csv", device_log),
+        bench_log=F.uploaded("bench.csv", bench_log),
+    )
 
 
 def _times(fs, duration, hole=None):
@@ -84,9 +88,15 @@ def test_the_upload_page_answers_400_with_the_hole_on_the_log_field(client, prog
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     dev = _log(_times(20.0, 300.0, hole=(100.0, 160.0)), "time_s,device_deg", 0.1)
     bench = _log(_times(20.0, 300.0), "time_s,reference_deg")
-    data = {"device": F.make_device().pk, "bench": program.bench.pk, "program": program.pk,
-            "estimator": "blackman-tukey", "heading": "auto",
-            "log": F.uploaded("device.csv", dev), "bench_log": F.uploaded("bench.csv", bench)}
+    data = {
+        "device": F.make_device().pk,
+        "bench": program.bench.pk,
+        "program": program.pk,
+        "estimator": "blackman-tukey",
+        "heading": "auto",
+        "log": F.uploaded("device.csv", dev),
+        "bench_log": F.uploaded("bench.csv", bench),
+    }
     resp = client.post(reverse("benchruns:run_new"), data, HTTP_X_REQUESTED_WITH="XMLHttpRequest")
     assert resp.status_code == 400
     errors = resp.json()["errors"]

@@ -82,7 +82,8 @@ def test_the_worker_does_not_parse_a_cached_log_again(program, sim, media_root, 
 
 @pytest.mark.parametrize("damage", ["delete", "tamper", "other_version"])
 def test_without_a_trusted_cache_the_result_reproduces_from_the_raw_bytes(
-        damage, program, sim, media_root, monkeypatch):
+    damage, program, sim, media_root, monkeypatch
+):
     device = F.make_device()
     cached_run, _ = F.make_run(program=program, sim=sim, device=device)
     cached_run = services.bench_run_analyse(run_id=cached_run.pk)
@@ -114,8 +115,7 @@ def test_without_a_trusted_cache_the_result_reproduces_from_the_raw_bytes(
         assert second.sigma_deg == first.sigma_deg
 
 
-def test_a_run_with_other_reader_options_parses_the_raw_file(program, sim, media_root,
-                                                             monkeypatch):
+def test_a_run_with_other_reader_options_parses_the_raw_file(program, sim, media_root, monkeypatch):
     device = F.make_device()
     F.make_run(program=program, sim=sim, device=device)
     run, _ = F.make_run(program=program, sim=sim, device=device, params={"max_gap_s": 5.0})
@@ -128,7 +128,11 @@ def test_a_run_with_other_reader_options_parses_the_raw_file(program, sim, media
 def test_a_refused_upload_leaves_no_parsed_cache(program, media_root):
     bad = F.csv_bytes([[0.0, 1.0, 1.1], [0.05, 1.2, 1.3]]) + b"0.10,abc,1.4\n"
     with pytest.raises(ValidationError):
-        services.bench_run_create(device=F.make_device(), bench=program.bench,
-                                  operator=F.make_user(), log=F.uploaded("bad.csv", bad),
-                                  program=program)
+        services.bench_run_create(
+            device=F.make_device(),
+            bench=program.bench,
+            operator=F.make_user(),
+            log=F.uploaded("bad.csv", bad),
+            program=program,
+        )
     assert parsed_caches(media_root) == []

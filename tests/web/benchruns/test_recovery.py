@@ -35,8 +35,10 @@ def test_the_shipped_settings_recover_within_two_minutes():
     # A lost worker is found after the stale time plus at most one sweep period.
     assert settings.DYNERR_STALE_RUN_SECONDS + settings.DYNERR_SWEEP_SECONDS <= 120
     assert settings.DYNERR_STALE_RUN_SECONDS >= 3 * settings.DYNERR_HEARTBEAT_SECONDS
-    assert settings.CELERY_BEAT_SCHEDULE["requeue-stale-runs"]["schedule"] == \
-        settings.DYNERR_SWEEP_SECONDS
+    assert (
+        settings.CELERY_BEAT_SCHEDULE["requeue-stale-runs"]["schedule"]
+        == settings.DYNERR_SWEEP_SECONDS
+    )
 
 
 def test_the_redis_visibility_timeout_outlasts_the_task_time_limit(monkeypatch):
@@ -47,19 +49,23 @@ def test_the_redis_visibility_timeout_outlasts_the_task_time_limit(monkeypatch):
     monkeypatch.setenv("CELERY_BROKER_URL", "redis://127.0.0.1:6399/0")
     try:
         fresh = importlib.reload(mod)
-        assert fresh.CELERY_BROKER_TRANSPORT_OPTIONS["visibility_timeout"] > \
-            fresh.CELERY_TASK_TIME_LIMIT
+        assert (
+            fresh.CELERY_BROKER_TRANSPORT_OPTIONS["visibility_timeout"]
+            > fresh.CELERY_TASK_TIME_LIMIT
+        )
     finally:
         monkeypatch.delenv("CELERY_BROKER_URL")
         importlib.reload(mod)
 
 
 def test_a_run_without_a_heartbeat_is_stalled_shown_and_requeued(
-        program, client, django_capture_on_commit_callbacks):
+    program, client, django_capture_on_commit_callbacks
+):
     sim = F.simulated_run(program=program)
     run, _ = F.make_run(program=program, sim=sim)
-    BenchRun.objects.filter(pk=run.pk).update(status=Status.RUNNING, attempts=1,
-                                              started_at=_ago(600), heartbeat_at=_ago(90))
+    BenchRun.objects.filter(pk=run.pk).update(
+        status=Status.RUNNING, attempts=1, started_at=_ago(600), heartbeat_at=_ago(90)
+    )
     run.refresh_from_db()
     assert run.stalled == "worker_lost"
     client.force_login(F.make_user(role=roles.MANAGER))
@@ -80,8 +86,9 @@ def test_a_run_without_a_heartbeat_is_stalled_shown_and_requeued(
 def test_a_run_with_a_fresh_heartbeat_is_left_to_its_worker(program):
     run, _ = F.make_run(program=program)
     # Started long ago (a long analysis) but its worker wrote a heartbeat 5 s ago.
-    BenchRun.objects.filter(pk=run.pk).update(status=Status.RUNNING, attempts=1,
-                                              started_at=_ago(3600), heartbeat_at=_ago(5))
+    BenchRun.objects.filter(pk=run.pk).update(
+        status=Status.RUNNING, attempts=1, started_at=_ago(3600), heartbeat_at=_ago(5)
+    )
     assert services.bench_run_requeue_stale() == 0
     run.refresh_from_db()
     assert run.status == Status.RUNNING and run.stalled == ""

@@ -20,8 +20,10 @@ def test_a_result_records_the_numpy_and_scipy_it_ran_on(django_capture_on_commit
         run, _ = F.make_run(program=F.make_program(duration_s=300))
     result = AnalysisResult.objects.get(run=run)
     # Truth: the versions of the modules this very process imported.
-    assert result.summary["software"] == {"analysis": analysis.__version__,
-                                          "numpy": numpy.__version__,
-                                          "scipy": scipy.__version__,
-                                          "python": platform.python_version()}
+    assert result.summary["software"] == {
+        "analysis": analysis.__version__,
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+        "python": platform.python_version(),
+    }
     assert result.analysis_version == analysis.__version__

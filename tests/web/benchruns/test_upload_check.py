@@ -42,16 +42,24 @@ def _post(client, data):
 
 
 def test_the_palmer_pair_is_refused_before_confirm_with_a_link_to_the_sea_trial_form(
-        qa_client, real_data, media_root):
+    qa_client, real_data, media_root
+):
     gyro = F.make_device(device_model=F.make_device_model(kind="gyrocompass", name="G1"))
     bench = F.make_bench(axis="yaw")
     # A profile whose motion band reaches 0.6 Hz: a 1 Hz pair cannot show it (Nyquist 0.5 Hz).
     profile = F.make_profile(axis="yaw", band=(0.05, 0.6))
-    resp = _post(qa_client, {
-        "device": gyro.pk, "bench": bench.pk, "profile": profile.pk,
-        "estimator": "blackman-tukey", "heading": "auto",
-        "log": F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()),
-        "bench_log": F.uploaded("s330.log", (real_data / SEAPATH).read_bytes())})
+    resp = _post(
+        qa_client,
+        {
+            "device": gyro.pk,
+            "bench": bench.pk,
+            "profile": profile.pk,
+            "estimator": "blackman-tukey",
+            "heading": "auto",
+            "log": F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()),
+            "bench_log": F.uploaded("s330.log", (real_data / SEAPATH).read_bytes()),
+        },
+    )
     assert resp.status_code == 200
     body = resp.json()
     assert body["ok"] is False
@@ -74,10 +82,17 @@ def test_the_palmer_pair_is_refused_before_confirm_with_a_link_to_the_sea_trial_
 
 def test_a_2_s_single_file_is_refused_for_its_length_not_an_overlap(qa_client, media_root):
     program = F.make_program()
-    resp = _post(qa_client, {
-        "device": F.make_device().pk, "bench": program.bench.pk, "program": program.pk,
-        "estimator": "blackman-tukey", "heading": "auto",
-        "log": F.uploaded("short.csv", _single_log(2.0))})
+    resp = _post(
+        qa_client,
+        {
+            "device": F.make_device().pk,
+            "bench": program.bench.pk,
+            "program": program.pk,
+            "estimator": "blackman-tukey",
+            "heading": "auto",
+            "log": F.uploaded("short.csv", _single_log(2.0)),
+        },
+    )
     body = resp.json()
     assert body["ok"] is False
     [refusal] = body["refusals"]
@@ -90,10 +105,17 @@ def test_a_2_s_single_file_is_refused_for_its_length_not_an_overlap(qa_client, m
 
 def test_a_record_shorter_than_its_program_is_warned_about_before_storing(qa_client):
     program = F.make_program(duration_s=900.0)
-    resp = _post(qa_client, {
-        "device": F.make_device().pk, "bench": program.bench.pk, "program": program.pk,
-        "estimator": "blackman-tukey", "heading": "auto",
-        "log": F.uploaded("sixty.csv", _single_log(60.0))})
+    resp = _post(
+        qa_client,
+        {
+            "device": F.make_device().pk,
+            "bench": program.bench.pk,
+            "program": program.pk,
+            "estimator": "blackman-tukey",
+            "heading": "auto",
+            "log": F.uploaded("sixty.csv", _single_log(60.0)),
+        },
+    )
     body = resp.json()
     assert body["ok"] is True
     [finding] = body["findings"]
@@ -107,9 +129,17 @@ def test_a_record_shorter_than_its_program_is_warned_about_before_storing(qa_cli
 def test_a_whole_program_length_record_passes_the_check_without_warnings(qa_client):
     program = F.make_program(duration_s=300.0)
     sim = F.simulated_run(program=program)
-    resp = _post(qa_client, {
-        "device": F.make_device().pk, "bench": program.bench.pk, "program": program.pk,
-        "estimator": "blackman-tukey", "heading": "auto", "log": F.simulated_csv(sim)})
+    resp = _post(
+        qa_client,
+        {
+            "device": F.make_device().pk,
+            "bench": program.bench.pk,
+            "program": program.pk,
+            "estimator": "blackman-tukey",
+            "heading": "auto",
+            "log": F.simulated_csv(sim),
+        },
+    )
     body = resp.json()
     assert body["ok"] is True and body["findings"] == [] and body["refusals"] == []
     # truth: F.simulated_run's default rate
@@ -118,8 +148,11 @@ def test_a_whole_program_length_record_passes_the_check_without_warnings(qa_clie
 
 def test_a_jpeg_is_refused_as_an_image_not_as_rows_after_a_header(qa_client):
     jpeg = b"\xff\xd8\xff\xe0\x00\x10JFIF\x00" + bytes(range(256)) * 20
-    resp = qa_client.post(reverse("benchruns:run_preview"),
-                          {"file": F.uploaded("photo.jpg", jpeg), "role": "log"}, **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:run_preview"),
+        {"file": F.uploaded("photo.jpg", jpeg), "role": "log"},
+        **XHR,
+    )
     assert resp.status_code == 400
     error = resp.json()["error"]
     assert "photo.jpg" in error and "JPEG image" in error and "line 1" in error
@@ -133,16 +166,24 @@ def test_the_check_needs_post_and_a_qa_role(client):
     assert client.get(reverse("benchruns:run_check")).status_code == 405
 
 
-def test_without_the_script_confirm_still_names_the_sea_trial_form(qa_client, real_data,
-                                                                   media_root):
+def test_without_the_script_confirm_still_names_the_sea_trial_form(
+    qa_client, real_data, media_root
+):
     gyro = F.make_device(device_model=F.make_device_model(kind="gyrocompass", name="G2"))
     bench = F.make_bench(axis="yaw")
     profile = F.make_profile(axis="yaw", band=(0.05, 0.6))
-    resp = qa_client.post(reverse("benchruns:run_new"), {
-        "device": gyro.pk, "bench": bench.pk, "profile": profile.pk,
-        "estimator": "blackman-tukey", "heading": "auto",
-        "log": F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()),
-        "bench_log": F.uploaded("s330.log", (real_data / SEAPATH).read_bytes())})
+    resp = qa_client.post(
+        reverse("benchruns:run_new"),
+        {
+            "device": gyro.pk,
+            "bench": bench.pk,
+            "profile": profile.pk,
+            "estimator": "blackman-tukey",
+            "heading": "auto",
+            "log": F.uploaded("gyr1.log", (real_data / GYRO).read_bytes()),
+            "bench_log": F.uploaded("s330.log", (real_data / SEAPATH).read_bytes()),
+        },
+    )
     page = resp.content.decode()
     assert resp.status_code == 200 and "cannot show the motion band up to 0.6 Hz" in page
     assert reverse("references:trial_new") + "?device_model=" in page.replace("&amp;", "&")

@@ -37,6 +37,7 @@ def broker_down(monkeypatch):
         def delay(obj_id):
             attempts.append((task_name, obj_id))
             raise BrokerError("Error 111 connecting to 127.0.0.1:6399. Connection refused.")
+
         return delay
 
     saved = celery_app.conf.task_always_eager
@@ -49,7 +50,8 @@ def broker_down(monkeypatch):
 
 
 def test_a_failed_send_after_commit_keeps_the_file_and_the_queued_run(
-        broker_down, media_root, django_capture_on_commit_callbacks):
+    broker_down, media_root, django_capture_on_commit_callbacks
+):
     program = F.make_program()
     sim = F.simulated_run(program=program)
     with django_capture_on_commit_callbacks(execute=True):
@@ -64,17 +66,26 @@ def test_a_failed_send_after_commit_keeps_the_file_and_the_queued_run(
     assert len(media_files(media_root)) == 1
 
 
-def test_the_api_answers_201_when_the_broker_is_down(broker_down, media_root,
-                                                     django_capture_on_commit_callbacks):
+def test_the_api_answers_201_when_the_broker_is_down(
+    broker_down, media_root, django_capture_on_commit_callbacks
+):
     api = APIClient()
     api.force_authenticate(F.make_user())
     program = F.make_program(duration_s=300)
     device = F.make_device()
     sim = F.simulated_run(program=program)
     with django_capture_on_commit_callbacks(execute=True):
-        resp = api.post("/api/v1/bench-runs/", {
-            "device": device.serial, "bench": program.bench.code, "program": program.code,
-            "method": "spectral", "log": F.simulated_csv(sim)}, format="multipart")
+        resp = api.post(
+            "/api/v1/bench-runs/",
+            {
+                "device": device.serial,
+                "bench": program.bench.code,
+                "program": program.code,
+                "method": "spectral",
+                "log": F.simulated_csv(sim),
+            },
+            format="multipart",
+        )
     assert resp.status_code == 201, resp.content
     body = resp.json()
     assert body["status"] == "queued"
@@ -83,7 +94,8 @@ def test_the_api_answers_201_when_the_broker_is_down(broker_down, media_root,
 
 
 def test_the_sweep_sends_a_run_whose_message_never_left_once_the_broker_is_back(
-        broker_down, monkeypatch, django_capture_on_commit_callbacks):
+    broker_down, monkeypatch, django_capture_on_commit_callbacks
+):
     program = F.make_program()
     sim = F.simulated_run(program=program)
     with django_capture_on_commit_callbacks(execute=True):
@@ -99,32 +111,41 @@ def test_the_sweep_sends_a_run_whose_message_never_left_once_the_broker_is_back(
     assert run.sigma_deg == pytest.approx(sim.sigma_analytic, rel=0.05)
 
 
-def test_a_series_keeps_its_files_when_the_send_fails(broker_down, media_root,
-                                                      django_capture_on_commit_callbacks):
+def test_a_series_keeps_its_files_when_the_send_fails(
+    broker_down, media_root, django_capture_on_commit_callbacks
+):
     uploads = []
     for amp, per in ((2.0, 5.0), (5.0, 3.0)):
         name = f"A{amp:g}_T{per:g}.csv"
         uploads.append(F.uploaded(name, _harmonic(amp, per, name)[1]))
     with django_capture_on_commit_callbacks(execute=True):
-        series = services.deterministic_series_create(device=F.make_device(),
-                                                      bench=F.make_bench(),
-                                                      operator=F.make_user(), files=uploads)
+        series = services.deterministic_series_create(
+            device=F.make_device(), bench=F.make_bench(), operator=F.make_user(), files=uploads
+        )
     assert broker_down == [("analyse_series", series.pk)]
     assert DeterministicSeries.objects.get(pk=series.pk).status == Status.QUEUED
     assert RawFile.objects.count() == 2 and len(media_files(media_root)) == 2
 
 
-def test_a_sea_trial_keeps_its_files_when_the_send_fails(broker_down, media_root, real_data,
-                                                         django_capture_on_commit_callbacks):
-    gyro, seapath = (real_data / "openrvdas-nbp1406" / n for n in
-                     ("NBP1406_gyr1-2014-08-01.log", "NBP1406_s330-2014-08-01.log"))
+def test_a_sea_trial_keeps_its_files_when_the_send_fails(
+    broker_down, media_root, real_data, django_capture_on_commit_callbacks
+):
+    gyro, seapath = (
+        real_data / "openrvdas-nbp1406" / n
+        for n in ("NBP1406_gyr1-2014-08-01.log", "NBP1406_s330-2014-08-01.log")
+    )
     with django_capture_on_commit_callbacks(execute=True):
         ref = ref_services.sea_trial_create(
-            name="NBP1406", device_model=F.make_device_model(kind="gyrocompass"),
-            vessel="RVIB N.B. Palmer", axis="yaw", reference_instrument="Seapath 330",
+            name="NBP1406",
+            device_model=F.make_device_model(kind="gyrocompass"),
+            vessel="RVIB N.B. Palmer",
+            axis="yaw",
+            reference_instrument="Seapath 330",
             trial_date=dt.date(2014, 8, 1),
             reference_log=F.uploaded(seapath.name, seapath.read_bytes()),
-            device_log=F.uploaded(gyro.name, gyro.read_bytes()), user=F.make_user())
+            device_log=F.uploaded(gyro.name, gyro.read_bytes()),
+            user=F.make_user(),
+        )
     assert broker_down == [("analyse_sea_trial", ref.pk)]
     assert SeaTrialReference.objects.get(pk=ref.pk).status == Status.QUEUED
     assert len(media_files(media_root)) == 2
@@ -135,13 +156,13 @@ def test_an_error_before_commit_still_removes_what_it_stored(media_root):
     sim = F.simulated_run(program=program)
     operator = F.make_user()
 
-    with pytest.raises(RuntimeError, match="after the rows"), \
-            stored_files_guard() as created:
+    with pytest.raises(RuntimeError, match="after the rows"), stored_files_guard() as created:
         sp_run, _ = F.make_run(program=program, sim=sim, operator=operator)
         assert media_files(media_root)
         for r in sp_run.raw_files.all():  # each raw file and its parsed cache (parsecache)
-            created.extend([r.file.name, *([r.summary["parsed"]["name"]]
-                                           if "parsed" in r.summary else [])])
+            created.extend(
+                [r.file.name, *([r.summary["parsed"]["name"]] if "parsed" in r.summary else [])]
+            )
         raise RuntimeError("a failure after the rows, before the COMMIT")
     # Truth: the rows were rolled back, so nothing may be left on disk.
     assert RawFile.objects.count() == 0 and media_files(media_root) == []

@@ -27,18 +27,19 @@ def test_an_operator_prepares_a_lead_signs_and_revokes_through_the_api(operator,
     run = make_done_run(device=device, profile=profile)
     op, ld = _client(operator), _client(lead)
 
-    resp = op.post("/api/v1/certificates/issue/", {"run": run.pk, "tolerance": tol.pk},
-                   format="json")
+    resp = op.post(
+        "/api/v1/certificates/issue/", {"run": run.pk, "tolerance": tol.pk}, format="json"
+    )
     assert resp.status_code == 201, resp.content
     draft = resp.json()
     assert draft["state"] == "draft" and draft["number"] is None
     assert draft["figures"]["device"]["serial"] == device.serial
 
-    bad = ld.post(f"/api/v1/certificates/{draft['id']}/sign/", {"password": "wrong"},
-                  format="json")
+    bad = ld.post(f"/api/v1/certificates/{draft['id']}/sign/", {"password": "wrong"}, format="json")
     assert bad.status_code == 400 and "password" in str(bad.json())
-    signed = ld.post(f"/api/v1/certificates/{draft['id']}/sign/", {"password": F.PASSWORD},
-                     format="json")
+    signed = ld.post(
+        f"/api/v1/certificates/{draft['id']}/sign/", {"password": F.PASSWORD}, format="json"
+    )
     assert signed.status_code == 200, signed.content
     number = signed.json()["number"]
     assert signed.json()["state"] == "issued" and signed.json()["signed_by"] == lead.username
@@ -51,9 +52,11 @@ def test_an_operator_prepares_a_lead_signs_and_revokes_through_the_api(operator,
     assert pdf.status_code == 200 and pdf["Content-Type"] == "application/pdf"
     assert hashlib.sha256(body).hexdigest() == one["pdf_sha256"] == pdf["X-Content-SHA256"]
 
-    revoked = ld.post(f"/api/v1/certificates/{number}/revoke/",
-                      {"password": F.PASSWORD, "reason": "wrong profile",
-                       "prepare_replacement": True}, format="json")
+    revoked = ld.post(
+        f"/api/v1/certificates/{number}/revoke/",
+        {"password": F.PASSWORD, "reason": "wrong profile", "prepare_replacement": True},
+        format="json",
+    )
     assert revoked.status_code == 200, revoked.content
     assert revoked.json()["state"] == "revoked" and revoked.json()["replacement_id"]
     assert revoked.json()["superseded_by"].startswith("draft")
@@ -63,8 +66,9 @@ def test_a_condition_that_fails_is_a_400_naming_it(operator):
     device, profile = F.make_device(), F.make_profile()
     tol = make_tolerance(device_model=device.device_model, profile=profile)
     run = make_done_run(device=device, profile=profile, bench=F.make_bench(in_calibration=False))
-    resp = _client(operator).post("/api/v1/certificates/issue/",
-                                  {"run": run.pk, "tolerance": tol.pk}, format="json")
+    resp = _client(operator).post(
+        "/api/v1/certificates/issue/", {"run": run.pk, "tolerance": tol.pk}, format="json"
+    )
     assert resp.status_code == 400 and "not in calibration" in str(resp.json())
 
 

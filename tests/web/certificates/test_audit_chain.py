@@ -43,9 +43,11 @@ def test_a_certificate_flow_leaves_a_chain_that_verifies(client):
     cert = make_issued()
     client.force_login(F.make_user(role="auditor"))
     client.get(reverse("certificates:pdf", args=[cert.pk]))
-    events = set(AuditEntry.objects.filter(model="certificates.certificate",
-                                           object_pk=str(cert.pk))
-                 .values_list("changes__event", flat=True))
+    events = set(
+        AuditEntry.objects.filter(
+            model="certificates.certificate", object_pk=str(cert.pk)
+        ).values_list("changes__event", flat=True)
+    )
     assert {"signed", "download"} <= events
     report = verify_chain_report()
     assert report.ok and report.checked == AuditEntry.objects.count()
@@ -57,8 +59,10 @@ def test_a_certificate_flow_leaves_a_chain_that_verifies(client):
 def test_the_database_refuses_to_update_or_delete_an_entry():
     make_issued()
     seq = AuditEntry.objects.order_by("seq").values_list("seq", flat=True).first()
-    for sql in ("UPDATE core_auditentry SET reason = 'rewritten' WHERE seq = %s",
-                "DELETE FROM core_auditentry WHERE seq = %s"):
+    for sql in (
+        "UPDATE core_auditentry SET reason = 'rewritten' WHERE seq = %s",
+        "DELETE FROM core_auditentry WHERE seq = %s",
+    ):
         with pytest.raises(IntegrityError), transaction.atomic():
             _sql(sql, [seq])
     assert AuditEntry.objects.filter(seq=seq, reason="rewritten").count() == 0
@@ -127,20 +131,24 @@ def test_a_json_export_verifies_offline_and_a_changed_value_in_it_is_found(tmp_p
     assert not bad.ok and f"entry #{data['entries'][3]['seq']}" in bad.problems[0]
     path.write_text(json.dumps(data))
     with pytest.raises(CommandError):
-        call_command("verify_audit_chain", "--file", str(path), stdout=io.StringIO(),
-                     stderr=io.StringIO())
+        call_command(
+            "verify_audit_chain", "--file", str(path), stdout=io.StringIO(), stderr=io.StringIO()
+        )
 
 
 def test_a_csv_export_carries_what_each_hash_covers():
     make_issued()
     out = io.StringIO()
-    call_command("export_audit", "--format", "csv", "--model", "certificates.certificate",
-                 stdout=out)
+    call_command(
+        "export_audit", "--format", "csv", "--model", "certificates.certificate", stdout=out
+    )
     rows = list(csv.DictReader(io.StringIO(out.getvalue())))
     assert rows and {r["model"] for r in rows} == {"certificates.certificate"}
     for r in rows:
-        body = {k: r[k] for k in ("at", "actor", "action", "model", "object_pk", "object_repr",
-                                  "reason")}
+        body = {
+            k: r[k]
+            for k in ("at", "actor", "action", "model", "object_pk", "object_repr", "reason")
+        }
         body["changes"] = json.loads(r["changes"])
         assert AuditEntry.hash_of(r["prev_hash"], body) == r["hash"]
 
@@ -148,11 +156,13 @@ def test_a_csv_export_carries_what_each_hash_covers():
 def test_auditors_read_filter_and_export_the_trail_and_operators_may_not(client):
     cert = make_issued()
     client.force_login(F.make_user(role="auditor"))
-    page = client.get(reverse("certificates:audit"),
-                      {"model": "certificates.certificate", "verify": "1"}).content.decode()
+    page = client.get(
+        reverse("certificates:audit"), {"model": "certificates.certificate", "verify": "1"}
+    ).content.decode()
     assert 'data-chain="intact"' in page and cert.number in page
-    resp = client.get(reverse("certificates:audit_export", args=["json"]),
-                      {"model": "certificates.certificate"})
+    resp = client.get(
+        reverse("certificates:audit_export", args=["json"]), {"model": "certificates.certificate"}
+    )
     data = json.loads(b"".join(resp.streaming_content))
     assert resp.status_code == 200 and data["filters"] == {"model": "certificates.certificate"}
     assert verify_export(data).ok

@@ -34,15 +34,17 @@ def test_the_trail_shows_25_rows_a_page(auditor_client):
 
 
 def test_records_are_named_by_their_type_and_people_by_their_full_names(auditor_client):
-    lead = F.make_user(role=roles.QA_LEAD, username="ibelova", first_name="Irina",
-                       last_name="Belova")
+    lead = F.make_user(
+        role=roles.QA_LEAD, username="ibelova", first_name="Irina", last_name="Belova"
+    )
     F.make_device_model()
     from dynerr_web.devices import services
 
     device = F.make_device()
     services.device_update(device=device, firmware="9.9", user=lead, reason="typo")
-    html = auditor_client.get(reverse("certificates:audit"),
-                              {"model": "devices.device"}).content.decode()
+    html = auditor_client.get(
+        reverse("certificates:audit"), {"model": "devices.device"}
+    ).content.decode()
     assert "Device #" in html and "devices.device:" not in html
     assert "Irina Belova" in html and 'data-actor="ibelova"' in html
     # The record-type filter offers the names too.
@@ -52,10 +54,14 @@ def test_records_are_named_by_their_type_and_people_by_their_full_names(auditor_
 
 def test_a_certificate_number_finds_its_drafts_creation(auditor_client):
     cert = make_issued()
-    entries = auditor_client.get(reverse("certificates:audit"),
-                                 {"q": cert.number}).context["page_obj"].paginator.object_list
-    mine = [e for e in entries if e.model == "certificates.certificate"
-            and e.object_pk == str(cert.pk)]
+    entries = (
+        auditor_client.get(reverse("certificates:audit"), {"q": cert.number})
+        .context["page_obj"]
+        .paginator.object_list
+    )
+    mine = [
+        e for e in entries if e.model == "certificates.certificate" and e.object_pk == str(cert.pk)
+    ]
     # The draft's creation was written as "draft <pk>", before the number existed.
     assert any(e.action == "create" and cert.number not in e.object_repr for e in mine)
 
@@ -63,11 +69,11 @@ def test_a_certificate_number_finds_its_drafts_creation(auditor_client):
 def test_the_certificate_page_links_to_its_history_for_auditors(auditor_client):
     cert = make_issued()
     page = auditor_client.get(reverse("certificates:certificate_detail", args=[cert.pk]))
-    link = (f'{reverse("certificates:audit")}?model=certificates.certificate'
-            f'&amp;object_pk={cert.pk}')
+    link = f"{reverse('certificates:audit')}?model=certificates.certificate&amp;object_pk={cert.pk}"
     assert link in page.content.decode()
-    history = auditor_client.get(reverse("certificates:audit"),
-                                 {"model": "certificates.certificate", "object_pk": cert.pk})
+    history = auditor_client.get(
+        reverse("certificates:audit"), {"model": "certificates.certificate", "object_pk": cert.pk}
+    )
     assert {e.object_pk for e in history.context["entries"]} == {str(cert.pk)}
 
 
@@ -89,8 +95,9 @@ def test_the_trail_page_costs_the_same_queries_however_many_people_wrote(auditor
 
 def test_a_bad_date_filter_is_named_and_the_other_filters_still_apply(auditor_client):
     F.make_device()
-    resp = auditor_client.get(reverse("certificates:audit"),
-                              {"since": "yesterday", "model": "devices.device"})
+    resp = auditor_client.get(
+        reverse("certificates:audit"), {"since": "yesterday", "model": "devices.device"}
+    )
     html = resp.content.decode()
     assert "From: Enter a valid date. This filter was not applied." in html
     assert {e.model for e in resp.context["entries"]} == {"devices.device"}

@@ -21,9 +21,22 @@ from dynerr_web.standards.selectors import reference_standard_check
 from .factories import make_done_run, make_tolerance
 
 # Truth: the order certification_conditions listed its conditions in before it was split.
-DOCUMENTED_ORDER = ("done", "calibration", "motion", "environment", "record_length",
-                    "uncertainty", "tolerance_model", "tolerance_profile", "tolerance_active",
-                    "rule_before_run", "band", "integrity", "shared_log", "single_certificate")
+DOCUMENTED_ORDER = (
+    "done",
+    "calibration",
+    "motion",
+    "environment",
+    "record_length",
+    "uncertainty",
+    "tolerance_model",
+    "tolerance_profile",
+    "tolerance_active",
+    "rule_before_run",
+    "band",
+    "integrity",
+    "shared_log",
+    "single_certificate",
+)
 
 
 def test_every_check_of_the_app_has_a_name_and_runs_in_the_documented_order():
@@ -70,8 +83,9 @@ def test_a_check_another_app_registers_appears_after_the_one_it_follows():
         conds = certification_conditions(run=run)
         codes = [c.code for c in conds]
         assert codes[codes.index("motion") + 1] == "witness"
-        assert conds[codes.index("witness")] == Condition("witness", False,
-                                                          f"run {run.pk} witnessed")
+        assert conds[codes.index("witness")] == Condition(
+            "witness", False, f"run {run.pk} witnessed"
+        )
         assert seen == [run.pk]
         register_check(Check("witness", witness), after="done")  # again: replaces, not adds
         codes = [c.code for c in certification_conditions(run=run)]
@@ -93,6 +107,11 @@ def test_a_contributed_check_needs_a_known_anchor_and_its_own_name():
 def test_a_check_that_does_not_apply_gives_no_condition():
     run = make_done_run()
     codes = {c.code for c in certification_conditions(run=run)}  # no tolerance
-    assert not codes & {"tolerance_model", "tolerance_profile", "tolerance_active",
-                        "rule_before_run", "band"}
+    assert not codes & {
+        "tolerance_model",
+        "tolerance_profile",
+        "tolerance_active",
+        "rule_before_run",
+        "band",
+    }
     assert {"done", "record_length", "uncertainty", "integrity"} <= codes

@@ -18,15 +18,15 @@ pytestmark = pytest.mark.django_db
 
 
 def _failing(run, tolerance=None):
-    return {c.code for c in selectors.certification_conditions(run=run, tolerance=tolerance)
-            if not c.ok}
+    return {
+        c.code for c in selectors.certification_conditions(run=run, tolerance=tolerance) if not c.ok
+    }
 
 
 def _tol_then_run(**run_kw):
     device = run_kw.pop("device", None) or F.make_device()
     profile = run_kw.pop("profile", None) or F.make_profile()
-    tol = make_tolerance(device_model=device.device_model, profile=profile,
-                         **run_kw.pop("tol", {}))
+    tol = make_tolerance(device_model=device.device_model, profile=profile, **run_kw.pop("tol", {}))
     return tol, make_done_run(device=device, profile=profile, **run_kw)
 
 
@@ -124,8 +124,12 @@ def test_a_band_limit_needs_the_run_analysed_in_that_band(lead):
     # MSC.116(73) limits the error above 0.033 Hz; an attitude sensor's roll output here.
     device, profile = F.make_device(kind="attitude_sensor"), F.make_profile()
     tol = services.tolerance_create_from_preset(
-        actor=lead, preset="imo-msc116-thd", device_model=device.device_model, profile=profile,
-        decision_rule=DecisionRule.SIMPLE)
+        actor=lead,
+        preset="imo-msc116-thd",
+        device_model=device.device_model,
+        profile=profile,
+        decision_rule=DecisionRule.SIMPLE,
+    )
     plain = make_done_run(device=device, profile=profile)
     assert _failing(plain, tol) == {"band"}
     # The same run analysed with band = [0.033 Hz, Nyquist] (fs = 10 Hz).
@@ -138,8 +142,7 @@ def test_a_run_with_a_valid_certificate_cannot_get_a_second(operator):
     conds = _failing(cert.run, cert.tolerance)
     assert conds == {"single_certificate"}
     with pytest.raises(services.CertificationError, match=cert.number):
-        services.certificate_prepare(run=cert.run, tolerance=cert.tolerance,
-                                     prepared_by=operator)
+        services.certificate_prepare(run=cert.run, tolerance=cert.tolerance, prepared_by=operator)
 
 
 def test_the_prepare_page_lists_each_run_condition_once(client, operator):

@@ -19,8 +19,9 @@ pytestmark = pytest.mark.django_db
 
 def _text(cert) -> str:
     with cert.pdf.open("rb") as fh:
-        return " ".join(" ".join(p.extract_text() or "" for p in
-                                 PdfReader(io.BytesIO(fh.read())).pages).split())
+        return " ".join(
+            " ".join(p.extract_text() or "" for p in PdfReader(io.BytesIO(fh.read())).pages).split()
+        )
 
 
 def _customer_run(lead, *, months=None):
@@ -29,11 +30,16 @@ def _customer_run(lead, *, months=None):
         model.retest_interval_months = months
         model.save()
     customer = dev_services.customer_create(
-        user=lead, name="Nordic Navigation AS", address="Strandveien 1, 0150 Oslo",
-        contact_name="Kari Nordmann", contact_email="kari@nordic.example")
+        user=lead,
+        name="Nordic Navigation AS",
+        address="Strandveien 1, 0150 Oslo",
+        contact_name="Kari Nordmann",
+        contact_email="kari@nordic.example",
+    )
     batch = dev_services.batch_create(device_model=model, code=f"B-{model.pk}")
-    dev_services.customer_assign(customer=customer, user=lead, batches=[batch],
-                                 order_reference="PO-2026-4711")
+    dev_services.customer_assign(
+        customer=customer, user=lead, batches=[batch], order_reference="PO-2026-4711"
+    )
     device = F.make_device(device_model=model, batch=batch)
     profile = F.make_profile()
     tol = make_tolerance(device_model=model, profile=profile)

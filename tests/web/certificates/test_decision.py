@@ -54,40 +54,54 @@ def test_the_uncertainty_is_the_upper_side_of_the_interval():
     ("sigma", "lo", "hi", "simple", "guarded", "non_binary"),
     [
         # k = 2, L = 1.5 (hand-computed): 2σ, 2σ_lo, 2σ_hi against 1.5.
-        (0.5, 0.4, 0.7, "pass", "pass", "pass"),                        # 1.0, 0.8, 1.4
-        (0.7, 0.6, 0.8, "pass", "fail", "conditional_pass"),            # 1.4, 1.2, 1.6
-        (0.8, 0.7, 0.95, "fail", "fail", "conditional_fail"),           # 1.6, 1.4, 1.9
-        (1.0, 0.9, 1.2, "fail", "fail", "fail"),                        # 2.0, 1.8, 2.4
+        (0.5, 0.4, 0.7, "pass", "pass", "pass"),  # 1.0, 0.8, 1.4
+        (0.7, 0.6, 0.8, "pass", "fail", "conditional_pass"),  # 1.4, 1.2, 1.6
+        (0.8, 0.7, 0.95, "fail", "fail", "conditional_fail"),  # 1.6, 1.4, 1.9
+        (1.0, 0.9, 1.2, "fail", "fail", "fail"),  # 2.0, 1.8, 2.4
     ],
 )
 def test_each_rule_gives_the_verdict_of_ilac_g8(sigma, lo, hi, simple, guarded, non_binary):
-    got = {rule: d.decide_limit(name="sigma", rule=rule, sigma=sigma, ci_low=lo, ci_high=hi,
-                                dof=20, limit=1.5, k=2.0).verdict
-           for rule in d.RULES}
+    got = {
+        rule: d.decide_limit(
+            name="sigma", rule=rule, sigma=sigma, ci_low=lo, ci_high=hi, dof=20, limit=1.5, k=2.0
+        ).verdict
+        for rule in d.RULES
+    }
     assert got == {"simple": simple, "guarded": guarded, "non_binary": non_binary}
 
 
 def test_the_guard_band_and_acceptance_limit_are_k_times_u():
-    c = d.decide_limit(name="sigma", rule="guarded", sigma=0.5, ci_low=0.4, ci_high=0.7,
-                       dof=20, limit=1.5, k=2.0)
+    c = d.decide_limit(
+        name="sigma", rule="guarded", sigma=0.5, ci_low=0.4, ci_high=0.7, dof=20, limit=1.5, k=2.0
+    )
     # w = k·(σ_hi − σ) = 2·0.2 = 0.4; acceptance limit 1.5 − 0.4 = 1.1; 2σ = 1.0 ≤ 1.1.
     assert c.guard_band == pytest.approx(0.4, abs=1e-12)
     assert c.acceptance_limit == pytest.approx(1.1, abs=1e-12)
     assert c.quantity == pytest.approx(1.0, abs=1e-12)
-    nb = d.decide_limit(name="sigma", rule="non_binary", sigma=0.5, ci_low=0.4, ci_high=0.7,
-                        dof=20, limit=1.5, k=2.0)
+    nb = d.decide_limit(
+        name="sigma",
+        rule="non_binary",
+        sigma=0.5,
+        ci_low=0.4,
+        ci_high=0.7,
+        dof=20,
+        limit=1.5,
+        k=2.0,
+    )
     # Rejection limit L + k·(σ − σ_lo) = 1.5 + 0.2 = 1.7.
     assert nb.rejection_limit == pytest.approx(1.7, abs=1e-12)
 
 
 def test_an_accepted_criterion_states_its_false_accept_risk_and_a_rejected_one_the_other():
-    ok = d.decide_limit(name="sigma", rule="simple", sigma=0.5, ci_low=0.4, ci_high=0.7,
-                        dof=4, limit=2.0, k=2.0)
+    ok = d.decide_limit(
+        name="sigma", rule="simple", sigma=0.5, ci_low=0.4, ci_high=0.7, dof=4, limit=2.0, k=2.0
+    )
     # σ_L = L/k = 1, ν = 4, σ̂ = 0.5 → 0.0902040104 (hand-computed above).
     assert ok.risk_false_accept == pytest.approx(0.0902040104, abs=1e-9)
     assert ok.risk_false_reject is None
-    bad = d.decide_limit(name="sigma", rule="simple", sigma=1.0, ci_low=0.8, ci_high=1.3,
-                         dof=2, limit=1.8, k=2.0)
+    bad = d.decide_limit(
+        name="sigma", rule="simple", sigma=1.0, ci_low=0.8, ci_high=1.3, dof=2, limit=1.8, k=2.0
+    )
     # σ_L = 0.9: P(σ ≤ 0.9) = 1 − F₂(2/0.81) = e^{−1/0.81}.
     assert bad.verdict == "fail"
     assert bad.risk_false_reject == pytest.approx(math.exp(-1.0 / 0.81), abs=1e-9)
@@ -95,10 +109,19 @@ def test_an_accepted_criterion_states_its_false_accept_risk_and_a_rejected_one_t
 
 
 def test_the_overall_verdict_is_the_worst_and_the_risks_add_up():
-    dec = d.decide(rule="non_binary", k=1.0, sigma=0.5, ci_low=0.45, ci_high=0.56, dof=4,
-                   sigma_limit=1.0, mean=0.15, mean_limit=0.2,
-                   band={"sigma_deg": 0.3, "ci95_deg": [0.25, 0.42], "dof": 2},
-                   band_sigma_limit=0.4)
+    dec = d.decide(
+        rule="non_binary",
+        k=1.0,
+        sigma=0.5,
+        ci_low=0.45,
+        ci_high=0.56,
+        dof=4,
+        sigma_limit=1.0,
+        mean=0.15,
+        mean_limit=0.2,
+        band={"sigma_deg": 0.3, "ci95_deg": [0.25, 0.42], "dof": 2},
+        band_sigma_limit=0.4,
+    )
     verdicts = {c.name: c.verdict for c in dec.criteria}
     assert verdicts == {"sigma": "pass", "band_sigma": "conditional_pass", "mean": "pass"}
     assert dec.verdict == "conditional_pass"
@@ -110,23 +133,45 @@ def test_the_overall_verdict_is_the_worst_and_the_risks_add_up():
 def test_the_mean_is_decided_by_simple_acceptance():
     c = d.decide_mean(mean=-0.3, limit=0.2)
     assert (c.rule, c.value, c.verdict) == ("simple", 0.3, "fail")
-    assert d.decide(rule="guarded", k=2.0, sigma=0.1, ci_low=0.09, ci_high=0.11, dof=100,
-                    sigma_limit=1.5, mean=-0.3, mean_limit=0.2).verdict == "fail"
+    assert (
+        d.decide(
+            rule="guarded",
+            k=2.0,
+            sigma=0.1,
+            ci_low=0.09,
+            ci_high=0.11,
+            dof=100,
+            sigma_limit=1.5,
+            mean=-0.3,
+            mean_limit=0.2,
+        ).verdict
+        == "fail"
+    )
 
 
 def test_it_rejects_an_interval_that_does_not_contain_sigma():
     with pytest.raises(ValueError, match="must contain σ"):
-        d.decide_limit(name="sigma", rule="simple", sigma=0.5, ci_low=0.6, ci_high=0.7,
-                       dof=10, limit=1.0)
+        d.decide_limit(
+            name="sigma", rule="simple", sigma=0.5, ci_low=0.6, ci_high=0.7, dof=10, limit=1.0
+        )
 
 
 def test_it_rejects_an_unknown_rule_and_non_positive_limits():
     with pytest.raises(ValueError, match="unknown decision rule"):
-        d.decide_limit(name="sigma", rule="lenient", sigma=0.5, ci_low=0.4, ci_high=0.6,
-                       dof=10, limit=1.0)
+        d.decide_limit(
+            name="sigma", rule="lenient", sigma=0.5, ci_low=0.4, ci_high=0.6, dof=10, limit=1.0
+        )
     with pytest.raises(ValueError, match="positive"):
-        d.decide_limit(name="sigma", rule="simple", sigma=0.5, ci_low=0.4, ci_high=0.6,
-                       dof=10, limit=0.0)
+        d.decide_limit(
+            name="sigma", rule="simple", sigma=0.5, ci_low=0.4, ci_high=0.6, dof=10, limit=0.0
+        )
     with pytest.raises(ValueError, match="finite"):
-        d.decide_limit(name="sigma", rule="simple", sigma=0.5, ci_low=float("nan"),
-                       ci_high=0.6, dof=10, limit=1.0)
+        d.decide_limit(
+            name="sigma",
+            rule="simple",
+            sigma=0.5,
+            ci_low=float("nan"),
+            ci_high=0.6,
+            dof=10,
+            limit=1.0,
+        )

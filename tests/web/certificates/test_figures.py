@@ -58,8 +58,10 @@ def test_the_typed_figures_and_the_stored_dict_give_the_same_pdf_text(case, sett
     inputs = dict(GOLDEN["cases"][case]["inputs"])
     typed = CertificateFigures.from_dict(inputs["figures"])
     assert isinstance(typed.result, ResultFigures)
-    assert _pages(pdf_mod.render_certificate_pdf(**{**inputs, "figures": typed})) == \
-        GOLDEN["cases"][case]["pages"]
+    assert (
+        _pages(pdf_mod.render_certificate_pdf(**{**inputs, "figures": typed}))
+        == GOLDEN["cases"][case]["pages"]
+    )
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -74,8 +76,7 @@ def test_a_stored_v1_dict_round_trips_key_for_key(case):
 def test_an_old_certificate_without_the_later_sections_keeps_them_absent():
     stored = GOLDEN["cases"]["old_v1"]["inputs"]["figures"]
     figures = CertificateFigures.from_dict(stored)
-    assert figures.absent == {"customer", "environment", "signatory", "accreditation",
-                              "signature"}
+    assert figures.absent == {"customer", "environment", "signatory", "accreditation", "signature"}
     assert figures.customer is None and figures.environment is None
     assert not set(figures.absent) & set(figures.to_dict())
     assert set(OPTIONAL_KEYS) - figures.absent <= set(figures.to_dict())
@@ -101,8 +102,18 @@ def test_a_draft_stores_the_keys_of_schema_1_and_signing_adds_its_items(lead):
     golden = GOLDEN["cases"]["full"]["inputs"]["figures"]
     signing_keys = {"audit_head", "signatory", "accreditation", "signature"}
     assert set(draft.figures) == set(golden) - signing_keys
-    for key in ("device", "run", "bench", "profile", "program", "method", "tolerance", "psd",
-                "environment", "motion_check"):
+    for key in (
+        "device",
+        "run",
+        "bench",
+        "profile",
+        "program",
+        "method",
+        "tolerance",
+        "psd",
+        "environment",
+        "motion_check",
+    ):
         assert _shape(draft.figures[key]) == _shape(golden[key]), key
     assert set(draft.figures["result"]) == set(golden["result"])
     assert set(draft.figures["uncertainty"]) == set(golden["uncertainty"])  # both chi-square

@@ -18,21 +18,26 @@ def _queries(client, url: str) -> int:
     return len(ctx.captured_queries)
 
 
-def test_the_pages_of_issue_11_do_not_grow_with_rows(client, lead, operator,
-                                                     django_assert_max_num_queries):
+def test_the_pages_of_issue_11_do_not_grow_with_rows(
+    client, lead, operator, django_assert_max_num_queries
+):
     first = make_issued(lead=lead)
     device = first.run.device
     make_draft(operator=operator)
     run2 = make_done_run(device=device, profile=first.run.profile)
-    make_tolerance(device_model=device.device_model, profile=first.run.profile,
-                   name="second tolerance")
+    make_tolerance(
+        device_model=device.device_model, profile=first.run.profile, name="second tolerance"
+    )
     client.force_login(lead)
-    pages = [reverse("home"), reverse("certificates:list"),
-             reverse("devices:device_detail", args=[device.pk]),
-             reverse("benchruns:run_detail", args=[run2.pk]),
-             reverse("certificates:prepare", args=[run2.pk]),
-             reverse("certificates:certificate_detail", args=[first.pk]),
-             reverse("certificates:verify", args=[first.number])]
+    pages = [
+        reverse("home"),
+        reverse("certificates:list"),
+        reverse("devices:device_detail", args=[device.pk]),
+        reverse("benchruns:run_detail", args=[run2.pk]),
+        reverse("certificates:prepare", args=[run2.pk]),
+        reverse("certificates:certificate_detail", args=[first.pk]),
+        reverse("certificates:verify", args=[first.number]),
+    ]
     before = {url: _queries(client, url) for url in pages}
     # More drafts awaiting signature, more certificates of the device and of others.
     for _ in range(3):

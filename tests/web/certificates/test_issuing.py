@@ -54,17 +54,23 @@ def test_a_lead_signs_with_their_password_and_the_certificate_is_issued(lead):
     assert cert.state == Certificate.State.ISSUED
     assert NUMBER.match(cert.number) and cert.number.endswith("-000001")
     assert cert.number == f"DE-{timezone.localdate().year}-000001"
-    assert (cert.signed_by, cert.signed_name, cert.signature_meaning) == (lead, "Lev Lead",
-                                                                          "approved")
+    assert (cert.signed_by, cert.signed_name, cert.signature_meaning) == (
+        lead,
+        "Lev Lead",
+        "approved",
+    )
     with cert.pdf.open("rb") as fh:
         data = fh.read()
     assert hashlib.sha256(data).hexdigest() == cert.pdf_sha256
-    assert cert.signature_hash == hashlib.sha256(
-        (cert.record_sha256 + cert.pdf_sha256).encode()).hexdigest()
+    assert (
+        cert.signature_hash
+        == hashlib.sha256((cert.record_sha256 + cert.pdf_sha256).encode()).hexdigest()
+    )
     assert cert.record_sha256 == services.record_hash(cert)
     assert services.certificate_integrity(cert).ok
-    signed = AuditEntry.objects.filter(model="certificates.certificate",
-                                       object_pk=str(cert.pk), changes__event="signed")
+    signed = AuditEntry.objects.filter(
+        model="certificates.certificate", object_pk=str(cert.pk), changes__event="signed"
+    )
     assert signed.get().actor_username == lead.username
 
 
@@ -76,8 +82,9 @@ def test_a_wrong_password_signs_nothing_and_is_recorded(lead):
     draft.refresh_from_db()
     assert draft.state == Certificate.State.DRAFT and draft.number is None
     assert not CertificateCounter.objects.exists()
-    assert AuditEntry.objects.filter(changes__event="signature refused",
-                                     actor_username=lead.username).exists()
+    assert AuditEntry.objects.filter(
+        changes__event="signature refused", actor_username=lead.username
+    ).exists()
 
 
 @pytest.mark.django_db
@@ -118,15 +125,16 @@ def test_each_year_starts_at_one(lead):
     a = make_issued(lead=lead, now=dt.datetime(2026, 12, 31, 23, 0, tzinfo=dt.UTC))
     b = make_issued(lead=lead, now=dt.datetime(2027, 1, 1, 0, 30, tzinfo=dt.UTC))
     c = make_issued(lead=lead, now=dt.datetime(2027, 1, 2, 9, 0, tzinfo=dt.UTC))
-    assert (a.number, b.number, c.number) == ("DE-2026-000001", "DE-2027-000001",
-                                              "DE-2027-000002")
+    assert (a.number, b.number, c.number) == ("DE-2026-000001", "DE-2027-000001", "DE-2027-000002")
 
 
 @pytest.mark.django_db(transaction=True)
 def test_concurrent_signers_get_unique_consecutive_numbers():
     if connection.vendor != "postgresql":
-        pytest.skip("row locks (SELECT … FOR UPDATE) are tested on PostgreSQL: set DATABASE_URL; "
-                    "SQLite serialises writers and is covered by the serial tests")
+        pytest.skip(
+            "row locks (SELECT … FOR UPDATE) are tested on PostgreSQL: set DATABASE_URL; "
+            "SQLite serialises writers and is covered by the serial tests"
+        )
     n = 6
     drafts = [make_draft() for _ in range(n)]
     leads = [F.make_user(role=roles.QA_LEAD) for _ in range(n)]
@@ -143,8 +151,7 @@ def test_concurrent_signers_get_unique_consecutive_numbers():
         finally:
             connections.close_all()
 
-    threads = [threading.Thread(target=sign, args=pair) for pair in zip(drafts, leads,
-                                                                         strict=True)]
+    threads = [threading.Thread(target=sign, args=pair) for pair in zip(drafts, leads, strict=True)]
     for t in threads:
         t.start()
     for t in threads:
@@ -153,5 +160,6 @@ def test_concurrent_signers_get_unique_consecutive_numbers():
     assert sorted(numbers) == list(range(1, n + 1))
     year = timezone.localdate().year
     assert CertificateCounter.objects.get(year=year).last == n
-    assert sorted(Certificate.objects.filter(year=year).values_list("seq", flat=True)) == \
-        list(range(1, n + 1))
+    assert sorted(Certificate.objects.filter(year=year).values_list("seq", flat=True)) == list(
+        range(1, n + 1)
+    )

@@ -18,8 +18,11 @@ pytestmark = pytest.mark.django_db
 def _run_with_tolerance(limit_factor: float, **run_kw):
     device, profile = F.make_device(), F.make_profile()
     run = make_done_run(device=device, profile=profile, **run_kw)
-    tol = make_tolerance(device_model=device.device_model, profile=profile,
-                         sigma_limit_deg=run.sigma_deg * limit_factor)
+    tol = make_tolerance(
+        device_model=device.device_model,
+        profile=profile,
+        sigma_limit_deg=run.sigma_deg * limit_factor,
+    )
     # The tolerance must be fixed before the run was recorded (ILAC-G8): move the run on.
     type(run).objects.filter(pk=run.pk).update(created_at=tol.fixed_at.replace(year=2099))
     run.refresh_from_db()
@@ -102,8 +105,7 @@ def test_the_prepare_page_costs_the_same_queries_with_more_certificates(client, 
     assert count() == before
 
 
-def test_the_list_of_runs_awaiting_a_certificate_does_not_offer_an_invalid_motion(client,
-                                                                                 operator):
+def test_the_list_of_runs_awaiting_a_certificate_does_not_offer_an_invalid_motion(client, operator):
     bad = make_done_run(device=F.make_device(), profile=F.make_profile(), motion_valid=False)
     client.force_login(operator)
     page = client.get(reverse("certificates:list")).content.decode()

@@ -33,25 +33,31 @@ def test_the_run_page_offers_a_certificate_for_a_run_that_can_pass(client, opera
     assert 'data-action="prepare-certificate"' in page
 
 
-def test_an_operator_prepares_from_the_page_and_a_lead_signs_from_the_page(client, operator,
-                                                                         lead):
+def test_an_operator_prepares_from_the_page_and_a_lead_signs_from_the_page(client, operator, lead):
     device, profile = F.make_device(), F.make_profile()
     tol = make_tolerance(device_model=device.device_model, profile=profile)
     run = make_done_run(device=device, profile=profile)
     client.force_login(operator)
     listing = client.get(reverse("certificates:list")).content.decode()
     assert reverse("certificates:prepare", args=[run.pk]) in listing
-    resp = client.post(reverse("certificates:prepare", args=[run.pk]),
-                       {"tolerance": tol.pk, "remarks": "please review"})
+    resp = client.post(
+        reverse("certificates:prepare", args=[run.pk]),
+        {"tolerance": tol.pk, "remarks": "please review"},
+    )
     draft = Certificate.objects.get(run=run)
     assert resp.status_code == 302 and resp["Location"] == reverse(
-        "certificates:certificate_detail", args=[draft.pk])
+        "certificates:certificate_detail", args=[draft.pk]
+    )
     client.force_login(lead)
-    bad = client.post(reverse("certificates:sign", args=[draft.pk]),
-                      {"password": "nope", "confirm": "on"}, follow=True)
+    bad = client.post(
+        reverse("certificates:sign", args=[draft.pk]),
+        {"password": "nope", "confirm": "on"},
+        follow=True,
+    )
     assert "password is not correct" in bad.content.decode()
-    client.post(reverse("certificates:sign", args=[draft.pk]),
-                {"password": F.PASSWORD, "confirm": "on"})
+    client.post(
+        reverse("certificates:sign", args=[draft.pk]), {"password": F.PASSWORD, "confirm": "on"}
+    )
     draft.refresh_from_db()
     assert draft.state == Certificate.State.ISSUED and draft.number
 
@@ -59,9 +65,10 @@ def test_an_operator_prepares_from_the_page_and_a_lead_signs_from_the_page(clien
 def test_a_lead_revokes_from_the_page_and_lands_on_the_replacement(client, lead):
     cert = make_issued()
     client.force_login(lead)
-    resp = client.post(reverse("certificates:revoke", args=[cert.pk]),
-                       {"reason": "wrong firmware", "password": F.PASSWORD,
-                        "prepare_replacement": "on"})
+    resp = client.post(
+        reverse("certificates:revoke", args=[cert.pk]),
+        {"reason": "wrong firmware", "password": F.PASSWORD, "prepare_replacement": "on"},
+    )
     replacement = Certificate.objects.get(supersedes=cert)
     assert resp["Location"] == reverse("certificates:certificate_detail", args=[replacement.pk])
     cert.refresh_from_db()
@@ -80,15 +87,29 @@ def test_a_lead_defines_a_tolerance_from_a_preset_on_the_page(client, lead):
     model = F.make_device_model(kind="gyrocompass")
     profile = F.make_profile(axis="yaw")
     client.force_login(lead)
-    resp = client.post(reverse("certificates:tolerance_new"), {
-        "device_model": model.pk, "profile": profile.pk, "preset": "iso-22090-1-gyro",
-        "error_model": "gaussian", "latitude_deg": "60", "decision_rule": "guarded"})
+    resp = client.post(
+        reverse("certificates:tolerance_new"),
+        {
+            "device_model": model.pk,
+            "profile": profile.pk,
+            "preset": "iso-22090-1-gyro",
+            "error_model": "gaussian",
+            "latitude_deg": "60",
+            "decision_rule": "guarded",
+        },
+    )
     assert resp.status_code == 302, resp.content.decode()[:2000]
     tol = Tolerance.objects.get(device_model=model)
     assert tol.sigma_limit_deg == pytest.approx(3.0) and tol.sigma_factor == 2.0  # 1.5·sec 60°
-    missing = client.post(reverse("certificates:tolerance_new"), {
-        "device_model": model.pk, "profile": profile.pk, "preset": "iso-22090-1-gyro",
-        "decision_rule": "guarded"})
+    missing = client.post(
+        reverse("certificates:tolerance_new"),
+        {
+            "device_model": model.pk,
+            "profile": profile.pk,
+            "preset": "iso-22090-1-gyro",
+            "decision_rule": "guarded",
+        },
+    )
     assert missing.status_code == 400 and "latitude" in missing.content.decode()
 
 

@@ -55,10 +55,15 @@ def test_every_page_carries_the_number_and_page_n_of_m_and_the_item_only_stateme
 def test_it_has_russian_and_english_headings_method_conditions_and_signature(lead):
     cert = make_issued(lead=lead, decision_rule=DecisionRule.NON_BINARY)
     text = "\n".join(_pages(cert))
-    for heading in ("Объект испытаний / Item tested", "Метод / Method",
-                    "Условия испытаний / Test conditions", "Результаты / Results",
-                    "Заключение о соответствии / Statement of conformity",
-                    "Подписи / Signatures", "Исходные данные / Raw data"):
+    for heading in (
+        "Объект испытаний / Item tested",
+        "Метод / Method",
+        "Условия испытаний / Test conditions",
+        "Результаты / Results",
+        "Заключение о соответствии / Statement of conformity",
+        "Подписи / Signatures",
+        "Исходные данные / Raw data",
+    ):
         assert heading in text, heading
     assert "Gryazin" in text and "formulas 1 and 2" in text
     assert cert.run.bench.code in text and cert.run.profile.name in text

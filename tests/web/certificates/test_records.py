@@ -26,12 +26,22 @@ def _reader(cert) -> PdfReader:
 
 def _png(w: int, h: int) -> bytes:
     """A grey w×h 8-bit greyscale PNG written by hand (PNG spec chunks)."""
+
     def chunk(kind: bytes, data: bytes) -> bytes:
-        return (struct.pack(">I", len(data)) + kind + data
-                + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
+        return (
+            struct.pack(">I", len(data))
+            + kind
+            + data
+            + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+        )
+
     raw = b"".join(b"\x00" + bytes([128]) * w for _ in range(h))
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
-            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw))
+        + chunk(b"IEND", b"")
+    )
 
 
 def _text(cert) -> str:
@@ -52,8 +62,12 @@ def test_the_signatory_function_chosen_at_signing_is_printed_and_frozen(lead):
     from dynerr_web.certificates import services
 
     draft = make_draft()
-    cert = services.certificate_sign(certificate=draft, signer=lead, password=F.PASSWORD,
-                                     function="  Head of   the navigation laboratory ")
+    cert = services.certificate_sign(
+        certificate=draft,
+        signer=lead,
+        password=F.PASSWORD,
+        function="  Head of   the navigation laboratory ",
+    )
     assert cert.figures["signatory"]["function"] == "Head of the navigation laboratory"
     assert "Head of the navigation laboratory" in _text(cert)
 
@@ -82,8 +96,11 @@ def test_the_accreditation_body_number_and_mark_are_printed(settings, tmp_path):
     res = _reader(cert).pages[0]["/Resources"]
     xobjects = res.get("/XObject") or {}
     assert any(x.get_object().get("/Subtype") == "/Image" for x in xobjects.values())
-    assert cert.figures["accreditation"] == {"body": "Rosaccreditation",
-                                             "number": "RA.RU.312345", "mark": str(mark)}
+    assert cert.figures["accreditation"] == {
+        "body": "Rosaccreditation",
+        "number": "RA.RU.312345",
+        "mark": str(mark),
+    }
 
 
 def test_production_refuses_to_issue_with_the_default_site_url(settings, lead):
@@ -115,8 +132,11 @@ def test_the_sign_page_tells_the_lead_why_production_refuses(client, settings, l
     settings.SITE_URL = settings.SITE_URL_DEFAULT
     draft = make_draft()
     client.force_login(lead)
-    resp = client.post(reverse("certificates:sign", args=[draft.pk]),
-                       {"password": F.PASSWORD, "confirm": "on"}, follow=True)
+    resp = client.post(
+        reverse("certificates:sign", args=[draft.pk]),
+        {"password": F.PASSWORD, "confirm": "on"},
+        follow=True,
+    )
     assert "SITE_URL" in resp.content.decode()
     draft.refresh_from_db()
     assert draft.state == Certificate.State.DRAFT
@@ -128,8 +148,11 @@ def test_the_api_takes_the_signatory_function(lead):
     draft = make_draft()
     api = APIClient()
     api.force_authenticate(lead)
-    resp = api.post(f"/api/v1/certificates/{draft.pk}/sign/",
-                    {"password": F.PASSWORD, "function": "Technical manager"}, format="json")
+    resp = api.post(
+        f"/api/v1/certificates/{draft.pk}/sign/",
+        {"password": F.PASSWORD, "function": "Technical manager"},
+        format="json",
+    )
     assert resp.status_code == 200, resp.content
     cert = Certificate.objects.get(pk=draft.pk)
     assert cert.figures["signatory"]["function"] == "Technical manager"
@@ -140,9 +163,10 @@ def test_the_sign_form_takes_the_signatory_function(client, lead):
 
     draft = make_draft()
     client.force_login(lead)
-    resp = client.post(reverse("certificates:sign", args=[draft.pk]),
-                       {"password": F.PASSWORD, "confirm": "on",
-                        "function": "Deputy head, navigation laboratory"})
+    resp = client.post(
+        reverse("certificates:sign", args=[draft.pk]),
+        {"password": F.PASSWORD, "confirm": "on", "function": "Deputy head, navigation laboratory"},
+    )
     assert resp.status_code == 302
     cert = Certificate.objects.get(pk=draft.pk)
     assert cert.state == Certificate.State.ISSUED

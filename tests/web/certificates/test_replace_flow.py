@@ -15,14 +15,18 @@ from .factories import make_done_run, make_draft, make_issued
 pytestmark = pytest.mark.django_db
 
 
-def test_one_lead_and_one_operator_revoke_and_replace_with_corrected_firmware(client, lead,
-                                                                              operator):
+def test_one_lead_and_one_operator_revoke_and_replace_with_corrected_firmware(
+    client, lead, operator
+):
     cert = make_issued(lead=lead)
     device = cert.run.device
     Device.objects.filter(pk=device.pk).update(firmware="1.0")
     client.force_login(lead)
-    resp = client.post(reverse("certificates:revoke", args=[cert.pk]),
-                       {"reason": "wrong firmware", "password": F.PASSWORD}, follow=True)
+    resp = client.post(
+        reverse("certificates:revoke", args=[cert.pk]),
+        {"reason": "wrong firmware", "password": F.PASSWORD},
+        follow=True,
+    )
     page = resp.content.decode()
     # The lead is told the way out, and nothing was prepared in their name.
     assert "A QA operator now prepares the replacement" in page
@@ -36,8 +40,10 @@ def test_one_lead_and_one_operator_revoke_and_replace_with_corrected_firmware(cl
     prepare_url = reverse("certificates:prepare", args=[cert.run_id]) + f"?supersedes={cert.pk}"
     form = client.get(prepare_url).content.decode()
     assert f'<option value="{cert.pk}" selected>' in form and "firmware 2.1" in form
-    resp = client.post(reverse("certificates:prepare", args=[cert.run_id]),
-                       {"tolerance": cert.tolerance_id, "supersedes": cert.pk})
+    resp = client.post(
+        reverse("certificates:prepare", args=[cert.run_id]),
+        {"tolerance": cert.tolerance_id, "supersedes": cert.pk},
+    )
     assert resp.status_code == 302
     draft = Certificate.objects.get(supersedes=cert)
     # truth: the registry's current firmware, not the one frozen in the revoked certificate
@@ -46,8 +52,9 @@ def test_one_lead_and_one_operator_revoke_and_replace_with_corrected_firmware(cl
 
     # The one lead signs it.
     client.force_login(lead)
-    resp = client.post(reverse("certificates:sign", args=[draft.pk]),
-                       {"password": F.PASSWORD, "confirm": "on"})
+    resp = client.post(
+        reverse("certificates:sign", args=[draft.pk]), {"password": F.PASSWORD, "confirm": "on"}
+    )
     draft.refresh_from_db()
     assert draft.state == Certificate.State.ISSUED and draft.signed_by_id == lead.pk
 
@@ -55,9 +62,11 @@ def test_one_lead_and_one_operator_revoke_and_replace_with_corrected_firmware(cl
 def test_a_lead_who_prepared_the_replacement_can_hand_it_over(client, lead):
     cert = make_issued(lead=F.make_user(role=roles.QA_LEAD))
     client.force_login(lead)
-    resp = client.post(reverse("certificates:revoke", args=[cert.pk]),
-                       {"reason": "wrong serial", "password": F.PASSWORD,
-                        "prepare_replacement": "on"}, follow=True)
+    resp = client.post(
+        reverse("certificates:revoke", args=[cert.pk]),
+        {"reason": "wrong serial", "password": F.PASSWORD, "prepare_replacement": "on"},
+        follow=True,
+    )
     page = resp.content.decode()
     assert "hand it over to a QA operator" in page
     assert "data-way-out" in page and 'data-action="handover"' in page
@@ -65,8 +74,9 @@ def test_a_lead_who_prepared_the_replacement_can_hand_it_over(client, lead):
     resp = client.post(reverse("certificates:discard", args=[draft.pk]), {"handover": "1"})
     draft.refresh_from_db()
     assert draft.state == Certificate.State.DISCARDED
-    assert AuditEntry.objects.filter(object_pk=str(draft.pk), reason__startswith="Handed over"
-                                     ).exists()
+    assert AuditEntry.objects.filter(
+        object_pk=str(draft.pk), reason__startswith="Handed over"
+    ).exists()
     assert resp["Location"] == reverse("certificates:certificate_detail", args=[cert.pk])
     # The revoked certificate may now be replaced again, by an operator.
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
@@ -108,8 +118,9 @@ def test_a_second_valid_certificate_for_the_serial_is_warned_about(client, lead,
     first = make_issued(lead=lead)
     device = first.run.device
     run2 = make_done_run(device=device, profile=first.run.profile)
-    type(run2).objects.filter(pk=run2.pk).update(created_at=first.tolerance.fixed_at.replace(
-        year=2099))
+    type(run2).objects.filter(pk=run2.pk).update(
+        created_at=first.tolerance.fixed_at.replace(year=2099)
+    )
     client.force_login(operator)
     page = client.get(reverse("certificates:prepare", args=[run2.pk])).content.decode()
     assert f'data-other-valid="{first.number}"' in page

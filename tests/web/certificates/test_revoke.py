@@ -28,8 +28,12 @@ def test_revoking_and_replacing_keeps_both_linked(lead, client):
     old = make_issued()
     old_sha = old.pdf_sha256
     revoked, draft = services.certificate_revoke(
-        certificate=old, actor=lead, password=F.PASSWORD, reason="serial number misread",
-        prepare_replacement=True)
+        certificate=old,
+        actor=lead,
+        password=F.PASSWORD,
+        reason="serial number misread",
+        prepare_replacement=True,
+    )
     assert revoked.state == Certificate.State.REVOKED
     assert (revoked.revoked_by, revoked.revoke_reason) == (lead, "serial number misread")
     assert draft.state == Certificate.State.DRAFT and draft.supersedes == revoked
@@ -55,35 +59,47 @@ def test_revoking_and_replacing_keeps_both_linked(lead, client):
 def test_a_revocation_needs_a_reason_the_password_and_a_lead(lead):
     cert = make_issued()
     with pytest.raises(ValidationError, match="reason"):
-        services.certificate_revoke(certificate=cert, actor=lead, password=F.PASSWORD,
-                                    reason="  ")
+        services.certificate_revoke(certificate=cert, actor=lead, password=F.PASSWORD, reason="  ")
     with pytest.raises(services.SignatureRefused):
-        services.certificate_revoke(certificate=cert, actor=lead, password="nope",
-                                    reason="wrong profile")
+        services.certificate_revoke(
+            certificate=cert, actor=lead, password="nope", reason="wrong profile"
+        )
     with pytest.raises(PermissionDenied):
-        services.certificate_revoke(certificate=cert,
-                                    actor=F.make_user(role=roles.QA_OPERATOR),
-                                    password=F.PASSWORD, reason="wrong profile")
+        services.certificate_revoke(
+            certificate=cert,
+            actor=F.make_user(role=roles.QA_OPERATOR),
+            password=F.PASSWORD,
+            reason="wrong profile",
+        )
     cert.refresh_from_db()
     assert cert.state == Certificate.State.ISSUED
 
 
 def test_a_certificate_is_revoked_once_and_a_draft_is_never_revoked(lead):
     cert = make_issued()
-    services.certificate_revoke(certificate=cert, actor=lead, password=F.PASSWORD,
-                                reason="wrong tolerance")
+    services.certificate_revoke(
+        certificate=cert, actor=lead, password=F.PASSWORD, reason="wrong tolerance"
+    )
     with pytest.raises(ImmutableCertificateError):
-        services.certificate_revoke(certificate=cert, actor=lead, password=F.PASSWORD,
-                                    reason="again")
+        services.certificate_revoke(
+            certificate=cert, actor=lead, password=F.PASSWORD, reason="again"
+        )
 
 
 def test_only_a_revoked_certificate_can_be_replaced_and_only_once(lead, operator):
     cert = make_issued()
     with pytest.raises(ValidationError, match="Only a revoked"):
-        services.certificate_prepare(run=cert.run, tolerance=cert.tolerance,
-                                     prepared_by=operator, supersedes=cert)
-    services.certificate_revoke(certificate=cert, actor=lead, password=F.PASSWORD,
-                                reason="wrong tolerance", prepare_replacement=True)
+        services.certificate_prepare(
+            run=cert.run, tolerance=cert.tolerance, prepared_by=operator, supersedes=cert
+        )
+    services.certificate_revoke(
+        certificate=cert,
+        actor=lead,
+        password=F.PASSWORD,
+        reason="wrong tolerance",
+        prepare_replacement=True,
+    )
     with pytest.raises(ValidationError, match="already has a replacement"):
-        services.certificate_prepare(run=cert.run, tolerance=cert.tolerance,
-                                     prepared_by=operator, supersedes=cert)
+        services.certificate_prepare(
+            run=cert.run, tolerance=cert.tolerance, prepared_by=operator, supersedes=cert
+        )

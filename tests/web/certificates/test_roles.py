@@ -26,8 +26,12 @@ SIGNERS = (QA_LEAD,)
 def world(db):
     cert = make_issued()
     draft = make_draft()
-    return {"cert": cert, "draft": draft, "raw": cert.figures["raw_files"][0]["id"],
-            "run": draft.run}
+    return {
+        "cert": cert,
+        "draft": draft,
+        "raw": cert.figures["raw_files"][0]["id"],
+        "run": draft.run,
+    }
 
 
 def _html(world):
@@ -98,8 +102,7 @@ def test_each_role_on_each_api_endpoint(world):
         clients[role or "none"] = cl
     for method, url, allowed, ok in _api(world):
         for who, cl in clients.items():
-            resp = getattr(cl, method)(url, {}, format="json") if method == "post" \
-                else cl.get(url)
+            resp = getattr(cl, method)(url, {}, format="json") if method == "post" else cl.get(url)
             if who in allowed:
                 assert resp.status_code in ok, (who, url, resp.status_code)
             else:
@@ -109,8 +112,9 @@ def test_each_role_on_each_api_endpoint(world):
 
 def test_auditors_may_write_nothing():
     for table in (_html, _api):
-        for method, _url, allowed, _ok in table({"cert": _Stub(), "draft": _Stub(),
-                                                  "raw": 1, "run": _Stub()}):
+        for method, _url, allowed, _ok in table(
+            {"cert": _Stub(), "draft": _Stub(), "raw": 1, "run": _Stub()}
+        ):
             if method != "get":
                 assert AUDITOR not in allowed
 

@@ -32,8 +32,11 @@ def _copy_of(run: BenchRun, *, device) -> BenchRun:
 
 
 def _condition(run, tolerance=None):
-    return next(c for c in selectors.certification_conditions(run=run, tolerance=tolerance)
-                if c.code == "shared_log")
+    return next(
+        c
+        for c in selectors.certification_conditions(run=run, tolerance=tolerance)
+        if c.code == "shared_log"
+    )
 
 
 @pytest.fixture
@@ -60,8 +63,9 @@ def test_a_shared_log_blocks_certification_for_another_device(pair):
     cond = _condition(second, tol)
     assert not cond.ok and f"#{first.pk}" in cond.message
     with pytest.raises(services.CertificationError) as e:
-        services.certificate_prepare(run=second, tolerance=tol,
-                                     prepared_by=F.make_user(role=roles.QA_OPERATOR))
+        services.certificate_prepare(
+            run=second, tolerance=tol, prepared_by=F.make_user(role=roles.QA_OPERATOR)
+        )
     assert [c.code for c in e.value.conditions] == ["shared_log"]
     assert not Certificate.objects.exists()
 
@@ -71,9 +75,12 @@ def test_a_certificate_already_signed_does_not_let_a_second_device_through(pair,
     lead = F.make_user(role=roles.QA_LEAD)
     # The first device's run was justified and certified; the second device's is not.
     run_services.bench_run_justify_shared_log(
-        run=first, lead=lead, reason="Two inclinometers logged in one file, one column each.")
-    make_issued(draft=services.certificate_prepare(
-        run=first, tolerance=tol, prepared_by=F.make_user()), lead=lead)
+        run=first, lead=lead, reason="Two inclinometers logged in one file, one column each."
+    )
+    make_issued(
+        draft=services.certificate_prepare(run=first, tolerance=tol, prepared_by=F.make_user()),
+        lead=lead,
+    )
     with pytest.raises(services.CertificationError):
         services.certificate_prepare(run=second, tolerance=tol, prepared_by=F.make_user())
     assert Certificate.objects.filter(state=Certificate.State.ISSUED).count() == 1
@@ -89,15 +96,19 @@ def test_a_leads_justification_lets_the_run_be_certified_and_is_audited(pair):
     assert cond.ok and reason in cond.message
     draft = services.certificate_prepare(run=second, tolerance=tol, prepared_by=F.make_user())
     assert draft.state == Certificate.State.DRAFT
-    entry = AuditEntry.objects.filter(model="benchruns.sharedlogjustification",
-                                      object_pk=str(j.pk)).get()
+    entry = AuditEntry.objects.filter(
+        model="benchruns.sharedlogjustification", object_pk=str(j.pk)
+    ).get()
     assert entry.reason == reason and entry.actor_id == lead.pk
 
 
 def test_a_justification_does_not_cover_a_run_added_later(pair):
     first, second, tol = pair
-    run_services.bench_run_justify_shared_log(run=second, lead=F.make_user(role=roles.QA_LEAD),
-                                              reason="Two devices in one file, by column.")
+    run_services.bench_run_justify_shared_log(
+        run=second,
+        lead=F.make_user(role=roles.QA_LEAD),
+        reason="Two devices in one file, by column.",
+    )
     third = _copy_of(first, device=F.make_device(device_model=first.device.device_model))
     cond = _condition(second, tol)
     assert not cond.ok and f"#{third.pk}" in cond.message
@@ -106,14 +117,14 @@ def test_a_justification_does_not_cover_a_run_added_later(pair):
 def test_only_a_lead_may_justify_and_must_say_why(pair):
     _, second, _ = pair
     with pytest.raises(ValidationError) as e:
-        run_services.bench_run_justify_shared_log(run=second,
-                                                  lead=F.make_user(role=roles.QA_OPERATOR),
-                                                  reason="Because I say so, really.")
+        run_services.bench_run_justify_shared_log(
+            run=second, lead=F.make_user(role=roles.QA_OPERATOR), reason="Because I say so, really."
+        )
     assert e.value.code == "not_a_lead"
     with pytest.raises(ValidationError, match="at least 10"):
-        run_services.bench_run_justify_shared_log(run=second,
-                                                  lead=F.make_user(role=roles.QA_LEAD),
-                                                  reason="ok")
+        run_services.bench_run_justify_shared_log(
+            run=second, lead=F.make_user(role=roles.QA_LEAD), reason="ok"
+        )
     assert not SharedLogJustification.objects.exists()
 
 
@@ -122,8 +133,9 @@ def test_a_run_sharing_nothing_needs_no_justification():
     assert run_selectors.shared_log(run=run) is None
     assert _condition(run).ok
     with pytest.raises(ValidationError) as e:
-        run_services.bench_run_justify_shared_log(run=run, lead=F.make_user(role=roles.QA_LEAD),
-                                                  reason="Nothing is shared here at all.")
+        run_services.bench_run_justify_shared_log(
+            run=run, lead=F.make_user(role=roles.QA_LEAD), reason="Nothing is shared here at all."
+        )
     assert e.value.code == "no_shared_log"
 
 
@@ -145,12 +157,18 @@ def test_a_shared_bench_log_is_not_a_shared_device_log():
     sim = F.simulated_run(program=program)
     a, _ = F.make_run(program=program, sim=sim)
     device_log = F.uploaded("device_b.csv", F.simulated_csv(sim).read() + b"\n")
-    b = BenchRun.objects.create(device=F.make_device(), bench=a.bench, program=program,
-                                profile=program.profile, operator=a.operator,
-                                tested_at=a.tested_at)
+    b = BenchRun.objects.create(
+        device=F.make_device(),
+        bench=a.bench,
+        program=program,
+        profile=program.profile,
+        operator=a.operator,
+        tested_at=a.tested_at,
+    )
     own = raw_file_store(uploaded=device_log, role="device_log", user=a.operator)
-    bench_log = raw_file_store(uploaded=F.uploaded("bench.csv", b"t,x\n0,1\n"),
-                                            role="bench_log", user=a.operator)
+    bench_log = raw_file_store(
+        uploaded=F.uploaded("bench.csv", b"t,x\n0,1\n"), role="bench_log", user=a.operator
+    )
     b.raw_files.set([own, bench_log])
     a.raw_files.add(bench_log)
     assert run_selectors.shared_log(run=b) is None
@@ -165,8 +183,10 @@ def test_the_run_page_and_the_prepare_page_show_the_block_and_the_lead_form(clie
     assert f"run #{first.pk}" in page
     prepare = client.get(reverse("certificates:prepare", args=[second.pk])).content.decode()
     assert "one record cannot certify two devices" in prepare
-    resp = client.post(reverse("benchruns:run_justify_shared_log", args=[second.pk]),
-                       {"reason": "Both devices were recorded in one file, one column each."})
+    resp = client.post(
+        reverse("benchruns:run_justify_shared_log", args=[second.pk]),
+        {"reason": "Both devices were recorded in one file, one column each."},
+    )
     assert resp.status_code == 302
     page = client.get(reverse("benchruns:run_detail", args=[second.pk])).content.decode()
     assert "data-shared-log-justified" in page and "data-shared-log-form" not in page
@@ -177,8 +197,10 @@ def test_an_operator_sees_the_block_but_no_form_and_cannot_post(client, pair):
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     page = client.get(reverse("benchruns:run_detail", args=[second.pk])).content.decode()
     assert 'data-shared-log="other-device"' in page and "data-shared-log-form" not in page
-    resp = client.post(reverse("benchruns:run_justify_shared_log", args=[second.pk]),
-                       {"reason": "I would like to certify this one please."})
+    resp = client.post(
+        reverse("benchruns:run_justify_shared_log", args=[second.pk]),
+        {"reason": "I would like to certify this one please."},
+    )
     assert resp.status_code == 403 and not SharedLogJustification.objects.exists()
 
 

@@ -138,8 +138,7 @@ def test_the_verify_page_reports_the_time_stamp_and_its_authority(client, with_t
     assert TSA_NAME in html and 'data-timestamp-trusted="true"' in html
 
 
-def test_the_verify_page_of_a_b_b_certificate_says_the_time_is_the_signers_claim(client,
-                                                                                   settings):
+def test_the_verify_page_of_a_b_b_certificate_says_the_time_is_the_signers_claim(client, settings):
     from django.urls import reverse
 
     settings.CERT_TSA_URL = ""

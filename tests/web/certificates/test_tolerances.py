@@ -46,10 +46,12 @@ def test_the_gyrocompass_limit_grows_with_the_secant_of_latitude():
 
 def test_the_inclinometer_limit_is_one_degree_or_five_percent_of_the_reading():
     # MSC.363(92): max(1°, 5 % of reading), reading = k·σ_motion (k = 2).
-    assert preset_values("imo-msc363-inclinometer",
-                         motion_sigma_deg=4.0)["sigma_limit_deg"] == 1.0   # 5 % of 8° = 0.4°
-    assert preset_values("imo-msc363-inclinometer",
-                         motion_sigma_deg=15.0)["sigma_limit_deg"] == pytest.approx(1.5)  # of 30°
+    assert (
+        preset_values("imo-msc363-inclinometer", motion_sigma_deg=4.0)["sigma_limit_deg"] == 1.0
+    )  # 5 % of 8° = 0.4°
+    assert preset_values("imo-msc363-inclinometer", motion_sigma_deg=15.0)[
+        "sigma_limit_deg"
+    ] == pytest.approx(1.5)  # of 30°
     with pytest.raises(ValueError, match="σ of the profile"):
         preset_values("imo-msc363-inclinometer")
 
@@ -67,15 +69,22 @@ def test_a_lead_makes_a_tolerance_from_a_preset_and_an_operator_may_not():
     device = F.make_device(kind="magnetic_compass")
     profile = F.make_profile(axis="yaw")
     tol = services.tolerance_create_from_preset(
-        actor=lead, preset="imo-a382-magnetic", device_model=device.device_model,
-        profile=profile, decision_rule=DecisionRule.GUARDED)
+        actor=lead,
+        preset="imo-a382-magnetic",
+        device_model=device.device_model,
+        profile=profile,
+        decision_rule=DecisionRule.GUARDED,
+    )
     assert tol.preset == "imo-a382-magnetic" and tol.sigma_factor == 2.0
     assert tol.sigma_limit_deg == 1.5 and "A.382(X)" in tol.source_clause
     with pytest.raises(PermissionDenied):
         services.tolerance_create_from_preset(
-            actor=F.make_user(role=roles.QA_OPERATOR), preset="imo-a382-magnetic",
-            device_model=device.device_model, profile=profile,
-            decision_rule=DecisionRule.SIMPLE)
+            actor=F.make_user(role=roles.QA_OPERATOR),
+            preset="imo-a382-magnetic",
+            device_model=device.device_model,
+            profile=profile,
+            decision_rule=DecisionRule.SIMPLE,
+        )
 
 
 @pytest.mark.django_db
@@ -84,17 +93,22 @@ def test_a_preset_is_refused_for_a_device_kind_it_is_not_meant_for():
     inclinometer = F.make_device_model()  # kind "inclinometer"
     with pytest.raises(ValidationError, match="is for gyrocompass"):
         services.tolerance_create_from_preset(
-            actor=lead, preset="iso-22090-1-gyro", latitude_deg=60.0,
-            device_model=inclinometer, profile=F.make_profile(),
-            decision_rule=DecisionRule.SIMPLE)
+            actor=lead,
+            preset="iso-22090-1-gyro",
+            latitude_deg=60.0,
+            device_model=inclinometer,
+            profile=F.make_profile(),
+            decision_rule=DecisionRule.SIMPLE,
+        )
 
 
 @pytest.mark.django_db
 def test_it_rejects_a_band_without_its_limit():
     lead = F.make_user(role=roles.QA_LEAD)
     with pytest.raises(ValidationError) as e:
-        make_tolerance(device_model=F.make_device_model(), profile=F.make_profile(), actor=lead,
-                       band_lo_hz=0.1)
+        make_tolerance(
+            device_model=F.make_device_model(), profile=F.make_profile(), actor=lead, band_lo_hz=0.1
+        )
     assert "band_sigma_limit_deg" in e.value.message_dict
 
 

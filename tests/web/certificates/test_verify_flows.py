@@ -14,8 +14,10 @@ from .factories import make_issued
 pytestmark = pytest.mark.django_db
 
 
-@pytest.mark.parametrize("typed", ["de-2026-000123", " DE 2026 000123 ", "DE2026000123",
-                                   "de 2026-000123", "DE–2026–000123"])
+@pytest.mark.parametrize(
+    "typed",
+    ["de-2026-000123", " DE 2026 000123 ", "DE2026000123", "de 2026-000123", "DE–2026–000123"],
+)
 def test_a_number_typed_in_any_case_or_spacing_reads_as_the_printed_one(typed):
     # truth: the printed form DE-YYYY-NNNNNN
     assert normalise_certificate_number(typed) == "DE-2026-000123"
@@ -23,8 +25,10 @@ def test_a_number_typed_in_any_case_or_spacing_reads_as_the_printed_one(typed):
 
 def test_a_lowercase_or_spaced_number_finds_the_certificate(client):
     cert = make_issued()
-    lookup = client.get(reverse("certificates:verify_lookup"),
-                        {"number": " " + cert.number.lower().replace("-", " ") + " "})
+    lookup = client.get(
+        reverse("certificates:verify_lookup"),
+        {"number": " " + cert.number.lower().replace("-", " ") + " "},
+    )
     assert lookup.status_code == 302
     assert lookup["Location"] == reverse("certificates:verify", args=[cert.number])
     direct = client.get(reverse("certificates:verify", args=[cert.number.lower()]), follow=True)
@@ -40,17 +44,23 @@ def test_the_page_names_the_laboratory(client, settings):
     lookup = client.get(reverse("certificates:verify_lookup")).content.decode()
     assert "Certificates issued by Baltic Navigation Test Laboratory" in lookup
     unknown = client.get(reverse("certificates:verify", args=["DE-2026-999999"]))
-    assert ("No certificate DE-2026-999999 was issued by Baltic Navigation Test Laboratory"
-            in unknown.content.decode())
+    assert (
+        "No certificate DE-2026-999999 was issued by Baltic Navigation Test Laboratory"
+        in unknown.content.decode()
+    )
 
 
 def test_a_revoked_certificate_does_not_offer_its_pdf_as_the_main_button(client, lead):
     cert = make_issued(lead=lead)
-    services.certificate_revoke(certificate=cert, actor=lead, password=F.PASSWORD,
-                                reason="wrong firmware", prepare_replacement=False)
+    services.certificate_revoke(
+        certificate=cert,
+        actor=lead,
+        password=F.PASSWORD,
+        reason="wrong firmware",
+        prepare_replacement=False,
+    )
     client.force_login(lead)
-    page = client.get(reverse("certificates:certificate_detail", args=[cert.pk])) \
-        .content.decode()
+    page = client.get(reverse("certificates:certificate_detail", args=[cert.pk])).content.decode()
     assert "data-revoked-pdf" in page and "Download the revoked PDF" in page
     pdf = reverse("certificates:pdf", args=[cert.pk])
     assert f'class="button primary" href="{pdf}"' not in page and f'href="{pdf}"' in page
@@ -60,13 +70,19 @@ def test_a_revoked_certificate_does_not_offer_its_pdf_as_the_main_button(client,
 def test_an_uploaded_pdf_of_a_revoked_certificate_says_that_one_is_revoked(client, lead):
     a = make_issued(lead=lead)
     b = make_issued(lead=lead)
-    services.certificate_revoke(certificate=b, actor=lead, password=F.PASSWORD,
-                                reason="wrong serial", prepare_replacement=False)
+    services.certificate_revoke(
+        certificate=b,
+        actor=lead,
+        password=F.PASSWORD,
+        reason="wrong serial",
+        prepare_replacement=False,
+    )
     with b.pdf.open("rb") as fh:
         data = fh.read()
-    page = client.post(reverse("certificates:verify", args=[a.number]),
-                       {"pdf": SimpleUploadedFile("b.pdf", data, "application/pdf")}
-                       ).content.decode()
+    page = client.post(
+        reverse("certificates:verify", args=[a.number]),
+        {"pdf": SimpleUploadedFile("b.pdf", data, "application/pdf")},
+    ).content.decode()
     assert f'data-other="{b.number}"' in page and 'data-other-state="revoked"' in page
     assert "That certificate is REVOKED" in page and "wrong serial" in page
 
@@ -76,7 +92,8 @@ def test_an_uploaded_pdf_of_a_valid_certificate_says_that_one_is_valid(client, l
     b = make_issued(lead=lead)
     with b.pdf.open("rb") as fh:
         data = fh.read()
-    page = client.post(reverse("certificates:verify", args=[a.number]),
-                       {"pdf": SimpleUploadedFile("b.pdf", data, "application/pdf")}
-                       ).content.decode()
+    page = client.post(
+        reverse("certificates:verify", args=[a.number]),
+        {"pdf": SimpleUploadedFile("b.pdf", data, "application/pdf")},
+    ).content.decode()
     assert 'data-other-state="issued"' in page and "That certificate is valid." in page

@@ -25,8 +25,7 @@ def _pdf_bytes(cert) -> bytes:
 
 
 def _upload(client, cert, data: bytes):
-    return client.post(_url(cert), {"pdf": SimpleUploadedFile("mine.pdf", data,
-                                                              "application/pdf")})
+    return client.post(_url(cert), {"pdf": SimpleUploadedFile("mine.pdf", data, "application/pdf")})
 
 
 def test_anyone_sees_that_a_certificate_is_valid_without_logging_in(client):
@@ -41,15 +40,20 @@ def test_anyone_sees_that_a_certificate_is_valid_without_logging_in(client):
 
 def test_a_revoked_certificate_says_so_and_names_its_replacement(client, lead):
     old = make_issued()
-    _revoked, draft = services.certificate_revoke(certificate=old, actor=lead,
-                                                  password=F.PASSWORD, reason="wrong model",
-                                                  prepare_replacement=True)
-    new = services.certificate_sign(certificate=draft, signer=F.make_user(role="qa_lead"),
-                                    password=F.PASSWORD)
+    _revoked, draft = services.certificate_revoke(
+        certificate=old,
+        actor=lead,
+        password=F.PASSWORD,
+        reason="wrong model",
+        prepare_replacement=True,
+    )
+    new = services.certificate_sign(
+        certificate=draft, signer=F.make_user(role="qa_lead"), password=F.PASSWORD
+    )
     page = client.get(_url(old)).content.decode()
     assert 'data-verify="revoked"' in page
     assert "wrong model" not in page  # the reason is internal free text, not for the public
-    assert 'data-revoked' in page and 'data-state="revoked"' in page
+    assert "data-revoked" in page and 'data-state="revoked"' in page
     assert f'data-superseded-by="{new.number}"' in page
 
 
@@ -92,8 +96,10 @@ def test_the_lookup_form_leads_to_the_page(client):
 
 
 def test_the_page_is_throttled_per_address(client, settings):
-    settings.REST_FRAMEWORK = {**settings.REST_FRAMEWORK,
-                               "DEFAULT_THROTTLE_RATES": {"verify": "3/minute"}}
+    settings.REST_FRAMEWORK = {
+        **settings.REST_FRAMEWORK,
+        "DEFAULT_THROTTLE_RATES": {"verify": "3/minute"},
+    }
     cert = make_issued()
     codes = [client.get(_url(cert)).status_code for _ in range(4)]
     assert codes == [200, 200, 200, 429]
@@ -120,7 +126,7 @@ def test_a_damaged_signature_is_worded_for_the_public(client, damage):
     s = re.search(rb"/Contents\s*<([0-9a-fA-F]+)>", data).start(1)
     # Overwrite part of the signature's CMS blob (same length: the PDF still parses).
     at, n = (s, 40) if damage == "cms-head" else (s + 400, 200)
-    data = data[:at] + b"0" * n + data[at + n:]
+    data = data[:at] + b"0" * n + data[at + n :]
     resp = _upload(client, cert, data)
     page = resp.content.decode()
     assert resp.status_code == 200

@@ -12,13 +12,16 @@ from tests.web import factories as F
 pytestmark = pytest.mark.django_db
 
 DOMAIN = ("rawfiles", "devices", "benches", "seastates", "benchruns", "references", "core")
-READ_ONLY = ("rawfiles.rawfile", "benchruns.analysisresult", "core.auditentry",
-             "core.auditcapture")
+READ_ONLY = ("rawfiles.rawfile", "benchruns.analysisresult", "core.auditentry", "core.auditcapture")
 
 
 def test_every_domain_model_is_registered():
-    missing = [m._meta.label for label in DOMAIN for m in apps.get_app_config(label).get_models()
-               if not admin.site.is_registered(m)]
+    missing = [
+        m._meta.label
+        for label in DOMAIN
+        for m in apps.get_app_config(label).get_models()
+        if not admin.site.is_registered(m)
+    ]
     assert not missing
 
 

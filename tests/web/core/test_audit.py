@@ -19,8 +19,9 @@ def _entries(model):
 def test_it_records_create_update_and_delete_with_old_and_new_values():
     actor = User.objects.create_user("lead", password="x")
     with audit_context(actor=actor, reason="new product line"):
-        t = DeviceType.objects.create(code="inc", name="Inclinometer", kind="inclinometer",
-                                      quantity="roll")
+        t = DeviceType.objects.create(
+            code="inc", name="Inclinometer", kind="inclinometer", quantity="roll"
+        )
         t.name = "Electronic inclinometer"
         t.save()
         t.delete()
@@ -34,8 +35,9 @@ def test_it_records_create_update_and_delete_with_old_and_new_values():
 
 
 def test_a_save_that_changes_nothing_leaves_no_entry():
-    t = DeviceType.objects.create(code="c", name="Compass", kind="magnetic_compass",
-                                  quantity="heading")
+    t = DeviceType.objects.create(
+        code="c", name="Compass", kind="magnetic_compass", quantity="heading"
+    )
     t.save()
     assert len(_entries("devices.devicetype")) == 1
 

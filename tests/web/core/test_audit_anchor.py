@@ -40,8 +40,7 @@ def unprotect():
 def make_entries(n: int = 6) -> list[AuditEntry]:
     with audit_context(reason="test types"):
         for i in range(n):
-            DeviceType.objects.create(code=f"t{i}", name=f"T{i}", kind="other",
-                                      quantity="roll")
+            DeviceType.objects.create(code=f"t{i}", name=f"T{i}", kind="other", quantity="roll")
     return list(AuditEntry.objects.order_by("seq"))
 
 
@@ -59,8 +58,11 @@ def rechain(from_seq: int, *, reason: str, clear_macs: bool = False) -> None:
         e.prev_hash = prev or audit.GENESIS
         e.hash = e.compute_hash()
         mac = "" if clear_macs else e.mac
-        _sql("UPDATE core_auditentry SET reason = %s, prev_hash = %s, hash = %s, mac = %s "
-             "WHERE seq = %s", [e.reason, e.prev_hash, e.hash, mac, e.seq])
+        _sql(
+            "UPDATE core_auditentry SET reason = %s, prev_hash = %s, hash = %s, mac = %s "
+            "WHERE seq = %s",
+            [e.reason, e.prev_hash, e.hash, mac, e.seq],
+        )
         prev = e.hash
 
 
@@ -77,8 +79,11 @@ def test_every_entry_carries_a_mac_of_its_hash_with_the_configured_key(settings)
 
     for e in entries:
         # Truth: HMAC-SHA256 computed here from the documented message.
-        want = hmac.new(settings.AUDIT_HMAC_KEY.encode(),
-                        b"dynerr-audit-mac/1:" + e.hash.encode(), hashlib.sha256).hexdigest()
+        want = hmac.new(
+            settings.AUDIT_HMAC_KEY.encode(),
+            b"dynerr-audit-mac/1:" + e.hash.encode(),
+            hashlib.sha256,
+        ).hexdigest()
         assert e.mac == want
     rep = verify_chain_report()
     assert rep.ok and rep.keyed == len(entries)
@@ -127,8 +132,7 @@ def test_a_truncated_chain_is_found_from_the_last_published_head_file(_heads):
     assert "truncated" in err.getvalue()
 
 
-def test_a_rewrite_before_a_published_head_is_found_even_with_the_macs_forged(_heads,
-                                                                             monkeypatch):
+def test_a_rewrite_before_a_published_head_is_found_even_with_the_macs_forged(_heads, monkeypatch):
     entries = make_entries(4)
     publish_head()
     # Suppose the attacker had the key too: hashes and MACs recomputed, the head file still
@@ -163,4 +167,3 @@ def test_the_daily_task_and_the_command_write_signed_heads(_heads):
     assert AuditEntry.objects.filter(changes__event="head_published").count() == 2
     rep = verify_chain_report()
     assert rep.ok and rep.anchors == 2
-

@@ -19,33 +19,42 @@ from dynerr_web.core.canonical import canonical_json, sha256_of
 PAYLOADS = [
     {"b": 1, "a": [3, 2, 1], "z": None, "t": True},
     {"name": "Гирокомпас ГК-2 № 17 — ±0,5°", "unit": "°", "emoji": "\U0001f6a2"},
-    {"sigma_deg": 0.1 + 0.2, "tiny": 5e-324, "big": 1.7976931348623157e308, "neg": -0.0,
-     "int": 10**20, "exp": 1e-7},
+    {
+        "sigma_deg": 0.1 + 0.2,
+        "tiny": 5e-324,
+        "big": 1.7976931348623157e308,
+        "neg": -0.0,
+        "int": 10**20,
+        "exp": 1e-7,
+    },
     {"outer": {"inner": {"deep": [{"y": 2, "x": 1}, {"b": [1.5, {"a": "é"}]}]}}, "k": {}},
-    [{"at": "2026-12-21T16:55:47+00:00"}, "tab\tnew\nline", "quote\"back\\slash", "\u2028"],
+    [{"at": "2026-12-21T16:55:47+00:00"}, "tab\tnew\nline", 'quote"back\\slash', "\u2028"],
 ]
 WITH_OBJECTS = [
-    {"at": dt.datetime(2026, 12, 21, 16, 55, 47, 123456, tzinfo=dt.UTC),
-     "on": dt.date(2026, 1, 2), "amount": decimal.Decimal("1.10"),
-     "id": uuid.UUID("12345678-1234-5678-1234-567812345678"), "who": "Пётр"},
+    {
+        "at": dt.datetime(2026, 12, 21, 16, 55, 47, 123456, tzinfo=dt.UTC),
+        "on": dt.date(2026, 1, 2),
+        "amount": decimal.Decimal("1.10"),
+        "id": uuid.UUID("12345678-1234-5678-1234-567812345678"),
+        "who": "Пётр",
+    },
     [dt.datetime(2020, 2, 29, 0, 0), {"nested": {"when": dt.time(12, 30)}}],
 ]
 
 
 def _old_result(payload) -> str:  # benchruns.services.canonical_sha256 before
-    body = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False,
-                      default=str)
+    body = json.dumps(payload, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
     return hashlib.sha256(body.encode()).hexdigest()
 
 
 def _old_record(payload) -> str:  # certificates.services._canonical before
-    return json.dumps(payload, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
-                      default=str)
+    return json.dumps(
+        payload, sort_keys=True, separators=(",", ":"), ensure_ascii=False, default=str
+    )
 
 
 def _old_webhook(payload) -> bytes:  # notifications.delivery.body_of before
-    return json.dumps(payload, sort_keys=True, separators=(",", ":"),
-                      ensure_ascii=False).encode()
+    return json.dumps(payload, sort_keys=True, separators=(",", ":"), ensure_ascii=False).encode()
 
 
 def _old_audit_link(prev: str, payload) -> str:  # core.models.AuditEntry.hash_of before
@@ -69,8 +78,9 @@ def test_the_presets_with_a_str_fallback_give_the_old_bytes(payload):
     from dynerr_web.core.idempotency import fingerprint
 
     parts = ("bench_run", 7, payload)
-    old = hashlib.sha256(json.dumps(parts, sort_keys=True, separators=(",", ":"),
-                                    default=str).encode()).hexdigest()
+    old = hashlib.sha256(
+        json.dumps(parts, sort_keys=True, separators=(",", ":"), default=str).encode()
+    ).hexdigest()
     assert fingerprint(*parts) == old
 
 
@@ -97,15 +107,15 @@ def test_the_result_preset_refuses_non_finite_numbers_as_before():
         with pytest.raises(ValueError):
             sha256_of({"x": bad}, **canonical.RESULT)
     # the other presets write NaN as before
-    assert canonical_json({"x": math.nan}, **canonical.RECORD) == _old_record(
-        {"x": math.nan}).encode()
+    assert (
+        canonical_json({"x": math.nan}, **canonical.RECORD) == _old_record({"x": math.nan}).encode()
+    )
 
 
 def test_objects_json_cannot_hold_are_refused_without_a_fallback():
     with pytest.raises(TypeError):
         canonical_json({"at": dt.date(2026, 1, 1)}, **canonical.WEBHOOK)
-    assert canonical_json({"at": dt.date(2026, 1, 1)}, **canonical.AUDIT) == \
-        b'{"at":"2026-01-01"}'
+    assert canonical_json({"at": dt.date(2026, 1, 1)}, **canonical.AUDIT) == b'{"at":"2026-01-01"}'
 
 
 def test_the_result_hash_of_the_services_uses_it():

@@ -30,16 +30,19 @@ PACKAGE = ROOT / "dynerr_web"
 CODED_BUILDERS = frozenset({"ValidationError", "refusal_error"})
 
 #: Re-raises that keep the codes of the errors they carry, by the source of their argument.
-ALLOWED_ARGUMENTS = frozenset({
-    "errors",  # a {field: ValidationError(..., code=...)} dict built just above the raise
-    "exc.error_dict",  # re-raise of a caught error's per-field errors (codes kept)
-    "exc.error_list",  # re-raise of a caught error's errors (codes kept)
-})
+ALLOWED_ARGUMENTS = frozenset(
+    {
+        "errors",  # a {field: ValidationError(..., code=...)} dict built just above the raise
+        "exc.error_dict",  # re-raise of a caught error's per-field errors (codes kept)
+        "exc.error_list",  # re-raise of a caught error's errors (codes kept)
+    }
+)
 
 
 def _is_validation_error(func: ast.expr) -> bool:
     return (isinstance(func, ast.Name) and func.id == "ValidationError") or (
-        isinstance(func, ast.Attribute) and func.attr == "ValidationError")
+        isinstance(func, ast.Attribute) and func.attr == "ValidationError"
+    )
 
 
 def _drf_names(tree: ast.Module) -> set[str]:
@@ -73,8 +76,11 @@ def _problem(call: ast.Call, drf: set[str]) -> str | None:
         if bare:
             return "an entry is not a coded ValidationError(..., code=...)"
         return None
-    if isinstance(first, ast.Attribute) and first.attr in {"messages", "message_dict"} \
-            and not _is_drf(call.func, drf):
+    if (
+        isinstance(first, ast.Attribute)
+        and first.attr in {"messages", "message_dict"}
+        and not _is_drf(call.func, drf)
+    ):
         return "re-raises the texts of an error: their codes are lost (pass its error_dict)"
     if has_code:
         return None
@@ -116,25 +122,37 @@ def test_every_validation_error_has_a_code():
     assert not missing, "ValidationError without a code:\n" + "\n".join(missing)
 
 
-@pytest.mark.parametrize(("source", "ok"), [
-    ('raise ValidationError(_("x"), code="x_refused")', True),
-    ('raise ValidationError(_("x"))', False),
-    ('raise forms.ValidationError(_("x"))', False),
-    ('raise ValidationError({"f": ValidationError(_("x"), code="c")})', True),
-    ('raise ValidationError({"f": _("x")}, code="c")', False),  # Django drops the outer code
-    ('raise ValidationError({"f": refusal_error(err)})', True),
-    ('raise ValidationError([ValidationError("a", code="a"), "b"])', False),
-    ('raise ValidationError(errors)', True),
-    ('raise ValidationError(exc.messages)', False),  # strings: the codes are lost
-    ('raise ValidationError(exc.message_dict, code="c")', False),  # so are they here
-    ('raise ValidationError(exc.error_dict)', True),
-    ('from rest_framework import serializers\n'
-     'raise serializers.ValidationError({"f": ["x"]}, code="c")', True),
-    ('from rest_framework import serializers\n'
-     'raise serializers.ValidationError({"f": ["x"]})', False),
-    ('from rest_framework.exceptions import ValidationError\n'
-     'raise ValidationError({"f": ["x"]}, code="c")', True),
-])
+@pytest.mark.parametrize(
+    ("source", "ok"),
+    [
+        ('raise ValidationError(_("x"), code="x_refused")', True),
+        ('raise ValidationError(_("x"))', False),
+        ('raise forms.ValidationError(_("x"))', False),
+        ('raise ValidationError({"f": ValidationError(_("x"), code="c")})', True),
+        ('raise ValidationError({"f": _("x")}, code="c")', False),  # Django drops the outer code
+        ('raise ValidationError({"f": refusal_error(err)})', True),
+        ('raise ValidationError([ValidationError("a", code="a"), "b"])', False),
+        ("raise ValidationError(errors)", True),
+        ("raise ValidationError(exc.messages)", False),  # strings: the codes are lost
+        ('raise ValidationError(exc.message_dict, code="c")', False),  # so are they here
+        ("raise ValidationError(exc.error_dict)", True),
+        (
+            "from rest_framework import serializers\n"
+            'raise serializers.ValidationError({"f": ["x"]}, code="c")',
+            True,
+        ),
+        (
+            "from rest_framework import serializers\n"
+            'raise serializers.ValidationError({"f": ["x"]})',
+            False,
+        ),
+        (
+            "from rest_framework.exceptions import ValidationError\n"
+            'raise ValidationError({"f": ["x"]}, code="c")',
+            True,
+        ),
+    ],
+)
 def test_the_guard_tells_coded_from_uncoded(tmp_path, source, ok):
     package = tmp_path / "dynerr_web"
     package.mkdir()
@@ -142,11 +160,14 @@ def test_the_guard_tells_coded_from_uncoded(tmp_path, source, ok):
     assert (uncoded_validation_errors(package) == []) is ok
 
 
-@pytest.mark.parametrize(("source", "ok"), [
-    ('self.add_error("f", _("x"))', False),
-    ('self.add_error("f", forms.ValidationError(_("x"), code="c"))', True),
-    ('self.add_error("f", forms.ValidationError(_("x")))', False),
-])
+@pytest.mark.parametrize(
+    ("source", "ok"),
+    [
+        ('self.add_error("f", _("x"))', False),
+        ('self.add_error("f", forms.ValidationError(_("x"), code="c"))', True),
+        ('self.add_error("f", forms.ValidationError(_("x")))', False),
+    ],
+)
 def test_a_form_adds_coded_errors(tmp_path, source, ok):
     package = tmp_path / "dynerr_web"
     (package / "app").mkdir(parents=True)

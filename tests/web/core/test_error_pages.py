@@ -33,7 +33,7 @@ def test_an_unknown_address_is_the_styled_404(client, settings):
 def test_every_page_starts_with_a_skip_link_to_the_content(client):
     client.force_login(F.make_user(role=roles.AUDITOR))
     html = client.get(reverse("home")).content.decode()
-    assert html.index('class="skip-link" href="#main"') < html.index('<header')
+    assert html.index('class="skip-link" href="#main"') < html.index("<header")
     assert '<main id="main"' in html
 
 
@@ -51,10 +51,13 @@ class _Proc:
         return 0
 
 
-@pytest.mark.parametrize(("argv", "env_debug", "expected"), [
-    ([], None, "false"), (["--debug"], None, "true"), ([], "true", "true")])
-def test_runlocal_serves_without_debug_unless_asked(monkeypatch, settings, argv, env_debug,
-                                                    expected):
+@pytest.mark.parametrize(
+    ("argv", "env_debug", "expected"),
+    [([], None, "false"), (["--debug"], None, "true"), ([], "true", "true")],
+)
+def test_runlocal_serves_without_debug_unless_asked(
+    monkeypatch, settings, argv, env_debug, expected
+):
     import subprocess
 
     from django.core.management.base import CommandError

@@ -4,8 +4,18 @@ import pytest
 from django.urls import URLPattern, URLResolver, get_resolver
 
 # Public or handled by their own framework checks (admin: is_staff; auth views: the login flow).
-PUBLIC_PREFIXES = ("admin/", "i18n/", "login/", "logout/", "password_", "reset/", "healthz",
-                   "verify/", "api/schema/", "api/docs/")
+PUBLIC_PREFIXES = (
+    "admin/",
+    "i18n/",
+    "login/",
+    "logout/",
+    "password_",
+    "reset/",
+    "healthz",
+    "verify/",
+    "api/schema/",
+    "api/docs/",
+)
 
 
 def _walk(patterns, prefix=""):
@@ -20,15 +30,17 @@ def _walk(patterns, prefix=""):
 def _declares_roles(callback) -> bool:
     cls = getattr(callback, "view_class", None) or getattr(callback, "cls", None)
     for holder in (callback, cls):
-        if holder is not None and (getattr(holder, "read_roles", None)
-                                   or getattr(holder, "write_roles", None)):
+        if holder is not None and (
+            getattr(holder, "read_roles", None) or getattr(holder, "write_roles", None)
+        ):
             return True
     return False
 
 
 def test_every_non_public_route_declares_roles():
     missing = [
-        route for route, cb in _walk(get_resolver().url_patterns)
+        route
+        for route, cb in _walk(get_resolver().url_patterns)
         if not route.startswith(PUBLIC_PREFIXES) and not _declares_roles(cb)
     ]
     assert not missing, f"routes without read_roles/write_roles: {missing}"

@@ -24,8 +24,11 @@ def summary():
 def test_english_wording_is_the_analysis_own_text(summary):
     with translation.override("en"):
         assert finding_texts(summary) == summary["findings"]
-    assert {d["code"] for d in summary["finding_details"]} >= {"band_split", "user_band",
-                                                               "mean_dominates"}
+    assert {d["code"] for d in summary["finding_details"]} >= {
+        "band_split",
+        "user_band",
+        "mean_dominates",
+    }
 
 
 def test_russian_wording_has_no_english_sentence(summary):
@@ -39,7 +42,6 @@ def test_russian_wording_has_no_english_sentence(summary):
 
 def test_a_result_stored_before_the_codes_keeps_its_sentences():
     assert finding_texts({"findings": ["Old sentence."]}) == ["Old sentence."]
-
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +59,10 @@ def interval_summaries():
     for i in range(1, n):
         drift[i] = phi * drift[i - 1] + w[i]
     y = x + drift + 0.05 * rng.standard_normal(n)
-    return [evaluate(x, y, fs, method=m, motion_band=(0.1, 0.15)).to_dict()
-            for m in ("welch", "blackman-tukey")]
+    return [
+        evaluate(x, y, fs, method=m, motion_band=(0.1, 0.15)).to_dict()
+        for m in ("welch", "blackman-tukey")
+    ]
 
 
 def test_interval_and_band_findings_are_worded_in_both_languages(interval_summaries):

@@ -35,22 +35,23 @@ def details(tmp_path_factory):
     tb = np.arange(0.0, 300.0, 0.1)
     # rezeroed + latency_start_share: a 2 s start difference re-zeroed
     td = np.arange(2.0, 300.0, 0.1)
-    out += align(_ch(tb, _motion(tb), "b.csv"), _ch(td, _motion(td), "d.csv"),
-                 rezero=True).findings
+    out += align(_ch(tb, _motion(tb), "b.csv"), _ch(td, _motion(td), "d.csv"), rezero=True).findings
     # gap_split + interpolated_across_missing (the reference misses samples) + resampled
     tr = np.arange(0.0, 300.0, 0.05)
     tr = tr[rng.random(tr.size) > 0.05]
     td = np.arange(0.0, 300.0, 0.1)
     td = td[((td < 100) | (td >= 130)) & (rng.random(td.size) > 0.05)]
-    out += align(_ch(tr, _motion(tr), "b.csv"), _ch(td, _motion(td), "d.csv"),
-                 on_gap="split").findings
+    out += align(
+        _ch(tr, _motion(tr), "b.csv"), _ch(td, _motion(td), "d.csv"), on_gap="split"
+    ).findings
     # device_interpolated (10 Hz device half-way between 1 Hz reference instants)
     tr, td = np.arange(0.0, 120.0, 1.0), np.arange(0.05, 120.0, 0.1)
     out += align(_ch(tr, _motion(tr)), _ch(td, _motion(td))).findings
     # low_device_rate and heading_steps_on_clock: a 1 Hz heading turning 150° per sample
     tb, td = np.arange(0.0, 120.0, 0.05), np.arange(0.0, 120.0, 1.0)
-    out += align(_ch(tb, _spin(tb) + _motion(tb)), _ch(td, _spin(td) + _motion(td)),
-                 heading=True).findings
+    out += align(
+        _ch(tb, _spin(tb) + _motion(tb)), _ch(td, _spin(td) + _motion(td)), heading=True
+    ).findings
     # heading_detected from column names, and from an explicit channel name
     path = tmp_path_factory.mktemp("f")
     t = np.arange(0.0, 60.0, 0.5)
@@ -67,9 +68,15 @@ def details(tmp_path_factory):
 def test_every_pair_finding_code_appears_and_has_a_wording(details):
     codes = {d["code"] for d in details}
     assert codes == {
-        "rezeroed", "latency_start_share", "gap_split", "interpolated_across_missing",
-        "resampled_median_rate", "device_interpolated", "low_device_rate",
-        "heading_steps_on_clock", "heading_detected",
+        "rezeroed",
+        "latency_start_share",
+        "gap_split",
+        "interpolated_across_missing",
+        "resampled_median_rate",
+        "device_interpolated",
+        "low_device_rate",
+        "heading_steps_on_clock",
+        "heading_detected",
     }
     assert codes <= set(_WORDING)
 

@@ -25,8 +25,19 @@ from tests.web import factories as F
 pytestmark = pytest.mark.django_db
 
 CORE = Path(jobs.__file__).resolve().parent
-DOMAIN_APPS = ("benches", "benchruns", "certificates", "devices", "home", "notifications",
-               "rawfiles", "references", "seastates", "standards", "stats")
+DOMAIN_APPS = (
+    "benches",
+    "benchruns",
+    "certificates",
+    "devices",
+    "home",
+    "notifications",
+    "rawfiles",
+    "references",
+    "seastates",
+    "standards",
+    "stats",
+)
 
 
 def _ago(seconds: float):
@@ -36,21 +47,33 @@ def _ago(seconds: float):
 @pytest.fixture
 def series():
     return DeterministicSeries.objects.create(
-        device=F.make_device(), bench=F.make_bench(), operator=F.make_user(),
-        tested_at=timezone.now())
+        device=F.make_device(),
+        bench=F.make_bench(),
+        operator=F.make_user(),
+        tested_at=timezone.now(),
+    )
 
 
 @pytest.fixture
 def trial():
     device = F.make_device()
     return SeaTrialReference.objects.create(
-        name="trial", device=device, device_model=device.device_model, vessel="RV Test",
-        axis="roll", reference_instrument="IMU", trial_date=timezone.localdate())
+        name="trial",
+        device=device,
+        device_model=device.device_model,
+        vessel="RV Test",
+        axis="roll",
+        reference_instrument="IMU",
+        trial_date=timezone.localdate(),
+    )
 
 
 def _job_lines(caplog) -> list[str]:
-    return [r.getMessage() for r in caplog.records
-            if r.name == "dynerr.jobs" and r.getMessage().startswith("job ")]
+    return [
+        r.getMessage()
+        for r in caplog.records
+        if r.name == "dynerr.jobs" and r.getMessage().startswith("job ")
+    ]
 
 
 def _write_table(obj, value):
@@ -70,8 +93,9 @@ def test_a_job_that_computes_is_done_with_one_line_per_transition(series, caplog
         seen.append((obj.status, obj.attempts))
         return {"cells": [1, 2]}
 
-    out = run_job(DeterministicSeries, series.pk, compute=compute, write=_write_table,
-                  on_done=done.append)
+    out = run_job(
+        DeterministicSeries, series.pk, compute=compute, write=_write_table, on_done=done.append
+    )
     series.refresh_from_db()
     assert seen == [(Status.RUNNING, 1)]
     assert out.status == series.status == Status.DONE
@@ -80,8 +104,11 @@ def test_a_job_that_computes_is_done_with_one_line_per_transition(series, caplog
     assert [d.pk for d in done] == [series.pk]
     lines = _job_lines(caplog)
     assert lines[0] == f"job start model=DeterministicSeries pk={series.pk} attempt=1"
-    assert re.fullmatch(rf"job done model=DeterministicSeries pk={series.pk} attempt=1 "
-                        r"duration_s=\d+\.\d{3}", lines[1])
+    assert re.fullmatch(
+        rf"job done model=DeterministicSeries pk={series.pk} attempt=1 "
+        r"duration_s=\d+\.\d{3}",
+        lines[1],
+    )
     assert len(lines) == 2
 
 
@@ -95,16 +122,20 @@ def test_an_analysis_error_fails_the_job_with_its_message_and_code(series, caplo
     def write(obj, value):
         raise AssertionError("write must not run after a failed compute")
 
-    out = run_job(DeterministicSeries, series.pk, compute=compute, write=write,
-                  on_failed=failed.append)
+    out = run_job(
+        DeterministicSeries, series.pk, compute=compute, write=write, on_failed=failed.append
+    )
     series.refresh_from_db()
     assert out.status == series.status == Status.FAILED
     assert series.error == str(LogFormatError("a.csv", 7, "no time column"))
     assert series.finished_at is not None and series.attempts == 1
     assert [f.pk for f in failed] == [series.pk]
     line = _job_lines(caplog)[-1]
-    assert re.fullmatch(rf"job failed model=DeterministicSeries pk={series.pk} attempt=1 "
-                        r"code=no_time_column duration_s=\d+\.\d{3}", line)
+    assert re.fullmatch(
+        rf"job failed model=DeterministicSeries pk={series.pk} attempt=1 "
+        r"code=no_time_column duration_s=\d+\.\d{3}",
+        line,
+    )
 
 
 def test_an_analysis_error_without_a_code_is_logged_as_analysis_error(series, caplog):
@@ -154,8 +185,11 @@ def test_the_database_away_propagates_so_the_task_retries(series, caplog):
     series.refresh_from_db()
     # left running for the retry (which starts it again: attempts + 1) or for the sweep
     assert series.status == Status.RUNNING and series.attempts == 1
-    assert re.fullmatch(rf"job retry model=DeterministicSeries pk={series.pk} attempt=1 "
-                        r"error=OperationalError duration_s=\d+\.\d{3}", _job_lines(caplog)[-1])
+    assert re.fullmatch(
+        rf"job retry model=DeterministicSeries pk={series.pk} attempt=1 "
+        r"error=OperationalError duration_s=\d+\.\d{3}",
+        _job_lines(caplog)[-1],
+    )
     run_job(DeterministicSeries, series.pk, compute=lambda o: {"ok": 1}, write=_write_table)
     series.refresh_from_db()
     assert series.status == Status.DONE and series.attempts == 2
@@ -164,8 +198,7 @@ def test_the_database_away_propagates_so_the_task_retries(series, caplog):
 @pytest.mark.parametrize("status", [Status.DONE, Status.FAILED])
 def test_a_finished_job_is_returned_unchanged(series, status, caplog):
     caplog.set_level(logging.INFO, logger="dynerr.jobs")
-    DeterministicSeries.objects.filter(pk=series.pk).update(status=status, attempts=1,
-                                                            error="kept")
+    DeterministicSeries.objects.filter(pk=series.pk).update(status=status, attempts=1, error="kept")
 
     def compute(obj):
         raise AssertionError("a finished job is not computed again")
@@ -180,8 +213,9 @@ def test_a_finished_job_is_returned_unchanged(series, status, caplog):
 def test_a_job_finished_meanwhile_is_not_written_twice(series):
     def compute(obj):
         # another delivery of the same message finished it while this one computed
-        DeterministicSeries.objects.filter(pk=series.pk).update(status=Status.DONE,
-                                                                table={"first": True})
+        DeterministicSeries.objects.filter(pk=series.pk).update(
+            status=Status.DONE, table={"first": True}
+        )
         return {"second": True}
 
     out = run_job(DeterministicSeries, series.pk, compute=compute, write=_write_table)
@@ -228,8 +262,12 @@ def test_every_analysis_task_and_the_sweep_share_the_job_options():
     from dynerr_web.core import tasks as ctasks
     from dynerr_web.references import tasks as rtasks
 
-    for task in (btasks.analyse_run, btasks.analyse_series, rtasks.analyse_sea_trial,
-                 ctasks.requeue_stale_runs):
+    for task in (
+        btasks.analyse_run,
+        btasks.analyse_series,
+        rtasks.analyse_sea_trial,
+        ctasks.requeue_stale_runs,
+    ):
         for key, value in jobs.JOB_TASK_OPTIONS.items():
             assert getattr(task, key) == value, (task.name, key)
 
@@ -271,9 +309,11 @@ def test_the_sweep_requeues_whatever_model_is_registered(only_registered, trial,
     # A model core knows nothing about, under a task name of its own choosing.
     jobs.register_job(SeaTrialReference, task="fieldwork.analyse_trial")
     SeaTrialReference.objects.filter(pk=trial.pk).update(
-        status=Status.RUNNING, attempts=1, started_at=_ago(600), heartbeat_at=_ago(300))
+        status=Status.RUNNING, attempts=1, started_at=_ago(600), heartbeat_at=_ago(300)
+    )
     DeterministicSeries.objects.filter(pk=series.pk).update(
-        status=Status.RUNNING, attempts=1, started_at=_ago(600), heartbeat_at=_ago(300))
+        status=Status.RUNNING, attempts=1, started_at=_ago(600), heartbeat_at=_ago(300)
+    )
     assert jobs.requeue_stale_jobs() == 1
     assert sent == [("fieldwork", "analyse_trial", trial.pk)]
     trial.refresh_from_db()
@@ -295,10 +335,13 @@ def test_the_sweep_logs_each_job_it_sends_again(only_registered, trial, caplog):
     caplog.set_level(logging.INFO, logger="dynerr.jobs")
     jobs.register_job(SeaTrialReference, task="fieldwork.analyse_trial")
     SeaTrialReference.objects.filter(pk=trial.pk).update(
-        status=Status.RUNNING, attempts=2, started_at=_ago(600), heartbeat_at=None)
+        status=Status.RUNNING, attempts=2, started_at=_ago(600), heartbeat_at=None
+    )
     assert jobs.requeue_stale_jobs() == 1
-    assert (f"job requeued model=SeaTrialReference pk={trial.pk} attempt=2 reason=worker_lost"
-            in _job_lines(caplog))
+    assert (
+        f"job requeued model=SeaTrialReference pk={trial.pk} attempt=2 reason=worker_lost"
+        in _job_lines(caplog)
+    )
 
 
 def _imported_modules(path: Path) -> set[str]:
@@ -312,9 +355,15 @@ def _imported_modules(path: Path) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("relpath", ["jobs.py", "tasks.py",
-                                     "management/commands/requeue_stale_runs.py",
-                                     "management/commands/runlocal.py"])
+@pytest.mark.parametrize(
+    "relpath",
+    [
+        "jobs.py",
+        "tasks.py",
+        "management/commands/requeue_stale_runs.py",
+        "management/commands/runlocal.py",
+    ],
+)
 def test_the_sweep_and_its_callers_in_core_import_no_domain_app(relpath):
     imported = _imported_modules(CORE / relpath)
     domain = {m for m in imported for app in DOMAIN_APPS if m.startswith(f"dynerr_web.{app}")}
@@ -325,17 +374,21 @@ def test_the_sweep_and_its_callers_in_core_import_no_domain_app(relpath):
 
 
 def test_the_three_status_urls_are_one_view(series, trial, program_run):
-    for name, pk in (("benchruns:run_status", program_run.pk),
-                     ("benchruns:series_status", series.pk),
-                     ("references:trial_status", trial.pk)):
+    for name, pk in (
+        ("benchruns:run_status", program_run.pk),
+        ("benchruns:series_status", series.pk),
+        ("references:trial_status", trial.pk),
+    ):
         match = resolve(reverse(name, args=[pk]))
         assert match.func is job_status, name
 
 
 def test_the_status_json_of_a_series_and_a_trial(client, series, trial):
     client.force_login(F.make_user(role=roles.MANAGER))
-    for name, obj, detail in (("benchruns:series_status", series, "benchruns:series_detail"),
-                              ("references:trial_status", trial, "references:trial_detail")):
+    for name, obj, detail in (
+        ("benchruns:series_status", series, "benchruns:series_detail"),
+        ("references:trial_status", trial, "references:trial_detail"),
+    ):
         resp = client.get(reverse(name, args=[obj.pk]))
         assert resp["Cache-Control"] == "no-store"
         body = resp.json()
@@ -357,8 +410,9 @@ def test_the_status_view_reads_only_the_job_fields(client, trial):
 
     with CaptureQueriesContext(connection) as ctx:
         body = client.get(url).json()
-    job_queries = [q["sql"] for q in ctx.captured_queries
-                   if 'FROM "references_seatrialreference"' in q["sql"]]
+    job_queries = [
+        q["sql"] for q in ctx.captured_queries if 'FROM "references_seatrialreference"' in q["sql"]
+    ]
     assert len(job_queries) == 1  # no deferred field loaded afterwards
     assert '"summary"' not in job_queries[0] and '"curves"' not in job_queries[0]
     assert body["id"] == trial.pk

@@ -22,8 +22,7 @@ def test_an_anonymous_visitor_switches_language_on_the_public_verify_page(client
 
 
 def test_the_switch_never_redirects_off_site(client):
-    resp = client.post(reverse("set_language"), {"language": "ru",
-                                                 "next": "https://evil.example/"})
+    resp = client.post(reverse("set_language"), {"language": "ru", "next": "https://evil.example/"})
     assert resp.status_code == 302 and not resp["Location"].startswith("https://evil")
 
 

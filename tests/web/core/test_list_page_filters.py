@@ -17,13 +17,16 @@ def lead_client(client):
     return client
 
 
-@pytest.mark.parametrize(("url", "param", "value"), [
-    ("/runs/", "device_model", "abc"),
-    ("/runs/", "status", "exploded"),
-    ("/devices/", "device_model", "abc"),
-    ("/certificates/", "device_model", "abc"),
-    ("/benches/", "axis", "sideways"),
-])
+@pytest.mark.parametrize(
+    ("url", "param", "value"),
+    [
+        ("/runs/", "device_model", "abc"),
+        ("/runs/", "status", "exploded"),
+        ("/devices/", "device_model", "abc"),
+        ("/certificates/", "device_model", "abc"),
+        ("/benches/", "axis", "sideways"),
+    ],
+)
 def test_a_bad_value_is_shown_and_not_applied(lead_client, url, param, value):
     resp = lead_client.get(url, {param: value})
     assert resp.status_code == 200

@@ -24,8 +24,9 @@ def user(django_user_model):
 
 
 def _login(client, password, address="127.0.0.1", username="lead", **extra):
-    return client.post(reverse("login"), {"username": username, "password": password},
-                       REMOTE_ADDR=address, **extra)
+    return client.post(
+        reverse("login"), {"username": username, "password": password}, REMOTE_ADDR=address, **extra
+    )
 
 
 def test_the_right_password_logs_in_and_clears_earlier_failures(client, user):
@@ -82,8 +83,7 @@ def test_behind_a_trusted_proxy_the_forwarded_address_counts(client, settings, u
     settings.REST_FRAMEWORK = {**settings.REST_FRAMEWORK, "NUM_PROXIES": 1}
     # The client forges a first hop; the proxy appends the address it saw (the last one).
     for _ in range(3):
-        _login(client, "wrong", address="172.18.0.5",
-               HTTP_X_FORWARDED_FOR="10.0.0.7, 203.0.113.66")
+        _login(client, "wrong", address="172.18.0.5", HTTP_X_FORWARDED_FOR="10.0.0.7, 203.0.113.66")
     assert is_locked("lead", "203.0.113.66")
     assert not is_locked("lead", "10.0.0.7") and not is_locked("lead", "172.18.0.5")
 
@@ -93,15 +93,17 @@ def test_failed_and_refused_logins_are_in_the_audit_trail(client, user):
 
     for _ in range(4):
         _login(client, "wrong", address="203.0.113.66")
-    entries = AuditEntry.objects.filter(model="auth.user", object_pk=str(user.pk),
-                                        action=AuditEntry.Action.EVENT)
+    entries = AuditEntry.objects.filter(
+        model="auth.user", object_pk=str(user.pk), action=AuditEntry.Action.EVENT
+    )
     events = [e.changes["event"] for e in entries.order_by("seq")]
     assert events == ["login failed"] * 3 + ["login refused (locked)"]
     assert {e.changes["address"] for e in entries} == {"203.0.113.66"}
     unknown = _login(client, "wrong", address="203.0.113.67", username="nobody")
     assert unknown.status_code == 200
-    assert AuditEntry.objects.filter(model="auth.user", object_repr="nobody",
-                                     changes__event="login failed").exists()
+    assert AuditEntry.objects.filter(
+        model="auth.user", object_repr="nobody", changes__event="login failed"
+    ).exists()
 
 
 def test_the_admin_login_is_under_the_same_lockout(client, user):
@@ -109,8 +111,10 @@ def test_the_admin_login_is_under_the_same_lockout(client, user):
     user.save()
     for _ in range(3):
         _login(client, "wrong")
-    resp = client.post(reverse("admin:login"), {"username": "lead",
-                                                "password": "right-Passw0rd"},
-                       REMOTE_ADDR="127.0.0.1")
+    resp = client.post(
+        reverse("admin:login"),
+        {"username": "lead", "password": "right-Passw0rd"},
+        REMOTE_ADDR="127.0.0.1",
+    )
     assert resp.status_code == 200
     assert "Too many wrong passwords" in resp.content.decode()

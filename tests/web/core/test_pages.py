@@ -45,9 +45,11 @@ def test_the_certificates_app_fills_the_device_and_run_pages():
     from dynerr_web.certificates import pages as cert_pages
 
     assert cert_pages.device_certificates_context in pages.page_context_providers(
-        "devices.device_detail")
+        "devices.device_detail"
+    )
     assert cert_pages.run_standing_context in pages.page_context_providers(
-        "benchruns.run_detail.result")
+        "benchruns.run_detail.result"
+    )
 
 
 def test_reverse_model_names_the_higher_model_through_the_relation():

@@ -36,28 +36,63 @@ def _write(tmp_path, name, content):
 
 CASES = {
     # name: (code, build(tmp_path) → raises, expected line or None)
-    "not a number": ("not_a_number", lambda d: readers.read_log(_write(
-        d, "nan.csv", _rows([k / 10 for k in range(50)]).replace(
-            "\n2.000,0.000,", "\n2.000,abc,")))),
-    "time backwards": ("time_backwards", lambda d: readers.read_log(_write(
-        d, "back.csv", _rows([0, 0.1, 0.2, 0.15, 0.3] + [0.4 + k / 10 for k in range(40)])))),
-    "a hole": ("hole", lambda d: load_pair(_write(
-        d, "hole.csv", _rows([k / 10 for k in range(600)] + [90 + k / 10 for k in range(600)])))),
-    "too short": ("overlap_too_short", lambda d: load_pair(_write(
-        d, "short.csv", _rows([k / 10 for k in range(20)])))),
-    "no overlap": ("no_overlap", lambda d: load_pair(
-        _write(d, "dev.csv", "t,y\n" + "\n".join(f"{k / 10},{k % 7}" for k in range(200))),
-        bench=_write(d, "ref.csv", "t,x\n" + "\n".join(f"{100 + k / 10},{k % 7}"
-                                                       for k in range(200))))),
-    "compressed": ("compressed", lambda d: readers.read_log(_write(
-        d, "log.csv.gz", gzip.compress(b"t,x,y\n0,1,1\n")))),
-    "binary": ("binary_file", lambda d: readers.read_log(_write(
-        d, "photo.jpg", b"\xff\xd8\xff\xe0" + bytes(100)))),
-    "unknown columns": ("missing_channels", lambda d: load_pair(_write(
-        d, "cols.csv", "t,a,b\n" + "\n".join(f"{k / 10},1,2" for k in range(100))))),
+    "not a number": (
+        "not_a_number",
+        lambda d: readers.read_log(
+            _write(
+                d,
+                "nan.csv",
+                _rows([k / 10 for k in range(50)]).replace("\n2.000,0.000,", "\n2.000,abc,"),
+            )
+        ),
+    ),
+    "time backwards": (
+        "time_backwards",
+        lambda d: readers.read_log(
+            _write(
+                d, "back.csv", _rows([0, 0.1, 0.2, 0.15, 0.3] + [0.4 + k / 10 for k in range(40)])
+            )
+        ),
+    ),
+    "a hole": (
+        "hole",
+        lambda d: load_pair(
+            _write(
+                d,
+                "hole.csv",
+                _rows([k / 10 for k in range(600)] + [90 + k / 10 for k in range(600)]),
+            )
+        ),
+    ),
+    "too short": (
+        "overlap_too_short",
+        lambda d: load_pair(_write(d, "short.csv", _rows([k / 10 for k in range(20)]))),
+    ),
+    "no overlap": (
+        "no_overlap",
+        lambda d: load_pair(
+            _write(d, "dev.csv", "t,y\n" + "\n".join(f"{k / 10},{k % 7}" for k in range(200))),
+            bench=_write(
+                d, "ref.csv", "t,x\n" + "\n".join(f"{100 + k / 10},{k % 7}" for k in range(200))
+            ),
+        ),
+    ),
+    "compressed": (
+        "compressed",
+        lambda d: readers.read_log(_write(d, "log.csv.gz", gzip.compress(b"t,x,y\n0,1,1\n"))),
+    ),
+    "binary": (
+        "binary_file",
+        lambda d: readers.read_log(_write(d, "photo.jpg", b"\xff\xd8\xff\xe0" + bytes(100))),
+    ),
+    "unknown columns": (
+        "missing_channels",
+        lambda d: load_pair(
+            _write(d, "cols.csv", "t,a,b\n" + "\n".join(f"{k / 10},1,2" for k in range(100)))
+        ),
+    ),
     "empty": ("empty_file", lambda d: readers.read_log(_write(d, "empty.csv", ""))),
-    "no data rows": ("no_data_rows", lambda d: readers.read_log(_write(d, "head.csv",
-                                                                        "t,x,y\n"))),
+    "no data rows": ("no_data_rows", lambda d: readers.read_log(_write(d, "head.csv", "t,x,y\n"))),
 }
 
 
@@ -93,16 +128,24 @@ def test_russian_numbers_in_a_refusal_use_the_decimal_comma(tmp_path):
 
 
 def test_code_and_params_survive_pickling_and_leave_str_unchanged():
-    err = LogFormatError("/x/a.csv", 3, "bad", "good", code="not_a_number",
-                         params={"column": "x", "value": "abc", "decimal": "."})
+    err = LogFormatError(
+        "/x/a.csv",
+        3,
+        "bad",
+        "good",
+        code="not_a_number",
+        params={"column": "x", "value": "abc", "decimal": "."},
+    )
     assert str(err) == "a.csv, line 3: bad (expected good)"
     back = pickle.loads(pickle.dumps(err))
     assert (back.code, back.params, str(back)) == (err.code, err.params, str(err))
-    gap = pickle.loads(pickle.dumps(GapError("a.csv", 4, "hole", gap_s=2.0, code="hole",
-                                             params={"gap_s": 2.0})))
+    gap = pickle.loads(
+        pickle.dumps(GapError("a.csv", 4, "hole", gap_s=2.0, code="hole", params={"gap_s": 2.0}))
+    )
     assert (gap.code, gap.params, gap.gap_s) == ("hole", {"gap_s": 2.0}, 2.0)
-    short = pickle.loads(pickle.dumps(RecordTooShortError("short", duration_s=1.0,
-                                                          code="record_too_short")))
+    short = pickle.loads(
+        pickle.dumps(RecordTooShortError("short", duration_s=1.0, code="record_too_short"))
+    )
     assert (short.code, short.duration_s) == ("record_too_short", 1.0)
     assert AnalysisError("plain").code is None
 
@@ -124,18 +167,29 @@ XHR = {"HTTP_X_REQUESTED_WITH": "XMLHttpRequest"}
 
 
 @pytest.mark.django_db
-@pytest.mark.parametrize("name, content, code", [
-    ("nan.csv", _rows([k / 10 for k in range(50)]).replace("\n2.000,0.000,", "\n2.000,abc,"),
-     "not_a_number"),
-    ("photo.jpg", b"\xff\xd8\xff\xe0" + bytes(100), "binary_file"),
-    ("back.csv", _rows([0, 0.1, 0.2, 0.15, 0.3] + [0.4 + k / 10 for k in range(40)]),
-     "time_backwards"),
-])
-def test_the_russian_preview_words_the_refusal_and_names_its_code(ru_qa_client, media_root,
-                                                                  name, content, code):
+@pytest.mark.parametrize(
+    "name, content, code",
+    [
+        (
+            "nan.csv",
+            _rows([k / 10 for k in range(50)]).replace("\n2.000,0.000,", "\n2.000,abc,"),
+            "not_a_number",
+        ),
+        ("photo.jpg", b"\xff\xd8\xff\xe0" + bytes(100), "binary_file"),
+        (
+            "back.csv",
+            _rows([0, 0.1, 0.2, 0.15, 0.3] + [0.4 + k / 10 for k in range(40)]),
+            "time_backwards",
+        ),
+    ],
+)
+def test_the_russian_preview_words_the_refusal_and_names_its_code(
+    ru_qa_client, media_root, name, content, code
+):
     data = content if isinstance(content, bytes) else content.encode()
-    resp = ru_qa_client.post(reverse("benchruns:run_preview"),
-                             {"file": F.uploaded(name, data), "role": "log"}, **XHR)
+    resp = ru_qa_client.post(
+        reverse("benchruns:run_preview"), {"file": F.uploaded(name, data), "role": "log"}, **XHR
+    )
     assert resp.status_code == 400
     body = resp.json()
     assert body["code"] == code
@@ -147,21 +201,27 @@ def test_the_russian_preview_words_the_refusal_and_names_its_code(ru_qa_client, 
 def test_the_english_preview_keeps_the_readers_text(client, media_root):
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     content = _rows([k / 10 for k in range(50)]).replace("\n2.000,0.000,", "\n2.000,abc,")
-    resp = client.post(reverse("benchruns:run_preview"),
-                       {"file": F.uploaded("nan.csv", content.encode()), "role": "log"}, **XHR)
+    resp = client.post(
+        reverse("benchruns:run_preview"),
+        {"file": F.uploaded("nan.csv", content.encode()), "role": "log"},
+        **XHR,
+    )
     body = resp.json()
     assert body["code"] == "not_a_number"
-    assert body["error"] == ("nan.csv, line 22: column 'x': 'abc' is not a number "
-                             "(expected a finite number with decimal '.')")
+    assert body["error"] == (
+        "nan.csv, line 22: column 'x': 'abc' is not a number "
+        "(expected a finite number with decimal '.')"
+    )
 
 
 @pytest.mark.django_db
 def test_the_russian_preview_words_the_column_roles(ru_qa_client, media_root):
-    content = "time_s,reference_deg,device_deg\n" + "".join(
-        f"{k}.0,1.0,1.1\n" for k in range(40))
-    resp = ru_qa_client.post(reverse("benchruns:run_preview"),
-                             {"file": F.uploaded("ok.csv", content.encode()), "role": "log"},
-                             **XHR)
+    content = "time_s,reference_deg,device_deg\n" + "".join(f"{k}.0,1.0,1.1\n" for k in range(40))
+    resp = ru_qa_client.post(
+        reverse("benchruns:run_preview"),
+        {"file": F.uploaded("ok.csv", content.encode()), "role": "log"},
+        **XHR,
+    )
     assert resp.status_code == 200
     cols = resp.json()["preview"]["columns"]
     # The reader's names stay as data; the labels are the Russian wording.

@@ -13,7 +13,12 @@ def _check(env: dict, *args: str) -> subprocess.CompletedProcess:
     base.update(env)
     return subprocess.run(
         [sys.executable, "manage.py", "check", *args],
-        cwd=ROOT, env=base, capture_output=True, text=True, timeout=120, check=False,
+        cwd=ROOT,
+        env=base,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
 
 

@@ -5,7 +5,9 @@ def test_audit_changes_read_as_field_old_to_new():
     from dynerr_web.core.templatetags.dynerr_ui import change_lines
 
     assert change_lines({"state": [None, "draft"], "event": "signed"}) == [
-        "state: ∅ → draft", "event: signed"]
+        "state: ∅ → draft",
+        "event: signed",
+    ]
     lines = change_lines({f"f{i}": [i, i + 1] for i in range(20)}, 5)
     assert len(lines) == 6 and "15" in lines[-1]
 

@@ -26,9 +26,14 @@ def lead():
 
 
 def _customer(lead, name="Nordic Navigation AS", **kw):
-    return services.customer_create(user=lead, name=name,
-                                    address="Strandveien 1\n0150 Oslo", contact_name="Kari N.",
-                                    contact_email="kari@nordic.example", **kw)
+    return services.customer_create(
+        user=lead,
+        name=name,
+        address="Strandveien 1\n0150 Oslo",
+        contact_name="Kari N.",
+        contact_email="kari@nordic.example",
+        **kw,
+    )
 
 
 def test_a_lead_registers_a_customer_and_the_audit_records_who(lead):
@@ -74,12 +79,15 @@ def test_a_device_takes_its_batchs_customer_unless_it_has_its_own(lead):
     assert [r.device.pk for r in selectors.customer_devices(customer=b, today=today)] == [d2.pk]
 
 
-@pytest.mark.parametrize(("day", "months", "due"), [
-    (dt.date(2026, 1, 31), 1, dt.date(2026, 2, 28)),   # clamped to February's last day
-    (dt.date(2024, 1, 31), 1, dt.date(2024, 2, 29)),   # leap year
-    (dt.date(2026, 3, 15), 12, dt.date(2027, 3, 15)),
-    (dt.date(2026, 11, 30), 3, dt.date(2027, 2, 28)),
-])
+@pytest.mark.parametrize(
+    ("day", "months", "due"),
+    [
+        (dt.date(2026, 1, 31), 1, dt.date(2026, 2, 28)),  # clamped to February's last day
+        (dt.date(2024, 1, 31), 1, dt.date(2024, 2, 29)),  # leap year
+        (dt.date(2026, 3, 15), 12, dt.date(2027, 3, 15)),
+        (dt.date(2026, 11, 30), 3, dt.date(2027, 2, 28)),
+    ],
+)
 def test_add_months_follows_the_calendar(day, months, due):
     # truth: the calendar, by hand
     assert selectors.add_months(day, months) == due
@@ -87,16 +95,20 @@ def test_add_months_follows_the_calendar(day, months, due):
 
 def test_an_update_is_audited_with_its_reason(lead):
     c = _customer(lead)
-    services.customer_update(customer=c, user=lead, contact_phone="+47 22 00 00 00",
-                             reason="new switchboard")
-    entry = AuditEntry.objects.filter(model="devices.customer", object_pk=str(c.pk),
-                                      action="update").get()
+    services.customer_update(
+        customer=c, user=lead, contact_phone="+47 22 00 00 00", reason="new switchboard"
+    )
+    entry = AuditEntry.objects.filter(
+        model="devices.customer", object_pk=str(c.pk), action="update"
+    ).get()
     assert entry.reason == "new switchboard"
     assert entry.changes["contact_phone"] == ["", "+47 22 00 00 00"]
 
 
-@pytest.mark.parametrize(("role", "status"), [(roles.QA_LEAD, 200), (roles.MANAGER, 200),
-                                              (roles.AUDITOR, 200), (roles.QA_OPERATOR, 403)])
+@pytest.mark.parametrize(
+    ("role", "status"),
+    [(roles.QA_LEAD, 200), (roles.MANAGER, 200), (roles.AUDITOR, 200), (roles.QA_OPERATOR, 403)],
+)
 def test_who_reads_the_customer_pages(client, lead, role, status):
     c = _customer(lead)
     client.force_login(F.make_user(role=role))
@@ -113,26 +125,35 @@ def test_a_manager_cannot_post_the_customer_forms(client, lead):
     c = _customer(lead)
     client.force_login(F.make_user(role=roles.MANAGER))
     assert client.post(reverse("devices:customer_new"), {"name": "Z"}).status_code == 403
-    assert client.post(reverse("devices:customer_assign", args=[c.pk]),
-                       {"device": F.make_device().pk}).status_code == 403
+    assert (
+        client.post(
+            reverse("devices:customer_assign", args=[c.pk]), {"device": F.make_device().pk}
+        ).status_code
+        == 403
+    )
     assert Customer.objects.count() == 1
 
 
 def test_a_lead_creates_edits_and_assigns_through_the_pages(client, lead):
     client.force_login(lead)
-    resp = client.post(reverse("devices:customer_new"),
-                       {"name": "Arctic Gyro GmbH", "address": "Kai 3, Kiel", "active": "on"})
+    resp = client.post(
+        reverse("devices:customer_new"),
+        {"name": "Arctic Gyro GmbH", "address": "Kai 3, Kiel", "active": "on"},
+    )
     assert resp.status_code == 302
     c = Customer.objects.get(name="Arctic Gyro GmbH")
-    resp = client.post(reverse("devices:customer_edit", args=[c.pk]),
-                       {"name": "Arctic Gyro GmbH", "address": "Kai 4, Kiel", "active": "on",
-                        "reason": "moved"})
+    resp = client.post(
+        reverse("devices:customer_edit", args=[c.pk]),
+        {"name": "Arctic Gyro GmbH", "address": "Kai 4, Kiel", "active": "on", "reason": "moved"},
+    )
     assert resp.status_code == 302
     c.refresh_from_db()
     assert c.address == "Kai 4, Kiel"
     device = F.make_device()
-    resp = client.post(reverse("devices:customer_assign", args=[c.pk]),
-                       {"device": device.pk, "order_reference": "A-17"})
+    resp = client.post(
+        reverse("devices:customer_assign", args=[c.pk]),
+        {"device": device.pk, "order_reference": "A-17"},
+    )
     assert resp.status_code == 302
     device.refresh_from_db()
     assert device.customer_id == c.pk and device.order_reference == "A-17"
@@ -140,8 +161,9 @@ def test_a_lead_creates_edits_and_assigns_through_the_pages(client, lead):
     assert dup.status_code == 400 and "exists already" in dup.content.decode()
 
 
-def test_the_customer_page_costs_the_same_queries_for_many_devices(client, lead,
-                                                                    django_assert_max_num_queries):
+def test_the_customer_page_costs_the_same_queries_for_many_devices(
+    client, lead, django_assert_max_num_queries
+):
     c = _customer(lead)
     model = F.make_device_model()
     batch = services.batch_create(device_model=model, code="B-Q")
@@ -157,13 +179,17 @@ def test_the_customer_page_costs_the_same_queries_for_many_devices(client, lead,
 def test_the_api_lets_leads_write_and_managers_read(lead):
     api = APIClient()
     api.force_authenticate(lead)
-    resp = api.post("/api/v1/customers/", {"name": "Api Marine", "contact_email": "a@b.example"},
-                    format="json")
+    resp = api.post(
+        "/api/v1/customers/", {"name": "Api Marine", "contact_email": "a@b.example"}, format="json"
+    )
     assert resp.status_code == 201, resp.content
     cid = resp.json()["id"]
     batch = services.batch_create(device_model=F.make_device_model(), code="B-API")
-    resp = api.post(f"/api/v1/customers/{cid}/assign/",
-                    {"batches": ["B-API"], "order_reference": "PO-1"}, format="json")
+    resp = api.post(
+        f"/api/v1/customers/{cid}/assign/",
+        {"batches": ["B-API"], "order_reference": "PO-1"},
+        format="json",
+    )
     assert resp.status_code == 200 and resp.json()["n_batches"] == 1
     batch.refresh_from_db()
     assert batch.customer_id == cid and batch.order_reference == "PO-1"

@@ -40,9 +40,15 @@ def test_a_lead_corrects_a_devices_firmware_and_the_trail_names_who_and_why(clie
     device = F.make_device(batch=F.make_batch())
     device_update_url = reverse("devices:device_edit", args=[device.pk])
     assert device_update_url == f"/devices/{device.pk}/edit/"
-    resp = client.post(device_update_url, {"batch": device.batch_id, "firmware": "2.4.1",
-                                           "received_on": "2025-04-02",
-                                           "reason": "firmware was wrong on DYN-2026-0012"})
+    resp = client.post(
+        device_update_url,
+        {
+            "batch": device.batch_id,
+            "firmware": "2.4.1",
+            "received_on": "2025-04-02",
+            "reason": "firmware was wrong on DYN-2026-0012",
+        },
+    )
     assert resp.status_code == 302
     assert resp["Location"] == reverse("devices:device_detail", args=[device.pk])
     device.refresh_from_db()
@@ -58,8 +64,9 @@ def test_the_device_page_offers_the_edit_link_to_leads_only(client, lead, user_f
     link = f'href="{reverse("devices:device_edit", args=[device.pk])}"'
     assert link in client.get(reverse("devices:device_detail", args=[device.pk])).content.decode()
     client.force_login(user_factory(role=roles.QA_OPERATOR))
-    assert link not in client.get(
-        reverse("devices:device_detail", args=[device.pk])).content.decode()
+    assert (
+        link not in client.get(reverse("devices:device_detail", args=[device.pk])).content.decode()
+    )
 
 
 def test_an_unchanged_edit_form_says_nothing_was_changed(client, lead):
@@ -82,8 +89,10 @@ def test_a_batch_of_another_model_is_refused_with_a_code(lead):
 def test_a_taken_serial_is_shown_on_the_form_and_nothing_is_created(client, lead):
     device = F.make_device()
     n = Device.objects.count()
-    resp = client.post(reverse("devices:device_new"),
-                       {"device_model": device.device_model_id, "serial": device.serial})
+    resp = client.post(
+        reverse("devices:device_new"),
+        {"device_model": device.device_model_id, "serial": device.serial},
+    )
     assert resp.status_code == 200
     assert "already exists" in resp.content.decode()
     assert Device.objects.count() == n
@@ -91,32 +100,45 @@ def test_a_taken_serial_is_shown_on_the_form_and_nothing_is_created(client, lead
 
 def test_leads_create_a_model_a_batch_and_a_device_from_the_pages(client, lead):
     dtype = F.make_device_type()
-    resp = client.post(reverse("devices:model_new"),
-                       {"device_type": dtype.pk, "manufacturer": "Azimut", "name": "GC-7",
-                        "resolution_deg": "0.01"})
+    resp = client.post(
+        reverse("devices:model_new"),
+        {
+            "device_type": dtype.pk,
+            "manufacturer": "Azimut",
+            "name": "GC-7",
+            "resolution_deg": "0.01",
+        },
+    )
     assert resp.status_code == 302
     model = DeviceModel.objects.get(manufacturer="Azimut", name="GC-7")
     assert model.resolution_deg == pytest.approx(0.01)
-    resp = client.post(reverse("devices:batch_new"),
-                       {"device_model": model.pk, "code": "GC7-2026-01",
-                        "produced_on": "2026-01-15"})
+    resp = client.post(
+        reverse("devices:batch_new"),
+        {"device_model": model.pk, "code": "GC7-2026-01", "produced_on": "2026-01-15"},
+    )
     batch = ProductionBatch.objects.get(code="GC7-2026-01")
     assert resp["Location"] == reverse("devices:batch_detail", args=[batch.pk])
-    resp = client.post(reverse("devices:device_new"),
-                       {"device_model": model.pk, "serial": " 7001 ", "batch": batch.pk})
+    resp = client.post(
+        reverse("devices:device_new"),
+        {"device_model": model.pk, "serial": " 7001 ", "batch": batch.pk},
+    )
     device = Device.objects.get(device_model=model, serial="7001")
     assert device.batch == batch
-    for name, obj in (("devices.devicemodel", model), ("devices.productionbatch", batch),
-                      ("devices.device", device)):
+    for name, obj in (
+        ("devices.devicemodel", model),
+        ("devices.productionbatch", batch),
+        ("devices.device", device),
+    ):
         (created,) = _entries(name, obj.pk)
         assert created.action == "create" and created.actor == lead
 
 
 def test_a_negative_resolution_is_refused_on_the_model_edit_page(client, lead):
     model = F.make_device_model()
-    resp = client.post(reverse("devices:model_edit", args=[model.pk]),
-                       {"manufacturer": model.manufacturer, "name": model.name,
-                        "resolution_deg": "-0.1"})
+    resp = client.post(
+        reverse("devices:model_edit", args=[model.pk]),
+        {"manufacturer": model.manufacturer, "name": model.name, "resolution_deg": "-0.1"},
+    )
     assert resp.status_code == 200
     assert "Must not be negative." in resp.content.decode()
     model.refresh_from_db()
@@ -124,19 +146,31 @@ def test_a_negative_resolution_is_refused_on_the_model_edit_page(client, lead):
 
 
 def test_a_bench_is_registered_and_its_calibration_edited(client, lead):
-    data = {"code": "roll-9", "name": "Roll bench 9", "axis": "roll", "max_angle_deg": "30",
-            "max_rate_dps": "60", "max_accel_dps2": "200", "f_min_hz": "0.01",
-            "f_max_hz": "2", "reference_sensor": "encoder", "calibration_due": "2027-06-01",
-            "ref_uncertainty_k": "2"}
+    data = {
+        "code": "roll-9",
+        "name": "Roll bench 9",
+        "axis": "roll",
+        "max_angle_deg": "30",
+        "max_rate_dps": "60",
+        "max_accel_dps2": "200",
+        "f_min_hz": "0.01",
+        "f_max_hz": "2",
+        "reference_sensor": "encoder",
+        "calibration_due": "2027-06-01",
+        "ref_uncertainty_k": "2",
+    }
     assert client.post(reverse("benches:bench_new"), data).status_code == 302
     bench = Bench.objects.get(code="roll-9")
     edit = {k: v for k, v in data.items() if k not in ("code", "axis")}
     # A range that ends below its start is the service's refusal, shown at the field.
-    resp = client.post(reverse("benches:bench_edit", args=[bench.pk]),
-                       {**edit, "f_max_hz": "0.005"})
+    resp = client.post(
+        reverse("benches:bench_edit", args=[bench.pk]), {**edit, "f_max_hz": "0.005"}
+    )
     assert "The frequency range must end above where it starts." in resp.content.decode()
-    resp = client.post(reverse("benches:bench_edit", args=[bench.pk]),
-                       {**edit, "calibration_due": "2027-12-01", "reason": "recalibrated"})
+    resp = client.post(
+        reverse("benches:bench_edit", args=[bench.pk]),
+        {**edit, "calibration_due": "2027-12-01", "reason": "recalibrated"},
+    )
     assert resp.status_code == 302
     bench.refresh_from_db()
     assert bench.calibration_due == dt.date(2027, 12, 1)
@@ -145,20 +179,24 @@ def test_a_bench_is_registered_and_its_calibration_edited(client, lead):
 
 # ---- serial import ----------------------------------------------------------------------------
 
+
 def _upload(client, batch, name: str, content: bytes):
-    return client.post(reverse("devices:batch_import", args=[batch.pk]),
-                       {"file": F.uploaded(name, content)})
+    return client.post(
+        reverse("devices:batch_import", args=[batch.pk]), {"file": F.uploaded(name, content)}
+    )
 
 
 def test_the_preview_names_each_bad_row_and_imports_nothing(client, lead):
     batch = F.make_batch()
     F.make_device(batch=batch, serial="A-100")
-    csv = ("serial;firmware;received_on\n"
-           "A-101;1.0;2026-01-10\n"      # line 2: fine
-           "A-100;1.0;2026-01-10\n"      # line 3: already registered
-           "A-101;1.0;2026-01-10\n"      # line 4: repeated (first on line 2)
-           ";1.0;\n"                     # line 5: empty serial
-           "A-102;1.0;10.01.2026\n")     # line 6: not an ISO date
+    csv = (
+        "serial;firmware;received_on\n"
+        "A-101;1.0;2026-01-10\n"  # line 2: fine
+        "A-100;1.0;2026-01-10\n"  # line 3: already registered
+        "A-101;1.0;2026-01-10\n"  # line 4: repeated (first on line 2)
+        ";1.0;\n"  # line 5: empty serial
+        "A-102;1.0;10.01.2026\n"
+    )  # line 6: not an ISO date
     n = Device.objects.count()
     resp = _upload(client, batch, "serials.csv", csv.encode())
     html = resp.content.decode()
@@ -184,8 +222,9 @@ def test_a_clean_csv_is_previewed_then_registered_with_one_audit_entry_per_devic
     before = AuditEntry.objects.filter(model="devices.device").count()
     resp = client.post(reverse("devices:batch_import", args=[batch.pk]), {"payload": payload})
     assert resp.status_code == 302
-    got = list(Device.objects.filter(batch=batch).order_by("serial")
-               .values_list("serial", "firmware"))
+    got = list(
+        Device.objects.filter(batch=batch).order_by("serial").values_list("serial", "firmware")
+    )
     assert got == [(s, "3.2") for s in serials]
     # One audited insert per device (never a bulk write the capture layer would flag).
     assert AuditEntry.objects.filter(model="devices.device").count() - before == 30
@@ -210,7 +249,9 @@ def test_an_xlsx_with_numeric_serials_and_dates_is_read_as_typed(client, lead):
     resp = _upload(client, batch, "batch.xlsx", buf.getvalue())
     rows = resp.context["rows"]
     assert [(r.line, r.serial, r.firmware, r.received_on, r.errors) for r in rows] == [
-        (2, "1042", "1.7", dt.date(2026, 2, 3), []), (3, "1043", "1.7", None, [])]
+        (2, "1042", "1.7", dt.date(2026, 2, 3), []),
+        (3, "1043", "1.7", None, []),
+    ]
 
 
 def test_a_file_without_a_serial_column_is_refused_naming_the_line(client, lead):
@@ -223,13 +264,15 @@ def test_an_altered_preview_is_refused(client, lead):
     batch = F.make_batch()
     resp = _upload(client, batch, "k.csv", b"serial\nQ1\n")
     payload = resp.context["confirm_form"].initial["payload"]
-    resp = client.post(reverse("devices:batch_import", args=[batch.pk]),
-                       {"payload": payload[:-3] + "abc"})
+    resp = client.post(
+        reverse("devices:batch_import", args=[batch.pk]), {"payload": payload[:-3] + "abc"}
+    )
     assert "The preview has expired or was altered" in resp.content.decode()
     assert not Device.objects.filter(batch=batch).exists()
 
 
 # ---- labels -----------------------------------------------------------------------------------
+
 
 def test_the_label_sheet_has_one_label_per_device_with_its_page_address(client, lead):
     batch = F.make_batch()
@@ -250,14 +293,23 @@ def test_non_leads_see_no_registry_write_links(client, role):
     batch = F.make_batch()
     device = F.make_device(batch=batch)
     client.force_login(F.make_user(role=role))
-    links = [reverse("devices:device_new"), reverse("devices:device_edit", args=[device.pk]),
-             reverse("devices:batch_new"), reverse("devices:batch_edit", args=[batch.pk]),
-             reverse("devices:batch_import", args=[batch.pk]), reverse("devices:model_new"),
-             reverse("benches:bench_new")]
-    for page in (reverse("devices:device_list"), reverse("devices:device_detail",
-                                                        args=[device.pk]),
-                 reverse("devices:batch_list"), reverse("devices:batch_detail", args=[batch.pk]),
-                 reverse("devices:model_list"), reverse("benches:bench_list")):
+    links = [
+        reverse("devices:device_new"),
+        reverse("devices:device_edit", args=[device.pk]),
+        reverse("devices:batch_new"),
+        reverse("devices:batch_edit", args=[batch.pk]),
+        reverse("devices:batch_import", args=[batch.pk]),
+        reverse("devices:model_new"),
+        reverse("benches:bench_new"),
+    ]
+    for page in (
+        reverse("devices:device_list"),
+        reverse("devices:device_detail", args=[device.pk]),
+        reverse("devices:batch_list"),
+        reverse("devices:batch_detail", args=[batch.pk]),
+        reverse("devices:model_list"),
+        reverse("benches:bench_list"),
+    ):
         html = client.get(page).content.decode()
         for link in links:
             assert f'href="{link}' not in html, (role, page, link)
@@ -270,8 +322,15 @@ def test_a_lead_chooses_the_models_run_rules_and_an_edit_without_them_keeps_them
     model = F.make_device_model()
     assert model.control_rules == "western_electric"  # the default
     url = reverse("devices:model_edit", args=[model.pk])
-    resp = client.post(url, {"manufacturer": model.manufacturer, "name": model.name,
-                             "control_rules": "nelson", "reason": "customer asks for Nelson"})
+    resp = client.post(
+        url,
+        {
+            "manufacturer": model.manufacturer,
+            "name": model.name,
+            "control_rules": "nelson",
+            "reason": "customer asks for Nelson",
+        },
+    )
     assert resp.status_code == 302
     model.refresh_from_db()
     assert model.control_rules == "nelson"

@@ -42,8 +42,9 @@ def test_a_device_cannot_join_a_batch_of_another_model():
 def test_device_changes_are_audited_and_the_serial_is_fixed():
     device = F.make_device()
     services.device_update(device=device, firmware="2.1.0", user=F.make_user())
-    entry = AuditEntry.objects.filter(model="devices.device", object_pk=str(device.pk),
-                                      action="update").last()
+    entry = AuditEntry.objects.filter(
+        model="devices.device", object_pk=str(device.pk), action="update"
+    ).last()
     assert entry.changes["firmware"] == ["", "2.1.0"]
     with pytest.raises(ValidationError, match="cannot be changed"):
         services.device_update(device=device, serial="other")
@@ -54,6 +55,8 @@ def test_the_device_list_takes_a_constant_number_of_queries(django_assert_max_nu
     for _ in range(5):
         F.make_device(batch=batch)
     with django_assert_max_num_queries(1):
-        rows = [(d.serial, d.device_model.device_type.kind, d.batch.code)
-                for d in selectors.device_list()]
+        rows = [
+            (d.serial, d.device_model.device_type.kind, d.batch.code)
+            for d in selectors.device_list()
+        ]
     assert len(rows) == 5

@@ -37,15 +37,20 @@ def test_demo_data_loads_finished_runs_once(monkeypatch):
     assert not Bench.objects.get(code="roll-2").in_calibration(runs.first().tested_at.date())
     assert DeterministicSeries.objects.get().status == Status.DONE
     assert SeaTrialReference.objects.filter(status=Status.DONE).count() >= 1
-    for username, role, *_ in (("operator", roles.QA_OPERATOR), ("auditor", roles.AUDITOR),
-                               ("admin", roles.ADMIN)):
+    for username, role, *_ in (
+        ("operator", roles.QA_OPERATOR),
+        ("auditor", roles.AUDITOR),
+        ("admin", roles.ADMIN),
+    ):
         user = User.objects.get(username=username)
         assert user.check_password("pw-for-the-test-1") and roles.has_role(user, [role])
-    counts = (Device.objects.count(), BenchRun.objects.count(),
-              SeaTrialReference.objects.count())
+    counts = (Device.objects.count(), BenchRun.objects.count(), SeaTrialReference.objects.count())
     call_command("demo_data", stdout=io.StringIO())
-    assert (Device.objects.count(), BenchRun.objects.count(),
-            SeaTrialReference.objects.count()) == counts
+    assert (
+        Device.objects.count(),
+        BenchRun.objects.count(),
+        SeaTrialReference.objects.count(),
+    ) == counts
 
 
 def test_requeue_command_reports_what_it_did():

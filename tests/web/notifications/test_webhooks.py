@@ -29,8 +29,9 @@ SECRET = "s3cret-for-the-test-receiver"
 
 
 def _subscribe(lead, url, events):
-    return services.webhook_subscriber_create(name="LIMS", url=url, events=events,
-                                              secret=SECRET, user=lead)
+    return services.webhook_subscriber_create(
+        name="LIMS", url=url, events=events, secret=SECRET, user=lead
+    )
 
 
 def _expected_signature(body: bytes) -> str:
@@ -39,7 +40,8 @@ def _expected_signature(body: bytes) -> str:
 
 
 def test_an_issued_certificate_is_posted_signed_to_the_subscriber(
-        receiver, lead, django_capture_on_commit_callbacks):
+    receiver, lead, django_capture_on_commit_callbacks
+):
     sub = _subscribe(lead, receiver.url, ["certificate.issued"])
     draft = make_draft()
     with django_capture_on_commit_callbacks(execute=True):
@@ -61,7 +63,8 @@ def test_an_issued_certificate_is_posted_signed_to_the_subscriber(
 
 
 def test_a_failing_receiver_is_retried_until_it_answers_2xx(
-        lead, django_capture_on_commit_callbacks):
+    lead, django_capture_on_commit_callbacks
+):
     with Receiver(statuses=[500, 503]) as rx:
         sub = _subscribe(lead, rx.url, ["certificate.draft"])
         with django_capture_on_commit_callbacks(execute=True):
@@ -72,12 +75,15 @@ def test_a_failing_receiver_is_retried_until_it_answers_2xx(
         # The same body each time, each signed.
         bodies = {r["body"] for r in rx.requests}
         assert len(rx.requests) == 3 and len(bodies) == 1
-        assert all(r["headers"]["X-Dynerr-Signature"] == _expected_signature(r["body"])
-                   for r in rx.requests)
+        assert all(
+            r["headers"]["X-Dynerr-Signature"] == _expected_signature(r["body"])
+            for r in rx.requests
+        )
 
 
 def test_a_receiver_that_never_answers_2xx_fails_after_the_last_attempt(
-        lead, settings, django_capture_on_commit_callbacks):
+    lead, settings, django_capture_on_commit_callbacks
+):
     settings.DYNERR_WEBHOOK_MAX_ATTEMPTS = 3
     with Receiver(statuses=[500] * 10) as rx:
         sub = _subscribe(lead, rx.url, ["certificate.draft"])
@@ -94,7 +100,8 @@ def test_the_backoff_doubles_from_30_seconds_up_to_an_hour():
 
 
 def test_without_subscribers_an_analysed_run_sends_nothing(
-        receiver, django_capture_on_commit_callbacks):
+    receiver, django_capture_on_commit_callbacks
+):
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run()
     run.refresh_from_db()
@@ -103,7 +110,8 @@ def test_without_subscribers_an_analysed_run_sends_nothing(
 
 
 def test_an_analysed_run_is_posted_and_mailed_to_who_asked(
-        receiver, lead, mailoutbox, django_capture_on_commit_callbacks):
+    receiver, lead, mailoutbox, django_capture_on_commit_callbacks
+):
     _subscribe(lead, receiver.url, ["run.done", "run.failed"])
     inactive = _subscribe(lead, receiver.url, ["run.done"])
     services.webhook_subscriber_update(subscriber=inactive, user=lead, active=False)
@@ -111,7 +119,8 @@ def test_an_analysed_run_is_posted_and_mailed_to_who_asked(
     services.notification_preference_set(user=wants, email_events=["run.done"])
     services.notification_preference_set(
         user=F.make_user(role=roles.MANAGER, email="other@lab.example"),
-        email_events=["certificate.issued"])
+        email_events=["certificate.issued"],
+    )
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run()
     assert len(receiver.requests) == 1
@@ -123,7 +132,8 @@ def test_an_analysed_run_is_posted_and_mailed_to_who_asked(
 
 
 def test_the_delivery_log_api_shows_status_codes_to_leads_only(
-        lead, operator, django_capture_on_commit_callbacks):
+    lead, operator, django_capture_on_commit_callbacks
+):
     with Receiver(statuses=[502]) as rx:
         _subscribe(lead, rx.url, ["certificate.draft"])
         with django_capture_on_commit_callbacks(execute=True):
@@ -136,24 +146,35 @@ def test_the_delivery_log_api_shows_status_codes_to_leads_only(
     assert row["state"] == "delivered" and "secret" not in json.dumps(data)
     api.force_authenticate(operator)
     assert api.get("/api/v1/webhook-deliveries/").status_code == 403
-    assert api.post("/api/v1/webhooks/", {"name": "x", "url": "http://127.0.0.1:9/",
-                                          "events": ["run.done"]},
-                    format="json").status_code == 403
+    assert (
+        api.post(
+            "/api/v1/webhooks/",
+            {"name": "x", "url": "http://127.0.0.1:9/", "events": ["run.done"]},
+            format="json",
+        ).status_code
+        == 403
+    )
 
 
 def test_a_lead_creates_a_subscriber_through_the_api_and_the_secret_stays_out_of_the_trail(lead):
     api = APIClient()
     api.force_authenticate(lead)
-    resp = api.post("/api/v1/webhooks/", {"name": "LIMS", "url": "https://lims.example/hook",
-                                          "events": ["certificate.issued"]}, format="json")
+    resp = api.post(
+        "/api/v1/webhooks/",
+        {"name": "LIMS", "url": "https://lims.example/hook", "events": ["certificate.issued"]},
+        format="json",
+    )
     assert resp.status_code == 201
     secret = resp.json()["secret"]
     assert len(secret) >= 32
     assert "secret" not in api.get(f"/api/v1/webhooks/{resp.json()['id']}/").json()
     entries = AuditEntry.objects.filter(model="notifications.webhooksubscriber")
     assert entries.exists() and all(secret not in json.dumps(e.changes) for e in entries)
-    bad = api.post("/api/v1/webhooks/", {"name": "x", "url": "https://x.example/",
-                                         "events": ["nothing.happened"]}, format="json")
+    bad = api.post(
+        "/api/v1/webhooks/",
+        {"name": "x", "url": "https://x.example/", "events": ["nothing.happened"]},
+        format="json",
+    )
     assert bad.status_code == 400
 
 
@@ -170,11 +191,16 @@ def test_every_user_sets_only_their_own_email_preference(role):
     api = APIClient()
     api.force_authenticate(user)
     assert api.get("/api/v1/notification-preferences/").json() == {"email_events": []}
-    resp = api.put("/api/v1/notification-preferences/", {"email_events": ["run.failed"]},
-                   format="json")
+    resp = api.put(
+        "/api/v1/notification-preferences/", {"email_events": ["run.failed"]}, format="json"
+    )
     assert resp.status_code == 200 and resp.json() == {"email_events": ["run.failed"]}
-    assert api.put("/api/v1/notification-preferences/", {"email_events": ["nope"]},
-                   format="json").status_code == 400
+    assert (
+        api.put(
+            "/api/v1/notification-preferences/", {"email_events": ["nope"]}, format="json"
+        ).status_code
+        == 400
+    )
     other = F.make_user(role=role)
     api.force_authenticate(other)
     assert api.get("/api/v1/notification-preferences/").json() == {"email_events": []}

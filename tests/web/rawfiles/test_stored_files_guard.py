@@ -26,8 +26,11 @@ def _store(created: list[str], spool: Spool, content: bytes = LOG) -> RawFile:
 
 @pytest.mark.django_db
 def test_a_raising_block_leaves_no_file_and_no_row(media_root):
-    with Spool() as spool, pytest.raises(RuntimeError, match="refused"), \
-            stored_files_guard() as created:
+    with (
+        Spool() as spool,
+        pytest.raises(RuntimeError, match="refused"),
+        stored_files_guard() as created,
+    ):
         raw = _store(created, spool)
         # any other file of the block (a PDF, a calibration certificate) is listed too
         created.append(default_storage.save("other/cert.pdf", ContentFile(b"%PDF-1.7")))
@@ -65,8 +68,11 @@ def test_a_committed_block_keeps_its_file(media_root):
     stored = RawFile.objects.get()
     assert stored.pk == raw.pk and created == [stored.file.name]
     with stored.file.open("rb") as fh:
-        assert hashlib.sha256(fh.read()).hexdigest() == stored.sha256 == hashlib.sha256(
-            LOG).hexdigest()
+        assert (
+            hashlib.sha256(fh.read()).hexdigest()
+            == stored.sha256
+            == hashlib.sha256(LOG).hexdigest()
+        )
     assert len(media_files(media_root)) == 1
 
 

@@ -59,13 +59,20 @@ def gyro_model():
 
 
 def test_the_real_gyrocompass_trial_matches_an_independent_computation(
-        real_data, gyro_model, django_capture_on_commit_callbacks):
+    real_data, gyro_model, django_capture_on_commit_callbacks
+):
     with django_capture_on_commit_callbacks(execute=True):
         ref = services.sea_trial_create(
-            name="NBP1406 gyro vs Seapath", device_model=gyro_model, vessel="RVIB N.B. Palmer",
-            axis="yaw", reference_instrument="Kongsberg Seapath 330",
-            trial_date=dt.date(2014, 8, 1), reference_log=_upload(real_data, SEAPATH),
-            device_log=_upload(real_data, GYRO), user=F.make_user())
+            name="NBP1406 gyro vs Seapath",
+            device_model=gyro_model,
+            vessel="RVIB N.B. Palmer",
+            axis="yaw",
+            reference_instrument="Kongsberg Seapath 330",
+            trial_date=dt.date(2014, 8, 1),
+            reference_log=_upload(real_data, SEAPATH),
+            device_log=_upload(real_data, GYRO),
+            user=F.make_user(),
+        )
     ref.refresh_from_db()
     assert ref.status == Status.DONE, ref.error
     mean, std = _independent_error(real_data)
@@ -79,16 +86,24 @@ def test_the_real_gyrocompass_trial_matches_an_independent_computation(
     assert ref.raw_files.count() == 2
 
 
-def test_a_profile_derived_from_the_trial_is_linked_to_it(real_data, gyro_model,
-                                                          django_capture_on_commit_callbacks):
+def test_a_profile_derived_from_the_trial_is_linked_to_it(
+    real_data, gyro_model, django_capture_on_commit_callbacks
+):
     with django_capture_on_commit_callbacks(execute=True):
         ref = services.sea_trial_create(
-            name="NBP1406", device_model=gyro_model, vessel="RVIB N.B. Palmer", axis="yaw",
-            reference_instrument="Seapath 330", trial_date=dt.date(2014, 8, 1),
-            reference_log=_upload(real_data, SEAPATH), device_log=_upload(real_data, GYRO),
-            user=None)
-    profile = services.sea_trial_derive_profile(reference=ref, name="Palmer yaw",
-                                                family="palmer-yaw", user=None)
+            name="NBP1406",
+            device_model=gyro_model,
+            vessel="RVIB N.B. Palmer",
+            axis="yaw",
+            reference_instrument="Seapath 330",
+            trial_date=dt.date(2014, 8, 1),
+            reference_log=_upload(real_data, SEAPATH),
+            device_log=_upload(real_data, GYRO),
+            user=None,
+        )
+    profile = services.sea_trial_derive_profile(
+        reference=ref, name="Palmer yaw", family="palmer-yaw", user=None
+    )
     ref.refresh_from_db()
     assert ref.derived_profile_id == profile.pk and profile.axis == "yaw"
     assert profile.params["sea_trial_id"] == ref.pk
@@ -96,8 +111,9 @@ def test_a_profile_derived_from_the_trial_is_linked_to_it(real_data, gyro_model,
     # profile's band, from a plain periodogram (Parseval); Welch's smoothing and leakage at the
     # low band edge, where the course wander is strong, allow 25 %.
     ts, hs = _hdt(real_data / SEAPATH)
-    f, p = signal.periodogram(np.unwrap(hs, period=360.0), fs=1.0 / np.median(np.diff(ts)),
-                              detrend="linear")
+    f, p = signal.periodogram(
+        np.unwrap(hs, period=360.0), fs=1.0 / np.median(np.diff(ts)), detrend="linear"
+    )
     band = (f >= profile.band_lo_hz) & (f <= profile.band_hi_hz)
     assert profile.sigma_deg**2 == pytest.approx(np.sum(p[band]) * (f[1] - f[0]), rel=0.25)
     assert sea_trial_for(device_model=gyro_model, profile=profile).pk == ref.pk
@@ -109,10 +125,16 @@ def test_a_bad_nmea_log_is_refused_and_nothing_is_stored(real_data, gyro_model, 
     broken = "\n".join(ln[:-2] + "00" for ln in lines) + "\n"
     with pytest.raises(ValidationError) as exc:
         services.sea_trial_create(
-            name="bad", device_model=gyro_model, vessel="v", axis="yaw",
-            reference_instrument="r", trial_date=dt.date(2014, 8, 1),
+            name="bad",
+            device_model=gyro_model,
+            vessel="v",
+            axis="yaw",
+            reference_instrument="r",
+            trial_date=dt.date(2014, 8, 1),
             reference_log=_upload(real_data, SEAPATH),
-            device_log=F.uploaded("gyro_broken.log", broken), user=None)
+            device_log=F.uploaded("gyro_broken.log", broken),
+            user=None,
+        )
     assert "gyro_broken.log" in str(exc.value)
     assert "device_log" in exc.value.message_dict
     assert SeaTrialReference.objects.count() == 0 and RawFile.objects.count() == 0
@@ -123,7 +145,14 @@ def test_a_device_of_another_model_is_refused(gyro_model):
     other = F.make_device()
     with pytest.raises(ValidationError, match="is not a"):
         services.sea_trial_create(
-            name="x", device_model=gyro_model, device=other, vessel="v", axis="yaw",
-            reference_instrument="r", trial_date=dt.date(2014, 8, 1),
-            reference_log=F.uploaded("a.log", "x"), device_log=F.uploaded("b.log", "y"),
-            user=None)
+            name="x",
+            device_model=gyro_model,
+            device=other,
+            vessel="v",
+            axis="yaw",
+            reference_instrument="r",
+            trial_date=dt.date(2014, 8, 1),
+            reference_log=F.uploaded("a.log", "x"),
+            device_log=F.uploaded("b.log", "y"),
+            user=None,
+        )

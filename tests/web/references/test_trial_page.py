@@ -24,10 +24,16 @@ def palmer_trial(real_data, django_capture_on_commit_callbacks):
     model = F.make_device_model(kind="gyrocompass", name="Gyro G1")
     with django_capture_on_commit_callbacks(execute=True):
         ref = services.sea_trial_create(
-            name="NBP1406 gyro vs Seapath", device_model=model, vessel="RVIB N.B. Palmer",
-            axis="yaw", reference_instrument="Kongsberg Seapath 330",
-            trial_date=dt.date(2014, 8, 1), reference_log=_upload(real_data, SEAPATH),
-            device_log=_upload(real_data, GYRO), user=F.make_user())
+            name="NBP1406 gyro vs Seapath",
+            device_model=model,
+            vessel="RVIB N.B. Palmer",
+            axis="yaw",
+            reference_instrument="Kongsberg Seapath 330",
+            trial_date=dt.date(2014, 8, 1),
+            reference_log=_upload(real_data, SEAPATH),
+            device_log=_upload(real_data, GYRO),
+            user=F.make_user(),
+        )
     ref.refresh_from_db()
     assert ref.status == Status.DONE, ref.error
     return ref

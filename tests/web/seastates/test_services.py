@@ -36,8 +36,16 @@ def test_a_parametric_profile_stores_its_spectrum_and_sigma():
 def test_a_steep_sea_state_is_refused_with_the_reason():
     with pytest.raises(ValidationError, match="steepness"):
         services.profile_create_parametric(
-            name="too steep", family="steep", axis="roll", model="jonswap", hs_m=6.0, tp_s=4.0,
-            roll_period_s=5.0, damping=0.1, user=None)
+            name="too steep",
+            family="steep",
+            axis="roll",
+            model="jonswap",
+            hs_m=6.0,
+            tp_s=4.0,
+            roll_period_s=5.0,
+            damping=0.1,
+            user=None,
+        )
 
 
 def test_a_profile_in_use_refuses_edits_and_gets_a_new_version():
@@ -75,13 +83,18 @@ def test_a_family_is_created_once():
 def test_a_table_profile_keeps_the_table_and_names_a_bad_line():
     table = "f_hz,G_deg2_per_hz\n0.05,0.1\n0.1,2.0\n0.2,1.0\n0.4,0.1\n"
     profile = services.profile_create_from_table(
-        name="tab", family="tab", axis="roll", uploaded=F.uploaded("t.csv", table), user=None)
+        name="tab", family="tab", axis="roll", uploaded=F.uploaded("t.csv", table), user=None
+    )
     # Reference: trapezoid area of the four points by hand: 0.05·2.1/2 + 0.1·3/2 + 0.2·1.1/2.
     assert profile.sigma_deg**2 == pytest.approx(0.0525 + 0.15 + 0.11, rel=1e-9)
     with pytest.raises(ValidationError, match=r"t2\.csv, line 3"):
         services.profile_create_from_table(
-            name="tab2", family="tab2", axis="roll",
-            uploaded=F.uploaded("t2.csv", "f,G\n0.1,1\n0.05,1\n"), user=None)
+            name="tab2",
+            family="tab2",
+            axis="roll",
+            uploaded=F.uploaded("t2.csv", "f,G\n0.1,1\n0.05,1\n"),
+            user=None,
+        )
 
 
 def test_a_record_profile_keeps_the_records_variance():
@@ -94,8 +107,12 @@ def test_a_record_profile_keeps_the_records_variance():
     for a, b in zip(t, roll, strict=True):
         text.write(f"{a:.3f},{b:.5f}\n")
     profile = services.profile_create_from_record(
-        name="rec", family="rec", axis="roll", uploaded=F.uploaded("roll.csv", text.getvalue()),
-        user=None)
+        name="rec",
+        family="rec",
+        axis="roll",
+        uploaded=F.uploaded("roll.csv", text.getvalue()),
+        user=None,
+    )
     assert profile.source == SeaStateProfile.Source.SEA_TRIAL
     # Reference: the record's own variance, 3²/2 + 0.3² = 4.59 deg² (Parseval, within Welch's
     # band and statistical scatter).
@@ -107,16 +124,21 @@ def test_a_program_beyond_the_bench_is_refused_or_scaled_into_it():
     small = F.make_bench(max_angle_deg=2.0)
     with pytest.raises(ValidationError, match=r"angle"):
         services.program_create(profile=profile, bench=small, seed=1, duration_s=300, user=None)
-    program = services.program_create(profile=profile, bench=small, seed=1, duration_s=300,
-                                      on_exceed="scale", user=None)
+    program = services.program_create(
+        profile=profile, bench=small, seed=1, duration_s=300, on_exceed="scale", user=None
+    )
     assert program.scale < 1
     # Reference: sample the stored components ourselves (x = Σ A cos(2πft + φ)) and check the
     # peak against the bench's limit.
     c = program.program
     t = np.arange(0, 300, 0.01)
-    x = np.sum(np.asarray(c["amplitude_deg"])[:, None]
-               * np.cos(2 * np.pi * np.asarray(c["f_hz"])[:, None] * t
-                        + np.asarray(c["phase_rad"])[:, None]), axis=0)
+    x = np.sum(
+        np.asarray(c["amplitude_deg"])[:, None]
+        * np.cos(
+            2 * np.pi * np.asarray(c["f_hz"])[:, None] * t + np.asarray(c["phase_rad"])[:, None]
+        ),
+        axis=0,
+    )
     assert np.max(np.abs(x)) <= 2.0 + 1e-6
 
 
@@ -135,12 +157,14 @@ def test_the_program_file_is_the_same_every_time_and_holds_the_motion():
 
 def test_a_bench_for_another_axis_is_refused():
     with pytest.raises(ValidationError, match="turns about"):
-        services.program_create(profile=F.make_profile(axis="roll"), bench=F.make_bench(axis="yaw"),
-                                seed=1, user=None)
+        services.program_create(
+            profile=F.make_profile(axis="roll"), bench=F.make_bench(axis="yaw"), seed=1, user=None
+        )
 
 
 def test_simulated_device_on_the_program_sees_the_programs_motion():
     program = F.make_program(duration_s=300)
-    sim = simulate.simulate_run(services.analysis_program(program),
-                                simulate.make_device("inclinometer"), fs=10.0, seed=1)
+    sim = simulate.simulate_run(
+        services.analysis_program(program), simulate.make_device("inclinometer"), fs=10.0, seed=1
+    )
     assert np.std(sim.x) == pytest.approx(program.sigma_deg, rel=1e-3)

@@ -40,7 +40,20 @@ def everything(db, signing, django_capture_on_commit_callbacks) -> SimpleNamespa
     cert = make_issued()  # its own tolerance first, then the finished run it certifies
     done = cert.run
     return SimpleNamespace(
-        qa=qa, program=program, profile=program.profile, bench=program.bench, device=device,
-        model=device.device_model, type=device.device_model.device_type, batch=device.batch,
-        run=run, done=done, raw=done.raw_files.get(), series=series, trial=trial, cert=cert,
-        tolerance=cert.tolerance, audit=AuditEntry.objects.order_by("-seq").first())
+        qa=qa,
+        program=program,
+        profile=program.profile,
+        bench=program.bench,
+        device=device,
+        model=device.device_model,
+        type=device.device_model.device_type,
+        batch=device.batch,
+        run=run,
+        done=done,
+        raw=done.raw_files.get(),
+        series=series,
+        trial=trial,
+        cert=cert,
+        tolerance=cert.tolerance,
+        audit=AuditEntry.objects.order_by("-seq").first(),
+    )

@@ -19,8 +19,10 @@ pytestmark = pytest.mark.django_db
 
 
 def _trail_text() -> str:
-    return json.dumps(list(AuditEntry.objects.values("object_pk", "object_repr", "changes",
-                                                     "reason")), default=str)
+    return json.dumps(
+        list(AuditEntry.objects.values("object_pk", "object_repr", "changes", "reason")),
+        default=str,
+    )
 
 
 def test_creating_and_deleting_an_api_token_leaves_its_key_out_of_the_trail():
@@ -41,8 +43,9 @@ def test_an_auditor_reading_the_trail_sees_no_token_key(client):
     token = Token.objects.create(user=F.make_user(role=roles.QA_OPERATOR))
     client.force_login(F.make_user(role=roles.AUDITOR))
     page = client.get(reverse("certificates:audit")).content.decode()
-    export = b"".join(client.get(reverse("certificates:audit_export", args=["json"]))
-                      .streaming_content).decode()
+    export = b"".join(
+        client.get(reverse("certificates:audit_export", args=["json"])).streaming_content
+    ).decode()
     api = client.get("/api/v1/audit-entries/?model=authtoken.token").content.decode()
     for text in (page, export, api):
         assert token.key not in text
@@ -52,7 +55,8 @@ def test_a_password_change_is_recorded_without_the_hash():
     user = F.make_user(role=roles.QA_OPERATOR)
     user.set_password("another-password-456")
     user.save()
-    entry = AuditEntry.objects.filter(model="auth.user", object_pk=str(user.pk),
-                                      action="update").latest("seq")
+    entry = AuditEntry.objects.filter(
+        model="auth.user", object_pk=str(user.pk), action="update"
+    ).latest("seq")
     assert entry.changes["password"] == ["<hidden>", "<changed>"]
     assert user.password not in _trail_text()

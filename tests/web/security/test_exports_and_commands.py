@@ -38,8 +38,7 @@ def test_an_xlsx_export_keeps_a_serial_that_looks_like_a_formula_as_text(client,
 def test_a_csv_export_defuses_a_serial_that_looks_like_a_formula(client, device):
     client.force_login(F.make_user(role=roles.MANAGER))
     resp = client.get(reverse("stats:device_export", args=[device.pk, "csv"]))
-    cells = [c for row in csv.reader(io.StringIO(resp.content.decode("utf-8-sig")))
-             for c in row]
+    cells = [c for row in csv.reader(io.StringIO(resp.content.decode("utf-8-sig"))) for c in row]
     assert "'" + FORMULA in cells and FORMULA not in cells
 
 

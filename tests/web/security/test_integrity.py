@@ -53,8 +53,9 @@ def test_a_bulk_delete_of_raw_files_is_refused(done):
 
 def test_raw_files_cannot_be_bulk_created_without_an_audit_entry(done):
     raw = done.raw_files.get()
-    copy = RawFile(original_name="x.csv", size=raw.size, sha256=raw.sha256, role=raw.role,
-                   file=raw.file.name)
+    copy = RawFile(
+        original_name="x.csv", size=raw.size, sha256=raw.sha256, role=raw.role, file=raw.file.name
+    )
     with pytest.raises(ValidationError, match="bulk_create"):
         RawFile.objects.bulk_create([copy])
 

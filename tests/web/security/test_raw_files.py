@@ -23,8 +23,9 @@ def run():
 
 
 def _downloads(raw) -> int:
-    return AuditEntry.objects.filter(model="benchruns.rawfile", object_pk=str(raw.pk),
-                                     changes__event="download").count()
+    return AuditEntry.objects.filter(
+        model="benchruns.rawfile", object_pk=str(raw.pk), changes__event="download"
+    ).count()
 
 
 def test_a_manager_cannot_download_a_raw_log_from_the_web_page(client, run):
@@ -36,8 +37,7 @@ def test_a_manager_cannot_download_a_raw_log_from_the_web_page(client, run):
 
 
 @pytest.mark.parametrize("role", [roles.AUDITOR, roles.QA_OPERATOR])
-def test_qa_and_auditors_download_the_raw_log_byte_for_byte_and_it_is_audited(client, run,
-                                                                               role):
+def test_qa_and_auditors_download_the_raw_log_byte_for_byte_and_it_is_audited(client, run, role):
     raw = run.raw_files.get()
     client.force_login(F.make_user(role=role))
     resp = client.get(reverse("benchruns:raw_file_download", args=[raw.pk]))

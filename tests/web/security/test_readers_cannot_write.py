@@ -25,8 +25,19 @@ pytestmark = pytest.mark.django_db
 # Reached by anyone (their own checks) or the admin site (tested below). A user's own
 # e-mail notification preference is personal, like their password (issue 12): readers set
 # theirs too (tests/web/notifications).
-_SKIP = ("admin/", "i18n/", "login/", "logout/", "password_", "reset/", "verify/", "healthz",
-         "api/schema/", "api/docs/", "api/v1/notification-preferences/")
+_SKIP = (
+    "admin/",
+    "i18n/",
+    "login/",
+    "logout/",
+    "password_",
+    "reset/",
+    "verify/",
+    "healthz",
+    "api/schema/",
+    "api/docs/",
+    "api/v1/notification-preferences/",
+)
 _METHODS = ("post", "put", "patch", "delete")
 
 
@@ -41,14 +52,28 @@ def _walk(patterns, prefix=""):
 
 def _ids(w) -> list[tuple[str, object]]:
     """(first path segment of a route, the id its first parameter takes)."""
-    return [("device-types", w.type.pk), ("device-models", w.model.pk), ("batches", w.batch.pk),
-            ("devices", w.device.pk), ("benches", w.bench.pk), ("profiles", w.profile.pk),
-            ("programs", w.program.pk), ("bench-runs", w.run.pk), ("runs", w.run.pk),
-            ("raw-files", w.raw.pk), ("files", w.raw.pk), ("deterministic-series", w.series.pk),
-            ("series", w.series.pk), ("sea-trials", w.trial.pk), ("tolerances", w.tolerance.pk),
-            ("audit-entries", w.audit.pk), ("stats/batches", w.batch.pk),
-            ("stats/devices", w.device.pk), ("certificates/prepare", w.done.pk),
-            ("certificates", w.cert.pk)]
+    return [
+        ("device-types", w.type.pk),
+        ("device-models", w.model.pk),
+        ("batches", w.batch.pk),
+        ("devices", w.device.pk),
+        ("benches", w.bench.pk),
+        ("profiles", w.profile.pk),
+        ("programs", w.program.pk),
+        ("bench-runs", w.run.pk),
+        ("runs", w.run.pk),
+        ("raw-files", w.raw.pk),
+        ("files", w.raw.pk),
+        ("deterministic-series", w.series.pk),
+        ("series", w.series.pk),
+        ("sea-trials", w.trial.pk),
+        ("tolerances", w.tolerance.pk),
+        ("audit-entries", w.audit.pk),
+        ("stats/batches", w.batch.pk),
+        ("stats/devices", w.device.pk),
+        ("certificates/prepare", w.done.pk),
+        ("certificates", w.cert.pk),
+    ]
 
 
 def _url(route: str, w) -> str:
@@ -66,7 +91,8 @@ def _counts() -> dict:
     labels = ("devices", "benches", "seastates", "benchruns", "references", "certificates")
     models = [m for label in labels for m in apps.get_app_config(label).get_models()]
     return {m._meta.label: m.objects.count() for m in models} | {
-        "audit": AuditEntry.objects.count()}
+        "audit": AuditEntry.objects.count()
+    }
 
 
 @pytest.mark.slow  # > 10 s (--durations)
@@ -85,8 +111,9 @@ def test_a_reader_cannot_write_through_any_route(everything, role, auth):
     for route in routes:
         url = _url(route, everything)
         for method in _METHODS:
-            resp = getattr(client, method)(url, {"name": "x", "password": F.PASSWORD,
-                                                 "reason": "x"}, format="multipart")
+            resp = getattr(client, method)(
+                url, {"name": "x", "password": F.PASSWORD, "reason": "x"}, format="multipart"
+            )
             if resp.status_code not in (403, 405):
                 wrong.append((method, url, resp.status_code))
     # The token API client cannot reach the session-only HTML pages at all: 302 to login.

@@ -90,8 +90,9 @@ def test_several_archives_together_cannot_unpack_beyond_the_request_limit(settin
 
 
 def test_member_names_cannot_leave_the_spool_folder(tmp_path):
-    data = _zip({"../../../../tmp/evil.csv": b"1", "/etc/cron.d/x.csv": b"2",
-                 "dir\\..\\..\\win.csv": b"3"})
+    data = _zip(
+        {"../../../../tmp/evil.csv": b"1", "/etc/cron.d/x.csv": b"2", "dir\\..\\..\\win.csv": b"3"}
+    )
     with Spool() as spool:
         out = _spool_zip(spool, data)
         root = spool._dir
@@ -107,10 +108,16 @@ def test_a_refused_archive_answers_400_with_the_reason_and_stores_nothing(client
     device = F.make_device()
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
     data = _zip({"A5_T5.csv": b"0" * 1000}, method=zipfile.ZIP_BZIP2)
-    resp = client.post(reverse("benchruns:series_new"),
-                       {"device": device.pk, "bench": bench.pk, "heading": "auto",
-                        "files": [F.uploaded("series.zip", data)]},
-                       headers={"x-requested-with": "XMLHttpRequest"})
+    resp = client.post(
+        reverse("benchruns:series_new"),
+        {
+            "device": device.pk,
+            "bench": bench.pk,
+            "heading": "auto",
+            "files": [F.uploaded("series.zip", data)],
+        },
+        headers={"x-requested-with": "XMLHttpRequest"},
+    )
     assert resp.status_code == 400
     assert "A5_T5.csv" in str(resp.json()["errors"])
     assert DeterministicSeries.objects.count() == 0 and RawFile.objects.count() == 0
@@ -118,9 +125,11 @@ def test_a_refused_archive_answers_400_with_the_reason_and_stores_nothing(client
 
 # ---- request size before the body is read --------------------------------------------------
 
+
 def _request(rf, length: int, **extra):
-    req = rf.post("/verify/DE-2025-000001/", data=b"x", content_type="application/octet-stream",
-                  **extra)
+    req = rf.post(
+        "/verify/DE-2025-000001/", data=b"x", content_type="application/octet-stream", **extra
+    )
     req.META["CONTENT_LENGTH"] = str(length)
     return req
 
@@ -153,8 +162,9 @@ def test_a_signed_in_user_may_send_up_to_the_request_limit(rf, settings, how):
     mw = RequestSizeLimitMiddleware(lambda r: "view")
     user = F.make_user(role=roles.QA_OPERATOR)
     if how == "token":
-        req = _request(rf, 200 * MB,
-                       HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
+        req = _request(
+            rf, 200 * MB, HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}"
+        )
         req.user = AnonymousUser()  # DRF authenticates tokens later, in the view
     else:
         req = _request(rf, 200 * MB)

@@ -57,12 +57,18 @@ def test_the_standards_app_connects_its_answers():
 def test_the_bench_asks_the_hook_for_its_reference_uncertainty(lead):
     bench = F.make_bench(**REFERENCE)
     standard = _standard(bench, lead)
-    _cal(standard, lead, on=TODAY - dt.timedelta(days=30), due=TODAY + dt.timedelta(days=335),
-         u=0.03, k=3.0, number="C-77")
+    _cal(
+        standard,
+        lead,
+        on=TODAY - dt.timedelta(days=30),
+        due=TODAY + dt.timedelta(days=335),
+        u=0.03,
+        k=3.0,
+        number="C-77",
+    )
     ref = bench.reference_data(on=TODAY)
     # Truth: the certificate's U and k, named by the standard and the certificate number.
-    assert (ref.ref_uncertainty_deg, ref.ref_k, ref.source) == (0.03, 3.0,
-                                                                f"{standard.code}: C-77")
+    assert (ref.ref_uncertainty_deg, ref.ref_k, ref.source) == (0.03, 3.0, f"{standard.code}: C-77")
     reference_calibration_hook.disconnect(selectors.bench_reference_calibration)
     try:
         ref = bench.reference_data(on=TODAY)
@@ -73,7 +79,8 @@ def test_the_bench_asks_the_hook_for_its_reference_uncertainty(lead):
 
 @pytest.mark.django_db
 def test_a_run_freezes_its_standards_through_the_run_created_hook(
-        lead, django_capture_on_commit_callbacks):
+    lead, django_capture_on_commit_callbacks
+):
     bench = F.make_bench()
     standard = _standard(bench, lead)
     _cal(standard, lead, on=TODAY - dt.timedelta(days=400), due=TODAY - dt.timedelta(days=5))

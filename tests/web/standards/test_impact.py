@@ -41,32 +41,53 @@ def traced(lead):
     """A bench reference with an old and a current certificate and three certified runs:
     one before the current calibration (120 days ago) and two after it (50 and 10 days)."""
     bench = F.make_bench()
-    standard = services.standard_create(code="enc-1", name="encoder", serial="E-1",
-                                        bench=bench, user=lead)
+    standard = services.standard_create(
+        code="enc-1", name="encoder", serial="E-1", bench=bench, user=lead
+    )
     services.standard_calibration_record(
-        standard=standard, user=lead, calibrated_on=TODAY - dt.timedelta(days=465),
-        due_on=TODAY - dt.timedelta(days=101), certificate_number="C-old", uncertainty_deg=0.01)
+        standard=standard,
+        user=lead,
+        calibrated_on=TODAY - dt.timedelta(days=465),
+        due_on=TODAY - dt.timedelta(days=101),
+        certificate_number="C-old",
+        uncertainty_deg=0.01,
+    )
     services.standard_calibration_record(
-        standard=standard, user=lead, calibrated_on=TODAY - dt.timedelta(days=100),
-        due_on=TODAY + dt.timedelta(days=265), certificate_number="C-new", uncertainty_deg=0.01)
+        standard=standard,
+        user=lead,
+        calibrated_on=TODAY - dt.timedelta(days=100),
+        due_on=TODAY + dt.timedelta(days=265),
+        certificate_number="C-new",
+        uncertainty_deg=0.01,
+    )
     model, profile = F.make_device_model(), F.make_profile()
     tolerance = make_tolerance(device_model=model, profile=profile)  # chosen before the runs
     certs = []
     for days in (120, 50, 10):
-        run = make_done_run(bench=bench, device=F.make_device(device_model=model),
-                            profile=profile, tested_at=_at(days))
+        run = make_done_run(
+            bench=bench,
+            device=F.make_device(device_model=model),
+            profile=profile,
+            tested_at=_at(days),
+        )
         services.run_references_freeze(run=run)
         certs.append(make_issued(draft=make_draft(run=run, tolerance=tolerance)))
     return standard, certs
 
 
 def test_the_impact_page_lists_what_the_reference_supported_since_its_last_good_calibration(
-        client, traced, lead):
+    client, traced, lead
+):
     standard, (before, a, b) = traced
     client.force_login(lead)
-    resp = client.post(reverse("standards:standard_detail", args=[standard.pk]), {
-        "action": "out_of_tolerance", "since": (TODAY - dt.timedelta(days=20)).isoformat(),
-        "reason": "found 0.05° off at recalibration"})
+    resp = client.post(
+        reverse("standards:standard_detail", args=[standard.pk]),
+        {
+            "action": "out_of_tolerance",
+            "since": (TODAY - dt.timedelta(days=20)).isoformat(),
+            "reason": "found 0.05° off at recalibration",
+        },
+    )
     assert resp.status_code == 302
     assert resp["Location"] == reverse("standards:impact", args=[standard.pk])
     with CaptureQueriesContext(connection) as few:
@@ -79,8 +100,12 @@ def test_the_impact_page_lists_what_the_reference_supported_since_its_last_good_
     assert 'data-to-review="2"' in html
     # Found out of tolerance earlier, inside the old certificate's interval: the period starts
     # at C-old and the run of 120 days ago is affected too; the page costs the same queries.
-    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=110),
-                                            reason="the old drift log", user=lead)
+    services.standard_mark_out_of_tolerance(
+        standard=standard,
+        since=TODAY - dt.timedelta(days=110),
+        reason="the old drift log",
+        user=lead,
+    )
     with CaptureQueriesContext(connection) as more:
         html = client.get(resp["Location"]).content.decode()
     assert f'data-certificate="{before.number}"' in html and 'data-to-review="3"' in html
@@ -88,67 +113,108 @@ def test_the_impact_page_lists_what_the_reference_supported_since_its_last_good_
 
 
 def test_a_review_is_signed_with_the_password_and_revoke_revokes_the_certificate(
-        client, traced, lead):
+    client, traced, lead
+):
     standard, (_before, a, b) = traced
-    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=20),
-                                            reason="drift", user=lead)
+    services.standard_mark_out_of_tolerance(
+        standard=standard, since=TODAY - dt.timedelta(days=20), reason="drift", user=lead
+    )
     client.force_login(lead)
     url = reverse("standards:impact", args=[standard.pk])
 
-    wrong = client.post(url, {"certificate": a.pk, "decision": "no_effect",
-                              "reason": "error well inside the margin", "password": "nope"})
+    wrong = client.post(
+        url,
+        {
+            "certificate": a.pk,
+            "decision": "no_effect",
+            "reason": "error well inside the margin",
+            "password": "nope",
+        },
+    )
     assert wrong.status_code == 400
     assert not ImpactReview.objects.exists()
     assert AuditEntry.objects.filter(changes__event="impact review refused").exists()
 
-    ok = client.post(url, {"certificate": a.pk, "decision": "no_effect",
-                           "reason": "error well inside the margin", "password": F.PASSWORD})
+    ok = client.post(
+        url,
+        {
+            "certificate": a.pk,
+            "decision": "no_effect",
+            "reason": "error well inside the margin",
+            "password": F.PASSWORD,
+        },
+    )
     assert ok.status_code == 302
     review = ImpactReview.objects.get(certificate=a)
-    assert (review.decision, review.reviewer, review.signed_name) == ("no_effect", lead,
-                                                                       "Lev Lead")
+    assert (review.decision, review.reviewer, review.signed_name) == ("no_effect", lead, "Lev Lead")
     a.refresh_from_db()
     assert a.state == Certificate.State.ISSUED
 
-    client.post(url, {"certificate": b.pk, "decision": "revoke",
-                      "reason": "σ near the limit", "password": F.PASSWORD})
+    client.post(
+        url,
+        {
+            "certificate": b.pk,
+            "decision": "revoke",
+            "reason": "σ near the limit",
+            "password": F.PASSWORD,
+        },
+    )
     b.refresh_from_db()
     assert b.state == Certificate.State.REVOKED
     assert "enc-1" in b.revoke_reason and "σ near the limit" in b.revoke_reason
 
-    again = client.post(url, {"certificate": a.pk, "decision": "retest",
-                              "reason": "second thoughts", "password": F.PASSWORD})
+    again = client.post(
+        url,
+        {
+            "certificate": a.pk,
+            "decision": "retest",
+            "reason": "second thoughts",
+            "password": F.PASSWORD,
+        },
+    )
     assert again.status_code == 400 and ImpactReview.objects.count() == 2
 
     page = client.get(url).content.decode()
     assert 'data-to-review="0"' in page and 'data-decision="revoke"' in page
-    events = set(AuditEntry.objects.filter(action=AuditEntry.Action.EVENT)
-                 .values_list("changes__event", flat=True))
+    events = set(
+        AuditEntry.objects.filter(action=AuditEntry.Action.EVENT).values_list(
+            "changes__event", flat=True
+        )
+    )
     assert {"found out of tolerance", "impact review signed", "revoked"} <= events
     assert AuditEntry.objects.filter(model="standards.impactreview").count() == 2
 
 
 def test_a_certificate_outside_the_affected_period_cannot_be_reviewed(traced, lead):
     standard, (before, _a, _b) = traced
-    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=20),
-                                            reason="drift", user=lead)
+    services.standard_mark_out_of_tolerance(
+        standard=standard, since=TODAY - dt.timedelta(days=20), reason="drift", user=lead
+    )
     with pytest.raises(ValidationError) as exc:
-        services.impact_review_record(standard=standard, certificate=before, decision="retest",
-                                      reason="x", reviewer=lead, password=F.PASSWORD)
+        services.impact_review_record(
+            standard=standard,
+            certificate=before,
+            decision="retest",
+            reason="x",
+            reviewer=lead,
+            password=F.PASSWORD,
+        )
     assert exc.value.code == "not_affected"
 
 
 @pytest.mark.parametrize("role", [roles.AUDITOR, roles.MANAGER])
 def test_auditors_and_managers_read_the_review_and_cannot_sign(client, traced, lead, role):
     standard, (_before, a, _b) = traced
-    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=20),
-                                            reason="drift", user=lead)
+    services.standard_mark_out_of_tolerance(
+        standard=standard, since=TODAY - dt.timedelta(days=20), reason="drift", user=lead
+    )
     client.force_login(F.make_user(role=role))
     url = reverse("standards:impact", args=[standard.pk])
     page = client.get(url)
     assert page.status_code == 200 and 'data-form="impact-review"' not in page.content.decode()
-    resp = client.post(url, {"certificate": a.pk, "decision": "no_effect", "reason": "x",
-                             "password": F.PASSWORD})
+    resp = client.post(
+        url, {"certificate": a.pk, "decision": "no_effect", "reason": "x", "password": F.PASSWORD}
+    )
     assert resp.status_code == 403 and not ImpactReview.objects.exists()
 
 
@@ -164,8 +230,12 @@ def test_a_run_in_the_affected_period_cannot_be_certified_again(traced, lead):
     standard, (_before, a, _b) = traced
     ok = {c.code: c.ok for c in certification_conditions(run=a.run, tolerance=a.tolerance)}
     assert ok["reference_standard"] is True
-    services.standard_mark_out_of_tolerance(standard=standard, since=TODAY - dt.timedelta(days=20),
-                                            reason="drift", user=lead)
-    bad = [c for c in certification_conditions(run=a.run, tolerance=a.tolerance)
-           if c.code == "reference_standard"]
+    services.standard_mark_out_of_tolerance(
+        standard=standard, since=TODAY - dt.timedelta(days=20), reason="drift", user=lead
+    )
+    bad = [
+        c
+        for c in certification_conditions(run=a.run, tolerance=a.tolerance)
+        if c.code == "reference_standard"
+    ]
     assert [c.ok for c in bad] == [False] and "enc-1" in bad[0].message

@@ -26,11 +26,15 @@ WRITERS = {roles.QA_LEAD, roles.ADMIN}
 
 @pytest.fixture
 def standard(lead):
-    s = services.standard_create(code="enc-9", name="encoder", serial="E-9",
-                                 bench=F.make_bench(), user=lead)
-    services.standard_calibration_record(standard=s, user=lead,
-                                         calibrated_on=TODAY - dt.timedelta(days=10),
-                                         due_on=TODAY + dt.timedelta(days=355))
+    s = services.standard_create(
+        code="enc-9", name="encoder", serial="E-9", bench=F.make_bench(), user=lead
+    )
+    services.standard_calibration_record(
+        standard=s,
+        user=lead,
+        calibrated_on=TODAY - dt.timedelta(days=10),
+        due_on=TODAY + dt.timedelta(days=355),
+    )
     return s
 
 
@@ -52,10 +56,10 @@ def test_each_role_reaches_exactly_its_standard_pages(client, standard, role):
 def test_non_leads_cannot_record_or_mark(client, standard, role):
     client.force_login(F.make_user(role=role))
     url = reverse("standards:standard_detail", args=[standard.pk])
-    r1 = client.post(url, {"action": "out_of_tolerance", "since": TODAY.isoformat(),
-                           "reason": "x"})
-    r2 = client.post(reverse("standards:standard_create"), {"code": "x", "name": "x",
-                                                           "kind": "instrument"})
+    r1 = client.post(url, {"action": "out_of_tolerance", "since": TODAY.isoformat(), "reason": "x"})
+    r2 = client.post(
+        reverse("standards:standard_create"), {"code": "x", "name": "x", "kind": "instrument"}
+    )
     assert (r1.status_code, r2.status_code) == (403, 403)
     standard.refresh_from_db()
     assert standard.out_of_tolerance_since is None and ReferenceStandard.objects.count() == 1
@@ -65,17 +69,32 @@ def test_non_leads_cannot_record_or_mark(client, standard, role):
 def test_a_lead_registers_a_standard_and_uploads_its_certificate(client, lead):
     client.force_login(lead)
     bench = F.make_bench()
-    resp = client.post(reverse("standards:standard_create"), {
-        "code": "tilt-3", "name": "reference inclinometer", "serial": "T-3",
-        "kind": "bench_reference", "bench": bench.pk})
+    resp = client.post(
+        reverse("standards:standard_create"),
+        {
+            "code": "tilt-3",
+            "name": "reference inclinometer",
+            "serial": "T-3",
+            "kind": "bench_reference",
+            "bench": bench.pk,
+        },
+    )
     standard = ReferenceStandard.objects.get(code="tilt-3")
     assert resp["Location"] == reverse("standards:standard_detail", args=[standard.pk])
     body = b"certificate scan"
-    resp = client.post(resp["Location"], {
-        "action": "calibration", "certificate_number": "VN-12", "issuer": "VNIIM",
-        "calibrated_on": TODAY.isoformat(), "due_on": (TODAY + dt.timedelta(days=365)).isoformat(),
-        "uncertainty_deg": "0.01", "uncertainty_k": "2",
-        "file": F.uploaded("VN-12.pdf", body)})
+    resp = client.post(
+        resp["Location"],
+        {
+            "action": "calibration",
+            "certificate_number": "VN-12",
+            "issuer": "VNIIM",
+            "calibrated_on": TODAY.isoformat(),
+            "due_on": (TODAY + dt.timedelta(days=365)).isoformat(),
+            "uncertainty_deg": "0.01",
+            "uncertainty_k": "2",
+            "file": F.uploaded("VN-12.pdf", body),
+        },
+    )
     assert resp.status_code == 302
     cal = StandardCalibration.objects.get(standard=standard)
     # Truth: hashlib of the uploaded bytes.
@@ -83,9 +102,15 @@ def test_a_lead_registers_a_standard_and_uploads_its_certificate(client, lead):
     page = client.get(resp["Location"]).content.decode()
     assert "VN-12" in page and cal.file_sha256[:12] in page
     # A certificate that falls due before it was done is refused on the form.
-    bad = client.post(resp["Location"], {
-        "action": "calibration", "calibrated_on": TODAY.isoformat(),
-        "due_on": (TODAY - dt.timedelta(days=1)).isoformat(), "uncertainty_k": "2"})
+    bad = client.post(
+        resp["Location"],
+        {
+            "action": "calibration",
+            "calibrated_on": TODAY.isoformat(),
+            "due_on": (TODAY - dt.timedelta(days=1)).isoformat(),
+            "uncertainty_k": "2",
+        },
+    )
     assert bad.status_code == 400 and StandardCalibration.objects.count() == 1
 
 
@@ -96,10 +121,10 @@ def test_the_lists_cost_the_same_queries_with_more_standards(client, standard, l
     with CaptureQueriesContext(connection) as one:
         assert client.get(url).status_code == 200
     for i in range(3):
-        more = services.standard_create(code=f"more-{i}", name="x", kind="instrument",
-                                        user=lead)
-        services.standard_calibration_record(standard=more, user=lead,
-                                             due_on=TODAY + dt.timedelta(days=3))
+        more = services.standard_create(code=f"more-{i}", name="x", kind="instrument", user=lead)
+        services.standard_calibration_record(
+            standard=more, user=lead, due_on=TODAY + dt.timedelta(days=3)
+        )
     with CaptureQueriesContext(connection) as four:
         html = client.get(url).content.decode()
     assert "more-2" in html
@@ -107,14 +132,19 @@ def test_the_lists_cost_the_same_queries_with_more_standards(client, standard, l
 
 
 def test_the_run_and_bench_pages_show_the_frozen_reference(
-        client, lead, django_capture_on_commit_callbacks):
+    client, lead, django_capture_on_commit_callbacks
+):
     bench = F.make_bench()
-    standard = services.standard_create(code="enc-7", name="encoder", serial="E-7",
-                                        bench=bench, user=lead)
-    services.standard_calibration_record(standard=standard, user=lead,
-                                         calibrated_on=TODAY - dt.timedelta(days=10),
-                                         due_on=TODAY + dt.timedelta(days=355),
-                                         certificate_number="VN-7")
+    standard = services.standard_create(
+        code="enc-7", name="encoder", serial="E-7", bench=bench, user=lead
+    )
+    services.standard_calibration_record(
+        standard=standard,
+        user=lead,
+        calibrated_on=TODAY - dt.timedelta(days=10),
+        due_on=TODAY + dt.timedelta(days=355),
+        certificate_number="VN-7",
+    )
     with django_capture_on_commit_callbacks(execute=True):
         run, _ = F.make_run(program=F.make_program(bench=bench))
     client.force_login(F.make_user(role=roles.AUDITOR))

@@ -34,9 +34,11 @@ def _days(settings):
 
 @pytest.fixture
 def leads(db):
-    return [F.make_user(role=roles.QA_LEAD, email="lead1@lab.example"),
-            F.make_user(role=roles.QA_LEAD, email="lead2@lab.example"),
-            F.make_user(role=roles.QA_OPERATOR, email="op@lab.example")]
+    return [
+        F.make_user(role=roles.QA_LEAD, email="lead1@lab.example"),
+        F.make_user(role=roles.QA_LEAD, email="lead2@lab.example"),
+        F.make_user(role=roles.QA_OPERATOR, email="op@lab.example"),
+    ]
 
 
 def _bench_due_in(days: int):
@@ -44,8 +46,9 @@ def _bench_due_in(days: int):
     return bench_update(bench=bench, calibration_due=TODAY + dt.timedelta(days=days))
 
 
-@pytest.mark.parametrize(("left", "stage"), [(31, None), (30, 30), (8, 30), (7, 7), (2, 7),
-                                             (1, 1), (0, 1), (-5, 1)])
+@pytest.mark.parametrize(
+    ("left", "stage"), [(31, None), (30, 30), (8, 30), (7, 7), (2, 7), (1, 1), (0, 1), (-5, 1)]
+)
 def test_the_stage_is_the_smallest_lead_day_not_below_the_days_left(left, stage):
     assert stage_for(left, (30, 7, 1)) == stage
 
@@ -61,13 +64,18 @@ def test_each_item_is_reminded_once_per_stage_to_the_leads(leads, mailoutbox):
     far = _bench_due_in(100)
     lead = leads[0]
     standard = services.standard_create(code="enc-r", name="encoder", serial="E-5", user=lead)
-    services.standard_calibration_record(standard=standard, user=lead,
-                                         calibrated_on=TODAY - dt.timedelta(days=340),
-                                         due_on=TODAY + dt.timedelta(days=25))
+    services.standard_calibration_record(
+        standard=standard,
+        user=lead,
+        calibrated_on=TODAY - dt.timedelta(days=340),
+        due_on=TODAY + dt.timedelta(days=25),
+    )
     sent = reminders_send(today=TODAY)
     # Truth: by construction, the bench is at the 7-day stage, the standard at the 30-day one.
     assert {(r.kind, r.object_pk, r.lead_days) for r in sent} == {
-        ("bench", bench.pk, 7), ("standard", standard.pk, 30)}
+        ("bench", bench.pk, 7),
+        ("standard", standard.pk, 30),
+    }
     assert len(mailoutbox) == 2
     assert all(m.to == ["lead1@lab.example", "lead2@lab.example"] for m in mailoutbox)
     subjects = {m.subject for m in mailoutbox}
@@ -76,9 +84,9 @@ def test_each_item_is_reminded_once_per_stage_to_the_leads(leads, mailoutbox):
     assert "https://lab.example/standards/due/" in mailoutbox[0].body
     assert not ReminderSent.objects.filter(object_pk=far.pk, kind="bench").exists()
 
-    assert reminders_send(today=TODAY) == [] and len(mailoutbox) == 2          # same day
-    assert reminders_send(today=TODAY + dt.timedelta(days=1)) == []             # same stage
-    later = reminders_send(today=TODAY + dt.timedelta(days=6))                  # 1 day left
+    assert reminders_send(today=TODAY) == [] and len(mailoutbox) == 2  # same day
+    assert reminders_send(today=TODAY + dt.timedelta(days=1)) == []  # same stage
+    later = reminders_send(today=TODAY + dt.timedelta(days=6))  # 1 day left
     assert [(r.object_pk, r.lead_days) for r in later] == [(bench.pk, 1)]
     assert len(mailoutbox) == 3 and ReminderSent.objects.count() == 3
 

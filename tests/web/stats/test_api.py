@@ -36,8 +36,9 @@ def test_histogram_and_control_chart_take_their_parameters(manager_client, data)
 def test_the_api_agrees_with_the_dashboard(manager_client, world, data):
     d = dashboard(StatsFilter(device_model=world.model.pk))
     q = {"device_model": world.model.pk}
-    assert [b["batch"] for b in manager_client.get(reverse("stats-api-batches"), q).json()] \
-        == [b.batch for b in d.batches]
+    assert [b["batch"] for b in manager_client.get(reverse("stats-api-batches"), q).json()] == [
+        b.batch for b in d.batches
+    ]
     (bench,) = manager_client.get(reverse("stats-api-benches"), q).json()
     assert bench["mean_sigma"] == d.benches[0].mean_sigma
     batch_id = d.batches[0].batch_id
@@ -48,16 +49,25 @@ def test_the_api_agrees_with_the_dashboard(manager_client, world, data):
 def test_bad_parameters_are_refused(manager_client, data):
     assert manager_client.get(reverse("stats-api-summary"), {"bench": 999}).status_code == 400
     assert manager_client.get(reverse("stats-api-histogram"), {"bins": 1}).status_code == 400
-    r = manager_client.get(reverse("stats-api-summary"),
-                           {"date_from": "2025-02-01", "date_to": "2025-01-01"})
+    r = manager_client.get(
+        reverse("stats-api-summary"), {"date_from": "2025-02-01", "date_to": "2025-01-01"}
+    )
     assert r.status_code == 400 and "date_to" in r.json()
 
 
 def test_every_endpoint_is_in_the_schema_with_its_parameters(manager_client, db):
     schema = manager_client.get(reverse("api-schema"), {"format": "json"}).json()
     paths = schema["paths"]
-    for p in ("summary", "capability", "histogram", "control-chart", "benches", "sea-trials",
-              "failures", "batches"):
+    for p in (
+        "summary",
+        "capability",
+        "histogram",
+        "control-chart",
+        "benches",
+        "sea-trials",
+        "failures",
+        "batches",
+    ):
         op = paths[f"/api/v1/stats/{p}/"]["get"]
         names = {prm["name"] for prm in op["parameters"]}
         assert {"device_model", "batch", "bench", "operator", "date_from"} <= names, p

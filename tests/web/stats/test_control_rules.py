@@ -91,7 +91,8 @@ def test_the_figure_draws_warning_lines_and_marks_the_signalling_point(world, se
     p = dashboard_plot_data(dashboard(StatsFilter()))["control"]
     centre, sigma = _zones(series)
     assert (p["lcl_warn"], p["ucl_warn"]) == pytest.approx(
-        (centre - 2 * sigma, centre + 2 * sigma), rel=1e-9)
+        (centre - 2 * sigma, centre + 2 * sigma), rel=1e-9
+    )
     assert [i for i, s in enumerate(p["signal"]) if s] == [OUTLIER]
     assert p["signal"][OUTLIER] == "WE1"
 

@@ -33,8 +33,10 @@ def test_histogram_bins_are_round_and_reach_the_limit(world):
     assert round(mantissa, 9) in {1.0, 2.0, 2.5, 5.0}
     assert h.edges[0] <= 0.21 < h.edges[1]
     assert h.edges[-1] > 0.5  # the σ limit is inside the drawn range
-    assert all(e % h.width == pytest.approx(0, abs=1e-9) or
-               e % h.width == pytest.approx(h.width, abs=1e-9) for e in h.edges)
+    assert all(
+        e % h.width == pytest.approx(0, abs=1e-9) or e % h.width == pytest.approx(h.width, abs=1e-9)
+        for e in h.edges
+    )
 
 
 def test_a_sigma_on_a_bin_edge_goes_to_the_bin_above(world):
@@ -46,9 +48,17 @@ def test_a_sigma_on_a_bin_edge_goes_to_the_bin_above(world):
     assert list(h.counts) == counts.tolist()
 
 
-@pytest.mark.parametrize(("lo", "hi", "bins", "width"), [
-    (0.0, 1.0, 10, 0.1), (0.21, 0.5, 20, 0.02), (0.0, 3.0, 30, 0.1), (1.0, 1.0, 10, 0.1),
-    (0.0, 0.6, 30, 0.02), (0.0, 7.0, 30, 0.25)])
+@pytest.mark.parametrize(
+    ("lo", "hi", "bins", "width"),
+    [
+        (0.0, 1.0, 10, 0.1),
+        (0.21, 0.5, 20, 0.02),
+        (0.0, 3.0, 30, 0.1),
+        (1.0, 1.0, 10, 0.1),
+        (0.0, 0.6, 30, 0.02),
+        (0.0, 7.0, 30, 0.25),
+    ],
+)
 def test_nice_bin_width_rounds_up_to_one_two_or_five(lo, hi, bins, width):
     # Hand-computed: span/bins rounded up to 1, 2, 2.5 or 5 × 10^k.
     assert nice_bin_width(lo, hi, bins) == pytest.approx(width)

@@ -22,7 +22,7 @@ def _csv_tables(text: str) -> dict[str, list[list[str]]]:
         j = i + 2
         while rows[j]:
             j += 1
-        out[title] = [header, *rows[i + 2:j]]
+        out[title] = [header, *rows[i + 2 : j]]
         i = j + 1
     return out
 
@@ -51,7 +51,11 @@ def test_csv_holds_the_dashboards_figures(manager_client, data):
     t = _csv_tables(resp.content.decode("utf-8"))
     s = _kv(t["Devices"])
     assert (int(s["devices"]), int(s["tested"]), int(s["passed"]), int(s["failed"])) == (
-        d.summary.devices, d.summary.tested, d.summary.passed, d.summary.failed)
+        d.summary.devices,
+        d.summary.tested,
+        d.summary.passed,
+        d.summary.failed,
+    )
     assert float(s["pass rate"]) == d.summary.pass_rate
     groups = t["Per device model and profile"]
     cpk = {(r[0], r[1]): float(r[13]) for r in groups[1:] if r[13]}
@@ -71,8 +75,9 @@ def test_csv_follows_the_filter(manager_client, world, data):
     s1, _s2 = data
     q = f"?bench={world.bench.pk}&device_model={world.model.pk}"
     page = manager_client.get(reverse("stats:dashboard") + q)
-    t = _csv_tables(manager_client.get(
-        reverse("stats:dashboard_export", args=["csv"]) + q).content.decode())
+    t = _csv_tables(
+        manager_client.get(reverse("stats:dashboard_export", args=["csv"]) + q).content.decode()
+    )
     assert int(_kv(t["Devices"])["tested"]) == page.context["dash"].summary.tested == 30
     groups = t["Per device model and profile"]
     # Reference: numpy on the 30 σ of bench b1.
@@ -84,12 +89,23 @@ def test_csv_follows_the_filter(manager_client, world, data):
 def test_xlsx_has_a_sheet_per_table_with_numbers(manager_client, world, data):
     page = manager_client.get(reverse("stats:dashboard") + f"?device_model={world.model.pk}")
     d = page.context["dash"]
-    resp = manager_client.get(reverse("stats:dashboard_export", args=["xlsx"])
-                              + f"?device_model={world.model.pk}")
+    resp = manager_client.get(
+        reverse("stats:dashboard_export", args=["xlsx"]) + f"?device_model={world.model.pk}"
+    )
     wb = load_workbook(io.BytesIO(resp.content), read_only=True)
-    assert {"summary", "groups", "histogram", "control_limits", "control_points",
-            "benches", "batches", "failures", "boxes", "sea_trials", "filter"} <= set(
-        wb.sheetnames)
+    assert {
+        "summary",
+        "groups",
+        "histogram",
+        "control_limits",
+        "control_points",
+        "benches",
+        "batches",
+        "failures",
+        "boxes",
+        "sea_trials",
+        "filter",
+    } <= set(wb.sheetnames)
     summary = {r[0]: r[1] for r in wb["summary"].iter_rows(min_row=3, values_only=True)}
     assert summary["tested"] == d.summary.tested == 50
     assert summary["pass rate"] == pytest.approx(d.summary.pass_rate, rel=1e-15)
@@ -105,15 +121,21 @@ def test_batch_and_device_exports_list_their_rows(manager_client, world, data):
     batch = world.batch("E9")
     runs = seed_group(world, [0.3, 0.6], batch=batch)
     world.device(batch)  # pending
-    t = _csv_tables(manager_client.get(
-        reverse("stats:batch_export", args=[batch.pk, "csv"])).content.decode())
+    t = _csv_tables(
+        manager_client.get(reverse("stats:batch_export", args=[batch.pk, "csv"])).content.decode()
+    )
     rows = {r[0]: r for r in t["Devices of the batch"][1:]}
     assert len(rows) == 3
     assert rows[runs[0].device.serial][10] == "pass"
     assert rows[runs[1].device.serial][10] == "fail"
     assert "pending" in {r[10] for r in rows.values()}
-    wb = load_workbook(io.BytesIO(manager_client.get(
-        reverse("stats:device_export", args=[runs[1].device_id, "xlsx"])).content))
+    wb = load_workbook(
+        io.BytesIO(
+            manager_client.get(
+                reverse("stats:device_export", args=[runs[1].device_id, "xlsx"])
+            ).content
+        )
+    )
     (run_row,) = wb["runs"].iter_rows(min_row=3, values_only=True)
     assert run_row[7] == 0.6 and run_row[14] == "fail"
 
@@ -123,7 +145,8 @@ def test_an_unknown_format_is_not_found(manager_client, data):
 
 
 def test_a_bad_filter_is_refused_with_the_reason(manager_client, data):
-    resp = manager_client.get(reverse("stats:dashboard_export", args=["csv"])
-                              + "?date_from=2025-05-01&date_to=2025-04-01")
+    resp = manager_client.get(
+        reverse("stats:dashboard_export", args=["csv"]) + "?date_from=2025-05-01&date_to=2025-04-01"
+    )
     assert resp.status_code == 400
     assert "before the start date" in resp.content.decode()

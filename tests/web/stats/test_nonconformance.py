@@ -29,8 +29,7 @@ def runs(world):
     x = 0.35 + 0.01 * np.resize(CYCLE, 40)
     x[25] += 0.2
     first = seed_group(world, x[:20], batch=world.batch("B1"))
-    second = seed_group(world, x[20:], batch=world.batch("B2"),
-                        start=T0 + dt.timedelta(days=2))
+    second = seed_group(world, x[20:], batch=world.batch("B2"), start=T0 + dt.timedelta(days=2))
     return first + second
 
 
@@ -67,21 +66,29 @@ def test_a_model_without_rules_opens_nothing(world, runs):
 def test_a_qa_lead_sets_the_disposition_with_reason_and_it_is_audited(world, runs):
     (nc,) = nonconformances_from_chart(chart=control_chart(StatsFilter()))
     lead = make_user("lead", "qa_lead")
-    nc = nonconformance_dispose(nonconformance=nc, disposition="retest",
-                                reason="bench b1 re-levelled", user=lead)
+    nc = nonconformance_dispose(
+        nonconformance=nc, disposition="retest", reason="bench b1 re-levelled", user=lead
+    )
     assert (nc.disposition, nc.disposition_by, nc.disposition_reason) == (
-        "retest", lead, "bench b1 re-levelled")
+        "retest",
+        lead,
+        "bench b1 re-levelled",
+    )
     assert nc.disposition_at is not None
-    actions = list(AuditEntry.objects.filter(model="stats.nonconformance", object_pk=str(nc.pk))
-                   .order_by("seq").values_list("action", "actor_id"))
+    actions = list(
+        AuditEntry.objects.filter(model="stats.nonconformance", object_pk=str(nc.pk))
+        .order_by("seq")
+        .values_list("action", "actor_id")
+    )
     assert actions == [("create", None), ("update", lead.pk)]
 
 
 def test_only_leads_dispose_and_a_reason_is_required(world, runs):
     (nc,) = nonconformances_from_chart(chart=control_chart(StatsFilter()))
     with pytest.raises(PermissionDenied):
-        nonconformance_dispose(nonconformance=nc, disposition="scrap", reason="x",
-                               user=make_user("mgr", "manager"))
+        nonconformance_dispose(
+            nonconformance=nc, disposition="scrap", reason="x", user=make_user("mgr", "manager")
+        )
     lead = make_user("lead", "qa_lead")
     with pytest.raises(ValidationError) as e:
         nonconformance_dispose(nonconformance=nc, disposition="scrap", reason=" ", user=lead)
@@ -92,15 +99,17 @@ def test_only_leads_dispose_and_a_reason_is_required(world, runs):
 
 
 def test_a_run_finishing_opens_the_record_after_the_commit(
-        world, django_capture_on_commit_callbacks):
+    world, django_capture_on_commit_callbacks
+):
     x = 0.35 + 0.01 * np.resize(CYCLE, 30)
     x[29] += 0.2  # truth: the last device, beyond 3σ, is the only signal (WE1)
     with django_capture_on_commit_callbacks(execute=True) as callbacks:
         runs = seed_group(world, x[:29], batch=world.batch("B3"))
     assert len(callbacks) == 29 and NonConformance.objects.count() == 0
     with django_capture_on_commit_callbacks(execute=True):  # Celery is eager in tests
-        last = world.run(world.device(world.batch("B4")), float(x[29]),
-                         at=T0 + dt.timedelta(hours=29))
+        last = world.run(
+            world.device(world.batch("B4")), float(x[29]), at=T0 + dt.timedelta(hours=29)
+        )
     (nc,) = NonConformance.objects.all()
     assert (nc.batch.code, nc.rule, nc.first_run_id) == ("B4", "WE1", last.pk)
     assert runs[0].pk != last.pk

@@ -30,16 +30,20 @@ def nc(world):
 @pytest.mark.parametrize("role", roles.ALL_ROLES)
 def test_leads_managers_and_auditors_read_the_pages_operators_do_not(client, nc, role):
     client.force_login(make_user("u-" + role, role))
-    for url in (reverse("stats:nonconformance_list"),
-                reverse("stats:nonconformance", args=[nc.pk])):
+    for url in (
+        reverse("stats:nonconformance_list"),
+        reverse("stats:nonconformance", args=[nc.pk]),
+    ):
         assert client.get(url).status_code == (200 if role in READERS else 403)
 
 
 @pytest.mark.parametrize("role", roles.ALL_ROLES)
 def test_only_qa_leads_post_a_disposition(client, nc, role):
     client.force_login(make_user("u-" + role, role))
-    resp = client.post(reverse("stats:nonconformance", args=[nc.pk]),
-                       {"disposition": "rework", "reason": "re-fit the sensor"})
+    resp = client.post(
+        reverse("stats:nonconformance", args=[nc.pk]),
+        {"disposition": "rework", "reason": "re-fit the sensor"},
+    )
     nc.refresh_from_db()
     if role in (roles.QA_LEAD, roles.ADMIN):
         assert resp.status_code == 302 and nc.disposition == "rework"
@@ -49,8 +53,9 @@ def test_only_qa_leads_post_a_disposition(client, nc, role):
 
 def test_a_disposition_without_reason_is_refused_on_the_page(client, nc):
     client.force_login(make_user("lead", roles.QA_LEAD))
-    resp = client.post(reverse("stats:nonconformance", args=[nc.pk]),
-                       {"disposition": "scrap", "reason": ""})
+    resp = client.post(
+        reverse("stats:nonconformance", args=[nc.pk]), {"disposition": "scrap", "reason": ""}
+    )
     assert resp.status_code == 200
     assert NonConformance.objects.get().disposition == "open"
 
@@ -67,9 +72,14 @@ def test_the_list_costs_the_same_queries_with_five_times_the_records(world, mana
         for i in range(n):
             b = world.batch(f"{prefix}-{i}")
             run = world.run(world.device(b), 0.4)
-            nonconformance_open(batch=b, rule="WE1", first_run=run, description="d",
-                                points=[{"run_id": run.pk, "seq": 1, "serial": "s",
-                                         "sigma_deg": 0.4}], user=world.operator)
+            nonconformance_open(
+                batch=b,
+                rule="WE1",
+                first_run=run,
+                description="d",
+                points=[{"run_id": run.pk, "seq": 1, "serial": "s", "sigma_deg": 0.4}],
+                user=world.operator,
+            )
 
     def queries():
         with CaptureQueriesContext(connection) as q:

@@ -29,15 +29,19 @@ def batch(world):
 def test_the_dashboard_shows_counts_and_pass_rate(manager_client, batch):
     html = manager_client.get(reverse("stats:dashboard")).content.decode()
     # By hand: 4 devices, 3 tested (0.30 and 0.45 pass, 0.62 fails), 1 pending.
-    assert [_figure(html, k) for k in ("devices", "tested", "passed", "failed", "pending")] \
-        == ["4", "3", "2", "1", "1"]
+    assert [_figure(html, k) for k in ("devices", "tested", "passed", "failed", "pending")] == [
+        "4",
+        "3",
+        "2",
+        "1",
+        "1",
+    ]
     assert _figure(html, "pass_rate") == "66.7 %"
     assert reverse("stats:batch", args=[batch[0].pk]) in html
     assert 'id="stats-data"' in html and "plotly.min.js" in html
 
 
-def test_the_batch_page_lists_every_device_with_verdict_and_certificate(manager_client,
-                                                                       batch):
+def test_the_batch_page_lists_every_device_with_verdict_and_certificate(manager_client, batch):
     b, runs = batch
     resp = manager_client.get(reverse("stats:batch", args=[b.pk]))
     detail = resp.context["detail"]
@@ -94,12 +98,13 @@ def test_an_empty_database_gives_an_empty_dashboard(manager_client, db):
 def test_the_batch_table_is_paged_and_keeps_the_filter(manager_client, world, monkeypatch):
     monkeypatch.setattr(views, "BATCHES_PER_PAGE", 2)
     for i in range(5):  # newest first: B5 B4 | B3 B2 | B1
-        seed_group(world, [0.3], batch=world.batch(f"B{i + 1}",
-                                                   produced_on=dt.date(2025, 1, 1 + i)))
+        seed_group(
+            world, [0.3], batch=world.batch(f"B{i + 1}", produced_on=dt.date(2025, 1, 1 + i))
+        )
     url = reverse("stats:dashboard")
 
     def shown(html):
-        table = html[html.index('id="batches"'):]
+        table = html[html.index('id="batches"') :]
         return re.findall(r'/stats/batches/\d+/">(B\d)<', table)
 
     first = manager_client.get(url, {"device_model": world.model.pk}).content.decode()
@@ -111,8 +116,8 @@ def test_the_batch_table_is_paged_and_keeps_the_filter(manager_client, world, mo
     assert shown(last) == ["B1"]
     csv_url = reverse("stats:dashboard_export", args=["csv"])
     assert f'{csv_url}?device_model={world.model.pk}"' in last
-    assert _figure(last, "devices") == "5"        # the figures cover every batch
+    assert _figure(last, "devices") == "5"  # the figures cover every batch
     beyond = manager_client.get(url, {"page": "99"}).content.decode()
-    assert shown(beyond) == ["B1"]                 # past the end: the last page
+    assert shown(beyond) == ["B1"]  # past the end: the last page
     csv = manager_client.get(csv_url, {"device_model": world.model.pk}).content.decode()
     assert all(f"B{i}" in csv for i in range(1, 6))  # the export holds every batch

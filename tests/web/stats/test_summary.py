@@ -20,26 +20,26 @@ def mixed(world):
     b = w.batch("B", model=w.model2)
     d = {f"d{i}": w.device(a) for i in range(1, 11)}
     e = {f"e{i}": w.device(b) for i in range(1, 4)}
-    w.run(d["d1"], 0.30)                                   # pass
+    w.run(d["d1"], 0.30)  # pass
     w.run(d["d2"], 0.70)
-    w.run(d["d2"], 0.40, bench=w.bench2)                   # latest 0.40: pass
+    w.run(d["d2"], 0.40, bench=w.bench2)  # latest 0.40: pass
     w.run(d["d3"], 0.45)
-    w.run(d["d3"], 0.60)                                   # latest 0.60: fail
-    w.run(d["d4"], 0.20, motion_valid=False)               # invalid motion: not counted
-    w.run(d["d4"], None, status=Status.QUEUED)             # → pending
+    w.run(d["d3"], 0.60)  # latest 0.60: fail
+    w.run(d["d4"], 0.20, motion_valid=False)  # invalid motion: not counted
+    w.run(d["d4"], None, status=Status.QUEUED)  # → pending
     # d5: never run → pending
     cert_run = w.run(d["d6"], 0.80)
-    w.certificate(cert_run, "conditional_pass")            # certified run decides: pass
-    w.run(d["d6"], 0.90)                                   # later, but not certified
+    w.certificate(cert_run, "conditional_pass")  # certified run decides: pass
+    w.run(d["d6"], 0.90)  # later, but not certified
     r7 = w.run(d["d7"], 0.30)
     w.certificate(r7, "fail", state=Certificate.State.REVOKED)  # revoked: ignored → pass
     r8 = w.run(d["d8"], 0.30)
-    w.certificate(r8, "fail")                              # issued fail beats σ: fail
-    w.run(d["d9"], None, method=Method.DETERMINISTIC)      # not spectral → pending
-    w.run(d["d10"], None, status=Status.FAILED)            # analysis failed → pending
-    w.run(e["e1"], 1.0, mean=0.2)                          # pass
-    w.run(e["e2"], 1.0, mean=-0.7)                         # |mean| > 0.5: fail
-    w.run(e["e3"], 1.5, profile=w.profile2)                # no tolerance for profile2
+    w.certificate(r8, "fail")  # issued fail beats σ: fail
+    w.run(d["d9"], None, method=Method.DETERMINISTIC)  # not spectral → pending
+    w.run(d["d10"], None, status=Status.FAILED)  # analysis failed → pending
+    w.run(e["e1"], 1.0, mean=0.2)  # pass
+    w.run(e["e2"], 1.0, mean=-0.7)  # |mean| > 0.5: fail
+    w.run(e["e3"], 1.5, profile=w.profile2)  # no tolerance for profile2
     return w, d, e
 
 

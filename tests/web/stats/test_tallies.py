@@ -16,17 +16,23 @@ from .world import T0
 
 
 def _maintained():
-    return sorted(RunTally.objects.values_list(*maintenance.TALLY_COLUMNS),
-                  key=maintenance._tally_key)
+    return sorted(
+        RunTally.objects.values_list(*maintenance.TALLY_COLUMNS), key=maintenance._tally_key
+    )
 
 
 def _filters(world):
     batches = sorted({b for b in RunTally.objects.values_list("batch_id", flat=True) if b})
-    return [StatsFilter(), StatsFilter(device_model=world.model.pk),
-            StatsFilter(device_model=world.model2.pk), StatsFilter(profile=world.profile.pk),
-            StatsFilter(profile=world.profile2.pk), StatsFilter(bench=world.bench2.pk),
-            StatsFilter(device_model=world.model.pk, profile=world.profile.pk),
-            *(StatsFilter(batch=b) for b in batches[:3])]
+    return [
+        StatsFilter(),
+        StatsFilter(device_model=world.model.pk),
+        StatsFilter(device_model=world.model2.pk),
+        StatsFilter(profile=world.profile.pk),
+        StatsFilter(profile=world.profile2.pk),
+        StatsFilter(bench=world.bench2.pk),
+        StatsFilter(device_model=world.model.pk, profile=world.profile.pk),
+        *(StatsFilter(batch=b) for b in batches[:3]),
+    ]
 
 
 def _scanned(f):
@@ -36,8 +42,7 @@ def _scanned(f):
 
 
 def _bench_figures(rows):
-    return [(b.device_model_id, b.profile_id, b.bench_id, b.runs, b.passed, b.failed)
-            for b in rows]
+    return [(b.device_model_id, b.profile_id, b.bench_id, b.runs, b.passed, b.failed) for b in rows]
 
 
 def _assert_exact(world):
@@ -60,60 +65,68 @@ def _assert_exact(world):
 def test_tallies_follow_runs_certificates_devices_and_tolerances(world):
     batch, other = world.batch("A"), world.batch("B", model=world.model2)
     d1, d2, d3 = world.device(batch), world.device(batch), world.device(other)
-    loose = world.device(None)                    # a device without a batch
+    loose = world.device(None)  # a device without a batch
     r1 = world.run(d1, 0.30)
-    world.run(d1, 0.60, bench=world.bench2)       # over the limit: fails
-    world.run(d2, 0.20, motion_valid=False)       # excluded
-    world.run(d2, None, status=Status.RUNNING)    # in progress
-    world.run(d2, None, status=Status.FAILED)     # analysis failed
-    world.run(d3, 1.5, mean=0.7, profile=world.profile)   # mean over its limit
-    world.run(d3, 1.0, profile=world.profile2)    # no tolerance
+    world.run(d1, 0.60, bench=world.bench2)  # over the limit: fails
+    world.run(d2, 0.20, motion_valid=False)  # excluded
+    world.run(d2, None, status=Status.RUNNING)  # in progress
+    world.run(d2, None, status=Status.FAILED)  # analysis failed
+    world.run(d3, 1.5, mean=0.7, profile=world.profile)  # mean over its limit
+    world.run(d3, 1.0, profile=world.profile2)  # no tolerance
     world.run(loose, 0.25, profile=world.profile2)
     world.run(loose, 0.35, bench=world.bench2, at=T0 + dt.timedelta(days=2))
     _assert_exact(world)
     assert RunTally.objects.filter(batch=None).exists()
 
-    cert = world.certificate(r1, "fail")          # the certificate's verdict, not σ's
+    cert = world.certificate(r1, "fail")  # the certificate's verdict, not σ's
     _assert_exact(world)
-    cert.state, cert.revoked_at, cert.revoke_reason = (Certificate.State.REVOKED,
-                                                       cert.issued_at, "wrong serial")
-    cert.save()                                   # revoked: σ against the tolerance again
+    cert.state, cert.revoked_at, cert.revoke_reason = (
+        Certificate.State.REVOKED,
+        cert.issued_at,
+        "wrong serial",
+    )
+    cert.save()  # revoked: σ against the tolerance again
     _assert_exact(world)
     invalid = world.run(d2, 0.28, motion_valid=False, at=T0 + dt.timedelta(days=30))
-    world.certificate(invalid, "pass")            # an issued certificate makes it count
+    world.certificate(invalid, "pass")  # an issued certificate makes it count
     _assert_exact(world)
 
     running = BenchRun.objects.get(device=d2, status=Status.RUNNING)
     running.status, running.sigma_deg, running.mean_deg = Status.DONE, 0.45, 0.0
-    running.save()                                # analysis finished: now counts
+    running.save()  # analysis finished: now counts
     _assert_exact(world)
     extra = world.run(d3, 1.2, profile=world.profile)
-    extra.delete()                                # a deleted run leaves the tallies
+    extra.delete()  # a deleted run leaves the tallies
     _assert_exact(world)
 
     d1.batch = other
-    d1.save()                                     # moved batch: both batches rewritten
+    d1.save()  # moved batch: both batches rewritten
     _assert_exact(world)
     d2.device_model = world.model2
-    d2.save()                                     # another model: other tolerances apply
+    d2.save()  # another model: other tolerances apply
     _assert_exact(world)
     loose.batch = batch
-    loose.save()                                  # from no batch into one
+    loose.save()  # from no batch into one
     _assert_exact(world)
     assert not RunTally.objects.filter(batch=None).exists()
 
-    tighter = Tolerance.objects.create(device_model=world.model, profile=world.profile,
-                                       name="IN-1 roll, tighter", sigma_limit_deg=0.26)
-    _assert_exact(world)                          # the newest tolerance decides
+    tighter = Tolerance.objects.create(
+        device_model=world.model,
+        profile=world.profile,
+        name="IN-1 roll, tighter",
+        sigma_limit_deg=0.26,
+    )
+    _assert_exact(world)  # the newest tolerance decides
     tighter.sigma_factor = 0.5
     tighter.save()
     _assert_exact(world)
     tighter.active = False
-    tighter.save()                                # inactive: the older one again
+    tighter.save()  # inactive: the older one again
     _assert_exact(world)
-    Tolerance.objects.create(device_model=world.model2, profile=world.profile2,
-                             name="MC-2 roll 6", sigma_limit_deg=1.1)
-    _assert_exact(world)                          # no tolerance → a verdict
+    Tolerance.objects.create(
+        device_model=world.model2, profile=world.profile2, name="MC-2 roll 6", sigma_limit_deg=1.1
+    )
+    _assert_exact(world)  # no tolerance → a verdict
     tighter.delete()
     _assert_exact(world)
 
@@ -140,8 +153,11 @@ def test_an_operator_or_date_filter_reads_the_runs(world):
     batch = world.batch("F")
     world.run(world.device(batch), 0.3, operator=world.operator2)
     world.run(world.device(batch), 0.4)
-    for f in (StatsFilter(operator=world.operator2.pk), StatsFilter(date_from=T0.date()),
-              StatsFilter(date_to=T0.date())):
+    for f in (
+        StatsFilter(operator=world.operator2.pk),
+        StatsFilter(date_from=T0.date()),
+        StatsFilter(date_to=T0.date()),
+    ):
         assert not selectors._tallied(f)
     assert selectors.summary(StatsFilter(operator=world.operator2.pk)).runs.total == 1
     assert selectors.summary(StatsFilter()).runs.total == 2

@@ -6,10 +6,20 @@ from django.utils import translation
 from dynerr_web.stats.templatetags.stats_ui import num, percent
 
 
-@pytest.mark.parametrize(("value", "digits", "text"), [
-    (0.36, 3, "0.360"), (0.0123456, 3, "0.0123"), (1.2, 3, "1.20"), (0.99961, 3, "1.00"),
-    (123.456, 3, "123"), (-0.0456, 2, "-0.046"), (0.0, 3, "0.00"), (None, 3, "—"),
-    (float("nan"), 3, "—")])
+@pytest.mark.parametrize(
+    ("value", "digits", "text"),
+    [
+        (0.36, 3, "0.360"),
+        (0.0123456, 3, "0.0123"),
+        (1.2, 3, "1.20"),
+        (0.99961, 3, "1.00"),
+        (123.456, 3, "123"),
+        (-0.0456, 2, "-0.046"),
+        (0.0, 3, "0.00"),
+        (None, 3, "—"),
+        (float("nan"), 3, "—"),
+    ],
+)
 def test_num_keeps_significant_figures_and_trailing_zeros(value, digits, text):
     assert num(value, digits) == text
 

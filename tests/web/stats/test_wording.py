@@ -55,8 +55,10 @@ def test_dashboard_writes_the_tolerance_like_the_certificate(manager_client, wor
 
 def test_russian_dashboard_plot_data_has_decimal_commas(manager_client, world, k2):
     with translation.override("ru"):
-        page = manager_client.get(reverse("stats:dashboard") + f"?device_model={world.model.pk}",
-                                  HTTP_ACCEPT_LANGUAGE="ru")
+        page = manager_client.get(
+            reverse("stats:dashboard") + f"?device_model={world.model.pk}",
+            HTTP_ACCEPT_LANGUAGE="ru",
+        )
     data = page.context["plot_data"]
     assert data["separators"] == ", "
     assert "0,500°" in data["limit_short"]
@@ -75,9 +77,11 @@ def test_one_point_device_chart_carries_its_date(world):
 
 
 def test_xlsx_has_number_formats_frozen_headings_widths_and_a_device_sheet(
-        manager_client, world, k2):
-    resp = manager_client.get(reverse("stats:dashboard_export", args=["xlsx"])
-                              + f"?device_model={world.model.pk}")
+    manager_client, world, k2
+):
+    resp = manager_client.get(
+        reverse("stats:dashboard_export", args=["xlsx"]) + f"?device_model={world.model.pk}"
+    )
     wb = load_workbook(io.BytesIO(resp.content))
     groups = wb["groups"]
     assert groups.freeze_panes == "A3"

@@ -45,102 +45,198 @@ class World:
         self._seq = itertools.count(1)
         self.operator = make_user("op", "qa_operator")
         self.operator2 = make_user("op2", "qa_operator")
-        incl = DeviceType.objects.create(code="incl", name="Inclinometer", kind="inclinometer",
-                                         quantity="roll")
-        comp = DeviceType.objects.create(code="comp", name="Compass", kind="magnetic_compass",
-                                         quantity="heading")
+        incl = DeviceType.objects.create(
+            code="incl", name="Inclinometer", kind="inclinometer", quantity="roll"
+        )
+        comp = DeviceType.objects.create(
+            code="comp", name="Compass", kind="magnetic_compass", quantity="heading"
+        )
         self.model = DeviceModel.objects.create(device_type=incl, manufacturer="Acme", name="IN-1")
-        self.model2 = DeviceModel.objects.create(device_type=comp, manufacturer="Acme",
-                                                 name="MC-2")
+        self.model2 = DeviceModel.objects.create(device_type=comp, manufacturer="Acme", name="MC-2")
         self.bench = self._bench("b1")
         self.bench2 = self._bench("b2")
         self.profile = self._profile("roll-4")
         self.profile2 = self._profile("roll-6")
         self.tolerance = Tolerance.objects.create(
-            device_model=self.model, profile=self.profile, name="IN-1 roll", sigma_limit_deg=0.5)
+            device_model=self.model, profile=self.profile, name="IN-1 roll", sigma_limit_deg=0.5
+        )
         self.tolerance2 = Tolerance.objects.create(
-            device_model=self.model2, profile=self.profile, name="MC-2 roll",
-            sigma_limit_deg=2.0, mean_limit_deg=0.5)
+            device_model=self.model2,
+            profile=self.profile,
+            name="MC-2 roll",
+            sigma_limit_deg=2.0,
+            mean_limit_deg=0.5,
+        )
 
     def _bench(self, code: str) -> Bench:
         return Bench.objects.create(
-            code=code, name=code, axis="roll", max_angle_deg=30, max_rate_dps=20,
-            max_accel_dps2=50, f_min_hz=0.02, f_max_hz=1.0, reference_sensor="encoder",
-            calibration_due=dt.date(2030, 1, 1))
+            code=code,
+            name=code,
+            axis="roll",
+            max_angle_deg=30,
+            max_rate_dps=20,
+            max_accel_dps2=50,
+            f_min_hz=0.02,
+            f_max_hz=1.0,
+            reference_sensor="encoder",
+            calibration_due=dt.date(2030, 1, 1),
+        )
 
     def _profile(self, family: str) -> SeaStateProfile:
         return SeaStateProfile.objects.create(
-            family=family, name=family, axis="roll", source="parametric",
-            spectrum={"f": [0.1, 0.2], "G": [1.0, 1.0]}, band_lo_hz=0.05, band_hi_hz=0.5,
-            sigma_deg=3.0)
+            family=family,
+            name=family,
+            axis="roll",
+            source="parametric",
+            spectrum={"f": [0.1, 0.2], "G": [1.0, 1.0]},
+            band_lo_hz=0.05,
+            band_hi_hz=0.5,
+            sigma_deg=3.0,
+        )
 
-    def batch(self, code: str, model: DeviceModel | None = None,
-              produced_on: dt.date | None = None) -> ProductionBatch:
-        return ProductionBatch.objects.create(device_model=model or self.model, code=code,
-                                              produced_on=produced_on)
+    def batch(
+        self, code: str, model: DeviceModel | None = None, produced_on: dt.date | None = None
+    ) -> ProductionBatch:
+        return ProductionBatch.objects.create(
+            device_model=model or self.model, code=code, produced_on=produced_on
+        )
 
-    def device(self, batch: ProductionBatch | None = None,
-               model: DeviceModel | None = None) -> Device:
+    def device(
+        self, batch: ProductionBatch | None = None, model: DeviceModel | None = None
+    ) -> Device:
         model = model or (batch.device_model if batch else self.model)
-        return Device.objects.create(device_model=model, batch=batch,
-                                     serial=f"S{next(self._serial):05d}")
+        return Device.objects.create(
+            device_model=model, batch=batch, serial=f"S{next(self._serial):05d}"
+        )
 
-    def run(self, device: Device, sigma: float | None, *, mean: float = 0.0,
-            at: dt.datetime | None = None, bench: Bench | None = None,
-            profile: SeaStateProfile | None = None, operator: User | None = None,
-            status: str = Status.DONE, method: str = Method.SPECTRAL,
-            motion_valid: bool | None = True, bench_in_calibration: bool | None = True,
-            band_split: tuple[float, float, float] | None = None,
-            findings: list[str] | None = None) -> BenchRun:
+    def run(
+        self,
+        device: Device,
+        sigma: float | None,
+        *,
+        mean: float = 0.0,
+        at: dt.datetime | None = None,
+        bench: Bench | None = None,
+        profile: SeaStateProfile | None = None,
+        operator: User | None = None,
+        status: str = Status.DONE,
+        method: str = Method.SPECTRAL,
+        motion_valid: bool | None = True,
+        bench_in_calibration: bool | None = True,
+        band_split: tuple[float, float, float] | None = None,
+        findings: list[str] | None = None,
+    ) -> BenchRun:
         """A run; ``at`` defaults to one hour after the previous run made here."""
         seq = next(self._seq)
         run = BenchRun.objects.create(
-            device=device, bench=bench or self.bench, profile=profile or self.profile,
-            method=method, operator=operator or self.operator,
-            tested_at=at or T0 + dt.timedelta(hours=seq), status=status,
-            motion_valid=motion_valid, bench_in_calibration=bench_in_calibration,
-            sigma_deg=sigma, mean_deg=mean if sigma is not None else None)
+            device=device,
+            bench=bench or self.bench,
+            profile=profile or self.profile,
+            method=method,
+            operator=operator or self.operator,
+            tested_at=at or T0 + dt.timedelta(hours=seq),
+            status=status,
+            motion_valid=motion_valid,
+            bench_in_calibration=bench_in_calibration,
+            sigma_deg=sigma,
+            mean_deg=mean if sigma is not None else None,
+        )
         if band_split is not None or findings is not None:
-            summary = {"sigma_deg": sigma, "mean_deg": mean,
-                       "findings": findings or [f"finding of run {run.pk}"]}
+            summary = {
+                "sigma_deg": sigma,
+                "mean_deg": mean,
+                "findings": findings or [f"finding of run {run.pk}"],
+            }
             if band_split is not None:
                 summary["bands"] = bands(*band_split)
             AnalysisResult.objects.create(
-                run=run, analysis_version="test", params={}, sigma_deg=sigma, mean_deg=mean,
-                rms_deg=(sigma**2 + mean**2) ** 0.5, sigma_time_deg=sigma,
-                sigma_ci_low_deg=sigma * 0.9, sigma_ci_high_deg=sigma * 1.1, dof=40, n=1000,
-                fs_hz=10, duration_s=900, summary=summary, content_sha256="0" * 64)
+                run=run,
+                analysis_version="test",
+                params={},
+                sigma_deg=sigma,
+                mean_deg=mean,
+                rms_deg=(sigma**2 + mean**2) ** 0.5,
+                sigma_time_deg=sigma,
+                sigma_ci_low_deg=sigma * 0.9,
+                sigma_ci_high_deg=sigma * 1.1,
+                dof=40,
+                n=1000,
+                fs_hz=10,
+                duration_s=900,
+                summary=summary,
+                content_sha256="0" * 64,
+            )
         return run
 
-    def certificate(self, run: BenchRun, verdict: str, *,
-                    state: str = Certificate.State.ISSUED, tolerance: Tolerance | None = None,
-                    issued_at: dt.datetime | None = None) -> Certificate:
+    def certificate(
+        self,
+        run: BenchRun,
+        verdict: str,
+        *,
+        state: str = Certificate.State.ISSUED,
+        tolerance: Tolerance | None = None,
+        issued_at: dt.datetime | None = None,
+    ) -> Certificate:
         n = next(self._seq)
         issued_at = issued_at or (run.tested_at + dt.timedelta(days=1))
         revoked = state == Certificate.State.REVOKED
         return Certificate.objects.create(
-            run=run, tolerance=tolerance or self.tolerance, state=state,
-            number=f"T-{n:05d}", year=2025, seq=n, verdict=verdict, prepared_by=self.operator,
-            signed_at=issued_at, issued_at=issued_at, pdf_sha256="a" * 64,
-            signature_hash="b" * 64, revoked_at=issued_at if revoked else None,
-            revoke_reason="wrong serial" if revoked else "")
+            run=run,
+            tolerance=tolerance or self.tolerance,
+            state=state,
+            number=f"T-{n:05d}",
+            year=2025,
+            seq=n,
+            verdict=verdict,
+            prepared_by=self.operator,
+            signed_at=issued_at,
+            issued_at=issued_at,
+            pdf_sha256="a" * 64,
+            signature_hash="b" * 64,
+            revoked_at=issued_at if revoked else None,
+            revoke_reason="wrong serial" if revoked else "",
+        )
 
-    def sea_trial(self, model: DeviceModel, profile: SeaStateProfile, sigma: float,
-                  status: str = Status.DONE) -> SeaTrialReference:
+    def sea_trial(
+        self, model: DeviceModel, profile: SeaStateProfile, sigma: float, status: str = Status.DONE
+    ) -> SeaTrialReference:
         return SeaTrialReference.objects.create(
-            name=f"trial {sigma}", device_model=model, vessel="RV Test", axis="roll",
-            reference_instrument="FOG INS", trial_date=dt.date(2024, 9, 1), profile=profile,
-            status=status, sigma_deg=sigma, mean_deg=0.0)
+            name=f"trial {sigma}",
+            device_model=model,
+            vessel="RV Test",
+            axis="roll",
+            reference_instrument="FOG INS",
+            trial_date=dt.date(2024, 9, 1),
+            profile=profile,
+            status=status,
+            sigma_deg=sigma,
+            mean_deg=0.0,
+        )
 
 
-def seed_group(world: World, sigmas, *, batch=None, bench=None, profile=None, means=None,
-               start: dt.datetime | None = None) -> list[BenchRun]:
+def seed_group(
+    world: World,
+    sigmas,
+    *,
+    batch=None,
+    bench=None,
+    profile=None,
+    means=None,
+    start: dt.datetime | None = None,
+) -> list[BenchRun]:
     """One device per σ, one run each, tested an hour apart in the order given."""
     batch = batch or world.batch(f"G{next(world._seq):04d}")
     start = start or T0
     runs = []
     for i, s in enumerate(sigmas):
-        runs.append(world.run(world.device(batch), float(s),
-                              mean=0.0 if means is None else float(means[i]),
-                              at=start + dt.timedelta(hours=i), bench=bench, profile=profile))
+        runs.append(
+            world.run(
+                world.device(batch),
+                float(s),
+                mean=0.0 if means is None else float(means[i]),
+                at=start + dt.timedelta(hours=i),
+                bench=bench,
+                profile=profile,
+            )
+        )
     return runs

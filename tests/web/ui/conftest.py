@@ -38,26 +38,36 @@ def make_series(*, device, bench, operator) -> DeterministicSeries:
     files = []
     with tempfile.TemporaryDirectory() as tmp:
         for amp, per in ((5.0, 5.0), (5.0, 7.0)):
-            run = simulate.simulate_harmonic(dev, amplitude_deg=amp, period_s=per, fs=20.0,
-                                             duration_s=10 * per, seed=3)
+            run = simulate.simulate_harmonic(
+                dev, amplitude_deg=amp, period_s=per, fs=20.0, duration_s=10 * per, seed=3
+            )
             path = simulate.write_csv(run, Path(tmp) / f"A{amp:g}_T{per:g}.csv")
             files.append(F.uploaded(path.name, path.read_bytes()))
-    return deterministic_series_create(device=device, bench=bench, operator=operator,
-                                       files=files)
+    return deterministic_series_create(device=device, bench=bench, operator=operator, files=files)
 
 
 def make_trial(*, device, program, profile, user) -> SeaTrialReference:
     """A sea trial: the simulated run written as a reference CSV and a device NMEA log."""
     sim = F.simulated_run(program=program, seed=5)
     with tempfile.TemporaryDirectory() as tmp:
-        info = simulate.write_pair(sim, Path(tmp) / "seapath.csv", Path(tmp) / "device.nmea",
-                                   clock_offset_s=0.0)
+        info = simulate.write_pair(
+            sim, Path(tmp) / "seapath.csv", Path(tmp) / "device.nmea", clock_offset_s=0.0
+        )
         ref = F.uploaded("seapath.csv", Path(info["bench_path"]).read_bytes())
         dev = F.uploaded("device.nmea", Path(info["device_path"]).read_bytes())
-    return sea_trial_create(name="Trial 1", device_model=device.device_model, device=device,
-                            vessel="RV Test", axis="roll", reference_instrument="FOG INS",
-                            trial_date=device.batch.produced_on, reference_log=ref,
-                            device_log=dev, profile=profile, user=user)
+    return sea_trial_create(
+        name="Trial 1",
+        device_model=device.device_model,
+        device=device,
+        vessel="RV Test",
+        axis="roll",
+        reference_instrument="FOG INS",
+        trial_date=device.batch.produced_on,
+        reference_log=ref,
+        device_log=dev,
+        profile=profile,
+        user=user,
+    )
 
 
 @pytest.fixture
@@ -73,6 +83,15 @@ def world(db, django_capture_on_commit_callbacks) -> World:
     run.refresh_from_db()
     series.refresh_from_db()
     trial.refresh_from_db()
-    return World(qa=qa, batch=batch, device=device, bench=program.bench,
-                 profile=program.profile, program=program, run=run, sim=sim, series=series,
-                 trial=trial)
+    return World(
+        qa=qa,
+        batch=batch,
+        device=device,
+        bench=program.bench,
+        profile=program.profile,
+        program=program,
+        run=run,
+        sim=sim,
+        series=series,
+        trial=trial,
+    )

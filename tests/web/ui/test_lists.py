@@ -25,21 +25,27 @@ def auditor(client, user_factory):
 def _runs(world, n=3):
     runs = [world.run]
     for _k in range(n - 1):
-        run, _ = F.make_run(program=world.program, device=F.make_device(batch=world.batch),
-                            operator=world.qa, sim=world.sim)
+        run, _ = F.make_run(
+            program=world.program,
+            device=F.make_device(batch=world.batch),
+            operator=world.qa,
+            sim=world.sim,
+        )
         runs.append(run)
     # Distinct σ and test dates so the orders are known (the truth: sorted() of the values).
     for k, run in enumerate(runs):
         BenchRun.objects.filter(pk=run.pk).update(
             sigma_deg=[0.3, 0.1, 0.2][k % 3] + k,
-            tested_at=timezone.make_aware(dt.datetime(2026, 3, 1 + 10 * k, 12)))
+            tested_at=timezone.make_aware(dt.datetime(2026, 3, 1 + 10 * k, 12)),
+        )
     return runs
 
 
 def test_runs_sort_by_sigma_both_ways_with_the_header_saying_so(world, auditor):
     runs = _runs(world)
-    sigmas = sorted(BenchRun.objects.filter(pk__in=[r.pk for r in runs])
-                    .values_list("sigma_deg", flat=True))
+    sigmas = sorted(
+        BenchRun.objects.filter(pk__in=[r.pk for r in runs]).values_list("sigma_deg", flat=True)
+    )
     url = reverse("benchruns:run_list")
     up = auditor.get(url, {"sort": "sigma"})
     assert [r.sigma_deg for r in up.context["runs"]] == sigmas
@@ -68,9 +74,10 @@ def test_a_bad_filter_value_is_named_on_the_page_and_the_others_still_apply(worl
 
 
 def test_an_empty_range_and_an_unknown_sort_key_are_named(world, auditor):
-    resp = auditor.get(reverse("benchruns:run_list"),
-                       {"tested_from": "2026-04-01", "tested_to": "2026-03-01",
-                        "sort": "colour"})
+    resp = auditor.get(
+        reverse("benchruns:run_list"),
+        {"tested_from": "2026-04-01", "tested_to": "2026-03-01", "sort": "colour"},
+    )
     html = resp.content.decode()
     assert "The date range ends before it starts." in html
     assert "The list cannot be sorted by “colour”" in html
@@ -79,19 +86,26 @@ def test_an_empty_range_and_an_unknown_sort_key_are_named(world, auditor):
 def test_devices_batches_benches_and_models_sort_by_their_columns(world, auditor):
     for serial in ("Z-9", "A-1", "M-5"):
         F.make_device(batch=world.batch, serial=serial)
-    serials = [d.serial for d in auditor.get(reverse("devices:device_list"),
-                                              {"sort": "-serial"}).context["devices"]]
+    serials = [
+        d.serial
+        for d in auditor.get(reverse("devices:device_list"), {"sort": "-serial"}).context["devices"]
+    ]
     assert serials == sorted(serials, reverse=True)
     for code in ("zz-bench", "aa-bench"):
         F.make_bench(code=code)
-    codes = [b.code for b in auditor.get(reverse("benches:bench_list"),
-                                         {"sort": "bench"}).context["benches"]]
+    codes = [
+        b.code
+        for b in auditor.get(reverse("benches:bench_list"), {"sort": "bench"}).context["benches"]
+    ]
     assert codes == sorted(codes)
     F.make_batch(device_model=world.device.device_model, code="0-first")
-    batches = [b.code for b in auditor.get(reverse("devices:batch_list"),
-                                           {"sort": "batch"}).context["batches"]]
+    batches = [
+        b.code
+        for b in auditor.get(reverse("devices:batch_list"), {"sort": "batch"}).context["batches"]
+    ]
     assert batches == sorted(batches)
     models = auditor.get(reverse("devices:model_list"), {"sort": "-devices"}).context[
-        "device_models"]
+        "device_models"
+    ]
     counts = [m.n_devices for m in models]
     assert counts == sorted(counts, reverse=True)

@@ -138,8 +138,18 @@ def test_a_user_without_a_role_is_refused_everywhere(world, client, user_factory
 @pytest.mark.parametrize("role", [roles.AUDITOR, roles.MANAGER])
 def test_readers_posts_are_refused_and_change_nothing(world, client, user_factory, role):
     client.force_login(user_factory(role=role))
-    models = (BenchRun, DeterministicSeries, RawFile, SeaTrialReference, SeaStateProfile,
-              BenchProgram, Device, DeviceModel, ProductionBatch, Bench)
+    models = (
+        BenchRun,
+        DeterministicSeries,
+        RawFile,
+        SeaTrialReference,
+        SeaStateProfile,
+        BenchProgram,
+        Device,
+        DeviceModel,
+        ProductionBatch,
+        Bench,
+    )
     before = {m: m.objects.count() for m in models}
     audit_before = AuditEntry.objects.count()
     for url in _writes(world):
@@ -152,26 +162,32 @@ def test_readers_posts_are_refused_and_change_nothing(world, client, user_factor
 @pytest.mark.parametrize("role", [roles.AUDITOR, roles.MANAGER])
 def test_readers_see_no_write_buttons(world, client, user_factory, role):
     client.force_login(user_factory(role=role))
-    pages = [reverse("home"), reverse("benchruns:run_list"),
-             reverse("devices:device_detail", args=[world.device.pk]),
-             reverse("seastates:profile_list"),
-             reverse("seastates:profile_detail", args=[world.profile.pk]),
-             reverse("seastates:program_detail", args=[world.program.pk]),
-             reverse("references:trial_list"),
-             reverse("references:trial_detail", args=[world.trial.pk])]
-    write_links = [reverse("benchruns:run_new"), reverse("benchruns:series_new"),
-                   reverse("references:trial_new"), reverse("seastates:profile_new"),
-                   reverse("seastates:program_new", args=[world.profile.pk]),
-                   reverse("seastates:profile_new_version", args=[world.profile.pk]),
-                   reverse("references:trial_derive", args=[world.trial.pk])]
+    pages = [
+        reverse("home"),
+        reverse("benchruns:run_list"),
+        reverse("devices:device_detail", args=[world.device.pk]),
+        reverse("seastates:profile_list"),
+        reverse("seastates:profile_detail", args=[world.profile.pk]),
+        reverse("seastates:program_detail", args=[world.program.pk]),
+        reverse("references:trial_list"),
+        reverse("references:trial_detail", args=[world.trial.pk]),
+    ]
+    write_links = [
+        reverse("benchruns:run_new"),
+        reverse("benchruns:series_new"),
+        reverse("references:trial_new"),
+        reverse("seastates:profile_new"),
+        reverse("seastates:program_new", args=[world.profile.pk]),
+        reverse("seastates:profile_new_version", args=[world.profile.pk]),
+        reverse("references:trial_derive", args=[world.trial.pk]),
+    ]
     for url in pages:
         html = client.get(url).content.decode()
         for link in write_links:
             assert f'href="{link}' not in html and f'action="{link}' not in html, (url, link)
 
 
-def test_qa_sees_the_upload_buttons_and_only_leads_the_profile_ones(world, client,
-                                                                   user_factory):
+def test_qa_sees_the_upload_buttons_and_only_leads_the_profile_ones(world, client, user_factory):
     derive = f'action="{reverse("references:trial_derive", args=[world.trial.pk])}"'
     new_profile = f'href="{reverse("seastates:profile_new")}"'
     trial = reverse("references:trial_detail", args=[world.trial.pk])

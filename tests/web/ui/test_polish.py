@@ -28,7 +28,6 @@ def test_the_sigma_column_is_never_one_that_gives_way_on_a_phone(world, client, 
     client.force_login(user_factory(role=roles.AUDITOR))
     html = client.get(reverse("benchruns:run_list")).content.decode()
     head = re.search(r'data-table="runs">\s*<thead>(.*?)</thead>', html, re.S).group(1)
-    sigma_th = re.search(r"<th([^>]*)><a class=\"sort\" href=\"\?sort=sigma\">σ, °</a></th>",
-                         head)
+    sigma_th = re.search(r"<th([^>]*)><a class=\"sort\" href=\"\?sort=sigma\">σ, °</a></th>", head)
     assert sigma_th and "opt" not in sigma_th.group(1)
     assert '<th class="opt">Operator</th>' in head

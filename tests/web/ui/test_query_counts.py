@@ -76,8 +76,9 @@ def _grow(w) -> None:
 
 
 @pytest.mark.parametrize("role", [roles.QA_LEAD, roles.MANAGER, roles.AUDITOR])
-def test_page_query_counts_do_not_grow_with_rows(world, client, user_factory, role,
-                                                 django_assert_max_num_queries):
+def test_page_query_counts_do_not_grow_with_rows(
+    world, client, user_factory, role, django_assert_max_num_queries
+):
     client.force_login(user_factory(role=role))
     pages = _pages(world)
     before = {url: _queries(client, url) for url in pages}
@@ -87,8 +88,9 @@ def test_page_query_counts_do_not_grow_with_rows(world, client, user_factory, ro
             assert client.get(url).status_code == 200
 
 
-def test_registry_forms_query_counts_do_not_grow_with_rows(world, client, user_factory,
-                                                           django_assert_max_num_queries):
+def test_registry_forms_query_counts_do_not_grow_with_rows(
+    world, client, user_factory, django_assert_max_num_queries
+):
     client.force_login(user_factory(role=roles.QA_LEAD))
     pages = _lead_pages(world)
     before = {url: _queries(client, url) for url in pages}

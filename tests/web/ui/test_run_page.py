@@ -163,7 +163,8 @@ def test_a_queued_run_polls_its_status(client, media_root):
 def test_a_failed_run_shows_its_error_and_no_figures(client, media_root):
     run, _ = F.make_run()
     BenchRun.objects.filter(pk=run.pk).update(
-        status=Status.FAILED, error="run.csv: record too short for a 0.01 Hz resolution")
+        status=Status.FAILED, error="run.csv: record too short for a 0.01 Hz resolution"
+    )
     client.force_login(run.operator)
     html = client.get(reverse("benchruns:run_detail", args=[run.pk])).content.decode()
     assert "data-run-error" in html and "record too short" in html

@@ -35,16 +35,23 @@ def program():
 
 
 def _form(program, device, log, **extra):
-    data = {"device": device.pk, "bench": program.bench.pk, "program": program.pk,
-            "estimator": "blackman-tukey", "heading": "auto", "log": log}
+    data = {
+        "device": device.pk,
+        "bench": program.bench.pk,
+        "program": program.pk,
+        "estimator": "blackman-tukey",
+        "heading": "auto",
+        "log": log,
+    }
     data.update(extra)
     return data
 
 
 def test_the_preview_shows_the_first_rows_columns_and_units(qa_client, program, media_root):
     sim = F.simulated_run(program=program)
-    resp = qa_client.post(reverse("benchruns:run_preview"),
-                          {"file": F.simulated_csv(sim), "role": "log"}, **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:run_preview"), {"file": F.simulated_csv(sim), "role": "log"}, **XHR
+    )
     assert resp.status_code == 200
     body = resp.json()
     assert body["ok"] is True
@@ -61,8 +68,11 @@ def test_the_preview_shows_the_first_rows_columns_and_units(qa_client, program, 
 
 
 def test_the_preview_refuses_a_bad_file_with_the_line_and_stores_nothing(qa_client, media_root):
-    resp = qa_client.post(reverse("benchruns:run_preview"),
-                          {"file": F.uploaded("broken.csv", BAD_ROWS), "role": "log"}, **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:run_preview"),
+        {"file": F.uploaded("broken.csv", BAD_ROWS), "role": "log"},
+        **XHR,
+    )
     assert resp.status_code == 400
     body = resp.json()
     assert body["ok"] is False
@@ -76,10 +86,12 @@ def test_the_preview_needs_post(qa_client):
 
 
 def test_a_bad_log_on_confirm_shows_the_readers_message_and_stores_nothing(
-        qa_client, program, media_root):
+    qa_client, program, media_root
+):
     device = F.make_device()
-    resp = qa_client.post(reverse("benchruns:run_new"),
-                          _form(program, device, F.uploaded("broken.csv", BAD_ROWS)))
+    resp = qa_client.post(
+        reverse("benchruns:run_new"), _form(program, device, F.uploaded("broken.csv", BAD_ROWS))
+    )
     assert resp.status_code == 200  # the form again, with the message
     html = resp.content.decode()
     assert "broken.csv, line 4" in html
@@ -89,8 +101,11 @@ def test_a_bad_log_on_confirm_shows_the_readers_message_and_stores_nothing(
 
 def test_a_bad_log_through_the_script_gets_field_errors_as_json(qa_client, program, media_root):
     device = F.make_device()
-    resp = qa_client.post(reverse("benchruns:run_new"),
-                          _form(program, device, F.uploaded("broken.csv", BAD_ROWS)), **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:run_new"),
+        _form(program, device, F.uploaded("broken.csv", BAD_ROWS)),
+        **XHR,
+    )
     assert resp.status_code == 400
     errors = resp.json()["errors"]
     assert any("line 4" in m for m in errors["log"])
@@ -108,12 +123,14 @@ def test_a_run_needs_a_program_or_a_profile(qa_client, program):
 
 
 def test_a_confirmed_upload_is_queued_then_analysed_to_the_analytic_sigma(
-        qa_client, program, django_capture_on_commit_callbacks):
+    qa_client, program, django_capture_on_commit_callbacks
+):
     device = F.make_device()
     sim = F.simulated_run(program=program)
     with django_capture_on_commit_callbacks(execute=True):
-        resp = qa_client.post(reverse("benchruns:run_new"),
-                              _form(program, device, F.simulated_csv(sim)), **XHR)
+        resp = qa_client.post(
+            reverse("benchruns:run_new"), _form(program, device, F.simulated_csv(sim)), **XHR
+        )
     assert resp.status_code == 201
     body = resp.json()
     run = BenchRun.objects.get(pk=body["id"])
@@ -130,8 +147,9 @@ def test_a_confirmed_upload_is_queued_then_analysed_to_the_analytic_sigma(
 def test_without_javascript_the_upload_redirects_to_the_run(qa_client, program):
     device = F.make_device()
     sim = F.simulated_run(program=program)
-    resp = qa_client.post(reverse("benchruns:run_new"), _form(program, device,
-                                                              F.simulated_csv(sim)))
+    resp = qa_client.post(
+        reverse("benchruns:run_new"), _form(program, device, F.simulated_csv(sim))
+    )
     run = BenchRun.objects.get()
     assert resp.status_code == 302
     assert resp["Location"] == reverse("benchruns:run_detail", args=[run.pk])
@@ -147,8 +165,14 @@ def test_the_form_preselects_the_device_from_the_query(qa_client, program):
 def _harmonic(amp: float, per: float) -> tuple[str, bytes]:
     from analysis import simulate
 
-    run = simulate.simulate_harmonic(simulate.make_device("inclinometer"), amplitude_deg=amp,
-                                     period_s=per, fs=20.0, duration_s=6 * per, seed=1)
+    run = simulate.simulate_harmonic(
+        simulate.make_device("inclinometer"),
+        amplitude_deg=amp,
+        period_s=per,
+        fs=20.0,
+        duration_s=6 * per,
+        seed=1,
+    )
     buf = io.StringIO()
     buf.write("time_s,reference_deg,device_deg\n")
     for t, x, y in zip(run.t, run.x, run.y, strict=True):
@@ -157,7 +181,8 @@ def _harmonic(amp: float, per: float) -> tuple[str, bytes]:
 
 
 def test_a_deterministic_series_takes_one_zip_of_harmonic_logs(
-        qa_client, django_capture_on_commit_callbacks):
+    qa_client, django_capture_on_commit_callbacks
+):
     device = F.make_device()
     bench = F.make_bench()
     archive = io.BytesIO()
@@ -167,9 +192,11 @@ def test_a_deterministic_series_takes_one_zip_of_harmonic_logs(
             zf.writestr(name, content)
     upload = F.uploaded("series.zip", archive.getvalue())
     with django_capture_on_commit_callbacks(execute=True):
-        resp = qa_client.post(reverse("benchruns:series_new"),
-                              {"device": device.pk, "bench": bench.pk, "heading": "auto",
-                               "files": [upload]}, **XHR)
+        resp = qa_client.post(
+            reverse("benchruns:series_new"),
+            {"device": device.pk, "bench": bench.pk, "heading": "auto", "files": [upload]},
+            **XHR,
+        )
     assert resp.status_code == 201, resp.content
     series = DeterministicSeries.objects.get(pk=resp.json()["id"])
     assert series.status == Status.DONE
@@ -183,9 +210,11 @@ def test_a_deterministic_series_takes_several_files(qa_client):
     device = F.make_device()
     bench = F.make_bench()
     files = [F.uploaded(*_harmonic(5.0, per)) for per in (5.0, 7.0)]
-    resp = qa_client.post(reverse("benchruns:series_new"),
-                          {"device": device.pk, "bench": bench.pk, "heading": "auto",
-                           "files": files}, **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:series_new"),
+        {"device": device.pk, "bench": bench.pk, "heading": "auto", "files": files},
+        **XHR,
+    )
     assert resp.status_code == 201, resp.content
     assert DeterministicSeries.objects.get().runs.count() == 2
 
@@ -194,9 +223,11 @@ def test_a_series_with_a_bad_file_stores_nothing(qa_client, media_root):
     device = F.make_device()
     bench = F.make_bench()
     files = [F.uploaded(*_harmonic(5.0, 5.0)), F.uploaded("A5_T7.csv", BAD_ROWS)]
-    resp = qa_client.post(reverse("benchruns:series_new"),
-                          {"device": device.pk, "bench": bench.pk, "heading": "auto",
-                           "files": files}, **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:series_new"),
+        {"device": device.pk, "bench": bench.pk, "heading": "auto", "files": files},
+        **XHR,
+    )
     assert resp.status_code == 400
     assert any("A5_T7.csv" in m and "line 4" in m for m in resp.json()["errors"]["files"])
     assert DeterministicSeries.objects.count() == 0 and RawFile.objects.count() == 0

@@ -21,8 +21,11 @@ def _ru(client, user):
 
 @pytest.mark.django_db
 def test_the_russian_run_page_keeps_english_notes_in_the_technical_block(world, client):
-    html = _ru(client, world.qa).get(
-        reverse("benchruns:run_detail", args=[world.run.pk])).content.decode()
+    html = (
+        _ru(client, world.qa)
+        .get(reverse("benchruns:run_detail", args=[world.run.pk]))
+        .content.decode()
+    )
     summary = world.run.result.summary
     notes = [str(n) for n in summary.get("notes") or []]
     assert notes, "the simulated run's analysis writes notes"
@@ -40,8 +43,11 @@ def test_the_russian_run_page_keeps_english_notes_in_the_technical_block(world, 
 @pytest.mark.django_db
 def test_the_russian_sea_trial_page_labels_the_alignment_notes_as_technical(world, client):
     trial = world.trial
-    html = _ru(client, world.qa).get(
-        reverse("references:trial_detail", args=[trial.pk])).content.decode()
+    html = (
+        _ru(client, world.qa)
+        .get(reverse("references:trial_detail", args=[trial.pk]))
+        .content.decode()
+    )
     notes = [str(n) for n in (trial.summary or {}).get("pair", {}).get("notes") or []]
     if not notes:
         pytest.skip("this trial's pair has no alignment notes")

@@ -56,9 +56,13 @@ def test_the_run_page_speaks_russian(world, client):
     client.cookies["django_language"] = "ru"
     html = client.get(reverse("benchruns:run_detail", args=[world.run.pk])).content.decode()
     assert '<html lang="ru">' in html
-    for phrase in ("Погрешность в динамическом режиме", "СКО σ (спектральное)",
-                   "Спектральная плотность погрешности", "Корреляционная функция погрешности",
-                   "Исходные файлы"):
+    for phrase in (
+        "Погрешность в динамическом режиме",
+        "СКО σ (спектральное)",
+        "Спектральная плотность погрешности",
+        "Корреляционная функция погрешности",
+        "Исходные файлы",
+    ):
         assert phrase in html, phrase
     assert "Power spectral density of the error" not in html
     # Numbers in the Russian format: a decimal comma.

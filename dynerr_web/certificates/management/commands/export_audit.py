@@ -8,8 +8,10 @@ from dynerr_web.core.models import AuditEntry
 
 
 class Command(BaseCommand):
-    help = ("Write the audit trail as CSV or JSON. A JSON export of the whole trail can be "
-            "checked later without the database: manage.py verify_audit_chain --file F.")
+    help = (
+        "Write the audit trail as CSV or JSON. A JSON export of the whole trail can be "
+        "checked later without the database: manage.py verify_audit_chain --file F."
+    )
 
     def add_arguments(self, parser):
         parser.add_argument("--format", choices=("csv", "json"), default="json")
@@ -33,7 +35,15 @@ class Command(BaseCommand):
             with open(o["output"], "w", encoding="utf-8", newline="") as fh:
                 for chunk in chunks:
                     fh.write(chunk)
-        audit_record(action=AuditEntry.Action.EVENT, model="core.auditentry", object_pk="*",
-                     object_repr="audit trail export",
-                     changes={"event": "export", "format": o["format"], "via": "command",
-                              "filters": filters})
+        audit_record(
+            action=AuditEntry.Action.EVENT,
+            model="core.auditentry",
+            object_pk="*",
+            object_repr="audit trail export",
+            changes={
+                "event": "export",
+                "format": o["format"],
+                "via": "command",
+                "filters": filters,
+            },
+        )

@@ -15,24 +15,33 @@ from dynerr_web.core.capture import unreconciled_changes
 
 
 class Command(BaseCommand):
-    help = ("Recompute every audit entry's hash, link and MAC, from the first entry (or in a "
-            "JSON export with --file), and compare with the published heads. Exits 1 and "
-            "lists the entries when the chain is broken, rewritten or truncated.")
+    help = (
+        "Recompute every audit entry's hash, link and MAC, from the first entry (or in a "
+        "JSON export with --file), and compare with the published heads. Exits 1 and "
+        "lists the entries when the chain is broken, rewritten or truncated."
+    )
 
     def add_arguments(self, parser):
-        parser.add_argument("--head", default="",
-                            help="Head hash recorded earlier: the last entry must carry it.")
-        parser.add_argument("--file", default="",
-                            help="Check a JSON export (manage.py export_audit --format json) "
-                                 "instead of the database.")
-        parser.add_argument("--heads-dir", default="",
-                            help="Folder of signed head files (default AUDIT_HEAD_DIR).")
-        parser.add_argument("--no-published", action="store_true",
-                            help="Do not compare with published heads (files, certificates).")
+        parser.add_argument(
+            "--head", default="", help="Head hash recorded earlier: the last entry must carry it."
+        )
+        parser.add_argument(
+            "--file",
+            default="",
+            help="Check a JSON export (manage.py export_audit --format json) "
+            "instead of the database.",
+        )
+        parser.add_argument(
+            "--heads-dir", default="", help="Folder of signed head files (default AUDIT_HEAD_DIR)."
+        )
+        parser.add_argument(
+            "--no-published",
+            action="store_true",
+            help="Do not compare with published heads (files, certificates).",
+        )
         parser.add_argument("--limit", type=int, default=50, help="Problems listed at most.")
 
-    def handle(self, *args, head="", file="", heads_dir="", no_published=False, limit=50,
-               **opts):
+    def handle(self, *args, head="", file="", heads_dir="", no_published=False, limit=50, **opts):
         if file:
             try:
                 data = json.loads(Path(file).read_text(encoding="utf-8"))
@@ -43,14 +52,20 @@ class Command(BaseCommand):
             except ValueError as exc:
                 raise CommandError(f"{file}: {exc}") from exc
         else:
-            report = verify_chain_report(expect_head=head or None, limit=limit,
-                                         published=not no_published,
-                                         head_dir=heads_dir or None)
+            report = verify_chain_report(
+                expect_head=head or None,
+                limit=limit,
+                published=not no_published,
+                head_dir=heads_dir or None,
+            )
             pending = unreconciled_changes()
             if pending:
-                report.add(f"{len(pending)} database change(s) of audited tables have no audit "
-                           f"entry (bulk or raw SQL writes, first: {pending[0].describe()}); "
-                           "manage.py reconcile_audit_capture records them", limit)
+                report.add(
+                    f"{len(pending)} database change(s) of audited tables have no audit "
+                    f"entry (bulk or raw SQL writes, first: {pending[0].describe()}); "
+                    "manage.py reconcile_audit_capture records them",
+                    limit,
+                )
         if report.ok:
             self.stdout.write(self.style.SUCCESS(report.summary()))
             return

@@ -28,8 +28,11 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument("--role", default="dynerr_app", help="role name (default dynerr_app)")
-        parser.add_argument("--password-file", default="",
-                            help="file holding the role's password (a compose secret)")
+        parser.add_argument(
+            "--password-file",
+            default="",
+            help="file holding the role's password (a compose secret)",
+        )
         parser.add_argument("--schema", default="public")
 
     def handle(self, *args, role, password_file, schema, **opts):
@@ -52,11 +55,15 @@ class Command(BaseCommand):
         with transaction.atomic(), connection.cursor() as cur:
             cur.execute("SELECT 1 FROM pg_roles WHERE rolname = %s", [role])
             if cur.fetchone() is None:
-                cur.execute(f'CREATE ROLE "{role}" LOGIN NOSUPERUSER NOCREATEDB NOCREATEROLE '
-                            "NOINHERIT NOREPLICATION NOBYPASSRLS")
+                cur.execute(
+                    f'CREATE ROLE "{role}" LOGIN NOSUPERUSER NOCREATEDB NOCREATEROLE '
+                    "NOINHERIT NOREPLICATION NOBYPASSRLS"
+                )
             else:
-                cur.execute(f'ALTER ROLE "{role}" LOGIN NOSUPERUSER NOCREATEDB NOCREATEROLE '
-                            "NOINHERIT NOREPLICATION NOBYPASSRLS")
+                cur.execute(
+                    f'ALTER ROLE "{role}" LOGIN NOSUPERUSER NOCREATEDB NOCREATEROLE '
+                    "NOINHERIT NOREPLICATION NOBYPASSRLS"
+                )
             if password is not None:
                 cur.execute(f'ALTER ROLE "{role}" PASSWORD %s', [password])
             cur.execute("SELECT current_database()")
@@ -79,5 +86,7 @@ class Command(BaseCommand):
                 cur.execute(sql)
             cur.execute("SELECT count(*) FROM pg_tables WHERE schemaname = %s", [schema])
             n = cur.fetchone()[0]
-        self.stdout.write(f"role {role}: SELECT/INSERT/UPDATE/DELETE on {n} tables of {schema} "
-                          f"in {db} (no TRUNCATE, no DDL){'; password set' if password else ''}")
+        self.stdout.write(
+            f"role {role}: SELECT/INSERT/UPDATE/DELETE on {n} tables of {schema} "
+            f"in {db} (no TRUNCATE, no DDL){'; password set' if password else ''}"
+        )

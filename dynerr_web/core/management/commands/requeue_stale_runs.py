@@ -13,9 +13,13 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument(
-            "--older-than", type=float, default=None, metavar="SECONDS",
+            "--older-than",
+            type=float,
+            default=None,
+            metavar="SECONDS",
             help=f"running for longer than this (default DYNERR_STALE_RUN_SECONDS = "
-                 f"{settings.DYNERR_STALE_RUN_SECONDS})")
+            f"{settings.DYNERR_STALE_RUN_SECONDS})",
+        )
 
     def handle(self, *args, older_than=None, **opts):
         n = requeue_stale_jobs(older_than_s=older_than)

@@ -28,36 +28,61 @@ class Command(BaseCommand):
 
     def add_arguments(self, parser):
         parser.add_argument("addrport", nargs="?", default="127.0.0.1:8000")
-        parser.add_argument("--concurrency", type=int, default=1,
-                            help="worker processes (default 1)")
-        parser.add_argument("--no-beat", action="store_true",
-                            help="do not embed the beat scheduler in the worker")
-        parser.add_argument("--debug", action="store_true",
-                            help="Django's DEBUG pages (off by default: a demo shows the "
-                                 "lab's own 403/404 pages, never a debug traceback)")
+        parser.add_argument(
+            "--concurrency", type=int, default=1, help="worker processes (default 1)"
+        )
+        parser.add_argument(
+            "--no-beat", action="store_true", help="do not embed the beat scheduler in the worker"
+        )
+        parser.add_argument(
+            "--debug",
+            action="store_true",
+            help="Django's DEBUG pages (off by default: a demo shows the "
+            "lab's own 403/404 pages, never a debug traceback)",
+        )
 
     def handle(self, *args, addrport, concurrency, no_beat, debug=False, **opts):
         if settings.CELERY_TASK_ALWAYS_EAGER:
-            raise CommandError("CELERY_TASK_ALWAYS_EAGER is on: there would be nothing for the "
-                               "worker to do. Unset it (DYNERR_ENV=dev).")
+            raise CommandError(
+                "CELERY_TASK_ALWAYS_EAGER is on: there would be nothing for the "
+                "worker to do. Unset it (DYNERR_ENV=dev)."
+            )
         var = settings.VAR_DIR
         var.mkdir(parents=True, exist_ok=True)
         base = str(settings.BASE_DIR)
-        env = dict(os.environ, DYNERR_ENV=settings.DYNERR_ENV,
-                   DJANGO_SETTINGS_MODULE=os.environ.get("DJANGO_SETTINGS_MODULE",
-                                                         "dynerr_web.settings"),
-                   PYTHONPATH=os.pathsep.join(p for p in (base, os.environ.get("PYTHONPATH"))
-                                              if p))
+        env = dict(
+            os.environ,
+            DYNERR_ENV=settings.DYNERR_ENV,
+            DJANGO_SETTINGS_MODULE=os.environ.get("DJANGO_SETTINGS_MODULE", "dynerr_web.settings"),
+            PYTHONPATH=os.pathsep.join(p for p in (base, os.environ.get("PYTHONPATH")) if p),
+        )
         # DEBUG only when asked (--debug, or DEBUG=true in the environment); static files
         # are then served by WhiteNoise from STATIC_ROOT (make run collects them first).
         env["DEBUG"] = "true" if debug else os.environ.get("DEBUG", "false")
-        worker_cmd = [sys.executable, "-m", "celery", "-A", "dynerr_web", "worker",
-                      "--loglevel=INFO", f"--concurrency={concurrency}", "--without-gossip",
-                      "--without-mingle", "--without-heartbeat", "-n", "local@%h"]
+        worker_cmd = [
+            sys.executable,
+            "-m",
+            "celery",
+            "-A",
+            "dynerr_web",
+            "worker",
+            "--loglevel=INFO",
+            f"--concurrency={concurrency}",
+            "--without-gossip",
+            "--without-mingle",
+            "--without-heartbeat",
+            "-n",
+            "local@%h",
+        ]
         if not no_beat:
             worker_cmd += ["--beat", f"--schedule={var / 'celerybeat-schedule'}"]
-        server_cmd = [sys.executable, str(settings.BASE_DIR / "manage.py"), "runserver",
-                      addrport, "--noreload"]
+        server_cmd = [
+            sys.executable,
+            str(settings.BASE_DIR / "manage.py"),
+            "runserver",
+            addrport,
+            "--noreload",
+        ]
         # Nothing runs yet, so whatever is "running" lost its worker with the last session.
         n = requeue_stale_jobs(older_than_s=0)
         if n:
@@ -67,8 +92,11 @@ class Command(BaseCommand):
         # "control" folder under the working directory, which must not land in the checkout.
         worker = subprocess.Popen(worker_cmd, env=env, cwd=var)  # noqa: S603
         server = subprocess.Popen(server_cmd, env=env, cwd=var)  # noqa: S603
-        self.stdout.write(self.style.SUCCESS(
-            f"dynerr on http://{addrport}/ (worker pid {worker.pid}); Ctrl-C stops both"))
+        self.stdout.write(
+            self.style.SUCCESS(
+                f"dynerr on http://{addrport}/ (worker pid {worker.pid}); Ctrl-C stops both"
+            )
+        )
         procs = {"worker": worker, "server": server}
 
         def _stop(signum, frame):

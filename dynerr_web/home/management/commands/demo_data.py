@@ -123,14 +123,17 @@ class Command(BaseCommand):
     help = "Load demonstration data made by the simulator (idempotent)."
 
     def add_arguments(self, parser):
-        parser.add_argument("--quiet-users", action="store_true",
-                            help="do not print the demo users and password")
+        parser.add_argument(
+            "--quiet-users", action="store_true", help="do not print the demo users and password"
+        )
 
     def handle(self, *args, **opts):
         if settings.DYNERR_ENV == "prod":
             # It makes (or resets to the demo password) accounts named admin, lead, …
-            raise CommandError("demo_data makes accounts with a known password; it does not "
-                               "run with DYNERR_ENV=prod (use dev for a demonstration).")
+            raise CommandError(
+                "demo_data makes accounts with a known password; it does not "
+                "run with DYNERR_ENV=prod (use dev for a demonstration)."
+            )
         t0 = time.monotonic()
         self.password = os.environ.get("DYNERR_DEMO_PASSWORD", DEMO_PASSWORD_DEFAULT)
         self.tmp = Path(tempfile.mkdtemp(prefix="dynerr-demo-"))
@@ -147,10 +150,13 @@ class Command(BaseCommand):
             celery_app.conf.task_always_eager = eager
             trace_log.setLevel(level)
             shutil.rmtree(self.tmp, ignore_errors=True)
-        self.stdout.write(self.style.SUCCESS(
-            f"demo data ready in {time.monotonic() - t0:.1f} s: {Device.objects.count()} "
-            f"devices, {BenchRun.objects.count()} runs, {SeaTrialReference.objects.count()} "
-            "sea trials"))
+        self.stdout.write(
+            self.style.SUCCESS(
+                f"demo data ready in {time.monotonic() - t0:.1f} s: {Device.objects.count()} "
+                f"devices, {BenchRun.objects.count()} runs, {SeaTrialReference.objects.count()} "
+                "sea trials"
+            )
+        )
         if not opts["quiet_users"]:
             self.stdout.write(f"Demo users (password: {self.password}):")
             for username, role, *_ in USERS:
@@ -177,8 +183,13 @@ class Command(BaseCommand):
         out = {}
         for username, role, first, last in USERS:
             user, created = User.objects.get_or_create(
-                username=username, defaults={"first_name": first, "last_name": last,
-                                             "email": f"{username}@dynerr.example"})
+                username=username,
+                defaults={
+                    "first_name": first,
+                    "last_name": last,
+                    "email": f"{username}@dynerr.example",
+                },
+            )
             if created or not user.check_password(self.password):
                 user.set_password(self.password)
                 user.save()
@@ -193,62 +204,97 @@ class Command(BaseCommand):
     def _devices(self) -> dict[str, DeviceModel]:
         types = {}
         for code, name, kind, quantity in TYPES:
-            types[code] = (DeviceType.objects.filter(code=code).first()
-                           or device_type_create(code=code, name=name, kind=kind,
-                                                 quantity=quantity, user=self.lead))
+            types[code] = DeviceType.objects.filter(code=code).first() or device_type_create(
+                code=code, name=name, kind=kind, quantity=quantity, user=self.lead
+            )
         models = {}
         for type_code, maker, name, desc in MODELS:
-            models[type_code] = (
-                DeviceModel.objects.filter(manufacturer=maker, name=name).first()
-                or device_model_create(device_type=types[type_code], manufacturer=maker,
-                                       name=name, description=desc,
-                                       resolution_deg=RESOLUTIONS.get(name), user=self.lead))
+            models[type_code] = DeviceModel.objects.filter(
+                manufacturer=maker, name=name
+            ).first() or device_model_create(
+                device_type=types[type_code],
+                manufacturer=maker,
+                name=name,
+                description=desc,
+                resolution_deg=RESOLUTIONS.get(name),
+                user=self.lead,
+            )
         by_name = {m.name: m for m in models.values()}
         for code, model_name, n, prefix, produced in BATCHES:
             model = by_name[model_name]
-            batch = (ProductionBatch.objects.filter(code=code).first()
-                     or batch_create(device_model=model, code=code, produced_on=produced,
-                                     user=self.lead))
+            batch = ProductionBatch.objects.filter(code=code).first() or batch_create(
+                device_model=model, code=code, produced_on=produced, user=self.lead
+            )
             for i in range(1, n + 1):
                 serial = f"{prefix}{i:03d}"
                 if not Device.objects.filter(device_model=model, serial=serial).exists():
-                    device_create(device_model=model, serial=serial, batch=batch,
-                                  firmware="1.4.2" if i % 2 else "1.5.0",
-                                  received_on=produced + dt.timedelta(days=30), user=self.lead)
+                    device_create(
+                        device_model=model,
+                        serial=serial,
+                        batch=batch,
+                        firmware="1.4.2" if i % 2 else "1.5.0",
+                        received_on=produced + dt.timedelta(days=30),
+                        user=self.lead,
+                    )
         return models
 
     def _benches(self) -> dict[str, Bench]:
         today = timezone.localdate()
         spec = {
             "roll-1": {
-                "name": "Roll bench No. 1", "axis": "roll", "max_angle_deg": 30.0,
-                "max_rate_dps": 40.0, "max_accel_dps2": 120.0, "f_min_hz": 0.01,
-                "f_max_hz": 2.0, "reference_sensor": "Renishaw RESOLUTE encoder, 0.0005°",
+                "name": "Roll bench No. 1",
+                "axis": "roll",
+                "max_angle_deg": 30.0,
+                "max_rate_dps": 40.0,
+                "max_accel_dps2": 120.0,
+                "f_min_hz": 0.01,
+                "f_max_hz": 2.0,
+                "reference_sensor": "Renishaw RESOLUTE encoder, 0.0005°",
                 "calibration_certificate": "CAL-2025-114",
                 # certificate: U = 0.002° (k = 2), scale ±0.05 %, time stamps ±2 ms
-                "ref_uncertainty_deg": 0.002, "ref_uncertainty_k": 2.0,
-                "ref_scale_error": 0.0005, "timing_uncertainty_s": 0.002,
+                "ref_uncertainty_deg": 0.002,
+                "ref_uncertainty_k": 2.0,
+                "ref_scale_error": 0.0005,
+                "timing_uncertainty_s": 0.002,
                 "calibrated_on": today - dt.timedelta(days=120),
-                "calibration_due": today + dt.timedelta(days=245)},
+                "calibration_due": today + dt.timedelta(days=245),
+            },
             "yaw-1": {
-                "name": "Yaw bench No. 1", "axis": "yaw", "max_angle_deg": 180.0,
-                "max_rate_dps": 30.0, "max_accel_dps2": 60.0, "f_min_hz": 0.005,
-                "f_max_hz": 1.0, "reference_sensor": "Heidenhain RCN 8380 encoder, 0.0001°",
+                "name": "Yaw bench No. 1",
+                "axis": "yaw",
+                "max_angle_deg": 180.0,
+                "max_rate_dps": 30.0,
+                "max_accel_dps2": 60.0,
+                "f_min_hz": 0.005,
+                "f_max_hz": 1.0,
+                "reference_sensor": "Heidenhain RCN 8380 encoder, 0.0001°",
                 "calibration_certificate": "CAL-2025-087",
-                "ref_uncertainty_deg": 0.001, "ref_uncertainty_k": 2.0,
-                "ref_scale_error": 0.0002, "timing_uncertainty_s": 0.005,
+                "ref_uncertainty_deg": 0.001,
+                "ref_uncertainty_k": 2.0,
+                "ref_scale_error": 0.0002,
+                "timing_uncertainty_s": 0.005,
                 "calibrated_on": today - dt.timedelta(days=200),
-                "calibration_due": today + dt.timedelta(days=165)},
+                "calibration_due": today + dt.timedelta(days=165),
+            },
             "roll-2": {
-                "name": "Roll bench No. 2 (calibration overdue)", "axis": "roll",
-                "max_angle_deg": 20.0, "max_rate_dps": 30.0, "max_accel_dps2": 90.0,
-                "f_min_hz": 0.02, "f_max_hz": 1.5, "reference_sensor": "optical encoder, 0.001°",
+                "name": "Roll bench No. 2 (calibration overdue)",
+                "axis": "roll",
+                "max_angle_deg": 20.0,
+                "max_rate_dps": 30.0,
+                "max_accel_dps2": 90.0,
+                "f_min_hz": 0.02,
+                "f_max_hz": 1.5,
+                "reference_sensor": "optical encoder, 0.001°",
                 "calibration_certificate": "CAL-2024-051",
                 "calibrated_on": today - dt.timedelta(days=420),
-                "calibration_due": today - dt.timedelta(days=55)},
+                "calibration_due": today - dt.timedelta(days=55),
+            },
         }
-        return {code: Bench.objects.filter(code=code).first()
-                or bench_create(code=code, user=self.lead, **kw) for code, kw in spec.items()}
+        return {
+            code: Bench.objects.filter(code=code).first()
+            or bench_create(code=code, user=self.lead, **kw)
+            for code, kw in spec.items()
+        }
 
     def _profiles(self) -> dict[str, SeaStateProfile]:
         out = {}
@@ -261,11 +307,21 @@ class Command(BaseCommand):
             ref = paper_vessel_profile(axis)
             m = ref.meta
             out[axis] = profile_create_parametric(
-                name=f"100-tonne vessel, sea state 3–4 ({axis})", family=family, axis=axis,
-                model=m["model"], hs_m=m["hs_m"], tp_s=m["tp_s"], gamma=m["gamma"],
-                roll_period_s=m["natural_period_s"], damping=m["damping"],
-                slope_coefficient=m["slope_coefficient"], vessel="100-tonne patrol vessel",
-                displacement_t=100.0, band=ref.band, user=self.lead)
+                name=f"100-tonne vessel, sea state 3–4 ({axis})",
+                family=family,
+                axis=axis,
+                model=m["model"],
+                hs_m=m["hs_m"],
+                tp_s=m["tp_s"],
+                gamma=m["gamma"],
+                roll_period_s=m["natural_period_s"],
+                damping=m["damping"],
+                slope_coefficient=m["slope_coefficient"],
+                vessel="100-tonne patrol vessel",
+                displacement_t=100.0,
+                band=ref.band,
+                user=self.lead,
+            )
         return out
 
     def _tolerances(self, models, profiles) -> None:
@@ -275,9 +331,11 @@ class Command(BaseCommand):
         compass: A.382(X) / MSC.116(73) ±1.5° (k = 2), the non-binary rule; gyrocompass:
         ISO 22090-1 ±1.5°·sec φ at the lab's latitude (59.9° N), simple acceptance.
         """
-        plan = {"inclinometer": ("imo-msc363-inclinometer", DecisionRule.GUARDED, None),
-                "magnetic-compass": ("imo-a382-magnetic", DecisionRule.NON_BINARY, None),
-                "gyrocompass": ("iso-22090-1-gyro", DecisionRule.SIMPLE, LAB_LATITUDE_DEG)}
+        plan = {
+            "inclinometer": ("imo-msc363-inclinometer", DecisionRule.GUARDED, None),
+            "magnetic-compass": ("imo-a382-magnetic", DecisionRule.NON_BINARY, None),
+            "gyrocompass": ("iso-22090-1-gyro", DecisionRule.SIMPLE, LAB_LATITUDE_DEG),
+        }
         for type_code, model in models.items():
             axis = "roll" if type_code == "inclinometer" else "yaw"
             profile = profiles[axis]
@@ -285,28 +343,52 @@ class Command(BaseCommand):
                 continue
             preset, rule, latitude = plan[type_code]
             tolerance_create_from_preset(
-                actor=self.lead, preset=preset, device_model=model, profile=profile,
-                decision_rule=rule, latitude_deg=latitude, reason="demo data")
+                actor=self.lead,
+                preset=preset,
+                device_model=model,
+                profile=profile,
+                decision_rule=rule,
+                latitude_deg=latitude,
+                reason="demo data",
+            )
 
     def _programs(self, profiles, benches) -> dict[str, BenchProgram]:
         out = {}
-        for key, axis, bench_code, seed in (("roll", "roll", "roll-1", 2025),
-                                            ("yaw", "yaw", "yaw-1", 2026),
-                                            ("roll-old", "roll", "roll-2", 2027)):
+        for key, axis, bench_code, seed in (
+            ("roll", "roll", "roll-1", 2025),
+            ("yaw", "yaw", "yaw-1", 2026),
+            ("roll-old", "roll", "roll-2", 2027),
+        ):
             code = f"demo-{key}-{seed}"
-            out[key] = (BenchProgram.objects.filter(code=code).first()
-                        or program_create(profile=profiles[axis], bench=benches[bench_code],
-                                          seed=seed, duration_s=DURATION_S, on_exceed="scale",
-                                          user=self.lead, code=code,
-                                          notes="demo program, 15 minutes"))
+            out[key] = BenchProgram.objects.filter(code=code).first() or program_create(
+                profile=profiles[axis],
+                bench=benches[bench_code],
+                seed=seed,
+                duration_s=DURATION_S,
+                on_exceed="scale",
+                user=self.lead,
+                code=code,
+                notes="demo program, 15 minutes",
+            )
         return out
 
     # -- runs -------------------------------------------------------------------------------
-    def _simulated_log(self, program: BenchProgram, device, *, seed: int, name: str,
-                       heading_base: float | None = None):
-        sim = simulate.simulate_run(analysis_program(program), device, fs=FS_HZ, seed=seed,
-                                    **({"base_heading_deg": heading_base}
-                                       if heading_base is not None else {}))
+    def _simulated_log(
+        self,
+        program: BenchProgram,
+        device,
+        *,
+        seed: int,
+        name: str,
+        heading_base: float | None = None,
+    ):
+        sim = simulate.simulate_run(
+            analysis_program(program),
+            device,
+            fs=FS_HZ,
+            seed=seed,
+            **({"base_heading_deg": heading_base} if heading_base is not None else {}),
+        )
         path = simulate.write_csv(sim, self.tmp / name)
         return sim, _upload(path)
 
@@ -314,30 +396,43 @@ class Command(BaseCommand):
         now = timezone.now()
         n = 0
         plan = []
-        for i, dev in enumerate(Device.objects.filter(device_model=models["inclinometer"])
-                                .order_by("serial")):
+        for i, dev in enumerate(
+            Device.objects.filter(device_model=models["inclinometer"]).order_by("serial")
+        ):
             # A spread of devices: most fine, one noisy, one slow.
             params = {"noise_deg": 0.02 + 0.004 * (i % 4), "natural_hz": 5.0 - 0.3 * (i % 3)}
             if i == 7:
                 params["noise_deg"] = 0.12
-            plan.append((dev, programs["roll"], simulate.make_device("inclinometer", **params),
-                         None))
-        for i, dev in enumerate(Device.objects.filter(device_model=models["magnetic-compass"])
-                                .order_by("serial")):
+            plan.append(
+                (dev, programs["roll"], simulate.make_device("inclinometer", **params), None)
+            )
+        for i, dev in enumerate(
+            Device.objects.filter(device_model=models["magnetic-compass"]).order_by("serial")
+        ):
             params = {"natural_period_s": 12.0 + 1.5 * (i % 3), "drift_deg": 0.4 + 0.1 * (i % 2)}
-            plan.append((dev, programs["yaw"], simulate.make_device("compass", **params),
-                         355.0 + i))
+            plan.append(
+                (dev, programs["yaw"], simulate.make_device("compass", **params), 355.0 + i)
+            )
         first_inc = plan[0][0]
         plan.append((first_inc, programs["roll-old"], simulate.make_device("inclinometer"), None))
         for k, (dev, program, model, base) in enumerate(plan):
             if dev.bench_runs.filter(program=program).exists():
                 continue
-            _sim, log = self._simulated_log(program, model, seed=100 + k,
-                                            name=f"{dev.serial}_{program.bench.code}.csv",
-                                            heading_base=base)
-            run = bench_run_create(device=dev, bench=program.bench, operator=self.operator,
-                                   log=log, program=program,
-                                   tested_at=now - dt.timedelta(days=45 - 2 * k, hours=k % 5))
+            _sim, log = self._simulated_log(
+                program,
+                model,
+                seed=100 + k,
+                name=f"{dev.serial}_{program.bench.code}.csv",
+                heading_base=base,
+            )
+            run = bench_run_create(
+                device=dev,
+                bench=program.bench,
+                operator=self.operator,
+                log=log,
+                program=program,
+                tested_at=now - dt.timedelta(days=45 - 2 * k, hours=k % 5),
+            )
             run = bench_run_analyse(run_id=run.pk)
             if run.status != Status.DONE:
                 self.stderr.write(f"run {run.pk} of {dev}: {run.status} {run.error}")
@@ -345,22 +440,32 @@ class Command(BaseCommand):
         return n
 
     def _deterministic(self, models, benches) -> None:
-        device = (Device.objects.filter(device_model=models["inclinometer"])
-                  .order_by("serial").first())
+        device = (
+            Device.objects.filter(device_model=models["inclinometer"]).order_by("serial").first()
+        )
         if DeterministicSeries.objects.filter(device=device).exists():
             return
         model = simulate.make_device("inclinometer")
         files = []
         for amp in (2.0, 5.0, 10.0):
             for per in (3.0, 5.0, 7.0, 10.0):
-                sim = simulate.simulate_harmonic(model, amplitude_deg=amp, period_s=per,
-                                                 fs=FS_HZ, duration_s=per * 10,
-                                                 seed=int(amp * 100 + per))
+                sim = simulate.simulate_harmonic(
+                    model,
+                    amplitude_deg=amp,
+                    period_s=per,
+                    fs=FS_HZ,
+                    duration_s=per * 10,
+                    seed=int(amp * 100 + per),
+                )
                 path = simulate.write_csv(sim, self.tmp / f"A{amp:g}_T{per:g}.csv")
                 files.append(_upload(path))
-        series = deterministic_series_create(device=device, bench=benches["roll-1"],
-                                             operator=self.operator, files=files,
-                                             tested_at=timezone.now() - dt.timedelta(days=50))
+        series = deterministic_series_create(
+            device=device,
+            bench=benches["roll-1"],
+            operator=self.operator,
+            files=files,
+            tested_at=timezone.now() - dt.timedelta(days=50),
+        )
         deterministic_series_analyse(series_id=series.pk)
 
     # -- sea trials -------------------------------------------------------------------------
@@ -372,24 +477,39 @@ class Command(BaseCommand):
             if (real / "NBP1406_gyr1-2014-08-01.log").exists():
                 ref = sea_trial_create(
                     name="RVIB N.B. Palmer NBP1406: gyrocompass vs Seapath 330",
-                    device_model=gyro_model, device=device, vessel="RVIB Nathaniel B. Palmer",
-                    displacement_t=6800.0, axis="yaw",
+                    device_model=gyro_model,
+                    device=device,
+                    vessel="RVIB Nathaniel B. Palmer",
+                    displacement_t=6800.0,
+                    axis="yaw",
                     reference_instrument="Kongsberg Seapath 330 GNSS/INS",
                     trial_date=dt.date(2014, 8, 1),
                     reference_log=_upload(real / "NBP1406_s330-2014-08-01.log"),
                     device_log=_upload(real / "NBP1406_gyr1-2014-08-01.log"),
-                    profile=profiles["yaw"], user=self.lead)
+                    profile=profiles["yaw"],
+                    user=self.lead,
+                )
             else:
                 self.stdout.write(f"{real} is absent: the gyrocompass trial is simulated")
                 ref = self._simulated_trial(
-                    name="Simulated gyrocompass trial", model=gyro_model, device=device,
-                    program=programs["yaw"], sim_device=simulate.make_device(
-                        "compass", natural_period_s=4.0, drift_deg=0.1,
-                        quantization_deg=0.01), base=10.0, profile=profiles["yaw"])
+                    name="Simulated gyrocompass trial",
+                    model=gyro_model,
+                    device=device,
+                    program=programs["yaw"],
+                    sim_device=simulate.make_device(
+                        "compass", natural_period_s=4.0, drift_deg=0.1, quantization_deg=0.01
+                    ),
+                    base=10.0,
+                    profile=profiles["yaw"],
+                )
             ref = sea_trial_analyse(reference_id=ref.pk)
             if ref.status == Status.DONE and ref.derived_profile_id is None:
-                sea_trial_derive_profile(reference=ref, name=f"{ref.vessel} yaw (from trial)",
-                                         family="palmer-yaw-trial", user=self.lead)
+                sea_trial_derive_profile(
+                    reference=ref,
+                    name=f"{ref.vessel} yaw (from trial)",
+                    family="palmer-yaw-trial",
+                    user=self.lead,
+                )
         # The paper's sea trials on the 100-tonne vessel (simulated here): σ at sea beside the
         # bench σ for the same model and profile.
         for key, sim_device, base in (
@@ -401,9 +521,14 @@ class Command(BaseCommand):
                 continue
             axis = "roll" if key == "inclinometer" else "yaw"
             ref = self._simulated_trial(
-                name=f"100-tonne vessel trial, {model.name} (simulated)", model=model,
-                device=None, program=programs[axis], sim_device=sim_device, base=base,
-                profile=profiles[axis])
+                name=f"100-tonne vessel trial, {model.name} (simulated)",
+                model=model,
+                device=None,
+                program=programs[axis],
+                sim_device=sim_device,
+                base=base,
+                profile=profiles[axis],
+            )
             sea_trial_analyse(reference_id=ref.pk)
 
     # -- certificates -----------------------------------------------------------------------
@@ -415,36 +540,63 @@ class Command(BaseCommand):
         ensure_signing_key()  # settings.CERT_SIGNING_P12; a self-signed demo key
         issued = []
         for key, n in (("roll", 4), ("yaw", 2)):
-            runs = (BenchRun.objects.filter(program=programs[key], status=Status.DONE)
-                    .select_related("device").order_by("tested_at")[:n])
+            runs = (
+                BenchRun.objects.filter(program=programs[key], status=Status.DONE)
+                .select_related("device")
+                .order_by("tested_at")[:n]
+            )
             for run in runs:
                 tol = csel.tolerances_for_run(run=run).first()
-                if tol is None or not all(c.ok for c in csel.certification_conditions(
-                        run=run, tolerance=tol)):
+                if tol is None or not all(
+                    c.ok for c in csel.certification_conditions(run=run, tolerance=tol)
+                ):
                     continue
-                draft = csvc.certificate_prepare(run=run, tolerance=tol,
-                                                 prepared_by=self.operator)
-                issued.append(csvc.certificate_sign(certificate=draft, signer=self.lead,
-                                                    password=self.password))
+                draft = csvc.certificate_prepare(run=run, tolerance=tol, prepared_by=self.operator)
+                issued.append(
+                    csvc.certificate_sign(
+                        certificate=draft, signer=self.lead, password=self.password
+                    )
+                )
         if issued:
             old = issued[0]
-            csvc.certificate_revoke(certificate=old, actor=self.lead, password=self.password,
-                                    reason="demo: the device firmware was recorded wrongly")
-            draft = csvc.certificate_prepare(run=old.run, tolerance=old.tolerance,
-                                             prepared_by=self.operator, supersedes=old)
+            csvc.certificate_revoke(
+                certificate=old,
+                actor=self.lead,
+                password=self.password,
+                reason="demo: the device firmware was recorded wrongly",
+            )
+            draft = csvc.certificate_prepare(
+                run=old.run, tolerance=old.tolerance, prepared_by=self.operator, supersedes=old
+            )
             csvc.certificate_sign(certificate=draft, signer=self.lead, password=self.password)
 
     def _simulated_trial(self, *, name, model, device, program, sim_device, base, profile):
-        sim = simulate.simulate_run(analysis_program(program), sim_device, fs=FS_HZ, seed=77,
-                                    **({"base_heading_deg": base} if base is not None else {}))
+        sim = simulate.simulate_run(
+            analysis_program(program),
+            sim_device,
+            fs=FS_HZ,
+            seed=77,
+            **({"base_heading_deg": base} if base is not None else {}),
+        )
         stem = model.name.lower().replace(" ", "-")
-        info = simulate.write_pair(sim, self.tmp / f"{stem}-reference.csv",
-                                   self.tmp / f"{stem}-device.nmea", clock_offset_s=0.0)
+        info = simulate.write_pair(
+            sim,
+            self.tmp / f"{stem}-reference.csv",
+            self.tmp / f"{stem}-device.nmea",
+            clock_offset_s=0.0,
+        )
         axis = profile.axis
         return sea_trial_create(
-            name=name, device_model=model, device=device, vessel="100-tonne patrol vessel",
-            displacement_t=100.0, axis=axis,
+            name=name,
+            device_model=model,
+            device=device,
+            vessel="100-tonne patrol vessel",
+            displacement_t=100.0,
+            axis=axis,
             reference_instrument="FOG strapdown INS" if axis == "roll" else "gyrocompass",
             trial_date=timezone.localdate() - dt.timedelta(days=90),
             reference_log=_upload(Path(info["bench_path"])),
-            device_log=_upload(Path(info["device_path"])), profile=profile, user=self.lead)
+            device_log=_upload(Path(info["device_path"])),
+            profile=profile,
+            user=self.lead,
+        )
