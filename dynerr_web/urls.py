@@ -3,7 +3,7 @@
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
 from django.contrib.auth.decorators import login_not_required
-from django.urls import include, path, re_path
+from django.urls import include, path
 from django.views.generic import RedirectView
 from django.views.i18n import set_language
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerSplitView
@@ -38,8 +38,12 @@ urlpatterns = [
     # The split view serves its start-up script as a file: no inline script under the CSP.
     path("api/docs/", SpectacularSwaggerSplitView.as_view(url_name="api-schema"), name="api-docs"),
     # Raw files moved from the benchruns app to their own (issue 10): old admin links still land.
-    re_path(
-        r"^admin/benchruns/rawfile/(?P<rest>.*)$",
+    path(
+        "admin/benchruns/rawfile/",
+        RedirectView.as_view(url="/admin/rawfiles/rawfile/", permanent=True, query_string=True),
+    ),
+    path(
+        "admin/benchruns/rawfile/<path:rest>",
         RedirectView.as_view(
             url="/admin/rawfiles/rawfile/%(rest)s", permanent=True, query_string=True
         ),

@@ -54,3 +54,9 @@ def test_the_old_raw_file_admin_address_redirects_to_the_rawfiles_app(admin_clie
     response = admin_client.get("/admin/benchruns/rawfile/12/change/?x=1")
     assert response.status_code == 301
     assert response["Location"] == "/admin/rawfiles/rawfile/12/change/?x=1"
+
+
+def test_the_old_raw_file_admin_list_address_redirects_too(admin_client):
+    response = admin_client.get("/admin/benchruns/rawfile/")
+    assert response.status_code == 301
+    assert response["Location"] == "/admin/rawfiles/rawfile/"
