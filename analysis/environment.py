@@ -22,7 +22,8 @@ __all__ = ["ENVIRONMENT_COLUMNS", "EnvironmentSeries", "environment_from_channel
 class _Series(Protocol):
     """What is read of a channel: its samples (``analysis.readers.Channel.values``)."""
 
-    values: np.ndarray
+    @property
+    def values(self) -> np.ndarray: ...  # read-only: Channel is a frozen dataclass
 
 
 # quantity -> accepted column names (lower case), unit in the name: °C, %, V.

@@ -13,6 +13,7 @@ import logging
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.db import transaction
@@ -156,7 +157,8 @@ def _column_role(role: str | None) -> str:
         "other": _("other"),
         "skipped": pgettext("column role", "skipped"),
     }
-    return str(labels.get(role, role or ""))
+    key = role or ""
+    return str(labels.get(key, key))
 
 
 # Leading bytes of files people drop by mistake instead of a log (a zip is an archive of logs
@@ -301,7 +303,7 @@ def read_pair_records(
     bench_rec = bench
     if bench is not None and not isinstance(bench, readers.LogRecord):
         bench_rec = readers.read_log(bench, **read_kw)
-    kw = {"quantity": quantity, "heading": heading}
+    kw: dict[str, Any] = {"quantity": quantity, "heading": heading}
     if params.get("compensate_latency"):
         kw["compensate_latency"] = True
     if params.get("detrend"):
@@ -517,8 +519,9 @@ def _rate_refusal(
     if profile.band_hi_hz < pair.fs / 2:
         return None
     # The pair lives at the instants of the sparser log (Pair.clock): name that file.
-    on_bench = sp_bench is not None and getattr(pair, "clock", "reference") == "reference"
-    clock, field = (sp_bench, "bench_log") if on_bench else (sp_log, "log")
+    clock, field = sp_log, "log"
+    if sp_bench is not None and getattr(pair, "clock", "reference") == "reference":
+        clock, field = sp_bench, "bench_log"
     return {
         "code": "rate_below_band",
         "field": field,
@@ -926,6 +929,7 @@ def _motion_check(run: BenchRun, pair):
     """
     from .curves import motion_curve
 
+    target: aprogram.BenchProgram | aprogram.SeaStateProfile
     if run.program is not None:
         target = run.program.to_analysis()
         alarm_db, abort_db = run.program.alarm_db, run.program.abort_db

@@ -448,7 +448,12 @@ def _freeze_figures(
 ) -> fig.CertificateFigures:
     """Every value the certificate prints (frozen into the draft as ``to_dict()``)."""
     device = run.device
-    profile = run.profile or run.program.profile
+    if run.profile is not None:
+        profile = run.profile
+    elif run.program is not None:
+        profile = run.program.profile
+    else:  # the bench-run services give every run a profile or a program
+        raise ValueError(f"run {run.pk} names neither a profile nor a program")
     psd = (result.curves or {}).get("psd") or {}
     return fig.CertificateFigures(
         schema_version=fig.SCHEMA_VERSION,
@@ -761,7 +766,7 @@ def record_hash(cert: Certificate) -> str:
                 "signer": {"id": cert.signed_by_id, "name": cert.signed_name},
                 "signed_at": _iso(cert.signed_at),
                 "meaning": cert.signature_meaning,
-                "supersedes": cert.supersedes.number if cert.supersedes_id else None,
+                "supersedes": cert.supersedes.number if cert.supersedes is not None else None,
             }
         )
     )

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable, Iterable
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 from celery import shared_task
 from django.conf import settings
@@ -88,6 +88,9 @@ class AnalysisJob(models.Model):
     """
 
     queued_field: ClassVar[str] = "created_at"
+    # Django gives each concrete job model its default manager; declared (annotation only,
+    # nothing at run time) so the registry's `type[AnalysisJob]` can reach it.
+    objects: ClassVar[models.Manager[Self]]
 
     status = models.CharField(
         _("status"), max_length=10, choices=Status.choices, default=Status.QUEUED
@@ -131,7 +134,7 @@ class JobType:
     """A registered job model: the Celery task (``"<app>.<function>"``) that analyses one by
     id, and the field it waits in the queue since."""
 
-    model: type[models.Model]
+    model: type[AnalysisJob]
     task: str
     queued_field: str
 
@@ -148,7 +151,7 @@ _REGISTRY: dict[str, JobType] = {}
 
 
 def register_job(
-    model: type[models.Model], *, task: str, queued_field: str | None = None
+    model: type[AnalysisJob], *, task: str, queued_field: str | None = None
 ) -> JobType:
     """Register `model` as a job the sweep watches; called from the app's ``AppConfig.ready()``.
 
@@ -429,8 +432,8 @@ def requeue_stale_jobs(
                 obj.status = Status.QUEUED
                 update = ["status"]
                 if resets_queue_time:
-                    obj.queued_at = now
-                    update.append("queued_at")
+                    setattr(obj, queued_field, now)
+                    update.append(queued_field)
                 obj.save(update_fields=update)
                 send_task_on_commit(job.app, job.function, obj.pk)
                 log.info(
@@ -445,8 +448,8 @@ def requeue_stale_jobs(
             )
             for obj in waiting:
                 if resets_queue_time:
-                    obj.queued_at = now
-                    obj.save(update_fields=["queued_at"])
+                    setattr(obj, queued_field, now)
+                    obj.save(update_fields=[queued_field])
                 send_task_on_commit(job.app, job.function, obj.pk)
                 log.info(
                     "job resent model=%s pk=%s attempt=%s reason=not_picked_up",

@@ -292,7 +292,7 @@ def device_resolve(*, serial: str, device_model: DeviceModel | int | str | None 
     serial = (serial or "").strip()
     qs = Device.objects.select_related("device_model", "device_model__device_type", "batch")
     qs = qs.filter(serial=serial)
-    if device_model not in (None, ""):
+    if device_model is not None and device_model != "":
         if isinstance(device_model, DeviceModel):
             qs = qs.filter(device_model=device_model)
         elif isinstance(device_model, int) or str(device_model).isdigit():

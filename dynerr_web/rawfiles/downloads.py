@@ -28,6 +28,9 @@ def raw_file_response(*, raw: RawFile, user, via: str) -> StreamingHttpResponse:
     stream = raw_file_open(raw_file=raw, user=user, via=via)
     resp = StreamingHttpResponse(stream, content_type="application/octet-stream")
     resp["Content-Length"] = str(raw.size)
-    resp["Content-Disposition"] = content_disposition_header(True, raw.original_name)
+    # as an attachment Django always builds a header (None is only for a nameless inline)
+    resp["Content-Disposition"] = (
+        content_disposition_header(True, raw.original_name) or "attachment"
+    )
     resp["X-Content-SHA256"] = raw.sha256
     return resp

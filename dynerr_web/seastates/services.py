@@ -583,11 +583,15 @@ def program_create(
                 )
             }
         )
-    kw = {"seed": int(seed), "duration_s": float(duration_s), "on_exceed": on_exceed}
-    if n_components is not None:
-        kw["n_components"] = int(n_components)
     try:
-        prog = aprogram.synthesize_program(profile.to_analysis(), limits=bench.limits(), **kw)
+        prog = aprogram.synthesize_program(
+            profile.to_analysis(),
+            limits=bench.limits(),
+            seed=int(seed),
+            n_components=None if n_components is None else int(n_components),
+            duration_s=float(duration_s),
+            on_exceed=on_exceed,
+        )
     except AnalysisError as err:
         raise _analysis_error(err) from err
     data = prog.to_dict()
