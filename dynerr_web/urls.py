@@ -40,12 +40,20 @@ urlpatterns = [
     # Raw files moved from the benchruns app to their own (issue 10): old admin links still land.
     path(
         "admin/benchruns/rawfile/",
-        RedirectView.as_view(url="/admin/rawfiles/rawfile/", permanent=True, query_string=True),
+        RedirectView.as_view(
+            url="/admin/rawfiles/rawfile/",
+            permanent=True,
+            query_string=True,
+            http_method_names=["get", "head"],
+        ),
     ),
     path(
         "admin/benchruns/rawfile/<path:rest>",
         RedirectView.as_view(
-            url="/admin/rawfiles/rawfile/%(rest)s", permanent=True, query_string=True
+            url="/admin/rawfiles/rawfile/%(rest)s",
+            permanent=True,
+            query_string=True,
+            http_method_names=["get", "head"],
         ),
     ),
     path("admin/", admin.site.urls),

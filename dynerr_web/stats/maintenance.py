@@ -27,7 +27,7 @@ from django.db.models.signals import post_delete, post_save, pre_save
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.certificates.models import Certificate, Tolerance
 from dynerr_web.core.jobs import send_task_on_commit
-from dynerr_web.devices.models import Device
+from dynerr_web.devices.models import Device, ProductionBatch
 
 from .filters import StatsFilter
 from .models import CountingRun, RunTally
@@ -284,8 +284,6 @@ def _write_tallies(rows: list[tuple]) -> None:
 @transaction.atomic
 def rebuild_tallies(chunk: int = 100) -> int:
     """Recompute every tally, `chunk` batches at a time; returns the rows written."""
-    from dynerr_web.devices.models import ProductionBatch
-
     RunTally.objects.all().delete()
     ids = list(ProductionBatch.objects.order_by("pk").values_list("pk", flat=True))
     scopes = [Scope(batches=frozenset(ids[lo : lo + chunk])) for lo in range(0, len(ids), chunk)]
