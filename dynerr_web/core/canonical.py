@@ -51,7 +51,7 @@ def canonical_json(
     obj
         Anything :func:`json.dumps` takes.
     ensure_ascii
-        True: non-ASCII characters as ``\\uXXXX`` escapes; False: as UTF-8 bytes.
+        True: non-ASCII characters as ``\\u`` escapes (σ as ``\\u03c3``); False: as UTF-8 bytes.
     allow_nan
         False: NaN and ±inf raise ``ValueError`` instead of writing non-JSON ``NaN``.
     default
