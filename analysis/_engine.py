@@ -518,6 +518,8 @@ class _DofEngine:
         so for a drift slower than the record this is a lower bound.
         """
         r = self._acf(None, None, None)[0]
+        if not r[0] > 0:
+            return 0.0  # no variance (a constant error): nothing to lose
         m = int(min(max(m, 2), self.m_max))
         w = lag_window("parzen", m)
         return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)

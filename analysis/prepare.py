@@ -15,11 +15,16 @@ The rules, so that nothing bends σ silently:
 - *Holes.* A step longer than `max_gap_s` (default: 5 median steps or 0.25 s, the larger) in
   either record is refused (:class:`~analysis.errors.GapError`: file, line, size) or, with
   ``on_gap="split"``, the longest part between holes is evaluated (a finding).
-- *Instants.* The sparser record (the device at equal rates) is the clock and is never
-  interpolated; the denser one is interpolated at its instants (the reference by a cubic
-  spline, the device linearly, with a finding on what that does to its noise). An irregular
-  clock (missing samples, jitter) goes onto a uniform grid at its median step, each grid
-  point taking the nearest sample's x and y, with a finding giving σ before and after.
+- *Instants.* The device is the clock and is never interpolated: the reference is
+  interpolated at its instants by a cubic spline. Only a reference too sparse or too rough
+  for that (its spline error above 5 % of the error's σ) is the clock instead, the device
+  then interpolated linearly, with a finding on what that does to its noise. A sub-sample
+  latency is compensated by a band-limited (windowed-sinc) delay of a uniform reference.
+- *Clocks.* The latency is estimated in windows; a significant trend (a device clock that
+  runs fast or slow, in ppm) is a finding and the device is re-timed by the fitted clock.
+  An irregular clock (missing samples, jitter) goes onto a uniform grid at its median step,
+  each grid point taking the nearest sample's x and y, with a finding giving σ before and
+  after.
 - *Headings.* An interpolated heading that turns by more than 90° between samples is refused;
   an error that leaves ±180° without ``heading=True`` is refused; :func:`load_pair` detects a
   heading from the quantity or the channel/column/sentence names (a finding).
@@ -49,6 +54,7 @@ from analysis._numeric import next_fast_len
 from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, GapError, LogFormatError, RecordTooShortError
 from analysis.readers import Channel, LogRecord, read_log
+from analysis.timing import ClockDrift, estimate_clock_drift, refine_peak, sinc_interpolate
 
 __all__ = ["Pair", "align", "estimate_latency", "load_pair", "wrap_deg"]
 
@@ -189,9 +195,10 @@ def estimate_latency(
     With :math:`u = \\Delta x`, :math:`v = \\Delta y` the cross-correlation
     :math:`R_{uv}(k) = \\sum_n u_n v_{n+k}` is computed by FFT (zero-padded, no circular
     wrap), its largest value in the lag window is found at :math:`k^*`, and the peak is
-    refined by a parabola through :math:`R(k^*-1), R(k^*), R(k^*+1)`:
-    :math:`\\delta = \\frac{R_{-} - R_{+}}{2(R_{-} - 2R_0 + R_{+})}`,
-    :math:`L = (k^* + \\delta)/f_s` [2]_. The sign follows the method's
+    refined to :math:`k^* + \\delta` on the band-limited (windowed-sinc) interpolation of
+    :math:`R` (:func:`analysis.timing.refine_peak`: a parabola through three lags is biased
+    by up to a tenth of a sample on a broad-band motion), :math:`L = (k^* + \\delta)/f_s`
+    [2]_. The sign follows the method's
     :math:`R_{xy}(\\tau) = E[x(t)\\,y(t+\\tau)]` [1]_.
     """
     x = np.asarray(x, dtype=float)
@@ -217,13 +224,9 @@ def estimate_latency(
     kmax = int(np.floor((max_lag_s if max_lag_s is not None else min(30.0, n / fs / 4)) * fs))
     kmax = max(1, min(kmax, n - 2))
     r, lags = _cross_correlation(u, v, kmax)
+    r = r / (n - np.abs(lags))  # the unbiased estimate: the triangle would pull the peak to 0
     i = int(np.argmax(r))
-    delta = 0.0
-    if 0 < i < r.size - 1:
-        denom = r[i - 1] - 2.0 * r[i] + r[i + 1]
-        if denom < 0:
-            delta = 0.5 * (r[i - 1] - r[i + 1]) / denom
-    return float((lags[i] + delta) / fs)
+    return float((lags[i] + refine_peak(r, i)) / fs)
 
 
 def align(
@@ -299,16 +302,26 @@ def align(
     time base by :math:`t_0^{dev} - t_0^{ref}`; with relative time on both, the times as
     written are one clock (a device log starting 2 s after the bench log started 2 s later).
 
-    *Instants.* The record with the longer median step (the device, when the rates are equal)
-    is the clock: its own samples are used as they are, and the other, denser record is
-    interpolated at its instants — the reference by a cubic spline (a smooth, dense bench
-    motion: error :math:`O(h^4)`), the device linearly (a finding states how much linear
-    interpolation may lower its uncorrelated noise). The error :math:`\\varepsilon_k = y(t_k)
-    - x(t_k)` is then the error at instants where the clock record was really sampled [1]_.
+    *Instants.* The device is the clock: its own samples are used as they are and the
+    reference is interpolated at its instants by a cubic spline (a smooth bench motion:
+    error :math:`O(h^4)`). A denser device keeps its instants only when the reference is
+    smooth enough for that (``_spline_is_exact``: its spline error, estimated from every
+    2nd and 4th sample, is ≤ 5 % of the error's σ); otherwise the reference is the clock and
+    the device is interpolated linearly (a finding states how much that may lower its
+    uncorrelated noise). The error :math:`\\varepsilon_k = y(t_k) - x(t_k)` is then the
+    error at instants where the clock record was really sampled [1]_. With
+    `compensate_latency` a uniformly sampled reference is delayed by band-limited
+    (Kaiser-windowed sinc) interpolation, the first and last 16 samples left out.
     A clock with steps outside 0.5–1.5 median steps (missing samples, jitter) is put on a
     uniform grid at its *median* step, each grid point taking the x, y of the nearest sample
     (so ε is never interpolated), with a finding giving σ at the own instants and on the
     grid.
+
+    *Clock drift.* The latency is estimated in windows of ≥ 60 s
+    (:func:`analysis.timing.estimate_clock_drift`); a trend of at least 6 standard errors
+    that moves the latency by ≥ 1 ms over the record, and whose correction lowers the error
+    variance by at least 1 %, is a finding ``clock_drift`` (ppm): the device instants are
+    re-timed :math:`t' = t - \\hat\\rho (t - t_{start})` before the error is formed.
 
     *Headings.* The interpolated record is unwrapped (``numpy.unwrap``, period 360°, refused
     when successive samples differ by more than 90°: the unwrap could alias); the clock
@@ -340,10 +353,7 @@ def align(
         findings,
         steps,
     )
-    h_ref, h_dev = steps.median(tr), steps.median(td)
-    clock = "device" if h_dev >= 0.99 * h_ref else "reference"
-    if fs is not None:
-        clock = "grid"
+    clock = _choose_clock(steps, tr, xr, td, yd, lo, hi, fs, heading)
     if heading:
         for ch, tt, vv, interpolated in (
             (reference, tr, xr, clock != "reference"),
@@ -357,20 +367,24 @@ def align(
     elif clock == "reference":
         _missing_in_interpolated(device, td, lo, hi, findings, steps)
 
-    def sample(shift):
-        """x, y at the clock's instants; the device compared with x(t - shift)."""
-        return _sample(clock, tr, xr, td, yd, lo, hi, fs, shift, reference, device, heading, steps)
+    def sample(shift, dev_t=None):
+        """x, y at the clock's instants; the device (at `dev_t`, default its instants)
+        compared with x(t - shift)."""
+        td_ = td if dev_t is None else dev_t
+        return _sample(clock, tr, xr, td_, yd, lo, hi, fs, shift, reference, device, heading, steps)
 
     t, x, y, c_idx, s_notes, s_findings = sample(0.0)
     _check_samples(t, lo, hi, min_overlap_s)
     if not heading:
         _refuse_wrapped(reference if clock == "reference" else device, t, x, y, c_idx)
     pair_fs = (t.size - 1) / (t[-1] - t[0])
-    try:
-        latency = estimate_latency(x, y, pair_fs, max_lag_s=max_lag_s)
-    except AnalysisError as exc:
-        latency = float("nan")
-        notes.append(f"latency not estimated: {exc}")
+    latency = _latency(x, y, pair_fs, max_lag_s, notes)
+    retimed = _retimed(sample, td, t, x, y, pair_fs, latency, findings, notes)
+    if retimed is not None:
+        td, (t, x, y, c_idx, s_notes, s_findings) = retimed
+        _check_samples(t, lo, hi, min_overlap_s)
+        pair_fs = (t.size - 1) / (t[-1] - t[0])
+        latency = _latency(x, y, pair_fs, max_lag_s, notes)
     if not absolute and np.isfinite(latency):
         _latency_start_finding(latency, start_diff, pair_fs, rezero, findings)
     compensated = bool(compensate_latency and np.isfinite(latency))
@@ -854,8 +868,19 @@ def _sample_at_device(tr, xr, td, yd, lo, hi, shift, heading, notes):
     keep = (td >= lo) & (td <= hi) & (td - shift >= tr[0]) & (td - shift <= tr[-1])
     idx = np.flatnonzero(keep)
     t, y = td[idx], yd[idx]
+    grid = _uniform(tr) if shift != 0.0 else None
     if shift == 0.0 and tr.size == td.size and np.array_equal(tr, td):
         x = xr[idx]  # one clock (a single CSV): the spline through xr is xr at its knots
+    elif grid is not None:
+        # a sub-sample delay of a uniformly sampled reference: band-limited (windowed sinc),
+        # queries at least the kernel's half-width from either end
+        u = (t - shift - grid[0]) / grid[1]
+        inside = (u >= _SINC_EDGE) & (u <= tr.size - 1 - _SINC_EDGE)
+        idx, t, y, u = idx[inside], t[inside], y[inside], u[inside]
+        x = sinc_interpolate(xr, u)
+        notes.append(
+            f"reference delayed by {shift:+.4g} s by band-limited (windowed-sinc) interpolation"
+        )
     elif tr.size >= 4:
         from scipy.interpolate import CubicSpline
 
@@ -870,6 +895,125 @@ def _sample_at_device(tr, xr, td, yd, lo, hi, shift, heading, notes):
     if heading:
         y = x + wrap_deg(y - x)
     return t, x, y, idx
+
+
+_SINC_EDGE = 16  # samples: the windowed sinc's half-width (analysis.timing)
+
+
+def _uniform(t: np.ndarray) -> tuple[float, float] | None:
+    """``(t0, h)`` when the instants lie on a uniform grid (within 0.1 % of a step), else
+    None."""
+    if t.size < 2 * _SINC_EDGE + 2:
+        return None
+    k = np.arange(t.size, dtype=float)
+    h, a = _line_fit(k, t)
+    if not h > 0 or float(np.max(np.abs(t - (a + h * k)))) > 1e-3 * h:
+        return None
+    return a, h
+
+
+def _choose_clock(steps, tr, xr, td, yd, lo, hi, fs, heading) -> str:
+    """ "grid" with `fs`; else the device, unless it is denser than a reference too sparse
+    or rough to be interpolated at its instants (:func:`_spline_is_exact`)."""
+    if fs is not None:
+        return "grid"
+    if steps.median(td) >= 0.99 * steps.median(tr):
+        return "device"
+    if heading:
+        xr, yd = np.unwrap(xr, period=360.0), np.unwrap(yd, period=360.0)
+    return "device" if _spline_is_exact(tr, xr, td, yd, lo, hi) else "reference"
+
+
+def _latency(x, y, fs, max_lag_s, notes) -> float:
+    """:func:`estimate_latency`, or NaN with a note when it is undefined."""
+    try:
+        return estimate_latency(x, y, fs, max_lag_s=max_lag_s)
+    except AnalysisError as exc:
+        notes.append(f"latency not estimated: {exc}")
+        return float("nan")
+
+
+def _retimed(sample, td, t, x, y, fs, latency, findings, notes):
+    """The device re-timed by a significant clock drift, keeping the latency at the record's
+    start: ``(td', sample(0, td'))`` with a finding and a note, or None when there is no
+    drift.
+
+    A trend counts only when re-timing lowers the error variance by at least 1 %: the
+    drift then explains part of σ. A latency trend that is an artefact of the windows (the
+    reference's interpolation error beating with the motion on a few short windows) does
+    not, and is left alone.
+    """
+    drift = _clock_drift(t, x, y, fs, latency)
+    if drift is None or not drift.significant:
+        return None
+    td_new = td - drift.drift_ppm * 1e-6 * (td - t[0])
+    trial = sample(0.0, td_new)
+    if trial[0].size < 8 or not np.var(trial[2] - trial[1]) <= 0.99 * np.var(y - x):
+        return None
+    findings.append(_drift_finding(drift))
+    notes.append(
+        f"device re-timed by its fitted clock ({drift.drift_ppm:+.4g} ppm from t = {t[0]:.4g} s)"
+    )
+    return td_new, trial
+
+
+def _clock_drift(t, x, y, fs, latency) -> ClockDrift | None:
+    """The latency's trend over the record (at most 32 windows of ≥ 60 s), or None."""
+    if not np.isfinite(latency) or t.size < 2:
+        return None
+    window = max(60.0, float(t[-1] - t[0]) / 32.0)
+    return estimate_clock_drift(t, x, y, fs, latency_s=latency, window_s=window)
+
+
+def _drift_finding(drift: ClockDrift) -> dict:
+    half = 0.5 * drift.latency_change_s
+    return _finding(
+        "clock_drift",
+        f"The device clock drifts against the reference by {drift.drift_ppm:.3g} ppm "
+        f"(± {drift.se_ppm:.2g} ppm, from the latency in {drift.n_windows} windows of "
+        f"{drift.window_s:.3g} s: {1e3 * (drift.latency_mid_s - half):.4g} ms at the start, "
+        f"{1e3 * (drift.latency_mid_s + half):.4g} ms at the end). The device was re-timed by "
+        "the fitted clock (t' = t − ρ·(t − t_start): the clocks taken as set when the "
+        "recording started) before the error was formed; uncorrected, the changing delay "
+        "would add ẋ·δt to the error.",
+        drift_ppm=drift.drift_ppm,
+        se_ppm=drift.se_ppm,
+        latency_start_ms=1e3 * (drift.latency_mid_s - half),
+        latency_end_ms=1e3 * (drift.latency_mid_s + half),
+        n_windows=drift.n_windows,
+        window_s=drift.window_s,
+        corrected=True,
+    )
+
+
+def _spline_is_exact(tr, xr, td, yd, lo, hi) -> bool:
+    """Whether the reference may be interpolated at a denser device's instants.
+
+    The cubic spline's error at step h is estimated from the splines through every 2nd and
+    every 4th sample, evaluated at the samples left out: for a smooth record the error
+    grows as h⁴, so the 4h error is ~16 times the 2h one and the error at h is the 2h one
+    over 16. The device's instants are kept when the record is that smooth (ratio ≥ 8: a
+    noisy or quantised reference, whose residuals do not shrink with h, keeps its own
+    instants) and the error at h is at most 5 % of the error's rough σ (the device
+    interpolated linearly at the reference instants): an uncorrelated spline error then
+    moves σ by ≤ 0.13 % (0.05²/2), where interpolating a denser device lowers a white device
+    noise by up to 29 %.
+    """
+    keep = np.flatnonzero((tr >= lo) & (tr <= hi))
+    if keep.size < 64:
+        return False
+    t_in, x_in = tr[keep], xr[keep]
+    from scipy.interpolate import CubicSpline
+
+    def left_out(step: int) -> float:
+        knots = slice(0, None, step)
+        miss = np.setdiff1d(np.arange(step, t_in.size - step), np.arange(0, t_in.size, step))
+        fit = CubicSpline(t_in[knots], x_in[knots])(t_in[miss])
+        return float(np.sqrt(np.mean((fit - x_in[miss]) ** 2)))
+
+    e2, e4 = left_out(2), left_out(4)
+    sigma0 = float(np.std(np.interp(t_in, td, yd) - x_in))
+    return e4 >= 8.0 * e2 and e2 / 16.0 <= 0.05 * sigma0
 
 
 def _sample_at_reference(

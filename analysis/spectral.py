@@ -155,7 +155,7 @@ class BandShare:
             "f2_hz": float(self.f2),
             "variance_deg2": float(self.variance),
             "sigma_deg": float(self.sigma),
-            "fraction": float(self.fraction),
+            "fraction": _num(self.fraction),
             "dof": _num(self.dof),
             "ci95_deg": [_num(self.ci95[0]), _num(self.ci95[1])],
         }
@@ -359,7 +359,7 @@ class Evaluation:
             }
             if self.response is not None:
                 out["response"] = self.response.to_dict(arrays=True)
-        return out
+        return _finite_tree(out)
 
 
 # --------------------------------------------------------------------------------------------
@@ -744,38 +744,42 @@ def evaluate(
         "detrend": detrend,
         "heading": bool(heading),
     }
-    return Evaluation(
-        n=n,
-        fs_hz=fs,
-        duration_s=duration,
-        heading=bool(heading),
-        mean=e_mean,
-        sigma=sigma,
-        sigma_time=sigma_time,
-        rms=math.hypot(e_mean, sigma),
-        sigma_ci95=ci,
-        dof=sp.dof,
-        dof_sigma=dof_sigma,
-        dof_sigma_method=dof_method,
-        method=sp.method,
-        window=sp.window,
-        max_lag_s=None if sp.max_lag is None else sp.max_lag / fs,
-        nperseg=sp.nperseg,
-        resolution_hz=sp.resolution_hz,
-        f=sp.f,
-        psd=sp.G_e,
-        cumulative=cumulative,
-        lags=np.arange(sp.r_e.size) / fs,
-        r_e=sp.r_e,
-        bands=bands,
-        motion_band=(float(mb[0]), float(mb[1])),
-        motion_band_source=mb_source,
-        band=user_band,
-        findings=tuple(x["text"] for x in findings),
-        finding_details=tuple(findings),
-        response=response,
-        params=params,
-        notes=tuple(notes) + tuple(sp.notes),
+    return _exact_when_constant(
+        Evaluation(
+            n=n,
+            fs_hz=fs,
+            duration_s=duration,
+            heading=bool(heading),
+            mean=e_mean,
+            sigma=sigma,
+            sigma_time=sigma_time,
+            rms=math.hypot(e_mean, sigma),
+            sigma_ci95=ci,
+            dof=sp.dof,
+            dof_sigma=dof_sigma,
+            dof_sigma_method=dof_method,
+            method=sp.method,
+            window=sp.window,
+            max_lag_s=None if sp.max_lag is None else sp.max_lag / fs,
+            nperseg=sp.nperseg,
+            resolution_hz=sp.resolution_hz,
+            f=sp.f,
+            psd=sp.G_e,
+            cumulative=cumulative,
+            lags=np.arange(sp.r_e.size) / fs,
+            r_e=sp.r_e,
+            bands=bands,
+            motion_band=(float(mb[0]), float(mb[1])),
+            motion_band_source=mb_source,
+            band=user_band,
+            findings=tuple(x["text"] for x in findings),
+            finding_details=tuple(findings),
+            response=response,
+            params=params,
+            notes=tuple(notes) + tuple(sp.notes),
+        ),
+        xc,
+        yc,
     )
 
 
@@ -856,6 +860,76 @@ def _band_share(name, f, G, f1, f2, total, dofs, fs):
         dof=dof,
         ci95=_sigma_ci(s, dof),
     )
+
+
+def _finite_tree(obj):
+    """`obj` with every non-finite float (NaN, ±inf) replaced by None: JSON never holds NaN."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_tree(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite_tree(v) for v in obj]
+    return obj
+
+
+# Below this σ² (relative to the variance of the signals) the error's variance is rounding:
+# G_ε = G_yy + G_xx − 2 Re G_xy cancels to ~ε_machine · (D_x + D_y).
+_ROUNDING_VARIANCE = 64.0 * np.finfo(float).eps
+
+
+def _exact_when_constant(ev: Evaluation, xc: np.ndarray, yc: np.ndarray) -> Evaluation:
+    """The degenerate records stated, never a crash or a band split of rounding noise.
+
+    - An error constant within rounding (``y = x + c``): σ = 0 exactly, the interval
+      [0, 0], every band 0, and the one finding ``error_constant``.
+    - A device whose output does not change while the reference moves: the finding
+      ``device_constant`` ahead of the others (σ is then the motion itself).
+    """
+    floor = _ROUNDING_VARIANCE * (float(np.var(xc)) + float(np.var(yc)))
+    if ev.sigma**2 <= floor and ev.sigma_time**2 <= floor:
+        zero = {
+            k: dataclasses.replace(b, variance=0.0, sigma=0.0, fraction=0.0, ci95=(0.0, 0.0))
+            for k, b in ev.bands.items()
+        }
+        text = (
+            f"The error is constant ({ev.mean:.6g}° at every sample): the device equals the "
+            "reference plus an offset. σ = 0 exactly; its interval is [0, 0] and no band "
+            "split applies."
+        )
+        finding = {
+            "code": "error_constant",
+            "text": text,
+            "mean_deg": float(ev.mean),
+            "rounding_floor_deg": math.sqrt(floor),
+        }
+        return dataclasses.replace(
+            ev,
+            sigma=0.0,
+            sigma_time=0.0,
+            rms=abs(ev.mean),
+            sigma_ci95=(0.0, 0.0),
+            psd=np.zeros_like(ev.psd),
+            cumulative=np.zeros_like(ev.cumulative),
+            r_e=np.zeros_like(ev.r_e),
+            bands=zero,
+            band=None if ev.band is None else zero.get("motion", ev.band),
+            findings=(text,),
+            finding_details=(finding,),
+        )
+    if np.ptp(yc) == 0 and np.ptp(xc) > 0:
+        text = (
+            "The device output does not change over the whole record while the reference "
+            "moves: σ is the motion itself. Check the device's connection and the column "
+            "or sentence chosen."
+        )
+        finding = {"code": "device_constant", "text": text}
+        return dataclasses.replace(
+            ev,
+            findings=(text, *ev.findings),
+            finding_details=(finding, *ev.finding_details),
+        )
+    return ev
 
 
 def _replace(ev, **changes):

@@ -389,6 +389,47 @@ _WORDING.update(
 )
 
 
+def _clock_drift(d: dict) -> str:
+    return _(
+        "The device clock drifts against the reference by %(ppm)s ppm (± %(se)s ppm, from the "
+        "latency in %(n)s windows of %(w)s s: %(l0)s ms at the start, %(l1)s ms at the end). "
+        "The device was re-timed by the fitted clock (t' = t − ρ·(t − t_start): the clocks "
+        "taken as set when the recording started) before the error was formed; uncorrected, "
+        "the changing delay would add ẋ·δt to the error."
+    ) % {
+        "ppm": _n(d.get("drift_ppm")),
+        "se": _n(d.get("se_ppm"), 2),
+        "n": d.get("n_windows"),
+        "w": _n(d.get("window_s")),
+        "l0": _n(d.get("latency_start_ms"), 4),
+        "l1": _n(d.get("latency_end_ms"), 4),
+    }
+
+
+def _error_constant(d: dict) -> str:
+    return _(
+        "The error is constant (%(mean)s° at every sample): the device equals the reference "
+        "plus an offset. σ = 0 exactly; its interval is [0, 0] and no band split applies."
+    ) % {"mean": _n(d.get("mean_deg"), 6)}
+
+
+def _device_constant(d: dict) -> str:
+    return _(
+        "The device output does not change over the whole record while the reference moves: "
+        "σ is the motion itself. Check the device's connection and the column or sentence "
+        "chosen."
+    )
+
+
+_WORDING.update(
+    {
+        "clock_drift": _clock_drift,
+        "error_constant": _error_constant,
+        "device_constant": _device_constant,
+    }
+)
+
+
 def finding_text(d: dict) -> str:
     """One finding dict worded in the active language (its English ``text`` as fallback)."""
     word = _WORDING.get(d.get("code"))

@@ -13,6 +13,7 @@ from django.utils import translation
 
 from analysis.prepare import align, load_pair
 from analysis.readers import Channel
+from analysis.spectral import evaluate
 from dynerr_web.core.findings import _WORDING, finding_texts
 
 
@@ -62,6 +63,14 @@ def details(tmp_path_factory):
     ref = _ch(t, _motion(t), name="heading", t0=t0)
     pair = align(ref, _ch(t, _motion(t), name="heading", t0=t0), heading=True)
     assert pair.heading
+    # clock_drift: a device clock 100 ppm fast over 15 min
+    t = np.arange(0.0, 900.0, 0.1)
+    noise = 0.05 * rng.standard_normal(t.size)
+    out += align(_ch(t, _motion(t)), _ch(t * (1 + 1e-4), _motion(t) + noise)).findings
+    # error_constant and device_constant (the evaluation's own degenerate findings)
+    x = _motion(t[:3000])
+    out += evaluate(x, x + 0.1, 10.0).finding_details
+    out += evaluate(x, np.full_like(x, 1.0), 10.0).finding_details[:1]
     return out
 
 
@@ -77,6 +86,9 @@ def test_every_pair_finding_code_appears_and_has_a_wording(details):
         "low_device_rate",
         "heading_steps_on_clock",
         "heading_detected",
+        "clock_drift",
+        "error_constant",
+        "device_constant",
     }
     assert codes <= set(_WORDING)
 
