@@ -80,6 +80,7 @@ from analysis.estimators import (
     method_name,
 )
 from analysis.findings import spectral_findings
+from analysis.nongauss import dof_fourth_moment, non_gaussian
 from analysis.response import FrequencyResponse
 
 __all__ = [
@@ -644,43 +645,13 @@ def evaluate(
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
     sigma = math.sqrt(max(variance, 0.0))
-    f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
-    if motion_band is None:
-        if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
-            mb = motion_band_from_psd(sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor)
-            mb_source = (
-                f"estimated: where the reference's {sp.method} PSD is within "
-                f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
-                f"{_BAND_FLOOR_CELLS:g} resolution bandwidths ({f_floor:.3g} Hz)"
-            )
-            if sp.method == WELCH:
-                # Hann's main lobe falls to −30 dB within ±2 bins: the level rule's band
-                # is tight and the error's own leakage from the motion would count as drift
-                mb = _widen_band(mb, sp.resolution_hz, fs)
-                mb_source += (
-                    f", widened by {_BAND_WIDEN_CELLS:g} resolution bandwidths for the "
-                    "error's leakage"
-                )
-        else:
-            mb = (0.0, fs / 2.0)
-            mb_source = "the reference has no variance: the whole band"
-        mb_given = None
-    else:
-        mb_given = _check_band(motion_band, fs, "motion_band")
-        mb = _widen_band(mb_given, sp.resolution_hz, fs)
-        mb_source = (
-            "given"
-            if mb == mb_given
-            else (
-                f"given {mb_given[0]:.4g}–{mb_given[1]:.4g} Hz, widened by "
-                f"{_BAND_WIDEN_CELLS:g} resolution bandwidths for the estimate's leakage"
-            )
-        )
+    mb, mb_source, mb_given = _motion_band(sp, fs, motion_band)
     weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
     dofs = _DofEngine(ec, weights, split=mb[1], q=max(1, (sp.nperseg or 0) // 32))
-    dof_sigma, dof_lag, dof_closed = dofs.dof(fs)
+    dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
+    odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
+    dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
     ci = _sigma_ci(sigma, dof_sigma)
-    dof_method = "correlation" if dof_closed else "correlation-unclosed"
     loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
     if loss > 0:
         # E[σ̂²] = σ²(1 − loss): the interval of the process σ is the χ² one over √(1 − loss)
@@ -733,6 +704,8 @@ def evaluate(
         motion_band=mb,
         ci=ci,
     )
+    if odd is not None:
+        findings.append(_non_gaussian_finding(odd, dof_gauss, dof_sigma))
     params = {
         "method": sp.method,
         "window": sp.window,
@@ -781,6 +754,43 @@ def evaluate(
         xc,
         yc,
     )
+
+
+def _motion_band(sp, fs: float, motion_band):
+    """The motion band (Hz), how it was found, and the band as given (None when estimated)."""
+    f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
+    if motion_band is None:
+        if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
+            mb = motion_band_from_psd(sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor)
+            mb_source = (
+                f"estimated: where the reference's {sp.method} PSD is within "
+                f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
+                f"{_BAND_FLOOR_CELLS:g} resolution bandwidths ({f_floor:.3g} Hz)"
+            )
+            if sp.method == WELCH:
+                # Hann's main lobe falls to −30 dB within ±2 bins: the level rule's band
+                # is tight and the error's own leakage from the motion would count as drift
+                mb = _widen_band(mb, sp.resolution_hz, fs)
+                mb_source += (
+                    f", widened by {_BAND_WIDEN_CELLS:g} resolution bandwidths for the "
+                    "error's leakage"
+                )
+        else:
+            mb = (0.0, fs / 2.0)
+            mb_source = "the reference has no variance: the whole band"
+        mb_given = None
+    else:
+        mb_given = _check_band(motion_band, fs, "motion_band")
+        mb = _widen_band(mb_given, sp.resolution_hz, fs)
+        mb_source = (
+            "given"
+            if mb == mb_given
+            else (
+                f"given {mb_given[0]:.4g}–{mb_given[1]:.4g} Hz, widened by "
+                f"{_BAND_WIDEN_CELLS:g} resolution bandwidths for the estimate's leakage"
+            )
+        )
+    return mb, mb_source, mb_given
 
 
 def evaluate_pair(pair, **kw) -> Evaluation:
@@ -860,6 +870,51 @@ def _band_share(name, f, G, f1, f2, total, dofs, fs):
         dof=dof,
         ci95=_sigma_ci(s, dof),
     )
+
+
+def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[float, str]:
+    """ν and its method's name: Bartlett's for a Gaussian error; for an error shown not to be
+    Gaussian (`odd`), ``min(ν_Bartlett, ν_4)`` (:func:`analysis.nongauss.dof_fourth_moment`)."""
+    dof_method = "correlation" if closed else "correlation-unclosed"
+    if odd is None:
+        return dof_sigma, dof_method
+    a0, wacf = dofs.weights["estimator"]
+    dof_4 = dof_fourth_moment(ec, wacf, a0)
+    if math.isfinite(dof_4) and dof_4 < dof_sigma:
+        return dof_4, dof_method + "+fourth-moment"
+    return dof_sigma, dof_method
+
+
+def _non_gaussian_finding(odd, dof_gauss: float, dof_used: float) -> dict:
+    """The ``non_gaussian`` finding: what was found and the ν the interval used."""
+    parts = []
+    if "clipping" in odd.reasons:
+        parts.append(f"{odd.n_clipped} samples held at the device's extreme (clipping)")
+    if "spikes" in odd.reasons:
+        times = ", ".join(f"{t:.4g}" for t in odd.spike_times_s)
+        parts.append(
+            f"{odd.n_spikes} spikes beyond 6 robust σ (up to {odd.max_z:.3g} σ; at {times}"
+            + (", …" if odd.n_spikes > len(odd.spike_times_s) else "")
+            + " s)"
+        )
+    if "kurtosis" in odd.reasons:
+        parts.append(
+            f"excess kurtosis {odd.excess_kurtosis:.3g} (± {odd.kurtosis_se:.2g} for a "
+            "Gaussian error)"
+        )
+    text = (
+        "The error is not Gaussian: "
+        + "; ".join(parts)
+        + f". The interval of σ takes ν from the error's fourth moment ({dof_used:.4g}; "
+        f"{dof_gauss:.4g} if it were Gaussian)."
+    )
+    return {
+        "code": "non_gaussian",
+        "text": text,
+        **odd.to_dict(),
+        "dof_gaussian": float(dof_gauss),
+        "dof_used": float(dof_used),
+    }
 
 
 def _finite_tree(obj):

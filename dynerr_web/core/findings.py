@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 from django.utils.formats import number_format
 from django.utils.translation import gettext as _
+from django.utils.translation import pgettext
 
 
 def _n(value, digits: int = 3) -> str:
@@ -421,11 +422,43 @@ def _device_constant(d: dict) -> str:
     )
 
 
+def _non_gaussian(d: dict) -> str:
+    parts = []
+    reasons = d.get("reasons") or []
+    if "clipping" in reasons:
+        parts.append(
+            _("%(n)s samples held at the device's extreme (clipping)") % {"n": d.get("n_clipped")}
+        )
+    if "spikes" in reasons:
+        shown = d.get("spike_times_s") or []
+        times = pgettext("separator of a list of times", ", ").join(_n(t, 4) for t in shown)
+        if (d.get("n_spikes") or 0) > len(shown):
+            times += pgettext("separator of a list of times", ", ") + "…"
+        parts.append(
+            _("%(n)s spikes beyond 6 robust σ (up to %(z)s σ; at %(t)s s)")
+            % {"n": d.get("n_spikes"), "z": _n(d.get("max_z"), 3), "t": times}
+        )
+    if "kurtosis" in reasons:
+        parts.append(
+            _("excess kurtosis %(k)s (± %(se)s for a Gaussian error)")
+            % {"k": _n(d.get("excess_kurtosis"), 3), "se": _n(d.get("kurtosis_se"), 2)}
+        )
+    return _(
+        "The error is not Gaussian: %(what)s. The interval of σ takes ν from the error's fourth "
+        "moment (%(used)s; %(gauss)s if it were Gaussian)."
+    ) % {
+        "what": "; ".join(parts),
+        "used": _n(d.get("dof_used"), 4),
+        "gauss": _n(d.get("dof_gaussian"), 4),
+    }
+
+
 _WORDING.update(
     {
         "clock_drift": _clock_drift,
         "error_constant": _error_constant,
         "device_constant": _device_constant,
+        "non_gaussian": _non_gaussian,
     }
 )
 

@@ -71,6 +71,11 @@ def details(tmp_path_factory):
     x = _motion(t[:3000])
     out += evaluate(x, x + 0.1, 10.0).finding_details
     out += evaluate(x, np.full_like(x, 1.0), 10.0).finding_details[:1]
+    # non_gaussian: white noise with 0.3 % spikes of 10 σ (more spikes than the five times shown)
+    e = 0.05 * rng.standard_normal(6000)
+    e[rng.random(6000) < 0.003] += 0.5
+    x = _motion(np.arange(6000) / 10.0)
+    out += [d for d in evaluate(x, x + e, 10.0).finding_details if d["code"] == "non_gaussian"]
     return out
 
 
@@ -89,6 +94,7 @@ def test_every_pair_finding_code_appears_and_has_a_wording(details):
         "clock_drift",
         "error_constant",
         "device_constant",
+        "non_gaussian",
     }
     assert codes <= set(_WORDING)
 

@@ -1,0 +1,186 @@
+"""Errors that are not Gaussian: clipping, spikes, heavy tails, and ν from the fourth moment.
+
+The interval of σ (:func:`analysis.spectral.evaluate`) takes ν from Bartlett's formula,
+:math:`\\mathrm{Var}(\\sum_t a_t\\varepsilon_t^2) = 2\\sum_k A(k) R(k)^2`, which holds for a
+Gaussian ε only. In general (Isserlis' theorem fails by the fourth cumulant)
+
+.. math::
+
+    \\mathrm{Var}\\Big(\\sum_t a_t \\varepsilon_t^2\\Big) = \\sum_k A(k)\\, C_2(k),
+    \\qquad C_2(k) = \\mathrm{Cov}(\\varepsilon_t^2, \\varepsilon_{t+k}^2)
+    = 2R(k)^2 + \\kappa_4(0, 0, k, k),
+
+so :math:`\\nu = 2R(0)^2 / \\sum_k A(k) C_2(k)` — the autocovariance of the *squared* error
+in place of twice the squared autocovariance [1]_. For a white error with excess kurtosis κ
+this is :math:`\\nu = N/(1 + \\kappa/2)`: 0.1 % of spikes at 10 σ (κ ≈ 10) leave a sixth of
+the Gaussian ν. Its estimate is noisier than Bartlett's, so it is used only when the error
+is shown to be non-Gaussian (:func:`non_gaussian`), and then as ``min(ν_Bartlett, ν_4)``.
+
+References
+----------
+.. [1] M. B. Priestley, *Spectral Analysis and Time Series*, Academic Press, 1981,
+       sec. 5.3.3 (variance of sample autocovariances, the fourth-cumulant term).
+.. [2] D. G. Gryazin, O. O. Belova, Gyroscopy and Navigation, 2025, vol. 33, no. 2 (129),
+       pp. 131-141 (formulas 1 and 2: σ² = D from the error's correlation function).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from analysis._numeric import next_fast_len
+
+__all__ = ["NonGaussian", "dof_fourth_moment", "non_gaussian"]
+
+_SPIKE_Z = 6.0  # |ε − median| beyond this many robust σ is a spike
+_CLIP_Z = 3.0  # a sample held at the device's extreme while the error is beyond 3 robust σ
+_KURTOSIS_SE = 5.0  # excess kurtosis this many standard errors from 0
+_MIN_FLAGGED = 3
+_TIMES_SHOWN = 5
+_SOKAL_C = 5.0
+
+
+@dataclass(frozen=True)
+class NonGaussian:
+    """What makes an error non-Gaussian (:func:`non_gaussian`).
+
+    Attributes
+    ----------
+    excess_kurtosis : float
+        :math:`\\hat\\kappa = m_4/m_2^2 - 3` of the centred error (0 for a Gaussian).
+    kurtosis_se : float
+        Its standard error for a Gaussian error of the same ν, :math:`\\sqrt{24/\\nu}`.
+    n_clipped : int
+        Samples at the device's largest or smallest value while the error there is beyond
+        3 robust σ (the device held at its range while the reference moved on).
+    n_spikes : int
+        Samples whose error is beyond 6 robust σ (1.4826·MAD) of the median.
+    spike_times_s : tuple of float
+        The first spikes' times from the record's start, s.
+    max_z : float
+        Largest :math:`|\\varepsilon - \\mathrm{median}|` in robust σ.
+    """
+
+    excess_kurtosis: float
+    kurtosis_se: float
+    n_clipped: int
+    n_spikes: int
+    spike_times_s: tuple[float, ...]
+    max_z: float
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """``"clipping"``, ``"spikes"``, ``"kurtosis"``: what was found."""
+        out = []
+        if self.n_clipped >= _MIN_FLAGGED:
+            out.append("clipping")
+        if self.n_spikes >= _MIN_FLAGGED:
+            out.append("spikes")
+        if self.excess_kurtosis > _KURTOSIS_SE * self.kurtosis_se:  # heavy tails only
+            out.append("kurtosis")
+        return tuple(out)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["spike_times_s"] = list(self.spike_times_s)
+        d["reasons"] = list(self.reasons)
+        return d
+
+
+def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
+    """Whether the error is shown to be non-Gaussian, and how.
+
+    Parameters
+    ----------
+    ec : array_like
+        The centred error ε, deg.
+    yc : array_like
+        The device samples (centred or not), deg: clipping is a device held at its extreme.
+    fs : float
+        Sample rate, Hz.
+    dof : float
+        Bartlett's ν of the variance: the standard error of the kurtosis of a Gaussian error
+        is about :math:`\\sqrt{24/\\nu}` (24/N for a white one).
+
+    Returns
+    -------
+    NonGaussian or None
+        None when nothing was found: no clipping, no spikes and an excess kurtosis below 5
+        standard errors. A negative excess kurtosis (a sine-like or uniform error: lighter
+        tails) makes Bartlett's ν conservative and is not reported.
+    """
+    e = np.asarray(ec, dtype=float)
+    y = np.asarray(yc, dtype=float)
+    m2 = float(np.mean(e * e))
+    if not m2 > 0 or e.size < 16:
+        return None
+    kurt = float(np.mean(e**4) / (m2 * m2) - 3.0)
+    se = math.sqrt(24.0 / dof) if dof > 0 and math.isfinite(dof) else math.inf
+    med = float(np.median(e))
+    mad = 1.4826 * float(np.median(np.abs(e - med)))
+    scale = mad if mad > 0 else math.sqrt(m2)
+    z = np.abs(e - med) / scale
+    spikes = np.flatnonzero(z > _SPIKE_Z)
+    span = float(np.ptp(y))
+    tol = 1e-9 * max(span, 1.0)
+    at_top = np.abs(y - y.max()) <= tol
+    at_bottom = np.abs(y - y.min()) <= tol
+    clipped = int(
+        np.count_nonzero(at_top & (e < med - _CLIP_Z * scale))
+        + np.count_nonzero(at_bottom & (e > med + _CLIP_Z * scale))
+    )
+    found = NonGaussian(
+        excess_kurtosis=kurt,
+        kurtosis_se=se,
+        n_clipped=clipped,
+        n_spikes=int(spikes.size),
+        spike_times_s=tuple(float(k / fs) for k in spikes[:_TIMES_SHOWN]),
+        max_z=float(z.max()),
+    )
+    return found if found.reasons else None
+
+
+def dof_fourth_moment(ec, weights_acf=None, a0: float | None = None) -> float:
+    """ν of the variance from the autocovariance of the squared error.
+
+    Parameters
+    ----------
+    ec : array_like
+        The centred error ε.
+    weights_acf : array_like, optional
+        :math:`A(k)/A(0)`, k = 0…, of the estimator's weights (default uniform
+        :math:`1 - k/N`, the time-domain variance and Blackman–Tukey's area).
+    a0 : float, optional
+        :math:`A(0) = \\sum_t a_t^2` (default 1/N).
+
+    Returns
+    -------
+    float
+        :math:`\\nu_4 = 2R(0)^2 / (A(0)\\,C_2(0)\\,\\tau_4)`, with
+        :math:`\\tau_4 = \\sum_{|k| \\le M} (A(k)/A(0))\\,C_2(k)/C_2(0)` summed to Sokal's
+        automatic window (the first M ≥ 5 τ₄(M), at most N/2), :math:`\\tau_4 \\ge 1`.
+    """
+    e = np.asarray(ec, dtype=float)
+    n = e.size
+    s = e * e
+    r0 = float(s.mean())
+    s = s - r0
+    m_max = max(2, n // 2)
+    nfft = next_fast_len(n + m_max)
+    spec = np.fft.rfft(s, nfft)
+    c2 = np.fft.irfft(spec.real**2 + spec.imag**2, nfft)[: m_max + 1] / n
+    if not c2[0] > 0 or not r0 > 0:
+        return math.nan
+    k = np.arange(m_max + 1)
+    w = np.asarray(weights_acf, dtype=float)[: m_max + 1] if weights_acf is not None else None
+    if w is None or w.size < m_max + 1:
+        w = 1.0 - k / n
+    unbias = n / (n - k)
+    tau = 1.0 + 2.0 * np.cumsum(w[1:] * unbias[1:] * c2[1:] / c2[0])
+    ok = np.flatnonzero(k[1:] >= _SOKAL_C * tau)
+    t = max(float(tau[ok[0]] if ok.size else tau[-1]), 1.0)
+    a0 = 1.0 / n if a0 is None else a0
+    return float(2.0 * r0 * r0 / (a0 * float(c2[0]) * t))
