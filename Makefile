@@ -9,6 +9,9 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 ADDR ?= 127.0.0.1:8000
+# Certificate QR codes and verify links name the address `make run` serves on (ADDR), unless
+# SITE_URL is given (e.g. the host name others reach behind ADDR=0.0.0.0:8000).
+SITE_URL ?= http://$(ADDR)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
 .PHONY: run test lint check demo migrate clean venv venv-dev
@@ -32,11 +35,11 @@ migrate: venv
 	DYNERR_ENV=dev $(PY) manage.py migrate --noinput -v0
 
 demo: migrate
-	DYNERR_ENV=dev $(PY) manage.py demo_data
+	DYNERR_ENV=dev SITE_URL=$(SITE_URL) $(PY) manage.py demo_data
 
 run: demo
 	DYNERR_ENV=dev $(PY) manage.py collectstatic --noinput -v0
-	DYNERR_ENV=dev $(PY) manage.py runlocal $(ADDR)
+	DYNERR_ENV=dev SITE_URL=$(SITE_URL) $(PY) manage.py runlocal $(ADDR)
 
 test: venv-dev
 	$(PY) -m pytest

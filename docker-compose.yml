@@ -1,6 +1,6 @@
 # dynerr in production shape: a TLS reverse proxy (Caddy), web (gunicorn), two Celery workers,
 # beat, PostgreSQL, Redis; a one-shot "migrate" the others wait for. One image, built once.
-#   cp .env.example .env             # ALLOWED_HOSTS, DYNERR_DOMAIN, PYTHON_IMAGE digest…
+#   cp .env.example .env             # ALLOWED_HOSTS, DYNERR_DOMAIN, the image digests…
 #   deploy/make_secrets.sh           # ./secrets/*: keys and passwords, mode 600 (never commit)
 #   docker compose build && docker compose up -d
 #   docker compose run --rm migrate python manage.py createsuperuser
@@ -8,7 +8,9 @@
 #
 # Secrets are files under /run/secrets (never in .env, never in the image): the Django key,
 # the owner's and the runtime role's database passwords, the PAdES signing key and its
-# password, the audit chain's HMAC key. The application connects as the restricted role "dynerr_app" (SELECT, INSERT,
+# password, the audit chain's HMAC key, Redis's password. Every image is pinned by a digest a
+# person reviewed (PYTHON_IMAGE, POSTGRES_IMAGE, REDIS_IMAGE, CADDY_IMAGE in .env): a tag alone
+# may name other bytes tomorrow; deploy/check_compose.py refuses a tag-only image. The application connects as the restricted role "dynerr_app" (SELECT, INSERT,
 # UPDATE, DELETE only: no TRUNCATE, no DDL); only "migrate" connects as the owner.
 
 x-app: &app
@@ -25,12 +27,16 @@ x-app: &app
     CERT_SIGNING_P12_PASSWORD_FILE: /run/secrets/signing_p12_password
     # The audit chain's HMAC key (read through AUDIT_HMAC_KEY_FILE): outside the database.
     AUDIT_HMAC_KEY_FILE: /run/secrets/audit_hmac_key
+    # Broker and cache on databases of their own (0 and 1); the password is added to both
+    # from REDIS_PASSWORD_FILE (settings.py), never written in a URL here.
     CELERY_BROKER_URL: redis://redis:6379/0
     CACHE_URL: redis://redis:6379/1
+    REDIS_PASSWORD_FILE: /run/secrets/redis_password
     MEDIA_ROOT: /var/lib/dynerr/media
     # Behind exactly one proxy (Caddy): its X-Forwarded-For names the client.
     NUM_PROXIES: "1"
-  secrets: [secret_key, db_app_password, signing_p12, signing_p12_password, audit_hmac_key]
+  secrets: [secret_key, db_app_password, signing_p12, signing_p12_password, audit_hmac_key,
+            redis_password]
   volumes:
     # Raw logs and certificates. Workers on other hosts need the same files: mount shared
     # storage here, or set AWS_STORAGE_BUCKET_NAME (S3-compatible) in .env instead.
@@ -58,7 +64,7 @@ services:
       DATABASE_URL: postgres://${POSTGRES_USER:-dynerr}@db:5432/${POSTGRES_DB:-dynerr}
       DATABASE_PASSWORD_FILE: /run/secrets/db_password
     secrets: [secret_key, db_password, db_app_password, signing_p12, signing_p12_password,
-              audit_hmac_key]
+              audit_hmac_key, redis_password]
     command: >-
       sh -c "python manage.py migrate --noinput &&
              python manage.py db_runtime_role --role dynerr_app
@@ -107,7 +113,7 @@ services:
       start_period: 120s
 
   proxy:
-    image: caddy:2
+    image: ${CADDY_IMAGE:?set CADDY_IMAGE=caddy:2@sha256:<digest> in .env}
     ports:
       - "80:80"
       - "443:443"
@@ -124,7 +130,7 @@ services:
     restart: unless-stopped
 
   db:
-    image: postgres:16
+    image: ${POSTGRES_IMAGE:?set POSTGRES_IMAGE=postgres:16@sha256:<digest> in .env}
     environment:
       POSTGRES_USER: ${POSTGRES_USER:-dynerr}
       POSTGRES_PASSWORD_FILE: /run/secrets/db_password
@@ -140,12 +146,17 @@ services:
     restart: unless-stopped
 
   redis:
-    image: redis:7
-    command: redis-server --appendonly yes
+    image: ${REDIS_IMAGE:?set REDIS_IMAGE=redis:7@sha256:<digest> in .env}
+    # The password from the compose secret, given on stdin as configuration (never on the
+    # command line, where `ps` would show it).
+    command: >-
+      sh -c 'printf "requirepass %s\n" "$$(cat /run/secrets/redis_password)"
+      | exec redis-server - --appendonly yes'
+    secrets: [redis_password]
     volumes:
       - redisdata:/data
     healthcheck:
-      test: ["CMD", "redis-cli", "ping"]
+      test: ["CMD-SHELL", "REDISCLI_AUTH=\"$$(cat /run/secrets/redis_password)\" redis-cli ping | grep -q PONG"]
       interval: 5s
       timeout: 5s
       retries: 20
@@ -164,6 +175,8 @@ secrets:
     file: ./secrets/signing_p12_password
   audit_hmac_key:
     file: ./secrets/audit_hmac_key
+  redis_password:
+    file: ./secrets/redis_password
 
 volumes:
   media:

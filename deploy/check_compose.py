@@ -22,12 +22,21 @@ SECRETS = {
     "CERT_SIGNING_P12": "signing_p12",
     "CERT_SIGNING_P12_PASSWORD_FILE": "signing_p12_password",
     "AUDIT_HMAC_KEY_FILE": "audit_hmac_key",
+    "REDIS_PASSWORD_FILE": "redis_password",
 }
+# The images pulled from a registry: each named by a variable .env fills with a digest a
+# person reviewed (as PYTHON_IMAGE is for the build), or written with its @sha256: here.
+PULLED_IMAGES = {"db": "POSTGRES_IMAGE", "redis": "REDIS_IMAGE", "proxy": "CADDY_IMAGE"}
+IMAGE_NAMES = {"db": "postgres", "redis": "redis", "proxy": "caddy"}
+DIGEST = re.compile(
+    r"^[a-z0-9./_-]+(:[\w.-]+)?@sha256:(?:[0-9a-f]{64}|FILL-IN-THE-DIGEST-YOU-REVIEWED)$"
+)
 PLAIN_SECRETS = (
     "SECRET_KEY",
     "POSTGRES_PASSWORD",
     "DATABASE_PASSWORD",
     "AUDIT_HMAC_KEY",
+    "REDIS_PASSWORD",
     "CERT_SIGNING_P12_PASSWORD",
     "AWS_SECRET_ACCESS_KEY",
 )
@@ -61,6 +70,8 @@ def problems(root: Path) -> list[str]:
     for check in (_image_problems, _migrate_problems, _runtime_problems):
         bad += check(services)
     bad += _secret_problems(compose)
+    bad += _pinned_image_problems(root, services)
+    bad += _redis_problems(services)
     bad += _healthcheck_problems(services)
     bad += _proxy_problems(root, services)
     bad += _dockerfile_problems(root)
@@ -142,12 +153,65 @@ def _secret_problems(compose: dict) -> list[str]:
             "signing_p12",
             "signing_p12_password",
             "audit_hmac_key",
+            "redis_password",
         )
         if "file" not in (compose.get("secrets") or {}).get(secret, {})
     ]
     db_env = compose["services"]["db"].get("environment", {})
     if db_env.get("POSTGRES_PASSWORD_FILE") != "/run/secrets/db_password":
         bad.append("db: POSTGRES_PASSWORD_FILE must be /run/secrets/db_password")
+    return bad
+
+
+def _env_example(root: Path) -> dict[str, str]:
+    out = {}
+    for line in (root / ".env.example").read_text().splitlines():
+        if re.match(r"^[A-Z_][A-Z0-9_]*=", line):
+            key, _, value = line.partition("=")
+            out[key] = value.strip()
+    return out
+
+
+def _pinned_image_problems(root: Path, services: dict) -> list[str]:
+    """postgres, redis and caddy pinned by digest: a tag alone may name other bytes tomorrow."""
+    bad: list[str] = []
+    example = _env_example(root)
+    for name, var in PULLED_IMAGES.items():
+        image = str(services[name].get("image", ""))
+        m = re.fullmatch(r"\$\{(\w+):\?[^}]*\}", image)
+        if m:
+            if m.group(1) != var:
+                bad.append(f"{name}: image must be ${{{var}:?…}}, not {image!r}")
+                continue
+            shown = example.get(var, "")
+            if not DIGEST.match(shown) or not shown.startswith(IMAGE_NAMES[name]):
+                bad.append(f".env.example must show {var}={IMAGE_NAMES[name]}:<tag>@sha256:…")
+        elif not DIGEST.match(image) or "FILL-IN" in image:
+            bad.append(f"{name}: image {image!r} is not pinned by digest (name:tag@sha256:…)")
+        elif not image.startswith(IMAGE_NAMES[name]):
+            bad.append(f"{name} must run {IMAGE_NAMES[name]}, not {image!r}")
+    return bad
+
+
+def _redis_problems(services: dict) -> list[str]:
+    """Redis asks for a password (a compose secret); broker and cache on databases of their own."""
+    bad: list[str] = []
+    redis = services["redis"]
+    command = str(redis.get("command", ""))
+    if "requirepass" not in command or "/run/secrets/redis_password" not in command:
+        bad.append("redis must requirepass the password of /run/secrets/redis_password")
+    if "redis_password" not in (redis.get("secrets") or []):
+        bad.append("redis: secret redis_password is not mounted")
+    hc = " ".join(map(str, redis.get("healthcheck", {}).get("test", [])))
+    if "REDISCLI_AUTH" not in hc:
+        bad.append("redis's healthcheck must authenticate (REDISCLI_AUTH)")
+    for n in APP_SERVICES:
+        env = services[n].get("environment") or {}
+        broker, cache = env.get("CELERY_BROKER_URL", ""), env.get("CACHE_URL", "")
+        if "@" in broker or "@" in cache:
+            bad.append(f"{n}: no password in a Redis URL (REDIS_PASSWORD_FILE adds it)")
+        if broker.startswith("redis://") and broker.rsplit("/", 1)[-1] == cache.rsplit("/", 1)[-1]:
+            bad.append(f"{n}: the cache must be on a Redis database of its own, not the broker's")
     return bad
 
 
@@ -169,8 +233,6 @@ def _proxy_problems(root: Path, services: dict) -> list[str]:
     """Caddy in front, the only published port; gunicorn's threaded workers behind it."""
     bad: list[str] = []
     proxy = services["proxy"]
-    if not str(proxy.get("image", "")).startswith("caddy"):
-        bad.append("proxy must be Caddy")
     if "443:443" not in [str(p) for p in proxy.get("ports", [])]:
         bad.append("proxy must publish 443")
     if any("ports" in services[n] for n in APP_SERVICES):

@@ -10,7 +10,8 @@ cd "$(dirname "$0")/.."
 umask 077
 mkdir -p secrets
 rand() { python3 -c "import secrets; print(secrets.token_urlsafe($1))"; }
-for name in secret_key:64 db_password:32 db_app_password:32 audit_hmac_key:48; do
+for name in secret_key:64 db_password:32 db_app_password:32 audit_hmac_key:48 \
+    redis_password:32; do
   file="secrets/${name%%:*}"
   [ -s "$file" ] || rand "${name##*:}" > "$file"
 done

@@ -8,6 +8,7 @@ A value that cannot be understood raises ImproperlyConfigured at start-up, never
 import importlib.util
 import os
 from pathlib import Path
+from urllib.parse import quote, urlsplit, urlunsplit
 
 import environ
 from django.core.exceptions import ImproperlyConfigured
@@ -157,10 +158,27 @@ if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     DATABASES["default"].setdefault("OPTIONS", {})["timeout"] = 20
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 
+
+def _with_redis_password(url: str) -> str:
+    """``url`` with REDIS_PASSWORD (or the file REDIS_PASSWORD_FILE, a compose secret) as its
+    password, when it is a Redis URL that names none: the broker and the cache share one
+    password-protected Redis on databases of their own, and no password is written in a URL."""
+    password = _file_or_env("REDIS_PASSWORD")
+    parts = urlsplit(url)
+    if not password or parts.scheme not in {"redis", "rediss"} or parts.password is not None:
+        return url
+    netloc = f"{parts.username or ''}:{quote(password, safe='')}@{parts.netloc.rpartition('@')[2]}"
+    return urlunsplit(parts._replace(netloc=netloc))
+
+
 # Login-failure and signature lockout counters and the public verification page's throttle
 # must be shared by every web process: CACHE_URL=redis://redis:6379/1 in production (required
 # there: with one memory per gunicorn worker each worker would allow its own N failures).
-CACHES = {"default": env.cache("CACHE_URL", default="locmemcache://")}
+CACHES = {
+    "default": env.cache_url_config(
+        _with_redis_password(env.str("CACHE_URL", default="locmemcache://"))
+    )
+}
 if PROD and (
     not env.str("CACHE_URL", default="")
     or CACHES["default"]["BACKEND"]
@@ -264,9 +282,12 @@ FILE_UPLOAD_MAX_MEMORY_SIZE = 5 * 1024 * 1024
 DATA_UPLOAD_MAX_NUMBER_FILES = 200
 
 # Celery. The local default is a filesystem transport: a real worker process, no Redis.
-CELERY_BROKER_URL = env.str(
-    "CELERY_BROKER_URL", default="memory://" if DYNERR_ENV == "test" else "filesystem://"
+CELERY_BROKER_URL = _with_redis_password(
+    env.str("CELERY_BROKER_URL", default="memory://" if DYNERR_ENV == "test" else "filesystem://")
 )
+if "CELERY_BROKER_URL" in os.environ:
+    # Celery reads this variable before its setting: it must carry the password too.
+    os.environ["CELERY_BROKER_URL"] = CELERY_BROKER_URL
 if CELERY_BROKER_URL.startswith("filesystem://"):
     _broker_dir = VAR_DIR / "broker"
     for _sub in ("out", "processed", "control"):

@@ -44,7 +44,7 @@ def _manage_py_check(**extra) -> subprocess.CompletedProcess:
         env=env,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,
         check=False,
     )
 

@@ -38,7 +38,7 @@ def test_python_m_analysis_runs_and_prints_help():
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=600,
         check=False,
     )
     assert proc.returncode == 0

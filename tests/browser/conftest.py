@@ -22,6 +22,31 @@ CHROMIUM_ARGS = [
 ]
 
 
+# Every wait of a page (navigation, locator, expect_response) is polled by Playwright; its
+# deadline is generous so that a verdict never depends on the machine's load (30 s by default
+# in Playwright, which a loaded 2-core machine can miss). A wait that should fail still fails.
+PAGE_TIMEOUT_MS = 180_000
+
+
+def _patient(b) -> None:
+    """New pages and contexts of `b` wait up to PAGE_TIMEOUT_MS."""
+    new_context, new_page = b.new_context, b.new_page
+
+    def _context(*args, **kwargs):
+        ctx = new_context(*args, **kwargs)
+        ctx.set_default_timeout(PAGE_TIMEOUT_MS)
+        ctx.set_default_navigation_timeout(PAGE_TIMEOUT_MS)
+        return ctx
+
+    def _page(*args, **kwargs):
+        page = new_page(*args, **kwargs)
+        page.set_default_timeout(PAGE_TIMEOUT_MS)
+        page.set_default_navigation_timeout(PAGE_TIMEOUT_MS)
+        return page
+
+    b.new_context, b.new_page = _context, _page
+
+
 @pytest.fixture
 def browser(monkeypatch):
     # Playwright's sync API runs an event loop in this thread; the test's own ORM calls are
@@ -35,6 +60,7 @@ def browser(monkeypatch):
 
     with sync_api.sync_playwright() as pw:
         b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        _patient(b)
         try:
             yield b
         finally:

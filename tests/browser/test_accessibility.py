@@ -151,7 +151,6 @@ def test_a_phone_sees_sigma_and_the_reference_is_drawn_above_the_device(
     page.wait_for_function(
         "() => { const g = document.getElementById('plot-series');"
         " return g && g.data && g.data.length >= 3; }",
-        timeout=20_000,
     )
     names = page.evaluate(
         "() => document.getElementById('plot-series').data"

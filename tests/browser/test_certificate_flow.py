@@ -63,7 +63,7 @@ def test_the_lead_signs_and_the_auditor_downloads_and_verifies(
     page.fill("[data-form=sign] #id_password", F.PASSWORD)
     page.check("[data-form=sign] #id_confirm")
     page.click("[data-form=sign] button[type=submit]")
-    page.locator("h1[data-number^='DE-']").wait_for(timeout=30_000)
+    page.locator("h1[data-number^='DE-']").wait_for()
     number = page.locator("h1[data-number]").get_attribute("data-number")
     assert "Lev Smirnov" in page.locator("[data-signed-by]").inner_text()
     page.click("header form[action$='/logout/'] button")

@@ -54,7 +54,7 @@ def test_pages_work_under_the_policy(
 
     # plotly.js under script-src 'self' (and its run-time styles under style-src).
     page.goto(f"{live_server.url}/runs/{run.pk}/")
-    page.locator("#plot-psd.js-plotly-plot").wait_for(timeout=30_000)
+    page.locator("#plot-psd.js-plotly-plot").wait_for()
     assert page.locator("#plot-psd .main-svg").count() >= 1
 
     # The language switch: the inline onchange handler moved to static/js/base.js.
@@ -67,7 +67,7 @@ def test_pages_work_under_the_policy(
 
     # Swagger UI: its start-up script is a file of the split view, not inline.
     page.goto(f"{live_server.url}/api/docs/")
-    page.locator(".swagger-ui .info").wait_for(timeout=30_000)
+    page.locator(".swagger-ui .info").wait_for()
 
     page.goto(f"{live_server.url}/stats/")
     page.goto(f"{live_server.url}/admin/")

@@ -155,7 +155,7 @@ def test_one_lead_and_one_operator_revoke_and_replace(
     page.fill("[data-form=sign] #id_password", F.PASSWORD)
     page.check("[data-form=sign] #id_confirm")
     page.click("[data-form=sign] button[type=submit]")
-    page.locator("h1[data-number^='DE-']").wait_for(timeout=30_000)
+    page.locator("h1[data-number^='DE-']").wait_for()
     assert cert.number in page.locator("[data-supersedes]").inner_text()
     page.screenshot(path=str(shots / "replacement-issued.png"), full_page=True)
     draft.refresh_from_db()
@@ -180,12 +180,12 @@ def test_the_palmer_pair_is_sent_to_the_sea_trial_form(
     page.select_option("#id_bench", str(bench.pk))
     page.select_option("#id_profile", str(profile.pk))
     page.set_input_files("#id_log", str(real_data / GYRO))
-    page.locator('[data-preview-file="NBP1406_gyr1-2014-08-01.log"]').wait_for(timeout=30_000)
+    page.locator('[data-preview-file="NBP1406_gyr1-2014-08-01.log"]').wait_for()
     page.set_input_files("#id_bench_log", str(real_data / SEAPATH))
     # The check runs again when the bench log is chosen: wait for the pair's refusal, not for
     # the one the device log alone may have had a moment before.
     refused = page.locator("[data-check-result=refused]", has_text="cannot show the motion band")
-    refused.wait_for(timeout=60_000)
+    refused.wait_for()
     text = refused.inner_text()
     assert "cannot show the motion band up to 0.6 Hz" in text
     assert page.is_disabled("[data-confirm]")

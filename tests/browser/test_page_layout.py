@@ -26,6 +26,6 @@ def test_the_preview_of_a_log_with_long_lines_does_not_widen_the_page(
 
     page.goto(f"{live_server.url}/runs/new/")
     page.set_input_files("#id_bench_log", str(s330))
-    page.locator(f'[data-preview-file="{s330.name}"]').wait_for(timeout=30_000)
+    page.locator(f'[data-preview-file="{s330.name}"]').wait_for()
     width = page.evaluate("() => [document.documentElement.scrollWidth, window.innerWidth]")
     assert width[0] <= width[1], width

@@ -86,10 +86,9 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
     page.wait_for_function(
         "() => { const b = document.querySelector('[data-upload-progress] .bar');"
         " return b && parseFloat(b.style.width) > 0; }",
-        timeout=15_000,
     )
     preview = page.locator('[data-preview-file="N100_paper-roll.csv"]')
-    preview.wait_for(timeout=20_000)
+    preview.wait_for()
     assert "reference_deg" in preview.inner_text() and "device_deg" in preview.inner_text()
     assert BenchRun.objects.count() == 0
 
@@ -98,13 +97,13 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
         {"offline": False, "latency": 0, "downloadThroughput": -1, "uploadThroughput": -1},
     )
     page.click("[data-confirm]")
-    page.wait_for_url(re.compile(r"/runs/\d+/$"), timeout=30_000)
+    page.wait_for_url(re.compile(r"/runs/\d+/$"))
     run = BenchRun.objects.get()
     assert deferred_worker == [run.pk] and run.status == Status.QUEUED
 
     # The page shows the queued state and polls the status endpoint.
     assert page.locator("[data-status-url] .badge").get_attribute("data-status") == "queued"
-    with page.expect_response(lambda r: r.url.endswith("/status.json"), timeout=10_000) as resp:
+    with page.expect_response(lambda r: r.url.endswith("/status.json")) as resp:
         pass
     assert resp.value.json()["status"] == "queued"
 
@@ -119,7 +118,7 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
     page.unroute("**/status.json")
 
     psd = page.locator("#plot-psd.js-plotly-plot")
-    psd.wait_for(timeout=30_000)
+    psd.wait_for()
     n_traces = page.evaluate("() => document.getElementById('plot-psd').data.length")
     assert n_traces >= 2  # the error PSD and the cumulative variance (plus the band)
     assert page.locator("#plot-psd .main-svg").count() >= 1

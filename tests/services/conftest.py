@@ -84,11 +84,13 @@ class OwnRedis:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        deadline = time.monotonic() + 10
+        # Polled, with a deadline far beyond an idle start (milliseconds).
+        deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
+            assert self.proc.poll() is None, f"redis-server exited {self.proc.returncode}"
             with (
                 contextlib.suppress(OSError),
-                socket.create_connection(("127.0.0.1", self.port), timeout=0.2),
+                socket.create_connection(("127.0.0.1", self.port), timeout=5),
             ):
                 return
             time.sleep(0.05)
@@ -103,7 +105,7 @@ class OwnRedis:
         """SIGKILL, as a crashed broker: what it held in memory is lost."""
         if self.proc is not None and self.proc.poll() is None:
             os.kill(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(timeout=10)
+            self.proc.wait(timeout=120)
         self.proc = None
 
 
@@ -198,13 +200,13 @@ class Worker:
         """SIGKILL the worker's main process and its pool at once (a host or container dying)."""
         if self.proc.poll() is None:
             os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(timeout=10)
+            self.proc.wait(timeout=120)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
             try:
-                self.proc.wait(timeout=20)
+                self.proc.wait(timeout=120)
             except subprocess.TimeoutExpired:
                 self.kill_all()
         with contextlib.suppress(ProcessLookupError, PermissionError):

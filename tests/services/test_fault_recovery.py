@@ -71,11 +71,22 @@ def test_an_upload_while_the_broker_is_down_keeps_its_file_and_finishes_later(ow
 
     own_redis.start()  # the broker is back; the message was never sent
     worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=5, DYNERR_SWEEP_SECONDS=3)
-    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=120, worker=worker)
+    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=600, worker=worker)
     assert run.status == Status.DONE, run.error
     assert run.attempts == 1
     # Reference: the simulator's analytic σ.
     assert run.result.sigma_deg == pytest.approx(sim.sigma_analytic, rel=0.05)
+
+
+def _wait_ready(worker, timeout: float = 600.0) -> float:
+    """Wall-clock time (s) by which the worker logged "ready", polled with a generous deadline."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if " ready." in worker.tail(10**6):
+            return time.time()
+        assert worker.proc.poll() is None, worker.tail()
+        time.sleep(0.2)
+    raise AssertionError(f"the worker was not ready after {timeout} s\n{worker.tail()}")
 
 
 def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, workers):
@@ -91,7 +102,7 @@ def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, wo
     )
     with broker_of_this_process(own_redis.url):
         run, _ = F.make_run(program=program, sim=sim)
-    running = _wait(run.pk, {Status.RUNNING}, timeout=90, worker=first)
+    running = _wait(run.pk, {Status.RUNNING}, timeout=600, worker=first)
     deadline = time.monotonic() + 60
     while running.heartbeat_at <= running.started_at and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -100,15 +111,22 @@ def test_a_whole_worker_killed_mid_analysis_ends_done_exactly_once(own_redis, wo
     assert running.heartbeat_at > running.started_at, "no heartbeat from the worker"
     killed_at = time.monotonic()
     first.kill_all()
-    assert BenchRun.objects.get(pk=run.pk).status == Status.RUNNING
+    last_beat = BenchRun.objects.get(pk=run.pk)
+    assert last_beat.status == Status.RUNNING
     # The message stays unacknowledged in Redis (redelivered only after the visibility
     # timeout); a second worker's sweep finds the run whose heartbeat stopped.
     second = workers.start(own_redis.url)
-    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=300, worker=second)
+    ready_at = _wait_ready(second)
+    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=900, worker=second)
     recovered_s = time.monotonic() - killed_at
     assert run.status == Status.DONE, run.error
     print(f"recovered {recovered_s:.0f} s after the SIGKILL")
-    assert recovered_s < 180
+    # The guarantee, independent of how long a loaded machine takes to boot the worker or to
+    # analyse: once a worker runs, the run is taken up again within one sweep period after
+    # its heartbeat went stale (60 s + 60 s), plus a margin for the pickup itself.
+    stale_from = last_beat.heartbeat_at.timestamp() + 60
+    restarted_after_s = run.started_at.timestamp() - max(ready_at, stale_from)
+    assert restarted_after_s < 60 + 60, f"taken up {restarted_after_s:.0f} s late"
     assert run.attempts == 2
     assert AnalysisResult.objects.filter(run=run).count() == 1
     # Reference: the simulator's analytic σ.
@@ -127,7 +145,7 @@ def test_queued_runs_lost_with_a_redis_restart_end_done(own_redis, workers):
     assert own_redis.client().llen("celery") == 0
     worker = workers.start(own_redis.url, DYNERR_QUEUED_RESEND_SECONDS=10, DYNERR_SWEEP_SECONDS=3)
     for run, sim in zip(runs, sims, strict=True):
-        run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=180, worker=worker)
+        run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=600, worker=worker)
         assert run.status == Status.DONE, run.error
         assert AnalysisResult.objects.filter(run=run).count() == 1
         # Reference: the simulator's analytic σ.

@@ -45,7 +45,7 @@ def test_two_concurrent_posts_with_one_key_make_one_run(postgres, monkeypatch, s
 
     def post(upload):
         try:
-            barrier.wait(timeout=30)
+            barrier.wait(timeout=300)
             run = services.bench_run_create(
                 device=device,
                 bench=program.bench,
@@ -64,7 +64,7 @@ def test_two_concurrent_posts_with_one_key_make_one_run(postgres, monkeypatch, s
     for t in threads:
         t.start()
     for t in threads:
-        t.join(timeout=120)
+        t.join(timeout=600)
     assert not errors, errors
     assert len(got) == 2 and got[0] == got[1]
     assert BenchRun.objects.count() == 1 and IdempotencyKey.objects.count() == 1

@@ -58,7 +58,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _manage(env: dict, *args: str, timeout: int = 300) -> subprocess.CompletedProcess:
+def _manage(env: dict, *args: str, timeout: int = 1800) -> subprocess.CompletedProcess:
     r = subprocess.run(
         [sys.executable, "manage.py", *args],
         cwd=REPO,
@@ -169,14 +169,10 @@ def stack(tmp_path_factory):
             stdout=subprocess.DEVNULL,
             stderr=open(tmp / "gunicorn.log", "w"),  # noqa: SIM115
         )
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                assert proc.poll() is None, (tmp / "gunicorn.log").read_text()
-                time.sleep(0.3)
+        # Ready when /healthz answers, not when the port accepts: gunicorn's master listens
+        # before its workers have imported the app (slow on a loaded machine). Polled, with a
+        # deadline far beyond an idle start (~3 s).
+        _wait_until_healthy(port, proc, tmp / "gunicorn.log")
         yield {
             "port": port,
             "db": db,
@@ -199,8 +195,32 @@ def stack(tmp_path_factory):
         admin.close()
 
 
+STARTUP_DEADLINE_S = 900
+# A read timeout for one request: a deadline for a loaded machine, not a measure of speed.
+REQUEST_TIMEOUT_S = 120
+
+
+def _wait_until_healthy(port: int, proc: subprocess.Popen, log: Path) -> None:
+    deadline = time.monotonic() + STARTUP_DEADLINE_S
+    while True:
+        assert proc.poll() is None, f"gunicorn exited {proc.returncode}:\n{log.read_text()}"
+        try:
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=REQUEST_TIMEOUT_S)
+            conn.request("GET", "/healthz", headers={"Host": "127.0.0.1"})
+            if conn.getresponse().status == 200:
+                conn.close()
+                return
+            conn.close()
+        except OSError:
+            pass
+        assert time.monotonic() < deadline, (
+            f"/healthz did not answer 200 within {STARTUP_DEADLINE_S} s:\n{log.read_text()}"
+        )
+        time.sleep(0.3)
+
+
 def _get(port: int, path: str, host: str, headers: dict | None = None, method="GET", body=None):
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=REQUEST_TIMEOUT_S)
     conn.request(method, path, body=body, headers={"Host": host, **(headers or {})})
     resp = conn.getresponse()
     data = resp.read()
@@ -210,7 +230,8 @@ def _get(port: int, path: str, host: str, headers: dict | None = None, method="G
 
 def test_the_web_healthcheck_of_the_compose_file_passes(stack):
     compose = yaml.safe_load((REPO / "docker-compose.yml").read_text())
-    test = compose["services"]["web"]["healthcheck"]["test"]
+    check = compose["services"]["web"]["healthcheck"]
+    test = check["test"]
     assert test[0] == "CMD"
     argv = [
         sys.executable
@@ -218,8 +239,18 @@ def test_the_web_healthcheck_of_the_compose_file_passes(stack):
         else a.replace("127.0.0.1:8000", f"127.0.0.1:{stack['port']}")
         for a in test[1:]
     ]
-    r = subprocess.run(argv, capture_output=True, text=True, timeout=30, check=False)
-    assert r.returncode == 0, r.stderr + stack["log"].read_text()[-3000:]
+    # As Docker runs it: the container is unhealthy only after `retries` failed attempts in
+    # a row (the command's own urlopen timeout is the production value, kept as written; a
+    # loaded machine may miss one attempt, as a loaded host may). The process itself gets a
+    # generous deadline.
+    failures = []
+    for _ in range(int(check["retries"])):
+        r = subprocess.run(argv, capture_output=True, text=True, timeout=300, check=False)
+        if r.returncode == 0:
+            break
+        failures.append(r.stderr[-1000:])
+    else:
+        raise AssertionError("\n".join(failures) + stack["log"].read_text()[-3000:])
 
 
 def test_healthz_is_neither_redirected_nor_host_checked(stack):

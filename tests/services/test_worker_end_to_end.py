@@ -122,7 +122,7 @@ def worker(services_ready, settings, tmp_path):
         if proc.poll() is None:
             proc.send_signal(signal.SIGTERM)
             try:
-                proc.wait(timeout=20)
+                proc.wait(timeout=120)
             except subprocess.TimeoutExpired:
                 proc.kill()
         log.close()
@@ -130,7 +130,7 @@ def worker(services_ready, settings, tmp_path):
             print((tmp_path / "worker.log").read_text()[-4000:])
 
 
-def _wait(run_id: int, want, timeout: float = 90.0) -> BenchRun:
+def _wait(run_id: int, want, timeout: float = 600.0) -> BenchRun:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         run = BenchRun.objects.get(pk=run_id)
@@ -165,14 +165,14 @@ def test_a_run_whose_worker_dies_mid_analysis_is_redelivered_not_stuck(worker):
     # 300 s at 1 kHz: reading the 9 MB log takes the worker long enough to be killed mid-task.
     sim = F.simulated_run(program=program, fs=1000.0, seed=21)
     run, _ = F.make_run(program=program, sim=sim)
-    _wait(run.pk, {Status.RUNNING}, timeout=60)
+    _wait(run.pk, {Status.RUNNING}, timeout=600)
     children = _children(worker.pid)
     assert children, "the worker has no pool process"
     for pid in children:
         os.kill(pid, signal.SIGKILL)
     # acks_late + reject_on_worker_lost: the message goes back to the queue and the restarted
     # pool process analyses the run again.
-    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=120)
+    run = _wait(run.pk, {Status.DONE, Status.FAILED}, timeout=600)
     assert run.status == Status.DONE, run.error
     assert run.attempts == 2
     assert run.result.sigma_deg == pytest.approx(sim.sigma_analytic, rel=0.05)

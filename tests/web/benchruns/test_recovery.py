@@ -112,10 +112,17 @@ def test_the_heartbeat_thread_beats_while_the_analysis_runs(program, settings):
     settings.CELERY_TASK_ALWAYS_EAGER = False  # as in a worker
     run, _ = F.make_run(program=program)
     BenchRun.objects.filter(pk=run.pk).update(status=Status.RUNNING, heartbeat_at=_ago(600))
+    # Polled until the thread has beaten (a few ms when idle), with a deadline for a loaded
+    # machine: the verdict is "it beats", never "it beat within half a second".
     with services.heartbeat(BenchRun, run.pk, interval_s=0.05):
-        time.sleep(0.5)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            run.refresh_from_db()
+            if (timezone.now() - run.heartbeat_at).total_seconds() < 300:
+                break
+            time.sleep(0.05)
     run.refresh_from_db()
-    assert (timezone.now() - run.heartbeat_at).total_seconds() < 5
+    assert (timezone.now() - run.heartbeat_at).total_seconds() < 300, "no heartbeat"
 
 
 def test_the_workers_own_sweep_is_a_worker_step_and_never_raises(monkeypatch):

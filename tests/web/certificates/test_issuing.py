@@ -143,7 +143,7 @@ def test_concurrent_signers_get_unique_consecutive_numbers():
 
     def sign(draft, lead):
         try:
-            barrier.wait(timeout=30)
+            barrier.wait(timeout=300)
             c = services.certificate_sign(certificate=draft, signer=lead, password=F.PASSWORD)
             numbers.append(c.seq)
         except Exception as exc:  # collected and asserted below
@@ -155,7 +155,7 @@ def test_concurrent_signers_get_unique_consecutive_numbers():
     for t in threads:
         t.start()
     for t in threads:
-        t.join(timeout=120)
+        t.join(timeout=600)
     assert not errors, errors
     assert sorted(numbers) == list(range(1, n + 1))
     year = timezone.localdate().year

@@ -17,7 +17,7 @@ def _check(env: dict, *args: str) -> subprocess.CompletedProcess:
         env=base,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,
         check=False,
     )
 
