@@ -75,7 +75,8 @@ names = []
 for top in ("analysis", "dynerr_web"):
     pkg = importlib.import_module(top)
     names.append(top)
-    names += [m.name for m in pkgutil.walk_packages(pkg.__path__, top + ".")]
+    names += [m.name for m in pkgutil.walk_packages(pkg.__path__, top + ".")
+              if not m.name.endswith(".__main__")]  # a command line, not a module
 failed = []
 for name in names:
     try:
@@ -181,31 +182,33 @@ def _multipart(fields: dict[str, str], files: dict[str, Path]) -> tuple[bytes, s
     return bytes(out), f"multipart/form-data; boundary={boundary}"
 
 
-def _run(args: list[str], clone: Path, env: dict) -> subprocess.CompletedProcess:
+def _run(args: list[str], clone: Path, env: dict, what: str) -> subprocess.CompletedProcess:
     """A command in the clone's runtime venv; its output shown when it fails."""
     r = subprocess.run(  # noqa: S603
         args, cwd=clone, env=env, capture_output=True, text=True, timeout=STEP_DEADLINE_S
     )
     if r.returncode != 0:
-        raise SmokeFailure(
-            f"{' '.join(args[1:4])}… exit {r.returncode}:\n{r.stdout[-4000:]}{r.stderr[-4000:]}"
-        )
+        raise SmokeFailure(f"{what}: exit {r.returncode}:\n{r.stdout[-4000:]}{r.stderr[-4000:]}")
     return r
 
 
 def _import_every_module(py: str, clone: Path, env: dict) -> str:
-    return _run([py, "-c", IMPORT_ALL], clone, env).stdout.strip()
+    what = "importing every module of analysis/ and dynerr_web/ in the runtime venv"
+    return _run([py, "-c", IMPORT_ALL], clone, env, what).stdout.strip()
 
 
 def _bench_run_through_the_api(py: str, clone: Path, env: dict, base: str, make: MakeRun):
     """The README's bench-controller example: a token, a simulated log, POST, then poll."""
-    token = _run([py, "manage.py", "drf_create_token", "operator"], clone, env).stdout.split()[2]
+    token = _run(
+        [py, "manage.py", "drf_create_token", "operator"], clone, env, "drf_create_token"
+    ).stdout.split()[2]
     log = clone.parent / "run.csv"
     simulate = ["simulate", "--device", "inclinometer", "--paper", "--seed", "2025"]
     _run(
         [py, "-m", "analysis", *simulate, "--fs", "20", "--duration", "900", "--out", str(log)],
         clone,
         env,
+        "python -m analysis simulate",
     )
     auth = {"Authorization": f"Token {token}"}
     fields = {

@@ -15,17 +15,103 @@ from dynerr_web.core import roles
 from dynerr_web.devices.models import Device
 from dynerr_web.references.models import SeaTrialReference
 
+LAB_RECORDS = (
+    "devices.Customer",
+    "standards.ReferenceStandard",
+    "standards.StandardCalibration",
+    "standards.RunReference",
+    "standards.ImpactReview",
+    "stats.NonConformance",
+    "notifications.WebhookSubscriber",
+    "notifications.WebhookDelivery",
+    "notifications.WebhookAttempt",
+    "certificates.Certificate",
+)
+
+
+def _counts() -> dict[str, int]:
+    from django.apps import apps
+
+    return {label: apps.get_model(label).objects.count() for label in LAB_RECORDS}
+
+
+def _assert_every_lab_record(password: str) -> None:
+    """Every record the lab keeps (issue 17), each made through its service."""
+    import hashlib
+
+    from pypdf import PdfReader
+
+    from dynerr_web.benchruns.environment import environment_check
+    from dynerr_web.certificates.models import Certificate
+    from dynerr_web.devices.models import Customer, customer_of
+    from dynerr_web.notifications.models import WebhookDelivery, WebhookSubscriber
+    from dynerr_web.standards.models import ImpactReview, ReferenceStandard
+    from dynerr_web.stats.models import NonConformance
+
+    assert all(_counts().values()), _counts()
+    # A customer with an order on a batch.
+    customer = Customer.objects.get()
+    batch = customer.batches.get()
+    assert batch.order_reference
+    # Runs with their conditions; one outside its model's limits, so its block shows.
+    inc_runs = BenchRun.objects.filter(device__device_model__name="INC-200")
+    assert not inc_runs.filter(ambient_temperature_c__isnull=True).exists()
+    checks = [environment_check(r) for r in inc_runs]
+    outside = [c for c in checks if not c.ok]
+    assert len(outside) == 1 and outside[0].limited
+    assert [i.status for i in outside[0].items if i.name == "temperature"] == ["out"]
+    # Reference standards with their calibration certificates, the file kept byte for byte.
+    for standard in ReferenceStandard.objects.all():
+        cal = standard.calibrations.get()
+        with cal.file.open("rb") as fh:
+            data = fh.read()
+        assert data.startswith(b"%PDF") and hashlib.sha256(data).hexdigest() == cal.file_sha256
+    # One found out of tolerance, with the signed impact review of the certificate it backed.
+    oot = ReferenceStandard.objects.get(out_of_tolerance_since__isnull=False)
+    review = ImpactReview.objects.get(standard=oot)
+    assert review.certificate.run.reference_links.filter(standard=oot).exists()
+    assert review.certificate.run.tested_at.date() >= oot.out_of_tolerance_since
+    assert NonConformance.objects.exists()
+    # A webhook subscriber with its delivery log: each delivery accepted by the demo's
+    # receiver, which answers 200 only to a body signed with the subscriber's secret.
+    sub = WebhookSubscriber.objects.get()
+    assert sub.url.startswith("https://") and sub.url.split("/")[2].endswith(".example.com")
+    assert not sub.active  # paused: make run's worker never posts to the outside
+    deliveries = WebhookDelivery.objects.filter(subscriber=sub)
+    assert {d.state for d in deliveries} == {WebhookDelivery.State.DELIVERED}
+    assert {"run.done", "certificate.issued"} <= {d.event for d in deliveries}
+    codes = [a.status_code for d in deliveries for a in d.attempt_log.all()]
+    assert codes and set(codes) == {200}
+    # A certificate issued with all of these on it: customer, conditions, reference standard.
+    cert = Certificate.objects.get(
+        state=Certificate.State.ISSUED, run__device__batch=batch, run__reference_links__isnull=False
+    )
+    assert customer_of(cert.run.device)[0] == customer
+    with cert.pdf.open("rb") as fh:
+        text = " ".join(page.extract_text() for page in PdfReader(fh).pages)
+    text = " ".join(text.split())
+    assert customer.name in text and batch.order_reference in text
+    assert "21.4 °C" in text and "24.1 V" in text
+    assert cert.run.bench.reference_sensor.split(",")[0] in text
+    assert cert.run.bench.calibration_certificate in text
+    assert "not recorded" not in text
+
+
 pytestmark = pytest.mark.django_db
 
 
 @pytest.mark.slow  # > 10 s (--durations)
+# Committed as make run commits: webhook deliveries are dispatched when a transaction commits.
+@pytest.mark.django_db(transaction=True)
 def test_demo_data_loads_finished_runs_once(monkeypatch):
     monkeypatch.setenv("DYNERR_DEMO_PASSWORD", "pw-for-the-test-1")
     out = io.StringIO()
-    t0 = time.monotonic()
+    # "Reasonably fast" in this process's CPU time (about 15 s): wall-clock time would
+    # measure the machine's load, not the demo.
+    t0 = time.process_time()
     call_command("demo_data", stdout=out)
-    elapsed = time.monotonic() - t0
-    assert elapsed < 60, f"demo data took {elapsed:.0f} s"
+    elapsed = time.process_time() - t0
+    assert elapsed < 60, f"demo data took {elapsed:.0f} s of CPU"
     text = out.getvalue()
     assert "pw-for-the-test-1" in text and "operator" in text
     assert Device.objects.filter(device_model__device_type__kind="inclinometer").count() == 12
@@ -44,13 +130,16 @@ def test_demo_data_loads_finished_runs_once(monkeypatch):
     ):
         user = User.objects.get(username=username)
         assert user.check_password("pw-for-the-test-1") and roles.has_role(user, [role])
+    _assert_every_lab_record("pw-for-the-test-1")
     counts = (Device.objects.count(), BenchRun.objects.count(), SeaTrialReference.objects.count())
+    lab = _counts()
     call_command("demo_data", stdout=io.StringIO())
     assert (
         Device.objects.count(),
         BenchRun.objects.count(),
         SeaTrialReference.objects.count(),
     ) == counts
+    assert _counts() == lab
 
 
 def test_requeue_command_reports_what_it_did():

@@ -14,6 +14,18 @@ s); sea trials (the real NBP1406 gyrocompass against its Seapath 330 when
 ``../shared/data/real`` is present, else simulated; simulated inclinometer and compass trials
 under the demo profiles); issued certificates for some runs, one of them revoked and replaced
 (the signing key is made under ``settings.CERT_SIGNING_P12`` when absent).
+
+And every record the lab keeps (:meth:`Command._lab_records`): a customer with an order on the
+batch INC-2025-02; environmental limits on the INC-200 and the conditions of every run of it
+(the run on the overdue bench at 33.8 °C, outside them, so its block shows); the reference
+standards of the roll and yaw benches with their calibration certificates (a small PDF kept
+byte for byte), the yaw bench's found out of tolerance with the impact review of the
+certificate it supported; a non-conformance of a batch; a webhook subscriber (an https
+address under example.com) with its delivery log; and a certificate that shows the customer,
+the conditions and the reference. The webhook deliveries go through the app's own delivery
+code, but the HTTP POST is answered inside this command by a stand-in receiver that checks
+the signature as the README's receiver does: demo_data never sends a request out, and the
+subscriber is left paused so that ``make run`` never does either.
 """
 
 from __future__ import annotations
@@ -25,6 +37,8 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
+from unittest import mock
 
 from django.conf import settings
 from django.contrib.auth.models import Group, User
@@ -41,6 +55,7 @@ from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, Status
 from dynerr_web.benchruns.services import (
     bench_run_analyse,
     bench_run_create,
+    bench_run_record_environment,
     deterministic_series_analyse,
     deterministic_series_create,
 )
@@ -51,13 +66,18 @@ from dynerr_web.certificates.services import tolerance_create_from_preset
 from dynerr_web.certificates.signing import ensure_signing_key
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
-from dynerr_web.devices.models import Device, DeviceModel, DeviceType, ProductionBatch
+from dynerr_web.devices.models import Customer, Device, DeviceModel, DeviceType, ProductionBatch
 from dynerr_web.devices.services import (
     batch_create,
+    customer_assign,
+    customer_create,
     device_create,
     device_model_create,
     device_type_create,
 )
+from dynerr_web.notifications import delivery as webhook_delivery
+from dynerr_web.notifications.models import WebhookSubscriber
+from dynerr_web.notifications.services import webhook_subscriber_create, webhook_subscriber_update
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.references.services import (
     sea_trial_analyse,
@@ -70,6 +90,15 @@ from dynerr_web.seastates.services import (
     profile_create_parametric,
     program_create,
 )
+from dynerr_web.standards.models import ImpactReview, ReferenceStandard
+from dynerr_web.standards.services import (
+    impact_review_record,
+    standard_calibration_record,
+    standard_create,
+    standard_mark_out_of_tolerance,
+)
+from dynerr_web.stats.models import NonConformance
+from dynerr_web.stats.services import nonconformance_open, nonconformances_check
 
 DEMO_PASSWORD_DEFAULT = "dynerr-demo"  # noqa: S105 - printed on purpose: demo accounts only
 FS_HZ = 20.0
@@ -106,6 +135,78 @@ BATCHES = (
 LAB_LATITUDE_DEG = 59.9
 
 NBP = "openrvdas-nbp1406"
+
+CUSTOMER = "Baltic Shipyard JSC"
+ORDER = "PO-2025-0147"
+# Environmental limits of the INC-200 (its data sheet, demo): 15–30 °C, ≤ 80 % RH, 22–26 V.
+INC_LIMITS = {
+    "env_temperature_min_c": 15.0,
+    "env_temperature_max_c": 30.0,
+    "env_humidity_max_pct": 80.0,
+    "env_supply_min_v": 22.0,
+    "env_supply_max_v": 26.0,
+}
+OUT_OF_LIMITS_C = 33.8
+# (code, bench, name, manufacturer, model, serial): the benches' reference sensors.
+STANDARDS = (
+    (
+        "roll-1-encoder",
+        "roll-1",
+        "Angle encoder of roll bench No. 1",
+        "Renishaw",
+        "RESOLUTE RA26",
+        "RA26-0042",
+    ),
+    (
+        "yaw-1-encoder",
+        "yaw-1",
+        "Angle encoder of yaw bench No. 1",
+        "Heidenhain",
+        "RCN 8380",
+        "RCN-77213",
+    ),
+)
+WEBHOOK_URL = "https://hooks.example.com/dynerr/qa"  # RFC 2606 name; never contacted
+
+
+class _DemoReceiver:
+    """Stands in for the subscriber's HTTPS endpoint while demo_data runs (no network): it
+    checks the signature as a real receiver does and answers 200, or 401 when it is wrong."""
+
+    def __init__(self, secret: str):
+        self.secret, self.calls = secret, 0
+
+    def __call__(self, url, *, data, headers, **kwargs):
+        self.calls += 1
+        if url != WEBHOOK_URL:
+            raise RuntimeError(f"demo_data must not send to {url}")
+        ok = webhook_delivery.verify(self.secret, data, headers[webhook_delivery.SIGNATURE_HEADER])
+        return SimpleNamespace(status_code=200 if ok else 401)
+
+
+def _calibration_pdf(number: str, standard: str, issuer: str, on: dt.date) -> SimpleUploadedFile:
+    """A one-page stand-in for the scanned calibration certificate (demo)."""
+    import io
+
+    from reportlab.lib.pagesizes import A4
+    from reportlab.pdfgen import canvas
+
+    buf = io.BytesIO()
+    pdf = canvas.Canvas(buf, pagesize=A4, invariant=1)
+    pdf.setFont("Helvetica-Bold", 16)
+    pdf.drawString(72, 760, f"Calibration certificate {number}")
+    pdf.setFont("Helvetica", 11)
+    for i, line in enumerate(
+        (
+            f"Instrument: {standard}",
+            f"Calibrated on {on.isoformat()} by {issuer}",
+            "Demonstration document made by dynerr's demo_data; not a real certificate.",
+        )
+    ):
+        pdf.drawString(72, 730 - 18 * i, line)
+    pdf.showPage()
+    pdf.save()
+    return SimpleUploadedFile(f"{number}.pdf", buf.getvalue(), content_type="application/pdf")
 
 
 def _real_data_dir() -> Path:
@@ -177,6 +278,7 @@ class Command(BaseCommand):
         with audit_context(actor=self.lead, reason="demo data"):
             self._sea_trials(models, profiles, programs)
         self._certificates(programs)
+        self._lab_records(models, benches, programs, profiles)
 
     # -- people and things ------------------------------------------------------------------
     def _users(self) -> dict[str, User]:
@@ -569,6 +671,216 @@ class Command(BaseCommand):
                 run=old.run, tolerance=old.tolerance, prepared_by=self.operator, supersedes=old
             )
             csvc.certificate_sign(certificate=draft, signer=self.lead, password=self.password)
+
+    # -- every record the lab keeps (issue 17) ----------------------------------------------
+    def _lab_records(self, models, benches, programs, profiles) -> None:
+        inc = models["inclinometer"]
+        with audit_context(actor=self.lead, reason="demo data"):
+            customer = self._customer()
+            self._environment_limits(inc)
+            standards = self._standards(benches)
+        with audit_context(actor=self.operator, reason="demo data"):
+            self._environments(inc)
+        subscriber = self._webhook_subscriber()
+        receiver = _DemoReceiver(subscriber.secret)
+        with mock.patch.object(webhook_delivery.requests, "post", receiver):
+            self._certified_run(inc, customer, programs["roll"])
+            self._impact_review(models["magnetic-compass"], standards["yaw-1-encoder"], programs)
+        if subscriber.active:  # paused: make run's worker never posts to it
+            webhook_subscriber_update(subscriber=subscriber, user=self.lead, active=False)
+        self._nonconformance(inc, profiles["roll"])
+
+    def _customer(self) -> Customer:
+        customer = Customer.objects.filter(name=CUSTOMER).first() or customer_create(
+            user=self.lead,
+            name=CUSTOMER,
+            address="Kanonersky Island 19, 198184 Saint Petersburg",
+            contact_name="Irina Volkova",
+            contact_email="i.volkova@baltic-shipyard.example",
+            contact_phone="+7 812 555 01 47",
+        )
+        batch = ProductionBatch.objects.get(code="INC-2025-02")
+        if batch.customer_id is None:
+            customer_assign(
+                customer=customer, user=self.lead, batches=[batch], order_reference=ORDER
+            )
+        return customer
+
+    def _environment_limits(self, model: DeviceModel) -> None:
+        if model.env_temperature_min_c is not None:
+            return
+        for field, value in INC_LIMITS.items():  # as the admin form sets them
+            setattr(model, field, value)
+        model.full_clean()
+        model.save(update_fields=list(INC_LIMITS))
+
+    def _environments(self, model: DeviceModel) -> None:
+        """The conditions of every INC-200 run; the one on the overdue bench outside them."""
+        runs = BenchRun.objects.filter(
+            device__device_model=model, ambient_temperature_c__isnull=True
+        ).select_related("bench")
+        for k, run in enumerate(runs.order_by("pk")):
+            hot = run.bench.code == "roll-2"
+            bench_run_record_environment(
+                run=run,
+                operator=self.operator,
+                temperature=OUT_OF_LIMITS_C if hot else 20.5 + 0.3 * (k % 5),
+                humidity=45.0 + 2.0 * (k % 4),
+                supply_voltage=24.0 + 0.1 * (k % 3),
+            )
+
+    def _standards(self, benches) -> dict[str, ReferenceStandard]:
+        out = {}
+        for code, bench_code, name, maker, model_name, serial in STANDARDS:
+            standard = ReferenceStandard.objects.filter(code=code).first()
+            if standard is None:
+                bench = benches[bench_code]
+                standard = standard_create(
+                    code=code,
+                    name=name,
+                    manufacturer=maker,
+                    model_name=model_name,
+                    serial=serial,
+                    bench=bench,
+                    user=self.lead,
+                )
+                issuer = "D. I. Mendeleyev Institute for Metrology (VNIIM)"
+                standard_calibration_record(
+                    standard=standard,
+                    calibrated_on=bench.calibrated_on,
+                    due_on=bench.calibration_due,
+                    certificate_number=bench.calibration_certificate,
+                    issuer=issuer,
+                    uncertainty_deg=bench.ref_uncertainty_deg,
+                    uncertainty_k=bench.ref_uncertainty_k or 2.0,
+                    file=_calibration_pdf(
+                        bench.calibration_certificate,
+                        f"{maker} {model_name} {serial}",
+                        issuer,
+                        bench.calibrated_on,
+                    ),
+                    user=self.lead,
+                )
+            out[code] = standard
+        return out
+
+    def _webhook_subscriber(self) -> WebhookSubscriber:
+        return WebhookSubscriber.objects.filter(url=WEBHOOK_URL).first() or (
+            webhook_subscriber_create(
+                name="Baltic Shipyard QA system (demo; paused)",
+                url=WEBHOOK_URL,
+                events=["run.done", "certificate.issued", "certificate.revoked"],
+                user=self.lead,
+            )
+        )
+
+    def _new_run(self, device, program, *, seed: int, days_ago: int, environment=None):
+        sim_device = simulate.make_device(
+            "inclinometer" if program.bench.axis == "roll" else "compass"
+        )
+        _sim, log = self._simulated_log(
+            program,
+            sim_device,
+            seed=seed,
+            name=f"{device.serial}_{program.bench.code}_c.csv",
+            heading_base=None if program.bench.axis == "roll" else 200.0,
+        )
+        with audit_context(actor=self.operator, reason="demo data"):
+            run = bench_run_create(
+                device=device,
+                bench=program.bench,
+                operator=self.operator,
+                log=log,
+                program=program,
+                environment=environment,
+                tested_at=timezone.now() - dt.timedelta(days=days_ago),
+            )
+            return bench_run_analyse(run_id=run.pk)
+
+    def _issue(self, run) -> Certificate | None:
+        tol = csel.tolerances_for_run(run=run).first()
+        bad = (
+            []
+            if tol is None
+            else [c for c in csel.certification_conditions(run=run, tolerance=tol) if not c.ok]
+        )
+        if tol is None or bad:
+            self.stderr.write(f"run {run.pk} cannot be certified: {bad or 'no tolerance'}")
+            return None
+        draft = csvc.certificate_prepare(run=run, tolerance=tol, prepared_by=self.operator)
+        return csvc.certificate_sign(certificate=draft, signer=self.lead, password=self.password)
+
+    def _certified_run(self, model, customer, program) -> None:
+        """A run of the customer's device, its conditions recorded, on the bench whose
+        reference standard is registered: its certificate shows all three."""
+        device = Device.objects.get(device_model=model, serial="INC25B003")
+        if device.bench_runs.filter(reference_links__isnull=False).exists():
+            return
+        run = self._new_run(
+            device,
+            program,
+            seed=300,
+            days_ago=2,
+            environment={"temperature": 21.4, "humidity": 46.0, "supply_voltage": 24.1},
+        )
+        self._issue(run)
+
+    def _impact_review(self, model, standard, programs) -> None:
+        """A compass certified on the yaw bench, whose encoder is then found out of tolerance
+        since before that run: the lead reviews the certificate (no effect, with the reason)."""
+        if ImpactReview.objects.filter(standard=standard).exists():
+            return
+        device = Device.objects.filter(device_model=model).order_by("serial").last()
+        run = self._new_run(device, programs["yaw"], seed=301, days_ago=3)
+        certificate = self._issue(run)
+        if certificate is None:
+            return
+        standard_mark_out_of_tolerance(
+            standard=standard,
+            since=timezone.localdate() - dt.timedelta(days=10),
+            reason="interim check: 0.012° beyond its specification at 170° (demo)",
+            user=self.lead,
+        )
+        impact_review_record(
+            standard=standard,
+            certificate=certificate,
+            decision=ImpactReview.Decision.NO_EFFECT,
+            reason="the encoder's 0.012° error is under 2 % of the device's σ and of the "
+            "1.5° limit: the verdict stands (demo)",
+            reviewer=self.lead,
+            password=self.password,
+        )
+
+    def _nonconformance(self, model, profile) -> None:
+        """What the control chart of the INC-200 signals; the noisy device's run (σ far above
+        the others) opened by the lead when the chart's rules find nothing on the demo's few
+        points."""
+        if NonConformance.objects.exists():
+            return
+        if nonconformances_check(device_model_id=model.pk, profile_id=profile.pk):
+            return
+        noisy = (
+            BenchRun.objects.filter(device__device_model=model, status=Status.DONE)
+            .select_related("device__batch", "result")
+            .order_by("-result__sigma_deg")
+            .first()
+        )
+        with audit_context(actor=self.lead, reason="demo data"):
+            nonconformance_open(
+                batch=noisy.device.batch,
+                rule="manual",
+                first_run=noisy,
+                points=[
+                    {
+                        "run_id": noisy.pk,
+                        "serial": noisy.device.serial,
+                        "sigma_deg": noisy.result.sigma_deg,
+                    }
+                ],
+                description=f"{noisy.device.serial}: σ {noisy.result.sigma_deg:.3f}° far above "
+                "the batch's other devices; held for investigation (demo).",
+                user=self.lead,
+            )
 
     def _simulated_trial(self, *, name, model, device, program, sim_device, base, profile):
         sim = simulate.simulate_run(
