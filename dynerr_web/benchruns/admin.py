@@ -5,6 +5,7 @@ from dynerr_web.core.admin import ReadOnlyAdmin, ReadOnlyTabularInline, RoleAdmi
 from .models import (
     AnalysisResult,
     BenchRun,
+    BenchRunRawFile,
     DeterministicSeries,
     HarmonicRun,
     SharedLogJustification,
@@ -40,6 +41,11 @@ class AnalysisResultInline(ReadOnlyTabularInline):
     )
 
 
+class BenchRunRawFileInline(ReadOnlyTabularInline):
+    model = BenchRunRawFile
+    fields = ("raw_file", "original_name", "role", "uploaded_at", "uploaded_by")
+
+
 @admin.register(BenchRun)
 class BenchRunAdmin(RoleAdmin):
     list_display = (
@@ -58,8 +64,7 @@ class BenchRunAdmin(RoleAdmin):
     search_fields = ("device__serial",)
     list_select_related = ("device", "device__device_model", "bench", "program", "operator")
     raw_id_fields = ("device", "program", "profile")
-    filter_horizontal = ("raw_files",)
-    inlines = [AnalysisResultInline]
+    inlines = [BenchRunRawFileInline, AnalysisResultInline]
     readonly_fields = (
         "sigma_deg",
         "mean_deg",

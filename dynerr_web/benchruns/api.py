@@ -94,7 +94,7 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             return selectors.bench_run_list(user=self.request.user, filters=filters)
         return BenchRun.objects.select_related(
             "device__device_model", "bench", "program", "operator", "result"
-        ).prefetch_related("raw_files")
+        ).prefetch_related("file_links__raw_file")
 
     @extend_schema(parameters=[BenchRunListFilter])
     def list(self, request, *args, **kwargs):
@@ -215,8 +215,12 @@ class RawFileViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     @action(detail=True, methods=["get"], url_path="download")
     def download(self, request, pk=None):
         raw = self.get_object()
+        # ?run=<id> / ?trial=<id>: the name that run or trial uploaded the file under
+        found, name = selectors.raw_file_owner_name(raw=raw, query=request.query_params)
+        if not found:
+            raise NotFound
         try:
-            return raw_file_response(raw=raw, user=request.user, via="api")
+            return raw_file_response(raw=raw, user=request.user, via="api", name=name)
         except IntegrityFailure as exc:
             return integrity_error_json(exc)
 

@@ -16,6 +16,7 @@ from dynerr_web.benches.models import Bench
 from dynerr_web.core.immutable import ImmutableQuerySet
 from dynerr_web.core.jobs import AnalysisJob, Status, stalled_state  # noqa: F401  (re-exported)
 from dynerr_web.devices.models import Device
+from dynerr_web.rawfiles.models import RawFile, RawFileLink
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 
@@ -60,7 +61,10 @@ class BenchRun(AnalysisJob):
         verbose_name=_("operator"),
     )
     tested_at = models.DateTimeField(_("tested at"), db_index=True)
-    raw_files = models.ManyToManyField("rawfiles.RawFile", related_name="bench_runs", blank=True)
+    # Each file with the name and role it has for this run (BenchRunRawFile, not RawFile).
+    raw_files = models.ManyToManyField(
+        "rawfiles.RawFile", through="BenchRunRawFile", related_name="bench_runs", blank=True
+    )
     # What the analysis was asked to do (method, max lag, band, latency compensation…).
     params = models.JSONField(_("analysis parameters"), default=dict, blank=True)
     # The job fields (error, attempts, started_at, heartbeat_at, finished_at) come from
@@ -113,6 +117,25 @@ class BenchRun(AnalysisJob):
 
     def __str__(self) -> str:
         return f"run {self.pk} · {self.device}"
+
+
+class BenchRunRawFile(RawFileLink):
+    """A run's raw file with its own name and role (the table of the former automatic
+    many-to-many ``raw_files``, with the link's columns added)."""
+
+    run = models.ForeignKey(
+        BenchRun, on_delete=models.CASCADE, db_column="benchrun_id", related_name="file_links"
+    )
+    raw_file = models.ForeignKey(
+        RawFile, on_delete=models.CASCADE, db_column="rawfile_id", related_name="bench_run_links"
+    )
+
+    class Meta:
+        db_table = "benchruns_benchrun_raw_files"
+        unique_together = [("run", "raw_file")]
+        ordering = ["pk"]
+        verbose_name = _("raw file of a run")
+        verbose_name_plural = _("raw files of runs")
 
 
 class SharedLogJustification(models.Model):
@@ -225,6 +248,8 @@ class HarmonicRun(models.Model):
     raw_file = models.ForeignKey(
         "rawfiles.RawFile", on_delete=models.PROTECT, related_name="harmonic_runs"
     )
+    # The name this cell's log was uploaded under (the bytes may be stored under another's).
+    file_name = models.CharField(max_length=255, blank=True, default="")
     rms_error_deg = models.FloatField(null=True, blank=True)
     gain = models.FloatField(null=True, blank=True)
     phase_lag_deg = models.FloatField(null=True, blank=True)
@@ -239,3 +264,8 @@ class HarmonicRun(models.Model):
 
     def __str__(self) -> str:
         return f"±{self.amplitude_deg:g}° T={self.period_s:g} s"
+
+    @property
+    def name(self) -> str:
+        """The name of this cell's log as uploaded for it."""
+        return self.file_name or self.raw_file.original_name

@@ -15,6 +15,7 @@ from dynerr_web.rawfiles.models import RawFile
 from .models import (
     AnalysisResult,
     BenchRun,
+    BenchRunRawFile,
     DeterministicSeries,
     HarmonicRun,
     SharedLogJustification,
@@ -29,7 +30,12 @@ __all__ = [
     "deterministic_series_get",
     "deterministic_series_list",
     "deterministic_table_for",
+    "device_log_link",
+    "device_log_of",
     "raw_file_get",
+    "raw_file_owner_name",
+    "run_files",
+    "run_files_prefetch",
     "runs_for_device",
     "shared_log",
 ]
@@ -109,7 +115,7 @@ def bench_run_get(*, run_id: int) -> BenchRun:
     """One run with its relations, raw files and result (curves included)."""
     return (
         BenchRun.objects.select_related(*_RUN_RELATED, "result")
-        .prefetch_related("raw_files")
+        .prefetch_related(run_files_prefetch())
         .get(pk=run_id)
     )
 
@@ -124,6 +130,33 @@ def runs_for_device(*, device_id: int) -> QuerySet[BenchRun]:
 
 def raw_file_get(*, raw_file_id: int) -> RawFile:
     return RawFile.objects.select_related("uploaded_by").get(pk=raw_file_id)
+
+
+#: The query parameters of a raw-file download naming the owner it is downloaded from, and
+#: the reverse relation of :class:`~dynerr_web.rawfiles.models.RawFile` to its links there.
+DOWNLOAD_OWNERS = {
+    "run": ("bench_run_links", "run_id"),
+    "trial": ("sea_trial_links", "trial_id"),
+    "cell": ("harmonic_runs", "pk"),  # a deterministic series' cell (HarmonicRun)
+}
+
+
+def raw_file_owner_name(*, raw: RawFile, query) -> tuple[bool, str | None]:
+    """The name `raw` has for the run (``?run=<id>``), sea trial (``?trial=<id>``) or series
+    cell (``?cell=<id>``) a download names in `query`: ``(True, name)``; ``(True, None)``
+    without an owner; ``(False, None)`` when the owner named holds no such file (or is no
+    id)."""
+    for param, (relation, column) in DOWNLOAD_OWNERS.items():
+        value = query.get(param)
+        if value is None:
+            continue
+        try:
+            owner_id = int(value)
+        except (TypeError, ValueError):
+            return False, None
+        link = getattr(raw, relation).filter(**{column: owner_id}).first()
+        return (False, None) if link is None else (True, link.name)
+    return True, None
 
 
 def deterministic_series_list(*, filters: dict | None = None) -> QuerySet[DeterministicSeries]:
@@ -182,12 +215,15 @@ class SharedLog:
         so these block the run's certification unless `justification` covers them all.
     justification : SharedLogJustification or None
         The latest QA lead's justification that names every run of `other_devices`.
+    name : str
+        The name the run itself uploaded the file under (its link).
     """
 
     raw_file: RawFile
     same_device: tuple[BenchRun, ...]
     other_devices: tuple[BenchRun, ...]
     justification: SharedLogJustification | None
+    name: str = ""
 
     @property
     def blocks_certification(self) -> bool:
@@ -198,41 +234,67 @@ class SharedLog:
         return sorted(r.pk for r in self.other_devices)
 
 
-def device_log_of(run: BenchRun) -> RawFile | None:
-    """The run's file holding the device's readings: its only file, or the one of two that is
-    not the bench log (a bench log shared by runs is normal: several devices on one bench)."""
-    files = list(run.raw_files.all())
-    if len(files) == 1:
-        return files[0]
-    others = [f for f in files if f.role != RawFile.Role.BENCH_LOG]
+def run_files_prefetch() -> Prefetch:
+    """``prefetch_related`` of a run's files as its links (name and role for this run, with
+    the stored file), in upload order: ``run.file_links.all()``."""
+    return Prefetch(
+        "file_links",
+        queryset=BenchRunRawFile.objects.select_related("raw_file").order_by("pk"),
+    )
+
+
+def run_files(run: BenchRun) -> list[BenchRunRawFile]:
+    """A run's files as it names them (its links), bench log last."""
+    links = list(run.file_links.all())
+    return sorted(links, key=lambda link: (link.file_role == RawFile.Role.BENCH_LOG, link.pk))
+
+
+def device_log_link(run: BenchRun) -> BenchRunRawFile | None:
+    """The run's link to the file holding the device's readings: its only file, or the one of
+    two that is not *this run's* bench log (a bench log shared by runs is normal: several
+    devices on one bench)."""
+    links = list(run.file_links.all())
+    if len(links) == 1:
+        return links[0]
+    others = [link for link in links if link.file_role != RawFile.Role.BENCH_LOG]
     return others[0] if len(others) == 1 else None
 
 
-def shared_log(*, run: BenchRun) -> SharedLog | None:
-    """Who else holds this run's device log; None when no other run does.
+def device_log_of(run: BenchRun) -> RawFile | None:
+    """The stored file of :func:`device_log_link`."""
+    link = device_log_link(run)
+    return None if link is None else link.raw_file
 
-    Two queries whatever the number of runs (the others with their file count, and the run's
-    justifications).
+
+def shared_log(*, run: BenchRun) -> SharedLog | None:
+    """Who else holds this run's device log *as device data*; None when no other run does.
+
+    Read from the links: another run holding the same bytes as its bench log (devices on one
+    bench, or a bench log equal to a log stored before) does not count; one holding them as
+    its device or combined log does. Two queries whatever the number of runs (the other
+    runs' links with their file count, and the run's justifications).
     """
-    raw = device_log_of(run)
-    if raw is None:
+    own = device_log_link(run)
+    if own is None:
         return None
+    raw = own.raw_file
     justifications = list(
         SharedLogJustification.objects.filter(run=run)
         .select_related("recorded_by")
         .order_by("-recorded_at", "-pk")
     )
+    links = (
+        BenchRunRawFile.objects.filter(raw_file=raw)
+        .exclude(run_id=run.pk)
+        .select_related("raw_file", "run__device", "run__device__device_model")
+        .annotate(n_files=Count("run__file_links", distinct=True))
+        .order_by("run_id")
+    )
     others = [
-        r
-        for r in (
-            BenchRun.objects.filter(raw_files=raw)
-            .exclude(pk=run.pk)
-            .select_related("device", "device__device_model")
-            .annotate(n_files=Count("raw_files", distinct=True))
-            .order_by("pk")
-        )
-        # The same file as the *bench* log of another run is not its device data.
-        if r.n_files == 1 or raw.role != RawFile.Role.BENCH_LOG
+        link.run
+        for link in links
+        # The same bytes as the *bench* log of another run are not its device data.
+        if link.n_files == 1 or link.file_role != RawFile.Role.BENCH_LOG
     ]
     if not others:
         return None
@@ -241,5 +303,9 @@ def shared_log(*, run: BenchRun) -> SharedLog | None:
     need = {r.pk for r in different}
     justification = next((j for j in justifications if need and need <= set(j.other_run_ids)), None)
     return SharedLog(
-        raw_file=raw, same_device=same, other_devices=different, justification=justification
+        raw_file=raw,
+        same_device=same,
+        other_devices=different,
+        justification=justification,
+        name=own.name,
     )

@@ -28,6 +28,7 @@ __all__ = [
     "DeterministicSeriesCreateInput",
     "DeterministicSeriesListFilter",
     "DeterministicSeriesSerializer",
+    "RawFileLinkSerializer",
     "RawFileSerializer",
     "ResultSerializer",
 ]
@@ -52,6 +53,31 @@ class RawFileSerializer(serializers.ModelSerializer):
     @extend_schema_field(serializers.CharField())
     def get_download_url(self, obj: RawFile) -> str:
         return reverse("api-raw-file-download", args=[obj.pk])
+
+
+class RawFileLinkSerializer(serializers.Serializer):
+    """A run's (or a sea trial's) file as that owner names it: the fields of
+    :class:`RawFileSerializer`, with the name, role and upload time of the owner's link (the
+    same bytes may be another run's file under another name) and a download that names it so.
+    """
+
+    id = serializers.IntegerField(source="raw_file_id", read_only=True)
+    role = serializers.CharField(source="file_role", read_only=True)
+    original_name = serializers.CharField(source="name", read_only=True)
+    size = serializers.IntegerField(read_only=True)
+    sha256 = serializers.CharField(read_only=True)
+    uploaded_at = serializers.DateTimeField(read_only=True)
+    summary = serializers.JSONField(read_only=True)
+    download_url = serializers.SerializerMethodField()
+
+    #: the query parameter of the download naming the owner (``run`` or ``trial``)
+    owner_param = "run"
+    owner_attr = "run_id"
+
+    @extend_schema_field(serializers.CharField())
+    def get_download_url(self, obj) -> str:
+        url = reverse("api-raw-file-download", args=[obj.raw_file_id])
+        return f"{url}?{self.owner_param}={getattr(obj, self.owner_attr)}"
 
 
 class ResultSerializer(serializers.ModelSerializer):
@@ -157,7 +183,7 @@ class BenchRunSerializer(serializers.ModelSerializer):
     bench_code = serializers.CharField(source="bench.code", read_only=True)
     program_code = serializers.CharField(source="program.code", read_only=True, default=None)
     operator = serializers.CharField(source="operator.username", read_only=True)
-    raw_files = RawFileSerializer(many=True, read_only=True)
+    raw_files = RawFileLinkSerializer(source="file_links", many=True, read_only=True)
     result = serializers.SerializerMethodField()
     curves_url = serializers.SerializerMethodField()
     stalled = serializers.SerializerMethodField()
@@ -347,7 +373,7 @@ class BenchRunCreateInput(serializers.Serializer):
 
 
 class HarmonicRunSerializer(serializers.ModelSerializer):
-    file = serializers.CharField(source="raw_file.original_name", read_only=True)
+    file = serializers.CharField(source="name", read_only=True)
 
     class Meta:
         model = HarmonicRun

@@ -49,7 +49,13 @@ from dynerr_web.rawfiles import parsecache
 from dynerr_web.rawfiles.local import raw_file_local_path
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.rawfiles.parsecache import parsed_record
-from dynerr_web.rawfiles.services import store_spooled, stored_files_guard, validate_role
+from dynerr_web.rawfiles.services import (
+    link_defaults,
+    refuse_same_file_twice,
+    store_spooled,
+    stored_files_guard,
+    validate_role,
+)
 from dynerr_web.rawfiles.uploads import Spool, Spooled
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
@@ -741,29 +747,39 @@ def _bench_run_store(
         if environment.get(name) is None:
             environment[name] = series.mean
             log_env[name] = series.to_dict()
+    log_role = RawFile.Role.LOG if sp_bench is None else RawFile.Role.DEVICE_LOG
     files = [
-        store_spooled(
+        (
+            store_spooled(
+                sp_log,
+                role=log_role,
+                user=operator,
+                summary=summaries.get(sp_log.name),
+                created=created,
+                record=records[0],
+                read_options=options,
+            ),
             sp_log,
-            role=RawFile.Role.LOG if sp_bench is None else RawFile.Role.DEVICE_LOG,
-            user=operator,
-            summary=summaries.get(sp_log.name),
-            created=created,
-            record=records[0],
-            read_options=options,
+            log_role,
         )
     ]
     if sp_bench is not None:
         files.append(
-            store_spooled(
+            (
+                store_spooled(
+                    sp_bench,
+                    role=RawFile.Role.BENCH_LOG,
+                    user=operator,
+                    summary=summaries.get(sp_bench.name),
+                    created=created,
+                    record=records[1],
+                    read_options=options,
+                ),
                 sp_bench,
-                role=RawFile.Role.BENCH_LOG,
-                user=operator,
-                summary=summaries.get(sp_bench.name),
-                created=created,
-                record=records[1],
-                read_options=options,
+                RawFile.Role.BENCH_LOG,
             )
         )
+    refuse_same_file_twice([raw for raw, _sp, _role in files], fields=["log", "bench_log"])
     run = BenchRun(
         device=device,
         bench=bench,
@@ -784,7 +800,9 @@ def _bench_run_store(
     run.full_clean(exclude=["motion_valid"])
     run.save()
     _freeze_references(run)
-    run.raw_files.add(*files)
+    # each file with the name and role it has for this run (the bytes may be another's too)
+    for raw, sp, role in files:
+        run.raw_files.add(raw, through_defaults=link_defaults(sp, role=role, user=operator))
     send_task_on_commit("benchruns", "analyse_run", run.pk)
     return run
 
@@ -904,17 +922,18 @@ def bench_run_record_environment(
 
 
 def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
-    """(device or combined log, bench log or None). A deduplicated file keeps the role it was
-    first stored with, so with two files the one that is not the bench log is the device's."""
-    files = list(run.raw_files.all())
-    if len(files) == 1:
-        return files[0], None
-    bench = [f for f in files if f.role == RawFile.Role.BENCH_LOG]
-    if len(files) == 2 and len(bench) == 1:
-        other = next(f for f in files if f.pk != bench[0].pk)
-        return other, bench[0]
+    """(device or combined log, bench log or None), by the roles the files have for this run
+    (its links, :class:`~.models.BenchRunRawFile`): the same bytes may be another run's bench
+    log or a sea trial's log, with other names and roles there."""
+    links = list(run.file_links.all())
+    if len(links) == 1:
+        return links[0].raw_file, None
+    bench = [link for link in links if link.file_role == RawFile.Role.BENCH_LOG]
+    if len(links) == 2 and len(bench) == 1:
+        other = next(link for link in links if link.pk != bench[0].pk)
+        return other.raw_file, bench[0].raw_file
     raise AnalysisError(
-        f"run {run.pk} has {len(files)} raw files; expected a log, or a device log and a bench log"
+        f"run {run.pk} has {len(links)} raw files; expected a log, or a device log and a bench log"
     )
 
 
@@ -981,7 +1000,7 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
                 "program__profile",
                 "profile",
                 "bench",
-            ).prefetch_related("raw_files")
+            ).prefetch_related("file_links__raw_file")
         ),
         on_done=lambda run: notify("run.done", run),
         on_failed=lambda run: notify("run.failed", run),
@@ -1245,7 +1264,9 @@ def _series_store(cells, created, *, device, bench, operator, tested_at, heading
     series.save()
     for (amp, per), sp in sorted(cells.items()):
         raw = store_spooled(sp, role=RawFile.Role.HARMONIC_LOG, user=operator, created=created)
-        cell = HarmonicRun(series=series, amplitude_deg=amp, period_s=per, raw_file=raw)
+        cell = HarmonicRun(
+            series=series, amplitude_deg=amp, period_s=per, raw_file=raw, file_name=sp.name
+        )
         cell.full_clean()
         cell.save()
     send_task_on_commit("benchruns", "analyse_series", series.pk)
@@ -1280,7 +1301,7 @@ def _series_compute(series: DeterministicSeries):
                 period_s=cell.period_s,
                 amplitude_deg=cell.amplitude_deg,
                 heading=series.heading,
-                source=cell.raw_file.original_name,
+                source=cell.name,
             )
         )
     return cells, fits, adet.deterministic_table(fits).to_dict()

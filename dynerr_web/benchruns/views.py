@@ -15,7 +15,7 @@ from urllib.parse import urlencode
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Q
-from django.http import HttpResponseRedirect, JsonResponse
+from django.http import Http404, HttpResponseRedirect, JsonResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
@@ -337,7 +337,7 @@ class RunDetailView(RoleDetailView):
             "profile",
             "operator",
             "result",
-        ).prefetch_related("raw_files")
+        ).prefetch_related("file_links__raw_file")
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -348,7 +348,8 @@ class RunDetailView(RoleDetailView):
         ctx["result"] = result
         ctx["status_labels_json"] = json.dumps(status_labels(), ensure_ascii=False)
         ctx["plot_labels"] = plot_labels()
-        ctx["raw_files"] = sorted(run.raw_files.all(), key=lambda f: f.role)
+        # as this run names them (its links): the same bytes may be another run's too
+        ctx["raw_files"] = selectors.run_files(run)
         # Every showing recomputes the result's and the files' hashes (failures are audited).
         failures = integrity.check_run(run)
         ctx["integrity_failures"] = [{"code": c.code, "message": c.message()} for c in failures]
@@ -472,8 +473,12 @@ def raw_file_download(request, pk: int):
     Its bytes are hashed before and while they are served; a changed file is refused (409).
     """
     raw = get_object_or_404(RawFile, pk=pk)
+    # ?run=<id> / ?trial=<id>: the name that run or trial uploaded the file under
+    found, name = selectors.raw_file_owner_name(raw=raw, query=request.GET)
+    if not found:
+        raise Http404
     try:
-        return raw_file_response(raw=raw, user=request.user, via="web")
+        return raw_file_response(raw=raw, user=request.user, via="web", name=name)
     except IntegrityFailure as exc:
         return integrity_error_page(request, [exc.check])
 

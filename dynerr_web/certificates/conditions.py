@@ -475,7 +475,7 @@ def _shared_log(s: Subject) -> list[Condition]:
     shared = shared_log(run=s.run)
     if shared is None:
         return [Condition("shared_log", True, _("The run's log is attached to no other run."))]
-    name = {"f": shared.raw_file.original_name, "h": shared.raw_file.sha256[:12]}
+    name = {"f": shared.name, "h": shared.raw_file.sha256[:12]}
     if not shared.other_devices:
         return [
             Condition(

@@ -199,7 +199,7 @@ def run_for_certification(*, run_id: int) -> BenchRun:
             "operator",
             "result",
         )
-        .prefetch_related("raw_files")
+        .prefetch_related("file_links__raw_file")
         .get(pk=run_id)
     )
 

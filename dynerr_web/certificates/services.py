@@ -482,10 +482,15 @@ def _freeze_figures(
         deterministic=_deterministic_figures(device),
         sea_trials=_sea_trial_figures(device.device_model, profile),
         raw_files=tuple(
+            # as the run names its files (its links): the bytes may be another run's too
             fig.RawFileFigures(
-                id=r.pk, name=r.original_name, role=r.role, size=r.size, sha256=r.sha256
+                id=link.raw_file_id,
+                name=link.name,
+                role=link.file_role,
+                size=link.size,
+                sha256=link.sha256,
             )
-            for r in run.raw_files.all().order_by("pk")
+            for link in sorted(run.file_links.all(), key=lambda link: link.raw_file_id)
         ),
         tolerance=_tolerance_figures(tolerance),
         absent=fig.SIGNING_KEYS,  # added when the draft is signed
@@ -569,7 +574,7 @@ def _integrity_gate(
     """
     run = (
         BenchRun.objects.select_related("result", "bench", "device")
-        .prefetch_related("raw_files")
+        .prefetch_related("file_links__raw_file")
         .get(pk=run.pk)
     )
     if integrity.check_run(run):
@@ -641,7 +646,7 @@ def _prepare(
             "operator",
             "result",
         )
-        .prefetch_related("raw_files")
+        .prefetch_related("file_links__raw_file")
         .get(pk=run.pk)
     )
     if supersedes is not None:

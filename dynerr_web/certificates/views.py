@@ -357,12 +357,15 @@ class CertificateRawView(RoleRequiredMixin, View):
     def get(self, request, pk: int, raw_id: int):
         cert = get_object_or_404(Certificate, pk=pk)
         figures = figures_of(cert)
-        ids = {r.id for r in figures.raw_files} if figures is not None else set()
-        if raw_id not in ids:
+        # the name the certificate's run gave the file (its figures), not the first upload's
+        names = {r.id: r.name for r in figures.raw_files} if figures is not None else {}
+        if raw_id not in names:
             raise Http404
         raw = get_object_or_404(RawFile, pk=raw_id)
         try:
-            return raw_file_response(raw=raw, user=request.user, via=f"certificate {cert}")
+            return raw_file_response(
+                raw=raw, user=request.user, via=f"certificate {cert}", name=names[raw_id]
+            )
         except IntegrityFailure as exc:
             return integrity_error_page(request, [exc.check])
 

@@ -66,24 +66,27 @@ def captured_tables() -> list[tuple[str, str, str, str, str]]:
     """``(table, model label, owner pk column, action or "", row pk column)`` per captured
     table.
 
-    The audited models' own tables (action by operation) and their auto-created
-    many-to-many tables (owner = the model declaring the field, action ``update``, as the
-    application's ``m2m_changed`` entries record them).
+    The audited models' own tables (action by operation) and their many-to-many tables,
+    auto-created or an explicit ``through`` (owner = the model declaring the field, action
+    ``update``, as the application's ``m2m_changed`` entries record them).
     """
     from .apps import AUDITED_APPS, AUDITED_EXTRA
 
     models = [m for label in AUDITED_APPS for m in apps.get_app_config(label).get_models()]
     models += [apps.get_model(name) for name in AUDITED_EXTRA]
+    # An explicit ``through`` model (a run's raw-file links) is captured as the many-to-many
+    # table it is, under its owner (the application's m2m_changed entries name the owner).
+    throughs = {f.remote_field.through for m in models for f in m._meta.local_many_to_many}
     out = []
     for model in models:
         meta = model._meta
-        if not meta.managed or meta.proxy:
+        if not meta.managed or meta.proxy or model in throughs:
             continue
         label = audit_label(model)
         out.append((meta.db_table, label, meta.pk.column, "", meta.pk.column))
         for f in meta.local_many_to_many:
             through = f.remote_field.through
-            if through._meta.auto_created:
+            if through._meta.auto_created or through._meta.managed:
                 owner_col = through._meta.get_field(f.m2m_field_name()).column
                 out.append(
                     (

@@ -17,8 +17,12 @@ from .services import raw_file_open
 __all__ = ["raw_file_response"]
 
 
-def raw_file_response(*, raw: RawFile, user, via: str) -> StreamingHttpResponse:
-    """The attachment response of ``raw`` (its bytes hashed again while streamed).
+def raw_file_response(
+    *, raw: RawFile, user, via: str, name: str | None = None
+) -> StreamingHttpResponse:
+    """The attachment response of ``raw`` (its bytes hashed again while streamed), named
+    `name` (the name the run or trial it is downloaded from gave it, see
+    :class:`~.models.RawFileLink`) or, without one, the name it was first stored under.
 
     Raises
     ------
@@ -30,7 +34,7 @@ def raw_file_response(*, raw: RawFile, user, via: str) -> StreamingHttpResponse:
     resp["Content-Length"] = str(raw.size)
     # as an attachment Django always builds a header (None is only for a nameless inline)
     resp["Content-Disposition"] = (
-        content_disposition_header(True, raw.original_name) or "attachment"
+        content_disposition_header(True, name or raw.original_name) or "attachment"
     )
     resp["X-Content-SHA256"] = raw.sha256
     return resp

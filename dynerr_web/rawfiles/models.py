@@ -10,11 +10,12 @@ from __future__ import annotations
 from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.db import models
+from django.utils import timezone
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.core.immutable import ImmutableQuerySet
 
-__all__ = ["RawFile", "raw_file_path"]
+__all__ = ["RawFile", "RawFileLink", "raw_file_path"]
 
 
 def raw_file_path(instance: RawFile, filename: str) -> str:
@@ -37,6 +38,8 @@ class RawFile(models.Model):
     audit_label = "benchruns.rawfile"
 
     file = models.FileField(upload_to=raw_file_path, max_length=300)
+    # The name and role of the upload that first stored these bytes. A run or a sea trial
+    # names its files by its own link rows (:class:`RawFileLink`), never by these.
     original_name = models.CharField(max_length=255)
     size = models.BigIntegerField()
     sha256 = models.CharField(max_length=64, db_index=True)
@@ -67,3 +70,58 @@ class RawFile(models.Model):
 
     def delete(self, *args, **kwargs):
         raise ValidationError(_("Raw files are kept unchanged."), code="immutable")
+
+
+class RawFileLink(models.Model):
+    """What one run, or one sea trial, calls a stored file: its own name and role.
+
+    Raw files are content-addressed (one :class:`RawFile` per content), but a run's files are
+    its own: the same bytes may be the bench log of several runs and a sea trial's reference
+    log at once, each with the name it was uploaded under and the role it plays there. The
+    concrete links (``benchruns.BenchRunRawFile``, ``references.SeaTrialRawFile``) are the
+    ``through`` tables of the owners' ``raw_files`` and add the owner and ``raw_file`` keys.
+
+    A link written without a name or role (``raw_files.add(raw)`` without
+    ``through_defaults``) shows the file's first name and role (:attr:`name`,
+    :attr:`file_role`).
+    """
+
+    role = models.CharField(max_length=20, choices=RawFile.Role.choices, blank=True, default="")
+    original_name = models.CharField(max_length=255, blank=True, default="")
+    uploaded_at = models.DateTimeField(default=timezone.now)
+    uploaded_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+
+    raw_file: models.ForeignKey  # declared by each concrete link (its column is rawfile_id)
+
+    class Meta:
+        abstract = True
+
+    def __str__(self) -> str:
+        return f"{self.name} ({self.sha256[:12]})"
+
+    @property
+    def name(self) -> str:
+        """The name this owner uploaded the file under."""
+        return self.original_name or self.raw_file.original_name
+
+    @property
+    def file_role(self) -> str:
+        """The role the file plays for this owner (a :class:`RawFile.Role` value)."""
+        return self.role or self.raw_file.role
+
+    def get_file_role_display(self) -> str:
+        return str(RawFile.Role(self.file_role).label)
+
+    @property
+    def size(self) -> int:
+        return self.raw_file.size
+
+    @property
+    def sha256(self) -> str:
+        return self.raw_file.sha256
+
+    @property
+    def summary(self) -> dict:
+        return self.raw_file.summary

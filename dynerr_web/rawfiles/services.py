@@ -10,6 +10,7 @@ from django.core.exceptions import ValidationError
 from django.core.files import File
 from django.core.files.storage import default_storage
 from django.db import transaction
+from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from dynerr_web.core.audit import audit_context, audit_event
@@ -21,8 +22,10 @@ from .uploads import Spool, Spooled
 
 __all__ = [
     "delete_stored",
+    "link_defaults",
     "raw_file_open",
     "raw_file_store",
+    "refuse_same_file_twice",
     "store_spooled",
     "stored_files_guard",
     "validate_role",
@@ -55,6 +58,42 @@ def validate_role(role: str) -> None:
         raise ValidationError(
             _("Unknown file role %(role)s.") % {"role": role}, code="unknown_file_role"
         )
+
+
+def link_defaults(sp: Spooled, *, role: str, user) -> dict:
+    """The fields of an owner's link to the file stored from `sp` (``through_defaults`` of
+    ``run.raw_files.add``): the name it was uploaded under *this time*, the role it plays for
+    that owner, when and by whom. The :class:`RawFile` keeps the first upload's name and role;
+    a run or a sea trial names its files by its links (:class:`~.models.RawFileLink`)."""
+    validate_role(role)
+    return {
+        "role": role,
+        "original_name": sp.name,
+        "uploaded_at": timezone.now(),
+        "uploaded_by": user if getattr(user, "pk", None) else None,
+    }
+
+
+def refuse_same_file_twice(raws: list[RawFile], *, fields: list[str]) -> None:
+    """Refuse one owner's two files with the same bytes (ValidationError on the second field,
+    code ``same_file_twice``): a device log that is also the bench log is the same file
+    chosen twice."""
+    seen: dict[int, str] = {}
+    for raw, field in zip(raws, fields, strict=True):
+        if raw.pk in seen:
+            raise ValidationError(
+                {
+                    field: ValidationError(
+                        _(
+                            "This file has the same content as the file chosen for "
+                            "%(other)s: the same file was chosen twice."
+                        )
+                        % {"other": seen[raw.pk]},
+                        code="same_file_twice",
+                    )
+                }
+            )
+        seen[raw.pk] = field
 
 
 def store_spooled(

@@ -1,8 +1,13 @@
 from django.contrib import admin
 
-from dynerr_web.core.admin import RoleAdmin
+from dynerr_web.core.admin import ReadOnlyTabularInline, RoleAdmin
 
-from .models import SeaTrialReference
+from .models import SeaTrialRawFile, SeaTrialReference
+
+
+class SeaTrialRawFileInline(ReadOnlyTabularInline):
+    model = SeaTrialRawFile
+    fields = ("raw_file", "original_name", "role", "uploaded_at", "uploaded_by")
 
 
 @admin.register(SeaTrialReference)
@@ -20,7 +25,7 @@ class SeaTrialReferenceAdmin(RoleAdmin):
     list_filter = ("axis", "status", "device_model")
     search_fields = ("name", "vessel", "reference_instrument")
     list_select_related = ("device_model", "device")
-    filter_horizontal = ("raw_files",)
+    inlines = [SeaTrialRawFileInline]
     exclude = ("curves",)
     readonly_fields = (
         "sigma_deg",

@@ -60,9 +60,11 @@ class SeaTrialViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
     def get_queryset(self):
         if self.action == "list":
             filters = list_filters(SeaTrialListFilter, self.request.query_params)
-            return selectors.sea_trial_list(filters=filters).prefetch_related("raw_files")
+            return selectors.sea_trial_list(filters=filters).prefetch_related(
+                "file_links__raw_file"
+            )
         return SeaTrialReference.objects.select_related("device", "device_model").prefetch_related(
-            "raw_files"
+            "file_links__raw_file"
         )
 
     @extend_schema(parameters=[SeaTrialListFilter])

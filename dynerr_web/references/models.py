@@ -9,7 +9,7 @@ from django.utils.translation import gettext_lazy as _
 from dynerr_web.benches.models import Axis
 from dynerr_web.core.jobs import AnalysisJob
 from dynerr_web.devices.models import Device, DeviceModel
-from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.rawfiles.models import RawFile, RawFileLink
 from dynerr_web.seastates.models import SeaStateProfile
 
 
@@ -51,7 +51,10 @@ class SeaTrialReference(AnalysisJob):
         on_delete=models.PROTECT,
         related_name="derived_from_trials",
     )
-    raw_files = models.ManyToManyField(RawFile, related_name="sea_trials", blank=True)
+    # Each file with the name and role it has for this trial (SeaTrialRawFile).
+    raw_files = models.ManyToManyField(
+        RawFile, through="SeaTrialRawFile", related_name="sea_trials", blank=True
+    )
     params = models.JSONField(default=dict, blank=True)
     # The job fields (status, error, attempts, started/heartbeat/finished) from AnalysisJob.
     analysis_version = models.CharField(max_length=40, blank=True)
@@ -71,3 +74,25 @@ class SeaTrialReference(AnalysisJob):
 
     def __str__(self) -> str:
         return f"{self.name} ({self.vessel}, {self.trial_date})"
+
+
+class SeaTrialRawFile(RawFileLink):
+    """A sea trial's raw file with its own name and role (the table of the former automatic
+    many-to-many ``raw_files``, with the link's columns added)."""
+
+    trial = models.ForeignKey(
+        SeaTrialReference,
+        on_delete=models.CASCADE,
+        db_column="seatrialreference_id",
+        related_name="file_links",
+    )
+    raw_file = models.ForeignKey(
+        RawFile, on_delete=models.CASCADE, db_column="rawfile_id", related_name="sea_trial_links"
+    )
+
+    class Meta:
+        db_table = "references_seatrialreference_raw_files"
+        unique_together = [("trial", "raw_file")]
+        ordering = ["pk"]
+        verbose_name = _("raw file of a sea trial")
+        verbose_name_plural = _("raw files of sea trials")

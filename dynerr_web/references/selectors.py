@@ -41,7 +41,7 @@ def sea_trial_list(*, filters: dict | None = None) -> QuerySet[SeaTrialReference
 def sea_trial_get(*, reference_id: int) -> SeaTrialReference:
     return (
         SeaTrialReference.objects.select_related(*_RELATED)
-        .prefetch_related("raw_files")
+        .prefetch_related("file_links__raw_file")
         .get(pk=reference_id)
     )
 

@@ -6,7 +6,7 @@ from rest_framework import serializers
 
 from dynerr_web.benches.models import Axis
 from dynerr_web.benchruns.models import Status
-from dynerr_web.benchruns.serializers import RawFileSerializer
+from dynerr_web.benchruns.serializers import RawFileLinkSerializer
 from dynerr_web.benchruns.services import ESTIMATORS
 from dynerr_web.core.api import OptionalBooleanField
 from dynerr_web.core.filters import (
@@ -21,12 +21,19 @@ from .models import SeaTrialReference
 __all__ = ["DeriveProfileInput", "SeaTrialCreateInput", "SeaTrialListFilter", "SeaTrialSerializer"]
 
 
+class SeaTrialFileSerializer(RawFileLinkSerializer):
+    """A sea trial's file as the trial names it (download ``?trial=<id>``)."""
+
+    owner_param = "trial"
+    owner_attr = "trial_id"
+
+
 class SeaTrialSerializer(serializers.ModelSerializer):
     device_model_name = serializers.CharField(source="device_model.__str__", read_only=True)
     device_serial = serializers.CharField(
         source="device.serial", read_only=True, default=None, allow_null=True
     )
-    raw_files = RawFileSerializer(many=True, read_only=True)
+    raw_files = SeaTrialFileSerializer(source="file_links", many=True, read_only=True)
 
     class Meta:
         model = SeaTrialReference

@@ -33,12 +33,17 @@ from dynerr_web.rawfiles import parsecache
 from dynerr_web.rawfiles.local import raw_file_local_path
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.rawfiles.parsecache import parsed_record
-from dynerr_web.rawfiles.services import store_spooled, stored_files_guard
+from dynerr_web.rawfiles.services import (
+    link_defaults,
+    refuse_same_file_twice,
+    store_spooled,
+    stored_files_guard,
+)
 from dynerr_web.rawfiles.uploads import Spool
 from dynerr_web.seastates.models import SeaStateProfile
 from dynerr_web.seastates.services import profile_create_from_samples, record_angle
 
-from .models import SeaTrialReference
+from .models import SeaTrialRawFile, SeaTrialReference
 
 __all__ = ["sea_trial_analyse", "sea_trial_create", "sea_trial_derive_profile"]
 
@@ -49,12 +54,19 @@ def _quantity(axis: str) -> str:
     return "heading" if axis == Axis.YAW else axis
 
 
-def _files(ref: SeaTrialReference) -> tuple[RawFile, RawFile]:
-    files = {f.role: f for f in ref.raw_files.all()}
+def _file_links(ref: SeaTrialReference) -> tuple[SeaTrialRawFile, SeaTrialRawFile]:
+    """(device log, reference log) by the roles the files have for this trial (its links:
+    the same bytes may be a run's bench log, stored first under that role)."""
+    files = {link.file_role: link for link in ref.file_links.all()}
     try:
         return files[RawFile.Role.DEVICE_LOG], files[RawFile.Role.REFERENCE_LOG]
     except KeyError as exc:
         raise AnalysisError(f"sea trial {ref.pk} lacks its {exc.args[0]} file") from None
+
+
+def _files(ref: SeaTrialReference) -> tuple[RawFile, RawFile]:
+    dev, ref_link = _file_links(ref)
+    return dev.raw_file, ref_link.raw_file
 
 
 def sea_trial_create(
@@ -193,7 +205,13 @@ def sea_trial_create(
                         read_options=options,
                     ),
                 ]
-                ref.raw_files.add(*raws)
+                refuse_same_file_twice(raws, fields=["reference_log", "device_log"])
+                # each with the name and role it has for this trial (the bytes may be a run's)
+                for raw, sp, role in (
+                    (raws[0], sp_ref, RawFile.Role.REFERENCE_LOG),
+                    (raws[1], sp_dev, RawFile.Role.DEVICE_LOG),
+                ):
+                    ref.raw_files.add(raw, through_defaults=link_defaults(sp, role=role, user=user))
                 send_task_on_commit("references", "analyse_sea_trial", ref.pk)
                 idempotency.claim(**scope, object_id=ref.pk)
         except idempotency.IdempotencyConflict:
@@ -214,7 +232,9 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
         compute=_sea_trial_compute,
         write=_sea_trial_write,
         queryset=(
-            SeaTrialReference.objects.select_related("profile").prefetch_related("raw_files")
+            SeaTrialReference.objects.select_related("profile").prefetch_related(
+                "file_links__raw_file"
+            )
         ),
     )
 
@@ -271,8 +291,11 @@ def sea_trial_derive_profile(
     ValidationError
         When the reference log has no usable channel for the trial's axis.
     """
-    reference = SeaTrialReference.objects.prefetch_related("raw_files").get(pk=reference.pk)
-    _, ref_raw = _files(reference)
+    reference = SeaTrialReference.objects.prefetch_related("file_links__raw_file").get(
+        pk=reference.pk
+    )
+    _, ref_link = _file_links(reference)
+    ref_raw = ref_link.raw_file
     try:
         with raw_file_local_path(ref_raw) as path:
             x, fs, channel = record_angle(path, axis=reference.axis)
@@ -291,7 +314,7 @@ def sea_trial_derive_profile(
             displacement_t=reference.displacement_t,
             params={
                 "sea_trial_id": reference.pk,
-                "file": ref_raw.original_name,
+                "file": ref_link.name,
                 "sha256": ref_raw.sha256,
                 "channel": channel,
             },

@@ -120,7 +120,7 @@ class TrialDetailView(RoleDetailView):
     def get_queryset(self):
         return SeaTrialReference.objects.select_related(
             "device_model__device_type", "device", "profile", "derived_profile", "created_by"
-        ).prefetch_related("raw_files")
+        ).prefetch_related("file_links__raw_file")
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -147,7 +147,8 @@ class TrialDetailView(RoleDetailView):
             }
         ctx["latency"] = latency if latency.get("latency_s") is not None else None
         ctx["curves"] = trial.curves or {}
-        ctx["raw_files"] = sorted(trial.raw_files.all(), key=lambda f: f.role)
+        # as this trial names them (its links): the same bytes may be a run's file too
+        ctx["raw_files"] = sorted(trial.file_links.all(), key=lambda f: f.file_role)
         ctx["plot_labels"] = plot_labels()
         ctx["status_labels_json"] = json.dumps(status_labels(), ensure_ascii=False)
         profiles = [p for p in (trial.profile, trial.derived_profile) if p is not None]
