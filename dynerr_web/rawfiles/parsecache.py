@@ -25,15 +25,16 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from django.core.files import File
 from django.core.files.storage import default_storage
 
 import analysis
 from analysis import readers
 from analysis.errors import LogFormatError
+from dynerr_web.core.audit import audit_event
 from dynerr_web.core.canonical import sha256_of
 
 from .local import raw_file_local_path, raw_file_shown_path
+from .storage import save_exact
 
 __all__ = ["cache_key", "load_record", "parsed_record", "read_options", "save_record"]
 
@@ -70,9 +71,10 @@ def save_record(record, *, raw_sha256: str, options: dict, created: list[str]) -
     with tempfile.TemporaryDirectory(prefix="dynerr-parsed-") as tmp:
         path = record.to_npz(Path(tmp) / "record.npz")
         digest = _sha256_of(path.open("rb"))
+        name = _storage_name(raw_sha256, key)
+        # under exactly its name, all or nothing: no truncated .npz on a full disk
         with path.open("rb") as fh:
-            name = default_storage.save(_storage_name(raw_sha256, key), File(fh, name=path.name))
-    created.append(name)
+            save_exact(name, fh, sha256=digest, created=created)
     return {
         "name": name,
         "sha256": digest,
@@ -121,12 +123,40 @@ def load_record(raw, *, options: dict, path: str):
                     out.write(chunk)
             if h.hexdigest() != entry.get("sha256"):
                 log.warning("parsed cache of raw file %s fails its hash: re-parsing", raw.pk)
+                _audit_rejected(
+                    raw, entry, code=PARSE_CACHE_HASH_MISMATCH, actual=h.hexdigest(), text=""
+                )
                 return None
             record = readers.read_npz(local)
     except (OSError, LogFormatError) as exc:
-        log.info("parsed cache of raw file %s unusable (%s): re-parsing", raw.pk, exc)
+        log.warning("parsed cache of raw file %s unusable (%s): re-parsing", raw.pk, exc)
+        _audit_rejected(raw, entry, code=PARSE_CACHE_UNUSABLE, actual="", text=str(exc))
         return None
     return dataclasses.replace(record, path=str(path))
+
+
+#: A cache whose bytes do not hash to the SHA-256 recorded for it (swapped or corrupted).
+PARSE_CACHE_HASH_MISMATCH = "parse_cache_hash_mismatch"
+#: A cache that is missing from storage or cannot be read as a record.
+PARSE_CACHE_UNUSABLE = "parse_cache_unusable"
+
+
+def _audit_rejected(raw, entry: dict, *, code: str, actual: str, text: str) -> None:
+    """A cache the worker refused is an audit event of its raw file (``parse_cache_rejected``,
+    with the code), not only a log line: a swapped cache is a change of stored data. The
+    worker then parses the raw bytes, so the result is unaffected."""
+    try:
+        audit_event(
+            raw,
+            "parse_cache_rejected",
+            code=code,
+            name=entry.get("name", ""),
+            expected=entry.get("sha256", ""),
+            actual=actual,
+            text=text,
+        )
+    except Exception:  # the analysis goes on from the raw bytes; the log line stays
+        log.exception("could not audit the rejected parse cache of raw file %s", raw.pk)
 
 
 @contextmanager

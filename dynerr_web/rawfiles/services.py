@@ -7,9 +7,8 @@ import logging
 from contextlib import contextmanager
 
 from django.core.exceptions import ValidationError
-from django.core.files import File
 from django.core.files.storage import default_storage
-from django.db import transaction
+from django.db import InterfaceError, OperationalError, transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -18,6 +17,7 @@ from dynerr_web.core.audit import audit_context, audit_event
 from . import parsecache
 from .integrity import IntegrityFailure, VerifiedStream, check_raw_file
 from .models import RawFile
+from .storage import save_exact
 from .uploads import Spool, Spooled
 
 __all__ = [
@@ -79,7 +79,7 @@ def refuse_same_file_twice(raws: list[RawFile], *, fields: list[str]) -> None:
     code ``same_file_twice``): a device log that is also the bench log is the same file
     chosen twice."""
     seen: dict[int, str] = {}
-    for raw, field in zip(raws, fields, strict=True):
+    for raw, field in zip(raws, fields, strict=False):
         if raw.pk in seen:
             raise ValidationError(
                 {
@@ -116,6 +116,7 @@ def store_spooled(
     """
     existing = RawFile.objects.filter(sha256=sp.sha256, size=sp.size).order_by("pk").first()
     if existing is not None:
+        _heal(existing, sp, user=user)
         return existing
     summary = dict(summary or {})
     if record is not None:
@@ -130,12 +131,39 @@ def store_spooled(
         uploaded_by=user if getattr(user, "pk", None) else None,
         summary=summary,
     )
+    # under exactly its content-addressed name, all or nothing (storage.save_exact)
+    name = raw.file.field.generate_filename(raw, sp.name)
     with sp.path.open("rb") as fh:
-        raw.file.save(sp.name, File(fh, name=sp.name), save=False)
-    created.append(raw.file.name)
+        save_exact(name, fh, sha256=sp.sha256, created=created)
+    raw.file.name = name
     raw.full_clean(exclude=[] if raw.uploaded_by_id else ["uploaded_by"])
     raw.save()
     return raw
+
+
+def _heal(raw: RawFile, sp: Spooled, *, user) -> None:
+    """Dedup heals: when the stored copy of `raw` is missing or no longer hashes to its
+    SHA-256 and an upload brings bytes that do, they are written back under its name (kept
+    whatever the upload's transaction does: they are the committed row's) and the repair is
+    an ``integrity_healed`` event of the file beside the ``integrity_failure`` one."""
+    check = check_raw_file(raw)  # a failure is audited (once per code and hash)
+    if check.ok:
+        return
+    with sp.path.open("rb") as fh:
+        save_exact(raw.file.name, fh, sha256=raw.sha256, created=None)
+    after = check_raw_file(raw, audit=False)
+    if not after.ok:  # pragma: no cover - the storage changed it again at once
+        raise IntegrityFailure(after)
+    log.warning("raw file %s restored from an upload of the same bytes (%s)", raw.pk, check.code)
+    audit_event(
+        raw,
+        "integrity_healed",
+        actor=user if getattr(user, "pk", None) else None,
+        code=check.code,
+        expected=check.expected,
+        actual=check.actual,
+        name=sp.name,
+    )
 
 
 @contextmanager
@@ -146,9 +174,12 @@ def stored_files_guard(using: str | None = None):
     :func:`store_spooled` does; any other file written to storage in the block, a PDF, a
     calibration certificate, is appended the same way). The files are deleted when the block
     raises, when its transaction is rolled back without an exception
-    (``transaction.set_rollback(True)``), or when the COMMIT itself fails. Once the COMMIT has
-    happened the files belong to committed rows and are never deleted, whatever happens next
-    (a broker that cannot take the analysis message after the commit is handled by
+    (``transaction.set_rollback(True)``), or when the database refuses the COMMIT. When the
+    COMMIT fails with the connection (``InterfaceError``/``OperationalError``: the
+    acknowledgement of a COMMIT that succeeded may be what was lost) its outcome is unknown
+    and the files are kept: the periodic sweep removes them if no row names them. Once the
+    COMMIT has happened the files belong to committed rows and are never deleted, whatever
+    happens next (a broker that cannot take the analysis message after the commit is handled by
     ``send_task_on_commit``, which does not raise). Inside an outer transaction (a test,
     ``ATOMIC_REQUESTS``) the block is a savepoint and "committed" means that outer COMMIT.
 
@@ -161,7 +192,9 @@ def stored_files_guard(using: str | None = None):
     created: list[str] = []
     committed = False
     rolled_back = False
+    block_done = False
     conn = transaction.get_connection(using)
+    outermost = not conn.in_atomic_block
 
     def _committed() -> None:
         nonlocal committed
@@ -176,14 +209,34 @@ def stored_files_guard(using: str | None = None):
             finally:
                 # set_rollback(True) in the block: atomic rolls back on a normal exit.
                 rolled_back = conn.needs_rollback
-    except BaseException:
-        if not committed:
-            delete_stored(created)
-        else:  # an on-commit callback raised: the rows are committed, so are their files
+            block_done = True
+    except BaseException as exc:
+        if committed:  # an on-commit callback raised: the rows are committed, so are their files
             log.error("an error after COMMIT; the stored files %s are kept", created)
+        elif block_done and outermost and not rolled_back and _outcome_unknown(exc):
+            # The COMMIT itself failed with the connection (its acknowledgement may be what
+            # was lost): the rows may well be committed, and deleting their files would
+            # leave committed rows without their bytes. Keep them; an orphan, if the COMMIT
+            # did not happen, is what the periodic sweep removes.
+            log.error(
+                "the COMMIT's outcome is unknown (%s: %s); the stored files %s are kept for "
+                "the sweep to reconcile",
+                type(exc).__name__,
+                exc,
+                created,
+            )
+        else:
+            delete_stored(created)
         raise
     if rolled_back and not committed:
         delete_stored(created)
+
+
+def _outcome_unknown(exc: BaseException) -> bool:
+    """Whether an error raised by COMMIT leaves its outcome unknown: the connection failed
+    (``InterfaceError``, ``OperationalError``), as opposed to the database refusing the
+    transaction (``IntegrityError`` from a deferred constraint, …), which rolls it back."""
+    return isinstance(exc, (InterfaceError, OperationalError))
 
 
 def delete_stored(names: list[str]) -> None:
