@@ -65,6 +65,7 @@ from .environment import QUANTITIES as ENV_QUANTITIES
 from .models import (
     AnalysisResult,
     BenchRun,
+    BenchRunRawFile,
     DeterministicSeries,
     HarmonicRun,
     Method,
@@ -921,17 +922,17 @@ def bench_run_record_environment(
     return run
 
 
-def _run_files(run: BenchRun) -> tuple[RawFile, RawFile | None]:
-    """(device or combined log, bench log or None), by the roles the files have for this run
-    (its links, :class:`~.models.BenchRunRawFile`): the same bytes may be another run's bench
-    log or a sea trial's log, with other names and roles there."""
+def _run_files(run: BenchRun) -> tuple[BenchRunRawFile, BenchRunRawFile | None]:
+    """(device or combined log, bench log or None) as the run's links, by the roles the files
+    have for this run (:class:`~.models.BenchRunRawFile`): the same bytes may be another
+    run's bench log or a sea trial's log, with other names and roles there."""
     links = list(run.file_links.all())
     if len(links) == 1:
-        return links[0].raw_file, None
+        return links[0], None
     bench = [link for link in links if link.file_role == RawFile.Role.BENCH_LOG]
     if len(links) == 2 and len(bench) == 1:
         other = next(link for link in links if link.pk != bench[0].pk)
-        return other.raw_file, bench[0].raw_file
+        return other, bench[0]
     raise AnalysisError(
         f"run {run.pk} has {len(links)} raw files; expected a log, or a device log and a bench log"
     )
@@ -1011,11 +1012,16 @@ def _bench_run_compute(run: BenchRun) -> dict:
     """Read the run's logs again from storage, evaluate them and check the bench motion
     (outside any transaction); the fields of its result."""
     params = dict(run.params or {})
-    log_raw, bench_raw = _run_files(run)
+    log_link, bench_link = _run_files(run)
+    log_raw = log_link.raw_file
+    bench_raw = bench_link.raw_file if bench_link is not None else None
     # the records the request parsed (or, without a trusted cache, the raw bytes again)
     with (
-        parsed_record(log_raw, params=params) as log_rec,
-        parsed_record(bench_raw, params=params) as bench_rec,
+        # named as this run uploaded them (the bytes may be stored under another's name)
+        parsed_record(log_raw, params=params, name=log_link.name) as log_rec,
+        parsed_record(
+            bench_raw, params=params, name=bench_link.name if bench_link else None
+        ) as bench_rec,
     ):
         pair, _ = read_pair(
             log_rec, bench_rec, quantity=_quantity(run.device), heading=run.heading, params=params
@@ -1289,7 +1295,7 @@ def _series_compute(series: DeterministicSeries):
     cells = list(series.runs.select_related("raw_file").order_by("amplitude_deg", "period_s"))
     fits = []
     for cell in cells:
-        with raw_file_local_path(cell.raw_file) as path:
+        with raw_file_local_path(cell.raw_file, name=cell.name) as path:
             pair, _ = read_pair(
                 path, None, quantity=_quantity(series.device), heading=series.heading, params={}
             )

@@ -160,20 +160,21 @@ def _audit_rejected(raw, entry: dict, *, code: str, actual: str, text: str) -> N
 
 
 @contextmanager
-def parsed_record(raw, *, params: dict):
+def parsed_record(raw, *, params: dict, name: str | None = None):
     """The worker's record of `raw` (a :class:`~.models.RawFile`, or None): the request's
     parsed cache when it can be trusted (:func:`load_record`), else `raw`'s bytes parsed
-    again. None for no file."""
+    again. None for no file. `name` is the name the run or trial gave the file (its link):
+    the record's path, and so every message and summary, names it."""
     if raw is None:
         yield None
         return
     options = read_options(params)
-    record = load_record(raw, options=options, path=raw_file_shown_path(raw))
+    record = load_record(raw, options=options, path=raw_file_shown_path(raw, name=name))
     if record is not None:
         yield record
         return
     read_kw = {k: v for k, v in options.items() if v is not None}
-    with raw_file_local_path(raw) as path:
+    with raw_file_local_path(raw, name=name) as path:
         yield readers.read_log(path, **read_kw)
 
 

@@ -64,11 +64,6 @@ def _file_links(ref: SeaTrialReference) -> tuple[SeaTrialRawFile, SeaTrialRawFil
         raise AnalysisError(f"sea trial {ref.pk} lacks its {exc.args[0]} file") from None
 
 
-def _files(ref: SeaTrialReference) -> tuple[RawFile, RawFile]:
-    dev, ref_link = _file_links(ref)
-    return dev.raw_file, ref_link.raw_file
-
-
 def sea_trial_create(
     *,
     name: str,
@@ -242,10 +237,11 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
 def _sea_trial_compute(ref: SeaTrialReference):
     """The evaluation of the trial's two logs (outside any transaction)."""
     params = dict(ref.params or {})
-    dev_raw, ref_raw = _files(ref)
+    dev, ref_link = _file_links(ref)
     with (
-        parsed_record(dev_raw, params=params) as dev_rec,
-        parsed_record(ref_raw, params=params) as ref_rec,
+        # named as this trial uploaded them (the bytes may be stored under another's name)
+        parsed_record(dev.raw_file, params=params, name=dev.name) as dev_rec,
+        parsed_record(ref_link.raw_file, params=params, name=ref_link.name) as ref_rec,
     ):
         pair, _summaries, _records = read_pair_records(
             dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading, params=params
@@ -297,7 +293,7 @@ def sea_trial_derive_profile(
     _, ref_link = _file_links(reference)
     ref_raw = ref_link.raw_file
     try:
-        with raw_file_local_path(ref_raw) as path:
+        with raw_file_local_path(ref_raw, name=ref_link.name) as path:
             x, fs, channel = record_angle(path, axis=reference.axis)
     except AnalysisError as err:
         raise refusal_error(err) from err
