@@ -78,22 +78,21 @@ def refuse_same_file_twice(raws: list[RawFile], *, fields: list[str]) -> None:
     """Refuse one owner's two files with the same bytes (ValidationError on the second field,
     code ``same_file_twice``): a device log that is also the bench log is the same file
     chosen twice."""
-    seen: dict[int, str] = {}
+    seen: set[int] = set()
     for raw, field in zip(raws, fields, strict=False):
         if raw.pk in seen:
             raise ValidationError(
                 {
                     field: ValidationError(
                         _(
-                            "This file has the same content as the file chosen for "
-                            "%(other)s: the same file was chosen twice."
-                        )
-                        % {"other": seen[raw.pk]},
+                            "This file has the same content as the other file of this "
+                            "upload: the same file was chosen twice."
+                        ),
                         code="same_file_twice",
                     )
                 }
             )
-        seen[raw.pk] = field
+        seen.add(raw.pk)
 
 
 def store_spooled(
