@@ -93,7 +93,8 @@ class RawFileLink(models.Model):
         settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
     )
 
-    raw_file: models.ForeignKey  # declared by each concrete link (its column is rawfile_id)
+    # declared by each concrete link (its column is rawfile_id, its related name the owner's)
+    raw_file: models.ForeignKey[RawFile, RawFile]
 
     class Meta:
         abstract = True
