@@ -3,6 +3,7 @@ failed transaction stored are removed again (:func:`stored_files_guard`)."""
 
 from __future__ import annotations
 
+import datetime as dt
 import logging
 from contextlib import contextmanager
 
@@ -28,6 +29,7 @@ __all__ = [
     "refuse_same_file_twice",
     "store_spooled",
     "stored_files_guard",
+    "sweep_orphan_files",
     "validate_role",
 ]
 
@@ -245,6 +247,49 @@ def delete_stored(names: list[str]) -> None:
             default_storage.delete(name)
         except OSError:  # the original error matters more than a leftover file
             log.warning("could not remove %s after a failed upload", name)
+
+
+def _stored_names(storage, folder: str):
+    dirs, files = storage.listdir(folder)
+    for f in files:
+        yield f"{folder}/{f}"
+    for d in dirs:
+        yield from _stored_names(storage, f"{folder}/{d}")
+
+
+def sweep_orphan_files(*, older_than_s: float = 24 * 3600, dry_run: bool = False) -> list[str]:
+    """Remove stored files under ``raw/`` that no raw-file row names (neither as its file nor
+    as its parse cache) and that are older than `older_than_s`: what a transaction whose
+    COMMIT had an unknown outcome and did not in fact commit left (:func:`stored_files_guard`
+    keeps its files then), or a crash between a write and its cleanup. Younger files may
+    belong to a transaction still open, and are left. Returns the names removed (or, with
+    `dry_run`, that would be)."""
+    storage = default_storage
+    try:
+        names = list(_stored_names(storage, "raw"))
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    known: set[str] = set()
+    for name, summary in RawFile.objects.values_list("file", "summary").iterator():
+        known.add(name)
+        parsed = (summary or {}).get("parsed")
+        if isinstance(parsed, dict) and parsed.get("name"):
+            known.add(parsed["name"])
+    cutoff = timezone.now() - dt.timedelta(seconds=float(older_than_s))
+    removed = []
+    for name in names:
+        if name in known:
+            continue
+        try:
+            if storage.get_modified_time(name) > cutoff:
+                continue
+        except (NotImplementedError, OSError):
+            continue  # no age known: never removed
+        if not dry_run:
+            storage.delete(name)
+            log.warning("removed orphan stored file %s (no raw-file row names it)", name)
+        removed.append(name)
+    return removed
 
 
 def raw_file_open(*, raw_file: RawFile, user, via: str = "web"):

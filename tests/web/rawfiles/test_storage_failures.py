@@ -231,3 +231,34 @@ def test_a_commit_the_database_refuses_removes_the_files(media_root, monkeypatch
     monkeypatch.undo()
     assert RawFile.objects.count() == 0
     assert created == [RAW_NAME] and _all_files(media_root) == []
+
+
+@pytest.mark.django_db(transaction=True)
+def test_the_sweep_removes_an_old_orphan_of_an_uncommitted_commit_and_keeps_named_files(
+    media_root, monkeypatch
+):
+    import os
+    import time
+
+    from django.core.management import call_command
+
+    # the COMMIT "fails with the connection" without committing: the files are kept …
+    def lose_the_commit():
+        connection._rollback()  # the database did not commit …
+        raise OperationalError("server closed the connection unexpectedly")
+
+    monkeypatch.setattr(connection, "_commit", lose_the_commit)
+    with Spool() as spool, pytest.raises(OperationalError), stored_files_guard() as created:
+        sp = spool.add(F.uploaded("log.csv", LOG))
+        store_spooled(sp, role="log", user=None, created=created)
+    monkeypatch.undo()
+    assert RawFile.objects.count() == 0 and _all_files(media_root) == [media_root / RAW_NAME]
+    kept = raw_file_store(uploaded=F.uploaded("other.csv", b"t,x\n0,9\n"), role="log", user=None)
+    # … a young orphan may be an open transaction's: left
+    assert call_command("sweep_orphan_files") is None
+    assert (media_root / RAW_NAME).exists()
+    old = time.time() - 2 * 24 * 3600
+    for p in _all_files(media_root):
+        os.utime(p, (old, old))
+    call_command("sweep_orphan_files")
+    assert _all_files(media_root) == [media_root / kept.file.name]

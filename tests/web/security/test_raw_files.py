@@ -51,7 +51,8 @@ def test_qa_and_auditors_download_the_raw_log_byte_for_byte_and_it_is_audited(cl
 
 def test_the_run_page_offers_the_download_link_only_to_those_who_may_use_it(client, run):
     raw = run.raw_files.get()
-    link = f'href="{reverse("benchruns:raw_file_download", args=[raw.pk])}"'
+    # the download names the run, so the file is served under the run's own name for it
+    link = f'href="{reverse("benchruns:raw_file_download", args=[raw.pk])}?run={run.pk}"'
     page = reverse("benchruns:run_detail", args=[run.pk])
     client.force_login(F.make_user(role=roles.MANAGER))
     html = client.get(page).content.decode()
