@@ -3,13 +3,14 @@ failed transaction stored are removed again (:func:`stored_files_guard`)."""
 
 from __future__ import annotations
 
+import datetime as dt
 import logging
 from contextlib import contextmanager
 
 from django.core.exceptions import ValidationError
-from django.core.files import File
 from django.core.files.storage import default_storage
-from django.db import transaction
+from django.db import InterfaceError, OperationalError, transaction
+from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from dynerr_web.core.audit import audit_context, audit_event
@@ -17,14 +18,18 @@ from dynerr_web.core.audit import audit_context, audit_event
 from . import parsecache
 from .integrity import IntegrityFailure, VerifiedStream, check_raw_file
 from .models import RawFile
+from .storage import save_exact
 from .uploads import Spool, Spooled
 
 __all__ = [
     "delete_stored",
+    "link_defaults",
     "raw_file_open",
     "raw_file_store",
+    "refuse_same_file_twice",
     "store_spooled",
     "stored_files_guard",
+    "sweep_orphan_files",
     "validate_role",
 ]
 
@@ -57,6 +62,41 @@ def validate_role(role: str) -> None:
         )
 
 
+def link_defaults(sp: Spooled, *, role: str, user) -> dict:
+    """The fields of an owner's link to the file stored from `sp` (``through_defaults`` of
+    ``run.raw_files.add``): the name it was uploaded under *this time*, the role it plays for
+    that owner, when and by whom. The :class:`RawFile` keeps the first upload's name and role;
+    a run or a sea trial names its files by its links (:class:`~.models.RawFileLink`)."""
+    validate_role(role)
+    return {
+        "role": role,
+        "original_name": sp.name,
+        "uploaded_at": timezone.now(),
+        "uploaded_by": user if getattr(user, "pk", None) else None,
+    }
+
+
+def refuse_same_file_twice(raws: list[RawFile], *, fields: list[str]) -> None:
+    """Refuse one owner's two files with the same bytes (ValidationError on the second field,
+    code ``same_file_twice``): a device log that is also the bench log is the same file
+    chosen twice."""
+    seen: set[int] = set()
+    for raw, field in zip(raws, fields, strict=False):
+        if raw.pk in seen:
+            raise ValidationError(
+                {
+                    field: ValidationError(
+                        _(
+                            "This file has the same content as the other file of this "
+                            "upload: the same file was chosen twice."
+                        ),
+                        code="same_file_twice",
+                    )
+                }
+            )
+        seen.add(raw.pk)
+
+
 def store_spooled(
     sp: Spooled,
     *,
@@ -77,6 +117,7 @@ def store_spooled(
     """
     existing = RawFile.objects.filter(sha256=sp.sha256, size=sp.size).order_by("pk").first()
     if existing is not None:
+        _heal(existing, sp, user=user)
         return existing
     summary = dict(summary or {})
     if record is not None:
@@ -91,12 +132,39 @@ def store_spooled(
         uploaded_by=user if getattr(user, "pk", None) else None,
         summary=summary,
     )
+    # under exactly its content-addressed name, all or nothing (storage.save_exact)
+    name = raw.file.field.generate_filename(raw, sp.name)
     with sp.path.open("rb") as fh:
-        raw.file.save(sp.name, File(fh, name=sp.name), save=False)
-    created.append(raw.file.name)
+        save_exact(name, fh, sha256=sp.sha256, created=created)
+    raw.file.name = name
     raw.full_clean(exclude=[] if raw.uploaded_by_id else ["uploaded_by"])
     raw.save()
     return raw
+
+
+def _heal(raw: RawFile, sp: Spooled, *, user) -> None:
+    """Dedup heals: when the stored copy of `raw` is missing or no longer hashes to its
+    SHA-256 and an upload brings bytes that do, they are written back under its name (kept
+    whatever the upload's transaction does: they are the committed row's) and the repair is
+    an ``integrity_healed`` event of the file beside the ``integrity_failure`` one."""
+    check = check_raw_file(raw)  # a failure is audited (once per code and hash)
+    if check.ok:
+        return
+    with sp.path.open("rb") as fh:
+        save_exact(raw.file.name, fh, sha256=raw.sha256, created=None)
+    after = check_raw_file(raw, audit=False)
+    if not after.ok:  # pragma: no cover - the storage changed it again at once
+        raise IntegrityFailure(after)
+    log.warning("raw file %s restored from an upload of the same bytes (%s)", raw.pk, check.code)
+    audit_event(
+        raw,
+        "integrity_healed",
+        actor=user if getattr(user, "pk", None) else None,
+        code=check.code,
+        expected=check.expected,
+        actual=check.actual,
+        name=sp.name,
+    )
 
 
 @contextmanager
@@ -107,9 +175,12 @@ def stored_files_guard(using: str | None = None):
     :func:`store_spooled` does; any other file written to storage in the block, a PDF, a
     calibration certificate, is appended the same way). The files are deleted when the block
     raises, when its transaction is rolled back without an exception
-    (``transaction.set_rollback(True)``), or when the COMMIT itself fails. Once the COMMIT has
-    happened the files belong to committed rows and are never deleted, whatever happens next
-    (a broker that cannot take the analysis message after the commit is handled by
+    (``transaction.set_rollback(True)``), or when the database refuses the COMMIT. When the
+    COMMIT fails with the connection (``InterfaceError``/``OperationalError``: the
+    acknowledgement of a COMMIT that succeeded may be what was lost) its outcome is unknown
+    and the files are kept: the periodic sweep removes them if no row names them. Once the
+    COMMIT has happened the files belong to committed rows and are never deleted, whatever
+    happens next (a broker that cannot take the analysis message after the commit is handled by
     ``send_task_on_commit``, which does not raise). Inside an outer transaction (a test,
     ``ATOMIC_REQUESTS``) the block is a savepoint and "committed" means that outer COMMIT.
 
@@ -122,7 +193,9 @@ def stored_files_guard(using: str | None = None):
     created: list[str] = []
     committed = False
     rolled_back = False
+    block_done = False
     conn = transaction.get_connection(using)
+    outermost = not conn.in_atomic_block
 
     def _committed() -> None:
         nonlocal committed
@@ -137,14 +210,34 @@ def stored_files_guard(using: str | None = None):
             finally:
                 # set_rollback(True) in the block: atomic rolls back on a normal exit.
                 rolled_back = conn.needs_rollback
-    except BaseException:
-        if not committed:
-            delete_stored(created)
-        else:  # an on-commit callback raised: the rows are committed, so are their files
+            block_done = True
+    except BaseException as exc:
+        if committed:  # an on-commit callback raised: the rows are committed, so are their files
             log.error("an error after COMMIT; the stored files %s are kept", created)
+        elif block_done and outermost and not rolled_back and _outcome_unknown(exc):
+            # The COMMIT itself failed with the connection (its acknowledgement may be what
+            # was lost): the rows may well be committed, and deleting their files would
+            # leave committed rows without their bytes. Keep them; an orphan, if the COMMIT
+            # did not happen, is what the periodic sweep removes.
+            log.error(
+                "the COMMIT's outcome is unknown (%s: %s); the stored files %s are kept for "
+                "the sweep to reconcile",
+                type(exc).__name__,
+                exc,
+                created,
+            )
+        else:
+            delete_stored(created)
         raise
     if rolled_back and not committed:
         delete_stored(created)
+
+
+def _outcome_unknown(exc: BaseException) -> bool:
+    """Whether an error raised by COMMIT leaves its outcome unknown: the connection failed
+    (``InterfaceError``, ``OperationalError``), as opposed to the database refusing the
+    transaction (``IntegrityError`` from a deferred constraint, …), which rolls it back."""
+    return isinstance(exc, (InterfaceError, OperationalError))
 
 
 def delete_stored(names: list[str]) -> None:
@@ -154,6 +247,49 @@ def delete_stored(names: list[str]) -> None:
             default_storage.delete(name)
         except OSError:  # the original error matters more than a leftover file
             log.warning("could not remove %s after a failed upload", name)
+
+
+def _stored_names(storage, folder: str):
+    dirs, files = storage.listdir(folder)
+    for f in files:
+        yield f"{folder}/{f}"
+    for d in dirs:
+        yield from _stored_names(storage, f"{folder}/{d}")
+
+
+def sweep_orphan_files(*, older_than_s: float = 24 * 3600, dry_run: bool = False) -> list[str]:
+    """Remove stored files under ``raw/`` that no raw-file row names (neither as its file nor
+    as its parse cache) and that are older than `older_than_s`: what a transaction whose
+    COMMIT had an unknown outcome and did not in fact commit left (:func:`stored_files_guard`
+    keeps its files then), or a crash between a write and its cleanup. Younger files may
+    belong to a transaction still open, and are left. Returns the names removed (or, with
+    `dry_run`, that would be)."""
+    storage = default_storage
+    try:
+        names = list(_stored_names(storage, "raw"))
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    known: set[str] = set()
+    for name, summary in RawFile.objects.values_list("file", "summary").iterator():
+        known.add(name)
+        parsed = (summary or {}).get("parsed")
+        if isinstance(parsed, dict) and parsed.get("name"):
+            known.add(parsed["name"])
+    cutoff = timezone.now() - dt.timedelta(seconds=float(older_than_s))
+    removed = []
+    for name in names:
+        if name in known:
+            continue
+        try:
+            if storage.get_modified_time(name) > cutoff:
+                continue
+        except (NotImplementedError, OSError):
+            continue  # no age known: never removed
+        if not dry_run:
+            storage.delete(name)
+            log.warning("removed orphan stored file %s (no raw-file row names it)", name)
+        removed.append(name)
+    return removed
 
 
 def raw_file_open(*, raw_file: RawFile, user, via: str = "web"):
