@@ -8,6 +8,8 @@ moments from the aligned pair and the figures of :meth:`Bench.reference_data
 
 from __future__ import annotations
 
+import math
+
 from analysis.errors import AnalysisError
 from analysis.uncertainty import motion_statistics, uncertainty_budget
 from dynerr_web.core.findings import (
@@ -17,7 +19,31 @@ from dynerr_web.core.findings import (
     finding_texts,
 )
 
-__all__ = ["run_budget"]
+__all__ = ["budget_context", "row_uncertainty", "run_budget"]
+
+_SQRT12 = math.sqrt(12.0)
+
+
+def row_uncertainty(row: dict) -> dict:
+    """How a budget row's input uncertainty is printed (run page and certificate PDF alike).
+
+    ``analysis.uncertainty`` states two inputs as *variances* (unit ``deg²``: the reference's
+    random error, a variance in ``[0, u_ref²]``, and the device's quantisation, in
+    ``[0, q²/12]``, both one-sided rectangular, so ``u(v) = a²/√12`` with ``a`` the angle's
+    standard uncertainty). They are printed as the standard uncertainty of the angle, in deg
+    (``a = √(u(v)·√12)``: ``u_ref`` and ``q/√12``), with the variance's own uncertainty beside
+    it (what ``cᵢ`` multiplies). Every other input keeps its unit (°, 1, s).
+
+    Returns
+    -------
+    dict
+        ``u`` (float), ``unit`` (``"deg"``, ``"1"`` or ``"s"``) and ``u_variance_deg2``
+        (float for a variance input, else None).
+    """
+    u_x, unit = float(row.get("u_x") or 0.0), row.get("unit", "")
+    if unit == "deg²":
+        return {"u": math.sqrt(max(u_x, 0.0) * _SQRT12), "unit": "deg", "u_variance_deg2": u_x}
+    return {"u": u_x, "unit": unit, "u_variance_deg2": None}
 
 
 def run_budget(
@@ -79,11 +105,16 @@ def budget_context(summary: dict) -> dict:
             **r,
             "label": budget_row_label(r.get("key", "")),
             "distribution_label": distribution_label(r.get("distribution", "")),
+            **row_uncertainty(r),
         }
         for r in budget.get("rows") or []
     ]
     return {
-        "budget": {**budget, "rows": rows},
+        "budget": {
+            **budget,
+            "rows": rows,
+            "has_variance_inputs": any(r["u_variance_deg2"] is not None for r in rows),
+        },
         "budget_findings": budget_findings(budget),
         "budget_reason": None,
     }

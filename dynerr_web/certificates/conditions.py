@@ -626,6 +626,7 @@ def certification_conditions(
     tolerance: Tolerance | None = None,
     draft: Certificate | None = None,
     integrity_failures: list | None = None,
+    skip: Iterable[str] = (),
 ) -> list[Condition]:
     """Which conditions for certifying ``run`` (against ``tolerance``) hold.
 
@@ -638,6 +639,9 @@ def certification_conditions(
         The draft being signed: it does not count as the run's other certificate.
     integrity_failures : list, optional
         :func:`dynerr_web.benchruns.integrity.check_run` of the run, when already known.
+    skip : iterable of str, optional
+        Names of checks left out (``dynerr_web.certificates.standing``: the checks of the
+        certificate records, which do not decide whether the run passes).
 
     Returns
     -------
@@ -647,4 +651,7 @@ def certification_conditions(
     subject = Subject(
         run=run, tolerance=tolerance, draft=draft, integrity_failures=integrity_failures
     )
-    return [cond for check in registered_checks() for cond in check(subject)]
+    skipped = frozenset(skip)
+    return [
+        cond for check in registered_checks() if check.name not in skipped for cond in check(subject)
+    ]

@@ -37,6 +37,8 @@ from reportlab.platypus import (
 )
 from reportlab.platypus.flowables import Flowable
 
+from dynerr_web.benchruns.budget import row_uncertainty
+from dynerr_web.core.numbers import risk_percent
 from dynerr_web.core.pdf_fonts import FONT, FONT_BOLD, FONT_MONO, register_fonts
 
 from .figures import (
@@ -109,10 +111,8 @@ def fmt(value, digits: int = 3) -> str:
 
 
 def _pct(p) -> str:
-    if p is None:
-        return "—"
-    p = 100.0 * float(p)
-    return "< 0.01 %" if 0 < p < 0.01 else f"{p:.2f} %"
+    # The one formatter of a risk (the web's ``risk`` filter calls it too).
+    return risk_percent(p)
 
 
 def _when(iso: str | None) -> str:
@@ -744,7 +744,7 @@ _DISTRIBUTION_TEXT = {
     "triangular": "triangular",
     "one-sided rectangular": "one-sided rect.",
 }
-_UNIT_TEXT = {"deg": "°", "deg²": "deg²", "s": "s", "1": ""}
+_UNIT_TEXT = {"deg": "°", "deg²": " deg²", "s": " s", "1": ""}
 
 
 def _dof_text(v) -> str:
@@ -771,12 +771,16 @@ def _budget(doc: _Doc, c: _Certificate) -> None:
         )
         return
     b = unc.budget
+    rows = b.get("rows") or []
+    shown = [row_uncertainty(r) for r in rows]
+    variances = any(u["u_variance_deg2"] is not None for u in shown)
     doc.grid(
         [
             "Составляющая / Contribution",
             "Тип / Type",
             "Распределение / Distribution",
             "u(xᵢ)",
+            *(["u(vᵢ), deg²"] if variances else []),
             "cᵢ",
             "uᵢ(σ), °",
             "νᵢ",
@@ -786,15 +790,30 @@ def _budget(doc: _Doc, c: _Certificate) -> None:
                 escape(" / ".join(_BUDGET_ROW_TEXT.get(r["key"], (r["name"], r["name"])))),
                 r["source"],
                 escape(_DISTRIBUTION_TEXT.get(r["distribution"], r["distribution"])),
-                escape(f"{fmt(r['u_x'])} {_UNIT_TEXT.get(r['unit'], r['unit'])}".strip()),
+                escape(f"{fmt(u['u'])}{_UNIT_TEXT.get(u['unit'], ' ' + u['unit'])}".strip()),
+                *([fmt(u["u_variance_deg2"])] if variances else []),
                 fmt(r["c"]),
                 fmt(r["u_sigma_deg"]),
                 _dof_text(r.get("dof")),
             ]
-            for r in b.get("rows") or []
+            for r, u in zip(rows, shown, strict=True)
         ],
-        widths=[50 * mm, 12 * mm, 28 * mm, 24 * mm, 20 * mm, 20 * mm, 18 * mm],
+        widths=(
+            [44 * mm, 10 * mm, 25 * mm, 20 * mm, 20 * mm, 17 * mm, 18 * mm, 14 * mm]
+            if variances
+            else [50 * mm, 12 * mm, 28 * mm, 24 * mm, 20 * mm, 20 * mm, 18 * mm]
+        ),
     )
+    if variances:
+        doc.p(
+            escape(
+                "Случайная погрешность эталона и разрешение прибора входят в σ как дисперсии: "
+                "u(xᵢ) — стандартная неопределённость угла, °; cᵢ умножается на u(vᵢ) / "
+                "The reference's random error and the device's resolution enter σ as "
+                "variances: u(xᵢ) is the angle's standard uncertainty, °; cᵢ multiplies u(vᵢ)."
+            ),
+            doc.small,
+        )
     doc.kv(_budget_rows(b))
     doc.p(
         "JCGM 100:2008 (GUM), EA-4/02 M:2022; составляющие независимы / the inputs are "

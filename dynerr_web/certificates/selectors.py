@@ -26,6 +26,8 @@ from .conditions import (
     run_profile_id,
 )
 from .models import Certificate, Tolerance
+from .standing import PASSING_VERDICTS, RECORD_CONDITIONS, counts_as_passed, run_failures
+from .standing import standing_verdict as _standing_verdict
 
 __all__ = [
     "BAND_EDGE_RTOL",
@@ -43,6 +45,7 @@ __all__ = [
     "predicted_decision",
     "result_band_for",
     "run_for_certification",
+    "run_standing",
     "runs_awaiting_certificate",
     "tolerance_list",
     "tolerances_for_run",
@@ -222,10 +225,6 @@ def runs_awaiting_certificate(*, limit: int = 50) -> QuerySet[BenchRun]:
 
 # ---- what a certificate would say, before preparing it --------------------------------------
 
-# Verdicts a certificate can be issued with as a conformity statement the device passes.
-PASSING_VERDICTS = ("pass", "conditional_pass")
-
-
 @dataclass(frozen=True)
 class Outlook:
     """How a finished run stands against one tolerance, before a draft is prepared.
@@ -243,6 +242,9 @@ class Outlook:
         interval.
     k_sigma_deg, limit_deg, k_sigma_hi_deg : float or None
         k·σ, the limit L, and k·σ at the upper end of σ's 95 % interval (deg).
+
+    ``verdict`` is the run's standing (:mod:`.standing`, the one definition of "passed"):
+    ``fail`` when a condition of the run fails, else the decision's verdict.
     """
 
     tolerance: Tolerance
@@ -255,12 +257,22 @@ class Outlook:
 
     @property
     def verdict(self) -> str | None:
+        return _standing_verdict(self.decision, self.conditions)
+
+    @property
+    def decision_verdict(self) -> str | None:
+        """The decision's own verdict (σ against the limit), before the run's conditions."""
         return (self.decision or {}).get("verdict")
+
+    @property
+    def run_failures(self) -> tuple:
+        """The failing conditions of the run itself: they make the verdict a fail."""
+        return run_failures(self.conditions)
 
     @property
     def can_pass(self) -> bool:
         """No condition fails and the predicted verdict is a pass (plain or conditional)."""
-        return not self.blocking and self.verdict in PASSING_VERDICTS
+        return not self.blocking and counts_as_passed(self.verdict)
 
     @property
     def can_prepare(self) -> bool:
@@ -289,6 +301,17 @@ def predicted_decision(*, run: BenchRun, tolerance: Tolerance) -> dict | None:
         return _decide(tolerance, result, figures)
     except (ValueError, TypeError):
         return None
+
+
+def run_standing(*, run: BenchRun, tolerance: Tolerance) -> str | None:
+    """The verdict of ``run`` against ``tolerance`` (:func:`.standing.standing_verdict`):
+    what the statistics count, the pages show and a certificate prepared now would state.
+
+    The checks of the certificate records (:data:`.standing.RECORD_CONDITIONS`) are not
+    evaluated: they do not decide the verdict (and the integrity check reads every raw file).
+    """
+    conditions = certification_conditions(run=run, tolerance=tolerance, skip=RECORD_CONDITIONS)
+    return _standing_verdict(predicted_decision(run=run, tolerance=tolerance), conditions)
 
 
 def certification_outlook(

@@ -44,7 +44,9 @@ def render_labels_pdf(*, labels: list[dict], title: str) -> bytes:
     ----------
     labels : list of dict
         ``{"url": absolute URL of the device page, "serial": str, "model": str,
-        "batch": str}`` per label, in print order.
+        "batch": str}`` per label, in print order; optionally ``"certificate"``,
+        ``"calibrated_on"`` and ``"due_on"`` (ISO dates, ``devices.selectors.label_calibrations``):
+        the latest issued certificate, printed when a calibration date is given.
     title : str
         The PDF's title (metadata).
     """
@@ -72,6 +74,18 @@ def render_labels_pdf(*, labels: list[dict], title: str) -> bytes:
         c.drawString(tx, y0 + LABEL_H - 15 * mm, label["model"][:40])
         if label.get("batch"):
             c.drawString(tx, y0 + LABEL_H - 19 * mm, label["batch"][:40])
+        if label.get("calibrated_on"):
+            # The latest issued certificate: calibration date and next test due (bilingual,
+            # like the certificate).
+            c.drawString(tx, y0 + LABEL_H - 22 * mm, f"№ {label.get('certificate', '')}"[:40])
+            c.drawString(
+                tx, y0 + LABEL_H - 25.5 * mm, f"Калибр. / Cal.: {label['calibrated_on']}"[:40]
+            )
+            c.drawString(
+                tx,
+                y0 + LABEL_H - 29 * mm,
+                f"След. / Due: {label.get('due_on') or '—'}"[:40],
+            )
         c.setFont(font, 5)
         c.drawString(tx, y0 + 5 * mm, label["url"][-48:])
     if not labels:

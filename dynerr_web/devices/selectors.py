@@ -7,6 +7,7 @@ import datetime as dt
 from dataclasses import dataclass
 
 from django.db.models import Count, Prefetch, Q, QuerySet
+from django.utils import timezone
 
 from dynerr_web.core.relations import reverse_model
 
@@ -123,6 +124,32 @@ def add_months(day: dt.date, months: int) -> dt.date:
     return dt.date(year, month, min(day.day, calendar.monthrange(year, month)[1]))
 
 
+def next_test_due(issued_on: dt.date | None, months: int | None) -> dt.date | None:
+    """The date a device is due for its next test: its latest issued certificate's date plus
+    its model's ``retest_interval_months`` (None without either). The customer's page and
+    the batch labels give the same date."""
+    return add_months(issued_on, months) if issued_on and months else None
+
+
+def label_calibrations(*, devices) -> dict[int, tuple[str, dt.date | None, dt.date | None]]:
+    """For each device with an issued certificate: ``(number, calibration date, due date)`` of
+    its latest one — the date it was issued and :func:`next_test_due`. One query."""
+    Certificate = reverse_model(reverse_model(Device, "bench_runs"), "certificates")
+    by_pk = {d.pk: d for d in devices}
+    out: dict[int, tuple[str, dt.date | None, dt.date | None]] = {}
+    for c in (
+        Certificate.objects.filter(run__device__in=list(by_pk), state=Certificate.State.ISSUED)
+        .select_related("run")
+        .order_by("-issued_at", "-pk")
+    ):
+        d = by_pk[c.run.device_id]
+        if d.pk in out:
+            continue
+        issued = timezone.localdate(c.issued_at) if c.issued_at else None
+        out[d.pk] = (c.number, issued, next_test_due(issued, d.device_model.retest_interval_months))
+    return out
+
+
 @dataclass(frozen=True)
 class CustomerDevice:
     """A device of a customer with its certificates and the due date of its next test."""
@@ -160,10 +187,8 @@ def customer_devices(*, customer: Customer, today: dt.date) -> list[CustomerDevi
         own = certs.get(d.pk, [])
         latest = next((c for c in own if c.state == Certificate.State.ISSUED), None)
         months = d.device_model.retest_interval_months
-        due = (
-            add_months(latest.issued_at.date(), months)
-            if latest is not None and latest.issued_at and months
-            else None
+        due = next_test_due(
+            latest.issued_at.date() if latest is not None and latest.issued_at else None, months
         )
         order = d.order_reference or (d.batch.order_reference if d.batch_id else "")
         out.append(

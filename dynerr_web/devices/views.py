@@ -487,16 +487,24 @@ class BatchImportView(RoleViewMixin, FormView):
 
 
 def _labels_response(request, batch):
-    devices = Device.objects.filter(batch=batch).select_related("device_model").order_by("serial")
-    labels = [
-        {
-            "url": request.build_absolute_uri(reverse("devices:device_detail", args=[d.pk])),
-            "serial": d.serial,
-            "model": str(d.device_model),
-            "batch": batch.code,
-        }
-        for d in devices
-    ]
+    devices = list(
+        Device.objects.filter(batch=batch).select_related("device_model").order_by("serial")
+    )
+    calibrations = selectors.label_calibrations(devices=devices)
+    labels = []
+    for d in devices:
+        number, on, due = calibrations.get(d.pk, ("", None, None))
+        labels.append(
+            {
+                "url": request.build_absolute_uri(reverse("devices:device_detail", args=[d.pk])),
+                "serial": d.serial,
+                "model": str(d.device_model),
+                "batch": batch.code,
+                "certificate": number,
+                "calibrated_on": on.isoformat() if on else "",
+                "due_on": due.isoformat() if due else "",
+            }
+        )
     pdf = render_labels_pdf(
         labels=labels, title=_("Labels of batch %(batch)s") % {"batch": batch.code}
     )

@@ -106,6 +106,7 @@ class Impact:
     links: list  # RunReference rows, run and device loaded
     certificates: list  # Certificate rows (issued or revoked), with .review
     reviewed: int
+    #: Issued certificates without a review (a revoked one needs none).
     to_review: int
 
 
@@ -141,6 +142,8 @@ def impact_of(standard: ReferenceStandard) -> Impact:
     )
     for c in certs:
         c.review = c.reviews[0] if c.reviews else None
+        # A certificate revoked already attests nothing: there is nothing left to review.
+        c.needs_review = c.review is None and c.state == Certificate.State.ISSUED
     reviewed = sum(1 for c in certs if c.review is not None)
     return Impact(
         standard=standard,
@@ -149,7 +152,7 @@ def impact_of(standard: ReferenceStandard) -> Impact:
         links=links,
         certificates=certs,
         reviewed=reviewed,
-        to_review=len(certs) - reviewed,
+        to_review=sum(1 for c in certs if c.needs_review),
     )
 
 

@@ -14,6 +14,7 @@ from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from dynerr_web.certificates.services import certificate_revoke
+from dynerr_web.certificates.standing import notify_standing_changed
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context, audit_event
 from dynerr_web.core.lockout import is_locked, lockout_message
@@ -123,7 +124,13 @@ def standard_calibration_record(
                 created.append(cal.file.name)
             cal.full_clean()  # a refusal rolls back and the guard removes the stored file
             cal.save()
+    # The last good calibration bounds the period a finding out of tolerance affects.
+    notify_standing_changed(run_ids=_runs_of(standard))
     return cal
+
+
+def _runs_of(standard: ReferenceStandard) -> list[int]:
+    return list(RunReference.objects.filter(standard=standard).values_list("run_id", flat=True))
 
 
 def references_in_calibration(*, bench, on: dt.date) -> bool:
@@ -193,6 +200,7 @@ def standard_mark_out_of_tolerance(
             since=since.isoformat(),
             runs=len(impact_of(standard).links),
         )
+    notify_standing_changed(run_ids=_runs_of(standard))
     return standard
 
 

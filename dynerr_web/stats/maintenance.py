@@ -24,10 +24,14 @@ from django.db import transaction
 from django.db.models import Count, F, Max, Min, OuterRef, Q, Subquery, Sum
 from django.db.models.signals import post_delete, post_save, pre_save
 
-from dynerr_web.benchruns.models import BenchRun, Status
+from dynerr_web.benches.models import Bench
+from dynerr_web.benchruns.models import AnalysisResult, BenchRun, SharedLogJustification, Status
 from dynerr_web.certificates.models import Certificate, Tolerance
+from dynerr_web.certificates.selectors import run_standing
+from dynerr_web.certificates.standing import counts_as_passed
+from dynerr_web.certificates.standing import standing_changed as standing_changed_hook
 from dynerr_web.core.jobs import send_task_on_commit
-from dynerr_web.devices.models import Device, ProductionBatch
+from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
 
 from .filters import StatsFilter
 from .models import CountingRun, RunTally
@@ -60,6 +64,7 @@ COLUMNS = (
     "certified",
     "certificate_verdict",
     "deciding",
+    "verdict",
 )
 
 
@@ -93,7 +98,39 @@ def computed_rows(device_ids: Iterable[int] | None = None) -> list[tuple]:
         if r[1] not in best or k > best[r[1]][0]:
             best[r[1]] = (k, r[0])
     deciding = {v[1] for v in best.values()}
-    return sorted((*r, r[0] in deciding) for r in out)
+    verdicts = _verdicts(out)
+    return sorted((*r, r[0] in deciding, verdicts[r[0]]) for r in out)
+
+
+def _verdicts(rows: list[tuple]) -> dict[int, str]:
+    """The statistics' verdict of each counting row (run id, …, certified, certificate
+    verdict): an issued certificate's verdict, else the run's standing against the applicable
+    tolerance (:func:`dynerr_web.certificates.selectors.run_standing`, the one definition of
+    "passed"), ``no_tolerance`` without one."""
+    from . import selectors  # the applicable tolerance and the verdict codes
+
+    tol = selectors.tolerance_map()
+    out: dict[int, str] = {}
+    pending: dict[int, int] = {}  # run id -> tolerance id
+    for r in rows:
+        run_id, model_id, profile_id, certified, cert_verdict = r[0], r[2], r[4], r[10], r[11]
+        if certified:
+            out[run_id] = selectors.PASS if counts_as_passed(cert_verdict) else selectors.FAIL
+            continue
+        limits = tol.limits.get((model_id, profile_id))
+        if limits is None:
+            out[run_id] = selectors.NO_TOLERANCE
+        else:
+            pending[run_id] = limits[0]
+    if pending:
+        tolerances = Tolerance.objects.in_bulk(set(pending.values()))
+        runs = BenchRun.objects.filter(pk__in=list(pending)).select_related(
+            "result", "bench", "device__device_model", "program", "profile"
+        )
+        for run in runs:  # the uncertified counting runs with a tolerance
+            verdict = run_standing(run=run, tolerance=tolerances[pending[run.pk]])
+            out[run.pk] = selectors.PASS if counts_as_passed(verdict) else selectors.FAIL
+    return out
 
 
 def _write(rows: list[tuple]) -> None:
@@ -308,7 +345,15 @@ def rebuild_tallies(chunk: int = 100) -> int:
 
 
 def _on_run(sender, instance, **kwargs):
-    refresh_devices([instance.device_id])
+    devices = {instance.device_id}
+    if kwargs.get("signal") is post_save and instance.status == Status.DONE:
+        # The shared-log condition of the runs holding one of this run's files changes too.
+        devices |= set(
+            BenchRun.objects.filter(raw_files__in=instance.raw_files.all())
+            .exclude(pk=instance.pk)
+            .values_list("device_id", flat=True)
+        )
+    refresh_devices(devices)
     if kwargs.get("signal") is post_save and instance.status == Status.DONE:
         # After the commit, the run rules of the run's control chart (stats.tasks); best
         # effort like the analysis tasks: a broker that refuses it is logged.
@@ -341,7 +386,42 @@ def _before_tolerance(sender, instance, **kwargs):
 def _on_tolerance(sender, instance, **kwargs):
     # The verdict of every run of the model against its tolerance may change.
     models = {instance.device_model_id, *getattr(instance, "_stats_was", ())}
-    refresh_tallies(Scope(models=frozenset(m for m in models if m is not None)))
+    _refresh_models(m for m in models if m is not None)
+
+
+def _refresh_models(model_ids: Iterable[int]) -> None:
+    ids = sorted(set(model_ids))
+    refresh_devices(
+        Device.objects.filter(device_model_id__in=ids).values_list("pk", flat=True),
+        also=Scope(models=frozenset(ids)),
+    )
+
+
+def _on_device_model(sender, instance, created=False, **kwargs):
+    # Its environmental limits are a certification condition of its runs.
+    if not created:
+        _refresh_models([instance.pk])
+
+
+def _on_bench(sender, instance, created=False, **kwargs):
+    # Its calibration dates are a certification condition of its runs.
+    if not created:
+        refresh_devices(
+            BenchRun.objects.filter(bench=instance).values_list("device_id", flat=True).distinct()
+        )
+
+
+def _on_run_part(sender, instance, **kwargs):
+    # A result or a shared-log justification: a certification condition of its run.
+    refresh_devices(BenchRun.objects.filter(pk=instance.run_id).values_list("device_id", flat=True))
+
+
+def standing_changed(*, run_ids: Iterable[int]) -> None:
+    """Receiver of ``certificates.standing.standing_changed``: the conditions of these runs
+    changed outside their own rows (a reference standard found out of tolerance)."""
+    refresh_devices(
+        BenchRun.objects.filter(pk__in=list(run_ids)).values_list("device_id", flat=True)
+    )
 
 
 def connect() -> None:
@@ -356,3 +436,9 @@ def connect() -> None:
     pre_save.connect(_before_tolerance, sender=Tolerance, dispatch_uid=f"{uid}.tol.before")
     post_save.connect(_on_tolerance, sender=Tolerance, dispatch_uid=f"{uid}.tol.save")
     post_delete.connect(_on_tolerance, sender=Tolerance, dispatch_uid=f"{uid}.tol.delete")
+    post_save.connect(_on_device_model, sender=DeviceModel, dispatch_uid=f"{uid}.model.save")
+    post_save.connect(_on_bench, sender=Bench, dispatch_uid=f"{uid}.bench.save")
+    for model, name in ((AnalysisResult, "result"), (SharedLogJustification, "justification")):
+        post_save.connect(_on_run_part, sender=model, dispatch_uid=f"{uid}.{name}.save")
+        post_delete.connect(_on_run_part, sender=model, dispatch_uid=f"{uid}.{name}.delete")
+    standing_changed_hook.connect(standing_changed)

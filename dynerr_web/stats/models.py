@@ -48,6 +48,10 @@ class CountingRun(models.Model):
     certificate_verdict = models.CharField(max_length=20, blank=True)
     #: The device's deciding run over all its counting runs (certified first, then latest).
     deciding = models.BooleanField(default=False)
+    #: The run's verdict in the statistics: ``pass``, ``fail`` or ``no_tolerance`` — the issued
+    #: certificate's, else the run's standing against the applicable tolerance
+    #: (``certificates.standing``: the one definition of "passed", conditions included).
+    verdict = models.CharField(max_length=20, default="")
 
     class Meta:
         indexes = [
@@ -70,6 +74,7 @@ class CountingRun(models.Model):
                     "mean_deg",
                     "certified",
                     "certificate_verdict",
+                    "verdict",
                 ],
                 condition=models.Q(deciding=True),
                 name="stats_cr_deciding_rows",

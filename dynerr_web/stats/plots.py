@@ -119,8 +119,11 @@ def dashboard_plot_data(d: Dashboard) -> dict:
                 "q1": b.q1,
                 "median": b.median,
                 "q3": b.q3,
-                "lower": b.lower_whisker,
-                "upper": b.upper_whisker,
+                # The whiskers reach the batch's least and greatest σ: plotly names the
+                # fences "min" and "max" on hover, so they must be the batch's own min and
+                # max (the batch table's "max σ"), never a Tukey fence below the mean.
+                "lower": b.minimum,
+                "upper": b.maximum,
                 "mean": b.mean,
             }
             for b in d.boxes

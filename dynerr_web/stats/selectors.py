@@ -29,10 +29,14 @@ certificate rests on if any, else the latest (``tested_at``, then id). Its verdi
 1. the certificate's verdict when an issued certificate rests on that run (a run has at most
    one: ``uniq_issued_cert_per_run``) — ``pass`` and ``conditional_pass`` count as passed,
    ``fail`` and ``conditional_fail`` as failed; a revoked certificate does not count;
-2. otherwise the run against the applicable tolerance — the newest active
-   :class:`~dynerr_web.certificates.models.Tolerance` of the device model and the run's profile:
-   passed when ``k·σ ≤ σ limit`` (``k`` is the tolerance's ``sigma_factor``) and, if the
-   tolerance has a mean limit, ``|mean| ≤ mean limit``; failed otherwise;
+2. otherwise the run's standing against the applicable tolerance — the newest active
+   :class:`~dynerr_web.certificates.models.Tolerance` of the device model and the run's profile
+   — by the one definition of "passed" (:mod:`dynerr_web.certificates.standing`): passed when
+   the decision a certificate prepared now would freeze passes (the tolerance's decision rule
+   on ``k·σ``, the uncertainty budget, the mean and band limits) *and* no certification
+   condition of the run fails (record length, motion, environment, calibration, …); failed
+   otherwise. It is computed in Python when the row is maintained
+   (:attr:`~dynerr_web.stats.models.CountingRun.verdict`), never re-derived in SQL;
 3. ``no_tolerance`` when no tolerance applies (not counted in the pass rate).
 
 A device with no counting run is *pending*. The pass rate is ``passed / (passed + failed)``.
@@ -94,6 +98,7 @@ from analysis.control import D2, RULE_TEXT, run_rules
 from dynerr_web.benches.models import Bench
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Method, Status
 from dynerr_web.certificates.models import Certificate, Tolerance, Verdict
+from dynerr_web.certificates.standing import PASSING_VERDICTS
 from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import SeaStateProfile
@@ -165,8 +170,8 @@ CONFIDENCE = 0.95
 _EDGE_NUDGE = 1e-9
 
 PASS, FAIL, NO_TOLERANCE = "pass", "fail", "no_tolerance"
-_PASSING = (Verdict.PASS, Verdict.CONDITIONAL_PASS)
-_FAILING = (Verdict.FAIL, Verdict.CONDITIONAL_FAIL)
+_PASSING = tuple(Verdict(v) for v in PASSING_VERDICTS)
+_FAILING = tuple(v for v in Verdict if v not in _PASSING)
 
 FAILURE_CATEGORIES = {
     "drift": _("low-frequency drift"),
@@ -621,23 +626,18 @@ def _with_limits(qs: QuerySet, tol: ToleranceMap, *, model: str) -> tuple[QueryS
 def _with_verdict(qs: QuerySet, tol: ToleranceMap) -> QuerySet:
     """Annotate runs with ``sigma_limit``, ``mean_limit``, ``verdict`` and ``verdict_source``.
 
-    The applicable tolerance is joined (one LEFT JOIN restricted to the ids of `tol`, one per
-    model and profile), so each limit is a column read once per row.
+    The verdict is the maintained one (:attr:`CountingRun.verdict
+    <dynerr_web.stats.models.CountingRun.verdict>`: the certificate's, else the run's standing
+    against its tolerance, ``dynerr_web.certificates.standing``); None for a run that does not
+    count. The applicable tolerance is joined for the limits (one LEFT JOIN restricted to the
+    ids of `tol`, one per model and profile).
     """
-    qs, within = _with_limits(qs, tol, model="device__device_model")
-    # Uncorrelated IN lists: the database hashes the issued certificates once per query.
-    cert_fail = Q(pk__in=_issued_run_ids(_FAILING))
-    cert_pass = Q(pk__in=_issued_run_ids(_PASSING))
+    qs, _within = _with_limits(qs, tol, model="device__device_model")
+    certified = Q(pk__in=_issued_run_ids(_PASSING + _FAILING))
     return qs.annotate(
-        verdict=Case(
-            When(cert_fail, then=Value(FAIL)),
-            When(cert_pass, then=Value(PASS)),
-            When(sigma_limit__isnull=True, then=Value(NO_TOLERANCE)),
-            When(within, then=Value(PASS)),
-            default=Value(FAIL),
-        ),
+        verdict=Subquery(CountingRun.objects.filter(run_id=OuterRef("pk")).values("verdict")[:1]),
         verdict_source=Case(
-            When(cert_fail | cert_pass, then=Value("certificate")),
+            When(certified, then=Value("certificate")),
             When(sigma_limit__isnull=True, then=Value(None)),
             default=Value("tolerance"),
         ),
@@ -694,18 +694,9 @@ _COUNTING_COLUMNS = (
 def _verdict_rows(f: StatsFilter, tol: ToleranceMap) -> QuerySet:
     """The counting runs of the filter, read from the maintained
     :class:`~dynerr_web.stats.models.CountingRun` rows (one table, no join but the
-    tolerance), each with its limits and verdict."""
+    tolerance), each with its limits and its maintained verdict."""
     qs = CountingRun.objects.filter(f.device_q() & f.run_q()).order_by()
-    qs, within = _with_limits(qs, tol, model="device_model")
-    qs = qs.annotate(
-        verdict=Case(
-            When(certified=True, certificate_verdict__in=_FAILING, then=Value(FAIL)),
-            When(certified=True, certificate_verdict__in=_PASSING, then=Value(PASS)),
-            When(sigma_limit__isnull=True, then=Value(NO_TOLERANCE)),
-            When(within, then=Value(PASS)),
-            default=Value(FAIL),
-        )
-    )
+    qs, _within = _with_limits(qs, tol, model="device_model")
     return qs
 
 

@@ -92,7 +92,8 @@
       var shapes = d.limit != null ? [hline(d.limit, C.limit, "dash")] : [];
       return { traces: [trace], layout: layout({ shapes: shapes, margin: { l: 70, r: 25, t: 20, b: 95 },
         xaxis: axis(L.batch, { type: "category", tickangle: -45, automargin: true }),
-        yaxis: axis(L.sigma) }) };
+        // Hover numbers to 3 significant figures with trailing zeros, as the tables print them.
+        yaxis: axis(L.sigma, { hoverformat: ".3r" }) }) };
     },
 
     // Individuals (top) and moving range (bottom) in test order; points beyond limits in red.

@@ -8,12 +8,13 @@ from __future__ import annotations
 import math
 
 from django import template
-from django.utils.formats import number_format
+from django.utils.formats import get_format, number_format
 from django.utils.html import format_html
 from django.utils.translation import gettext as _
 
 from dynerr_web.core import roles as _roles
 from dynerr_web.core.findings import finding_texts
+from dynerr_web.core.numbers import risk_percent
 
 __all__ = [
     "bool_badge",
@@ -25,6 +26,7 @@ __all__ = [
     "param",
     "pct",
     "query",
+    "risk",
     "sig",
     "sort_th",
     "status_badge",
@@ -117,6 +119,13 @@ def pct(fraction, places: int = 1) -> str:
         return number_format(value, decimal_pos=int(places)) + " %"
     except (TypeError, ValueError):
         return str(fraction)
+
+
+@register.filter
+def risk(probability) -> str:
+    """A false-accept / false-reject risk (0…1) exactly as the certificate PDF prints it
+    (:func:`dynerr_web.core.numbers.risk_percent`), with the page's decimal separator."""
+    return risk_percent(probability, decimal_separator=get_format("DECIMAL_SEPARATOR"))
 
 
 _STATUS_LABELS = {

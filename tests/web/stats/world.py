@@ -125,6 +125,8 @@ class World:
         bench_in_calibration: bool | None = True,
         band_split: tuple[float, float, float] | None = None,
         findings: list[str] | None = None,
+        duration_s: float = 900.0,
+        ci_high_factor: float = 1.1,
     ) -> BenchRun:
         """A run; ``at`` defaults to one hour after the previous run made here."""
         seq = next(self._seq)
@@ -141,10 +143,17 @@ class World:
             sigma_deg=sigma,
             mean_deg=mean if sigma is not None else None,
         )
-        if band_split is not None or findings is not None:
-            summary = {
+        if status == Status.DONE and sigma is not None:
+            # Every finished run has its result, as in the application: the verdict is the
+            # run's standing (certificates.standing), which reads the result. It meets every
+            # condition of certification unless the test says otherwise (``duration_s``).
+            summary: dict = {
                 "sigma_deg": sigma,
                 "mean_deg": mean,
+                "dof_sigma": 40.0,
+                # A short record resolves less: resolution 1/(0.1·T) (maximum lag T/10).
+                "resolution_hz": 10.0 / duration_s,
+                "motion_band_hz": [0.05, 0.5],
                 "findings": findings or [f"finding of run {run.pk}"],
             }
             if band_split is not None:
@@ -158,11 +167,11 @@ class World:
                 rms_deg=(sigma**2 + mean**2) ** 0.5,
                 sigma_time_deg=sigma,
                 sigma_ci_low_deg=sigma * 0.9,
-                sigma_ci_high_deg=sigma * 1.1,
+                sigma_ci_high_deg=sigma * ci_high_factor,
                 dof=40,
                 n=1000,
                 fs_hz=10,
-                duration_s=900,
+                duration_s=duration_s,
                 summary=summary,
                 content_sha256="0" * 64,
             )
