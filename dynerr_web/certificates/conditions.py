@@ -653,5 +653,8 @@ def certification_conditions(
     )
     skipped = frozenset(skip)
     return [
-        cond for check in registered_checks() if check.name not in skipped for cond in check(subject)
+        cond
+        for check in registered_checks()
+        if check.name not in skipped
+        for cond in check(subject)
     ]

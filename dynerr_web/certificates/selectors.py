@@ -225,6 +225,7 @@ def runs_awaiting_certificate(*, limit: int = 50) -> QuerySet[BenchRun]:
 
 # ---- what a certificate would say, before preparing it --------------------------------------
 
+
 @dataclass(frozen=True)
 class Outlook:
     """How a finished run stands against one tolerance, before a draft is prepared.

@@ -54,6 +54,7 @@ def notify_standing_changed(*, run_ids) -> None:
         for fn in standing_changed:
             fn(run_ids=ids)
 
+
 #: Verdicts of a decision (or a certificate) the device passes with.
 PASSING_VERDICTS = ("pass", "conditional_pass")
 #: The verdict of a run that fails a condition of its own.

@@ -14,31 +14,47 @@ def fill(apps, schema_editor):
 
 
 class Migration(migrations.Migration):
-
     dependencies = [
-        ('benches', '0002_bench_reference_data'),
-        ('benchruns', '0006_rawfile_moved_to_rawfiles_app'),
-        ('certificates', '0004_tolerance_fixed_at'),
-        ('standards', '0003_reminder_sent'),
-        ('devices', '0005_control_rules'),
-        ('seastates', '0001_initial'),
-        ('stats', '0003_run_tally'),
+        ("benches", "0002_bench_reference_data"),
+        ("benchruns", "0006_rawfile_moved_to_rawfiles_app"),
+        ("certificates", "0004_tolerance_fixed_at"),
+        ("standards", "0003_reminder_sent"),
+        ("devices", "0005_control_rules"),
+        ("seastates", "0001_initial"),
+        ("stats", "0003_run_tally"),
         migrations.swappable_dependency(settings.AUTH_USER_MODEL),
     ]
 
     operations = [
         migrations.RemoveIndex(
-            model_name='countingrun',
-            name='stats_cr_deciding_rows',
+            model_name="countingrun",
+            name="stats_cr_deciding_rows",
         ),
         migrations.AddField(
-            model_name='countingrun',
-            name='verdict',
-            field=models.CharField(default='', max_length=20),
+            model_name="countingrun",
+            name="verdict",
+            field=models.CharField(default="", max_length=20),
         ),
         migrations.AddIndex(
-            model_name='countingrun',
-            index=models.Index(condition=models.Q(('deciding', True)), fields=['device_model', 'profile', 'batch', 'device', 'run', 'bench', 'tested_at', 'sigma_deg', 'mean_deg', 'certified', 'certificate_verdict', 'verdict'], name='stats_cr_deciding_rows'),
+            model_name="countingrun",
+            index=models.Index(
+                condition=models.Q(("deciding", True)),
+                fields=[
+                    "device_model",
+                    "profile",
+                    "batch",
+                    "device",
+                    "run",
+                    "bench",
+                    "tested_at",
+                    "sigma_deg",
+                    "mean_deg",
+                    "certified",
+                    "certificate_verdict",
+                    "verdict",
+                ],
+                name="stats_cr_deciding_rows",
+            ),
         ),
         migrations.RunPython(fill, migrations.RunPython.noop),
     ]
