@@ -799,7 +799,7 @@ def _budget(doc: _Doc, c: _Certificate) -> None:
             for r, u in zip(rows, shown, strict=True)
         ],
         widths=(
-            [44 * mm, 10 * mm, 25 * mm, 20 * mm, 20 * mm, 17 * mm, 18 * mm, 14 * mm]
+            [42 * mm, 12 * mm, 28 * mm, 20 * mm, 18 * mm, 16 * mm, 20 * mm, 16 * mm]
             if variances
             else [50 * mm, 12 * mm, 28 * mm, 24 * mm, 20 * mm, 20 * mm, 18 * mm]
         ),
