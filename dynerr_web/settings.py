@@ -5,7 +5,6 @@ DYNERR_ENV chooses the defaults: "dev" (make run: SQLite, DEBUG, a filesystem Ce
 A value that cannot be understood raises ImproperlyConfigured at start-up, never later.
 """
 
-import importlib.util
 import os
 from pathlib import Path
 
@@ -207,15 +206,9 @@ USE_I18N = True
 USE_TZ = True
 
 STATIC_URL = "static/"
-# plotly.js comes from the installed plotly Python package (no CDN), served as
-# /static/vendor/plotly/plotly.min.js; find_spec locates it without importing plotly.
-_PLOTLY_SPEC = importlib.util.find_spec("plotly")
-if _PLOTLY_SPEC is None or not _PLOTLY_SPEC.origin:
-    raise ImproperlyConfigured("the plotly package (requirements.txt) is not installed")
-STATICFILES_DIRS = [
-    BASE_DIR / "static",
-    ("vendor/plotly", Path(_PLOTLY_SPEC.origin).resolve().parent / "package_data"),
-]
+# plotly.js is a committed partial bundle (static/vendor/plotly/README.md: the npm package,
+# its version and license), never a CDN nor a download at run time.
+STATICFILES_DIRS = [BASE_DIR / "static"]
 STATIC_ROOT = Path(env.str("STATIC_ROOT", default=str(VAR_DIR / "staticfiles")))
 MEDIA_ROOT = Path(env.str("MEDIA_ROOT", default=str(VAR_DIR / "media")))
 MEDIA_URL = "media/"  # never served directly: raw files go through role-checked views
@@ -240,10 +233,15 @@ else:
     _default_storage = {"BACKEND": "django.core.files.storage.FileSystemStorage"}
 STORAGES = {
     "default": _default_storage,
+    # Outside the tests (make run and production alike) collectstatic writes content-hashed
+    # names with gzip (and brotli, when the Brotli package is there) copies beside them:
+    # WhiteNoise then serves them compressed and cacheable for ten years ("immutable"); a
+    # changed file gets a new name. The tests serve the source files as they are, without
+    # collectstatic (tests/browser/test_plots_without_webgl.py runs the collected set).
     "staticfiles": {
-        "BACKEND": "whitenoise.storage.CompressedManifestStaticFilesStorage"
-        if PROD
-        else "django.contrib.staticfiles.storage.StaticFilesStorage"
+        "BACKEND": "django.contrib.staticfiles.storage.StaticFilesStorage"
+        if DYNERR_ENV == "test"
+        else "whitenoise.storage.CompressedManifestStaticFilesStorage"
     },
 }
 

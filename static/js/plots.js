@@ -3,7 +3,8 @@
  * Each figure is a <div data-plot="KIND" data-source="ID" [data-key="KEY"]>; ID names a
  * <script type="application/json"> element and KEY an optional member of its object. Axis
  * labels come translated from the json_script element "plot-labels". No build step: plain
- * ES2017 and window.Plotly (served from the plotly Python package's plotly.min.js).
+ * ES2017, window.Plotly (static/vendor/plotly/plotly-cartesian.min.js) and window.DynerrDraw
+ * (static/js/plotdraw.js: drawn when scrolled into view, SVG traces, no WebGL needed).
  */
 (function () {
   "use strict";
@@ -285,11 +286,11 @@
       return;
     }
     var fig = builder(data, L);
-    window.Plotly.newPlot(el, fig.traces, fig.layout, CONFIG);
+    window.DynerrDraw.newPlot(el, fig.traces, fig.layout, CONFIG);
   }
 
   function renderAll() {
-    if (!window.Plotly) return;
+    if (!window.Plotly || !window.DynerrDraw) return;
     var L = labels();
     document.querySelectorAll("[data-plot]").forEach(function (el) { draw(el, L); });
   }

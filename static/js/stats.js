@@ -2,7 +2,9 @@
  *
  * Data come from <script type="application/json" id="stats-data"> (dynerr_web/stats/plots.py);
  * each figure is a <div data-stats-plot="KIND">. Everything is computed on the server: this
- * file only draws. Plain ES2017 and window.Plotly (the plotly package's plotly.min.js).
+ * file only draws. Plain ES2017, window.Plotly (static/vendor/plotly/plotly-cartesian.min.js)
+ * and window.DynerrDraw (static/js/plotdraw.js: drawn when scrolled into view; SVG traces,
+ * WebGL only for a trace of more than 10 000 points where the browser has it).
  */
 (function () {
   "use strict";
@@ -100,10 +102,10 @@
       var c = d.control;
       function colours(flags) { return flags.map(function (f) { return f ? C.fail : C.main; }); }
       var traces = [
-        { x: c.seq, y: c.sigma, text: c.text, type: "scattergl", mode: "lines+markers", name: L.sigma,
+        { x: c.seq, y: c.sigma, text: c.text, type: "scatter", mode: "lines+markers", name: L.sigma,
           line: { color: "#9fb6cc", width: 1 }, marker: { color: colours(c.beyond_x), size: 5 },
           hovertemplate: "#%{x} %{text}<br>σ %{y:.4g}°<extra></extra>" },
-        { x: c.seq, y: c.mr, type: "scattergl", mode: "lines+markers", name: L.mr, xaxis: "x", yaxis: "y2",
+        { x: c.seq, y: c.mr, type: "scatter", mode: "lines+markers", name: L.mr, xaxis: "x", yaxis: "y2",
           line: { color: "#9fb6cc", width: 1 }, marker: { color: colours(c.beyond_mr), size: 4 },
           hovertemplate: "#%{x}<br>MR %{y:.4g}°<extra></extra>" },
       ];
@@ -111,7 +113,7 @@
       var sig = c.seq.map(function (_s, i) { return i; }).filter(function (i) { return c.signal[i]; });
       if (sig.length) traces.push({ x: sig.map(function (i) { return c.seq[i]; }),
         y: sig.map(function (i) { return c.sigma[i]; }), text: sig.map(function (i) { return c.signal[i]; }),
-        type: "scattergl", mode: "markers", name: c.signal_label,
+        type: "scatter", mode: "markers", name: c.signal_label,
         marker: { color: "rgba(0,0,0,0)", size: 11, line: { color: C.fail, width: 2 }, symbol: "circle-open" },
         hovertemplate: "#%{x} " + c.signal_label + ": %{text}<extra></extra>" });
       var shapes = [], ann = [];
@@ -193,14 +195,14 @@
 
   function draw() {
     var src = document.getElementById("stats-data");
-    if (!src || !window.Plotly) return;
+    if (!src || !window.Plotly || !window.DynerrDraw) return;
     var data = JSON.parse(src.textContent);
     if (data.separators) SEPARATORS = data.separators;
     document.querySelectorAll("[data-stats-plot]").forEach(function (el) {
       var build = BUILDERS[el.dataset.statsPlot];
       if (!build) return;
       var fig = build(data, data.labels || {});
-      window.Plotly.newPlot(el, fig.traces, fig.layout, CONFIG);
+      window.DynerrDraw.newPlot(el, fig.traces, fig.layout, CONFIG);
     });
   }
 

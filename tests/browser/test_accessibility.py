@@ -148,6 +148,7 @@ def test_a_phone_sees_sigma_and_the_reference_is_drawn_above_the_device(
     page.screenshot(path=str(tmp_path / "phone-runs.png"), full_page=True)
     assert box is not None and box["x"] + box["width"] <= 390
     page.goto(f"{live_server.url}/runs/{run.pk}/")
+    page.locator("#plot-series").scroll_into_view_if_needed()  # drawn once in view
     page.wait_for_function(
         "() => { const g = document.getElementById('plot-series');"
         " return g && g.data && g.data.length >= 3; }",

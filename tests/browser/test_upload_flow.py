@@ -118,6 +118,7 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
         route.continue_()  # this poll reaches the server, answers "done", the page reloads
     page.unroute("**/status.json")
 
+    page.locator("#plot-psd").scroll_into_view_if_needed()  # drawn once in view
     psd = page.locator("#plot-psd.js-plotly-plot")
     psd.wait_for(timeout=30_000)
     n_traces = page.evaluate("() => document.getElementById('plot-psd').data.length")
@@ -134,7 +135,10 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
     shown = figure.inner_text().replace("°", "").replace(",", ".").strip()
     assert abs(float(shown) - sim.sigma_analytic) <= hi - lo
 
+    # Each figure is drawn when it scrolls into view (static/js/plotdraw.js).
     for plot in ("plot-series", "plot-corr", "plot-response", "plot-motion"):
+        page.locator(f"#{plot}").scroll_into_view_if_needed()
+        page.locator(f"#{plot}.js-plotly-plot").wait_for(timeout=30_000)
         assert page.locator(f"#{plot}.js-plotly-plot").count() == 1, plot
     assert errors == []
 

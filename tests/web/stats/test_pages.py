@@ -38,7 +38,7 @@ def test_the_dashboard_shows_counts_and_pass_rate(manager_client, batch):
     ]
     assert _figure(html, "pass_rate") == "66.7 %"
     assert reverse("stats:batch", args=[batch[0].pk]) in html
-    assert 'id="stats-data"' in html and "plotly.min.js" in html
+    assert 'id="stats-data"' in html and "plotly-cartesian.min.js" in html
 
 
 def test_the_batch_page_lists_every_device_with_verdict_and_certificate(manager_client, batch):

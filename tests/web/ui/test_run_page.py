@@ -37,7 +37,7 @@ def test_a_finished_run_shows_sigma_its_interval_and_the_figures(world, client):
     assert 'data-table="bands"' in html and "motion band" in html
     assert "data-findings" in html
     assert result.analysis_version in html
-    assert "vendor/plotly/plotly.min.js" in html
+    assert "vendor/plotly/plotly-cartesian.min.js" in html
     assert "data-status-url" not in html  # nothing to poll any more
 
 
