@@ -89,9 +89,11 @@ def _measure(browser, state, url: str) -> dict:
     encodings: list[str] = []
     page.on(
         "response",
-        lambda r: encodings.append(r.headers.get("content-encoding", "identity"))
-        if "plotly" in r.url
-        else None,
+        lambda r: (
+            encodings.append(r.headers.get("content-encoding", "identity"))
+            if "plotly" in r.url
+            else None
+        ),
     )
     page.goto(url, wait_until="load")
     ready = page.evaluate(IN_VIEW_DRAWN, PLOTS)
