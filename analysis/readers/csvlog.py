@@ -58,12 +58,94 @@ _TIME_NAMES = {
     "sec",
     "seconds",
     "elapsed",
+    # Russian (as a Russian Excel export or a bench program writes them)
+    "время",
+    "время_utc",
+    "метка_времени",
+    "дата_время",
+    "дата_и_время",
+    "секунды",
 }
-_REF_NAMES = {"x", "ref", "reference", "bench", "x_ref", "stand"}
-_DEV_NAMES = {"y", "device", "dut", "output", "y_dev", "measured"}
+_REF_NAMES = {
+    "x",
+    "ref",
+    "reference",
+    "bench",
+    "x_ref",
+    "stand",
+    "эталон",
+    "эталонный",
+    "эталонное",
+    "эталонная",
+    "опорный",
+    "опорное",
+    "опора",
+    "стенд",
+}
+_DEV_NAMES = {
+    "y",
+    "device",
+    "dut",
+    "output",
+    "y_dev",
+    "measured",
+    "прибор",
+    "устройство",
+    "датчик",
+    "изделие",
+    "испытуемый",
+    "измеренный",
+    "измеренное",
+}
 _ROLE_NAMES = _TIME_NAMES | _REF_NAMES | _DEV_NAMES
+#: Russian spellings of the units above → the English key of ANGLE_UNITS/_TIME_UNITS/_OTHER_UNITS.
+_RU_UNITS = {
+    "с": "s",
+    "сек": "s",
+    "мс": "ms",
+    "мин": "min",
+    "град": "deg",
+    "градус": "deg",
+    "градусы": "deg",
+    "градусов": "deg",
+    "°": "deg",
+    "рад": "rad",
+    "мрад": "mrad",
+    "угл_мин": "arcmin",
+    "угл.мин": "arcmin",
+    "угл._мин": "arcmin",
+    "′": "arcmin",
+    "угл_сек": "arcsec",
+    "угл.сек": "arcsec",
+    "угл._сек": "arcsec",
+    "″": "arcsec",
+    "град/с": "deg/s",
+    "°/с": "deg/s",
+    "град/мин": "deg/min",
+    "м": "m",
+}
+
+
+def _key(name: str) -> str:
+    """A column name or unit as it is compared: lower case, ё → е, blanks/hyphens → ``_``."""
+    return re.sub(r"[\s\-]+", "_", name.strip().lower().replace("ё", "е"))
+
+
+def _canon_unit(unit: str) -> str | None:
+    """The English unit key of `unit` (``"рад"`` → ``"rad"``), None when it is not a unit."""
+    u = _key(unit)
+    u = _RU_UNITS.get(u, u)
+    if u in ANGLE_UNITS or u in _TIME_UNITS or u in _OTHER_UNITS:
+        return u
+    return None
+
+
+def _is_role_name(base: str, name: str, accepted: set[str]) -> bool:
+    return _key(base) in accepted or _key(name) in accepted
+
 
 _BRACKET_RE = re.compile(r"(.*?)\s*[\[(]\s*([^\])]*?)\s*[\])]")
+_COMMA_UNIT_RE = re.compile(r"(.*?\S)\s*,\s*(\S.*)")  # "Время, с" (a ';'-separated file)
 _DECIMAL_COMMA_RE = re.compile(r"[+-]?\d*,\d+(?:[eE][+-]?\d+)?")
 _DELIMITER_NAMES = {",": "comma", ";": "semicolon", "\t": "tab", None: "whitespace"}
 
@@ -192,28 +274,36 @@ def _looks_numeric(text: str) -> bool:
 
 
 def _split_unit(path, line: int, name: str) -> tuple[str, str | None]:
-    """Split ``"x_deg"``, ``"x [rad]"``, ``"time (s)"`` into base name and unit."""
+    """Split ``"x_deg"``, ``"x [rad]"``, ``"time (s)"``, ``"Время, с"`` into name and unit.
+
+    The unit comes back as its English key (``"град"`` → ``"deg"``, ``"С"`` → ``"s"``).
+    """
     m = _BRACKET_RE.fullmatch(name)
     if m:
         base, unit = m.group(1).strip(), m.group(2).strip()
-        _check_unit_known(path, line, name, unit)
-        return base, unit
+        return base, _check_unit_known(path, line, name, unit)
+    m = _COMMA_UNIT_RE.fullmatch(name)
+    if m:
+        base, unit = m.group(1).strip(), m.group(2).strip()
+        canon = _canon_unit(unit)
+        if canon is not None:
+            return base, canon
+        if _key(base) in _ROLE_NAMES:
+            _check_unit_known(path, line, name, unit)
     if "_" in name:
         base, suffix = name.rsplit("_", 1)
-        if (
-            suffix.lower() in ANGLE_UNITS
-            or suffix.lower() in _TIME_UNITS
-            or (suffix.lower() in _OTHER_UNITS)
-        ):
-            return base, suffix.lower()
-        if base.lower() in _ROLE_NAMES and name.lower() not in _ROLE_NAMES:
+        canon = _canon_unit(suffix)
+        if canon is not None:
+            return base, canon
+        if _key(base) in _ROLE_NAMES and _key(name) not in _ROLE_NAMES:
             _check_unit_known(path, line, name, suffix)
     return name, None
 
 
-def _check_unit_known(path, line, name, unit):
-    u = unit.lower()
-    if u not in ANGLE_UNITS and u not in _TIME_UNITS and u not in _OTHER_UNITS:
+def _check_unit_known(path, line, name, unit) -> str:
+    """`unit`'s English key; a :class:`LogFormatError` naming the column when it is unknown."""
+    canon = _canon_unit(unit)
+    if canon is None:
         raise LogFormatError(
             path,
             line,
@@ -221,8 +311,10 @@ def _check_unit_known(path, line, name, unit):
             expected="one of "
             + ", ".join(["deg", "rad", "mrad", "arcmin", "arcsec"])
             + " (angles), s, ms, min (time), "
-            + ", ".join(_OTHER_UNITS),
+            + ", ".join(_OTHER_UNITS)
+            + " (or in Russian: град, рад, мрад, с, мс, мин)",
         )
+    return canon
 
 
 def _to_float(strings, decimal: str) -> np.ndarray:
@@ -327,8 +419,7 @@ def _column_roles(path, layout: _CsvLayout, bases, explicit: dict) -> list[str]:
         hits = [
             k
             for k, b in enumerate(bases)
-            if roles[k] == "other"
-            and (b.lower() in accepted or layout.header[k].lower() in accepted)
+            if roles[k] == "other" and _is_role_name(b, layout.header[k], accepted)
         ]
         if len(hits) > 1:
             raise LogFormatError(
@@ -359,7 +450,7 @@ def _build_time(path, layout: _CsvLayout, roles, col_units, line_of, columns, fs
         path,
         layout.header_line,
         "missing column: no time column among " + ", ".join(repr(h) for h in layout.header),
-        expected="a column named t, time, time_s, t_s or timestamp, time_col=, "
+        expected="a column named t, time, time_s, t_s, timestamp or время (Время, с), time_col=, "
         "or the fs= option for a file without time",
         code="no_time_column",
         params={"columns": list(layout.header)},
@@ -705,13 +796,12 @@ def _header_roles(path, header) -> list[str]:
     out = []
     for name in header:
         try:
-            base = _split_unit(path, 0, name)[0].lower()
+            base = _split_unit(path, 0, name)[0]
         except LogFormatError:
-            base = name.lower()
-        low = name.lower()
-        if base in _TIME_NAMES or low in _TIME_NAMES:
+            base = name
+        if _is_role_name(base, name, _TIME_NAMES):
             out.append("time")
-        elif base in _REF_NAMES or low in _REF_NAMES or base in _DEV_NAMES or low in _DEV_NAMES:
+        elif _is_role_name(base, name, _REF_NAMES | _DEV_NAMES):
             out.append("value")
         else:
             out.append("other")
