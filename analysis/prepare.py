@@ -476,7 +476,7 @@ def load_pair(
                 expected="columns named x/ref/reference/bench and y/device/dut/output, "
                 "or reference_col=/device_col=, or a separate bench log",
                 code="missing_channels",
-                params={"missing": list(missing)},
+                params={"missing": list(missing), "columns": list(device_rec.columns)},
             )
         ref_ch, dev_ch = device_rec.channels["reference"], device_rec.channels["device"]
     else:

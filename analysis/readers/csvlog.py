@@ -427,6 +427,8 @@ def _column_roles(path, layout: _CsvLayout, bases, explicit: dict) -> list[str]:
                 hl,
                 f"{len(hits)} {role} columns: " + ", ".join(repr(layout.header[k]) for k in hits),
                 expected=f"one {role} column, or name it with {role}_col=",
+                code="ambiguous_column",
+                params={"role": role, "columns": [layout.header[k] for k in hits]},
             )
         if hits:
             roles[hits[0]] = role

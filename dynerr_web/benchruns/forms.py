@@ -13,6 +13,7 @@ from django.utils.translation import gettext_lazy as _
 
 from analysis.estimators import BLACKMAN_TUKEY, ESTIMATORS, WELCH
 from dynerr_web.benches.models import Bench
+from dynerr_web.core.refusals import SPLIT_CONTROL
 from dynerr_web.devices.models import Device, DeviceModel
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
@@ -20,6 +21,8 @@ from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 from .models import Status
 
 __all__ = [
+    "COLUMN_FIELDS",
+    "ColumnPickerField",
     "ESTIMATOR_CHOICES",
     "HEADING_CHOICES",
     "IdempotentUploadForm",
@@ -78,6 +81,33 @@ class ProgramChoiceField(forms.ModelChoiceField):
 class BenchChoiceField(forms.ModelChoiceField):
     def label_from_instance(self, obj: Bench) -> str:
         return f"{obj.code} · {obj.name} ({obj.get_axis_display()})"
+
+
+#: The column pickers of the upload form, named as the reader's (and the API's) options.
+COLUMN_FIELDS = ("time_col", "reference_col", "device_col")
+
+
+class ColumnPickerField(forms.CharField):
+    """One of the log's columns, chosen by the operator when the reader does not recognise
+    its name. A ``<select>`` whose options are the columns the preview found: the page's
+    script fills them from the preview (static/js/upload.js); without script the server
+    fills them after a refusal that lists the columns (:meth:`set_columns`). Empty: the
+    reader recognises the column by its name. Any text is accepted here: the reader refuses
+    a name the file does not have, with the columns it has."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("required", False)
+        kwargs.setdefault("max_length", 200)
+        kwargs.setdefault("widget", forms.Select(attrs={"data-column-picker": ""}))
+        super().__init__(*args, **kwargs)
+        self.set_columns([])
+
+    def set_columns(self, names, chosen: str | None = None) -> None:
+        """The select's options: "by its name" and `names` (and `chosen`, kept when sent)."""
+        options = [str(n) for n in names]
+        if chosen and chosen not in options:
+            options.append(chosen)
+        self.widget.choices = [("", _("recognised by its name")), *((n, n) for n in options)]
 
 
 class MultipleFileInput(forms.ClearableFileInput):
@@ -157,6 +187,17 @@ class RunUploadForm(IdempotentUploadForm):
         widget=forms.ClearableFileInput(attrs={"data-preview-role": RawFile.Role.BENCH_LOG}),
         help_text=_("The bench reference on its own clock; the two logs are aligned."),
     )
+    time_col = ColumnPickerField(label=_("Time column"))
+    reference_col = ColumnPickerField(label=_("Reference column (bench)"))
+    device_col = ColumnPickerField(label=_("Device column"))
+    split_at_gap = forms.BooleanField(
+        label=SPLIT_CONTROL,
+        required=False,
+        help_text=_(
+            "When the logs have a hole in time: evaluate the longest part between holes "
+            "instead of refusing them (the result says so)."
+        ),
+    )
     max_lag_s = forms.FloatField(
         label=_("Maximum lag, s"),
         required=False,
@@ -189,6 +230,19 @@ class RunUploadForm(IdempotentUploadForm):
     supply_voltage_v = forms.FloatField(
         label=_("Supply voltage, V"), required=False, min_value=0, max_value=1000
     )
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if self.is_bound:  # a column sent is kept among the options of its picker
+            for name in COLUMN_FIELDS:
+                chosen = self.data.get(self.add_prefix(name)) or None
+                self.fields[name].set_columns([], chosen)  # type: ignore[attr-defined]
+
+    def offer_columns(self, names) -> None:
+        """The pickers list `names` (the columns a refusal found), each keeping its choice."""
+        for name in COLUMN_FIELDS:
+            chosen = self.data.get(self.add_prefix(name)) if self.is_bound else None
+            self.fields[name].set_columns(names, chosen or None)  # type: ignore[attr-defined]
 
     def environment(self) -> dict:
         """Conditions for ``bench_run_create(environment=...)``."""
@@ -236,6 +290,11 @@ class RunUploadForm(IdempotentUploadForm):
             params["band"] = [d["band_lo_hz"], d["band_hi_hz"]]
         if d.get("compensate_latency"):
             params["compensate_latency"] = True
+        for name in COLUMN_FIELDS:
+            if d.get(name):
+                params[name] = d[name]
+        if d.get("split_at_gap"):
+            params["on_gap"] = "split"
         return params
 
 
@@ -260,6 +319,13 @@ class SeriesUploadForm(IdempotentUploadForm):
 class PreviewForm(forms.Form):
     file = forms.FileField()
     role = forms.ChoiceField(choices=RawFile.Role.choices)
+    time_col = forms.CharField(required=False, max_length=200)
+    reference_col = forms.CharField(required=False, max_length=200)
+    device_col = forms.CharField(required=False, max_length=200)
+
+    def columns(self) -> dict:
+        """The column choices sent with the file (empty ones left out)."""
+        return {k: self.cleaned_data[k] for k in COLUMN_FIELDS if self.cleaned_data.get(k)}
 
 
 class RunFilterForm(forms.Form):

@@ -12,6 +12,7 @@ import datetime as dt
 import logging
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -98,13 +99,19 @@ _PARAM_KEYS = {
     "compensate_latency",
     "max_gap_s",
     "window",
+    "time_col",
+    "reference_col",
+    "device_col",
+    "on_gap",
 }
+#: Parameters naming the log's columns (the reader's ``*_col=`` options; the first file only).
+_COLUMN_KEYS = ("time_col", "reference_col", "device_col")
 
 
 # ---- raw files -------------------------------------------------------------------------------
 
 
-def log_preview(*, uploaded, role: str) -> dict:
+def log_preview(*, uploaded, role: str, columns: dict | None = None) -> dict:
     """First rows of an uploaded log with the detected format, columns, units and rate.
 
     Parameters
@@ -113,6 +120,9 @@ def log_preview(*, uploaded, role: str) -> dict:
         The file as the browser sent it (left rewound for a later store).
     role : str
         One of :class:`RawFile.Role` (``"log"``, ``"bench_log"``…), echoed back.
+    columns : dict, optional
+        The operator's column choices ``time_col``, ``reference_col``, ``device_col`` (the
+        reader's options of the same names), for a file whose names are not recognised.
 
     Returns
     -------
@@ -130,7 +140,8 @@ def log_preview(*, uploaded, role: str) -> dict:
     with Spool() as spool:
         sp = spool.add(uploaded)
         _refuse_binary(sp)
-        out = dict(readers.preview(sp.path, rows=10))
+        chosen = {k: v for k, v in (columns or {}).items() if k in _COLUMN_KEYS and v}
+        out = dict(readers.preview(sp.path, rows=10, **chosen))
     err = out.get("error")
     if err:
         raise LogFormatError(
@@ -232,6 +243,33 @@ def _clean_params(params: dict | None) -> dict:
                 )
             }
         )
+    for k in _COLUMN_KEYS:
+        value = params.get(k)
+        if value is None or (isinstance(value, str) and not value.strip()):
+            params.pop(k, None)
+        elif not isinstance(value, str):
+            raise ValidationError(
+                {
+                    "params": ValidationError(
+                        _("%(k)s names a column: a text, not %(v)s.") % {"k": k, "v": value},
+                        code="column_not_text",
+                    )
+                }
+            )
+        else:
+            params[k] = value.strip()
+    on_gap = params.get("on_gap")
+    if on_gap in (None, "refuse"):
+        params.pop("on_gap", None)
+    elif on_gap != "split":
+        raise ValidationError(
+            {
+                "params": ValidationError(
+                    _("on_gap must be “refuse” or “split”, not %(v)s.") % {"v": on_gap},
+                    code="unknown_on_gap",
+                )
+            }
+        )
     est = params.setdefault("estimator", "blackman-tukey")
     if est not in ESTIMATORS:
         raise ValidationError(
@@ -302,8 +340,11 @@ def read_pair_records(
     log_rec = log if isinstance(log, readers.LogRecord) else readers.read_log(log, **read_kw)
     bench_rec = bench
     if bench is not None and not isinstance(bench, readers.LogRecord):
-        bench_rec = readers.read_log(bench, **read_kw)
+        bench_kw = parsecache.read_options(params, columns=False)
+        bench_rec = readers.read_log(bench, **{k: v for k, v in bench_kw.items() if v is not None})
     kw: dict[str, Any] = {"quantity": quantity, "heading": heading}
+    if params.get("on_gap") == "split":
+        kw["on_gap"] = "split"
     if params.get("compensate_latency"):
         kw["compensate_latency"] = True
     if params.get("detrend"):
@@ -347,6 +388,7 @@ def bench_run_create(
     tested_at: dt.datetime | None = None,
     idempotency_key: str | None = None,
     environment: dict | None = None,
+    wording: Callable[[AnalysisError], str] = refusal_text,
 ) -> BenchRun:
     """Accept a bench run: check its logs, keep them, queue the analysis.
 
@@ -369,7 +411,9 @@ def bench_run_create(
     params : dict, optional
         Analysis options: ``estimator`` ("blackman-tukey" | "welch"), ``max_lag_s``,
         ``resolution_hz``, ``nperseg``, ``band`` [f1, f2] Hz, ``detrend``,
-        ``compensate_latency``, ``max_gap_s``, ``window``.
+        ``compensate_latency``, ``max_gap_s``, ``window``; ``time_col``, ``reference_col``,
+        ``device_col`` (the columns of `log` when their names are not recognised) and
+        ``on_gap`` (``"split"``: evaluate the longest part between holes in time).
     tested_at : datetime, optional
         When the test was made; default now. The bench's calibration is checked on that date.
     idempotency_key : str, optional
@@ -381,6 +425,10 @@ def bench_run_create(
         Conditions during the run: ``temperature`` (ambient, °C), ``humidity`` (relative, %),
         ``supply_voltage`` (V); each may be None. Checked against the device model's limits
         when the run is certified (:mod:`dynerr_web.benchruns.environment`).
+    wording : callable, optional
+        How a reader's refusal is worded: :func:`~dynerr_web.core.refusals.refusal_text` (the
+        API: it names the parameters) or the upload form's
+        :func:`~dynerr_web.core.refusals.form_refusal_text` (it names the form's controls).
 
     Returns
     -------
@@ -478,7 +526,7 @@ def bench_run_create(
                 environment=from_log,
             )
         except AnalysisError as err:
-            raise ValidationError({_field_of(err, paths): refusal_error(err)}) from err
+            raise ValidationError({_field_of(err, paths): refusal_error(err, wording)}) from err
         refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
         if refusal is not None:
             raise ValidationError(
@@ -555,6 +603,7 @@ def bench_run_check(
     profile: SeaStateProfile | None = None,
     heading: bool | None = None,
     params: dict | None = None,
+    wording: Callable[[AnalysisError], str] = refusal_text,
 ) -> dict:
     """What Confirm would answer, before anything is stored (the upload form's last preview).
 
@@ -607,7 +656,7 @@ def bench_run_check(
                     "least %(need).3g s."
                 ) % {"name": sp_log.name, "t": err.duration_s, "need": err.required_s or 0}
             else:
-                text = refusal_text(err)
+                text = wording(err)
             out["refusals"].append(
                 {
                     "code": "record_too_short",
@@ -626,8 +675,9 @@ def bench_run_check(
                 {
                     "code": "unreadable",
                     "field": _field_of(err, paths),
-                    "text": refusal_text(err),
+                    "text": wording(err),
                     "refusal": err.code,
+                    "columns": list((err.params or {}).get("columns") or []),
                 }
             )
             out["ok"] = False
@@ -761,7 +811,7 @@ def _bench_run_store(
                 summary=summaries.get(sp_bench.name),
                 created=created,
                 record=records[1],
-                read_options=options,
+                read_options=parsecache.read_options(params, columns=False),
             )
         )
     run = BenchRun(
@@ -996,7 +1046,7 @@ def _bench_run_compute(run: BenchRun) -> dict:
     # the records the request parsed (or, without a trusted cache, the raw bytes again)
     with (
         parsed_record(log_raw, params=params) as log_rec,
-        parsed_record(bench_raw, params=params) as bench_rec,
+        parsed_record(bench_raw, params=params, columns=False) as bench_rec,
     ):
         pair, _ = read_pair(
             log_rec, bench_rec, quantity=_quantity(run.device), heading=run.heading, params=params

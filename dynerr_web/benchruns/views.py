@@ -26,7 +26,7 @@ from analysis.estimators import BLACKMAN_TUKEY, WELCH
 from dynerr_web.core import pages
 from dynerr_web.core.findings import finding_text
 from dynerr_web.core.permissions import role_required
-from dynerr_web.core.refusals import refusal_text
+from dynerr_web.core.refusals import COLUMNS_CONTROL, form_refusal_text
 from dynerr_web.core.roles import ADMIN, EVERYONE, QA, QA_LEAD, RAW_READERS
 from dynerr_web.core.views import (
     FilteredListView,
@@ -76,7 +76,9 @@ def run_preview(request):
     """``POST file, role`` → the reader's view of the file (nothing is stored).
 
     200 ``{"ok": true, "preview": {...}}``; 400 ``{"ok": false, "error": "<file>, line <n>:
-    <message> (expected …)"}`` for a file the reader refuses.
+    <message> (expected …)", "code", "columns"}`` for a file the reader refuses (``columns``:
+    those it found, for the column pickers). The log (``role=log``) is read with the column
+    choices sent with it (``time_col``, ``reference_col``, ``device_col``).
     """
     if request.method != "POST":
         return JsonResponse({"ok": False, "error": _("POST a file.")}, status=405)
@@ -92,12 +94,23 @@ def run_preview(request):
             status=400,
         )
     try:
+        role = form.cleaned_data["role"]
         preview = services.log_preview(
-            uploaded=form.cleaned_data["file"], role=form.cleaned_data["role"]
+            uploaded=form.cleaned_data["file"],
+            role=role,
+            columns=form.columns() if role == RawFile.Role.LOG else None,
         )
     except AnalysisError as err:
-        # "error" is worded in the page's language (the English str(err) in English).
-        return JsonResponse({"ok": False, "error": refusal_text(err), "code": err.code}, status=400)
+        # "error" is worded in the page's language, naming the form's controls.
+        return JsonResponse(
+            {
+                "ok": False,
+                "error": form_refusal_text(err),
+                "code": err.code,
+                "columns": list((err.params or {}).get("columns") or []),
+            },
+            status=400,
+        )
     except ValidationError as err:
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     return JsonResponse({"ok": True, "preview": preview})
@@ -115,13 +128,28 @@ def _is_rate_refusal(err) -> bool:
     )
 
 
-def _sea_trial_url(device) -> str:
-    """The sea-trial upload form with the device chosen (a two-clock pair goes there)."""
-    return (
-        reverse("references:trial_new")
-        + "?"
-        + urlencode({"device_model": device.device_model_id, "device": device.pk, "from": "bench"})
-    )
+#: The axis a sea trial compares for a device's measured quantity (heading: yaw).
+AXIS_OF_QUANTITY = {"heading": "yaw", "roll": "roll", "pitch": "pitch"}
+
+
+def _sea_trial_url(device, profile=None) -> str:
+    """The sea-trial upload form with the device, its axis (yaw for a heading device) and the
+    profile chosen for the bench run (a two-clock pair goes there)."""
+    query = {"device_model": device.device_model_id, "device": device.pk, "from": "bench"}
+    axis = AXIS_OF_QUANTITY.get(device.device_model.device_type.quantity)
+    if axis:
+        query["axis"] = axis
+    if profile is not None:
+        query["profile"] = profile.pk
+    return reverse("references:trial_new") + "?" + urlencode(query)
+
+
+def _chosen_profile(data: dict):
+    """The profile of the upload form: the one chosen, else the program's."""
+    if data.get("profile") is not None:
+        return data["profile"]
+    program = data.get("program")
+    return program.profile if program is not None else None
 
 
 @role_required(read=QA, write=QA)
@@ -149,12 +177,13 @@ def run_check(request):
             profile=d.get("profile"),
             heading=heading_value(d["heading"]),
             params=form.params(),
+            wording=form_refusal_text,
         )
     except ValidationError as err:
         return JsonResponse({"ok": False, "error": " ".join(err.messages)}, status=400)
     for r in out["refusals"]:
         if r["code"] == "rate_below_band" and r.get("two_clocks"):
-            r["sea_trial_url"] = _sea_trial_url(d["device"])
+            r["sea_trial_url"] = _sea_trial_url(d["device"], _chosen_profile(d))
             r["sea_trial_text"] = _(
                 "Two logs on their own clocks at this rate are a sea trial, not a bench run: "
                 "the sea-trial form analyses the pair at its own rate and estimates the motion "
@@ -180,6 +209,7 @@ class RunCreateView(UploadFormView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         ctx["program_benches"] = dict(BenchProgram.objects.values_list("pk", "bench_id"))
+        ctx["columns_control"] = COLUMNS_CONTROL
         return ctx
 
     def form_valid(self, form):
@@ -199,9 +229,15 @@ class RunCreateView(UploadFormView):
                 tested_at=d.get("tested_at"),
                 idempotency_key=d.get("idempotency_key"),
                 environment=form.environment(),
+                wording=form_refusal_text,
             )
         except (ValidationError, AnalysisError) as err:
             two_logs = d.get("bench_log") is not None  # add_error drops it from cleaned_data
+            profile = _chosen_profile(d)
+            cause = err.__cause__ if isinstance(err, ValidationError) else err
+            found = (getattr(cause, "params", None) or {}).get("columns")
+            if found:  # without the page's script: the pickers offer the columns found
+                form.offer_columns(found)
             apply_service_errors(form, err)
             if two_logs and _is_rate_refusal(err):
                 # Without the page's script the check before Confirm did not run: say here
@@ -212,7 +248,7 @@ class RunCreateView(UploadFormView):
                         "Two logs on their own clocks at this rate are a sea "
                         "trial: upload them at %(url)s"
                     )
-                    % {"url": _sea_trial_url(d["device"])},
+                    % {"url": _sea_trial_url(d["device"], profile)},
                 )
             return self.form_invalid(form)
         if getattr(run, "replayed", False):

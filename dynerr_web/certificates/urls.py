@@ -20,6 +20,11 @@ urlpatterns = [
     ),
     path("tolerances/", views.ToleranceListView.as_view(), name="tolerance_list"),
     path("tolerances/new/", views.ToleranceCreateView.as_view(), name="tolerance_new"),
+    path(
+        "tolerances/preset-values/",
+        views.TolerancePresetValuesView.as_view(),
+        name="tolerance_preset_values",
+    ),
     path("audit/", views.AuditListView.as_view(), name="audit"),
     path("audit/export.<str:fmt>", views.AuditExportView.as_view(), name="audit_export"),
     path("verify/", views.VerifyLookupView.as_view(), name="verify_lookup"),

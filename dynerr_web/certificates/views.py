@@ -38,6 +38,7 @@ from dynerr_web.core.audit import (
     verify_chain_report,
 )
 from dynerr_web.core.filters import page_filters
+from dynerr_web.core.findings import _n
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.core.permissions import RoleRequiredMixin
 from dynerr_web.rawfiles.downloads import raw_file_response
@@ -60,6 +61,7 @@ from .forms import (
 )
 from .models import Certificate
 from .pdf import VERDICT_TEXT
+from .presets import TOLERANCE_PRESETS, preset_values
 from .serializers import ToleranceListFilter
 
 __all__ = [
@@ -477,6 +479,81 @@ class ToleranceListView(RoleRequiredMixin, View):
         )
 
 
+def preset_shown(data: dict) -> dict | None:
+    """What a chosen preset puts in the tolerance, shown in the form before it is saved.
+
+    `data`: the form's cleaned fields (``preset``, ``error_model``, ``latitude_deg``,
+    ``profile``, ``device_model``; any may be missing). Returns None without a preset, else
+    ``{"name", "rows": [(label, value)], "problems": [text]}`` — the values
+    :func:`~.presets.preset_values` gives (the ones saved), or what it still needs.
+    """
+    key = data.get("preset")
+    if not key or key not in TOLERANCE_PRESETS:
+        return None
+    p = TOLERANCE_PRESETS[key]
+    profile, model = data.get("profile"), data.get("device_model")
+    problems = []
+    if model is not None and model.device_type.kind not in p.device_kinds:
+        problems.append(
+            _("This preset is not for a %(kind)s: saving it would be refused.")
+            % {"kind": model.device_type.get_kind_display()}
+        )
+    latitude = data.get("latitude_deg")
+    if p.latitude_secant and latitude is None:
+        problems.append(
+            _("Its limit depends on the latitude (L · sec φ): give the latitude of the test.")
+        )
+    if p.relative_to_reading is not None and profile is None:
+        problems.append(
+            _(
+                "Its limit depends on the profile's motion (a share of the reading): choose the "
+                "sea-state profile."
+            )
+        )
+    rows: list[tuple[str, str]] = []
+    try:  # the values saved with the preset (one computation: presets.preset_values)
+        v = preset_values(
+            key,
+            error_model=data.get("error_model") or "gaussian",
+            latitude_deg=latitude,
+            motion_sigma_deg=profile.sigma_deg if profile is not None else None,
+        )
+    except ValueError:
+        v = None  # what is missing is in `problems`
+    if v is not None:
+        f = ToleranceForm.base_fields
+        rows = [
+            (str(f["sigma_limit_deg"].label), _n(v["sigma_limit_deg"], 4) + "°"),
+            (str(f["sigma_factor"].label), _n(v["sigma_factor"], 4)),
+            (str(f["source_clause"].label), v["source_clause"]),
+            (str(f["comparison_note"].label), v["comparison_note"]),
+        ]
+        if v["band_lo_hz"] is not None:
+            hi = _n(v["band_hi_hz"], 4) if v["band_hi_hz"] is not None else _("Nyquist")
+            rows.append((_("Band, Hz"), f"{_n(v['band_lo_hz'], 4)} – {hi}"))
+            rows.append(
+                (str(f["band_sigma_limit_deg"].label), _n(v["band_sigma_limit_deg"], 4) + "°")
+            )
+    return {"name": p.name, "rows": rows, "problems": problems}
+
+
+class TolerancePresetValuesView(RoleRequiredMixin, View):
+    """``GET`` the tolerance form's fields → the preset's values as an HTML fragment (the
+    form's script shows them as a preset is chosen; nothing is saved)."""
+
+    read_roles = roles.LEADS
+    write_roles = roles.LEADS
+
+    def get(self, request):
+        form = ToleranceForm(request.GET)
+        form.is_valid()  # the fields given are enough: the others are not asked for here
+        return render(
+            request,
+            "certificates/_preset_values.html",
+            {"shown": preset_shown(form.cleaned_data)},
+        )
+
+
 class ToleranceCreateView(RoleRequiredMixin, View):
     read_roles = roles.LEADS
     write_roles = roles.LEADS
@@ -489,6 +566,14 @@ class ToleranceCreateView(RoleRequiredMixin, View):
 
     def post(self, request):
         form = ToleranceForm(request.POST)
+        if request.POST.get("show_values"):
+            # Without script: "Show the preset's values" sends the form; nothing is saved.
+            form.is_valid()
+            return render(
+                request,
+                "certificates/tolerance_form.html",
+                {"form": form, "shown": preset_shown(form.cleaned_data)},
+            )
         if form.is_valid():
             d = form.cleaned_data
             try:

@@ -11,21 +11,40 @@ Covered codes: ``not_a_number``, ``time_not_a_number``, ``time_backwards``,
 ``binary_nul``, ``binary_control``, ``no_data_rows``, ``header_is_numbers``, ``field_count``,
 ``no_time_column``, ``unknown_column``, ``no_value_column``, ``missing_channels``,
 ``no_overlap``, ``overlap_too_short``, ``split_too_short``, ``too_few_samples``,
-``record_too_short``, ``heading_step``, ``heading_error_jump``.
+``record_too_short``, ``heading_step``, ``heading_error_jump``, ``ambiguous_column``.
+
+The readers' English texts name the command-line/API options (``reference_col=``,
+``on_gap='split'``…), which the API keeps. The browser's upload form offers controls instead:
+:func:`form_refusal_text` words the codes of :data:`FORM_CODES` (in every language, English
+too) naming those controls — :data:`COLUMNS_CONTROL` (the column pickers) and
+:data:`SPLIT_CONTROL` (the "split at the gap" choice).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from django.core.exceptions import ValidationError
-from django.utils.translation import get_language
+from django.utils.translation import get_language, gettext_lazy, pgettext
 from django.utils.translation import gettext as _
 
 from .findings import _n
 
-__all__ = ["REFUSAL_CODES", "refusal_error", "refusal_text"]
+__all__ = [
+    "COLUMNS_CONTROL",
+    "FORM_CODES",
+    "REFUSAL_CODES",
+    "SPLIT_CONTROL",
+    "form_refusal_text",
+    "refusal_error",
+    "refusal_text",
+]
+
+#: The upload form's controls a refusal may point to (their labels, one source for both).
+COLUMNS_CONTROL = gettext_lazy("Columns of the log")
+SPLIT_CONTROL = gettext_lazy("Split at the gap")
 
 
 def _cols(names) -> str:
@@ -266,7 +285,18 @@ def _heading_error_jump(p: dict) -> str:
     ) % {"what": what}
 
 
+def _ambiguous_column(p: dict) -> str:
+    roles = {"time": pgettext("column role", "time"), "reference": _("reference")}
+    roles["device"] = _("device")
+    return _("%(n)s %(role)s columns: %(cols)s (expected one)") % {
+        "n": len(p.get("columns") or []),
+        "role": roles.get(p.get("role", ""), p.get("role", "")),
+        "cols": _cols(p.get("columns")),
+    }
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
+    "ambiguous_column": _ambiguous_column,
     "not_a_number": _not_a_number,
     "time_not_a_number": _time_not_a_number,
     "time_backwards": _time_backwards,
@@ -312,6 +342,98 @@ def refusal_text(err) -> str:
         text = word(dict(getattr(err, "params", None) or {}))
     except (TypeError, ValueError, KeyError):
         return str(err)
+    return _where(err, text)
+
+
+# ---- the upload form's wording: controls, not options ----------------------------------------
+
+
+def _choose_columns() -> str:
+    return _(
+        "choose the columns under “%(control)s” (the preview lists the columns found), or "
+        "name them t/time/время, x/ref/эталон and y/device/прибор in the file"
+    ) % {"control": COLUMNS_CONTROL}
+
+
+def _form_no_time_column(p: dict) -> str:
+    return _("no time column among %(cols)s: %(choose)s") % {
+        "cols": _cols(p.get("columns")),
+        "choose": _choose_columns(),
+    }
+
+
+def _form_missing_channels(p: dict) -> str:
+    names = {"reference": _("reference"), "device": _("device")}
+    what = ", ".join(str(names.get(m, m)) for m in p.get("missing") or [])
+    text = _("no %(what)s column recognised") % {"what": what}
+    if p.get("columns"):
+        text += " " + _("among %(cols)s") % {"cols": _cols(p.get("columns"))}
+    return text + ": " + _choose_columns() + "; " + _("or add the bench log as a separate file")
+
+
+def _form_unknown_column(p: dict) -> str:
+    return _(
+        "no column named «%(col)s» (the file has %(cols)s): choose another under “%(control)s”"
+    ) % {"col": p.get("column", ""), "cols": _cols(p.get("columns")), "control": COLUMNS_CONTROL}
+
+
+def _form_ambiguous_column(p: dict) -> str:
+    return (
+        _ambiguous_column(p)
+        + ": "
+        + _("choose the one to use under “%(control)s”") % {"control": COLUMNS_CONTROL}
+    )
+
+
+def _form_hole(p: dict) -> str:
+    return _(
+        "a hole in time: %(gap)s s from t = %(a)s s to %(b)s s (about %(k)s samples "
+        "missing at the median step %(h)s s, more than %(max)s s). Tick “%(control)s” to "
+        "evaluate the longest part between holes, or upload a log without the hole."
+    ) % {
+        "gap": _n(p.get("gap_s"), 4),
+        "a": _n(p.get("from_s"), 6),
+        "b": _n(p.get("to_s"), 6),
+        "k": p.get("missing"),
+        "h": _n(p.get("step_s")),
+        "max": _n(p.get("max_gap_s")),
+        "control": SPLIT_CONTROL,
+    }
+
+
+_FORM_WORDING: dict[str, Callable[[dict], str]] = {
+    "no_time_column": _form_no_time_column,
+    "missing_channels": _form_missing_channels,
+    "unknown_column": _form_unknown_column,
+    "ambiguous_column": _form_ambiguous_column,
+    "hole": _form_hole,
+}
+
+#: Refusal codes whose reader text names an option the upload form offers as a control.
+FORM_CODES = frozenset(_FORM_WORDING)
+
+
+def form_refusal_text(err) -> str:
+    """:func:`refusal_text` for the browser's upload form.
+
+    The codes of :data:`FORM_CODES` are worded in every language (English too) naming the
+    form's controls ("Columns of the log", "Split at the gap") instead of the options
+    ``time_col=``, ``reference_col=``, ``device_col=``, ``on_gap='split'`` the reader's
+    English text names; every other refusal is :func:`refusal_text`.
+    """
+    code = getattr(err, "code", None)
+    word = _FORM_WORDING.get(code) if code else None
+    if word is None:
+        return refusal_text(err)
+    try:
+        text = word(dict(getattr(err, "params", None) or {}))
+    except (TypeError, ValueError, KeyError):
+        return refusal_text(err)
+    return _where(err, text)
+
+
+def _where(err, text: str) -> str:
+    """ "<file>, line <n>: <text>" (the text capitalised when no file is named)."""
     path = getattr(err, "path", None)
     if not path:
         return text[:1].upper() + text[1:]
@@ -322,9 +444,11 @@ def refusal_text(err) -> str:
     return f"{where}: {text}"
 
 
-def refusal_error(err) -> ValidationError:
-    """A ``ValidationError`` carrying :func:`refusal_text` and the refusal's code
-    (``"log_refused"`` when the error has none)."""
+def refusal_error(err, wording: Callable[[Any], str] | None = None) -> ValidationError:
+    """A ``ValidationError`` carrying :func:`refusal_text` (or `wording`'s text) and the
+    refusal's code (``"log_refused"`` when the error has none)."""
     return ValidationError(
-        refusal_text(err), code=getattr(err, "code", None) or "log_refused", params=None
+        (wording or refusal_text)(err),
+        code=getattr(err, "code", None) or "log_refused",
+        params=None,
     )

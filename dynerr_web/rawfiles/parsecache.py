@@ -42,11 +42,23 @@ log = logging.getLogger(__name__)
 _CHUNK = 1024 * 1024
 
 
-def read_options(params: dict | None) -> dict:
-    """The options of :func:`analysis.readers.read_log` a run's parameters imply."""
+#: The run parameters naming the first log's columns (read_log's options of the same names).
+COLUMN_OPTIONS = ("time_col", "reference_col", "device_col")
+
+
+def read_options(params: dict | None, *, columns: bool = True) -> dict:
+    """The options of :func:`analysis.readers.read_log` a run's parameters imply.
+
+    `columns`: include the column choices (``time_col``, ``reference_col``, ``device_col``,
+    only those given); they name the columns of the run's first log, so its bench log
+    (``columns=False``) is read by its column names.
+    """
     params = params or {}
     gap = params.get("max_gap_s")
-    return {"max_gap_s": None if gap is None else float(gap)}
+    out: dict = {"max_gap_s": None if gap is None else float(gap)}
+    if columns:
+        out.update({k: params[k] for k in COLUMN_OPTIONS if params.get(k)})
+    return out
 
 
 def cache_key(raw_sha256: str, options: dict) -> str:
@@ -130,14 +142,14 @@ def load_record(raw, *, options: dict, path: str):
 
 
 @contextmanager
-def parsed_record(raw, *, params: dict):
+def parsed_record(raw, *, params: dict, columns: bool = True):
     """The worker's record of `raw` (a :class:`~.models.RawFile`, or None): the request's
     parsed cache when it can be trusted (:func:`load_record`), else `raw`'s bytes parsed
-    again. None for no file."""
+    again. None for no file. `columns`: see :func:`read_options`."""
     if raw is None:
         yield None
         return
-    options = read_options(params)
+    options = read_options(params, columns=columns)
     record = load_record(raw, options=options, path=raw_file_shown_path(raw))
     if record is not None:
         yield record

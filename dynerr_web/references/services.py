@@ -8,8 +8,9 @@ from __future__ import annotations
 import datetime as dt
 import logging
 
-from django.core.exceptions import ValidationError
+from django.core.exceptions import NON_FIELD_ERRORS, ValidationError
 from django.db import transaction
+from django.urls import reverse
 from django.utils.translation import gettext as _
 
 import analysis
@@ -40,7 +41,47 @@ from dynerr_web.seastates.services import profile_create_from_samples, record_an
 
 from .models import SeaTrialReference
 
-__all__ = ["sea_trial_analyse", "sea_trial_create", "sea_trial_derive_profile"]
+__all__ = [
+    "DuplicateSeaTrial",
+    "sea_trial_analyse",
+    "sea_trial_create",
+    "sea_trial_derive_profile",
+]
+
+
+class DuplicateSeaTrial(ValidationError):
+    """The same two logs were already uploaded for this device model and axis.
+
+    ``existing`` is that :class:`SeaTrialReference`; the message names it and its address.
+    """
+
+    def __init__(self, existing: SeaTrialReference):
+        self.existing = existing
+        text = _(
+            "These two logs were already uploaded as sea trial “%(name)s” (%(date)s, axis "
+            "%(axis)s, no. %(id)s): %(url)s. It is the same record, so nothing was added; "
+            "open it there, or choose another axis to compare."
+        ) % {
+            "name": existing.name,
+            "date": existing.trial_date.isoformat(),
+            "axis": existing.get_axis_display(),
+            "id": existing.pk,
+            "url": reverse("references:trial_detail", args=[existing.pk]),
+        }
+        super().__init__({NON_FIELD_ERRORS: ValidationError(text, code="duplicate_sea_trial")})
+
+
+def _same_trial(
+    *, device_model: DeviceModel, axis: str, ref_sha256: str, dev_sha256: str
+) -> SeaTrialReference | None:
+    """The sea trial of this model and axis already holding these reference and device logs."""
+    return (
+        SeaTrialReference.objects.filter(device_model=device_model, axis=axis)
+        .filter(raw_files__sha256=ref_sha256)
+        .filter(raw_files__sha256=dev_sha256)
+        .order_by("pk")
+        .first()
+    )
 
 log = logging.getLogger(__name__)
 
@@ -93,6 +134,10 @@ def sea_trial_create(
 
     Raises
     ------
+    DuplicateSeaTrial
+        A :class:`ValidationError` (code ``duplicate_sea_trial``) when a sea trial of this
+        device model and axis already holds these two logs (the same bytes): it is the same
+        record; the error names it (``existing``). Nothing stored.
     ValidationError
         The reader's message for a bad file, the pairing error (no overlap…); nothing stored.
     """
@@ -140,6 +185,14 @@ def sea_trial_create(
         earlier = replayed(SeaTrialReference, **scope)
         if earlier is not None:
             return earlier
+        same = _same_trial(
+            device_model=device_model,
+            axis=axis,
+            ref_sha256=sp_ref.sha256,
+            dev_sha256=sp_dev.sha256,
+        )
+        if same is not None:
+            raise DuplicateSeaTrial(same)
         try:
             _pair, summaries, (dev_rec, ref_rec) = read_pair_records(
                 sp_dev.path, sp_ref.path, quantity=_quantity(axis), heading=heading, params=params

@@ -9,16 +9,17 @@ import json
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Q
-from django.http import HttpResponseRedirect
+from django.http import HttpResponseRedirect, JsonResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
 from django.views.generic import FormView
 
 from analysis.errors import AnalysisError
+from dynerr_web.benches.models import Axis
 from dynerr_web.benchruns.forms import heading_value
 from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.benchruns.views import band_labels
+from dynerr_web.benchruns.views import AXIS_OF_QUANTITY, band_labels
 from dynerr_web.core.roles import EVERYONE, LEADS
 from dynerr_web.core.views import (
     FilteredListView,
@@ -26,9 +27,12 @@ from dynerr_web.core.views import (
     RoleViewMixin,
     UploadFormView,
     apply_service_errors,
+    form_errors_json,
     plot_labels,
     status_labels,
+    wants_json,
 )
+from dynerr_web.devices.models import DeviceModel
 
 from . import services
 from .forms import DeriveProfileForm, SeaTrialForm, TrialFilterForm
@@ -64,16 +68,49 @@ class TrialCreateView(UploadFormView):
 
     def get_initial(self):
         # The bench-run upload sends a two-clock pair it cannot analyse here with its device.
+        # It keeps the profile chosen there, and the axis of the device (yaw for a heading).
         initial = super().get_initial()
-        for key in ("device_model", "device"):
+        for key in ("device_model", "device", "profile"):
             if self.request.GET.get(key, "").isdigit():
                 initial[key] = int(self.request.GET[key])
+        axis = self.request.GET.get("axis", "")
+        if axis in Axis.values:
+            initial["axis"] = axis
+        elif "device_model" in initial:
+            quantity = (
+                DeviceModel.objects.filter(pk=initial["device_model"])
+                .values_list("device_type__quantity", flat=True)
+                .first()
+            )
+            if quantity is not None:
+                initial["axis"] = AXIS_OF_QUANTITY.get(quantity, Axis.ROLL)
         return initial
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         ctx["from_bench"] = self.request.GET.get("from") == "bench"
+        ctx["duplicate_of"] = self.duplicate_of
         return ctx
+
+    duplicate_of: SeaTrialReference | None = None
+
+    def form_invalid(self, form):
+        """The form again; a duplicate upload also links the sea trial that holds the logs."""
+        existing = self.duplicate_of
+        if existing is not None and wants_json(self.request):
+            return JsonResponse(
+                {
+                    "errors": form_errors_json(form),
+                    "existing": {
+                        "id": existing.pk,
+                        "name": existing.name,
+                        "url": reverse("references:trial_detail", args=[existing.pk]),
+                        "label": _("Open sea trial “%(n)s”") % {"n": existing.name},
+                    },
+                },
+                status=400,
+            )
+        return super().form_invalid(form)
 
     def form_valid(self, form):
         d = form.cleaned_data
@@ -97,6 +134,8 @@ class TrialCreateView(UploadFormView):
                 idempotency_key=d.get("idempotency_key"),
             )
         except (ValidationError, AnalysisError) as err:
+            if isinstance(err, services.DuplicateSeaTrial):
+                self.duplicate_of = err.existing
             apply_service_errors(form, err)
             return self.form_invalid(form)
         if getattr(trial, "replayed", False):

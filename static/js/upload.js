@@ -9,7 +9,12 @@
  *     <div class="progress-label" data-upload-label></div>
  *     <button type="submit" data-confirm>…</button>
  *   </form>
- * Without JavaScript the form still posts normally; the server checks the files either way.
+ * Column pickers (<select data-column-picker name="time_col|reference_col|device_col">): filled
+ * with the columns the preview of the log found (also when it refused the file for want of a
+ * recognised column); a choice reads the log again with it. A checkbox "split_at_gap" asks
+ * the check to evaluate the longest part between holes.
+ * Without JavaScript the form still posts normally; the server checks the files either way
+ * (and, after a refusal listing the columns, fills the pickers itself).
  */
 (function () {
   "use strict";
@@ -137,6 +142,16 @@
       });
     });
     this.form.addEventListener("submit", function (ev) { self.submit(ev); });
+    // A column chosen: read the log again with it (the preview shows the roles it gives).
+    this.form.querySelectorAll("select[data-column-picker]").forEach(function (sel) {
+      sel.addEventListener("change", function () {
+        var log = self.form.querySelector("input[type=file][name=log]");
+        if (log && log.files.length && self.previewUrl) self.preview(log);
+        else self.pairCheck();
+      });
+    });
+    var split = this.form.querySelector("input[type=checkbox][name=split_at_gap]");
+    if (split) split.addEventListener("change", function () { self.pairCheck(); });
     // Another program, profile or device changes what the logs are checked against.
     ["device", "bench", "program", "profile", "heading"].forEach(function (name) {
       var sel = self.form.querySelector("select[name=" + name + "]");
@@ -180,10 +195,16 @@
         var data = new FormData();
         data.append("file", file);
         data.append("role", input.dataset.previewRole);
+        if (input.name === "log") {
+          self.form.querySelectorAll("select[data-column-picker]").forEach(function (sel) {
+            if (sel.value) data.append(sel.name, sel.value);
+          });
+        }
         return send(self.previewUrl, data, self.form, function (loaded, total) {
           self.progress(loaded, total, self.t("uploading_preview", "Reading") + " " + file.name + ":");
         }).then(function (res) {
           self.renderPreview(box, file, res);
+          if (input.name === "log") self.offerColumns(res.json || {});
           if (!(res.status === 200 && res.json && res.json.ok)) self.bad[input.id] = true;
         });
       });
@@ -196,6 +217,26 @@
       self.idle();
       self.updateConfirm();
       self.pairCheck();
+    });
+  };
+
+  // The pickers list the columns of the log (from its preview, or from a refusal naming them).
+  Uploader.prototype.offerColumns = function (json) {
+    var names = json.columns || [];
+    if (json.preview && json.preview.columns) {
+      names = json.preview.columns.map(function (c) { return c.name; });
+    }
+    if (!names.length) return;
+    this.form.querySelectorAll("select[data-column-picker]").forEach(function (sel) {
+      var chosen = sel.value;
+      var auto = sel.options.length ? sel.options[0].textContent : "";
+      sel.innerHTML = "";
+      sel.appendChild(el("option", { value: "" }, auto));
+      names.forEach(function (n) {
+        var opt = el("option", { value: n }, n);
+        if (n === chosen) opt.selected = true;
+        sel.appendChild(opt);
+      });
     });
   };
 
@@ -240,6 +281,8 @@
       alert.appendChild(el("strong", {}, this.t("check_refused", "Confirm would refuse this upload:")));
       (json.refusals || []).forEach(function (r) {
         var div = el("div", { "data-refusal": r.code });
+        if (r.refusal) div.setAttribute("data-reader-refusal", r.refusal);
+        if (r.columns && r.columns.length) this.offerColumns({ columns: r.columns });
         div.appendChild(el("p", {}, r.text));
         if (r.sea_trial_url) {
           if (r.sea_trial_text) div.appendChild(el("p", {}, r.sea_trial_text));
@@ -409,6 +452,13 @@
       top.hidden = false;
       top.innerHTML = "";
       general.forEach(function (m) { top.appendChild(el("pre", {}, m)); });
+      // The same record already stored (a sea trial uploaded again): link it.
+      if (json.existing && json.existing.url) {
+        var p = el("p");
+        p.appendChild(el("a", { class: "button", href: json.existing.url, "data-existing-trial": "" },
+                         json.existing.label || json.existing.name));
+        top.appendChild(p);
+      }
       top.scrollIntoView({ block: "center" });
     }
   };
