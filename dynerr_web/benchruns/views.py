@@ -37,6 +37,7 @@ from dynerr_web.core.views import (
     plot_labels,
     status_labels,
 )
+from dynerr_web.core.wording import motion_band_source_text
 from dynerr_web.rawfiles.downloads import raw_file_response
 from dynerr_web.rawfiles.integrity import IntegrityFailure
 from dynerr_web.rawfiles.models import RawFile
@@ -406,7 +407,7 @@ class RunDetailView(RoleDetailView):
             ctx.update(budget_context(summary))
             ctx["estimator"] = ESTIMATOR_NAMES.get(summary.get("method"), summary.get("method"))
             source = summary.get("motion_band_source") or ""
-            ctx["motion_band_source"] = _("from the profile") if source == "given" else source
+            ctx["motion_band_source"] = motion_band_source_text(source)
             # How σ stands against the device's tolerance, and whether a certificate can pass
             # (the certificates app provides it: core.pages).
             ctx.update(

@@ -40,6 +40,7 @@ from dynerr_web.benchruns import integrity
 from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.benchruns.selectors import shared_log
+from dynerr_web.core.wording import motion_check_text
 
 from .models import Certificate, Tolerance
 
@@ -202,6 +203,7 @@ def _motion(s: Subject) -> list[Condition]:
         ]
     if s.run.motion_valid is False:
         detail = (s.result.motion_check or {}).get("message", "") if s.result else ""
+        detail = motion_check_text(detail)  # the analysis's English verdict, worded
         return [
             Condition(
                 "motion",

@@ -35,9 +35,21 @@ Sources (clause wording checked against the published texts; quoted limits only)
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
-__all__ = ["ERROR_MODELS", "TOLERANCE_PRESETS", "Preset", "preset_values"]
+from django.utils.translation import get_language
+from django.utils.translation import gettext as _
+
+from dynerr_web.core.findings import _n
+
+__all__ = [
+    "ERROR_MODELS",
+    "TOLERANCE_PRESETS",
+    "Preset",
+    "comparison_note_text",
+    "preset_values",
+]
 
 #: How an amplitude limit is compared with σ: error model → (k, explanation).
 ERROR_MODELS: dict[str, tuple[float, str]] = {
@@ -219,3 +231,65 @@ def preset_values(
         if p.band_amplitude_deg is None
         else float(p.band_amplitude_deg),
     }
+
+
+_AT_LATITUDE = re.compile(
+    r" At φ = (?P<phi>[0-9.eE+\-]+)°: L = (?P<l0>[0-9.eE+\-]+)°·sec φ = (?P<l>[0-9.eE+\-]+)°\."
+)
+_READING = re.compile(
+    r" Reading = k·σ of the profile's motion = (?P<r>[0-9.eE+\-]+)°: L = max\("
+    r"(?P<l0>[0-9.eE+\-]+)°, (?P<pct>[0-9.eE+\-]+) % · [0-9.eE+\-]+°\) = (?P<l>[0-9.eE+\-]+)°\."
+)
+
+
+def comparison_note_text(note: str | None) -> str:
+    """A preset's comparison note (English, as :func:`preset_values` stores it) in the active
+    language; a note typed by a person, or one not recognised, as written."""
+    text = str(note or "")
+    if (get_language() or "en").split("-")[0] == "en":
+        return text
+    worded = {
+        ERROR_MODELS["gaussian"][1]: _(
+            "The standard states an amplitude; the limit is applied to 2·σ, the 95 % bound "
+            "of a Gaussian error (P(|ε| ≤ 2σ) = 95.4 %), since the polyharmonic bench motion "
+            "makes the error close to Gaussian."
+        ),
+        ERROR_MODELS["sinusoidal"][1]: _(
+            "The standard states an amplitude; the limit is applied to √2·σ, the amplitude of "
+            "a sinusoidal error of standard deviation σ."
+        ),
+        ERROR_MODELS["sigma"][1]: _("The limit is stated on σ itself (k = 1)."),
+    }
+    head = next((n for n in worded if text.startswith(n)), None)
+    if head is None:
+        return text
+    rest, out = text[len(head) :], str(worded[head])
+    m = _AT_LATITUDE.fullmatch(rest)
+    if m:
+        return (
+            out
+            + " "
+            + _("At φ = %(phi)s°: L = %(l0)s°·sec φ = %(l)s°.")
+            % {
+                "phi": _n(float(m["phi"]), 4),
+                "l0": _n(float(m["l0"]), 4),
+                "l": _n(float(m["l"]), 4),
+            }
+        )
+    m = _READING.fullmatch(rest)
+    if m:
+        return (
+            out
+            + " "
+            + _(
+                "Reading = k·σ of the profile's motion = %(r)s°: L = max(%(l0)s°, %(pct)s %% of "
+                "the reading) = %(l)s°."
+            )
+            % {
+                "r": _n(float(m["r"]), 3),
+                "l0": _n(float(m["l0"]), 3),
+                "pct": _n(float(m["pct"]), 3),
+                "l": _n(float(m["l"]), 3),
+            }
+        )
+    return out if not rest else out + rest

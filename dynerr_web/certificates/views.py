@@ -61,7 +61,7 @@ from .forms import (
 )
 from .models import Certificate
 from .pdf import VERDICT_TEXT
-from .presets import TOLERANCE_PRESETS, preset_values
+from .presets import TOLERANCE_PRESETS, comparison_note_text, preset_values
 from .serializers import ToleranceListFilter
 
 __all__ = [
@@ -145,6 +145,8 @@ def _detail_context(request, cert: Certificate) -> dict:
         and roles.has_role(user, services.PREPARE_ROLES),
         "can_raw": roles.has_role(user, RAW_READERS),
     }
+    tol = getattr(ctx["figures"], "tolerance", None)
+    ctx["comparison_note"] = comparison_note_text(getattr(tol, "comparison_note", ""))
     if cert.state == Certificate.State.DRAFT:
         ctx["conditions"] = selectors.certification_conditions(
             run=cert.run, tolerance=cert.tolerance, draft=cert

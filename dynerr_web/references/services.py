@@ -83,6 +83,7 @@ def _same_trial(
         .first()
     )
 
+
 log = logging.getLogger(__name__)
 
 

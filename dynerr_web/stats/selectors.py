@@ -94,7 +94,8 @@ from analysis.control import D2, RULE_TEXT, run_rules
 from dynerr_web.benches.models import Bench
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Method, Status
 from dynerr_web.certificates.models import Certificate, Tolerance, Verdict
-from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
+from dynerr_web.core.findings import finding_texts
+from dynerr_web.devices.models import ControlRules, Device, DeviceModel, ProductionBatch
 from dynerr_web.references.models import SeaTrialReference
 from dynerr_web.seastates.models import SeaStateProfile
 
@@ -338,6 +339,15 @@ class ControlChart:
     ucl_warning: float | None = None
     lcl_warning: float | None = None
     signals: tuple[ControlSignal, ...] = ()
+
+    @property
+    def rule_set_label(self) -> str:
+        """The run-rule set by its label in the active language (``western_electric`` →
+        "Western Electric rules 1–4")."""
+        try:
+            return str(ControlRules(self.rule_set).label)
+        except ValueError:
+            return self.rule_set
 
 
 @dataclass(frozen=True)
@@ -1392,13 +1402,24 @@ def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
         e["id"]: e
         for e in BenchRun.objects.filter(pk__in=worst or [0])
         .order_by()
-        .values("id", "device__serial", "result__summary__findings")
+        .values(
+            "id",
+            "device__serial",
+            "result__summary__findings",
+            "result__summary__finding_details",
+        )
     }
     total = sum(_int(r.n) for r in rows)
     out = []
     for cause, run_id, n, s1, sigma in rows:  # one per cause
         key, n, e = _CAUSES[int(cause)], _int(n), examples.get(int(run_id), {})
-        findings = e.get("result__summary__findings")
+        # worded by code in the active language (the English texts as fallback)
+        findings = finding_texts(
+            {
+                "findings": e.get("result__summary__findings") or [],
+                "finding_details": e.get("result__summary__finding_details") or [],
+            }
+        )
         out.append(
             FailureCategory(
                 key=key,
@@ -1409,7 +1430,7 @@ def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
                 example_run_id=int(run_id),
                 example_serial=e.get("device__serial", ""),
                 example_sigma=float(sigma),
-                example_findings=tuple(findings) if isinstance(findings, list) else (),
+                example_findings=tuple(findings),
             )
         )
     out.sort(key=lambda c: (-c.n, c.key))

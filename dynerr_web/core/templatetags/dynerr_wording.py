@@ -1,0 +1,42 @@
+"""``{% load dynerr_wording %}``: texts written in English by the analysis or the system, worded
+in the page's language (:mod:`dynerr_web.core.wording`)."""
+
+from __future__ import annotations
+
+from django import template
+from django.utils.translation import pgettext
+
+from dynerr_web.core import wording
+
+register = template.Library()
+
+
+@register.filter
+def motion_text(message) -> str:
+    """``{{ motion_check.message|motion_text }}``: the motion check's verdict."""
+    return wording.motion_check_text(message)
+
+
+@register.filter
+def window_name(name) -> str:
+    """``{{ summary.window|window_name }}``: Parzen, Hann… in the active language."""
+    return wording.window_name(name)
+
+
+@register.filter
+def type_name(device_type) -> str:
+    """``{{ model.device_type|type_name }}``: a standard device-type name translated."""
+    return wording.device_type_name(device_type)
+
+
+@register.filter
+def audit_reason(reason) -> str:
+    """``{{ entry.reason|audit_reason }}``: a reason the system wrote, translated."""
+    return wording.audit_reason_text(reason)
+
+
+@register.filter
+def unit_label(unit) -> str:
+    """``{{ device_type.unit|unit_label }}``: ``deg`` as the page's language writes it."""
+    labels = {"deg": pgettext("unit", "deg"), "rad": pgettext("unit", "rad")}
+    return str(labels.get(str(unit or ""), unit or ""))
