@@ -208,15 +208,15 @@ def test_a_picked_column_the_file_lacks_is_refused_with_the_columns_it_has(qa_cl
     assert BenchRun.objects.count() == 0
 
 
-def test_the_picks_name_the_first_log_only_the_bench_log_is_read_by_its_names(
-    qa_client, program
-):
+def test_the_picks_name_the_first_log_only_the_bench_log_is_read_by_its_names(qa_client, program):
     device = F.make_device()
     sim = F.simulated_run(program=program)
     lines = _csv_text(sim).splitlines()
     rows = [ln.split(",") for ln in lines[1:]]
     dev = F.uploaded("dev.csv", "Zeit,Geraet\n" + "".join(f"{r[0]},{r[2]}\n" for r in rows))
-    bench = F.uploaded("bench.csv", "time_s,reference_deg\n" + "".join(f"{r[0]},{r[1]}\n" for r in rows))
+    bench = F.uploaded(
+        "bench.csv", "time_s,reference_deg\n" + "".join(f"{r[0]},{r[1]}\n" for r in rows)
+    )
     resp = qa_client.post(
         reverse("benchruns:run_check"),
         _form(program, device, dev, bench_log=bench, time_col="Zeit", device_col="Geraet"),
@@ -235,7 +235,9 @@ def test_a_hole_is_refused_naming_the_split_choice(qa_client, program, lang, con
     qa_client.cookies[settings.LANGUAGE_COOKIE_NAME] = lang
     device = F.make_device()
     sim = F.simulated_run(program=program)
-    resp = qa_client.post(reverse("benchruns:run_check"), _form(program, device, _with_hole(sim)), **XHR)
+    resp = qa_client.post(
+        reverse("benchruns:run_check"), _form(program, device, _with_hole(sim)), **XHR
+    )
     (refusal,) = resp.json()["refusals"]
     assert refusal["refusal"] == "hole"
     assert control in refusal["text"], refusal["text"]
