@@ -22,9 +22,9 @@ from .models import Status
 
 __all__ = [
     "COLUMN_FIELDS",
-    "ColumnPickerField",
     "ESTIMATOR_CHOICES",
     "HEADING_CHOICES",
+    "ColumnPickerField",
     "IdempotentUploadForm",
     "MultipleFileField",
     "PreviewForm",

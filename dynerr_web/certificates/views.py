@@ -528,7 +528,7 @@ def preset_shown(data: dict) -> dict | None:
             (str(f["sigma_limit_deg"].label), _n(v["sigma_limit_deg"], 4) + "°"),
             (str(f["sigma_factor"].label), _n(v["sigma_factor"], 4)),
             (str(f["source_clause"].label), v["source_clause"]),
-            (str(f["comparison_note"].label), v["comparison_note"]),
+            (str(f["comparison_note"].label), comparison_note_text(v["comparison_note"])),
         ]
         if v["band_lo_hz"] is not None:
             hi = _n(v["band_hi_hz"], 4) if v["band_hi_hz"] is not None else _("Nyquist")

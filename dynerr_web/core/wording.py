@@ -43,7 +43,7 @@ def _db(text: str) -> str:
         v = float(text)
     except ValueError:
         return text
-    sign = "+" if v >= 0 else "−"
+    sign = "−" if text.strip().startswith("-") else "+"  # as printed (−0.00 stays −0)
     return sign + _n(abs(v), 3)
 
 

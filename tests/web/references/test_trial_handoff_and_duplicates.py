@@ -178,7 +178,7 @@ def test_the_same_two_logs_again_are_refused_naming_and_linking_the_trial(
 
 
 def test_the_service_refuses_the_duplicate_with_its_code(first_trial):
-    trial, device, program, ref, dev = first_trial
+    trial, device, _program, ref, dev = first_trial
     with pytest.raises(services.DuplicateSeaTrial) as info:
         sea_trial_create(
             name="Other name",
@@ -198,7 +198,7 @@ def test_the_service_refuses_the_duplicate_with_its_code(first_trial):
 
 
 def test_other_logs_or_another_axis_are_a_new_trial(qa_client, first_trial):
-    trial, device, program, ref, dev = first_trial
+    trial, device, program, _ref, _dev = first_trial
     other_ref, other_dev = _logs(program, seed=9)
     resp = qa_client.post(
         reverse("references:trial_new"),
