@@ -176,6 +176,9 @@
     if (!box) return;
     box.innerHTML = "";
     self.bad[input.id] = false;
+    // A newer preview of this input (another column chosen) makes this one's answers stale.
+    self.seq = self.seq || {};
+    var mine = self.seq[input.id] = (self.seq[input.id] || 0) + 1;
     var files = Array.prototype.slice.call(input.files);
     if (!files.length) { self.updateConfirm(); return; }
     // A check of the files as they were is stale now: hide it and check again afterwards.
@@ -203,6 +206,7 @@
         return send(self.previewUrl, data, self.form, function (loaded, total) {
           self.progress(loaded, total, self.t("uploading_preview", "Reading") + " " + file.name + ":");
         }).then(function (res) {
+          if (self.seq[input.id] !== mine) return;  // stale: a newer preview is on its way
           self.renderPreview(box, file, res);
           if (input.name === "log") self.offerColumns(res.json || {});
           if (!(res.status === 200 && res.json && res.json.ok)) self.bad[input.id] = true;
