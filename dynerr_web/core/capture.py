@@ -25,6 +25,8 @@ other models are not in the trail.
 
 from __future__ import annotations
 
+import json
+import re
 from dataclasses import dataclass
 
 from django.apps import apps
@@ -40,12 +42,21 @@ __all__ = [
     "capture_sql",
     "captured_tables",
     "install_capture",
+    "link_problems",
     "reconcile_capture",
     "unreconciled_changes",
 ]
 
 CAPTURE_TABLE = "core_auditcapture"
 AUDIT_TABLE = "core_auditentry"
+#: ``dynerr_capture_reconcile(capture id, entry seq)``: marks a capture recorded (SECURITY
+#: DEFINER; the runtime role may EXECUTE it, see ``db_runtime_role``).
+RECONCILE_FUNCTION = "dynerr_capture_reconcile"
+#: The role that made a change: the one SET ROLE chose, else the login role (inside a
+#: SECURITY DEFINER function ``current_user`` is the function's owner).
+_DB_USER = "COALESCE(NULLIF(current_setting('role'), 'none'), session_user)"
+_RECONCILE_LOCK = 727002  # pg_advisory_xact_lock key (the chain's is 727001)
+_SQL_NAME = re.compile(r"^[a-z_][a-z0-9_]{0,62}$")
 #: Columns whose change alone the application does not audit (a login is not a change; a
 #: worker's ``heartbeat_at`` is written every few seconds while it analyses, see
 #: ``benchruns.services.heartbeat``): an UPDATE that changes only these is not captured.
@@ -97,9 +108,17 @@ def captured_tables() -> list[tuple[str, str, str, str, str]]:
     return sorted(set(out))
 
 
-def capture_sql(tables=None) -> list[str]:
-    """PostgreSQL statements (idempotent) creating the capture functions and triggers."""
+def capture_sql(tables=None, *, schema: str = "public") -> list[str]:
+    """PostgreSQL statements (idempotent) creating the capture functions and triggers.
+
+    The functions writing ``core_auditcapture`` are ``SECURITY DEFINER`` (they run as their
+    owner, the role that migrates), so the runtime role needs, and gets, no INSERT, UPDATE
+    or DELETE on it (``db_runtime_role``): it can neither forge a capture row nor mark one
+    recorded except through :data:`RECONCILE_FUNCTION`, whose link the guard checks.
+    """
     tables = captured_tables() if tables is None else tables
+    if not _SQL_NAME.match(schema):
+        raise ValueError(f"schema {schema!r} is not a plain SQL name")
     digest = " ".join(
         f"""IF j ? '{c}' THEN
     j := jsonb_set(j, '{{{c}}}', to_jsonb('sha256:' || left(encode(sha256(convert_to(
@@ -119,7 +138,7 @@ BEGIN
 END $$""",
         # Identifiers in these statements are this module's constants, never input.
         f"""CREATE OR REPLACE FUNCTION dynerr_capture() RETURNS trigger
-LANGUAGE plpgsql AS $$
+LANGUAGE plpgsql SECURITY DEFINER SET search_path = {schema}, pg_temp AS $$
 DECLARE
   o jsonb;
   n jsonb;
@@ -145,31 +164,69 @@ BEGIN
           COALESCE(NULLIF(TG_ARGV[2], ''),
                    CASE TG_OP WHEN 'INSERT' THEN 'create' WHEN 'UPDATE' THEN 'update'
                    ELSE 'delete' END),
-          o, n, pg_backend_pid(), txid_current(), current_user, false);
+          o, n, pg_backend_pid(), txid_current(), {_DB_USER}, false);
   RETURN NULL;
 END $$""",  # noqa: S608
         f"""CREATE OR REPLACE FUNCTION dynerr_capture_audit() RETURNS trigger
-LANGUAGE plpgsql AS $$
+LANGUAGE plpgsql SECURITY DEFINER SET search_path = {schema}, pg_temp AS $$
 BEGIN
   INSERT INTO {CAPTURE_TABLE} (at, table_name, op, row_pk, model, object_pk, action,
                                old_row, new_row, backend_pid, txid, db_user, from_capture,
                                entry_seq)
   VALUES (clock_timestamp(), TG_TABLE_NAME, 'I', NEW.seq::text, NEW.model, NEW.object_pk,
-          NEW.action, NULL, NULL, pg_backend_pid(), txid_current(), current_user,
+          NEW.action, NULL, NULL, pg_backend_pid(), txid_current(), {_DB_USER},
           NEW.changes ? 'captured', NEW.seq);
   RETURN NULL;
 END $$""",  # noqa: S608
+        # Whether audit entry ``s`` records captured change ``c`` (0: ``c`` changed nothing
+        # the trail records). The guard below lets ``entry_seq`` be set only to such an entry,
+        # whoever sets it; verify_audit_chain checks the same again (capture.link_problems).
+        f"""CREATE OR REPLACE FUNCTION dynerr_capture_link_ok(c {CAPTURE_TABLE}, s bigint)
+RETURNS boolean LANGUAGE plpgsql STABLE SET search_path = {schema}, pg_temp AS $$
+DECLARE
+  e record;
+BEGIN
+  IF s IS NULL OR c.table_name = '{AUDIT_TABLE}' THEN RETURN false; END IF;
+  IF s = 0 THEN
+    RETURN c.op = 'U' AND (c.old_row - {ignored}) = (c.new_row - {ignored});
+  END IF;
+  SELECT a.model, a.object_pk, a.action, a.changes INTO e FROM {AUDIT_TABLE} a WHERE a.seq = s;
+  IF NOT FOUND OR e.model <> c.model OR e.object_pk <> c.object_pk
+     OR e.action <> c.action THEN
+    RETURN false;
+  END IF;
+  IF e.changes ? 'captured' THEN
+    RETURN e.changes -> 'captured' ->> 'id' = c.id::text
+       AND e.changes -> 'captured' ->> 'table' = c.table_name;
+  END IF;
+  RETURN EXISTS (SELECT 1 FROM {CAPTURE_TABLE} a
+                 WHERE a.table_name = '{AUDIT_TABLE}' AND a.row_pk = s::text
+                   AND NOT a.from_capture AND a.backend_pid = c.backend_pid AND a.id > c.id);
+END $$""",  # noqa: S608
         f"""CREATE OR REPLACE FUNCTION {CAPTURE_TABLE}_guard() RETURNS trigger
-LANGUAGE plpgsql AS $$
+LANGUAGE plpgsql SET search_path = {schema}, pg_temp AS $$
 BEGIN
   IF TG_OP = 'UPDATE' AND OLD.entry_seq IS NULL
      AND (to_jsonb(NEW) - 'entry_seq') = (to_jsonb(OLD) - 'entry_seq') THEN
-    RETURN NEW;
+    IF dynerr_capture_link_ok(OLD, NEW.entry_seq) THEN
+      RETURN NEW;
+    END IF;
+    RAISE EXCEPTION USING ERRCODE = 'restrict_violation',
+      MESSAGE = 'capture ' || OLD.id || ' cannot be marked as recorded by entry #'
+                || COALESCE(NEW.entry_seq::text, 'NULL')
+                || ': that entry does not record this change';
   END IF;
   RAISE EXCEPTION USING ERRCODE = 'restrict_violation',
     MESSAGE = 'captured changes are append-only: ' || TG_OP || ' of capture ' || OLD.id
               || ' refused';
 END $$""",
+        # The one way the runtime role (which may not UPDATE the capture table) marks a
+        # change as recorded: run as the function's owner, checked by the guard.
+        f"""CREATE OR REPLACE FUNCTION {RECONCILE_FUNCTION}(cid bigint, s bigint)
+RETURNS void LANGUAGE sql SECURITY DEFINER SET search_path = {schema}, pg_temp AS $$
+  UPDATE {CAPTURE_TABLE} SET entry_seq = s WHERE id = cid AND entry_seq IS NULL
+$$""",  # noqa: S608
+        f"REVOKE ALL ON FUNCTION {RECONCILE_FUNCTION}(bigint, bigint) FROM PUBLIC",
         f"DROP TRIGGER IF EXISTS {CAPTURE_TABLE}_guard ON {CAPTURE_TABLE}",
         f"""CREATE TRIGGER {CAPTURE_TABLE}_guard BEFORE UPDATE OR DELETE ON {CAPTURE_TABLE}
 FOR EACH ROW EXECUTE FUNCTION {CAPTURE_TABLE}_guard()""",
@@ -194,6 +251,8 @@ def uncapture_sql(tables=None) -> list[str]:
         f"DROP TRIGGER IF EXISTS dynerr_capture ON {AUDIT_TABLE}",
         f"DROP TRIGGER IF EXISTS {CAPTURE_TABLE}_guard ON {CAPTURE_TABLE}",
         f"DROP FUNCTION IF EXISTS {CAPTURE_TABLE}_guard()",
+        f"DROP FUNCTION IF EXISTS {RECONCILE_FUNCTION}(bigint, bigint)",
+        f"DROP FUNCTION IF EXISTS dynerr_capture_link_ok({CAPTURE_TABLE}, bigint)",
         "DROP FUNCTION IF EXISTS dynerr_capture()",
         "DROP FUNCTION IF EXISTS dynerr_capture_audit()",
         "DROP FUNCTION IF EXISTS dynerr_capture_mask(jsonb)",
@@ -210,7 +269,9 @@ def install_capture(conn=None) -> None:
         return
     tables = [t for t in captured_tables() if t[0] in present]
     with conn.cursor() as cur:
-        for sql in capture_sql(tables):
+        cur.execute("SELECT current_schema()")
+        schema = cur.fetchone()[0]
+        for sql in capture_sql(tables, schema=schema):
             cur.execute(sql)
 
 
@@ -284,8 +345,8 @@ def _match(min_age_s: float, *, write: bool) -> list[int]:
         matched = [(seq, cid) for cid, seq in rows if seq is not None]
         if write and matched:
             cur.executemany(
-                f"UPDATE {CAPTURE_TABLE} SET entry_seq = %s WHERE id = %s",  # noqa: S608
-                matched,
+                f"SELECT {RECONCILE_FUNCTION}(%s, %s)",
+                [(cid, seq) for seq, cid in matched],
             )
     return sorted(cid for cid, seq in rows if seq is None)
 
@@ -324,13 +385,16 @@ def reconcile_capture(*, min_age_s: float = 0.0) -> int:
     n = 0
     for cid in ids:
         with transaction.atomic():
-            cap = AuditCapture.objects.select_for_update().get(pk=cid)
+            # Not SELECT … FOR UPDATE: the runtime role may not UPDATE the capture table.
+            # Reconcilers take turns on a lock of their own instead, then re-read the row.
+            with connection.cursor() as cur:
+                cur.execute("SELECT pg_advisory_xact_lock(%s)", [_RECONCILE_LOCK])
+            cap = AuditCapture.objects.get(pk=cid)
             if cap.entry_seq is not None:
                 continue
             diff = _diff(cap)
             if not diff:
-                cap.entry_seq = 0
-                cap.save(update_fields=["entry_seq"])
+                _link(cap.id, 0)
                 continue
             verb = {"I": "INSERT", "U": "UPDATE", "D": "DELETE"}[cap.op]
             captured = {
@@ -355,7 +419,145 @@ def reconcile_capture(*, min_age_s: float = 0.0) -> int:
                     f"{cap.row_pk}, captured)",
                     changes={**diff, "captured": captured},
                 )
-            cap.entry_seq = entry.seq
-            cap.save(update_fields=["entry_seq"])
+            _link(cap.id, entry.seq)
             n += 1
     return n
+
+
+def _link(capture_id: int, seq: int) -> None:
+    """Mark a capture as recorded by entry ``seq`` (0: nothing to record), through the
+    SECURITY DEFINER function; the guard refuses a link to an entry that does not record it."""
+    with connection.cursor() as cur:
+        cur.execute(f"SELECT {RECONCILE_FUNCTION}(%s, %s)", [capture_id, seq])
+
+
+# ---- re-checking what was reconciled -------------------------------------------------------
+
+
+def _same(a: dict | None, b: dict | None) -> bool:
+    """Two captured rows equal on the columns both have, ignoring :data:`IGNORED_COLUMNS`
+    (a column added by a later migration is in one only)."""
+    a, b = a or {}, b or {}
+    keys = (set(a) & set(b)) - IGNORED_COLUMNS
+    return all(a[k] == b[k] for k in keys)
+
+
+def _current_row(table: str, pk_col: str, row_pk: str):
+    """The row as the capture trigger would record it now (``False``: not comparable)."""
+    if table in SECRET_PK_TABLES:
+        return False
+    with connection.cursor() as cur:
+        cur.execute(
+            f'SELECT dynerr_capture_mask(to_jsonb(t)) FROM "{table}" t '  # noqa: S608
+            f'WHERE t."{pk_col}"::text = %s',
+            [row_pk],
+        )
+        got = cur.fetchone()
+    if got is None:
+        return None
+    return got[0] if isinstance(got[0], dict) else json.loads(got[0])
+
+
+def _nothing_changed_problem(cap: AuditCapture, pk_cols: dict[str, str]) -> str:
+    """Why capture ``cap``, marked "nothing to record" (``entry_seq = 0``), did change
+    something; "" when it really did not."""
+    if cap.op != "U" or _diff(cap):
+        return "it changed " + (", ".join(sorted(_diff(cap))) or "a row")
+    near = AuditCapture.objects.filter(table_name=cap.table_name, row_pk=cap.row_pk)
+    before = near.filter(id__lt=cap.id).order_by("-id").first()
+    if before is not None and before.new_row is not None and not _same(before.new_row, cap.old_row):
+        return (
+            f"its old row is not what capture #{before.id} left (the capture was "
+            "rewritten to look unchanged)"
+        )
+    after = near.filter(id__gt=cap.id).order_by("id").first()
+    if after is not None:
+        if after.old_row is not None and not _same(cap.new_row, after.old_row):
+            return f"its new row is not what capture #{after.id} found (the capture was rewritten)"
+    elif cap.table_name in pk_cols:
+        now = _current_row(cap.table_name, pk_cols[cap.table_name], cap.row_pk)
+        if now is not False and now is not None and not _same(cap.new_row, now):
+            return "its new row is not the row in the table (the capture was rewritten)"
+    return ""
+
+
+def _entry_problem(cap: AuditCapture, entry: AuditEntry | None, own: AuditCapture | None) -> str:
+    """Why ``entry`` (``own``: the capture of its INSERT) does not record capture ``cap``."""
+    if entry is None:
+        return f"entry #{cap.entry_seq} does not exist"
+    if (entry.model, entry.object_pk, entry.action) != (cap.model, cap.object_pk, cap.action):
+        return (
+            f"entry #{entry.seq} is a {entry.action} of {entry.model} {entry.object_pk}, "
+            f"not the {cap.action} of {cap.model} {cap.object_pk} captured"
+        )
+    changes = entry.changes if isinstance(entry.changes, dict) else {}
+    if "captured" in changes:
+        info = changes["captured"] if isinstance(changes["captured"], dict) else {}
+        if str(info.get("id")) != str(cap.id) or info.get("table") != cap.table_name:
+            return f"entry #{entry.seq} records another captured change ({info.get('id')})"
+        recorded = {k: v for k, v in changes.items() if k != "captured"}
+        if recorded != _diff(cap):
+            return f"entry #{entry.seq} does not record the values the capture saw"
+        return ""
+    if own is None or own.from_capture or own.backend_pid != cap.backend_pid or own.id < cap.id:
+        return (
+            f"entry #{entry.seq} was not written by the database session that made the "
+            "change, after it"
+        )
+    return ""
+
+
+def link_problems() -> tuple[int, list[str]]:
+    """Re-check every reconciled capture row (PostgreSQL; ``(0, [])`` elsewhere).
+
+    A row marked with an entry must be recorded by it: the entry exists, is about the same
+    model, object and action, and is either the reconciliation's entry for this very capture
+    (with the values the capture saw) or the application's, written by the same database
+    session after the change. A row marked 0 ("nothing the trail records") must have changed
+    nothing: its old and new rows equal (but for :data:`IGNORED_COLUMNS`), its old row what
+    the capture before it left, its new row what the next one found or the row now in the
+    table. Returns ``(rows checked, problems)``, one sentence per problem.
+    """
+    if connection.vendor != "postgresql":
+        return 0, []
+    pk_cols = {t[0]: t[4] for t in captured_tables()}
+    problems: list[str] = []
+    n = 0
+    caps = (
+        AuditCapture.objects.exclude(table_name=AUDIT_TABLE)
+        .exclude(entry_seq__isnull=True)
+        .order_by("id")
+    )
+    chunk: list[AuditCapture] = []
+
+    def check(batch: list[AuditCapture]) -> None:
+        seqs = {c.entry_seq for c in batch if c.entry_seq}
+        entries = {e.seq: e for e in AuditEntry.objects.filter(seq__in=seqs)}
+        own = {
+            int(c.row_pk): c
+            for c in AuditCapture.objects.filter(
+                table_name=AUDIT_TABLE, row_pk__in=[str(s) for s in seqs]
+            )
+        }
+        for cap in batch:
+            if cap.entry_seq == 0:
+                why = _nothing_changed_problem(cap, pk_cols)
+                what = "marked as changing nothing the trail records, but"
+            else:
+                why = _entry_problem(cap, entries.get(cap.entry_seq), own.get(cap.entry_seq))
+                what = f"marked as recorded by entry #{cap.entry_seq}, but"
+            if why:
+                problems.append(
+                    f"capture #{cap.id} ({cap.op} of {cap.table_name} row {cap.row_pk} by "
+                    f"database user {cap.db_user}) is {what} {why}"
+                )
+
+    for cap in caps.iterator(chunk_size=2000):
+        n += 1
+        chunk.append(cap)
+        if len(chunk) >= 2000:
+            check(chunk)
+            chunk = []
+    if chunk:
+        check(chunk)
+    return n, problems

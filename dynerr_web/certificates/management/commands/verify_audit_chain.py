@@ -1,8 +1,10 @@
 """Check the audit trail's hash chain; exit status 1 when any entry fails.
 
 In the database: every entry's hash, link and MAC (``AUDIT_HMAC_KEY``), every head published
-outside it (signed head files in ``AUDIT_HEAD_DIR``, heads printed on certificates) and the
-changes the database triggers captured without an entry (PostgreSQL).
+outside it (signed head files in ``AUDIT_HEAD_DIR``, heads printed on certificates), the
+changes the database triggers captured without an entry, and every captured change marked
+as recorded: by an entry that records it, or as changing nothing when it changed nothing
+(PostgreSQL, ``core.capture.link_problems``).
 """
 
 import json
@@ -11,7 +13,7 @@ from pathlib import Path
 from django.core.management.base import BaseCommand, CommandError
 
 from dynerr_web.core.audit import verify_chain_report, verify_export
-from dynerr_web.core.capture import unreconciled_changes
+from dynerr_web.core.capture import link_problems, unreconciled_changes
 
 
 class Command(BaseCommand):
@@ -66,6 +68,8 @@ class Command(BaseCommand):
                     "manage.py reconcile_audit_capture records them",
                     limit,
                 )
+            for problem in link_problems()[1]:
+                report.add(problem, limit)
         if report.ok:
             self.stdout.write(self.style.SUCCESS(report.summary()))
             return

@@ -10,6 +10,12 @@ the append-only audit, result and certificate triggers), no REFERENCES or TRIGGE
 (it owns nothing and may not CREATE in the schema). Default privileges give it the same on the
 tables later migrations create. Running it again only re-grants and, with a password, resets
 the password.
+
+The capture table ``core_auditcapture`` is the exception: the role may only read it. Its rows
+are written by the capture triggers' SECURITY DEFINER functions, and a change is marked as
+recorded by the reconciler only through ``dynerr_capture_reconcile()`` (EXECUTE granted
+here), whose link to the audit entry the table's guard checks (``core.capture``): the role
+can neither forge a capture nor mark its own change as recorded.
 """
 
 from __future__ import annotations
@@ -19,6 +25,8 @@ from pathlib import Path
 
 from django.core.management.base import BaseCommand, CommandError
 from django.db import connection, transaction
+
+from dynerr_web.core.capture import CAPTURE_TABLE, RECONCILE_FUNCTION
 
 _NAME = re.compile(r"^[a-z_][a-z0-9_]{0,62}$")
 
@@ -84,9 +92,28 @@ class Command(BaseCommand):
                 f"ALTER DEFAULT PRIVILEGES IN SCHEMA {q} GRANT USAGE, SELECT ON SEQUENCES TO {r}",
             ):
                 cur.execute(sql)
+            capture = self._capture_only_through_reconciler(cur, q, r)
             cur.execute("SELECT count(*) FROM pg_tables WHERE schemaname = %s", [schema])
             n = cur.fetchone()[0]
         self.stdout.write(
             f"role {role}: SELECT/INSERT/UPDATE/DELETE on {n} tables of {schema} "
-            f"in {db} (no TRUNCATE, no DDL){'; password set' if password else ''}"
+            f"in {db} (no TRUNCATE, no DDL){capture}{'; password set' if password else ''}"
         )
+
+    @staticmethod
+    def _capture_only_through_reconciler(cur, q: str, r: str) -> str:
+        cur.execute(
+            "SELECT to_regclass(%s), to_regprocedure(%s)",
+            [
+                f"{q}.{CAPTURE_TABLE}",
+                f"{q}.{RECONCILE_FUNCTION}(bigint, bigint)",
+            ],
+        )
+        table, function = cur.fetchone()
+        if table is None or function is None:
+            raise CommandError(
+                "run migrate first: the audit capture table or its functions are missing"
+            )
+        cur.execute(f"REVOKE INSERT, UPDATE, DELETE ON {q}.{CAPTURE_TABLE} FROM {r}")
+        cur.execute(f"GRANT EXECUTE ON FUNCTION {q}.{RECONCILE_FUNCTION}(bigint, bigint) TO {r}")
+        return f"; {CAPTURE_TABLE} read-only (marked only through {RECONCILE_FUNCTION})"
