@@ -56,7 +56,8 @@ RAW_FILE_READERS = (QA_OPERATOR, QA_LEAD, AUDITOR, ADMIN)
 _INTEGRITY_409 = OpenApiResponse(
     OpenApiTypes.OBJECT,
     description="a stored result or raw file no longer matches its SHA-256: {code "
-    "(result_hash_mismatch | result_values_mismatch | raw_file_hash_mismatch), "
+    "(result_hash_mismatch | result_values_mismatch | result_mac_mismatch | "
+    "raw_file_hash_mismatch | raw_file_mac_mismatch), "
     "detail, failures: [...]}; nothing is served and the failure is audited",
 )
 

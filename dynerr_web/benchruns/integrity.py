@@ -12,7 +12,10 @@ its hash is recomputed:
 * an :class:`~.models.AnalysisResult`'s ``content_sha256`` is the SHA-256 of the canonical
   JSON of ``{analysis_version, params, summary, curves, motion_check}``
   (:data:`dynerr_web.core.canonical.RESULT`); its scalar columns (σ, mean, interval…) and the
-  run's denormalised σ and mean must equal the values in ``summary``;
+  run's denormalised σ and mean must equal the values in ``summary``; and ``content_mac``
+  must be the HMAC of the run and that hash under a key the database never holds
+  (:mod:`dynerr_web.core.contentmac`), so a row rewritten with a recomputed plain hash is
+  caught (``result_mac_mismatch``);
 * a raw file's ``sha256`` is recomputed over the stored bytes (a download hashes the stream
   it serves, :class:`~dynerr_web.rawfiles.integrity.VerifiedStream`).
 
@@ -30,6 +33,7 @@ from django.utils.translation import gettext as _
 
 from dynerr_web.core import canonical
 from dynerr_web.core.canonical import sha256_of
+from dynerr_web.core.contentmac import content_mac_ok
 from dynerr_web.rawfiles.integrity import (
     MESSAGES,
     IntegrityCheck,
@@ -41,6 +45,7 @@ from .models import AnalysisResult, BenchRun
 
 __all__ = [
     "RESULT_HASH_MISMATCH",
+    "RESULT_MAC_MISMATCH",
     "RESULT_VALUES_MISMATCH",
     "check_result",
     "check_run",
@@ -49,6 +54,7 @@ __all__ = [
 
 RESULT_HASH_MISMATCH = "result_hash_mismatch"
 RESULT_VALUES_MISMATCH = "result_values_mismatch"
+RESULT_MAC_MISMATCH = "result_mac_mismatch"
 
 # Result column -> key of ``summary`` it was copied from (Evaluation.to_dict()).
 _RESULT_COLUMNS = {
@@ -80,7 +86,16 @@ def _result_values_changed(check: IntegrityCheck) -> str:
     ) % {"pk": check.object_pk, "what": check.actual}
 
 
+def _result_mac_changed(check: IntegrityCheck) -> str:
+    return _(
+        "Analysis result %(pk)s was changed after it was written: its content hash "
+        "%(expected)s does not carry the lab's key (the row was rewritten with a "
+        "recomputed hash). Do not use or certify it; tell the quality manager."
+    ) % {"pk": check.object_pk, "expected": check.expected}
+
+
 MESSAGES[RESULT_HASH_MISMATCH] = _result_changed
+MESSAGES[RESULT_MAC_MISMATCH] = _result_mac_changed
 MESSAGES[RESULT_VALUES_MISMATCH] = _result_values_changed
 
 
@@ -156,6 +171,19 @@ def check_result(
             actual=actual,
             text=f"analysis result {pk} (run {result.run_id}) hashes to {actual}, not to the "
             f"recorded {result.content_sha256}",
+        )
+    elif not content_mac_ok(
+        result.content_mac, AnalysisResult.MAC_KIND, f"run={result.run_id}", result.content_sha256
+    ):
+        check = IntegrityCheck(
+            False,
+            RESULT_MAC_MISMATCH,
+            "benchruns.analysisresult",
+            pk,
+            expected=result.content_sha256,
+            actual=result.content_mac or "(no MAC)",
+            text=f"analysis result {pk} (run {result.run_id}): its content hash "
+            f"{result.content_sha256} does not match its MAC (rewritten without the key)",
         )
     else:
         bad = _result_values_differ(result, run)

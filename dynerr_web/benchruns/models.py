@@ -13,6 +13,7 @@ from django.db import models
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benches.models import Bench
+from dynerr_web.core.contentmac import content_mac
 from dynerr_web.core.immutable import ImmutableQuerySet
 from dynerr_web.core.jobs import AnalysisJob, Status, stalled_state  # noqa: F401  (re-exported)
 from dynerr_web.devices.models import Device
@@ -163,9 +164,14 @@ class AnalysisResult(models.Model):
     curves = models.JSONField(default=dict)
     motion_check = models.JSONField(null=True, blank=True)
     content_sha256 = models.CharField(max_length=64)
+    # HMAC of the run and content_sha256 under a key the database never holds
+    # (core.contentmac): a row rewritten with a recomputed plain hash fails it. Written by
+    # save(); filled for older rows by migration benchruns 0007.
+    content_mac = models.CharField(max_length=64, blank=True, default="")
     created_at = models.DateTimeField(auto_now_add=True)
 
     objects = ImmutableQuerySet.as_manager()
+    MAC_KIND = "benchruns.analysisresult"
 
     class Meta:
         verbose_name = _("analysis result")
@@ -174,9 +180,14 @@ class AnalysisResult(models.Model):
     def __str__(self) -> str:
         return f"result of run {self.run_id}: σ={self.sigma_deg:.3f}°"
 
+    def expected_mac(self) -> str:
+        """The ``content_mac`` this row's run and ``content_sha256`` call for."""
+        return content_mac(self.MAC_KIND, f"run={self.run_id}", self.content_sha256)
+
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
             raise ValidationError(_("Analysis results are immutable."), code="immutable")
+        self.content_mac = self.expected_mac()
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):

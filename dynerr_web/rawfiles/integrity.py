@@ -4,6 +4,9 @@ The database triggers (``benchruns/dbguard.py``) refuse UPDATE and DELETE of raw
 but whoever can write the storage can still change a file. So every time a raw file is shown,
 downloaded or certified its ``sha256`` is recomputed over the stored bytes
 (:func:`check_raw_file`), and a download hashes the stream it serves (:class:`VerifiedStream`).
+Whoever can also drop the triggers could rewrite the recorded ``sha256`` to match: the row's
+``content_mac`` (an HMAC of ``sha256`` and ``size`` under a key the database never holds,
+:mod:`dynerr_web.core.contentmac`) is checked first (``raw_file_mac_mismatch``).
 
 A mismatch is never corrected: it is reported (:class:`IntegrityCheck`, with a ``code``), the
 page and the API show it as an error, certifying is refused, and an ``integrity_failure``
@@ -23,6 +26,7 @@ from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
 
 from dynerr_web.core.audit import audit_event
+from dynerr_web.core.contentmac import content_mac_ok
 from dynerr_web.core.models import AuditEntry
 
 from .models import RawFile
@@ -31,6 +35,7 @@ __all__ = [
     "CHUNK",
     "MESSAGES",
     "RAW_FILE_HASH_MISMATCH",
+    "RAW_FILE_MAC_MISMATCH",
     "RAW_FILE_MISSING",
     "IntegrityCheck",
     "IntegrityFailure",
@@ -45,6 +50,7 @@ log = logging.getLogger(__name__)
 CHUNK = 1024 * 1024
 RAW_FILE_HASH_MISMATCH = "raw_file_hash_mismatch"
 RAW_FILE_MISSING = "raw_file_missing"
+RAW_FILE_MAC_MISMATCH = "raw_file_mac_mismatch"
 _MODEL = RawFile.audit_label  # "benchruns.rawfile", as the checks have always named it
 
 
@@ -99,11 +105,20 @@ def _raw_file_changed(check: IntegrityCheck) -> str:
     ) % {"pk": check.object_pk, "actual": check.actual, "expected": check.expected}
 
 
+def _raw_file_mac_changed(check: IntegrityCheck) -> str:
+    return _(
+        "Raw file %(pk)s was changed in the database: its recorded SHA-256 %(expected)s "
+        "does not carry the lab's key (the record was rewritten with a recomputed "
+        "hash). It is not served; tell the quality manager."
+    ) % {"pk": check.object_pk, "expected": check.expected}
+
+
 #: A failed check's code -> the sentence naming it in the current language. The apps whose
 #: rows are checked add their codes (``benchruns.integrity`` adds the results').
 MESSAGES: dict[str, Callable[[IntegrityCheck], str]] = {
     RAW_FILE_MISSING: _raw_file_missing,
     RAW_FILE_HASH_MISMATCH: _raw_file_changed,
+    RAW_FILE_MAC_MISMATCH: _raw_file_mac_changed,
 }
 
 
@@ -128,8 +143,23 @@ def file_sha256(fh, chunk: int = CHUNK) -> tuple[str, int]:
 
 
 def check_raw_file(raw: RawFile, *, audit: bool = True) -> IntegrityCheck:
-    """Recompute a stored raw file's SHA-256 over its bytes in storage."""
+    """Check a stored raw file's record against its MAC (``core.contentmac``), then
+    recompute its SHA-256 over its bytes in storage."""
     pk = str(raw.pk)
+    if not content_mac_ok(raw.content_mac, raw.audit_label, raw.sha256, f"size={raw.size}"):
+        check = IntegrityCheck(
+            False,
+            RAW_FILE_MAC_MISMATCH,
+            _MODEL,
+            pk,
+            expected=raw.sha256,
+            actual=raw.content_mac or "(no MAC)",
+            text=f"raw file {pk} ({raw.file.name}): its recorded SHA-256 {raw.sha256} and "
+            f"size {raw.size} do not match its MAC (rewritten without the key)",
+        )
+        if audit:
+            audit_failure(raw, check)
+        return check
     try:
         with raw.file.open("rb") as fh:
             actual, size = file_sha256(fh)

@@ -12,6 +12,7 @@ from django.core.exceptions import ValidationError
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
+from dynerr_web.core.contentmac import content_mac
 from dynerr_web.core.immutable import ImmutableQuerySet
 
 __all__ = ["RawFile", "raw_file_path"]
@@ -40,6 +41,9 @@ class RawFile(models.Model):
     original_name = models.CharField(max_length=255)
     size = models.BigIntegerField()
     sha256 = models.CharField(max_length=64, db_index=True)
+    # HMAC of sha256 and size under a key the database never holds (core.contentmac),
+    # written by save(): a file and its recorded hash rewritten together fail it.
+    content_mac = models.CharField(max_length=64, blank=True, default="")
     role = models.CharField(max_length=20, choices=Role.choices)
     uploaded_by = models.ForeignKey(
         settings.AUTH_USER_MODEL, null=True, on_delete=models.PROTECT, related_name="+"
@@ -60,9 +64,14 @@ class RawFile(models.Model):
     def __str__(self) -> str:
         return f"{self.original_name} ({self.sha256[:12]})"
 
+    def expected_mac(self) -> str:
+        """The ``content_mac`` this row's ``sha256`` and ``size`` call for."""
+        return content_mac(self.audit_label, self.sha256, f"size={self.size}")
+
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:
             raise ValidationError(_("Raw files are kept unchanged."), code="immutable")
+        self.content_mac = self.expected_mac()
         super().save(*args, **kwargs)
 
     def delete(self, *args, **kwargs):
