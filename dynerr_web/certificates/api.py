@@ -20,10 +20,12 @@ from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound, PermissionDenied
 from rest_framework.response import Response
 
+from dynerr_web.benchruns.downloads import integrity_error_json
 from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.api import call_service, lookup
 from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE
+from dynerr_web.rawfiles.integrity import IntegrityFailure
 
 from . import selectors, services
 from .models import Certificate, Tolerance
@@ -94,7 +96,10 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, views
         cert = self.get_object()
         if not cert.is_final:
             raise NotFound("A draft has no PDF.")
-        fh = services.certificate_pdf_open(certificate=cert, user=request.user, via="api")
+        try:
+            fh = services.certificate_pdf_open(certificate=cert, user=request.user, via="api")
+        except IntegrityFailure as exc:
+            return integrity_error_json(exc)
         suffix = "-REVOKED" if cert.state == Certificate.State.REVOKED else ""
         resp = FileResponse(
             fh,

@@ -14,6 +14,7 @@ from django.utils import timezone
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.benchruns.models import BenchRun
+from dynerr_web.core.contentmac import content_mac, content_mac_ok
 from dynerr_web.devices.models import DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
 
@@ -204,6 +205,10 @@ class Certificate(models.Model):
     issued_at = models.DateTimeField(null=True, blank=True)
     pdf = models.FileField(upload_to="certificates/%Y/", max_length=300, blank=True)
     pdf_sha256 = models.CharField(max_length=64, blank=True, db_index=True)
+    # HMAC of the number, record, PDF and signature hashes under a key the database never
+    # holds (core.contentmac), written when it is issued: a record rewritten with recomputed
+    # plain hashes fails it. Filled for older certificates by migration certificates 0005.
+    content_mac = models.CharField(max_length=64, blank=True, default="")
     supersedes = models.OneToOneField(
         "self", null=True, blank=True, on_delete=models.PROTECT, related_name="superseded_by"
     )
@@ -256,6 +261,23 @@ class Certificate(models.Model):
         if not self.number:
             return ""
         return settings.SITE_URL + reverse("certificates:verify", args=[self.number])
+
+    MAC_KIND = "certificates.certificate"
+
+    def mac_parts(self) -> tuple[str, ...]:
+        return (
+            f"number={self.number}",
+            self.record_sha256,
+            self.pdf_sha256,
+            self.signature_hash,
+        )
+
+    def expected_mac(self) -> str:
+        """The ``content_mac`` this certificate's number and hashes call for."""
+        return content_mac(self.MAC_KIND, *self.mac_parts())
+
+    def mac_ok(self) -> bool:
+        return content_mac_ok(self.content_mac, self.MAC_KIND, *self.mac_parts())
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:

@@ -38,6 +38,7 @@ from dynerr_web.core.canonical import canonical_json
 from dynerr_web.core.lockout import is_locked, lockout_message
 from dynerr_web.devices.models import customer_of
 from dynerr_web.notifications.events import notify
+from dynerr_web.rawfiles.integrity import MESSAGES, IntegrityCheck, IntegrityFailure, audit_failure
 from dynerr_web.rawfiles.services import stored_files_guard
 from dynerr_web.references.selectors import sea_trial_for
 
@@ -910,6 +911,7 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
     cert.pdf_sha256 = hashlib.sha256(signed).hexdigest()
     cert.signature_hash = _signature_hash(cert.record_sha256, cert.pdf_sha256)
     cert.signing_cert_sha256 = signing.lab_certificate_sha256()
+    cert.content_mac = cert.expected_mac()
     cert.state = Certificate.State.ISSUED
     # A failure after the file was written must not leave it behind.
     with stored_files_guard() as created:
@@ -1002,40 +1004,118 @@ def _revoke(
 
 
 def certificate_pdf_open(*, certificate: Certificate, user, via: str = "web"):
-    """Open the issued PDF (binary) and record the download in the audit trail."""
+    """Open the issued PDF (binary) and record the download in the audit trail.
+
+    Raises
+    ------
+    IntegrityFailure
+        The certificate's record does not match its MAC (``certificate_mac_mismatch``: it
+        was rewritten without the key); nothing is served and the failure is audited.
+    """
     if not certificate.is_final or not certificate.pdf:
         raise ValidationError(_("A draft has no PDF yet."), code="no_pdf")
+    if not certificate.mac_ok():
+        check = _mac_check(certificate)
+        audit_failure(certificate, check)
+        raise IntegrityFailure(check)
     fh = certificate.pdf.open("rb")
     audit_event(certificate, "download", actor=user, via=via, sha256=certificate.pdf_sha256)
     return fh
 
 
+CERTIFICATE_MAC_MISMATCH = "certificate_mac_mismatch"
+CERTIFICATE_HASH_MISMATCH = "certificate_hash_mismatch"
+
+
+def _certificate_mac_changed(check: IntegrityCheck) -> str:
+    return _(
+        "Certificate %(n)s was changed in the database: its record, PDF and signature "
+        "hashes do not carry the lab's key (rewritten with recomputed hashes). Do not rely "
+        "on it; tell the quality manager."
+    ) % {"n": check.object_pk}
+
+
+def _certificate_hash_changed(check: IntegrityCheck) -> str:
+    return _(
+        "Certificate %(n)s no longer matches its hashes (%(what)s). Do not rely on it; "
+        "tell the quality manager."
+    ) % {"n": check.object_pk, "what": check.actual}
+
+
+MESSAGES[CERTIFICATE_MAC_MISMATCH] = _certificate_mac_changed
+MESSAGES[CERTIFICATE_HASH_MISMATCH] = _certificate_hash_changed
+
+
+def _mac_check(cert: Certificate) -> IntegrityCheck:
+    return IntegrityCheck(
+        False,
+        CERTIFICATE_MAC_MISMATCH,
+        "certificates.certificate",
+        str(cert.pk),
+        expected=cert.record_sha256,
+        actual=cert.content_mac or "(no MAC)",
+        text=f"certificate {cert.number} ({cert.pk}): its number and record, PDF and "
+        "signature hashes do not match its MAC (rewritten without the key)",
+    )
+
+
 @dataclass(frozen=True)
 class Integrity:
-    """Whether a certificate's stored record still agrees with itself."""
+    """Whether a certificate's stored record still agrees with itself and with its MAC."""
 
     pdf_matches: bool
     record_matches: bool
     signature_matches: bool
+    mac_matches: bool = True
 
     @property
     def ok(self) -> bool:
-        return self.pdf_matches and self.record_matches and self.signature_matches
+        return (
+            self.pdf_matches and self.record_matches and self.signature_matches and self.mac_matches
+        )
 
 
-def certificate_integrity(certificate: Certificate) -> Integrity:
-    """Recompute the stored PDF's SHA-256, the record hash and the signature hash."""
+def certificate_integrity(certificate: Certificate, *, audit: bool = True) -> Integrity:
+    """Recompute the stored PDF's SHA-256, the record hash and the signature hash, and
+    check the record's MAC; a failure is audited (once per certificate and code)."""
     if not certificate.is_final:
-        return Integrity(False, False, False)
+        return Integrity(False, False, False, False)
     try:
         with certificate.pdf.open("rb") as fh:
             digest = hashlib.file_digest(fh, "sha256").hexdigest()
     except (OSError, ValueError):
         digest = ""
     rec = record_hash(certificate)
-    return Integrity(
+    result = Integrity(
         pdf_matches=digest == certificate.pdf_sha256,
         record_matches=rec == certificate.record_sha256,
         signature_matches=_signature_hash(rec, certificate.pdf_sha256)
         == certificate.signature_hash,
+        mac_matches=certificate.mac_ok(),
     )
+    if audit and not result.mac_matches:
+        audit_failure(certificate, _mac_check(certificate))
+    elif audit and not result.ok:
+        what = [
+            name
+            for name, ok in (
+                ("pdf", result.pdf_matches),
+                ("record", result.record_matches),
+                ("signature", result.signature_matches),
+            )
+            if not ok
+        ]
+        audit_failure(
+            certificate,
+            IntegrityCheck(
+                False,
+                CERTIFICATE_HASH_MISMATCH,
+                "certificates.certificate",
+                str(certificate.pk),
+                expected=certificate.record_sha256,
+                actual=", ".join(what),
+                text=f"certificate {certificate.number} ({certificate.pk}): "
+                f"{', '.join(what)} hash(es) do not recompute",
+            ),
+        )
+    return result

@@ -336,7 +336,10 @@ class CertificatePdfView(RoleRequiredMixin, View):
         cert = get_object_or_404(Certificate, pk=pk)
         if not cert.is_final:
             raise Http404(_("A draft has no PDF."))
-        fh = services.certificate_pdf_open(certificate=cert, user=request.user)
+        try:
+            fh = services.certificate_pdf_open(certificate=cert, user=request.user)
+        except IntegrityFailure as exc:
+            return integrity_error_page(request, [exc.check])
         suffix = "-REVOKED" if cert.state == Certificate.State.REVOKED else ""
         resp = FileResponse(
             fh,
@@ -757,7 +760,9 @@ class VerifyView(View):
             )
         check = {
             "sha256": digest,
-            "matches": digest == cert.pdf_sha256,
+            # The record itself must carry the lab's key: a PDF and its hash swapped in the
+            # database together do not match (core.contentmac).
+            "matches": digest == cert.pdf_sha256 and cert.mac_ok(),
             "other": other,
             "signature": signing.verify_pdf(data),
         }

@@ -1,0 +1,77 @@
+"""Certificate.content_mac, and the MACs of the certificates already issued.
+
+An issued or revoked certificate gets its MAC (``core.contentmac``: its number and its
+record, PDF and signature hashes) only when its record and signature hashes still recompute;
+one that does not is left without, and so stays refused. The immutability triggers are
+lifted for the fill and put back; the fill is recorded in the audit trail.
+"""
+
+from django.db import migrations, models
+
+
+def fill(apps, schema_editor):
+    from dynerr_web.certificates import dbguard
+    from dynerr_web.certificates.models import REVOKE_COLUMNS
+    from dynerr_web.certificates.services import _signature_hash, record_hash
+    from dynerr_web.core.audit import audit_record
+    from dynerr_web.core.contentmac import content_mac
+
+    Certificate = apps.get_model("certificates", "Certificate")
+    conn = schema_editor.connection
+    certs = list(
+        Certificate.objects.filter(state__in=["issued", "revoked"], content_mac="").order_by("pk")
+    )
+    if not certs:
+        return
+    with conn.cursor() as cur:
+        for sql in dbguard.unguard_sql(conn.vendor):
+            cur.execute(sql)
+    filled, left = [], []
+    table = conn.ops.quote_name(Certificate._meta.db_table)
+    for c in certs:
+        rec = record_hash(c)
+        if rec != c.record_sha256 or _signature_hash(rec, c.pdf_sha256) != c.signature_hash:
+            left.append(c.number)
+            continue
+        mac = content_mac(
+            "certificates.certificate",
+            f"number={c.number}",
+            c.record_sha256,
+            c.pdf_sha256,
+            c.signature_hash,
+        )
+        with conn.cursor() as cur:
+            cur.execute(f"UPDATE {table} SET content_mac = %s WHERE id = %s", [mac, c.pk])  # noqa: S608
+        filled.append(c.number)
+    dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
+    audit_record(
+        action="event",
+        model="certificates.certificate",
+        object_pk="*",
+        object_repr="content MACs filled for the issued certificates",
+        changes={
+            "event": "content_mac_filled",
+            "migration": "certificates.0005_certificate_content_mac",
+            "certificates_filled": filled,
+            "certificates_left_without_mac": left,
+        },
+        reason="migration certificates 0005: each issued certificate gets an HMAC of its "
+        "number and hashes under a key the database never holds (those whose hashes no "
+        "longer recompute are left without one)",
+    )
+
+
+class Migration(migrations.Migration):
+    dependencies = [
+        ("certificates", "0004_tolerance_fixed_at"),
+        ("core", "0006_idempotencykey"),
+    ]
+
+    operations = [
+        migrations.AddField(
+            model_name="certificate",
+            name="content_mac",
+            field=models.CharField(blank=True, default="", max_length=64),
+        ),
+        migrations.RunPython(fill, migrations.RunPython.noop),
+    ]
