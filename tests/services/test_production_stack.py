@@ -295,6 +295,12 @@ def test_the_runtime_role_can_use_rows_but_not_truncate_or_change_the_schema(sta
             ("CREATE TABLE x (i int)", errors.InsufficientPrivilege),
             ("DROP TABLE core_auditentry", errors.InsufficientPrivilege),
             ("ALTER TABLE core_auditentry DISABLE TRIGGER ALL", errors.InsufficientPrivilege),
+            # Issue 19: the role may not mark its own captured changes as recorded.
+            (
+                "UPDATE core_auditcapture SET entry_seq = 0 WHERE entry_seq IS NULL",
+                errors.InsufficientPrivilege,
+            ),
+            ("DELETE FROM core_auditcapture", errors.InsufficientPrivilege),
         ):
             with pytest.raises(err):
                 conn.execute(sql)
@@ -307,6 +313,7 @@ def test_the_runtime_role_can_use_rows_but_not_truncate_or_change_the_schema(sta
         ).fetchone()
         assert row == (False, False, False)
     assert "no TRUNCATE" in stack["grant_output"]
+    assert "core_auditcapture read-only" in stack["grant_output"]
 
 
 def test_the_beat_healthcheck_follows_the_schedule_files_age(tmp_path):
