@@ -152,6 +152,9 @@ DATABASES = {
 if _db_password := _file_or_env("DATABASE_PASSWORD"):
     DATABASES["default"]["PASSWORD"] = _db_password
 DATABASES["default"]["CONN_MAX_AGE"] = env.int("CONN_MAX_AGE", default=0 if not PROD else 60)
+# A persistent connection the server closed (database restart, backend killed) is checked
+# before a request reuses it and replaced, instead of failing that request (issue 19).
+DATABASES["default"]["CONN_HEALTH_CHECKS"] = True
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     # Web server and local worker write concurrently; wait instead of failing with "locked".
     DATABASES["default"].setdefault("OPTIONS", {})["timeout"] = 20
@@ -470,6 +473,20 @@ CELERY_BEAT_SCHEDULE["calibration-reminders"] = {
 DYNERR_WEBHOOK_TIMEOUT_S = env.float("DYNERR_WEBHOOK_TIMEOUT_S", default=10.0)
 # Attempts of one delivery before it is marked failed (backoff 30 s, 60 s, 120 s, … ≤ 1 h).
 DYNERR_WEBHOOK_MAX_ATTEMPTS = env.int("DYNERR_WEBHOOK_MAX_ATTEMPTS", default=6)
+# Webhook URLs must be https in production; dev and test also accept http (issue 19).
+DYNERR_WEBHOOK_ALLOW_HTTP = not PROD
+# A receiver checks X-Dynerr-Timestamp against its clock and refuses a delivery signed more
+# than this many seconds ago or ahead (README, "Notifications"): a captured one cannot replay.
+DYNERR_WEBHOOK_REPLAY_WINDOW_S = 300
+# "127.0.0.1:PORT" entries a webhook may reach on loopback although every private, loopback,
+# link-local, multicast or reserved address is refused: only the test suite's own receiver
+# sets it (tests/web/notifications/conftest.py). Production refuses to start with it set.
+DYNERR_WEBHOOK_LOOPBACK_ALLOWED = env.list("DYNERR_WEBHOOK_LOOPBACK_ALLOWED", default=[])
+if PROD and DYNERR_WEBHOOK_LOOPBACK_ALLOWED:
+    raise ImproperlyConfigured(
+        "DYNERR_WEBHOOK_LOOPBACK_ALLOWED is for the test suite's receiver only and must not "
+        "be set when DYNERR_ENV=prod (webhooks never reach loopback in production)"
+    )
 SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"] = {
     **SPECTACULAR_SETTINGS.get("ENUM_NAME_OVERRIDES", {}),
     "WebhookEventEnum": "dynerr_web.notifications.models.Event",

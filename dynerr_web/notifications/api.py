@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-from django.db.models import Prefetch
 from drf_spectacular.utils import extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.response import Response
@@ -12,8 +11,8 @@ from rest_framework.views import APIView
 from dynerr_web.core.api import call_service
 from dynerr_web.core.roles import EVERYONE, LEADS
 
-from . import services
-from .models import NotificationPreference, WebhookAttempt, WebhookDelivery, WebhookSubscriber
+from . import selectors, services
+from .models import NotificationPreference
 from .serializers import (
     NotificationPreferenceSerializer,
     WebhookDeliverySerializer,
@@ -29,13 +28,18 @@ __all__ = ["NotificationPreferenceView", "WebhookDeliveryViewSet", "WebhookSubsc
 class WebhookSubscriberViewSet(
     mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet
 ):
-    """Webhook subscribers: a URL, the events it wants and a secret for the HMAC-SHA256
-    signature in ``X-Dynerr-Signature`` (see README, "Notifications")."""
+    """Webhook subscribers: a URL (https, public addresses only), the events it wants and a
+    secret for the HMAC-SHA256 signature in ``X-Dynerr-Signature`` over
+    ``X-Dynerr-Timestamp`` and the body (see README, "Notifications"). A QA lead sees and
+    changes the subscribers they created; an administrator all of them."""
 
     read_roles = LEADS
     write_roles = LEADS
     serializer_class = WebhookSubscriberSerializer
-    queryset = WebhookSubscriber.objects.order_by("name", "pk")
+
+    def get_queryset(self):
+        # A lead sees (and so can change) only their own subscribers; an admin sees all.
+        return selectors.visible_subscribers(self.request.user)
 
     @extend_schema(request=WebhookSubscriberInput, responses={201: WebhookSubscriberCreated})
     def create(self, request):
@@ -63,13 +67,14 @@ class WebhookDeliveryViewSet(
     mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet
 ):
     """The delivery log, newest first: each event sent to a subscriber, its body, state and
-    every attempt with the HTTP status code the receiver answered."""
+    every attempt with the HTTP status code the receiver answered (a lead's own subscribers;
+    every subscriber for an administrator)."""
 
     read_roles = LEADS
     serializer_class = WebhookDeliverySerializer
-    queryset = WebhookDelivery.objects.order_by("-created_at", "-pk").prefetch_related(
-        Prefetch("attempt_log", queryset=WebhookAttempt.objects.order_by("at", "pk"))
-    )
+
+    def get_queryset(self):
+        return selectors.visible_deliveries(self.request.user)
 
 
 class NotificationPreferenceView(APIView):

@@ -13,6 +13,7 @@ from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
 
 from .models import Event, NotificationPreference, WebhookSubscriber
+from .urlguard import vet_url
 
 __all__ = [
     "MANAGE_ROLES",
@@ -44,6 +45,12 @@ def _require(user) -> None:
         raise PermissionDenied(_("Only QA leads and administrators manage webhooks."))
 
 
+def _require_owner(user, sub: WebhookSubscriber) -> None:
+    """A lead changes only the subscribers they created; an administrator changes any."""
+    if sub.created_by_id != user.pk and not roles.has_role(user, roles.ADMINS):
+        raise PermissionDenied(_("Only its creator or an administrator changes this webhook."))
+
+
 @transaction.atomic
 def webhook_subscriber_create(
     *, name: str, url: str, events: list[str], user, secret: str | None = None
@@ -60,6 +67,7 @@ def webhook_subscriber_create(
                 )
             }
         )
+    vet_url(url)  # https (http outside production), public addresses only
     sub = WebhookSubscriber(
         name=name, url=url, events=_check_events(events), secret=secret, created_by=user
     )
@@ -73,7 +81,8 @@ def webhook_subscriber_create(
 def webhook_subscriber_update(
     *, subscriber: WebhookSubscriber, user, **changes
 ) -> WebhookSubscriber:
-    """Change ``name``, ``url``, ``events``, ``active`` or ``secret``."""
+    """Change ``name``, ``url``, ``events``, ``active`` or ``secret`` of a subscriber
+    ``user`` created (any subscriber for an administrator)."""
     _require(user)
     unknown = set(changes) - {"name", "url", "events", "active", "secret"}
     if unknown:
@@ -82,6 +91,9 @@ def webhook_subscriber_update(
             code="not_editable",
         )
     sub = WebhookSubscriber.objects.select_for_update().get(pk=subscriber.pk)
+    _require_owner(user, sub)
+    if "url" in changes:
+        vet_url(changes["url"])
     if "events" in changes:
         changes["events"] = _check_events(changes["events"])
     if "secret" in changes and len(changes["secret"] or "") < 16:

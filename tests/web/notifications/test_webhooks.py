@@ -34,9 +34,10 @@ def _subscribe(lead, url, events):
     )
 
 
-def _expected_signature(body: bytes) -> str:
-    # Truth: the receiver's own HMAC-SHA256 of the raw body under the shared secret.
-    return "sha256=" + hmac.new(SECRET.encode(), body, hashlib.sha256).hexdigest()
+def _expected_signature(req: dict) -> str:
+    # Truth: the receiver's own HMAC-SHA256 of "<timestamp>." + raw body under the secret.
+    signed = req["headers"]["X-Dynerr-Timestamp"].encode() + b"." + req["body"]
+    return "sha256=" + hmac.new(SECRET.encode(), signed, hashlib.sha256).hexdigest()
 
 
 def test_an_issued_certificate_is_posted_signed_to_the_subscriber(
@@ -49,7 +50,7 @@ def test_an_issued_certificate_is_posted_signed_to_the_subscriber(
     assert len(receiver.requests) == 1
     req = receiver.requests[0]
     assert req["path"] == "/hook"
-    assert req["headers"]["X-Dynerr-Signature"] == _expected_signature(req["body"])
+    assert req["headers"]["X-Dynerr-Signature"] == _expected_signature(req)
     assert req["headers"]["X-Dynerr-Event"] == "certificate.issued"
     payload = json.loads(req["body"])
     assert payload["event"] == "certificate.issued" and payload["object_type"] == "certificate"
@@ -76,8 +77,7 @@ def test_a_failing_receiver_is_retried_until_it_answers_2xx(
         bodies = {r["body"] for r in rx.requests}
         assert len(rx.requests) == 3 and len(bodies) == 1
         assert all(
-            r["headers"]["X-Dynerr-Signature"] == _expected_signature(r["body"])
-            for r in rx.requests
+            r["headers"]["X-Dynerr-Signature"] == _expected_signature(r) for r in rx.requests
         )
 
 
@@ -156,7 +156,9 @@ def test_the_delivery_log_api_shows_status_codes_to_leads_only(
     )
 
 
-def test_a_lead_creates_a_subscriber_through_the_api_and_the_secret_stays_out_of_the_trail(lead):
+def test_a_lead_creates_a_subscriber_through_the_api_and_the_secret_stays_out_of_the_trail(
+    lead, dns
+):
     api = APIClient()
     api.force_authenticate(lead)
     resp = api.post(
@@ -172,7 +174,7 @@ def test_a_lead_creates_a_subscriber_through_the_api_and_the_secret_stays_out_of
     assert entries.exists() and all(secret not in json.dumps(e.changes) for e in entries)
     bad = api.post(
         "/api/v1/webhooks/",
-        {"name": "x", "url": "https://x.example/", "events": ["nothing.happened"]},
+        {"name": "x", "url": "https://lims.example/", "events": ["nothing.happened"]},
         format="json",
     )
     assert bad.status_code == 400
