@@ -123,6 +123,9 @@ MIDDLEWARE = [
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
     "django.contrib.auth.middleware.LoginRequiredMiddleware",
     "dynerr_web.core.middleware.AuditActorMiddleware",
+    # Last, so its process_exception sees a view's exception first: a lost database or a
+    # full / read-only storage answers 503 (core.unavailable), not 500.
+    "dynerr_web.core.middleware.ServiceUnavailableMiddleware",
 ]
 
 ROOT_URLCONF = "dynerr_web.urls"

@@ -25,6 +25,7 @@ from rest_framework.views import exception_handler as drf_exception_handler
 from .filters import ListFilter, list_filters, text_filter
 from .models import AuditEntry
 from .roles import ADMIN, AUDITOR, EVERYONE, LABELS, user_roles
+from .unavailable import RETRY_AFTER_S, unavailable
 
 __all__ = [
     "AUDIT_READERS",
@@ -113,9 +114,19 @@ def exception_handler(exc, context):
     """DRF's error response plus the stable code of each message (settings' EXCEPTION_HANDLER).
 
     ``{"detail": text}`` gains ``"code"`` (e.g. ``"not_found"``, ``"permission_denied"``);
+    a database or storage outage (``core.unavailable``) is a 503 ``{"detail", "code":
+    "database_unavailable" | "storage_unavailable"}`` with ``Retry-After``;
     a 400 ``{field: [text, ...]}`` keeps its keys and gains ``"errors": {field: [{"message":
     text, "code": code}, ...]}`` (e.g. ``"required"``, ``"band_order"``).
     """
+    outage = unavailable(exc)
+    if outage is not None:  # a lost database or a full/read-only storage: 503, not 500
+        code, message = outage
+        return Response(
+            {"detail": message, "code": code},
+            status=503,
+            headers={"Retry-After": str(RETRY_AFTER_S)},
+        )
     response = drf_exception_handler(exc, context)  # Http404 → NotFound, PermissionDenied…
     data = getattr(response, "data", None)
     if not isinstance(data, dict):

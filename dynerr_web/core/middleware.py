@@ -158,3 +158,34 @@ class HealthzMiddleware:
         except Exception as exc:  # the database is down: unhealthy, said plainly
             return JsonResponse({"status": "error", "database": type(exc).__name__}, status=503)
         return JsonResponse({"status": "ok"})
+
+
+class ServiceUnavailableMiddleware:
+    """A lost database or an unwritable storage (``core.unavailable``) answers 503: the lab's
+    error page in a browser, ``{"detail", "code"}`` JSON under ``/api/`` (what the DRF
+    handler has not answered already), both with ``Retry-After``. Any other exception is left
+    to Django (a 500). The page is drawn without the database (no user, no menu)."""
+
+    def __init__(self, get_response):
+        self.get_response = get_response
+
+    def __call__(self, request):
+        return self.get_response(request)
+
+    def process_exception(self, request, exception):
+        from django.http import HttpResponse, JsonResponse
+        from django.template.loader import render_to_string
+
+        from .unavailable import RETRY_AFTER_S, unavailable
+
+        outage = unavailable(exception)
+        if outage is None:
+            return None
+        code, message = outage
+        if request.path.startswith("/api/"):
+            resp = JsonResponse({"detail": message, "code": code}, status=503)
+        else:
+            html = render_to_string("503.html", {"message": message, "code": code})
+            resp = HttpResponse(html, status=503)
+        resp["Retry-After"] = str(RETRY_AFTER_S)
+        return resp
