@@ -202,3 +202,37 @@ def _rebuild(cls, message, state):
     err = cls(message)
     err.__dict__.update(state)
     return err
+
+
+class OptionError(AnalysisError):
+    """An analysis option that the record cannot take (``analysis.spectral.check_options``).
+
+    Parameters
+    ----------
+    option : str
+        The option's name (``"max_lag_s"``, ``"band"``, ``"resolution_hz"``, ``"nperseg"``).
+    message : str
+        What is wrong, in English.
+    code : str
+        ``"not_finite"``, ``"not_positive"``, ``"max_lag_too_long"``, ``"band_order"``,
+        ``"band_above_nyquist"``, ``"record_too_short"``.
+    params : dict, optional
+        The values a wording needs (``value``, ``limit``, ``fs_hz``, ``duration_s``…).
+    """
+
+    def __init__(
+        self,
+        option: str,
+        message: str = "",
+        *,
+        code: str = "invalid_option",
+        params: dict | None = None,
+    ):
+        self.option = option
+        self.message = str(message)
+        self.code = code
+        self.params = dict(params or {})
+        super().__init__(self.message)
+
+    def __reduce__(self):
+        return (_rebuild, (type(self), self.option, self.__dict__))

@@ -510,6 +510,7 @@ def load_pair(
             max_gap_s=max_gap_s,
             on_gap=on_gap,
         )
+        _refuse_constant((ref_ch, pair.x), (dev_ch, pair.y))
     except LogFormatError as err:
         for rec in (device_rec, bench_rec):
             if rec is not None and rec.path and err.path == rec.source:
@@ -1042,6 +1043,27 @@ def _refuse_wrapped(ch, t, x, y, idx):
         expected="heading=True (--heading) for a heading or course, which wraps the error "
         "into (−180°, 180°]",
     )
+
+
+def _refuse_constant(*channels) -> None:
+    """Refuse a reference or device that does not vary over the overlap.
+
+    A constant reference is no motion (no dynamic-mode test: formula 1 has no motion band);
+    a constant device is a frozen or disconnected output. Both were accepted before and then
+    failed or gave NaN shares in the analysis; here the upload is refused with the reason
+    (code ``constant_signal``, params ``role``, ``column``, ``value``).
+    """
+    for ch, v in channels:
+        if v.size and np.ptp(v) == 0:
+            raise LogFormatError(
+                ch.source,
+                None,
+                f"the {ch.name} channel does not vary over the record (every sample is "
+                f"{float(v[0]):.6g} {ch.unit}): no motion to test, or a frozen output",
+                code="constant_signal",
+                params={"channel": ch.name, "value": float(v[0]), "unit": ch.unit},
+                expected="a record of the bench moving, with both signals varying",
+            )
 
 
 def _rate_finding(reference, tr, xr, device, td, lo, hi, findings, steps):

@@ -52,9 +52,11 @@ import numpy as np
 
 from analysis._engine import (
     _BAND_WIDEN_CELLS,
+    _BT_MAX_LAG_FRACTION,
     _SIGMA_MISMATCH,
     _SLOW_CYCLES,
     LAG_WINDOWS,
+    _bt_lag,
     _bt_sym,
     _correlate,
     _cumtrapz,
@@ -67,12 +69,14 @@ from analysis._engine import (
     _prepare,
     _sigma_ci,
     _spectra,
+    _welch_segment,
     band_variance,
     lag_window,
 )
 from analysis.display import decimate_minmax, log_bin
-from analysis.errors import AnalysisError
+from analysis.errors import AnalysisError, OptionError, RecordTooShortError
 from analysis.estimators import (
+    BLACKMAN_TUKEY,
     DEFAULT_ESTIMATOR,
     ESTIMATOR_ALIASES,
     ESTIMATORS,
@@ -92,6 +96,7 @@ __all__ = [
     "Correlations",
     "Evaluation",
     "band_variance",
+    "check_options",
     "correlation_functions",
     "decimate_minmax",
     "evaluate",
@@ -810,6 +815,118 @@ def evaluate_pair(pair, **kw) -> Evaluation:
         finding_details=own + ev.finding_details,
         findings=tuple(str(d.get("text", "")) for d in own) + ev.findings,
     )
+
+
+def check_options(
+    n: int,
+    fs: float,
+    *,
+    method: str = DEFAULT_ESTIMATOR,
+    max_lag_s: float | None = None,
+    resolution_hz: float | None = None,
+    nperseg: int | None = None,
+    band: tuple[float, float] | None = None,
+    window: str | None = None,
+) -> None:
+    """Refuse, before any analysis, options that a record of `n` samples at `fs` cannot take.
+
+    What :func:`evaluate` would refuse (or overflow on) later is refused here with an
+    :class:`~analysis.errors.OptionError` naming the option and a code: a value that is not
+    finite (``not_finite``: NaN, ±inf, or a number whose product with `fs` overflows, such
+    as 1e308 s), not positive (``not_positive``), a Blackman–Tukey maximum lag longer than a
+    fifth of the record (``max_lag_too_long``; the same rule as :func:`evaluate`), a band
+    whose edges are not ``0 ≤ f1 < f2`` (``band_order``) or whose upper edge exceeds the
+    Nyquist frequency fs/2 (``band_above_nyquist``), a resolution the record cannot give
+    (``record_too_short``).
+
+    Parameters
+    ----------
+    n : int
+        Samples of the record (of the aligned pair).
+    fs : float
+        Sample rate, Hz.
+    method, max_lag_s, resolution_hz, nperseg, band, window
+        As :func:`evaluate` (s, Hz, samples, Hz).
+    """
+    fs = float(fs)
+    for name, value in (("max_lag_s", max_lag_s), ("resolution_hz", resolution_hz)):
+        if value is None:
+            continue
+        v = float(value)
+        if not math.isfinite(v) or not math.isfinite(v * fs):
+            raise OptionError(
+                name,
+                f"{name} = {v!r} is not a finite number",
+                code="not_finite",
+                params={"value": v},
+            )
+        if not v > 0:
+            raise OptionError(
+                name,
+                f"{name} must be positive, got {v:g}",
+                code="not_positive",
+                params={"value": v},
+            )
+    if nperseg is not None and int(nperseg) < 8:
+        raise OptionError(
+            "nperseg",
+            f"nperseg must be at least 8 samples, got {nperseg}",
+            code="not_positive",
+            params={"value": nperseg},
+        )
+    if band is not None:
+        try:
+            f1, f2 = (float(v) for v in band)
+        except (TypeError, ValueError):
+            raise OptionError(
+                "band", f"band must be two frequencies in Hz, got {band!r}", code="band_order"
+            ) from None
+        if not (math.isfinite(f1) and math.isfinite(f2)):
+            raise OptionError(
+                "band",
+                "band edges must be finite numbers",
+                code="not_finite",
+                params={"value": [f1, f2]},
+            )
+        if not 0.0 <= f1 < f2:
+            raise OptionError(
+                "band",
+                f"band [{f1:g}, {f2:g}] Hz: expected 0 ≤ f1 < f2",
+                code="band_order",
+                params={"value": [f1, f2]},
+            )
+        if f2 > fs / 2.0 + 1e-12:
+            raise OptionError(
+                "band",
+                f"band [{f1:g}, {f2:g}] Hz reaches above the Nyquist frequency "
+                f"{fs / 2:g} Hz of a record sampled at {fs:g} Hz",
+                code="band_above_nyquist",
+                params={"value": [f1, f2], "limit": fs / 2.0, "fs_hz": fs},
+            )
+    method = ESTIMATOR_ALIASES.get(method, method)
+    try:
+        if method == BLACKMAN_TUKEY:
+            win = window if window in LAG_WINDOWS else "parzen"
+            _bt_lag(n, fs, LAG_WINDOWS[win], win, max_lag_s, resolution_hz)
+        elif method == WELCH:
+            _welch_segment(n, fs, nperseg, resolution_hz)
+    except RecordTooShortError as exc:
+        option = (
+            "max_lag_s"
+            if max_lag_s is not None
+            else ("nperseg" if nperseg is not None else "resolution_hz")
+        )
+        code = "max_lag_too_long" if option == "max_lag_s" else "record_too_short"
+        raise OptionError(
+            option,
+            str(exc),
+            code=code,
+            params={
+                "value": max_lag_s if option == "max_lag_s" else None,
+                "limit": _BT_MAX_LAG_FRACTION * n / fs,
+                "duration_s": n / fs,
+            },
+        ) from exc
 
 
 def _check_band(band, fs, name):

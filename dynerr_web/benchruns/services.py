@@ -27,9 +27,9 @@ from analysis import program as aprogram
 from analysis import readers
 from analysis import response as aresponse
 from analysis.environment import environment_from_channels
-from analysis.errors import AnalysisError, LogFormatError, RecordTooShortError
+from analysis.errors import AnalysisError, LogFormatError, OptionError, RecordTooShortError
 from analysis.prepare import load_pair
-from analysis.spectral import ESTIMATORS, evaluate_pair
+from analysis.spectral import ESTIMATORS, check_options, evaluate_pair
 from dynerr_web.benches.models import Bench
 from dynerr_web.core import canonical, idempotency, roles
 from dynerr_web.core.audit import audit_context
@@ -267,6 +267,101 @@ def _clean_params(params: dict | None) -> dict:
     return params
 
 
+#: How far ahead of the server's clock a ``tested_at`` may be (a PC clock a little fast).
+TESTED_AT_SKEW = dt.timedelta(minutes=10)
+#: No run of this system can have been tested before this date.
+TESTED_AT_EARLIEST = dt.datetime(1980, 1, 1, tzinfo=dt.UTC)
+
+
+def clean_tested_at(tested_at: dt.datetime | None) -> dt.datetime:
+    """``tested_at`` made aware (now when None), or ``ValidationError`` on ``tested_at``:
+    ``tested_at_future`` beyond :data:`TESTED_AT_SKEW`, ``tested_at_too_early`` before
+    1980 (9999-12-31 and 0001-01-01 are typing slips, not test dates)."""
+    now = timezone.now()
+    tested_at = tested_at or now
+    if timezone.is_naive(tested_at):
+        try:
+            tested_at = timezone.make_aware(tested_at)
+        except (OverflowError, ValueError):
+            tested_at = tested_at.replace(tzinfo=dt.UTC)
+    if tested_at > now + TESTED_AT_SKEW:
+        raise ValidationError(
+            {
+                "tested_at": ValidationError(
+                    _("The test date %(d)s is in the future; give the date the run was made.")
+                    % {"d": tested_at.date().isoformat()},
+                    code="tested_at_future",
+                )
+            }
+        )
+    if tested_at < TESTED_AT_EARLIEST:
+        raise ValidationError(
+            {
+                "tested_at": ValidationError(
+                    _("The test date %(d)s is before 1980; give the date the run was made.")
+                    % {"d": tested_at.date().isoformat()},
+                    code="tested_at_too_early",
+                )
+            }
+        )
+    return tested_at
+
+
+def _option_text(err: OptionError) -> str:
+    """The user's words for an option the record cannot take (analysis' code and values)."""
+    p = err.params
+    name = {
+        "max_lag_s": _("The maximum lag"),
+        "band": _("The band of interest"),
+        "resolution_hz": _("The resolution"),
+        "nperseg": _("The segment length"),
+    }.get(err.option, err.option)
+    if err.code == "not_finite":
+        return _("%(name)s must be a finite number.") % {"name": name}
+    if err.code == "not_positive":
+        return _("%(name)s must be positive.") % {"name": name}
+    if err.code == "max_lag_too_long":
+        return _(
+            "The maximum lag of %(v)s s is longer than a fifth of the record "
+            "(%(limit)s s of %(t)s s); give at most %(limit)s s or leave it empty."
+        ) % {
+            "v": f"{p.get('value', 0):.4g}",
+            "limit": f"{p.get('limit', 0):.4g}",
+            "t": f"{p.get('duration_s', 0):.4g}",
+        }
+    if err.code == "band_above_nyquist":
+        return _(
+            "The band of interest reaches above %(limit)s Hz, the Nyquist frequency of a "
+            "record sampled at %(fs)s Hz."
+        ) % {"limit": f"{p.get('limit', 0):.4g}", "fs": f"{p.get('fs_hz', 0):.4g}"}
+    if err.code == "band_order":
+        return _("The band must satisfy 0 ≤ f1 < f2.")
+    if err.code == "record_too_short":
+        return _("The record is too short for this resolution: %(why)s") % {"why": str(err)}
+    return str(err)
+
+
+def check_run_options(pair, params: dict) -> None:
+    """Refuse, at upload, the analysis options the aligned `pair` cannot take — what the
+    worker would otherwise accept and then fail on (``analysis.spectral.check_options``):
+    ``ValidationError`` on ``max_lag_s`` (or ``params`` for the band, resolution and
+    segment) with the analysis' code."""
+    try:
+        check_options(
+            len(pair.t),
+            pair.fs,
+            method=params.get("estimator", "blackman-tukey"),
+            max_lag_s=params.get("max_lag_s"),
+            resolution_hz=params.get("resolution_hz"),
+            nperseg=params.get("nperseg"),
+            band=tuple(params["band"]) if params.get("band") else None,
+            window=params.get("window"),
+        )
+    except OptionError as err:
+        field = "max_lag_s" if err.option == "max_lag_s" else "params"
+        raise ValidationError({field: ValidationError(_option_text(err), code=err.code)}) from err
+
+
 def read_pair(
     log_path,
     bench_path,
@@ -442,9 +537,7 @@ def bench_run_create(
     params = _clean_params(params)
     env = _clean_environment(environment)
     key = idempotency.clean_key(idempotency_key)
-    tested_at = tested_at or timezone.now()
-    if timezone.is_naive(tested_at):
-        tested_at = timezone.make_aware(tested_at)
+    tested_at = clean_tested_at(tested_at)
 
     with Spool() as spool:
         sp_log = spool.add(log)
@@ -479,6 +572,7 @@ def bench_run_create(
             )
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): refusal_error(err)}) from err
+        check_run_options(pair, params)
         refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
         if refusal is not None:
             raise ValidationError(
@@ -639,6 +733,15 @@ def bench_run_check(
                 "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0,
             }
         )
+        try:
+            check_run_options(pair, params)
+        except ValidationError as err:
+            for field, errors in err.error_dict.items():
+                for e in errors:
+                    out["refusals"].append(
+                        {"code": e.code, "field": field, "text": " ".join(e.messages)}
+                    )
+            out["ok"] = False
         if profile is not None:
             refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
             if refusal is not None:
@@ -1174,7 +1277,7 @@ def deterministic_series_create(
     if heading is None:
         heading = device.device_model.device_type.is_heading
     key = idempotency.clean_key(idempotency_key)
-    tested_at = tested_at or timezone.now()
+    tested_at = clean_tested_at(tested_at)
     with Spool() as spool:
         spooled: list[Spooled] = []
         for f in files:

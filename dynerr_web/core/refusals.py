@@ -11,7 +11,7 @@ Covered codes: ``not_a_number``, ``time_not_a_number``, ``time_backwards``,
 ``binary_nul``, ``binary_control``, ``no_data_rows``, ``header_is_numbers``, ``field_count``,
 ``no_time_column``, ``unknown_column``, ``no_value_column``, ``missing_channels``,
 ``no_overlap``, ``overlap_too_short``, ``split_too_short``, ``too_few_samples``,
-``record_too_short``, ``heading_step``, ``heading_error_jump``.
+``record_too_short``, ``heading_step``, ``heading_error_jump``, ``constant_signal``.
 """
 
 from __future__ import annotations
@@ -266,6 +266,14 @@ def _heading_error_jump(p: dict) -> str:
     ) % {"what": what}
 
 
+def _constant_signal(p: dict) -> str:
+    return _(
+        "the channel «%(ch)s» does not vary over the record (every sample is %(v)s %(unit)s): "
+        "no motion to test, or a frozen output; expected a record of the bench moving, with "
+        "both signals varying"
+    ) % {"ch": p.get("channel", ""), "v": _n(p.get("value"), 6), "unit": p.get("unit", "")}
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
     "not_a_number": _not_a_number,
     "time_not_a_number": _time_not_a_number,
@@ -292,6 +300,7 @@ _WORDING: dict[str, Callable[[dict], str]] = {
     "record_too_short": _record_too_short,
     "heading_step": _heading_step,
     "heading_error_jump": _heading_error_jump,
+    "constant_signal": _constant_signal,
 }
 
 #: The refusal codes worded here.
