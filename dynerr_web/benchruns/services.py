@@ -362,6 +362,19 @@ def check_run_options(pair, params: dict) -> None:
         raise ValidationError({field: ValidationError(_option_text(err), code=err.code)}) from err
 
 
+def _option_refusals(pair, params: dict) -> list[dict]:
+    """:func:`check_run_options` as the upload check's refusals (``code``, ``field``, ``text``)."""
+    try:
+        check_run_options(pair, params)
+    except ValidationError as err:
+        return [
+            {"code": e.code, "field": field, "text": " ".join(e.messages)}
+            for field, errors in err.error_dict.items()
+            for e in errors
+        ]
+    return []
+
+
 def read_pair(
     log_path,
     bench_path,
@@ -733,14 +746,9 @@ def bench_run_check(
                 "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0,
             }
         )
-        try:
-            check_run_options(pair, params)
-        except ValidationError as err:
-            for field, errors in err.error_dict.items():
-                for e in errors:
-                    out["refusals"].append(
-                        {"code": e.code, "field": field, "text": " ".join(e.messages)}
-                    )
+        option_refusals = _option_refusals(pair, params)
+        if option_refusals:
+            out["refusals"] += option_refusals
             out["ok"] = False
         if profile is not None:
             refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
