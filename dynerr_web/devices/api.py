@@ -226,5 +226,8 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
     )
     @action(detail=True, methods=["get"], url_path="devices")
     def devices(self, request, pk=None):
+        """A page of the customer's devices (``count``, ``next``, ``previous``, ``results``),
+        as every list of the API and as the schema declares."""
         rows = selectors.customer_devices(customer=self.get_object(), today=timezone.localdate())
-        return Response(CustomerDeviceSerializer(rows, many=True).data)
+        page = self.paginate_queryset(rows)
+        return self.get_paginated_response(CustomerDeviceSerializer(page, many=True).data)

@@ -272,7 +272,16 @@ def sea_trial_derive_profile(
         When the reference log has no usable channel for the trial's axis.
     """
     reference = SeaTrialReference.objects.prefetch_related("raw_files").get(pk=reference.pk)
-    _, ref_raw = _files(reference)
+    try:
+        _device_raw, ref_raw = _files(reference)
+    except AnalysisError as err:
+        # A trial without both of its logs (made outside the upload service) is refused with a
+        # code, not a 500.
+        raise ValidationError(
+            _("Sea trial %(pk)s lacks its device or reference log; upload the trial again.")
+            % {"pk": reference.pk},
+            code="sea_trial_incomplete",
+        ) from err
     try:
         with raw_file_local_path(ref_raw) as path:
             x, fs, channel = record_angle(path, axis=reference.axis)
