@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import datetime as dt
 import io
+from collections.abc import Generator
 from dataclasses import dataclass, field
 
 from django.core.exceptions import ValidationError
@@ -76,7 +77,8 @@ class ImportRow:
         )
 
 
-def _cells_csv(data: bytes) -> list[list[str]]:
+def _cells_csv(data: bytes) -> Generator[list[str], None, None]:
+    """The CSV's rows, one at a time (the caller stops at the row limit)."""
     for enc in ("utf-8-sig", "cp1251"):
         try:
             text = data.decode(enc)
@@ -92,11 +94,59 @@ def _cells_csv(data: bytes) -> list[list[str]]:
         dialect = csv.Sniffer().sniff(sample, delimiters=",;\t")
     except csv.Error:
         dialect = csv.excel
-    return list(csv.reader(io.StringIO(text), dialect))
+    yield from csv.reader(io.StringIO(text), dialect)
 
 
-def _cells_xlsx(data: bytes) -> list[list[str]]:
+_NS_MAIN = "{http://schemas.openxmlformats.org/spreadsheetml/2006/main}"
+_NS_REL = "{http://schemas.openxmlformats.org/officeDocument/2006/relationships}"
+
+
+def _xlsx_rows_beyond(data: bytes, limit: int) -> bool:
+    """Whether the workbook's first sheet has more than `limit` rows holding a value, read by
+    streaming its XML and stopping at the limit — before openpyxl, which reads the whole
+    shared-strings table when it opens a workbook (a 300 000-row sheet: most of the 27 s)."""
+    import posixpath
+    import zipfile
+    from xml.etree import ElementTree as ET
+
+    # The stdlib parser, as openpyxl's own without defusedxml: expat ≥ 2.4 refuses entity
+    # expansion bombs and ElementTree resolves no external entity.
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
+            book = ET.fromstring(z.read("xl/workbook.xml"))  # noqa: S314
+            first = book.find(f"{_NS_MAIN}sheets/{_NS_MAIN}sheet")
+            rels = ET.fromstring(z.read("xl/_rels/workbook.xml.rels"))  # noqa: S314
+            rid = first.get(f"{_NS_REL}id") if first is not None else None
+            target = next(
+                (r.get("Target") for r in rels if r.get("Id") == rid), "worksheets/sheet1.xml"
+            )
+            path = target.lstrip("/") if target.startswith("/") else posixpath.join("xl", target)
+            n = 0
+            with z.open(path) as fh:
+                for _event, el in ET.iterparse(fh):  # noqa: S314
+                    if el.tag == f"{_NS_MAIN}row":
+                        if any(
+                            c.find(f"{_NS_MAIN}v") is not None
+                            or c.find(f"{_NS_MAIN}is") is not None
+                            for c in el
+                        ):
+                            n += 1
+                            if n > limit:
+                                return True
+                        el.clear()
+    except (KeyError, OSError, ValueError, zipfile.BadZipFile, ET.ParseError):
+        return False  # not a workbook we can pre-read: openpyxl words the refusal
+    return False
+
+
+def _cells_xlsx(data: bytes) -> Generator[list[str], None, None]:
+    """The first sheet's rows, one at a time: openpyxl's read-only mode parses the sheet's
+    XML as it is iterated, so stopping at the row limit does not read the rest; a sheet
+    longer than the limit is refused before openpyxl opens it (:func:`_xlsx_rows_beyond`)."""
     import openpyxl
+
+    if _xlsx_rows_beyond(data, MAX_ROWS + 1):  # + 1: the header row
+        raise _too_many()
 
     try:
         book = openpyxl.load_workbook(io.BytesIO(data), read_only=True, data_only=True)
@@ -105,24 +155,31 @@ def _cells_xlsx(data: bytes) -> list[list[str]]:
             _("The file is not a readable XLSX workbook (%(err)s).") % {"err": type(err).__name__},
             code="import_not_xlsx",
         ) from err
-    sheet = book.worksheets[0]
-    rows = []
-    for values in sheet.iter_rows(values_only=True):
-        cells = []
-        for v in values:
-            if v is None:
-                cells.append("")
-            elif isinstance(v, dt.datetime):
-                cells.append(v.date().isoformat())
-            elif isinstance(v, dt.date):
-                cells.append(v.isoformat())
-            elif isinstance(v, float) and v.is_integer():
-                cells.append(str(int(v)))  # a serial typed as a number: 1042.0 → "1042"
-            else:
-                cells.append(str(v))
-        rows.append(cells)
-    book.close()
-    return rows
+    try:
+        for values in book.worksheets[0].iter_rows(values_only=True):
+            yield [_xlsx_text(v) for v in values]
+    finally:
+        book.close()
+
+
+def _xlsx_text(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, dt.datetime):
+        return v.date().isoformat()
+    if isinstance(v, dt.date):
+        return v.isoformat()
+    if isinstance(v, float) and v.is_integer():
+        return str(int(v))  # a serial typed as a number: 1042.0 → "1042"
+    return str(v)
+
+
+def _too_many() -> ValidationError:
+    return ValidationError(
+        _("The file has more than %(max)d rows; at most %(max)d are imported at once.")
+        % {"max": MAX_ROWS},
+        code="import_too_many",
+    )
 
 
 def read_rows(data: bytes, *, name: str) -> list[ImportRow]:
@@ -136,19 +193,30 @@ def read_rows(data: bytes, *, name: str) -> list[ImportRow]:
     """
     is_xlsx = name.lower().endswith((".xlsx", ".xlsm")) or data[:2] == b"PK"
     cells = _cells_xlsx(data) if is_xlsx else _cells_csv(data)
-    numbered = [
+    # Streamed: the rows are read one at a time and reading stops at the row limit, so a
+    # 300 000-row file costs what MAX_ROWS rows cost.
+    numbered = (
         (i, [c.strip() for c in row])
         for i, row in enumerate(cells, start=1)
         if any(c.strip() for c in row)
-    ]
-    if not numbered:
+    )
+    first = next(numbered, None)
+    if first is None:
         raise ValidationError(_("The file has no rows."), code="import_empty")
-    first_line, header = numbered[0]
+    first_line, header = first
     columns: dict[str, int] = {}
     for idx, text in enumerate(header):
         for key, names in _HEADERS.items():
             if text.lower() in names and key not in columns:
                 columns[key] = idx
+    no_header = ValidationError(
+        _(
+            "Line %(line)d: no header naming the columns (expected “serial”, and "
+            "optionally “firmware” and “received_on”; found %(found)s)."
+        )
+        % {"line": first_line, "found": ", ".join(h for h in header if h) or "—"},
+        code="import_no_serial_column",
+    )
     if columns:
         if "serial" not in columns:
             raise ValidationError(
@@ -159,25 +227,22 @@ def read_rows(data: bytes, *, name: str) -> list[ImportRow]:
                 % {"line": first_line, "found": ", ".join(h for h in header if h) or "—"},
                 code="import_no_serial_column",
             )
-        body = numbered[1:]
-    elif max(len(r) for _i, r in numbered) == 1:
+        body: list[tuple[int, list[str]]] = []
+        headerless = False
+    elif len(header) == 1:
         columns = {"serial": 0}  # one column of serials, no header
-        body = numbered
+        body = [first]
+        headerless = True
     else:
-        raise ValidationError(
-            _(
-                "Line %(line)d: no header naming the columns (expected “serial”, and "
-                "optionally “firmware” and “received_on”; found %(found)s)."
-            )
-            % {"line": first_line, "found": ", ".join(h for h in header if h) or "—"},
-            code="import_no_serial_column",
-        )
-    if len(body) > MAX_ROWS:
-        raise ValidationError(
-            _("The file has %(n)d rows; at most %(max)d are imported at once.")
-            % {"n": len(body), "max": MAX_ROWS},
-            code="import_too_many",
-        )
+        raise no_header
+    for line, row in numbered:
+        if headerless and len(row) > 1:  # a wider row: not one column of serials after all
+            cells.close()
+            raise no_header
+        body.append((line, row))
+        if len(body) > MAX_ROWS:
+            cells.close()  # stop reading (closes the workbook)
+            raise _too_many()
 
     def cell(row, key):
         i = columns.get(key)
