@@ -11,7 +11,8 @@ Covered codes: ``not_a_number``, ``time_not_a_number``, ``time_backwards``,
 ``binary_nul``, ``binary_control``, ``no_data_rows``, ``header_is_numbers``, ``field_count``,
 ``no_time_column``, ``unknown_column``, ``no_value_column``, ``missing_channels``,
 ``no_overlap``, ``overlap_too_short``, ``split_too_short``, ``too_few_samples``,
-``record_too_short``, ``heading_step``, ``heading_error_jump``, ``ambiguous_column``.
+``record_too_short``, ``heading_step``, ``heading_error_jump``, ``ambiguous_column``,
+``constant_signal``.
 
 The readers' English texts name the command-line/API options (``reference_col=``,
 ``on_gap='split'``…), which the API keeps. The browser's upload form offers controls instead:
@@ -295,6 +296,14 @@ def _ambiguous_column(p: dict) -> str:
     }
 
 
+def _constant_signal(p: dict) -> str:
+    return _(
+        "the channel «%(ch)s» does not vary over the record (every sample is %(v)s %(unit)s): "
+        "no motion to test, or a frozen output; expected a record of the bench moving, with "
+        "both signals varying"
+    ) % {"ch": p.get("channel", ""), "v": _n(p.get("value"), 6), "unit": p.get("unit", "")}
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
     "ambiguous_column": _ambiguous_column,
     "not_a_number": _not_a_number,
@@ -322,6 +331,7 @@ _WORDING: dict[str, Callable[[dict], str]] = {
     "record_too_short": _record_too_short,
     "heading_step": _heading_step,
     "heading_error_jump": _heading_error_jump,
+    "constant_signal": _constant_signal,
 }
 
 #: The refusal codes worded here.

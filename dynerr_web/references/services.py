@@ -344,7 +344,16 @@ def sea_trial_derive_profile(
     reference = SeaTrialReference.objects.prefetch_related("file_links__raw_file").get(
         pk=reference.pk
     )
-    _, ref_link = _file_links(reference)
+    try:
+        _, ref_link = _file_links(reference)
+    except AnalysisError as err:
+        # A trial without both of its logs (made outside the upload service) is refused with a
+        # code, not a 500.
+        raise ValidationError(
+            _("Sea trial %(pk)s lacks its device or reference log; upload the trial again.")
+            % {"pk": reference.pk},
+            code="sea_trial_incomplete",
+        ) from err
     ref_raw = ref_link.raw_file
     try:
         with raw_file_local_path(ref_raw, name=ref_link.name) as path:
