@@ -522,6 +522,24 @@ class _DofEngine:
         w = lag_window("parzen", m)
         return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
+    def mean_variance(self, m):
+        """``(Var(ē), ν)``: the long-run variance of the error over N, and its degrees of freedom.
+
+        ``Var(ē) = Σ_k (1 − |k|/N)·R(k)/N ≈ Ŝ(0)/N`` with ``Ŝ(0) = Σ_{|k|≤m} w_k R̂(k)`` (Parzen
+        lag window to ``m``, the spectral density at 0 Hz times fs, non-negative). The centred
+        record's ``E R̂(k) ≈ (1 − |k|/N)·(R(k) − Var(ē))`` biases ``Ŝ(0)`` low by
+        ``W·Var(ē)`` with ``W = Σ_{|k|≤m} w_k (1 − |k|/N)``: ``Ŝ(0)/(1 − W/N)`` removes it. ν of a
+        lag-window estimate at 0 Hz is ``N/(m·∫w²)`` (half that of another frequency;
+        ``∫w² = 0.539`` for Parzen; Priestley, Spectral Analysis and Time Series, 6.2.4).
+        """
+        r = self._acf(None, None, None)[0] / self.n
+        m = int(min(max(m, 2), self.m_max))
+        w = lag_window("parzen", m)
+        s0 = float(r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1]))
+        big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
+        s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
+        return s0 / self.n, self.n / (0.539 * m)
+
 
 def _weights_acf(a, m, q):
     """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample.

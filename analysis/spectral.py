@@ -49,6 +49,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.stats
 
 from analysis._engine import (
     _BAND_WIDEN_CELLS,
@@ -79,7 +80,7 @@ from analysis.estimators import (
     WELCH,
     method_name,
 )
-from analysis.findings import spectral_findings
+from analysis.findings import _SLOW_SHARE, spectral_findings
 from analysis.response import FrequencyResponse
 
 __all__ = [
@@ -299,6 +300,9 @@ class Evaluation:
     latency_compensated: bool | None = None
     sources: tuple[str, ...] = ()
     dof_sigma_method: str = "correlation"
+    mean_u: float = math.nan
+    mean_dof: float = math.nan
+    mean_ci95: tuple[float, float] = (math.nan, math.nan)
 
     def to_dict(self, arrays: bool = False) -> dict:
         """JSON-safe plain Python: what the CLI prints and the web app stores.
@@ -329,6 +333,9 @@ class Evaluation:
             "dof": _num(self.dof),
             "dof_sigma": _num(self.dof_sigma),
             "dof_sigma_method": self.dof_sigma_method,
+            "mean_u_deg": _num(self.mean_u),
+            "mean_dof": _num(self.mean_dof),
+            "mean_ci95_deg": [_num(self.mean_ci95[0]), _num(self.mean_ci95[1])],
             "max_lag_s": None if self.max_lag_s is None else float(self.max_lag_s),
             "nperseg": None if self.nperseg is None else int(self.nperseg),
             "resolution_hz": float(self.resolution_hz),
@@ -525,7 +532,7 @@ def motion_band_from_psd(
 # evaluate
 
 
-def evaluate(
+def evaluate(  # noqa: PLR0915 (one pass over the spectra: σ, ν, bands, mean, findings)
     x,
     y,
     fs: float,
@@ -704,6 +711,8 @@ def evaluate(
         dof_method += "+time-domain"
         interval["widened_to_time"] = True
 
+    mean_iv, mean_findings = _mean_interval(e_mean, dofs, dof_lag, dof_closed)
+
     bands = {
         "drift": _band_share("drift", sp.f, sp.G_e, 0.0, mb[0], variance, dofs, fs),
         "motion": _band_share("motion", sp.f, sp.G_e, mb[0], mb[1], variance, dofs, fs),
@@ -715,24 +724,27 @@ def evaluate(
         user_band = _band_share("band", sp.f, sp.G_e, b1, b2, variance, dofs, fs)
 
     response = FrequencyResponse.from_spectra(sp)
-    findings = spectral_findings(
-        sigma=sigma,
-        sigma_time=sigma_time,
-        mean=e_mean,
-        bands=bands,
-        user_band=user_band,
-        f=sp.f,
-        G=sp.G_e,
-        variance=variance,
-        resolution_hz=sp.resolution_hz,
-        method=sp.method,
-        duration=duration,
-        dof_sigma=dof_sigma,
-        interval=interval,
-        motion_band_given=mb_given,
-        motion_band=mb,
-        ci=ci,
-    )
+    findings = [
+        *spectral_findings(
+            sigma=sigma,
+            sigma_time=sigma_time,
+            mean=e_mean,
+            bands=bands,
+            user_band=user_band,
+            f=sp.f,
+            G=sp.G_e,
+            variance=variance,
+            resolution_hz=sp.resolution_hz,
+            method=sp.method,
+            duration=duration,
+            dof_sigma=dof_sigma,
+            interval=interval,
+            motion_band_given=mb_given,
+            motion_band=mb,
+            ci=ci,
+        ),
+        *mean_findings,
+    ]
     params = {
         "method": sp.method,
         "window": sp.window,
@@ -757,6 +769,7 @@ def evaluate(
         dof=sp.dof,
         dof_sigma=dof_sigma,
         dof_sigma_method=dof_method,
+        **mean_iv,
         method=sp.method,
         window=sp.window,
         max_lag_s=None if sp.max_lag is None else sp.max_lag / fs,
@@ -777,6 +790,49 @@ def evaluate(
         params=params,
         notes=tuple(notes) + tuple(sp.notes),
     )
+
+
+#: The mean's long-run variance is summed to this many times the window of ν (Parzen).
+_MEAN_WINDOW = 2
+#: A drift the record does not resolve: the mean's standard uncertainty is multiplied by this.
+_MEAN_WIDEN = 2.0
+
+
+def _mean_interval(e_mean, dofs, dof_lag, closed):
+    """``({mean_u, mean_dof, mean_ci95}, findings)``: the mean error's interval.
+
+    ``u_μ² = Var(ē)`` from the error's long-run variance (its spectral density at 0 Hz),
+    ``R̂_ε`` summed with a Parzen window to ``_MEAN_WINDOW`` times the automatic window of ν
+    (:meth:`_DofEngine.mean_variance`); the interval is ``ē ± t_{0.975,ν_μ}·u_μ``. When more
+    than ``_SLOW_SHARE`` of the variance is at periods longer than half the record, or ν's
+    window does not close, the record cannot resolve the drift that moves its mean: ``u_μ``
+    is widened by ``_MEAN_WIDEN`` and the ``mean_interval_widened`` finding says so.
+    """
+    var, nu = dofs.mean_variance(_MEAN_WINDOW * max(dof_lag, 1))
+    if not (var > 0 and math.isfinite(var)):  # a constant error: no interval to state
+        return {"mean_u": math.nan, "mean_dof": math.nan, "mean_ci95": (math.nan, math.nan)}, ()
+    u = math.sqrt(var)
+    slow = dofs.slow_share(_SLOW_CYCLES)
+    findings = []
+    if slow >= _SLOW_SHARE or not closed:
+        u *= _MEAN_WIDEN
+        findings.append(
+            {
+                "code": "mean_interval_widened",
+                "text": (
+                    f"{100.0 * slow:.0f} % of the error variance is at periods longer than half "
+                    f"the record: the record does not resolve the drift that moves its mean, so "
+                    f"the mean's uncertainty is widened {_MEAN_WIDEN:g}× (u = {u:.3g}°); a longer "
+                    f"record states it better."
+                ),
+                "slow_share_pct": 100.0 * slow,
+                "mean_u_deg": u,
+                "factor": _MEAN_WIDEN,
+            }
+        )
+    t = float(scipy.stats.t.ppf(0.975, max(nu, 0.5)))
+    iv = {"mean_u": u, "mean_dof": float(nu), "mean_ci95": (e_mean - t * u, e_mean + t * u)}
+    return iv, tuple(findings)
 
 
 def evaluate_pair(pair, **kw) -> Evaluation:

@@ -6,43 +6,33 @@ on ``|mean|`` and on σ in a frequency band. The analysis gives σ with a 95 % c
 interval ``[σ_lo, σ_hi]`` and the degrees of freedom ``ν`` of the variance estimate
 (``analysis.spectral.evaluate``: ``σ_lo = σ·√(ν/χ²_{0.975,ν})``, ``σ_hi = σ·√(ν/χ²_{0.025,ν})``).
 
+Computation
+    The verdicts, acceptance limits and risks are computed by :mod:`analysis.conformity`
+    (pure numpy/scipy; its docstring has the formulas C1–C4): the state of knowledge of σ is
+    the chi-square sampling distribution of σ̂ (``σ̂²·ν/σ² ~ χ²_ν``, scaled to reproduce the
+    result's stated 95 % interval) combined, when the result carries an uncertainty budget,
+    with the budget's type B rows by a fixed-seed Monte Carlo in the variance (the budget's
+    own model U1), not a symmetric ``σ̂ ± t·u_c``. The mean, when the result states its
+    long-run standard uncertainty, is ``μ ~ μ̂ + u_μ·t_ν``; older results without it decide
+    ``|mean|`` by simple acceptance, and the certificate says so.
+
 Expanded uncertainty
-    ``U = σ_hi − σ`` (the upper side of the 95 % interval), and ``U₋ = σ − σ_lo`` for the
-    rejection side of the non-binary rule. The interval is asymmetric (a variance estimate is
-    skewed), and for an upper limit only an understated σ can lead to a false acceptance, so
-    the guard band is the distance from σ to the interval's upper end. It is wider than the
-    half-width ``(σ_hi − σ_lo)/2``, so the rule errs on the safe side, and it makes the
-    specific false-accept risk at the acceptance limit exactly 2.5 % (see
-    :func:`false_accept_risk`).
+    ``U₊ = σ_hi − σ`` and ``U₋ = σ − σ_lo`` of the 95 % interval of the true value; the guard
+    band is ``w = L − A`` with ``A`` the acceptance limit.
 
 Rules (ILAC-G8:09/2019 §4.2; quantity ``q = k·σ``, all in deg)
     * simple acceptance (§4.2.1): pass when ``q ≤ L``; shared risk, up to 50 % at the limit;
-    * guarded acceptance (§4.2.2) with guard band ``w = k·U``: pass when ``q ≤ L − w``,
-      i.e. ``k·σ_hi ≤ L``; otherwise fail;
-    * non-binary (§4.2.3, figure 6): pass when ``k·σ_hi ≤ L``; conditional pass when
-      ``q ≤ L < k·σ_hi``; conditional fail when ``k·σ_lo ≤ L < q``; fail when ``L < k·σ_lo``.
+    * guarded acceptance (§4.2.2): pass when the specific false-accept risk
+      ``P(σ > L/k | data) ≤ 2.5 %``, i.e. ``q ≤ A``; otherwise fail;
+    * non-binary (§4.2.3, figure 6): pass as guarded; conditional pass when ``q ≤ L`` but the
+      risk exceeds 2.5 %; conditional fail when ``q > L`` and ``P(σ ≤ L/k) > 2.5 %``; fail
+      otherwise.
 
 False-accept risk
-    With a Jeffreys prior ``p(σ) ∝ 1/σ`` the posterior of ``ν·σ̂²/σ²`` is ``χ²_ν``, the same
-    distribution the analysis's interval is built from, so the probability that the true σ
-    exceeds the σ limit ``σ_L = L/k`` given the estimate ``σ̂`` is
-    ``P_FA = F_{χ²_ν}(ν·σ̂²/σ_L²)`` (JCGM 106:2012 §9.5, specific risk). At ``σ_hi = σ_L`` it
-    is 2.5 %. :func:`false_accept_risk_normal` is the large-ν normal approximation
-    ``σ ~ N(σ̂, σ̂/√(2ν))`` used as a cross-check.
-
-With an uncertainty budget
-    When the run's result carries an uncertainty budget (:mod:`analysis.uncertainty`: the
-    sampling term plus the bench reference's uncertainty, scale and timing errors and the
-    device's resolution, GUM / EA-4/02), the interval ``[σ_lo, σ_hi]`` above is the budget's
-    coverage interval ``σ̂ + s ± U`` (``U = k·u_c``, k from Student's t with ``ν_eff``, or from
-    the convolved distributions), so ``U₊ = σ_hi − σ̂`` is the budget's ``U`` moved by the
-    budget's mean shift ``s``; and the false-accept risk is ``P(σ > σ_L)`` with
-    ``σ ~ σ̂ + s + u_c·t_{ν_eff}`` (:func:`false_accept_risk_budget`, JCGM 106 §9.5 with the
-    GUM's t-distribution for the measurand, JCGM 100 G.6.2). Without a budget the chi-square
-    interval of the sampling term alone is used, and the certificate says so.
-
-The mean has no uncertainty in the analysis output, so ``|mean| ≤ limit`` is always decided by
-simple acceptance, and the certificate says so.
+    ``P(true value > limit | data)`` (JCGM 106:2012 §9.5.2, specific risk); summed over the
+    criteria for the device. :func:`false_accept_risk` is its closed form for σ alone,
+    ``F_{χ²_ν}(ν·σ̂²/σ_L²)`` (Jeffreys prior), :func:`false_accept_risk_normal` the large-ν
+    normal approximation.
 
 References
 ----------
@@ -61,6 +51,9 @@ from dataclasses import asdict, dataclass
 
 import scipy.stats
 
+from analysis import conformity
+from analysis.errors import AnalysisError
+
 __all__ = [
     "RULES",
     "VERDICTS",
@@ -71,7 +64,6 @@ __all__ = [
     "decide_limit",
     "decide_mean",
     "false_accept_risk",
-    "false_accept_risk_budget",
     "false_accept_risk_normal",
     "sigma_uncertainty",
 ]
@@ -117,8 +109,9 @@ class Criterion:
     dof : float or None
         Degrees of freedom the risk was computed with.
     uncertainty_basis : str
-        ``"chi-square"`` (the sampling interval of σ) or ``"budget"`` (the GUM budget's
-        interval and ``u_c``, ``ν_eff``).
+        ``"chi-square"`` (the sampling distribution of σ̂), ``"budget"`` (with the GUM
+        budget's type B rows), ``"long-run variance"`` (the mean) or ``"none"`` (no
+        uncertainty known: the bare comparison).
     """
 
     name: str
@@ -229,37 +222,6 @@ def false_accept_risk(sigma_hat: float, sigma_limit: float, dof: float) -> float
     return float(scipy.stats.chi2.cdf(dof * sigma_hat**2 / sigma_limit**2, dof))
 
 
-def false_accept_risk_budget(
-    centre: float, sigma_limit: float, u_c: float, dof_eff: float | None
-) -> float:
-    """``P(σ > σ_L)`` for ``σ ~ centre + u_c·t_ν`` (the budget's state of knowledge of σ).
-
-    Parameters
-    ----------
-    centre : float
-        ``σ̂ + s``: the estimate moved by the budget's mean shift, deg.
-    sigma_limit : float
-        σ limit ``σ_L = L/k``, deg (> 0).
-    u_c : float
-        Combined standard uncertainty, deg (> 0).
-    dof_eff : float or None
-        Welch–Satterthwaite ν_eff; None or ∞ gives the normal distribution.
-
-    Returns
-    -------
-    float
-        ``1 − F_t((σ_L − centre)/u_c; ν_eff)`` (JCGM 106:2012 §9.5; JCGM 100 G.6.2: the
-        t-distribution of ``(σ − centre)/u_c``).
-    """
-    _finite(centre=centre, sigma_limit=sigma_limit, u_c=u_c)
-    if sigma_limit <= 0 or u_c <= 0:
-        raise ValueError(f"σ limit = {sigma_limit:g} ° and u_c = {u_c:g} ° must be positive")
-    z = (sigma_limit - centre) / u_c
-    if dof_eff is None or not math.isfinite(dof_eff):
-        return float(scipy.stats.norm.sf(z))
-    return float(scipy.stats.t.sf(z, dof_eff))
-
-
 def false_accept_risk_normal(sigma_hat: float, sigma_limit: float, dof: float) -> float:
     """Normal approximation of :func:`false_accept_risk`.
 
@@ -285,7 +247,7 @@ def decide_limit(
     k: float = 1.0,
     budget: dict | None = None,
 ) -> Criterion:
-    """Decide ``k·σ ≤ L`` by one of the ILAC-G8 rules.
+    """Decide ``k·σ ≤ L`` by one of the ILAC-G8 rules (:func:`analysis.conformity.sigma_criterion`).
 
     Parameters
     ----------
@@ -293,109 +255,117 @@ def decide_limit(
         Criterion name (``"sigma"``, ``"band_sigma"``).
     rule : {"simple", "guarded", "non_binary"}
     sigma, ci_low, ci_high : float
-        σ and its 95 % interval, deg.
+        σ and its 95 % interval, deg (the chi-square interval the state of knowledge of σ
+        reproduces).
     dof : float or None
-        Degrees of freedom of the variance estimate; the risks are None without it.
+        Degrees of freedom of the variance estimate; without it the interval alone fixes ν.
     limit : float
         ``L``, deg (> 0).
     k : float
         The limit applies to ``k·σ`` (> 0).
     budget : dict, optional
-        The uncertainty budget of σ (``analysis.uncertainty.UncertaintyBudget.to_dict``):
-        its ``interval_deg`` replaces ``[ci_low, ci_high]`` (widened to contain σ) and the
-        risks use ``u_c_deg``, ``dof_eff`` and ``shift_deg``.
+        The uncertainty budget of σ (``analysis.uncertainty.UncertaintyBudget.to_dict``): its
+        type B rows join the sampling distribution (C2 of :mod:`analysis.conformity`).
 
     Returns
     -------
     Criterion
     """
-    basis = "chi-square"
-    if budget is not None:
-        lo, hi = budget["interval_deg"]
-        ci_low, ci_high = min(float(lo), sigma), max(float(hi), sigma)
-        basis = "budget"
     if rule not in RULES:
         raise ValueError(f"unknown decision rule {rule!r} (expected one of {', '.join(RULES)})")
     _finite(limit=limit, k=k)
     if limit <= 0 or k <= 0:
         raise ValueError(f"limit L = {limit:g} ° and k = {k:g} must be positive")
-    u_plus, u_minus = sigma_uncertainty(sigma, ci_low, ci_high)
-    q = k * sigma
-    if rule == "simple":
-        w = 0.0
-        reject_at = limit
-        verdict = "pass" if q <= limit else "fail"
-    elif rule == "guarded":
-        w = k * u_plus
-        reject_at = limit
-        verdict = "pass" if k * ci_high <= limit else "fail"
-    else:
-        w = k * u_plus
-        reject_at = limit + k * u_minus
-        if k * ci_high <= limit:
-            verdict = "pass"
-        elif q <= limit:
-            verdict = "conditional_pass"
-        elif k * ci_low <= limit:
-            verdict = "conditional_fail"
-        else:
-            verdict = "fail"
-    risk_fa = risk_fr = None
-    p_exceeds = None
-    if budget is not None:
-        dof = budget.get("dof_eff")
-        p_exceeds = false_accept_risk_budget(
-            sigma + float(budget.get("shift_deg") or 0.0), limit / k, float(budget["u_c_deg"]), dof
+    sigma_uncertainty(sigma, ci_low, ci_high)  # refuses an interval without σ
+    nu = dof if dof is not None and math.isfinite(dof) and dof > 0 else None
+    if nu is None and ci_low > 0 and ci_high > ci_low:
+        nu = 1e6  # the interval alone fixes ν (C1)
+    if not (sigma > 0 and nu is not None):  # no uncertainty to decide with: the bare comparison
+        return _bare(name, rule, k, sigma, limit, ci_low, ci_high)
+    try:
+        c = conformity.sigma_criterion(
+            name=name,
+            rule=rule,
+            k=k,
+            sigma=sigma,
+            dof=nu,
+            limit=limit,
+            ci=(ci_low, ci_high) if ci_high > ci_low else None,
+            budget=budget,
         )
-    elif dof is not None and math.isfinite(dof) and dof > 0 and sigma > 0:
-        p_exceeds = false_accept_risk(sigma, limit / k, dof)
-    if p_exceeds is not None:
-        if verdict in ("pass", "conditional_pass"):
-            risk_fa = p_exceeds
-        else:
-            risk_fr = 1.0 - p_exceeds
+    except AnalysisError as exc:
+        raise ValueError(str(exc)) from exc
+    return _from_analysis(c, "budget" if budget is not None else "chi-square")
+
+
+def decide_mean(
+    *,
+    mean: float,
+    limit: float,
+    rule: str = "simple",
+    u: float | None = None,
+    dof: float | None = None,
+) -> Criterion:
+    """``|mean| ≤ limit``: by `rule` with the mean's standard uncertainty `u` (long-run
+    variance, ν = `dof`), by simple acceptance without it (older results)."""
+    _finite(mean=mean, limit=limit)
+    if limit <= 0:
+        raise ValueError(f"|mean| limit = {limit:g} ° must be positive")
+    if u is None or not (math.isfinite(u) and u > 0):
+        return _bare("mean", "simple", 1.0, abs(mean), limit, None, None)
+    try:
+        c = conformity.mean_criterion(rule=rule, mean=mean, limit=limit, u=u, dof=dof)
+    except AnalysisError as exc:
+        raise ValueError(str(exc)) from exc
+    return _from_analysis(c, "long-run variance")
+
+
+def _from_analysis(c, basis: str) -> Criterion:
+    """:class:`analysis.conformity.Criterion` → this module's (verdicts with underscores)."""
+    lo, hi = c.interval
+    if c.name == "mean":  # μ̂ ± t·u: symmetric
+        u_plus = u_minus = (hi - lo) / 2.0
+    else:
+        u_plus, u_minus = max(hi - c.value, 0.0), max(c.value - lo, 0.0)
     return Criterion(
-        name=name,
-        rule=rule,
-        k=float(k),
-        value=float(sigma),
-        quantity=float(q),
-        limit=float(limit),
+        name=c.name,
+        rule=c.rule,
+        k=c.k,
+        value=c.value,
+        quantity=c.quantity,
+        limit=c.limit,
         u_plus=float(u_plus),
         u_minus=float(u_minus),
-        guard_band=float(w),
-        acceptance_limit=float(limit - w),
-        rejection_limit=float(reject_at),
-        verdict=verdict,
-        risk_false_accept=risk_fa,
-        risk_false_reject=risk_fr,
-        dof=None if dof is None else float(dof),
+        guard_band=float(max(c.limit - c.acceptance_limit, 0.0)),
+        acceptance_limit=c.acceptance_limit,
+        rejection_limit=c.rejection_limit,
+        verdict=c.verdict.replace(" ", "_"),
+        risk_false_accept=c.risk_false_accept,
+        risk_false_reject=c.risk_false_reject,
+        dof=c.dof,
         uncertainty_basis=basis,
     )
 
 
-def decide_mean(*, mean: float, limit: float) -> Criterion:
-    """``|mean| ≤ limit`` by simple acceptance (the analysis gives no uncertainty of the mean)."""
-    _finite(mean=mean, limit=limit)
-    if limit <= 0:
-        raise ValueError(f"|mean| limit = {limit:g} ° must be positive")
-    value = abs(mean)
+def _bare(name, rule, k, value, limit, lo, hi) -> Criterion:
+    q = k * value
     return Criterion(
-        name="mean",
-        rule="simple",
-        k=1.0,
+        name=name,
+        rule=rule,
+        k=float(k),
         value=float(value),
-        quantity=float(value),
+        quantity=float(q),
         limit=float(limit),
-        u_plus=None,
-        u_minus=None,
+        u_plus=None if hi is None else float(hi - value),
+        u_minus=None if lo is None else float(value - lo),
         guard_band=0.0,
         acceptance_limit=float(limit),
         rejection_limit=float(limit),
-        verdict="pass" if value <= limit else "fail",
+        verdict="pass" if q <= limit else "fail",
         risk_false_accept=None,
         risk_false_reject=None,
         dof=None,
+        uncertainty_basis="none",
     )
 
 
@@ -426,6 +396,8 @@ def decide(
     band: dict | None = None,
     band_sigma_limit: float | None = None,
     budget: dict | None = None,
+    mean_u: float | None = None,
+    mean_dof: float | None = None,
 ) -> Decision:
     """Statement of conformity for one result against one tolerance.
 
@@ -448,6 +420,9 @@ def decide(
     budget : dict, optional
         The uncertainty budget of σ (:func:`decide_limit`); it applies to σ only, the band σ
         keeps its chi-square interval.
+    mean_u, mean_dof : float, optional
+        The mean's standard uncertainty (deg) and ν (the result's ``mean_u_deg``,
+        ``mean_dof``): the rule applies to ``|mean|`` with them, simple acceptance without.
 
     Returns
     -------
@@ -485,7 +460,7 @@ def decide(
     if mean_limit is not None:
         if mean is None:
             raise ValueError("a |mean| limit needs the mean error")
-        criteria.append(decide_mean(mean=mean, limit=mean_limit))
+        criteria.append(decide_mean(mean=mean, limit=mean_limit, rule=rule, u=mean_u, dof=mean_dof))
     return combine(rule, criteria)
 
 

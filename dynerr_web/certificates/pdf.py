@@ -986,13 +986,13 @@ def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
 def _risk_text(budget: dict | None, risk) -> str:
     if budget is not None:
         return escape(
-            "P(σ > L/k) при σ ~ σ̂ + s + u_c·t(ν_eff) / with σ ~ σ̂ + s + "
-            "u_c·t(ν_eff); сумма по принятым критериям / summed over the "
-            "accepted criteria: " + _pct(risk)
+            "P(σ > L/k | σ̂) при σ̂²·ν/σ² ~ χ²(ν) вместе со строками типа B бюджета "
+            "(Монте-Карло) / with σ̂²·ν/σ² ~ χ²(ν) combined with the budget's type B rows "
+            "(Monte Carlo); сумма по критериям / summed over the criteria: " + _pct(risk)
         )
     return escape(
-        "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
-        "критериям / summed over the accepted criteria: " + _pct(risk)
+        "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по "
+        "критериям / summed over the criteria: " + _pct(risk)
     )
 
 
@@ -1036,7 +1036,18 @@ def _criteria(doc: _Doc, decision: dict) -> None:
         [_criterion_row(c, decision["rule"]) for c in decision["criteria"]],
         widths=[28 * mm, 20 * mm, 15 * mm, 22 * mm, 15 * mm, 24 * mm, 30 * mm, 20 * mm],
     )
-    if any(c["name"] == "mean" for c in decision["criteria"]):
+    if any(
+        c["name"] == "mean" and c.get("uncertainty_basis") == "long-run variance"
+        for c in decision["criteria"]
+    ):
+        doc.p(
+            "|mean| решается по тому же правилу с неопределённостью среднего из долговременной "
+            "дисперсии погрешности (её спектральной плотности на 0 Гц) / |mean| is decided by "
+            "the same rule with the mean's uncertainty from the error's long-run variance (its "
+            "spectral density at 0 Hz).",
+            doc.small,
+        )
+    elif any(c["name"] == "mean" for c in decision["criteria"]):
         doc.p(
             "|mean| сравнивается по правилу простого принятия: анализ не даёт его "
             "неопределённости / |mean| is decided by simple acceptance: the analysis gives no "

@@ -545,6 +545,8 @@ def _decide(tolerance: Tolerance, result: AnalysisResult, figures: dict) -> dict
         sigma_limit=tolerance.sigma_limit_deg,
         mean=result.mean_deg,
         mean_limit=tolerance.mean_limit_deg,
+        mean_u=s.get("mean_u_deg"),
+        mean_dof=s.get("mean_dof"),
         band=figures["result"]["band"] if tolerance.band_sigma_limit_deg is not None else None,
         band_sigma_limit=tolerance.band_sigma_limit_deg,
     ).to_dict()

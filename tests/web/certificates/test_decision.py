@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from scipy.stats import chi2
 
 from dynerr_web.certificates import decision as d
 
@@ -70,13 +71,16 @@ def test_each_rule_gives_the_verdict_of_ilac_g8(sigma, lo, hi, simple, guarded, 
     assert got == {"simple": simple, "guarded": guarded, "non_binary": non_binary}
 
 
-def test_the_guard_band_and_acceptance_limit_are_k_times_u():
+def test_the_acceptance_limit_is_where_the_intervals_upper_end_reaches_the_limit():
     c = d.decide_limit(
         name="sigma", rule="guarded", sigma=0.5, ci_low=0.4, ci_high=0.7, dof=20, limit=1.5, k=2.0
     )
-    # w = k·(σ_hi − σ) = 2·0.2 = 0.4; acceptance limit 1.5 − 0.4 = 1.1; 2σ = 1.0 ≤ 1.1.
-    assert c.guard_band == pytest.approx(0.4, abs=1e-12)
-    assert c.acceptance_limit == pytest.approx(1.1, abs=1e-12)
+    # [0.4, 0.7] is narrower than the χ²₂₀ interval of 0.5, so ν = 20 states σ: a measured
+    # k·σ̂ = A has k·σ_hi = A·√(ν/χ²_{0.025,ν}), which reaches L = 1.5 at A = L·√(χ²_{0.025,ν}/ν)
+    # (not L − k·U: a σ̂ there would have its σ_hi above L/k).
+    a = 1.5 * math.sqrt(chi2.ppf(0.025, 20) / 20)
+    assert c.acceptance_limit == pytest.approx(a, rel=1e-9)
+    assert c.guard_band == pytest.approx(1.5 - a, rel=1e-9)
     assert c.quantity == pytest.approx(1.0, abs=1e-12)
     nb = d.decide_limit(
         name="sigma",
@@ -88,8 +92,8 @@ def test_the_guard_band_and_acceptance_limit_are_k_times_u():
         limit=1.5,
         k=2.0,
     )
-    # Rejection limit L + k·(σ − σ_lo) = 1.5 + 0.2 = 1.7.
-    assert nb.rejection_limit == pytest.approx(1.7, abs=1e-12)
+    # Rejection limit: where k·σ_lo reaches L.
+    assert nb.rejection_limit == pytest.approx(1.5 * math.sqrt(chi2.ppf(0.975, 20) / 20), rel=1e-9)
 
 
 def test_an_accepted_criterion_states_its_false_accept_risk_and_a_rejected_one_the_other():
@@ -113,20 +117,25 @@ def test_the_overall_verdict_is_the_worst_and_the_risks_add_up():
         rule="non_binary",
         k=1.0,
         sigma=0.5,
-        ci_low=0.45,
-        ci_high=0.56,
+        ci_low=0.5 * math.sqrt(4 / chi2.ppf(0.975, 4)),
+        ci_high=0.5 * math.sqrt(4 / chi2.ppf(0.025, 4)),  # 1.437
         dof=4,
-        sigma_limit=1.0,
+        sigma_limit=1.5,
         mean=0.15,
         mean_limit=0.2,
-        band={"sigma_deg": 0.3, "ci95_deg": [0.25, 0.42], "dof": 2},
+        band={
+            "sigma_deg": 0.3,
+            "ci95_deg": [0.3 * math.sqrt(2 / chi2.ppf(q, 2)) for q in (0.975, 0.025)],
+            "dof": 2,
+        },
         band_sigma_limit=0.4,
     )
     verdicts = {c.name: c.verdict for c in dec.criteria}
     assert verdicts == {"sigma": "pass", "band_sigma": "conditional_pass", "mean": "pass"}
     assert dec.verdict == "conditional_pass"
-    # Risks: σ: F₄(4·0.25) = 0.0902040104; band: F₂(2·0.09/0.16) = 1 − e^{−0.5625}.
-    expected = 0.0902040104 + (1.0 - math.exp(-0.5625))
+    # Risks: σ: F₄(4·0.25/2.25); band: F₂(2·0.09/0.16) = 1 − e^{−0.5625}; the mean has no
+    # uncertainty here (simple acceptance, no risk).
+    expected = _cdf4(1.0 / 2.25) + (1.0 - math.exp(-0.5625))
     assert dec.risk_false_accept == pytest.approx(expected, abs=1e-9)
 
 

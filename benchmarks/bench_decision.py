@@ -1,0 +1,205 @@
+"""Guarded acceptance against devices whose true σ (and mean) is known: is the stated risk true?
+
+Run: ``.venv/bin/python benchmarks/bench_decision.py [--records N] [--quick] [--seed S]``
+
+The simulation is not the budget's model: the device's error is a Gaussian process with a
+closed-form variance (``benchmarks/bench_coverage.py``'s AR processes, scaled to a true σ of
+``f·σ_L``), added to a bench roll of 8 random-phase sines; "bench errors" make the reference
+read ``x = (1 + κ)·θ(t + δ) + r`` with κ, δ rectangular and ``r`` white of variance
+rectangular on ``[0, u²]`` (the limits the budget is told). Each record is evaluated
+(:func:`analysis.spectral.evaluate`), budgeted (:func:`analysis.uncertainty.uncertainty_budget`
+with the stated limits, or none) and decided by :func:`analysis.conformity.decide_values` under
+the guarded rule (ILAC-G8 §4.2.2, α = 2.5 %) with ``σ_L = 0.5°`` (L = 1° on 2σ).
+
+Printed per case (binomial standard error beside each share):
+
+* ``pass@1.00/1.05/1.10``: share of devices passed whose true σ is 1.00, 1.05, 1.10 × σ_L
+  (target ≤ 2.5 % + 1 SE);
+* ``FR@0.8``: false-reject rate at 0.8 × σ_L (the power the record length gives);
+* ``stated`` / ``meas``: over a population with true σ uniform on [0.6, 1.2] × σ_L, the mean
+  stated risk of the accepted devices and the share of them whose true σ exceeds σ_L
+  (target: within a factor 2; ``—`` when fewer than 3 accepted devices are false);
+* mean (no bench errors): ``μcov`` the coverage of the mean's 95 % interval (target 95 ± 2 %
+  for white, narrow and 15 s drift), ``μpass@1.1`` the share passed with true |μ| = 1.1 × L_μ
+  (L_μ = 0.1°, true σ = 0.8·σ_L; target ≤ 2.5 %), ``μFR@0.8`` the false rejects at 0.8 × L_μ.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench_coverage import FS, Ar1, Ar2, Sum, White
+
+from analysis.conformity import decide_values
+from analysis.spectral import evaluate
+from analysis.uncertainty import ReferenceData, motion_statistics, uncertainty_budget
+
+SIGMA_L = 0.5
+MEAN_L = 0.1
+FACTORS = (0.8, 1.0, 1.05, 1.1)
+#: Unit-variance error processes.
+PROCESSES = {
+    "narrow": Ar2(0.1, 0.05, 1.0),
+    "broad": Sum(Ar1(0.3, math.sqrt(0.8)), White(math.sqrt(0.2))),
+    "narrow+15s": Sum(Ar2(0.1, 0.05, math.sqrt(0.7)), Ar1(15.0, math.sqrt(0.3))),
+    "narrow+120s": Sum(Ar2(0.1, 0.05, math.sqrt(0.7)), Ar1(120.0, math.sqrt(0.3))),
+}
+BENCH = ReferenceData(ref_uncertainty_deg=0.1, scale_error=0.01, timing_s=0.02)
+_F = np.linspace(0.06, 0.2, 8)
+
+
+def motion(n, rng, delta=0.0):
+    """Bench roll θ(t + δ): 8 random-phase sines in 0.06–0.2 Hz, 1.5° each."""
+    t = np.arange(n) / FS
+    ph = rng.uniform(0, 2 * np.pi, _F.size)
+    theta = 1.5 * np.sin(2 * np.pi * np.outer(t, _F) + ph).sum(axis=1)
+    shifted = 1.5 * np.sin(2 * np.pi * np.outer(t + delta, _F) + ph).sum(axis=1)
+    return theta, shifted
+
+
+def _share(k, n):
+    p = k / n if n else math.nan
+    return p, math.sqrt(p * (1 - p) / n) if n else math.nan
+
+
+def _decide(ev, scale, budget, mean_shift=0.0, mean_limit=None):
+    return decide_values(
+        rule="guarded",
+        k=1.0,
+        sigma=ev.sigma * scale,
+        dof=ev.dof_sigma,
+        sigma_ci=(ev.sigma_ci95[0] * scale, ev.sigma_ci95[1] * scale),
+        sigma_limit=SIGMA_L,
+        budget=budget,
+        mean=ev.mean * scale + mean_shift,
+        mean_u=ev.mean_u * scale,
+        mean_dof=ev.mean_dof,
+        mean_limit=mean_limit,
+    )
+
+
+def run_case(name, duration_s, method, bench, records, seed):
+    proc = PROCESSES[name]
+    n = int(duration_s * FS)
+    rng = np.random.default_rng(seed)
+    passed = dict.fromkeys(FACTORS, 0)
+    acc_risk, acc_false, acc_n = 0.0, 0, 0
+    mcov = mpass = mfr = 0
+    for _ in range(records):
+        e = proc.draw(n, rng)
+        f_pop = rng.uniform(0.6, 1.2)
+        if not bench:
+            theta, _ = motion(n, rng)
+            ev = evaluate(theta, theta + SIGMA_L * e, FS, method=method)
+            for f in FACTORS:
+                passed[f] += _decide(ev, f, None).verdict == "pass"
+            d = _decide(ev, f_pop, None)
+            # the mean: true μ, σ = 0.8·σ_L (ē of the record scales with σ)
+            s = 0.8
+            lo, hi = ev.mean_ci95
+            mcov += lo * s <= 0.0 <= hi * s
+            mpass += _decide(ev, s, None, 1.1 * MEAN_L, MEAN_L).criterion("mean").accepted
+            mfr += not _decide(ev, s, None, 0.8 * MEAN_L, MEAN_L).criterion("mean").accepted
+        else:
+            kappa = rng.uniform(-BENCH.scale_error, BENCH.scale_error)
+            delta = rng.uniform(-BENCH.timing_s, BENCH.timing_s)
+            sr = BENCH.u_ref_deg * math.sqrt(rng.uniform())
+            theta, shifted = motion(n, rng, delta)
+            x = (1 + kappa) * shifted + sr * rng.standard_normal(n)
+            for f in (*FACTORS, f_pop):
+                y = theta + f * SIGMA_L * e
+                ev = evaluate(x, y, FS, method=method)
+                b = uncertainty_budget(ev, reference=BENCH, motion=motion_statistics(x, y, FS))
+                d = _decide(ev, 1.0, b)
+                if f in passed and f != f_pop:
+                    passed[f] += d.verdict == "pass"
+        if d.verdict == "pass":
+            acc_n += 1
+            acc_risk += d.risk_false_accept
+            acc_false += f_pop > 1.0
+    out = {
+        "case": name,
+        "T": f"{duration_s / 60:.0f} min",
+        "method": "bt" if method == "blackman-tukey" else "welch",
+        "bench": "yes" if bench else "no",
+        "pass": {f: _share(passed[f], records) for f in FACTORS},
+        "stated": acc_risk / acc_n if acc_n else math.nan,
+        "meas": acc_false / acc_n if acc_n else math.nan,
+        "acc_false": acc_false,
+    }
+    if not bench:
+        out["mcov"] = _share(mcov, records)
+        out["mpass"] = _share(mpass, records)
+        out["mfr"] = _share(mfr, records)
+    return out
+
+
+def _fmt(p):
+    return f"{100 * p[0]:5.1f}±{100 * p[1]:3.1f}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--records", type=int, default=200, help="records per case (default 200)")
+    ap.add_argument("--quick", action="store_true", help="smoke run: 2 cases, 5 min, BT")
+    ap.add_argument("--seed", type=int, default=18018)
+    ap.add_argument("--cases", default=",".join(PROCESSES))
+    ap.add_argument("--durations", default="120,300,900", help="seconds, comma-separated")
+    ap.add_argument("--methods", default="blackman-tukey,welch")
+    ap.add_argument("--bench", default="no,yes", help="bench errors: no, yes or both")
+    args = ap.parse_args(argv)
+    if args.quick:
+        records, cases, durations = 40, ["narrow", "narrow+120s"], [300.0]
+        methods, benches = ["blackman-tukey"], [False, True]
+    else:
+        records, cases = args.records, args.cases.split(",")
+        durations = [float(v) for v in args.durations.split(",")]
+        methods = args.methods.split(",")
+        benches = [v == "yes" for v in args.bench.split(",")]
+    print(
+        f"{records} records per case, fs = {FS:g} Hz, guarded rule, σ_L = {SIGMA_L}°, "
+        f"L_μ = {MEAN_L}°; target pass ≤ 2.5 % (+1 SE) at ≥ 1.00 σ_L"
+    )
+    head = (
+        f"{'case':<12} {'T':>6} {'meth':<5} {'bench':<5} {'pass@1.00':>10} {'pass@1.05':>10} "
+        f"{'pass@1.10':>10} {'FR@0.8':>10} {'stated':>7} {'meas':>7} "
+        f"{'μcov':>10} {'μpass@1.1':>10} {'μFR@0.8':>10}"
+    )
+    print(head)
+    print("-" * len(head))
+    t0 = time.perf_counter()
+    for i, name in enumerate(cases):
+        for j, dur in enumerate(durations):
+            for m, method in enumerate(methods):
+                for b in benches:
+                    seed = args.seed + 1000 * i + 100 * j + 10 * m + b
+                    r = run_case(name, dur, method, b, records, seed)
+                    fr = (1 - r["pass"][0.8][0], r["pass"][0.8][1])
+                    ok = r["acc_false"] >= 3
+                    stated = f"{100 * r['stated']:6.2f}%" if ok else f"{'—':>7}"
+                    meas = f"{100 * r['meas']:6.2f}%" if ok else f"{'—':>7}"
+                    mean = (
+                        f"{_fmt(r['mcov']):>10} {_fmt(r['mpass']):>10} {_fmt(r['mfr']):>10}"
+                        if "mcov" in r
+                        else ""
+                    )
+                    print(
+                        f"{r['case']:<12} {r['T']:>6} {r['method']:<5} {r['bench']:<5} "
+                        f"{_fmt(r['pass'][1.0]):>10} {_fmt(r['pass'][1.05]):>10} "
+                        f"{_fmt(r['pass'][1.1]):>10} {_fmt(fr):>10} {stated} {meas} {mean}",
+                        flush=True,
+                    )
+    print(f"{time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
