@@ -144,6 +144,7 @@ def _add_evaluate(sub) -> None:
     e.add_argument("--arrays", action="store_true", help="with --json: include the curves")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     _budget_args(e)
+    _decision_args(e)
     e.set_defaults(func=_cmd_evaluate)
 
 
@@ -338,10 +339,64 @@ def _cmd_evaluate(args) -> str:
     budget = _budget(args, pair, ev)
     if budget is not None:
         d["budget"] = budget.to_dict()
+    decision = _decision(args, ev, budget)
+    if decision is not None:
+        d["decision"] = decision.to_dict()
     if args.json:
         return _dumps(d)
     table = _evaluation_table(d)
-    return table if budget is None else table + "\n" + _budget_table(d["budget"])
+    if budget is not None:
+        table += "\n" + _budget_table(d["budget"])
+    return table if decision is None else table + "\n" + _decision_table(decision)
+
+
+def _decision_args(p):
+    g = p.add_argument_group("statement of conformity (ILAC-G8:09/2019; JCGM 106:2012)")
+    g.add_argument("--limit", type=float, metavar="L", help="limit L on k·σ, deg")
+    g.add_argument("--k", type=float, default=1.0, help="the limit applies to k·σ (default 1)")
+    g.add_argument(
+        "--rule",
+        choices=["simple", "guarded", "non_binary"],
+        default="guarded",
+        help="decision rule (default guarded: specific false-accept risk ≤ 2.5 %%)",
+    )
+    g.add_argument("--mean-limit", type=float, metavar="DEG", help="limit on |mean|, deg")
+
+
+def _decision(args, ev, budget):
+    if args.limit is None:
+        if args.mean_limit is not None:
+            raise AnalysisError("--mean-limit needs --limit (the limit on k·σ)")
+        return None
+    from analysis.conformity import decide
+
+    return decide(
+        rule=args.rule,
+        k=args.k,
+        evaluation=ev,
+        sigma_limit=args.limit,
+        mean_limit=args.mean_limit,
+        budget=budget,
+    )
+
+
+def _decision_table(dec) -> str:
+    lines = [
+        f"statement of conformity ({dec.rule.replace('_', '-')} rule, ILAC-G8:09/2019 §4.2; "
+        "risk: JCGM 106:2012 §9.5)",
+        f"{'criterion':<11} {'measured':>10} {'limit':>9} {'accept ≤':>9} {'verdict':<17} "
+        f"{'P(true > limit)':>15}  basis",
+    ]
+    for c in dec.criteria:
+        name = "k·σ" if c.name == "sigma" else "|mean|" if c.name == "mean" else c.name
+        p = "—" if c.p_exceeds is None else f"{100 * c.p_exceeds:.3g} %"
+        lines.append(
+            f"{name:<11} {c.quantity:>9.4g}° {c.limit:>8.4g}° {c.acceptance_limit:>8.4g}° "
+            f"{c.verdict:<17} {p:>15}  {c.basis}"
+        )
+    risk = "—" if dec.risk_false_accept is None else f"{100 * dec.risk_false_accept:.3g} %"
+    lines.append(f"verdict       {dec.verdict}; false-accept risk (summed) {risk}")
+    return "\n".join(lines)
 
 
 def _budget_args(p):

@@ -170,6 +170,14 @@ class ReferenceData:
         Device resolution (quantisation step) q, deg; 0 when finer than the log's digits.
     source : str
         Where the figures come from (certificate number), for the report.
+    ref_noise_deg : float or None
+        The reference's white reading noise, std ``s`` in deg, when it is known (a static run,
+        the reference's certificate, a three-cornered hat of three simultaneous sensors): σ is
+        then corrected for it, ``σ² = σ̂² − s²`` (U3'), and the rectangular ``[0, u_ref²]``
+        row is not used. None (default): unknown, the rectangular row stays.
+    ref_noise_dof : float
+        Degrees of freedom of ``s²`` (``inf`` when stated exactly; ``N − 1`` for a static run
+        of N independent readings).
     """
 
     ref_uncertainty_deg: float = 0.0
@@ -181,8 +189,21 @@ class ReferenceData:
     timing_distribution: str = "rectangular"
     resolution_deg: float = 0.0
     source: str = ""
+    ref_noise_deg: float | None = None
+    ref_noise_dof: float = math.inf
 
     def __post_init__(self):
+        if self.ref_noise_deg is not None and not (
+            math.isfinite(self.ref_noise_deg) and self.ref_noise_deg >= 0
+        ):
+            raise AnalysisError(
+                "ReferenceData.ref_noise_deg must be a finite number ≥ 0, "
+                f"got {self.ref_noise_deg!r}"
+            )
+        if not self.ref_noise_dof > 0:
+            raise AnalysisError(
+                f"ReferenceData.ref_noise_dof must be > 0, got {self.ref_noise_dof!r}"
+            )
         for name in ("ref_uncertainty_deg", "scale_error", "timing_s", "resolution_deg"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -226,7 +247,18 @@ class ReferenceData:
             "timing_distribution": self.timing_distribution,
             "resolution_deg": float(self.resolution_deg),
             "source": self.source,
+            "ref_noise_deg": None if self.ref_noise_deg is None else float(self.ref_noise_deg),
+            "ref_noise_dof": _num(self.ref_noise_dof),
+            "ref_noise": self.noise_treatment,
         }
+
+    @property
+    def noise_treatment(self) -> str:
+        """``"stated"`` (σ corrected for a known noise), ``"unknown"`` (rectangular
+        ``[0, u_ref²]``) or ``"none"`` (no reference reading uncertainty)."""
+        if self.ref_noise_deg is not None:
+            return "stated"
+        return "unknown" if self.u_ref_deg > 0 else "none"
 
 
 @dataclass(frozen=True)
@@ -297,6 +329,9 @@ class BudgetRow:
         ``ν_i`` (``inf`` for a stated limit).
     negligible : bool
         ``u_i < u_c/10``.
+    x : float
+        Estimate of the input quantity where it is not zero (the stated noise variance ``s²``
+        of the ``reference_noise`` row), in `unit`; NaN otherwise.
     """
 
     key: str
@@ -311,6 +346,7 @@ class BudgetRow:
     shift: float
     dof: float
     negligible: bool = False
+    x: float = math.nan
 
     def to_dict(self) -> dict:
         """JSON-safe plain Python (``dof`` None for infinity)."""
@@ -327,6 +363,7 @@ class BudgetRow:
             "shift_deg": float(self.shift),
             "dof": _num(self.dof),
             "negligible": bool(self.negligible),
+            "x": _num(self.x),
         }
 
 
@@ -386,6 +423,14 @@ class UncertaintyBudget:
     findings: tuple[dict, ...] = ()
 
     @property
+    def sigma_corrected(self) -> float:
+        """σ corrected for a stated reference noise s, ``√(σ̂² − s²)`` (U3'), deg; σ̂ otherwise."""
+        s = self.reference.ref_noise_deg
+        if s is None:
+            return self.sigma
+        return math.sqrt(max(self.sigma**2 - s * s, 0.0))
+
+    @property
     def u_plus(self) -> float:
         """``interval[1] − σ̂``, deg: the guard band of an upper limit."""
         return max(self.interval[1] - self.sigma, 0.0)
@@ -406,6 +451,8 @@ class UncertaintyBudget:
         """JSON-safe plain Python: what the CLI prints under ``"budget"`` and the web app stores."""
         return {
             "sigma_deg": float(self.sigma),
+            "sigma_corrected_deg": float(self.sigma_corrected),
+            "reference_noise": self.reference.noise_treatment,
             "rows": [r.to_dict() for r in self.rows],
             "u_c_deg": float(self.u_c),
             "dof_eff": _num(self.dof_eff),
@@ -640,6 +687,8 @@ def budget_from_values(
     _check_budget_inputs(sigma, dof_sigma, coverage, reference, motion)
     s = float(sigma)
     u_a = s / math.sqrt(2.0 * dof_sigma)
+    # with a stated reference noise σ = √(σ̂² − s²): ∂σ/∂σ̂ = σ̂/σ (U3')
+    c_a = s / max(math.sqrt(max(s * s - (reference.ref_noise_deg or 0.0) ** 2, 0.0)), 1e-3 * s)
     p = (np.arange(_GRID) + 0.5) / _GRID  # equal-probability grid of every input
     z = scipy.stats.norm.ppf(p) if dof_sigma > 1e4 else scipy.stats.t.ppf(p, dof_sigma)
     rows = [
@@ -650,21 +699,25 @@ def budget_from_values(
             distribution="t",
             unit="deg",
             u_x=u_a,
-            c=1.0,
+            c=c_a,
             c2=0.0,
-            u_sigma=u_a,
+            u_sigma=c_a * u_a,
             shift=0.0,
             dof=float(dof_sigma),
         )
     ]
-    deltas = [u_a * z]
+    deltas = [c_a * u_a * z]
 
     def add(row_kw, delta):
         rows.append(BudgetRow(**row_kw, u_sigma=float(np.std(delta)), shift=float(np.mean(delta))))
         deltas.append(delta)
 
     u_ref = reference.u_ref_deg
-    if u_ref > 0:  # U3
+    if reference.ref_noise_deg is not None and reference.ref_noise_deg > 0:  # U3'
+        row, delta = _noise_row(reference, p, s)
+        rows.append(row)
+        deltas.append(delta)
+    elif u_ref > 0:  # U3
         v = u_ref * u_ref * p
         add(
             {
@@ -767,13 +820,14 @@ def budget_from_values(
         sigma=s,
         U=U,
         u_c=u_c,
-        u_a=u_a,
+        u_a=c_a * u_a,
         shift=shift,
         q=q,
         coverage=coverage,
         k=k,
         k_t=k_t,
         k_method=k_method,
+        noise=reference.ref_noise_deg,
     )
     return UncertaintyBudget(
         sigma=s,
@@ -787,7 +841,7 @@ def budget_from_values(
         U=U,
         shift=shift,
         interval=(max(s + q_lo, 0.0), s + q_hi),
-        u_type_a=u_a,
+        u_type_a=c_a * u_a,
         reference=reference,
         motion=motion,
         findings=tuple(findings),
@@ -966,6 +1020,33 @@ def _draw(rng, distribution, limit) -> float:
 # helpers
 
 
+def _noise_row(reference: ReferenceData, p, s) -> tuple[BudgetRow, np.ndarray]:
+    """The stated reference noise (U3'): ``Δ = √(σ̂² − s²) − σ̂``, ``s²`` with its own ν.
+
+    ``s²·χ²_ν/ν`` on the equal-probability grid `p` (constant for ν = ∞), so the row's mean
+    is the correction and its spread the uncertainty of ``s``.
+    """
+    s2 = float(reference.ref_noise_deg) ** 2
+    nu_s = reference.ref_noise_dof
+    v = s2 * (scipy.stats.chi2.ppf(p, nu_s) / nu_s if math.isfinite(nu_s) else np.ones_like(p))
+    delta = np.sqrt(np.clip(s * s - v, 0.0, None)) - s
+    row = BudgetRow(
+        key="reference_noise",
+        name="reference's white reading noise s (stated; σ² = σ̂² − s²)",
+        source="B",
+        distribution="stated",
+        unit="deg²",
+        u_x=s2 * math.sqrt(2.0 / nu_s) if math.isfinite(nu_s) else 0.0,
+        c=-1.0 / (2.0 * s),
+        c2=0.0,
+        u_sigma=float(np.std(delta)),
+        shift=float(np.mean(delta)),
+        dof=float(nu_s),
+        x=s2,
+    )
+    return row, delta
+
+
 def _input_grid(p, distribution, u) -> np.ndarray:
     """Quantiles `p` of a zero-mean input of standard uncertainty `u`."""
     if distribution == "rectangular":
@@ -982,9 +1063,10 @@ def _convolved_quantiles(deltas, coverage) -> tuple[float, float]:
     a common step and the probability masses convolved (the inputs are independent): the
     propagation of distributions of JCGM 101 done deterministically (its 5.1).
     """
+    const = sum(float(d[0]) for d in deltas if d.size and d.max() <= d.min())
     deltas = [d for d in deltas if d.max() > d.min()]
     if not deltas:
-        return (0.0, 0.0)
+        return (const, const)
     span = sum(float(d.max() - d.min()) for d in deltas)
     h = span / 8192.0
     total = np.array([1.0])
@@ -999,7 +1081,7 @@ def _convolved_quantiles(deltas, coverage) -> tuple[float, float]:
     cdf = np.cumsum(total) / total.sum()
     x = start + h * (np.arange(total.size) + 1.0)  # right edge of each bin
     a = (1.0 - coverage) / 2.0
-    return (float(np.interp(a, cdf, x)), float(np.interp(1.0 - a, cdf, x)))
+    return (const + float(np.interp(a, cdf, x)), const + float(np.interp(1.0 - a, cdf, x)))
 
 
 def _dof_from_relative(dof) -> float:
@@ -1019,8 +1101,23 @@ def _coverage_factor(coverage, dof_eff) -> float:
     return float(scipy.stats.t.ppf(q, dof_eff))
 
 
-def _findings(*, sigma, U, u_c, u_a, shift, q, coverage, k, k_t, k_method) -> list[dict]:
+def _findings(
+    *, sigma, U, u_c, u_a, shift, q, coverage, k, k_t, k_method, noise=None
+) -> list[dict]:
     out = []
+    if noise is not None and noise > 0:
+        out.append(
+            {
+                "code": "reference_noise_corrected",
+                "text": (
+                    f"The reference's stated white reading noise s = {noise:.3g}° is removed "
+                    f"from σ: σ = √(σ̂² − s²) = {math.sqrt(max(sigma**2 - noise**2, 0.0)):.4g}° "
+                    f"(σ̂ = {sigma:.4g}°), with the uncertainty of s in the budget."
+                ),
+                "ref_noise_deg": float(noise),
+                "sigma_corrected_deg": math.sqrt(max(sigma**2 - noise**2, 0.0)),
+            }
+        )
     if abs(shift) > 0.1 * U:
         why = (
             "the reference's random error and the device's resolution make σ̂ too large"
