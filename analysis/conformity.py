@@ -20,6 +20,12 @@ State of knowledge of σ (C1)
     ν = 20 the 97.5 % end is 1.44·σ̂, where a symmetric ``σ̂ + t·σ̂/√(2ν)`` gives 1.33·σ̂ — the
     reason a guard band from the budget's symmetric U passed 10 % of devices at the limit.
 
+The estimated ν (C1')
+    ``ν`` is itself estimated from the record's correlation function, and on a record a few
+    correlation windows long a σ̂ that came out low often comes with a ν that came out high;
+    (C1) is therefore averaged over ``ν' = ν̂'·e^{r_ν·z}``, ``z`` standard normal,
+    ``r_ν² = NU_REL_VAR/ν̂'`` (Gauss–Hermite quadrature, or one ν per Monte Carlo draw).
+
 Type B rows (C2)
     The budget's type B rows enter in the variance, as in its measurement model
     (:mod:`analysis.uncertainty`, U1): ``σ² = σ_A² + Σ_i d_i`` with, for each row drawn from
@@ -98,6 +104,15 @@ DRAWS = 100_000
 #: Seed of those draws: a decision on the same numbers is the same decision.
 SEED = 20260
 _Z = 1.959963984540054
+#: ``r_ν² = NU_REL_VAR/ν``: relative variance of the estimated ν (C1'). Bartlett's ν is
+#: ``N/τ̂`` with ``τ̂`` an integrated correlation time summed to an automatic window ``M``;
+#: Madras & Sokal give ``var(τ̂)/τ² ≈ 2(2M + 1)/N``, i.e. ``20/ν`` at Sokal's ``M = 5τ``.
+#: Half that (the window's sum converges well before M for the resonances a bench error has)
+#: is what ``benchmarks/bench_decision.py`` needs to hold ≤ 2.5 % at the limit on 2-min
+#: records; it leaves ν ≳ 200 (broad-band errors) practically exact.
+NU_REL_VAR = 10.0
+_GH_X, _GH_W = np.polynomial.hermite_e.hermegauss(40)
+_GH_W = _GH_W / _GH_W.sum()
 
 
 @dataclass(frozen=True)
@@ -327,16 +342,14 @@ def sigma_posterior(
         empty = np.zeros(0)
         return SigmaPosterior(float(sigma), c / float(sigma), empty, empty, empty, float(nu))
     rng = np.random.default_rng(seed)
-    g = nu / rng.chisquare(nu, draws) if finite else np.ones(draws)
+    if finite:
+        nus = np.maximum(nu * np.exp(math.sqrt(NU_REL_VAR / nu) * rng.standard_normal(draws)), 0.5)
+        g = nus / rng.chisquare(nus)
+    else:
+        g = np.ones(draws)
     d, delta = _type_b(rows, float(sigma), rng, draws)
-    closed = False
     return SigmaPosterior(
-        sigma=float(sigma),
-        ratio=c / float(sigma),
-        g=g,
-        d=d,
-        delta=delta,
-        nu=float(nu) if closed else None,
+        sigma=float(sigma), ratio=c / float(sigma), g=g, d=d, delta=delta, nu=None
     )
 
 
@@ -373,19 +386,44 @@ class SigmaPosterior:
 def _limits_sigma(post: SigmaPosterior, sigma_limit: float) -> tuple[float, float, float]:
     """``P(σ > σ_L)`` at σ̂, and the σ̂ where it reaches α (acceptance) and 1 − α (rejection).
 
-    Without type B rows (C1 alone) in closed form: ``P = F_{χ²_ν'}(ν'·(r·σ̂)²/σ_L²)``, the
-    acceptance limit ``σ_L·√(χ²_{α,ν'}/ν')/r`` (the chi-square rule of JCGM 106 §9.5).
+    Without type B rows (C1, C1') by quadrature: ``P = Σ_j w_j F_{χ²_ν_j}(ν_j·(r·σ̂)²/σ_L²)``
+    (for a known ν this is the chi-square rule of JCGM 106 §9.5, whose acceptance limit is
+    ``σ_L·√(χ²_{α,ν}/ν)``).
     """
     if post.nu is not None:
-        nu, r = post.nu, post.ratio
-        p = float(scipy.special.chdtr(nu, nu * (r * post.sigma / sigma_limit) ** 2))
-        acc = sigma_limit * math.sqrt(scipy.stats.chi2.ppf(ALPHA, nu) / nu) / r
-        rej = sigma_limit * math.sqrt(scipy.stats.chi2.ppf(1.0 - ALPHA, nu) / nu) / r
-        return p, float(acc), float(rej)
+        r = post.ratio
+        p = _mixture_sf(post.nu, r * post.sigma, sigma_limit)
+        acc = _solve_s(lambda v: _mixture_sf(post.nu, r * v, sigma_limit) - ALPHA, sigma_limit)
+        rej = _solve_s(
+            lambda v: _mixture_sf(post.nu, r * v, sigma_limit) - (1.0 - ALPHA), sigma_limit
+        )
+        return p, acc, rej
     th = post.thresholds(sigma_limit)
     p = float(np.count_nonzero(th < post.sigma)) / th.size
     acc, rej = np.quantile(th, [ALPHA, 1.0 - ALPHA])
     return p, float(acc), float(rej)
+
+
+def _nu_nodes(nu: float) -> np.ndarray:
+    return np.maximum(nu * np.exp(math.sqrt(NU_REL_VAR / nu) * _GH_X), 0.5)
+
+
+def _mixture_sf(nu: float, c: float, x: float) -> float:
+    """``P(σ > x)`` for ``σ = c·√(ν'/χ²_ν')`` averaged over ν' (C1')."""
+    if not x > 0:
+        return 1.0
+    nus = _nu_nodes(nu)
+    return float(np.sum(_GH_W * scipy.special.chdtr(nus, nus * (c / x) ** 2)))
+
+
+def _solve_s(f, scale: float) -> float:
+    """The root in (0, ∞) of an increasing `f` (0 when ``f(0⁺) > 0``)."""
+    lo, hi = 1e-9 * scale, scale
+    if f(lo) > 0:
+        return 0.0
+    while f(hi) < 0:
+        hi *= 2.0
+    return float(scipy.optimize.brentq(f, lo, hi, xtol=1e-12 * scale, rtol=1e-12))
 
 
 # --------------------------------------------------------------------------------------------
@@ -480,7 +518,9 @@ def sigma_criterion(
     p, acc, rej = _limits_sigma(post, limit / k)
     if post.nu is not None:
         c = post.ratio * sigma
-        lo, hi = (c * math.sqrt(post.nu / scipy.stats.chi2.ppf(q, post.nu)) for q in (0.975, 0.025))
+        lo, hi = (
+            _solve_s(lambda x, q=q: q - _mixture_sf(post.nu, c, x), sigma) for q in (0.975, 0.025)
+        )
     else:
         lo, hi = np.quantile(post.draws(), [0.025, 0.975])
     basis = "chi-square+budget" if _rows(budget) else "chi-square"

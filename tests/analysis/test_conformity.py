@@ -6,10 +6,19 @@ import math
 import numpy as np
 import pytest
 from scipy import signal
-from scipy.stats import chi2
+from scipy.integrate import quad
+from scipy.optimize import brentq
+from scipy.stats import chi2, norm
 
+from analysis import conformity
 from analysis.cli import main
-from analysis.conformity import ALPHA, decide, decide_values, mean_posterior_exceeds
+from analysis.conformity import (
+    ALPHA,
+    NU_REL_VAR,
+    decide,
+    decide_values,
+    mean_posterior_exceeds,
+)
 from analysis.errors import AnalysisError
 from analysis.spectral import evaluate
 from analysis.uncertainty import ReferenceData, uncertainty_budget
@@ -36,16 +45,37 @@ def _motion(n, rng):
     )
 
 
-def test_without_a_budget_the_guarded_limit_is_the_chi_square_quantile():
-    # Closed form: pass when F_χ²ν(ν·σ̂²/σ_L²) ≤ α, i.e. σ̂ ≤ σ_L·√(χ²_{α,ν}/ν).
+def _mixture_sf(nu, c, x):
+    """P(σ > x), σ = c·√(ν'/χ²_ν'), ν' = ν·e^{r z}, r² = NU_REL_VAR/ν: by adaptive quadrature."""
+    r = math.sqrt(NU_REL_VAR / nu)
+
+    def f(z):
+        v = max(nu * math.exp(r * z), 0.5)
+        return norm.pdf(z) * chi2.cdf(v * c * c / (x * x), v)
+
+    return quad(f, -12, 12, limit=200)[0]
+
+
+def test_without_a_budget_the_risk_is_chi_square_averaged_over_the_estimated_nu():
     s, nu, lim = 0.4, 25.0, 0.5
     ci = tuple(s * math.sqrt(nu / chi2.ppf(q, nu)) for q in (0.975, 0.025))
     d = decide_values(rule="guarded", k=2.0, sigma=s, dof=nu, sigma_ci=ci, sigma_limit=2 * lim)
     c = d.criterion("sigma")
-    assert c.acceptance_limit == pytest.approx(2 * lim * math.sqrt(chi2.ppf(ALPHA, nu) / nu))
-    assert c.p_exceeds == pytest.approx(chi2.cdf(nu * s**2 / lim**2, nu), rel=1e-9)
-    assert c.interval == pytest.approx(ci)
+    assert c.p_exceeds == pytest.approx(_mixture_sf(nu, s, lim), rel=1e-4)
+    a = brentq(lambda v: _mixture_sf(nu, v, lim) - ALPHA, 0.01, lim)
+    assert c.acceptance_limit == pytest.approx(2 * a, rel=1e-4)
+    # the averaging makes the rule stricter than the plain chi-square quantile
+    assert a < lim * math.sqrt(chi2.ppf(ALPHA, nu) / nu)
     assert d.verdict == ("pass" if c.p_exceeds <= ALPHA else "fail")
+
+
+def test_with_a_known_nu_the_guarded_limit_is_the_chi_square_quantile(monkeypatch):
+    monkeypatch.setattr(conformity, "NU_REL_VAR", 0.0)
+    s, nu, lim = 0.4, 25.0, 0.5
+    d = decide_values(rule="guarded", k=1.0, sigma=s, dof=nu, sigma_limit=lim)
+    c = d.criterion("sigma")
+    assert c.acceptance_limit == pytest.approx(lim * math.sqrt(chi2.ppf(ALPHA, nu) / nu))
+    assert c.p_exceeds == pytest.approx(chi2.cdf(nu * s**2 / lim**2, nu), rel=1e-9)
 
 
 def test_type_b_rows_move_the_risk_as_the_variance_model_says():
@@ -124,10 +154,10 @@ def test_refuses_an_unknown_rule():
 
 @pytest.mark.slow
 def test_devices_at_the_limit_pass_rarely_and_the_old_symmetric_t_rule_did_not():
-    # 200 narrow-band records, 5 min, true σ exactly σ_L, guarded rule with a sampling-only
-    # budget. ILAC-G8 promises ≤ 2.5 %; the old rule (σ̂ + t·σ̂/√(2ν) ≤ σ_L) passed ~10 %.
+    # 200 narrow-band records, 2 min, true σ exactly σ_L, guarded rule with a sampling-only
+    # budget. ILAC-G8 promises ≤ 2.5 %; the old rule (σ̂ + t·σ̂/√(2ν) ≤ σ_L) passed 11 %.
     rng = np.random.default_rng(18)
-    lim, n, records = 0.5, 3000, 200
+    lim, n, records = 0.5, 1200, 200
     new = old = 0
     for _ in range(records):
         x = _motion(n, rng)
@@ -138,7 +168,7 @@ def test_devices_at_the_limit_pass_rarely_and_the_old_symmetric_t_rule_did_not()
         )
         old += ev.sigma + b.U <= lim
     assert new / records <= 0.05
-    assert old / records > 0.05
+    assert old / records > 0.08
 
 
 @pytest.mark.slow
@@ -173,10 +203,9 @@ def test_cli_prints_the_verdict_acceptance_limit_and_risk(tmp_path, capsys):
     sig = d["criteria"][0]
     ev = evaluate(x, y, FS)
     nu = ev.dof_sigma
-    assert sig["acceptance_limit"] == pytest.approx(
-        0.62 * math.sqrt(chi2.ppf(ALPHA, nu) / nu), rel=1e-3
-    )
-    assert sig["p_exceeds"] == pytest.approx(chi2.cdf(nu * ev.sigma**2 / 0.31**2, nu), rel=1e-3)
+    assert sig["p_exceeds"] == pytest.approx(_mixture_sf(nu, ev.sigma, 0.31), rel=1e-2)
+    a = brentq(lambda v: _mixture_sf(nu, v, 0.31) - ALPHA, 0.01, 0.31)
+    assert sig["acceptance_limit"] == pytest.approx(2 * a, rel=1e-3)
 
 
 def _noise_coverage(reference, records=100, seed=11):

@@ -5,7 +5,16 @@ import math
 import pytest
 from scipy.stats import chi2
 
+from analysis import conformity
 from dynerr_web.certificates import decision as d
+
+
+@pytest.fixture(autouse=True)
+def _known_nu(monkeypatch):
+    """These hand computations take ν as known (no averaging over an estimated ν, C1' of
+    :mod:`analysis.conformity`, which ``tests/analysis/test_conformity.py`` checks)."""
+    monkeypatch.setattr(conformity, "NU_REL_VAR", 0.0)
+
 
 # Chi-square CDF in closed form (Abramowitz & Stegun 26.4.21, even ν):
 # ν = 2: F(x) = 1 − e^{−x/2};  ν = 4: F(x) = 1 − e^{−x/2}·(1 + x/2).
