@@ -736,6 +736,7 @@ _BUDGET_ROW_TEXT = {
     "scale": ("погрешность масштаба эталона", "reference's scale error"),
     "timing": ("сдвиг времени эталон – прибор", "time offset reference – device"),
     "resolution": ("разрешение прибора", "device resolution"),
+    "reference_noise": ("заявленный белый шум эталона", "reference's stated white noise"),
 }
 _DISTRIBUTION_TEXT = {
     "t": "Student t",
@@ -743,6 +744,7 @@ _DISTRIBUTION_TEXT = {
     "rectangular": "rectangular",
     "triangular": "triangular",
     "one-sided rectangular": "one-sided rect.",
+    "stated": "stated",
 }
 _UNIT_TEXT = {"deg": "°", "deg²": "deg²", "s": "s", "1": ""}
 
@@ -964,7 +966,7 @@ def _conformity_rows(
 def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
     if budget is not None:
         p = budget.get("coverage") or 0.95
-        return escape(
+        return escape(_noise_text(budget)) + escape(
             f"из бюджета неопределённости: U = k·u_c = {fmt(budget['U_deg'])}°, "
             f"k = {fmt(budget['k'])}, P = {100 * p:.0f} %; U₊ = σ_hi − σ "
             f"по интервалу охвата / from the uncertainty budget: U = k·u_c = "
@@ -981,6 +983,24 @@ def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
         "understated σ leads to a false acceptance); guard band w = k·U"
         + (f". {reason}" if reason else "")
     )
+
+
+def _noise_text(budget: dict) -> str:
+    """How the reference's reading noise is treated (stated s, or unknown in [0, u²])."""
+    how = budget.get("reference_noise")
+    if how == "stated":
+        s = (budget.get("reference") or {}).get("ref_noise_deg")
+        return (
+            f"шум эталона задан (s = {fmt(s)}°), σ исправлена: σ² = σ̂² − s² / the "
+            f"reference's noise is stated (s = {fmt(s)}°) and σ is corrected for it: "
+            f"σ² = σ̂² − s². "
+        )
+    if how == "unknown":
+        return (
+            "шум эталона неизвестен: его дисперсия принята равномерной на [0, u²] / the "
+            "reference's noise is unknown: its variance is taken as rectangular on [0, u²]. "
+        )
+    return ""
 
 
 def _risk_text(budget: dict | None, risk) -> str:

@@ -519,8 +519,10 @@ def _freeze_budget(result: AnalysisResult) -> dict:
             "u_type_a_deg",
             "reference",
             "findings",
+            "sigma_corrected_deg",
+            "reference_noise",
         )
-        return {"basis": "budget", "budget": {k: budget.get(k) for k in keep}}
+        return {"basis": "budget", "budget": {k: budget.get(k) for k in keep if k in budget}}
     reason = s.get("budget_reason")
     if isinstance(reason, dict):
         reason = reason.get("text")

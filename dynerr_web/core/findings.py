@@ -162,6 +162,7 @@ def budget_row_label(key: str) -> str:
         "scale": _("reference's scale error"),
         "timing": _("time offset between reference and device"),
         "resolution": _("device resolution"),
+        "reference_noise": _("reference's stated white noise"),
     }.get(key, key)
 
 
@@ -173,6 +174,7 @@ def distribution_label(name: str) -> str:
         "rectangular": _("rectangular"),
         "triangular": _("triangular"),
         "one-sided rectangular": _("one-sided rectangular"),
+        "stated": _("stated (with its degrees of freedom)"),
     }.get(name, name)
 
 
@@ -216,7 +218,24 @@ def _motion_band_widened(d: dict) -> str:
     }
 
 
+def _mean_interval_widened(d: dict) -> str:
+    return _(
+        "%(pct)s of the error variance is at periods longer than half the record: the record "
+        "does not resolve the drift that moves its mean, so the mean's uncertainty is widened "
+        "%(f)s× (u = %(u)s°); a longer record states it better."
+    ) % {"pct": _p(d.get("slow_share_pct")), "f": _n(d.get("factor")), "u": _n(d.get("mean_u_deg"))}
+
+
+def _reference_noise_corrected(d: dict) -> str:
+    return _(
+        "The reference's stated white reading noise s = %(s)s° is removed from σ: "
+        "σ = √(σ̂² − s²) = %(sc)s°, with the uncertainty of s in the budget."
+    ) % {"s": _n(d.get("ref_noise_deg")), "sc": _n(d.get("sigma_corrected_deg"), 4)}
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
+    "mean_interval_widened": _mean_interval_widened,
+    "reference_noise_corrected": _reference_noise_corrected,
     "band_split": _band_split,
     "band_dominant": _band_dominant,
     "sigma_mismatch": _sigma_mismatch,
