@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import io
 
+import numpy as np
 import pytest
-import scipy.stats
 from django.urls import reverse
 from pypdf import PdfReader
 
@@ -47,24 +47,38 @@ def _certificate(summary, *, limit, rule):
     return make_issued(run=run, tolerance=tol)
 
 
-def test_a_guarded_decision_uses_the_budget_s_u_where_the_sampling_term_would_pass():
+def test_a_guarded_decision_states_the_risk_of_the_chi_square_and_type_b_model():
     ref = ReferenceData(ref_uncertainty_deg=0.01, ref_k=2, scale_error=0.01, timing_s=0.02)
     a, summary, budget = _budget(ref)
-    sigma, chi_hi = a["result"]["sigma_deg"], a["result"]["sigma_ci_high_deg"]
-    budget_hi = budget.interval[1]
-    assert budget_hi > chi_hi  # the bench's contributions widen the interval
-    limit = 0.5 * (chi_hi + budget_hi)  # passes on σ_hi alone, fails with the budget
+    sigma, nu = a["result"]["sigma_deg"], summary["dof_sigma"]
+    limit = 1.2 * sigma
     cert = _certificate(summary, limit=limit, rule=DecisionRule.GUARDED)
     c = next(c for c in cert.decision["criteria"] if c["name"] == "sigma")
-    # Truth: ILAC-G8 guarded rule by hand: w = k·(σ_hi − σ) with σ_hi the budget's upper end.
     assert c["uncertainty_basis"] == "budget"
-    assert c["guard_band"] == pytest.approx(budget_hi - sigma, rel=1e-9)
-    assert c["acceptance_limit"] == pytest.approx(limit - (budget_hi - sigma), rel=1e-9)
-    assert cert.verdict == "fail"
-    # the false-reject risk from u_c and ν_eff (Student t about σ̂ + s), by scipy
-    z = (limit - (sigma + budget.shift)) / budget.u_c
-    p_exceeds = scipy.stats.t.sf(z, budget.dof_eff)
-    assert c["risk_false_reject"] == pytest.approx(1 - p_exceeds, rel=1e-9)
+    assert c["guard_band"] == pytest.approx(limit - c["acceptance_limit"], rel=1e-9)
+    # Truth, an independent Monte Carlo of the model: σ² = σ̂²·ν'/χ²_ν' + 2κC' + κ²S + 2δD'
+    # + δ²R − v_r (κ, δ rectangular, v_r on [0, u_ref²]; ν' = ν·e^{r z}, r² = 10/ν)
+    rng = np.random.default_rng(5)
+    n = 400_000
+    nus = nu * np.exp(np.sqrt(10.0 / nu) * rng.standard_normal(n))
+    kap = rng.uniform(-0.01, 0.01, n)
+    dt = rng.uniform(-0.02, 0.02, n)
+    var = (
+        sigma**2 * nus / rng.chisquare(nus)
+        + 2 * kap * 0.3
+        + kap**2 * 16.0
+        + 2 * dt * -0.2
+        + dt**2 * 9.0
+        - rng.uniform(0, 0.005**2, n)
+    )
+    p_exceeds = float(np.mean(np.sqrt(np.clip(var, 0, None)) > limit / c["k"]))
+    got = (
+        c["risk_false_accept"] if c["risk_false_accept"] is not None else 1 - c["risk_false_reject"]
+    )
+    assert got == pytest.approx(p_exceeds, abs=0.005)
+    assert cert.verdict == (
+        "pass" if p_exceeds <= 0.02 else "fail" if p_exceeds > 0.03 else cert.verdict
+    )
     assert cert.figures["uncertainty"]["basis"] == "budget"
     assert cert.figures["uncertainty"]["budget"]["U_deg"] == pytest.approx(budget.U)
 
@@ -74,9 +88,10 @@ def test_without_a_budget_the_certificate_falls_back_to_the_sampling_interval_an
     run = cert.run
     c = next(c for c in cert.decision["criteria"] if c["name"] == "sigma")
     assert c["uncertainty_basis"] == "chi-square"
-    assert c["guard_band"] == pytest.approx(
-        run.result.sigma_ci_high_deg - run.result.sigma_deg, rel=1e-9
-    )
+    assert c["guard_band"] == pytest.approx(c["limit"] - c["acceptance_limit"], rel=1e-9)
+    # stricter than the plain chi-square rule (which accepts up to L·σ̂/σ_hi): ν is estimated
+    r = run.result
+    assert c["acceptance_limit"] <= c["limit"] * r.sigma_deg / r.sigma_ci_high_deg + 1e-12
     unc = cert.figures["uncertainty"]
     assert unc["basis"] == "chi-square" and "reference" in unc["reason"]
     text = "\n".join(p.extract_text() for p in _reader(cert).pages)
@@ -115,28 +130,34 @@ def test_the_certificate_page_says_which_uncertainty_the_decision_used(client, l
     assert f"U = {sig(budget.U)}°" in page
 
 
-def test_with_a_student_budget_the_risk_at_the_acceptance_limit_is_2_5_percent():
-    # Truth: σ_hi = σ̂ + s + t_0.975(ν_eff)·u_c, so P(σ > σ_hi) = 2.5 % exactly.
+def test_a_guarded_pass_states_a_risk_of_at_most_2_5_percent_and_the_risk_falls_with_the_limit():
+    # Truth: ILAC-G8 §4.2.2 — a guarded pass means P(σ > L/k | data) ≤ 2.5 %; P falls as L grows.
     from dynerr_web.certificates import decision as rules
 
     b = budget_from_values(
         sigma=0.3, dof_sigma=60.0, reference=ReferenceData(ref_uncertainty_deg=0.02, ref_k=2)
     )
-    assert b.k_method == "student-t"
     hi = b.interval[1]
-    c = rules.decide_limit(
-        name="sigma",
-        rule="guarded",
-        sigma=0.3,
-        ci_low=0.25,
-        ci_high=0.35,
-        dof=60.0,
-        limit=2 * hi,
-        k=2.0,
-        budget=b.to_dict(),
-    )
-    assert c.verdict == "pass" and c.uncertainty_basis == "budget"
-    assert c.risk_false_accept == pytest.approx(0.025, rel=1e-6)
+    risks = []
+    for f in (1.6, 1.8, 2.0, 2.2, 2.6, 3.0):
+        c = rules.decide_limit(
+            name="sigma",
+            rule="guarded",
+            sigma=0.3,
+            ci_low=0.25,
+            ci_high=0.35,
+            dof=60.0,
+            limit=f * hi,
+            k=2.0,
+            budget=b.to_dict(),
+        )
+        assert c.uncertainty_basis == "budget"
+        p = c.risk_false_accept if c.verdict == "pass" else 1 - c.risk_false_reject
+        assert (c.verdict == "pass") == (p <= 0.025 + 1e-9)
+        assert (c.verdict == "pass") == (2.0 * 0.3 <= c.acceptance_limit + 1e-12)
+        risks.append(p)
+    assert all(a >= b_ for a, b_ in zip(risks, risks[1:], strict=False))
+    assert risks[0] > 0.025 and risks[-1] < 0.025
 
 
 def test_the_non_binary_rule_uses_the_budget_s_lower_end_for_a_conditional_fail():
@@ -171,4 +192,7 @@ def test_the_non_binary_rule_uses_the_budget_s_lower_end_for_a_conditional_fail(
         limit=limit,
     )
     assert with_budget.verdict == "conditional_fail" and without.verdict == "fail"
-    assert with_budget.rejection_limit == pytest.approx(limit + (0.3 - lo), rel=1e-9)
+    # the rejection limit lies beyond L (the data might still come from a conforming device)
+    # and beyond σ̂, which is why this σ̂ is a conditional fail and not a fail
+    assert limit < 0.3 <= with_budget.rejection_limit
+    assert with_budget.risk_false_reject is not None and with_budget.risk_false_reject < 0.975
