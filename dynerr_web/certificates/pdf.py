@@ -736,6 +736,7 @@ _BUDGET_ROW_TEXT = {
     "scale": ("погрешность масштаба эталона", "reference's scale error"),
     "timing": ("сдвиг времени эталон – прибор", "time offset reference – device"),
     "resolution": ("разрешение прибора", "device resolution"),
+    "reference_noise": ("заявленный белый шум эталона", "reference's stated white noise"),
 }
 _DISTRIBUTION_TEXT = {
     "t": "Student t",
@@ -743,6 +744,7 @@ _DISTRIBUTION_TEXT = {
     "rectangular": "rectangular",
     "triangular": "triangular",
     "one-sided rectangular": "one-sided rect.",
+    "stated": "stated",
 }
 _UNIT_TEXT = {"deg": "°", "deg²": " deg²", "s": " s", "1": ""}
 
@@ -983,7 +985,7 @@ def _conformity_rows(
 def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
     if budget is not None:
         p = budget.get("coverage") or 0.95
-        return escape(
+        return escape(_noise_text(budget)) + escape(
             f"из бюджета неопределённости: U = k·u_c = {fmt(budget['U_deg'])}°, "
             f"k = {fmt(budget['k'])}, P = {100 * p:.0f} %; U₊ = σ_hi − σ "
             f"по интервалу охвата / from the uncertainty budget: U = k·u_c = "
@@ -1002,16 +1004,34 @@ def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
     )
 
 
+def _noise_text(budget: dict) -> str:
+    """How the reference's reading noise is treated (stated s, or unknown in [0, u²])."""
+    how = budget.get("reference_noise")
+    if how == "stated":
+        s = (budget.get("reference") or {}).get("ref_noise_deg")
+        return (
+            f"шум эталона задан (s = {fmt(s)}°), σ исправлена: σ² = σ̂² − s² / the "
+            f"reference's noise is stated (s = {fmt(s)}°) and σ is corrected for it: "
+            f"σ² = σ̂² − s². "
+        )
+    if how == "unknown":
+        return (
+            "шум эталона неизвестен: его дисперсия принята равномерной на [0, u²] / the "
+            "reference's noise is unknown: its variance is taken as rectangular on [0, u²]. "
+        )
+    return ""
+
+
 def _risk_text(budget: dict | None, risk) -> str:
     if budget is not None:
         return escape(
-            "P(σ > L/k) при σ ~ σ̂ + s + u_c·t(ν_eff) / with σ ~ σ̂ + s + "
-            "u_c·t(ν_eff); сумма по принятым критериям / summed over the "
-            "accepted criteria: " + _pct(risk)
+            "P(σ > L/k | σ̂) при σ̂²·ν/σ² ~ χ²(ν) вместе со строками типа B бюджета "
+            "(Монте-Карло) / with σ̂²·ν/σ² ~ χ²(ν) combined with the budget's type B rows "
+            "(Monte Carlo); сумма по критериям / summed over the criteria: " + _pct(risk)
         )
     return escape(
-        "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
-        "критериям / summed over the accepted criteria: " + _pct(risk)
+        "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по "
+        "критериям / summed over the criteria: " + _pct(risk)
     )
 
 
@@ -1055,7 +1075,18 @@ def _criteria(doc: _Doc, decision: dict) -> None:
         [_criterion_row(c, decision["rule"]) for c in decision["criteria"]],
         widths=[28 * mm, 20 * mm, 15 * mm, 22 * mm, 15 * mm, 24 * mm, 30 * mm, 20 * mm],
     )
-    if any(c["name"] == "mean" for c in decision["criteria"]):
+    if any(
+        c["name"] == "mean" and c.get("uncertainty_basis") == "long-run variance"
+        for c in decision["criteria"]
+    ):
+        doc.p(
+            "|mean| решается по тому же правилу с неопределённостью среднего из долговременной "
+            "дисперсии погрешности (её спектральной плотности на 0 Гц) / |mean| is decided by "
+            "the same rule with the mean's uncertainty from the error's long-run variance (its "
+            "spectral density at 0 Hz).",
+            doc.small,
+        )
+    elif any(c["name"] == "mean" for c in decision["criteria"]):
         doc.p(
             "|mean| сравнивается по правилу простого принятия: анализ не даёт его "
             "неопределённости / |mean| is decided by simple acceptance: the analysis gives no "

@@ -525,8 +525,10 @@ def _freeze_budget(result: AnalysisResult) -> dict:
             "u_type_a_deg",
             "reference",
             "findings",
+            "sigma_corrected_deg",
+            "reference_noise",
         )
-        return {"basis": "budget", "budget": {k: budget.get(k) for k in keep}}
+        return {"basis": "budget", "budget": {k: budget.get(k) for k in keep if k in budget}}
     reason = s.get("budget_reason")
     if isinstance(reason, dict):
         reason = reason.get("text")
@@ -551,6 +553,8 @@ def _decide(tolerance: Tolerance, result: AnalysisResult, figures: dict) -> dict
         sigma_limit=tolerance.sigma_limit_deg,
         mean=result.mean_deg,
         mean_limit=tolerance.mean_limit_deg,
+        mean_u=s.get("mean_u_deg"),
+        mean_dof=s.get("mean_dof"),
         band=figures["result"]["band"] if tolerance.band_sigma_limit_deg is not None else None,
         band_sigma_limit=tolerance.band_sigma_limit_deg,
     ).to_dict()
