@@ -167,7 +167,7 @@ def test_the_migration_fills_the_macs_of_stored_rows_and_says_so(db):
     # One result whose content no longer matches its hash: it must not get a MAC.
     _sql("UPDATE benchruns_analysisresult SET params = '{}' WHERE run_id = %s", [bad.pk])
     before = AuditEntry.objects.count()
-    migration = importlib.import_module("dynerr_web.benchruns.migrations.0007_content_macs")
+    migration = importlib.import_module("dynerr_web.benchruns.migrations.0008_content_macs")
 
     class _Editor:
         pass

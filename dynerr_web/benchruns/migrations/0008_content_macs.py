@@ -51,7 +51,7 @@ def fill(apps, schema_editor):
         object_repr="content MACs filled for the stored results and raw files",
         changes={
             "event": "content_mac_filled",
-            "migration": "benchruns.0007_content_macs",
+            "migration": "benchruns.0008_content_macs",
             "results_filled": len(filled),
             "results_left_without_mac": left,
             "raw_files_filled": len(raws),
@@ -64,7 +64,7 @@ def fill(apps, schema_editor):
 
 class Migration(migrations.Migration):
     dependencies = [
-        ("benchruns", "0006_rawfile_moved_to_rawfiles_app"),
+        ("benchruns", "0007_run_raw_file_links"),
         ("rawfiles", "0002_rawfile_content_mac"),
         ("core", "0006_idempotencykey"),
     ]
