@@ -285,13 +285,12 @@ def _type_b(rows, sigma: float, rng, n: int) -> tuple[np.ndarray, np.ndarray]:
         if dist == "one-sided rectangular":
             d -= rng.uniform(0.0, math.sqrt(12.0) * ux, n)
         elif dist == "stated":  # a stated reference noise s: d = −s², s with its own ν
-            x = float(r.get("x") or 0.0)  # s², deg²
+            s2_stated = float(r.get("x") or 0.0)  # s², deg²
             nu = r.get("dof")
             if nu is not None and math.isfinite(float(nu)) and float(nu) > 0:
-                s2 = x * rng.chisquare(float(nu), n) / float(nu)
+                d -= s2_stated * rng.chisquare(float(nu), n) / float(nu)
             else:
-                s2 = np.full(n, x)
-            d -= s2
+                d -= s2_stated
         elif unit == "deg" and c == 1.0 and c2 == 0.0:
             delta += _draw_input(rng, dist, ux, n)
         elif unit in ("1", "s"):

@@ -1026,7 +1026,7 @@ def _noise_row(reference: ReferenceData, p, s) -> tuple[BudgetRow, np.ndarray]:
     ``s²·χ²_ν/ν`` on the equal-probability grid `p` (constant for ν = ∞), so the row's mean
     is the correction and its spread the uncertainty of ``s``.
     """
-    s2 = float(reference.ref_noise_deg) ** 2
+    s2 = float(reference.ref_noise_deg or 0.0) ** 2
     nu_s = reference.ref_noise_dof
     v = s2 * (scipy.stats.chi2.ppf(p, nu_s) / nu_s if math.isfinite(nu_s) else np.ones_like(p))
     delta = np.sqrt(np.clip(s * s - v, 0.0, None)) - s

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import itertools
 
 import numpy as np
 import pytest
@@ -154,9 +155,9 @@ def test_a_guarded_pass_states_a_risk_of_at_most_2_5_percent_and_the_risk_falls_
         assert c.uncertainty_basis == "budget"
         p = c.risk_false_accept if c.verdict == "pass" else 1 - c.risk_false_reject
         assert (c.verdict == "pass") == (p <= 0.025 + 1e-9)
-        assert (c.verdict == "pass") == (2.0 * 0.3 <= c.acceptance_limit + 1e-12)
+        assert (c.verdict == "pass") == (c.acceptance_limit + 1e-12 >= 2.0 * 0.3)
         risks.append(p)
-    assert all(a >= b_ for a, b_ in zip(risks, risks[1:], strict=False))
+    assert all(a >= b_ for a, b_ in itertools.pairwise(risks))
     assert risks[0] > 0.025 and risks[-1] < 0.025
 
 
