@@ -46,6 +46,15 @@ class BenchRunRawFileInline(ReadOnlyTabularInline):
     fields = ("raw_file", "original_name", "role", "uploaded_at", "uploaded_by")
 
 
+@admin.register(BenchRunRawFile)
+class BenchRunRawFileAdmin(ReadOnlyAdmin):
+    """A run's own name and role for a stored file (written by the upload service only)."""
+
+    list_display = ("run", "original_name", "role", "raw_file", "uploaded_at", "uploaded_by")
+    search_fields = ("original_name", "raw_file__sha256")
+    list_select_related = ("run", "raw_file", "uploaded_by")
+
+
 @admin.register(BenchRun)
 class BenchRunAdmin(RoleAdmin):
     list_display = (

@@ -136,6 +136,11 @@ class Criterion:
         return self.verdict in ("pass", "conditional_pass")
 
 
+#: The risk model of today's decisions (analysis.conformity): σ̂²·ν'/σ² ~ χ²(ν'), ν' averaged
+#: over the estimate of ν, with the budget's type B rows by Monte Carlo.
+RISK_MODEL = "chi-square-estimated-dof-v2"
+
+
 @dataclass(frozen=True)
 class Decision:
     """The statement of conformity: every criterion and the overall verdict.
@@ -150,18 +155,24 @@ class Decision:
     risk_false_accept : float or None
         Upper bound on the probability that the device is accepted although one criterion is
         not met: the sum of the accepted criteria's risks (Bonferroni); None when rejected.
+    risk_model : str
+        How the risks were computed (:data:`RISK_MODEL`), stored with the decision so a
+        certificate always describes the model that decided it; a decision stored before it
+        was recorded has none (the symmetric Student-t budget model and the plain χ²).
     """
 
     rule: str
     verdict: str
     criteria: tuple[Criterion, ...]
     risk_false_accept: float | None
+    risk_model: str = RISK_MODEL
 
     def to_dict(self) -> dict:
         return {
             "rule": self.rule,
             "verdict": self.verdict,
             "risk_false_accept": self.risk_false_accept,
+            "risk_model": self.risk_model,
             "criteria": [asdict(c) for c in self.criteria],
         }
 

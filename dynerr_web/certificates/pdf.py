@@ -976,7 +976,7 @@ def _conformity_rows(
     rows.append(
         (
             "Риск ложного принятия / False-accept risk",
-            _risk_text(budget, decision.get("risk_false_accept")),
+            _risk_text(budget, decision.get("risk_false_accept"), decision.get("risk_model")),
         )
     )
     return rows
@@ -1022,17 +1022,27 @@ def _noise_text(budget: dict) -> str:
     return ""
 
 
-def _risk_text(budget: dict | None, risk) -> str:
-    if budget is not None:
+def _risk_text(budget: dict | None, risk, model: str | None = None) -> str:
+    """How the false-accept risk was computed, by the model stored with the decision (a
+    decision stored before the model was recorded is described as it was then)."""
+    if model is None:  # decisions before analysis.conformity
+        if budget is not None:
+            return escape(
+                "P(σ > L/k) при σ ~ σ̂ + s + u_c·t(ν_eff) / with σ ~ σ̂ + s + "
+                "u_c·t(ν_eff); сумма по принятым критериям / summed over the "
+                "accepted criteria: " + _pct(risk)
+            )
         return escape(
-            "P(σ > L/k | σ̂) при σ̂²·ν/σ² ~ χ²(ν) вместе со строками типа B бюджета "
-            "(Монте-Карло) / with σ̂²·ν/σ² ~ χ²(ν) combined with the budget's type B rows "
-            "(Monte Carlo); сумма по критериям / summed over the criteria: " + _pct(risk)
+            "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
+            "критериям / summed over the accepted criteria: " + _pct(risk)
         )
-    return escape(
-        "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по "
-        "критериям / summed over the criteria: " + _pct(risk)
+    how = (
+        "P(σ > L/k | σ̂) при σ̂²·ν′/σ² ~ χ²(ν′), ν′ усреднено по оценке ν (r² = 10/ν)"
+        + (", со строками типа B бюджета (Монте-Карло)" if budget is not None else "")
+        + " / with σ̂²·ν′/σ² ~ χ²(ν′), ν′ averaged over the estimate of ν (r² = 10/ν)"
+        + (", with the budget's type B rows (Monte Carlo)" if budget is not None else "")
     )
+    return escape(how + "; сумма по критериям / summed over the criteria: " + _pct(risk))
 
 
 def _criterion_row(c: dict, rule: str) -> list[str]:

@@ -345,7 +345,7 @@ def sea_trial_derive_profile(
         pk=reference.pk
     )
     try:
-        _, ref_link = _file_links(reference)
+        _device_link, ref_link = _file_links(reference)
     except AnalysisError as err:
         # A trial without both of its logs (made outside the upload service) is refused with a
         # code, not a 500.

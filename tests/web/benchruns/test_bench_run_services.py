@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 import hashlib
+import math
 
 import pytest
 from django.core.exceptions import ValidationError
@@ -255,8 +256,11 @@ def test_a_too_slow_bench_log_is_named_as_the_clock_that_cannot_show_the_band(pr
     # the paper vessel's motion band needs) is the bench log's; the 20 Hz device log is fine.
     t_dev = [i / 20.0 for i in range(20 * 120)]
     t_bench = [float(i) for i in range(120)]
-    device_log = F.csv_bytes([[t, 0.0] for t in t_dev], header="time_s,device_deg")
-    bench_log = F.csv_bytes([[t, 0.0] for t in t_bench], header="time_s,reference_deg")
+    # both move (a constant record is refused first, for its own reason)
+    roll = [[t, 3.0 * math.sin(2 * math.pi * 0.05 * t)] for t in t_dev]
+    device_log = F.csv_bytes(roll, header="time_s,device_deg")
+    bench = [[t, 3.0 * math.sin(2 * math.pi * 0.05 * t)] for t in t_bench]
+    bench_log = F.csv_bytes(bench, header="time_s,reference_deg")
     with pytest.raises(ValidationError) as exc:
         services.bench_run_create(
             device=F.make_device(),

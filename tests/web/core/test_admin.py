@@ -12,7 +12,14 @@ from tests.web import factories as F
 pytestmark = pytest.mark.django_db
 
 DOMAIN = ("rawfiles", "devices", "benches", "seastates", "benchruns", "references", "core")
-READ_ONLY = ("rawfiles.rawfile", "benchruns.analysisresult", "core.auditentry", "core.auditcapture")
+READ_ONLY = (
+    "rawfiles.rawfile",
+    "benchruns.analysisresult",
+    "benchruns.benchrunrawfile",
+    "references.seatrialrawfile",
+    "core.auditentry",
+    "core.auditcapture",
+)
 
 
 def test_every_domain_model_is_registered():

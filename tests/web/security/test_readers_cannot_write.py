@@ -38,6 +38,8 @@ _SKIP = (
     "api/docs/",
     "api/v1/notification-preferences/",
 )
+# The HTML page of the same preference (its webhook sub-pages stay in the walk: leads only).
+_OWN_EXACT = ("notifications/",)
 _METHODS = ("post", "put", "patch", "delete")
 
 
@@ -105,7 +107,11 @@ def test_a_reader_cannot_write_through_any_route(everything, role, auth):
         client.force_login(user)
     else:
         client.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
-    routes = [r for r in _walk(get_resolver().url_patterns) if not r.startswith(_SKIP)]
+    routes = [
+        r
+        for r in _walk(get_resolver().url_patterns)
+        if not r.startswith(_SKIP) and r not in _OWN_EXACT
+    ]
     before = _counts()
     wrong = []
     for route in routes:
