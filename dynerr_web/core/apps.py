@@ -27,7 +27,10 @@ class CoreConfig(AppConfig):
     label = "core"
 
     def ready(self) -> None:
-        from . import audit, lockout  # noqa: F401  (lockout connects its signal receivers)
+        # lockout connects its signal receivers; capture its post_migrate re-install of the
+        # capture triggers (a table a later migration adds gets one, whatever else migrate
+        # imported).
+        from . import audit, capture, lockout  # noqa: F401
 
         models = [m for label in AUDITED_APPS for m in apps.get_app_config(label).get_models()]
         models += [apps.get_model(name) for name in AUDITED_EXTRA]
