@@ -134,6 +134,36 @@ def test_band_edges_are_checked_against_each_other_and_nyquist(
 
 
 @pytest.mark.parametrize(
+    ("lo", "hi", "field"),
+    [
+        ("nan", "1", "band_lo_hz"),
+        ("0.1", "NaN", "band_hi_hz"),
+        ("0.1", "inf", "band_hi_hz"),
+        ("-inf", "1", "band_lo_hz"),
+    ],
+)
+def test_nan_and_infinite_band_edges_are_refused_on_their_field(
+    world, clients, unchanged, lo, hi, field
+):
+    resp = _post(clients["qa_operator"], world, band_lo_hz=lo, band_hi_hz=hi)
+    assert resp.status_code == 400, resp.content
+    assert _codes(resp.json(), field) == ["invalid"]
+
+
+@pytest.mark.parametrize(
+    ("value", "code"),
+    [("0001-01-01T00:00:00+14:00", "overflow"), ("1979-12-31T23:59:59Z", "tested_at_too_early")],
+)
+def test_a_test_date_at_the_edges_of_the_calendar_is_refused(
+    world, clients, unchanged, value, code
+):
+    # +14:00 on 0001-01-01 is before datetime.min in UTC: refused, not an OverflowError.
+    resp = _post(clients["qa_operator"], world, tested_at=value)
+    assert resp.status_code == 400, resp.content
+    assert _codes(resp.json(), "tested_at") == [code]
+
+
+@pytest.mark.parametrize(
     ("value", "code"),
     [("9999-12-31T00:00:00Z", "tested_at_future"), ("0001-01-01T00:00:00Z", "tested_at_too_early")],
 )
@@ -150,6 +180,9 @@ def test_an_impossible_test_date_is_refused(world, clients, unchanged, value, co
         ({"tested_at": "0001-01-01T00:00"}, "tested_at"),
         ({"max_lag_s": "1e308"}, "max_lag_s"),
         ({"max_lag_s": "-5"}, "max_lag_s"),
+        ({"band_lo_hz": "nan", "band_hi_hz": "1"}, "band_lo_hz"),
+        ({"band_lo_hz": "0.1", "band_hi_hz": "inf"}, "band_hi_hz"),
+        ({"band_lo_hz": "9" * 4000, "band_hi_hz": "1"}, "band_lo_hz"),
     ],
 )
 def test_the_upload_form_names_the_field(world, client, media_root, extra, field):
