@@ -188,3 +188,25 @@ def test_make_run_gives_the_server_and_the_demo_a_site_url_from_its_addr():
         check=True,
     )
     assert "SITE_URL=https://dynerr.lab.example .venv/bin/python manage.py runlocal" in r.stdout
+
+
+def test_ci_runs_schemathesis_with_30_examples_per_operation():
+    # Issue 19: the API's schemathesis run in CI uses 30 examples per operation (10 by default
+    # locally). Read as bash would: the exports in force when ``make test`` runs.
+    script = (ROOT / ".ci" / "run").read_text()
+    before_tests = script.split("\nmake test\n", 1)[0]
+    env = subprocess.run(
+        [
+            "bash",
+            "-c",
+            "\n".join(line for line in before_tests.splitlines() if line.startswith("export "))
+            + '\nprintf %s "${DYNERR_SCHEMATHESIS_EXAMPLES:-}"',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    assert env.stdout == "30"
+    test = (ROOT / "tests" / "web" / "api" / "test_schemathesis.py").read_text()
+    assert 'os.environ.get("DYNERR_SCHEMATHESIS_EXAMPLES"' in test
