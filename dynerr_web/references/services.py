@@ -345,7 +345,9 @@ def sea_trial_derive_profile(
         pk=reference.pk
     )
     try:
-        _, ref_link = _file_links(reference)
+        # Not ``_, ref_link = …``: that makes ``_`` (gettext) a local of this function, and the
+        # refusal below an UnboundLocalError (a 500).
+        ref_link = _file_links(reference)[1]
     except AnalysisError as err:
         # A trial without both of its logs (made outside the upload service) is refused with a
         # code, not a 500.
