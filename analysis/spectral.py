@@ -115,8 +115,16 @@ MOTION_BAND_LEVEL_DB = -30.0
 #: Largest share of the variance the centring correction of the interval allows for.
 _MAX_CENTRING_LOSS = 0.5
 #: An estimated motion band starts at least this many resolution bandwidths above 0 Hz: the
-#: DC cell and the first ones hold the reference's own mean and drift, not its motion.
+#: DC cell and the first ones hold the reference's own mean and drift, not its motion — unless
+#: the reference's own motion starts lower (:func:`_motion_floor`).
 _BAND_FLOOR_CELLS = 2.0
+#: The reference's motion, at the record's own resolution, starts where its Hann-tapered
+#: periodogram is within ``MOTION_BAND_LEVEL_DB`` of its peak, above this many cells of 1/T
+#: (DC and the Hann main lobe of what the linear detrend leaves of a drift).
+_MOTION_FLOOR_RAW_CELLS = 3.0
+#: ... and the floor is this many cells of 1/T below that start, so the Fejér leakage of the
+#: error's periodogram (the band variances) from the lowest motion line stays out of drift.
+_MOTION_FLOOR_MARGIN_CELLS = 2.0
 
 
 # --------------------------------------------------------------------------------------------
@@ -657,7 +665,7 @@ def evaluate(
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
     sigma = math.sqrt(max(variance, 0.0))
-    mb, mb_source, mb_given = _motion_band(sp, fs, motion_band)
+    mb, mb_source, mb_given = _motion_band(sp, fs, motion_band, xc)
     weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
     dofs = _DofEngine(ec, weights, split=mb[1], q=max(1, (sp.nperseg or 0) // 32))
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
@@ -690,14 +698,14 @@ def evaluate(
     mean_iv, mean_findings = _mean_interval(e_mean, dofs, dof_lag, dof_closed)
 
     bands = {
-        "drift": _band_share("drift", sp.f, sp.G_e, 0.0, mb[0], variance, dofs, fs),
-        "motion": _band_share("motion", sp.f, sp.G_e, mb[0], mb[1], variance, dofs, fs),
-        "noise": _band_share("noise", sp.f, sp.G_e, mb[1], fs / 2.0, variance, dofs, fs),
+        "drift": _band_share("drift", 0.0, mb[0], dofs, fs, centring_loss=loss),
+        "motion": _band_share("motion", mb[0], mb[1], dofs, fs),
+        "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
     user_band = None
     if band is not None:
         b1, b2 = _check_band(band, fs, "band")
-        user_band = _band_share("band", sp.f, sp.G_e, b1, b2, variance, dofs, fs)
+        user_band = _band_share("band", b1, b2, dofs, fs)
 
     response = FrequencyResponse.from_spectra(sp)
     findings = [
@@ -774,21 +782,59 @@ def evaluate(
     )
 
 
-def _motion_band(sp, fs: float, motion_band):
+def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
+    """Lowest start (Hz) of an estimated motion band: ``min(2·b, f_ref)``.
+
+    ``2·b`` (``_BAND_FLOOR_CELLS`` resolution bandwidths) keeps the DC cell and the reference's
+    own drift out of the −30 dB rule, but on a short record it can pass the motion itself
+    (5 min, Parzen: ``2·b`` = 0.124 Hz, above a 0.06–0.2 Hz roll program and on a 0.125 Hz
+    roll peak, whose error was then filed as drift). ``f_ref`` is where the motion starts at
+    the record's own resolution ``1/T``: the lowest frequency above ``_MOTION_FLOOR_RAW_CELLS/T``
+    where the Hann-tapered periodogram of the linearly detrended reference is within 30 dB of
+    its peak (Hann sidelobes fall below −31 dB past two cells, so a line at ``f₀`` gives
+    ``f_ref ≈ f₀ − 2/T``).
+    """
+    n = xc.size
+    floor = _BAND_FLOOR_CELLS * resolution_hz
+    t = np.arange(n) - (n - 1) / 2.0
+    xd = xc - t * (np.dot(t, xc) / np.dot(t, t))  # least-squares line removed (xc is centred)
+    hann = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
+    p = np.abs(np.fft.rfft(xd * hann)) ** 2
+    f = np.arange(p.size) * (fs / n)
+    keep = f >= _MOTION_FLOOR_RAW_CELLS * fs / n
+    if keep.sum() < 2 or not np.any(p[keep] > 0):
+        return floor
+    f, p = f[keep], p[keep]
+    above = np.flatnonzero(p >= p.max() * 10.0 ** (MOTION_BAND_LEVEL_DB / 10.0))
+    edge = max(f[above[0]] - _MOTION_FLOOR_MARGIN_CELLS * fs / n, f[0])
+    return float(min(floor, edge))
+
+
+def _motion_band(sp, fs: float, motion_band, xc):
     """The motion band (Hz), how it was found, and the band as given (None when estimated)."""
-    f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
+    f_floor = _motion_floor(xc, fs, sp.resolution_hz)
     if motion_band is None:
         if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
             mb = motion_band_from_psd(sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor)
+            if mb[0] <= sp.f[sp.f >= f_floor][0]:
+                # the band reaches the floor: its edge is the floor, not the next ordinate up
+                # (on a 5-minute Parzen grid, 1/60 Hz above it: the error of a 0.08 Hz yaw
+                # line would fall below that ordinate)
+                mb = (f_floor, mb[1])
             mb_source = (
                 f"estimated: where the reference's {sp.method} PSD is within "
-                f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above "
-                f"{_BAND_FLOOR_CELLS:g} resolution bandwidths ({f_floor:.3g} Hz)"
+                f"{-MOTION_BAND_LEVEL_DB:g} dB of its peak, above {f_floor:.3g} Hz ("
+                + (
+                    f"{_BAND_FLOOR_CELLS:g} resolution bandwidths"
+                    if f_floor >= _BAND_FLOOR_CELLS * sp.resolution_hz
+                    else "where the reference's motion starts at the record's resolution"
+                )
+                + ")"
             )
             if sp.method == WELCH:
                 # Hann's main lobe falls to −30 dB within ±2 bins: the level rule's band
                 # is tight and the error's own leakage from the motion would count as drift
-                mb = _widen_band(mb, sp.resolution_hz, fs)
+                mb = _widen_band(mb, sp.resolution_hz, fs, floor=f_floor)
                 mb_source += (
                     f", widened by {_BAND_WIDEN_CELLS:g} resolution bandwidths for the "
                     "error's leakage"
@@ -799,7 +845,7 @@ def _motion_band(sp, fs: float, motion_band):
         mb_given = None
     else:
         mb_given = _check_band(motion_band, fs, "motion_band")
-        mb = _widen_band(mb_given, sp.resolution_hz, fs)
+        mb = _widen_band(mb_given, sp.resolution_hz, fs, floor=f_floor)
         mb_source = (
             "given"
             if mb == mb_given
@@ -1014,25 +1060,43 @@ def _check_band(band, fs, name):
     return f1, min(f2, fs / 2.0)
 
 
-def _widen_band(band, resolution_hz, fs):
+def _widen_band(band, resolution_hz, fs, *, floor):
     """A given motion band widened by ``_BAND_WIDEN_CELLS`` resolution bandwidths each side.
 
     The lag (or segment) window spreads each line over about ±2 b; a band given exactly at the
     program's edges would file that leakage under drift and noise. The lower edge is not
-    moved below ``_BAND_FLOOR_CELLS·b`` (so the drift band keeps the cells the estimate
-    resolves) unless it was given lower.
+    moved below `floor` (Hz, :func:`_motion_floor`: so the drift band keeps the cells the
+    estimate resolves) and never above the band's own lower edge.
     """
     f1, f2 = band
     d = _BAND_WIDEN_CELLS * resolution_hz
-    lo = max(f1 - d, min(f1, _BAND_FLOOR_CELLS * resolution_hz))
+    lo = max(f1 - d, min(f1, floor))
     hi = min(f2 + d, fs / 2.0)
     return (float(lo), float(hi))
 
 
-def _band_share(name, f, G, f1, f2, total, dofs, fs):
-    v = band_variance(f, G, f1, f2)
+def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
+    """A band's variance from the error's periodogram, with its ν and χ² interval.
+
+    ``v = Σ_{f1 ≤ f_j < f2} w_j |E_j|² / (N·L)`` over the zero-padded (length ``L``) FFT of the
+    centred error (``w_j`` = 2, 1 at DC and fs/2): the bands add up to the time-domain
+    variance (for Blackman–Tukey, the area under ``G``) and leak only by the record's own
+    Fejér kernel (width 1/T), not by the lag or segment window (width ``b``): on a 5-minute
+    record ``b`` = 0.06 Hz would spread a 0.1 Hz error over a drift band that ends at
+    0.055 Hz, and Welch's per-segment centring would lose the drift. ν is Bartlett's formula
+    for exactly this estimate (``_DofEngine.dof`` on the same band-limited error).
+
+    The record's centring removes ``Var(ē) = loss·σ²`` from the band holding 0 Hz (the
+    drift band; `centring_loss` as σ's interval uses it): its interval is that of
+    ``v + loss·V/(1 − loss)`` (``V`` the whole variance), as σ's is divided by ``√(1 − loss)``.
+    """
+    total, v = _periodogram_band(dofs, fs, f1, f2)
     dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
     s = math.sqrt(max(v, 0.0))
+    ci = _sigma_ci(s, dof)
+    if centring_loss > 0 and v > 0:
+        k = math.sqrt(1.0 + centring_loss / (1.0 - centring_loss) * total / v)
+        ci = (ci[0] * k, ci[1] * k)
     return BandShare(
         name=name,
         f1=float(f1),
@@ -1041,8 +1105,23 @@ def _band_share(name, f, G, f1, f2, total, dofs, fs):
         sigma=s,
         fraction=v / total if total > 0 else float("nan"),
         dof=dof,
-        ci95=_sigma_ci(s, dof),
+        ci95=ci,
     )
+
+
+def _periodogram_band(dofs, fs, f1, f2):
+    """``(total, band)`` variance (deg²) of the error's periodogram, the band ``[f1, f2)``
+    (``f2`` at fs/2 closed)."""
+    p = dofs.power
+    fc = dofs.freq * fs
+    w = np.full(p.size, 2.0)
+    w[0] = 1.0
+    if dofs.nfft % 2 == 0:
+        w[-1] = 1.0
+    scale = 1.0 / (dofs.n * dofs.nfft)
+    total = float(np.dot(w, p)) * scale
+    sel = (fc >= f1) & ((fc < f2) | (f2 >= fs / 2.0))
+    return total, float(np.dot(w[sel], p[sel])) * scale
 
 
 def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[float, str]:

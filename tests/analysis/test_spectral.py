@@ -527,7 +527,9 @@ def test_a_band_given_at_the_programs_edges_is_widened_so_leakage_is_not_noise()
     # Truth: the dynamic error of a 0.3 s lag lies on the program's lines (0.05–0.25 Hz);
     # above the band there is only the white noise, variance σ_n²·(fs/2 − f2)/(fs/2). At the
     # given edge the lag window's leakage made the noise band 24× too large; 2.5 resolution
-    # bandwidths up, Parzen's slowly decaying sidelobes leave some 15 %, Hann's none.
+    # bandwidths up, the leakage left is that of the record's own periodogram (the band
+    # variances, issue 18): its Fejér tails carry ~0.2 % of the lines' variance above the band,
+    # some 20 % of this noise band (which holds 0.6 % of the error variance).
     n = 9000
     t = np.arange(n) / FS
     freqs = np.linspace(0.05, 0.25, 9)
@@ -535,7 +537,7 @@ def test_a_band_given_at_the_programs_edges_is_widened_so_leakage_is_not_noise()
     x = _poly(t, freqs, amps)
     sn = 0.1
     y = _poly(t - 0.3, freqs, amps) + sn * np.random.default_rng(33).standard_normal(n)
-    for method, rel in (("blackman-tukey", 0.2), ("welch", 0.05)):
+    for method, rel in (("blackman-tukey", 0.25), ("welch", 0.25)):
         ev = evaluate(x, y, FS, motion_band=(0.05, 0.25), method=method)
         lo, hi = ev.motion_band
         assert lo < 0.05 and hi == pytest.approx(0.25 + 2.5 * ev.resolution_hz)
