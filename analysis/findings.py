@@ -34,6 +34,15 @@ _UNRESOLVED_SHARE = 0.5
 #: The interval may not hold the true σ when this share of the error variance lies below
 #: ``_SLOW_CYCLES``/T (periods longer than half the record): the centring removes part of it.
 _SLOW_SHARE = 0.05
+#: ... and it says so only when, with that slow share, the error's integrated correlation time
+#: as ν sees it, ``τ = T/ν``, is at most this (s): the record then holds too little of the
+#: drift for ν to count it, and σ̂ and ν are off together (σ̂ low, ν high). Calibrated on
+#: narrow-band errors with a 15 s and a 120 s drift, 5- and 15-minute records, both
+#: estimators (``benchmarks/bench_bands.py``, issue 18): the slow share alone fired on 70–80 %
+#: of the records that cover and the misses alike; no statistic of the record tried (slow
+#: shares at 1–6 cycles, the centring loss, the drift share, ν, ν/N) reaches 80 % of the
+#: misses at ≤ 10 % of the covers; this pair is the best found at ≤ 10 %.
+_UNRELIABLE_TAU_S = 9.0
 
 _BAND_WORDS = {
     "drift": "low-frequency drift",
@@ -160,17 +169,20 @@ def spectral_findings(
         )
     long_period = duration / _SLOW_CYCLES
     slow_share = interval["slow_share"]
-    if slow_share >= _SLOW_SHARE:
+    tau = duration / dof_sigma if dof_sigma > 0 else math.inf
+    if slow_share >= _SLOW_SHARE and tau <= _UNRELIABLE_TAU_S:
         say(
             "interval_unreliable",
             f"The 95 % interval of σ (ν = {dof_sigma:.3g}) may not hold the true σ: "
             f"{_pct(slow_share)} of the error variance is at periods longer than "
-            f"{long_period:.4g} s (half the record), a drift the record hardly resolves; "
-            "centring the record removes part of it, so σ and its interval may be low. "
-            "Record longer, or find the drift's cause.",
+            f"{long_period:.4g} s (half the record), yet the error's correlation as this "
+            f"record shows it lasts only {tau:.3g} s: the record holds too little of the "
+            "drift for ν to count it, so σ and its interval may be low. Record longer, or "
+            "find the drift's cause.",
             pct=100.0 * slow_share,
             period_s=float(long_period),
             dof_sigma=float(dof_sigma),
+            tau_s=float(tau),
             centring_loss_pct=100.0 * float(interval["centring_loss"]),
         )
     if motion_band_given is not None and tuple(motion_band) != tuple(motion_band_given):

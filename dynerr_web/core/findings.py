@@ -187,10 +187,16 @@ def budget_findings(budget: dict | None) -> list[str]:
 def _interval_unreliable(d: dict) -> str:
     return _(
         "The 95 %% interval of σ (ν = %(dof)s) may not hold the true σ: %(pct)s of the error "
-        "variance is at periods longer than %(period)s s (half the record), a drift the record "
-        "hardly resolves; centring the record removes part of it, so σ and its interval may be "
-        "low. Record longer, or find the drift's cause."
-    ) % {"dof": _n(d.get("dof_sigma")), "pct": _p(d.get("pct")), "period": _n(d.get("period_s"), 4)}
+        "variance is at periods longer than %(period)s s (half the record), yet the error's "
+        "correlation as this record shows it lasts only %(tau)s s: the record holds too little "
+        "of the drift for ν to count it, so σ and its interval may be low. Record longer, or "
+        "find the drift's cause."
+    ) % {
+        "dof": _n(d.get("dof_sigma")),
+        "pct": _p(d.get("pct")),
+        "period": _n(d.get("period_s"), 4),
+        "tau": _n(d.get("tau_s")),
+    }
 
 
 def _interval_widened(d: dict) -> str:

@@ -110,15 +110,9 @@ def test_the_interval_of_white_noise_is_as_narrow_as_a_sample_variance_allows():
     assert float(np.median(nus)) == pytest.approx(n, rel=0.05)
 
 
-def test_a_drift_slower_than_the_record_is_said_to_make_the_interval_unreliable():
-    # An AR(1) drift of 120 s correlation on 5-minute records: the centring removes about
-    # 13 % of the process variance (analytic), which no χ² interval of the sample holds;
-    # most records carry interval_unreliable, a resonance alone never does.
-    flagged = 0
-    for x, y in _records(3000, 8004, sigma=0.25, drift=(120.0, 0.15)):
-        ev = evaluate(x, y, FS)
-        flagged += any(d["code"] == "interval_unreliable" for d in ev.finding_details)
-    assert flagged >= 0.6 * RECORDS
+def test_a_resonance_alone_never_makes_the_interval_unreliable():
+    # interval_unreliable is for a drift slower than the record (its calibration on 120 s and
+    # 15 s drifts, issue 18, is tests/analysis/test_bands.py); a resonance alone never has it.
     clean = sum(
         any(d["code"] == "interval_unreliable" for d in evaluate(x, y, FS).finding_details)
         for x, y in _records(3000, 8005)

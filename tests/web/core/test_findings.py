@@ -59,9 +59,23 @@ def interval_summaries():
     for i in range(1, n):
         drift[i] = phi * drift[i - 1] + w[i]
     y = x + drift + 0.05 * rng.standard_normal(n)
+    # interval_unreliable (issue 18): a 120 s drift holding ~8 % of the variance under a
+    # white error, whose ν (≈ N) does not count the drift
+    rng2 = np.random.default_rng(9)
+    phi2 = np.exp(-1 / (fs * 120.0))
+    w2 = 0.3 * np.sqrt(1 - phi2**2) * rng2.standard_normal(n)
+    w2[0] = 0.3 * rng2.standard_normal()
+    slow = np.zeros(n)
+    slow[0] = w2[0]
+    for i in range(1, n):
+        slow[i] = phi2 * slow[i - 1] + w2[i]
+    y2 = x + slow + rng2.standard_normal(n)
     return [
-        evaluate(x, y, fs, method=m, motion_band=(0.1, 0.15)).to_dict()
-        for m in ("welch", "blackman-tukey")
+        *(
+            evaluate(x, y, fs, method=m, motion_band=(0.1, 0.15)).to_dict()
+            for m in ("welch", "blackman-tukey")
+        ),
+        evaluate(x, y2, fs).to_dict(),
     ]
 
 
