@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["chi2_ppf", "next_fast_len"]
+__all__ = ["chi2_ppf", "next_fast_len", "t_ppf"]
 
 
 def next_fast_len(n: int) -> int:
@@ -171,3 +171,89 @@ def _erfinv(y: float) -> float:
     for _ in range(2):
         x -= (math.erf(x) - y) / (2.0 / math.sqrt(math.pi) * math.exp(-x * x))
     return x
+
+
+def _betainc(a: float, b: float, x: float) -> float:
+    """Regularised incomplete beta function :math:`I_x(a, b)`: the continued fraction
+    (modified Lentz) on the side where it converges fast; Press et al., *Numerical Recipes*,
+    3rd ed., §6.4."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    if x > (a + 1.0) / (a + b + 2.0):
+        return 1.0 - _betainc(b, a, 1.0 - x)
+    log_front = (
+        math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    )
+    tiny = 1e-300
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (tiny if abs(d) < tiny else d)
+    h = d
+    for m in range(1, 10_000):
+        m2 = 2 * m
+        for num in (
+            m * (b - m) * x / ((a + m2 - 1.0) * (a + m2)),
+            -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1.0)),
+        ):
+            d = 1.0 + num * d
+            d = 1.0 / (tiny if abs(d) < tiny else d)
+            c = 1.0 + num / c
+            c = tiny if abs(c) < tiny else c
+            h *= d * c
+        if abs(d * c - 1.0) < 1e-16:
+            break
+    return math.exp(log_front) * h / a
+
+
+def t_ppf(q: float, dof: float) -> float:
+    """Quantile of Student's t distribution with `dof` degrees of freedom.
+
+    For ``q > 1/2``, t solving :math:`P(T > t) = \\tfrac12 I_{\\nu/(\\nu+t^2)}(\\nu/2, 1/2) = 1 - q`
+    (the t CDF through the incomplete beta function, Abramowitz & Stegun 26.7.1) by
+    bisection; symmetric for ``q < 1/2``; the normal quantile beyond ν = 10¹². Agrees with
+    ``scipy.stats.t.ppf`` to about 1e-9 relative (1e-7 beyond ν = 10⁶, where
+    ``lgamma(a + b) − lgamma(b)`` loses digits).
+
+    Parameters
+    ----------
+    q : float
+        Probability, 0 < q < 1.
+    dof : float
+        Degrees of freedom ν > 0 (need not be an integer).
+
+    Returns
+    -------
+    float
+    """
+    if not (0.0 < q < 1.0 and dof > 0.0):
+        return float("nan")
+    if q == 0.5:
+        return 0.0
+    if q < 0.5:
+        return -t_ppf(1.0 - q, dof)
+    if dof > 1e12:  # t → normal: the difference ~z³/(4ν) is below double precision
+        return math.sqrt(2.0) * _erfinv(2.0 * q - 1.0)
+    tail = 1.0 - q
+    hi = 1.0
+    while _t_tail(hi, dof) > tail:
+        hi *= 2.0
+    lo = 0.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if _t_tail(mid, dof) > tail:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _t_tail(t: float, dof: float) -> float:
+    """``P(T > t)``, t ≥ 0: ``½ I_{ν/(ν+t²)}(ν/2, ½)``, through ``1 − I_{t²/(ν+t²)}(½, ν/2)``
+    where t² ≪ ν (no cancellation in 1 − x)."""
+    w = t * t / (dof + t * t)
+    if w < 0.5:
+        return 0.5 * (1.0 - _betainc(0.5, 0.5 * dof, w))
+    return 0.5 * _betainc(0.5 * dof, 0.5, dof / (dof + t * t))

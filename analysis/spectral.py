@@ -49,7 +49,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.stats
 
 from analysis._engine import (
     _BAND_WIDEN_CELLS,
@@ -74,6 +73,7 @@ from analysis._engine import (
     band_variance,
     lag_window,
 )
+from analysis._numeric import t_ppf
 from analysis.display import decimate_minmax, log_bin
 from analysis.errors import AnalysisError, OptionError, RecordTooShortError
 from analysis.estimators import (
@@ -895,7 +895,7 @@ def _mean_interval(e_mean, dofs, dof_lag, closed):
                 "factor": _MEAN_WIDEN,
             }
         )
-    t = float(scipy.stats.t.ppf(0.975, max(nu, 0.5)))
+    t = t_ppf(0.975, max(nu, 0.5))
     iv = {"mean_u": u, "mean_dof": float(nu), "mean_ci95": (e_mean - t * u, e_mean + t * u)}
     return iv, tuple(findings)
 

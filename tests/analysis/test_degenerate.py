@@ -61,7 +61,13 @@ def test_the_cli_json_of_a_degenerate_record_is_strict_json(tmp_path, device):
         timeout=300,
         check=False,
     )
+    if device == "stuck":
+        # a frozen device is refused by the readers with its reason (code constant_signal),
+        # never a crash: the CLI's refusal names the channel and what was expected
+        assert out.returncode != 0 and "Traceback" not in out.stderr, out.stderr
+        assert "does not vary" in out.stderr + out.stdout
+        return
     assert out.returncode == 0, out.stderr
     assert "NaN" not in out.stdout and "Infinity" not in out.stdout
     d = json.loads(out.stdout)
-    assert (d["sigma_deg"] == 0.0) is (device != "stuck")
+    assert d["sigma_deg"] == 0.0

@@ -7,7 +7,7 @@ import scipy.signal
 import scipy.stats
 
 from analysis import prepare
-from analysis._numeric import chi2_ppf, next_fast_len
+from analysis._numeric import chi2_ppf, next_fast_len, t_ppf
 
 
 def test_next_fast_len_is_scipys_real_fast_length():
@@ -22,6 +22,14 @@ def test_next_fast_len_is_scipys_real_fast_length():
 def test_chi2_ppf_matches_scipy_stats(dof, q):
     # truth: scipy.stats.chi2.ppf (2·gammaincinv(ν/2, q))
     assert chi2_ppf(q, dof) == pytest.approx(scipy.stats.chi2.ppf(q, dof), rel=1e-12)
+
+
+@pytest.mark.parametrize("dof", [0.5, 1.0, 2.0, 3.3, 7.5, 30.0, 1e3, 9e5, 4e7])
+@pytest.mark.parametrize("q", [0.001, 0.025, 0.3, 0.5, 0.975, 0.999])
+def test_t_ppf_matches_scipy_stats(dof, q):
+    # truth: scipy.stats.t.ppf (its own inverse of the incomplete beta function)
+    rel = 1e-9 if dof < 1e6 else 1e-7  # lgamma(a + b) − lgamma(b) loses digits at large ν
+    assert t_ppf(q, dof) == pytest.approx(scipy.stats.t.ppf(q, dof), rel=rel, abs=1e-12)
 
 
 def test_chi2_ppf_outside_its_domain_is_nan():
