@@ -95,8 +95,11 @@ def test_tallies_follow_runs_certificates_devices_and_tolerances(world):
     running.status, running.sigma_deg, running.mean_deg = Status.DONE, 0.45, 0.0
     running.save()  # analysis finished: now counts
     _assert_exact(world)
-    extra = world.run(d3, 1.2, profile=world.profile)
-    extra.delete()  # a deleted run leaves the tallies
+    # a deleted run leaves the tallies (one still analysing: a finished run's result is
+    # protected, so a finished run is never deleted)
+    extra = world.run(d3, None, status=Status.RUNNING, profile=world.profile)
+    _assert_exact(world)
+    extra.delete()
     _assert_exact(world)
 
     d1.batch = other

@@ -3,6 +3,7 @@ a finished run, a deterministic series and a sea trial, all made through the ser
 
 from __future__ import annotations
 
+import itertools
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,9 +47,13 @@ def make_series(*, device, bench, operator) -> DeterministicSeries:
     return deterministic_series_create(device=device, bench=bench, operator=operator, files=files)
 
 
+_TRIAL_SEEDS = itertools.count(5)
+
+
 def make_trial(*, device, program, profile, user) -> SeaTrialReference:
-    """A sea trial: the simulated run written as a reference CSV and a device NMEA log."""
-    sim = F.simulated_run(program=program, seed=5)
+    """A sea trial: the simulated run written as a reference CSV and a device NMEA log (each
+    trial its own record: the same two logs again are refused as a duplicate trial)."""
+    sim = F.simulated_run(program=program, seed=next(_TRIAL_SEEDS))
     with tempfile.TemporaryDirectory() as tmp:
         info = simulate.write_pair(
             sim, Path(tmp) / "seapath.csv", Path(tmp) / "device.nmea", clock_offset_s=0.0
