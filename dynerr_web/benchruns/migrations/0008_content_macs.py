@@ -62,6 +62,17 @@ def fill(apps, schema_editor):
     )
 
 
+def unguard(apps, schema_editor):
+    """Going back: lift the append-only triggers before the column goes (SQLite checks every
+    trigger of a table when one of its columns is dropped, and they name content_mac); they
+    are put back from the models after the migration (``dbguard``'s post-migrate hook)."""
+    from dynerr_web.benchruns import dbguard
+
+    with schema_editor.connection.cursor() as cur:
+        for sql in dbguard.unguard_sql(schema_editor.connection.vendor):
+            cur.execute(sql)
+
+
 class Migration(migrations.Migration):
     dependencies = [
         ("benchruns", "0007_run_raw_file_links"),
@@ -75,5 +86,6 @@ class Migration(migrations.Migration):
             name="content_mac",
             field=models.CharField(blank=True, default="", max_length=64),
         ),
+        migrations.RunPython(migrations.RunPython.noop, unguard),
         migrations.RunPython(fill, migrations.RunPython.noop),
     ]
