@@ -224,8 +224,12 @@ def test_the_sea_trial_page_shows_latency_and_method(
     _login(page, base, auditor)
     page.goto(f"{base}/sea-trials/{trial.pk}/")
     latency = page.locator("[data-latency]")
-    # truth: the CLI reports a latency of 1.06 s for this pair (issue 11)
-    assert latency.inner_text().startswith("latency of the device\n1.06")
+    # truth: the pair's latency by the CLI (issue 11): 1.06 s from the sample-grid peak,
+    # 1.04 s from the band-limited (sinc-interpolated) peak of issue 18 — about 1.05 s
+    text = latency.inner_text()
+    assert text.startswith("latency of the device\n")
+    value = float(re.search(r"\n([0-9.]+)\s*s", text).group(1))
+    assert 1.0 <= value <= 1.1, text
     card = page.locator("[data-method-card]").inner_text()
     assert "blackman-tukey" in card and "Hz" in card and "ν =" in card
     assert page.locator("[data-profile-heading]").count() == 0
