@@ -79,7 +79,14 @@ def lag_window(name: str, m: int) -> np.ndarray:
         raise AnalysisError(f"maximum lag must be at least 2 samples, got {m}")
     u = np.arange(m + 1) / m
     if name == "parzen":
-        return np.where(u <= 0.5, 1.0 - 6.0 * u**2 + 6.0 * u**3, 2.0 * (1.0 - u) ** 3)
+        # by halves, products for powers: the same values as the formula, some 10× faster
+        w = np.empty(m + 1)
+        h = int(np.searchsorted(u, 0.5, side="right"))  # u[:h] ≤ 1/2
+        a = u[:h]
+        w[:h] = 1.0 - 6.0 * (a * a) + 6.0 * (a * a * a)
+        b = 1.0 - u[h:]
+        w[h:] = 2.0 * (b * b * b)
+        return w
     if name == "tukey-hanning":
         return 0.5 * (1.0 + np.cos(np.pi * u))
     if name == "bartlett":
@@ -134,9 +141,22 @@ class _Spectra(NamedTuple):
     resolution_hz: float
     dof: float
     notes: tuple[str, ...]
+    #: The error's periodogram and autocovariance on the ν grid (``shared=True``), else None.
+    err: _ErrorSpectrum | None = None
 
 
-def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -> _Spectra:
+def _spectra(
+    xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window, shared=False
+) -> _Spectra:
+    """The estimator's auto/cross spectra; with ``shared`` also the error's :class:`_ErrorSpectrum`.
+
+    Blackman–Tukey: two forward FFTs (``X``, ``Y``) on one grid, ``E = Y − X`` from them and
+    three inverse FFTs (``R_x``, ``R_xy``, ``R̂_ε``); ``R_y`` follows from formula 2 as
+    ``R_ε − R_x + R_xy + R_yx``. With ``shared`` the grid is the ν engine's (lags to N/2), so
+    ``R̂_ε`` serves the PSD, ν, the bands and the mean's interval without another transform.
+    Welch: the segments of x and y are transformed once (the quantities of
+    ``scipy.signal.welch``/``csd``), and the error once on the ν grid.
+    """
     n = xc.size
     duration = n / fs
     if method == BLACKMAN_TUKEY:
@@ -149,8 +169,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
             )
         c_w = LAG_WINDOWS[window]
         m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
-        r_x, r_y, r_xy, r_yx = _correlate(xc, yc, m)
-        r_e = r_x + r_y - r_xy - r_yx  # formula 2
+        r_x, r_y, r_xy, r_yx, r_e, err = _correlate_shared(xc, yc, m, shared=shared)
         w = lag_window(window, m)
         scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
         G_xx = _bt_sym(w * r_x, m) * scale
@@ -175,6 +194,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
                 f"Blackman–Tukey: formula 2 on biased (1/N) FFT correlation functions, "
                 f"{window} lag window, maximum lag {m / fs:.4g} s",
             ),
+            err=err,
         )
 
     if max_lag_s is not None:
@@ -183,30 +203,17 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
         raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
     seg = _welch_segment(n, fs, nperseg, resolution_hz)
     nfft = next_fast_len(seg)
-    kw = {
-        "fs": fs,
-        "window": "hann",
-        "nperseg": seg,
-        "noverlap": seg // 2,
-        "nfft": nfft,
-        "detrend": "constant",
-        "scaling": "density",
-    }
     import scipy.signal  # Welch only: the Blackman–Tukey path does not import scipy.signal
 
-    f, G_xx = scipy.signal.welch(xc, **kw)
-    _, G_yy = scipy.signal.welch(yc, **kw)
-    _, G_xy = scipy.signal.csd(xc, yc, **kw)  # conj(X)·Y: R_xy(τ) = E[x(t) y(t+τ)]
-    # scipy halves nothing at 0 and Nyquist, doubles the rest; make all ordinates densities
-    # so the trapezoid rule gives scipy's area.
-    edge = [0, -1] if nfft % 2 == 0 else [0]
-    for arr in (G_xx, G_yy, G_xy):
-        arr[edge] *= 2.0
-    G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
-    import scipy.signal
-
     win = scipy.signal.get_window("hann", seg)
-    r_e = _autocorrelate(yc - xc, seg)
+    f, G_xx, G_yy, G_xy = _welch_spectra(xc, yc, fs, win, seg // 2, nfft)
+    G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
+    if shared:
+        err = _error_spectrum(np.fft.rfft(yc - xc, _dof_nfft(n)), n, _dof_nfft(n))
+        r_e = err.r[: seg + 1] / n
+    else:
+        err = None
+        r_e = _autocorrelate(yc - xc, seg)
     return _Spectra(
         f=f,
         G_xx=G_xx,
@@ -224,7 +231,43 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
             f"Welch: Hann segments of {seg / fs:.4g} s, 50 % overlap, "
             f"{1 + (n - seg) // (seg - seg // 2)} segments, record {duration:.4g} s",
         ),
+        err=err,
     )
+
+
+def _welch_spectra(xc, yc, fs, win, noverlap, nfft):
+    """Welch's one-sided G_xx, G_yy, G_xy (densities at every ordinate), each segment once.
+
+    The quantities of ``scipy.signal.welch(x)``, ``welch(y)`` and ``csd(x, y)`` with
+    ``detrend="constant"``, ``scaling="density"`` and ``average="mean"`` (``conj(X)·Y``:
+    ``R_xy(τ) = E[x(t) y(t+τ)]``), except that the 0 Hz and Nyquist ordinates are doubled
+    like the rest (so that the trapezoid rule gives scipy's area): ``G = 2·mean_s(conj(X_s)
+    Y_s)/(fs·Σw²)``. Each signal's segments are transformed once, where the three scipy
+    calls transform x twice and y twice.
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    seg = win.size
+    step = seg - noverlap
+    scale = 2.0 / (fs * float(np.sum(win * win)))
+
+    def segments(v):
+        s = sliding_window_view(v, seg)[::step]
+        s = s - s.mean(axis=-1, keepdims=True)
+        s *= win
+        return np.fft.rfft(s, nfft, axis=-1)
+
+    X = segments(xc)
+    Y = segments(yc)
+    nseg = X.shape[0]
+    G_xx = np.einsum("ij,ij->j", X.real, X.real) + np.einsum("ij,ij->j", X.imag, X.imag)
+    G_yy = np.einsum("ij,ij->j", Y.real, Y.real) + np.einsum("ij,ij->j", Y.imag, Y.imag)
+    np.conjugate(X, out=X)
+    X *= Y
+    G_xy = X.sum(axis=0)
+    k = scale / nseg
+    f = np.arange(nfft // 2 + 1) * (1.0 / (nfft * (1.0 / fs)))  # scipy's rfftfreq
+    return f, G_xx * k, G_yy * k, G_xy * k
 
 
 def _prepare(x, y, fs, *, heading, detrend):
@@ -361,6 +404,77 @@ def _correlate(xc, yc, m):
     return r_x, r_y, r_xy, r_yx
 
 
+def _dof_nfft(n: int) -> int:
+    """The ν engine's grid: zero padding to ``L ≥ N + N/2``, so ``R̂_ε`` is exact to lag N/2."""
+    return next_fast_len(n + max(2, n // 2))
+
+
+class _ErrorSpectrum(NamedTuple):
+    """The centred error's periodogram on one padded grid and its autocovariance.
+
+    ``power = |E_j|²`` with ``E = rfft(ε_c, nfft)`` and ``r[k] = N·R̂_ε(k) = Σ_t ε_t ε_{t+k}``,
+    k = 0…``nfft − N`` (exact: no wrap-around). Computed once per evaluation and shared by
+    the PSD (Blackman–Tukey's ``R_ε``), ν, the bands and the mean's interval.
+    """
+
+    n: int
+    nfft: int
+    power: np.ndarray
+    r: np.ndarray
+
+
+def _error_spectrum(E, n: int, nfft: int) -> _ErrorSpectrum:
+    power = np.square(E.real)
+    power += np.square(E.imag)
+    r = np.fft.irfft(power, nfft)[: nfft - n + 1]
+    return _ErrorSpectrum(n=n, nfft=nfft, power=power, r=r)
+
+
+def _correlate_shared(xc, yc, m, *, shared):
+    """R_x, R_y, R_xy, R_yx, R_ε at lags 0…m (biased, 1/N) and the error spectrum.
+
+    ``X``, ``Y`` forward on ``L ≥ N + m``; ``R_x = IFFT|X|²/N`` and ``R_xy = IFFT(conj(X)·Y)/N``
+    (``R_yx`` its negative lags). ``R_ε`` is the biased autocovariance of ``ε_c = y_c − x_c``,
+    which formula 2 equals exactly: with `shared` it is the :class:`_ErrorSpectrum`'s (one
+    forward and one inverse FFT on the ν grid, lags to N/2, used by ν, the bands and the
+    mean's interval as well), else ``IFFT|Y − X|²/N`` on the same grid. ``R_y`` follows from
+    formula 2, ``R_ε − R_x + R_xy + R_yx`` (0 exactly for a device that does not move): five
+    transforms of the record where the four functions and ν's own took seven. ``R_ε`` taken
+    from ``ε`` directly keeps the digits formula 2's sum of four large functions loses.
+    """
+    n = xc.size
+    nfft = next_fast_len(n + m)
+    X = np.fft.rfft(xc, nfft)
+    Y = np.fft.rfft(yc, nfft)
+    if shared:
+        nd = _dof_nfft(n)
+        err = _error_spectrum(np.fft.rfft(yc - xc, nd), n, nd)
+        r_e = err.r[: m + 1] / n
+    else:
+        err = None
+        E = Y - X
+        pe = np.square(E.real)
+        pe += np.square(E.imag)
+        del E
+        r_e = np.fft.irfft(pe, nfft)[: m + 1] / n
+        del pe
+    px = np.square(X.real)
+    px += np.square(X.imag)
+    r_x = np.fft.irfft(px, nfft)[: m + 1] / n
+    del px
+    X = np.conj(X, out=X)
+    X *= Y  # conj(X)·Y
+    del Y
+    c = np.fft.irfft(X, nfft)
+    del X
+    r_xy = c[: m + 1] / n
+    r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
+    del c
+    # a device that does not move: R_y = 0 exactly, not the rounding of R_ε − R_x
+    r_y = r_e - r_x + r_xy + r_yx if yc.any() else np.zeros(m + 1)
+    return r_x, r_y, r_xy, r_yx, r_e, err
+
+
 def _autocorrelate(ec, m):
     n = ec.size
     nfft = next_fast_len(n + m)
@@ -413,23 +527,31 @@ class _DofEngine:
     ``benchmarks/bench_coverage.py`` shows ν's median within some 20 % of the true ν and the
     coverage at 95 ± 2 % with it. When no ``M ≤ N/2`` meets the rule the error is correlated
     over a good part of the record (a drift the record does not resolve): ν is then that of
-    ``M = N/2`` and the result is marked unclosed. O(N log N): one forward FFT, one inverse FFT
-    per band.
+    ``M = N/2`` and the result is marked unclosed.
+
+    Cost: nothing of O(N log N) of its own. The whole error's ``R̂_ε`` and ``|E_j|²`` are the
+    evaluation's :class:`_ErrorSpectrum` (the transforms the PSD already made); a band well
+    below fs/2 takes one small inverse FFT (``_band_acf``), and a band that reaches fs/2 (the
+    noise band) is the whole minus the band below it, evaluated at the lags Sokal's window
+    needs by a chirp z-transform (``_cos_sums``).
 
     References: M. S. Bartlett, J. R. Statist. Soc. Suppl. 8 (1946) 27–41; A. D. Sokal,
     "Monte Carlo methods in statistical mechanics", in Functional Integration, Plenum, 1997,
     Sect. 3 (automatic windowing).
     """
 
-    def __init__(self, ec, a=None, *, split=None, q=1):
-        n = ec.size
+    def __init__(self, err, a=None, *, q=1):
+        if isinstance(err, np.ndarray):  # a bare centred error: transform it here
+            n = err.size
+            err = _error_spectrum(np.fft.rfft(err, _dof_nfft(n)), n, _dof_nfft(n))
+        n = err.n
         self.n = n
-        self.split = split
         self.m_max = max(2, n // 2)
-        self.nfft = next_fast_len(n + self.m_max)
-        E = np.fft.rfft(ec, self.nfft)
-        self.power = E.real**2 + E.imag**2
-        self.freq = np.arange(self.power.size) / self.nfft  # cycles per sample
+        if err.nfft < n + self.m_max:
+            raise AnalysisError(f"error spectrum on {err.nfft} points: expected ≥ N + N/2")
+        self.nfft = err.nfft
+        self.power = err.power
+        self.r_full = err.r[: self.m_max + 1]
         m = self.m_max
         k = np.arange(m + 1)
         self.unbias = (n / (n - k)) ** 2
@@ -439,7 +561,21 @@ class _DofEngine:
             self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
         else:
             self.weights["estimator"] = self.weights["uniform"]
-        self._r = {}
+        self._r: dict = {}
+        self._total = None
+
+    # -- frequencies of the grid: bin j is at (j/nfft)·fs, the value numpy's arange gives
+
+    def _fc(self, j, fs):
+        return (j / self.nfft) * fs
+
+    def _first_bin(self, f, fs, *, strict=False):
+        """The first bin j with ``fc_j ≥ f`` (``> f`` with `strict`), ``fc_j = (j/nfft)·fs``."""
+        last = self.power.size
+        j = min(max(0, int(f / fs * self.nfft) - 2), last)
+        while j < last and (self._fc(j, fs) <= f if strict else self._fc(j, fs) < f):
+            j += 1
+        return j
 
     def _acf(self, fs, f1, f2):
         """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
@@ -447,37 +583,32 @@ class _DofEngine:
         A band well below fs/2 is band-limited, and so is ``ρ²`` (to twice its top): its
         inverse FFT is taken on a grid 16× its top frequency, i.e. at lags ``k·s`` with
         ``s = nfft/n'`` — Poisson's summation formula then gives the lag sums exactly as
-        ``s·Σ_k' g(k's)`` at a fraction of the cost. The whole error's ``R̂`` is that of the
-        band above ``split`` (an inverse FFT) plus that of the band below it, interpolated
-        from its 16× oversampled grid (linear: relative error below 1 %).
+        ``s·Σ_k' g(k's)`` at a fraction of the cost. A band that reaches fs/2 is returned as
+        a :class:`_UpperBand` (the whole minus the band below it, lag by lag on demand).
         """
-        key = (f1, f2)
-        if key in self._r:
-            return self._r[key]
         if f1 is None:
-            if self.split is not None and 0 < self.split < fs / 2:
-                hi, _ = self._band_acf(fs, self.split, fs / 2.0)
-                self._r[(self.split, fs / 2.0)] = (hi, 1.0)  # the noise band's
-                lo, step = self._band_acf(fs, 0.0, self.split, upper_open=True)
-                if step != 1.0:
-                    lo = np.interp(np.arange(hi.size), np.arange(lo.size) * step, lo)
-                out = (hi + lo[: hi.size], 1.0)
-            else:
-                out = (np.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
-        else:
-            out = self._band_acf(fs, f1, f2)
-        self._r[key] = out
-        return out
+            return self.r_full, 1.0
+        key = (f1, f2)
+        if key not in self._r:
+            self._r[key] = self._band_acf(fs, f1, f2)
+        return self._r[key]
 
     def _band_acf(self, fs, f1, f2, *, upper_open=False):
-        fc = self.freq * fs
-        sel = (fc >= f1) & ((fc < f2) if upper_open else (fc <= f2))
-        top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
+        size = self.power.size
+        j1 = self._first_bin(f1, fs)
+        j2 = self._first_bin(f2, fs, strict=not upper_open) - 1  # last bin ≤ f2 (< f2)
+        if j2 < j1:  # no bin in the band
+            return np.zeros(self.m_max + 1), 1.0
+        top = j2
         n_small = next_fast_len(16 * (top + 1))
         if n_small % 2 or 2 * n_small > self.nfft:
-            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[: self.m_max + 1], 1.0
+            if j2 == size - 1:  # up to fs/2: the whole, or the whole minus the band below
+                return (_UpperBand(self, j1) if j1 > 0 else self.r_full), 1.0
+            p = np.zeros(size)
+            p[j1 : j2 + 1] = self.power[j1 : j2 + 1]
+            return np.fft.irfft(p, self.nfft)[: self.m_max + 1], 1.0
         p = np.zeros(n_small // 2 + 1)
-        p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
+        p[j1 : top + 1] = self.power[j1 : top + 1]
         step = self.nfft / n_small
         k_max = int(self.m_max / step) + 2
         return np.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
@@ -485,6 +616,18 @@ class _DofEngine:
     def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
         r, step = self._acf(fs, f1, f2)
+        if isinstance(r, _UpperBand):
+            k = 4096
+            while True:
+                k = min(k, self.m_max)
+                out = self._dof(r.prefix(k), 1.0, weights, complete=k >= self.m_max)
+                if out is not None:
+                    return out
+                k *= 4
+        return self._dof(r, step, weights, complete=True)
+
+    def _dof(self, r, step, weights, *, complete):
+        """ν from ``r`` (lags 0…, step `step`); None when `r` is a prefix that did not close."""
         if not r[0] > 0:
             return float("nan"), 0, False
         a0, wacf = self.weights[weights]
@@ -497,17 +640,25 @@ class _DofEngine:
         tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
         ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
         closed = ok.size > 0
+        if not (closed or complete):
+            return None
         i = int(ok[0]) if closed else tau.size - 1
         t = max(float(tau[i]), 1.0)  # τ ≥ ρ(0)² = 1
         return float(1.0 / (a0 * t)), round(float(lags[i])), closed
 
     def slow_share(self, periods):
         """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
-        total = float(np.sum(self.power[1:]))
+        if self._total is None:
+            self._total = float(np.sum(self.power[1:]))
+        total = self._total
         if not total > 0:
             return 0.0
-        sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
-        return float(np.sum(self.power[1:][sel]) / total)
+        # bins j ≥ 1 with (j/nfft)·N < periods·(1 + 1e-9): the first that is not, by search
+        lim = periods * (1.0 + 1e-9)
+        j = max(1, int(lim / self.n * self.nfft) - 2)
+        while j < self.power.size and (j / self.nfft) * self.n < lim:
+            j += 1
+        return float(np.sum(self.power[1:j]) / total)
 
     def centring_loss(self, m):
         """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
@@ -517,12 +668,12 @@ class _DofEngine:
         estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
         so for a drift slower than the record this is a lower bound.
         """
-        r = self._acf(None, None, None)[0]
+        r = self.r_full
         if not r[0] > 0:
             return 0.0  # no variance (a constant error): nothing to lose
         m = int(min(max(m, 2), self.m_max))
         w = lag_window("parzen", m)
-        return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
+        return max(float((r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
     def mean_variance(self, m):
         """``(Var(ē), ν)``: the long-run variance of the error over N, and its degrees of freedom.
@@ -534,13 +685,66 @@ class _DofEngine:
         lag-window estimate at 0 Hz is ``N/(m·∫w²)`` (half that of another frequency;
         ``∫w² = 0.539`` for Parzen; Priestley, Spectral Analysis and Time Series, 6.2.4).
         """
-        r = self._acf(None, None, None)[0] / self.n
         m = int(min(max(m, 2), self.m_max))
+        r = self.r_full[: m + 1] / self.n
         w = lag_window("parzen", m)
-        s0 = float(r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1]))
+        s0 = float(r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1]))
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
+
+
+class _UpperBand:
+    """``R̂`` of the band ``j ≥ j1`` (up to fs/2), lag by lag: the whole minus the band below.
+
+    ``r_hi(k) = r(k) − r_lo(k)`` with ``r_lo(k) = (1/L)·Σ_{j<j1} c_j |E_j|² cos(2πjk/L)``
+    (``c_0 = 1``, else 2: numpy's ``irfft``) summed by :func:`_cos_sums` at the lags asked
+    for only — Sokal's window on a noise band closes within a few correlation times. When the
+    band holds less than 10⁻⁶ of the variance the difference would lose the digits that give
+    ``ρ``, and the band's own inverse FFT is taken instead.
+    """
+
+    def __init__(self, eng: _DofEngine, j1: int):
+        self.eng = eng
+        self.j1 = j1
+        a = eng.power[:j1] * 2.0
+        a[0] = eng.power[0]
+        self.a = a / eng.nfft
+        self.full = None
+        lo0 = float(np.sum(self.a))
+        if not eng.r_full[0] - lo0 > 1e-6 * abs(eng.r_full[0]):
+            p = eng.power.copy()
+            p[:j1] = 0.0
+            self.full = np.fft.irfft(p, eng.nfft)[: eng.m_max + 1]
+
+    def prefix(self, k):
+        """``r_hi`` at lags 0…k."""
+        if self.full is not None:
+            return self.full[: k + 1]
+        return self.eng.r_full[: k + 1] - _cos_sums(self.a, self.eng.nfft, k)
+
+
+def _cos_sums(a, L: int, k: int) -> np.ndarray:
+    """``y_l = Σ_{j=0}^{T} a_j cos(2πjl/L)`` for l = 0…k, by Bluestein's chirp z-transform.
+
+    ``jl = (j² + l² − (l − j)²)/2`` turns the sum into a convolution of ``a_j e^{iπj²/L}`` with
+    the chirp ``e^{−iπm²/L}`` (three FFTs of ``≥ 2T + k + 1`` points); the phases are reduced
+    modulo 2L in integers first, so they keep their digits for any L. Rabiner, Schafer &
+    Rader, IEEE Trans. Audio Electroacoust. 17 (1969) 86–92.
+    """
+    t = a.size - 1
+    nf = next_fast_len(2 * t + k + 1)
+    two_l = 2 * L
+    j = np.arange(t + 1, dtype=np.int64)
+    u = np.zeros(nf, dtype=complex)
+    u[: t + 1] = a * np.exp(1j * np.pi * ((j * j) % two_l) / L)
+    mm = np.arange(-t, k + 1, dtype=np.int64)
+    v = np.zeros(nf, dtype=complex)
+    v[: t + k + 1] = np.exp(-1j * np.pi * ((mm * mm) % two_l) / L)
+    y = np.fft.ifft(np.fft.fft(u) * np.fft.fft(v))[t : t + k + 1]
+    lag = np.arange(k + 1, dtype=np.int64)
+    y *= np.exp(1j * np.pi * ((lag * lag) % two_l) / L)
+    return y.real
 
 
 def _weights_acf(a, m, q):

@@ -114,23 +114,35 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
     """
     e = np.asarray(ec, dtype=float)
     y = np.asarray(yc, dtype=float)
-    m2 = float(np.mean(e * e))
-    if not m2 > 0 or e.size < 16:
+    n = e.size
+    if n < 16:
         return None
-    kurt = float(np.mean(e**4) / (m2 * m2) - 3.0)
+    # Each pass over the record once, no temporary beyond |ε − median| (this runs on every
+    # evaluation; the spikes and the clipped samples are few, so they are found by index).
+    e2 = e * e
+    m2 = float(np.sum(e2)) / n
+    if not m2 > 0:
+        return None
+    kurt = float(np.dot(e2, e2) / n / (m2 * m2) - 3.0)
+    del e2
     se = math.sqrt(24.0 / dof) if dof > 0 and math.isfinite(dof) else math.inf
     med = float(np.median(e))
-    mad = 1.4826 * float(np.median(np.abs(e - med)))
+    d = e - med
+    np.abs(d, out=d)
+    mad = 1.4826 * float(np.median(d))
     scale = mad if mad > 0 else math.sqrt(m2)
-    z = np.abs(e - med) / scale
-    spikes = np.flatnonzero(z > _SPIKE_Z)
-    span = float(np.ptp(y))
-    tol = 1e-9 * max(span, 1.0)
-    at_top = np.abs(y - y.max()) <= tol
-    at_bottom = np.abs(y - y.min()) <= tol
+    # z = |ε − med|/scale > 6, decided on the candidates d > 6·scale·(1 − 1e-12) only
+    cand = np.flatnonzero(d > _SPIKE_Z * scale * (1.0 - 1e-12))
+    spikes = cand[d[cand] / scale > _SPIKE_Z]
+    max_z = float(d.max()) / scale
+    del d
+    y_max, y_min = float(y.max()), float(y.min())
+    tol = 1e-9 * max(y_max - y_min, 1.0)
+    low = np.flatnonzero(e < med - _CLIP_Z * scale)
+    high = np.flatnonzero(e > med + _CLIP_Z * scale)
     clipped = int(
-        np.count_nonzero(at_top & (e < med - _CLIP_Z * scale))
-        + np.count_nonzero(at_bottom & (e > med + _CLIP_Z * scale))
+        np.count_nonzero(np.abs(y[low] - y_max) <= tol)
+        + np.count_nonzero(np.abs(y[high] - y_min) <= tol)
     )
     found = NonGaussian(
         excess_kurtosis=kurt,
@@ -138,7 +150,7 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
         n_clipped=clipped,
         n_spikes=int(spikes.size),
         spike_times_s=tuple(float(k / fs) for k in spikes[:_TIMES_SHOWN]),
-        max_z=float(z.max()),
+        max_z=max_z,
     )
     return found if found.reasons else None
 

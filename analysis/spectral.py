@@ -650,6 +650,7 @@ def evaluate(
         resolution_hz=resolution_hz,
         nperseg=nperseg,
         window=window,
+        shared=True,
     )
     duration = n / fs
     ec = yc - xc
@@ -659,7 +660,7 @@ def evaluate(
     sigma = math.sqrt(max(variance, 0.0))
     mb, mb_source, mb_given = _motion_band(sp, fs, motion_band)
     weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
-    dofs = _DofEngine(ec, weights, split=mb[1], q=max(1, (sp.nperseg or 0) // 32))
+    dofs = _DofEngine(sp.err, weights, q=max(1, (sp.nperseg or 0) // 32))
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
     odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
     dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
