@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from analysis._numeric import chi2_ppf, next_fast_len
+from analysis._numeric import next_fast_len
 from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, RecordTooShortError
 from analysis.estimators import BLACKMAN_TUKEY, WELCH
@@ -173,9 +173,10 @@ def _spectra(
         w = lag_window(window, m)
         scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
         G_xx = _bt_sym(w * r_x, m) * scale
-        G_yy = _bt_sym(w * r_y, m) * scale
         G_xy = _bt_cross(w * r_xy, w * r_yx, m) * scale
         G_e = _bt_sym(w * r_e, m) * scale
+        # the transform is linear and R_y = R_ε − R_x + R_xy + R_yx: so is G_yy, one FFT fewer
+        G_yy = G_e - G_xx + 2.0 * G_xy.real if r_y.any() else np.zeros(m + 1)
         sum_w2 = 2.0 * np.sum(w**2) - 1.0  # Σ_{k=−M}^{M} w_k²
         return _Spectra(
             f=_grid(m, fs),
@@ -209,8 +210,10 @@ def _spectra(
     f, G_xx, G_yy, G_xy = _welch_spectra(xc, yc, fs, win, seg // 2, nfft)
     G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
     if shared:
-        err = _error_spectrum(np.fft.rfft(yc - xc, _dof_nfft(n)), n, _dof_nfft(n))
-        r_e = err.r[: seg + 1] / n
+        ec = yc - xc
+        grid = next_fast_len(n + seg)
+        err = _ErrorSpectrum(ec, np.fft.rfft(ec, grid), grid)
+        r_e = err.r(seg) / n
     else:
         err = None
         r_e = _autocorrelate(yc - xc, seg)
@@ -283,6 +286,8 @@ def _prepare(x, y, fs, *, heading, detrend):
             f"x and y must be 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
         )
     for name, arr in (("x", x), ("y", y)):
+        if math.isfinite(float(np.add.reduce(arr))):
+            continue  # a NaN or ±inf makes the sum non-finite; only then look for it
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             raise AnalysisError(
@@ -409,25 +414,131 @@ def _dof_nfft(n: int) -> int:
     return next_fast_len(n + max(2, n // 2))
 
 
-class _ErrorSpectrum(NamedTuple):
-    """The centred error's periodogram on one padded grid and its autocovariance.
+class _ErrorSpectrum:
+    """The centred error's autocovariance to lag N/2 and its periodogram on the ν grid.
 
-    ``power = |E_j|²`` with ``E = rfft(ε_c, nfft)`` and ``r[k] = N·R̂_ε(k) = Σ_t ε_t ε_{t+k}``,
-    k = 0…``nfft − N`` (exact: no wrap-around). Computed once per evaluation and shared by
-    the PSD (Blackman–Tukey's ``R_ε``), ν, the bands and the mean's interval.
+    ``r(m)`` is ``N·R̂_ε(k) = Σ_t ε_t ε_{t+k}``, k = 0…m ≤ N/2, exact: the inverse FFT of
+    ``|E|²`` on the grid ``L ≥ N + M`` the correlation functions already use gives
+    ``R(k) + R(L − k)``; the wrapped term, nonzero for ``k > L − N`` only, is the correlation
+    of the record's head with its tail (one short FFT correlation, taken only when a lag past
+    ``L − N`` is asked for). ``power_low(k)`` is ``|E_j|²``, j < k, on the ν grid
+    ``nfft = L_ν ≥ N + N/2`` (the bands' grid) by a polyphase DFT (``_low_bins``) — the bands
+    below the motion band's top need a few hundred bins of it, not a transform of 1.5 N points;
+    ``power_full()`` transforms the whole grid, for a band that needs it. ``total_power()`` is
+    ``Σ_{j≥1} |E_j|²`` by Parseval. One forward and one inverse FFT of the record's own grid,
+    shared by the PSD, ν, the bands and the mean's interval.
     """
 
-    n: int
-    nfft: int
-    power: np.ndarray
-    r: np.ndarray
+    def __init__(self, ec, E, grid: int):
+        n = ec.size
+        self.n = n
+        self.ec = ec
+        self.grid = grid
+        self.m_max = max(2, n // 2)
+        self.nfft = _dof_nfft(n)
+        self.size = self.nfft // 2 + 1
+        power = np.square(E.real)
+        power += np.square(E.imag)
+        c = np.fft.irfft(power, grid)
+        self._exact = min(grid - n, self.m_max)  # lags 0…_exact have no wrapped term
+        self._c = c[: min(self.m_max, grid - 1) + 1]
+        self._r = None
+        self._low = np.empty(0)
+        self._full = None
+        self._total = None
+
+    def r(self, m: int | None = None) -> np.ndarray:
+        """``N·R̂_ε(k)``, k = 0…m (default N/2)."""
+        m = self.m_max if m is None else min(int(m), self.m_max)
+        if m <= self._exact:
+            return self._c[: m + 1]
+        if self._r is None:
+            self._r = self._unwrap()
+        return self._r[: m + 1]
+
+    def _unwrap(self):
+        n, L, mm = self.n, self.grid, self.m_max
+        r = self._c[: mm + 1].copy()
+        k0 = L - n + 1  # the first lag with a wrapped term R(L − k)
+        if k0 <= mm:
+            j0 = L - mm  # R(j) for j = j0…N−1: head ε[:D] against tail ε[j0:]
+            d = n - j0
+            f = next_fast_len(2 * d - 1)
+            h = np.fft.rfft(self.ec[:d], f)
+            g = np.fft.rfft(self.ec[j0:], f)
+            h = np.conj(h, out=h)
+            h *= g
+            del g
+            corr = np.fft.irfft(h, f)[:d]  # corr[i] = N·R̂(j0 + i)
+            r[k0:] -= corr[::-1]  # k = k0…m_max ↔ j = L − k = j0 + (m_max − k)
+        return r
+
+    def power_low(self, k: int) -> np.ndarray:
+        """``|E_j|²`` on the ν grid for j = 0…k−1."""
+        k = min(int(k), self.size)
+        if self._full is not None:
+            return self._full[:k]
+        if k > self._low.size:
+            if 16 * k > self.size:
+                return self.power_full()[:k]
+            # one polyphase pass serves the slow share, the drift and the motion band
+            self._low = _low_bins(self.ec, self.nfft, min(max(k, 2 * self._low.size, 1024), self.size))
+        return self._low[:k]
+
+    def power_full(self) -> np.ndarray:
+        if self._full is None:
+            E = np.fft.rfft(self.ec, self.nfft)
+            self._full = np.square(E.real)
+            self._full += np.square(E.imag)
+        return self._full
+
+    def total_power(self) -> float:
+        """``Σ_{j=1}^{nfft/2} |E_j|²`` = ``(L·Σε² − |E_0|² + |E_{L/2}|²)/2`` (Parseval)."""
+        if self._total is None:
+            e = self.ec
+            s = self.nfft * float(np.dot(e, e)) - float(np.sum(e)) ** 2
+            if self.nfft % 2 == 0:
+                s += float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2
+            self._total = 0.5 * s
+        return self._total
 
 
-def _error_spectrum(E, n: int, nfft: int) -> _ErrorSpectrum:
-    power = np.square(E.real)
-    power += np.square(E.imag)
-    r = np.fft.irfft(power, nfft)[: nfft - n + 1]
-    return _ErrorSpectrum(n=n, nfft=nfft, power=power, r=r)
+def _low_bins(e, L: int, k: int) -> np.ndarray:
+    """``|rfft(e, L)[j]|²`` for j = 0…k−1 by a polyphase DFT (exact, O(L log q + k·L/q)).
+
+    With ``L = q·p`` and ``t = s·p + r``: ``E_j = Σ_r e^{−2πijr/L} Σ_s e_{sp+r} e^{−2πijs/q}``;
+    the inner sums for j < q/2 are p real FFTs of length q (cache-sized), the outer a k × p
+    product with the twiddles.
+    """
+    n = e.size
+    q = _divisor_at_least(L, max(2 * k + 2, 32768))
+    p = L // q
+    rows = -(-n // p)
+    a = np.zeros(rows * p)
+    a[:n] = e
+    F = np.fft.rfft(np.ascontiguousarray(a.reshape(rows, p).T), q, axis=1)[:, :k]  # F[r, j]
+    j = np.arange(k, dtype=np.int64)
+    rr = np.arange(p, dtype=np.int64)
+    tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
+    E = np.einsum("rj,rj->j", tw, F)
+    return np.square(E.real) + np.square(E.imag)
+
+
+def _divisor_at_least(L: int, m: int) -> int:
+    """The smallest divisor of the 5-smooth L that is ≥ m (L itself if none smaller)."""
+    best = L
+    a = 1
+    while a <= L:
+        b = a
+        while b <= L:
+            c = b
+            while c <= L:
+                if L % c == 0 and m <= c < best:
+                    best = c
+                c *= 5
+            b *= 3
+        a *= 2
+    return best
 
 
 def _correlate_shared(xc, yc, m, *, shared):
@@ -446,18 +557,8 @@ def _correlate_shared(xc, yc, m, *, shared):
     nfft = next_fast_len(n + m)
     X = np.fft.rfft(xc, nfft)
     Y = np.fft.rfft(yc, nfft)
-    if shared:
-        nd = _dof_nfft(n)
-        err = _error_spectrum(np.fft.rfft(yc - xc, nd), n, nd)
-        r_e = err.r[: m + 1] / n
-    else:
-        err = None
-        E = Y - X
-        pe = np.square(E.real)
-        pe += np.square(E.imag)
-        del E
-        r_e = np.fft.irfft(pe, nfft)[: m + 1] / n
-        del pe
+    err = _ErrorSpectrum(yc - xc, Y - X, nfft)
+    r_e = err.r(m) / n
     px = np.square(X.real)
     px += np.square(X.imag)
     r_x = np.fft.irfft(px, nfft)[: m + 1] / n
@@ -472,7 +573,7 @@ def _correlate_shared(xc, yc, m, *, shared):
     del c
     # a device that does not move: R_y = 0 exactly, not the rounding of R_ε − R_x
     r_y = r_e - r_x + r_xy + r_yx if yc.any() else np.zeros(m + 1)
-    return r_x, r_y, r_xy, r_yx, r_e, err
+    return r_x, r_y, r_xy, r_yx, r_e, (err if shared else None)
 
 
 def _autocorrelate(ec, m):
@@ -543,15 +644,14 @@ class _DofEngine:
     def __init__(self, err, a=None, *, q=1):
         if isinstance(err, np.ndarray):  # a bare centred error: transform it here
             n = err.size
-            err = _error_spectrum(np.fft.rfft(err, _dof_nfft(n)), n, _dof_nfft(n))
+            grid = next_fast_len(n + 2)
+            err = _ErrorSpectrum(err, np.fft.rfft(err, grid), grid)
         n = err.n
+        self.err = err
         self.n = n
-        self.m_max = max(2, n // 2)
-        if err.nfft < n + self.m_max:
-            raise AnalysisError(f"error spectrum on {err.nfft} points: expected ≥ N + N/2")
+        self.m_max = err.m_max
         self.nfft = err.nfft
-        self.power = err.power
-        self.r_full = err.r[: self.m_max + 1]
+        self.size = err.size
         m = self.m_max
         k = np.arange(m + 1)
         self.unbias = (n / (n - k)) ** 2
@@ -571,7 +671,7 @@ class _DofEngine:
 
     def _first_bin(self, f, fs, *, strict=False):
         """The first bin j with ``fc_j ≥ f`` (``> f`` with `strict`), ``fc_j = (j/nfft)·fs``."""
-        last = self.power.size
+        last = self.size
         j = min(max(0, int(f / fs * self.nfft) - 2), last)
         while j < last and (self._fc(j, fs) <= f if strict else self._fc(j, fs) < f):
             j += 1
@@ -587,14 +687,14 @@ class _DofEngine:
         a :class:`_UpperBand` (the whole minus the band below it, lag by lag on demand).
         """
         if f1 is None:
-            return self.r_full, 1.0
+            return _Whole(self.err), 1.0
         key = (f1, f2)
         if key not in self._r:
             self._r[key] = self._band_acf(fs, f1, f2)
         return self._r[key]
 
     def _band_acf(self, fs, f1, f2, *, upper_open=False):
-        size = self.power.size
+        size = self.size
         j1 = self._first_bin(f1, fs)
         j2 = self._first_bin(f2, fs, strict=not upper_open) - 1  # last bin ≤ f2 (< f2)
         if j2 < j1:  # no bin in the band
@@ -603,12 +703,12 @@ class _DofEngine:
         n_small = next_fast_len(16 * (top + 1))
         if n_small % 2 or 2 * n_small > self.nfft:
             if j2 == size - 1:  # up to fs/2: the whole, or the whole minus the band below
-                return (_UpperBand(self, j1) if j1 > 0 else self.r_full), 1.0
+                return (_UpperBand(self, j1) if j1 > 0 else _Whole(self.err)), 1.0
             p = np.zeros(size)
-            p[j1 : j2 + 1] = self.power[j1 : j2 + 1]
+            p[j1 : j2 + 1] = self.err.power_full()[j1 : j2 + 1]
             return np.fft.irfft(p, self.nfft)[: self.m_max + 1], 1.0
         p = np.zeros(n_small // 2 + 1)
-        p[j1 : top + 1] = self.power[j1 : top + 1]
+        p[j1 : top + 1] = self.err.power_low(top + 1)[j1 : top + 1]
         step = self.nfft / n_small
         k_max = int(self.m_max / step) + 2
         return np.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
@@ -616,7 +716,7 @@ class _DofEngine:
     def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
         r, step = self._acf(fs, f1, f2)
-        if isinstance(r, _UpperBand):
+        if isinstance(r, (_UpperBand, _Whole)):
             k = 4096
             while True:
                 k = min(k, self.m_max)
@@ -635,8 +735,9 @@ class _DofEngine:
         if step == 1.0:
             g = wacf[1 : r.size] * self.unbias[1 : r.size]
         else:
-            grid = np.arange(wacf.size)
-            g = np.interp(lags, grid, wacf) * np.interp(lags, grid, self.unbias)
+            # both on the integer lags 0…m_max: interpolate at k·s by index (np.interp's
+            # linear rule, clamped at the end, without its search over N/2 points)
+            g = _interp_lags(wacf, lags) * _interp_lags(self.unbias, lags)
         tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
         ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
         closed = ok.size > 0
@@ -648,17 +749,15 @@ class _DofEngine:
 
     def slow_share(self, periods):
         """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
-        if self._total is None:
-            self._total = float(np.sum(self.power[1:]))
-        total = self._total
+        total = self.err.total_power()
         if not total > 0:
             return 0.0
         # bins j ≥ 1 with (j/nfft)·N < periods·(1 + 1e-9): the first that is not, by search
         lim = periods * (1.0 + 1e-9)
         j = max(1, int(lim / self.n * self.nfft) - 2)
-        while j < self.power.size and (j / self.nfft) * self.n < lim:
+        while j < self.size and (j / self.nfft) * self.n < lim:
             j += 1
-        return float(np.sum(self.power[1:j]) / total)
+        return float(np.sum(self.err.power_low(j)[1:j]) / total)
 
     def centring_loss(self, m):
         """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
@@ -668,10 +767,10 @@ class _DofEngine:
         estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
         so for a drift slower than the record this is a lower bound.
         """
-        r = self.r_full
+        m = int(min(max(m, 2), self.m_max))
+        r = self.err.r(m)
         if not r[0] > 0:
             return 0.0  # no variance (a constant error): nothing to lose
-        m = int(min(max(m, 2), self.m_max))
         w = lag_window("parzen", m)
         return max(float((r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
@@ -686,12 +785,22 @@ class _DofEngine:
         ``∫w² = 0.539`` for Parzen; Priestley, Spectral Analysis and Time Series, 6.2.4).
         """
         m = int(min(max(m, 2), self.m_max))
-        r = self.r_full[: m + 1] / self.n
+        r = self.err.r(m) / self.n
         w = lag_window("parzen", m)
         s0 = float(r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1]))
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
+
+
+def _interp_lags(v, x):
+    """``np.interp(x, arange(v.size), v)`` for ``x ≥ 0``: linear between integer lags."""
+    last = v.size - 1
+    i = np.minimum(x.astype(np.int64), last - 1)
+    t = x - i
+    out = v[i] + t * (v[i + 1] - v[i])
+    out[x >= last] = v[last]
+    return out
 
 
 class _UpperBand:
@@ -707,13 +816,15 @@ class _UpperBand:
     def __init__(self, eng: _DofEngine, j1: int):
         self.eng = eng
         self.j1 = j1
-        a = eng.power[:j1] * 2.0
-        a[0] = eng.power[0]
+        err = eng.err
+        a = err.power_low(j1) * 2.0
+        a[0] = err.power_low(1)[0]
         self.a = a / eng.nfft
         self.full = None
         lo0 = float(np.sum(self.a))
-        if not eng.r_full[0] - lo0 > 1e-6 * abs(eng.r_full[0]):
-            p = eng.power.copy()
+        r0 = float(err.r(0)[0])
+        if not r0 - lo0 > 1e-6 * abs(r0):
+            p = err.power_full().copy()
             p[:j1] = 0.0
             self.full = np.fft.irfft(p, eng.nfft)[: eng.m_max + 1]
 
@@ -721,7 +832,17 @@ class _UpperBand:
         """``r_hi`` at lags 0…k."""
         if self.full is not None:
             return self.full[: k + 1]
-        return self.eng.r_full[: k + 1] - _cos_sums(self.a, self.eng.nfft, k)
+        return self.eng.err.r(k) - _cos_sums(self.a, self.eng.nfft, k)
+
+
+class _Whole:
+    """The whole error's ``R̂``, lag by lag on demand (see :meth:`_ErrorSpectrum.r`)."""
+
+    def __init__(self, err: _ErrorSpectrum):
+        self.err = err
+
+    def prefix(self, k):
+        return self.err.r(k)
 
 
 def _cos_sums(a, L: int, k: int) -> np.ndarray:
@@ -777,9 +898,14 @@ def _estimator_weights(n, seg):
 def _sigma_ci(sigma, dof):
     if not (math.isfinite(dof) and dof > 0 and sigma > 0):
         return (float("nan"), float("nan"))
-    # χ²_ν quantiles without importing scipy.stats (half a second of the CLI)
-    lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
-    hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
+    # χ²_ν quantiles: scipy's (cephes) inverse of the incomplete gamma function, microseconds
+    # at any ν (``analysis._numeric.chi2_ppf`` sums ~9√ν series terms per Newton step: a
+    # band of white noise on a long record has ν ~ 10⁵). analysis.spectral imports scipy.stats,
+    # so this import costs the evaluation nothing.
+    from scipy.special import chdtri  # chdtri(ν, p) = the χ²_ν quantile of 1 − p
+
+    lo = sigma * math.sqrt(dof / float(chdtri(dof, 0.025)))
+    hi = sigma * math.sqrt(dof / float(chdtri(dof, 0.975)))
     return (float(lo), float(hi))
 
 

@@ -8,11 +8,13 @@ the Blackman–Tukey path needs only the two functions below.
 
 from __future__ import annotations
 
+import functools
 import math
 
 __all__ = ["chi2_ppf", "next_fast_len"]
 
 
+@functools.lru_cache(maxsize=256)
 def next_fast_len(n: int) -> int:
     """The smallest 5-smooth integer ``2^a 3^b 5^c >= n``: a fast real FFT length.
 

@@ -126,10 +126,10 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
     kurt = float(np.dot(e2, e2) / n / (m2 * m2) - 3.0)
     del e2
     se = math.sqrt(24.0 / dof) if dof > 0 and math.isfinite(dof) else math.inf
-    med = float(np.median(e))
+    med = _median(e)
     d = e - med
     np.abs(d, out=d)
-    mad = 1.4826 * float(np.median(d))
+    mad = 1.4826 * _median(d)
     scale = mad if mad > 0 else math.sqrt(m2)
     # z = |ε − med|/scale > 6, decided on the candidates d > 6·scale·(1 − 1e-12) only
     cand = np.flatnonzero(d > _SPIKE_Z * scale * (1.0 - 1e-12))
@@ -153,6 +153,30 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
         max_z=max_z,
     )
     return found if found.reasons else None
+
+
+def _median(v) -> float:
+    """``np.median(v)`` of a finite 1-D array, exactly, without partitioning all of it.
+
+    The two middle order statistics lie, but for an adversarial order, between the ranks
+    ``m/2 ± 3√m`` of an evenly strided sample of m ≈ 8192 (± 6 standard errors of a sample
+    median's rank); they are counted and selected among the few percent of samples inside
+    that bracket. When the bracket misses, ``np.median`` decides.
+    """
+    n = v.size
+    if n < 65_536:
+        return float(np.median(v))
+    s = np.sort(v[:: n // 8192])
+    m = s.size
+    h = int(3.0 * math.sqrt(m)) + 2
+    lo, hi = s[max(m // 2 - h, 0)], s[min(m // 2 + h, m - 1)]
+    below = int(np.count_nonzero(v < lo))
+    inside = v[(v >= lo) & (v <= hi)]
+    k_lo, k_hi = (n - 1) // 2 - below, n // 2 - below  # ranks of the middle two inside
+    if not (0 <= k_lo and k_hi < inside.size):
+        return float(np.median(v))
+    part = np.partition(inside, [k_lo, k_hi])
+    return float((part[k_lo] + part[k_hi]) / 2.0)
 
 
 def dof_fourth_moment(ec, weights_acf=None, a0: float | None = None) -> float:
