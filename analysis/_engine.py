@@ -482,7 +482,8 @@ class _ErrorSpectrum:
             if 16 * k > self.size:
                 return self.power_full()[:k]
             # one polyphase pass serves the slow share, the drift and the motion band
-            self._low = _low_bins(self.ec, self.nfft, min(max(k, 2 * self._low.size, 1024), self.size))
+            want = min(max(k, 2 * self._low.size, 1024), self.size)
+            self._low = _low_bins(self.ec, self.nfft, want)
         return self._low[:k]
 
     def power_full(self) -> np.ndarray:

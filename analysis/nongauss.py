@@ -173,7 +173,7 @@ def _median(v) -> float:
     below = int(np.count_nonzero(v < lo))
     inside = v[(v >= lo) & (v <= hi)]
     k_lo, k_hi = (n - 1) // 2 - below, n // 2 - below  # ranks of the middle two inside
-    if not (0 <= k_lo and k_hi < inside.size):
+    if not (k_lo >= 0 and k_hi < inside.size):
         return float(np.median(v))
     part = np.partition(inside, [k_lo, k_hi])
     return float((part[k_lo] + part[k_hi]) / 2.0)
