@@ -150,12 +150,9 @@ def _spectra(
 ) -> _Spectra:
     """The estimator's auto/cross spectra; with ``shared`` also the error's :class:`_ErrorSpectrum`.
 
-    Blackman–Tukey: two forward FFTs (``X``, ``Y``) on one grid, ``E = Y − X`` from them and
-    three inverse FFTs (``R_x``, ``R_xy``, ``R̂_ε``); ``R_y`` follows from formula 2 as
-    ``R_ε − R_x + R_xy + R_yx``. With ``shared`` the grid is the ν engine's (lags to N/2), so
-    ``R̂_ε`` serves the PSD, ν, the bands and the mean's interval without another transform.
+    Blackman–Tukey: :func:`_correlate_shared` (two forward, three inverse FFTs on one grid).
     Welch: the segments of x and y are transformed once (the quantities of
-    ``scipy.signal.welch``/``csd``), and the error once on the ν grid.
+    ``scipy.signal.welch``/``csd``), and the error once, forward and back, on ``N + nperseg``.
     """
     n = xc.size
     duration = n / fs
@@ -442,19 +439,20 @@ class _ErrorSpectrum:
         c = np.fft.irfft(power, grid)
         self._exact = min(grid - n, self.m_max)  # lags 0…_exact have no wrapped term
         self._c = c[: min(self.m_max, grid - 1) + 1]
-        self._r = None
+        self._r: np.ndarray | None = None
         self._low = np.empty(0)
-        self._full = None
-        self._total = None
+        self._full: np.ndarray | None = None
+        self._total: float | None = None
 
     def r(self, m: int | None = None) -> np.ndarray:
         """``N·R̂_ε(k)``, k = 0…m (default N/2)."""
         m = self.m_max if m is None else min(int(m), self.m_max)
         if m <= self._exact:
             return self._c[: m + 1]
-        if self._r is None:
-            self._r = self._unwrap()
-        return self._r[: m + 1]
+        r = self._r
+        if r is None:
+            r = self._r = self._unwrap()
+        return r[: m + 1]
 
     def _unwrap(self):
         n, L, mm = self.n, self.grid, self.m_max
@@ -487,21 +485,24 @@ class _ErrorSpectrum:
         return self._low[:k]
 
     def power_full(self) -> np.ndarray:
-        if self._full is None:
+        full = self._full
+        if full is None:
             E = np.fft.rfft(self.ec, self.nfft)
-            self._full = np.square(E.real)
-            self._full += np.square(E.imag)
-        return self._full
+            full = np.square(E.real)
+            full += np.square(E.imag)
+            self._full = full
+        return full
 
     def total_power(self) -> float:
         """``Σ_{j=1}^{nfft/2} |E_j|²`` = ``(L·Σε² − |E_0|² + |E_{L/2}|²)/2`` (Parseval)."""
-        if self._total is None:
+        total = self._total
+        if total is None:
             e = self.ec
             s = self.nfft * float(np.dot(e, e)) - float(np.sum(e)) ** 2
             if self.nfft % 2 == 0:
                 s += float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2
-            self._total = 0.5 * s
-        return self._total
+            total = self._total = 0.5 * s
+        return total
 
 
 def _low_bins(e, L: int, k: int) -> np.ndarray:
@@ -545,14 +546,14 @@ def _divisor_at_least(L: int, m: int) -> int:
 def _correlate_shared(xc, yc, m, *, shared):
     """R_x, R_y, R_xy, R_yx, R_ε at lags 0…m (biased, 1/N) and the error spectrum.
 
-    ``X``, ``Y`` forward on ``L ≥ N + m``; ``R_x = IFFT|X|²/N`` and ``R_xy = IFFT(conj(X)·Y)/N``
-    (``R_yx`` its negative lags). ``R_ε`` is the biased autocovariance of ``ε_c = y_c − x_c``,
-    which formula 2 equals exactly: with `shared` it is the :class:`_ErrorSpectrum`'s (one
-    forward and one inverse FFT on the ν grid, lags to N/2, used by ν, the bands and the
-    mean's interval as well), else ``IFFT|Y − X|²/N`` on the same grid. ``R_y`` follows from
-    formula 2, ``R_ε − R_x + R_xy + R_yx`` (0 exactly for a device that does not move): five
-    transforms of the record where the four functions and ν's own took seven. ``R_ε`` taken
-    from ``ε`` directly keeps the digits formula 2's sum of four large functions loses.
+    ``X``, ``Y`` forward on one grid ``L ≥ N + m``; ``R_x = IFFT|X|²/N`` and
+    ``R_xy = IFFT(conj(X)·Y)/N`` (``R_yx`` its negative lags). ``R_ε`` is the biased
+    autocovariance of ``ε_c = y_c − x_c``, which formula 2 equals exactly: the
+    :class:`_ErrorSpectrum` of ``E = Y − X`` (one more inverse FFT; lags to N/2 for ν, the
+    bands and the mean's interval). ``R_y`` follows from formula 2, ``R_ε − R_x + R_xy + R_yx``
+    (0 exactly for a device that does not move): five transforms of N + m points where the
+    four functions and ν's own took five of them and two of 1.5 N. ``R_ε`` from ``ε``
+    directly keeps the digits formula 2's sum of four large functions loses.
     """
     n = xc.size
     nfft = next_fast_len(n + m)
@@ -631,11 +632,13 @@ class _DofEngine:
     over a good part of the record (a drift the record does not resolve): ν is then that of
     ``M = N/2`` and the result is marked unclosed.
 
-    Cost: nothing of O(N log N) of its own. The whole error's ``R̂_ε`` and ``|E_j|²`` are the
-    evaluation's :class:`_ErrorSpectrum` (the transforms the PSD already made); a band well
-    below fs/2 takes one small inverse FFT (``_band_acf``), and a band that reaches fs/2 (the
-    noise band) is the whole minus the band below it, evaluated at the lags Sokal's window
-    needs by a chirp z-transform (``_cos_sums``).
+    Cost: no transform of the record of its own. The whole error's ``R̂_ε`` (to N/2) and the
+    low bins of ``|E_j|²`` on the grid ``L_ν ≥ N + N/2`` come from the evaluation's
+    :class:`_ErrorSpectrum` (the transforms the PSD already made, a head–tail correction, a
+    polyphase DFT); a band well below fs/2 takes one small inverse FFT (``_band_acf``), and a
+    band that reaches fs/2 (the noise band) is the whole minus the band below it, evaluated at
+    the lags Sokal's window needs by a chirp z-transform (``_cos_sums``). The lag sums stop
+    at the first lag that closes the window.
 
     References: M. S. Bartlett, J. R. Statist. Soc. Suppl. 8 (1946) 27–41; A. D. Sokal,
     "Monte Carlo methods in statistical mechanics", in Functional Integration, Plenum, 1997,

@@ -5,12 +5,14 @@ tenth of each size, one repetition — the smoke run CI makes; it times nothing 
 
 For records of 90 000, 900 000 and 3 600 000 samples (1.5 min, 15 min and 1 h at 1 kHz) it
 prints the wall time of ``evaluate`` (Blackman–Tukey, the default, and Welch), its ratio to
-one ``numpy.fft.rfft`` of the padded length ``next_fast_len(2N)``, its ratio to a
+one ``numpy.fft.rfft`` of the padded length ``next_fast_len(2N)`` (wall clock, and "× cpu":
+the same ratio in process CPU time, steadier on a loaded machine), its ratio to a
 ``scipy.signal.welch``/``csd``-based computation of the same quantities (σ, mean, bands, H,
 coherence), and the peak memory traced by :mod:`tracemalloc` during one ``evaluate``.
 
-Target: 900 000 samples well under a second, within 6× the bare FFT of twice its length;
-time per sample about constant across sizes (no O(N²) step).
+Target: within 4× the bare FFT of twice its length at 900 000 and 3 600 000 samples, with
+everything ``evaluate`` states (σ and its ν, the bands and theirs, the mean's interval, the
+non-Gaussian check); time per sample about constant across sizes (no O(N²) step).
 """
 
 from __future__ import annotations
@@ -52,13 +54,13 @@ def _record(n, seed=0):
     return x, y
 
 
-def _best(fn, repeat):
+def _best(fn, repeat, clock=time.perf_counter):
     best = float("inf")
     for _ in range(repeat):
         gc.collect()
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 
@@ -82,11 +84,16 @@ def _bench_size(n, quick=False):
     x, y = _record(n)
     nfft = scipy.fft.next_fast_len(2 * n, real=True)
     t_fft = _best(lambda: np.fft.rfft(x, nfft), 1 if quick else 5)
+    c_fft = _best(lambda: np.fft.rfft(x, nfft), 1 if quick else 5, time.process_time)
     repeat = 1 if quick else 3 if n <= 1_000_000 else 2
     rows = []
     for method in ("blackman-tukey", "welch"):
         ev = evaluate(x, y, FS, method=method)
         t_ev = _best(lambda method=method: evaluate(x, y, FS, method=method), repeat)
+        # CPU time as well: on a shared machine the wall clock also counts the other jobs
+        c_ev = _best(
+            lambda method=method: evaluate(x, y, FS, method=method), repeat, time.process_time
+        )
         # the scipy reference at the same resolution (Hann ENBW = 1.5·fs/nperseg)
         nperseg = ev.nperseg or round(1.5 * FS / ev.resolution_hz)
         t_sp = _best(lambda nperseg=nperseg: _scipy_same_quantities(x, y, nperseg), repeat)
@@ -97,6 +104,7 @@ def _bench_size(n, quick=False):
         tracemalloc.stop()
         rows.append(
             f"{n:>9} {method:<14} {t_ev:>10.3f} {t_fft:>10.4f} {t_ev / t_fft:>7.2f} "
+            f"{c_ev / c_fft:>7.2f} "
             f"{t_sp:>8.3f} {t_ev / t_sp:>8.2f} {1e6 * t_ev / n:>9.3f} {peak / 2**20:>9.1f}"
         )
     return rows
@@ -106,6 +114,7 @@ def main(sizes=SIZES, quick=False):
     print(f"numpy {np.__version__}, scipy {scipy.__version__}, fs = {FS:g} Hz")
     head = (
         f"{'N':>9} {'method':<14} {'evaluate s':>10} {'rfft(2N) s':>10} {'× rfft':>7} "
+        f"{'× cpu':>7} "
         f"{'scipy s':>8} {'× scipy':>8} {'µs/sample':>9} {'peak MiB':>9}"
     )
     print(head)
