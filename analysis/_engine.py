@@ -14,6 +14,7 @@ and Sokal (1997) for the degrees of freedom of a variance.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -201,9 +202,7 @@ def _spectra(
         raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
     seg = _welch_segment(n, fs, nperseg, resolution_hz)
     nfft = next_fast_len(seg)
-    import scipy.signal  # Welch only: the Blackman–Tukey path does not import scipy.signal
-
-    win = scipy.signal.get_window("hann", seg)
+    win = _hann(seg)  # Welch only: the Blackman–Tukey path does not import scipy.signal
     f, G_xx, G_yy, G_xy = _welch_spectra(xc, yc, fs, win, seg // 2, nfft)
     G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
     if shared:
@@ -883,14 +882,24 @@ def _weights_acf(a, m, q):
     nfft = next_fast_len(ad.size + m // q + 2)
     fa = np.fft.rfft(ad, nfft)
     ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
-    return np.interp(np.arange(m + 1), np.arange(ac.size) * q, ac / ac[0])
+    # np.interp(k, arange(ac.size)·q, ac/ac[0]) at k = 0…m, by index (no search over N/2)
+    return _interp_lags(ac / ac[0], np.arange(m + 1) / q)
+
+
+@functools.lru_cache(maxsize=8)
+def _hann(seg: int) -> np.ndarray:
+    """``scipy.signal.get_window("hann", seg)`` (periodic), computed once per length: the
+    segments, their weights and Welch's ν all use it. Read-only."""
+    import scipy.signal
+
+    win = scipy.signal.get_window("hann", seg)
+    win.flags.writeable = False
+    return win
 
 
 def _estimator_weights(n, seg):
     """Weights ``a_t`` (Σ = 1) Welch's area puts on ``ε_t²``: Hann² of each segment, summed."""
-    import scipy.signal
-
-    win = scipy.signal.get_window("hann", seg) ** 2
+    win = _hann(seg) ** 2
     step = seg - seg // 2
     nb = 1 + (n - seg) // step
     a = np.zeros(n)
