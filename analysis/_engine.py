@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from typing import NamedTuple
 
 import numpy as np
 
-from analysis._numeric import next_fast_len
+from analysis._numeric import chi2_ppf, next_fast_len
 from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, RecordTooShortError
 from analysis.estimators import BLACKMAN_TUKEY, WELCH
@@ -911,14 +912,17 @@ def _estimator_weights(n, seg):
 def _sigma_ci(sigma, dof):
     if not (math.isfinite(dof) and dof > 0 and sigma > 0):
         return (float("nan"), float("nan"))
-    # χ²_ν quantiles: scipy's (cephes) inverse of the incomplete gamma function, microseconds
-    # at any ν (``analysis._numeric.chi2_ppf`` sums ~9√ν series terms per Newton step: a
-    # band of white noise on a long record has ν ~ 10⁵). analysis.spectral imports scipy.stats,
-    # so this import costs the evaluation nothing.
-    from scipy.special import chdtri  # chdtri(ν, p) = the χ²_ν quantile of 1 − p
-
-    lo = sigma * math.sqrt(dof / float(chdtri(dof, 0.025)))
-    hi = sigma * math.sqrt(dof / float(chdtri(dof, 0.975)))
+    # χ²_ν quantiles. ``analysis._numeric.chi2_ppf`` (no scipy import for the command line)
+    # sums ~9√ν series terms per Newton step, a millisecond at the ν ~ 10⁵ of a white band on
+    # a long record; when scipy.special is loaded anyway (analysis.spectral's scipy.stats),
+    # its cephes inverse is used instead. The two agree to ~1e-15 relative.
+    special = sys.modules.get("scipy.special")
+    if special is not None:
+        lo = sigma * math.sqrt(dof / float(special.chdtri(dof, 0.025)))
+        hi = sigma * math.sqrt(dof / float(special.chdtri(dof, 0.975)))
+    else:
+        lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
+        hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
     return (float(lo), float(hi))
 
 
