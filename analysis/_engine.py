@@ -708,6 +708,8 @@ class _DofEngine:
         if n_small % 2 or 2 * n_small > self.nfft:
             if j2 == size - 1:  # up to fs/2: the whole, or the whole minus the band below
                 return (_UpperBand(self, j1) if j1 > 0 else _Whole(self.err)), 1.0
+            if 16 * (j2 + 1) <= size:  # a low band (an odd n'): its own cosine sums
+                return _LowBand(self, j1, j2), 1.0
             p = np.zeros(size)
             p[j1 : j2 + 1] = self.err.power_full()[j1 : j2 + 1]
             return np.fft.irfft(p, self.nfft)[: self.m_max + 1], 1.0
@@ -720,7 +722,7 @@ class _DofEngine:
     def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
         r, step = self._acf(fs, f1, f2)
-        if isinstance(r, (_UpperBand, _Whole)):
+        if isinstance(r, (_UpperBand, _LowBand, _Whole)):
             k = 4096
             while True:
                 k = min(k, self.m_max)
@@ -837,6 +839,21 @@ class _UpperBand:
         if self.full is not None:
             return self.full[: k + 1]
         return self.eng.err.r(k) - _cos_sums(self.a, self.eng.nfft, k)
+
+
+class _LowBand:
+    """``R̂`` of the band of bins j1…j2 (well below fs/2), lag by lag by :func:`_cos_sums`:
+    ``(1/L)·Σ_j c_j |E_j|² cos(2πjk/L)``, the band's masked inverse FFT at the lags asked for."""
+
+    def __init__(self, eng: _DofEngine, j1: int, j2: int):
+        self.eng = eng
+        a = eng.err.power_low(j2 + 1) * 2.0
+        a[0] *= 0.5
+        a[:j1] = 0.0
+        self.a = a / eng.nfft
+
+    def prefix(self, k):
+        return _cos_sums(self.a, self.eng.nfft, k)
 
 
 class _Whole:
