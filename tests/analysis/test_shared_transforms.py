@@ -172,3 +172,25 @@ def test_lag_windows_keep_their_formulas():
             }[name]
             assert np.max(np.abs(lag_window(name, m) - ref)) < 1e-15
         assert c_w > 0
+
+
+def test_a_low_band_on_an_odd_small_grid_takes_its_exact_cosine_sums():
+    # bins 0…225 on L = 9000: 16·226 points round up to the odd 3645, so the band's ACF is
+    # summed lag by lag (chirp z) instead of on the oversampled grid — it must equal the
+    # masked inverse FFT of the periodogram (here a DFT matrix and cosine sums)
+    from analysis._engine import _DofEngine, _LowBand
+
+    n, fs = 6000, 10.0
+    rng = np.random.default_rng(11)
+    b, a = scipy.signal.butter(2, 0.02)
+    ec = scipy.signal.lfilter(b, a, rng.standard_normal(n)) + 0.1 * rng.standard_normal(n)
+    ec -= ec.mean()
+    grid = next_fast_len(n + 600)
+    eng = _DofEngine(_ErrorSpectrum(ec, np.fft.rfft(ec, grid), grid))
+    L = eng.nfft
+    assert L == 9000 and next_fast_len(16 * 226) % 2 == 1
+    assert isinstance(eng._acf(fs, 0.0, 0.25)[0], _LowBand)
+    nu, _, _ = eng.dof(fs, 0.0, 0.25)
+    power = np.abs(np.fft.fft(ec, L)[: L // 2 + 1]) ** 2  # a complex FFT, not the rfft path
+    rb = _band_acf(power, L, 0, 225, n // 2)
+    assert _rel(nu, _sokal_dof(rb, n)[0]) < REL
