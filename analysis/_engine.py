@@ -14,7 +14,9 @@ and Sokal (1997) for the degrees of freedom of a variance.
 
 from __future__ import annotations
 
+import functools
 import math
+import sys
 from typing import NamedTuple
 
 import numpy as np
@@ -79,7 +81,14 @@ def lag_window(name: str, m: int) -> np.ndarray:
         raise AnalysisError(f"maximum lag must be at least 2 samples, got {m}")
     u = np.arange(m + 1) / m
     if name == "parzen":
-        return np.where(u <= 0.5, 1.0 - 6.0 * u**2 + 6.0 * u**3, 2.0 * (1.0 - u) ** 3)
+        # by halves, products for powers: the same values as the formula, some 10× faster
+        w = np.empty(m + 1)
+        h = int(np.searchsorted(u, 0.5, side="right"))  # u[:h] ≤ 1/2
+        a = u[:h]
+        w[:h] = 1.0 - 6.0 * (a * a) + 6.0 * (a * a * a)
+        b = 1.0 - u[h:]
+        w[h:] = 2.0 * (b * b * b)
+        return w
     if name == "tukey-hanning":
         return 0.5 * (1.0 + np.cos(np.pi * u))
     if name == "bartlett":
@@ -134,9 +143,19 @@ class _Spectra(NamedTuple):
     resolution_hz: float
     dof: float
     notes: tuple[str, ...]
+    #: The error's periodogram and autocovariance on the ν grid (``shared=True``), else None.
+    err: _ErrorSpectrum | None = None
 
 
-def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -> _Spectra:
+def _spectra(
+    xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window, shared=False
+) -> _Spectra:
+    """The estimator's auto/cross spectra; with ``shared`` also the error's :class:`_ErrorSpectrum`.
+
+    Blackman–Tukey: :func:`_correlate_shared` (two forward, three inverse FFTs on one grid).
+    Welch: the segments of x and y are transformed once (the quantities of
+    ``scipy.signal.welch``/``csd``), and the error once, forward and back, on ``N + nperseg``.
+    """
     n = xc.size
     duration = n / fs
     if method == BLACKMAN_TUKEY:
@@ -149,14 +168,14 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
             )
         c_w = LAG_WINDOWS[window]
         m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
-        r_x, r_y, r_xy, r_yx = _correlate(xc, yc, m)
-        r_e = r_x + r_y - r_xy - r_yx  # formula 2
+        r_x, r_y, r_xy, r_yx, r_e, err = _correlate_shared(xc, yc, m, shared=shared)
         w = lag_window(window, m)
         scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
         G_xx = _bt_sym(w * r_x, m) * scale
-        G_yy = _bt_sym(w * r_y, m) * scale
         G_xy = _bt_cross(w * r_xy, w * r_yx, m) * scale
         G_e = _bt_sym(w * r_e, m) * scale
+        # the transform is linear and R_y = R_ε − R_x + R_xy + R_yx: so is G_yy, one FFT fewer
+        G_yy = G_e - G_xx + 2.0 * G_xy.real if r_y.any() else np.zeros(m + 1)
         sum_w2 = 2.0 * np.sum(w**2) - 1.0  # Σ_{k=−M}^{M} w_k²
         return _Spectra(
             f=_grid(m, fs),
@@ -175,6 +194,7 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
                 f"Blackman–Tukey: formula 2 on biased (1/N) FFT correlation functions, "
                 f"{window} lag window, maximum lag {m / fs:.4g} s",
             ),
+            err=err,
         )
 
     if max_lag_s is not None:
@@ -183,30 +203,17 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
         raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
     seg = _welch_segment(n, fs, nperseg, resolution_hz)
     nfft = next_fast_len(seg)
-    kw = {
-        "fs": fs,
-        "window": "hann",
-        "nperseg": seg,
-        "noverlap": seg // 2,
-        "nfft": nfft,
-        "detrend": "constant",
-        "scaling": "density",
-    }
-    import scipy.signal  # Welch only: the Blackman–Tukey path does not import scipy.signal
-
-    f, G_xx = scipy.signal.welch(xc, **kw)
-    _, G_yy = scipy.signal.welch(yc, **kw)
-    _, G_xy = scipy.signal.csd(xc, yc, **kw)  # conj(X)·Y: R_xy(τ) = E[x(t) y(t+τ)]
-    # scipy halves nothing at 0 and Nyquist, doubles the rest; make all ordinates densities
-    # so the trapezoid rule gives scipy's area.
-    edge = [0, -1] if nfft % 2 == 0 else [0]
-    for arr in (G_xx, G_yy, G_xy):
-        arr[edge] *= 2.0
+    win = _hann(seg)  # Welch only: the Blackman–Tukey path does not import scipy.signal
+    f, G_xx, G_yy, G_xy = _welch_spectra(xc, yc, fs, win, seg // 2, nfft)
     G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
-    import scipy.signal
-
-    win = scipy.signal.get_window("hann", seg)
-    r_e = _autocorrelate(yc - xc, seg)
+    if shared:
+        ec = yc - xc
+        grid = next_fast_len(n + seg)
+        err = _ErrorSpectrum(ec, np.fft.rfft(ec, grid), grid)
+        r_e = err.r(seg) / n
+    else:
+        err = None
+        r_e = _autocorrelate(yc - xc, seg)
     return _Spectra(
         f=f,
         G_xx=G_xx,
@@ -224,7 +231,43 @@ def _spectra(xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window) -
             f"Welch: Hann segments of {seg / fs:.4g} s, 50 % overlap, "
             f"{1 + (n - seg) // (seg - seg // 2)} segments, record {duration:.4g} s",
         ),
+        err=err,
     )
+
+
+def _welch_spectra(xc, yc, fs, win, noverlap, nfft):
+    """Welch's one-sided G_xx, G_yy, G_xy (densities at every ordinate), each segment once.
+
+    The quantities of ``scipy.signal.welch(x)``, ``welch(y)`` and ``csd(x, y)`` with
+    ``detrend="constant"``, ``scaling="density"`` and ``average="mean"`` (``conj(X)·Y``:
+    ``R_xy(τ) = E[x(t) y(t+τ)]``), except that the 0 Hz and Nyquist ordinates are doubled
+    like the rest (so that the trapezoid rule gives scipy's area): ``G = 2·mean_s(conj(X_s)
+    Y_s)/(fs·Σw²)``. Each signal's segments are transformed once, where the three scipy
+    calls transform x twice and y twice.
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    seg = win.size
+    step = seg - noverlap
+    scale = 2.0 / (fs * float(np.sum(win * win)))
+
+    def segments(v):
+        s = sliding_window_view(v, seg)[::step]
+        s = s - s.mean(axis=-1, keepdims=True)
+        s *= win
+        return np.fft.rfft(s, nfft, axis=-1)
+
+    X = segments(xc)
+    Y = segments(yc)
+    nseg = X.shape[0]
+    G_xx = np.einsum("ij,ij->j", X.real, X.real) + np.einsum("ij,ij->j", X.imag, X.imag)
+    G_yy = np.einsum("ij,ij->j", Y.real, Y.real) + np.einsum("ij,ij->j", Y.imag, Y.imag)
+    np.conjugate(X, out=X)
+    X *= Y
+    G_xy = X.sum(axis=0)
+    k = scale / nseg
+    f = np.arange(nfft // 2 + 1) * (1.0 / (nfft * (1.0 / fs)))  # scipy's rfftfreq
+    return f, G_xx * k, G_yy * k, G_xy * k
 
 
 def _prepare(x, y, fs, *, heading, detrend):
@@ -240,6 +283,8 @@ def _prepare(x, y, fs, *, heading, detrend):
             f"x and y must be 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
         )
     for name, arr in (("x", x), ("y", y)):
+        if math.isfinite(float(np.add.reduce(arr))):
+            continue  # a NaN or ±inf makes the sum non-finite; only then look for it
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             raise AnalysisError(
@@ -361,6 +406,178 @@ def _correlate(xc, yc, m):
     return r_x, r_y, r_xy, r_yx
 
 
+def _dof_nfft(n: int) -> int:
+    """The ν engine's grid: zero padding to ``L ≥ N + N/2``, so ``R̂_ε`` is exact to lag N/2."""
+    return next_fast_len(n + max(2, n // 2))
+
+
+class _ErrorSpectrum:
+    """The centred error's autocovariance to lag N/2 and its periodogram on the ν grid.
+
+    ``r(m)`` is ``N·R̂_ε(k) = Σ_t ε_t ε_{t+k}``, k = 0…m ≤ N/2, exact: the inverse FFT of
+    ``|E|²`` on the grid ``L ≥ N + M`` the correlation functions already use gives
+    ``R(k) + R(L − k)``; the wrapped term, nonzero for ``k > L − N`` only, is the correlation
+    of the record's head with its tail (one short FFT correlation, taken only when a lag past
+    ``L − N`` is asked for). ``power_low(k)`` is ``|E_j|²``, j < k, on the ν grid
+    ``nfft = L_ν ≥ N + N/2`` (the bands' grid) by a polyphase DFT (``_low_bins``) — the bands
+    below the motion band's top need a few hundred bins of it, not a transform of 1.5 N points;
+    ``power_full()`` transforms the whole grid, for a band that needs it. ``total_power()`` is
+    ``Σ_{j≥1} |E_j|²`` by Parseval. One forward and one inverse FFT of the record's own grid,
+    shared by the PSD, ν, the bands and the mean's interval.
+    """
+
+    def __init__(self, ec, E, grid: int):
+        n = ec.size
+        self.n = n
+        self.ec = ec
+        self.grid = grid
+        self.m_max = max(2, n // 2)
+        self.nfft = _dof_nfft(n)
+        self.size = self.nfft // 2 + 1
+        power = np.square(E.real)
+        power += np.square(E.imag)
+        c = np.fft.irfft(power, grid)
+        self._exact = min(grid - n, self.m_max)  # lags 0…_exact have no wrapped term
+        self._c = c[: min(self.m_max, grid - 1) + 1]
+        self._r: np.ndarray | None = None
+        self._low = np.empty(0)
+        self._full: np.ndarray | None = None
+        self._total: float | None = None
+
+    def r(self, m: int | None = None) -> np.ndarray:
+        """``N·R̂_ε(k)``, k = 0…m (default N/2)."""
+        m = self.m_max if m is None else min(int(m), self.m_max)
+        if m <= self._exact:
+            return self._c[: m + 1]
+        r = self._r
+        if r is None:
+            r = self._r = self._unwrap()
+        return r[: m + 1]
+
+    def _unwrap(self):
+        n, L, mm = self.n, self.grid, self.m_max
+        r = self._c[: mm + 1].copy()
+        k0 = L - n + 1  # the first lag with a wrapped term R(L − k)
+        if k0 <= mm:
+            j0 = L - mm  # R(j) for j = j0…N−1: head ε[:D] against tail ε[j0:]
+            d = n - j0
+            f = next_fast_len(2 * d - 1)
+            h = np.fft.rfft(self.ec[:d], f)
+            g = np.fft.rfft(self.ec[j0:], f)
+            h = np.conj(h, out=h)
+            h *= g
+            del g
+            corr = np.fft.irfft(h, f)[:d]  # corr[i] = N·R̂(j0 + i)
+            r[k0:] -= corr[::-1]  # k = k0…m_max ↔ j = L − k = j0 + (m_max − k)
+        return r
+
+    def power_low(self, k: int) -> np.ndarray:
+        """``|E_j|²`` on the ν grid for j = 0…k−1."""
+        k = min(int(k), self.size)
+        if self._full is not None:
+            return self._full[:k]
+        if k > self._low.size:
+            if 16 * k > self.size:
+                return self.power_full()[:k]
+            # one polyphase pass serves the slow share, the drift and the motion band
+            want = min(max(k, 2 * self._low.size, 1024), self.size)
+            self._low = _low_bins(self.ec, self.nfft, want)
+        return self._low[:k]
+
+    def power_full(self) -> np.ndarray:
+        full = self._full
+        if full is None:
+            E = np.fft.rfft(self.ec, self.nfft)
+            full = np.square(E.real)
+            full += np.square(E.imag)
+            self._full = full
+        return full
+
+    def total_power(self) -> float:
+        """``Σ_{j=1}^{nfft/2} |E_j|²`` = ``(L·Σε² − |E_0|² + |E_{L/2}|²)/2`` (Parseval)."""
+        total = self._total
+        if total is None:
+            e = self.ec
+            s = self.nfft * float(np.dot(e, e)) - float(np.sum(e)) ** 2
+            if self.nfft % 2 == 0:
+                s += float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2
+            total = self._total = 0.5 * s
+        return total
+
+
+def _low_bins(e, L: int, k: int) -> np.ndarray:
+    """``|rfft(e, L)[j]|²`` for j = 0…k−1 by a polyphase DFT (exact, O(L log q + k·L/q)).
+
+    With ``L = q·p`` and ``t = s·p + r``: ``E_j = Σ_r e^{−2πijr/L} Σ_s e_{sp+r} e^{−2πijs/q}``;
+    the inner sums for j < q/2 are p real FFTs of length q (cache-sized), the outer a k × p
+    product with the twiddles.
+    """
+    n = e.size
+    q = _divisor_at_least(L, max(2 * k + 2, 32768))
+    p = L // q
+    rows = -(-n // p)
+    a = np.zeros(rows * p)
+    a[:n] = e
+    F = np.fft.rfft(np.ascontiguousarray(a.reshape(rows, p).T), q, axis=1)[:, :k]  # F[r, j]
+    j = np.arange(k, dtype=np.int64)
+    rr = np.arange(p, dtype=np.int64)
+    tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
+    E = np.einsum("rj,rj->j", tw, F)
+    return np.square(E.real) + np.square(E.imag)
+
+
+def _divisor_at_least(L: int, m: int) -> int:
+    """The smallest divisor of the 5-smooth L that is ≥ m (L itself if none smaller)."""
+    best = L
+    a = 1
+    while a <= L:
+        b = a
+        while b <= L:
+            c = b
+            while c <= L:
+                if L % c == 0 and m <= c < best:
+                    best = c
+                c *= 5
+            b *= 3
+        a *= 2
+    return best
+
+
+def _correlate_shared(xc, yc, m, *, shared):
+    """R_x, R_y, R_xy, R_yx, R_ε at lags 0…m (biased, 1/N) and the error spectrum.
+
+    ``X``, ``Y`` forward on one grid ``L ≥ N + m``; ``R_x = IFFT|X|²/N`` and
+    ``R_xy = IFFT(conj(X)·Y)/N`` (``R_yx`` its negative lags). ``R_ε`` is the biased
+    autocovariance of ``ε_c = y_c − x_c``, which formula 2 equals exactly: the
+    :class:`_ErrorSpectrum` of ``E = Y − X`` (one more inverse FFT; lags to N/2 for ν, the
+    bands and the mean's interval). ``R_y`` follows from formula 2, ``R_ε − R_x + R_xy + R_yx``
+    (0 exactly for a device that does not move): five transforms of N + m points where the
+    four functions and ν's own took five of them and two of 1.5 N. ``R_ε`` from ``ε``
+    directly keeps the digits formula 2's sum of four large functions loses.
+    """
+    n = xc.size
+    nfft = next_fast_len(n + m)
+    X = np.fft.rfft(xc, nfft)
+    Y = np.fft.rfft(yc, nfft)
+    err = _ErrorSpectrum(yc - xc, Y - X, nfft)
+    r_e = err.r(m) / n
+    px = np.square(X.real)
+    px += np.square(X.imag)
+    r_x = np.fft.irfft(px, nfft)[: m + 1] / n
+    del px
+    X = np.conj(X, out=X)
+    X *= Y  # conj(X)·Y
+    del Y
+    c = np.fft.irfft(X, nfft)
+    del X
+    r_xy = c[: m + 1] / n
+    r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
+    del c
+    # a device that does not move: R_y = 0 exactly, not the rounding of R_ε − R_x
+    r_y = r_e - r_x + r_xy + r_yx if yc.any() else np.zeros(m + 1)
+    return r_x, r_y, r_xy, r_yx, r_e, (err if shared else None)
+
+
 def _autocorrelate(ec, m):
     n = ec.size
     nfft = next_fast_len(n + m)
@@ -413,23 +630,32 @@ class _DofEngine:
     ``benchmarks/bench_coverage.py`` shows ν's median within some 20 % of the true ν and the
     coverage at 95 ± 2 % with it. When no ``M ≤ N/2`` meets the rule the error is correlated
     over a good part of the record (a drift the record does not resolve): ν is then that of
-    ``M = N/2`` and the result is marked unclosed. O(N log N): one forward FFT, one inverse FFT
-    per band.
+    ``M = N/2`` and the result is marked unclosed.
+
+    Cost: no transform of the record of its own. The whole error's ``R̂_ε`` (to N/2) and the
+    low bins of ``|E_j|²`` on the grid ``L_ν ≥ N + N/2`` come from the evaluation's
+    :class:`_ErrorSpectrum` (the transforms the PSD already made, a head–tail correction, a
+    polyphase DFT); a band well below fs/2 takes one small inverse FFT (``_band_acf``), and a
+    band that reaches fs/2 (the noise band) is the whole minus the band below it, evaluated at
+    the lags Sokal's window needs by a chirp z-transform (``_cos_sums``). The lag sums stop
+    at the first lag that closes the window.
 
     References: M. S. Bartlett, J. R. Statist. Soc. Suppl. 8 (1946) 27–41; A. D. Sokal,
     "Monte Carlo methods in statistical mechanics", in Functional Integration, Plenum, 1997,
     Sect. 3 (automatic windowing).
     """
 
-    def __init__(self, ec, a=None, *, split=None, q=1):
-        n = ec.size
+    def __init__(self, err, a=None, *, q=1):
+        if isinstance(err, np.ndarray):  # a bare centred error: transform it here
+            n = err.size
+            grid = next_fast_len(n + 2)
+            err = _ErrorSpectrum(err, np.fft.rfft(err, grid), grid)
+        n = err.n
+        self.err = err
         self.n = n
-        self.split = split
-        self.m_max = max(2, n // 2)
-        self.nfft = next_fast_len(n + self.m_max)
-        E = np.fft.rfft(ec, self.nfft)
-        self.power = E.real**2 + E.imag**2
-        self.freq = np.arange(self.power.size) / self.nfft  # cycles per sample
+        self.m_max = err.m_max
+        self.nfft = err.nfft
+        self.size = err.size
         m = self.m_max
         k = np.arange(m + 1)
         self.unbias = (n / (n - k)) ** 2
@@ -439,7 +665,21 @@ class _DofEngine:
             self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
         else:
             self.weights["estimator"] = self.weights["uniform"]
-        self._r = {}
+        self._r: dict = {}
+        self._total = None
+
+    # -- frequencies of the grid: bin j is at (j/nfft)·fs, the value numpy's arange gives
+
+    def _fc(self, j, fs):
+        return (j / self.nfft) * fs
+
+    def _first_bin(self, f, fs, *, strict=False):
+        """The first bin j with ``fc_j ≥ f`` (``> f`` with `strict`), ``fc_j = (j/nfft)·fs``."""
+        last = self.size
+        j = min(max(0, int(f / fs * self.nfft) - 2), last)
+        while j < last and (self._fc(j, fs) <= f if strict else self._fc(j, fs) < f):
+            j += 1
+        return j
 
     def _acf(self, fs, f1, f2):
         """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
@@ -447,37 +687,34 @@ class _DofEngine:
         A band well below fs/2 is band-limited, and so is ``ρ²`` (to twice its top): its
         inverse FFT is taken on a grid 16× its top frequency, i.e. at lags ``k·s`` with
         ``s = nfft/n'`` — Poisson's summation formula then gives the lag sums exactly as
-        ``s·Σ_k' g(k's)`` at a fraction of the cost. The whole error's ``R̂`` is that of the
-        band above ``split`` (an inverse FFT) plus that of the band below it, interpolated
-        from its 16× oversampled grid (linear: relative error below 1 %).
+        ``s·Σ_k' g(k's)`` at a fraction of the cost. A band that reaches fs/2 is returned as
+        a :class:`_UpperBand` (the whole minus the band below it, lag by lag on demand).
         """
-        key = (f1, f2)
-        if key in self._r:
-            return self._r[key]
         if f1 is None:
-            if self.split is not None and 0 < self.split < fs / 2:
-                hi, _ = self._band_acf(fs, self.split, fs / 2.0)
-                self._r[(self.split, fs / 2.0)] = (hi, 1.0)  # the noise band's
-                lo, step = self._band_acf(fs, 0.0, self.split, upper_open=True)
-                if step != 1.0:
-                    lo = np.interp(np.arange(hi.size), np.arange(lo.size) * step, lo)
-                out = (hi + lo[: hi.size], 1.0)
-            else:
-                out = (np.fft.irfft(self.power, self.nfft)[: self.m_max + 1], 1.0)
-        else:
-            out = self._band_acf(fs, f1, f2)
-        self._r[key] = out
-        return out
+            return _Whole(self.err), 1.0
+        key = (f1, f2)
+        if key not in self._r:
+            self._r[key] = self._band_acf(fs, f1, f2)
+        return self._r[key]
 
     def _band_acf(self, fs, f1, f2, *, upper_open=False):
-        fc = self.freq * fs
-        sel = (fc >= f1) & ((fc < f2) if upper_open else (fc <= f2))
-        top = int(np.flatnonzero(sel)[-1]) if sel.any() else 0
+        size = self.size
+        j1 = self._first_bin(f1, fs)
+        j2 = self._first_bin(f2, fs, strict=not upper_open) - 1  # last bin ≤ f2 (< f2)
+        if j2 < j1:  # no bin in the band
+            return np.zeros(self.m_max + 1), 1.0
+        top = j2
         n_small = next_fast_len(16 * (top + 1))
         if n_small % 2 or 2 * n_small > self.nfft:
-            return np.fft.irfft(np.where(sel, self.power, 0.0), self.nfft)[: self.m_max + 1], 1.0
+            if j2 == size - 1:  # up to fs/2: the whole, or the whole minus the band below
+                return (_UpperBand(self, j1) if j1 > 0 else _Whole(self.err)), 1.0
+            if 16 * (j2 + 1) <= size:  # a low band (an odd n'): its own cosine sums
+                return _LowBand(self, j1, j2), 1.0
+            p = np.zeros(size)
+            p[j1 : j2 + 1] = self.err.power_full()[j1 : j2 + 1]
+            return np.fft.irfft(p, self.nfft)[: self.m_max + 1], 1.0
         p = np.zeros(n_small // 2 + 1)
-        p[: top + 1] = np.where(sel[: top + 1], self.power[: top + 1], 0.0)
+        p[j1 : top + 1] = self.err.power_low(top + 1)[j1 : top + 1]
         step = self.nfft / n_small
         k_max = int(self.m_max / step) + 2
         return np.fft.irfft(p, n_small)[: k_max + 1] * (n_small / self.nfft), step
@@ -485,6 +722,18 @@ class _DofEngine:
     def dof(self, fs, f1=None, f2=None, *, weights="estimator"):
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
         r, step = self._acf(fs, f1, f2)
+        if isinstance(r, (_UpperBand, _LowBand, _Whole)):
+            k = 4096
+            while True:
+                k = min(k, self.m_max)
+                out = self._dof(r.prefix(k), 1.0, weights, complete=k >= self.m_max)
+                if out is not None:
+                    return out
+                k *= 4
+        return self._dof(r, step, weights, complete=True)
+
+    def _dof(self, r, step, weights, *, complete):
+        """ν from ``r`` (lags 0…, step `step`); None when `r` is a prefix that did not close."""
         if not r[0] > 0:
             return float("nan"), 0, False
         a0, wacf = self.weights[weights]
@@ -492,22 +741,29 @@ class _DofEngine:
         if step == 1.0:
             g = wacf[1 : r.size] * self.unbias[1 : r.size]
         else:
-            grid = np.arange(wacf.size)
-            g = np.interp(lags, grid, wacf) * np.interp(lags, grid, self.unbias)
+            # both on the integer lags 0…m_max: interpolate at k·s by index (np.interp's
+            # linear rule, clamped at the end, without its search over N/2 points)
+            g = _interp_lags(wacf, lags) * _interp_lags(self.unbias, lags)
         tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
         ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
         closed = ok.size > 0
+        if not (closed or complete):
+            return None
         i = int(ok[0]) if closed else tau.size - 1
         t = max(float(tau[i]), 1.0)  # τ ≥ ρ(0)² = 1
         return float(1.0 / (a0 * t)), round(float(lags[i])), closed
 
     def slow_share(self, periods):
         """Share of the error variance at frequencies below ``periods/T`` (raw periodogram)."""
-        total = float(np.sum(self.power[1:]))
+        total = self.err.total_power()
         if not total > 0:
             return 0.0
-        sel = self.freq[1:] * self.n < periods * (1.0 + 1e-9)
-        return float(np.sum(self.power[1:][sel]) / total)
+        # bins j ≥ 1 with (j/nfft)·N < periods·(1 + 1e-9): the first that is not, by search
+        lim = periods * (1.0 + 1e-9)
+        j = max(1, int(lim / self.n * self.nfft) - 2)
+        while j < self.size and (j / self.nfft) * self.n < lim:
+            j += 1
+        return float(np.sum(self.err.power_low(j)[1:j]) / total)
 
     def centring_loss(self, m):
         """``Var(ē)/R̂(0)``: the share of the variance the record's own centring removes.
@@ -517,12 +773,12 @@ class _DofEngine:
         estimate of the spectrum at 0 Hz). ``R̂`` of the centred record runs low at long lags,
         so for a drift slower than the record this is a lower bound.
         """
-        r = self._acf(None, None, None)[0]
+        m = int(min(max(m, 2), self.m_max))
+        r = self.err.r(m)
         if not r[0] > 0:
             return 0.0  # no variance (a constant error): nothing to lose
-        m = int(min(max(m, 2), self.m_max))
         w = lag_window("parzen", m)
-        return max(float((r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1])) / (self.n * r[0])), 0.0)
+        return max(float((r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
     def mean_variance(self, m):
         """``(Var(ē), ν)``: the long-run variance of the error over N, and its degrees of freedom.
@@ -534,13 +790,103 @@ class _DofEngine:
         lag-window estimate at 0 Hz is ``N/(m·∫w²)`` (half that of another frequency;
         ``∫w² = 0.539`` for Parzen; Priestley, Spectral Analysis and Time Series, 6.2.4).
         """
-        r = self._acf(None, None, None)[0] / self.n
         m = int(min(max(m, 2), self.m_max))
+        r = self.err.r(m) / self.n
         w = lag_window("parzen", m)
-        s0 = float(r[0] + 2.0 * np.sum(w[1:] * r[1 : m + 1]))
+        s0 = float(r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1]))
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
+
+
+def _interp_lags(v, x):
+    """``np.interp(x, arange(v.size), v)`` for ``x ≥ 0``: linear between integer lags."""
+    last = v.size - 1
+    i = np.minimum(x.astype(np.int64), last - 1)
+    t = x - i
+    out = v[i] + t * (v[i + 1] - v[i])
+    out[x >= last] = v[last]
+    return out
+
+
+class _UpperBand:
+    """``R̂`` of the band ``j ≥ j1`` (up to fs/2), lag by lag: the whole minus the band below.
+
+    ``r_hi(k) = r(k) − r_lo(k)`` with ``r_lo(k) = (1/L)·Σ_{j<j1} c_j |E_j|² cos(2πjk/L)``
+    (``c_0 = 1``, else 2: numpy's ``irfft``) summed by :func:`_cos_sums` at the lags asked
+    for only — Sokal's window on a noise band closes within a few correlation times. When the
+    band holds less than 10⁻⁶ of the variance the difference would lose the digits that give
+    ``ρ``, and the band's own inverse FFT is taken instead.
+    """
+
+    def __init__(self, eng: _DofEngine, j1: int):
+        self.eng = eng
+        self.j1 = j1
+        err = eng.err
+        a = err.power_low(j1) * 2.0
+        a[0] = err.power_low(1)[0]
+        self.a = a / eng.nfft
+        self.full = None
+        lo0 = float(np.sum(self.a))
+        r0 = float(err.r(0)[0])
+        if not r0 - lo0 > 1e-6 * abs(r0):
+            p = err.power_full().copy()
+            p[:j1] = 0.0
+            self.full = np.fft.irfft(p, eng.nfft)[: eng.m_max + 1]
+
+    def prefix(self, k):
+        """``r_hi`` at lags 0…k."""
+        if self.full is not None:
+            return self.full[: k + 1]
+        return self.eng.err.r(k) - _cos_sums(self.a, self.eng.nfft, k)
+
+
+class _LowBand:
+    """``R̂`` of the band of bins j1…j2 (well below fs/2), lag by lag by :func:`_cos_sums`:
+    ``(1/L)·Σ_j c_j |E_j|² cos(2πjk/L)``, the band's masked inverse FFT at the lags asked for."""
+
+    def __init__(self, eng: _DofEngine, j1: int, j2: int):
+        self.eng = eng
+        a = eng.err.power_low(j2 + 1) * 2.0
+        a[0] *= 0.5
+        a[:j1] = 0.0
+        self.a = a / eng.nfft
+
+    def prefix(self, k):
+        return _cos_sums(self.a, self.eng.nfft, k)
+
+
+class _Whole:
+    """The whole error's ``R̂``, lag by lag on demand (see :meth:`_ErrorSpectrum.r`)."""
+
+    def __init__(self, err: _ErrorSpectrum):
+        self.err = err
+
+    def prefix(self, k):
+        return self.err.r(k)
+
+
+def _cos_sums(a, L: int, k: int) -> np.ndarray:
+    """``y_l = Σ_{j=0}^{T} a_j cos(2πjl/L)`` for l = 0…k, by Bluestein's chirp z-transform.
+
+    ``jl = (j² + l² − (l − j)²)/2`` turns the sum into a convolution of ``a_j e^{iπj²/L}`` with
+    the chirp ``e^{−iπm²/L}`` (three FFTs of ``≥ 2T + k + 1`` points); the phases are reduced
+    modulo 2L in integers first, so they keep their digits for any L. Rabiner, Schafer &
+    Rader, IEEE Trans. Audio Electroacoust. 17 (1969) 86–92.
+    """
+    t = a.size - 1
+    nf = next_fast_len(2 * t + k + 1)
+    two_l = 2 * L
+    j = np.arange(t + 1, dtype=np.int64)
+    u = np.zeros(nf, dtype=complex)
+    u[: t + 1] = a * np.exp(1j * np.pi * ((j * j) % two_l) / L)
+    mm = np.arange(-t, k + 1, dtype=np.int64)
+    v = np.zeros(nf, dtype=complex)
+    v[: t + k + 1] = np.exp(-1j * np.pi * ((mm * mm) % two_l) / L)
+    y = np.fft.ifft(np.fft.fft(u) * np.fft.fft(v))[t : t + k + 1]
+    lag = np.arange(k + 1, dtype=np.int64)
+    y *= np.exp(1j * np.pi * ((lag * lag) % two_l) / L)
+    return y.real
 
 
 def _weights_acf(a, m, q):
@@ -554,14 +900,24 @@ def _weights_acf(a, m, q):
     nfft = next_fast_len(ad.size + m // q + 2)
     fa = np.fft.rfft(ad, nfft)
     ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
-    return np.interp(np.arange(m + 1), np.arange(ac.size) * q, ac / ac[0])
+    # np.interp(k, arange(ac.size)·q, ac/ac[0]) at k = 0…m, by index (no search over N/2)
+    return _interp_lags(ac / ac[0], np.arange(m + 1) / q)
+
+
+@functools.lru_cache(maxsize=8)
+def _hann(seg: int) -> np.ndarray:
+    """``scipy.signal.get_window("hann", seg)`` (periodic), computed once per length: the
+    segments, their weights and Welch's ν all use it. Read-only."""
+    import scipy.signal
+
+    win = scipy.signal.get_window("hann", seg)
+    win.flags.writeable = False
+    return win
 
 
 def _estimator_weights(n, seg):
     """Weights ``a_t`` (Σ = 1) Welch's area puts on ``ε_t²``: Hann² of each segment, summed."""
-    import scipy.signal
-
-    win = scipy.signal.get_window("hann", seg) ** 2
+    win = _hann(seg) ** 2
     step = seg - seg // 2
     nb = 1 + (n - seg) // step
     a = np.zeros(n)
@@ -573,9 +929,17 @@ def _estimator_weights(n, seg):
 def _sigma_ci(sigma, dof):
     if not (math.isfinite(dof) and dof > 0 and sigma > 0):
         return (float("nan"), float("nan"))
-    # χ²_ν quantiles without importing scipy.stats (half a second of the CLI)
-    lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
-    hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
+    # χ²_ν quantiles. ``analysis._numeric.chi2_ppf`` (no scipy import for the command line)
+    # sums ~9√ν series terms per Newton step, a millisecond at the ν ~ 10⁵ of a white band on
+    # a long record; when scipy.special is loaded anyway (analysis.spectral's scipy.stats),
+    # its cephes inverse is used instead. The two agree to ~1e-15 relative.
+    special = sys.modules.get("scipy.special")
+    if special is not None:
+        lo = sigma * math.sqrt(dof / float(special.chdtri(dof, 0.025)))
+        hi = sigma * math.sqrt(dof / float(special.chdtri(dof, 0.975)))
+    else:
+        lo = sigma * math.sqrt(dof / chi2_ppf(0.975, dof))
+        hi = sigma * math.sqrt(dof / chi2_ppf(0.025, dof))
     return (float(lo), float(hi))
 
 
