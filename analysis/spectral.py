@@ -799,8 +799,17 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
     floor = _BAND_FLOOR_CELLS * resolution_hz
     t = np.arange(n) - (n - 1) / 2.0
     xd = xc - t * (np.dot(t, xc) / np.dot(t, t))  # least-squares line removed (xc is centred)
-    hann = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
-    p = np.abs(np.fft.rfft(xd * hann)) ** 2
+    # the periodic Hann taper as its 3-tap convolution in frequency:
+    # X_h[k] = ½X[k] − ¼(X[k−1] + X[k+1]), X[−1] = conj X[1] (a real record)
+    X = np.fft.rfft(xd)
+    Xh = 0.5 * X
+    Xh[1:-1] -= 0.25 * (X[:-2] + X[2:])
+    Xh[0] -= 0.5 * X[1].real
+    if n % 2 == 0:
+        Xh[-1] -= 0.5 * X[-2].real
+    else:
+        Xh[-1] -= 0.25 * (X[-2] + np.conj(X[-1]))
+    p = np.square(Xh.real) + np.square(Xh.imag)
     f = np.arange(p.size) * (fs / n)
     keep = f >= _MOTION_FLOOR_RAW_CELLS * fs / n
     if keep.sum() < 2 or not np.any(p[keep] > 0):
@@ -813,10 +822,16 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
 
 def _motion_band(sp, fs: float, motion_band, xc):
     """The motion band (Hz), how it was found, and the band as given (None when estimated)."""
-    f_floor = _motion_floor(xc, fs, sp.resolution_hz)
+    f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
     if motion_band is None:
         if (sp.f >= f_floor).sum() >= 2 and np.any(sp.G_xx[sp.f >= f_floor] > 0):
             mb = motion_band_from_psd(sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor)
+            if mb[0] <= sp.f[sp.f >= f_floor][0]:
+                # the band reaches 2·b: the motion may start below it (_motion_floor)
+                f_floor = _motion_floor(xc, fs, sp.resolution_hz)
+                mb = motion_band_from_psd(
+                    sp.f, sp.G_xx, level_db=MOTION_BAND_LEVEL_DB, f_min=f_floor
+                )
             if mb[0] <= sp.f[sp.f >= f_floor][0]:
                 # the band reaches the floor: its edge is the floor, not the next ordinate up
                 # (on a 5-minute Parzen grid, 1/60 Hz above it: the error of a 0.08 Hz yaw
@@ -846,6 +861,7 @@ def _motion_band(sp, fs: float, motion_band, xc):
         mb_given = None
     else:
         mb_given = _check_band(motion_band, fs, "motion_band")
+        f_floor = _motion_floor(xc, fs, sp.resolution_hz)
         mb = _widen_band(mb_given, sp.resolution_hz, fs, floor=f_floor)
         mb_source = (
             "given"
@@ -1112,17 +1128,31 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
 
 def _periodogram_band(dofs, fs, f1, f2):
     """``(total, band)`` variance (deg²) of the error's periodogram, the band ``[f1, f2)``
-    (``f2`` at fs/2 closed)."""
-    p = dofs.power
-    fc = dofs.freq * fs
-    w = np.full(p.size, 2.0)
-    w[0] = 1.0
-    if dofs.nfft % 2 == 0:
-        w[-1] = 1.0
-    scale = 1.0 / (dofs.n * dofs.nfft)
-    total = float(np.dot(w, p)) * scale
-    sel = (fc >= f1) & ((fc < f2) | (f2 >= fs / 2.0))
-    return total, float(np.dot(w[sel], p[sel])) * scale
+    (``f2`` at fs/2 closed).
+
+    On the ν grid ``L`` (:class:`analysis._engine._ErrorSpectrum`): the one-sided sum
+    ``|E_0|² + 2Σ_{0<j<L/2}|E_j|² + |E_{L/2}|²`` over ``N·L``; the total by Parseval, a band
+    as the difference of two sums from 0 Hz, each from the low bins the bands already take.
+    """
+    err = dofs.err
+    e, L, n = err.ec, err.nfft, err.n
+    e0 = float(np.sum(e)) ** 2
+    e_ny = float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2 if L % 2 == 0 else 0.0
+    whole = e0 + 2.0 * err.total_power() - e_ny
+    fc = (np.arange(err.size) / L) * fs
+
+    def below(f: float) -> float:
+        """The one-sided sum over the bins with ``fc < f``."""
+        k = int(np.searchsorted(fc, f, side="left"))
+        if k >= err.size:
+            return whole
+        p = err.power_low(k)
+        return 2.0 * float(np.sum(p)) - (e0 if k > 0 else 0.0)
+
+    upper = whole if f2 >= fs / 2.0 else below(f2)
+    lower = below(f1) if f1 > 0 else 0.0
+    scale = 1.0 / (n * L)
+    return whole * scale, (upper - lower) * scale
 
 
 def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[float, str]:

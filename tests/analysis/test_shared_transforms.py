@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from analysis._engine import LAG_WINDOWS, _ErrorSpectrum, _low_bins, lag_window
+from analysis._engine import LAG_WINDOWS, _dof_nfft, _ErrorSpectrum, _low_bins, lag_window
 from analysis._numeric import next_fast_len
 from analysis.spectral import evaluate
 
@@ -94,13 +94,17 @@ def test_sigma_nu_and_band_shares_equal_the_plain_sums(case):
     m = round(ev.max_lag_s * FS)
     G = _bt_psd(r[: m + 1] / N, m, FS)
     assert np.max(np.abs(ev.psd - G)) < REL * np.max(G)
-    # band shares from that PSD (trapezoid over the grid, band edges interpolated)
-    f = np.arange(m + 1) * FS / (2 * m)
-    total = np.trapezoid(G, f)
+    # band shares: sums of the error's periodogram on the ν grid (issue 18 item 8), by an
+    # explicit DFT matrix, one-sided (bins 0 and L/2 once), bins with f1 ≤ f < f2
+    L = _dof_nfft(N)
+    power = _dft_power(ec, L)
+    j = np.arange(power.size)
+    w = np.where((j == 0) | (2 * j == L), 1.0, 2.0)
+    fc = (j / L) * FS
+    total = np.dot(w, power)
     for name, band in ev.bands.items():
-        lo, hi = max(band.f1, 0.0), min(band.f2, FS / 2)
-        ff = np.concatenate(([lo], f[(f > lo) & (f < hi)], [hi]))
-        share = np.trapezoid(np.interp(ff, f, G), ff) / total if hi > lo else 0.0
+        sel = (fc >= band.f1) & ((fc < band.f2) | (band.f2 >= FS / 2))
+        share = np.dot(w[sel], power[sel]) / total
         assert abs(band.fraction - share) < REL * max(share, 1e-3), name
     # ν of σ: Bartlett's formula, Sokal's window, R̂ by np.correlate
     nu, closed = _sokal_dof(r, N)
