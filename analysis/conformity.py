@@ -280,8 +280,8 @@ def _type_b(rows, sigma: float, rng, n: int) -> tuple[np.ndarray, np.ndarray]:
         c = float(r.get("c") or 0.0)
         c2 = float(r.get("c2") or 0.0)
         unit = r.get("unit")
-        if ux <= 0 and dist != "stated":
-            continue
+        if (ux <= 0 and dist != "stated") or dist == "in σ as read":
+            continue  # the device's resolution is part of the measurand (uncertainty U4)
         if dist == "one-sided rectangular":
             d -= rng.uniform(0.0, math.sqrt(12.0) * ux, n)
         elif dist == "stated":  # a stated reference noise s: d = −s², s with its own ν

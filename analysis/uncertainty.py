@@ -22,16 +22,19 @@ not observable; what the run shows is ``C' = cov(ε_m, x) = C − κS`` and ``D'
 scale error hides a gain error of the device, the time offset a lag). In the observed
 quantities the model of the measurand is therefore
 
-    σ² = σ̂² + 2κ·C' + κ²·S + 2δ·D' + δ²·R − v_r − v_q                            (U1)
+    σ² = σ̂² + 2κ·C' + κ²·S + 2δ·D' + δ²·R − v_r                                  (U1)
 
-with ``v_q`` the variance the device's quantisation adds. κ and δ have zero expectation,
-``v_r`` and ``v_q`` do not. One input at a time the correction ``Δ_i = σ − σ̂`` is
+The measurand σ is the standard deviation of the device's error *as read*: its readings are
+quantised to its resolution q, and the quantisation error (variance ``q²/12`` when the
+motion sweeps the steps) is part of the error a user of the device sees, of σ̂ and of the
+benchmarks' Monte Carlo truth (``σ² = σ_noise² + q²/12``); it is not subtracted. κ and δ have
+zero expectation, ``v_r`` does not. One input at a time the correction ``Δ_i = σ − σ̂`` is
 
     Δ_κ = √(σ̂² + 2κC' + κ²S) − σ̂ ≈ c_κ·κ + ½c_κκ·κ²,
           c_κ = C'/σ̂,  c_κκ = S/σ̂ − C'²/σ̂³ ≥ 0                                      (U2)
     Δ_δ likewise with c_δ = D'/σ̂, c_δδ = R/σ̂ − D'²/σ̂³
     Δ_r = √(σ̂² − v_r) − σ̂ ≈ −v_r/(2σ̂),  v_r rectangular on [0, u_ref²]            (U3)
-    Δ_q = √(σ̂² − v_q) − σ̂ ≈ −v_q/(2σ̂),  v_q rectangular on [0, q²/12]             (U4)
+    Δ_q = 0: the resolution is part of the measurand (the row states q, c = 0)       (U4)
 
 ``c_κ``, ``c_δ`` are the GUM sensitivity coefficients (JCGM 100, 5.1.3). When the measured
 error does not follow the motion (``C' = 0``) only the second-order term is left (JCGM 100,
@@ -50,14 +53,13 @@ The moments come from the evaluation's spectra with ``R_xy(τ) = E[x(t)·y(t+τ)
 Type A: σ̂² of a Gaussian process is ``σ²·χ²_ν/ν`` with ``ν = Evaluation.dof_sigma``, so
 ``u_A = σ̂/√(2ν)`` with ``ν`` degrees of freedom ([4]).
 
-Why nothing is corrected: the shifts ``s_i`` go both ways (the reference's noise and the
-quantisation make σ̂ too large; a scale or time error of the reference can hide part of the
-device's error and make it too small), each rests on an assumed distribution, and they are
-small on a bench whose reference is better than the device. The certificate's
+Why nothing is corrected: the shifts ``s_i`` go both ways (the reference's noise makes σ̂
+too large; a scale or time error of the reference can hide part of the device's error and
+make it too small), each rests on an assumed distribution, and they are small on a bench
+whose reference is better than the device. The certificate's
 ``u_ref`` bounds the reading's error but does not say which part of it changes within a run
 (a constant offset goes into the mean error, not σ), hence ``v_r`` rectangular on
-``[0, u_ref²]``; the quantisation adds ``q²/12`` only when the motion dithers the steps, hence
-``v_q`` on ``[0, q²/12]``. So σ̂ is reported as measured, the summed shift ``s = Σ s_i`` is
+``[0, u_ref²]``. So σ̂ is reported as measured, the summed shift ``s = Σ s_i`` is
 reported (``shift_deg``) and moves the coverage interval ``σ̂ + [q_lo, q_hi]`` (below), and a
 finding names it when it is not small against U.
 
@@ -579,14 +581,13 @@ def uncertainty_budget(
     -----
     The model and every coefficient are in the module docstring (equations U1–U5). Briefly:
     ``u_A = σ̂/√(2ν)``; ``c_κ = C'/σ̂``, ``c_δ = D'/σ̂`` with second-order terms
-    ``c_κκ = S/σ̂ − C'²/σ̂³`` and ``c_δδ = R/σ̂ − D'²/σ̂³``; the reference's random error and the
-    quantisation are one-sided rectangular variances on ``[0, u_ref²]`` and ``[0, q²/12]``
-    (shifts of width ``≈ u_ref²/(2σ̂)`` and ``q²/(24σ̂)``); ``u_c = √Σu_i²``,
+    ``c_κκ = S/σ̂ − C'²/σ̂³`` and ``c_δδ = R/σ̂ − D'²/σ̂³``; the reference's random error is a
+    one-sided rectangular variance on ``[0, u_ref²]`` (a shift of ``≈ −u_ref²/(4σ̂)``); the
+    device's resolution is part of σ as read (U4: stated, ``c = 0``); ``u_c = √Σu_i²``,
     ``ν_eff = u_c⁴/Σ(u_i⁴/ν_i)``, ``k = t_{(1+p)/2}(ν_eff)`` (or from the convolved
     distributions when a non-normal row dominates), ``U = k·u_c``. A row is marked negligible
-    when ``u_i < u_c/10`` (it changes ``u_c`` by under 0.5 %); the resolution row is
-    negligible in practice once ``q ≲ σ̂/3`` (its shift is then under ``σ̂/400``), and
-    ``resolution_coarse`` is reported when ``q²/12 > σ̂²/4``.
+    when ``u_i < u_c/10`` (it changes ``u_c`` by under 0.5 %), and ``resolution_coarse`` is
+    reported when ``q²/12 > σ̂²/4``.
 
     Examples
     --------
@@ -770,21 +771,20 @@ def budget_from_values(
             np.sqrt(np.clip(s * s + 2.0 * delta_t * D + delta_t * delta_t * R, 0.0, None)) - s,
         )
     q = reference.resolution_deg
-    if q > 0:  # U4
-        v = q * q / 12.0 * p
+    if q > 0:  # U4: part of the measurand (σ as read), stated, no correction
         add(
             {
                 "key": "resolution",
-                "name": "device resolution q (quantisation variance in [0, q²/12])",
+                "name": "device resolution q (in σ as read: q²/12 is part of σ, no correction)",
                 "source": "B",
-                "distribution": "one-sided rectangular",
+                "distribution": "in σ as read",
                 "unit": "deg²",
                 "u_x": q * q / 12.0 / _SQRT12,
-                "c": -1.0 / (2.0 * s),
+                "c": 0.0,
                 "c2": 0.0,
                 "dof": math.inf,
             },
-            np.sqrt(np.clip(s * s - v, 0.0, None)) - s,
+            np.zeros_like(p),
         )
     for code, half in corrections:
         add(
@@ -1155,8 +1155,9 @@ def _findings(
                 "code": "resolution_coarse",
                 "text": (
                     f"The device's resolution {q:.3g}° is not small against σ = {sigma:.3g}°: "
-                    f"its quantisation error is not a noise independent of the motion and the "
-                    f"budget's resolution row is only indicative."
+                    f"σ is the error as read and holds its quantisation error (q²/12 where the "
+                    f"motion sweeps the steps); where the motion dwells within a step that "
+                    f"error follows the motion and the interval of σ may be too narrow."
                 ),
                 "resolution_deg": float(q),
                 "sigma_deg": float(sigma),

@@ -22,6 +22,20 @@ Printed per case (binomial standard error beside each share):
 * mean (no bench errors): ``μcov`` the coverage of the mean's 95 % interval (target 95 ± 2 %
   for white, narrow and 15 s drift), ``μpass@1.1`` the share passed with true |μ| = 1.1 × L_μ
   (L_μ = 0.1°, true σ = 0.8·σ_L; target ≤ 2.5 %), ``μFR@0.8`` the false rejects at 0.8 × L_μ.
+  The ``white`` case (unit white noise) is there for the mean's coverage.
+
+``--coverage`` prints the coverage of the budget's 95 % interval of σ (binomial SE) instead:
+
+* ``noise``: a reference with white reading noise ``s`` (0.04°) against a device of process σ
+  0.05° (white or narrow-band); the reference's calibration states ``s`` as an estimate with
+  ν_s degrees of freedom (a static run): the stated value is drawn ``s·√(χ²_ν_s/ν_s)``, not
+  the true one, and ``ReferenceData(ref_noise_deg=stated, ref_noise_dof=ν_s)`` is budgeted
+  (target ≥ 93 %); the row ``unknown`` budgets the same runs as an unknown noise of the same
+  size (rectangular ``[0, u²]``);
+* ``quant``: a device whose readings are rounded to its resolution q, white noise σ_n below
+  q/√12 (quantisation dominates); the truth is σ of the error as read,
+  ``√(σ_n² + q²/12)`` (exact when the motion spreads θ mod q uniformly, checked here on a
+  2-hour record), budgeted with ``ReferenceData(resolution_deg=q)`` (target 95 ± 2 %).
 """
 
 from __future__ import annotations
@@ -48,6 +62,7 @@ MEAN_L = 0.1
 FACTORS = (0.8, 1.0, 1.05, 1.1)
 #: Unit-variance error processes.
 PROCESSES = {
+    "white": White(1.0),
     "narrow": Ar2(0.1, 0.05, 1.0),
     "broad": Sum(Ar1(0.3, math.sqrt(0.8)), White(math.sqrt(0.2))),
     "narrow+15s": Sum(Ar2(0.1, 0.05, math.sqrt(0.7)), Ar1(15.0, math.sqrt(0.3))),
@@ -143,6 +158,69 @@ def run_case(name, duration_s, method, bench, records, seed):
     return out
 
 
+def noise_coverage(device, duration_s, records, seed, s=0.04, nu_s=50.0, sigma=0.05):
+    """Coverage of the budget interval with a stated (and an unknown) reference noise."""
+    proc = PROCESSES[device]
+    n = int(duration_s * FS)
+    rng = np.random.default_rng(seed)
+    hit_stated = hit_unknown = 0
+    for _ in range(records):
+        theta, _ = motion(n, rng)
+        x = theta + s * rng.standard_normal(n)
+        y = theta + sigma * proc.draw(n, rng)
+        ev = evaluate(x, y, FS)
+        stated = s * math.sqrt(rng.chisquare(nu_s) / nu_s)
+        ref = ReferenceData(ref_noise_deg=stated, ref_noise_dof=nu_s)
+        b = uncertainty_budget(ev, reference=ref)
+        hit_stated += b.interval[0] <= sigma <= b.interval[1]
+        b = uncertainty_budget(ev, reference=ReferenceData(ref_uncertainty_deg=s))
+        hit_unknown += b.interval[0] <= sigma <= b.interval[1]
+    return _share(hit_stated, records), _share(hit_unknown, records)
+
+
+def quant_truth(noise, q, seed, hours=2.0):
+    """σ of the error as read on one long record: the check of ``√(σ_n² + q²/12)``."""
+    rng = np.random.default_rng(seed)
+    theta, _ = motion(int(hours * 3600 * FS), rng)
+    y = q * np.round((theta + noise * rng.standard_normal(theta.size)) / q)
+    return float(np.std(y - theta))
+
+
+def quant_coverage(noise, q, duration_s, records, seed):
+    """Coverage of the budget interval of σ-as-read for a quantised device."""
+    truth = math.sqrt(noise**2 + q * q / 12.0)
+    n = int(duration_s * FS)
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for _ in range(records):
+        theta, _ = motion(n, rng)
+        y = q * np.round((theta + noise * rng.standard_normal(n)) / q)
+        ev = evaluate(theta, y, FS)
+        b = uncertainty_budget(ev, reference=ReferenceData(resolution_deg=q))
+        hits += b.interval[0] <= truth <= b.interval[1]
+    return truth, _share(hits, records)
+
+
+def main_coverage(records, durations, seed):
+    print(f"{records} records per case; coverage of the budget's 95 % interval of σ")
+    print(f"{'case':<26} {'T':>6} {'stated s':>10} {'unknown':>10}")
+    for i, device in enumerate(("white", "narrow")):
+        for j, dur in enumerate(durations):
+            st, un = noise_coverage(device, dur, records, seed + 10 * i + j)
+            label = f"noise s=0.04 on {device} 0.05"
+            print(f"{label:<26} {dur / 60:4.0f} m {_fmt(st):>10} {_fmt(un):>10}", flush=True)
+    print(f"{'case':<26} {'T':>6} {'truth':>8} {'2-h rec':>8} {'cover':>10}")
+    for i, (noise, q) in enumerate(((0.02, 0.1), (0.01, 0.1), (0.025, 0.1))):
+        check = quant_truth(noise, q, seed + 500 + i)
+        for j, dur in enumerate(durations):
+            truth, cov = quant_coverage(noise, q, dur, records, seed + 100 * i + j)
+            label = f"quant q={q} σ_n={noise}"
+            print(
+                f"{label:<26} {dur / 60:4.0f} m {truth:8.5f} {check:8.5f} {_fmt(cov):>10}",
+                flush=True,
+            )
+
+
 def _fmt(p):
     return f"{100 * p[0]:5.1f}±{100 * p[1]:3.1f}"
 
@@ -152,11 +230,18 @@ def main(argv=None):
     ap.add_argument("--records", type=int, default=200, help="records per case (default 200)")
     ap.add_argument("--quick", action="store_true", help="smoke run: 2 cases, 5 min, BT")
     ap.add_argument("--seed", type=int, default=18018)
-    ap.add_argument("--cases", default=",".join(PROCESSES))
+    ap.add_argument("--cases", default=",".join(PROCESSES))  # white: for the mean
     ap.add_argument("--durations", default="120,300,900", help="seconds, comma-separated")
     ap.add_argument("--methods", default="blackman-tukey,welch")
     ap.add_argument("--bench", default="no,yes", help="bench errors: no, yes or both")
+    ap.add_argument(
+        "--coverage", action="store_true", help="reference-noise and quantisation coverage"
+    )
     args = ap.parse_args(argv)
+    if args.coverage:
+        durations = [float(v) for v in args.durations.split(",")]
+        main_coverage(40 if args.quick else args.records, durations, args.seed)
+        return
     if args.quick:
         records, cases, durations = 40, ["narrow", "narrow+120s"], [300.0]
         methods, benches = ["blackman-tukey"], [False, True]

@@ -243,7 +243,14 @@ class MethodFigures(_Section):
 
 @dataclass(frozen=True)
 class ResultFigures(_Section):
-    """σ and its interval; ``bands`` and ``band`` are the analysis's band mappings."""
+    """σ and its interval; ``bands`` and ``band`` are the analysis's band mappings.
+
+    ``mean_u_deg``, ``mean_dof`` and ``mean_ci95_deg`` are the mean error's standard
+    uncertainty, ν and 95 % interval from the error's long-run variance (issue 18); results
+    from before it have none, and the certificates frozen then keep their stored dict.
+    """
+
+    _omit_if_none: ClassVar[frozenset[str]] = frozenset({"mean_u_deg", "mean_dof", "mean_ci95_deg"})
 
     sigma_deg: float
     sigma_time_deg: float | None
@@ -257,6 +264,9 @@ class ResultFigures(_Section):
     band: dict | None = None
     findings: tuple = ()
     content_sha256: str = ""
+    mean_u_deg: float | None = None
+    mean_dof: float | None = None
+    mean_ci95_deg: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

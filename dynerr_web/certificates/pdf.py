@@ -666,6 +666,17 @@ def _environment_value(i: EnvironmentRow) -> str:
     return value
 
 
+def _mean_interval_text(res) -> str:
+    """The mean's 95 % interval from the long-run variance, or why there is none."""
+    ci = getattr(res, "mean_ci95_deg", None)
+    if not ci:
+        return escape("не указан: результат старше / none: the result predates it")
+    return escape(
+        f"[{fmt(ci[0])}°, {fmt(ci[1])}°] (долговременная дисперсия / long-run variance: "
+        f"u = {fmt(res.mean_u_deg)}°, ν = {fmt(res.mean_dof)})"
+    )
+
+
 def _results(doc: _Doc, c: _Certificate) -> None:
     """σ, its 95 % interval, σ from the time series, the mean and RMS; σ per band."""
     res = c.figures.result
@@ -680,6 +691,7 @@ def _results(doc: _Doc, c: _Certificate) -> None:
             ("95 % интервал σ / 95 % interval of σ", f"[{_deg(ci[0])}, {_deg(ci[1])}]"),
             ("СКО по времени / σ from the time series", _deg(res.sigma_time_deg)),
             ("Среднее (систематическая) / Mean (systematic error)", _deg(res.mean_deg)),
+            ("95 % интервал среднего / 95 % interval of the mean", _mean_interval_text(res)),
             ("СКП / RMS = √(mean² + σ²)", _deg(res.rms_deg)),
         ]
     )
@@ -745,6 +757,7 @@ _DISTRIBUTION_TEXT = {
     "triangular": "triangular",
     "one-sided rectangular": "one-sided rect.",
     "stated": "stated",
+    "in σ as read": "in σ as read",
 }
 _UNIT_TEXT = {"deg": "°", "deg²": " deg²", "s": " s", "1": ""}
 
@@ -971,6 +984,13 @@ def _conformity_rows(
         ),
     ]
     budget = _budget_of(unc)
+    rows.append(
+        (
+            "Шум эталона / Reference noise",
+            escape(_noise_text(budget) if budget is not None else "")
+            or escape("не оценивался: нет бюджета неопределённости / not assessed: no budget"),
+        )
+    )
     if rule != "simple":
         rows.append(("Неопределённость / Uncertainty", _uncertainty_text(budget, unc)))
     rows.append(
@@ -985,7 +1005,7 @@ def _conformity_rows(
 def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
     if budget is not None:
         p = budget.get("coverage") or 0.95
-        return escape(_noise_text(budget)) + escape(
+        return escape(
             f"из бюджета неопределённости: U = k·u_c = {fmt(budget['U_deg'])}°, "
             f"k = {fmt(budget['k'])}, P = {100 * p:.0f} %; U₊ = σ_hi − σ "
             f"по интервалу охвата / from the uncertainty budget: U = k·u_c = "
@@ -1113,6 +1133,28 @@ _STATEMENT = {
 }
 
 
+def statement_risk_text(decision: dict) -> str:
+    """The risks the decision computed, bilingual: the summed false-accept risk of an accepted
+    device and each criterion's false-accept (or false-reject) risk, all through
+    :func:`dynerr_web.core.numbers.risk_percent` (the web's ``risk`` filter)."""
+    parts = []
+    for c in decision["criteria"]:
+        ru, en = _CRITERION_TEXT.get(c["name"], (c["name"], c["name"]))
+        name = ru if ru == en else f"{ru} / {en}"
+        if c.get("risk_false_accept") is not None:
+            parts.append(f"{name}: PFA {_pct(c['risk_false_accept'])}")
+        elif c.get("risk_false_reject") is not None:
+            parts.append(f"{name}: PFR {_pct(c['risk_false_reject'])}")
+    total = decision.get("risk_false_accept")
+    head = (
+        f"Риск ложного принятия / false-accept risk {_pct(total)} "
+        "(сумма по критериям / summed over the criteria)"
+        if total is not None
+        else "Прибор не принят / the device is not accepted"
+    )
+    return head + ("; " + "; ".join(parts) if parts else "") + "."
+
+
 def _verdict(doc: _Doc, tol: ToleranceFigures, decision: dict) -> None:
     """The verdict, and one sentence in each language stating it against the σ limit."""
     rule, verdict = decision["rule"], decision["verdict"]
@@ -1132,6 +1174,8 @@ def _verdict(doc: _Doc, tol: ToleranceFigures, decision: dict) -> None:
             f"{RULE_TEXT[rule][1]}: k·σ = {fmt(sig['quantity'])}° against the limit "
             f"{fmt(sig['limit'])}° (acceptance limit {fmt(sig['acceptance_limit'])}°)."
         )
+        + "<br/>"
+        + escape(statement_risk_text(decision))
     )
 
 

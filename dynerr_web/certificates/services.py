@@ -379,7 +379,21 @@ def _result_figures(result: AnalysisResult, tolerance: Tolerance) -> fig.ResultF
         band=fig.freeze(band),
         findings=fig.freeze(list(s.get("findings") or [])),
         content_sha256=result.content_sha256,
+        **_mean_interval(s),
     )
+
+
+def _mean_interval(summary: dict) -> dict:
+    """The mean's ``mean_u_deg``, ``mean_dof``, ``mean_ci95_deg`` when the result states them."""
+    u, ci = summary.get("mean_u_deg"), summary.get("mean_ci95_deg")
+    if u is None or not ci or None in ci:
+        return {}
+    nu = summary.get("mean_dof")
+    return {
+        "mean_u_deg": float(u),
+        "mean_dof": None if nu is None else float(nu),
+        "mean_ci95_deg": (float(ci[0]), float(ci[1])),
+    }
 
 
 def _motion_check_figures(mc: dict | None) -> fig.MotionCheck | None:

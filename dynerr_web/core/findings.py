@@ -129,9 +129,10 @@ def _budget_non_normal(d: dict) -> str:
 
 def _resolution_coarse(d: dict) -> str:
     return _(
-        "The device's resolution %(q)s° is not small against σ = %(s)s°: its quantisation "
-        "error is not a noise independent of the motion and the budget's resolution row is "
-        "only indicative."
+        "The device's resolution %(q)s° is not small against σ = %(s)s°: σ is the error as "
+        "read and holds its quantisation error (q²/12 where the motion sweeps the steps); "
+        "where the motion dwells within a step that error follows the motion and the "
+        "interval of σ may be too narrow."
     ) % {"q": _n(d.get("resolution_deg")), "s": _n(d.get("sigma_deg"))}
 
 
@@ -176,6 +177,7 @@ def distribution_label(name: str) -> str:
         "triangular": _("triangular"),
         "one-sided rectangular": _("one-sided rectangular"),
         "stated": _("stated (with its degrees of freedom)"),
+        "in σ as read": _("in σ as read (no correction)"),
     }.get(name, name)
 
 
