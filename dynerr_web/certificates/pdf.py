@@ -1027,6 +1027,8 @@ def _uncertainty_text(budget: dict | None, unc: Uncertainty | None) -> str:
 def _noise_text(budget: dict) -> str:
     """How the reference's reading noise is treated (stated s, or unknown in [0, u²])."""
     how = budget.get("reference_noise")
+    if how is None:  # a budget stored before issue 18 took any noise as unknown
+        how = "unknown" if (budget.get("reference") or {}).get("u_ref_deg") else "none"
     if how == "stated":
         s = (budget.get("reference") or {}).get("ref_noise_deg")
         return (
@@ -1039,7 +1041,10 @@ def _noise_text(budget: dict) -> str:
             "шум эталона неизвестен: его дисперсия принята равномерной на [0, u²] / the "
             "reference's noise is unknown: its variance is taken as rectangular on [0, u²]. "
         )
-    return ""
+    return (
+        "эталон не указывает неопределённость показаний / the bench states no reading "
+        "uncertainty of its reference. "
+    )
 
 
 def _risk_text(budget: dict | None, risk) -> str:

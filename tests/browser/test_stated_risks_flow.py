@@ -73,7 +73,9 @@ def test_the_pages_show_the_mean_interval_the_noise_and_each_risk(live_server, b
     page.goto(f"{base}/runs/{cert.run.pk}/")
     page.locator("[data-result]").wait_for()
     assert page.locator("[data-mean-low]").first.is_visible()
-    assert page.locator('[data-budget-reference-noise] [data-reference-noise="stated"]').is_visible()
+    assert page.locator(
+        '[data-budget-reference-noise] [data-reference-noise="stated"]'
+    ).is_visible()
     assert page.locator("[data-standing] [data-criterion-risk=mean]").first.is_visible()
     page.click("header form[action$='/logout/'] button")
     page.wait_for_url(f"{base}/login/")

@@ -6,7 +6,10 @@ certificates: a non-binary decision with a band, a customer, environmental condi
 harmonic table, a sea trial, an accreditation and a replaced certificate; an old certificate
 without the sections added later; a guarded decision with an uncertainty budget) and the
 text pypdf extracted from each page, both captured from the renderer before it was split into
-sections (commit fd2a45d).
+sections (commit fd2a45d). The page texts were re-captured once for issue 18, after a word-level
+diff against the old ones showed only its additions: the "Reference noise" row, the mean's 95 %
+interval row, the decision's risks in the statement, the risk's χ² + type B wording and "summed
+over the criteria" (no longer "accepted"), and the page count those rows moved (3 → 4).
 """
 
 from __future__ import annotations
@@ -115,7 +118,9 @@ def test_a_draft_stores_the_keys_of_schema_1_and_signing_adds_its_items(lead):
         "motion_check",
     ):
         assert _shape(draft.figures[key]) == _shape(golden[key]), key
-    assert set(draft.figures["result"]) == set(golden["result"])
+    # issue 18 adds the mean's interval (omitted when a result has none, as schema 1's were)
+    mean_keys = {"mean_u_deg", "mean_dof", "mean_ci95_deg"}
+    assert set(draft.figures["result"]) == set(golden["result"]) | mean_keys
     assert set(draft.figures["uncertainty"]) == set(golden["uncertainty"])  # both chi-square
     assert CertificateFigures.from_dict(draft.figures).to_dict() == draft.figures
     cert = make_issued(draft=draft, lead=lead)
