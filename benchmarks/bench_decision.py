@@ -19,6 +19,10 @@ Printed per case (binomial standard error beside each share):
 * ``stated`` / ``meas``: over a population with true σ uniform on [0.6, 1.2] × σ_L, the mean
   stated risk of the accepted devices and the share of them whose true σ exceeds σ_L
   (target: within a factor 2; ``—`` when fewer than 3 accepted devices are false);
+* ``logU`` (no bench errors): the same over a log-uniform population on [0.25, 2] × σ_L
+  (``POP_DRAWS`` devices per record, σ̂ scaled), the prior the χ² posterior implies; the
+  uniform [0.6, 1.2] population has an edge inside the acceptance region, which the posterior
+  does not know, so its accepted devices sit nearer the limit than the stated risk assumes;
 * mean (no bench errors): ``μcov`` the coverage of the mean's 95 % interval (target 95 ± 2 %
   for white, narrow and 15 s drift), ``μpass@1.1`` the share passed with true |μ| = 1.1 × L_μ
   (L_μ = 0.1°, true σ = 0.8·σ_L; target ≤ 2.5 %), ``μFR@0.8`` the false rejects at 0.8 × L_μ.
@@ -60,6 +64,8 @@ from analysis.uncertainty import ReferenceData, motion_statistics, uncertainty_b
 SIGMA_L = 0.5
 MEAN_L = 0.1
 FACTORS = (0.8, 1.0, 1.05, 1.1)
+#: Devices drawn per record from the log-uniform population (no bench errors only).
+POP_DRAWS = 20
 #: Unit-variance error processes.
 PROCESSES = {
     "white": White(1.0),
@@ -108,6 +114,7 @@ def run_case(name, duration_s, method, bench, records, seed):
     rng = np.random.default_rng(seed)
     passed = dict.fromkeys(FACTORS, 0)
     acc_risk, acc_false, acc_n = 0.0, 0, 0
+    log_risk, log_false, log_n = 0.0, 0, 0
     mcov = mpass = mfr = 0
     for _ in range(records):
         e = proc.draw(n, rng)
@@ -118,6 +125,14 @@ def run_case(name, duration_s, method, bench, records, seed):
             for f in FACTORS:
                 passed[f] += _decide(ev, f, None).verdict == "pass"
             d = _decide(ev, f_pop, None)
+            # σ̂ scales with the error: POP_DRAWS more devices of the log-uniform population
+            # (the prior the χ² posterior implies, p(σ) ∝ 1/σ) from the same record
+            for f in np.exp(rng.uniform(math.log(0.25), math.log(2.0), POP_DRAWS)):
+                dl = _decide(ev, f, None)
+                if dl.verdict == "pass":
+                    log_n += 1
+                    log_risk += dl.risk_false_accept
+                    log_false += f > 1.0
             # the mean: true μ, σ = 0.8·σ_L (ē of the record scales with σ)
             s = 0.8
             lo, hi = ev.mean_ci95
@@ -150,6 +165,7 @@ def run_case(name, duration_s, method, bench, records, seed):
         "stated": acc_risk / acc_n if acc_n else math.nan,
         "meas": acc_false / acc_n if acc_n else math.nan,
         "acc_false": acc_false,
+        "log": (log_risk / log_n if log_n else math.nan, log_false, log_n),
     }
     if not bench:
         out["mcov"] = _share(mcov, records)
@@ -277,6 +293,9 @@ def main(argv=None):
                         if "mcov" in r
                         else ""
                     )
+                    lr, lf, ln = r["log"]
+                    if ln:
+                        mean += f"  logU: {100 * lr:5.2f}% vs {100 * lf / ln:5.2f}% ({lf}/{ln})"
                     print(
                         f"{r['case']:<12} {r['T']:>6} {r['method']:<5} {r['bench']:<5} "
                         f"{_fmt(r['pass'][1.0]):>10} {_fmt(r['pass'][1.05]):>10} "

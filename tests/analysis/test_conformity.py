@@ -242,3 +242,31 @@ def test_a_stated_reference_noise_is_removed_from_sigma_and_the_interval_covers(
         == "unknown"
     )
     assert any(f["code"] == "reference_noise_corrected" for f in b.findings)
+
+
+def test_sigma_is_the_error_as_read_so_the_resolution_is_not_subtracted():
+    # Device readings rounded to q = 0.1° over white noise 0.02° (quantisation dominates).
+    # Truth: σ of the error as read, √(σ_n² + q²/12) (θ mod q uniform under the motion). The
+    # budget that subtracted [0, q²/12] covered it in 30 % of 5-min records; now the row only
+    # states q (c = 0) and the interval is the sampling one.
+    rng = np.random.default_rng(4)
+    n, q, sn, records, hits = 3000, 0.1, 0.02, 60, 0
+    truth = math.sqrt(sn**2 + q * q / 12.0)
+    ref = ReferenceData(resolution_deg=q)
+    for _ in range(records):
+        theta = _motion(n, rng)
+        y = q * np.round((theta + sn * rng.standard_normal(n)) / q)
+        ev = evaluate(theta, y, FS)
+        b = uncertainty_budget(ev, reference=ref)
+        assert b.row("resolution").u_sigma == 0.0 and b.row("resolution").shift == 0.0
+        assert b.interval == pytest.approx(ev.sigma_ci95, rel=5e-3)  # t vs χ² ends
+        hits += b.interval[0] <= truth <= b.interval[1]
+    # 86 % in benchmarks/bench_decision.py --coverage (200 records); the old budget: 30 %
+    assert hits / records >= 0.7
+    d = decide_values(
+        rule="guarded", k=1, sigma=ev.sigma, dof=ev.dof_sigma, sigma_limit=1.0, budget=b
+    )
+    plain = decide_values(rule="guarded", k=1, sigma=ev.sigma, dof=ev.dof_sigma, sigma_limit=1.0)
+    assert d.criterion("sigma").acceptance_limit == pytest.approx(
+        plain.criterion("sigma").acceptance_limit, rel=1e-2
+    )
