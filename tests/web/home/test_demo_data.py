@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import io
+import ipaddress
+import socket
 import time
 
 import pytest
@@ -27,6 +29,14 @@ LAB_RECORDS = (
     "notifications.WebhookAttempt",
     "certificates.Certificate",
 )
+
+
+def _is_ip(host) -> bool:
+    try:
+        ipaddress.ip_address(host if isinstance(host, str) else host.decode())
+    except ValueError:
+        return False
+    return True
 
 
 def _counts() -> dict[str, int]:
@@ -105,6 +115,17 @@ pytestmark = pytest.mark.django_db
 @pytest.mark.django_db(transaction=True)
 def test_demo_data_loads_finished_runs_once(monkeypatch):
     monkeypatch.setenv("DYNERR_DEMO_PASSWORD", "pw-for-the-test-1")
+    # A lab PC without DNS (or network): no host name is looked up, so nothing is sent out.
+    real_getaddrinfo = socket.getaddrinfo
+    looked_up: list[str] = []
+
+    def no_dns(host, *args, **kwargs):
+        if host not in {"localhost", None} and not _is_ip(host):
+            looked_up.append(str(host))
+            raise socket.gaierror(socket.EAI_NONAME, "no DNS in this test")
+        return real_getaddrinfo(host, *args, **kwargs)
+
+    monkeypatch.setattr(socket, "getaddrinfo", no_dns)
     out = io.StringIO()
     # "Reasonably fast" in this process's CPU time (about 15 s): wall-clock time would
     # measure the machine's load, not the demo.
@@ -140,6 +161,7 @@ def test_demo_data_loads_finished_runs_once(monkeypatch):
         SeaTrialReference.objects.count(),
     ) == counts
     assert _counts() == lab
+    assert looked_up == []
 
 
 def test_requeue_command_reports_what_it_did():

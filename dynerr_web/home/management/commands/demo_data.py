@@ -30,6 +30,7 @@ subscriber is left paused so that ``make run`` never does either.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import logging
 import os
@@ -37,7 +38,6 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
-from types import SimpleNamespace
 from unittest import mock
 
 from django.conf import settings
@@ -76,6 +76,7 @@ from dynerr_web.devices.services import (
     device_type_create,
 )
 from dynerr_web.notifications import delivery as webhook_delivery
+from dynerr_web.notifications import urlguard
 from dynerr_web.notifications.models import WebhookSubscriber
 from dynerr_web.notifications.services import webhook_subscriber_create, webhook_subscriber_update
 from dynerr_web.references.models import SeaTrialReference
@@ -166,22 +167,45 @@ STANDARDS = (
         "RCN-77213",
     ),
 )
-WEBHOOK_URL = "https://hooks.example.com/dynerr/qa"  # RFC 2606 name; never contacted
+WEBHOOK_HOST = "hooks.example.com"  # an RFC 2606 name; never looked up, never contacted
+WEBHOOK_URL = f"https://{WEBHOOK_HOST}/dynerr/qa"
+DEMO_ADDRESS = "93.184.215.14"  # a public address the stand-in "resolves" the name to
 
 
 class _DemoReceiver:
     """Stands in for the subscriber's HTTPS endpoint while demo_data runs (no network): it
-    checks the signature as a real receiver does and answers 200, or 401 when it is wrong."""
+    checks the signature as a real receiver does and answers 200, or 401 when it is wrong.
+
+    It replaces both network steps of a delivery: the name lookup of the URL's host (so the
+    demo loads on a machine without DNS: the demo host "resolves" to :data:`DEMO_ADDRESS`)
+    and the POST (:func:`~dynerr_web.notifications.delivery.post_to`), so no packet leaves."""
 
     def __init__(self, secret: str):
         self.secret, self.calls = secret, 0
 
-    def __call__(self, url, *, data, headers, **kwargs):
+    def resolve(self, host: str, port: int) -> list[str]:
+        if host != WEBHOOK_HOST:
+            raise RuntimeError(f"demo_data must not look up {host}")
+        return [DEMO_ADDRESS]
+
+    def __call__(self, target, body, headers, *, timeout):
         self.calls += 1
-        if url != WEBHOOK_URL:
-            raise RuntimeError(f"demo_data must not send to {url}")
-        ok = webhook_delivery.verify(self.secret, data, headers[webhook_delivery.SIGNATURE_HEADER])
-        return SimpleNamespace(status_code=200 if ok else 401)
+        if (target.host, target.address) != (WEBHOOK_HOST, DEMO_ADDRESS):
+            raise RuntimeError(f"demo_data must not send to {target.host}")
+        ok = webhook_delivery.verify(
+            self.secret,
+            body,
+            headers[webhook_delivery.SIGNATURE_HEADER],
+            headers[webhook_delivery.TIMESTAMP_HEADER],
+        )
+        return 200 if ok else 401
+
+    def patched(self):
+        """The context in which the demo's deliveries are answered by this receiver."""
+        stack = contextlib.ExitStack()
+        stack.enter_context(mock.patch.object(urlguard, "resolve", self.resolve))
+        stack.enter_context(mock.patch.object(webhook_delivery, "post_to", self))
+        return stack
 
 
 def _calibration_pdf(number: str, standard: str, issuer: str, on: dt.date) -> SimpleUploadedFile:
@@ -681,9 +705,10 @@ class Command(BaseCommand):
             standards = self._standards(benches)
         with audit_context(actor=self.operator, reason="demo data"):
             self._environments(inc)
-        subscriber = self._webhook_subscriber()
-        receiver = _DemoReceiver(subscriber.secret)
-        with mock.patch.object(webhook_delivery.requests, "post", receiver):
+        receiver = _DemoReceiver("")
+        with receiver.patched():
+            subscriber = self._webhook_subscriber()
+            receiver.secret = subscriber.secret
             self._certified_run(inc, customer, programs["roll"])
             self._impact_review(models["magnetic-compass"], standards["yaw-1-encoder"], programs)
         if subscriber.active:  # paused: make run's worker never posts to it
