@@ -24,7 +24,7 @@ from rest_framework.views import exception_handler as drf_exception_handler
 
 from .filters import ListFilter, list_filters, text_filter
 from .models import AuditEntry
-from .roles import ADMIN, AUDITOR, EVERYONE, LABELS, user_roles
+from .roles import AUDIT_READERS, EVERYONE, LABELS, user_roles
 from .unavailable import RETRY_AFTER_S, unavailable
 
 __all__ = [
@@ -53,8 +53,6 @@ IDEMPOTENCY_KEY_PARAMETER = OpenApiParameter(
     "`Idempotent-Replayed: true`) instead of making a second one. The same key "
     "with other files or choices is refused with 400. Keys are per user.",
 )
-
-AUDIT_READERS = (AUDITOR, ADMIN)
 
 
 def _refusal_codes(exc: DjangoValidationError) -> dict[str, list[str]]:

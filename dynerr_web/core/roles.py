@@ -29,6 +29,10 @@ QA = (QA_OPERATOR, QA_LEAD, ADMIN)
 LEADS = (QA_LEAD, ADMIN)
 ADMINS = (ADMIN,)
 MANAGEMENT = (MANAGER, AUDITOR, ADMIN)
+# Statistics and the audit trail are read by management and by the QA lead, who opens and
+# disposes of the non-conformances the control charts signal and answers for the records.
+STATS_READERS = (QA_LEAD, MANAGER, AUDITOR, ADMIN)
+AUDIT_READERS = (QA_LEAD, AUDITOR, ADMIN)
 # Raw logs are evidence: QA and the auditors read them (managers see figures, not logs).
 RAW_READERS = (QA_OPERATOR, QA_LEAD, AUDITOR, ADMIN)
 

@@ -10,7 +10,7 @@ from drf_spectacular.utils import extend_schema
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
-from dynerr_web.core.roles import MANAGEMENT
+from dynerr_web.core.roles import STATS_READERS
 
 from . import selectors
 from . import serializers as s
@@ -30,7 +30,7 @@ __all__ = [
 
 
 class _StatsAPI(APIView):
-    read_roles = MANAGEMENT
+    read_roles = STATS_READERS
     params_class = s.StatsFilterSerializer
 
     def params(self, request):

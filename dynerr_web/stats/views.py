@@ -19,7 +19,7 @@ from django.utils.translation import gettext as _
 from django.views.generic import TemplateView
 
 from dynerr_web.core.permissions import RoleRequiredMixin, role_required
-from dynerr_web.core.roles import LEADS, MANAGEMENT, has_role
+from dynerr_web.core.roles import LEADS, MANAGEMENT, STATS_READERS, has_role
 
 from . import exports, plots, selectors, services
 from .filters import StatsFilter, StatsFilterForm
@@ -106,7 +106,7 @@ class DashboardView(RoleRequiredMixin, TemplateView):
     """``/stats/``: pass rates, σ distribution, control chart, capability, benches, failures."""
 
     template_name = "stats/dashboard.html"
-    read_roles = MANAGEMENT
+    read_roles = STATS_READERS
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -143,7 +143,7 @@ class BatchStatsView(RoleRequiredMixin, TemplateView):
     """``/stats/batches/<id>/``: every device of a batch with its latest result and verdict."""
 
     template_name = "stats/batch.html"
-    read_roles = MANAGEMENT
+    read_roles = STATS_READERS
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -161,7 +161,7 @@ class DeviceStatsView(RoleRequiredMixin, TemplateView):
     """``/stats/devices/<id>/``: a device's history of runs and certificates."""
 
     template_name = "stats/device.html"
-    read_roles = MANAGEMENT
+    read_roles = STATS_READERS
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -237,7 +237,7 @@ class NonConformanceDetailView(RoleRequiredMixin, TemplateView):
         return self.render_to_response(self.get_context_data(form=form, **kwargs))
 
 
-@role_required(read=MANAGEMENT)
+@role_required(read=STATS_READERS)
 def dashboard_export(request, fmt: str):
     """The dashboard's tables for the same filter, as CSV or XLSX."""
     form, f = _filter_from(request)
@@ -252,13 +252,13 @@ def dashboard_export(request, fmt: str):
     return _download(tables, fmt, "dynerr-stats")
 
 
-@role_required(read=MANAGEMENT)
+@role_required(read=STATS_READERS)
 def batch_export(request, pk: int, fmt: str):
     detail = selectors.batch_detail(pk)
     return _download(exports.batch_tables(detail), fmt, f"dynerr-batch-{detail.batch.code}")
 
 
-@role_required(read=MANAGEMENT)
+@role_required(read=STATS_READERS)
 def device_export(request, pk: int, fmt: str):
     history = selectors.device_history(pk)
     return _download(exports.device_tables(history), fmt, f"dynerr-device-{history.device.serial}")

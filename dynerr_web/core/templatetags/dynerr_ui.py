@@ -40,6 +40,8 @@ _ROLE_SETS = {
     "leads": _roles.LEADS,
     "admins": _roles.ADMINS,
     "management": _roles.MANAGEMENT,
+    "stats_readers": _roles.STATS_READERS,
+    "audit_readers": _roles.AUDIT_READERS,
 }
 
 
@@ -47,7 +49,8 @@ _ROLE_SETS = {
 def can(user, roles: str) -> bool:
     """``{% if user|can:"qa" %}``: True when the user holds one of the named roles.
 
-    ``roles`` is a role set name (everyone, qa, leads, admins, management) or a comma-separated
+    ``roles`` is a role set name (everyone, qa, leads, admins, management,
+    stats_readers, audit_readers) or a comma-separated
     list of role names (``"qa_lead,auditor"``).
     """
     wanted: list[str] = []

@@ -9,8 +9,9 @@ from __future__ import annotations
 import pytest
 
 from dynerr_web.benchruns.api import RAW_FILE_READERS
-from dynerr_web.core.api import AUDIT_READERS
 from dynerr_web.core.roles import ALL_ROLES, EVERYONE, LEADS, QA
+
+AUDIT_READERS = ("qa_lead", "auditor", "admin")  # the lead reads the trail too (issue 17)
 
 # (method, url template, roles let in)
 MATRIX = [

@@ -18,7 +18,7 @@ from .factories import make_draft, make_issued
 pytestmark = pytest.mark.django_db
 
 RAW = ("qa_operator", QA_LEAD, AUDITOR, ADMIN)
-TRAIL = (AUDITOR, ADMIN)
+TRAIL = (QA_LEAD, AUDITOR, ADMIN)  # the lead answers for the records (issue 17)
 SIGNERS = (QA_LEAD,)
 
 

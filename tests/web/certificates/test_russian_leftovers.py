@@ -181,5 +181,7 @@ def test_every_menu_entry_opens_and_statistics_and_audit_show_where_they_open(cl
     for url in (reverse("stats:dashboard"), reverse("certificates:audit")):
         opens = client.get(url).status_code == 200
         assert (url in menu) == opens, (role, url)
-    if role == roles.QA_LEAD:  # roles.py: statistics are management's, the trail auditors'
+    if role == roles.QA_LEAD:  # issue 17: the lead's menu offers Statistics and Audit trail
+        assert reverse("stats:dashboard") in menu and reverse("certificates:audit") in menu
+    if role == roles.QA_OPERATOR:
         assert reverse("stats:dashboard") not in menu and reverse("certificates:audit") not in menu

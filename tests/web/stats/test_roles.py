@@ -31,14 +31,15 @@ def urls(world):
     ]
 
 
-@pytest.mark.parametrize("role", ["manager", "auditor", "admin"])
+# The QA lead reads them too: the control charts signal the non-conformances the lead opens.
+@pytest.mark.parametrize("role", ["qa_lead", "manager", "auditor", "admin"])
 def test_management_roles_read_every_statistics_page(client, urls, role):
     client.force_login(make_user(f"u-{role}", role))
     for url in urls:
         assert client.get(url).status_code == 200, url
 
 
-@pytest.mark.parametrize("role", ["qa_operator", "qa_lead"])
+@pytest.mark.parametrize("role", ["qa_operator"])
 def test_qa_roles_are_refused(client, urls, role):
     client.force_login(make_user(f"u-{role}", role))
     for url in urls:
