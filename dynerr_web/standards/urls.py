@@ -9,4 +9,9 @@ urlpatterns = [
     path("standards/due/", views.DueView.as_view(), name="due"),
     path("standards/<int:pk>/", views.StandardDetailView.as_view(), name="standard_detail"),
     path("standards/<int:pk>/impact/", views.ImpactView.as_view(), name="impact"),
+    path(
+        "standards/calibrations/<int:pk>/file",
+        views.calibration_file_download,
+        name="calibration_file",
+    ),
 ]

@@ -4,27 +4,40 @@ runs it supported, and the reverse-traceability page of a standard found out of 
 
 from __future__ import annotations
 
+import hashlib
+import mimetypes
+
 from django.conf import settings
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.db.models import Count
+from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.utils import timezone
+from django.utils.http import content_disposition_header
 from django.utils.translation import gettext as _
 from django.views import View
 
 from dynerr_web.certificates.models import Certificate
 from dynerr_web.core import roles
-from dynerr_web.core.permissions import RoleRequiredMixin
+from dynerr_web.core.audit import audit_event
+from dynerr_web.core.permissions import RoleRequiredMixin, role_required
 from dynerr_web.core.roles import has_role
 from dynerr_web.core.views import RoleViewMixin, apply_service_errors
 
 from . import selectors, services
 from .forms import CalibrationForm, ImpactReviewForm, OutOfToleranceForm, StandardForm
-from .models import ReferenceStandard, RunReference
+from .models import ReferenceStandard, RunReference, StandardCalibration
 from .reminders import due_items
 
-__all__ = ["DueView", "ImpactView", "StandardCreateView", "StandardDetailView", "StandardListView"]
+__all__ = [
+    "DueView",
+    "ImpactView",
+    "StandardCreateView",
+    "StandardDetailView",
+    "StandardListView",
+    "calibration_file_download",
+]
 
 #: Reverse traceability: QA leads review, managers and auditors read.
 IMPACT_READERS = (roles.QA_LEAD, roles.MANAGER, roles.AUDITOR, roles.ADMIN)
@@ -71,6 +84,34 @@ class StandardCreateView(RoleRequiredMixin, View):
             else:
                 return redirect("standards:standard_detail", pk=standard.pk)
         return render(request, "standards/standard_form.html", {"form": form}, status=400)
+
+
+@role_required(read=roles.EVERYONE)
+def calibration_file_download(request, pk: int):
+    """The calibration certificate's file as it was recorded, byte for byte (an attachment,
+    audited). Its SHA-256 is recomputed first: changed or missing bytes are refused (409,
+    ``calibration_file_hash_mismatch``), never served."""
+    cal = get_object_or_404(StandardCalibration.objects.select_related("standard"), pk=pk)
+    if not cal.file_sha256 or not cal.file:
+        raise Http404
+    try:
+        with cal.file.open("rb") as fh:
+            data = fh.read()
+    except OSError:
+        raise Http404(_("The stored file is missing.")) from None
+    if hashlib.sha256(data).hexdigest() != cal.file_sha256:
+        audit_event(cal, "calibration_file_hash_mismatch", actor=request.user)
+        return HttpResponse(
+            _("calibration_file_hash_mismatch: the stored file no longer matches its SHA-256."),
+            status=409,
+            content_type="text/plain; charset=utf-8",
+        )
+    audit_event(cal, "download", actor=request.user, via="web")
+    content_type = mimetypes.guess_type(cal.file_name)[0] or "application/octet-stream"
+    resp = HttpResponse(data, content_type=content_type)
+    resp["Content-Disposition"] = content_disposition_header(True, cal.file_name) or "attachment"
+    resp["X-Content-SHA256"] = cal.file_sha256
+    return resp
 
 
 def _detail(request, standard, *, calibration_form=None, oot_form=None, status=200):

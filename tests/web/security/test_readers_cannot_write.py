@@ -38,6 +38,9 @@ _SKIP = (
     "api/docs/",
     "api/v1/notification-preferences/",
 )
+# The same preference on its HTML page (issue 17): that route exactly, not the webhook pages
+# under it, which readers may not write.
+_PERSONAL = {"notifications/"}
 _METHODS = ("post", "put", "patch", "delete")
 
 
@@ -105,7 +108,11 @@ def test_a_reader_cannot_write_through_any_route(everything, role, auth):
         client.force_login(user)
     else:
         client.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
-    routes = [r for r in _walk(get_resolver().url_patterns) if not r.startswith(_SKIP)]
+    routes = [
+        r
+        for r in _walk(get_resolver().url_patterns)
+        if not r.startswith(_SKIP) and r not in _PERSONAL
+    ]
     before = _counts()
     wrong = []
     for route in routes:
