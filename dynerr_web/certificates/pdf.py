@@ -670,6 +670,20 @@ def _results(doc: _Doc, c: _Certificate) -> None:
     """σ, its 95 % interval, σ from the time series, the mean and RMS; σ per band."""
     res = c.figures.result
     ci = res.sigma_ci95_deg or (None, None)
+    unc = c.figures.uncertainty
+    budget = unc.budget if unc is not None and unc.basis == "budget" else None
+    if budget and budget.get("interval_deg"):
+        # One interval: the budget's, which the decision uses (issue 17 item 5).
+        lo, hi = budget["interval_deg"]
+        interval = (
+            "95 % интервал σ (бюджет неопределённости) / 95 % interval of σ (uncertainty budget)",
+            f"[{_deg(lo)}, {_deg(hi)}]",
+        )
+    else:
+        interval = (
+            "95 % интервал σ, только выборка (χ²) / 95 % interval of σ, sampling only (χ²)",
+            f"[{_deg(ci[0])}, {_deg(ci[1])}]",
+        )
     doc.heading("Результаты", "Results")
     doc.kv(
         [
@@ -677,7 +691,7 @@ def _results(doc: _Doc, c: _Certificate) -> None:
                 "СКО погрешности (спектральное) / Error σ (spectral, formula 1)",
                 f"<b>σ = {_deg(res.sigma_deg)}</b>",
             ),
-            ("95 % интервал σ / 95 % interval of σ", f"[{_deg(ci[0])}, {_deg(ci[1])}]"),
+            interval,
             ("СКО по времени / σ from the time series", _deg(res.sigma_time_deg)),
             ("Среднее (систематическая) / Mean (systematic error)", _deg(res.mean_deg)),
             ("СКП / RMS = √(mean² + σ²)", _deg(res.rms_deg)),

@@ -6,7 +6,8 @@ certificates: a non-binary decision with a band, a customer, environmental condi
 harmonic table, a sea trial, an accreditation and a replaced certificate; an old certificate
 without the sections added later; a guarded decision with an uncertainty budget) and the
 text pypdf extracted from each page, both captured from the renderer before it was split into
-sections (commit fd2a45d).
+sections (commit fd2a45d); updated since by hand-reviewed deliberate changes only (budget
+table in deg, one risk wording, the one labelled interval of issue 17).
 """
 
 from __future__ import annotations

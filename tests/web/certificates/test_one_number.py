@@ -103,7 +103,7 @@ def test_the_certificate_page_and_its_pdf_state_the_same_false_accept_risk(clien
     cell = re.search(r"<td data-risk-false-accept>(.*?)</td>", page).group(1)
     printed = html.unescape(cell)
     assert printed == risk_percent(risk)
-    assert f"summed over the accepted criteria: {printed}" in _pdf_text(cert)
+    assert f"summed over the criteria: {printed}" in _pdf_text(cert)
 
 
 def _budget_rows(page: str) -> dict[str, tuple[str, str]]:
@@ -165,4 +165,5 @@ def test_the_run_page_shows_one_labelled_interval_and_the_sampling_one_as_such(c
     with translation.override(lang):
         from django.utils.translation import gettext
 
-        assert gettext("95 % interval of σ, sampling only") in details
+        # {% translate %} looks a "%" up as "%%" (as makemessages writes template msgids)
+        assert gettext("95 %% interval of σ, sampling only").replace("%%", "%") in details
