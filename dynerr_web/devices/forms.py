@@ -5,6 +5,8 @@ from __future__ import annotations
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
+from dynerr_web.core.wording import device_type_name
+
 from .models import ControlRules, Customer, Device, DeviceModel, DeviceType, ProductionBatch
 
 __all__ = [
@@ -21,6 +23,13 @@ __all__ = [
 ]
 
 
+class DeviceTypeChoiceField(forms.ModelChoiceField):
+    """Device types named as the lists name them: a standard type in the active language."""
+
+    def label_from_instance(self, obj) -> str:
+        return device_type_name(obj)
+
+
 class DeviceFilterForm(forms.Form):
     q = forms.CharField(
         label=_("Serial number"),
@@ -35,7 +44,7 @@ class DeviceFilterForm(forms.Form):
     batch = forms.ModelChoiceField(
         label=_("Batch"), required=False, queryset=ProductionBatch.objects.all()
     )
-    device_type = forms.ModelChoiceField(
+    device_type = DeviceTypeChoiceField(
         label=_("Device type"), required=False, queryset=DeviceType.objects.all()
     )
 
@@ -57,7 +66,7 @@ _DATE = forms.DateInput(attrs={"type": "date"})
 
 
 class DeviceModelForm(forms.Form):
-    device_type = forms.ModelChoiceField(label=_("Device type"), queryset=DeviceType.objects.all())
+    device_type = DeviceTypeChoiceField(label=_("Device type"), queryset=DeviceType.objects.all())
     manufacturer = forms.CharField(label=_("Manufacturer"), max_length=120)
     name = forms.CharField(label=_("Model"), max_length=120)
     description = forms.CharField(

@@ -183,6 +183,12 @@ class NonConformance(models.Model):
     disposition_at = models.DateTimeField(_("disposition at"), null=True, blank=True)
     disposition_reason = models.TextField(_("reason for the disposition"), blank=True)
 
+    @property
+    def rule_label(self) -> str:
+        """The rule as the pages show it: a run-rule code (WE1, …) as it is, a non-conformance
+        opened by hand ("manual") in the active language."""
+        return str(_("opened by hand")) if self.rule == "manual" else self.rule
+
     class Meta:
         ordering = ["-opened_at", "-id"]
         constraints = [
