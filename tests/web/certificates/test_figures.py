@@ -6,10 +6,11 @@ certificates: a non-binary decision with a band, a customer, environmental condi
 harmonic table, a sea trial, an accreditation and a replaced certificate; an old certificate
 without the sections added later; a guarded decision with an uncertainty budget) and the
 text pypdf extracted from each page, both captured from the renderer before it was split into
-sections (commit fd2a45d). The page texts were re-captured once for issue 18, after a word-level
-diff against the old ones showed only its additions: the "Reference noise" row, the mean's 95 %
-interval row, the decision's risks in the statement, the risk's χ² + type B wording and "summed
-over the criteria" (no longer "accepted"), and the page count those rows moved (3 → 4).
+sections (commit fd2a45d); updated since by hand-reviewed deliberate changes only, each after a
+word-level diff against the previous texts: the budget table in deg and the one labelled
+interval (issue 17); the "Reference noise" row, the mean's 95 % interval row, the decision's
+risks in the statement, the risk's wording by the model stored with the decision and "summed
+over the criteria" for new decisions (issue 18).
 """
 
 from __future__ import annotations
