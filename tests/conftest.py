@@ -52,6 +52,11 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_roles_matrix": ("*",),
     "test_schemathesis": ("*",),
     "test_sea_trials_and_series_api": ("references", "benchruns"),
+    "test_api_lows": ("references", "customers", "devices"),
+    "test_backend_killed": ("core", "benchruns"),
+    "test_raw_file_links": ("benchruns", "references", "rawfiles"),
+    "test_service_unavailable": ("core",),
+    "test_upload_parameters": ("benchruns",),
     # tests/web/ui
     "test_lists": ("benchruns", "benches", "devices", "seastates", "references"),
     "test_page_access_by_role": ("*",),
@@ -70,6 +75,7 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_raw_files": ("benchruns", "rawfiles"),
     "test_readers_cannot_write": ("*",),
     "test_upload_limits": ("benchruns",),
+    "test_content_mac": ("benchruns", "rawfiles", "certificates"),
     # tests/browser
     "test_accessibility": ("*",),
     "test_certificate_flow": ("certificates",),
@@ -79,12 +85,23 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_page_layout": ("core",),
     "test_registry_flow": ("devices",),
     "test_upload_flow": ("benchruns",),
+    "test_calibration_file_download": ("standards",),
+    "test_certificate_page_records": ("certificates",),
+    "test_column_picker_flow": ("benchruns",),
+    "test_lead_menu_and_russian_labels": ("core", "stats"),
+    "test_one_bench_log_two_devices": ("benchruns", "references"),
+    "test_one_interval": ("benchruns", "certificates"),
+    "test_phone_runs_table": ("benchruns",),
+    "test_plots_without_webgl": ("stats", "benchruns"),
+    "test_stated_risks_flow": ("certificates",),
     # tests/services
     "test_fault_recovery": ("benchruns",),
     "test_idempotency_race": ("benchruns",),
     "test_production_stack": ("core",),
     "test_tamper_evidence": ("core", "benchruns", "certificates"),
     "test_worker_end_to_end": ("benchruns",),
+    "test_capture_reconciler_only": ("core",),
+    "test_capture_upgrade": ("core",),
 }
 #: Words in a test file's name that name its app (for files APPS_OF_FILE does not list).
 _KEYWORDS = (

@@ -93,7 +93,7 @@ def uncovered(
 def test_every_production_import_is_named_in_requirements_txt():
     imports = production_imports()
     # The scan sees the imports it must (a scan that finds nothing would pass vacuously).
-    assert {"django", "numpy", "scipy", "celery", "pyhanko", "requests"} <= set(imports)
+    assert {"django", "numpy", "scipy", "celery", "pyhanko", "urllib3"} <= set(imports)
     assert uncovered(imports, required_distributions(), packages_distributions()) == []
 
 

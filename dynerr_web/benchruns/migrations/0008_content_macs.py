@@ -68,8 +68,11 @@ def unguard(apps, schema_editor):
     are put back from the models after the migration (``dbguard``'s post-migrate hook)."""
     from dynerr_web.benchruns import dbguard
 
-    with schema_editor.connection.cursor() as cur:
-        for sql in dbguard.unguard_sql(schema_editor.connection.vendor):
+    conn = schema_editor.connection
+    if conn.vendor != "sqlite":  # PostgreSQL's guard names no columns: it stays in place
+        return
+    with conn.cursor() as cur:
+        for sql in dbguard.unguard_sql(conn.vendor):
             cur.execute(sql)
 
 
