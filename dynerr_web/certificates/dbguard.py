@@ -5,7 +5,10 @@ database refuse too, so raw SQL, ``QuerySet.update()`` and other clients cannot 
 issued certificate either (ISO/IEC 17025 §7.8.8: a correction is a new certificate).
 
 * An issued or revoked row may be updated only by the revoke transition (``issued`` →
-  ``revoked``, changing nothing but :data:`~.models.REVOKE_COLUMNS`), or by a no-op update.
+  ``revoked``, changing nothing but :data:`~.models.REVOKE_COLUMNS`: the standing and its
+  ``state_mac``), or by a no-op update. So the runtime role can never turn a revoked
+  certificate back into ``issued`` or rewrite a revocation; the table owner, who can lift
+  the triggers, can, but without the key the ``state_mac`` no longer matches.
 * An issued or revoked row cannot be deleted.
 * A year's counter only moves up by one.
 
@@ -118,5 +121,12 @@ def install_guard(conn, *, certificate_model, revoke_columns) -> None:
     """(Re-)create the triggers on ``conn`` for the given (live or historical) model."""
     columns = [f.column for f in certificate_model._meta.concrete_fields]
     with conn.cursor() as cur:
+        if conn.vendor == "sqlite":
+            # SQLite's triggers name columns: only those the table has now (a migration
+            # run backwards may have dropped one the models still have, e.g. state_mac).
+            present = {c.name for c in conn.introspection.get_table_description(cur, CERT_TABLE)}
+            columns = [c for c in columns if c in present]
+        # An earlier migration's model lacks the revoke columns added later (state_mac, 0006).
+        revoke_columns = [c for c in revoke_columns if c in columns]
         for sql in guard_sql(conn.vendor, columns, revoke_columns):
             cur.execute(sql)

@@ -6,6 +6,8 @@ it with a reason and issues a replacement that names it (ISO/IEC 17025 §7.8.8).
 
 from __future__ import annotations
 
+import datetime as dt
+
 from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.db import models
@@ -162,8 +164,9 @@ class ImmutableCertificateError(ValidationError):
     """An issued or revoked certificate was about to change (other than being revoked)."""
 
 
-#: The only columns an issued certificate may change, and only once, to become revoked.
-REVOKE_COLUMNS = ("state", "revoked_at", "revoked_by_id", "revoke_reason")
+#: The only columns an issued certificate may change, and only once, to become revoked (its
+#: standing and the MAC of its standing, ``state_mac``).
+REVOKE_COLUMNS = ("state", "revoked_at", "revoked_by_id", "revoke_reason", "state_mac")
 
 
 class Certificate(models.Model):
@@ -209,6 +212,11 @@ class Certificate(models.Model):
     # holds (core.contentmac), written when it is issued: a record rewritten with recomputed
     # plain hashes fails it. Filled for older certificates by migration certificates 0005.
     content_mac = models.CharField(max_length=64, blank=True, default="")
+    # HMAC of the number and the standing (state, revoked_at, revoked_by, revoke_reason)
+    # under the same key, written at issue and again at revocation: a revoked certificate
+    # turned back into "issued" (or its reason rewritten) by whoever can lift the triggers
+    # fails it. Filled for older certificates by migration certificates 0006.
+    state_mac = models.CharField(max_length=64, blank=True, default="")
     supersedes = models.OneToOneField(
         "self", null=True, blank=True, on_delete=models.PROTECT, related_name="superseded_by"
     )
@@ -278,6 +286,27 @@ class Certificate(models.Model):
 
     def mac_ok(self) -> bool:
         return content_mac_ok(self.content_mac, self.MAC_KIND, *self.mac_parts())
+
+    STATE_MAC_KIND = "certificates.certificate.state"
+
+    def state_mac_parts(self) -> tuple[str, ...]:
+        """The number and the standing, the free-text reason last (so no colon in it can
+        shift another part); ``revoked_at`` in UTC, ISO 8601 with microseconds."""
+        at = self.revoked_at
+        return (
+            f"number={self.number}",
+            f"state={self.state}",
+            f"revoked_at={'' if at is None else at.astimezone(dt.UTC).isoformat()}",
+            f"revoked_by={'' if self.revoked_by_id is None else self.revoked_by_id}",
+            f"reason={self.revoke_reason}",
+        )
+
+    def expected_state_mac(self) -> str:
+        """The ``state_mac`` this certificate's number and standing call for."""
+        return content_mac(self.STATE_MAC_KIND, *self.state_mac_parts())
+
+    def state_mac_ok(self) -> bool:
+        return content_mac_ok(self.state_mac, self.STATE_MAC_KIND, *self.state_mac_parts())
 
     def save(self, *args, **kwargs):
         if self.pk and not self._state.adding:

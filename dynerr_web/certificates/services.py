@@ -62,6 +62,7 @@ __all__ = [
     "SignatureRefused",
     "certificate_discard",
     "certificate_integrity",
+    "certificate_mac_failure",
     "certificate_pdf_open",
     "certificate_prepare",
     "certificate_revoke",
@@ -922,6 +923,7 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
     cert.signing_cert_sha256 = signing.lab_certificate_sha256()
     cert.content_mac = cert.expected_mac()
     cert.state = Certificate.State.ISSUED
+    cert.state_mac = cert.expected_state_mac()
     # A failure after the file was written must not leave it behind.
     with stored_files_guard() as created:
         cert.pdf.save(f"{number}.pdf", ContentFile(signed), save=False)
@@ -993,8 +995,10 @@ def _revoke(
     cert.revoked_at = timezone.now()
     cert.revoked_by = actor
     cert.revoke_reason = reason
+    # The new standing under the key (the triggers let a revocation change only these).
+    cert.state_mac = cert.expected_state_mac()
     with audit_context(actor=actor, reason=reason):
-        cert.save(update_fields=["state", "revoked_at", "revoked_by", "revoke_reason"])
+        cert.save(update_fields=["state", "revoked_at", "revoked_by", "revoke_reason", "state_mac"])
         audit_event(cert, "revoked", actor=actor, number=cert.number)
         notify("certificate.revoked", cert)
     replacement = None
@@ -1019,13 +1023,14 @@ def certificate_pdf_open(*, certificate: Certificate, user, via: str = "web"):
     ------
     IntegrityFailure
         The certificate's record does not match its MAC (``certificate_mac_mismatch``: it
-        was rewritten without the key); nothing is served and the failure is audited.
+        was rewritten without the key), or its standing does not match its state MAC
+        (``certificate_state_mac_mismatch``: revoked, un-revoked or its reason rewritten
+        without the key); nothing is served and the failure is audited.
     """
     if not certificate.is_final or not certificate.pdf:
         raise ValidationError(_("A draft has no PDF yet."), code="no_pdf")
-    if not certificate.mac_ok():
-        check = _mac_check(certificate)
-        audit_failure(certificate, check)
+    check = certificate_mac_failure(certificate)
+    if check is not None:
         raise IntegrityFailure(check)
     fh = certificate.pdf.open("rb")
     audit_event(certificate, "download", actor=user, via=via, sha256=certificate.pdf_sha256)
@@ -1034,6 +1039,7 @@ def certificate_pdf_open(*, certificate: Certificate, user, via: str = "web"):
 
 CERTIFICATE_MAC_MISMATCH = "certificate_mac_mismatch"
 CERTIFICATE_HASH_MISMATCH = "certificate_hash_mismatch"
+CERTIFICATE_STATE_MAC_MISMATCH = "certificate_state_mac_mismatch"
 
 
 def _certificate_mac_changed(check: IntegrityCheck) -> str:
@@ -1051,8 +1057,17 @@ def _certificate_hash_changed(check: IntegrityCheck) -> str:
     ) % {"n": check.object_pk, "what": check.actual}
 
 
+def _certificate_state_mac_changed(check: IntegrityCheck) -> str:
+    return _(
+        "Certificate record %(pk)s: its standing (issued or revoked, when, by whom and why) "
+        "was changed in the database and does not carry the lab's key. Do not rely on it, "
+        'neither on "valid" nor on "revoked"; tell the quality manager.'
+    ) % {"pk": check.object_pk}
+
+
 MESSAGES[CERTIFICATE_MAC_MISMATCH] = _certificate_mac_changed
 MESSAGES[CERTIFICATE_HASH_MISMATCH] = _certificate_hash_changed
+MESSAGES[CERTIFICATE_STATE_MAC_MISMATCH] = _certificate_state_mac_changed
 
 
 def _mac_check(cert: Certificate) -> IntegrityCheck:
@@ -1068,6 +1083,37 @@ def _mac_check(cert: Certificate) -> IntegrityCheck:
     )
 
 
+def _state_mac_check(cert: Certificate) -> IntegrityCheck:
+    at = "" if cert.revoked_at is None else cert.revoked_at.isoformat()
+    return IntegrityCheck(
+        False,
+        CERTIFICATE_STATE_MAC_MISMATCH,
+        "certificates.certificate",
+        str(cert.pk),
+        expected=cert.state_mac or "(no MAC)",
+        # The MAC the stored standing calls for: one audit event per tampered standing.
+        actual=cert.expected_state_mac(),
+        text=f"certificate {cert.number} ({cert.pk}): its standing (state {cert.state}, "
+        f"revoked_at {at or '-'}, revoked_by {cert.revoked_by_id or '-'}, reason "
+        f"{cert.revoke_reason!r}) does not match its state MAC (changed without the key)",
+    )
+
+
+def certificate_mac_failure(certificate: Certificate, *, audit: bool = True):
+    """The first of the certificate's two MACs that fails (record, then standing), audited;
+    ``None`` when both hold. Cheap (no file is read): for the public verification page and
+    the PDF download."""
+    if not certificate.mac_ok():
+        check = _mac_check(certificate)
+    elif not certificate.state_mac_ok():
+        check = _state_mac_check(certificate)
+    else:
+        return None
+    if audit:
+        audit_failure(certificate, check)
+    return check
+
+
 @dataclass(frozen=True)
 class Integrity:
     """Whether a certificate's stored record still agrees with itself and with its MAC."""
@@ -1076,19 +1122,25 @@ class Integrity:
     record_matches: bool
     signature_matches: bool
     mac_matches: bool = True
+    state_matches: bool = True
 
     @property
     def ok(self) -> bool:
         return (
-            self.pdf_matches and self.record_matches and self.signature_matches and self.mac_matches
+            self.pdf_matches
+            and self.record_matches
+            and self.signature_matches
+            and self.mac_matches
+            and self.state_matches
         )
 
 
 def certificate_integrity(certificate: Certificate, *, audit: bool = True) -> Integrity:
     """Recompute the stored PDF's SHA-256, the record hash and the signature hash, and
-    check the record's MAC; a failure is audited (once per certificate and code)."""
+    check the record's MAC and the standing's MAC; a failure is audited (once per
+    certificate and code)."""
     if not certificate.is_final:
-        return Integrity(False, False, False, False)
+        return Integrity(False, False, False, False, False)
     try:
         with certificate.pdf.open("rb") as fh:
             digest = hashlib.file_digest(fh, "sha256").hexdigest()
@@ -1101,10 +1153,13 @@ def certificate_integrity(certificate: Certificate, *, audit: bool = True) -> In
         signature_matches=_signature_hash(rec, certificate.pdf_sha256)
         == certificate.signature_hash,
         mac_matches=certificate.mac_ok(),
+        state_matches=certificate.state_mac_ok(),
     )
+    if audit and not result.state_matches:
+        audit_failure(certificate, _state_mac_check(certificate))
     if audit and not result.mac_matches:
         audit_failure(certificate, _mac_check(certificate))
-    elif audit and not result.ok:
+    elif audit and not (result.pdf_matches and result.record_matches and result.signature_matches):
         what = [
             name
             for name, ok in (

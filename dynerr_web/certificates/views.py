@@ -811,6 +811,9 @@ class VerifyView(View):
             )
             ctx["verdict_text"] = VERDICT_TEXT.get(cert.verdict)
             ctx["figures"] = figures
+            # The record and the standing must carry the lab's key: a certificate un-revoked
+            # (or its record rewritten) by whoever lifted the triggers is never shown valid.
+            ctx["tampered"] = services.certificate_mac_failure(cert)
         return render(
             request, "certificates/verify.html", ctx, status=404 if cert is None else status
         )
@@ -853,6 +856,7 @@ class VerifyView(View):
             # The record itself must carry the lab's key: a PDF and its hash swapped in the
             # database together do not match (core.contentmac).
             "matches": digest == cert.pdf_sha256 and cert.mac_ok(),
+            "standing_ok": cert.state_mac_ok(),
             "other": other,
             "signature": signing.verify_pdf(data),
         }
