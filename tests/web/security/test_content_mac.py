@@ -13,26 +13,38 @@ The truth is the key: each MAC is recomputed here with ``hmac`` from ``AUDIT_HMA
 
 from __future__ import annotations
 
+import contextlib
+import datetime as dt
 import hashlib
 import hmac
 import importlib
+import io
 import json
+import os
+import secrets
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from django.apps import apps as live_apps
 from django.conf import settings
+from django.core.files.uploadedfile import SimpleUploadedFile
+from django.core.management import call_command
 from django.db import DatabaseError, connection, transaction
 from django.urls import reverse
 
 from dynerr_web.benchruns import dbguard
 from dynerr_web.benchruns.integrity import check_result, result_content_sha256
 from dynerr_web.benchruns.models import AnalysisResult
+from dynerr_web.certificates import dbguard as cert_dbguard
 from dynerr_web.certificates import services as cert_services
+from dynerr_web.certificates.models import REVOKE_COLUMNS, Certificate
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.rawfiles.models import RawFile
 from tests.web import factories as F
-from tests.web.certificates.factories import make_done_run, make_tolerance
+from tests.web.certificates.factories import make_done_run, make_issued, make_key, make_tolerance
 
 
 def _documented_mac(kind: str, *parts: str) -> str:
@@ -196,3 +208,351 @@ def test_the_migration_fills_the_macs_of_stored_rows_and_says_so(db):
     # The append-only triggers are back.
     with pytest.raises(DatabaseError, match="append-only"), transaction.atomic():
         _sql("UPDATE benchruns_analysisresult SET sigma_deg = 1 WHERE run_id = %s", [good.pk])
+
+
+# ---- a certificate's standing (issued / revoked, when, by whom, why) under the key ---------
+#
+# ``content_mac`` covers the number and the hashes, not the standing: the table owner could
+# turn a revoked certificate back into "issued" and the public page would say "valid".
+# ``state_mac`` = HMAC(K, "dynerr-content-mac/1:certificates.certificate.state:number=…:
+# state=…:revoked_at=<UTC ISO 8601>:revoked_by=<user id>:reason=<reason>"), recomputed here
+# from the key as documented in ``Certificate.state_mac_parts``.
+
+
+STATE_CODE = "certificate_state_mac_mismatch"
+
+
+@pytest.fixture(scope="module")
+def _lab_key(tmp_path_factory):
+    return make_key(tmp_path_factory.mktemp("signing"))
+
+
+@pytest.fixture
+def signing(settings, _lab_key):
+    """The certificate tests sign PDFs: a demo key (as tests/web/certificates do)."""
+    from django.core.cache import cache
+
+    settings.CERT_SIGNING_P12 = str(_lab_key)
+    settings.CERT_SIGNING_P12_PASSWORD = "demo"
+    settings.SITE_URL = "https://lab.example"
+    cache.clear()  # the verification page's throttle counts per test
+
+
+def _documented_state_mac(c: Certificate) -> str:
+    at = "" if c.revoked_at is None else c.revoked_at.astimezone(dt.UTC).isoformat()
+    by = "" if c.revoked_by_id is None else str(c.revoked_by_id)
+    return _documented_mac(
+        "certificates.certificate.state",
+        f"number={c.number}",
+        f"state={c.state}",
+        f"revoked_at={at}",
+        f"revoked_by={by}",
+        f"reason={c.revoke_reason}",
+    )
+
+
+@contextlib.contextmanager
+def _owner_without_triggers():
+    """The table owner's power: the certificate triggers off (PostgreSQL: replica mode for
+    this transaction; SQLite: the triggers dropped), put back afterwards."""
+    if connection.vendor == "postgresql":
+        _sql("SET LOCAL session_replication_role = replica")
+        try:
+            yield
+        finally:
+            _sql("SET LOCAL session_replication_role = DEFAULT")
+    else:
+        for sql in cert_dbguard.unguard_sql(connection.vendor):
+            _sql(sql)
+        try:
+            yield
+        finally:
+            cert_dbguard.install_guard(
+                connection, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS
+            )
+
+
+def _revoke(cert: Certificate, lead, reason: str = "wrong serial number") -> Certificate:
+    revoked, _ = cert_services.certificate_revoke(
+        certificate=cert, actor=lead, password=F.PASSWORD, reason=reason
+    )
+    return Certificate.objects.get(pk=revoked.pk)
+
+
+UNREVOKE = (
+    "UPDATE certificates_certificate SET state = 'issued', revoked_at = NULL, "
+    "revoked_by_id = NULL, revoke_reason = '' WHERE id = %s"
+)
+REWRITE_REASON = "UPDATE certificates_certificate SET revoke_reason = 'routine' WHERE id = %s"
+SET_STATE_MAC = "UPDATE certificates_certificate SET state_mac = %s WHERE id = %s"
+SET_CONTENT_MAC = "UPDATE certificates_certificate SET content_mac = %s WHERE id = %s"
+
+
+def _verify_page(client, cert: Certificate) -> str:
+    page = client.get(reverse("certificates:verify", args=[cert.number]))
+    assert page.status_code == 200
+    return page.content.decode()
+
+
+def test_issue_and_revocation_write_the_documented_state_mac(signing, db, client):
+    lead = F.make_user(role=roles.QA_LEAD)
+    cert = Certificate.objects.get(pk=make_issued(lead=lead).pk)
+    assert cert.state == "issued" and cert.state_mac == _documented_state_mac(cert)
+    assert cert_services.certificate_integrity(cert).ok
+    revoked = _revoke(cert, lead)
+    # The standing changed and its MAC with it; the record's MAC did not.
+    assert revoked.state == "revoked" and revoked.revoked_by_id == lead.pk
+    assert revoked.state_mac == _documented_state_mac(revoked) != cert.state_mac
+    assert revoked.content_mac == cert.content_mac
+    assert cert_services.certificate_integrity(revoked).ok
+    page = _verify_page(client, revoked)
+    assert 'data-verify="revoked"' in page
+    assert 'data-verify="tampered"' not in page and 'data-verify="valid"' not in page
+    client.force_login(lead)
+    detail = client.get(reverse("certificates:certificate_detail", args=[cert.pk]))
+    assert b'data-integrity="ok"' in detail.content
+    pdf = client.get(reverse("certificates:pdf", args=[cert.pk]))
+    assert pdf.status_code == 200 and pdf["X-Certificate-State"] == "revoked"
+
+
+def test_the_guard_refuses_an_unrevocation_while_the_triggers_are_on(signing, db):
+    lead = F.make_user(role=roles.QA_LEAD)
+    cert = _revoke(make_issued(lead=lead), lead)
+    with pytest.raises(DatabaseError), transaction.atomic():
+        _sql(UNREVOKE, [cert.pk])
+    with pytest.raises(DatabaseError), transaction.atomic():
+        _sql(
+            "UPDATE certificates_certificate SET state_mac = %s WHERE id = %s", ["0" * 64, cert.pk]
+        )
+    assert Certificate.objects.get(pk=cert.pk).state == "revoked"
+
+
+def test_a_revoked_certificate_turned_back_into_issued_is_never_shown_valid(signing, db, client):
+    lead = F.make_user(role=roles.QA_LEAD)
+    cert = _revoke(make_issued(lead=lead), lead)
+    with _owner_without_triggers():
+        _sql(UNREVOKE, [cert.pk])
+    forged = Certificate.objects.get(pk=cert.pk)
+    assert forged.state == "issued" and forged.revoked_at is None
+    # Every plain hash and the record's MAC still hold: only the standing's MAC tells.
+    assert forged.content_mac == _documented_mac(
+        "certificates.certificate",
+        f"number={forged.number}",
+        forged.record_sha256,
+        forged.pdf_sha256,
+        forged.signature_hash,
+    )
+    assert forged.state_mac != _documented_state_mac(forged)
+    integrity = cert_services.certificate_integrity(forged, audit=False)
+    assert integrity.pdf_matches and integrity.record_matches and integrity.signature_matches
+    assert integrity.mac_matches and not integrity.state_matches and not integrity.ok
+
+    # The public page: never green, a red "do not rely on it" with the code.
+    page = _verify_page(client, forged)
+    assert 'data-verify="valid"' not in page and 'class="alert ok"' not in page
+    assert 'data-verify="tampered"' in page and f'data-integrity-code="{STATE_CODE}"' in page
+    assert "DO NOT RELY ON THIS CERTIFICATE" in page
+    ru = client.get(
+        reverse("certificates:verify", args=[forged.number]), HTTP_ACCEPT_LANGUAGE="ru"
+    ).content.decode()
+    assert "НЕ ПОЛАГАЙТЕСЬ НА ЭТОТ СЕРТИФИКАТ" in ru and "недостоверен" in ru
+    # The genuine PDF uploaded there is not called genuine either.
+    with forged.pdf.open("rb") as fh:
+        data = fh.read()
+    check = client.post(
+        reverse("certificates:verify", args=[forged.number]),
+        {"pdf": SimpleUploadedFile("c.pdf", data, content_type="application/pdf")},
+    ).content.decode()
+    assert 'data-check="tampered"' in check and 'data-check="genuine"' not in check
+
+    client.force_login(F.make_user(role=roles.QA_LEAD))
+    detail = client.get(reverse("certificates:certificate_detail", args=[cert.pk]))
+    assert b'data-integrity="bad"' in detail.content
+    assert f'data-integrity-code="{STATE_CODE}"'.encode() in detail.content
+    web = client.get(reverse("certificates:pdf", args=[cert.pk]))
+    assert web.status_code == 409 and f'data-integrity="{STATE_CODE}"'.encode() in web.content
+    assert b"its standing (issued or revoked, when, by whom and why)" in web.content
+    api = client.get(f"/api/v1/certificates/{cert.number}/pdf/")
+    assert api.status_code == 409 and api.json()["code"] == STATE_CODE
+    assert "X-Content-SHA256" not in api
+    events = _integrity_events("certificates.certificate", cert.pk)
+    assert {e.changes["code"] for e in events} == {STATE_CODE}
+    assert not AuditEntry.objects.filter(
+        model="certificates.certificate", object_pk=str(cert.pk), changes__event="download"
+    ).exists()
+
+
+@pytest.mark.parametrize(
+    ("what", "sql"),
+    [
+        ("reason", REWRITE_REASON),
+        (
+            "revoked_by",
+            "UPDATE certificates_certificate SET revoked_by_id = prepared_by_id WHERE id = %s",
+        ),
+        (
+            "revoked_at",
+            "UPDATE certificates_certificate SET revoked_at = signed_at WHERE id = %s",
+        ),
+    ],
+)
+def test_a_rewritten_revocation_is_detected(signing, db, client, what, sql):
+    lead = F.make_user(role=roles.QA_LEAD)
+    cert = _revoke(make_issued(lead=lead), lead)
+    with _owner_without_triggers():
+        _sql(sql, [cert.pk])
+    forged = Certificate.objects.get(pk=cert.pk)
+    assert forged.state == "revoked"
+    assert forged.state_mac != _documented_state_mac(forged), what
+    assert not cert_services.certificate_integrity(forged).state_matches
+    page = _verify_page(client, forged)
+    assert 'data-verify="tampered"' in page and 'data-verify="revoked"' not in page
+    assert [e.changes["code"] for e in _integrity_events("certificates.certificate", cert.pk)] == [
+        STATE_CODE
+    ]
+
+
+def test_a_revocation_written_without_the_key_is_flagged_too(signing, db, client):
+    """The owner "revokes" by SQL: the certificate is not valid any more, but the page must not
+    present a revocation that the lab never signed as one either."""
+    cert = make_issued()
+    with _owner_without_triggers():
+        _sql(
+            "UPDATE certificates_certificate SET state = 'revoked', revoked_at = signed_at, "
+            "revoke_reason = 'x' WHERE id = %s",
+            [cert.pk],
+        )
+    page = _verify_page(client, Certificate.objects.get(pk=cert.pk))
+    assert 'data-verify="tampered"' in page and 'data-verify="valid"' not in page
+
+
+# ---- PostgreSQL: the runtime role ----------------------------------------------------------
+
+
+@pytest.fixture
+def runtime_role(db):
+    if connection.vendor != "postgresql":
+        msg = f"DATABASE_URL is not PostgreSQL (engine {connection.vendor})"
+        if os.environ.get("DYNERR_REQUIRE_SERVICES") == "1":
+            pytest.fail(f"DYNERR_REQUIRE_SERVICES=1 but {msg}")
+        pytest.skip(msg)
+    name = f"dynerr_rt_{secrets.token_hex(4)}"
+    call_command("db_runtime_role", "--role", name, stdout=io.StringIO())
+    return name
+
+
+@contextlib.contextmanager
+def _as_role(role: str):
+    with transaction.atomic(), connection.cursor() as cur:
+        cur.execute(f'SET ROLE "{role}"')
+        yield cur
+        cur.execute("RESET ROLE")
+
+
+def test_the_runtime_role_cannot_change_a_standing_but_can_revoke(signing, runtime_role, client):
+    lead = F.make_user(role=roles.QA_LEAD)
+    revoked = _revoke(make_issued(lead=lead), lead)
+    issued = make_issued(lead=lead)
+    attempts = [
+        (UNREVOKE, [revoked.pk]),
+        (
+            "UPDATE certificates_certificate SET revoke_reason = 'routine' WHERE id = %s",
+            [revoked.pk],
+        ),
+        ("UPDATE certificates_certificate SET state_mac = %s WHERE id = %s", ["0" * 64, issued.pk]),
+        ("SET LOCAL session_replication_role = replica", []),
+        ("ALTER TABLE certificates_certificate DISABLE TRIGGER ALL", []),
+    ]
+    for sql, params in attempts:
+        with pytest.raises(DatabaseError), _as_role(runtime_role) as cur:
+            cur.execute(sql, params)
+    assert Certificate.objects.get(pk=revoked.pk).state == "revoked"
+    assert Certificate.objects.get(pk=revoked.pk).state_mac == _documented_state_mac(revoked)
+    # The legitimate revocation, as production runs it (the runtime role), is let through.
+    with _as_role(runtime_role) as cur:
+        cur.execute("SELECT current_user")
+        assert cur.fetchone()[0] == runtime_role
+        now_revoked = _revoke(issued, lead, reason="superseded")
+    assert now_revoked.state_mac == _documented_state_mac(now_revoked)
+    assert 'data-verify="revoked"' in _verify_page(client, now_revoked)
+
+
+# ---- migration certificates 0006 -----------------------------------------------------------
+
+
+def test_migration_0006_fills_the_state_macs_where_the_content_mac_holds(signing, db):
+    lead = F.make_user(role=roles.QA_LEAD)
+    issued = make_issued(lead=lead)
+    revoked = _revoke(make_issued(lead=lead), lead)
+    bad = make_issued(lead=lead)
+    draft_count = Certificate.objects.filter(state="draft").count()
+    with _owner_without_triggers():
+        _sql("UPDATE certificates_certificate SET state_mac = ''")
+        # A record rewritten without the key: its standing must not be vouched for.
+        _sql(
+            "UPDATE certificates_certificate SET content_mac = %s WHERE id = %s", ["f" * 64, bad.pk]
+        )
+    last = AuditEntry.objects.order_by("-seq").values_list("seq", flat=True).first()
+    migration = importlib.import_module(
+        "dynerr_web.certificates.migrations.0006_certificate_state_mac"
+    )
+
+    class _Editor:
+        pass
+
+    editor = _Editor()
+    editor.connection = connection
+    migration.fill(live_apps, editor)
+
+    for c in (issued, revoked):
+        stored = Certificate.objects.get(pk=c.pk)
+        assert stored.state_mac == _documented_state_mac(stored)
+        assert cert_services.certificate_integrity(stored).ok
+    assert Certificate.objects.get(pk=bad.pk).state_mac == ""
+    assert Certificate.objects.filter(state="draft").count() == draft_count
+    entry = AuditEntry.objects.filter(seq__gt=last, changes__event="state_mac_filled").get()
+    assert entry.changes["certificates_filled"] == 2
+    assert entry.changes["certificates_left_without_mac"] == [bad.number]
+    # The guard is back, and lets a revocation write its state MAC but nothing else.
+    with pytest.raises(DatabaseError), transaction.atomic():
+        _sql(UNREVOKE, [revoked.pk])
+    again = _revoke(issued, lead)
+    assert again.state_mac == _documented_state_mac(again)
+
+
+def _trigger_sql(db_path: Path) -> str:
+    import sqlite3
+
+    with contextlib.closing(sqlite3.connect(db_path)) as con:
+        rows = con.execute(
+            "SELECT sql FROM sqlite_master WHERE type = 'trigger' AND name = ?",
+            ["certificates_certificate_no_update"],
+        ).fetchall()
+    assert len(rows) == 1
+    return rows[0][0]
+
+
+def test_migration_0006_reverses_and_reapplies_on_sqlite(tmp_path):
+    db_path = tmp_path / "m.sqlite3"
+    env = dict(os.environ, DYNERR_ENV="dev", DATABASE_URL=f"sqlite:///{db_path}")
+    root = Path(__file__).resolve().parents[3]
+
+    def migrate(*args: str) -> None:
+        run = subprocess.run(
+            [sys.executable, "manage.py", "migrate", "-v0", *args],
+            cwd=root,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert run.returncode == 0, run.stderr[-2000:]
+
+    migrate()
+    assert 'NEW."state_mac"' in _trigger_sql(db_path)
+    migrate("certificates", "0005")
+    # The column is gone and the triggers are back, naming only the columns left.
+    assert 'NEW."state_mac"' not in _trigger_sql(db_path)
+    assert 'NEW."content_mac"' in _trigger_sql(db_path)
+    migrate()
+    assert 'NEW."state_mac"' in _trigger_sql(db_path)
