@@ -44,6 +44,7 @@ from dynerr_web.core.jobs import (  # heartbeat, send_task_*: re-exported (tests
 )
 from dynerr_web.core.refusals import refusal_error, refusal_text
 from dynerr_web.core.versions import software_versions
+from dynerr_web.core.wording import log_format_text, unit_text
 from dynerr_web.devices.models import Device
 from dynerr_web.notifications.events import notify
 from dynerr_web.rawfiles import parsecache
@@ -160,9 +161,17 @@ def log_preview(*, uploaded, role: str, columns: dict | None = None) -> dict:
             params=err.get("params"),
         )
     out.update({"name": sp.name, "size": sp.size, "sha256": sp.sha256, "role": role})
+    # The reader's names and units stay as data; the ``*_label`` keys are the page's wording.
+    out["format_label"] = log_format_text(
+        out.get("format"), out.get("delimiter"), out.get("decimal")
+    )
     for col in out.get("columns") or []:
-        # The reader's role names stay as data; ``role_label`` is the page's wording.
         col["role_label"] = _column_role(col.get("role"))
+        col["unit_label"] = unit_text(col.get("unit"))
+    for name, ch in (out.get("channels") or {}).items():
+        if isinstance(ch, dict):
+            ch["label"] = _column_role(name)
+            ch["unit_label"] = unit_text(ch.get("unit"))
     return out
 
 

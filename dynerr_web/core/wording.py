@@ -19,8 +19,12 @@ from .findings import _n
 __all__ = [
     "audit_reason_text",
     "device_type_name",
+    "log_format_text",
     "motion_band_source_text",
     "motion_check_text",
+    "signature_meaning_text",
+    "type_name_text",
+    "unit_text",
     "window_name",
 ]
 
@@ -183,23 +187,79 @@ def window_name(name: str | None) -> str:
     return str(names.get(key, str(name or "").capitalize()))
 
 
+#: The standard device types: kind -> the names the demo and a fresh install give them; their
+#: labels are :class:`dynerr_web.devices.models.DeviceType.Kind`'s own (the same msgids).
+_STANDARD_TYPES = {
+    "inclinometer": ("electronic inclinometer", "inclinometer"),
+    "magnetic_compass": ("magnetic compass",),
+    "gyrocompass": ("gyrocompass", "gyro-compass"),
+    "attitude_sensor": ("attitude and heading sensor", "attitude sensor"),
+}
+
+
+def _kind_label(kind: str) -> str:
+    labels = {
+        "inclinometer": _("electronic inclinometer"),
+        "magnetic_compass": _("magnetic compass"),
+        "gyrocompass": _("gyrocompass"),
+        "attitude_sensor": _("attitude and heading sensor"),
+    }
+    return str(labels.get(kind, kind))
+
+
+def type_name_text(name: str | None, kind: str | None) -> str:
+    """A device type's name from its stored ``name`` and ``kind`` (a certificate's frozen
+    figures keep both in English): a standard one in the active language, a name the lab
+    gave as it was given."""
+    text = str(name or "")
+    if not kind or _english():
+        return text
+    if text.strip().lower() in _STANDARD_TYPES.get(str(kind), ()):
+        label = _kind_label(str(kind))
+        return label[:1].upper() + label[1:]
+    return text
+
+
 def device_type_name(device_type) -> str:
     """A device type's name; a standard one (its kind's own name, as the demo and a fresh
     install write it) in the active language, a name the lab gave as it was given."""
-    name = str(getattr(device_type, "name", "") or "")
-    kind = getattr(device_type, "kind", None)
-    if not kind or _english():
-        return name
-    standard = {
-        "inclinometer": ("electronic inclinometer", "inclinometer"),
-        "magnetic_compass": ("magnetic compass",),
-        "gyrocompass": ("gyrocompass", "gyro-compass"),
-        "attitude_sensor": ("attitude and heading sensor", "attitude sensor"),
+    return type_name_text(getattr(device_type, "name", ""), getattr(device_type, "kind", None))
+
+
+def unit_text(unit: str | None) -> str:
+    """A unit as stored (``deg``, ``s``) as the page's language writes it; others as stored."""
+    labels = {
+        "deg": pgettext("unit", "deg"),
+        "rad": pgettext("unit", "rad"),
+        "s": pgettext("unit", "s"),
     }
-    if name.strip().lower() in standard.get(kind, ()):
-        label = str(device_type.get_kind_display())
-        return label[:1].upper() + label[1:]
-    return name
+    key = str(unit or "")
+    return str(labels.get(key, key))
+
+
+def log_format_text(fmt: str | None, delimiter: str | None, decimal: str | None) -> str:
+    """A log's format as the reader detected it (``csv``, ``semicolon``, ``,``) in words:
+    ``CSV, semicolon, decimal “,”``."""
+    delimiters = {
+        "comma": pgettext("delimiter", "comma"),
+        "semicolon": pgettext("delimiter", "semicolon"),
+        "tab": pgettext("delimiter", "tab"),
+        "whitespace": pgettext("delimiter", "whitespace"),
+    }
+    parts = [str(fmt or "").upper()]
+    if delimiter:
+        parts.append(str(delimiters.get(str(delimiter), delimiter)))
+    if decimal:
+        parts.append(f"{_('decimal')} “{decimal}”")
+    return ", ".join(p for p in parts if p)
+
+
+def signature_meaning_text(meaning: str | None) -> str:
+    """A signature's stored meaning code (``approved``) as the page's language words it."""
+    text = str(meaning or "")
+    if text == "approved":
+        return str(pgettext("signature meaning", "approved"))
+    return text
 
 
 # ---- the system's audit reasons --------------------------------------------------------------

@@ -345,9 +345,13 @@
     var p = res.json.preview || {};
     wrap.appendChild(el("h3", {}, (p.name || file.name) + " · " + fmtBytes(p.size || file.size)));
     var kv = el("table", { class: "kv" });
-    var fmt = p.format ? p.format.toUpperCase() : "";
-    if (p.delimiter) fmt += ", " + p.delimiter;
-    if (p.decimal) fmt += ", " + (L.decimal || "decimal") + " “" + p.decimal + "”";
+    // The server words the format, units and channel names in the page's language.
+    var fmt = p.format_label;
+    if (fmt == null) {
+      fmt = p.format ? p.format.toUpperCase() : "";
+      if (p.delimiter) fmt += ", " + p.delimiter;
+      if (p.decimal) fmt += ", " + (L.decimal || "decimal") + " “" + p.decimal + "”";
+    }
     var rejected = p.n_rejected || 0;
     [
       [L.format || "format", fmt],
@@ -371,7 +375,7 @@
       wrap.appendChild(el("h3", {}, L.columns_found || "Detected columns and units"));
       wrap.appendChild(table(
         [L.name || "column", L.role || "role", L.unit || "unit"],
-        cols.map(function (c) { return [c.name, c.role_label || c.role || "", c.unit || ""]; })));
+        cols.map(function (c) { return [c.name, c.role_label || c.role || "", c.unit_label || c.unit || ""]; })));
     }
     var chans = p.channels || {};
     var names = Object.keys(chans);
@@ -381,7 +385,7 @@
         [L.channel || "channel", L.unit || "unit", "n", L.rate || "Hz", L.duration || "s"],
         names.map(function (k) {
           var c = chans[k];
-          return [k, c.unit, c.n, num(c.fs_hz), c.duration_s != null ? Number(c.duration_s).toFixed(1) : ""];
+          return [c.label || k, c.unit_label || c.unit, c.n, num(c.fs_hz), c.duration_s != null ? Number(c.duration_s).toFixed(1) : ""];
         })));
     }
     var rows = p.rows || [];

@@ -11,12 +11,15 @@ from django import template
 from django.utils.formats import get_format, number_format
 from django.utils.html import format_html
 from django.utils.translation import gettext as _
+from django.utils.translation import pgettext
 
 from dynerr_web.core import roles as _roles
+from dynerr_web.core.audit import model_of_audit_label
 from dynerr_web.core.findings import finding_texts
 from dynerr_web.core.numbers import risk_percent
 
 __all__ = [
+    "audit_change_lines",
     "bool_badge",
     "can",
     "change_lines",
@@ -234,25 +237,61 @@ def findings(summary) -> list[str]:
 
 
 @register.filter
-def change_lines(changes, limit: int = 12) -> list[str]:
-    """An audit entry's changes as ``field: old → new`` lines (an event as ``key: value``)."""
+def change_lines(changes, limit: int = 12, model: str | None = None) -> list[str]:
+    """An audit entry's changes as ``field: old → new`` lines (an event as ``key: value``).
+
+    The stored changes stay as written; shown, a field of a known ``model`` (its audit label,
+    ``devices.device``) is named by its verbose name and ``True``/``False`` in the page's
+    language. A key that is no field of the model (an event's data) is shown as stored.
+    """
     if not isinstance(changes, dict):
         return [str(changes)]
+    fields = _audit_fields(model)
 
     def short(v) -> str:
-        text = "∅" if v is None else str(v)
+        if isinstance(v, bool):
+            text = pgettext("boolean", "True") if v else pgettext("boolean", "False")
+        else:
+            text = "∅" if v is None else str(v)
         return text if len(text) <= 80 else text[:77] + "…"
 
     lines = []
     for key, value in changes.items():
+        name = fields.get(key, key)
         if isinstance(value, list) and len(value) == 2:
-            lines.append(f"{key}: {short(value[0])} → {short(value[1])}")
+            lines.append(f"{name}: {short(value[0])} → {short(value[1])}")
         else:
-            lines.append(f"{key}: {short(value)}")
+            lines.append(f"{name}: {short(value)}")
     if len(lines) > int(limit):
         hidden = len(lines) - int(limit)
         lines = [*lines[: int(limit)], _("… and %(n)d more") % {"n": hidden}]
     return lines
+
+
+def _audit_fields(model: str | None) -> dict[str, str]:
+    """Field name (and its ``_id`` column) -> verbose name, for the model an audit label names."""
+    if not model:
+        return {}
+    try:
+        cls = model_of_audit_label(model)
+    except LookupError:
+        return {}
+    out = {}
+    for field in cls._meta.get_fields():
+        verbose = getattr(field, "verbose_name", None)
+        if verbose is None or not getattr(field, "concrete", False):
+            continue
+        out[field.name] = str(verbose)
+        attname = getattr(field, "attname", field.name)
+        out.setdefault(attname, str(verbose))
+    return out
+
+
+@register.filter
+def audit_change_lines(entry) -> list[str]:
+    """``{{ e|audit_change_lines }}``: :func:`change_lines` of an audit entry, its fields named
+    in the page's language."""
+    return change_lines(getattr(entry, "changes", None), model=getattr(entry, "model", None))
 
 
 @register.filter

@@ -4,7 +4,6 @@ in the page's language (:mod:`dynerr_web.core.wording`)."""
 from __future__ import annotations
 
 from django import template
-from django.utils.translation import pgettext
 
 from dynerr_web.core import wording
 
@@ -30,6 +29,21 @@ def type_name(device_type) -> str:
 
 
 @register.filter
+def frozen_type_name(device) -> str:
+    """``{{ f.device|frozen_type_name }}``: a certificate's frozen device type (stored in
+    English, kept so) in the active language."""
+    if isinstance(device, dict):
+        return wording.type_name_text(device.get("type"), device.get("kind"))
+    return wording.type_name_text(getattr(device, "type", ""), getattr(device, "kind", None))
+
+
+@register.filter
+def signature_meaning(meaning) -> str:
+    """``{{ cert.signature_meaning|signature_meaning }}``: the stored code's label."""
+    return wording.signature_meaning_text(meaning)
+
+
+@register.filter
 def audit_reason(reason) -> str:
     """``{{ entry.reason|audit_reason }}``: a reason the system wrote, translated."""
     return wording.audit_reason_text(reason)
@@ -38,5 +52,4 @@ def audit_reason(reason) -> str:
 @register.filter
 def unit_label(unit) -> str:
     """``{{ device_type.unit|unit_label }}``: ``deg`` as the page's language writes it."""
-    labels = {"deg": pgettext("unit", "deg"), "rad": pgettext("unit", "rad")}
-    return str(labels.get(str(unit or ""), unit or ""))
+    return wording.unit_text(unit)

@@ -185,3 +185,108 @@ def test_every_menu_entry_opens_and_statistics_and_audit_show_where_they_open(cl
         assert reverse("stats:dashboard") in menu and reverse("certificates:audit") in menu
     if role == roles.QA_OPERATOR:
         assert reverse("stats:dashboard") not in menu and reverse("certificates:audit") not in menu
+
+
+# ---- issue 17 item 9, second walk: the upload preview, the certificate, the audit trail -----
+
+
+def test_the_upload_preview_words_format_units_and_channels_in_russian(client, tmp_path):
+    client.force_login(F.make_user(role=roles.QA_OPERATOR))
+    sim = F.simulated_run(program=F.make_program())
+    comma = F.simulated_csv(sim).read().decode()
+    # The same log as a Russian Excel export writes it: semicolons and decimal commas.
+    semicolon = comma.replace(",", ";").replace(".", ",")
+    xhr = {"HTTP_X_REQUESTED_WITH": "XMLHttpRequest"}
+    url = reverse("benchruns:run_preview")
+
+    def preview(text: str, lang: str) -> dict:
+        client.cookies[settings.LANGUAGE_COOKIE_NAME] = lang
+        resp = client.post(url, {"file": F.uploaded("run.csv", text), "role": "log"}, **xhr)
+        assert resp.status_code == 200, resp.content
+        return resp.json()["preview"]
+
+    ru_comma, ru_semi = preview(comma, "ru"), preview(semicolon, "ru")
+    # The reader's data stay in English (they are data); the labels are the page's words.
+    assert (ru_semi["delimiter"], ru_semi["decimal"]) == ("semicolon", ",")
+    assert ru_comma["format_label"] == "CSV, запятая, десятичный разделитель “.”"
+    assert ru_semi["format_label"] == "CSV, точка с запятой, десятичный разделитель “,”"
+    units = {c["name"]: (c["unit"], c["unit_label"]) for c in ru_comma["columns"]}
+    assert units["time_s"] == ("s", "с") and units["device_deg"] == ("deg", "°")
+    chans = ru_comma["channels"]
+    assert {k: (c["label"], c["unit_label"]) for k, c in chans.items()} == {
+        "reference": ("эталон", "°"),
+        "device": ("прибор", "°"),
+    }
+    en = preview(comma, "en")
+    assert en["format_label"] == "CSV, comma, decimal “.”"
+    assert {c["label"] for c in en["channels"].values()} == {"reference", "device"}
+    # The page's script shows those labels, not the reader's names and units.
+    js = (settings.BASE_DIR / "static" / "js" / "upload.js").read_text(encoding="utf-8")
+    for used in ("p.format_label", "c.unit_label || c.unit", "c.label || k"):
+        assert used in js, used
+
+
+def test_the_certificate_shows_the_frozen_device_type_and_signature_meaning_in_russian(ru):
+    std = device_type_create(
+        code="incl-std", name="Electronic inclinometer", kind="inclinometer", quantity="roll"
+    )
+    model = device_model_create(device_type=std, manufacturer="Acme", name="INC")
+    from .factories import make_issued, make_tolerance
+
+    tol = make_tolerance(device_model=model, profile=F.make_profile())  # before the run
+    cert = make_issued(draft=make_draft(tolerance=tol))
+    cert.refresh_from_db()
+    assert cert.figures["device"]["type"] == "Electronic inclinometer"  # stored as frozen
+    assert cert.signature_meaning == "approved"
+    ru.force_login(F.make_user(role=roles.QA_LEAD))
+    for url in (
+        reverse("certificates:certificate_detail", args=[cert.pk]),
+        reverse("certificates:verify", args=[cert.number]),
+    ):
+        text = _visible(ru.get(url).content.decode())
+        assert "Электронный инклинометр" in text, url
+        assert "Electronic inclinometer" not in text, url
+    detail = _visible(
+        ru.get(reverse("certificates:certificate_detail", args=[cert.pk])).content.decode()
+    )
+    assert "“утверждено”" in detail
+    assert "approved" not in detail
+    ru.cookies[settings.LANGUAGE_COOKIE_NAME] = "en"
+    en = _visible(
+        ru.get(reverse("certificates:certificate_detail", args=[cert.pk])).content.decode()
+    )
+    assert "Electronic inclinometer" in en and "“approved”" in en
+    cert.refresh_from_db()
+    assert cert.figures["device"]["type"] == "Electronic inclinometer"
+
+
+def test_the_audit_trail_names_fields_and_yes_no_in_russian(ru):
+    from dynerr_web.core.audit import audit_record
+    from dynerr_web.core.models import AuditEntry
+
+    audit_record(
+        action=AuditEntry.Action.UPDATE,
+        model="devices.customer",
+        object_pk=1,
+        object_repr="ACME",
+        changes={"active": [True, False], "contact_name": ["", "Ivanov"]},
+    )
+    audit_record(
+        action=AuditEntry.Action.EVENT,
+        model="gone.model",  # a model that no longer exists: its keys as stored
+        object_pk=2,
+        object_repr="old",
+        changes={"flagged": True},
+    )
+    ru.force_login(F.make_user(role=roles.AUDITOR))
+    html = ru.get(reverse("certificates:audit")).content.decode()
+    lines = re.findall(r"<code>(.*?)</code>", html)
+    assert "активен: Да → Нет" in lines, lines
+    assert "контактное лицо:  → Ivanov" in lines, lines
+    assert "flagged: Да" in lines, lines
+    assert not any(w in line for line in lines for w in ("True", "False", "contact_name")), lines
+    ru.cookies[settings.LANGUAGE_COOKIE_NAME] = "en"
+    en = re.findall(r"<code>(.*?)</code>", ru.get(reverse("certificates:audit")).content.decode())
+    assert "active: True → False" in en and "flagged: True" in en, en
+    stored = AuditEntry.objects.get(model="devices.customer").changes
+    assert stored == {"active": [True, False], "contact_name": ["", "Ivanov"]}
