@@ -247,10 +247,13 @@ def change_lines(changes, limit: int = 12, model: str | None = None) -> list[str
     if not isinstance(changes, dict):
         return [str(changes)]
     fields = _audit_fields(model)
+    choices = _audit_choices(model)
 
-    def short(v) -> str:
+    def short(v, key: str) -> str:
         if isinstance(v, bool):
             text = pgettext("boolean", "True") if v else pgettext("boolean", "False")
+        elif v is not None and str(v) in choices.get(key, {}):
+            text = choices[key][str(v)]  # a choice shown by its label (western_electric …)
         else:
             text = "∅" if v is None else str(v)
         return text if len(text) <= 80 else text[:77] + "…"
@@ -259,9 +262,9 @@ def change_lines(changes, limit: int = 12, model: str | None = None) -> list[str
     for key, value in changes.items():
         name = fields.get(key, key)
         if isinstance(value, list) and len(value) == 2:
-            lines.append(f"{name}: {short(value[0])} → {short(value[1])}")
+            lines.append(f"{name}: {short(value[0], key)} → {short(value[1], key)}")
         else:
-            lines.append(f"{name}: {short(value)}")
+            lines.append(f"{name}: {short(value, key)}")
     if len(lines) > int(limit):
         hidden = len(lines) - int(limit)
         lines = [*lines[: int(limit)], _("… and %(n)d more") % {"n": hidden}]
@@ -284,6 +287,25 @@ def _audit_fields(model: str | None) -> dict[str, str]:
         out[field.name] = str(verbose)
         attname = getattr(field, "attname", field.name)
         out.setdefault(attname, str(verbose))
+    return out
+
+
+def _audit_choices(model: str | None) -> dict[str, dict[str, str]]:
+    """Field name -> {stored value: its label in the page's language}, for fields with choices."""
+    if not model:
+        return {}
+    try:
+        cls = model_of_audit_label(model)
+    except LookupError:
+        return {}
+    out: dict[str, dict[str, str]] = {}
+    for field in cls._meta.get_fields():
+        flat = getattr(field, "flatchoices", None)
+        if not flat or not getattr(field, "concrete", False):
+            continue
+        labels = {str(value): str(label) for value, label in flat}
+        out[field.name] = labels
+        out.setdefault(getattr(field, "attname", field.name), labels)
     return out
 
 

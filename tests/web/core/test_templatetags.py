@@ -27,3 +27,18 @@ def test_a_mean_that_rounds_to_zero_prints_without_a_minus_sign():
     assert fixed_like(-0.00006, 0.260) == "-0.0001"  # a real negative keeps its sign
     assert sig(-0.0) == "0.00"
     assert sig(-0.000123) == "-0.000123"
+
+
+def test_an_audit_change_of_a_choice_field_shows_its_label_in_the_page_language():
+    # truth: the model field's own choices (ControlRules) and their Russian catalogue entries
+    from django.utils import translation
+
+    from dynerr_web.core.templatetags.dynerr_ui import change_lines
+    from dynerr_web.devices.models import ControlRules
+
+    changes = {"control_rules": [None, "western_electric"], "note": "western_electric"}
+    with translation.override("ru"):
+        lines = change_lines(changes, model="devices.devicemodel")
+        label = str(ControlRules.WESTERN_ELECTRIC.label)
+    assert lines[0].endswith(f"∅ → {label}") and "western_electric" not in lines[0]
+    assert lines[1] == "note: western_electric"  # no field of the model: shown as stored
