@@ -323,7 +323,9 @@ class Command(BaseCommand):
             if role == roles.ADMIN and not user.is_staff:
                 user.is_staff = True
                 user.save(update_fields=["is_staff"])
-            user.groups.add(Group.objects.get(name=role))
+            # get_or_create: a flushed database (manage.py flush) has lost the role groups
+            # the core migration made; roles are the groups' names alone
+            user.groups.add(Group.objects.get_or_create(name=role)[0])
             out[username] = user
         return out
 
