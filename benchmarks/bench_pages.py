@@ -22,6 +22,7 @@ Debian's /usr/bin/chromium, headless, with WebGL off as on many lab PCs (``--web
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import statistics
@@ -124,21 +125,97 @@ def _measure(browser, state, url: str) -> dict:
     }
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def _own_server(timeout_s: float = 600.0):
+    """``--quick``: the app the README way on this process's DATABASE_URL (migrated, the demo
+    loaded, ``runlocal`` on a free port with its local worker); its base URL, stopped after."""
+    import subprocess
+    import time
+    import urllib.request
+
+    env = {**os.environ, "DYNERR_ENV": os.environ.get("DYNERR_ENV", "dev")}
+    py = sys.executable
+    for cmd in (
+        ["migrate", "--noinput", "-v0"],
+        ["demo_data"],
+        ["collectstatic", "--noinput", "-v0"],
+    ):
+        subprocess.run(
+            [py, "manage.py", *cmd], cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL
+        )
+    port = _free_port()
+    env["SITE_URL"] = f"http://127.0.0.1:{port}"
+    proc = subprocess.Popen(
+        [py, "manage.py", "runlocal", f"127.0.0.1:{port}"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                with urllib.request.urlopen(base + "/healthz", timeout=10) as r:
+                    if r.status == 200:
+                        break
+            except OSError:
+                pass
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise SystemExit(f"the server did not answer /healthz (exit {proc.poll()})")
+            time.sleep(0.5)
+        yield base
+    finally:
+        import signal
+
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--base", default="http://127.0.0.1:8000")
+    p.add_argument("--base", default=None, help="a running dynerr (default http://127.0.0.1:8000)")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="CI smoke: start the app itself on DATABASE_URL (demo data), one load per page",
+    )
     p.add_argument("--user", default="auditor")
     p.add_argument("--password", default=os.environ.get("DYNERR_DEMO_PASSWORD", "dynerr-demo"))
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--webgl", action="store_true", help="leave WebGL on")
     a = p.parse_args(argv)
+    if a.quick and a.base is None:
+        with _own_server() as base:
+            return _run(base, a.user, a.password, 1, a.webgl)
+    return _run(a.base or "http://127.0.0.1:8000", a.user, a.password, a.repeat, a.webgl)
+
+
+def _run(base: str, user: str, password: str, repeat: int, webgl: bool) -> int:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
         browser = pw.chromium.launch(
-            executable_path=str(CHROMIUM), args=ARGS + ([] if a.webgl else NO_WEBGL)
+            executable_path=str(CHROMIUM), args=ARGS + ([] if webgl else NO_WEBGL)
         )
-        state, run_url = _login(browser, a.base.rstrip("/"), a.user, a.password)
+        state, run_url = _login(browser, base.rstrip("/"), user, password)
         pages = {"home": "/", "dashboard": "/stats/"}
         if run_url:
             pages["run " + re.sub(r"\D", "", run_url)] = run_url
@@ -147,14 +224,14 @@ def main(argv=None) -> int:
         cols = ("html", "dcl", "load", "in view", "all")
         print(f"{'page':<12}" + "".join(f"{c:>9}" for c in cols) + "   plots  plotly kB  enc")
         for name, path in pages.items():
-            rows = [_measure(browser, state, a.base.rstrip("/") + path) for _ in range(a.repeat)]
+            rows = [_measure(browser, state, base.rstrip("/") + path) for _ in range(repeat)]
             med = {c: statistics.median(r[c] for r in rows) for c in cols}
             print(
                 f"{name:<12}"
                 + "".join(f"{med[c]:>9.0f}" for c in cols)
                 + f"   {rows[0]['plots']:>5}  {rows[0]['plotly kB']:>9.0f}  {rows[0]['enc']}"
             )
-        print(f"(ms, median of {a.repeat} cold-cache loads; in view/dcl/load after responseEnd)")
+        print(f"(ms, median of {repeat} cold-cache loads; in view/dcl/load after responseEnd)")
         browser.close()
     return 0
 
