@@ -14,7 +14,7 @@ from django.utils.translation import gettext as _
 
 from dynerr_web.rawfiles.integrity import RAW_FILE_MISSING, IntegrityCheck, IntegrityFailure
 
-__all__ = ["integrity_error_json", "integrity_error_page"]
+__all__ = ["integrity_error_json", "integrity_error_page", "integrity_error_payload"]
 
 
 def integrity_error_page(request, checks: list[IntegrityCheck]):
@@ -30,8 +30,9 @@ def integrity_error_page(request, checks: list[IntegrityCheck]):
     )
 
 
-def integrity_error_json(failed: IntegrityFailure | list[IntegrityCheck]) -> JsonResponse:
-    """The API's answer to a failed check: 409 with a ``code`` a client can branch on.
+def integrity_error_payload(failed: IntegrityFailure | list[IntegrityCheck]) -> tuple[dict, int]:
+    """The API's answer to a failed check as ``(body, status)``: 409 with a ``code`` a client
+    can branch on.
 
     ``{"code": <first failure's code>, "detail": <sentence>, "failures": [{"code", "model",
     "id", "expected_sha256", "actual", "detail"}, ...]}``; 404 when a raw file is missing.
@@ -39,21 +40,25 @@ def integrity_error_json(failed: IntegrityFailure | list[IntegrityCheck]) -> Jso
     checks = [failed.check] if isinstance(failed, IntegrityFailure) else list(failed)
     first = checks[0]
     status = 404 if all(c.code == RAW_FILE_MISSING for c in checks) else 409
-    return JsonResponse(
-        {
-            "code": first.code,
-            "detail": " ".join(c.message() for c in checks),
-            "failures": [
-                {
-                    "code": c.code,
-                    "model": c.model,
-                    "id": c.object_pk,
-                    "expected_sha256": c.expected,
-                    "actual": c.actual,
-                    "detail": c.message(),
-                }
-                for c in checks
-            ],
-        },
-        status=status,
-    )
+    body = {
+        "code": first.code,
+        "detail": " ".join(c.message() for c in checks),
+        "failures": [
+            {
+                "code": c.code,
+                "model": c.model,
+                "id": c.object_pk,
+                "expected_sha256": c.expected,
+                "actual": c.actual,
+                "detail": c.message(),
+            }
+            for c in checks
+        ],
+    }
+    return body, status
+
+
+def integrity_error_json(failed: IntegrityFailure | list[IntegrityCheck]) -> JsonResponse:
+    """:func:`integrity_error_payload` as a JSON response."""
+    body, status = integrity_error_payload(failed)
+    return JsonResponse(body, status=status)

@@ -20,7 +20,7 @@ from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound, PermissionDenied
 from rest_framework.response import Response
 
-from dynerr_web.benchruns.downloads import integrity_error_json
+from dynerr_web.benchruns.downloads import integrity_error_json, integrity_error_payload
 from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.api import call_service, lookup
 from dynerr_web.core.filters import list_filters
@@ -77,6 +77,29 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, views
     @extend_schema(parameters=[CertificateListFilter])
     def list(self, request, *args, **kwargs):
         return super().list(request, *args, **kwargs)
+
+    def get_serializer_context(self):
+        # A read of one certificate audits a failed MAC (once per certificate and code).
+        return {**super().get_serializer_context(), "audit_integrity": self.action == "retrieve"}
+
+    @extend_schema(
+        responses={
+            200: CertificateSerializer,
+            409: OpenApiResponse(
+                description="The record or its standing was changed in the database without "
+                "the lab's key (code certificate_mac_mismatch or certificate_state_mac_mismatch); "
+                "the stored record is under `record`, not to be relied on."
+            ),
+        }
+    )
+    def retrieve(self, request, *args, **kwargs):
+        cert = self.get_object()
+        check = services.certificate_mac_failure(cert) if cert.is_final else None
+        data = CertificateSerializer(cert, context=self.get_serializer_context()).data
+        if check is None:
+            return Response(data)
+        body, code = integrity_error_payload([check])
+        return Response({**body, "record": data}, status=code)
 
     def get_object(self):
         ref = str(self.kwargs["ref"])

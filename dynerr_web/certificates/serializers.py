@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
 from dynerr_web.core.filters import (
@@ -59,6 +60,25 @@ class ToleranceSerializer(serializers.ModelSerializer):
         ]
 
 
+class CertificateIntegritySerializer(serializers.Serializer):
+    """Whether the record and its standing still carry the lab's key (no file is read)."""
+
+    ok = serializers.BooleanField()
+    code = serializers.CharField(allow_null=True)
+    detail = serializers.CharField(allow_null=True)
+
+
+def certificate_integrity_data(cert: Certificate, *, audit: bool) -> dict:
+    """``{"ok", "code", "detail"}`` of the certificate's two MACs (record, standing): a
+    client never reads a rewritten "issued" or "revoked" as genuine."""
+    from .services import certificate_mac_failure
+
+    check = certificate_mac_failure(cert, audit=audit) if cert.is_final else None
+    if check is None:
+        return {"ok": True, "code": None, "detail": None}
+    return {"ok": False, "code": check.code, "detail": check.message()}
+
+
 class CertificateListSerializer(serializers.ModelSerializer):
     serial = serializers.CharField(source="run.device.serial")
     device_model = serializers.CharField(source="run.device.device_model.__str__")
@@ -66,6 +86,7 @@ class CertificateListSerializer(serializers.ModelSerializer):
     tolerance = serializers.CharField(source="tolerance.name")
     supersedes = serializers.CharField(source="supersedes.number", allow_null=True, default=None)
     verify_url = serializers.SerializerMethodField()
+    integrity = serializers.SerializerMethodField()
 
     class Meta:
         model = Certificate
@@ -85,10 +106,15 @@ class CertificateListSerializer(serializers.ModelSerializer):
             "revoked_at",
             "supersedes",
             "verify_url",
+            "integrity",
         ]
 
     def get_verify_url(self, obj) -> str:
         return obj.verify_url()
+
+    @extend_schema_field(CertificateIntegritySerializer)
+    def get_integrity(self, obj) -> dict:
+        return certificate_integrity_data(obj, audit=bool(self.context.get("audit_integrity")))
 
 
 class CertificateSerializer(CertificateListSerializer):

@@ -1056,27 +1056,37 @@ CERTIFICATE_HASH_MISMATCH = "certificate_hash_mismatch"
 CERTIFICATE_STATE_MAC_MISMATCH = "certificate_state_mac_mismatch"
 
 
+def _certificate_label(check: IntegrityCheck) -> str:
+    """The certificate's number as its reader knows it (``DE-2026-000123``), else its record key."""
+    number = (
+        Certificate.objects.filter(pk=check.object_pk).values_list("number", flat=True).first()
+        if str(check.object_pk).isdigit()
+        else None
+    )
+    return number or _("record %(pk)s") % {"pk": check.object_pk}
+
+
 def _certificate_mac_changed(check: IntegrityCheck) -> str:
     return _(
         "Certificate %(n)s was changed in the database: its record, PDF and signature "
         "hashes do not carry the lab's key (rewritten with recomputed hashes). Do not rely "
         "on it; tell the quality manager."
-    ) % {"n": check.object_pk}
+    ) % {"n": _certificate_label(check)}
 
 
 def _certificate_hash_changed(check: IntegrityCheck) -> str:
     return _(
         "Certificate %(n)s no longer matches its hashes (%(what)s). Do not rely on it; "
         "tell the quality manager."
-    ) % {"n": check.object_pk, "what": check.actual}
+    ) % {"n": _certificate_label(check), "what": check.actual}
 
 
 def _certificate_state_mac_changed(check: IntegrityCheck) -> str:
     return _(
-        "Certificate record %(pk)s: its standing (issued or revoked, when, by whom and why) "
+        "Certificate %(n)s: its standing (issued or revoked, when, by whom and why) "
         "was changed in the database and does not carry the lab's key. Do not rely on it, "
         'neither on "valid" nor on "revoked"; tell the quality manager.'
-    ) % {"pk": check.object_pk}
+    ) % {"n": _certificate_label(check)}
 
 
 MESSAGES[CERTIFICATE_MAC_MISMATCH] = _certificate_mac_changed

@@ -375,6 +375,22 @@ def test_a_revoked_certificate_turned_back_into_issued_is_never_shown_valid(sign
     api = client.get(f"/api/v1/certificates/{cert.number}/pdf/")
     assert api.status_code == 409 and api.json()["code"] == STATE_CODE
     assert "X-Content-SHA256" not in api
+    # The API's record of it is refused too (409, the stored record under "record"), and the
+    # list marks the row: a client never reads the forged "issued" as genuine.
+    one = client.get(f"/api/v1/certificates/{cert.number}/")
+    body = one.json()
+    assert one.status_code == 409 and body["code"] == STATE_CODE
+    assert body["record"]["state"] == "issued" and body["record"]["integrity"]["ok"] is False
+    assert cert.number in body["detail"] and f"record {cert.pk}" not in body["detail"]
+    rows = {r["number"]: r for r in client.get("/api/v1/certificates/").json()["results"]}
+    assert rows[cert.number]["integrity"] == {
+        "ok": False,
+        "code": STATE_CODE,
+        "detail": body["detail"],
+    }
+    other = make_issued(lead=lead)
+    assert client.get(f"/api/v1/certificates/{other.number}/").status_code == 200
+    assert rows.get(other.number) is None or rows[other.number]["integrity"]["ok"]
     events = _integrity_events("certificates.certificate", cert.pk)
     assert {e.changes["code"] for e in events} == {STATE_CODE}
     assert not AuditEntry.objects.filter(
