@@ -90,6 +90,7 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_column_picker_flow": ("benchruns",),
     "test_lead_menu_and_russian_labels": ("core", "stats"),
     "test_one_bench_log_two_devices": ("benchruns", "references"),
+    "test_sea_trial_hand_off": ("benchruns", "references"),
     "test_one_interval": ("benchruns", "certificates"),
     "test_phone_runs_table": ("benchruns",),
     "test_plots_without_webgl": ("stats", "benchruns"),
