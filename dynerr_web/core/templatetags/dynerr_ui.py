@@ -284,9 +284,11 @@ def _audit_fields(model: str | None) -> dict[str, str]:
         verbose = getattr(field, "verbose_name", None)
         if verbose is None or not getattr(field, "concrete", False):
             continue
-        out[field.name] = str(verbose)
-        attname = getattr(field, "attname", field.name)
-        out.setdefault(attname, str(verbose))
+        # A verbose name Django derived from the field's name ("revoked at") is plain text:
+        # looked up in the catalogue, so the trail reads in the page's language too.
+        label = _(str(verbose))
+        out[field.name] = label
+        out.setdefault(getattr(field, "attname", field.name), label)
     return out
 
 
