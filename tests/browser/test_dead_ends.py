@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 
+from analysis.prepare import load_pair
 from dynerr_web.certificates.models import Certificate
 from dynerr_web.core import roles
 from dynerr_web.devices.models import Device
@@ -230,6 +231,12 @@ def test_the_sea_trial_page_shows_latency_and_method(
     assert text.startswith("latency of the device\n")
     value = float(re.search(r"\n([0-9.]+)\s*s", text).group(1))
     assert 1.0 <= value <= 1.1, text
+    # One number, one value: the page shows the stored latency to its 3 figures, and the
+    # stored one is the analysis's own on the same two logs (analysis.prepare.align).
+    stored = float(latency.get_attribute("data-latency"))
+    assert value == float(f"{stored:.3g}"), (value, stored)
+    pair = load_pair(real_data / GYRO, real_data / SEAPATH)
+    assert stored == pytest.approx(pair.latency_s, abs=1e-9)
     card = page.locator("[data-method-card]").inner_text()
     assert "blackman-tukey" in card and "Hz" in card and "ν =" in card
     assert page.locator("[data-profile-heading]").count() == 0
