@@ -640,7 +640,8 @@ def audit_model_label(label: str) -> str:
         model = model_of_audit_label(label)
     except LookupError:
         return label
-    return str(model._meta.verbose_name).capitalize()
+    # A name Django derived from the class ("harmonic run") is looked up in the catalogue.
+    return _(str(model._meta.verbose_name)).capitalize()
 
 
 class AuditListView(RoleRequiredMixin, View):

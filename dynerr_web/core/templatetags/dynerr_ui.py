@@ -11,7 +11,7 @@ from django import template
 from django.utils.formats import get_format, number_format
 from django.utils.html import format_html
 from django.utils.translation import gettext as _
-from django.utils.translation import pgettext
+from django.utils.translation import gettext_lazy, pgettext, pgettext_lazy
 
 from dynerr_web.core import roles as _roles
 from dynerr_web.core.audit import model_of_audit_label
@@ -236,31 +236,102 @@ def findings(summary) -> list[str]:
     return finding_texts(summary or {})
 
 
+#: The data keys of audit events (``audit_event(..., since=…)``), named in the page's language.
+EVENT_KEYS = {
+    "event": pgettext_lazy("audit", "event"),
+    "via": pgettext_lazy("audit", "via"),
+    "sha256": "SHA-256",
+    "pdf_sha256": pgettext_lazy("audit", "PDF SHA-256"),
+    "signature_hash": pgettext_lazy("audit", "signature hash"),
+    "meaning": pgettext_lazy("audit", "meaning of the signature"),
+    "number": pgettext_lazy("audit", "number"),
+    "since": pgettext_lazy("audit", "since"),
+    "runs": pgettext_lazy("audit", "runs concerned"),
+    "decision": pgettext_lazy("audit", "decision"),
+    "standard": pgettext_lazy("audit", "reference standard"),
+    "out_of_tolerance_since": pgettext_lazy("audit", "out of tolerance since"),
+    "code": pgettext_lazy("audit", "code"),
+    "expected": pgettext_lazy("audit", "expected"),
+    "actual": pgettext_lazy("audit", "actual"),
+    "text": pgettext_lazy("audit", "text"),
+    "name": pgettext_lazy("audit", "name"),
+    "address": pgettext_lazy("audit", "address"),
+    "format": pgettext_lazy("audit", "format"),
+    "filters": pgettext_lazy("audit", "filters"),
+    "fs_hz": pgettext_lazy("audit", "sample rate, Hz"),
+    "seq": pgettext_lazy("audit", "entry"),
+    "hash": pgettext_lazy("audit", "hash"),
+    "file": pgettext_lazy("audit", "file"),
+    "captured": pgettext_lazy("audit", "captured in the database"),
+}
+#: The values of an event's ``event`` key and of its coded values, in the page's language.
+EVENT_VALUES = {
+    "signed": pgettext_lazy("audit", "signed"),
+    "revoked": pgettext_lazy("audit", "revoked"),
+    "download": pgettext_lazy("audit", "downloaded"),
+    "download_csv": pgettext_lazy("audit", "CSV downloaded"),
+    "export": pgettext_lazy("audit", "exported"),
+    "head_published": pgettext_lazy("audit", "chain head published"),
+    "login failed": pgettext_lazy("audit", "login failed"),
+    "login refused (locked)": pgettext_lazy("audit", "login refused (locked)"),
+    "signature refused": pgettext_lazy("audit", "signature refused"),
+    "revocation refused": pgettext_lazy("audit", "revocation refused"),
+    "impact review refused": pgettext_lazy("audit", "impact review refused"),
+    "impact review signed": pgettext_lazy("audit", "impact review signed"),
+    "found out of tolerance": pgettext_lazy("audit", "found out of tolerance"),
+    "integrity_failure": pgettext_lazy("audit", "integrity check failed"),
+    "integrity_healed": pgettext_lazy("audit", "integrity restored"),
+    "parse_cache_rejected": pgettext_lazy("audit", "parse cache rejected"),
+    "calibration_file_hash_mismatch": pgettext_lazy("audit", "calibration file changed"),
+    "web": pgettext_lazy("audit", "web"),
+    "api": pgettext_lazy("audit", "API"),
+    "command": pgettext_lazy("audit", "command"),
+    "approved": pgettext_lazy("signature meaning", "approved"),  # the signature's meaning
+    # An impact review's decision (standards.ImpactReview.Decision; core sits below it, so
+    # its labels' msgids are named here; tests/web/core/test_audit_event_words.py ties them).
+    "no_effect": gettext_lazy("no effect on the result"),
+    "retest": gettext_lazy("re-test the device"),
+    "revoke": gettext_lazy("revoke the certificate"),
+}
+#: Keys whose values are codes worded by EVENT_VALUES (others, free text or hashes, as stored).
+_CODED_KEYS = {"event", "via", "meaning", "decision"}
+
+
 @register.filter
 def change_lines(changes, limit: int = 12, model: str | None = None) -> list[str]:
     """An audit entry's changes as ``field: old → new`` lines (an event as ``key: value``).
 
     The stored changes stay as written; shown, a field of a known ``model`` (its audit label,
     ``devices.device``) is named by its verbose name and ``True``/``False`` in the page's
-    language. A key that is no field of the model (an event's data) is shown as stored.
+    language. An event's data keys and its coded values (``event``, ``via``, ``decision``) are
+    worded by :data:`EVENT_KEYS` and :data:`EVENT_VALUES`; free text and hashes as stored.
     """
     if not isinstance(changes, dict):
         return [str(changes)]
     fields = _audit_fields(model)
     choices = _audit_choices(model)
+    # An event's data (``audit_event``): its keys are the event's, not the model's fields.
+    event = "event" in changes
+    if event:
+        choices = {}
 
     def short(v, key: str) -> str:
         if isinstance(v, bool):
             text = pgettext("boolean", "True") if v else pgettext("boolean", "False")
         elif v is not None and str(v) in choices.get(key, {}):
             text = choices[key][str(v)]  # a choice shown by its label (western_electric …)
+        elif event and key in _CODED_KEYS and str(v) in EVENT_VALUES:
+            text = str(EVENT_VALUES[str(v)])  # an event's coded value ("signed", "no_effect")
         else:
             text = "∅" if v is None else str(v)
         return text if len(text) <= 80 else text[:77] + "…"
 
     lines = []
     for key, value in changes.items():
-        name = fields.get(key, key)
+        if event and key in EVENT_KEYS:
+            name = str(EVENT_KEYS[key])
+        else:
+            name = fields.get(key) or str(EVENT_KEYS.get(key, key))
         if isinstance(value, list) and len(value) == 2:
             lines.append(f"{name}: {short(value[0], key)} → {short(value[1], key)}")
         else:

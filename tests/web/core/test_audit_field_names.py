@@ -53,3 +53,20 @@ def test_every_field_of_every_model_reads_in_russian_on_the_audit_trail():
 def test_known_fields_read_as_the_lab_writes_them(model, field, ru):
     assert _label(model, field, "ru") == ru
     assert _label(model, field, "en") != ru
+
+
+def test_every_model_the_trail_can_filter_on_is_named_in_russian():
+    from dynerr_web.certificates.views import audit_model_label
+
+    english = []
+    for model in apps.get_models():
+        if not model.__module__.startswith("dynerr_web"):
+            continue
+        label = audit_label(model)
+        with translation.override("ru"):
+            ru = audit_model_label(label)
+        with translation.override("en"):
+            en = audit_model_label(label)
+        if ru == en:
+            english.append(f"{label}: {en}")
+    assert not english, english
