@@ -52,9 +52,16 @@ def test_the_impact_review_decisions_are_worded_as_the_model_labels_them():
         ),
         (
             {"event": "impact review signed", "decision": "no_effect", "standard": "yaw-1"},
-            ["событие: оценка последствий подписана", "решение: не влияет на результат", "эталон: yaw-1"],
+            [
+                "событие: оценка последствий подписана",
+                "решение: не влияет на результат",
+                "эталон: yaw-1",
+            ],
         ),
-        ({"event": "signed", "meaning": "approved"}, ["событие: подписан", "значение подписи: утверждено"]),
+        (
+            {"event": "signed", "meaning": "approved"},
+            ["событие: подписан", "значение подписи: утверждено"],
+        ),
     ],
 )
 def test_an_event_reads_in_russian_and_is_stored_as_written(changes, ru):
