@@ -52,30 +52,27 @@ def test_unrecognised_columns_are_picked_in_the_form_and_the_upload_goes_through
     page.set_input_files("#id_log", str(log))
 
     refusal = page.locator("[data-preview-error]")
-    refusal.wait_for(timeout=30_000)
+    refusal.wait_for()
     text = refusal.inner_text()
     assert CONTROL[lang] in text and "«Zeit»" in text
     assert not re.search(r"time_col|reference_col|device_col", text), text
     assert page.locator("[data-confirm]").is_disabled()
     # the pickers list the columns found
-    page.wait_for_function(
-        "() => document.querySelectorAll('#id_time_col option').length === 4", timeout=10_000
-    )
+    page.wait_for_function("() => document.querySelectorAll('#id_time_col option').length === 4")
     options = page.locator("#id_time_col option").all_inner_texts()[1:]
     assert options == ["Zeit", "Referenz", "Geraet"]
 
     page.select_option("#id_time_col", "Zeit")
     page.select_option("#id_reference_col", "Referenz")
     page.select_option("#id_device_col", "Geraet")  # each choice reads the log again
-    page.locator('[data-preview-file="renamed.csv"] table.kv').first.wait_for(timeout=30_000)
+    page.locator('[data-preview-file="renamed.csv"] table.kv').first.wait_for()
     page.wait_for_function(
         "() => !document.querySelector('[data-preview-error]') && "
-        "document.querySelector('[data-check-result=\"ok\"]')",
-        timeout=60_000,
+        "document.querySelector('[data-check-result=\"ok\"]')"
     )
     assert page.locator("[data-confirm]").is_enabled()
     page.click("[data-confirm]")
-    page.wait_for_url(re.compile(r"/runs/\d+/$"), timeout=60_000)
+    page.wait_for_url(re.compile(r"/runs/\d+/$"))
     run = BenchRun.objects.get()
     assert queued == [run.pk]
     assert (run.params["time_col"], run.params["reference_col"], run.params["device_col"]) == (
