@@ -72,3 +72,18 @@ def media_root(settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
     settings.MEDIA_ROOT.mkdir()
     return settings.MEDIA_ROOT
+
+
+def signed_in_page(browser, base_url: str, user, *, lang: str = "en", password: str | None = None):
+    """A new context in `lang` and its page, signed in as `user` at `base_url`: ``(ctx, page)``."""
+    from tests.web import factories as F
+
+    ctx = browser.new_context()
+    ctx.add_cookies([{"name": "django_language", "value": lang, "url": base_url}])
+    page = ctx.new_page()
+    page.goto(f"{base_url}/login/")
+    page.fill("#id_username", user.get_username())
+    page.fill("#id_password", password or F.PASSWORD)
+    page.click("button[type=submit]")
+    page.wait_for_url(f"{base_url}/")
+    return ctx, page

@@ -13,6 +13,7 @@ import pytest
 from dynerr_web.core import roles
 from dynerr_web.references import tasks as ref_tasks
 from dynerr_web.references.models import SeaTrialReference
+from tests.browser.conftest import signed_in_page
 from tests.web import factories as F
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
@@ -43,14 +44,7 @@ def test_a_gyrocompass_is_handed_to_the_sea_trial_form_and_a_duplicate_is_refuse
     profile = F.make_profile(axis="yaw", band=(0.05, 0.6))  # a 1 Hz pair cannot show 0.6 Hz
     gyro_log, seapath_log = real_data / GYRO, real_data / SEAPATH
 
-    ctx = browser.new_context()
-    ctx.add_cookies([{"name": "django_language", "value": lang, "url": live_server.url}])
-    page = ctx.new_page()
-    page.goto(f"{live_server.url}/login/")
-    page.fill("#id_username", qa.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{live_server.url}/")
+    ctx, page = signed_in_page(browser, live_server.url, qa, lang=lang)
 
     # The bench upload: the pair check refuses the two logs and offers the sea-trial form.
     page.goto(f"{live_server.url}/runs/new/")
