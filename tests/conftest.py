@@ -93,6 +93,7 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_one_interval": ("benchruns", "certificates"),
     "test_phone_runs_table": ("benchruns",),
     "test_plots_without_webgl": ("stats", "benchruns"),
+    "test_plots_load_when_near_view": ("stats", "benchruns"),
     "test_stated_risks_flow": ("certificates",),
     # tests/services
     "test_fault_recovery": ("benchruns",),

@@ -1,19 +1,30 @@
 /* dynerr plot drawing: shared by static/js/plots.js and static/js/stats.js.
  *
- * - A figure is drawn when it scrolls into view (IntersectionObserver), not all at page load;
- *   before printing every figure still waiting is drawn.
+ * - plotly.js is off the critical path: no page loads it with a <script> tag. This file loads
+ *   it (the URL in the data-plotly attribute of its own <script>: templates/includes/
+ *   plotdraw.html) once, async, when the first figure comes within ROOT_MARGIN of the viewport
+ *   (IntersectionObserver), then draws every figure that is near the viewport; the others are
+ *   drawn as they are scrolled to. Without IntersectionObserver every figure is drawn at once.
+ *   Before printing every figure still waiting is drawn (when plotly is already there).
+ * - Until it is drawn a figure shows its placeholder (templates/includes/plot_loading.html:
+ *   "Loading plot…" on a light box of the figure's size, from the CSS), removed when drawn.
  * - Every trace is SVG ("scatter"). "scattergl" is used only for a trace of more than
  *   LIMIT points, and only when the plotly bundle has that trace type and the browser gives a
  *   WebGL context; otherwise such a trace is thinned to LIMIT points (per-bucket extremes and
  *   highlighted points kept) and drawn as SVG. So no chart needs WebGL and plotly never shows
- *   its "WebGL is not supported" notice. The vendored cartesian bundle has no WebGL traces.
- * Plain ES2017 and window.Plotly (static/vendor/plotly/plotly-cartesian.min.js).
+ *   its "WebGL is not supported" notice. The vendored bundle has no WebGL traces.
+ * Plain ES2017; window.Plotly once loaded (static/vendor/plotly/plotly-dynerr.min.js).
  */
 (function () {
   "use strict";
 
   var LIMIT = 10000;
+  // How near the viewport (px above and below) a figure starts loading plotly and drawing.
+  var ROOT_MARGIN = "300px 0px";
   var webgl = null;
+  var me = document.currentScript;
+  var PLOTLY_URL = (me && me.dataset.plotly) || "";
+  var LOAD_ERROR = (me && me.dataset.plotError) || "The plot could not be loaded (plots.load_failed).";
 
   function hasTraceType(type) {
     var P = window.Plotly;
@@ -28,6 +39,7 @@
   // True when WebGL traces can really be drawn here: the bundle has scattergl and the
   // browser hands out a WebGL context (not so with --disable-webgl, in many VMs and RDP).
   function webglUsable() {
+    if (!window.Plotly) return false;  // not loaded yet: asked again once it is
     if (webgl === null) {
       webgl = false;
       if (hasTraceType("scattergl")) {
@@ -142,44 +154,95 @@
     });
   }
 
-  var pending = new Map();  // element -> draw function not yet run
-  var observer = null;
+  var loading = null;  // the one promise of plotly's script
 
-  function run(el) {
-    var fn = pending.get(el);
-    if (!fn) return;
-    pending.delete(el);
-    if (observer) observer.unobserve(el);
-    fn();
+  /* A promise of window.Plotly: the bundle's <script> is added once (async); a failed load
+   * may be tried again by the next figure that comes into view. */
+  function loadPlotly() {
+    if (window.Plotly) return Promise.resolve(window.Plotly);
+    if (!loading) {
+      loading = new Promise(function (resolve, reject) {
+        if (!PLOTLY_URL) { reject(new Error("plots.no_bundle: no data-plotly URL")); return; }
+        var add = function () {
+          var s = document.createElement("script");
+          s.src = PLOTLY_URL;
+          s.async = true;
+          s.onload = function () {
+            if (window.Plotly) resolve(window.Plotly);
+            else reject(new Error("plots.load_failed: no window.Plotly"));
+          };
+          s.onerror = function () { reject(new Error("plots.load_failed: " + PLOTLY_URL)); };
+          document.head.appendChild(s);
+        };
+        // After the frame being drawn now is painted: the page's numbers show first, then
+        // plotly's script runs (a hidden page draws no frame: at once).
+        if (document.hidden || !window.requestAnimationFrame) add();
+        else requestAnimationFrame(function () { setTimeout(add, 0); });
+      });
+      loading.catch(function () { loading = null; });
+    }
+    return loading;
   }
 
-  /* Plotly.newPlot(el, ...) once `el` is near the viewport; el.dataset.drawn = "1" and a
-   * "dynerr:plotted" event when plotly has drawn it. */
+  // element -> {build, draw, fig} of a figure not drawn yet: build() gives {traces, layout}
+  // (or null: nothing to draw), called once; draw(fig) draws it with plotly.
+  var pending = new Map();
+  var observer = null;
+
+  function placeholder(el) { return el.querySelector(":scope > .plot-loading"); }
+
+  function run(el) {
+    var entry = pending.get(el);
+    if (!entry) return;
+    pending.delete(el);
+    if (observer) observer.unobserve(el);
+    if (entry.fig === undefined) entry.fig = entry.build();
+    if (!entry.fig) return;  // nothing to draw (the builder said so): plotly is not loaded
+    loadPlotly().then(function () { entry.draw(entry.fig); }, function (err) {
+      var ph = placeholder(el);
+      if (ph) { ph.textContent = LOAD_ERROR; ph.classList.add("failed"); }
+      el.dataset.drawn = "error";
+      if (window.console) console.error(err);
+      // Still waiting: drawAll() (printing) tries the load again, as does any other figure
+      // scrolled into view; a reload of the page draws it.
+      pending.set(el, entry);
+    });
+  }
+
+  /* Plotly.newPlot(el, traces, layout, config) once `el` is near the viewport (plotly loaded
+   * first, once); el.dataset.drawn = "1" and a "dynerr:plotted" event when plotly has drawn it.
+   * `traces` may be a function returning {traces, layout} (or null: nothing to draw, plotly is
+   * not loaded for it), called only then: a page's figures cost nothing before. */
   function newPlot(el, traces, layout, config) {
-    var draw = function () {
+    var build = typeof traces === "function" ? traces
+      : function () { return { traces: traces, layout: layout }; };
+    var draw = function (fig) {
       var done = function () {
         el.dataset.drawn = "1";
         el.dispatchEvent(new CustomEvent("dynerr:plotted", { bubbles: true }));
       };
-      var p = window.Plotly.newPlot(el, prepare(traces), layout, config);
+      var ph = placeholder(el);
+      if (ph) ph.remove();
+      var p = window.Plotly.newPlot(el, prepare(fig.traces), fig.layout, config);
       if (p && p.then) p.then(done); else done();
     };
-    pending.set(el, draw);
+    pending.set(el, { build: build, draw: draw, fig: undefined });
     if (!("IntersectionObserver" in window)) { run(el); return; }
     if (!observer) {
       observer = new IntersectionObserver(function (entries) {
         entries.forEach(function (e) { if (e.isIntersecting) run(e.target); });
-      }, { rootMargin: "200px 0px" });
+      }, { rootMargin: ROOT_MARGIN });
     }
     observer.observe(el);
   }
 
+  // Every figure still waiting (before printing): at once when plotly is there.
   function drawAll() { Array.from(pending.keys()).forEach(run); }
 
   window.addEventListener("beforeprint", drawAll);
   window.DynerrDraw = {
-    LIMIT: LIMIT, newPlot: newPlot, prepare: prepare, thinIndex: thinIndex,
-    webglUsable: webglUsable, drawAll: drawAll,
+    LIMIT: LIMIT, ROOT_MARGIN: ROOT_MARGIN, newPlot: newPlot, prepare: prepare,
+    thinIndex: thinIndex, webglUsable: webglUsable, drawAll: drawAll, load: loadPlotly,
     pending: function () { return pending.size; },
   };
 })();

@@ -3,8 +3,8 @@
  * Each figure is a <div data-plot="KIND" data-source="ID" [data-key="KEY"]>; ID names a
  * <script type="application/json"> element and KEY an optional member of its object. Axis
  * labels come translated from the json_script element "plot-labels". No build step: plain
- * ES2017, window.Plotly (static/vendor/plotly/plotly-cartesian.min.js) and window.DynerrDraw
- * (static/js/plotdraw.js: drawn when scrolled into view, SVG traces, no WebGL needed).
+ * ES2017 and window.DynerrDraw (static/js/plotdraw.js: plotly.js loaded by it once a figure
+ * nears the viewport, drawn when scrolled into view, SVG traces, no WebGL needed).
  */
 (function () {
   "use strict";
@@ -30,10 +30,16 @@
     return el ? JSON.parse(el.textContent) : {};
   }
 
+  // Each json_script element parsed once, when its first figure is drawn (the run page's
+  // curves are some 200 kB: not parsed five times, nor before a figure nears the viewport).
+  var parsed = new Map();
   function source(el) {
-    var src = document.getElementById(el.dataset.source);
-    if (!src) return null;
-    var data = JSON.parse(src.textContent);
+    var id = el.dataset.source;
+    if (!parsed.has(id)) {
+      var src = document.getElementById(id);
+      parsed.set(id, src ? JSON.parse(src.textContent) : null);
+    }
+    var data = parsed.get(id);
     if (el.dataset.key) data = data ? data[el.dataset.key] : null;
     return data;
   }
@@ -276,21 +282,24 @@
     },
   };
 
+  function noData(el, L) {
+    el.textContent = L.no_data || "No data for this figure.";
+    el.classList.add("muted");
+  }
+
+  // The figure is built when it nears the viewport (DynerrDraw calls the function then).
   function draw(el, L) {
-    var kind = el.dataset.plot;
-    var builder = BUILDERS[kind];
-    var data = source(el);
-    if (!builder || !data) {
-      el.textContent = L.no_data || "No data for this figure.";
-      el.classList.add("muted");
-      return;
-    }
-    var fig = builder(data, L);
-    window.DynerrDraw.newPlot(el, fig.traces, fig.layout, CONFIG);
+    var builder = BUILDERS[el.dataset.plot];
+    if (!builder) { noData(el, L); return; }
+    window.DynerrDraw.newPlot(el, function () {
+      var data = source(el);
+      if (!data) { noData(el, L); return null; }
+      return builder(data, L);
+    }, null, CONFIG);
   }
 
   function renderAll() {
-    if (!window.Plotly || !window.DynerrDraw) return;
+    if (!window.DynerrDraw) return;
     var L = labels();
     document.querySelectorAll("[data-plot]").forEach(function (el) { draw(el, L); });
   }

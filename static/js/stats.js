@@ -2,8 +2,8 @@
  *
  * Data come from <script type="application/json" id="stats-data"> (dynerr_web/stats/plots.py);
  * each figure is a <div data-stats-plot="KIND">. Everything is computed on the server: this
- * file only draws. Plain ES2017, window.Plotly (static/vendor/plotly/plotly-cartesian.min.js)
- * and window.DynerrDraw (static/js/plotdraw.js: drawn when scrolled into view; SVG traces,
+ * file only draws. Plain ES2017 and window.DynerrDraw (static/js/plotdraw.js: plotly.js
+ * loaded by it once a figure nears the viewport, drawn when scrolled into view; SVG traces,
  * WebGL only for a trace of more than 10 000 points where the browser has it).
  */
 (function () {
@@ -196,14 +196,15 @@
 
   function draw() {
     var src = document.getElementById("stats-data");
-    if (!src || !window.Plotly || !window.DynerrDraw) return;
+    if (!src || !window.DynerrDraw) return;
     var data = JSON.parse(src.textContent);
     if (data.separators) SEPARATORS = data.separators;
     document.querySelectorAll("[data-stats-plot]").forEach(function (el) {
       var build = BUILDERS[el.dataset.statsPlot];
       if (!build) return;
-      var fig = build(data, data.labels || {});
-      window.DynerrDraw.newPlot(el, fig.traces, fig.layout, CONFIG);
+      // Built when the figure nears the viewport.
+      window.DynerrDraw.newPlot(el, function () { return build(data, data.labels || {}); },
+        null, CONFIG);
     });
   }
 

@@ -55,7 +55,7 @@ def test_pages_work_under_the_policy(
     # plotly.js under script-src 'self' (and its run-time styles under style-src).
     page.goto(f"{live_server.url}/runs/{run.pk}/")
     page.locator("#plot-psd").scroll_into_view_if_needed()  # drawn once in view
-    page.locator("#plot-psd.js-plotly-plot").wait_for(timeout=30_000)
+    page.locator("#plot-psd.js-plotly-plot").wait_for()  # plotly.js is loaded then
     assert page.locator("#plot-psd .main-svg").count() >= 1
 
     # The language switch: the inline onchange handler moved to static/js/base.js.

@@ -70,7 +70,7 @@ def no_webgl(monkeypatch):
 
     with sync_api.sync_playwright() as pw:
         b = pw.chromium.launch(executable_path=str(CHROMIUM), args=NO_WEBGL)
-        # Generous: the test server sends the 1.4 MB bundle uncompressed, the machine is shared.
+        # Generous: the test server sends the 1.2 MB bundle uncompressed, the machine is shared.
         b.new_context = _patient(b.new_context)
         b.new_page = _patient(b.new_page)
         try:
@@ -278,8 +278,8 @@ def test_make_run_serves_the_plotly_bundle_hashed_compressed_and_cached_for_a_ye
         timeout=600,
     )
     manifest = json.loads((tmp_path / "static" / "staticfiles.json").read_text())["paths"]
-    hashed = manifest["vendor/plotly/plotly-cartesian.min.js"]
-    assert re.fullmatch(r"vendor/plotly/plotly-cartesian\.min\.[0-9a-f]{12}\.js", hashed), hashed
+    hashed = manifest["vendor/plotly/plotly-dynerr.min.js"]
+    assert re.fullmatch(r"vendor/plotly/plotly-dynerr\.min\.[0-9a-f]{12}\.js", hashed), hashed
     assert (tmp_path / "static" / (hashed + ".gz")).exists()
     # The pages name the hashed file (the same storage renders {% static %}).
     settings.STORAGES = {
@@ -289,7 +289,7 @@ def test_make_run_serves_the_plotly_bundle_hashed_compressed_and_cached_for_a_ye
     settings.STATIC_ROOT = tmp_path / "static"
     from django.templatetags.static import static
 
-    assert static("vendor/plotly/plotly-cartesian.min.js") == "/static/" + hashed
+    assert static("vendor/plotly/plotly-dynerr.min.js") == "/static/" + hashed
 
     port = _free_port()
     server = subprocess.Popen(
@@ -319,7 +319,7 @@ def test_make_run_serves_the_plotly_bundle_hashed_compressed_and_cached_for_a_ye
         assert age and int(age.group(1)) >= YEAR_S, headers
         assert "immutable" in headers.get("cache-control", ""), headers
         # What arrives is the bundle itself (the browser decoded it).
-        assert "plotly.js (cartesian - minified) v3.7.0" in page.evaluate(
+        assert "plotly.js (dynerr: scatter, bar, box - minified) v3.7.0" in page.evaluate(
             "() => document.body.innerText.slice(0, 200)"
         )
     finally:

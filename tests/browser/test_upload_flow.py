@@ -137,7 +137,7 @@ def test_qa_uploads_a_run_and_sees_the_psd_and_sigma(
     # Each figure is drawn when it scrolls into view (static/js/plotdraw.js).
     for plot in ("plot-series", "plot-corr", "plot-response", "plot-motion"):
         page.locator(f"#{plot}").scroll_into_view_if_needed()
-        page.locator(f"#{plot}.js-plotly-plot").wait_for(timeout=30_000)
+        page.locator(f"#{plot}.js-plotly-plot").wait_for()
         assert page.locator(f"#{plot}.js-plotly-plot").count() == 1, plot
     assert errors == []
 

@@ -38,7 +38,12 @@ def test_the_dashboard_shows_counts_and_pass_rate(manager_client, batch):
     ]
     assert _figure(html, "pass_rate") == "66.7 %"
     assert reverse("stats:batch", args=[batch[0].pk]) in html
-    assert 'id="stats-data"' in html and "plotly-cartesian.min.js" in html
+    assert (
+        'id="stats-data"' in html
+        and 'data-plotly="/static/vendor/plotly/plotly-dynerr.min.js"' in html
+    )
+    assert '<script src="/static/vendor/plotly' not in html  # loaded by plotdraw.js, lazily
+    assert html.count('class="plot-loading"') == html.count("data-stats-plot=") >= 2
 
 
 def test_the_batch_page_lists_every_device_with_verdict_and_certificate(manager_client, batch):

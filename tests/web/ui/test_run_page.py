@@ -37,7 +37,10 @@ def test_a_finished_run_shows_sigma_its_interval_and_the_figures(world, client):
     assert 'data-table="bands"' in html and "motion band" in html
     assert "data-findings" in html
     assert result.analysis_version in html
-    assert "vendor/plotly/plotly-cartesian.min.js" in html
+    # plotly.js is not a <script> of the page: static/js/plotdraw.js loads it near a figure.
+    assert 'data-plotly="/static/vendor/plotly/plotly-dynerr.min.js"' in html
+    assert not re.search(r"<script[^>]*\bsrc=\"[^\"]*plotly", html)
+    assert html.count('class="plot-loading"') == html.count("data-plot=") == 5
     assert "data-status-url" not in html  # nothing to poll any more
 
 
