@@ -125,8 +125,8 @@ def test_plotly_is_requested_only_when_a_figure_nears_the_viewport(live_server, 
 
         # Scrolled to the first figure: plotly is asked for (held here a moment: the figure
         # still shows its placeholder, the numbers are still there), then the figure is drawn.
-        held = []
-        page.route(PLOTLY, lambda route: held.append(route))
+        held: list = []
+        page.route(PLOTLY, held.append)
         first = page.locator(PLOTS).first
         with page.expect_request(lambda r: bool(PLOTLY.search(r.url))):
             first.scroll_into_view_if_needed()
