@@ -9,6 +9,19 @@ const { glsl } = require('esbuild-plugin-glsl');
 const InlineCSSPlugin = require('esbuild-plugin-inline-css');
 
 const version = require('plotly.js/package.json').version;
+
+// plotly.js's registry requires maplibre-gl's style sheet only when a map trace is registered,
+// which this bundle never does; esbuild would still inline its 65 kB. An empty module instead.
+const noMapCss = {
+  name: 'no-map-css',
+  setup(build) {
+    build.onResolve({ filter: /^maplibre-gl\/dist\/maplibre-gl\.css$/ }, () => ({
+      path: 'maplibre-gl.css',
+      namespace: 'dynerr-empty',
+    }));
+    build.onLoad({ filter: /.*/, namespace: 'dynerr-empty' }, () => ({ contents: '', loader: 'js' }));
+  },
+};
 const out = path.join(__dirname, '..', '..', 'static', 'vendor', 'plotly', 'plotly-dynerr.min.js');
 
 esbuild
@@ -20,7 +33,7 @@ esbuild
     bundle: true,
     minify: true,
     sourcemap: false,
-    plugins: [InlineCSSPlugin(), glsl({ minify: true }), environmentPlugin({ NODE_DEBUG: false })],
+    plugins: [noMapCss, InlineCSSPlugin(), glsl({ minify: true }), environmentPlugin({ NODE_DEBUG: false })],
     alias: { stream: 'stream-browserify' },
     define: { global: 'window', 'define.amd': 'false' },
     target: 'es2016',
