@@ -15,6 +15,9 @@ server's share):
 - ``ready``: the page's main numbers shown: the first animation frame at which every element
   of the page's READY selector has a box (that frame paints them), and not before the first
   contentful paint — issue 17's "ready" (target ≤ 1000 ms);
+- ``cpu``: CPU ms of the page's main thread from the navigation until ``ready`` was seen
+  (Chromium's ThreadTime, read as soon as ``ready`` is set): what the page itself costs, much
+  less sensitive than the wall-clock figures to other work on a shared machine;
 - ``dcl``: DOMContentLoaded (after the deferred scripts ran);
 - ``load``: the load event (it waits for plotly.js when a plot is near the first screen);
 - ``plotly@``: when the plotly bundle was requested (``-``: not before the page was scrolled);
@@ -143,6 +146,12 @@ def _eager(route) -> None:
     route.fulfill(response=resp, body=html)
 
 
+def _thread_time(cdp) -> float:
+    """CPU seconds of the page's main thread so far (Chromium's ThreadTime metric)."""
+    metrics = cdp.send("Performance.getMetrics")["metrics"]
+    return next(m["value"] for m in metrics if m["name"] == "ThreadTime")
+
+
 def _measure(browser, state, url: str, ready_sel: str, eager: bool) -> dict:
     ctx = browser.new_context(storage_state=state, viewport={"width": 1400, "height": 900})
     page = ctx.new_page()
@@ -159,7 +168,13 @@ def _measure(browser, state, url: str, ready_sel: str, eager: bool) -> dict:
             else None
         ),
     )
-    page.goto(url, wait_until="load")
+    cdp = ctx.new_cdp_session(page)
+    cdp.send("Performance.enable")
+    cpu0 = _thread_time(cdp)
+    page.goto(url, wait_until="commit")
+    page.wait_for_function("() => window.__bench && window.__bench.ready !== null", polling="raf")
+    cpu_ready = (_thread_time(cdp) - cpu0) * 1000
+    page.wait_for_load_state("load")
     n_in_view = page.evaluate(IN_VIEW_DRAWN, PLOTS)
     nav = page.evaluate(NAV)
     bench = page.evaluate("() => window.__bench")
@@ -189,6 +204,7 @@ def _measure(browser, state, url: str, ready_sel: str, eager: bool) -> dict:
         "html": end - nav["start"],
         "dcl": nav["dcl"] - end,
         "ready": bench["ready"] - end,
+        "cpu": cpu_ready,
         "load": nav["load"] - end,
         "plotly@": (requested[0]["start"] - end) if requested else None,
         "1st plot": first,
@@ -308,13 +324,14 @@ def _run(base: str, user: str, password: str, repeat: int, webgl: bool) -> int:
             pages["run " + re.sub(r"\D", "", run_url)] = (run_url, READY["run"])
         else:
             print("no finished run found: the run page is skipped", file=sys.stderr)
-        cols = ("html", "ready", "dcl", "load", "plotly@", "1st plot", "all")
+        cols = ("html", "ready", "cpu", "dcl", "load", "plotly@", "1st plot", "all")
         print(
             f"{'page':<12}{'mode':<7}"
             + "".join(f"{c:>9}" for c in cols)
             + "  plots  plotly kB  enc"
         )
         ratios: dict[str, float] = {}
+        cpu_ratios: dict[str, float] = {}
         worst = 0.0
         for name, (path, sel) in pages.items():
             med: dict[str, dict] = {}
@@ -334,6 +351,7 @@ def _run(base: str, user: str, password: str, repeat: int, webgl: bool) -> int:
                     + f"  {rs[0]['plots']:>5}  {rs[0]['plotly kB']:>9.0f}  {rs[0]['enc']}"
                 )
             ratios[name] = med["lazy"]["ready"] / med["eager"]["ready"]
+            cpu_ratios[name] = med["lazy"]["cpu"] / med["eager"]["cpu"]
             worst = max(worst, med["lazy"]["ready"])
         print(
             f"(ms after responseEnd, median of {repeat} cold-cache loads per mode; "
@@ -346,6 +364,8 @@ def _run(base: str, user: str, password: str, repeat: int, webgl: bool) -> int:
         print(
             "ratio ready lazy/eager: "
             + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items())
+            + "; cpu lazy/eager: "
+            + ", ".join(f"{k} {v:.2f}" for k, v in cpu_ratios.items())
             + f"; slowest ready {worst:.0f} ms "
             + ("≤" if worst <= TARGET_MS else ">")
             + f" target {TARGET_MS:.0f} ms"
