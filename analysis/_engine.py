@@ -441,8 +441,10 @@ class _ErrorSpectrum:
         self._c = c[: min(self.m_max, grid - 1) + 1]
         self._r: np.ndarray | None = None
         self._low = np.empty(0)
+        self._plan = 0
         self._full: np.ndarray | None = None
         self._total: float | None = None
+        self._edges: tuple[float, float] | None = None
 
     def r(self, m: int | None = None) -> np.ndarray:
         """``N·R̂_ε(k)``, k = 0…m (default N/2)."""
@@ -471,16 +473,23 @@ class _ErrorSpectrum:
             r[k0:] -= corr[::-1]  # k = k0…m_max ↔ j = L − k = j0 + (m_max − k)
         return r
 
+    def plan_low(self, k: int) -> None:
+        """Say that bins j < `k` will be asked for: the first :meth:`power_low` computes them
+        all (one polyphase pass for the slow share, the drift, the motion and a user's band,
+        where asking one band after the other would repeat it for each larger band)."""
+        self._plan = max(self._plan, min(int(k), self.size))
+
     def power_low(self, k: int) -> np.ndarray:
         """``|E_j|²`` on the ν grid for j = 0…k−1."""
         k = min(int(k), self.size)
         if self._full is not None:
             return self._full[:k]
         if k > self._low.size:
-            if 16 * k > self.size:
+            want = max(k, self._plan)
+            if 16 * want > self.size:
                 return self.power_full()[:k]
             # one polyphase pass serves the slow share, the drift and the motion band
-            want = min(max(k, 2 * self._low.size, 1024), self.size)
+            want = min(max(want, 2 * self._low.size, 1024), self.size)
             self._low = _low_bins(self.ec, self.nfft, want)
         return self._low[:k]
 
@@ -493,14 +502,26 @@ class _ErrorSpectrum:
             self._full = full
         return full
 
+    def edge_power(self) -> tuple[float, float]:
+        """``(|E_0|², |E_{L/2}|²)`` on the ν grid (``(Σε)²`` and ``(Σ(−1)^t ε_t)²``; the
+        second 0 for an odd L), each summed once for the total and every band."""
+        edges = self._edges
+        if edges is None:
+            e = self.ec
+            e0 = float(np.sum(e)) ** 2
+            e_ny = float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2 if self.nfft % 2 == 0 else 0.0
+            edges = self._edges = (e0, e_ny)
+        return edges
+
     def total_power(self) -> float:
         """``Σ_{j=1}^{nfft/2} |E_j|²`` = ``(L·Σε² − |E_0|² + |E_{L/2}|²)/2`` (Parseval)."""
         total = self._total
         if total is None:
             e = self.ec
-            s = self.nfft * float(np.dot(e, e)) - float(np.sum(e)) ** 2
+            e0, e_ny = self.edge_power()
+            s = self.nfft * float(np.dot(e, e)) - e0
             if self.nfft % 2 == 0:
-                s += float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2
+                s += e_ny
             total = self._total = 0.5 * s
         return total
 
@@ -515,10 +536,14 @@ def _low_bins(e, L: int, k: int) -> np.ndarray:
     n = e.size
     q = _divisor_at_least(L, max(2 * k + 2, 32768))
     p = L // q
-    rows = -(-n // p)
-    a = np.zeros(rows * p)
-    a[:n] = e
-    F = np.fft.rfft(np.ascontiguousarray(a.reshape(rows, p).T), q, axis=1)[:, :k]  # F[r, j]
+    # a[r, s] = e[s·p + r], zero-padded to q: one strided copy into the transforms' input
+    a = np.zeros((p, q))
+    whole = n // p
+    a[:, :whole] = e[: whole * p].reshape(whole, p).T
+    tail = e[whole * p :]
+    if tail.size:
+        a[: tail.size, whole] = tail
+    F = np.fft.rfft(a, axis=1)[:, :k]  # F[r, j]
     j = np.arange(k, dtype=np.int64)
     rr = np.arange(p, dtype=np.int64)
     tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
@@ -657,10 +682,10 @@ class _DofEngine:
         self.nfft = err.nfft
         self.size = err.size
         m = self.m_max
-        k = np.arange(m + 1)
-        self.unbias = (n / (n - k)) ** 2
+        # (N/(N − k))², k = 0…N/2, at the lags a sum reaches only (_LagWeights)
+        self.unbias = _LagWeights(lambda k: (n / (n - k)) ** 2, m)
         # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
-        self.weights = {"uniform": (1.0 / n, 1.0 - k / n)}
+        self.weights = {"uniform": (1.0 / n, _LagWeights(lambda k: 1.0 - k / n, m))}
         if a is not None:
             self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
         else:
@@ -680,6 +705,14 @@ class _DofEngine:
         while j < last and (self._fc(j, fs) <= f if strict else self._fc(j, fs) < f):
             j += 1
         return j
+
+    def plan_bands(self, fs, edges) -> None:
+        """Say which band edges (Hz) the bands will ask for, so that the low bins they need
+        come from one polyphase pass (:meth:`_ErrorSpectrum.plan_low`); edges at fs/2 need
+        none of their own."""
+        low = [f for f in edges if 0.0 < f < fs / 2.0]
+        if low:
+            self.err.plan_low(self._first_bin(max(low), fs, strict=True) + 1)
 
     def _acf(self, fs, f1, f2):
         """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
@@ -739,11 +772,11 @@ class _DofEngine:
         a0, wacf = self.weights[weights]
         lags = np.arange(1, r.size) * step
         if step == 1.0:
-            g = wacf[1 : r.size] * self.unbias[1 : r.size]
+            g = wacf.head(r.size)[1:] * self.unbias.head(r.size)[1:]
         else:
             # both on the integer lags 0…m_max: interpolate at k·s by index (np.interp's
             # linear rule, clamped at the end, without its search over N/2 points)
-            g = _interp_lags(wacf, lags) * _interp_lags(self.unbias, lags)
+            g = wacf.interp(lags) * self.unbias.interp(lags)
         tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
         ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
         closed = ok.size > 0
@@ -797,6 +830,47 @@ class _DofEngine:
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
+
+
+class _LagWeights:
+    """A function of the integer lag k = 0…m (``A(k)/A(0)``, ``(N/(N − k))²``) evaluated at the
+    lags a sum asks for only: Sokal's window usually closes within a few thousand lags of the
+    N/2 the arrays would hold. ``fn`` maps an int64 array of lags to the values, elementwise,
+    so every value is the one the whole array would hold at that index."""
+
+    def __init__(self, fn, m: int):
+        self.fn = fn
+        self.m = m
+        self._full: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        return self.m + 1
+
+    def head(self, k: int) -> np.ndarray:
+        """The values at lags 0…k−1 (k ≤ m + 1)."""
+        if self._full is not None:
+            return self._full[:k]
+        return self.fn(np.arange(min(int(k), self.m + 1), dtype=np.int64))
+
+    def full(self) -> np.ndarray:
+        """The values at lags 0…m."""
+        if self._full is None:
+            self._full = self.fn(np.arange(self.m + 1, dtype=np.int64))
+        return self._full
+
+    def interp(self, x) -> np.ndarray:
+        """:func:`_interp_lags` of the whole array at ``x ≥ 0``, from the values at
+        ``⌊x⌋`` and ``⌊x⌋ + 1`` only."""
+        if self._full is not None:
+            return _interp_lags(self._full, x)
+        last = self.m
+        i = np.minimum(x.astype(np.int64), last - 1)
+        t = x - i
+        v0 = self.fn(i)
+        out = v0 + t * (self.fn(i + 1) - v0)
+        out[x >= last] = self.fn(np.array([last], dtype=np.int64))[0]
+        return out
 
 
 def _interp_lags(v, x):
@@ -890,7 +964,8 @@ def _cos_sums(a, L: int, k: int) -> np.ndarray:
 
 
 def _weights_acf(a, m, q):
-    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample.
+    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample (a
+    :class:`_LagWeights`: evaluated at the lags asked for).
 
     ``A(k) = Σ_t a_t a_{t+k}``; Welch's Hann² weights vary over a segment, so with
     ``q ≤ nperseg/32`` the Riemann sums of the decimated weights give ``A`` to well under
@@ -900,8 +975,10 @@ def _weights_acf(a, m, q):
     nfft = next_fast_len(ad.size + m // q + 2)
     fa = np.fft.rfft(ad, nfft)
     ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
-    # np.interp(k, arange(ac.size)·q, ac/ac[0]) at k = 0…m, by index (no search over N/2)
-    return _interp_lags(ac / ac[0], np.arange(m + 1) / q)
+    # np.interp(k, arange(ac.size)·q, ac/ac[0]) at k = 0…m, by index (no search over N/2),
+    # at the lags asked for
+    acn = ac / ac[0]
+    return _LagWeights(lambda k: _interp_lags(acn, k / q), m)
 
 
 @functools.lru_cache(maxsize=8)

@@ -669,6 +669,8 @@ def evaluate(
     mb, mb_source, mb_given = _motion_band(sp, fs, motion_band, xc)
     weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
     dofs = _DofEngine(sp.err, weights, q=max(1, (sp.nperseg or 0) // 32))
+    user = None if band is None else _check_band(band, fs, "band")
+    dofs.plan_bands(fs, (*mb, *(user or ())))
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
     odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
     dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
@@ -704,9 +706,8 @@ def evaluate(
         "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
     user_band = None
-    if band is not None:
-        b1, b2 = _check_band(band, fs, "band")
-        user_band = _band_share("band", b1, b2, dofs, fs)
+    if user is not None:
+        user_band = _band_share("band", user[0], user[1], dofs, fs)
 
     response = FrequencyResponse.from_spectra(sp)
     findings = [
@@ -861,7 +862,11 @@ def _motion_band(sp, fs: float, motion_band, xc):
         mb_given = None
     else:
         mb_given = _check_band(motion_band, fs, "motion_band")
-        f_floor = _motion_floor(xc, fs, sp.resolution_hz)
+        f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
+        if mb_given[0] - _BAND_WIDEN_CELLS * sp.resolution_hz < min(mb_given[0], f_floor):
+            # the widened edge would pass 2·b: where the reference's motion starts decides
+            # (_motion_floor ≤ 2·b; otherwise the edge is f1 − 2.5·b whatever it returns)
+            f_floor = _motion_floor(xc, fs, sp.resolution_hz)
         mb = _widen_band(mb_given, sp.resolution_hz, fs, floor=f_floor)
         mb_source = (
             "given"
@@ -1135,15 +1140,13 @@ def _periodogram_band(dofs, fs, f1, f2):
     as the difference of two sums from 0 Hz, each from the low bins the bands already take.
     """
     err = dofs.err
-    e, L, n = err.ec, err.nfft, err.n
-    e0 = float(np.sum(e)) ** 2
-    e_ny = float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2 if L % 2 == 0 else 0.0
+    L, n = err.nfft, err.n
+    e0, e_ny = err.edge_power()
     whole = e0 + 2.0 * err.total_power() - e_ny
-    fc = (np.arange(err.size) / L) * fs
 
     def below(f: float) -> float:
-        """The one-sided sum over the bins with ``fc < f``."""
-        k = int(np.searchsorted(fc, f, side="left"))
+        """The one-sided sum over the bins with ``fc_j = (j/L)·fs < f``."""
+        k = dofs._first_bin(f, fs)
         if k >= err.size:
             return whole
         p = err.power_low(k)
@@ -1162,7 +1165,7 @@ def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[f
     if odd is None:
         return dof_sigma, dof_method
     a0, wacf = dofs.weights["estimator"]
-    dof_4 = dof_fourth_moment(ec, wacf, a0)
+    dof_4 = dof_fourth_moment(ec, wacf.full(), a0)
     if math.isfinite(dof_4) and dof_4 < dof_sigma:
         return dof_4, dof_method + "+fourth-moment"
     return dof_sigma, dof_method
