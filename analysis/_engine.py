@@ -148,9 +148,11 @@ class _Spectra(NamedTuple):
 
 
 def _spectra(
-    xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window, shared=False
+    xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window, shared=False, ec=None
 ) -> _Spectra:
     """The estimator's auto/cross spectra; with ``shared`` also the error's :class:`_ErrorSpectrum`.
+
+    `ec`, when given, is ``yc − xc`` as the caller has it already (not computed again).
 
     Blackman–Tukey: :func:`_correlate_shared` (two forward, three inverse FFTs on one grid).
     Welch: the segments of x and y are transformed once (the quantities of
@@ -168,7 +170,7 @@ def _spectra(
             )
         c_w = LAG_WINDOWS[window]
         m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
-        r_x, r_y, r_xy, r_yx, r_e, err = _correlate_shared(xc, yc, m, shared=shared)
+        r_x, r_y, r_xy, r_yx, r_e, err = _correlate_shared(xc, yc, m, shared=shared, ec=ec)
         w = lag_window(window, m)
         scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
         G_xx = _bt_sym(w * r_x, m) * scale
@@ -207,13 +209,13 @@ def _spectra(
     f, G_xx, G_yy, G_xy = _welch_spectra(xc, yc, fs, win, seg // 2, nfft)
     G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
     if shared:
-        ec = yc - xc
+        ec = yc - xc if ec is None else ec
         grid = next_fast_len(n + seg)
         err = _ErrorSpectrum(ec, np.fft.rfft(ec, grid), grid)
         r_e = err.r(seg) / n
     else:
         err = None
-        r_e = _autocorrelate(yc - xc, seg)
+        r_e = _autocorrelate(yc - xc if ec is None else ec, seg)
     return _Spectra(
         f=f,
         G_xx=G_xx,
@@ -568,7 +570,7 @@ def _divisor_at_least(L: int, m: int) -> int:
     return best
 
 
-def _correlate_shared(xc, yc, m, *, shared):
+def _correlate_shared(xc, yc, m, *, shared, ec=None):
     """R_x, R_y, R_xy, R_yx, R_ε at lags 0…m (biased, 1/N) and the error spectrum.
 
     ``X``, ``Y`` forward on one grid ``L ≥ N + m``; ``R_x = IFFT|X|²/N`` and
@@ -584,7 +586,7 @@ def _correlate_shared(xc, yc, m, *, shared):
     nfft = next_fast_len(n + m)
     X = np.fft.rfft(xc, nfft)
     Y = np.fft.rfft(yc, nfft)
-    err = _ErrorSpectrum(yc - xc, Y - X, nfft)
+    err = _ErrorSpectrum(yc - xc if ec is None else ec, Y - X, nfft)
     r_e = err.r(m) / n
     px = np.square(X.real)
     px += np.square(X.imag)

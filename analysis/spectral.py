@@ -649,6 +649,7 @@ def evaluate(
     xc, yc, e_mean, notes = _prepare(x, y, fs, heading=heading, detrend=detrend)
     n = xc.size
     fs = float(fs)
+    ec = yc - xc
     sp = _spectra(
         xc,
         yc,
@@ -659,9 +660,9 @@ def evaluate(
         nperseg=nperseg,
         window=window,
         shared=True,
+        ec=ec,
     )
     duration = n / fs
-    ec = yc - xc
     sigma_time = float(np.std(ec))
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
@@ -798,8 +799,11 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
     """
     n = xc.size
     floor = _BAND_FLOOR_CELLS * resolution_hz
-    t = np.arange(n) - (n - 1) / 2.0
-    xd = xc - t * (np.dot(t, xc) / np.dot(t, t))  # least-squares line removed (xc is centred)
+    t = np.arange(n, dtype=float)
+    t -= (n - 1) / 2.0
+    xd = t * (-(np.dot(t, xc) / np.dot(t, t)))
+    xd += xc  # least-squares line removed (xc is centred)
+    del t
     # the periodic Hann taper as its 3-tap convolution in frequency:
     # X_h[k] = ½X[k] − ¼(X[k−1] + X[k+1]), X[−1] = conj X[1] (a real record)
     X = np.fft.rfft(xd)
@@ -810,14 +814,19 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
         Xh[-1] -= 0.5 * X[-2].real
     else:
         Xh[-1] -= 0.25 * (X[-2] + np.conj(X[-1]))
-    p = np.square(Xh.real) + np.square(Xh.imag)
-    f = np.arange(p.size) * (fs / n)
-    keep = f >= _MOTION_FLOOR_RAW_CELLS * fs / n
-    if keep.sum() < 2 or not np.any(p[keep] > 0):
+    del X
+    p = np.square(Xh.real)
+    p += np.square(Xh.imag)
+    # the cells k·fs/n ≥ _MOTION_FLOOR_RAW_CELLS·fs/n, by index (no array of frequencies)
+    df = fs / n
+    k0 = 0
+    while k0 < p.size and not k0 * df >= _MOTION_FLOOR_RAW_CELLS * fs / n:
+        k0 += 1
+    p = p[k0:]
+    if p.size < 2 or not p.max() > 0:
         return floor
-    f, p = f[keep], p[keep]
-    above = np.flatnonzero(p >= p.max() * 10.0 ** (MOTION_BAND_LEVEL_DB / 10.0))
-    edge = max(f[above[0]] - _MOTION_FLOOR_MARGIN_CELLS * fs / n, f[0])
+    first = int(np.argmax(p >= p.max() * 10.0 ** (MOTION_BAND_LEVEL_DB / 10.0)))
+    edge = max((k0 + first) * df - _MOTION_FLOOR_MARGIN_CELLS * fs / n, k0 * df)
     return float(min(floor, edge))
 
 
@@ -1227,7 +1236,13 @@ def _exact_when_constant(ev: Evaluation, xc: np.ndarray, yc: np.ndarray) -> Eval
     - A device whose output does not change while the reference moves: the finding
       ``device_constant`` ahead of the others (σ is then the motion itself).
     """
-    floor = _ROUNDING_VARIANCE * (float(np.var(xc)) + float(np.var(yc)))
+    # var(v) ≤ Σv²/N: a bound on the floor from one dot product each decides every record
+    # whose error is not rounding; only the others take the variances themselves
+    bound = _ROUNDING_VARIANCE * (float(np.dot(xc, xc)) + float(np.dot(yc, yc))) / xc.size
+    if max(ev.sigma**2, ev.sigma_time**2) > bound * (1.0 + 1e-9):
+        floor = -1.0
+    else:
+        floor = _ROUNDING_VARIANCE * (float(np.var(xc)) + float(np.var(yc)))
     if ev.sigma**2 <= floor and ev.sigma_time**2 <= floor:
         zero = {
             k: dataclasses.replace(b, variance=0.0, sigma=0.0, fraction=0.0, ci95=(0.0, 0.0))
@@ -1260,7 +1275,7 @@ def _exact_when_constant(ev: Evaluation, xc: np.ndarray, yc: np.ndarray) -> Eval
             findings=(text,),
             finding_details=(finding,),
         )
-    if np.ptp(yc) == 0 and np.ptp(xc) > 0:
+    if yc[0] == yc[-1] and np.ptp(yc) == 0 and np.ptp(xc) > 0:
         text = (
             "The device output does not change over the whole record while the reference "
             "moves: σ is the motion itself. Check the device's connection and the column "
