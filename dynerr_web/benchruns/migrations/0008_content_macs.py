@@ -10,18 +10,11 @@ recorded in the audit trail (one event naming how many rows got a MAC and which 
 from django.db import migrations, models
 
 
-def _set_mac(conn, model, pk, mac: str) -> None:
-    # SQL, not QuerySet.update(): the live models' querysets refuse update().
-    table = conn.ops.quote_name(model._meta.db_table)
-    with conn.cursor() as cur:
-        cur.execute(f"UPDATE {table} SET content_mac = %s WHERE id = %s", [mac, pk])  # noqa: S608
-
-
 def fill(apps, schema_editor):
     from dynerr_web.benchruns import dbguard
     from dynerr_web.benchruns.integrity import result_content_sha256
     from dynerr_web.core.audit import audit_record
-    from dynerr_web.core.contentmac import content_mac
+    from dynerr_web.core.contentmac import content_mac, guard_lifted, write_macs
 
     Result = apps.get_model("benchruns", "AnalysisResult")
     Raw = apps.get_model("rawfiles", "RawFile")
@@ -30,20 +23,24 @@ def fill(apps, schema_editor):
     raws = list(Raw.objects.filter(content_mac="").order_by("pk"))
     if not results and not raws:
         return
-    with conn.cursor() as cur:
-        for sql in dbguard.unguard_sql(conn.vendor):
-            cur.execute(sql)
-    filled, left = [], []
-    for r in results:
-        if result_content_sha256(r) != r.content_sha256:
-            left.append(r.pk)
-            continue
-        mac = content_mac("benchruns.analysisresult", f"run={r.run_id}", r.content_sha256)
-        _set_mac(conn, Result, r.pk, mac)
-        filled.append(r.pk)
-    for f in raws:
-        _set_mac(conn, Raw, f.pk, content_mac("benchruns.rawfile", f.sha256, f"size={f.size}"))
-    dbguard.install_guard(conn, raw_model=Raw, result_model=Result)
+    filled = {
+        r.pk: content_mac("benchruns.analysisresult", f"run={r.run_id}", r.content_sha256)
+        for r in results
+        if result_content_sha256(r) == r.content_sha256
+    }
+    left = [r.pk for r in results if r.pk not in filled]
+    with guard_lifted(
+        conn,
+        dbguard.unguard_sql(conn.vendor),
+        lambda: dbguard.install_guard(conn, raw_model=Raw, result_model=Result),
+    ):
+        write_macs(conn, Result, "content_mac", filled)
+        write_macs(
+            conn,
+            Raw,
+            "content_mac",
+            {f.pk: content_mac("benchruns.rawfile", f.sha256, f"size={f.size}") for f in raws},
+        )
     audit_record(
         action="event",
         model="benchruns.analysisresult",
@@ -63,17 +60,13 @@ def fill(apps, schema_editor):
 
 
 def unguard(apps, schema_editor):
-    """Going back: lift the append-only triggers before the column goes (SQLite checks every
-    trigger of a table when one of its columns is dropped, and they name content_mac); they
-    are put back from the models after the migration (``dbguard``'s post-migrate hook)."""
+    """Going back: lift the append-only triggers before the column goes
+    (:func:`~dynerr_web.core.contentmac.lift_guard_on_sqlite`, SQLite only); they are put
+    back from the models after the migration (``dbguard``'s post-migrate hook)."""
     from dynerr_web.benchruns import dbguard
+    from dynerr_web.core.contentmac import lift_guard_on_sqlite
 
-    conn = schema_editor.connection
-    if conn.vendor != "sqlite":  # PostgreSQL's guard names no columns: it stays in place
-        return
-    with conn.cursor() as cur:
-        for sql in dbguard.unguard_sql(conn.vendor):
-            cur.execute(sql)
+    lift_guard_on_sqlite(schema_editor, dbguard.unguard_sql)
 
 
 class Migration(migrations.Migration):

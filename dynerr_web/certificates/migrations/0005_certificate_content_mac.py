@@ -14,7 +14,7 @@ def fill(apps, schema_editor):
     from dynerr_web.certificates.models import REVOKE_COLUMNS
     from dynerr_web.certificates.services import _signature_hash, record_hash
     from dynerr_web.core.audit import audit_record
-    from dynerr_web.core.contentmac import content_mac
+    from dynerr_web.core.contentmac import content_mac, guard_lifted, write_macs
 
     Certificate = apps.get_model("certificates", "Certificate")
     conn = schema_editor.connection
@@ -23,27 +23,36 @@ def fill(apps, schema_editor):
     )
     if not certs:
         return
-    with conn.cursor() as cur:
-        for sql in dbguard.unguard_sql(conn.vendor):
-            cur.execute(sql)
-    filled, left = [], []
-    table = conn.ops.quote_name(Certificate._meta.db_table)
-    for c in certs:
-        rec = record_hash(c)
-        if rec != c.record_sha256 or _signature_hash(rec, c.pdf_sha256) != c.signature_hash:
-            left.append(c.number)
-            continue
-        mac = content_mac(
-            "certificates.certificate",
-            f"number={c.number}",
-            c.record_sha256,
-            c.pdf_sha256,
-            c.signature_hash,
+    ok = [
+        c
+        for c in certs
+        if record_hash(c) == c.record_sha256
+        and _signature_hash(c.record_sha256, c.pdf_sha256) == c.signature_hash
+    ]
+    filled = [c.number for c in ok]
+    left = [c.number for c in certs if c.number not in filled]
+    with guard_lifted(
+        conn,
+        dbguard.unguard_sql(conn.vendor),
+        lambda: dbguard.install_guard(
+            conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS
+        ),
+    ):
+        write_macs(
+            conn,
+            Certificate,
+            "content_mac",
+            {
+                c.pk: content_mac(
+                    "certificates.certificate",
+                    f"number={c.number}",
+                    c.record_sha256,
+                    c.pdf_sha256,
+                    c.signature_hash,
+                )
+                for c in ok
+            },
         )
-        with conn.cursor() as cur:
-            cur.execute(f"UPDATE {table} SET content_mac = %s WHERE id = %s", [mac, c.pk])  # noqa: S608
-        filled.append(c.number)
-    dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
     audit_record(
         action="event",
         model="certificates.certificate",

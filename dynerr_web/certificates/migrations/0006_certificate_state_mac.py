@@ -34,32 +34,42 @@ def fill(apps, schema_editor):
     from dynerr_web.certificates import dbguard
     from dynerr_web.certificates.models import REVOKE_COLUMNS
     from dynerr_web.core.audit import audit_record
-    from dynerr_web.core.contentmac import content_mac, content_mac_ok
+    from dynerr_web.core.contentmac import content_mac, content_mac_ok, guard_lifted, write_macs
 
     Certificate = apps.get_model("certificates", "Certificate")
     conn = schema_editor.connection
+
+    def put_back():
+        dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
+
     certs = list(
         Certificate.objects.filter(state__in=["issued", "revoked"], state_mac="").order_by("pk")
     )
     if not certs:
         # Nothing to fill; the triggers still learn that a revocation may write state_mac.
-        dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
+        put_back()
         return
-    with conn.cursor() as cur:
-        for sql in dbguard.unguard_sql(conn.vendor):
-            cur.execute(sql)
-    filled, left = [], []
-    table = conn.ops.quote_name(Certificate._meta.db_table)
-    for c in certs:
-        parts = (f"number={c.number}", c.record_sha256, c.pdf_sha256, c.signature_hash)
-        if not content_mac_ok(c.content_mac, KIND, *parts):
-            left.append(c.number)
-            continue
-        mac = content_mac(STATE_KIND, *_state_parts(c))
-        with conn.cursor() as cur:
-            cur.execute(f"UPDATE {table} SET state_mac = %s WHERE id = %s", [mac, c.pk])  # noqa: S608
-        filled.append(c.number)
-    dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
+    ok = [
+        c
+        for c in certs
+        if content_mac_ok(
+            c.content_mac,
+            KIND,
+            f"number={c.number}",
+            c.record_sha256,
+            c.pdf_sha256,
+            c.signature_hash,
+        )
+    ]
+    filled = [c.number for c in ok]
+    left = [c.number for c in certs if c.number not in filled]
+    with guard_lifted(conn, dbguard.unguard_sql(conn.vendor), put_back):
+        write_macs(
+            conn,
+            Certificate,
+            "state_mac",
+            {c.pk: content_mac(STATE_KIND, *_state_parts(c)) for c in ok},
+        )
     audit_record(
         action="event",
         model="certificates.certificate",
@@ -78,18 +88,13 @@ def fill(apps, schema_editor):
 
 
 def unguard(apps, schema_editor):
-    """Going back on SQLite: lift the triggers before the column goes (SQLite checks every
-    trigger of a table when one of its columns is dropped, and they name state_mac); they
-    are put back with the columns left after the migration (``apps._reinstall_guard``).
-    PostgreSQL's trigger compares rows as jsonb and names no column: it stays."""
+    """Going back: lift the triggers before the column goes
+    (:func:`~dynerr_web.core.contentmac.lift_guard_on_sqlite`, SQLite only); they are put back
+    with the columns left after the migration (``apps._reinstall_guard``)."""
     from dynerr_web.certificates import dbguard
+    from dynerr_web.core.contentmac import lift_guard_on_sqlite
 
-    conn = schema_editor.connection
-    if conn.vendor != "sqlite":
-        return
-    with conn.cursor() as cur:
-        for sql in dbguard.unguard_sql(conn.vendor):
-            cur.execute(sql)
+    lift_guard_on_sqlite(schema_editor, dbguard.unguard_sql)
 
 
 class Migration(migrations.Migration):
