@@ -521,7 +521,7 @@ class _ErrorSpectrum:
         if total is None:
             e = self.ec
             e0, e_ny = self.edge_power()
-            s = self.nfft * float(np.dot(e, e)) - e0
+            s = self.nfft * _dot(e, e) - e0
             if self.nfft % 2 == 0:
                 s += e_ny
             total = self._total = 0.5 * s
@@ -689,7 +689,7 @@ class _DofEngine:
         # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
         self.weights = {"uniform": (1.0 / n, _LagWeights(lambda k: 1.0 - k / n, m))}
         if a is not None:
-            self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
+            self.weights["estimator"] = (_dot(a, a), _weights_acf(a, m, q))
         else:
             self.weights["estimator"] = self.weights["uniform"]
         self._r: dict = {}
@@ -813,7 +813,7 @@ class _DofEngine:
         if not r[0] > 0:
             return 0.0  # no variance (a constant error): nothing to lose
         w = lag_window("parzen", m)
-        return max(float((r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
+        return max(float((r[0] + 2.0 * _dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
     def mean_variance(self, m):
         """``(Var(ē), ν)``: the long-run variance of the error over N, and its degrees of freedom.
@@ -828,7 +828,7 @@ class _DofEngine:
         m = int(min(max(m, 2), self.m_max))
         r = self.err.r(m) / self.n
         w = lag_window("parzen", m)
-        s0 = float(r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1]))
+        s0 = float(r[0] + 2.0 * _dot(w[1:], r[1 : m + 1]))
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
@@ -1037,8 +1037,15 @@ def _welch_dof(win, noverlap, n):
         lag = mm * step
         if lag >= seg:
             break
-        acc += (1.0 - mm / nb) * float(np.dot(h[: seg - lag], h[lag:])) ** 2
+        acc += (1.0 - mm / nb) * _dot(h[: seg - lag], h[lag:]) ** 2
     return 2.0 * nb / (1.0 + 2.0 * acc)
+
+
+def _dot(a, b) -> float:
+    """``Σ a_i b_i`` of two 1-D arrays, by ``einsum`` rather than BLAS: BLAS's dot of a long
+    vector wakes its thread pool, whose threads then spin some 30 ms of CPU after it returns
+    (more than the product itself on a million samples); the sum is the same to rounding."""
+    return float(np.einsum("i,i->", a, b))
 
 
 def _num(v):

@@ -123,7 +123,8 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
     m2 = float(np.sum(e2)) / n
     if not m2 > 0:
         return None
-    kurt = float(np.dot(e2, e2) / n / (m2 * m2) - 3.0)
+    # einsum rather than BLAS's dot, whose thread pool spins some 30 ms of CPU after it
+    kurt = float(np.einsum("i,i->", e2, e2) / n / (m2 * m2) - 3.0)
     del e2
     se = math.sqrt(24.0 / dof) if dof > 0 and math.isfinite(dof) else math.inf
     med = _median(e)

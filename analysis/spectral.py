@@ -62,6 +62,7 @@ from analysis._engine import (
     _cumtrapz,
     _default_lag,
     _DofEngine,
+    _dot,
     _estimator_weights,
     _grid,
     _jsonable,
@@ -801,7 +802,7 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
     floor = _BAND_FLOOR_CELLS * resolution_hz
     t = np.arange(n, dtype=float)
     t -= (n - 1) / 2.0
-    xd = t * (-(np.dot(t, xc) / np.dot(t, t)))
+    xd = t * (-(_dot(t, xc) / _dot(t, t)))
     xd += xc  # least-squares line removed (xc is centred)
     del t
     # the periodic Hann taper as its 3-tap convolution in frequency:
@@ -1238,7 +1239,7 @@ def _exact_when_constant(ev: Evaluation, xc: np.ndarray, yc: np.ndarray) -> Eval
     """
     # var(v) ≤ Σv²/N: a bound on the floor from one dot product each decides every record
     # whose error is not rounding; only the others take the variances themselves
-    bound = _ROUNDING_VARIANCE * (float(np.dot(xc, xc)) + float(np.dot(yc, yc))) / xc.size
+    bound = _ROUNDING_VARIANCE * (_dot(xc, xc) + _dot(yc, yc)) / xc.size
     if max(ev.sigma**2, ev.sigma_time**2) > bound * (1.0 + 1e-9):
         floor = -1.0
     else:
