@@ -245,28 +245,41 @@ def _welch_spectra(xc, yc, fs, win, noverlap, nfft):
     ``R_xy(τ) = E[x(t) y(t+τ)]``), except that the 0 Hz and Nyquist ordinates are doubled
     like the rest (so that the trapezoid rule gives scipy's area): ``G = 2·mean_s(conj(X_s)
     Y_s)/(fs·Σw²)``. Each signal's segments are transformed once, where the three scipy
-    calls transform x twice and y twice.
+    calls transform x twice and y twice, a few segments at a time (:data:`_BLOCK_BYTES`: no
+    working array of the record's size).
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
     seg = win.size
     step = seg - noverlap
     scale = 2.0 / (fs * float(np.sum(win * win)))
+    size = nfft // 2 + 1
 
-    def segments(v):
-        s = sliding_window_view(v, seg)[::step]
+    def segments(s):
         s = s - s.mean(axis=-1, keepdims=True)
         s *= win
         return np.fft.rfft(s, nfft, axis=-1)
 
-    X = segments(xc)
-    Y = segments(yc)
-    nseg = X.shape[0]
-    G_xx = np.einsum("ij,ij->j", X.real, X.real) + np.einsum("ij,ij->j", X.imag, X.imag)
-    G_yy = np.einsum("ij,ij->j", Y.real, Y.real) + np.einsum("ij,ij->j", Y.imag, Y.imag)
-    np.conjugate(X, out=X)
-    X *= Y
-    G_xy = X.sum(axis=0)
+    sx = sliding_window_view(xc, seg)[::step]
+    sy = sliding_window_view(yc, seg)[::step]
+    nseg = sx.shape[0]
+    per = max(1, min(nseg, _BLOCK_BYTES // (16 * size)))
+    # the sums over the segments, segment after segment (the order one einsum / sum over all
+    # of them takes): Σ Re², Σ Im² of X and of Y, Σ conj(X)·Y
+    acc = [np.zeros(size) for _ in range(4)]
+    G_xy = np.zeros(size, dtype=complex)
+    for i0 in range(0, nseg, per):
+        X = segments(sx[i0 : i0 + per])
+        Y = segments(sy[i0 : i0 + per])
+        for r in range(X.shape[0]):
+            for a, part in zip(acc, (X.real, X.imag, Y.real, Y.imag), strict=True):
+                a += np.einsum("j,j->j", part[r], part[r])
+        np.conjugate(X, out=X)
+        X *= Y
+        for r in range(X.shape[0]):
+            G_xy += X[r]
+    G_xx = acc[0] + acc[1]
+    G_yy = acc[2] + acc[3]
     k = scale / nseg
     f = np.arange(nfft // 2 + 1) * (1.0 / (nfft * (1.0 / fs)))  # scipy's rfftfreq
     return f, G_xx * k, G_yy * k, G_xy * k
@@ -436,9 +449,7 @@ class _ErrorSpectrum:
         self.m_max = max(2, n // 2)
         self.nfft = _dof_nfft(n)
         self.size = self.nfft // 2 + 1
-        power = np.square(E.real)
-        power += np.square(E.imag)
-        c = np.fft.irfft(power, grid)
+        c = np.fft.irfft(_power(E, out=E), grid)  # E is consumed
         self._exact = min(grid - n, self.m_max)  # lags 0…_exact have no wrapped term
         self._c = c[: min(self.m_max, grid - 1) + 1]
         self._r: np.ndarray | None = None
@@ -528,28 +539,42 @@ class _ErrorSpectrum:
         return total
 
 
+#: Working arrays are kept to blocks of about this many bytes: in this process a freshly
+#: allocated page costs more than streaming through it many times (glibc maps blocks over
+#: 32 MB anew on every call, and each first touch is a page fault).
+_BLOCK_BYTES = 1 << 22
+
+
 def _low_bins(e, L: int, k: int) -> np.ndarray:
     """``|rfft(e, L)[j]|²`` for j = 0…k−1 by a polyphase DFT (exact, O(L log q + k·L/q)).
 
     With ``L = q·p`` and ``t = s·p + r``: ``E_j = Σ_r e^{−2πijr/L} Σ_s e_{sp+r} e^{−2πijs/q}``;
     the inner sums for j < q/2 are p real FFTs of length q (cache-sized), the outer a k × p
-    product with the twiddles.
+    product with the twiddles, summed over blocks of rows (:data:`_BLOCK_BYTES`) so that no
+    working array of the record's size is allocated.
     """
     n = e.size
     q = _divisor_at_least(L, max(2 * k + 2, 32768))
     p = L // q
-    # a[r, s] = e[s·p + r], zero-padded to q: one strided copy into the transforms' input
-    a = np.zeros((p, q))
     whole = n // p
-    a[:, :whole] = e[: whole * p].reshape(whole, p).T
-    tail = e[whole * p :]
-    if tail.size:
-        a[: tail.size, whole] = tail
-    F = np.fft.rfft(a, axis=1)[:, :k]  # F[r, j]
+    cols = e[: whole * p].reshape(whole, p)  # cols[s, r] = e[s·p + r]
+    tail = e[whole * p :]  # e[whole·p + r], r < tail.size: column `whole` of the first rows
     j = np.arange(k, dtype=np.int64)
-    rr = np.arange(p, dtype=np.int64)
-    tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
-    E = np.einsum("rj,rj->j", tw, F)
+    rows = max(1, min(p, _BLOCK_BYTES // (8 * q)))
+    a = np.zeros((rows, q))  # a[r, s], zero-padded to q
+    E = np.zeros(k, dtype=complex)
+    for r0 in range(0, p, rows):
+        r1 = min(r0 + rows, p)
+        blk = a[: r1 - r0]
+        blk[:, :whole] = cols[:, r0:r1].T
+        if whole < q:
+            blk[:, whole] = 0.0
+            t = tail[r0:r1]
+            blk[: t.size, whole] = t
+        F = np.fft.rfft(blk, axis=1)[:, :k]  # F[r, j]
+        rr = np.arange(r0, r1, dtype=np.int64)
+        tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
+        E += np.einsum("rj,rj->j", tw, F)
     return np.square(E.real) + np.square(E.imag)
 
 
@@ -586,16 +611,16 @@ def _correlate_shared(xc, yc, m, *, shared, ec=None):
     nfft = next_fast_len(n + m)
     X = np.fft.rfft(xc, nfft)
     Y = np.fft.rfft(yc, nfft)
-    err = _ErrorSpectrum(yc - xc if ec is None else ec, Y - X, nfft)
+    E = Y - X
+    err = _ErrorSpectrum(yc - xc if ec is None else ec, E, nfft)  # E consumed: |E|²
     r_e = err.r(m) / n
-    px = np.square(X.real)
-    px += np.square(X.imag)
-    r_x = np.fft.irfft(px, nfft)[: m + 1] / n
-    del px
+    c = np.fft.irfft(_power(X, out=E), nfft)  # |X|² in E's place
+    del E
+    r_x = c[: m + 1] / n
     X = np.conj(X, out=X)
     X *= Y  # conj(X)·Y
     del Y
-    c = np.fft.irfft(X, nfft)
+    np.fft.irfft(X, nfft, out=c)
     del X
     r_xy = c[: m + 1] / n
     r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
@@ -603,6 +628,22 @@ def _correlate_shared(xc, yc, m, *, shared, ec=None):
     # a device that does not move: R_y = 0 exactly, not the rounding of R_ε − R_x
     r_y = r_e - r_x + r_xy + r_yx if yc.any() else np.zeros(m + 1)
     return r_x, r_y, r_xy, r_yx, r_e, (err if shared else None)
+
+
+def _power(F, *, out):
+    """``|F|²`` written into the complex array `out` (which may be F itself), imaginary part
+    0: the spectrum ``irfft`` takes as it is. A real power spectrum would be cast to a new
+    complex array inside ``irfft`` (a pass and an allocation of the record's size);
+    ``Re² + Im²`` in that order, the values a real ``square + square`` gives."""
+    re, im = out.real, out.imag
+    np.square(F.real, out=re)
+    if out is F:
+        np.square(im, out=im)
+        re += im
+    else:
+        re += np.square(F.imag)
+    im[...] = 0.0
+    return out
 
 
 def _autocorrelate(ec, m):
