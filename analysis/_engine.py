@@ -297,8 +297,10 @@ def _prepare(x, y, fs, *, heading, detrend):
         raise AnalysisError(
             f"x and y must be 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
         )
+    sums = []  # Σx, Σy: the finite check's sums are the means' (np.mean is this sum over n)
     for name, arr in (("x", x), ("y", y)):
-        if math.isfinite(float(np.add.reduce(arr))):
+        sums.append(np.add.reduce(arr))
+        if math.isfinite(float(sums[-1])):
             continue  # a NaN or ±inf makes the sum non-finite; only then look for it
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
@@ -327,8 +329,8 @@ def _prepare(x, y, fs, *, heading, detrend):
         )
     e_mean = float(np.mean(y - x))
     if detrend in (None, "constant"):
-        xc = x - x.mean()
-        yc = y - y.mean()
+        xc = x - (x.mean() if heading else sums[0] / n)
+        yc = y - (y.mean() if heading else sums[1] / n)
     elif detrend == "linear":
         import scipy.signal
 
@@ -441,7 +443,7 @@ class _ErrorSpectrum:
     shared by the PSD, ν, the bands and the mean's interval.
     """
 
-    def __init__(self, ec, E, grid: int):
+    def __init__(self, ec, E, grid: int, *, out=None):
         n = ec.size
         self.n = n
         self.ec = ec
@@ -449,7 +451,8 @@ class _ErrorSpectrum:
         self.m_max = max(2, n // 2)
         self.nfft = _dof_nfft(n)
         self.size = self.nfft // 2 + 1
-        c = np.fft.irfft(_power(E, out=E), grid)  # E is consumed
+        # E is consumed; `out` (length grid) takes the inverse transform and is kept
+        c = np.fft.irfft(_power(E, out=E), grid, out=out)
         self._exact = min(grid - n, self.m_max)  # lags 0…_exact have no wrapped term
         self._c = c[: min(self.m_max, grid - 1) + 1]
         self._r: np.ndarray | None = None
@@ -542,7 +545,7 @@ class _ErrorSpectrum:
 #: Working arrays are kept to blocks of about this many bytes: in this process a freshly
 #: allocated page costs more than streaming through it many times (glibc maps blocks over
 #: 32 MB anew on every call, and each first touch is a page fault).
-_BLOCK_BYTES = 1 << 22
+_BLOCK_BYTES = 1 << 24
 
 
 def _low_bins(e, L: int, k: int) -> np.ndarray:
@@ -612,19 +615,19 @@ def _correlate_shared(xc, yc, m, *, shared, ec=None):
     X = np.fft.rfft(xc, nfft)
     Y = np.fft.rfft(yc, nfft)
     E = Y - X
-    err = _ErrorSpectrum(yc - xc if ec is None else ec, E, nfft)  # E consumed: |E|²
-    r_e = err.r(m) / n
-    c = np.fft.irfft(_power(X, out=E), nfft)  # |X|² in E's place
-    del E
-    r_x = c[: m + 1] / n
-    X = np.conj(X, out=X)
-    X *= Y  # conj(X)·Y
-    del Y
-    np.fft.irfft(X, nfft, out=c)
-    del X
+    # the three inverse transforms into one output, the error's last (its lags are kept):
+    # conj(X)·Y in Y's place, then |X|² there, then |E|² in E's place
+    np.conjugate(X, out=X)
+    np.multiply(X, Y, out=Y)  # conj(X)·Y, operands in that order (the rounding of X *= Y)
+    c = np.fft.irfft(Y, nfft)
     r_xy = c[: m + 1] / n
     r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
-    del c
+    np.fft.irfft(_power(X, out=Y), nfft, out=c)  # |conj X|² = |X|²
+    r_x = c[: m + 1] / n
+    del X, Y
+    err = _ErrorSpectrum(yc - xc if ec is None else ec, E, nfft, out=c)  # E consumed: |E|²
+    del E
+    r_e = err.r(m) / n
     # a device that does not move: R_y = 0 exactly, not the rounding of R_ε − R_x
     r_y = r_e - r_x + r_xy + r_yx if yc.any() else np.zeros(m + 1)
     return r_x, r_y, r_xy, r_yx, r_e, (err if shared else None)

@@ -94,7 +94,14 @@ class FrequencyResponse:
         both = pos & (gyy > 0)
         cross2 = gxy.real**2 + gxy.imag**2
         with np.errstate(divide="ignore", invalid="ignore"):
-            H = np.where(pos, gxy / np.where(pos, gxx, 1.0), np.nan + 0j)
+            # gxy/gxx by its real and imaginary parts times 1/gxx: the values numpy's complex
+            # division by (gxx + 0j) gives (it multiplies by the reciprocal), without its
+            # complex loop
+            inv = 1.0 / np.where(pos, gxx, 1.0)
+            H = np.empty(gxy.shape, dtype=complex)
+            np.multiply(gxy.real, inv, out=H.real)
+            np.multiply(gxy.imag, inv, out=H.imag)
+            H[~pos] = np.nan + 0j
             coh = np.where(both, cross2 / np.where(both, gxx * gyy, 1.0), np.nan)
             resid = np.where(pos, gyy - cross2 / np.where(pos, gxx, 1.0), gyy)
         return cls(
