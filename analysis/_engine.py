@@ -148,9 +148,11 @@ class _Spectra(NamedTuple):
 
 
 def _spectra(
-    xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window, shared=False
+    xc, yc, fs, *, method, max_lag_s, resolution_hz, nperseg, window, shared=False, ec=None
 ) -> _Spectra:
     """The estimator's auto/cross spectra; with ``shared`` also the error's :class:`_ErrorSpectrum`.
+
+    `ec`, when given, is ``yc − xc`` as the caller has it already (not computed again).
 
     Blackman–Tukey: :func:`_correlate_shared` (two forward, three inverse FFTs on one grid).
     Welch: the segments of x and y are transformed once (the quantities of
@@ -168,7 +170,7 @@ def _spectra(
             )
         c_w = LAG_WINDOWS[window]
         m = _bt_lag(n, fs, c_w, window, max_lag_s, resolution_hz)
-        r_x, r_y, r_xy, r_yx, r_e, err = _correlate_shared(xc, yc, m, shared=shared)
+        r_x, r_y, r_xy, r_yx, r_e, err = _correlate_shared(xc, yc, m, shared=shared, ec=ec)
         w = lag_window(window, m)
         scale = 2.0 / fs  # G = 2·Δt·Σ w R e^{−jωτ}: one-sided, formula 1
         G_xx = _bt_sym(w * r_x, m) * scale
@@ -207,13 +209,13 @@ def _spectra(
     f, G_xx, G_yy, G_xy = _welch_spectra(xc, yc, fs, win, seg // 2, nfft)
     G_e = G_xx + G_yy - 2.0 * G_xy.real  # Fourier transform of formula 2
     if shared:
-        ec = yc - xc
+        ec = yc - xc if ec is None else ec
         grid = next_fast_len(n + seg)
         err = _ErrorSpectrum(ec, np.fft.rfft(ec, grid), grid)
         r_e = err.r(seg) / n
     else:
         err = None
-        r_e = _autocorrelate(yc - xc, seg)
+        r_e = _autocorrelate(yc - xc if ec is None else ec, seg)
     return _Spectra(
         f=f,
         G_xx=G_xx,
@@ -243,28 +245,41 @@ def _welch_spectra(xc, yc, fs, win, noverlap, nfft):
     ``R_xy(τ) = E[x(t) y(t+τ)]``), except that the 0 Hz and Nyquist ordinates are doubled
     like the rest (so that the trapezoid rule gives scipy's area): ``G = 2·mean_s(conj(X_s)
     Y_s)/(fs·Σw²)``. Each signal's segments are transformed once, where the three scipy
-    calls transform x twice and y twice.
+    calls transform x twice and y twice, a few segments at a time (:data:`_BLOCK_BYTES`: no
+    working array of the record's size).
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
     seg = win.size
     step = seg - noverlap
     scale = 2.0 / (fs * float(np.sum(win * win)))
+    size = nfft // 2 + 1
 
-    def segments(v):
-        s = sliding_window_view(v, seg)[::step]
+    def segments(s):
         s = s - s.mean(axis=-1, keepdims=True)
         s *= win
         return np.fft.rfft(s, nfft, axis=-1)
 
-    X = segments(xc)
-    Y = segments(yc)
-    nseg = X.shape[0]
-    G_xx = np.einsum("ij,ij->j", X.real, X.real) + np.einsum("ij,ij->j", X.imag, X.imag)
-    G_yy = np.einsum("ij,ij->j", Y.real, Y.real) + np.einsum("ij,ij->j", Y.imag, Y.imag)
-    np.conjugate(X, out=X)
-    X *= Y
-    G_xy = X.sum(axis=0)
+    sx = sliding_window_view(xc, seg)[::step]
+    sy = sliding_window_view(yc, seg)[::step]
+    nseg = sx.shape[0]
+    per = max(1, min(nseg, _BLOCK_BYTES // (16 * size)))
+    # the sums over the segments, segment after segment (the order one einsum / sum over all
+    # of them takes): Σ Re², Σ Im² of X and of Y, Σ conj(X)·Y
+    acc = [np.zeros(size) for _ in range(4)]
+    G_xy = np.zeros(size, dtype=complex)
+    for i0 in range(0, nseg, per):
+        X = segments(sx[i0 : i0 + per])
+        Y = segments(sy[i0 : i0 + per])
+        for r in range(X.shape[0]):
+            for a, part in zip(acc, (X.real, X.imag, Y.real, Y.imag), strict=True):
+                a += np.einsum("j,j->j", part[r], part[r])
+        np.conjugate(X, out=X)
+        X *= Y
+        for r in range(X.shape[0]):
+            G_xy += X[r]
+    G_xx = acc[0] + acc[1]
+    G_yy = acc[2] + acc[3]
     k = scale / nseg
     f = np.arange(nfft // 2 + 1) * (1.0 / (nfft * (1.0 / fs)))  # scipy's rfftfreq
     return f, G_xx * k, G_yy * k, G_xy * k
@@ -282,8 +297,10 @@ def _prepare(x, y, fs, *, heading, detrend):
         raise AnalysisError(
             f"x and y must be 1-D arrays of one length, got shapes {x.shape} and {y.shape}"
         )
+    sums = []  # Σx, Σy: the finite check's sums are the means' (np.mean is this sum over n)
     for name, arr in (("x", x), ("y", y)):
-        if math.isfinite(float(np.add.reduce(arr))):
+        sums.append(np.add.reduce(arr))
+        if math.isfinite(float(sums[-1])):
             continue  # a NaN or ±inf makes the sum non-finite; only then look for it
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
@@ -312,8 +329,8 @@ def _prepare(x, y, fs, *, heading, detrend):
         )
     e_mean = float(np.mean(y - x))
     if detrend in (None, "constant"):
-        xc = x - x.mean()
-        yc = y - y.mean()
+        xc = x - (x.mean() if heading else sums[0] / n)
+        yc = y - (y.mean() if heading else sums[1] / n)
     elif detrend == "linear":
         import scipy.signal
 
@@ -426,7 +443,7 @@ class _ErrorSpectrum:
     shared by the PSD, ν, the bands and the mean's interval.
     """
 
-    def __init__(self, ec, E, grid: int):
+    def __init__(self, ec, E, grid: int, *, out=None):
         n = ec.size
         self.n = n
         self.ec = ec
@@ -434,15 +451,16 @@ class _ErrorSpectrum:
         self.m_max = max(2, n // 2)
         self.nfft = _dof_nfft(n)
         self.size = self.nfft // 2 + 1
-        power = np.square(E.real)
-        power += np.square(E.imag)
-        c = np.fft.irfft(power, grid)
+        # E is consumed; `out` (length grid) takes the inverse transform and is kept
+        c = np.fft.irfft(_power(E, out=E), grid, out=out)
         self._exact = min(grid - n, self.m_max)  # lags 0…_exact have no wrapped term
         self._c = c[: min(self.m_max, grid - 1) + 1]
         self._r: np.ndarray | None = None
         self._low = np.empty(0)
+        self._plan = 0
         self._full: np.ndarray | None = None
         self._total: float | None = None
+        self._edges: tuple[float, float] | None = None
 
     def r(self, m: int | None = None) -> np.ndarray:
         """``N·R̂_ε(k)``, k = 0…m (default N/2)."""
@@ -471,16 +489,23 @@ class _ErrorSpectrum:
             r[k0:] -= corr[::-1]  # k = k0…m_max ↔ j = L − k = j0 + (m_max − k)
         return r
 
+    def plan_low(self, k: int) -> None:
+        """Say that bins j < `k` will be asked for: the first :meth:`power_low` computes them
+        all (one polyphase pass for the slow share, the drift, the motion and a user's band,
+        where asking one band after the other would repeat it for each larger band)."""
+        self._plan = max(self._plan, min(int(k), self.size))
+
     def power_low(self, k: int) -> np.ndarray:
         """``|E_j|²`` on the ν grid for j = 0…k−1."""
         k = min(int(k), self.size)
         if self._full is not None:
             return self._full[:k]
         if k > self._low.size:
-            if 16 * k > self.size:
+            want = max(k, self._plan)
+            if 16 * want > self.size:
                 return self.power_full()[:k]
             # one polyphase pass serves the slow share, the drift and the motion band
-            want = min(max(k, 2 * self._low.size, 1024), self.size)
+            want = min(max(want, 2 * self._low.size, 1024), self.size)
             self._low = _low_bins(self.ec, self.nfft, want)
         return self._low[:k]
 
@@ -493,16 +518,34 @@ class _ErrorSpectrum:
             self._full = full
         return full
 
+    def edge_power(self) -> tuple[float, float]:
+        """``(|E_0|², |E_{L/2}|²)`` on the ν grid (``(Σε)²`` and ``(Σ(−1)^t ε_t)²``; the
+        second 0 for an odd L), each summed once for the total and every band."""
+        edges = self._edges
+        if edges is None:
+            e = self.ec
+            e0 = float(np.sum(e)) ** 2
+            e_ny = float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2 if self.nfft % 2 == 0 else 0.0
+            edges = self._edges = (e0, e_ny)
+        return edges
+
     def total_power(self) -> float:
         """``Σ_{j=1}^{nfft/2} |E_j|²`` = ``(L·Σε² − |E_0|² + |E_{L/2}|²)/2`` (Parseval)."""
         total = self._total
         if total is None:
             e = self.ec
-            s = self.nfft * float(np.dot(e, e)) - float(np.sum(e)) ** 2
+            e0, e_ny = self.edge_power()
+            s = self.nfft * _dot(e, e) - e0
             if self.nfft % 2 == 0:
-                s += float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2
+                s += e_ny
             total = self._total = 0.5 * s
         return total
+
+
+#: Working arrays are kept to blocks of about this many bytes: in this process a freshly
+#: allocated page costs more than streaming through it many times (glibc maps blocks over
+#: 32 MB anew on every call, and each first touch is a page fault).
+_BLOCK_BYTES = 1 << 24
 
 
 def _low_bins(e, L: int, k: int) -> np.ndarray:
@@ -510,19 +553,31 @@ def _low_bins(e, L: int, k: int) -> np.ndarray:
 
     With ``L = q·p`` and ``t = s·p + r``: ``E_j = Σ_r e^{−2πijr/L} Σ_s e_{sp+r} e^{−2πijs/q}``;
     the inner sums for j < q/2 are p real FFTs of length q (cache-sized), the outer a k × p
-    product with the twiddles.
+    product with the twiddles, summed over blocks of rows (:data:`_BLOCK_BYTES`) so that no
+    working array of the record's size is allocated.
     """
     n = e.size
     q = _divisor_at_least(L, max(2 * k + 2, 32768))
     p = L // q
-    rows = -(-n // p)
-    a = np.zeros(rows * p)
-    a[:n] = e
-    F = np.fft.rfft(np.ascontiguousarray(a.reshape(rows, p).T), q, axis=1)[:, :k]  # F[r, j]
+    whole = n // p
+    cols = e[: whole * p].reshape(whole, p)  # cols[s, r] = e[s·p + r]
+    tail = e[whole * p :]  # e[whole·p + r], r < tail.size: column `whole` of the first rows
     j = np.arange(k, dtype=np.int64)
-    rr = np.arange(p, dtype=np.int64)
-    tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
-    E = np.einsum("rj,rj->j", tw, F)
+    rows = max(1, min(p, _BLOCK_BYTES // (8 * q)))
+    a = np.zeros((rows, q))  # a[r, s], zero-padded to q
+    E = np.zeros(k, dtype=complex)
+    for r0 in range(0, p, rows):
+        r1 = min(r0 + rows, p)
+        blk = a[: r1 - r0]
+        blk[:, :whole] = cols[:, r0:r1].T
+        if whole < q:
+            blk[:, whole] = 0.0
+            t = tail[r0:r1]
+            blk[: t.size, whole] = t
+        F = np.fft.rfft(blk, axis=1)[:, :k]  # F[r, j]
+        rr = np.arange(r0, r1, dtype=np.int64)
+        tw = np.exp(-2j * np.pi * (np.outer(rr, j) % L) / L)
+        E += np.einsum("rj,rj->j", tw, F)
     return np.square(E.real) + np.square(E.imag)
 
 
@@ -543,7 +598,7 @@ def _divisor_at_least(L: int, m: int) -> int:
     return best
 
 
-def _correlate_shared(xc, yc, m, *, shared):
+def _correlate_shared(xc, yc, m, *, shared, ec=None):
     """R_x, R_y, R_xy, R_yx, R_ε at lags 0…m (biased, 1/N) and the error spectrum.
 
     ``X``, ``Y`` forward on one grid ``L ≥ N + m``; ``R_x = IFFT|X|²/N`` and
@@ -559,23 +614,39 @@ def _correlate_shared(xc, yc, m, *, shared):
     nfft = next_fast_len(n + m)
     X = np.fft.rfft(xc, nfft)
     Y = np.fft.rfft(yc, nfft)
-    err = _ErrorSpectrum(yc - xc, Y - X, nfft)
-    r_e = err.r(m) / n
-    px = np.square(X.real)
-    px += np.square(X.imag)
-    r_x = np.fft.irfft(px, nfft)[: m + 1] / n
-    del px
-    X = np.conj(X, out=X)
-    X *= Y  # conj(X)·Y
-    del Y
-    c = np.fft.irfft(X, nfft)
-    del X
+    E = Y - X
+    # the three inverse transforms into one output, the error's last (its lags are kept):
+    # conj(X)·Y in Y's place, then |X|² there, then |E|² in E's place
+    np.conjugate(X, out=X)
+    np.multiply(X, Y, out=Y)  # conj(X)·Y, operands in that order (the rounding of X *= Y)
+    c = np.fft.irfft(Y, nfft)
     r_xy = c[: m + 1] / n
     r_yx = np.concatenate((c[:1], c[: nfft - m - 1 : -1])) / n  # R_xy(−k), k = 0…m
-    del c
+    np.fft.irfft(_power(X, out=Y), nfft, out=c)  # |conj X|² = |X|²
+    r_x = c[: m + 1] / n
+    del X, Y
+    err = _ErrorSpectrum(yc - xc if ec is None else ec, E, nfft, out=c)  # E consumed: |E|²
+    del E
+    r_e = err.r(m) / n
     # a device that does not move: R_y = 0 exactly, not the rounding of R_ε − R_x
     r_y = r_e - r_x + r_xy + r_yx if yc.any() else np.zeros(m + 1)
     return r_x, r_y, r_xy, r_yx, r_e, (err if shared else None)
+
+
+def _power(F, *, out):
+    """``|F|²`` written into the complex array `out` (which may be F itself), imaginary part
+    0: the spectrum ``irfft`` takes as it is. A real power spectrum would be cast to a new
+    complex array inside ``irfft`` (a pass and an allocation of the record's size);
+    ``Re² + Im²`` in that order, the values a real ``square + square`` gives."""
+    re, im = out.real, out.imag
+    np.square(F.real, out=re)
+    if out is F:
+        np.square(im, out=im)
+        re += im
+    else:
+        re += np.square(F.imag)
+    im[...] = 0.0
+    return out
 
 
 def _autocorrelate(ec, m):
@@ -657,12 +728,12 @@ class _DofEngine:
         self.nfft = err.nfft
         self.size = err.size
         m = self.m_max
-        k = np.arange(m + 1)
-        self.unbias = (n / (n - k)) ** 2
+        # (N/(N − k))², k = 0…N/2, at the lags a sum reaches only (_LagWeights)
+        self.unbias = _LagWeights(lambda k: (n / (n - k)) ** 2, m)
         # uniform weights 1/N: A(k)/A(0) = 1 − k/N (the time-domain variance, BT's area)
-        self.weights = {"uniform": (1.0 / n, 1.0 - k / n)}
+        self.weights = {"uniform": (1.0 / n, _LagWeights(lambda k: 1.0 - k / n, m))}
         if a is not None:
-            self.weights["estimator"] = (float(np.dot(a, a)), _weights_acf(a, m, q))
+            self.weights["estimator"] = (_dot(a, a), _weights_acf(a, m, q))
         else:
             self.weights["estimator"] = self.weights["uniform"]
         self._r: dict = {}
@@ -680,6 +751,14 @@ class _DofEngine:
         while j < last and (self._fc(j, fs) <= f if strict else self._fc(j, fs) < f):
             j += 1
         return j
+
+    def plan_bands(self, fs, edges) -> None:
+        """Say which band edges (Hz) the bands will ask for, so that the low bins they need
+        come from one polyphase pass (:meth:`_ErrorSpectrum.plan_low`); edges at fs/2 need
+        none of their own."""
+        low = [f for f in edges if 0.0 < f < fs / 2.0]
+        if low:
+            self.err.plan_low(self._first_bin(max(low), fs, strict=True) + 1)
 
     def _acf(self, fs, f1, f2):
         """``R̂`` of the error (or of its band [f1, f2] Hz) and the lag step ``s`` (samples).
@@ -739,11 +818,11 @@ class _DofEngine:
         a0, wacf = self.weights[weights]
         lags = np.arange(1, r.size) * step
         if step == 1.0:
-            g = wacf[1 : r.size] * self.unbias[1 : r.size]
+            g = wacf.head(r.size)[1:] * self.unbias.head(r.size)[1:]
         else:
             # both on the integer lags 0…m_max: interpolate at k·s by index (np.interp's
             # linear rule, clamped at the end, without its search over N/2 points)
-            g = _interp_lags(wacf, lags) * _interp_lags(self.unbias, lags)
+            g = wacf.interp(lags) * self.unbias.interp(lags)
         tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
         ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
         closed = ok.size > 0
@@ -778,7 +857,7 @@ class _DofEngine:
         if not r[0] > 0:
             return 0.0  # no variance (a constant error): nothing to lose
         w = lag_window("parzen", m)
-        return max(float((r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
+        return max(float((r[0] + 2.0 * _dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
     def mean_variance(self, m):
         """``(Var(ē), ν)``: the long-run variance of the error over N, and its degrees of freedom.
@@ -793,10 +872,51 @@ class _DofEngine:
         m = int(min(max(m, 2), self.m_max))
         r = self.err.r(m) / self.n
         w = lag_window("parzen", m)
-        s0 = float(r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1]))
+        s0 = float(r[0] + 2.0 * _dot(w[1:], r[1 : m + 1]))
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
+
+
+class _LagWeights:
+    """A function of the integer lag k = 0…m (``A(k)/A(0)``, ``(N/(N − k))²``) evaluated at the
+    lags a sum asks for only: Sokal's window usually closes within a few thousand lags of the
+    N/2 the arrays would hold. ``fn`` maps an int64 array of lags to the values, elementwise,
+    so every value is the one the whole array would hold at that index."""
+
+    def __init__(self, fn, m: int):
+        self.fn = fn
+        self.m = m
+        self._full: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        return self.m + 1
+
+    def head(self, k: int) -> np.ndarray:
+        """The values at lags 0…k−1 (k ≤ m + 1)."""
+        if self._full is not None:
+            return self._full[:k]
+        return self.fn(np.arange(min(int(k), self.m + 1), dtype=np.int64))
+
+    def full(self) -> np.ndarray:
+        """The values at lags 0…m."""
+        if self._full is None:
+            self._full = self.fn(np.arange(self.m + 1, dtype=np.int64))
+        return self._full
+
+    def interp(self, x) -> np.ndarray:
+        """:func:`_interp_lags` of the whole array at ``x ≥ 0``, from the values at
+        ``⌊x⌋`` and ``⌊x⌋ + 1`` only."""
+        if self._full is not None:
+            return _interp_lags(self._full, x)
+        last = self.m
+        i = np.minimum(x.astype(np.int64), last - 1)
+        t = x - i
+        v0 = self.fn(i)
+        out = v0 + t * (self.fn(i + 1) - v0)
+        out[x >= last] = self.fn(np.array([last], dtype=np.int64))[0]
+        return out
 
 
 def _interp_lags(v, x):
@@ -890,7 +1010,8 @@ def _cos_sums(a, L: int, k: int) -> np.ndarray:
 
 
 def _weights_acf(a, m, q):
-    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample.
+    """``A(k)/A(0)``, k = 0…m, of smooth weights ``a`` from every `q`-th sample (a
+    :class:`_LagWeights`: evaluated at the lags asked for).
 
     ``A(k) = Σ_t a_t a_{t+k}``; Welch's Hann² weights vary over a segment, so with
     ``q ≤ nperseg/32`` the Riemann sums of the decimated weights give ``A`` to well under
@@ -900,8 +1021,10 @@ def _weights_acf(a, m, q):
     nfft = next_fast_len(ad.size + m // q + 2)
     fa = np.fft.rfft(ad, nfft)
     ac = np.fft.irfft(fa.real**2 + fa.imag**2, nfft)[: m // q + 2]
-    # np.interp(k, arange(ac.size)·q, ac/ac[0]) at k = 0…m, by index (no search over N/2)
-    return _interp_lags(ac / ac[0], np.arange(m + 1) / q)
+    # np.interp(k, arange(ac.size)·q, ac/ac[0]) at k = 0…m, by index (no search over N/2),
+    # at the lags asked for
+    acn = ac / ac[0]
+    return _LagWeights(lambda k: _interp_lags(acn, k / q), m)
 
 
 @functools.lru_cache(maxsize=8)
@@ -958,8 +1081,15 @@ def _welch_dof(win, noverlap, n):
         lag = mm * step
         if lag >= seg:
             break
-        acc += (1.0 - mm / nb) * float(np.dot(h[: seg - lag], h[lag:])) ** 2
+        acc += (1.0 - mm / nb) * _dot(h[: seg - lag], h[lag:]) ** 2
     return 2.0 * nb / (1.0 + 2.0 * acc)
+
+
+def _dot(a, b) -> float:
+    """``Σ a_i b_i`` of two 1-D arrays, by ``einsum`` rather than BLAS: BLAS's dot of a long
+    vector wakes its thread pool, whose threads then spin some 30 ms of CPU after it returns
+    (more than the product itself on a million samples); the sum is the same to rounding."""
+    return float(np.einsum("i,i->", a, b))
 
 
 def _num(v):

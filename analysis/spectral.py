@@ -62,6 +62,7 @@ from analysis._engine import (
     _cumtrapz,
     _default_lag,
     _DofEngine,
+    _dot,
     _estimator_weights,
     _grid,
     _jsonable,
@@ -649,6 +650,7 @@ def evaluate(
     xc, yc, e_mean, notes = _prepare(x, y, fs, heading=heading, detrend=detrend)
     n = xc.size
     fs = float(fs)
+    ec = yc - xc
     sp = _spectra(
         xc,
         yc,
@@ -659,9 +661,9 @@ def evaluate(
         nperseg=nperseg,
         window=window,
         shared=True,
+        ec=ec,
     )
     duration = n / fs
-    ec = yc - xc
     sigma_time = float(np.std(ec))
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
@@ -669,6 +671,8 @@ def evaluate(
     mb, mb_source, mb_given = _motion_band(sp, fs, motion_band, xc)
     weights = None if sp.nperseg is None else _estimator_weights(n, sp.nperseg)
     dofs = _DofEngine(sp.err, weights, q=max(1, (sp.nperseg or 0) // 32))
+    user = None if band is None else _check_band(band, fs, "band")
+    dofs.plan_bands(fs, (*mb, *(user or ())))
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
     odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
     dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
@@ -704,9 +708,8 @@ def evaluate(
         "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
     user_band = None
-    if band is not None:
-        b1, b2 = _check_band(band, fs, "band")
-        user_band = _band_share("band", b1, b2, dofs, fs)
+    if user is not None:
+        user_band = _band_share("band", user[0], user[1], dofs, fs)
 
     response = FrequencyResponse.from_spectra(sp)
     findings = [
@@ -797,8 +800,11 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
     """
     n = xc.size
     floor = _BAND_FLOOR_CELLS * resolution_hz
-    t = np.arange(n) - (n - 1) / 2.0
-    xd = xc - t * (np.dot(t, xc) / np.dot(t, t))  # least-squares line removed (xc is centred)
+    t = np.arange(n, dtype=float)
+    t -= (n - 1) / 2.0
+    xd = t * (-(_dot(t, xc) / _dot(t, t)))
+    xd += xc  # least-squares line removed (xc is centred)
+    del t
     # the periodic Hann taper as its 3-tap convolution in frequency:
     # X_h[k] = ½X[k] − ¼(X[k−1] + X[k+1]), X[−1] = conj X[1] (a real record)
     X = np.fft.rfft(xd)
@@ -809,14 +815,19 @@ def _motion_floor(xc, fs: float, resolution_hz: float) -> float:
         Xh[-1] -= 0.5 * X[-2].real
     else:
         Xh[-1] -= 0.25 * (X[-2] + np.conj(X[-1]))
-    p = np.square(Xh.real) + np.square(Xh.imag)
-    f = np.arange(p.size) * (fs / n)
-    keep = f >= _MOTION_FLOOR_RAW_CELLS * fs / n
-    if keep.sum() < 2 or not np.any(p[keep] > 0):
+    del X
+    p = np.square(Xh.real)
+    p += np.square(Xh.imag)
+    # the cells k·fs/n ≥ _MOTION_FLOOR_RAW_CELLS·fs/n, by index (no array of frequencies)
+    df = fs / n
+    k0 = 0
+    while k0 < p.size and not k0 * df >= _MOTION_FLOOR_RAW_CELLS * fs / n:
+        k0 += 1
+    p = p[k0:]
+    if p.size < 2 or not p.max() > 0:
         return floor
-    f, p = f[keep], p[keep]
-    above = np.flatnonzero(p >= p.max() * 10.0 ** (MOTION_BAND_LEVEL_DB / 10.0))
-    edge = max(f[above[0]] - _MOTION_FLOOR_MARGIN_CELLS * fs / n, f[0])
+    first = int(np.argmax(p >= p.max() * 10.0 ** (MOTION_BAND_LEVEL_DB / 10.0)))
+    edge = max((k0 + first) * df - _MOTION_FLOOR_MARGIN_CELLS * fs / n, k0 * df)
     return float(min(floor, edge))
 
 
@@ -861,7 +872,11 @@ def _motion_band(sp, fs: float, motion_band, xc):
         mb_given = None
     else:
         mb_given = _check_band(motion_band, fs, "motion_band")
-        f_floor = _motion_floor(xc, fs, sp.resolution_hz)
+        f_floor = _BAND_FLOOR_CELLS * sp.resolution_hz
+        if mb_given[0] - _BAND_WIDEN_CELLS * sp.resolution_hz < min(mb_given[0], f_floor):
+            # the widened edge would pass 2·b: where the reference's motion starts decides
+            # (_motion_floor ≤ 2·b; otherwise the edge is f1 − 2.5·b whatever it returns)
+            f_floor = _motion_floor(xc, fs, sp.resolution_hz)
         mb = _widen_band(mb_given, sp.resolution_hz, fs, floor=f_floor)
         mb_source = (
             "given"
@@ -1135,15 +1150,13 @@ def _periodogram_band(dofs, fs, f1, f2):
     as the difference of two sums from 0 Hz, each from the low bins the bands already take.
     """
     err = dofs.err
-    e, L, n = err.ec, err.nfft, err.n
-    e0 = float(np.sum(e)) ** 2
-    e_ny = float(np.sum(e[0::2]) - np.sum(e[1::2])) ** 2 if L % 2 == 0 else 0.0
+    L, n = err.nfft, err.n
+    e0, e_ny = err.edge_power()
     whole = e0 + 2.0 * err.total_power() - e_ny
-    fc = (np.arange(err.size) / L) * fs
 
     def below(f: float) -> float:
-        """The one-sided sum over the bins with ``fc < f``."""
-        k = int(np.searchsorted(fc, f, side="left"))
+        """The one-sided sum over the bins with ``fc_j = (j/L)·fs < f``."""
+        k = dofs._first_bin(f, fs)
         if k >= err.size:
             return whole
         p = err.power_low(k)
@@ -1162,7 +1175,7 @@ def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[f
     if odd is None:
         return dof_sigma, dof_method
     a0, wacf = dofs.weights["estimator"]
-    dof_4 = dof_fourth_moment(ec, wacf, a0)
+    dof_4 = dof_fourth_moment(ec, wacf.full(), a0)
     if math.isfinite(dof_4) and dof_4 < dof_sigma:
         return dof_4, dof_method + "+fourth-moment"
     return dof_sigma, dof_method
@@ -1224,7 +1237,13 @@ def _exact_when_constant(ev: Evaluation, xc: np.ndarray, yc: np.ndarray) -> Eval
     - A device whose output does not change while the reference moves: the finding
       ``device_constant`` ahead of the others (σ is then the motion itself).
     """
-    floor = _ROUNDING_VARIANCE * (float(np.var(xc)) + float(np.var(yc)))
+    # var(v) ≤ Σv²/N: a bound on the floor from one dot product each decides every record
+    # whose error is not rounding; only the others take the variances themselves
+    bound = _ROUNDING_VARIANCE * (_dot(xc, xc) + _dot(yc, yc)) / xc.size
+    if max(ev.sigma**2, ev.sigma_time**2) > bound * (1.0 + 1e-9):
+        floor = -1.0
+    else:
+        floor = _ROUNDING_VARIANCE * (float(np.var(xc)) + float(np.var(yc)))
     if ev.sigma**2 <= floor and ev.sigma_time**2 <= floor:
         zero = {
             k: dataclasses.replace(b, variance=0.0, sigma=0.0, fraction=0.0, ci95=(0.0, 0.0))
@@ -1257,7 +1276,7 @@ def _exact_when_constant(ev: Evaluation, xc: np.ndarray, yc: np.ndarray) -> Eval
             findings=(text,),
             finding_details=(finding,),
         )
-    if np.ptp(yc) == 0 and np.ptp(xc) > 0:
+    if yc[0] == yc[-1] and np.ptp(yc) == 0 and np.ptp(xc) > 0:
         text = (
             "The device output does not change over the whole record while the reference "
             "moves: σ is the motion itself. Check the device's connection and the column "
