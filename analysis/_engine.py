@@ -745,7 +745,7 @@ class _DofEngine:
             # linear rule, clamped at the end, without its search over N/2 points)
             g = _interp_lags(wacf, lags) * _interp_lags(self.unbias, lags)
         tau = step * (1.0 + 2.0 * np.cumsum(g * (r[1:] / r[0]) ** 2))
-        ok = np.flatnonzero(lags >= _DOF_WINDOW_C * tau)
+        ok = np.flatnonzero(lags >= _DOF_WINDOW_C * _window_tau(tau, r, step, self.n))
         closed = ok.size > 0
         if not (closed or complete):
             return None
@@ -780,6 +780,30 @@ class _DofEngine:
         w = lag_window("parzen", m)
         return max(float((r[0] + 2.0 * np.dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
+    def mean_window(self, c):
+        """Sokal's automatic window on the mean's own correlation time: the first lag
+        ``m ≥ c·τ₁(m)``, ``τ₁(m) = 1 + 2Σ_{k≤m} ρ̂(k)·N/(N − k)`` (N/2 when none).
+
+        ``τ₁ = S(0)/R(0)`` is what ``Var(ē) ≈ τ₁·R(0)/N`` needs, where ν's window follows
+        ``Σρ²``: a drift holding a share ``a`` of the variance enters ``Σρ²`` as ``a²`` and
+        ``Σρ`` as ``a``, so ν's window closes on the rest of the error before the drift's
+        correlation has decayed. A large ``c`` serves the Parzen window's bias at 0 Hz
+        (about ``−12(τ/m)²`` for a correlation ``e^{−|k|/τ}``). The lags past the record's own
+        grid (``_ErrorSpectrum.r``'s wrapped correction) are taken only when the exact ones
+        do not close.
+        """
+        n = self.n
+        for m in (min(self.err._exact, self.m_max), self.m_max):
+            r = self.err.r(m)
+            if not (r.size > 1 and r[0] > 0):
+                return 2
+            k = np.arange(1, r.size)
+            tau1 = 1.0 + 2.0 * np.cumsum(r[1:] / r[0] * (n / (n - k)))
+            ok = np.flatnonzero(k >= c * tau1)
+            if ok.size:
+                return int(k[ok[0]])
+        return self.m_max
+
     def mean_variance(self, m):
         """``(Var(ē), ν)``: the long-run variance of the error over N, and its degrees of freedom.
 
@@ -797,6 +821,37 @@ class _DofEngine:
         big_w = 1.0 + 2.0 * float(np.sum(w[1:] * (1.0 - np.arange(1, m + 1) / self.n)))
         s0 = max(s0, 0.0) / max(1.0 - big_w / self.n, 0.1)
         return s0 / self.n, self.n / (0.539 * m)
+
+
+#: The nugget-aware window (:func:`_window_tau`) scales the correlated part's τ by at most
+#: ``N/(_NUGGET_NOISE·τ)``: the noise of ``ρ̂(k)²`` (about ``τ/N`` a lag) then adds at most
+#: half the lags to Sokal's criterion, so the window still closes on a white error.
+_NUGGET_NOISE = 4.0 * _DOF_WINDOW_C
+
+
+def _window_tau(tau, r, step, n):
+    """The τ Sokal's criterion ``M ≥ c·τ`` is applied to: that of the error's correlated part.
+
+    An error that is white noise (a "nugget": a reference's or a device's reading noise) plus
+    a correlated process of variance share ``a`` has ``ρ(k) = a·ρ_c(k)`` for ``k ≥ 1``, so
+    ``τ − 1 = a²(τ_c − 1)``: the window ``M = c·τ`` closes long before the correlated part's
+    own ``ρ_c²`` has decayed, and the tail it drops is most of ``τ`` (white 0.04° on a
+    ζ = 0.05 resonance of 0.03°: ν 730 claimed against 146 true, a 64 % interval). The
+    smooth part's variance is read off the first lags, ``R_c(0) ≈ max(|R̂(1)|, 2R̂(1) − R̂(2))``
+    (the line through lags 1 and 2 extrapolated to 0), and the window is closed on
+    ``1 + (R̂(0)/R_c(0))²·(τ − 1)`` — the correlated part's own τ, ``c`` times which its tail
+    beyond ``M`` is about ``e^{−c}`` of it. ν itself is still ``1/(A(0)·τ(M))``. The factor is
+    at least 1 (a window is only ever lengthened) and at most ``N/(_NUGGET_NOISE·τ)``.
+    """
+    if r.size < 3 or not r[0] > 0:
+        return tau
+    r0s = max(abs(float(r[1])), 2.0 * float(r[1]) - float(r[2]))
+    r0s = min(r0s, float(r[0]))
+    if not r0s > 0:
+        return tau
+    cap = n / (_NUGGET_NOISE * np.maximum(tau, step))
+    factor = np.clip((float(r[0]) / r0s) ** 2, 1.0, np.maximum(cap, 1.0))
+    return step + factor * (tau - step)
 
 
 def _interp_lags(v, x):

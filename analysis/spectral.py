@@ -874,8 +874,10 @@ def _motion_band(sp, fs: float, motion_band, xc):
     return mb, mb_source, mb_given
 
 
-#: The mean's long-run variance is summed to this many times the window of ν (Parzen).
+#: The mean's long-run variance is summed to this many times the window of ν (Parzen), or
+#: to the first lag past ``_MEAN_TAU_C`` times the error's integrated correlation time τ₁.
 _MEAN_WINDOW = 2
+_MEAN_TAU_C = 40.0
 #: A drift the record does not resolve: the mean's standard uncertainty is multiplied by this.
 _MEAN_WIDEN = 2.0
 
@@ -885,12 +887,18 @@ def _mean_interval(e_mean, dofs, dof_lag, closed):
 
     ``u_μ² = Var(ē)`` from the error's long-run variance (its spectral density at 0 Hz),
     ``R̂_ε`` summed with a Parzen window to ``_MEAN_WINDOW`` times the automatic window of ν
-    (:meth:`_DofEngine.mean_variance`); the interval is ``ē ± t_{0.975,ν_μ}·u_μ``. When more
+    or, when longer, to Sokal's window on the mean's own correlation time ``τ₁ = Σρ``
+    (``m ≥ _MEAN_TAU_C·τ₁``, :meth:`_DofEngine.mean_window`; ν's window follows ``Σρ²`` and
+    closes before a drift of a modest share has decayed: the Parzen window's bias at 0 Hz
+    then left a 15 s drift's 95 % interval covering 93 % at 15 min), with
+    ``ν_μ = N/(0.539·m)`` (:meth:`_DofEngine.mean_variance`); the interval is
+    ``ē ± t_{0.975,ν_μ}·u_μ``. When more
     than ``_SLOW_SHARE`` of the variance is at periods longer than half the record, or ν's
     window does not close, the record cannot resolve the drift that moves its mean: ``u_μ``
     is widened by ``_MEAN_WIDEN`` and the ``mean_interval_widened`` finding says so.
     """
-    var, nu = dofs.mean_variance(_MEAN_WINDOW * max(dof_lag, 1))
+    m = max(_MEAN_WINDOW * max(dof_lag, 1), dofs.mean_window(_MEAN_TAU_C))
+    var, nu = dofs.mean_variance(m)
     if not (var > 0 and math.isfinite(var)):  # a constant error: no interval to state
         return {"mean_u": math.nan, "mean_dof": math.nan, "mean_ci95": (math.nan, math.nan)}, ()
     u = math.sqrt(var)

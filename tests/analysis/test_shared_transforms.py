@@ -44,12 +44,21 @@ def _acf(ec):
 
 
 def _sokal_dof(r, n):
-    """ν = N/τ, τ = 1 + 2 Σ_{k≤M} (1 − k/N)(N/(N − k))² ρ(k)², M the first ≥ 5 τ(M) (≤ N/2)."""
+    """ν = N/τ, τ = 1 + 2 Σ_{k≤M} (1 − k/N)(N/(N − k))² ρ(k)², M the first ≥ 5 τ_c(M) (≤ N/2).
+
+    ``τ_c = 1 + F·(τ − 1)`` is the correlated part's τ: ``F = (R(0)/R_c(0))²`` with
+    ``R_c(0) = min(max(|R(1)|, 2R(1) − R(2)), R(0))``, clipped to ``[1, max(1, N/(20 τ))]``.
+    """
     m_max = max(2, n // 2)
     k = np.arange(1, m_max + 1)
     g = (1.0 - k / n) * (n / (n - k)) ** 2
     tau = 1.0 + 2.0 * np.cumsum(g * (r[1 : m_max + 1] / r[0]) ** 2)
-    ok = np.flatnonzero(k >= 5.0 * tau)
+    r0s = min(max(abs(r[1]), 2.0 * r[1] - r[2]), r[0])
+    crit = tau
+    if r0s > 0:
+        f = np.clip((r[0] / r0s) ** 2, 1.0, np.maximum(n / (20.0 * np.maximum(tau, 1.0)), 1.0))
+        crit = 1.0 + f * (tau - 1.0)
+    ok = np.flatnonzero(k >= 5.0 * crit)
     i = ok[0] if ok.size else tau.size - 1
     return n / max(tau[i], 1.0), bool(ok.size)
 
