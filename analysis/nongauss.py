@@ -33,7 +33,15 @@ import numpy as np
 
 from analysis._numeric import next_fast_len
 
-__all__ = ["NonGaussian", "dof_fourth_moment", "non_gaussian"]
+__all__ = [
+    "MotionRepeats",
+    "NonGaussian",
+    "dof_fourth_moment",
+    "motion_period",
+    "motion_repeats",
+    "non_gaussian",
+    "nonlinear_part",
+]
 
 _SPIKE_Z = 6.0  # |ε − median| beyond this many robust σ is a spike
 _CLIP_Z = 3.0  # a sample held at the device's extreme while the error is beyond 3 robust σ
@@ -220,3 +228,279 @@ def dof_fourth_moment(ec, weights_acf=None, a0: float | None = None) -> float:
     t = max(float(tau[ok[0]] if ok.size else tau[-1]), 1.0)
     a0 = 1.0 / n if a0 is None else a0
     return float(2.0 * r0 * r0 / (a0 * float(c2[0]) * t))
+
+
+# --------------------------------------------------------------------------------------------
+# a motion that repeats within the record
+
+#: The reference repeats at lag P when its correlation coefficient there is at least this.
+_PERIOD_RHO = 0.95
+#: The period is looked for on the reference taken every d-th sample, d = ⌈N/this⌉.
+_PERIOD_GRID = 16384
+#: The repeat lags' contribution is added when it is this many of its null standard errors.
+_REPEAT_Z = 3.0
+#: More repeat lags than this are summed by FFT, not one by one.
+_REPEAT_DIRECT = 256
+#: The squared error's own correlation must close within this many lags (and P/4).
+_REPEAT_WINDOW_MAX = 512
+
+
+def motion_period(xc) -> int | None:
+    """The reference's period in samples when the motion repeats at least twice in the record.
+
+    Parameters
+    ----------
+    xc : array_like
+        The centred reference angle, deg.
+
+    Returns
+    -------
+    int or None
+        The smallest lag ``P ≤ N/2`` past the correlation's first zero at which the
+        reference's correlation coefficient
+        ``Σ_{t<N−P} x_t x_{t+P} / √(Σ_{t<N−P} x_t² · Σ_{t≥P} x_t²)`` is at least 0.95 (at its
+        highest point there); None when there is none. A polyharmonic program whose
+        frequencies are multiples of ``1/P`` repeats every P seconds
+        (:func:`analysis.program.synthesize_program` makes its period the program's duration).
+
+    Notes
+    -----
+    The lag is found on every d-th sample (``d = ⌈N/16384⌉``: one FFT of at most 32 768
+    points) and refined at the full rate around it by halving steps (the correlation is
+    unimodal there: its peak is as wide as the motion's own correlation at lag 0).
+    """
+    x = np.asarray(xc, dtype=float)
+    n = x.size
+    if n < 64:
+        return None
+    d = max(1, -(-n // _PERIOD_GRID))
+    xs = x[::d]
+    ns = xs.size
+    nfft = next_fast_len(2 * ns)
+    X = np.fft.rfft(xs, nfft)
+    r = np.fft.irfft(np.square(X.real) + np.square(X.imag), nfft)[: ns // 2 + 1]
+    cum = np.concatenate(([0.0], np.cumsum(xs * xs)))
+    j = np.arange(r.size)
+    den = np.sqrt(np.maximum(cum[ns - j] * (cum[ns] - cum[j]), 1e-300))
+    rho = r / den
+    if not cum[ns] > 0:
+        return None
+    neg = np.flatnonzero(rho <= 0.0)
+    if neg.size == 0:
+        return None
+    above = np.flatnonzero(rho[neg[0] :] >= _PERIOD_RHO)
+    if above.size == 0:
+        return None
+    start = int(neg[0] + above[0])
+    stop = start
+    while stop + 1 < rho.size and rho[stop + 1] >= _PERIOD_RHO:
+        stop += 1
+    best = (start + int(np.argmax(rho[start : stop + 1]))) * d
+    full = np.concatenate(([0.0], np.cumsum(x * x)))
+
+    def coef(k: int) -> float:
+        if not 0 < k <= n // 2:
+            return -math.inf
+        h, t = full[n - k], full[n] - full[k]
+        return float(np.dot(x[: n - k], x[k:])) / math.sqrt(max(h * t, 1e-300))
+
+    seen = {best: coef(best)}
+    step = d
+    while step >= 1:
+        for k in (best - step, best + step):
+            if k not in seen:
+                seen[k] = coef(k)
+        best = max((best - step, best, best + step), key=lambda k: seen[k])
+        step //= 2
+    return best if seen[best] >= _PERIOD_RHO and 2 * best <= n else None
+
+
+@dataclass(frozen=True)
+class MotionRepeats:
+    """What the motion's repeats add to the variance of σ̂² (:func:`motion_repeats`).
+
+    Attributes
+    ----------
+    period : int
+        The reference's period P, samples.
+    repeats : float
+        Periods in the record, ``N/P``.
+    window : int
+        W, the half-width of the windows summed around lag 0 and each ``jP``, samples.
+    central : float
+        ``Σ_{|k| ≤ W} A(k)·Ĉ₂(k)``, deg⁴: ``Var(Σ a_t ε_t²)`` from the lags around 0, the
+        fourth-moment way (``Ĉ₂`` the unbiased autocovariance of ``ε²``).
+    variance : float
+        ``2 Σ_{j≥1} Σ_{|k − jP| ≤ W} A(k)·Ĉ₂(k)``, deg⁴: the repeat lags' share.
+    null_se : float
+        Its standard error for an error that does not repeat, deg⁴ (Bartlett's
+        ``Var Ĉ₂(k) ≈ C₂(0)²·τ/(N − k)``, the lags of a window correlated over τ).
+    significant : bool
+        ``variance > _REPEAT_Z·null_se``.
+    """
+
+    period: int
+    repeats: float
+    window: int
+    central: float
+    variance: float
+    null_se: float
+    significant: bool
+
+
+def motion_repeats(ec, period: int, weights=None) -> MotionRepeats | None:
+    """The squared error's autocovariance at the lags where the motion repeats.
+
+    Parameters
+    ----------
+    ec : array_like
+        The centred error ε, deg (its part that does not follow the motion linearly:
+        :func:`nonlinear_part`).
+    period : int
+        The reference's period P, samples (:func:`motion_period`).
+    weights : array_like, optional
+        The estimator's weights ``a_t`` on ``ε_t²`` (default ``1/N``, Blackman–Tukey's area).
+
+    Returns
+    -------
+    MotionRepeats or None
+        None when ``ε²``'s own correlation does not decay within ``min(P/4, 512)`` lags (the
+        error's correlation and the motion's repeats cannot then be told apart).
+
+    Notes
+    -----
+    ``Var(Σ a_t ε_t²) = Σ_k A(k)·C₂(k)`` over *all* lags (:mod:`analysis.nongauss`). An error
+    that follows the motion — quantisation (a function of θ mod q), a nonlinearity — repeats
+    with it: ``C₂(jP) ≈ C₂(0)``, which a window closed at a few correlation times around 0
+    never sees. The record then holds one period of that error, not ``N/P``: for a device
+    rounded to its resolution on a 50 s program, ν was 9 000 on a 15-minute record whose σ̂²
+    varied as ν ≈ 1 900 does. The windows ``|k − jP| ≤ W``, ``j ≥ 0``, sum it, with ``W``
+    Sokal's window on ``ε²``'s own correlation (``c = 5``). Only those windows: the record's
+    centring makes the autocovariance of a periodic ``ε²`` sum to about 0 over a period, so
+    a sum over every lag would cancel the repeats it is to find. What the centring takes
+    from the windows, ``Var(s̄)`` a lag (``s = ε²``), is put back:
+    ``V = V̂/(1 − Σ_{windows} A(k)/Σ_k A(k))``. The lags are summed one by one (a few dozen
+    dot products of N points), by FFT only when there are more than ``_REPEAT_DIRECT``.
+    """
+    e = np.asarray(ec, dtype=float)
+    n = e.size
+    p = int(period)
+    if not 8 <= p <= n // 2:
+        return None
+    s = e * e
+    s -= s.mean()
+    sums = _LagSums(s, weights)
+    c0 = float(sums(np.array([0]))[0][0])
+    if not c0 > 0:
+        return None
+    found = _squares_window(sums, c0, n, min(p // 4, _REPEAT_WINDOW_MAX))
+    if found is None:
+        return None
+    w, t = found
+    centres = np.arange(p, n, p)
+    lags = np.unique((centres[:, None] + np.arange(-w, w + 1)[None, :]).ravel())
+    lags = lags[(lags > w) & (lags < n)]
+    if lags.size == 0:
+        return None
+    around = np.arange(0, w + 1)
+    c_mid, a_mid = sums(around)
+    c_rep, a_rep = sums(lags)
+    a_total = 1.0 if weights is None else float(np.sum(weights)) ** 2  # Σ_k A(k), every lag
+    taken = float(a_mid[0] + 2.0 * np.sum(a_mid[1:]) + 2.0 * np.sum(a_rep))
+    back = 1.0 / max(1.0 - taken / a_total, 0.5)
+    mid = a_mid * c_mid / (n - around)  # A(k)·Ĉ₂(k), Ĉ₂ unbiased
+    central = float(mid[0] + 2.0 * np.sum(mid[1:])) * back
+    variance = 2.0 * float(np.sum(a_rep * c_rep / (n - lags))) * back
+    null_se = 2.0 * (c0 / n) * math.sqrt(t * float(np.sum(a_rep**2 * t / (n - lags))))
+    return MotionRepeats(
+        period=p,
+        repeats=n / p,
+        window=w,
+        central=central,
+        variance=variance,
+        null_se=null_se,
+        significant=variance > _REPEAT_Z * null_se,
+    )
+
+
+class _LagSums:
+    """``(Σ_t s_t s_{t+k}, A(k))`` at the lags asked for: dot products, one FFT pair when
+    more than ``_REPEAT_DIRECT`` lags are still missing."""
+
+    def __init__(self, s, weights):
+        self.s = s
+        self.a = None if weights is None else np.asarray(weights, dtype=float)
+        self.n = s.size
+        self.cache: dict[int, tuple[float, float]] = {}
+        self.full: tuple[np.ndarray, np.ndarray] | None = None
+
+    def __call__(self, ks) -> tuple[np.ndarray, np.ndarray]:
+        ks = np.asarray(ks, dtype=np.int64)
+        n, s, a = self.n, self.s, self.a
+        need = [int(k) for k in ks if int(k) not in self.cache]
+        if self.full is None and len(need) > _REPEAT_DIRECT:
+            nfft = next_fast_len(2 * n)
+            S = np.fft.rfft(s, nfft)
+            c = np.fft.irfft(np.square(S.real) + np.square(S.imag), nfft)[:n]
+            if a is None:
+                aa = (n - np.arange(n)) / float(n) ** 2
+            else:
+                A = np.fft.rfft(a, nfft)
+                aa = np.fft.irfft(np.square(A.real) + np.square(A.imag), nfft)[:n]
+            self.full = (c, aa)
+        if self.full is not None:
+            return self.full[0][ks], self.full[1][ks]
+        for k in need:
+            ck = float(np.dot(s[: n - k], s[k:]))
+            ak = (n - k) / float(n) ** 2 if a is None else float(np.dot(a[: n - k], a[k:]))
+            self.cache[k] = (ck, ak)
+        got = [self.cache[int(k)] for k in ks]
+        return np.array([g[0] for g in got]), np.array([g[1] for g in got])
+
+
+def _squares_window(sums: _LagSums, c0: float, n: int, limit: int):
+    """``(W, τ)``: Sokal's window on ``ε²``'s own correlation (``c = 5``), looked for in
+    growing batches of lags up to `limit`; None when it does not close there."""
+    top = 0
+    while top < limit:
+        top = min(max(2 * top, 16), limit)
+        ks = np.arange(1, top + 1)
+        c, _ = sums(ks)
+        rho = c / c0 * (n / (n - ks))
+        tau_s = 1.0 + 2.0 * np.cumsum(rho**2)
+        ok = np.flatnonzero(ks >= _SOKAL_C * tau_s)
+        if ok.size:
+            return int(ok[0] + 1), max(float(tau_s[ok[0]]), 1.0)
+    return None
+
+
+def nonlinear_part(ec, xc) -> np.ndarray:
+    """The error less its least-squares fit on the motion, its rate and its acceleration.
+
+    A linear dynamic error (a lag, a gain, a second-order response well above the motion's
+    band) is ``≈ a·x + b·ẋ + c·ẍ``: on a repeating program it repeats too, but its mean
+    square over a period does not depend on the program's phases, so its repeats are not a
+    random error of σ̂ and are taken out before :func:`motion_repeats` (derivatives by
+    central differences, in samples; three passes over the record).
+    """
+    e = np.asarray(ec, dtype=float)
+    x = np.asarray(xc, dtype=float)
+    if e.size < 8:
+        return e
+    d1 = np.empty_like(x)
+    d1[1:-1] = 0.5 * (x[2:] - x[:-2])
+    d1[0], d1[-1] = x[1] - x[0], x[-1] - x[-2]
+    d2 = np.empty_like(x)
+    d2[1:-1] = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    d2[0], d2[-1] = d2[1], d2[-2]
+    basis = (x, d1, d2)
+    g = np.array([[float(np.dot(u, v)) for v in basis] for u in basis])
+    b = np.array([float(np.dot(u, e)) for u in basis])
+    scale = np.sqrt(np.maximum(np.diag(g), 1e-300))
+    try:
+        coef = np.linalg.lstsq(g / np.outer(scale, scale), b / scale, rcond=1e-10)[0] / scale
+    except np.linalg.LinAlgError:
+        return e
+    out = e - coef[0] * x - coef[1] * d1 - coef[2] * d2
+    out -= out.mean()
+    return out

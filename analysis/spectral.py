@@ -85,7 +85,13 @@ from analysis.estimators import (
     method_name,
 )
 from analysis.findings import _SLOW_SHARE, spectral_findings
-from analysis.nongauss import dof_fourth_moment, non_gaussian
+from analysis.nongauss import (
+    dof_fourth_moment,
+    motion_period,
+    motion_repeats,
+    non_gaussian,
+    nonlinear_part,
+)
 from analysis.response import FrequencyResponse
 
 __all__ = [
@@ -239,7 +245,11 @@ class Evaluation:
         ``"correlation"``; ``"correlation-unclosed"`` when the error stays correlated over
         half the record (the ``interval_unreliable`` finding); ``"+time-domain"`` appended
         when Welch's σ and the time-domain σ differ by more than 2 % and the interval spans
-        the time-domain σ's interval too.
+        the time-domain σ's interval too; ``"+fourth-moment"`` when ν comes from the squared
+        error's autocovariance (a non-Gaussian error, or one with lighter tails than a
+        Gaussian's, as a quantised one); ``"+motion-repeats"`` when the reference repeats
+        within the record and ν counts the squared error's correlation at the repeat lags
+        (the ``motion_repeats`` finding when it stands out).
     method, window : str
         ``"blackman-tukey"`` with lag window ``"parzen"`` / ``"tukey-hanning"`` / ``"bartlett"``,
         or ``"welch"`` with segment window ``"hann"``.
@@ -672,6 +682,12 @@ def evaluate(
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
     odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
     dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
+    dof_repeats, repeats = _motion_repeats(
+        xc, ec, fs, weights, dof_sigma, dof_closed, dof_method.endswith("+fourth-moment"), odd
+    )
+    if dof_repeats is not None:
+        dof_sigma = dof_repeats
+        dof_method += "+motion-repeats"
     ci = _sigma_ci(sigma, dof_sigma)
     loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
     if loss > 0:
@@ -732,6 +748,8 @@ def evaluate(
     ]
     if odd is not None:
         findings.append(_non_gaussian_finding(odd, dof_gauss, dof_sigma))
+    if repeats is not None:
+        findings.append(repeats)
     params = {
         "method": sp.method,
         "window": sp.window,
@@ -1165,15 +1183,104 @@ def _periodogram_band(dofs, fs, f1, f2):
 
 def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[float, str]:
     """ν and its method's name: Bartlett's for a Gaussian error; for an error shown not to be
-    Gaussian (`odd`), ``min(ν_Bartlett, ν_4)`` (:func:`analysis.nongauss.dof_fourth_moment`)."""
+    Gaussian (`odd`), ``min(ν_Bartlett, ν_4)`` (:func:`analysis.nongauss.dof_fourth_moment`);
+    for an error with lighter tails than a Gaussian's (:func:`_light_tails`), ``ν_4``."""
     dof_method = "correlation" if closed else "correlation-unclosed"
     if odd is None:
+        if closed and _light_tails(ec, dof_sigma):
+            # lighter tails than a Gaussian's (a quantised or sine-like error): Bartlett's ν
+            # is conservative (a device rounded to its resolution: 98–99 % intervals)
+            a0, wacf = dofs.weights["estimator"]
+            dof_4 = dof_fourth_moment(ec, wacf, a0)
+            if math.isfinite(dof_4) and dof_4 > 0:
+                return dof_4, dof_method + "+fourth-moment"
         return dof_sigma, dof_method
     a0, wacf = dofs.weights["estimator"]
     dof_4 = dof_fourth_moment(ec, wacf, a0)
     if math.isfinite(dof_4) and dof_4 < dof_sigma:
         return dof_4, dof_method + "+fourth-moment"
     return dof_sigma, dof_method
+
+
+def _motion_repeats(
+    xc, ec, fs: float, weights, dof: float, closed: bool, light: bool, odd
+) -> tuple[float | None, dict | None]:
+    """The ν that counts the motion's repeats (None: ν stays) and the ``motion_repeats``
+    finding (None when the repeats do not stand out).
+
+    When the reference repeats within the record (:func:`analysis.nongauss.motion_period`)
+    an error that follows the motion nonlinearly repeats with it, and ``Var(σ̂²)`` gains
+    the squared error's autocovariance at the repeat lags
+    (:func:`analysis.nongauss.motion_repeats`, on the error less its linear fit on the
+    motion, :func:`analysis.nongauss.nonlinear_part`): ``ν = 2R̂(0)²/(V₄ + V_rep)`` with
+    ``V₄`` the fourth-moment sum over the lags around 0 (the error that repeats is not
+    Gaussian) and ``V_rep`` one standard error over its estimate, never above ν as it was.
+    Looked for only when the error is not Gaussian (`light`: lighter tails, as a quantised
+    error's; or `odd`) — an error that follows the
+    motion through a nonlinearity is not, a Gaussian one costs nothing — and ν's window
+    closed (else it spans half the record already). Taken with the finding when ``V_rep``
+    stands out of the noise (3 standard errors), without it for light tails (a short record
+    may not resolve a quantised error's repeats from the noise).
+    """
+    if not closed or not (light or odd is not None):
+        return None, None
+    period = motion_period(xc)
+    if period is None:
+        return None, None
+    n = ec.size
+    r0 = float(np.dot(ec, ec)) / n
+    rep = motion_repeats(nonlinear_part(ec, xc), period, weights)
+    if rep is None or not r0 > 0 or not (rep.significant or light):
+        return None, None
+    # the repeat sum is one record's estimate: one standard error over it, so that the
+    # noise of the estimate does not narrow the interval where the repeats are weak
+    total = rep.central + max(rep.variance, 0.0) + rep.null_se
+    if not rep.central > 0:
+        return None, None
+    dof_used = min(2.0 * r0 * r0 / total, dof)
+    if not rep.significant:
+        return dof_used, None
+    share = max(1.0 - dof_used / dof, 0.0)
+    return dof_used, {
+        "code": "motion_repeats",
+        "text": (
+            f"The reference repeats every {period / fs:.4g} s ({rep.repeats:.3g} times in the "
+            f"record): an error that follows the motion (the device's quantisation, a "
+            f"nonlinearity) repeats with it, so the record holds fewer independent states of "
+            f"it than samples. The interval of σ takes ν = {dof_used:.4g} from the squared "
+            f"error's correlation at the repeat lags ({dof:.4g} without them; "
+            f"{100.0 * share:.0f} % of the variance of σ̂² is there). A program as long as "
+            "the record avoids it."
+        ),
+        "period_samples": int(period),
+        "period_s": float(period / fs),
+        "repeats": float(rep.repeats),
+        "dof_before": float(dof),
+        "dof_used": float(dof_used),
+        "repeat_share_pct": 100.0 * share,
+    }
+
+
+#: An excess kurtosis this many Gaussian standard errors below 0 takes ν from the fourth moment.
+_LIGHT_TAILS_SE = 3.0
+
+
+def _light_tails(ec, dof: float) -> bool:
+    """Whether the error's excess kurtosis is ``_LIGHT_TAILS_SE`` standard errors below 0.
+
+    ``m₄/m₂² − 3`` against ``√(24/ν)``, its standard error for a Gaussian error of Bartlett's
+    ν; a uniform (quantisation) error has −1.2, a sine −1.5. Bartlett's formula then
+    overstates ``Var(σ̂²)`` (``C₂(0) = 2R(0)²·(1 + κ/2)``) and ν from the squared error's own
+    autocovariance (:func:`analysis.nongauss.dof_fourth_moment`) replaces it.
+    """
+    if not (dof > 0 and math.isfinite(dof)):
+        return False
+    e2 = np.square(ec)
+    m2 = float(np.mean(e2))
+    if not m2 > 0:
+        return False
+    kurt = float(np.dot(e2, e2)) / e2.size / (m2 * m2) - 3.0
+    return kurt < -_LIGHT_TAILS_SE * math.sqrt(24.0 / dof)
 
 
 def _non_gaussian_finding(odd, dof_gauss: float, dof_used: float) -> dict:

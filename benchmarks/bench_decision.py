@@ -38,8 +38,17 @@ Printed per case (binomial standard error beside each share):
   size (rectangular ``[0, u²]``);
 * ``quant``: a device whose readings are rounded to its resolution q, white noise σ_n below
   q/√12 (quantisation dominates); the truth is σ of the error as read,
-  ``√(σ_n² + q²/12)`` (exact when the motion spreads θ mod q uniformly, checked here on a
-  2-hour record), budgeted with ``ReferenceData(resolution_deg=q)`` (target 95 ± 2 %).
+  ``√(σ_n² + q²/12)``, budgeted with ``ReferenceData(resolution_deg=q)`` (target 95 ± 2 %).
+  The truth is exact when θ mod q is uniform over the motion's ensemble: then
+  ``(θ + n) mod q`` is uniform and independent of n, so the quantisation error is uniform on
+  ``±q/2`` and independent of n. ``ensemble`` checks it by 2·10⁶ independent draws of
+  ``(θ, n)`` (θ the roll at a random instant of a random-phase program), not on one long
+  record: the roll's eight lines are multiples of 0.02 Hz, so it repeats every 50 s and a
+  2-hour record holds the same 500 motion states as 50 s do (it is one more draw of the
+  program's phases, off by up to 1.3 %). That repeat is also why the interval missed: the
+  error as read is a function of θ, so a 15-minute record holds one period of it, not 18
+  (the ``motion_repeats`` finding, ``rep`` its share of the records). ``aperiodic`` rows
+  jitter the eight frequencies by ±0.01 Hz per record: the motion does not repeat.
 """
 
 from __future__ import annotations
@@ -194,27 +203,43 @@ def noise_coverage(device, duration_s, records, seed, s=0.04, nu_s=50.0, sigma=0
     return _share(hit_stated, records), _share(hit_unknown, records)
 
 
-def quant_truth(noise, q, seed, hours=2.0):
-    """σ of the error as read on one long record: the check of ``√(σ_n² + q²/12)``."""
+def quant_truth(noise, q, seed, draws=2_000_000):
+    """σ of the error as read over the motion's ensemble: the check of ``√(σ_n² + q²/12)``.
+
+    Independent draws of the roll at one instant (eight lines of 1.5° with random phases:
+    the program's phases are what differs between records) and of the device's noise.
+    """
     rng = np.random.default_rng(seed)
-    theta, _ = motion(int(hours * 3600 * FS), rng)
-    y = q * np.round((theta + noise * rng.standard_normal(theta.size)) / q)
-    return float(np.std(y - theta))
+    theta = np.zeros(draws)
+    for _ in _F:
+        theta += 1.5 * np.sin(rng.uniform(0, 2 * np.pi, draws))
+    y = q * np.round((theta + noise * rng.standard_normal(draws)) / q)
+    return float(np.sqrt(np.mean(np.square(y - theta))))
 
 
-def quant_coverage(noise, q, duration_s, records, seed):
-    """Coverage of the budget interval of σ-as-read for a quantised device."""
+def aperiodic_motion(n, rng):
+    """The roll with each line moved by up to ±0.01 Hz: it does not repeat within a record."""
+    t = np.arange(n) / FS
+    f = _F + rng.uniform(-0.01, 0.01, _F.size)
+    ph = rng.uniform(0, 2 * np.pi, _F.size)
+    return 1.5 * np.sin(2 * np.pi * np.outer(t, f) + ph).sum(axis=1)
+
+
+def quant_coverage(noise, q, duration_s, records, seed, periodic=True):
+    """Coverage of the budget interval of σ-as-read for a quantised device, and the share of
+    records with the ``motion_repeats`` finding."""
     truth = math.sqrt(noise**2 + q * q / 12.0)
     n = int(duration_s * FS)
     rng = np.random.default_rng(seed)
-    hits = 0
+    hits = flagged = 0
     for _ in range(records):
-        theta, _ = motion(n, rng)
+        theta = motion(n, rng)[0] if periodic else aperiodic_motion(n, rng)
         y = q * np.round((theta + noise * rng.standard_normal(n)) / q)
         ev = evaluate(theta, y, FS)
         b = uncertainty_budget(ev, reference=ReferenceData(resolution_deg=q))
         hits += b.interval[0] <= truth <= b.interval[1]
-    return truth, _share(hits, records)
+        flagged += any(d["code"] == "motion_repeats" for d in ev.finding_details)
+    return truth, _share(hits, records), flagged / records
 
 
 def main_coverage(records, durations, seed):
@@ -225,16 +250,20 @@ def main_coverage(records, durations, seed):
             st, un = noise_coverage(device, dur, records, seed + 10 * i + j)
             label = f"noise s=0.04 on {device} 0.05"
             print(f"{label:<26} {dur / 60:4.0f} m {_fmt(st):>10} {_fmt(un):>10}", flush=True)
-    print(f"{'case':<26} {'T':>6} {'truth':>8} {'2-h rec':>8} {'cover':>10}")
+    print(f"{'case':<34} {'T':>6} {'truth':>8} {'ensemble':>8} {'cover':>10} {'rep':>5}")
     for i, (noise, q) in enumerate(((0.02, 0.1), (0.01, 0.1), (0.025, 0.1))):
         check = quant_truth(noise, q, seed + 500 + i)
-        for j, dur in enumerate(durations):
-            truth, cov = quant_coverage(noise, q, dur, records, seed + 100 * i + j)
-            label = f"quant q={q} σ_n={noise}"
-            print(
-                f"{label:<26} {dur / 60:4.0f} m {truth:8.5f} {check:8.5f} {_fmt(cov):>10}",
-                flush=True,
-            )
+        for periodic in (True, False):
+            for j, dur in enumerate(durations):
+                truth, cov, rep = quant_coverage(
+                    noise, q, dur, records, seed + 100 * i + j + 50 * (not periodic), periodic
+                )
+                label = f"quant q={q} σ_n={noise}" + ("" if periodic else " aperiodic")
+                print(
+                    f"{label:<34} {dur / 60:4.0f} m {truth:8.5f} {check:8.5f} "
+                    f"{_fmt(cov):>10} {100 * rep:4.0f}%",
+                    flush=True,
+                )
 
 
 def _fmt(p):

@@ -242,7 +242,25 @@ def _reference_noise_corrected(d: dict) -> str:
     ) % {"s": _n(d.get("ref_noise_deg")), "sc": _n(d.get("sigma_corrected_deg"), 4)}
 
 
+def _motion_repeats(d: dict) -> str:
+    return _(
+        "The reference repeats every %(p)s s (%(k)s times in the record): an error that follows "
+        "the motion (the device's quantisation, a nonlinearity) repeats with it, so the record "
+        "holds fewer independent states of it than samples. The interval of σ takes "
+        "ν = %(used)s from the squared error's correlation at the repeat lags (%(before)s "
+        "without them; %(pct)s of the variance of σ̂² is there). A program as long as the "
+        "record avoids it."
+    ) % {
+        "p": _n(d.get("period_s"), 4),
+        "k": _n(d.get("repeats")),
+        "used": _n(d.get("dof_used"), 4),
+        "before": _n(d.get("dof_before"), 4),
+        "pct": _p(d.get("repeat_share_pct")),
+    }
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
+    "motion_repeats": _motion_repeats,
     "mean_interval_widened": _mean_interval_widened,
     "reference_noise_corrected": _reference_noise_corrected,
     "band_split": _band_split,

@@ -106,3 +106,81 @@ def test_a_drift_of_a_tenth_of_the_variance_widens_the_mean_interval_to_its_true
         ratio.append(ev.mean_u / math.sqrt(var_mean))
     assert np.median(ratio) > 0.8, np.median(ratio)
     assert hits / records >= 0.88, hits / records
+
+
+# ---------------------------------------------------------------- one measurand: quantisation
+
+_LINES = np.linspace(0.06, 0.2, 8)  # multiples of 0.02 Hz: the roll repeats every 50 s
+
+
+def _roll(n, rng, jitter=0.0):
+    t = np.arange(n) / FS
+    f = _LINES + rng.uniform(-jitter, jitter, _LINES.size)
+    ph = rng.uniform(0, 2 * np.pi, _LINES.size)
+    return 1.5 * np.sin(2 * np.pi * np.outer(t, f) + ph).sum(axis=1)
+
+
+def test_the_period_of_a_repeating_program_is_found_and_an_aperiodic_one_has_none():
+    from analysis.nongauss import motion_period
+
+    rng = np.random.default_rng(1804)
+    x = _roll(9000, rng)
+    assert motion_period(x - x.mean()) == 500  # 50 s at 10 Hz
+    x = _roll(9000, rng, jitter=0.01)
+    assert motion_period(x - x.mean()) is None
+    walk = np.cumsum(rng.standard_normal(9000))
+    assert motion_period(walk - walk.mean()) is None
+
+
+def test_a_quantised_device_on_a_repeating_program_counts_one_period_of_its_error():
+    # Readings rounded to q = 0.1° with white noise 0.01° on a 50 s program, 15-minute
+    # records: the error as read is a function of θ mod q and repeats with the motion, so
+    # σ̂² varied as ν ≈ 1 100 does while Bartlett's ν said 3 000–9 000, and the budget's
+    # interval covered 52 % of the truth √(σ_n² + q²/12) (exact over the program's phases).
+    from analysis.uncertainty import ReferenceData, uncertainty_budget
+
+    n, q, noise = 9000, 0.1, 0.01
+    truth = math.sqrt(noise**2 + q * q / 12.0)
+    rng = np.random.default_rng(1805)
+    records, hits, flagged = 120, 0, 0
+    for _ in range(records):
+        theta = _roll(n, rng)
+        y = q * np.round((theta + noise * rng.standard_normal(n)) / q)
+        ev = evaluate(theta, y, FS)
+        b = uncertainty_budget(ev, reference=ReferenceData(resolution_deg=q))
+        hits += b.interval[0] <= truth <= b.interval[1]
+        flagged += any(d["code"] == "motion_repeats" for d in ev.finding_details)
+    assert flagged == records
+    assert hits / records >= 0.88, hits / records
+
+
+def test_a_quantised_device_on_an_aperiodic_program_takes_nu_from_the_fourth_moment():
+    # The same device on a motion that does not repeat: its error is nearly white with the
+    # light tails of a uniform quantisation error, so ν = 2N·R(0)²/Var(ε²) with
+    # Var(ε²) = E ε⁴ − R(0)², E ε⁴ = 3σ_n⁴ + 6σ_n²q²/12 + q⁴/80 (4 100 at 5 min) where
+    # Bartlett's formula said N = 3 000 (intervals covering 98–99 %).
+    n, q, noise = 3000, 0.1, 0.02
+    r0 = noise**2 + q * q / 12.0
+    e4 = 3 * noise**4 + 6 * noise**2 * q * q / 12.0 + q**4 / 80.0
+    nu_true = 2.0 * n * r0 * r0 / (e4 - r0 * r0)
+    rng = np.random.default_rng(1806)
+    nus = []
+    for _ in range(20):
+        theta = _roll(n, rng, jitter=0.01)
+        y = q * np.round((theta + noise * rng.standard_normal(n)) / q)
+        ev = evaluate(theta, y, FS)
+        assert "motion_repeats" not in {d["code"] for d in ev.finding_details}
+        nus.append(ev.dof_sigma)
+    assert 0.85 < np.median(nus) / nu_true < 1.15, (np.median(nus), nu_true)
+
+
+def test_a_gaussian_error_on_a_repeating_program_rarely_reads_as_repeating():
+    # White noise does not follow the motion: the repeat lags hold nothing but noise, and
+    # the finding (3 standard errors) must stay rare.
+    rng = np.random.default_rng(1807)
+    records, flagged = 150, 0
+    for _ in range(records):
+        theta = _roll(3000, rng)
+        ev = evaluate(theta, theta + 0.1 * rng.standard_normal(3000), FS)
+        flagged += any(d["code"] == "motion_repeats" for d in ev.finding_details)
+    assert flagged <= 3, flagged

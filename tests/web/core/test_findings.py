@@ -90,3 +90,22 @@ def test_interval_and_band_findings_are_worded_in_both_languages(interval_summar
         for text in texts:
             assert re.search("[а-яА-Я]", text), text
             assert "interval" not in text and "widened" not in text, text
+
+
+def test_motion_repeats_is_worded_in_both_languages():
+    # a device rounded to 0.1° on a 50 s program, 15 minutes: its error repeats with the motion
+    fs, n = 10.0, 9000
+    rng = np.random.default_rng(18)
+    t = np.arange(n) / fs
+    f = np.linspace(0.06, 0.2, 8)
+    x = 1.5 * np.sin(2 * np.pi * np.outer(t, f) + rng.uniform(0, 6.3, f.size)).sum(axis=1)
+    y = 0.1 * np.round((x + 0.01 * rng.standard_normal(n)) / 0.1)
+    s = evaluate(x, y, fs).to_dict()
+    assert "motion_repeats" in {d["code"] for d in s["finding_details"]}
+    with translation.override("en"):
+        assert finding_texts(s) == s["findings"]
+    with translation.override("ru"):
+        texts = finding_texts(s)
+    for text in texts:
+        assert re.search("[а-яА-Я]", text), text
+        assert "repeats" not in text, text
