@@ -719,6 +719,9 @@ def evaluate(
         "motion": _band_share("motion", mb[0], mb[1], dofs, fs),
         "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
+    bands["drift"], drift_finding = _unresolved_drift_band(
+        bands["drift"], dofs, fs, loss, interval["slow_share"], dof_closed
+    )
     user_band = None
     if band is not None:
         b1, b2 = _check_band(band, fs, "band")
@@ -750,6 +753,8 @@ def evaluate(
         findings.append(_non_gaussian_finding(odd, dof_gauss, dof_sigma))
     if repeats is not None:
         findings.append(repeats)
+    if drift_finding is not None:
+        findings.append(drift_finding)
     params = {
         "method": sp.method,
         "window": sp.window,
@@ -1118,7 +1123,7 @@ def _widen_band(band, resolution_hz, fs, *, floor):
     return (float(lo), float(hi))
 
 
-def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
+def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0, dof=None):
     """A band's variance from the error's periodogram, with its ν and χ² interval.
 
     ``v = Σ_{f1 ≤ f_j < f2} w_j |E_j|² / (N·L)`` over the zero-padded (length ``L``) FFT of the
@@ -1132,9 +1137,11 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
     The record's centring removes ``Var(ē) = loss·σ²`` from the band holding 0 Hz (the
     drift band; `centring_loss` as σ's interval uses it): its interval is that of
     ``v + loss·V/(1 − loss)`` (``V`` the whole variance), as σ's is divided by ``√(1 − loss)``.
+    `dof`, when given, replaces Bartlett's ν (:func:`_unresolved_drift_band`).
     """
     total, v = _periodogram_band(dofs, fs, f1, f2)
-    dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
+    if dof is None:
+        dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
     s = math.sqrt(max(v, 0.0))
     ci = _sigma_ci(s, dof)
     if centring_loss > 0 and v > 0:
@@ -1150,6 +1157,50 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
         dof=dof,
         ci95=ci,
     )
+
+
+#: ν of the drift band when the record does not resolve the drift: one Fourier cell.
+_UNRESOLVED_DRIFT_DOF = 2.0
+
+
+def _unresolved_drift_band(band, dofs, fs, loss, slow, closed):
+    """The drift band with ν = 2 when the record holds about one cycle of the drift.
+
+    When ``_SLOW_SHARE`` of the error variance or more is at periods longer than half the
+    record, or ν's window does not close (the tests of ``mean_interval_widened``), the drift
+    band's variance sits in the record's first Fourier cell (periods between T/2 and T): one
+    χ²₂ cell, whatever the band-limited correlation function of the centred record says (its
+    ρ̂ runs low at long lags and made ν 8–9 where the band's variance over records varied as
+    ν ≈ 5 does, for a 120 s drift on 5-minute records: 69 % coverage). The band's interval
+    is then the χ²₂ one (its centring factor kept), with the ``drift_band_unresolved``
+    finding. What it cannot hold: a record whose drift stayed nearly constant over it looks
+    like an offset without a drift (the drift went into the mean error) — no record tells
+    the two apart.
+    """
+    if not ((slow >= _SLOW_SHARE or not closed) and band.dof > _UNRESOLVED_DRIFT_DOF):
+        return band, None
+    if not (band.variance > 0 and math.isfinite(band.dof)):
+        return band, None
+    wide = _band_share(
+        band.name, band.f1, band.f2, dofs, fs, centring_loss=loss, dof=_UNRESOLVED_DRIFT_DOF
+    )
+    text = (
+        f"{100.0 * slow:.0f} % of the error variance is at periods longer than half the record: "
+        f"the record holds about one cycle of the drift, so the drift band's 95 % interval "
+        f"counts one Fourier cell (ν = {_UNRESOLVED_DRIFT_DOF:g}; {band.dof:.3g} from its "
+        f"correlation function): {wide.ci95[0]:.3g}–{wide.ci95[1]:.3g}°. A drift that stayed "
+        "nearly constant over the record is in the mean error instead; a longer record "
+        "states the drift better."
+    )
+    return wide, {
+        "code": "drift_band_unresolved",
+        "text": text,
+        "slow_share_pct": 100.0 * slow,
+        "dof_correlation": float(band.dof),
+        "dof_used": _UNRESOLVED_DRIFT_DOF,
+        "ci_lo_deg": float(wide.ci95[0]),
+        "ci_hi_deg": float(wide.ci95[1]),
+    }
 
 
 def _periodogram_band(dofs, fs, f1, f2):

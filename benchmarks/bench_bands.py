@@ -17,7 +17,11 @@ AR(2) peak resolved to < 1e-6 of its area). Printed per case:
    ``∫₀^{f1} G / ∫₀^{fs/2} G`` at the record's edge ``f1`` (targets: a pure 0.125 Hz roll
    error ≤ 5 % drift; a drifting compass within 2 points of the truth).
 2. **Band coverage** (item 8): for every band holding ≥ 5 % of the true variance, the share of
-   records whose ``BandShare.ci95`` holds the true band σ, with its binomial SE (target ≥ 93 %).
+   records whose ``BandShare.ci95`` holds the true band σ, with its binomial SE (target ≥ 93 %);
+   ``unres`` the share of records with ``drift_band_unresolved`` (the drift band counted as
+   one Fourier cell, ν = 2) and ``cover|rest`` the drift band's coverage on the others: for a
+   drift slower than the record those are the records where it stayed nearly constant and
+   went into the mean error, which no record tells from an offset without a drift.
 3. **interval_unreliable** (item 9): on the 15 s- and 120 s-drift cases, the share of records
    flagged among those whose σ interval misses the process σ and among those that cover
    (targets ≥ 80 % and ≤ 10 %).
@@ -151,6 +155,8 @@ def run_case(name, duration_s, method, records, seed):
     drift_read, drift_true = [], []
     cover = {"drift": [0, 0], "motion": [0, 0], "noise": [0, 0]}
     flag = {"miss": [0, 0], "cover": [0, 0]}
+    rest = [0, 0]
+    unresolved = 0
     for _ in range(records):
         if name == "compass":
             x, y = compass_record(n, rng)
@@ -160,11 +166,17 @@ def run_case(name, duration_s, method, records, seed):
             ev = evaluate(x, x + proc.draw(n, rng), FS, method=method)
         drift_read.append(ev.bands["drift"].fraction)
         drift_true.append(truth.band(0.0, ev.bands["drift"].f2) / truth.var)
+        wide = any(d["code"] == "drift_band_unresolved" for d in ev.finding_details)
+        unresolved += wide
         for key, b in ev.bands.items():
             v = truth.band(b.f1, b.f2)
             if v / truth.var >= MIN_SHARE:
-                cover[key][0] += b.ci95[0] <= math.sqrt(v) <= b.ci95[1]
+                hit = b.ci95[0] <= math.sqrt(v) <= b.ci95[1]
+                cover[key][0] += hit
                 cover[key][1] += 1
+                if key == "drift" and not wide:
+                    rest[0] += hit
+                    rest[1] += 1
         lo, hi = ev.sigma_ci95
         fired = any(d["code"] == "interval_unreliable" for d in ev.finding_details)
         k = "cover" if lo <= s_true <= hi else "miss"
@@ -176,6 +188,8 @@ def run_case(name, duration_s, method, records, seed):
         "drift_err_max": float(np.max(np.abs(np.subtract(drift_read, drift_true)))),
         "cover": cover,
         "flag": flag,
+        "unresolved": unresolved / records,
+        "rest": rest,
     }
 
 
@@ -199,7 +213,7 @@ def main(argv=None):
     head = (
         f"{'case':<11} {'T':>6} {'method':<6} {'drift %':>7} {'true %':>6} {'max|Δ|':>6}  "
         f"{'cover drift %':>13} {'cover motion %':>14} {'cover noise %':>13}  "
-        f"{'flag|miss %':>12} {'flag|cover %':>12}"
+        f"{'flag|miss %':>12} {'flag|cover %':>12}  {'unres':>5} {'cover|rest %':>13}"
     )
     print(
         f"{records} records per case, fs = {FS:g} Hz; band coverage scored where the band holds "
@@ -215,10 +229,13 @@ def main(argv=None):
                 r = run_case(name, dur, method, records, args.seed + 100 * i + 10 * j + k)
                 c, fl = r["cover"], r["flag"]
                 flags = (
-                    f"{_p(fl['miss']):>12} {_p(fl['cover']):>12} (misses {fl['miss'][1]})"
+                    f"{_p(fl['miss']):>12} {_p(fl['cover']):>12}"
                     if name in FLAG_CASES
-                    else ""
+                    else f"{'':>12} {'':>12}"
                 )
+                flags += f"  {100 * r['unresolved']:4.0f}% {_p(r['rest']):>13}"
+                if name in FLAG_CASES:
+                    flags += f" (misses {fl['miss'][1]})"
                 print(
                     f"{name:<11} {dur / 60:>4.0f} m {'bt' if method[0] == 'b' else 'welch':<6} "
                     f"{100 * r['drift_read']:>7.1f} {100 * r['drift_true']:>6.1f} "

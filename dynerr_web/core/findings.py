@@ -259,8 +259,25 @@ def _motion_repeats(d: dict) -> str:
     }
 
 
+def _drift_band_unresolved(d: dict) -> str:
+    return _(
+        "%(pct)s of the error variance is at periods longer than half the record: the record "
+        "holds about one cycle of the drift, so the drift band's 95 %% interval counts one "
+        "Fourier cell (ν = %(used)s; %(corr)s from its correlation function): %(lo)s–%(hi)s°. "
+        "A drift that stayed nearly constant over the record is in the mean error instead; a "
+        "longer record states the drift better."
+    ) % {
+        "pct": _p(d.get("slow_share_pct")),
+        "used": _n(d.get("dof_used")),
+        "corr": _n(d.get("dof_correlation")),
+        "lo": _n(d.get("ci_lo_deg")),
+        "hi": _n(d.get("ci_hi_deg")),
+    }
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
     "motion_repeats": _motion_repeats,
+    "drift_band_unresolved": _drift_band_unresolved,
     "mean_interval_widened": _mean_interval_widened,
     "reference_noise_corrected": _reference_noise_corrected,
     "band_split": _band_split,

@@ -184,3 +184,42 @@ def test_a_gaussian_error_on_a_repeating_program_rarely_reads_as_repeating():
         ev = evaluate(theta, theta + 0.1 * rng.standard_normal(3000), FS)
         flagged += any(d["code"] == "motion_repeats" for d in ev.finding_details)
     assert flagged <= 3, flagged
+
+
+# ---------------------------------------------------------------- bands on short records
+
+
+def test_a_drift_the_record_does_not_resolve_gets_a_one_cell_drift_band_interval():
+    # A 120 s AR(1) drift (0.15°) on a roll-like resonance (0.25°), 5-minute records: the
+    # drift band's variance varied over records as ν ≈ 5 does, its ν from the centred
+    # record's correlation said 8–9, and the interval held the process's band σ in 69 %.
+    # Where the record shows the drift unresolved (≥ 5 % of the variance at periods over
+    # T/2) the band now counts one Fourier cell (ν = 2) and says so. Truth: the analytic
+    # density of the two AR processes integrated over the band the record chose.
+    n = 3000
+    a1, a2, se = _resonance(0.1, 0.05, 0.25)
+    phi = math.exp(-1 / (FS * 120.0))
+    sw = 0.15 * math.sqrt(1 - phi**2)
+    grid = np.linspace(0.0, FS / 2, 200_001)
+    z = np.exp(-2j * np.pi * grid / FS)
+    dens = 2 * se**2 / FS / np.abs(1 - a1 * z - a2 * z**2) ** 2
+    dens += 2 * sw**2 / FS / np.abs(1 - phi * z) ** 2
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (dens[1:] + dens[:-1]) * np.diff(grid))))
+    rng = np.random.default_rng(1808)
+    burn = 7000
+    flagged = hits = 0
+    for _ in range(80):
+        x = _motion(n, rng)
+        e = signal.lfilter([1.0], [1.0, -a1, -a2], se * rng.standard_normal(n + burn))[burn:]
+        drift, _ = _ar1(n, rng, 120.0, 0.15)
+        ev = evaluate(x, x + e + drift, FS)
+        codes = {d["code"] for d in ev.finding_details}
+        if "drift_band_unresolved" not in codes:
+            continue
+        b = ev.bands["drift"]
+        assert b.dof == 2.0
+        flagged += 1
+        s_true = math.sqrt(float(np.interp(b.f2, grid, cum)))
+        hits += b.ci95[0] <= s_true <= b.ci95[1]
+    assert flagged >= 40, flagged
+    assert hits / flagged >= 0.93, (hits, flagged)

@@ -127,6 +127,9 @@ def test_sigma_nu_and_band_shares_equal_the_plain_sums(case):
     fc = np.arange(power.size) / L * FS
     for name, band in ev.bands.items():
         sel = np.flatnonzero((fc >= band.f1) & (fc <= band.f2))
+        if name == "drift" and "drift_band_unresolved" in {d["code"] for d in ev.finding_details}:
+            assert band.dof == 2.0  # the record does not resolve the drift: one Fourier cell
+            continue
         rb = _band_acf(power, L, sel[0], sel[-1], N // 2)
         nu_b, _ = _sokal_dof(rb, N)
         # the noise band (up to fs/2: the whole minus the band below, by a chirp z-transform)

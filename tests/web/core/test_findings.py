@@ -109,3 +109,18 @@ def test_motion_repeats_is_worded_in_both_languages():
     for text in texts:
         assert re.search("[а-яА-Я]", text), text
         assert "repeats" not in text, text
+
+
+def test_an_unresolved_drift_band_is_worded_in_both_languages(interval_summaries):
+    found = [
+        s
+        for s in interval_summaries
+        if any(d["code"] == "drift_band_unresolved" for d in s["finding_details"])
+    ]
+    assert found
+    for s in found:
+        with translation.override("en"):
+            assert finding_texts(s) == s["findings"]
+        with translation.override("ru"):
+            texts = finding_texts(s)
+        assert any("ячейку Фурье" in t for t in texts), texts
