@@ -86,7 +86,13 @@ from analysis.estimators import (
     method_name,
 )
 from analysis.findings import _SLOW_SHARE, spectral_findings
-from analysis.nongauss import dof_fourth_moment, non_gaussian
+from analysis.nongauss import (
+    dof_fourth_moment,
+    motion_period,
+    motion_repeats,
+    non_gaussian,
+    nonlinear_part,
+)
 from analysis.response import FrequencyResponse
 
 __all__ = [
@@ -240,7 +246,11 @@ class Evaluation:
         ``"correlation"``; ``"correlation-unclosed"`` when the error stays correlated over
         half the record (the ``interval_unreliable`` finding); ``"+time-domain"`` appended
         when Welch's σ and the time-domain σ differ by more than 2 % and the interval spans
-        the time-domain σ's interval too.
+        the time-domain σ's interval too; ``"+fourth-moment"`` when ν comes from the squared
+        error's autocovariance (a non-Gaussian error, or one with lighter tails than a
+        Gaussian's, as a quantised one); ``"+motion-repeats"`` when the reference repeats
+        within the record and ν counts the squared error's correlation at the repeat lags
+        (the ``motion_repeats`` finding when it stands out).
     method, window : str
         ``"blackman-tukey"`` with lag window ``"parzen"`` / ``"tukey-hanning"`` / ``"bartlett"``,
         or ``"welch"`` with segment window ``"hann"``.
@@ -676,6 +686,12 @@ def evaluate(
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
     odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
     dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
+    dof_repeats, repeats = _motion_repeats(
+        xc, ec, fs, weights, dof_sigma, dof_closed, dof_method.endswith("+fourth-moment"), odd
+    )
+    if dof_repeats is not None:
+        dof_sigma = dof_repeats
+        dof_method += "+motion-repeats"
     ci = _sigma_ci(sigma, dof_sigma)
     loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
     if loss > 0:
@@ -707,6 +723,9 @@ def evaluate(
         "motion": _band_share("motion", mb[0], mb[1], dofs, fs),
         "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
+    bands["drift"], drift_finding = _unresolved_drift_band(
+        bands["drift"], dofs, fs, loss, interval["slow_share"], dof_closed
+    )
     user_band = None
     if user is not None:
         user_band = _band_share("band", user[0], user[1], dofs, fs)
@@ -735,6 +754,10 @@ def evaluate(
     ]
     if odd is not None:
         findings.append(_non_gaussian_finding(odd, dof_gauss, dof_sigma))
+    if repeats is not None:
+        findings.append(repeats)
+    if drift_finding is not None:
+        findings.append(drift_finding)
     params = {
         "method": sp.method,
         "window": sp.window,
@@ -889,8 +912,10 @@ def _motion_band(sp, fs: float, motion_band, xc):
     return mb, mb_source, mb_given
 
 
-#: The mean's long-run variance is summed to this many times the window of ν (Parzen).
+#: The mean's long-run variance is summed to this many times the window of ν (Parzen), or
+#: to the first lag past ``_MEAN_TAU_C`` times the error's integrated correlation time τ₁.
 _MEAN_WINDOW = 2
+_MEAN_TAU_C = 40.0
 #: A drift the record does not resolve: the mean's standard uncertainty is multiplied by this.
 _MEAN_WIDEN = 2.0
 
@@ -900,12 +925,18 @@ def _mean_interval(e_mean, dofs, dof_lag, closed):
 
     ``u_μ² = Var(ē)`` from the error's long-run variance (its spectral density at 0 Hz),
     ``R̂_ε`` summed with a Parzen window to ``_MEAN_WINDOW`` times the automatic window of ν
-    (:meth:`_DofEngine.mean_variance`); the interval is ``ē ± t_{0.975,ν_μ}·u_μ``. When more
+    or, when longer, to Sokal's window on the mean's own correlation time ``τ₁ = Σρ``
+    (``m ≥ _MEAN_TAU_C·τ₁``, :meth:`_DofEngine.mean_window`; ν's window follows ``Σρ²`` and
+    closes before a drift of a modest share has decayed: the Parzen window's bias at 0 Hz
+    then left a 15 s drift's 95 % interval covering 93 % at 15 min), with
+    ``ν_μ = N/(0.539·m)`` (:meth:`_DofEngine.mean_variance`); the interval is
+    ``ē ± t_{0.975,ν_μ}·u_μ``. When more
     than ``_SLOW_SHARE`` of the variance is at periods longer than half the record, or ν's
     window does not close, the record cannot resolve the drift that moves its mean: ``u_μ``
     is widened by ``_MEAN_WIDEN`` and the ``mean_interval_widened`` finding says so.
     """
-    var, nu = dofs.mean_variance(_MEAN_WINDOW * max(dof_lag, 1))
+    m = max(_MEAN_WINDOW * max(dof_lag, 1), dofs.mean_window(_MEAN_TAU_C))
+    var, nu = dofs.mean_variance(m)
     if not (var > 0 and math.isfinite(var)):  # a constant error: no interval to state
         return {"mean_u": math.nan, "mean_dof": math.nan, "mean_ci95": (math.nan, math.nan)}, ()
     u = math.sqrt(var)
@@ -1107,7 +1138,7 @@ def _widen_band(band, resolution_hz, fs, *, floor):
     return (float(lo), float(hi))
 
 
-def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
+def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0, dof=None):
     """A band's variance from the error's periodogram, with its ν and χ² interval.
 
     ``v = Σ_{f1 ≤ f_j < f2} w_j |E_j|² / (N·L)`` over the zero-padded (length ``L``) FFT of the
@@ -1121,9 +1152,11 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
     The record's centring removes ``Var(ē) = loss·σ²`` from the band holding 0 Hz (the
     drift band; `centring_loss` as σ's interval uses it): its interval is that of
     ``v + loss·V/(1 − loss)`` (``V`` the whole variance), as σ's is divided by ``√(1 − loss)``.
+    `dof`, when given, replaces Bartlett's ν (:func:`_unresolved_drift_band`).
     """
     total, v = _periodogram_band(dofs, fs, f1, f2)
-    dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
+    if dof is None:
+        dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
     s = math.sqrt(max(v, 0.0))
     ci = _sigma_ci(s, dof)
     if centring_loss > 0 and v > 0:
@@ -1139,6 +1172,50 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0):
         dof=dof,
         ci95=ci,
     )
+
+
+#: ν of the drift band when the record does not resolve the drift: one Fourier cell.
+_UNRESOLVED_DRIFT_DOF = 2.0
+
+
+def _unresolved_drift_band(band, dofs, fs, loss, slow, closed):
+    """The drift band with ν = 2 when the record holds about one cycle of the drift.
+
+    When ``_SLOW_SHARE`` of the error variance or more is at periods longer than half the
+    record, or ν's window does not close (the tests of ``mean_interval_widened``), the drift
+    band's variance sits in the record's first Fourier cell (periods between T/2 and T): one
+    χ²₂ cell, whatever the band-limited correlation function of the centred record says (its
+    ρ̂ runs low at long lags and made ν 8–9 where the band's variance over records varied as
+    ν ≈ 5 does, for a 120 s drift on 5-minute records: 69 % coverage). The band's interval
+    is then the χ²₂ one (its centring factor kept), with the ``drift_band_unresolved``
+    finding. What it cannot hold: a record whose drift stayed nearly constant over it looks
+    like an offset without a drift (the drift went into the mean error) — no record tells
+    the two apart.
+    """
+    if not ((slow >= _SLOW_SHARE or not closed) and band.dof > _UNRESOLVED_DRIFT_DOF):
+        return band, None
+    if not (band.variance > 0 and math.isfinite(band.dof)):
+        return band, None
+    wide = _band_share(
+        band.name, band.f1, band.f2, dofs, fs, centring_loss=loss, dof=_UNRESOLVED_DRIFT_DOF
+    )
+    text = (
+        f"{100.0 * slow:.0f} % of the error variance is at periods longer than half the record: "
+        f"the record holds about one cycle of the drift, so the drift band's 95 % interval "
+        f"counts one Fourier cell (ν = {_UNRESOLVED_DRIFT_DOF:g}; {band.dof:.3g} from its "
+        f"correlation function): {wide.ci95[0]:.3g}–{wide.ci95[1]:.3g}°. A drift that stayed "
+        "nearly constant over the record is in the mean error instead; a longer record "
+        "states the drift better."
+    )
+    return wide, {
+        "code": "drift_band_unresolved",
+        "text": text,
+        "slow_share_pct": 100.0 * slow,
+        "dof_correlation": float(band.dof),
+        "dof_used": _UNRESOLVED_DRIFT_DOF,
+        "ci_lo_deg": float(wide.ci95[0]),
+        "ci_hi_deg": float(wide.ci95[1]),
+    }
 
 
 def _periodogram_band(dofs, fs, f1, f2):
@@ -1170,15 +1247,104 @@ def _periodogram_band(dofs, fs, f1, f2):
 
 def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[float, str]:
     """ν and its method's name: Bartlett's for a Gaussian error; for an error shown not to be
-    Gaussian (`odd`), ``min(ν_Bartlett, ν_4)`` (:func:`analysis.nongauss.dof_fourth_moment`)."""
+    Gaussian (`odd`), ``min(ν_Bartlett, ν_4)`` (:func:`analysis.nongauss.dof_fourth_moment`);
+    for an error with lighter tails than a Gaussian's (:func:`_light_tails`), ``ν_4``."""
     dof_method = "correlation" if closed else "correlation-unclosed"
     if odd is None:
+        if closed and _light_tails(ec, dof_sigma):
+            # lighter tails than a Gaussian's (a quantised or sine-like error): Bartlett's ν
+            # is conservative (a device rounded to its resolution: 98–99 % intervals)
+            a0, wacf = dofs.weights["estimator"]
+            dof_4 = dof_fourth_moment(ec, wacf, a0)
+            if math.isfinite(dof_4) and dof_4 > 0:
+                return dof_4, dof_method + "+fourth-moment"
         return dof_sigma, dof_method
     a0, wacf = dofs.weights["estimator"]
     dof_4 = dof_fourth_moment(ec, wacf.full(), a0)
     if math.isfinite(dof_4) and dof_4 < dof_sigma:
         return dof_4, dof_method + "+fourth-moment"
     return dof_sigma, dof_method
+
+
+def _motion_repeats(
+    xc, ec, fs: float, weights, dof: float, closed: bool, light: bool, odd
+) -> tuple[float | None, dict | None]:
+    """The ν that counts the motion's repeats (None: ν stays) and the ``motion_repeats``
+    finding (None when the repeats do not stand out).
+
+    When the reference repeats within the record (:func:`analysis.nongauss.motion_period`)
+    an error that follows the motion nonlinearly repeats with it, and ``Var(σ̂²)`` gains
+    the squared error's autocovariance at the repeat lags
+    (:func:`analysis.nongauss.motion_repeats`, on the error less its linear fit on the
+    motion, :func:`analysis.nongauss.nonlinear_part`): ``ν = 2R̂(0)²/(V₄ + V_rep)`` with
+    ``V₄`` the fourth-moment sum over the lags around 0 (the error that repeats is not
+    Gaussian) and ``V_rep`` one standard error over its estimate, never above ν as it was.
+    Looked for only when the error is not Gaussian (`light`: lighter tails, as a quantised
+    error's; or `odd`) — an error that follows the
+    motion through a nonlinearity is not, a Gaussian one costs nothing — and ν's window
+    closed (else it spans half the record already). Taken with the finding when ``V_rep``
+    stands out of the noise (3 standard errors), without it for light tails (a short record
+    may not resolve a quantised error's repeats from the noise).
+    """
+    if not closed or not (light or odd is not None):
+        return None, None
+    period = motion_period(xc)
+    if period is None:
+        return None, None
+    n = ec.size
+    r0 = float(np.dot(ec, ec)) / n
+    rep = motion_repeats(nonlinear_part(ec, xc), period, weights)
+    if rep is None or not r0 > 0 or not (rep.significant or light):
+        return None, None
+    # the repeat sum is one record's estimate: one standard error over it, so that the
+    # noise of the estimate does not narrow the interval where the repeats are weak
+    total = rep.central + max(rep.variance, 0.0) + rep.null_se
+    if not rep.central > 0:
+        return None, None
+    dof_used = min(2.0 * r0 * r0 / total, dof)
+    if not rep.significant:
+        return dof_used, None
+    share = max(1.0 - dof_used / dof, 0.0)
+    return dof_used, {
+        "code": "motion_repeats",
+        "text": (
+            f"The reference repeats every {period / fs:.4g} s ({rep.repeats:.3g} times in the "
+            f"record): an error that follows the motion (the device's quantisation, a "
+            f"nonlinearity) repeats with it, so the record holds fewer independent states of "
+            f"it than samples. The interval of σ takes ν = {dof_used:.4g} from the squared "
+            f"error's correlation at the repeat lags ({dof:.4g} without them; "
+            f"{100.0 * share:.0f} % of the variance of σ̂² is there). A program as long as "
+            "the record avoids it."
+        ),
+        "period_samples": int(period),
+        "period_s": float(period / fs),
+        "repeats": float(rep.repeats),
+        "dof_before": float(dof),
+        "dof_used": float(dof_used),
+        "repeat_share_pct": 100.0 * share,
+    }
+
+
+#: An excess kurtosis this many Gaussian standard errors below 0 takes ν from the fourth moment.
+_LIGHT_TAILS_SE = 3.0
+
+
+def _light_tails(ec, dof: float) -> bool:
+    """Whether the error's excess kurtosis is ``_LIGHT_TAILS_SE`` standard errors below 0.
+
+    ``m₄/m₂² − 3`` against ``√(24/ν)``, its standard error for a Gaussian error of Bartlett's
+    ν; a uniform (quantisation) error has −1.2, a sine −1.5. Bartlett's formula then
+    overstates ``Var(σ̂²)`` (``C₂(0) = 2R(0)²·(1 + κ/2)``) and ν from the squared error's own
+    autocovariance (:func:`analysis.nongauss.dof_fourth_moment`) replaces it.
+    """
+    if not (dof > 0 and math.isfinite(dof)):
+        return False
+    e2 = np.square(ec)
+    m2 = float(np.mean(e2))
+    if not m2 > 0:
+        return False
+    kurt = float(np.dot(e2, e2)) / e2.size / (m2 * m2) - 3.0
+    return kurt < -_LIGHT_TAILS_SE * math.sqrt(24.0 / dof)
 
 
 def _non_gaussian_finding(odd, dof_gauss: float, dof_used: float) -> dict:

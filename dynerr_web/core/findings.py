@@ -242,7 +242,42 @@ def _reference_noise_corrected(d: dict) -> str:
     ) % {"s": _n(d.get("ref_noise_deg")), "sc": _n(d.get("sigma_corrected_deg"), 4)}
 
 
+def _motion_repeats(d: dict) -> str:
+    return _(
+        "The reference repeats every %(p)s s (%(k)s times in the record): an error that follows "
+        "the motion (the device's quantisation, a nonlinearity) repeats with it, so the record "
+        "holds fewer independent states of it than samples. The interval of σ takes "
+        "ν = %(used)s from the squared error's correlation at the repeat lags (%(before)s "
+        "without them; %(pct)s of the variance of σ̂² is there). A program as long as the "
+        "record avoids it."
+    ) % {
+        "p": _n(d.get("period_s"), 4),
+        "k": _n(d.get("repeats")),
+        "used": _n(d.get("dof_used"), 4),
+        "before": _n(d.get("dof_before"), 4),
+        "pct": _p(d.get("repeat_share_pct")),
+    }
+
+
+def _drift_band_unresolved(d: dict) -> str:
+    return _(
+        "%(pct)s of the error variance is at periods longer than half the record: the record "
+        "holds about one cycle of the drift, so the drift band's 95 %% interval counts one "
+        "Fourier cell (ν = %(used)s; %(corr)s from its correlation function): %(lo)s–%(hi)s°. "
+        "A drift that stayed nearly constant over the record is in the mean error instead; a "
+        "longer record states the drift better."
+    ) % {
+        "pct": _p(d.get("slow_share_pct")),
+        "used": _n(d.get("dof_used")),
+        "corr": _n(d.get("dof_correlation")),
+        "lo": _n(d.get("ci_lo_deg")),
+        "hi": _n(d.get("ci_hi_deg")),
+    }
+
+
 _WORDING: dict[str, Callable[[dict], str]] = {
+    "motion_repeats": _motion_repeats,
+    "drift_band_unresolved": _drift_band_unresolved,
     "mean_interval_widened": _mean_interval_widened,
     "reference_noise_corrected": _reference_noise_corrected,
     "band_split": _band_split,
