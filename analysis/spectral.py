@@ -1255,7 +1255,7 @@ def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[f
             # lighter tails than a Gaussian's (a quantised or sine-like error): Bartlett's ν
             # is conservative (a device rounded to its resolution: 98–99 % intervals)
             a0, wacf = dofs.weights["estimator"]
-            dof_4 = dof_fourth_moment(ec, wacf, a0)
+            dof_4 = dof_fourth_moment(ec, wacf.full(), a0)
             if math.isfinite(dof_4) and dof_4 > 0:
                 return dof_4, dof_method + "+fourth-moment"
         return dof_sigma, dof_method
