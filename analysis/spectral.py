@@ -626,7 +626,8 @@ def evaluate(
     The CI of σ is ``[σ·√(ν/χ²_{0.975,ν}), σ·√(ν/χ²_{0.025,ν})]`` with ν from the error's
     own correlation function (Bartlett's formula for the variance of a sample variance,
     ``ν = R(0)²/Σ_k A(k)·R(k)²``, ``A`` the autocorrelation of the weights the estimator puts
-    on ``ε_t²``; [5]), summed to Sokal's automatic window ([6]). It does not use the smoothed
+    on ``ε_t²``; [5]), summed to Sokal's automatic window ([6]) closed on the correlated
+    part's τ (a white component does not end it early). It does not use the smoothed
     PSD: ``2·T·B_s`` with ``B_s = (∫G)²/∫G²`` ([4]) from a lag-windowed ``G`` counts a resonance
     as wide as the window and overstates ν (57 for records that behave like 20). Each band's
     ν is the same formula on the band-limited error. Over ≥ 400 Gaussian records of known
@@ -720,7 +721,7 @@ def evaluate(
         "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
     bands["drift"], drift_finding = _unresolved_drift_band(
-        bands["drift"], dofs, fs, loss, interval["slow_share"], dof_closed
+        bands["drift"], dofs, fs, loss, interval["slow_share"]
     )
     user_band = None
     if band is not None:
@@ -1161,41 +1162,50 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0, dof=None):
 
 #: ν of the drift band when the record does not resolve the drift: one Fourier cell.
 _UNRESOLVED_DRIFT_DOF = 2.0
+#: ... when this share of the drift band's variance is at periods longer than half the record.
+_UNRESOLVED_DRIFT_SHARE = 0.3
 
 
-def _unresolved_drift_band(band, dofs, fs, loss, slow, closed):
+def _unresolved_drift_band(band, dofs, fs, loss, slow):
     """The drift band with ν = 2 when the record holds about one cycle of the drift.
 
     When ``_SLOW_SHARE`` of the error variance or more is at periods longer than half the
-    record, or ν's window does not close (the tests of ``mean_interval_widened``), the drift
-    band's variance sits in the record's first Fourier cell (periods between T/2 and T): one
-    χ²₂ cell, whatever the band-limited correlation function of the centred record says (its
-    ρ̂ runs low at long lags and made ν 8–9 where the band's variance over records varied as
-    ν ≈ 5 does, for a 120 s drift on 5-minute records: 69 % coverage). The band's interval
-    is then the χ²₂ one (its centring factor kept), with the ``drift_band_unresolved``
-    finding. What it cannot hold: a record whose drift stayed nearly constant over it looks
-    like an offset without a drift (the drift went into the mean error) — no record tells
-    the two apart.
+    record (`slow`, the test of ``mean_interval_widened``) and that is at least
+    ``_UNRESOLVED_DRIFT_SHARE`` of the drift band's variance, the band sits mostly in the
+    record's first Fourier cell (periods between T/2 and T): one χ²₂ cell, whatever the
+    band-limited correlation function of the centred record says (its ρ̂ runs low at long
+    lags and made ν 8–9 where the band's variance over records varied as ν ≈ 5 does, for a
+    120 s drift on 5-minute records: 69 % coverage). The band's interval is then the χ²₂
+    one (its centring factor kept), with the ``drift_band_unresolved`` finding. A drift the
+    record resolves (a compass's 20 s drift on 5 minutes) keeps its ν. What it cannot hold:
+    a record whose drift stayed nearly constant over it looks like an offset without a drift
+    (the drift went into the mean error) — no record tells the two apart.
     """
-    if not ((slow >= _SLOW_SHARE or not closed) and band.dof > _UNRESOLVED_DRIFT_DOF):
+    if not (band.variance > 0 and math.isfinite(band.dof) and band.fraction > 0):
         return band, None
-    if not (band.variance > 0 and math.isfinite(band.dof)):
+    in_band = slow / band.fraction
+    if not (
+        slow >= _SLOW_SHARE
+        and in_band >= _UNRESOLVED_DRIFT_SHARE
+        and band.dof > _UNRESOLVED_DRIFT_DOF
+    ):
         return band, None
     wide = _band_share(
         band.name, band.f1, band.f2, dofs, fs, centring_loss=loss, dof=_UNRESOLVED_DRIFT_DOF
     )
     text = (
-        f"{100.0 * slow:.0f} % of the error variance is at periods longer than half the record: "
-        f"the record holds about one cycle of the drift, so the drift band's 95 % interval "
-        f"counts one Fourier cell (ν = {_UNRESOLVED_DRIFT_DOF:g}; {band.dof:.3g} from its "
-        f"correlation function): {wide.ci95[0]:.3g}–{wide.ci95[1]:.3g}°. A drift that stayed "
-        "nearly constant over the record is in the mean error instead; a longer record "
-        "states the drift better."
+        f"{100.0 * slow:.0f} % of the error variance ({100.0 * min(in_band, 1.0):.0f} % of the "
+        f"drift band's) is at periods longer than half the record: the record holds about one "
+        f"cycle of the drift, so the drift band's 95 % interval counts one Fourier cell "
+        f"(ν = {_UNRESOLVED_DRIFT_DOF:g}; {band.dof:.3g} from its correlation function): "
+        f"{wide.ci95[0]:.3g}–{wide.ci95[1]:.3g}°. A drift that stayed nearly constant over the "
+        "record is in the mean error instead; a longer record states the drift better."
     )
     return wide, {
         "code": "drift_band_unresolved",
         "text": text,
         "slow_share_pct": 100.0 * slow,
+        "band_slow_pct": 100.0 * min(in_band, 1.0),
         "dof_correlation": float(band.dof),
         "dof_used": _UNRESOLVED_DRIFT_DOF,
         "ci_lo_deg": float(wide.ci95[0]),

@@ -261,13 +261,14 @@ def _motion_repeats(d: dict) -> str:
 
 def _drift_band_unresolved(d: dict) -> str:
     return _(
-        "%(pct)s of the error variance is at periods longer than half the record: the record "
-        "holds about one cycle of the drift, so the drift band's 95 %% interval counts one "
-        "Fourier cell (ν = %(used)s; %(corr)s from its correlation function): %(lo)s–%(hi)s°. "
-        "A drift that stayed nearly constant over the record is in the mean error instead; a "
-        "longer record states the drift better."
+        "%(pct)s of the error variance (%(band)s of the drift band's) is at periods longer "
+        "than half the record: the record holds about one cycle of the drift, so the drift "
+        "band's 95 %% interval counts one Fourier cell (ν = %(used)s; %(corr)s from its "
+        "correlation function): %(lo)s–%(hi)s°. A drift that stayed nearly constant over the "
+        "record is in the mean error instead; a longer record states the drift better."
     ) % {
         "pct": _p(d.get("slow_share_pct")),
+        "band": _p(d.get("band_slow_pct")),
         "used": _n(d.get("dof_used")),
         "corr": _n(d.get("dof_correlation")),
         "lo": _n(d.get("ci_lo_deg")),
