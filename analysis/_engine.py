@@ -285,8 +285,9 @@ def _welch_spectra(xc, yc, fs, win, noverlap, nfft):
     return f, G_xx * k, G_yy * k, G_xy * k
 
 
-def _prepare(x, y, fs, *, heading, detrend):
-    """Validate, wrap (headings), centre and detrend; return x_c, y_c, mean error, notes."""
+def _prepare(x, y, fs, *, heading, detrend, error=False):
+    """Validate, wrap (headings), centre and detrend; return x_c, y_c, mean error, notes
+    (and, with `error`, ``ε_c = y_c − x_c`` in the buffer the mean error was taken from)."""
     if not (isinstance(fs, int | float | np.floating | np.integer) and math.isfinite(fs)):
         raise AnalysisError(f"fs must be a finite number of hertz, got {fs!r}")
     if fs <= 0:
@@ -327,7 +328,8 @@ def _prepare(x, y, fs, *, heading, detrend):
             "heading: error wrapped into (−180°, 180°]; R_x, R_y, R_xy, R_yx computed on the "
             "unwrapped reference x_u and the device on the same turn, y_u = x_u + wrap(y − x)"
         )
-    e_mean = float(np.mean(y - x))
+    d = y - x
+    e_mean = float(np.mean(d))
     if detrend in (None, "constant"):
         xc = x - (x.mean() if heading else sums[0] / n)
         yc = y - (y.mean() if heading else sums[1] / n)
@@ -339,6 +341,8 @@ def _prepare(x, y, fs, *, heading, detrend):
         notes.append("a least-squares line was removed from x and y (and so from the error)")
     else:
         raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
+    if error:
+        return xc, yc, e_mean, notes, np.subtract(yc, xc, out=d)
     return xc, yc, e_mean, notes
 
 

@@ -90,7 +90,7 @@ class NonGaussian:
         return d
 
 
-def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
+def non_gaussian(ec, yc, fs: float, *, dof: float, squares=None) -> NonGaussian | None:
     """Whether the error is shown to be non-Gaussian, and how.
 
     Parameters
@@ -104,6 +104,9 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
     dof : float
         Bartlett's ν of the variance: the standard error of the kurtosis of a Gaussian error
         is about :math:`\\sqrt{24/\\nu}` (24/N for a white one).
+    squares : ndarray, optional
+        ``ε²`` when the caller has it already (not computed again), deg²; then also the
+        working space of ``|ε − median|`` (overwritten).
 
     Returns
     -------
@@ -117,18 +120,20 @@ def non_gaussian(ec, yc, fs: float, *, dof: float) -> NonGaussian | None:
     n = e.size
     if n < 16:
         return None
-    # Each pass over the record once, no temporary beyond |ε − median| (this runs on every
-    # evaluation; the spikes and the clipped samples are few, so they are found by index).
-    e2 = e * e
+    # Each pass over the record once, no temporary beyond ε² and |ε − median| (one buffer
+    # when the caller gives ε²; this runs on every evaluation; the spikes and the clipped
+    # samples are few, so they are found by index).
+    e2 = e * e if squares is None else np.asarray(squares, dtype=float)
     m2 = float(np.sum(e2)) / n
     if not m2 > 0:
         return None
     # einsum rather than BLAS's dot, whose thread pool spins some 30 ms of CPU after it
     kurt = float(np.einsum("i,i->", e2, e2) / n / (m2 * m2) - 3.0)
+    work = None if squares is None else e2
     del e2
     se = math.sqrt(24.0 / dof) if dof > 0 and math.isfinite(dof) else math.inf
     med = _median(e)
-    d = e - med
+    d = np.subtract(e, med, out=work)
     np.abs(d, out=d)
     mad = 1.4826 * _median(d)
     scale = mad if mad > 0 else math.sqrt(m2)

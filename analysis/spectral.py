@@ -647,10 +647,9 @@ def evaluate(
     0.1
     """
     method = method_name(method)
-    xc, yc, e_mean, notes = _prepare(x, y, fs, heading=heading, detrend=detrend)
+    xc, yc, e_mean, notes, ec = _prepare(x, y, fs, heading=heading, detrend=detrend, error=True)
     n = xc.size
     fs = float(fs)
-    ec = yc - xc
     sp = _spectra(
         xc,
         yc,
@@ -664,7 +663,11 @@ def evaluate(
         ec=ec,
     )
     duration = n / fs
-    sigma_time = float(np.std(ec))
+    # np.std(ec) from Σε² and Σε (the record is centred: Σε is rounding), with ε² kept for
+    # the non-Gaussian check: no working array of its own
+    e2 = ec * ec
+    e_sum = float(np.sum(ec)) / n
+    sigma_time = math.sqrt(max(float(np.sum(e2)) / n - e_sum * e_sum, 0.0))
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
     sigma = math.sqrt(max(variance, 0.0))
@@ -674,7 +677,8 @@ def evaluate(
     user = None if band is None else _check_band(band, fs, "band")
     dofs.plan_bands(fs, (*mb, *(user or ())))
     dof_gauss, dof_lag, dof_closed = dofs.dof(fs)
-    odd = non_gaussian(ec, yc, fs, dof=dof_gauss)
+    odd = non_gaussian(ec, yc, fs, dof=dof_gauss, squares=e2)
+    del e2
     dof_sigma, dof_method = _fourth_moment_dof(ec, dofs, dof_gauss, dof_closed, odd)
     ci = _sigma_ci(sigma, dof_sigma)
     loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
