@@ -641,15 +641,13 @@ def _power(F, *, out):
     """``|F|²`` written into the complex array `out` (which may be F itself), imaginary part
     0: the spectrum ``irfft`` takes as it is. A real power spectrum would be cast to a new
     complex array inside ``irfft`` (a pass and an allocation of the record's size);
-    ``Re² + Im²`` in that order, the values a real ``square + square`` gives."""
-    re, im = out.real, out.imag
-    np.square(F.real, out=re)
-    if out is F:
-        np.square(im, out=im)
-        re += im
-    else:
-        re += np.square(F.imag)
-    im[...] = 0.0
+    ``Re² + Im²`` in that order, the values a real ``square + square`` gives, squared on the
+    contiguous (re, im) pairs.
+    """
+    pairs = out.view(float).reshape(-1, 2)
+    np.square(F.view(float).reshape(-1, 2), out=pairs)
+    pairs[:, 0] += pairs[:, 1]
+    pairs[:, 1] = 0.0
     return out
 
 
