@@ -198,3 +198,33 @@ def test_a_low_band_on_an_odd_small_grid_takes_its_exact_cosine_sums():
     power = np.abs(np.fft.fft(ec, L)[: L // 2 + 1]) ** 2  # a complex FFT, not the rfft path
     rb = _band_acf(power, L, 0, 225, n // 2)
     assert _rel(nu, _sokal_dof(rb, n)[0]) < REL
+
+
+def test_the_blocked_loops_give_the_plain_sums(monkeypatch):
+    # the polyphase low bins and Welch's segments are summed a block at a time; with blocks
+    # of one row / one segment they must still be numpy's rfft of the whole grid and
+    # scipy's welch/csd
+    from analysis import _engine
+    from analysis._engine import _divisor_at_least
+
+    monkeypatch.setattr(_engine, "_BLOCK_BYTES", 4096)
+    rng = np.random.default_rng(5)
+    n = 200_003
+    ec = np.cumsum(rng.standard_normal(n))
+    ec -= ec.mean()
+    L, k = _dof_nfft(n), 700
+    rows = L // _divisor_at_least(L, max(2 * k + 2, 32768))
+    assert rows >= 3 and n % rows  # several rows, each a block, and a part-filled last column
+    ref = np.abs(np.fft.rfft(ec, L)[:k]) ** 2
+    assert np.max(np.abs(_low_bins(ec, L, k) - ref)) < REL * ref.max()
+
+    x, y = _records()["closed"]
+    ev = evaluate(x, y, FS, method="welch", nperseg=256)
+    kw = {"fs": FS, "nperseg": 256, "nfft": next_fast_len(256)}
+    xc, yc = x - x.mean(), y - y.mean()
+    _, gxx = scipy.signal.welch(xc, **kw)
+    _, gxy = scipy.signal.csd(xc, yc, **kw)
+    for g in (gxx, gxy):
+        g[[0, -1] if kw["nfft"] % 2 == 0 else [0]] *= 2.0
+    for ours, g in ((ev.response.G_xx, gxx), (ev.response.G_xy, gxy)):
+        assert np.max(np.abs(ours - g)) < REL * np.max(np.abs(g))
