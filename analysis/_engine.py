@@ -804,13 +804,14 @@ class _DofEngine:
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
         r, step = self._acf(fs, f1, f2)
         if isinstance(r, (_UpperBand, _LowBand, _Whole)):
+            # prefixes that double: each extends the lags already summed (_LagSums)
             k = 4096
             while True:
                 k = min(k, self.m_max)
                 out = self._dof(r.prefix(k), 1.0, weights, complete=k >= self.m_max)
                 if out is not None:
                     return out
-                k *= 4
+                k *= 2
         return self._dof(r, step, weights, complete=True)
 
     def _dof(self, r, step, weights, *, complete):
@@ -956,11 +957,13 @@ class _UpperBand:
             p[:j1] = 0.0
             self.full = np.fft.irfft(p, eng.nfft)[: eng.m_max + 1]
 
+        self.low = _LagSums(self.a, eng.nfft)
+
     def prefix(self, k):
         """``r_hi`` at lags 0…k."""
         if self.full is not None:
             return self.full[: k + 1]
-        return self.eng.err.r(k) - _cos_sums(self.a, self.eng.nfft, k)
+        return self.eng.err.r(k) - self.low.prefix(k)
 
 
 class _LowBand:
@@ -973,9 +976,26 @@ class _LowBand:
         a[0] *= 0.5
         a[:j1] = 0.0
         self.a = a / eng.nfft
+        self.low = _LagSums(self.a, eng.nfft)
 
     def prefix(self, k):
-        return _cos_sums(self.a, self.eng.nfft, k)
+        return self.low.prefix(k)
+
+
+class _LagSums:
+    """:func:`_cos_sums` of `a` at lags 0…k, the lags summed before kept: a longer prefix
+    sums only the lags it adds."""
+
+    def __init__(self, a, L: int):
+        self.a = a
+        self.L = L
+        self.y = np.empty(0)
+
+    def prefix(self, k):
+        have = self.y.size
+        if k + 1 > have:
+            self.y = np.concatenate((self.y, _cos_sums(self.a, self.L, k, start=have)))
+        return self.y[: k + 1]
 
 
 class _Whole:
@@ -988,25 +1008,26 @@ class _Whole:
         return self.err.r(k)
 
 
-def _cos_sums(a, L: int, k: int) -> np.ndarray:
-    """``y_l = Σ_{j=0}^{T} a_j cos(2πjl/L)`` for l = 0…k, by Bluestein's chirp z-transform.
+def _cos_sums(a, L: int, k: int, *, start: int = 0) -> np.ndarray:
+    """``y_l = Σ_{j=0}^{T} a_j cos(2πjl/L)`` for l = start…k, by Bluestein's chirp z-transform.
 
     ``jl = (j² + l² − (l − j)²)/2`` turns the sum into a convolution of ``a_j e^{iπj²/L}`` with
-    the chirp ``e^{−iπm²/L}`` (three FFTs of ``≥ 2T + k + 1`` points); the phases are reduced
-    modulo 2L in integers first, so they keep their digits for any L. Rabiner, Schafer &
-    Rader, IEEE Trans. Audio Electroacoust. 17 (1969) 86–92.
+    the chirp ``e^{−iπm²/L}``, m = l − j (three FFTs of ``≥ 2T + k − start + 1`` points); the
+    phases are reduced modulo 2L in integers first, so they keep their digits for any L.
+    Rabiner, Schafer & Rader, IEEE Trans. Audio Electroacoust. 17 (1969) 86–92.
     """
     t = a.size - 1
-    nf = next_fast_len(2 * t + k + 1)
+    count = k - start + 1
+    nf = next_fast_len(2 * t + count)
     two_l = 2 * L
     j = np.arange(t + 1, dtype=np.int64)
     u = np.zeros(nf, dtype=complex)
     u[: t + 1] = a * np.exp(1j * np.pi * ((j * j) % two_l) / L)
-    mm = np.arange(-t, k + 1, dtype=np.int64)
+    mm = np.arange(start - t, k + 1, dtype=np.int64)
     v = np.zeros(nf, dtype=complex)
-    v[: t + k + 1] = np.exp(-1j * np.pi * ((mm * mm) % two_l) / L)
-    y = np.fft.ifft(np.fft.fft(u) * np.fft.fft(v))[t : t + k + 1]
-    lag = np.arange(k + 1, dtype=np.int64)
+    v[: t + count] = np.exp(-1j * np.pi * ((mm * mm) % two_l) / L)
+    y = np.fft.ifft(np.fft.fft(u) * np.fft.fft(v))[t : t + count]
+    lag = np.arange(start, k + 1, dtype=np.int64)
     y *= np.exp(1j * np.pi * ((lag * lag) % two_l) / L)
     return y.real
 

@@ -228,3 +228,20 @@ def test_the_blocked_loops_give_the_plain_sums(monkeypatch):
         g[[0, -1] if kw["nfft"] % 2 == 0 else [0]] *= 2.0
     for ours, g in ((ev.response.G_xx, gxx), (ev.response.G_xy, gxy)):
         assert np.max(np.abs(ours - g)) < REL * np.max(np.abs(g))
+
+
+def test_the_chirp_z_cosine_sums_from_any_first_lag_are_the_plain_sums():
+    # truth: Σ_j a_j cos(2πjl/L) written out; a noise band's window that does not close in
+    # the first lags is extended from the lag it reached (_LagSums), not summed again
+    from analysis._engine import _cos_sums, _LagSums
+
+    rng = np.random.default_rng(9)
+    a, L = rng.random(51), 9000
+    lags = np.arange(0, 701)
+    ref = np.cos(2 * np.pi * np.outer(lags, np.arange(a.size)) / L) @ a
+    for start, k in ((0, 700), (120, 700), (699, 700)):
+        got = _cos_sums(a, L, k, start=start)
+        assert np.max(np.abs(got - ref[start : k + 1])) < REL * np.abs(a).sum()
+    sums = _LagSums(a, L)
+    for k in (10, 40, 700, 300):
+        assert np.max(np.abs(sums.prefix(k) - ref[: k + 1])) < REL * np.abs(a).sum()
