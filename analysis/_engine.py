@@ -285,8 +285,9 @@ def _welch_spectra(xc, yc, fs, win, noverlap, nfft):
     return f, G_xx * k, G_yy * k, G_xy * k
 
 
-def _prepare(x, y, fs, *, heading, detrend):
-    """Validate, wrap (headings), centre and detrend; return x_c, y_c, mean error, notes."""
+def _prepare(x, y, fs, *, heading, detrend, error=False):
+    """Validate, wrap (headings), centre and detrend; return x_c, y_c, mean error, notes
+    (and, with `error`, ``ε_c = y_c − x_c`` in the buffer the mean error was taken from)."""
     if not (isinstance(fs, int | float | np.floating | np.integer) and math.isfinite(fs)):
         raise AnalysisError(f"fs must be a finite number of hertz, got {fs!r}")
     if fs <= 0:
@@ -327,7 +328,8 @@ def _prepare(x, y, fs, *, heading, detrend):
             "heading: error wrapped into (−180°, 180°]; R_x, R_y, R_xy, R_yx computed on the "
             "unwrapped reference x_u and the device on the same turn, y_u = x_u + wrap(y − x)"
         )
-    e_mean = float(np.mean(y - x))
+    d = y - x
+    e_mean = float(np.mean(d))
     if detrend in (None, "constant"):
         xc = x - (x.mean() if heading else sums[0] / n)
         yc = y - (y.mean() if heading else sums[1] / n)
@@ -339,6 +341,8 @@ def _prepare(x, y, fs, *, heading, detrend):
         notes.append("a least-squares line was removed from x and y (and so from the error)")
     else:
         raise AnalysisError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
+    if error:
+        return xc, yc, e_mean, notes, np.subtract(yc, xc, out=d)
     return xc, yc, e_mean, notes
 
 
@@ -637,15 +641,13 @@ def _power(F, *, out):
     """``|F|²`` written into the complex array `out` (which may be F itself), imaginary part
     0: the spectrum ``irfft`` takes as it is. A real power spectrum would be cast to a new
     complex array inside ``irfft`` (a pass and an allocation of the record's size);
-    ``Re² + Im²`` in that order, the values a real ``square + square`` gives."""
-    re, im = out.real, out.imag
-    np.square(F.real, out=re)
-    if out is F:
-        np.square(im, out=im)
-        re += im
-    else:
-        re += np.square(F.imag)
-    im[...] = 0.0
+    ``Re² + Im²`` in that order, the values a real ``square + square`` gives, squared on the
+    contiguous (re, im) pairs.
+    """
+    pairs = out.view(float).reshape(-1, 2)
+    np.square(F.view(float).reshape(-1, 2), out=pairs)
+    pairs[:, 0] += pairs[:, 1]
+    pairs[:, 1] = 0.0
     return out
 
 
@@ -802,13 +804,14 @@ class _DofEngine:
         """(ν, M, closed) for the whole error or the band [f1, f2] Hz."""
         r, step = self._acf(fs, f1, f2)
         if isinstance(r, (_UpperBand, _LowBand, _Whole)):
+            # prefixes that double: each extends the lags already summed (_LagSums)
             k = 4096
             while True:
                 k = min(k, self.m_max)
                 out = self._dof(r.prefix(k), 1.0, weights, complete=k >= self.m_max)
                 if out is not None:
                     return out
-                k *= 4
+                k *= 2
         return self._dof(r, step, weights, complete=True)
 
     def _dof(self, r, step, weights, *, complete):
@@ -1009,11 +1012,13 @@ class _UpperBand:
             p[:j1] = 0.0
             self.full = np.fft.irfft(p, eng.nfft)[: eng.m_max + 1]
 
+        self.low = _LagSums(self.a, eng.nfft)
+
     def prefix(self, k):
         """``r_hi`` at lags 0…k."""
         if self.full is not None:
             return self.full[: k + 1]
-        return self.eng.err.r(k) - _cos_sums(self.a, self.eng.nfft, k)
+        return self.eng.err.r(k) - self.low.prefix(k)
 
 
 class _LowBand:
@@ -1026,9 +1031,26 @@ class _LowBand:
         a[0] *= 0.5
         a[:j1] = 0.0
         self.a = a / eng.nfft
+        self.low = _LagSums(self.a, eng.nfft)
 
     def prefix(self, k):
-        return _cos_sums(self.a, self.eng.nfft, k)
+        return self.low.prefix(k)
+
+
+class _LagSums:
+    """:func:`_cos_sums` of `a` at lags 0…k, the lags summed before kept: a longer prefix
+    sums only the lags it adds."""
+
+    def __init__(self, a, L: int):
+        self.a = a
+        self.L = L
+        self.y = np.empty(0)
+
+    def prefix(self, k):
+        have = self.y.size
+        if k + 1 > have:
+            self.y = np.concatenate((self.y, _cos_sums(self.a, self.L, k, start=have)))
+        return self.y[: k + 1]
 
 
 class _Whole:
@@ -1041,25 +1063,26 @@ class _Whole:
         return self.err.r(k)
 
 
-def _cos_sums(a, L: int, k: int) -> np.ndarray:
-    """``y_l = Σ_{j=0}^{T} a_j cos(2πjl/L)`` for l = 0…k, by Bluestein's chirp z-transform.
+def _cos_sums(a, L: int, k: int, *, start: int = 0) -> np.ndarray:
+    """``y_l = Σ_{j=0}^{T} a_j cos(2πjl/L)`` for l = start…k, by Bluestein's chirp z-transform.
 
     ``jl = (j² + l² − (l − j)²)/2`` turns the sum into a convolution of ``a_j e^{iπj²/L}`` with
-    the chirp ``e^{−iπm²/L}`` (three FFTs of ``≥ 2T + k + 1`` points); the phases are reduced
-    modulo 2L in integers first, so they keep their digits for any L. Rabiner, Schafer &
-    Rader, IEEE Trans. Audio Electroacoust. 17 (1969) 86–92.
+    the chirp ``e^{−iπm²/L}``, m = l − j (three FFTs of ``≥ 2T + k − start + 1`` points); the
+    phases are reduced modulo 2L in integers first, so they keep their digits for any L.
+    Rabiner, Schafer & Rader, IEEE Trans. Audio Electroacoust. 17 (1969) 86–92.
     """
     t = a.size - 1
-    nf = next_fast_len(2 * t + k + 1)
+    count = k - start + 1
+    nf = next_fast_len(2 * t + count)
     two_l = 2 * L
     j = np.arange(t + 1, dtype=np.int64)
     u = np.zeros(nf, dtype=complex)
     u[: t + 1] = a * np.exp(1j * np.pi * ((j * j) % two_l) / L)
-    mm = np.arange(-t, k + 1, dtype=np.int64)
+    mm = np.arange(start - t, k + 1, dtype=np.int64)
     v = np.zeros(nf, dtype=complex)
-    v[: t + k + 1] = np.exp(-1j * np.pi * ((mm * mm) % two_l) / L)
-    y = np.fft.ifft(np.fft.fft(u) * np.fft.fft(v))[t : t + k + 1]
-    lag = np.arange(k + 1, dtype=np.int64)
+    v[: t + count] = np.exp(-1j * np.pi * ((mm * mm) % two_l) / L)
+    y = np.fft.ifft(np.fft.fft(u) * np.fft.fft(v))[t : t + count]
+    lag = np.arange(start, k + 1, dtype=np.int64)
     y *= np.exp(1j * np.pi * ((lag * lag) % two_l) / L)
     return y.real
 
