@@ -674,11 +674,7 @@ def evaluate(
         ec=ec,
     )
     duration = n / fs
-    # np.std(ec) from Σε² and Σε (the record is centred: Σε is rounding), with ε² kept for
-    # the non-Gaussian check: no working array of its own
-    e2 = ec * ec
-    e_sum = float(np.sum(ec)) / n
-    sigma_time = math.sqrt(max(float(np.sum(e2)) / n - e_sum * e_sum, 0.0))
+    sigma_time, e2 = _sigma_time(ec)
     cumulative = _cumtrapz(sp.G_e, sp.f)
     variance = float(cumulative[-1])
     sigma = math.sqrt(max(variance, 0.0))
@@ -1257,6 +1253,15 @@ def _periodogram_band(dofs, fs, f1, f2):
     lower = below(f1) if f1 > 0 else 0.0
     scale = 1.0 / (n * L)
     return whole * scale, (upper - lower) * scale
+
+
+def _sigma_time(ec) -> tuple[float, np.ndarray]:
+    """``(np.std(ε), ε²)``: the time-domain σ from Σε² and Σε (the record is centred: Σε is
+    rounding), with ε² kept for the non-Gaussian check (no working array of its own)."""
+    n = ec.size
+    e2 = ec * ec
+    e_sum = float(np.sum(ec)) / n
+    return math.sqrt(max(float(np.sum(e2)) / n - e_sum * e_sum, 0.0)), e2
 
 
 def _fourth_moment_dof(ec, dofs, dof_sigma: float, closed: bool, odd) -> tuple[float, str]:
