@@ -80,8 +80,13 @@ def save_record(record, *, raw_sha256: str, options: dict, created: list[str]) -
     the raw file's ``summary["parsed"]``. The stored name is appended to `created` (so
     :func:`~.services.stored_files_guard` removes it with the rows when they do not commit)."""
     key = cache_key(raw_sha256, options)
+    # The cache holds what the bytes say, not where this request spooled them: two uploads of
+    # one log (same bytes, other names or temporary paths) must write the same .npz, or the
+    # second finds the first's file "written concurrently with other bytes". The reader's
+    # path and file name are put back on load (load_record).
+    neutral = _renamed(record, path="", source="")
     with tempfile.TemporaryDirectory(prefix="dynerr-parsed-") as tmp:
-        path = record.to_npz(Path(tmp) / "record.npz")
+        path = neutral.to_npz(Path(tmp) / "record.npz")
         digest = _sha256_of(path.open("rb"))
         name = _storage_name(raw_sha256, key)
         # under exactly its name, all or nothing: no truncated .npz on a full disk
@@ -144,7 +149,17 @@ def load_record(raw, *, options: dict, path: str):
         log.warning("parsed cache of raw file %s unusable (%s): re-parsing", raw.pk, exc)
         _audit_rejected(raw, entry, code=PARSE_CACHE_UNUSABLE, actual="", text=str(exc))
         return None
-    return dataclasses.replace(record, path=str(path))
+    return _renamed(record, path=str(path), source=Path(str(path)).name)
+
+
+def _renamed(record, *, path: str, source: str):
+    """`record` as read from `path` (file name `source`): the record's and its channels'
+    file name replaced where they named the file read (a channel's source is that name)."""
+    channels = {
+        key: dataclasses.replace(ch, source=source) if ch.source == record.source else ch
+        for key, ch in record.channels.items()
+    }
+    return dataclasses.replace(record, path=path, source=source, channels=channels)
 
 
 #: A cache whose bytes do not hash to the SHA-256 recorded for it (swapped or corrupted).

@@ -136,3 +136,32 @@ def test_a_refused_upload_leaves_no_parsed_cache(program, media_root):
             program=program,
         )
     assert parsed_caches(media_root) == []
+
+
+def test_one_log_parsed_under_two_names_writes_one_cache(tmp_path, media_root):
+    # Two uploads of the same bytes race on one parsed cache (test_idempotency_race): the
+    # cache must not depend on the request's file name or temporary path.
+    text = "timestamp,x,y\n2024-05-01T10:00:00Z,1,2\n2024-05-01T10:00:00.5Z,3,4\n"
+    sha = hashlib.sha256(text.encode()).hexdigest()
+    records = []
+    for name in ("bench-a.csv", "other-name.csv"):
+        d = tmp_path / name.split(".")[0]
+        d.mkdir()
+        (d / name).write_text(text)
+        records.append(readers.read_log(d / name))
+    assert records[0].source != records[1].source
+    created: list[str] = []
+    first = parsecache.save_record(records[0], raw_sha256=sha, options={}, created=created)
+    second = parsecache.save_record(records[1], raw_sha256=sha, options={}, created=created)
+    assert first["sha256"] == second["sha256"]
+    assert created == [first["name"]]  # written once, found equal the second time
+
+
+def test_a_cached_record_names_the_runs_file_not_the_uploads(program, sim, media_root):
+    run, _ = F.make_run(program=program, sim=sim)
+    raw = run.raw_files.get()
+    options = raw.summary["parsed"]["options"]
+    record = parsecache.load_record(raw, options=options, path="/somewhere/run-7-bench.csv")
+    assert record is not None
+    assert record.path == "/somewhere/run-7-bench.csv"
+    assert record.source == "run-7-bench.csv"
