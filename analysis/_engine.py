@@ -862,6 +862,38 @@ class _DofEngine:
         w = lag_window("parzen", m)
         return max(float((r[0] + 2.0 * _dot(w[1:], r[1 : m + 1])) / (self.n * r[0])), 0.0)
 
+    def segment_centring_loss(self, seg, m):
+        """The share of the variance Welch's per-segment centring removes, ``ℓ = 1 − E[σ̂²]/σ²``.
+
+        Each segment of ``L = seg`` samples is centred on its own mean ``ē_s`` and weighted by
+        ``a_n = w_n²/Σw²`` (Hann), so ``E Σ a_n (ε_n − ē_s)² = R(0) − 2Σ_n a_n c_n + V`` with
+        ``c_n = Cov(ε_n, ē_s) = (1/L)Σ_{j<L} R(n − j)`` and
+        ``V = Var(ē_s) = (1/L)Σ_{|k|<L}(1 − |k|/L)R(k)``:
+
+            ℓ = (2Σ_n a_n c_n − V)/R(0).
+
+        ``R`` is ``R̂(k)·N/(N − k)`` tapered by a Parzen lag window to ``m`` (as
+        :meth:`centring_loss`): a lower bound for a drift slower than ``m``. It holds the
+        record's own centring (a segment's mean removes the record's again), so for Welch it
+        replaces :meth:`centring_loss`.
+        """
+        seg = int(seg)
+        m = int(min(max(m, 2), self.m_max, seg - 1))
+        r = self.err.r(m)
+        if not (r[0] > 0 and seg > 1):
+            return 0.0
+        k = np.arange(m + 1)
+        rk = r * (self.n / (self.n - k)) * lag_window("parzen", m)
+        full = np.zeros(seg)
+        full[: m + 1] = rk
+        cum = np.cumsum(full)  # C(j) = Σ_{k≤j} R(k)
+        n_idx = np.arange(seg)
+        c = (cum[n_idx] + cum[seg - 1 - n_idx] - full[0]) / seg
+        a = _hann(seg) ** 2
+        a /= a.sum()
+        v = (full[0] + 2.0 * float(np.sum((1.0 - k[1:] / seg) * rk[1:]))) / seg
+        return max(float((2.0 * _dot(a, c) - v) / full[0]), 0.0)
+
     def mean_window(self, c):
         """Sokal's automatic window on the mean's own correlation time: the first lag
         ``m ≥ c·τ₁(m)``, ``τ₁(m) = 1 + 2Σ_{k≤m} ρ̂(k)·N/(N − k)`` (N/2 when none).

@@ -13,8 +13,10 @@ State of knowledge of σ (C1)
 
         σ_A = c·√(ν'/χ²_ν'),                                                          (C1)
 
-    with ``c = σ̂`` and ``ν' = ν`` for the plain chi-square interval; when the evaluation
-    widened its interval beyond it (centring loss, Welch's time-domain extension) ``c`` and
+    with ``c = σ̂`` and ``ν' = ν`` for the plain chi-square interval, ``c = σ̂/√(1 − ℓ)`` when
+    the evaluation shifted it for the variance its centring removes (``ℓ``, the record's mean
+    or each Welch segment's); when it widened its interval beyond it (Welch's time-domain
+    extension, an unresolved drift) ``c`` and
     ``ν'`` are the pair that reproduces the stated 95 % interval ``[σ_lo, σ_hi]`` exactly
     (``σ_lo = c·√(ν'/χ²_{0.975,ν'})``, ``σ_hi = c·√(ν'/χ²_{0.025,ν'})``). χ is skewed: at
     ν = 20 the 97.5 % end is 1.44·σ̂, where a symmetric ``σ̂ + t·σ̂/√(2ν)`` gives 1.33·σ̂ — the
@@ -242,8 +244,12 @@ def _chi_params(sigma: float, dof: float, ci) -> tuple[float, float]:
         return math.sqrt(scipy.stats.chi2.ppf(0.975, nu) / scipy.stats.chi2.ppf(0.025, nu))
 
     plain = r(dof) if math.isfinite(dof) else 1.0
-    if ratio <= plain * (1.0 + 1e-6):  # not wider than the χ²_ν interval: (σ̂, ν) as they are
-        return sigma, dof
+    if ratio <= plain * (1.0 + 1e-6):
+        # not wider than the χ²_ν interval, but it may be shifted up: the centring loss
+        # (E[σ̂²] = σ²(1 − ℓ)) divides both ends by √(1 − ℓ), and c is then σ̂/√(1 − ℓ)
+        if not math.isfinite(dof):
+            return max(sigma, hi), dof
+        return max(sigma, hi * math.sqrt(scipy.stats.chi2.ppf(0.025, dof) / dof)), dof
     if ratio <= r(1e7):
         nu = 1e7
     elif ratio >= r(0.2):

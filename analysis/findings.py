@@ -39,10 +39,11 @@ _SLOW_SHARE = 0.05
 #: drift for ν to count it, and σ̂ and ν are off together (σ̂ low, ν high). Calibrated on
 #: narrow-band errors with a 15 s and a 120 s drift, 5- and 15-minute records, both
 #: estimators (``benchmarks/bench_bands.py``, issue 18): the slow share alone fired on 70–80 %
-#: of the records that cover and the misses alike; no statistic of the record tried (slow
-#: shares at 1–6 cycles, the centring loss, the drift share, ν, ν/N) reaches 80 % of the
-#: misses at ≤ 10 % of the covers; this pair is the best found at ≤ 10 %.
-_UNRELIABLE_TAU_S = 9.0
+#: of the records that cover and the misses alike. Since σ's upper end takes the mean's
+#: widened variance as the centring loss (spectral._record_centring_loss) the covers include
+#: most of the records that missed before, and 8.5 s fires on 71–88 % of the misses at 9–10 %
+#: of the covers (two seeds of 200 5-minute records, tests/analysis/test_bands.py).
+_UNRELIABLE_TAU_S = 8.5
 
 _BAND_WORDS = {
     "drift": "low-frequency drift",

@@ -633,11 +633,14 @@ def evaluate(
     as wide as the window and overstates ν (57 for records that behave like 20). Each band's
     ν is the same formula on the band-limited error. Over ≥ 400 Gaussian records of known
     process σ (narrow-band ζ = 0.05, broad-band, with drift; 5 and 15 min; both estimators)
-    the interval covers 95 ± 2 % (``benchmarks/bench_coverage.py``). Two things it cannot
-    hold: a drift slower than the record (the centring removes part of it: the
-    ``interval_unreliable`` finding) and, for Welch, the variance its per-segment centring
-    loses (when Welch's σ and the time-domain σ differ by more than 2 % the interval is
-    extended to the time-domain σ's, with the ``sigma_mismatch`` finding). An error made of a
+    the interval covers 95 ± 2 % (``benchmarks/bench_coverage.py``). The variance the
+    estimator's centring removes (``E[σ̂²] = σ²(1 − ℓ)``: the record's mean, ``ℓ`` from the
+    mean's long-run variance; each Welch segment's mean) is given back in the interval, its
+    upper end with the mean's stated, widened variance when a drift is slower than the record
+    resolves (:func:`_centring_losses`). What it still cannot hold is said: such a drift (the
+    ``interval_unreliable`` finding) and a Welch σ more than 2 % from the time-domain σ (the
+    interval is extended to the time-domain σ's, with the ``sigma_mismatch`` finding). An
+    error made of a
     few sines of fixed amplitude varies less than a Gaussian process and the interval is
     then conservative.
 
@@ -694,15 +697,20 @@ def evaluate(
         dof_sigma = dof_repeats
         dof_method += "+motion-repeats"
     ci = _sigma_ci(sigma, dof_sigma)
-    loss = min(dofs.centring_loss(dof_lag), _MAX_CENTRING_LOSS) if variance > 0 else 0.0
-    if loss > 0:
-        # E[σ̂²] = σ²(1 − loss): the interval of the process σ is the χ² one over √(1 − loss)
-        ci = (ci[0] / math.sqrt(1.0 - loss), ci[1] / math.sqrt(1.0 - loss))
+    mean_var = _mean_variance(dofs, dof_lag)
+    mean_iv, mean_findings = _mean_interval(e_mean, dofs, mean_var, dof_closed)
+    loss, hi_loss, record_loss = _centring_losses(
+        sp, dofs, dof_lag, sigma_time, mean_var[0], mean_iv["mean_u"], variance
+    )
+    # E[σ̂²] = σ²(1 − ℓ): the interval of the process σ is the χ² one over √(1 − ℓ), its upper
+    # end with the most the record's centring may have removed
+    ci = (ci[0] / math.sqrt(1.0 - loss), ci[1] / math.sqrt(1.0 - hi_loss))
     interval = {
         "dof_lag_s": dof_lag / fs,
         "closed": dof_closed,
         "widened_to_time": False,
         "centring_loss": loss,
+        "centring_loss_upper": hi_loss,
         "slow_share": dofs.slow_share(_SLOW_CYCLES),
     }
     if (
@@ -713,19 +721,18 @@ def evaluate(
         # Welch's per-segment centring loses what varies slower than a segment: a bias the
         # χ² interval does not hold. The interval then spans the time-domain σ's as well.
         ci_t = _sigma_ci(sigma_time, dofs.dof(fs, weights="uniform")[0])
+        ci_t = (ci_t[0], ci_t[1] / math.sqrt(1.0 - hi_loss))
         ci = (min(ci[0], ci_t[0]), max(ci[1], ci_t[1]))
         dof_method += "+time-domain"
         interval["widened_to_time"] = True
 
-    mean_iv, mean_findings = _mean_interval(e_mean, dofs, dof_lag, dof_closed)
-
     bands = {
-        "drift": _band_share("drift", 0.0, mb[0], dofs, fs, centring_loss=loss),
+        "drift": _band_share("drift", 0.0, mb[0], dofs, fs, centring_loss=record_loss),
         "motion": _band_share("motion", mb[0], mb[1], dofs, fs),
         "noise": _band_share("noise", mb[1], fs / 2.0, dofs, fs),
     }
     bands["drift"], drift_finding = _unresolved_drift_band(
-        bands["drift"], dofs, fs, loss, interval["slow_share"]
+        bands["drift"], dofs, fs, record_loss, interval["slow_share"]
     )
     user_band = None
     if user is not None:
@@ -921,7 +928,51 @@ _MEAN_TAU_C = 40.0
 _MEAN_WIDEN = 2.0
 
 
-def _mean_interval(e_mean, dofs, dof_lag, closed):
+def _mean_variance(dofs, dof_lag):
+    """``(Var(ē), ν_μ)``: the long-run variance of the error over N (see :func:`_mean_interval`)."""
+    m = max(_MEAN_WINDOW * max(dof_lag, 1), dofs.mean_window(_MEAN_TAU_C))
+    return dofs.mean_variance(m)
+
+
+def _centring_losses(sp, dofs, dof_lag, sigma_time, var_mean, mean_u, variance):
+    """``(ℓ, ℓ⁺, ℓ_rec)``: the share of the variance the estimator's centring removes, its
+    most, and the record's own (the bands' periodogram is the whole record's).
+
+    Blackman–Tukey: ``ℓ`` from the mean's long-run variance, ``ℓ⁺`` from its stated
+    (widened, for a drift the record does not resolve) ``u_μ²``. Welch: ``ℓ`` the segments'
+    centring (:meth:`_DofEngine.segment_centring_loss`, 4 % of a 2-minute broad-band record's
+    variance) and ``ℓ⁺`` that plus the widening. Each is at most ``_MAX_CENTRING_LOSS``; all 0
+    for a record without variance.
+    """
+    if not variance > 0:
+        return 0.0, 0.0, 0.0
+    rec = _record_centring_loss(sigma_time, var_mean)
+    rec_hi = _record_centring_loss(sigma_time, mean_u * mean_u) if math.isfinite(mean_u) else rec
+    lo, hi = rec, max(rec, rec_hi)
+    if sp.method == WELCH and sp.nperseg:
+        lo = dofs.segment_centring_loss(sp.nperseg, dof_lag)
+        hi = lo + (hi - rec)
+    cap = _MAX_CENTRING_LOSS
+    return min(lo, cap), min(hi, cap), min(rec, cap)
+
+
+def _record_centring_loss(sigma_time, var_mean):
+    """``ℓ = Var(ē)/σ²``: the share of the variance the record's own centring removes.
+
+    ``E[s²] = σ² − Var(ē)`` for the centred record's ``s² = R̂_ε(0)``, so
+    ``ℓ = Var(ē)/(s² + Var(ē))`` with ``Var(ē) = u_μ²`` the mean's stated variance
+    (:func:`_mean_interval`, widened where the record does not resolve its drift): one
+    estimate of what a drift slower than the record hides, for the mean's interval and σ's.
+    A 120 s drift holding 30 % of the variance of a 5-minute record removes 15 % of it (σ̂ 8 %
+    low); Parzen's window to ν's lag saw a quarter of that.
+    """
+    s2 = sigma_time * sigma_time
+    if not (var_mean > 0 and math.isfinite(var_mean) and s2 > 0):
+        return 0.0
+    return float(var_mean / (s2 + var_mean))
+
+
+def _mean_interval(e_mean, dofs, mean_var, closed):
     """``({mean_u, mean_dof, mean_ci95}, findings)``: the mean error's interval.
 
     ``u_μ² = Var(ē)`` from the error's long-run variance (its spectral density at 0 Hz),
@@ -936,8 +987,7 @@ def _mean_interval(e_mean, dofs, dof_lag, closed):
     window does not close, the record cannot resolve the drift that moves its mean: ``u_μ``
     is widened by ``_MEAN_WIDEN`` and the ``mean_interval_widened`` finding says so.
     """
-    m = max(_MEAN_WINDOW * max(dof_lag, 1), dofs.mean_window(_MEAN_TAU_C))
-    var, nu = dofs.mean_variance(m)
+    var, nu = mean_var
     if not (var > 0 and math.isfinite(var)):  # a constant error: no interval to state
         return {"mean_u": math.nan, "mean_dof": math.nan, "mean_ci95": (math.nan, math.nan)}, ()
     u = math.sqrt(var)

@@ -202,9 +202,13 @@ def test_cli_prints_the_verdict_acceptance_limit_and_risk(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)["decision"]
     sig = d["criteria"][0]
     ev = evaluate(x, y, FS)
+    # (C1): c and ν' reproduce the stated interval (σ̂/√(1 − ℓ) for the centring loss)
     nu = ev.dof_sigma
-    assert sig["p_exceeds"] == pytest.approx(_mixture_sf(nu, ev.sigma, 0.31), rel=1e-2)
-    a = brentq(lambda v: _mixture_sf(nu, v, 0.31) - ALPHA, 0.01, 0.31)
+    c = ev.sigma_ci95[1] * math.sqrt(chi2.ppf(0.025, nu) / nu)
+    assert c >= ev.sigma
+    r = c / ev.sigma
+    assert sig["p_exceeds"] == pytest.approx(_mixture_sf(nu, c, 0.31), rel=1e-2)
+    a = brentq(lambda v: _mixture_sf(nu, r * v, 0.31) - ALPHA, 0.01, 0.31)
     assert sig["acceptance_limit"] == pytest.approx(2 * a, rel=1e-3)
 
 
