@@ -935,8 +935,9 @@ def _mean_variance(dofs, dof_lag):
 
 
 def _centring_losses(sp, dofs, dof_lag, sigma_time, var_mean, mean_u, variance):
-    """``(ℓ, ℓ⁺, ℓ_rec)``: the share of the variance the estimator's centring removes, its
-    most, and the record's own (the bands' periodogram is the whole record's).
+    """``(ℓ, ℓ⁺, (ℓ_rec, ℓ_rec⁺))``: the share of the variance the estimator's centring
+    removes, its most, and the record's own pair (the bands' periodogram is the whole
+    record's).
 
     Blackman–Tukey: ``ℓ`` from the mean's long-run variance, ``ℓ⁺`` from its stated
     (widened, for a drift the record does not resolve) ``u_μ²``. Welch: ``ℓ`` the segments'
@@ -945,15 +946,19 @@ def _centring_losses(sp, dofs, dof_lag, sigma_time, var_mean, mean_u, variance):
     for a record without variance.
     """
     if not variance > 0:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, (0.0, 0.0)
     rec = _record_centring_loss(sigma_time, var_mean)
-    rec_hi = _record_centring_loss(sigma_time, mean_u * mean_u) if math.isfinite(mean_u) else rec
+    # the upper end: the mean's stated variance, at least _MEAN_WIDEN² times the estimate (a
+    # Parzen sum to the window is a lower bound for a drift near the window's length: it
+    # costs nothing where Var(ē) is small beside σ², and holds a 120 s drift on 15 minutes)
+    var_hi = max(mean_u * mean_u if math.isfinite(mean_u) else 0.0, _MEAN_WIDEN**2 * var_mean)
+    rec_hi = _record_centring_loss(sigma_time, var_hi)
     lo, hi = rec, max(rec, rec_hi)
     if sp.method == WELCH and sp.nperseg:
         lo = dofs.segment_centring_loss(sp.nperseg, dof_lag)
         hi = lo + (hi - rec)
     cap = _MAX_CENTRING_LOSS
-    return min(lo, cap), min(hi, cap), min(rec, cap)
+    return min(lo, cap), min(hi, cap), (min(rec, cap), min(max(rec, rec_hi), cap))
 
 
 def _record_centring_loss(sigma_time, var_mean):
@@ -1189,7 +1194,7 @@ def _widen_band(band, resolution_hz, fs, *, floor):
     return (float(lo), float(hi))
 
 
-def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0, dof=None):
+def _band_share(name, f1, f2, dofs, fs, *, centring_loss=(0.0, 0.0), dof=None):
     """A band's variance from the error's periodogram, with its ν and χ² interval.
 
     ``v = Σ_{f1 ≤ f_j < f2} w_j |E_j|² / (N·L)`` over the zero-padded (length ``L``) FFT of the
@@ -1200,9 +1205,10 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0, dof=None):
     0.055 Hz, and Welch's per-segment centring would lose the drift. ν is Bartlett's formula
     for exactly this estimate (``_DofEngine.dof`` on the same band-limited error).
 
-    The record's centring removes ``Var(ē) = loss·σ²`` from the band holding 0 Hz (the
-    drift band; `centring_loss` as σ's interval uses it): its interval is that of
-    ``v + loss·V/(1 − loss)`` (``V`` the whole variance), as σ's is divided by ``√(1 − loss)``.
+    The record's centring removes ``Var(ē) = ℓ·σ²`` from the band holding 0 Hz (the drift
+    band; `centring_loss` = ``(ℓ, ℓ⁺)`` as σ's interval takes them): its interval is that of
+    ``v + ℓ·V/(1 − ℓ)`` (``V`` the whole variance) at the lower end and of ``ℓ⁺`` at the
+    upper, as σ's is divided by ``√(1 − ℓ)`` and ``√(1 − ℓ⁺)``.
     `dof`, when given, replaces Bartlett's ν (:func:`_unresolved_drift_band`).
     """
     total, v = _periodogram_band(dofs, fs, f1, f2)
@@ -1210,9 +1216,10 @@ def _band_share(name, f1, f2, dofs, fs, *, centring_loss=0.0, dof=None):
         dof = dofs.dof(fs, f1, f2)[0] if f2 > f1 else float("nan")
     s = math.sqrt(max(v, 0.0))
     ci = _sigma_ci(s, dof)
-    if centring_loss > 0 and v > 0:
-        k = math.sqrt(1.0 + centring_loss / (1.0 - centring_loss) * total / v)
-        ci = (ci[0] * k, ci[1] * k)
+    lo_loss, hi_loss = centring_loss
+    if hi_loss > 0 and v > 0:
+        k_lo, k_hi = (math.sqrt(1.0 + c / (1.0 - c) * total / v) for c in (lo_loss, hi_loss))
+        ci = (ci[0] * k_lo, ci[1] * k_hi)
     return BandShare(
         name=name,
         f1=float(f1),

@@ -202,9 +202,16 @@ def test_cli_prints_the_verdict_acceptance_limit_and_risk(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)["decision"]
     sig = d["criteria"][0]
     ev = evaluate(x, y, FS)
-    # (C1): c and ν' reproduce the stated interval (σ̂/√(1 − ℓ) for the centring loss)
+    # (C1): c and ν' reproduce the stated interval (shifted and widened by the centring loss)
+    lo, hi = ev.sigma_ci95
+
+    def ratio(v):
+        return math.sqrt(chi2.ppf(0.975, v) / chi2.ppf(0.025, v))
+
     nu = ev.dof_sigma
-    c = ev.sigma_ci95[1] * math.sqrt(chi2.ppf(0.025, nu) / nu)
+    if hi / lo > ratio(nu) * (1 + 1e-6):
+        nu = brentq(lambda v: ratio(v) - hi / lo, 0.2, 1e7, xtol=1e-9)
+    c = hi * math.sqrt(chi2.ppf(0.025, nu) / nu)
     assert c >= ev.sigma
     r = c / ev.sigma
     assert sig["p_exceeds"] == pytest.approx(_mixture_sf(nu, c, 0.31), rel=1e-2)
