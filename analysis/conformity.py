@@ -32,11 +32,18 @@ Type B rows (C2)
     The budget's type B rows enter in the variance, as in its measurement model
     (:mod:`analysis.uncertainty`, U1): ``σ² = σ_A² + Σ_i d_i`` with, for each row drawn from
     its stated distribution, ``d = 2x·c·σ̂ + x²·(c₂·σ̂ + c²)`` for the scale and timing rows
-    (``= 2κC' + κ²S``, exactly), ``d = −v`` for a one-sided variance row (``v`` rectangular on
-    ``[0, √12·u_x]``), ``d = −s²`` for a stated reference noise ``s`` (with its own ν) and,
+    (``= 2κC' + κ²S``, exactly), ``d = −s²`` for a stated reference noise ``s`` (with its own
+    ν) and,
     for a correction on σ itself (rectangular ``±√3·u_x``), ``σ → σ + Δ``. The distribution
     of the true σ is the Monte Carlo of (C1) and (C2) (JCGM 101, 5.9: ``DRAWS`` draws, fixed
     seed, so a decision is reproducible).
+
+An unknown reference noise (C2')
+    A one-sided variance row (the reference's reading noise known only as ``v`` somewhere in
+    ``[0, √12·u_x]``, :mod:`analysis.uncertainty`) widens the budget's interval but is not
+    subtracted in a decision: the noise may be absent, and a device is credited only with
+    what was shown (a stated noise, ``ReferenceData(ref_noise_deg=…)``, is). Crediting its
+    expected share passed 3.0–3.7 % of devices exactly at the limit on 15-minute records.
 
 State of knowledge of the mean (C3)
     ``μ ~ μ̂ + u_μ·t_ν_μ``, ``u_μ`` and ``ν_μ`` from the long-run variance of the error
@@ -289,7 +296,12 @@ def _type_b(rows, sigma: float, rng, n: int) -> tuple[np.ndarray, np.ndarray]:
         if (ux <= 0 and dist != "stated") or dist == "in σ as read":
             continue  # the device's resolution is part of the measurand (uncertainty U4)
         if dist == "one-sided rectangular":
-            d -= rng.uniform(0.0, math.sqrt(12.0) * ux, n)
+            # (C2'): an unknown reference noise (variance somewhere in [0, u²]) is not
+            # credited to the device: it may be absent. Crediting it as the budget's rectangular
+            # passed 3.0–3.7 % of the devices exactly at the limit on 15-minute records, 2.3 %
+            # without (benchmarks/bench_decision.py, bench errors). The budget's interval keeps
+            # the row; a *stated* noise (below) is subtracted.
+            continue
         elif dist == "stated":  # a stated reference noise s: d = −s², s with its own ν
             s2_stated = float(r.get("x") or 0.0)  # s², deg²
             nu = r.get("dof")
