@@ -41,6 +41,7 @@ from dynerr_web.benchruns.budget import row_uncertainty
 from dynerr_web.core.numbers import risk_percent
 from dynerr_web.core.pdf_fonts import FONT, FONT_BOLD, FONT_MONO, register_fonts
 
+from .decision import RISK_MODELS_V2
 from .figures import (
     Accreditation,
     CertificateFigures,
@@ -1081,6 +1082,12 @@ def _risk_text(budget: dict | None, risk, model: str | None = None) -> str:
         + " / with σ̂²·ν′/σ² ~ χ²(ν′), ν′ averaged over the estimate of ν (r² = 10/ν)"
         + (", with the budget's type B rows (Monte Carlo)" if budget is not None else "")
     )
+    if model not in RISK_MODELS_V2:
+        how += (
+            "; с учётом дисперсии, удалённой центрированием; неизвестный шум эталона не "
+            "вычитается / with the variance the centring removed given back; an unknown "
+            "reference noise is not subtracted"
+        )
     return escape(how + "; сумма по критериям / summed over the criteria: " + _pct(risk))
 
 
