@@ -109,6 +109,43 @@ def test_type_b_rows_move_the_risk_as_the_variance_model_says():
     assert d.criterion("sigma").p_exceeds > plain.criterion("sigma").p_exceeds + 0.01
 
 
+def test_an_unknown_reference_noise_is_not_credited_and_a_stated_one_is():
+    # (C2'): a one-sided row (variance somewhere in [0, u²]) may be absent, so the guarded
+    # limit is the one without it; a stated noise s (C2) is subtracted: σ² = σ_A² − s².
+    s, nu, u2 = 0.45, 40.0, 0.01
+    unknown = {
+        "rows": [
+            {"key": "sampling", "source": "A", "u_x": s / math.sqrt(2 * nu)},
+            {
+                "key": "reference",
+                "source": "B",
+                "distribution": "one-sided rectangular",
+                "unit": "deg²",
+                "u_x": u2 / math.sqrt(12),
+                "c": -1.0,
+            },
+        ]
+    }
+    stated = {
+        "rows": [
+            {"key": "sampling", "source": "A", "u_x": s / math.sqrt(2 * nu)},
+            {"key": "reference", "source": "B", "distribution": "stated", "x": u2, "u_x": 0.0},
+        ]
+    }
+    kw = {"rule": "guarded", "k": 1.0, "sigma": s, "dof": nu, "sigma_limit": 0.5}
+    plain = decide_values(**kw).criterion("sigma")
+    got = decide_values(**kw, budget=unknown).criterion("sigma")
+    assert got.acceptance_limit == pytest.approx(plain.acceptance_limit, rel=2e-3)
+    assert got.p_exceeds == pytest.approx(plain.p_exceeds, abs=0.003)
+    # the stated noise, by hand: P(s²·g − u² > 0.25) with g = ν'/χ²_ν' (ν' as (C1'))
+    rng = np.random.default_rng(2)
+    nus = np.maximum(nu * np.exp(math.sqrt(10.0 / nu) * rng.standard_normal(400_000)), 0.5)
+    expect = float(np.mean(s * s * nus / rng.chisquare(nus) - u2 > 0.25))
+    less = decide_values(**kw, budget=stated).criterion("sigma")
+    assert less.p_exceeds == pytest.approx(expect, abs=0.004)
+    assert less.p_exceeds < plain.p_exceeds - 0.01
+
+
 def test_the_mean_risk_is_the_two_sided_t_tail():
     p = mean_posterior_exceeds(0.05, 0.02, 10.0, 0.08)
     from scipy.stats import t

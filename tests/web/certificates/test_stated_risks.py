@@ -171,3 +171,20 @@ def test_a_certificate_frozen_before_the_mean_interval_says_it_has_none(client, 
     page = client.get(reverse("certificates:verify", args=[cert.number])).content.decode()
     assert 'data-mean-interval="none"' in page
     assert "none: the result predates it" in _pdf_text(cert)
+
+
+def test_each_risk_model_is_described_as_it_decided():
+    # A certificate says how its own decision was computed: v2 (before the centring loss was
+    # given back and while an unknown reference noise was credited) keeps its text.
+    from dynerr_web.certificates.decision import RISK_MODEL
+    from dynerr_web.certificates.pdf import _risk_text
+
+    budget = {"rows": []}
+    v2 = _risk_text(budget, 0.001, "chi-square-estimated-dof-v2")
+    now = _risk_text(budget, 0.001, RISK_MODEL)
+    assert RISK_MODEL == "chi-square-estimated-dof-v3"
+    assert "centring" not in v2 and "not subtracted" not in v2
+    assert now.startswith(v2.split("; сумма")[0])
+    assert "centring removed given back" in now
+    assert "unknown reference noise is not subtracted" in now
+    assert "неизвестный шум эталона не вычитается" in now
