@@ -28,6 +28,10 @@ Printed per case (binomial standard error beside each share):
   (L_μ = 0.1°, true σ = 0.8·σ_L; target ≤ 2.5 %), ``μFR@0.8`` the false rejects at 0.8 × L_μ.
   The ``white`` case (unit white noise) is there for the mean's coverage.
 
+``--paired`` decides each record with bench errors four ways (the budget, no budget, the
+budget less its reference row, and the same device error with no bench errors): the rows'
+own effect on the pass share at the limit, without the record-to-record scatter between cells.
+
 ``--coverage`` prints the coverage of the budget's 95 % interval of σ (binomial SE) instead:
 
 * ``noise``: a reference with white reading noise ``s`` (0.04°) against a device of process σ
@@ -266,6 +270,46 @@ def main_coverage(records, durations, seed):
                 )
 
 
+def paired_bench(case, duration_s, records, seed, method="blackman-tukey"):
+    """On each record with bench errors and a device exactly at the limit: passed with the
+    budget, without it, with the budget less its reference row, and with no bench errors at
+    all (the same device error against the exact motion) — the rows' own effect on the risk,
+    free of the record-to-record scatter that separates two cells."""
+    proc = PROCESSES[case]
+    n = int(duration_s * FS)
+    rng = np.random.default_rng(seed)
+    keys = ("budget", "none", "no reference row", "no bench errors")
+    passed = dict.fromkeys(keys, 0)
+    for _ in range(records):
+        e = proc.draw(n, rng)
+        kappa = rng.uniform(-BENCH.scale_error, BENCH.scale_error)
+        delta = rng.uniform(-BENCH.timing_s, BENCH.timing_s)
+        sr = BENCH.u_ref_deg * math.sqrt(rng.uniform())
+        theta, shifted = motion(n, rng, delta)
+        x = (1 + kappa) * shifted + sr * rng.standard_normal(n)
+        y = theta + SIGMA_L * e
+        ev = evaluate(x, y, FS, method=method)
+        b = uncertainty_budget(ev, reference=BENCH, motion=motion_statistics(x, y, FS))
+        rows = b.to_dict()
+        rows["rows"] = [r for r in rows["rows"] if r["key"] != "reference"]
+        passed["budget"] += _decide(ev, 1.0, b).verdict == "pass"
+        passed["none"] += _decide(ev, 1.0, None).verdict == "pass"
+        passed["no reference row"] += _decide(ev, 1.0, rows).verdict == "pass"
+        exact = evaluate(theta, y, FS, method=method)
+        passed["no bench errors"] += _decide(exact, 1.0, None).verdict == "pass"
+    return {k: _share(v, records) for k, v in passed.items()}
+
+
+def main_paired(records, durations, cases, seed):
+    print(f"{records} records per case, bench errors, device at 1.00 × σ_L: share passed")
+    print(f"{'case':<12} {'T':>6} {'budget':>10} {'none':>10} {'no ref row':>10} {'no bench':>10}")
+    for i, name in enumerate(cases):
+        for j, dur in enumerate(durations):
+            r = paired_bench(name, dur, records, seed + 10 * i + j)
+            cells = " ".join(f"{_fmt(v):>10}" for v in r.values())
+            print(f"{name:<12} {dur / 60:4.0f} m {cells}", flush=True)
+
+
 def _fmt(p):
     return f"{100 * p[0]:5.1f}±{100 * p[1]:3.1f}"
 
@@ -282,7 +326,17 @@ def main(argv=None):
     ap.add_argument(
         "--coverage", action="store_true", help="reference-noise and quantisation coverage"
     )
+    ap.add_argument(
+        "--paired",
+        action="store_true",
+        help="bench errors: the budget, no budget and no reference row on the same records",
+    )
     args = ap.parse_args(argv)
+    if args.paired:
+        durations = [float(v) for v in args.durations.split(",")]
+        cases = ["narrow"] if args.quick else args.cases.split(",")
+        main_paired(40 if args.quick else args.records, durations, cases, args.seed)
+        return
     if args.coverage:
         durations = [float(v) for v in args.durations.split(",")]
         main_coverage(40 if args.quick else args.records, durations, args.seed)
