@@ -116,10 +116,13 @@ _Z = 1.959963984540054
 #: ``r_ν² = NU_REL_VAR/ν``: relative variance of the estimated ν (C1'). Bartlett's ν is
 #: ``N/τ̂`` with ``τ̂`` an integrated correlation time summed to an automatic window ``M``;
 #: Madras & Sokal give ``var(τ̂)/τ² ≈ 2(2M + 1)/N``, i.e. ``20/ν`` at Sokal's ``M = 5τ``.
-#: Half that (the window's sum converges well before M for the resonances a bench error has)
-#: is what ``benchmarks/bench_decision.py`` needs to hold ≤ 2.5 % at the limit on 2-min
-#: records; it leaves ν ≳ 200 (broad-band errors) practically exact.
-NU_REL_VAR = 10.0
+#: Risk model v2 took half that; over 800–2 000 records of a device exactly at the limit
+#: (``benchmarks/bench_decision.py``'s processes) it passed 3.6 ± 0.4 % (narrow + 120 s drift,
+#: 2 min) and 4.3 ± 0.7 % (the same, 15 min), where ``20/ν`` passes 1.8 ± 0.3 % and
+#: 2.8 ± 0.6 % (narrow alone: 1.3 and 2.2 %), at 2–6 points more false rejects at 0.8 × the
+#: limit. A σ̂ that came out low comes with a ν̂ that came out high (correlation −0.6): the
+#: records passed at the limit had ν̂ 1.5–3 × the median.
+NU_REL_VAR = 20.0
 _GH_X, _GH_W = np.polynomial.hermite_e.hermegauss(40)
 _GH_W = _GH_W / _GH_W.sum()
 

@@ -138,8 +138,9 @@ class Criterion:
 
 #: The risk model of today's decisions (analysis.conformity): σ̂²·ν'/σ² ~ χ²(ν'), ν' averaged
 #: over the estimate of ν, with the budget's type B rows by Monte Carlo; v3 (issue 18): the
-#: interval gives back the variance the centring removed (Welch's segments, a slow drift) and
-#: an unknown reference noise is not credited to the device. v2 decisions keep their text.
+#: interval gives back the variance the centring removed (Welch's segments, a slow drift), an
+#: unknown reference noise is not credited to the device and ν's relative variance is Madras
+#: and Sokal's 20/ν (v2: 10/ν). v2 decisions keep their text.
 RISK_MODEL = "chi-square-estimated-dof-v3"
 #: Models whose certificates are described with the v2 text (no centring loss, noise credited).
 RISK_MODELS_V2 = ("chi-square-estimated-dof-v2",)

@@ -1076,10 +1076,11 @@ def _risk_text(budget: dict | None, risk, model: str | None = None) -> str:
             "P(σ > L/k | σ̂) = F_χ²(ν·σ̂²·k²/L²), ν = ν(σ²); сумма по принятым "
             "критериям / summed over the accepted criteria: " + _pct(risk)
         )
+    r2 = "10/ν" if model in RISK_MODELS_V2 else "20/ν"
     how = (
-        "P(σ > L/k | σ̂) при σ̂²·ν′/σ² ~ χ²(ν′), ν′ усреднено по оценке ν (r² = 10/ν)"
+        f"P(σ > L/k | σ̂) при σ̂²·ν′/σ² ~ χ²(ν′), ν′ усреднено по оценке ν (r² = {r2})"
         + (", со строками типа B бюджета (Монте-Карло)" if budget is not None else "")
-        + " / with σ̂²·ν′/σ² ~ χ²(ν′), ν′ averaged over the estimate of ν (r² = 10/ν)"
+        + f" / with σ̂²·ν′/σ² ~ χ²(ν′), ν′ averaged over the estimate of ν (r² = {r2})"
         + (", with the budget's type B rows (Monte Carlo)" if budget is not None else "")
     )
     if model not in RISK_MODELS_V2:

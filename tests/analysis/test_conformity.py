@@ -135,11 +135,12 @@ def test_an_unknown_reference_noise_is_not_credited_and_a_stated_one_is():
     kw = {"rule": "guarded", "k": 1.0, "sigma": s, "dof": nu, "sigma_limit": 0.5}
     plain = decide_values(**kw).criterion("sigma")
     got = decide_values(**kw, budget=unknown).criterion("sigma")
-    assert got.acceptance_limit == pytest.approx(plain.acceptance_limit, rel=2e-3)
+    # the budget's side by 10⁵ Monte Carlo draws, the plain one by quadrature
+    assert got.acceptance_limit == pytest.approx(plain.acceptance_limit, rel=6e-3)
     assert got.p_exceeds == pytest.approx(plain.p_exceeds, abs=0.003)
     # the stated noise, by hand: P(s²·g − u² > 0.25) with g = ν'/χ²_ν' (ν' as (C1'))
     rng = np.random.default_rng(2)
-    nus = np.maximum(nu * np.exp(math.sqrt(10.0 / nu) * rng.standard_normal(400_000)), 0.5)
+    nus = np.maximum(nu * np.exp(math.sqrt(20.0 / nu) * rng.standard_normal(400_000)), 0.5)
     expect = float(np.mean(s * s * nus / rng.chisquare(nus) - u2 > 0.25))
     less = decide_values(**kw, budget=stated).criterion("sigma")
     assert less.p_exceeds == pytest.approx(expect, abs=0.004)

@@ -58,10 +58,11 @@ def test_a_guarded_decision_states_the_risk_of_the_chi_square_and_type_b_model()
     assert c["uncertainty_basis"] == "budget"
     assert c["guard_band"] == pytest.approx(limit - c["acceptance_limit"], rel=1e-9)
     # Truth, an independent Monte Carlo of the model: σ² = σ̂²·ν'/χ²_ν' + 2κC' + κ²S + 2δD'
-    # + δ²R − v_r (κ, δ rectangular, v_r on [0, u_ref²]; ν' = ν·e^{r z}, r² = 10/ν)
+    # + δ²R (κ, δ rectangular; ν' = ν·e^{r z}, r² = 20/ν); the unknown reference noise v_r is
+    # not credited (C2')
     rng = np.random.default_rng(5)
     n = 400_000
-    nus = nu * np.exp(np.sqrt(10.0 / nu) * rng.standard_normal(n))
+    nus = nu * np.exp(np.sqrt(20.0 / nu) * rng.standard_normal(n))
     kap = rng.uniform(-0.01, 0.01, n)
     dt = rng.uniform(-0.02, 0.02, n)
     var = (
@@ -70,7 +71,6 @@ def test_a_guarded_decision_states_the_risk_of_the_chi_square_and_type_b_model()
         + kap**2 * 16.0
         + 2 * dt * -0.2
         + dt**2 * 9.0
-        - rng.uniform(0, 0.005**2, n)
     )
     p_exceeds = float(np.mean(np.sqrt(np.clip(var, 0, None)) > limit / c["k"]))
     got = (

@@ -184,7 +184,8 @@ def test_each_risk_model_is_described_as_it_decided():
     now = _risk_text(budget, 0.001, RISK_MODEL)
     assert RISK_MODEL == "chi-square-estimated-dof-v3"
     assert "centring" not in v2 and "not subtracted" not in v2
-    assert now.startswith(v2.split("; сумма")[0])
+    assert "r² = 10/ν" in v2 and "r² = 20/ν" not in v2
+    assert now.startswith(v2.split("; сумма")[0].replace("10/ν", "20/ν"))
     assert "centring removed given back" in now
     assert "unknown reference noise is not subtracted" in now
     assert "неизвестный шум эталона не вычитается" in now
