@@ -11,7 +11,9 @@ stays cheap for the command line.
 
 from importlib import import_module
 
-__version__ = "0.1.0"
+#: 0.2.0 (issue 18): σ's interval gives back the variance the centring removed (Welch's segments, a
+#: drift slower than the record), so the same log gives another interval than 0.1.0 did.
+__version__ = "0.2.0"
 ANALYSIS_VERSION = __version__
 
 _EXPORTS = {
