@@ -9,7 +9,8 @@ from contextlib import contextmanager
 
 from django.core.exceptions import ValidationError
 from django.core.files.storage import default_storage
-from django.db import InterfaceError, OperationalError, transaction
+from django.db import DatabaseError, InterfaceError, OperationalError, transaction
+from django.db.models import Q
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -241,12 +242,29 @@ def _outcome_unknown(exc: BaseException) -> bool:
 
 
 def delete_stored(names: list[str]) -> None:
-    """Remove stored files (what a transaction that did not commit had written)."""
+    """Remove stored files (what a transaction that did not commit had written).
+
+    A content-addressed name may meanwhile be a committed row's: two uploads of the same bytes
+    race, the first writes the file, the second finds it with these bytes and commits its
+    row, then the first rolls back (an Idempotency-Key's loser waits for the winner's COMMIT
+    at its INSERT). Such a file is kept: it is the committed raw file or parsed cache."""
     for name in names:
+        if _committed_row_names(name):
+            log.info("%s is a committed row's file (a concurrent upload of its bytes): kept", name)
+            continue
         try:
             default_storage.delete(name)
         except OSError:  # the original error matters more than a leftover file
             log.warning("could not remove %s after a failed upload", name)
+
+
+def _committed_row_names(name: str) -> bool:
+    """Whether a committed raw file row stores its bytes or its parsed cache under `name`
+    (False when the database cannot say: the file is then removed, as before)."""
+    try:
+        return RawFile.objects.filter(Q(file=name) | Q(summary__parsed__name=name)).exists()
+    except DatabaseError:  # e.g. inside an outer transaction that must roll back
+        return False
 
 
 def _stored_names(storage, folder: str):

@@ -85,3 +85,26 @@ def test_a_file_stored_before_is_neither_stored_again_nor_removed(media_root):
         raise RuntimeError("the second upload's transaction fails")
     assert again == []
     assert default_storage.exists(first.file.name) and RawFile.objects.count() == 1
+
+
+@pytest.mark.django_db
+def test_a_failed_block_keeps_a_file_a_committed_row_came_to_name(media_root):
+    # Two uploads of the same bytes race: A writes the content-addressed file, B finds it with
+    # these bytes and commits its row, then A fails (an Idempotency-Key's loser fails at its
+    # INSERT only after the winner's COMMIT). A's cleanup must not take B's file.
+    with Spool() as spool, pytest.raises(RuntimeError), stored_files_guard() as created_a:
+        raw_a = _store(created_a, spool)
+        name = raw_a.file.name
+        parsed = (raw_a.summary.get("parsed") or {}).get("name")
+        raise RuntimeError("A refused")
+    assert created_a and not default_storage.exists(name)  # nobody else names it: removed
+    with Spool() as spool:
+        with stored_files_guard() as created_b:
+            raw_b = _store(created_b, spool)  # B: committed, its file written anew
+        assert default_storage.exists(raw_b.file.name)
+        # A again, after B's COMMIT, with B's very names on its list
+        with pytest.raises(RuntimeError), stored_files_guard() as created_a:
+            created_a.extend([raw_b.file.name, *([parsed] if parsed else [])])
+            raise RuntimeError("A refused")
+    assert default_storage.exists(raw_b.file.name)
+    assert RawFile.objects.count() == 1
