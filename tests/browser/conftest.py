@@ -74,16 +74,32 @@ def media_root(settings, tmp_path):
     return settings.MEDIA_ROOT
 
 
-def signed_in_page(browser, base_url: str, user, *, lang: str = "en", password: str | None = None):
-    """A new context in `lang` and its page, signed in as `user` at `base_url`: ``(ctx, page)``."""
+def signed_in_page(
+    browser,
+    base_url: str,
+    user,
+    *,
+    lang: str = "en",
+    password: str | None = None,
+    viewport: dict | None = None,
+):
+    """A new context in `lang` (and `viewport`, if given) and its page, signed in as `user` at
+    `base_url`: ``(ctx, page)``."""
     from tests.web import factories as F
 
-    ctx = browser.new_context()
+    ctx = browser.new_context(**({"viewport": viewport} if viewport else {}))
     ctx.add_cookies([{"name": "django_language", "value": lang, "url": base_url}])
     page = ctx.new_page()
+    sign_in(page, base_url, user, password=password or F.PASSWORD)
+    return ctx, page
+
+
+def sign_in(page, base_url: str, user, *, password: str | None = None) -> None:
+    """Sign `page` in as `user` through the login form and wait for the home page."""
+    from tests.web import factories as F
+
     page.goto(f"{base_url}/login/")
     page.fill("#id_username", user.get_username())
     page.fill("#id_password", password or F.PASSWORD)
     page.click("button[type=submit]")
     page.wait_for_url(f"{base_url}/")
-    return ctx, page

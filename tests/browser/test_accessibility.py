@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from dynerr_web.core import roles
+from tests.browser.conftest import sign_in
 from tests.web import factories as F
 from tests.web.certificates.factories import make_draft, make_key
 
@@ -45,14 +46,6 @@ def lab_key(settings, tmp_path, media_root):
     from django.core.cache import cache
 
     cache.clear()
-
-
-def _login(page, base, user):
-    page.goto(f"{base}/login/")
-    page.fill("#id_username", user.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{base}/")
 
 
 def _violations(page, axe_source: str) -> list[dict]:
@@ -122,7 +115,7 @@ def test_main_pages_of_each_role_have_no_wcag_aa_violation(
         found["anonymous /login/"] = v
     for role, urls in pages.items():
         ctx.clear_cookies()
-        _login(page, base, users[role])
+        sign_in(page, base, users[role])
         for url in urls:
             page.goto(base + url)
             page.wait_for_load_state("networkidle")
@@ -140,7 +133,7 @@ def test_a_phone_sees_sigma_and_the_reference_is_drawn_above_the_device(
     auditor = F.make_user(role=roles.AUDITOR, username="aud-phone")
     ctx = browser.new_context(viewport={"width": 390, "height": 844})
     page = ctx.new_page()
-    _login(page, live_server.url, auditor)
+    sign_in(page, live_server.url, auditor)
     page.goto(f"{live_server.url}/runs/")
     sigma = page.locator("[data-table=runs] thead a.sort", has_text="σ, °")
     box = sigma.bounding_box()

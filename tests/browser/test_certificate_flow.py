@@ -16,6 +16,7 @@ import pytest
 from dynerr_web.certificates import signing
 from dynerr_web.certificates.models import Certificate
 from dynerr_web.core import roles
+from tests.browser.conftest import sign_in
 from tests.web import factories as F
 from tests.web.certificates.factories import make_draft, make_key
 
@@ -30,14 +31,6 @@ def lab_key(settings, tmp_path, media_root):
 
     cache.clear()
     return settings.CERT_SIGNING_P12
-
-
-def _login(page, base, user):
-    page.goto(f"{base}/login/")
-    page.fill("#id_username", user.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{base}/")
 
 
 def test_the_lead_signs_and_the_auditor_downloads_and_verifies(
@@ -57,7 +50,7 @@ def test_the_lead_signs_and_the_auditor_downloads_and_verifies(
     page.on("pageerror", lambda e: errors.append(str(e)))
 
     # The QA lead reviews the draft and signs it by re-entering the password.
-    _login(page, base, lead)
+    sign_in(page, base, lead)
     page.goto(f"{base}/certificates/{draft.pk}/")
     assert page.locator('[data-condition][data-ok="false"]').count() == 0
     page.fill("[data-form=sign] #id_password", F.PASSWORD)
@@ -73,7 +66,7 @@ def test_the_lead_signs_and_the_auditor_downloads_and_verifies(
     assert (cert.number, cert.state, cert.signed_by_id) == (number, "issued", lead.pk)
 
     # The auditor finds it in the list, downloads the PDF and opens the verification page.
-    _login(page, base, auditor)
+    sign_in(page, base, auditor)
     page.goto(f"{base}/certificates/")
     page.click(f"[data-number='{number}'] a")
     page.locator("[data-integrity=ok]").wait_for()

@@ -11,20 +11,13 @@ from django.utils import timezone
 
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core import roles
+from tests.browser.conftest import sign_in
 from tests.web import factories as F
 from tests.web.certificates.factories import make_done_run
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]
 
 PHONE = {"width": 390, "height": 844}
-
-
-def _login(page, base, user):
-    page.goto(f"{base}/login/")
-    page.fill("#id_username", user.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{base}/")
 
 
 def _column(page, key: str) -> int:
@@ -71,7 +64,7 @@ def test_a_phone_sees_sigma_and_status_of_every_run(
         [{"name": django_settings.LANGUAGE_COOKIE_NAME, "value": lang, "url": live_server.url}]
     )
     page = ctx.new_page()
-    _login(page, live_server.url, auditor)
+    sign_in(page, live_server.url, auditor)
     page.goto(f"{live_server.url}/runs/")
     assert page.evaluate("() => document.documentElement.lang") == lang
     page.screenshot(path=str(tmp_path / f"phone-runs-{lang}.png"), full_page=True)

@@ -10,11 +10,11 @@ from __future__ import annotations
 import re
 
 import pytest
-from django.conf import settings as django_settings
 from django.contrib.auth.models import Group
 from django.urls import reverse
 
 from dynerr_web.core import roles
+from tests.browser.conftest import signed_in_page
 from tests.web import factories as F
 from tests.web.certificates.factories import make_done_run
 from tests.web.stats.world import World, seed_group
@@ -55,20 +55,6 @@ def lab(media_root):
     }
 
 
-def _context(browser, base, lang, viewport=VIEWPORT):
-    ctx = browser.new_context(viewport=viewport)
-    ctx.add_cookies([{"name": django_settings.LANGUAGE_COOKIE_NAME, "value": lang, "url": base}])
-    return ctx
-
-
-def _login(page, base, user):
-    page.goto(f"{base}/login/")
-    page.fill("#id_username", user.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{base}/")
-
-
 def _boxes(page):
     """Each figure's top (in the page), height, drawn flag and placeholder text."""
     return page.evaluate(
@@ -89,13 +75,11 @@ def _margin_px(page) -> float:
 def test_plotly_is_requested_only_when_a_figure_nears_the_viewport(live_server, browser, lab, lang):
     user = F.make_user(role=roles.AUDITOR, username=f"aud-lazy-{lang}")
     base = live_server.url
-    ctx = _context(browser, base, lang)
-    page = ctx.new_page()
+    ctx, page = signed_in_page(browser, base, user, lang=lang, viewport=VIEWPORT)
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     requested: list[str] = []
     page.on("request", lambda r: requested.append(r.url) if "plotly" in r.url else None)
-    _login(page, base, user)
     for name, url in lab["pages"].items():
         requested.clear()
         page.goto(base + url)
@@ -162,14 +146,12 @@ def test_plotly_is_requested_only_when_a_figure_nears_the_viewport(live_server, 
 def test_without_intersection_observer_every_figure_is_drawn_at_once(live_server, browser, lab):
     user = F.make_user(role=roles.AUDITOR, username="aud-no-io")
     base = live_server.url
-    ctx = _context(browser, base, "en")
+    ctx, page = signed_in_page(browser, base, user, viewport=VIEWPORT)
     ctx.add_init_script("delete window.IntersectionObserver;")
-    page = ctx.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     requested: list[str] = []
     page.on("request", lambda r: requested.append(r.url) if PLOTLY.search(r.url) else None)
-    _login(page, base, user)
     page.goto(base + lab["pages"]["run"])
     assert page.evaluate("() => 'IntersectionObserver' in window") is False
     # No scrolling at all: every figure, far below the first screen, is drawn.
@@ -187,10 +169,8 @@ def test_without_intersection_observer_every_figure_is_drawn_at_once(live_server
 def test_a_bundle_that_cannot_be_loaded_is_said_in_the_figure(live_server, browser, lab, lang):
     user = F.make_user(role=roles.AUDITOR, username=f"aud-nobundle-{lang}")
     base = live_server.url
-    ctx = _context(browser, base, lang)
-    page = ctx.new_page()
+    ctx, page = signed_in_page(browser, base, user, lang=lang, viewport=VIEWPORT)
     page.route(PLOTLY, lambda route: route.abort())
-    _login(page, base, user)
     page.goto(base + lab["pages"]["dashboard"])
     first = page.locator(PLOTS).first
     first.scroll_into_view_if_needed()

@@ -23,7 +23,7 @@ from django.contrib.auth.models import Group
 from django.urls import reverse
 
 from dynerr_web.core import roles
-from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS
+from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, sign_in
 from tests.web import factories as F
 from tests.web.certificates.factories import make_done_run
 from tests.web.stats.world import World, seed_group
@@ -113,14 +113,6 @@ def lab(media_root):
     }
 
 
-def _login(page, base, user):
-    page.goto(f"{base}/login/")
-    page.fill("#id_username", user.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{base}/")
-
-
 def _webgl_banner_visible(page) -> list[str]:
     """Visible elements whose own text names WebGL (plotly's notice is such a <div>)."""
     return page.evaluate(
@@ -142,7 +134,7 @@ def test_every_plot_draws_its_points_without_webgl(live_server, no_webgl, lab, l
     page = ctx.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
-    _login(page, live_server.url, auditor)
+    sign_in(page, live_server.url, auditor)
     # The truth that this browser really has no WebGL.
     assert (
         page.evaluate(
@@ -201,7 +193,7 @@ def test_a_trace_of_more_than_ten_thousand_points_is_thinned_to_svg_with_its_ext
 ):
     auditor = F.make_user(role=roles.AUDITOR, username="aud-thin")
     page = no_webgl.new_page(viewport={"width": 1280, "height": 900})
-    _login(page, live_server.url, auditor)
+    sign_in(page, live_server.url, auditor)
     page.goto(live_server.url + lab["pages"]["run"])
     page.wait_for_function("() => !!window.DynerrDraw")
     n = 25_000

@@ -9,6 +9,7 @@ import pytest
 
 from dynerr_web.core import roles
 from dynerr_web.core.numbers import risk_percent
+from tests.browser.conftest import sign_in
 from tests.web import factories as F
 from tests.web.certificates.factories import make_key
 from tests.web.certificates.test_stated_risks import STATED, _certificate
@@ -24,14 +25,6 @@ def lab_key(settings, tmp_path, media_root):
 
     cache.clear()
     return settings.CERT_SIGNING_P12
-
-
-def _login(page, base, user):
-    page.goto(f"{base}/login/")
-    page.fill("#id_username", user.username)
-    page.fill("#id_password", F.PASSWORD)
-    page.click("button[type=submit]")
-    page.wait_for_url(f"{base}/")
 
 
 def _risk_shown(page, name):
@@ -63,13 +56,13 @@ def test_the_pages_show_the_mean_interval_the_noise_and_each_risk(live_server, b
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
 
-    _login(page, base, auditor)
+    sign_in(page, base, auditor)
     page.goto(f"{base}/certificates/{cert.pk}/")
     _check(page, cert, summary, ".")
     page.click("header form[action$='/logout/'] button")
     page.wait_for_url(f"{base}/login/")
 
-    _login(page, base, lead)
+    sign_in(page, base, lead)
     page.goto(f"{base}/runs/{cert.run.pk}/")
     page.locator("[data-result]").wait_for()
     assert page.locator("[data-mean-low]").first.is_visible()
