@@ -134,16 +134,31 @@ def _ar1_records(n, seed, tau_s, sd, white, records=RECORDS):
         yield x, x + e
 
 
+def _passed_at(ev, limit):
+    """Whether guarded acceptance (α = 2.5 %, no budget) passes `ev` against σ ≤ `limit`."""
+    from analysis.conformity import decide_values
+
+    d = decide_values(
+        rule="guarded",
+        k=1.0,
+        sigma=ev.sigma,
+        dof=ev.dof_sigma,
+        sigma_ci=ev.sigma_ci95,
+        sigma_limit=limit,
+    )
+    return d.verdict == "pass"
+
+
 def test_welchs_segment_centring_loss_matches_the_covariance_of_a_centred_segment():
     # Truth by the covariance matrix of one segment, not the engine's cumulative sums:
     # E Σ a_n (ε_n − ē)² = Σ a_n (C − 2 C·1/L + 1ᵀC1/L²)_nn for a Hann² weight a.
-    from analysis._engine import _DofEngine, _hann
+    from analysis._engine import _DofEngine
 
     tau, sd, white, seg, n = 0.3, math.sqrt(0.8), math.sqrt(0.2), 150, 200_000
     phi = math.exp(-1 / (FS * tau))
     k = np.abs(np.subtract.outer(np.arange(seg), np.arange(seg)))
     cov = sd**2 * phi**k + white**2 * (k == 0)
-    a = _hann(seg) ** 2
+    a = signal.get_window("hann", seg) ** 2  # scipy.signal.welch's periodic Hann
     a /= a.sum()
     one = np.full(seg, 1.0 / seg)
     centred = np.diag(cov) - 2 * cov @ one + one @ cov @ one
@@ -164,26 +179,16 @@ def test_welchs_interval_of_a_broad_band_error_gives_back_its_centring_loss():
     # A 2-minute broad-band record: Welch's σ̂² is ≈ 3.7 % low (each 15 s segment centred on
     # its own mean); before, the interval did not know and guarded acceptance passed 5.5–6.5 %
     # of devices exactly at the limit.
-    from analysis.conformity import decide_values
-
     s_true = 1.0
     hits = passed = 0
     ratios = []
-    records = 400  # old code: 4.75, 5.0, 3.75 % on seeds 1802–1804; now 3.0, 3.0, 1.75 %
+    records = 400  # old code: 4.75, 5.0, 3.75 % on seeds 1802–1804; now 2.5, 1.25, 1.0 %
     for x, y in _ar1_records(1200, 1802, 0.3, math.sqrt(0.8), math.sqrt(0.2), records=records):
         ev = evaluate(x, y, FS, method="welch")
         lo, hi = ev.sigma_ci95
         hits += lo <= s_true <= hi
         ratios.append(ev.sigma**2)
-        d = decide_values(
-            rule="guarded",
-            k=1.0,
-            sigma=ev.sigma,
-            dof=ev.dof_sigma,
-            sigma_ci=ev.sigma_ci95,
-            sigma_limit=s_true,
-        )
-        passed += d.verdict == "pass"
+        passed += _passed_at(ev, s_true)
     assert np.mean(ratios) < 0.98  # the bias is there
     assert abs(hits / records - 0.95) <= 2.576 * math.sqrt(0.95 * 0.05 / records), hits
     # at the limit: ≤ 2.5 % + 1 binomial SE
@@ -195,8 +200,6 @@ def test_the_interval_covers_a_drift_slower_than_a_5_minute_record():
     # removes 15 % of it; σ's upper end takes the mean's stated (widened) variance as the loss.
     # Before, the interval covered 92 % with every miss on the low side, and guarded
     # acceptance passed 6 % of the devices exactly at the limit.
-    from analysis.conformity import decide_values
-
     s_true = 0.3
     hits = passed = 0
     drift = (120.0, math.sqrt(0.3) * s_true)
@@ -204,14 +207,6 @@ def test_the_interval_covers_a_drift_slower_than_a_5_minute_record():
         ev = evaluate(x, y, FS)
         lo, hi = ev.sigma_ci95
         hits += lo <= s_true <= hi
-        d = decide_values(
-            rule="guarded",
-            k=1.0,
-            sigma=ev.sigma,
-            dof=ev.dof_sigma,
-            sigma_ci=ev.sigma_ci95,
-            sigma_limit=s_true,
-        )
-        passed += d.verdict == "pass"
+        passed += _passed_at(ev, s_true)
     assert abs(hits / RECORDS - 0.95) <= _BAND99, hits
     assert passed / RECORDS <= 0.025 + 2 * math.sqrt(0.025 * 0.975 / RECORDS), passed
