@@ -71,7 +71,7 @@ COLUMNS = (
 def computed_rows(device_ids: Iterable[int] | None = None) -> list[tuple]:
     """The rows :class:`CountingRun` must hold for `device_ids` (all devices when None),
     computed from scratch, ordered by run id."""
-    from .selectors import _counting_q  # the one definition of "counts"
+    from .selectors.runs import _counting_q  # the one definition of "counts"
 
     issued = Certificate.objects.filter(run=OuterRef("pk"), state=Certificate.State.ISSUED)
     qs = BenchRun.objects.filter(_counting_q()).order_by()
@@ -260,14 +260,15 @@ def computed_tallies(scope: Scope | None = None) -> list[tuple]:
     """The rows :class:`RunTally` must hold for `scope` (every row when None), computed from
     scratch from the runs (states) and the counting runs with their verdicts, ordered by key.
 
-    The verdicts are those of the dashboard's own rows (``selectors._verdict_rows``: the
+    The verdicts are those of the dashboard's own rows (``selectors.runs._verdict_rows``: the
     certificate's, else the run against the applicable tolerance), so a tallied figure is the
     figure a scan of the runs gives.
     """
     from . import selectors  # the one definition of "counts" and of a run's verdict
+    from .selectors.runs import _counting_q, _done_q, _verdict_rows
 
     runs = BenchRun.objects.order_by()
-    counting = selectors._verdict_rows(StatsFilter(), selectors.tolerance_map())
+    counting = _verdict_rows(StatsFilter(), selectors.tolerance_map())
     if scope is not None:
         runs, counting = runs.filter(scope.q("device__")), counting.filter(scope.q())
     key = ("device__device_model_id", "device__batch_id", "profile_id", "bench_id")
@@ -275,8 +276,8 @@ def computed_tallies(scope: Scope | None = None) -> list[tuple]:
         r[:4]: r[4:]
         for r in runs.values_list(*key).annotate(
             t_runs=Count("id"),
-            t_counting=Count("id", filter=selectors._counting_q()),
-            t_excluded=Count("id", filter=selectors._done_q() & ~selectors._counting_q()),
+            t_counting=Count("id", filter=_counting_q()),
+            t_excluded=Count("id", filter=_done_q() & ~_counting_q()),
             t_in_progress=Count("id", filter=Q(status__in=[Status.QUEUED, Status.RUNNING])),
             t_failed_analysis=Count("id", filter=Q(status=Status.FAILED)),
         )

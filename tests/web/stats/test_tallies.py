@@ -37,7 +37,7 @@ def _filters(world):
 
 def _scanned(f):
     """The per-bench rows and run counts computed from the runs (tallies not used)."""
-    with mock.patch.object(selectors, "_tallied", lambda f: False):
+    with mock.patch.object(selectors.statement, "_tallied", lambda f: False):
         return selectors.bench_comparison(f), selectors.summary(f).runs
 
 
@@ -48,7 +48,7 @@ def _bench_figures(rows):
 def _assert_exact(world):
     assert _maintained() == maintenance.computed_tallies()
     for f in _filters(world):
-        assert selectors._tallied(f)
+        assert selectors.statement._tallied(f)
         benches, runs = selectors.bench_comparison(f), selectors.summary(f).runs
         scan_benches, scan_runs = _scanned(f)
         assert runs == scan_runs, f
@@ -161,6 +161,6 @@ def test_an_operator_or_date_filter_reads_the_runs(world):
         StatsFilter(date_from=T0.date()),
         StatsFilter(date_to=T0.date()),
     ):
-        assert not selectors._tallied(f)
+        assert not selectors.statement._tallied(f)
     assert selectors.summary(StatsFilter(operator=world.operator2.pk)).runs.total == 1
     assert selectors.summary(StatsFilter()).runs.total == 2
