@@ -13,6 +13,7 @@ from django.db import connection
 
 from dynerr_web.benchruns import services
 from dynerr_web.benchruns.models import BenchRun
+from dynerr_web.core import idempotency
 from dynerr_web.core.models import IdempotencyKey
 from dynerr_web.rawfiles.models import RawFile
 from tests.web import factories as F
@@ -23,22 +24,22 @@ pytestmark = pytest.mark.services
 
 def test_two_concurrent_posts_with_one_key_make_one_run(postgres, monkeypatch, settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path / "media"
-    monkeypatch.setattr(services, "send_task_on_commit", lambda *a: None)  # no worker here
+    monkeypatch.setattr(services.create, "send_task_on_commit", lambda *a: None)  # no worker here
     program = F.make_program()
     device, user = F.make_device(), F.make_user()
     sim = F.simulated_run(program=program)
     uploads = [F.simulated_csv(sim) for _ in range(2)]
     conflicts: list[str] = []
-    claim = services.idempotency.claim
+    claim = idempotency.claim
 
     def counting_claim(**kw):
         try:
             claim(**kw)
-        except services.idempotency.IdempotencyConflict:
+        except idempotency.IdempotencyConflict:
             conflicts.append(kw["key"])
             raise
 
-    monkeypatch.setattr(services.idempotency, "claim", counting_claim)
+    monkeypatch.setattr(idempotency, "claim", counting_claim)
     barrier = threading.Barrier(2)
     got: list[int] = []
     errors: list[BaseException] = []

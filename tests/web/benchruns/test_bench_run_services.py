@@ -167,7 +167,7 @@ def test_an_analysis_error_marks_the_run_failed_with_its_message(program, sim, m
     def refuse(*args, **kwargs):
         raise AnalysisError("record of 3 s is shorter than the 20 s the resolution needs")
 
-    monkeypatch.setattr(services, "evaluate_pair", refuse)
+    monkeypatch.setattr(services.analyse, "evaluate_pair", refuse)
     run = services.bench_run_analyse(run_id=run.pk)
     assert run.status == Status.FAILED
     assert "shorter than the 20 s" in run.error

@@ -13,7 +13,7 @@ from rest_framework.test import APIClient
 
 from dynerr_web.benchruns import services
 from dynerr_web.benchruns.models import BenchRun, DeterministicSeries
-from dynerr_web.core import roles
+from dynerr_web.core import idempotency, roles
 from dynerr_web.core.models import IdempotencyKey
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.references import services as ref_services
@@ -116,7 +116,7 @@ def test_a_concurrent_duplicate_that_loses_the_race_returns_the_winner(program, 
     )
     # As if the second request had checked before the winner committed: it finds no key,
     # stores, and meets the winner's key at its INSERT.
-    monkeypatch.setattr(services.idempotency, "replay", _first_none(services.idempotency.replay))
+    monkeypatch.setattr(idempotency, "replay", _first_none(idempotency.replay))
     loser, _ = F.make_run(
         program=program, device=device, sim=sim, operator=user, idempotency_key="race"
     )

@@ -38,7 +38,7 @@ def _no_parsing(monkeypatch):
         calls.append(path)
         raise AssertionError(f"the worker parsed {path} again")
 
-    monkeypatch.setattr(services.readers, "read_log", refuse)
+    monkeypatch.setattr(readers, "read_log", refuse)
     return calls
 
 
@@ -49,7 +49,7 @@ def _counting(monkeypatch):
         calls.append(path)
         return real(path, **kw)
 
-    monkeypatch.setattr(services.readers, "read_log", count)
+    monkeypatch.setattr(readers, "read_log", count)
     return calls
 
 

@@ -17,6 +17,7 @@ from django.urls import reverse
 
 from dynerr_web.benchruns import services
 from dynerr_web.benchruns.models import BenchRun, Status
+from dynerr_web.benchruns.services.options import _clean_params
 from dynerr_web.core import roles
 from dynerr_web.rawfiles.models import RawFile
 from tests.web import factories as F
@@ -306,5 +307,5 @@ def test_the_service_refuses_an_unknown_on_gap():
     from django.core.exceptions import ValidationError
 
     with pytest.raises(ValidationError) as info:
-        services._clean_params({"on_gap": "ignore"})
+        _clean_params({"on_gap": "ignore"})
     assert info.value.error_dict["params"][0].code == "unknown_on_gap"
