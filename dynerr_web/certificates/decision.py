@@ -61,10 +61,12 @@ __all__ = [
     "Decision",
     "combine",
     "decide",
+    "decide_frozen",
     "decide_limit",
     "decide_mean",
     "false_accept_risk",
     "false_accept_risk_normal",
+    "freeze_budget",
     "sigma_uncertainty",
 ]
 
@@ -484,3 +486,71 @@ def _finite(**values) -> None:
     for key, v in values.items():
         if v is None or not math.isfinite(v):
             raise ValueError(f"{key} must be a finite number, got {v!r}")
+
+
+# ---- the decision a certificate freezes, from a stored result ------------------------------
+
+
+def freeze_budget(result) -> dict:
+    """The uncertainty of σ the certificate states and decides with (frozen with the figures).
+
+    ``{"basis": "budget", "budget": {…}}`` with the result's GUM budget
+    (:mod:`analysis.uncertainty`), or ``{"basis": "chi-square", "reason": …, "U_deg": σ_hi − σ}``
+    when the result has none (the bench states no reference data, or an older result).
+    """
+    s = result.summary or {}
+    budget = s.get("budget")
+    if budget:
+        keep = (
+            "sigma_deg",
+            "rows",
+            "u_c_deg",
+            "dof_eff",
+            "coverage",
+            "k",
+            "k_t",
+            "k_method",
+            "U_deg",
+            "shift_deg",
+            "interval_deg",
+            "u_plus_deg",
+            "u_minus_deg",
+            "u_type_a_deg",
+            "reference",
+            "findings",
+            "sigma_corrected_deg",
+            "reference_noise",
+        )
+        return {"basis": "budget", "budget": {k: budget.get(k) for k in keep if k in budget}}
+    reason = s.get("budget_reason")
+    if isinstance(reason, dict):
+        reason = reason.get("text")
+    return {
+        "basis": "chi-square",
+        "reason": reason or "The analysis result carries no uncertainty budget.",
+        "U_deg": result.sigma_ci_high_deg - result.sigma_deg,
+    }
+
+
+def decide_frozen(tolerance, result, figures: dict) -> dict:
+    """The decision a certificate freezes for ``result`` (an ``AnalysisResult``) against
+    ``tolerance``, from the frozen ``figures`` (their ``uncertainty`` and the result's band):
+    the one definition the draft, its preview and the dashboard's standing share."""
+    s = result.summary or {}
+    unc = figures.get("uncertainty") or {}
+    return decide(
+        budget=unc.get("budget") if unc.get("basis") == "budget" else None,
+        rule=tolerance.decision_rule,
+        k=tolerance.sigma_factor,
+        sigma=result.sigma_deg,
+        ci_low=result.sigma_ci_low_deg,
+        ci_high=result.sigma_ci_high_deg,
+        dof=s.get("dof_sigma"),
+        sigma_limit=tolerance.sigma_limit_deg,
+        mean=result.mean_deg,
+        mean_limit=tolerance.mean_limit_deg,
+        mean_u=s.get("mean_u_deg"),
+        mean_dof=s.get("mean_dof"),
+        band=figures["result"]["band"] if tolerance.band_sigma_limit_deg is not None else None,
+        band_sigma_limit=tolerance.band_sigma_limit_deg,
+    ).to_dict()

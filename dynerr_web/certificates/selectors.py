@@ -25,6 +25,7 @@ from .conditions import (
     result_band_for,
     run_profile_id,
 )
+from .decision import decide_frozen, freeze_budget
 from .models import Certificate, Tolerance
 from .standing import PASSING_VERDICTS, RECORD_CONDITIONS, counts_as_passed, run_failures
 from .standing import standing_verdict as _standing_verdict
@@ -286,8 +287,6 @@ def predicted_decision(*, run: BenchRun, tolerance: Tolerance) -> dict | None:
     Same inputs as :func:`dynerr_web.certificates.services.certificate_prepare`: σ, its 95 %
     interval, ν, the uncertainty budget when the result has one, the mean and the band σ.
     """
-    from .services import _decide, _freeze_budget
-
     result = getattr(run, "result", None) if run.status == Status.DONE else None
     if result is None or result.sigma_deg is None:
         return None
@@ -297,9 +296,9 @@ def predicted_decision(*, run: BenchRun, tolerance: Tolerance) -> dict | None:
     band = result_band_for(result, tolerance) if tolerance.band_sigma_limit_deg else None
     if tolerance.band_sigma_limit_deg and band is None:
         return None
-    figures = {"uncertainty": _freeze_budget(result), "result": {"band": band}}
+    figures = {"uncertainty": freeze_budget(result), "result": {"band": band}}
     try:
-        return _decide(tolerance, result, figures)
+        return decide_frozen(tolerance, result, figures)
     except (ValueError, TypeError):
         return None
 

@@ -12,7 +12,7 @@ from django.db import migrations, models
 def fill(apps, schema_editor):
     from dynerr_web.certificates import dbguard
     from dynerr_web.certificates.models import REVOKE_COLUMNS
-    from dynerr_web.certificates.services import _signature_hash, record_hash
+    from dynerr_web.certificates.services.sign import _signature_hash, record_hash
     from dynerr_web.core.audit import audit_record
     from dynerr_web.core.contentmac import content_mac, guard_lifted, write_macs
 

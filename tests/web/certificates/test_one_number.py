@@ -21,7 +21,8 @@ from pypdf import PdfReader
 
 from analysis.uncertainty import MotionStatistics, ReferenceData, budget_from_values
 from dynerr_web.certificates.models import DecisionRule
-from dynerr_web.certificates.pdf import _pct, fmt
+from dynerr_web.certificates.pdf import fmt
+from dynerr_web.certificates.pdf.text import _pct
 from dynerr_web.core.numbers import risk_percent
 from dynerr_web.core.templatetags.dynerr_ui import sig
 from tests.web import factories as F

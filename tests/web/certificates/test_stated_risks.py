@@ -177,7 +177,7 @@ def test_each_risk_model_is_described_as_it_decided():
     # A certificate says how its own decision was computed: v2 (before the centring loss was
     # given back and while an unknown reference noise was credited) keeps its text.
     from dynerr_web.certificates.decision import RISK_MODEL
-    from dynerr_web.certificates.pdf import _risk_text
+    from dynerr_web.certificates.pdf.conformity import _risk_text
 
     budget = {"rows": []}
     v2 = _risk_text(budget, 0.001, "chi-square-estimated-dof-v2")
