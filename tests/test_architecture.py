@@ -183,3 +183,127 @@ def test_a_ready_import_is_not_counted_but_one_elsewhere_is():
     visitor = _FunctionImports()
     visitor.visit(ast.parse(source))
     assert visitor.found == [("C.other", "dynerr_web.core"), ("f", "dynerr_web.core.roles")]
+
+
+# ---- modules: no circle, no file over 1 000 lines -------------------------------------------
+
+#: The size above which a production module is split by concern (a package whose
+#: ``__init__`` re-exports the public names, as ``certificates/services/`` is).
+MAX_MODULE_LINES = 1000
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _targets(module: str, is_package: bool, node: ast.Import | ast.ImportFrom, known) -> set:
+    """The ``dynerr_web`` modules an import statement loads, relative imports resolved.
+
+    ``from . import statement`` names the submodule, not the package being initialised."""
+    if isinstance(node, ast.Import):
+        return {a.name for a in node.names} & known
+    if node.module == "__future__":
+        return set()
+    if node.level:
+        base = module.split(".") if is_package else module.split(".")[:-1]
+        base = base[: len(base) - (node.level - 1)]
+        source = ".".join([*base, node.module] if node.module else base)
+    else:
+        source = node.module or ""
+    subs = {f"{source}.{a.name}" for a in node.names} & known
+    whole = {source} if len(subs) < len(node.names) else set()
+    return (subs | whole) & known
+
+
+def module_graph() -> dict[str, set[str]]:
+    """``{module: {dynerr_web modules it imports}}``, imports inside functions included
+    (except in ``AppConfig.ready()``, which runs once every module is loaded)."""
+    sources = {_module_name(path): (path, tree) for path, tree in _sources()}
+    known = set(sources)
+    graph: dict[str, set[str]] = {m: set() for m in known}
+    for module, (path, tree) in sources.items():
+        ready_imports = set()
+        for cls in ast.walk(tree):
+            if isinstance(cls, ast.ClassDef) and "AppConfig" in {
+                getattr(b, "id", getattr(b, "attr", "")) for b in cls.bases
+            }:
+                for fn in cls.body:
+                    if isinstance(fn, ast.FunctionDef) and fn.name == "ready":
+                        ready_imports |= {id(n) for n in ast.walk(fn)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import | ast.ImportFrom) and id(node) not in ready_imports:
+                graph[module] |= _targets(module, path.name == "__init__.py", node, known)
+        graph[module].discard(module)
+    return graph
+
+
+def module_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    out: list[list[str]] = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            v, children = work[-1]
+            w = next(children, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(sorted(graph.get(w, ())))))
+                elif w in on_stack:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(sorted(comp))
+    return out
+
+
+def test_the_cycle_finder_sees_a_circle_and_a_lazy_one():
+    assert module_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert module_cycles({"a": {"b"}, "b": set()}) == []
+    # the circle that was: selectors imported services inside a function
+    tree = ast.parse("def f():\n    from .services import _decide\n")
+    node = next(n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom))
+    known = {"dynerr_web.certificates.services", "dynerr_web.certificates.selectors"}
+    assert _targets("dynerr_web.certificates.selectors", False, node, known) == {
+        "dynerr_web.certificates.services"
+    }
+
+
+def test_no_module_circle_in_dynerr_web():
+    graph = module_graph()
+    assert "dynerr_web.certificates.models" in graph["dynerr_web.certificates.selectors"]
+    assert not module_cycles(graph), module_cycles(graph)
+
+
+def test_no_production_module_over_the_size_limit():
+    long = {
+        path.relative_to(ROOT).as_posix(): n
+        for path, _tree in _sources()
+        if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
+    }
+    assert not long, f"split these by concern (≤ {MAX_MODULE_LINES} lines): {long}"

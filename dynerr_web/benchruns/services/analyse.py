@@ -10,6 +10,7 @@ from analysis import response as aresponse
 from analysis.errors import AnalysisError
 from analysis.spectral import evaluate_pair
 from dynerr_web.benchruns.budget import run_budget
+from dynerr_web.benchruns.curves import build_curves, motion_curve
 from dynerr_web.benchruns.models import (
     AnalysisResult,
     BenchRun,
@@ -56,8 +57,6 @@ def _motion_check(run: BenchRun, pair):
     """The bench motion against what it should have been: the program's components when the
     run names a program, else the profile. Returns (summary dict, curve dict) or (None, None).
     """
-    from dynerr_web.benchruns.curves import motion_curve
-
     target: aprogram.BenchProgram | aprogram.SeaStateProfile
     if run.program is not None:
         target = run.program.to_analysis()
@@ -171,8 +170,6 @@ def _bench_run_compute(run: BenchRun) -> dict:
         on=timezone.localdate(run.tested_at),
     )
     summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
-    from dynerr_web.benchruns.curves import build_curves
-
     curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
 
     version = analysis.__version__

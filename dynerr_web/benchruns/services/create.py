@@ -19,6 +19,7 @@ from dynerr_web.benchruns.models import (
     SharedLogJustification,
     Status,
 )
+from dynerr_web.benchruns.selectors import shared_log
 from dynerr_web.core import idempotency, roles
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.jobs import (  # heartbeat, send_task_*: re-exported (tests patch them here)
@@ -400,8 +401,6 @@ def bench_run_justify_shared_log(*, run: BenchRun, lead, reason: str) -> SharedL
         ``code="not_a_lead"`` when `lead` is not a QA lead or admin; ``"no_shared_log"`` when
         no run of another device holds the log; ``"reason_required"`` for an empty reason.
     """
-    from dynerr_web.benchruns.selectors import shared_log
-
     if not roles.has_role(lead, [roles.QA_LEAD, roles.ADMIN]):
         raise ValidationError(
             _("Only a QA lead may justify certifying a shared log."), code="not_a_lead"

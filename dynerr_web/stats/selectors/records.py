@@ -16,6 +16,7 @@ from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.certificates.models import Certificate
 from dynerr_web.devices.models import Device, ProductionBatch
 from dynerr_web.stats.filters import StatsFilter
+from dynerr_web.stats.models import Disposition, NonConformance
 
 from .common import _profile_label
 from .figures import _device_counts, _groups_from, _labels, _run_counts, _summary_from
@@ -176,8 +177,6 @@ def device_history(device_id: int) -> DeviceHistory:
 
 def nonconformances(*, batch_id: int | None = None, open_only: bool = False, limit: int = 200):
     """Non-conformance records, newest first, with batch, model and people: one query."""
-    from dynerr_web.stats.models import Disposition, NonConformance
-
     qs = NonConformance.objects.select_related("batch__device_model", "opened_by", "disposition_by")
     if batch_id is not None:
         qs = qs.filter(batch_id=batch_id)
@@ -188,8 +187,6 @@ def nonconformances(*, batch_id: int | None = None, open_only: bool = False, lim
 
 def nonconformance(pk: int):
     """One non-conformance record (404 when none)."""
-    from dynerr_web.stats.models import NonConformance
-
     return get_object_or_404(
         NonConformance.objects.select_related(
             "batch__device_model", "first_run", "opened_by", "disposition_by"
