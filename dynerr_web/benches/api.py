@@ -6,7 +6,6 @@ from drf_spectacular.utils import extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.response import Response
 
-from dynerr_web.core.api import call_service
 from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE, LEADS
 
@@ -41,7 +40,7 @@ class BenchViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
     def create(self, request):
         inp = BenchInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        bench = call_service(services.bench_create, user=request.user, **inp.validated_data)
+        bench = services.bench_create(user=request.user, **inp.validated_data)
         return Response(BenchSerializer(bench).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(request=BenchUpdateInput, responses=BenchSerializer)
@@ -50,7 +49,7 @@ class BenchViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
         inp.is_valid(raise_exception=True)
         data = dict(inp.validated_data)
         reason = data.pop("reason", "")
-        bench = call_service(
-            services.bench_update, bench=self.get_object(), user=request.user, reason=reason, **data
+        bench = services.bench_update(
+            bench=self.get_object(), user=request.user, reason=reason, **data
         )
         return Response(BenchSerializer(bench).data)

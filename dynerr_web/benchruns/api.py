@@ -19,7 +19,6 @@ from rest_framework.response import Response
 from dynerr_web.benches.models import Bench
 from dynerr_web.core.api import (
     IDEMPOTENCY_KEY_PARAMETER,
-    call_service,
     created_response,
     idempotency_key,
     lookup,
@@ -63,9 +62,7 @@ _INTEGRITY_409 = OpenApiResponse(
 
 
 def _device(data):
-    return call_service(
-        device_resolve, serial=data["device"], device_model=data.get("device_model") or None
-    )
+    return device_resolve(serial=data["device"], device_model=data.get("device_model") or None)
 
 
 def _profile(value):
@@ -149,8 +146,7 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             params["max_lag_s"] = d["max_lag_s"]
         if d.get("compensate_latency"):
             params["compensate_latency"] = True
-        run = call_service(
-            services.bench_run_create,
+        run = services.bench_run_create(
             device=_device(d),
             bench=bench,
             operator=request.user,
@@ -269,8 +265,7 @@ class DeterministicSeriesViewSet(
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
         bench = lookup(Bench.objects.all(), "bench", d["bench"], "code")
-        series = call_service(
-            services.deterministic_series_create,
+        series = services.deterministic_series_create(
             device=_device(d),
             bench=bench,
             operator=request.user,

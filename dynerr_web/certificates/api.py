@@ -11,18 +11,17 @@ password, reason). ``GET /api/v1/tolerances/`` lists tolerances.
 from __future__ import annotations
 
 from django.core.exceptions import ObjectDoesNotExist
-from django.core.exceptions import PermissionDenied as DjangoPermissionDenied
 from django.http import FileResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiResponse, extend_schema, extend_schema_view
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
-from rest_framework.exceptions import NotFound, PermissionDenied
+from rest_framework.exceptions import NotFound
 from rest_framework.response import Response
 
 from dynerr_web.benchruns.downloads import integrity_error_json, integrity_error_payload
 from dynerr_web.benchruns.models import BenchRun
-from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.api import lookup
 from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import EVERYONE
 from dynerr_web.rawfiles.integrity import IntegrityFailure
@@ -41,13 +40,6 @@ from .serializers import (
 )
 
 __all__ = ["CertificatePdfNoSlash", "CertificateViewSet", "ToleranceViewSet"]
-
-
-def _service(fn, **kwargs):
-    try:
-        return call_service(fn, **kwargs)
-    except DjangoPermissionDenied as exc:
-        raise PermissionDenied(str(exc)) from exc
 
 
 class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
@@ -154,8 +146,7 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, views
             if d["supersedes"]
             else None
         )
-        cert = _service(
-            services.certificate_prepare,
+        cert = services.certificate_prepare(
             run=run,
             tolerance=tolerance,
             prepared_by=request.user,
@@ -173,8 +164,7 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, views
     def sign(self, request, ref=None):
         inp = CertificateSignInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        cert = _service(
-            services.certificate_sign,
+        cert = services.certificate_sign(
             certificate=self.get_object(),
             signer=request.user,
             password=inp.validated_data["password"],
@@ -192,8 +182,7 @@ class CertificateViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, views
         inp = CertificateRevokeInput(data=request.data)
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
-        cert, replacement = _service(
-            services.certificate_revoke,
+        cert, replacement = services.certificate_revoke(
             certificate=self.get_object(),
             actor=request.user,
             password=d["password"],

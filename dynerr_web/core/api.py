@@ -13,11 +13,12 @@ Every error body also names the stable code of each message (:func:`exception_ha
 from __future__ import annotations
 
 from django.core.exceptions import ObjectDoesNotExist
+from django.core.exceptions import PermissionDenied as DjangoPermissionDenied
 from django.core.exceptions import ValidationError as DjangoValidationError
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, serializers, viewsets
-from rest_framework.exceptions import APIException, ErrorDetail, ValidationError
+from rest_framework.exceptions import APIException, ErrorDetail, PermissionDenied, ValidationError
 from rest_framework.response import Response
 from rest_framework.views import APIView
 from rest_framework.views import exception_handler as drf_exception_handler
@@ -33,7 +34,6 @@ __all__ = [
     "AuditEntryViewSet",
     "MeView",
     "OptionalBooleanField",
-    "call_service",
     "created_response",
     "drf_error",
     "exception_handler",
@@ -114,9 +114,15 @@ def exception_handler(exc, context):
     ``{"detail": text}`` gains ``"code"`` (e.g. ``"not_found"``, ``"permission_denied"``);
     a database or storage outage (``core.unavailable``) is a 503 ``{"detail", "code":
     "database_unavailable" | "storage_unavailable"}`` with ``Retry-After``;
-    a 400 ``{field: [text, ...]}`` keeps its keys and gains ``"errors": {field: [{"message":
+    a service's Django ``ValidationError`` is the 400 :func:`drf_error` makes of it (the one
+    handler of service errors: views call services directly); a 400
+    ``{field: [text, ...]}`` keeps its keys and gains ``"errors": {field: [{"message":
     text, "code": code}, ...]}`` (e.g. ``"required"``, ``"band_order"``).
     """
+    if isinstance(exc, DjangoValidationError):  # a service's refusal: a 400 with its messages
+        exc = drf_error(exc)
+    elif isinstance(exc, DjangoPermissionDenied) and str(exc):  # the service's own words
+        exc = PermissionDenied(str(exc))
     outage = unavailable(exc)
     if outage is not None:  # a lost database or a full/read-only storage: 503, not 500
         code, message = outage
@@ -147,14 +153,6 @@ def created_response(obj, data) -> Response:
     if getattr(obj, "replayed", False):
         return Response(data, status=200, headers={"Idempotent-Replayed": "true"})
     return Response(data, status=201)
-
-
-def call_service(fn, /, **kwargs):
-    """Call a service; its ``ValidationError`` becomes a DRF 400."""
-    try:
-        return fn(**kwargs)
-    except DjangoValidationError as exc:
-        raise drf_error(exc) from exc
 
 
 def lookup(queryset, field: str, value, *attrs: str):

@@ -8,7 +8,6 @@ from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.response import Response
 
-from dynerr_web.core.api import call_service
 from dynerr_web.core.filters import list_filters
 from dynerr_web.core.roles import ADMIN, AUDITOR, EVERYONE, LEADS, MANAGER, QA_LEAD
 
@@ -53,7 +52,7 @@ class _ListCreate(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
     def create(self, request):
         inp = self.input_serializer(data=request.data)
         inp.is_valid(raise_exception=True)
-        obj = call_service(self.service, user=request.user, **inp.validated_data)
+        obj = self.service(user=request.user, **inp.validated_data)
         return Response(self.get_serializer(obj).data, status=status.HTTP_201_CREATED)
 
 
@@ -152,11 +151,8 @@ class DeviceViewSet(_ListCreate):
     def partial_update(self, request, pk=None):
         inp = DeviceUpdateInput(data=request.data, partial=True)
         inp.is_valid(raise_exception=True)
-        device = call_service(
-            services.device_update,
-            device=self.get_object(),
-            user=request.user,
-            **inp.validated_data,
+        device = services.device_update(
+            device=self.get_object(), user=request.user, **inp.validated_data
         )
         return Response(DeviceSerializer(device).data)
 
@@ -187,7 +183,7 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
     def create(self, request):
         inp = CustomerInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        obj = call_service(services.customer_create, user=request.user, **inp.validated_data)
+        obj = services.customer_create(user=request.user, **inp.validated_data)
         return Response(
             CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data,
             status=status.HTTP_201_CREATED,
@@ -197,11 +193,8 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
     def partial_update(self, request, pk=None):
         inp = CustomerUpdateInput(data=request.data, partial=True)
         inp.is_valid(raise_exception=True)
-        obj = call_service(
-            services.customer_update,
-            customer=self.get_object(),
-            user=request.user,
-            **inp.validated_data,
+        obj = services.customer_update(
+            customer=self.get_object(), user=request.user, **inp.validated_data
         )
         return Response(CustomerSerializer(selectors.customer_list().get(pk=obj.pk)).data)
 
@@ -215,9 +208,7 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
         inp = CustomerAssignInput(data=request.data)
         inp.is_valid(raise_exception=True)
         customer = self.get_object()
-        call_service(
-            services.customer_assign, customer=customer, user=request.user, **inp.validated_data
-        )
+        services.customer_assign(customer=customer, user=request.user, **inp.validated_data)
         return Response(CustomerSerializer(selectors.customer_list().get(pk=customer.pk)).data)
 
     @extend_schema(

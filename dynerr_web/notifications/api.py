@@ -8,7 +8,6 @@ from rest_framework import mixins, status, viewsets
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
-from dynerr_web.core.api import call_service
 from dynerr_web.core.roles import EVERYONE, LEADS
 
 from . import selectors, services
@@ -45,20 +44,15 @@ class WebhookSubscriberViewSet(
     def create(self, request):
         inp = WebhookSubscriberInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        sub = call_service(
-            services.webhook_subscriber_create, user=request.user, **inp.validated_data
-        )
+        sub = services.webhook_subscriber_create(user=request.user, **inp.validated_data)
         return Response(WebhookSubscriberCreated(sub).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(request=WebhookSubscriberUpdateInput, responses=WebhookSubscriberSerializer)
     def partial_update(self, request, pk=None):
         inp = WebhookSubscriberUpdateInput(data=request.data, partial=True)
         inp.is_valid(raise_exception=True)
-        sub = call_service(
-            services.webhook_subscriber_update,
-            subscriber=self.get_object(),
-            user=request.user,
-            **inp.validated_data,
+        sub = services.webhook_subscriber_update(
+            subscriber=self.get_object(), user=request.user, **inp.validated_data
         )
         return Response(WebhookSubscriberSerializer(sub).data)
 
@@ -94,9 +88,7 @@ class NotificationPreferenceView(APIView):
     def put(self, request):
         inp = NotificationPreferenceSerializer(data=request.data)
         inp.is_valid(raise_exception=True)
-        pref = call_service(
-            services.notification_preference_set,
-            user=request.user,
-            email_events=inp.validated_data["email_events"],
+        pref = services.notification_preference_set(
+            user=request.user, email_events=inp.validated_data["email_events"]
         )
         return Response(NotificationPreferenceSerializer(pref).data)

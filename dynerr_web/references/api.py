@@ -13,7 +13,6 @@ from dynerr_web.benchruns.models import Status
 from dynerr_web.benchruns.serializers import CurvesSerializer
 from dynerr_web.core.api import (
     IDEMPOTENCY_KEY_PARAMETER,
-    call_service,
     created_response,
     idempotency_key,
     lookup,
@@ -98,8 +97,7 @@ class SeaTrialViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             if d.get("profile")
             else None
         )
-        ref = call_service(
-            services.sea_trial_create,
+        ref = services.sea_trial_create(
             name=d["name"],
             device_model=model,
             device=device,
@@ -141,8 +139,7 @@ class SeaTrialViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
         inp.is_valid(raise_exception=True)
         d = inp.validated_data
         band = (d["band_lo_hz"], d["band_hi_hz"]) if d.get("band_lo_hz") is not None else None
-        profile = call_service(
-            services.sea_trial_derive_profile,
+        profile = services.sea_trial_derive_profile(
             reference=self.get_object(),
             name=d["name"],
             family=d["family"],

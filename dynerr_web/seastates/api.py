@@ -12,7 +12,7 @@ from rest_framework.parsers import FormParser, JSONParser, MultiPartParser
 from rest_framework.response import Response
 
 from dynerr_web.benches.models import Bench
-from dynerr_web.core.api import call_service, lookup
+from dynerr_web.core.api import lookup
 from dynerr_web.core.audit import audit_event
 from dynerr_web.core.filters import list_filters
 from dynerr_web.core.relations import reverse_model
@@ -78,8 +78,7 @@ class ProfileViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
             "user": request.user,
         }
         if d["source"] == SeaStateProfile.Source.PARAMETRIC:
-            profile = call_service(
-                services.profile_create_parametric,
+            profile = services.profile_create_parametric(
                 model=d["model"],
                 hs_m=d["hs_m"],
                 tp_s=d["tp_s"],
@@ -90,23 +89,16 @@ class ProfileViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
                 **common,
             )
         elif d["source"] == SeaStateProfile.Source.TABLE:
-            profile = call_service(
-                services.profile_create_from_table,
-                uploaded=d.get("table_file"),
-                f=d.get("f"),
-                G=d.get("G"),
-                **common,
+            profile = services.profile_create_from_table(
+                uploaded=d.get("table_file"), f=d.get("f"), G=d.get("G"), **common
             )
         else:
             trial = None
             if d.get("sea_trial"):
                 trials = reverse_model(SeaStateProfile, "sea_trials")
                 trial = lookup(trials.objects.all(), "sea_trial", d["sea_trial"])
-            profile = call_service(
-                services.profile_create_from_record,
-                uploaded=d.get("record_file"),
-                sea_trial=trial,
-                **common,
+            profile = services.profile_create_from_record(
+                uploaded=d.get("record_file"), sea_trial=trial, **common
             )
         return Response(ProfileDetailSerializer(profile).data, status=status.HTTP_201_CREATED)
 
@@ -119,11 +111,8 @@ class ProfileViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
     def versions(self, request, pk=None):
         inp = ProfileVersionInput(data=request.data)
         inp.is_valid(raise_exception=True)
-        profile = call_service(
-            services.profile_new_version,
-            profile=self.get_object(),
-            user=request.user,
-            **inp.validated_data,
+        profile = services.profile_new_version(
+            profile=self.get_object(), user=request.user, **inp.validated_data
         )
         return Response(ProfileDetailSerializer(profile).data, status=status.HTTP_201_CREATED)
 
@@ -156,7 +145,7 @@ class ProgramViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
         inp.is_valid(raise_exception=True)
         d = dict(inp.validated_data)
         d["bench"] = lookup(Bench.objects.all(), "bench", d["bench"], "code")
-        program = call_service(services.program_create, user=request.user, **d)
+        program = services.program_create(user=request.user, **d)
         return Response(ProgramDetailSerializer(program).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(
@@ -179,7 +168,7 @@ class ProgramViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.
             fs = float(request.query_params.get("fs_hz", services.PROGRAM_CSV_FS_HZ))
         except ValueError:
             fs = -1.0
-        text = call_service(services.program_csv, program=program, fs_hz=fs)
+        text = services.program_csv(program=program, fs_hz=fs)
         audit_event(program, "download", actor=request.user, fs_hz=fs)
         resp = HttpResponse(text, content_type="text/csv; charset=utf-8")
         resp["Content-Disposition"] = f'attachment; filename="{slugify(program.code)}.csv"'
