@@ -345,7 +345,21 @@ def rebuild_tallies(chunk: int = 100) -> int:
 # there, so the order in which a fixture loads runs and certificates does not matter.
 
 
+def _before_run(sender, instance, raw=False, **kwargs):
+    # Whether the saved run held counting rows: only a done run is counted (``_counting_q``).
+    instance._stats_was_done = (
+        instance.pk is not None
+        and BenchRun.objects.filter(pk=instance.pk, status=Status.DONE).exists()
+    )
+
+
 def _on_run(sender, instance, **kwargs):
+    saved = kwargs.get("signal") is post_save
+    if saved and instance.status != Status.DONE and not getattr(instance, "_stats_was_done", True):
+        # Queued, running or failed, before and after: no counting row of the device moves
+        # (only done runs are counted and decide), only the runs-by-state tallies do.
+        refresh_tallies(Scope.of_devices([instance.device_id]))
+        return
     devices = {instance.device_id}
     if kwargs.get("signal") is post_save and instance.status == Status.DONE:
         # The shared-log condition of the runs holding one of this run's files changes too.
@@ -413,8 +427,14 @@ def _on_bench(sender, instance, created=False, **kwargs):
 
 
 def _on_run_part(sender, instance, **kwargs):
-    # A result or a shared-log justification: a certification condition of its run.
-    refresh_devices(BenchRun.objects.filter(pk=instance.run_id).values_list("device_id", flat=True))
+    # A result or a shared-log justification: a certification condition of its run, which
+    # counts only once done (a result written before its run's status is: the run's own save
+    # to done refreshes the device then).
+    refresh_devices(
+        BenchRun.objects.filter(pk=instance.run_id, status=Status.DONE).values_list(
+            "device_id", flat=True
+        )
+    )
 
 
 def standing_changed(*, run_ids: Iterable[int]) -> None:
@@ -428,6 +448,7 @@ def standing_changed(*, run_ids: Iterable[int]) -> None:
 def connect() -> None:
     """Register the handlers (from ``StatsConfig.ready``)."""
     uid = "stats.maintenance"
+    pre_save.connect(_before_run, sender=BenchRun, dispatch_uid=f"{uid}.run.before")
     post_save.connect(_on_run, sender=BenchRun, dispatch_uid=f"{uid}.run.save")
     post_delete.connect(_on_run, sender=BenchRun, dispatch_uid=f"{uid}.run.delete")
     post_save.connect(_on_certificate, sender=Certificate, dispatch_uid=f"{uid}.cert.save")

@@ -70,7 +70,9 @@ def _campaign(make, seed):
 # Bartlett's Gaussian ν covered 49 % (spikes), 80 % (Laplace), 88 % (correlated + spikes) here.
 # 120 runs: a true 95 % gives ≥ 0.89 with probability > 99.5 % (binomial).
 @pytest.mark.parametrize(
-    ("make", "seed"), [(_spiky, 1), (_laplace, 2), (_narrow_spiky, 3)], ids=lambda v: str(v)
+    ("make", "seed"),
+    [(_spiky, 1), (_laplace, 2), (_narrow_spiky, 3)],
+    ids=lambda v: getattr(v, "__name__", str(v)).lstrip("_"),
 )
 def test_the_interval_of_a_non_gaussian_error_covers_its_process_sigma(make, seed):
     coverage, flagged = _campaign(make, seed)

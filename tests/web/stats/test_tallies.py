@@ -10,7 +10,7 @@ from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.certificates.models import Certificate, Tolerance
 from dynerr_web.stats import maintenance, selectors
 from dynerr_web.stats.filters import StatsFilter
-from dynerr_web.stats.models import RunTally
+from dynerr_web.stats.models import CountingRun, RunTally
 
 from .world import T0
 
@@ -164,3 +164,41 @@ def test_an_operator_or_date_filter_reads_the_runs(world):
         assert not selectors.statement._tallied(f)
     assert selectors.summary(StatsFilter(operator=world.operator2.pk)).runs.total == 1
     assert selectors.summary(StatsFilter()).runs.total == 2
+
+
+def _counting_rows_exact():
+    maintained = sorted(CountingRun.objects.values_list(*maintenance.COLUMNS))
+    assert maintained == sorted(maintenance.computed_rows())
+
+
+def test_a_run_not_done_before_or_after_its_save_rewrites_only_the_tallies(world, monkeypatch):
+    d = world.device(world.batch("A"))
+    done = world.run(d, 0.30)
+    calls: list = []
+    real = maintenance.computed_rows
+
+    def counted(device_ids=None):
+        calls.append(device_ids)
+        return real(device_ids)
+
+    monkeypatch.setattr(maintenance, "computed_rows", counted)
+    run = world.run(d, None, status=Status.QUEUED)
+    for state in (Status.RUNNING, Status.FAILED):
+        run.status = state
+        run.save()
+        _assert_exact(world)  # the runs by state follow
+    assert calls == []  # no counting row was recomputed for a run that never counted
+    _counting_rows_exact()
+
+    run.status, run.sigma_deg, run.mean_deg = Status.DONE, 0.40, 0.0
+    run.save()  # done: now it counts and decides the device
+    assert calls, "a run that became done must rewrite its device's counting rows"
+    _counting_rows_exact()
+    _assert_exact(world)
+
+    calls.clear()
+    done.status = Status.QUEUED  # a finished run sent back: its counting row goes
+    done.save()
+    assert calls
+    _counting_rows_exact()
+    _assert_exact(world)
