@@ -6,7 +6,11 @@ renders it with an output serializer. Managers, auditors and administrators read
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from drf_spectacular.utils import extend_schema
+from rest_framework import serializers
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
@@ -23,9 +27,11 @@ __all__ = [
     "ControlChartAPI",
     "DeviceHistoryAPI",
     "FailureCategoriesAPI",
+    "FigureAPI",
     "HistogramAPI",
     "SeaTrialComparisonAPI",
     "SummaryAPI",
+    "figure_api",
 ]
 
 
@@ -42,110 +48,116 @@ class _StatsAPI(APIView):
 _TAGS = ["stats"]
 
 
-class SummaryAPI(_StatsAPI):
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.StatsFilterSerializer],
-        responses=s.SummarySerializer,
-        summary="Devices tested, passed, failed, pending; pass rate; groups.",
-    )
-    def get(self, request):
-        f, _ = self.params(request)
-        return Response(s.SummarySerializer(selectors.summary(f)).data)
+# One dashboard figure: the query validated by ``params_class``, the figure's selector called
+# with the filter (and the ``options`` it takes from the query), the result rendered by
+# ``output`` (``many`` for a list of rows). A new figure is one figure_api() call and its URL.
+# (No docstring: the schema would print it as every figure's description.)
+class FigureAPI(_StatsAPI):
 
+    selector: Callable[..., Any]
+    output: type[serializers.Serializer]
+    many = False
+    options: tuple[str, ...] = ()
 
-class CapabilityAPI(_StatsAPI):
-    params_class = s.CapabilityParamsSerializer
-
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.CapabilityParamsSerializer],
-        responses=s.CapabilitySerializer(many=True),
-        summary="One-sided Cpk against the σ limit per model and profile.",
-    )
     def get(self, request):
         f, p = self.params(request)
-        rows = selectors.capability(f, confidence=p["confidence"])
-        return Response(s.CapabilitySerializer(rows, many=True).data)
+        value = type(self).selector(f, **{name: p[name] for name in self.options})
+        return Response(self.output(value, many=self.many).data)
 
 
-class HistogramAPI(_StatsAPI):
-    params_class = s.HistogramParamsSerializer
+def figure_api(
+    name: str,
+    selector: Callable[..., Any],
+    output: type[serializers.Serializer],
+    *,
+    summary: str,
+    params: type[serializers.Serializer] = s.StatsFilterSerializer,
+    many: bool = False,
+    options: tuple[str, ...] = (),
+) -> type[FigureAPI]:
+    """The :class:`FigureAPI` of one figure, documented in the OpenAPI schema."""
 
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.HistogramParamsSerializer],
-        responses=s.HistogramSerializer,
-        summary="Histogram of device σ of the focus model and profile.",
-    )
     def get(self, request):
-        f, p = self.params(request)
-        return Response(s.HistogramSerializer(selectors.histogram(f, bins=p["bins"])).data)
+        return FigureAPI.get(self, request)
 
-
-class ControlChartAPI(_StatsAPI):
-    params_class = s.ControlChartParamsSerializer
-
-    @extend_schema(
+    schema = extend_schema(
         tags=_TAGS,
-        parameters=[s.ControlChartParamsSerializer],
-        responses=s.ControlChartSerializer,
-        summary="Individuals and moving-range chart of device σ in test order.",
+        parameters=[params],
+        responses=output(many=True) if many else output,
+        summary=summary,
     )
-    def get(self, request):
-        f, p = self.params(request)
-        chart = selectors.control_chart(f, points=p["points"])
-        return Response(s.ControlChartSerializer(chart).data)
+    attrs = {
+        "__module__": __name__,
+        "__doc__": None,
+        "selector": staticmethod(selector),
+        "output": output,
+        "many": many,
+        "options": options,
+        "params_class": params,
+        "get": schema(get),
+    }
+    return type(name, (FigureAPI,), attrs)
 
 
-class BenchComparisonAPI(_StatsAPI):
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.StatsFilterSerializer],
-        responses=s.BenchRowSerializer(many=True),
-        summary="Mean σ, runs and pass rate per model, profile and bench.",
-    )
-    def get(self, request):
-        f, _ = self.params(request)
-        return Response(s.BenchRowSerializer(selectors.bench_comparison(f), many=True).data)
-
-
-class SeaTrialComparisonAPI(_StatsAPI):
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.StatsFilterSerializer],
-        responses=s.SeaTrialRowSerializer(many=True),
-        summary="Bench σ against sea-trial σ per model and profile.",
-    )
-    def get(self, request):
-        f, _ = self.params(request)
-        rows = selectors.sea_trial_comparison(f)
-        return Response(s.SeaTrialRowSerializer(rows, many=True).data)
-
-
-class FailureCategoriesAPI(_StatsAPI):
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.StatsFilterSerializer],
-        responses=s.FailureCategorySerializer(many=True),
-        summary="Failed devices by cause, most frequent first.",
-    )
-    def get(self, request):
-        f, _ = self.params(request)
-        rows = selectors.failure_categories(f)
-        return Response(s.FailureCategorySerializer(rows, many=True).data)
-
-
-class BatchListAPI(_StatsAPI):
-    @extend_schema(
-        tags=_TAGS,
-        parameters=[s.StatsFilterSerializer],
-        responses=s.BatchRowSerializer(many=True),
-        summary="Devices, verdicts and σ statistics per batch.",
-    )
-    def get(self, request):
-        f, _ = self.params(request)
-        return Response(s.BatchRowSerializer(selectors.batch_rows(f), many=True).data)
+SummaryAPI = figure_api(
+    "SummaryAPI",
+    selectors.summary,
+    s.SummarySerializer,
+    summary="Devices tested, passed, failed, pending; pass rate; groups.",
+)
+CapabilityAPI = figure_api(
+    "CapabilityAPI",
+    selectors.capability,
+    s.CapabilitySerializer,
+    many=True,
+    params=s.CapabilityParamsSerializer,
+    options=("confidence",),
+    summary="One-sided Cpk against the σ limit per model and profile.",
+)
+HistogramAPI = figure_api(
+    "HistogramAPI",
+    selectors.histogram,
+    s.HistogramSerializer,
+    params=s.HistogramParamsSerializer,
+    options=("bins",),
+    summary="Histogram of device σ of the focus model and profile.",
+)
+ControlChartAPI = figure_api(
+    "ControlChartAPI",
+    selectors.control_chart,
+    s.ControlChartSerializer,
+    params=s.ControlChartParamsSerializer,
+    options=("points",),
+    summary="Individuals and moving-range chart of device σ in test order.",
+)
+BenchComparisonAPI = figure_api(
+    "BenchComparisonAPI",
+    selectors.bench_comparison,
+    s.BenchRowSerializer,
+    many=True,
+    summary="Mean σ, runs and pass rate per model, profile and bench.",
+)
+SeaTrialComparisonAPI = figure_api(
+    "SeaTrialComparisonAPI",
+    selectors.sea_trial_comparison,
+    s.SeaTrialRowSerializer,
+    many=True,
+    summary="Bench σ against sea-trial σ per model and profile.",
+)
+FailureCategoriesAPI = figure_api(
+    "FailureCategoriesAPI",
+    selectors.failure_categories,
+    s.FailureCategorySerializer,
+    many=True,
+    summary="Failed devices by cause, most frequent first.",
+)
+BatchListAPI = figure_api(
+    "BatchListAPI",
+    selectors.batch_rows,
+    s.BatchRowSerializer,
+    many=True,
+    summary="Devices, verdicts and σ statistics per batch.",
+)
 
 
 class BatchDetailAPI(_StatsAPI):
