@@ -19,6 +19,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import datetime as dt
+import functools
 import hashlib
 import io
 import logging
@@ -164,9 +165,8 @@ def ensure_signing_key(
 
 
 def _load():
-    """(cryptography key, cryptography cert) from the PKCS#12 file."""
-    from cryptography.hazmat.primitives.serialization import pkcs12
-
+    """(cryptography key, cryptography cert) from the PKCS#12 file (parsed once per content:
+    a replaced file is read again, the same bytes are not parsed twice)."""
     path = _p12_path()
     try:
         blob = path.read_bytes()
@@ -175,8 +175,16 @@ def _load():
             f"the signing key {path} cannot be read ({exc}); run `manage.py make_signing_key` "
             "or set CERT_SIGNING_P12"
         ) from exc
+    return _parse_p12(str(path), blob, _password())
+
+
+@functools.lru_cache(maxsize=4)
+def _parse_p12(path: str, blob: bytes, password: bytes):
+    # PKCS#12's key derivation takes ~0.1 s: once per (file, content, password)
+    from cryptography.hazmat.primitives.serialization import pkcs12
+
     try:
-        key, cert, _extra = pkcs12.load_key_and_certificates(blob, _password())
+        key, cert, _extra = pkcs12.load_key_and_certificates(blob, password)
     except ValueError as exc:
         raise ImproperlyConfigured(
             f"{path}: not a PKCS#12 file or wrong CERT_SIGNING_P12_PASSWORD ({exc})"
@@ -198,12 +206,17 @@ def lab_certificate_sha256() -> str:
 
 
 def _signer():
+    return _signer_of(*_load())
+
+
+@functools.lru_cache(maxsize=4)
+def _signer_of(key, cert):
+    """pyHanko's signer of one key and certificate (built once per loaded key)."""
     from asn1crypto import keys as akeys
     from asn1crypto import x509 as ax509
     from cryptography.hazmat.primitives import serialization
     from pyhanko.sign import signers
 
-    key, cert = _load()
     der_key = key.private_bytes(
         serialization.Encoding.DER, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
     )
