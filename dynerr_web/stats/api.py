@@ -49,19 +49,19 @@ _TAGS = ["stats"]
 
 
 # One dashboard figure: the query validated by ``params_class``, the figure's selector called
-# with the filter (and the ``options`` it takes from the query), the result rendered by
-# ``output`` (``many`` for a list of rows). A new figure is one figure_api() call and its URL.
-# (No docstring: the schema would print it as every figure's description.)
+# with the filter and the ``query_options`` it takes from the query (not ``options``: that is
+# every APIView's OPTIONS handler), the result rendered by ``output`` (``many`` for a list of
+# rows). A new figure is one figure_api() call and its URL. (No docstring: the schema would
+# print it as every figure's description.)
 class FigureAPI(_StatsAPI):
-
     selector: Callable[..., Any]
     output: type[serializers.Serializer]
     many = False
-    options: tuple[str, ...] = ()
+    query_options: tuple[str, ...] = ()
 
     def get(self, request):
         f, p = self.params(request)
-        value = type(self).selector(f, **{name: p[name] for name in self.options})
+        value = type(self).selector(f, **{name: p[name] for name in self.query_options})
         return Response(self.output(value, many=self.many).data)
 
 
@@ -92,7 +92,7 @@ def figure_api(
         "selector": staticmethod(selector),
         "output": output,
         "many": many,
-        "options": options,
+        "query_options": options,
         "params_class": params,
         "get": schema(get),
     }

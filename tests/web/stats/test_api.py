@@ -73,3 +73,23 @@ def test_every_endpoint_is_in_the_schema_with_its_parameters(manager_client, db)
         assert {"device_model", "batch", "bench", "operator", "date_from"} <= names, p
     assert "/api/v1/stats/batches/{id}/" in paths
     assert "ControlChart" in schema["components"]["schemas"]
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "stats-api-summary",
+        "stats-api-capability",
+        "stats-api-histogram",
+        "stats-api-control-chart",
+        "stats-api-benches",
+        "stats-api-sea-trials",
+        "stats-api-failures",
+        "stats-api-batches",
+    ],
+)
+def test_every_figure_answers_options_and_get(name, manager_client, data):
+    url = reverse(name)
+    # OPTIONS is DRF's metadata: a class attribute named ``options`` would shadow it (a 500)
+    assert manager_client.options(url).status_code == 200
+    assert manager_client.get(url).status_code == 200
