@@ -2,7 +2,8 @@
 #   make run    virtual environment, install, migrate SQLite under var/, demo data, serve with a
 #               real local Celery worker (filesystem broker, no Redis) on http://127.0.0.1:8000
 #   make test   virtual environment, install the dev requirements, run the tests
-# Other targets: make lint, make check, make demo, make clean.
+# Other targets: make test-fast (no browser, services or slow tests), make lint, make check,
+# make demo, make clean.
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -14,7 +15,7 @@ ADDR ?= 127.0.0.1:8000
 SITE_URL ?= http://$(ADDR)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: run test lint check demo migrate clean venv venv-dev
+.PHONY: run test test-fast lint check demo migrate clean venv venv-dev
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -41,8 +42,17 @@ run: demo
 	DYNERR_ENV=dev $(PY) manage.py collectstatic --noinput -v0
 	DYNERR_ENV=dev SITE_URL=$(SITE_URL) $(PY) manage.py runlocal $(ADDR)
 
+# Test workers (pytest-xdist; `auto`: one per CPU). The tests that start services of their own
+# (tests/services, tests/browser) run one after another on one worker (tests/conftest.py).
+TEST_WORKERS ?= auto
+
 test: venv-dev
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup
+
+# Feedback in minutes: no browser, no services, no slow checks; the test database is kept
+# between runs (--reuse-db; `--create-db` after a new migration).
+test-fast: venv-dev
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadgroup --reuse-db -m "not browser and not services and not slow"
 
 lint: venv-dev
 	$(VENV)/bin/ruff check .

@@ -154,8 +154,22 @@ def apps_of(path: Path, explicit: tuple[str, ...] = ()) -> set[str]:
     return found & set(APPS)  # an app named before it exists (rawfiles, home) is left out
 
 
+#: Test folders that start processes and servers of their own (a Celery worker, redis-server,
+#: gunicorn, Chromium against a live server) or share a Redis database: under pytest-xdist
+#: (``make test`` runs ``-n auto --dist loadgroup``) they run one after another on one worker,
+#: the rest of the suite spread over the others.
+SERIAL_FOLDERS = ("services", "browser")
+#: Files whose subprocesses share one fixed DYNERR_VAR_DIR (settings checks under production
+#: settings): in the same group, so two never write it at once.
+SERIAL_FILES = ("web/core/test_settings.py", "web/notifications/test_webhook_ssrf.py")
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         explicit = tuple(name for mark in item.iter_markers("app") for name in mark.args)
         for app in sorted(apps_of(Path(str(item.fspath)), explicit)):
             item.add_marker(f"app_{app}")
+        parts = Path(str(item.fspath)).relative_to(Path(__file__).parent).parts
+        serial = parts[0] in SERIAL_FOLDERS or "/".join(parts) in SERIAL_FILES
+        if serial or item.get_closest_marker("serial"):
+            item.add_marker(pytest.mark.xdist_group("stack"))
