@@ -27,7 +27,8 @@ def _site_has_permission(self, request) -> bool:
     return bool(request.user.is_active and has_role(request.user, ADMINS))
 
 
-admin.site.has_permission = types.MethodType(_site_has_permission, admin.site)
+# replaced on the default site instance: a method assignment is the intent here
+admin.site.has_permission = types.MethodType(_site_has_permission, admin.site)  # type: ignore[method-assign]
 admin.site.site_header = "dynerr administration"
 admin.site.login_form = LockoutAdminAuthenticationForm  # the login page's lockout, too
 admin.site.site_title = "dynerr admin"

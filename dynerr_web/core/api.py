@@ -12,6 +12,8 @@ Every error body also names the stable code of each message (:func:`exception_ha
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 from django.core.exceptions import ObjectDoesNotExist
 from django.core.exceptions import PermissionDenied as DjangoPermissionDenied
 from django.core.exceptions import ValidationError as DjangoValidationError
@@ -63,7 +65,7 @@ def _refusal_codes(exc: DjangoValidationError) -> dict[str, list[str]]:
     items = exc.error_dict.items() if hasattr(exc, "error_dict") else [("__all__", exc.error_list)]
     out = {}
     for field, errors in items:
-        codes = [e.code for e in errors if getattr(e, "code", None) in known]
+        codes = [cast(str, e.code) for e in errors if getattr(e, "code", None) in known]
         if codes:
             out["non_field_errors" if field == "__all__" else field] = codes
     return out
@@ -75,6 +77,7 @@ def drf_error(exc: DjangoValidationError) -> ValidationError:
     A refused log adds ``"codes": {field: [code]}``: the reader's stable refusal code (e.g.
     ``"not_a_number"``) beside its message, for a client that words it itself.
     """
+    body: dict[str, Any]
     if hasattr(exc, "error_dict"):
         body = {
             ("non_field_errors" if k == "__all__" else k): _details(v)
@@ -90,8 +93,11 @@ def drf_error(exc: DjangoValidationError) -> ValidationError:
 
 def _details(errors: list[DjangoValidationError]) -> list[ErrorDetail]:
     """Each error's message (its params applied) as DRF's ``ErrorDetail`` keeping its code."""
+    # a ValidationError without an error_dict iterates over its messages (str)
     return [
-        ErrorDetail(message, code=error.code or "invalid") for error in errors for message in error
+        ErrorDetail(cast(str, message), code=error.code or "invalid")
+        for error in errors
+        for message in error
     ]
 
 

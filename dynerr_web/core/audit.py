@@ -22,6 +22,7 @@ import threading
 import uuid
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 from django.conf import settings
 from django.db import connection, models, transaction
@@ -32,6 +33,9 @@ from django.utils import timezone
 from .canonical import canonical_json
 from .exports import spreadsheet_safe
 from .models import AuditEntry
+
+if TYPE_CHECKING:
+    from rest_framework.authtoken.models import Token
 
 GENESIS = "0" * 64
 
@@ -277,7 +281,7 @@ def _check_entries(
     prev_seq = None
     keyed_seq = None
     mac_from = settings.AUDIT_MAC_REQUIRED_FROM
-    want = {}
+    want: dict[int, list[HeadAnchor]] = {}
     for a in anchors:
         want.setdefault(a.seq, []).append(a)
     rep.anchors = sum(len(v) for v in want.values())
@@ -755,7 +759,8 @@ def install_audit_guard(conn=None, columns: Iterable[str] | None = None) -> None
     """Create (or re-create) the append-only triggers on ``conn`` (default connection)."""
     conn = conn or connection
     if columns is None:
-        columns = [f.column for f in AuditEntry._meta.concrete_fields]
+        # a concrete field is one with a column (Field.concrete is ``column is not None``)
+        columns = [f.column for f in AuditEntry._meta.concrete_fields if f.column is not None]
     with conn.cursor() as cur:
         for sql in audit_guard_sql(conn.vendor, list(columns)):
             cur.execute(sql)
@@ -862,7 +867,8 @@ def _identity(instance: models.Model) -> tuple[str, str]:
     """
     if instance._meta.label_lower in _SECRET_PK_MODELS:
         digest = hashlib.sha256(str(instance.pk).encode()).hexdigest()[:16]
-        return f"sha256:{digest}", f"API token of user {instance.user_id}"
+        token = cast("Token", instance)
+        return f"sha256:{digest}", f"API token of user {token.user_id}"
     return str(instance.pk), str(instance)
 
 

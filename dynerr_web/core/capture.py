@@ -28,9 +28,11 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import dataclass
+from typing import cast
 
 from django.apps import apps
 from django.db import connection, connections, transaction
+from django.db.models import ForeignKey, Model
 from django.db.models.signals import post_migrate
 
 from .audit import audit_label
@@ -88,24 +90,30 @@ def captured_tables() -> list[tuple[str, str, str, str, str]]:
     # An explicit ``through`` model (a run's raw-file links) is captured as the many-to-many
     # table it is, under its owner (the application's m2m_changed entries name the owner).
     throughs = {f.remote_field.through for m in models for f in m._meta.local_many_to_many}
-    out = []
+    out: list[tuple[str, str, str, str, str]] = []
     for model in models:
         meta = model._meta
         if not meta.managed or meta.proxy or model in throughs:
             continue
         label = audit_label(model)
-        out.append((meta.db_table, label, meta.pk.column, "", meta.pk.column))
+        pk_col = meta.pk.column
+        assert pk_col is not None  # a primary key is a concrete field: it has a column
+        out.append((meta.db_table, label, pk_col, "", pk_col))
         for f in meta.local_many_to_many:
-            through = f.remote_field.through
+            # set (auto-created or given) on every many-to-many field once the apps are loaded
+            through = cast(type[Model], f.remote_field.through)
             if through._meta.auto_created or through._meta.managed:
-                owner_col = through._meta.get_field(f.m2m_field_name()).column
+                owner = cast(ForeignKey, through._meta.get_field(f.m2m_field_name()))
+                owner_col = owner.column
+                row_col = through._meta.pk.column
+                assert owner_col is not None and row_col is not None  # concrete fields: columns
                 out.append(
                     (
                         through._meta.db_table,
                         label,
                         owner_col,
                         str(AuditEntry.Action.UPDATE),
-                        through._meta.pk.column,
+                        row_col,
                     )
                 )
     return sorted(set(out))
@@ -547,6 +555,7 @@ def link_problems() -> tuple[int, list[str]]:
                 why = _nothing_changed_problem(cap, pk_cols)
                 what = "marked as changing nothing the trail records, but"
             else:
+                assert cap.entry_seq is not None  # caps exclude entry_seq__isnull
                 why = _entry_problem(cap, entries.get(cap.entry_seq), own.get(cap.entry_seq))
                 what = f"marked as recorded by entry #{cap.entry_seq}, but"
             if why:

@@ -528,7 +528,7 @@ _WORDING.update(
 
 def finding_text(d: dict) -> str:
     """One finding dict worded in the active language (its English ``text`` as fallback)."""
-    word = _WORDING.get(d.get("code"))
+    word = _WORDING.get(d.get("code", ""))  # no code: no wording ("" is no key)
     try:
         return word(d) if word else str(d.get("text", ""))
     except (TypeError, ValueError, KeyError):
@@ -542,7 +542,7 @@ def finding_texts(summary: dict) -> list[str]:
         return [str(x) for x in summary.get("findings") or []]
     out = []
     for d in details:
-        word = _WORDING.get(d.get("code"))
+        word = _WORDING.get(d.get("code", ""))  # no code: no wording ("" is no key)
         try:
             out.append(word(d) if word else str(d.get("text", "")))
         except (TypeError, ValueError, KeyError):

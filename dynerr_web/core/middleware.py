@@ -182,6 +182,7 @@ class ServiceUnavailableMiddleware:
         if outage is None:
             return None
         code, message = outage
+        resp: HttpResponse
         if request.path.startswith("/api/"):
             resp = JsonResponse({"detail": message, "code": code}, status=503)
         else:

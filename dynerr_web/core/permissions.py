@@ -3,11 +3,19 @@ is reachable by nobody, so a forgotten declaration fails closed."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from django.contrib.auth.mixins import AccessMixin
 from django.core.exceptions import PermissionDenied
 from rest_framework.permissions import SAFE_METHODS, BasePermission
 
 from .roles import has_role
+
+if TYPE_CHECKING:
+    # for the type checker the mixin is what it always runs as: the front of a View's MRO
+    from django.views import View as _ViewBase
+else:
+    _ViewBase = object
 
 
 def _roles_for(view, method: str) -> tuple[str, ...]:
@@ -32,7 +40,7 @@ class RolePermission(BasePermission):
         return has_role(user, _roles_for(view, request.method))
 
 
-class RoleRequiredMixin(AccessMixin):
+class RoleRequiredMixin(AccessMixin, _ViewBase):
     """HTML views: ``read_roles`` for GET/HEAD, ``write_roles`` for everything else."""
 
     read_roles: tuple[str, ...] = ()
@@ -66,8 +74,10 @@ def role_required(read=(), write=()):
 
         wrapper.__name__ = func.__name__
         wrapper.__doc__ = func.__doc__
-        wrapper.read_roles = _Decl.read_roles
-        wrapper.write_roles = _Decl.write_roles
+        # declared on the function as on a class view (tests/web/core read them off every route)
+        view: Any = wrapper
+        view.read_roles = _Decl.read_roles
+        view.write_roles = _Decl.write_roles
         return wrapper
 
     return decorator

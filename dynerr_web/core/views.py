@@ -8,6 +8,7 @@ even by crafting a request.
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING, Any, cast
 
 from django.contrib import messages
 from django.contrib.auth.decorators import login_not_required
@@ -19,6 +20,7 @@ from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
 from django.views.generic import DetailView, FormView, ListView
+from django.views.generic.base import ContextMixin
 
 from analysis.errors import AnalysisError
 
@@ -26,6 +28,9 @@ from .jobs import JOB_STATUS_FIELDS, Status
 from .permissions import RoleRequiredMixin, role_required
 from .refusals import refusal_text
 from .roles import EVERYONE, LEADS, QA, has_role
+
+if TYPE_CHECKING:
+    from django import forms
 
 __all__ = [
     "FilteredListView",
@@ -69,7 +74,8 @@ class RoleViewMixin(RoleRequiredMixin):
     """Role check plus ``can_write`` in the context, so templates hide what the user cannot do."""
 
     def get_context_data(self, **kwargs):
-        ctx = super().get_context_data(**kwargs)
+        # the views that render through get_context_data have a ContextMixin next in the MRO
+        ctx = cast(ContextMixin, super()).get_context_data(**kwargs)
         ctx["can_write"] = has_role(self.request.user, self.write_roles)
         return ctx
 
@@ -86,7 +92,7 @@ class FilteredListView(RoleViewMixin, ListView):
     """
 
     paginate_by = 25
-    filter_form_class = None
+    filter_form_class: type[forms.Form] | None = None
     sort_fields: dict[str, str] = {}
 
     def base_queryset(self):
@@ -102,10 +108,10 @@ class FilteredListView(RoleViewMixin, ListView):
             self._filter_form = self.filter_form_class(self.request.GET or None)
         return self._filter_form
 
-    def filter_errors(self) -> list[str]:
+    def filter_errors(self) -> list[tuple[str, str]]:
         """``(field name, "<label>: <why>")`` for each filter value that was not applied, and
         ``("sort", …)`` for a bad sort key."""
-        out = []
+        out: list[tuple[str, str]] = []
         form = self.get_filter_form()
         if form is not None and form.is_bound and not form.is_valid():
             for name, errors in form.errors.items():
@@ -178,7 +184,17 @@ class RegistryFormView(RoleViewMixin, FormView):
     write_roles = LEADS
     template_name = "core/registry_form.html"
     editing = False
-    object = None
+    object: Any = None
+
+    if TYPE_CHECKING:
+        # given by the subclasses (the class docstring); declared here for the type checker
+
+        def get_heading(self) -> str: ...
+        def cancel_url(self) -> str: ...
+        def save(self, data: dict[str, Any], *, reason: str) -> Any: ...
+        def done_url(self, obj: Any) -> str: ...
+        def get_object(self) -> Any: ...
+        def initial_from(self, obj: Any) -> dict[str, Any]: ...
 
     def dispatch(self, request, *args, **kwargs):
         if self.editing:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from django.utils import timezone
 from drf_spectacular.utils import extend_schema
-from rest_framework import mixins, status, viewsets
+from rest_framework import mixins, serializers, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.response import Response
 
@@ -46,10 +49,11 @@ __all__ = [
 class _ListCreate(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     read_roles = EVERYONE
     write_roles = LEADS
-    input_serializer = None
-    service = None
+    input_serializer: type[serializers.Serializer] | None = None
+    service: Callable[..., Any] | None = None
 
     def create(self, request):
+        assert self.input_serializer is not None and self.service is not None  # every subclass
         inp = self.input_serializer(data=request.data)
         inp.is_valid(raise_exception=True)
         obj = self.service(user=request.user, **inp.validated_data)

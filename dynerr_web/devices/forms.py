@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
@@ -153,9 +155,8 @@ class DeviceForm(forms.Form):
             # The serial and the model identify the device: only its data changes.
             del self.fields["device_model"]
             del self.fields["serial"]
-            self.fields["batch"].queryset = ProductionBatch.objects.filter(
-                device_model_id=device.device_model_id
-            )
+            batch = cast(forms.ModelChoiceField, self.fields["batch"])
+            batch.queryset = ProductionBatch.objects.filter(device_model_id=device.device_model_id)
         else:
             del self.fields["reason"]
 
@@ -223,6 +224,7 @@ class CustomerAssignForm(forms.Form):
 
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         if not data.get("batch") and not data.get("device"):
             raise forms.ValidationError(_("Choose a batch or a device."), code="nothing_chosen")
         return data

@@ -14,6 +14,7 @@ import datetime as dt
 import io
 from collections.abc import Generator
 from dataclasses import dataclass, field
+from typing import cast
 
 from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
@@ -117,8 +118,12 @@ def _xlsx_rows_beyond(data: bytes, limit: int) -> bool:
             first = book.find(f"{_NS_MAIN}sheets/{_NS_MAIN}sheet")
             rels = ET.fromstring(z.read("xl/_rels/workbook.xml.rels"))  # noqa: S314
             rid = first.get(f"{_NS_REL}id") if first is not None else None
-            target = next(
-                (r.get("Target") for r in rels if r.get("Id") == rid), "worksheets/sheet1.xml"
+            # every OOXML Relationship carries a Target
+            target = cast(
+                str,
+                next(
+                    (r.get("Target") for r in rels if r.get("Id") == rid), "worksheets/sheet1.xml"
+                ),
             )
             path = target.lstrip("/") if target.startswith("/") else posixpath.join("xl", target)
             n = 0

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from django.db import models
+from django.db.models import TextChoices
 from django.utils.translation import gettext_lazy as _
 
 
@@ -13,7 +16,9 @@ class Quantity(models.TextChoices):
 
 
 class DeviceType(models.Model):
-    class Kind(models.TextChoices):
+    # TextChoices by its own name: in this class body the type checker takes ``models`` for
+    # the reverse relation of that name (DeviceModel.device_type)
+    class Kind(TextChoices):
         INCLINOMETER = "inclinometer", _("electronic inclinometer")
         MAGNETIC_COMPASS = "magnetic_compass", _("magnetic compass")
         GYROCOMPASS = "gyrocompass", _("gyrocompass")
@@ -198,12 +203,15 @@ class Device(models.Model):
 
 def customer_of(device: Device) -> tuple[Customer | None, str]:
     """(customer, order reference) of ``device``: its own, else its batch's."""
+    # ``device.batch`` is read only where ``batch_id`` is set: there it is a batch
     if device.customer_id is not None:
         return device.customer, device.order_reference or (
-            device.batch.order_reference
-            if device.batch_id and device.batch.customer_id == device.customer_id
+            cast(ProductionBatch, device.batch).order_reference
+            if device.batch_id
+            and cast(ProductionBatch, device.batch).customer_id == device.customer_id
             else ""
         )
-    if device.batch_id is not None and device.batch.customer_id is not None:
-        return device.batch.customer, device.order_reference or device.batch.order_reference
+    if device.batch_id is not None and cast(ProductionBatch, device.batch).customer_id is not None:
+        batch = cast(ProductionBatch, device.batch)
+        return batch.customer, device.order_reference or batch.order_reference
     return None, device.order_reference

@@ -5,6 +5,7 @@ from __future__ import annotations
 import calendar
 import datetime as dt
 from dataclasses import dataclass
+from typing import cast
 
 from django.db.models import Count, Prefetch, Q, QuerySet
 from django.utils import timezone
@@ -190,7 +191,9 @@ def customer_devices(*, customer: Customer, today: dt.date) -> list[CustomerDevi
         due = next_test_due(
             latest.issued_at.date() if latest is not None and latest.issued_at else None, months
         )
-        order = d.order_reference or (d.batch.order_reference if d.batch_id else "")
+        order = d.order_reference or (
+            cast(ProductionBatch, d.batch).order_reference if d.batch_id else ""
+        )
         out.append(
             CustomerDevice(
                 device=d,

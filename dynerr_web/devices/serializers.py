@@ -241,7 +241,8 @@ class CustomerAssignInput(serializers.Serializer):
         slug_field="code",
         queryset=ProductionBatch.objects.all(),
         required=False,
-        default=list,
+        # drf-stubs type the default as one batch; many=True makes it a ManyRelatedField's list
+        default=list,  # type: ignore[arg-type]
         help_text="batch codes",
     )
     order_reference = serializers.CharField(
