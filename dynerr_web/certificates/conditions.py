@@ -32,6 +32,7 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING, cast
 
 from django.utils import timezone
 from django.utils.translation import gettext as _
@@ -43,6 +44,9 @@ from dynerr_web.benchruns.selectors import shared_log
 from dynerr_web.core.wording import motion_check_text
 
 from .models import Certificate, Tolerance
+
+if TYPE_CHECKING:
+    from dynerr_web.seastates.models import BenchProgram
 
 __all__ = [
     "BAND_EDGE_RTOL",
@@ -119,7 +123,7 @@ def run_profile_id(run: BenchRun):
     """The profile the bench ran: the run's own, else its program's."""
     if run.profile_id:
         return run.profile_id
-    return run.program.profile_id if run.program_id else None
+    return cast("BenchProgram", run.program).profile_id if run.program_id else None
 
 
 def result_band_for(result, tolerance: Tolerance) -> dict | None:
@@ -272,7 +276,11 @@ def _environment(s: Subject) -> list[Condition]:
 def _lowest_edge(result, tolerance: Tolerance | None) -> float | None:
     """The lowest frequency that must be resolved: the motion band's lower edge, and the
     tolerance band's lower edge when a band limit applies (None: the band starts at 0 Hz)."""
-    mb = (result.summary or {}).get("motion_band_hz") or (result.params or {}).get("motion_band_hz")
+    # an analysed result holds its motion band [lo, hi] in its summary or (older) its params
+    mb = cast(
+        "list[float]",
+        (result.summary or {}).get("motion_band_hz") or (result.params or {}).get("motion_band_hz"),
+    )
     edges = [float(mb[0])]
     if tolerance is not None and tolerance.band_sigma_limit_deg and tolerance.band_lo_hz:
         edges.append(float(tolerance.band_lo_hz))

@@ -21,8 +21,8 @@ the findings) are kept as the mappings they were stored as; lists become tuples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
-from typing import Any, ClassVar
+from dataclasses import Field, dataclass, field, fields, replace
+from typing import TYPE_CHECKING, Any, ClassVar
 
 __all__ = [
     "OPTIONAL_KEYS",
@@ -94,6 +94,10 @@ class _Section:
     """
 
     _omit_if_none: ClassVar[frozenset[str]] = frozenset()
+
+    if TYPE_CHECKING:
+        # every section is a dataclass (what dataclasses.fields() asks of its argument)
+        __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
 
     @classmethod
     def from_dict(cls, data: dict | None):
@@ -406,7 +410,7 @@ class CertificateFigures:
     #: Keys of :data:`OPTIONAL_KEYS` the stored dict did not have (written back absent).
     absent: frozenset[str] = frozenset()
 
-    _SECTIONS: ClassVar[dict[str, tuple[type, bool]]] = {
+    _SECTIONS: ClassVar[dict[str, tuple[type[_Section], bool]]] = {
         "lab": (Lab, False),
         "device": (DeviceFigures, False),
         "run": (RunFigures, False),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from typing import cast
 
 from django import forms
 from django.utils.text import format_lazy
@@ -12,7 +13,7 @@ from dynerr_web.core.models import AuditEntry
 from dynerr_web.devices.models import DeviceModel
 from dynerr_web.seastates.models import SeaStateProfile
 
-from .models import Certificate, DecisionRule, Verdict
+from .models import Certificate, DecisionRule, Tolerance, Verdict
 from .presets import TOLERANCE_PRESETS
 
 __all__ = [
@@ -69,8 +70,11 @@ class CertificateFilterForm(forms.Form):
 
 
 class PrepareForm(forms.Form):
-    tolerance = forms.ModelChoiceField(label=_("Tolerance"), queryset=None, empty_label=None)
-    supersedes = forms.ModelChoiceField(
+    # the querysets come with the form (__init__)
+    tolerance: forms.ModelChoiceField[Tolerance] = forms.ModelChoiceField(
+        label=_("Tolerance"), queryset=None, empty_label=None
+    )
+    supersedes: forms.ModelChoiceField[Certificate] = forms.ModelChoiceField(
         label=_("Replaces (revoked certificate)"),
         queryset=None,
         required=False,
@@ -86,8 +90,8 @@ class PrepareForm(forms.Form):
 
     def __init__(self, *args, tolerances, replaceable, **kwargs):
         super().__init__(*args, **kwargs)
-        self.fields["tolerance"].queryset = tolerances
-        self.fields["supersedes"].queryset = replaceable
+        cast(forms.ModelChoiceField, self.fields["tolerance"]).queryset = tolerances
+        cast(forms.ModelChoiceField, self.fields["supersedes"]).queryset = replaceable
 
 
 class SignForm(forms.Form):
@@ -241,6 +245,7 @@ class ToleranceForm(forms.Form):
 
     def clean(self):
         d = super().clean()
+        assert d is not None  # Form.clean returns cleaned_data
         if not d.get("preset"):
             if not d.get("sigma_limit_deg"):
                 self.add_error(
@@ -274,7 +279,7 @@ class AuditFilterForm(forms.Form):
     def __init__(self, *args, models: list[str], labels: dict[str, str] | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         labels = labels or {}
-        self.fields["model"].choices = _blank(
+        cast(forms.ChoiceField, self.fields["model"]).choices = _blank(
             sorted(((m, labels.get(m, m)) for m in models), key=lambda c: str(c[1]))
         )
 
@@ -289,7 +294,7 @@ class AuditFilterForm(forms.Form):
             if v not in (None, "") and k not in self.errors
         }
 
-    def filter_errors(self) -> list[str]:
+    def filter_errors(self) -> list[tuple[str, str]]:
         """``(field name, "<label>: <why> This filter was not applied.")`` per refused value."""
         if not self.is_bound or self.is_valid():
             return []

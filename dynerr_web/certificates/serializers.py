@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
 
@@ -16,6 +18,10 @@ from dynerr_web.core.filters import (
 
 from .models import Certificate, DecisionRule, Tolerance, Verdict
 
+if TYPE_CHECKING:
+    from dynerr_web.devices.models import DeviceModel
+    from dynerr_web.seastates.models import SeaStateProfile
+
 __all__ = [
     "CertificateListFilter",
     "CertificateListSerializer",
@@ -29,9 +35,9 @@ __all__ = [
 
 
 class ToleranceSerializer(serializers.ModelSerializer):
-    device_model = serializers.StringRelatedField()
+    device_model: serializers.StringRelatedField[DeviceModel] = serializers.StringRelatedField()
     device_model_id = serializers.IntegerField()
-    profile = serializers.StringRelatedField()
+    profile: serializers.StringRelatedField[SeaStateProfile] = serializers.StringRelatedField()
     profile_id = serializers.IntegerField()
     decision_rule = serializers.ChoiceField(choices=DecisionRule.choices)
 

@@ -26,6 +26,7 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from django.conf import settings
 from django.core.exceptions import ImproperlyConfigured
@@ -210,7 +211,8 @@ def _signer():
     return signers.SimpleSigner(
         signing_cert=ax509.Certificate.load(cert.public_bytes(serialization.Encoding.DER)),
         signing_key=akeys.PrivateKeyInfo.load(der_key),
-        cert_registry=None,
+        # pyhanko's Signer takes None (an empty store); SimpleSigner's annotation omits it
+        cert_registry=None,  # type: ignore[arg-type]
     )
 
 
@@ -294,7 +296,7 @@ def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") ->
     signer = _signer()
 
     def _meta(ltv: bool):
-        extra = {}
+        extra: dict[str, Any] = {}
         if ltv:
             vc = ValidationContext(
                 trust_roots=[signer.signing_cert, *_tsa_roots()],

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from typing import Any
 
 from django.conf import settings
 from django.contrib import messages
@@ -203,7 +204,7 @@ def device_changes(figures: CertificateFigures | None, device) -> list[dict]:
     frozen = figures.device
     out = []
     for key, attr, label in _DEVICE_FIELDS:
-        now = getattr(device, attr, None)
+        now: Any = getattr(device, attr, None)
         now = now.isoformat() if hasattr(now, "isoformat") else (now or "")
         was = getattr(frozen, key) or ""
         if str(was) != str(now):
@@ -736,7 +737,8 @@ class VerifyThrottle(SimpleRateThrottle):
 
 def _throttled(request) -> HttpResponse | None:
     t = VerifyThrottle()
-    if t.allow_request(request, None):
+    # a Django view, not an APIView: this throttle's cache key does not read the view
+    if t.allow_request(request, None):  # type: ignore[arg-type]
         return None
     wait = t.wait()
     resp = render(

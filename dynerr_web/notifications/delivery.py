@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import time
+from typing import Any
 
 import urllib3
 from django.conf import settings
@@ -81,7 +82,11 @@ def post_to(target: Target, body: bytes, headers: dict[str, str], *, timeout: fl
         host_header = f"[{target.host}]" + (
             "" if target.port == default_port else f":{target.port}"
         )
-    common = {"timeout": urllib3.Timeout(total=timeout), "retries": False, "maxsize": 1}
+    common: dict[str, Any] = {
+        "timeout": urllib3.Timeout(total=timeout),
+        "retries": False,
+        "maxsize": 1,
+    }
     pool: urllib3.HTTPConnectionPool
     if target.scheme == "https":
         pool = urllib3.HTTPSConnectionPool(

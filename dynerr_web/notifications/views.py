@@ -3,6 +3,8 @@ webhook subscribers (list, create, edit) and their delivery log."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, cast
+
 from django.contrib import messages
 from django.core.exceptions import ValidationError
 from django.http import Http404, HttpResponseRedirect
@@ -18,6 +20,9 @@ from . import selectors, services
 from .forms import PreferenceForm, WebhookForm
 from .models import NotificationPreference
 
+if TYPE_CHECKING:
+    from django.contrib.auth.models import User
+
 __all__ = ["NotificationsView", "WebhookCreateView", "WebhookEditView"]
 
 DELIVERIES_SHOWN = 50
@@ -32,7 +37,8 @@ class NotificationsView(RoleViewMixin, FormView):
     form_class = PreferenceForm
 
     def get_initial(self):
-        pref = NotificationPreference.objects.filter(user=self.request.user).first()
+        user = cast("User", self.request.user)  # behind the role check: signed in
+        pref = NotificationPreference.objects.filter(user=user).first()
         return {"email_events": pref.email_events if pref else []}
 
     def get_context_data(self, **kwargs):
@@ -66,7 +72,11 @@ class _WebhookFormView(RoleViewMixin, FormView):
     template_name = "core/registry_form.html"
     form_class = WebhookForm
     editing = False
-    object = None
+    object: Any = None
+
+    if TYPE_CHECKING:
+
+        def heading(self) -> str: ...  # given by each subclass
 
     def get_form_kwargs(self):
         kw = super().get_form_kwargs()

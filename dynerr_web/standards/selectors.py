@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import datetime as dt
 from dataclasses import dataclass
+from typing import Any, cast
 
 from django.db.models import Prefetch, Q
 from django.utils import timezone
@@ -75,6 +76,7 @@ def bench_reference_calibration(bench, on: dt.date) -> ReferenceCalibration | No
     cal = reference_calibration_for_bench(bench, on)
     if cal is None:
         return None
+    assert cal.uncertainty_deg is not None  # reference_calibration_for_bench: one stating it
     return ReferenceCalibration(
         uncertainty_deg=cal.uncertainty_deg,
         uncertainty_k=cal.uncertainty_k,
@@ -116,14 +118,14 @@ def impact_of(standard: ReferenceStandard) -> Impact:
     grow with the number of runs."""
     cal = last_good_calibration(standard)
     start = cal.calibrated_on if cal is not None else None
-    links = (
+    link_qs = (
         RunReference.objects.filter(standard=standard)
         .select_related("run__device__device_model", "run__bench", "calibration")
         .order_by("run__tested_at", "run_id")
     )
     if start is not None:
-        links = links.filter(run__tested_at__date__gte=start)
-    links = list(links)
+        link_qs = link_qs.filter(run__tested_at__date__gte=start)
+    links = list(link_qs)
     run_ids = [link.run_id for link in links]
     reviews = (
         ImpactReview.objects.filter(
@@ -132,7 +134,8 @@ def impact_of(standard: ReferenceStandard) -> Impact:
         if standard.out_of_tolerance_since
         else ImpactReview.objects.none()
     )
-    certs = list(
+    # Any: each row gains ``review`` and ``needs_review`` below
+    certs: list[Any] = list(
         Certificate.objects.filter(
             run_id__in=run_ids, state__in=[Certificate.State.ISSUED, Certificate.State.REVOKED]
         )
@@ -211,6 +214,8 @@ def reference_conditions(run) -> list:
                     )
                 )
                 continue
+        # an in-calibration link is frozen with the certificate that covered the test date
+        calibration = cast(StandardCalibration, link.calibration)
         out.append(
             Condition(
                 "reference_standard",
@@ -219,7 +224,7 @@ def reference_conditions(run) -> list:
                 % {
                     "s": s.code,
                     "d": test_date,
-                    "c": link.calibration.certificate_number or link.calibration.pk,
+                    "c": calibration.certificate_number or calibration.pk,
                 },
             )
         )

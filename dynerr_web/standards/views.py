@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import mimetypes
+from typing import TYPE_CHECKING, Any
 
 from django.conf import settings
 from django.contrib import messages
@@ -30,6 +31,9 @@ from .forms import CalibrationForm, ImpactReviewForm, OutOfToleranceForm, Standa
 from .models import ReferenceStandard, RunReference, StandardCalibration
 from .reminders import due_items
 
+if TYPE_CHECKING:
+    from django import forms
+
 __all__ = [
     "DueView",
     "ImpactView",
@@ -47,7 +51,8 @@ class StandardListView(RoleViewMixin, View):
     read_roles = roles.EVERYONE
 
     def get(self, request):
-        standards = list(
+        # Any: each row gains ``current`` below
+        standards: list[Any] = list(
             ReferenceStandard.objects.select_related("bench")
             .annotate(n_runs=Count("run_links"))
             .order_by("code")
@@ -153,7 +158,7 @@ class StandardDetailView(RoleRequiredMixin, View):
     def post(self, request, pk: int):
         standard = get_object_or_404(ReferenceStandard.objects.select_related("bench"), pk=pk)
         if request.POST.get("action") == "out_of_tolerance":
-            form = OutOfToleranceForm(request.POST)
+            form: forms.Form = OutOfToleranceForm(request.POST)
             if form.is_valid():
                 try:
                     services.standard_mark_out_of_tolerance(

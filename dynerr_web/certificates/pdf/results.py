@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from xml.sax.saxutils import escape
 
 from reportlab.lib.units import mm
@@ -144,7 +145,8 @@ def _budget(doc: _Doc, c: _Certificate) -> None:
     """The uncertainty budget table (GUM / EA-4/02), or why there is none."""
     unc = c.figures.uncertainty
     doc.heading("Бюджет неопределённости σ", "Uncertainty budget of σ")
-    if _budget_of(unc) is None:
+    b = _budget_of(unc)
+    if b is None:
         reason = (unc.reason if unc else None) or "no uncertainty budget"
         doc.p(
             escape(
@@ -154,7 +156,6 @@ def _budget(doc: _Doc, c: _Certificate) -> None:
             doc.small,
         )
         return
-    b = unc.budget
     rows = b.get("rows") or []
     shown = [row_uncertainty(r) for r in rows]
     variances = any(u["u_variance_deg2"] is not None for u in shown)
@@ -257,7 +258,7 @@ def _deterministic(doc: _Doc, c: _Certificate) -> None:
     if not det or not det.rms_deg:
         return
     doc.heading("Детерминированные испытания", "Deterministic (harmonic) test")
-    periods = det.periods_s or []
+    periods: Sequence[float] = det.periods_s or []
     doc.grid(
         ["A, ° \\ T, s"] + [fmt(p) for p in periods],
         [

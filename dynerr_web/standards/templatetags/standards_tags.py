@@ -3,6 +3,8 @@ at test time) and of a bench (one query each)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from django import template
 from django.utils import timezone
 
@@ -26,7 +28,10 @@ def run_references(run):
 @register.inclusion_tag("standards/includes/bench_standards.html")
 def bench_standards(bench):
     """The standards registered on the bench, with their current certificate's due date."""
-    standards = list(ReferenceStandard.objects.filter(bench=bench).order_by("kind", "code"))
+    # Any: each row gains ``current`` below
+    standards: list[Any] = list(
+        ReferenceStandard.objects.filter(bench=bench).order_by("kind", "code")
+    )
     today = timezone.localdate()
     due = {c.standard_id: c for c in current_calibrations(standards, today)}
     for s in standards:

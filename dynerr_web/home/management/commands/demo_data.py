@@ -38,6 +38,7 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 from unittest import mock
 
 from django.conf import settings
@@ -368,7 +369,7 @@ class Command(BaseCommand):
 
     def _benches(self) -> dict[str, Bench]:
         today = timezone.localdate()
-        spec = {
+        spec: dict[str, dict[str, Any]] = {
             "roll-1": {
                 "name": "Roll bench No. 1",
                 "axis": "roll",
@@ -523,7 +524,7 @@ class Command(BaseCommand):
     def _runs(self, models, benches, programs) -> int:
         now = timezone.now()
         n = 0
-        plan = []
+        plan: list[tuple[Device, Any, Any, float | None]] = []
         for i, dev in enumerate(
             Device.objects.filter(device_model=models["inclinometer"]).order_by("serial")
         ):
@@ -587,6 +588,7 @@ class Command(BaseCommand):
                 )
                 path = simulate.write_csv(sim, self.tmp / f"A{amp:g}_T{per:g}.csv")
                 files.append(_upload(path))
+        assert device is not None  # the demo's devices are made before their series
         series = deterministic_series_create(
             device=device,
             bench=benches["roll-1"],
@@ -892,6 +894,8 @@ class Command(BaseCommand):
             .order_by("-result__sigma_deg")
             .first()
         )
+        # the demo's runs are analysed before this, and every demo device is in a batch
+        assert noisy is not None and noisy.device.batch is not None
         with audit_context(actor=self.lead, reason="demo data"):
             nonconformance_open(
                 batch=noisy.device.batch,
