@@ -7,6 +7,7 @@ A value that cannot be understood raises ImproperlyConfigured at start-up, never
 
 import os
 from pathlib import Path
+from typing import Any
 from urllib.parse import quote, urlsplit, urlunsplit
 
 import environ
@@ -370,7 +371,7 @@ REST_FRAMEWORK = {
     "PAGE_SIZE": 50,
     "DEFAULT_THROTTLE_RATES": {"verify": "30/minute"},
 }
-SPECTACULAR_SETTINGS = {
+SPECTACULAR_SETTINGS: dict[str, Any] = {
     "TITLE": "dynerr API",
     "DESCRIPTION": "Dynamic-mode error testing of marine navigation devices on motion benches.",
     "VERSION": "1",

@@ -99,7 +99,7 @@ class Bench(models.Model):
             cal = reference_calibration(self, on)  # benches.hooks: answered by standards
             if cal is not None:
                 u, k, source = cal.uncertainty_deg, cal.uncertainty_k, cal.source
-        if None in (u, self.ref_scale_error, self.timing_uncertainty_s):
+        if u is None or self.ref_scale_error is None or self.timing_uncertainty_s is None:
             return None
         from analysis.uncertainty import ReferenceData
 

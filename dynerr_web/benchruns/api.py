@@ -8,6 +8,8 @@ appears. A bad log answers 400 with the reader's message and stores nothing.
 
 from __future__ import annotations
 
+from typing import Any
+
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiResponse, extend_schema
 from rest_framework import mixins, viewsets
@@ -166,11 +168,12 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             },
         )
         replay = getattr(run, "replayed", False)
-        run = BenchRun.objects.select_related(
+        # Any: the reloaded run carries ``replayed`` (read by created_response) as well
+        shown: Any = BenchRun.objects.select_related(
             "device__device_model", "bench", "program", "operator"
         ).get(pk=run.pk)
-        run.replayed = replay
-        return created_response(run, BenchRunSerializer(run).data)
+        shown.replayed = replay
+        return created_response(shown, BenchRunSerializer(shown).data)
 
     @extend_schema(
         responses={

@@ -29,7 +29,7 @@ _SIG = 6  # significant digits sent to the browser; the stored analysis keeps fu
 def _r(values, sig: int = _SIG) -> list:
     """Round to `sig` significant digits as plain floats (None for NaN/inf)."""
     a = np.asarray(values, dtype=float).ravel()
-    out = []
+    out: list[float | None] = []
     for v in a.tolist():
         if not math.isfinite(v):
             out.append(None)

@@ -85,7 +85,7 @@ def unguard_sql(vendor: str) -> list[str]:
 
 def install_guard(conn, *, raw_model, result_model) -> None:
     """(Re-)create the triggers on ``conn`` for the given (live or historical) models."""
-    columns = {
+    columns: dict[str, Iterable[str]] = {
         RAW_TABLE: [f.column for f in raw_model._meta.concrete_fields],
         RESULT_TABLE: [f.column for f in result_model._meta.concrete_fields],
     }

@@ -7,6 +7,7 @@ consistency is made by :mod:`dynerr_web.benchruns.services`.
 from __future__ import annotations
 
 import uuid
+from typing import TYPE_CHECKING, cast
 
 from django import forms
 from django.utils.translation import gettext_lazy as _
@@ -19,6 +20,9 @@ from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
 
 from .models import Status
+
+if TYPE_CHECKING:
+    from django.http import QueryDict
 
 __all__ = [
     "COLUMN_FIELDS",
@@ -150,8 +154,10 @@ class IdempotentUploadForm(forms.Form):
     def renew_token(self) -> None:
         """A fresh token for the form shown again (the sent one belongs to another upload)."""
         if self.is_bound:
-            self.data = self.data.copy()
-            self.data[self.add_prefix("idempotency_key")] = new_upload_token()
+            # a bound upload form's data is the request's QueryDict
+            data = cast("QueryDict", self.data).copy()
+            data[self.add_prefix("idempotency_key")] = new_upload_token()
+            self.data = data
 
 
 class RunUploadForm(IdempotentUploadForm):
@@ -255,6 +261,7 @@ class RunUploadForm(IdempotentUploadForm):
 
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
             self.add_error(
@@ -302,7 +309,9 @@ class SeriesUploadForm(IdempotentUploadForm):
     device = DeviceChoiceField(label=_("Device"), queryset=_devices())
     bench = BenchChoiceField(label=_("Bench"), queryset=Bench.objects.order_by("code"))
     heading = forms.ChoiceField(label=_("Heading"), choices=HEADING_CHOICES, initial="auto")
-    files = MultipleFileField(
+    # a field named like BaseForm.files (the uploads): the metaclass moves the field into
+    # base_fields, so the attribute stays the uploads at run time; the stubs see a clash
+    files = MultipleFileField(  # type: ignore[assignment]
         label=_("Harmonic run logs"),
         widget=MultipleFileInput(attrs={"data-preview-role": RawFile.Role.HARMONIC_LOG}),
         help_text=_(
@@ -373,6 +382,7 @@ class RunFilterForm(forms.Form):
 
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         lo, hi = data.get("tested_from"), data.get("tested_to")
         if lo and hi and hi < lo:
             self.add_error(

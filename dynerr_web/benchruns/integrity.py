@@ -28,6 +28,7 @@ flood the trail).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, cast
 
 from django.utils.translation import gettext as _
 
@@ -42,6 +43,11 @@ from dynerr_web.rawfiles.integrity import (
 )
 
 from .models import AnalysisResult, BenchRun
+
+if TYPE_CHECKING:
+    from django.db.models import QuerySet
+
+    from dynerr_web.rawfiles.models import RawFile
 
 __all__ = [
     "RESULT_HASH_MISMATCH",
@@ -215,5 +221,7 @@ def check_run(run: BenchRun, *, audit: bool = True) -> list[IntegrityCheck]:
         result = None
     if result is not None:
         out.append(check_result(result, run=run, audit=audit))
-    out.extend(check_raw_file(raw, audit=audit) for raw in run.raw_files.all())
+    # django-stubs leave the rows of a many-to-many with a ``through`` named by string untyped
+    raws = cast("QuerySet[RawFile]", run.raw_files.all())
+    out.extend(check_raw_file(raw, audit=audit) for raw in raws)
     return [c for c in out if not c.ok]

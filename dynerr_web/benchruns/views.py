@@ -406,7 +406,8 @@ class RunDetailView(RoleDetailView):
             ctx["motion_invalid"] = run.motion_valid is False
             ctx["prediction"] = summary.get("prediction")
             ctx.update(budget_context(summary))
-            ctx["estimator"] = ESTIMATOR_NAMES.get(summary.get("method"), summary.get("method"))
+            method = summary.get("method")
+            ctx["estimator"] = ESTIMATOR_NAMES.get(method or "", method)
             source = summary.get("motion_band_source") or ""
             ctx["motion_band_source"] = motion_band_source_text(source)
             # How σ stands against the device's tolerance, and whether a certificate can pass

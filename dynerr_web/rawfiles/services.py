@@ -151,6 +151,7 @@ def _heal(raw: RawFile, sp: Spooled, *, user) -> None:
     check = check_raw_file(raw)  # a failure is audited (once per code and hash)
     if check.ok:
         return
+    assert raw.file.name is not None  # a stored raw file has its name
     with sp.path.open("rb") as fh:
         save_exact(raw.file.name, fh, sha256=raw.sha256, created=None)
     after = check_raw_file(raw, audit=False)

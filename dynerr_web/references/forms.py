@@ -71,6 +71,7 @@ class SeaTrialForm(IdempotentUploadForm):
 
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         dev, model = data.get("device"), data.get("device_model")
         if dev is not None and model is not None and dev.device_model_id != model.pk:
             self.add_error(
@@ -93,6 +94,7 @@ class DeriveProfileForm(forms.Form):
 
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
             self.add_error(

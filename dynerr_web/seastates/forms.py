@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
@@ -12,6 +14,12 @@ from dynerr_web.core.relations import reverse_model
 
 from .models import SeaStateProfile
 from .services import ON_EXCEED
+
+if TYPE_CHECKING:
+    # for the type checker the mixin is what it always runs as: the front of a Form's MRO
+    _FormBase = forms.Form
+else:
+    _FormBase = object
 
 __all__ = [
     "ParametricProfileForm",
@@ -31,9 +39,10 @@ SMOOTHING = [
 ]
 
 
-class _BandMixin:
+class _BandMixin(_FormBase):
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         lo, hi = data.get("band_lo_hz"), data.get("band_hi_hz")
         if (lo is None) != (hi is None):
             self.add_error(
@@ -287,7 +296,8 @@ class ProgramForm(forms.Form):
         if profile is not None:
             # Roll and pitch benches can share profiles; a yaw profile needs a yaw bench.
             axes = {"roll", "pitch"} if profile.axis in ("roll", "pitch") else {profile.axis}
-            self.fields["bench"].queryset = Bench.objects.filter(axis__in=axes).order_by("code")
+            bench = cast(forms.ModelChoiceField, self.fields["bench"])
+            bench.queryset = Bench.objects.filter(axis__in=axes).order_by("code")
 
 
 class ProfileFilterForm(forms.Form):

@@ -67,7 +67,9 @@ class ProfileCreateInput(serializers.Serializer):
     ``table`` (``f``/``G`` arrays or a two-column CSV ``table_file``), ``sea_trial`` (a record
     file ``record_file`` holding the angle, or an analysed ``sea_trial``)."""
 
-    source = serializers.ChoiceField(choices=SeaStateProfile.Source.choices)
+    # a field named like Field.source: the metaclass moves it into _declared_fields, which
+    # the stubs do not model (a Serializer is a Field)
+    source = serializers.ChoiceField(choices=SeaStateProfile.Source.choices)  # type: ignore[assignment]
     name = serializers.CharField(max_length=160)
     family = serializers.SlugField(max_length=80)
     axis = serializers.ChoiceField(choices=Axis.choices)
@@ -200,7 +202,8 @@ class ProfileListFilter(ListFilter):
     """Query parameters of ``GET /api/v1/profiles/``."""
 
     axis = choice_filter(Axis, "motion axis")
-    source = choice_filter(SeaStateProfile.Source, "where the spectrum comes from")
+    # a field named like Field.source (see ProfileCreateInput)
+    source = choice_filter(SeaStateProfile.Source, "where the spectrum comes from")  # type: ignore[assignment]
     family = serializers.SlugField(required=False, max_length=80, help_text="profile family")
     q = text_filter("name or vessel contains")
     latest = bool_filter("only the newest version of each family")

@@ -142,6 +142,7 @@ class StatsFilterForm(forms.Form):
 
     def clean(self):
         data = super().clean()
+        assert data is not None  # Form.clean returns cleaned_data
         lo, hi = data.get("date_from"), data.get("date_to")
         if lo and hi and hi < lo:
             raise forms.ValidationError(

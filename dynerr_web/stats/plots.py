@@ -6,6 +6,8 @@ into arrays and translated axis titles, embedded in the page with ``json_script`
 
 from __future__ import annotations
 
+from typing import Any
+
 from django.utils.translation import get_language, pgettext
 from django.utils.translation import gettext as _
 
@@ -95,7 +97,7 @@ def _signal_data(c) -> dict:
 def dashboard_plot_data(d: Dashboard) -> dict:
     """Histogram, boxes, I-MR chart, bench and sea-trial bars of the dashboard."""
     h, c = d.histogram, d.control
-    out = {
+    out: dict[str, Any] = {
         "labels": _labels(),
         "separators": separators(),
         "group": d.focus.label if d.focus else "",

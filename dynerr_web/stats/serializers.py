@@ -270,7 +270,9 @@ class SeaTrialRowSerializer(_Group):
 
 class FailureCategorySerializer(serializers.Serializer):
     key = serializers.CharField(help_text="drift, noise, motion, mean or unclassified.")
-    label = serializers.CharField()
+    # a field named like Field.label: the metaclass moves it into _declared_fields, which the
+    # stubs do not model (a Serializer is a Field)
+    label = serializers.CharField()  # type: ignore[assignment]
     n = serializers.IntegerField()
     share = serializers.FloatField()
     mean_sigma = serializers.FloatField(allow_null=True)

@@ -7,6 +7,8 @@ numbers.
 
 from __future__ import annotations
 
+from typing import cast
+
 from django import forms
 from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
@@ -68,6 +70,7 @@ def _filter_bar(form: StatsFilterForm) -> list[dict]:
         current = str(data.get(name) or "")
         item = {"name": name, "label": field.label, "value": current, "id": f"id_{name}"}
         if isinstance(field, forms.ModelChoiceField):
+            assert field.queryset is not None  # every model field of the filter has its rows
             options = [("", str(field.empty_label), current == "")] + [
                 (str(obj.pk), field.label_from_instance(obj), str(obj.pk) == current)
                 for obj in field.queryset
@@ -243,7 +246,8 @@ def dashboard_export(request, fmt: str):
     form, f = _filter_from(request)
     if f is None:
         return HttpResponseBadRequest(
-            "; ".join(f"{k}: {' '.join(v)}" for k, v in form.errors.items()),
+            # an ErrorList iterates over its messages (str)
+            "; ".join(f"{k}: {' '.join(cast('list[str]', v))}" for k, v in form.errors.items()),
             content_type="text/plain; charset=utf-8",
         )
     tables = exports.dashboard_tables(

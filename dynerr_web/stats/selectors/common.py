@@ -52,6 +52,7 @@ def _sd(n: int, s1: float | None, s2: float | None) -> float | None:
     """
     if n is None or n < 2 or s1 is None:
         return None
+    assert s2 is not None  # Σx² and Σx are aggregated over the same rows: both or neither
     var = (s2 - s1 * s1 / n) / (n - 1)
     # Equal values leave a rounding residue of the order of eps·Σx²/n, not a spread.
     if var <= 1e-12 * s2 / n:

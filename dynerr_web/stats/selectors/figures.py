@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import datetime as dt
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from statistics import NormalDist
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from django.db import connection
@@ -55,6 +57,9 @@ from .results import (
 )
 from .runs import ToleranceMap, _counting_q, _devices, _done_q
 from .statement import _CAUSES, _WIDTHS, _GroupSums, _int, _Pass, _Statement, _tallies
+
+if TYPE_CHECKING:
+    from analysis.control import RuleSet
 
 
 def nice_bin_width(lo: float, hi: float, bins: int) -> float:
@@ -265,7 +270,7 @@ def _benches_from(
 def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
     rows = p["failure"]
     worst = [int(r.run_id) for r in rows]
-    examples = {
+    examples: dict[int, Mapping[str, Any]] = {
         e["id"]: e
         for e in BenchRun.objects.filter(pk__in=worst or [0])
         .order_by()
@@ -316,6 +321,7 @@ def _histogram_from(group: GroupStats | None, p: _Pass) -> Histogram:
     if group is None or not rows:
         return Histogram(group=group, width=None, edges=(), counts=(), passed=(), failed=())
     w = float(rows[0].width)
+    assert group.max_sigma is not None  # a group with binned runs has its largest σ
     by_bin = {int(r.bin): (int(r.n), int(r.passed), int(r.failed)) for r in rows}
     hi = max(group.max_sigma, group.sigma_limit or group.max_sigma)
     first = min(by_bin)
@@ -412,7 +418,10 @@ def _control_from(group: GroupStats | None, p: _Pass) -> ControlChart:
                 beyond_mr=mr is not None and ucl_mr is not None and mr > ucl_mr,
             )
         )
-    rule_set = details[int(rows[0].run_id)]["device__device_model__control_rules"] or "none"
+    # DeviceModel.control_rules holds a RuleSet (its choices)
+    rule_set = cast(
+        "RuleSet", details[int(rows[0].run_id)]["device__device_model__control_rules"] or "none"
+    )
     sigma = warn_hi = warn_lo = None
     signals: tuple[ControlSignal, ...] = ()
     if mr_bar is not None and mr_bar > 0:
@@ -553,6 +562,7 @@ def bissell_interval(
 def _capability(g: GroupStats, confidence: float) -> Capability:
     cpk = lo = hi = None
     if g.sigma_limit is not None and g.sd_sigma and g.n >= 2:
+        assert g.mean_sigma is not None  # a group with a spread has its mean
         cpk = (g.sigma_limit - g.mean_sigma) / (3.0 * g.sd_sigma)
         lo, hi = bissell_interval(cpk, g.n, confidence)
     return Capability(

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 from django.db.models import (
     BooleanField,
     Count,
@@ -35,7 +38,7 @@ def batch_detail(batch_id: int) -> BatchDetail:
     latest_cert = Certificate.objects.filter(
         run=OuterRef("pk"), state=Certificate.State.ISSUED
     ).order_by("-issued_at", "-id")
-    runs = {
+    runs: dict[int, Mapping[str, Any]] = {
         r["device_id"]: r
         for r in deciding_runs(f, tol)
         .annotate(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from django.db.models import (
     BooleanField,
@@ -28,6 +29,20 @@ from dynerr_web.devices.models import Device
 from dynerr_web.stats.filters import StatsFilter
 from dynerr_web.stats.models import CountingRun
 
+if TYPE_CHECKING:
+    from typing import TypedDict
+
+    from django_stubs_ext import WithAnnotations
+
+    class _Verdict(TypedDict):
+        """What :func:`_with_verdict` annotates a run with."""
+
+        sigma_limit: float | None
+        mean_limit: float | None
+        verdict: str | None
+        verdict_source: str | None
+
+
 from .common import _FAILING, _PASSING, _model_label, _profile_label
 
 # --------------------------------------------------------------------------------------------
@@ -43,9 +58,9 @@ class ToleranceMap:
     limit None when the tolerance has none.
     """
 
-    limits: dict[tuple[int, int], tuple[int, float, float | None]]
+    limits: dict[tuple[int, int | None], tuple[int, float, float | None]]
     #: ``(L, k)`` of each pair's tolerance: the limit on k·σ, deg, and the factor k.
-    factors: dict[tuple[int, int], tuple[float, float]] = field(default_factory=dict)
+    factors: dict[tuple[int, int | None], tuple[float, float]] = field(default_factory=dict)
 
     def factor(self, model_id: int, profile_id: int | None) -> tuple[float | None, float | None]:
         return self.factors.get((model_id, profile_id), (None, None))
@@ -73,8 +88,8 @@ def tolerance_map(f: StatsFilter | None = None) -> ToleranceMap:
     rows = qs.order_by("device_model_id", "profile_id", "-created_at", "-id").values_list(
         "id", "device_model_id", "profile_id", "sigma_limit_deg", "sigma_factor", "mean_limit_deg"
     )
-    limits: dict[tuple[int, int], tuple[int, float, float | None]] = {}
-    factors: dict[tuple[int, int], tuple[float, float]] = {}
+    limits: dict[tuple[int, int | None], tuple[int, float, float | None]] = {}
+    factors: dict[tuple[int, int | None], tuple[float, float]] = {}
     for tol_id, model_id, profile_id, s_lim, k, m_lim in rows:  # one row per tolerance
         limits.setdefault((model_id, profile_id), (tol_id, s_lim / k, m_lim))
         factors.setdefault((model_id, profile_id), (s_lim, k))
@@ -226,7 +241,7 @@ def _deciding_rows(f: StatsFilter, tol: ToleranceMap) -> tuple[QuerySet, bool]:
 
 def deciding_runs(
     f: StatsFilter, tol: ToleranceMap | None = None, *, devices: Q | None = None
-) -> QuerySet[BenchRun]:
+) -> QuerySet[WithAnnotations[BenchRun, _Verdict]]:
     """One run per device: the one its verdict rests on (see the module notes), annotated
     with ``sigma_limit``, ``mean_limit``, ``verdict`` and ``verdict_source``.
 

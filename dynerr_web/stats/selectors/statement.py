@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from django.db import connection
 from django.db.models import (
@@ -176,7 +176,7 @@ class _Part:
     """One named branch of the statement: a SELECT over its CTEs giving `row`'s columns."""
 
     name: str
-    row: type
+    row: Any  # a NamedTuple class: its _fields name the columns
     sql: str
     params: tuple = ()
 
