@@ -181,7 +181,9 @@ class BenchRunSerializer(serializers.ModelSerializer):
     device_serial = serializers.CharField(source="device.serial", read_only=True)
     device_model = serializers.CharField(source="device.device_model.__str__", read_only=True)
     bench_code = serializers.CharField(source="bench.code", read_only=True)
-    program_code = serializers.CharField(source="program.code", read_only=True, default=None)
+    program_code = serializers.CharField(
+        source="program.code", read_only=True, default=None, allow_null=True
+    )
     operator = serializers.CharField(source="operator.username", read_only=True)
     raw_files = RawFileLinkSerializer(source="file_links", many=True, read_only=True)
     result = serializers.SerializerMethodField()

@@ -117,7 +117,9 @@ class DeviceSerializer(serializers.ModelSerializer):
     device_model_name = serializers.CharField(source="device_model.__str__", read_only=True)
     kind = serializers.CharField(source="device_model.device_type.kind", read_only=True)
     quantity = serializers.CharField(source="device_model.device_type.quantity", read_only=True)
-    batch_code = serializers.CharField(source="batch.code", read_only=True, default=None)
+    batch_code = serializers.CharField(
+        source="batch.code", read_only=True, default=None, allow_null=True
+    )
 
     class Meta:
         model = Device

@@ -44,7 +44,7 @@ def test_a_save_that_changes_nothing_leaves_no_entry():
 
 def test_role_changes_of_users_are_recorded():
     u = User.objects.create_user("op", password="x")
-    u.groups.add(Group.objects.get(name="qa_operator"))
+    u.groups.add(Group.objects.get_or_create(name="qa_operator")[0])
     entry = _entries("auth.user")[-1]
     assert entry.changes == {"groups": {"add": ["qa_operator"]}}
 

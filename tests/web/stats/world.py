@@ -25,7 +25,7 @@ T0 = timezone.make_aware(dt.datetime(2025, 3, 3, 9, 0))
 def make_user(username: str, *roles: str) -> User:
     user = User.objects.create_user(username=username, password="pw-" + username)
     for r in roles:
-        user.groups.add(Group.objects.get(name=r))
+        user.groups.add(Group.objects.get_or_create(name=r)[0])  # a flushed database has none
     return user
 
 
