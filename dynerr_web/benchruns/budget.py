@@ -19,6 +19,8 @@ from dynerr_web.core.findings import (
     finding_texts,
 )
 
+from .summary import ResultSummary, thaw
+
 __all__ = ["budget_context", "row_uncertainty", "run_budget"]
 
 _SQRT12 = math.sqrt(12.0)
@@ -92,13 +94,13 @@ def run_budget(
     return budget.to_dict(), None
 
 
-def budget_context(summary: dict) -> dict:
+def budget_context(summary: ResultSummary) -> dict:
     """Template context of a result's budget: ``budget`` (rows with their labels in the page's
     language), ``budget_findings`` and ``budget_reason``."""
-    budget = summary.get("budget")
+    budget = thaw(summary.budget)
     if not budget:
-        reason = summary.get("budget_reason")
-        texts = finding_texts({"finding_details": [reason]}) if isinstance(reason, dict) else []
+        reason = thaw(summary.budget_reason)
+        texts = finding_texts((), [reason]) if isinstance(reason, dict) else []
         return {"budget": None, "budget_findings": [], "budget_reason": texts[0] if texts else None}
     rows = [
         {

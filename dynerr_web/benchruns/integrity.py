@@ -43,6 +43,7 @@ from dynerr_web.rawfiles.integrity import (
 )
 
 from .models import AnalysisResult, BenchRun
+from .summary import ResultSummary
 
 if TYPE_CHECKING:
     from django.db.models import QuerySet
@@ -62,7 +63,7 @@ RESULT_HASH_MISMATCH = "result_hash_mismatch"
 RESULT_VALUES_MISMATCH = "result_values_mismatch"
 RESULT_MAC_MISMATCH = "result_mac_mismatch"
 
-# Result column -> key of ``summary`` it was copied from (Evaluation.to_dict()).
+# Result column -> attribute of its ResultSummary it was copied from (Evaluation.to_dict()).
 _RESULT_COLUMNS = {
     "sigma_deg": "sigma_deg",
     "mean_deg": "mean_deg",
@@ -132,13 +133,13 @@ def _differs(a, b) -> bool:
 
 
 def _result_values_differ(result: AnalysisResult, run: BenchRun | None) -> list[str]:
-    summary = result.summary if isinstance(result.summary, dict) else {}
+    summary = ResultSummary.of(result)  # a summary that is no dict reads as empty
     bad = [
         col
         for col, key in _RESULT_COLUMNS.items()
-        if key in summary and _differs(getattr(result, col), summary[key])
+        if summary.stated(key) and _differs(getattr(result, col), getattr(summary, key))
     ]
-    ci = summary.get("sigma_ci95_deg")
+    ci = summary.sigma_ci95_deg
     if isinstance(ci, (list, tuple)) and len(ci) == 2:
         if _differs(result.sigma_ci_low_deg, ci[0]):
             bad.append("sigma_ci_low_deg")

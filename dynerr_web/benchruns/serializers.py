@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from django.urls import reverse
 from drf_spectacular.utils import extend_schema_field
 from rest_framework import serializers
@@ -19,6 +21,7 @@ from dynerr_web.rawfiles.models import RawFile
 
 from .models import AnalysisResult, BenchRun, DeterministicSeries, HarmonicRun, Method, Status
 from .services import ESTIMATORS
+from .summary import ResultSummary, thaw
 
 __all__ = [
     "BenchRunCreateInput",
@@ -80,6 +83,15 @@ class RawFileLinkSerializer(serializers.Serializer):
         return f"{url}?{self.owner_param}={getattr(obj, self.owner_attr)}"
 
 
+def _summary(result: AnalysisResult) -> ResultSummary:
+    """The typed summary of ``result``, read once per serialisation of the row."""
+    cached = getattr(result, "_typed_summary", None)
+    if cached is None or cached[0] is not result.summary:
+        cached = (result.summary, ResultSummary.of(result))
+        result._typed_summary = cached  # type: ignore[attr-defined]
+    return cached[1]
+
+
 class ResultSerializer(serializers.ModelSerializer):
     """The numbers of a result (formulas 1 and 2 of Gryazin & Belova 2025); curves apart."""
 
@@ -128,41 +140,44 @@ class ResultSerializer(serializers.ModelSerializer):
 
     @extend_schema_field(serializers.DictField())
     def get_bands(self, obj) -> dict:
-        return obj.summary.get("bands", {})
+        s = _summary(obj)
+        return thaw(s.bands) if s.stated("bands") else {}
 
     @extend_schema_field(serializers.DictField(allow_null=True))
     def get_band(self, obj):
-        return obj.summary.get("band")
+        return thaw(_summary(obj).band)
 
     @extend_schema_field(serializers.ListField(child=serializers.CharField()))
     def get_findings(self, obj) -> list[str]:
-        return list(obj.summary.get("findings", []))
+        s = _summary(obj)
+        return list(s.findings or ()) if s.stated("findings") else []
 
     @extend_schema_field(serializers.FloatField(allow_null=True))
     def get_dof_sigma(self, obj):
-        return obj.summary.get("dof_sigma")
+        return _summary(obj).dof_sigma
 
     @extend_schema_field(serializers.CharField())
     def get_method(self, obj) -> str:
-        return obj.summary.get("method", "")
+        s = _summary(obj)
+        return cast("str", s.method) if s.stated("method") else ""
 
     @extend_schema_field(serializers.DictField(allow_null=True))
     def get_latency(self, obj):
-        return obj.summary.get("latency")
+        return thaw(_summary(obj).latency)
 
     @extend_schema_field(serializers.DictField(allow_null=True))
     def get_prediction(self, obj):
-        return obj.summary.get("prediction")
+        return thaw(_summary(obj).prediction)
 
     @extend_schema_field(serializers.DictField(allow_null=True))
     def get_budget(self, obj):
         """The GUM uncertainty budget of σ (``analysis.uncertainty``), or None."""
-        return obj.summary.get("budget")
+        return thaw(_summary(obj).budget)
 
     @extend_schema_field(serializers.DictField(allow_null=True))
     def get_budget_reason(self, obj):
         """Why there is no budget (``{"code", "text", …}``), or None."""
-        return obj.summary.get("budget_reason")
+        return thaw(_summary(obj).budget_reason)
 
 
 class SharedLogSerializer(serializers.Serializer):

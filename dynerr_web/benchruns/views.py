@@ -49,6 +49,7 @@ from .downloads import integrity_error_page
 from .environment import environment_check
 from .forms import PreviewForm, RunFilterForm, RunUploadForm, SeriesUploadForm, heading_value
 from .models import BenchRun, DeterministicSeries, Status
+from .summary import ResultSummary
 
 __all__ = [
     "RunCreateView",
@@ -393,8 +394,8 @@ class RunDetailView(RoleDetailView):
         ctx["shared_log"] = selectors.shared_log(run=run)
         ctx["environment"] = environment_check(run)
         if result is not None:
-            summary = result.summary or {}
-            bands = summary.get("bands") or {}
+            summary = ResultSummary.of(result)
+            bands = summary.bands or {}
             names = band_labels()
             ctx["bands"] = sorted(
                 ({"key": k, "label": names.get(k, k), **v} for k, v in bands.items()),
@@ -404,11 +405,11 @@ class RunDetailView(RoleDetailView):
             ctx["curves"] = result.curves or {}
             ctx["motion_check"] = result.motion_check
             ctx["motion_invalid"] = run.motion_valid is False
-            ctx["prediction"] = summary.get("prediction")
+            ctx["prediction"] = summary.prediction
             ctx.update(budget_context(summary))
-            method = summary.get("method")
+            method = summary.method
             ctx["estimator"] = ESTIMATOR_NAMES.get(method or "", method)
-            source = summary.get("motion_band_source") or ""
+            source = summary.motion_band_source or ""
             ctx["motion_band_source"] = motion_band_source_text(source)
             # How σ stands against the device's tolerance, and whether a certificate can pass
             # (the certificates app provides it: core.pages).

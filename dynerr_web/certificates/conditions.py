@@ -41,6 +41,7 @@ from dynerr_web.benchruns import integrity
 from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.benchruns.selectors import shared_log
+from dynerr_web.benchruns.summary import ResultSummary
 from dynerr_web.core.wording import motion_check_text
 
 from .models import Certificate, Tolerance
@@ -133,7 +134,7 @@ def result_band_for(result, tolerance: Tolerance) -> dict | None:
     edges match within :data:`BAND_EDGE_RTOL`, an open upper edge matches the Nyquist
     frequency.
     """
-    band = (result.summary or {}).get("band")
+    band = ResultSummary.of(result).band
     if not band or tolerance.band_lo_hz is None:
         return None
     f1, f2 = band.get("f1_hz"), band.get("f2_hz")
@@ -279,7 +280,7 @@ def _lowest_edge(result, tolerance: Tolerance | None) -> float | None:
     # an analysed result holds its motion band [lo, hi] in its summary or (older) its params
     mb = cast(
         "list[float]",
-        (result.summary or {}).get("motion_band_hz") or (result.params or {}).get("motion_band_hz"),
+        ResultSummary.of(result).motion_band_hz or (result.params or {}).get("motion_band_hz"),
     )
     edges = [float(mb[0])]
     if tolerance is not None and tolerance.band_sigma_limit_deg and tolerance.band_lo_hz:
@@ -293,9 +294,9 @@ def _record_length(s: Subject) -> list[Condition]:
     result = s.result
     if result is None:
         return []
-    summary, params = result.summary or {}, result.params or {}
-    b = summary.get("resolution_hz", params.get("resolution_hz"))
-    if b is None or not (summary.get("motion_band_hz") or params.get("motion_band_hz")):
+    summary, params = ResultSummary.of(result), result.params or {}
+    b = summary.setting("resolution_hz", params)
+    if b is None or not (summary.motion_band_hz or params.get("motion_band_hz")):
         return [
             Condition(
                 "record_length",
@@ -340,7 +341,7 @@ def _uncertainty(s: Subject) -> list[Condition]:
     if result is None:
         return []
     lo, hi = result.sigma_ci_low_deg, result.sigma_ci_high_deg
-    dof = (result.summary or {}).get("dof_sigma")
+    dof = ResultSummary.of(result).dof_sigma
     finite = all(v is not None and math.isfinite(v) for v in (lo, hi)) and dof
     return [
         Condition(

@@ -53,6 +53,7 @@ import scipy.stats
 
 from analysis import conformity
 from analysis.errors import AnalysisError
+from dynerr_web.benchruns.summary import ResultSummary, thaw
 
 __all__ = [
     "RULES",
@@ -498,8 +499,8 @@ def freeze_budget(result) -> dict:
     (:mod:`analysis.uncertainty`), or ``{"basis": "chi-square", "reason": …, "U_deg": σ_hi − σ}``
     when the result has none (the bench states no reference data, or an older result).
     """
-    s = result.summary or {}
-    budget = s.get("budget")
+    s = ResultSummary.of(result)
+    budget = thaw(s.budget)
     if budget:
         keep = (
             "sigma_deg",
@@ -522,7 +523,7 @@ def freeze_budget(result) -> dict:
             "reference_noise",
         )
         return {"basis": "budget", "budget": {k: budget.get(k) for k in keep if k in budget}}
-    reason = s.get("budget_reason")
+    reason = thaw(s.budget_reason)
     if isinstance(reason, dict):
         reason = reason.get("text")
     return {
@@ -536,7 +537,7 @@ def decide_frozen(tolerance, result, figures: dict) -> dict:
     """The decision a certificate freezes for ``result`` (an ``AnalysisResult``) against
     ``tolerance``, from the frozen ``figures`` (their ``uncertainty`` and the result's band):
     the one definition the draft, its preview and the dashboard's standing share."""
-    s = result.summary or {}
+    s = ResultSummary.of(result)
     unc = figures.get("uncertainty") or {}
     return decide(
         budget=unc.get("budget") if unc.get("basis") == "budget" else None,
@@ -545,12 +546,12 @@ def decide_frozen(tolerance, result, figures: dict) -> dict:
         sigma=result.sigma_deg,
         ci_low=result.sigma_ci_low_deg,
         ci_high=result.sigma_ci_high_deg,
-        dof=s.get("dof_sigma"),
+        dof=s.dof_sigma,
         sigma_limit=tolerance.sigma_limit_deg,
         mean=result.mean_deg,
         mean_limit=tolerance.mean_limit_deg,
-        mean_u=s.get("mean_u_deg"),
-        mean_dof=s.get("mean_dof"),
+        mean_u=s.mean_u_deg,
+        mean_dof=s.mean_dof,
         band=figures["result"]["band"] if tolerance.band_sigma_limit_deg is not None else None,
         band_sigma_limit=tolerance.band_sigma_limit_deg,
     ).to_dict()

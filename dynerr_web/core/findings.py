@@ -7,7 +7,7 @@ the Russian interface does not show English sentences.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from django.utils.formats import number_format
 from django.utils.translation import gettext as _
@@ -535,11 +535,16 @@ def finding_text(d: dict) -> str:
         return str(d.get("text", ""))
 
 
-def finding_texts(summary: dict) -> list[str]:
-    """Each finding of ``summary`` worded in the active language (English text as fallback)."""
-    details = summary.get("finding_details")
+def finding_texts(findings: Iterable = (), details: Iterable | None = None) -> list[str]:
+    """Each finding worded in the active language (English text as fallback).
+
+    ``details`` are the findings as codes with values (an analysis summary's
+    ``finding_details``); without them (a result stored before the codes existed) the
+    English sentences ``findings`` are given as they are.
+    """
+    details = list(details or ())
     if not details:
-        return [str(x) for x in summary.get("findings") or []]
+        return [str(x) for x in findings or ()]
     out = []
     for d in details:
         word = _WORDING.get(d.get("code", ""))  # no code: no wording ("" is no key)

@@ -125,7 +125,7 @@ def motion_check_text(message: str | None) -> str:
     return text
 
 
-# ---- how the motion band was chosen (analysis.spectral, summary["motion_band_source"]) ------
+# ---- how the motion band was chosen (analysis.spectral: a summary's motion_band_source) -----
 
 _GIVEN_WIDENED = re.compile(
     rf"given (?P<lo>{_F})–(?P<hi>{_F}) Hz, widened by (?P<k>[0-9.]+) resolution bandwidths "

@@ -24,6 +24,7 @@ from dynerr_web.benchruns.services import (
     read_pair_records,
     replayed,
 )
+from dynerr_web.benchruns.summary import ResultSummary
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.jobs import run_job, send_task_on_commit
@@ -310,9 +311,9 @@ def _sea_trial_compute(ref: SeaTrialReference):
         method=params.get("estimator", "blackman-tukey"),
         motion_band=band,
     )
-    summary = ev.to_dict(arrays=False)
-    summary["pair"] = pair.to_dict(arrays=False)
-    summary["software"] = software_versions()
+    summary = ResultSummary.build(
+        ev.to_dict(arrays=False), pair=pair.to_dict(arrays=False), software=software_versions()
+    ).to_dict()
     curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y)
     return ev, summary, curves
 

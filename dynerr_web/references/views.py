@@ -19,6 +19,7 @@ from analysis.errors import AnalysisError
 from dynerr_web.benches.models import Axis
 from dynerr_web.benchruns.forms import heading_value
 from dynerr_web.benchruns.models import BenchRun, Status
+from dynerr_web.benchruns.summary import ResultSummary
 from dynerr_web.benchruns.views import AXIS_OF_QUANTITY, band_labels
 from dynerr_web.core.roles import EVERYONE, LEADS
 from dynerr_web.core.views import (
@@ -164,22 +165,20 @@ class TrialDetailView(RoleDetailView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         trial = self.object
-        summary = trial.summary or {}
+        # the same shape as a bench run's result summary (benchruns.summary)
+        summary = ResultSummary.of(trial)
         names = band_labels()
         ctx["summary"] = summary
         # A band of zero width (e.g. no drift band when the motion band starts at 0 Hz) is
         # not a band: it is left out rather than shown as "0.00 – 0.00".
         ctx["bands"] = [
             {"key": k, "label": names.get(k, k), **v}
-            for k, v in (summary.get("bands") or {}).items()
+            for k, v in (summary.bands or {}).items()
             if (v.get("f2_hz") or 0) > (v.get("f1_hz") or 0)
         ]
-        latency = summary.get("latency") or {}
-        if (
-            latency.get("latency_s") is None
-            and (summary.get("pair") or {}).get("latency_s") is not None
-        ):
-            pair = summary["pair"]
+        latency = summary.latency or {}
+        pair = summary.pair or {}
+        if latency.get("latency_s") is None and pair.get("latency_s") is not None:
             latency = {
                 "latency_s": pair["latency_s"],
                 "compensated": bool(pair.get("latency_compensated")),

@@ -16,6 +16,7 @@ from dynerr_web.benchruns.models import (
     BenchRun,
     BenchRunRawFile,
 )
+from dynerr_web.benchruns.summary import ResultSummary
 from dynerr_web.core import canonical
 from dynerr_web.core.canonical import sha256_of
 from dynerr_web.core.jobs import (  # heartbeat, send_task_*: re-exported (tests patch them here)
@@ -154,22 +155,29 @@ def _bench_run_compute(run: BenchRun) -> dict:
         motion_band=motion_band,
         **ev_kw,
     )
-    summary = ev.to_dict(arrays=False)
-    summary["pair"] = _pair_summary(pair)
-    summary["latency"] = {
-        "latency_s": float(pair.latency_s),
-        "compensated": bool(pair.latency_compensated),
-    }
+    pair_summary = _pair_summary(pair)
     motion_summary, motion_curve = _motion_check(run, pair)
-    summary["prediction"] = _prediction(ev, profile)
-    summary["budget"], summary["budget_reason"] = run_budget(
+    prediction = _prediction(ev, profile)
+    budget, budget_reason = run_budget(
         bench=run.bench,
         device_model=run.device.device_model,
         pair=pair,
         evaluation=ev,
         on=timezone.localdate(run.tested_at),
     )
-    summary["software"] = software_versions()  # numpy/scipy too (in content_sha256)
+    # the one definition of the stored shape (summary.py); the dict the hash covers
+    summary = ResultSummary.build(
+        ev.to_dict(arrays=False),
+        pair=pair_summary,
+        latency={
+            "latency_s": float(pair.latency_s),
+            "compensated": bool(pair.latency_compensated),
+        },
+        prediction=prediction,
+        budget=budget,
+        budget_reason=budget_reason,
+        software=software_versions(),  # numpy/scipy too (in content_sha256)
+    ).to_dict()
     curves = build_curves(ev=ev, t=pair.t, x=pair.x, y=pair.y, motion=motion_curve)
 
     version = analysis.__version__

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from django.conf import settings
 from django.utils import timezone
 
 from dynerr_web.benchruns.environment import environment_check
 from dynerr_web.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.benchruns.selectors import deterministic_table_for
+from dynerr_web.benchruns.summary import ResultSummary
 from dynerr_web.certificates import decision as rules
 from dynerr_web.certificates import figures as fig
 from dynerr_web.certificates import pdf as pdf_mod
@@ -31,8 +34,8 @@ def _person(user) -> str:
     return user.get_full_name() or user.get_username()
 
 
-def _latency_text(summary: dict) -> str:
-    lat = summary.get("latency") or {}
+def _latency_text(summary: ResultSummary) -> str:
+    lat = summary.latency or {}
     if lat.get("latency_s") is None:
         return ""
     return f"{lat['latency_s']:.4g} s, " + (
@@ -119,19 +122,19 @@ def _program_figures(program) -> fig.ProgramFigures | None:
 
 
 def _method_figures(result: AnalysisResult) -> fig.MethodFigures:
-    s = result.summary or {}
+    s = ResultSummary.of(result)
     params = result.params or {}
-    band = s.get("motion_band_hz") or params.get("motion_band_hz")
+    band = s.motion_band_hz or params.get("motion_band_hz")
     return fig.MethodFigures(
         reference=pdf_mod.METHOD_REFERENCE,
         analysis_version=result.analysis_version,
-        estimator=s.get("method", params.get("method")),
-        window=s.get("window", params.get("window")),
-        max_lag_s=s.get("max_lag_s", params.get("max_lag_s")),
-        nperseg=s.get("nperseg", params.get("nperseg")),
-        resolution_hz=s.get("resolution_hz", params.get("resolution_hz")),
-        dof=s.get("dof", result.dof),
-        dof_sigma=s.get("dof_sigma"),
+        estimator=s.setting("method", params),
+        window=s.setting("window", params),
+        max_lag_s=s.setting("max_lag_s", params),
+        nperseg=s.setting("nperseg", params),
+        resolution_hz=s.setting("resolution_hz", params),
+        dof=s.dof if s.stated("dof") else result.dof,
+        dof_sigma=s.dof_sigma,
         motion_band_hz=None if band is None else tuple(band),
         detrend=params.get("detrend"),
         latency_text=_latency_text(s),
@@ -139,8 +142,9 @@ def _method_figures(result: AnalysisResult) -> fig.MethodFigures:
 
 
 def _result_figures(result: AnalysisResult, tolerance: Tolerance) -> fig.ResultFigures:
-    s = result.summary or {}
-    band = result_band_for(result, tolerance) if tolerance.band_sigma_limit_deg else s.get("band")
+    s = ResultSummary.of(result)
+    band = result_band_for(result, tolerance) if tolerance.band_sigma_limit_deg else s.band
+    bands = s.bands or {}
     return fig.ResultFigures(
         sigma_deg=result.sigma_deg,
         sigma_time_deg=result.sigma_time_deg,
@@ -150,26 +154,24 @@ def _result_figures(result: AnalysisResult, tolerance: Tolerance) -> fig.ResultF
         n=result.n,
         fs_hz=result.fs_hz,
         duration_s=result.duration_s,
-        bands=fig.freeze(
-            [s["bands"][k] for k in ("drift", "motion", "noise") if k in (s.get("bands") or {})]
-        ),
+        bands=fig.freeze([bands[k] for k in ("drift", "motion", "noise") if k in bands]),
         band=fig.freeze(band),
-        findings=fig.freeze(list(s.get("findings") or [])),
+        findings=fig.freeze(list(s.findings or [])),
         content_sha256=result.content_sha256,
         **_mean_interval(s),
     )
 
 
-def _mean_interval(summary: dict) -> dict:
+def _mean_interval(summary: ResultSummary) -> dict:
     """The mean's ``mean_u_deg``, ``mean_dof``, ``mean_ci95_deg`` when the result states them."""
-    u, ci = summary.get("mean_u_deg"), summary.get("mean_ci95_deg")
+    u, ci = summary.mean_u_deg, summary.mean_ci95_deg
     if u is None or not ci or None in ci:
         return {}
-    nu = summary.get("mean_dof")
+    nu = summary.mean_dof
     return {
         "mean_u_deg": float(u),
         "mean_dof": None if nu is None else float(nu),
-        "mean_ci95_deg": (float(ci[0]), float(ci[1])),
+        "mean_ci95_deg": (float(cast("float", ci[0])), float(cast("float", ci[1]))),
     }
 
 

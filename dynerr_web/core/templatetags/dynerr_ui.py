@@ -227,13 +227,16 @@ def nav_class(context, *namespaces: str) -> str:
 
 @register.filter
 def findings(summary) -> list[str]:
-    """The findings of an analysis summary in the page's language.
+    """The findings of an analysis summary (a ``benchruns.summary.ResultSummary``, or None)
+    in the page's language.
 
     ``analysis`` words its findings in English and also gives each as a code with values
     (``finding_details``); those are worded here through the translation catalogue. A result
     stored before the codes existed keeps its English sentences.
     """
-    return finding_texts(summary or {})
+    if summary is None:
+        return []
+    return finding_texts(summary.findings, summary.finding_details)
 
 
 #: The data keys of audit events (``audit_event(..., since=…)``), named in the page's language.

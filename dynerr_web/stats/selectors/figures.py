@@ -22,6 +22,7 @@ from django.utils.translation import gettext_lazy as _
 
 from analysis.control import D2, run_rules
 from dynerr_web.benches.models import Bench
+from dynerr_web.benchruns import summary as rsum
 from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core.findings import finding_texts
 from dynerr_web.devices.models import DeviceModel, ProductionBatch
@@ -161,6 +162,10 @@ def _groups_from(p: _Pass, tol: ToleranceMap, labels: _Labels) -> tuple[GroupSta
 
 
 #: The keys of a :func:`_device_counts` row.
+#: ``values()`` lookups of a run's result summary's findings (keys named by benchruns.summary).
+_FINDINGS = f"result__{rsum.FIELD}__{rsum.FINDINGS}"
+_FINDING_DETAILS = f"result__{rsum.FIELD}__{rsum.FINDING_DETAILS}"
+
 _DEVICE_COUNT_KEYS = (
     "batch_id",
     "batch__code",
@@ -277,8 +282,8 @@ def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
         .values(
             "id",
             "device__serial",
-            "result__summary__findings",
-            "result__summary__finding_details",
+            _FINDINGS,
+            _FINDING_DETAILS,
         )
     }
     total = sum(_int(r.n) for r in rows)
@@ -286,12 +291,7 @@ def _failures_from(p: _Pass) -> tuple[FailureCategory, ...]:
     for cause, run_id, n, s1, sigma in rows:  # one per cause
         key, n, e = _CAUSES[int(cause)], _int(n), examples.get(int(run_id), {})
         # worded by code in the active language (the English texts as fallback)
-        findings = finding_texts(
-            {
-                "findings": e.get("result__summary__findings") or [],
-                "finding_details": e.get("result__summary__finding_details") or [],
-            }
-        )
+        findings = finding_texts(e.get(_FINDINGS) or [], e.get(_FINDING_DETAILS) or [])
         out.append(
             FailureCategory(
                 key=key,

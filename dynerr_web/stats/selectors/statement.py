@@ -16,6 +16,7 @@ from django.db.models import (
 from django.db.models.fields.json import KeyTextTransform, KeyTransform
 from django.db.models.functions import Cast
 
+from dynerr_web.benchruns import summary as rsum
 from dynerr_web.benchruns.models import AnalysisResult
 from dynerr_web.stats.filters import StatsFilter
 from dynerr_web.stats.models import RunTally
@@ -72,11 +73,11 @@ def _compiled(model, expr) -> tuple[str, tuple]:
 
 
 def _band_fraction(band: str) -> tuple[str, tuple]:
-    # analysis.spectral Evaluation.to_dict(): summary["bands"][band]["fraction"].
+    # the band's share of the variance in the result's summary (benchruns.summary: bands)
     return _compiled(
         AnalysisResult,
         Cast(
-            KeyTextTransform("fraction", KeyTransform(band, KeyTransform("bands", "summary"))),
+            KeyTextTransform("fraction", KeyTransform(band, KeyTransform(rsum.BANDS, rsum.FIELD))),
             FloatField(),
         ),
     )

@@ -23,7 +23,7 @@ def summary():
 
 def test_english_wording_is_the_analysis_own_text(summary):
     with translation.override("en"):
-        assert finding_texts(summary) == summary["findings"]
+        assert finding_texts(summary["findings"], summary["finding_details"]) == summary["findings"]
     assert {d["code"] for d in summary["finding_details"]} >= {
         "band_split",
         "user_band",
@@ -33,7 +33,7 @@ def test_english_wording_is_the_analysis_own_text(summary):
 
 def test_russian_wording_has_no_english_sentence(summary):
     with translation.override("ru"):
-        texts = finding_texts(summary)
+        texts = finding_texts(summary["findings"], summary["finding_details"])
     assert len(texts) == len(summary["findings"])
     for text in texts:
         assert re.search("[а-яА-Я]", text), text
@@ -41,7 +41,7 @@ def test_russian_wording_has_no_english_sentence(summary):
 
 
 def test_a_result_stored_before_the_codes_keeps_its_sentences():
-    assert finding_texts({"findings": ["Old sentence."]}) == ["Old sentence."]
+    assert finding_texts(["Old sentence."]) == ["Old sentence."]
 
 
 @pytest.fixture(scope="module")
@@ -84,9 +84,9 @@ def test_interval_and_band_findings_are_worded_in_both_languages(interval_summar
     assert codes >= {"interval_unreliable", "interval_widened", "motion_band_widened"}
     for s in interval_summaries:
         with translation.override("en"):
-            assert finding_texts(s) == s["findings"]
+            assert finding_texts(s["findings"], s["finding_details"]) == s["findings"]
         with translation.override("ru"):
-            texts = finding_texts(s)
+            texts = finding_texts(s["findings"], s["finding_details"])
         for text in texts:
             assert re.search("[а-яА-Я]", text), text
             assert "interval" not in text and "widened" not in text, text
@@ -103,9 +103,9 @@ def test_motion_repeats_is_worded_in_both_languages():
     s = evaluate(x, y, fs).to_dict()
     assert "motion_repeats" in {d["code"] for d in s["finding_details"]}
     with translation.override("en"):
-        assert finding_texts(s) == s["findings"]
+        assert finding_texts(s["findings"], s["finding_details"]) == s["findings"]
     with translation.override("ru"):
-        texts = finding_texts(s)
+        texts = finding_texts(s["findings"], s["finding_details"])
     for text in texts:
         assert re.search("[а-яА-Я]", text), text
         assert "repeats" not in text, text
@@ -120,7 +120,7 @@ def test_an_unresolved_drift_band_is_worded_in_both_languages(interval_summaries
     assert found
     for s in found:
         with translation.override("en"):
-            assert finding_texts(s) == s["findings"]
+            assert finding_texts(s["findings"], s["finding_details"]) == s["findings"]
         with translation.override("ru"):
-            texts = finding_texts(s)
+            texts = finding_texts(s["findings"], s["finding_details"])
         assert any("ячейку Фурье" in t for t in texts), texts

@@ -102,13 +102,13 @@ def test_every_pair_finding_code_appears_and_has_a_wording(details):
 def test_english_wording_is_the_analysis_text(details):
     summary = {"findings": [d["text"] for d in details], "finding_details": details}
     with translation.override("en"):
-        assert finding_texts(summary) == summary["findings"]
+        assert finding_texts(summary["findings"], summary["finding_details"]) == summary["findings"]
 
 
 def test_russian_wording_has_no_english_sentence(details):
     summary = {"findings": [d["text"] for d in details], "finding_details": details}
     with translation.override("ru"):
-        texts = finding_texts(summary)
+        texts = finding_texts(summary["findings"], summary["finding_details"])
     for text in texts:
         assert re.search("[а-яА-Я]", text), text
         assert " the " not in text, text
