@@ -63,7 +63,7 @@ class BenchRun(AnalysisJob):
     )
     tested_at = models.DateTimeField(_("tested at"), db_index=True)
     # Each file with the name and role it has for this run (BenchRunRawFile, not RawFile).
-    raw_files = models.ManyToManyField(
+    raw_files: models.ManyToManyField[RawFile, BenchRunRawFile] = models.ManyToManyField(
         "rawfiles.RawFile", through="BenchRunRawFile", related_name="bench_runs", blank=True
     )
     # What the analysis was asked to do (method, max lag, band, latency compensation…).

@@ -224,5 +224,6 @@ class CustomerViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
         """A page of the customer's devices (``count``, ``next``, ``previous``, ``results``),
         as every list of the API and as the schema declares."""
         rows = selectors.customer_devices(customer=self.get_object(), today=timezone.localdate())
-        page = self.paginate_queryset(rows)
+        # the paginator takes any sequence; drf-stubs ask for a QuerySet
+        page: list[Any] | None = self.paginate_queryset(rows)  # type: ignore[arg-type]
         return self.get_paginated_response(CustomerDeviceSerializer(page, many=True).data)

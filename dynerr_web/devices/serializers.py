@@ -243,8 +243,7 @@ class CustomerAssignInput(serializers.Serializer):
         slug_field="code",
         queryset=ProductionBatch.objects.all(),
         required=False,
-        # drf-stubs type the default as one batch; many=True makes it a ManyRelatedField's list
-        default=list,  # type: ignore[arg-type]
+        default=list,
         help_text="batch codes",
     )
     order_reference = serializers.CharField(

@@ -52,7 +52,7 @@ class SeaTrialReference(AnalysisJob):
         related_name="derived_from_trials",
     )
     # Each file with the name and role it has for this trial (SeaTrialRawFile).
-    raw_files = models.ManyToManyField(
+    raw_files: models.ManyToManyField[RawFile, SeaTrialRawFile] = models.ManyToManyField(
         RawFile, through="SeaTrialRawFile", related_name="sea_trials", blank=True
     )
     params = models.JSONField(default=dict, blank=True)
