@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Any
 
 from django.db.models import (
     BooleanField,
@@ -28,20 +28,6 @@ from dynerr_web.certificates.models import Certificate, Tolerance
 from dynerr_web.devices.models import Device
 from dynerr_web.stats.filters import StatsFilter
 from dynerr_web.stats.models import CountingRun
-
-if TYPE_CHECKING:
-    from typing import TypedDict
-
-    from django_stubs_ext import WithAnnotations
-
-    class _Verdict(TypedDict):
-        """What :func:`_with_verdict` annotates a run with."""
-
-        sigma_limit: float | None
-        mean_limit: float | None
-        verdict: str | None
-        verdict_source: str | None
-
 
 from .common import _FAILING, _PASSING, _model_label, _profile_label
 
@@ -241,7 +227,7 @@ def _deciding_rows(f: StatsFilter, tol: ToleranceMap) -> tuple[QuerySet, bool]:
 
 def deciding_runs(
     f: StatsFilter, tol: ToleranceMap | None = None, *, devices: Q | None = None
-) -> QuerySet[WithAnnotations[BenchRun, _Verdict]]:
+) -> QuerySet[Any]:
     """One run per device: the one its verdict rests on (see the module notes), annotated
     with ``sigma_limit``, ``mean_limit``, ``verdict`` and ``verdict_source``.
 
