@@ -169,7 +169,9 @@ def pytest_collection_modifyitems(config, items):
         explicit = tuple(name for mark in item.iter_markers("app") for name in mark.args)
         for app in sorted(apps_of(Path(str(item.fspath)), explicit)):
             item.add_marker(f"app_{app}")
-        parts = Path(str(item.fspath)).relative_to(Path(__file__).parent).parts
-        serial = parts[0] in SERIAL_FOLDERS or "/".join(parts) in SERIAL_FILES
+        path = Path(str(item.fspath))
+        here = Path(__file__).parent
+        parts = path.relative_to(here).parts if path.is_relative_to(here) else ()
+        serial = bool(parts) and (parts[0] in SERIAL_FOLDERS or "/".join(parts) in SERIAL_FILES)
         if serial or item.get_closest_marker("serial"):
             item.add_marker(pytest.mark.xdist_group("stack"))
