@@ -62,20 +62,20 @@ from django.test import Client  # noqa: E402
 from django.test.utils import CaptureQueriesContext  # noqa: E402
 from django.utils import timezone  # noqa: E402
 
-from dynerr_web.benches.models import Bench  # noqa: E402
-from dynerr_web.benchruns.models import AnalysisResult, BenchRun  # noqa: E402
-from dynerr_web.certificates.models import Certificate, Tolerance  # noqa: E402
-from dynerr_web.devices.models import (  # noqa: E402
+from dynerr_web.certification.models import Certificate, Tolerance  # noqa: E402
+from dynerr_web.insight.stats import selectors  # noqa: E402
+from dynerr_web.insight.stats.filters import StatsFilter  # noqa: E402
+from dynerr_web.insight.stats.maintenance import refresh_devices  # noqa: E402
+from dynerr_web.lab.benches.models import Bench  # noqa: E402
+from dynerr_web.lab.seastates.models import SeaStateProfile  # noqa: E402
+from dynerr_web.registry.models import (  # noqa: E402
     Device,
     DeviceModel,
     DeviceType,
     ProductionBatch,
 )
-from dynerr_web.references.models import SeaTrialReference  # noqa: E402
-from dynerr_web.seastates.models import SeaStateProfile  # noqa: E402
-from dynerr_web.stats import selectors  # noqa: E402
-from dynerr_web.stats.filters import StatsFilter  # noqa: E402
-from dynerr_web.stats.maintenance import refresh_devices  # noqa: E402
+from dynerr_web.testing.benchruns.models import AnalysisResult, BenchRun  # noqa: E402
+from dynerr_web.testing.seatrials.models import SeaTrialReference  # noqa: E402
 
 TAG = "bench-stats"
 SERIAL = "BS-"

@@ -8,12 +8,12 @@ folder), removed at the end; nothing touches the configured database.
 1. **API to result.** The 900 000-row bench CSV of ``bench_readers.py`` (``t,x,y`` at 1 kHz,
    23 MB; 90 000 rows with ``--quick``) is posted to ``POST /api/v1/bench-runs/`` with a token
    (Django's test client, in process) and the worker's task is then run in process
-   (:func:`dynerr_web.benchruns.tasks` ``analyse_run``, what a Celery worker calls). It prints
-   the time to accept (the request: spool, hash, read and align, store the raw file and its
+   (:func:`dynerr_web.testing.benchruns.tasks` ``analyse_run``, what a Celery worker calls). It
+   prints the time to accept (the request: spool, hash, read and align, store the raw file and its
    parsed record), the worker's time (load the parsed record, evaluate, store the result), the
-   total, and the total as a ratio to ``pandas.read_csv`` of the same file (best of 3). A
-   first request warms the process up (a server imports its URLconf once, not per upload).
-   Target on the lab machine: ≤ 15×.
+   total, and the total as a ratio to ``pandas.read_csv`` of the same file (best of 3). A first
+   request warms the process up (a server imports its URLconf once, not per upload). Target on the
+   lab machine: ≤ 15×.
 2. **100 MB NMEA through gunicorn.** gunicorn is started with ``deploy/gunicorn.conf.py`` on a
    free loopback port (one worker, the scratch database, tasks not run in the request), and a
    bench run is posted whose bench log is a ~100 MB NMEA file (``$HEHDT`` at 20 Hz after an
@@ -111,9 +111,9 @@ def bench_api(rows: int, folder: Path) -> dict:
     from django.test import Client
     from rest_framework.authtoken.models import Token
 
-    from dynerr_web.benchruns.models import BenchRun
-    from dynerr_web.benchruns.tasks import analyse_run
     from dynerr_web.core import roles
+    from dynerr_web.testing.benchruns.models import BenchRun
+    from dynerr_web.testing.benchruns.tasks import analyse_run
     from tests.web import factories as F
 
     path = write_file("csv-comma", rows, folder)

@@ -17,7 +17,25 @@ log = logging.getLogger(__name__)
 
 app = Celery("dynerr_web")
 app.config_from_object("django.conf:settings", namespace="CELERY")
-app.autodiscover_tasks()
+
+
+def task_packages() -> list[str]:
+    """Every installed app, and each area package of a dynerr context holding a ``tasks``
+    module (``dynerr_web.testing.benchruns``): Celery imports their ``tasks``."""
+    from pathlib import Path
+
+    from django.apps import apps
+
+    out = []
+    for config in apps.get_app_configs():
+        out.append(config.name)
+        if config.name.startswith("dynerr_web."):
+            areas = sorted(p.parent.name for p in Path(config.path).glob("*/tasks.py"))
+            out += [f"{config.name}.{area}" for area in areas]
+    return out
+
+
+app.autodiscover_tasks(task_packages)
 
 
 def sweep_stale_work() -> int:

@@ -92,18 +92,14 @@ INSTALLED_APPS = [
     "rest_framework.authtoken",
     "drf_spectacular",
     "drf_spectacular_sidecar",
+    # The contexts, along the data flow (docs/ARCHITECTURE.md).
     "dynerr_web.core",
     "dynerr_web.rawfiles",
-    "dynerr_web.devices",
-    "dynerr_web.benches",
-    "dynerr_web.seastates",
-    "dynerr_web.benchruns",
-    "dynerr_web.references",
-    "dynerr_web.certificates",
-    "dynerr_web.standards",
-    "dynerr_web.notifications",
-    "dynerr_web.stats",
-    "dynerr_web.home",
+    "dynerr_web.registry",
+    "dynerr_web.lab",
+    "dynerr_web.testing",
+    "dynerr_web.certification",
+    "dynerr_web.insight",
 ]
 
 MIDDLEWARE = [
@@ -503,7 +499,7 @@ DYNERR_WEBHOOK_ALLOW_HTTP = not PROD
 DYNERR_WEBHOOK_REPLAY_WINDOW_S = 300
 # "127.0.0.1:PORT" entries a webhook may reach on loopback although every private, loopback,
 # link-local, multicast or reserved address is refused: only the test suite's own receiver
-# sets it (tests/web/notifications/conftest.py). Production refuses to start with it set.
+# sets it (tests/web/insight/notifications/conftest.py). Production refuses to start with it set.
 DYNERR_WEBHOOK_LOOPBACK_ALLOWED = env.list("DYNERR_WEBHOOK_LOOPBACK_ALLOWED", default=[])
 if PROD and DYNERR_WEBHOOK_LOOPBACK_ALLOWED:
     raise ImproperlyConfigured(
@@ -512,8 +508,8 @@ if PROD and DYNERR_WEBHOOK_LOOPBACK_ALLOWED:
     )
 SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"] = {
     **SPECTACULAR_SETTINGS.get("ENUM_NAME_OVERRIDES", {}),
-    "WebhookEventEnum": "dynerr_web.notifications.models.Event",
-    "WebhookDeliveryStateEnum": "dynerr_web.notifications.models.WebhookDelivery.State",
+    "WebhookEventEnum": "dynerr_web.insight.notifications.models.Event",
+    "WebhookDeliveryStateEnum": "dynerr_web.insight.notifications.models.WebhookDelivery.State",
     # The certificate's states keep their name beside the delivery's (Certificate.State).
-    "StateEnum": "dynerr_web.certificates.models.Certificate.State",
+    "StateEnum": "dynerr_web.certification.models.Certificate.State",
 }

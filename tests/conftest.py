@@ -33,7 +33,7 @@ def _default_language():
     cache.clear()  # throttle and login-failure counters belong to one test
 
 
-# ---- Tests marked with their app: `pytest -m app_benchruns` runs one area ---------------------
+# ---- Tests marked with their context: `pytest -m app_testing` runs one area ---------------------
 _ROOT = Path(__file__).resolve().parents[1]
 #: The apps (every dynerr_web package with an AppConfig) and the numerics library.
 APPS = (*sorted(p.parent.name for p in (_ROOT / "dynerr_web").glob("*/apps.py")), "analysis")
@@ -42,92 +42,93 @@ _WEB_APPS = tuple(a for a in APPS if a != "analysis")
 #: Apps of the test files that are not under tests/web/<app>/ (api, ui, security, browser,
 #: services), by file name; "*" is every web app (role matrices, the schema, every page).
 #: A file not named here is marked by the keywords of its name (_KEYWORDS), else app_core;
-#: ``pytestmark = pytest.mark.app("benchruns", ...)`` in a file adds apps of its own.
+#: ``pytestmark = pytest.mark.app("testing", ...)`` in a file adds apps of its own.
 APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     # tests/web/api
     "test_api_docs": ("core",),
-    "test_bench_runs_api": ("benchruns",),
-    "test_error_codes_api": ("core", "benchruns"),
-    "test_list_filters": ("benchruns", "seastates", "devices", "certificates", "references"),
+    "test_bench_runs_api": ("testing",),
+    "test_error_codes_api": ("core", "testing"),
+    "test_list_filters": ("testing", "lab", "registry", "certification"),
     "test_roles_matrix": ("*",),
     "test_schemathesis": ("*",),
-    "test_sea_trials_and_series_api": ("references", "benchruns"),
-    "test_api_lows": ("references", "customers", "devices"),
-    "test_backend_killed": ("core", "benchruns"),
-    "test_raw_file_links": ("benchruns", "references", "rawfiles"),
+    "test_sea_trials_and_series_api": ("testing",),
+    "test_api_lows": ("testing", "registry"),
+    "test_backend_killed": ("core", "testing"),
+    "test_raw_file_links": ("testing", "rawfiles"),
     "test_service_unavailable": ("core",),
-    "test_upload_parameters": ("benchruns",),
+    "test_upload_parameters": ("testing",),
     # tests/web/ui
-    "test_lists": ("benchruns", "benches", "devices", "seastates", "references"),
+    "test_lists": ("testing", "lab", "registry"),
     "test_page_access_by_role": ("*",),
     "test_polish": ("core",),
-    "test_profile_pages": ("seastates",),
+    "test_profile_pages": ("lab",),
     "test_query_counts": ("*",),
-    "test_run_page": ("benchruns",),
-    "test_run_page_motion_check": ("benchruns",),
-    "test_run_upload": ("benchruns",),
+    "test_run_page": ("testing",),
+    "test_run_page_motion_check": ("testing",),
+    "test_run_upload": ("testing",),
     "test_russian_notes": ("core",),
     "test_russian_translation": ("core",),
     # tests/web/security
     "test_audit_secrets": ("core",),
-    "test_exports_and_commands": ("core", "stats"),
-    "test_integrity": ("benchruns", "certificates"),
-    "test_raw_files": ("benchruns", "rawfiles"),
+    "test_exports_and_commands": ("core", "insight"),
+    "test_integrity": ("testing", "certification"),
+    "test_raw_files": ("testing", "rawfiles"),
     "test_readers_cannot_write": ("*",),
-    "test_upload_limits": ("benchruns",),
-    "test_content_mac": ("benchruns", "rawfiles", "certificates"),
+    "test_upload_limits": ("testing",),
+    "test_content_mac": ("testing", "rawfiles", "certification"),
     # tests/browser
     "test_accessibility": ("*",),
-    "test_certificate_flow": ("certificates",),
+    "test_certificate_flow": ("certification",),
     "test_content_security_policy": ("core",),
     "test_dead_ends": ("*",),
-    "test_impact_review_flow": ("standards",),
+    "test_impact_review_flow": ("lab",),
     "test_page_layout": ("core",),
-    "test_registry_flow": ("devices",),
-    "test_upload_flow": ("benchruns",),
-    "test_calibration_file_download": ("standards",),
-    "test_certificate_page_records": ("certificates",),
-    "test_column_picker_flow": ("benchruns",),
-    "test_lead_menu_and_russian_labels": ("core", "stats"),
-    "test_one_bench_log_two_devices": ("benchruns", "references"),
-    "test_sea_trial_hand_off": ("benchruns", "references"),
-    "test_one_interval": ("benchruns", "certificates"),
-    "test_phone_runs_table": ("benchruns",),
-    "test_plots_without_webgl": ("stats", "benchruns"),
-    "test_plots_load_when_near_view": ("stats", "benchruns"),
-    "test_stated_risks_flow": ("certificates",),
+    "test_registry_flow": ("registry",),
+    "test_upload_flow": ("testing",),
+    "test_calibration_file_download": ("lab",),
+    "test_certificate_page_records": ("certification",),
+    "test_column_picker_flow": ("testing",),
+    "test_lead_menu_and_russian_labels": ("core", "insight"),
+    "test_one_bench_log_two_devices": ("testing",),
+    "test_sea_trial_hand_off": ("testing",),
+    "test_one_interval": ("testing", "certification"),
+    "test_phone_runs_table": ("testing",),
+    "test_plots_without_webgl": ("insight", "testing"),
+    "test_plots_load_when_near_view": ("insight", "testing"),
+    "test_stated_risks_flow": ("certification",),
     # tests/services
-    "test_fault_recovery": ("benchruns",),
-    "test_idempotency_race": ("benchruns",),
+    "test_fault_recovery": ("testing",),
+    "test_idempotency_race": ("testing",),
     "test_production_stack": ("core",),
-    "test_tamper_evidence": ("core", "benchruns", "certificates"),
-    "test_worker_end_to_end": ("benchruns",),
+    "test_tamper_evidence": ("core", "testing", "certification"),
+    "test_worker_end_to_end": ("testing",),
     "test_capture_reconciler_only": ("core",),
     "test_capture_upgrade": ("core",),
+    "test_contexts_upgrade": ("*",),
 }
 #: Words in a test file's name that name its app (for files APPS_OF_FILE does not list).
 _KEYWORDS = (
-    ("bench_run", "benchruns"),
-    ("run_", "benchruns"),
-    ("upload", "benchruns"),
-    ("series", "benchruns"),
+    ("bench_run", "testing"),
+    ("run_", "testing"),
+    ("upload", "testing"),
+    ("series", "testing"),
     ("raw_file", "rawfiles"),
-    ("certificate", "certificates"),
-    ("tolerance", "certificates"),
-    ("sea_trial", "references"),
-    ("profile", "seastates"),
-    ("program", "seastates"),
-    ("device", "devices"),
-    ("registry", "devices"),
-    ("customer", "devices"),
-    ("bench", "benches"),
-    ("standard", "standards"),
-    ("impact", "standards"),
-    ("stat", "stats"),
-    ("dashboard", "stats"),
-    ("webhook", "notifications"),
-    ("notification", "notifications"),
-    ("home", "home"),
+    ("certificate", "certification"),
+    ("tolerance", "certification"),
+    ("sea_trial", "testing"),
+    ("profile", "lab"),
+    ("program", "lab"),
+    ("device", "registry"),
+    ("registry", "registry"),
+    ("customer", "registry"),
+    ("bench", "lab"),
+    ("standard", "lab"),
+    ("impact", "lab"),
+    ("stat", "insight"),
+    ("dashboard", "insight"),
+    ("webhook", "insight"),
+    ("notification", "insight"),
+    ("home", "insight"),
 )
 
 
@@ -161,7 +162,7 @@ def apps_of(path: Path, explicit: tuple[str, ...] = ()) -> set[str]:
 SERIAL_FOLDERS = ("services", "browser")
 #: Files whose subprocesses share one fixed DYNERR_VAR_DIR (settings checks under production
 #: settings): in the same group, so two never write it at once.
-SERIAL_FILES = ("web/core/test_settings.py", "web/notifications/test_webhook_ssrf.py")
+SERIAL_FILES = ("web/core/test_settings.py", "web/insight/notifications/test_webhook_ssrf.py")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -1,4 +1,4 @@
-"""The app graph stays layered: no two apps import each other, and no module imports another
+"""The context graph stays layered: no two contexts import each other, and no module imports another
 ``dynerr_web`` module inside a function except ``AppConfig.ready()`` (where a registry is
 filled). Read from the source by AST, so the check needs no Django and sees every file.
 
@@ -26,8 +26,8 @@ ALLOWED_FUNCTION_IMPORTS: set[tuple[str, str, str]] = {
     ("dynerr_web/celery.py", "sweep_stale_work", "dynerr_web.core"),
     # Handlers that AppConfig.ready() connects (post_migrate, the certificate's audit heads):
     # apps.py is imported before the models are, so what they need is imported when called.
-    ("dynerr_web/benchruns/apps.py", "_reinstall_guard", "dynerr_web.rawfiles.models"),
-    ("dynerr_web/certificates/apps.py", "_certificate_heads", "dynerr_web.core.audit"),
+    ("dynerr_web/testing/apps.py", "_reinstall_guard", "dynerr_web.rawfiles.models"),
+    ("dynerr_web/certification/apps.py", "_certificate_heads", "dynerr_web.core.audit"),
 }
 
 
@@ -138,9 +138,9 @@ def function_level_imports() -> set[tuple[str, str, str]]:
 def test_the_measure_sees_the_app_graph():
     # The AST reading itself: the apps are found and a known downward edge is seen, so an
     # empty result below cannot come from a walk that read nothing.
-    assert {"core", "devices", "benchruns", "home"} <= _apps()
-    assert "core" in app_edges()["benchruns"]
-    assert "benchruns" in app_edges()["home"]
+    assert {"core", "registry", "testing", "insight"} <= _apps()
+    assert "core" in app_edges()["testing"]
+    assert "testing" in app_edges()["insight"]
 
 
 def test_no_two_apps_import_each_other_beyond_the_allow_list():
@@ -288,15 +288,15 @@ def test_the_cycle_finder_sees_a_circle_and_a_lazy_one():
     # the circle that was: selectors imported services inside a function
     tree = ast.parse("def f():\n    from .services import _decide\n")
     node = next(n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom))
-    known = {"dynerr_web.certificates.services", "dynerr_web.certificates.selectors"}
-    assert _targets("dynerr_web.certificates.selectors", False, node, known) == {
-        "dynerr_web.certificates.services"
+    known = {"dynerr_web.certification.services", "dynerr_web.certification.selectors"}
+    assert _targets("dynerr_web.certification.selectors", False, node, known) == {
+        "dynerr_web.certification.services"
     }
 
 
 def test_no_module_circle_in_dynerr_web():
     graph = module_graph()
-    assert "dynerr_web.certificates.models" in graph["dynerr_web.certificates.selectors"]
+    assert "dynerr_web.certification.models" in graph["dynerr_web.certification.selectors"]
     assert not module_cycles(graph), module_cycles(graph)
 
 

@@ -62,21 +62,23 @@ def _calls(path: Path, name: str) -> int:
 
 
 def test_a_figure_is_one_figure_api_call_one_url_and_one_builder():
-    api = ROOT / "dynerr_web/stats/api.py"
-    urls = (ROOT / "dynerr_web/stats/api_urls.py").read_text(encoding="utf-8")
+    api = ROOT / "dynerr_web/insight/stats/api.py"
+    urls = (ROOT / "dynerr_web/insight/stats/api_urls.py").read_text(encoding="utf-8")
     figures = _calls(api, "figure_api")
     # the batch and device detail views are pages of their own, not dashboard figures
     assert figures == len(re.findall(r"api\.\w+API\.as_view\(\)", urls)) - 2
     builders = [
         n.name
-        for n in ast.parse((ROOT / "dynerr_web/stats/selectors/figures.py").read_text()).body
+        for n in ast.parse(
+            (ROOT / "dynerr_web/insight/stats/selectors/figures.py").read_text()
+        ).body
         if isinstance(n, ast.FunctionDef) and re.fullmatch(r"_\w+_from", n.name)
     ]
     assert len(builders) >= figures
 
 
 def test_a_condition_is_one_check_in_checks():
-    src = (ROOT / "dynerr_web/certificates/conditions.py").read_text(encoding="utf-8")
+    src = (ROOT / "dynerr_web/certification/conditions.py").read_text(encoding="utf-8")
     tree = ast.parse(src)
     checks = next(
         n.value

@@ -2,23 +2,14 @@ from django.apps import AppConfig, apps
 from django.db.models.signals import m2m_changed, post_delete, post_save, pre_save
 
 # Apps whose every model is audited, plus the auth models for users and roles.
-AUDITED_APPS = (
-    "rawfiles",
-    "devices",
-    "benches",
-    "seastates",
-    "benchruns",
-    "references",
-    "certificates",
-    "standards",
-)
+AUDITED_APPS = ("rawfiles", "registry", "lab", "testing", "certification")
 AUDITED_EXTRA = (
     "auth.User",
     "auth.Group",
     "authtoken.Token",
-    "notifications.WebhookSubscriber",
-    "notifications.NotificationPreference",
-    "stats.NonConformance",
+    "insight.WebhookSubscriber",
+    "insight.NotificationPreference",
+    "insight.NonConformance",
 )
 
 

@@ -3,8 +3,8 @@
 A client that did not see the answer to a POST (a timeout, a dropped connection, a 5xx of a
 proxy) sends it again with the same ``Idempotency-Key`` header; the HTML upload forms carry a
 hidden per-form token that does the same for a double click or a browser re-submission.
-The upload services (:func:`dynerr_web.benchruns.services.bench_run_create`,
-``deterministic_series_create``, :func:`dynerr_web.references.services.sea_trial_create`)
+The upload services (:func:`dynerr_web.testing.benchruns.services.bench_run_create`,
+``deterministic_series_create``, :func:`dynerr_web.testing.seatrials.services.sea_trial_create`)
 take the key: the first request stores ``(user, scope, key) → object id`` in the transaction
 that makes the object; a later one with the same key and the same content gets that object
 back; with other content it is refused (``idempotency_key_reused``). Keys belong to a user:

@@ -11,7 +11,6 @@ Domain apps import from here and fill the registry in their ``AppConfig.ready()`
 from __future__ import annotations
 
 import datetime as dt
-import importlib
 import logging
 import threading
 import time
@@ -20,7 +19,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self
 
-from celery import shared_task
+from celery import current_app, shared_task
 from django.conf import settings
 from django.db import OperationalError, connection, models, transaction
 from django.db.models import Q
@@ -131,20 +130,12 @@ JOB_STATUS_FIELDS = (
 
 @dataclass(frozen=True)
 class JobType:
-    """A registered job model: the Celery task (``"<app>.<function>"``) that analyses one by
+    """A registered job model: the Celery task (``"<area>.<function>"``) that analyses one by
     id, and the field it waits in the queue since."""
 
     model: type[AnalysisJob]
     task: str
     queued_field: str
-
-    @property
-    def app(self) -> str:
-        return self.task.split(".", 1)[0]
-
-    @property
-    def function(self) -> str:
-        return self.task.split(".", 1)[1]
 
 
 _REGISTRY: dict[str, JobType] = {}
@@ -155,10 +146,10 @@ def register_job(
 ) -> JobType:
     """Register `model` as a job the sweep watches; called from the app's ``AppConfig.ready()``.
 
-    `task` is the Celery task name ``"<app>.<function>"`` of ``dynerr_web.<app>.tasks``
-    (it takes the job's id); `queued_field` defaults to the model's ``queued_field`` and must
-    agree with it (the sweep and ``stalled`` read the same field). Registering the same model
-    again replaces its entry.
+    `task` is the Celery task name ``"<area>.<function>"`` (``@job_task(name)`` in the area's
+    ``tasks`` module; it takes the job's id); `queued_field` defaults to the model's
+    ``queued_field`` and must agree with it (the sweep and ``stalled`` read the same field).
+    Registering the same model again replaces its entry.
     """
     if task.count(".") != 1:
         raise ValueError(f"task {task!r} is not '<app>.<function>'")
@@ -179,28 +170,37 @@ def job_types() -> tuple[JobType, ...]:
 # ---- sending tasks ----------------------------------------------------------------------------
 
 
-def send_task_on_commit(app: str, task: str, obj_id: int) -> None:
-    """Send ``dynerr_web.<app>.tasks.<task>(obj_id)`` to a worker once the transaction commits.
+def send_task_on_commit(task: str, obj_id: int) -> None:
+    """Send the Celery task named ``task`` (``"benchruns.analyse_run"``) with ``obj_id`` to a
+    worker once the transaction commits.
 
     Best effort: the rows are committed by then, so a broker that cannot take the message
     (down, restarting, full) is logged and the object stays ``queued``; the sweep
     (:func:`requeue_stale_jobs`) sends it again. The caller's request still succeeds.
     """
-    transaction.on_commit(lambda: send_task_now(app, task, obj_id))
+    transaction.on_commit(lambda: send_task_now(task, obj_id))
 
 
-def send_task_now(app: str, task: str, obj_id: int) -> bool:
+def _task(name: str):
+    """The registered Celery task ``name`` (the task modules imported first if need be: a web
+    process imports them only when it sends one). ``current_app`` is ``dynerr_web.celery``'s,
+    made when the project package is imported."""
+    if name not in current_app.tasks:
+        current_app.loader.import_default_modules()
+    return current_app.tasks[name]
+
+
+def send_task_now(task: str, obj_id: int) -> bool:
     """Publish the task now; False (logged, never raised) when the broker refuses it."""
-    fn = getattr(importlib.import_module(f"dynerr_web.{app}.tasks"), task)
+    fn = _task(task)
     try:
         fn.delay(obj_id)
     except Exception as exc:
         if fn.app.conf.task_always_eager:  # no broker involved: the task itself raised
             raise
         log.warning(
-            "could not send %s.%s(%s) to the broker (%s: %s); it stays queued and the "
+            "could not send %s(%s) to the broker (%s: %s); it stays queued and the "
             "stale-work sweep sends it again",
-            app,
             task,
             obj_id,
             type(exc).__name__,
@@ -435,7 +435,7 @@ def requeue_stale_jobs(
                     setattr(obj, queued_field, now)
                     update.append(queued_field)
                 obj.save(update_fields=update)
-                send_task_on_commit(job.app, job.function, obj.pk)
+                send_task_on_commit(job.task, obj.pk)
                 log.info(
                     "job requeued model=%s pk=%s attempt=%s reason=worker_lost",
                     model.__name__,
@@ -450,7 +450,7 @@ def requeue_stale_jobs(
                 if resets_queue_time:
                     setattr(obj, queued_field, now)
                     obj.save(update_fields=[queued_field])
-                send_task_on_commit(job.app, job.function, obj.pk)
+                send_task_on_commit(job.task, obj.pk)
                 log.info(
                     "job resent model=%s pk=%s attempt=%s reason=not_picked_up",
                     model.__name__,

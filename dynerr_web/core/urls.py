@@ -1,3 +1,3 @@
-"""core has no HTML page of its own (the start page is ``dynerr_web.home``)."""
+"""core has no HTML page of its own (the start page is ``dynerr_web.insight.home``)."""
 
 urlpatterns: list = []

@@ -188,7 +188,7 @@ def window_name(name: str | None) -> str:
 
 
 #: The standard device types: kind -> the names the demo and a fresh install give them; their
-#: labels are :class:`dynerr_web.devices.models.DeviceType.Kind`'s own (the same msgids).
+#: labels are :class:`dynerr_web.registry.models.DeviceType.Kind`'s own (the same msgids).
 _STANDARD_TYPES = {
     "inclinometer": ("electronic inclinometer", "inclinometer"),
     "magnetic_compass": ("magnetic compass",),

@@ -15,7 +15,7 @@ import pytest
 from dynerr_web.core import roles
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certificates.factories import make_draft, make_key
+from tests.web.certification.factories import make_draft, make_key
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

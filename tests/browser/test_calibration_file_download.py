@@ -13,7 +13,7 @@ from django.utils import timezone
 
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
-from dynerr_web.standards import services
+from dynerr_web.lab.standards import services
 from tests.web import factories as F
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]

@@ -13,12 +13,12 @@ import hashlib
 
 import pytest
 
-from dynerr_web.certificates import signing
-from dynerr_web.certificates.models import Certificate
+from dynerr_web.certification import signing
+from dynerr_web.certification.models import Certificate
 from dynerr_web.core import roles
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certificates.factories import make_draft, make_key
+from tests.web.certification.factories import make_draft, make_key
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

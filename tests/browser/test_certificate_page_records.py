@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import pytest
 
-from dynerr_web.certificates import services as cert_services
-from dynerr_web.devices import services as dev_services
-from dynerr_web.devices.models import Device
+from dynerr_web.certification import services as cert_services
+from dynerr_web.registry import services as dev_services
+from dynerr_web.registry.models import Device
 from tests.web import factories as F
-from tests.web.benchruns.test_environment import _limited_model, _run
-from tests.web.certificates.factories import make_key, make_tolerance
+from tests.web.certification.factories import make_key, make_tolerance
+from tests.web.testing.benchruns.test_environment import _limited_model, _run
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

@@ -9,9 +9,9 @@ import re
 import pytest
 
 from analysis import simulate
-from dynerr_web.benchruns import tasks
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core import roles
+from dynerr_web.testing.benchruns import tasks
+from dynerr_web.testing.benchruns.models import BenchRun
 from tests.web import factories as F
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]

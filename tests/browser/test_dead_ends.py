@@ -21,11 +21,11 @@ from pathlib import Path
 import pytest
 
 from analysis.prepare import load_pair
-from dynerr_web.certificates.models import Certificate
+from dynerr_web.certification.models import Certificate
 from dynerr_web.core import roles
-from dynerr_web.devices.models import Device
+from dynerr_web.registry.models import Device
 from tests.web import factories as F
-from tests.web.certificates.factories import make_issued, make_key
+from tests.web.certification.factories import make_issued, make_key
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 
@@ -204,7 +204,7 @@ def test_the_sea_trial_page_shows_latency_and_method(
 ):
     import datetime as dt
 
-    from dynerr_web.references import services as trial_services
+    from dynerr_web.testing.seatrials import services as trial_services
 
     auditor = F.make_user(role=roles.AUDITOR, username="anna")
     model = F.make_device_model(kind="gyrocompass", name="G1")

@@ -10,11 +10,12 @@ import os
 import pytest
 from django.utils import timezone
 
+from dynerr_web.certification.models import ImpactReview
 from dynerr_web.core import roles
-from dynerr_web.standards import services
-from dynerr_web.standards.models import ImpactReview
+from dynerr_web.lab.standards import services
+from dynerr_web.testing.benchruns.references import run_references_freeze
 from tests.web import factories as F
-from tests.web.certificates.factories import (
+from tests.web.certification.factories import (
     make_done_run,
     make_draft,
     make_issued,
@@ -58,7 +59,7 @@ def test_a_lead_marks_a_reference_and_signs_an_impact_review(live_server, browse
         profile=profile,
         tested_at=timezone.now() - dt.timedelta(days=5),
     )
-    services.run_references_freeze(run=run)
+    run_references_freeze(run=run)
     cert = make_issued(draft=make_draft(run=run, tolerance=tolerance))
 
     page = browser.new_page()

@@ -9,10 +9,10 @@ import pytest
 
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
-from dynerr_web.devices.services import device_type_create
-from dynerr_web.stats.services import nonconformance_open
+from dynerr_web.insight.stats.services import nonconformance_open
+from dynerr_web.registry.services import device_type_create
 from tests.web import factories as F
-from tests.web.certificates.factories import make_done_run
+from tests.web.certification.factories import make_done_run
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

@@ -11,10 +11,10 @@ import re
 import numpy as np
 import pytest
 
-from dynerr_web.benchruns import tasks
-from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core import roles
-from dynerr_web.references import services as ref_services
+from dynerr_web.testing.benchruns import tasks
+from dynerr_web.testing.benchruns.models import BenchRun, Status
+from dynerr_web.testing.seatrials import services as ref_services
 from tests.web import factories as F
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]

@@ -12,12 +12,12 @@ import pytest
 from pypdf import PdfReader
 
 from analysis.uncertainty import ReferenceData
-from dynerr_web.certificates.models import DecisionRule
+from dynerr_web.certification.models import DecisionRule
 from dynerr_web.core import roles
 from dynerr_web.core.templatetags.dynerr_ui import sig
 from tests.web import factories as F
-from tests.web.certificates.factories import make_issued, make_key
-from tests.web.certificates.test_budget import _budget, _certificate
+from tests.web.certification.factories import make_issued, make_key
+from tests.web.certification.test_budget import _budget, _certificate
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

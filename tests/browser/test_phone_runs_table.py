@@ -9,11 +9,11 @@ import pytest
 from django.conf import settings as django_settings
 from django.utils import timezone
 
-from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core import roles
+from dynerr_web.testing.benchruns.models import BenchRun, Status
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certificates.factories import make_done_run
+from tests.web.certification.factories import make_done_run
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]
 

@@ -16,8 +16,8 @@ from django.urls import reverse
 from dynerr_web.core import roles
 from tests.browser.conftest import signed_in_page
 from tests.web import factories as F
-from tests.web.certificates.factories import make_done_run
-from tests.web.stats.world import World, seed_group
+from tests.web.certification.factories import make_done_run
+from tests.web.insight.stats.world import World, seed_group
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]
 

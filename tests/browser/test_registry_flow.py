@@ -12,7 +12,7 @@ import openpyxl
 import pytest
 
 from dynerr_web.core import roles
-from dynerr_web.devices.models import Device
+from dynerr_web.registry.models import Device
 from tests.web import factories as F
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]

@@ -11,8 +11,8 @@ import re
 import pytest
 
 from dynerr_web.core import roles
-from dynerr_web.references import tasks as ref_tasks
-from dynerr_web.references.models import SeaTrialReference
+from dynerr_web.testing.seatrials import tasks as ref_tasks
+from dynerr_web.testing.seatrials.models import SeaTrialReference
 from tests.browser.conftest import signed_in_page
 from tests.web import factories as F
 

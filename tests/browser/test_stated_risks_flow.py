@@ -11,8 +11,8 @@ from dynerr_web.core import roles
 from dynerr_web.core.numbers import risk_percent
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certificates.factories import make_key
-from tests.web.certificates.test_stated_risks import STATED, _certificate
+from tests.web.certification.factories import make_key
+from tests.web.certification.test_stated_risks import STATED, _certificate
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 

@@ -20,10 +20,10 @@ from pathlib import Path
 import pytest
 
 from analysis import simulate
-from dynerr_web.benchruns import tasks
-from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core import roles
-from dynerr_web.devices.services import device_type_create
+from dynerr_web.registry.services import device_type_create
+from dynerr_web.testing.benchruns import tasks
+from dynerr_web.testing.benchruns.models import BenchRun, Status
 from tests.web import factories as F
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]

@@ -30,7 +30,7 @@ from dynerr_web.core import roles
 from dynerr_web.core.capture import link_problems, reconcile_capture
 from dynerr_web.core.models import AuditCapture, AuditEntry
 from tests.web import factories as F
-from tests.web.certificates.factories import make_tolerance
+from tests.web.certification.factories import make_tolerance
 
 pytestmark = pytest.mark.services
 

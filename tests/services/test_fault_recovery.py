@@ -19,7 +19,7 @@ import time
 import pytest
 from rest_framework.test import APIClient
 
-from dynerr_web.benchruns.models import AnalysisResult, BenchRun, Status
+from dynerr_web.testing.benchruns.models import AnalysisResult, BenchRun, Status
 from tests.web import factories as F
 
 from .conftest import broker_of_this_process

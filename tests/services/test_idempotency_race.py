@@ -11,11 +11,11 @@ import threading
 import pytest
 from django.db import connection
 
-from dynerr_web.benchruns import services
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core import idempotency
 from dynerr_web.core.models import IdempotencyKey
 from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.testing.benchruns import services
+from dynerr_web.testing.benchruns.models import BenchRun
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

@@ -20,9 +20,7 @@ from django.core.management.base import CommandError
 from django.db import DatabaseError, connection, transaction
 from django.urls import reverse
 
-from dynerr_web.benchruns import dbguard
-from dynerr_web.benchruns.models import AnalysisResult
-from dynerr_web.certificates import services as cert_services
+from dynerr_web.certification import services as cert_services
 from dynerr_web.core import roles
 from dynerr_web.core.audit import (
     AuditEntry,
@@ -32,9 +30,11 @@ from dynerr_web.core.audit import (
 )
 from dynerr_web.core.capture import reconcile_capture, unreconciled_changes
 from dynerr_web.core.models import AuditCapture
-from dynerr_web.devices.models import Device, DeviceType
+from dynerr_web.registry.models import Device, DeviceType
+from dynerr_web.testing.benchruns import dbguard
+from dynerr_web.testing.benchruns.models import AnalysisResult
 from tests.web import factories as F
-from tests.web.certificates.factories import make_done_run, make_tolerance
+from tests.web.certification.factories import make_done_run, make_tolerance
 
 pytestmark = pytest.mark.services
 

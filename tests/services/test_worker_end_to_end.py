@@ -25,8 +25,8 @@ from django.db import connection
 from django.utils import timezone
 
 from dynerr_web import celery_app
-from dynerr_web.benchruns.models import BenchRun, Status
-from dynerr_web.benchruns.services import bench_run_requeue_stale
+from dynerr_web.testing.benchruns.models import BenchRun, Status
+from dynerr_web.testing.benchruns.services import bench_run_requeue_stale
 from tests.web import factories as F
 
 pytestmark = pytest.mark.services

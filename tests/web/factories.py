@@ -19,23 +19,23 @@ from django.utils import timezone
 
 from analysis import simulate
 from analysis.profiles import paper_vessel_profile
-from dynerr_web.benches.models import Bench
-from dynerr_web.benches.services import bench_create
-from dynerr_web.benchruns.services import bench_run_create
 from dynerr_web.core import roles
-from dynerr_web.devices.models import Device, DeviceModel, DeviceType, ProductionBatch
-from dynerr_web.devices.services import (
+from dynerr_web.lab.benches.models import Bench
+from dynerr_web.lab.benches.services import bench_create
+from dynerr_web.lab.seastates.models import BenchProgram, SeaStateProfile
+from dynerr_web.lab.seastates.services import (
+    analysis_program,
+    profile_create_parametric,
+    program_create,
+)
+from dynerr_web.registry.models import Device, DeviceModel, DeviceType, ProductionBatch
+from dynerr_web.registry.services import (
     batch_create,
     device_create,
     device_model_create,
     device_type_create,
 )
-from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
-from dynerr_web.seastates.services import (
-    analysis_program,
-    profile_create_parametric,
-    program_create,
-)
+from dynerr_web.testing.benchruns.services import bench_run_create
 
 _seq = itertools.count(1)
 
@@ -239,16 +239,16 @@ def csv_bytes(rows: list[list[float]], header: str = "time_s,reference_deg,devic
 
 
 def make_tolerance(**kw):
-    """A tolerance through the certificates service (see tests/web/certificates/factories)."""
-    from tests.web.certificates.factories import make_tolerance as _make
+    """A tolerance through the certificates service (see tests/web/certification/factories)."""
+    from tests.web.certification.factories import make_tolerance as _make
 
     return _make(**kw)
 
 
 def make_certificate(**kw):
     """An issued, signed certificate of a finished run with a real analysis result (needs a
-    signing key: settings.CERT_SIGNING_P12; see tests/web/certificates/conftest.py)."""
-    from tests.web.certificates.factories import make_issued
+    signing key: settings.CERT_SIGNING_P12; see tests/web/certification/conftest.py)."""
+    from tests.web.certification.factories import make_issued
 
     return make_issued(**kw)
 

@@ -9,7 +9,7 @@ from rest_framework.authtoken.models import Token
 from rest_framework.test import APIClient
 
 from dynerr_web.core import roles
-from dynerr_web.references.models import SeaTrialReference
+from dynerr_web.testing.seatrials.models import SeaTrialReference
 from tests.web import factories as F
 
 

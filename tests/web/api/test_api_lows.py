@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from dynerr_web.devices.models import Customer, Device
-from dynerr_web.seastates.models import SeaStateProfile
+from dynerr_web.lab.seastates.models import SeaStateProfile
+from dynerr_web.registry.models import Customer, Device
 from tests.web import factories as F
 
 from .test_schemathesis import CHECKS, api  # noqa: F401  (the fixture)

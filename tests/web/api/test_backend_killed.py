@@ -19,9 +19,9 @@ import pytest
 from django.db import connection
 from django.urls import reverse
 
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core import roles
 from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.testing.benchruns.models import BenchRun
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

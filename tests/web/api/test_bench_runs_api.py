@@ -10,10 +10,10 @@ import pytest
 from django.core.management import call_command
 
 from analysis import simulate
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core.models import AuditEntry
+from dynerr_web.lab.seastates.services import analysis_program
 from dynerr_web.rawfiles.models import RawFile
-from dynerr_web.seastates.services import analysis_program
+from dynerr_web.testing.benchruns.models import BenchRun
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

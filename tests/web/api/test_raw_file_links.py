@@ -12,12 +12,12 @@ from django.test import Client
 from django.urls import reverse
 
 from analysis import simulate
-from dynerr_web.benchruns import selectors as run_selectors
-from dynerr_web.benchruns.models import BenchRun, BenchRunRawFile
 from dynerr_web.core import roles
+from dynerr_web.lab.seastates.services import analysis_program
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.rawfiles.services import raw_file_store
-from dynerr_web.seastates.services import analysis_program
+from dynerr_web.testing.benchruns import selectors as run_selectors
+from dynerr_web.testing.benchruns.models import BenchRun, BenchRunRawFile
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db

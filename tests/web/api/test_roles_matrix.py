@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import pytest
 
-from dynerr_web.benchruns.api import RAW_FILE_READERS
 from dynerr_web.core.roles import ALL_ROLES, EVERYONE, LEADS, QA
+from dynerr_web.testing.benchruns.api import RAW_FILE_READERS
 
 AUDIT_READERS = ("qa_lead", "auditor", "admin")  # the lead reads the trail too (issue 17)
 

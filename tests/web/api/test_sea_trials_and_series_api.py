@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from analysis import simulate
-from dynerr_web.seastates.services import analysis_program
+from dynerr_web.lab.seastates.services import analysis_program
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db

@@ -13,8 +13,8 @@ from django.core.files.storage import FileSystemStorage
 from django.db import InterfaceError, OperationalError
 from django.urls import reverse
 
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.testing.benchruns.models import BenchRun
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

@@ -11,12 +11,13 @@ from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db
 
-DOMAIN = ("rawfiles", "devices", "benches", "seastates", "benchruns", "references", "core")
+DOMAIN = ("rawfiles", "registry", "lab", "testing", "core")
 READ_ONLY = (
     "rawfiles.rawfile",
-    "benchruns.analysisresult",
-    "benchruns.benchrunrawfile",
-    "references.seatrialrawfile",
+    "testing.analysisresult",
+    "testing.benchrunrawfile",
+    "testing.seatrialrawfile",
+    "testing.runreference",
     "core.auditentry",
     "core.auditcapture",
 )
@@ -53,7 +54,7 @@ def test_immutable_records_are_read_only_in_the_admin(client, rf):
         assert not model_admin.has_delete_permission(request)
     client.force_login(user)
     assert client.get("/admin/rawfiles/rawfile/").status_code == 200
-    assert client.get("/admin/benchruns/benchrun/").status_code == 200
+    assert client.get("/admin/testing/benchrun/").status_code == 200
     assert client.get("/admin/auth/user/").status_code == 200
 
 
@@ -67,3 +68,18 @@ def test_the_old_raw_file_admin_list_address_redirects_too(admin_client):
     response = admin_client.get("/admin/benchruns/rawfile/")
     assert response.status_code == 301
     assert response["Location"] == "/admin/rawfiles/rawfile/"
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ("/admin/benchruns/benchrun/7/change/", "/admin/testing/benchrun/7/change/"),
+        ("/admin/devices/device/", "/admin/registry/device/"),
+        ("/admin/standards/impactreview/?q=x", "/admin/certification/impactreview/?q=x"),
+        ("/admin/stats/nonconformance/", "/admin/insight/nonconformance/"),
+    ],
+)
+def test_an_admin_address_from_before_the_contexts_redirects(admin_client, old, new):
+    response = admin_client.get(old)
+    assert response.status_code == 301
+    assert response["Location"] == new

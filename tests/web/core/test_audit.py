@@ -7,7 +7,7 @@ from django.contrib.auth.models import Group, User
 
 from dynerr_web.core.audit import audit_context, verify_chain
 from dynerr_web.core.models import AuditEntry
-from dynerr_web.devices.models import DeviceType
+from dynerr_web.registry.models import DeviceType
 
 pytestmark = pytest.mark.django_db
 

@@ -19,7 +19,7 @@ from django.db import connection
 from dynerr_web.core import audit
 from dynerr_web.core.audit import AuditEntry, audit_context, publish_head, verify_chain_report
 from dynerr_web.core.tasks import publish_audit_head
-from dynerr_web.devices.models import DeviceType
+from dynerr_web.registry.models import DeviceType
 
 pytestmark = pytest.mark.django_db
 

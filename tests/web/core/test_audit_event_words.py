@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 from django.utils import translation
 
+from dynerr_web.certification.models import ImpactReview
 from dynerr_web.core.templatetags.dynerr_ui import EVENT_KEYS, EVENT_VALUES, change_lines
-from dynerr_web.standards.models import ImpactReview
 
 ROOT = Path(__file__).resolve().parents[3] / "dynerr_web"
 EVENT_NAME = re.compile(

@@ -56,7 +56,7 @@ def test_known_fields_read_as_the_lab_writes_them(model, field, ru):
 
 
 def test_every_model_the_trail_can_filter_on_is_named_in_russian():
-    from dynerr_web.certificates.views import audit_model_label
+    from dynerr_web.certification.views import audit_model_label
 
     english = []
     for model in apps.get_models():

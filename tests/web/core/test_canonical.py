@@ -86,7 +86,7 @@ def test_the_presets_with_a_str_fallback_give_the_old_bytes(payload):
 
 @pytest.mark.parametrize("payload", PAYLOADS)
 def test_the_presets_without_a_fallback_give_the_old_bytes(payload):
-    from dynerr_web.notifications.delivery import body_of
+    from dynerr_web.insight.notifications.delivery import body_of
 
     if isinstance(payload, dict):
         assert body_of(payload) == _old_webhook(payload)
@@ -119,7 +119,7 @@ def test_objects_json_cannot_hold_are_refused_without_a_fallback():
 
 
 def test_the_result_hash_of_the_services_uses_it():
-    from dynerr_web.benchruns.services import canonical_sha256
+    from dynerr_web.testing.benchruns.services import canonical_sha256
 
     for payload in PAYLOADS + WITH_OBJECTS:
         assert canonical_sha256(payload) == _old_result(payload)

@@ -15,11 +15,11 @@ from django.urls import resolve, reverse
 from django.utils import timezone
 
 from analysis.errors import AnalysisError, LogFormatError
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries
 from dynerr_web.core import jobs, roles
 from dynerr_web.core.jobs import Status, run_job
 from dynerr_web.core.views import job_status
-from dynerr_web.references.models import SeaTrialReference
+from dynerr_web.testing.benchruns.models import BenchRun, DeterministicSeries
+from dynerr_web.testing.seatrials.models import SeaTrialReference
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db
@@ -234,7 +234,7 @@ def test_a_failure_never_overwrites_a_done_job(series):
 
 
 def test_the_bench_run_analysis_logs_its_transitions(program_run, caplog):
-    from dynerr_web.benchruns import services
+    from dynerr_web.testing.benchruns import services
 
     caplog.set_level(logging.INFO, logger="dynerr.jobs")
     run = services.bench_run_analyse(run_id=program_run.pk)
@@ -258,9 +258,9 @@ def program_run():
 
 
 def test_every_analysis_task_and_the_sweep_share_the_job_options():
-    from dynerr_web.benchruns import tasks as btasks
     from dynerr_web.core import tasks as ctasks
-    from dynerr_web.references import tasks as rtasks
+    from dynerr_web.testing.benchruns import tasks as btasks
+    from dynerr_web.testing.seatrials import tasks as rtasks
 
     for task in (
         btasks.analyse_run,
@@ -315,7 +315,7 @@ def test_the_sweep_requeues_whatever_model_is_registered(only_registered, trial,
         status=Status.RUNNING, attempts=1, started_at=_ago(600), heartbeat_at=_ago(300)
     )
     assert jobs.requeue_stale_jobs() == 1
-    assert sent == [("fieldwork", "analyse_trial", trial.pk)]
+    assert sent == [("fieldwork.analyse_trial", trial.pk)]
     trial.refresh_from_db()
     series.refresh_from_db()
     assert trial.status == Status.QUEUED
@@ -328,7 +328,7 @@ def test_the_sweep_resends_registered_work_left_queued(only_registered, trial):
     assert jobs.requeue_stale_jobs() == 0  # just created: its message is on its way
     SeaTrialReference.objects.filter(pk=trial.pk).update(created_at=_ago(3600))
     assert jobs.requeue_stale_jobs() == 1
-    assert sent == [("fieldwork", "analyse_trial", trial.pk)]
+    assert sent == [("fieldwork.analyse_trial", trial.pk)]
 
 
 def test_the_sweep_logs_each_job_it_sends_again(only_registered, trial, caplog):

@@ -50,8 +50,8 @@ def test_after_the_limit_even_the_right_password_is_refused(client, user):
 def test_a_locked_name_cannot_sign_a_certificate(user):
     from django.contrib.auth import authenticate
 
-    from dynerr_web.certificates.services import SignatureRefused
-    from dynerr_web.certificates.services.sign import _check_password
+    from dynerr_web.certification.services import SignatureRefused
+    from dynerr_web.certification.services.sign import _check_password
     from dynerr_web.core.models import AuditEntry
 
     for _ in range(3):

@@ -6,7 +6,7 @@ import pytest
 
 from dynerr_web.core import pages
 from dynerr_web.core.relations import reverse_model
-from dynerr_web.devices.models import Device
+from dynerr_web.registry.models import Device
 
 
 @pytest.fixture
@@ -42,7 +42,7 @@ def test_two_providers_giving_one_key_raise(page):
 
 
 def test_the_certificates_app_fills_the_device_and_run_pages():
-    from dynerr_web.certificates import pages as cert_pages
+    from dynerr_web.certification import pages as cert_pages
 
     assert cert_pages.device_certificates_context in pages.page_context_providers(
         "devices.device_detail"
@@ -53,8 +53,8 @@ def test_the_certificates_app_fills_the_device_and_run_pages():
 
 
 def test_reverse_model_names_the_higher_model_through_the_relation():
-    from dynerr_web.benchruns.models import BenchRun
-    from dynerr_web.certificates.models import Certificate
+    from dynerr_web.certification.models import Certificate
+    from dynerr_web.testing.benchruns.models import BenchRun
 
     assert reverse_model(Device, "bench_runs") is BenchRun
     assert reverse_model(BenchRun, "certificates") is Certificate

@@ -34,7 +34,7 @@ def test_an_audit_change_of_a_choice_field_shows_its_label_in_the_page_language(
     from django.utils import translation
 
     from dynerr_web.core.templatetags.dynerr_ui import change_lines
-    from dynerr_web.devices.models import ControlRules
+    from dynerr_web.registry.models import ControlRules
 
     changes = {"control_rules": [None, "western_electric"], "note": "western_electric"}
     with translation.override("ru"):

@@ -13,14 +13,14 @@ import pytest
 from django.core.files.storage import FileSystemStorage, default_storage
 from django.db import IntegrityError, OperationalError, connection
 
-from dynerr_web.benchruns import services as run_services
-from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.rawfiles import parsecache
 from dynerr_web.rawfiles.integrity import check_raw_file
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.rawfiles.services import raw_file_store, store_spooled, stored_files_guard
 from dynerr_web.rawfiles.uploads import Spool
+from dynerr_web.testing.benchruns import services as run_services
+from dynerr_web.testing.benchruns.models import BenchRun, Status
 from tests.web import factories as F
 
 LOG = b"t,x\n" + b"".join(f"{i},{i % 7}\n".encode() for i in range(5000))

@@ -10,7 +10,7 @@ from django.core.cache import cache
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
 from tests.web import factories as F
-from tests.web.certificates.factories import make_issued, make_key
+from tests.web.certification.factories import make_issued, make_key
 from tests.web.ui.conftest import make_series, make_trial
 
 

@@ -17,34 +17,28 @@ import contextlib
 import datetime as dt
 import hashlib
 import hmac
-import importlib
 import io
 import json
 import os
 import secrets
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-from django.apps import apps as live_apps
 from django.conf import settings
 from django.core.files.uploadedfile import SimpleUploadedFile
 from django.core.management import call_command
 from django.db import DatabaseError, connection, transaction
 from django.urls import reverse
 
-from dynerr_web.benchruns import dbguard
-from dynerr_web.benchruns.integrity import check_result, result_content_sha256
-from dynerr_web.benchruns.models import AnalysisResult
-from dynerr_web.certificates import dbguard as cert_dbguard
-from dynerr_web.certificates import services as cert_services
-from dynerr_web.certificates.models import REVOKE_COLUMNS, Certificate
+from dynerr_web.certification import dbguard as cert_dbguard
+from dynerr_web.certification import services as cert_services
+from dynerr_web.certification.models import REVOKE_COLUMNS, Certificate
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
-from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.testing.benchruns import dbguard
+from dynerr_web.testing.benchruns.integrity import check_result, result_content_sha256
+from dynerr_web.testing.benchruns.models import AnalysisResult
 from tests.web import factories as F
-from tests.web.certificates.factories import make_done_run, make_issued, make_key, make_tolerance
+from tests.web.certification.factories import make_done_run, make_issued, make_key, make_tolerance
 
 
 def _documented_mac(kind: str, *parts: str) -> str:
@@ -171,45 +165,6 @@ def test_a_raw_file_and_its_hash_rewritten_together_are_refused_on_download(cert
     assert {e.changes["code"] for e in events} == {"raw_file_mac_mismatch"}
 
 
-def test_the_migration_fills_the_macs_of_stored_rows_and_says_so(db):
-    good, bad = make_done_run(), make_done_run()
-    _unguard()
-    _sql("UPDATE benchruns_analysisresult SET content_mac = ''")
-    _sql("UPDATE benchruns_rawfile SET content_mac = ''")
-    # One result whose content no longer matches its hash: it must not get a MAC.
-    _sql("UPDATE benchruns_analysisresult SET params = '{}' WHERE run_id = %s", [bad.pk])
-    before = AuditEntry.objects.count()
-    migration = importlib.import_module("dynerr_web.benchruns.migrations.0008_content_macs")
-
-    class _Editor:
-        pass
-
-    editor = _Editor()
-    editor.connection = connection
-    migration.fill(live_apps, editor)
-
-    r = AnalysisResult.objects.get(run=good)
-    assert r.content_mac == _documented_mac(
-        "benchruns.analysisresult", f"run={good.pk}", r.content_sha256
-    )
-    assert check_result(r, run=good).ok
-    assert AnalysisResult.objects.get(run=bad).content_mac == ""
-    for raw in RawFile.objects.all():
-        assert raw.content_mac == _documented_mac(
-            "benchruns.rawfile", raw.sha256, f"size={raw.size}"
-        )
-    new = list(AuditEntry.objects.filter(seq__gt=0).order_by("seq"))[before:]
-    filled = [e for e in new if e.changes.get("event") == "content_mac_filled"]
-    assert len(filled) == 1
-    c = filled[0].changes
-    assert c["results_filled"] == AnalysisResult.objects.count() - 1
-    assert c["results_left_without_mac"] == [AnalysisResult.objects.get(run=bad).pk]
-    assert c["raw_files_filled"] == RawFile.objects.count()
-    # The append-only triggers are back.
-    with pytest.raises(DatabaseError, match="append-only"), transaction.atomic():
-        _sql("UPDATE benchruns_analysisresult SET sigma_deg = 1 WHERE run_id = %s", [good.pk])
-
-
 # ---- a certificate's standing (issued / revoked, when, by whom, why) under the key ---------
 #
 # ``content_mac`` covers the number and the hashes, not the standing: the table owner could
@@ -229,7 +184,7 @@ def _lab_key(tmp_path_factory):
 
 @pytest.fixture
 def signing(settings, _lab_key):
-    """The certificate tests sign PDFs: a demo key (as tests/web/certificates do)."""
+    """The certificate tests sign PDFs: a demo key (as tests/web/certification do)."""
     from django.core.cache import cache
 
     settings.CERT_SIGNING_P12 = str(_lab_key)
@@ -491,84 +446,3 @@ def test_the_runtime_role_cannot_change_a_standing_but_can_revoke(signing, runti
         now_revoked = _revoke(issued, lead, reason="superseded")
     assert now_revoked.state_mac == _documented_state_mac(now_revoked)
     assert 'data-verify="revoked"' in _verify_page(client, now_revoked)
-
-
-# ---- migration certificates 0006 -----------------------------------------------------------
-
-
-def test_migration_0006_fills_the_state_macs_where_the_content_mac_holds(signing, db):
-    lead = F.make_user(role=roles.QA_LEAD)
-    issued = make_issued(lead=lead)
-    revoked = _revoke(make_issued(lead=lead), lead)
-    bad = make_issued(lead=lead)
-    draft_count = Certificate.objects.filter(state="draft").count()
-    with _owner_without_triggers():
-        _sql("UPDATE certificates_certificate SET state_mac = ''")
-        # A record rewritten without the key: its standing must not be vouched for.
-        _sql(
-            "UPDATE certificates_certificate SET content_mac = %s WHERE id = %s", ["f" * 64, bad.pk]
-        )
-    last = AuditEntry.objects.order_by("-seq").values_list("seq", flat=True).first()
-    migration = importlib.import_module(
-        "dynerr_web.certificates.migrations.0006_certificate_state_mac"
-    )
-
-    class _Editor:
-        pass
-
-    editor = _Editor()
-    editor.connection = connection
-    migration.fill(live_apps, editor)
-
-    for c in (issued, revoked):
-        stored = Certificate.objects.get(pk=c.pk)
-        assert stored.state_mac == _documented_state_mac(stored)
-        assert cert_services.certificate_integrity(stored).ok
-    assert Certificate.objects.get(pk=bad.pk).state_mac == ""
-    assert Certificate.objects.filter(state="draft").count() == draft_count
-    entry = AuditEntry.objects.filter(seq__gt=last, changes__event="state_mac_filled").get()
-    assert entry.changes["certificates_filled"] == 2
-    assert entry.changes["certificates_left_without_mac"] == [bad.number]
-    # The guard is back, and lets a revocation write its state MAC but nothing else.
-    with pytest.raises(DatabaseError), transaction.atomic():
-        _sql(UNREVOKE, [revoked.pk])
-    again = _revoke(issued, lead)
-    assert again.state_mac == _documented_state_mac(again)
-
-
-def _trigger_sql(db_path: Path) -> str:
-    import sqlite3
-
-    with contextlib.closing(sqlite3.connect(db_path)) as con:
-        rows = con.execute(
-            "SELECT sql FROM sqlite_master WHERE type = 'trigger' AND name = ?",
-            ["certificates_certificate_no_update"],
-        ).fetchall()
-    assert len(rows) == 1
-    return rows[0][0]
-
-
-def test_migration_0006_reverses_and_reapplies_on_sqlite(tmp_path):
-    db_path = tmp_path / "m.sqlite3"
-    env = dict(os.environ, DYNERR_ENV="dev", DATABASE_URL=f"sqlite:///{db_path}")
-    root = Path(__file__).resolve().parents[3]
-
-    def migrate(*args: str) -> None:
-        run = subprocess.run(
-            [sys.executable, "manage.py", "migrate", "-v0", *args],
-            cwd=root,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert run.returncode == 0, run.stderr[-2000:]
-
-    migrate()
-    assert 'NEW."state_mac"' in _trigger_sql(db_path)
-    migrate("certificates", "0005")
-    # The column is gone and the triggers are back, naming only the columns left.
-    assert 'NEW."state_mac"' not in _trigger_sql(db_path)
-    assert 'NEW."content_mac"' in _trigger_sql(db_path)
-    migrate()
-    assert 'NEW."state_mac"' in _trigger_sql(db_path)

@@ -10,11 +10,11 @@ import stat
 import pytest
 from django.core.exceptions import ValidationError
 
-from dynerr_web.benchruns.models import AnalysisResult
-from dynerr_web.certificates.signing import ensure_signing_key
+from dynerr_web.certification.signing import ensure_signing_key
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.rawfiles.models import RawFile
-from tests.web.certificates.factories import make_done_run
+from dynerr_web.testing.benchruns.models import AnalysisResult
+from tests.web.certification.factories import make_done_run
 
 
 @pytest.fixture

@@ -24,7 +24,7 @@ pytestmark = pytest.mark.django_db
 
 # Reached by anyone (their own checks) or the admin site (tested below). A user's own
 # e-mail notification preference is personal, like their password (issue 12): readers set
-# theirs too (tests/web/notifications).
+# theirs too (tests/web/insight/notifications).
 _SKIP = (
     "admin/",
     "i18n/",

@@ -15,11 +15,11 @@ from django.core.exceptions import ValidationError
 from django.urls import reverse
 from rest_framework.authtoken.models import Token
 
-from dynerr_web.benchruns.models import DeterministicSeries
 from dynerr_web.core import roles
 from dynerr_web.core.middleware import RequestSizeLimitMiddleware
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.rawfiles.uploads import Spool
+from dynerr_web.testing.benchruns.models import DeterministicSeries
 from tests.web import factories as F
 
 MB = 1024 * 1024

@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 from analysis import simulate
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries
-from dynerr_web.benchruns.services import deterministic_series_create
 from dynerr_web.core import roles
-from dynerr_web.references.models import SeaTrialReference
-from dynerr_web.references.services import sea_trial_create
+from dynerr_web.testing.benchruns.models import BenchRun, DeterministicSeries
+from dynerr_web.testing.benchruns.services import deterministic_series_create
+from dynerr_web.testing.seatrials.models import SeaTrialReference
+from dynerr_web.testing.seatrials.services import sea_trial_create
 from tests.web import factories as F
 
 

@@ -9,8 +9,8 @@ import pytest
 from django.urls import reverse
 from django.utils import timezone
 
-from dynerr_web.benchruns.models import BenchRun
 from dynerr_web.core import roles
+from dynerr_web.testing.benchruns.models import BenchRun
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db

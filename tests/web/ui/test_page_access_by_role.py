@@ -11,14 +11,14 @@ from __future__ import annotations
 import pytest
 from django.urls import reverse
 
-from dynerr_web.benches.models import Bench
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
-from dynerr_web.devices.models import Device, DeviceModel, ProductionBatch
+from dynerr_web.lab.benches.models import Bench
+from dynerr_web.lab.seastates.models import BenchProgram, SeaStateProfile
 from dynerr_web.rawfiles.models import RawFile
-from dynerr_web.references.models import SeaTrialReference
-from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
+from dynerr_web.registry.models import Device, DeviceModel, ProductionBatch
+from dynerr_web.testing.benchruns.models import BenchRun, DeterministicSeries
+from dynerr_web.testing.seatrials.models import SeaTrialReference
 
 pytestmark = pytest.mark.django_db
 

@@ -11,7 +11,7 @@ import pytest
 from django.urls import reverse
 
 from dynerr_web.core import roles
-from dynerr_web.seastates.models import BenchProgram, SeaStateProfile
+from dynerr_web.lab.seastates.models import BenchProgram, SeaStateProfile
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db

@@ -9,10 +9,10 @@ import re
 import pytest
 from django.urls import reverse
 
-from dynerr_web.benchruns.curves import MAX_SERIES_POINTS
-from dynerr_web.benchruns.models import BenchRun, Status
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
+from dynerr_web.testing.benchruns.curves import MAX_SERIES_POINTS
+from dynerr_web.testing.benchruns.models import BenchRun, Status
 from tests.web import factories as F
 
 pytestmark = pytest.mark.django_db

@@ -9,9 +9,9 @@ import zipfile
 import pytest
 from django.urls import reverse
 
-from dynerr_web.benchruns.models import BenchRun, DeterministicSeries, Status
 from dynerr_web.core import roles
 from dynerr_web.rawfiles.models import RawFile
+from dynerr_web.testing.benchruns.models import BenchRun, DeterministicSeries, Status
 from tests.web import factories as F
 from tests.web.conftest import media_files
 

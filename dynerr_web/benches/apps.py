@@ -1,6 +1,0 @@
-from django.apps import AppConfig
-
-
-class BenchesConfig(AppConfig):
-    name = "dynerr_web.benches"
-    label = "benches"

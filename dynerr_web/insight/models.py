@@ -1,0 +1,22 @@
+"""The insight context's models (Django finds an app's models here)."""
+
+from .notifications.models import (
+    Event,
+    NotificationPreference,
+    WebhookAttempt,
+    WebhookDelivery,
+    WebhookSubscriber,
+)
+from .stats.models import CountingRun, Disposition, NonConformance, RunTally
+
+__all__ = [
+    "CountingRun",
+    "Disposition",
+    "Event",
+    "NonConformance",
+    "NotificationPreference",
+    "RunTally",
+    "WebhookAttempt",
+    "WebhookDelivery",
+    "WebhookSubscriber",
+]

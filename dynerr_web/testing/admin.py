@@ -1,0 +1,4 @@
+"""The testing context's admin pages (Django's autodiscovery imports an app's ``admin``)."""
+
+from .benchruns import admin as benchruns_admin  # noqa: F401
+from .seatrials import admin as seatrials_admin  # noqa: F401

@@ -1,0 +1,26 @@
+"""The testing context's models (Django finds an app's models here)."""
+
+from .benchruns.models import (
+    AnalysisResult,
+    BenchRun,
+    BenchRunRawFile,
+    DeterministicSeries,
+    HarmonicRun,
+    Method,
+    RunReference,
+    SharedLogJustification,
+)
+from .seatrials.models import SeaTrialRawFile, SeaTrialReference
+
+__all__ = [
+    "AnalysisResult",
+    "BenchRun",
+    "BenchRunRawFile",
+    "DeterministicSeries",
+    "HarmonicRun",
+    "Method",
+    "RunReference",
+    "SeaTrialRawFile",
+    "SeaTrialReference",
+    "SharedLogJustification",
+]
