@@ -1,4 +1,4 @@
-"""What the certificates app adds to lower apps' pages (registered in ``CertificatesConfig.ready``
+"""What certification adds to lower contexts' pages (registered in ``CertificationConfig.ready``
 through :mod:`dynerr_web.core.pages`): the device page's certificate list and the run page's
 standing of σ against the device's tolerances."""
 

@@ -534,7 +534,7 @@ class HeadAnchor:
     source: str
 
 
-#: Callables returning iterables of :class:`HeadAnchor` (the certificates app adds the heads
+#: Callables returning iterables of :class:`HeadAnchor` (certification adds the heads
 #: printed on certificates).
 HEAD_SOURCES: list = []
 

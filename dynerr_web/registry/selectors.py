@@ -167,7 +167,7 @@ def customer_devices(*, customer: Customer, today: dt.date) -> list[CustomerDevi
     """The devices ordered by ``customer`` (their own or through their batch), each with its
     certificates (newest first) and its next test due date: the latest issued certificate's
     date plus the model's ``retest_interval_months``. Three queries whatever the count."""
-    # The certificates app is above devices: its model through the reverse relations
+    # Certification is above the registry: its model through the reverse relations
     # (device → bench_runs → certificates), not an import.
     Certificate = reverse_model(reverse_model(Device, "bench_runs"), "certificates")
     devices = list(

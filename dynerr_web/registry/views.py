@@ -146,7 +146,7 @@ class DeviceDetailView(RoleDetailView):
         ctx["sea_trials"] = list(
             device.sea_trials.select_related("profile").order_by("-trial_date")[:20]
         )
-        # The certificates app lists the device's certificates (core.pages).
+        # Certification lists the device's certificates (core.pages).
         ctx.update(pages.page_context("devices.device_detail", device=device))
         ctx["stats"] = runs.aggregate(
             n=Count("pk"),

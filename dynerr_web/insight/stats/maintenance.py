@@ -455,7 +455,7 @@ def _on_standard(sender, instance: ReferenceStandard | StandardCalibration, **kw
 
 
 def connect() -> None:
-    """Register the handlers (from ``StatsConfig.ready``)."""
+    """Register the handlers (from ``InsightConfig.ready``)."""
     uid = "stats.maintenance"
     pre_save.connect(_before_run, sender=BenchRun, dispatch_uid=f"{uid}.run.before")
     post_save.connect(_on_run, sender=BenchRun, dispatch_uid=f"{uid}.run.save")

@@ -7,7 +7,7 @@ ranking them at each request made the page grow with the data (519 ms at 10 000 
 and filter on, whether an issued certificate rests on it and the device's *deciding* run over
 all its counting runs. It is derived data: :mod:`dynerr_web.insight.stats.maintenance` rewrites a
 device's rows whenever one of its runs, its certificates or the device itself is saved or
-deleted (signals registered in :class:`~dynerr_web.insight.stats.apps.StatsConfig`), in the same
+deleted (signals registered in :class:`~dynerr_web.insight.apps.InsightConfig`), in the same
 transaction, so the table always equals a from-scratch computation (``rebuild()``).
 """
 

@@ -145,7 +145,7 @@ class TableProfileForm(_ProfileBase):
 
 
 def _finished_trials():
-    # The references app's trials through their reverse relation (references is above).
+    # The sea trials (testing, above) through their reverse relation.
     trials = reverse_model(SeaStateProfile, "sea_trials")
     return (
         trials.objects.filter(status=Status.DONE)

@@ -412,14 +412,14 @@ class RunDetailView(RoleDetailView):
             source = summary.motion_band_source or ""
             ctx["motion_band_source"] = motion_band_source_text(source)
             # How σ stands against the device's tolerance, and whether a certificate can pass
-            # (the certificates app provides it: core.pages).
+            # (certification provides it: core.pages).
             ctx.update(
                 pages.page_context(
                     "benchruns.run_detail.result", run=run, integrity_failures=failures
                 )
             )
         # Beside the result: the sea trials of this device model under the same profile…
-        # (the references app's reverse relation: no import of SeaTrialReference).
+        # (through the device model's reverse relation ``sea_trials``).
         trials = run.device.device_model.sea_trials.none()
         if profile is not None:
             trials = (
