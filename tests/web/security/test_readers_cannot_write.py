@@ -90,7 +90,7 @@ def _url(route: str, w) -> str:
 
 
 def _counts() -> dict:
-    labels = ("devices", "benches", "seastates", "benchruns", "references", "certificates")
+    labels = ("rawfiles", "registry", "lab", "testing", "certification", "insight")
     models = [m for label in labels for m in apps.get_app_config(label).get_models()]
     return {m._meta.label: m.objects.count() for m in models} | {
         "audit": AuditEntry.objects.count()
