@@ -24,14 +24,15 @@ import numpy as np
 from analysis._numeric import chi2_ppf, next_fast_len
 from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError, RecordTooShortError
-from analysis.estimators import BLACKMAN_TUKEY, WELCH
+from analysis.estimators import BLACKMAN_TUKEY, LAG_WINDOW_NAMES, SEGMENT_WINDOWS, WELCH
 
 __all__ = ["LAG_WINDOWS", "band_variance", "lag_window"]
 
 #: Lag windows and ``∫₋₁¹ w(u)² du`` (Jenkins & Watts 1968, Table 6.5). The standardised
 #: bandwidth is ``b = fs / (M·∫w²)`` and the degrees of freedom ``ν = 2N / (M·∫w²)``:
 #: Parzen b = 1.85·fs/M, ν = 3.71·N/M; Tukey–Hanning 1.33, 2.67; Bartlett 1.5, 3.
-LAG_WINDOWS = {"parzen": 151.0 / 280.0, "tukey-hanning": 0.75, "bartlett": 2.0 / 3.0}
+#: The names are :data:`analysis.estimators.LAG_WINDOW_NAMES` (the options' one list).
+LAG_WINDOWS = dict(zip(LAG_WINDOW_NAMES, (151.0 / 280.0, 0.75, 2.0 / 3.0), strict=True))
 
 #: A Blackman–Tukey estimate needs the maximum lag to be at most this fraction of the record
 #: (ν ≥ 18 for Parzen); Welch needs at least this many segment lengths in the record.
@@ -163,7 +164,7 @@ def _spectra(
     if method == BLACKMAN_TUKEY:
         if nperseg is not None:
             raise AnalysisError("nperseg applies to method='welch'; use max_lag_s")
-        window = window or "parzen"
+        window = window or LAG_WINDOW_NAMES[0]
         if window not in LAG_WINDOWS:
             raise AnalysisError(
                 f"unknown lag window {window!r} (expected one of {', '.join(sorted(LAG_WINDOWS))})"
@@ -201,7 +202,7 @@ def _spectra(
 
     if max_lag_s is not None:
         raise AnalysisError("max_lag_s applies to method='blackman-tukey'; use nperseg")
-    if window not in (None, "hann"):
+    if window not in (None, *SEGMENT_WINDOWS):
         raise AnalysisError(f"Welch uses the Hann segment window, got window={window!r}")
     seg = _welch_segment(n, fs, nperseg, resolution_hz)
     nfft = next_fast_len(seg)

@@ -17,6 +17,7 @@ from typing import Any
 from analysis import __version__
 from analysis.errors import AnalysisError
 from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
+from analysis.options import AnalysisOptions
 
 __all__ = ["build_parser", "main"]
 
@@ -308,10 +309,35 @@ def _program_args(p, *, seed_required=True):
 # evaluate
 
 
+def _evaluate_options(args) -> AnalysisOptions:
+    """The analysis options ``evaluate``'s flags state, checked as the web app checks a run's
+    (:meth:`AnalysisOptions.from_params <analysis.options.AnalysisOptions.from_params>`).
+
+    Raises
+    ------
+    OptionError
+        The refusal the web app gives the same options (its code, option and values).
+    """
+    flags = {
+        "estimator": method_name(args.method),
+        "max_lag_s": args.max_lag,
+        "resolution_hz": args.resolution,
+        "nperseg": args.nperseg,
+        "band": args.band,
+        "detrend": args.detrend,
+        "window": args.window,
+        "compensate_latency": args.compensate_latency,
+        "max_gap_s": args.max_gap,
+        "on_gap": args.on_gap,
+    }
+    return AnalysisOptions.from_params({k: v for k, v in flags.items() if v is not None})
+
+
 def _cmd_evaluate(args) -> str:
     from analysis.prepare import load_pair
-    from analysis.spectral import evaluate_pair
+    from analysis.spectral import check_options, evaluate_pair
 
+    options = _evaluate_options(args)  # before the logs are read: a bad flag costs no parse
     pair = load_pair(
         args.log,
         args.bench,
@@ -319,21 +345,16 @@ def _cmd_evaluate(args) -> str:
         heading=True if args.heading else None,
         unit=args.unit,
         fs=args.fs,
-        compensate_latency=args.compensate_latency,
+        compensate_latency=bool(options.compensate_latency),
         rezero=args.rezero,
-        max_gap_s=args.max_gap,
-        on_gap=args.on_gap,
+        max_gap_s=options.max_gap_s,
+        on_gap=options.on_gap,
     )
+    check_options(len(pair.t), pair.fs, options)  # what the record cannot take, as the web
     ev = evaluate_pair(
         pair,
-        method=method_name(args.method),
-        window=args.window,
-        max_lag_s=args.max_lag,
-        resolution_hz=args.resolution,
-        nperseg=args.nperseg,
-        band=None if args.band is None else tuple(args.band),
         motion_band=None if args.motion_band is None else tuple(args.motion_band),
-        detrend=args.detrend,
+        **options.engine_kwargs(),
     )
     d = ev.to_dict(arrays=args.arrays)
     budget = _budget(args, pair, ev)

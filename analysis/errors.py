@@ -205,16 +205,22 @@ def _rebuild(cls, message, state):
 
 
 class OptionError(AnalysisError):
-    """An analysis option that the record cannot take (``analysis.spectral.check_options``).
+    """A refused analysis option: by :class:`analysis.options.AnalysisOptions` (its value, or
+    options that contradict each other) or by ``analysis.spectral.check_options`` (what the
+    record cannot take).
 
     Parameters
     ----------
     option : str
-        The option's name (``"max_lag_s"``, ``"band"``, ``"resolution_hz"``, ``"nperseg"``).
+        The option's name, a key of a run's params (``"max_lag_s"``, ``"band"``,
+        ``"resolution_hz"``, ``"nperseg"``, ``"estimator"``…).
     message : str
         What is wrong, in English.
     code : str
-        ``"not_finite"``, ``"not_positive"``, ``"max_lag_too_long"``, ``"band_order"``,
+        The options': ``"unknown_parameter"``, ``"column_not_text"``, ``"unknown_on_gap"``,
+        ``"unknown_estimator"``, ``"band_malformed"``, ``"band_order"``, ``"wrong_type"``,
+        ``"not_finite"``, ``"not_positive"``, ``"unknown_detrend"``, ``"unknown_window"``,
+        ``"option_conflict"``; the record's: ``"not_finite"``, ``"max_lag_too_long"``,
         ``"band_above_nyquist"``, ``"record_too_short"``.
     params : dict, optional
         The values a wording needs (``value``, ``limit``, ``fs_hz``, ``duration_s``…).

@@ -2,8 +2,9 @@
 
 ``ESTIMATORS`` are the canonical names a result carries (``Evaluation.method``) and the web app
 stores; ``ESTIMATOR_ALIASES`` the short names accepted on input (the CLI's ``--method bt``);
-:func:`method_name` maps either to the canonical name. Pure Python, so that the command line's
-``--help`` imports neither numpy nor the engine.
+:func:`method_name` maps either to the canonical name; ``ESTIMATOR_WINDOWS`` the windows each
+estimator takes (``analysis._engine`` holds their constants). Pure Python, so that the command
+line's ``--help`` imports neither numpy nor the engine.
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ __all__ = [
     "DEFAULT_ESTIMATOR",
     "ESTIMATORS",
     "ESTIMATOR_ALIASES",
+    "ESTIMATOR_WINDOWS",
+    "LAG_WINDOW_NAMES",
+    "SEGMENT_WINDOWS",
     "WELCH",
     "method_name",
 ]
@@ -28,6 +32,15 @@ ESTIMATORS: tuple[str, ...] = (BLACKMAN_TUKEY, WELCH)
 DEFAULT_ESTIMATOR = BLACKMAN_TUKEY
 #: Accepted short names → canonical name.
 ESTIMATOR_ALIASES: dict[str, str] = {"bt": BLACKMAN_TUKEY}
+#: Blackman–Tukey's lag windows, the default first (``∫w²`` of each: ``analysis._engine``).
+LAG_WINDOW_NAMES: tuple[str, ...] = ("parzen", "tukey-hanning", "bartlett")
+#: Welch's segment window (the only one).
+SEGMENT_WINDOWS: tuple[str, ...] = ("hann",)
+#: The windows each estimator takes, its default first.
+ESTIMATOR_WINDOWS: dict[str, tuple[str, ...]] = {
+    BLACKMAN_TUKEY: LAG_WINDOW_NAMES,
+    WELCH: SEGMENT_WINDOWS,
+}
 
 
 def method_name(method: str) -> str:

@@ -82,6 +82,7 @@ from analysis.estimators import (
     DEFAULT_ESTIMATOR,
     ESTIMATOR_ALIASES,
     ESTIMATORS,
+    LAG_WINDOW_NAMES,
     WELCH,
     method_name,
 )
@@ -93,6 +94,7 @@ from analysis.nongauss import (
     non_gaussian,
     nonlinear_part,
 )
+from analysis.options import AnalysisOptions
 from analysis.response import FrequencyResponse
 
 __all__ = [
@@ -1052,27 +1054,18 @@ def evaluate_pair(pair, **kw) -> Evaluation:
     )
 
 
-def check_options(
-    n: int,
-    fs: float,
-    *,
-    method: str = DEFAULT_ESTIMATOR,
-    max_lag_s: float | None = None,
-    resolution_hz: float | None = None,
-    nperseg: int | None = None,
-    band: tuple[float, float] | None = None,
-    window: str | None = None,
-) -> None:
-    """Refuse, before any analysis, options that a record of `n` samples at `fs` cannot take.
+def check_options(n: int, fs: float, options: AnalysisOptions) -> None:
+    """Refuse, before any analysis, the options that a record of `n` samples at `fs` cannot take.
 
-    What :func:`evaluate` would refuse (or overflow on) later is refused here with an
-    :class:`~analysis.errors.OptionError` naming the option and a code: a value that is not
-    finite (``not_finite``: NaN, ±inf, or a number whose product with `fs` overflows, such
-    as 1e308 s), not positive (``not_positive``), a Blackman–Tukey maximum lag longer than a
-    fifth of the record (``max_lag_too_long``; the same rule as :func:`evaluate`), a band
-    whose edges are not ``0 ≤ f1 < f2`` (``band_order``) or whose upper edge exceeds the
-    Nyquist frequency fs/2 (``band_above_nyquist``), a resolution the record cannot give
-    (``record_too_short``).
+    What does not need the record was refused when `options` was made
+    (:meth:`AnalysisOptions.from_params <analysis.options.AnalysisOptions.from_params>`: types,
+    ranges, the band's order, contradicting options). What :func:`evaluate` would refuse (or
+    overflow on) later with this record is refused here with an
+    :class:`~analysis.errors.OptionError` naming the option and a code: a maximum lag or
+    resolution whose product with `fs` overflows, such as 1e308 s (``not_finite``), a
+    Blackman–Tukey maximum lag longer than a fifth of the record (``max_lag_too_long``; the
+    same rule as :func:`evaluate`), a band whose upper edge exceeds the Nyquist frequency fs/2
+    (``band_above_nyquist``), a resolution the record cannot give (``record_too_short``).
 
     Parameters
     ----------
@@ -1080,56 +1073,22 @@ def check_options(
         Samples of the record (of the aligned pair).
     fs : float
         Sample rate, Hz.
-    method, max_lag_s, resolution_hz, nperseg, band, window
-        As :func:`evaluate` (s, Hz, samples, Hz).
+    options : AnalysisOptions
+        The analysis options (s, Hz, samples).
     """
     fs = float(fs)
-    for name, value in (("max_lag_s", max_lag_s), ("resolution_hz", resolution_hz)):
-        if value is None:
-            continue
-        v = float(value)
-        if not math.isfinite(v) or not math.isfinite(v * fs):
+    for name in ("max_lag_s", "resolution_hz"):
+        value = getattr(options, name)
+        if value is not None and not math.isfinite(float(value) * fs):
+            v = float(value)
             raise OptionError(
                 name,
                 f"{name} = {v!r} is not a finite number",
                 code="not_finite",
                 params={"value": v},
             )
-        if not v > 0:
-            raise OptionError(
-                name,
-                f"{name} must be positive, got {v:g}",
-                code="not_positive",
-                params={"value": v},
-            )
-    if nperseg is not None and int(nperseg) < 8:
-        raise OptionError(
-            "nperseg",
-            f"nperseg must be at least 8 samples, got {nperseg}",
-            code="not_positive",
-            params={"value": nperseg},
-        )
-    if band is not None:
-        try:
-            f1, f2 = (float(v) for v in band)
-        except (TypeError, ValueError):
-            raise OptionError(
-                "band", f"band must be two frequencies in Hz, got {band!r}", code="band_order"
-            ) from None
-        if not (math.isfinite(f1) and math.isfinite(f2)):
-            raise OptionError(
-                "band",
-                "band edges must be finite numbers",
-                code="not_finite",
-                params={"value": [f1, f2]},
-            )
-        if not 0.0 <= f1 < f2:
-            raise OptionError(
-                "band",
-                f"band [{f1:g}, {f2:g}] Hz: expected 0 ≤ f1 < f2",
-                code="band_order",
-                params={"value": [f1, f2]},
-            )
+    if options.band is not None:
+        f1, f2 = options.band
         if f2 > fs / 2.0 + 1e-12:
             raise OptionError(
                 "band",
@@ -1138,13 +1097,13 @@ def check_options(
                 code="band_above_nyquist",
                 params={"value": [f1, f2], "limit": fs / 2.0, "fs_hz": fs},
             )
-    method = ESTIMATOR_ALIASES.get(method, method)
+    max_lag_s, nperseg = options.max_lag_s, options.nperseg
     try:
-        if method == BLACKMAN_TUKEY:
-            win = window if window in LAG_WINDOWS else "parzen"
-            _bt_lag(n, fs, LAG_WINDOWS[win], win, max_lag_s, resolution_hz)
-        elif method == WELCH:
-            _welch_segment(n, fs, nperseg, resolution_hz)
+        if options.method == BLACKMAN_TUKEY:
+            win = options.window or LAG_WINDOW_NAMES[0]
+            _bt_lag(n, fs, LAG_WINDOWS[win], win, max_lag_s, options.resolution_hz)
+        elif options.method == WELCH:
+            _welch_segment(n, fs, nperseg, options.resolution_hz)
     except RecordTooShortError as exc:
         option = (
             "max_lag_s"
