@@ -57,6 +57,7 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_raw_file_links": ("testing", "rawfiles"),
     "test_service_unavailable": ("core",),
     "test_upload_parameters": ("testing",),
+    "test_upload_options": ("testing",),
     # tests/web/ui
     "test_lists": ("testing", "lab", "registry"),
     "test_page_access_by_role": ("*",),

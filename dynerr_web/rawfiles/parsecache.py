@@ -22,14 +22,17 @@ import dataclasses
 import hashlib
 import logging
 import tempfile
+from collections.abc import Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from django.core.files.storage import default_storage
 
 import analysis
 from analysis import readers
 from analysis.errors import LogFormatError
+from analysis.options import AnalysisOptions
 from dynerr_web.core.audit import audit_event
 from dynerr_web.core.canonical import sha256_of
 
@@ -43,23 +46,23 @@ log = logging.getLogger(__name__)
 _CHUNK = 1024 * 1024
 
 
-#: The run parameters naming the first log's columns (read_log's options of the same names).
-COLUMN_OPTIONS = ("time_col", "reference_col", "device_col")
+def read_options(
+    params: AnalysisOptions | Mapping[str, Any] | None, *, columns: bool = True
+) -> dict:
+    """The options of :func:`analysis.readers.read_log` a run's parameters imply, as the cache
+    key holds them (``max_gap_s`` always, a float or None).
 
-
-def read_options(params: dict | None, *, columns: bool = True) -> dict:
-    """The options of :func:`analysis.readers.read_log` a run's parameters imply.
-
+    `params` is the run's :class:`~analysis.options.AnalysisOptions`, or its stored ``params``
+    (read through it: :class:`~analysis.errors.OptionError` for a refused option).
     `columns`: include the column choices (``time_col``, ``reference_col``, ``device_col``,
-    only those given); they name the columns of the run's first log, so its bench log
-    (``columns=False``) is read by its column names.
+    only those given, :data:`~analysis.options.COLUMN_OPTIONS`); they name the columns of the
+    run's first log, so its bench log (``columns=False``) is read by its column names.
     """
-    params = params or {}
-    gap = params.get("max_gap_s")
-    out: dict = {"max_gap_s": None if gap is None else float(gap)}
-    if columns:
-        out.update({k: params[k] for k in COLUMN_OPTIONS if params.get(k)})
-    return out
+    if not isinstance(params, AnalysisOptions):
+        params = AnalysisOptions.from_params(params)
+    kw = params.read_kwargs(columns=columns)
+    gap = kw.pop("max_gap_s", None)
+    return {"max_gap_s": None if gap is None else float(gap), **kw}
 
 
 def cache_key(raw_sha256: str, options: dict) -> str:
@@ -187,7 +190,13 @@ def _audit_rejected(raw, entry: dict, *, code: str, actual: str, text: str) -> N
 
 
 @contextmanager
-def parsed_record(raw, *, params: dict, name: str | None = None, columns: bool = True):
+def parsed_record(
+    raw,
+    *,
+    params: AnalysisOptions | Mapping[str, Any],
+    name: str | None = None,
+    columns: bool = True,
+):
     """The worker's record of `raw` (a :class:`~.models.RawFile`, or None): the request's
     parsed cache when it can be trusted (:func:`load_record`), else `raw`'s bytes parsed
     again. None for no file. `name` is the name the run or trial gave the file (its link):

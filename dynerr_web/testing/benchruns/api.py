@@ -139,15 +139,6 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             else None
         )
         profile = _profile(d["profile"]) if d.get("profile") else None
-        params = {}
-        if d.get("estimator"):
-            params["estimator"] = d["estimator"]
-        if d.get("band_lo_hz") is not None:
-            params["band"] = [d["band_lo_hz"], d["band_hi_hz"]]
-        if d.get("max_lag_s") is not None:
-            params["max_lag_s"] = d["max_lag_s"]
-        if d.get("compensate_latency"):
-            params["compensate_latency"] = True
         run = services.bench_run_create(
             device=_device(d),
             bench=bench,
@@ -158,7 +149,7 @@ class BenchRunViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets
             profile=profile,
             method=d["method"],
             heading=d.get("heading"),
-            params=params,
+            params=d["params"],  # checked by the serializer (AnalysisOptions)
             tested_at=d.get("tested_at"),
             idempotency_key=idempotency_key(request),
             environment={

@@ -1,7 +1,8 @@
 """Forms of the bench-run pages: the run upload, the deterministic series upload, list filters.
 
 The forms only collect and type the user's choices; every check of the files and of their
-consistency is made by :mod:`dynerr_web.testing.benchruns.services`.
+consistency is made by :mod:`dynerr_web.testing.benchruns.services`, every check of the
+analysis options by :class:`analysis.options.AnalysisOptions` (the form words its refusals).
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ from typing import TYPE_CHECKING, cast
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
-from analysis.estimators import BLACKMAN_TUKEY, ESTIMATORS, WELCH
+from analysis.errors import OptionError
+from analysis.estimators import BLACKMAN_TUKEY, DEFAULT_ESTIMATOR, ESTIMATORS, WELCH
+from analysis.options import COLUMN_OPTIONS, AnalysisOptions
 from dynerr_web.core.refusals import SPLIT_CONTROL
 from dynerr_web.lab.benches.models import Bench
 from dynerr_web.lab.seastates.models import BenchProgram, SeaStateProfile
@@ -20,6 +23,7 @@ from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.registry.models import Device, DeviceModel
 
 from .models import Status
+from .services import option_text
 
 if TYPE_CHECKING:
     from django.http import QueryDict
@@ -88,7 +92,9 @@ class BenchChoiceField(forms.ModelChoiceField):
 
 
 #: The column pickers of the upload form, named as the reader's (and the API's) options.
-COLUMN_FIELDS = ("time_col", "reference_col", "device_col")
+COLUMN_FIELDS = COLUMN_OPTIONS
+#: The upload form's field showing a refused analysis option (the option's own field else).
+_OPTION_FIELDS = {"band": "band_hi_hz", "on_gap": "split_at_gap"}
 
 
 class ColumnPickerField(forms.CharField):
@@ -176,7 +182,7 @@ class RunUploadForm(IdempotentUploadForm):
         help_text=_("When the motion was not one of the stored programs."),
     )
     estimator = forms.ChoiceField(
-        label=_("Method"), choices=ESTIMATOR_CHOICES, initial="blackman-tukey"
+        label=_("Method"), choices=ESTIMATOR_CHOICES, initial=DEFAULT_ESTIMATOR
     )
     heading = forms.ChoiceField(label=_("Heading"), choices=HEADING_CHOICES, initial="auto")
     log = forms.FileField(
@@ -270,13 +276,8 @@ class RunUploadForm(IdempotentUploadForm):
                     _("Give both ends of the band, or neither."), code="band_incomplete"
                 ),
             )
-        elif lo is not None and hi <= lo:
-            self.add_error(
-                "band_hi_hz",
-                forms.ValidationError(
-                    _("The band must end above where it starts."), code="band_order"
-                ),
-            )
+        else:
+            self._check_options()
         if not data.get("program") and not data.get("profile"):
             self.add_error(
                 "program",
@@ -287,10 +288,32 @@ class RunUploadForm(IdempotentUploadForm):
             )
         return data
 
+    def _check_options(self) -> None:
+        """The options chosen, checked by :class:`~analysis.options.AnalysisOptions`; a refusal
+        on its control, in the service's words (a band that does not end above its start in
+        the form's own)."""
+        try:
+            AnalysisOptions.from_params(self._stated_params())
+        except OptionError as err:
+            field = _OPTION_FIELDS.get(err.option, err.option)
+            text = (
+                _("The band must end above where it starts.")
+                if err.code == "band_order"
+                else option_text(err)
+            )
+            self.add_error(
+                field if field in self.fields else None,
+                forms.ValidationError(text, code=err.code),
+            )
+
     def params(self) -> dict:
-        """Analysis options for ``bench_run_create(params=...)``."""
+        """Analysis options for ``bench_run_create(params=...)`` (checked by :meth:`clean`)."""
+        return AnalysisOptions.from_params(self._stated_params()).to_params()
+
+    def _stated_params(self) -> dict:
+        """The ``params`` the form's controls state (a control left empty states nothing)."""
         d = self.cleaned_data
-        params: dict = {"estimator": d["estimator"]}
+        params: dict = {"estimator": d["estimator"]} if d.get("estimator") else {}
         if d.get("max_lag_s"):
             params["max_lag_s"] = d["max_lag_s"]
         if d.get("band_lo_hz") is not None and d.get("band_hi_hz") is not None:

@@ -20,7 +20,7 @@ from dynerr_web.core.filters import (
 from dynerr_web.rawfiles.models import RawFile
 
 from .models import AnalysisResult, BenchRun, DeterministicSeries, HarmonicRun, Method, Status
-from .services import ESTIMATORS
+from .services import ESTIMATORS, run_options
 from .summary import ResultSummary, thaw
 
 __all__ = [
@@ -325,6 +325,10 @@ class CurvesSerializer(serializers.Serializer):
     )
 
 
+# A run's upload. The analysis options (estimator, band_lo_hz/band_hi_hz, max_lag_s,
+# compensate_latency) are checked by analysis.options.AnalysisOptions (services.run_options: the
+# service's codes and words) and reach the view as validated_data["params"]. No docstring: it
+# would be the OpenAPI schema's description.
 class BenchRunCreateInput(serializers.Serializer):
     device = serializers.CharField(help_text="serial number")
     device_model = serializers.CharField(
@@ -386,7 +390,22 @@ class BenchRunCreateInput(serializers.Serializer):
             raise serializers.ValidationError(
                 {"band_hi_hz": ["Give both band edges or none."]}, code="band_incomplete"
             )
+        data["params"] = run_options(_run_params(data)).to_params()
         return data
+
+
+def _run_params(data: dict) -> dict:
+    """The ``params`` the API's fields state (a field left out states nothing)."""
+    params: dict = {}
+    if data.get("estimator"):
+        params["estimator"] = data["estimator"]
+    if data.get("band_lo_hz") is not None:
+        params["band"] = [data["band_lo_hz"], data["band_hi_hz"]]
+    if data.get("max_lag_s") is not None:
+        params["max_lag_s"] = data["max_lag_s"]
+    if data.get("compensate_latency"):
+        params["compensate_latency"] = True
+    return params
 
 
 class HarmonicRunSerializer(serializers.ModelSerializer):

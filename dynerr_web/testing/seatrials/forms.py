@@ -5,6 +5,7 @@ from __future__ import annotations
 from django import forms
 from django.utils.translation import gettext_lazy as _
 
+from analysis.estimators import DEFAULT_ESTIMATOR
 from dynerr_web.lab.benches.models import Axis
 from dynerr_web.lab.seastates.forms import SMOOTHING
 from dynerr_web.lab.seastates.models import SeaStateProfile
@@ -53,7 +54,7 @@ class SeaTrialForm(IdempotentUploadForm):
         help_text=_("Bench runs of the same model under this profile are shown beside it."),
     )
     estimator = forms.ChoiceField(
-        label=_("Method"), choices=ESTIMATOR_CHOICES, initial="blackman-tukey"
+        label=_("Method"), choices=ESTIMATOR_CHOICES, initial=DEFAULT_ESTIMATOR
     )
     compensate_latency = forms.BooleanField(
         label=_("Compensate the device's latency"), required=False

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rest_framework import serializers
 
+from analysis.estimators import DEFAULT_ESTIMATOR, ESTIMATORS
 from dynerr_web.core.api import OptionalBooleanField
 from dynerr_web.core.filters import (
     ListFilter,
@@ -14,7 +15,6 @@ from dynerr_web.core.filters import (
 from dynerr_web.lab.benches.models import Axis
 from dynerr_web.testing.benchruns.models import Status
 from dynerr_web.testing.benchruns.serializers import RawFileLinkSerializer
-from dynerr_web.testing.benchruns.services import ESTIMATORS
 
 from .models import SeaTrialReference
 
@@ -67,6 +67,8 @@ class SeaTrialSerializer(serializers.ModelSerializer):
         ]
 
 
+# A sea trial's upload; its analysis options (estimator, compensate_latency) are checked by the
+# service (analysis.options.AnalysisOptions). No docstring: it would be the schema's description.
 class SeaTrialCreateInput(serializers.Serializer):
     name = serializers.CharField(max_length=160)
     device_model = serializers.CharField(help_text="model id or name")
@@ -80,7 +82,7 @@ class SeaTrialCreateInput(serializers.Serializer):
     device_log = serializers.FileField(help_text="device log on its own clock, NMEA or CSV")
     heading = OptionalBooleanField()
     profile = serializers.IntegerField(required=False, allow_null=True, default=None)
-    estimator = serializers.ChoiceField(choices=ESTIMATORS, default="blackman-tukey")
+    estimator = serializers.ChoiceField(choices=ESTIMATORS, default=DEFAULT_ESTIMATOR)
     compensate_latency = OptionalBooleanField()
 
 

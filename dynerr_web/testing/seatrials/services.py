@@ -13,7 +13,9 @@ from django.urls import reverse
 from django.utils.translation import gettext as _
 
 import analysis
-from analysis.errors import AnalysisError
+from analysis.errors import AnalysisError, OptionError
+from analysis.estimators import DEFAULT_ESTIMATOR, ESTIMATORS
+from analysis.options import AnalysisOptions
 from analysis.spectral import evaluate_pair
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
@@ -39,7 +41,7 @@ from dynerr_web.registry.models import Device, DeviceModel
 from dynerr_web.testing.benchruns.curves import build_curves
 from dynerr_web.testing.benchruns.models import Status
 from dynerr_web.testing.benchruns.services import (
-    ESTIMATORS,
+    option_error,
     read_pair_records,
     replayed,
 )
@@ -121,7 +123,7 @@ def sea_trial_create(
     heading: bool | None = None,
     profile: SeaStateProfile | None = None,
     displacement_t: float | None = None,
-    estimator: str = "blackman-tukey",
+    estimator: str = DEFAULT_ESTIMATOR,
     compensate_latency: bool = False,
     user,
     idempotency_key: str | None = None,
@@ -138,6 +140,8 @@ def sea_trial_create(
     profile : SeaStateProfile, optional
         The profile the trial stands for (bench σ under the same model and profile is shown
         beside it).
+    estimator, compensate_latency : str, bool
+        The analysis options (:class:`analysis.options.AnalysisOptions`), both stored.
     idempotency_key : str, optional
         A retry with the same key and the same logs returns the first trial (``replayed``).
 
@@ -159,18 +163,10 @@ def sea_trial_create(
                 )
             }
         )
-    if estimator not in ESTIMATORS:
-        raise ValidationError(
-            {
-                "estimator": ValidationError(
-                    _("Choose one of %(e)s.") % {"e": ", ".join(ESTIMATORS)},
-                    code="unknown_estimator",
-                )
-            }
-        )
+    options = _trial_options(estimator=estimator, compensate_latency=compensate_latency)
     if heading is None:
         heading = axis == Axis.YAW
-    params = {"estimator": estimator, "compensate_latency": bool(compensate_latency)}
+    params = options.to_params()
     key = idempotency.clean_key(idempotency_key)
     with Spool() as spool:
         sp_ref = spool.add(reference_log)
@@ -204,7 +200,11 @@ def sea_trial_create(
             raise DuplicateSeaTrial(same)
         try:
             _pair, summaries, (dev_rec, ref_rec) = read_pair_records(
-                sp_dev.path, sp_ref.path, quantity=_quantity(axis), heading=heading, params=params
+                sp_dev.path,
+                sp_ref.path,
+                quantity=_quantity(axis),
+                heading=heading,
+                options=options,
             )
         except AnalysisError as err:
             field = (
@@ -234,7 +234,7 @@ def sea_trial_create(
                 ref.full_clean(exclude=[] if ref.created_by_id else ["created_by"])
                 ref.save()
                 # each kept with the record parsed here: the worker does not parse it again
-                options = parsecache.read_options(params)
+                read_options = parsecache.read_options(options)
                 raws = [
                     store_spooled(
                         sp_ref,
@@ -243,7 +243,7 @@ def sea_trial_create(
                         summary=summaries.get(sp_ref.name),
                         created=created,
                         record=ref_rec,
-                        read_options=options,
+                        read_options=read_options,
                     ),
                     store_spooled(
                         sp_dev,
@@ -252,7 +252,7 @@ def sea_trial_create(
                         summary=summaries.get(sp_dev.name),
                         created=created,
                         record=dev_rec,
-                        read_options=options,
+                        read_options=read_options,
                     ),
                 ]
                 refuse_same_file_twice(raws, fields=["reference_log", "device_log"])
@@ -267,6 +267,26 @@ def sea_trial_create(
         except idempotency.IdempotencyConflict:
             return replayed(SeaTrialReference, **scope)
     return ref
+
+
+def _trial_options(*, estimator: str, compensate_latency: bool) -> AnalysisOptions:
+    """A new trial's options (both stated), or ``ValidationError``: an unknown estimator on
+    ``estimator`` (code ``unknown_estimator``), another refusal as a run's."""
+    try:
+        return AnalysisOptions.from_params(
+            {"estimator": estimator, "compensate_latency": bool(compensate_latency)}
+        )
+    except OptionError as err:
+        if err.code != "unknown_estimator":
+            raise option_error(err) from err
+        raise ValidationError(
+            {
+                "estimator": ValidationError(
+                    _("Choose one of %(e)s.") % {"e": ", ".join(ESTIMATORS)},
+                    code="unknown_estimator",
+                )
+            }
+        ) from err
 
 
 def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
@@ -290,27 +310,23 @@ def sea_trial_analyse(*, reference_id: int) -> SeaTrialReference:
 
 
 def _sea_trial_compute(ref: SeaTrialReference):
-    """The evaluation of the trial's two logs (outside any transaction)."""
-    params = dict(ref.params or {})
+    """The evaluation of the trial's two logs (outside any transaction), with the stored
+    params read through :class:`~analysis.options.AnalysisOptions`."""
+    options = AnalysisOptions.from_params(ref.params)
     dev, ref_link = _file_links(ref)
     with (
         # named as this trial uploaded them (the bytes may be stored under another's name)
-        parsed_record(dev.raw_file, params=params, name=dev.name) as dev_rec,
-        parsed_record(ref_link.raw_file, params=params, name=ref_link.name) as ref_rec,
+        parsed_record(dev.raw_file, params=options, name=dev.name) as dev_rec,
+        parsed_record(ref_link.raw_file, params=options, name=ref_link.name) as ref_rec,
     ):
         pair, _summaries, _records = read_pair_records(
-            dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading, params=params
+            dev_rec, ref_rec, quantity=_quantity(ref.axis), heading=ref.heading, options=options
         )
     band = (ref.profile.band_lo_hz, ref.profile.band_hi_hz) if ref.profile else None
     if band is not None and band[1] >= pair.fs / 2:
         band = None  # the logs are too slow for the profile's band: estimate it instead
     # evaluate_pair: the pair's own findings (time base, gaps, latency) reach the result
-    ev = evaluate_pair(
-        pair,
-        heading=ref.heading,
-        method=params.get("estimator", "blackman-tukey"),
-        motion_band=band,
-    )
+    ev = evaluate_pair(pair, heading=ref.heading, motion_band=band, **options.engine_kwargs())
     summary = ResultSummary.build(
         ev.to_dict(arrays=False), pair=pair.to_dict(arrays=False), software=software_versions()
     ).to_dict()

@@ -5,15 +5,16 @@ The request path (:func:`bench_run_create`) reads the uploaded logs with the ana
 what was expected) and leaves no row and no file behind. The worker path
 (:func:`bench_run_analyse`) is idempotent and writes its result in one transaction.
 
-One module per concern: ``options`` (the analysis options and the test time), ``uploads``
-(checks before anything is stored, the pair read), ``environment`` (a run's recorded
+One module per concern: ``options`` (the analysis options, checked by
+:class:`analysis.options.AnalysisOptions`, its refusals in the web's words; the test time),
+``uploads`` (checks before anything is stored, the pair read), ``environment`` (a run's recorded
 environment), ``create`` (the request path), ``analyse`` (the worker path) and
 ``deterministic`` (one-sine series). Callers import from this package.
 """
 
 from __future__ import annotations
 
-from analysis.spectral import ESTIMATORS
+from analysis.estimators import ESTIMATORS
 from dynerr_web.core.jobs import heartbeat, send_task_now, send_task_on_commit
 
 from .analyse import bench_run_analyse, bench_run_requeue_stale, canonical_sha256
@@ -24,7 +25,7 @@ from .deterministic import (
     harmonic_cell_from_name,
 )
 from .environment import bench_run_record_environment
-from .options import check_run_options, clean_tested_at
+from .options import check_run_options, clean_tested_at, option_error, option_text, run_options
 from .uploads import log_preview, read_pair, read_pair_records, replayed
 
 __all__ = [
@@ -43,9 +44,12 @@ __all__ = [
     "harmonic_cell_from_name",
     "heartbeat",
     "log_preview",
+    "option_error",
+    "option_text",
     "read_pair",
     "read_pair_records",
     "replayed",
+    "run_options",
     "send_task_now",
     "send_task_on_commit",
 ]

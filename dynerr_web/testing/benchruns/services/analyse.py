@@ -8,6 +8,7 @@ import analysis
 from analysis import program as aprogram
 from analysis import response as aresponse
 from analysis.errors import AnalysisError
+from analysis.options import AnalysisOptions
 from analysis.spectral import evaluate_pair
 from dynerr_web.core import canonical
 from dynerr_web.core.canonical import sha256_of
@@ -119,41 +120,39 @@ def bench_run_analyse(*, run_id: int) -> BenchRun:
 
 def _bench_run_compute(run: BenchRun) -> dict:
     """Read the run's logs again from storage, evaluate them and check the bench motion
-    (outside any transaction); the fields of its result."""
-    params = dict(run.params or {})
+    (outside any transaction); the fields of its result.
+
+    The stored params are read through :class:`~analysis.options.AnalysisOptions` (a refused
+    option fails the run with its message); the result's ``params`` are them given back
+    (:meth:`~analysis.options.AnalysisOptions.to_params`, the same object) with what the
+    estimator chose."""
+    options = AnalysisOptions.from_params(run.params)
     log_link, bench_link = _run_files(run)
     log_raw = log_link.raw_file
     bench_raw = bench_link.raw_file if bench_link is not None else None
     # the records the request parsed (or, without a trusted cache, the raw bytes again)
     with (
         # named as this run uploaded them (the bytes may be stored under another's name)
-        parsed_record(log_raw, params=params, name=log_link.name) as log_rec,
+        parsed_record(log_raw, params=options, name=log_link.name) as log_rec,
         parsed_record(
             bench_raw,
-            params=params,
+            params=options,
             name=bench_link.name if bench_link else None,
             columns=False,
         ) as bench_rec,
     ):
         pair, _ = read_pair(
-            log_rec, bench_rec, quantity=_quantity(run.device), heading=run.heading, params=params
+            log_rec,
+            bench_rec,
+            quantity=_quantity(run.device),
+            heading=run.heading,
+            options=options,
         )
     profile = run.profile or (run.program.profile if run.program else None)
     motion_band = (profile.band_lo_hz, profile.band_hi_hz) if profile else None
-    ev_kw = {
-        k: params[k]
-        for k in ("max_lag_s", "resolution_hz", "nperseg", "detrend", "window")
-        if params.get(k) is not None
-    }
-    if params.get("band"):
-        ev_kw["band"] = tuple(params["band"])
     # evaluate_pair: the pair's own findings (time base, gaps, …) reach the result
     ev = evaluate_pair(
-        pair,
-        heading=run.heading,
-        method=params.get("estimator", "blackman-tukey"),
-        motion_band=motion_band,
-        **ev_kw,
+        pair, heading=run.heading, motion_band=motion_band, **options.engine_kwargs()
     )
     pair_summary = _pair_summary(pair)
     motion_summary, motion_curve = _motion_check(run, pair)
@@ -182,7 +181,7 @@ def _bench_run_compute(run: BenchRun) -> dict:
 
     version = analysis.__version__
     result_params = {
-        **params,
+        **options.to_params(),
         "method": ev.method,
         "window": ev.window,
         "max_lag_s": ev.max_lag_s,

@@ -40,7 +40,14 @@ from dynerr_web.testing.benchruns.references import run_references_freeze
 from dynerr_web.testing.benchruns.selectors import shared_log
 
 from .environment import _clean_environment, _environment_fields
-from .options import _clean_params, _option_refusals, _quantity, check_run_options, clean_tested_at
+from .options import (
+    _option_refusals,
+    _quantity,
+    _refusals,
+    check_run_options,
+    clean_tested_at,
+    run_options,
+)
 from .uploads import _field_of, _refuse_binary, read_pair, read_pair_records, replayed
 
 
@@ -80,11 +87,13 @@ def bench_run_create(
     heading : bool, optional
         Wrap the error at ±180°; default from the device type (heading devices).
     params : dict, optional
-        Analysis options: ``estimator`` ("blackman-tukey" | "welch"), ``max_lag_s``,
-        ``resolution_hz``, ``nperseg``, ``band`` [f1, f2] Hz, ``detrend``,
-        ``compensate_latency``, ``max_gap_s``, ``window``; ``time_col``, ``reference_col``,
-        ``device_col`` (the columns of `log` when their names are not recognised) and
-        ``on_gap`` (``"split"``: evaluate the longest part between holes in time).
+        Analysis options (:class:`analysis.options.AnalysisOptions`, which checks them):
+        ``estimator`` ("blackman-tukey" | "welch"), ``max_lag_s``, ``resolution_hz``,
+        ``nperseg``, ``band`` [f1, f2] Hz, ``detrend``, ``compensate_latency``,
+        ``max_gap_s``, ``window``; ``time_col``, ``reference_col``, ``device_col`` (the
+        columns of `log` when their names are not recognised) and ``on_gap`` (``"split"``:
+        evaluate the longest part between holes in time). Stored as checked, stating the
+        estimator.
     tested_at : datetime, optional
         When the test was made; default now. The bench's calibration is checked on that date.
     idempotency_key : str, optional
@@ -111,7 +120,8 @@ def bench_run_create(
     ------
     ValidationError
         With the reader's message (file, line, what was expected) for a bad log, or for
-        inconsistent choices. Nothing is stored then.
+        inconsistent choices; a refused option on ``max_lag_s`` or ``params`` with the code
+        of :class:`~analysis.errors.OptionError`. Nothing is stored then.
     """
     if method != Method.SPECTRAL:
         raise ValidationError(
@@ -158,7 +168,8 @@ def bench_run_create(
         )
     if heading is None:
         heading = device.device_model.device_type.is_heading
-    params = _clean_params(params)
+    options = run_options(params)
+    params = options.to_params()
     env = _clean_environment(environment)
     key = idempotency.clean_key(idempotency_key)
     tested_at = clean_tested_at(tested_at)
@@ -191,12 +202,12 @@ def bench_run_create(
                 sp_bench.path if sp_bench else None,
                 quantity=_quantity(device),
                 heading=heading,
-                params=params,
+                options=options,
                 environment=from_log,
             )
         except AnalysisError as err:
             raise ValidationError({_field_of(err, paths): refusal_error(err, wording)}) from err
-        check_run_options(pair, params)
+        check_run_options(pair, options)
         refusal = _rate_refusal(pair, profile, sp_log, sp_bench)
         if refusal is not None:
             raise ValidationError(
@@ -218,7 +229,7 @@ def bench_run_create(
                     heading=heading,
                     operator=operator,
                     tested_at=tested_at,
-                    params=params,
+                    options=options,
                     records=records,
                     environment=env,
                     environment_log=from_log,
@@ -285,7 +296,8 @@ def bench_run_check(
     dict
         ``ok`` (False when Confirm would be refused), ``refusals`` (dicts with ``code``,
         ``field``, ``text`` and the numbers: ``rate_below_band``, ``record_too_short``,
-        ``unreadable``, ``program_mismatch``), ``findings`` (``shorter_than_program``:
+        ``unreadable``, ``program_mismatch``, or an analysis option's code — then the logs
+        are not read), ``findings`` (``shorter_than_program``:
         duration and program length, s), ``fs_hz``, ``duration_s`` and ``n`` of the pair.
     """
     out: dict = {"ok": True, "refusals": [], "findings": []}
@@ -302,7 +314,12 @@ def bench_run_check(
         profile = program.profile
     if heading is None:
         heading = device.device_model.device_type.is_heading
-    params = _clean_params(params)
+    try:
+        options = run_options(params)
+    except ValidationError as err:
+        out["refusals"] += _refusals(err)
+        out["ok"] = False
+        return out
     with Spool() as spool:
         sp_log = spool.add(log)
         sp_bench = spool.add(bench_log) if bench_log is not None else None
@@ -315,7 +332,7 @@ def bench_run_check(
                 sp_bench.path if sp_bench else None,
                 quantity=_quantity(device),
                 heading=heading,
-                params=params,
+                options=options,
             )
         except RecordTooShortError as err:
             paths = {"log": sp_log.path, **({"bench_log": sp_bench.path} if sp_bench else {})}
@@ -359,7 +376,7 @@ def bench_run_check(
                 "duration_s": float(pair.t[-1] - pair.t[0]) if len(pair.t) else 0.0,
             }
         )
-        option_refusals = _option_refusals(pair, params)
+        option_refusals = _option_refusals(pair, options)
         if option_refusals:
             out["refusals"] += option_refusals
             out["ok"] = False
@@ -445,7 +462,7 @@ def _bench_run_store(
     heading,
     operator,
     tested_at,
-    params,
+    options,
     records=(None, None),
     environment: dict | None = None,
     environment_log: dict | None = None,
@@ -456,7 +473,7 @@ def _bench_run_store(
     A condition not entered but found in a log column is recorded as that column's mean,
     with its summary in ``environment_log`` (the limits are checked on its extremes).
     """
-    options = parsecache.read_options(params)
+    read_options = parsecache.read_options(options)
     environment = dict(environment or {})
     log_env = {}
     for name, series in (environment_log or {}).items():
@@ -473,7 +490,7 @@ def _bench_run_store(
                 summary=summaries.get(sp_log.name),
                 created=created,
                 record=records[0],
-                read_options=options,
+                read_options=read_options,
             ),
             sp_log,
             log_role,
@@ -489,7 +506,7 @@ def _bench_run_store(
                     summary=summaries.get(sp_bench.name),
                     created=created,
                     record=records[1],
-                    read_options=parsecache.read_options(params, columns=False),
+                    read_options=parsecache.read_options(options, columns=False),
                 ),
                 sp_bench,
                 RawFile.Role.BENCH_LOG,
@@ -505,7 +522,7 @@ def _bench_run_store(
         heading=heading,
         operator=operator,
         tested_at=tested_at,
-        params=params,
+        params=options.to_params(),
         status=Status.QUEUED,
         queued_at=timezone.now(),
         bench_in_calibration=_in_calibration(bench, timezone.localdate(tested_at)),

@@ -12,6 +12,7 @@ from django.utils.translation import gettext as _
 import analysis
 from analysis import deterministic as adet
 from analysis.errors import AnalysisError
+from analysis.options import AnalysisOptions
 from dynerr_web.core import idempotency
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.jobs import (  # heartbeat, send_task_*: re-exported (tests patch them here)
@@ -152,7 +153,13 @@ def deterministic_series_create(
                     }
                 )
             try:
-                read_pair(sp.path, None, quantity=_quantity(device), heading=heading, params={})
+                read_pair(
+                    sp.path,
+                    None,
+                    quantity=_quantity(device),
+                    heading=heading,
+                    options=AnalysisOptions(),
+                )
             except AnalysisError as err:
                 raise ValidationError({"files": refusal_error(err)}) from err
             cells[cell] = sp
@@ -215,7 +222,11 @@ def _series_compute(series: DeterministicSeries):
     for cell in cells:
         with raw_file_local_path(cell.raw_file, name=cell.name) as path:
             pair, _ = read_pair(
-                path, None, quantity=_quantity(series.device), heading=series.heading, params={}
+                path,
+                None,
+                quantity=_quantity(series.device),
+                heading=series.heading,
+                options=AnalysisOptions(),
             )
         fits.append(
             adet.harmonic_run(

@@ -11,6 +11,7 @@ from django.utils.translation import pgettext
 from analysis import readers
 from analysis.environment import environment_from_channels
 from analysis.errors import AnalysisError, LogFormatError
+from analysis.options import COLUMN_OPTIONS, AnalysisOptions
 from analysis.prepare import load_pair
 from dynerr_web.core import idempotency
 from dynerr_web.core.wording import log_format_text, unit_text
@@ -19,8 +20,6 @@ from dynerr_web.rawfiles.services import (
     validate_role,
 )
 from dynerr_web.rawfiles.uploads import Spool, Spooled
-
-from .options import _COLUMN_KEYS
 
 # ---- raw files -------------------------------------------------------------------------------
 
@@ -54,7 +53,7 @@ def log_preview(*, uploaded, role: str, columns: dict | None = None) -> dict:
     with Spool() as spool:
         sp = spool.add(uploaded)
         _refuse_binary(sp)
-        chosen = {k: v for k, v in (columns or {}).items() if k in _COLUMN_KEYS and v}
+        chosen = {k: v for k, v in (columns or {}).items() if k in COLUMN_OPTIONS and v}
         out = dict(readers.preview(sp.path, rows=10, **chosen))
     err = out.get("error")
     if err:
@@ -152,14 +151,16 @@ def read_pair(
     *,
     quantity: str,
     heading: bool,
-    params: dict,
+    options: AnalysisOptions,
     environment: dict | None = None,
 ):
     """Read the log(s) and align them. Returns (pair, {file name: reader summary}).
 
     `log_path` and `bench_path` are paths, or :class:`analysis.readers.LogRecord` already
-    read (the parsed cache, :mod:`.parsecache`). ``environment``, a dict, receives the
-    environmental columns found in the logs
+    read (the parsed cache, :mod:`.parsecache`). `options` gives the reader's options
+    (:meth:`~analysis.options.AnalysisOptions.read_kwargs`, the column choices for the first
+    log only) and the pair's (:meth:`~analysis.options.AnalysisOptions.pair_kwargs`).
+    ``environment``, a dict, receives the environmental columns found in the logs
     (:func:`analysis.environment.environment_from_channels`; the bench log's first).
     """
     pair, summaries, _records = read_pair_records(
@@ -167,29 +168,29 @@ def read_pair(
         bench_path,
         quantity=quantity,
         heading=heading,
-        params=params,
+        options=options,
         environment=environment,
     )
     return pair, summaries
 
 
 def read_pair_records(
-    log, bench, *, quantity: str, heading: bool, params: dict, environment: dict | None = None
+    log,
+    bench,
+    *,
+    quantity: str,
+    heading: bool,
+    options: AnalysisOptions,
+    environment: dict | None = None,
 ):
     """:func:`read_pair` that also returns the records read, ``(log_rec, bench_rec)``."""
-    read_kw = {k: v for k, v in parsecache.read_options(params).items() if v is not None}
+    read_kw = {k: v for k, v in parsecache.read_options(options).items() if v is not None}
     log_rec = log if isinstance(log, readers.LogRecord) else readers.read_log(log, **read_kw)
     bench_rec = bench
     if bench is not None and not isinstance(bench, readers.LogRecord):
-        bench_kw = parsecache.read_options(params, columns=False)
+        bench_kw = parsecache.read_options(options, columns=False)
         bench_rec = readers.read_log(bench, **{k: v for k, v in bench_kw.items() if v is not None})
-    kw: dict[str, Any] = {"quantity": quantity, "heading": heading}
-    if params.get("on_gap") == "split":
-        kw["on_gap"] = "split"
-    if params.get("compensate_latency"):
-        kw["compensate_latency"] = True
-    if params.get("detrend"):
-        kw["detrend"] = params["detrend"]
+    kw: dict[str, Any] = {"quantity": quantity, "heading": heading, **options.pair_kwargs()}
     pair = load_pair(log_rec, bench_rec, **kw)
     if environment is not None:  # the bench's own record of its conditions comes first
         for rec in (bench_rec, log_rec):
