@@ -61,8 +61,6 @@ PARAM_KEYS: tuple[str, ...] = (
 )
 #: Keys whose ``null`` is dropped, not kept (a blank column choice, ``on_gap`` not chosen).
 _DROPPED_WHEN_NULL = frozenset({*COLUMN_OPTIONS, "on_gap"})
-#: The positive real options (s or Hz) and their order of checking.
-_POSITIVE = ("max_lag_s", "resolution_hz", "max_gap_s")
 #: Options that only one estimator takes.
 _ESTIMATOR_OF = {"max_lag_s": "blackman-tukey", "nperseg": "welch"}
 
@@ -234,8 +232,8 @@ class AnalysisOptions:
         self._check_choices()
         if self.band is not None:
             object.__setattr__(self, "band", _band_pair(self.band))
-        for name in _POSITIVE[:2]:
-            _check_positive(name, getattr(self, name))
+        _check_positive("max_lag_s", self.max_lag_s)
+        _check_positive("resolution_hz", self.resolution_hz)
         _check_nperseg(self.nperseg)
         if self.band is not None and not math.isfinite(self.band[1]):
             raise _refuse(
