@@ -28,10 +28,9 @@ from analysis.estimators import BLACKMAN_TUKEY, LAG_WINDOW_NAMES, SEGMENT_WINDOW
 
 __all__ = ["LAG_WINDOWS", "band_variance", "lag_window"]
 
-#: Lag windows and ``∫₋₁¹ w(u)² du`` (Jenkins & Watts 1968, Table 6.5). The standardised
-#: bandwidth is ``b = fs / (M·∫w²)`` and the degrees of freedom ``ν = 2N / (M·∫w²)``:
+#: Lag windows (``estimators.LAG_WINDOW_NAMES``) and ``∫₋₁¹ w(u)² du`` (Jenkins & Watts 1968,
+#: Table 6.5). Bandwidth ``b = fs / (M·∫w²)``, degrees of freedom ``ν = 2N / (M·∫w²)``:
 #: Parzen b = 1.85·fs/M, ν = 3.71·N/M; Tukey–Hanning 1.33, 2.67; Bartlett 1.5, 3.
-#: The names are :data:`analysis.estimators.LAG_WINDOW_NAMES` (the options' one list).
 LAG_WINDOWS = dict(zip(LAG_WINDOW_NAMES, (151.0 / 280.0, 0.75, 2.0 / 3.0), strict=True))
 
 #: A Blackman–Tukey estimate needs the maximum lag to be at most this fraction of the record
