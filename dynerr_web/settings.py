@@ -382,6 +382,8 @@ SPECTACULAR_SETTINGS: dict[str, Any] = {
 # The laboratory named on certificates.
 LAB_NAME = env.str("LAB_NAME", default="dynerr demonstration laboratory")
 LAB_ADDRESS = env.str("LAB_ADDRESS", default="1 Metrology Quay, Saint Petersburg")
+# ISO 3166-1 alpha-2 code of the laboratory's country, written into each certificate's DCC.
+LAB_COUNTRY_CODE = env.str("LAB_COUNTRY_CODE", default="RU")
 # PAdES signing key (PKCS#12). The demo makes a self-signed one under var/ when it is absent.
 CERT_SIGNING_P12 = env.str("CERT_SIGNING_P12", default=str(VAR_DIR / "signing" / "lab.p12"))
 CERT_SIGNING_P12_PASSWORD = _file_or_env(

@@ -33,7 +33,9 @@ from django.conf import settings
 from django.core.exceptions import ImproperlyConfigured
 
 __all__ = [
+    "Attachment",
     "SignatureCheck",
+    "attachments_of",
     "ensure_signing_key",
     "lab_certificate_der",
     "lab_certificate_sha256",
@@ -277,7 +279,56 @@ def _ts_validation_context():
     return ValidationContext(allow_fetching=False)
 
 
-def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") -> bytes:
+@dataclass(frozen=True)
+class Attachment:
+    """A file embedded in the PDF before it is signed (one signature covers both), registered
+    as a PDF 2.0 / PDF/A-3 associated file of the document (``/AF``)."""
+
+    name: str
+    data: bytes
+    mime_type: str
+    description: str = ""
+    #: ``/AFRelationship``: ``Alternative`` (the same content in another form), ``Data``, …
+    relationship: str = "Alternative"
+
+
+def _embed(writer, attachment: Attachment) -> None:
+    from pyhanko.pdf_utils import embed, generic
+
+    stream = embed.EmbeddedFileObject.from_file_data(
+        writer,
+        data=attachment.data,
+        mime_type=attachment.mime_type,
+        params=embed.EmbeddedFileParams(embed_size=True, embed_checksum=True),
+    )
+    embed.embed_file(
+        writer,
+        embed.FileSpec(
+            file_spec_string=attachment.name,
+            file_name=attachment.name,
+            embedded_data=stream,
+            description=attachment.description or None,
+            af_relationship=generic.NameObject(f"/{attachment.relationship}"),
+        ),
+    )
+
+
+def attachments_of(data: bytes) -> dict[str, bytes]:
+    """The files embedded in a PDF, by name (the first of each name)."""
+    from pypdf import PdfReader
+
+    reader = PdfReader(io.BytesIO(data))
+    return {name: contents[0] for name, contents in reader.attachments.items() if contents}
+
+
+def sign_pdf(
+    data: bytes,
+    *,
+    reason: str,
+    location: str = "",
+    name: str = "",
+    attachments: tuple[Attachment, ...] = (),
+) -> bytes:
     """Sign a PDF with the lab's key (PAdES, SHA-256), as an incremental update.
 
     B-B without ``settings.CERT_TSA_URL``; with it, B-T (the authority's RFC 3161 token over
@@ -294,6 +345,9 @@ def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") ->
         ``/Reason`` of the signature (e.g. the certificate number and "approved").
     location, name : str
         ``/Location`` and ``/Name``.
+    attachments : tuple of Attachment
+        Files embedded in the same revision as the signature (e.g. the certificate's DCC),
+        so the signature's byte range covers them.
 
     Returns
     -------
@@ -330,6 +384,8 @@ def sign_pdf(data: bytes, *, reason: str, location: str = "", name: str = "") ->
     def _run(ltv: bool) -> bytes:
         out = io.BytesIO()
         writer = IncrementalPdfFileWriter(io.BytesIO(data))
+        for attachment in attachments:
+            _embed(writer, attachment)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
             signers.sign_pdf(writer, _meta(ltv), signer=signer, timestamper=timestamper, output=out)

@@ -1,5 +1,5 @@
 """HTML pages: certificates (list, detail, prepare, sign, revoke, PDF, raw logs), tolerances,
-the audit trail with its export, and the public verification page.
+the DCC (XML), the audit trail with its export, and the public verification page.
 
 Who reaches what is declared on each view (``read_roles`` for GET, ``write_roles`` for POST);
 the verification page is the one public page, throttled per client address.
@@ -71,6 +71,7 @@ __all__ = [
     "RAW_READERS",
     "AuditExportView",
     "AuditListView",
+    "CertificateDccView",
     "CertificateDetailView",
     "CertificateDiscardView",
     "CertificateListView",
@@ -354,6 +355,27 @@ class CertificatePdfView(RoleRequiredMixin, View):
         )
         resp["X-Certificate-State"] = cert.state
         resp["X-Content-SHA256"] = cert.pdf_sha256
+        return resp
+
+
+class CertificateDccView(RoleRequiredMixin, View):
+    """The certificate's DCC (XML); who may read it and when are the PDF's rules."""
+
+    read_roles = CERTIFICATE_READERS
+
+    def get(self, request, pk: int):
+        cert = get_object_or_404(Certificate, pk=pk)
+        if not cert.is_final:
+            raise Http404(_("A draft has no DCC."))
+        try:
+            data = services.certificate_dcc(certificate=cert, user=request.user)
+        except IntegrityFailure as exc:
+            return integrity_error_page(request, [exc.check])
+        suffix = "-REVOKED" if cert.state == Certificate.State.REVOKED else ""
+        resp = HttpResponse(data, content_type="application/xml")
+        resp["Content-Disposition"] = f'attachment; filename="{cert.number}{suffix}.dcc.xml"'
+        resp["X-Certificate-State"] = cert.state
+        resp["X-Content-SHA256"] = hashlib.sha256(data).hexdigest()
         return resp
 
 
@@ -817,6 +839,10 @@ class VerifyView(View):
             # The record and the standing must carry the lab's key: a certificate un-revoked
             # (or its record rewritten) by whoever lifted the triggers is never shown valid.
             ctx["tampered"] = services.certificate_mac_failure(cert)
+            # The DCC link: the certificate page's download, so the PDF's rules (signed in, a
+            # reading role) apply; a visitor finds the DCC embedded in the PDF.
+            if not ctx["tampered"] and roles.has_role(request.user, CERTIFICATE_READERS):
+                ctx["dcc_url"] = reverse("certificates:dcc", args=[cert.pk])
         return render(
             request, "certificates/verify.html", ctx, status=404 if cert is None else status
         )

@@ -6,15 +6,18 @@
   (:mod:`.decision`). A draft has no number.
 * A QA lead other than the preparer **signs** it by re-entering their password. In one
   transaction the year's counter row is locked (``SELECT … FOR UPDATE``) and advanced, the
-  PDF is rendered and signed with the lab's key (PAdES), stored, and the record hash and the
-  signature hash (over the record hash and the PDF's SHA-256) written. Nothing is consumed
-  if any step fails, so numbers ``DE-YYYY-NNNNNN`` are unique and gap-free per year.
+  certificate's DCC (:mod:`..dcc`) is built from the frozen record and validated against
+  the DCC schema (an invalid one stops the issue, ``dcc_invalid``), the PDF is rendered,
+  the DCC embedded in it and the PDF signed with the lab's key (PAdES), stored, and
+  the record hash and the signature hash (over the record hash and the PDF's SHA-256)
+  written. Nothing is consumed if any step fails, so numbers ``DE-YYYY-NNNNNN`` are unique
+  and gap-free per year.
 * An issued certificate never changes (this module, ``Certificate.save`` and database
   triggers refuse). A correction **revokes** it with a reason (lead, password again) and
   issues a replacement that names it (ISO/IEC 17025 §7.8.8); the old PDF stays available.
 
 One module per step: ``common``, ``tolerances``, ``freezing`` (the figures), ``prepare``,
-``sign``, ``revoke``, ``stored`` (the PDF read back and the integrity checks). Callers
+``sign``, ``revoke``, ``stored`` (the PDF and its DCC read back and the integrity checks). Callers
 import from this package.
 """
 
@@ -32,12 +35,13 @@ from .common import (
 from .impact import REVIEW_ROLES, impact_review_record, standard_mark_out_of_tolerance
 from .prepare import certificate_discard, certificate_prepare, certificate_update
 from .revoke import certificate_revoke
-from .sign import certificate_sign, record_hash
+from .sign import certificate_sign, dcc_filename, record_hash
 from .stored import (
     CERTIFICATE_HASH_MISMATCH,
     CERTIFICATE_MAC_MISMATCH,
     CERTIFICATE_STATE_MAC_MISMATCH,
     Integrity,
+    certificate_dcc,
     certificate_integrity,
     certificate_mac_failure,
     certificate_pdf_open,
@@ -56,6 +60,7 @@ __all__ = [
     "CertificationError",
     "Integrity",
     "SignatureRefused",
+    "certificate_dcc",
     "certificate_discard",
     "certificate_integrity",
     "certificate_mac_failure",
@@ -64,6 +69,7 @@ __all__ = [
     "certificate_revoke",
     "certificate_sign",
     "certificate_update",
+    "dcc_filename",
     "impact_review_record",
     "number_format",
     "record_hash",

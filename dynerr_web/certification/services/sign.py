@@ -12,9 +12,9 @@ from django.db import transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from dynerr_web.certification import dcc, records, signing
 from dynerr_web.certification import figures as fig
 from dynerr_web.certification import pdf as pdf_mod
-from dynerr_web.certification import records, signing
 from dynerr_web.certification.models import (
     Certificate,
     CertificateCounter,
@@ -76,6 +76,20 @@ def record_hash(cert: Certificate) -> str:
     )
 
 
+def dcc_filename(number: str) -> str:
+    """The name of a certificate's DCC: embedded in its PDF and offered for download."""
+    return f"{number}.dcc.xml"
+
+
+def dcc_attachment(number: str, data: bytes) -> signing.Attachment:
+    return signing.Attachment(
+        name=dcc_filename(number),
+        data=data,
+        mime_type="application/xml",
+        description=f"Digital Calibration Certificate (PTB DCC {dcc.DCC_VERSION}) of {number}",
+    )
+
+
 def _signature_hash(record_sha256: str, pdf_sha256: str) -> str:
     return _sha256_text(record_sha256 + pdf_sha256)
 
@@ -126,6 +140,9 @@ def certificate_sign(
         The signer is not a QA lead.
     CertificationError
         A condition no longer holds.
+    ValidationError
+        ``dcc_invalid``: the certificate's DCC does not validate against the DCC schema
+        (nothing is issued, the refusal is audited).
     """
     _require(signer, SIGN_ROLES, _("sign certificates"))
     _check_password(signer, password, certificate=certificate, what="signature")
@@ -133,12 +150,18 @@ def certificate_sign(
     if issue_refusal is not None:
         raise ValidationError(issue_refusal, code="site_url_default")
     _integrity_gate(certificate.run, certificate.tolerance, draft=certificate)
-    return _sign(
-        certificate_id=certificate.pk,
-        signer=signer,
-        now=now or timezone.now(),
-        function=records.signatory_function(signer, function),
-    )
+    try:
+        return _sign(
+            certificate_id=certificate.pk,
+            signer=signer,
+            now=now or timezone.now(),
+            function=records.signatory_function(signer, function),
+        )
+    except ValidationError as exc:
+        if getattr(exc, "code", None) == dcc.DCC_INVALID:
+            # Outside the rolled-back transaction, so the refusal stays in the trail.
+            audit_event(certificate, "signature refused", actor=signer, reason=exc.messages[0])
+        raise
 
 
 @transaction.atomic
@@ -181,6 +204,10 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
     )
     cert.figures = figures.to_dict()
     cert.record_sha256 = record_hash(cert)
+    # The DCC, from the record just frozen: one that the schema refuses stops the issue here
+    # (the transaction, and so the number, is rolled back).
+    dcc_data = dcc.dcc_xml(cert)
+    dcc.validate_dcc(dcc_data, number=number)
     sup = cert.supersedes
     data = pdf_mod.render_certificate_pdf(
         number=number,
@@ -210,6 +237,7 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
         reason=f"{number}: {MEANING} by {cert.signed_name}",
         location=settings.LAB_ADDRESS,
         name=cert.signed_name,
+        attachments=(dcc_attachment(number, dcc_data),),
     )
     cert.pdf_sha256 = hashlib.sha256(signed).hexdigest()
     cert.signature_hash = _signature_hash(cert.record_sha256, cert.pdf_sha256)

@@ -1,4 +1,5 @@
-"""Reading the stored PDF, and the integrity of a certificate's record and standing (MACs)."""
+"""Reading the stored PDF and its DCC, and the integrity of a certificate's record and
+standing (MACs)."""
 
 from __future__ import annotations
 
@@ -8,13 +9,14 @@ from dataclasses import dataclass
 from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
 
+from dynerr_web.certification import dcc, signing
 from dynerr_web.certification.models import (
     Certificate,
 )
 from dynerr_web.core.audit import audit_event
 from dynerr_web.rawfiles.integrity import MESSAGES, IntegrityCheck, IntegrityFailure, audit_failure
 
-from .sign import _signature_hash, record_hash
+from .sign import _signature_hash, dcc_filename, record_hash
 
 # ---- reading the stored PDF ----------------------------------------------------------------
 
@@ -38,6 +40,57 @@ def certificate_pdf_open(*, certificate: Certificate, user, via: str = "web"):
     fh = certificate.pdf.open("rb")
     audit_event(certificate, "download", actor=user, via=via, sha256=certificate.pdf_sha256)
     return fh
+
+
+def certificate_dcc(*, certificate: Certificate, user, via: str = "web") -> bytes:
+    """The certificate's DCC (XML), and the download recorded in the audit trail.
+
+    The DCC embedded in the signed PDF when it has one (the bytes the signature covers; the
+    stored PDF must match its SHA-256), else — a certificate issued before DCCs were
+    embedded — one built from its frozen record (:func:`..dcc.dcc_xml`).
+
+    Raises
+    ------
+    ValidationError
+        ``no_pdf``: a draft.
+    IntegrityFailure
+        As :func:`certificate_pdf_open` (the record or standing MAC fails), or the stored
+        PDF no longer matches its SHA-256 (``certificate_hash_mismatch``).
+    """
+    if not certificate.is_final or not certificate.pdf:
+        raise ValidationError(_("A draft has no DCC yet."), code="no_pdf")
+    check = certificate_mac_failure(certificate)
+    if check is not None:
+        raise IntegrityFailure(check)
+    with certificate.pdf.open("rb") as fh:
+        pdf = fh.read()
+    if hashlib.sha256(pdf).hexdigest() != certificate.pdf_sha256:
+        check = IntegrityCheck(
+            False,
+            CERTIFICATE_HASH_MISMATCH,
+            "certificates.certificate",
+            str(certificate.pk),
+            expected=certificate.pdf_sha256,
+            actual="pdf",
+            text=f"certificate {certificate.number} ({certificate.pk}): the stored PDF does "
+            "not match its SHA-256",
+        )
+        audit_failure(certificate, check)
+        raise IntegrityFailure(check)
+    data = signing.attachments_of(pdf).get(dcc_filename(certificate.number or ""))
+    embedded = data is not None
+    if data is None:
+        data = dcc.dcc_xml(certificate)
+    audit_event(
+        certificate,
+        "download",
+        actor=user,
+        via=via,
+        what="dcc",
+        embedded=embedded,
+        sha256=hashlib.sha256(data).hexdigest(),
+    )
+    return data
 
 
 CERTIFICATE_MAC_MISMATCH = "certificate_mac_mismatch"

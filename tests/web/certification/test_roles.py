@@ -41,6 +41,7 @@ def _html(world):
         ("get", reverse("certificates:certificate_detail", args=[c.pk]), EVERYONE, {200}),
         ("get", reverse("certificates:certificate_detail", args=[d.pk]), EVERYONE, {200}),
         ("get", reverse("certificates:pdf", args=[c.pk]), EVERYONE, {200}),
+        ("get", reverse("certificates:dcc", args=[c.pk]), EVERYONE, {200}),
         ("get", reverse("certificates:raw", args=[c.pk, world["raw"]]), RAW, {200}),
         ("get", reverse("certificates:prepare", args=[world["run"].pk]), QA, {200}),
         ("post", reverse("certificates:prepare", args=[world["run"].pk]), QA, {400}),
