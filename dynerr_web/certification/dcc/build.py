@@ -422,7 +422,8 @@ def _methods(parent, f: CertificateFigures) -> None:
     m = f.method
     methods = _sub(parent, "usedMethods")
     um = _sub(methods, "usedMethod", id="method", refType="dynerr_method")
-    _text(um, "name", "Спектральный метод оценки σ", "Spectral estimate of σ")
+    kind = f.run.method or "spectral"
+    _text(um, "name", f"Оценка σ, метод {kind}", f"Estimate of σ, method {kind}")
     details = ", ".join(
         x for x in (m.estimator, m.window, f"ν = {real_text(m.dof)}" if m.dof else None) if x
     )

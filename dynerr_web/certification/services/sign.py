@@ -150,6 +150,7 @@ def certificate_sign(
     if issue_refusal is not None:
         raise ValidationError(issue_refusal, code="site_url_default")
     _integrity_gate(certificate.run, certificate.tolerance, draft=certificate)
+    dcc.dcc_schema()  # built once per process, before the counter row is locked
     try:
         return _sign(
             certificate_id=certificate.pk,
