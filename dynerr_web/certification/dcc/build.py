@@ -27,6 +27,7 @@ What goes where (the ``id`` and ``refType`` attributes are what :mod:`.read` loo
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 
@@ -183,8 +184,9 @@ def _contact(parent, tag: str, name: str, address: str, *, country=None, email="
 
 
 def _email(contact: str) -> str:
-    text = contact.strip()
-    return text if "@" in text and " " not in text else ""
+    """The e-mail address in a frozen contact ("Kari Nordmann, kari@example.org"), or ""."""
+    m = re.search(r"[^\s,;<>()]+@[^\s,;<>()]+", contact)
+    return m.group(0) if m else ""
 
 
 def _both(fn) -> tuple[str, str]:

@@ -25,6 +25,7 @@ from tests.web import factories as F
 
 from .factories import make_done_run, make_draft, make_issued, make_tolerance
 from .test_budget import _budget, _certificate
+from .test_customer import _customer_run
 
 pytestmark = pytest.mark.django_db
 
@@ -128,6 +129,21 @@ def test_a_band_limit_gives_a_band_result_with_its_own_conformity():
     assert dcc.schema_errors(data) == []
     _assert_round_trip(cert, data)
     assert dcc.read_dcc(data).criteria_verdicts["band_sigma"] == "pass"
+
+
+def test_the_customer_and_the_order_reference_are_named(lead):
+    _c, run, tol = _customer_run(lead)
+    cert = make_issued(draft=make_draft(run=run, tolerance=tol))
+    data = _embedded(cert)
+    assert dcc.schema_errors(data) == []
+    text = data.decode()
+    customer = text[text.index("<dcc:customer>") : text.index("</dcc:customer>")]
+    assert "Nordic Navigation AS" in customer and "Strandveien 1, 0150 Oslo" in customer
+    assert "<dcc:eMail>kari@nordic.example</dcc:eMail>" in customer
+    assert "<dcc:value>PO-2026-4711</dcc:value>" in text
+    # without a customer, the laboratory itself is named (the schema requires a customer)
+    lab = _embedded(make_issued())
+    assert b"<dcc:customer>" in lab and cert.figures["lab"]["name"].encode() in lab
 
 
 def test_a_dcc_the_schema_refuses_stops_the_issue_with_the_schemas_message(monkeypatch):
