@@ -5,9 +5,16 @@ vendored official schemas (``schemas/``, see its README), :func:`read_dcc` reads
 figures back.
 """
 
+from dynerr_web.core.dcc.schema import (
+    DCC_INVALID,
+    DCC_VERSION,
+    dcc_schema,
+    schema_errors,
+    validate_dcc,
+)
+
 from .build import CONFORMITY, dcc_xml
 from .read import DCC_UNREADABLE, DccFigures, read_dcc
-from .schema import DCC_INVALID, DCC_VERSION, dcc_schema, schema_errors, validate_dcc
 
 __all__ = [
     "CONFORMITY",

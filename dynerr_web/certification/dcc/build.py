@@ -36,10 +36,10 @@ from django.utils import timezone, translation
 
 import analysis
 from dynerr_web.core import wording
+from dynerr_web.core.dcc.schema import DCC_NAMESPACE, DCC_VERSION, SI_NAMESPACE
 
 from ..figures import CertificateFigures
 from ..pdf.text import RULE_TEXT, VERDICT_TEXT
-from .schema import DCC_NAMESPACE, DCC_VERSION, SI_NAMESPACE
 
 __all__ = ["CONFORMITY", "DEGREE", "dcc_xml", "real_text"]
 

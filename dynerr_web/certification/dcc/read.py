@@ -13,8 +13,9 @@ from dataclasses import dataclass
 from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
 
+from dynerr_web.core.dcc.schema import DCC_NAMESPACE, SI_NAMESPACE
+
 from .build import CONFORMITY
-from .schema import DCC_NAMESPACE, SI_NAMESPACE
 
 __all__ = ["DCC_UNREADABLE", "DccFigures", "read_dcc"]
 

@@ -17,8 +17,8 @@ from pypdf import PdfReader
 
 from analysis.uncertainty import ReferenceData
 from dynerr_web.certification import dcc, services, signing
-from dynerr_web.certification.dcc import schema as dcc_schema_mod
 from dynerr_web.certification.models import Certificate, CertificateCounter, DecisionRule
+from dynerr_web.core.dcc import schema as dcc_schema_mod
 from dynerr_web.core.models import AuditEntry
 from dynerr_web.core.roles import ALL_ROLES
 from tests.web import factories as F
