@@ -5,35 +5,37 @@ PTB addresses (and D-SI imports its QUDT quantity kinds), which :data:`LOCAL_COP
 the local files; ``allow="sandbox"`` refuses any other file and every remote address, so a
 missing copy fails loudly instead of being fetched. ``schemas/README.md`` names each file's
 version, origin and licence.
+
+A document is parsed by :func:`parse_xml` (expat, no DTD, no entities, every element with its
+``sourceline``), so the schema's complaints name the line as well as the element's path.
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from functools import cache
 from pathlib import Path
+from xml.parsers import expat
 
 import xmlschema
-from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
 
 __all__ = [
-    "DCC_INVALID",
     "DCC_NAMESPACE",
     "DCC_VERSION",
     "LOCAL_COPIES",
     "SCHEMA_DIR",
     "SI_NAMESPACE",
+    "NotXml",
     "dcc_schema",
+    "parse_xml",
     "schema_errors",
-    "validate_dcc",
 ]
 
 SCHEMA_DIR = Path(__file__).resolve().parent / "schemas"
 DCC_VERSION = "3.3.0"
 DCC_NAMESPACE = "https://ptb.de/dcc"
 SI_NAMESPACE = "https://ptb.de/si"
-#: The error code of a DCC the schema refuses (the certificate is not issued).
-DCC_INVALID = "dcc_invalid"
 
 #: The import addresses of the official files -> the vendored copies.
 LOCAL_COPIES = {
@@ -52,44 +54,115 @@ def dcc_schema() -> xmlschema.XMLSchema10:
     )
 
 
-def schema_errors(data: bytes, *, limit: int = 5) -> list[str]:
-    """The schema's complaints about ``data`` (at most ``limit``), each "reason (line, path)";
-    empty when it validates."""
-    out = []
-    try:
-        errors = dcc_schema().iter_errors(xmlschema.XMLResource(data, defuse="always"))
-        for err in errors:
-            where = []
-            if err.sourceline is not None:
-                where.append(_("line %(n)s") % {"n": err.sourceline})
-            if err.path:
-                where.append(err.path)
-            text = str(err.reason or err.message)
-            if isinstance(err.obj, str):  # a value the schema refuses: name it
-                text = _("%(reason)s, not %(value)r") % {"reason": text, "value": err.obj[:80]}
-            out.append(text + (f" ({', '.join(where)})" if where else ""))
-            if len(out) >= limit:
-                break
-    except (xmlschema.XMLResourceError, SyntaxError) as exc:  # not well-formed XML
-        out.append(str(exc))
-    return out
+class NotXml(ValueError):
+    """``data`` is not well-formed XML, or declares a DTD or entity; ``line`` is where."""
+
+    def __init__(self, reason: str, line: int | None) -> None:
+        self.reason, self.line = reason, line
+        super().__init__(reason)
+
+    def __str__(self) -> str:
+        if self.line is None:
+            return _("invalid XML: %(r)s") % {"r": self.reason}
+        return _("invalid XML: %(r)s (line %(n)s)") % {"r": self.reason, "n": self.line}
 
 
-def validate_dcc(data: bytes, *, number: str = "") -> None:
-    """Raise ``ValidationError(code="dcc_invalid")`` naming the schema's first complaints.
+class _Element(ET.Element):
+    """An ElementTree element that knows its line (``xmlschema`` reads ``sourceline``); the
+    root also keeps the document's prefixes (``nsmap``, URI -> prefix)."""
+
+    sourceline: int | None = None
+    nsmap: dict[str, str] | None = None
+
+
+def parse_xml(data: bytes) -> ET.Element:
+    """The root of ``data``, each element carrying ``sourceline``.
+
+    Expat with namespaces resolved to ElementTree's ``{uri}local`` names; a DOCTYPE or an
+    entity declaration is refused (an uploaded file must not expand or fetch anything).
 
     Raises
     ------
-    ValidationError
-        ``data`` is not a valid DCC 3.3.0 document.
+    NotXml
+        Not well-formed, empty, or with a DTD.
     """
-    errors = schema_errors(data)
-    if errors:
-        raise ValidationError(
-            _(
-                "The digital calibration certificate (DCC %(v)s) of %(n)s does not validate "
-                "against the DCC schema, so the certificate is not issued: %(e)s"
-            )
-            % {"v": DCC_VERSION, "n": number or _("this certificate"), "e": "; ".join(errors)},
-            code=DCC_INVALID,
-        )
+    parser = expat.ParserCreate(namespace_separator=" ")
+    stack: list[_Element] = []
+    root: list[_Element] = []
+    last: list[_Element | None] = [None]  # the element whose tail the next text extends
+    prefixes: dict[str, str] = {}
+
+    def name(raw: str) -> str:
+        uri, _sep, local = raw.rpartition(" ")
+        return f"{{{uri}}}{local}" if uri else local
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        el = _Element(name(tag), {name(k): v for k, v in attrs.items()})
+        el.sourceline = parser.CurrentLineNumber
+        if stack:
+            stack[-1].append(el)
+        else:
+            root.append(el)
+        stack.append(el)
+        last[0] = None
+
+    def end(_tag: str) -> None:
+        last[0] = stack.pop()
+
+    def text(data: str) -> None:
+        if last[0] is not None:
+            last[0].tail = (last[0].tail or "") + data
+        elif stack:
+            stack[-1].text = (stack[-1].text or "") + data
+
+    def namespace(prefix: str | None, uri: str) -> None:
+        prefixes.setdefault(uri, prefix or "")
+
+    def no_dtd(*_args) -> None:
+        raise NotXml(_("a DTD or entity declaration is not accepted"), parser.CurrentLineNumber)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.CharacterDataHandler = text
+    parser.StartNamespaceDeclHandler = namespace
+    parser.StartDoctypeDeclHandler = no_dtd
+    parser.EntityDeclHandler = no_dtd
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as exc:
+        raise NotXml(expat.ErrorString(exc.code), exc.lineno) from None
+    if not root:
+        raise NotXml(_("no element"), None)
+    root[0].nsmap = prefixes
+    return root[0]
+
+
+def _prefixed(path: str, nsmap: dict[str, str]) -> str:
+    """``/{https://ptb.de/dcc}x`` -> ``/dcc:x`` with the document's own prefixes."""
+    for uri, prefix in nsmap.items():
+        path = path.replace(f"{{{uri}}}", f"{prefix}:" if prefix else "")
+    return path
+
+
+def schema_errors(data: bytes | ET.Element, *, limit: int = 5) -> list[str]:
+    """The schema's complaints about ``data`` (at most ``limit``), each "reason (line N,
+    path)"; empty when it validates. A document that is not XML gives one complaint starting
+    "invalid XML"."""
+    out = []
+    try:
+        root = data if isinstance(data, ET.Element) else parse_xml(data)
+    except NotXml as exc:
+        return [str(exc)]
+    for err in dcc_schema().iter_errors(xmlschema.XMLResource(root)):
+        where = []
+        if err.sourceline is not None:
+            where.append(_("line %(n)s") % {"n": err.sourceline})
+        if err.path:
+            where.append(_prefixed(err.path, getattr(root, "nsmap", None) or {}))
+        text = str(err.reason or err.message)
+        if isinstance(err.obj, str):  # a value the schema refuses: name it
+            text = _("%(reason)s, not %(value)r") % {"reason": text, "value": err.obj[:80]}
+        out.append(text + (f" ({', '.join(where)})" if where else ""))
+        if len(out) >= limit:
+            break
+    return out
