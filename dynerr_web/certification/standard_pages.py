@@ -20,7 +20,7 @@ from dynerr_web.core.roles import has_role
 from dynerr_web.core.views import apply_service_errors
 from dynerr_web.lab.standards import selectors as standard_selectors
 from dynerr_web.lab.standards import services as standard_services
-from dynerr_web.lab.standards.forms import CalibrationForm
+from dynerr_web.lab.standards.forms import CalibrationDccForm, CalibrationForm
 from dynerr_web.lab.standards.models import ReferenceStandard
 from dynerr_web.testing.benchruns.models import RunReference
 
@@ -38,7 +38,7 @@ __all__ = ["IMPACT_READERS", "ImpactView", "StandardDetailView"]
 IMPACT_READERS = (roles.QA_LEAD, roles.MANAGER, roles.AUDITOR, roles.ADMIN)
 
 
-def _detail(request, standard, *, calibration_form=None, oot_form=None, status=200):
+def _detail(request, standard, *, calibration_form=None, dcc_form=None, oot_form=None, status=200):
     runs = list(
         RunReference.objects.filter(standard=standard)
         .select_related("run__device__device_model", "calibration")
@@ -57,6 +57,7 @@ def _detail(request, standard, *, calibration_form=None, oot_form=None, status=2
             "can_write": has_role(request.user, standard_services.MANAGE_ROLES),
             "can_read_impact": has_role(request.user, IMPACT_READERS),
             "calibration_form": calibration_form or CalibrationForm(),
+            "dcc_form": dcc_form or CalibrationDccForm(),
             "oot_form": oot_form or OutOfToleranceForm(),
         },
         status=status,
@@ -64,8 +65,9 @@ def _detail(request, standard, *, calibration_form=None, oot_form=None, status=2
 
 
 class StandardDetailView(RoleRequiredMixin, View):
-    """GET the standard; POST ``action=calibration`` (a new certificate, with its file) or
-    ``action=out_of_tolerance`` (leads)."""
+    """GET the standard; POST ``action=calibration`` (a new certificate, with its file),
+    ``action=dcc_import`` (a new certificate read from its DCC) or ``action=out_of_tolerance``
+    (leads)."""
 
     read_roles = roles.EVERYONE
     write_roles = standard_services.MANAGE_ROLES
@@ -95,6 +97,23 @@ class StandardDetailView(RoleRequiredMixin, View):
                     )
                     return redirect("standards:impact", pk=pk)
             return _detail(request, standard, oot_form=form, status=400)
+        if request.POST.get("action") == "dcc_import":
+            form = CalibrationDccForm(request.POST, request.FILES)
+            if form.is_valid():
+                try:
+                    cal = standard_services.standard_calibration_import_dcc(
+                        standard=standard, user=request.user, file=form.cleaned_data["dcc_file"]
+                    )
+                except ValidationError as err:
+                    apply_service_errors(form, err)
+                else:
+                    messages.success(
+                        request,
+                        _("Calibration certificate %(n)s is imported from its DCC.")
+                        % {"n": cal.certificate_number or cal.pk},
+                    )
+                    return redirect("standards:standard_detail", pk=pk)
+            return _detail(request, standard, dcc_form=form, status=400)
         form = CalibrationForm(request.POST, request.FILES)
         if form.is_valid():
             try:

@@ -9,7 +9,7 @@ from dynerr_web.lab.benches.models import Bench
 
 from .models import ReferenceStandard
 
-__all__ = ["CalibrationForm", "StandardForm"]
+__all__ = ["CalibrationDccForm", "CalibrationForm", "StandardForm"]
 
 _DATE = forms.DateInput(attrs={"type": "date"})
 
@@ -36,3 +36,16 @@ class CalibrationForm(forms.Form):
     uncertainty_deg = forms.FloatField(label=_("Expanded uncertainty, °"), required=False)
     uncertainty_k = forms.FloatField(label=_("Coverage factor k"), initial=2.0)
     file = forms.FileField(label=_("Certificate file"), required=False)
+
+
+class CalibrationDccForm(forms.Form):
+    """A calibration certificate imported from its DCC: the file is the only field."""
+
+    dcc_file = forms.FileField(
+        label=_("DCC file (XML)"),
+        help_text=_(
+            "PTB Digital Calibration Certificate 3.3.0: number, issuer, dates, the angle result "
+            "with U and k are read from it."
+        ),
+        widget=forms.ClearableFileInput(attrs={"accept": ".xml,application/xml,text/xml"}),
+    )

@@ -83,6 +83,10 @@ class StandardCalibration(models.Model):
     due_on = models.DateField(_("calibration due"))
     uncertainty_deg = models.FloatField(_("expanded uncertainty, °"), null=True, blank=True)
     uncertainty_k = models.FloatField(_("coverage factor k"), default=2.0)
+    # The angle result the certificate states with U (filled by a DCC import; a manual record
+    # leaves it empty).
+    value_deg = models.FloatField(_("stated value, °"), null=True, blank=True)
+    value_quantity = models.CharField(_("stated quantity"), max_length=200, blank=True)
     file = models.FileField(upload_to=calibration_file_path, max_length=300, blank=True)
     file_name = models.CharField(max_length=255, blank=True)
     file_size = models.BigIntegerField(null=True, blank=True)

@@ -1,6 +1,7 @@
-"""Writes for reference standards: register one and record a calibration certificate (a run's
-frozen reference is ``testing.benchruns.references``; out-of-tolerance marking and impact
-reviews are ``certification.services.impact``). Every write is audited."""
+"""Writes for reference standards: register one and record a calibration certificate, by hand
+or from its DCC (a run's frozen reference is ``testing.benchruns.references``;
+out-of-tolerance marking and impact reviews are ``certification.services.impact``). Every
+write is audited."""
 
 from __future__ import annotations
 
@@ -8,19 +9,22 @@ import datetime as dt
 
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files import File
+from django.core.files.uploadedfile import UploadedFile
 from django.db import transaction
 from django.utils.translation import gettext as _
 
 from dynerr_web.core import roles
-from dynerr_web.core.audit import audit_context
+from dynerr_web.core.audit import audit_context, audit_event
 from dynerr_web.rawfiles.services import stored_files_guard
 from dynerr_web.rawfiles.uploads import Spool
 
+from .dcc import read_calibration_dcc
 from .models import ReferenceStandard, StandardCalibration
 from .selectors import bench_standards, calibration_on, standard_in_calibration
 
 __all__ = [
     "references_in_calibration",
+    "standard_calibration_import_dcc",
     "standard_calibration_record",
     "standard_create",
 ]
@@ -72,6 +76,8 @@ def standard_calibration_record(
     issuer: str = "",
     uncertainty_deg: float | None = None,
     uncertainty_k: float = 2.0,
+    value_deg: float | None = None,
+    value_quantity: str = "",
     file=None,
 ) -> StandardCalibration:
     """Record a calibration certificate of ``standard``; ``file`` (the certificate's scan or
@@ -103,6 +109,8 @@ def standard_calibration_record(
         issuer=issuer,
         uncertainty_deg=uncertainty_deg,
         uncertainty_k=uncertainty_k,
+        value_deg=value_deg,
+        value_quantity=value_quantity,
         recorded_by=user,
     )
     with Spool() as spool:
@@ -115,6 +123,73 @@ def standard_calibration_record(
                 created.append(cal.file.name)
             cal.full_clean()  # a refusal rolls back and the guard removes the stored file
             cal.save()
+    return cal
+
+
+@transaction.atomic
+def standard_calibration_import_dcc(
+    *, standard: ReferenceStandard, file: UploadedFile, user
+) -> StandardCalibration:
+    """Record the calibration certificate of ``standard`` that its DCC states (number, issuer,
+    dates, the angle result with U and k: ``dcc.read_calibration_dcc``), the DCC kept byte
+    for byte under its SHA-256 like the file of a manual record, and audited like one (plus
+    the event ``dcc_imported``).
+
+    Raises
+    ------
+    ValidationError
+        Nothing is saved. ``dcc_already_imported`` (a calibration already keeps a file with
+        this SHA-256), the reader's refusals (``dcc_not_xml``, ``dcc_invalid``,
+        ``dcc_too_long``, ``dcc_other_item``, ``dcc_no_due_date``, ``dcc_no_angle``,
+        ``dcc_unit_not_angle``, ``dcc_ambiguous``, ``dcc_no_uncertainty``), then those of
+        :func:`standard_calibration_record` (``due_before_calibration``, the upload's own).
+    """
+    _require(user, MANAGE_ROLES, _("record calibration certificates"))
+    with Spool() as spool:  # the upload's own limits (size) first, and its SHA-256
+        sp = spool.add(file)
+        data = sp.path.read_bytes()
+    same = (
+        StandardCalibration.objects.filter(file_sha256=sp.sha256)
+        .select_related("standard")
+        .order_by("pk")
+        .first()
+    )
+    if same is not None:
+        raise ValidationError(
+            _(
+                "This file (SHA-256 %(h)s…) is already recorded: calibration certificate "
+                "%(n)s of %(code)s."
+            )
+            % {
+                "h": sp.sha256[:12],
+                "n": same.certificate_number or same.pk,
+                "code": same.standard.code,
+            },
+            code="dcc_already_imported",
+        )
+    stated = read_calibration_dcc(data, serial=standard.serial)
+    cal = standard_calibration_record(
+        standard=standard,
+        user=user,
+        due_on=stated.due_on,
+        calibrated_on=stated.calibrated_on,
+        certificate_number=stated.certificate_number,
+        issuer=stated.issuer,
+        uncertainty_deg=stated.uncertainty_deg,
+        uncertainty_k=stated.uncertainty_k,
+        value_deg=stated.value_deg,
+        value_quantity=stated.quantity[:200],
+        file=file,
+    )
+    audit_event(
+        cal,
+        "dcc_imported",
+        actor=user,
+        sha256=cal.file_sha256,
+        quantity=stated.quantity,
+        unit=stated.unit,
+        coverage_probability=stated.coverage_probability,
+    )
     return cal
 
 
