@@ -4,13 +4,15 @@
 ``tests/fixtures/db_before_contexts.sql.gz`` is ``pg_dump --inserts`` of a PostgreSQL database
 that the code before the contexts (git d8c55ee: thirteen apps) migrated and filled with
 ``manage.py demo_data`` (every kind of record the lab keeps, its audit trail and captures, the
-content MACs under the demo's key). Here it is loaded into a database of its own and
-``manage.py migrate`` is run by today's code, in a process of its own as an upgrade does. Then:
+content MACs under the demo's key). Here it is loaded into a database of its own and today's
+code migrates it, in a process of its own as an upgrade does: first each context to its
+``0002_content_types`` (the contexts' step), then to the latest migration. Then:
 
-- the only migrations run are the five ``<context>.0002_content_types``: each context's
-  ``0001`` is recorded as applied, never run, because every migration it ``replaces`` is;
-- the schema (columns, constraints, indexes, triggers, functions) equals that of a database
-  created from nothing by today's migrations;
+- the contexts' step runs only the five ``<context>.0002_content_types`` and changes no
+  table: each context's ``0001`` is recorded as applied, never run, because every migration
+  it ``replaces`` is;
+- after the migrations added since (lab 0003 …), the schema (columns, constraints, indexes,
+  triggers, functions) equals that of a database created from nothing by today's migrations;
 - the audit chain verifies (``verify_audit_chain``), every stored hash and MAC is the one the
   old code wrote, and each verifies under today's code;
 - the content types carry the context labels, so the roles' permissions and the admin log
@@ -158,7 +160,18 @@ def test_an_old_database_migrates_forward_keeping_every_hash(databases, tmp_path
     assert {app for app, _ in applied_before} >= set(FORMER_APPS)  # the dump is the old layout
     assert not {app for app, _ in applied_before} & set(CONTEXTS)
 
-    done = _manage(old, "migrate", "--noinput", "-v1", var_dir=tmp_path / "old")
+    # The contexts' step: each context to its 0002, in one process.
+    step = "; ".join(
+        f'call_command("migrate", "{c}", "0002_content_types", interactive=False, verbosity=1)'
+        for c in CONTEXTS
+    )
+    done = _manage(
+        old,
+        "shell",
+        "-c",
+        f"from django.core.management import call_command; {step}",
+        var_dir=tmp_path / "old",
+    )
     assert done.returncode == 0, done.stderr
     with psycopg.connect(_url(old)) as conn:
         applied = set(conn.execute("SELECT app, name FROM django_migrations").fetchall())
@@ -186,11 +199,15 @@ def test_an_old_database_migrates_forward_keeping_every_hash(databases, tmp_path
     assert labels["runreference"] == "testing" and labels["referencestandard"] == "lab"
     assert sorted(group_perms_after) == sorted(group_perms_before)
 
-    # The upgrade changed no table, and the schema is the one a new database gets.
+    # The contexts' step changed no table; after the later migrations the schema is the one
+    # a new database gets.
     assert _rows(old, SCHEMA_QUERIES) == schema_before
+    rest = _manage(old, "migrate", "--noinput", "-v0", var_dir=tmp_path / "old")
+    assert rest.returncode == 0, rest.stderr
     made = _manage(fresh, "migrate", "--noinput", "-v0", var_dir=tmp_path / "fresh")
     assert made.returncode == 0, made.stderr
-    for got, want in zip(schema_before, _rows(fresh, SCHEMA_QUERIES), strict=True):
+    upgraded = _rows(old, SCHEMA_QUERIES)
+    for got, want in zip(upgraded, _rows(fresh, SCHEMA_QUERIES), strict=True):
         got, want = _canonical(got), _canonical(want)
         assert got == want, (sorted(got - want)[:5], sorted(want - got)[:5])
 
