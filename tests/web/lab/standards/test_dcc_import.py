@@ -345,3 +345,26 @@ def test_non_leads_see_no_import_form_and_cannot_post(client, standard, role):
     assert 'data-form="calibration-dcc"' not in client.get(url).content.decode()
     resp = client.post(url, {"action": "dcc_import", "dcc_file": _upload()})
     assert resp.status_code == 403 and StandardCalibration.objects.count() == 0
+
+
+def test_of_several_angle_results_the_one_with_an_uncertainty_is_taken():
+    reference = (
+        '            <dcc:quantity refType="basic_referenceValue">\n'
+        "              <dcc:name><dcc:content>Reference angle</dcc:content></dcc:name>\n"
+        "              <si:real><si:value>10</si:value><si:unit>\\degree</si:unit></si:real>\n"
+        "            </dcc:quantity>\n"
+    )
+    data = _variant((_ANGLE_Q, reference + _ANGLE_Q))
+    assert schema_errors(data) == []
+    got = read_calibration_dcc(data)
+    assert got.quantity == "Indicated inclination" and got.value_deg == VALUE
+
+
+def test_a_hybrid_quantity_is_read_in_its_angle_unit():
+    real = TEXT[TEXT.index("              <si:real>\n                <si:value>10.0021") :]
+    real = real[: real.index("</si:real>\n") + 11]
+    kelvin = "<si:real><si:value>1</si:value><si:unit>\\kelvin</si:unit></si:real>\n"
+    data = _variant((real, f"<si:hybrid>{kelvin}{real}</si:hybrid>\n"))
+    assert schema_errors(data) == []
+    got = read_calibration_dcc(data)
+    assert (got.value_deg, got.uncertainty_deg, got.unit) == (VALUE, U, "\\degree")
