@@ -197,8 +197,9 @@ def _plain(v):
 
 
 def unwrap_deg(a) -> np.ndarray:
-    """A heading made continuous across north (deg)."""
-    return np.rad2deg(np.unwrap(np.deg2rad(np.asarray(a, dtype=float))))
+    """A heading made continuous across north (deg): only multiples of 360° are added, so a
+    heading that does not cross north comes back bit for bit."""
+    return np.unwrap(np.asarray(a, dtype=float), period=360.0)
 
 
 def check_rate(fs) -> float:
@@ -247,3 +248,10 @@ def heading_error(reference, device) -> np.ndarray:
 def turn_rate(reference, fs: float) -> np.ndarray:
     """``dx/dt`` of a heading, °/s: central differences of the unwrapped heading."""
     return np.gradient(unwrap_deg(reference)) * fs
+
+
+def runs(mask, min_len: int) -> list[tuple[int, int]]:
+    """``[(start, stop), …]`` of the runs of True in `mask` at least `min_len` long."""
+    edges = np.diff(np.concatenate([[0], np.asarray(mask).astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True) if b - a >= min_len]

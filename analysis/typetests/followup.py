@@ -28,6 +28,7 @@ from analysis.typetests._common import (
     heading_error,
     judge,
     overall,
+    runs,
     turn_rate,
     unwrap_deg,
 )
@@ -124,7 +125,9 @@ def follow_up(
     rule : {"simple", "guarded", "non_binary"}
         ILAC-G8 rule.
     tolerance : float
-        The plateau: samples whose |rate| is within ``tolerance·rate_dps`` of it.
+        The plateau: runs of at least 1 s of samples whose |rate| is within
+        ``tolerance·rate_dps`` of it (a ramp passing through the band on its way to a
+        higher rate is not a plateau).
     resolution_ref_deg, resolution_dev_deg : float
         Steps of the two readings, deg (their rounding enters U).
     offset_deg : float, optional
@@ -166,8 +169,11 @@ def follow_up(
     lim = _follow_limit(preset, rate_dps)
     e = heading_error(x, y)
     w = turn_rate(x, fs)
-    on = np.abs(np.abs(w) - rate_dps) <= tolerance * rate_dps
-    if on.sum() < MIN_PLATEAU_S * fs:
+    near = np.abs(np.abs(w) - rate_dps) <= tolerance * rate_dps
+    on = np.zeros(x.size, bool)
+    for a, b2 in runs(near, math.ceil(MIN_PLATEAU_S * fs)):
+        on[a:b2] = True
+    if not on.any():
         raise TypeTestError(
             f"the turntable never holds {rate_dps:g}°/s (±{100 * tolerance:g} %) for "
             f"{MIN_PLATEAU_S:g} s: its highest rate is {float(np.max(np.abs(w))):.3g}°/s",

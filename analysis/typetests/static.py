@@ -29,6 +29,7 @@ from analysis.typetests._common import (
     heading_error,
     judge,
     overall,
+    runs,
     turn_rate,
 )
 
@@ -170,12 +171,6 @@ class StaticResult(ResultMixin):
     preset: str
 
 
-def _holds(rest: np.ndarray, min_len: int) -> list[tuple[int, int]]:
-    edges = np.diff(np.concatenate([[0], rest.astype(np.int8), [0]]))
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True) if b - a >= min_len]
-
-
 def static_error(
     reference,
     device,
@@ -222,7 +217,7 @@ def static_error(
     x, y = check_series(reference, device)
     e = heading_error(x, y)
     w = turn_rate(x, fs)
-    holds = _holds(np.abs(w) < REST_RATE_DPS, math.ceil(min_hold_s * fs))
+    holds = runs(np.abs(w) < REST_RATE_DPS, math.ceil(min_hold_s * fs))
     skip = round(settle_s * fs)
     hd, dev, us = [], [], []
     q2 = (resolution_ref_deg**2 + resolution_dev_deg**2) / 12.0
