@@ -1,4 +1,6 @@
-"""Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate``.
+"""Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate``
+and the type tests (``follow-up``, ``course-change``, ``settling``, ``static``, ``output``,
+``swirl``, ``card-settling``, ``band-peak``: :mod:`analysis.cli_typetests`).
 
 Every subcommand has ``--help``. Results go to stdout (a short table, or one JSON object with
 ``--json``); errors go to stderr as one line, with exit status 2 and nothing on stdout.
@@ -15,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from analysis import __version__
+from analysis.cli_typetests import add_parsers as add_typetest_parsers
 from analysis.errors import AnalysisError
 from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
 from analysis.options import AnalysisOptions
@@ -62,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_profile(sub)
     _add_program(sub)
     _add_simulate(sub)
+    add_typetest_parsers(sub)
     return p
 
 
