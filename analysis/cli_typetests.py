@@ -172,6 +172,19 @@ def add_parsers(sub) -> None:
     b.add_argument("--latitude", type=float, metavar="DEG")
     b.set_defaults(func=_cmd_band_peak)
 
+    g = sub.add_parser(
+        "simulate-typetest",
+        help="write the records of a simulated type test",
+        description="Write every record of a complete type test of a simulated "
+        "gyro-compass or magnetic compass (CSV tables, an NMEA output log) into "
+        "a folder, deterministic given --seed; print the commands that test them.",
+    )
+    g.add_argument("--kind", choices=["gyro", "compass"], required=True)
+    g.add_argument("--out", required=True, metavar="DIR")
+    g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--json", action="store_true", help="print one JSON object")
+    g.set_defaults(func=_cmd_simulate_typetest)
+
 
 def _common_args(p) -> None:
     p.add_argument("--preset", help="limits preset (see docs/analysis/typetests.md)")
@@ -455,3 +468,41 @@ def _cmd_band_peak(args) -> str:
         *_checks(r.checks),
     ]
     return _emit(args, "band_peak", [r], lines)
+
+
+def _cmd_simulate_typetest(args) -> str:
+    from analysis.cli import _dumps
+    from analysis.simulate_typetests import type_test_records, write_type_test
+
+    written = write_type_test(args.kind, args.out, seed=args.seed)
+    dev = type_test_records(args.kind, seed=args.seed)["device"]
+    names = {p.stem: str(p) for p in written}
+    if args.kind == "gyro":
+        cmds = [
+            f"follow-up {names['ramps']} --rate 10 --rate 20",
+            f"course-change {names['course_change']}",
+            f"settling {names['settling']} --latitude {dev['latitude_deg']:g} "
+            f"--true-heading {dev['true_heading_deg']:g}",
+            f"static {names['static']}",
+            f"output {names['output']} --power-cut {dev['power_cut_s']:g} --preset a821-hsc",
+        ]
+    else:
+        cmds = [
+            f"follow-up {names['ramps']} --rate 20 --preset iso22090-2",
+            f"static {names['static']} --preset iso25862-b",
+            f"swirl {names['swirl']} --field {dev['field_ut']:g}",
+            f"card-settling {names['card_left']} {names['card_right']} --limit 60",
+        ]
+    cmds = [f"python -m analysis {c}" for c in cmds]
+    if args.json:
+        return _dumps(
+            {
+                "analysis_version": __version__,
+                "kind": args.kind,
+                "seed": args.seed,
+                "device": dev,
+                "written": list(names.values()),
+                "commands": cmds,
+            }
+        )
+    return "\n".join([f"written   {w}" for w in names.values()] + [f"test      {c}" for c in cmds])

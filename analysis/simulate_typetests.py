@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.signal
@@ -45,8 +46,10 @@ __all__ = [
     "static_holds",
     "swirl_compass",
     "turntable_ramps",
+    "type_test_records",
     "write_lines",
     "write_table",
+    "write_type_test",
 ]
 
 DEFAULT_T0 = datetime(2026, 12, 1, 8, 0, 0, tzinfo=UTC)
@@ -344,10 +347,14 @@ def card_release(
     damping: float = 0.5,
     hold_s: float = 10.0,
     heading_deg: float = 0.0,
+    friction_deg: float = 0.0,
     noise_deg: float = 0.0,
     seed: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A compass card held `deflection_deg` off the meridian for `hold_s`, then released.
+
+    With `friction_deg` the card comes to rest that far short of the meridian, on the side
+    it was deflected to: ``θ_f = θ + sign(D)·f·(1 − e^{−ζω_n t'})``.
 
     After release (t' = t − hold) the deflection of a second-order card (natural angular
     frequency ``ω_n = 2π/T_n``, damping ratio ζ < 1) is
@@ -375,6 +382,8 @@ def card_release(
         s1, s2 = -wn * (z - r), -wn * (z + r)
         th = (s2 * np.exp(s1 * tp) - s1 * np.exp(s2 * tp)) / (s2 - s1)
     y = heading_deg + deflection_deg * th
+    if friction_deg:
+        y = y + math.copysign(friction_deg, deflection_deg) * (1 - np.exp(-z * wn * tp))
     return t, _finish(y, noise_deg=noise_deg, resolution_deg=0.0, rng=rng)
 
 
@@ -479,3 +488,158 @@ def write_table(path, t, reference=None, device=None) -> Path:
         for row in zip(*arrays, strict=True):
             fh.write(",".join(f"{v:.6f}" for v in row) + "\n")
     return path
+
+
+#: The simulated devices of :func:`type_test_records`: a gyro-compass and a magnetic compass
+#: (a transmitting one, for the follow-up test), with the parameters their tests recover.
+GYRO: dict[str, Any] = {
+    "latency_s": 0.03,
+    "noise_deg": 0.01,
+    "resolution_deg": 0.01,
+    "settle_time_constant_s": 3600.0,
+    "initial_error_deg": 30.0,
+    "settle_point_error_deg": 0.2,
+    "true_heading_deg": 90.0,
+    "latitude_deg": 55.0,
+    "static_coefficients": (0.2, 0.05, -0.05, 0.0, 0.0),
+    "output_rate_hz": 10.0,
+    "output_step_deg": 0.1,
+    "output_jitter_s": 0.002,
+    "power_cut_s": 300.0,
+}
+COMPASS: dict[str, Any] = {
+    "latency_s": 0.05,
+    "noise_deg": 0.02,
+    "static_coefficients": (0.3, 1.0, -0.5, 0.2, 0.1),
+    "swirl_drag_s": 0.5,
+    "swirl_liquid_time_constant_s": 20.0,
+    "field_ut": 18.0,
+    "card_natural_period_s": 20.0,
+    "card_damping": 0.5,
+    "friction_deg": 0.1,
+    "heading_deg": 0.0,
+}
+
+
+def type_test_records(kind: str, *, seed: int = 1) -> dict:
+    """The records of a complete type test of one simulated device.
+
+    Parameters
+    ----------
+    kind : {"gyro", "compass"}
+        ``"gyro"``: follow-up ramps (5, 10, 15, 20°/s at 20 Hz), a 180° turn at 20°/s, an
+        8-hour settling record at 0.1 Hz, holds on 8 headings, a 10-minute NMEA output with
+        a power cut. ``"compass"``: ramps to 20°/s, holds on 8 headings (deviation A–E),
+        swirl at 6°/s over 180°, the card released from ±90° (with friction).
+    seed : int
+
+    Returns
+    -------
+    dict
+        ``{"device": parameters, "records": {name: {"fs": …, "t": …, "reference": …,
+        "device": …}}, "lines": {name: [NMEA lines]}}``.
+    """
+    rng = np.random.default_rng(seed)
+    seeds = [int(v) for v in rng.integers(0, 2**31 - 1, 8)]
+    rec: dict = {}
+    lines: dict = {}
+    if kind == "gyro":
+        g = GYRO
+        kw = {
+            "latency_s": g["latency_s"],
+            "noise_deg": g["noise_deg"],
+            "resolution_deg": g["resolution_deg"],
+        }
+        t, x, y = latency_device(
+            turntable_ramps([5.0, 10.0, 15.0, 20.0]), 20.0, seed=seeds[0], **kw
+        )
+        rec["ramps"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
+        t, x, y = latency_device(course_change_program(start_deg=350.0), 20.0, seed=seeds[1], **kw)
+        rec["course_change"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
+        t, h = settling_gyro(
+            8 * 3600.0,
+            0.1,
+            true_heading_deg=g["true_heading_deg"],
+            initial_error_deg=g["initial_error_deg"],
+            time_constant_s=g["settle_time_constant_s"],
+            settle_point_error_deg=g["settle_point_error_deg"],
+            noise_deg=g["noise_deg"],
+            seed=seeds[2],
+        )
+        rec["settling"] = {"fs": 0.1, "t": t, "reference": None, "device": h}
+        t, x, y = deviating_compass(
+            static_holds(8),
+            10.0,
+            coefficients=g["static_coefficients"],
+            noise_deg=g["noise_deg"],
+            seed=seeds[3],
+        )
+        rec["static"] = {"fs": 10.0, "t": t, "reference": x, "device": y}
+        prog = course_change_program(turn_deg=90.0, rate_dps=2.0, before_s=200.0, after_s=340.0)
+        t = np.arange(0, prog.duration_s, 0.01)
+        lines["output"] = nmea_output(
+            t,
+            np.mod(prog.angle(t), 360.0),
+            rate_hz=g["output_rate_hz"],
+            step_deg=g["output_step_deg"],
+            jitter_s=g["output_jitter_s"],
+            power_cut_s=g["power_cut_s"],
+            seed=seeds[4],
+        )
+        return {"device": dict(g), "records": rec, "lines": lines}
+    if kind == "compass":
+        c = COMPASS
+        t, x, y = latency_device(
+            turntable_ramps([10.0, 20.0]),
+            20.0,
+            latency_s=c["latency_s"],
+            noise_deg=c["noise_deg"],
+            seed=seeds[0],
+        )
+        rec["ramps"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
+        t, x, y = deviating_compass(
+            static_holds(8),
+            10.0,
+            coefficients=c["static_coefficients"],
+            noise_deg=c["noise_deg"],
+            seed=seeds[1],
+        )
+        rec["static"] = {"fs": 10.0, "t": t, "reference": x, "device": y}
+        prog = course_change_program(
+            turn_deg=180.0, rate_dps=6.0, accel_dps2=600.0, before_s=20.0, after_s=60.0
+        )
+        t, x, y = swirl_compass(
+            prog,
+            20.0,
+            drag_s=c["swirl_drag_s"],
+            liquid_time_constant_s=c["swirl_liquid_time_constant_s"],
+            seed=seeds[2],
+        )
+        rec["swirl"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
+        for name, d, sd in (("card_left", 90.0, seeds[3]), ("card_right", -90.0, seeds[4])):
+            t, h = card_release(
+                240.0,
+                20.0,
+                deflection_deg=d,
+                natural_period_s=c["card_natural_period_s"],
+                damping=c["card_damping"],
+                heading_deg=c["heading_deg"],
+                friction_deg=c["friction_deg"],
+                seed=sd,
+            )
+            rec[name] = {"fs": 20.0, "t": t, "reference": None, "device": h}
+        return {"device": dict(c), "records": rec, "lines": lines}
+    raise _bad(f"kind must be 'gyro' or 'compass', got {kind!r}", "unknown_kind", kind=kind)
+
+
+def write_type_test(kind: str, directory, *, seed: int = 1) -> list[Path]:
+    """Write :func:`type_test_records` as ``<name>.csv`` (and ``<name>.log`` for NMEA)."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    recs = type_test_records(kind, seed=seed)
+    written = []
+    for name, r in recs["records"].items():
+        written.append(write_table(out / f"{name}.csv", r["t"], r["reference"], r["device"]))
+    for name, ls in recs["lines"].items():
+        written.append(write_lines(out / f"{name}.log", ls))
+    return written

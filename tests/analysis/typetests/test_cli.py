@@ -109,3 +109,23 @@ def test_refusals_exit_2_with_one_line(capsys, logs, argv, words):
     rc, out, err = _run(capsys, argv)
     assert rc == 2 and out == ""
     assert err.startswith("error: ") and words in err and err.count("\n") == 1
+
+
+def test_simulate_typetest_writes_records_that_the_commands_test(capsys, tmp_path):
+    rc, out, _ = _run(
+        capsys, ["simulate-typetest", "--kind", "compass", "--out", str(tmp_path), "--json"]
+    )
+    assert rc == 0
+    d = _no_nan(out)
+    assert sorted(p.split("/")[-1] for p in d["written"]) == [
+        "card_left.csv",
+        "card_right.csv",
+        "ramps.csv",
+        "static.csv",
+        "swirl.csv",
+    ]
+    for cmd in d["commands"]:
+        argv = cmd.split()[3:]  # after "python -m analysis"
+        rc, out, err = _run(capsys, [*argv, "--json"])
+        assert rc == 0, (cmd, err)
+        assert _no_nan(out)["result"]["verdict"] == "pass", cmd
