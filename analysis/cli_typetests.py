@@ -187,7 +187,7 @@ def add_parsers(sub) -> None:
 
 
 def _common_args(p) -> None:
-    p.add_argument("--preset", help="limits preset (see docs/analysis/typetests.md)")
+    p.add_argument("--preset", help="limits preset (see docs/architecture/typetests.md)")
     p.add_argument(
         "--rule",
         choices=RULE_CHOICES,

@@ -53,3 +53,12 @@ def test_results_serialise_without_nan():
     text = json.dumps(s, allow_nan=False)
     assert "NaN" not in text and s["checks"][1]["value"] is None
     assert not any(isinstance(v, float) and not math.isfinite(v) for v in s.values())
+
+
+def test_the_docs_page_lists_every_preset():
+    from pathlib import Path
+
+    page = Path(__file__).resolve().parents[3] / "docs" / "architecture" / "typetests.md"
+    text = page.read_text(encoding="utf-8")
+    for test, preset in PRESETS:
+        assert f"`{preset}`" in text, (test, preset)
