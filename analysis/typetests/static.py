@@ -37,6 +37,9 @@ __all__ = ["DeviationFit", "StaticResult", "deviation_fit", "static_error"]
 
 REST_RATE_DPS = 0.05
 MIN_HEADINGS = 4
+#: Presets whose clause asks for equidistant headings (ISO 22090-2:2014: "at least four
+#: equidistant headings"): uneven holds are refused under them.
+EQUIDISTANT_PRESETS = frozenset({"iso22090-2"})
 FIT_TERMS = 5
 
 
@@ -211,6 +214,8 @@ def static_error(
     ------
     TypeTestError
         ``too_few_headings``: fewer than four holds (or two holds on one heading);
+        ``not_equidistant``: uneven headings under a preset that asks for equidistant ones
+        (``iso22090-2``);
         ``not_same_length``, ``not_finite``, ``record_too_short``, ``bad_rate``.
     """
     fs = check_rate(fs)
@@ -244,6 +249,13 @@ def static_error(
     srt = np.sort(np.array(hd))
     gaps = np.diff(np.concatenate([srt, [srt[0] + 360.0]]))
     equi = bool(np.max(np.abs(gaps - 360.0 / len(hd))) <= spacing_tolerance_deg)
+    if not equi and preset in EQUIDISTANT_PRESETS:
+        raise TypeTestError(
+            f"the {len(hd)} headings are not 360/{len(hd)}° apart (within "
+            f"{spacing_tolerance_deg:g}°): the {preset} test asks for equidistant headings",
+            code="not_equidistant",
+            params={"n": len(hd), "gaps_deg": [float(g) for g in gaps]},
+        )
     d = np.array(dev)
     k = int(np.argmax(np.abs(d)))
     se = float(np.max(np.abs(d)))

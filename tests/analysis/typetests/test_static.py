@@ -96,3 +96,14 @@ def test_unequal_spacing_is_reported_and_the_fit_still_holds():
     assert len(r.headings_deg) == 7 and not r.equidistant
     for k, v in zip("ABCDE", COEF, strict=True):
         assert r.fit.coefficients_deg[k] == pytest.approx(v, abs=1e-6)
+
+
+def test_uneven_headings_are_refused_where_the_clause_asks_for_equidistant():
+    _, x, y = deviating_compass(static_holds(8, hold_s=60.0), FS, coefficients=COEF)
+    at = np.flatnonzero(np.abs(x - 90.0) < 1e-9)
+    a, b = at[0] - 50, at[-1] + 50
+    x, y = np.concatenate([x[:a], x[b:]]), np.concatenate([y[:a], y[b:]])
+    with pytest.raises(TypeTestError) as err:
+        static_error(x, y, FS, preset="iso22090-2")
+    assert err.value.code == "not_equidistant"
+    assert len(err.value.params["gaps_deg"]) == 7
