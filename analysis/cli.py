@@ -1,7 +1,9 @@
-"""Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate``.
+"""Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate |
+validate``.
 
 Every subcommand has ``--help``. Results go to stdout (a short table, or one JSON object with
 ``--json``); errors go to stderr as one line, with exit status 2 and nothing on stdout.
+``validate`` exits with status 1 when a reference case fails.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from analysis.options import AnalysisOptions
 __all__ = ["build_parser", "main"]
 
 EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_ERROR = 2
 
 #: ``--method`` accepts the canonical estimator names and their aliases (``bt``).
@@ -40,12 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        text = args.func(args)
+        out = args.func(args)
     except (AnalysisError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_ERROR
+    text, status = out if isinstance(out, tuple) else (out, EXIT_OK)
     sys.stdout.write(text if text.endswith("\n") else text + "\n")
-    return EXIT_OK
+    return status
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_profile(sub)
     _add_program(sub)
     _add_simulate(sub)
+    _add_validate(sub)
     return p
 
 
@@ -205,6 +210,49 @@ def _add_program(sub) -> None:
     pg.add_argument("--components-out", metavar="CSV", help="write the component table")
     pg.add_argument("--json", action="store_true", help="print one JSON object")
     pg.set_defaults(func=_cmd_program)
+
+
+def _add_validate(sub) -> None:
+    v = sub.add_parser(
+        "validate",
+        help="run the published reference cases (software validation, ISO/IEC 17025 §7.11)",
+        description="Run the reference cases (analytic σ, band σ, the deterministic table, real "
+        "logs with pinned results, the budget's Monte Carlo, a coverage check) on this machine "
+        "and report each expected and obtained value with its tolerance. Exit status 1 when a "
+        "case fails; a case that cannot run here (the real logs are absent) is skipped and the "
+        "report is 'incomplete', not 'pass'. The case format: docs/validation/reference-cases.md.",
+    )
+    v.add_argument("--cases", metavar="DIR", help="folder of case files (default: the published)")
+    v.add_argument(
+        "--quick", action="store_true", help="fewer Monte Carlo runs and records (seconds)"
+    )
+    v.add_argument(
+        "--case", action="append", default=[], metavar="ID", help="run only this case (repeat)"
+    )
+    v.add_argument(
+        "--real-data",
+        metavar="DIR",
+        help="folder of the real logs (default $DYNERR_REAL_DATA or ../shared/data/real)",
+    )
+    v.add_argument("--out", metavar="FILE", help="also write the JSON report to FILE")
+    v.add_argument("--json", action="store_true", help="print the JSON report")
+    v.set_defaults(func=_cmd_validate)
+
+
+def _cmd_validate(args) -> tuple[str, int]:
+    from analysis.validation import CASES_DIR, format_table, run_pack
+
+    report = run_pack(
+        Path(args.cases) if args.cases else CASES_DIR,
+        quick=args.quick,
+        real_data=Path(args.real_data) if args.real_data else None,
+        only=tuple(args.case),
+    )
+    data = json.dumps(report.to_dict(), indent=2, ensure_ascii=False)
+    if args.out:
+        Path(args.out).write_text(data + "\n", encoding="utf-8")
+    text = data if args.json else format_table(report)
+    return text, EXIT_FAILED if report.status == "fail" else EXIT_OK
 
 
 def _add_simulate(sub) -> None:
