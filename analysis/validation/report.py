@@ -29,6 +29,7 @@ __all__ = [
     "run_case",
     "run_pack",
     "software_identity",
+    "tree_sha256",
 ]
 
 #: Format name and version of the JSON report.
@@ -109,7 +110,7 @@ def _git_describe() -> str:
     return out.stdout.strip() if out.returncode == 0 else ""
 
 
-def _tree_sha256(root: Path, pattern: str) -> str:
+def tree_sha256(root: Path, pattern: str) -> str:
     """SHA-256 over ``relative path NUL sha256(bytes) LF`` of every file, sorted by path."""
     h = hashlib.sha256()
     for p in sorted(root.rglob(pattern)):
@@ -127,7 +128,7 @@ def software_identity() -> dict[str, str]:
     -------
     dict
         ``analysis`` (package version), ``git`` (``git describe``, "" outside a checkout),
-        ``analysis_sha256`` (:func:`_tree_sha256` of ``analysis/**/*.py``), ``python``,
+        ``analysis_sha256`` (:func:`tree_sha256` of ``analysis/**/*.py``), ``python``,
         ``numpy``, ``scipy``, ``pandas``, ``platform``, ``machine``.
     """
     import numpy
@@ -139,7 +140,7 @@ def software_identity() -> dict[str, str]:
     return {
         "analysis": analysis.__version__,
         "git": _git_describe(),
-        "analysis_sha256": _tree_sha256(_ANALYSIS_DIR, "*.py"),
+        "analysis_sha256": tree_sha256(_ANALYSIS_DIR, "*.py"),
         "python": platform.python_version(),
         "numpy": numpy.__version__,
         "scipy": scipy.__version__,
@@ -181,7 +182,7 @@ class PackReport:
     identity : dict
         :func:`software_identity`.
     cases_sha256 : str
-        SHA-256 over the case files and their inputs (:func:`_tree_sha256` of the folder).
+        SHA-256 over the case files and their inputs (:func:`tree_sha256` of the folder).
     started_at : str
         UTC, ISO 8601.
     seconds : float
@@ -252,7 +253,7 @@ def run_pack(
     return PackReport(
         results=results,
         identity=software_identity(),
-        cases_sha256=_tree_sha256(Path(cases_dir), "*"),
+        cases_sha256=tree_sha256(Path(cases_dir), "*"),
         started_at=started,
         seconds=time.perf_counter() - t0,
         quick=quick,

@@ -12,8 +12,11 @@ Schema versions (the stored key ``schema``):
 1
     Today's keys. Certificates issued before some sections existed lack them (``uncertainty``,
     ``audit_head``, ``customer``, ``environment``, ``signatory``, ``accreditation``,
-    ``signature``); such a key is read as absent (``None``), remembered in
-    :attr:`CertificateFigures.absent`, and left out by ``to_dict`` again.
+    ``signature``, ``validation``); such a key is read as absent (``None``), remembered in
+    :attr:`CertificateFigures.absent`, and left out by ``to_dict`` again. ``validation`` (the
+    software validation report in force at signing, issue 22 item 3) is stored only by
+    certificates signed since it exists, so the stored dict, and the record hash, of every
+    earlier certificate is unchanged.
 
 Nested values the analysis or the decision rules produced (a band, the uncertainty budget,
 the findings) are kept as the mappings they were stored as; lists become tuples.
@@ -48,6 +51,7 @@ __all__ = [
     "SeaTrial",
     "Signatory",
     "SignatureLevel",
+    "SoftwareValidation",
     "ToleranceFigures",
     "Uncertainty",
     "freeze",
@@ -365,8 +369,20 @@ class SignatureLevel(_Section):
     tsa_url: str = ""
 
 
+@dataclass(frozen=True)
+class SoftwareValidation(_Section):
+    """The software validation report in force when the certificate was signed: its number,
+    the SHA-256 of its JSON, when it ran, and the software identity signed under
+    (``certification.validation``). ``number`` "" when no report was in force."""
+
+    number: str = ""
+    sha256: str = ""
+    ran_at: str = ""
+    software_sha256: str = ""
+
+
 #: Keys added when a draft is signed (a draft does not store them).
-SIGNING_KEYS = frozenset({"audit_head", "signatory", "accreditation", "signature"})
+SIGNING_KEYS = frozenset({"audit_head", "signatory", "accreditation", "signature", "validation"})
 
 #: Keys of schema 1 an older certificate may not have stored.
 OPTIONAL_KEYS = (
@@ -377,6 +393,7 @@ OPTIONAL_KEYS = (
     "signatory",
     "accreditation",
     "signature",
+    "validation",
 )
 
 
@@ -407,6 +424,7 @@ class CertificateFigures:
     signatory: Signatory | None = None
     accreditation: Accreditation | None = None
     signature: SignatureLevel | None = None
+    validation: SoftwareValidation | None = None
     #: Keys of :data:`OPTIONAL_KEYS` the stored dict did not have (written back absent).
     absent: frozenset[str] = frozenset()
 
@@ -431,6 +449,7 @@ class CertificateFigures:
         "signatory": (Signatory, False),
         "accreditation": (Accreditation, False),
         "signature": (SignatureLevel, False),
+        "validation": (SoftwareValidation, False),
     }
 
     @classmethod
@@ -472,13 +491,18 @@ class CertificateFigures:
         signatory: Signatory,
         accreditation: Accreditation,
         signature: SignatureLevel,
+        validation: SoftwareValidation | None = None,
     ) -> CertificateFigures:
-        """The figures with the items frozen at signing."""
+        """The figures with the items frozen at signing (``validation`` None: not stored)."""
+        absent = self.absent - SIGNING_KEYS
+        if validation is None:
+            absent |= {"validation"}
         return replace(
             self,
             audit_head=freeze(audit_head),
             signatory=signatory,
             accreditation=accreditation,
             signature=signature,
-            absent=self.absent - SIGNING_KEYS,
+            validation=validation,
+            absent=absent,
         )

@@ -17,6 +17,7 @@ from django.utils import timezone
 from django.utils.translation import gettext_lazy as _
 
 from dynerr_web.core.contentmac import content_mac, content_mac_ok
+from dynerr_web.core.immutable import ImmutableQuerySet
 from dynerr_web.lab.seastates.models import SeaStateProfile
 from dynerr_web.lab.standards.models import ReferenceStandard
 from dynerr_web.registry.models import DeviceModel
@@ -408,3 +409,80 @@ class ImpactReview(models.Model):
 
     def __str__(self) -> str:
         return f"{self.standard_id} · {self.certificate_id} · {self.decision}"
+
+
+class ValidationReport(models.Model):
+    """One run of the validation pack on this installation (ISO/IEC 17025 §7.11.2), kept.
+
+    ``manage.py validate_software`` runs the published reference cases and the installation
+    checks, and stores the JSON report and its signed PDF here. Rows are append-only: a new
+    validation is a new report. Certificates name the report in force when they are signed
+    (``figures["validation"]``).
+    """
+
+    class Status(models.TextChoices):
+        PASS = "pass", _("passed")
+        FAIL = "fail", _("failed")
+        INCOMPLETE = "incomplete", _("incomplete (cases skipped)")
+
+    number = models.CharField(_("number"), max_length=20, unique=True)
+    year = models.PositiveIntegerField()
+    seq = models.PositiveIntegerField()
+    ran_at = models.DateTimeField(_("ran at"))
+    ran_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.PROTECT, related_name="+"
+    )
+    ran_by_name = models.CharField(max_length=200, blank=True)
+    variant = models.CharField(max_length=10, default="full")
+    status = models.CharField(_("status"), max_length=12, choices=Status.choices)
+    # SHA-256 over the software's identity (analysis and web source hashes, library versions):
+    # a certificate signed under another identity names no report in force.
+    software_sha256 = models.CharField(max_length=64, db_index=True)
+    software = models.JSONField(default=dict)
+    installation = models.JSONField(default=dict)
+    seconds = models.FloatField(default=0.0)
+    report_json = models.TextField()
+    json_sha256 = models.CharField(max_length=64)
+    pdf = models.FileField(upload_to="validation/%Y/", max_length=300)
+    pdf_sha256 = models.CharField(max_length=64)
+    signing_cert_sha256 = models.CharField(max_length=64, blank=True)
+    # HMAC of the number and both hashes under a key the database never holds (core.contentmac).
+    content_mac = models.CharField(max_length=64, blank=True, default="")
+
+    objects = ImmutableQuerySet.as_manager()
+
+    class Meta:
+        ordering = ["-ran_at", "-seq"]
+        constraints = [
+            models.UniqueConstraint(fields=["year", "seq"], name="uniq_validation_year_seq")
+        ]
+        verbose_name = _("validation report")
+        verbose_name_plural = _("validation reports")
+
+    def __str__(self) -> str:
+        return f"{self.number} ({self.status})"
+
+    MAC_KIND = "certification.validationreport"
+
+    def expected_mac(self) -> str:
+        return content_mac(
+            self.MAC_KIND, f"number={self.number}", self.json_sha256, self.pdf_sha256
+        )
+
+    def mac_ok(self) -> bool:
+        return content_mac_ok(
+            self.content_mac,
+            self.MAC_KIND,
+            f"number={self.number}",
+            self.json_sha256,
+            self.pdf_sha256,
+        )
+
+    def save(self, *args, **kwargs):
+        if self.pk and not self._state.adding:
+            raise ValidationError(_("Validation reports are kept unchanged."), code="immutable")
+        self.content_mac = self.expected_mac()
+        super().save(*args, **kwargs)
+
+    def delete(self, *args, **kwargs):
+        raise ValidationError(_("Validation reports are kept unchanged."), code="immutable")

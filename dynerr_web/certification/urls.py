@@ -3,6 +3,7 @@
 from django.urls import path
 
 from . import views
+from .validation import views as validation_views
 
 app_name = "certificates"
 urlpatterns = [
@@ -28,6 +29,17 @@ urlpatterns = [
     ),
     path("audit/", views.AuditListView.as_view(), name="audit"),
     path("audit/export.<str:fmt>", views.AuditExportView.as_view(), name="audit_export"),
+    path("validation/", validation_views.ValidationListView.as_view(), name="validation_list"),
+    path(
+        "validation/<int:pk>/report.json",
+        validation_views.ValidationJsonView.as_view(),
+        name="validation_json",
+    ),
+    path(
+        "validation/<int:pk>/report.pdf",
+        validation_views.ValidationPdfView.as_view(),
+        name="validation_pdf",
+    ),
     path("verify/", views.VerifyLookupView.as_view(), name="verify_lookup"),
     path("verify/<str:number>/", views.VerifyView.as_view(), name="verify"),
 ]

@@ -16,7 +16,7 @@ import pytest
 from analysis.cli import main
 from analysis.validation import CASES_DIR, CaseFormatError, load_case, load_cases, run_pack
 from analysis.validation.kinds import sines
-from analysis.validation.report import _tree_sha256
+from analysis.validation.report import tree_sha256
 
 
 def _copy_case(tmp_path, name, edit=None):
@@ -141,9 +141,9 @@ def test_the_deterministic_case_states_the_analytic_rms_of_a_lagged_sine():
 
 def test_the_source_hash_changes_with_one_byte_of_a_file(tmp_path):
     (tmp_path / "a.py").write_text("x = 1\n")
-    before = _tree_sha256(tmp_path, "*.py")
+    before = tree_sha256(tmp_path, "*.py")
     (tmp_path / "a.py").write_text("x = 2\n")
-    assert _tree_sha256(tmp_path, "*.py") != before
+    assert tree_sha256(tmp_path, "*.py") != before
 
 
 def test_every_published_case_names_its_truth_and_provenance():

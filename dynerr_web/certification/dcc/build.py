@@ -407,6 +407,30 @@ def _verdict_statement(parent, cert) -> None:
         _sub(st, "conformity", CONFORMITY[verdict])
 
 
+def _validation_statement(parent, f: CertificateFigures) -> None:
+    """The software validation report in force at signing (ISO/IEC 17025 §7.11), when the
+    certificate stored one (signed since issue 22 item 3)."""
+    v = f.validation
+    if v is None:
+        return
+    st = _sub(parent, "statement", id="softwareValidation", refType="dynerr_softwareValidation")
+    _text(st, "name", "Валидация программного обеспечения", "Software validation")
+    if v.number:
+        _text(
+            st,
+            "declaration",
+            f"Действующий отчёт о валидации {v.number}, SHA-256 {v.sha256}",
+            f"Validation report in force {v.number}, SHA-256 {v.sha256}",
+        )
+    else:
+        _text(
+            st,
+            "declaration",
+            "Нет действующего отчёта о валидации ПО",
+            "No software validation report in force",
+        )
+
+
 def _administrative(root, cert, f: CertificateFigures, country: str) -> None:
     adm = _sub(root, "administrativeData")
     _software(adm, f)
@@ -418,6 +442,7 @@ def _administrative(root, cert, f: CertificateFigures, country: str) -> None:
     sts = _sub(adm, "statements")
     _rule_statement(sts, cert, f)
     _verdict_statement(sts, cert)
+    _validation_statement(sts, f)
 
 
 def _methods(parent, f: CertificateFigures) -> None:

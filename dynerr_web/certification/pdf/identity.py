@@ -120,6 +120,20 @@ def _dates(doc: _Doc, c: _Certificate) -> None:
     )
 
 
+def _validation_row(c: _Certificate) -> list[tuple[str, str]]:
+    """The software validation report in force at signing (certificates signed since issue
+    22 item 3 store it; earlier ones print nothing)."""
+    v = c.figures.validation
+    if v is None:
+        return []
+    text = (
+        f"{v.number}, SHA-256 {v.sha256}"
+        if v.number
+        else "нет действующего отчёта / no validation report in force"
+    )
+    return [("Валидация ПО / Software validation", escape(text))]
+
+
 def _method(doc: _Doc, c: _Certificate) -> None:
     """The method, the analysis version and the spectral estimator's parameters."""
     m = c.figures.method
@@ -129,6 +143,7 @@ def _method(doc: _Doc, c: _Certificate) -> None:
         [
             ("Методика / Method", escape(METHOD_REFERENCE)),
             ("Версия анализа / Analysis version", escape(str(m.analysis_version))),
+            *_validation_row(c),
             (
                 "Оценка спектра / Spectral estimator",
                 escape(

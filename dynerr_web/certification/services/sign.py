@@ -20,6 +20,7 @@ from dynerr_web.certification.models import (
     CertificateCounter,
     ImmutableCertificateError,
 )
+from dynerr_web.certification.validation.selectors import validation_figures
 from dynerr_web.core.audit import audit_context, audit_event, chain_head
 from dynerr_web.core.events import notify
 from dynerr_web.core.lockout import is_locked, lockout_message
@@ -202,6 +203,9 @@ def _sign(*, certificate_id: int, signer, now, function: str = "") -> Certificat
         signatory=fig.Signatory.from_dict(signing_items["signatory"]),
         accreditation=fig.Accreditation.from_dict(signing_items["accreditation"]),
         signature=fig.SignatureLevel.from_dict(signing_items["signature"]),
+        # The software validation report in force (number "" when none: the certificate
+        # says so; issue is not blocked, ISO/IEC 17025 §7.11 is the lab's to keep).
+        validation=fig.SoftwareValidation.from_dict(validation_figures()),
     )
     cert.figures = figures.to_dict()
     cert.record_sha256 = record_hash(cert)

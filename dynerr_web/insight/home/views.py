@@ -13,6 +13,7 @@ from django.shortcuts import render
 from django.utils import timezone
 
 from dynerr_web.certification.selectors import drafts_awaiting_signature
+from dynerr_web.certification.validation.selectors import validation_standing
 from dynerr_web.core.jobs import Status
 from dynerr_web.core.permissions import role_required
 from dynerr_web.core.roles import ADMIN, EVERYONE, MANAGER, QA, QA_LEAD, QA_OPERATOR, user_roles
@@ -68,4 +69,7 @@ def home(request):
         )
         if not ctx["is_qa"]:
             ctx["recent_runs"] = list(runs.filter(status=Status.DONE).order_by("-tested_at")[:10])
+    if ADMIN in roles:
+        # The administrator is warned when no passing validation covers the software now.
+        ctx["validation_standing"] = validation_standing()
     return render(request, "home/home.html", ctx)
