@@ -26,7 +26,9 @@ from django.db import DEFAULT_DB_ALIAS, connections
 
 from analysis.validation import software_identity as analysis_identity
 from analysis.validation.report import tree_sha256
+from dynerr_web.certification import signing
 from dynerr_web.core.canonical import canonical_json
+from dynerr_web.core.pdf_fonts import register_fonts
 
 __all__ = [
     "InstallationCheck",
@@ -127,15 +129,11 @@ def _storage() -> InstallationCheck:
 
 
 def _fonts() -> InstallationCheck:
-    from dynerr_web.core.pdf_fonts import register_fonts
-
     register_fonts()
     return InstallationCheck("fonts", True, "DejaVu Sans, Bold and Mono registered")
 
 
 def _signing_key() -> InstallationCheck:
-    from dynerr_web.certification import signing
-
     return InstallationCheck(
         "signing key", True, f"lab certificate SHA-256 {signing.lab_certificate_sha256()}"
     )

@@ -20,7 +20,12 @@ from dynerr_web.certification.models import ValidationReport
 from dynerr_web.core.audit import audit_context, audit_event
 from dynerr_web.rawfiles.services import stored_files_guard
 
-from .identity import installation_checks, installation_identity, software_sha256
+from .identity import (
+    installation_checks,
+    installation_identity,
+    software_identity,
+    software_sha256,
+)
 from .pdf import render_validation_pdf
 
 __all__ = ["REPORT_FORMAT", "validation_report_json_name", "validation_run"]
@@ -78,8 +83,6 @@ def validation_run(
     checks = installation_checks()
     pack = run_pack(cases_dir or CASES_DIR, quick=quick, real_data=real_data)
     ran_at = now or timezone.now()
-    from .identity import software_identity
-
     software = software_identity()
     return _store(
         user=user,

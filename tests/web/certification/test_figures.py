@@ -80,7 +80,15 @@ def test_a_stored_v1_dict_round_trips_key_for_key(case):
 def test_an_old_certificate_without_the_later_sections_keeps_them_absent():
     stored = GOLDEN["cases"]["old_v1"]["inputs"]["figures"]
     figures = CertificateFigures.from_dict(stored)
-    assert figures.absent == {"customer", "environment", "signatory", "accreditation", "signature"}
+    # "validation" (issue 22 item 3) is absent from every certificate signed before it
+    assert figures.absent == {
+        "customer",
+        "environment",
+        "signatory",
+        "accreditation",
+        "signature",
+        "validation",
+    }
     assert figures.customer is None and figures.environment is None
     assert not set(figures.absent) & set(figures.to_dict())
     assert set(OPTIONAL_KEYS) - figures.absent <= set(figures.to_dict())
@@ -126,6 +134,7 @@ def test_a_draft_stores_the_keys_of_schema_1_and_signing_adds_its_items(lead):
     assert CertificateFigures.from_dict(draft.figures).to_dict() == draft.figures
     cert = make_issued(draft=draft, lead=lead)
     cert.refresh_from_db()
-    assert set(cert.figures) == set(golden)
+    # issue 22 item 3 adds the software validation report in force at signing
+    assert set(cert.figures) == set(golden) | {"validation"}
     assert {k: cert.figures[k] for k in set(draft.figures)} == draft.figures
     assert CertificateFigures.from_dict(cert.figures).to_dict() == cert.figures
