@@ -266,10 +266,14 @@ EVENT_KEYS = {
     "hash": pgettext_lazy("audit", "hash"),
     "file": pgettext_lazy("audit", "file"),
     "captured": pgettext_lazy("audit", "captured in the database"),
+    "status": pgettext_lazy("audit", "status"),
+    "json_sha256": pgettext_lazy("audit", "JSON SHA-256"),
+    "software_sha256": pgettext_lazy("audit", "software identity SHA-256"),
 }
 #: The values of an event's ``event`` key and of its coded values, in the page's language.
 EVENT_VALUES = {
     "signed": pgettext_lazy("audit", "signed"),
+    "validated": pgettext_lazy("audit", "software validated"),
     "revoked": pgettext_lazy("audit", "revoked"),
     "download": pgettext_lazy("audit", "downloaded"),
     "download_csv": pgettext_lazy("audit", "CSV downloaded"),
