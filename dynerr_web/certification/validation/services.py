@@ -10,7 +10,6 @@ from pathlib import Path
 from django.conf import settings
 from django.core.files.base import ContentFile
 from django.db import transaction
-from django.db.models import Max
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
@@ -98,12 +97,13 @@ def validation_run(
 @transaction.atomic
 def _store(*, user, ran_at, pack: dict, checks, software: dict, status: str, seconds: float):
     year = timezone.localtime(ran_at).year
-    # The table is locked so two concurrent runs do not take one number (a rare command).
-    last = (
-        ValidationReport.objects.select_for_update().filter(year=year).aggregate(m=Max("seq"))["m"]
-        or 0
+    # The year's rows are locked (PostgreSQL refuses FOR UPDATE with an aggregate, so the
+    # numbers are read and the largest taken here); two first runs of a year racing for
+    # seq 1 meet the unique (year, seq) constraint and the second fails: a rare command.
+    seqs = (
+        ValidationReport.objects.select_for_update().filter(year=year).values_list("seq", flat=True)
     )
-    seq = last + 1
+    seq = max(seqs, default=0) + 1
     number = f"VAL-{year}-{seq:04d}"
     installation = installation_identity()
     report = {
