@@ -15,7 +15,7 @@ class CertificationConfig(AppConfig):
         from . import dbguard, pages
 
         pages.register()
-        audit.GUARDED_TABLES.add(dbguard.CERT_TABLE)
+        audit.GUARDED_TABLES.update({dbguard.CERT_TABLE, dbguard.VALIDATION_TABLE})
         if _certificate_heads not in audit.HEAD_SOURCES:
             audit.HEAD_SOURCES.append(_certificate_heads)
         post_migrate.connect(
@@ -29,11 +29,14 @@ def _reinstall_guard(sender, using="default", **kwargs):
     from django.db import connections
 
     from . import dbguard
-    from .models import REVOKE_COLUMNS, Certificate
+    from .models import REVOKE_COLUMNS, Certificate, ValidationReport
 
     conn = connections[using]
-    if conn.vendor == "sqlite" and dbguard.CERT_TABLE in conn.introspection.table_names():
+    tables = conn.introspection.table_names() if conn.vendor == "sqlite" else []
+    if dbguard.CERT_TABLE in tables:
         dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
+    if dbguard.VALIDATION_TABLE in tables:
+        dbguard.install_validation_guard(conn, report_model=ValidationReport)
 
 
 def _certificate_heads():

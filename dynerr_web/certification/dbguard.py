@@ -11,6 +11,7 @@ issued certificate either (ISO/IEC 17025 §7.8.8: a correction is a new certific
   the triggers, can, but without the key the ``state_mac`` no longer matches.
 * An issued or revoked row cannot be deleted.
 * A year's counter only moves up by one.
+* A software validation report (``ValidationReport``) is never updated or deleted.
 
 PostgreSQL compares whole rows as ``jsonb`` (so a column added later is covered without
 changing the trigger); SQLite lists the columns, and the triggers are re-created after every
@@ -23,7 +24,17 @@ from collections.abc import Iterable
 
 from dynerr_web.core.audit import GUARD_FUNCTION
 
-__all__ = ["CERT_TABLE", "COUNTER_TABLE", "guard_sql", "install_guard", "unguard_sql"]
+__all__ = [
+    "CERT_TABLE",
+    "COUNTER_TABLE",
+    "VALIDATION_TABLE",
+    "guard_sql",
+    "install_guard",
+    "install_validation_guard",
+    "unguard_sql",
+    "validation_guard_sql",
+    "validation_unguard_sql",
+]
 
 CERT_TABLE = "certificates_certificate"
 COUNTER_TABLE = "certificates_certificatecounter"
@@ -129,4 +140,64 @@ def install_guard(conn, *, certificate_model, revoke_columns) -> None:
         # An earlier migration's model lacks the revoke columns added later (state_mac, 0006).
         revoke_columns = [c for c in revoke_columns if c in columns]
         for sql in guard_sql(conn.vendor, columns, revoke_columns):
+            cur.execute(sql)
+
+
+# ---- validation reports: append-only ---------------------------------------------------------
+
+VALIDATION_TABLE = "certification_validationreport"
+
+
+def validation_guard_sql(vendor: str, columns: Iterable[str]) -> list[str]:
+    """SQL making validation reports append-only: an UPDATE that changes something and any
+    DELETE are refused (SQLite's DELETE trigger lets the test flush through)."""
+    t = VALIDATION_TABLE
+    if vendor == "postgresql":
+        return [
+            f"""CREATE OR REPLACE FUNCTION {t}_append_only() RETURNS trigger
+LANGUAGE plpgsql AS $$
+BEGIN
+  IF TG_OP = 'UPDATE' AND to_jsonb(NEW) = to_jsonb(OLD) THEN
+    RETURN NEW;
+  END IF;
+  RAISE EXCEPTION USING ERRCODE = 'restrict_violation',
+    MESSAGE = 'validation report ' || OLD.number || ' is kept unchanged: ' || TG_OP || ' refused';
+END $$""",
+            f"DROP TRIGGER IF EXISTS {t}_append_only ON {t}",
+            f"""CREATE TRIGGER {t}_append_only BEFORE UPDATE OR DELETE ON {t}
+FOR EACH ROW EXECUTE FUNCTION {t}_append_only()""",
+        ]
+    if vendor == "sqlite":
+        same = " AND ".join(f'NEW."{c}" IS OLD."{c}"' for c in columns)
+        return [
+            f"DROP TRIGGER IF EXISTS {t}_no_update",
+            f"DROP TRIGGER IF EXISTS {t}_no_delete",
+            f"""CREATE TRIGGER {t}_no_update BEFORE UPDATE ON {t}
+FOR EACH ROW WHEN NOT ({same})
+BEGIN SELECT RAISE(ABORT, 'validation reports are kept unchanged: UPDATE refused'); END""",
+            f"""CREATE TRIGGER {t}_no_delete BEFORE DELETE ON {t}
+FOR EACH ROW WHEN {GUARD_FUNCTION}()
+BEGIN SELECT RAISE(ABORT, 'validation reports are kept unchanged: DELETE refused'); END""",
+        ]
+    return []
+
+
+def validation_unguard_sql(vendor: str) -> list[str]:
+    t = VALIDATION_TABLE
+    if vendor == "postgresql":
+        return [
+            f"DROP TRIGGER IF EXISTS {t}_append_only ON {t}",
+            f"DROP FUNCTION IF EXISTS {t}_append_only()",
+        ]
+    if vendor == "sqlite":
+        return [f"DROP TRIGGER IF EXISTS {t}_no_update", f"DROP TRIGGER IF EXISTS {t}_no_delete"]
+    return []
+
+
+def install_validation_guard(conn, *, report_model) -> None:
+    """(Re-)create the validation reports' triggers on ``conn`` for the (live or historical)
+    model."""
+    columns = [f.column for f in report_model._meta.concrete_fields]
+    with conn.cursor() as cur:
+        for sql in validation_guard_sql(conn.vendor, columns):
             cur.execute(sql)

@@ -17,6 +17,7 @@ import shutil
 import pytest
 from django.core.exceptions import ValidationError
 from django.core.management import CommandError, call_command
+from django.db import DatabaseError, connection, transaction
 from django.test import Client
 from django.urls import reverse
 from pypdf import PdfReader
@@ -113,6 +114,14 @@ def test_validation_reports_are_append_only(tmp_path):
         report.delete()
     with pytest.raises(ValidationError):
         ValidationReport.objects.filter(pk=report.pk).update(status="fail")
+    # the database refuses too (certification.dbguard), whatever client writes
+    table = ValidationReport._meta.db_table
+    for sql in (
+        f"UPDATE {table} SET status = 'fail' WHERE id = %s",
+        f"DELETE FROM {table} WHERE id = %s",
+    ):
+        with pytest.raises(DatabaseError), transaction.atomic(), connection.cursor() as cur:
+            cur.execute(sql, [report.pk])
     assert ValidationReport.objects.get(pk=report.pk).status == "pass"
 
 
