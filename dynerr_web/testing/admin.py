@@ -2,3 +2,4 @@
 
 from .benchruns import admin as benchruns_admin  # noqa: F401
 from .seatrials import admin as seatrials_admin  # noqa: F401
+from .typetests import admin as typetests_admin  # noqa: F401

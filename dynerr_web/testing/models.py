@@ -11,6 +11,13 @@ from .benchruns.models import (
     SharedLogJustification,
 )
 from .seatrials.models import SeaTrialRawFile, SeaTrialReference
+from .typetests.models import (
+    TypeTestPlan,
+    TypeTestPlanItem,
+    TypeTestRawFile,
+    TypeTestRecord,
+    TypeTestResult,
+)
 
 __all__ = [
     "AnalysisResult",
@@ -23,4 +30,9 @@ __all__ = [
     "SeaTrialRawFile",
     "SeaTrialReference",
     "SharedLogJustification",
+    "TypeTestPlan",
+    "TypeTestPlanItem",
+    "TypeTestRawFile",
+    "TypeTestRecord",
+    "TypeTestResult",
 ]
