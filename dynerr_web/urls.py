@@ -21,6 +21,7 @@ PAGE_URLS = (
     "dynerr_web.lab.seastates.urls",
     "dynerr_web.testing.benchruns.urls",
     "dynerr_web.testing.seatrials.urls",
+    "dynerr_web.testing.typetests.urls",
     "dynerr_web.certification.urls",
     "dynerr_web.certification.standards_urls",
     "dynerr_web.insight.notifications.urls",

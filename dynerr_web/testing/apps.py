@@ -17,8 +17,10 @@ class TestingConfig(AppConfig):
         from .benchruns import dbguard
         from .benchruns.models import BenchRun, DeterministicSeries
         from .seatrials.models import SeaTrialReference
+        from .typetests import pages as typetest_pages
 
         audit.GUARDED_TABLES.update(dbguard.TABLES)
+        typetest_pages.register()
         # The jobs the stale-job sweep (core.jobs) re-queues / re-sends.
         register_job(BenchRun, task="benchruns.analyse_run", queued_field="queued_at")
         register_job(

@@ -9,13 +9,15 @@ from django.utils.translation import gettext as _
 
 from analysis.typetests import presets as tt_presets
 
-from .models import ResultState, TypeTestPlanItem, TypeTestRecord, TypeTestResult
+from .models import ResultState, TypeTestPlan, TypeTestPlanItem, TypeTestRecord, TypeTestResult
 
 __all__ = [
     "STATUSES",
     "ItemRow",
     "figure_labels",
     "item_sources",
+    "plan_of_model",
+    "plan_rows",
     "record_of_device",
     "record_rows",
     "record_verdict",
@@ -60,11 +62,22 @@ def _status(result: TypeTestResult | None) -> str:
 
 
 def record_rows(record: TypeTestRecord) -> list[ItemRow]:
-    """One :class:`ItemRow` per planned test, in the plan's order (two queries)."""
-    items = list(record.plan.items.all())
+    """One :class:`ItemRow` per planned test of the record's plan, in the plan's order."""
+    return plan_rows(record.plan, record)
+
+
+def plan_of_model(device_model_id: int) -> TypeTestPlan | None:
+    return TypeTestPlan.objects.filter(device_model_id=device_model_id).first()
+
+
+def plan_rows(plan: TypeTestPlan, record: TypeTestRecord | None) -> list[ItemRow]:
+    """One :class:`ItemRow` per item of `plan` with `record`'s latest result (all
+    ``missing`` without a record); two queries."""
+    items = list(plan.items.all())
     latest: dict[int, TypeTestResult] = {}
     counts: dict[int, int] = {}
-    for r in record.results.select_related("created_by").order_by("-created_at", "-pk"):
+    results = record.results.order_by("-created_at", "-pk") if record is not None else []
+    for r in results:
         latest.setdefault(r.item_id, r)
         counts[r.item_id] = counts.get(r.item_id, 0) + 1
     rows = []
