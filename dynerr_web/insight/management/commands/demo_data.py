@@ -61,6 +61,7 @@ from dynerr_web.certification.services import (
 from dynerr_web.certification.signing import ensure_signing_key
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
+from dynerr_web.insight.home.demo_typetests import demo_type_tests
 from dynerr_web.insight.notifications import delivery as webhook_delivery
 from dynerr_web.insight.notifications import urlguard
 from dynerr_web.insight.notifications.models import WebhookSubscriber
@@ -305,6 +306,12 @@ class Command(BaseCommand):
             self._deterministic(models, benches)
         with audit_context(actor=self.lead, reason="demo data"):
             self._sea_trials(models, profiles, programs)
+            demo_type_tests(
+                models={"gyro": models["gyrocompass"], "compass": models["magnetic-compass"]},
+                folder=self.tmp,
+                lead=self.lead,
+                operator=self.operator,
+            )
         self._certificates(programs)
         self._lab_records(models, benches, programs, profiles)
 

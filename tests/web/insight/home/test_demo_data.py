@@ -16,6 +16,8 @@ from dynerr_web.lab.benches.models import Bench
 from dynerr_web.registry.models import Device
 from dynerr_web.testing.benchruns.models import BenchRun, DeterministicSeries, Status
 from dynerr_web.testing.seatrials.models import SeaTrialReference
+from dynerr_web.testing.typetests.models import TypeTestRecord, TypeTestResult
+from dynerr_web.testing.typetests.selectors import record_rows
 
 LAB_RECORDS = (
     "registry.Customer",
@@ -152,13 +154,27 @@ def test_demo_data_loads_finished_runs_once(monkeypatch):
         user = User.objects.get(username=username)
         assert user.check_password("pw-for-the-test-1") and roles.has_role(user, [role])
     _assert_every_lab_record("pw-for-the-test-1")
-    counts = (Device.objects.count(), BenchRun.objects.count(), SeaTrialReference.objects.count())
+    # a complete type test of one gyro-compass and one magnetic compass, every test passed
+    records = TypeTestRecord.objects.select_related("device__device_model__device_type")
+    assert {r.device.device_model.device_type.kind for r in records} == {
+        "gyrocompass",
+        "magnetic_compass",
+    }
+    for record in records:
+        assert {row.status for row in record_rows(record)} == {"passed"}
+    counts = (
+        Device.objects.count(),
+        BenchRun.objects.count(),
+        SeaTrialReference.objects.count(),
+        TypeTestResult.objects.count(),
+    )
     lab = _counts()
     call_command("demo_data", stdout=io.StringIO())
     assert (
         Device.objects.count(),
         BenchRun.objects.count(),
         SeaTrialReference.objects.count(),
+        TypeTestResult.objects.count(),
     ) == counts
     assert _counts() == lab
     assert looked_up == []
