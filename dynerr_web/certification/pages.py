@@ -4,13 +4,19 @@ standing of σ against the device's tolerances."""
 
 from __future__ import annotations
 
+from django.urls import reverse
 from django.utils.translation import gettext as _
 
 from dynerr_web.core import pages
 
 from .selectors import certificates_of_device, certification_outlook
 
-__all__ = ["device_certificates_context", "register", "run_standing_context"]
+__all__ = [
+    "device_certificates_context",
+    "register",
+    "run_standing_context",
+    "typetest_report_context",
+]
 
 
 def device_certificates_context(*, device) -> dict:
@@ -34,6 +40,14 @@ def run_standing_context(*, run, integrity_failures) -> dict:
     return ctx
 
 
+def typetest_report_context(*, record) -> dict:
+    """``typetest_report_url`` of a device's type-test record page (its signed report)."""
+    if record is None:
+        return {}
+    return {"typetest_report_url": reverse("certificates:typetest_report", args=[record.pk])}
+
+
 def register() -> None:
     pages.register_page_context("devices.device_detail", device_certificates_context)
     pages.register_page_context("benchruns.run_detail.result", run_standing_context)
+    pages.register_page_context("typetests.record", typetest_report_context)

@@ -11,6 +11,11 @@ urlpatterns = [
         "certificates/<int:pk>/", views.CertificateDetailView.as_view(), name="certificate_detail"
     ),
     path("certificates/<int:pk>/pdf", views.CertificatePdfView.as_view(), name="pdf"),
+    path(
+        "type-tests/records/<int:pk>/report.pdf",
+        views.TypeTestReportView.as_view(),
+        name="typetest_report",
+    ),
     path("certificates/<int:pk>/dcc.xml", views.CertificateDccView.as_view(), name="dcc"),
     path("certificates/<int:pk>/raw/<int:raw_id>", views.CertificateRawView.as_view(), name="raw"),
     path("certificates/<int:pk>/sign/", views.CertificateSignView.as_view(), name="sign"),

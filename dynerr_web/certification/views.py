@@ -45,6 +45,7 @@ from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.testing.benchruns import integrity as run_integrity
 from dynerr_web.testing.benchruns.downloads import integrity_error_page
 from dynerr_web.testing.benchruns.models import BenchRun
+from dynerr_web.testing.typetests.models import TypeTestRecord
 
 from . import selectors, services, signing
 from .figures import CertificateFigures
@@ -64,6 +65,7 @@ from .models import Certificate
 from .pdf import VERDICT_TEXT
 from .presets import TOLERANCE_PRESETS, comparison_note_text, preset_values
 from .serializers import ToleranceListFilter
+from .typetest_report import typetest_report_issue
 
 __all__ = [
     "AUDIT_READERS",
@@ -355,6 +357,24 @@ class CertificatePdfView(RoleRequiredMixin, View):
         )
         resp["X-Certificate-State"] = cert.state
         resp["X-Content-SHA256"] = cert.pdf_sha256
+        return resp
+
+
+class TypeTestReportView(RoleRequiredMixin, View):
+    """The device's signed type-test report (made and audited at each download); the roles
+    that read certificates read it."""
+
+    read_roles = CERTIFICATE_READERS
+
+    def get(self, request, pk: int):
+        record = get_object_or_404(
+            TypeTestRecord.objects.select_related("device__device_model__device_type", "plan"),
+            pk=pk,
+        )
+        report = typetest_report_issue(record=record, user=request.user)
+        resp = HttpResponse(report.pdf, content_type="application/pdf")
+        resp["Content-Disposition"] = f'attachment; filename="{report.number}.pdf"'
+        resp["X-Content-SHA256"] = report.sha256
         return resp
 
 

@@ -14,7 +14,8 @@ from django.utils.translation import gettext as _
 from django.views.generic import FormView, TemplateView
 
 from analysis.errors import AnalysisError
-from dynerr_web.core.roles import EVERYONE, LEADS, QA
+from dynerr_web.core import pages
+from dynerr_web.core.roles import EVERYONE, LEADS, QA, has_role
 from dynerr_web.core.views import RoleDetailView, RoleViewMixin, apply_service_errors
 from dynerr_web.registry.models import Device, DeviceModel
 
@@ -53,15 +54,15 @@ class DeviceRecordView(RoleViewMixin, TemplateView):
             plan=plan,
             rows=rows,
             verdict=selectors.record_verdict(rows),
-            can_upload=self.request.user and _has(self.request.user, QA),
+            can_upload=_has(self.request.user, QA),
             can_plan=_has(self.request.user, LEADS),
         )
+        # what certification adds (the signed report's address), through the page registry
+        ctx.update(pages.page_context("typetests.record", record=record))
         return ctx
 
 
 def _has(user, roles) -> bool:
-    from dynerr_web.core.roles import has_role
-
     return has_role(user, roles)
 
 
