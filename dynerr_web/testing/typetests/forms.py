@@ -7,10 +7,16 @@ from django.utils.translation import gettext_lazy as _
 
 from analysis.typetests import presets as tt_presets
 
-from .kinds import kind_of, preset_choices
+from .kinds import TestKind, kind_of, preset_choices
 from .models import RULES, TypeTestPlanItem
 
-__all__ = ["PARAM_FIELDS", "PlanCreateForm", "PlanItemForm", "ResultUploadForm"]
+__all__ = [
+    "PARAM_FIELDS",
+    "PlanCreateForm",
+    "PlanItemAddForm",
+    "PlanItemForm",
+    "ResultUploadForm",
+]
 
 #: The form field of each plan-item parameter (kinds.Kind.params).
 PARAM_FIELDS = {
@@ -117,6 +123,10 @@ class PlanItemForm(forms.Form):
             if v is not None:
                 out[q] = v
         return out
+
+
+class PlanItemAddForm(forms.Form):
+    test = forms.ChoiceField(label=_("Test"), choices=TestKind.choices)
 
 
 class ResultUploadForm(forms.Form):

@@ -17,5 +17,6 @@ urlpatterns = [
         name="plan_new",
     ),
     path("type-tests/plans/<int:pk>/", views.PlanDetailView.as_view(), name="plan_detail"),
+    path("type-tests/plans/<int:pk>/add/", views.PlanItemAddView.as_view(), name="item_add"),
     path("type-tests/planned/<int:pk>/edit/", views.PlanItemEditView.as_view(), name="item_edit"),
 ]

@@ -20,7 +20,7 @@ from dynerr_web.core.views import RoleDetailView, RoleViewMixin, apply_service_e
 from dynerr_web.registry.models import Device, DeviceModel
 
 from . import selectors, services
-from .forms import PlanCreateForm, PlanItemForm, ResultUploadForm
+from .forms import PlanCreateForm, PlanItemAddForm, PlanItemForm, ResultUploadForm
 from .kinds import kind_of
 from .models import TypeTestPlan, TypeTestPlanItem, TypeTestResult
 
@@ -28,6 +28,7 @@ __all__ = [
     "DeviceRecordView",
     "PlanCreateView",
     "PlanDetailView",
+    "PlanItemAddView",
     "PlanItemEditView",
     "ResultDetailView",
     "ResultUploadView",
@@ -121,6 +122,34 @@ class PlanDetailView(RoleDetailView):
         ctx["can_plan"] = _has(self.request.user, LEADS)
         ctx["devices"] = list(self.object.device_model.devices.order_by("serial")[:50])
         return ctx
+
+
+class PlanItemAddView(RoleViewMixin, FormView):
+    """A test added at the end of the plan, with its kind's defaults; edited next."""
+
+    read_roles = LEADS
+    write_roles = LEADS
+    template_name = "typetests/item_add.html"
+    form_class = PlanItemAddForm
+
+    def dispatch(self, request, *args, **kwargs):
+        self.plan = get_object_or_404(TypeTestPlan, pk=kwargs["pk"])
+        return super().dispatch(request, *args, **kwargs)
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["plan"] = self.plan
+        return ctx
+
+    def form_valid(self, form):
+        try:
+            item = services.type_test_plan_item_add(
+                plan=self.plan, test=form.cleaned_data["test"], user=self.request.user
+            )
+        except ValidationError as err:
+            apply_service_errors(form, err)
+            return self.form_invalid(form)
+        return HttpResponseRedirect(reverse("typetests:item_edit", args=[item.pk]))
 
 
 class PlanItemEditView(RoleViewMixin, FormView):

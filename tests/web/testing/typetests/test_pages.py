@@ -41,6 +41,7 @@ def _urls(device, plan, results):
         "plan": reverse("typetests:plan_detail", args=[plan.pk]),
         "upload": reverse("typetests:upload", args=[device.pk, item.pk]),
         "edit": reverse("typetests:item_edit", args=[item.pk]),
+        "add": reverse("typetests:item_add", args=[plan.pk]),
         "plan_new": reverse("typetests:plan_new", args=[F.make_device_model().pk]),
     }
 
@@ -48,10 +49,10 @@ def _urls(device, plan, results):
 READERS = {"record", "result", "plan"}
 ACCESS = {
     roles.QA_OPERATOR: READERS | {"upload"},
-    roles.QA_LEAD: READERS | {"upload", "edit", "plan_new"},
+    roles.QA_LEAD: READERS | {"upload", "edit", "add", "plan_new"},
     roles.MANAGER: READERS,
     roles.AUDITOR: READERS,
-    roles.ADMIN: READERS | {"upload", "edit", "plan_new"},
+    roles.ADMIN: READERS | {"upload", "edit", "add", "plan_new"},
 }
 
 
@@ -167,6 +168,10 @@ def test_a_lead_makes_a_plan_and_edits_a_limit(client):
     item.refresh_from_db()
     assert item.limit_overrides == {"static_error": 0.8} and item.rule == "guarded"
     assert item.lab_clause == "LM-3 2.1"
+    r = client.post(reverse("typetests:item_add", args=[plan.pk]), {"test": "dynamic"})
+    added = plan.items.get(test="dynamic")
+    assert r["Location"] == reverse("typetests:item_edit", args=[added.pk])
+    assert added.position == 6 and added.preset == "msc116"
 
 
 def test_russian_pages_render(client, gyro):
