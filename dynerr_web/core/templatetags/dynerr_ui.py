@@ -266,6 +266,7 @@ EVENT_KEYS = {
     "hash": pgettext_lazy("audit", "hash"),
     "file": pgettext_lazy("audit", "file"),
     "captured": pgettext_lazy("audit", "captured in the database"),
+    "content_sha256": pgettext_lazy("audit", "SHA-256 of the content"),
 }
 #: The values of an event's ``event`` key and of its coded values, in the page's language.
 EVENT_VALUES = {
@@ -286,6 +287,7 @@ EVENT_VALUES = {
     "integrity_healed": pgettext_lazy("audit", "integrity restored"),
     "parse_cache_rejected": pgettext_lazy("audit", "parse cache rejected"),
     "calibration_file_hash_mismatch": pgettext_lazy("audit", "calibration file changed"),
+    "typetest_report": pgettext_lazy("audit", "type-test report issued"),
     "web": pgettext_lazy("audit", "web"),
     "api": pgettext_lazy("audit", "API"),
     "command": pgettext_lazy("audit", "command"),

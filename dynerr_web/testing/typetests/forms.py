@@ -108,7 +108,7 @@ class PlanItemForm(forms.Form):
             return [float(v) for v in text.split(",") if v.strip()]
         except ValueError:
             raise forms.ValidationError(
-                _("Give the rates as numbers separated by commas.")
+                _("Give the rates as numbers separated by commas."), code="bad_rates"
             ) from None
 
     def params(self) -> dict:
