@@ -175,8 +175,20 @@ def test_a_lead_makes_a_plan_and_edits_a_limit(client):
 
 
 def test_russian_pages_render(client, gyro):
-    device, _plan, _record, _results, _files = gyro
-    client.force_login(F.make_user(role=roles.QA_OPERATOR))
+    device, plan, _record, results, _files = gyro
+    client.force_login(F.make_user(role=roles.ADMIN))
+    client.cookies["django_language"] = "ru"
+    for name, url in _urls(device, plan, results).items():
+        r = client.get(url, HTTP_ACCEPT_LANGUAGE="ru")
+        assert r.status_code == 200, name
+        assert 'lang="ru"' in r.content.decode()
+    html = client.get(_urls(device, plan, results)["result"], HTTP_ACCEPT_LANGUAGE="ru")
+    m = re.search(
+        r'<script id="typetest-labels" type="application/json">(.*?)</script>',
+        html.content.decode(),
+        re.S,
+    )
+    assert m and json.loads(m.group(1))["turn_rate"] == "угловая скорость, °/с"
     client.cookies["django_language"] = "ru"
     html = client.get(
         reverse("typetests:record", args=[device.pk]), HTTP_ACCEPT_LANGUAGE="ru"
