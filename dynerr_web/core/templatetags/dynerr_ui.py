@@ -269,6 +269,7 @@ EVENT_KEYS = {
     "status": pgettext_lazy("audit", "status"),
     "json_sha256": pgettext_lazy("audit", "JSON SHA-256"),
     "software_sha256": pgettext_lazy("audit", "software identity SHA-256"),
+    "content_sha256": pgettext_lazy("audit", "SHA-256 of the content"),
 }
 #: The values of an event's ``event`` key and of its coded values, in the page's language.
 EVENT_VALUES = {
@@ -290,6 +291,8 @@ EVENT_VALUES = {
     "integrity_healed": pgettext_lazy("audit", "integrity restored"),
     "parse_cache_rejected": pgettext_lazy("audit", "parse cache rejected"),
     "calibration_file_hash_mismatch": pgettext_lazy("audit", "calibration file changed"),
+    "typetest_report": pgettext_lazy("audit", "type-test report issued"),
+    "dcc_imported": pgettext_lazy("audit", "calibration imported from a DCC"),
     "web": pgettext_lazy("audit", "web"),
     "api": pgettext_lazy("audit", "API"),
     "command": pgettext_lazy("audit", "command"),
