@@ -98,8 +98,10 @@ __all__ = [
     "decide",
     "decide_values",
     "mean_criterion",
+    "mean_limits",
     "mean_posterior_exceeds",
     "sigma_criterion",
+    "sigma_limits",
     "sigma_posterior",
 ]
 
@@ -403,8 +405,25 @@ class SigmaPosterior:
         return np.where(head > 0, s, 0.0)
 
 
-def _limits_sigma(post: SigmaPosterior, sigma_limit: float) -> tuple[float, float, float]:
+def sigma_limits(
+    post: SigmaPosterior, sigma_limit: float, alpha: float = ALPHA
+) -> tuple[float, float, float]:
     """``P(σ > σ_L)`` at σ̂, and the σ̂ where it reaches α (acceptance) and 1 − α (rejection).
+
+    Parameters
+    ----------
+    post : SigmaPosterior
+        From :func:`sigma_posterior`.
+    sigma_limit : float
+        ``σ_L``, deg (the limit on ``k·σ`` divided by ``k``).
+    alpha : float
+        The specific risk at the acceptance limit (default :data:`ALPHA`; a sequential look
+        uses its nominal level, :mod:`analysis.sequential`).
+
+    Returns
+    -------
+    (float, float, float)
+        ``P(σ > σ_L | σ̂)``, and the acceptance and rejection limits on σ̂, deg.
 
     Without type B rows (C1, C1') by quadrature: ``P = Σ_j w_j F_{χ²_ν_j}(ν_j·(r·σ̂)²/σ_L²)``
     (for a known ν this is the chi-square rule of JCGM 106 §9.5, whose acceptance limit is
@@ -413,14 +432,14 @@ def _limits_sigma(post: SigmaPosterior, sigma_limit: float) -> tuple[float, floa
     if post.nu is not None:
         r = post.ratio
         p = _mixture_sf(post.nu, r * post.sigma, sigma_limit)
-        acc = _solve_s(lambda v: _mixture_sf(post.nu, r * v, sigma_limit) - ALPHA, sigma_limit)
+        acc = _solve_s(lambda v: _mixture_sf(post.nu, r * v, sigma_limit) - alpha, sigma_limit)
         rej = _solve_s(
-            lambda v: _mixture_sf(post.nu, r * v, sigma_limit) - (1.0 - ALPHA), sigma_limit
+            lambda v: _mixture_sf(post.nu, r * v, sigma_limit) - (1.0 - alpha), sigma_limit
         )
         return p, acc, rej
     th = post.thresholds(sigma_limit)
     p = float(np.count_nonzero(th < post.sigma)) / th.size
-    acc, rej = np.quantile(th, [ALPHA, 1.0 - ALPHA])
+    acc, rej = np.quantile(th, [alpha, 1.0 - alpha])
     return p, float(acc), float(rej)
 
 
@@ -462,7 +481,10 @@ def mean_posterior_exceeds(mean: float, u: float, dof: float | None, limit: floa
     return float(scipy.special.stdtr(nu, a) + scipy.special.stdtr(nu, b))
 
 
-def _limits_mean(mean, u, dof, limit) -> tuple[float, float, float]:
+def mean_limits(
+    mean: float, u: float, dof: float | None, limit: float, alpha: float = ALPHA
+) -> tuple[float, float, float]:
+    """``P(|μ| > L_μ)`` (C3) and the acceptance and rejection limits on ``|μ̂|`` at `alpha`, deg."""
     p = mean_posterior_exceeds(mean, u, dof, limit)
 
     def solve(target):
@@ -474,7 +496,7 @@ def _limits_mean(mean, u, dof, limit) -> tuple[float, float, float]:
             hi *= 2.0
         return float(scipy.optimize.brentq(f, 0.0, hi, xtol=1e-12 * max(limit, 1e-12)))
 
-    return p, solve(ALPHA), solve(1.0 - ALPHA)
+    return p, solve(alpha), solve(1.0 - alpha)
 
 
 # --------------------------------------------------------------------------------------------
@@ -535,7 +557,7 @@ def sigma_criterion(
     """Decide ``k·σ ≤ L`` (C1, C2, C4): see :func:`decide_values` for the parameters."""
     _check_rule(rule, k, limit)
     post = sigma_posterior(sigma=sigma, dof=dof, ci=ci, budget=budget)
-    p, acc, rej = _limits_sigma(post, limit / k)
+    p, acc, rej = sigma_limits(post, limit / k)
     if post.nu is not None:
         c = post.ratio * sigma
         lo, hi = (
@@ -563,7 +585,7 @@ def mean_criterion(
         return _criterion(
             "mean", rule, 1.0, abs(mean), limit, None, 0, 0, (mean, mean), None, "none"
         )
-    p, acc, rej = _limits_mean(float(mean), float(u), dof, float(limit))
+    p, acc, rej = mean_limits(float(mean), float(u), dof, float(limit))
     tq = (
         _Z
         if dof is None or not math.isfinite(dof)
