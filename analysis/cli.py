@@ -1,4 +1,5 @@
-"""Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate``.
+"""Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate |
+sequential``.
 
 Every subcommand has ``--help``. Results go to stdout (a short table, or one JSON object with
 ``--json``); errors go to stderr as one line, with exit status 2 and nothing on stdout.
@@ -14,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from analysis import __version__
+from analysis import __version__, cli_sequential
 from analysis.errors import AnalysisError
 from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
 from analysis.options import AnalysisOptions
@@ -62,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_profile(sub)
     _add_program(sub)
     _add_simulate(sub)
+    cli_sequential.add_parser(sub)
     return p
 
 

@@ -86,6 +86,7 @@ __all__ = [
     "SequentialDecision",
     "SequentialDesign",
     "SequentialMonitor",
+    "boundary_levels",
     "decide_sequentially",
     "design_sequential",
     "spend",
@@ -127,6 +128,11 @@ _TEXTS = {
     "sigma_above_bound": (
         "Fail: k·σ̂ = {q:.4g}° ≥ {hi:.4g}°, the fail bound of look {look} "
         "(P(k·σ ≤ L) = {p:.2g} ≤ {a:.2g})."
+    ),
+    "both_below_bound": (
+        "Pass: k·σ̂ = {q:.4g}° ≤ {lo:.4g}° and |mean| = {m:.4g}° within {L:.4g}°, both at "
+        "the bounds of look {look} (P(k·σ > L) = {p:.2g}, P(|μ| > L_μ) = {pm:.2g}, nominal "
+        "level {a:.2g})."
     ),
     "mean_above_bound": "Fail: |mean| = {m:.4g}° is certainly above the limit {L:.4g}°.",
     "error_constant": "The error is constant: σ = 0 exactly; |mean| decides.",
@@ -301,7 +307,7 @@ def design_sequential(
             raise AnalysisError(f"looks must be at least 1, got {looks!r}")
         times = [t_end * (i + 1) / n for i in range(n)]
     else:
-        times = sorted({float(v) for v in looks if 0 < float(v) < t_end}) + [t_end]
+        times = [*sorted({float(v) for v in looks if 0 < float(v) < t_end}), t_end]
     times = sorted(set(times))
     t_min = MIN_FRACTION * t_end if min_duration_s is None else float(min_duration_s)
     t_min = max(t_min, _motion_min_s(program))
@@ -374,10 +380,36 @@ class _Boundary:
 
     def _propagate(self, info, b, sd):
         u, f = self.grid, self.dens
+        assert u is not None and f is not None
         top = b if math.isfinite(b) else float(u[-1]) + 8 * sd
         s = _grid(min(-8.0 * math.sqrt(info), float(u[0])), top)
         kern = np.exp(-0.5 * ((s[:, None] - u[None, :]) / sd) ** 2) / (sd * math.sqrt(2 * math.pi))
         self.grid, self.dens, self.info = s, (kern @ f) * _weights(s), info
+
+
+def boundary_levels(
+    info, tau, *, alpha: float = ALPHA, spending: str = "obrien-fleming"
+) -> tuple[float, ...]:
+    """The nominal levels ``α'_k`` of one side's boundary at looks of information `info` (S2).
+
+    Parameters
+    ----------
+    info : sequence of float
+        ``I_k`` (``ν_k/2`` for σ), increasing; a look whose information did not grow gets 0.
+    tau : sequence of float
+        Information fractions ``τ_k`` in (0, 1].
+    alpha, spending
+        As :func:`spend`.
+
+    Returns
+    -------
+    tuple of float
+        ``α'_k = 1 − Φ(c_k)``, with ``c_k`` such that, for a standard Brownian motion ``B``
+        observed at the ``I_k``, ``P(first Z_k = B(I_k)/√I_k ≥ c_k at look k) =
+        α(τ_k) − α(τ_{k−1})`` (Jennison & Turnbull 2000, §19.2).
+    """
+    b = _Boundary(float(alpha), spending)
+    return tuple(b.next(float(i), float(t)) for i, t in zip(info, tau, strict=True))
 
 
 def _grid(lo: float, hi: float) -> np.ndarray:
@@ -476,7 +508,7 @@ class SequentialDecision:
     reason, text : str
         Why it stopped (or did not): the deciding look's reason and sentence.
     duration_s : float
-        Samples received, s.
+        The record the deciding look evaluated, s (whatever came after a stop is not used).
     """
 
     verdict: str
@@ -669,7 +701,7 @@ class SequentialMonitor:
         if self._result is not None:
             return self.history[-1]
         d = self.design
-        if self._next < len(d.looks_s) and t_s >= d.looks_s[self._next] - 1e-9:
+        while self._next < len(d.looks_s) and t_s >= d.looks_s[self._next] - 1e-9:
             self._next += 1
         final = final or t_s >= d.duration_s - 1e-9
         ev = evaluation
@@ -719,13 +751,14 @@ class SequentialMonitor:
                 _state(t_s, self._next, "continue", "no_information", {}, base, self._next_s())
             )
         ci = tuple(ev.sigma_ci95) if ev.sigma_ci95 else None
-        post = sigma_posterior(sigma=float(ev.sigma), dof=float(ev.dof_sigma), ci=ci,
-                               budget=self._budget(ev))
+        post = sigma_posterior(
+            sigma=float(ev.sigma), dof=float(ev.dof_sigma), ci=ci, budget=self._budget(ev)
+        )
         p, acc, rej = sigma_limits(post, sigma_l, a)
         q = d.k * float(ev.sigma)
         lo, hi = d.k * acc, d.k * rej
         base.update(nominal_alpha=a, p_exceeds=p, lower_bound=lo, upper_bound=hi)
-        values = {"q": q, "lo": lo, "hi": hi, "p": p, "a": a, "look": self._next}
+        values: dict[str, Any] = {"q": q, "lo": lo, "hi": hi, "p": p, "a": a, "look": self._next}
         m_state, m_p, m_a = self._mean_look(ev, t_s)
         base.update(mean_p_exceeds=m_p, mean_nominal_alpha=m_a)
         if 1.0 - p <= a:
@@ -734,15 +767,16 @@ class SequentialMonitor:
         elif m_state == "fail":
             values.update(m=abs(float(ev.mean)), L=d.mean_limit)
             st = _state(t_s, self._next, "fail", "mean_above_bound", values, base, None)
+        elif p <= a and m_state == "pass" and d.mean_limit is not None:
+            values.update(m=abs(float(ev.mean)), L=d.mean_limit, pm=m_p)
+            st = _state(t_s, self._next, "pass", "both_below_bound", values, base, None)
         elif p <= a and m_state == "pass":
             st = _state(t_s, self._next, "pass", "sigma_below_bound", values, base, None)
         elif p <= a:
             values.update(m=abs(float(ev.mean)))
-            st = _state(t_s, self._next, "continue", "mean_undecided", values, base,
-                        self._next_s())
+            st = _state(t_s, self._next, "continue", "mean_undecided", values, base, self._next_s())
         else:
-            st = _state(t_s, self._next, "continue", "within_bounds", values, base,
-                        self._next_s())
+            st = _state(t_s, self._next, "continue", "within_bounds", values, base, self._next_s())
         self._record(st)
         if st.state in ("pass", "fail"):
             self._conclude(st, final=None)
@@ -823,12 +857,12 @@ class SequentialMonitor:
             final=final,
             reason=st.reason,
             text=st.text,
-            duration_s=self._n / self.fs if self._n else st.t_s,
+            duration_s=st.t_s,
         )
 
 
 def _samples(t_s: float, fs: float) -> int:
-    return int(round(t_s * fs))
+    return round(t_s * fs)
 
 
 def _state(t_s, look, state, reason, values, base, next_s) -> LookState:
@@ -962,4 +996,3 @@ def decide_sequentially(
     mon = SequentialMonitor(fs, design, budget=budget, evaluate_options=evaluate_options)
     mon.update(x, y)
     return mon.finish()
-
