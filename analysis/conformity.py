@@ -503,21 +503,23 @@ def mean_limits(
 # rules
 
 
-def _verdict(rule, quantity, limit, p) -> str:
+def _verdict(rule, quantity, limit, p, alpha=ALPHA) -> str:
     if rule == "simple" or p is None:
         return "pass" if quantity <= limit else "fail"
-    if p <= ALPHA:
+    if p <= alpha:
         return "pass"
     if rule == "guarded":
         return "fail"
     if quantity <= limit:
         return "conditional pass"
-    return "conditional fail" if p < 1.0 - ALPHA else "fail"
+    return "conditional fail" if p < 1.0 - alpha else "fail"
 
 
-def _criterion(name, rule, k, value, limit, p, acc, rej, interval, dof, basis) -> Criterion:
+def _criterion(
+    name, rule, k, value, limit, p, acc, rej, interval, dof, basis, alpha=ALPHA
+) -> Criterion:
     q = k * value
-    verdict = _verdict(rule, q, limit, p)
+    verdict = _verdict(rule, q, limit, p, alpha)
     if rule == "simple" or p is None:
         acc_q, rej_q = limit, limit
     else:
@@ -553,11 +555,12 @@ def sigma_criterion(
     ci: tuple[float, float] | None = None,
     budget=None,
     name: str = "sigma",
+    alpha: float = ALPHA,
 ) -> Criterion:
     """Decide ``k·σ ≤ L`` (C1, C2, C4): see :func:`decide_values` for the parameters."""
     _check_rule(rule, k, limit)
     post = sigma_posterior(sigma=sigma, dof=dof, ci=ci, budget=budget)
-    p, acc, rej = sigma_limits(post, limit / k)
+    p, acc, rej = sigma_limits(post, limit / k, alpha)
     if post.nu is not None:
         c = post.ratio * sigma
         lo, hi = (
@@ -566,7 +569,7 @@ def sigma_criterion(
     else:
         lo, hi = np.quantile(post.draws(), [0.025, 0.975])
     basis = "chi-square+budget" if _rows(budget) else "chi-square"
-    return _criterion(name, rule, k, sigma, limit, p, acc, rej, (lo, hi), dof, basis)
+    return _criterion(name, rule, k, sigma, limit, p, acc, rej, (lo, hi), dof, basis, alpha)
 
 
 def mean_criterion(
@@ -576,6 +579,7 @@ def mean_criterion(
     limit: float,
     u: float | None = None,
     dof: float | None = None,
+    alpha: float = ALPHA,
 ) -> Criterion:
     """Decide ``|μ| ≤ L_μ`` (C3, C4); simple acceptance (basis ``"none"``) without `u`."""
     if mean is None or not math.isfinite(mean):
@@ -585,7 +589,7 @@ def mean_criterion(
         return _criterion(
             "mean", rule, 1.0, abs(mean), limit, None, 0, 0, (mean, mean), None, "none"
         )
-    p, acc, rej = mean_limits(float(mean), float(u), dof, float(limit))
+    p, acc, rej = mean_limits(float(mean), float(u), dof, float(limit), alpha)
     tq = (
         _Z
         if dof is None or not math.isfinite(dof)
@@ -593,7 +597,7 @@ def mean_criterion(
     )
     iv = (mean - tq * u, mean + tq * u)
     return _criterion(
-        "mean", rule, 1.0, abs(mean), limit, p, acc, rej, iv, dof, "long-run variance"
+        "mean", rule, 1.0, abs(mean), limit, p, acc, rej, iv, dof, "long-run variance", alpha
     )
 
 
@@ -620,6 +624,7 @@ def decide_values(
     mean_limit: float | None = None,
     band: dict | None = None,
     band_sigma_limit: float | None = None,
+    alpha: float = ALPHA,
 ) -> Decision:
     """:func:`decide` on plain numbers (what a stored result holds).
 
@@ -641,6 +646,10 @@ def decide_values(
         `mean_u` the mean is decided by simple acceptance (basis ``"none"``).
     band, band_sigma_limit : dict, float, optional
         σ in a band (``sigma_deg``, ``ci95_deg``, ``dof``) and ``L`` on ``k·σ_band``: (C1).
+    alpha : float
+        The specific risk each criterion accepts (default :data:`ALPHA`, ILAC-G8 §4.2.2; the
+        last look of a sequential design uses the level its spending left,
+        :mod:`analysis.sequential`).
 
     Returns
     -------
@@ -648,7 +657,14 @@ def decide_values(
     """
     criteria = [
         sigma_criterion(
-            rule=rule, k=k, sigma=sigma, dof=dof, limit=sigma_limit, ci=sigma_ci, budget=budget
+            rule=rule,
+            k=k,
+            sigma=sigma,
+            dof=dof,
+            limit=sigma_limit,
+            ci=sigma_ci,
+            budget=budget,
+            alpha=alpha,
         )
     ]
     if band_sigma_limit is not None:
@@ -663,6 +679,7 @@ def decide_values(
                 dof=float(band["dof"]),
                 limit=band_sigma_limit,
                 ci=tuple(band.get("ci95_deg") or ()) or None,
+                alpha=alpha,
             )
         )
     if mean_limit is not None:
@@ -673,6 +690,7 @@ def decide_values(
                 limit=mean_limit,
                 u=mean_u,
                 dof=mean_dof,
+                alpha=alpha,
             )
         )
     verdict = max((c.verdict for c in criteria), key=VERDICTS.index)

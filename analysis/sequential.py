@@ -136,7 +136,15 @@ _TEXTS = {
     ),
     "mean_above_bound": "Fail: |mean| = {m:.4g}° is certainly above the limit {L:.4g}°.",
     "error_constant": "The error is constant: σ = 0 exactly; |mean| decides.",
-    "fixed_length": "Undecided at the looks: the fixed-length {rule} rule decides: {verdict}.",
+    "fixed_length": (
+        "Undecided at the looks: the {rule} rule on the whole record decides at the level "
+        "the spending left, α = {level:.3g}: {verdict} (the fixed-length rule alone: {fixed})."
+    ),
+    "fixed_length_differs": (
+        "Undecided at the looks: the {rule} rule on the whole record decides at the level "
+        "the spending left, α = {level:.3g}: {verdict}; the fixed-length rule alone, at "
+        "α = 2.5 %, would say {fixed} — the looks' price."
+    ),
 }
 
 
@@ -153,6 +161,8 @@ def spend(tau: float, alpha: float, spending: str = "obrien-fleming") -> float:
     tau = min(max(float(tau), 0.0), 1.0)
     if tau <= 0.0:
         return 0.0
+    if tau >= 1.0 and spending in SPENDINGS:
+        return float(alpha)
     if spending == "obrien-fleming":
         z = float(scipy.special.ndtri(1.0 - alpha / 2.0))
         return float(2.0 * scipy.special.ndtr(-z / math.sqrt(tau)))
@@ -190,6 +200,10 @@ class SequentialDesign:
         ``"guarded"`` or ``"non_binary"`` (of the final look; the looks are guarded).
     k, sigma_limit, mean_limit : float
         The tolerance: ``k·σ ≤ sigma_limit`` and ``|mean| ≤ mean_limit`` (deg, optional).
+    final_alpha : str
+        ``"spent"``: the last look decides at the level the spending left (the design's
+        false-accept probability is α); ``"full"``: at the full α, as the fixed-length rule
+        (the looks then add to it, S3).
     """
 
     name: str
@@ -206,6 +220,7 @@ class SequentialDesign:
     k: float
     sigma_limit: float
     mean_limit: float | None = None
+    final_alpha: str = "spent"
 
     def to_dict(self) -> dict:
         return _clean(asdict(self))
@@ -252,6 +267,7 @@ def design_sequential(
     alpha: float = ALPHA,
     planned_dof: float | None = None,
     program=None,
+    final_alpha: str = "spent",
 ) -> SequentialDesign:
     """The design of a sequential decision, before the run (S2, S4).
 
@@ -277,6 +293,8 @@ def design_sequential(
         ν expected at the end; default projected from the rate so far.
     program : BenchProgram or SeaStateProfile, optional
         The motion target: the run is not stopped before its motion check can be judged.
+    final_alpha : {"spent", "full"}
+        The last look's level (S3): what the spending left (default) or the full α.
 
     Returns
     -------
@@ -299,6 +317,8 @@ def design_sequential(
             continue
         if not (v is not None and math.isfinite(v) and v > 0):
             raise AnalysisError(f"{key} must be a positive number, got {v!r}")
+    if final_alpha not in ("spent", "full"):
+        raise AnalysisError(f"final_alpha must be 'spent' or 'full', got {final_alpha!r}")
     if not 0 < alpha < 0.5:
         raise AnalysisError(f"alpha must be in (0, 0.5), got {alpha!r}")
     if looks is None or isinstance(looks, (int, np.integer)):
@@ -326,6 +346,7 @@ def design_sequential(
         k=float(k),
         sigma_limit=float(sigma_limit),
         mean_limit=None if mean_limit is None else float(mean_limit),
+        final_alpha=final_alpha,
     )
 
 
@@ -343,9 +364,14 @@ class _Boundary:
         self.spent = 0.0
         self.grid: np.ndarray | None = None  # score s = Z·√I of the paths not yet stopped
         self.dens: np.ndarray | None = None  # their sub-density
+        self._last = 0.0  # the latest look's nominal level
 
     def next(self, info: float, tau: float) -> float:
         """The nominal level ``α'_k`` of a look with information `info` at fraction `tau`."""
+        self._last = self._next(info, tau)
+        return self._last
+
+    def _next(self, info: float, tau: float) -> float:
         target = spend(tau, self.alpha, self.spending) - self.spent
         delta = info - self.info
         if not (delta > 1e-9 * max(info, 1.0)) or target <= 0:
@@ -372,6 +398,11 @@ class _Boundary:
         self._propagate(info, b, sd)
         self.spent += used
         return float(scipy.special.ndtr(-b / math.sqrt(info))) if math.isfinite(b) else 1.0
+
+    def last(self, alpha: float) -> float:
+        """The level the last look took (after :meth:`next` at τ = 1); when ν did not grow
+        there, ``α − spent`` (Bonferroni: never more than the spending left)."""
+        return self._last if self._last > 0 else max(alpha - self.spent, 0.0)
 
     def _start(self, info, b):
         s = _grid(-8.0 * math.sqrt(info), b)
@@ -509,6 +540,10 @@ class SequentialDecision:
         Why it stopped (or did not): the deciding look's reason and sentence.
     duration_s : float
         The record the deciding look evaluated, s (whatever came after a stop is not used).
+    fixed_verdict : str or None
+        Undecided at the looks: the fixed-length rule's verdict at the full α on the whole
+        record, what the run would have had without looks (`final` is at the level the
+        spending left, the same when nothing was spent).
     """
 
     verdict: str
@@ -521,6 +556,7 @@ class SequentialDecision:
     reason: str
     text: str
     duration_s: float
+    fixed_verdict: str | None = None
 
     @property
     def outcome(self) -> str:
@@ -556,6 +592,7 @@ class SequentialDecision:
                 "reason": self.reason,
                 "text": self.text,
                 "duration_s": self.duration_s,
+                "fixed_verdict": self.fixed_verdict,
             }
         )
 
@@ -620,7 +657,7 @@ class SequentialMonitor:
         self._mean_b = _Boundary(design.alpha, design.spending)
         self.history: list[LookState] = []
         self._result: SequentialDecision | None = None
-        self._final: Decision | None = None
+        self._final_bounds: list[_Boundary] = []
 
     # -- feeding
 
@@ -800,36 +837,59 @@ class SequentialMonitor:
             return "fail", p, a
         return ("pass" if p <= a else "continue"), p, a
 
+    def _final_level(self) -> float:
+        """``α'_K`` of the last look (S3): what the spending left, or the full α."""
+        d = self.design
+        if d.final_alpha == "full":
+            return d.alpha
+        return min(b.last(d.alpha) for b in self._final_bounds)
+
     def _fixed(self, t_s, ev, common) -> LookState:
         d = self.design
-        ci = tuple(ev.sigma_ci95) if ev.sigma_ci95 else None
-        dec = decide_values(
-            rule=d.rule,
-            k=d.k,
-            sigma=float(ev.sigma),
-            dof=float(ev.dof_sigma),
-            sigma_ci=ci,
-            sigma_limit=d.sigma_limit,
-            budget=self._budget(ev),
-            mean=float(ev.mean),
-            mean_u=_fin(float(ev.mean_u)),
-            mean_dof=_fin(float(ev.mean_dof)),
-            mean_limit=d.mean_limit,
-        )
+        interim = self._sigma_b.spent
+        self._final_bounds = [self._sigma_b]
+        self._sigma_b.next(float(ev.dof_sigma) / 2.0, 1.0)
+        u = float(ev.mean_u)
+        if d.mean_limit is not None and math.isfinite(u) and u > 0:
+            self._mean_b.next(1.0 / (u * u), 1.0)
+            self._final_bounds.append(self._mean_b)
+        level = self._final_level()
+        kw: dict[str, Any] = {
+            "rule": d.rule,
+            "k": d.k,
+            "sigma": float(ev.sigma),
+            "dof": float(ev.dof_sigma),
+            "sigma_ci": tuple(ev.sigma_ci95) if ev.sigma_ci95 else None,
+            "sigma_limit": d.sigma_limit,
+            "budget": self._budget(ev),
+            "mean": float(ev.mean),
+            "mean_u": _fin(u),
+            "mean_dof": _fin(float(ev.mean_dof)),
+            "mean_limit": d.mean_limit,
+        }
+        dec = decide_values(**kw, alpha=level)
+        fixed = dec if level == d.alpha else decide_values(**kw)
         c = dec.criteria[0]
         base = {
             **common,
             "information_fraction": 1.0,
-            "alpha_spent": self._sigma_b.spent,
-            "nominal_alpha": d.alpha,
+            # every look's: α by construction, or (the full α at T) a Bonferroni bound
+            "alpha_spent": d.alpha if d.final_alpha == "spent" else interim + d.alpha,
+            "nominal_alpha": level,
             "p_exceeds": c.p_exceeds,
             "lower_bound": c.acceptance_limit,
             "upper_bound": c.rejection_limit,
         }
-        values = {"rule": d.rule.replace("_", "-"), "verdict": dec.verdict}
-        st = _state(t_s, self._next, "final", "fixed_length", values, base, None)
+        values = {
+            "rule": d.rule.replace("_", "-"),
+            "verdict": dec.verdict,
+            "level": level,
+            "fixed": fixed.verdict,
+        }
+        reason = "fixed_length" if dec.verdict == fixed.verdict else "fixed_length_differs"
+        st = _state(t_s, self._next, "final", reason, values, base, None)
         self._record(st)
-        self._conclude(st, final=dec)
+        self._conclude(st, final=dec, fixed=fixed)
         return st
 
     def _constant(self, t_s, ev, common) -> LookState:
@@ -844,9 +904,11 @@ class SequentialMonitor:
         self._conclude(st, final=None)
         return st
 
-    def _conclude(self, st: LookState, final: Decision | None) -> None:
+    def _conclude(
+        self, st: LookState, final: Decision | None, fixed: Decision | None = None
+    ) -> None:
         stopped = st.state in ("pass", "fail")
-        spent = self._sigma_b.spent
+        spent = st.alpha_spent
         self._result = SequentialDecision(
             verdict=st.state if stopped else "continue",
             stop_s=st.t_s if stopped else None,
@@ -858,6 +920,7 @@ class SequentialMonitor:
             reason=st.reason,
             text=st.text,
             duration_s=st.t_s,
+            fixed_verdict=None if fixed is None else fixed.verdict,
         )
 
 
@@ -927,6 +990,7 @@ def decide_sequentially(
     planned_dof: float | None = None,
     duration_s: float | None = None,
     program=None,
+    final_alpha: str = "spent",
     evaluate_options: dict | None = None,
 ) -> SequentialDecision:
     """Decide ``k·σ ≤ L`` (and ``|mean| ≤ L_μ``) sequentially on a record, as if it were live.
@@ -939,7 +1003,7 @@ def decide_sequentially(
         Sample rate, Hz.
     k, sigma_limit, mean_limit, rule
         The tolerance and the final look's rule (:func:`analysis.conformity.decide_values`).
-    looks, min_duration_s, min_dof, spending, alpha, planned_dof, program
+    looks, min_duration_s, min_dof, spending, alpha, planned_dof, program, final_alpha
         The design (:func:`design_sequential`).
     budget : UncertaintyBudget, dict or callable, optional
         Type B rows (C2), or a function of each look's evaluation returning them.
@@ -992,6 +1056,7 @@ def decide_sequentially(
         alpha=alpha,
         planned_dof=planned_dof,
         program=program,
+        final_alpha=final_alpha,
     )
     mon = SequentialMonitor(fs, design, budget=budget, evaluate_options=evaluate_options)
     mon.update(x, y)

@@ -51,11 +51,17 @@ from analysis.spectral import evaluate
 
 SIGMA_L = 0.5
 FACTORS = (0.5, 0.7, 0.8, 1.0, 1.05, 1.5, 2.0)
+_NARROW = Ar2(0.1, 0.05, 1.0)
+_DRIFT = Sum(Ar2(0.1, 0.05, math.sqrt(0.7)), Ar1(120.0, math.sqrt(0.3)))
 CASES = {
-    "narrow": (Ar2(0.1, 0.05, 1.0), 1800.0),
+    "narrow": (_NARROW, 3600.0),
     "broad": (Sum(Ar1(0.3, math.sqrt(0.8)), White(math.sqrt(0.2))), 300.0),
-    "drift": (Sum(Ar2(0.1, 0.05, math.sqrt(0.7)), Ar1(120.0, math.sqrt(0.3))), 1800.0),
+    "drift": (_DRIFT, 3600.0),
+    # not run by default: ν ≈ 100 at T, too few for the stop-time target at 0.7 × σ_L
+    "narrow30": (_NARROW, 1800.0),
+    "drift30": (_DRIFT, 1800.0),
 }
+DEFAULT_CASES = ("narrow", "broad", "drift")
 
 
 def scaled(ev, f):
@@ -69,21 +75,27 @@ def scaled(ev, f):
     )
 
 
-def run_case(name, records, seed, spending="obrien-fleming", looks=None):
+def run_case(name, records, seed, spending="obrien-fleming", looks=None, finals=("spent",)):
+    """``{final: (outcome, stop, fixed)}`` per factor, the designs on the same records."""
     proc, duration = CASES[name]
     n = int(duration * FS)
     rng = np.random.default_rng(seed)
-    design = design_sequential(duration, k=1.0, sigma_limit=SIGMA_L, spending=spending, looks=looks)
-    outcome = {f: [] for f in FACTORS}
-    stop = {f: [] for f in FACTORS}
+    designs = {
+        fa: design_sequential(
+            duration, k=1.0, sigma_limit=SIGMA_L, spending=spending, looks=looks, final_alpha=fa
+        )
+        for fa in finals
+    }
+    looks_s = designs[finals[0]].looks_s
+    res = {fa: ({f: [] for f in FACTORS}, {f: [] for f in FACTORS}) for fa in finals}
     fixed = {f: [] for f in FACTORS}
     for _ in range(records):
         e = proc.draw(n, rng)
         theta, _ = motion(n, rng)
         y = theta + SIGMA_L * e
-        mons = {f: SequentialMonitor(FS, design) for f in FACTORS}
-        for t in design.looks_s:
-            live = [f for f in FACTORS if not mons[f].decided]
+        mons = {(fa, f): SequentialMonitor(FS, designs[fa]) for fa in finals for f in FACTORS}
+        for t in looks_s:
+            live = [key for key, mon in mons.items() if not mon.decided]
             if not live:
                 break
             m = round(t * FS)
@@ -91,16 +103,14 @@ def run_case(name, records, seed, spending="obrien-fleming", looks=None):
                 ev = evaluate(theta[:m], y[:m], FS)
             except RecordTooShortError:
                 continue
-            for f in live:
-                mons[f].look(t, scaled(ev, f))
+            for fa, f in live:
+                mons[fa, f].look(t, scaled(ev, f))
+        for (fa, f), mon in mons.items():
+            r = mon.finish()
+            res[fa][0][f].append(r.outcome == "pass")
+            res[fa][1][f].append(r.stop_fraction)
         full = evaluate(theta, y, FS)
         for f in FACTORS:
-            r = mons[f].finish() if mons[f].decided else None
-            if r is None:  # every look was too short: the fixed rule at T
-                mons[f].look(duration, scaled(full, f), final=True)
-                r = mons[f].finish()
-            outcome[f].append(r.outcome == "pass")
-            stop[f].append(r.stop_fraction)
             s = scaled(full, f)
             dec = decide_values(
                 rule="guarded",
@@ -111,7 +121,7 @@ def run_case(name, records, seed, spending="obrien-fleming", looks=None):
                 sigma_limit=SIGMA_L,
             )
             fixed[f].append(dec.verdict == "pass")
-    return outcome, stop, fixed
+    return {fa: (out, stop, fixed) for fa, (out, stop) in res.items()}
 
 
 def _share(v):
@@ -126,12 +136,15 @@ def _fmt(p):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--records", type=int, default=300, help="records per case (default 300)")
+    ap.add_argument("--records", type=int, default=200, help="records per case (default 200)")
     ap.add_argument("--quick", action="store_true", help="smoke run: 60 records per case")
     ap.add_argument("--seed", type=int, default=21021)
-    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help=f"of {', '.join(CASES)}")
     ap.add_argument("--spending", default="obrien-fleming", choices=["obrien-fleming", "pocock"])
     ap.add_argument("--looks", type=int, default=None, help="equally spaced looks (default 10)")
+    ap.add_argument(
+        "--finals", default="spent,full", help="last look's α: spent (default design), full"
+    )
     args = ap.parse_args(argv)
     records = 60 if args.quick else args.records
     print(
@@ -140,26 +153,33 @@ def main(argv=None):
         "f ≤ 0.7 and f ≥ 1.5, FR@0.8 ≤ fixed + 2 points"
     )
     head = (
-        f"{'case':<7} {'T':>6} {'FA@1.00':>10} {'fixed':>10} {'FA@1.05':>10} {'fixed':>10} "
-        f"{'FR@0.8':>10} {'fixed':>10} {'stop@0.5':>8} {'stop@0.7':>8} {'stop@1.5':>8} "
-        f"{'stop@2.0':>8}"
+        f"{'case':<7} {'T':>6} {'final α':<7} {'FA@1.00':>10} {'fixed':>10} {'FA@1.05':>10} "
+        f"{'fixed':>10} {'FR@0.8':>10} {'fixed':>10} {'stop@0.5':>8} {'stop@0.7':>8} "
+        f"{'stop@1.5':>8} {'stop@2.0':>8}"
     )
     print(head)
     print("-" * len(head))
     t0 = time.perf_counter()
+    finals = tuple(args.finals.split(","))
     for i, name in enumerate(args.cases.split(",")):
-        out, stop, fixed = run_case(
-            name, records, args.seed + 100 * i, spending=args.spending, looks=args.looks
+        res = run_case(
+            name,
+            records,
+            args.seed + 100 * i,
+            spending=args.spending,
+            looks=args.looks,
+            finals=finals,
         )
-        fr = _share([not v for v in out[0.8]])
-        fr_fixed = _share([not v for v in fixed[0.8]])
-        stops = " ".join(f"{np.median(stop[f]):8.2f}" for f in (0.5, 0.7, 1.5, 2.0))
-        print(
-            f"{name:<7} {CASES[name][1] / 60:4.0f} m {_fmt(_share(out[1.0])):>10} "
-            f"{_fmt(_share(fixed[1.0])):>10} {_fmt(_share(out[1.05])):>10} "
-            f"{_fmt(_share(fixed[1.05])):>10} {_fmt(fr):>10} {_fmt(fr_fixed):>10} {stops}",
-            flush=True,
-        )
+        for fa, (out, stop, fixed) in res.items():
+            fr = _share([not v for v in out[0.8]])
+            fr_fixed = _share([not v for v in fixed[0.8]])
+            stops = " ".join(f"{np.median(stop[f]):8.2f}" for f in (0.5, 0.7, 1.5, 2.0))
+            print(
+                f"{name:<7} {CASES[name][1] / 60:4.0f} m {fa:<7} {_fmt(_share(out[1.0])):>10} "
+                f"{_fmt(_share(fixed[1.0])):>10} {_fmt(_share(out[1.05])):>10} "
+                f"{_fmt(_share(fixed[1.05])):>10} {_fmt(fr):>10} {_fmt(fr_fixed):>10} {stops}",
+                flush=True,
+            )
     print(f"{time.perf_counter() - t0:.0f} s")
 
 

@@ -116,11 +116,19 @@ def test_full_length_is_the_fixed_rule(record):
     assert one.verdict == "continue" and one.stop_s is None and one.looks == (600.0,)
     assert one.final.to_dict() == fixed.to_dict()
     assert one.outcome == fixed.verdict
-    # with looks: a device exactly at the limit is not stopped, the fixed rule decides
+    # with looks: a device exactly at the limit is not stopped; the last look is the same
+    # rule on the same record, at the level the spending left (below 2.5 %)...
     seq = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, mean_limit=0.1)
-    assert seq.verdict == "continue"
-    assert seq.final.to_dict() == fixed.to_dict()
-    assert seq.history[-1].state == "final" and seq.history[-1].t_s == 600.0
+    last = seq.history[-1]
+    assert seq.verdict == "continue" and last.state == "final" and last.t_s == 600.0
+    assert seq.fixed_verdict == fixed.verdict
+    assert 0.015 < last.nominal_alpha < 0.025 and seq.alpha_spent["pass"] == 0.025
+    got, want = seq.final.criterion("sigma"), fixed.criterion("sigma")
+    assert got.p_exceeds == want.p_exceeds and got.interval == want.interval
+    assert got.acceptance_limit < want.acceptance_limit
+    # ... or, asked for, at the full α: then it is the fixed-length decision itself
+    full = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, mean_limit=0.1, final_alpha="full")
+    assert full.verdict == "continue" and full.final.to_dict() == fixed.to_dict()
 
 
 def test_it_never_stops_before_the_minimum_duration_nor_below_min_dof(record):
@@ -197,7 +205,7 @@ def test_to_dict_is_json_safe_and_states_the_design(record):
     assert "Lan & DeMets" in d["design"]["reference"]
     assert d["design"]["n_looks"] == 10 and d["design"]["min_dof"] == 20.0
     assert len(d["design_fingerprint"]) == 64
-    assert 0 < d["alpha_spent"]["pass"] < 0.025
+    assert 0 < d["alpha_spent"]["pass"] < 0.025  # stopped early: what the looks spent
 
 
 # ---- degenerate inputs -------------------------------------------------------------------------
