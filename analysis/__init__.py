@@ -38,6 +38,8 @@ _EXPORTS = {
     "synthesize_program": "program",
     "check_motion": "program",
     "simulate_run": "simulate",
+    "decide_sequentially": "sequential",
+    "SequentialMonitor": "sequential",
     "AnalysisError": "errors",
     "LogFormatError": "errors",
 }

@@ -7,22 +7,29 @@ closed-form variance (``benchmarks/bench_coverage.py``'s AR processes, the cases
 ``benchmarks/bench_decision.py``), scaled to a true σ of ``f·σ_L``, added to a bench roll of 8
 random-phase sines (``bench_decision.motion``). Cases, with the programme length ``T``:
 
-* ``narrow``: a roll-like resonance (AR(2), 0.1 Hz, ζ = 0.05), T = 30 min (ν ≈ 100 at T);
+* ``narrow``: a roll-like resonance (AR(2), 0.1 Hz, ζ = 0.05), T = 60 min (ν ≈ 200 at T);
 * ``broad``: AR(1) of 0.3 s plus 20 % white, T = 5 min (ν ≈ 1 900);
-* ``drift``: ``narrow`` with 30 % of the variance in a 120 s AR(1) drift, T = 30 min.
+* ``drift``: ``narrow`` with 30 % of the variance in a 120 s AR(1) drift, T = 60 min;
+* ``narrow30``, ``drift30`` (not run by default): the same on 30 min, ν ≈ 100 at T — too few
+  for any design to stop a device at 0.7 × σ_L by half the run (the fixed rule's own
+  acceptance limit at ν ≈ 50 is about 0.75 σ_L).
 
 Each record is decided by :class:`analysis.sequential.SequentialMonitor` (default design:
 O'Brien–Fleming spending on ν, 10 looks, no look before T/5 or below ν = 20, guarded rule,
-σ_L = 0.5°); the looks' evaluations are made once per record on the unit error and scaled by
-``f`` (σ̂, its interval and the mean scale with the error, ν does not), as
-``bench_decision.py`` does. The fixed-length guarded rule on the same full records is the
-comparison. Printed per case, binomial SE beside each share:
+σ_L = 0.5°), once with the last look at the level the spending left (``spent``, the default)
+and once at the full 2.5 % (``full``, the fixed-length decision); the looks' evaluations are
+made once per record on the unit error and scaled by ``f`` (σ̂, its interval and the mean
+scale with the error, ν does not), as ``bench_decision.py`` does. The fixed-length guarded
+rule on the same full records is the comparison. Printed per case, binomial SE beside each share:
 
-* ``FA@1.00``, ``FA@1.05``: share passed (sequential outcome: a look's pass, or the fixed
-  rule at T) with true σ 1.00 and 1.05 × σ_L (target ≤ 2.5 % + 1 SE); ``fixed`` the same
+* ``FA@1.00``, ``FA@1.05``: share passed (sequential outcome: a look's pass, or the last
+  look at T) with true σ 1.00 and 1.05 × σ_L (target ≤ 2.5 % + 1 SE); ``fixed`` the same
   of the fixed-length rule alone;
 * ``FR@0.8``: false rejects at 0.8 × σ_L, sequential and fixed (target: sequential at most
   2 points above fixed);
+* ``ΔFA@1.00 paired``: the sequential rule's excess over the fixed one at 1.00 × σ_L on the
+  same records, McNemar SE ``√(b + c)/n`` (b records passed only by the sequential rule, c
+  only by the fixed one) — the looks' own price, free of the record-to-record scatter;
 * ``stop@f``: median stop time over T for f = 0.5, 0.7, 1.5, 2.0 (target ≤ 0.5 for
   f ≤ 0.7 and f ≥ 1.5), 1 for a record that ran to the end.
 """
@@ -130,6 +137,15 @@ def _share(v):
     return p, math.sqrt(p * (1 - p) / n)
 
 
+def _paired(seq, fixed):
+    """The sequential rule's excess over the fixed one on the same records, with McNemar's
+    SE ``√(b + c)/n`` (b: passed by the looks only, c: by the fixed rule only)."""
+    b = sum(s and not f for s, f in zip(seq, fixed, strict=True))
+    c = sum(f and not s for s, f in zip(seq, fixed, strict=True))
+    n = len(seq)
+    return f"{100 * (b - c) / n:+5.1f}±{100 * math.sqrt(b + c) / n:3.1f} ({b}/{c})"
+
+
 def _fmt(p):
     return f"{100 * p[0]:5.1f}±{100 * p[1]:3.1f}"
 
@@ -155,7 +171,7 @@ def main(argv=None):
     head = (
         f"{'case':<7} {'T':>6} {'final α':<7} {'FA@1.00':>10} {'fixed':>10} {'FA@1.05':>10} "
         f"{'fixed':>10} {'FR@0.8':>10} {'fixed':>10} {'stop@0.5':>8} {'stop@0.7':>8} "
-        f"{'stop@1.5':>8} {'stop@2.0':>8}"
+        f"{'stop@1.5':>8} {'stop@2.0':>8} {'ΔFA@1.00 paired':>16}"
     )
     print(head)
     print("-" * len(head))
@@ -177,7 +193,8 @@ def main(argv=None):
             print(
                 f"{name:<7} {CASES[name][1] / 60:4.0f} m {fa:<7} {_fmt(_share(out[1.0])):>10} "
                 f"{_fmt(_share(fixed[1.0])):>10} {_fmt(_share(out[1.05])):>10} "
-                f"{_fmt(_share(fixed[1.05])):>10} {_fmt(fr):>10} {_fmt(fr_fixed):>10} {stops}",
+                f"{_fmt(_share(fixed[1.05])):>10} {_fmt(fr):>10} {_fmt(fr_fixed):>10} {stops} "
+                f"{_paired(out[1.0], fixed[1.0]):>16}",
                 flush=True,
             )
     print(f"{time.perf_counter() - t0:.0f} s")

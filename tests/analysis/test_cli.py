@@ -16,7 +16,7 @@ from analysis.errors import LogFormatError
 from analysis.readers import read_log
 
 REPO = Path(__file__).resolve().parents[2]
-SUBCOMMANDS = ["evaluate", "deterministic", "profile", "program", "simulate"]
+SUBCOMMANDS = ["evaluate", "deterministic", "profile", "program", "simulate", "sequential"]
 
 
 def _run(capsys, *argv):
