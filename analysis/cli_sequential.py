@@ -125,7 +125,7 @@ def table(d: dict) -> str:
     lines += [
         f"verdict       {d['outcome']}: {when}",
         f"why           {d['text']}",
-        f"α spent       {_g(d['alpha_spent']['pass'])} per side at the looks",
+        f"α spent       {_g(d['alpha_spent']['pass'])} per side, by the looks up to the decision",
     ]
     return "\n".join(lines)
 

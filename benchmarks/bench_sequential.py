@@ -153,7 +153,7 @@ def _fmt(p):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--records", type=int, default=200, help="records per case (default 200)")
-    ap.add_argument("--quick", action="store_true", help="smoke run: 60 records per case")
+    ap.add_argument("--quick", action="store_true", help="smoke run: 40 records per case")
     ap.add_argument("--seed", type=int, default=21021)
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help=f"of {', '.join(CASES)}")
     ap.add_argument("--spending", default="obrien-fleming", choices=["obrien-fleming", "pocock"])
@@ -162,7 +162,7 @@ def main(argv=None):
         "--finals", default="spent,full", help="last look's α: spent (default design), full"
     )
     args = ap.parse_args(argv)
-    records = 60 if args.quick else args.records
+    records = 40 if args.quick else args.records
     print(
         f"{records} records per case, fs = {FS:g} Hz, σ_L = {SIGMA_L}°, guarded; "
         f"{args.spending} spending; targets: FA ≤ 2.5 % (+1 SE), stop ≤ 0.50 T at "
