@@ -45,7 +45,12 @@ def add_parser(sub) -> None:
         help="rule of the final look (default guarded, α = 2.5 %%)",
     )
     s.add_argument("--spending", choices=["obrien-fleming", "pocock"], default="obrien-fleming")
-    s.add_argument("--looks", type=int, metavar="N", help="equally spaced looks (default 10)")
+    s.add_argument(
+        "--looks",
+        type=int,
+        metavar="N",
+        help="equally spaced looks (default: 0.2, 0.3, 0.4, 0.5 of the run and its end)",
+    )
     s.add_argument("--look-times", metavar="S,S,…", help="look times, s (the last look is the end)")
     s.add_argument("--min-duration", type=float, metavar="S", help="no look before, s")
     s.add_argument("--min-dof", type=float, metavar="NU", help="no look below this ν")

@@ -106,8 +106,13 @@ _REFERENCE = (
 MIN_DOF = 20.0
 #: Without a motion target, no look before this share of the planned run (S4).
 MIN_FRACTION = 0.2
-#: Equally spaced looks when none are given.
-DEFAULT_LOOKS = 10
+#: The looks when none are given, as fractions of the planned run: every tenth up to half of
+#: it, then the end. The stop-time targets are met by half the run, and a look in the second
+#: half only adds false accepts (benchmarks/bench_sequential.py: with ten equally spaced looks
+#: the looks passed 0.8 ± 0.8 points more devices at the limit than the fixed rule on the same
+#: 30-minute narrow-band records, 1.0 ± 0.7 on 60-minute ones; with these, −0.5 ± 0.5 and no
+#: stop later at 0.5, 0.7, 1.5 or 2 × the limit).
+DEFAULT_LOOK_FRACTIONS = (0.2, 0.3, 0.4, 0.5, 1.0)
 _GRID = 401
 _STATES = ("waiting", "too early", "continue", "pass", "fail", "final")
 _TEXTS = {
@@ -279,8 +284,8 @@ def design_sequential(
         As :func:`analysis.conformity.decide_values`; ``rule`` ``"guarded"`` or
         ``"non_binary"`` (a shared-risk ``"simple"`` rule has no risk to spend).
     looks : int or sequence of float, optional
-        Number of equally spaced looks (default 10), or the look times, s; the last look is
-        always at `duration_s`.
+        Number of equally spaced looks, or the look times, s; the last look is always at
+        `duration_s`. Default :data:`DEFAULT_LOOK_FRACTIONS` of it (0.2, 0.3, 0.4, 0.5, 1).
     min_duration_s : float, optional
         No look before, s. Default the longer of ``MIN_FRACTION·duration_s`` and what the
         motion check of `program` needs.
@@ -321,8 +326,10 @@ def design_sequential(
         raise AnalysisError(f"final_alpha must be 'spent' or 'full', got {final_alpha!r}")
     if not 0 < alpha < 0.5:
         raise AnalysisError(f"alpha must be in (0, 0.5), got {alpha!r}")
-    if looks is None or isinstance(looks, (int, np.integer)):
-        n = DEFAULT_LOOKS if looks is None else int(looks)
+    if looks is None:
+        times = [t_end * f for f in DEFAULT_LOOK_FRACTIONS]
+    elif isinstance(looks, (int, np.integer)):
+        n = int(looks)
         if n < 1:
             raise AnalysisError(f"looks must be at least 1, got {looks!r}")
         times = [t_end * (i + 1) / n for i in range(n)]

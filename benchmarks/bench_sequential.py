@@ -15,12 +15,13 @@ random-phase sines (``bench_decision.motion``). Cases, with the programme length
   acceptance limit at ν ≈ 50 is about 0.75 σ_L).
 
 Each record is decided by :class:`analysis.sequential.SequentialMonitor` (default design:
-O'Brien–Fleming spending on ν, 10 looks, no look before T/5 or below ν = 20, guarded rule,
-σ_L = 0.5°), once with the last look at the level the spending left (``spent``, the default)
-and once at the full 2.5 % (``full``, the fixed-length decision); the looks' evaluations are
-made once per record on the unit error and scaled by ``f`` (σ̂, its interval and the mean
-scale with the error, ν does not), as ``bench_decision.py`` does. The fixed-length guarded
-rule on the same full records is the comparison. Printed per case, binomial SE beside each share:
+O'Brien–Fleming spending on ν, looks at 0.2, 0.3, 0.4, 0.5 T and T, no look below ν = 20,
+guarded rule, σ_L = 0.5°), once with the last look at the level the spending left
+(``spent``, the default) and once at the full 2.5 % (``full``, the fixed-length decision).
+The looks' evaluations are made once per record on the unit error and scaled by ``f`` (σ̂,
+its interval and the mean scale with the error, ν does not), as ``bench_decision.py`` does.
+The fixed-length guarded rule on the same full records is the comparison. Printed per case,
+binomial SE beside each share:
 
 * ``FA@1.00``, ``FA@1.05``: share passed (sequential outcome: a look's pass, or the last
   look at T) with true σ 1.00 and 1.05 × σ_L (target ≤ 2.5 % + 1 SE); ``fixed`` the same
@@ -157,7 +158,10 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=21021)
     ap.add_argument("--cases", default=",".join(DEFAULT_CASES), help=f"of {', '.join(CASES)}")
     ap.add_argument("--spending", default="obrien-fleming", choices=["obrien-fleming", "pocock"])
-    ap.add_argument("--looks", type=int, default=None, help="equally spaced looks (default 10)")
+    ap.add_argument("--looks", type=int, default=None, help="equally spaced looks")
+    ap.add_argument(
+        "--look-fractions", help="looks as fractions of T, comma-separated (the last is T)"
+    )
     ap.add_argument(
         "--finals", default="spent,full", help="last look's α: spent (default design), full"
     )
@@ -178,13 +182,11 @@ def main(argv=None):
     t0 = time.perf_counter()
     finals = tuple(args.finals.split(","))
     for i, name in enumerate(args.cases.split(",")):
+        looks = args.looks
+        if args.look_fractions:
+            looks = [float(v) * CASES[name][1] for v in args.look_fractions.split(",")]
         res = run_case(
-            name,
-            records,
-            args.seed + 100 * i,
-            spending=args.spending,
-            looks=args.looks,
-            finals=finals,
+            name, records, args.seed + 100 * i, spending=args.spending, looks=looks, finals=finals
         )
         for fa, (out, stop, fixed) in res.items():
             fr = _share([not v for v in out[0.8]])

@@ -134,12 +134,12 @@ def test_full_length_is_the_fixed_rule(record):
 def test_it_never_stops_before_the_minimum_duration_nor_below_min_dof(record):
     x, rng, n = record
     y = x + _ar1_white(n, rng, 0.1)  # far below the limit: certain at the first look
-    free = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, min_duration_s=0)
+    free = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, min_duration_s=0, looks=10)
     assert free.verdict == "pass" and free.stop_s == 60.0
-    late = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, min_duration_s=250)
+    late = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, min_duration_s=250, looks=10)
     assert late.verdict == "pass" and late.stop_s == 300.0
     assert all(h.state == "too early" for h in late.history[:-1])
-    greedy = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, min_dof=1e9)
+    greedy = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, min_dof=1e9, looks=10)
     assert greedy.verdict == "continue" and greedy.final.verdict == "pass"
     assert {h.reason for h in greedy.history[:-1]} == {"before_min_duration", "below_min_dof"}
 
@@ -188,7 +188,7 @@ def test_live_chunks_give_exactly_the_offline_answer(record):
 def test_the_state_at_any_time_for_a_live_page(record):
     x, rng, n = record
     y = x + _ar1_white(n, rng, 0.1)
-    r = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5)
+    r = decide_sequentially(x, y, FS, k=1, sigma_limit=0.5, looks=10)
     assert r.state_at(10.0).state == "waiting" and r.state_at(10.0).next_look_s == 60.0
     between = r.state_at(75.0)
     assert between.state == "too early" and between.t_s == 75.0 and between.next_look_s == 120.0
@@ -203,7 +203,8 @@ def test_to_dict_is_json_safe_and_states_the_design(record):
     d = _strict_json(decide_sequentially(x, y, FS, k=1, sigma_limit=0.5).to_dict())
     assert d["design"]["name"] == "O'Brien–Fleming α-spending on ν_eff"
     assert "Lan & DeMets" in d["design"]["reference"]
-    assert d["design"]["n_looks"] == 10 and d["design"]["min_dof"] == 20.0
+    assert d["design"]["looks_s"] == [120.0, 180.0, 240.0, 300.0, 600.0]
+    assert d["design"]["n_looks"] == 5 and d["design"]["min_dof"] == 20.0
     assert len(d["design_fingerprint"]) == 64
     assert 0 < d["alpha_spent"]["pass"] < 0.025  # stopped early: what the looks spent
 
