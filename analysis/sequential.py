@@ -106,12 +106,12 @@ _REFERENCE = (
 MIN_DOF = 20.0
 #: Without a motion target, no look before this share of the planned run (S4).
 MIN_FRACTION = 0.2
-#: The looks when none are given, as fractions of the planned run: every tenth up to half of
-#: it, then the end. The stop-time targets are met by half the run, and a look in the second
-#: half only adds false accepts (benchmarks/bench_sequential.py: with ten equally spaced looks
-#: the looks passed 0.8 ± 0.8 points more devices at the limit than the fixed rule on the same
-#: 30-minute narrow-band records, 1.0 ± 0.7 on 60-minute ones; with these, −0.5 ± 0.5 and no
-#: stop later at 0.5, 0.7, 1.5 or 2 × the limit).
+#: The looks when none are given, as fractions of the planned run: every tenth from a fifth up
+#: to half of it, then the end. The stop-time targets are met by half the run, and a look in
+#: the second half mostly adds false accepts (benchmarks/bench_sequential.py, devices at the
+#: limit passed by the looks but failed by the fixed rule on the same records: 6 of 400
+#: 30-minute narrow-band records with ten equally spaced looks, 3 with these; 2 and 0 of 200
+#: 60-minute ones), at the same median stop times on 60-minute records.
 DEFAULT_LOOK_FRACTIONS = (0.2, 0.3, 0.4, 0.5, 1.0)
 _GRID = 401
 _STATES = ("waiting", "too early", "continue", "pass", "fail", "final")
