@@ -1,6 +1,6 @@
 """Command line: ``python -m analysis evaluate | deterministic | profile | program | simulate |
-validate`` and the type tests (``follow-up``, ``course-change``, ``settling``, ``static``,
-``output``, ``swirl``, ``card-settling``, ``band-peak``: :mod:`analysis.cli_typetests`).
+validate | sequential`` and the type tests (``follow-up``, ``course-change``, ``settling``,
+``static``, ``output``, ``swirl``, ``card-settling``, ``band-peak``: :mod:`analysis.cli_typetests`).
 
 Every subcommand has ``--help``. Results go to stdout (a short table, or one JSON object with
 ``--json``); errors go to stderr as one line, with exit status 2 and nothing on stdout.
@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from analysis import __version__
+from analysis import __version__, cli_sequential
 from analysis.cli_typetests import add_parsers as add_typetest_parsers
 from analysis.errors import AnalysisError
 from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
@@ -70,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_simulate(sub)
     add_typetest_parsers(sub)
     _add_validate(sub)
+    cli_sequential.add_parser(sub)
     return p
 
 
