@@ -100,6 +100,22 @@ services:
       retries: 3
       start_period: 60s
 
+  listener:
+    <<: *app
+    # Live bench runs: NMEA 0183 over UDP (IEC 61162-450 datagrams) and TCP into the runs'
+    # journals (manage.py bench_listen); only the database is written, so the web and the
+    # workers restart without it losing a line. Published on the bench network's ports.
+    command: python manage.py bench_listen --host 0.0.0.0 --udp 10110 --tcp 10111
+    ports:
+      - "10110:10110/udp"
+      - "10111:10111/tcp"
+    healthcheck:
+      test: ["CMD", "python", "-c", "import socket; socket.create_connection(('127.0.0.1', 10111), 5).close()"]
+      interval: 30s
+      timeout: 10s
+      retries: 3
+      start_period: 20s
+
   beat:
     <<: *app
     # Re-queues analyses a dead worker left "running" (benchruns.requeue_stale_runs).

@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 from packaging.requirements import Requirement
 
-APP_SERVICES = ("migrate", "web", "worker", "beat")
+APP_SERVICES = ("migrate", "web", "worker", "beat", "listener")
 SECRETS = {
     "SECRET_KEY_FILE": "secret_key",
     "DATABASE_PASSWORD_FILE": "db_app_password",
@@ -88,7 +88,7 @@ def _image_problems(services: dict) -> list[str]:
     images = {services[n].get("image") for n in APP_SERVICES}
     if len(images) != 1 or None in images:
         bad.append(f"the app services must share one image, not {images}")
-    for n in ("web", "worker", "beat"):
+    for n in ("web", "worker", "beat", "listener"):
         s = services[n]
         if s.get("pull_policy") != "never":
             bad.append(f"{n}: pull_policy must be never (the image is built here, once)")
@@ -235,8 +235,12 @@ def _proxy_problems(root: Path, services: dict) -> list[str]:
     proxy = services["proxy"]
     if "443:443" not in [str(p) for p in proxy.get("ports", [])]:
         bad.append("proxy must publish 443")
-    if any("ports" in services[n] for n in APP_SERVICES):
+    # the listener takes the bench network's NMEA (UDP/TCP, not HTTP): its two ports only
+    if any("ports" in services[n] for n in APP_SERVICES if n != "listener"):
         bad.append("only the proxy publishes ports")
+    listener_ports = {str(p) for p in services["listener"].get("ports", [])}
+    if listener_ports - {"10110:10110/udp", "10111:10111/tcp"}:
+        bad.append(f"the listener publishes only its NMEA ports, not {sorted(listener_ports)}")
     caddy = (root / "deploy" / "Caddyfile").read_text()
     if "reverse_proxy web:8000" not in caddy:
         bad.append("Caddyfile must reverse_proxy web:8000")

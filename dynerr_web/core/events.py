@@ -18,6 +18,7 @@ __all__ = ["Event", "event_committed", "notify"]
 class Event(models.TextChoices):
     RUN_DONE = "run.done", _("run analysed")
     RUN_FAILED = "run.failed", _("run failed")
+    RUN_VERDICT_CERTAIN = "run.verdict_certain", _("live run verdict certain")
     DRAFT_AWAITING_SIGNATURE = "certificate.draft", _("draft awaiting signature")
     CERTIFICATE_ISSUED = "certificate.issued", _("certificate issued")
     CERTIFICATE_REVOKED = "certificate.revoked", _("certificate revoked")

@@ -1,5 +1,6 @@
 """The testing context's models (Django finds an app's models here)."""
 
+from .benchruns.live.models import LiveChunk, LiveRun
 from .benchruns.models import (
     AnalysisResult,
     BenchRun,
@@ -18,6 +19,8 @@ __all__ = [
     "BenchRunRawFile",
     "DeterministicSeries",
     "HarmonicRun",
+    "LiveChunk",
+    "LiveRun",
     "Method",
     "RunReference",
     "SeaTrialRawFile",

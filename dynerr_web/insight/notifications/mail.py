@@ -14,6 +14,7 @@ def _subject(event: str, obj: dict) -> str:
     return {
         "run.done": _("Run %(ref)s analysed: %(device)s"),
         "run.failed": _("Run %(ref)s failed: %(device)s"),
+        "run.verdict_certain": _("Live run %(ref)s: the verdict is certain (%(device)s)"),
         "certificate.draft": _("Certificate draft %(ref)s awaits your signature"),
         "certificate.issued": _("Certificate %(ref)s issued"),
         "certificate.revoked": _("Certificate %(ref)s revoked"),

@@ -2,6 +2,7 @@ from django.contrib import admin
 
 from dynerr_web.core.admin import ReadOnlyAdmin, ReadOnlyTabularInline, RoleAdmin
 
+from .live.models import LiveChunk, LiveRun
 from .models import (
     AnalysisResult,
     BenchRun,
@@ -116,3 +117,17 @@ class SharedLogJustificationAdmin(ReadOnlyAdmin):
 @admin.register(RunReference)
 class RunReferenceAdmin(ReadOnlyAdmin):
     list_display = ("run", "standard", "calibration", "in_calibration", "frozen_at")
+
+
+@admin.register(LiveRun)
+class LiveRunAdmin(ReadOnlyAdmin):
+    list_display = ("pk", "device", "bench", "source", "state", "verdict", "run", "created_at")
+    list_filter = ("state",)
+    search_fields = ("device__serial", "source")
+
+
+@admin.register(LiveChunk)
+class LiveChunkAdmin(ReadOnlyAdmin):
+    list_display = ("live", "stream", "seq", "size", "sha256", "transport", "received_at")
+    search_fields = ("sha256",)
+    exclude = ("data",)  # the bytes are the run's raw log once it is finished

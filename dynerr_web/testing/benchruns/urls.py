@@ -3,6 +3,7 @@ from django.urls import path
 from dynerr_web.core.views import job_status
 
 from . import views
+from .live import views as live_views
 from .models import BenchRun, DeterministicSeries
 
 app_name = "benchruns"
@@ -20,6 +21,9 @@ urlpatterns = [
     ),
     path("runs/<int:pk>/shared-log/", views.run_justify_shared_log, name="run_justify_shared_log"),
     path("runs/<int:pk>/environment/", views.run_record_environment, name="run_record_environment"),
+    path("runs/live/<int:pk>/", live_views.LiveRunDetailView.as_view(), name="live_detail"),
+    path("runs/live/<int:pk>/state.json", live_views.live_run_state_json, name="live_state"),
+    path("runs/live/<int:pk>/stop/", live_views.live_run_stop_view, name="live_stop"),
     path("series/", views.SeriesListView.as_view(), name="series_list"),
     path("series/new/", views.SeriesCreateView.as_view(), name="series_new"),
     path("series/<int:pk>/", views.SeriesDetailView.as_view(), name="series_detail"),

@@ -2,11 +2,13 @@
 
 ``python manage.py runlocal`` first sweeps for work a previous session left behind (runs
 ``running`` with no worker, or ``queued`` with no message: a killed ``make run``), then starts
-two processes (DEBUG off unless ``--debug`` or ``DEBUG=true``):
+three processes (DEBUG off unless ``--debug`` or ``DEBUG=true``):
 a Celery worker (with the beat schedule embedded; the worker also sweeps by
 itself every ``DYNERR_SWEEP_SECONDS``, so ``--no-beat`` still recovers stale work) on the
 broker in ``CELERY_BROKER_URL`` — by default Celery's filesystem transport under
-``var/broker`` — and Django's development server on 127.0.0.1:8000. Ctrl-C stops both.
+``var/broker`` — Django's development server on 127.0.0.1:8000, and the listener of live runs
+(``bench_listen``, UDP 10110 and TCP 10111 unless ``--listen-udp/--listen-tcp 0``). Ctrl-C
+stops them all.
 """
 
 from __future__ import annotations
@@ -35,13 +37,29 @@ class Command(BaseCommand):
             "--no-beat", action="store_true", help="do not embed the beat scheduler in the worker"
         )
         parser.add_argument(
+            "--listen-udp", type=int, default=10110, help="live runs' UDP port (0: none)"
+        )
+        parser.add_argument(
+            "--listen-tcp", type=int, default=10111, help="live runs' TCP port (0: none)"
+        )
+        parser.add_argument(
             "--debug",
             action="store_true",
             help="Django's DEBUG pages (off by default: a demo shows the "
             "lab's own 403/404 pages, never a debug traceback)",
         )
 
-    def handle(self, *args, addrport, concurrency, no_beat, debug=False, **opts):
+    def handle(
+        self,
+        *args,
+        addrport,
+        concurrency,
+        no_beat,
+        debug=False,
+        listen_udp=10110,
+        listen_tcp=10111,
+        **opts,
+    ):
         if settings.CELERY_TASK_ALWAYS_EAGER:
             raise CommandError(
                 "CELERY_TASK_ALWAYS_EAGER is on: there would be nothing for the "
@@ -83,6 +101,8 @@ class Command(BaseCommand):
             addrport,
             "--noreload",
         ]
+        # The listener of live runs (UDP/TCP sentences into their journals).
+        listener_cmd = _listener_cmd(listen_udp, listen_tcp)
         # Nothing runs yet, so whatever is "running" lost its worker with the last session.
         n = requeue_stale_jobs(older_than_s=0)
         if n:
@@ -98,6 +118,8 @@ class Command(BaseCommand):
             )
         )
         procs = {"worker": worker, "server": server}
+        if listener_cmd:
+            procs["listener"] = subprocess.Popen(listener_cmd, env=env, cwd=var)  # noqa: S603
 
         def _stop(signum, frame):
             raise KeyboardInterrupt
@@ -121,3 +143,13 @@ class Command(BaseCommand):
                     p.wait(timeout=max(0.1, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     p.kill()
+
+
+def _listener_cmd(udp: int, tcp: int) -> list[str]:
+    """``manage.py bench_listen`` on the given ports (0: not that one); [] for neither."""
+    cmd = [sys.executable, str(settings.BASE_DIR / "manage.py"), "bench_listen"]
+    if udp:
+        cmd += ["--udp", str(udp)]
+    if tcp:
+        cmd += ["--tcp", str(tcp)]
+    return cmd if (udp or tcp) else []

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 from django.utils import timezone
 
 import analysis
@@ -18,7 +20,7 @@ from dynerr_web.core.jobs import (  # heartbeat, send_task_*: re-exported (tests
     run_job,
 )
 from dynerr_web.core.versions import software_versions
-from dynerr_web.lab.seastates.models import SeaStateProfile
+from dynerr_web.lab.seastates.models import BenchProgram, SeaStateProfile
 from dynerr_web.rawfiles.models import RawFile
 from dynerr_web.rawfiles.parsecache import parsed_record
 from dynerr_web.testing.benchruns.budget import run_budget
@@ -55,7 +57,14 @@ def canonical_sha256(payload) -> str:
     return sha256_of(payload, **canonical.RESULT)
 
 
-def _motion_check(run: BenchRun, pair):
+class _MotionTarget(Protocol):
+    """What the motion check reads of a run (a bench run, or a live run while it records)."""
+
+    program: BenchProgram | None
+    profile: SeaStateProfile | None
+
+
+def _motion_check(run: _MotionTarget, pair):
     """The bench motion against what it should have been: the program's components when the
     run names a program, else the profile. Returns (summary dict, curve dict) or (None, None).
     """

@@ -1,0 +1,311 @@
+"""The UDP/TCP listener of live runs (``manage.py bench_listen``).
+
+A bench controller or logger sends NMEA 0183 sentences while the bench runs:
+
+* UDP, IEC 61162-450-style datagrams: the header ``UdPbC\\0``, then lines each with a tag
+  block ``\\s:<source>,c:<UNIX time>,n:<count>*hh\\`` before the sentence;
+* TCP: lines, with or without such a tag block (a line without one belongs to the source of
+  the last tagged line of its connection, or the listener's default source).
+
+The tag block is transport: each sentence is kept as received, after the instant the tag's
+``c:`` names written in front of it as a data logger does (``2025-03-01T10:00:00.020000Z
+$HEHDT,…``, the prefix :func:`analysis.nmea.parse_logger_prefix` reads), or — without ``c:``
+and without a logger stamp of its own — the instant it arrived. Lines are routed to the
+recording :class:`~.models.LiveRun` whose ``source`` is the tag's ``s:`` and written to its
+journal as one chunk per source every :data:`FLUSH_S` (:func:`~.services.live_chunk_append`:
+committed before the next is taken), so a web or worker restart loses nothing. Lines of a
+source no run records are counted (``unrouted``), never stored.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import logging
+import socketserver
+import threading
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any
+
+from django.core.exceptions import ValidationError
+from django.db import close_old_connections
+
+from .models import LiveRun, LiveState, Stream, Transport
+from .services import live_chunk_append, live_next_seq, live_run_record_verdict
+from .state import monitor_for
+
+__all__ = ["FLUSH_S", "UDP_HEADER", "Listener", "ListenerCounts", "parse_line", "tag_checksum"]
+
+log = logging.getLogger("dynerr.live")
+
+#: How often the received lines become a chunk of their run's journal, s.
+FLUSH_S = 0.25
+#: The IEC 61162-450 header of a sentence datagram.
+UDP_HEADER = b"UdPbC\x00"
+
+
+def tag_checksum(body: bytes) -> str:
+    """The tag block's checksum: XOR of its bytes between ``\\`` and ``*``, two hex digits."""
+    acc = 0
+    for b in body:
+        acc ^= b
+    return f"{acc:02X}"
+
+
+@dataclass
+class ListenerCounts:
+    """What the listener received and did with it (lines)."""
+
+    received: int = 0
+    stored: int = 0
+    unrouted: int = 0
+    bad_tag: int = 0
+    chunks: int = 0
+    refused: int = 0
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _stamp(seconds: float) -> bytes:
+    t = dt.datetime.fromtimestamp(seconds, tz=dt.UTC)
+    return t.strftime("%Y-%m-%dT%H:%M:%S.%fZ").encode()
+
+
+def parse_line(line: bytes, *, arrived: float) -> tuple[str | None, bytes | None]:
+    """``(source or None, journal line or None)`` of one received line (without its end).
+
+    None as the line: a tag block with a wrong checksum or no sentence after it."""
+    line = line.rstrip(b"\r\n")
+    if not line.strip():
+        return None, None
+    source = None
+    stamp = None
+    if line.startswith(b"\\"):
+        end = line.find(b"\\", 1)
+        if end < 0:
+            return None, None
+        tag, line = line[1:end], line[end + 1 :]
+        body, _, check = tag.partition(b"*")
+        if check and check.decode("ascii", "replace").upper() != tag_checksum(body):
+            return None, None
+        for item in body.split(b","):
+            key, _, value = item.partition(b":")
+            if key == b"s":
+                source = value.decode("ascii", "replace")
+            elif key == b"c":
+                try:
+                    c = float(value)
+                except ValueError:
+                    return None, None
+                stamp = c / 1000.0 if c > 1e11 else c  # seconds, or milliseconds
+        if not line:
+            return None, None
+    if line[:1].isdigit():  # a logger's stamp of its own: kept as it is
+        return source, line + b"\r\n"
+    return source, _stamp(arrived if stamp is None else stamp) + b" " + line + b"\r\n"
+
+
+def _address(server: socketserver.BaseServer) -> tuple[str, int]:
+    address: Any = server.server_address  # (host, port) of an AF_INET server
+    host, port = address[0], address[1]
+    return (host.decode() if isinstance(host, (bytes, bytearray)) else str(host), int(port))
+
+
+class Listener:
+    """UDP and TCP servers feeding the journals of recording runs.
+
+    Parameters
+    ----------
+    host : str
+        Address to bind (``127.0.0.1``; ``0.0.0.0`` on a bench network).
+    udp_port, tcp_port : int or None
+        Ports; 0 picks a free one (tests), None serves no such socket.
+    default_source : str
+        Source of TCP lines with no tag block on their connection.
+
+    The servers only buffer lines in memory; :meth:`flush` writes them (the flusher thread of
+    :meth:`serve_forever`, or a test's own thread).
+    """
+
+    def __init__(
+        self,
+        *,
+        host: str = "127.0.0.1",
+        udp_port: int | None = None,
+        tcp_port: int | None = None,
+        default_source: str = "",
+    ) -> None:
+        self.counts = ListenerCounts()
+        self.default_source = default_source
+        self._pending: dict[str, bytearray] = defaultdict(bytearray)
+        self._pending_lines: dict[str, int] = defaultdict(int)
+        self._lock = threading.Lock()
+        self._next_seq: dict[int, int] = {}
+        self._state_at: dict[int, float] = {}
+        self._servers: list[socketserver.BaseServer] = []
+        self._threads: list[threading.Thread] = []
+        self._stop = threading.Event()
+        listener = self
+
+        class _UDP(socketserver.BaseRequestHandler):
+            def handle(self):
+                listener.take_datagram(self.request[0], arrived=time.time())
+
+        class _TCP(socketserver.StreamRequestHandler):
+            def handle(self):
+                source = listener.default_source
+                for raw in self.rfile:
+                    if not raw.endswith(b"\n"):
+                        break  # the connection dropped inside a line: it is not taken
+                    source = listener.take_line(raw, arrived=time.time(), default=source)
+
+        class _ThreadingTCP(socketserver.ThreadingTCPServer):
+            allow_reuse_address = True
+            daemon_threads = True
+
+        self._udp = socketserver.UDPServer((host, udp_port), _UDP) if udp_port is not None else None
+        self._tcp = _ThreadingTCP((host, tcp_port), _TCP) if tcp_port is not None else None
+        self._servers = [s for s in (self._udp, self._tcp) if s is not None]
+
+    @property
+    def udp_address(self) -> tuple[str, int] | None:
+        """The bound UDP (host, port), None without UDP."""
+        return None if self._udp is None else _address(self._udp)
+
+    @property
+    def tcp_address(self) -> tuple[str, int] | None:
+        """The bound TCP (host, port), None without TCP."""
+        return None if self._tcp is None else _address(self._tcp)
+
+    # ---- receiving (server threads: memory only) ---------------------------------------------
+
+    def take_datagram(self, data: bytes, *, arrived: float) -> None:
+        """One UDP datagram: the 61162-450 header (if any) and its lines."""
+        if data.startswith(UDP_HEADER):
+            data = data[len(UDP_HEADER) :]
+        source = self.default_source
+        for raw in data.splitlines():
+            source = self.take_line(raw, arrived=arrived, default=source)
+
+    def take_line(self, raw: bytes, *, arrived: float, default: str) -> str:
+        """Buffer one line for its source; returns the source it belonged to."""
+        source, line = parse_line(raw, arrived=arrived)
+        with self._lock:
+            if line is None:
+                if raw.strip():
+                    self.counts.received += 1
+                    self.counts.bad_tag += 1
+                return default
+            self.counts.received += 1
+            source = source or default
+            self._pending[source] += line
+            self._pending_lines[source] += 1
+        return source
+
+    # ---- writing (one thread) -----------------------------------------------------------------
+
+    def flush(self) -> int:
+        """Write each source's buffered lines as one chunk of its recording run; returns the
+        chunks written. Lines of a source no run records are counted and dropped."""
+        with self._lock:
+            pending, self._pending = self._pending, defaultdict(bytearray)
+            lines, self._pending_lines = self._pending_lines, defaultdict(int)
+        if not pending:
+            return 0
+        runs = {
+            r.source: r
+            for r in LiveRun.objects.filter(
+                state=LiveState.RECORDING, source__in=list(pending)
+            ).select_related("operator")
+        }
+        written = 0
+        todo = list(pending.items())
+        try:
+            while todo:
+                source, data = todo[0]
+                live = runs.get(source)
+                if live is None:
+                    self.counts.unrouted += lines[source]
+                elif self._append(live, bytes(data)):
+                    self.counts.stored += lines[source]
+                    written += 1
+                else:
+                    self.counts.refused += lines[source]
+                todo.pop(0)
+        finally:
+            # a database outage: what was not written goes back in front of what came since
+            with self._lock:
+                for source, data in todo:
+                    self._pending[source] = bytearray(data) + self._pending[source]
+                    self._pending_lines[source] += lines[source]
+            self.counts.chunks += written
+        return written
+
+    def _append(self, live: LiveRun, data: bytes) -> bool:
+        for _attempt in range(3):
+            seq = self._next_seq.get(live.pk)
+            if seq is None:
+                seq = live_next_seq(live=live, stream=Stream.LOG)
+            try:
+                receipt = live_chunk_append(
+                    live=live, seq=seq, data=data, stream=Stream.LOG, transport=Transport.UDP
+                )
+            except ValidationError as err:
+                if err.code in ("seq_gap", "seq_conflict"):
+                    self._next_seq.pop(live.pk, None)  # another writer: read it again
+                    continue
+                log.warning("live run %s refused %d bytes: %s", live.pk, len(data), err.messages)
+                return False
+            self._next_seq[live.pk] = receipt.next_seq
+            if receipt.duplicate:
+                continue  # our seq was another writer's chunk: ours goes after it
+            return True
+        return False
+
+    def watch_verdicts(self, min_interval_s: float = 1.0) -> None:
+        """The state of each run this listener fed lately; a certain verdict is recorded and
+        announced (``run.verdict_certain``) even when no page is open."""
+        now = time.monotonic()
+        for live in LiveRun.objects.filter(
+            state=LiveState.RECORDING, pk__in=list(self._next_seq)
+        ).select_related("device__device_model__device_type", "program", "profile"):
+            if now - self._state_at.get(live.pk, 0.0) < min_interval_s:
+                continue
+            self._state_at[live.pk] = now
+            seq = monitor_for(live).state().sequential
+            if seq.get("certain") and not live.verdict:
+                live_run_record_verdict(live=live, verdict=seq.get("verdict", ""))
+
+    # ---- running ------------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Serve every socket on a thread of its own (returns at once)."""
+        for server in self._servers:
+            t = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1})
+            t.daemon = True
+            t.start()
+            self._threads.append(t)
+
+    def serve_forever(self, *, flush_s: float = FLUSH_S) -> None:
+        """Serve and flush every `flush_s` until :meth:`shutdown`."""
+        self.start()
+        try:
+            while not self._stop.wait(flush_s):
+                close_old_connections()
+                try:
+                    self.flush()
+                    self.watch_verdicts()
+                except Exception:  # a database outage: keep the lines, try again
+                    log.exception("live listener: flush failed; retrying")
+        finally:
+            self.shutdown()
+            self.flush()
+
+    def shutdown(self) -> None:
+        self._stop.set()
+        for server in self._servers:
+            server.shutdown()
+            server.server_close()
+        self._servers = []

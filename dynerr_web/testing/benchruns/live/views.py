@@ -1,0 +1,93 @@
+"""The live run page, its state JSON (polled every second) and the operator's stop."""
+
+from __future__ import annotations
+
+from django.contrib import messages
+from django.core.exceptions import PermissionDenied, ValidationError
+from django.http import HttpResponseRedirect, JsonResponse
+from django.shortcuts import get_object_or_404
+from django.urls import reverse
+from django.utils.translation import gettext as _
+
+from dynerr_web.core.permissions import role_required
+from dynerr_web.core.roles import EVERYONE, QA, has_role
+from dynerr_web.core.views import RoleDetailView
+
+from .models import LiveRun, LiveState
+from .services import live_run_record_verdict, live_run_stop
+from .state import monitor_for
+
+__all__ = ["LiveRunDetailView", "live_run_state_json", "live_run_stop_view", "state_payload"]
+
+
+class LiveRunDetailView(RoleDetailView):
+    """σ, its interval, ν, the motion check, the sequential state and the PSD as they grow."""
+
+    read_roles = EVERYONE
+    template_name = "benchruns/live_detail.html"
+    context_object_name = "live"
+
+    def get_queryset(self):
+        return LiveRun.objects.select_related(
+            "device__device_model__device_type", "bench", "program", "profile", "operator", "run"
+        )
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["can_stop"] = self.object.state == LiveState.RECORDING and _is_writer(self.request)
+        return ctx
+
+
+def _is_writer(request) -> bool:
+    return has_role(request.user, QA)
+
+
+def state_payload(live: LiveRun) -> dict:
+    """The JSON of the live page: the run's state, and while it records :func:`live_state`'s.
+
+    A certain sequential verdict is recorded (and ``run.verdict_certain`` sent) once."""
+    body: dict = {
+        "id": live.pk,
+        "state": live.state,
+        "state_display": live.get_state_display(),
+        "run_url": reverse("benchruns:run_detail", args=[live.run_id]) if live.run_id else None,
+        "error": live.error or None,
+        "verdict": live.verdict or None,
+    }
+    if live.state == LiveState.RECORDING:
+        state = monitor_for(live).state()
+        body["live"] = state.to_dict()
+        seq = state.sequential
+        if seq.get("certain") and not live.verdict:
+            live_run_record_verdict(live=live, verdict=seq.get("verdict", ""))
+    return body
+
+
+@role_required(read=EVERYONE)
+def live_run_state_json(request, pk: int):
+    """``GET`` → :func:`state_payload` (the page polls it every second)."""
+    live = get_object_or_404(
+        LiveRun.objects.select_related("device__device_model__device_type", "program", "profile"),
+        pk=pk,
+    )
+    return JsonResponse(state_payload(live), headers={"Cache-Control": "no-store"})
+
+
+@role_required(read=QA, write=QA)
+def live_run_stop_view(request, pk: int):
+    """``POST [reason]`` → the run stopped by the operator (audited) and handed to the worker;
+    back to the live page."""
+    live = get_object_or_404(LiveRun, pk=pk)
+    back = reverse("benchruns:live_detail", args=[live.pk])
+    if request.method != "POST":
+        return HttpResponseRedirect(back)
+    try:
+        live = live_run_stop(live=live, user=request.user, reason=request.POST.get("reason", ""))
+    except (ValidationError, PermissionDenied) as err:
+        messages.error(request, " ".join(getattr(err, "messages", [str(err)])))
+    else:
+        if live.state == LiveState.FINISHED:
+            messages.success(request, _("The run is stopped; its analysis is queued."))
+        else:
+            messages.error(request, live.error or _("The run is stopped."))
+    return HttpResponseRedirect(back)
