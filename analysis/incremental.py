@@ -8,17 +8,22 @@ second). The final result of a run is always :func:`~analysis.spectral.evaluate`
 stored log; this is the live view of it.
 
 The estimate is Welch's [1]: segments of ``nperseg`` samples, 50 % overlap, periodic Hann
-window, each segment's mean removed, the one-sided density of the error ``ε = y − x``
-(wrapped into (−180°, 180°] for headings)
+window, every segment centred on the mean of all samples so far (not on its own mean: that
+would take the variance of the segment means out of σ², a bias of a few per cent for a
+correlated error; the sums of the segments' transforms give the centring on any mean later,
+``|W(ε − m)|² = |W(ε)|² − 2m·Re(Ŵ*·W(ε)) + m²|Ŵ|²``), the one-sided density of the error
+``ε = y − x`` (wrapped into (−180°, 180°] for headings)
 
     G(f) = 2·mean_s |Σ_t w_t ε_{s,t} e^{−j2πft/fs}|² / (fs·Σ w²),     σ² = ∫₀^{fs/2} G df,
 
 the area by the trapezoid rule, as :func:`analysis.spectral.evaluate` takes Welch's. The
 degrees of freedom of σ² follow Bartlett's formula for the variance of a variance [2],
 ``ν = 2σ⁴/Var(σ̂²) = N·R(0)²/Σ_{|k|<L/2} (1 − |k|/N)·R(k)²``, with ``R`` the error's
-autocovariance from the averaged periodogram (its inverse transform divided by the window's
-own autocorrelation, [1]) over the first half-segment of lags, and the interval of σ is the
-χ² interval with ν degrees of freedom (:func:`analysis._engine._sigma_ci`).
+autocovariance from the averaged periodogram of the segments each centred on its own mean (its
+inverse transform divided by the window's own autocorrelation, [1]; the common centring
+would leave the segment means' variance at every lag) over the first half-segment of lags,
+and the interval of σ is the χ² interval with ν degrees of freedom
+(:func:`analysis._engine._sigma_ci`).
 
 References
 ----------
@@ -113,8 +118,13 @@ class RunningWelch:
         self._win = _hann(self.nperseg)
         self._scale = 2.0 / (self.fs * float(np.sum(self._win**2)))
         size = self.nperseg // 2 + 1
-        self._sum_e = np.zeros(size)
+        self._sum_e = np.zeros(size)  # Σ_s |W_s(ε)|², W_s the windowed segment's transform
         self._sum_x = np.zeros(size)
+        self._lin_e = np.zeros(size, dtype=complex)  # Σ_s W_s(ε): to centre on the mean later
+        self._lin_x = np.zeros(size, dtype=complex)
+        self._w_hat = np.fft.rfft(self._win)
+        self._sum_xs = 0.0  # Σ of x over the segments (each sample once per segment)
+        self._sum_own = np.zeros(size)  # Σ_s |W_s(ε − mean_s)|²
         self._segments = 0
         # samples not yet in a segment: those from the next segment's start on
         self._tail_e = np.zeros(0)
@@ -150,11 +160,19 @@ class RunningWelch:
         if k:
             from numpy.lib.stride_tricks import sliding_window_view
 
-            for src, acc in ((te, self._sum_e), (tx, self._sum_x)):
-                s = sliding_window_view(src, seg)[::step][:k]
-                s = (s - s.mean(axis=1, keepdims=True)) * self._win
-                spec = np.fft.rfft(s, axis=1)
-                acc += np.sum(spec.real**2 + spec.imag**2, axis=0)
+            for src, power, spectrum in (
+                (te, self._sum_e, self._lin_e),
+                (tx, self._sum_x, self._lin_x),
+            ):
+                segs = sliding_window_view(src, seg)[::step][:k]
+                spec = np.fft.rfft(segs * self._win, axis=1)
+                power += np.sum(spec.real**2 + spec.imag**2, axis=0)
+                spectrum += np.sum(spec, axis=0)
+                if src is tx:
+                    self._sum_xs += float(np.sum(segs))
+                else:  # each segment on its own mean: the correlation ν is read from
+                    own = spec - segs.mean(axis=1, keepdims=True) * self._w_hat
+                    self._sum_own += np.sum(own.real**2 + own.imag**2, axis=0)
             self._segments += k
         start = k * step
         self._tail_e = te[start:].copy()
@@ -171,11 +189,13 @@ class RunningWelch:
                 self.n, 0, self.fs, self._mean if self.n else nan, sd, nan, (nan, nan), nan,
                 f, empty, empty.copy(),
             )  # fmt: skip
-        G = self._sum_e * (self._scale / self._segments)
-        Gx = self._sum_x * (self._scale / self._segments)
+        k = self._scale / self._segments
+        G = self._centred(self._sum_e, self._lin_e, self._mean) * k
+        mean_x = self._sum_xs / (self._segments * self.nperseg)
+        Gx = self._centred(self._sum_x, self._lin_x, mean_x) * k
         var = float(np.trapezoid(G, f))
         sigma = math.sqrt(max(var, 0.0))
-        dof = self._dof(G)
+        dof = self._dof(self._sum_own * k)
         return RunningEstimate(
             n=self.n,
             n_segments=self._segments,
@@ -189,6 +209,12 @@ class RunningWelch:
             psd_deg2_per_hz=G,
             psd_x_deg2_per_hz=Gx,
         )
+
+    def _centred(self, power, spectrum, m: float) -> np.ndarray:
+        """``Σ_s |W_s − m·Ŵ|²`` from ``Σ|W_s|²`` and ``ΣW_s``: each segment centred on `m`."""
+        w = self._w_hat
+        cross = np.real(np.conj(w) * spectrum)
+        return np.maximum(power - 2.0 * m * cross + self._segments * m * m * np.abs(w) ** 2, 0.0)
 
     def _dof(self, G: np.ndarray) -> float:
         """Bartlett's ν of σ² from the averaged periodogram (module docstring)."""

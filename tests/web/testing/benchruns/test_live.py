@@ -22,7 +22,7 @@ from dynerr_web.testing.benchruns import services as run_services
 from dynerr_web.testing.benchruns.live import services
 from dynerr_web.testing.benchruns.live.listener import Listener, parse_line, tag_checksum
 from dynerr_web.testing.benchruns.live.models import LiveChunk, LiveRun, LiveState
-from dynerr_web.testing.benchruns.live.state import LiveMonitor
+from dynerr_web.testing.benchruns.live.state import LiveMonitor, live_samples, live_state
 from dynerr_web.testing.benchruns.models import AnalysisResult
 from tests.web import factories as F
 
@@ -290,3 +290,54 @@ def test_tcp_lines_on_loopback_keep_their_order_and_a_cut_line_is_not_taken(live
     journal = services.stream_bytes(live=live).decode().splitlines()
     assert journal == sent
     assert listener.counts.stored == 100
+
+
+# ---- the page, the incremental estimate ------------------------------------------------------
+
+
+def test_the_page_shows_the_state_and_an_operator_stops_the_run_audited(live, qa, program, client):
+    from dynerr_web.core.models import AuditEntry
+
+    _data, chunks, _sim = _csv_chunks(program, 5)
+    for seq, chunk in enumerate(chunks):
+        services.live_chunk_append(live=live, seq=seq, data=chunk)
+    manager = F.make_user(role=roles.MANAGER)
+    client.force_login(manager)
+    page = client.get(f"/runs/live/{live.pk}/")
+    assert page.status_code == 200 and b"data-live-url" in page.content
+    assert b"data-live-stop" not in page.content  # a manager reads, never stops
+    assert client.post(f"/runs/live/{live.pk}/stop/").status_code == 403
+    body = client.get(f"/runs/live/{live.pk}/state.json").json()
+    assert body["live"]["estimate"] == "full" and body["live"]["sigma_deg"] > 0
+    lo, hi = body["live"]["sigma_ci95_deg"]
+    assert lo < body["live"]["sigma_deg"] < hi
+    client.force_login(qa)
+    assert b"data-live-stop" in client.get(f"/runs/live/{live.pk}/").content
+    resp = client.post(f"/runs/live/{live.pk}/stop/", {"reason": "operator stop"})
+    assert resp.status_code == 302
+    live.refresh_from_db()
+    assert live.state == LiveState.FINISHED and live.stopped_by == qa
+    entry = AuditEntry.objects.filter(model="benchruns.liverun", object_pk=str(live.pk)).last()
+    assert entry.reason == "operator stop" and entry.actor_id == qa.pk
+
+
+def test_beyond_the_full_limit_the_running_estimate_agrees_with_the_full_one(
+    live, program, monkeypatch
+):
+    from dynerr_web.testing.benchruns.live import state as live_state_module
+
+    _data, chunks, _sim = _csv_chunks(program, 10)
+    for seq, chunk in enumerate(chunks):
+        services.live_chunk_append(live=live, seq=seq, data=chunk)
+    full = LiveMonitor(live).state()
+    monkeypatch.setattr(live_state_module, "FULL_SAMPLES", 1000)
+    mon = LiveMonitor(live)
+    inc = mon.state()
+    assert full.estimate == "full" and inc.estimate == "incremental" and inc.n == full.n
+    # two estimators of one record: the running Welch σ inside the full estimate's interval
+    lo, hi = full.sigma_ci95_deg
+    assert lo <= inc.sigma_deg <= hi
+    assert inc.sigma_ci95_deg[0] < inc.sigma_deg < inc.sigma_ci95_deg[1]
+    samples = live_samples(live, {"log": services.stream_bytes(live=live)})
+    again = live_state(live, samples, monitor=mon)  # nothing new: no sample fed twice
+    assert again.sigma_deg == inc.sigma_deg
