@@ -123,6 +123,10 @@ class RunningWelch:
         self._lin_e = np.zeros(size, dtype=complex)  # Σ_s W_s(ε): to centre on the mean later
         self._lin_x = np.zeros(size, dtype=complex)
         self._w_hat = np.fft.rfft(self._win)
+        # the window's own autocorrelation over the first half-segment of lags, Σw² = 1
+        w_pad = np.fft.rfft(self._win, 2 * self.nperseg)
+        c_w = np.fft.irfft(np.abs(w_pad) ** 2, 2 * self.nperseg)[: self.nperseg // 2]
+        self._c_w = c_w / c_w[0]
         self._sum_xs = 0.0  # Σ of x over the segments (each sample once per segment)
         self._sum_own = np.zeros(size)  # Σ_s |W_s(ε − mean_s)|²
         self._segments = 0
@@ -225,9 +229,7 @@ class RunningWelch:
         if seg % 2 == 0:
             two_sided[-1] *= 2.0
         r_w = np.fft.irfft(two_sided, seg)
-        w = self._win
-        c_w = np.array([np.dot(w[: seg - k], w[k:]) for k in range(seg // 2)]) / np.dot(w, w)
-        r = r_w[: seg // 2] / c_w
+        r = r_w[: seg // 2] / self._c_w
         if not r[0] > 0:
             return float("nan")
         k = np.arange(r.size)

@@ -1,4 +1,4 @@
-/* The live run page: poll the state JSON every second and show σ, its interval, ν, the
+/* The live run page: poll the state JSON twice a second and show σ, its interval, ν, the
  * motion check, the sequential state and the error PSD as it grows (plotly, loaded once).
  *
  * <section data-live-url="/runs/live/7/state.json" data-plotly="…/plotly-dynerr.min.js">
@@ -9,7 +9,9 @@
 (function () {
   "use strict";
 
-  var INTERVAL_MS = 1000;
+  // Twice a second: a sample's σ is on the page within a second of its arrival
+  // (benchmarks/bench_live.py measures the server's part).
+  var INTERVAL_MS = 500;
 
   function fmt(v, digits) {
     return typeof v === "number" && isFinite(v) ? v.toPrecision(digits || 4) : "—";

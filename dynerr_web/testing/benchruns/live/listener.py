@@ -32,7 +32,7 @@ from django.core.exceptions import ValidationError
 from django.db import close_old_connections
 
 from .models import LiveRun, LiveState, Stream, Transport
-from .services import live_chunk_append, live_next_seq, live_run_record_verdict
+from .services import MAX_CHUNK_BYTES, live_chunk_append, live_next_seq, live_run_record_verdict
 from .state import monitor_for
 
 __all__ = ["FLUSH_S", "UDP_HEADER", "Listener", "ListenerCounts", "parse_line", "tag_checksum"]
@@ -105,6 +105,19 @@ def parse_line(line: bytes, *, arrived: float) -> tuple[str | None, bytes | None
     if line[:1].isdigit():  # a logger's stamp of its own: kept as it is
         return source, line + b"\r\n"
     return source, _stamp(arrived if stamp is None else stamp) + b" " + line + b"\r\n"
+
+
+def _pieces(data: bytes, limit: int = MAX_CHUNK_BYTES) -> list[bytes]:
+    """`data` cut at line ends into chunks of at most `limit` bytes (a line longer than the
+    limit is cut where it must)."""
+    out = []
+    while len(data) > limit:
+        cut = data.rfind(b"\n", 0, limit) + 1 or limit
+        out.append(data[:cut])
+        data = data[cut:]
+    if data:
+        out.append(data)
+    return out
 
 
 def _address(server: socketserver.BaseServer) -> tuple[str, int]:
@@ -228,11 +241,13 @@ class Listener:
                 live = runs.get(source)
                 if live is None:
                     self.counts.unrouted += lines[source]
-                elif self._append(live, bytes(data)):
-                    self.counts.stored += lines[source]
-                    written += 1
                 else:
-                    self.counts.refused += lines[source]
+                    pieces = _pieces(bytes(data))
+                    if all(self._append(live, piece) for piece in pieces):
+                        self.counts.stored += lines[source]
+                        written += len(pieces)
+                    else:
+                        self.counts.refused += lines[source]
                 todo.pop(0)
         finally:
             # a database outage: what was not written goes back in front of what came since

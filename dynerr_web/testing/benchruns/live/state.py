@@ -26,12 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis import readers
 from analysis._engine import _welch_segment
 from analysis.display import log_bin
 from analysis.errors import AnalysisError
 from analysis.incremental import RunningWelch
 from analysis.options import AnalysisOptions
 from analysis.spectral import evaluate_pair
+from dynerr_web.rawfiles import parsecache
 
 from ..services.analyse import _motion_check
 from ..services.options import _quantity
@@ -50,7 +52,7 @@ __all__ = [
 ]
 
 #: Up to this many samples every state is the full evaluation of the record so far.
-FULL_SAMPLES = 1 << 15
+FULL_SAMPLES = 1 << 14
 
 #: How the page names the sequential state.
 SEQUENTIAL_LABELS = {"continue": "continue", "pass": "pass — certain", "fail": "fail — certain"}
@@ -282,6 +284,7 @@ class LiveMonitor:
         self._welch: RunningWelch | None = None
         self._fed = 0
         self._motion: tuple[int, dict | None] | None = None
+        self._tail: _CsvTail | None = None
         self.lock = threading.Lock()
 
     def fetch(self) -> bool:
@@ -302,11 +305,29 @@ class LiveMonitor:
         return new
 
     def state(self) -> LiveState:
-        """Fetch what is new and return the state of the record so far."""
+        """Fetch what is new and return the state of the record so far (``computed_in_s``:
+        the whole call, fetch and read included)."""
+        started = time.perf_counter()
         with self.lock:
             self.fetch()
-            samples = live_samples(self.run, {k: bytes(v) for k, v in self.logs.items()})
-            return live_state(self.run, samples, monitor=self)
+            samples = self._samples()
+            state = live_state(self.run, samples, monitor=self)
+        return _with(state, computed_in_s=time.perf_counter() - started)
+
+    def _samples(self):
+        """The record so far: read whole (:func:`live_samples`) up to :data:`FULL_SAMPLES`;
+        beyond, a one-file CSV record grows by its new lines only (:class:`_CsvTail`)."""
+        log = bytes(self.logs[Stream.LOG])
+        bench = bytes(self.logs[Stream.BENCH_LOG])
+        if self._tail is not None and not bench:
+            grown = self._tail.extend(log)
+            if grown is not None:
+                return grown
+            self._tail = None
+        pair = live_samples(self.run, {Stream.LOG: log, Stream.BENCH_LOG: bench})
+        if pair is not None and len(pair.x) > FULL_SAMPLES and not bench:
+            self._tail = _CsvTail.start(self.run, pair, log)
+        return pair
 
     def running(self, samples):
         """The running Welch estimate with every sample of `samples` fed once."""
@@ -329,6 +350,70 @@ class LiveMonitor:
     def keep_motion(self, n: int, summary: dict | None) -> None:
         if n > FULL_SAMPLES:
             self._motion = (n, summary)
+
+
+@dataclass(frozen=True)
+class _Record:
+    """A long record as the live state reads it: the pair's rate, heading and samples."""
+
+    x: np.ndarray
+    y: np.ndarray
+    fs: float
+    heading: bool
+
+
+class _CsvTail:
+    """A one-file CSV record read once whole, then line block by line block: each new block
+    of complete lines is read by :func:`analysis.readers.read_log` under the file's header
+    line and its reference and device values appended (the pairing of a uniform CSV keeps
+    its samples as they are). None from :meth:`extend` when a block cannot be read so: the
+    caller reads the record whole again."""
+
+    def __init__(self, run: LiveRun, header: bytes, offset: int, pair) -> None:
+        self.run = run
+        self.header = header
+        self.offset = offset
+        self.x = [np.asarray(pair.x, dtype=float)]
+        self.y = [np.asarray(pair.y, dtype=float)]
+        self.fs = float(pair.fs)
+        self.heading = bool(pair.heading)
+        self.read_kw = {
+            k: v
+            for k, v in parsecache.read_options(AnalysisOptions.from_params(run.params)).items()
+            if v is not None
+        }
+
+    @classmethod
+    def start(cls, run: LiveRun, pair, log: bytes) -> _CsvTail | None:
+        first = log.find(b"\n")
+        head = log[:1]
+        if first < 0 or head.isdigit() or head in (b"$", b"!"):
+            return None  # no header line (a NMEA log, or a CSV without names)
+        if len(pair.x) != log[: log.rfind(b"\n") + 1].count(b"\n") - 1:
+            return None  # the pairing changed the samples (a gap, a new grid): read whole
+        return cls(run, log[: first + 1], log.rfind(b"\n") + 1, pair)
+
+    def extend(self, log: bytes) -> _Record | None:
+        end = log.rfind(b"\n") + 1
+        if end > self.offset:
+            block = log[self.offset : end]
+            with tempfile.TemporaryDirectory(prefix="dynerr-live-") as tmp:
+                p = Path(tmp) / "block.csv"
+                p.write_bytes(self.header + block)
+                try:
+                    rec = readers.read_log(p, **self.read_kw)
+                except AnalysisError:
+                    return None
+            ref, dev = rec.channels.get("reference"), rec.channels.get("device")
+            if ref is None or dev is None or ref.values.size != block.count(b"\n"):
+                return None
+            self.x.append(np.asarray(ref.values, dtype=float))
+            self.y.append(np.asarray(dev.values, dtype=float))
+            self.offset = end
+        if len(self.x) > 1:  # one array again, so each state concatenates only the new part
+            self.x = [np.concatenate(self.x)]
+            self.y = [np.concatenate(self.y)]
+        return _Record(self.x[0], self.y[0], self.fs, self.heading)
 
 
 _MONITORS: dict[int, LiveMonitor] = {}

@@ -1,4 +1,4 @@
-"""The live run page, its state JSON (polled every second) and the operator's stop."""
+"""The live run page, its state JSON (polled twice a second) and the operator's stop."""
 
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def state_payload(live: LiveRun) -> dict:
 
 @role_required(read=EVERYONE)
 def live_run_state_json(request, pk: int):
-    """``GET`` → :func:`state_payload` (the page polls it every second)."""
+    """``GET`` → :func:`state_payload` (the page polls it twice a second)."""
     live = get_object_or_404(
         LiveRun.objects.select_related("device__device_model__device_type", "program", "profile"),
         pk=pk,

@@ -341,3 +341,23 @@ def test_beyond_the_full_limit_the_running_estimate_agrees_with_the_full_one(
     samples = live_samples(live, {"log": services.stream_bytes(live=live)})
     again = live_state(live, samples, monitor=mon)  # nothing new: no sample fed twice
     assert again.sigma_deg == inc.sigma_deg
+
+
+def test_a_long_csv_record_grows_by_its_new_lines_as_the_whole_read_gives_them(
+    live, program, monkeypatch
+):
+    from dynerr_web.testing.benchruns.live import state as live_state_module
+
+    monkeypatch.setattr(live_state_module, "FULL_SAMPLES", 1000)
+    _data, chunks, _sim = _csv_chunks(program, 12)
+    mon = LiveMonitor(live)
+    for seq, chunk in enumerate(chunks):
+        services.live_chunk_append(live=live, seq=seq, data=chunk)
+        if seq in (5, 8, 11):
+            mon.state()
+    grown = mon._samples()  # the record read block by block since chunk 5
+    whole = live_samples(live, {"log": services.stream_bytes(live=live)})
+    assert mon._tail is not None
+    np.testing.assert_array_equal(grown.x, whole.x)
+    np.testing.assert_array_equal(grown.y, whole.y)
+    assert grown.fs == whole.fs
