@@ -88,6 +88,9 @@ class LiveRun(models.Model):
     )
     stopped_at = models.DateTimeField(null=True, blank=True)
     stop_reason = models.CharField(max_length=200, blank=True, default="")
+    # Bytes after the last line end of the streams when the run stopped: a line cut by the
+    # stop, kept in the journal but not in the run's log.
+    cut_bytes = models.PositiveIntegerField(default=0)
     # When the sequential rule first reported a certain verdict (run.verdict_certain sent).
     verdict = models.CharField(max_length=10, blank=True, default="")
     verdict_at = models.DateTimeField(null=True, blank=True)

@@ -324,8 +324,15 @@ def live_run_stop(*, live: LiveRun, user, reason: str = "") -> LiveRun:
 def live_run_finish(*, live: LiveRun, user) -> LiveRun:
     """Turn the journal into a bench run (state ``finished``, ``run`` set, its analysis
     queued), or record why it cannot be one (state ``refused``, ``error``: the reader's or
-    the create service's message). The chunks stay either way."""
-    logs = {s: stream_bytes(live=live, stream=s) for s in Stream.values}
+    the create service's message). The chunks stay either way.
+
+    Each stream up to its last line end is the run's log, byte for byte; the bytes of a line
+    cut by the stop are counted in ``cut_bytes`` (they stay in the journal)."""
+    received = {s: stream_bytes(live=live, stream=s) for s in Stream.values}
+    # A line still arriving when the run stopped is not part of its log (it stays in the
+    # journal): the log is the stream up to its last line end.
+    logs = {s: data[: data.rfind(b"\n") + 1] for s, data in received.items()}
+    cut = sum(len(received[s]) - len(logs[s]) for s in Stream.values)
     with transaction.atomic(), audit_context(actor=user):
         locked = LiveRun.objects.select_for_update().get(pk=live.pk)
         if locked.state != LiveState.RECORDING:
@@ -363,7 +370,8 @@ def live_run_finish(*, live: LiveRun, user) -> LiveRun:
             return locked
         locked.state = LiveState.FINISHED
         locked.run = run
-        locked.save(update_fields=["state", "run"])
+        locked.cut_bytes = cut
+        locked.save(update_fields=["state", "run", "cut_bytes"])
     return locked
 
 

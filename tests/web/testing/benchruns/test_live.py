@@ -361,3 +361,18 @@ def test_a_long_csv_record_grows_by_its_new_lines_as_the_whole_read_gives_them(
     np.testing.assert_array_equal(grown.x, whole.x)
     np.testing.assert_array_equal(grown.y, whole.y)
     assert grown.fs == whole.fs
+
+
+def test_a_line_cut_by_the_stop_stays_in_the_journal_but_not_in_the_log(
+    live, qa, program, media_root
+):
+    data, chunks, _sim = _csv_chunks(program, 4)
+    partial = b"299.95,1.2"  # a line still arriving
+    for seq, chunk in enumerate([*chunks, partial]):
+        services.live_chunk_append(live=live, seq=seq, data=chunk)
+    out = services.live_run_stop(live=live, user=qa)
+    assert out.state == LiveState.FINISHED and out.cut_bytes == len(partial)
+    raw = out.run.raw_files.get()
+    with raw.file.open("rb") as fh:
+        assert fh.read() == data
+    assert services.stream_bytes(live=live) == data + partial

@@ -1,0 +1,162 @@
+"""A streamed run in a real browser (Debian's Chromium through Playwright): the live page
+polls its state while chunks arrive, shows σ, its interval, ν and the PSD as it grows, and the
+run stops — by the operator's "Stop run", and by itself once the sequential state is certain
+(the bench controller answers ``run.verdict_certain`` with a stop).
+
+Each chunk is appended by the test inside the page's poll (a Playwright route holds the
+request, the test writes the chunk, the request goes on), so the in-memory SQLite test database
+is never used by two threads at once.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+
+import numpy as np
+import pytest
+
+from dynerr_web.core import roles
+from dynerr_web.core.events import event_committed
+from dynerr_web.testing.benchruns import tasks
+from dynerr_web.testing.benchruns.live import services
+from dynerr_web.testing.benchruns.live import state as live_state_module
+from dynerr_web.testing.benchruns.live.models import LiveRun, LiveState
+from tests.browser.conftest import signed_in_page
+from tests.web import factories as F
+
+pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True, reset_sequences=True)]
+
+
+@pytest.fixture
+def deferred_worker(monkeypatch):
+    queued: list[int] = []
+    monkeypatch.setattr(tasks.analyse_run, "delay", lambda run_id: queued.append(run_id))
+    return queued
+
+
+def _streamed_run(n_chunks: int):
+    qa = F.make_user(role=roles.QA_OPERATOR, username="qa-live")
+    program = F.make_program(duration_s=300.0)
+    live = services.live_run_start(
+        device=F.make_device(), bench=program.bench, operator=qa, program=program
+    )
+    data = F.simulated_csv(F.simulated_run(program=program)).read()
+    cuts = np.linspace(0, len(data), n_chunks + 1).astype(int)
+    chunks = [data[a:b] for a, b in itertools.pairwise(cuts)]
+    return qa, live, chunks
+
+
+class _Feeder:
+    """Appends the next chunk inside each state poll (the route holds the request meanwhile);
+    ``hold()``: polls wait unanswered (nothing else touches the database)."""
+
+    def __init__(self, page, live, chunks) -> None:
+        self.live, self.chunks = live, chunks
+        self.sent = 0
+        self.held: list = []
+        self.holding = False
+        page.route("**/state.json", self._on_state)
+
+    def _on_state(self, route) -> None:
+        if self.holding:
+            self.held.append(route)
+            return
+        recording = LiveRun.objects.get(pk=self.live.pk).state == LiveState.RECORDING
+        if self.sent < len(self.chunks) and recording:
+            services.live_chunk_append(live=self.live, seq=self.sent, data=self.chunks[self.sent])
+            self.sent += 1
+        route.continue_()
+
+    def hold(self) -> None:
+        self.holding = True
+
+
+def _number(page, name: str) -> float:
+    text = page.locator(f'[data-live="{name}"]').inner_text()
+    m = re.search(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", text)
+    return float(m.group()) if m else float("nan")
+
+
+def test_the_operator_watches_a_streamed_run_grow_and_stops_it(
+    live_server, browser, deferred_worker, media_root
+):
+    qa, live, chunks = _streamed_run(8)
+    rows = chunks[-1].count(b"\n") and sum(c.count(b"\n") for c in chunks) - 1  # minus header
+    ctx, page = signed_in_page(browser, live_server.url, qa)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    feeder = _Feeder(page, live, chunks)
+    page.goto(f"{live_server.url}/runs/live/{live.pk}/")
+    box = page.locator("[data-live-url]")
+    page.wait_for_function("() => Number(document.querySelector('[data-live-url]').dataset.n) > 0")
+    first_n = int(box.get_attribute("data-n"))
+    page.wait_for_function(
+        f"() => Number(document.querySelector('[data-live-url]').dataset.n) > {first_n}"
+    )
+    page.wait_for_function(
+        "() => document.querySelector('[data-live-psd]').dataset.points > 10"
+    )  # the PSD drawn by plotly as it grows
+    page.locator("[data-live-psd] .main-svg").first.wait_for()
+    sigma = _number(page, "sigma")
+    assert sigma > 0
+    ci = re.findall(
+        r"\d+(?:\.\d+)?(?:e[-+]?\d+)?", page.locator('[data-live="interval"]').inner_text()
+    )
+    assert float(ci[0]) < sigma < float(ci[1])
+    assert page.locator('[data-live="sequential"]').inner_text() == "continue"
+    while feeder.sent < len(chunks):  # the whole program streamed (the polls feed it)
+        page.wait_for_timeout(200)
+    page.wait_for_function(
+        f"() => Number(document.querySelector('[data-live-url]').dataset.n) >= {rows}"
+    )
+    page.fill("[data-live-stop] input[name=reason]", "the program ended")
+    feeder.hold()  # the stop is the only request the server serves now
+    with page.expect_navigation():
+        page.click("[data-live-stop] button[type=submit]")
+    page.unroute("**/state.json")
+    page.wait_for_selector("[data-live-run]:not([hidden])", state="attached")
+    page.locator('[data-live-badge]:has-text("finished")').wait_for()
+    live.refresh_from_db()
+    assert live.state == LiveState.FINISHED, live.error
+    assert live.stop_reason == "the program ended"
+    assert live.run_id in deferred_worker and feeder.sent >= 2
+    assert not errors
+    ctx.close()
+
+
+def test_a_streamed_run_stops_itself_once_its_verdict_is_certain(
+    live_server, browser, deferred_worker, media_root, monkeypatch
+):
+    """The sequential module is not wired yet: its place (``state._sequential``) says
+    "pass — certain" from the eighth chunk of ten on, as ``analysis.sequential`` will once it
+    decides;
+    the bench controller (a receiver of ``run.verdict_certain``) stops the run."""
+    qa, live, chunks = _streamed_run(10)
+
+    def certain_after_enough(run, samples, sigma, ci):
+        enough = samples is not None and len(samples.x) > 3 * len(samples.x) // 10 and sigma
+        verdict = "pass" if enough and LiveRun.objects.get(pk=run.pk).chunks.count() >= 8 else ""
+        if verdict:
+            return {"verdict": "pass", "certain": True, "reason": "test", "label": "pass — certain"}
+        return {"verdict": "continue", "certain": False, "reason": "", "label": "continue"}
+
+    monkeypatch.setattr(live_state_module, "_sequential", certain_after_enough)
+
+    def controller(sender, event, pk, **kw):  # the bench controller stops the program
+        if event == "run.verdict_certain":
+            services.live_run_stop(live=LiveRun.objects.get(pk=pk), user=qa, reason="certain")
+
+    event_committed.connect(controller, dispatch_uid="test-bench-controller")
+    try:
+        ctx, page = signed_in_page(browser, live_server.url, qa)
+        _Feeder(page, live, chunks)
+        page.goto(f"{live_server.url}/runs/live/{live.pk}/")
+        page.locator('[data-live-badge]:has-text("finished")').wait_for(timeout=60_000)
+        page.wait_for_selector("[data-live-run]:not([hidden])", state="attached")
+        ctx.close()
+    finally:
+        event_committed.disconnect(dispatch_uid="test-bench-controller")
+    live.refresh_from_db()
+    assert live.verdict == "pass" and live.state == LiveState.FINISHED, live.error
+    assert live.stop_reason == "certain" and live.chunks.count() < len(chunks)
