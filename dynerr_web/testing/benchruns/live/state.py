@@ -46,6 +46,7 @@ __all__ = [
     "SEQUENTIAL_LABELS",
     "LiveMonitor",
     "LiveState",
+    "forget_monitor",
     "live_samples",
     "live_state",
     "monitor_for",
@@ -424,7 +425,8 @@ def monitor_for(run: LiveRun) -> LiveMonitor:
     """This process's monitor of `run` (made on first use; dropped once it stops recording)."""
     with _MONITORS_LOCK:
         mon = _MONITORS.get(run.pk)
-        if mon is None:
+        # a monitor of another run of that id (a database rebuilt since) is not this one's
+        if mon is None or mon.run.created_at != run.created_at:
             mon = _MONITORS[run.pk] = LiveMonitor(run)
         else:
             mon.run = run
@@ -432,5 +434,6 @@ def monitor_for(run: LiveRun) -> LiveMonitor:
 
 
 def forget_monitor(run_id: int) -> None:
+    """Drop this process's monitor of run `run_id` (it stopped recording)."""
     with _MONITORS_LOCK:
         _MONITORS.pop(run_id, None)

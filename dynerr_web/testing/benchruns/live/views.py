@@ -15,7 +15,7 @@ from dynerr_web.core.views import RoleDetailView
 
 from .models import LiveRun, LiveState
 from .services import live_run_record_verdict, live_run_stop
-from .state import monitor_for
+from .state import forget_monitor, monitor_for
 
 __all__ = ["LiveRunDetailView", "live_run_state_json", "live_run_stop_view", "state_payload"]
 
@@ -54,7 +54,9 @@ def state_payload(live: LiveRun) -> dict:
         "error": live.error or None,
         "verdict": live.verdict or None,
     }
-    if live.state == LiveState.RECORDING:
+    if live.state != LiveState.RECORDING:
+        forget_monitor(live.pk)  # the run's record is its raw log now
+    else:
         state = monitor_for(live).state()
         body["live"] = state.to_dict()
         seq = state.sequential
