@@ -321,7 +321,8 @@ def main(argv=None) -> int:
         latency = bench_latency(5.0 if args.quick else 30.0, 10.0 if args.quick else 30.0)
         print("2-3. latency and incremental:", json.dumps(latency, indent=1))
         lost = sum(lossless[s]["lost"] for s in ("UDP001", "TCP001"))
-        ok = lost == 0 and latency["latency_s"]["max"] <= 1.0
+        # --quick (the CI smoke run) asserts no timing: only that nothing was lost
+        ok = lost == 0 and (args.quick or latency["latency_s"]["max"] <= 1.0)
         print("PASS" if ok else "FAIL", f"lost={lost} max_latency={latency['latency_s']['max']} s")
         return 0 if ok else 1
     finally:
