@@ -86,6 +86,7 @@ APPS_OF_FILE: dict[str, tuple[str, ...]] = {
     "test_page_layout": ("core",),
     "test_registry_flow": ("registry",),
     "test_upload_flow": ("testing",),
+    "test_live_run": ("testing",),
     "test_calibration_file_download": ("lab",),
     "test_certificate_page_records": ("certification",),
     "test_column_picker_flow": ("testing",),
