@@ -81,19 +81,20 @@ class LiveRun(models.Model):
     error = models.TextField(blank=True, default="")
     stopped_by = models.ForeignKey(
         settings.AUTH_USER_MODEL,
+        verbose_name=_("stopped by"),
         null=True,
         blank=True,
         on_delete=models.PROTECT,
         related_name="+",
     )
-    stopped_at = models.DateTimeField(null=True, blank=True)
-    stop_reason = models.CharField(max_length=200, blank=True, default="")
+    stopped_at = models.DateTimeField(_("stopped at"), null=True, blank=True)
+    stop_reason = models.CharField(_("stop reason"), max_length=200, blank=True, default="")
     # Bytes after the last line end of the streams when the run stopped: a line cut by the
     # stop, kept in the journal but not in the run's log.
-    cut_bytes = models.PositiveIntegerField(default=0)
+    cut_bytes = models.PositiveIntegerField(_("bytes cut by the stop"), default=0)
     # When the sequential rule first reported a certain verdict (run.verdict_certain sent).
     verdict = models.CharField(max_length=10, blank=True, default="")
-    verdict_at = models.DateTimeField(null=True, blank=True)
+    verdict_at = models.DateTimeField(_("verdict certain at"), null=True, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
 
     class Meta:
@@ -137,14 +138,18 @@ class LiveChunk(models.Model):
 
     audit_label = "benchruns.livechunk"
 
-    live = models.ForeignKey(LiveRun, on_delete=models.PROTECT, related_name="chunks")
-    stream = models.CharField(max_length=10, choices=Stream.choices, default=Stream.LOG)
+    live = models.ForeignKey(
+        LiveRun, on_delete=models.PROTECT, related_name="chunks", verbose_name=_("live run")
+    )
+    stream = models.CharField(
+        _("stream"), max_length=10, choices=Stream.choices, default=Stream.LOG
+    )
     seq = models.PositiveBigIntegerField()
-    data = models.BinaryField()
+    data = models.BinaryField(_("bytes received"))
     size = models.PositiveIntegerField()
     sha256 = models.CharField(max_length=64)
-    transport = models.CharField(max_length=4, choices=Transport.choices)
-    received_at = models.DateTimeField(auto_now_add=True)
+    transport = models.CharField(_("transport"), max_length=4, choices=Transport.choices)
+    received_at = models.DateTimeField(_("received at"), auto_now_add=True)
 
     objects = ImmutableQuerySet.as_manager()
 
