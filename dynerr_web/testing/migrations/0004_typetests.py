@@ -10,7 +10,7 @@ class Migration(migrations.Migration):
     dependencies = [
         ("rawfiles", "0002_rawfile_content_mac"),
         ("registry", "0002_content_types"),
-        ("testing", "0002_content_types"),
+        ("testing", "0003_live_runs"),
         migrations.swappable_dependency(settings.AUTH_USER_MODEL),
     ]
 
