@@ -12,11 +12,13 @@ Schema versions (the stored key ``schema``):
 1
     Today's keys. Certificates issued before some sections existed lack them (``uncertainty``,
     ``audit_head``, ``customer``, ``environment``, ``signatory``, ``accreditation``,
-    ``signature``, ``validation``); such a key is read as absent (``None``), remembered in
-    :attr:`CertificateFigures.absent`, and left out by ``to_dict`` again. ``validation`` (the
+    ``signature``, ``validation``, ``sequential``); such a key is read as absent (``None``),
+    remembered in :attr:`CertificateFigures.absent`, and left out by ``to_dict`` again.
+    ``validation`` (the
     software validation report in force at signing, issue 22 item 3) is stored only by
     certificates signed since it exists, so the stored dict, and the record hash, of every
-    earlier certificate is unchanged.
+    earlier certificate is unchanged. ``sequential`` (the stopping rule of a run streamed
+    live with a tolerance, issue 21 item 5) is stored only by such runs' certificates.
 
 Nested values the analysis or the decision rules produced (a band, the uncertainty budget,
 the findings) are kept as the mappings they were stored as; lists become tuples.
@@ -49,6 +51,7 @@ __all__ = [
     "ResultFigures",
     "RunFigures",
     "SeaTrial",
+    "SequentialStop",
     "Signatory",
     "SignatureLevel",
     "SoftwareValidation",
@@ -381,6 +384,33 @@ class SoftwareValidation(_Section):
     software_sha256: str = ""
 
 
+@dataclass(frozen=True)
+class SequentialStop(_Section):
+    """The stopping rule of a live run (issue 21 item 5): the design fixed when the run was
+    opened (``fixed_at``, its SHA-256 ``fingerprint``), its looks and α, and where it stopped
+    (``stop_s``, ``state`` "pass"/"fail"; ``stop_s`` None: no look was certain, the
+    fixed-length rule decided). Stored only for runs streamed with a tolerance."""
+
+    name: str = ""
+    reference: str = ""
+    alpha: float = 0.025
+    looks_s: tuple = ()
+    min_duration_s: float = 0.0
+    min_dof: float = 0.0
+    duration_s: float = 0.0
+    sigma_limit_deg: float = 0.0
+    k: float = 2.0
+    rule: str = ""
+    fingerprint: str = ""
+    fixed_at: str = ""
+    stop_s: float | None = None
+    state: str = ""
+    alpha_spent: float | None = None
+    nominal_alpha: float | None = None
+    stopped_by: str = ""
+    stop_reason: str = ""
+
+
 #: Keys added when a draft is signed (a draft does not store them).
 SIGNING_KEYS = frozenset({"audit_head", "signatory", "accreditation", "signature", "validation"})
 
@@ -394,6 +424,7 @@ OPTIONAL_KEYS = (
     "accreditation",
     "signature",
     "validation",
+    "sequential",
 )
 
 
@@ -419,6 +450,7 @@ class CertificateFigures:
     uncertainty: Uncertainty | None = None
     environment: Environment | None = None
     customer: Customer | None = None
+    sequential: SequentialStop | None = None
     # Added at signing.
     audit_head: dict | None = None  # core.audit.chain_head(): seq, hash, mac, at
     signatory: Signatory | None = None
@@ -446,6 +478,7 @@ class CertificateFigures:
         "uncertainty": (Uncertainty, False),
         "environment": (Environment, False),
         "customer": (Customer, False),
+        "sequential": (SequentialStop, False),
         "signatory": (Signatory, False),
         "accreditation": (Accreditation, False),
         "signature": (SignatureLevel, False),

@@ -16,11 +16,12 @@ import re
 import numpy as np
 import pytest
 
+from analysis import simulate
 from dynerr_web.core import roles
 from dynerr_web.core.events import event_committed
+from dynerr_web.lab.seastates.services import analysis_program
 from dynerr_web.testing.benchruns import tasks
 from dynerr_web.testing.benchruns.live import services
-from dynerr_web.testing.benchruns.live import state as live_state_module
 from dynerr_web.testing.benchruns.live.models import LiveRun, LiveState
 from tests.browser.conftest import signed_in_page
 from tests.web import factories as F
@@ -126,22 +127,30 @@ def test_the_operator_watches_a_streamed_run_grow_and_stops_it(
 
 
 def test_a_streamed_run_stops_itself_once_its_verdict_is_certain(
-    live_server, browser, deferred_worker, media_root, monkeypatch
+    live_server, browser, deferred_worker, media_root
 ):
-    """The sequential module is not wired yet: its place (``state._sequential``) says
-    "pass — certain" from the eighth chunk of ten on, as ``analysis.sequential`` will once it
-    decides;
+    """The run is opened with a tolerance (the sequential design fixed before any sample);
+    ``analysis.sequential`` finds the pass certain at an early look; the page shows it and
     the bench controller (a receiver of ``run.verdict_certain``) stops the run."""
-    qa, live, chunks = _streamed_run(10)
-
-    def certain_after_enough(run, samples, sigma, ci):
-        enough = samples is not None and len(samples.x) > 3 * len(samples.x) // 10 and sigma
-        verdict = "pass" if enough and LiveRun.objects.get(pk=run.pk).chunks.count() >= 8 else ""
-        if verdict:
-            return {"verdict": "pass", "certain": True, "reason": "test", "label": "pass — certain"}
-        return {"verdict": "continue", "certain": False, "reason": "", "label": "continue"}
-
-    monkeypatch.setattr(live_state_module, "_sequential", certain_after_enough)
+    qa = F.make_user(role=roles.QA_OPERATOR, username="qa-live")
+    program = F.make_program(duration_s=60.0)
+    sim = simulate.simulate_run(
+        analysis_program(program),
+        simulate.make_device("inclinometer"),
+        fs=20.0,
+        seed=11,
+        duration_s=900.0,
+    )
+    live = services.live_run_start(
+        device=F.make_device(),
+        bench=program.bench,
+        operator=qa,
+        program=program,
+        decision={"sigma_limit_deg": 8 * sim.sigma_analytic, "duration_s": 900.0},
+    )
+    data = F.simulated_csv(sim).read()
+    cuts = np.linspace(0, len(data), 11).astype(int)
+    chunks = [data[a:b] for a, b in itertools.pairwise(cuts)]
 
     def controller(sender, event, pk, **kw):  # the bench controller stops the program
         if event == "run.verdict_certain":
@@ -160,3 +169,4 @@ def test_a_streamed_run_stops_itself_once_its_verdict_is_certain(
     live.refresh_from_db()
     assert live.verdict == "pass" and live.state == LiveState.FINISHED, live.error
     assert live.stop_reason == "certain" and live.chunks.count() < len(chunks)
+    assert live.sequential["state"] == "pass" and live.sequential["t_s"] <= 450.0

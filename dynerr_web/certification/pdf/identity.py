@@ -134,6 +134,40 @@ def _validation_row(c: _Certificate) -> list[tuple[str, str]]:
     return [("Валидация ПО / Software validation", escape(text))]
 
 
+def _sequential_rows(c: _Certificate) -> list[tuple[str, str]]:
+    """The stopping rule of a run streamed live with a tolerance (issue 21 item 5): the
+    design, fixed before the run, and where it stopped; other certificates print nothing."""
+    s = c.figures.sequential
+    if s is None:
+        return []
+    looks = ", ".join(fmt(t) for t in s.looks_s)
+    design = (
+        f"{s.name} ({s.reference}); α = {fmt(s.alpha)} per side; looks at {looks} s of a "
+        f"{fmt(s.duration_s)} s run; none before {fmt(s.min_duration_s)} s or ν < "
+        f"{fmt(s.min_dof)}; rule fixed when the run was opened, {_when(s.fixed_at)} "
+        f"(design SHA-256 {s.fingerprint})"
+    )
+    if s.stop_s is None:
+        stop = (
+            "не остановлено досрочно: решение по всей записи / not stopped early: "
+            "the fixed-length rule decided"
+        )
+    else:
+        word = {"pass": "соответствует / pass", "fail": "не соответствует / fail"}.get(
+            s.state, s.state
+        )
+        stop = (
+            f"{word} — certain at {fmt(s.stop_s)} s; α spent {fmt(s.alpha_spent)}, "
+            f"look level {fmt(s.nominal_alpha)}"
+            + (f"; stopped by {s.stopped_by}" if s.stopped_by else "")
+            + (f" ({s.stop_reason})" if s.stop_reason else "")
+        )
+    return [
+        ("Правило остановки / Stopping rule", escape(design)),
+        ("Остановка / Stop", escape(stop)),
+    ]
+
+
 def _method(doc: _Doc, c: _Certificate) -> None:
     """The method, the analysis version and the spectral estimator's parameters."""
     m = c.figures.method
@@ -144,6 +178,7 @@ def _method(doc: _Doc, c: _Certificate) -> None:
             ("Методика / Method", escape(METHOD_REFERENCE)),
             ("Версия анализа / Analysis version", escape(str(m.analysis_version))),
             *_validation_row(c),
+            *_sequential_rows(c),
             (
                 "Оценка спектра / Spectral estimator",
                 escape(

@@ -16,6 +16,7 @@ from dynerr_web.certification.models import (
 from dynerr_web.certification.selectors import result_band_for
 from dynerr_web.registry.models import customer_of
 from dynerr_web.testing.benchruns.environment import environment_check
+from dynerr_web.testing.benchruns.live.models import LiveRun
 from dynerr_web.testing.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.testing.benchruns.selectors import deterministic_table_for
 from dynerr_web.testing.benchruns.summary import ResultSummary
@@ -287,5 +288,39 @@ def _freeze_figures(
             for link in sorted(run.file_links.all(), key=lambda link: link.raw_file_id)
         ),
         tolerance=_tolerance_figures(tolerance),
-        absent=fig.SIGNING_KEYS,  # added when the draft is signed
+        sequential=(seq := _sequential_figures(run)),
+        # the signing keys are added when the draft is signed; a run not streamed with a
+        # tolerance stores no stopping rule
+        absent=fig.SIGNING_KEYS | (frozenset({"sequential"}) if seq is None else frozenset()),
+    )
+
+
+def _sequential_figures(run: BenchRun) -> fig.SequentialStop | None:
+    """The stopping rule of the live run this run was streamed as (None: uploaded, or
+    streamed with no tolerance fixed at the start)."""
+    live = LiveRun.objects.filter(run=run).select_related("stopped_by").first()
+    if live is None or not live.decision:
+        return None
+    design = live.decision.get("design") or {}
+    look = live.sequential or {}
+    stopped_early = look.get("state") in ("pass", "fail")
+    return fig.SequentialStop(
+        name=design.get("name", ""),
+        reference=design.get("reference", ""),
+        alpha=design.get("alpha", 0.025),
+        looks_s=tuple(design.get("looks_s") or ()),
+        min_duration_s=design.get("min_duration_s", 0.0),
+        min_dof=design.get("min_dof", 0.0),
+        duration_s=live.decision.get("duration_s", 0.0),
+        sigma_limit_deg=live.decision.get("sigma_limit_deg", 0.0),
+        k=live.decision.get("k", 2.0),
+        rule=live.decision.get("rule", ""),
+        fingerprint=live.decision.get("fingerprint", ""),
+        fixed_at=_iso(live.created_at),
+        stop_s=look.get("t_s") if stopped_early else None,
+        state=look.get("state", "") if stopped_early else "",
+        alpha_spent=look.get("alpha_spent") if stopped_early else None,
+        nominal_alpha=look.get("nominal_alpha") if stopped_early else None,
+        stopped_by=_person(live.stopped_by) if live.stopped_by else "",
+        stop_reason=live.stop_reason,
     )

@@ -46,7 +46,7 @@ class LiveRunSerializer(serializers.ModelSerializer):
     class Meta:
         model = LiveRun
         fields = ["id", "state", "device", "bench", "program", "profile", "source", "run",
-                  "verdict", "error", "created_at", "stopped_at"]  # fmt: skip
+                  "verdict", "decision", "error", "created_at", "stopped_at"]  # fmt: skip
         read_only_fields = fields
 
 
@@ -63,6 +63,17 @@ class LiveRunCreateInput(serializers.Serializer):
         help_text="IEC 61162-450 source identifier (tag block s:) of its UDP/TCP sentences",
     )
     params = serializers.JSONField(required=False)
+    sigma_limit_deg = serializers.FloatField(
+        required=False,
+        help_text="the tolerance on k·σ, deg: the run may stop once its verdict is certain "
+        "(the sequential design is fixed now, before any sample)",
+    )
+    mean_limit_deg = serializers.FloatField(required=False, help_text="tolerance on |mean|, deg")
+    k = serializers.FloatField(required=False, default=2.0)
+    rule = serializers.ChoiceField(choices=["guarded", "non_binary"], default="guarded")
+    duration_s = serializers.FloatField(
+        required=False, help_text="planned run, s (default the program's duration)"
+    )
 
 
 _SEQ = OpenApiParameter("seq", int, required=True, description="chunk number from 0")
@@ -99,6 +110,7 @@ class LiveRunViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
             profile=_profile(d["profile"]) if d.get("profile") else None,
             params=d.get("params") or None,
             source=d.get("source_id", ""),
+            decision=_decision(d),
         )
         return Response(LiveRunSerializer(live).data, status=201)
 
@@ -150,3 +162,14 @@ class LiveRunViewSet(mixins.RetrieveModelMixin, viewsets.GenericViewSet):
             live=self.get_object(), user=request.user, reason=str(request.data.get("reason", ""))
         )
         return Response(LiveRunSerializer(live).data)
+
+
+def _decision(d: dict) -> dict | None:
+    """The stopping rule's keywords of :func:`live_run_start` from the input (None: none)."""
+    if d.get("sigma_limit_deg") is None:
+        return None
+    out = {"sigma_limit_deg": d["sigma_limit_deg"], "k": d["k"], "rule": d["rule"]}
+    for name in ("mean_limit_deg", "duration_s"):
+        if d.get(name) is not None:
+            out[name] = d[name]
+    return out

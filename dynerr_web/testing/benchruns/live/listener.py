@@ -291,7 +291,9 @@ class Listener:
             self._state_at[live.pk] = now
             seq = monitor_for(live).state().sequential
             if seq.get("certain") and not live.verdict:
-                live_run_record_verdict(live=live, verdict=seq.get("verdict", ""))
+                live_run_record_verdict(
+                    live=live, verdict=seq.get("verdict", ""), look=seq.get("look")
+                )
 
     # ---- running ------------------------------------------------------------------------------
 

@@ -95,6 +95,16 @@ class LiveRun(models.Model):
     # When the sequential rule first reported a certain verdict (run.verdict_certain sent).
     verdict = models.CharField(max_length=10, blank=True, default="")
     verdict_at = models.DateTimeField(_("verdict certain at"), null=True, blank=True)
+    # The tolerance and the sequential design, fixed when the run was opened (before any
+    # sample): limits, k, rule, planned duration, ``analysis.sequential.SequentialDesign``
+    # as a dict and its fingerprint. Empty: no tolerance stated, the run goes its full length.
+    decision = models.JSONField(
+        _("sequential decision, fixed at the start"), default=dict, blank=True
+    )
+    # The sequential rule's look that made the verdict certain (LookState.to_dict()).
+    sequential = models.JSONField(
+        _("sequential state at the certain verdict"), default=dict, blank=True
+    )
     created_at = models.DateTimeField(auto_now_add=True)
 
     class Meta:

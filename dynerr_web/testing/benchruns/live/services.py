@@ -16,13 +16,17 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from typing import Any
 
+import numpy as np
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files.base import ContentFile
 from django.db import IntegrityError, transaction
 from django.utils import timezone
 from django.utils.translation import gettext as _
 
+from analysis import sequential as asequential
+from analysis.errors import AnalysisError
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
 from dynerr_web.core.events import notify
@@ -39,6 +43,7 @@ __all__ = [
     "ChunkReceipt",
     "LiveRefusal",
     "live_chunk_append",
+    "live_decision",
     "live_next_seq",
     "live_run_finish",
     "live_run_record_verdict",
@@ -105,6 +110,7 @@ def live_run_start(
     heading: bool | None = None,
     params: dict | None = None,
     source: str = "",
+    decision: dict | None = None,
 ) -> LiveRun:
     """Open a live run: the journal accepts chunks from now on.
 
@@ -118,14 +124,18 @@ def live_run_start(
     source : str, optional
         The IEC 61162-450 source identifier (tag block ``s:``, e.g. ``"GY0001"``) whose UDP or
         TCP sentences are this run's ``log`` stream; unique among recording runs.
+    decision : dict, optional
+        The tolerance the run may stop on (:func:`live_decision`'s keywords:
+        ``sigma_limit_deg``, ``mean_limit_deg``, ``k``, ``rule``, ``duration_s``), fixed here,
+        before any sample, with its sequential design and fingerprint. None: no early stop.
 
     Raises
     ------
     PermissionDenied
         Not an operator or lead.
     ValidationError
-        ``program_or_profile_required``, ``program_bench_mismatch``, ``source_in_use`` or an
-        option's code.
+        ``program_or_profile_required``, ``program_bench_mismatch``, ``source_in_use``,
+        ``decision_invalid`` or an option's code.
     """
     _check_writer(operator)
     if program is not None:
@@ -145,6 +155,7 @@ def live_run_start(
     if heading is None:
         heading = device.device_model.device_type.is_heading
     source = (source or "").strip()
+    fixed = live_decision(program=program, params=params, **decision) if decision else {}
     with transaction.atomic(), audit_context(actor=operator):
         if source and LiveRun.objects.filter(state=LiveState.RECORDING, source=source).exists():
             raise ValidationError(
@@ -160,10 +171,83 @@ def live_run_start(
             params=options.to_params(),
             operator=operator,
             source=source,
+            decision=fixed,
         )
         live.full_clean()
         live.save()
     return live
+
+
+def live_decision(
+    *,
+    sigma_limit_deg: float,
+    mean_limit_deg: float | None = None,
+    k: float = 2.0,
+    rule: str = "guarded",
+    duration_s: float | None = None,
+    program: BenchProgram | None = None,
+    params: dict | None = None,
+) -> dict:
+    """The stored form of a live run's stopping rule: the tolerance and the
+    :func:`analysis.sequential.design_sequential` design of a run of `duration_s` (default the
+    program's duration), with the design's fingerprint (docs/architecture/sequential.md).
+
+    Raises
+    ------
+    ValidationError
+        ``decision_invalid``: the design refuses the values (its message says which).
+    """
+    if duration_s is None and program is not None:
+        duration_s = float(program.duration_s)
+    try:
+        if duration_s is None:
+            raise AnalysisError("name the planned duration_s of the run (no program given)")
+        terms: dict[str, Any] = {
+            "k": float(k),
+            "sigma_limit": float(sigma_limit_deg),
+            "mean_limit": None if mean_limit_deg is None else float(mean_limit_deg),
+            "rule": rule,
+            "program": program.to_analysis() if program is not None else None,
+        }
+        design = asequential.design_sequential(float(duration_s), **terms)
+        # nor before the record resolves the band the certificate assesses (its
+        # record_length condition): a run stopped earlier could not be certified
+        need = _resolution_need_s(program, params or {})
+        if need > design.min_duration_s:
+            design = asequential.design_sequential(float(duration_s), min_duration_s=need, **terms)
+    except (AnalysisError, TypeError, ValueError) as err:
+        raise ValidationError(
+            _("The stopping rule cannot be fixed: %(e)s") % {"e": err}, code="decision_invalid"
+        ) from err
+    return {
+        "sigma_limit_deg": design.sigma_limit,
+        "mean_limit_deg": design.mean_limit,
+        "k": design.k,
+        "rule": design.rule,
+        "duration_s": design.duration_s,
+        "design": design.to_dict(),
+        "fingerprint": design.fingerprint,
+    }
+
+
+def _resolution_need_s(program: BenchProgram | None, params: dict | None) -> float:
+    """The shortest record whose spectral resolution, with the run's options, resolves the
+    lower edge of the program's motion band, s (0: the band starts at 0 Hz, or the options
+    fix the resolution, which then does not grow with the record). The default estimators'
+    resolution scales as 1/T (a fixed lag or segment fraction), so it is measured once on a
+    200 s record and scaled."""
+    if program is None or not program.profile.band_lo_hz:
+        return 0.0
+    options = run_options(params)
+    if options.resolution_hz or options.max_lag_s or options.nperseg:
+        return 0.0
+    from analysis.spectral import evaluate
+
+    fs, t_ref = 10.0, 200.0
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(int(fs * t_ref))
+    ev = evaluate(x, x + 0.1 * rng.standard_normal(x.size), fs, **options.engine_kwargs())
+    return t_ref * float(ev.resolution_hz) / float(program.profile.band_lo_hz)
 
 
 def live_next_seq(*, live: LiveRun, stream: str = Stream.LOG) -> int:
@@ -375,10 +459,12 @@ def live_run_finish(*, live: LiveRun, user) -> LiveRun:
     return locked
 
 
-def live_run_record_verdict(*, live: LiveRun, verdict: str) -> bool:
+def live_run_record_verdict(*, live: LiveRun, verdict: str, look: dict | None = None) -> bool:
     """Record the first certain verdict of the sequential rule (``"pass"`` or ``"fail"``) and
     announce ``run.verdict_certain`` (webhook and e-mail, after the commit) so the bench
-    controller can stop the program. Returns True when it was recorded now (once per run)."""
+    controller can stop the program. `look`: the rule's look that decided
+    (``LookState.to_dict()``), kept for the certificate. Returns True when it was recorded now
+    (once per run)."""
     if verdict not in ("pass", "fail"):
         return False
     with transaction.atomic(), audit_context(actor=live.operator):
@@ -387,6 +473,7 @@ def live_run_record_verdict(*, live: LiveRun, verdict: str) -> bool:
             return False
         locked.verdict = verdict
         locked.verdict_at = timezone.now()
-        locked.save(update_fields=["verdict", "verdict_at"])
+        locked.sequential = dict(look or {})
+        locked.save(update_fields=["verdict", "verdict_at", "sequential"])
         notify("run.verdict_certain", locked)
     return True

@@ -9,9 +9,9 @@ stored log. A record longer than :data:`FULL_SAMPLES` is followed by a
 :class:`analysis.incremental.RunningWelch` (each second costs the new samples, not the
 record: :class:`LiveMonitor`); its final result is still the worker's on the whole log.
 
-The sequential rule (``analysis.sequential``, issue 21 item 1) plugs in at
-:func:`_sequential`: until it is wired the state is ``continue`` with the reason "sequential
-rule pending".
+The sequential state comes from :class:`analysis.sequential.SequentialMonitor` on the
+design stored in ``LiveRun.decision`` when the run was opened (:func:`_sequential`); a run
+opened with no tolerance is ``continue`` to its end.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis import readers
+from analysis import sequential as asequential
 from analysis._engine import _welch_segment
 from analysis.display import log_bin
 from analysis.errors import AnalysisError
@@ -121,16 +122,90 @@ def _psd(f, G) -> dict:
     return {"f_hz": [float(v) for v in fc], "psd_deg2_per_hz": [float(v) for v in Gb]}
 
 
-def _sequential(run: LiveRun, samples, sigma: float | None, ci) -> dict:
-    """The sequential decision on the samples so far — where ``analysis.sequential`` plugs in
-    (``decide_sequentially(x, y, fs, k=…, sigma_limit=…)`` → ``SequentialDecision``).
+def _design(run: LiveRun) -> asequential.SequentialDesign | None:
+    """The design fixed at the start, rebuilt from ``run.decision`` and checked against its
+    stored fingerprint (a changed design is not used)."""
+    d = dict((run.decision or {}).get("design") or {})
+    if not d:
+        return None
+    d["looks_s"] = tuple(float(t) for t in d.get("looks_s", ()))
+    design = asequential.SequentialDesign(**d)
+    if design.fingerprint != run.decision.get("fingerprint"):
+        raise AnalysisError("the stored sequential design does not match its fingerprint")
+    return design
 
-    Until then: ``continue``, "sequential rule pending"."""
+
+def sequential_monitor(run: LiveRun, fs: float) -> asequential.SequentialMonitor | None:
+    """A :class:`analysis.sequential.SequentialMonitor` of the run's stored design, fed with
+    the run's options (heading, estimator, motion band); None when no tolerance was fixed."""
+    design = _design(run)
+    if design is None:
+        return None
+    options = AnalysisOptions.from_params(run.params)
+    profile = run.profile or (run.program.profile if run.program else None)
+    band = (profile.band_lo_hz, profile.band_hi_hz) if profile else None
+    return asequential.SequentialMonitor(
+        fs,
+        design,
+        evaluate_options={"heading": run.heading, "motion_band": band, **options.engine_kwargs()},
+    )
+
+
+def _sequential(run: LiveRun, samples, monitor: LiveMonitor | None = None) -> dict:
+    """The sequential decision on the samples so far: the state of the run's
+    :class:`~analysis.sequential.SequentialMonitor` (kept by `monitor` and fed only the new
+    samples; without one, fed the whole record). ``verdict`` ``"continue" | "pass" | "fail"``,
+    ``certain``, ``reason`` (code), ``text``, ``label``, ``look`` (the LookState) and
+    ``design`` (name, looks, fingerprint)."""
+    if not run.decision:
+        return {
+            "verdict": "continue",
+            "certain": False,
+            "reason": "no_tolerance",
+            "text": "no tolerance was fixed at the start: the run goes its full length",
+            "label": SEQUENTIAL_LABELS["continue"],
+        }
+    design_info = {
+        "name": run.decision["design"].get("name"),
+        "looks_s": run.decision["design"].get("looks_s"),
+        "fingerprint": run.decision.get("fingerprint"),
+    }
+    if samples is None:
+        return {
+            "verdict": "continue",
+            "certain": False,
+            "reason": "waiting",
+            "text": "waiting for samples",
+            "label": SEQUENTIAL_LABELS["continue"],
+            "design": design_info,
+        }
+    try:
+        seq = monitor.sequential(samples) if monitor is not None else None
+        if seq is None:
+            seq = sequential_monitor(run, float(samples.fs))
+            if seq is not None:
+                seq.update(samples.x, samples.y)
+        if seq is None:  # pragma: no cover - run.decision is non-empty here
+            raise AnalysisError("no sequential design")
+        look = seq.state
+    except AnalysisError as err:
+        return {
+            "verdict": "continue",
+            "certain": False,
+            "reason": "sequential_error",
+            "text": str(err),
+            "label": SEQUENTIAL_LABELS["continue"],
+            "design": design_info,
+        }
+    verdict = look.state if look.state in ("pass", "fail") else "continue"
     return {
-        "verdict": "continue",
-        "certain": False,
-        "reason": "sequential rule pending",
-        "label": SEQUENTIAL_LABELS["continue"],
+        "verdict": verdict,
+        "certain": verdict != "continue",
+        "reason": look.reason,
+        "text": look.text,
+        "label": SEQUENTIAL_LABELS[verdict],
+        "look": look.to_dict(),
+        "design": design_info,
     }
 
 
@@ -162,7 +237,7 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
             fs_hz=None,
             duration_s=0.0,
             estimate="waiting",
-            sequential=_sequential(run, samples, None, None),
+            sequential=_sequential(run, samples, monitor),
             message="waiting for samples",
         )
     n = len(samples.x)
@@ -198,7 +273,7 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
                 duration_s=duration,
                 estimate="waiting",
                 motion=motion,
-                sequential=_sequential(run, samples, None, None),
+                sequential=_sequential(run, samples, monitor),
                 message=str(err),
             )
         state = LiveState(
@@ -213,7 +288,7 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
             motion=motion,
             psd=_psd(ev.f, ev.psd),
         )
-    seq = _sequential(run, samples, state.sigma_deg, state.sigma_ci95_deg)
+    seq = _sequential(run, samples, monitor)
     return _with(state, sequential=seq, computed_in_s=time.perf_counter() - started)
 
 
@@ -286,7 +361,21 @@ class LiveMonitor:
         self._fed = 0
         self._motion: tuple[int, dict | None] | None = None
         self._tail: _CsvTail | None = None
+        self._seq: asequential.SequentialMonitor | None = None
+        self._seq_fed = 0
         self.lock = threading.Lock()
+
+    def sequential(self, samples) -> asequential.SequentialMonitor | None:
+        """The run's sequential monitor, fed the samples it has not seen (rebuilt when the
+        record so far is shorter than what it was fed: a re-paired two-stream record)."""
+        n = len(samples.x)
+        if self._seq is None or n < self._seq_fed:
+            self._seq = sequential_monitor(self.run, float(samples.fs))
+            self._seq_fed = 0
+        if self._seq is not None and n > self._seq_fed:
+            self._seq.update(samples.x[self._seq_fed :], samples.y[self._seq_fed :])
+            self._seq_fed = n
+        return self._seq
 
     def fetch(self) -> bool:
         """Read the chunks stored since the last call; True when there were any."""

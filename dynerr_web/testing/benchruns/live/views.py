@@ -61,7 +61,7 @@ def state_payload(live: LiveRun) -> dict:
         body["live"] = state.to_dict()
         seq = state.sequential
         if seq.get("certain") and not live.verdict:
-            live_run_record_verdict(live=live, verdict=seq.get("verdict", ""))
+            live_run_record_verdict(live=live, verdict=seq.get("verdict", ""), look=seq.get("look"))
     return body
 
 
