@@ -80,7 +80,8 @@ def test_a_stored_v1_dict_round_trips_key_for_key(case):
 def test_an_old_certificate_without_the_later_sections_keeps_them_absent():
     stored = GOLDEN["cases"]["old_v1"]["inputs"]["figures"]
     figures = CertificateFigures.from_dict(stored)
-    # "validation" (issue 22 item 3) is absent from every certificate signed before it
+    # "validation" (issue 22 item 3) is absent from every certificate signed before it, and
+    # "sequential" (issue 21 item 5) from every run not streamed live with a tolerance
     assert figures.absent == {
         "customer",
         "environment",
@@ -88,6 +89,7 @@ def test_an_old_certificate_without_the_later_sections_keeps_them_absent():
         "accreditation",
         "signature",
         "validation",
+        "sequential",
     }
     assert figures.customer is None and figures.environment is None
     assert not set(figures.absent) & set(figures.to_dict())

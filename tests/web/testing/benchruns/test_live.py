@@ -168,7 +168,7 @@ def test_the_live_state_grows_and_waits_for_enough_samples(live, program):
     services.live_chunk_append(live=live, seq=0, data=chunks[0])
     mon = LiveMonitor(live)
     first = mon.state()
-    assert first.estimate == "waiting" and first.sequential["reason"] == "sequential rule pending"
+    assert first.estimate == "waiting" and first.sequential["reason"] == "no_tolerance"
     for seq, chunk in enumerate(chunks[1:25], start=1):
         services.live_chunk_append(live=live, seq=seq, data=chunk)
     half = mon.state()
