@@ -5,8 +5,8 @@
 :data:`LABEL_KEYS` that the page translates. Each trace keeps at most :data:`MAX_POINTS`
 points (every k-th sample).
 
-* follow-up: the error ε − b against the turn rate dx/dt, the plateaus' errors, and the
-  limit of each rate band;
+* follow-up: |ε − b| against |dx/dt| (both turn directions), each plateau's follow-up
+  error max|ε − b| with its U, and the limit of each rate band;
 * settling: the heading against time (h), the three readings and the 0.7° band they lie in,
   the ten settle-point readings;
 * static: δ_i on each heading with U, the fitted A–E curve, ±limit;
@@ -28,6 +28,7 @@ MAX_POINTS = 1500
 LABEL_KEYS = (
     "turn_rate",
     "error",
+    "error_magnitude",
     "time_s",
     "time_h",
     "heading",
@@ -111,14 +112,16 @@ def figure(rec, parts: list[dict], params: dict) -> dict:
 
 
 def _follow_up(rec, parts: list[dict]) -> dict:
+    """|ε − b| against |turn rate| (the quantity the limits bound, both turn directions
+    together), the follow-up error of each plateau with its U, and each rate band's limit."""
     x = np.asarray(rec.x, dtype=float)
     rate = np.gradient(x) * float(rec.fs)
     offset = float(parts[0].get("offset_deg") or 0.0) if parts else 0.0
     e = wrap_deg(np.asarray(rec.y) - x) - offset
-    rr, ee = _thin(rate, e)
+    rr, ee = _thin(np.abs(rate), np.abs(e))
     traces = [_trace("measured", rr, ee, mode="markers")]
     px = [p.get("plateau_rate_dps") for p in parts]
-    py = [p.get("mean_error_deg") for p in parts]
+    py = [p.get("follow_up_error_deg") for p in parts]
     traces.append(
         _trace(
             "plateau",
@@ -138,10 +141,8 @@ def _follow_up(rec, parts: list[dict]) -> dict:
         r = abs(float(p.get("rate_dps") or 0.0))
         lo = 0.0 if r <= 10.0 else 10.0
         hi = 10.0 if r <= 10.0 else max(20.0, r)
-        sign = 1.0 if (p.get("plateau_rate_dps") or 0) >= 0 else -1.0
-        x0, x1 = sorted((sign * lo, sign * hi))
-        bands.append({"name": "limit", "x0": x0, "x1": x1, "y0": -lim, "y1": lim})
-    return {"x": "turn_rate", "y": "error", "traces": traces, "bands": bands}
+        bands.append({"name": "limit", "x0": lo, "x1": hi, "y0": 0.0, "y1": lim})
+    return {"x": "turn_rate", "y": "error_magnitude", "traces": traces, "bands": bands}
 
 
 def _settling(rec, p: dict) -> dict:

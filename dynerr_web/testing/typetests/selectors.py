@@ -119,14 +119,15 @@ def record_of_device(device_id: int) -> TypeTestRecord | None:
 def figure_labels() -> dict:
     """The translated words of the figures' keys (:data:`.figures.LABEL_KEYS`)."""
     return {
-        "turn_rate": _("turn rate, °/s"),
+        "turn_rate": _("|turn rate|, °/s"),
         "error": _("error ε = y − x, °"),
+        "error_magnitude": _("|ε − b|, ° (b: the static offset)"),
         "time_s": _("time, s"),
         "time_h": _("time from switch-on, h"),
         "heading": _("heading, °"),
         "deviation": _("deviation δ, °"),
         "measured": _("measured"),
-        "plateau": _("plateau mean ± U"),
+        "plateau": _("follow-up error of the plateau ± U"),
         "limit": _("limit"),
         "band": _("band"),
         "readings": _("three readings 30 min apart"),

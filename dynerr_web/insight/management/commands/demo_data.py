@@ -52,15 +52,23 @@ from analysis.profiles import paper_vessel_profile
 from dynerr_web import celery_app
 from dynerr_web.certification import selectors as csel
 from dynerr_web.certification import services as csvc
-from dynerr_web.certification.models import Certificate, DecisionRule, ImpactReview, Tolerance
+from dynerr_web.certification.models import (
+    Certificate,
+    DecisionRule,
+    ImpactReview,
+    Tolerance,
+    ValidationReport,
+)
 from dynerr_web.certification.services import (
     impact_review_record,
     standard_mark_out_of_tolerance,
     tolerance_create_from_preset,
 )
 from dynerr_web.certification.signing import ensure_signing_key
+from dynerr_web.certification.validation.services import validation_run
 from dynerr_web.core import roles
 from dynerr_web.core.audit import audit_context
+from dynerr_web.insight.home.demo_live import demo_live_run
 from dynerr_web.insight.home.demo_typetests import demo_type_tests
 from dynerr_web.insight.notifications import delivery as webhook_delivery
 from dynerr_web.insight.notifications import urlguard
@@ -304,6 +312,16 @@ class Command(BaseCommand):
         with audit_context(actor=self.operator, reason="demo data"):
             self._runs(models, benches, programs)
             self._deterministic(models, benches)
+            demo_live_run(
+                device=Device.objects.filter(device_model=models["inclinometer"])
+                .order_by("pk")
+                .all()[0],
+                like=programs["roll"],
+                operator=self.operator,
+                lead=self.lead,
+                folder=self.tmp,
+                fs=FS_HZ,
+            )
         with audit_context(actor=self.lead, reason="demo data"):
             self._sea_trials(models, profiles, programs)
             demo_type_tests(
@@ -312,6 +330,10 @@ class Command(BaseCommand):
                 lead=self.lead,
                 operator=self.operator,
             )
+        if not ValidationReport.objects.exists():
+            # the quick pack, so the demo's certificates name a validation report in force
+            ensure_signing_key()  # the report is signed with the certificates' key
+            validation_run(user=users["admin"], quick=True)
         self._certificates(programs)
         self._lab_records(models, benches, programs, profiles)
 

@@ -11,9 +11,11 @@ import pytest
 from django.contrib.auth.models import User
 from django.core.management import call_command
 
+from dynerr_web.certification.models import Certificate, ValidationReport
 from dynerr_web.core import roles
 from dynerr_web.lab.benches.models import Bench
 from dynerr_web.registry.models import Device
+from dynerr_web.testing.benchruns.live.models import LiveRun
 from dynerr_web.testing.benchruns.models import BenchRun, DeterministicSeries, Status
 from dynerr_web.testing.seatrials.models import SeaTrialReference
 from dynerr_web.testing.typetests.models import TypeTestRecord, TypeTestResult
@@ -162,6 +164,16 @@ def test_demo_data_loads_finished_runs_once(monkeypatch):
     }
     for record in records:
         assert {row.status for row in record_rows(record)} == {"passed"}
+    # a live run that stopped itself once its verdict was certain, before the planned end,
+    # on a design fixed before its first sample; its stored log analysed like an upload
+    live = LiveRun.objects.get()
+    assert live.state == "finished" and live.verdict == "pass" and live.run.status == "done"
+    assert live.sequential["t_s"] < live.decision["duration_s"]
+    assert live.run.result.duration_s == pytest.approx(live.sequential["t_s"], abs=20.0)
+    # a passing software validation report, named by every demo certificate
+    report = ValidationReport.objects.get()
+    assert report.status == "pass"
+    assert {c.figures["validation"]["number"] for c in Certificate.objects.all()} == {report.number}
     counts = (
         Device.objects.count(),
         BenchRun.objects.count(),

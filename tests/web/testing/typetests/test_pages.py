@@ -100,10 +100,19 @@ def test_the_result_pages_embed_their_figures(client, gyro):
             reverse("typetests:result_detail", args=[results["follow_up"].pk])
         ).content.decode()
     )
-    assert fu["x"] == "turn_rate" and fu["y"] == "error"
+    # |ε − b| against |rate|: the plateaus' follow-up errors (the checked values) under
+    # each rate band's limit, both turn directions together
+    assert fu["x"] == "turn_rate" and fu["y"] == "error_magnitude"
     plateau = next(t for t in fu["traces"] if t["name"] == "plateau")
-    assert sorted(round(abs(v)) for v in plateau["x"]) == [10, 20]
-    assert {(b["y0"], b["y1"]) for b in fu["bands"]} == {(-0.5, 0.5), (-1.5, 1.5)}
+    assert sorted(round(v) for v in plateau["x"]) == [10, 20]
+    checked = sorted(p["follow_up_error_deg"] for p in results["follow_up"].result["parts"])
+    assert sorted(plateau["y"]) == pytest.approx(checked)
+    assert {(b["x0"], b["x1"], b["y0"], b["y1"]) for b in fu["bands"]} == {
+        (0.0, 10.0, 0.0, 0.5),
+        (10.0, 20.0, 0.0, 1.5),
+    }
+    measured = next(t for t in fu["traces"] if t["name"] == "measured")
+    assert min(measured["x"]) >= 0 and min(measured["y"]) >= 0
     st = _figure(
         client.get(
             reverse("typetests:result_detail", args=[results["settling"].pk])
@@ -188,7 +197,7 @@ def test_russian_pages_render(client, gyro):
         html.content.decode(),
         re.S,
     )
-    assert m and json.loads(m.group(1))["turn_rate"] == "угловая скорость, °/с"
+    assert m and json.loads(m.group(1))["turn_rate"] == "|скорость поворота|, °/с"
     client.cookies["django_language"] = "ru"
     html = client.get(
         reverse("typetests:record", args=[device.pk]), HTTP_ACCEPT_LANGUAGE="ru"
