@@ -110,7 +110,7 @@ def test_without_a_tolerance_the_run_goes_its_full_length(program, qa):
 
 
 def test_a_device_well_inside_its_tolerance_is_certain_early_as_offline(
-    program, qa, media_root, django_capture_on_commit_callbacks
+    program, qa, media_root, django_capture_on_commit_callbacks, client
 ):
     data, chunks, sim = _chunks(program, 10)
     # the limit on 2σ is 8 × the simulated device's σ: certain at the first look allowed
@@ -139,6 +139,13 @@ def test_a_device_well_inside_its_tolerance_is_certain_early_as_offline(
     assert offline.verdict == "pass"
     assert offline.stop_s == pytest.approx(look["t_s"])
     assert offline.design.fingerprint == live.decision["fingerprint"]
+    # stopped, its page states the rule fixed at the start and where it became certain
+    services.live_run_stop(live=live, user=qa, reason="verdict certain")
+    client.force_login(F.make_user(role=roles.MANAGER))
+    page = client.get(f"/runs/live/{live.pk}/").content.decode()
+    assert "Stopping rule, fixed when the run was opened" in page
+    assert f"pass — certain at {round(look['t_s'])} s" in page
+    assert live.decision["fingerprint"][:16] in page and "verdict certain" in page
 
 
 def test_a_device_far_over_its_tolerance_is_certain_to_fail(program, qa):
