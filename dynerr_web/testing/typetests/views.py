@@ -10,6 +10,7 @@ from django.core.exceptions import ValidationError
 from django.http import HttpResponseRedirect
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
+from django.utils.functional import cached_property
 from django.utils.translation import gettext as _
 from django.views.generic import FormView, TemplateView
 
@@ -75,11 +76,12 @@ class PlanCreateView(RoleViewMixin, FormView):
     template_name = "typetests/plan_form.html"
     form_class = PlanCreateForm
 
-    def dispatch(self, request, *args, **kwargs):
-        self.device_model = get_object_or_404(
-            DeviceModel.objects.select_related("device_type"), pk=kwargs["model_pk"]
+    # Looked up when first used, after the role check: a reader gets 403, not 404.
+    @cached_property
+    def device_model(self):
+        return get_object_or_404(
+            DeviceModel.objects.select_related("device_type"), pk=self.kwargs["model_pk"]
         )
-        return super().dispatch(request, *args, **kwargs)
 
     def get_initial(self):
         return {"name": _("Type test of %(m)s") % {"m": self.device_model}}
@@ -132,9 +134,9 @@ class PlanItemAddView(RoleViewMixin, FormView):
     template_name = "typetests/item_add.html"
     form_class = PlanItemAddForm
 
-    def dispatch(self, request, *args, **kwargs):
-        self.plan = get_object_or_404(TypeTestPlan, pk=kwargs["pk"])
-        return super().dispatch(request, *args, **kwargs)
+    @cached_property
+    def plan(self):  # after the role check (a reader gets 403, not 404)
+        return get_object_or_404(TypeTestPlan, pk=self.kwargs["pk"])
 
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
@@ -158,11 +160,11 @@ class PlanItemEditView(RoleViewMixin, FormView):
     template_name = "typetests/item_form.html"
     form_class = PlanItemForm
 
-    def dispatch(self, request, *args, **kwargs):
-        self.item = get_object_or_404(
-            TypeTestPlanItem.objects.select_related("plan__device_model"), pk=kwargs["pk"]
+    @cached_property
+    def item(self):  # after the role check (a reader gets 403, not 404)
+        return get_object_or_404(
+            TypeTestPlanItem.objects.select_related("plan__device_model"), pk=self.kwargs["pk"]
         )
-        return super().dispatch(request, *args, **kwargs)
 
     def get_form_kwargs(self):
         kw = super().get_form_kwargs()
@@ -210,16 +212,19 @@ class ResultUploadView(RoleViewMixin, FormView):
     template_name = "typetests/upload_form.html"
     form_class = ResultUploadForm
 
-    def dispatch(self, request, *args, **kwargs):
-        self.device = get_object_or_404(
-            Device.objects.select_related("device_model"), pk=kwargs["device_pk"]
+    @cached_property
+    def device(self):  # after the role check (a reader gets 403, not 404)
+        return get_object_or_404(
+            Device.objects.select_related("device_model"), pk=self.kwargs["device_pk"]
         )
-        self.item = get_object_or_404(
+
+    @cached_property
+    def item(self):
+        return get_object_or_404(
             TypeTestPlanItem.objects.select_related("plan"),
-            pk=kwargs["item_pk"],
+            pk=self.kwargs["item_pk"],
             plan__device_model_id=self.device.device_model_id,
         )
-        return super().dispatch(request, *args, **kwargs)
 
     def get_form_kwargs(self):
         kw = super().get_form_kwargs()
