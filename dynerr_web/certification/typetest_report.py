@@ -13,15 +13,12 @@ from __future__ import annotations
 
 import datetime as dt
 import hashlib
-import io
 from xml.sax.saxutils import escape
 
 from django.conf import settings
 from django.db import transaction
 from django.utils import timezone, translation
-from reportlab.lib.pagesizes import A4
 from reportlab.lib.units import mm
-from reportlab.platypus import SimpleDocTemplate
 
 from dynerr_web.core.audit import audit_event
 from dynerr_web.core.canonical import sha256_of
@@ -32,7 +29,7 @@ from dynerr_web.testing.typetests.selectors import ItemRow, record_rows, record_
 
 from . import signing
 from .pdf.document import _Doc
-from .pdf.furniture import _canvas_maker
+from .pdf.furniture import build_lab_pdf
 from .pdf.text import RULE_TEXT, VERDICT_TEXT, fmt
 
 __all__ = ["TypeTestReport", "render_typetest_report", "report_content", "typetest_report_issue"]
@@ -195,22 +192,12 @@ def render_typetest_report(
             ),
         ]
     )
-    buf = io.BytesIO()
-    pdf = SimpleDocTemplate(
-        buf,
-        pagesize=A4,
-        leftMargin=18 * mm,
-        rightMargin=18 * mm,
-        topMargin=19 * mm,
-        bottomMargin=21 * mm,
+    return build_lab_pdf(
+        doc.story,
+        number=number,
         title=f"Type-test report {number}",
-        author=settings.LAB_NAME,
         subject=f"Type test of {model} #{device.serial}",
-        creator="dynerr",
-        keywords=number,
     )
-    pdf.build(doc.story, canvasmaker=_canvas_maker(number))
-    return buf.getvalue()
 
 
 class TypeTestReport:

@@ -14,19 +14,12 @@ the wording (``text``), the page furniture and drawings (``furniture``) and the 
 
 from __future__ import annotations
 
-import io
-
-from django.conf import settings
-from reportlab.lib.pagesizes import A4
-from reportlab.lib.units import mm
-from reportlab.platypus import SimpleDocTemplate
-
 from dynerr_web.certification.figures import CertificateFigures
 from dynerr_web.core.pdf_fonts import FONT, register_fonts
 
 from .conformity import _conformity, statement_risk_text
 from .document import _Certificate, _Doc
-from .furniture import _canvas_maker, psd_drawing, qr_drawing
+from .furniture import build_lab_pdf, psd_drawing, qr_drawing
 from .identity import _customer, _dates, _item, _method, _test_conditions, _title
 from .results import _budget, _deterministic, _psd_figure, _results, _sea_trials
 from .signing import _raw_data, _signatures, _time_stamp, _verification
@@ -93,22 +86,12 @@ def render_certificate_pdf(
     for section in SECTIONS:
         section(doc, cert)
     dev = figures.device
-    buf = io.BytesIO()
-    pdf = SimpleDocTemplate(
-        buf,
-        pagesize=A4,
-        leftMargin=18 * mm,
-        rightMargin=18 * mm,
-        topMargin=19 * mm,
-        bottomMargin=21 * mm,
+    return build_lab_pdf(
+        doc.story,
+        number=number,
         title=f"Certificate {number}",
-        author=settings.LAB_NAME,
         subject=f"Dynamic-mode error of {dev.model} #{dev.serial}",
-        creator="dynerr",
-        keywords=number,
     )
-    pdf.build(doc.story, canvasmaker=_canvas_maker(number))
-    return buf.getvalue()
 
 
 SECTIONS = (

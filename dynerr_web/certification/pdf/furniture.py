@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 
 from django.conf import settings
@@ -12,6 +13,7 @@ from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.units import mm
 from reportlab.pdfgen import canvas as rl_canvas
+from reportlab.platypus import SimpleDocTemplate
 from reportlab.platypus.flowables import Flowable
 
 from dynerr_web.core.pdf_fonts import FONT, FONT_BOLD
@@ -181,3 +183,24 @@ def qr_drawing(url: str, size=30 * mm) -> Drawing:
     d = Drawing(size, size, transform=[size / (x1 - x0), 0, 0, size / (y1 - y0), 0, 0])
     d.add(w)
     return d
+
+
+def build_lab_pdf(story: list, *, number: str, title: str, subject: str) -> bytes:
+    """The lab's A4 document of `story` (the certificate's margins, metadata and the
+    numbered page furniture of :func:`_canvas_maker`): certificates and type-test reports."""
+    buf = io.BytesIO()
+    pdf = SimpleDocTemplate(
+        buf,
+        pagesize=A4,
+        leftMargin=18 * mm,
+        rightMargin=18 * mm,
+        topMargin=19 * mm,
+        bottomMargin=21 * mm,
+        title=title,
+        author=settings.LAB_NAME,
+        subject=subject,
+        creator="dynerr",
+        keywords=number,
+    )
+    pdf.build(story, canvasmaker=_canvas_maker(number))
+    return buf.getvalue()

@@ -90,7 +90,7 @@ def test_the_certificate_of_a_stopped_live_run_states_its_stopping_rule(media_ro
     assert seq["alpha_spent"] == live.sequential["alpha_spent"] <= seq["alpha"]
     assert seq["fixed_at"] and seq["stop_reason"] == "verdict certain"
     # the stored log ends where the run stopped, before the planned duration
-    assert run.result.summary["duration_s"] < RUN_S
+    assert run.result.duration_s < RUN_S
     text = _text(cert)
     assert "Stopping rule" in text and "fixed when the run was opened" in text
     assert seq["fingerprint"][:16] in text.replace("\n", "")
