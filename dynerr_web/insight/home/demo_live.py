@@ -19,7 +19,7 @@ from dynerr_web.lab.seastates.services import analysis_program, program_create
 from dynerr_web.registry.models import Device
 from dynerr_web.testing.benchruns.live import services as live
 from dynerr_web.testing.benchruns.live.models import LiveRun
-from dynerr_web.testing.benchruns.live.views import state_payload
+from dynerr_web.testing.benchruns.live.state import watch
 from dynerr_web.testing.benchruns.services import bench_run_analyse
 
 __all__ = ["demo_live_run"]
@@ -75,7 +75,8 @@ def demo_live_run(*, device: Device, like: BenchProgram, operator, lead, folder:
     reason = "the program ended"
     for seq, (a, b) in enumerate(itertools.pairwise(cuts)):
         live.live_chunk_append(live=run, seq=seq, data=data[a:b], user=operator)
-        if state_payload(LiveRun.objects.get(pk=run.pk)).get("verdict"):
+        watch(LiveRun.objects.get(pk=run.pk))
+        if LiveRun.objects.get(pk=run.pk).verdict:
             reason = "the verdict is certain (run.verdict_certain)"
             break
     run = live.live_run_stop(live=run, user=operator, reason=reason)

@@ -32,8 +32,8 @@ from django.core.exceptions import ValidationError
 from django.db import close_old_connections
 
 from .models import LiveRun, LiveState, Stream, Transport
-from .services import MAX_CHUNK_BYTES, live_chunk_append, live_next_seq, live_run_record_verdict
-from .state import monitor_for
+from .services import MAX_CHUNK_BYTES, live_chunk_append, live_next_seq
+from .state import watch
 
 __all__ = ["FLUSH_S", "UDP_HEADER", "Listener", "ListenerCounts", "parse_line", "tag_checksum"]
 
@@ -289,11 +289,7 @@ class Listener:
             if now - self._state_at.get(live.pk, 0.0) < min_interval_s:
                 continue
             self._state_at[live.pk] = now
-            seq = monitor_for(live).state().sequential
-            if seq.get("certain") and not live.verdict:
-                live_run_record_verdict(
-                    live=live, verdict=seq.get("verdict", ""), look=seq.get("look")
-                )
+            watch(live)
 
     # ---- running ------------------------------------------------------------------------------
 

@@ -40,7 +40,7 @@ from ..services.analyse import _motion_check
 from ..services.options import _quantity
 from ..services.uploads import read_pair
 from .models import LiveChunk, LiveRun, Stream
-from .services import _log_name
+from .services import _log_name, live_run_record_verdict
 
 __all__ = [
     "FULL_SAMPLES",
@@ -51,6 +51,7 @@ __all__ = [
     "live_samples",
     "live_state",
     "monitor_for",
+    "watch",
 ]
 
 #: Up to this many samples every state is the full evaluation of the record so far.
@@ -520,6 +521,17 @@ def monitor_for(run: LiveRun) -> LiveMonitor:
         else:
             mon.run = run
         return mon
+
+
+def watch(live: LiveRun) -> LiveState:
+    """The state of a recording run now (its process's :class:`LiveMonitor`); the first
+    certain sequential verdict is recorded and announced (``run.verdict_certain``). The one
+    place the page's poll, the listener and the demo ask for it."""
+    state = monitor_for(live).state()
+    seq = state.sequential
+    if seq.get("certain") and not live.verdict:
+        live_run_record_verdict(live=live, verdict=seq.get("verdict", ""), look=seq.get("look"))
+    return state
 
 
 def forget_monitor(run_id: int) -> None:

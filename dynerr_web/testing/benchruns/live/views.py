@@ -14,8 +14,8 @@ from dynerr_web.core.roles import EVERYONE, QA, has_role
 from dynerr_web.core.views import RoleDetailView
 
 from .models import LiveRun, LiveState
-from .services import live_run_record_verdict, live_run_stop
-from .state import forget_monitor, monitor_for
+from .services import live_run_stop
+from .state import forget_monitor, watch
 
 __all__ = ["LiveRunDetailView", "live_run_state_json", "live_run_stop_view", "state_payload"]
 
@@ -57,11 +57,7 @@ def state_payload(live: LiveRun) -> dict:
     if live.state != LiveState.RECORDING:
         forget_monitor(live.pk)  # the run's record is its raw log now
     else:
-        state = monitor_for(live).state()
-        body["live"] = state.to_dict()
-        seq = state.sequential
-        if seq.get("certain") and not live.verdict:
-            live_run_record_verdict(live=live, verdict=seq.get("verdict", ""), look=seq.get("look"))
+        body["live"] = watch(live).to_dict()
     return body
 
 
