@@ -139,6 +139,8 @@ class _Acc:
     # RMC/ZDA time fixes (logs without logger stamps), from both passes: (lines, µs) chunks;
     # the fixes used are those later than every fix before them (see _kept_fixes)
     fix_chunks: list = field(default_factory=list)
+    # 0-based index of the first line of the block the fast pass is decoding
+    line0: int = 0
 
     def __post_init__(self):
         self.samples = {q: {} for q in self.wanted}
@@ -180,7 +182,7 @@ def read(
     acc = _Acc(wanted, _log_style(src))
     if fast and src.plain_breaks:
         starts, ends = src.line_bounds()
-        slow = _fast_pass(src, acc, starts, ends)
+        slow = _fast_pass_chunked(src, acc, starts, ends)
 
         def text_of(no: int) -> str:
             return src.data[starts[no - 1] : ends[no - 1]].decode(src.codec, errors="replace")
@@ -317,15 +319,43 @@ def _slow_values(acc: _Acc, found: dict, wanted, dec, no: int, s: str, us) -> No
 # --- the fast pass: the whole buffer at once -------------------------------------------------
 
 
+#: Lines the fast pass decodes at a time: its working arrays are a few tens of bytes per
+#: byte of the block, so a block bounds the memory a long log needs (a 100 MB log read whole
+#: took 0.6 GB more than its bytes), at no cost in speed.
+FAST_BLOCK_LINES = 1 << 17
+
+
+def _fast_pass_chunked(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """:func:`_fast_pass` on consecutive blocks of `FAST_BLOCK_LINES` lines; the 0-based lines
+    left over for the slow pass. A line is decoded the same in any block (the fast pass takes
+    only what it decodes exactly as the slow pass would), so the record does not depend on
+    the block size."""
+    left = []
+    try:
+        for a in range(0, starts.size, FAST_BLOCK_LINES):
+            b = min(a + FAST_BLOCK_LINES, starts.size)
+            acc.line0 = a
+            left.append(_fast_pass(src, acc, starts[a:b], ends[a:b]) + a)
+    finally:
+        acc.line0 = 0
+    return np.concatenate(left) if left else np.empty(0, dtype=np.int64)
+
+
 def _fast_pass(src: Source, acc: _Acc, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-    """Decode every line it can vouch for into `acc`; return the 0-based lines left over."""
+    """Decode every line of a block (bounds `starts`, `ends`, whole lines, its first line
+    ``acc.line0``) it can vouch for into `acc`; return the block's lines left over (0-based
+    within the block)."""
     buf = src.buf
     n = starts.size
+    if n == 0:
+        return np.empty(0, dtype=np.int64)
+    lo, hi = int(starts[0]), int(ends[-1])
+    block = buf[lo:hi]
     starts, ends = _stripped(buf, starts, ends)
     ok = ends - starts >= 10
-    dpos = np.flatnonzero(buf == 36)  # '$'
-    spos = np.flatnonzero(buf == 42)  # '*'
-    cpos = np.flatnonzero(buf == 44)  # ','
+    dpos = np.flatnonzero(block == 36) + lo  # '$'
+    spos = np.flatnonzero(block == 42) + lo  # '*'
+    cpos = np.flatnonzero(block == 44) + lo  # ','
     if dpos.size == 0 or cpos.size == 0:
         return np.arange(n)
     di = np.searchsorted(dpos, starts)
@@ -479,7 +509,7 @@ def _fast_kind(src, acc, kind, key, g, idx, stamps, cpos, ci, star, nc, missing)
     """Decode the lines ``idx[g]`` of one sentence kind; a mask of those taken."""
     buf = src.buf
     rows = idx[g]
-    lines = rows + 1
+    lines = rows + 1 + acc.line0
     fix = None
     if kind in ("RMC", "ZDA") and acc.style == "none":
         fix, fix_ok = _fast_fix(buf, kind, rows, nc[g], cpos, ci, star)

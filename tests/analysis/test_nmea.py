@@ -425,6 +425,28 @@ def test_fast_pass_gives_the_record_of_the_sentence_pass(tmp_path, style, quanti
     _same(fast, slow)
 
 
+@pytest.mark.parametrize("block", [1, 7, 64])
+@pytest.mark.parametrize("style", ["iso-6", "doy", "none"])
+def test_fast_pass_in_blocks_gives_the_record_of_the_sentence_pass(
+    tmp_path, monkeypatch, style, block
+):
+    # A long log is decoded in blocks of lines (memory); block edges fall inside the bad,
+    # padded and reordered lines of the mixed log, and RMC fixes span the blocks.
+    from analysis.readers import nmealog
+
+    if style == "none":
+        lines = []
+        for k in range(30):
+            lines.append(_s(f"GPRMC,1200{k:02d}.00,A,5000.0,N,00100.0,E,0.1,{k}.5,010324,,,A"))
+            lines += [_s(f"HEHDT,{k + j / 10:.2f},T") for j in range(5)]
+    else:
+        lines = _mixed_log(STAMPS[style])
+    path = _write(tmp_path, lines, name=f"{style}.log")
+    slow = _by_pass(path, False)
+    monkeypatch.setattr(nmealog, "FAST_BLOCK_LINES", block)
+    _same(_by_pass(path, True), slow)
+
+
 def test_fast_pass_with_rmc_fixes_and_no_prefix(tmp_path):
     lines = []
     for k in range(30):
