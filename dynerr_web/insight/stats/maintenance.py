@@ -350,20 +350,47 @@ def rebuild_tallies(chunk: int = 100) -> int:
 # there, so the order in which a fixture loads runs and certificates does not matter.
 
 
+#: The runs-by-state column a run of each status counts in (``computed_tallies``): queued and
+#: running are both "in progress", so that step moves no tally.
+_STATE_COLUMN = {
+    Status.QUEUED: "in_progress",
+    Status.RUNNING: "in_progress",
+    Status.FAILED: "failed_analysis",
+    Status.DONE: "done",
+}
+
+
+def _tally_place(status, device_id, profile_id, bench_id) -> tuple:
+    """Where a run counts in the tallies: its state column and its tally row's run-side key
+    (its device stands for the device's model and batch, which only a device save moves)."""
+    return (_STATE_COLUMN.get(status, status), device_id, profile_id, bench_id)
+
+
 def _before_run(sender, instance, raw=False, **kwargs):
-    # Whether the saved run held counting rows: only a done run is counted (``_counting_q``).
-    instance._stats_was_done = (
-        instance.pk is not None
-        and BenchRun.objects.filter(pk=instance.pk, status=Status.DONE).exists()
-    )
+    # Whether the saved run held counting rows (only a done run is counted, ``_counting_q``),
+    # and where it counted in the tallies: one query for both.
+    was = None
+    if instance.pk is not None:
+        was = (
+            BenchRun.objects.filter(pk=instance.pk)
+            .values_list("status", "device_id", "profile_id", "bench_id")
+            .first()
+        )
+    instance._stats_was_done = was is not None and was[0] == Status.DONE
+    instance._stats_was_place = None if was is None else _tally_place(*was)
 
 
 def _on_run(sender, instance, **kwargs):
     saved = kwargs.get("signal") is post_save
     if saved and instance.status != Status.DONE and not getattr(instance, "_stats_was_done", True):
         # Queued, running or failed, before and after: no counting row of the device moves
-        # (only done runs are counted and decide), only the runs-by-state tallies do.
-        refresh_tallies(Scope.of_devices([instance.device_id]))
+        # (only done runs are counted and decide), only the runs-by-state tallies do — and
+        # not even those when the run counts where it did (queued → running, a retry's save).
+        place = _tally_place(
+            instance.status, instance.device_id, instance.profile_id, instance.bench_id
+        )
+        if place != getattr(instance, "_stats_was_place", None):
+            refresh_tallies(Scope.of_devices([instance.device_id]))
         return
     devices = {instance.device_id}
     if kwargs.get("signal") is post_save and instance.status == Status.DONE:

@@ -171,6 +171,41 @@ def _counting_rows_exact():
     assert maintained == sorted(maintenance.computed_rows())
 
 
+def test_a_run_that_counts_where_it_did_rewrites_no_tally(world, monkeypatch):
+    # queued and running are both "in progress": that step (every run's first in the worker)
+    # and a save that changes nothing the tallies hold recompute nothing; a step to another
+    # column does, and after each the maintained rows are those of a scan.
+    d = world.device(world.batch("A"))
+    world.run(d, 0.30)
+    calls: list = []
+    real = maintenance.computed_tallies
+
+    def counted(scope=None):
+        if scope is not None:  # None: the from-scratch scan of _assert_exact
+            calls.append(scope)
+        return real(scope)
+
+    monkeypatch.setattr(maintenance, "computed_tallies", counted)
+    run = world.run(d, None, status=Status.QUEUED)
+    assert len(calls) == 1  # a new run counts
+    calls.clear()
+    run.status = Status.RUNNING
+    run.save()
+    run.error = "retry"
+    run.save()
+    assert calls == []
+    _assert_exact(world)
+    run.status = Status.FAILED
+    run.save()
+    assert len(calls) == 1
+    _assert_exact(world)
+    calls.clear()
+    run.profile = world.profile2  # the same column in another tally row
+    run.save()
+    assert len(calls) == 1
+    _assert_exact(world)
+
+
 def test_a_run_not_done_before_or_after_its_save_rewrites_only_the_tallies(world, monkeypatch):
     d = world.device(world.batch("A"))
     done = world.run(d, 0.30)
