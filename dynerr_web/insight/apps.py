@@ -17,3 +17,10 @@ class InsightConfig(AppConfig):
         from .stats.maintenance import connect
 
         connect()
+
+        # Dashboard exports are jobs: the stale-work sweep re-sends one a worker lost.
+        from dynerr_web.core.jobs import register_job
+
+        from .stats.models import StatsExport
+
+        register_job(StatsExport, task="stats.export_dashboard")

@@ -7,7 +7,7 @@ from .notifications.models import (
     WebhookDelivery,
     WebhookSubscriber,
 )
-from .stats.models import CountingRun, Disposition, NonConformance, RunTally
+from .stats.models import CountingRun, Disposition, NonConformance, RunTally, StatsExport
 
 __all__ = [
     "CountingRun",
@@ -16,6 +16,7 @@ __all__ = [
     "NonConformance",
     "NotificationPreference",
     "RunTally",
+    "StatsExport",
     "WebhookAttempt",
     "WebhookDelivery",
     "WebhookSubscriber",

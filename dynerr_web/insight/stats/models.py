@@ -15,6 +15,7 @@ from django.conf import settings
 from django.db import models
 from django.utils.translation import gettext_lazy as _
 
+from dynerr_web.core.jobs import AnalysisJob
 from dynerr_web.lab.benches.models import Bench
 from dynerr_web.lab.seastates.models import SeaStateProfile
 from dynerr_web.registry.models import Device, DeviceModel, ProductionBatch
@@ -210,3 +211,57 @@ class NonConformance(models.Model):
 
     def __str__(self) -> str:
         return f"NC {self.batch_id}/{self.rule}/{self.first_run_id}"
+
+
+def _export_path(instance, filename: str) -> str:
+    return f"exports/stats/{filename}"
+
+
+class StatsExport(AnalysisJob):
+    """A whole dashboard's tables for one filter, written by a worker (``stats.export``).
+
+    A dashboard at a million runs takes tens of seconds to write as XLSX: inside the request
+    that held a web worker and gave no sign of life. The request records the filter (as the
+    query string the dashboard had) and the format; the worker computes the same
+    ``exports.dashboard_tables`` the synchronous export gives, writes the file and its
+    SHA-256; the export's page shows the step reached and offers the download.
+    """
+
+    queued_field = "created_at"
+
+    class Format(models.TextChoices):
+        CSV = "csv", "CSV"
+        XLSX = "xlsx", "XLSX"
+
+    requested_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.PROTECT,
+        related_name="+",
+        verbose_name=_("requested by"),
+    )
+    created_at = models.DateTimeField(_("requested at"), auto_now_add=True)
+    fmt = models.CharField(_("format"), max_length=4, choices=Format.choices)
+    #: The language of the request: the file's headings are written in it.
+    language = models.CharField(_("language"), max_length=16, default="en")
+    #: The dashboard's query string (its filter), as the request had it.
+    query = models.TextField(_("filter"), blank=True)
+    #: The filter in words, as the file's first table names it.
+    labels = models.JSONField(_("filter labels"), default=dict)
+    #: Steps done of ``steps`` (the dashboard, the device rows, the file).
+    step = models.PositiveSmallIntegerField(_("step"), default=0)
+    steps = models.PositiveSmallIntegerField(_("steps"), default=3)
+    rows = models.PositiveIntegerField(_("rows"), null=True, blank=True)
+    file = models.FileField(_("file"), upload_to=_export_path, blank=True)
+    sha256 = models.CharField(_("file SHA-256"), max_length=64, blank=True)
+    size_bytes = models.PositiveBigIntegerField(_("size, bytes"), null=True, blank=True)
+
+    class Meta:
+        db_table = "stats_export"
+        ordering = ["-created_at", "-id"]
+        verbose_name = _("statistics export")
+        verbose_name_plural = _("statistics exports")
+
+    @property
+    def progress(self) -> float:
+        """Share of the steps done, 0…1."""
+        return min(1.0, self.step / self.steps) if self.steps else 0.0

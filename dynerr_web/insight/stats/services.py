@@ -15,12 +15,13 @@ from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.jobs import send_task_on_commit
 from dynerr_web.core.roles import LEADS, has_role
 from dynerr_web.registry.models import ProductionBatch
 from dynerr_web.testing.benchruns.models import BenchRun
 
 from .filters import StatsFilter
-from .models import Disposition, NonConformance
+from .models import Disposition, NonConformance, StatsExport
 from .selectors import ControlChart, control_chart
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "nonconformance_open",
     "nonconformances_check",
     "nonconformances_from_chart",
+    "stats_export_request",
 ]
 
 
@@ -153,3 +155,21 @@ def nonconformances_check(
     f = StatsFilter(device_model=device_model_id, profile=profile_id)
     chart = control_chart(f, points=100_000)
     return nonconformances_from_chart(chart=chart, user=user)
+
+
+@transaction.atomic
+def stats_export_request(
+    *, user, query: str, fmt: str, labels: dict[str, str], language: str
+) -> StatsExport:
+    """Record a dashboard export of the filter `query` (a validated dashboard query string)
+    in format `fmt` and send it to a worker once the transaction commits."""
+    if fmt not in StatsExport.Format.values:
+        raise ValidationError(
+            _("Unknown export format %(fmt)s (expected csv or xlsx).") % {"fmt": fmt},
+            code="export_format",
+        )
+    export = StatsExport.objects.create(
+        requested_by=user, query=query, fmt=fmt, labels=labels, language=language
+    )
+    send_task_on_commit("stats.export_dashboard", export.pk)
+    return export

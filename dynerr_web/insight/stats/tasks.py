@@ -5,11 +5,18 @@ from __future__ import annotations
 from celery import shared_task
 
 from dynerr_web.core.audit import audit_context
+from dynerr_web.core.jobs import job_task
 from dynerr_web.testing.benchruns.models import BenchRun
 
-from . import services
+from . import exportjobs, services
 
-__all__ = ["control_rules_check"]
+__all__ = ["control_rules_check", "export_dashboard"]
+
+
+@job_task("stats.export_dashboard")
+def export_dashboard(export_id: int) -> None:
+    """Write the dashboard export `export_id` (:func:`.exportjobs.export_dashboard`)."""
+    exportjobs.export_dashboard(export_id)
 
 
 @shared_task(name="stats.control_rules_check", acks_late=True, ignore_result=True)

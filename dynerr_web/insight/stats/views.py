@@ -7,25 +7,29 @@ numbers.
 
 from __future__ import annotations
 
+import datetime as dt
+import json
 from typing import cast
 
 from django import forms
 from django.core.exceptions import ValidationError
 from django.core.paginator import Paginator
-from django.http import Http404, HttpResponse, HttpResponseBadRequest
-from django.shortcuts import redirect
+from django.http import FileResponse, Http404, HttpResponse, HttpResponseBadRequest, JsonResponse
+from django.shortcuts import get_object_or_404, redirect
 from django.urls import reverse
-from django.utils import timezone
+from django.utils import timezone, translation
 from django.utils.html import format_html_join
 from django.utils.translation import gettext as _
 from django.views.generic import TemplateView
 
+from dynerr_web.core.jobs import Status
 from dynerr_web.core.permissions import RoleRequiredMixin, role_required
 from dynerr_web.core.roles import LEADS, MANAGEMENT, STATS_READERS, has_role
+from dynerr_web.core.views import status_json, status_labels
 
-from . import exports, plots, selectors, services
+from . import exportjobs, exports, plots, selectors, services
 from .filters import StatsFilter, StatsFilterForm
-from .models import Disposition
+from .models import Disposition, StatsExport
 
 #: Batches per page of the dashboard's batch table (the exports hold every batch).
 BATCHES_PER_PAGE = 50
@@ -37,11 +41,15 @@ __all__ = [
     "BatchStatsView",
     "DashboardView",
     "DeviceStatsView",
+    "ExportView",
     "NonConformanceDetailView",
     "NonConformanceListView",
     "batch_export",
     "dashboard_export",
     "device_export",
+    "export_download",
+    "export_start",
+    "export_status",
 ]
 
 _FORMATS = {
@@ -266,3 +274,115 @@ def batch_export(request, pk: int, fmt: str):
 def device_export(request, pk: int, fmt: str):
     history = selectors.device_history(pk)
     return _download(exports.device_tables(history), fmt, f"dynerr-device-{history.device.serial}")
+
+
+# ---- dashboard exports written by a worker ------------------------------------------------------
+
+#: An export of the same filter and format asked again by the same user within this many
+#: seconds, while the first is still queued or running, is that one (a reload, a double click).
+EXPORT_REUSE_S = 600
+
+
+@role_required(read=STATS_READERS)
+def export_start(request, fmt: str):
+    """``/stats/exports/new/<fmt>?<filter>``: a worker writes the dashboard's tables for the
+    filter; the answer is the export's page, which shows its progress and offers the file.
+
+    A GET: asking for an export is a read of the statistics (managers and auditors, who may
+    change nothing, export), and what it records is the request itself, not a lab record.
+    """
+    if fmt not in exportjobs.WRITERS:
+        raise Http404(_("Unknown export format."))
+    form, f = _filter_from(request)
+    if f is None:
+        return HttpResponseBadRequest(
+            "; ".join(f"{k}: {' '.join(cast('list[str]', v))}" for k, v in form.errors.items()),
+            content_type="text/plain; charset=utf-8",
+        )
+    params = request.GET.copy()
+    params.pop("page", None)
+    query = params.urlencode()
+    since = timezone.now() - dt.timedelta(seconds=EXPORT_REUSE_S)
+    export = (
+        StatsExport.objects.filter(
+            requested_by=request.user,
+            fmt=fmt,
+            query=query,
+            status__in=[Status.QUEUED, Status.RUNNING],
+            created_at__gte=since,
+        )
+        .order_by("-created_at")
+        .first()
+    )
+    if export is None:
+        export = services.stats_export_request(
+            user=request.user,
+            query=query,
+            fmt=fmt,
+            labels=_filter_labels(form),
+            language=translation.get_language() or "en",
+        )
+    return redirect("stats:export", pk=export.pk)
+
+
+def _export_state(export: StatsExport) -> dict:
+    state = status_json(export, "stats:export")
+    labels = _export_step_labels()
+    state["progress"] = export.progress
+    state["step"], state["steps"] = export.step, export.steps
+    if export.status in (Status.QUEUED, Status.RUNNING) and not state.get("stalled"):
+        state["message"] = labels[min(export.step, len(labels) - 1)]
+    if export.status == Status.DONE:
+        state["message"] = labels[-1]
+        state["download_url"] = reverse("stats:export_download", args=[export.pk])
+    return state
+
+
+def _export_step_labels() -> list[str]:
+    return [
+        _("Computing the dashboard's figures"),
+        _("Listing the devices"),
+        _("Writing the file"),
+        _("Done"),
+    ]
+
+
+class ExportView(RoleRequiredMixin, TemplateView):
+    """``/stats/exports/<id>/``: the export's progress (updated by itself), then its file."""
+
+    template_name = "stats/export.html"
+    read_roles = STATS_READERS
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        export = get_object_or_404(StatsExport.objects.select_related("requested_by"), **kwargs)
+        ctx.update(
+            export=export,
+            state=_export_state(export),
+            status_labels_json=json.dumps(status_labels(), ensure_ascii=False),
+            dashboard_url=reverse("stats:dashboard") + (f"?{export.query}" if export.query else ""),
+        )
+        return ctx
+
+
+@role_required(read=STATS_READERS)
+def export_status(request, pk: int):
+    """The small JSON the export's page polls."""
+    export = get_object_or_404(StatsExport, pk=pk)
+    return JsonResponse(_export_state(export), headers={"Cache-Control": "no-store"})
+
+
+@role_required(read=STATS_READERS)
+def export_download(request, pk: int):
+    """The export's file, as the worker wrote it (its SHA-256 in ``X-Content-SHA256``)."""
+    export = get_object_or_404(StatsExport, pk=pk, status=Status.DONE)
+    content_type = _FORMATS[export.fmt][0]
+    stamp = timezone.localtime(export.finished_at or export.created_at).strftime("%Y%m%d-%H%M")
+    resp = FileResponse(
+        export.file.open("rb"),
+        content_type=content_type,
+        as_attachment=True,
+        filename=f"dynerr-stats-{stamp}.{export.fmt}",
+    )
+    resp["X-Content-SHA256"] = export.sha256
+    return resp

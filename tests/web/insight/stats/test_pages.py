@@ -119,8 +119,9 @@ def test_the_batch_table_is_paged_and_keeps_the_filter(manager_client, world, mo
     assert f"?device_model={world.model.pk}&amp;page=2" in first
     last = manager_client.get(url, {"device_model": world.model.pk, "page": 3}).content.decode()
     assert shown(last) == ["B1"]
+    start_url = reverse("stats:export_start", args=["csv"])
+    assert f'{start_url}?device_model={world.model.pk}"' in last
     csv_url = reverse("stats:dashboard_export", args=["csv"])
-    assert f'{csv_url}?device_model={world.model.pk}"' in last
     assert _figure(last, "devices") == "5"  # the figures cover every batch
     beyond = manager_client.get(url, {"page": "99"}).content.decode()
     assert shown(beyond) == ["B1"]  # past the end: the last page
