@@ -15,7 +15,9 @@ class CertificationConfig(AppConfig):
         from . import dbguard, pages
 
         pages.register()
-        audit.GUARDED_TABLES.update({dbguard.CERT_TABLE, dbguard.VALIDATION_TABLE})
+        audit.GUARDED_TABLES.update(
+            {dbguard.CERT_TABLE, dbguard.VALIDATION_TABLE, dbguard.TYPETEST_REPORT_TABLE}
+        )
         if _certificate_heads not in audit.HEAD_SOURCES:
             audit.HEAD_SOURCES.append(_certificate_heads)
         post_migrate.connect(
@@ -29,7 +31,7 @@ def _reinstall_guard(sender, using="default", **kwargs):
     from django.db import connections
 
     from . import dbguard
-    from .models import REVOKE_COLUMNS, Certificate, ValidationReport
+    from .models import REVOKE_COLUMNS, Certificate, TypeTestReport, ValidationReport
 
     conn = connections[using]
     tables = conn.introspection.table_names() if conn.vendor == "sqlite" else []
@@ -37,6 +39,8 @@ def _reinstall_guard(sender, using="default", **kwargs):
         dbguard.install_guard(conn, certificate_model=Certificate, revoke_columns=REVOKE_COLUMNS)
     if dbguard.VALIDATION_TABLE in tables:
         dbguard.install_validation_guard(conn, report_model=ValidationReport)
+    if dbguard.TYPETEST_REPORT_TABLE in tables:
+        dbguard.install_typetest_report_guard(conn, report_model=TypeTestReport)
 
 
 def _certificate_heads():

@@ -11,7 +11,8 @@ issued certificate either (ISO/IEC 17025 §7.8.8: a correction is a new certific
   the triggers, can, but without the key the ``state_mac`` no longer matches.
 * An issued or revoked row cannot be deleted.
 * A year's counter only moves up by one.
-* A software validation report (``ValidationReport``) is never updated or deleted.
+* A software validation report (``ValidationReport``) and a type-test report
+  (``TypeTestReport``) are never updated or deleted (:func:`append_only_sql`).
 
 PostgreSQL compares whole rows as ``jsonb`` (so a column added later is covered without
 changing the trigger); SQLite lists the columns, and the triggers are re-created after every
@@ -27,10 +28,15 @@ from dynerr_web.core.audit import GUARD_FUNCTION
 __all__ = [
     "CERT_TABLE",
     "COUNTER_TABLE",
+    "TYPETEST_REPORT_TABLE",
     "VALIDATION_TABLE",
+    "append_only_sql",
+    "append_only_unsql",
     "guard_sql",
     "install_guard",
+    "install_typetest_report_guard",
     "install_validation_guard",
+    "typetest_report_unguard_sql",
     "unguard_sql",
     "validation_guard_sql",
     "validation_unguard_sql",
@@ -148,10 +154,11 @@ def install_guard(conn, *, certificate_model, revoke_columns) -> None:
 VALIDATION_TABLE = "certification_validationreport"
 
 
-def validation_guard_sql(vendor: str, columns: Iterable[str]) -> list[str]:
-    """SQL making validation reports append-only: an UPDATE that changes something and any
-    DELETE are refused (SQLite's DELETE trigger lets the test flush through)."""
-    t = VALIDATION_TABLE
+def append_only_sql(vendor: str, table: str, columns: Iterable[str], what: str) -> list[str]:
+    """SQL making `table` append-only: an UPDATE that changes something and any DELETE are
+    refused (SQLite's DELETE trigger lets the test flush through). `what` names a row in the
+    refusal ("validation report"); the plural adds an "s"."""
+    t = table
     if vendor == "postgresql":
         return [
             f"""CREATE OR REPLACE FUNCTION {t}_append_only() RETURNS trigger
@@ -161,7 +168,7 @@ BEGIN
     RETURN NEW;
   END IF;
   RAISE EXCEPTION USING ERRCODE = 'restrict_violation',
-    MESSAGE = 'validation report ' || OLD.number || ' is kept unchanged: ' || TG_OP || ' refused';
+    MESSAGE = '{what} ' || OLD.number || ' is kept unchanged: ' || TG_OP || ' refused';
 END $$""",
             f"DROP TRIGGER IF EXISTS {t}_append_only ON {t}",
             f"""CREATE TRIGGER {t}_append_only BEFORE UPDATE OR DELETE ON {t}
@@ -174,16 +181,17 @@ FOR EACH ROW EXECUTE FUNCTION {t}_append_only()""",
             f"DROP TRIGGER IF EXISTS {t}_no_delete",
             f"""CREATE TRIGGER {t}_no_update BEFORE UPDATE ON {t}
 FOR EACH ROW WHEN NOT ({same})
-BEGIN SELECT RAISE(ABORT, 'validation reports are kept unchanged: UPDATE refused'); END""",
+BEGIN SELECT RAISE(ABORT, '{what}s are kept unchanged: UPDATE refused'); END""",
             f"""CREATE TRIGGER {t}_no_delete BEFORE DELETE ON {t}
 FOR EACH ROW WHEN {GUARD_FUNCTION}()
-BEGIN SELECT RAISE(ABORT, 'validation reports are kept unchanged: DELETE refused'); END""",
+BEGIN SELECT RAISE(ABORT, '{what}s are kept unchanged: DELETE refused'); END""",
         ]
     return []
 
 
-def validation_unguard_sql(vendor: str) -> list[str]:
-    t = VALIDATION_TABLE
+def append_only_unsql(vendor: str, table: str) -> list[str]:
+    """SQL removing :func:`append_only_sql`'s triggers from `table`."""
+    t = table
     if vendor == "postgresql":
         return [
             f"DROP TRIGGER IF EXISTS {t}_append_only ON {t}",
@@ -194,6 +202,15 @@ def validation_unguard_sql(vendor: str) -> list[str]:
     return []
 
 
+def validation_guard_sql(vendor: str, columns: Iterable[str]) -> list[str]:
+    """SQL making validation reports append-only (:func:`append_only_sql`)."""
+    return append_only_sql(vendor, VALIDATION_TABLE, columns, "validation report")
+
+
+def validation_unguard_sql(vendor: str) -> list[str]:
+    return append_only_unsql(vendor, VALIDATION_TABLE)
+
+
 def install_validation_guard(conn, *, report_model) -> None:
     """(Re-)create the validation reports' triggers on ``conn`` for the (live or historical)
     model."""
@@ -201,3 +218,20 @@ def install_validation_guard(conn, *, report_model) -> None:
     with conn.cursor() as cur:
         for sql in validation_guard_sql(conn.vendor, columns):
             cur.execute(sql)
+
+
+# ---- type-test reports: append-only ----------------------------------------------------------
+
+TYPETEST_REPORT_TABLE = "certification_typetestreport"
+
+
+def install_typetest_report_guard(conn, *, report_model) -> None:
+    """(Re-)create the type-test reports' triggers on ``conn`` (live or historical model)."""
+    columns = [f.column for f in report_model._meta.concrete_fields]
+    with conn.cursor() as cur:
+        for sql in append_only_sql(conn.vendor, TYPETEST_REPORT_TABLE, columns, "type-test report"):
+            cur.execute(sql)
+
+
+def typetest_report_unguard_sql(vendor: str) -> list[str]:
+    return append_only_unsql(vendor, TYPETEST_REPORT_TABLE)

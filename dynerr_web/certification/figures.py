@@ -19,6 +19,10 @@ Schema versions (the stored key ``schema``):
     certificates signed since it exists, so the stored dict, and the record hash, of every
     earlier certificate is unchanged. ``sequential`` (the stopping rule of a run streamed
     live with a tolerance, issue 21 item 5) is stored only by such runs' certificates.
+    ``type_tests`` (the device's type tests, issue 23 item 3: per planned test its clause,
+    result, U and verdict, and the result's id and raw files' SHA-256) is stored only by
+    certificates of a device whose type-test record holds a result when the draft is
+    prepared.
 
 Nested values the analysis or the decision rules produced (a band, the uncertainty budget,
 the findings) are kept as the mappings they were stored as; lists become tuples.
@@ -56,6 +60,9 @@ __all__ = [
     "SignatureLevel",
     "SoftwareValidation",
     "ToleranceFigures",
+    "TypeTestCheck",
+    "TypeTestFigures",
+    "TypeTests",
     "Uncertainty",
     "freeze",
 ]
@@ -411,6 +418,59 @@ class SequentialStop(_Section):
     stop_reason: str = ""
 
 
+@dataclass(frozen=True)
+class TypeTestCheck(_Section):
+    """One check of a type test: the quantity (in the rate band it was judged in, ``band``
+    "" for none), its value and U (k = 2), the limit and its sense, the rule, the verdict
+    and the clause it was judged by (``source``)."""
+
+    name: str
+    value: float | None
+    unit: str
+    U: float | None
+    limit: float | None
+    sense: str
+    rule: str
+    verdict: str
+    source: str
+    band: str = ""
+
+
+@dataclass(frozen=True)
+class TypeTestFigures(_Section):
+    """One planned type test of the device: the preset's standard, edition and clause(s) (and
+    the lab's own clause), its status (``passed``/``failed``/``missing``), the latest
+    result's id, date, verdict and checks, and the raw files it was made from."""
+
+    position: int
+    test: str
+    preset: str
+    standard: str
+    edition: str
+    clause: str
+    status: str
+    rule: str = "simple"
+    lab_clause: str = ""
+    result_id: int | None = None
+    made_on: str | None = None  # ISO date
+    verdict: str = ""
+    analysis_version: str = ""
+    raw_files: tuple[RawFileFigures, ...] = field(default=(), metadata=_many(RawFileFigures))
+    checks: tuple[TypeTestCheck, ...] = field(default=(), metadata=_many(TypeTestCheck))
+
+
+@dataclass(frozen=True)
+class TypeTests(_Section):
+    """The device's type-test record when the draft was prepared: its plan, the record's
+    verdict (``pass``, ``fail``, ``incomplete``…) and one :class:`TypeTestFigures` per
+    planned test."""
+
+    record_id: int
+    plan: str
+    verdict: str
+    tests: tuple[TypeTestFigures, ...] = field(default=(), metadata=_many(TypeTestFigures))
+
+
 #: Keys added when a draft is signed (a draft does not store them).
 SIGNING_KEYS = frozenset({"audit_head", "signatory", "accreditation", "signature", "validation"})
 
@@ -425,6 +485,7 @@ OPTIONAL_KEYS = (
     "signature",
     "validation",
     "sequential",
+    "type_tests",
 )
 
 
@@ -451,6 +512,7 @@ class CertificateFigures:
     environment: Environment | None = None
     customer: Customer | None = None
     sequential: SequentialStop | None = None
+    type_tests: TypeTests | None = None
     # Added at signing.
     audit_head: dict | None = None  # core.audit.chain_head(): seq, hash, mac, at
     signatory: Signatory | None = None
@@ -479,6 +541,7 @@ class CertificateFigures:
         "environment": (Environment, False),
         "customer": (Customer, False),
         "sequential": (SequentialStop, False),
+        "type_tests": (TypeTests, False),
         "signatory": (Signatory, False),
         "accreditation": (Accreditation, False),
         "signature": (SignatureLevel, False),

@@ -486,3 +486,87 @@ class ValidationReport(models.Model):
 
     def delete(self, *args, **kwargs):
         raise ValidationError(_("Validation reports are kept unchanged."), code="immutable")
+
+
+class TypeTestReport(models.Model):
+    """A device's signed type-test report as issued (issue 23 item 3), kept.
+
+    Issued once from the record as it stands (:func:`..typetest_report.typetest_report_issue`):
+    its number (``TT-<record>-<n>``), the content it prints (``content``, with its SHA-256),
+    the signed PDF and its SHA-256; a download serves these bytes. Rows are append-only (the
+    model and the database's triggers, :mod:`.dbguard`): after a new result a new report is
+    issued, naming the one it ``supersedes``.
+    """
+
+    record = models.ForeignKey(
+        "testing.TypeTestRecord",
+        on_delete=models.PROTECT,
+        related_name="reports",
+        verbose_name=_("type-test record"),
+    )
+    seq = models.PositiveIntegerField(_("issue of the record"))
+    number = models.CharField(_("number"), max_length=24, unique=True)
+    issued_at = models.DateTimeField(_("issued at"))
+    issued_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        null=True,
+        blank=True,
+        on_delete=models.PROTECT,
+        related_name="+",
+        verbose_name=_("issued by"),
+    )
+    issued_by_name = models.CharField(_("issued by (name)"), max_length=200, blank=True)
+    supersedes = models.OneToOneField(
+        "self",
+        null=True,
+        blank=True,
+        on_delete=models.PROTECT,
+        related_name="superseded_by",
+        verbose_name=_("supersedes"),
+    )
+    verdict = models.CharField(_("verdict"), max_length=20)
+    content = models.JSONField(_("content printed"), default=list)
+    content_sha256 = models.CharField(_("SHA-256 of the printed content"), max_length=64)
+    pdf = models.FileField(_("PDF file"), upload_to="typetests/%Y/", max_length=300)
+    pdf_sha256 = models.CharField(_("SHA-256 of the PDF"), max_length=64)
+    signing_cert_sha256 = models.CharField(_("signing certificate SHA-256"), max_length=64)
+    # HMAC of the number and both hashes under a key the database never holds (core.contentmac).
+    content_mac = models.CharField(_("content MAC"), max_length=64, blank=True, default="")
+
+    objects = ImmutableQuerySet.as_manager()
+
+    class Meta:
+        ordering = ["record", "-seq"]
+        constraints = [
+            models.UniqueConstraint(fields=["record", "seq"], name="uniq_typetest_report_seq")
+        ]
+        verbose_name = _("type-test report")
+        verbose_name_plural = _("type-test reports")
+
+    def __str__(self) -> str:
+        return self.number
+
+    MAC_KIND = "certification.typetestreport"
+
+    def expected_mac(self) -> str:
+        return content_mac(
+            self.MAC_KIND, f"number={self.number}", self.content_sha256, self.pdf_sha256
+        )
+
+    def mac_ok(self) -> bool:
+        return content_mac_ok(
+            self.content_mac,
+            self.MAC_KIND,
+            f"number={self.number}",
+            self.content_sha256,
+            self.pdf_sha256,
+        )
+
+    def save(self, *args, **kwargs):
+        if self.pk and not self._state.adding:
+            raise ValidationError(_("Type-test reports are kept unchanged."), code="immutable")
+        self.content_mac = self.expected_mac()
+        super().save(*args, **kwargs)
+
+    def delete(self, *args, **kwargs):
+        raise ValidationError(_("Type-test reports are kept unchanged."), code="immutable")

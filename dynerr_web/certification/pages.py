@@ -40,11 +40,30 @@ def run_standing_context(*, run, integrity_failures) -> dict:
     return ctx
 
 
-def typetest_report_context(*, record) -> dict:
-    """``typetest_report_url`` of a device's type-test record page (its signed report)."""
+def typetest_report_context(*, record, user=None) -> dict:
+    """What a device's type-test record page shows of its signed reports: ``typetest_reports``
+    (issued, latest first), ``typetest_report_url`` (the latest's download, when there is
+    one), ``typetest_report_stale`` (a result changed since), ``typetest_issue_url`` (the
+    issue action, for QA leads)."""
     if record is None:
         return {}
-    return {"typetest_report_url": reverse("certificates:typetest_report", args=[record.pk])}
+    from dynerr_web.core.canonical import sha256_of
+    from dynerr_web.core.roles import has_role
+    from dynerr_web.testing.typetests.selectors import record_rows
+
+    from .models import TypeTestReport
+    from .typetest_report import ISSUE_ROLES, report_content
+
+    reports = list(TypeTestReport.objects.filter(record=record).order_by("-seq"))
+    ctx: dict = {"typetest_reports": reports}
+    if reports:
+        ctx["typetest_report_url"] = reverse("certificates:typetest_report", args=[record.pk])
+        ctx["typetest_report_stale"] = reports[0].content_sha256 != sha256_of(
+            report_content(record_rows(record))
+        )
+    if user is not None and has_role(user, ISSUE_ROLES):
+        ctx["typetest_issue_url"] = reverse("certificates:typetest_report_issue", args=[record.pk])
+    return ctx
 
 
 def register() -> None:

@@ -17,6 +17,11 @@ urlpatterns = [
         views.TypeTestReportView.as_view(),
         name="typetest_report",
     ),
+    path(
+        "type-tests/records/<int:pk>/report/issue/",
+        views.TypeTestReportIssueView.as_view(),
+        name="typetest_report_issue",
+    ),
     path("certificates/<int:pk>/dcc.xml", views.CertificateDccView.as_view(), name="dcc"),
     path("certificates/<int:pk>/raw/<int:raw_id>", views.CertificateRawView.as_view(), name="raw"),
     path("certificates/<int:pk>/sign/", views.CertificateSignView.as_view(), name="sign"),

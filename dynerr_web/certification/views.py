@@ -65,7 +65,12 @@ from .models import Certificate
 from .pdf import VERDICT_TEXT
 from .presets import TOLERANCE_PRESETS, comparison_note_text, preset_values
 from .serializers import ToleranceListFilter
-from .typetest_report import typetest_report_issue
+from .typetest_report import ISSUE_ROLES as TYPETEST_ISSUE_ROLES
+from .typetest_report import (
+    typetest_report_current,
+    typetest_report_issue,
+    typetest_report_open,
+)
 
 __all__ = [
     "AUDIT_READERS",
@@ -361,21 +366,44 @@ class CertificatePdfView(RoleRequiredMixin, View):
 
 
 class TypeTestReportView(RoleRequiredMixin, View):
-    """The device's signed type-test report (made and audited at each download); the roles
+    """The device's latest type-test report as issued (the stored, signed bytes); the roles
     that read certificates read it."""
 
     read_roles = CERTIFICATE_READERS
 
     def get(self, request, pk: int):
-        record = get_object_or_404(
-            TypeTestRecord.objects.select_related("device__device_model__device_type", "plan"),
-            pk=pk,
-        )
-        report = typetest_report_issue(record=record, user=request.user)
-        resp = HttpResponse(report.pdf, content_type="application/pdf")
+        record = get_object_or_404(TypeTestRecord, pk=pk)
+        report = typetest_report_current(record)
+        if report is None:
+            raise Http404(_("No type-test report has been issued for this record yet."))
+        try:
+            data = typetest_report_open(report=report, user=request.user)
+        except ValidationError as exc:
+            return HttpResponse(exc.messages[0], status=409, content_type="text/plain")
+        resp = HttpResponse(data, content_type="application/pdf")
         resp["Content-Disposition"] = f'attachment; filename="{report.number}.pdf"'
-        resp["X-Content-SHA256"] = report.sha256
+        resp["X-Content-SHA256"] = report.pdf_sha256
         return resp
+
+
+class TypeTestReportIssueView(RoleRequiredMixin, View):
+    """Issue (sign and keep) the record's report: the first, or a new one after a new result
+    that names the one it supersedes. QA leads, as certificates."""
+
+    write_roles = TYPETEST_ISSUE_ROLES
+
+    def post(self, request, pk: int):
+        record = get_object_or_404(TypeTestRecord, pk=pk)
+        try:
+            report = typetest_report_issue(record=record, user=request.user)
+        except ValidationError as exc:
+            for m in _errors(exc):
+                messages.error(request, m)
+        else:
+            messages.success(
+                request, _("Type-test report %(n)s is issued and signed.") % {"n": report.number}
+            )
+        return redirect("typetests:record", device_pk=record.device_id)
 
 
 class CertificateDccView(RoleRequiredMixin, View):

@@ -21,7 +21,13 @@ What goes where (the ``id`` and ``refType`` attributes are what :mod:`.read` loo
   (``influenceConditions``), and one result per stated figure — σ of the dynamic error
   (``si:expandedMU``: U, k, coverage probability) with its 95 % interval, the mean error, σ
   in the tolerance's band when stated — each with the conformity statement of its criterion
-  pointing (``refId``) at the decision rule; the raw logs' SHA-256 as metadata.
+  pointing (``refId``) at the decision rule; the raw logs' SHA-256 as metadata. When the
+  certificate froze the device's type tests (``figures.type_tests``), one more
+  ``measurementResult`` per test made (``id="typeTest<position>"``, ``refType``
+  ``dynerr_typeTest``): its clause and edition as the method's ``norm``, one result per check
+  (``id="typeTest<position>_<n>"``: the value with U, k = 2, and the check's conformity
+  pointing at the statement ``typeTestRule``, ILAC-G8), the result's id and its raw files'
+  SHA-256 as metadata.
 """
 
 from __future__ import annotations
@@ -431,6 +437,92 @@ def _validation_statement(parent, f: CertificateFigures) -> None:
         )
 
 
+#: The units a type test's check is stated in (:mod:`analysis.typetests`) in D-SI.
+TYPE_TEST_UNITS = {
+    "deg": DEGREE,
+    "s": r"\second",
+    "Hz": HERTZ,
+    "deg/s": r"\degree\second\tothe{-1}",
+    "": ONE,
+}
+
+
+def _type_test_statement(parent, f: CertificateFigures) -> None:
+    """The decision rules of the type tests (ILAC-G8; each check's rule is its test's)."""
+    tt = f.type_tests
+    if tt is None or not any(t.checks for t in tt.tests):
+        return
+    st = _sub(parent, "statement", id="typeTestRule", refType="dynerr_typeTestRule")
+    _text(st, "name", "Правило принятия решения типовых испытаний", "Type tests: decision rule")
+    _sub(st, "norm", "ILAC-G8:09/2019")
+    rules = sorted({t.rule for t in tt.tests if t.checks})
+    _text(
+        st,
+        "declaration",
+        "; ".join(RULE_TEXT.get(r, (r, r))[0] for r in rules)
+        + "; U — расширенная неопределённость, k = 2",
+        "; ".join(RULE_TEXT.get(r, (r, r))[1] for r in rules)
+        + "; U is the expanded uncertainty, k = 2",
+    )
+
+
+def _type_test_measurements(mrs, f: CertificateFigures) -> None:
+    """One ``measurementResult`` per type test made (see the module's notes)."""
+    from ..pdf.typetests import test_name
+
+    tt = f.type_tests
+    if tt is None:
+        return
+    for t in tt.tests:
+        if t.result_id is None or not t.checks:
+            continue
+        mr = _sub(mrs, "measurementResult", id=f"typeTest{t.position}", refType="dynerr_typeTest")
+        ru, en = test_name(t.test)
+        _text(mr, "name", f"Типовое испытание: {ru}", f"Type test: {en}")
+        ums = _sub(mr, "usedMethods")
+        um = _sub(ums, "usedMethod", refType="dynerr_typeTestClause")
+        _text(um, "name", f"{t.standard} {t.clause}".strip() or t.preset)
+        rule_ru, rule_en = RULE_TEXT.get(t.rule, (t.rule, t.rule))
+        _text(um, "description", f"Пресет {t.preset}; {rule_ru}", f"Preset {t.preset}; {rule_en}")
+        _sub(um, "norm", f"{t.standard}:{t.edition} {t.clause}".strip(": "))
+        if t.lab_clause.strip():
+            _sub(um, "reference", " ".join(t.lab_clause.split()))
+        results = _sub(mr, "results")
+        for n, c in enumerate(t.checks, start=1):
+            name = c.name + (f" ({c.band})" if c.band else "")
+            r = _sub(
+                results, "result", id=f"typeTest{t.position}_{n}", refType="dynerr_typeTestCheck"
+            )
+            _text(r, "name", name, name)
+            data = _sub(r, "data")
+            q = _sub(data, "quantity", refType="dynerr_typeTestValue")
+            _text(q, "name", name, name)
+            _real(
+                q,
+                math.nan if c.value is None else c.value,
+                TYPE_TEST_UNITS.get(c.unit, ONE),
+                label=c.source,
+                expanded=None if c.U is None else (c.U, 2.0, 0.95),
+            )
+            if c.verdict in CONFORMITY:
+                meta = _sub(q, "measurementMetaData")
+                md = _sub(meta, "metaData", refId="typeTestRule", refType="basic_conformity")
+                v_ru, v_en = VERDICT_TEXT[c.verdict]
+                limit = (
+                    "—" if c.limit is None else f"{'≥' if c.sense == 'min' else '≤'} {c.limit!r}"
+                )
+                _text(md, "declaration", f"{v_ru}; допуск {limit}", f"{v_en}; limit {limit}")
+                _sub(md, "conformity", CONFORMITY[c.verdict])
+        meta = _sub(mr, "measurementMetaData")
+        md = _sub(meta, "metaData", refType="dynerr_typeTestResult")
+        _text(md, "name", f"Результат № {t.result_id}", f"Result no. {t.result_id}")
+        _text(md, "description", f"{t.made_on or '—'}, dynerr {t.analysis_version or '—'}")
+        for raw in t.raw_files:
+            md = _sub(meta, "metaData", refType="dynerr_rawFile")
+            _text(md, "name", raw.name)
+            _text(md, "description", f"{raw.role}, {raw.size} B, SHA-256 {raw.sha256}")
+
+
 def _administrative(root, cert, f: CertificateFigures, country: str) -> None:
     adm = _sub(root, "administrativeData")
     _software(adm, f)
@@ -443,6 +535,7 @@ def _administrative(root, cert, f: CertificateFigures, country: str) -> None:
     _rule_statement(sts, cert, f)
     _verdict_statement(sts, cert)
     _validation_statement(sts, f)
+    _type_test_statement(sts, f)
 
 
 def _methods(parent, f: CertificateFigures) -> None:
@@ -576,6 +669,7 @@ def _measurement(root, cert, f: CertificateFigures) -> None:
     _conditions(mr, f)
     _results(mr, cert, f)
     _raw_files(mr, f.raw_files)
+    _type_test_measurements(mrs, f)
 
 
 def dcc_xml(certificate) -> bytes:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from django.core.exceptions import ValidationError
 from django.utils.translation import gettext as _
@@ -44,6 +44,11 @@ class DccFigures:
     band_sigma_deg: float | None
     verdict: str
     criteria_verdicts: dict[str, str]
+    #: ``{result id: (value, U or None, verdict or None)}`` of the type tests' checks
+    #: (``typeTest<position>_<n>``); empty when the certificate froze none.
+    type_test_checks: dict[str, tuple[float, float | None, str | None]] = field(
+        default_factory=dict
+    )
 
 
 def _refuse(what: str) -> ValidationError:
@@ -99,6 +104,15 @@ def read_dcc(data: bytes) -> DccFigures:
         for name, q in (("sigma", sigma), ("mean", mean), ("band_sigma", band))
         if (v := _verdict(q)) is not None
     }
+    checks = {}
+    for res in root.findall(".//dcc:result[@refType='dynerr_typeTestCheck']", _NS):
+        q = _one(res, "dcc:data/dcc:quantity")
+        u = q.find("si:real/si:measurementUncertaintyUnivariate/si:expandedMU", _NS)
+        checks[res.get("id", "")] = (
+            _float(q, "si:real/si:value"),
+            _float(u, "si:valueExpandedMU") if u is not None else None,
+            _verdict(q),
+        )
     return DccFigures(
         number=number,
         sigma_deg=_float(sigma, "si:real/si:value"),
@@ -110,4 +124,5 @@ def read_dcc(data: bytes) -> DccFigures:
         band_sigma_deg=_float(band, "si:real/si:value") if band is not None else None,
         verdict=_VERDICT.get(verdict.strip(), verdict.strip()),
         criteria_verdicts=criteria,
+        type_test_checks=checks,
     )

@@ -24,6 +24,7 @@ from .identity import _customer, _dates, _item, _method, _test_conditions, _titl
 from .results import _budget, _deterministic, _psd_figure, _results, _sea_trials
 from .signing import _raw_data, _signatures, _time_stamp, _verification
 from .text import METHOD_REFERENCE, RULE_TEXT, VERDICT_TEXT, fmt
+from .typetests import type_tests_section
 
 __all__ = [
     "FONT",
@@ -107,6 +108,7 @@ SECTIONS = (
     _deterministic,
     _sea_trials,
     _conformity,
+    type_tests_section,
     _signatures,
     _time_stamp,
     _raw_data,

@@ -7,6 +7,8 @@ from typing import cast
 from django.conf import settings
 from django.utils import timezone
 
+from analysis.typetests import TypeTestError
+from analysis.typetests import presets as tt_presets
 from dynerr_web.certification import decision as rules
 from dynerr_web.certification import figures as fig
 from dynerr_web.certification import pdf as pdf_mod
@@ -21,6 +23,7 @@ from dynerr_web.testing.benchruns.models import AnalysisResult, BenchRun
 from dynerr_web.testing.benchruns.selectors import deterministic_table_for
 from dynerr_web.testing.benchruns.summary import ResultSummary
 from dynerr_web.testing.seatrials.selectors import sea_trial_for
+from dynerr_web.testing.typetests import selectors as tt_selectors
 
 # ---- freezing the figures ------------------------------------------------------------------
 
@@ -289,9 +292,89 @@ def _freeze_figures(
         ),
         tolerance=_tolerance_figures(tolerance),
         sequential=(seq := _sequential_figures(run)),
+        type_tests=(tt := type_test_figures(device)),
         # the signing keys are added when the draft is signed; a run not streamed with a
-        # tolerance stores no stopping rule
-        absent=fig.SIGNING_KEYS | (frozenset({"sequential"}) if seq is None else frozenset()),
+        # tolerance stores no stopping rule; a device without type-test results no section
+        absent=fig.SIGNING_KEYS
+        | (frozenset({"sequential"}) if seq is None else frozenset())
+        | (frozenset({"type_tests"}) if tt is None else frozenset()),
+    )
+
+
+def _preset_clause(test: str, preset: str) -> tuple[str, str, str]:
+    """``(standard, edition, clause)`` of a preset's limits (clauses joined by ", ")."""
+    try:
+        lims = list(tt_presets.limits(test, preset).values())
+    except TypeTestError:  # a preset the analysis no longer holds
+        return "", "", preset
+    first = lims[0]
+    clauses = ", ".join(dict.fromkeys(lim.clause for lim in lims))
+    draft = " (draft)" if any(lim.draft for lim in lims) else ""
+    return first.standard, first.edition + draft, clauses
+
+
+def _type_test_check(c: dict) -> fig.TypeTestCheck:
+    return fig.TypeTestCheck(
+        name=str(c.get("name", "")),
+        value=c.get("value"),
+        unit=str(c.get("unit") or ""),
+        U=c.get("U"),
+        limit=c.get("limit"),
+        sense=str(c.get("sense") or "max"),
+        rule=str(c.get("rule") or ""),
+        verdict=str(c.get("verdict") or ""),
+        source=str(c.get("source") or ""),
+        band=str(c.get("band") or ""),
+    )
+
+
+def type_test_figures(device) -> fig.TypeTests | None:
+    """The device's type tests as its record stands (None: no record, or no result yet):
+    per planned test its clause, status and latest result with the raw files' SHA-256."""
+    record = tt_selectors.record_of_device(device.pk)
+    if record is None:
+        return None
+    rows = tt_selectors.record_rows(record)
+    if not any(r.result is not None for r in rows):
+        return None
+    tests = []
+    for r in rows:
+        res = r.result
+        standard, edition, clause = _preset_clause(r.item.test, r.item.preset)
+        links = sorted(res.file_links.all(), key=lambda x: x.raw_file_id) if res else []
+        tests.append(
+            fig.TypeTestFigures(
+                position=r.item.position,
+                test=r.item.test,
+                preset=r.item.preset,
+                standard=standard,
+                edition=edition,
+                clause=clause,
+                status=r.status,
+                rule=r.item.rule,
+                lab_clause=r.item.lab_clause,
+                result_id=res.pk if res else None,
+                made_on=timezone.localdate(res.created_at).isoformat() if res else None,
+                verdict=res.verdict if res else "",
+                analysis_version=res.analysis_version if res else "",
+                raw_files=tuple(
+                    fig.RawFileFigures(
+                        id=link.raw_file_id,
+                        name=link.name,
+                        role=link.file_role,
+                        size=link.size,
+                        sha256=link.sha256,
+                    )
+                    for link in links
+                ),
+                checks=tuple(_type_test_check(c) for c in r.checks),
+            )
+        )
+    return fig.TypeTests(
+        record_id=record.pk,
+        plan=record.plan.name,
+        verdict=tt_selectors.record_verdict(rows),
+        tests=tuple(tests),
     )
 
 

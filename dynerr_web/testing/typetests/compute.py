@@ -5,9 +5,9 @@ readers bench runs use (:func:`analysis.prepare.load_pair` for a pair,
 :func:`analysis.readers.read_log` for one channel, :func:`analysis.typetests.read_output_log`
 for an NMEA output) and raises their :class:`~analysis.errors.AnalysisError` for a file that
 cannot be read (the upload is refused, nothing is kept); :func:`evaluate` runs the test and
-raises :class:`~analysis.typetests.TypeTestError` when the record cannot be tested (it is kept
-as a refused result). Both are small arithmetic on a few thousand samples: the upload runs
-them in the request (about 0.1 s for the simulated records), not on a worker.
+raises :class:`~analysis.typetests.TypeTestError` when the record cannot be tested (the
+upload is refused too, with that code). Both are small arithmetic on a few thousand samples:
+the upload runs them in the request (about 0.1 s for the simulated records), not on a worker.
 
 The result JSON (schema :data:`~.models.RESULT_SCHEMA`): ``test``, ``preset``, ``rule``,
 ``parts`` (each analysis result's ``to_dict()``: one per follow-up rate), ``checks`` (every
@@ -36,6 +36,7 @@ from analysis.typetests import (
     static_error,
     swirl,
 )
+from analysis.typetests import presets as tt_presets
 from analysis.typetests._common import heading_error, judge, overall
 
 from . import figures
@@ -203,6 +204,7 @@ def evaluate(
             )
     parts = _run(rec, preset, rule, params)
     checks = [_with_lab_limit(c, overrides, lab_clause) for p in parts for c in _checks(p)]
+    bands = [_rate_band(rec.kind, preset, p) for p in parts for _c in _checks(p)]
     part_dicts = [p.to_dict() for p in parts]
     out = {
         "schema": RESULT_SCHEMA,
@@ -211,11 +213,27 @@ def evaluate(
         "preset": preset,
         "rule": rule,
         "parts": part_dicts,
-        "checks": [_clean(asdict(c)) for c in checks],
+        "checks": [_clean(asdict(c)) | band for c, band in zip(checks, bands, strict=True)],
         "verdict": overall(checks),
         "figure": figures.figure(rec, part_dicts, params),
     }
     return out
+
+
+def _rate_band(kind: str, preset: str, part) -> dict:
+    """``{"rate_dps", "rate_band_dps": [lo, hi]}`` of a check judged in a rate band (the
+    follow-up's: the preset's limit whose band holds the plateau rate, as
+    :func:`analysis.typetests.follow_up` chooses it), else ``{}``."""
+    rate = getattr(part, "rate_dps", None)
+    if kind != "follow_up" or rate is None:
+        return {}
+    for lim in tt_presets.limits(kind, preset).values():
+        if lim.rate_band_dps is None:
+            continue
+        lo, hi = lim.rate_band_dps
+        if lo <= rate <= hi * (1 + 1e-9):
+            return {"rate_dps": float(rate), "rate_band_dps": [float(lo), float(hi)]}
+    return {}
 
 
 def _clean(d: dict) -> dict:

@@ -136,10 +136,9 @@ class TypeTestResult(models.Model):
     """One planned test made on the device: its record(s), the analysis, the verdict.
 
     A later upload for the same item is a new result; the record's status shows the latest.
-    ``state`` is ``refused`` when the record was readable but the test could not be made on it
-    (``refusal_code``: the :class:`analysis.typetests.TypeTestError` code, e.g. a turntable
-    that never reached the plateau rate); an unreadable file is refused at upload and leaves
-    no result.
+    A record the test cannot use (an unreadable file, or the test's own refusal: a turntable
+    that never reached the plateau rate…) is refused at upload and leaves no result; ``state``
+    ``refused`` with ``refusal_code`` is only read from results stored before that rule.
     """
 
     record = models.ForeignKey(
@@ -181,7 +180,11 @@ class TypeTestResult(models.Model):
 
     @property
     def checks(self) -> list[dict]:
-        return list((self.result or {}).get("checks") or [])
+        """The stored checks, each with ``band``: the rate band it was judged in (""
+        for none, :func:`.wording.rate_band_text`)."""
+        from .wording import rate_band_text
+
+        return [c | {"band": rate_band_text(c)} for c in (self.result or {}).get("checks") or []]
 
     @property
     def figure(self) -> dict:

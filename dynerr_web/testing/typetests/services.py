@@ -3,10 +3,11 @@ of one planned test's record(s) (the operator). Every row is audited by the mode
 (``core.audit``) under the acting user (:func:`~dynerr_web.core.audit.audit_context`).
 
 The upload (:func:`type_test_result_upload`) spools the files (hashed as they stream), reads
-them with the readers bench runs use *before* anything is stored — an unreadable file is a
-``ValidationError`` with the reader's words and code on ``log`` and leaves no row and no
-file — then runs the test in the request (small arithmetic: no worker job) and keeps the
-files under their SHA-256 (``rawfiles``) with the result, or with the test's refusal.
+them with the readers bench runs use and runs the test in the request (small arithmetic: no
+worker job) *before* anything is stored — an unreadable file, or a record the test itself
+refuses (``too_few_headings``, ``rate_not_reached``…), is a ``ValidationError`` with the
+words and code on ``log`` and leaves no row and no file — then keeps the files under their
+SHA-256 (``rawfiles``) with the result.
 """
 
 from __future__ import annotations
@@ -43,10 +44,11 @@ from .models import (
     TypeTestRecord,
     TypeTestResult,
 )
-from .wording import type_test_refusal_text
+from .wording import type_test_refusal_error
 
 __all__ = [
     "default_plan_items",
+    "type_test_device_upload",
     "type_test_plan_create",
     "type_test_plan_item_add",
     "type_test_plan_item_update",
@@ -313,7 +315,9 @@ def type_test_result_upload(
     ------
     ValidationError
         On ``log``: the reader's refusal (its code: ``no_time_column``, ``not_a_number``…),
-        ``too_many_files``, an empty or too large file; ``wrong_plan`` when the item is not of
+        ``too_many_files``, an empty or too large file; the test's own refusal (its
+        :class:`~analysis.typetests.TypeTestError` code: ``too_few_headings``,
+        ``rate_not_reached``, ``parameter_required``…); ``wrong_plan`` when the item is not of
         the record's plan. Nothing is stored.
     """
     if item.plan_id != record.plan_id:
@@ -330,8 +334,6 @@ def type_test_result_upload(
             recs = read_records(item.test, [Path(sp.path) for sp in spooled])
         except AnalysisError as err:
             raise ValidationError({"log": refusal_error(err)}) from err
-        result_json: dict = {}
-        state, verdict, code, message = ResultState.DONE, "", "", ""
         try:
             result_json = evaluate(
                 recs,
@@ -341,21 +343,17 @@ def type_test_result_upload(
                 limit_overrides=item.limit_overrides,
                 lab_clause=item.lab_clause,
             )
-            verdict = result_json["verdict"]
         except TypeTestError as err:
-            state, code = ResultState.REFUSED, str(err.code or "")
-            message = type_test_refusal_text(err)
-            result_json = {"error": str(err), "code": err.code, "params": _plain(err.params)}
+            # Bad input changes nothing: the test's refusal is the upload's, with its code.
+            raise ValidationError({"log": type_test_refusal_error(err)}) from err
         role = RawFile.Role.LOG if k.files == "pair" else RawFile.Role.DEVICE_LOG
         with stored_files_guard() as created, audit_context(actor=_user(user)):
             result = TypeTestResult(
                 record=record,
                 item=item,
-                state=state,
-                verdict=verdict,
+                state=ResultState.DONE,
+                verdict=result_json["verdict"],
                 result=result_json,
-                refusal_code=code,
-                refusal_message=message,
                 analysis_version=analysis.__version__,
                 created_by=_user(user),
             )
@@ -368,11 +366,11 @@ def type_test_result_upload(
     return result
 
 
-def _plain(v):
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_plain(x) for x in v]
-    if isinstance(v, (int, float, str, bool)) or v is None:
-        return v
-    return str(v)
+@transaction.atomic
+def type_test_device_upload(
+    *, device: Device, item: TypeTestPlanItem, files: list, user
+) -> TypeTestResult:
+    """:func:`type_test_record_open` and :func:`type_test_result_upload` in one transaction:
+    a refused upload does not leave a record opened for it either."""
+    record = type_test_record_open(device=device, user=user)
+    return type_test_result_upload(record=record, item=item, files=files, user=user)

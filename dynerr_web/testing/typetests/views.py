@@ -60,7 +60,7 @@ class DeviceRecordView(RoleViewMixin, TemplateView):
             can_plan=_has(self.request.user, LEADS),
         )
         # what certification adds (the signed report's address), through the page registry
-        ctx.update(pages.page_context("typetests.record", record=record))
+        ctx.update(pages.page_context("typetests.record", record=record, user=self.request.user))
         return ctx
 
 
@@ -243,9 +243,8 @@ class ResultUploadView(RoleViewMixin, FormView):
 
     def form_valid(self, form):
         try:
-            record = services.type_test_record_open(device=self.device, user=self.request.user)
-            result = services.type_test_result_upload(
-                record=record,
+            result = services.type_test_device_upload(
+                device=self.device,
                 item=self.item,
                 files=[form.cleaned_data.get("log"), form.cleaned_data.get("log2")],
                 user=self.request.user,
@@ -253,14 +252,7 @@ class ResultUploadView(RoleViewMixin, FormView):
         except (ValidationError, AnalysisError) as err:
             apply_service_errors(form, err)
             return self.form_invalid(form)
-        if result.state == "refused":
-            messages.warning(
-                self.request,
-                _("The record was kept, but the test could not be made on it: %(m)s")
-                % {"m": result.refusal_message},
-            )
-        else:
-            messages.success(self.request, _("%(t)s tested.") % {"t": self.item.get_test_display()})
+        messages.success(self.request, _("%(t)s tested.") % {"t": self.item.get_test_display()})
         return HttpResponseRedirect(reverse("typetests:result_detail", args=[result.pk]))
 
 

@@ -4,10 +4,17 @@ worded reason followed by that text in parentheses, so no value is lost."""
 
 from __future__ import annotations
 
+from django.core.exceptions import ValidationError
 from django.utils.translation import get_language
+from django.utils.translation import gettext as _g
 from django.utils.translation import gettext_lazy as _
 
-__all__ = ["REFUSAL_WORDS", "type_test_refusal_text"]
+__all__ = [
+    "REFUSAL_WORDS",
+    "rate_band_text",
+    "type_test_refusal_error",
+    "type_test_refusal_text",
+]
 
 REFUSAL_WORDS = {
     "rate_not_reached": _("the turntable never held the plateau rate long enough"),
@@ -38,3 +45,24 @@ def type_test_refusal_text(err) -> str:
         return str(err)
     text = str(word)
     return f"{text[:1].upper()}{text[1:]} ({err})"
+
+
+def type_test_refusal_error(err) -> ValidationError:
+    """The upload's refusal of a record the test cannot use: the worded reason and its code
+    (``too_few_headings``…) in the message, the code on the error."""
+    code = str(getattr(err, "code", "") or "test_refused")
+    text = _g("%(reason)s [code: %(code)s]") % {"reason": type_test_refusal_text(err), "code": code}
+    return ValidationError(text, code=code)
+
+
+def rate_band_text(check: dict) -> str:
+    """The rate band a check was judged in: ``"≤ 10°/s"`` (a band from rest) or
+    ``"10–20°/s"``; ``""`` for a check without one (every test but the follow-up, and
+    results stored before the band was kept)."""
+    band = check.get("rate_band_dps")
+    if not band:
+        return ""
+    lo, hi = float(band[0]), float(band[1])
+    if lo == 0:
+        return f"≤ {hi:g}°/s"
+    return f"{lo:g}–{hi:g}°/s"

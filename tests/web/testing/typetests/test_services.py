@@ -119,18 +119,50 @@ def test_the_same_card_record_twice_is_refused_and_changes_nothing(lead, tmp_pat
     assert media_files(settings.MEDIA_ROOT) == []
 
 
-def test_a_record_the_test_cannot_use_is_kept_as_refused(lead, tmp_path):
+def test_a_record_the_test_cannot_use_is_refused_at_upload_and_changes_nothing(
+    lead, tmp_path, settings
+):
+    device, plan, _record = planned_device("gyro", lead)
+    record_count = type(_record).objects.count()
+    _record.delete()  # the upload opens the record itself: a refusal must not leave one
+    files = record_files("gyro", tmp_path / "g")
+    entries = AuditEntry.objects.count()
+    # the 180° turn rests on two headings only: the static test refuses it
+    with pytest.raises(ValidationError) as exc:
+        services.type_test_device_upload(
+            device=device,
+            item=_item(plan, "static"),
+            files=uploads(files["course_change"]),
+            user=lead,
+        )
+    [err] = exc.value.error_dict["log"]
+    assert err.code == "too_few_headings"
+    assert "too_few_headings" in err.messages[0]  # the code is in the words too
+    assert TypeTestResult.objects.count() == 0 and RawFile.objects.count() == 0
+    assert type(_record).objects.count() == record_count - 1
+    assert media_files(settings.MEDIA_ROOT) == []
+    assert AuditEntry.objects.count() == entries
+    assert selectors.record_of_device(device.pk) is None
+
+
+def test_the_test_refusal_is_worded_in_russian_with_its_code(lead, tmp_path):
+    from django.utils import translation
+
     _device, plan, record = planned_device("gyro", lead)
     files = record_files("gyro", tmp_path / "g")
-    # the 180° turn rests on two headings only: the static test refuses it
-    res = services.type_test_result_upload(
-        record=record, item=_item(plan, "static"), files=uploads(files["course_change"]), user=lead
-    )
-    assert res.state == "refused" and res.refusal_code == "too_few_headings"
-    assert res.verdict == ""
-    assert len(res.raw_files.all()) == 1
+    with translation.override("ru"), pytest.raises(ValidationError) as exc:
+        services.type_test_result_upload(
+            record=record,
+            item=_item(plan, "static"),
+            files=uploads(files["course_change"]),
+            user=lead,
+        )
+    [err] = exc.value.error_dict["log"]
+    msg = err.messages[0]
+    assert err.code == "too_few_headings" and "too_few_headings" in msg
+    assert any("а" <= ch <= "я" for ch in msg.lower())  # Cyrillic words, not only the English
     row = next(r for r in selectors.record_rows(record) if r.item.test == "static")
-    assert row.status == "refused"
+    assert row.status == "missing"
 
 
 def test_the_lab_limit_decides_and_its_clause_is_named(lead, tmp_path):
