@@ -36,6 +36,7 @@ from analysis.simulate import nmea_checksum
 __all__ = [
     "DEFAULT_T0",
     "BenchProgram",
+    "card_friction_record",
     "card_release",
     "course_change_program",
     "deviating_compass",
@@ -44,6 +45,7 @@ __all__ = [
     "nmea_output",
     "settling_gyro",
     "static_holds",
+    "steady_course_gyro",
     "swirl_compass",
     "turntable_ramps",
     "type_test_records",
@@ -387,6 +389,95 @@ def card_release(
     return t, _finish(y, noise_deg=noise_deg, resolution_deg=0.0, rng=rng)
 
 
+def card_friction_record(
+    duration_s: float,
+    fs: float,
+    *,
+    rest_before_s: float = 20.0,
+    deflect_s: float = 5.0,
+    deflection_deg: float = 90.0,
+    natural_period_s: float = 20.0,
+    damping: float = 0.5,
+    hold_s: float = 10.0,
+    heading_deg: float = 0.0,
+    friction_deg: float = 0.0,
+    noise_deg: float = 0.0,
+    seed: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The friction test's record of one side (ISO 25862 4.5.3): the card at rest at
+    `heading_deg` for `rest_before_s`, turned at a uniform rate to `deflection_deg` over
+    `deflect_s`, then :func:`card_release` (held `hold_s`, released, resting
+    ``sign(D)·friction_deg`` off the original position).
+
+    Returns
+    -------
+    t, reading : ndarray
+        Time (s) and the card's reading (deg, [0, 360)).
+    """
+    _positive(duration_s=duration_s, fs=fs, rest_before_s=rest_before_s, deflect_s=deflect_s)
+    rng = np.random.default_rng(seed)
+    t = np.arange(math.floor(duration_s * fs) + 1) / fs
+    lead = rest_before_s + deflect_s
+    _t2, after = card_release(
+        max(duration_s - lead, 1.0 / fs),
+        fs,
+        deflection_deg=deflection_deg,
+        natural_period_s=natural_period_s,
+        damping=damping,
+        hold_s=hold_s,
+        heading_deg=0.0,
+        friction_deg=friction_deg,
+    )
+    after = np.unwrap(after, period=360.0)
+    y = np.empty(t.size)
+    move = (t >= rest_before_s) & (t < lead)
+    y[t < rest_before_s] = 0.0
+    y[move] = deflection_deg * (t[move] - rest_before_s) / deflect_s
+    k = t >= lead
+    y[k] = after[: int(k.sum())] if after.size >= k.sum() else np.resize(after, int(k.sum()))
+    return t, _finish(heading_deg + y, noise_deg=noise_deg, resolution_deg=0.0, rng=rng)
+
+
+def steady_course_gyro(
+    duration_s: float,
+    fs: float,
+    *,
+    course_deg: float,
+    speed_kn: float,
+    latitude_deg: float,
+    remaining_share: float = 0.0,
+    yaw_deg: float = 1.0,
+    yaw_period_s: float = 60.0,
+    noise_deg: float = 0.0,
+    resolution_deg: float = 0.0,
+    seed: int = 1,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A gyro-compass on a steady course whose speed correction leaves `remaining_share` of
+    the speed error (S1) ``δ = V cos C/(15.7 cos φ)``: ``y = x + share·δ + n``, the true
+    heading ``x = C + yaw·sin(2πt/T)`` (a ship yawing about its course).
+
+    Returns
+    -------
+    t, reference, device : ndarray
+        Time (s) and headings (deg, [0, 360)).
+    """
+    _positive(duration_s=duration_s, fs=fs, yaw_period_s=yaw_period_s)
+    rng = np.random.default_rng(seed)
+    t = np.arange(math.floor(duration_s * fs) + 1) / fs
+    x = course_deg + yaw_deg * np.sin(2 * np.pi * t / yaw_period_s)
+    delta = (
+        speed_kn
+        * math.cos(math.radians(course_deg))
+        / (15.7 * math.cos(math.radians(latitude_deg)))
+    )
+    y = x + remaining_share * delta
+    return (
+        t,
+        np.mod(x, 360.0),
+        _finish(y, noise_deg=noise_deg, resolution_deg=resolution_deg, rng=rng),
+    )
+
+
 def _stamp(t0: datetime, s: float) -> str:
     return (t0 + timedelta(seconds=float(s))).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
@@ -506,6 +597,9 @@ GYRO: dict[str, Any] = {
     "output_step_deg": 0.1,
     "output_jitter_s": 0.002,
     "power_cut_s": 300.0,
+    "speed_kn": 20.0,
+    "course_deg": 0.0,
+    "speed_remaining_share": 0.05,
 }
 COMPASS: dict[str, Any] = {
     "latency_s": 0.05,
@@ -518,6 +612,7 @@ COMPASS: dict[str, Any] = {
     "card_damping": 0.5,
     "friction_deg": 0.1,
     "heading_deg": 0.0,
+    "card_noise_deg": 0.01,
 }
 
 
@@ -529,8 +624,10 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
     kind : {"gyro", "compass"}
         ``"gyro"``: follow-up ramps (5, 10, 15, 20°/s at 20 Hz), a 180° turn at 20°/s, an
         8-hour settling record at 0.1 Hz, holds on 8 headings, a 10-minute NMEA output with
-        a power cut. ``"compass"``: ramps to 20°/s, holds on 8 headings (deviation A–E),
-        swirl at 6°/s over 180°, the card released from ±90° (with friction).
+        a power cut, 20 min on a steady course at 20 kn (speed correction leaving 5 % of δ).
+        ``"compass"``: ramps to 20°/s, holds on 8 headings (deviation A–E), swirl at 6°/s
+        over 180°, the card released from ±90° (with friction), and the friction test's
+        records (at rest 20 s, deflected ±90°, held, released).
     seed : int
 
     Returns
@@ -586,6 +683,18 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
             power_cut_s=g["power_cut_s"],
             seed=seeds[4],
         )
+        t, x, y = steady_course_gyro(
+            1200.0,
+            1.0,
+            course_deg=g["course_deg"],
+            speed_kn=g["speed_kn"],
+            latitude_deg=g["latitude_deg"],
+            remaining_share=g["speed_remaining_share"],
+            noise_deg=g["noise_deg"],
+            resolution_deg=g["resolution_deg"],
+            seed=seeds[5],
+        )
+        rec["speed"] = {"fs": 1.0, "t": t, "reference": x, "device": y}
         return {"device": dict(g), "records": rec, "lines": lines}
     if kind == "compass":
         c = COMPASS
@@ -625,6 +734,19 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
                 damping=c["card_damping"],
                 heading_deg=c["heading_deg"],
                 friction_deg=c["friction_deg"],
+                seed=sd,
+            )
+            rec[name] = {"fs": 20.0, "t": t, "reference": None, "device": h}
+        for name, d, sd in (("friction_left", 90.0, seeds[5]), ("friction_right", -90.0, seeds[6])):
+            t, h = card_friction_record(
+                260.0,
+                20.0,
+                deflection_deg=d,
+                natural_period_s=c["card_natural_period_s"],
+                damping=c["card_damping"],
+                heading_deg=c["heading_deg"],
+                friction_deg=c["friction_deg"],
+                noise_deg=c["card_noise_deg"],
                 seed=sd,
             )
             rec[name] = {"fs": 20.0, "t": t, "reference": None, "device": h}

@@ -514,4 +514,7 @@ SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"] = {
     "WebhookDeliveryStateEnum": "dynerr_web.insight.notifications.models.WebhookDelivery.State",
     # The certificate's states keep their name beside the delivery's (Certificate.State).
     "StateEnum": "dynerr_web.certification.models.Certificate.State",
+    # A planned type test's status and a type-test record's verdict (testing.typetests).
+    "TypeTestStatusEnum": "dynerr_web.testing.typetests.selectors.STATUSES",
+    "TypeTestRecordVerdictEnum": "dynerr_web.testing.typetests.selectors.RECORD_VERDICTS",
 }

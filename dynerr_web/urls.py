@@ -35,6 +35,7 @@ API_URLS = (
     "dynerr_web.lab.seastates.api_urls",
     "dynerr_web.testing.benchruns.api_urls",
     "dynerr_web.testing.seatrials.api_urls",
+    "dynerr_web.testing.typetests.api_urls",
     "dynerr_web.certification.api_urls",
     "dynerr_web.insight.notifications.api_urls",
     "dynerr_web.insight.stats.api_urls",

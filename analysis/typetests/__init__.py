@@ -10,7 +10,8 @@ ILAC-G8 rules of :mod:`analysis.conformity`:
 * :func:`static_error`, :func:`deviation_fit` (:mod:`.static`);
 * :func:`band_peak_amplitude` (:mod:`.dynamic`);
 * :func:`output_check`, :func:`read_output_log` (:mod:`.output`);
-* :func:`swirl`, :func:`card_settling`, :func:`friction_error` (:mod:`.magnetic`);
+* :func:`swirl`, :func:`card_settling`, :func:`friction_error`,
+  :func:`friction_from_releases` (:mod:`.magnetic`);
 * :func:`speed_error_deg`, :func:`speed_correction` (:mod:`.speed`).
 
 Refusals are :class:`TypeTestError` with a ``code``.
@@ -30,6 +31,7 @@ from analysis.typetests.magnetic import (
     SwirlResult,
     card_settling,
     friction_error,
+    friction_from_releases,
     swirl,
 )
 from analysis.typetests.output import OutputLog, OutputResult, output_check, read_output_log
@@ -64,6 +66,7 @@ __all__ = [
     "deviation_fit",
     "follow_up",
     "friction_error",
+    "friction_from_releases",
     "output_check",
     "read_output_log",
     "settle_point_repeatability",

@@ -35,8 +35,14 @@ __all__ = [
     "SwirlResult",
     "card_settling",
     "friction_error",
+    "friction_from_releases",
     "swirl",
 ]
+
+#: A friction record starts at rest: at least this long before the deflection, s.
+MIN_REST_BEFORE_S = 5.0
+#: The deflection starts where the card first leaves its starting reading by this much, deg.
+DEFLECTION_START_DEG = 5.0
 
 REST_RATE_DPS = 0.05
 
@@ -393,4 +399,105 @@ def friction_error(
         chk,
         chk.verdict,
         preset or presets.default_preset("friction"),
+    )
+
+
+def _original(h, fs: float) -> tuple[float, float]:
+    """The card's reading before the deflection (mean of the samples before it first leaves
+    its start by :data:`DEFLECTION_START_DEG`, the last second left out) and the standard
+    error of that mean, deg."""
+    hu = unwrap_deg(h)
+    away = np.flatnonzero(np.abs(hu - hu[0]) > DEFLECTION_START_DEG)
+    start = int(away[0]) if away.size else hu.size
+    n = start - math.ceil(fs)  # the last second before the move may already lean
+    if n < max(3, MIN_REST_BEFORE_S * fs - math.ceil(fs)):
+        raise TypeTestError(
+            f"the record holds {start / fs:.3g} s before the card is deflected: the friction "
+            f"test reads its original position from at least {MIN_REST_BEFORE_S:g} s at rest",
+            code="no_original",
+            params={"rest_s": start / fs, "min_s": MIN_REST_BEFORE_S},
+        )
+    seg = hu[:n]
+    s = float(np.std(seg, ddof=1)) / math.sqrt(n) if n > 1 else 0.0
+    return float(np.mean(seg)), s
+
+
+def friction_from_releases(
+    records,
+    fs: float,
+    *,
+    field_ut: float,
+    resolution_deg: float = 0.0,
+    band_deg: float = 1.0,
+    min_deflection_deg: float = 80.0,
+    preset: str | None = None,
+    rule: str = "simple",
+) -> FrictionResult:
+    """Friction error (ISO 25862 4.5.3) from the card's records, one per side: each starts
+    at rest (the original position), then the card is deflected, held and released.
+
+    Parameters
+    ----------
+    records : sequence of array_like
+        Card readings, deg, one record per release (one side, then the other).
+    fs : float
+        Sample rate, Hz.
+    field_ut : float
+        Horizontal field H, µT.
+    resolution_deg : float
+        Reading step of the card, deg (its ``q²/12`` enters U twice: original and rest).
+    band_deg, min_deflection_deg : float
+        As :func:`card_settling` (the record must show a settled release).
+    preset : {"iso25862-a", "iso25862-b"}, optional
+    rule : {"simple", "guarded", "non_binary"}
+
+    Returns
+    -------
+    FrictionResult
+        :func:`friction_error` of the rests (each the mean of its record's last tenth) from
+        the original position (the mean over the records of the readings before each
+        deflection), with ``U = 2·max_i √(s²_orig,i + s²_rest,i + 2·q²/12)``.
+
+    Raises
+    ------
+    TypeTestError
+        ``no_original`` (less than :data:`MIN_REST_BEFORE_S` at rest before a deflection, or
+        a record that starts deflected: more than half the deflection from its final rest),
+        ``too_few_releases``, ``no_deflection``, ``not_settled``, ``field_required``,
+        ``not_finite``, ``record_too_short``, ``bad_rate``.
+    """
+    fs = check_rate(fs)
+    recs = [records] if np.ndim(records) == 1 else list(records)
+    if len(recs) < 2:
+        raise TypeTestError(
+            f"{len(recs)} release(s): the friction test releases the card from each side",
+            code="too_few_releases",
+            params={"n": len(recs)},
+        )
+    rests, originals, u2 = [], [], []
+    for r in recs:
+        (h,) = check_series(r, names=("card",), min_n=10)
+        orig, s_orig = _original(h, fs)
+        _t, _d, _o, rest, s_rest, _speed = _one_release(h, fs, band_deg, min_deflection_deg)
+        if abs(float(heading_error(np.array([orig]), np.array([rest]))[0])) > (
+            min_deflection_deg / 2
+        ):
+            # the record starts deflected (held), not at rest: no original position in it
+            raise TypeTestError(
+                f"the record starts {orig % 360.0:.1f}°, far from where the card comes to rest "
+                f"({rest:.1f}°): it starts deflected, not at the card's original position",
+                code="no_original",
+                params={"start_deg": orig % 360.0, "rest_deg": rest},
+            )
+        rests.append(rest)
+        originals.append(orig)
+        u2.append(s_orig**2 + s_rest**2 + 2 * resolution_deg**2 / 12.0)
+    original = float(np.mod(np.mean(unwrap_deg(np.asarray(originals))), 360.0))
+    return friction_error(
+        rests,
+        original,
+        field_ut=field_ut,
+        preset=preset,
+        rule=rule,
+        U_deg=2.0 * math.sqrt(max(u2)),
     )

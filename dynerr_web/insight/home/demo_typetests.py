@@ -1,8 +1,8 @@
 """The demo's type tests (``manage.py demo_data``): one gyro-compass and one magnetic compass,
 each with its model's plan and a record holding every planned test, made through the type-test
 services from the simulator's complete records
-(:func:`analysis.simulate_typetests.write_type_test`). Idempotent: a device whose record
-already holds results is left alone."""
+(:func:`analysis.simulate_typetests.write_type_test`), and its signed type-test report issued
+by the lead. Idempotent: a device whose record already holds results is left alone."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ from pathlib import Path
 from django.core.files.uploadedfile import SimpleUploadedFile
 
 from analysis.simulate_typetests import COMPASS, GYRO, write_type_test
+from dynerr_web.certification.signing import ensure_signing_key
+from dynerr_web.certification.typetest_report import typetest_report_issue
 from dynerr_web.registry.models import DeviceModel
 from dynerr_web.testing.typetests.models import TypeTestPlan
 from dynerr_web.testing.typetests.services import (
@@ -31,6 +33,11 @@ DEMO_TYPE_TESTS: dict[str, dict] = {
                 "true_heading_deg": GYRO["true_heading_deg"],
             },
             "output": {"power_cut_s": GYRO["power_cut_s"]},
+            "speed_error": {
+                "speed_kn": GYRO["speed_kn"],
+                "course_deg": GYRO["course_deg"],
+                "latitude_deg": GYRO["latitude_deg"],
+            },
         },
         "files": {
             "follow_up": ["ramps.csv"],
@@ -38,15 +45,21 @@ DEMO_TYPE_TESTS: dict[str, dict] = {
             "settling": ["settling.csv"],
             "static": ["static.csv"],
             "output": ["output.log"],
+            "speed_error": ["speed.csv"],
         },
     },
     "compass": {
-        "params": {"swirl": {"field_ut": COMPASS["field_ut"]}, "card_settling": {"limit_s": 60.0}},
+        "params": {
+            "swirl": {"field_ut": COMPASS["field_ut"]},
+            "card_settling": {"limit_s": 60.0},
+            "friction": {"field_ut": COMPASS["field_ut"]},
+        },
         "files": {
             "follow_up": ["ramps.csv"],
             "static": ["static.csv"],
             "swirl": ["swirl.csv"],
             "card_settling": ["card_left.csv", "card_right.csv"],
+            "friction": ["friction_left.csv", "friction_right.csv"],
         },
     },
 }
@@ -85,4 +98,6 @@ def demo_type_tests(*, models: dict[str, DeviceModel], folder: Path, lead, opera
             ]
             type_test_result_upload(record=record, item=planned, files=files, user=operator)
             added += 1
+        ensure_signing_key()  # the report is signed with the certificates' key
+        typetest_report_issue(record=record, user=lead)
     return added

@@ -30,9 +30,11 @@ from analysis.typetests import (
     card_settling,
     course_change,
     follow_up,
+    friction_from_releases,
     output_check,
     read_output_log,
     settling,
+    speed_correction,
     static_error,
     swirl,
 )
@@ -150,6 +152,22 @@ def _run(rec: Records, preset: str, rule: str, params: dict) -> list:
         fs = rec.singles[0][2]
         recs = [h for _t, h, _fs in rec.singles]
         return [card_settling(recs, fs, limit_s=_opt(params, "limit_s"), **kw)]
+    if kind == "friction":
+        fs = rec.singles[0][2]
+        recs = [h for _t, h, _fs in rec.singles]
+        return [friction_from_releases(recs, fs, field_ut=_opt(params, "field_ut"), **kw)]  # type: ignore[arg-type]
+    if kind == "speed_error":
+        return [
+            speed_correction(
+                rec.x,
+                rec.y,
+                speed_kn=_opt(params, "speed_kn"),  # type: ignore[arg-type]
+                course_deg=_opt(params, "course_deg"),  # type: ignore[arg-type]
+                latitude_deg=_opt(params, "latitude_deg"),  # type: ignore[arg-type]
+                corrected=params.get("corrected") is not False,
+                **kw,
+            )
+        ]
     raise KeyError(kind)
 
 

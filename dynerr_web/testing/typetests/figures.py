@@ -10,8 +10,9 @@ points (every k-th sample).
 * settling: the heading against time (h), the three readings and the 0.7° band they lie in,
   the ten settle-point readings;
 * static: δ_i on each heading with U, the fitted A–E curve, ±limit;
-* course change, swirl, dynamic: ε against time; card settling: each record's distance
-  from its rest; output: the interval between sentences against time.
+* course change, swirl, dynamic, speed correction: ε against time; card settling: each
+  record's distance from its rest; friction: each record from its first reading with
+  ±limit; output: the interval between sentences against time.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ LABEL_KEYS = (
     "fit",
     "interval",
     "from_rest",
+    "from_original",
 )
 
 
@@ -97,6 +99,18 @@ def figure(rec, parts: list[dict], params: dict) -> dict:
             "y": "from_rest",
             "traces": traces,
             "bands": [{"name": "band", "x0": 0.0, "x1": t_end, "y0": -band, "y1": band}],
+        }
+    if kind == "friction":
+        traces = []
+        for i, (t, h, _fs) in enumerate(rec.singles):
+            tt, dd = _thin(t, wrap_deg(np.asarray(h) - h[0]))
+            traces.append(_trace("from_original", tt, dd, side=i + 1))
+        t_end = float(max(s[0][-1] for s in rec.singles))
+        return {
+            "x": "time_s",
+            "y": "from_original",
+            "traces": traces + _limit_lines(0.0, t_end, _first_limit(parts)),
+            "bands": [],
         }
     if kind == "output":
         t = np.asarray(rec.output.t_s, dtype=float)

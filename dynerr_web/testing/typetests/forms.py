@@ -40,6 +40,17 @@ PARAM_FIELDS = {
     "limit_s": lambda: forms.FloatField(
         label=_("card settling limit, s"), required=False, min_value=0.1
     ),
+    "speed_kn": lambda: forms.FloatField(
+        label=_("speed of the run, kn"), required=False, min_value=0
+    ),
+    "course_deg": lambda: forms.FloatField(
+        label=_("course of the run, ° true"), required=False, min_value=0, max_value=360
+    ),
+    "corrected": lambda: forms.BooleanField(
+        label=_("the device corrects its output for speed itself"),
+        help_text=_("unticked: the output is uncorrected and the formula is applied here"),
+        required=False,
+    ),
 }
 
 
@@ -90,12 +101,14 @@ class PlanItemForm(forms.Form):
 
     @classmethod
     def initial_of(cls, item: TypeTestPlanItem) -> dict:
-        init = {
+        init: dict[str, object] = {
             "preset": item.preset,
             "rule": item.rule,
             "lab_clause": item.lab_clause,
             "program": item.program,
         }
+        if "corrected" in kind_of(item.test).params:
+            init["param_corrected"] = True  # the default: the device corrects itself
         for name, value in (item.params or {}).items():
             if name == "rates_dps" and isinstance(value, list):
                 value = ", ".join(f"{v:g}" for v in value)

@@ -2,11 +2,12 @@
 
 One :class:`Kind` per test of :mod:`analysis.typetests` that is made from a record:
 ``follow_up``, ``course_change``, ``settling``, ``static``, ``dynamic`` (band peak),
-``output``, ``swirl``, ``card_settling``. Its ``test`` is the key of
+``output``, ``swirl``, ``card_settling``, ``friction``, ``speed_error``. Its ``test`` is the key of
 :data:`analysis.typetests.presets.PRESETS`; ``files`` says what the upload holds (``pair``:
 one CSV with time, reference, device; ``single``: the device heading, CSV or NMEA;
 ``nmea``: the device's NMEA output) and ``max_files`` how many records one result takes
-(card settling: one per side). ``params`` are the plan item's parameters the test needs.
+(card settling and friction: one per side). ``params`` are the plan item's parameters the
+test needs.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ class TestKind(models.TextChoices):
     OUTPUT = "output", _("output: step, rate, alerts")
     SWIRL = "swirl", _("swirl error")
     CARD_SETTLING = "card_settling", _("card settling")
+    FRICTION = "friction", _("friction error of the card")
+    SPEED_ERROR = "speed_error", _("speed error correction")
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,8 @@ class Kind:
     max_files : int
     params : tuple of str
         Plan-item parameters the test uses (``rates_dps``, ``latitude_deg``,
-        ``true_heading_deg``, ``field_ut``, ``power_cut_s``, ``limit_s``).
+        ``true_heading_deg``, ``field_ut``, ``power_cut_s``, ``limit_s``, ``speed_kn``,
+        ``course_deg``, ``corrected``).
     required : tuple of str
         Those without which the test refuses.
     program : str
@@ -125,6 +129,24 @@ KINDS: dict[str, Kind] = {
             ("limit_s",),
             (),
             "the card deflected 90° to each side, held and released; one record per side",
+        ),
+        Kind(
+            "friction",
+            "single",
+            2,
+            ("field_ut",),
+            ("field_ut",),
+            "the card at rest ≥ 5 s (its original position), deflected 90° to one side, held "
+            "and released; then the same to the other side; one record per side",
+        ),
+        Kind(
+            "speed_error",
+            "pair",
+            1,
+            ("speed_kn", "course_deg", "latitude_deg", "corrected"),
+            ("speed_kn", "course_deg", "latitude_deg"),
+            "a steady course at the stated speed (e.g. 20 min at 20 kn on 000°), the true "
+            "heading (GNSS/INS) and the gyro logged together",
         ),
     )
 }

@@ -187,6 +187,11 @@ class TypeTestResult(models.Model):
         return [c | {"band": rate_band_text(c)} for c in (self.result or {}).get("checks") or []]
 
     @property
+    def parts(self) -> list[dict]:
+        """Each analysis result's dict (one per follow-up rate)."""
+        return list((self.result or {}).get("parts") or [])
+
+    @property
     def figure(self) -> dict:
         return dict((self.result or {}).get("figure") or {})
 

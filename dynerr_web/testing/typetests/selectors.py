@@ -12,6 +12,7 @@ from analysis.typetests import presets as tt_presets
 from .models import ResultState, TypeTestPlan, TypeTestPlanItem, TypeTestRecord, TypeTestResult
 
 __all__ = [
+    "RECORD_VERDICTS",
     "STATUSES",
     "ItemRow",
     "figure_labels",
@@ -25,6 +26,8 @@ __all__ = [
 
 #: The status of a planned test in a record.
 STATUSES = ("missing", "passed", "failed", "refused")
+#: The verdict of a whole record (:func:`record_verdict`).
+RECORD_VERDICTS = ("pass", "fail", "refused", "incomplete")
 
 
 @dataclass(frozen=True)
@@ -135,5 +138,6 @@ def figure_labels() -> dict:
         "fit": _("fit A–E"),
         "interval": _("interval between sentences, s"),
         "from_rest": _("card from its rest, °"),
+        "from_original": _("card from its original position, °"),
         "no_data": _("No data for this figure."),
     }

@@ -71,6 +71,10 @@ def default_plan_items(kind: str) -> list[dict]:
             {"test": "settling", "params": {"latitude_deg": 55.0}},
             {"test": "static"},
             {"test": "output", "preset": "a821-hsc", "params": {"power_cut_s": None}},
+            {
+                "test": "speed_error",
+                "params": {"speed_kn": None, "course_deg": None, "latitude_deg": 55.0},
+            },
         ]
     if kind == DeviceType.Kind.MAGNETIC_COMPASS:
         return [
@@ -78,6 +82,7 @@ def default_plan_items(kind: str) -> list[dict]:
             {"test": "static", "preset": "iso25862-b"},
             {"test": "swirl", "params": {"field_ut": None}},
             {"test": "card_settling", "params": {"limit_s": None}},
+            {"test": "friction", "params": {"field_ut": None}},
         ]
     return [
         {"test": "follow_up", "params": {"rates_dps": [10.0, 20.0]}},

@@ -26,6 +26,10 @@ REFUSAL_WORDS = {
     "not_settled": _("the compass did not settle within the record"),
     "no_deflection": _("the card was not deflected in the record"),
     "too_few_releases": _("too few releases of the card (one to each side is needed)"),
+    "no_original": _(
+        "the record does not start with the card at rest at its original position "
+        "(at least 5 s before the deflection)"
+    ),
     "latitude_required": _("the plan item gives no latitude"),
     "field_required": _("the plan item gives no horizontal field H"),
     "limit_unknown": _("the preset holds no number for this limit: the lab sets it"),

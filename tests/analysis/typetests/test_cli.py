@@ -120,6 +120,8 @@ def test_simulate_typetest_writes_records_that_the_commands_test(capsys, tmp_pat
     assert sorted(p.split("/")[-1] for p in d["written"]) == [
         "card_left.csv",
         "card_right.csv",
+        "friction_left.csv",
+        "friction_right.csv",
         "ramps.csv",
         "static.csv",
         "swirl.csv",

@@ -59,7 +59,7 @@ def test_the_draft_freezes_each_type_test_with_its_identity(typed):
     tt = draft.figures["type_tests"]
     assert tt["record_id"] == typed["record"].pk
     by_test = {t["test"]: t for t in tt["tests"]}
-    assert set(by_test) == {"follow_up", "static", "swirl", "card_settling"}
+    assert set(by_test) == {"follow_up", "static", "swirl", "card_settling", "friction"}
     assert by_test["swirl"]["status"] == "missing" and by_test["swirl"]["result_id"] is None
     fu = by_test["follow_up"]
     res = typed["results"]["follow_up"]

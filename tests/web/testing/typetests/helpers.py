@@ -14,20 +14,27 @@ from tests.web import factories as F
 GYRO_PARAMS = {
     "settling": {"latitude_deg": 55.0, "true_heading_deg": 90.0},
     "output": {"power_cut_s": 300.0},
+    "speed_error": {"speed_kn": 20.0, "course_deg": 0.0, "latitude_deg": 55.0},
 }
-COMPASS_PARAMS = {"swirl": {"field_ut": 18.0}, "card_settling": {"limit_s": 60.0}}
+COMPASS_PARAMS = {
+    "swirl": {"field_ut": 18.0},
+    "card_settling": {"limit_s": 60.0},
+    "friction": {"field_ut": 18.0},
+}
 GYRO_FILES = {
     "follow_up": ["ramps.csv"],
     "course_change": ["course_change.csv"],
     "settling": ["settling.csv"],
     "static": ["static.csv"],
     "output": ["output.log"],
+    "speed_error": ["speed.csv"],
 }
 COMPASS_FILES = {
     "follow_up": ["ramps.csv"],
     "static": ["static.csv"],
     "swirl": ["swirl.csv"],
     "card_settling": ["card_left.csv", "card_right.csv"],
+    "friction": ["friction_left.csv", "friction_right.csv"],
 }
 
 

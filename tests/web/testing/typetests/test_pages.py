@@ -143,6 +143,25 @@ def test_an_upload_through_the_form_refuses_a_bad_file_and_keeps_nothing(client,
     assert TypeTestResult.objects.count() == before
 
 
+def test_an_upload_the_test_refuses_shows_the_coded_reason_in_russian_and_keeps_nothing(
+    client, gyro
+):
+    device, plan, _record, _results, files = gyro
+    client.force_login(F.make_user(role=roles.QA_OPERATOR))
+    item = plan.items.get(test="static")
+    before = TypeTestResult.objects.filter(item=item).count()
+    [up] = uploads(files["course_change"])  # a 180° turn: two headings held, not four
+    r = client.post(
+        reverse("typetests:upload", args=[device.pk, item.pk]),
+        {"log": up},
+        HTTP_ACCEPT_LANGUAGE="ru",
+    )
+    html = r.content.decode()
+    assert r.status_code == 200
+    assert "too_few_headings" in html and "код" in html
+    assert TypeTestResult.objects.filter(item=item).count() == before
+
+
 def test_an_upload_through_the_form_tests_and_redirects(client, gyro):
     device, plan, _record, _results, files = gyro
     client.force_login(F.make_user(role=roles.QA_OPERATOR))
@@ -161,7 +180,7 @@ def test_a_lead_makes_a_plan_and_edits_a_limit(client):
     model = F.make_device_model(kind="gyrocompass")
     r = client.post(reverse("typetests:plan_new", args=[model.pk]), {"name": "Gyro plan"})
     plan = TypeTestPlan.objects.get(device_model=model)
-    assert r.status_code == 302 and plan.items.count() == 5
+    assert r.status_code == 302 and plan.items.count() == 6
     item = plan.items.get(test="static")
     r = client.post(
         reverse("typetests:item_edit", args=[item.pk]),
@@ -180,7 +199,7 @@ def test_a_lead_makes_a_plan_and_edits_a_limit(client):
     r = client.post(reverse("typetests:item_add", args=[plan.pk]), {"test": "dynamic"})
     added = plan.items.get(test="dynamic")
     assert r["Location"] == reverse("typetests:item_edit", args=[added.pk])
-    assert added.position == 6 and added.preset == "msc116"
+    assert added.position == 7 and added.preset == "msc116"
 
 
 def test_russian_pages_render(client, gyro):

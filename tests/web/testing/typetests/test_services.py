@@ -46,7 +46,7 @@ def test_the_gyro_type_test_is_complete_and_each_result_is_physical(lead, tmp_pa
             record=record, item=_item(plan, test), files=uploads(paths), user=lead
         )
     rows = selectors.record_rows(record)
-    assert [r.status for r in rows] == ["passed"] * 5
+    assert [r.status for r in rows] == ["passed"] * 6
     assert selectors.record_verdict(rows) == "pass"
     follow = next(r for r in rows if r.item.test == "follow_up").result
     assert follow.schema == RESULT_SCHEMA == follow.result["schema"]
@@ -55,6 +55,10 @@ def test_the_gyro_type_test_is_complete_and_each_result_is_physical(lead, tmp_pa
         assert part["mean_error_deg"] == pytest.approx(
             part["rate_dps"] * GYRO["latency_s"], abs=0.01
         )
+    # each check names the rate band it was judged in, with that band's limit
+    # (ISO 22090-1:2002 5.3.4: 0.5° up to 10°/s, 1.5° from 10 to 20°/s)
+    bands = {c["band"]: c["limit"] for c in follow.checks}
+    assert bands == {"≤ 10°/s": pytest.approx(0.5), "10–20°/s": pytest.approx(1.5)}
     static = next(r for r in rows if r.item.test == "static").result.result["parts"][0]
     a, b, c, _d, _e = GYRO["static_coefficients"]
     got = static["fit"]["coefficients_deg"]
@@ -88,6 +92,65 @@ def test_the_compass_type_test_takes_two_card_records(lead, tmp_path):
     )
     [check] = swirl.checks
     assert check["limit"] == pytest.approx(108.0 / COMPASS["field_ut"])
+
+
+def test_the_speed_correction_leaves_the_simulated_share_of_the_formula(lead, tmp_path):
+    # Truth: the simulated gyro leaves 5 % of δ = V cos C/(15.7 cos φ) (ISO 22090-1 6.9)
+    _device, plan, record = planned_device("gyro", lead)
+    files = record_files("gyro", tmp_path / "g")
+    res = services.type_test_result_upload(
+        record=record,
+        item=_item(plan, "speed_error"),
+        files=uploads(files["speed_error"]),
+        user=lead,
+    )
+    [part] = res.result["parts"]
+    delta = GYRO["speed_kn"] / (15.7 * math.cos(math.radians(GYRO["latitude_deg"])))
+    assert part["formula_deg"] == pytest.approx(delta, rel=1e-12)
+    assert part["residual_deg"] == pytest.approx(GYRO["speed_remaining_share"] * delta, abs=0.005)
+    [check] = res.checks
+    # the limit ±0.35°·sec φ (ISO 22090-1 5.3.3, 20 kn)
+    assert check["limit"] == pytest.approx(0.35 / math.cos(math.radians(55.0)))
+    assert res.verdict == "pass" and len(res.raw_files.all()) == 1
+
+
+def test_the_friction_error_is_the_simulated_friction_from_both_sides(lead, tmp_path):
+    # Truth: the simulated card rests f = 0.1° short of its original position on the side
+    # it was deflected to (ISO 25862 4.5.3), the limit (3/H)° at H = 18 µT
+    _device, plan, record = planned_device("compass", lead)
+    files = record_files("compass", tmp_path / "c")
+    res = services.type_test_result_upload(
+        record=record, item=_item(plan, "friction"), files=uploads(files["friction"]), user=lead
+    )
+    [part] = res.result["parts"]
+    f = COMPASS["friction_deg"]
+    assert part["returns_deg"] == [pytest.approx(f, abs=0.01), pytest.approx(-f, abs=0.01)]
+    [check] = res.checks
+    assert check["limit"] == pytest.approx(3.0 / COMPASS["field_ut"])
+    assert check["U"] is not None and 0 < check["U"] < 0.05
+    assert res.verdict == "pass"
+    shas = sorted(r.sha256 for r in res.raw_files.all())
+    import hashlib
+
+    assert shas == sorted(hashlib.sha256(p.read_bytes()).hexdigest() for p in files["friction"])
+
+
+@pytest.mark.parametrize(
+    ("names", "code"),
+    [(["friction_left"], "too_few_releases"), (["card_left", "card_right"], "no_original")],
+)
+def test_a_friction_record_the_test_cannot_use_is_refused(lead, tmp_path, settings, names, code):
+    _device, plan, record = planned_device("compass", lead)
+    record_files("compass", tmp_path / "c")
+    paths = [tmp_path / "c" / f"{n}.csv" for n in names]
+    with pytest.raises(ValidationError) as exc:
+        services.type_test_result_upload(
+            record=record, item=_item(plan, "friction"), files=uploads(paths), user=lead
+        )
+    [err] = exc.value.error_dict["log"]
+    assert err.code == code and code in err.messages[0]
+    assert TypeTestResult.objects.count() == 0 and RawFile.objects.count() == 0
+    assert media_files(settings.MEDIA_ROOT) == []
 
 
 def test_an_unreadable_file_is_refused_with_its_code_and_changes_nothing(lead, settings):
