@@ -438,9 +438,10 @@ class TypeTestCheck(_Section):
 
 @dataclass(frozen=True)
 class TypeTestFigures(_Section):
-    """One planned type test of the device: the preset's standard, edition and clause(s) (and
-    the lab's own clause), its status (``passed``/``failed``/``missing``), the latest
-    result's id, date, verdict and checks, and the raw files it was made from."""
+    """One planned type test of the device: the preset's standard, edition and clause(s)
+    (``draft``: a limit read from a draft edition) and the lab's own clause, its status
+    (``passed``/``failed``/``missing``), the latest result's id, date, verdict and checks,
+    and the raw files it was made from."""
 
     position: int
     test: str
@@ -449,6 +450,7 @@ class TypeTestFigures(_Section):
     edition: str
     clause: str
     status: str
+    draft: bool = False
     rule: str = "simple"
     lab_clause: str = ""
     result_id: int | None = None
@@ -457,6 +459,12 @@ class TypeTestFigures(_Section):
     analysis_version: str = ""
     raw_files: tuple[RawFileFigures, ...] = field(default=(), metadata=_many(RawFileFigures))
     checks: tuple[TypeTestCheck, ...] = field(default=(), metadata=_many(TypeTestCheck))
+
+    @property
+    def clause_text(self) -> str:
+        """``"<standard> (<edition>) <clause>"``, ``(draft)`` after it when it is one."""
+        text = f"{self.standard} ({self.edition}) {self.clause}" if self.standard else self.clause
+        return f"{text} (draft)" if self.draft else text
 
 
 @dataclass(frozen=True)

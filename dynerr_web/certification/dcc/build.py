@@ -484,7 +484,7 @@ def _type_test_measurements(mrs, f: CertificateFigures) -> None:
         _text(um, "name", f"{t.standard} {t.clause}".strip() or t.preset)
         rule_ru, rule_en = RULE_TEXT.get(t.rule, (t.rule, t.rule))
         _text(um, "description", f"Пресет {t.preset}; {rule_ru}", f"Preset {t.preset}; {rule_en}")
-        _sub(um, "norm", f"{t.standard}:{t.edition} {t.clause}".strip(": "))
+        _sub(um, "norm", t.clause_text)
         if t.lab_clause.strip():
             _sub(um, "reference", " ".join(t.lab_clause.split()))
         results = _sub(mr, "results")

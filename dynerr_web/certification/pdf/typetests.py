@@ -118,7 +118,7 @@ def type_tests_section(doc: _Doc, c: _Certificate) -> None:
     for t in tt.tests:
         name_ru, name_en = test_name(t.test)
         doc.p(f"<b>{t.position}. {escape(name_ru)} / {escape(name_en)}</b>", doc.body)
-        clause = f"{t.standard} ({t.edition}) {t.clause}".strip()
+        clause = t.clause_text
         rule_ru, rule_en = RULE_TEXT.get(t.rule, (t.rule, t.rule))
         rows = [
             ("Пункт, редакция / Clause, edition", escape(clause)),

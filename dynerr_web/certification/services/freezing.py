@@ -301,16 +301,16 @@ def _freeze_figures(
     )
 
 
-def _preset_clause(test: str, preset: str) -> tuple[str, str, str]:
-    """``(standard, edition, clause)`` of a preset's limits (clauses joined by ", ")."""
+def _preset_clause(test: str, preset: str) -> tuple[str, str, str, bool]:
+    """``(standard, edition, clause, draft)`` of a preset's limits (clauses joined by ", ";
+    draft: a limit was read from a draft)."""
     try:
         lims = list(tt_presets.limits(test, preset).values())
     except TypeTestError:  # a preset the analysis no longer holds
-        return "", "", preset
+        return "", "", preset, False
     first = lims[0]
     clauses = ", ".join(dict.fromkeys(lim.clause for lim in lims))
-    draft = " (draft)" if any(lim.draft for lim in lims) else ""
-    return first.standard, first.edition + draft, clauses
+    return first.standard, first.edition, clauses, any(lim.draft for lim in lims)
 
 
 def _type_test_check(c: dict) -> fig.TypeTestCheck:
@@ -340,7 +340,7 @@ def type_test_figures(device) -> fig.TypeTests | None:
     tests = []
     for r in rows:
         res = r.result
-        standard, edition, clause = _preset_clause(r.item.test, r.item.preset)
+        standard, edition, clause, draft = _preset_clause(r.item.test, r.item.preset)
         links = sorted(res.file_links.all(), key=lambda x: x.raw_file_id) if res else []
         tests.append(
             fig.TypeTestFigures(
@@ -350,6 +350,7 @@ def type_test_figures(device) -> fig.TypeTests | None:
                 standard=standard,
                 edition=edition,
                 clause=clause,
+                draft=draft,
                 status=r.status,
                 rule=r.item.rule,
                 lab_clause=r.item.lab_clause,

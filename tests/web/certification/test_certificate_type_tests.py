@@ -67,6 +67,9 @@ def test_the_draft_freezes_each_type_test_with_its_identity(typed):
     [path] = typed["files"]["follow_up"]
     assert [r["sha256"] for r in fu["raw_files"]] == [hashlib.sha256(path.read_bytes()).hexdigest()]
     assert fu["standard"] == "ISO 22090-2" and fu["edition"].startswith("2014")
+    assert fu["draft"] is False
+    # ISO 25862's numbers are read from its draft (ISO/DIS 25862:2006): said so
+    assert by_test["static"]["draft"] is True
     [check] = fu["checks"]
     # the 20°/s plateau is judged in the 10–20°/s band against 1.5° (ISO 22090-1 5.3.4)
     assert check["band"] == "10–20°/s" and check["limit"] == pytest.approx(1.5)
