@@ -5,7 +5,7 @@ from django.contrib import admin
 
 from dynerr_web.core.admin import ReadOnlyAdmin, RoleAdmin
 
-from .models import Certificate, CertificateCounter, ImpactReview, Tolerance
+from .models import Certificate, CertificateCounter, ImpactReview, Tolerance, TypeTestReport
 
 
 @admin.register(Tolerance)
@@ -60,3 +60,13 @@ class CertificateCounterAdmin(ReadOnlyAdmin):
 @admin.register(ImpactReview)
 class ImpactReviewAdmin(ReadOnlyAdmin):
     list_display = ("standard", "certificate", "decision", "signed_name", "signed_at")
+
+
+@admin.register(TypeTestReport)
+class TypeTestReportAdmin(ReadOnlyAdmin):
+    """Issued type-test reports (kept unchanged; issued from the record page)."""
+
+    list_display = ("number", "record", "verdict", "issued_at", "issued_by_name", "supersedes")
+    search_fields = ("number", "record__device__serial", "pdf_sha256")
+    list_select_related = ("record", "record__device", "supersedes")
+    exclude = ("content",)

@@ -81,7 +81,8 @@ def test_an_old_certificate_without_the_later_sections_keeps_them_absent():
     stored = GOLDEN["cases"]["old_v1"]["inputs"]["figures"]
     figures = CertificateFigures.from_dict(stored)
     # "validation" (issue 22 item 3) is absent from every certificate signed before it, and
-    # "sequential" (issue 21 item 5) from every run not streamed live with a tolerance
+    # "sequential" (issue 21 item 5) from every run not streamed live with a tolerance, and
+    # "type_tests" (issue 23 item 3) from every certificate prepared before it
     assert figures.absent == {
         "customer",
         "environment",
@@ -90,6 +91,7 @@ def test_an_old_certificate_without_the_later_sections_keeps_them_absent():
         "signature",
         "validation",
         "sequential",
+        "type_tests",
     }
     assert figures.customer is None and figures.environment is None
     assert not set(figures.absent) & set(figures.to_dict())

@@ -17,6 +17,7 @@ from pypdf import PdfReader
 
 from dynerr_web.certification import signing
 from dynerr_web.certification.models import TypeTestReport
+from dynerr_web.certification.pages import typetest_report_context
 from dynerr_web.certification.typetest_report import typetest_report_current, typetest_report_issue
 from dynerr_web.core import roles
 from dynerr_web.core.models import AuditEntry
@@ -99,7 +100,10 @@ def test_nothing_to_reissue_until_a_result_changes_then_a_new_report_supersedes(
         files=uploads(files["card_settling"]),
         user=lead,
     )
+    # the record page says the latest report no longer states the record
+    assert typetest_report_context(record=record, user=lead)["typetest_report_stale"] is True
     second = typetest_report_issue(record=record, user=lead)
+    assert typetest_report_context(record=record, user=lead)["typetest_report_stale"] is False
     assert second.number == f"TT-{record.pk:06d}-2" and second.supersedes_id == report.pk
     assert second.content_sha256 != report.content_sha256
     with second.pdf.open("rb") as fh:
