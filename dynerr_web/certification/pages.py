@@ -8,8 +8,13 @@ from django.urls import reverse
 from django.utils.translation import gettext as _
 
 from dynerr_web.core import pages
+from dynerr_web.core.canonical import sha256_of
+from dynerr_web.core.roles import has_role
+from dynerr_web.testing.typetests.selectors import record_rows
 
+from .models import TypeTestReport
 from .selectors import certificates_of_device, certification_outlook
+from .typetest_report import ISSUE_ROLES, report_content
 
 __all__ = [
     "device_certificates_context",
@@ -47,13 +52,6 @@ def typetest_report_context(*, record, user=None) -> dict:
     issue action, for QA leads)."""
     if record is None:
         return {}
-    from dynerr_web.core.canonical import sha256_of
-    from dynerr_web.core.roles import has_role
-    from dynerr_web.testing.typetests.selectors import record_rows
-
-    from .models import TypeTestReport
-    from .typetest_report import ISSUE_ROLES, report_content
-
     reports = list(TypeTestReport.objects.filter(record=record).order_by("-seq"))
     ctx: dict = {"typetest_reports": reports}
     if reports:

@@ -46,6 +46,7 @@ from dynerr_web.core.dcc.schema import DCC_NAMESPACE, DCC_VERSION, SI_NAMESPACE
 
 from ..figures import CertificateFigures
 from ..pdf.text import RULE_TEXT, VERDICT_TEXT
+from ..pdf.typetests import test_name
 
 __all__ = ["CONFORMITY", "DEGREE", "dcc_xml", "real_text"]
 
@@ -468,8 +469,6 @@ def _type_test_statement(parent, f: CertificateFigures) -> None:
 
 def _type_test_measurements(mrs, f: CertificateFigures) -> None:
     """One ``measurementResult`` per type test made (see the module's notes)."""
-    from ..pdf.typetests import test_name
-
     tt = f.type_tests
     if tt is None:
         return

@@ -18,6 +18,7 @@ from dynerr_web.rawfiles.models import RawFile, RawFileLink
 from dynerr_web.registry.models import Device, DeviceModel
 
 from .kinds import TestKind
+from .wording import rate_band_text
 
 __all__ = [
     "RESULT_SCHEMA",
@@ -182,8 +183,6 @@ class TypeTestResult(models.Model):
     def checks(self) -> list[dict]:
         """The stored checks, each with ``band``: the rate band it was judged in (""
         for none, :func:`.wording.rate_band_text`)."""
-        from .wording import rate_band_text
-
         return [c | {"band": rate_band_text(c)} for c in (self.result or {}).get("checks") or []]
 
     @property
