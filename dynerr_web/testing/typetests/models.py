@@ -18,6 +18,7 @@ from dynerr_web.rawfiles.models import RawFile, RawFileLink
 from dynerr_web.registry.models import Device, DeviceModel
 
 from .kinds import TestKind
+from .wording import rate_band_text
 
 __all__ = [
     "RESULT_SCHEMA",
@@ -136,10 +137,9 @@ class TypeTestResult(models.Model):
     """One planned test made on the device: its record(s), the analysis, the verdict.
 
     A later upload for the same item is a new result; the record's status shows the latest.
-    ``state`` is ``refused`` when the record was readable but the test could not be made on it
-    (``refusal_code``: the :class:`analysis.typetests.TypeTestError` code, e.g. a turntable
-    that never reached the plateau rate); an unreadable file is refused at upload and leaves
-    no result.
+    A record the test cannot use (an unreadable file, or the test's own refusal: a turntable
+    that never reached the plateau rate…) is refused at upload and leaves no result; ``state``
+    ``refused`` with ``refusal_code`` is only read from results stored before that rule.
     """
 
     record = models.ForeignKey(
@@ -181,7 +181,14 @@ class TypeTestResult(models.Model):
 
     @property
     def checks(self) -> list[dict]:
-        return list((self.result or {}).get("checks") or [])
+        """The stored checks, each with ``band``: the rate band it was judged in (""
+        for none, :func:`.wording.rate_band_text`)."""
+        return [c | {"band": rate_band_text(c)} for c in (self.result or {}).get("checks") or []]
+
+    @property
+    def parts(self) -> list[dict]:
+        """Each analysis result's dict (one per follow-up rate)."""
+        return list((self.result or {}).get("parts") or [])
 
     @property
     def figure(self) -> dict:
