@@ -20,7 +20,9 @@ from dynerr_web.core.roles import has_role
 from dynerr_web.core.views import apply_service_errors
 from dynerr_web.lab.standards import selectors as standard_selectors
 from dynerr_web.lab.standards import services as standard_services
+from dynerr_web.lab.standards.dcc import DccAmbiguous, DccResult, read_calibration_dcc
 from dynerr_web.lab.standards.forms import CalibrationDccForm, CalibrationForm
+from dynerr_web.lab.standards.held import held_upload, hold_upload
 from dynerr_web.lab.standards.models import ReferenceStandard
 from dynerr_web.testing.benchruns.models import RunReference
 
@@ -98,22 +100,7 @@ class StandardDetailView(RoleRequiredMixin, View):
                     return redirect("standards:impact", pk=pk)
             return _detail(request, standard, oot_form=form, status=400)
         if request.POST.get("action") == "dcc_import":
-            form = CalibrationDccForm(request.POST, request.FILES)
-            if form.is_valid():
-                try:
-                    cal = standard_services.standard_calibration_import_dcc(
-                        standard=standard, user=request.user, file=form.cleaned_data["dcc_file"]
-                    )
-                except ValidationError as err:
-                    apply_service_errors(form, err)
-                else:
-                    messages.success(
-                        request,
-                        _("Calibration certificate %(n)s is imported from its DCC.")
-                        % {"n": cal.certificate_number or cal.pk},
-                    )
-                    return redirect("standards:standard_detail", pk=pk)
-            return _detail(request, standard, dcc_form=form, status=400)
+            return self._dcc_import(request, standard)
         form = CalibrationForm(request.POST, request.FILES)
         if form.is_valid():
             try:
@@ -126,6 +113,61 @@ class StandardDetailView(RoleRequiredMixin, View):
                 messages.success(request, _("The calibration certificate is recorded."))
                 return redirect("standards:standard_detail", pk=pk)
         return _detail(request, standard, calibration_form=form, status=400)
+
+    def _dcc_import(self, request, standard):
+        """Import a DCC; one stating several angle results is held and the form asks which
+        result (``lab.standards.held``), then the held bytes are imported with the choice."""
+        held = held_upload(request.user, request.POST.get("held", ""))
+        results: tuple[DccResult, ...] = ()
+        if held is not None and request.POST.get("result") is not None:
+            try:  # the choices of the held file, so the posted key is checked against them
+                read_calibration_dcc(held.data, serial=standard.serial)
+            except DccAmbiguous as err:
+                results = tuple(err.results)
+            except ValidationError:
+                pass
+        form = CalibrationDccForm(
+            request.POST, request.FILES, results=results, held_name=held.name if held else ""
+        )
+        if form.is_valid():
+            upload = form.cleaned_data["dcc_file"]
+            if not upload and held is None:
+                form.add_error(
+                    "dcc_file",
+                    ValidationError(
+                        "dcc_held_expired: "
+                        + _("The held file is no longer kept (an hour at most); choose it again."),
+                        code="dcc_held_expired",
+                    ),
+                )
+                return _detail(request, standard, dcc_form=form, status=400)
+            if not upload:
+                assert held is not None
+                upload = held.as_upload()
+            try:
+                cal = standard_services.standard_calibration_import_dcc(
+                    standard=standard,
+                    user=request.user,
+                    file=upload,
+                    result=form.cleaned_data.get("result") or "",
+                )
+            except DccAmbiguous as err:
+                kept = hold_upload(request.user, upload)
+                form = CalibrationDccForm(
+                    {"held": kept.sha256}, results=err.results, held_name=kept.name
+                )
+                form.is_valid()
+                form.add_error("result", err)
+            except ValidationError as err:
+                apply_service_errors(form, err)
+            else:
+                messages.success(
+                    request,
+                    _("Calibration certificate %(n)s is imported from its DCC.")
+                    % {"n": cal.certificate_number or cal.pk},
+                )
+                return redirect("standards:standard_detail", pk=standard.pk)
+        return _detail(request, standard, dcc_form=form, status=400)
 
 
 class ImpactView(RoleRequiredMixin, View):

@@ -9,9 +9,11 @@ from .schema import (
     DCC_VERSION,
     SI_NAMESPACE,
     NotXml,
+    SchemaProblem,
     dcc_schema,
     parse_xml,
     schema_errors,
+    schema_problems,
 )
 
 __all__ = [
@@ -19,7 +21,9 @@ __all__ = [
     "DCC_VERSION",
     "SI_NAMESPACE",
     "NotXml",
+    "SchemaProblem",
     "dcc_schema",
     "parse_xml",
     "schema_errors",
+    "schema_problems",
 ]

@@ -13,6 +13,7 @@ A document is parsed by :func:`parse_xml` (expat, no DTD, no entities, every ele
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from xml.parsers import expat
@@ -27,9 +28,11 @@ __all__ = [
     "SCHEMA_DIR",
     "SI_NAMESPACE",
     "NotXml",
+    "SchemaProblem",
     "dcc_schema",
     "parse_xml",
     "schema_errors",
+    "schema_problems",
 ]
 
 SCHEMA_DIR = Path(__file__).resolve().parent / "schemas"
@@ -144,25 +147,54 @@ def _prefixed(path: str, nsmap: dict[str, str]) -> str:
     return path
 
 
+@dataclass(frozen=True)
+class SchemaProblem:
+    """One complaint of the schema: its own words (``reason``, English, as ``xmlschema``
+    writes them), the line and the element's path with the document's prefixes, and the
+    value it refused (``""`` when it is not a value)."""
+
+    reason: str
+    line: int | None
+    path: str
+    value: str
+
+    def __str__(self) -> str:
+        text = self.reason
+        if self.value:
+            text = _("%(reason)s, not %(value)r") % {"reason": text, "value": self.value}
+        where = []
+        if self.line is not None:
+            where.append(_("line %(n)s") % {"n": self.line})
+        if self.path:
+            where.append(self.path)
+        return text + (f" ({', '.join(where)})" if where else "")
+
+
+def schema_problems(root: ET.Element, *, limit: int = 5) -> list[SchemaProblem]:
+    """The schema's complaints about the parsed document ``root`` (at most ``limit``); empty
+    when it validates."""
+    out = []
+    nsmap = getattr(root, "nsmap", None) or {}
+    for err in dcc_schema().iter_errors(xmlschema.XMLResource(root)):
+        out.append(
+            SchemaProblem(
+                reason=str(err.reason or err.message),
+                line=err.sourceline,
+                path=_prefixed(err.path, nsmap) if err.path else "",
+                value=err.obj[:80] if isinstance(err.obj, str) else "",
+            )
+        )
+        if len(out) >= limit:
+            break
+    return out
+
+
 def schema_errors(data: bytes | ET.Element, *, limit: int = 5) -> list[str]:
     """The schema's complaints about ``data`` (at most ``limit``), each "reason (line N,
     path)"; empty when it validates. A document that is not XML gives one complaint starting
     "invalid XML"."""
-    out = []
     try:
         root = data if isinstance(data, ET.Element) else parse_xml(data)
     except NotXml as exc:
         return [str(exc)]
-    for err in dcc_schema().iter_errors(xmlschema.XMLResource(root)):
-        where = []
-        if err.sourceline is not None:
-            where.append(_("line %(n)s") % {"n": err.sourceline})
-        if err.path:
-            where.append(_prefixed(err.path, getattr(root, "nsmap", None) or {}))
-        text = str(err.reason or err.message)
-        if isinstance(err.obj, str):  # a value the schema refuses: name it
-            text = _("%(reason)s, not %(value)r") % {"reason": text, "value": err.obj[:80]}
-        out.append(text + (f" ({', '.join(where)})" if where else ""))
-        if len(out) >= limit:
-            break
-    return out
+    return [str(p) for p in schema_problems(root, limit=limit)]

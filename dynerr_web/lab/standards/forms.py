@@ -39,13 +39,45 @@ class CalibrationForm(forms.Form):
 
 
 class CalibrationDccForm(forms.Form):
-    """A calibration certificate imported from its DCC: the file is the only field."""
+    """A calibration certificate imported from its DCC: the file; when the DCC states several
+    angle results (a calibration at several points), the page holds the file (``held``, its
+    SHA-256) and asks which result the bench uses (``result``, one choice per result)."""
 
     dcc_file = forms.FileField(
         label=_("DCC file (XML)"),
+        required=False,
         help_text=_(
             "PTB Digital Calibration Certificate 3.3.0: number, issuer, dates, the angle result "
             "with U and k are read from it."
         ),
         widget=forms.ClearableFileInput(attrs={"accept": ".xml,application/xml,text/xml"}),
     )
+    held = forms.CharField(required=False, widget=forms.HiddenInput, max_length=64)
+    result = forms.ChoiceField(
+        label=_("Result the bench uses"),
+        required=False,
+        help_text=_(
+            "The DCC states several angle results with an uncertainty: choose the point (or "
+            "quantity) whose U the bench's uncertainty budget takes."
+        ),
+    )
+
+    def __init__(self, *args, results=(), held_name: str = "", **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        if results:
+            field = self.fields["result"]
+            assert isinstance(field, forms.ChoiceField)
+            field.choices = [("", "—")] + [(r.key, r.label) for r in results]
+            self.fields["result"].required = True
+            if held_name:
+                self.fields["dcc_file"].help_text = _(
+                    "Held: %(name)s. Leave empty to import the held file, or choose another."
+                ) % {"name": held_name}
+        else:
+            del self.fields["result"]
+
+    def clean(self):
+        data = super().clean() or {}
+        if not data.get("dcc_file") and not data.get("held"):
+            self.add_error("dcc_file", forms.ValidationError(_("Choose a file."), code="required"))
+        return data

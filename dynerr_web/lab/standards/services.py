@@ -6,6 +6,7 @@ write is audited."""
 from __future__ import annotations
 
 import datetime as dt
+import math
 
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.files import File
@@ -128,12 +129,14 @@ def standard_calibration_record(
 
 @transaction.atomic
 def standard_calibration_import_dcc(
-    *, standard: ReferenceStandard, file: UploadedFile, user
+    *, standard: ReferenceStandard, file: UploadedFile, user, result: str = ""
 ) -> StandardCalibration:
     """Record the calibration certificate of ``standard`` that its DCC states (number, issuer,
     dates, the angle result with U and k: ``dcc.read_calibration_dcc``), the DCC kept byte
     for byte under its SHA-256 like the file of a manual record, and audited like one (plus
-    the event ``dcc_imported``).
+    the event ``dcc_imported``). ``result`` is the key of the result to take when the DCC
+    states several (a calibration at several points: ``dcc.DccResult.key``, listed by the
+    ``dcc_ambiguous`` refusal).
 
     Raises
     ------
@@ -141,7 +144,9 @@ def standard_calibration_import_dcc(
         Nothing is saved. ``dcc_already_imported`` (a calibration already keeps a file with
         this SHA-256), the reader's refusals (``dcc_not_xml``, ``dcc_invalid``,
         ``dcc_too_long``, ``dcc_other_item``, ``dcc_no_due_date``, ``dcc_no_angle``,
-        ``dcc_unit_not_angle``, ``dcc_ambiguous``, ``dcc_no_uncertainty``), then those of
+        ``dcc_unit_not_angle``, ``dcc_list_mismatch``, ``dcc_ambiguous`` (a
+        ``dcc.DccAmbiguous`` listing the results), ``dcc_no_such_result``,
+        ``dcc_no_uncertainty``), then those of
         :func:`standard_calibration_record` (``due_before_calibration``, the upload's own).
     """
     _require(user, MANAGE_ROLES, _("record calibration certificates"))
@@ -167,7 +172,7 @@ def standard_calibration_import_dcc(
             },
             code="dcc_already_imported",
         )
-    stated = read_calibration_dcc(data, serial=standard.serial)
+    stated = read_calibration_dcc(data, serial=standard.serial, result=result)
     cal = standard_calibration_record(
         standard=standard,
         user=user,
@@ -188,7 +193,10 @@ def standard_calibration_import_dcc(
         sha256=cal.file_sha256,
         quantity=stated.quantity,
         unit=stated.unit,
-        coverage_probability=stated.coverage_probability,
+        coverage_probability=(
+            stated.coverage_probability if math.isfinite(stated.coverage_probability) else None
+        ),
+        **({"result": stated.result.key} if stated.result is not None else {}),
     )
     return cal
 
