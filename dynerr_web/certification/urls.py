@@ -36,6 +36,11 @@ urlpatterns = [
     path("audit/export.<str:fmt>", views.AuditExportView.as_view(), name="audit_export"),
     path("validation/", validation_views.ValidationListView.as_view(), name="validation_list"),
     path(
+        "validation/<int:pk>/",
+        validation_views.ValidationDetailView.as_view(),
+        name="validation_detail",
+    ),
+    path(
         "validation/<int:pk>/report.json",
         validation_views.ValidationJsonView.as_view(),
         name="validation_json",

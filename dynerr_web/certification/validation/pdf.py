@@ -1,8 +1,12 @@
 """The validation report as a PDF (ReportLab, DejaVu Sans): every case, expected, obtained,
 tolerance and pass; the software and the installation; the installation checks.
 
-Drawn from the report's JSON alone (:func:`render_validation_pdf`), so it can be rebuilt from
-the stored record; :mod:`.services` signs it with the lab's key and embeds the JSON.
+A pure function of the report's JSON (:func:`render_validation_pdf`): nothing else is read
+(no clock, no settings, no database), and ReportLab writes in its invariant mode (no creation
+time, no random document id), so the same JSON gives the same bytes. :mod:`.services` signs
+it with the lab's key and embeds the JSON (an incremental update: the unsigned bytes stay the
+signed file's first bytes); :mod:`.rebuild` re-renders a stored report from its stored JSON
+and compares.
 """
 
 from __future__ import annotations
@@ -167,6 +171,9 @@ def render_validation_pdf(report: dict) -> bytes:
         bottomMargin=14 * mm,
         title=f"Software validation report {report['number']}",
         author=report["installation"].get("lab", ""),
+        creator="dynerr",
+        producer="dynerr (ReportLab)",
+        invariant=True,
     )
     doc.build(_story(_Styles(), report))
     return buf.getvalue()

@@ -125,17 +125,22 @@ def test_validation_reports_are_append_only(tmp_path):
     assert ValidationReport.objects.get(pk=report.pk).status == "pass"
 
 
-def test_only_administrators_open_the_page_and_the_downloads(tmp_path):
+def test_only_the_audit_readers_open_the_page_and_the_downloads(tmp_path):
     report = validation_run(cases_dir=_cases(tmp_path))
     pages = [
         reverse("certificates:validation_list"),
         reverse("certificates:validation_json", args=[report.pk]),
         reverse("certificates:validation_pdf", args=[report.pk]),
     ]
-    for role in (roles.QA_OPERATOR, roles.QA_LEAD, roles.MANAGER, roles.AUDITOR):
+    # the audit readers read it (issue 22: an auditor, read-only); operators and managers not
+    for role in (roles.QA_OPERATOR, roles.MANAGER):
         c = Client()
         c.force_login(F.make_user(role=role))
         assert [c.get(u).status_code for u in pages] == [403, 403, 403], role
+    for role in (roles.QA_LEAD, roles.AUDITOR):
+        c = Client()
+        c.force_login(F.make_user(role=role))
+        assert [c.get(u).status_code for u in pages] == [200, 200, 200], role
     c = Client()
     c.force_login(F.make_user(role=roles.ADMIN))
     page = c.get(pages[0])
