@@ -514,4 +514,7 @@ SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"] = {
     "WebhookDeliveryStateEnum": "dynerr_web.insight.notifications.models.WebhookDelivery.State",
     # The certificate's states keep their name beside the delivery's (Certificate.State).
     "StateEnum": "dynerr_web.certification.models.Certificate.State",
+    # A reference standard's kind beside a device type's (which keeps its former name).
+    "KindEnum": "dynerr_web.registry.models.DeviceType.Kind",
+    "ReferenceStandardKindEnum": "dynerr_web.lab.standards.models.ReferenceStandard.Kind",
 }

@@ -33,6 +33,7 @@ API_URLS = (
     "dynerr_web.registry.api_urls",
     "dynerr_web.lab.benches.api_urls",
     "dynerr_web.lab.seastates.api_urls",
+    "dynerr_web.lab.standards.api_urls",
     "dynerr_web.testing.benchruns.api_urls",
     "dynerr_web.testing.seatrials.api_urls",
     "dynerr_web.certification.api_urls",

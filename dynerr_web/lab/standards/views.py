@@ -37,6 +37,7 @@ __all__ = [
     "StandardCreateView",
     "StandardListView",
     "calibration_file_download",
+    "calibration_file_response",
 ]
 
 
@@ -84,12 +85,10 @@ class StandardCreateView(RoleRequiredMixin, View):
         return render(request, "standards/standard_form.html", {"form": form}, status=400)
 
 
-@role_required(read=roles.EVERYONE)
-def calibration_file_download(request, pk: int):
+def calibration_file_response(request, cal: StandardCalibration, *, via: str) -> HttpResponse:
     """The calibration certificate's file as it was recorded, byte for byte (an attachment,
-    audited). Its SHA-256 is recomputed first: changed or missing bytes are refused (409,
-    ``calibration_file_hash_mismatch``), never served."""
-    cal = get_object_or_404(StandardCalibration.objects.select_related("standard"), pk=pk)
+    audited with ``via``). Its SHA-256 is recomputed first: changed or missing bytes are
+    refused (409, ``calibration_file_hash_mismatch``), never served; no file: 404."""
     if not cal.file_sha256 or not cal.file:
         raise Http404
     try:
@@ -104,12 +103,19 @@ def calibration_file_download(request, pk: int):
             status=409,
             content_type="text/plain; charset=utf-8",
         )
-    audit_event(cal, "download", actor=request.user, via="web")
+    audit_event(cal, "download", actor=request.user, via=via)
     content_type = mimetypes.guess_type(cal.file_name)[0] or "application/octet-stream"
     resp = HttpResponse(data, content_type=content_type)
     resp["Content-Disposition"] = content_disposition_header(True, cal.file_name) or "attachment"
     resp["X-Content-SHA256"] = cal.file_sha256
     return resp
+
+
+@role_required(read=roles.EVERYONE)
+def calibration_file_download(request, pk: int):
+    """The calibration certificate's file (:func:`calibration_file_response`)."""
+    cal = get_object_or_404(StandardCalibration.objects.select_related("standard"), pk=pk)
+    return calibration_file_response(request, cal, via="web")
 
 
 class DueView(RoleViewMixin, View):

@@ -231,3 +231,11 @@ def test_the_schema_generates_without_warnings(tmp_path):
     )
     text = (tmp_path / "schema.yml").read_text()
     assert "/api/v1/bench-runs/" in text and "/api/v1/programs/{id}/file/" in text
+    # the calibrations API (issue 22): read-only endpoints and the DCC import
+    for path in (
+        "/api/v1/standards/{id}/:",
+        "/api/v1/standards/{id}/calibrations/:",
+        "/api/v1/standards/{id}/import-dcc/:",
+        "/api/v1/calibrations/{id}/file/:",
+    ):
+        assert path in text, path
