@@ -154,10 +154,23 @@ class StandardDetailView(RoleRequiredMixin, View):
             except DccAmbiguous as err:
                 kept = hold_upload(request.user, upload)
                 form = CalibrationDccForm(
-                    {"held": kept.sha256}, results=err.results, held_name=kept.name
+                    {"held": kept.sha256, "result": ""}, results=err.results, held_name=kept.name
                 )
-                form.is_valid()
-                form.add_error("result", err)
+                form.full_clean()
+                form.errors.pop("result", None)  # not the user's omission: the choice is asked
+                form.add_error(
+                    "result",
+                    ValidationError(
+                        "dcc_ambiguous: "
+                        + _(
+                            "The DCC states %(n)s angle results with an uncertainty (a "
+                            "calibration at several points): choose the one whose U the "
+                            "bench uses."
+                        )
+                        % {"n": len(err.results)},
+                        code="dcc_ambiguous",
+                    ),
+                )
             except ValidationError as err:
                 apply_service_errors(form, err)
             else:

@@ -253,6 +253,7 @@ def test_the_form_lists_the_results_holds_the_file_and_imports_the_choice(client
     assert resp.status_code == 400 and StandardCalibration.objects.count() == 0
     html = resp.content.decode()
     assert 'name="result"' in html and "dcc_ambiguous" in html
+    assert "This field is required" not in html  # the choice is asked, not missed
     for key in WITH_U:
         assert f'value="{key}"' in html
     assert 'value="q1.1"' not in html  # a reference point without U is no choice
