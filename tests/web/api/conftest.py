@@ -9,6 +9,7 @@ from rest_framework.authtoken.models import Token
 from rest_framework.test import APIClient
 
 from dynerr_web.core import roles
+from dynerr_web.lab.standards.models import ReferenceStandard, StandardCalibration
 from dynerr_web.testing.seatrials.models import SeaTrialReference
 from tests.web import factories as F
 
@@ -27,7 +28,13 @@ def world(db, django_capture_on_commit_callbacks):
         reference_instrument="FOG INS",
         trial_date=dt.date(2025, 5, 1),
     )
+    standard = ReferenceStandard.objects.create(code="ref-api", name="reference", serial="SN-1")
+    calibration = StandardCalibration.objects.create(
+        standard=standard, certificate_number="C-1", due_on=dt.date(2030, 1, 1)
+    )
     return {
+        "standard": standard,
+        "calibration": calibration,
         "program": program,
         "profile": program.profile,
         "bench": program.bench,

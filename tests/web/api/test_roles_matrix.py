@@ -52,6 +52,12 @@ MATRIX = [
     ("get", "/api/v1/bench-runs/{run}/curves/", EVERYONE),
     ("get", "/api/v1/deterministic-series/", EVERYONE),
     ("post", "/api/v1/deterministic-series/", QA),
+    ("get", "/api/v1/standards/", EVERYONE),
+    ("get", "/api/v1/standards/{standard}/", EVERYONE),
+    ("get", "/api/v1/standards/{standard}/calibrations/", EVERYONE),
+    ("post", "/api/v1/standards/{standard}/import-dcc/", LEADS),
+    ("get", "/api/v1/calibrations/", EVERYONE),
+    ("get", "/api/v1/calibrations/{calibration}/", EVERYONE),
     ("get", "/api/v1/raw-files/{raw}/", RAW_FILE_READERS),
     ("get", "/api/v1/raw-files/{raw}/download/", RAW_FILE_READERS),
 ]
