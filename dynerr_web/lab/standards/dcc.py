@@ -30,8 +30,9 @@ A ``dcc:quantity`` holds one D-SI element. dynerr reads four of them:
   ``si:measurementUncertaintyUnivariateXMLList/si:expandedMUXMLList`` (or the deprecated
   ``si:expandedUncXMLList``) with one U, k and p for all or one per value: one result per
   point;
-* ``si:list`` — ``si:real`` elements with an optional ``si:listUnit`` and list-wide
-  uncertainty: one result per ``si:real``;
+* ``si:list`` — ``si:realList`` elements (``si:real`` elements with an optional
+  ``si:listUnit`` and list-wide uncertainty), ``si:realListXMLList`` elements and nested
+  lists: one result per value, in document order;
 * ``si:hybrid`` — the same quantity in several units (``si:real`` or ``si:realListXMLList``
   elements side by side): read in the first that is an angle unit.
 
@@ -464,7 +465,8 @@ def _xml_list(el: ET.Element) -> _Read:
     return _Read(el, _kind(el, "si:quantityTypeQUDTXMLList"), points)
 
 
-def _si_list(el: ET.Element) -> _Read:
+def _real_list(el: ET.Element) -> _Read:
+    """An ``si:realList``: ``si:real`` elements with an optional list unit and U."""
     list_unit = (el.findtext("si:listUnit", "", _NS) or "").strip()
     ex = _first(
         el,
@@ -474,6 +476,23 @@ def _si_list(el: ET.Element) -> _Read:
     list_u = _expanded(ex)
     points = tuple(_real(r, list_unit=list_unit, list_u=list_u) for r in el.findall("si:real", _NS))
     return _Read(el, _kind(el, "si:listQuantityTypeQUDT", "si:real/si:quantityTypeQUDT"), points)
+
+
+def _si_list(el: ET.Element) -> _Read:
+    """An ``si:list``: its ``si:realList``, ``si:realListXMLList`` and nested ``si:list``
+    elements, their points one after the other (those in an angle unit, when some are)."""
+    parts: list[_Read] = []
+    for child in el:
+        name = _local(child)
+        if name == "si:realList":
+            parts.append(_real_list(child))
+        elif name == "si:realListXMLList":
+            parts.append(_xml_list(child))
+        elif name == "si:list":
+            parts.append(_si_list(child))
+    angle = [r for r in parts if _is_angle_read(r)] or parts
+    kind = next((r.kind for r in angle if r.kind), "")
+    return _Read(el, kind, tuple(p for r in angle for p in r.points))
 
 
 def _reads(q: ET.Element) -> list[_Read]:

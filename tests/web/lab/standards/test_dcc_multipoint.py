@@ -282,3 +282,26 @@ def test_a_held_file_is_the_uploaders_only_and_a_bad_choice_is_refused(client, s
     resp = client.post(url, {"action": "dcc_import", "held": sha, "result": "q2.1"})
     assert resp.status_code == 400 and "dcc_held_expired" in resp.content.decode()
     assert StandardCalibration.objects.count() == 0
+
+
+def test_an_si_list_of_a_real_list_with_a_list_unit_and_list_wide_u_is_read_point_by_point():
+    real = STEXT[STEXT.index("              <si:real>\n                <si:value>10.0021") :]
+    real = real[: real.index("</si:real>\n") + 11]
+    si_list = (
+        "<si:list><si:realList><si:listUnit>\\arcminute</si:listUnit>"
+        "<si:listMeasurementUncertaintyUnivariate><si:expandedMU>"
+        "<si:valueExpandedMU>0.25</si:valueExpandedMU><si:coverageFactor>2</si:coverageFactor>"
+        "<si:coverageProbability>0.95</si:coverageProbability></si:expandedMU>"
+        "</si:listMeasurementUncertaintyUnivariate>"
+        "<si:real><si:value>600.126</si:value></si:real>"
+        "<si:real><si:value>-299.9</si:value></si:real></si:realList></si:list>\n"
+    )
+    data = _variant(STEXT, (real, si_list))
+    assert schema_errors(data) == []
+    found = [r for r in dcc_results(parse_xml(data), "en") if r.uncertainty_deg is not None]
+    assert [r.key for r in found] == ["q2.1", "q2.2"] and {r.element for r in found} == {"si:list"}
+    # Truth: 1′ = 1°/60, in decimal arithmetic.
+    want = [float(decimal.Decimal("600.126") / 60), float(decimal.Decimal("-299.9") / 60)]
+    assert [r.value_deg for r in found] == want
+    assert {r.uncertainty_deg for r in found} == {float(decimal.Decimal("0.25") / 60)}
+    assert read_calibration_dcc(data, result="q2.2").value_deg == want[1]
