@@ -517,4 +517,7 @@ SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"] = {
     # A planned type test's status and a type-test record's verdict (testing.typetests).
     "TypeTestStatusEnum": "dynerr_web.testing.typetests.selectors.STATUSES",
     "TypeTestRecordVerdictEnum": "dynerr_web.testing.typetests.selectors.RECORD_VERDICTS",
+    # A reference standard's kind beside a device type's (which keeps its former name).
+    "KindEnum": "dynerr_web.registry.models.DeviceType.Kind",
+    "ReferenceStandardKindEnum": "dynerr_web.lab.standards.models.ReferenceStandard.Kind",
 }
