@@ -44,7 +44,7 @@ from analysis._engine import _hann, _sigma_ci
 from analysis.angles import wrap_deg
 from analysis.errors import AnalysisError
 
-__all__ = ["RunningEstimate", "RunningWelch"]
+__all__ = ["RunningEstimate", "RunningWelch", "StreamPairing"]
 
 
 @dataclass(frozen=True)
@@ -236,3 +236,215 @@ class RunningWelch:
         n = float(self.n)
         denom = r[0] ** 2 + 2.0 * float(np.sum((1.0 - k[1:] / n) * r[1:] ** 2))
         return float(n * r[0] ** 2 / denom)
+
+
+class _Grow:
+    """A 1-D array that grows at its end (capacity doubled: each sample copied O(1) times);
+    :attr:`view` is the filled part, not a copy."""
+
+    def __init__(self, dtype) -> None:
+        self._a = np.zeros(1024, dtype=dtype)
+        self.n = 0
+
+    def extend(self, v) -> None:
+        v = np.asarray(v, dtype=self._a.dtype)
+        if self.n + v.size > self._a.size:
+            bigger = np.zeros(max(2 * self._a.size, self.n + v.size), dtype=self._a.dtype)
+            bigger[: self.n] = self._a[: self.n]
+            self._a = bigger
+        self._a[self.n : self.n + v.size] = v
+        self.n += v.size
+
+    @property
+    def view(self) -> np.ndarray:
+        return self._a[: self.n]
+
+
+class StreamPairing:
+    """A device stream and a reference stream paired as they arrive, the same samples
+    whatever the pieces they came in.
+
+    Parameters
+    ----------
+    heading : bool
+        Circular quantity: the reference is interpolated on its differences wrapped into
+        (−180°, 180°].
+    max_gap_s : float, optional
+        A time step of either stream longer than this is a hole, s (default: 5 steps or
+        0.25 s, the larger, as :func:`analysis.prepare.align`).
+    rate_samples : int
+        The device samples from the start that fix the rate (their median step).
+
+    Notes
+    -----
+    The rules of :func:`analysis.prepare.align`, made local so that each output sample is
+    final once its neighbours arrived: the device is the clock, from its first instant that
+    the reference covers; its rate ``fs`` is fixed by its first `rate_samples` instants
+    (their span over the steps the median step counts in it, to 6 significant digits); grid
+    point ``k`` at ``k/fs`` takes the nearest device sample (an irregular clock is put on
+    the uniform grid, as ``align`` does) and the reference at that sample's instant by a
+    cubic Hermite (Catmull–Rom) of the four reference samples around it. A grid point is
+    given out once the device has a sample at or after it and the reference two samples
+    after its instant. A hole (a step over the limit in either stream) stops the pairing
+    (:attr:`hole`: ``{"code": "hole", "text", …}``), as ``align`` refuses the record. Every
+    output is elementwise in the samples around it, so a stream fed in any pieces gives the
+    same arrays bit for bit. Instants are integer
+    microseconds; ``fs`` in Hz; values in degrees.
+    """
+
+    def __init__(
+        self, *, heading: bool, max_gap_s: float | None = None, rate_samples: int = 512
+    ) -> None:
+        self.heading = bool(heading)
+        self.max_gap_s = max_gap_s
+        self.rate_samples = int(rate_samples)
+        self._dt, self._dv = _Grow(np.int64), _Grow(float)
+        self._rt, self._rv = _Grow(np.int64), _Grow(float)
+        self._x, self._y = _Grow(float), _Grow(float)
+        self.origin_us: int | None = None
+        self._d0 = 0  # index of the device's first sample in the overlap
+        self._dbase = 0  # from _d0, the lower neighbour of the last grid point given out
+        self.fs: float | None = None
+        self._step_us = 0.0
+        self._limit_us = 0.0
+        self._ref_limit_us: float | None = None
+        self.hole: dict | None = None
+        self.k = 0  # grid points given out
+
+    @property
+    def x(self) -> np.ndarray:
+        """The reference at the grid points given out, deg."""
+        return self._x.view
+
+    @property
+    def y(self) -> np.ndarray:
+        """The device at the grid points given out, deg."""
+        return self._y.view
+
+    def add_device(self, t_us, values) -> None:
+        """The device's next samples: instants (integer µs, increasing) and values, deg."""
+        self._add(self._dt, self._dv, t_us, values, "device")
+
+    def add_reference(self, t_us, values) -> None:
+        """The reference's next samples: instants (integer µs, increasing) and values, deg."""
+        self._add(self._rt, self._rv, t_us, values, "reference")
+
+    def _add(self, tt, vv, t_us, values, what: str) -> None:
+        t = np.asarray(t_us, dtype=np.int64).ravel()
+        v = np.asarray(values, dtype=float).ravel()
+        if t.shape != v.shape:
+            raise AnalysisError(f"{what}: instants and values differ in length")
+        if t.size and tt.n and t[0] <= tt.view[-1]:
+            raise AnalysisError(f"{what}: instants must increase across pieces")
+        tt.extend(t)
+        vv.extend(v)
+
+    def pair(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pair what the samples so far make final; returns the new (x, y), deg."""
+        if self.hole is not None or not self._start():
+            return np.zeros(0), np.zeros(0)
+        # from the lower neighbour of the last grid point on: the cost is the new samples'
+        base = self._d0 + self._dbase
+        dt = self._dt.view[base:]
+        rt, rv = self._rt.view, self._rv.view
+        origin = self.origin_us
+        assert origin is not None
+        d_rel = (dt - origin).astype(float)
+        # grid points whose nearest device sample is final: k·step ≤ the last instant
+        k_max = math.floor(d_rel[-1] / self._step_us) if d_rel.size else -1
+        if k_max < self.k:
+            return np.zeros(0), np.zeros(0)
+        k = np.arange(self.k, k_max + 1)
+        g = k * self._step_us
+        i = np.searchsorted(d_rel, g)  # d_rel[i-1] < g ≤ d_rel[i]
+        lo = np.maximum(i - 1, 0)
+        hi = np.minimum(i, d_rel.size - 1)
+        near = np.where(g - d_rel[lo] <= d_rel[hi] - g, lo, hi)
+        # a hole of the device clock around a grid point
+        span = d_rel[hi] - d_rel[lo]
+        j = np.searchsorted(rt, dt[near], side="right") - 1  # rt[j] ≤ t < rt[j+1]
+        ready = j + 2 <= rt.size - 1
+        keep = int(np.argmin(ready)) if not ready.all() else ready.size
+        dev_hole = np.flatnonzero(span[:keep] > self._limit_us)
+        r_lo, r_hi = j[:keep], j[:keep] + 1
+        ref_span = (rt[np.minimum(r_hi, rt.size - 1)] - rt[r_lo]).astype(float)
+        assert self._ref_limit_us is not None
+        ref_hole = np.flatnonzero(ref_span > self._ref_limit_us)
+        first_hole = min([*dev_hole[:1].tolist(), *ref_hole[:1].tolist()], default=None)
+        if first_hole is not None:
+            at = int(first_hole)
+            dev = at in dev_hole[:1].tolist()
+            a, b = (
+                (d_rel[lo[at]], d_rel[hi[at]])
+                if dev
+                else (float(rt[r_lo[at]] - origin), float(rt[r_hi[at]] - origin))
+            )
+            self.hole = {
+                "code": "hole",
+                "stream": "device" if dev else "reference",
+                "from_s": a / 1e6,
+                "to_s": b / 1e6,
+                "gap_s": (b - a) / 1e6,
+                "max_gap_s": (self._limit_us if dev else self._ref_limit_us) / 1e6,
+                "text": f"a hole in time in the {'device' if dev else 'reference'} stream: "
+                f"{(b - a) / 1e6:.4g} s from t = {a / 1e6:.6g} s (limit "
+                f"{(self._limit_us if dev else self._ref_limit_us) / 1e6:.3g} s)",
+            }
+            keep = at
+        if keep == 0:
+            return np.zeros(0), np.zeros(0)
+        nn, jj = near[:keep], j[:keep]
+        x = self._hermite(rt, rv, jj, dt[nn])
+        y = self._dv.view[base:][nn]
+        self._x.extend(x)
+        self._y.extend(y)
+        self.k += keep
+        self._dbase += int(lo[keep - 1])
+        return x, y
+
+    def _start(self) -> bool:
+        """Fix the origin (the device's first instant after the reference's second) and the
+        rate; False until there are samples enough."""
+        if self.fs is not None:
+            return True
+        rt, dt = self._rt.view, self._dt.view
+        if rt.size < self.rate_samples or dt.size < 2:
+            return False
+        d0 = int(np.searchsorted(dt, rt[1]))
+        if dt.size - d0 < self.rate_samples:
+            return False
+        first = dt[d0 : d0 + self.rate_samples]
+        h = float(np.median(np.diff(first)))
+        hr = float(np.median(np.diff(rt[: self.rate_samples])))
+        if not (h > 0 and hr > 0):
+            raise AnalysisError("the stream's instants do not increase")
+        # the mean step of those samples, steps counted on the median (a missing one is two)
+        span = float(first[-1] - first[0])
+        self.fs = float(f"{1e6 * round(span / h) / span:.6g}")
+        self._step_us = 1e6 / self.fs
+        lim = self.max_gap_s
+        self._limit_us = 1e6 * float(lim) if lim is not None else max(5.0 * h, 0.25e6)
+        self._ref_limit_us = 1e6 * float(lim) if lim is not None else max(5.0 * hr, 0.25e6)
+        self._d0 = d0
+        self.origin_us = int(dt[d0])
+        return True
+
+    def _hermite(self, rt, rv, j, t) -> np.ndarray:
+        """The reference at instants `t` (µs) in ``[rt[j], rt[j+1])``, Catmull–Rom on the
+        knots j−1…j+2 (j−1 clipped at the start)."""
+        j0 = np.maximum(j - 1, 0)
+        t0, t1, t2, t3 = (rt[q].astype(float) for q in (j0, j, j + 1, j + 2))
+        p1 = rv[j]
+        p0, p2, p3 = rv[j0] - p1, rv[j + 1] - p1, rv[j + 2] - p1
+        if self.heading:
+            p0, p2, p3 = wrap_deg(p0), wrap_deg(p2), wrap_deg(p3)
+        w = t2 - t1
+        s = (t.astype(float) - t1) / w
+        m1 = np.where(t2 > t0, p2 - p0, 0.0) / np.where(t2 > t0, t2 - t0, 1.0) * w
+        m2 = (p3 - 0.0) / (t3 - t1) * w
+        s2 = s * s
+        s3 = s2 * s
+        h10 = s3 - 2.0 * s2 + s
+        h01 = -2.0 * s3 + 3.0 * s2
+        h11 = s3 - s2
+        return p1 + (h10 * m1 + h01 * p2 + h11 * m2)

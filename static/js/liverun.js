@@ -55,8 +55,27 @@
       fig.dataset.points = String(psd.f_hz.length);
     }
 
+    function findings(list) {
+      var ul = box.querySelector("[data-live-findings]");
+      if (!ul || !list) return;
+      ul.textContent = "";
+      list.forEach(function (f) {
+        var li = document.createElement("li");
+        li.dataset.code = f.code;
+        li.textContent = f.text;
+        ul.appendChild(li);
+      });
+    }
+
     function show(body) {
       box.dataset.liveState = body.state;
+      var tr = body.transport;
+      if (tr) {
+        set("lost", String(tr.lines_lost));
+        set("duplicates", String(tr.duplicates_dropped));
+        set("reordered", String(tr.lines_reordered));
+      }
+      findings(body.findings);
       var badge = document.querySelector("[data-live-badge]");
       if (badge) { badge.textContent = body.state_display; badge.className = "badge " + body.state; }
       var s = body.live;

@@ -32,6 +32,8 @@ __all__ = [
     "deterministic_table_for",
     "device_log_link",
     "device_log_of",
+    "live_run_of",
+    "live_runs_listed",
     "raw_file_get",
     "raw_file_owner_name",
     "run_files",
@@ -309,3 +311,22 @@ def shared_log(*, run: BenchRun) -> SharedLog | None:
         justification=justification,
         name=own.name,
     )
+
+
+def live_runs_listed(*, limit: int = 10):
+    """The live runs the run list shows: every one still recording, then the latest
+    stopped ones, up to `limit` in all (newest first)."""
+    from .live.models import LiveRun, LiveState
+
+    qs = LiveRun.objects.select_related("device__device_model", "bench", "program", "run")
+    recording = list(qs.filter(state=LiveState.RECORDING).order_by("-created_at"))
+    rest = max(limit - len(recording), 0)
+    stopped = list(qs.exclude(state=LiveState.RECORDING).order_by("-created_at")[:rest])
+    return recording + stopped
+
+
+def live_run_of(run: BenchRun):
+    """The live run `run` was streamed as (None: uploaded)."""
+    from .live.models import LiveRun
+
+    return LiveRun.objects.filter(run=run).only("pk", "state", "verdict", "created_at").first()

@@ -392,6 +392,7 @@ class RunDetailView(RoleDetailView):
         failures = integrity.check_run(run)
         ctx["integrity_failures"] = [{"code": c.code, "message": c.message()} for c in failures]
         ctx["shared_log"] = selectors.shared_log(run=run)
+        ctx["live_run"] = selectors.live_run_of(run)
         ctx["environment"] = environment_check(run)
         if result is not None:
             summary = ResultSummary.of(result)
@@ -544,6 +545,11 @@ class RunListView(FilteredListView):
         return BenchRun.objects.select_related(
             "device__device_model", "bench", "program", "profile", "operator"
         ).order_by("-tested_at", "-pk")
+
+    def get_context_data(self, **kwargs):
+        ctx = super().get_context_data(**kwargs)
+        ctx["live_runs"] = selectors.live_runs_listed()
+        return ctx
 
     def filter(self, qs, data):
         if data.get("status"):

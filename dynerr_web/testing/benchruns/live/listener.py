@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import datetime as dt
 import logging
+import math
 import socketserver
 import threading
 import time
@@ -32,15 +33,35 @@ from django.core.exceptions import ValidationError
 from django.db import close_old_connections
 
 from .models import LiveRun, LiveState, Stream, Transport
-from .services import MAX_CHUNK_BYTES, live_chunk_append, live_next_seq
-from .state import watch
+from .services import (
+    MAX_CHUNK_BYTES,
+    StreamCounts,
+    live_chunk_append,
+    live_next_seq,
+    live_run_count_stream,
+)
+from .state import forget_monitor, watch
 
-__all__ = ["FLUSH_S", "UDP_HEADER", "Listener", "ListenerCounts", "parse_line", "tag_checksum"]
+__all__ = [
+    "FLUSH_S",
+    "REORDER_S",
+    "UDP_HEADER",
+    "Listener",
+    "ListenerCounts",
+    "parse_line",
+    "parse_tagged",
+    "tag_checksum",
+]
 
 log = logging.getLogger("dynerr.live")
 
 #: How often the received lines become a chunk of their run's journal, s.
 FLUSH_S = 0.25
+#: How long a line after a gap in the tag block's ``n:`` waits for the lines of the gap
+#: (arriving out of order) before they count as lost, s.
+REORDER_S = 0.5
+#: Counts of lost lines remembered per source, to tell a late line from a repeat.
+LOST_KEPT = 10_000
 #: The IEC 61162-450 header of a sentence datagram.
 UDP_HEADER = b"UdPbC\x00"
 
@@ -63,6 +84,10 @@ class ListenerCounts:
     bad_tag: int = 0
     chunks: int = 0
     refused: int = 0
+    lost: int = 0
+    duplicates: int = 0
+    reordered: int = 0
+    late: int = 0
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -77,19 +102,27 @@ def parse_line(line: bytes, *, arrived: float) -> tuple[str | None, bytes | None
     """``(source or None, journal line or None)`` of one received line (without its end).
 
     None as the line: a tag block with a wrong checksum or no sentence after it."""
+    source, _n, out = parse_tagged(line, arrived=arrived)
+    return source, out
+
+
+def parse_tagged(line: bytes, *, arrived: float) -> tuple[str | None, int | None, bytes | None]:
+    """``(source, line count n, journal line)`` of one received line: :func:`parse_line`
+    with the tag block's ``n:`` (None without one, or when it is not a count ≥ 0)."""
     line = line.rstrip(b"\r\n")
     if not line.strip():
-        return None, None
+        return None, None, None
     source = None
     stamp = None
+    count = None
     if line.startswith(b"\\"):
         end = line.find(b"\\", 1)
         if end < 0:
-            return None, None
+            return None, None, None
         tag, line = line[1:end], line[end + 1 :]
         body, _, check = tag.partition(b"*")
         if check and check.decode("ascii", "replace").upper() != tag_checksum(body):
-            return None, None
+            return None, None, None
         for item in body.split(b","):
             key, _, value = item.partition(b":")
             if key == b"s":
@@ -98,13 +131,99 @@ def parse_line(line: bytes, *, arrived: float) -> tuple[str | None, bytes | None
                 try:
                     c = float(value)
                 except ValueError:
-                    return None, None
+                    return None, None, None
                 stamp = c / 1000.0 if c > 1e11 else c  # seconds, or milliseconds
+            elif key == b"n" and value.isdigit():
+                count = int(value)
         if not line:
-            return None, None
+            return None, None, None
     if line[:1].isdigit():  # a logger's stamp of its own: kept as it is
-        return source, line + b"\r\n"
-    return source, _stamp(arrived if stamp is None else stamp) + b" " + line + b"\r\n"
+        return source, count, line + b"\r\n"
+    return source, count, _stamp(arrived if stamp is None else stamp) + b" " + line + b"\r\n"
+
+
+class _Sequence:
+    """One source's lines in the order of their tag block's line count ``n:``.
+
+    IEC 61162-450 counts the lines of a source 1…999 and wraps to 1; a sender that counts
+    from 0 wraps after 999 to 0 (seen once 0 arrives), and one that counts past 999 never
+    wraps. A count is unwrapped to the nearest value of its residue around the highest seen
+    (within half a period: a gap of more lines than that is not told from a wrap). Each line
+    is held (:meth:`take`) until every line before it was released, or, after a gap, until
+    the line after the gap has waited :data:`REORDER_S` (then the lines of the gap are lost);
+    a count already released or held is a repeat, dropped; a count below the highest seen
+    is a reordered line, put in its place while the gap is held."""
+
+    def __init__(self) -> None:
+        self.period: int | None = 999
+        self.top: int | None = None  # highest unwrapped count seen
+        self.top_raw = 0
+        self.last: int | None = None  # the (unwrapped) count of the last line released
+        self.last_raw = 0
+        self.held: dict[int, tuple[bytes, float, int]] = {}
+        self.lost_recent: set[int] = set()
+        self.counts = StreamCounts()
+
+    def _unwrap(self, n: int) -> int:
+        if n > 999:
+            self.period = None
+        elif n == 0 and self.period == 999:
+            self.period = 1000
+        if self.top is None:
+            return n
+        if self.period is None:
+            return self.top + (n - self.top_raw)
+        d = (n - self.top_raw) % self.period
+        return self.top + (d - self.period if d > self.period // 2 else d)
+
+    def take(self, n: int, line: bytes, arrived: float) -> str:
+        """Hold one line; ``"held"``, ``"reordered"``, ``"duplicate"`` or ``"late"``."""
+        u = self._unwrap(n)
+        if u in self.held or (self.last is not None and u <= self.last):
+            late = u in self.lost_recent
+            if not late:
+                self.counts = self.counts + StreamCounts(duplicates=1)
+            return "late" if late else "duplicate"
+        what = "held"
+        if self.top is not None and u < self.top:
+            what = "reordered"
+            self.counts = self.counts + StreamCounts(reordered=1)
+        if self.top is None or u > self.top:
+            self.top, self.top_raw = u, n
+        self.held[u] = (line, arrived, n)
+        return what
+
+    def release(self, now: float, *, final: bool = False) -> list[bytes]:
+        """The lines that may go to the journal now, in count order (`final`: all of them,
+        the gaps before them lost)."""
+        out = []
+        while self.held:
+            u = min(self.held)
+            line, arrived, raw = self.held[u]
+            if self.last is not None and u > self.last + 1:
+                if not final and now - arrived < REORDER_S:
+                    break
+                missing = u - self.last - 1
+                gap = {"after_n": self.last_raw, "missing": missing, "at": _iso(line)}
+                self.counts = self.counts + StreamCounts(lost=missing, gaps=(gap,))
+                self.lost_recent.update(range(self.last + 1, u))
+            del self.held[u]
+            out.append(line)
+            self.last, self.last_raw = u, raw
+        if len(self.lost_recent) > 4 * LOST_KEPT:
+            floor = (self.last or 0) - LOST_KEPT
+            self.lost_recent = {v for v in self.lost_recent if v > floor}
+        return out
+
+    def take_counts(self) -> StreamCounts:
+        counts, self.counts = self.counts, StreamCounts()
+        return counts
+
+
+def _iso(line: bytes) -> str:
+    """The logger stamp in front of a journal line (``2025-…Z``), or ""."""
+    head = line.split(b" ", 1)[0]
+    return head.decode("ascii", "replace") if head[:1].isdigit() else ""
 
 
 def _pieces(data: bytes, limit: int = MAX_CHUNK_BYTES) -> list[bytes]:
@@ -154,6 +273,8 @@ class Listener:
         self.default_source = default_source
         self._pending: dict[str, bytearray] = defaultdict(bytearray)
         self._pending_lines: dict[str, int] = defaultdict(int)
+        self._pending_counts: dict[str, StreamCounts] = defaultdict(StreamCounts)
+        self._sequences: dict[str, _Sequence] = {}
         self._lock = threading.Lock()
         self._next_seq: dict[int, int] = {}
         self._state_at: dict[int, float] = {}
@@ -203,8 +324,10 @@ class Listener:
             source = self.take_line(raw, arrived=arrived, default=source)
 
     def take_line(self, raw: bytes, *, arrived: float, default: str) -> str:
-        """Buffer one line for its source; returns the source it belonged to."""
-        source, line = parse_line(raw, arrived=arrived)
+        """Buffer one line for its source; returns the source it belonged to. A line with a
+        line count ``n:`` waits in its source's :class:`_Sequence` (order, repeats, gaps);
+        one without goes in the order it arrived."""
+        source, count, line = parse_tagged(raw, arrived=arrived)
         with self._lock:
             if line is None:
                 if raw.strip():
@@ -213,18 +336,51 @@ class Listener:
                 return default
             self.counts.received += 1
             source = source or default
-            self._pending[source] += line
-            self._pending_lines[source] += 1
+            if count is None:
+                self._pending[source] += line
+                self._pending_lines[source] += 1
+                return source
+            seq = self._sequences.get(source)
+            if seq is None:
+                seq = self._sequences[source] = _Sequence()
+            what = seq.take(count, line, arrived)
+            if what == "duplicate":
+                self.counts.duplicates += 1
+            elif what == "late":
+                self.counts.late += 1
+            elif what == "reordered":
+                self.counts.reordered += 1
         return source
+
+    def _release(self, *, final: bool) -> None:
+        """Move the lines each source's sequence may release into the pending buffers, with
+        what the transport did to them (under the lock)."""
+        now = time.time()
+        for source, seq in self._sequences.items():
+            lines = seq.release(now, final=final)
+            for line in lines:
+                self._pending[source] += line
+            self._pending_lines[source] += len(lines)
+            counts = seq.take_counts()
+            if counts:
+                self.counts.lost += counts.lost
+                self._pending_counts[source] = self._pending_counts[source] + counts
 
     # ---- writing (one thread) -----------------------------------------------------------------
 
-    def flush(self) -> int:
-        """Write each source's buffered lines as one chunk of its recording run; returns the
-        chunks written. Lines of a source no run records are counted and dropped."""
+    def flush(self, *, final: bool = False) -> int:
+        """Write each source's buffered lines as one chunk of its recording run, with what
+        the transport lost, repeated or reordered up to them (:class:`~.services.
+        StreamCounts`, stored with the chunk); returns the chunks written. Lines of a source
+        no run records are counted and dropped. `final`: the lines held behind a gap go too
+        (the gap is lost), as when the listener stops."""
         with self._lock:
+            self._release(final=final)
             pending, self._pending = self._pending, defaultdict(bytearray)
             lines, self._pending_lines = self._pending_lines, defaultdict(int)
+            counts, self._pending_counts = self._pending_counts, defaultdict(StreamCounts)
+        for source in counts:
+            pending.setdefault(source, bytearray())
         if not pending:
             return 0
         runs = {
@@ -239,33 +395,49 @@ class Listener:
             while todo:
                 source, data = todo[0]
                 live = runs.get(source)
+                told = counts.get(source) or StreamCounts()
                 if live is None:
                     self.counts.unrouted += lines[source]
+                elif not data:
+                    live_run_count_stream(live=live, counts=told)  # only repeats came
                 else:
                     pieces = _pieces(bytes(data))
-                    if all(self._append(live, piece) for piece in pieces):
+                    # the counts go with the last piece: stored once, with the lines after them
+                    done = [
+                        self._append(live, p, told if k == len(pieces) - 1 else None)
+                        for k, p in enumerate(pieces)
+                    ]
+                    if all(done):
                         self.counts.stored += lines[source]
                         written += len(pieces)
                     else:
                         self.counts.refused += lines[source]
                 todo.pop(0)
+                counts.pop(source, None)
         finally:
             # a database outage: what was not written goes back in front of what came since
             with self._lock:
                 for source, data in todo:
                     self._pending[source] = bytearray(data) + self._pending[source]
                     self._pending_lines[source] += lines[source]
+                for source, told in counts.items():
+                    self._pending_counts[source] = told + self._pending_counts[source]
             self.counts.chunks += written
         return written
 
-    def _append(self, live: LiveRun, data: bytes) -> bool:
+    def _append(self, live: LiveRun, data: bytes, counts: StreamCounts | None = None) -> bool:
         for _attempt in range(3):
             seq = self._next_seq.get(live.pk)
             if seq is None:
                 seq = live_next_seq(live=live, stream=Stream.LOG)
             try:
                 receipt = live_chunk_append(
-                    live=live, seq=seq, data=data, stream=Stream.LOG, transport=Transport.UDP
+                    live=live,
+                    seq=seq,
+                    data=data,
+                    stream=Stream.LOG,
+                    transport=Transport.UDP,
+                    counts=counts,
                 )
             except ValidationError as err:
                 if err.code in ("seq_gap", "seq_conflict"):
@@ -279,17 +451,33 @@ class Listener:
             return True
         return False
 
-    def watch_verdicts(self, min_interval_s: float = 1.0) -> None:
-        """The state of each run this listener fed lately; a certain verdict is recorded and
-        announced (``run.verdict_certain``) even when no page is open."""
+    def watch_verdicts(self, min_interval_s: float = 1.0) -> int:
+        """The state of every recording run, whatever feeds it (this listener, or the HTTP
+        append API alone), at most once per `min_interval_s`; a certain verdict is recorded
+        and announced (``run.verdict_certain``) even when no page is open. The monitors of
+        runs that stopped are dropped. Returns the runs watched now."""
         now = time.monotonic()
-        for live in LiveRun.objects.filter(
-            state=LiveState.RECORDING, pk__in=list(self._next_seq)
-        ).select_related("device__device_model__device_type", "program", "profile"):
-            if now - self._state_at.get(live.pk, 0.0) < min_interval_s:
+        watched = 0
+        recording = set()
+        for live in LiveRun.objects.filter(state=LiveState.RECORDING).select_related(
+            "device__device_model__device_type", "program", "profile", "operator"
+        ):
+            recording.add(live.pk)
+            if now - self._state_at.get(live.pk, -math.inf) < min_interval_s:
                 continue
             self._state_at[live.pk] = now
-            watch(live)
+            if live.verdict:
+                continue  # recorded once; the page's own poll still shows the state
+            try:
+                watch(live)
+            except Exception:  # one run's trouble does not stop the others being watched
+                log.exception("live run %s: its state failed", live.pk)
+            watched += 1
+        for pk in set(self._state_at) - recording:
+            self._state_at.pop(pk, None)
+            self._next_seq.pop(pk, None)
+            forget_monitor(pk)
+        return watched
 
     # ---- running ------------------------------------------------------------------------------
 
@@ -314,7 +502,7 @@ class Listener:
                     log.exception("live listener: flush failed; retrying")
         finally:
             self.shutdown()
-            self.flush()
+            self.flush(final=True)
 
     def shutdown(self) -> None:
         self._stop.set()

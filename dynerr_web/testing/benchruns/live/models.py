@@ -22,6 +22,9 @@ from dynerr_web.registry.models import Device
 
 from ..models import BenchRun
 
+#: Gaps of a run's stream kept by place (``LiveRun.losses``); beyond, only counted.
+MAX_LOSSES = 200
+
 
 class LiveState(models.TextChoices):
     RECORDING = "recording", _("recording")
@@ -105,6 +108,15 @@ class LiveRun(models.Model):
     sequential = models.JSONField(
         _("sequential state at the certain verdict"), default=dict, blank=True
     )
+    # What the transport lost or repeated (the UDP/TCP listener, from the tag block's line
+    # count ``n:`` per source): lines never received (a gap in n), repeats dropped (an n
+    # already taken, so the journal holds each line once), lines that arrived out of order
+    # and were put back in order, and where the gaps were (``losses``: the first
+    # :data:`MAX_LOSSES` ``{"source", "after_n", "missing", "at"}``).
+    lines_lost = models.PositiveIntegerField(_("lines lost in transport"), default=0)
+    duplicates_dropped = models.PositiveIntegerField(_("repeated lines dropped"), default=0)
+    lines_reordered = models.PositiveIntegerField(_("lines put back in order"), default=0)
+    losses = models.JSONField(_("where lines were lost"), default=list, blank=True)
     created_at = models.DateTimeField(auto_now_add=True)
 
     class Meta:

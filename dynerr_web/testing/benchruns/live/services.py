@@ -36,15 +36,17 @@ from dynerr_web.registry.models import Device
 
 from ..services.create import bench_run_create
 from ..services.options import run_options
-from .models import LiveChunk, LiveRun, LiveState, Stream, Transport
+from .models import MAX_LOSSES, LiveChunk, LiveRun, LiveState, Stream, Transport
 
 __all__ = [
     "MAX_CHUNK_BYTES",
     "ChunkReceipt",
     "LiveRefusal",
+    "StreamCounts",
     "live_chunk_append",
     "live_decision",
     "live_next_seq",
+    "live_run_count_stream",
     "live_run_finish",
     "live_run_record_verdict",
     "live_run_start",
@@ -80,6 +82,30 @@ class ChunkReceipt:
             "duplicate": self.duplicate,
             "next_seq": self.next_seq,
         }
+
+
+@dataclass(frozen=True)
+class StreamCounts:
+    """What the transport did to the lines a chunk carries (the listener's count of the tag
+    block's ``n:``): ``lost`` lines never received (a gap in n), ``duplicates`` repeats
+    dropped, ``reordered`` lines put back in order, ``gaps`` where lines were lost
+    (``{"source", "after_n", "missing", "at"}``, ``at`` the ISO instant of the line after)."""
+
+    lost: int = 0
+    duplicates: int = 0
+    reordered: int = 0
+    gaps: tuple[dict, ...] = ()
+
+    def __bool__(self) -> bool:
+        return bool(self.lost or self.duplicates or self.reordered or self.gaps)
+
+    def __add__(self, other: StreamCounts) -> StreamCounts:
+        return StreamCounts(
+            self.lost + other.lost,
+            self.duplicates + other.duplicates,
+            self.reordered + other.reordered,
+            self.gaps + other.gaps,
+        )
 
 
 class LiveRefusal(ValidationError):
@@ -269,6 +295,7 @@ def live_chunk_append(
     stream: str = Stream.LOG,
     transport: str = Transport.HTTP,
     user=None,
+    counts: StreamCounts | None = None,
 ) -> ChunkReceipt:
     """Append one chunk to the live run's journal (idempotent on ``(run, stream, seq)``).
 
@@ -284,6 +311,10 @@ def live_chunk_append(
     transport : {"http", "udp", "tcp"}
     user : User, optional
         Who sends (an operator or lead); the run's operator for the listener.
+    counts : StreamCounts, optional
+        The listener's count of what the transport lost, repeated or reordered up to these
+        lines, added to the run's counts in the same transaction as the chunk (once: not
+        for a resend already stored).
 
     Returns
     -------
@@ -348,10 +379,35 @@ def live_chunk_append(
                 sha256=digest,
                 transport=transport,
             ).save()
+            if counts:
+                _add_counts(locked, counts)
     except IntegrityError:
         # Another request stored this seq between our read and our insert: answer as a repeat.
         return _repeat(live, stream, seq, digest, live_next_seq(live=live, stream=stream))
     return ChunkReceipt(stream, seq, len(data), digest, False, seq + 1)
+
+
+def _add_counts(locked: LiveRun, counts: StreamCounts) -> None:
+    """Add `counts` to the locked run (inside its transaction)."""
+    room = max(MAX_LOSSES - len(locked.losses or []), 0)
+    locked.losses = [*(locked.losses or []), *[dict(g) for g in counts.gaps[:room]]]
+    locked.lines_lost += int(counts.lost)
+    locked.duplicates_dropped += int(counts.duplicates)
+    locked.lines_reordered += int(counts.reordered)
+    locked.save(update_fields=["lines_lost", "duplicates_dropped", "lines_reordered", "losses"])
+
+
+def live_run_count_stream(*, live: LiveRun, counts: StreamCounts) -> bool:
+    """Add the listener's `counts` to a recording run when no new line comes with them
+    (only repeats arrived). Returns False (nothing changed) once the run stopped."""
+    if not counts:
+        return False
+    with transaction.atomic(), audit_context(actor=live.operator):
+        locked = LiveRun.objects.select_for_update().get(pk=live.pk)
+        if locked.state != LiveState.RECORDING:
+            return False
+        _add_counts(locked, counts)
+    return True
 
 
 def _repeat(live: LiveRun, stream: str, seq: int, digest: str, expected: int) -> ChunkReceipt:

@@ -17,6 +17,7 @@ opened with no tolerance is ``continue`` to its end.
 from __future__ import annotations
 
 import dataclasses
+import datetime as dt
 import math
 import tempfile
 import threading
@@ -25,14 +26,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from django.utils.translation import gettext as _
+from django.utils.translation import ngettext
 
 from analysis import readers
 from analysis import sequential as asequential
 from analysis._engine import _welch_segment
 from analysis.display import log_bin
 from analysis.errors import AnalysisError
-from analysis.incremental import RunningWelch
+from analysis.incremental import RunningWelch, StreamPairing
 from analysis.options import AnalysisOptions
+from analysis.prepare import _pick
 from analysis.spectral import evaluate_pair
 from dynerr_web.rawfiles import parsecache
 
@@ -51,6 +55,8 @@ __all__ = [
     "live_samples",
     "live_state",
     "monitor_for",
+    "stream_findings",
+    "transport_counts",
     "watch",
 ]
 
@@ -74,7 +80,9 @@ class LiveState:
     samples yet, ``message`` says why); ``motion`` (the program's motion check, as the
     worker's ``motion_check``: ``valid``, ``status``, ``message``…); ``psd`` (``f_hz``,
     ``psd_deg2_per_hz``); ``sequential`` (``verdict`` ``"continue" | "pass" | "fail"``,
-    ``certain``, ``reason``, ``label``).
+    ``certain``, ``reason``, ``label``); ``refusal`` (``code``, ``text``): the record so far
+    is refused as an upload of its bytes would be (a hole in time: ``estimate="refused"``,
+    no sequential verdict), else None.
     """
 
     n: int
@@ -90,6 +98,7 @@ class LiveState:
     sequential: dict = field(default_factory=dict)
     message: str = ""
     computed_in_s: float = 0.0
+    refusal: dict | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -106,6 +115,7 @@ class LiveState:
             "sequential": self.sequential,
             "message": self.message,
             "computed_in_s": self.computed_in_s,
+            "refusal": self.refusal,
         }
 
 
@@ -121,6 +131,89 @@ def _psd(f, G) -> dict:
         return {"f_hz": [], "psd_deg2_per_hz": []}
     fc, Gb = log_bin(f[keep], G[keep], PSD_BINS_PER_DECADE)
     return {"f_hz": [float(v) for v in fc], "psd_deg2_per_hz": [float(v) for v in Gb]}
+
+
+def transport_counts(live: LiveRun) -> dict:
+    """What the transport lost, repeated or reordered (the listener's count of the tag
+    block's ``n:``): the state JSON's ``transport``."""
+    return {
+        "lines_lost": live.lines_lost,
+        "duplicates_dropped": live.duplicates_dropped,
+        "lines_reordered": live.lines_reordered,
+        "gaps": len(live.losses or []),
+        "losses": list(live.losses or [])[:20],
+    }
+
+
+def stream_findings(live: LiveRun) -> list[dict]:
+    """The run's findings on its stream, in the active language: ``{"code", "level",
+    "text", …}``. A loss is a gap in the record: the record is read as an upload of the same
+    bytes is (a hole longer than the reader's limit refuses it, and with it any sequential
+    verdict; a shorter one puts the device on a uniform grid, stated in the result's
+    findings), and the finding says so, never silently."""
+    out: list[dict] = []
+    gaps = list(live.losses or [])
+    if live.lines_lost:
+        first = gaps[0] if gaps else {}
+        out.append(
+            {
+                "code": "stream_lines_lost",
+                "level": "warning",
+                "lines_lost": live.lines_lost,
+                "gaps": len(gaps),
+                "text": ngettext(
+                    "%(n)d line of the stream was lost in transport",
+                    "%(n)d lines of the stream were lost in transport",
+                    live.lines_lost,
+                )
+                % {"n": live.lines_lost}
+                + " "
+                + _(
+                    "(%(g)d gap(s) in the tag block's line count n:, the first after "
+                    "n:%(after)s, before %(at)s). The record has a gap there: a hole longer "
+                    "than the reader's limit refuses it and its sequential verdict, a shorter "
+                    "one puts the device on a uniform grid, stated in the result's findings."
+                )
+                % {
+                    "g": len(gaps),
+                    "after": first.get("after_n", "?"),
+                    "at": first.get("at") or "?",
+                },
+            }
+        )
+    if live.duplicates_dropped:
+        out.append(
+            {
+                "code": "stream_duplicates_dropped",
+                "level": "info",
+                "duplicates_dropped": live.duplicates_dropped,
+                "text": ngettext(
+                    "%(n)d repeated line was dropped (a line count n: already received): "
+                    "the journal holds each line once.",
+                    "%(n)d repeated lines were dropped (a line count n: already received): "
+                    "the journal holds each line once.",
+                    live.duplicates_dropped,
+                )
+                % {"n": live.duplicates_dropped},
+            }
+        )
+    if live.lines_reordered:
+        out.append(
+            {
+                "code": "stream_lines_reordered",
+                "level": "info",
+                "lines_reordered": live.lines_reordered,
+                "text": ngettext(
+                    "%(n)d line arrived out of order and was put back in the order of its "
+                    "line count n:.",
+                    "%(n)d lines arrived out of order and were put back in the order of their "
+                    "line count n:.",
+                    live.lines_reordered,
+                )
+                % {"n": live.lines_reordered},
+            }
+        )
+    return out
 
 
 def _design(run: LiveRun) -> asequential.SequentialDesign | None:
@@ -171,7 +264,7 @@ def _sequential(run: LiveRun, samples, monitor: LiveMonitor | None = None) -> di
         "looks_s": run.decision["design"].get("looks_s"),
         "fingerprint": run.decision.get("fingerprint"),
     }
-    if samples is None:
+    if samples is None or len(samples.x) == 0:
         return {
             "verdict": "continue",
             "certain": False,
@@ -210,7 +303,14 @@ def _sequential(run: LiveRun, samples, monitor: LiveMonitor | None = None) -> di
     }
 
 
-def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> LiveState:
+def live_state(
+    run: LiveRun,
+    samples,
+    *,
+    monitor: LiveMonitor | None = None,
+    sequential_samples=None,
+    refusal: dict | None = None,
+) -> LiveState:
     """σ, its interval, ν, the motion check, the PSD and the sequential state of `run` on the
     samples received so far.
 
@@ -223,6 +323,12 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
     monitor : LiveMonitor, optional
         Beyond :data:`FULL_SAMPLES` samples, its running Welch estimate is used (the new
         samples only); without one every state is the full evaluation.
+    sequential_samples : record, optional
+        What the sequential rule is fed instead of `samples` (a two-stream record: the
+        monitor's :class:`analysis.incremental.StreamPairing`, the same whatever the chunks).
+    refusal : dict, optional
+        ``{"code", "text"}``: the record so far is refused as an upload of its bytes would be
+        (a hole in time): no σ and no sequential verdict, the state says why.
 
     Returns
     -------
@@ -232,13 +338,25 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
         samples); ``"incremental"``: :class:`analysis.incremental.RunningWelch`'s.
     """
     started = time.perf_counter()
+    if refusal is not None:
+        n = 0 if samples is None else len(samples.x)
+        return LiveState(
+            n=n,
+            fs_hz=None if samples is None else float(samples.fs),
+            duration_s=0.0 if samples is None else n / float(samples.fs),
+            estimate="refused",
+            sequential=_refused_sequential(run, refusal),
+            message=str(refusal.get("text", "")),
+            refusal=dict(refusal),
+        )
+    seq_samples = samples if sequential_samples is None else sequential_samples
     if samples is None or len(samples.x) < 2:
         return LiveState(
             n=0 if samples is None else len(samples.x),
             fs_hz=None,
             duration_s=0.0,
             estimate="waiting",
-            sequential=_sequential(run, samples, monitor),
+            sequential=_sequential(run, seq_samples, monitor),
             message="waiting for samples",
         )
     n = len(samples.x)
@@ -274,7 +392,7 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
                 duration_s=duration,
                 estimate="waiting",
                 motion=motion,
-                sequential=_sequential(run, samples, monitor),
+                sequential=_sequential(run, seq_samples, monitor),
                 message=str(err),
             )
         state = LiveState(
@@ -289,8 +407,27 @@ def live_state(run: LiveRun, samples, *, monitor: LiveMonitor | None = None) -> 
             motion=motion,
             psd=_psd(ev.f, ev.psd),
         )
-    seq = _sequential(run, samples, monitor)
+    seq = _sequential(run, seq_samples, monitor)
     return _with(state, sequential=seq, computed_in_s=time.perf_counter() - started)
+
+
+def _refused_sequential(run: LiveRun, refusal: dict) -> dict:
+    """No verdict on a refused record: the rule waits (``record_refused``), as the worker
+    refuses the stored log."""
+    out = {
+        "verdict": "continue",
+        "certain": False,
+        "reason": "record_refused",
+        "text": f"the record so far is refused ({refusal.get('code')}): no verdict on it",
+        "label": SEQUENTIAL_LABELS["continue"],
+    }
+    if run.decision:
+        out["design"] = {
+            "name": run.decision["design"].get("name"),
+            "looks_s": run.decision["design"].get("looks_s"),
+            "fingerprint": run.decision.get("fingerprint"),
+        }
+    return out
 
 
 def _with(state: LiveState, **changes) -> LiveState:
@@ -316,11 +453,17 @@ def _motion(run: LiveRun, samples, monitor: LiveMonitor | None) -> dict | None:
 # ---- the samples so far ----------------------------------------------------------------------
 
 
-def live_samples(run: LiveRun, logs: dict[str, bytes]):
+#: Codes of a read that refuse the record so far for good (a hole in time, as an upload of
+#: the same bytes is refused): the live state says so instead of waiting for more samples.
+REFUSING_CODES = frozenset({"hole", "time_gap"})
+
+
+def live_samples(run: LiveRun, logs: dict[str, bytes], *, errors: list | None = None):
     """The record of `logs` (``{"log": bytes, "bench_log": bytes}``) read and paired as an
     upload of those bytes is (:func:`~..services.uploads.read_pair`, the run's options).
 
-    Returns None while the bytes cannot be read yet (too short, no complete line…)."""
+    Returns None while the bytes cannot be read yet (too short, no complete line…), or when
+    they are refused; the reader's error is appended to `errors` when given."""
     if not logs.get(Stream.LOG):
         return None
     options = AnalysisOptions.from_params(run.params)
@@ -339,7 +482,9 @@ def live_samples(run: LiveRun, logs: dict[str, bytes]):
                 heading=run.heading,
                 options=options,
             )
-        except AnalysisError:
+        except AnalysisError as err:
+            if errors is not None:
+                errors.append(err)
             return None
     return pair
 
@@ -352,7 +497,15 @@ def _complete_lines(data: bytes) -> bytes:
 
 class LiveMonitor:
     """What one process keeps of a live run between two states: the journal read so far
-    (each chunk fetched once), the running Welch estimate and the last motion check."""
+    (each chunk fetched once), where each stream was parsed to, the running Welch estimate,
+    the sequential monitor and the last motion check.
+
+    A two-stream record (a device log, NMEA over UDP/TCP say, and its bench log) is paired
+    as it arrives by :class:`_LivePairing` (only the lines appended since the last state are
+    read): up to :data:`FULL_SAMPLES` its σ is still the full read and evaluation of the
+    journal (the worker's numbers on those bytes), beyond it every state costs the new
+    lines; its sequential rule is fed the pairing's samples from the start, so a stream fed
+    in any chunks gives the same states bit for bit as the whole journal read at once."""
 
     def __init__(self, run: LiveRun) -> None:
         self.run = run
@@ -362,17 +515,22 @@ class LiveMonitor:
         self._fed = 0
         self._motion: tuple[int, dict | None] | None = None
         self._tail: _CsvTail | None = None
+        self._pairing: _LivePairing | None = None
         self._seq: asequential.SequentialMonitor | None = None
         self._seq_fed = 0
+        self._seq_of: str = ""
         self.lock = threading.Lock()
 
     def sequential(self, samples) -> asequential.SequentialMonitor | None:
         """The run's sequential monitor, fed the samples it has not seen (rebuilt when the
-        record so far is shorter than what it was fed: a re-paired two-stream record)."""
+        record so far is shorter than what it was fed — a re-paired two-stream record — or
+        is another record than the one it was fed)."""
         n = len(samples.x)
-        if self._seq is None or n < self._seq_fed:
+        of = "paired" if isinstance(samples, _PairedRecord) else "read"
+        if self._seq is None or n < self._seq_fed or of != self._seq_of:
             self._seq = sequential_monitor(self.run, float(samples.fs))
             self._seq_fed = 0
+            self._seq_of = of
         if self._seq is not None and n > self._seq_fed:
             self._seq.update(samples.x[self._seq_fed :], samples.y[self._seq_fed :])
             self._seq_fed = n
@@ -390,7 +548,7 @@ class LiveMonitor:
                 .values_list("seq", "data")
             )
             for seq, data in rows:
-                self.logs[stream] += bytes(data)
+                self.logs[stream] += data
                 self.last_seq[stream] = int(seq)
                 new = True
         return new
@@ -401,36 +559,68 @@ class LiveMonitor:
         started = time.perf_counter()
         with self.lock:
             self.fetch()
-            samples = self._samples()
-            state = live_state(self.run, samples, monitor=self)
+            refusal = None
+            paired = self._paired() if self.logs[Stream.BENCH_LOG] else None
+            if paired is not None and len(paired.x) > FULL_SAMPLES:
+                samples = paired  # beyond the full limit: the new lines only
+            else:
+                errors: list = []
+                samples = self._samples(errors)
+                refusal = next((_refusal(e) for e in errors if _refuses(e)), None)
+            if refusal is None and self._pairing is not None and self._pairing.hole:
+                refusal = self._pairing.hole
+            seq_samples: _PairedRecord | _Waiting | None = paired
+            if self._pairing is not None and not self._pairing.failed and paired is None:
+                seq_samples = _Waiting()  # the pairing has not started: the rule waits
+            state = live_state(
+                self.run,
+                samples,
+                monitor=self,
+                sequential_samples=seq_samples,
+                refusal=refusal,
+            )
         return _with(state, computed_in_s=time.perf_counter() - started)
 
-    def _samples(self):
+    def _paired(self) -> _PairedRecord | None:
+        """The two-stream record paired so far (None until the pairing has started, or when
+        a block could not be read so: then the record is read whole every state)."""
+        if self._pairing is None:
+            self._pairing = _LivePairing(self.run)
+        if self._pairing.failed:
+            return None
+        return self._pairing.feed(self.logs)
+
+    def _samples(self, errors: list | None = None):
         """The record so far: read whole (:func:`live_samples`) up to :data:`FULL_SAMPLES`;
         beyond, a one-file CSV record grows by its new lines only (:class:`_CsvTail`)."""
-        log = bytes(self.logs[Stream.LOG])
-        bench = bytes(self.logs[Stream.BENCH_LOG])
+        log = self.logs[Stream.LOG]
+        bench = self.logs[Stream.BENCH_LOG]
         if self._tail is not None and not bench:
             grown = self._tail.extend(log)
             if grown is not None:
                 return grown
             self._tail = None
-        pair = live_samples(self.run, {Stream.LOG: log, Stream.BENCH_LOG: bench})
+        pair = live_samples(
+            self.run, {Stream.LOG: bytes(log), Stream.BENCH_LOG: bytes(bench)}, errors=errors
+        )
         if pair is not None and len(pair.x) > FULL_SAMPLES and not bench:
-            self._tail = _CsvTail.start(self.run, pair, log)
+            self._tail = _CsvTail.start(self.run, pair, bytes(log))
         return pair
 
     def running(self, samples):
-        """The running Welch estimate with every sample of `samples` fed once."""
+        """The running Welch estimate of `samples`, fed in blocks of its segment step from
+        the first sample on (the same sums whatever the chunks were; the samples of a block
+        not complete yet wait for it)."""
         n = len(samples.x)
-        if self._welch is None:
+        if self._welch is None or n < self._fed:
             options = AnalysisOptions.from_params(self.run.params)
             seg = _welch_segment(FULL_SAMPLES, float(samples.fs), options.nperseg, None)
             self._welch = RunningWelch(float(samples.fs), seg, heading=self.run.heading)
             self._fed = 0
-        if n > self._fed:
-            self._welch.extend(samples.x[self._fed : n], samples.y[self._fed : n])
-            self._fed = n
+        step = self._welch.step
+        for a in range(self._fed, n - step + 1, step):
+            self._welch.extend(samples.x[a : a + step], samples.y[a : a + step])
+            self._fed = a + step
         return self._welch.estimate()
 
     def motion_for(self, n: int) -> dict | None:
@@ -441,6 +631,122 @@ class LiveMonitor:
     def keep_motion(self, n: int, summary: dict | None) -> None:
         if n > FULL_SAMPLES:
             self._motion = (n, summary)
+
+
+def _refuses(err: AnalysisError) -> bool:
+    return getattr(err, "code", None) in REFUSING_CODES
+
+
+def _refusal(err: AnalysisError) -> dict:
+    return {"code": getattr(err, "code", "refused"), "text": str(err)}
+
+
+class _Waiting:
+    """No samples yet for the sequential rule."""
+
+    x = np.zeros(0)
+    y = np.zeros(0)
+    fs = 1.0
+
+
+@dataclass(frozen=True)
+class _PairedRecord:
+    """A two-stream record as :class:`_LivePairing` pairs it (``x``, ``y``: views)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    fs: float
+    heading: bool
+
+
+_EPOCH = dt.datetime(1970, 1, 1, tzinfo=dt.UTC)
+
+
+def _micros(channel) -> np.ndarray:
+    """A channel's instants as integer µs (since the epoch when it has an absolute start)."""
+    base = 0
+    if channel.t0 is not None:
+        t0 = channel.t0 if channel.t0.tzinfo else channel.t0.replace(tzinfo=dt.UTC)
+        base = (t0 - _EPOCH) // dt.timedelta(microseconds=1)
+    return base + np.round(np.asarray(channel.t, dtype=float) * 1e6).astype(np.int64)
+
+
+class _StreamLines:
+    """Where a stream was parsed to: the complete lines after :attr:`pos` are new; a CSV's
+    header line is kept to read each new block under it."""
+
+    def __init__(self) -> None:
+        self.pos = 0
+        self.header = b""
+
+    def block(self, data: bytearray) -> bytes:
+        if self.pos == 0 and data:
+            head = bytes(data[:1])
+            first = data.find(b"\n")
+            if first < 0:
+                return b""
+            if not (head.isdigit() or head in (b"$", b"!", b"\\")):  # a header line
+                self.header = bytes(data[: first + 1])
+                self.pos = first + 1
+        end = data.rfind(b"\n", self.pos) + 1
+        if end <= self.pos:
+            return b""
+        out = bytes(data[self.pos : end])
+        self.pos = end
+        return out
+
+
+class _LivePairing:
+    """A two-stream live record paired as it arrives: each state reads only the complete
+    lines appended to each stream since the last one, by :func:`analysis.readers.read_log`
+    (a CSV block under its header line) with the run's reader options, and hands the
+    device's and the reference's samples (instants in integer µs) to an
+    :class:`analysis.incremental.StreamPairing`. A block the reader refuses stops it
+    (:attr:`failed`): the record is then read whole each state, as before."""
+
+    def __init__(self, run: LiveRun) -> None:
+        self.run = run
+        options = AnalysisOptions.from_params(run.params)
+        self.read_kw = {
+            Stream.LOG: {
+                k: v for k, v in parsecache.read_options(options).items() if v is not None
+            },
+            Stream.BENCH_LOG: {
+                k: v
+                for k, v in parsecache.read_options(options, columns=False).items()
+                if v is not None
+            },
+        }
+        self.quantity = _quantity(run.device)
+        self.pairing = StreamPairing(heading=run.heading, max_gap_s=options.max_gap_s)
+        self.lines = {s: _StreamLines() for s in Stream.values}
+        self.failed: AnalysisError | None = None
+
+    @property
+    def hole(self) -> dict | None:
+        return self.pairing.hole
+
+    def feed(self, logs: dict[str, bytearray]) -> _PairedRecord | None:
+        try:
+            for stream, role in ((Stream.LOG, "device"), (Stream.BENCH_LOG, "reference")):
+                block = self.lines[stream].block(logs[stream])
+                if not block:
+                    continue
+                data = self.lines[stream].header + block
+                with tempfile.TemporaryDirectory(prefix="dynerr-live-") as tmp:
+                    path = Path(tmp) / _log_name(self.run, stream, data)
+                    path.write_bytes(data)
+                    rec = readers.read_log(path, **self.read_kw[stream])
+                ch = _pick(rec, role, self.quantity)
+                add = self.pairing.add_device if role == "device" else self.pairing.add_reference
+                add(_micros(ch), ch.values)
+            self.pairing.pair()
+        except AnalysisError as err:
+            self.failed = err
+            return None
+        if self.pairing.fs is None or self.pairing.x.size < 2:
+            return None
+        return _PairedRecord(self.pairing.x, self.pairing.y, self.pairing.fs, self.run.heading)
 
 
 @dataclass(frozen=True)

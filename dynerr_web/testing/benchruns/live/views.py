@@ -15,7 +15,7 @@ from dynerr_web.core.views import RoleDetailView
 
 from .models import LiveRun, LiveState
 from .services import live_run_stop
-from .state import forget_monitor, watch
+from .state import forget_monitor, stream_findings, transport_counts, watch
 
 __all__ = ["LiveRunDetailView", "live_run_state_json", "live_run_stop_view", "state_payload"]
 
@@ -35,6 +35,7 @@ class LiveRunDetailView(RoleDetailView):
     def get_context_data(self, **kwargs):
         ctx = super().get_context_data(**kwargs)
         ctx["can_stop"] = self.object.state == LiveState.RECORDING and _is_writer(self.request)
+        ctx["findings"] = stream_findings(self.object)
         return ctx
 
 
@@ -53,6 +54,8 @@ def state_payload(live: LiveRun) -> dict:
         "run_url": reverse("benchruns:run_detail", args=[live.run_id]) if live.run_id else None,
         "error": live.error or None,
         "verdict": live.verdict or None,
+        "transport": transport_counts(live),
+        "findings": stream_findings(live),
     }
     if live.state != LiveState.RECORDING:
         forget_monitor(live.pk)  # the run's record is its raw log now
