@@ -22,6 +22,14 @@ folder), removed at the end; nothing touches the configured database.
 3. **Incremental vs full.** On that record: one second of new samples through
    :class:`analysis.incremental.RunningWelch` (``extend`` + ``estimate``) against
    :func:`analysis.spectral.evaluate_pair` of the whole record (best of 3 each), and the ratio.
+4. **The hot path of a run streamed as NMEA.** A gyrocompass's NMEA log at 100 Hz (as the
+   listener journals it) and its bench's reference CSV: the journal holds 5, then 15, then
+   30 minutes of record (3 and 6 with ``--quick``); at each, 20 states each after 0.5 s more
+   of both streams (the live page's poll): the median cost of a state
+   (:meth:`~...live.state.LiveMonitor.state`: fetch, read of the new lines, pairing,
+   estimate, sequential rule) and its ratio to the one at the first mark (it must stay
+   flat: ≤ 1.5), against reading and pairing the whole journal
+   (:func:`~...live.state.live_samples`, what every state cost before).
 """
 
 from __future__ import annotations
@@ -74,10 +82,10 @@ def _hdt(value: float) -> str:
     return f"${body}*{check:02X}"
 
 
-def _tagged(sentence: str, source: str, c: float) -> bytes:
+def _tagged(sentence: str, source: str, c: float, n: int) -> bytes:
     from dynerr_web.testing.benchruns.live.listener import tag_checksum
 
-    body = f"s:{source},c:{c:.3f}".encode()
+    body = f"s:{source},c:{c:.3f},n:{n % 999 + 1}".encode()  # the line count, 1…999
     return b"\\" + body + b"*" + tag_checksum(body).encode() + b"\\" + sentence.encode()
 
 
@@ -86,7 +94,10 @@ def _send_udp(address, sentences, source, fs, t0) -> None:
     udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     began = time.perf_counter()
     for j, i in enumerate(range(0, len(sentences), 10)):
-        lines = [_tagged(s, source, t0 + (i + k) / fs) for k, s in enumerate(sentences[i : i + 10])]
+        lines = [
+            _tagged(s, source, t0 + (i + k) / fs, i + k)
+            for k, s in enumerate(sentences[i : i + 10])
+        ]
         udp.sendto(b"UdPbC\x00" + b"\r\n".join(lines) + b"\r\n", address)
         time.sleep(max(0.0, began + (j + 1) * 10 / fs / SPEEDUP - time.perf_counter()))
     udp.close()
@@ -97,7 +108,8 @@ def _send_tcp(address, sentences, source, fs, t0) -> None:
     with socket.create_connection(address) as conn:
         for i in range(0, len(sentences), 1000):
             block = [
-                _tagged(s, source, t0 + (i + k) / fs) for k, s in enumerate(sentences[i : i + 1000])
+                _tagged(s, source, t0 + (i + k) / fs, i + k)
+                for k, s in enumerate(sentences[i : i + 1000])
             ]
             conn.sendall(b"\r\n".join(block) + b"\r\n")
 
@@ -169,6 +181,12 @@ def bench_lossless(minutes: float) -> dict:
     out = {"lines_sent_per_transport": n, "send_s": round(sent_s, 2), **listener.counts.to_dict()}
     for src, live in runs.items():
         out[src] = _journal_counts(live, sentences, src)
+        live.refresh_from_db()
+        out[src]["run_counts"] = {
+            "lines_lost": live.lines_lost,
+            "duplicates_dropped": live.duplicates_dropped,
+            "lines_reordered": live.lines_reordered,
+        }
     return out
 
 
@@ -308,6 +326,89 @@ def bench_latency(prefill_min: float, stream_s: float) -> dict:
     }
 
 
+def _nmea_streams(minutes: float, fs: float):
+    """Lines of a compass's NMEA log (ISO stamp, $HEHDT) and its bench's CSV, per sample."""
+    import datetime as dt
+
+    import numpy as np
+
+    n = int(minutes * 60 * fs)
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(4)
+    x = 180.0 + 20.0 * np.sin(2 * np.pi * 0.1 * t) + 5.0 * np.sin(2 * np.pi * 0.23 * t)
+    y = x + rng.normal(0.0, 0.2, n)
+    t0 = dt.datetime(2025, 3, 1, 10, 0, tzinfo=dt.UTC).timestamp()
+    stamps = [
+        dt.datetime.fromtimestamp(t0 + v, tz=dt.UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ") for v in t
+    ]
+    dev = [f"{s} {_hdt(v % 360.0)}\r\n".encode() for s, v in zip(stamps, y, strict=True)]
+    ref = [f"{s},{v % 360.0:.4f}\n".encode() for s, v in zip(stamps, x, strict=True)]
+    return dev, ref
+
+
+def bench_hot_path(marks_min: tuple[float, ...], fs: float = 100.0, states: int = 20) -> dict:
+    """Section 4."""
+    import numpy as np
+
+    from dynerr_web.core import roles
+    from dynerr_web.testing.benchruns.live import services
+    from dynerr_web.testing.benchruns.live.models import LiveRun, Stream
+    from dynerr_web.testing.benchruns.live.state import LiveMonitor, live_samples
+    from tests.web import factories as F
+
+    poll = int(POLL_S * fs)
+    total = int(marks_min[-1] * 60 * fs) + (states + 1) * poll
+    dev, ref = _nmea_streams(total / fs / 60 + 0.01, fs)
+    user = F.make_user(role=roles.QA_OPERATOR)
+    profile = F.make_profile(axis="yaw")
+    program = F.make_program(profile=profile, duration_s=300.0)
+    live = services.live_run_start(
+        device=F.make_device(kind="gyrocompass"), bench=program.bench, operator=user,
+        program=program,
+        decision={"sigma_limit_deg": 2.0, "duration_s": 2 * 60 * marks_min[-1]},
+    )  # fmt: skip
+    seqs = {Stream.LOG: 0, Stream.BENCH_LOG: 0}
+
+    def send(a: int, b: int) -> None:
+        for stream, lines in ((Stream.LOG, dev), (Stream.BENCH_LOG, ref)):
+            data = b"".join(lines[a:b])
+            if stream == Stream.BENCH_LOG and a == 0:
+                data = b"time,reference_deg\n" + data
+            services.live_chunk_append(live=live, seq=seqs[stream], data=data, stream=stream)
+            seqs[stream] += 1
+
+    mon = LiveMonitor(LiveRun.objects.get(pk=live.pk))
+    at = 0
+    out: dict = {"fs_hz": fs, "poll_samples": poll, "marks": {}}
+    for minutes in marks_min:
+        upto = int(minutes * 60 * fs)
+        for a in range(at, upto, 30_000):  # the record up to the mark, in big chunks
+            send(a, min(upto, a + 30_000))
+        at = upto
+        mon.state()  # reads what the big chunks brought
+        costs = []
+        for _ in range(states):
+            send(at, at + poll)
+            at += poll
+            t0 = time.perf_counter()
+            st = mon.state()
+            costs.append(time.perf_counter() - t0)
+        logs = {s: services.stream_bytes(live=live, stream=s) for s in Stream.values}
+        t_whole = _best(lambda logs=logs: live_samples(live, logs), k=2)
+        out["marks"][f"{minutes:g} min"] = {
+            "samples": st.n,
+            "estimate": st.estimate,
+            "state_median_s": round(float(np.median(costs)), 5),
+            "state_max_s": round(float(np.max(costs)), 5),
+            "whole_read_and_pair_s": round(t_whole, 4),
+        }
+    first = next(iter(out["marks"].values()))["state_median_s"]
+    for mark in out["marks"].values():
+        mark["ratio_to_first"] = round(mark["state_median_s"] / first, 2)
+    out["flat"] = all(m["ratio_to_first"] <= 1.5 for m in out["marks"].values())
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -320,10 +421,22 @@ def main(argv=None) -> int:
         print("1. lossless stream:", json.dumps(lossless, indent=1))
         latency = bench_latency(5.0 if args.quick else 30.0, 10.0 if args.quick else 30.0)
         print("2-3. latency and incremental:", json.dumps(latency, indent=1))
+        hot = bench_hot_path((3.0, 6.0) if args.quick else (5.0, 15.0, 30.0))
+        print("4. NMEA hot path:", json.dumps(hot, indent=1))
         lost = sum(lossless[s]["lost"] for s in ("UDP001", "TCP001"))
+        counted = sum(sum(lossless[s]["run_counts"].values()) for s in ("UDP001", "TCP001"))
         # --quick (the CI smoke run) asserts no timing: only that nothing was lost
-        ok = lost == 0 and (args.quick or latency["latency_s"]["max"] <= 1.0)
-        print("PASS" if ok else "FAIL", f"lost={lost} max_latency={latency['latency_s']['max']} s")
+        ok = (
+            lost == 0
+            and counted == 0
+            and (args.quick or (latency["latency_s"]["max"] <= 1.0 and hot["flat"]))
+        )
+        print(
+            "PASS" if ok else "FAIL",
+            f"lost={lost} counted={counted} max_latency={latency['latency_s']['max']} s",
+            "state cost ratios "
+            + ", ".join(f"{k}: {v['ratio_to_first']}" for k, v in hot["marks"].items()),
+        )
         return 0 if ok else 1
     finally:
         shutil.rmtree(SCRATCH, ignore_errors=True)

@@ -27,7 +27,7 @@ import threading
 import time
 from collections import defaultdict
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from django.core.exceptions import ValidationError
 from django.db import close_old_connections
@@ -48,6 +48,7 @@ __all__ = [
     "UDP_HEADER",
     "Listener",
     "ListenerCounts",
+    "Tagged",
     "parse_line",
     "parse_tagged",
     "tag_checksum",
@@ -102,27 +103,40 @@ def parse_line(line: bytes, *, arrived: float) -> tuple[str | None, bytes | None
     """``(source or None, journal line or None)`` of one received line (without its end).
 
     None as the line: a tag block with a wrong checksum or no sentence after it."""
-    source, _n, out = parse_tagged(line, arrived=arrived)
-    return source, out
+    tagged = parse_tagged(line, arrived=arrived)
+    return tagged.source, tagged.line
 
 
-def parse_tagged(line: bytes, *, arrived: float) -> tuple[str | None, int | None, bytes | None]:
-    """``(source, line count n, journal line)`` of one received line: :func:`parse_line`
-    with the tag block's ``n:`` (None without one, or when it is not a count ≥ 0)."""
+class Tagged(NamedTuple):
+    """One received line: its source (``s:``), line count (``n:``) and time (``c:``, UNIX
+    s) — each None without it — and the line as journaled (None: not taken)."""
+
+    source: str | None
+    n: int | None
+    line: bytes | None
+    c: float | None = None
+
+
+_NOTHING = Tagged(None, None, None)
+
+
+def parse_tagged(line: bytes, *, arrived: float) -> Tagged:
+    """:func:`parse_line` with the tag block's ``n:`` (None without one, or when it is not a
+    count ≥ 0) and ``c:``."""
     line = line.rstrip(b"\r\n")
     if not line.strip():
-        return None, None, None
+        return _NOTHING
     source = None
     stamp = None
     count = None
     if line.startswith(b"\\"):
         end = line.find(b"\\", 1)
         if end < 0:
-            return None, None, None
+            return _NOTHING
         tag, line = line[1:end], line[end + 1 :]
         body, _, check = tag.partition(b"*")
         if check and check.decode("ascii", "replace").upper() != tag_checksum(body):
-            return None, None, None
+            return _NOTHING
         for item in body.split(b","):
             key, _, value = item.partition(b":")
             if key == b"s":
@@ -131,15 +145,16 @@ def parse_tagged(line: bytes, *, arrived: float) -> tuple[str | None, int | None
                 try:
                     c = float(value)
                 except ValueError:
-                    return None, None, None
+                    return _NOTHING
                 stamp = c / 1000.0 if c > 1e11 else c  # seconds, or milliseconds
             elif key == b"n" and value.isdigit():
                 count = int(value)
         if not line:
-            return None, None, None
+            return _NOTHING
     if line[:1].isdigit():  # a logger's stamp of its own: kept as it is
-        return source, count, line + b"\r\n"
-    return source, count, _stamp(arrived if stamp is None else stamp) + b" " + line + b"\r\n"
+        return Tagged(source, count, line + b"\r\n", stamp)
+    out = _stamp(arrived if stamp is None else stamp) + b" " + line + b"\r\n"
+    return Tagged(source, count, out, stamp)
 
 
 class _Sequence:
@@ -147,24 +162,36 @@ class _Sequence:
 
     IEC 61162-450 counts the lines of a source 1…999 and wraps to 1; a sender that counts
     from 0 wraps after 999 to 0 (seen once 0 arrives), and one that counts past 999 never
-    wraps. A count is unwrapped to the nearest value of its residue around the highest seen
-    (within half a period: a gap of more lines than that is not told from a wrap). Each line
-    is held (:meth:`take`) until every line before it was released, or, after a gap, until
-    the line after the gap has waited :data:`REORDER_S` (then the lines of the gap are lost);
-    a count already released or held is a repeat, dropped; a count below the highest seen
-    is a reordered line, put in its place while the gap is held."""
+    wraps. A count is unwrapped by its time ``c:`` when the line is newer than the highest
+    seen: to the value of its residue nearest the count the source's rate so far predicts
+    (so a gap of any number of periods is counted); else (no ``c:``, or an older line) to the
+    nearest value within half a period of the highest seen. Each line is held (:meth:`take`)
+    until every line before it was released, or, after a gap, until the line after the gap
+    has waited :data:`REORDER_S` (then the lines of the gap are lost); a count already
+    released or held is a repeat, dropped (or, for a line of a gap already written, late);
+    a count below the highest seen is a reordered line, put in its place."""
 
     def __init__(self) -> None:
         self.period: int | None = 999
         self.top: int | None = None  # highest unwrapped count seen
         self.top_raw = 0
+        self.top_c: float | None = None
+        self.first: tuple[int, float] | None = None  # (count, c) of the first timed line
         self.last: int | None = None  # the (unwrapped) count of the last line released
         self.last_raw = 0
         self.held: dict[int, tuple[bytes, float, int]] = {}
         self.lost_recent: set[int] = set()
         self.counts = StreamCounts()
 
-    def _unwrap(self, n: int) -> int:
+    def _rate(self) -> float | None:
+        """Lines per second of ``c:`` so far (None before 1 s and 10 lines of it)."""
+        if self.first is None or self.top is None or self.top_c is None:
+            return None
+        span = self.top_c - self.first[1]
+        lines = self.top - self.first[0]
+        return lines / span if span >= 1.0 and lines >= 10 else None
+
+    def _unwrap(self, n: int, c: float | None) -> int:
         if n > 999:
             self.period = None
         elif n == 0 and self.period == 999:
@@ -173,12 +200,17 @@ class _Sequence:
             return n
         if self.period is None:
             return self.top + (n - self.top_raw)
-        d = (n - self.top_raw) % self.period
-        return self.top + (d - self.period if d > self.period // 2 else d)
+        period = self.period
+        d = (n - self.top_raw) % period
+        rate = self._rate()
+        if c is not None and rate is not None and self.top_c is not None and c > self.top_c:
+            expected = self.top + (c - self.top_c) * rate
+            return self.top + d + period * round((expected - self.top - d) / period)
+        return self.top + (d - period if d > period // 2 else d)
 
-    def take(self, n: int, line: bytes, arrived: float) -> str:
+    def take(self, n: int, line: bytes, arrived: float, c: float | None = None) -> str:
         """Hold one line; ``"held"``, ``"reordered"``, ``"duplicate"`` or ``"late"``."""
-        u = self._unwrap(n)
+        u = self._unwrap(n, c)
         if u in self.held or (self.last is not None and u <= self.last):
             late = u in self.lost_recent
             if not late:
@@ -190,6 +222,10 @@ class _Sequence:
             self.counts = self.counts + StreamCounts(reordered=1)
         if self.top is None or u > self.top:
             self.top, self.top_raw = u, n
+            if c is not None:
+                self.top_c = c
+                if self.first is None:
+                    self.first = (u, c)
         self.held[u] = (line, arrived, n)
         return what
 
@@ -197,8 +233,7 @@ class _Sequence:
         """The lines that may go to the journal now, in count order (`final`: all of them,
         the gaps before them lost)."""
         out = []
-        while self.held:
-            u = min(self.held)
+        for u in sorted(self.held):
             line, arrived, raw = self.held[u]
             if self.last is not None and u > self.last + 1:
                 if not final and now - arrived < REORDER_S:
@@ -206,7 +241,7 @@ class _Sequence:
                 missing = u - self.last - 1
                 gap = {"after_n": self.last_raw, "missing": missing, "at": _iso(line)}
                 self.counts = self.counts + StreamCounts(lost=missing, gaps=(gap,))
-                self.lost_recent.update(range(self.last + 1, u))
+                self.lost_recent.update(range(max(self.last + 1, u - LOST_KEPT), u))
             del self.held[u]
             out.append(line)
             self.last, self.last_raw = u, raw
@@ -327,7 +362,7 @@ class Listener:
         """Buffer one line for its source; returns the source it belonged to. A line with a
         line count ``n:`` waits in its source's :class:`_Sequence` (order, repeats, gaps);
         one without goes in the order it arrived."""
-        source, count, line = parse_tagged(raw, arrived=arrived)
+        source, count, line, c = parse_tagged(raw, arrived=arrived)
         with self._lock:
             if line is None:
                 if raw.strip():
@@ -343,7 +378,7 @@ class Listener:
             seq = self._sequences.get(source)
             if seq is None:
                 seq = self._sequences[source] = _Sequence()
-            what = seq.take(count, line, arrived)
+            what = seq.take(count, line, arrived, c)
             if what == "duplicate":
                 self.counts.duplicates += 1
             elif what == "late":

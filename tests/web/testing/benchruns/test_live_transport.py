@@ -150,9 +150,10 @@ def test_a_line_arriving_after_its_gap_was_written_is_dropped_and_stays_lost(liv
 
 def test_the_tag_block_line_count_is_read():
     line = _tagged(_hdt(5.0), source="GY07", c=1.7e9, n=412)
-    source, n, out = parse_tagged(line, arrived=0.0)
-    assert (source, n) == ("GY07", 412) and out.endswith(_hdt(5.0).encode() + b"\r\n")
-    assert parse_tagged(_hdt(5.0).encode(), arrived=0.0)[1] is None  # no tag block, no count
+    source, n, out, c = parse_tagged(line, arrived=0.0)
+    assert (source, n, c) == ("GY07", 412, 1.7e9)
+    assert out.endswith(_hdt(5.0).encode() + b"\r\n")
+    assert parse_tagged(_hdt(5.0).encode(), arrived=0.0).n is None  # no tag block, no count
 
 
 def test_the_line_count_unwraps_as_the_standard_and_a_zero_based_sender_count():
@@ -233,3 +234,18 @@ def test_a_hole_refuses_the_live_state_and_its_verdict_as_the_reader_refuses_the
     assert state.sequential["certain"] is False
     assert state.sequential["reason"] == "record_refused"
     assert state.sigma_deg is None
+
+
+def test_a_gap_longer_than_the_counter_s_period_is_counted_by_the_lines_time():
+    """2 500 lines (2.5 periods of the 1…999 count) lost at 50 lines/s: the count alone would
+    see 502 (2 500 mod 999); the tag's c: tells the periods."""
+    seq = _Sequence()
+    fs = 50.0
+    kept = [k for k in range(6000) if not 3000 <= k < 5500]
+    for k in kept:
+        seq.take(k % 999 + 1, f"{k}\n".encode(), 0.0, c=1.7e9 + k / fs)
+    out = seq.release(0.0, final=True)
+    assert out == [f"{k}\n".encode() for k in kept]
+    counts = seq.take_counts()
+    assert counts.lost == 2500 and counts.duplicates == 0 and len(counts.gaps) == 1
+    assert counts.gaps[0]["after_n"] == 2999 % 999 + 1
