@@ -382,8 +382,8 @@ def bench_hot_path(marks_min: tuple[float, ...], fs: float = 100.0, states: int 
     out: dict = {"fs_hz": fs, "poll_samples": poll, "marks": {}}
     for minutes in marks_min:
         upto = int(minutes * 60 * fs)
-        for a in range(at, upto, 30_000):  # the record up to the mark, in big chunks
-            send(a, min(upto, a + 30_000))
+        for a in range(at, upto, 15_000):  # the record up to the mark, in big chunks
+            send(a, min(upto, a + 15_000))
         at = upto
         mon.state()  # reads what the big chunks brought
         costs = []
@@ -412,10 +412,16 @@ def bench_hot_path(marks_min: tuple[float, ...], fs: float = 100.0, states: int 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--hot-path", action="store_true", help="section 4 only")
     args = ap.parse_args(argv)
     try:
         _setup_django()
         import json
+
+        if args.hot_path:
+            hot = bench_hot_path((3.0, 6.0) if args.quick else (5.0, 15.0, 30.0))
+            print("4. NMEA hot path:", json.dumps(hot, indent=1))
+            return 0 if hot["flat"] else 1
 
         lossless = bench_lossless(10.0 if args.quick else 60.0)
         print("1. lossless stream:", json.dumps(lossless, indent=1))

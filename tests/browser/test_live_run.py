@@ -170,3 +170,51 @@ def test_a_streamed_run_stops_itself_once_its_verdict_is_certain(
     assert live.verdict == "pass" and live.state == LiveState.FINISHED, live.error
     assert live.stop_reason == "certain" and live.chunks.count() < len(chunks)
     assert live.sequential["state"] == "pass" and live.sequential["t_s"] <= 450.0
+
+
+@pytest.mark.parametrize("role", [roles.QA_OPERATOR, roles.MANAGER])
+def test_the_live_run_is_found_from_the_run_list_states_its_losses_and_links_back(
+    live_server, browser, role, media_root
+):
+    """From the run list to the live page and back, as an operator and as a reader: the
+    counts of lost, repeated and reordered lines (the listener's, sent with the chunks)
+    grow on the page as the poll brings them, with the loss stated as a finding."""
+    qa, live, chunks = _streamed_run(6)
+    viewer = qa if role == roles.QA_OPERATOR else F.make_user(role=role, username="reader")
+    ctx, page = signed_in_page(browser, live_server.url, viewer)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    sent = {"n": 0}
+
+    def on_state(route):
+        k = sent["n"]
+        if k < len(chunks):
+            counts = services.StreamCounts(
+                lost=5 * k,
+                duplicates=k,
+                gaps=({"after_n": 100 * k, "missing": 5 * k, "at": "2025-03-01T10:00:00Z"},)
+                if k
+                else (),
+            )
+            services.live_chunk_append(live=live, seq=k, data=chunks[k], counts=counts)
+            sent["n"] += 1
+        route.continue_()
+
+    page.route("**/state.json", on_state)
+    page.goto(f"{live_server.url}/runs/")
+    page.click(f'[data-live-run-row="{live.pk}"] a[href="/runs/live/{live.pk}/"]')
+    page.wait_for_url(f"**/runs/live/{live.pk}/")
+    lost_total = sum(5 * k for k in range(len(chunks)))
+    page.wait_for_function(
+        f"() => document.querySelector('[data-live=\"lost\"]').textContent === '{lost_total}'",
+        timeout=30_000,
+    )
+    assert page.locator('[data-live="duplicates"]').inner_text() == str(sum(range(len(chunks))))
+    finding = page.locator('[data-live-findings] li[data-code="stream_lines_lost"]')
+    assert f"{lost_total} lines of the stream were lost" in finding.inner_text()
+    assert page.locator("[data-live-stop]").count() == (1 if role == roles.QA_OPERATOR else 0)
+    page.unroute("**/state.json")
+    page.click("[data-live-back]")
+    page.wait_for_url(f"{live_server.url}/runs/")
+    assert not errors
+    ctx.close()
