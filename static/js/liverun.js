@@ -1,7 +1,11 @@
-/* The live run page: poll the state JSON twice a second and show σ, its interval, ν, the
- * motion check, the sequential state and the error PSD as it grows (plotly, loaded once).
+/* The live run page: follow the state (Server-Sent Events from data-live-events, twice a
+ * second; where the browser has no EventSource or the stream fails, poll the state JSON
+ * twice a second) and show σ, its interval, ν, the motion check, the sequential state, what
+ * the transport lost and the error PSD as it grows (plotly, loaded once). The section's
+ * data-transport says which ("sse" or "poll").
  *
- * <section data-live-url="/runs/live/7/state.json" data-plotly="…/plotly-dynerr.min.js">
+ * <section data-live-url="/runs/live/7/state.json" data-live-events="/runs/live/7/events/"
+ *          data-plotly="…/plotly-dynerr.min.js">
  * holds [data-live=sigma|interval|dof|mean|n|motion|sequential|estimate|message] and the
  * figure [data-live-psd]. When the run stops recording the page reloads once (the link to the
  * run and its analysis then shows). Plain ES2017.
@@ -97,6 +101,36 @@
       if (s.psd && s.psd.f_hz && s.psd.f_hz.length > 1) draw(s.psd);
     }
 
+    function done(body) {
+      if (body.state !== "recording") {
+        if (box.dataset.initialState === "recording") window.location.reload();
+        return true;
+      }
+      return false;
+    }
+
+    function listen() {
+      var es = new window.EventSource(box.dataset.liveEvents);
+      var got = false;
+      box.dataset.transport = "sse";
+      es.addEventListener("state", function (e) {
+        got = true;
+        var body = JSON.parse(e.data);
+        show(body);
+        if (done(body)) es.close();
+      });
+      es.addEventListener("end", function () { es.close(); });
+      es.onerror = function () {
+        // the server ends each stream after a while: EventSource reconnects by itself; a
+        // stream that never gave a state (refused, no SSE through a proxy) falls back to polling
+        if (!got || es.readyState === window.EventSource.CLOSED) {
+          es.close();
+          box.dataset.transport = "poll";
+          poll();
+        }
+      };
+    }
+
     function poll() {
       fetch(url, { credentials: "same-origin", headers: { Accept: "application/json" }, cache: "no-store" })
         .then(function (r) { if (!r.ok) throw new Error("HTTP " + r.status); return r.json(); })
@@ -112,7 +146,8 @@
     }
 
     box.dataset.initialState = box.dataset.liveState;
-    poll();
+    if (window.EventSource && box.dataset.liveEvents) listen();
+    else { box.dataset.transport = "poll"; poll(); }
   }
 
   document.querySelectorAll("[data-live-url]").forEach(start);

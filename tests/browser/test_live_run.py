@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import re
+import time
 
 import numpy as np
 import pytest
@@ -57,6 +58,8 @@ class _Feeder:
         self.sent = 0
         self.held: list = []
         self.holding = False
+        # the page's polling fallback (no EventSource): one request per state, fed in turn
+        page.add_init_script("window.EventSource = undefined;")
         page.route("**/state.json", self._on_state)
 
     def _on_state(self, route) -> None:
@@ -200,6 +203,7 @@ def test_the_live_run_is_found_from_the_run_list_states_its_losses_and_links_bac
             sent["n"] += 1
         route.continue_()
 
+    page.add_init_script("window.EventSource = undefined;")  # the polling fallback
     page.route("**/state.json", on_state)
     page.goto(f"{live_server.url}/runs/")
     page.click(f'[data-live-run-row="{live.pk}"] a[href="/runs/live/{live.pk}/"]')
@@ -218,3 +222,35 @@ def test_the_live_run_is_found_from_the_run_list_states_its_losses_and_links_bac
     page.wait_for_url(f"{live_server.url}/runs/")
     assert not errors
     ctx.close()
+
+
+def test_the_live_page_follows_the_state_by_server_sent_events(
+    live_server, browser, media_root, monkeypatch
+):
+    """With EventSource (every current browser) the page is fed by the event stream, not by
+    polling: σ and its interval arrive, the JSON endpoint is not asked."""
+    from dynerr_web.testing.benchruns.live import views as live_views
+
+    monkeypatch.setattr(live_views, "SSE_MAX_S", 2.0)  # streams end soon; the page reconnects
+    _qa, live, chunks = _streamed_run(4)
+    for seq, chunk in enumerate(chunks):  # all stored before the page opens: no writer races
+        services.live_chunk_append(live=live, seq=seq, data=chunk)
+    reader = F.make_user(role=roles.AUDITOR, username="auditor-live")
+    ctx, page = signed_in_page(browser, live_server.url, reader)
+    polled: list[str] = []
+    page.on("request", lambda r: polled.append(r.url) if r.url.endswith("state.json") else None)
+    page.goto(f"{live_server.url}/runs/live/{live.pk}/")
+    page.wait_for_function(
+        "() => Number(document.querySelector('[data-live-url]').dataset.n) > 0", timeout=30_000
+    )
+    box = page.locator("[data-live-url]")
+    assert box.get_attribute("data-transport") == "sse"
+    sigma = _number(page, "sigma")
+    ci = re.findall(
+        r"\d+(?:\.\d+)?(?:e[-+]?\d+)?", page.locator('[data-live="interval"]').inner_text()
+    )
+    assert float(ci[0]) < sigma < float(ci[1])
+    page.wait_for_timeout(2500)  # past one stream's end: reconnected, still no polling
+    assert box.get_attribute("data-transport") == "sse" and polled == []
+    ctx.close()
+    time.sleep(2.5)  # the last stream ends before the database is flushed

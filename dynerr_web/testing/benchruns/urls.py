@@ -23,6 +23,7 @@ urlpatterns = [
     path("runs/<int:pk>/environment/", views.run_record_environment, name="run_record_environment"),
     path("runs/live/<int:pk>/", live_views.LiveRunDetailView.as_view(), name="live_detail"),
     path("runs/live/<int:pk>/state.json", live_views.live_run_state_json, name="live_state"),
+    path("runs/live/<int:pk>/events/", live_views.live_run_events, name="live_events"),
     path("runs/live/<int:pk>/stop/", live_views.live_run_stop_view, name="live_stop"),
     path("series/", views.SeriesListView.as_view(), name="series_list"),
     path("series/new/", views.SeriesCreateView.as_view(), name="series_new"),

@@ -1,10 +1,16 @@
-"""The live run page, its state JSON (polled twice a second) and the operator's stop."""
+"""The live run page, its state as Server-Sent Events (twice a second) and as JSON (the
+fallback the page polls), and the operator's stop."""
 
 from __future__ import annotations
 
+import json
+import time
+
 from django.contrib import messages
 from django.core.exceptions import PermissionDenied, ValidationError
-from django.http import HttpResponseRedirect, JsonResponse
+from django.core.serializers.json import DjangoJSONEncoder
+from django.db import close_old_connections
+from django.http import HttpResponseRedirect, JsonResponse, StreamingHttpResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
@@ -17,7 +23,21 @@ from .models import LiveRun, LiveState
 from .services import live_run_stop
 from .state import forget_monitor, stream_findings, transport_counts, watch
 
-__all__ = ["LiveRunDetailView", "live_run_state_json", "live_run_stop_view", "state_payload"]
+__all__ = [
+    "SSE_INTERVAL_S",
+    "SSE_MAX_S",
+    "LiveRunDetailView",
+    "live_run_events",
+    "live_run_state_json",
+    "live_run_stop_view",
+    "state_payload",
+]
+
+#: How often the event stream sends the state, s (the page's poll was as often).
+SSE_INTERVAL_S = 0.5
+#: How long one event stream lasts, s: then it ends and the browser's EventSource
+#: reconnects (a web thread is not held by one page for ever).
+SSE_MAX_S = 30.0
 
 
 class LiveRunDetailView(RoleDetailView):
@@ -66,12 +86,46 @@ def state_payload(live: LiveRun) -> dict:
 
 @role_required(read=EVERYONE)
 def live_run_state_json(request, pk: int):
-    """``GET`` → :func:`state_payload` (the page polls it twice a second)."""
-    live = get_object_or_404(
-        LiveRun.objects.select_related("device__device_model__device_type", "program", "profile"),
-        pk=pk,
-    )
+    """``GET`` → :func:`state_payload` (the page polls it twice a second where it has no
+    event stream)."""
+    live = get_object_or_404(_live_qs(), pk=pk)
     return JsonResponse(state_payload(live), headers={"Cache-Control": "no-store"})
+
+
+def _live_qs():
+    return LiveRun.objects.select_related(
+        "device__device_model__device_type", "program", "profile", "operator"
+    )
+
+
+@role_required(read=EVERYONE)
+def live_run_events(request, pk: int):
+    """``GET`` → ``text/event-stream``: an ``event: state`` with :func:`state_payload` every
+    :data:`SSE_INTERVAL_S` (the JSON endpoint's body) while the run records, the last one
+    once it stopped, then ``event: end``; a stream lasts :data:`SSE_MAX_S` at most (the
+    browser reconnects: ``retry`` 1 s)."""
+    live = get_object_or_404(_live_qs(), pk=pk)
+
+    def stream():
+        began = time.monotonic()
+        yield "retry: 1000\n\n"
+        current = live
+        while True:
+            body = state_payload(current)
+            yield "event: state\ndata: " + json.dumps(body, cls=DjangoJSONEncoder) + "\n\n"
+            if body["state"] != LiveState.RECORDING:
+                yield "event: end\ndata: " + json.dumps({"state": body["state"]}) + "\n\n"
+                break
+            if time.monotonic() - began >= SSE_MAX_S:
+                break
+            time.sleep(SSE_INTERVAL_S)
+            current = _live_qs().get(pk=pk)
+        close_old_connections()
+
+    resp = StreamingHttpResponse(stream(), content_type="text/event-stream; charset=utf-8")
+    resp["Cache-Control"] = "no-store"
+    resp["X-Accel-Buffering"] = "no"  # a proxy passes each event on at once
+    return resp
 
 
 @role_required(read=QA, write=QA)

@@ -147,3 +147,48 @@ def test_a_live_run_is_reachable_from_the_run_list_and_its_run_and_links_back(
     live_page = client.get(f"/runs/live/{done.pk}/").content.decode()
     assert f'href="/runs/{done.run_id}/" data-live-bench-run' in live_page
     assert 'href="/runs/" data-live-back' in live_page
+
+
+def _events(resp) -> list[tuple[str, dict | None]]:
+    import json
+
+    text = b"".join(resp.streaming_content).decode()
+    out = []
+    for block in text.strip().split("\n\n"):
+        fields = dict(line.split(": ", 1) for line in block.splitlines())
+        out.append(
+            (fields.get("event", ""), json.loads(fields["data"]) if "data" in fields else None)
+        )
+    return out
+
+
+def test_the_event_stream_sends_the_json_endpoint_s_state_and_ends_once_stopped(
+    client, monkeypatch, media_root
+):
+    from dynerr_web.testing.benchruns.live import views as live_views
+
+    qa = F.make_user(role=roles.QA_OPERATOR)
+    program = F.make_program(duration_s=300.0)
+    live = services.live_run_start(
+        device=F.make_device(), bench=program.bench, operator=qa, program=program
+    )
+    services.live_chunk_append(
+        live=live, seq=0, data=F.simulated_csv(F.simulated_run(program=program)).read()
+    )
+    assert client.get(f"/runs/live/{live.pk}/events/").status_code == 302  # sign in first
+    client.force_login(F.make_user(role=roles.MANAGER))  # a reader
+    monkeypatch.setattr(live_views, "SSE_MAX_S", 0.0)  # one state, then the stream ends
+    resp = client.get(f"/runs/live/{live.pk}/events/")
+    assert resp.status_code == 200 and resp["Content-Type"].startswith("text/event-stream")
+    events = _events(resp)
+    assert [e for e, _ in events] == ["", "state"]  # retry, then the state
+    polled = client.get(f"/runs/live/{live.pk}/state.json").json()
+    sent = events[1][1]
+    for body in (sent, polled):
+        body["live"].pop("computed_in_s")
+    assert sent == polled and sent["live"]["sigma_deg"] > 0
+    services.live_run_stop(live=live, user=qa, reason="end")
+    monkeypatch.setattr(live_views, "SSE_MAX_S", 60.0)
+    stopped = _events(client.get(f"/runs/live/{live.pk}/events/"))
+    assert [e for e, _ in stopped] == ["", "state", "end"]
+    assert stopped[1][1]["state"] == "finished" and "live" not in stopped[1][1]
