@@ -46,7 +46,8 @@ class LiveRunSerializer(serializers.ModelSerializer):
     class Meta:
         model = LiveRun
         fields = ["id", "state", "device", "bench", "program", "profile", "source", "run",
-                  "verdict", "decision", "error", "created_at", "stopped_at"]  # fmt: skip
+                  "verdict", "decision", "error", "created_at", "stopped_at",
+                  "lines_lost", "duplicates_dropped", "lines_reordered"]  # fmt: skip
         read_only_fields = fields
 
 

@@ -202,6 +202,12 @@ def test_the_state_json_the_page_and_the_findings_state_the_counts(live, qa, cli
         ru = stream_findings(live)
     assert all(r["text"] != e["text"] for r, e in zip(ru, body["findings"], strict=True))
     assert "n:998" in ru[0]["text"] and "12" in ru[0]["text"]
+    from rest_framework.test import APIClient
+
+    api = APIClient()
+    api.force_authenticate(qa)
+    got = api.get(f"/api/v1/live-runs/{live.pk}/").json()
+    assert (got["lines_lost"], got["duplicates_dropped"], got["lines_reordered"]) == (12, 3, 4)
     client.force_login(F.make_user(role=roles.MANAGER))
     page = client.get(f"/runs/live/{live.pk}/").content.decode()
     assert 'data-live="lost">12<' in page and 'data-code="stream_lines_lost"' in page
