@@ -9,9 +9,16 @@ stored log. A record longer than :data:`FULL_SAMPLES` is followed by a
 :class:`analysis.incremental.RunningWelch` (each second costs the new samples, not the
 record: :class:`LiveMonitor`); its final result is still the worker's on the whole log.
 
+A two-stream record (a device log, NMEA from the listener say, and its bench log) is
+paired as it arrives (:class:`_LivePairing`, :class:`analysis.incremental.StreamPairing`):
+each state reads only the lines appended since the last one, and its sequential rule and,
+beyond :data:`FULL_SAMPLES`, its σ are the pairing's, the same whatever the chunks were.
+
 The sequential state comes from :class:`analysis.sequential.SequentialMonitor` on the
 design stored in ``LiveRun.decision`` when the run was opened (:func:`_sequential`); a run
-opened with no tolerance is ``continue`` to its end.
+opened with no tolerance is ``continue`` to its end. A record the upload's reader would
+refuse (a hole in time) is ``refused``, with no verdict. :func:`stream_findings` states what
+the transport lost, repeated or reordered.
 """
 
 from __future__ import annotations
