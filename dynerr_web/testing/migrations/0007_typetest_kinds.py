@@ -6,7 +6,7 @@ from django.db import migrations, models
 class Migration(migrations.Migration):
 
     dependencies = [
-        ('testing', '0005_liverun_decision'),
+        ('testing', '0006_live_transport_counts'),
     ]
 
     operations = [
