@@ -329,6 +329,11 @@ CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 # The worker writes a heartbeat on the object it analyses every DYNERR_HEARTBEAT_SECONDS; work
 # "running" with no heartbeat for DYNERR_STALE_RUN_SECONDS has lost its worker and is re-queued.
 DYNERR_HEARTBEAT_SECONDS = env.float("DYNERR_HEARTBEAT_SECONDS", default=10.0)
+# Live run pages streamed as Server-Sent Events at once, per web process: each holds a web
+# thread while it lasts; pages beyond it poll the state JSON (gunicorn's threads stay free).
+DYNERR_LIVE_SSE_STREAMS = env.int("DYNERR_LIVE_SSE_STREAMS", default=2)
+if DYNERR_LIVE_SSE_STREAMS < 0:
+    raise ImproperlyConfigured("DYNERR_LIVE_SSE_STREAMS must be 0 or more")
 DYNERR_STALE_RUN_SECONDS = env.int("DYNERR_STALE_RUN_SECONDS", default=60)
 if DYNERR_HEARTBEAT_SECONDS > 0 and DYNERR_STALE_RUN_SECONDS < 3 * DYNERR_HEARTBEAT_SECONDS:
     raise ImproperlyConfigured("DYNERR_STALE_RUN_SECONDS must be at least three heartbeats")

@@ -44,7 +44,7 @@ from .models import (
     TypeTestRecord,
     TypeTestResult,
 )
-from .wording import type_test_refusal_error
+from .wording import type_test_refusal_message
 
 __all__ = [
     "default_plan_items",
@@ -350,7 +350,7 @@ def type_test_result_upload(
             )
         except TypeTestError as err:
             # Bad input changes nothing: the test's refusal is the upload's, with its code.
-            raise ValidationError({"log": type_test_refusal_error(err)}) from err
+            raise ValidationError({"log": refusal_error(err, type_test_refusal_message)}) from err
         role = RawFile.Role.LOG if k.files == "pair" else RawFile.Role.DEVICE_LOG
         with stored_files_guard() as created, audit_context(actor=_user(user)):
             result = TypeTestResult(

@@ -4,7 +4,6 @@ worded reason followed by that text in parentheses, so no value is lost."""
 
 from __future__ import annotations
 
-from django.core.exceptions import ValidationError
 from django.utils.translation import get_language
 from django.utils.translation import gettext as _g
 from django.utils.translation import gettext_lazy as _
@@ -12,7 +11,7 @@ from django.utils.translation import gettext_lazy as _
 __all__ = [
     "REFUSAL_WORDS",
     "rate_band_text",
-    "type_test_refusal_error",
+    "type_test_refusal_message",
     "type_test_refusal_text",
 ]
 
@@ -51,12 +50,12 @@ def type_test_refusal_text(err) -> str:
     return f"{text[:1].upper()}{text[1:]} ({err})"
 
 
-def type_test_refusal_error(err) -> ValidationError:
-    """The upload's refusal of a record the test cannot use: the worded reason and its code
-    (``too_few_headings``…) in the message, the code on the error."""
-    code = str(getattr(err, "code", "") or "test_refused")
-    text = _g("%(reason)s [code: %(code)s]") % {"reason": type_test_refusal_text(err), "code": code}
-    return ValidationError(text, code=code)
+def type_test_refusal_message(err) -> str:
+    """The upload's words for a record the test cannot use: the worded reason and its code
+    (``too_few_headings``…), as :func:`dynerr_web.core.refusals.refusal_error` puts them on
+    the coded error."""
+    code = str(getattr(err, "code", "") or "log_refused")
+    return _g("%(reason)s [code: %(code)s]") % {"reason": type_test_refusal_text(err), "code": code}
 
 
 def rate_band_text(check: dict) -> str:

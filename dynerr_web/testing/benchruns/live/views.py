@@ -4,13 +4,15 @@ fallback the page polls), and the operator's stop."""
 from __future__ import annotations
 
 import json
+import threading
 import time
 
+from django.conf import settings
 from django.contrib import messages
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.serializers.json import DjangoJSONEncoder
 from django.db import close_old_connections
-from django.http import HttpResponseRedirect, JsonResponse, StreamingHttpResponse
+from django.http import HttpResponse, HttpResponseRedirect, JsonResponse, StreamingHttpResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
 from django.utils.translation import gettext as _
@@ -38,6 +40,43 @@ SSE_INTERVAL_S = 0.5
 #: How long one event stream lasts, s: then it ends and the browser's EventSource
 #: reconnects (a web thread is not held by one page for ever).
 SSE_MAX_S = 30.0
+
+
+_streams_lock = threading.Lock()
+_streams_open = 0
+
+
+def _take_stream() -> bool:
+    """One of the process's ``DYNERR_LIVE_SSE_STREAMS`` event streams, if one is free."""
+    global _streams_open
+    with _streams_lock:
+        if _streams_open >= settings.DYNERR_LIVE_SSE_STREAMS:
+            return False
+        _streams_open += 1
+        return True
+
+
+def _give_stream() -> None:
+    global _streams_open
+    with _streams_lock:
+        _streams_open = max(0, _streams_open - 1)
+
+
+class _EventStream(StreamingHttpResponse):
+    """The event stream; its place among the process's streams is given back once, when the
+    server closes the response (the client went away, or the stream ended)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._held = True
+
+    def close(self):
+        try:
+            super().close()
+        finally:
+            if self._held:
+                self._held = False
+                _give_stream()
 
 
 class LiveRunDetailView(RoleDetailView):
@@ -103,8 +142,20 @@ def live_run_events(request, pk: int):
     """``GET`` → ``text/event-stream``: an ``event: state`` with :func:`state_payload` every
     :data:`SSE_INTERVAL_S` (the JSON endpoint's body) while the run records, the last one
     once it stopped, then ``event: end``; a stream lasts :data:`SSE_MAX_S` at most (the
-    browser reconnects: ``retry`` 1 s)."""
+    browser reconnects: ``retry`` 1 s).
+
+    Each stream holds a web thread: with ``DYNERR_LIVE_SSE_STREAMS`` streams open in this
+    process the answer is 503 (``Retry-After``), and the page polls the state JSON instead.
+    """
     live = get_object_or_404(_live_qs(), pk=pk)
+    if not _take_stream():
+        busy = HttpResponse(
+            _("Every live stream of this server is in use; the page polls the state instead."),
+            status=503,
+            content_type="text/plain; charset=utf-8",
+        )
+        busy["Retry-After"] = "30"
+        return busy
 
     def stream():
         began = time.monotonic()
@@ -122,7 +173,7 @@ def live_run_events(request, pk: int):
             current = _live_qs().get(pk=pk)
         close_old_connections()
 
-    resp = StreamingHttpResponse(stream(), content_type="text/event-stream; charset=utf-8")
+    resp = _EventStream(stream(), content_type="text/event-stream; charset=utf-8")
     resp["Cache-Control"] = "no-store"
     resp["X-Accel-Buffering"] = "no"  # a proxy passes each event on at once
     return resp

@@ -192,3 +192,35 @@ def test_the_event_stream_sends_the_json_endpoint_s_state_and_ends_once_stopped(
     stopped = _events(client.get(f"/runs/live/{live.pk}/events/"))
     assert [e for e, _ in stopped] == ["", "state", "end"]
     assert stopped[1][1]["state"] == "finished" and "live" not in stopped[1][1]
+
+
+def test_event_streams_beyond_the_process_limit_answer_503_and_the_page_polls(
+    client, settings, media_root
+):
+    # Each stream holds a web thread: with the limit reached the next page is told to poll
+    # (503 + Retry-After; the page's EventSource then falls back to the state JSON), and a
+    # closed stream gives its place back.
+    settings.DYNERR_LIVE_SSE_STREAMS = 1
+    qa = F.make_user(role=roles.QA_OPERATOR)
+    program = F.make_program(duration_s=300.0)
+    live = services.live_run_start(
+        device=F.make_device(), bench=program.bench, operator=qa, program=program
+    )
+    client.force_login(F.make_user(role=roles.MANAGER))
+    url = f"/runs/live/{live.pk}/events/"
+    first = client.get(url)
+    assert first.status_code == 200
+    busy = client.get(url)
+    assert busy.status_code == 503 and busy["Retry-After"] == "30"
+    assert client.get(f"/runs/live/{live.pk}/state.json").status_code == 200  # the fallback
+    first.close()
+    again = client.get(url)
+    assert again.status_code == 200
+    again.close()
+    again.close()  # closed twice, given back once
+    settings.DYNERR_LIVE_SSE_STREAMS = 2
+    a, b = client.get(url), client.get(url)
+    assert (a.status_code, b.status_code) == (200, 200)
+    assert client.get(url).status_code == 503
+    a.close()
+    b.close()
