@@ -82,28 +82,11 @@ def _add_evaluate(sub) -> None:
         "correlation function (formula 2), PSD (formula 1, deg²/Hz), σ, mean, RMS, CI and "
         "the drift / motion / noise split.",
     )
-    e.add_argument(
-        "log", help="device log (CSV or NMEA); alone: a CSV with time, reference and device columns"
-    )
-    e.add_argument("--bench", metavar="FILE", help="bench/reference log on its own clock")
-    e.add_argument(
-        "--heading", action="store_true", help="headings: wrap the error into (−180°, 180°]"
-    )
-    e.add_argument("--quantity", help="channel to compare: heading, roll, pitch, course")
-    e.add_argument("--unit", help="unit of CSV columns without one (deg, rad, …)")
-    e.add_argument(
-        "--fs", type=float, help="resample to this rate, Hz (or the rate of a CSV without time)"
-    )
+    log_args(e)
     e.add_argument(
         "--compensate-latency",
         action="store_true",
         help="shift the device by the estimated latency before evaluating",
-    )
-    e.add_argument(
-        "--rezero",
-        action="store_true",
-        help="two logs with relative time: take both to start at their first "
-        "samples (default: their times are one clock)",
     )
     e.add_argument(
         "--max-gap",
@@ -117,12 +100,6 @@ def _add_evaluate(sub) -> None:
         choices=["refuse", "split"],
         default="refuse",
         help="a hole in time: refuse the log (default) or evaluate the longest part between holes",
-    )
-    e.add_argument(
-        "--method",
-        choices=_METHODS,
-        default="bt",
-        help="bt = Blackman–Tukey (lag window, default), welch = segment averaging",
     )
     e.add_argument("--window", help="BT lag window: parzen (default), tukey-hanning, bartlett")
     e.add_argument(
@@ -156,6 +133,52 @@ def _add_evaluate(sub) -> None:
     _budget_args(e)
     _decision_args(e)
     e.set_defaults(func=_cmd_evaluate)
+
+
+def log_args(p) -> None:
+    """The logs and how they are read and aligned (:func:`analysis.prepare.load_pair`), and the
+    PSD estimator: the options ``evaluate`` and ``sequential`` share (:func:`load_log_pair`)."""
+    p.add_argument(
+        "log", help="device log (CSV or NMEA); alone: a CSV with time, reference and device columns"
+    )
+    p.add_argument("--bench", metavar="FILE", help="bench/reference log on its own clock")
+    p.add_argument(
+        "--heading", action="store_true", help="headings: wrap the error into (−180°, 180°]"
+    )
+    p.add_argument("--quantity", help="channel to compare: heading, roll, pitch, course")
+    p.add_argument("--unit", help="unit of CSV columns without one (deg, rad, …)")
+    p.add_argument(
+        "--fs", type=float, help="resample to this rate, Hz (or the rate of a CSV without time)"
+    )
+    p.add_argument(
+        "--rezero",
+        action="store_true",
+        help="two logs with relative time: take both to start at their first "
+        "samples (default: their times are one clock)",
+    )
+    p.add_argument(
+        "--method",
+        choices=_METHODS,
+        default="bt",
+        help="bt = Blackman–Tukey (lag window, default), welch = segment averaging",
+    )
+
+
+def load_log_pair(args, **kwargs):
+    """The aligned pair of :func:`log_args`' logs (:func:`analysis.prepare.load_pair`);
+    `kwargs` are further options of ``load_pair``."""
+    from analysis.prepare import load_pair
+
+    return load_pair(
+        args.log,
+        args.bench,
+        quantity=args.quantity,
+        heading=True if args.heading else None,
+        unit=args.unit,
+        fs=args.fs,
+        rezero=args.rezero,
+        **kwargs,
+    )
 
 
 def _add_deterministic(sub) -> None:
@@ -386,19 +409,12 @@ def _evaluate_options(args) -> AnalysisOptions:
 
 
 def _cmd_evaluate(args) -> str:
-    from analysis.prepare import load_pair
     from analysis.spectral import check_options, evaluate_pair
 
     options = _evaluate_options(args)  # before the logs are read: a bad flag costs no parse
-    pair = load_pair(
-        args.log,
-        args.bench,
-        quantity=args.quantity,
-        heading=True if args.heading else None,
-        unit=args.unit,
-        fs=args.fs,
+    pair = load_log_pair(
+        args,
         compensate_latency=bool(options.compensate_latency),
-        rezero=args.rezero,
         max_gap_s=options.max_gap_s,
         on_gap=options.on_gap,
     )

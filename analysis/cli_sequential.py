@@ -10,15 +10,15 @@ from __future__ import annotations
 import json
 
 from analysis.errors import AnalysisError
-from analysis.estimators import ESTIMATOR_ALIASES, ESTIMATORS, method_name
+from analysis.estimators import method_name
 
 __all__ = ["add_parser", "command"]
-
-_METHODS = sorted((*ESTIMATORS, *ESTIMATOR_ALIASES))
 
 
 def add_parser(sub) -> None:
     """Register the ``sequential`` subcommand on an argparse subparsers object."""
+    from analysis.cli import log_args  # not at the top: analysis.cli imports this module
+
     s = sub.add_parser(
         "sequential",
         help="replay a log as if live: when a sequential decision on σ would have stopped",
@@ -27,14 +27,7 @@ def add_parser(sub) -> None:
         "degrees of freedom ν (Lan & DeMets 1983; Jennison & Turnbull 2000); undecided at "
         "the end, the fixed-length rule decides.",
     )
-    s.add_argument("log", help="device log (CSV or NMEA), or a CSV with time, x and y")
-    s.add_argument("--bench", metavar="FILE", help="bench/reference log on its own clock")
-    s.add_argument("--heading", action="store_true", help="headings: wrap the error")
-    s.add_argument("--quantity", help="channel to compare: heading, roll, pitch, course")
-    s.add_argument("--unit", help="unit of CSV columns without one (deg, rad, …)")
-    s.add_argument("--fs", type=float, help="resample to this rate, Hz")
-    s.add_argument("--rezero", action="store_true", help="two logs with relative time")
-    s.add_argument("--method", choices=_METHODS, default="bt", help="PSD estimator (default bt)")
+    log_args(s)  # the logs, their alignment and the estimator, as ``evaluate`` reads them
     s.add_argument("--limit", type=float, required=True, metavar="L", help="limit on k·σ, deg")
     s.add_argument("--k", type=float, default=1.0, help="the limit applies to k·σ (default 1)")
     s.add_argument("--mean-limit", type=float, metavar="DEG", help="limit on |mean|, deg")
@@ -63,7 +56,7 @@ def add_parser(sub) -> None:
 
 
 def command(args) -> str:
-    from analysis.prepare import load_pair
+    from analysis.cli import load_log_pair
     from analysis.sequential import MIN_DOF, decide_sequentially
 
     looks = args.looks
@@ -72,15 +65,7 @@ def command(args) -> str:
             looks = [float(v) for v in args.look_times.split(",") if v.strip()]
         except ValueError as err:
             raise AnalysisError(f"--look-times: expected seconds, got {args.look_times!r}") from err
-    pair = load_pair(
-        args.log,
-        args.bench,
-        quantity=args.quantity,
-        heading=True if args.heading else None,
-        unit=args.unit,
-        fs=args.fs,
-        rezero=args.rezero,
-    )
+    pair = load_log_pair(args)
     r = decide_sequentially(
         pair.x,
         pair.y,

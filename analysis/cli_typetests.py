@@ -30,19 +30,20 @@ def add_parsers(sub) -> None:
         "Follow-up error (ISO 22090-1 5.3.4, MSC.116(73)): the device's error on "
         "each plateau of constant rate, less its static offset at rest.",
     )
-    f.add_argument(
+    _number(
+        f,
         "--rate",
-        type=float,
+        "DEG/S",
+        "plateau rate to evaluate, °/s (repeat)",
         action="append",
         required=True,
-        metavar="DEG/S",
-        help="plateau rate to evaluate, °/s (repeat)",
     )
-    f.add_argument(
+    _number(
+        f,
         "--tolerance",
-        type=float,
+        None,
+        "plateau: |rate| within this fraction of --rate (default 0.05)",
         default=0.05,
-        help="plateau: |rate| within this fraction of --rate (default 0.05)",
     )
     f.set_defaults(func=_cmd_follow_up)
 
@@ -63,26 +64,17 @@ def add_parsers(sub) -> None:
         "20 min apart; error ≤ 0.75°·sec φ, RMS < 0.25°·sec φ.",
     )
     _single_args(s)
-    s.add_argument("--latitude", type=float, required=True, metavar="DEG")
-    s.add_argument(
-        "--true-heading",
-        type=float,
-        metavar="DEG",
-        help="true heading of the lubber line (for the settle point error)",
+    _number(s, "--latitude", "DEG", required=True)
+    _number(
+        s, "--true-heading", "DEG", "true heading of the lubber line (for the settle point error)"
     )
-    s.add_argument(
-        "--u-true",
-        type=float,
-        default=0.0,
-        metavar="DEG",
-        help="standard uncertainty of the true heading, deg",
-    )
-    s.add_argument(
+    _number(s, "--u-true", "DEG", "standard uncertainty of the true heading, deg", default=0.0)
+    _number(
+        s,
         "--reading-window",
-        type=float,
+        "S",
+        "a reading is the mean over this window (default: one sample)",
         default=0.0,
-        metavar="S",
-        help="a reading is the mean over this window (default: one sample)",
     )
     _common_args(s)
     s.set_defaults(func=_cmd_settling)
@@ -95,14 +87,8 @@ def add_parsers(sub) -> None:
         "equidistant headings; magnetic class A ±0.5°, B ±1.5°) and the fit "
         "δ(ψ) = A + B sin ψ + C cos ψ + D sin 2ψ + E cos 2ψ.",
     )
-    st.add_argument("--min-hold", type=float, default=10.0, metavar="S")
-    st.add_argument(
-        "--settle",
-        type=float,
-        default=5.0,
-        metavar="S",
-        help="left out at the start of each hold, s",
-    )
+    _number(st, "--min-hold", "S", default=10.0)
+    _number(st, "--settle", "S", "left out at the start of each hold, s", default=5.0)
     st.set_defaults(func=_cmd_static)
 
     o = sub.add_parser(
@@ -115,13 +101,8 @@ def add_parsers(sub) -> None:
     )
     o.add_argument("log", help="device NMEA log")
     o.add_argument("--sentence", help="heading sentence kind (HDT, THS…)")
-    o.add_argument(
-        "--power-cut",
-        type=float,
-        metavar="S",
-        help="when the bench cut the power, s on the log's time base",
-    )
-    o.add_argument("--alert-window", type=float, default=30.0, metavar="S")
+    _number(o, "--power-cut", "S", "when the bench cut the power, s on the log's time base")
+    _number(o, "--alert-window", "S", default=30.0)
     _common_args(o)
     o.set_defaults(func=_cmd_output)
 
@@ -132,14 +113,8 @@ def add_parsers(sub) -> None:
         "Swirl (ISO 25862 4.5.4, numbering of the 2006 DIS): the card's deflection "
         "from the meridian once the bowl has turned 180° at 6°/s, within (108/H)°.",
     )
-    w.add_argument(
-        "--field",
-        type=float,
-        required=True,
-        metavar="UT",
-        help="horizontal field H at the compass, µT",
-    )
-    w.add_argument("--rate", type=float, default=6.0, metavar="DEG/S")
+    _number(w, "--field", "UT", "horizontal field H at the compass, µT", required=True)
+    _number(w, "--rate", "DEG/S", default=6.0)
     w.set_defaults(func=_cmd_swirl)
 
     cs = sub.add_parser(
@@ -150,14 +125,9 @@ def add_parsers(sub) -> None:
         "records (one per side).",
     )
     cs.add_argument("logs", nargs="+", metavar="LOG", help="one card record per side")
-    cs.add_argument("--fs", type=float, help="rate of a log without time, Hz")
-    cs.add_argument("--band", type=float, default=1.0, metavar="DEG")
-    cs.add_argument(
-        "--limit",
-        type=float,
-        metavar="S",
-        help="the limit, s (the ISO 22090-2 preset holds no number)",
-    )
+    _number(cs, "--fs", None, "rate of a log without time, Hz")
+    _number(cs, "--band", "DEG", default=1.0)
+    _number(cs, "--limit", "S", "the limit, s (the ISO 22090-2 preset holds no number)")
     _common_args(cs)
     cs.set_defaults(func=_cmd_card_settling)
 
@@ -168,8 +138,8 @@ def add_parsers(sub) -> None:
         "Dynamic error in the standards' words (MSC.116(73); ISO 22090-1 5.3.2): "
         "peak amplitude ≤ 1.5°, and ≤ 0.5° above 0.033 Hz, beside 2σ.",
     )
-    b.add_argument("--split", type=float, default=0.033, metavar="HZ")
-    b.add_argument("--latitude", type=float, metavar="DEG")
+    _number(b, "--split", "HZ", default=0.033)
+    _number(b, "--latitude", "DEG")
     b.set_defaults(func=_cmd_band_peak)
 
     g = sub.add_parser(
@@ -197,30 +167,23 @@ def _common_args(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _number(p, flag: str, metavar: str | None, help_: str | None = None, **kwargs) -> None:
+    """A numeric option (``type=float``): its flag, the unit it is read in, its words."""
+    p.add_argument(flag, type=float, metavar=metavar, help=help_, **kwargs)
+
+
 def _single_args(p) -> None:
     p.add_argument("log", help="CSV with time and device columns, or an NMEA log")
-    p.add_argument("--fs", type=float, help="rate of a log without time, Hz")
+    _number(p, "--fs", None, "rate of a log without time, Hz")
 
 
 def _pair_parser(sub, name, help_, description) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help=help_, description=description)
     p.add_argument("log", help="device log; alone: a CSV with time, reference, device columns")
     p.add_argument("--bench", metavar="FILE", help="bench/reference log on its own clock")
-    p.add_argument("--fs", type=float, help="uniform rate of the aligned pair, Hz")
-    p.add_argument(
-        "--resolution-ref",
-        type=float,
-        default=0.0,
-        metavar="DEG",
-        help="reference reading step, deg (enters U)",
-    )
-    p.add_argument(
-        "--resolution-dev",
-        type=float,
-        default=0.0,
-        metavar="DEG",
-        help="device reading step, deg (enters U)",
-    )
+    _number(p, "--fs", None, "uniform rate of the aligned pair, Hz")
+    _number(p, "--resolution-ref", "DEG", "reference reading step, deg (enters U)", default=0.0)
+    _number(p, "--resolution-dev", "DEG", "device reading step, deg (enters U)", default=0.0)
     _common_args(p)
     return p
 
@@ -232,6 +195,29 @@ def _pair(args):
     from analysis.prepare import load_pair
 
     return load_pair(args.log, args.bench, heading=True, fs=args.fs)
+
+
+def _pair_options(args) -> dict:
+    """The options every pair test takes: its preset and decision rule, and the reading
+    steps that enter its U (``--resolution-ref``, ``--resolution-dev``)."""
+    return {
+        "preset": args.preset,
+        "rule": args.rule,
+        "resolution_ref_deg": args.resolution_ref,
+        "resolution_dev_deg": args.resolution_dev,
+    }
+
+
+def _pair_test(args, test, pair=None, **kwargs):
+    """`test` run on the aligned pair (read from ``args`` unless given) with its own
+    `kwargs` and :func:`_pair_options`."""
+    pair = _pair(args) if pair is None else pair
+    return test(pair.x, pair.y, pair.fs, **kwargs, **_pair_options(args))
+
+
+def _report(args, kind: str, r, head: list[str], checks) -> str:
+    """:func:`_emit` of one result: its `head` lines, then its checks."""
+    return _emit(args, kind, [r], [*head, *_checks(checks)])
 
 
 def _single(path, fs):
@@ -286,17 +272,7 @@ def _cmd_follow_up(args) -> str:
     pair = _pair(args)
     results, lines = [], []
     for rate in args.rate:
-        r = follow_up(
-            pair.x,
-            pair.y,
-            pair.fs,
-            rate_dps=rate,
-            preset=args.preset,
-            rule=args.rule,
-            tolerance=args.tolerance,
-            resolution_ref_deg=args.resolution_ref,
-            resolution_dev_deg=args.resolution_dev,
-        )
+        r = _pair_test(args, follow_up, pair, rate_dps=rate, tolerance=args.tolerance)
         results.append(r)
         lines.append(
             f"rate {rate:g}°/s: plateau {r.plateau_s:.1f} s at "
@@ -310,23 +286,13 @@ def _cmd_follow_up(args) -> str:
 def _cmd_course_change(args) -> str:
     from analysis.typetests import course_change
 
-    pair = _pair(args)
-    r = course_change(
-        pair.x,
-        pair.y,
-        pair.fs,
-        preset=args.preset,
-        rule=args.rule,
-        resolution_ref_deg=args.resolution_ref,
-        resolution_dev_deg=args.resolution_dev,
-    )
-    lines = [
+    r = _pair_test(args, course_change)
+    head = (
         f"turn {r.turn_deg:.1f}° at up to {r.peak_rate_dps:.3g}°/s "
         f"({r.turn_start_s:.1f}–{r.turn_end_s:.1f} s): transient {r.transient_error_deg:.4g}°"
-        f" at {r.transient_at_s:.1f} s, residual {r.residual_deg:.3g}° — {r.verdict}",
-        *_checks(r.checks),
-    ]
-    return _emit(args, "course_change", [r], lines)
+        f" at {r.transient_at_s:.1f} s, residual {r.residual_deg:.3g}° — {r.verdict}"
+    )
+    return _report(args, "course_change", r, [head], r.checks)
 
 
 def _cmd_settling(args) -> str:
@@ -349,24 +315,13 @@ def _cmd_settling(args) -> str:
             head += f"; settle point {r.settle_point_deg:.3f}°, RMS {r.rms_deg:.3g}°"
     else:
         head = "not settled within the record"
-    return _emit(args, "settling", [r], [f"{head} — {r.verdict}", *_checks(r.checks)])
+    return _report(args, "settling", r, [f"{head} — {r.verdict}"], r.checks)
 
 
 def _cmd_static(args) -> str:
     from analysis.typetests import static_error
 
-    pair = _pair(args)
-    r = static_error(
-        pair.x,
-        pair.y,
-        pair.fs,
-        preset=args.preset,
-        rule=args.rule,
-        min_hold_s=args.min_hold,
-        settle_s=args.settle,
-        resolution_ref_deg=args.resolution_ref,
-        resolution_dev_deg=args.resolution_dev,
-    )
+    r = _pair_test(args, static_error, min_hold_s=args.min_hold, settle_s=args.settle)
     lines = [
         f"{len(r.headings_deg)} headings ({'equidistant' if r.equidistant else 'uneven'})"
         f": max |δ| {r.static_error_deg:.4g}°, 95 % {r.static_error_95_deg:.4g}° — "
@@ -381,7 +336,7 @@ def _cmd_static(args) -> str:
             + ", ".join(f"{k} {v:+.4f}°" for k, v in r.fit.coefficients_deg.items())
             + f" (residual RMS {r.fit.residual_rms_deg:.3g}°)"
         )
-    return _emit(args, "static", [r], lines + _checks(r.checks))
+    return _report(args, "static", r, lines, r.checks)
 
 
 def _cmd_output(args) -> str:
@@ -396,38 +351,25 @@ def _cmd_output(args) -> str:
         rule=args.rule,
     )
     step = "—" if r.step_deg is None else f"{r.step_deg:.4g}°"
-    lines = [
+    head = [
         f"{r.n} sentences, {r.mean_rate_hz:.4g} Hz ({r.readings_per_second:g}/s), jitter "
         f"{r.jitter_s * 1000:.3g} ms, longest gap {r.max_interval_s:.3g} s",
         f"step {step} ({r.decimals} decimals), transmission error "
         f"{r.transmission_error_deg:.3g}° ({r.transmission_basis}); "
         f"{len(r.alerts)} alert sentences — {r.verdict}",
-        *_checks(r.checks),
     ]
-    return _emit(args, "output", [r], lines)
+    return _report(args, "output", r, head, r.checks)
 
 
 def _cmd_swirl(args) -> str:
     from analysis.typetests import swirl
 
-    pair = _pair(args)
-    r = swirl(
-        pair.x,
-        pair.y,
-        pair.fs,
-        field_ut=args.field,
-        rate_dps=args.rate,
-        preset=args.preset,
-        rule=args.rule,
-        resolution_ref_deg=args.resolution_ref,
-        resolution_dev_deg=args.resolution_dev,
-    )
-    lines = [
+    r = _pair_test(args, swirl, field_ut=args.field, rate_dps=args.rate)
+    head = (
         f"bowl turned {r.turn_deg:.1f}° at {r.rate_dps:.3g}°/s: swirl {r.swirl_error_deg:.4g}"
-        f"° (max {r.max_deflection_deg:.4g}°), H = {r.field_ut:g} µT — {r.verdict}",
-        *_checks([r.check]),
-    ]
-    return _emit(args, "swirl", [r], lines)
+        f"° (max {r.max_deflection_deg:.4g}°), H = {r.field_ut:g} µT — {r.verdict}"
+    )
+    return _report(args, "swirl", r, [head], [r.check])
 
 
 def _cmd_card_settling(args) -> str:
@@ -438,12 +380,11 @@ def _cmd_card_settling(args) -> str:
     r = card_settling(
         list(recs), fs, band_deg=args.band, limit_s=args.limit, preset=args.preset, rule=args.rule
     )
-    lines = [
+    head = (
         f"card settling {r.settling_time_s:.3g} s (each: "
-        f"{', '.join(f'{t:.3g}' for t in r.times_s)} s) — {r.verdict}",
-        *_checks([r.check]),
-    ]
-    return _emit(args, "card_settling", [r], lines)
+        f"{', '.join(f'{t:.3g}' for t in r.times_s)} s) — {r.verdict}"
+    )
+    return _report(args, "card_settling", r, [head], [r.check])
 
 
 def _cmd_band_peak(args) -> str:
@@ -456,18 +397,14 @@ def _cmd_band_peak(args) -> str:
         pair.fs,
         split_hz=args.split,
         latitude_deg=args.latitude,
-        preset=args.preset,
-        rule=args.rule,
-        resolution_ref_deg=args.resolution_ref,
-        resolution_dev_deg=args.resolution_dev,
+        **_pair_options(args),
     )
-    lines = [
+    head = (
         f"peak {r.peak_deg:.4g}° (2σ {r.two_sigma_deg:.4g}°); above {r.split_hz:g} Hz: "
         f"peak {r.band_peak_deg:.4g}°, envelope {r.band_envelope_peak_deg:.4g}°, Rice "
-        f"{r.band_rice_peak_deg:.4g}°, 2σ {r.band_two_sigma_deg:.4g}° — {r.verdict}",
-        *_checks(r.checks),
-    ]
-    return _emit(args, "band_peak", [r], lines)
+        f"{r.band_rice_peak_deg:.4g}°, 2σ {r.band_two_sigma_deg:.4g}° — {r.verdict}"
+    )
+    return _report(args, "band_peak", r, [head], r.checks)
 
 
 def _cmd_simulate_typetest(args) -> str:

@@ -521,6 +521,36 @@ COMPASS: dict[str, Any] = {
 }
 
 
+def _pair_record(fs: float, t, x, y) -> dict:
+    return {"fs": fs, "t": t, "reference": x, "device": y}
+
+
+def _delayed(dev: dict, program: BenchProgram, seed: int) -> dict:
+    """The device's record of `program` at 20 Hz as :func:`latency_device` (its latency,
+    noise and reading step)."""
+    kw = {"latency_s": dev["latency_s"], "noise_deg": dev["noise_deg"]}
+    return _pair_record(
+        20.0,
+        *latency_device(
+            program, 20.0, resolution_deg=dev.get("resolution_deg", 0.0), seed=seed, **kw
+        ),
+    )
+
+
+def _held(dev: dict, seed: int) -> dict:
+    """The device's record of holds on 8 headings at 10 Hz (its deviation A–E and noise)."""
+    return _pair_record(
+        10.0,
+        *deviating_compass(
+            static_holds(8),
+            10.0,
+            coefficients=dev["static_coefficients"],
+            noise_deg=dev["noise_deg"],
+            seed=seed,
+        ),
+    )
+
+
 def type_test_records(kind: str, *, seed: int = 1) -> dict:
     """The records of a complete type test of one simulated device.
 
@@ -545,17 +575,8 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
     lines: dict = {}
     if kind == "gyro":
         g = GYRO
-        kw = {
-            "latency_s": g["latency_s"],
-            "noise_deg": g["noise_deg"],
-            "resolution_deg": g["resolution_deg"],
-        }
-        t, x, y = latency_device(
-            turntable_ramps([5.0, 10.0, 15.0, 20.0]), 20.0, seed=seeds[0], **kw
-        )
-        rec["ramps"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
-        t, x, y = latency_device(course_change_program(start_deg=350.0), 20.0, seed=seeds[1], **kw)
-        rec["course_change"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
+        rec["ramps"] = _delayed(g, turntable_ramps([5.0, 10.0, 15.0, 20.0]), seeds[0])
+        rec["course_change"] = _delayed(g, course_change_program(start_deg=350.0), seeds[1])
         t, h = settling_gyro(
             8 * 3600.0,
             0.1,
@@ -567,14 +588,7 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
             seed=seeds[2],
         )
         rec["settling"] = {"fs": 0.1, "t": t, "reference": None, "device": h}
-        t, x, y = deviating_compass(
-            static_holds(8),
-            10.0,
-            coefficients=g["static_coefficients"],
-            noise_deg=g["noise_deg"],
-            seed=seeds[3],
-        )
-        rec["static"] = {"fs": 10.0, "t": t, "reference": x, "device": y}
+        rec["static"] = _held(g, seeds[3])
         prog = course_change_program(turn_deg=90.0, rate_dps=2.0, before_s=200.0, after_s=340.0)
         t = np.arange(0, prog.duration_s, 0.01)
         lines["output"] = nmea_output(
@@ -589,22 +603,8 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
         return {"device": dict(g), "records": rec, "lines": lines}
     if kind == "compass":
         c = COMPASS
-        t, x, y = latency_device(
-            turntable_ramps([10.0, 20.0]),
-            20.0,
-            latency_s=c["latency_s"],
-            noise_deg=c["noise_deg"],
-            seed=seeds[0],
-        )
-        rec["ramps"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
-        t, x, y = deviating_compass(
-            static_holds(8),
-            10.0,
-            coefficients=c["static_coefficients"],
-            noise_deg=c["noise_deg"],
-            seed=seeds[1],
-        )
-        rec["static"] = {"fs": 10.0, "t": t, "reference": x, "device": y}
+        rec["ramps"] = _delayed(c, turntable_ramps([10.0, 20.0]), seeds[0])
+        rec["static"] = _held(c, seeds[1])
         prog = course_change_program(
             turn_deg=180.0, rate_dps=6.0, accel_dps2=600.0, before_s=20.0, after_s=60.0
         )
@@ -615,7 +615,7 @@ def type_test_records(kind: str, *, seed: int = 1) -> dict:
             liquid_time_constant_s=c["swirl_liquid_time_constant_s"],
             seed=seeds[2],
         )
-        rec["swirl"] = {"fs": 20.0, "t": t, "reference": x, "device": y}
+        rec["swirl"] = _pair_record(20.0, t, x, y)
         for name, d, sd in (("card_left", 90.0, seeds[3]), ("card_right", -90.0, seeds[4])):
             t, h = card_release(
                 240.0,

@@ -24,6 +24,7 @@ __all__ = [
     "TypeTestError",
     "judge",
     "overall",
+    "pair_series",
 ]
 
 #: Verdict of a check whose limit is not applied (not reached, not asked for).
@@ -248,6 +249,28 @@ def heading_error(reference, device) -> np.ndarray:
 def turn_rate(reference, fs: float) -> np.ndarray:
     """``dx/dt`` of a heading, °/s: central differences of the unwrapped heading."""
     return np.gradient(unwrap_deg(reference)) * fs
+
+
+def pair_series(
+    reference, device, fs
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A pair test's inputs, checked (:func:`check_rate`, :func:`check_series`), with the
+    error and the reference's rate.
+
+    Returns
+    -------
+    fs : float
+        Sample rate, Hz.
+    x, y : ndarray
+        Reference and device headings, deg.
+    e : ndarray
+        ``ε = y − x`` (:func:`heading_error`), deg.
+    w : ndarray
+        The reference's rate (:func:`turn_rate`), °/s.
+    """
+    fs = check_rate(fs)
+    x, y = check_series(reference, device)
+    return fs, x, y, heading_error(x, y), turn_rate(x, fs)
 
 
 def runs(mask, min_len: int) -> list[tuple[int, int]]:

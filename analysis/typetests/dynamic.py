@@ -30,7 +30,6 @@ from analysis.typetests._common import (
     check_rate,
     check_series,
     judge,
-    overall,
 )
 
 __all__ = ["BandPeakResult", "band_peak_amplitude"]
@@ -190,7 +189,5 @@ def band_peak_amplitude(
         split_hz=float(split_hz),
         span_s=span,
         U_deg=U,
-        checks=checks,
-        verdict=overall(checks),
-        preset=preset or presets.default_preset("dynamic"),
+        **presets.outcome("dynamic", preset, checks),
     )

@@ -23,13 +23,9 @@ from analysis.typetests._common import (
     Check,
     ResultMixin,
     TypeTestError,
-    check_rate,
-    check_series,
-    heading_error,
     judge,
-    overall,
+    pair_series,
     runs,
-    turn_rate,
     unwrap_deg,
 )
 
@@ -158,8 +154,7 @@ def follow_up(
     >>> round(r.follow_up_error_deg, 3), r.verdict
     (0.2, 'pass')
     """
-    fs = check_rate(fs)
-    x, y = check_series(reference, device)
+    fs, x, _, e, w = pair_series(reference, device, fs)
     if not (math.isfinite(rate_dps) and rate_dps > 0):
         raise TypeTestError(
             f"rate must be a positive number of °/s, got {rate_dps!r}",
@@ -167,8 +162,6 @@ def follow_up(
             params={"rate_dps": rate_dps},
         )
     lim = _follow_limit(preset, rate_dps)
-    e = heading_error(x, y)
-    w = turn_rate(x, fs)
     near = np.abs(np.abs(w) - rate_dps) <= tolerance * rate_dps
     on = np.zeros(x.size, bool)
     for a, b2 in runs(near, math.ceil(MIN_PLATEAU_S * fs)):
@@ -301,11 +294,8 @@ def course_change(
     A device delayed by τ through a turn at ω has a transient ``ω·τ``; a first-order device
     with time constant T held at ω for ≫ T has ``ω·T``.
     """
-    fs = check_rate(fs)
-    x, y = check_series(reference, device)
+    fs, x, _, e, w = pair_series(reference, device, fs)
     lims = presets.limits("course_change", preset)
-    e = heading_error(x, y)
-    w = turn_rate(x, fs)
     xu = unwrap_deg(x)
     moving = np.flatnonzero(np.abs(w) >= REST_RATE_DPS)
     turn = float(xu[moving[-1]] - xu[moving[0]]) if moving.size else 0.0
@@ -349,7 +339,5 @@ def course_change(
         offset_deg=b,
         residual_deg=float(np.mean(e[-tail:] - b)),
         U_deg=U,
-        checks=checks,
-        verdict=overall(checks),
-        preset=preset or presets.default_preset("course_change"),
+        **presets.outcome("course_change", preset, checks),
     )

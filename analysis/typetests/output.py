@@ -30,7 +30,6 @@ from analysis.typetests._common import (
     check_series,
     heading_error,
     judge,
-    overall,
 )
 
 __all__ = ["ALERT_KINDS", "Alert", "OutputLog", "OutputResult", "output_check", "read_output_log"]
@@ -320,7 +319,5 @@ def output_check(
         transmission_error_deg=te,
         transmission_basis=basis,
         alerts=tuple(log.alerts),
-        checks=tuple(checks),
-        verdict=overall(checks),
-        preset=preset or presets.default_preset("output"),
+        **presets.outcome("output", preset, checks),
     )

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from analysis.typetests._common import TypeTestError
+from analysis.typetests._common import TypeTestError, overall
 
 __all__ = ["PRESETS", "TESTS", "Limit", "default_preset", "limits", "preset_names"]
 
@@ -324,6 +324,14 @@ def preset_names(test: str) -> tuple[str, ...]:
 def default_preset(test: str) -> str:
     """The preset a test uses when none is named."""
     return _DEFAULTS[test]
+
+
+def outcome(test: str, preset: str | None, checks) -> dict:
+    """The fields every result of `test` ends with: its ``checks`` (a tuple), their
+    ``verdict`` (:func:`~analysis.typetests._common.overall`) and the ``preset`` it ran
+    under (the default when none was named)."""
+    checks = tuple(checks)
+    return {"checks": checks, "verdict": overall(checks), "preset": preset or default_preset(test)}
 
 
 def limits(test: str, preset: str | None = None) -> dict[str, Limit]:

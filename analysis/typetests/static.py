@@ -24,13 +24,10 @@ from analysis.typetests._common import (
     Check,
     ResultMixin,
     TypeTestError,
-    check_rate,
     check_series,
-    heading_error,
     judge,
-    overall,
+    pair_series,
     runs,
-    turn_rate,
 )
 
 __all__ = ["DeviationFit", "StaticResult", "deviation_fit", "static_error"]
@@ -218,10 +215,7 @@ def static_error(
         (``iso22090-2``);
         ``not_same_length``, ``not_finite``, ``record_too_short``, ``bad_rate``.
     """
-    fs = check_rate(fs)
-    x, y = check_series(reference, device)
-    e = heading_error(x, y)
-    w = turn_rate(x, fs)
+    fs, x, _, e, w = pair_series(reference, device, fs)
     holds = runs(np.abs(w) < REST_RATE_DPS, math.ceil(min_hold_s * fs))
     skip = round(settle_s * fs)
     hd, dev, us = [], [], []
@@ -277,7 +271,5 @@ def static_error(
         static_error_deg=se,
         static_error_95_deg=se95,
         fit=fit,
-        checks=tuple(checks),
-        verdict=overall(checks),
-        preset=preset or presets.default_preset("static"),
+        **presets.outcome("static", preset, checks),
     )
