@@ -239,6 +239,16 @@ class Decision:
 # state of knowledge of σ (C1, C2)
 
 
+def _chi2_ppf(q: float, nu: float) -> float:
+    """``scipy.stats.chi2.ppf(q, nu)`` for 0 < q < 1, to the bit: the same
+    ``2·gammaincinv(ν/2, q)`` without the distribution object's argument handling (≈ 35 times
+    faster; ``_chi_params`` solves for ν with it, at every look of a live run). NaN for
+    ν ≤ 0, NaN or ∞, as ``chi2.ppf``."""
+    if not (nu > 0 and math.isfinite(nu)):
+        return math.nan
+    return float(2 * scipy.special.gammaincinv(nu / 2, q))
+
+
 def _chi_params(sigma: float, dof: float, ci) -> tuple[float, float]:
     """``(c, ν')`` of (C1): ``(σ̂, ν)``, or the pair that reproduces `ci` when it is wider.
 
@@ -253,7 +263,7 @@ def _chi_params(sigma: float, dof: float, ci) -> tuple[float, float]:
     ratio = hi / lo
 
     def r(nu):
-        return math.sqrt(scipy.stats.chi2.ppf(0.975, nu) / scipy.stats.chi2.ppf(0.025, nu))
+        return math.sqrt(_chi2_ppf(0.975, nu) / _chi2_ppf(0.025, nu))
 
     plain = r(dof) if math.isfinite(dof) else 1.0
     if ratio <= plain * (1.0 + 1e-6):
@@ -261,14 +271,14 @@ def _chi_params(sigma: float, dof: float, ci) -> tuple[float, float]:
         # (E[σ̂²] = σ²(1 − ℓ)) divides both ends by √(1 − ℓ), and c is then σ̂/√(1 − ℓ)
         if not math.isfinite(dof):
             return max(sigma, hi), dof
-        return max(sigma, hi * math.sqrt(scipy.stats.chi2.ppf(0.025, dof) / dof)), dof
+        return max(sigma, hi * math.sqrt(_chi2_ppf(0.025, dof) / dof)), dof
     if ratio <= r(1e7):
         nu = 1e7
     elif ratio >= r(0.2):
         nu = 0.2
     else:
         nu = float(scipy.optimize.brentq(lambda v: r(v) - ratio, 0.2, 1e7, xtol=1e-9, rtol=1e-9))
-    c = hi * math.sqrt(scipy.stats.chi2.ppf(0.025, nu) / nu)
+    c = hi * math.sqrt(_chi2_ppf(0.025, nu) / nu)
     return c, nu
 
 

@@ -1,9 +1,54 @@
 """Shared fixtures. Settings switch to DYNERR_ENV=test by themselves under pytest."""
 
+import ctypes
 import os
 from pathlib import Path
 
 import pytest
+
+# ---- One BLAS thread per test process --------------------------------------------------------
+#: ``make test`` runs one pytest-xdist worker per core; OpenBLAS starts a thread per core in each
+#: of them, and on a busy machine its threads spin waiting for a core: a 1500 × 136 complex
+#: matrix-vector product took 30 ms instead of 0.5 ms (the Monte Carlo of the uncertainty
+#: budget spent half its time there). The workers, and the Celery workers and servers the tests
+#: start, inherit the variables (they start after this file is read); this process has loaded
+#: numpy already, so its OpenBLAS libraries are told directly. The numbers do not change: each
+#: output element is computed by one thread, in the same order, whatever the thread count.
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+for _name in BLAS_THREAD_VARIABLES:
+    os.environ.setdefault(_name, "1")
+
+
+def _limit_loaded_openblas(n: int) -> list[str]:
+    """Call ``*openblas_set_num_threads*`` of every OpenBLAS this process has loaded (numpy's
+    and scipy's own copies); the paths of those told."""
+    told = []
+    try:
+        maps = Path("/proc/self/maps").read_text().splitlines()
+    except OSError:  # not Linux: the variables above still reach the workers
+        return told
+    paths = sorted({line.split()[-1] for line in maps if "openblas" in line.rsplit("/", 1)[-1]})
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for symbol in (
+            "scipy_openblas_set_num_threads64_",
+            "scipy_openblas_set_num_threads",
+            "openblas_set_num_threads64_",
+            "openblas_set_num_threads",
+        ):
+            setter = getattr(lib, symbol, None)
+            if setter is not None:
+                setter(ctypes.c_int(n))
+                told.append(path)
+                break
+    return told
+
+
+if os.environ["OPENBLAS_NUM_THREADS"] == "1":
+    _limit_loaded_openblas(1)
 
 
 def _real_data_dir() -> Path:

@@ -47,24 +47,108 @@ def _patient(b) -> None:
     b.new_context, b.new_page = _context, _page
 
 
+class _SharedChromium:
+    """One Playwright and one Chromium for a run of consecutive browser tests.
+
+    Starting Playwright and launching Chromium costs seconds a test; each test still gets a
+    browser with no context (no page, cookie or storage) of another test's: its contexts are
+    closed when it ends. While they live, Playwright's event loop runs in this thread, and
+    Django refuses ORM calls there unless DJANGO_ALLOW_ASYNC_UNSAFE is set (as every browser
+    test sets it for its own body); so the browser is closed, and the variable restored, as
+    soon as the next test is not a browser test (``pytest_runtest_teardown``), before any
+    other test's fixtures run.
+    """
+
+    def __init__(self) -> None:
+        self._pw = None
+        self._manager = None
+        self._browser = None
+        self._env: str | None = None
+
+    def get(self):
+        if self._browser is not None and not self._browser.is_connected():
+            self.close()  # a test crashed it: the next one starts afresh
+        if self._browser is None:
+            from playwright import sync_api
+
+            self._env = os.environ.get("DJANGO_ALLOW_ASYNC_UNSAFE")
+            os.environ["DJANGO_ALLOW_ASYNC_UNSAFE"] = "true"
+            self._manager = sync_api.sync_playwright()
+            self._pw = self._manager.__enter__()
+            b = self._pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            _patient(b)
+            self._browser = b
+        return self._browser
+
+    def reset(self) -> None:
+        """Close every context a test left open (its pages, cookies and storage)."""
+        if self._browser is not None and self._browser.is_connected():
+            for ctx in list(self._browser.contexts):
+                ctx.close()
+
+    def close(self) -> None:
+        if self._manager is None:
+            return
+        try:
+            if self._browser is not None and self._browser.is_connected():
+                self._browser.close()
+        finally:
+            self._manager.__exit__(None, None, None)
+            self._manager = self._pw = self._browser = None
+            if self._env is None:
+                os.environ.pop("DJANGO_ALLOW_ASYNC_UNSAFE", None)
+            else:
+                os.environ["DJANGO_ALLOW_ASYNC_UNSAFE"] = self._env
+
+
+_CHROMIUM = _SharedChromium()
+
+
 @pytest.fixture
 def browser(monkeypatch):
     # Playwright's sync API runs an event loop in this thread; the test's own ORM calls are
     # still synchronous and single-threaded with the live server's requests held or idle.
-    monkeypatch.setenv("DJANGO_ALLOW_ASYNC_UNSAFE", "true")
     if not CHROMIUM.exists():
         if os.environ.get("CI") == "true":
             pytest.fail(f"{CHROMIUM} is missing on CI: apt-get install -y chromium")
         pytest.skip(f"{CHROMIUM} is absent (apt-get install -y chromium)")
-    from playwright import sync_api
+    b = _CHROMIUM.get()  # first: the variable stays set while the shared browser lives
+    monkeypatch.setenv("DJANGO_ALLOW_ASYNC_UNSAFE", "true")
+    try:
+        yield b
+    finally:
+        _CHROMIUM.reset()
 
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        _patient(b)
-        try:
-            yield b
-        finally:
-            b.close()
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item, nextitem):
+    """After a test's fixtures are torn down: close the shared Chromium unless the next test
+    uses it too (see :class:`_SharedChromium`)."""
+    if nextitem is None or "browser" not in getattr(nextitem, "fixturenames", ()):
+        _CHROMIUM.close()
+
+
+def pytest_sessionfinish(session):
+    _CHROMIUM.close()
+
+
+@pytest.fixture(scope="session")
+def _signing_key(tmp_path_factory):
+    """One self-signed demo key for the browser tests (RSA key generation is the slow part)."""
+    from tests.web.certification.factories import make_key
+
+    return make_key(tmp_path_factory.mktemp("signing"))
+
+
+@pytest.fixture
+def lab_key(settings, media_root, _signing_key):
+    """The laboratory's signing key in the settings, and an empty cache (the throttles)."""
+    from django.core.cache import cache
+
+    settings.CERT_SIGNING_P12 = str(_signing_key)
+    settings.CERT_SIGNING_P12_PASSWORD = "demo"
+    cache.clear()
+    return settings.CERT_SIGNING_P12
 
 
 @pytest.fixture

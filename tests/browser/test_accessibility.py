@@ -15,7 +15,7 @@ import pytest
 from dynerr_web.core import roles
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certification.factories import make_draft, make_key
+from tests.web.certification.factories import make_draft
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 
@@ -37,15 +37,6 @@ def axe_source() -> str:
             timeout=300,
         )
     return AXE.read_text(encoding="utf-8")
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
 
 
 def _violations(page, axe_source: str) -> list[dict]:

@@ -18,19 +18,9 @@ from dynerr_web.certification.models import Certificate
 from dynerr_web.core import roles
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certification.factories import make_draft, make_key
+from tests.web.certification.factories import make_draft
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
-    return settings.CERT_SIGNING_P12
 
 
 def test_the_lead_signs_and_the_auditor_downloads_and_verifies(

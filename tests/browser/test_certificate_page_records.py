@@ -10,19 +10,10 @@ from dynerr_web.certification import services as cert_services
 from dynerr_web.registry import services as dev_services
 from dynerr_web.registry.models import Device
 from tests.web import factories as F
-from tests.web.certification.factories import make_key, make_tolerance
+from tests.web.certification.factories import make_tolerance
 from tests.web.testing.benchruns.test_environment import _limited_model, _run
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
 
 
 @pytest.mark.parametrize(

@@ -25,7 +25,7 @@ from dynerr_web.certification.models import Certificate
 from dynerr_web.core import roles
 from dynerr_web.registry.models import Device
 from tests.web import factories as F
-from tests.web.certification.factories import make_issued, make_key
+from tests.web.certification.factories import make_issued
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
 
@@ -38,16 +38,6 @@ def shots(tmp_path) -> Path:
     folder = Path(os.environ.get("DYNERR_SCREENSHOTS") or tmp_path)
     folder.mkdir(parents=True, exist_ok=True)
     return folder
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
-    return settings.CERT_SIGNING_P12
 
 
 def _page(browser):

@@ -19,20 +19,10 @@ from tests.web.certification.factories import (
     make_done_run,
     make_draft,
     make_issued,
-    make_key,
     make_tolerance,
 )
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
 
 
 def test_a_lead_marks_a_reference_and_signs_an_impact_review(live_server, browser, lab_key):

@@ -16,19 +16,10 @@ from dynerr_web.certification.models import DecisionRule
 from dynerr_web.core import roles
 from dynerr_web.core.templatetags.dynerr_ui import sig
 from tests.web import factories as F
-from tests.web.certification.factories import make_issued, make_key
+from tests.web.certification.factories import make_issued
 from tests.web.certification.test_budget import _budget, _certificate
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
 
 
 def _expected(budget, sigma):

@@ -11,20 +11,9 @@ from dynerr_web.core import roles
 from dynerr_web.core.numbers import risk_percent
 from tests.browser.conftest import sign_in
 from tests.web import factories as F
-from tests.web.certification.factories import make_key
 from tests.web.certification.test_stated_risks import STATED, _certificate
 
 pytestmark = [pytest.mark.browser, pytest.mark.django_db(transaction=True)]
-
-
-@pytest.fixture
-def lab_key(settings, tmp_path, media_root):
-    settings.CERT_SIGNING_P12 = str(make_key(tmp_path / "signing"))
-    settings.CERT_SIGNING_P12_PASSWORD = "demo"
-    from django.core.cache import cache
-
-    cache.clear()
-    return settings.CERT_SIGNING_P12
 
 
 def _risk_shown(page, name):
