@@ -17,8 +17,10 @@ the rows to rewrite and the runs they are computed from alike.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from dataclasses import dataclass
+import threading
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 
 from django.db import transaction
 from django.db.models import Count, F, Max, Min, OuterRef, Q, Subquery, Sum
@@ -47,6 +49,7 @@ __all__ = [
     "computed_rows",
     "computed_tallies",
     "connect",
+    "deferred",
     "rebuild",
     "rebuild_counting_runs",
     "rebuild_tallies",
@@ -144,12 +147,65 @@ def _write(rows: list[tuple]) -> None:
     )
 
 
+@dataclass
+class _Pending:
+    """What the refreshes inside :func:`deferred` named: devices, and tally scopes (each as it
+    was when named: where a moved device was, too)."""
+
+    devices: set[int] = field(default_factory=set)
+    scope: Scope | None = None
+
+    def add(self, scope: Scope) -> None:
+        self.scope = scope if self.scope is None else self.scope | scope
+
+
+_deferring = threading.local()
+
+
+def _pending() -> _Pending | None:
+    return getattr(_deferring, "pending", None)
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """Inside the block, :func:`refresh_devices` and :func:`refresh_tallies` only note what
+    they would rewrite; leaving it, one refresh rewrites all of it.
+
+    Every refresh recomputes its rows from the database, so the rows after the block are the
+    ones the refreshes one by one would have left (a run saved, then its result, then its
+    certificate: three refreshes of one device, the last one standing) — written once. For
+    writers of many rows at a time (the test data builders); nested blocks write at the end
+    of the outermost, in this thread only. A block left by an exception writes nothing (its
+    writer's transaction is the one to roll back). Outside a transaction nothing is deferred:
+    each save commits there, and what it sends on commit (the control-chart check) runs at
+    once and reads the rows.
+    """
+    if _pending() is not None or not transaction.get_connection().in_atomic_block:
+        yield
+        return
+    _deferring.pending = pending = _Pending()
+    try:
+        yield
+    finally:
+        _deferring.pending = None
+    if pending.devices:
+        refresh_devices(pending.devices, also=pending.scope)
+    elif pending.scope:
+        refresh_tallies(pending.scope)
+
+
 @transaction.atomic
 def refresh_devices(device_ids: Iterable[int], *, also: Scope | None = None) -> None:
     """Rewrite the :class:`CountingRun` rows of these devices from their runs, then the
     :class:`RunTally` rows of their batches (and of `also`: where a device was before)."""
     ids = sorted({int(d) for d in device_ids if d is not None})
     if not ids:
+        return
+    pending = _pending()
+    if pending is not None:
+        pending.devices.update(ids)
+        scope = Scope.of_devices(ids)
+        pending.add(scope if also is None else scope | also)
         return
     CountingRun.objects.filter(device_id__in=ids).delete()
     _write(computed_rows(ids))
@@ -313,6 +369,10 @@ def _tally_key(r: tuple) -> tuple:
 def refresh_tallies(scope: Scope) -> None:
     """Rewrite the :class:`RunTally` rows of `scope` from the runs."""
     if not scope:
+        return
+    pending = _pending()
+    if pending is not None:
+        pending.add(scope)
         return
     RunTally.objects.filter(scope.q()).delete()
     _write_tallies(computed_tallies(scope))

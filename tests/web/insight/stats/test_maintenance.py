@@ -73,3 +73,31 @@ def test_rebuild_gives_the_maintained_rows(world):
     before = _maintained()
     assert maintenance.rebuild(chunk=3) == len(before) == 8
     assert _maintained() == before
+
+
+def _tallies():
+    from dynerr_web.insight.stats.models import RunTally
+
+    return sorted(RunTally.objects.values_list(*maintenance.TALLY_COLUMNS))
+
+
+def test_a_deferred_block_writes_once_what_the_saves_one_by_one_would_leave(world):
+    """``maintenance.deferred``: nothing is rewritten inside the block, and after it the rows
+    and tallies are the from-scratch ones (truth: computed_rows, computed_tallies), as after
+    the same writes one by one — the old batch of a device moved out of it included."""
+    batch, alone, other = world.batch("A"), world.batch("C"), world.batch("B")
+    d1, d2, d3 = world.device(batch), world.device(batch), world.device(alone)
+    world.run(d1, 0.30)
+    world.run(d3, 0.25)
+    before_rows, before_tallies = _maintained(), _tallies()
+    with maintenance.deferred():
+        r = world.run(d1, 0.40)
+        world.run(d2, 0.20)
+        world.certificate(r, "pass")
+        d3.batch = other
+        d3.save()  # moved: batch C's tallies lose its run, batch B's gain it
+        world.run(d2, None, status=Status.RUNNING)  # only the runs-by-state tallies move
+        assert (_maintained(), _tallies()) == (before_rows, before_tallies)  # not yet
+    _assert_exact()
+    assert _tallies() == sorted(maintenance.computed_tallies())
+    assert alone.pk not in {t[1] for t in _tallies()}

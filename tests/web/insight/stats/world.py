@@ -13,6 +13,7 @@ from django.contrib.auth.models import Group, User
 from django.utils import timezone
 
 from dynerr_web.certification.models import Certificate, Tolerance
+from dynerr_web.insight.stats.maintenance import deferred
 from dynerr_web.lab.benches.models import Bench
 from dynerr_web.lab.seastates.models import SeaStateProfile
 from dynerr_web.registry.models import Device, DeviceModel, DeviceType, ProductionBatch
@@ -128,7 +129,46 @@ class World:
         duration_s: float = 900.0,
         ci_high_factor: float = 1.1,
     ) -> BenchRun:
-        """A run; ``at`` defaults to one hour after the previous run made here."""
+        """A run; ``at`` defaults to one hour after the previous run made here. The statistics
+        rows are rewritten once, when run and result are both saved (``deferred``)."""
+        with deferred():
+            return self._run(
+                device,
+                sigma,
+                mean=mean,
+                at=at,
+                bench=bench,
+                profile=profile,
+                operator=operator,
+                status=status,
+                method=method,
+                motion_valid=motion_valid,
+                bench_in_calibration=bench_in_calibration,
+                band_split=band_split,
+                findings=findings,
+                duration_s=duration_s,
+                ci_high_factor=ci_high_factor,
+            )
+
+    def _run(
+        self,
+        device,
+        sigma,
+        *,
+        mean,
+        at,
+        bench,
+        profile,
+        operator,
+        status,
+        method,
+        motion_valid,
+        bench_in_calibration,
+        band_split,
+        findings,
+        duration_s,
+        ci_high_factor,
+    ) -> BenchRun:
         seq = next(self._seq)
         run = BenchRun.objects.create(
             device=device,
@@ -233,19 +273,21 @@ def seed_group(
     means=None,
     start: dt.datetime | None = None,
 ) -> list[BenchRun]:
-    """One device per σ, one run each, tested an hour apart in the order given."""
+    """One device per σ, one run each, tested an hour apart in the order given (the
+    statistics rows rewritten once, at the end: ``deferred``)."""
     batch = batch or world.batch(f"G{next(world._seq):04d}")
     start = start or T0
     runs = []
-    for i, s in enumerate(sigmas):
-        runs.append(
-            world.run(
-                world.device(batch),
-                float(s),
-                mean=0.0 if means is None else float(means[i]),
-                at=start + dt.timedelta(hours=i),
-                bench=bench,
-                profile=profile,
+    with deferred():
+        for i, s in enumerate(sigmas):
+            runs.append(
+                world.run(
+                    world.device(batch),
+                    float(s),
+                    mean=0.0 if means is None else float(means[i]),
+                    at=start + dt.timedelta(hours=i),
+                    bench=bench,
+                    profile=profile,
+                )
             )
-        )
     return runs
