@@ -11,7 +11,6 @@ from django.conf import settings
 from django.contrib import messages
 from django.core.exceptions import PermissionDenied, ValidationError
 from django.core.serializers.json import DjangoJSONEncoder
-from django.db import close_old_connections
 from django.http import HttpResponse, HttpResponseRedirect, JsonResponse, StreamingHttpResponse
 from django.shortcuts import get_object_or_404
 from django.urls import reverse
@@ -171,7 +170,9 @@ def live_run_events(request, pk: int):
                 break
             time.sleep(SSE_INTERVAL_S)
             current = _live_qs().get(pk=pk)
-        close_old_connections()
+        # The connection the stream read through is closed by Django's request_finished
+        # (close_old_connections) when the server closes the response, as for any request;
+        # closing it here would also close a test's transaction.
 
     resp = _EventStream(stream(), content_type="text/event-stream; charset=utf-8")
     resp["Cache-Control"] = "no-store"

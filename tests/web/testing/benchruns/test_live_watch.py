@@ -194,6 +194,19 @@ def test_the_event_stream_sends_the_json_endpoint_s_state_and_ends_once_stopped(
     assert stopped[1][1]["state"] == "finished" and "live" not in stopped[1][1]
 
 
+def _close(resp):
+    # As the server closes a response, without request_finished closing the test's connection
+    # (Django's test client disconnects close_old_connections around its own requests too).
+    from django.core.signals import request_finished
+    from django.db import close_old_connections
+
+    request_finished.disconnect(close_old_connections)
+    try:
+        resp.close()
+    finally:
+        request_finished.connect(close_old_connections)
+
+
 def test_event_streams_beyond_the_process_limit_answer_503_and_the_page_polls(
     client, settings, media_root
 ):
@@ -213,14 +226,14 @@ def test_event_streams_beyond_the_process_limit_answer_503_and_the_page_polls(
     busy = client.get(url)
     assert busy.status_code == 503 and busy["Retry-After"] == "30"
     assert client.get(f"/runs/live/{live.pk}/state.json").status_code == 200  # the fallback
-    first.close()
+    _close(first)
     again = client.get(url)
     assert again.status_code == 200
-    again.close()
-    again.close()  # closed twice, given back once
+    _close(again)
+    _close(again)  # closed twice, given back once
     settings.DYNERR_LIVE_SSE_STREAMS = 2
     a, b = client.get(url), client.get(url)
     assert (a.status_code, b.status_code) == (200, 200)
     assert client.get(url).status_code == 503
-    a.close()
-    b.close()
+    _close(a)
+    _close(b)
