@@ -2,6 +2,8 @@
 
 import datetime as dt
 
+import pytest
+
 from dynerr_web.certification.models import Certificate
 from dynerr_web.insight.stats import maintenance, selectors
 from dynerr_web.insight.stats.filters import StatsFilter
@@ -81,6 +83,18 @@ def _tallies():
     return sorted(RunTally.objects.values_list(*maintenance.TALLY_COLUMNS))
 
 
+def _same_tallies(got, want):
+    # Counts and min/max exactly; Σσ and Σσ² as SQL SUM gives them, whose order of addition
+    # PostgreSQL does not fix (equal up to the last bits of a double).
+    assert len(got) == len(want)
+    for g, w in zip(got, want, strict=True):
+        for name, a, b in zip(maintenance.TALLY_COLUMNS, g, w, strict=True):
+            if isinstance(b, float) and name in ("sigma_sum", "sigma_sq_sum"):
+                assert a == pytest.approx(b, rel=1e-12), name
+            else:
+                assert a == b, name
+
+
 def test_a_deferred_block_writes_once_what_the_saves_one_by_one_would_leave(world):
     """``maintenance.deferred``: nothing is rewritten inside the block, and after it the rows
     and tallies are the from-scratch ones (truth: computed_rows, computed_tallies), as after
@@ -99,5 +113,5 @@ def test_a_deferred_block_writes_once_what_the_saves_one_by_one_would_leave(worl
         world.run(d2, None, status=Status.RUNNING)  # only the runs-by-state tallies move
         assert (_maintained(), _tallies()) == (before_rows, before_tallies)  # not yet
     _assert_exact()
-    assert _tallies() == sorted(maintenance.computed_tallies())
+    _same_tallies(_tallies(), sorted(maintenance.computed_tallies()))
     assert alone.pk not in {t[1] for t in _tallies()}
